@@ -1,0 +1,611 @@
+//! The expression syntax of spec entries (DESIGN.md §4) and its parser.
+//!
+//! Grammar (precedence from loosest to tightest):
+//!
+//! ```text
+//! expr    := term (('+' | '-') term)*
+//! term    := unary (('*' | '/') unary)*
+//! unary   := ('+' | '-') unary | power
+//! power   := atom ('^' exponent)?          -- right-associative through `exponent`
+//! exponent:= ('+' | '-')? integer | '(' ('+' | '-')? integer ')'
+//! atom    := number | identifier | '(' expr ')'
+//! number  := digits ('.' digits?)? (('e' | 'E') ('+' | '-')? digits)?   -- taken exactly
+//!          | digits '/' digits is just division of two integers
+//! ```
+//!
+//! `-x^2` is `-(x^2)`, as in mathematics. Decimals are exact: `"0.5"` is 1/2
+//! and `"1e-3"` is 1/1000. The parser produces a small [`Expr`] tree that the
+//! rational-function engine consumes; it never panics, bounds its recursion
+//! depth and the size of exponents, and reports errors with a byte offset.
+//!
+//! ```
+//! use polesynth::algebra::expr::Expr;
+//! use rug::Rational;
+//! let e = Expr::parse("(Jz - Jy)*Omega/Jx*h").unwrap();
+//! let v = e.eval_rational(&|name: &str| match name {
+//!     "Jz" => Some(Rational::from(3)), "Jy" => Some(Rational::from(1)),
+//!     "Jx" => Some(Rational::from(4)), "Omega" => Some(Rational::from((1, 2))),
+//!     "h" => Some(Rational::from(2)), _ => None,
+//! }).unwrap();
+//! assert_eq!(v, Rational::from((1, 2)));
+//! ```
+
+use rug::ops::Pow;
+use rug::{Integer, Rational};
+use std::fmt;
+
+/// Deepest nesting of parentheses / unary signs the parser accepts. Hostile
+/// input (10^5 nested parentheses) must give an error, not a stack overflow.
+pub const MAX_DEPTH: usize = 200;
+/// Largest |exponent| accepted in `x^k`. Gain formulas never need more; an
+/// exponent of 10^9 would otherwise exhaust memory in the engine.
+pub const MAX_EXPONENT: u32 = 1000;
+/// Longest accepted numeric literal (digits), to bound big-integer work.
+pub const MAX_LITERAL_LEN: usize = 400;
+
+/// An expression tree over exact rationals and named symbols.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Expr {
+    /// An exact rational constant.
+    Num(Rational),
+    /// A named symbol (a spec parameter or a pole symbol).
+    Sym(String),
+    Neg(Box<Expr>),
+    Add(Box<Expr>, Box<Expr>),
+    Sub(Box<Expr>, Box<Expr>),
+    Mul(Box<Expr>, Box<Expr>),
+    Div(Box<Expr>, Box<Expr>),
+    /// Integer power; a negative exponent means the reciprocal.
+    Pow(Box<Expr>, i32),
+}
+
+/// A parse error with the byte offset in the source string.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParseError {
+    pub offset: usize,
+    pub message: String,
+}
+
+impl fmt::Display for ParseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} (at character {})", self.message, self.offset + 1)
+    }
+}
+
+impl std::error::Error for ParseError {}
+
+/// An error while evaluating an expression.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum EvalError {
+    UnknownSymbol(String),
+    DivisionByZero,
+}
+
+impl fmt::Display for EvalError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EvalError::UnknownSymbol(s) => write!(f, "no value for symbol `{s}`"),
+            EvalError::DivisionByZero => write!(f, "division by zero"),
+        }
+    }
+}
+
+impl std::error::Error for EvalError {}
+
+impl Expr {
+    /// Parses the expression syntax of DESIGN.md §4.
+    pub fn parse(src: &str) -> Result<Expr, ParseError> {
+        let mut p = Parser {
+            src: src.as_bytes(),
+            pos: 0,
+            depth: 0,
+        };
+        p.skip_ws();
+        if p.at_end() {
+            return Err(p.err("empty expression"));
+        }
+        let e = p.expr()?;
+        p.skip_ws();
+        if !p.at_end() {
+            return Err(p.err(&format!("unexpected `{}`", p.peek_char())));
+        }
+        Ok(e)
+    }
+
+    /// The symbols this expression mentions, in order of first appearance.
+    pub fn symbols(&self) -> Vec<&str> {
+        let mut out: Vec<&str> = Vec::new();
+        self.visit_symbols(&mut |s| {
+            if !out.contains(&s) {
+                out.push(s);
+            }
+        });
+        out
+    }
+
+    fn visit_symbols<'a>(&'a self, f: &mut impl FnMut(&'a str)) {
+        // Iterative walk: trees from hostile input may be deep.
+        let mut stack = vec![self];
+        while let Some(e) = stack.pop() {
+            match e {
+                Expr::Num(_) => {}
+                Expr::Sym(s) => f(s),
+                Expr::Neg(a) | Expr::Pow(a, _) => stack.push(a),
+                Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
+                    stack.push(b);
+                    stack.push(a);
+                }
+            }
+        }
+    }
+
+    /// Evaluates exactly, looking symbols up with `env`.
+    pub fn eval_rational(
+        &self,
+        env: &dyn Fn(&str) -> Option<Rational>,
+    ) -> Result<Rational, EvalError> {
+        Ok(match self {
+            Expr::Num(q) => q.clone(),
+            Expr::Sym(s) => env(s).ok_or_else(|| EvalError::UnknownSymbol(s.clone()))?,
+            Expr::Neg(a) => -a.eval_rational(env)?,
+            Expr::Add(a, b) => a.eval_rational(env)? + b.eval_rational(env)?,
+            Expr::Sub(a, b) => a.eval_rational(env)? - b.eval_rational(env)?,
+            Expr::Mul(a, b) => a.eval_rational(env)? * b.eval_rational(env)?,
+            Expr::Div(a, b) => {
+                let d = b.eval_rational(env)?;
+                if d == 0 {
+                    return Err(EvalError::DivisionByZero);
+                }
+                a.eval_rational(env)? / d
+            }
+            Expr::Pow(a, k) => {
+                let base = a.eval_rational(env)?;
+                if *k < 0 && base == 0 {
+                    return Err(EvalError::DivisionByZero);
+                }
+                rational_pow(&base, *k)
+            }
+        })
+    }
+
+    /// Shorthand constructors used by spec transformations (e.g. Euler
+    /// discretization builds `I + step*A` as an expression).
+    pub fn num(q: impl Into<Rational>) -> Expr {
+        Expr::Num(q.into())
+    }
+}
+
+/// `base^k` for an exact rational and a (possibly negative) integer `k`.
+/// The caller guarantees `base != 0` when `k < 0`.
+pub fn rational_pow(base: &Rational, k: i32) -> Rational {
+    let e = k.unsigned_abs();
+    let (n, d) = (base.numer(), base.denom());
+    let np = Integer::from(Pow::pow(n, e));
+    let dp = Integer::from(Pow::pow(d, e));
+    if k >= 0 {
+        Rational::from((np, dp))
+    } else {
+        Rational::from((dp, np))
+    }
+}
+
+impl fmt::Display for Expr {
+    /// Prints in the input syntax, fully parenthesized where precedence needs it,
+    /// so that `Expr::parse(&e.to_string()) == e` up to redundant parentheses.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fn prec(e: &Expr) -> u8 {
+            match e {
+                Expr::Add(..) | Expr::Sub(..) => 1,
+                Expr::Mul(..) | Expr::Div(..) => 2,
+                Expr::Neg(..) => 3,
+                Expr::Pow(..) => 4,
+                Expr::Num(q) if *q < 0 || *q.denom() != 1 => 2,
+                Expr::Num(_) | Expr::Sym(_) => 5,
+            }
+        }
+        fn wrap(f: &mut fmt::Formatter<'_>, e: &Expr, need: u8) -> fmt::Result {
+            if prec(e) < need {
+                write!(f, "({e})")
+            } else {
+                write!(f, "{e}")
+            }
+        }
+        match self {
+            Expr::Num(q) => write!(f, "{q}"),
+            Expr::Sym(s) => write!(f, "{s}"),
+            Expr::Neg(a) => {
+                write!(f, "-")?;
+                wrap(f, a, 3)
+            }
+            Expr::Add(a, b) => {
+                wrap(f, a, 1)?;
+                write!(f, " + ")?;
+                wrap(f, b, 2)
+            }
+            Expr::Sub(a, b) => {
+                wrap(f, a, 1)?;
+                write!(f, " - ")?;
+                wrap(f, b, 2)
+            }
+            Expr::Mul(a, b) => {
+                wrap(f, a, 2)?;
+                write!(f, "*")?;
+                wrap(f, b, 3)
+            }
+            Expr::Div(a, b) => {
+                wrap(f, a, 2)?;
+                write!(f, "/")?;
+                wrap(f, b, 3)
+            }
+            Expr::Pow(a, k) => {
+                wrap(f, a, 5)?;
+                if *k < 0 {
+                    write!(f, "^({k})")
+                } else {
+                    write!(f, "^{k}")
+                }
+            }
+        }
+    }
+}
+
+struct Parser<'a> {
+    src: &'a [u8],
+    pos: usize,
+    depth: usize,
+}
+
+impl Parser<'_> {
+    fn err(&self, msg: &str) -> ParseError {
+        ParseError {
+            offset: self.pos,
+            message: msg.to_string(),
+        }
+    }
+
+    fn at_end(&self) -> bool {
+        self.pos >= self.src.len()
+    }
+
+    fn peek(&self) -> Option<u8> {
+        self.src.get(self.pos).copied()
+    }
+
+    fn peek_char(&self) -> char {
+        // The source is a &str, so decoding from a char boundary succeeds.
+        std::str::from_utf8(&self.src[self.pos..])
+            .ok()
+            .and_then(|s| s.chars().next())
+            .unwrap_or('?')
+    }
+
+    fn skip_ws(&mut self) {
+        while matches!(self.peek(), Some(b' ' | b'\t' | b'\n' | b'\r')) {
+            self.pos += 1;
+        }
+    }
+
+    fn enter(&mut self) -> Result<(), ParseError> {
+        self.depth += 1;
+        if self.depth > MAX_DEPTH {
+            return Err(self.err(&format!("expression nested deeper than {MAX_DEPTH} levels")));
+        }
+        Ok(())
+    }
+
+    fn expr(&mut self) -> Result<Expr, ParseError> {
+        self.enter()?;
+        let mut lhs = self.term()?;
+        loop {
+            self.skip_ws();
+            match self.peek() {
+                Some(b'+') => {
+                    self.pos += 1;
+                    lhs = Expr::Add(Box::new(lhs), Box::new(self.term()?));
+                }
+                Some(b'-') => {
+                    self.pos += 1;
+                    lhs = Expr::Sub(Box::new(lhs), Box::new(self.term()?));
+                }
+                _ => break,
+            }
+        }
+        self.depth -= 1;
+        Ok(lhs)
+    }
+
+    fn term(&mut self) -> Result<Expr, ParseError> {
+        let mut lhs = self.unary()?;
+        loop {
+            self.skip_ws();
+            match self.peek() {
+                Some(b'*') => {
+                    self.pos += 1;
+                    lhs = Expr::Mul(Box::new(lhs), Box::new(self.unary()?));
+                }
+                Some(b'/') => {
+                    self.pos += 1;
+                    lhs = Expr::Div(Box::new(lhs), Box::new(self.unary()?));
+                }
+                _ => break,
+            }
+        }
+        Ok(lhs)
+    }
+
+    fn unary(&mut self) -> Result<Expr, ParseError> {
+        self.skip_ws();
+        match self.peek() {
+            Some(b'-') => {
+                self.pos += 1;
+                self.enter()?;
+                let e = self.unary()?;
+                self.depth -= 1;
+                // Fold negative literals so "-1/2" prints back as it was read.
+                Ok(match e {
+                    Expr::Num(q) => Expr::Num(-q),
+                    e => Expr::Neg(Box::new(e)),
+                })
+            }
+            Some(b'+') => {
+                self.pos += 1;
+                self.enter()?;
+                let e = self.unary()?;
+                self.depth -= 1;
+                Ok(e)
+            }
+            _ => self.power(),
+        }
+    }
+
+    fn power(&mut self) -> Result<Expr, ParseError> {
+        let base = self.atom()?;
+        self.skip_ws();
+        if self.peek() == Some(b'^') {
+            self.pos += 1;
+            let k = self.exponent()?;
+            return Ok(Expr::Pow(Box::new(base), k));
+        }
+        Ok(base)
+    }
+
+    fn exponent(&mut self) -> Result<i32, ParseError> {
+        self.skip_ws();
+        let paren = self.peek() == Some(b'(');
+        if paren {
+            self.pos += 1;
+            self.skip_ws();
+        }
+        let neg = match self.peek() {
+            Some(b'-') => {
+                self.pos += 1;
+                true
+            }
+            Some(b'+') => {
+                self.pos += 1;
+                false
+            }
+            _ => false,
+        };
+        self.skip_ws();
+        let start = self.pos;
+        while matches!(self.peek(), Some(b'0'..=b'9')) {
+            self.pos += 1;
+        }
+        if start == self.pos {
+            return Err(self.err("expected an integer exponent after `^`"));
+        }
+        let digits = std::str::from_utf8(&self.src[start..self.pos]).unwrap_or("");
+        let mag: u32 = match digits.parse::<u64>() {
+            Ok(v) if v <= u64::from(MAX_EXPONENT) => v as u32,
+            _ => {
+                self.pos = start;
+                return Err(self.err(&format!(
+                    "exponent {digits} is too large (at most {MAX_EXPONENT})"
+                )));
+            }
+        };
+        if paren {
+            self.skip_ws();
+            if self.peek() != Some(b')') {
+                return Err(self.err("expected `)` after the exponent"));
+            }
+            self.pos += 1;
+        }
+        self.skip_ws();
+        if self.peek() == Some(b'.') {
+            return Err(self.err("exponents must be integers"));
+        }
+        let k = mag as i32;
+        Ok(if neg { -k } else { k })
+    }
+
+    fn atom(&mut self) -> Result<Expr, ParseError> {
+        self.skip_ws();
+        match self.peek() {
+            None => Err(self.err("unexpected end of expression")),
+            Some(b'(') => {
+                self.pos += 1;
+                let e = self.expr()?;
+                self.skip_ws();
+                if self.peek() != Some(b')') {
+                    return Err(self.err("expected `)`"));
+                }
+                self.pos += 1;
+                Ok(e)
+            }
+            Some(b'0'..=b'9' | b'.') => self.number(),
+            Some(c) if c == b'_' || c.is_ascii_alphabetic() => {
+                let start = self.pos;
+                while matches!(self.peek(), Some(c) if c == b'_' || c.is_ascii_alphanumeric()) {
+                    self.pos += 1;
+                }
+                let name = std::str::from_utf8(&self.src[start..self.pos]).unwrap_or("");
+                Ok(Expr::Sym(name.to_string()))
+            }
+            Some(_) => Err(self.err(&format!("unexpected `{}`", self.peek_char()))),
+        }
+    }
+
+    fn number(&mut self) -> Result<Expr, ParseError> {
+        let start = self.pos;
+        let mut int_digits = String::new();
+        let mut frac_digits = String::new();
+        while let Some(c @ b'0'..=b'9') = self.peek() {
+            int_digits.push(c as char);
+            self.pos += 1;
+        }
+        if self.peek() == Some(b'.') {
+            self.pos += 1;
+            while let Some(c @ b'0'..=b'9') = self.peek() {
+                frac_digits.push(c as char);
+                self.pos += 1;
+            }
+        }
+        if int_digits.is_empty() && frac_digits.is_empty() {
+            self.pos = start;
+            return Err(self.err("expected a number"));
+        }
+        let mut exp10: i64 = 0;
+        if matches!(self.peek(), Some(b'e' | b'E')) {
+            let save = self.pos;
+            self.pos += 1;
+            let neg = match self.peek() {
+                Some(b'-') => {
+                    self.pos += 1;
+                    true
+                }
+                Some(b'+') => {
+                    self.pos += 1;
+                    false
+                }
+                _ => false,
+            };
+            let es = self.pos;
+            while matches!(self.peek(), Some(b'0'..=b'9')) {
+                self.pos += 1;
+            }
+            if es == self.pos {
+                self.pos = save;
+                return Err(self.err("expected digits in the exponent of a number"));
+            }
+            let digits = std::str::from_utf8(&self.src[es..self.pos]).unwrap_or("");
+            exp10 = match digits.parse::<i64>() {
+                Ok(v) if v <= MAX_LITERAL_LEN as i64 => v,
+                _ => {
+                    self.pos = start;
+                    return Err(self.err("decimal exponent of a number is too large"));
+                }
+            };
+            if neg {
+                exp10 = -exp10;
+            }
+        }
+        if int_digits.len() + frac_digits.len() > MAX_LITERAL_LEN {
+            self.pos = start;
+            return Err(self.err(&format!(
+                "numeric literal longer than {MAX_LITERAL_LEN} digits"
+            )));
+        }
+        if matches!(self.peek(), Some(c) if c == b'_' || c.is_ascii_alphabetic()) {
+            return Err(self.err("a number may not run into a name (write `2*x`, not `2x`)"));
+        }
+        let all = format!("{int_digits}{frac_digits}");
+        let mantissa: Integer = all.parse().unwrap_or_default();
+        let scale = exp10 - frac_digits.len() as i64;
+        let ten = Integer::from(10);
+        let q = if scale >= 0 {
+            Rational::from(mantissa * Integer::from(Pow::pow(&ten, scale as u32)))
+        } else {
+            Rational::from((mantissa, Integer::from(Pow::pow(&ten, (-scale) as u32))))
+        };
+        Ok(Expr::Num(q))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn q(n: i64, d: i64) -> Rational {
+        Rational::from((n, d))
+    }
+
+    fn eval(s: &str) -> Rational {
+        Expr::parse(s)
+            .unwrap()
+            .eval_rational(&|n| match n {
+                "x" => Some(q(3, 2)),
+                "h" => Some(q(1, 2)),
+                _ => None,
+            })
+            .unwrap()
+    }
+
+    #[test]
+    fn decimals_are_exact() {
+        assert_eq!(eval("0.5"), q(1, 2));
+        assert_eq!(eval("0.1"), q(1, 10));
+        assert_eq!(eval("1e-3"), q(1, 1000));
+        assert_eq!(eval("2.5E2"), q(250, 1));
+        assert_eq!(eval(".25"), q(1, 4));
+        assert_eq!(eval("0.00113"), q(113, 100000));
+    }
+
+    #[test]
+    fn precedence_and_associativity() {
+        assert_eq!(eval("-x^2"), -q(9, 4));
+        assert_eq!(eval("(-x)^2"), q(9, 4));
+        assert_eq!(eval("1 - 2 - 3"), q(-4, 1));
+        assert_eq!(eval("8/4/2"), q(1, 1));
+        assert_eq!(eval("2*x^-1"), q(4, 3));
+        assert_eq!(eval("x^(-2)"), q(4, 9));
+        assert_eq!(eval("1 + h*x"), q(7, 4));
+        assert_eq!(eval("3/4"), q(3, 4));
+    }
+
+    #[test]
+    fn errors_carry_positions() {
+        let e = Expr::parse("1 + * 2").unwrap_err();
+        assert_eq!(e.offset, 4);
+        assert!(Expr::parse("").is_err());
+        assert!(Expr::parse("(1 + 2").is_err());
+        assert!(Expr::parse("2x").is_err());
+        assert!(Expr::parse("x^1.5").is_err());
+        assert!(Expr::parse("x^1000000000").is_err());
+        assert!(Expr::parse("x $ y").is_err());
+        assert!(Expr::parse("1e99999999999").is_err());
+    }
+
+    #[test]
+    fn deep_nesting_is_an_error_not_a_crash() {
+        let s = format!("{}1{}", "(".repeat(100_000), ")".repeat(100_000));
+        assert!(Expr::parse(&s).unwrap_err().message.contains("nested"));
+        let s = format!("{}1", "-".repeat(100_000));
+        assert!(Expr::parse(&s).is_err());
+    }
+
+    #[test]
+    fn display_round_trips() {
+        for s in [
+            "a - (b - c)",
+            "a/(b*c)",
+            "-(a + b)^3",
+            "x^(-2)*y",
+            "-1/2*h + 3",
+            "(a - b)*c/d",
+        ] {
+            let e = Expr::parse(s).unwrap();
+            assert_eq!(Expr::parse(&e.to_string()).unwrap(), e, "{s} -> {e}");
+        }
+    }
+
+    #[test]
+    fn division_by_zero_is_reported() {
+        let e = Expr::parse("1/(h - h)").unwrap();
+        assert_eq!(
+            e.eval_rational(&|_| Some(q(1, 2))),
+            Err(EvalError::DivisionByZero)
+        );
+    }
+}

@@ -1,0 +1,6 @@
+//! polesynth: exact pole placement (Zubov et al.) for linear discrete-time
+//! observers and controllers — numeric gains, closed-form gain formulas and
+//! dependency-free flight code.
+
+pub mod algebra;
+pub mod linalg;

@@ -1,0 +1,79 @@
+//! Matrices over the fields the decomposition runs in.
+//!
+//! The exact-pole-placement recursion ([`crate::epp`]) is written once,
+//! against the [`Backend`] trait. Two backends implement it:
+//!
+//! * [`float::FloatBackend`] — f64 with nalgebra: orthonormal annihilators from
+//!   the SVD, so the semi-inverse is the transpose;
+//! * `exact::ExactBackend` — rational functions over Q: rational annihilators
+//!   and the Moore–Penrose semi-inverse `P^T (P P^T)^{-1}`, recording every
+//!   pivot it divides by as a validity condition.
+//!
+//! DESIGN.md §3 explains why the semi-inverse must be Moore–Penrose: the
+//! paper's `P^T` with a non-normalized `P` does not place the poles.
+
+pub mod float;
+
+use std::fmt;
+
+/// A matrix that was expected to have full rank did not.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RankDeficient {
+    /// Rows × columns of the matrix that lost rank.
+    pub shape: (usize, usize),
+    /// The rank found (numerically: with the backend's documented tolerance).
+    pub rank: usize,
+}
+
+impl fmt::Display for RankDeficient {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (r, c) = self.shape;
+        write!(f, "{r}×{c} matrix has rank {} < {}", self.rank, r.min(c))
+    }
+}
+
+impl std::error::Error for RankDeficient {}
+
+/// The scalar and matrix operations the decomposition needs.
+///
+/// Methods take `&mut self` so that an exact backend can record the pivots
+/// it divides by (they become the validity conditions of a closed-form gain).
+pub trait Backend {
+    type Scalar: Clone + fmt::Debug;
+    type Matrix: Clone + fmt::Debug;
+
+    fn zero(&self) -> Self::Scalar;
+    fn neg(&self, a: &Self::Scalar) -> Self::Scalar;
+
+    /// An `rows × cols` matrix with entries `f(i, j)`.
+    fn from_fn(
+        &self,
+        rows: usize,
+        cols: usize,
+        f: &mut dyn FnMut(usize, usize) -> Self::Scalar,
+    ) -> Self::Matrix;
+    fn shape(&self, m: &Self::Matrix) -> (usize, usize);
+    fn entry(&self, m: &Self::Matrix, i: usize, j: usize) -> Self::Scalar;
+
+    fn identity(&self, n: usize) -> Self::Matrix;
+    fn mul(&self, a: &Self::Matrix, b: &Self::Matrix) -> Self::Matrix;
+    fn add(&self, a: &Self::Matrix, b: &Self::Matrix) -> Self::Matrix;
+    fn sub(&self, a: &Self::Matrix, b: &Self::Matrix) -> Self::Matrix;
+    fn transpose(&self, a: &Self::Matrix) -> Self::Matrix;
+
+    /// Rank of `a` (generic rank for the exact backend: a pivot counts when it
+    /// is not identically zero, and it is recorded as a condition).
+    fn rank(&mut self, a: &Self::Matrix) -> usize;
+
+    /// A full-row-rank left annihilator `P` of the full-column-rank `b`
+    /// (`P b = 0`, `P` has `rows(b) − cols(b)` rows) and its semi-inverse `P^-`
+    /// (the Moore–Penrose inverse, `P P^- = I`).
+    fn annihilator(
+        &mut self,
+        b: &Self::Matrix,
+    ) -> Result<(Self::Matrix, Self::Matrix), RankDeficient>;
+
+    /// The Moore–Penrose inverse of a full-rank `b`: `(bᵀb)⁻¹bᵀ` when `b` is
+    /// tall, `bᵀ(bbᵀ)⁻¹` when it is wide.
+    fn pseudo_inverse(&mut self, b: &Self::Matrix) -> Result<Self::Matrix, RankDeficient>;
+}
