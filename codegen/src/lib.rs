@@ -3,4 +3,7 @@
 //! dependency-free flight code.
 
 pub mod algebra;
+pub mod epp;
 pub mod linalg;
+pub mod place;
+pub mod spec;

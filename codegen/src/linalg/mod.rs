@@ -13,6 +13,7 @@
 //! paper's `P^T` with a non-normalized `P` does not place the poles.
 
 pub mod float;
+pub mod rational;
 
 use std::fmt;
 

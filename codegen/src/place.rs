@@ -1,0 +1,334 @@
+//! Numeric exact pole placement at given parameter values, with verification.
+//!
+//! The system comes in exactly (rational entries at the spec's values). The
+//! gain is computed by the decomposition in f64 ([`crate::epp`] with the
+//! [`FloatBackend`]) and then verified two ways:
+//!
+//! * the eigenvalues of `A + L C` (or `A + B K`) in f64 and their largest
+//!   distance to the requested poles;
+//! * the characteristic polynomial of `A + L C` computed **exactly**, with the
+//!   f64 gain converted to rationals without rounding, against the requested
+//!   coefficients. For repeated poles (deadbeat above all) this is the figure
+//!   to judge by: the eigenvalues of a nilpotent block move like the n-th root
+//!   of a perturbation, so a gain whose coefficients are right to 1e-10 can
+//!   show eigenvalues 1e-3 away from zero.
+//!
+//! Observability (controllability) is decided exactly, by the ranks of the
+//! Kalman staircase `[B₀, A₀B₀, …]` over Q, before any floating-point work;
+//! a rank loss is reported with the level of the decomposition where it
+//! happens.
+
+use crate::epp::{self, LevelPoles, PoleBlock};
+use crate::linalg::float::FloatBackend;
+use crate::linalg::rational::{self, QMatrix};
+use crate::spec::Synthesis;
+use nalgebra::{Complex, DMatrix};
+use rug::Rational;
+use std::fmt;
+
+/// A linear discrete-time model with exact entries.
+#[derive(Clone, Debug)]
+pub struct ExactSystem {
+    pub synthesis: Synthesis,
+    /// `A`, `n × n`.
+    pub a: QMatrix,
+    /// `C` (`m × n`) for an observer, `B` (`n × m`) for a controller.
+    pub io: QMatrix,
+}
+
+impl ExactSystem {
+    /// Number of states.
+    pub fn n(&self) -> usize {
+        self.a.len()
+    }
+
+    /// Number of outputs (observer) or inputs (controller).
+    pub fn m(&self) -> usize {
+        match self.synthesis {
+            Synthesis::Observer => self.io.len(),
+            Synthesis::Controller => self.io.first().map_or(0, Vec::len),
+        }
+    }
+
+    /// `(A₀, B₀)` of the recursion: `(Aᵀ, Cᵀ)` or `(A, B)`.
+    pub fn level_zero(&self) -> (QMatrix, QMatrix) {
+        match self.synthesis {
+            Synthesis::Observer => (rational::transpose(&self.a), rational::transpose(&self.io)),
+            Synthesis::Controller => (self.a.clone(), self.io.clone()),
+        }
+    }
+
+    /// `A + L C` or `A + B K` for a gain of the synthesis' shape.
+    pub fn closed_loop(&self, gain: &QMatrix) -> QMatrix {
+        let feedback = match self.synthesis {
+            Synthesis::Observer => rational::mul(gain, &self.io),
+            Synthesis::Controller => rational::mul(&self.io, gain),
+        };
+        rational::add(&self.a, &feedback)
+    }
+}
+
+/// Why a placement failed. All of these are failures of the job (exit 1),
+/// not of the input's form.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PlaceError {
+    /// The pair is not observable / controllable.
+    NotObservable {
+        synthesis: Synthesis,
+        kalman_rank: usize,
+        n: usize,
+        level: usize,
+        level_rank: usize,
+        needed: usize,
+    },
+    /// The pair is observable, but its observability indices are unequal, so
+    /// some `B_k` loses rank: the method needs full-rank levels.
+    UnequalIndices {
+        level: usize,
+        level_rank: usize,
+        needed: usize,
+    },
+    /// The recursion failed in floating point (numerically singular level) or
+    /// the poles do not fit the levels.
+    Recursion(epp::EppError),
+}
+
+impl fmt::Display for PlaceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PlaceError::NotObservable {
+                synthesis,
+                kalman_rank,
+                n,
+                level,
+                level_rank,
+                needed,
+            } => {
+                let (what, matrix) = match synthesis {
+                    Synthesis::Observer => ("observable", "observability"),
+                    Synthesis::Controller => ("controllable", "controllability"),
+                };
+                write!(
+                    f,
+                    "the pair is not {what}: the {matrix} matrix has rank {kalman_rank} < n = {n} \
+                     (exact, at the given values); the decomposition loses rank at level \
+                     {level}, where B_{level} has rank {level_rank} and needs {needed}"
+                )
+            }
+            PlaceError::UnequalIndices {
+                level,
+                level_rank,
+                needed,
+            } => write!(
+                f,
+                "the pair is observable, but B_{level} has rank {level_rank} < {needed} at level \
+                 {level}: the observability indices are not all equal, and the multi-level \
+                 decomposition needs every level at full rank"
+            ),
+            PlaceError::Recursion(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for PlaceError {}
+
+/// The ranks of the Kalman staircase of `(A₀, B₀)`, one per level:
+/// `r_k = rank [B₀, A₀B₀, …, A₀ᵏB₀]`, for `k = 0..n` (capped at `n` blocks).
+pub fn kalman_ranks(a0: &QMatrix, b0: &QMatrix) -> Vec<usize> {
+    let n = a0.len();
+    let mut blocks = b0.clone();
+    let mut power = b0.clone();
+    let mut ranks = vec![rational::rank(&blocks)];
+    for _ in 1..n {
+        power = rational::mul(a0, &power);
+        for (row, extra) in blocks.iter_mut().zip(&power) {
+            row.extend(extra.iter().cloned());
+        }
+        ranks.push(rational::rank(&blocks));
+    }
+    ranks
+}
+
+/// Checks exactly that every level of the decomposition will have full rank.
+///
+/// `B_k` has the rank of the `k`-th step of the Kalman staircase
+/// (`r_k − r_{k−1}`), so the staircase tells both whether the pair is
+/// observable and at which level the recursion would break.
+pub fn check_levels(sys: &ExactSystem) -> Result<(), PlaceError> {
+    let (a0, b0) = sys.level_zero();
+    let (n, m) = (sys.n(), sys.m());
+    let ranks = kalman_ranks(&a0, &b0);
+    let sizes = epp::level_sizes(n, m);
+    let j = sizes.len() - 1;
+    let mut prev = 0;
+    for (k, &nk) in sizes.iter().enumerate() {
+        let needed = if k < j { m } else { nk };
+        let step = ranks[k] - prev;
+        if step < needed {
+            let kalman_rank = *ranks.last().unwrap_or(&0);
+            return Err(if kalman_rank < n {
+                PlaceError::NotObservable {
+                    synthesis: sys.synthesis,
+                    kalman_rank,
+                    n,
+                    level: k,
+                    level_rank: step,
+                    needed,
+                }
+            } else {
+                PlaceError::UnequalIndices {
+                    level: k,
+                    level_rank: step,
+                    needed,
+                }
+            });
+        }
+        prev = ranks[k];
+    }
+    Ok(())
+}
+
+/// The gain and how well it does what was asked.
+#[derive(Clone, Debug)]
+pub struct Placement {
+    /// `L` (`n × m`) for an observer, `K` (`m × n`) for a controller.
+    pub gain: DMatrix<f64>,
+    /// Eigenvalues of `A + L C` / `A + B K` (f64), sorted by real then
+    /// imaginary part.
+    pub spectrum: Vec<Complex<f64>>,
+    /// The requested poles, in the same order as `spectrum` is matched.
+    pub requested: Vec<Complex<f64>>,
+    /// Largest distance between an achieved and its matched requested pole.
+    pub max_pole_distance: f64,
+    /// Requested characteristic polynomial `[c_0, …, c_{n−1}]` (monic).
+    pub requested_charpoly: Vec<Rational>,
+    /// Exact characteristic polynomial of the closed loop with the f64 gain.
+    pub achieved_charpoly: Vec<Rational>,
+    /// `max_i |achieved_i − requested_i|`.
+    pub charpoly_abs_error: f64,
+    /// `max_i |achieved_i − requested_i| / max(1, |requested_i|)`.
+    pub charpoly_rel_error: f64,
+}
+
+/// Places `poles` (exact) for `sys` (exact) in f64 and verifies the result.
+pub fn place(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> Result<Placement, PlaceError> {
+    let (n, m) = (sys.n(), sys.m());
+    let layout = LevelPoles::arrange(n, m, poles)
+        .map_err(|e| PlaceError::Recursion(epp::EppError::Poles(e)))?;
+    check_levels(sys)?;
+    let (a0, b0) = sys.level_zero();
+    let mut be = FloatBackend::default();
+    let dec = epp::decompose(
+        &mut be,
+        &to_f64(&a0),
+        &to_f64(&b0),
+        &layout.map(rational::to_f64_nearest),
+    )
+    .map_err(PlaceError::Recursion)?;
+    let gain = match sys.synthesis {
+        Synthesis::Observer => dec.gain_t.transpose(),
+        Synthesis::Controller => dec.gain_t,
+    };
+    Ok(verify(sys, &gain, poles))
+}
+
+/// Verification of a gain of the right shape against requested poles.
+pub fn verify(sys: &ExactSystem, gain: &DMatrix<f64>, poles: &[PoleBlock<Rational>]) -> Placement {
+    let exact_gain: QMatrix = (0..gain.nrows())
+        .map(|i| {
+            (0..gain.ncols())
+                .map(|j| Rational::from_f64(gain[(i, j)]).unwrap_or_default())
+                .collect()
+        })
+        .collect();
+    let closed = sys.closed_loop(&exact_gain);
+    let achieved_charpoly = rational::charpoly(&closed);
+
+    let reals: Vec<Rational> = poles
+        .iter()
+        .filter_map(|p| match p {
+            PoleBlock::Real(r) => Some(r.clone()),
+            PoleBlock::Pair { .. } => None,
+        })
+        .collect();
+    let pairs: Vec<(Rational, Rational)> = poles
+        .iter()
+        .filter_map(|p| match p {
+            PoleBlock::Pair { re, im } => Some((re.clone(), im.clone())),
+            PoleBlock::Real(_) => None,
+        })
+        .collect();
+    let requested_charpoly = rational::poly_from_roots(&reals, &pairs);
+    let mut abs_err = 0.0f64;
+    let mut rel_err = 0.0f64;
+    for (got, want) in achieved_charpoly.iter().zip(&requested_charpoly) {
+        let d = Rational::from(got - want).abs().to_f64();
+        abs_err = abs_err.max(d);
+        rel_err = rel_err.max(d / want.clone().abs().to_f64().max(1.0));
+    }
+
+    let mut spectrum: Vec<Complex<f64>> = to_f64(&closed)
+        .complex_eigenvalues()
+        .iter()
+        .copied()
+        .collect();
+    spectrum.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+    let mut wanted: Vec<Complex<f64>> = Vec::new();
+    for p in poles {
+        match p {
+            PoleBlock::Real(r) => wanted.push(Complex::new(rational::to_f64_nearest(r), 0.0)),
+            PoleBlock::Pair { re, im } => {
+                let (re, im) = (
+                    rational::to_f64_nearest(re),
+                    rational::to_f64_nearest(im).abs(),
+                );
+                wanted.push(Complex::new(re, -im));
+                wanted.push(Complex::new(re, im));
+            }
+        }
+    }
+    let (requested, max_pole_distance) = match_poles(&spectrum, wanted);
+    Placement {
+        gain: gain.clone(),
+        spectrum,
+        requested,
+        max_pole_distance,
+        requested_charpoly,
+        achieved_charpoly,
+        charpoly_abs_error: abs_err,
+        charpoly_rel_error: rel_err,
+    }
+}
+
+/// Matches each achieved eigenvalue with a requested pole (closest pairs
+/// first) and returns the requested poles in the order of `achieved`, with the
+/// largest matched distance.
+fn match_poles(achieved: &[Complex<f64>], wanted: Vec<Complex<f64>>) -> (Vec<Complex<f64>>, f64) {
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (i, a) in achieved.iter().enumerate() {
+        for (j, w) in wanted.iter().enumerate() {
+            pairs.push(((a - w).norm(), i, j));
+        }
+    }
+    pairs.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
+    let mut used_a = vec![false; achieved.len()];
+    let mut used_w = vec![false; wanted.len()];
+    let mut out = vec![Complex::new(f64::NAN, f64::NAN); achieved.len()];
+    let mut worst = 0.0f64;
+    for (d, i, j) in pairs {
+        if !used_a[i] && !used_w[j] {
+            used_a[i] = true;
+            used_w[j] = true;
+            out[i] = wanted[j];
+            worst = worst.max(d);
+        }
+    }
+    (out, worst)
+}
+
+/// Rounds an exact matrix to f64 (nearest).
+pub fn to_f64(a: &QMatrix) -> DMatrix<f64> {
+    let rows = a.len();
+    let cols = a.first().map_or(0, Vec::len);
+    DMatrix::from_fn(rows, cols, |i, j| rational::to_f64_nearest(&a[i][j]))
+}
