@@ -47,6 +47,9 @@ pub trait Backend {
     fn neg(&self, a: &Self::Scalar) -> Self::Scalar;
 
     /// An `rows × cols` matrix with entries `f(i, j)`.
+    // The backend is the context (an exact backend owns the polynomial ring
+    // its scalars live in), so this constructor takes `self`.
+    #[allow(clippy::wrong_self_convention)]
     fn from_fn(
         &self,
         rows: usize,

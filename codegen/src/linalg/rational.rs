@@ -23,7 +23,7 @@ pub fn to_f64_nearest(q: &Rational) -> f64 {
         // `t` is ±f64::MAX: beyond it by half an ulp or more rounds to infinity.
         let half_ulp =
             Rational::from_f64(f64::MAX - f64::MAX.next_down()).unwrap_or_default() / 2u32;
-        let excess = Rational::from(q - Rational::from_f64(t).unwrap_or_default()).abs();
+        let excess = (q - Rational::from_f64(t).unwrap_or_default()).abs();
         return if excess >= half_ulp { away } else { t };
     };
     let t_q = Rational::from_f64(t).unwrap_or_default();
@@ -99,9 +99,9 @@ pub fn rank(a: &QMatrix) -> usize {
         for i in r + 1..rows {
             if m[i][c] != 0 {
                 let f = Rational::from(&m[i][c] / &pivot);
-                for j in c..cols {
-                    let d = Rational::from(&f * &m[r][j]);
-                    m[i][j] -= d;
+                let (top, bottom) = m.split_at_mut(i);
+                for (x, y) in bottom[0][c..cols].iter_mut().zip(&top[r][c..cols]) {
+                    *x -= Rational::from(&f * y);
                 }
             }
         }
