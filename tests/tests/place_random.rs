@@ -59,9 +59,9 @@ fn solve(m: &QMatrix, rhs: &[Rational]) -> Option<Vec<Rational>> {
         for i in 0..n {
             if i != c && a[i][c] != 0 {
                 let f = Rational::from(&a[i][c] / &a[c][c]);
-                for j in c..=n {
-                    let d = Rational::from(&f * &a[c][j]);
-                    a[i][j] -= d;
+                let pivot_row = a[c].clone();
+                for (x, y) in a[i][c..].iter_mut().zip(&pivot_row[c..]) {
+                    *x -= Rational::from(&f * y);
                 }
             }
         }
