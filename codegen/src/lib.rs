@@ -4,3 +4,4 @@
 
 pub mod algebra;
 pub mod linalg;
+pub mod spec;

@@ -1,0 +1,1163 @@
+//! Reading and validating a spec: from the spanned TOML tree to a [`Spec`].
+
+use super::tree::{LineIndex, Node, Value};
+use super::*;
+use crate::algebra::expr::EvalError;
+use std::io::Read;
+use std::ops::Range;
+use SpecErrorKind as K;
+
+const TOP_KEYS: &[&str] = &[
+    "name",
+    "synthesis",
+    "parameters",
+    "states",
+    "values",
+    "system",
+    "poles",
+    "description",
+    "meta",
+];
+const SYSTEM_KEYS: &[&str] = &["A", "B", "C", "continuous", "discretization", "step"];
+const POLE_KEYS: &[&str] = &["name", "values", "symbols", "coefficients", "description"];
+
+type Res<T> = Result<T, SpecError>;
+
+fn file_error(path: &Path, kind: SpecErrorKind, message: String) -> SpecError {
+    SpecError {
+        file: path.to_path_buf(),
+        line: None,
+        key: String::new(),
+        message,
+        kind,
+    }
+}
+
+pub(super) fn load(path: &Path) -> Res<Spec> {
+    let file = std::fs::File::open(path)
+        .map_err(|e| file_error(path, K::Io, format!("cannot open the spec: {e}")))?;
+    // Read at most one byte more than the limit: a huge file (or a device that
+    // never ends) is refused without reading it whole.
+    let mut buf = Vec::new();
+    file.take(MAX_SPEC_BYTES + 1)
+        .read_to_end(&mut buf)
+        .map_err(|e| file_error(path, K::Io, format!("cannot read the spec: {e}")))?;
+    if buf.len() as u64 > MAX_SPEC_BYTES {
+        return Err(too_large(path));
+    }
+    let text = String::from_utf8(buf).map_err(|e| {
+        let good = e.utf8_error().valid_up_to();
+        let prefix = std::str::from_utf8(&e.as_bytes()[..good]).unwrap_or("");
+        let line = LineIndex::new(prefix).line(good);
+        SpecError {
+            line: Some(line),
+            ..file_error(
+                path,
+                K::NotUtf8,
+                format!(
+                    "the file is not valid UTF-8 (byte {} of the file); TOML files must be UTF-8",
+                    good + 1
+                ),
+            )
+        }
+    })?;
+    from_str(path, &text)
+}
+
+fn too_large(path: &Path) -> SpecError {
+    file_error(
+        path,
+        K::TooLarge,
+        format!(
+            "the file is larger than {} MiB; refusing to parse it",
+            MAX_SPEC_BYTES >> 20
+        ),
+    )
+}
+
+pub(super) fn from_str(path: &Path, text: &str) -> Res<Spec> {
+    if text.len() as u64 > MAX_SPEC_BYTES {
+        return Err(too_large(path));
+    }
+    let lines = LineIndex::new(text);
+    let root: Node = toml::from_str(text).map_err(|e| {
+        let line = e.span().map(|s| lines.line(s.start));
+        SpecError {
+            line,
+            ..file_error(
+                path,
+                K::Syntax,
+                format!("TOML syntax error: {}", e.message().trim()),
+            )
+        }
+    })?;
+    let mut b = Builder {
+        file: path,
+        text,
+        lines: &lines,
+        key_lines: BTreeMap::new(),
+    };
+    b.spec(root)
+}
+
+/// The entries of one TOML table, taken one by one as they are validated.
+struct Fields {
+    path: String,
+    line: Option<usize>,
+    entries: Vec<(String, Node)>,
+}
+
+impl Fields {
+    fn take(&mut self, key: &str) -> Option<Node> {
+        let i = self.entries.iter().position(|(k, _)| k == key)?;
+        Some(self.entries.remove(i).1)
+    }
+
+    fn key(&self, key: &str) -> String {
+        join(&self.path, key)
+    }
+}
+
+fn join(path: &str, key: &str) -> String {
+    if path.is_empty() {
+        key.to_string()
+    } else {
+        format!("{path}.{key}")
+    }
+}
+
+/// Which symbols an expression may mention.
+#[derive(Clone, Copy)]
+enum Scope<'a> {
+    /// Entries, `step`, coefficients: the parameters.
+    Parameters(&'a [String]),
+    /// Pole values: the parameters, never pole symbols.
+    PoleValues(&'a [String]),
+}
+
+struct Builder<'a> {
+    file: &'a Path,
+    text: &'a str,
+    lines: &'a LineIndex,
+    key_lines: BTreeMap<String, usize>,
+}
+
+impl Builder<'_> {
+    fn line(&self, span: &Option<Range<usize>>) -> Option<usize> {
+        span.as_ref().map(|s| self.lines.line(s.start))
+    }
+
+    fn err(
+        &self,
+        kind: SpecErrorKind,
+        key: &str,
+        line: Option<usize>,
+        message: String,
+    ) -> SpecError {
+        SpecError {
+            file: self.file.to_path_buf(),
+            line,
+            key: key.to_string(),
+            message,
+            kind,
+        }
+    }
+
+    fn at(&self, kind: SpecErrorKind, key: &str, node: &Node, message: String) -> SpecError {
+        let line = self
+            .line(&node.span)
+            .or_else(|| self.key_lines.get(key).copied());
+        self.err(kind, key, line, message)
+    }
+
+    fn record(&mut self, key: &str, line: Option<usize>) {
+        if let Some(l) = line {
+            self.key_lines.entry(key.to_string()).or_insert(l);
+        }
+    }
+
+    fn wrong_type(&self, key: &str, node: &Node, expected: &str) -> SpecError {
+        let hint = match node.value {
+            Value::Int(_) | Value::Float(_) if expected.contains("string") => {
+                " (write numbers as strings, e.g. \"0.5\": they are read exactly)"
+            }
+            _ => "",
+        };
+        self.at(
+            K::WrongType,
+            key,
+            node,
+            format!(
+                "expected {expected}, found {}{hint}",
+                node.value.type_name()
+            ),
+        )
+    }
+
+    /// Opens a table, rejecting keys outside `allowed` and recording key lines.
+    fn table(&mut self, node: Node, path: &str, allowed: Option<&[&str]>) -> Res<Fields> {
+        let line = self
+            .line(&node.span)
+            .or_else(|| self.key_lines.get(path).copied());
+        let Value::Table(raw) = node.value else {
+            return Err(self.wrong_type(path, &node, "a table"));
+        };
+        let mut entries = Vec::with_capacity(raw.len());
+        let mut first_line = None;
+        for (k, v) in raw {
+            let name = k.key_str().to_string();
+            let key = join(path, &name);
+            let kline = self.line(&k.span).or_else(|| self.line(&v.span));
+            first_line = first_line.or(kline);
+            self.record(&key, kline);
+            if let Some(allowed) = allowed {
+                if !allowed.contains(&name.as_str()) {
+                    let list = allowed.iter().map(|a| format!("`{a}`")).collect::<Vec<_>>();
+                    return Err(self.err(
+                        K::UnknownKey,
+                        &key,
+                        kline,
+                        format!("unknown key `{name}`; expected one of {}", list.join(", ")),
+                    ));
+                }
+            }
+            entries.push((name, v));
+        }
+        // A table without a span of its own (`[[poles]]` entries) is located
+        // by its first key.
+        let line = line.or(first_line);
+        if let Some(l) = line {
+            if !path.is_empty() {
+                self.record(path, Some(l));
+            }
+        }
+        Ok(Fields {
+            path: path.to_string(),
+            line,
+            entries,
+        })
+    }
+
+    fn required(&self, f: &mut Fields, key: &str, what: &str) -> Res<Node> {
+        f.take(key).ok_or_else(|| {
+            self.err(
+                K::MissingKey,
+                &f.key(key),
+                f.line,
+                format!("missing required key `{key}` ({what})"),
+            )
+        })
+    }
+
+    fn string(&self, node: &Node, key: &str) -> Res<String> {
+        match &node.value {
+            Value::Str(s) => Ok(s.clone()),
+            _ => Err(self.wrong_type(key, node, "a string")),
+        }
+    }
+
+    fn array(&self, node: Node, key: &str, expected: &str) -> Res<Vec<Node>> {
+        match node.value {
+            Value::Array(items) => Ok(items),
+            _ => Err(self.wrong_type(key, &node, expected)),
+        }
+    }
+
+    fn identifier(&self, node: &Node, key: &str, role: IdentRole, what: &str) -> Res<String> {
+        let name = self.string(node, key)?;
+        check_identifier(&name, role).map_err(|e| {
+            let kind = if e.is_syntax() {
+                K::InvalidIdentifier
+            } else {
+                K::ReservedIdentifier
+            };
+            self.at(
+                kind,
+                key,
+                node,
+                format!("{what} `{}` {e}", name.escape_default()),
+            )
+        })?;
+        Ok(name)
+    }
+
+    /// A list of distinct identifiers.
+    fn names(&mut self, node: Node, key: &str, role: IdentRole, what: &str) -> Res<Vec<String>> {
+        let items = self.array(node, key, "an array of strings")?;
+        let mut out: Vec<String> = Vec::with_capacity(items.len());
+        for (i, item) in items.iter().enumerate() {
+            let k = format!("{key}[{i}]");
+            self.record(&k, self.line(&item.span));
+            let name = self.identifier(item, &k, role, what)?;
+            if let Some(j) = out.iter().position(|o| *o == name) {
+                return Err(self.at(
+                    K::DuplicateName,
+                    &k,
+                    item,
+                    format!("{what} `{name}` appears twice (also at {key}[{j}])"),
+                ));
+            }
+            out.push(name);
+        }
+        Ok(out)
+    }
+
+    /// An expression given as a TOML string.
+    fn expr(&self, node: &Node, key: &str, scope: Scope<'_>, what: &str) -> Res<Expr> {
+        let text = self.string(node, key)?;
+        let e = parse_bounded(&text)
+            .map_err(|(kind, msg)| self.at(kind, key, node, format!("{what}: {msg}")))?;
+        for s in e.symbols() {
+            let (known, only) = match scope {
+                Scope::Parameters(p) => (p.iter().any(|q| q == s), "the parameters"),
+                Scope::PoleValues(p) => (
+                    p.iter().any(|q| q == s),
+                    "the parameters (never pole symbols)",
+                ),
+            };
+            if !known {
+                let params = match scope {
+                    Scope::Parameters(p) | Scope::PoleValues(p) => p,
+                };
+                let list = if params.is_empty() {
+                    "none are declared".to_string()
+                } else {
+                    format!("declared: {}", params.join(", "))
+                };
+                return Err(self.at(
+                    K::UnknownSymbol,
+                    key,
+                    node,
+                    format!("{what}: unknown symbol `{s}`; it may mention only {only} ({list})"),
+                ));
+            }
+        }
+        Ok(e)
+    }
+
+    /// A matrix of expression strings; `what` names it in messages ("A").
+    fn matrix(&mut self, node: Node, key: &str, params: &[String]) -> Res<Vec<Vec<Expr>>> {
+        let rows = self.array(node, key, "an array of rows (arrays of strings)")?;
+        let mut out: Vec<Vec<Expr>> = Vec::with_capacity(rows.len());
+        for (i, row) in rows.into_iter().enumerate() {
+            let rkey = format!("{key}[{i}]");
+            self.record(&rkey, self.line(&row.span));
+            let span = row.span.clone();
+            let entries = self.array(row, &rkey, "a row (an array of strings)")?;
+            if let Some(first) = out.first() {
+                if entries.len() != first.len() {
+                    return Err(self.err(
+                        K::RaggedMatrix,
+                        &rkey,
+                        self.line(&span),
+                        format!(
+                            "row {} has {} entries but row 1 has {}: all rows must have the same length",
+                            i + 1,
+                            entries.len(),
+                            first.len()
+                        ),
+                    ));
+                }
+            }
+            let mut r = Vec::with_capacity(entries.len());
+            for (j, entry) in entries.iter().enumerate() {
+                let ekey = format!("{rkey}[{j}]");
+                self.record(&ekey, self.line(&entry.span));
+                let what = format!("entry (row {}, column {})", i + 1, j + 1);
+                r.push(self.expr(entry, &ekey, Scope::Parameters(params), &what)?);
+            }
+            out.push(r);
+        }
+        Ok(out)
+    }
+
+    fn spec(&mut self, root: Node) -> Res<Spec> {
+        let mut top = self.table(root, "", Some(TOP_KEYS))?;
+        if let Some(d) = top.take("description") {
+            self.string(&d, "description")?;
+        }
+        if let Some(m) = top.take("meta") {
+            self.table(m, "meta", None)?;
+        }
+
+        let name_node =
+            self.required(&mut top, "name", "the identifier prefix of generated code")?;
+        let name = self.identifier(&name_node, "name", IdentRole::SpecName, "spec name")?;
+
+        let syn_node = self.required(&mut top, "synthesis", "\"observer\" or \"controller\"")?;
+        let synthesis = match self.string(&syn_node, "synthesis")?.as_str() {
+            "observer" => Synthesis::Observer,
+            "controller" => Synthesis::Controller,
+            other => {
+                return Err(self.at(
+                    K::BadSynthesis,
+                    "synthesis",
+                    &syn_node,
+                    format!(
+                        "`{}` is not a synthesis; expected \"observer\" or \"controller\"",
+                        other.escape_default()
+                    ),
+                ))
+            }
+        };
+
+        let par_node = self.required(
+            &mut top,
+            "parameters",
+            "the ordered list of symbolic parameters",
+        )?;
+        let parameters = self.names(par_node, "parameters", IdentRole::Argument, "parameter")?;
+
+        let states = match top.take("states") {
+            Some(s) => Some(self.names(s, "states", IdentRole::State, "state name")?),
+            None => None,
+        };
+
+        let values = match top.take("values") {
+            Some(v) => self.values(v, &parameters)?,
+            None => Vec::new(),
+        };
+
+        let sys_node = self.required(&mut top, "system", "the [system] table with A and C or B")?;
+        let system = self.system(sys_node, synthesis, &parameters)?;
+        let n = system.a.len();
+
+        if let Some(states) = &states {
+            if states.len() != n {
+                let line = self.key_lines.get("states").copied();
+                return Err(self.err(
+                    K::DimensionMismatch,
+                    "states",
+                    line,
+                    format!("{} state names given but A is {n}×{n}", states.len()),
+                ));
+            }
+        }
+
+        let poles_node = self.required(&mut top, "poles", "at least one [[poles]] table")?;
+        let pole_sets = self.pole_sets(poles_node, &name, &parameters, n)?;
+
+        Ok(Spec {
+            path: self.file.to_path_buf(),
+            source: self.text.to_string(),
+            name,
+            synthesis,
+            parameters,
+            values,
+            states,
+            a: system.a,
+            c: system.c,
+            b: system.b,
+            discretization: system.discretization,
+            pole_sets,
+            key_lines: std::mem::take(&mut self.key_lines),
+        })
+    }
+
+    fn values(&mut self, node: Node, parameters: &[String]) -> Res<Vec<(String, Rational)>> {
+        let mut f = self.table(node, "values", None)?;
+        let mut given: Vec<(String, Rational)> = Vec::new();
+        for (k, v) in std::mem::take(&mut f.entries) {
+            let key = format!("values.{k}");
+            if !parameters.contains(&k) {
+                let line = self.key_lines.get(&key).copied();
+                return Err(self.err(
+                    K::NotAParameter,
+                    &key,
+                    line,
+                    format!(
+                        "`{}` is not a parameter (declared: {})",
+                        k.escape_default(),
+                        parameters.join(", ")
+                    ),
+                ));
+            }
+            let q = match &v.value {
+                Value::Str(s) => constant(s).map_err(|(kind, msg)| self.at(kind, &key, &v, msg))?,
+                Value::Int(i) => Rational::from(*i),
+                Value::Float(x) => self.float(*x, &v, &key)?,
+                _ => {
+                    return Err(self.wrong_type(
+                        &key,
+                        &v,
+                        "a string (an exact constant) or a number",
+                    ))
+                }
+            };
+            given.push((k, q));
+        }
+        // In `parameters` order, as the struct promises.
+        let mut out = Vec::with_capacity(given.len());
+        for p in parameters {
+            if let Some(i) = given.iter().position(|(k, _)| k == p) {
+                out.push(given.swap_remove(i));
+            }
+        }
+        Ok(out)
+    }
+
+    /// A TOML float, taken as the decimal written in the file.
+    fn float(&self, x: f64, node: &Node, key: &str) -> Res<Rational> {
+        if !x.is_finite() {
+            return Err(self.at(
+                K::NonFinite,
+                key,
+                node,
+                format!("{x} is not a finite number"),
+            ));
+        }
+        // The source text is TOML float syntax (digits, `.`, `e`, sign, `_`),
+        // which the expression parser reads exactly once the `_` are gone.
+        let written = node
+            .span
+            .as_ref()
+            .and_then(|s| self.source_slice(s))
+            .map(|t| t.replace('_', ""))
+            .and_then(|t| match Expr::parse(&t) {
+                Ok(Expr::Num(q)) => Some(q),
+                _ => None,
+            });
+        // Without a span, the exact binary value is still exact and finite.
+        written.or_else(|| Rational::from_f64(x)).ok_or_else(|| {
+            self.at(
+                K::NonFinite,
+                key,
+                node,
+                format!("{x} is not a finite number"),
+            )
+        })
+    }
+
+    fn source_slice(&self, span: &Range<usize>) -> Option<String> {
+        self.text.get(span.clone()).map(str::to_string)
+    }
+
+    fn system(&mut self, node: Node, synthesis: Synthesis, params: &[String]) -> Res<System> {
+        let mut f = self.table(node, "system", Some(SYSTEM_KEYS))?;
+        let a_node = self.required(&mut f, "A", "the n×n state matrix")?;
+        let a_line = self.key_lines.get("system.A").copied();
+        let a = self.matrix(a_node, "system.A", params)?;
+        let n = a.len();
+        if n == 0 || a[0].is_empty() {
+            return Err(self.err(
+                K::EmptyMatrix,
+                "system.A",
+                a_line,
+                "A has no entries".into(),
+            ));
+        }
+        if a[0].len() != n {
+            return Err(self.err(
+                K::NotSquare,
+                "system.A",
+                a_line,
+                format!("A must be square but is {n}×{}", a[0].len()),
+            ));
+        }
+
+        let c_node = f.take("C");
+        let b_node = f.take("B");
+        let (c, b) = match (synthesis, c_node, b_node) {
+            (Synthesis::Observer, Some(c), None) => (Some(self.output_matrix(c, n, params)?), None),
+            (Synthesis::Controller, None, Some(b)) => {
+                (None, Some(self.input_matrix(b, n, params)?))
+            }
+            (syn, c, b) => {
+                let (want, other) = match syn {
+                    Synthesis::Observer => ("C", "B"),
+                    Synthesis::Controller => ("B", "C"),
+                };
+                let wrong = match syn {
+                    Synthesis::Observer => b.is_some(),
+                    Synthesis::Controller => c.is_some(),
+                };
+                let key = if wrong {
+                    format!("system.{other}")
+                } else {
+                    "system".to_string()
+                };
+                let line = self.key_lines.get(&key).copied().or(f.line);
+                let message = if wrong {
+                    format!(
+                        "an {} spec takes `{want}`, not `{other}` (set synthesis = \"{}\" for the other)",
+                        syn.as_str(),
+                        match syn {
+                            Synthesis::Observer => "controller",
+                            Synthesis::Controller => "observer",
+                        }
+                    )
+                } else {
+                    format!("an {} spec needs `{want}` in [system]", syn.as_str())
+                };
+                let message = message.replace("an controller", "a controller");
+                return Err(self.err(K::SynthesisMismatch, &key, line, message));
+            }
+        };
+
+        let continuous = match f.take("continuous") {
+            None => false,
+            Some(Node {
+                value: Value::Bool(v),
+                ..
+            }) => v,
+            Some(other) => return Err(self.wrong_type("system.continuous", &other, "a boolean")),
+        };
+        let disc_node = f.take("discretization");
+        let step_node = f.take("step");
+        if !continuous {
+            if let Some((k, node)) = disc_node
+                .map(|d| ("discretization", d))
+                .or(step_node.map(|s| ("step", s)))
+            {
+                let key = format!("system.{k}");
+                return Err(self.at(
+                    K::DiscretizationWithoutContinuous,
+                    &key,
+                    &node,
+                    format!("`{k}` applies only to a continuous-time model; add `continuous = true` or remove it"),
+                ));
+            }
+            return Ok(System {
+                a,
+                c,
+                b,
+                discretization: None,
+            });
+        }
+        let Some(disc_node) = disc_node else {
+            return Err(self.err(
+                K::MissingKey,
+                "system.discretization",
+                self.key_lines.get("system.continuous").copied(),
+                "`continuous = true` needs `discretization = \"euler\"`".into(),
+            ));
+        };
+        let method = self.string(&disc_node, "system.discretization")?;
+        if method != "euler" {
+            return Err(self.at(
+                K::UnsupportedDiscretization,
+                "system.discretization",
+                &disc_node,
+                format!(
+                    "discretization `{}` is not supported; the only method is \"euler\"",
+                    method.escape_default()
+                ),
+            ));
+        }
+        let Some(step_node) = step_node else {
+            return Err(self.err(
+                K::MissingKey,
+                "system.step",
+                self.key_lines.get("system.continuous").copied(),
+                "`continuous = true` needs `step`, the sampling period (an expression in the parameters)".into(),
+            ));
+        };
+        let step = self.expr(&step_node, "system.step", Scope::Parameters(params), "step")?;
+        if step.symbols().is_empty() {
+            match step.eval_rational(&|_| None) {
+                Ok(q) if q > 0 => {}
+                Ok(q) => {
+                    return Err(self.at(
+                        K::NonPositiveStep,
+                        "system.step",
+                        &step_node,
+                        format!("the step must be positive, not {q}"),
+                    ))
+                }
+                Err(e) => {
+                    return Err(self.at(
+                        K::NonFinite,
+                        "system.step",
+                        &step_node,
+                        format!("step: {e}"),
+                    ))
+                }
+            }
+        }
+        let a_d = euler_a(&a, &step);
+        let b_d = b.as_ref().map(|b| scale(b, &step));
+        Ok(System {
+            a: a_d,
+            c,
+            b: b_d,
+            discretization: Some(Discretization {
+                method: DiscretizationMethod::Euler,
+                step,
+                a_continuous: a,
+                b_continuous: b,
+            }),
+        })
+    }
+
+    /// C: m×n with 1 ≤ m ≤ n.
+    fn output_matrix(&mut self, node: Node, n: usize, params: &[String]) -> Res<Vec<Vec<Expr>>> {
+        let c = self.matrix(node, "system.C", params)?;
+        let line = self.key_lines.get("system.C").copied();
+        let m = c.len();
+        if m == 0 {
+            return Err(self.err(
+                K::BadOutputCount,
+                "system.C",
+                line,
+                "C has no rows: an observer needs at least one output".into(),
+            ));
+        }
+        if c[0].len() != n {
+            return Err(self.err(
+                K::DimensionMismatch,
+                "system.C",
+                line,
+                format!(
+                    "C has {} columns but A is {n}×{n}: C must be m×{n}",
+                    c[0].len()
+                ),
+            ));
+        }
+        if m > n {
+            return Err(self.err(
+                K::BadOutputCount,
+                "system.C",
+                line,
+                format!("C has {m} rows, more outputs than the {n} states (m ≤ n is required)"),
+            ));
+        }
+        Ok(c)
+    }
+
+    /// B: n×m with 1 ≤ m ≤ n.
+    fn input_matrix(&mut self, node: Node, n: usize, params: &[String]) -> Res<Vec<Vec<Expr>>> {
+        let b = self.matrix(node, "system.B", params)?;
+        let line = self.key_lines.get("system.B").copied();
+        if b.len() != n {
+            return Err(self.err(
+                K::DimensionMismatch,
+                "system.B",
+                line,
+                format!("B has {} rows but A is {n}×{n}: B must be {n}×m", b.len()),
+            ));
+        }
+        let m = b[0].len();
+        if m == 0 {
+            return Err(self.err(
+                K::BadOutputCount,
+                "system.B",
+                line,
+                "B has no columns: a controller needs at least one input".into(),
+            ));
+        }
+        if m > n {
+            return Err(self.err(
+                K::BadOutputCount,
+                "system.B",
+                line,
+                format!("B has {m} columns, more inputs than the {n} states (m ≤ n is required)"),
+            ));
+        }
+        Ok(b)
+    }
+
+    fn pole_sets(
+        &mut self,
+        node: Node,
+        spec_name: &str,
+        params: &[String],
+        n: usize,
+    ) -> Res<Vec<PoleSet>> {
+        let poles_line = self.key_lines.get("poles").copied();
+        let items = self.array(node, "poles", "an array of tables ([[poles]])")?;
+        if items.is_empty() {
+            return Err(self.err(
+                K::MissingKey,
+                "poles",
+                poles_line,
+                "no pole sets: give at least one [[poles]] table".into(),
+            ));
+        }
+        let mut sets: Vec<PoleSet> = Vec::with_capacity(items.len());
+        for (i, item) in items.into_iter().enumerate() {
+            let path = format!("poles[{i}]");
+            let mut f = self.table(item, &path, Some(POLE_KEYS))?;
+            let line = f.line.or(poles_line).unwrap_or(1);
+            if let Some(d) = f.take("description") {
+                self.string(&d, &f.key("description"))?;
+            }
+            let name_key = f.key("name");
+            let name_node = self.required(&mut f, "name", "the pole set's name")?;
+            let name =
+                self.identifier(&name_node, &name_key, IdentRole::PoleSet, "pole set name")?;
+            let func = format!("{spec_name}_{name}_f32");
+            if func.len() > ident::MAX_IDENT_LEN {
+                return Err(self.at(
+                    K::InvalidIdentifier,
+                    &name_key,
+                    &name_node,
+                    format!(
+                        "the generated function `{func}` would be {} characters long (at most {})",
+                        func.len(),
+                        ident::MAX_IDENT_LEN
+                    ),
+                ));
+            }
+            if let Some(prev) = sets.iter().find(|s| s.name == name) {
+                return Err(self.at(
+                    K::DuplicatePoleSet,
+                    &name_key,
+                    &name_node,
+                    format!(
+                        "a pole set named `{name}` already exists (line {})",
+                        prev.line
+                    ),
+                ));
+            }
+            let forms: Vec<(&str, Node)> = ["values", "symbols", "coefficients"]
+                .into_iter()
+                .filter_map(|k| f.take(k).map(|v| (k, v)))
+                .collect();
+            let mut forms = forms.into_iter();
+            let (form, node) = match (forms.next(), forms.next()) {
+                (Some(one), None) => one,
+                (None, _) => {
+                    return Err(self.err(
+                        K::PoleSetForm,
+                        &path,
+                        Some(line),
+                        format!("pole set `{name}` gives no poles: give one of `values`, `symbols`, `coefficients`"),
+                    ))
+                }
+                (Some((a, _)), Some((b, bnode))) => {
+                    let key = f.key(b);
+                    return Err(self.at(
+                        K::PoleSetForm,
+                        &key,
+                        &bnode,
+                        format!("pole set `{name}` gives both `{a}` and `{b}`: give exactly one"),
+                    ));
+                }
+            };
+            let key = f.key(form);
+            let poles = match form {
+                "values" => PoleSpec::Values(self.pole_values(node, &key, params, n)?),
+                "symbols" => {
+                    let list_line = self.key_lines.get(&key).copied();
+                    let syms = self.names(node, &key, IdentRole::Argument, "pole symbol")?;
+                    if let Some((j, s)) = syms.iter().enumerate().find(|(_, s)| params.contains(s))
+                    {
+                        let k = format!("{key}[{j}]");
+                        let l = self.key_lines.get(&k).copied().or(list_line);
+                        return Err(self.err(
+                            K::SymbolCollision,
+                            &k,
+                            l,
+                            format!("pole symbol `{s}` is also a parameter; generated functions take both as arguments"),
+                        ));
+                    }
+                    self.count_poles(syms.len(), n, &key, list_line, "symbols")?;
+                    PoleSpec::Symbols(syms)
+                }
+                _ => {
+                    let list_line = self.key_lines.get(&key).copied();
+                    let items = self.array(node, &key, "an array of strings")?;
+                    let mut cs = Vec::with_capacity(items.len());
+                    for (j, it) in items.iter().enumerate() {
+                        let k = format!("{key}[{j}]");
+                        self.record(&k, self.line(&it.span));
+                        cs.push(self.expr(
+                            it,
+                            &k,
+                            Scope::Parameters(params),
+                            &format!("coefficient c{j}"),
+                        )?);
+                    }
+                    self.count_poles(cs.len(), n, &key, list_line, "coefficients")?;
+                    PoleSpec::Coefficients(cs)
+                }
+            };
+            sets.push(PoleSet { name, poles, line });
+        }
+        Ok(sets)
+    }
+
+    fn count_poles(
+        &self,
+        got: usize,
+        n: usize,
+        key: &str,
+        line: Option<usize>,
+        what: &str,
+    ) -> Res<()> {
+        if got == n {
+            return Ok(());
+        }
+        let message = match what {
+            "coefficients" => format!(
+                "{got} coefficients given; need exactly n = {n} (c0 … c{} of the monic characteristic polynomial)",
+                n.saturating_sub(1)
+            ),
+            "values" => format!("{got} poles given (a complex pair counts 2); the system has n = {n}"),
+            _ => format!("{got} pole symbols given; the system has n = {n}"),
+        };
+        Err(self.err(K::WrongPoleCount, key, line, message))
+    }
+
+    fn pole_values(
+        &mut self,
+        node: Node,
+        key: &str,
+        params: &[String],
+        n: usize,
+    ) -> Res<Vec<PoleValue>> {
+        let list_line = self.key_lines.get(key).copied();
+        let items = self.array(node, key, "an array of poles")?;
+        let mut out = Vec::with_capacity(items.len());
+        for (j, item) in items.into_iter().enumerate() {
+            let k = format!("{key}[{j}]");
+            self.record(&k, self.line(&item.span));
+            let scope = Scope::PoleValues(params);
+            match &item.value {
+                Value::Str(_) => out.push(PoleValue::Real(self.expr(&item, &k, scope, "pole")?)),
+                Value::Array(pair) if pair.len() == 2 => {
+                    let re = self.expr(&pair[0], &format!("{k}[0]"), scope, "real part")?;
+                    let im = self.expr(&pair[1], &format!("{k}[1]"), scope, "imaginary part")?;
+                    if im.symbols().is_empty() && matches!(im.eval_rational(&|_| None), Ok(q) if q == 0) {
+                        return Err(self.at(
+                            K::ZeroImaginaryPart,
+                            &format!("{k}[1]"),
+                            &pair[1],
+                            "the imaginary part of a complex pair is zero; give two real poles instead".into(),
+                        ));
+                    }
+                    out.push(PoleValue::Complex { re, im });
+                }
+                Value::Array(pair) => {
+                    return Err(self.at(
+                        K::WrongType,
+                        &k,
+                        &item,
+                        format!("a complex pole pair is a two-element array [\"re\", \"im\"], not {} elements", pair.len()),
+                    ))
+                }
+                _ => return Err(self.wrong_type(&k, &item, "a string (a real pole) or an array [\"re\", \"im\"]")),
+            }
+        }
+        let count: usize = out.iter().map(PoleValue::count).sum();
+        self.count_poles(count, n, key, list_line, "values")?;
+        Ok(out)
+    }
+}
+
+struct System {
+    a: Vec<Vec<Expr>>,
+    c: Option<Vec<Vec<Expr>>>,
+    b: Option<Vec<Vec<Expr>>>,
+    discretization: Option<Discretization>,
+}
+
+fn is_zero(e: &Expr) -> bool {
+    matches!(e, Expr::Num(q) if *q == 0)
+}
+
+/// `step·M`, entrywise; exact zeros stay `0` to keep the trees small.
+fn scale(m: &[Vec<Expr>], step: &Expr) -> Vec<Vec<Expr>> {
+    m.iter()
+        .map(|row| {
+            row.iter()
+                .map(|e| {
+                    if is_zero(e) {
+                        Expr::num(0)
+                    } else {
+                        Expr::Mul(Box::new(step.clone()), Box::new(e.clone()))
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Euler: A_d = I + step·A.
+fn euler_a(a: &[Vec<Expr>], step: &Expr) -> Vec<Vec<Expr>> {
+    let mut ad = scale(a, step);
+    for (i, row) in ad.iter_mut().enumerate() {
+        if let Some(e) = row.get_mut(i) {
+            let s = std::mem::replace(e, Expr::num(0));
+            *e = if is_zero(&s) {
+                Expr::num(1)
+            } else {
+                Expr::Add(Box::new(Expr::num(1)), Box::new(s))
+            };
+        }
+    }
+    ad
+}
+
+/// Parses an expression within the limits that make later exact evaluation
+/// and dropping of the tree safe; errors are (kind, message).
+fn parse_bounded(text: &str) -> Result<Expr, (SpecErrorKind, String)> {
+    let shown = shorten(text);
+    let ops = text.bytes().filter(|b| b"+-*/^()".contains(b)).count();
+    if ops > MAX_EXPR_OPERATORS {
+        return Err((
+            K::BadExpression,
+            format!(
+                "expression has {ops} operators and parentheses (at most {MAX_EXPR_OPERATORS})"
+            ),
+        ));
+    }
+    let e = Expr::parse(text)
+        .map_err(|e| (K::BadExpression, format!("cannot parse `{shown}`: {e}")))?;
+    let depth = depth(&e);
+    if depth > MAX_EXPR_DEPTH {
+        return Err((
+            K::BadExpression,
+            format!("expression `{shown}` nests {depth} levels deep (at most {MAX_EXPR_DEPTH})"),
+        ));
+    }
+    let (degree, bits) = cost(&e);
+    if degree > MAX_EXPR_DEGREE {
+        return Err((
+            K::BadExpression,
+            format!("expression `{shown}` has degree up to {degree} (at most {MAX_EXPR_DEGREE})"),
+        ));
+    }
+    if bits > MAX_CONSTANT_BITS {
+        return Err((
+            K::BadExpression,
+            format!("the constants of `{shown}` grow to about {bits} bits (at most {MAX_CONSTANT_BITS})"),
+        ));
+    }
+    Ok(e)
+}
+
+/// An exact constant in the expression syntax ([values], `--set`).
+fn constant(text: &str) -> Result<Rational, (SpecErrorKind, String)> {
+    let shown = shorten(text);
+    let t = text
+        .trim()
+        .trim_start_matches(['+', '-'])
+        .to_ascii_lowercase();
+    if matches!(t.as_str(), "inf" | "infinity" | "nan") {
+        return Err((K::NonFinite, format!("`{shown}` is not a finite number")));
+    }
+    let e = parse_bounded(text)?;
+    if let Some(s) = e.symbols().first() {
+        let kind = if matches!(s.to_ascii_lowercase().as_str(), "inf" | "infinity" | "nan") {
+            K::NonFinite
+        } else {
+            K::NonConstant
+        };
+        return Err((
+            kind,
+            format!("`{shown}` mentions `{s}`; a value must be a constant number"),
+        ));
+    }
+    e.eval_rational(&|_| None).map_err(|err| match err {
+        EvalError::DivisionByZero => (K::NonFinite, format!("`{shown}` divides by zero")),
+        EvalError::UnknownSymbol(s) => (K::NonConstant, format!("`{shown}` mentions `{s}`")),
+    })
+}
+
+/// The text of an expression for a one-line message.
+fn shorten(text: &str) -> String {
+    let one_line: String = text.split_whitespace().collect::<Vec<_>>().join(" ");
+    match one_line.char_indices().nth(60) {
+        Some((i, _)) => format!("{}…", &one_line[..i]),
+        None => one_line,
+    }
+}
+
+/// Depth of the tree, without recursion (the tree may be deep: that is what
+/// is being checked).
+fn depth(e: &Expr) -> usize {
+    let mut max = 0;
+    let mut stack = vec![(e, 1usize)];
+    while let Some((e, d)) = stack.pop() {
+        max = max.max(d);
+        match e {
+            Expr::Num(_) | Expr::Sym(_) => {}
+            Expr::Neg(a) | Expr::Pow(a, _) => stack.push((a, d + 1)),
+            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
+                stack.push((a, d + 1));
+                stack.push((b, d + 1));
+            }
+        }
+    }
+    max
+}
+
+/// Upper bounds on (degree in the symbols, bits of the constants) reached
+/// while evaluating `e`. Recursive: called only after the depth check.
+fn cost(e: &Expr) -> (u64, u64) {
+    match e {
+        Expr::Num(q) => (
+            0,
+            u64::from(q.numer().significant_bits()) + u64::from(q.denom().significant_bits()),
+        ),
+        Expr::Sym(_) => (1, 0),
+        Expr::Neg(a) => cost(a),
+        Expr::Pow(a, k) => {
+            let (d, b) = cost(a);
+            let k = u64::from(k.unsigned_abs());
+            (d.saturating_mul(k), b.saturating_mul(k))
+        }
+        Expr::Add(a, b) | Expr::Sub(a, b) => {
+            let ((da, ba), (db, bb)) = (cost(a), cost(b));
+            (da.max(db), ba.saturating_add(bb).saturating_add(1))
+        }
+        Expr::Mul(a, b) | Expr::Div(a, b) => {
+            let ((da, ba), (db, bb)) = (cost(a), cost(b));
+            (da.saturating_add(db), ba.saturating_add(bb))
+        }
+    }
+}
+
+pub(super) fn numeric_values(spec: &Spec, overrides: &[(String, String)]) -> Res<Vec<Rational>> {
+    let err = |kind, key: String, line, message| SpecError {
+        file: spec.path.clone(),
+        line,
+        key,
+        message,
+        kind,
+    };
+    let mut vals: Vec<Option<Rational>> = spec
+        .parameters
+        .iter()
+        .map(|p| {
+            spec.values
+                .iter()
+                .find(|(k, _)| k == p)
+                .map(|(_, q)| q.clone())
+        })
+        .collect();
+    for (name, text) in overrides {
+        let key = format!("--set {name}");
+        let Some(i) = spec.parameters.iter().position(|p| p == name) else {
+            return Err(err(
+                K::NotAParameter,
+                key,
+                None,
+                format!(
+                    "`{}` is not a parameter (declared: {})",
+                    name.escape_default(),
+                    spec.parameters.join(", ")
+                ),
+            ));
+        };
+        vals[i] = Some(constant(text).map_err(|(kind, msg)| err(kind, key, None, msg))?);
+    }
+    let mut out = Vec::with_capacity(vals.len());
+    for (p, v) in spec.parameters.iter().zip(vals) {
+        match v {
+            Some(q) => out.push(q),
+            None => {
+                return Err(err(
+                    K::MissingValue,
+                    "values".into(),
+                    spec.line_of("parameters"),
+                    format!(
+                        "parameter `{p}` has no value: give it in [values] or with --set {p}=VALUE"
+                    ),
+                ))
+            }
+        }
+    }
+    Ok(out)
+}

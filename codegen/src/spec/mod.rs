@@ -1,0 +1,275 @@
+//! The TOML spec (DESIGN.md §4) and its validation.
+//!
+//! A spec names a linear discrete-time model with symbolic parameters and the
+//! pole sets to place. [`Spec::load`] reads and validates it completely: once a
+//! [`Spec`] exists, every matrix has the right shape, every entry parses and
+//! mentions only declared parameters, every name is a usable identifier and
+//! every pole set has n poles. Errors are [`SpecError`]s naming the file, the
+//! 1-based line and the TOML key, with a distinct [`SpecErrorKind`] per class.
+//!
+//! # Format
+//!
+//! ```toml
+//! name = "roll_yaw"                  # identifier prefix of the generated code
+//! synthesis = "observer"             # or "controller"
+//! parameters = ["a13", "a24", "a42", "a31", "h"]   # ordered; may be empty
+//! states = ["phi", "psi", "p", "r"]  # optional: n state names
+//! description = "free text"          # optional, ignored
+//!
+//! [meta]                             # optional, free-form, ignored
+//! author = "…"
+//!
+//! [values]                           # optional numeric defaults
+//! h = "0.5"                          # strings in the expression syntax; must be constant
+//!
+//! [system]
+//! A = [["1", "h", "a13*h", "0"], ["0", "1", "0", "a24*h"],
+//!      ["a31*h", "0", "1", "h"], ["0", "a42*h", "0", "1"]]
+//! C = [["1", "0", "0", "0"]]         # observer: C (m×n); a controller gives B (n×m)
+//! # continuous = true                # optional: A (and B) are continuous-time;
+//! # discretization = "euler"         #   required with it, the only method supported
+//! # step = "h"                       #   required with it, an expression in the parameters
+//!
+//! [[poles]]
+//! name = "deadbeat"
+//! values = ["0", "0", "0", "0"]      # n poles, expressions in the parameters
+//! description = "optional, ignored"
+//!
+//! [[poles]]
+//! name = "tunable"
+//! symbols = ["p1", "p2", "p3", "p4"] # n new symbols: trailing function arguments
+//!
+//! [[poles]]
+//! name = "by_polynomial"
+//! coefficients = ["0", "0", "0", "1/16"]  # c0 … c_{n-1} of z^n + c_{n-1} z^{n-1} + … + c0
+//! ```
+//!
+//! * Matrix entries, pole values, coefficients and `step` are strings in the
+//!   syntax of [`crate::algebra::expr`], mentioning only `parameters` (pole
+//!   values may not mention pole symbols). TOML numbers are rejected there, so
+//!   that no entry is ever silently rounded through binary floating point.
+//! * **Complex poles** (our extension): an element of `values` may be a
+//!   two-element array `["re", "im"]`, the conjugate pair re ± i·im, with im
+//!   not zero; it counts as two poles. TOML 1.0 allows such mixed arrays:
+//!   `values = ["0.5", ["0.9", "0.1"]]` is three poles for n = 3. Whether a
+//!   numeric command can place a pair (m = 1 cannot, see DESIGN.md §3) is for
+//!   that command to decide.
+//! * **`[values]`** entries are strings in the expression syntax (exact:
+//!   `"0.1"` is 1/10) or TOML integers. A TOML float is accepted when finite
+//!   and taken exactly **as the decimal written** (`h = 0.1` is 1/10, not the
+//!   binary double nearest to it), the same value as the string `"0.1"`.
+//!   `inf` and `nan`, as floats or in strings, are errors.
+//! * `description` (top level and in each pole set) and the table `[meta]` are
+//!   for users' notes and are not interpreted; any other unknown key is an error.
+//! * With `continuous = true`, the `A` (and `B`) given are continuous-time and
+//!   are discretized by Euler's method with the given step:
+//!   A_d = I + step·A, B_d = step·B. [`Spec::a`] and [`Spec::b`] hold the
+//!   discrete matrices, built as expression trees; the given matrices are kept
+//!   in [`Discretization`].
+//!
+//! # Keys in messages
+//!
+//! Key paths are dotted with **0-based** indices, as in TOML tooling:
+//! `system.A[1][3]` is row 2, column 4 (a24) — messages about entries say
+//! "row 2, column 4" as well; `poles[0]` is the first `[[poles]]` table.
+//!
+//! # Limits
+//!
+//! Hostile input must neither be slow nor crash: files over
+//! [`MAX_SPEC_BYTES`] are refused before parsing; an expression may hold at
+//! most [`MAX_EXPR_OPERATORS`] operators and nest [`MAX_EXPR_DEPTH`] deep, and
+//! expressions whose exact evaluation would need huge numbers (towers like
+//! `((h^1000)^1000)^1000`) are refused, see [`MAX_EXPR_DEGREE`] and
+//! [`MAX_CONSTANT_BITS`].
+
+mod build;
+mod error;
+pub mod ident;
+mod tree;
+
+pub use error::{SpecError, SpecErrorKind};
+pub use ident::{check_identifier, IdentError, IdentRole};
+
+use crate::algebra::expr::Expr;
+use rug::Rational;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Largest spec file accepted (4 MiB). Real specs are a few kilobytes; the
+/// bound keeps a hostile or mistaken input (a 50 MB file) from costing time.
+pub const MAX_SPEC_BYTES: u64 = 4 << 20;
+/// Most operators (`+ - * / ^`) and parentheses in one expression. Checked on
+/// the text before parsing: the expression tree is dropped recursively, so its
+/// depth must be bounded before it is built.
+pub const MAX_EXPR_OPERATORS: usize = 4096;
+/// Deepest expression tree accepted (`a+b+…` with k terms has depth k).
+/// Evaluation recurses over the tree; 256 levels are safe on a 2 MiB thread.
+pub const MAX_EXPR_DEPTH: usize = 256;
+/// Largest total degree of an expression in its symbols, counting through
+/// powers (`(h^10)^10` has degree 100). Bounds the cost of exact evaluation.
+pub const MAX_EXPR_DEGREE: u64 = 4096;
+/// Largest size, in bits, that the constants of an expression may reach
+/// through products and powers. Bounds the cost of exact evaluation.
+pub const MAX_CONSTANT_BITS: u64 = 1 << 20;
+
+/// What the spec synthesizes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Synthesis {
+    /// An observer gain L for (A, C), placing eig(A + L C).
+    Observer,
+    /// A state-feedback gain K for (A, B), placing eig(A + B K).
+    Controller,
+}
+
+impl Synthesis {
+    /// The spelling in spec files and JSON output.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Synthesis::Observer => "observer",
+            Synthesis::Controller => "controller",
+        }
+    }
+}
+
+/// A validated spec.
+#[derive(Clone, Debug)]
+pub struct Spec {
+    /// The file as given by the user (for messages and provenance).
+    pub path: PathBuf,
+    /// The file text (for provenance hashing).
+    pub source: String,
+    /// The identifier prefix of generated code.
+    pub name: String,
+    /// Observer or controller.
+    pub synthesis: Synthesis,
+    /// The parameters, in the order generated functions take them.
+    pub parameters: Vec<String>,
+    /// `[values]`, in `parameters` order, only those given; exact.
+    pub values: Vec<(String, Rational)>,
+    /// The optional state names (n of them).
+    pub states: Option<Vec<String>>,
+    /// The discrete-time A, n×n (after Euler discretization if continuous).
+    pub a: Vec<Vec<Expr>>,
+    /// C, m×n; `Some` exactly for observers.
+    pub c: Option<Vec<Vec<Expr>>>,
+    /// The discrete-time B, n×m; `Some` exactly for controllers.
+    pub b: Option<Vec<Vec<Expr>>>,
+    /// `Some` when the spec has `continuous = true`.
+    pub discretization: Option<Discretization>,
+    /// The pole sets, in file order (at least one).
+    pub pole_sets: Vec<PoleSet>,
+    /// 1-based line of every key path seen, for [`Spec::line_of`].
+    key_lines: BTreeMap<String, usize>,
+}
+
+/// How a continuous-time model was discretized.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Discretization {
+    /// The method (only Euler is supported).
+    pub method: DiscretizationMethod,
+    /// The step, an expression in the parameters.
+    pub step: Expr,
+    /// The continuous-time A as written in the spec.
+    pub a_continuous: Vec<Vec<Expr>>,
+    /// The continuous-time B as written (controllers only).
+    pub b_continuous: Option<Vec<Vec<Expr>>>,
+}
+
+/// A discretization method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum DiscretizationMethod {
+    /// Forward Euler: A_d = I + step·A, B_d = step·B.
+    Euler,
+}
+
+/// A named set of poles to place.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PoleSet {
+    /// The name, part of generated function names.
+    pub name: String,
+    /// The requested poles.
+    pub poles: PoleSpec,
+    /// 1-based line of the pole set in the file.
+    pub line: usize,
+}
+
+/// The three ways to request poles.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PoleSpec {
+    /// `values = [...]`: explicit poles, expressions in the parameters.
+    Values(Vec<PoleValue>),
+    /// `symbols = [...]`: the poles become trailing function arguments.
+    Symbols(Vec<String>),
+    /// `coefficients = [c0, …, c_{n-1}]` of z^n + c_{n-1} z^{n-1} + … + c0.
+    Coefficients(Vec<Expr>),
+}
+
+/// One entry of a `values` list.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PoleValue {
+    /// A real pole.
+    Real(Expr),
+    /// The conjugate pair re ± i·im (two poles); `im` is not identically zero.
+    Complex {
+        /// Real part.
+        re: Expr,
+        /// Imaginary part.
+        im: Expr,
+    },
+}
+
+impl PoleValue {
+    /// How many poles this entry stands for.
+    pub fn count(&self) -> usize {
+        match self {
+            PoleValue::Real(_) => 1,
+            PoleValue::Complex { .. } => 2,
+        }
+    }
+}
+
+impl Spec {
+    /// Reads and validates the spec file at `path`.
+    pub fn load(path: &Path) -> Result<Spec, SpecError> {
+        build::load(path)
+    }
+
+    /// Validates `text` as the content of the spec file `path` (which is used
+    /// only in messages and provenance).
+    #[allow(clippy::should_implement_trait)] // takes a path too; not `FromStr`
+    pub fn from_str(path: &Path, text: &str) -> Result<Spec, SpecError> {
+        build::from_str(path, text)
+    }
+
+    /// The state dimension n.
+    pub fn n(&self) -> usize {
+        self.a.len()
+    }
+
+    /// The number of outputs (rows of C) or inputs (columns of B).
+    pub fn m(&self) -> usize {
+        match (&self.c, &self.b) {
+            (Some(c), _) => c.len(),
+            (None, Some(b)) => b.first().map_or(0, Vec::len),
+            (None, None) => 0,
+        }
+    }
+
+    /// Exact values of all parameters, in `parameters` order, for a numeric
+    /// command: `[values]` overridden by `overrides` (from `--set NAME=VALUE`;
+    /// VALUE in the expression syntax, a constant). A parameter without a
+    /// value is an error naming it, the `values` key and the line of
+    /// `parameters`.
+    pub fn numeric_values(
+        &self,
+        overrides: &[(String, String)],
+    ) -> Result<Vec<Rational>, SpecError> {
+        build::numeric_values(self, overrides)
+    }
+
+    /// 1-based line of a dotted key path, e.g. `"system.A"`, `"values.h"`,
+    /// `"poles[1].values"`, `"system.A[1][3]"` (0-based indices).
+    pub fn line_of(&self, key: &str) -> Option<usize> {
+        self.key_lines.get(key).copied()
+    }
+}
