@@ -223,9 +223,14 @@ impl Builder<'_> {
             }
             entries.push((name, v));
         }
-        // A table without a span of its own (`[[poles]]` entries) is located
-        // by its first key.
-        let line = line.or(first_line);
+        // A table without a span of its own (dotted keys, inline tables in
+        // some positions) is located by its first key.
+        // The root has no line: a key missing there is missing from the file.
+        let line = if path.is_empty() {
+            None
+        } else {
+            line.or(first_line)
+        };
         if let Some(l) = line {
             if !path.is_empty() {
                 self.record(path, Some(l));

@@ -68,107 +68,42 @@ pub enum IdentRole {
     State,
 }
 
+#[rustfmt::skip]
 const C_KEYWORDS: &[&str] = &[
     // C99
-    "auto",
-    "break",
-    "case",
-    "char",
-    "const",
-    "continue",
-    "default",
-    "do",
-    "double",
-    "else",
-    "enum",
-    "extern",
-    "float",
-    "for",
-    "goto",
-    "if",
-    "inline",
-    "int",
-    "long",
-    "register",
-    "restrict",
-    "return",
-    "short",
-    "signed",
-    "sizeof",
-    "static",
-    "struct",
-    "switch",
-    "typedef",
-    "union",
-    "unsigned",
-    "void",
-    "volatile",
-    "while",
-    "_Bool",
-    "_Complex",
-    "_Imaginary",
+    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else",
+    "enum", "extern", "float", "for", "goto", "if", "inline", "int", "long", "register",
+    "restrict", "return", "short", "signed", "sizeof", "static", "struct", "switch", "typedef",
+    "union", "unsigned", "void", "volatile", "while", "_Bool", "_Complex", "_Imaginary",
     // C11
-    "_Alignas",
-    "_Alignof",
-    "_Atomic",
-    "_Generic",
-    "_Noreturn",
-    "_Static_assert",
+    "_Alignas", "_Alignof", "_Atomic", "_Generic", "_Noreturn", "_Static_assert",
     "_Thread_local",
     // C23 (and the C11 header macros they replace: <stdbool.h>, <stdalign.h>, …)
-    "alignas",
-    "alignof",
-    "bool",
-    "constexpr",
-    "false",
-    "nullptr",
-    "static_assert",
-    "thread_local",
-    "true",
-    "typeof",
-    "typeof_unqual",
+    "alignas", "alignof", "bool", "constexpr", "false", "nullptr", "static_assert",
+    "thread_local", "true", "typeof", "typeof_unqual",
 ];
 
+#[rustfmt::skip]
 const RUST_KEYWORDS: &[&str] = &[
     // strict
-    "as", "async", "await", "break", "const", "continue", "crate", "dyn", "else", "enum", "extern",
-    "false", "fn", "for", "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub",
-    "ref", "return", "self", "Self", "static", "struct", "super", "trait", "true", "type",
-    "unsafe", "use", "where", "while", // reserved
-    "abstract", "become", "box", "do", "final", "gen", "macro", "override", "priv", "try", "typeof",
-    "unsized", "virtual", "yield",
+    "as", "async", "await", "break", "const", "continue", "crate", "dyn", "else", "enum",
+    "extern", "false", "fn", "for", "if", "impl", "in", "let", "loop", "match", "mod", "move",
+    "mut", "pub", "ref", "return", "self", "Self", "static", "struct", "super", "trait", "true",
+    "type", "unsafe", "use", "where", "while",
+    // reserved
+    "abstract", "become", "box", "do", "final", "gen", "macro", "override", "priv", "try",
+    "typeof", "unsized", "virtual", "yield",
 ];
 
 /// Names that would break generated code in either language although they are
 /// valid identifiers: macros of the C headers it includes (<math.h>,
 /// <stddef.h>, <stdint.h>), the math functions it may call, and Rust prelude
 /// variants (a function parameter named `None` is parsed as a pattern).
+#[rustfmt::skip]
 const LIBRARY_NAMES: &[&str] = &[
-    "NULL",
-    "EOF",
-    "NAN",
-    "INFINITY",
-    "HUGE_VAL",
-    "HUGE_VALF",
-    "HUGE_VALL",
-    "errno",
-    "assert",
-    "offsetof",
-    "fabs",
-    "fabsf",
-    "sqrt",
-    "sqrtf",
-    "pow",
-    "powf",
-    "isfinite",
-    "isnan",
-    "isinf",
-    "signbit",
-    "fpclassify",
-    "Some",
-    "None",
-    "Ok",
-    "Err",
+    "NULL", "EOF", "NAN", "INFINITY", "HUGE_VAL", "HUGE_VALF", "HUGE_VALL", "errno", "assert",
+    "offsetof", "fabs", "fabsf", "sqrt", "sqrtf", "pow", "powf", "isfinite", "isnan", "isinf",
+    "signbit", "fpclassify", "Some", "None", "Ok", "Err",
 ];
 
 /// Checks `name` for use in `role`.
