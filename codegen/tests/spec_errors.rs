@@ -1070,3 +1070,26 @@ fn discretization_keys_need_continuous() {
         Some(8),
     );
 }
+
+// ------------------------------------------------------------- robustness
+
+#[test]
+fn no_panic_on_truncated_or_mutated_specs() {
+    // Every prefix, and every position overwritten by characters that matter
+    // to TOML or to expressions: errors, never panics.
+    let full =
+        format!("{BASE}[[poles]]\nname = \"c\"\nvalues = [[\"0.5\", \"0.1\"], \"0\", \"0\"]\n");
+    for (i, _) in full.char_indices() {
+        let _ = parse(&full[..i]);
+        for c in [
+            '"', '[', ']', '=', '\n', '0', 'x', '^', '/', '(', '#', '.', ',',
+        ] {
+            let mut t = full.clone();
+            let len = t[i..].chars().next().map_or(0, char::len_utf8);
+            t.replace_range(i..i + len, c.encode_utf8(&mut [0; 4]));
+            if let Err(e) = parse(&t) {
+                assert!(!e.to_string().contains('\n'));
+            }
+        }
+    }
+}

@@ -584,17 +584,16 @@ impl Builder<'_> {
                 let line = self.key_lines.get(&key).copied().or(f.line);
                 let message = if wrong {
                     format!(
-                        "an {} spec takes `{want}`, not `{other}` (set synthesis = \"{}\" for the other)",
-                        syn.as_str(),
+                        "{} spec takes `{want}`, not `{other}` (set synthesis = \"{}\" for the other)",
+                        article(syn),
                         match syn {
                             Synthesis::Observer => "controller",
                             Synthesis::Controller => "observer",
                         }
                     )
                 } else {
-                    format!("an {} spec needs `{want}` in [system]", syn.as_str())
+                    format!("{} spec needs `{want}` in [system]", article(syn))
                 };
-                let message = message.replace("an controller", "a controller");
                 return Err(self.err(K::SynthesisMismatch, &key, line, message));
             }
         };
@@ -947,6 +946,13 @@ impl Builder<'_> {
         let count: usize = out.iter().map(PoleValue::count).sum();
         self.count_poles(count, n, key, list_line, "values")?;
         Ok(out)
+    }
+}
+
+fn article(syn: Synthesis) -> &'static str {
+    match syn {
+        Synthesis::Observer => "an observer",
+        Synthesis::Controller => "a controller",
     }
 }
 

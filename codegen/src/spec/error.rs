@@ -75,7 +75,7 @@ pub enum SpecErrorKind {
 
 /// An error in a spec file, pointing at the file, line and TOML key.
 ///
-/// Displays on one line as `<file>:<line>: key `<key>`: <message>`, the
+/// Displays on one line as ``<file>:<line>: key `<key>`: <message>``, the
 /// `:<line>` omitted when unknown, and the key part omitted when the error
 /// concerns the whole file.
 #[derive(Clone, Debug, PartialEq, Eq)]
