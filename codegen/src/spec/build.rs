@@ -223,9 +223,14 @@ impl Builder<'_> {
             }
             entries.push((name, v));
         }
-        // A table without a span of its own (`[[poles]]` entries) is located
-        // by its first key.
-        let line = line.or(first_line);
+        // A table without a span of its own (dotted keys, inline tables in
+        // some positions) is located by its first key.
+        // The root has no line: a key missing there is missing from the file.
+        let line = if path.is_empty() {
+            None
+        } else {
+            line.or(first_line)
+        };
         if let Some(l) = line {
             if !path.is_empty() {
                 self.record(path, Some(l));
@@ -579,17 +584,16 @@ impl Builder<'_> {
                 let line = self.key_lines.get(&key).copied().or(f.line);
                 let message = if wrong {
                     format!(
-                        "an {} spec takes `{want}`, not `{other}` (set synthesis = \"{}\" for the other)",
-                        syn.as_str(),
+                        "{} spec takes `{want}`, not `{other}` (set synthesis = \"{}\" for the other)",
+                        article(syn),
                         match syn {
                             Synthesis::Observer => "controller",
                             Synthesis::Controller => "observer",
                         }
                     )
                 } else {
-                    format!("an {} spec needs `{want}` in [system]", syn.as_str())
+                    format!("{} spec needs `{want}` in [system]", article(syn))
                 };
-                let message = message.replace("an controller", "a controller");
                 return Err(self.err(K::SynthesisMismatch, &key, line, message));
             }
         };
@@ -942,6 +946,13 @@ impl Builder<'_> {
         let count: usize = out.iter().map(PoleValue::count).sum();
         self.count_poles(count, n, key, list_line, "values")?;
         Ok(out)
+    }
+}
+
+fn article(syn: Synthesis) -> &'static str {
+    match syn {
+        Synthesis::Observer => "an observer",
+        Synthesis::Controller => "a controller",
     }
 }
 
