@@ -3,6 +3,7 @@
 //! dependency-free flight code.
 
 pub mod algebra;
+pub mod cli;
 pub mod epp;
 pub mod linalg;
 pub mod place;

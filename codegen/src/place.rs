@@ -18,10 +18,11 @@
 //! a rank loss is reported with the level of the decomposition where it
 //! happens.
 
+use crate::algebra::expr::Expr;
 use crate::epp::{self, LevelPoles, PoleBlock};
 use crate::linalg::float::FloatBackend;
 use crate::linalg::rational::{self, QMatrix};
-use crate::spec::Synthesis;
+use crate::spec::{PoleSet, PoleSpec, PoleValue, Spec, Synthesis};
 use nalgebra::{Complex, DMatrix};
 use rug::Rational;
 use std::fmt;
@@ -213,18 +214,43 @@ pub struct Placement {
 /// Places `poles` (exact) for `sys` (exact) in f64 and verifies the result.
 pub fn place(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> Result<Placement, PlaceError> {
     let (n, m) = (sys.n(), sys.m());
-    let layout = LevelPoles::arrange(n, m, poles)
-        .map_err(|e| PlaceError::Recursion(epp::EppError::Poles(e)))?;
+    // Arrange first: a pole set that cannot fit the levels is bad input,
+    // whatever the system.
+    LevelPoles::arrange(n, m, poles).map_err(|e| PlaceError::Recursion(epp::EppError::Poles(e)))?;
     check_levels(sys)?;
-    let (a0, b0) = sys.level_zero();
+    let (mut a0, b0) = sys.level_zero();
+    // Shift by the mean eigenvalue s = trace(A)/n, exactly, before rounding.
+    // The recursion is shift-invariant (P_k B_k = 0 keeps every B_k, and so
+    // the gain, unchanged when A_k and the poles shift together), and for a
+    // discretized model A = I + h A_c the shifted matrix holds the small part
+    // h A_c to full relative precision instead of burying it under I.
+    // Measured on the paper's channel (h = 0.1, 0.5, 1): l1 = −4 comes out
+    // exact instead of 1 ulp off, coefficient errors equal or smaller.
+    let mut trace = Rational::new();
+    for (i, row) in a0.iter().enumerate() {
+        trace += &row[i];
+    }
+    let shift = trace / Rational::from(n as u32);
+    for (i, row) in a0.iter_mut().enumerate() {
+        row[i] -= &shift;
+    }
+    let shifted: Vec<PoleBlock<f64>> = poles
+        .iter()
+        .map(|p| match p {
+            PoleBlock::Real(r) => {
+                PoleBlock::Real(rational::to_f64_nearest(&Rational::from(r - &shift)))
+            }
+            PoleBlock::Pair { re, im } => PoleBlock::Pair {
+                re: rational::to_f64_nearest(&Rational::from(re - &shift)),
+                im: rational::to_f64_nearest(im),
+            },
+        })
+        .collect();
+    let layout = LevelPoles::arrange(n, m, &shifted)
+        .map_err(|e| PlaceError::Recursion(epp::EppError::Poles(e)))?;
     let mut be = FloatBackend::default();
-    let dec = epp::decompose(
-        &mut be,
-        &to_f64(&a0),
-        &to_f64(&b0),
-        &layout.map(rational::to_f64_nearest),
-    )
-    .map_err(PlaceError::Recursion)?;
+    let dec = epp::decompose(&mut be, &to_f64(&a0), &to_f64(&b0), &layout)
+        .map_err(PlaceError::Recursion)?;
     let gain = match sys.synthesis {
         Synthesis::Observer => dec.gain_t.transpose(),
         Synthesis::Controller => dec.gain_t,
@@ -331,4 +357,142 @@ pub fn to_f64(a: &QMatrix) -> DMatrix<f64> {
     let rows = a.len();
     let cols = a.first().map_or(0, Vec::len);
     DMatrix::from_fn(rows, cols, |i, j| rational::to_f64_nearest(&a[i][j]))
+}
+
+/// A spec entry that could not be evaluated at the numeric values.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct EvalFailure {
+    /// Dotted key of the entry, e.g. `system.A[1][3]` (0-based indices, as
+    /// the spec module's keys).
+    pub key: String,
+    /// The TOML key whose line locates it.
+    pub table_key: String,
+    pub message: String,
+}
+
+/// The symbol table of a numeric evaluation: names and exact values.
+pub type Values = [(String, Rational)];
+
+fn eval_entry(e: &Expr, values: &Values) -> Result<Rational, crate::algebra::expr::EvalError> {
+    e.eval_rational(&|name| {
+        values
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.clone())
+    })
+}
+
+fn eval_matrix(m: &[Vec<Expr>], values: &Values, key: &str) -> Result<QMatrix, EvalFailure> {
+    m.iter()
+        .enumerate()
+        .map(|(i, row)| {
+            row.iter()
+                .enumerate()
+                .map(|(j, e)| {
+                    eval_entry(e, values).map_err(|err| EvalFailure {
+                        key: format!("{key}[{i}][{j}]"),
+                        table_key: key.to_string(),
+                        message: format!(
+                            "row {}, column {}: `{e}` cannot be evaluated at the given values: {err}",
+                            i + 1,
+                            j + 1
+                        ),
+                    })
+                })
+                .collect()
+        })
+        .collect()
+}
+
+impl ExactSystem {
+    /// The spec's system at exact parameter values.
+    pub fn from_spec(spec: &Spec, values: &Values) -> Result<ExactSystem, EvalFailure> {
+        let a = eval_matrix(&spec.a, values, "system.A")?;
+        let io = match spec.synthesis {
+            Synthesis::Observer => spec
+                .c
+                .as_deref()
+                .map(|c| eval_matrix(c, values, "system.C")),
+            Synthesis::Controller => spec
+                .b
+                .as_deref()
+                .map(|b| eval_matrix(b, values, "system.B")),
+        }
+        .transpose()?
+        .unwrap_or_default();
+        Ok(ExactSystem {
+            synthesis: spec.synthesis,
+            a,
+            io,
+        })
+    }
+}
+
+/// How a pole set turns into exact numeric poles.
+#[derive(Clone, Debug, PartialEq)]
+pub enum NumericPoles {
+    Poles(Vec<PoleBlock<Rational>>),
+    /// The pole set cannot be placed numerically as given; the reason.
+    Unavailable(String),
+}
+
+/// The exact poles of a pole set at `values` (which may include pole symbols).
+pub fn numeric_poles(
+    set: &PoleSet,
+    values: &Values,
+    set_index: usize,
+) -> Result<NumericPoles, EvalFailure> {
+    let key = format!("poles[{set_index}]");
+    let fail = |what: &str, e: &Expr, err: crate::algebra::expr::EvalError| EvalFailure {
+        key: format!("{key}.{what}"),
+        table_key: key.clone(),
+        message: format!("`{e}` cannot be evaluated: {err}"),
+    };
+    match &set.poles {
+        PoleSpec::Values(vals) => {
+            let mut out = Vec::with_capacity(vals.len());
+            for v in vals {
+                out.push(match v {
+                    PoleValue::Real(e) => {
+                        PoleBlock::Real(eval_entry(e, values).map_err(|x| fail("values", e, x))?)
+                    }
+                    PoleValue::Complex { re, im } => PoleBlock::Pair {
+                        re: eval_entry(re, values).map_err(|x| fail("values", re, x))?,
+                        im: eval_entry(im, values).map_err(|x| fail("values", im, x))?,
+                    },
+                });
+            }
+            Ok(NumericPoles::Poles(out))
+        }
+        PoleSpec::Symbols(syms) => {
+            let missing: Vec<&str> = syms
+                .iter()
+                .filter(|s| !values.iter().any(|(n, _)| n == *s))
+                .map(String::as_str)
+                .collect();
+            if !missing.is_empty() {
+                return Ok(NumericPoles::Unavailable(format!(
+                    "symbolic poles without values: give them with {}",
+                    missing
+                        .iter()
+                        .map(|s| format!("--set {s}=…"))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                )));
+            }
+            Ok(NumericPoles::Poles(
+                syms.iter()
+                    .map(|s| {
+                        let v = values.iter().find(|(n, _)| n == s).map(|(_, v)| v.clone());
+                        PoleBlock::Real(v.unwrap_or_default())
+                    })
+                    .collect(),
+            ))
+        }
+        PoleSpec::Coefficients(_) => Ok(NumericPoles::Unavailable(
+            "the characteristic-polynomial form is derived symbolically (`polesynth derive`); \
+             `place` needs the poles themselves"
+                .to_string(),
+        )),
+    }
 }

@@ -17,6 +17,10 @@
 //!                      L_kᵀ = Φ_k B_k⁻ − B_k⁻ A_k.
 //! ```
 //!
+//! [`decompose`] computes exactly these quantities, with the ascent
+//! rearranged (below) so that floating point does not lose the small part of
+//! the gain.
+//!
 //! The spectrum of `A₀ + B₀ L₀ᵀ` is `eig(Φ_0) ∪ … ∪ eig(Φ_{J−1})` together
 //! with `n_J = n − J m` eigenvalues from the top level. When `n_J < m` a
 //! generic `Φ_J` does not place a chosen subset of its eigenvalues, so the top
@@ -24,6 +28,28 @@
 //! places `eig(Λ)` (the `μ (I − B_J⁺ B_J)` term of DESIGN.md §3 drops out of
 //! the gain, so it is taken as zero). Since `B_J B_J⁺ = I` the top formula
 //! becomes `L_Jᵀ = B_J⁺ (Λ − A_J)`.
+//!
+//! **The ascent in split form.** `B_k B_k⁺ + P_k⁻ P_k = I` (the two orthogonal
+//! projectors onto the range of `B_k` and its complement; this holds for an
+//! orthonormal `P` with `P⁻ = Pᵀ` and for a rational `P` with the
+//! Moore–Penrose `P⁻` alike), so `L_kᵀ = (L_kᵀ B_k) B_k⁺ + (L_kᵀ P_k⁻) P_k`.
+//! Substituting the paper's `L_kᵀ = Φ_k B_k⁻ − B_k⁻ A_k`,
+//! `B_k⁻ = B_k⁺ − L_{k+1}ᵀ P_k` and `P_k B_k = 0`, `P_k P_k⁻ = I`,
+//! `B_k⁺ P_k⁻ = 0`, `P_k A_k B_k = B_{k+1}`, `P_k A_k P_k⁻ = A_{k+1}`:
+//!
+//! ```text
+//! τ_k := L_kᵀ B_k  = Φ_k − B_k⁺ A_k B_k + τ_{k+1},      τ_J = B_J⁺ (Λ − A_J) B_J,
+//! L_kᵀ P_k⁻        = L_{k+1}ᵀ A_{k+1} − Φ_k L_{k+1}ᵀ − B_k⁺ A_k P_k⁻,
+//! L_kᵀ             = τ_k B_k⁺ + (L_kᵀ P_k⁻) P_k.
+//! ```
+//!
+//! In exact arithmetic this is the paper's recursion term for term. In
+//! floating point it matters: the component of the gain along `B_k` is small
+//! (for one output it is `τ_0 = Σ poles − trace A`) while the gain's other
+//! components can be ten orders of magnitude larger (the paper's deadbeat
+//! channel: 1e9). The paper's form obtains the small component as a
+//! difference of the large ones (l1 = −4 came out with an error near 1e-9);
+//! the split form never forms that difference (error near 1e-15).
 
 pub mod poles;
 
@@ -45,8 +71,8 @@ pub struct Level<M> {
 pub struct Decomposition<M> {
     /// `A_k, B_k` for `k = 0..=J`.
     pub levels: Vec<Level<M>>,
-    /// Annihilators `P_k` for `k = 0..J`.
-    pub annihilators: Vec<M>,
+    /// Annihilators `P_k` and their semi-inverses `P_k⁻` for `k = 0..J`.
+    pub annihilators: Vec<(M, M)>,
     /// `X = L₀ᵀ` (`m × n`): `eig(A₀ + B₀ X)` is the requested spectrum.
     pub gain_t: M,
 }
@@ -141,7 +167,7 @@ pub fn decompose<Bk: Backend>(
         let pa = be.mul(&p, &prev.a);
         let a = be.mul(&pa, &p_semi);
         let b = be.mul(&pa, &prev.b);
-        annihilators.push(p);
+        annihilators.push((p, p_semi));
         levels.push(Level { a, b });
     }
 
@@ -150,14 +176,24 @@ pub fn decompose<Bk: Backend>(
     let bj_plus = be.pseudo_inverse(&top.b).map_err(|d| lost(j, d))?;
     let lambda = layout.block(be, j);
     let mut gain_t = be.mul(&bj_plus, &be.sub(&lambda, &top.a));
+    // τ_J = L_Jᵀ B_J = B_J⁺ (Λ − A_J) B_J.
+    let mut tau = be.mul(&gain_t, &top.b);
 
-    // Ascent.
+    // Ascent, in the split form explained in the module docs:
+    //   L_kᵀ = τ_k B_k⁺ + (L_{k+1}ᵀ A_{k+1} − Φ_k L_{k+1}ᵀ − B_k⁺ A_k P_k⁻) P_k,
+    //   τ_k  = Φ_k − B_k⁺ A_k B_k + τ_{k+1}.
     for k in (0..j).rev() {
         let level = &levels[k];
+        let (p, p_semi) = &annihilators[k];
         let bk_plus = be.pseudo_inverse(&level.b).map_err(|d| lost(k, d))?;
-        let bk_minus = be.sub(&bk_plus, &be.mul(&gain_t, &annihilators[k]));
         let phi = layout.block(be, k);
-        gain_t = be.sub(&be.mul(&phi, &bk_minus), &be.mul(&bk_minus, &level.a));
+        let bk_plus_a = be.mul(&bk_plus, &level.a);
+        tau = be.add(&be.sub(&phi, &be.mul(&bk_plus_a, &level.b)), &tau);
+        let across = be.sub(
+            &be.sub(&be.mul(&gain_t, &levels[k + 1].a), &be.mul(&phi, &gain_t)),
+            &be.mul(&bk_plus_a, p_semi),
+        );
+        gain_t = be.add(&be.mul(&tau, &bk_plus), &be.mul(&across, p));
     }
 
     Ok(Decomposition {

@@ -1,0 +1,127 @@
+//! The `polesynth` command line (DESIGN.md §4).
+//!
+//! Exit codes: 0 success, 1 the job failed (e.g. the pair is unobservable),
+//! 2 bad input (the message names the file, line and key).
+
+mod place;
+
+use clap::{Parser, Subcommand};
+use std::fmt;
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Exact pole placement (Zubov et al.) for observers and controllers.
+#[derive(Parser, Debug)]
+#[command(name = "polesynth", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// f64 gains from the matrix algorithm at the spec's values, verified.
+    Place(PlaceArgs),
+}
+
+#[derive(clap::Args, Debug)]
+pub struct PlaceArgs {
+    /// The spec file (TOML).
+    pub spec: PathBuf,
+    /// Print JSON (the shape of DESIGN.md §4).
+    #[arg(long)]
+    pub json: bool,
+    /// Override a parameter value or give a pole symbol's value: NAME=VALUE,
+    /// VALUE in the expression syntax (e.g. `h=1/4`, `p1=0.5`).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// Only this pole set (default: all of them).
+    #[arg(long = "poles", value_name = "NAME")]
+    pub poles: Option<String>,
+}
+
+/// A failure with its exit code.
+#[derive(Debug)]
+pub struct CliError {
+    pub code: u8,
+    pub message: String,
+}
+
+impl CliError {
+    /// Bad input (exit 2).
+    pub fn input(message: impl Into<String>) -> Self {
+        CliError {
+            code: 2,
+            message: message.into(),
+        }
+    }
+
+    /// The job failed (exit 1).
+    pub fn job(message: impl Into<String>) -> Self {
+        CliError {
+            code: 1,
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl From<crate::spec::SpecError> for CliError {
+    fn from(e: crate::spec::SpecError) -> Self {
+        CliError::input(e.to_string())
+    }
+}
+
+/// Runs the command line and returns the process exit code.
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // clap prints help/version to stdout with exit 0, usage errors
+            // to stderr; usage errors are bad input (2), as clap's own code.
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    let mut out = String::new();
+    let result = match &cli.command {
+        Command::Place(args) => place::run(args, &mut out),
+    };
+    match result {
+        Ok(()) => {
+            let mut stdout = std::io::stdout().lock();
+            if stdout
+                .write_all(out.as_bytes())
+                .and_then(|_| stdout.flush())
+                .is_err()
+            {
+                return ExitCode::from(1);
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("polesynth: error: {e}");
+            ExitCode::from(e.code)
+        }
+    }
+}
+
+/// Splits `NAME=VALUE` arguments.
+pub fn parse_assignments(args: &[String]) -> Result<Vec<(String, String)>, CliError> {
+    args.iter()
+        .map(|a| match a.split_once('=') {
+            Some((k, v)) if !k.trim().is_empty() => {
+                Ok((k.trim().to_string(), v.trim().to_string()))
+            }
+            _ => Err(CliError::input(format!(
+                "--set {a}: expected NAME=VALUE, e.g. --set h=0.25"
+            ))),
+        })
+        .collect()
+}

@@ -1,0 +1,282 @@
+//! `polesynth place SPEC [--json] [--set NAME=VALUE …] [--poles NAME]`.
+
+use super::{parse_assignments, CliError, PlaceArgs};
+use crate::algebra::expr::Expr;
+use crate::linalg::rational::to_f64_nearest;
+use crate::place::{self, EvalFailure, ExactSystem, NumericPoles, Placement};
+use crate::spec::{PoleSpec, Spec, Synthesis};
+use rug::Rational;
+use serde_json::{json, Map, Value};
+use std::fmt::Write as _;
+
+/// The convention string of DESIGN.md §4.
+pub fn convention(s: Synthesis) -> &'static str {
+    match s {
+        Synthesis::Observer => "eig(A + L C)",
+        Synthesis::Controller => "eig(A + B K)",
+    }
+}
+
+fn located(spec: &Spec, key: &str, table_key: &str, message: &str) -> CliError {
+    let line = spec.line_of(key).or_else(|| spec.line_of(table_key));
+    let at = line.map(|l| format!(":{l}")).unwrap_or_default();
+    CliError::input(format!(
+        "{}{at}: key `{key}`: {message}",
+        spec.path.display()
+    ))
+}
+
+fn eval_failure(spec: &Spec, e: EvalFailure) -> CliError {
+    located(spec, &e.key, &e.table_key, &e.message)
+}
+
+/// Parameter values and pole-symbol values for a numeric command.
+pub fn numeric_values(spec: &Spec, set: &[String]) -> Result<Vec<(String, Rational)>, CliError> {
+    let assignments = parse_assignments(set)?;
+    let pole_symbols: Vec<&str> = spec
+        .pole_sets
+        .iter()
+        .flat_map(|p| match &p.poles {
+            PoleSpec::Symbols(s) => s.iter().map(String::as_str).collect(),
+            _ => Vec::new(),
+        })
+        .collect();
+    let mut param_overrides = Vec::new();
+    let mut pole_values = Vec::new();
+    for (name, value) in assignments {
+        if spec.parameters.contains(&name) {
+            param_overrides.push((name, value));
+        } else if pole_symbols.contains(&name.as_str()) {
+            let expr = Expr::parse(&value)
+                .map_err(|e| CliError::input(format!("--set {name}={value}: {e}")))?;
+            let v = expr.eval_rational(&|_| None).map_err(|e| {
+                CliError::input(format!("--set {name}={value}: must be a constant ({e})"))
+            })?;
+            pole_values.retain(|(n, _): &(String, Rational)| *n != name);
+            pole_values.push((name, v));
+        } else {
+            return Err(CliError::input(format!(
+                "--set {name}=…: `{name}` is neither a parameter nor a pole symbol of {}",
+                spec.path.display()
+            )));
+        }
+    }
+    let params = spec.numeric_values(&param_overrides)?;
+    let mut values: Vec<(String, Rational)> = spec.parameters.iter().cloned().zip(params).collect();
+    values.extend(pole_values);
+    Ok(values)
+}
+
+/// One placed pole set, or why it was skipped.
+pub enum Outcome {
+    Placed(Placement),
+    Skipped(String),
+}
+
+/// Places every (selected) pole set of a spec.
+pub fn place_all(
+    spec: &Spec,
+    values: &[(String, Rational)],
+    only: Option<&str>,
+) -> Result<Vec<(String, Outcome)>, CliError> {
+    if let Some(name) = only {
+        if !spec.pole_sets.iter().any(|p| p.name == name) {
+            return Err(CliError::input(format!(
+                "--poles {name}: {} has no pole set `{name}` (it has: {})",
+                spec.path.display(),
+                spec.pole_sets
+                    .iter()
+                    .map(|p| p.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+    }
+    let sys = ExactSystem::from_spec(spec, values).map_err(|e| eval_failure(spec, e))?;
+    // The exact level check does not depend on the poles: fail once, early.
+    place::check_levels(&sys)
+        .map_err(|e| CliError::job(format!("{}: {e}", spec.path.display())))?;
+    let mut out = Vec::new();
+    for (i, set) in spec.pole_sets.iter().enumerate() {
+        if only.is_some_and(|n| n != set.name) {
+            continue;
+        }
+        let poles = place::numeric_poles(set, values, i).map_err(|e| eval_failure(spec, e))?;
+        let outcome = match poles {
+            NumericPoles::Unavailable(why) => Outcome::Skipped(why),
+            NumericPoles::Poles(p) => match place::place(&sys, &p) {
+                Ok(placed) => Outcome::Placed(placed),
+                Err(place::PlaceError::Recursion(crate::epp::EppError::Poles(e))) => {
+                    return Err(located(
+                        spec,
+                        &format!("poles[{i}].values"),
+                        &format!("poles[{i}]"),
+                        &format!("pole set `{}`: {e}", set.name),
+                    ))
+                }
+                Err(e) => {
+                    return Err(CliError::job(format!(
+                        "{}: pole set `{}`: {e}",
+                        spec.path.display(),
+                        set.name
+                    )))
+                }
+            },
+        };
+        out.push((set.name.clone(), outcome));
+    }
+    Ok(out)
+}
+
+pub fn run(args: &PlaceArgs, out: &mut String) -> Result<(), CliError> {
+    let spec = Spec::load(&args.spec)?;
+    let values = numeric_values(&spec, &args.set)?;
+    let results = place_all(&spec, &values, args.poles.as_deref())?;
+    if args.json {
+        write_json(&spec, &values, &results, out);
+    } else {
+        write_text(&spec, &values, &results, out);
+    }
+    Ok(())
+}
+
+fn complex_pairs(zs: &[nalgebra::Complex<f64>]) -> Value {
+    Value::Array(zs.iter().map(|z| json!([z.re, z.im])).collect())
+}
+
+fn rational_json(q: &Rational) -> Value {
+    json!(q.to_string())
+}
+
+fn write_json(
+    spec: &Spec,
+    values: &[(String, Rational)],
+    results: &[(String, Outcome)],
+    out: &mut String,
+) {
+    let mut gains = Map::new();
+    let mut skipped = Map::new();
+    for (name, outcome) in results {
+        match outcome {
+            Outcome::Skipped(why) => {
+                skipped.insert(name.clone(), json!(why));
+            }
+            Outcome::Placed(p) => {
+                let matrix: Vec<Vec<f64>> = (0..p.gain.nrows())
+                    .map(|i| (0..p.gain.ncols()).map(|j| p.gain[(i, j)]).collect())
+                    .collect();
+                gains.insert(
+                    name.clone(),
+                    json!({
+                        "matrix": matrix,
+                        "spectrum": complex_pairs(&p.spectrum),
+                        "requested": complex_pairs(&p.requested),
+                        "max_pole_distance": p.max_pole_distance,
+                        "charpoly": {
+                            "requested": p.requested_charpoly.iter().map(rational_json).collect::<Vec<_>>(),
+                            "achieved": p.achieved_charpoly.iter().map(to_f64_nearest).collect::<Vec<_>>(),
+                            "abs_error": p.charpoly_abs_error,
+                            "rel_error": p.charpoly_rel_error,
+                        },
+                    }),
+                );
+            }
+        }
+    }
+    let vals: Map<String, Value> = values
+        .iter()
+        .map(|(n, v)| (n.clone(), json!(v.to_string())))
+        .collect();
+    let mut doc = Map::new();
+    doc.insert("name".into(), json!(spec.name));
+    doc.insert(
+        "synthesis".into(),
+        json!(match spec.synthesis {
+            Synthesis::Observer => "observer",
+            Synthesis::Controller => "controller",
+        }),
+    );
+    doc.insert("convention".into(), json!(convention(spec.synthesis)));
+    doc.insert("values".into(), Value::Object(vals));
+    doc.insert("gains".into(), Value::Object(gains));
+    if !skipped.is_empty() {
+        doc.insert("skipped".into(), Value::Object(skipped));
+    }
+    // serde_json's Map keeps insertion order only with `preserve_order`;
+    // without it keys are sorted — deterministic either way.
+    let _ = writeln!(out, "{}", Value::Object(doc));
+}
+
+fn fmt_complex(z: &nalgebra::Complex<f64>) -> String {
+    if z.im == 0.0 {
+        format!("{:+.6e}", z.re)
+    } else {
+        format!("{:+.6e}{:+.6e}i", z.re, z.im)
+    }
+}
+
+fn write_text(
+    spec: &Spec,
+    values: &[(String, Rational)],
+    results: &[(String, Outcome)],
+    out: &mut String,
+) {
+    let (gain_name, shape_note) = match spec.synthesis {
+        Synthesis::Observer => ("L", "n×m; observer x̂⁺ = A x̂ + B u + L (C x̂ − y)"),
+        Synthesis::Controller => ("K", "m×n; control u = K x"),
+    };
+    let _ = writeln!(
+        out,
+        "{} ({}): convention {}, gain {gain_name} ({shape_note})",
+        spec.name,
+        spec.path.display(),
+        convention(spec.synthesis)
+    );
+    let vals: Vec<String> = values.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+    let _ = writeln!(out, "at {}", vals.join(", "));
+    for (name, outcome) in results {
+        let _ = writeln!(out);
+        match outcome {
+            Outcome::Skipped(why) => {
+                let _ = writeln!(out, "pole set `{name}`: skipped — {why}");
+            }
+            Outcome::Placed(p) => {
+                let req: Vec<String> = p.requested.iter().map(fmt_complex).collect();
+                let _ = writeln!(out, "pole set `{name}`: requested {}", req.join(", "));
+                let _ = writeln!(out, "  {gain_name} =");
+                for i in 0..p.gain.nrows() {
+                    let row: Vec<String> = (0..p.gain.ncols())
+                        .map(|j| format!("{:>24.16e}", p.gain[(i, j)]))
+                        .collect();
+                    let _ = writeln!(out, "    [{} ]", row.join(""));
+                }
+                let ach: Vec<String> = p.spectrum.iter().map(fmt_complex).collect();
+                let _ = writeln!(out, "  achieved eigenvalues: {}", ach.join(", "));
+                let _ = writeln!(
+                    out,
+                    "  max distance to requested poles: {:.3e}",
+                    p.max_pole_distance
+                );
+                let _ = writeln!(
+                    out,
+                    "  characteristic polynomial of {} (exact, with this f64 gain): max coefficient error {:.3e} (relative {:.3e})",
+                    convention(spec.synthesis).trim_start_matches("eig"),
+                    p.charpoly_abs_error,
+                    p.charpoly_rel_error
+                );
+                if has_repeated(&p.requested) {
+                    let _ = writeln!(
+                        out,
+                        "  note: repeated poles — their eigenvalues are ill-conditioned (they move like the k-th root of a perturbation); judge by the coefficients"
+                    );
+                }
+            }
+        }
+    }
+}
+
+fn has_repeated(zs: &[nalgebra::Complex<f64>]) -> bool {
+    zs.iter()
+        .enumerate()
+        .any(|(i, a)| zs[i + 1..].iter().any(|b| a == b))
+}
