@@ -1,0 +1,332 @@
+//! The `polesynth` binary as users and outside tools drive it: exit codes,
+//! the JSON contract of DESIGN.md §4, and one-line errors that name the file,
+//! the line and the key — never a panic.
+
+use assert_cmd::Command;
+use std::path::{Path, PathBuf};
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn polesynth() -> Command {
+    let mut cmd = Command::cargo_bin("polesynth").expect("binary built");
+    cmd.current_dir(repo());
+    cmd
+}
+
+/// Writes `text` to a fresh file under cargo's per-target temporary folder.
+fn spec_file(name: &str, text: &[u8]) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-specs");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+struct Run {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+fn run(args: &[&str]) -> Run {
+    let out = polesynth().args(args).output().expect("runs");
+    Run {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+const GOOD: &str = r#"name = "di"
+synthesis = "observer"
+parameters = ["h"]
+[values]
+h = "0.5"
+[system]
+A = [["1", "h"], ["0", "1"]]
+C = [["1", "0"]]
+[[poles]]
+name = "deadbeat"
+values = ["0", "0"]
+"#;
+
+#[test]
+fn place_prints_the_verified_gain() {
+    let r = run(&["place", "specs/roll_yaw.toml"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stdout.contains("eig(A + L C)"));
+    assert!(r.stdout.contains("pole set `deadbeat`"));
+    assert!(r.stdout.contains("characteristic polynomial"));
+    assert!(r.stdout.contains("-4.0000000000000000e0"), "{}", r.stdout);
+    assert!(r.stderr.is_empty(), "{}", r.stderr);
+}
+
+#[test]
+fn place_json_follows_the_contract() {
+    let r = run(&[
+        "place",
+        "specs/pitch.toml",
+        "--json",
+        "--set",
+        "p1=0.1",
+        "--set",
+        "p2=0.2",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).expect("JSON");
+    assert_eq!(v["name"], "pitch");
+    assert_eq!(v["synthesis"], "observer");
+    assert_eq!(v["convention"], "eig(A + L C)");
+    let gains = v["gains"].as_object().unwrap();
+    assert_eq!(
+        gains.keys().collect::<Vec<_>>(),
+        vec!["deadbeat", "smooth", "tunable"]
+    );
+    // Deadbeat pitch gain (−2, −1/h) at h = 1/2, exactly representable.
+    let l = &gains["deadbeat"]["matrix"];
+    assert_eq!(l[0][0].as_f64(), Some(-2.0));
+    assert_eq!(l[1][0].as_f64(), Some(-2.0));
+    for (_, g) in gains {
+        let m = g["matrix"].as_array().unwrap();
+        assert_eq!(m.len(), 2);
+        assert_eq!(m[0].as_array().unwrap().len(), 1);
+        let spectrum = g["spectrum"].as_array().unwrap();
+        assert_eq!(spectrum.len(), 2);
+        assert_eq!(spectrum[0].as_array().unwrap().len(), 2);
+    }
+}
+
+#[test]
+fn place_output_is_deterministic() {
+    let a = run(&["place", "specs/roll_yaw.toml", "--json"]);
+    let b = run(&["place", "specs/roll_yaw.toml", "--json"]);
+    assert_eq!(a.code, 0);
+    assert_eq!(a.stdout, b.stdout);
+}
+
+#[test]
+fn set_overrides_and_selects() {
+    let r = run(&[
+        "place",
+        "specs/pitch.toml",
+        "--json",
+        "--set",
+        "h=0.25",
+        "--poles",
+        "deadbeat",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    assert_eq!(v["gains"]["deadbeat"]["matrix"][1][0].as_f64(), Some(-4.0));
+    assert!(v["gains"].get("smooth").is_none());
+}
+
+#[test]
+fn symbolic_pole_sets_are_skipped_with_a_reason() {
+    let r = run(&["place", "specs/pitch.toml", "--json"]);
+    assert_eq!(r.code, 0);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    assert!(v["skipped"]["tunable"]
+        .as_str()
+        .unwrap()
+        .contains("--set p1="));
+}
+
+#[test]
+fn unobservable_pair_fails_with_exit_1_and_names_the_level() {
+    let text = GOOD.replace(
+        r#"A = [["1", "h"], ["0", "1"]]"#,
+        r#"A = [["1", "0"], ["0", "1 + h"]]"#,
+    );
+    let path = spec_file("unobservable", text.as_bytes());
+    let r = run(&["place", path.to_str().unwrap()]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("not observable"), "{}", r.stderr);
+    assert!(r.stderr.contains("level 1"), "{}", r.stderr);
+    assert_eq!(r.stderr.trim().lines().count(), 1, "{}", r.stderr);
+}
+
+#[test]
+fn uncontrollable_pair_fails_with_exit_1() {
+    let text = r#"name = "c"
+synthesis = "controller"
+parameters = []
+[system]
+A = [["1", "0"], ["0", "2"]]
+B = [["1"], ["0"]]
+[[poles]]
+name = "deadbeat"
+values = ["0", "0"]
+"#;
+    let path = spec_file("uncontrollable", text.as_bytes());
+    let r = run(&["place", path.to_str().unwrap()]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("not controllable"), "{}", r.stderr);
+}
+
+#[test]
+fn complex_pair_with_one_output_is_bad_input_pointing_to_coefficients() {
+    let text = GOOD.replace(r#"values = ["0", "0"]"#, r#"values = [["0.5", "0.1"]]"#);
+    let path = spec_file("complex_m1", text.as_bytes());
+    let r = run(&["place", path.to_str().unwrap()]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("coefficients"), "{}", r.stderr);
+    assert!(r.stderr.contains(":11:"), "names the line: {}", r.stderr);
+}
+
+/// One bad spec per class of error: `(name, edit of GOOD, key expected in the
+/// message, line expected)`. Every one must exit 2 with a single line naming
+/// file, line and key, and must not panic.
+#[test]
+fn every_class_of_bad_input_exits_2_with_a_located_message() {
+    let cases: &[(&str, &str, &str, &str, Option<usize>)] = &[
+        (
+            "unknown_symbol",
+            r#"["1", "h"]"#,
+            r#"["1", "k"]"#,
+            "system.A[0][1]",
+            Some(7),
+        ),
+        (
+            "unparsable",
+            r#"["1", "h"]"#,
+            r#"["1", "h*"]"#,
+            "system.A[0][1]",
+            Some(7),
+        ),
+        (
+            "non_square",
+            r#"A = [["1", "h"], ["0", "1"]]"#,
+            r#"A = [["1", "h"]]"#,
+            "system.A",
+            Some(7),
+        ),
+        (
+            "c_columns",
+            r#"C = [["1", "0"]]"#,
+            r#"C = [["1", "0", "0"]]"#,
+            "system.C",
+            Some(8),
+        ),
+        (
+            "pole_count",
+            r#"values = ["0", "0"]"#,
+            r#"values = ["0"]"#,
+            "poles[0].values",
+            Some(11),
+        ),
+        (
+            "bad_ident",
+            r#"name = "di""#,
+            r#"name = "2di""#,
+            "name",
+            Some(1),
+        ),
+        (
+            "keyword",
+            r#"parameters = ["h"]"#,
+            r#"parameters = ["h", "int"]"#,
+            "parameters[1]",
+            Some(3),
+        ),
+        (
+            "bad_value",
+            r#"h = "0.5""#,
+            r#"h = "nan""#,
+            "values.h",
+            Some(5),
+        ),
+        (
+            "unknown_key",
+            r#"[values]"#,
+            "colour = \"red\"\n[values]",
+            "colour",
+            Some(4),
+        ),
+        (
+            "bad_synthesis",
+            r#"synthesis = "observer""#,
+            r#"synthesis = "estimator""#,
+            "synthesis",
+            Some(2),
+        ),
+        ("toml_syntax", r#"[values]"#, r#"[values"#, "", Some(4)),
+    ];
+    for (name, from, to, key, line) in cases {
+        assert_eq!(GOOD.matches(from).count(), 1, "{name}: ambiguous edit");
+        let text = GOOD.replacen(from, to, 1);
+        let path = spec_file(name, text.as_bytes());
+        let r = run(&["place", path.to_str().unwrap()]);
+        assert_eq!(r.code, 2, "{name}: exit {} — {}", r.code, r.stderr);
+        assert!(!r.stderr.contains("panicked"), "{name}: {}", r.stderr);
+        assert_eq!(r.stderr.trim().lines().count(), 1, "{name}: {}", r.stderr);
+        assert!(
+            r.stderr.contains(path.to_str().unwrap()),
+            "{name}: names the file: {}",
+            r.stderr
+        );
+        if !key.is_empty() {
+            assert!(
+                r.stderr.contains(&format!("`{key}`")),
+                "{name}: names key {key}: {}",
+                r.stderr
+            );
+        }
+        if let Some(l) = line {
+            assert!(
+                r.stderr.contains(&format!(":{l}:")),
+                "{name}: names line {l}: {}",
+                r.stderr
+            );
+        }
+        assert!(r.stdout.is_empty(), "{name}: no partial output");
+    }
+}
+
+#[test]
+fn duplicate_pole_sets_and_non_utf8_and_missing_values() {
+    let dup = format!("{GOOD}[[poles]]\nname = \"deadbeat\"\nvalues = [\"0.1\", \"0.2\"]\n");
+    let missing = GOOD.replace("[values]\nh = \"0.5\"\n", "");
+    let mut bytes = GOOD.as_bytes().to_vec();
+    bytes.extend_from_slice(b"# \xff\xfe\n");
+    for (name, text, needle) in [
+        ("dup", dup.into_bytes(), "deadbeat"),
+        ("missing_value", missing.into_bytes(), "h"),
+        ("non_utf8", bytes, "UTF-8"),
+    ] {
+        let path = spec_file(name, &text);
+        let r = run(&["place", path.to_str().unwrap()]);
+        assert_eq!(r.code, 2, "{name}: {}", r.stderr);
+        assert!(r.stderr.contains(needle), "{name}: {}", r.stderr);
+        assert!(!r.stderr.contains("panicked"), "{name}: {}", r.stderr);
+    }
+}
+
+#[test]
+fn bad_command_line_is_exit_2() {
+    for args in [
+        vec!["place", "specs/pitch.toml", "--set", "h"],
+        vec!["place", "specs/pitch.toml", "--set", "nosuch=1"],
+        vec!["place", "specs/pitch.toml", "--set", "h=1/0"],
+        vec!["place", "specs/pitch.toml", "--set", "p1=h"],
+        vec!["place", "specs/pitch.toml", "--poles", "nosuch"],
+        vec!["place", "specs/does_not_exist.toml"],
+        vec!["place"],
+        vec!["frobnicate"],
+    ] {
+        let r = run(&args);
+        assert_eq!(r.code, 2, "{args:?}: {}", r.stderr);
+        assert!(!r.stderr.contains("panicked"), "{args:?}: {}", r.stderr);
+    }
+}
+
+#[test]
+fn division_by_zero_at_the_values_is_located() {
+    let text = GOOD.replace(r#"["1", "h"]"#, r#"["1", "1/(h - 1/2)"]"#);
+    let path = spec_file("div0", text.as_bytes());
+    let r = run(&["place", path.to_str().unwrap()]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("system.A[0][1]"), "{}", r.stderr);
+}
