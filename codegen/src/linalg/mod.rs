@@ -46,6 +46,7 @@ pub trait Backend {
     fn neg(&self, a: &Self::Scalar) -> Self::Scalar;
 
     /// An `rows × cols` matrix with entries `f(i, j)`.
+    #[allow(clippy::wrong_self_convention)] // `self` is the backend, not a value
     fn from_fn(
         &self,
         rows: usize,

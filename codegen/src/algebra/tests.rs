@@ -1,0 +1,406 @@
+//! Tests of the engine: unit tests for the error paths and fixed cases,
+//! property tests (proptest) for the algebraic laws.
+//!
+//! The default case counts keep `cargo test` short; set `PROPTEST_CASES`
+//! (e.g. `PROPTEST_CASES=20000`) for a long run — it then applies to every
+//! property.
+
+use super::expr::Expr;
+use super::gcd::{gcd_reference, gcd_u};
+use super::*;
+use proptest::prelude::*;
+use rug::Rational;
+use std::sync::Arc;
+
+const VARS: [&str; 5] = ["a", "b", "c", "d", "e"];
+
+fn ring() -> Arc<Ring> {
+    Ring::new(&VARS).unwrap()
+}
+
+fn cfg(default_cases: u32) -> ProptestConfig {
+    let mut c = ProptestConfig::default();
+    if std::env::var("PROPTEST_CASES").is_err() {
+        c.cases = default_cases;
+    }
+    c
+}
+
+fn p(r: &Arc<Ring>, s: &str) -> Poly {
+    RationalFunction::parse(r, s).unwrap().to_poly().unwrap()
+}
+
+fn rf(r: &Arc<Ring>, s: &str) -> RationalFunction {
+    RationalFunction::parse(r, s).unwrap()
+}
+
+/// Random sparse polynomial: up to `max_terms` terms, exponents ≤ 3,
+/// small integer or half-integer coefficients.
+fn poly_strategy(max_terms: usize) -> impl Strategy<Value = Poly> {
+    prop::collection::vec(
+        (prop::collection::vec(0u32..=3, 5), -9i64..=9, 1i64..=2),
+        0..=max_terms,
+    )
+    .prop_map(|ts| {
+        let r = ring();
+        let terms: Vec<(Vec<u32>, Rational)> = ts
+            .into_iter()
+            .map(|(e, n, d)| (e, Rational::from((n, d))))
+            .collect();
+        Poly::from_terms(&r, &terms).unwrap()
+    })
+}
+
+/// Polynomials in the first three variables with exponents ≤ 2: the
+/// primitive-PRS reference gcd is exponential beyond that.
+fn small_poly_strategy() -> impl Strategy<Value = Poly> {
+    prop::collection::vec((prop::collection::vec(0u32..=2, 3), -9i64..=9), 0..=4).prop_map(|ts| {
+        let r = ring();
+        let terms: Vec<(Vec<u32>, Rational)> = ts
+            .into_iter()
+            .map(|(mut e, n)| {
+                e.extend([0, 0]);
+                (e, Rational::from(n))
+            })
+            .collect();
+        Poly::from_terms(&r, &terms).unwrap()
+    })
+}
+
+fn nonzero(max_terms: usize) -> impl Strategy<Value = Poly> {
+    poly_strategy(max_terms).prop_filter("nonzero", |p| !p.is_zero())
+}
+
+fn point_strategy() -> impl Strategy<Value = Vec<Rational>> {
+    prop::collection::vec((-7i64..=7, 1i64..=5), 5)
+        .prop_map(|v| v.into_iter().map(|(n, d)| Rational::from((n, d))).collect())
+}
+
+fn expr_strategy() -> impl Strategy<Value = Expr> {
+    let leaf = prop_oneof![
+        (-5i64..=5, 1i64..=3).prop_map(|(n, d)| Expr::Num(Rational::from((n, d)))),
+        prop::sample::select(VARS.to_vec()).prop_map(|s| Expr::Sym(s.to_string())),
+    ];
+    leaf.prop_recursive(5, 40, 2, |inner| {
+        prop_oneof![
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| Expr::Add(Box::new(a), Box::new(b))),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| Expr::Sub(Box::new(a), Box::new(b))),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| Expr::Mul(Box::new(a), Box::new(b))),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| Expr::Div(Box::new(a), Box::new(b))),
+            inner.clone().prop_map(|a| Expr::Neg(Box::new(a))),
+            (inner, -2i32..=3).prop_map(|(a, k)| Expr::Pow(Box::new(a), k)),
+        ]
+    })
+}
+
+// ---- unit tests --------------------------------------------------------------
+
+#[test]
+fn order_is_graded_lex_and_printing_follows_it() {
+    let r = ring();
+    let x = p(&r, "e + a*b + a^2 + 1 + b^3");
+    assert_eq!(x.to_string(), "b^3 + a^2 + a*b + e + 1");
+    assert_eq!(p(&r, "-a + 1/2").to_string(), "-a + 1/2");
+}
+
+#[test]
+fn bad_input_is_an_error_value() {
+    let r = ring();
+    let other = Ring::new(&["a", "z"]).unwrap();
+    let a = p(&r, "a");
+    let z = Poly::var(&other, "a").unwrap();
+    assert_eq!(a.try_add(&z), Err(AlgebraError::RingMismatch));
+    assert_eq!(a.try_mul(&z), Err(AlgebraError::RingMismatch));
+    assert_eq!(a.gcd(&z), Err(AlgebraError::RingMismatch));
+    assert_eq!(
+        a.try_div_exact(&Poly::zero(&r)),
+        Err(AlgebraError::DivisionByZero)
+    );
+    assert_eq!(
+        a.try_div_exact(&p(&r, "a + 1")),
+        Err(AlgebraError::NotExact)
+    );
+    assert_eq!(
+        p(&r, "a^2 + 1").try_div_exact(&p(&r, "a")),
+        Err(AlgebraError::NotExact)
+    );
+    let ra = rf(&r, "a");
+    assert_eq!(
+        ra.try_div(&RationalFunction::zero(&r)),
+        Err(AlgebraError::DivisionByZero)
+    );
+    assert_eq!(
+        RationalFunction::parse(&r, "1/(a - a)"),
+        Err(AlgebraError::DivisionByZero)
+    );
+    assert_eq!(
+        RationalFunction::parse(&r, "q + 1"),
+        Err(AlgebraError::UnknownSymbol("q".into()))
+    );
+    assert!(matches!(
+        RationalFunction::parse(&r, "a +"),
+        Err(AlgebraError::Parse(_))
+    ));
+    assert_eq!(
+        RationalFunction::from_expr(&other, &Expr::parse("a").unwrap())
+            .unwrap()
+            .try_add(&ra),
+        Err(AlgebraError::RingMismatch)
+    );
+    assert_eq!(a.pow(40_000), Err(AlgebraError::ExponentOverflow));
+    assert!(Ring::new(&["1x"]).is_err());
+    assert!(Ring::new(&vec!["v"; MAX_VARS + 1]).is_err());
+    assert_eq!(
+        a.eval_rational(&[Rational::from(1)]),
+        Err(AlgebraError::Arity {
+            expected: 5,
+            got: 1
+        })
+    );
+    assert_eq!(
+        ra.eval_rational(&[
+            Rational::new(),
+            Rational::new(),
+            Rational::new(),
+            Rational::new(),
+            Rational::new()
+        ]),
+        Ok(Rational::new())
+    );
+    assert_eq!(
+        rf(&r, "1/a").eval_rational(&vec![Rational::new(); 5]),
+        Err(AlgebraError::DivisionByZero)
+    );
+}
+
+#[test]
+fn gcd_fixed_cases() {
+    let r = ring();
+    let g = p(&r, "a^2*b - 3*c + 1");
+    let x = p(&r, "(a + b)^3*(c - d)").try_mul(&g).unwrap();
+    let y = p(&r, "(a + b)*(c + d)^2*e").try_mul(&g).unwrap();
+    assert_eq!(x.gcd(&y).unwrap(), g.try_mul(&p(&r, "a + b")).unwrap());
+    assert_eq!(
+        p(&r, "6*a^2*b").gcd(&p(&r, "4*a*b^3 + 2*a^2")).unwrap(),
+        p(&r, "a")
+    );
+    assert_eq!(p(&r, "a + 1").gcd(&p(&r, "a - 1")).unwrap(), p(&r, "1"));
+    assert_eq!(
+        p(&r, "-2*a - 2").gcd(&Poly::zero(&r)).unwrap(),
+        p(&r, "a + 1")
+    );
+    // Content in the non-main variables only.
+    assert_eq!(
+        p(&r, "b*a + b").gcd(&p(&r, "b*a^2 - b")).unwrap(),
+        p(&r, "a*b + b")
+    );
+    // Large coefficients need several primes.
+    let big = p(&r, "123456789012345678901*a*b - 98765432109876543211*c^2");
+    let x = big.try_mul(&p(&r, "a - 77777777777*e")).unwrap();
+    let y = big.try_mul(&p(&r, "a + 1")).unwrap();
+    assert_eq!(x.gcd(&y).unwrap(), big);
+}
+
+#[test]
+fn division_with_remainder_by_univariate() {
+    let r = ring();
+    let a = p(&r, "a^3*b + 2*a*c - 5");
+    let d = p(&r, "2*a^2 + 1");
+    let (q, rem) = a.div_rem_univariate(&d, 0).unwrap();
+    assert_eq!(q.try_mul(&d).unwrap().try_add(&rem).unwrap(), a);
+    assert!(rem.degree(0).unwrap() < 2);
+    assert_eq!(
+        a.div_rem_univariate(&p(&r, "a + b"), 0),
+        Err(AlgebraError::NotUnivariate)
+    );
+}
+
+#[test]
+fn coprime_basis_refines_shared_factors() {
+    let r = ring();
+    let basis = coprime_squarefree_basis(&[
+        p(&r, "(a + 1)^2*(b - 1)"),
+        p(&r, "(a + 1)*(a - b)"),
+        p(&r, "3*(b - 1)^3*c"),
+    ])
+    .unwrap();
+    let shown: Vec<String> = basis.iter().map(|f| f.to_string()).collect();
+    assert_eq!(shown, ["c", "b - 1", "a + 1", "a - b"]);
+    let f = rf(&r, "1/((a + 1)^2*(a*b - a))");
+    let shown: Vec<String> = f
+        .denominator_factors()
+        .iter()
+        .map(|f| f.to_string())
+        .collect();
+    assert_eq!(shown, ["a", "b - 1", "a + 1"]);
+}
+
+#[test]
+fn latex_output() {
+    let r = Ring::new(&["a13", "Omega", "p_1"]).unwrap();
+    let f = RationalFunction::parse(&r, "(a13^2 - Omega)/(3*p_1)").unwrap();
+    assert_eq!(
+        f.to_latex(),
+        "\\frac{\\frac{1}{3} a_{13}^{2} - \\frac{1}{3} \\mathit{Omega}}{p_{1}}"
+    );
+}
+
+#[test]
+fn deep_sums_do_not_overflow_the_stack() {
+    let r = ring();
+    let s = vec!["a"; 20_000].join(" + ");
+    assert_eq!(rf(&r, &s).to_string(), "20000*a");
+}
+
+// ---- properties -----------------------------------------------------------------
+
+proptest! {
+    #![proptest_config(cfg(300))]
+
+    #[test]
+    fn ring_axioms(x in poly_strategy(5), y in poly_strategy(5), z in poly_strategy(5)) {
+        let add = |a: &Poly, b: &Poly| a.try_add(b).unwrap();
+        let mul = |a: &Poly, b: &Poly| a.try_mul(b).unwrap();
+        prop_assert_eq!(add(&add(&x, &y), &z), add(&x, &add(&y, &z)));
+        prop_assert_eq!(add(&x, &y), add(&y, &x));
+        prop_assert_eq!(mul(&mul(&x, &y), &z), mul(&x, &mul(&y, &z)));
+        prop_assert_eq!(mul(&x, &y), mul(&y, &x));
+        prop_assert_eq!(mul(&x, &add(&y, &z)), add(&mul(&x, &y), &mul(&x, &z)));
+        prop_assert!(x.try_sub(&x).unwrap().is_zero());
+        prop_assert_eq!(mul(&x, &Poly::one(x.ring())), x.clone());
+        prop_assert_eq!(add(&x, &-&y), x.try_sub(&y).unwrap());
+    }
+
+    #[test]
+    fn exact_division_inverts_multiplication(x in poly_strategy(6), y in nonzero(6)) {
+        let xy = x.try_mul(&y).unwrap();
+        prop_assert_eq!(xy.try_div_exact(&y).unwrap(), x);
+    }
+
+    #[test]
+    fn gcd_laws(x in nonzero(4), y in nonzero(4), g in nonzero(4)) {
+        let xg = x.try_mul(&g).unwrap();
+        let yg = y.try_mul(&g).unwrap();
+        let d = xg.gcd(&yg).unwrap();
+        // gcd(x·g, y·g) = g·gcd(x, y) up to a unit (both sides normalized).
+        prop_assert_eq!(&d, &g.try_mul(&x.gcd(&y).unwrap()).unwrap().primitive_part());
+        prop_assert!(xg.try_div_exact(&d).is_ok());
+        prop_assert!(yg.try_div_exact(&d).is_ok());
+        let (cx, cy, _) = xg.gcd_cofactors(&yg).unwrap();
+        prop_assert!(cx.gcd(&cy).unwrap().is_one());
+    }
+
+    #[test]
+    fn gcd_matches_reference(x in small_poly_strategy(), y in small_poly_strategy(), g in small_poly_strategy()) {
+        let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
+        prop_assert_eq!(gcd_u(&xg, &yg), gcd_reference(&xg, &yg));
+    }
+
+    #[test]
+    fn canonical_form_is_unique(a in poly_strategy(4), b in nonzero(4), c in poly_strategy(4), d in nonzero(4), g in nonzero(3)) {
+        let r = a.ring().clone();
+        let f = |n: &Poly, m: &Poly| RationalFunction::new(n, m).unwrap();
+        // a/b + c/d two ways: Henrici's sum, and one fraction over b·d·g / g.
+        let s1 = f(&a, &b).try_add(&f(&c, &d)).unwrap();
+        let num = a.try_mul(&d).unwrap().try_add(&c.try_mul(&b).unwrap()).unwrap().try_mul(&g).unwrap();
+        let den = b.try_mul(&d).unwrap().try_mul(&g).unwrap();
+        let s2 = f(&num, &den);
+        prop_assert!(s1.check_canonical().is_ok(), "{:?}", s1.check_canonical());
+        prop_assert!(s2.check_canonical().is_ok());
+        prop_assert_eq!(&s1, &s2);
+        prop_assert_eq!(s1.to_string(), s2.to_string());
+        // Products, quotients and inverses stay canonical.
+        let q = f(&a, &b).try_div(&f(&d, &g)).unwrap();
+        prop_assert!(q.check_canonical().is_ok());
+        prop_assert_eq!(q.try_mul(&f(&d, &g)).unwrap(), f(&a, &b));
+        let _ = r;
+    }
+
+    #[test]
+    fn print_parse_round_trip(a in poly_strategy(5), b in nonzero(5), k in -2i32..=2) {
+        let x = RationalFunction::new(&a, &b).unwrap();
+        let x = if x.is_zero() && k < 0 { x } else { x.pow(k).unwrap() };
+        let back = RationalFunction::parse(a.ring(), &x.to_string()).unwrap();
+        prop_assert_eq!(&back, &x);
+        let pb = RationalFunction::parse(a.ring(), &a.to_string()).unwrap();
+        prop_assert_eq!(pb.to_poly().unwrap(), a);
+    }
+
+    #[test]
+    fn evaluation_agrees_with_the_unexpanded_expression(e in expr_strategy(), pt in point_strategy()) {
+        let r = ring();
+        let env = |s: &str| VARS.iter().position(|v| *v == s).map(|i| pt[i].clone());
+        match e.eval_rational(&env) {
+            Ok(v) => {
+                let f = RationalFunction::from_expr(&r, &e).unwrap();
+                prop_assert!(f.check_canonical().is_ok());
+                prop_assert_eq!(f.eval_rational(&pt).unwrap(), v.clone());
+                let fl: Vec<f64> = pt.iter().map(|q| q.to_f64()).collect();
+                let approx = f.eval_f64(&fl).unwrap();
+                prop_assert!((approx - v.to_f64()).abs() <= 1e-6 * (1.0 + v.to_f64().abs()));
+            }
+            Err(_) => {
+                // Division by zero inside the expression at this point, or
+                // identically: the engine may still have a value there.
+                let _ = RationalFunction::from_expr(&r, &e);
+            }
+        }
+    }
+
+    #[test]
+    fn order_of_operations_does_not_change_the_output(ts in prop::collection::vec((poly_strategy(3), nonzero(2)), 1..6)) {
+        let fs: Vec<RationalFunction> = ts.iter().map(|(n, d)| RationalFunction::new(n, d).unwrap()).collect();
+        let r = ring();
+        let fwd = fs.iter().fold(RationalFunction::zero(&r), |s, f| s.try_add(f).unwrap());
+        let rev = fs.iter().rev().fold(RationalFunction::zero(&r), |s, f| f.try_add(&s).unwrap());
+        // Pairwise tree sum.
+        let mut level = fs.clone();
+        while level.len() > 1 {
+            level = level.chunks(2).map(|c| if c.len() == 2 { c[0].try_add(&c[1]).unwrap() } else { c[0].clone() }).collect();
+        }
+        prop_assert_eq!(fwd.to_string(), rev.to_string());
+        prop_assert_eq!(fwd.to_string(), level[0].to_string());
+        prop_assert_eq!(fwd.to_latex(), rev.to_latex());
+    }
+
+    #[test]
+    fn substitution_and_derivative(x in poly_strategy(5), y in poly_strategy(5), q in poly_strategy(3), pt in point_strategy(), k in 0usize..5) {
+        // Evaluating after substitution = evaluating at the substituted point.
+        let s = x.substitute(k, &q).unwrap();
+        let mut pt2 = pt.clone();
+        pt2[k] = q.eval_rational(&pt).unwrap();
+        prop_assert_eq!(s.eval_rational(&pt).unwrap(), x.eval_rational(&pt2).unwrap());
+        // Product rule.
+        let xy = x.try_mul(&y).unwrap();
+        let lhs = xy.derivative(k);
+        let rhs = x.derivative(k).try_mul(&y).unwrap().try_add(&x.try_mul(&y.derivative(k)).unwrap()).unwrap();
+        prop_assert_eq!(lhs, rhs);
+        // Content times primitive part.
+        prop_assert_eq!(x.primitive_part().scale(&x.content()), x);
+    }
+
+    #[test]
+    fn squarefree_basis_is_coprime_and_covers(x in nonzero(3), y in nonzero(3)) {
+        let xy2 = x.try_mul(&y).unwrap().try_mul(&y).unwrap();
+        let basis = coprime_squarefree_basis(&[xy2.clone(), x.clone()]).unwrap();
+        for (i, f) in basis.iter().enumerate() {
+            for g in &basis[i + 1..] {
+                prop_assert!(f.gcd(g).unwrap().is_one());
+            }
+            prop_assert!(!f.is_constant());
+            prop_assert!(xy2.try_div_exact(f).is_ok());
+        }
+        // Every irreducible factor of x·y² is covered: dividing out the gcd
+        // with the product of the basis until it is 1 leaves a constant.
+        let prod = basis.iter().fold(Poly::one(x.ring()), |a, f| a.try_mul(f).unwrap());
+        let mut rest = xy2.clone();
+        loop {
+            let g = rest.gcd(&prod).unwrap();
+            if g.is_constant() {
+                break;
+            }
+            rest = rest.try_div_exact(&g).unwrap();
+        }
+        prop_assert!(rest.is_constant(), "{} left over", rest);
+    }
+}
