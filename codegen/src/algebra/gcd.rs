@@ -184,14 +184,23 @@ pub fn coprime_squarefree_basis(polys: &[Poly]) -> Result<Vec<Poly>, AlgebraErro
             }
             continue;
         }
-        for piece in pieces(p) {
-            if !piece.is_constant() {
-                refine(&mut basis, squarefree_part(&piece));
-            }
+        add_to_basis(&mut basis, p);
+    }
+    Ok(basis)
+}
+
+/// Refines the sorted coprime squarefree `basis` with the factors of `p`
+/// (same ring assumed); keeps it sorted.
+pub(crate) fn add_to_basis(basis: &mut Vec<Poly>, p: &Poly) {
+    if p.is_constant() {
+        return;
+    }
+    for piece in pieces(p) {
+        if !piece.is_constant() {
+            refine(basis, squarefree_part(&piece));
         }
     }
     basis.sort_by(|a, b| a.canonical_cmp(b));
-    Ok(basis)
 }
 
 /// Cheap partial factors of `p` whose refinement splits it further than its
@@ -219,7 +228,7 @@ fn pieces(p: &Poly) -> Vec<Poly> {
 }
 
 /// Adds the squarefree `q` to the coprime squarefree `basis`.
-pub(crate) fn refine(basis: &mut Vec<Poly>, mut q: Poly) {
+fn refine(basis: &mut Vec<Poly>, mut q: Poly) {
     let mut i = 0;
     while i < basis.len() && !q.is_constant() {
         let g = gcd_u(&basis[i], &q);

@@ -30,6 +30,7 @@ mod ring;
 #[cfg(test)]
 mod tests;
 
+pub(crate) use gcd::add_to_basis;
 pub use gcd::coprime_squarefree_basis;
 pub use poly::Poly;
 pub use rational::RationalFunction;
