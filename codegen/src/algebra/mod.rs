@@ -19,6 +19,8 @@
 //! assert_eq!(f.to_string(), "1/2*a - 1/2");
 //! ```
 
+#[doc(hidden)]
+pub mod bench_inputs;
 pub mod expr;
 mod gcd;
 mod modgcd;

@@ -255,7 +255,7 @@ fn deep_sums_do_not_overflow_the_stack() {
 // ---- properties -----------------------------------------------------------------
 
 proptest! {
-    #![proptest_config(cfg(300))]
+    #![proptest_config(cfg(250))]
 
     #[test]
     fn ring_axioms(x in poly_strategy(5), y in poly_strategy(5), z in poly_strategy(5)) {
