@@ -45,7 +45,11 @@ def read_cases(path):
 
 
 def median_time(fn, budget=2.0, min_runs=3, max_runs=200):
+    t = time.perf_counter()
     fn()  # warm caches, as the Rust side does
+    first = time.perf_counter() - t
+    if first > budget:
+        return first, 1  # one slow run is an honest enough median
     times, start = [], time.perf_counter()
     while len(times) < min_runs or (time.perf_counter() - start < budget and len(times) < max_runs):
         t = time.perf_counter()
@@ -88,7 +92,7 @@ def main():
                 best = (t, label)
         r = rust[name]["median_s"]
         ratios.append(best[0] / r)
-        print(f"{name:24} {r * 1e3:10.3f}ms {best[0] * 1e3:10.3f}ms {best[0] / r:8.0f}x  {best[1]}")
+        print(f"{name:24} {r * 1e3:10.3f}ms {best[0] * 1e3:10.3f}ms {best[0] / r:8.0f}x  {best[1]}", flush=True)
     print(f"geometric mean ratio: {statistics.geometric_mean(ratios):.0f}x, minimum: {min(ratios):.0f}x")
 
 
