@@ -4,6 +4,7 @@
 
 pub mod algebra;
 pub mod cli;
+pub mod derive;
 pub mod epp;
 pub mod linalg;
 pub mod place;

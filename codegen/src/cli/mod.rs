@@ -3,7 +3,8 @@
 //! Exit codes: 0 success, 1 the job failed (e.g. the pair is unobservable),
 //! 2 bad input (the message names the file, line and key).
 
-mod place;
+mod derive;
+pub mod place;
 
 use clap::{Parser, Subcommand};
 use std::fmt;
@@ -23,6 +24,26 @@ pub struct Cli {
 pub enum Command {
     /// f64 gains from the matrix algorithm at the spec's values, verified.
     Place(PlaceArgs),
+    /// Closed-form gains and their validity conditions.
+    Derive(DeriveArgs),
+}
+
+#[derive(clap::Args, Debug)]
+pub struct DeriveArgs {
+    /// The spec file (TOML).
+    pub spec: PathBuf,
+    /// Print JSON (the shape of DESIGN.md §4).
+    #[arg(long, conflicts_with_all = ["latex", "markdown"])]
+    pub json: bool,
+    /// Print LaTeX.
+    #[arg(long, conflicts_with = "markdown")]
+    pub latex: bool,
+    /// Print a Markdown report with LaTeX formulas.
+    #[arg(long)]
+    pub markdown: bool,
+    /// Only this pole set (default: all of them).
+    #[arg(long = "poles", value_name = "NAME")]
+    pub poles: Option<String>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -92,6 +113,7 @@ pub fn main() -> ExitCode {
     let mut out = String::new();
     let result = match &cli.command {
         Command::Place(args) => place::run(args, &mut out),
+        Command::Derive(args) => derive::run(args, &mut out),
     };
     match result {
         Ok(()) => {

@@ -12,6 +12,7 @@
 //! DESIGN.md §3 explains why the semi-inverse must be Moore–Penrose: the
 //! paper's `P^T` with a non-normalized `P` does not place the poles.
 
+pub mod exact;
 pub mod float;
 pub mod rational;
 

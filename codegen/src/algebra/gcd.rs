@@ -1,0 +1,215 @@
+//! Polynomial gcd (front end), the slow reference gcd used by tests, and the
+//! coprime squarefree basis used for validity conditions.
+
+use super::modgcd::modular_gcd;
+use super::poly::Poly;
+use super::AlgebraError;
+use rug::Integer;
+
+impl Poly {
+    /// The gcd over Q, normalized: integer primitive with positive leading
+    /// coefficient (zero only when both inputs are zero).
+    ///
+    /// ```
+    /// use polesynth::algebra::{Poly, Ring};
+    /// let r = Ring::new(&["x", "y"]).unwrap();
+    /// let p = |s: &str| polesynth::algebra::RationalFunction::parse(&r, s).unwrap().to_poly().unwrap();
+    /// let g = p("(x + y)*(x - 2*y)").gcd(&p("3*(x + y)^2*y")).unwrap();
+    /// assert_eq!(g, p("x + y"));
+    /// ```
+    pub fn gcd(&self, other: &Poly) -> Result<Poly, AlgebraError> {
+        self.check_ring(other)?;
+        Ok(gcd_u(self, other))
+    }
+
+    /// `self / gcd(self, other)` and `other / gcd(self, other)` with the gcd.
+    pub fn gcd_cofactors(&self, other: &Poly) -> Result<(Poly, Poly, Poly), AlgebraError> {
+        let g = self.gcd(other)?;
+        if g.is_zero() {
+            return Ok((g.clone(), g.clone(), g));
+        }
+        Ok((self.div_exact_u(&g)?, other.div_exact_u(&g)?, g))
+    }
+}
+
+/// gcd, same ring assumed.
+pub(crate) fn gcd_u(a: &Poly, b: &Poly) -> Poly {
+    if a.is_zero() {
+        return b.primitive_part();
+    }
+    if b.is_zero() {
+        return a.primitive_part();
+    }
+    if a.is_constant() || b.is_constant() {
+        return Poly::one(&a.ring);
+    }
+    let (a, b) = (a.primitive_part(), b.primitive_part());
+    if a == b {
+        return a;
+    }
+    let ring = &a.ring;
+    let (ma, mb) = (a.monomial_content(), b.monomial_content());
+    let m = ring.mono_min(ma, mb);
+    let mono = Poly::from_int_terms(ring, vec![(m, Integer::from(1))], Integer::from(1));
+    if a.nterms() == 1 || b.nterms() == 1 {
+        return mono;
+    }
+    let strip = |p: &Poly, mp| {
+        if mp == 0 {
+            p.clone()
+        } else {
+            let d = Poly::from_int_terms(ring, vec![(mp, Integer::from(1))], Integer::from(1));
+            p.div_integral(&d).expect("monomial content divides")
+        }
+    };
+    let (a, b) = (strip(&a, ma), strip(&b, mb));
+    let g = if a.is_constant() || b.is_constant() {
+        Poly::one(ring)
+    } else {
+        modular_gcd(&a, &b)
+    };
+    if m == 0 {
+        g
+    } else {
+        g.mul_u(&mono).expect("divides the inputs")
+    }
+}
+
+/// Reference gcd by the primitive polynomial remainder sequence, recursive in
+/// the variables. Slow and simple: it exists to check the modular gcd.
+#[cfg(test)]
+pub(crate) fn gcd_reference(a: &Poly, b: &Poly) -> Poly {
+    if a.is_zero() {
+        return b.primitive_part();
+    }
+    if b.is_zero() {
+        return a.primitive_part();
+    }
+    if a.is_constant() || b.is_constant() {
+        return Poly::one(&a.ring);
+    }
+    let mut vars = a.variables();
+    vars.extend(b.variables());
+    vars.sort_unstable();
+    let k = vars[0];
+    let content = |p: &Poly| {
+        p.coefficients_in(k)
+            .iter()
+            .fold(Poly::zero(&p.ring), |g, (_, c)| gcd_reference(&g, c))
+    };
+    let (ca, cb) = (content(a), content(b));
+    let c = gcd_reference(&ca, &cb);
+    let mut x = a.div_exact_u(&ca).expect("content divides");
+    let mut y = b.div_exact_u(&cb).expect("content divides");
+    let deg = |p: &Poly| p.degree(k).unwrap_or(0);
+    if deg(&x) < deg(&y) {
+        std::mem::swap(&mut x, &mut y);
+    }
+    let g = loop {
+        if deg(&y) == 0 {
+            // y is free of x_k and primitive in x_k: a unit of the recursion.
+            break Poly::one(&a.ring);
+        }
+        let r = pseudo_remainder(&x, &y, k);
+        if r.is_zero() {
+            break y;
+        }
+        let cr = content(&r);
+        x = y;
+        y = r.div_exact_u(&cr).expect("content divides");
+    };
+    g.mul_u(&c).expect("divides the inputs").primitive_part()
+}
+
+/// Pseudo-remainder of `a` by `b` in variable `k`.
+#[cfg(test)]
+fn pseudo_remainder(a: &Poly, b: &Poly, k: usize) -> Poly {
+    let db = b.degree(k).unwrap_or(0);
+    let lb = b.coefficients_in(k).remove(0).1;
+    let mut r = a.clone();
+    while !r.is_zero() && r.degree(k).unwrap_or(0) >= db {
+        let dr = r.degree(k).unwrap_or(0);
+        let lr = r.coefficients_in(k).remove(0).1;
+        let shift = Poly::var_at(&r.ring, k)
+            .pow(dr - db)
+            .expect("within the inputs' degrees");
+        let t = lr
+            .mul_u(&shift)
+            .and_then(|t| t.mul_u(b))
+            .expect("degree bounded");
+        r = lb.mul_u(&r).expect("degree bounded").add_u(&t, true);
+    }
+    r
+}
+
+/// The squarefree part `p / gcd(p, ∂p/∂x_1, …, ∂p/∂x_n)`, primitive.
+pub(crate) fn squarefree_part(p: &Poly) -> Poly {
+    let mut g = p.primitive_part();
+    for k in p.variables() {
+        if g.is_constant() {
+            break;
+        }
+        g = gcd_u(&g, &p.derivative(k));
+    }
+    p.primitive_part()
+        .div_exact_u(&g)
+        .expect("the gcd divides")
+        .primitive_part()
+}
+
+/// A list of pairwise coprime, squarefree, primitive, non-constant
+/// polynomials whose product vanishes exactly where the product of the
+/// inputs vanishes (gcd-free basis by refinement). Sorted deterministically.
+///
+/// This is what validity conditions are made of: every factor must be
+/// nonzero for a formula with these denominators/pivots to hold.
+///
+/// ```
+/// use polesynth::algebra::{coprime_squarefree_basis, RationalFunction, Ring};
+/// let r = Ring::new(&["a", "h"]).unwrap();
+/// let p = |s: &str| RationalFunction::parse(&r, s).unwrap().to_poly().unwrap();
+/// let basis = coprime_squarefree_basis(&[p("a^2*h^3"), p("(a + 1)*h"), p("7")]).unwrap();
+/// let shown: Vec<String> = basis.iter().map(|f| f.to_string()).collect();
+/// assert_eq!(shown, ["a", "h", "a + 1"]);
+/// ```
+pub fn coprime_squarefree_basis(polys: &[Poly]) -> Result<Vec<Poly>, AlgebraError> {
+    let mut basis: Vec<Poly> = Vec::new();
+    for (i, p) in polys.iter().enumerate() {
+        if i > 0 {
+            polys[0].check_ring(p)?;
+        }
+        if p.is_constant() {
+            if p.is_zero() {
+                return Err(AlgebraError::DivisionByZero);
+            }
+            continue;
+        }
+        refine(&mut basis, squarefree_part(p));
+    }
+    basis.sort_by(|a, b| a.canonical_cmp(b));
+    Ok(basis)
+}
+
+/// Adds the squarefree `q` to the coprime squarefree `basis`.
+pub(crate) fn refine(basis: &mut Vec<Poly>, mut q: Poly) {
+    let mut i = 0;
+    while i < basis.len() && !q.is_constant() {
+        let g = gcd_u(&basis[i], &q);
+        if g.is_constant() {
+            i += 1;
+            continue;
+        }
+        // f = g·(f/g) and q = g·(q/g): both cofactors are coprime to g since
+        // f and q are squarefree, and to each other since gcd(f, q) = g.
+        let rest = basis[i].div_exact_u(&g).expect("gcd divides");
+        q = q.div_exact_u(&g).expect("gcd divides").primitive_part();
+        basis[i] = g;
+        if !rest.is_constant() {
+            basis.push(rest.primitive_part());
+        }
+        i += 1;
+    }
+    if !q.is_constant() {
+        basis.push(q.primitive_part());
+    }
+}

@@ -1,0 +1,594 @@
+//! Brown's modular gcd for integer polynomials.
+//!
+//! Over Z: images modulo word-size primes (< 2^31, so products fit in a u64),
+//! combined by Chinese remaindering until the combination stops changing,
+//! then certified by exact trial division over Z. Modulo p: evaluate the last
+//! variable at points, recurse, and interpolate (Newton) until the
+//! interpolant stops changing or reaches its degree bound, then certify by
+//! trial division modulo p. Images whose leading monomial (lexicographic) is
+//! larger than the smallest seen are unlucky and dropped; a smaller one
+//! restarts the interpolation. The certificates make the result exact
+//! whatever the primes and points: randomness only affects the running time,
+//! and the points come from a fixed-seed generator, so runs are reproducible.
+//!
+//! Contents with respect to the non-evaluated variables are removed at every
+//! level (Brown's requirement for the leading-coefficient normalization), and
+//! per-variable degree bounds from univariate images let variables that do
+//! not occur in the gcd cost one evaluation instead of two.
+
+use super::poly::Poly;
+use super::ring::{Ring, LEX_MASK};
+use rug::Integer;
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+type Key = u128;
+
+// ---- arithmetic modulo p < 2^31 ----------------------------------------
+
+#[inline]
+fn mulm(a: u64, b: u64, p: u64) -> u64 {
+    a * b % p
+}
+
+#[inline]
+fn subm(a: u64, b: u64, p: u64) -> u64 {
+    if a >= b {
+        a - b
+    } else {
+        a + p - b
+    }
+}
+
+fn powm(mut a: u64, mut e: u64, p: u64) -> u64 {
+    let mut r = 1;
+    while e > 0 {
+        if e & 1 == 1 {
+            r = mulm(r, a, p);
+        }
+        a = mulm(a, a, p);
+        e >>= 1;
+    }
+    r
+}
+
+#[inline]
+fn invm(a: u64, p: u64) -> u64 {
+    powm(a, p - 2, p)
+}
+
+/// Deterministic Miller–Rabin for n < 2^32 (bases 2, 7, 61).
+fn is_prime(n: u64) -> bool {
+    if n < 2 {
+        return false;
+    }
+    for sp in [2u64, 3, 5, 7, 11, 13, 61] {
+        if n % sp == 0 {
+            return n == sp;
+        }
+    }
+    let (mut d, mut s) = (n - 1, 0);
+    while d % 2 == 0 {
+        d /= 2;
+        s += 1;
+    }
+    'witness: for a in [2u64, 7, 61] {
+        let mut x = powm(a % n, d, n);
+        if x == 1 || x == n - 1 {
+            continue;
+        }
+        for _ in 1..s {
+            x = mulm(x, x, n);
+            if x == n - 1 {
+                continue 'witness;
+            }
+        }
+        return false;
+    }
+    true
+}
+
+/// Primes below 2^31, largest first.
+fn primes() -> impl Iterator<Item = u64> {
+    (1u64..(1 << 30))
+        .map(|i| (1u64 << 31) - 2 * i + 1)
+        .filter(|&n| is_prime(n))
+}
+
+// ---- dense univariate polynomials mod p (low to high, trimmed) -----------
+
+type UPoly = Vec<u64>;
+
+fn u_trim(a: &mut UPoly) {
+    while a.last() == Some(&0) {
+        a.pop();
+    }
+}
+
+fn u_eval(a: &[u64], x: u64, p: u64) -> u64 {
+    a.iter().rev().fold(0, |acc, &c| (mulm(acc, x, p) + c) % p)
+}
+
+fn u_deg(a: &[u64]) -> usize {
+    a.len().saturating_sub(1)
+}
+
+fn u_divrem(a: &[u64], b: &[u64], p: u64) -> (UPoly, UPoly) {
+    let mut r = a.to_vec();
+    if r.len() < b.len() {
+        return (Vec::new(), r);
+    }
+    let inv = invm(*b.last().unwrap_or(&1), p);
+    let mut q = vec![0; r.len() - b.len() + 1];
+    for i in (0..q.len()).rev() {
+        let c = mulm(r[i + b.len() - 1], inv, p);
+        q[i] = c;
+        if c != 0 {
+            for (j, &bj) in b.iter().enumerate() {
+                r[i + j] = subm(r[i + j], mulm(c, bj, p), p);
+            }
+        }
+    }
+    r.truncate(b.len() - 1);
+    u_trim(&mut r);
+    (q, r)
+}
+
+fn u_monic(mut a: UPoly, p: u64) -> UPoly {
+    if let Some(&l) = a.last() {
+        let inv = invm(l, p);
+        for c in &mut a {
+            *c = mulm(*c, inv, p);
+        }
+    }
+    a
+}
+
+fn u_gcd(a: &[u64], b: &[u64], p: u64) -> UPoly {
+    let (mut a, mut b) = (a.to_vec(), b.to_vec());
+    while !b.is_empty() {
+        let (_, r) = u_divrem(&a, &b, p);
+        a = b;
+        b = r;
+    }
+    u_monic(a, p)
+}
+
+fn u_mul(a: &[u64], b: &[u64], p: u64) -> UPoly {
+    if a.is_empty() || b.is_empty() {
+        return Vec::new();
+    }
+    let mut r = vec![0; a.len() + b.len() - 1];
+    for (i, &x) in a.iter().enumerate() {
+        for (j, &y) in b.iter().enumerate() {
+            r[i + j] = (r[i + j] + mulm(x, y, p)) % p;
+        }
+    }
+    r
+}
+
+// ---- sparse multivariate polynomials mod p --------------------------------
+
+/// Terms sorted by decreasing lexicographic key, nonzero coefficients.
+type MPoly = Vec<(Key, u64)>;
+
+fn mp_sort(mut t: Vec<(Key, u64)>, p: u64) -> MPoly {
+    t.sort_unstable_by(|a, b| b.0.cmp(&a.0));
+    let mut out: MPoly = Vec::with_capacity(t.len());
+    for (k, c) in t {
+        match out.last_mut() {
+            Some((lk, lc)) if *lk == k => *lc = (*lc + c) % p,
+            _ => out.push((k, c)),
+        }
+    }
+    out.retain(|(_, c)| *c != 0);
+    out
+}
+
+fn mp_monic(mut a: MPoly, p: u64) -> MPoly {
+    if let Some(&(_, l)) = a.first() {
+        let inv = invm(l, p);
+        for (_, c) in &mut a {
+            *c = mulm(*c, inv, p);
+        }
+    }
+    a
+}
+
+/// Whether `b` divides `a` modulo p (lexicographic division).
+fn mp_divides(ring: &Ring, a: &MPoly, b: &MPoly, p: u64) -> bool {
+    let Some(&(lb, lcb)) = b.first() else {
+        return false;
+    };
+    let inv = invm(lcb, p);
+    let mut rem: BTreeMap<Key, u64> = a.iter().copied().collect();
+    while let Some((k, c)) = rem.pop_last() {
+        let Some(qk) = ring.mono_div(k, lb) else {
+            return false;
+        };
+        let qc = mulm(c, inv, p);
+        for &(kb, cb) in &b[1..] {
+            let Some(t) = ring.mono_mul(qk, kb) else {
+                return false;
+            };
+            let e = rem.entry(t).or_insert(0);
+            *e = subm(*e, mulm(qc, cb, p), p);
+            if *e == 0 {
+                rem.remove(&t);
+            }
+        }
+    }
+    true
+}
+
+/// Recursive view: key without variable `v` → dense polynomial in `v`.
+type Rec = BTreeMap<Key, UPoly>;
+
+fn to_rec(ring: &Ring, a: &MPoly, v: usize) -> Rec {
+    let mut r: Rec = BTreeMap::new();
+    for &(k, c) in a {
+        let e = ring.exp(k, v) as usize;
+        let u = r.entry(ring.key_clear(k, v)).or_default();
+        if u.len() <= e {
+            u.resize(e + 1, 0);
+        }
+        u[e] = c;
+    }
+    r
+}
+
+fn from_rec(ring: &Ring, r: &Rec, v: usize, p: u64) -> MPoly {
+    let mut t = Vec::new();
+    for (k, u) in r {
+        for (e, &c) in u.iter().enumerate() {
+            if c != 0 {
+                t.push((ring.key_set(*k, v, e as u32), c));
+            }
+        }
+    }
+    mp_sort(t, p)
+}
+
+fn rec_content(r: &Rec, p: u64) -> UPoly {
+    let mut g: UPoly = Vec::new();
+    for u in r.values() {
+        g = u_gcd(&g, u, p);
+        if g.len() == 1 {
+            break;
+        }
+    }
+    g
+}
+
+fn rec_div(r: &mut Rec, d: &[u64], p: u64) {
+    if d.len() <= 1 {
+        return;
+    }
+    for u in r.values_mut() {
+        *u = u_divrem(u, d, p).0;
+    }
+}
+
+struct Ctx<'a> {
+    ring: &'a Ring,
+    p: u64,
+    /// Upper bounds of the gcd's degree in each ring variable.
+    bounds: &'a [u32],
+    rng: u64,
+}
+
+impl Ctx<'_> {
+    fn point(&mut self) -> u64 {
+        // splitmix64 with a fixed seed: reproducible and well spread.
+        self.rng = self.rng.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.rng;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        (z ^ (z >> 31)) % (self.p - 1) + 1
+    }
+
+    /// Monic (lexicographic) gcd of `a` and `b` modulo p in the variables
+    /// `vars`; `None` when the point budget ran out (the caller changes prime).
+    fn pgcd(&mut self, a: &MPoly, b: &MPoly, vars: &[usize]) -> Option<MPoly> {
+        let p = self.p;
+        if a.is_empty() {
+            return Some(mp_monic(b.clone(), p));
+        }
+        if b.is_empty() {
+            return Some(mp_monic(a.clone(), p));
+        }
+        let ring = self.ring;
+        let Some((&v, rest)) = vars.split_last() else {
+            return Some(vec![(0, 1)]);
+        };
+        let mut ra = to_rec(ring, a, v);
+        let mut rb = to_rec(ring, b, v);
+        if rest.is_empty() {
+            let ua = ra.remove(&0).unwrap_or_default();
+            let ub = rb.remove(&0).unwrap_or_default();
+            let mut r = Rec::new();
+            r.insert(0, u_gcd(&ua, &ub, p));
+            return Some(from_rec(ring, &r, v, p));
+        }
+        let ca = rec_content(&ra, p);
+        let cb = rec_content(&rb, p);
+        rec_div(&mut ra, &ca, p);
+        rec_div(&mut rb, &cb, p);
+        let c = u_gcd(&ca, &cb, p);
+        let lca = ra
+            .last_key_value()
+            .map(|(_, u)| u.clone())
+            .unwrap_or_default();
+        let lcb = rb
+            .last_key_value()
+            .map(|(_, u)| u.clone())
+            .unwrap_or_default();
+        let g = u_gcd(&lca, &lcb, p);
+        let deg_in = |r: &Rec| r.values().map(|u| u_deg(u)).max().unwrap_or(0);
+        let bound = deg_in(&ra).min(deg_in(&rb)).min(self.bounds[v] as usize) + u_deg(&g);
+        let mut h: Rec = BTreeMap::new();
+        let mut lm_h: Option<Key> = None;
+        let mut q: UPoly = vec![1];
+        let mut tries = 0;
+        while tries < 2 * bound + 20 {
+            tries += 1;
+            let alpha = self.point();
+            if u_eval(&lca, alpha, p) == 0 || u_eval(&lcb, alpha, p) == 0 {
+                continue;
+            }
+            let eval = |r: &Rec| -> MPoly {
+                let mut t: MPoly = r
+                    .iter()
+                    .map(|(k, u)| (*k, u_eval(u, alpha, p)))
+                    .filter(|(_, c)| *c != 0)
+                    .collect();
+                t.reverse();
+                t
+            };
+            let ce = self.pgcd(&eval(&ra), &eval(&rb), rest)?;
+            let lm = ce[0].0;
+            match lm_h {
+                Some(l) if lm > l => continue,
+                Some(l) if lm < l => {
+                    h.clear();
+                    q = vec![1];
+                }
+                _ => {}
+            }
+            lm_h = Some(lm);
+            let ga = u_eval(&g, alpha, p);
+            let mut changed = q.len() == 1;
+            if q.len() == 1 {
+                h = ce.iter().map(|&(k, c)| (k, vec![mulm(c, ga, p)])).collect();
+            } else {
+                let inv = invm(u_eval(&q, alpha, p), p);
+                let mut target: BTreeMap<Key, u64> =
+                    ce.iter().map(|&(k, c)| (k, mulm(c, ga, p))).collect();
+                for k in h.keys() {
+                    target.entry(*k).or_insert(0);
+                }
+                for (k, cv) in target {
+                    let hk = h.entry(k).or_default();
+                    let d = subm(cv, u_eval(hk, alpha, p), p);
+                    if d != 0 {
+                        changed = true;
+                        let f = mulm(d, inv, p);
+                        if hk.len() < q.len() {
+                            hk.resize(q.len(), 0);
+                        }
+                        for (i, &qi) in q.iter().enumerate() {
+                            hk[i] = (hk[i] + mulm(f, qi, p)) % p;
+                        }
+                        u_trim(hk);
+                    }
+                }
+                h.retain(|_, u| !u.is_empty());
+            }
+            q = u_mul(&q, &[p - alpha % p, 1], p);
+            let determined = u_deg(&q) > bound;
+            if !changed || determined {
+                let mut cand = h.clone();
+                let cont = rec_content(&cand, p);
+                rec_div(&mut cand, &cont, p);
+                let cm = from_rec(ring, &cand, v, p);
+                if mp_divides(ring, a, &cm, p) && mp_divides(ring, b, &cm, p) {
+                    let mut rc = Rec::new();
+                    rc.insert(0, c);
+                    let cpoly = from_rec(ring, &rc, v, p);
+                    return Some(mp_monic(mp_mul(ring, &cm, &cpoly, p), p));
+                }
+            }
+        }
+        None
+    }
+}
+
+fn mp_mul(ring: &Ring, a: &MPoly, b: &MPoly, p: u64) -> MPoly {
+    let mut t = Vec::with_capacity(a.len() * b.len());
+    for &(ka, ca) in a {
+        for &(kb, cb) in b {
+            // Both divide the inputs, so their product's exponents fit.
+            if let Some(k) = ring.mono_mul(ka, kb) {
+                t.push((k, mulm(ca, cb, p)));
+            }
+        }
+    }
+    mp_sort(t, p)
+}
+
+fn reduce(a: &Poly, p: u64) -> MPoly {
+    let pp = p as u32;
+    let t = a
+        .terms
+        .iter()
+        .map(|(m, c)| (m & LEX_MASK, c.mod_u(pp) as u64))
+        .filter(|(_, c)| *c != 0)
+        .collect();
+    mp_sort(t, p)
+}
+
+/// The lexicographically leading integer coefficient.
+fn lex_lc(a: &Poly) -> &Integer {
+    let (_, c) = a
+        .terms
+        .iter()
+        .max_by_key(|(m, _)| m & LEX_MASK)
+        .expect("nonzero polynomial");
+    c
+}
+
+/// Upper bounds for the degree of gcd(a, b) in each ring variable, from
+/// univariate images at a random point modulo a prime. Variables that occur
+/// in only one input get 0.
+fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
+    let ring = &a.ring;
+    let n = ring.nvars();
+    let p = (1u64 << 31) - 1;
+    let mut ctx = Ctx {
+        ring,
+        p,
+        bounds: &[],
+        rng: 0x5eed,
+    };
+    let (ar, br) = (reduce(a, p), reduce(b, p));
+    let mut out = vec![0; n];
+    for (k, slot) in out.iter_mut().enumerate() {
+        let (da, db) = (a.degree(k).unwrap_or(0), b.degree(k).unwrap_or(0));
+        let trivial = da.min(db);
+        if trivial == 0 {
+            continue;
+        }
+        *slot = trivial;
+        for _ in 0..3 {
+            let pt: Vec<u64> = (0..n).map(|_| ctx.point()).collect();
+            let image = |x: &MPoly| -> UPoly {
+                let mut u = vec![0u64; 0];
+                for &(key, c) in x {
+                    let mut v = c;
+                    for (j, &xj) in pt.iter().enumerate() {
+                        if j != k {
+                            v = mulm(v, powm(xj, ring.exp(key, j) as u64, p), p);
+                        }
+                    }
+                    let e = ring.exp(key, k) as usize;
+                    if u.len() <= e {
+                        u.resize(e + 1, 0);
+                    }
+                    u[e] = (u[e] + v) % p;
+                }
+                u_trim(&mut u);
+                u
+            };
+            let (ua, ub) = (image(&ar), image(&br));
+            if u_deg(&ua) == da as usize && u_deg(&ub) == db as usize {
+                *slot = u_deg(&u_gcd(&ua, &ub, p)) as u32;
+                break;
+            }
+        }
+    }
+    out
+}
+
+/// gcd of two nonzero, non-constant, primitive integer polynomials without
+/// monomial content: primitive, positive leading coefficient.
+pub(crate) fn modular_gcd(a: &Poly, b: &Poly) -> Poly {
+    let ring: &Arc<Ring> = &a.ring;
+    let bounds = degree_bounds(a, b);
+    if bounds.iter().all(|&d| d == 0) {
+        // Degree 0 in every variable: the gcd is a constant, hence 1.
+        return Poly::one(ring);
+    }
+    let mut vars: Vec<usize> = a.variables();
+    for v in b.variables() {
+        if !vars.contains(&v) {
+            vars.push(v);
+        }
+    }
+    vars.sort_unstable();
+    let (la, lb) = (lex_lc(a), lex_lc(b));
+    let g = Integer::from(la.gcd_ref(lb));
+    let mut modulus = Integer::from(1);
+    let mut h: BTreeMap<Key, Integer> = BTreeMap::new();
+    let mut lm_h: Option<Key> = None;
+    let mut rng = 0x1234_5678u64;
+    for p in primes() {
+        let pp = p as u32;
+        if la.mod_u(pp) == 0 || lb.mod_u(pp) == 0 {
+            continue;
+        }
+        let mut ctx = Ctx {
+            ring,
+            p,
+            bounds: &bounds,
+            rng,
+        };
+        let image = ctx.pgcd(&reduce(a, p), &reduce(b, p), &vars);
+        rng = ctx.rng;
+        let Some(image) = image else { continue };
+        let lm = image[0].0;
+        match lm_h {
+            Some(l) if lm > l => continue,
+            Some(l) if lm < l => {
+                h.clear();
+                modulus = Integer::from(1);
+            }
+            _ => {}
+        }
+        lm_h = Some(lm);
+        let gp = g.mod_u(pp) as u64;
+        let image: BTreeMap<Key, u64> = image
+            .into_iter()
+            .map(|(k, c)| (k, mulm(c, gp, p)))
+            .collect();
+        let mut changed = modulus == 1;
+        if modulus == 1 {
+            h = image
+                .iter()
+                .map(|(k, &c)| (*k, symmetric(Integer::from(c), p)))
+                .collect();
+            modulus = Integer::from(p);
+        } else {
+            // x ≡ h (mod M), x ≡ c (mod p): x = h + M·((c − h)·M⁻¹ mod p).
+            let minv = invm(modulus.mod_u(pp) as u64, p);
+            let new_mod = Integer::from(&modulus * p);
+            let half = Integer::from(&new_mod >> 1);
+            let mut keys: Vec<Key> = h.keys().copied().collect();
+            keys.extend(image.keys().copied());
+            keys.sort_unstable();
+            keys.dedup();
+            for k in keys {
+                let c = image.get(&k).copied().unwrap_or(0);
+                let hk = h.entry(k).or_default();
+                let t = mulm(subm(c, hk.mod_u(pp) as u64, p), minv, p);
+                if t != 0 {
+                    changed = true;
+                    *hk += Integer::from(&modulus * t);
+                    if *hk > half {
+                        *hk -= &new_mod;
+                    }
+                }
+            }
+            h.retain(|_, c| *c != 0);
+            modulus = new_mod;
+        }
+        if !changed {
+            let terms: Vec<_> = h
+                .iter()
+                .map(|(k, c)| (ring.with_degree(*k), c.clone()))
+                .collect();
+            let cand = Poly::from_int_terms(ring, terms, Integer::from(1)).primitive_part();
+            if a.div_integral(&cand).is_ok() && b.div_integral(&cand).is_ok() {
+                return cand;
+            }
+        }
+    }
+    unreachable!("the primes below 2^31 are exhausted")
+}
+
+fn symmetric(c: Integer, p: u64) -> Integer {
+    if c > p / 2 {
+        c - p
+    } else {
+        c
+    }
+}

@@ -1,0 +1,790 @@
+//! Sparse multivariate polynomials over Q.
+
+use super::ring::{Mono, Ring};
+use super::AlgebraError;
+use rug::{Integer, Rational};
+use std::cmp::Ordering;
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+/// A sparse polynomial over Q in the variables of a [`Ring`].
+///
+/// Representation: integer coefficients over one positive common
+/// denominator `den` coprime to their gcd, terms in strictly decreasing
+/// graded lexicographic order (see [`Ring`]). Integer coefficients were
+/// chosen over `rug::Rational` because the engine works almost entirely with
+/// integer polynomials (numerators and denominators of rational functions are
+/// primitive); `docs/performance.md` records the measurement.
+///
+/// All operations that can fail on bad input (mixing rings, division by zero,
+/// inexact division, exponent overflow) return [`AlgebraError`].
+///
+/// ```
+/// use polesynth::algebra::{Poly, Ring};
+/// use rug::Rational;
+/// let r = Ring::new(&["x", "y"]).unwrap();
+/// let x = Poly::var(&r, "x").unwrap();
+/// let y = Poly::var(&r, "y").unwrap();
+/// let p = x.try_add(&y).unwrap().pow(2).unwrap();            // (x + y)^2
+/// assert_eq!(p.to_string(), "x^2 + 2*x*y + y^2");
+/// let q = p.try_div_exact(&x.try_add(&y).unwrap()).unwrap();
+/// assert_eq!(q.to_string(), "x + y");
+/// assert_eq!(p.eval_rational(&[Rational::from(1), Rational::from((1, 2))]).unwrap(),
+///            Rational::from((9, 4)));
+/// ```
+#[derive(Clone)]
+pub struct Poly {
+    pub(crate) ring: Arc<Ring>,
+    pub(crate) terms: Vec<(Mono, Integer)>,
+    pub(crate) den: Integer,
+}
+
+impl PartialEq for Poly {
+    fn eq(&self, other: &Self) -> bool {
+        Ring::same(&self.ring, &other.ring) && self.den == other.den && self.terms == other.terms
+    }
+}
+
+impl Eq for Poly {}
+
+impl std::fmt::Debug for Poly {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Poly({self})")
+    }
+}
+
+impl Poly {
+    // ---- construction -------------------------------------------------
+
+    /// The zero polynomial.
+    pub fn zero(ring: &Arc<Ring>) -> Poly {
+        Poly {
+            ring: ring.clone(),
+            terms: Vec::new(),
+            den: Integer::from(1),
+        }
+    }
+
+    /// The constant `1`.
+    pub fn one(ring: &Arc<Ring>) -> Poly {
+        Poly::constant(ring, Rational::from(1))
+    }
+
+    /// A rational constant.
+    pub fn constant(ring: &Arc<Ring>, c: impl Into<Rational>) -> Poly {
+        let c: Rational = c.into();
+        if c == 0 {
+            return Poly::zero(ring);
+        }
+        let (n, d) = c.into_numer_denom();
+        Poly {
+            ring: ring.clone(),
+            terms: vec![(0, n)],
+            den: d,
+        }
+    }
+
+    /// The variable called `name`.
+    pub fn var(ring: &Arc<Ring>, name: &str) -> Result<Poly, AlgebraError> {
+        let k = ring
+            .index_of(name)
+            .ok_or_else(|| AlgebraError::UnknownSymbol(name.to_string()))?;
+        Ok(Poly::var_at(ring, k))
+    }
+
+    /// Variable number `k` of the ring. The caller guarantees `k < nvars`.
+    pub(crate) fn var_at(ring: &Arc<Ring>, k: usize) -> Poly {
+        Poly {
+            ring: ring.clone(),
+            terms: vec![(ring.with_exp(0, k, 1), Integer::from(1))],
+            den: Integer::from(1),
+        }
+    }
+
+    /// A polynomial from `(exponents, coefficient)` pairs in any order; equal
+    /// monomials are added.
+    pub fn from_terms(
+        ring: &Arc<Ring>,
+        terms: &[(Vec<u32>, Rational)],
+    ) -> Result<Poly, AlgebraError> {
+        let mut out = Vec::with_capacity(terms.len());
+        for (e, c) in terms {
+            if e.len() != ring.nvars() {
+                return Err(AlgebraError::Arity {
+                    expected: ring.nvars(),
+                    got: e.len(),
+                });
+            }
+            out.push((ring.mono(e)?, c.clone()));
+        }
+        Ok(Poly::from_rational_terms(ring, out))
+    }
+
+    /// From rational-coefficient terms in any order.
+    pub(crate) fn from_rational_terms(ring: &Arc<Ring>, terms: Vec<(Mono, Rational)>) -> Poly {
+        let mut den = Integer::from(1);
+        for (_, c) in &terms {
+            if *c.denom() != 1 {
+                den.lcm_mut(c.denom());
+            }
+        }
+        let ints = terms
+            .into_iter()
+            .map(|(m, c)| {
+                let (n, d) = c.into_numer_denom();
+                (m, n * Integer::from(&den / &d))
+            })
+            .collect();
+        Poly::from_int_terms(ring, ints, den)
+    }
+
+    /// From integer terms in any order over `den > 0`.
+    pub(crate) fn from_int_terms(
+        ring: &Arc<Ring>,
+        mut terms: Vec<(Mono, Integer)>,
+        den: Integer,
+    ) -> Poly {
+        terms.sort_unstable_by(|a, b| b.0.cmp(&a.0));
+        let mut out: Vec<(Mono, Integer)> = Vec::with_capacity(terms.len());
+        for (m, c) in terms {
+            match out.last_mut() {
+                Some((lm, lc)) if *lm == m => *lc += c,
+                _ => {
+                    if let Some((_, lc)) = out.last() {
+                        if *lc == 0 {
+                            out.pop();
+                        }
+                    }
+                    out.push((m, c));
+                }
+            }
+        }
+        if let Some((_, lc)) = out.last() {
+            if *lc == 0 {
+                out.pop();
+            }
+        }
+        let mut p = Poly {
+            ring: ring.clone(),
+            terms: out,
+            den,
+        };
+        p.normalize_den();
+        p
+    }
+
+    /// Restores `gcd(den, coefficients) = 1` (and `den = 1` for zero).
+    fn normalize_den(&mut self) {
+        if self.terms.is_empty() {
+            self.den = Integer::from(1);
+            return;
+        }
+        if self.den == 1 {
+            return;
+        }
+        let mut g = self.den.clone();
+        for (_, c) in &self.terms {
+            g.gcd_mut(c);
+            if g == 1 {
+                return;
+            }
+        }
+        for (_, c) in &mut self.terms {
+            c.div_exact_mut(&g);
+        }
+        self.den.div_exact_mut(&g);
+    }
+
+    // ---- queries ------------------------------------------------------
+
+    /// The ring this polynomial lives in.
+    pub fn ring(&self) -> &Arc<Ring> {
+        &self.ring
+    }
+
+    pub fn is_zero(&self) -> bool {
+        self.terms.is_empty()
+    }
+
+    /// True for constants (including zero).
+    pub fn is_constant(&self) -> bool {
+        self.terms.is_empty() || (self.terms.len() == 1 && self.terms[0].0 == 0)
+    }
+
+    /// True when this is the constant 1.
+    pub fn is_one(&self) -> bool {
+        self.den == 1 && self.terms.len() == 1 && self.terms[0].0 == 0 && self.terms[0].1 == 1
+    }
+
+    /// The value of a constant polynomial.
+    pub fn constant_value(&self) -> Option<Rational> {
+        match self.terms.as_slice() {
+            [] => Some(Rational::new()),
+            [(0, c)] => Some(Rational::from((c.clone(), self.den.clone()))),
+            _ => None,
+        }
+    }
+
+    /// Number of terms.
+    pub fn nterms(&self) -> usize {
+        self.terms.len()
+    }
+
+    /// Total degree (`None` for zero).
+    pub fn total_degree(&self) -> Option<u32> {
+        // Graded order: the leading term has the largest total degree.
+        self.terms.first().map(|(m, _)| Ring::deg(*m))
+    }
+
+    /// Degree in variable `k` (`None` for zero or an out-of-range `k`).
+    pub fn degree(&self, k: usize) -> Option<u32> {
+        if k >= self.ring.nvars() {
+            return None;
+        }
+        self.terms.iter().map(|(m, _)| self.ring.exp(*m, k)).max()
+    }
+
+    /// The terms in the engine's order (decreasing graded lex) as
+    /// `(exponents, coefficient)`.
+    pub fn terms(&self) -> Vec<(Vec<u32>, Rational)> {
+        self.terms
+            .iter()
+            .map(|(m, c)| {
+                (
+                    self.ring.exps(*m),
+                    Rational::from((c.clone(), self.den.clone())),
+                )
+            })
+            .collect()
+    }
+
+    /// Rational coefficient of term `i` (internal order).
+    pub(crate) fn coeff_q(&self, i: usize) -> Rational {
+        Rational::from((self.terms[i].1.clone(), self.den.clone()))
+    }
+
+    /// True when the coefficients are integers.
+    pub fn is_integral(&self) -> bool {
+        self.den == 1
+    }
+
+    /// Variables that occur, as a sorted list of indices.
+    pub fn variables(&self) -> Vec<usize> {
+        (0..self.ring.nvars())
+            .filter(|&k| self.terms.iter().any(|(m, _)| self.ring.exp(*m, k) > 0))
+            .collect()
+    }
+
+    /// The rational content: positive gcd of the coefficients over the
+    /// denominator, signed like the leading coefficient, so that
+    /// `self = content · primitive_part`. Zero for zero.
+    pub fn content(&self) -> Rational {
+        if self.terms.is_empty() {
+            return Rational::new();
+        }
+        let mut g = Integer::new();
+        for (_, c) in &self.terms {
+            g.gcd_mut(c);
+            if g == 1 {
+                break;
+            }
+        }
+        if self.terms[0].1 < 0 {
+            g = -g;
+        }
+        Rational::from((g, self.den.clone()))
+    }
+
+    /// Integer primitive polynomial with positive leading coefficient.
+    pub fn primitive_part(&self) -> Poly {
+        if self.terms.is_empty() {
+            return self.clone();
+        }
+        let c = self.content();
+        let g = c.numer();
+        let terms = self
+            .terms
+            .iter()
+            .map(|(m, k)| (*m, Integer::from(k.div_exact_ref(g))))
+            .collect();
+        Poly {
+            ring: self.ring.clone(),
+            terms,
+            den: Integer::from(1),
+        }
+    }
+
+    /// A total order used to sort polynomials deterministically: total
+    /// degree, number of terms, then the terms themselves.
+    pub fn canonical_cmp(&self, other: &Poly) -> Ordering {
+        self.total_degree()
+            .cmp(&other.total_degree())
+            .then(self.terms.len().cmp(&other.terms.len()))
+            .then_with(|| {
+                for ((ma, ca), (mb, cb)) in self.terms.iter().zip(&other.terms) {
+                    let o = ma.cmp(mb).then(ca.cmp(cb));
+                    if o != Ordering::Equal {
+                        return o;
+                    }
+                }
+                Ordering::Equal
+            })
+            .then(self.den.cmp(&other.den))
+    }
+
+    pub(crate) fn check_ring(&self, other: &Poly) -> Result<(), AlgebraError> {
+        if Ring::same(&self.ring, &other.ring) {
+            Ok(())
+        } else {
+            Err(AlgebraError::RingMismatch)
+        }
+    }
+
+    // ---- arithmetic -----------------------------------------------------
+
+    /// `self + other`.
+    pub fn try_add(&self, other: &Poly) -> Result<Poly, AlgebraError> {
+        self.check_ring(other)?;
+        Ok(self.add_u(other, false))
+    }
+
+    /// `self − other`.
+    pub fn try_sub(&self, other: &Poly) -> Result<Poly, AlgebraError> {
+        self.check_ring(other)?;
+        Ok(self.add_u(other, true))
+    }
+
+    /// `self · other`.
+    pub fn try_mul(&self, other: &Poly) -> Result<Poly, AlgebraError> {
+        self.check_ring(other)?;
+        self.mul_u(other)
+    }
+
+    /// `self / other` when `other` divides `self` exactly over Q.
+    pub fn try_div_exact(&self, other: &Poly) -> Result<Poly, AlgebraError> {
+        self.check_ring(other)?;
+        self.div_exact_u(other)
+    }
+
+    /// Sum or difference, same ring assumed.
+    pub(crate) fn add_u(&self, other: &Poly, subtract: bool) -> Poly {
+        if other.terms.is_empty() {
+            return self.clone();
+        }
+        let (fa, fb, den) = if self.den == other.den {
+            (None, None, self.den.clone())
+        } else {
+            let l = Integer::from(self.den.lcm_ref(&other.den));
+            (
+                Some(Integer::from(&l / &self.den)),
+                Some(Integer::from(&l / &other.den)),
+                l,
+            )
+        };
+        let scale = |c: &Integer, f: &Option<Integer>, neg: bool| {
+            let mut v = match f {
+                Some(f) => Integer::from(c * f),
+                None => c.clone(),
+            };
+            if neg {
+                v = -v;
+            }
+            v
+        };
+        let (a, b) = (&self.terms, &other.terms);
+        let mut out = Vec::with_capacity(a.len() + b.len());
+        let (mut i, mut j) = (0, 0);
+        while i < a.len() && j < b.len() {
+            match a[i].0.cmp(&b[j].0) {
+                Ordering::Greater => {
+                    out.push((a[i].0, scale(&a[i].1, &fa, false)));
+                    i += 1;
+                }
+                Ordering::Less => {
+                    out.push((b[j].0, scale(&b[j].1, &fb, subtract)));
+                    j += 1;
+                }
+                Ordering::Equal => {
+                    let s = if subtract {
+                        scale(&a[i].1, &fa, false) - scale(&b[j].1, &fb, false)
+                    } else {
+                        scale(&a[i].1, &fa, false) + scale(&b[j].1, &fb, false)
+                    };
+                    if s != 0 {
+                        out.push((a[i].0, s));
+                    }
+                    i += 1;
+                    j += 1;
+                }
+            }
+        }
+        out.extend(a[i..].iter().map(|(m, c)| (*m, scale(c, &fa, false))));
+        out.extend(b[j..].iter().map(|(m, c)| (*m, scale(c, &fb, subtract))));
+        let mut p = Poly {
+            ring: self.ring.clone(),
+            terms: out,
+            den,
+        };
+        p.normalize_den();
+        p
+    }
+
+    /// Product, same ring assumed.
+    pub(crate) fn mul_u(&self, other: &Poly) -> Result<Poly, AlgebraError> {
+        if self.terms.is_empty() || other.terms.is_empty() {
+            return Ok(Poly::zero(&self.ring));
+        }
+        let (small, big) = if self.terms.len() <= other.terms.len() {
+            (self, other)
+        } else {
+            (other, self)
+        };
+        let den = Integer::from(&self.den * &other.den);
+        if small.terms.len() == 1 {
+            // Monomial times polynomial keeps the order: no sort needed.
+            let (ms, cs) = &small.terms[0];
+            let mut terms = Vec::with_capacity(big.terms.len());
+            for (m, c) in &big.terms {
+                let m = self
+                    .ring
+                    .mono_mul(*ms, *m)
+                    .ok_or(AlgebraError::ExponentOverflow)?;
+                terms.push((m, Integer::from(cs * c)));
+            }
+            let mut p = Poly {
+                ring: self.ring.clone(),
+                terms,
+                den,
+            };
+            p.normalize_den();
+            return Ok(p);
+        }
+        // Accumulate in a map keyed by monomial: products of sparse
+        // polynomials collide a lot, and the map keeps one Integer per
+        // distinct monomial (add_mul in place, no temporaries).
+        let mut acc: BTreeMap<Mono, Integer> = BTreeMap::new();
+        for (ma, ca) in &big.terms {
+            for (mb, cb) in &small.terms {
+                let m = self
+                    .ring
+                    .mono_mul(*ma, *mb)
+                    .ok_or(AlgebraError::ExponentOverflow)?;
+                *acc.entry(m).or_default() += ca * cb;
+            }
+        }
+        let terms = acc.into_iter().rev().filter(|(_, c)| *c != 0).collect();
+        let mut p = Poly {
+            ring: self.ring.clone(),
+            terms,
+            den,
+        };
+        p.normalize_den();
+        Ok(p)
+    }
+
+    /// `self · q` for a rational `q`.
+    pub fn scale(&self, q: &Rational) -> Poly {
+        if *q == 0 || self.terms.is_empty() {
+            return Poly::zero(&self.ring);
+        }
+        let terms = self
+            .terms
+            .iter()
+            .map(|(m, c)| (*m, Integer::from(c * q.numer())))
+            .collect();
+        let mut p = Poly {
+            ring: self.ring.clone(),
+            terms,
+            den: Integer::from(&self.den * q.denom()),
+        };
+        if *q.numer() < 0 && p.den < 0 {
+            p.den = -p.den;
+        }
+        p.normalize_den();
+        p
+    }
+
+    /// Exact division, same ring assumed.
+    pub(crate) fn div_exact_u(&self, other: &Poly) -> Result<Poly, AlgebraError> {
+        if other.terms.is_empty() {
+            return Err(AlgebraError::DivisionByZero);
+        }
+        if self.terms.is_empty() {
+            return Ok(self.clone());
+        }
+        // Dividing by the primitive part keeps the quotient integral (Gauss's
+        // lemma); the rational content is applied at the end.
+        let cb = other.content();
+        let bp = other.primitive_part();
+        let q = self.div_integral(&bp)?;
+        let factor = Rational::from((self.den.clone(), 1)).recip() / cb;
+        Ok(q.scale(&factor))
+    }
+
+    /// Exact quotient of the integer numerator of `self` by the primitive
+    /// integer polynomial `b` (the denominator of `self` is ignored).
+    pub(crate) fn div_integral(&self, b: &Poly) -> Result<Poly, AlgebraError> {
+        let ring = &self.ring;
+        let (lm, lc) = &b.terms[0];
+        if b.terms.len() == 1 {
+            let mut terms = Vec::with_capacity(self.terms.len());
+            for (m, c) in &self.terms {
+                let qm = ring.mono_div(*m, *lm).ok_or(AlgebraError::NotExact)?;
+                if !c.is_divisible(lc) {
+                    return Err(AlgebraError::NotExact);
+                }
+                terms.push((qm, Integer::from(c.div_exact_ref(lc))));
+            }
+            return Ok(Poly {
+                ring: ring.clone(),
+                terms,
+                den: Integer::from(1),
+            });
+        }
+        let mut rem: BTreeMap<Mono, Integer> = self.terms.iter().cloned().collect();
+        let mut quot = Vec::new();
+        while let Some((m, c)) = rem.pop_last() {
+            let qm = ring.mono_div(m, *lm).ok_or(AlgebraError::NotExact)?;
+            if !c.is_divisible(lc) {
+                return Err(AlgebraError::NotExact);
+            }
+            let qc = c.div_exact(lc);
+            for (mb, cb) in &b.terms[1..] {
+                let k = ring.mono_mul(qm, *mb).ok_or(AlgebraError::NotExact)?;
+                let e = rem.entry(k).or_default();
+                *e -= &qc * cb;
+                if *e == 0 {
+                    rem.remove(&k);
+                }
+            }
+            quot.push((qm, qc));
+        }
+        Ok(Poly {
+            ring: ring.clone(),
+            terms: quot,
+            den: Integer::from(1),
+        })
+    }
+
+    /// `self^k`.
+    pub fn pow(&self, k: u32) -> Result<Poly, AlgebraError> {
+        let mut result = Poly::one(&self.ring);
+        let mut base = self.clone();
+        let mut k = k;
+        while k > 0 {
+            if k & 1 == 1 {
+                result = result.mul_u(&base)?;
+            }
+            k >>= 1;
+            if k > 0 {
+                base = base.mul_u(&base)?;
+            }
+        }
+        Ok(result)
+    }
+
+    /// Division with remainder by a divisor that involves only variable `k`
+    /// (the main variable): `self = q·d + r` with `deg_k(r) < deg_k(d)`.
+    pub fn div_rem_univariate(&self, d: &Poly, k: usize) -> Result<(Poly, Poly), AlgebraError> {
+        self.check_ring(d)?;
+        if d.is_zero() {
+            return Err(AlgebraError::DivisionByZero);
+        }
+        let ring = &self.ring;
+        if k >= ring.nvars() {
+            return Err(AlgebraError::NotUnivariate);
+        }
+        if d.terms.iter().any(|(m, _)| ring.with_exp(*m, k, 0) != 0) {
+            return Err(AlgebraError::NotUnivariate);
+        }
+        let dl = ring.exp(d.terms[0].0, k);
+        let lcd = d.coeff_q(0);
+        let dterms: Vec<(u32, Rational)> = (0..d.terms.len())
+            .map(|i| (ring.exp(d.terms[i].0, k), d.coeff_q(i)))
+            .collect();
+        let mut rem: BTreeMap<Mono, Rational> = (0..self.terms.len())
+            .map(|i| (self.terms[i].0, self.coeff_q(i)))
+            .collect();
+        let mut quot = Vec::new();
+        // Process terms from the top in graded order: subtracting qm·d only
+        // creates smaller monomials, so a single downward sweep suffices.
+        let mut upper: Option<Mono> = None;
+        loop {
+            let next = match upper {
+                None => rem.iter().rev().find(|(m, _)| ring.exp(**m, k) >= dl),
+                Some(u) => rem.range(..u).rev().find(|(m, _)| ring.exp(**m, k) >= dl),
+            }
+            .map(|(m, c)| (*m, c.clone()));
+            let Some((m, c)) = next else { break };
+            let e = ring.exp(m, k);
+            let qm = ring.with_exp(m, k, e - dl);
+            let qc = c / &lcd;
+            for (de, dc) in &dterms {
+                let t = ring.with_exp(qm, k, ring.exp(qm, k) + de);
+                let entry = rem.entry(t).or_default();
+                *entry -= Rational::from(&qc * dc);
+                if *entry == 0 {
+                    rem.remove(&t);
+                }
+            }
+            quot.push((qm, qc));
+            upper = Some(m);
+        }
+        Ok((
+            Poly::from_rational_terms(ring, quot),
+            Poly::from_rational_terms(ring, rem.into_iter().collect()),
+        ))
+    }
+
+    /// Coefficients of `self` as a polynomial in variable `k`:
+    /// `(exponent, coefficient free of x_k)`, decreasing exponents.
+    pub fn coefficients_in(&self, k: usize) -> Vec<(u32, Poly)> {
+        let ring = &self.ring;
+        let mut groups: BTreeMap<u32, Vec<(Mono, Integer)>> = BTreeMap::new();
+        for (m, c) in &self.terms {
+            groups
+                .entry(ring.exp(*m, k))
+                .or_default()
+                .push((ring.with_exp(*m, k, 0), c.clone()));
+        }
+        groups
+            .into_iter()
+            .rev()
+            .map(|(e, t)| (e, Poly::from_int_terms(ring, t, self.den.clone())))
+            .collect()
+    }
+
+    /// `self` with `x_k` replaced by `q`.
+    pub fn substitute(&self, k: usize, q: &Poly) -> Result<Poly, AlgebraError> {
+        self.check_ring(q)?;
+        if k >= self.ring.nvars() {
+            return Err(AlgebraError::Arity {
+                expected: self.ring.nvars(),
+                got: k + 1,
+            });
+        }
+        let coeffs = self.coefficients_in(k);
+        let Some((top, _)) = coeffs.first() else {
+            return Ok(self.clone());
+        };
+        // Horner in q, descending exponents.
+        let mut r = Poly::zero(&self.ring);
+        let mut it = coeffs.iter().peekable();
+        for e in (0..=*top).rev() {
+            r = r.mul_u(q)?;
+            if let Some((ce, c)) = it.peek() {
+                if *ce == e {
+                    r = r.add_u(c, false);
+                    it.next();
+                }
+            }
+        }
+        Ok(r)
+    }
+
+    /// Partial derivative with respect to variable `k`.
+    pub fn derivative(&self, k: usize) -> Poly {
+        let ring = &self.ring;
+        if k >= ring.nvars() {
+            return Poly::zero(ring);
+        }
+        // Dividing every term by x_k preserves the (multiplicative) order.
+        let terms = self
+            .terms
+            .iter()
+            .filter_map(|(m, c)| {
+                let e = ring.exp(*m, k);
+                (e > 0).then(|| (ring.with_exp(*m, k, e - 1), Integer::from(c * e)))
+            })
+            .collect();
+        let mut p = Poly {
+            ring: ring.clone(),
+            terms,
+            den: self.den.clone(),
+        };
+        p.normalize_den();
+        p
+    }
+
+    // ---- evaluation -----------------------------------------------------
+
+    /// Exact value at `point` (one rational per ring variable).
+    pub fn eval_rational(&self, point: &[Rational]) -> Result<Rational, AlgebraError> {
+        let ring = &self.ring;
+        if point.len() != ring.nvars() {
+            return Err(AlgebraError::Arity {
+                expected: ring.nvars(),
+                got: point.len(),
+            });
+        }
+        // Powers cached per variable: terms share them heavily.
+        let mut pows: Vec<Vec<Rational>> = point
+            .iter()
+            .map(|x| vec![Rational::from(1), x.clone()])
+            .collect();
+        let mut sum = Rational::new();
+        for (m, c) in &self.terms {
+            let mut t = Rational::from(c);
+            for (k, pk) in pows.iter_mut().enumerate() {
+                let e = ring.exp(*m, k) as usize;
+                if e == 0 {
+                    continue;
+                }
+                while pk.len() <= e {
+                    let next = Rational::from(&pk[pk.len() - 1] * &point[k]);
+                    pk.push(next);
+                }
+                t *= &pk[e];
+            }
+            sum += t;
+        }
+        Ok(sum / &self.den)
+    }
+
+    /// Floating-point value at `point`.
+    pub fn eval_f64(&self, point: &[f64]) -> Result<f64, AlgebraError> {
+        let ring = &self.ring;
+        if point.len() != ring.nvars() {
+            return Err(AlgebraError::Arity {
+                expected: ring.nvars(),
+                got: point.len(),
+            });
+        }
+        let mut sum = 0.0;
+        for (m, c) in &self.terms {
+            let mut t = c.to_f64();
+            for (k, x) in point.iter().enumerate() {
+                let e = ring.exp(*m, k);
+                if e > 0 {
+                    t *= x.powi(e as i32);
+                }
+            }
+            sum += t;
+        }
+        Ok(sum / self.den.to_f64())
+    }
+
+    /// Leading monomial content: the largest monomial dividing every term.
+    pub(crate) fn monomial_content(&self) -> Mono {
+        let mut it = self.terms.iter();
+        let Some((first, _)) = it.next() else {
+            return 0;
+        };
+        it.fold(*first, |acc, (m, _)| self.ring.mono_min(acc, *m))
+    }
+}
+
+impl std::ops::Neg for &Poly {
+    type Output = Poly;
+    fn neg(self) -> Poly {
+        Poly {
+            ring: self.ring.clone(),
+            terms: self
+                .terms
+                .iter()
+                .map(|(m, c)| (*m, Integer::from(-c)))
+                .collect(),
+            den: self.den.clone(),
+        }
+    }
+}

@@ -1,0 +1,180 @@
+//! Printing in the expression syntax of DESIGN.md §4 (round-trips through
+//! the parser) and in LaTeX.
+//!
+//! Terms appear in the engine's fixed order (decreasing graded lex), so the
+//! output is a function of the value alone: byte-identical however the value
+//! was computed.
+
+use super::poly::Poly;
+use super::rational::RationalFunction;
+use super::ring::Ring;
+use rug::{Integer, Rational};
+use std::fmt::{self, Write};
+
+#[derive(Clone, Copy, PartialEq)]
+enum Style {
+    Plain,
+    Latex,
+}
+
+fn latex_var(name: &str) -> String {
+    // `a13` → a_{13}, `p_1` → p_{1}, `Omega` → \mathit{Omega}.
+    let (base, sub) = match name.find('_') {
+        Some(i) => (&name[..i], &name[i + 1..]),
+        None => {
+            let cut = name.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+            (&name[..cut], &name[cut..])
+        }
+    };
+    let base = if base.chars().count() == 1 {
+        base.to_string()
+    } else {
+        format!("\\mathit{{{base}}}")
+    };
+    if sub.is_empty() {
+        base
+    } else {
+        format!("{base}_{{{sub}}}")
+    }
+}
+
+/// The monomial part of a term (`None` for the constant monomial).
+fn monomial(ring: &Ring, m: u128, style: Style) -> Option<String> {
+    let mut parts = Vec::new();
+    for (k, name) in ring.vars().iter().enumerate() {
+        let e = ring.exp(m, k);
+        let v = match style {
+            Style::Plain => name.clone(),
+            Style::Latex => latex_var(name),
+        };
+        match (e, style) {
+            (0, _) => {}
+            (1, _) => parts.push(v),
+            (_, Style::Plain) => parts.push(format!("{v}^{e}")),
+            (_, Style::Latex) => parts.push(format!("{v}^{{{e}}}")),
+        }
+    }
+    if parts.is_empty() {
+        None
+    } else {
+        Some(parts.join(match style {
+            Style::Plain => "*",
+            Style::Latex => " ",
+        }))
+    }
+}
+
+fn magnitude(q: &Rational, style: Style) -> String {
+    match style {
+        Style::Plain => format!("{}", Rational::from(q.abs_ref())),
+        Style::Latex if *q.denom() == 1 => format!("{}", Integer::from(q.numer().abs_ref())),
+        Style::Latex => format!(
+            "\\frac{{{}}}{{{}}}",
+            Integer::from(q.numer().abs_ref()),
+            q.denom()
+        ),
+    }
+}
+
+/// `scale · p`, terms in the engine's order.
+fn sum(p: &Poly, scale: &Rational, style: Style) -> String {
+    if p.is_zero() || *scale == 0 {
+        return "0".into();
+    }
+    let mut out = String::new();
+    for i in 0..p.nterms() {
+        let q = p.coeff_q(i) * scale;
+        let neg = q < 0;
+        match (i, neg) {
+            (0, true) => out.push('-'),
+            (0, false) => {}
+            (_, true) => out.push_str(" - "),
+            (_, false) => out.push_str(" + "),
+        }
+        match monomial(&p.ring, p.terms[i].0, style) {
+            None => out.push_str(&magnitude(&q, style)),
+            Some(m) => {
+                if q.clone().abs() != 1 {
+                    out.push_str(&magnitude(&q, style));
+                    out.push(if style == Style::Plain { '*' } else { ' ' });
+                }
+                out.push_str(&m);
+            }
+        }
+    }
+    out
+}
+
+/// Whether the printed polynomial is a single factor (`h` or `h^2`), so it
+/// needs no parentheses as a divisor.
+fn is_atom(p: &Poly) -> bool {
+    p.nterms() == 1
+        && p.terms[0].1 == 1
+        && p.is_integral()
+        && (0..p.ring.nvars())
+            .filter(|&k| p.ring.exp(p.terms[0].0, k) > 0)
+            .count()
+            <= 1
+}
+
+fn write_rf(f: &mut impl Write, r: &RationalFunction, style: Style) -> fmt::Result {
+    let top = sum(r.numer(), r.content(), style);
+    if r.denom().is_one() {
+        return f.write_str(&top);
+    }
+    let bottom = sum(r.denom(), &Rational::from(1), style);
+    match style {
+        Style::Latex => write!(f, "\\frac{{{top}}}{{{bottom}}}"),
+        Style::Plain => {
+            if r.numer().nterms() > 1 {
+                write!(f, "({top})")?;
+            } else {
+                f.write_str(&top)?;
+            }
+            if is_atom(r.denom()) {
+                write!(f, "/{bottom}")
+            } else {
+                write!(f, "/({bottom})")
+            }
+        }
+    }
+}
+
+impl fmt::Display for Poly {
+    /// The expression syntax, e.g. `x^2 - 1/2*x*y + 3`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&sum(self, &Rational::from(1), Style::Plain))
+    }
+}
+
+impl fmt::Display for RationalFunction {
+    /// The expression syntax, e.g. `(a*h + 1)/(h^2 - 2)`; parses back to
+    /// the same function.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write_rf(f, self, Style::Plain)
+    }
+}
+
+impl Poly {
+    /// LaTeX, e.g. `a_{13} h^{2} - \frac{1}{2}`.
+    pub fn to_latex(&self) -> String {
+        sum(self, &Rational::from(1), Style::Latex)
+    }
+}
+
+impl RationalFunction {
+    /// LaTeX, e.g. `\frac{a h + 1}{h^{2} - 2}`.
+    ///
+    /// ```
+    /// use polesynth::algebra::{RationalFunction, Ring};
+    /// let r = Ring::new(&["a13", "h"]).unwrap();
+    /// let f = RationalFunction::parse(&r, "-(a13*h + 1)/(2*h^2)").unwrap();
+    /// assert_eq!(f.to_latex(), "\\frac{-\\frac{1}{2} a_{13} h - \\frac{1}{2}}{h^{2}}");
+    /// ```
+    pub fn to_latex(&self) -> String {
+        let mut s = String::new();
+        // Writing to a String cannot fail.
+        let _ = write_rf(&mut s, self, Style::Latex);
+        s
+    }
+}

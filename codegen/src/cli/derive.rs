@@ -1,0 +1,222 @@
+//! `polesynth derive SPEC [--json | --latex | --markdown] [--poles NAME]`.
+
+use super::place::convention;
+use super::{CliError, DeriveArgs};
+use crate::derive::{self, form, DeriveError, DerivedGain};
+use crate::spec::{Spec, Synthesis};
+use serde_json::{json, Map, Value};
+use std::fmt::Write as _;
+
+/// Derives every (selected) pole set, mapping failures to exit codes.
+pub fn derive_all(spec: &Spec, only: Option<&str>) -> Result<Vec<DerivedGain>, CliError> {
+    if let Some(name) = only {
+        if !spec.pole_sets.iter().any(|p| p.name == name) {
+            return Err(CliError::input(format!(
+                "--poles {name}: {} has no pole set `{name}`",
+                spec.path.display()
+            )));
+        }
+    }
+    let mut out = Vec::new();
+    for (i, set) in spec.pole_sets.iter().enumerate() {
+        if only.is_some_and(|n| n != set.name) {
+            continue;
+        }
+        out.push(derive::derive(spec, i).map_err(|e| located(spec, &set.name, e))?);
+    }
+    Ok(out)
+}
+
+fn located(spec: &Spec, set: &str, e: DeriveError) -> CliError {
+    let file = spec.path.display();
+    match &e {
+        DeriveError::Entry { key, .. } | DeriveError::Poles { key, .. } => {
+            let line = spec
+                .line_of(key)
+                .or_else(|| spec.line_of(key.split('[').next().unwrap_or(key)))
+                .map(|l| format!(":{l}"))
+                .unwrap_or_default();
+            CliError::input(format!("{file}{line}: {e}"))
+        }
+        DeriveError::Rank(_) | DeriveError::Algebra(_) => {
+            CliError::job(format!("{file}: pole set `{set}`: {e}"))
+        }
+    }
+}
+
+pub fn run(args: &DeriveArgs, out: &mut String) -> Result<(), CliError> {
+    let spec = Spec::load(&args.spec)?;
+    let gains = derive_all(&spec, args.poles.as_deref())?;
+    if args.json {
+        write_json(&spec, &gains, out);
+    } else if args.latex {
+        write_latex(&spec, &gains, out);
+    } else if args.markdown {
+        write_markdown(&spec, &gains, out);
+    } else {
+        write_text(&spec, &gains, out);
+    }
+    Ok(())
+}
+
+fn gain_symbol(s: Synthesis) -> &'static str {
+    match s {
+        Synthesis::Observer => "L",
+        Synthesis::Controller => "K",
+    }
+}
+
+fn write_json(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
+    let mut map = Map::new();
+    for g in gains {
+        let matrix: Vec<Vec<String>> = g
+            .gain
+            .iter()
+            .map(|row| row.iter().map(|r| form::best(r).0).collect())
+            .collect();
+        let conditions: Vec<String> = g.conditions.iter().map(|c| c.factor.to_string()).collect();
+        let detail: Vec<Value> = g
+            .conditions
+            .iter()
+            .map(|c| json!({"factor": c.factor.to_string(), "in_formula": c.in_formula}))
+            .collect();
+        map.insert(
+            g.pole_set.clone(),
+            json!({
+                "arguments": g.arguments,
+                "matrix": matrix,
+                "conditions": conditions,
+                "condition_detail": detail,
+            }),
+        );
+    }
+    let doc = json!({
+        "name": spec.name,
+        "synthesis": spec.synthesis.as_str(),
+        "convention": convention(spec.synthesis),
+        "gains": Value::Object(map),
+    });
+    let _ = writeln!(out, "{doc}");
+}
+
+fn write_text(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
+    let sym = gain_symbol(spec.synthesis);
+    let _ = writeln!(
+        out,
+        "{} ({}): {}, convention {}",
+        spec.name,
+        spec.path.display(),
+        spec.synthesis.as_str(),
+        convention(spec.synthesis)
+    );
+    for g in gains {
+        let _ = writeln!(out);
+        let _ = writeln!(
+            out,
+            "pole set `{}` — {sym}({})",
+            g.pole_set,
+            g.arguments.join(", ")
+        );
+        let (mut terms, mut ops) = (0, 0);
+        for (i, row) in g.gain.iter().enumerate() {
+            for (j, r) in row.iter().enumerate() {
+                let (shown, o) = form::best(r);
+                terms += form::terms(r);
+                ops += o;
+                let idx = if row.len() == 1 {
+                    format!("{}", i + 1)
+                } else {
+                    format!("{},{}", i + 1, j + 1)
+                };
+                let _ = writeln!(out, "  {sym}[{idx}] = {shown}");
+            }
+        }
+        if g.conditions.is_empty() {
+            let _ = writeln!(out, "  holds for all parameter values");
+        } else {
+            let _ = writeln!(out, "  holds where:");
+            for c in &g.conditions {
+                let origin = if c.in_formula {
+                    "denominator"
+                } else {
+                    "pivot of the recursion"
+                };
+                let _ = writeln!(out, "    {} ≠ 0   ({origin})", c.factor);
+            }
+        }
+        let _ = writeln!(
+            out,
+            "  size: {terms} terms, {ops} operations as printed; derived in {:.3} ms",
+            g.elapsed.as_secs_f64() * 1e3
+        );
+    }
+}
+
+fn latex_matrix(g: &DerivedGain) -> String {
+    let rows: Vec<String> = g
+        .gain
+        .iter()
+        .map(|row| {
+            row.iter()
+                .map(|r| r.to_latex())
+                .collect::<Vec<_>>()
+                .join(" & ")
+        })
+        .collect();
+    format!(
+        "\\begin{{pmatrix}} {} \\end{{pmatrix}}",
+        rows.join(" \\\\ ")
+    )
+}
+
+fn write_latex(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
+    let sym = gain_symbol(spec.synthesis);
+    for g in gains {
+        let _ = writeln!(
+            out,
+            "% {} / {}: {}",
+            spec.name,
+            g.pole_set,
+            convention(spec.synthesis)
+        );
+        let _ = writeln!(
+            out,
+            "{sym}_{{\\mathrm{{{}}}}} = {}",
+            g.pole_set.replace('_', "\\_"),
+            latex_matrix(g)
+        );
+        for c in &g.conditions {
+            let _ = writeln!(out, "% condition: {} \\neq 0", c.factor.to_latex());
+        }
+    }
+}
+
+fn write_markdown(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
+    let sym = gain_symbol(spec.synthesis);
+    let _ = writeln!(out, "# `{}`: closed-form gains\n", spec.name);
+    let _ = writeln!(
+        out,
+        "Convention: the gain places the spectrum of ${}$.\n",
+        convention(spec.synthesis).replace("eig", "\\operatorname{eig}")
+    );
+    for g in gains {
+        let _ = writeln!(out, "## Pole set `{}`\n", g.pole_set);
+        let _ = writeln!(
+            out,
+            "Arguments: {}.\n",
+            g.arguments
+                .iter()
+                .map(|a| format!("`{a}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let _ = writeln!(out, "$$\n{sym} = {}\n$$\n", latex_matrix(g));
+        if !g.conditions.is_empty() {
+            let _ = writeln!(out, "Valid where:\n");
+            for c in &g.conditions {
+                let _ = writeln!(out, "- ${} \\neq 0$", c.factor.to_latex());
+            }
+            let _ = writeln!(out);
+        }
+    }
+}

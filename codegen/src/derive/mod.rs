@@ -1,0 +1,243 @@
+//! Symbolic derivation: the decomposition of [`crate::epp`] over the field of
+//! rational functions in the spec's parameters (and pole symbols), giving
+//! closed-form gains and the conditions under which they hold.
+//!
+//! The recursion is the same code as the numeric one, run with the exact
+//! backend: rational annihilators and the Moore–Penrose semi-inverse
+//! `P⁻ = Pᵀ(PPᵀ)⁻¹` (DESIGN.md §3: the paper's `Pᵀ` with a non-normalized
+//! `P` does not place the poles). Every polynomial the recursion divides by
+//! is recorded; together with the denominators of the result they are the
+//! validity conditions, reduced to a pairwise coprime squarefree basis.
+
+pub mod conditions;
+pub mod form;
+
+use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
+use crate::epp::{self, LevelPoles, PoleBlock};
+use crate::linalg::exact::ExactBackend;
+use crate::linalg::Backend;
+use crate::place::{self, ExactSystem};
+use crate::spec::{PoleSpec, PoleValue, Spec, Synthesis};
+use rug::Rational;
+use std::fmt;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+pub use conditions::Condition;
+
+/// A derived closed-form gain for one pole set.
+#[derive(Clone, Debug)]
+pub struct DerivedGain {
+    /// The pole set's name.
+    pub pole_set: String,
+    /// Function arguments in order: the spec's parameters, then the pole
+    /// set's symbols. These are the ring's variables, in the same order.
+    pub arguments: Vec<String>,
+    /// The ring the formulas live in.
+    pub ring: Arc<Ring>,
+    /// `L` (n×m) for an observer, `K` (m×n) for a controller, row-major.
+    pub gain: Vec<Vec<RationalFunction>>,
+    /// Factors that must be nonzero for the formula to hold.
+    pub conditions: Vec<Condition>,
+    /// Wall time of the derivation (not part of any deterministic output).
+    pub elapsed: Duration,
+}
+
+/// Why a derivation failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DeriveError {
+    /// An entry could not be brought into the field (bad input, exit 2).
+    Entry { key: String, message: String },
+    /// The pole set does not fit the levels (bad input, exit 2).
+    Poles { key: String, message: String },
+    /// The pair is not observable/controllable for generic parameter
+    /// values, or the recursion lost rank identically (the job failed, exit 1).
+    Rank(String),
+    /// The engine failed where it should not (exit 1).
+    Algebra(AlgebraError),
+}
+
+impl fmt::Display for DeriveError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DeriveError::Entry { key, message } | DeriveError::Poles { key, message } => {
+                write!(f, "key `{key}`: {message}")
+            }
+            DeriveError::Rank(m) => f.write_str(m),
+            DeriveError::Algebra(e) => write!(f, "engine: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for DeriveError {}
+
+impl From<AlgebraError> for DeriveError {
+    fn from(e: AlgebraError) -> Self {
+        DeriveError::Algebra(e)
+    }
+}
+
+/// The symbols of a pole set that become trailing function arguments.
+pub fn pole_symbols(set: &crate::spec::PoleSet) -> Vec<String> {
+    match &set.poles {
+        PoleSpec::Symbols(s) => s.clone(),
+        _ => Vec::new(),
+    }
+}
+
+fn field_matrix(
+    ring: &Arc<Ring>,
+    m: &[Vec<crate::algebra::expr::Expr>],
+    key: &str,
+) -> Result<Vec<Vec<RationalFunction>>, DeriveError> {
+    m.iter()
+        .enumerate()
+        .map(|(i, row)| {
+            row.iter()
+                .enumerate()
+                .map(|(j, e)| {
+                    RationalFunction::from_expr(ring, e).map_err(|err| DeriveError::Entry {
+                        key: format!("{key}[{i}][{j}]"),
+                        message: format!("`{e}`: {err}"),
+                    })
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// A deterministic rational point for generic-rank checks: distinct primes'
+/// ratios, far from the special values (0, ±1) that structured models hit.
+fn generic_point(k: usize, attempt: usize) -> Rational {
+    const PRIMES: [u32; 20] = [
+        101, 103, 107, 109, 113, 127, 131, 137, 139, 149, 151, 157, 163, 167, 173, 179, 181, 191,
+        193, 197,
+    ];
+    let p = PRIMES[(k + 7 * attempt) % PRIMES.len()];
+    let q = PRIMES[(k + 3 + 5 * attempt) % PRIMES.len()] + 2 * attempt as u32 + 1;
+    Rational::from((p, q)) + Rational::from(k as u32 + 1)
+}
+
+/// Generic observability (controllability) and equal indices, decided
+/// exactly at deterministic rational points before any symbolic work. The
+/// generic rank is at least the rank at any point, so one point at full rank
+/// proves it; a rank loss is confirmed at a second point.
+fn check_generic_levels(spec: &Spec) -> Result<(), DeriveError> {
+    let mut last = None;
+    for attempt in 0..3 {
+        let values: Vec<(String, Rational)> = spec
+            .parameters
+            .iter()
+            .enumerate()
+            .map(|(k, n)| (n.clone(), generic_point(k, attempt)))
+            .collect();
+        let Ok(sys) = ExactSystem::from_spec(spec, &values) else {
+            // The point hit a pole of an entry: try the next one.
+            continue;
+        };
+        match place::check_levels(&sys) {
+            Ok(()) => return Ok(()),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(DeriveError::Rank(match last {
+        Some(e) => format!("for generic parameter values, {e}"),
+        None => "no parameter point evaluates the model (every entry has a pole there)".into(),
+    }))
+}
+
+/// The poles of a pole set as elements of the field.
+fn field_poles(
+    ring: &Arc<Ring>,
+    set: &crate::spec::PoleSet,
+    set_index: usize,
+) -> Result<Vec<PoleBlock<RationalFunction>>, DeriveError> {
+    let key = format!("poles[{set_index}].values");
+    let conv = |e: &crate::algebra::expr::Expr| {
+        RationalFunction::from_expr(ring, e).map_err(|err| DeriveError::Entry {
+            key: key.clone(),
+            message: format!("`{e}`: {err}"),
+        })
+    };
+    match &set.poles {
+        PoleSpec::Values(vals) => vals
+            .iter()
+            .map(|v| {
+                Ok(match v {
+                    PoleValue::Real(e) => PoleBlock::Real(conv(e)?),
+                    PoleValue::Complex { re, im } => PoleBlock::Pair {
+                        re: conv(re)?,
+                        im: conv(im)?,
+                    },
+                })
+            })
+            .collect(),
+        PoleSpec::Symbols(syms) => syms
+            .iter()
+            .map(|s| Ok(PoleBlock::Real(RationalFunction::var(ring, s)?)))
+            .collect(),
+        PoleSpec::Coefficients(_) => Err(DeriveError::Poles {
+            key: format!("poles[{set_index}].coefficients"),
+            message: "the characteristic-polynomial form is derived through symbolic poles; \
+                      see `derive_coefficients`"
+                .into(),
+        }),
+    }
+}
+
+/// Derives the gain of pole set `set_index` of `spec`.
+pub fn derive(spec: &Spec, set_index: usize) -> Result<DerivedGain, DeriveError> {
+    let start = Instant::now();
+    let set = &spec.pole_sets[set_index];
+    check_generic_levels(spec)?;
+    let mut arguments = spec.parameters.clone();
+    arguments.extend(pole_symbols(set));
+    let ring = Ring::new(&arguments)?;
+    let a = field_matrix(&ring, &spec.a, "system.A")?;
+    let io = match spec.synthesis {
+        Synthesis::Observer => field_matrix(&ring, spec.c.as_deref().unwrap_or(&[]), "system.C")?,
+        Synthesis::Controller => field_matrix(&ring, spec.b.as_deref().unwrap_or(&[]), "system.B")?,
+    };
+    let poles = field_poles(&ring, set, set_index)?;
+    let (n, m) = (spec.n(), spec.m());
+    let layout = LevelPoles::arrange(n, m, &poles).map_err(|e| DeriveError::Poles {
+        key: format!("poles[{set_index}].values"),
+        message: format!("pole set `{}`: {e}", set.name),
+    })?;
+
+    let mut be = ExactBackend::new(&ring);
+    let to_matrix = |be: &ExactBackend, rows: &[Vec<RationalFunction>]| {
+        let r = rows.len();
+        let c = rows.first().map_or(0, Vec::len);
+        be.from_fn(r, c, &mut |i, j| rows[i][j].clone())
+    };
+    let a_m = to_matrix(&be, &a);
+    let io_m = to_matrix(&be, &io);
+    let (a0, b0) = match spec.synthesis {
+        Synthesis::Observer => (be.transpose(&a_m), be.transpose(&io_m)),
+        Synthesis::Controller => (a_m, io_m),
+    };
+    let dec = epp::decompose(&mut be, &a0, &b0, &layout).map_err(|e| {
+        DeriveError::Rank(format!(
+            "the decomposition failed identically in the parameters: {e}"
+        ))
+    })?;
+    let gain_m = match spec.synthesis {
+        Synthesis::Observer => be.transpose(&dec.gain_t),
+        Synthesis::Controller => dec.gain_t,
+    };
+    let (rows, cols) = be.shape(&gain_m);
+    let gain: Vec<Vec<RationalFunction>> = (0..rows)
+        .map(|i| (0..cols).map(|j| be.entry(&gain_m, i, j)).collect())
+        .collect();
+    let pivots: Vec<Poly> = be.conditions().to_vec();
+    let conditions = conditions::collect(&gain, &pivots)?;
+    Ok(DerivedGain {
+        pole_set: set.name.clone(),
+        arguments,
+        ring,
+        gain,
+        conditions,
+        elapsed: start.elapsed(),
+    })
+}

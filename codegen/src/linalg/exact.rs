@@ -1,0 +1,368 @@
+//! The exact backend: matrices over the field of rational functions.
+//!
+//! * **Rank** is generic rank: a pivot is usable when it is not identically
+//!   zero. Every pivot divided by is recorded (its numerator; its
+//!   denominator is a product of earlier pivots and entry denominators), so
+//!   the derivation can state where its closed-form result holds.
+//! * **Annihilator**: the rational left null space of `B` from the reduced
+//!   row echelon form of `Bᵀ` — one row per free column, with a 1 there. For
+//!   the paper's `B₁ = (h, a13 h, 0)ᵀ` this is its (19),
+//!   `[[−a13, 1, 0], [0, 0, 1]]`.
+//! * **Semi-inverse**: Moore–Penrose, `P⁻ = Pᵀ (P Pᵀ)⁻¹` — never `Pᵀ` alone,
+//!   which is what made the paper's printed gains wrong (DESIGN.md §3).
+//!
+//! Engine errors cannot come from bad input here (all entries share one
+//! ring and pivots are nonzero), but an exponent can outgrow the ring's
+//! packed width in a huge derivation. Such an error is *sticky*: it is kept,
+//! later results are zero, and [`ExactBackend::error`] reports it, so the
+//! recursion stays free of error plumbing and the caller checks once.
+
+use super::{Backend, RankDeficient};
+use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
+use std::cell::RefCell;
+use std::sync::Arc;
+
+/// A dense row-major matrix over rational functions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExactMatrix {
+    rows: usize,
+    cols: usize,
+    data: Vec<RationalFunction>,
+}
+
+impl ExactMatrix {
+    /// Entry `(i, j)`.
+    pub fn get(&self, i: usize, j: usize) -> &RationalFunction {
+        &self.data[i * self.cols + j]
+    }
+
+    /// Rows × columns.
+    pub fn shape(&self) -> (usize, usize) {
+        (self.rows, self.cols)
+    }
+
+    /// The entries as nested rows.
+    pub fn to_rows(&self) -> Vec<Vec<RationalFunction>> {
+        (0..self.rows)
+            .map(|i| self.data[i * self.cols..(i + 1) * self.cols].to_vec())
+            .collect()
+    }
+}
+
+/// Matrices over the rational functions of one [`Ring`].
+#[derive(Debug)]
+pub struct ExactBackend {
+    ring: Arc<Ring>,
+    conditions: Vec<Poly>,
+    error: RefCell<Option<AlgebraError>>,
+}
+
+impl ExactBackend {
+    /// A backend over `ring`.
+    pub fn new(ring: &Arc<Ring>) -> Self {
+        ExactBackend {
+            ring: ring.clone(),
+            conditions: Vec::new(),
+            error: RefCell::new(None),
+        }
+    }
+
+    /// The ring of the entries.
+    pub fn ring(&self) -> &Arc<Ring> {
+        &self.ring
+    }
+
+    /// Numerators of every pivot divided by so far, without repetitions and
+    /// without constants, in the order they were met.
+    pub fn conditions(&self) -> &[Poly] {
+        &self.conditions
+    }
+
+    /// The first engine error met, if any (see the module docs).
+    pub fn error(&self) -> Option<AlgebraError> {
+        self.error.borrow().clone()
+    }
+
+    fn ok(&self, r: Result<RationalFunction, AlgebraError>) -> RationalFunction {
+        r.unwrap_or_else(|e| {
+            self.error.borrow_mut().get_or_insert(e);
+            RationalFunction::zero(&self.ring)
+        })
+    }
+
+    fn add_s(&self, a: &RationalFunction, b: &RationalFunction) -> RationalFunction {
+        self.ok(a.try_add(b))
+    }
+
+    fn sub_s(&self, a: &RationalFunction, b: &RationalFunction) -> RationalFunction {
+        self.ok(a.try_sub(b))
+    }
+
+    fn mul_s(&self, a: &RationalFunction, b: &RationalFunction) -> RationalFunction {
+        if a.is_zero() || b.is_zero() {
+            return RationalFunction::zero(&self.ring);
+        }
+        self.ok(a.try_mul(b))
+    }
+
+    fn div_s(&self, a: &RationalFunction, b: &RationalFunction) -> RationalFunction {
+        self.ok(a.try_div(b))
+    }
+
+    fn record(&mut self, pivot: &RationalFunction) {
+        let p = pivot.numer().clone();
+        if !p.is_constant() && !self.conditions.contains(&p) {
+            self.conditions.push(p);
+        }
+    }
+
+    /// Reduced row echelon form in place; returns the pivot columns.
+    fn rref(&mut self, m: &mut ExactMatrix) -> Vec<usize> {
+        let (rows, cols) = m.shape();
+        let mut pivots = Vec::new();
+        let mut r = 0;
+        for c in 0..cols {
+            if r == rows {
+                break;
+            }
+            let Some(p) = (r..rows).find(|&i| !m.get(i, c).is_zero()) else {
+                continue;
+            };
+            if p != r {
+                for j in 0..cols {
+                    m.data.swap(p * cols + j, r * cols + j);
+                }
+            }
+            let pivot = m.get(r, c).clone();
+            self.record(&pivot);
+            for j in c..cols {
+                let v = self.div_s(m.get(r, j), &pivot);
+                m.data[r * cols + j] = v;
+            }
+            for i in 0..rows {
+                if i == r || m.get(i, c).is_zero() {
+                    continue;
+                }
+                let f = m.get(i, c).clone();
+                for j in c..cols {
+                    let v = self.sub_s(m.get(i, j), &self.mul_s(&f, m.get(r, j)));
+                    m.data[i * cols + j] = v;
+                }
+            }
+            pivots.push(c);
+            r += 1;
+        }
+        pivots
+    }
+
+    /// The inverse of a square matrix of full generic rank.
+    pub fn inverse(&mut self, a: &ExactMatrix) -> Result<ExactMatrix, RankDeficient> {
+        let n = a.rows;
+        let mut aug = self.from_fn(n, 2 * n, &mut |i, j| {
+            if j < n {
+                a.get(i, j).clone()
+            } else if j - n == i {
+                RationalFunction::one(&self.ring)
+            } else {
+                RationalFunction::zero(&self.ring)
+            }
+        });
+        let pivots = self.rref(&mut aug);
+        let rank = pivots.iter().filter(|&&c| c < n).count();
+        if rank < n {
+            return Err(RankDeficient {
+                shape: (n, n),
+                rank,
+            });
+        }
+        Ok(self.from_fn(n, n, &mut |i, j| aug.get(i, n + j).clone()))
+    }
+}
+
+impl Backend for ExactBackend {
+    type Scalar = RationalFunction;
+    type Matrix = ExactMatrix;
+
+    fn zero(&self) -> RationalFunction {
+        RationalFunction::zero(&self.ring)
+    }
+
+    fn neg(&self, a: &RationalFunction) -> RationalFunction {
+        -a
+    }
+
+    fn from_fn(
+        &self,
+        rows: usize,
+        cols: usize,
+        f: &mut dyn FnMut(usize, usize) -> RationalFunction,
+    ) -> ExactMatrix {
+        let mut data = Vec::with_capacity(rows * cols);
+        for i in 0..rows {
+            for j in 0..cols {
+                data.push(f(i, j));
+            }
+        }
+        ExactMatrix { rows, cols, data }
+    }
+
+    fn shape(&self, m: &ExactMatrix) -> (usize, usize) {
+        m.shape()
+    }
+
+    fn entry(&self, m: &ExactMatrix, i: usize, j: usize) -> RationalFunction {
+        m.get(i, j).clone()
+    }
+
+    fn identity(&self, n: usize) -> ExactMatrix {
+        self.from_fn(n, n, &mut |i, j| {
+            if i == j {
+                RationalFunction::one(&self.ring)
+            } else {
+                RationalFunction::zero(&self.ring)
+            }
+        })
+    }
+
+    fn mul(&self, a: &ExactMatrix, b: &ExactMatrix) -> ExactMatrix {
+        debug_assert_eq!(a.cols, b.rows);
+        self.from_fn(a.rows, b.cols, &mut |i, j| {
+            let mut s = RationalFunction::zero(&self.ring);
+            for k in 0..a.cols {
+                let (x, y) = (a.get(i, k), b.get(k, j));
+                if !x.is_zero() && !y.is_zero() {
+                    s = self.add_s(&s, &self.mul_s(x, y));
+                }
+            }
+            s
+        })
+    }
+
+    fn add(&self, a: &ExactMatrix, b: &ExactMatrix) -> ExactMatrix {
+        self.from_fn(a.rows, a.cols, &mut |i, j| {
+            self.add_s(a.get(i, j), b.get(i, j))
+        })
+    }
+
+    fn sub(&self, a: &ExactMatrix, b: &ExactMatrix) -> ExactMatrix {
+        self.from_fn(a.rows, a.cols, &mut |i, j| {
+            self.sub_s(a.get(i, j), b.get(i, j))
+        })
+    }
+
+    fn transpose(&self, a: &ExactMatrix) -> ExactMatrix {
+        self.from_fn(a.cols, a.rows, &mut |i, j| a.get(j, i).clone())
+    }
+
+    fn rank(&mut self, a: &ExactMatrix) -> usize {
+        let mut m = a.clone();
+        self.rref(&mut m).len()
+    }
+
+    fn annihilator(
+        &mut self,
+        b: &ExactMatrix,
+    ) -> Result<(ExactMatrix, ExactMatrix), RankDeficient> {
+        let (r, c) = b.shape();
+        let mut bt = self.transpose(b);
+        let pivots = self.rref(&mut bt);
+        if pivots.len() < c {
+            return Err(RankDeficient {
+                shape: (r, c),
+                rank: pivots.len(),
+            });
+        }
+        let free: Vec<usize> = (0..r).filter(|j| !pivots.contains(j)).collect();
+        // Row for free column f: y_f = 1, y_{pivot_i} = −R[i][f].
+        let p = self.from_fn(free.len(), r, &mut |row, col| {
+            let f = free[row];
+            if col == f {
+                RationalFunction::one(&self.ring)
+            } else if let Some(i) = pivots.iter().position(|&pc| pc == col) {
+                -bt.get(i, f)
+            } else {
+                RationalFunction::zero(&self.ring)
+            }
+        });
+        let pt = self.transpose(&p);
+        let ppt = self.mul(&p, &pt);
+        let inv = self.inverse(&ppt)?;
+        let p_semi = self.mul(&pt, &inv);
+        Ok((p, p_semi))
+    }
+
+    fn pseudo_inverse(&mut self, b: &ExactMatrix) -> Result<ExactMatrix, RankDeficient> {
+        let (r, c) = b.shape();
+        let bt = self.transpose(b);
+        let lost = |e: RankDeficient| RankDeficient {
+            shape: (r, c),
+            rank: e.rank,
+        };
+        if r >= c {
+            let g = self.mul(&bt, b);
+            let inv = self.inverse(&g).map_err(lost)?;
+            Ok(self.mul(&inv, &bt))
+        } else {
+            let g = self.mul(b, &bt);
+            let inv = self.inverse(&g).map_err(lost)?;
+            Ok(self.mul(&bt, &inv))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn matrix(be: &ExactBackend, rows: &[&[&str]]) -> ExactMatrix {
+        let ring = be.ring().clone();
+        be.from_fn(rows.len(), rows[0].len(), &mut |i, j| {
+            RationalFunction::parse(&ring, rows[i][j]).unwrap()
+        })
+    }
+
+    fn is_zero(m: &ExactMatrix) -> bool {
+        m.data.iter().all(RationalFunction::is_zero)
+    }
+
+    #[test]
+    fn annihilator_of_the_papers_b1_is_its_19() {
+        let ring = Ring::new(&["a13", "h"]).unwrap();
+        let mut be = ExactBackend::new(&ring);
+        let b1 = matrix(&be, &[&["h"], &["a13*h"], &["0"]]);
+        let (p, pm) = be.annihilator(&b1).unwrap();
+        assert_eq!(p, matrix(&be, &[&["-a13", "1", "0"], &["0", "0", "1"]]));
+        assert!(is_zero(&be.mul(&p, &b1)));
+        assert_eq!(be.mul(&p, &pm), be.identity(2));
+        // Moore–Penrose: P⁻ P is symmetric (an orthogonal projector).
+        let proj = be.mul(&pm, &p);
+        assert_eq!(proj, be.transpose(&proj));
+        assert_eq!(
+            be.conditions()
+                .iter()
+                .map(|c| c.to_string())
+                .collect::<Vec<_>>(),
+            ["h", "a13^2 + 1"] // eliminating Bᵀ; inverting P Pᵀ
+        );
+    }
+
+    #[test]
+    fn pseudo_inverse_and_inverse_identities() {
+        let ring = Ring::new(&["a", "b"]).unwrap();
+        let mut be = ExactBackend::new(&ring);
+        let b = matrix(&be, &[&["a", "1"], &["b", "a"], &["1", "0"]]);
+        let bp = be.pseudo_inverse(&b).unwrap();
+        assert_eq!(be.mul(&bp, &b), be.identity(2));
+        let w = be.transpose(&b);
+        let wp = be.pseudo_inverse(&w).unwrap();
+        assert_eq!(be.mul(&w, &wp), be.identity(2));
+        let sq = matrix(&be, &[&["a", "b"], &["1", "a + b"]]);
+        let inv = be.inverse(&sq).unwrap();
+        assert_eq!(be.mul(&inv, &sq), be.identity(2));
+        assert_eq!(be.rank(&sq), 2);
+        let singular = matrix(&be, &[&["a", "b"], &["2*a", "2*b"]]);
+        assert_eq!(be.rank(&singular), 1);
+        assert!(be.inverse(&singular).is_err());
+        assert!(be.error().is_none());
+    }
+}
