@@ -82,13 +82,6 @@ pub enum PlaceError {
         level_rank: usize,
         needed: usize,
     },
-    /// The pair is observable, but its observability indices are unequal, so
-    /// some `B_k` loses rank: the method needs full-rank levels.
-    UnequalIndices {
-        level: usize,
-        level_rank: usize,
-        needed: usize,
-    },
     /// The recursion failed in floating point (numerically singular level) or
     /// the poles do not fit the levels.
     Recursion(epp::EppError),
@@ -113,19 +106,9 @@ impl fmt::Display for PlaceError {
                     f,
                     "the pair is not {what}: the {matrix} matrix has rank {kalman_rank} < n = {n} \
                      (exact, at the given values); the decomposition loses rank at level \
-                     {level}, where B_{level} has rank {level_rank} and needs {needed}"
+                     {level}, where B_{level} has rank {level_rank} (needs at least {needed})"
                 )
             }
-            PlaceError::UnequalIndices {
-                level,
-                level_rank,
-                needed,
-            } => write!(
-                f,
-                "the pair is observable, but B_{level} has rank {level_rank} < {needed} at level \
-                 {level}: the observability indices are not all equal, and the multi-level \
-                 decomposition needs every level at full rank"
-            ),
             PlaceError::Recursion(e) => write!(f, "{e}"),
         }
     }
@@ -150,43 +133,38 @@ pub fn kalman_ranks(a0: &QMatrix, b0: &QMatrix) -> Vec<usize> {
     ranks
 }
 
-/// Checks exactly that every level of the decomposition will have full rank.
+/// The level structure of the decomposition, decided exactly: the poles
+/// each level takes (`rank B_k`, the increments of the Kalman staircase),
+/// or why the pair cannot be placed.
 ///
-/// `B_k` has the rank of the `k`-th step of the Kalman staircase
-/// (`r_k − r_{k−1}`), so the staircase tells both whether the pair is
-/// observable and at which level the recursion would break.
-pub fn check_levels(sys: &ExactSystem) -> Result<(), PlaceError> {
+/// `B_k` has the rank of the `k`-th step of the staircase (`r_k − r_{k−1}`),
+/// so the staircase tells both whether the pair is observable and at which
+/// level the recursion would lose rank.
+pub fn check_levels(sys: &ExactSystem) -> Result<Vec<usize>, PlaceError> {
     let (a0, b0) = sys.level_zero();
-    let (n, m) = (sys.n(), sys.m());
+    let n = sys.n();
     let ranks = kalman_ranks(&a0, &b0);
-    let sizes = epp::level_sizes(n, m);
-    let j = sizes.len() - 1;
+    let mut sizes = Vec::new();
     let mut prev = 0;
-    for (k, &nk) in sizes.iter().enumerate() {
-        let needed = if k < j { m } else { nk };
-        let step = ranks[k] - prev;
-        if step < needed {
-            let kalman_rank = *ranks.last().unwrap_or(&0);
-            return Err(if kalman_rank < n {
-                PlaceError::NotObservable {
-                    synthesis: sys.synthesis,
-                    kalman_rank,
-                    n,
-                    level: k,
-                    level_rank: step,
-                    needed,
-                }
-            } else {
-                PlaceError::UnequalIndices {
-                    level: k,
-                    level_rank: step,
-                    needed,
-                }
+    for (k, &r) in ranks.iter().enumerate() {
+        let step = r - prev;
+        if step == 0 {
+            return Err(PlaceError::NotObservable {
+                synthesis: sys.synthesis,
+                kalman_rank: r,
+                n,
+                level: k,
+                level_rank: 0,
+                needed: 1,
             });
         }
-        prev = ranks[k];
+        sizes.push(step);
+        prev = r;
+        if r == n {
+            break;
+        }
     }
-    Ok(())
+    Ok(sizes)
 }
 
 /// The gain and how well it does what was asked.
@@ -213,11 +191,12 @@ pub struct Placement {
 
 /// Places `poles` (exact) for `sys` (exact) in f64 and verifies the result.
 pub fn place(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> Result<Placement, PlaceError> {
-    let (n, m) = (sys.n(), sys.m());
-    // Arrange first: a pole set that cannot fit the levels is bad input,
-    // whatever the system.
-    LevelPoles::arrange(n, m, poles).map_err(|e| PlaceError::Recursion(epp::EppError::Poles(e)))?;
-    check_levels(sys)?;
+    let n = sys.n();
+    let sizes = check_levels(sys)?;
+    // A pole set that cannot fit the levels is bad input: say so before
+    // any floating-point work.
+    LevelPoles::arrange(&sizes, poles)
+        .map_err(|e| PlaceError::Recursion(epp::EppError::Poles(e)))?;
     let (mut a0, b0) = sys.level_zero();
     // Shift by the mean eigenvalue s = trace(A)/n, exactly, before rounding.
     // The recursion is shift-invariant (P_k B_k = 0 keeps every B_k, and so
@@ -246,11 +225,18 @@ pub fn place(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> Result<Placeme
             },
         })
         .collect();
-    let layout = LevelPoles::arrange(n, m, &shifted)
-        .map_err(|e| PlaceError::Recursion(epp::EppError::Poles(e)))?;
     let mut be = FloatBackend::default();
-    let dec = epp::decompose(&mut be, &to_f64(&a0), &to_f64(&b0), &layout)
+    let dec = epp::decompose(&mut be, &to_f64(&a0), &to_f64(&b0), &shifted)
         .map_err(PlaceError::Recursion)?;
+    if dec.sizes != sizes {
+        // The f64 ranks disagree with the exact staircase: the problem is
+        // numerically too close to a structural change to be trusted.
+        return Err(PlaceError::Recursion(epp::EppError::Shape(format!(
+            "in f64 the levels take {:?} poles, exactly {sizes:?}: the model is numerically \
+             too close to losing observability at these values",
+            dec.sizes
+        ))));
+    }
     let gain = match sys.synthesis {
         Synthesis::Observer => dec.gain_t.transpose(),
         Synthesis::Controller => dec.gain_t,
@@ -489,7 +475,7 @@ pub fn numeric_poles(
                     .collect(),
             ))
         }
-        PoleSpec::Coefficients(_) => Ok(NumericPoles::Unavailable(
+        PoleSpec::Coefficients { .. } => Ok(NumericPoles::Unavailable(
             "the characteristic-polynomial form is derived symbolically (`polesynth derive`); \
              `place` needs the poles themselves"
                 .to_string(),

@@ -27,7 +27,6 @@ mod print;
 mod rational;
 mod ring;
 
-
 pub use gcd::coprime_squarefree_basis;
 pub use poly::Poly;
 pub use rational::RationalFunction;

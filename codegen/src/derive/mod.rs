@@ -9,11 +9,12 @@
 //! is recorded; together with the denominators of the result they are the
 //! validity conditions, reduced to a pairwise coprime squarefree basis.
 
+pub mod coefficients;
 pub mod conditions;
 pub mod form;
 
 use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
-use crate::epp::{self, LevelPoles, PoleBlock};
+use crate::epp::{self, PoleBlock};
 use crate::linalg::exact::ExactBackend;
 use crate::linalg::Backend;
 use crate::place::{self, ExactSystem};
@@ -23,6 +24,7 @@ use std::fmt;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+pub use coefficients::CoefficientForm;
 pub use conditions::Condition;
 
 /// A derived closed-form gain for one pole set.
@@ -39,6 +41,11 @@ pub struct DerivedGain {
     pub gain: Vec<Vec<RationalFunction>>,
     /// Factors that must be nonzero for the formula to hold.
     pub conditions: Vec<Condition>,
+    /// For one output (input): the gain as `base + Σ cᵢ vᵢ` in the
+    /// characteristic-polynomial coefficients (see [`coefficients`]). For a
+    /// symbolic pole set the `cᵢ` are the signed elementary symmetric
+    /// functions of the pole symbols.
+    pub coefficient_form: Option<CoefficientForm>,
     /// Wall time of the derivation (not part of any deterministic output).
     pub elapsed: Duration,
 }
@@ -81,7 +88,8 @@ impl From<AlgebraError> for DeriveError {
 pub fn pole_symbols(set: &crate::spec::PoleSet) -> Vec<String> {
     match &set.poles {
         PoleSpec::Symbols(s) => s.clone(),
-        _ => Vec::new(),
+        PoleSpec::Coefficients { arguments, .. } => arguments.clone(),
+        PoleSpec::Values(_) => Vec::new(),
     }
 }
 
@@ -136,7 +144,7 @@ fn check_generic_levels(spec: &Spec) -> Result<(), DeriveError> {
             continue;
         };
         match place::check_levels(&sys) {
-            Ok(()) => return Ok(()),
+            Ok(_) => return Ok(()),
             Err(e) => last = Some(e),
         }
     }
@@ -176,13 +184,79 @@ fn field_poles(
             .iter()
             .map(|s| Ok(PoleBlock::Real(RationalFunction::var(ring, s)?)))
             .collect(),
-        PoleSpec::Coefficients(_) => Err(DeriveError::Poles {
+        PoleSpec::Coefficients { .. } => Err(DeriveError::Poles {
             key: format!("poles[{set_index}].coefficients"),
-            message: "the characteristic-polynomial form is derived through symbolic poles; \
-                      see `derive_coefficients`"
-                .into(),
+            message: "internal: coefficient pole sets are derived through symbolic poles".into(),
         }),
     }
+}
+
+/// The spec's `(A₀, B₀)` in `ring`.
+fn level_zero(
+    spec: &Spec,
+    ring: &Arc<Ring>,
+    be: &ExactBackend,
+) -> Result<
+    (
+        crate::linalg::exact::ExactMatrix,
+        crate::linalg::exact::ExactMatrix,
+    ),
+    DeriveError,
+> {
+    let a = field_matrix(ring, &spec.a, "system.A")?;
+    let io = match spec.synthesis {
+        Synthesis::Observer => field_matrix(ring, spec.c.as_deref().unwrap_or(&[]), "system.C")?,
+        Synthesis::Controller => field_matrix(ring, spec.b.as_deref().unwrap_or(&[]), "system.B")?,
+    };
+    let to_matrix = |rows: &[Vec<RationalFunction>]| {
+        let r = rows.len();
+        let c = rows.first().map_or(0, Vec::len);
+        be.from_fn(r, c, &mut |i, j| rows[i][j].clone())
+    };
+    let (a_m, io_m) = (to_matrix(&a), to_matrix(&io));
+    Ok(match spec.synthesis {
+        Synthesis::Observer => (be.transpose(&a_m), be.transpose(&io_m)),
+        Synthesis::Controller => (a_m, io_m),
+    })
+}
+
+/// Runs the decomposition over `ring` with the given poles; returns the
+/// gain (L or K, row-major) and the recorded pivots.
+fn run_recursion(
+    spec: &Spec,
+    ring: &Arc<Ring>,
+    poles: &[PoleBlock<RationalFunction>],
+    set_index: usize,
+) -> Result<(Vec<Vec<RationalFunction>>, Vec<Poly>), DeriveError> {
+    let set = &spec.pole_sets[set_index];
+    let mut be = ExactBackend::new(ring);
+    let (a0, b0) = level_zero(spec, ring, &be)?;
+    let dec = epp::decompose(&mut be, &a0, &b0, poles).map_err(|e| match e {
+        epp::EppError::Poles(e) => DeriveError::Poles {
+            key: format!("poles[{set_index}].values"),
+            message: format!("pole set `{}`: {e}", set.name),
+        },
+        e => DeriveError::Rank(format!(
+            "the decomposition failed identically in the parameters: {e}"
+        )),
+    })?;
+    if let Some(e) = be.error() {
+        return Err(DeriveError::Algebra(e));
+    }
+    let gain_m = match spec.synthesis {
+        Synthesis::Observer => be.transpose(&dec.gain_t),
+        Synthesis::Controller => dec.gain_t,
+    };
+    let (rows, cols) = be.shape(&gain_m);
+    let gain = (0..rows)
+        .map(|i| (0..cols).map(|j| be.entry(&gain_m, i, j)).collect())
+        .collect();
+    Ok((gain, be.conditions().to_vec()))
+}
+
+/// Names for auxiliary pole symbols: `__` cannot start a spec identifier.
+fn aux_pole_names(n: usize) -> Vec<String> {
+    (1..=n).map(|i| format!("__z{i}")).collect()
 }
 
 /// Derives the gain of pole set `set_index` of `spec`.
@@ -193,44 +267,64 @@ pub fn derive(spec: &Spec, set_index: usize) -> Result<DerivedGain, DeriveError>
     let mut arguments = spec.parameters.clone();
     arguments.extend(pole_symbols(set));
     let ring = Ring::new(&arguments)?;
-    let a = field_matrix(&ring, &spec.a, "system.A")?;
-    let io = match spec.synthesis {
-        Synthesis::Observer => field_matrix(&ring, spec.c.as_deref().unwrap_or(&[]), "system.C")?,
-        Synthesis::Controller => field_matrix(&ring, spec.b.as_deref().unwrap_or(&[]), "system.B")?,
-    };
-    let poles = field_poles(&ring, set, set_index)?;
     let (n, m) = (spec.n(), spec.m());
-    let layout = LevelPoles::arrange(n, m, &poles).map_err(|e| DeriveError::Poles {
-        key: format!("poles[{set_index}].values"),
-        message: format!("pole set `{}`: {e}", set.name),
-    })?;
 
-    let mut be = ExactBackend::new(&ring);
-    let to_matrix = |be: &ExactBackend, rows: &[Vec<RationalFunction>]| {
-        let r = rows.len();
-        let c = rows.first().map_or(0, Vec::len);
-        be.from_fn(r, c, &mut |i, j| rows[i][j].clone())
+    let (gain, pivots, coefficient_form) = match &set.poles {
+        PoleSpec::Coefficients { coefficients, .. } => {
+            if m != 1 {
+                return Err(DeriveError::Poles {
+                    key: format!("poles[{set_index}].coefficients"),
+                    message: format!(
+                        "pole set `{}`: the characteristic-polynomial form needs a single \
+                         output (input), where the gain is unique; this system has m = {m}",
+                        set.name
+                    ),
+                });
+            }
+            // Derive with auxiliary symbolic poles, split into the affine
+            // coefficient form, and substitute the requested coefficients.
+            let aux = aux_pole_names(n);
+            let mut vars = arguments.clone();
+            vars.extend(aux.iter().cloned());
+            let aux_ring = Ring::new(&vars)?;
+            let poles: Vec<PoleBlock<RationalFunction>> = aux
+                .iter()
+                .map(|z| Ok(PoleBlock::Real(RationalFunction::var(&aux_ring, z)?)))
+                .collect::<Result<_, AlgebraError>>()?;
+            let (g, piv) = run_recursion(spec, &aux_ring, &poles, set_index)?;
+            let idx: Vec<usize> = aux.iter().filter_map(|z| aux_ring.index_of(z)).collect();
+            let form = coefficients::split(&g, &idx, &ring)?;
+            let cs: Vec<RationalFunction> = coefficients
+                .iter()
+                .enumerate()
+                .map(|(j, e)| {
+                    RationalFunction::from_expr(&ring, e).map_err(|err| DeriveError::Entry {
+                        key: format!("poles[{set_index}].coefficients[{j}]"),
+                        message: format!("`{e}`: {err}"),
+                    })
+                })
+                .collect::<Result<_, _>>()?;
+            let gain = coefficients::assemble(&form, &cs)?;
+            let pivots = piv
+                .iter()
+                .map(|p| coefficients::rehome(p, &ring))
+                .collect::<Result<Vec<_>, _>>()?;
+            (gain, pivots, Some(form))
+        }
+        _ => {
+            let poles = field_poles(&ring, set, set_index)?;
+            let (gain, pivots) = run_recursion(spec, &ring, &poles, set_index)?;
+            let form = match &set.poles {
+                PoleSpec::Symbols(syms) if m == 1 => {
+                    let idx: Vec<usize> = syms.iter().filter_map(|z| ring.index_of(z)).collect();
+                    let base_ring = Ring::new(&spec.parameters)?;
+                    Some(coefficients::split(&gain, &idx, &base_ring)?)
+                }
+                _ => None,
+            };
+            (gain, pivots, form)
+        }
     };
-    let a_m = to_matrix(&be, &a);
-    let io_m = to_matrix(&be, &io);
-    let (a0, b0) = match spec.synthesis {
-        Synthesis::Observer => (be.transpose(&a_m), be.transpose(&io_m)),
-        Synthesis::Controller => (a_m, io_m),
-    };
-    let dec = epp::decompose(&mut be, &a0, &b0, &layout).map_err(|e| {
-        DeriveError::Rank(format!(
-            "the decomposition failed identically in the parameters: {e}"
-        ))
-    })?;
-    let gain_m = match spec.synthesis {
-        Synthesis::Observer => be.transpose(&dec.gain_t),
-        Synthesis::Controller => dec.gain_t,
-    };
-    let (rows, cols) = be.shape(&gain_m);
-    let gain: Vec<Vec<RationalFunction>> = (0..rows)
-        .map(|i| (0..cols).map(|j| be.entry(&gain_m, i, j)).collect())
-        .collect();
-    let pivots: Vec<Poly> = be.conditions().to_vec();
     let conditions = conditions::collect(&gain, &pivots)?;
     Ok(DerivedGain {
         pole_set: set.name.clone(),
@@ -238,6 +332,7 @@ pub fn derive(spec: &Spec, set_index: usize) -> Result<DerivedGain, DeriveError>
         ring,
         gain,
         conditions,
+        coefficient_form,
         elapsed: start.elapsed(),
     })
 }

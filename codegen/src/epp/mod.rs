@@ -6,7 +6,8 @@
 //! `eig(A + L C)`; for a controller `(A, B)` it runs on `A₀ = A, B₀ = B` and
 //! `K = X` places `eig(A + B K)` (DESIGN.md §3, sign convention).
 //!
-//! With `J = ceil(n/m) − 1` (DESIGN.md §3, checked against the paper's (2)–(3)):
+//! With `J = ceil(n/m) − 1` for equal observability indices (DESIGN.md §3,
+//! checked against the paper's (2)–(3)):
 //!
 //! ```text
 //! descent,  k = 1..J:  P_{k−1} B_{k−1} = 0,  P_{k−1}⁻ its semi-inverse,
@@ -50,6 +51,18 @@
 //! channel: 1e9). The paper's form obtains the small component as a
 //! difference of the large ones (l1 = −4 came out with an error near 1e-9);
 //! the split form never forms that difference (error near 1e-15).
+//!
+//! **Unequal observability indices.** The paper assumes every `B_k` below
+//! the top has full column rank `m`. When the indices differ — the attitude
+//! model observed through γ and ϑ: roll/yaw needs four steps, pitch two —
+//! some `B_k` drops to rank `r_k < m`. Then `B_k = U_k W_k` with `U_k` of
+//! full column rank `r_k` and `W_k` of full row rank; the level is solved
+//! for `(A_k, U_k)` — whose gain `X'_k` has `r_k` rows — and
+//! `X_k = W_k⁺ X'_k` gives `B_k X_k = U_k X'_k`, the same closed loop.
+//! Carried through the split form: `τ_k = W_k⁺ τ'_k W_k`. The level then
+//! takes `r_k` poles; in general level `k` takes `rank B_k` poles (the
+//! increments of the Kalman staircase) and the top takes the rest. For
+//! equal indices nothing is compressed and this is the paper's recursion.
 
 pub mod poles;
 
@@ -62,17 +75,21 @@ use std::fmt;
 pub struct Level<M> {
     /// `A_k` (`n_k × n_k`).
     pub a: M,
-    /// `B_k` (`n_k × m`).
+    /// `B_k` as the level above produced it.
     pub b: M,
+    /// `(U_k, W_k, W_k⁺)` when `B_k = U_k W_k` lost column rank.
+    pub compression: Option<(M, M, M)>,
+    /// `P_k` and `P_k⁻` (absent at the top).
+    pub annihilator: Option<(M, M)>,
 }
 
 /// The result of the recursion: the gain and the levels it went through.
 #[derive(Clone, Debug)]
 pub struct Decomposition<M> {
-    /// `A_k, B_k` for `k = 0..=J`.
+    /// The levels `k = 0..=J`.
     pub levels: Vec<Level<M>>,
-    /// Annihilators `P_k` and their semi-inverses `P_k⁻` for `k = 0..J`.
-    pub annihilators: Vec<(M, M)>,
+    /// Poles per level (`rank B_k`; the top takes the rest).
+    pub sizes: Vec<usize>,
     /// `X = L₀ᵀ` (`m × n`): `eig(A₀ + B₀ X)` is the requested spectrum.
     pub gain_t: M,
 }
@@ -82,13 +99,9 @@ pub struct Decomposition<M> {
 pub enum EppError {
     /// `B₀` is empty or wider than `A₀`.
     Shape(String),
-    /// `B_k` lost rank at `level`: for `k < J` it must have full column rank
-    /// `m`, at `k = J` full row rank `n_J`.
-    LostRank {
-        level: usize,
-        levels: usize,
-        detail: RankDeficient,
-    },
+    /// `B_k` is zero at `level` before the states are exhausted: the pair is
+    /// not observable (controllable).
+    LostRank { level: usize, detail: RankDeficient },
     /// The requested poles do not fit the level structure.
     Poles(PoleLayoutError),
 }
@@ -97,14 +110,9 @@ impl fmt::Display for EppError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             EppError::Shape(s) => write!(f, "{s}"),
-            EppError::LostRank {
-                level,
-                levels,
-                detail,
-            } => write!(
+            EppError::LostRank { level, detail } => write!(
                 f,
-                "level {level} of the decomposition (of 0..={}) lost rank: B_{level} is {detail}",
-                levels - 1
+                "level {level} of the decomposition lost rank: B_{level} is {detail}"
             ),
             EppError::Poles(e) => write!(f, "{e}"),
         }
@@ -113,19 +121,20 @@ impl fmt::Display for EppError {
 
 impl std::error::Error for EppError {}
 
-/// `J = ceil(n/m) − 1` and the sizes `n_k` of the levels `k = 0..=J`.
+/// `J = ceil(n/m) − 1` and the poles per level for equal observability
+/// indices: `m` at each level below the top, `n − J m` at the top.
 pub fn level_sizes(n: usize, m: usize) -> Vec<usize> {
     let j = n.div_ceil(m) - 1;
-    (0..=j).map(|k| n - k * m).collect()
+    (0..=j).map(|k| if k < j { m } else { n - j * m }).collect()
 }
 
 /// Runs the decomposition on `(A₀, B₀)` and returns `X` with
-/// `eig(A₀ + B₀ X) = ` the poles in `layout` (see [`poles::LevelPoles`]).
+/// `eig(A₀ + B₀ X) =` the requested poles.
 pub fn decompose<Bk: Backend>(
     be: &mut Bk,
     a0: &Bk::Matrix,
     b0: &Bk::Matrix,
-    layout: &LevelPoles<Bk::Scalar>,
+    poles: &[PoleBlock<Bk::Scalar>],
 ) -> Result<Decomposition<Bk::Matrix>, EppError> {
     let (n, n2) = be.shape(a0);
     let (nb, m) = be.shape(b0);
@@ -134,71 +143,93 @@ pub fn decompose<Bk: Backend>(
             "A₀ is {n}×{n2} and B₀ is {nb}×{m}: need A₀ square and 1 ≤ m ≤ n"
         )));
     }
-    let sizes = level_sizes(n, m);
-    let j = sizes.len() - 1;
-    if layout.sizes()
-        != sizes[..j]
-            .iter()
-            .map(|_| m)
-            .chain([sizes[j]])
-            .collect::<Vec<_>>()
-    {
-        return Err(EppError::Shape(format!(
-            "pole layout {:?} does not match the levels {:?}",
-            layout.sizes(),
-            sizes
-        )));
-    }
-    let lost = |level: usize, detail: RankDeficient| EppError::LostRank {
-        level,
-        levels: j + 1,
-        detail,
-    };
 
-    // Descent.
-    let mut levels = vec![Level {
-        a: a0.clone(),
-        b: b0.clone(),
-    }];
-    let mut annihilators = Vec::with_capacity(j);
-    for k in 1..=j {
-        let prev = &levels[k - 1];
-        let (p, p_semi) = be.annihilator(&prev.b).map_err(|d| lost(k - 1, d))?;
-        let pa = be.mul(&p, &prev.a);
-        let a = be.mul(&pa, &p_semi);
-        let b = be.mul(&pa, &prev.b);
-        annihilators.push((p, p_semi));
-        levels.push(Level { a, b });
+    // Descent: until B_k has full row rank (the top).
+    let mut levels: Vec<Level<Bk::Matrix>> = Vec::new();
+    let mut sizes = Vec::new();
+    let (mut a, mut b) = (a0.clone(), b0.clone());
+    loop {
+        let k = levels.len();
+        let (nk, mk) = be.shape(&b);
+        let r = be.rank(&b);
+        if r == 0 {
+            return Err(EppError::LostRank {
+                level: k,
+                detail: RankDeficient {
+                    shape: (nk, mk),
+                    rank: 0,
+                },
+            });
+        }
+        if r == nk {
+            sizes.push(nk);
+            levels.push(Level {
+                a,
+                b,
+                compression: None,
+                annihilator: None,
+            });
+            break;
+        }
+        let compression = (r < mk).then(|| be.compress(&b));
+        let u = compression.as_ref().map_or(&b, |(u, _, _)| u);
+        let lost = |detail| EppError::LostRank { level: k, detail };
+        let (p, p_semi) = be.annihilator(u).map_err(lost)?;
+        let pa = be.mul(&p, &a);
+        let next_a = be.mul(&pa, &p_semi);
+        let next_b = be.mul(&pa, u);
+        sizes.push(r);
+        levels.push(Level {
+            a,
+            b,
+            compression,
+            annihilator: Some((p, p_semi)),
+        });
+        a = next_a;
+        b = next_b;
     }
+    let layout = LevelPoles::arrange(&sizes, poles).map_err(EppError::Poles)?;
 
-    // Top: L_Jᵀ = B_J⁺ (Λ − A_J); B_J has full row rank n_J.
+    // Top: X_J = B_J⁺ (Λ − A_J), τ_J = X_J B_J.
+    let j = levels.len() - 1;
     let top = &levels[j];
-    let bj_plus = be.pseudo_inverse(&top.b).map_err(|d| lost(j, d))?;
+    let bj_plus = be
+        .pseudo_inverse(&top.b)
+        .map_err(|detail| EppError::LostRank { level: j, detail })?;
     let lambda = layout.block(be, j);
     let mut gain_t = be.mul(&bj_plus, &be.sub(&lambda, &top.a));
-    // τ_J = L_Jᵀ B_J = B_J⁺ (Λ − A_J) B_J.
     let mut tau = be.mul(&gain_t, &top.b);
 
-    // Ascent, in the split form explained in the module docs:
-    //   L_kᵀ = τ_k B_k⁺ + (L_{k+1}ᵀ A_{k+1} − Φ_k L_{k+1}ᵀ − B_k⁺ A_k P_k⁻) P_k,
-    //   τ_k  = Φ_k − B_k⁺ A_k B_k + τ_{k+1}.
+    // Ascent in split form (module docs), on the effective U_k of each level:
+    //   τ'_k = Φ_k − U_k⁺ A_k U_k + τ_{k+1},
+    //   X'_k = τ'_k U_k⁺ + (X_{k+1} A_{k+1} − Φ_k X_{k+1} − U_k⁺ A_k P_k⁻) P_k,
+    // then X_k = W_k⁺ X'_k and τ_k = W_k⁺ τ'_k W_k where B_k was compressed.
     for k in (0..j).rev() {
         let level = &levels[k];
-        let (p, p_semi) = &annihilators[k];
-        let bk_plus = be.pseudo_inverse(&level.b).map_err(|d| lost(k, d))?;
+        let Some((p, p_semi)) = &level.annihilator else {
+            unreachable!("only the top level has no annihilator");
+        };
+        let u = level.compression.as_ref().map_or(&level.b, |(u, _, _)| u);
+        let u_plus = be
+            .pseudo_inverse(u)
+            .map_err(|detail| EppError::LostRank { level: k, detail })?;
         let phi = layout.block(be, k);
-        let bk_plus_a = be.mul(&bk_plus, &level.a);
-        tau = be.add(&be.sub(&phi, &be.mul(&bk_plus_a, &level.b)), &tau);
+        let u_plus_a = be.mul(&u_plus, &level.a);
+        let tau_k = be.add(&be.sub(&phi, &be.mul(&u_plus_a, u)), &tau);
         let across = be.sub(
             &be.sub(&be.mul(&gain_t, &levels[k + 1].a), &be.mul(&phi, &gain_t)),
-            &be.mul(&bk_plus_a, p_semi),
+            &be.mul(&u_plus_a, p_semi),
         );
-        gain_t = be.add(&be.mul(&tau, &bk_plus), &be.mul(&across, p));
+        let x_k = be.add(&be.mul(&tau_k, &u_plus), &be.mul(&across, p));
+        (gain_t, tau) = match &level.compression {
+            None => (x_k, tau_k),
+            Some((_, w, w_plus)) => (be.mul(w_plus, &x_k), be.mul(&be.mul(w_plus, &tau_k), w)),
+        };
     }
 
     Ok(Decomposition {
         levels,
-        annihilators,
+        sizes,
         gain_t,
     })
 }

@@ -54,6 +54,7 @@ pub enum PoleLayoutError {
     Pairs {
         pairs: usize,
         capacity: usize,
+        /// The largest level size (1: every level takes one real pole).
         m: usize,
     },
 }
@@ -93,35 +94,35 @@ pub struct LevelPoles<S> {
 }
 
 impl<S: Clone> LevelPoles<S> {
-    /// Arranges `poles` for a system with `n` states and `m` outputs.
-    pub fn arrange(n: usize, m: usize, poles: &[PoleBlock<S>]) -> Result<Self, PoleLayoutError> {
+    /// Arranges `poles` into levels of the given sizes (see
+    /// [`super::level_sizes`] for equal observability indices).
+    pub fn arrange(sizes: &[usize], poles: &[PoleBlock<S>]) -> Result<Self, PoleLayoutError> {
+        let n: usize = sizes.iter().sum();
         let got: usize = poles.iter().map(PoleBlock::size).sum();
-        if got != n || m == 0 || m > n {
+        if got != n || sizes.is_empty() {
             return Err(PoleLayoutError::Count { expected: n, got });
         }
-        let sizes = super::level_sizes(n, m);
-        let j = sizes.len() - 1;
-        let capacity: Vec<usize> = (0..=j).map(|k| if k < j { m } else { sizes[j] }).collect();
+        let capacity = sizes.to_vec();
         let mut free = capacity.clone();
-        let mut levels: Vec<Vec<PoleBlock<S>>> = vec![Vec::new(); j + 1];
+        let mut levels: Vec<Vec<PoleBlock<S>>> = vec![Vec::new(); capacity.len()];
         let pairs = poles.iter().filter(|p| p.size() == 2).count();
         let pair_capacity: usize = capacity.iter().map(|c| c / 2).sum();
         if pairs > pair_capacity {
             return Err(PoleLayoutError::Pairs {
                 pairs,
                 capacity: pair_capacity,
-                m,
+                m: capacity.iter().copied().max().unwrap_or(0),
             });
         }
         for p in poles.iter().filter(|p| p.size() == 2) {
             // Exists: pairs ≤ Σ⌊c/2⌋ and every placement uses the first fit.
-            if let Some(k) = (0..=j).find(|&k| free[k] >= 2) {
+            if let Some(k) = free.iter().position(|&f| f >= 2) {
                 free[k] -= 2;
                 levels[k].push(p.clone());
             }
         }
         for p in poles.iter().filter(|p| p.size() == 1) {
-            if let Some(k) = (0..=j).find(|&k| free[k] >= 1) {
+            if let Some(k) = free.iter().position(|&f| f >= 1) {
                 free[k] -= 1;
                 levels[k].push(p.clone());
             }
@@ -200,7 +201,7 @@ mod tests {
             PoleBlock::Pair { re: 0.1, im: 0.2 },
             PoleBlock::Pair { re: 0.3, im: 0.4 },
         ];
-        let lp = LevelPoles::arrange(6, 3, &poles).unwrap();
+        let lp = LevelPoles::arrange(&[3, 3], &poles).unwrap();
         assert_eq!(lp.sizes(), vec![3, 3]);
         assert_eq!(lp.level(0).len(), 2);
         assert_eq!(lp.level(1).len(), 2);
@@ -209,13 +210,13 @@ mod tests {
     #[test]
     fn single_output_rejects_pairs() {
         let poles = [PoleBlock::Real(1.0), PoleBlock::Pair { re: 0.1, im: 0.2 }];
-        let e = LevelPoles::arrange(3, 1, &poles).unwrap_err();
+        let e = LevelPoles::arrange(&[1, 1, 1], &poles).unwrap_err();
         assert!(e.to_string().contains("coefficients"));
     }
 
     #[test]
     fn wrong_count_is_an_error() {
-        let e = LevelPoles::arrange(3, 1, &[PoleBlock::Real(1.0)]).unwrap_err();
+        let e = LevelPoles::arrange(&[1, 1, 1], &[PoleBlock::Real(1.0)]).unwrap_err();
         assert_eq!(
             e,
             PoleLayoutError::Count {
@@ -229,7 +230,7 @@ mod tests {
     fn too_many_pairs_for_odd_levels() {
         // n = 6, m = 3: two levels of 3 hold two pairs at most.
         let pair = PoleBlock::Pair { re: 0.1, im: 0.2 };
-        let e = LevelPoles::arrange(6, 3, &[pair.clone(), pair.clone(), pair]).unwrap_err();
+        let e = LevelPoles::arrange(&[3, 3], &[pair.clone(), pair.clone(), pair]).unwrap_err();
         assert!(matches!(
             e,
             PoleLayoutError::Pairs {

@@ -291,6 +291,31 @@ impl Backend for ExactBackend {
         Ok((p, p_semi))
     }
 
+    fn compress(&mut self, b: &ExactMatrix) -> (ExactMatrix, ExactMatrix, ExactMatrix) {
+        // CR factorization: U = the pivot columns of B, W = the nonzero rows
+        // of its reduced row echelon form (B = U W exactly).
+        let mut rref = b.clone();
+        let pivots = self.rref(&mut rref);
+        let (rows, cols) = b.shape();
+        let r = pivots.len();
+        let u = self.from_fn(rows, r, &mut |i, j| b.get(i, pivots[j]).clone());
+        let w = self.from_fn(r, cols, &mut |i, j| rref.get(i, j).clone());
+        let wt = self.transpose(&w);
+        let wwt = self.mul(&w, &wt);
+        let w_plus = match self.inverse(&wwt) {
+            Ok(inv) => self.mul(&wt, &inv),
+            // W has full row rank by construction; keep the sticky-error
+            // discipline rather than panic.
+            Err(_) => {
+                self.error
+                    .borrow_mut()
+                    .get_or_insert(AlgebraError::DivisionByZero);
+                self.from_fn(cols, r, &mut |_, _| RationalFunction::zero(&self.ring))
+            }
+        };
+        (u, w, w_plus)
+    }
+
     fn pseudo_inverse(&mut self, b: &ExactMatrix) -> Result<ExactMatrix, RankDeficient> {
         let (r, c) = b.shape();
         let bt = self.transpose(b);

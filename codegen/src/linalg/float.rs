@@ -154,6 +154,33 @@ impl Backend for FloatBackend {
         Ok((p, p_semi))
     }
 
+    fn compress(&mut self, b: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+        // B = U_r Σ_r V_rᵀ: U = U_r (orthonormal columns), W = Σ_r V_rᵀ,
+        // W⁺ = V_r Σ_r⁻¹.
+        let r = self.rank_of(b);
+        let svd = b.clone().svd(true, true);
+        let (u, vt) = (
+            svd.u.expect("SVD computed with U"),
+            svd.v_t.expect("SVD computed with Vᵀ"),
+        );
+        let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
+        order.sort_by(|&i, &j| {
+            svd.singular_values[j]
+                .total_cmp(&svd.singular_values[i])
+                .then(i.cmp(&j))
+        });
+        let keep = &order[..r];
+        let (rows, cols) = b.shape();
+        let uu = DMatrix::from_fn(rows, r, |i, j| u[(i, keep[j])]);
+        let w = DMatrix::from_fn(r, cols, |i, j| {
+            svd.singular_values[keep[i]] * vt[(keep[i], j)]
+        });
+        let w_plus = DMatrix::from_fn(cols, r, |i, j| {
+            vt[(keep[j], i)] / svd.singular_values[keep[j]]
+        });
+        (uu, w, w_plus)
+    }
+
     fn pseudo_inverse(&mut self, b: &DMatrix<f64>) -> Result<DMatrix<f64>, RankDeficient> {
         let (r, c) = b.shape();
         let (s, tol) = self.singular_values(b);

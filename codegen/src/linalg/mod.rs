@@ -78,6 +78,11 @@ pub trait Backend {
         b: &Self::Matrix,
     ) -> Result<(Self::Matrix, Self::Matrix), RankDeficient>;
 
+    /// A rank factorization `b = U W` for a `b` of rank `r` below its column
+    /// count: `U` (`rows × r`) of full column rank, `W` (`r × cols`) of full
+    /// row rank, and `W⁺ = Wᵀ(WWᵀ)⁻¹`. Returns `(U, W, W⁺)`.
+    fn compress(&mut self, b: &Self::Matrix) -> (Self::Matrix, Self::Matrix, Self::Matrix);
+
     /// The Moore–Penrose inverse of a full-rank `b`: `(bᵀb)⁻¹bᵀ` when `b` is
     /// tall, `bᵀ(bbᵀ)⁻¹` when it is wide.
     fn pseudo_inverse(&mut self, b: &Self::Matrix) -> Result<Self::Matrix, RankDeficient>;

@@ -19,7 +19,14 @@ const TOP_KEYS: &[&str] = &[
     "meta",
 ];
 const SYSTEM_KEYS: &[&str] = &["A", "B", "C", "continuous", "discretization", "step"];
-const POLE_KEYS: &[&str] = &["name", "values", "symbols", "coefficients", "description"];
+const POLE_KEYS: &[&str] = &[
+    "name",
+    "values",
+    "symbols",
+    "coefficients",
+    "arguments",
+    "description",
+];
 
 type Res<T> = Result<T, SpecError>;
 
@@ -859,6 +866,31 @@ impl Builder<'_> {
                     PoleSpec::Symbols(syms)
                 }
                 _ => {
+                    // Run-time symbols the coefficients may use: they become
+                    // trailing function arguments, like pole symbols.
+                    let arguments = match f.take("arguments") {
+                        Some(anode) => {
+                            let akey = f.key("arguments");
+                            let alist = self.key_lines.get(&akey).copied();
+                            let args = self.names(anode, &akey, IdentRole::Argument, "argument")?;
+                            if let Some((j, a)) =
+                                args.iter().enumerate().find(|(_, a)| params.contains(a))
+                            {
+                                let k = format!("{akey}[{j}]");
+                                let l = self.key_lines.get(&k).copied().or(alist);
+                                return Err(self.err(
+                                    K::SymbolCollision,
+                                    &k,
+                                    l,
+                                    format!("argument `{a}` is also a parameter; generated functions take both as arguments"),
+                                ));
+                            }
+                            args
+                        }
+                        None => Vec::new(),
+                    };
+                    let scope_names: Vec<String> =
+                        params.iter().chain(arguments.iter()).cloned().collect();
                     let list_line = self.key_lines.get(&key).copied();
                     let items = self.array(node, &key, "an array of strings")?;
                     let mut cs = Vec::with_capacity(items.len());
@@ -868,14 +900,28 @@ impl Builder<'_> {
                         cs.push(self.expr(
                             it,
                             &k,
-                            Scope::Parameters(params),
+                            Scope::Parameters(&scope_names),
                             &format!("coefficient c{j}"),
                         )?);
                     }
                     self.count_poles(cs.len(), n, &key, list_line, "coefficients")?;
-                    PoleSpec::Coefficients(cs)
+                    PoleSpec::Coefficients {
+                        coefficients: cs,
+                        arguments,
+                    }
                 }
             };
+            if form != "coefficients" {
+                if let Some(anode) = f.take("arguments") {
+                    let akey = f.key("arguments");
+                    return Err(self.at(
+                        K::PoleSetForm,
+                        &akey,
+                        &anode,
+                        format!("pole set `{name}`: `arguments` goes with `coefficients` only"),
+                    ));
+                }
+            }
             sets.push(PoleSet { name, poles, line });
         }
         Ok(sets)

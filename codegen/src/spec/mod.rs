@@ -200,8 +200,14 @@ pub enum PoleSpec {
     Values(Vec<PoleValue>),
     /// `symbols = [...]`: the poles become trailing function arguments.
     Symbols(Vec<String>),
-    /// `coefficients = [c0, …, c_{n-1}]` of z^n + c_{n-1} z^{n-1} + … + c0.
-    Coefficients(Vec<Expr>),
+    /// `coefficients = [c0, …, c_{n-1}]` of z^n + c_{n-1} z^{n-1} + … + c0,
+    /// expressions in the parameters and in the optional `arguments`
+    /// (run-time symbols that become trailing function arguments, so that
+    /// complex pairs can be placed at run time).
+    Coefficients {
+        coefficients: Vec<Expr>,
+        arguments: Vec<String>,
+    },
 }
 
 /// One entry of a `values` list.

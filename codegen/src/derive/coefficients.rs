@@ -1,0 +1,132 @@
+//! The gain as an affine function of the characteristic-polynomial
+//! coefficients (one output or one input).
+//!
+//! With `m = 1` the gain is unique for a given spectrum and — by Ackermann's
+//! formula, `L = −φ(A) O⁻¹ eₙ` with `φ(z) = zⁿ + Σ cᵢ zⁱ` — affine in the
+//! coefficients: `L(c) = L_base + Σᵢ cᵢ vᵢ`. The decomposition is run once
+//! with symbolic poles `z₁ … zₙ`; since `c_{n−k} = (−1)ᵏ e_k(z)` and the
+//! monomial `z₁ z₂ ⋯ z_k` occurs in the elementary symmetric polynomial
+//! `e_k` only, `v_{n−k}` is `(−1)ᵏ` times the coefficient of that monomial,
+//! and `L_base` is the gain at `z = 0` (the deadbeat gain). The denominators
+//! do not involve the poles (the recursion never divides by a Φ block), so
+//! the extraction works on numerators alone.
+//!
+//! This gives (a) the `coefficients` pole-set form — complex pairs at run
+//! time, and much smaller formulas — and (b) the symbolic-pole gain written
+//! through the symmetric functions of its poles, used when that is smaller.
+
+use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
+use rug::Rational;
+use std::sync::Arc;
+
+/// `L(c) = base + Σᵢ cᵢ · per_coefficient[i]`, entries row-major like the gain.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoefficientForm {
+    /// The gain at `c = 0` (all poles at zero).
+    pub base: Vec<Vec<RationalFunction>>,
+    /// `vᵢ = ∂L/∂cᵢ` for `i = 0..n`.
+    pub per_coefficient: Vec<Vec<Vec<RationalFunction>>>,
+}
+
+/// Moves `p` into `target`, matching variables by name; every variable of
+/// `p` that occurs must exist in `target` (others must have exponent 0).
+pub fn rehome(p: &Poly, target: &Arc<Ring>) -> Result<Poly, AlgebraError> {
+    let src = p.ring();
+    let map: Vec<Option<usize>> = src.vars().iter().map(|v| target.index_of(v)).collect();
+    let mut terms = Vec::new();
+    for (e, c) in p.terms() {
+        let mut out = vec![0u32; target.nvars()];
+        for (k, &x) in e.iter().enumerate() {
+            if x == 0 {
+                continue;
+            }
+            match map[k] {
+                Some(t) => out[t] = x,
+                None => return Err(AlgebraError::UnknownSymbol(src.vars()[k].clone())),
+            }
+        }
+        terms.push((out, c));
+    }
+    Poly::from_terms(target, &terms)
+}
+
+/// Moves a rational function into `target` (see [`rehome`]).
+pub fn rehome_rf(
+    r: &RationalFunction,
+    target: &Arc<Ring>,
+) -> Result<RationalFunction, AlgebraError> {
+    let num = rehome(&r.numer_with_content(), target)?;
+    let den = rehome(r.denom(), target)?;
+    RationalFunction::new(&num, &den)
+}
+
+/// Splits a gain derived with symbolic poles `poles` (variables of its
+/// ring) into its coefficient form over `target` (the ring without them).
+pub fn split(
+    gain: &[Vec<RationalFunction>],
+    poles: &[usize],
+    target: &Arc<Ring>,
+) -> Result<CoefficientForm, AlgebraError> {
+    let n = poles.len();
+    // Coefficient of Π_{i<k} z_i in r, with all other poles at exponent 0.
+    let extract = |r: &RationalFunction, k: usize| -> Result<RationalFunction, AlgebraError> {
+        let num = r.numer_with_content();
+        let terms: Vec<(Vec<u32>, Rational)> = num
+            .terms()
+            .into_iter()
+            .filter(|(e, _)| {
+                poles
+                    .iter()
+                    .enumerate()
+                    .all(|(i, &z)| e[z] == u32::from(i < k))
+            })
+            .map(|(mut e, c)| {
+                for &z in poles {
+                    e[z] = 0;
+                }
+                (e, c)
+            })
+            .collect();
+        let part = Poly::from_terms(r.ring(), &terms)?;
+        let den = r.denom();
+        rehome_rf(&RationalFunction::new(&part, den)?, target)
+    };
+    let map = |k: usize, sign: bool| -> Result<Vec<Vec<RationalFunction>>, AlgebraError> {
+        gain.iter()
+            .map(|row| {
+                row.iter()
+                    .map(|r| {
+                        let v = extract(r, k)?;
+                        Ok(if sign { -&v } else { v })
+                    })
+                    .collect()
+            })
+            .collect()
+    };
+    let base = map(0, false)?;
+    // v_{n−k} = (−1)^k · [z₁⋯z_k] L.
+    let mut per_coefficient = vec![Vec::new(); n];
+    for k in 1..=n {
+        per_coefficient[n - k] = map(k, k % 2 == 1)?;
+    }
+    Ok(CoefficientForm {
+        base,
+        per_coefficient,
+    })
+}
+
+/// `base + Σ cᵢ vᵢ` for given coefficient values (in the form's ring).
+pub fn assemble(
+    form: &CoefficientForm,
+    coefficients: &[RationalFunction],
+) -> Result<Vec<Vec<RationalFunction>>, AlgebraError> {
+    let mut out = form.base.clone();
+    for (c, v) in coefficients.iter().zip(&form.per_coefficient) {
+        for (row, vrow) in out.iter_mut().zip(v) {
+            for (x, y) in row.iter_mut().zip(vrow) {
+                *x = x.try_add(&c.try_mul(y)?)?;
+            }
+        }
+    }
+    Ok(out)
+}
