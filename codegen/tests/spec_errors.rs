@@ -156,7 +156,9 @@ fn euler_discretization_is_exact() {
     );
     // The TOML float 0.1 is the decimal written, exactly.
     assert_eq!(s.values[0], ("c".to_string(), q(1, 10)));
-    assert!(matches!(&s.pole_sets[1].poles, PoleSpec::Coefficients { coefficients: c, arguments } if c.len() == 2 && arguments.is_empty()));
+    assert!(
+        matches!(&s.pole_sets[1].poles, PoleSpec::Coefficients { coefficients: c, arguments } if c.len() == 2 && arguments.is_empty())
+    );
 }
 
 #[test]

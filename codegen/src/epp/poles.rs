@@ -65,20 +65,18 @@ impl fmt::Display for PoleLayoutError {
             PoleLayoutError::Count { expected, got } => {
                 write!(f, "{got} poles given, the system has {expected} states")
             }
-            PoleLayoutError::Pairs {
-                pairs,
-                capacity,
-                m: 1,
-            } => write!(
+            PoleLayoutError::Pairs { pairs, m: 1, .. } => write!(
                 f,
                 "{pairs} complex pair(s) requested, but with one output every level of the \
-                 decomposition takes one real pole (capacity {capacity}); give the pole set as \
-                 `coefficients` of the characteristic polynomial instead"
+                 decomposition takes one real pole; give the pole set as `coefficients` of the \
+                 characteristic polynomial instead"
             ),
-            PoleLayoutError::Pairs { pairs, capacity, m } => write!(
+            PoleLayoutError::Pairs {
+                pairs, capacity, ..
+            } => write!(
                 f,
-                "{pairs} complex pair(s) requested, but the levels of size {m} hold at most \
-                 {capacity} pair(s) (a pair must stay inside one level)"
+                "{pairs} complex pair(s) requested, but the levels of the decomposition hold at \
+                 most {capacity} pair(s) (a pair must stay inside one level)"
             ),
         }
     }
