@@ -1,0 +1,52 @@
+//! Locked derived formulas: one snapshot per spec and pole set, in canonical
+//! text form (expanded numerator over expanded denominator, then the
+//! conditions). A change in the engine or the recursion shows up here as a
+//! reviewable diff: `cargo insta review` (install with
+//! `cargo install cargo-insta`).
+
+use polesynth::derive;
+use polesynth::spec::Spec;
+use std::fmt::Write;
+use std::path::Path;
+
+const SPECS: &[&str] = &[
+    "specs/roll_yaw.toml",
+    "specs/pitch.toml",
+    "tests/data/roll_yaw_a.toml",
+    "tests/data/double_integrator.toml",
+    "tests/data/chain3.toml",
+    "tests/data/attitude6.toml",
+    "tests/data/coupled4.toml",
+];
+
+fn canonical_text(spec: &Spec, g: &derive::DerivedGain) -> String {
+    let sym = match spec.synthesis {
+        polesynth::spec::Synthesis::Observer => "L",
+        polesynth::spec::Synthesis::Controller => "K",
+    };
+    let mut s = String::new();
+    writeln!(s, "# {} / {}: arguments ({})", spec.name, g.pole_set, g.arguments.join(", ")).unwrap();
+    for (i, row) in g.gain.iter().enumerate() {
+        for (j, r) in row.iter().enumerate() {
+            writeln!(s, "{sym}[{}][{}] = {r}", i + 1, j + 1).unwrap();
+        }
+    }
+    for c in &g.conditions {
+        let origin = if c.in_formula { "denominator" } else { "pivot" };
+        writeln!(s, "condition: {} != 0 ({origin})", c.factor).unwrap();
+    }
+    s
+}
+
+#[test]
+fn derived_formulas_are_locked() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    for rel in SPECS {
+        let spec = Spec::load(&root.join(rel)).unwrap();
+        for set in 0..spec.pole_sets.len() {
+            let g = derive::derive(&spec, set).unwrap();
+            let name = format!("derive__{}__{}", spec.name, g.pole_set);
+            insta::assert_snapshot!(name, canonical_text(&spec, &g));
+        }
+    }
+}
