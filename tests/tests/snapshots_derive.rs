@@ -25,7 +25,14 @@ fn canonical_text(spec: &Spec, g: &derive::DerivedGain) -> String {
         polesynth::spec::Synthesis::Controller => "K",
     };
     let mut s = String::new();
-    writeln!(s, "# {} / {}: arguments ({})", spec.name, g.pole_set, g.arguments.join(", ")).unwrap();
+    writeln!(
+        s,
+        "# {} / {}: arguments ({})",
+        spec.name,
+        g.pole_set,
+        g.arguments.join(", ")
+    )
+    .unwrap();
     for (i, row) in g.gain.iter().enumerate() {
         for (j, r) in row.iter().enumerate() {
             writeln!(s, "{sym}[{}][{}] = {r}", i + 1, j + 1).unwrap();
