@@ -109,6 +109,64 @@ impl ExactBackend {
         self.ok(a.try_div(b))
     }
 
+    /// `Σ xₖ yₖ`, cancelled once at the end instead of after every product
+    /// and sum: the products' numerators are accumulated over a common
+    /// denominator (the entries of one matrix mostly share a denominator, so
+    /// the common one rarely grows), and a single gcd brings the result to
+    /// canonical form. Measured on the roll/yaw derivation: the entry-wise
+    /// canonical form of every partial product and sum was most of the time.
+    fn dot<'a>(
+        &self,
+        pairs: impl Iterator<Item = (&'a RationalFunction, &'a RationalFunction)>,
+    ) -> RationalFunction {
+        let mut acc: Option<(Poly, Poly)> = None;
+        let mut single: Option<RationalFunction> = None;
+        let mut count = 0;
+        for (x, y) in pairs {
+            if x.is_zero() || y.is_zero() {
+                continue;
+            }
+            count += 1;
+            if count == 1 {
+                single = Some(self.mul_s(x, y));
+                continue;
+            }
+            if count == 2 {
+                if let Some(first) = single.take() {
+                    acc = Some((first.numer_with_content(), first.denom().clone()));
+                }
+            }
+            let mut step = || -> Result<(Poly, Poly), AlgebraError> {
+                let n = x.numer_with_content().try_mul(&y.numer_with_content())?;
+                let d = x.denom().try_mul(y.denom())?;
+                let (sn, sd) = acc
+                    .take()
+                    .unwrap_or_else(|| (Poly::zero(&self.ring), Poly::one(&self.ring)));
+                if d == sd {
+                    return Ok((sn.try_add(&n)?, sd));
+                }
+                let g = sd.gcd(&d)?;
+                let (dg, sg) = (d.try_div_exact(&g)?, sd.try_div_exact(&g)?);
+                Ok((
+                    sn.try_mul(&dg)?.try_add(&n.try_mul(&sg)?)?,
+                    sd.try_mul(&dg)?,
+                ))
+            };
+            match step() {
+                Ok(v) => acc = Some(v),
+                Err(e) => {
+                    self.error.borrow_mut().get_or_insert(e);
+                    return RationalFunction::zero(&self.ring);
+                }
+            }
+        }
+        match (single, acc) {
+            (Some(r), _) => r,
+            (None, Some((n, d))) => self.ok(RationalFunction::new(&n, &d)),
+            (None, None) => RationalFunction::zero(&self.ring),
+        }
+    }
+
     fn record(&mut self, pivot: &RationalFunction) {
         let p = pivot.numer().clone();
         if !p.is_constant() && !self.conditions.contains(&p) {
@@ -227,14 +285,7 @@ impl Backend for ExactBackend {
     fn mul(&self, a: &ExactMatrix, b: &ExactMatrix) -> ExactMatrix {
         debug_assert_eq!(a.cols, b.rows);
         self.from_fn(a.rows, b.cols, &mut |i, j| {
-            let mut s = RationalFunction::zero(&self.ring);
-            for k in 0..a.cols {
-                let (x, y) = (a.get(i, k), b.get(k, j));
-                if !x.is_zero() && !y.is_zero() {
-                    s = self.add_s(&s, &self.mul_s(x, y));
-                }
-            }
-            s
+            self.dot((0..a.cols).map(|k| (a.get(i, k), b.get(k, j))))
         })
     }
 
