@@ -131,6 +131,17 @@ fn write_text(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
                 let _ = writeln!(out, "  {sym}[{idx}] = {shown}");
             }
         }
+        if let Some(cf) = coefficient_summary(spec, g) {
+            out.push_str(&cf.text);
+            let _ = writeln!(
+                out,
+                "  size in coefficient form: {} operations including the {} of the poles-to-coefficients step ({} as expanded above){}",
+                cf.ops,
+                cf.vieta_ops,
+                ops,
+                if cf.ops < ops { " — the smaller form" } else { "" }
+            );
+        }
         if g.conditions.is_empty() {
             let _ = writeln!(out, "  holds for all parameter values");
         } else {
@@ -150,6 +161,68 @@ fn write_text(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
             g.elapsed.as_secs_f64() * 1e3
         );
     }
+}
+
+struct CoefficientSummary {
+    text: String,
+    ops: usize,
+    vieta_ops: usize,
+}
+
+/// The gain of a symbolic pole set written as `base + Σ cᵢ vᵢ` in the
+/// coefficients `cᵢ` of the requested polynomial, with its operation count
+/// (Vieta's step from poles to coefficients included), so a reader can see
+/// which form is smaller.
+fn coefficient_summary(spec: &Spec, g: &DerivedGain) -> Option<CoefficientSummary> {
+    let cf = g.coefficient_form.as_ref()?;
+    let symbolic = matches!(
+        spec.pole_sets.iter().find(|p| p.name == g.pole_set).map(|p| &p.poles),
+        Some(crate::spec::PoleSpec::Symbols(_))
+    );
+    if !symbolic {
+        return None;
+    }
+    let n = cf.per_coefficient.len();
+    let sym = gain_symbol(spec.synthesis);
+    let mut text = String::new();
+    let poles = &g.arguments[spec.parameters.len()..];
+    let _ = writeln!(
+        text,
+        "  in the coefficients of (z − {}) = z^{n} + c{} z^{} + … + c0:",
+        poles.join(")(z − "),
+        n - 1,
+        n - 1
+    );
+    // e_k by the recurrence over the poles: about n(n−1) multiply-adds.
+    let vieta_ops = n * n.saturating_sub(1);
+    let mut ops = vieta_ops;
+    for (i, row) in cf.base.iter().enumerate() {
+        for (j, base) in row.iter().enumerate() {
+            let (b, bo) = form::best(base);
+            let mut parts = vec![b];
+            ops += bo;
+            for (k, v) in cf.per_coefficient.iter().enumerate() {
+                let v = &v[i][j];
+                if v.is_zero() {
+                    continue;
+                }
+                let (vs, vo) = form::best(v);
+                ops += vo + 2;
+                parts.push(format!("c{k}*({vs})"));
+            }
+            let idx = if row.len() == 1 {
+                format!("{}", i + 1)
+            } else {
+                format!("{},{}", i + 1, j + 1)
+            };
+            let _ = writeln!(text, "    {sym}[{idx}] = {}", parts.join(" + "));
+        }
+    }
+    Some(CoefficientSummary {
+        text,
+        ops,
+        vieta_ops,
+    })
 }
 
 fn latex_matrix(g: &DerivedGain) -> String {
