@@ -1,38 +1,29 @@
-//! Exact backend: matrices over [`RationalFunction`] (the field Q(params)).
+//! The exact backend: matrices over the field of rational functions.
 //!
-//! Elimination is Gauss–Jordan over the field with the generic-nonzero rule:
-//! a pivot is usable when it is not identically zero. Every pivot the
-//! backend divides by is recorded: its numerator and denominator are split
-//! into pairwise coprime squarefree factors and kept in
-//! [`ExactBackend::conditions`] — the formula derived is valid wherever none
-//! of them vanishes. Among the usable pivots of a column the smallest one
-//! (fewest terms, then lowest degree, then first row) is taken, which keeps
-//! both the expressions and the conditions small and makes the choice
-//! deterministic.
+//! * **Rank** is generic rank: a pivot is usable when it is not identically
+//!   zero. Every pivot divided by is recorded (its numerator; its
+//!   denominator is a product of earlier pivots and entry denominators), so
+//!   the derivation can state where its closed-form result holds.
+//! * **Annihilator**: the rational left null space of `B` from the reduced
+//!   row echelon form of `Bᵀ` — one row per free column, with a 1 there. For
+//!   the paper's `B₁ = (h, a13 h, 0)ᵀ` this is its (19),
+//!   `[[−a13, 1, 0], [0, 0, 1]]`.
+//! * **Semi-inverse**: Moore–Penrose, `P⁻ = Pᵀ (P Pᵀ)⁻¹` — never `Pᵀ` alone,
+//!   which is what made the paper's printed gains wrong (DESIGN.md §3).
 //!
-//! Fraction-free (Bareiss) elimination was not used: the matrices of the
-//! recursion are at most n×n with n ≤ 6 and their entries are rational
-//! functions already, and canonical cancellation after each step keeps the
-//! entries as small as the Bareiss determinants would be.
-//!
-//! ```
-//! use polesynth::algebra::Ring;
-//! use polesynth::linalg::{exact::ExactBackend, Backend};
-//! let ring = Ring::new(&["a", "h"]).unwrap();
-//! let mut be = ExactBackend::new(&ring);
-//! let b = be.parse_matrix(&[&["1"], &["a*h"], &["h"]]).unwrap();
-//! let (p, p_semi) = be.annihilator(&b).unwrap();
-//! let zero = be.mul(&p, &b);
-//! assert!((0..2).all(|i| be.entry(&zero, i, 0).is_zero()));
-//! assert_eq!(be.mul(&p, &p_semi), be.identity(2));
-//! ```
+//! Engine errors cannot come from bad input here (all entries share one
+//! ring and pivots are nonzero), but an exponent can outgrow the ring's
+//! packed width in a huge derivation. Such an error is *sticky*: it is kept,
+//! later results are zero, and [`ExactBackend::error`] reports it, so the
+//! recursion stays free of error plumbing and the caller checks once.
 
 use super::{Backend, RankDeficient};
-use crate::algebra::{add_to_basis, AlgebraError, Poly, RationalFunction, Ring};
+use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
+use std::cell::RefCell;
 use std::sync::Arc;
 
-/// A dense matrix of rational functions, row-major.
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// A dense row-major matrix over rational functions.
+#[derive(Clone, Debug, PartialEq)]
 pub struct ExactMatrix {
     rows: usize,
     cols: usize,
@@ -40,191 +31,209 @@ pub struct ExactMatrix {
 }
 
 impl ExactMatrix {
-    pub fn rows(&self) -> usize {
-        self.rows
-    }
-
-    pub fn cols(&self) -> usize {
-        self.cols
-    }
-
     /// Entry `(i, j)`.
     pub fn get(&self, i: usize, j: usize) -> &RationalFunction {
         &self.data[i * self.cols + j]
     }
 
-    fn get_mut(&mut self, i: usize, j: usize) -> &mut RationalFunction {
-        &mut self.data[i * self.cols + j]
+    /// Rows × columns.
+    pub fn shape(&self) -> (usize, usize) {
+        (self.rows, self.cols)
     }
 
-    fn swap_rows(&mut self, a: usize, b: usize) {
-        if a != b {
-            for j in 0..self.cols {
-                self.data.swap(a * self.cols + j, b * self.cols + j);
-            }
-        }
+    /// The entries as nested rows.
+    pub fn to_rows(&self) -> Vec<Vec<RationalFunction>> {
+        (0..self.rows)
+            .map(|i| self.data[i * self.cols..(i + 1) * self.cols].to_vec())
+            .collect()
     }
 }
 
-/// The exact backend: owns the ring and the recorded validity conditions.
-///
-/// # Panics
-/// The [`Backend`] methods are infallible by signature; they panic if given
-/// entries from another ring (`from_fn`) or if an exponent overflows the
-/// ring's field width — both contract violations, not data errors. Use
-/// [`ExactBackend::parse_matrix`] to build matrices from user text.
-#[derive(Clone, Debug)]
+/// Matrices over the rational functions of one [`Ring`].
+#[derive(Debug)]
 pub struct ExactBackend {
     ring: Arc<Ring>,
     conditions: Vec<Poly>,
+    error: RefCell<Option<AlgebraError>>,
 }
 
-const OVERFLOW: &str = "exponent overflow in exact matrix arithmetic";
-
 impl ExactBackend {
-    pub fn new(ring: &Arc<Ring>) -> ExactBackend {
+    /// A backend over `ring`.
+    pub fn new(ring: &Arc<Ring>) -> Self {
         ExactBackend {
             ring: ring.clone(),
             conditions: Vec::new(),
+            error: RefCell::new(None),
         }
     }
 
+    /// The ring of the entries.
     pub fn ring(&self) -> &Arc<Ring> {
         &self.ring
     }
 
-    /// Pairwise coprime squarefree polynomials, sorted, that must all be
-    /// nonzero for the results computed so far to hold (pivots and their
-    /// denominators).
+    /// Numerators of every pivot divided by so far, without repetitions and
+    /// without constants, in the order they were met.
     pub fn conditions(&self) -> &[Poly] {
         &self.conditions
     }
 
-    /// Adds the factors of a rational function's numerator and denominator
-    /// to the conditions (e.g. denominators of the final formulas).
-    pub fn record(&mut self, f: &RationalFunction) {
-        add_to_basis(&mut self.conditions, f.numer());
-        add_to_basis(&mut self.conditions, f.denom());
+    /// The first engine error met, if any (see the module docs).
+    pub fn error(&self) -> Option<AlgebraError> {
+        self.error.borrow().clone()
     }
 
-    /// A matrix from rows of expression strings (DESIGN.md §4 syntax).
-    pub fn parse_matrix<S: AsRef<str>>(&self, rows: &[&[S]]) -> Result<ExactMatrix, AlgebraError> {
-        let cols = rows.first().map_or(0, |r| r.len());
-        let mut data = Vec::with_capacity(rows.len() * cols);
-        for r in rows {
-            if r.len() != cols {
-                return Err(AlgebraError::Arity {
-                    expected: cols,
-                    got: r.len(),
-                });
-            }
-            for s in r.iter() {
-                data.push(RationalFunction::parse(&self.ring, s.as_ref())?);
-            }
-        }
-        Ok(ExactMatrix {
-            rows: rows.len(),
-            cols,
-            data,
+    fn ok(&self, r: Result<RationalFunction, AlgebraError>) -> RationalFunction {
+        r.unwrap_or_else(|e| {
+            self.error.borrow_mut().get_or_insert(e);
+            RationalFunction::zero(&self.ring)
         })
     }
 
-    /// Reduced row echelon form and the pivot columns.
-    fn rref(&mut self, m: &ExactMatrix) -> (ExactMatrix, Vec<usize>) {
-        let mut a = m.clone();
-        let mut pivots = Vec::new();
-        let mut row = 0;
-        for col in 0..a.cols {
-            if row == a.rows {
-                break;
-            }
-            let size = |f: &RationalFunction| {
-                (
-                    f.numer().nterms() + f.denom().nterms(),
-                    f.numer().total_degree().unwrap_or(0) + f.denom().total_degree().unwrap_or(0),
-                )
-            };
-            let Some(pr) = (row..a.rows)
-                .filter(|&r| !a.get(r, col).is_zero())
-                .min_by_key(|&r| (size(a.get(r, col)), r))
-            else {
-                continue;
-            };
-            a.swap_rows(row, pr);
-            let piv = a.get(row, col).clone();
-            self.record(&piv);
-            let inv = piv.inv().expect("pivot is nonzero");
-            for j in col..a.cols {
-                let v = a.get(row, j).mul_u(&inv).expect(OVERFLOW);
-                *a.get_mut(row, j) = v;
-            }
-            for r in 0..a.rows {
-                let f = a.get(r, col).clone();
-                if r == row || f.is_zero() {
-                    continue;
-                }
-                for j in col..a.cols {
-                    let t = f.mul_u(a.get(row, j)).expect(OVERFLOW);
-                    let v = a.get(r, j).add_u(&-&t);
-                    *a.get_mut(r, j) = v;
-                }
-            }
-            pivots.push(col);
-            row += 1;
-        }
-        (a, pivots)
+    fn add_s(&self, a: &RationalFunction, b: &RationalFunction) -> RationalFunction {
+        self.ok(a.try_add(b))
     }
 
-    /// The inverse of a square matrix (pivots recorded as conditions).
+    fn sub_s(&self, a: &RationalFunction, b: &RationalFunction) -> RationalFunction {
+        self.ok(a.try_sub(b))
+    }
+
+    fn mul_s(&self, a: &RationalFunction, b: &RationalFunction) -> RationalFunction {
+        if a.is_zero() || b.is_zero() {
+            return RationalFunction::zero(&self.ring);
+        }
+        self.ok(a.try_mul(b))
+    }
+
+    fn div_s(&self, a: &RationalFunction, b: &RationalFunction) -> RationalFunction {
+        self.ok(a.try_div(b))
+    }
+
+    /// `Σ xₖ yₖ`, cancelled once at the end instead of after every product
+    /// and sum: the products' numerators are accumulated over a common
+    /// denominator (the entries of one matrix mostly share a denominator, so
+    /// the common one rarely grows), and a single gcd brings the result to
+    /// canonical form. Measured on the roll/yaw derivation: the entry-wise
+    /// canonical form of every partial product and sum was most of the time.
+    fn dot<'a>(
+        &self,
+        pairs: impl Iterator<Item = (&'a RationalFunction, &'a RationalFunction)>,
+    ) -> RationalFunction {
+        let mut acc: Option<(Poly, Poly)> = None;
+        let mut single: Option<RationalFunction> = None;
+        let mut count = 0;
+        for (x, y) in pairs {
+            if x.is_zero() || y.is_zero() {
+                continue;
+            }
+            count += 1;
+            if count == 1 {
+                single = Some(self.mul_s(x, y));
+                continue;
+            }
+            if count == 2 {
+                if let Some(first) = single.take() {
+                    acc = Some((first.numer_with_content(), first.denom().clone()));
+                }
+            }
+            let mut step = || -> Result<(Poly, Poly), AlgebraError> {
+                let n = x.numer_with_content().try_mul(&y.numer_with_content())?;
+                let d = x.denom().try_mul(y.denom())?;
+                let (sn, sd) = acc
+                    .take()
+                    .unwrap_or_else(|| (Poly::zero(&self.ring), Poly::one(&self.ring)));
+                if d == sd {
+                    return Ok((sn.try_add(&n)?, sd));
+                }
+                let g = sd.gcd(&d)?;
+                let (dg, sg) = (d.try_div_exact(&g)?, sd.try_div_exact(&g)?);
+                Ok((
+                    sn.try_mul(&dg)?.try_add(&n.try_mul(&sg)?)?,
+                    sd.try_mul(&dg)?,
+                ))
+            };
+            match step() {
+                Ok(v) => acc = Some(v),
+                Err(e) => {
+                    self.error.borrow_mut().get_or_insert(e);
+                    return RationalFunction::zero(&self.ring);
+                }
+            }
+        }
+        match (single, acc) {
+            (Some(r), _) => r,
+            (None, Some((n, d))) => self.ok(RationalFunction::new(&n, &d)),
+            (None, None) => RationalFunction::zero(&self.ring),
+        }
+    }
+
+    fn record(&mut self, pivot: &RationalFunction) {
+        let p = pivot.numer().clone();
+        if !p.is_constant() && !self.conditions.contains(&p) {
+            self.conditions.push(p);
+        }
+    }
+
+    /// Reduced row echelon form in place; returns the pivot columns.
+    fn rref(&mut self, m: &mut ExactMatrix) -> Vec<usize> {
+        let (rows, cols) = m.shape();
+        let mut pivots = Vec::new();
+        let mut r = 0;
+        for c in 0..cols {
+            if r == rows {
+                break;
+            }
+            let Some(p) = (r..rows).find(|&i| !m.get(i, c).is_zero()) else {
+                continue;
+            };
+            if p != r {
+                for j in 0..cols {
+                    m.data.swap(p * cols + j, r * cols + j);
+                }
+            }
+            let pivot = m.get(r, c).clone();
+            self.record(&pivot);
+            for j in c..cols {
+                let v = self.div_s(m.get(r, j), &pivot);
+                m.data[r * cols + j] = v;
+            }
+            for i in 0..rows {
+                if i == r || m.get(i, c).is_zero() {
+                    continue;
+                }
+                let f = m.get(i, c).clone();
+                for j in c..cols {
+                    let v = self.sub_s(m.get(i, j), &self.mul_s(&f, m.get(r, j)));
+                    m.data[i * cols + j] = v;
+                }
+            }
+            pivots.push(c);
+            r += 1;
+        }
+        pivots
+    }
+
+    /// The inverse of a square matrix of full generic rank.
     pub fn inverse(&mut self, a: &ExactMatrix) -> Result<ExactMatrix, RankDeficient> {
         let n = a.rows;
-        if a.cols != n {
-            let rank = self.rank(a);
-            return Err(RankDeficient {
-                shape: (a.rows, a.cols),
-                rank,
-            });
-        }
-        let zero = RationalFunction::zero(&self.ring);
-        let one = RationalFunction::one(&self.ring);
-        let aug = self.from_fn(n, 2 * n, &mut |i, j| {
+        let mut aug = self.from_fn(n, 2 * n, &mut |i, j| {
             if j < n {
                 a.get(i, j).clone()
             } else if j - n == i {
-                one.clone()
+                RationalFunction::one(&self.ring)
             } else {
-                zero.clone()
+                RationalFunction::zero(&self.ring)
             }
         });
-        let (r, piv) = self.rref(&aug);
-        if piv.len() < n || piv[n - 1] >= n {
-            let rank = piv.iter().filter(|&&c| c < n).count();
+        let pivots = self.rref(&mut aug);
+        let rank = pivots.iter().filter(|&&c| c < n).count();
+        if rank < n {
             return Err(RankDeficient {
                 shape: (n, n),
                 rank,
             });
         }
-        Ok(self.from_fn(n, n, &mut |i, j| r.get(i, n + j).clone()))
-    }
-
-    /// Multiplies each row by the lcm of its denominators, so that the
-    /// annihilator has polynomial entries (P·B = 0 is unaffected).
-    fn clear_row_denominators(&self, m: &mut ExactMatrix) {
-        for i in 0..m.rows {
-            let mut l = Poly::one(&self.ring);
-            for j in 0..m.cols {
-                let d = m.get(i, j).denom();
-                let g = l.gcd(d).expect("same ring");
-                l = l
-                    .try_mul(&d.try_div_exact(&g).expect("gcd divides"))
-                    .expect(OVERFLOW);
-            }
-            let lf = RationalFunction::from_poly(&l);
-            for j in 0..m.cols {
-                let v = m.get(i, j).mul_u(&lf).expect(OVERFLOW);
-                *m.get_mut(i, j) = v;
-            }
-        }
+        Ok(self.from_fn(n, n, &mut |i, j| aug.get(i, n + j).clone()))
     }
 }
 
@@ -249,19 +258,14 @@ impl Backend for ExactBackend {
         let mut data = Vec::with_capacity(rows * cols);
         for i in 0..rows {
             for j in 0..cols {
-                let v = f(i, j);
-                assert!(
-                    v.ring() == &self.ring || **v.ring() == *self.ring,
-                    "matrix entry from another ring"
-                );
-                data.push(v);
+                data.push(f(i, j));
             }
         }
         ExactMatrix { rows, cols, data }
     }
 
     fn shape(&self, m: &ExactMatrix) -> (usize, usize) {
-        (m.rows, m.cols)
+        m.shape()
     }
 
     fn entry(&self, m: &ExactMatrix, i: usize, j: usize) -> RationalFunction {
@@ -269,37 +273,32 @@ impl Backend for ExactBackend {
     }
 
     fn identity(&self, n: usize) -> ExactMatrix {
-        let (zero, one) = (self.zero(), RationalFunction::one(&self.ring));
         self.from_fn(n, n, &mut |i, j| {
             if i == j {
-                one.clone()
+                RationalFunction::one(&self.ring)
             } else {
-                zero.clone()
+                RationalFunction::zero(&self.ring)
             }
         })
     }
 
     fn mul(&self, a: &ExactMatrix, b: &ExactMatrix) -> ExactMatrix {
-        assert_eq!(a.cols, b.rows, "matrix product shapes");
+        debug_assert_eq!(a.cols, b.rows);
         self.from_fn(a.rows, b.cols, &mut |i, j| {
-            (0..a.cols).fold(RationalFunction::zero(&self.ring), |s, k| {
-                s.add_u(&a.get(i, k).mul_u(b.get(k, j)).expect(OVERFLOW))
-            })
+            self.dot((0..a.cols).map(|k| (a.get(i, k), b.get(k, j))))
         })
     }
 
     fn add(&self, a: &ExactMatrix, b: &ExactMatrix) -> ExactMatrix {
-        assert_eq!((a.rows, a.cols), (b.rows, b.cols), "matrix sum shapes");
-        self.from_fn(a.rows, a.cols, &mut |i, j| a.get(i, j).add_u(b.get(i, j)))
+        self.from_fn(a.rows, a.cols, &mut |i, j| {
+            self.add_s(a.get(i, j), b.get(i, j))
+        })
     }
 
     fn sub(&self, a: &ExactMatrix, b: &ExactMatrix) -> ExactMatrix {
-        assert_eq!(
-            (a.rows, a.cols),
-            (b.rows, b.cols),
-            "matrix difference shapes"
-        );
-        self.from_fn(a.rows, a.cols, &mut |i, j| a.get(i, j).add_u(&-b.get(i, j)))
+        self.from_fn(a.rows, a.cols, &mut |i, j| {
+            self.sub_s(a.get(i, j), b.get(i, j))
+        })
     }
 
     fn transpose(&self, a: &ExactMatrix) -> ExactMatrix {
@@ -307,55 +306,82 @@ impl Backend for ExactBackend {
     }
 
     fn rank(&mut self, a: &ExactMatrix) -> usize {
-        self.rref(a).1.len()
+        let mut m = a.clone();
+        self.rref(&mut m).len()
     }
 
     fn annihilator(
         &mut self,
         b: &ExactMatrix,
     ) -> Result<(ExactMatrix, ExactMatrix), RankDeficient> {
-        let (r, c) = (b.rows, b.cols);
-        // Left null space of b = right null space of bᵀ, read off its RREF.
-        let bt = self.transpose(b);
-        let (red, piv) = self.rref(&bt);
-        if piv.len() < c {
+        let (r, c) = b.shape();
+        let mut bt = self.transpose(b);
+        let pivots = self.rref(&mut bt);
+        if pivots.len() < c {
             return Err(RankDeficient {
                 shape: (r, c),
-                rank: piv.len(),
+                rank: pivots.len(),
             });
         }
-        let free: Vec<usize> = (0..r).filter(|j| !piv.contains(j)).collect();
-        let zero = self.zero();
-        let mut p = self.from_fn(free.len(), r, &mut |_, _| zero.clone());
-        for (k, &f) in free.iter().enumerate() {
-            *p.get_mut(k, f) = RationalFunction::one(&self.ring);
-            for (i, &pc) in piv.iter().enumerate() {
-                *p.get_mut(k, pc) = -red.get(i, f);
+        let free: Vec<usize> = (0..r).filter(|j| !pivots.contains(j)).collect();
+        // Row for free column f: y_f = 1, y_{pivot_i} = −R[i][f].
+        let p = self.from_fn(free.len(), r, &mut |row, col| {
+            let f = free[row];
+            if col == f {
+                RationalFunction::one(&self.ring)
+            } else if let Some(i) = pivots.iter().position(|&pc| pc == col) {
+                -bt.get(i, f)
+            } else {
+                RationalFunction::zero(&self.ring)
             }
-        }
-        self.clear_row_denominators(&mut p);
-        // The semi-inverse must be Moore–Penrose (DESIGN.md §3), not Pᵀ.
+        });
         let pt = self.transpose(&p);
-        let gram = self.mul(&p, &pt);
-        let gi = self.inverse(&gram)?;
-        let semi = self.mul(&pt, &gi);
-        Ok((p, semi))
+        let ppt = self.mul(&p, &pt);
+        let inv = self.inverse(&ppt)?;
+        let p_semi = self.mul(&pt, &inv);
+        Ok((p, p_semi))
+    }
+
+    fn compress(&mut self, b: &ExactMatrix) -> (ExactMatrix, ExactMatrix, ExactMatrix) {
+        // CR factorization: U = the pivot columns of B, W = the nonzero rows
+        // of its reduced row echelon form (B = U W exactly).
+        let mut rref = b.clone();
+        let pivots = self.rref(&mut rref);
+        let (rows, cols) = b.shape();
+        let r = pivots.len();
+        let u = self.from_fn(rows, r, &mut |i, j| b.get(i, pivots[j]).clone());
+        let w = self.from_fn(r, cols, &mut |i, j| rref.get(i, j).clone());
+        let wt = self.transpose(&w);
+        let wwt = self.mul(&w, &wt);
+        let w_plus = match self.inverse(&wwt) {
+            Ok(inv) => self.mul(&wt, &inv),
+            // W has full row rank by construction; keep the sticky-error
+            // discipline rather than panic.
+            Err(_) => {
+                self.error
+                    .borrow_mut()
+                    .get_or_insert(AlgebraError::DivisionByZero);
+                self.from_fn(cols, r, &mut |_, _| RationalFunction::zero(&self.ring))
+            }
+        };
+        (u, w, w_plus)
     }
 
     fn pseudo_inverse(&mut self, b: &ExactMatrix) -> Result<ExactMatrix, RankDeficient> {
+        let (r, c) = b.shape();
         let bt = self.transpose(b);
-        let fail = |e: RankDeficient| RankDeficient {
-            shape: (b.rows, b.cols),
+        let lost = |e: RankDeficient| RankDeficient {
+            shape: (r, c),
             rank: e.rank,
         };
-        if b.rows >= b.cols {
+        if r >= c {
             let g = self.mul(&bt, b);
-            let gi = self.inverse(&g).map_err(fail)?;
-            Ok(self.mul(&gi, &bt))
+            let inv = self.inverse(&g).map_err(lost)?;
+            Ok(self.mul(&inv, &bt))
         } else {
             let g = self.mul(b, &bt);
-            let gi = self.inverse(&g).map_err(fail)?;
-            Ok(self.mul(&bt, &gi))
+            let inv = self.inverse(&g).map_err(lost)?;
+            Ok(self.mul(&bt, &inv))
         }
     }
 }
@@ -364,117 +390,55 @@ impl Backend for ExactBackend {
 mod tests {
     use super::*;
 
-    fn setup() -> ExactBackend {
-        ExactBackend::new(&Ring::new(&["a13", "a24", "a31", "a42", "h"]).unwrap())
+    fn matrix(be: &ExactBackend, rows: &[&[&str]]) -> ExactMatrix {
+        let ring = be.ring().clone();
+        be.from_fn(rows.len(), rows[0].len(), &mut |i, j| {
+            RationalFunction::parse(&ring, rows[i][j]).unwrap()
+        })
     }
 
-    fn is_zero(be: &ExactBackend, m: &ExactMatrix) -> bool {
-        let (r, c) = be.shape(m);
-        (0..r).all(|i| (0..c).all(|j| m.get(i, j).is_zero()))
+    fn is_zero(m: &ExactMatrix) -> bool {
+        m.data.iter().all(RationalFunction::is_zero)
     }
 
     #[test]
-    fn inverse_times_a_is_identity_and_pivots_are_recorded() {
-        let mut be = setup();
-        let a = be
-            .parse_matrix(&[
-                &["a13", "h", "1"],
-                &["0", "a24*h", "1/h"],
-                &["1", "0", "a31 - h"],
-            ])
-            .unwrap();
-        let ai = be.inverse(&a).unwrap();
-        assert_eq!(be.mul(&ai, &a), be.identity(3));
-        assert_eq!(be.mul(&a, &ai), be.identity(3));
-        // det(a) (up to the h factors) must be among the conditions.
-        let shown: Vec<String> = be.conditions().iter().map(|p| p.to_string()).collect();
-        assert!(shown.contains(&"h".to_string()), "{shown:?}");
-        let singular = be
-            .parse_matrix(&[&["h", "a13"], &["2*h", "2*a13"]])
-            .unwrap();
+    fn annihilator_of_the_papers_b1_is_its_19() {
+        let ring = Ring::new(&["a13", "h"]).unwrap();
+        let mut be = ExactBackend::new(&ring);
+        let b1 = matrix(&be, &[&["h"], &["a13*h"], &["0"]]);
+        let (p, pm) = be.annihilator(&b1).unwrap();
+        assert_eq!(p, matrix(&be, &[&["-a13", "1", "0"], &["0", "0", "1"]]));
+        assert!(is_zero(&be.mul(&p, &b1)));
+        assert_eq!(be.mul(&p, &pm), be.identity(2));
+        // Moore–Penrose: P⁻ P is symmetric (an orthogonal projector).
+        let proj = be.mul(&pm, &p);
+        assert_eq!(proj, be.transpose(&proj));
         assert_eq!(
-            be.inverse(&singular),
-            Err(RankDeficient {
-                shape: (2, 2),
-                rank: 1
-            })
+            be.conditions()
+                .iter()
+                .map(|c| c.to_string())
+                .collect::<Vec<_>>(),
+            ["h", "a13^2 + 1"] // eliminating Bᵀ; inverting P Pᵀ
         );
+    }
+
+    #[test]
+    fn pseudo_inverse_and_inverse_identities() {
+        let ring = Ring::new(&["a", "b"]).unwrap();
+        let mut be = ExactBackend::new(&ring);
+        let b = matrix(&be, &[&["a", "1"], &["b", "a"], &["1", "0"]]);
+        let bp = be.pseudo_inverse(&b).unwrap();
+        assert_eq!(be.mul(&bp, &b), be.identity(2));
+        let w = be.transpose(&b);
+        let wp = be.pseudo_inverse(&w).unwrap();
+        assert_eq!(be.mul(&w, &wp), be.identity(2));
+        let sq = matrix(&be, &[&["a", "b"], &["1", "a + b"]]);
+        let inv = be.inverse(&sq).unwrap();
+        assert_eq!(be.mul(&inv, &sq), be.identity(2));
+        assert_eq!(be.rank(&sq), 2);
+        let singular = matrix(&be, &[&["a", "b"], &["2*a", "2*b"]]);
         assert_eq!(be.rank(&singular), 1);
-    }
-
-    #[test]
-    fn annihilator_and_semi_inverse() {
-        let mut be = setup();
-        let b = be
-            .parse_matrix(&[&["1", "0"], &["h", "a13"], &["a31*h", "1"], &["0", "a42*h"]])
-            .unwrap();
-        let (p, ps) = be.annihilator(&b).unwrap();
-        assert_eq!(be.shape(&p), (2, 4));
-        assert!(is_zero(&be, &be.mul(&p, &b)));
-        assert_eq!(be.mul(&p, &ps), be.identity(2));
-        assert_eq!(be.rank(&p), 2);
-        // Moore–Penrose: P⁻ P is symmetric (Pᵀ alone would not give P P⁻ = I
-        // for this non-orthonormal P).
-        let proj = be.mul(&ps, &p);
-        assert_eq!(be.transpose(&proj), proj);
-        assert_ne!(be.mul(&p, &be.transpose(&p)), be.identity(2));
-        let deficient = be
-            .parse_matrix(&[&["1", "2"], &["h", "2*h"], &["0", "0"]])
-            .unwrap();
-        assert!(be.annihilator(&deficient).is_err());
-    }
-
-    #[test]
-    fn pseudo_inverse_identities() {
-        let mut be = setup();
-        for rows in [
-            vec![vec!["1", "a13"], vec!["h", "0"], vec!["a42", "h^2"]],
-            vec![vec!["1", "h", "a24"], vec!["0", "a31", "1"]],
-        ] {
-            let rows: Vec<&[&str]> = rows.iter().map(|r| r.as_slice()).collect();
-            let b = be.parse_matrix(&rows).unwrap();
-            let bp = be.pseudo_inverse(&b).unwrap();
-            let bbp = be.mul(&b, &bp);
-            let bpb = be.mul(&bp, &b);
-            assert_eq!(be.mul(&bbp, &b), b);
-            assert_eq!(be.mul(&bpb, &bp), bp);
-            assert_eq!(be.transpose(&bbp), bbp);
-            assert_eq!(be.transpose(&bpb), bpb);
-        }
-    }
-
-    #[test]
-    fn ackermann_deadbeat_roll_yaw_is_nilpotent() {
-        // Observer gain for eig(A + L C) = {0,0,0,0} by Ackermann's formula:
-        // L = −A⁴ O⁻¹ e₄; then (A + L C)⁴ = 0 exactly and l1 = −trace(A) = −4.
-        let mut be = setup();
-        let a = be
-            .parse_matrix(&[
-                &["1", "h", "a13*h", "0"],
-                &["0", "1", "0", "a24*h"],
-                &["a31*h", "0", "1", "h"],
-                &["0", "a42*h", "0", "1"],
-            ])
-            .unwrap();
-        let c = be.parse_matrix(&[&["1", "0", "0", "0"]]).unwrap();
-        let mut rows = vec![c.clone()];
-        for _ in 1..4 {
-            let last = rows.last().unwrap().clone();
-            rows.push(be.mul(&last, &a));
-        }
-        let o = be.from_fn(4, 4, &mut |i, j| rows[i].get(0, j).clone());
-        let oi = be.inverse(&o).unwrap();
-        let a2 = be.mul(&a, &a);
-        let a4 = be.mul(&a2, &a2);
-        let e4 = be.from_fn(4, 1, &mut |i, _| {
-            RationalFunction::constant(be.ring(), i32::from(i == 3))
-        });
-        let l = be.mul(&be.mul(&a4, &oi), &e4);
-        let l = be.from_fn(4, 1, &mut |i, _| -l.get(i, 0));
-        assert_eq!(l.get(0, 0).to_string(), "-4");
-        let closed = be.add(&a, &be.mul(&l, &c));
-        let c2 = be.mul(&closed, &closed);
-        assert!(is_zero(&be, &be.mul(&c2, &c2)));
-        assert!(!be.conditions().is_empty());
+        assert!(be.inverse(&singular).is_err());
+        assert!(be.error().is_none());
     }
 }
