@@ -80,10 +80,11 @@ impl Backend for TransposeSemiInverse {
     fn annihilator(
         &mut self,
         b: &ExactMatrix,
-    ) -> Result<(ExactMatrix, ExactMatrix), RankDeficient> {
-        let (p, _) = self.0.annihilator(b)?;
+    ) -> Result<(ExactMatrix, ExactMatrix, ExactMatrix), RankDeficient> {
+        let (p, _, _) = self.0.annihilator(b)?;
         let pt = self.0.transpose(&p);
-        Ok((p, pt))
+        let bp = self.0.pseudo_inverse(b)?;
+        Ok((p, pt, bp))
     }
     fn compress(&mut self, b: &ExactMatrix) -> (ExactMatrix, ExactMatrix, ExactMatrix) {
         self.0.compress(b)
@@ -118,7 +119,7 @@ fn paper_recursion(spec: &Spec, ring: &Arc<Ring>) -> Vec<RationalFunction> {
     let mut ps = Vec::new();
     for _ in 1..n {
         let (ak, bk) = levels.last().unwrap().clone();
-        let (p, pt) = be.annihilator(&bk).unwrap();
+        let (p, pt, _) = be.annihilator(&bk).unwrap();
         let pa = be.mul(&p, &ak);
         levels.push((be.mul(&pa, &pt), be.mul(&pa, &bk)));
         ps.push(p);

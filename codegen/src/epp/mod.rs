@@ -79,8 +79,9 @@ pub struct Level<M> {
     pub b: M,
     /// `(U_k, W_k, W_k⁺)` when `B_k = U_k W_k` lost column rank.
     pub compression: Option<(M, M, M)>,
-    /// `P_k` and `P_k⁻` (absent at the top).
-    pub annihilator: Option<(M, M)>,
+    /// `P_k`, `P_k⁻` and the left inverse `U_k⁺` of the level's (possibly
+    /// compressed) `B_k`, a dual basis (absent at the top).
+    pub annihilator: Option<(M, M, M)>,
 }
 
 /// The result of the recursion: the gain and the levels it went through.
@@ -174,7 +175,7 @@ pub fn decompose<Bk: Backend>(
         let compression = (r < mk).then(|| be.compress(&b));
         let u = compression.as_ref().map_or(&b, |(u, _, _)| u);
         let lost = |detail| EppError::LostRank { level: k, detail };
-        let (p, p_semi) = be.annihilator(u).map_err(lost)?;
+        let (p, p_semi, u_plus) = be.annihilator(u).map_err(lost)?;
         let pa = be.mul(&p, &a);
         let next_a = be.mul(&pa, &p_semi);
         let next_b = be.mul(&pa, u);
@@ -183,7 +184,7 @@ pub fn decompose<Bk: Backend>(
             a,
             b,
             compression,
-            annihilator: Some((p, p_semi)),
+            annihilator: Some((p, p_semi, u_plus)),
         });
         a = next_a;
         b = next_b;
@@ -206,21 +207,18 @@ pub fn decompose<Bk: Backend>(
     // then X_k = W_k⁺ X'_k and τ_k = W_k⁺ τ'_k W_k where B_k was compressed.
     for k in (0..j).rev() {
         let level = &levels[k];
-        let Some((p, p_semi)) = &level.annihilator else {
+        let Some((p, p_semi, u_plus)) = &level.annihilator else {
             unreachable!("only the top level has no annihilator");
         };
         let u = level.compression.as_ref().map_or(&level.b, |(u, _, _)| u);
-        let u_plus = be
-            .pseudo_inverse(u)
-            .map_err(|detail| EppError::LostRank { level: k, detail })?;
         let phi = layout.block(be, k);
-        let u_plus_a = be.mul(&u_plus, &level.a);
+        let u_plus_a = be.mul(u_plus, &level.a);
         let tau_k = be.add(&be.sub(&phi, &be.mul(&u_plus_a, u)), &tau);
         let across = be.sub(
             &be.sub(&be.mul(&gain_t, &levels[k + 1].a), &be.mul(&phi, &gain_t)),
             &be.mul(&u_plus_a, p_semi),
         );
-        let x_k = be.add(&be.mul(&tau_k, &u_plus), &be.mul(&across, p));
+        let x_k = be.add(&be.mul(&tau_k, u_plus), &be.mul(&across, p));
         (gain_t, tau) = match &level.compression {
             None => (x_k, tau_k),
             Some((_, w, w_plus)) => (be.mul(w_plus, &x_k), be.mul(&be.mul(w_plus, &tau_k), w)),

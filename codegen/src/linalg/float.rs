@@ -126,7 +126,7 @@ impl Backend for FloatBackend {
     fn annihilator(
         &mut self,
         b: &DMatrix<f64>,
-    ) -> Result<(DMatrix<f64>, DMatrix<f64>), RankDeficient> {
+    ) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>), RankDeficient> {
         let (r, c) = b.shape();
         let rank = self.rank_of(b);
         if rank < c {
@@ -151,7 +151,8 @@ impl Backend for FloatBackend {
         let null: Vec<usize> = order[c..].to_vec();
         let p = DMatrix::from_fn(r - c, r, |i, j| u[(j, null[i])]);
         let p_semi = p.transpose();
-        Ok((p, p_semi))
+        let b_plus = self.pseudo_inverse(b)?;
+        Ok((p, p_semi, b_plus))
     }
 
     fn compress(&mut self, b: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
@@ -209,7 +210,9 @@ mod tests {
     fn annihilator_is_orthonormal_and_annihilates() {
         let b = DMatrix::from_row_slice(4, 2, &[1.0, 2.0, 0.5, -1.0, 3.0, 0.0, 0.0, 1.0]);
         let mut be = FloatBackend::default();
-        let (p, pm) = be.annihilator(&b).unwrap();
+        let (p, pm, bp) = be.annihilator(&b).unwrap();
+        assert!((&bp * &b - DMatrix::identity(2, 2)).abs().max() < 1e-14);
+        assert!((&bp * &pm).abs().max() < 1e-14);
         assert_eq!(p.shape(), (2, 4));
         // Round-off of a 4×4 SVD: a few ulps of ‖B‖ ≈ 4.
         assert!((&p * &b).abs().max() < 1e-14);

@@ -5,9 +5,10 @@
 //!
 //! * [`float::FloatBackend`] — f64 with nalgebra: orthonormal annihilators from
 //!   the SVD, so the semi-inverse is the transpose;
-//! * `exact::ExactBackend` — rational functions over Q: rational annihilators
-//!   and the Moore–Penrose semi-inverse `P^T (P P^T)^{-1}`, recording every
-//!   pivot it divides by as a validity condition.
+//! * [`exact::ExactBackend`] — rational functions over Q: rational
+//!   annihilators and the Moore–Penrose semi-inverse `P^T (P P^T)^{-1}`
+//!   (for a single column, the elimination basis that gives the same gain),
+//!   recording every pivot it divides by as a validity condition.
 //!
 //! DESIGN.md §3 explains why the semi-inverse must be Moore–Penrose: the
 //! paper's `P^T` with a non-normalized `P` does not place the poles.
@@ -71,12 +72,16 @@ pub trait Backend {
     fn rank(&mut self, a: &Self::Matrix) -> usize;
 
     /// A full-row-rank left annihilator `P` of the full-column-rank `b`
-    /// (`P b = 0`, `P` has `rows(b) − cols(b)` rows) and its semi-inverse `P^-`
-    /// (the Moore–Penrose inverse, `P P^- = I`).
+    /// (`P b = 0`, `P` has `rows(b) − cols(b)` rows), its semi-inverse `P⁻`
+    /// and a left inverse `b⁺` of `b` that form a dual basis:
+    /// `[b⁺; P] · [b, P⁻] = I`, i.e. `b⁺ b = I`, `P P⁻ = I`, `b⁺ P⁻ = 0`,
+    /// `P b = 0` — which is all the recursion uses. The Moore–Penrose pair
+    /// (`b⁺ = (bᵀb)⁻¹bᵀ`, `P⁻ = Pᵀ(PPᵀ)⁻¹`) is one such basis; `Pᵀ` with a
+    /// non-orthonormal `P` is not (DESIGN.md §3). Returns `(P, P⁻, b⁺)`.
     fn annihilator(
         &mut self,
         b: &Self::Matrix,
-    ) -> Result<(Self::Matrix, Self::Matrix), RankDeficient>;
+    ) -> Result<(Self::Matrix, Self::Matrix, Self::Matrix), RankDeficient>;
 
     /// A rank factorization `b = U W` for a `b` of rank `r` below its column
     /// count: `U` (`rows × r`) of full column rank, `W` (`r × cols`) of full
