@@ -11,7 +11,7 @@ use polesynth::algebra::{RationalFunction, Ring};
 use polesynth::derive;
 use polesynth::epp::{self, PoleBlock};
 use polesynth::linalg::exact::{ExactBackend, ExactMatrix};
-use polesynth::linalg::{Backend, RankDeficient};
+use polesynth::linalg::{Backend, DualBasis, RankDeficient};
 use polesynth::spec::Spec;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -77,14 +77,11 @@ impl Backend for TransposeSemiInverse {
     fn rank(&mut self, a: &ExactMatrix) -> usize {
         self.0.rank(a)
     }
-    fn annihilator(
-        &mut self,
-        b: &ExactMatrix,
-    ) -> Result<(ExactMatrix, ExactMatrix, ExactMatrix), RankDeficient> {
-        let (p, _, _) = self.0.annihilator(b)?;
-        let pt = self.0.transpose(&p);
-        let bp = self.0.pseudo_inverse(b)?;
-        Ok((p, pt, bp))
+    fn annihilator(&mut self, b: &ExactMatrix) -> Result<DualBasis<ExactMatrix>, RankDeficient> {
+        let p = self.0.annihilator(b)?.p;
+        let p_semi = self.0.transpose(&p);
+        let b_plus = self.0.pseudo_inverse(b)?;
+        Ok(DualBasis { p, p_semi, b_plus })
     }
     fn compress(&mut self, b: &ExactMatrix) -> (ExactMatrix, ExactMatrix, ExactMatrix) {
         self.0.compress(b)
@@ -119,7 +116,7 @@ fn paper_recursion(spec: &Spec, ring: &Arc<Ring>) -> Vec<RationalFunction> {
     let mut ps = Vec::new();
     for _ in 1..n {
         let (ak, bk) = levels.last().unwrap().clone();
-        let (p, pt, _) = be.annihilator(&bk).unwrap();
+        let DualBasis { p, p_semi: pt, .. } = be.annihilator(&bk).unwrap();
         let pa = be.mul(&p, &ak);
         levels.push((be.mul(&pa, &pt), be.mul(&pa, &bk)));
         ps.push(p);

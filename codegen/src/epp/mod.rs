@@ -66,7 +66,7 @@
 
 pub mod poles;
 
-use crate::linalg::{Backend, RankDeficient};
+use crate::linalg::{Backend, DualBasis, RankDeficient};
 pub use poles::{LevelPoles, PoleBlock, PoleLayoutError};
 use std::fmt;
 
@@ -81,7 +81,7 @@ pub struct Level<M> {
     pub compression: Option<(M, M, M)>,
     /// `P_k`, `P_k⁻` and the left inverse `U_k⁺` of the level's (possibly
     /// compressed) `B_k`, a dual basis (absent at the top).
-    pub annihilator: Option<(M, M, M)>,
+    pub annihilator: Option<DualBasis<M>>,
 }
 
 /// The result of the recursion: the gain and the levels it went through.
@@ -175,16 +175,16 @@ pub fn decompose<Bk: Backend>(
         let compression = (r < mk).then(|| be.compress(&b));
         let u = compression.as_ref().map_or(&b, |(u, _, _)| u);
         let lost = |detail| EppError::LostRank { level: k, detail };
-        let (p, p_semi, u_plus) = be.annihilator(u).map_err(lost)?;
-        let pa = be.mul(&p, &a);
-        let next_a = be.mul(&pa, &p_semi);
+        let dual = be.annihilator(u).map_err(lost)?;
+        let pa = be.mul(&dual.p, &a);
+        let next_a = be.mul(&pa, &dual.p_semi);
         let next_b = be.mul(&pa, u);
         sizes.push(r);
         levels.push(Level {
             a,
             b,
             compression,
-            annihilator: Some((p, p_semi, u_plus)),
+            annihilator: Some(dual),
         });
         a = next_a;
         b = next_b;
@@ -207,7 +207,12 @@ pub fn decompose<Bk: Backend>(
     // then X_k = W_k⁺ X'_k and τ_k = W_k⁺ τ'_k W_k where B_k was compressed.
     for k in (0..j).rev() {
         let level = &levels[k];
-        let Some((p, p_semi, u_plus)) = &level.annihilator else {
+        let Some(DualBasis {
+            p,
+            p_semi,
+            b_plus: u_plus,
+        }) = &level.annihilator
+        else {
             unreachable!("only the top level has no annihilator");
         };
         let u = level.compression.as_ref().map_or(&level.b, |(u, _, _)| u);

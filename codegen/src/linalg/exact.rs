@@ -17,7 +17,7 @@
 //! later results are zero, and [`ExactBackend::error`] reports it, so the
 //! recursion stays free of error plumbing and the caller checks once.
 
-use super::{Backend, RankDeficient};
+use super::{Backend, DualBasis, RankDeficient};
 use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -229,7 +229,7 @@ impl ExactBackend {
     fn column_annihilator(
         &mut self,
         b: &ExactMatrix,
-    ) -> Result<(ExactMatrix, ExactMatrix, ExactMatrix), RankDeficient> {
+    ) -> Result<DualBasis<ExactMatrix>, RankDeficient> {
         let r = b.rows;
         let Some(i0) = (0..r).find(|&i| !b.get(i, 0).is_zero()) else {
             return Err(RankDeficient {
@@ -268,7 +268,7 @@ impl ExactBackend {
                 RationalFunction::zero(&self.ring)
             }
         });
-        Ok((p, p_semi, b_plus))
+        Ok(DualBasis { p, p_semi, b_plus })
     }
 
     /// The inverse of a square matrix of full generic rank.
@@ -368,10 +368,7 @@ impl Backend for ExactBackend {
         self.rref(&mut m).len()
     }
 
-    fn annihilator(
-        &mut self,
-        b: &ExactMatrix,
-    ) -> Result<(ExactMatrix, ExactMatrix, ExactMatrix), RankDeficient> {
+    fn annihilator(&mut self, b: &ExactMatrix) -> Result<DualBasis<ExactMatrix>, RankDeficient> {
         let (r, c) = b.shape();
         if c == 1 {
             return self.column_annihilator(b);
@@ -401,7 +398,7 @@ impl Backend for ExactBackend {
         let inv = self.inverse(&ppt)?;
         let p_semi = self.mul(&pt, &inv);
         let b_plus = self.pseudo_inverse(b)?;
-        Ok((p, p_semi, b_plus))
+        Ok(DualBasis { p, p_semi, b_plus })
     }
 
     fn compress(&mut self, b: &ExactMatrix) -> (ExactMatrix, ExactMatrix, ExactMatrix) {
@@ -468,7 +465,11 @@ mod tests {
         let ring = Ring::new(&["a13", "h"]).unwrap();
         let mut be = ExactBackend::new(&ring);
         let b1 = matrix(&be, &[&["h"], &["a13*h"], &["0"]]);
-        let (p, pm, bp) = be.annihilator(&b1).unwrap();
+        let DualBasis {
+            p,
+            p_semi: pm,
+            b_plus: bp,
+        } = be.annihilator(&b1).unwrap();
         assert_eq!(be.mul(&bp, &b1), be.identity(1));
         assert!(is_zero(&be.mul(&bp, &pm)));
         assert_eq!(p, matrix(&be, &[&["-a13", "1", "0"], &["0", "0", "1"]]));
@@ -487,7 +488,11 @@ mod tests {
         let ring = Ring::new(&["a", "b"]).unwrap();
         let mut be = ExactBackend::new(&ring);
         let b = matrix(&be, &[&["1", "0"], &["a", "1"], &["b", "a"], &["0", "b"]]);
-        let (p, pm, bp) = be.annihilator(&b).unwrap();
+        let DualBasis {
+            p,
+            p_semi: pm,
+            b_plus: bp,
+        } = be.annihilator(&b).unwrap();
         assert!(is_zero(&be.mul(&p, &b)));
         assert_eq!(be.mul(&p, &pm), be.identity(2));
         assert_eq!(be.mul(&bp, &b), be.identity(2));

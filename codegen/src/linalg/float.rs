@@ -13,7 +13,7 @@
 //! only recognisable as such against the size of the data it was computed
 //! from, not against its own norm.
 
-use super::{Backend, RankDeficient};
+use super::{Backend, DualBasis, RankDeficient};
 use nalgebra::DMatrix;
 
 /// f64 matrices with nalgebra.
@@ -123,10 +123,7 @@ impl Backend for FloatBackend {
         self.rank_of(a)
     }
 
-    fn annihilator(
-        &mut self,
-        b: &DMatrix<f64>,
-    ) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>), RankDeficient> {
+    fn annihilator(&mut self, b: &DMatrix<f64>) -> Result<DualBasis<DMatrix<f64>>, RankDeficient> {
         let (r, c) = b.shape();
         let rank = self.rank_of(b);
         if rank < c {
@@ -152,7 +149,7 @@ impl Backend for FloatBackend {
         let p = DMatrix::from_fn(r - c, r, |i, j| u[(j, null[i])]);
         let p_semi = p.transpose();
         let b_plus = self.pseudo_inverse(b)?;
-        Ok((p, p_semi, b_plus))
+        Ok(DualBasis { p, p_semi, b_plus })
     }
 
     fn compress(&mut self, b: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
@@ -210,7 +207,11 @@ mod tests {
     fn annihilator_is_orthonormal_and_annihilates() {
         let b = DMatrix::from_row_slice(4, 2, &[1.0, 2.0, 0.5, -1.0, 3.0, 0.0, 0.0, 1.0]);
         let mut be = FloatBackend::default();
-        let (p, pm, bp) = be.annihilator(&b).unwrap();
+        let DualBasis {
+            p,
+            p_semi: pm,
+            b_plus: bp,
+        } = be.annihilator(&b).unwrap();
         assert!((&bp * &b - DMatrix::identity(2, 2)).abs().max() < 1e-14);
         assert!((&bp * &pm).abs().max() < 1e-14);
         assert_eq!(p.shape(), (2, 4));

@@ -37,6 +37,18 @@ impl fmt::Display for RankDeficient {
 
 impl std::error::Error for RankDeficient {}
 
+/// An annihilator with its semi-inverse and a left inverse of the
+/// annihilated matrix, forming a dual basis: `[b⁺; P] · [b, P⁻] = I`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DualBasis<M> {
+    /// `P`, full row rank, `P b = 0`.
+    pub p: M,
+    /// `P⁻`, with `P P⁻ = I` and `b⁺ P⁻ = 0`.
+    pub p_semi: M,
+    /// `b⁺`, with `b⁺ b = I`.
+    pub b_plus: M,
+}
+
 /// The scalar and matrix operations the decomposition needs.
 ///
 /// Methods take `&mut self` so that an exact backend can record the pivots
@@ -77,11 +89,8 @@ pub trait Backend {
     /// `[b⁺; P] · [b, P⁻] = I`, i.e. `b⁺ b = I`, `P P⁻ = I`, `b⁺ P⁻ = 0`,
     /// `P b = 0` — which is all the recursion uses. The Moore–Penrose pair
     /// (`b⁺ = (bᵀb)⁻¹bᵀ`, `P⁻ = Pᵀ(PPᵀ)⁻¹`) is one such basis; `Pᵀ` with a
-    /// non-orthonormal `P` is not (DESIGN.md §3). Returns `(P, P⁻, b⁺)`.
-    fn annihilator(
-        &mut self,
-        b: &Self::Matrix,
-    ) -> Result<(Self::Matrix, Self::Matrix, Self::Matrix), RankDeficient>;
+    /// non-orthonormal `P` is not (DESIGN.md §3).
+    fn annihilator(&mut self, b: &Self::Matrix) -> Result<DualBasis<Self::Matrix>, RankDeficient>;
 
     /// A rank factorization `b = U W` for a `b` of rank `r` below its column
     /// count: `U` (`rows × r`) of full column rank, `W` (`r × cols`) of full
