@@ -5,7 +5,9 @@
 pub mod algebra;
 pub mod cli;
 pub mod derive;
+pub mod emit;
 pub mod epp;
+pub mod ir;
 pub mod linalg;
 pub mod place;
 pub mod spec;

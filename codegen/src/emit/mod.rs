@@ -1,0 +1,1 @@
+//! Printers for [`crate::ir::Program`]s: C99 and Rust.

@@ -1,0 +1,304 @@
+//! Expression IR for generated gain functions: a hash-consed DAG of
+//! arithmetic on the function arguments, built from all gain entries of a
+//! pole set together so that common subexpressions are computed once.
+//!
+//! * [`build`] turns the canonical rational functions of a [`DerivedGain`]
+//!   into a [`Program`]: factored products over the condition polynomials,
+//!   Horner forms for the remaining sums, shared powers and denominators.
+//! * Constants stay exact ([`Rational`]) until a printer rounds them.
+//! * [`Program`] fixes the evaluation order (guards first, then the
+//!   formulas) and names temporaries in order of first use, so that the C
+//!   and Rust printers emit the same operations in the same order — which is
+//!   what makes their f64 results bit-identical.
+//!
+//! [`DerivedGain`]: crate::derive::DerivedGain
+
+pub mod build;
+mod factor;
+
+use rug::Rational;
+use std::fmt;
+
+pub use build::{build, BuildError};
+
+/// Index of a node in [`Program::nodes`].
+pub type NodeId = usize;
+
+/// One operation of the DAG. Operands always have smaller ids.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Op {
+    /// Function argument `i` (in [`Program::arguments`] order).
+    Arg(usize),
+    /// An exact constant, rounded only when printed.
+    Const(Rational),
+    Neg(NodeId),
+    Add(NodeId, NodeId),
+    Sub(NodeId, NodeId),
+    Mul(NodeId, NodeId),
+    Div(NodeId, NodeId),
+    /// `|x|`, printed as a compare-and-negate helper (no libm needed).
+    Abs(NodeId),
+}
+
+impl Op {
+    /// The operands of the node.
+    pub fn operands(&self) -> Vec<NodeId> {
+        match *self {
+            Op::Arg(_) | Op::Const(_) => Vec::new(),
+            Op::Neg(a) | Op::Abs(a) => vec![a],
+            Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) => vec![a, b],
+        }
+    }
+
+    /// Whether the node is an operation (as opposed to a leaf).
+    pub fn is_operation(&self) -> bool {
+        !matches!(self, Op::Arg(_) | Op::Const(_))
+    }
+}
+
+/// Exact operation counts by kind.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct OpCounts {
+    pub add: usize,
+    /// Subtractions and negations.
+    pub sub: usize,
+    pub mul: usize,
+    pub div: usize,
+    /// Comparisons (guards, finiteness checks; an `abs` is one comparison
+    /// plus, when taken, one negation, counted here as one comparison).
+    pub cmp: usize,
+}
+
+impl OpCounts {
+    /// Arithmetic operations (everything but comparisons).
+    pub fn arithmetic(&self) -> usize {
+        self.add + self.sub + self.mul + self.div
+    }
+
+    /// All operations.
+    pub fn total(&self) -> usize {
+        self.arithmetic() + self.cmp
+    }
+
+    fn count(&mut self, op: &Op) {
+        match op {
+            Op::Arg(_) | Op::Const(_) => {}
+            Op::Neg(_) | Op::Sub(..) => self.sub += 1,
+            Op::Add(..) => self.add += 1,
+            Op::Mul(..) => self.mul += 1,
+            Op::Div(..) => self.div += 1,
+            Op::Abs(_) => self.cmp += 1,
+        }
+    }
+}
+
+impl fmt::Display for OpCounts {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} ops ({} +, {} -, {} *, {} /), {} comparisons",
+            self.arithmetic(),
+            self.add,
+            self.sub,
+            self.mul,
+            self.div,
+            self.cmp
+        )
+    }
+}
+
+/// A validity condition checked before any division: the function fails
+/// with code `−(2 + index)` unless `|value| > tol · scale` (see
+/// [`crate::emit`] for the rule and the tolerances). `scale` is `None` for a
+/// single-term factor, where the rule reduces to `value ≠ 0`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Guard {
+    /// Position in the derived gain's condition list.
+    pub index: usize,
+    /// The condition factor as text (the expression syntax).
+    pub text: String,
+    /// Whether the factor divides a denominator of the final formula.
+    pub in_formula: bool,
+    /// `|factor|`.
+    pub magnitude: NodeId,
+    /// `Σ |terms of factor|`.
+    pub scale: Option<NodeId>,
+}
+
+/// A scheduled straight-line program computing one gain matrix.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Program {
+    /// Argument names, in function-argument order.
+    pub arguments: Vec<String>,
+    /// Nodes in evaluation order: operands before users; every node needed
+    /// by a guard comes before every node needed only by the formulas.
+    pub nodes: Vec<Op>,
+    /// Number of leading nodes needed by the guards.
+    pub guard_prefix: usize,
+    pub guards: Vec<Guard>,
+    /// Gain entries, row-major.
+    pub outputs: Vec<NodeId>,
+    pub rows: usize,
+    pub cols: usize,
+    /// Temporary names (`t0`, `t1`, … in order of first use) per node;
+    /// `None` for leaves.
+    pub temps: Vec<Option<String>>,
+}
+
+impl Program {
+    /// Operations of the gain formulas alone (what the goals count).
+    pub fn formula_counts(&self) -> OpCounts {
+        let mut c = OpCounts::default();
+        let used = self.reachable(&self.outputs);
+        for (id, op) in self.nodes.iter().enumerate() {
+            if used[id] {
+                c.count(op);
+            }
+        }
+        c
+    }
+
+    /// Operations of the guards (condition values that the formulas do not
+    /// reuse, magnitudes, thresholds and comparisons) and of the finiteness
+    /// checks of the inputs and outputs (two comparisons each).
+    pub fn guard_counts(&self) -> OpCounts {
+        let mut c = OpCounts::default();
+        let used = self.reachable(&self.outputs);
+        for (id, op) in self.nodes.iter().enumerate() {
+            if !used[id] {
+                c.count(op);
+            }
+        }
+        for g in &self.guards {
+            // tol · scale and the comparison.
+            if g.scale.is_some() {
+                c.mul += 1;
+            }
+            c.cmp += 1;
+        }
+        c.cmp += 2 * (self.arguments.len() + self.outputs.len());
+        c
+    }
+
+    /// Marks the nodes reachable from `roots`.
+    pub fn reachable(&self, roots: &[NodeId]) -> Vec<bool> {
+        let mut seen = vec![false; self.nodes.len()];
+        let mut stack: Vec<NodeId> = roots.to_vec();
+        while let Some(id) = stack.pop() {
+            if seen[id] {
+                continue;
+            }
+            seen[id] = true;
+            stack.extend(self.nodes[id].operands());
+        }
+        seen
+    }
+
+    /// Exact value of every node at `point` (one rational per argument);
+    /// `None` where a division by zero occurs. Constants are exact here,
+    /// so this checks the algebra of the program, not its rounding.
+    pub fn eval_exact(&self, point: &[Rational]) -> Option<Vec<Rational>> {
+        let mut v: Vec<Rational> = Vec::with_capacity(self.nodes.len());
+        for op in &self.nodes {
+            let x = match op {
+                Op::Arg(i) => point.get(*i)?.clone(),
+                Op::Const(q) => q.clone(),
+                Op::Neg(a) => Rational::from(-&v[*a]),
+                Op::Abs(a) => v[*a].clone().abs(),
+                Op::Add(a, b) => Rational::from(&v[*a] + &v[*b]),
+                Op::Sub(a, b) => Rational::from(&v[*a] - &v[*b]),
+                Op::Mul(a, b) => Rational::from(&v[*a] * &v[*b]),
+                Op::Div(a, b) => {
+                    if v[*b] == 0 {
+                        return None;
+                    }
+                    Rational::from(&v[*a] / &v[*b])
+                }
+            };
+            v.push(x);
+        }
+        Some(v)
+    }
+
+    /// Exact gain entries at `point` (see [`Program::eval_exact`]).
+    pub fn eval_outputs_exact(&self, point: &[Rational]) -> Option<Vec<Rational>> {
+        let v = self.eval_exact(point)?;
+        Some(self.outputs.iter().map(|&o| v[o].clone()).collect())
+    }
+
+    /// f64 evaluation in program order — the reference semantics of the
+    /// printed C and Rust (one rounding per operation, constants rounded to
+    /// nearest). Guards are not applied.
+    pub fn eval_f64(&self, point: &[f64]) -> Option<Vec<f64>> {
+        let mut v: Vec<f64> = Vec::with_capacity(self.nodes.len());
+        for op in &self.nodes {
+            let x = match op {
+                Op::Arg(i) => *point.get(*i)?,
+                Op::Const(q) => crate::linalg::rational::to_f64_nearest(q),
+                Op::Neg(a) => -v[*a],
+                Op::Abs(a) => v[*a].abs(),
+                Op::Add(a, b) => v[*a] + v[*b],
+                Op::Sub(a, b) => v[*a] - v[*b],
+                Op::Mul(a, b) => v[*a] * v[*b],
+                Op::Div(a, b) => v[*a] / v[*b],
+            };
+            v.push(x);
+        }
+        Some(self.outputs.iter().map(|&o| v[o]).collect())
+    }
+
+    /// Arguments that no guard or formula reads (printed as explicitly
+    /// unused so that every parameter is used).
+    pub fn unused_arguments(&self) -> Vec<usize> {
+        let mut read = vec![false; self.arguments.len()];
+        for op in &self.nodes {
+            if let Op::Arg(i) = op {
+                read[*i] = true;
+            }
+        }
+        (0..self.arguments.len()).filter(|&i| !read[i]).collect()
+    }
+}
+
+impl fmt::Display for Program {
+    /// A language-neutral listing (for review and debugging).
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let name = |id: NodeId| -> String {
+            match &self.nodes[id] {
+                Op::Arg(i) => self.arguments[*i].clone(),
+                Op::Const(q) => q.to_string(),
+                _ => self.temps[id].clone().unwrap_or_default(),
+            }
+        };
+        for (id, op) in self.nodes.iter().enumerate() {
+            let rhs = match op {
+                Op::Arg(_) | Op::Const(_) => continue,
+                Op::Neg(a) => format!("-{}", name(*a)),
+                Op::Abs(a) => format!("|{}|", name(*a)),
+                Op::Add(a, b) => format!("{} + {}", name(*a), name(*b)),
+                Op::Sub(a, b) => format!("{} - {}", name(*a), name(*b)),
+                Op::Mul(a, b) => format!("{} * {}", name(*a), name(*b)),
+                Op::Div(a, b) => format!("{} / {}", name(*a), name(*b)),
+            };
+            writeln!(f, "{} = {rhs}", name(id))?;
+            if id + 1 == self.guard_prefix {
+                for g in &self.guards {
+                    let s = g
+                        .scale
+                        .map_or("0".to_string(), |s| format!("tol * {}", name(s)));
+                    writeln!(
+                        f,
+                        "guard {}: {} > {s}   ({})",
+                        g.index,
+                        name(g.magnitude),
+                        g.text
+                    )?;
+                }
+            }
+        }
+        for (k, &o) in self.outputs.iter().enumerate() {
+            writeln!(f, "gain[{k}] = {}", name(o))?;
+        }
+        Ok(())
+    }
+}
