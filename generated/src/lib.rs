@@ -7,6 +7,9 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+pub mod pitch;
+pub mod roll_yaw;
+
 /// Why a generated gain function refused its inputs.
 ///
 /// The numeric codes are the negative return values of the C functions in

@@ -4,6 +4,7 @@
 //! 2 bad input (the message names the file, line and key).
 
 mod derive;
+pub mod generate;
 pub mod place;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +27,20 @@ pub enum Command {
     Place(PlaceArgs),
     /// Closed-form gains and their validity conditions.
     Derive(DeriveArgs),
+    /// Emit C99 and Rust gain functions (default: specs/*.toml into generated/).
+    Generate(GenerateArgs),
+}
+
+#[derive(clap::Args, Debug)]
+pub struct GenerateArgs {
+    /// Spec files (default: every `specs/*.toml`).
+    pub specs: Vec<PathBuf>,
+    /// Output directory (default: `generated`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Write nothing; exit 1 listing the files that would change.
+    #[arg(long)]
+    pub check: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -114,6 +129,7 @@ pub fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Place(args) => place::run(args, &mut out),
         Command::Derive(args) => derive::run(args, &mut out),
+        Command::Generate(args) => generate::run(args, &mut out),
     };
     match result {
         Ok(()) => {

@@ -1,1 +1,233 @@
-//! Printers for [`crate::ir::Program`]s: C99 and Rust.
+//! Printers for [`crate::ir::Program`]s: C99 ([`c`]) and Rust ([`rust`]).
+//!
+//! Both print the same program statement by statement — one operation per
+//! temporary, in the program's order, constants rounded to nearest — so
+//! that the C (compiled without floating-point contraction, see the C
+//! header) and the Rust f64 functions return bit-identical gains.
+//!
+//! **Guards.** A generated function
+//! 1. returns −1 when an input is NaN or infinite;
+//! 2. evaluates each validity condition factor `f` and returns `−(2 + i)`
+//!    for the first condition `i` with `|f| ≤ tol · Σ|terms of f|` (for a
+//!    single-term factor, `f = 0`): there the formula's denominators have
+//!    cancelled to fewer than −log₂(tol) significant bits, or vanish;
+//!    `tol` is 2⁻⁴⁰ for f64 and 2⁻¹⁶ for f32 (exact powers of two, so the
+//!    literal is exact in both types);
+//! 3. computes the gain, and returns −1 if any entry overflowed to ±∞ or
+//!    NaN;
+//! 4. only then writes the gain and returns 0.
+//!
+//! On every failure the output is left untouched. No division happens
+//! before the guards pass.
+
+pub mod c;
+pub mod rust;
+
+use crate::derive::DerivedGain;
+use crate::ir::{self, BuildError, Program};
+use crate::spec::Spec;
+use rug::Rational;
+use sha2::{Digest, Sha256};
+use std::path::Path;
+
+/// Guard tolerance for f64 (2⁻⁴⁰).
+pub const TOL_F64: f64 = 9.094947017729282e-13;
+/// Guard tolerance for f32 (2⁻¹⁶).
+pub const TOL_F32: f32 = 1.5258789e-5;
+
+/// The floating-point type of a generated function.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Float {
+    F64,
+    F32,
+}
+
+/// One generated gain function (both precisions).
+#[derive(Clone, Debug)]
+pub struct Function {
+    pub pole_set: String,
+    pub program: Program,
+}
+
+/// Everything the printers need for one spec.
+#[derive(Clone, Debug)]
+pub struct Unit {
+    /// The spec's name (C prefix, Rust module name).
+    pub name: String,
+    /// The spec file as shown in the provenance comment.
+    pub spec_file: String,
+    /// SHA-256 of the spec file's text, hex.
+    pub spec_hash: String,
+    /// `"observer"` or `"controller"`.
+    pub synthesis: String,
+    /// `eig(A + L C)` or `eig(A + B K)`.
+    pub convention: String,
+    /// `L` or `K`.
+    pub gain_name: String,
+    pub functions: Vec<Function>,
+}
+
+/// Hex SHA-256 of `text`.
+pub fn sha256_hex(text: &str) -> String {
+    Sha256::digest(text.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The spec path as shown in generated files: relative to the current
+/// directory when below it, with `/` separators, so output does not depend
+/// on where the repository is checked out.
+pub fn display_path(path: &Path) -> String {
+    let rel = std::env::current_dir()
+        .ok()
+        .and_then(|cwd| path.strip_prefix(&cwd).ok().map(Path::to_path_buf))
+        .unwrap_or_else(|| path.to_path_buf());
+    rel.components()
+        .filter_map(|c| match c {
+            std::path::Component::CurDir => None,
+            c => Some(c.as_os_str().to_string_lossy().into_owned()),
+        })
+        .collect::<Vec<_>>()
+        .join("/")
+}
+
+/// Builds the unit of `spec` from its derived pole sets (in spec order).
+pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, BuildError> {
+    let functions = gains
+        .iter()
+        .map(|g| {
+            Ok(Function {
+                pole_set: g.pole_set.clone(),
+                program: ir::build(spec, g)?,
+            })
+        })
+        .collect::<Result<Vec<_>, BuildError>>()?;
+    let observer = spec.synthesis == crate::spec::Synthesis::Observer;
+    Ok(Unit {
+        name: spec.name.clone(),
+        spec_file: display_path(&spec.path),
+        spec_hash: sha256_hex(&spec.source),
+        synthesis: spec.synthesis.as_str().to_string(),
+        convention: if observer {
+            "eig(A + L C)"
+        } else {
+            "eig(A + B K)"
+        }
+        .to_string(),
+        gain_name: if observer { "L" } else { "K" }.to_string(),
+        functions,
+    })
+}
+
+/// The f32 nearest to `q` (ties to even): rounding through f64 first could
+/// round twice.
+pub fn to_f32_nearest(q: &Rational) -> f32 {
+    let t = crate::linalg::rational::to_f64_nearest(q) as f32;
+    if !t.is_finite() {
+        return t;
+    }
+    let dist = |x: f32| Rational::from_f32(x).map(|r| Rational::from(&r - q).abs());
+    let mut best = t;
+    for c in [t.next_down(), t.next_up()] {
+        if let (Some(dc), Some(db)) = (dist(c), dist(best)) {
+            if dc < db || (dc == db && c.to_bits() & 1 == 0) {
+                best = c;
+            }
+        }
+    }
+    best
+}
+
+/// A constant as a literal of `ty` (without sign handling: negative
+/// constants print with a leading `-`), or `None` when it does not fit.
+pub fn literal(q: &Rational, ty: Float) -> Option<String> {
+    let s = match ty {
+        Float::F64 => {
+            let x = crate::linalg::rational::to_f64_nearest(q);
+            if !x.is_finite() {
+                return None;
+            }
+            format!("{x:?}")
+        }
+        Float::F32 => {
+            let x = to_f32_nearest(q);
+            if !x.is_finite() {
+                return None;
+            }
+            format!("{x:?}")
+        }
+    };
+    // `{:?}` prints the shortest string that rounds back; make sure it reads
+    // as a floating literal in both languages (`4` → `4.0`, `1e-5` stays).
+    Some(if s.contains('.') || s.contains('e') || s.contains("inf") {
+        s
+    } else {
+        format!("{s}.0")
+    })
+}
+
+/// Whether the constant is exactly representable in `ty`.
+pub fn is_exact(q: &Rational, ty: Float) -> bool {
+    match ty {
+        Float::F64 => {
+            Rational::from_f64(crate::linalg::rational::to_f64_nearest(q)).is_some_and(|r| r == *q)
+        }
+        Float::F32 => Rational::from_f32(to_f32_nearest(q)).is_some_and(|r| r == *q),
+    }
+}
+
+/// Provenance lines shared by the C and Rust files (without comment marks).
+pub fn provenance(unit: &Unit) -> Vec<String> {
+    vec![
+        format!(
+            "Generated by polesynth {} from {} -- do not edit; regenerate with `polesynth generate`.",
+            env!("CARGO_PKG_VERSION"),
+            unit.spec_file
+        ),
+        format!("Spec file SHA-256: {}", unit.spec_hash),
+        format!(
+            "Synthesis: {}; the gain {} places the spectrum of {}.",
+            unit.synthesis, unit.gain_name, unit.convention
+        ),
+        "Return codes: 0 success; -1 a NaN/infinite input or an overflowed gain entry; -(2 + i) \
+         when condition i fails |f| > tol * sum(|terms of f|) (f != 0 for a single term), \
+         tol = 2^-40 (f64), 2^-16 (f32). On failure the output is left untouched."
+            .to_string(),
+    ]
+}
+
+/// Per-function documentation lines shared by the printers.
+pub fn function_doc(unit: &Unit, f: &Function) -> Vec<String> {
+    let p = &f.program;
+    let mut out = vec![
+        format!(
+            "Pole set `{}`: {} ({}x{}, row-major), arguments ({}).",
+            f.pole_set,
+            unit.gain_name,
+            p.rows,
+            p.cols,
+            p.arguments.join(", ")
+        ),
+        format!("Formula: {}.", p.formula_counts()),
+        format!("Guards: {}.", p.guard_counts()),
+    ];
+    if p.guards.is_empty() {
+        out.push("Conditions: none.".to_string());
+    } else {
+        out.push("Conditions (return code: factor that must not vanish):".to_string());
+        for g in &p.guards {
+            out.push(format!(
+                "  {}: {}{}",
+                -2 - g.index as i64,
+                g.text,
+                if g.in_formula {
+                    ""
+                } else {
+                    " (needed by the derivation, not a denominator)"
+                }
+            ));
+        }
+    }
+    out
+}

@@ -176,7 +176,12 @@ impl Program {
             }
             c.cmp += 1;
         }
-        c.cmp += 2 * (self.arguments.len() + self.outputs.len());
+        let computed = self
+            .outputs
+            .iter()
+            .filter(|&&o| self.nodes[o].is_operation())
+            .count();
+        c.cmp += 2 * (self.arguments.len() + computed);
         c
     }
 

@@ -1,0 +1,145 @@
+//! `polesynth generate [SPEC…] [--out DIR] [--check]` (DESIGN.md §4).
+//!
+//! Derives every pole set of every spec, builds the IR and writes
+//! `DIR/c/<name>.h`, `DIR/c/<name>.c` and `DIR/src/<name>.rs`. Everything is
+//! rendered in memory first, so a failing spec writes nothing; each file is
+//! written to a temporary file in its own directory and renamed over the
+//! old one, so a reader never sees a half-written file. `--check` writes
+//! nothing and fails (exit 1) listing the files that would change.
+
+use super::{CliError, GenerateArgs};
+use crate::derive::{derive, DeriveError};
+use crate::emit;
+use crate::spec::Spec;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+/// One file to write.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Output {
+    pub path: PathBuf,
+    pub text: String,
+}
+
+/// The specs `generate` reads without arguments: `specs/*.toml`, sorted.
+pub fn default_specs() -> Result<Vec<PathBuf>, CliError> {
+    let dir = Path::new("specs");
+    let entries =
+        std::fs::read_dir(dir).map_err(|e| CliError::input(format!("{}: {e}", dir.display())))?;
+    let mut specs: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    specs.sort();
+    if specs.is_empty() {
+        return Err(CliError::input(format!(
+            "{}: no *.toml specs",
+            dir.display()
+        )));
+    }
+    Ok(specs)
+}
+
+fn derive_error(spec: &Spec, e: DeriveError) -> CliError {
+    let msg = format!("{}: {e}", spec.path.display());
+    match e {
+        DeriveError::Entry { .. } | DeriveError::Poles { .. } => CliError::input(msg),
+        DeriveError::Rank(_) | DeriveError::Algebra(_) => CliError::job(msg),
+    }
+}
+
+/// Renders the three files of one spec under `out`.
+pub fn render(spec: &Spec, out: &Path) -> Result<Vec<Output>, CliError> {
+    let gains = (0..spec.pole_sets.len())
+        .map(|i| derive(spec, i).map_err(|e| derive_error(spec, e)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let unit = emit::unit(spec, &gains)
+        .map_err(|e| CliError::job(format!("{}: {e}", spec.path.display())))?;
+    let job = |e: String| CliError::job(format!("{}: {e}", spec.path.display()));
+    Ok(vec![
+        Output {
+            path: out.join("c").join(format!("{}.h", spec.name)),
+            text: emit::c::header(&unit),
+        },
+        Output {
+            path: out.join("c").join(format!("{}.c", spec.name)),
+            text: emit::c::source(&unit).map_err(job)?,
+        },
+        Output {
+            path: out.join("src").join(format!("{}.rs", spec.name)),
+            text: emit::rust::module(&unit).map_err(job)?,
+        },
+    ])
+}
+
+/// Writes `text` to `path` through a temporary file in the same directory
+/// and a rename (atomic on POSIX file systems).
+pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(text.as_bytes())?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Runs `generate`.
+pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
+    let specs = if args.specs.is_empty() {
+        default_specs()?
+    } else {
+        args.specs.clone()
+    };
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("generated"));
+    let mut outputs = Vec::new();
+    let mut names: Vec<String> = Vec::new();
+    for path in &specs {
+        let spec = Spec::load(path)?;
+        if names.contains(&spec.name) {
+            return Err(CliError::input(format!(
+                "{}: spec name `{}` is used by another spec of this run",
+                path.display(),
+                spec.name
+            )));
+        }
+        names.push(spec.name.clone());
+        outputs.extend(render(&spec, &dir)?);
+    }
+    let stale: Vec<&Output> = outputs
+        .iter()
+        .filter(|o| std::fs::read_to_string(&o.path).ok().as_deref() != Some(o.text.as_str()))
+        .collect();
+    if args.check {
+        if stale.is_empty() {
+            let _ = writeln!(out, "{} files up to date", outputs.len());
+            return Ok(());
+        }
+        let list: Vec<String> = stale.iter().map(|o| o.path.display().to_string()).collect();
+        return Err(CliError::job(format!(
+            "generated files are stale (run `polesynth generate`):\n  {}",
+            list.join("\n  ")
+        )));
+    }
+    for o in &stale {
+        write_atomic(&o.path, &o.text)
+            .map_err(|e| CliError::job(format!("{}: {e}", o.path.display())))?;
+        let _ = writeln!(out, "wrote {}", o.path.display());
+    }
+    let _ = writeln!(out, "{} files, {} changed", outputs.len(), stale.len());
+    Ok(())
+}

@@ -1,0 +1,257 @@
+//! The C99 printer: `<name>.h` and `<name>.c` per spec.
+//!
+//! No allocation, recursion or globals; `static` helpers only, and only
+//! those used; no `==`/`!=` on floating values (guards compare with `>`,
+//! which also rejects NaN); no header beyond the unit's own, since the
+//! finiteness test compares against the largest finite value instead of
+//! calling `isfinite`, and `|x|` is a compare-and-negate helper.
+
+use super::{function_doc, literal, provenance, Float, Function, Unit};
+use crate::ir::{NodeId, Op, Program};
+
+/// Largest finite values, as literals that round to exactly them.
+const F64_MAX: &str = "1.7976931348623157e308";
+const F32_MAX: &str = "3.4028235e38f";
+
+fn upper(s: &str) -> String {
+    s.to_ascii_uppercase()
+}
+
+fn ctype(ty: Float) -> &'static str {
+    match ty {
+        Float::F64 => "double",
+        Float::F32 => "float",
+    }
+}
+
+fn suffix(ty: Float) -> &'static str {
+    match ty {
+        Float::F64 => "",
+        Float::F32 => "f",
+    }
+}
+
+fn helper(name: &str, ty: Float) -> String {
+    let s = match ty {
+        Float::F64 => "",
+        Float::F32 => "f",
+    };
+    format!("polesynth_{name}{s}")
+}
+
+fn comment_block(lines: &[String]) -> String {
+    let mut out = String::from("/*\n");
+    for l in lines {
+        if l.is_empty() {
+            out.push_str(" *\n");
+        } else {
+            out.push_str(&format!(" * {}\n", l.replace("*/", "* /")));
+        }
+    }
+    out.push_str(" */\n");
+    out
+}
+
+fn function_name(unit: &Unit, f: &Function, ty: Float) -> String {
+    match ty {
+        Float::F64 => format!("{}_{}", unit.name, f.pole_set),
+        Float::F32 => format!("{}_{}_f32", unit.name, f.pole_set),
+    }
+}
+
+fn macro_prefix(unit: &Unit, f: &Function) -> String {
+    format!("{}_{}", upper(&unit.name), upper(&f.pole_set))
+}
+
+fn signature(unit: &Unit, f: &Function, ty: Float) -> String {
+    let t = ctype(ty);
+    let mut args: Vec<String> = f
+        .program
+        .arguments
+        .iter()
+        .map(|a| format!("{t} {a}"))
+        .collect();
+    let m = macro_prefix(unit, f);
+    args.push(format!("{t} gain[{m}_ROWS * {m}_COLS]"));
+    format!("int {}({})", function_name(unit, f, ty), args.join(", "))
+}
+
+/// The header text.
+pub fn header(unit: &Unit) -> String {
+    let guard = format!("POLESYNTH_GENERATED_{}_H", upper(&unit.name));
+    let mut out = comment_block(&provenance(unit));
+    out.push_str(&format!("#ifndef {guard}\n#define {guard}\n\n"));
+    out.push_str("#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n");
+    let u = upper(&unit.name);
+    out.push_str("/* Return codes shared by every function of this unit. */\n");
+    out.push_str(&format!("#define {u}_OK 0\n"));
+    out.push_str(&format!(
+        "#define {u}_NONFINITE (-1) /* an input is NaN or infinite, or the gain overflowed */\n\n"
+    ));
+    for f in &unit.functions {
+        let m = macro_prefix(unit, f);
+        let p = &f.program;
+        out.push_str(&comment_block(&function_doc(unit, f)));
+        out.push_str(&format!(
+            "#define {m}_ROWS {}\n#define {m}_COLS {}\n",
+            p.rows, p.cols
+        ));
+        for g in &p.guards {
+            out.push_str(&format!(
+                "#define {m}_CONDITION_{} ({}) /* {} */\n",
+                g.index,
+                -2 - g.index as i64,
+                g.text
+            ));
+        }
+        for ty in [Float::F64, Float::F32] {
+            out.push_str(&format!("{};\n", signature(unit, f, ty)));
+        }
+        out.push('\n');
+    }
+    out.push_str("#ifdef __cplusplus\n}\n#endif\n\n");
+    out.push_str(&format!("#endif /* {guard} */\n"));
+    out
+}
+
+fn operand(p: &Program, id: NodeId, ty: Float) -> Result<String, String> {
+    Ok(match &p.nodes[id] {
+        Op::Arg(i) => p.arguments[*i].clone(),
+        Op::Const(q) => {
+            let lit = literal(q, ty).ok_or_else(|| format!("constant {q} overflows"))?;
+            let lit = format!("{lit}{}", suffix(ty));
+            if lit.starts_with('-') {
+                format!("({lit})")
+            } else {
+                lit
+            }
+        }
+        _ => p.temps[id].clone().unwrap_or_default(),
+    })
+}
+
+fn statement(p: &Program, id: NodeId, ty: Float) -> Result<Option<String>, String> {
+    let o = |x: NodeId| operand(p, x, ty);
+    let rhs = match &p.nodes[id] {
+        Op::Arg(_) | Op::Const(_) => return Ok(None),
+        Op::Neg(a) => format!("-{}", o(*a)?),
+        Op::Abs(a) => format!("{}({})", helper("abs", ty), o(*a)?),
+        Op::Add(a, b) => format!("{} + {}", o(*a)?, o(*b)?),
+        Op::Sub(a, b) => format!("{} - {}", o(*a)?, o(*b)?),
+        Op::Mul(a, b) => format!("{} * {}", o(*a)?, o(*b)?),
+        Op::Div(a, b) => format!("{} / {}", o(*a)?, o(*b)?),
+    };
+    Ok(Some(format!(
+        "    const {} {} = {rhs};\n",
+        ctype(ty),
+        p.temps[id].clone().unwrap_or_default()
+    )))
+}
+
+fn body(unit: &Unit, f: &Function, ty: Float) -> Result<String, String> {
+    let p = &f.program;
+    let u = upper(&unit.name);
+    let m = macro_prefix(unit, f);
+    let fin = helper("finite", ty);
+    let mut out = String::new();
+    out.push_str(&format!("{}\n{{\n", signature(unit, f, ty)));
+    // The finiteness check reads every argument, so every parameter is used
+    // even where the formula does not need it.
+    if !p.arguments.is_empty() {
+        let checks: Vec<String> = p.arguments.iter().map(|a| format!("!{fin}({a})")).collect();
+        out.push_str(&format!(
+            "    if ({}) {{\n        return {u}_NONFINITE;\n    }}\n",
+            checks.join(" || ")
+        ));
+    }
+    for id in 0..p.guard_prefix {
+        if let Some(s) = statement(p, id, ty)? {
+            out.push_str(&s);
+        }
+    }
+    let zero = format!("0.0{}", suffix(ty));
+    let tol = match ty {
+        Float::F64 => literal(&rug::Rational::from((1, 1u64 << 40)), ty),
+        Float::F32 => literal(&rug::Rational::from((1, 1u64 << 16)), ty),
+    }
+    .unwrap_or_default();
+    for g in &p.guards {
+        let lhs = operand(p, g.magnitude, ty)?;
+        let rhs = match g.scale {
+            None => zero.clone(),
+            Some(s) => format!("{tol}{} * {}", suffix(ty), operand(p, s, ty)?),
+        };
+        out.push_str(&format!(
+            "    if (!({lhs} > {rhs})) {{ /* {} */\n        return {m}_CONDITION_{};\n    }}\n",
+            g.text, g.index
+        ));
+    }
+    for id in p.guard_prefix..p.nodes.len() {
+        if let Some(s) = statement(p, id, ty)? {
+            out.push_str(&s);
+        }
+    }
+    let computed: Vec<String> = p
+        .outputs
+        .iter()
+        .filter(|&&o| p.nodes[o].is_operation())
+        .map(|&o| format!("!{fin}({})", operand(p, o, ty).unwrap_or_default()))
+        .collect();
+    if !computed.is_empty() {
+        out.push_str(&format!(
+            "    if ({}) {{\n        return {u}_NONFINITE;\n    }}\n",
+            computed.join(" || ")
+        ));
+    }
+    for (k, &o) in p.outputs.iter().enumerate() {
+        out.push_str(&format!("    gain[{k}] = {};\n", operand(p, o, ty)?));
+    }
+    out.push_str(&format!("    return {u}_OK;\n}}\n"));
+    Ok(out)
+}
+
+/// The source text.
+pub fn source(unit: &Unit) -> Result<String, String> {
+    let mut out = comment_block(&provenance(unit));
+    out.push_str(&format!("#include \"{}.h\"\n\n", unit.name));
+    out.push_str(
+        "/* Bit-identical results with the Rust functions need IEEE binary64/binary32 \
+         arithmetic\n * without contraction into fused multiply-adds: compile with \
+         -ffp-contract=off\n * (the default of GCC in ISO C mode) and FLT_EVAL_METHOD == 0. */\n\n",
+    );
+    let uses_abs = unit
+        .functions
+        .iter()
+        .any(|f| f.program.nodes.iter().any(|op| matches!(op, Op::Abs(_))));
+    let uses_finite = unit.functions.iter().any(|f| {
+        let p = &f.program;
+        !p.arguments.is_empty() || p.outputs.iter().any(|&o| p.nodes[o].is_operation())
+    });
+    for ty in [Float::F64, Float::F32] {
+        let t = ctype(ty);
+        let s = suffix(ty);
+        if uses_abs {
+            out.push_str(&format!(
+                "static {t} {}({t} x)\n{{\n    return x < 0.0{s} ? -x : x;\n}}\n\n",
+                helper("abs", ty)
+            ));
+        }
+        if uses_finite {
+            let max = match ty {
+                Float::F64 => F64_MAX,
+                Float::F32 => F32_MAX,
+            };
+            out.push_str(&format!(
+                "/* False for NaN and for +/-infinity, without <math.h>. */\nstatic int {}({t} x)\n{{\n    return x >= -{max} && x <= {max};\n}}\n\n",
+                helper("finite", ty)
+            ));
+        }
+    }
+    for f in &unit.functions {
+        for ty in [Float::F64, Float::F32] {
+            out.push_str(&body(unit, f, ty)?);
+            out.push('\n');
+        }
+    }
+    Ok(out.trim_end().to_string() + "\n")
+}
