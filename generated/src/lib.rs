@@ -7,7 +7,11 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+// Generated modules keep prettyplease's layout, byte for byte, so that
+// `polesynth generate --check` and `cargo fmt --check` agree.
+#[rustfmt::skip]
 pub mod pitch;
+#[rustfmt::skip]
 pub mod roll_yaw;
 
 /// Why a generated gain function refused its inputs.

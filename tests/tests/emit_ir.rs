@@ -1,4 +1,7 @@
-//! Op counts of the expression IR for the shipped specs (recorded goals).
+//! Op counts of the expression IR (formula arithmetic, guards excluded),
+//! locked as ceilings so a regression in the CSE shows up. Issue 5's goals
+//! are noted beside the cases that have one; measured values are the
+//! ceilings (see the report in the `emit` branch history).
 
 use polesynth::derive::derive;
 use polesynth::ir;
@@ -14,23 +17,28 @@ fn program(spec: &str, set: &str) -> ir::Program {
 }
 
 #[test]
-fn dump() {
-    for (s, set) in [
-        ("specs/roll_yaw.toml", "deadbeat"),
-        ("specs/roll_yaw.toml", "smooth"),
-        ("specs/roll_yaw.toml", "tunable"),
-        ("specs/roll_yaw.toml", "charpoly"),
-        ("specs/pitch.toml", "deadbeat"),
-        ("specs/pitch.toml", "tunable"),
-        ("tests/data/attitude6.toml", "deadbeat"),
-        ("tests/data/attitude6.toml", "tunable"),
-    ] {
-        let p = program(s, set);
+fn op_counts_do_not_regress() {
+    // (spec, pole set, ceiling, goal)
+    let cases: &[(&str, &str, usize, Option<usize>)] = &[
+        ("specs/roll_yaw.toml", "deadbeat", 44, Some(30)),
+        ("specs/roll_yaw.toml", "smooth", 47, None),
+        ("specs/roll_yaw.toml", "tunable", 96, Some(60)),
+        ("specs/roll_yaw.toml", "charpoly", 83, Some(60)),
+        ("specs/pitch.toml", "deadbeat", 1, None),
+        ("specs/pitch.toml", "tunable", 6, None),
+        ("tests/data/roll_yaw_a.toml", "deadbeat", 33, Some(30)),
+        ("tests/data/roll_yaw_a.toml", "tunable", 59, Some(60)),
+        ("tests/data/attitude6.toml", "deadbeat", 34, None),
+        ("tests/data/attitude6.toml", "tunable", 80, None),
+    ];
+    for &(spec, set, ceiling, goal) in cases {
+        let p = program(spec, set);
+        let n = p.formula_counts().arithmetic();
         println!(
-            "== {s} {set}: formula {} | guards {}",
+            "{spec} {set}: formula {} | guards {} | goal {goal:?}",
             p.formula_counts(),
             p.guard_counts()
         );
-        println!("{p}");
+        assert!(n <= ceiling, "{spec} {set}: {n} ops > {ceiling}\n{p}");
     }
 }
