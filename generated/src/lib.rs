@@ -7,6 +7,13 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+// Generated modules keep prettyplease's layout, byte for byte, so that
+// `polesynth generate --check` and `cargo fmt --check` agree.
+#[rustfmt::skip]
+pub mod pitch;
+#[rustfmt::skip]
+pub mod roll_yaw;
+
 /// Why a generated gain function refused its inputs.
 ///
 /// The numeric codes are the negative return values of the C functions in

@@ -1,0 +1,44 @@
+//! Op counts of the expression IR (formula arithmetic, guards excluded),
+//! locked as ceilings so a regression in the CSE shows up. Issue 5's goals
+//! are noted beside the cases that have one; measured values are the
+//! ceilings (see the report in the `emit` branch history).
+
+use polesynth::derive::derive;
+use polesynth::ir;
+use polesynth::spec::Spec;
+use std::path::Path;
+
+fn program(spec: &str, set: &str) -> ir::Program {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(spec);
+    let spec = Spec::load(&path).unwrap();
+    let i = spec.pole_sets.iter().position(|s| s.name == set).unwrap();
+    let g = derive(&spec, i).unwrap();
+    ir::build(&spec, &g).unwrap()
+}
+
+#[test]
+fn op_counts_do_not_regress() {
+    // (spec, pole set, ceiling, goal)
+    let cases: &[(&str, &str, usize, Option<usize>)] = &[
+        ("specs/roll_yaw.toml", "deadbeat", 44, Some(30)),
+        ("specs/roll_yaw.toml", "smooth", 47, None),
+        ("specs/roll_yaw.toml", "tunable", 96, Some(60)),
+        ("specs/roll_yaw.toml", "charpoly", 83, Some(60)),
+        ("specs/pitch.toml", "deadbeat", 1, None),
+        ("specs/pitch.toml", "tunable", 6, None),
+        ("tests/data/roll_yaw_a.toml", "deadbeat", 33, Some(30)),
+        ("tests/data/roll_yaw_a.toml", "tunable", 59, Some(60)),
+        ("tests/data/attitude6.toml", "deadbeat", 34, None),
+        ("tests/data/attitude6.toml", "tunable", 80, None),
+    ];
+    for &(spec, set, ceiling, goal) in cases {
+        let p = program(spec, set);
+        let n = p.formula_counts().arithmetic();
+        println!(
+            "{spec} {set}: formula {} | guards {} | goal {goal:?}",
+            p.formula_counts(),
+            p.guard_counts()
+        );
+        assert!(n <= ceiling, "{spec} {set}: {n} ops > {ceiling}\n{p}");
+    }
+}
