@@ -1,12 +1,12 @@
 //! Factoring polynomials far enough for code generation — no complete
 //! factorization over Q, only what is cheap and certain: the monomial part,
-//! contents with respect to each variable (the engine's `split_factors`),
+//! contents with respect to each variable (the engine's squarefree basis),
 //! trial division by known factors (the validity conditions first), and
 //! squarefree splitting (`gcd(f, ∂f/∂x)`). Every result is verified by
 //! multiplying it back out.
 
 use crate::algebra::{AlgebraError, Poly};
-use crate::derive::conditions::split_factors;
+use crate::derive::form::factor_multiplicities;
 use rug::Rational;
 
 /// `p = x^mono · rest` with the largest monomial `x^mono`.
@@ -53,7 +53,14 @@ fn squarefree_pieces(f: &Poly, out: &mut Vec<Poly>) -> Result<(), AlgebraError> 
 /// them. Falls back to `[(q, 1)]` whenever verification fails.
 pub fn factorize(q: &Poly, pool: &mut Vec<Poly>) -> Result<(Vec<(Poly, u32)>, bool), AlgebraError> {
     let mut found: Vec<Poly> = Vec::new();
-    for piece in split_factors(q) {
+    // Coprime squarefree factors with multiplicities (the engine's basis
+    // splits monomial parts and contents per variable), one piece per power.
+    let pieces_of_q: Vec<Poly> = factor_multiplicities(q)
+        .1
+        .into_iter()
+        .flat_map(|(f, e)| std::iter::repeat_n(f, e as usize))
+        .collect();
+    for piece in pieces_of_q {
         let mut rest = piece;
         for f in pool.iter() {
             while !rest.is_constant() {
