@@ -44,14 +44,40 @@ pub fn collect(
         .map(|r| r.denom().clone())
         .filter(|d| !d.is_constant())
         .collect();
-    let mut all = dens.clone();
-    all.extend(pivots.iter().filter(|p| !p.is_constant()).cloned());
+    let mut all: Vec<Poly> = Vec::new();
+    for p in dens.iter().chain(pivots) {
+        if !p.is_constant() && !all.contains(p) {
+            all.push(p.clone());
+        }
+    }
     if all.is_empty() {
         return Ok(Vec::new());
     }
-    // The engine's basis also splits contents per variable, so a factor
-    // like Ω·Jy·(Jx + Jy − Jz) comes apart into its three conditions.
-    let basis = coprime_squarefree_basis(&all)?;
+    // Smallest first, and each one stripped of the factors already known
+    // before it reaches the basis computation: the pivots and denominators
+    // of a derivation are mostly products of a few small factors (h, Ω, the
+    // inertias), and the basis' splitting (contents and derivative gcds per
+    // variable) is what costs — callgrind on roll/yaw: 86 % of the
+    // derivation before this, when every raw pivot went through it.
+    all.sort_by(|a, b| a.nterms().cmp(&b.nterms()).then_with(|| a.canonical_cmp(b)));
+    let mut basis: Vec<Poly> = Vec::new();
+    for p in all {
+        let mut rest = p;
+        for f in &basis {
+            while !rest.is_constant() {
+                match rest.try_div_exact(f) {
+                    Ok(q) => rest = q,
+                    Err(_) => break,
+                }
+            }
+        }
+        if !rest.is_constant() {
+            // The engine's basis splits contents per variable, so a factor
+            // like Ω·Jy·(Jx + Jy − Jz) comes apart into its three conditions.
+            basis.push(rest);
+            basis = coprime_squarefree_basis(&basis)?;
+        }
+    }
     let mut out: Vec<Condition> = basis
         .into_iter()
         .filter(|f| !is_positive_definite(f))
