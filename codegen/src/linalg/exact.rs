@@ -364,6 +364,20 @@ impl Backend for ExactBackend {
     }
 
     fn rank(&mut self, a: &ExactMatrix) -> usize {
+        // A single row or column has rank 1 when any entry is nonzero; the
+        // elimination that the general case performs would only cancel the
+        // other entries (measurably, on every level of a one-output
+        // derivation). The first nonzero entry is the pivot it relies on.
+        if a.rows == 1 || a.cols == 1 {
+            return match a.data.iter().find(|x| !x.is_zero()) {
+                Some(pivot) => {
+                    let pivot = pivot.clone();
+                    self.record(&pivot);
+                    1
+                }
+                None => 0,
+            };
+        }
         let mut m = a.clone();
         self.rref(&mut m).len()
     }
