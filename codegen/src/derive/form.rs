@@ -127,16 +127,64 @@ pub fn factored(r: &RationalFunction) -> String {
     }
 }
 
-/// The shorter of the expanded and the factored form, with its op count.
-pub fn best(r: &RationalFunction) -> (String, usize) {
-    let expanded = r.to_string();
-    let fact = factored(r);
-    let (oe, of) = (ops_of(&expanded), ops_of(&fact));
-    if of < oe {
-        (fact, of)
-    } else {
-        (expanded, oe)
+/// `r` split into powers of the variable `k` when its denominator is
+/// `x_k^e · D` with `D` free of `x_k`: `Σ_j (c_j / D) · x_k^(j − e)`, the
+/// "partial fractions in the step variable" of the paper's printed gains
+/// (each power of h on its own). `None` when the denominator has no such
+/// shape or the split has a single term.
+pub fn laurent(r: &RationalFunction, k: usize) -> Option<String> {
+    let ring = r.ring().clone();
+    let den = r.denom();
+    let e = den.terms().iter().map(|(m, _)| m[k]).min()?;
+    if e == 0 || den.coefficients_in(k).len() != 1 {
+        return None;
     }
+    let x = Poly::var(&ring, &ring.vars()[k]).ok()?;
+    let rest = den.try_div_exact(&x.pow(e).ok()?).ok()?;
+    let num = r.numer_with_content();
+    let parts = num.coefficients_in(k);
+    if parts.len() < 2 {
+        return None;
+    }
+    let name = &ring.vars()[k];
+    let shown: Vec<String> = parts
+        .iter()
+        .map(|(j, c)| {
+            let coef = RationalFunction::new(c, &rest).ok()?;
+            let power = i64::from(*j) - i64::from(e);
+            let c_str = factored(&coef);
+            let c_str = if coef.numer().nterms() > 1 || !coef.denom().is_one() {
+                format!("({c_str})")
+            } else {
+                c_str
+            };
+            Some(match power {
+                0 => c_str,
+                1 => format!("{c_str}*{name}"),
+                p if p > 0 => format!("{c_str}*{name}^{p}"),
+                p => format!("{c_str}*{name}^({p})"),
+            })
+        })
+        .collect::<Option<_>>()?;
+    Some(shown.join(" + "))
+}
+
+/// The shortest printed form — expanded, factored denominator, or split
+/// into powers of a variable of the denominator's monomial part — with its
+/// op count (measured on the printed expression; ties keep the earlier).
+pub fn best(r: &RationalFunction) -> (String, usize) {
+    let mut candidates = vec![r.to_string(), factored(r)];
+    for k in 0..r.ring().nvars() {
+        candidates.extend(laurent(r, k));
+    }
+    candidates
+        .into_iter()
+        .map(|s| {
+            let o = ops_of(&s);
+            (s, o)
+        })
+        .min_by_key(|(_, o)| *o)
+        .unwrap_or_default()
 }
 
 /// Number of terms (numerator plus denominator).
@@ -182,6 +230,17 @@ mod tests {
         );
         let g = RationalFunction::parse(&r, "3/(2*a*h^2)").unwrap();
         assert_eq!(RationalFunction::parse(&r, &factored(&g)).unwrap(), g);
+    }
+
+    #[test]
+    fn laurent_split_in_a_step_variable_round_trips() {
+        let r = Ring::new(&["a", "h"]).unwrap();
+        let f = RationalFunction::parse(&r, "(a^2*h^4 - 6*a*h^2 - 1)/(h^3*(a + 1))").unwrap();
+        let l = laurent(&f, 1).unwrap();
+        assert_eq!(RationalFunction::parse(&r, &l).unwrap(), f, "{l}");
+        assert!(laurent(&f, 0).is_none());
+        let (shown, _) = best(&f);
+        assert_eq!(RationalFunction::parse(&r, &shown).unwrap(), f);
     }
 
     #[test]
