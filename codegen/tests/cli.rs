@@ -330,3 +330,80 @@ fn division_by_zero_at_the_values_is_located() {
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("system.A[0][1]"), "{}", r.stderr);
 }
+
+#[test]
+fn derive_json_follows_the_contract_and_its_expressions_parse_back() {
+    use polesynth::algebra::{RationalFunction, Ring};
+    let r = run(&["derive", "specs/roll_yaw.toml", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).expect("JSON");
+    assert_eq!(v["name"], "roll_yaw");
+    assert_eq!(v["synthesis"], "observer");
+    assert_eq!(v["convention"], "eig(A + L C)");
+    let spec = polesynth::spec::Spec::load(&repo().join("specs/roll_yaw.toml")).unwrap();
+    for (i, set) in spec.pole_sets.iter().enumerate() {
+        let g = &v["gains"][&set.name];
+        let args: Vec<String> = g["arguments"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_str().unwrap().to_string())
+            .collect();
+        let ring = Ring::new(&args).unwrap();
+        let derived = polesynth::derive::derive(&spec, i).unwrap();
+        let m = g["matrix"].as_array().unwrap();
+        assert_eq!(m.len(), 4, "L is n×m = 4×1");
+        for (row, want) in m.iter().zip(&derived.gain) {
+            let row = row.as_array().unwrap();
+            assert_eq!(row.len(), 1);
+            let got = RationalFunction::parse(&ring, row[0].as_str().unwrap()).unwrap();
+            assert_eq!(
+                got, want[0],
+                "{}: printed form parses back to the gain",
+                set.name
+            );
+        }
+        let conds: Vec<&str> = g["conditions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c.as_str().unwrap())
+            .collect();
+        assert!(conds.contains(&"Jx + Jy - Jz"), "{conds:?}");
+    }
+}
+
+#[test]
+fn derive_reports_and_fails_like_place() {
+    let md = run(&["derive", "specs/pitch.toml", "--markdown"]);
+    assert_eq!(md.code, 0, "{}", md.stderr);
+    assert!(md.stdout.contains("$$") && md.stdout.contains("\\neq 0"));
+    let tex = run(&[
+        "derive",
+        "specs/pitch.toml",
+        "--latex",
+        "--poles",
+        "deadbeat",
+    ]);
+    assert_eq!(tex.code, 0);
+    assert!(tex.stdout.contains("\\begin{pmatrix}"));
+    let text = run(&["derive", "specs/pitch.toml"]);
+    assert!(text.stdout.contains("L[2] = -1/h"), "{}", text.stdout);
+    assert!(text.stdout.contains("h ≠ 0"));
+
+    let unobservable = GOOD.replace(
+        r#"A = [["1", "h"], ["0", "1"]]"#,
+        r#"A = [["1", "0"], ["0", "1 + h"]]"#,
+    );
+    let path = spec_file("derive_unobservable", unobservable.as_bytes());
+    let r = run(&["derive", path.to_str().unwrap()]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("not observable"), "{}", r.stderr);
+
+    let bad = GOOD.replace(r#"["1", "h"]"#, r#"["1", "k"]"#);
+    let path = spec_file("derive_bad", bad.as_bytes());
+    let r = run(&["derive", path.to_str().unwrap()]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("system.A[0][1]"), "{}", r.stderr);
+    assert!(r.stdout.is_empty());
+}
