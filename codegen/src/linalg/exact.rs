@@ -102,6 +102,14 @@ impl ExactBackend {
         if a.is_zero() || b.is_zero() {
             return RationalFunction::zero(&self.ring);
         }
+        // Units are common (selection matrices, unit rows of annihilators);
+        // the general product would cancel them with gcds.
+        if b.is_constant() && b.content() == &1 {
+            return a.clone();
+        }
+        if a.is_constant() && a.content() == &1 {
+            return b.clone();
+        }
         self.ok(a.try_mul(b))
     }
 
