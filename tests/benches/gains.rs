@@ -13,7 +13,7 @@
 //!
 //! Guards are included in the generated functions (they always run).
 //! Points: the spec's `[values]`; `tunable` at the poles 0.3, 0.4, 0.5, 0.6
-//! (pitch 0.5, 0.6, the `smooth` sets).
+//! (roll/yaw's `smooth` set). Results: `docs/performance.md`.
 //!
 //! `cargo bench -p polesynth-tests --bench gains`
 
