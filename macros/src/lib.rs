@@ -11,12 +11,20 @@
 //! assert_eq!(H, 1.0 / 3.0);
 //! assert_eq!(rational!("0.1 + 0.2"), 0.3); // exact sum, then rounded once
 //! ```
+//!
+//! `gains!(spec = "specs/roll_yaw.toml")` derives every pole set of a spec
+//! at compile time and expands to `pub mod <name> { … }` holding exactly the
+//! functions `polesynth generate` writes to `generated/src/<name>.rs` (same
+//! code, guards and docs); see [`gains!`].
 
 use polesynth::algebra::expr::Expr;
 use polesynth::linalg::rational::to_f64_nearest;
 use proc_macro::TokenStream;
 use quote::quote;
-use syn::{parse_macro_input, LitStr};
+use syn::parse::{Parse, ParseStream};
+use syn::{parse_macro_input, LitStr, Token};
+
+mod expand;
 
 /// Evaluates a constant expression exactly and expands to the nearest f64.
 #[proc_macro]
@@ -28,6 +36,92 @@ pub fn rational(input: TokenStream) -> TokenStream {
             quote!(#v).into()
         }
         Err(msg) => syn::Error::new(lit.span(), msg).to_compile_error().into(),
+    }
+}
+
+/// Derives the gains of a spec at compile time.
+///
+/// ```ignore
+/// polesynth_macros::gains!(spec = "specs/roll_yaw.toml");
+/// let l = roll_yaw::deadbeat(77521.0, 274021.0, 238845.0, 0.00113, 0.5)?;
+/// ```
+///
+/// The path is relative to the calling crate's `CARGO_MANIFEST_DIR`. The
+/// spec is validated, derived and emitted by the same code as
+/// `polesynth generate`, and the expansion is the module it writes, wrapped
+/// in `pub mod <spec name> { … }`. The spec file is tracked: editing it
+/// rebuilds the calling crate.
+///
+/// **`GainError`.** A proc-macro crate cannot export types, so by default
+/// the module defines its own `GainError` (the same type as
+/// `polesynth_generated::GainError`: variants, `code`, `from_code`,
+/// `Display`). A crate with several specs, or one that already uses
+/// `polesynth-generated`, can share one type with
+/// `gains!(spec = "…", error = ::polesynth_generated::GainError)`.
+///
+/// Errors of the spec (with its file, line and key), of the derivation
+/// (e.g. an unobservable pair) and an unreadable file become
+/// `compile_error!` at the string literal.
+#[proc_macro]
+pub fn gains(input: TokenStream) -> TokenStream {
+    let args = parse_macro_input!(input as GainsArgs);
+    let manifest_dir = match std::env::var_os("CARGO_MANIFEST_DIR") {
+        Some(d) => std::path::PathBuf::from(d),
+        None => {
+            return syn::Error::new(args.spec.span(), "CARGO_MANIFEST_DIR is not set")
+                .to_compile_error()
+                .into()
+        }
+    };
+    // The engine is not expected to panic, but a macro must never take the
+    // compiler down with it: a panic becomes an error at the literal too.
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        expand::expand_spec_file(&manifest_dir, &args.spec.value(), &args.options)
+    }))
+    .unwrap_or_else(|_| Err("internal: the derivation panicked".to_string()));
+    match result {
+        Ok(tokens) => tokens.into(),
+        Err(msg) => syn::Error::new(args.spec.span(), msg)
+            .to_compile_error()
+            .into(),
+    }
+}
+
+/// `spec = "path" [, error = path] [,]`
+struct GainsArgs {
+    spec: LitStr,
+    options: expand::Options,
+}
+
+impl Parse for GainsArgs {
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        let mut spec = None;
+        let mut options = expand::Options::default();
+        while !input.is_empty() {
+            let key: syn::Ident = input.parse()?;
+            input.parse::<Token![=]>()?;
+            match key.to_string().as_str() {
+                "spec" if spec.is_none() => spec = Some(input.parse::<LitStr>()?),
+                "error" if options.error.is_none() => options.error = Some(input.parse()?),
+                "spec" | "error" => {
+                    return Err(syn::Error::new(key.span(), format!("`{key}` given twice")))
+                }
+                _ => {
+                    return Err(syn::Error::new(
+                        key.span(),
+                        format!(
+                        "unknown argument `{key}`; expected `spec = \"path\"` or `error = path`"
+                    ),
+                    ))
+                }
+            }
+            if input.is_empty() {
+                break;
+            }
+            input.parse::<Token![,]>()?;
+        }
+        let spec = spec.ok_or_else(|| input.error("expected `spec = \"path/to/spec.toml\"`"))?;
+        Ok(GainsArgs { spec, options })
     }
 }
 
