@@ -42,7 +42,7 @@ pub fn expand_spec_file(
 ) -> Result<TokenStream2, String> {
     let abs = manifest_dir.join(rel);
     let text = std::fs::read_to_string(&abs)
-        .map_err(|e| format!("{rel}: cannot read the spec file {}: {e}", abs.display()))?;
+        .map_err(|e| format!("{rel}: cannot read the spec file (paths are relative to the calling crate's CARGO_MANIFEST_DIR): {e}"))?;
     // Messages and the provenance comment name the file as the user wrote
     // it, so the expansion does not depend on where the crate is checked out.
     let spec = Spec::from_str(Path::new(rel), &text).map_err(|e| e.to_string())?;
