@@ -218,6 +218,33 @@ mod tests {
         assert_eq!(ours, theirs);
     }
 
+    /// The expansion of the paper's roll/yaw channel, pretty-printed, with
+    /// the checkout's absolute path redacted: any change in the engine or
+    /// the emitter shows up here as a reviewable diff.
+    #[test]
+    fn roll_yaw_expansion_is_locked() {
+        let root = workspace().canonicalize().unwrap();
+        let start = std::time::Instant::now();
+        let tokens = expand_spec_file(&root, "specs/roll_yaw.toml", &Options::default()).unwrap();
+        let elapsed = start.elapsed();
+        let file: syn::File = syn::parse2(tokens).unwrap();
+        let text = prettyplease::unparse(&file).replace(&*root.to_string_lossy(), "$WORKSPACE");
+        insta::assert_snapshot!("roll_yaw_expansion", text);
+        // Record of the macro's work (run with --nocapture to see it).
+        eprintln!("expand_spec_file(specs/roll_yaw.toml): {elapsed:?}");
+    }
+
+    #[test]
+    fn error_path_replaces_the_definition() {
+        let error: syn::Path = syn::parse_quote!(::polesynth_generated::GainError);
+        let options = Options { error: Some(error) };
+        let tokens = expand_spec_file(&workspace(), "specs/pitch.toml", &options).unwrap();
+        let text = tokens.to_string();
+        assert!(text.contains("pub use :: polesynth_generated :: GainError as GainError ;"));
+        assert!(!text.contains("enum GainError"));
+        assert!(!text.contains("crate :: GainError"));
+    }
+
     #[test]
     fn missing_file_names_the_path() {
         let e = expand_spec_file(&workspace(), "specs/nope.toml", &Options::default()).unwrap_err();
