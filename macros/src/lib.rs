@@ -25,6 +25,7 @@ use syn::parse::{Parse, ParseStream};
 use syn::{parse_macro_input, LitStr, Token};
 
 mod expand;
+mod inline;
 
 /// Evaluates a constant expression exactly and expands to the nearest f64.
 #[proc_macro]
@@ -59,11 +60,31 @@ pub fn rational(input: TokenStream) -> TokenStream {
 /// `polesynth-generated`, can share one type with
 /// `gains!(spec = "…", error = ::polesynth_generated::GainError)`.
 ///
+/// **Inline form.** `gains! { name: pitch, parameters: [h], A: [[1, h], [0, 1]],
+/// C: [[1, 0]], poles: { deadbeat: [0, 0], tunable: symbols[p1, p2] } }`
+/// (also `synthesis: controller` with `B:`, `values: { h: "0.5" }`,
+/// `error: path`): entries are Rust expressions or string literals in the
+/// spec syntax. The input becomes the text of a TOML spec validated by the
+/// same `Spec::from_str`; errors point at the offending token.
+///
 /// Errors of the spec (with its file, line and key), of the derivation
 /// (e.g. an unobservable pair) and an unreadable file become
 /// `compile_error!` at the string literal.
 #[proc_macro]
 pub fn gains(input: TokenStream) -> TokenStream {
+    let input2 = proc_macro2::TokenStream::from(input.clone());
+    if !is_file_form(&input2) {
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            inline::expand_inline(input2)
+        }))
+        .unwrap_or_else(|_| {
+            Err(syn::Error::new(
+                proc_macro2::Span::call_site(),
+                "internal: the derivation panicked",
+            ))
+        });
+        return result.unwrap_or_else(|e| e.to_compile_error()).into();
+    }
     let args = parse_macro_input!(input as GainsArgs);
     let manifest_dir = match std::env::var_os("CARGO_MANIFEST_DIR") {
         Some(d) => std::path::PathBuf::from(d),
@@ -85,6 +106,16 @@ pub fn gains(input: TokenStream) -> TokenStream {
             .to_compile_error()
             .into(),
     }
+}
+
+/// Whether the input starts `spec =` (the file form) rather than `key:`.
+fn is_file_form(input: &proc_macro2::TokenStream) -> bool {
+    let mut it = input.clone().into_iter();
+    matches!(
+        (it.next(), it.next()),
+        (Some(proc_macro2::TokenTree::Ident(i)), Some(proc_macro2::TokenTree::Punct(p)))
+            if i == "spec" && p.as_char() == '='
+    ) || input.is_empty()
 }
 
 /// `spec = "path" [, error = path] [,]`

@@ -18,6 +18,7 @@ fn ui() {
         "bad_expr",
         "missing_file",
         "bad_args",
+        "inline_errors",
     ] {
         t.compile_fail(format!("tests/ui/{case}.rs"));
     }

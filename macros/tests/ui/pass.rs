@@ -9,4 +9,29 @@ fn main() {
     let e: pitch::GainError = pitch::smooth(0.0).unwrap_err();
     assert_eq!(e.code(), -2);
     assert_eq!(pitch::tunable(f64::NAN, 0.1, 0.2), Err(pitch::GainError::NonFinite));
+    inline_agrees();
+}
+
+// The inline form: the same validation and derivation as a spec file.
+mod inline {
+    polesynth_macros::gains! {
+        name: double_integrator,
+        parameters: [h],
+        A: [[1, h], [0, 1]],
+        C: [[1, 0]],
+        poles: {
+            deadbeat: [0, 0],
+            tunable: symbols[p1, p2],
+        },
+    }
+}
+
+fn inline_agrees() {
+    let a = inline::double_integrator::tunable(0.5, 0.1, -0.3).unwrap();
+    let b = pitch::tunable(0.5, 0.1, -0.3).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(
+        inline::double_integrator::tunable(0.0, 0.1, -0.3).map_err(|e| e.code()),
+        pitch::tunable(0.0, 0.1, -0.3).map_err(|e| e.code())
+    );
 }
