@@ -42,9 +42,25 @@ pub fn rational(input: TokenStream) -> TokenStream {
 
 /// Derives the gains of a spec at compile time.
 ///
-/// ```ignore
-/// polesynth_macros::gains!(spec = "specs/roll_yaw.toml");
-/// let l = roll_yaw::deadbeat(77521.0, 274021.0, 238845.0, 0.00113, 0.5)?;
+/// ```
+/// // Paths are relative to the calling crate (here `macros/`).
+/// polesynth_macros::gains!(spec = "../specs/pitch.toml");
+///
+/// // Or inline, through the same validation:
+/// mod inline {
+///     polesynth_macros::gains! {
+///         name: double_integrator,
+///         parameters: [h],
+///         A: [[1, h], [0, 1]],
+///         C: [[1, 0]],
+///         poles: { deadbeat: [0, 0], tunable: symbols[p1, p2] },
+///     }
+/// }
+///
+/// assert_eq!(pitch::deadbeat(0.5), Ok([[-2.0], [-2.0]]));
+/// let inline = inline::double_integrator::tunable(0.5, 0.0, 0.0).map_err(|e| e.code());
+/// assert_eq!(inline, pitch::deadbeat(0.5).map_err(|e| e.code()));
+/// assert_eq!(pitch::smooth(0.0).unwrap_err().code(), -2); // condition 0: h != 0
 /// ```
 ///
 /// The path is relative to the calling crate's `CARGO_MANIFEST_DIR`. The
@@ -56,9 +72,9 @@ pub fn rational(input: TokenStream) -> TokenStream {
 /// **`GainError`.** A proc-macro crate cannot export types, so by default
 /// the module defines its own `GainError` (the same type as
 /// `polesynth_generated::GainError`: variants, `code`, `from_code`,
-/// `Display`). A crate with several specs, or one that already uses
-/// `polesynth-generated`, can share one type with
-/// `gains!(spec = "…", error = ::polesynth_generated::GainError)`.
+/// `Display`). To share one type, name it: `error = crate::roll_yaw::GainError`
+/// for a second spec, or `error = ::polesynth_generated::GainError` in a
+/// crate that also uses the checked-in functions.
 ///
 /// **Inline form.** `gains! { name: pitch, parameters: [h], A: [[1, h], [0, 1]],
 /// C: [[1, 0]], poles: { deadbeat: [0, 0], tunable: symbols[p1, p2] } }`
