@@ -353,6 +353,25 @@ mod tests {
     }
 
     #[test]
+    fn inline_controller_with_b() {
+        let text = expand_inline(quote! {
+            name: cart,
+            synthesis: controller,
+            parameters: [h],
+            A: [[1, h], [0, 1]],
+            B: [["h^2/2"], [h]],
+            poles: { deadbeat: [0, 0] },
+        })
+        .unwrap()
+        .to_string();
+        assert!(text.contains("eig(A + B K)"), "{text}");
+        assert!(
+            text.contains("pub fn deadbeat (h : f64) -> Result < [[f64 ; 2] ; 1]"),
+            "{text}"
+        );
+    }
+
+    #[test]
     fn errors_point_at_the_token() {
         let e = expand_inline(quote! {
             name: pitch,
