@@ -46,7 +46,13 @@ pub fn expand_spec_file(
     // Messages and the provenance comment name the file as the user wrote
     // it, so the expansion does not depend on where the crate is checked out.
     let spec = Spec::from_str(Path::new(rel), &text).map_err(|e| e.to_string())?;
-    let module = expand_spec(&spec, options)?;
+    let module = expand_spec(&spec, options).map_err(|e| {
+        let file = spec.path.display();
+        match e.key.as_deref().and_then(|k| spec.line_of(k)) {
+            Some(line) => format!("{file}:{line}: {}", e.message),
+            None => format!("{file}: {}", e.message),
+        }
+    })?;
     let tracked = abs.to_string_lossy().into_owned();
     Ok(quote! {
         #module
@@ -55,17 +61,34 @@ pub fn expand_spec_file(
     })
 }
 
+/// An error after validation, with the spec key it concerns (for a line
+/// number or a span); the message names the key but not the file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ExpandError {
+    pub key: Option<String>,
+    pub message: String,
+}
+
+impl ExpandError {
+    fn whole(message: impl Into<String>) -> ExpandError {
+        ExpandError {
+            key: None,
+            message: message.into(),
+        }
+    }
+}
+
 /// Expands a validated spec: derivation, IR, the Rust emitter, and the
 /// wrapping described in the module documentation.
-pub fn expand_spec(spec: &Spec, options: &Options) -> Result<TokenStream2, String> {
+pub fn expand_spec(spec: &Spec, options: &Options) -> Result<TokenStream2, ExpandError> {
     let gains = (0..spec.pole_sets.len())
-        .map(|i| derive(spec, i).map_err(|e| derive_message(spec, &e)))
+        .map(|i| derive(spec, i).map_err(|e| derive_error(spec, &e)))
         .collect::<Result<Vec<_>, _>>()?;
-    let file = spec.path.display().to_string();
-    let unit = emit::unit(spec, &gains).map_err(|e| format!("{file}: {e}"))?;
-    let text = emit::rust::module(&unit).map_err(|e| format!("{file}: {e}"))?;
-    let parsed = syn::parse_file(&text)
-        .map_err(|e| format!("{file}: internal: the emitted module does not parse: {e}"))?;
+    let unit = emit::unit(spec, &gains).map_err(|e| ExpandError::whole(e.to_string()))?;
+    let text = emit::rust::module(&unit).map_err(ExpandError::whole)?;
+    let parsed = syn::parse_file(&text).map_err(|e| {
+        ExpandError::whole(format!("internal: the emitted module does not parse: {e}"))
+    })?;
     let inner = &parsed.attrs;
     let error_items = match &options.error {
         Some(path) => quote!(pub use #path as GainError;),
@@ -82,8 +105,8 @@ pub fn expand_spec(spec: &Spec, options: &Options) -> Result<TokenStream2, Strin
         }
     }
     if !replaced {
-        return Err(format!(
-            "{file}: internal: the emitted module has no `use crate::GainError;` to replace"
+        return Err(ExpandError::whole(
+            "internal: the emitted module has no `use crate::GainError;` to replace",
         ));
     }
     let name = format_ident!("{}", spec.name);
@@ -95,27 +118,26 @@ pub fn expand_spec(spec: &Spec, options: &Options) -> Result<TokenStream2, Strin
     })
 }
 
-/// `file:line: key …: message` for a derivation error; the line comes from
-/// the spec's key index. An unobservable (uncontrollable) pair is reported
-/// at `system.C` (`system.B`), the matrix that fails to reach every level.
-fn derive_message(spec: &Spec, e: &DeriveError) -> String {
-    let file = spec.path.display();
-    let at = |key: &str| match spec.line_of(key) {
-        Some(line) => format!("{file}:{line}"),
-        None => format!("{file}"),
-    };
+/// The key of a derivation error and its message (``key `…`: …``). An
+/// unobservable (uncontrollable) pair is reported at `system.C`
+/// (`system.B`), the matrix that fails to reach every level.
+fn derive_error(spec: &Spec, e: &DeriveError) -> ExpandError {
     match e {
-        DeriveError::Entry { key, .. } | DeriveError::Poles { key, .. } => {
-            format!("{}: {e}", at(key))
-        }
+        DeriveError::Entry { key, .. } | DeriveError::Poles { key, .. } => ExpandError {
+            key: Some(key.clone()),
+            message: e.to_string(),
+        },
         DeriveError::Rank(m) => {
             let key = match spec.synthesis {
                 Synthesis::Observer => "system.C",
                 Synthesis::Controller => "system.B",
             };
-            format!("{}: key `{key}`: {m}", at(key))
+            ExpandError {
+                key: Some(key.to_string()),
+                message: format!("key `{key}`: {m}"),
+            }
         }
-        DeriveError::Algebra(_) => format!("{file}: {e}"),
+        DeriveError::Algebra(_) => ExpandError::whole(e.to_string()),
     }
 }
 

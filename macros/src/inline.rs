@@ -27,7 +27,6 @@
 //! token, or at the nearest enclosing one.
 
 use crate::expand::{expand_spec, Options};
-use polesynth::derive::DeriveError;
 use polesynth::spec::Spec;
 use proc_macro2::{Span, TokenStream as TokenStream2};
 use quote::ToTokens;
@@ -286,37 +285,10 @@ pub fn expand_inline(input: TokenStream2) -> syn::Result<TokenStream2> {
             syn::Error::new(span, format!("key `{}`: {msg}", e.key))
         }
     })?;
-    expand_spec(&spec, &inline.options).map_err(|msg| {
-        // Re-derive to find the key of a derivation error (cheap next to
-        // the failed derivation; only on the error path).
-        let key = derivation_error_key(&spec);
-        let span = key.map_or(inline.call, |k| w.span_of(&k, inline.call));
-        let msg = msg
-            .strip_prefix(INLINE_PATH)
-            .map(|m| m.trim_start_matches(|c: char| c == ':' || c.is_ascii_digit() || c == ' '))
-            .unwrap_or(&msg);
-        syn::Error::new(span, msg)
+    expand_spec(&spec, &inline.options).map_err(|e| {
+        let span = e.key.map_or(inline.call, |k| w.span_of(&k, inline.call));
+        syn::Error::new(span, e.message)
     })
-}
-
-/// The key of the first failing pole set's derivation error.
-fn derivation_error_key(spec: &Spec) -> Option<String> {
-    for i in 0..spec.pole_sets.len() {
-        match polesynth::derive::derive(spec, i) {
-            Ok(_) => {}
-            Err(DeriveError::Entry { key, .. } | DeriveError::Poles { key, .. }) => {
-                return Some(key)
-            }
-            Err(DeriveError::Rank(_)) => {
-                return Some(match spec.synthesis {
-                    polesynth::spec::Synthesis::Observer => "system.C".into(),
-                    polesynth::spec::Synthesis::Controller => "system.B".into(),
-                })
-            }
-            Err(DeriveError::Algebra(_)) => return None,
-        }
-    }
-    None
 }
 
 #[cfg(test)]
