@@ -165,7 +165,8 @@ pub fn gain_error_items() -> TokenStream2 {
         /// `generated/c/`, so Rust and C report failures identically.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
         pub enum GainError {
-            /// An input was NaN or infinite.
+            /// An input was NaN or infinite, or a gain entry overflowed to ±∞
+            /// (the formula's result is not representable at these inputs).
             NonFinite,
             /// Validity condition `index` (numbered from 0 in the function's
             /// documentation) is too close to zero for the formula to hold.
@@ -197,7 +198,9 @@ pub fn gain_error_items() -> TokenStream2 {
         impl core::fmt::Display for GainError {
             fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
                 match self {
-                    GainError::NonFinite => f.write_str("an input is NaN or infinite"),
+                    GainError::NonFinite => {
+                        f.write_str("an input is NaN or infinite, or the gain overflowed")
+                    }
                     GainError::Condition(i) => write!(f, "validity condition {i} is too close to zero"),
                 }
             }
