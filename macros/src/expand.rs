@@ -9,8 +9,8 @@
 //! 1. re-parses that text with `syn` and wraps it in `pub mod <name> { … }`
 //!    (inner attributes and docs stay as they are);
 //! 2. replaces the module's `use crate::GainError;` by the definition of
-//!    [`GainError`](gain_error_items) (a copy of the one in
-//!    `polesynth-generated`, kept equal by a test), or, with
+//!    [`GainError`](gain_error_items) (taken from the source of the one in
+//!    `polesynth-generated`), or, with
 //!    `error = some::Path`, by `pub use some::Path as GainError;`;
 //! 3. adds `const _: &[u8] = include_bytes!("<absolute spec path>");` so that
 //!    cargo rebuilds the calling crate when the spec changes.
@@ -151,61 +151,32 @@ fn is_use_crate_gain_error(item: &syn::Item) -> bool {
     p.ident == "crate" && matches!(&*p.tree, syn::UseTree::Name(n) if n.ident == "GainError")
 }
 
-/// The `GainError` type of `polesynth-generated` (`generated/src/lib.rs`),
-/// token for token; `tests::gain_error_matches_generated` keeps them equal.
+/// The source of `polesynth-generated`'s `GainError`, read at the macro
+/// crate's build: the one definition both the checked-in crate and every
+/// expansion use.
+const GENERATED_LIB: &str = include_str!("../../generated/src/lib.rs");
+
+/// The `GainError` items (the enum and its impls) of `polesynth-generated`,
+/// taken from its source rather than kept as a copy here.
 ///
 /// A proc-macro crate cannot export types, so a crate that depends only on
 /// `polesynth-macros` gets the type defined in each expanded module
 /// (`<name>::GainError`); pass `error = path` to share one.
 pub fn gain_error_items() -> TokenStream2 {
-    quote! {
-        /// Why a generated gain function refused its inputs.
-        ///
-        /// The numeric codes are the negative return values of the C functions in
-        /// `generated/c/`, so Rust and C report failures identically.
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-        pub enum GainError {
-            /// An input was NaN or infinite, or a gain entry overflowed to ±∞
-            /// (the formula's result is not representable at these inputs).
-            NonFinite,
-            /// Validity condition `index` (numbered from 0 in the function's
-            /// documentation) is too close to zero for the formula to hold.
-            Condition(u16),
+    // The file is part of this workspace and parsed by its own test suite;
+    // an unparsable file yields no items, and the expansion then fails to
+    // compile at the use of `GainError` rather than panicking the macro.
+    let Ok(file) = syn::parse_file(GENERATED_LIB) else {
+        return TokenStream2::new();
+    };
+    let items = file.items.into_iter().filter(|i| match i {
+        syn::Item::Enum(e) => e.ident == "GainError",
+        syn::Item::Impl(im) => {
+            matches!(&*im.self_ty, syn::Type::Path(p) if p.path.is_ident("GainError"))
         }
-
-        impl GainError {
-            /// The C return code: −1 for non-finite input, −(2 + index) for a
-            /// condition.
-            pub const fn code(self) -> i32 {
-                match self {
-                    GainError::NonFinite => -1,
-                    GainError::Condition(i) => -2 - i as i32,
-                }
-            }
-
-            /// The error for a C return code, if it is one.
-            pub const fn from_code(code: i32) -> Option<GainError> {
-                match code {
-                    -1 => Some(GainError::NonFinite),
-                    c if c <= -2 && c >= -2 - u16::MAX as i32 => {
-                        Some(GainError::Condition((-2 - c) as u16))
-                    }
-                    _ => None,
-                }
-            }
-        }
-
-        impl core::fmt::Display for GainError {
-            fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-                match self {
-                    GainError::NonFinite => {
-                        f.write_str("an input is NaN or infinite, or the gain overflowed")
-                    }
-                    GainError::Condition(i) => write!(f, "validity condition {i} is too close to zero"),
-                }
-            }
-        }
-    }
+        _ => false,
+    });
+    quote! { #(#items)* }
 }
 
 #[cfg(test)]
@@ -217,30 +188,14 @@ mod tests {
     }
 
     #[test]
-    fn gain_error_matches_generated() {
-        let text = std::fs::read_to_string(workspace().join("generated/src/lib.rs")).unwrap();
-        let file = syn::parse_file(&text).unwrap();
-        let theirs: Vec<String> = file
-            .items
-            .iter()
-            .filter(|i| match i {
-                syn::Item::Enum(e) => e.ident == "GainError",
-                syn::Item::Impl(im) => {
-                    matches!(&*im.self_ty, syn::Type::Path(p) if p.path.is_ident("GainError"))
-                }
-                _ => false,
-            })
-            // Doc comments parsed from text print as raw strings (`r"…"`).
-            .map(|i| quote!(#i).to_string().replace("= r\"", "= \""))
-            .collect();
-        let ours: syn::File = syn::parse2(gain_error_items()).unwrap();
-        let ours: Vec<String> = ours
-            .items
-            .iter()
-            .map(|i| quote!(#i).to_string().replace("= r\"", "= \""))
-            .collect();
-        assert_eq!(theirs.len(), 3);
-        assert_eq!(ours, theirs);
+    fn gain_error_items_are_taken_from_the_generated_crate() {
+        // The enum and both impls (inherent and Display), nothing else.
+        let items: syn::File = syn::parse2(gain_error_items()).unwrap();
+        assert_eq!(items.items.len(), 3);
+        let text = quote!(#items).to_string();
+        assert!(text.contains("pub enum GainError"));
+        assert!(text.contains("pub const fn code"));
+        assert!(text.contains("impl core :: fmt :: Display for GainError"));
     }
 
     /// The expansion of the paper's roll/yaw channel, pretty-printed, with
