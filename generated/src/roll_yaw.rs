@@ -18,7 +18,7 @@ fn abs_f32(x: f32) -> f32 {
     if x < 0.0 { -x } else { x }
 }
 /// Pole set `deadbeat`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
-/// Formula: 44 ops (4 +, 6 -, 31 *, 3 /), 0 comparisons.
+/// Formula: 36 ops (4 +, 6 -, 22 *, 4 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -70,56 +70,48 @@ pub fn deadbeat(
     if !(t10 > 9.094947017729282e-13_f64 * t12) {
         return Err(GainError::Condition(5));
     }
-    let t13 = t4 * t8;
+    let t13 = Omega * h;
     let t14 = t13 * t13;
-    let t15 = Jx * Jy;
-    let t16 = t13 * t15;
-    let t17 = t16 * 6.0_f64;
-    let t18 = Omega * h;
-    let t19 = t18 * t18;
-    let t20 = t14 * t19;
-    let t21 = t20 - t17;
-    let t22 = t15 * t15;
-    let t23 = t19 * t21;
-    let t24 = t22 + t23;
-    let t25 = t4 * t9;
-    let t26 = h * t25;
-    let t27 = t15 * t26;
-    let t28 = t19 * t27;
-    let t29 = t24 / t28;
-    let t30 = t4 * 2.0_f64;
-    let t31 = Jy + t30;
-    let t32 = Jz * t4;
-    let t33 = Jy * t31;
-    let t34 = t33 - t32;
-    let t35 = t4 * t34;
-    let t36 = t4 * t15;
-    let t37 = 6.0_f64 * t36;
-    let t38 = t19 * t35;
-    let t39 = t37 - t38;
-    let t40 = Jy * t15;
-    let t41 = t19 * t39;
-    let t42 = t40 + t41;
-    let t43 = Jy * Omega;
-    let t44 = t26 * t43;
-    let t45 = t19 * t44;
-    let t46 = t42 / t45;
-    let t47 = t13 * t19;
-    let t48 = t15 - t47;
-    let t49 = 4.0_f64 * t48;
-    let t50 = h * t9;
-    let t51 = Jy * t50;
-    let t52 = t18 * t51;
-    let t53 = t49 / t52;
-    if !(t29.is_finite() && t46.is_finite() && t53.is_finite()) {
+    let t15 = t4 * t8;
+    let t16 = t14 * t15;
+    let t17 = Jx * Jy;
+    let t18 = t17 * 6.0_f64;
+    let t19 = t16 - t18;
+    let t20 = t16 * t19;
+    let t21 = t17 * t17;
+    let t22 = t20 + t21;
+    let t23 = t4 * t9;
+    let t24 = h * t23;
+    let t25 = t17 * t24;
+    let t26 = t14 * t25;
+    let t27 = t22 / t26;
+    let t28 = Omega * t24;
+    let t29 = t14 * t28;
+    let t30 = t17 / t29;
+    let t31 = t4 * 2.0_f64;
+    let t32 = Jy + t31;
+    let t33 = Jy * t32;
+    let t34 = Jz * t4;
+    let t35 = t33 - t34;
+    let t36 = t14 * t35;
+    let t37 = t18 - t36;
+    let t38 = Jy * t9;
+    let t39 = t13 * t38;
+    let t40 = t37 / t39;
+    let t41 = t30 + t40;
+    let t42 = t17 - t16;
+    let t43 = 4.0_f64 * t42;
+    let t44 = h * t39;
+    let t45 = t43 / t44;
+    if !(t27.is_finite() && t41.is_finite() && t45.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[(-4.0_f64)], [t29], [t46], [t53]])
+    Ok([[(-4.0_f64)], [t27], [t41], [t45]])
 }
 /// The f32 variant of [`deadbeat`]: the same operations in single precision.
 ///
 /// Pole set `deadbeat`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
-/// Formula: 44 ops (4 +, 6 -, 31 *, 3 /), 0 comparisons.
+/// Formula: 36 ops (4 +, 6 -, 22 *, 4 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -171,54 +163,46 @@ pub fn deadbeat_f32(
     if !(t10 > 1.5258789e-5_f32 * t12) {
         return Err(GainError::Condition(5));
     }
-    let t13 = t4 * t8;
+    let t13 = Omega * h;
     let t14 = t13 * t13;
-    let t15 = Jx * Jy;
-    let t16 = t13 * t15;
-    let t17 = t16 * 6.0_f32;
-    let t18 = Omega * h;
-    let t19 = t18 * t18;
-    let t20 = t14 * t19;
-    let t21 = t20 - t17;
-    let t22 = t15 * t15;
-    let t23 = t19 * t21;
-    let t24 = t22 + t23;
-    let t25 = t4 * t9;
-    let t26 = h * t25;
-    let t27 = t15 * t26;
-    let t28 = t19 * t27;
-    let t29 = t24 / t28;
-    let t30 = t4 * 2.0_f32;
-    let t31 = Jy + t30;
-    let t32 = Jz * t4;
-    let t33 = Jy * t31;
-    let t34 = t33 - t32;
-    let t35 = t4 * t34;
-    let t36 = t4 * t15;
-    let t37 = 6.0_f32 * t36;
-    let t38 = t19 * t35;
-    let t39 = t37 - t38;
-    let t40 = Jy * t15;
-    let t41 = t19 * t39;
-    let t42 = t40 + t41;
-    let t43 = Jy * Omega;
-    let t44 = t26 * t43;
-    let t45 = t19 * t44;
-    let t46 = t42 / t45;
-    let t47 = t13 * t19;
-    let t48 = t15 - t47;
-    let t49 = 4.0_f32 * t48;
-    let t50 = h * t9;
-    let t51 = Jy * t50;
-    let t52 = t18 * t51;
-    let t53 = t49 / t52;
-    if !(t29.is_finite() && t46.is_finite() && t53.is_finite()) {
+    let t15 = t4 * t8;
+    let t16 = t14 * t15;
+    let t17 = Jx * Jy;
+    let t18 = t17 * 6.0_f32;
+    let t19 = t16 - t18;
+    let t20 = t16 * t19;
+    let t21 = t17 * t17;
+    let t22 = t20 + t21;
+    let t23 = t4 * t9;
+    let t24 = h * t23;
+    let t25 = t17 * t24;
+    let t26 = t14 * t25;
+    let t27 = t22 / t26;
+    let t28 = Omega * t24;
+    let t29 = t14 * t28;
+    let t30 = t17 / t29;
+    let t31 = t4 * 2.0_f32;
+    let t32 = Jy + t31;
+    let t33 = Jy * t32;
+    let t34 = Jz * t4;
+    let t35 = t33 - t34;
+    let t36 = t14 * t35;
+    let t37 = t18 - t36;
+    let t38 = Jy * t9;
+    let t39 = t13 * t38;
+    let t40 = t37 / t39;
+    let t41 = t30 + t40;
+    let t42 = t17 - t16;
+    let t43 = 4.0_f32 * t42;
+    let t44 = h * t39;
+    let t45 = t43 / t44;
+    if !(t27.is_finite() && t41.is_finite() && t45.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[(-4.0_f32)], [t29], [t46], [t53]])
+    Ok([[(-4.0_f32)], [t27], [t41], [t45]])
 }
 /// Pole set `smooth`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
-/// Formula: 47 ops (4 +, 6 -, 34 *, 3 /), 0 comparisons.
+/// Formula: 39 ops (4 +, 6 -, 25 *, 4 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -270,59 +254,51 @@ pub fn smooth(
     if !(t10 > 9.094947017729282e-13_f64 * t12) {
         return Err(GainError::Condition(5));
     }
-    let t13 = t4 * t8;
+    let t13 = Omega * h;
     let t14 = t13 * t13;
-    let t15 = Jx * Jy;
-    let t16 = t13 * t15;
-    let t17 = t16 * 1.79_f64;
-    let t18 = Omega * h;
-    let t19 = t18 * t18;
-    let t20 = t14 * t19;
-    let t21 = t20 - t17;
-    let t22 = t15 * t15;
-    let t23 = t22 * 0.084_f64;
-    let t24 = t19 * t21;
-    let t25 = t23 + t24;
-    let t26 = t4 * t9;
-    let t27 = h * t26;
-    let t28 = t15 * t27;
-    let t29 = t19 * t28;
-    let t30 = t25 / t29;
-    let t31 = t4 * 2.0_f64;
-    let t32 = Jy + t31;
-    let t33 = Jz * t4;
-    let t34 = Jy * t32;
-    let t35 = t34 - t33;
-    let t36 = t4 * t35;
-    let t37 = t4 * t15;
-    let t38 = 1.79_f64 * t37;
-    let t39 = t19 * t36;
-    let t40 = t38 - t39;
-    let t41 = Jy * t15;
-    let t42 = 0.084_f64 * t41;
-    let t43 = t19 * t40;
-    let t44 = t42 + t43;
-    let t45 = Jy * Omega;
-    let t46 = t27 * t45;
-    let t47 = t19 * t46;
-    let t48 = t44 / t47;
-    let t49 = t15 * 0.29_f64;
-    let t50 = t13 * t19;
-    let t51 = t49 - t50;
-    let t52 = 2.2_f64 * t51;
-    let t53 = h * t9;
-    let t54 = Jy * t53;
-    let t55 = t18 * t54;
-    let t56 = t52 / t55;
-    if !(t30.is_finite() && t48.is_finite() && t56.is_finite()) {
+    let t15 = t4 * t8;
+    let t16 = t14 * t15;
+    let t17 = Jx * Jy;
+    let t18 = t17 * 1.79_f64;
+    let t19 = t16 - t18;
+    let t20 = t16 * t19;
+    let t21 = t17 * t17;
+    let t22 = t21 * 0.084_f64;
+    let t23 = t20 + t22;
+    let t24 = t4 * t9;
+    let t25 = h * t24;
+    let t26 = t17 * t25;
+    let t27 = t14 * t26;
+    let t28 = t23 / t27;
+    let t29 = t17 * 0.084_f64;
+    let t30 = Omega * t25;
+    let t31 = t14 * t30;
+    let t32 = t29 / t31;
+    let t33 = t4 * 2.0_f64;
+    let t34 = Jy + t33;
+    let t35 = Jy * t34;
+    let t36 = Jz * t4;
+    let t37 = t35 - t36;
+    let t38 = t14 * t37;
+    let t39 = t18 - t38;
+    let t40 = Jy * t9;
+    let t41 = t13 * t40;
+    let t42 = t39 / t41;
+    let t43 = t32 + t42;
+    let t44 = t17 * 0.29_f64;
+    let t45 = t44 - t16;
+    let t46 = 2.2_f64 * t45;
+    let t47 = h * t41;
+    let t48 = t46 / t47;
+    if !(t28.is_finite() && t43.is_finite() && t48.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[(-2.2_f64)], [t30], [t48], [t56]])
+    Ok([[(-2.2_f64)], [t28], [t43], [t48]])
 }
 /// The f32 variant of [`smooth`]: the same operations in single precision.
 ///
 /// Pole set `smooth`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
-/// Formula: 47 ops (4 +, 6 -, 34 *, 3 /), 0 comparisons.
+/// Formula: 39 ops (4 +, 6 -, 25 *, 4 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -374,57 +350,49 @@ pub fn smooth_f32(
     if !(t10 > 1.5258789e-5_f32 * t12) {
         return Err(GainError::Condition(5));
     }
-    let t13 = t4 * t8;
+    let t13 = Omega * h;
     let t14 = t13 * t13;
-    let t15 = Jx * Jy;
-    let t16 = t13 * t15;
-    let t17 = t16 * 1.79_f32;
-    let t18 = Omega * h;
-    let t19 = t18 * t18;
-    let t20 = t14 * t19;
-    let t21 = t20 - t17;
-    let t22 = t15 * t15;
-    let t23 = t22 * 0.084_f32;
-    let t24 = t19 * t21;
-    let t25 = t23 + t24;
-    let t26 = t4 * t9;
-    let t27 = h * t26;
-    let t28 = t15 * t27;
-    let t29 = t19 * t28;
-    let t30 = t25 / t29;
-    let t31 = t4 * 2.0_f32;
-    let t32 = Jy + t31;
-    let t33 = Jz * t4;
-    let t34 = Jy * t32;
-    let t35 = t34 - t33;
-    let t36 = t4 * t35;
-    let t37 = t4 * t15;
-    let t38 = 1.79_f32 * t37;
-    let t39 = t19 * t36;
-    let t40 = t38 - t39;
-    let t41 = Jy * t15;
-    let t42 = 0.084_f32 * t41;
-    let t43 = t19 * t40;
-    let t44 = t42 + t43;
-    let t45 = Jy * Omega;
-    let t46 = t27 * t45;
-    let t47 = t19 * t46;
-    let t48 = t44 / t47;
-    let t49 = t15 * 0.29_f32;
-    let t50 = t13 * t19;
-    let t51 = t49 - t50;
-    let t52 = 2.2_f32 * t51;
-    let t53 = h * t9;
-    let t54 = Jy * t53;
-    let t55 = t18 * t54;
-    let t56 = t52 / t55;
-    if !(t30.is_finite() && t48.is_finite() && t56.is_finite()) {
+    let t15 = t4 * t8;
+    let t16 = t14 * t15;
+    let t17 = Jx * Jy;
+    let t18 = t17 * 1.79_f32;
+    let t19 = t16 - t18;
+    let t20 = t16 * t19;
+    let t21 = t17 * t17;
+    let t22 = t21 * 0.084_f32;
+    let t23 = t20 + t22;
+    let t24 = t4 * t9;
+    let t25 = h * t24;
+    let t26 = t17 * t25;
+    let t27 = t14 * t26;
+    let t28 = t23 / t27;
+    let t29 = t17 * 0.084_f32;
+    let t30 = Omega * t25;
+    let t31 = t14 * t30;
+    let t32 = t29 / t31;
+    let t33 = t4 * 2.0_f32;
+    let t34 = Jy + t33;
+    let t35 = Jy * t34;
+    let t36 = Jz * t4;
+    let t37 = t35 - t36;
+    let t38 = t14 * t37;
+    let t39 = t18 - t38;
+    let t40 = Jy * t9;
+    let t41 = t13 * t40;
+    let t42 = t39 / t41;
+    let t43 = t32 + t42;
+    let t44 = t17 * 0.29_f32;
+    let t45 = t44 - t16;
+    let t46 = 2.2_f32 * t45;
+    let t47 = h * t41;
+    let t48 = t46 / t47;
+    if !(t28.is_finite() && t43.is_finite() && t48.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[(-2.2_f32)], [t30], [t48], [t56]])
+    Ok([[(-2.2_f32)], [t28], [t43], [t48]])
 }
 /// Pole set `tunable`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, p1, p2, p3, p4).
-/// Formula: 96 ops (19 +, 16 -, 58 *, 3 /), 0 comparisons.
+/// Formula: 73 ops (15 +, 12 -, 38 *, 8 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -493,96 +461,73 @@ pub fn tunable(
     let t22 = p4 * t17;
     let t23 = t18 + t22;
     let t24 = p4 * t18;
-    let t25 = t19 - 4.0_f64;
-    let t26 = t21 + 6.0_f64;
-    let t27 = t26 * 0.3333333333333333_f64;
-    let t28 = t19 - t27;
-    let t29 = t28 * 3.0_f64;
-    let t30 = Omega * h;
-    let t31 = t30 * t30;
-    let t32 = t29 + t31;
-    let t33 = t24 + 1.0_f64;
-    let t34 = t33 - t23;
-    let t35 = t21 + t34;
-    let t36 = t35 - t19;
-    let t37 = t31 * t32;
-    let t38 = t36 + t37;
-    let t39 = t28 * 1.5_f64;
-    let t40 = t31 + t39;
-    let t41 = t40 * 2.0_f64;
-    let t42 = Jz * t41;
-    let t43 = t31 * t42;
-    let t44 = Jy * t38;
-    let t45 = t44 - t43;
-    let t46 = Jz * t31;
-    let t47 = t46 * t46;
-    let t48 = Jy * t45;
-    let t49 = t47 + t48;
-    let t50 = 2.0_f64 * t46;
-    let t51 = Jy * t41;
-    let t52 = t51 - t50;
-    let t53 = t8 * t52;
-    let t54 = t46 * t53;
-    let t55 = Jx * t49;
-    let t56 = t55 - t54;
-    let t57 = t8 * t46;
-    let t58 = t57 * t57;
-    let t59 = Jx * t56;
-    let t60 = t58 + t59;
-    let t61 = t4 * t9;
-    let t62 = h * t61;
-    let t63 = Jy * t62;
-    let t64 = Jx * t63;
-    let t65 = t31 * t64;
-    let t66 = t60 / t65;
-    let t67 = t51 - t46;
-    let t68 = t31 * t67;
-    let t69 = t31 * t31;
-    let t70 = t36 - t69;
-    let t71 = t28 * 0.75_f64;
-    let t72 = t31 + t71;
-    let t73 = 4.0_f64 * t72;
-    let t74 = t46 * t73;
-    let t75 = Jy * t70;
-    let t76 = t74 + t75;
-    let t77 = 2.0_f64 * t47;
-    let t78 = Jy * t76;
-    let t79 = t78 - t77;
-    let t80 = Jx * t68;
-    let t81 = t79 - t80;
-    let t82 = t8 * t8;
-    let t83 = Jz * t82;
-    let t84 = t69 * t83;
-    let t85 = Jx * t81;
-    let t86 = t84 + t85;
-    let t87 = Omega * t63;
-    let t88 = t31 * t87;
-    let t89 = t86 / t88;
-    let t90 = t8 * t25;
-    let t91 = t4 * t90;
-    let t92 = t23 - 4.0_f64;
-    let t93 = t92 * 0.5_f64;
-    let t94 = t93 - t21;
-    let t95 = t94 * 0.6666666666666666_f64;
-    let t96 = t19 + t95;
-    let t97 = 3.0_f64 * t96;
-    let t98 = Jy * t97;
-    let t99 = Jx * t98;
-    let t100 = t31 * t91;
-    let t101 = t100 - t99;
-    let t102 = h * t9;
-    let t103 = Jy * t102;
-    let t104 = t30 * t103;
-    let t105 = t101 / t104;
-    if !(t25.is_finite() && t66.is_finite() && t89.is_finite() && t105.is_finite()) {
+    let t25 = h * h;
+    let t26 = t9 * t25;
+    let t27 = Omega * t26;
+    let t28 = h * t4;
+    let t29 = Omega * t28;
+    let t30 = Omega * t29;
+    let t31 = t19 - 4.0_f64;
+    let t32 = t8 * t8;
+    let t33 = t30 * t32;
+    let t34 = Jy * t9;
+    let t35 = Jx * t34;
+    let t36 = t33 / t35;
+    let t37 = t21 + 6.0_f64;
+    let t38 = t37 * 0.3333333333333333_f64;
+    let t39 = t19 - t38;
+    let t40 = t39 * 3.0_f64;
+    let t41 = t8 * t40;
+    let t42 = h * t9;
+    let t43 = t41 / t42;
+    let t44 = t36 + t43;
+    let t45 = t24 + 1.0_f64;
+    let t46 = t23 - t45;
+    let t47 = t46 - t21;
+    let t48 = t19 + t47;
+    let t49 = Jy * t48;
+    let t50 = Jx * t49;
+    let t51 = t26 * t30;
+    let t52 = t50 / t51;
+    let t53 = t44 - t52;
+    let t54 = t4 * 2.0_f64;
+    let t55 = Jy + t54;
+    let t56 = Jy * t55;
+    let t57 = Jz * t4;
+    let t58 = t56 - t57;
+    let t59 = h * t58;
+    let t60 = Omega * t59;
+    let t61 = t60 / t34;
+    let t62 = Jx * t40;
+    let t63 = Omega * t42;
+    let t64 = t62 / t63;
+    let t65 = t61 + t64;
+    let t66 = Omega * t51;
+    let t67 = t50 / t66;
+    let t68 = t65 + t67;
+    let t69 = -t68;
+    let t70 = t23 - 4.0_f64;
+    let t71 = t70 * 0.5_f64;
+    let t72 = t71 - t21;
+    let t73 = t72 * 0.6666666666666666_f64;
+    let t74 = t19 + t73;
+    let t75 = 3.0_f64 * t74;
+    let t76 = Jx * t75;
+    let t77 = t76 / t27;
+    let t78 = t8 * t31;
+    let t79 = t4 * t78;
+    let t80 = Omega * t79;
+    let t81 = t80 / t34;
+    let t82 = t81 - t77;
+    if !(t31.is_finite() && t53.is_finite() && t69.is_finite() && t82.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[t25], [t66], [t89], [t105]])
+    Ok([[t31], [t53], [t69], [t82]])
 }
 /// The f32 variant of [`tunable`]: the same operations in single precision.
 ///
 /// Pole set `tunable`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, p1, p2, p3, p4).
-/// Formula: 96 ops (19 +, 16 -, 58 *, 3 /), 0 comparisons.
+/// Formula: 73 ops (15 +, 12 -, 38 *, 8 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -651,94 +596,71 @@ pub fn tunable_f32(
     let t22 = p4 * t17;
     let t23 = t18 + t22;
     let t24 = p4 * t18;
-    let t25 = t19 - 4.0_f32;
-    let t26 = t21 + 6.0_f32;
-    let t27 = t26 * 0.33333334_f32;
-    let t28 = t19 - t27;
-    let t29 = t28 * 3.0_f32;
-    let t30 = Omega * h;
-    let t31 = t30 * t30;
-    let t32 = t29 + t31;
-    let t33 = t24 + 1.0_f32;
-    let t34 = t33 - t23;
-    let t35 = t21 + t34;
-    let t36 = t35 - t19;
-    let t37 = t31 * t32;
-    let t38 = t36 + t37;
-    let t39 = t28 * 1.5_f32;
-    let t40 = t31 + t39;
-    let t41 = t40 * 2.0_f32;
-    let t42 = Jz * t41;
-    let t43 = t31 * t42;
-    let t44 = Jy * t38;
-    let t45 = t44 - t43;
-    let t46 = Jz * t31;
-    let t47 = t46 * t46;
-    let t48 = Jy * t45;
-    let t49 = t47 + t48;
-    let t50 = 2.0_f32 * t46;
-    let t51 = Jy * t41;
-    let t52 = t51 - t50;
-    let t53 = t8 * t52;
-    let t54 = t46 * t53;
-    let t55 = Jx * t49;
-    let t56 = t55 - t54;
-    let t57 = t8 * t46;
-    let t58 = t57 * t57;
-    let t59 = Jx * t56;
-    let t60 = t58 + t59;
-    let t61 = t4 * t9;
-    let t62 = h * t61;
-    let t63 = Jy * t62;
-    let t64 = Jx * t63;
-    let t65 = t31 * t64;
-    let t66 = t60 / t65;
-    let t67 = t51 - t46;
-    let t68 = t31 * t67;
-    let t69 = t31 * t31;
-    let t70 = t36 - t69;
-    let t71 = t28 * 0.75_f32;
-    let t72 = t31 + t71;
-    let t73 = 4.0_f32 * t72;
-    let t74 = t46 * t73;
-    let t75 = Jy * t70;
-    let t76 = t74 + t75;
-    let t77 = 2.0_f32 * t47;
-    let t78 = Jy * t76;
-    let t79 = t78 - t77;
-    let t80 = Jx * t68;
-    let t81 = t79 - t80;
-    let t82 = t8 * t8;
-    let t83 = Jz * t82;
-    let t84 = t69 * t83;
-    let t85 = Jx * t81;
-    let t86 = t84 + t85;
-    let t87 = Omega * t63;
-    let t88 = t31 * t87;
-    let t89 = t86 / t88;
-    let t90 = t8 * t25;
-    let t91 = t4 * t90;
-    let t92 = t23 - 4.0_f32;
-    let t93 = t92 * 0.5_f32;
-    let t94 = t93 - t21;
-    let t95 = t94 * 0.6666667_f32;
-    let t96 = t19 + t95;
-    let t97 = 3.0_f32 * t96;
-    let t98 = Jy * t97;
-    let t99 = Jx * t98;
-    let t100 = t31 * t91;
-    let t101 = t100 - t99;
-    let t102 = h * t9;
-    let t103 = Jy * t102;
-    let t104 = t30 * t103;
-    let t105 = t101 / t104;
-    if !(t25.is_finite() && t66.is_finite() && t89.is_finite() && t105.is_finite()) {
+    let t25 = h * h;
+    let t26 = t9 * t25;
+    let t27 = Omega * t26;
+    let t28 = h * t4;
+    let t29 = Omega * t28;
+    let t30 = Omega * t29;
+    let t31 = t19 - 4.0_f32;
+    let t32 = t8 * t8;
+    let t33 = t30 * t32;
+    let t34 = Jy * t9;
+    let t35 = Jx * t34;
+    let t36 = t33 / t35;
+    let t37 = t21 + 6.0_f32;
+    let t38 = t37 * 0.33333334_f32;
+    let t39 = t19 - t38;
+    let t40 = t39 * 3.0_f32;
+    let t41 = t8 * t40;
+    let t42 = h * t9;
+    let t43 = t41 / t42;
+    let t44 = t36 + t43;
+    let t45 = t24 + 1.0_f32;
+    let t46 = t23 - t45;
+    let t47 = t46 - t21;
+    let t48 = t19 + t47;
+    let t49 = Jy * t48;
+    let t50 = Jx * t49;
+    let t51 = t26 * t30;
+    let t52 = t50 / t51;
+    let t53 = t44 - t52;
+    let t54 = t4 * 2.0_f32;
+    let t55 = Jy + t54;
+    let t56 = Jy * t55;
+    let t57 = Jz * t4;
+    let t58 = t56 - t57;
+    let t59 = h * t58;
+    let t60 = Omega * t59;
+    let t61 = t60 / t34;
+    let t62 = Jx * t40;
+    let t63 = Omega * t42;
+    let t64 = t62 / t63;
+    let t65 = t61 + t64;
+    let t66 = Omega * t51;
+    let t67 = t50 / t66;
+    let t68 = t65 + t67;
+    let t69 = -t68;
+    let t70 = t23 - 4.0_f32;
+    let t71 = t70 * 0.5_f32;
+    let t72 = t71 - t21;
+    let t73 = t72 * 0.6666667_f32;
+    let t74 = t19 + t73;
+    let t75 = 3.0_f32 * t74;
+    let t76 = Jx * t75;
+    let t77 = t76 / t27;
+    let t78 = t8 * t31;
+    let t79 = t4 * t78;
+    let t80 = Omega * t79;
+    let t81 = t80 / t34;
+    let t82 = t81 - t77;
+    if !(t31.is_finite() && t53.is_finite() && t69.is_finite() && t82.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[t25], [t66], [t89], [t105]])
+    Ok([[t31], [t53], [t69], [t82]])
 }
 /// Pole set `charpoly`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, c0, c1, c2, c3).
-/// Formula: 83 ops (16 +, 14 -, 50 *, 3 /), 0 comparisons.
+/// Formula: 59 ops (14 +, 7 -, 30 *, 8 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -795,95 +717,71 @@ pub fn charpoly(
     if !(t10 > 9.094947017729282e-13_f64 * t12) {
         return Err(GainError::Condition(5));
     }
-    let t13 = c3 + 4.0_f64;
-    let t14 = -t13;
-    let t15 = c3 + 2.0_f64;
-    let t16 = t15 * 3.0_f64;
-    let t17 = c2 + t16;
-    let t18 = Omega * h;
-    let t19 = t18 * t18;
-    let t20 = t19 - t17;
-    let t21 = c3 + 1.0_f64;
-    let t22 = c2 + t21;
-    let t23 = c1 + t22;
-    let t24 = c0 + t23;
-    let t25 = t19 * t20;
-    let t26 = t24 + t25;
-    let t27 = t17 * 0.5_f64;
-    let t28 = t19 - t27;
-    let t29 = 2.0_f64 * t28;
-    let t30 = Jz * t29;
-    let t31 = t19 * t30;
-    let t32 = Jy * t26;
-    let t33 = t32 - t31;
-    let t34 = Jz * t19;
-    let t35 = t34 * t34;
-    let t36 = Jy * t33;
-    let t37 = t35 + t36;
-    let t38 = 2.0_f64 * t34;
-    let t39 = Jy * t29;
-    let t40 = t39 - t38;
-    let t41 = t8 * t40;
-    let t42 = t34 * t41;
-    let t43 = Jx * t37;
-    let t44 = t43 - t42;
-    let t45 = t8 * t34;
-    let t46 = t45 * t45;
-    let t47 = Jx * t44;
-    let t48 = t46 + t47;
-    let t49 = t4 * t9;
-    let t50 = h * t49;
-    let t51 = Jy * t50;
-    let t52 = Jx * t51;
-    let t53 = t19 * t52;
-    let t54 = t48 / t53;
-    let t55 = t39 - t34;
-    let t56 = t19 * t55;
-    let t57 = t19 * t19;
-    let t58 = t24 - t57;
-    let t59 = t17 * 0.25_f64;
-    let t60 = t19 - t59;
-    let t61 = 4.0_f64 * t60;
-    let t62 = t34 * t61;
-    let t63 = Jy * t58;
-    let t64 = t62 + t63;
-    let t65 = 2.0_f64 * t35;
-    let t66 = Jy * t64;
-    let t67 = t66 - t65;
-    let t68 = Jx * t56;
-    let t69 = t67 - t68;
-    let t70 = t8 * t8;
-    let t71 = Jz * t70;
-    let t72 = t57 * t71;
-    let t73 = Jx * t69;
-    let t74 = t72 + t73;
-    let t75 = Omega * t51;
-    let t76 = t19 * t75;
-    let t77 = t74 / t76;
-    let t78 = t8 * t13;
-    let t79 = t4 * t78;
-    let t80 = c3 + 1.3333333333333333_f64;
-    let t81 = t80 * 1.5_f64;
-    let t82 = c2 + t81;
-    let t83 = 2.0_f64 * t82;
-    let t84 = c1 + t83;
-    let t85 = Jy * t84;
-    let t86 = Jx * t85;
-    let t87 = t19 * t79;
-    let t88 = t86 - t87;
-    let t89 = h * t9;
-    let t90 = Jy * t89;
-    let t91 = t18 * t90;
-    let t92 = t88 / t91;
-    if !(t14.is_finite() && t54.is_finite() && t77.is_finite() && t92.is_finite()) {
+    let t13 = h * h;
+    let t14 = t9 * t13;
+    let t15 = Omega * t14;
+    let t16 = h * t4;
+    let t17 = Omega * t16;
+    let t18 = Omega * t17;
+    let t19 = c3 + 4.0_f64;
+    let t20 = (-4.0_f64) - c3;
+    let t21 = t8 * t8;
+    let t22 = t18 * t21;
+    let t23 = Jy * t9;
+    let t24 = Jx * t23;
+    let t25 = t22 / t24;
+    let t26 = c3 + 2.0_f64;
+    let t27 = t26 * 3.0_f64;
+    let t28 = c2 + t27;
+    let t29 = t8 * t28;
+    let t30 = h * t9;
+    let t31 = t29 / t30;
+    let t32 = t25 - t31;
+    let t33 = c3 + 1.0_f64;
+    let t34 = c2 + t33;
+    let t35 = c1 + t34;
+    let t36 = c0 + t35;
+    let t37 = Jy * t36;
+    let t38 = Jx * t37;
+    let t39 = t14 * t18;
+    let t40 = t38 / t39;
+    let t41 = t32 + t40;
+    let t42 = t4 * 2.0_f64;
+    let t43 = Jy + t42;
+    let t44 = Jy * t43;
+    let t45 = Jz * t4;
+    let t46 = t44 - t45;
+    let t47 = h * t46;
+    let t48 = Omega * t47;
+    let t49 = t48 / t23;
+    let t50 = Jx * t28;
+    let t51 = Omega * t30;
+    let t52 = t50 / t51;
+    let t53 = t52 - t49;
+    let t54 = Omega * t39;
+    let t55 = t38 / t54;
+    let t56 = t53 + t55;
+    let t57 = c3 + 1.3333333333333333_f64;
+    let t58 = t57 * 1.5_f64;
+    let t59 = c2 + t58;
+    let t60 = 2.0_f64 * t59;
+    let t61 = c1 + t60;
+    let t62 = Jx * t61;
+    let t63 = t62 / t15;
+    let t64 = t8 * t19;
+    let t65 = t4 * t64;
+    let t66 = Omega * t65;
+    let t67 = t66 / t23;
+    let t68 = t63 - t67;
+    if !(t20.is_finite() && t41.is_finite() && t56.is_finite() && t68.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[t14], [t54], [t77], [t92]])
+    Ok([[t20], [t41], [t56], [t68]])
 }
 /// The f32 variant of [`charpoly`]: the same operations in single precision.
 ///
 /// Pole set `charpoly`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, c0, c1, c2, c3).
-/// Formula: 83 ops (16 +, 14 -, 50 *, 3 /), 0 comparisons.
+/// Formula: 59 ops (14 +, 7 -, 30 *, 8 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -940,88 +838,64 @@ pub fn charpoly_f32(
     if !(t10 > 1.5258789e-5_f32 * t12) {
         return Err(GainError::Condition(5));
     }
-    let t13 = c3 + 4.0_f32;
-    let t14 = -t13;
-    let t15 = c3 + 2.0_f32;
-    let t16 = t15 * 3.0_f32;
-    let t17 = c2 + t16;
-    let t18 = Omega * h;
-    let t19 = t18 * t18;
-    let t20 = t19 - t17;
-    let t21 = c3 + 1.0_f32;
-    let t22 = c2 + t21;
-    let t23 = c1 + t22;
-    let t24 = c0 + t23;
-    let t25 = t19 * t20;
-    let t26 = t24 + t25;
-    let t27 = t17 * 0.5_f32;
-    let t28 = t19 - t27;
-    let t29 = 2.0_f32 * t28;
-    let t30 = Jz * t29;
-    let t31 = t19 * t30;
-    let t32 = Jy * t26;
-    let t33 = t32 - t31;
-    let t34 = Jz * t19;
-    let t35 = t34 * t34;
-    let t36 = Jy * t33;
-    let t37 = t35 + t36;
-    let t38 = 2.0_f32 * t34;
-    let t39 = Jy * t29;
-    let t40 = t39 - t38;
-    let t41 = t8 * t40;
-    let t42 = t34 * t41;
-    let t43 = Jx * t37;
-    let t44 = t43 - t42;
-    let t45 = t8 * t34;
-    let t46 = t45 * t45;
-    let t47 = Jx * t44;
-    let t48 = t46 + t47;
-    let t49 = t4 * t9;
-    let t50 = h * t49;
-    let t51 = Jy * t50;
-    let t52 = Jx * t51;
-    let t53 = t19 * t52;
-    let t54 = t48 / t53;
-    let t55 = t39 - t34;
-    let t56 = t19 * t55;
-    let t57 = t19 * t19;
-    let t58 = t24 - t57;
-    let t59 = t17 * 0.25_f32;
-    let t60 = t19 - t59;
-    let t61 = 4.0_f32 * t60;
-    let t62 = t34 * t61;
-    let t63 = Jy * t58;
-    let t64 = t62 + t63;
-    let t65 = 2.0_f32 * t35;
-    let t66 = Jy * t64;
-    let t67 = t66 - t65;
-    let t68 = Jx * t56;
-    let t69 = t67 - t68;
-    let t70 = t8 * t8;
-    let t71 = Jz * t70;
-    let t72 = t57 * t71;
-    let t73 = Jx * t69;
-    let t74 = t72 + t73;
-    let t75 = Omega * t51;
-    let t76 = t19 * t75;
-    let t77 = t74 / t76;
-    let t78 = t8 * t13;
-    let t79 = t4 * t78;
-    let t80 = c3 + 1.3333334_f32;
-    let t81 = t80 * 1.5_f32;
-    let t82 = c2 + t81;
-    let t83 = 2.0_f32 * t82;
-    let t84 = c1 + t83;
-    let t85 = Jy * t84;
-    let t86 = Jx * t85;
-    let t87 = t19 * t79;
-    let t88 = t86 - t87;
-    let t89 = h * t9;
-    let t90 = Jy * t89;
-    let t91 = t18 * t90;
-    let t92 = t88 / t91;
-    if !(t14.is_finite() && t54.is_finite() && t77.is_finite() && t92.is_finite()) {
+    let t13 = h * h;
+    let t14 = t9 * t13;
+    let t15 = Omega * t14;
+    let t16 = h * t4;
+    let t17 = Omega * t16;
+    let t18 = Omega * t17;
+    let t19 = c3 + 4.0_f32;
+    let t20 = (-4.0_f32) - c3;
+    let t21 = t8 * t8;
+    let t22 = t18 * t21;
+    let t23 = Jy * t9;
+    let t24 = Jx * t23;
+    let t25 = t22 / t24;
+    let t26 = c3 + 2.0_f32;
+    let t27 = t26 * 3.0_f32;
+    let t28 = c2 + t27;
+    let t29 = t8 * t28;
+    let t30 = h * t9;
+    let t31 = t29 / t30;
+    let t32 = t25 - t31;
+    let t33 = c3 + 1.0_f32;
+    let t34 = c2 + t33;
+    let t35 = c1 + t34;
+    let t36 = c0 + t35;
+    let t37 = Jy * t36;
+    let t38 = Jx * t37;
+    let t39 = t14 * t18;
+    let t40 = t38 / t39;
+    let t41 = t32 + t40;
+    let t42 = t4 * 2.0_f32;
+    let t43 = Jy + t42;
+    let t44 = Jy * t43;
+    let t45 = Jz * t4;
+    let t46 = t44 - t45;
+    let t47 = h * t46;
+    let t48 = Omega * t47;
+    let t49 = t48 / t23;
+    let t50 = Jx * t28;
+    let t51 = Omega * t30;
+    let t52 = t50 / t51;
+    let t53 = t52 - t49;
+    let t54 = Omega * t39;
+    let t55 = t38 / t54;
+    let t56 = t53 + t55;
+    let t57 = c3 + 1.3333334_f32;
+    let t58 = t57 * 1.5_f32;
+    let t59 = c2 + t58;
+    let t60 = 2.0_f32 * t59;
+    let t61 = c1 + t60;
+    let t62 = Jx * t61;
+    let t63 = t62 / t15;
+    let t64 = t8 * t19;
+    let t65 = t4 * t64;
+    let t66 = Omega * t65;
+    let t67 = t66 / t23;
+    let t68 = t63 - t67;
+    if !(t20.is_finite() && t41.is_finite() && t56.is_finite() && t68.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[t14], [t54], [t77], [t92]])
+    Ok([[t20], [t41], [t56], [t68]])
 }

@@ -1,7 +1,8 @@
 //! Op counts of the expression IR (formula arithmetic, guards excluded),
 //! locked as ceilings so a regression in the CSE shows up. Issue 5's goals
-//! are noted beside the cases that have one; measured values are the
-//! ceilings (see the report in the `emit` branch history).
+//! are noted beside the cases that have one (for the 6-state attitude
+//! model the goal is 0.8× SymPy `cse`'s count: 31 and 100 by
+//! `bench/cse_ops.py`); measured values are the ceilings.
 
 use polesynth::derive::derive;
 use polesynth::ir;
@@ -20,16 +21,16 @@ fn program(spec: &str, set: &str) -> ir::Program {
 fn op_counts_do_not_regress() {
     // (spec, pole set, ceiling, goal)
     let cases: &[(&str, &str, usize, Option<usize>)] = &[
-        ("specs/roll_yaw.toml", "deadbeat", 44, Some(30)),
-        ("specs/roll_yaw.toml", "smooth", 47, None),
-        ("specs/roll_yaw.toml", "tunable", 96, Some(60)),
-        ("specs/roll_yaw.toml", "charpoly", 83, Some(60)),
+        ("specs/roll_yaw.toml", "deadbeat", 36, Some(30)),
+        ("specs/roll_yaw.toml", "smooth", 39, None),
+        ("specs/roll_yaw.toml", "tunable", 73, Some(60)),
+        ("specs/roll_yaw.toml", "charpoly", 59, Some(60)),
         ("specs/pitch.toml", "deadbeat", 1, None),
         ("specs/pitch.toml", "tunable", 6, None),
-        ("tests/data/roll_yaw_a.toml", "deadbeat", 33, Some(30)),
-        ("tests/data/roll_yaw_a.toml", "tunable", 59, Some(60)),
-        ("tests/data/attitude6.toml", "deadbeat", 34, None),
-        ("tests/data/attitude6.toml", "tunable", 80, None),
+        ("tests/data/roll_yaw_a.toml", "deadbeat", 21, Some(30)),
+        ("tests/data/roll_yaw_a.toml", "tunable", 48, Some(60)),
+        ("tests/data/attitude6.toml", "deadbeat", 22, Some(24)),
+        ("tests/data/attitude6.toml", "tunable", 68, Some(80)),
     ];
     for &(spec, set, ceiling, goal) in cases {
         let p = program(spec, set);

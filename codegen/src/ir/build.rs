@@ -26,8 +26,10 @@ use crate::derive::coefficients::{rehome, rehome_rf};
 use crate::derive::DerivedGain;
 use crate::spec::{PoleSpec, Spec};
 use rug::Rational;
+use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::fmt;
+use std::rc::Rc;
 use std::sync::Arc;
 
 /// Why a program could not be built.
@@ -77,7 +79,31 @@ impl Signed {
 
 type Atoms = Vec<(NodeId, u32)>;
 
+/// Choices of the builder whose benefit depends on the formulas; [`build`]
+/// tries every combination and keeps the smallest program (ties: the
+/// first), which is deterministic and cheap next to the derivation.
+#[derive(Clone, Copy, Debug)]
+struct Strategy {
+    /// Build a Horner step's power of a variable group as a power of the
+    /// group's product (`(Ωh)²`) before multiplying the tail's gcd into it.
+    group_powers: bool,
+    /// Build every denominator, smallest first, before any numerator, so
+    /// that larger denominators extend the smaller ones.
+    denominators_first: bool,
+}
+
+impl Strategy {
+    fn all() -> impl Iterator<Item = Strategy> {
+        (0..4u8).map(|k| Strategy {
+            group_powers: k & 1 == 0,
+            denominators_first: k & 2 == 0,
+        })
+    }
+}
+
+#[derive(Clone)]
 struct Builder {
+    strategy: Strategy,
     nodes: Vec<Op>,
     index: BTreeMap<Op, NodeId>,
     /// Value of each variable of the emission ring.
@@ -85,17 +111,63 @@ struct Builder {
     poly_memo: BTreeMap<String, Signed>,
     products: BTreeMap<Atoms, NodeId>,
     pool: Vec<Poly>,
+    /// Factorizations and gcds, shared by every trial builder of a pole
+    /// set: the strategies and entry forms ask for the same ones, and the
+    /// engine's gcd is the whole cost of building. Filled in a fixed order,
+    /// so the output stays deterministic.
+    cache: Rc<RefCell<Cache>>,
+}
+
+type Factored = (Vec<(Poly, u32)>, bool);
+
+#[derive(Default)]
+struct Cache {
+    factors: BTreeMap<String, Factored>,
+    gcds: BTreeMap<(String, String), Poly>,
 }
 
 impl Builder {
-    fn new(nargs: usize, pool: Vec<Poly>) -> Builder {
+    /// [`factorize`], remembered. New factors still join this builder's
+    /// pool, as they would have without the cache.
+    fn factorize(&mut self, q: &Poly) -> Result<Factored, BuildError> {
+        let key = q.to_string();
+        if let Some(hit) = self.cache.borrow().factors.get(&key) {
+            for (f, _) in &hit.0 {
+                if !self.pool.contains(f) {
+                    self.pool.push(f.clone());
+                }
+            }
+            return Ok(hit.clone());
+        }
+        let found = factorize(q, &mut self.pool)?;
+        self.cache.borrow_mut().factors.insert(key, found.clone());
+        Ok(found)
+    }
+
+    fn gcd(&mut self, a: &Poly, b: &Poly) -> Result<Poly, BuildError> {
+        let key = (a.to_string(), b.to_string());
+        if let Some(g) = self.cache.borrow().gcds.get(&key) {
+            return Ok(g.clone());
+        }
+        let g = a.gcd(b)?;
+        self.cache.borrow_mut().gcds.insert(key, g.clone());
+        Ok(g)
+    }
+    fn new(
+        nargs: usize,
+        pool: Vec<Poly>,
+        strategy: Strategy,
+        cache: Rc<RefCell<Cache>>,
+    ) -> Builder {
         let mut b = Builder {
+            strategy,
             nodes: Vec::new(),
             index: BTreeMap::new(),
             vars: Vec::new(),
             poly_memo: BTreeMap::new(),
             products: BTreeMap::new(),
             pool,
+            cache,
         };
         b.vars = (0..nargs)
             .map(|i| Signed::pos(b.node(Op::Arg(i))))
@@ -172,6 +244,24 @@ impl Builder {
         }
     }
 
+    /// Arithmetic operations reachable from `roots`.
+    fn formula_cost(&self, roots: &[NodeId]) -> usize {
+        let mut seen = vec![false; self.nodes.len()];
+        let mut stack = roots.to_vec();
+        let mut n = 0;
+        while let Some(id) = stack.pop() {
+            if std::mem::replace(&mut seen[id], true) {
+                continue;
+            }
+            let op = &self.nodes[id];
+            if op.is_operation() && !matches!(op, Op::Abs(_)) {
+                n += 1;
+            }
+            stack.extend(op.operands());
+        }
+        n
+    }
+
     /// The node of `s` itself, absorbing a pending sign into the node that
     /// produced it where that costs nothing.
     fn materialize(&mut self, s: Signed) -> NodeId {
@@ -189,6 +279,16 @@ impl Builder {
             Op::Div(a, b) => {
                 let a = self.materialize(Signed { node: a, neg: true });
                 self.node(Op::Div(a, b))
+            }
+            // −(c + x) = (−c) − x.
+            Op::Add(a, b) if self.const_value(a).is_some() || self.const_value(b).is_some() => {
+                let (c, x) = if self.const_value(a).is_some() {
+                    (a, b)
+                } else {
+                    (b, a)
+                };
+                let c = self.materialize(Signed { node: c, neg: true });
+                self.node(Op::Sub(c, x))
             }
             _ => self.node(Op::Neg(s.node)),
         }
@@ -293,7 +393,7 @@ impl Builder {
         let (mut atoms, mut neg) = self.monomial_atoms(&mono);
         neg ^= c < 0;
         if !rest.is_constant() {
-            let (factors, sneg) = factorize(&rest, &mut self.pool)?;
+            let (factors, sneg) = self.factorize(&rest)?;
             neg ^= sneg;
             if factors.len() == 1 && factors[0].1 == 1 && atoms.is_empty() {
                 // A bare sum: Horner places the content where it is cheapest.
@@ -348,10 +448,6 @@ impl Builder {
             return Ok(self.konst(&Rational::from(0)));
         };
         let lead = group[0];
-        let g = terms
-            .iter()
-            .fold(0u32, |g, (e, _)| gcd_u32(g, e[lead]))
-            .max(1);
         // Coefficient polynomial per exponent of the group.
         let mut by_exp: BTreeMap<u32, Vec<(Vec<u32>, Rational)>> = BTreeMap::new();
         for (mut e, c) in terms {
@@ -376,29 +472,106 @@ impl Builder {
             .cloned()
             .unwrap_or_else(|| Rational::from(1));
         let inv = Rational::from(1) / &lambda;
-        let mut base_exps = vec![0u32; nvars];
-        let mut acc: Option<Signed> = None;
-        let mut prev = 0u32;
-        for (x, coeff) in &coeffs {
-            let x = *x;
-            let cs = self.poly(&coeff.scale(&inv))?;
-            acc = Some(match acc {
-                None => cs,
-                Some(a) => {
-                    let y = self.group_power(&group, &mut base_exps, (prev - x) / g * g);
-                    let ay = self.mul(a, y);
-                    self.add(ay, cs)
-                }
-            });
-            prev = x;
-        }
-        let mut acc = acc.unwrap_or_else(|| self.konst(&Rational::from(0)));
-        if prev > 0 {
-            let y = self.group_power(&group, &mut base_exps, prev);
-            acc = self.mul(acc, y);
-        }
+        let scaled: Vec<(u32, Poly)> = coeffs
+            .iter()
+            .rev()
+            .map(|(x, c)| (*x, c.scale(&inv)))
+            .collect();
+        let acc = self.horner(&scaled, &group)?;
         let k = self.konst(&lambda);
         Ok(self.mul(k, acc))
+    }
+
+    /// `Σ cⱼ·wˣʲ` for exponents `xⱼ` ascending, `w` the monomial of
+    /// `group` with exponent 1: `w^x₀ · (c₀ + w^(x₁−x₀)·g·T)` where `g` is the
+    /// gcd of the tail coefficients and `T` the tail divided by it, written
+    /// the same way. Pulling `g` out of the tail costs its factors once
+    /// instead of once per coefficient, and multiplying it into the same
+    /// product as the power of `w` lets other formulas (denominators, the
+    /// other entries) share that product — e.g. `P² − 6uPw + u²w²` becomes
+    /// `P² + (uw)(uw − 6P)` with `uw` also in `P − uw`.
+    fn horner(&mut self, coeffs: &[(u32, Poly)], group: &[usize]) -> Result<Signed, BuildError> {
+        let Some(((x0, c0), tail)) = coeffs.split_first() else {
+            return Ok(self.konst(&Rational::from(0)));
+        };
+        let nvars = c0.ring().nvars();
+        let mut exps = vec![0u32; nvars];
+        let value = match tail.first() {
+            None => self.poly(c0)?,
+            Some(&(x1, _)) => {
+                let mut g = tail[0].1.clone();
+                for (_, c) in &tail[1..] {
+                    if g.is_constant() {
+                        break;
+                    }
+                    g = self.gcd(&g, c)?;
+                }
+                let g = if g.is_constant() {
+                    None
+                } else {
+                    Some(g.primitive_part())
+                };
+                let inner: Vec<(u32, Poly)> = tail
+                    .iter()
+                    .map(|(x, c)| {
+                        let c = match &g {
+                            Some(g) => c.try_div_exact(g)?,
+                            None => c.clone(),
+                        };
+                        Ok((x - x1, c))
+                    })
+                    .collect::<Result<_, BuildError>>()?;
+                let rest = self.horner(&inner, group)?;
+                // The power of the group first, as a power of its product
+                // (`(Ωh)²`, not `Ω²·h²`), so that the product with `g` and
+                // later monomials reuse it.
+                if self.strategy.group_powers {
+                    self.group_power(group, &mut exps, x1 - x0);
+                } else {
+                    for &j in group {
+                        exps[j] = x1 - x0;
+                    }
+                }
+                let (mut atoms, mut neg) = self.monomial_atoms(&exps);
+                if let Some(g) = &g {
+                    let (ga, gneg) = self.factor_atoms(g)?;
+                    atoms.extend(ga);
+                    neg ^= gneg;
+                }
+                let y = Signed {
+                    node: self.product(&atoms),
+                    neg,
+                };
+                let t = self.mul(y, rest);
+                let head = self.poly(c0)?;
+                self.add(t, head)
+            }
+        };
+        if *x0 == 0 {
+            return Ok(value);
+        }
+        let y = self.group_power(group, &mut exps, *x0);
+        Ok(self.mul(value, y))
+    }
+
+    /// Atoms of a primitive polynomial: its monomial part and its factors.
+    fn factor_atoms(&mut self, g: &Poly) -> Result<(Atoms, bool), BuildError> {
+        let (mono, rest) = split_monomial(g)?;
+        let (mut atoms, mut neg) = self.monomial_atoms(&mono);
+        if !rest.is_constant() {
+            let (factors, sneg) = self.factorize(&rest)?;
+            neg ^= sneg;
+            for (f, m) in &factors {
+                let s = if factors.len() == 1 && *m == 1 {
+                    self.sum(f)?
+                } else {
+                    self.poly(f)?
+                };
+                atoms.push((s.node, *m));
+                neg ^= s.neg && m % 2 == 1;
+            }
+        }
+        Ok((atoms, neg))
     }
 
     fn group_power(&mut self, group: &[usize], exps: &mut [u32], e: u32) -> Signed {
@@ -544,6 +717,9 @@ fn vieta_plan(g: &DerivedGain, symbols: &[String]) -> Result<Option<Plan>, Build
 fn build_plan(
     g: &DerivedGain,
     plan: &Plan,
+    forms: &[Vec<Vec<RationalFunction>>],
+    strategy: Strategy,
+    cache: &Rc<RefCell<Cache>>,
     rows: usize,
     cols: usize,
 ) -> Result<Program, BuildError> {
@@ -553,7 +729,7 @@ fn build_plan(
         .map(|c| rehome(&c.factor, &plan.ring))
         .collect::<Result<_, _>>()?;
     let nargs = g.arguments.len();
-    let mut b = Builder::new(nargs, conditions.clone());
+    let mut b = Builder::new(nargs, conditions.clone(), strategy, cache.clone());
     if let Some((poles, n)) = &plan.vieta {
         // e_k by the recurrence e_k ← e_k + p·e_{k−1}, one pole at a time.
         let mut e: Vec<Signed> = Vec::new();
@@ -586,14 +762,46 @@ fn build_plan(
             scale,
         });
     }
-    let mut outputs = Vec::new();
-    for r in &plan.entries {
-        let s = b.rational(r)?;
-        outputs.push(b.materialize(s));
+    if strategy.denominators_first {
+        let mut denominators: Vec<&Poly> = plan.entries.iter().map(|r| r.denom()).collect();
+        denominators.sort_by_key(|d| (d.total_degree(), d.terms().len()));
+        for d in denominators {
+            if !d.is_constant() {
+                b.poly(d)?;
+            }
+        }
     }
-    let program = schedule(b.nodes, guards, outputs, &g.arguments, rows, cols);
-    self_check(&program, g)?;
-    Ok(program)
+    // Each entry in the form that adds the fewest operations to what the
+    // earlier entries built (the builder is cloned per candidate).
+    let mut outputs = Vec::new();
+    for r in forms {
+        let mut best: Option<(usize, Builder, NodeId)> = None;
+        for pieces in r {
+            let mut trial = b.clone();
+            let mut acc: Option<Signed> = None;
+            for piece in pieces {
+                let v = trial.rational(piece)?;
+                acc = Some(match acc {
+                    None => v,
+                    Some(a) => trial.add(a, v),
+                });
+            }
+            let s = acc.unwrap_or_else(|| trial.konst(&Rational::from(0)));
+            let out = trial.materialize(s);
+            let mut roots = outputs.clone();
+            roots.push(out);
+            let cost = trial.formula_cost(&roots);
+            if best.as_ref().is_none_or(|(c, _, _)| cost < *c) {
+                best = Some((cost, trial, out));
+            }
+        }
+        let Some((_, chosen, out)) = best else {
+            return Err(BuildError::Shape("an entry has no form".into()));
+        };
+        b = chosen;
+        outputs.push(out);
+    }
+    Ok(schedule(b.nodes, guards, outputs, &g.arguments, rows, cols))
 }
 
 /// Evaluates the program exactly at deterministic rational points and
@@ -630,6 +838,51 @@ fn self_check(program: &Program, g: &DerivedGain) -> Result<(), BuildError> {
         "internal: no check point evaluates the program for `{}`",
         g.pole_set
     )))
+}
+
+/// Ways to write the entry `r` as a sum of canonical pieces: `r` itself,
+/// and for each variable `x` of its numerator the lowest power of `x` apart
+/// from the rest, and every power apart (the paper's per-power style), each
+/// piece cancelled against the denominator. A split is offered only when
+/// some piece cancels, e.g. `(1 − a·w·T)/(a·w·D) = 1/(a·w·D) − T/D` trades
+/// two multiplications for a division and an addition.
+fn entry_forms(r: &RationalFunction) -> Result<Vec<Vec<RationalFunction>>, BuildError> {
+    let mut forms = vec![vec![r.clone()]];
+    if r.is_zero() || r.denom().is_constant() {
+        return Ok(forms);
+    }
+    let num = r.numer_with_content();
+    let den = r.denom();
+    let ring = r.ring().clone();
+    for k in 0..ring.nvars() {
+        let parts = num.coefficients_in(k);
+        if parts.len() < 2 {
+            continue;
+        }
+        let x = Poly::var(&ring, &ring.vars()[k])?;
+        let mut pieces = Vec::with_capacity(parts.len());
+        for (j, c) in &parts {
+            let term = c.try_mul(&x.pow(*j)?)?;
+            pieces.push(RationalFunction::new(&term, den)?);
+        }
+        if !pieces.iter().any(|p| p.denom() != den) {
+            continue;
+        }
+        // Decreasing powers: the lowest is the last piece.
+        let (lowest, higher) = pieces.split_last().expect("two or more pieces");
+        let mut rest = higher[0].clone();
+        for p in &higher[1..] {
+            rest = rest.try_add(p)?;
+        }
+        let head = vec![lowest.clone(), rest];
+        if !forms.contains(&head) {
+            forms.push(head);
+        }
+        if pieces.len() > 2 && !forms.contains(&pieces) {
+            forms.push(pieces);
+        }
+    }
+    Ok(forms)
 }
 
 /// `next[k] = e[k] + term` (or `term` for a new top coefficient).
@@ -723,15 +976,30 @@ pub fn build(spec: &Spec, g: &DerivedGain) -> Result<Program, BuildError> {
     if g.gain.iter().any(|r| r.len() != cols) {
         return Err(BuildError::Shape("the gain has ragged rows".into()));
     }
-    let direct = build_plan(g, &direct_plan(g), rows, cols)?;
+    let mut plans = vec![direct_plan(g)];
     let set = spec.pole_sets.iter().find(|s| s.name == g.pole_set);
     if let Some(PoleSpec::Symbols(symbols)) = set.map(|s| &s.poles) {
-        if let Some(plan) = vieta_plan(g, symbols)? {
-            let via = build_plan(g, &plan, rows, cols)?;
-            if via.formula_counts().total() < direct.formula_counts().total() {
-                return Ok(via);
+        plans.extend(vieta_plan(g, symbols)?);
+    }
+    let mut best: Option<Program> = None;
+    let cache = Rc::new(RefCell::new(Cache::default()));
+    for plan in &plans {
+        let forms: Vec<Vec<Vec<RationalFunction>>> = plan
+            .entries
+            .iter()
+            .map(entry_forms)
+            .collect::<Result<_, _>>()?;
+        for strategy in Strategy::all() {
+            let p = build_plan(g, plan, &forms, strategy, &cache, rows, cols)?;
+            if best
+                .as_ref()
+                .is_none_or(|b| p.formula_counts().total() < b.formula_counts().total())
+            {
+                best = Some(p);
             }
         }
     }
-    Ok(direct)
+    let program = best.ok_or_else(|| BuildError::Shape("no program was built".into()))?;
+    self_check(&program, g)?;
+    Ok(program)
 }
