@@ -149,3 +149,73 @@ int pitch_tunable_f32(float h, float p1, float p2, float gain[PITCH_TUNABLE_ROWS
     gain[1] = t6;
     return PITCH_OK;
 }
+
+int pitch_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEASUREMENTS], const double gain[PITCH_STATES * PITCH_MEASUREMENTS], double x_next[PITCH_STATES])
+{
+    if (!polesynth_finite(h) || !polesynth_finite(gain[0]) || !polesynth_finite(gain[1]) || !polesynth_finite(x[0]) || !polesynth_finite(x[1]) || !polesynth_finite(y[0])) {
+        return PITCH_NONFINITE;
+    }
+    const double t0 = x[0] - y[0];
+    const double t1 = h * x[1];
+    const double t2 = x[0] + t1;
+    const double t3 = gain[0] * t0;
+    const double t4 = t2 + t3;
+    const double t5 = gain[1] * t0;
+    const double t6 = x[1] + t5;
+    if (!polesynth_finite(t4) || !polesynth_finite(t6)) {
+        return PITCH_NONFINITE;
+    }
+    x_next[0] = t4;
+    x_next[1] = t6;
+    return PITCH_OK;
+}
+
+int pitch_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEASUREMENTS], const float gain[PITCH_STATES * PITCH_MEASUREMENTS], float x_next[PITCH_STATES])
+{
+    if (!polesynth_finitef(h) || !polesynth_finitef(gain[0]) || !polesynth_finitef(gain[1]) || !polesynth_finitef(x[0]) || !polesynth_finitef(x[1]) || !polesynth_finitef(y[0])) {
+        return PITCH_NONFINITE;
+    }
+    const float t0 = x[0] - y[0];
+    const float t1 = h * x[1];
+    const float t2 = x[0] + t1;
+    const float t3 = gain[0] * t0;
+    const float t4 = t2 + t3;
+    const float t5 = gain[1] * t0;
+    const float t6 = x[1] + t5;
+    if (!polesynth_finitef(t4) || !polesynth_finitef(t6)) {
+        return PITCH_NONFINITE;
+    }
+    x_next[0] = t4;
+    x_next[1] = t6;
+    return PITCH_OK;
+}
+
+int pitch_deadbeat_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEASUREMENTS], const double gain[PITCH_STATES * PITCH_MEASUREMENTS], double x_next[PITCH_STATES])
+{
+    return pitch_step(h, x, y, gain, x_next);
+}
+
+int pitch_deadbeat_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEASUREMENTS], const float gain[PITCH_STATES * PITCH_MEASUREMENTS], float x_next[PITCH_STATES])
+{
+    return pitch_step_f32(h, x, y, gain, x_next);
+}
+
+int pitch_smooth_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEASUREMENTS], const double gain[PITCH_STATES * PITCH_MEASUREMENTS], double x_next[PITCH_STATES])
+{
+    return pitch_step(h, x, y, gain, x_next);
+}
+
+int pitch_smooth_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEASUREMENTS], const float gain[PITCH_STATES * PITCH_MEASUREMENTS], float x_next[PITCH_STATES])
+{
+    return pitch_step_f32(h, x, y, gain, x_next);
+}
+
+int pitch_tunable_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEASUREMENTS], const double gain[PITCH_STATES * PITCH_MEASUREMENTS], double x_next[PITCH_STATES])
+{
+    return pitch_step(h, x, y, gain, x_next);
+}
+
+int pitch_tunable_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEASUREMENTS], const float gain[PITCH_STATES * PITCH_MEASUREMENTS], float x_next[PITCH_STATES])
+{
+    return pitch_step_f32(h, x, y, gain, x_next);
+}

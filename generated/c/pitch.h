@@ -54,6 +54,23 @@ int pitch_smooth_f32(float h, float gain[PITCH_SMOOTH_ROWS * PITCH_SMOOTH_COLS])
 int pitch_tunable(double h, double p1, double p2, double gain[PITCH_TUNABLE_ROWS * PITCH_TUNABLE_COLS]);
 int pitch_tunable_f32(float h, float p1, float p2, float gain[PITCH_TUNABLE_ROWS * PITCH_TUNABLE_COLS]);
 
+/*
+ * Observer update x_next = A x + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 2 states, 1 measurement(s), parameters (h); L is the gain of any pole set (2x1, row-major). x_next may be the same array as x.
+ * Update: 7 ops (3 +, 1 -, 3 *, 0 /), 0 comparisons.
+ * Conditions: none.
+ */
+#define PITCH_STATES 2
+#define PITCH_MEASUREMENTS 1
+int pitch_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEASUREMENTS], const double gain[PITCH_STATES * PITCH_MEASUREMENTS], double x_next[PITCH_STATES]);
+int pitch_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEASUREMENTS], const float gain[PITCH_STATES * PITCH_MEASUREMENTS], float x_next[PITCH_STATES]);
+/* The same update under each pole set's name (its gain has the same shape). */
+int pitch_deadbeat_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEASUREMENTS], const double gain[PITCH_STATES * PITCH_MEASUREMENTS], double x_next[PITCH_STATES]);
+int pitch_deadbeat_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEASUREMENTS], const float gain[PITCH_STATES * PITCH_MEASUREMENTS], float x_next[PITCH_STATES]);
+int pitch_smooth_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEASUREMENTS], const double gain[PITCH_STATES * PITCH_MEASUREMENTS], double x_next[PITCH_STATES]);
+int pitch_smooth_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEASUREMENTS], const float gain[PITCH_STATES * PITCH_MEASUREMENTS], float x_next[PITCH_STATES]);
+int pitch_tunable_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEASUREMENTS], const double gain[PITCH_STATES * PITCH_MEASUREMENTS], double x_next[PITCH_STATES]);
+int pitch_tunable_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEASUREMENTS], const float gain[PITCH_STATES * PITCH_MEASUREMENTS], float x_next[PITCH_STATES]);
+
 #ifdef __cplusplus
 }
 #endif

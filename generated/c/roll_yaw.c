@@ -789,3 +789,145 @@ int roll_yaw_charpoly_f32(float Jx, float Jy, float Jz, float Omega, float h, fl
     gain[3] = t68;
     return ROLL_YAW_OK;
 }
+
+int roll_yaw_step(double Jx, double Jy, double Jz, double Omega, double h, const double x[ROLL_YAW_STATES], const double y[ROLL_YAW_MEASUREMENTS], const double gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], double x_next[ROLL_YAW_STATES])
+{
+    if (!polesynth_finite(Jx) || !polesynth_finite(Jy) || !polesynth_finite(Jz) || !polesynth_finite(Omega) || !polesynth_finite(h) || !polesynth_finite(gain[0]) || !polesynth_finite(gain[1]) || !polesynth_finite(gain[2]) || !polesynth_finite(gain[3]) || !polesynth_finite(x[0]) || !polesynth_finite(x[1]) || !polesynth_finite(x[2]) || !polesynth_finite(x[3]) || !polesynth_finite(y[0])) {
+        return ROLL_YAW_NONFINITE;
+    }
+    const double t0 = polesynth_abs(Jy);
+    const double t1 = polesynth_abs(Jx);
+    if (!(t0 > 0.0)) { /* Jy */
+        return ROLL_YAW_STEP_CONDITION_0;
+    }
+    if (!(t1 > 0.0)) { /* Jx */
+        return ROLL_YAW_STEP_CONDITION_1;
+    }
+    const double t2 = x[0] - y[0];
+    const double t3 = h * x[1];
+    const double t4 = x[0] + t3;
+    const double t5 = Omega * h;
+    const double t6 = x[2] * t5;
+    const double t7 = t4 - t6;
+    const double t8 = gain[0] * t2;
+    const double t9 = t7 + t8;
+    const double t10 = Jy - Jz;
+    const double t11 = t5 * t10;
+    const double t12 = t11 / Jx;
+    const double t13 = x[3] * t12;
+    const double t14 = x[1] - t13;
+    const double t15 = gain[1] * t2;
+    const double t16 = t14 + t15;
+    const double t17 = x[0] * t5;
+    const double t18 = x[2] + t17;
+    const double t19 = h * x[3];
+    const double t20 = t18 + t19;
+    const double t21 = gain[2] * t2;
+    const double t22 = t20 + t21;
+    const double t23 = Jx - Jz;
+    const double t24 = t5 * t23;
+    const double t25 = t24 / Jy;
+    const double t26 = x[1] * t25;
+    const double t27 = x[3] + t26;
+    const double t28 = gain[3] * t2;
+    const double t29 = t27 + t28;
+    if (!polesynth_finite(t9) || !polesynth_finite(t16) || !polesynth_finite(t22) || !polesynth_finite(t29)) {
+        return ROLL_YAW_NONFINITE;
+    }
+    x_next[0] = t9;
+    x_next[1] = t16;
+    x_next[2] = t22;
+    x_next[3] = t29;
+    return ROLL_YAW_OK;
+}
+
+int roll_yaw_step_f32(float Jx, float Jy, float Jz, float Omega, float h, const float x[ROLL_YAW_STATES], const float y[ROLL_YAW_MEASUREMENTS], const float gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], float x_next[ROLL_YAW_STATES])
+{
+    if (!polesynth_finitef(Jx) || !polesynth_finitef(Jy) || !polesynth_finitef(Jz) || !polesynth_finitef(Omega) || !polesynth_finitef(h) || !polesynth_finitef(gain[0]) || !polesynth_finitef(gain[1]) || !polesynth_finitef(gain[2]) || !polesynth_finitef(gain[3]) || !polesynth_finitef(x[0]) || !polesynth_finitef(x[1]) || !polesynth_finitef(x[2]) || !polesynth_finitef(x[3]) || !polesynth_finitef(y[0])) {
+        return ROLL_YAW_NONFINITE;
+    }
+    const float t0 = polesynth_absf(Jy);
+    const float t1 = polesynth_absf(Jx);
+    if (!(t0 > 0.0f)) { /* Jy */
+        return ROLL_YAW_STEP_CONDITION_0;
+    }
+    if (!(t1 > 0.0f)) { /* Jx */
+        return ROLL_YAW_STEP_CONDITION_1;
+    }
+    const float t2 = x[0] - y[0];
+    const float t3 = h * x[1];
+    const float t4 = x[0] + t3;
+    const float t5 = Omega * h;
+    const float t6 = x[2] * t5;
+    const float t7 = t4 - t6;
+    const float t8 = gain[0] * t2;
+    const float t9 = t7 + t8;
+    const float t10 = Jy - Jz;
+    const float t11 = t5 * t10;
+    const float t12 = t11 / Jx;
+    const float t13 = x[3] * t12;
+    const float t14 = x[1] - t13;
+    const float t15 = gain[1] * t2;
+    const float t16 = t14 + t15;
+    const float t17 = x[0] * t5;
+    const float t18 = x[2] + t17;
+    const float t19 = h * x[3];
+    const float t20 = t18 + t19;
+    const float t21 = gain[2] * t2;
+    const float t22 = t20 + t21;
+    const float t23 = Jx - Jz;
+    const float t24 = t5 * t23;
+    const float t25 = t24 / Jy;
+    const float t26 = x[1] * t25;
+    const float t27 = x[3] + t26;
+    const float t28 = gain[3] * t2;
+    const float t29 = t27 + t28;
+    if (!polesynth_finitef(t9) || !polesynth_finitef(t16) || !polesynth_finitef(t22) || !polesynth_finitef(t29)) {
+        return ROLL_YAW_NONFINITE;
+    }
+    x_next[0] = t9;
+    x_next[1] = t16;
+    x_next[2] = t22;
+    x_next[3] = t29;
+    return ROLL_YAW_OK;
+}
+
+int roll_yaw_deadbeat_step(double Jx, double Jy, double Jz, double Omega, double h, const double x[ROLL_YAW_STATES], const double y[ROLL_YAW_MEASUREMENTS], const double gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], double x_next[ROLL_YAW_STATES])
+{
+    return roll_yaw_step(Jx, Jy, Jz, Omega, h, x, y, gain, x_next);
+}
+
+int roll_yaw_deadbeat_step_f32(float Jx, float Jy, float Jz, float Omega, float h, const float x[ROLL_YAW_STATES], const float y[ROLL_YAW_MEASUREMENTS], const float gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], float x_next[ROLL_YAW_STATES])
+{
+    return roll_yaw_step_f32(Jx, Jy, Jz, Omega, h, x, y, gain, x_next);
+}
+
+int roll_yaw_smooth_step(double Jx, double Jy, double Jz, double Omega, double h, const double x[ROLL_YAW_STATES], const double y[ROLL_YAW_MEASUREMENTS], const double gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], double x_next[ROLL_YAW_STATES])
+{
+    return roll_yaw_step(Jx, Jy, Jz, Omega, h, x, y, gain, x_next);
+}
+
+int roll_yaw_smooth_step_f32(float Jx, float Jy, float Jz, float Omega, float h, const float x[ROLL_YAW_STATES], const float y[ROLL_YAW_MEASUREMENTS], const float gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], float x_next[ROLL_YAW_STATES])
+{
+    return roll_yaw_step_f32(Jx, Jy, Jz, Omega, h, x, y, gain, x_next);
+}
+
+int roll_yaw_tunable_step(double Jx, double Jy, double Jz, double Omega, double h, const double x[ROLL_YAW_STATES], const double y[ROLL_YAW_MEASUREMENTS], const double gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], double x_next[ROLL_YAW_STATES])
+{
+    return roll_yaw_step(Jx, Jy, Jz, Omega, h, x, y, gain, x_next);
+}
+
+int roll_yaw_tunable_step_f32(float Jx, float Jy, float Jz, float Omega, float h, const float x[ROLL_YAW_STATES], const float y[ROLL_YAW_MEASUREMENTS], const float gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], float x_next[ROLL_YAW_STATES])
+{
+    return roll_yaw_step_f32(Jx, Jy, Jz, Omega, h, x, y, gain, x_next);
+}
+
+int roll_yaw_charpoly_step(double Jx, double Jy, double Jz, double Omega, double h, const double x[ROLL_YAW_STATES], const double y[ROLL_YAW_MEASUREMENTS], const double gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], double x_next[ROLL_YAW_STATES])
+{
+    return roll_yaw_step(Jx, Jy, Jz, Omega, h, x, y, gain, x_next);
+}
+
+int roll_yaw_charpoly_step_f32(float Jx, float Jy, float Jz, float Omega, float h, const float x[ROLL_YAW_STATES], const float y[ROLL_YAW_MEASUREMENTS], const float gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], float x_next[ROLL_YAW_STATES])
+{
+    return roll_yaw_step_f32(Jx, Jy, Jz, Omega, h, x, y, gain, x_next);
+}

@@ -107,6 +107,29 @@ int roll_yaw_tunable_f32(float Jx, float Jy, float Jz, float Omega, float h, flo
 int roll_yaw_charpoly(double Jx, double Jy, double Jz, double Omega, double h, double c0, double c1, double c2, double c3, double gain[ROLL_YAW_CHARPOLY_ROWS * ROLL_YAW_CHARPOLY_COLS]);
 int roll_yaw_charpoly_f32(float Jx, float Jy, float Jz, float Omega, float h, float c0, float c1, float c2, float c3, float gain[ROLL_YAW_CHARPOLY_ROWS * ROLL_YAW_CHARPOLY_COLS]);
 
+/*
+ * Observer update x_next = A x + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 4 states, 1 measurement(s), parameters (Jx, Jy, Jz, Omega, h); L is the gain of any pole set (4x1, row-major). x_next may be the same array as x.
+ * Update: 28 ops (8 +, 5 -, 13 *, 2 /), 0 comparisons.
+ * Conditions (return code: factor of a denominator of A or C that must not vanish):
+ *   -2: Jy
+ *   -3: Jx
+ */
+#define ROLL_YAW_STATES 4
+#define ROLL_YAW_MEASUREMENTS 1
+#define ROLL_YAW_STEP_CONDITION_0 (-2) /* Jy */
+#define ROLL_YAW_STEP_CONDITION_1 (-3) /* Jx */
+int roll_yaw_step(double Jx, double Jy, double Jz, double Omega, double h, const double x[ROLL_YAW_STATES], const double y[ROLL_YAW_MEASUREMENTS], const double gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], double x_next[ROLL_YAW_STATES]);
+int roll_yaw_step_f32(float Jx, float Jy, float Jz, float Omega, float h, const float x[ROLL_YAW_STATES], const float y[ROLL_YAW_MEASUREMENTS], const float gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], float x_next[ROLL_YAW_STATES]);
+/* The same update under each pole set's name (its gain has the same shape). */
+int roll_yaw_deadbeat_step(double Jx, double Jy, double Jz, double Omega, double h, const double x[ROLL_YAW_STATES], const double y[ROLL_YAW_MEASUREMENTS], const double gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], double x_next[ROLL_YAW_STATES]);
+int roll_yaw_deadbeat_step_f32(float Jx, float Jy, float Jz, float Omega, float h, const float x[ROLL_YAW_STATES], const float y[ROLL_YAW_MEASUREMENTS], const float gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], float x_next[ROLL_YAW_STATES]);
+int roll_yaw_smooth_step(double Jx, double Jy, double Jz, double Omega, double h, const double x[ROLL_YAW_STATES], const double y[ROLL_YAW_MEASUREMENTS], const double gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], double x_next[ROLL_YAW_STATES]);
+int roll_yaw_smooth_step_f32(float Jx, float Jy, float Jz, float Omega, float h, const float x[ROLL_YAW_STATES], const float y[ROLL_YAW_MEASUREMENTS], const float gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], float x_next[ROLL_YAW_STATES]);
+int roll_yaw_tunable_step(double Jx, double Jy, double Jz, double Omega, double h, const double x[ROLL_YAW_STATES], const double y[ROLL_YAW_MEASUREMENTS], const double gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], double x_next[ROLL_YAW_STATES]);
+int roll_yaw_tunable_step_f32(float Jx, float Jy, float Jz, float Omega, float h, const float x[ROLL_YAW_STATES], const float y[ROLL_YAW_MEASUREMENTS], const float gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], float x_next[ROLL_YAW_STATES]);
+int roll_yaw_charpoly_step(double Jx, double Jy, double Jz, double Omega, double h, const double x[ROLL_YAW_STATES], const double y[ROLL_YAW_MEASUREMENTS], const double gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], double x_next[ROLL_YAW_STATES]);
+int roll_yaw_charpoly_step_f32(float Jx, float Jy, float Jz, float Omega, float h, const float x[ROLL_YAW_STATES], const float y[ROLL_YAW_MEASUREMENTS], const float gain[ROLL_YAW_STATES * ROLL_YAW_MEASUREMENTS], float x_next[ROLL_YAW_STATES]);
+
 #ifdef __cplusplus
 }
 #endif

@@ -147,3 +147,117 @@ pub fn tunable_f32(h: f32, p1: f32, p2: f32) -> Result<[[f32; 1]; 2], GainError>
     }
     Ok([[t3], [t6]])
 }
+/// Observer update x_next = A x + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 2 states, 1 measurement(s), parameters (h); L is the gain of any pole set (2x1, row-major). x_next may be the same array as x.
+/// Update: 7 ops (3 +, 1 -, 3 *, 0 /), 0 comparisons.
+/// Conditions: none.
+pub fn step(
+    h: f64,
+    x: &[f64; 2],
+    y: &[f64; 1],
+    gain: &[[f64; 1]; 2],
+) -> Result<[f64; 2], GainError> {
+    if !(h.is_finite() && gain[0][0].is_finite() && gain[1][0].is_finite()
+        && x[0].is_finite() && x[1].is_finite() && y[0].is_finite())
+    {
+        return Err(GainError::NonFinite);
+    }
+    let t0 = x[0] - y[0];
+    let t1 = h * x[1];
+    let t2 = x[0] + t1;
+    let t3 = gain[0][0] * t0;
+    let t4 = t2 + t3;
+    let t5 = gain[1][0] * t0;
+    let t6 = x[1] + t5;
+    if !(t4.is_finite() && t6.is_finite()) {
+        return Err(GainError::NonFinite);
+    }
+    Ok([t4, t6])
+}
+/// [`step`] under the name of pole set `deadbeat`, whose gain [`deadbeat`] it takes.
+#[inline]
+pub fn deadbeat_step(
+    h: f64,
+    x: &[f64; 2],
+    y: &[f64; 1],
+    gain: &[[f64; 1]; 2],
+) -> Result<[f64; 2], GainError> {
+    step(h, x, y, gain)
+}
+/// [`step`] under the name of pole set `smooth`, whose gain [`smooth`] it takes.
+#[inline]
+pub fn smooth_step(
+    h: f64,
+    x: &[f64; 2],
+    y: &[f64; 1],
+    gain: &[[f64; 1]; 2],
+) -> Result<[f64; 2], GainError> {
+    step(h, x, y, gain)
+}
+/// [`step`] under the name of pole set `tunable`, whose gain [`tunable`] it takes.
+#[inline]
+pub fn tunable_step(
+    h: f64,
+    x: &[f64; 2],
+    y: &[f64; 1],
+    gain: &[[f64; 1]; 2],
+) -> Result<[f64; 2], GainError> {
+    step(h, x, y, gain)
+}
+/// The f32 variant of [`step`].
+///
+/// Observer update x_next = A x + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 2 states, 1 measurement(s), parameters (h); L is the gain of any pole set (2x1, row-major). x_next may be the same array as x.
+/// Update: 7 ops (3 +, 1 -, 3 *, 0 /), 0 comparisons.
+/// Conditions: none.
+pub fn step_f32(
+    h: f32,
+    x: &[f32; 2],
+    y: &[f32; 1],
+    gain: &[[f32; 1]; 2],
+) -> Result<[f32; 2], GainError> {
+    if !(h.is_finite() && gain[0][0].is_finite() && gain[1][0].is_finite()
+        && x[0].is_finite() && x[1].is_finite() && y[0].is_finite())
+    {
+        return Err(GainError::NonFinite);
+    }
+    let t0 = x[0] - y[0];
+    let t1 = h * x[1];
+    let t2 = x[0] + t1;
+    let t3 = gain[0][0] * t0;
+    let t4 = t2 + t3;
+    let t5 = gain[1][0] * t0;
+    let t6 = x[1] + t5;
+    if !(t4.is_finite() && t6.is_finite()) {
+        return Err(GainError::NonFinite);
+    }
+    Ok([t4, t6])
+}
+/// [`step_f32`] under the name of pole set `deadbeat`, whose gain [`deadbeat_f32`] it takes.
+#[inline]
+pub fn deadbeat_step_f32(
+    h: f32,
+    x: &[f32; 2],
+    y: &[f32; 1],
+    gain: &[[f32; 1]; 2],
+) -> Result<[f32; 2], GainError> {
+    step_f32(h, x, y, gain)
+}
+/// [`step_f32`] under the name of pole set `smooth`, whose gain [`smooth_f32`] it takes.
+#[inline]
+pub fn smooth_step_f32(
+    h: f32,
+    x: &[f32; 2],
+    y: &[f32; 1],
+    gain: &[[f32; 1]; 2],
+) -> Result<[f32; 2], GainError> {
+    step_f32(h, x, y, gain)
+}
+/// [`step_f32`] under the name of pole set `tunable`, whose gain [`tunable_f32`] it takes.
+#[inline]
+pub fn tunable_step_f32(
+    h: f32,
+    x: &[f32; 2],
+    y: &[f32; 1],
+    gain: &[[f32; 1]; 2],
+) -> Result<[f32; 2], GainError> {
+    step_f32(h, x, y, gain)
+}

@@ -899,3 +899,243 @@ pub fn charpoly_f32(
     }
     Ok([[t20], [t41], [t56], [t68]])
 }
+/// Observer update x_next = A x + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 4 states, 1 measurement(s), parameters (Jx, Jy, Jz, Omega, h); L is the gain of any pole set (4x1, row-major). x_next may be the same array as x.
+/// Update: 28 ops (8 +, 5 -, 13 *, 2 /), 0 comparisons.
+/// Conditions (return code: factor of a denominator of A or C that must not vanish):
+///   -2: Jy
+///   -3: Jx
+pub fn step(
+    Jx: f64,
+    Jy: f64,
+    Jz: f64,
+    Omega: f64,
+    h: f64,
+    x: &[f64; 4],
+    y: &[f64; 1],
+    gain: &[[f64; 1]; 4],
+) -> Result<[f64; 4], GainError> {
+    if !(Jx.is_finite() && Jy.is_finite() && Jz.is_finite() && Omega.is_finite()
+        && h.is_finite() && gain[0][0].is_finite() && gain[1][0].is_finite()
+        && gain[2][0].is_finite() && gain[3][0].is_finite() && x[0].is_finite()
+        && x[1].is_finite() && x[2].is_finite() && x[3].is_finite() && y[0].is_finite())
+    {
+        return Err(GainError::NonFinite);
+    }
+    let t0 = abs_f64(Jy);
+    let t1 = abs_f64(Jx);
+    if !(t0 > 0.0_f64) {
+        return Err(GainError::Condition(0));
+    }
+    if !(t1 > 0.0_f64) {
+        return Err(GainError::Condition(1));
+    }
+    let t2 = x[0] - y[0];
+    let t3 = h * x[1];
+    let t4 = x[0] + t3;
+    let t5 = Omega * h;
+    let t6 = x[2] * t5;
+    let t7 = t4 - t6;
+    let t8 = gain[0][0] * t2;
+    let t9 = t7 + t8;
+    let t10 = Jy - Jz;
+    let t11 = t5 * t10;
+    let t12 = t11 / Jx;
+    let t13 = x[3] * t12;
+    let t14 = x[1] - t13;
+    let t15 = gain[1][0] * t2;
+    let t16 = t14 + t15;
+    let t17 = x[0] * t5;
+    let t18 = x[2] + t17;
+    let t19 = h * x[3];
+    let t20 = t18 + t19;
+    let t21 = gain[2][0] * t2;
+    let t22 = t20 + t21;
+    let t23 = Jx - Jz;
+    let t24 = t5 * t23;
+    let t25 = t24 / Jy;
+    let t26 = x[1] * t25;
+    let t27 = x[3] + t26;
+    let t28 = gain[3][0] * t2;
+    let t29 = t27 + t28;
+    if !(t9.is_finite() && t16.is_finite() && t22.is_finite() && t29.is_finite()) {
+        return Err(GainError::NonFinite);
+    }
+    Ok([t9, t16, t22, t29])
+}
+/// [`step`] under the name of pole set `deadbeat`, whose gain [`deadbeat`] it takes.
+#[inline]
+pub fn deadbeat_step(
+    Jx: f64,
+    Jy: f64,
+    Jz: f64,
+    Omega: f64,
+    h: f64,
+    x: &[f64; 4],
+    y: &[f64; 1],
+    gain: &[[f64; 1]; 4],
+) -> Result<[f64; 4], GainError> {
+    step(Jx, Jy, Jz, Omega, h, x, y, gain)
+}
+/// [`step`] under the name of pole set `smooth`, whose gain [`smooth`] it takes.
+#[inline]
+pub fn smooth_step(
+    Jx: f64,
+    Jy: f64,
+    Jz: f64,
+    Omega: f64,
+    h: f64,
+    x: &[f64; 4],
+    y: &[f64; 1],
+    gain: &[[f64; 1]; 4],
+) -> Result<[f64; 4], GainError> {
+    step(Jx, Jy, Jz, Omega, h, x, y, gain)
+}
+/// [`step`] under the name of pole set `tunable`, whose gain [`tunable`] it takes.
+#[inline]
+pub fn tunable_step(
+    Jx: f64,
+    Jy: f64,
+    Jz: f64,
+    Omega: f64,
+    h: f64,
+    x: &[f64; 4],
+    y: &[f64; 1],
+    gain: &[[f64; 1]; 4],
+) -> Result<[f64; 4], GainError> {
+    step(Jx, Jy, Jz, Omega, h, x, y, gain)
+}
+/// [`step`] under the name of pole set `charpoly`, whose gain [`charpoly`] it takes.
+#[inline]
+pub fn charpoly_step(
+    Jx: f64,
+    Jy: f64,
+    Jz: f64,
+    Omega: f64,
+    h: f64,
+    x: &[f64; 4],
+    y: &[f64; 1],
+    gain: &[[f64; 1]; 4],
+) -> Result<[f64; 4], GainError> {
+    step(Jx, Jy, Jz, Omega, h, x, y, gain)
+}
+/// The f32 variant of [`step`].
+///
+/// Observer update x_next = A x + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 4 states, 1 measurement(s), parameters (Jx, Jy, Jz, Omega, h); L is the gain of any pole set (4x1, row-major). x_next may be the same array as x.
+/// Update: 28 ops (8 +, 5 -, 13 *, 2 /), 0 comparisons.
+/// Conditions (return code: factor of a denominator of A or C that must not vanish):
+///   -2: Jy
+///   -3: Jx
+pub fn step_f32(
+    Jx: f32,
+    Jy: f32,
+    Jz: f32,
+    Omega: f32,
+    h: f32,
+    x: &[f32; 4],
+    y: &[f32; 1],
+    gain: &[[f32; 1]; 4],
+) -> Result<[f32; 4], GainError> {
+    if !(Jx.is_finite() && Jy.is_finite() && Jz.is_finite() && Omega.is_finite()
+        && h.is_finite() && gain[0][0].is_finite() && gain[1][0].is_finite()
+        && gain[2][0].is_finite() && gain[3][0].is_finite() && x[0].is_finite()
+        && x[1].is_finite() && x[2].is_finite() && x[3].is_finite() && y[0].is_finite())
+    {
+        return Err(GainError::NonFinite);
+    }
+    let t0 = abs_f32(Jy);
+    let t1 = abs_f32(Jx);
+    if !(t0 > 0.0_f32) {
+        return Err(GainError::Condition(0));
+    }
+    if !(t1 > 0.0_f32) {
+        return Err(GainError::Condition(1));
+    }
+    let t2 = x[0] - y[0];
+    let t3 = h * x[1];
+    let t4 = x[0] + t3;
+    let t5 = Omega * h;
+    let t6 = x[2] * t5;
+    let t7 = t4 - t6;
+    let t8 = gain[0][0] * t2;
+    let t9 = t7 + t8;
+    let t10 = Jy - Jz;
+    let t11 = t5 * t10;
+    let t12 = t11 / Jx;
+    let t13 = x[3] * t12;
+    let t14 = x[1] - t13;
+    let t15 = gain[1][0] * t2;
+    let t16 = t14 + t15;
+    let t17 = x[0] * t5;
+    let t18 = x[2] + t17;
+    let t19 = h * x[3];
+    let t20 = t18 + t19;
+    let t21 = gain[2][0] * t2;
+    let t22 = t20 + t21;
+    let t23 = Jx - Jz;
+    let t24 = t5 * t23;
+    let t25 = t24 / Jy;
+    let t26 = x[1] * t25;
+    let t27 = x[3] + t26;
+    let t28 = gain[3][0] * t2;
+    let t29 = t27 + t28;
+    if !(t9.is_finite() && t16.is_finite() && t22.is_finite() && t29.is_finite()) {
+        return Err(GainError::NonFinite);
+    }
+    Ok([t9, t16, t22, t29])
+}
+/// [`step_f32`] under the name of pole set `deadbeat`, whose gain [`deadbeat_f32`] it takes.
+#[inline]
+pub fn deadbeat_step_f32(
+    Jx: f32,
+    Jy: f32,
+    Jz: f32,
+    Omega: f32,
+    h: f32,
+    x: &[f32; 4],
+    y: &[f32; 1],
+    gain: &[[f32; 1]; 4],
+) -> Result<[f32; 4], GainError> {
+    step_f32(Jx, Jy, Jz, Omega, h, x, y, gain)
+}
+/// [`step_f32`] under the name of pole set `smooth`, whose gain [`smooth_f32`] it takes.
+#[inline]
+pub fn smooth_step_f32(
+    Jx: f32,
+    Jy: f32,
+    Jz: f32,
+    Omega: f32,
+    h: f32,
+    x: &[f32; 4],
+    y: &[f32; 1],
+    gain: &[[f32; 1]; 4],
+) -> Result<[f32; 4], GainError> {
+    step_f32(Jx, Jy, Jz, Omega, h, x, y, gain)
+}
+/// [`step_f32`] under the name of pole set `tunable`, whose gain [`tunable_f32`] it takes.
+#[inline]
+pub fn tunable_step_f32(
+    Jx: f32,
+    Jy: f32,
+    Jz: f32,
+    Omega: f32,
+    h: f32,
+    x: &[f32; 4],
+    y: &[f32; 1],
+    gain: &[[f32; 1]; 4],
+) -> Result<[f32; 4], GainError> {
+    step_f32(Jx, Jy, Jz, Omega, h, x, y, gain)
+}
+/// [`step_f32`] under the name of pole set `charpoly`, whose gain [`charpoly_f32`] it takes.
+#[inline]
+pub fn charpoly_step_f32(
+    Jx: f32,
+    Jy: f32,
+    Jz: f32,
+    Omega: f32,
+    h: f32,
+    x: &[f32; 4],
+    y: &[f32; 1],
+    gain: &[[f32; 1]; 4],
+) -> Result<[f32; 4], GainError> {
+    step_f32(Jx, Jy, Jz, Omega, h, x, y, gain)
+}

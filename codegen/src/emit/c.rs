@@ -6,8 +6,8 @@
 //! finiteness test compares against the largest finite value instead of
 //! calling `isfinite`, and `|x|` is a compare-and-negate helper.
 
-use super::{function_doc, literal, provenance, Float, Function, Unit};
-use crate::ir::{NodeId, Op, Program};
+use super::{function_doc, literal, provenance, step_doc, Float, Function, Unit};
+use crate::ir::{NodeId, Op, Program, StepArgument, StepProgram};
 
 /// Largest finite values, as literals that round to exactly them.
 const F64_MAX: &str = "1.7976931348623157e308";
@@ -109,14 +109,18 @@ pub fn header(unit: &Unit) -> String {
         }
         out.push('\n');
     }
+    if let Some(s) = &unit.step {
+        out.push_str(&step_header(unit, s));
+    }
     out.push_str("#ifdef __cplusplus\n}\n#endif\n\n");
     out.push_str(&format!("#endif /* {guard} */\n"));
     out
 }
 
-fn operand(p: &Program, id: NodeId, ty: Float) -> Result<String, String> {
+/// How the printed code refers to each program argument.
+fn operand(p: &Program, names: &[String], id: NodeId, ty: Float) -> Result<String, String> {
     Ok(match &p.nodes[id] {
-        Op::Arg(i) => p.arguments[*i].clone(),
+        Op::Arg(i) => names[*i].clone(),
         Op::Const(q) => {
             let lit = literal(q, ty).ok_or_else(|| format!("constant {q} overflows"))?;
             let lit = format!("{lit}{}", suffix(ty));
@@ -130,8 +134,13 @@ fn operand(p: &Program, id: NodeId, ty: Float) -> Result<String, String> {
     })
 }
 
-fn statement(p: &Program, id: NodeId, ty: Float) -> Result<Option<String>, String> {
-    let o = |x: NodeId| operand(p, x, ty);
+fn statement(
+    p: &Program,
+    names: &[String],
+    id: NodeId,
+    ty: Float,
+) -> Result<Option<String>, String> {
+    let o = |x: NodeId| operand(p, names, x, ty);
     let rhs = match &p.nodes[id] {
         Op::Arg(_) | Op::Const(_) => return Ok(None),
         Op::Neg(a) => format!("-{}", o(*a)?),
@@ -148,24 +157,38 @@ fn statement(p: &Program, id: NodeId, ty: Float) -> Result<Option<String>, Strin
     )))
 }
 
-fn body(unit: &Unit, f: &Function, ty: Float) -> Result<String, String> {
-    let p = &f.program;
+/// What a printed function is: its signature, the names of the program's
+/// arguments, the values whose finiteness is checked first, the return-code
+/// macro of its conditions and where each output goes.
+struct Shape {
+    signature: String,
+    names: Vec<String>,
+    inputs: Vec<String>,
+    condition_macro: String,
+    targets: Vec<String>,
+}
+
+fn body(unit: &Unit, p: &Program, shape: &Shape, ty: Float) -> Result<String, String> {
     let u = upper(&unit.name);
-    let m = macro_prefix(unit, f);
+    let names = &shape.names;
     let fin = helper("finite", ty);
     let mut out = String::new();
-    out.push_str(&format!("{}\n{{\n", signature(unit, f, ty)));
+    out.push_str(&format!("{}\n{{\n", shape.signature));
     // The finiteness check reads every argument, so every parameter is used
     // even where the formula does not need it.
-    if !p.arguments.is_empty() {
-        let checks: Vec<String> = p.arguments.iter().map(|a| format!("!{fin}({a})")).collect();
+    if !shape.inputs.is_empty() {
+        let checks: Vec<String> = shape
+            .inputs
+            .iter()
+            .map(|a| format!("!{fin}({a})"))
+            .collect();
         out.push_str(&format!(
             "    if ({}) {{\n        return {u}_NONFINITE;\n    }}\n",
             checks.join(" || ")
         ));
     }
     for id in 0..p.guard_prefix {
-        if let Some(s) = statement(p, id, ty)? {
+        if let Some(s) = statement(p, names, id, ty)? {
             out.push_str(&s);
         }
     }
@@ -176,18 +199,18 @@ fn body(unit: &Unit, f: &Function, ty: Float) -> Result<String, String> {
     }
     .unwrap_or_default();
     for g in &p.guards {
-        let lhs = operand(p, g.magnitude, ty)?;
+        let lhs = operand(p, names, g.magnitude, ty)?;
         let rhs = match g.scale {
             None => zero.clone(),
-            Some(s) => format!("{tol}{} * {}", suffix(ty), operand(p, s, ty)?),
+            Some(s) => format!("{tol}{} * {}", suffix(ty), operand(p, names, s, ty)?),
         };
         out.push_str(&format!(
-            "    if (!({lhs} > {rhs})) {{ /* {} */\n        return {m}_CONDITION_{};\n    }}\n",
-            g.text, g.index
+            "    if (!({lhs} > {rhs})) {{ /* {} */\n        return {}_{};\n    }}\n",
+            g.text, shape.condition_macro, g.index
         ));
     }
     for id in p.guard_prefix..p.nodes.len() {
-        if let Some(s) = statement(p, id, ty)? {
+        if let Some(s) = statement(p, names, id, ty)? {
             out.push_str(&s);
         }
     }
@@ -195,7 +218,7 @@ fn body(unit: &Unit, f: &Function, ty: Float) -> Result<String, String> {
         .outputs
         .iter()
         .filter(|&&o| p.nodes[o].is_operation())
-        .map(|&o| format!("!{fin}({})", operand(p, o, ty).unwrap_or_default()))
+        .map(|&o| format!("!{fin}({})", operand(p, names, o, ty).unwrap_or_default()))
         .collect();
     if !computed.is_empty() {
         out.push_str(&format!(
@@ -203,10 +226,124 @@ fn body(unit: &Unit, f: &Function, ty: Float) -> Result<String, String> {
             computed.join(" || ")
         ));
     }
-    for (k, &o) in p.outputs.iter().enumerate() {
-        out.push_str(&format!("    gain[{k}] = {};\n", operand(p, o, ty)?));
+    for (target, &o) in shape.targets.iter().zip(&p.outputs) {
+        out.push_str(&format!("    {target} = {};\n", operand(p, names, o, ty)?));
     }
     out.push_str(&format!("    return {u}_OK;\n}}\n"));
+    Ok(out)
+}
+
+fn gain_shape(unit: &Unit, f: &Function, ty: Float) -> Shape {
+    let p = &f.program;
+    Shape {
+        signature: signature(unit, f, ty),
+        names: p.arguments.clone(),
+        inputs: p.arguments.clone(),
+        condition_macro: format!("{}_CONDITION", macro_prefix(unit, f)),
+        targets: (0..p.outputs.len()).map(|k| format!("gain[{k}]")).collect(),
+    }
+}
+
+fn step_name(unit: &Unit, pole_set: Option<&str>, ty: Float) -> String {
+    let base = match pole_set {
+        None => format!("{}_step", unit.name),
+        Some(s) => format!("{}_{s}_step", unit.name),
+    };
+    match ty {
+        Float::F64 => base,
+        Float::F32 => format!("{base}_f32"),
+    }
+}
+
+fn step_signature(unit: &Unit, s: &StepProgram, pole_set: Option<&str>, ty: Float) -> String {
+    let t = ctype(ty);
+    let u = upper(&unit.name);
+    let mut args: Vec<String> = s.program.arguments[..s.parameters]
+        .iter()
+        .map(|a| format!("{t} {a}"))
+        .collect();
+    args.push(format!("const {t} x[{u}_STATES]"));
+    args.push(format!("const {t} y[{u}_MEASUREMENTS]"));
+    args.push(format!("const {t} gain[{u}_STATES * {u}_MEASUREMENTS]"));
+    args.push(format!("{t} x_next[{u}_STATES]"));
+    format!("int {}({})", step_name(unit, pole_set, ty), args.join(", "))
+}
+
+fn step_shape(unit: &Unit, s: &StepProgram, ty: Float) -> Shape {
+    let p = &s.program;
+    let names: Vec<String> = (0..p.arguments.len())
+        .map(|i| match s.argument(i) {
+            StepArgument::Parameter(k) => p.arguments[k].clone(),
+            StepArgument::Gain(r, c) => format!("gain[{}]", r * s.m + c),
+            StepArgument::State(j) => format!("x[{j}]"),
+            StepArgument::Measurement(k) => format!("y[{k}]"),
+        })
+        .collect();
+    Shape {
+        signature: step_signature(unit, s, None, ty),
+        inputs: names.clone(),
+        names,
+        condition_macro: format!("{}_STEP_CONDITION", upper(&unit.name)),
+        targets: (0..s.n).map(|i| format!("x_next[{i}]")).collect(),
+    }
+}
+
+/// Header lines of the observer update.
+fn step_header(unit: &Unit, s: &StepProgram) -> String {
+    let u = upper(&unit.name);
+    let mut out = comment_block(&step_doc(unit, s));
+    out.push_str(&format!(
+        "#define {u}_STATES {}\n#define {u}_MEASUREMENTS {}\n",
+        s.n, s.m
+    ));
+    for g in &s.program.guards {
+        out.push_str(&format!(
+            "#define {u}_STEP_CONDITION_{} ({}) /* {} */\n",
+            g.index,
+            -2 - g.index as i64,
+            g.text
+        ));
+    }
+    for ty in [Float::F64, Float::F32] {
+        out.push_str(&format!("{};\n", step_signature(unit, s, None, ty)));
+    }
+    out.push_str(
+        "/* The same update under each pole set's name (its gain has the same shape). */\n",
+    );
+    for f in &unit.functions {
+        for ty in [Float::F64, Float::F32] {
+            out.push_str(&format!(
+                "{};\n",
+                step_signature(unit, s, Some(&f.pole_set), ty)
+            ));
+        }
+    }
+    out.push('\n');
+    out
+}
+
+fn step_source(unit: &Unit, s: &StepProgram) -> Result<String, String> {
+    let mut out = String::new();
+    for ty in [Float::F64, Float::F32] {
+        out.push_str(&body(unit, &s.program, &step_shape(unit, s, ty), ty)?);
+        out.push('\n');
+    }
+    let params: Vec<&str> = s.program.arguments[..s.parameters]
+        .iter()
+        .map(String::as_str)
+        .collect();
+    let mut call_args = params.clone();
+    call_args.extend(["x", "y", "gain", "x_next"]);
+    for f in &unit.functions {
+        for ty in [Float::F64, Float::F32] {
+            out.push_str(&format!(
+                "{}\n{{\n    return {}({});\n}}\n\n",
+                step_signature(unit, s, Some(&f.pole_set), ty),
+                step_name(unit, None, ty),
+                call_args.join(", ")
+            ));
+        }
+    }
     Ok(out)
 }
 
@@ -220,13 +357,11 @@ pub fn source(unit: &Unit) -> Result<String, String> {
          -ffp-contract=off\n * (the default of GCC in ISO C mode) and FLT_EVAL_METHOD == 0. */\n\n",
     );
     let uses_abs = unit
-        .functions
-        .iter()
-        .any(|f| f.program.nodes.iter().any(|op| matches!(op, Op::Abs(_))));
-    let uses_finite = unit.functions.iter().any(|f| {
-        let p = &f.program;
-        !p.arguments.is_empty() || p.outputs.iter().any(|&o| p.nodes[o].is_operation())
-    });
+        .programs()
+        .any(|p| p.nodes.iter().any(|op| matches!(op, Op::Abs(_))));
+    let uses_finite = unit
+        .programs()
+        .any(|p| !p.arguments.is_empty() || p.outputs.iter().any(|&o| p.nodes[o].is_operation()));
     for ty in [Float::F64, Float::F32] {
         let t = ctype(ty);
         let s = suffix(ty);
@@ -249,9 +384,12 @@ pub fn source(unit: &Unit) -> Result<String, String> {
     }
     for f in &unit.functions {
         for ty in [Float::F64, Float::F32] {
-            out.push_str(&body(unit, f, ty)?);
+            out.push_str(&body(unit, &f.program, &gain_shape(unit, f, ty), ty)?);
             out.push('\n');
         }
+    }
+    if let Some(s) = &unit.step {
+        out.push_str(&step_source(unit, s)?);
     }
     Ok(out.trim_end().to_string() + "\n")
 }

@@ -24,7 +24,7 @@ pub mod c;
 pub mod rust;
 
 use crate::derive::DerivedGain;
-use crate::ir::{self, BuildError, Program};
+use crate::ir::{self, BuildError, Program, StepProgram};
 use crate::spec::Spec;
 use rug::Rational;
 use sha2::{Digest, Sha256};
@@ -65,6 +65,18 @@ pub struct Unit {
     /// `L` or `K`.
     pub gain_name: String,
     pub functions: Vec<Function>,
+    /// The observer update `x̂⁺ = A x̂ + L (C x̂ − y)` (observer specs).
+    pub step: Option<StepProgram>,
+}
+
+impl Unit {
+    /// Every program of the unit: the gain functions, then the update.
+    pub fn programs(&self) -> impl Iterator<Item = &Program> {
+        self.functions
+            .iter()
+            .map(|f| &f.program)
+            .chain(self.step.as_ref().map(|s| &s.program))
+    }
 }
 
 /// Hex SHA-256 of `text`.
@@ -117,6 +129,7 @@ pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, BuildError> {
         .to_string(),
         gain_name: if observer { "L" } else { "K" }.to_string(),
         functions,
+        step: ir::step(spec)?,
     })
 }
 
@@ -227,6 +240,37 @@ pub fn function_doc(unit: &Unit, f: &Function) -> Vec<String> {
                     " (needed by the derivation, not a denominator)"
                 }
             ));
+        }
+    }
+    out
+}
+
+/// Documentation lines of the observer update, shared by the printers.
+pub fn step_doc(unit: &Unit, s: &StepProgram) -> Vec<String> {
+    let p = &s.program;
+    let mut out = vec![
+        format!(
+            "Observer update x_next = A x + {g} (C x - y), the innovation form: the \
+             innovation C x - y is formed first, then scaled by {g}, which keeps the \
+             round-off of large gains off the state. {n} states, {m} measurement(s), \
+             parameters ({}); {g} is the gain of any pole set ({n}x{m}, row-major). \
+             x_next may be the same array as x.",
+            p.arguments[..s.parameters].join(", "),
+            g = unit.gain_name,
+            n = s.n,
+            m = s.m,
+        ),
+        format!("Update: {}.", p.formula_counts()),
+    ];
+    if p.guards.is_empty() {
+        out.push("Conditions: none.".to_string());
+    } else {
+        out.push(
+            "Conditions (return code: factor of a denominator of A or C that must not vanish):"
+                .to_string(),
+        );
+        for g in &p.guards {
+            out.push(format!("  {}: {}", -2 - g.index as i64, g.text));
         }
     }
     out

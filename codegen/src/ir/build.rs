@@ -60,14 +60,17 @@ impl From<AlgebraError> for BuildError {
 
 /// A node whose value is `±node`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-struct Signed {
+pub(super) struct Signed {
     node: NodeId,
     neg: bool,
 }
 
 impl Signed {
-    fn pos(node: NodeId) -> Signed {
+    pub(super) fn pos(node: NodeId) -> Signed {
         Signed { node, neg: false }
+    }
+    pub(super) fn flip_sign(self) -> Signed {
+        self.flip(true)
     }
     fn flip(self, by: bool) -> Signed {
         Signed {
@@ -83,7 +86,7 @@ type Atoms = Vec<(NodeId, u32)>;
 /// tries every combination and keeps the smallest program (ties: the
 /// first), which is deterministic and cheap next to the derivation.
 #[derive(Clone, Copy, Debug)]
-struct Strategy {
+pub(super) struct Strategy {
     /// Build a Horner step's power of a variable group as a power of the
     /// group's product (`(Ωh)²`) before multiplying the tail's gcd into it.
     group_powers: bool,
@@ -93,6 +96,14 @@ struct Strategy {
 }
 
 impl Strategy {
+    /// The first strategy [`Strategy::all`] tries.
+    pub(super) fn first() -> Strategy {
+        Strategy {
+            group_powers: true,
+            denominators_first: true,
+        }
+    }
+
     fn all() -> impl Iterator<Item = Strategy> {
         (0..4u8).map(|k| Strategy {
             group_powers: k & 1 == 0,
@@ -102,12 +113,12 @@ impl Strategy {
 }
 
 #[derive(Clone)]
-struct Builder {
+pub(super) struct Builder {
     strategy: Strategy,
     nodes: Vec<Op>,
     index: BTreeMap<Op, NodeId>,
     /// Value of each variable of the emission ring.
-    vars: Vec<Signed>,
+    pub(super) vars: Vec<Signed>,
     poly_memo: BTreeMap<String, Signed>,
     products: BTreeMap<Atoms, NodeId>,
     pool: Vec<Poly>,
@@ -121,7 +132,7 @@ struct Builder {
 type Factored = (Vec<(Poly, u32)>, bool);
 
 #[derive(Default)]
-struct Cache {
+pub(super) struct Cache {
     factors: BTreeMap<String, Factored>,
     gcds: BTreeMap<(String, String), Poly>,
 }
@@ -153,7 +164,7 @@ impl Builder {
         self.cache.borrow_mut().gcds.insert(key, g.clone());
         Ok(g)
     }
-    fn new(
+    pub(super) fn new(
         nargs: usize,
         pool: Vec<Poly>,
         strategy: Strategy,
@@ -175,7 +186,11 @@ impl Builder {
         b
     }
 
-    fn node(&mut self, op: Op) -> NodeId {
+    pub(super) fn into_nodes(self) -> Vec<Op> {
+        self.nodes
+    }
+
+    pub(super) fn node(&mut self, op: Op) -> NodeId {
         if let Some(&id) = self.index.get(&op) {
             return id;
         }
@@ -185,7 +200,7 @@ impl Builder {
         id
     }
 
-    fn konst(&mut self, q: &Rational) -> Signed {
+    pub(super) fn konst(&mut self, q: &Rational) -> Signed {
         let neg = *q < 0;
         let id = self.node(Op::Const(q.clone().abs()));
         Signed { node: id, neg }
@@ -199,7 +214,7 @@ impl Builder {
     }
 
     /// `a + b` with signs folded into the operation.
-    fn add(&mut self, a: Signed, b: Signed) -> Signed {
+    pub(super) fn add(&mut self, a: Signed, b: Signed) -> Signed {
         if self.const_value(a.node).is_some_and(|q| *q == 0) {
             return b;
         }
@@ -219,7 +234,7 @@ impl Builder {
         }
     }
 
-    fn mul(&mut self, a: Signed, b: Signed) -> Signed {
+    pub(super) fn mul(&mut self, a: Signed, b: Signed) -> Signed {
         let neg = a.neg ^ b.neg;
         if self.const_value(a.node).is_some_and(|q| *q == 1) {
             return Signed { node: b.node, neg };
@@ -264,7 +279,7 @@ impl Builder {
 
     /// The node of `s` itself, absorbing a pending sign into the node that
     /// produced it where that costs nothing.
-    fn materialize(&mut self, s: Signed) -> NodeId {
+    pub(super) fn materialize(&mut self, s: Signed) -> NodeId {
         if !s.neg {
             return s.node;
         }
@@ -586,7 +601,7 @@ impl Builder {
         }
     }
 
-    fn rational(&mut self, r: &RationalFunction) -> Result<Signed, BuildError> {
+    pub(super) fn rational(&mut self, r: &RationalFunction) -> Result<Signed, BuildError> {
         if r.is_zero() {
             return Ok(self.konst(&Rational::from(0)));
         }
@@ -602,7 +617,7 @@ impl Builder {
     }
 
     /// `|p|` and `Σ |terms of p|` for a guard.
-    fn guard(&mut self, p: &Poly) -> Result<(NodeId, Option<NodeId>), BuildError> {
+    pub(super) fn guard(&mut self, p: &Poly) -> Result<(NodeId, Option<NodeId>), BuildError> {
         let v = self.poly(p)?;
         let magnitude = self.node(Op::Abs(v.node));
         let terms = p.terms();
@@ -896,7 +911,7 @@ fn next_set(next: &mut Vec<Signed>, k: usize, term: Signed, b: &mut Builder) {
 
 /// Orders the reachable nodes (guards' first), renumbers them and names the
 /// temporaries in order of first use.
-fn schedule(
+pub(super) fn schedule(
     nodes: Vec<Op>,
     guards: Vec<Guard>,
     outputs: Vec<NodeId>,

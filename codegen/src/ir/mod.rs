@@ -15,11 +15,13 @@
 
 pub mod build;
 mod factor;
+pub mod step;
 
 use rug::Rational;
 use std::fmt;
 
 pub use build::{build, BuildError};
+pub use step::{step, StepArgument, StepProgram};
 
 /// Index of a node in [`Program::nodes`].
 pub type NodeId = usize;

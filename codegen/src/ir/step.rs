@@ -1,0 +1,161 @@
+//! The observer update as a [`Program`]: `x̂⁺ = A x̂ + L (C x̂ − y)`, the
+//! innovation form. The innovation `e = C x̂ − y` is formed first and only
+//! then scaled by the gain, so the large deadbeat gains (~1/(Ωh)³ for the
+//! paper's roll/yaw channel) multiply a small difference instead of being
+//! applied to `C x̂` and `y` separately as in `(A + L C) x̂ − L y`, where
+//! their products cancel and leave the round-off of each.
+//!
+//! Arguments, in order: the spec's parameters, the gain entries `L[i][k]`
+//! (row-major), the state estimate `x̂[j]`, the measurement `y[k]`; the
+//! outputs are `x̂⁺[i]`. The validity conditions are the denominators of
+//! `A` and `C` (e.g. `Jx ≠ 0` where `A` divides by `Jx`).
+
+use super::build::{schedule, Builder, Cache, Signed, Strategy};
+use super::{BuildError, Guard, Program};
+use crate::algebra::{coprime_squarefree_basis, Poly, RationalFunction, Ring};
+use crate::spec::{Spec, Synthesis};
+use rug::Rational;
+use std::cell::RefCell;
+use std::rc::Rc;
+
+/// The program of the observer update and the shape of its arguments.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct StepProgram {
+    pub program: Program,
+    /// Number of leading parameter arguments.
+    pub parameters: usize,
+    /// States.
+    pub n: usize,
+    /// Measurements.
+    pub m: usize,
+}
+
+impl StepProgram {
+    /// What argument `i` of the program is.
+    pub fn argument(&self, i: usize) -> StepArgument {
+        let k = self.parameters;
+        let gains = self.n * self.m;
+        if i < k {
+            StepArgument::Parameter(i)
+        } else if i < k + gains {
+            let g = i - k;
+            StepArgument::Gain(g / self.m, g % self.m)
+        } else if i < k + gains + self.n {
+            StepArgument::State(i - k - gains)
+        } else {
+            StepArgument::Measurement(i - k - gains - self.n)
+        }
+    }
+}
+
+/// The role of a step program's argument.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepArgument {
+    Parameter(usize),
+    /// `L[row][column]`.
+    Gain(usize, usize),
+    State(usize),
+    Measurement(usize),
+}
+
+/// The observer update of an observer spec; `None` for a controller spec.
+pub fn step(spec: &Spec) -> Result<Option<StepProgram>, BuildError> {
+    if spec.synthesis != Synthesis::Observer {
+        return Ok(None);
+    }
+    let Some(c_rows) = spec.c.as_ref() else {
+        return Ok(None);
+    };
+    let ring = Ring::new(&spec.parameters)?;
+    let matrix = |rows: &[Vec<crate::algebra::expr::Expr>]| -> Result<Vec<Vec<RationalFunction>>, BuildError> {
+        rows.iter()
+            .map(|row| {
+                row.iter()
+                    .map(|e| RationalFunction::from_expr(&ring, e).map_err(BuildError::from))
+                    .collect()
+            })
+            .collect()
+    };
+    let a = matrix(&spec.a)?;
+    let c = matrix(c_rows)?;
+    let (n, m, k) = (a.len(), c.len(), spec.parameters.len());
+    let mut names = spec.parameters.clone();
+    for i in 0..n {
+        for j in 0..m {
+            names.push(format!("L[{i}][{j}]"));
+        }
+    }
+    names.extend((0..n).map(|j| format!("x[{j}]")));
+    names.extend((0..m).map(|j| format!("y[{j}]")));
+    let denominators: Vec<Poly> = a
+        .iter()
+        .chain(&c)
+        .flatten()
+        .map(|r| r.denom().clone())
+        .collect();
+    let conditions = coprime_squarefree_basis(&denominators)?;
+    let cache = Rc::new(RefCell::new(Cache::default()));
+    let mut b = Builder::new(names.len(), conditions.clone(), Strategy::first(), cache);
+    let mut guards = Vec::new();
+    for (index, f) in conditions.iter().enumerate() {
+        let (magnitude, scale) = b.guard(f)?;
+        guards.push(Guard {
+            index,
+            text: f.to_string(),
+            in_formula: true,
+            magnitude,
+            scale,
+        });
+    }
+    let arg =
+        |b: &Builder, i: usize| -> Signed { b.vars.get(i).copied().unwrap_or(Signed::pos(i)) };
+    let state = |b: &Builder, j: usize| arg(b, k + n * m + j);
+    // Σ_j M[i][j] x̂[j], zero entries skipped.
+    let row_times_state =
+        |b: &mut Builder, row: &[RationalFunction]| -> Result<Option<Signed>, BuildError> {
+            let mut acc: Option<Signed> = None;
+            for (j, entry) in row.iter().enumerate() {
+                if entry.is_zero() {
+                    continue;
+                }
+                let coef = b.rational(entry)?;
+                let x = state(b, j);
+                let t = b.mul(coef, x);
+                acc = Some(match acc {
+                    None => t,
+                    Some(s) => b.add(s, t),
+                });
+            }
+            Ok(acc)
+        };
+    let mut innovation = Vec::with_capacity(m);
+    for (r, row) in c.iter().enumerate() {
+        let y = arg(&b, k + n * m + n + r).flip_sign();
+        let e = match row_times_state(&mut b, row)? {
+            None => y,
+            Some(cx) => b.add(cx, y),
+        };
+        innovation.push(e);
+    }
+    let mut outputs = Vec::with_capacity(n);
+    for (i, row) in a.iter().enumerate() {
+        let mut acc = row_times_state(&mut b, row)?;
+        for (r, &e) in innovation.iter().enumerate() {
+            let l = arg(&b, k + i * m + r);
+            let t = b.mul(l, e);
+            acc = Some(match acc {
+                None => t,
+                Some(s) => b.add(s, t),
+            });
+        }
+        let value = acc.unwrap_or_else(|| b.konst(&Rational::from(0)));
+        outputs.push(b.materialize(value));
+    }
+    let program = schedule(b.into_nodes(), guards, outputs, &names, n, 1);
+    Ok(Some(StepProgram {
+        program,
+        parameters: k,
+        n,
+        m,
+    }))
+}
