@@ -10,4 +10,5 @@ pub mod epp;
 pub mod ir;
 pub mod linalg;
 pub mod place;
+pub mod simulate;
 pub mod spec;

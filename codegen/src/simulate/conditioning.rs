@@ -1,0 +1,239 @@
+//! How usable a pole set is: gain size, transient peak and noise gain.
+//!
+//! For an observer with gain `L` the estimation error `e = x − x̂` obeys
+//!
+//! ```text
+//! e(k+1) = F e(k) + L v(k),     F = A + L C,
+//! ```
+//!
+//! when the measurement is `y = C x + v` (sign: the residual `C x̂ − y`
+//! contains `−v`, and `e` subtracts the estimate). The report gives
+//!
+//! * the gain's size, `‖L‖₂` and its largest entry;
+//! * the transient peak `max_k ‖F^k‖₂` — the largest error, over all unit
+//!   initial errors, at any step (`F^k` computed **exactly** in rationals:
+//!   with entries near 1e10, `F^k` in f64 would be round-off);
+//! * the steady-state error covariance for white measurement noise of
+//!   standard deviation σ on each output, the solution of the discrete
+//!   Lyapunov equation `P = F P Fᵀ + σ² L Lᵀ`, and the standard deviation
+//!   `√P_ii` of each state's error. `P = σ² P₁` and `P₁` is solved
+//!   **exactly** as the linear system `(I − F ⊗ F) vec P₁ = vec(L Lᵀ)` over
+//!   Q (Kronecker form, n² unknowns; fine for n ≤ 12), so the answer has no
+//!   conditioning problem even when F has 1e10 entries; the result is
+//!   checked to satisfy the equation exactly.
+//!
+//! The default σ, [`DEFAULT_SIGMA`], is 1e-3 rad: a typical infrared
+//! local-vertical (horizon) sensor's 1σ noise, about 0.06°.
+
+use crate::linalg::rational::{self, QMatrix};
+use nalgebra::DMatrix;
+use rug::Rational;
+
+/// Default measurement noise σ, rad (1σ of a typical local-vertical sensor).
+pub const DEFAULT_SIGMA: f64 = 1e-3;
+
+/// Longest horizon for the transient peak.
+const MAX_HORIZON: usize = 400;
+
+/// The conditioning of an observer design.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Conditioning {
+    /// `‖L‖₂` (spectral norm).
+    pub gain_norm: f64,
+    /// `max |L_ij|`.
+    pub gain_max: f64,
+    /// `max_k ‖F^k‖₂` over the horizon examined, and the k where it occurs.
+    pub peak: f64,
+    pub peak_step: usize,
+    /// The first k with `F^k = 0` exactly (a deadbeat design), if met.
+    pub nilpotent_at: Option<usize>,
+    /// The horizon examined.
+    pub horizon: usize,
+    /// `√(P₁)_ii`: steady-state error standard deviation per unit σ, for each
+    /// state; `None` when F is not stable (no steady state).
+    pub noise_gain: Option<Vec<f64>>,
+}
+
+fn spectral_norm(m: &QMatrix) -> f64 {
+    let f = crate::place::to_f64(m);
+    if f.is_empty() {
+        return 0.0;
+    }
+    f.singular_values().max()
+}
+
+fn is_zero(m: &QMatrix) -> bool {
+    m.iter().all(|r| r.iter().all(|x| *x == 0))
+}
+
+/// The report for `F = A + L C`, exact `a`, `c`, `l` (an f64 gain can be
+/// passed exactly through [`super::gains::exact_from_f64`]).
+pub fn analyze(a: &QMatrix, c: &QMatrix, l: &QMatrix) -> Conditioning {
+    let n = a.len();
+    let f = rational::add(a, &rational::mul(l, c));
+    let gain_norm = spectral_norm(l);
+    let gain_max = l
+        .iter()
+        .flatten()
+        .map(|x| rational::to_f64_nearest(x).abs())
+        .fold(0.0, f64::max);
+
+    // Transient: stop at an exact zero power, once the norm has fallen a
+    // millionfold below the peak (after n steps), or at the horizon.
+    let mut power = identity(n);
+    let (mut peak, mut peak_step, mut nilpotent_at) = (1.0f64, 0usize, None);
+    let mut horizon = 0;
+    for k in 1..=MAX_HORIZON {
+        power = rational::mul(&f, &power);
+        horizon = k;
+        if is_zero(&power) {
+            nilpotent_at = Some(k);
+            break;
+        }
+        let norm = spectral_norm(&power);
+        if norm > peak {
+            peak = norm;
+            peak_step = k;
+        }
+        if k >= n && norm < 1e-6 * peak {
+            break;
+        }
+    }
+
+    let noise_gain = lyapunov(&f, &rational::mul(l, &rational::transpose(l))).map(|p| {
+        (0..n)
+            .map(|i| rational::to_f64_nearest(&p[i][i]).max(0.0).sqrt())
+            .collect()
+    });
+    Conditioning {
+        gain_norm,
+        gain_max,
+        peak,
+        peak_step,
+        nilpotent_at,
+        horizon,
+        noise_gain,
+    }
+}
+
+fn identity(n: usize) -> QMatrix {
+    (0..n)
+        .map(|i| (0..n).map(|j| Rational::from(u32::from(i == j))).collect())
+        .collect()
+}
+
+/// The exact solution of `P = F P Fᵀ + Q`, or `None` when `I − F ⊗ F` is
+/// singular or the solution is not a covariance (F not stable). Unknowns:
+/// the n(n+1)/2 entries of the symmetric P.
+pub fn lyapunov(f: &QMatrix, q: &QMatrix) -> Option<QMatrix> {
+    let n = f.len();
+    // Index the upper triangle.
+    let idx = |i: usize, j: usize| {
+        let (i, j) = if i <= j { (i, j) } else { (j, i) };
+        i * n - i * (i + 1) / 2 + j
+    };
+    let size = n * (n + 1) / 2;
+    // Row for equation (i, j), i ≤ j: P_ij − Σ_{k,l} F_ik F_jl P_kl = Q_ij.
+    let mut m: Vec<Vec<Rational>> = vec![vec![Rational::new(); size + 1]; size];
+    for i in 0..n {
+        for j in i..n {
+            let r = idx(i, j);
+            m[r][r] += 1u32;
+            for k in 0..n {
+                if f[i][k] == 0 {
+                    continue;
+                }
+                for l in 0..n {
+                    if f[j][l] == 0 {
+                        continue;
+                    }
+                    m[r][idx(k, l)] -= Rational::from(&f[i][k] * &f[j][l]);
+                }
+            }
+            m[r][size] = q[i][j].clone();
+        }
+    }
+    let sol = solve(m)?;
+    let p: QMatrix = (0..n)
+        .map(|i| (0..n).map(|j| sol[idx(i, j)].clone()).collect())
+        .collect();
+    // Check exactly, and that P is a covariance (diagonal ≥ 0).
+    let fp = rational::mul(&rational::mul(f, &p), &rational::transpose(f));
+    let back = rational::add(&fp, q);
+    if back != p || (0..n).any(|i| p[i][i] < 0) {
+        return None;
+    }
+    // A stable F gives a positive semidefinite P; an unstable one can still
+    // solve the equation, with an indefinite P. Cholesky-like check in f64
+    // is enough to tell (the entries are exact; their sign pattern decides).
+    let pf: DMatrix<f64> = crate::place::to_f64(&p);
+    if pf
+        .symmetric_eigenvalues()
+        .iter()
+        .any(|&e| e < -1e-9 * pf.norm())
+    {
+        return None;
+    }
+    Some(p)
+}
+
+/// Gauss–Jordan elimination over Q on an augmented matrix.
+fn solve(mut m: Vec<Vec<Rational>>) -> Option<Vec<Rational>> {
+    let size = m.len();
+    for col in 0..size {
+        let pivot = (col..size).find(|&r| m[r][col] != 0)?;
+        m.swap(col, pivot);
+        let inv = Rational::from(1) / m[col][col].clone();
+        for x in m[col].iter_mut().skip(col) {
+            *x *= &inv;
+        }
+        let pivot_row = m[col].clone();
+        for (r, row) in m.iter_mut().enumerate() {
+            if r == col || row[col] == 0 {
+                continue;
+            }
+            let factor = row[col].clone();
+            for (x, p) in row.iter_mut().zip(&pivot_row).skip(col) {
+                if *p != 0 {
+                    *x -= Rational::from(&factor * p);
+                }
+            }
+        }
+    }
+    Some(m.into_iter().map(|row| row[size].clone()).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn q(x: i64, d: u64) -> Rational {
+        Rational::from((x, d))
+    }
+
+    #[test]
+    fn scalar_lyapunov_is_the_geometric_series() {
+        // e⁺ = f e + l v: Var = l² / (1 − f²). f = 1/2, l = 1: 4/3.
+        let p = lyapunov(&vec![vec![q(1, 2)]], &vec![vec![q(1, 1)]]).unwrap();
+        assert_eq!(p[0][0], q(4, 3));
+        // Unstable: no steady state.
+        assert!(lyapunov(&vec![vec![q(2, 1)]], &vec![vec![q(1, 1)]]).is_none());
+    }
+
+    #[test]
+    fn deadbeat_double_integrator() {
+        // A = [[1, h], [0, 1]], C = [1 0], L = (−2, −1/h), h = 1/2.
+        let a = vec![vec![q(1, 1), q(1, 2)], vec![q(0, 1), q(1, 1)]];
+        let c = vec![vec![q(1, 1), q(0, 1)]];
+        let l = vec![vec![q(-2, 1)], vec![q(-2, 1)]];
+        let r = analyze(&a, &c, &l);
+        assert_eq!(r.nilpotent_at, Some(2));
+        // P = L Lᵀ + F L Lᵀ Fᵀ, F L = (−1 + (−2)/2·… ) computed by hand:
+        // F = [[−1, 1/2], [−2, 1]], F L = (2 − 1, 4 − 2) = (1, 2);
+        // P_11 = 4 + 1 = 5, P_22 = 4 + 4 = 8.
+        let ng = r.noise_gain.unwrap();
+        assert!((ng[0] - 5f64.sqrt()).abs() < 1e-15);
+        assert!((ng[1] - 8f64.sqrt()).abs() < 1e-15);
+        assert!((r.gain_norm - 8f64.sqrt()).abs() < 1e-15);
+    }
+}

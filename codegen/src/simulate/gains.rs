@@ -1,0 +1,87 @@
+//! Where an observer's gain comes from.
+//!
+//! * [`exact_gain`]: the decomposition run with the exact backend at
+//!   rational parameter values — rational annihilators and the
+//!   Moore–Penrose semi-inverse over Q, no rounding at all. This is the
+//!   gain of `polesynth derive` evaluated at the values, obtained without
+//!   the symbolic detour (the ring has no variables).
+//! * [`float_gain`]: `polesynth place`'s verified f64 gain.
+//!
+//! The generated functions (`polesynth-generated`) give the same f64 gains;
+//! the tests package checks that on the simulation itself.
+
+use crate::algebra::{RationalFunction, Ring};
+use crate::epp::{self, PoleBlock};
+use crate::linalg::exact::ExactBackend;
+use crate::linalg::rational::QMatrix;
+use crate::linalg::Backend;
+use crate::place::{self, ExactSystem, PlaceError};
+use crate::spec::Synthesis;
+use rug::Rational;
+
+/// The exact gain (`L`, n×m, or `K`, m×n) placing `poles` for `sys`.
+pub fn exact_gain(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> Result<QMatrix, String> {
+    place::check_levels(sys).map_err(|e| e.to_string())?;
+    let ring = Ring::new::<&str>(&[]).map_err(|e| e.to_string())?;
+    let mut be = ExactBackend::new(&ring);
+    let (a0, b0) = sys.level_zero();
+    let k = |q: &Rational| RationalFunction::constant(&ring, q.clone());
+    let to_m = |m: &QMatrix| {
+        let rows = m.len();
+        let cols = m.first().map_or(0, Vec::len);
+        be.from_fn(rows, cols, &mut |i, j| k(&m[i][j]))
+    };
+    let (a0, b0) = (to_m(&a0), to_m(&b0));
+    let poles: Vec<PoleBlock<RationalFunction>> = poles
+        .iter()
+        .map(|p| match p {
+            PoleBlock::Real(r) => PoleBlock::Real(k(r)),
+            PoleBlock::Pair { re, im } => PoleBlock::Pair {
+                re: k(re),
+                im: k(im),
+            },
+        })
+        .collect();
+    let dec = epp::decompose(&mut be, &a0, &b0, &poles).map_err(|e| e.to_string())?;
+    if let Some(e) = be.error() {
+        return Err(format!("engine: {e}"));
+    }
+    let g = match sys.synthesis {
+        Synthesis::Observer => be.transpose(&dec.gain_t),
+        Synthesis::Controller => dec.gain_t,
+    };
+    let (rows, cols) = be.shape(&g);
+    (0..rows)
+        .map(|i| {
+            (0..cols)
+                .map(|j| {
+                    be.entry(&g, i, j)
+                        .eval_rational(&[])
+                        .map_err(|e| format!("engine: {e}"))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The verified f64 gain of `polesynth place`, as a matrix of f64.
+pub fn float_gain(
+    sys: &ExactSystem,
+    poles: &[PoleBlock<Rational>],
+) -> Result<Vec<Vec<f64>>, PlaceError> {
+    let p = place::place(sys, poles)?;
+    Ok((0..p.gain.nrows())
+        .map(|i| (0..p.gain.ncols()).map(|j| p.gain[(i, j)]).collect())
+        .collect())
+}
+
+/// An f64 matrix taken exactly as rationals.
+pub fn exact_from_f64(m: &[Vec<f64>]) -> QMatrix {
+    m.iter()
+        .map(|row| {
+            row.iter()
+                .map(|&x| Rational::from_f64(x).unwrap_or_default())
+                .collect()
+        })
+        .collect()
+}

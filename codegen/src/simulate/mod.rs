@@ -1,0 +1,573 @@
+//! `polesynth simulate`: the observer run against the model and against
+//! the nonlinear spacecraft, in f64, f32 or exact arithmetic.
+//!
+//! * [`arith`] — the [`Scalar`] trait: one observer recursion for `f64`,
+//!   `f32` and exact `rug::Rational`;
+//! * [`plant`] — the spec's linear model and the paper's torque-free rigid
+//!   body (Euler's equations (4), kinematics (5), RK4);
+//! * [`observer`] — the predictor-form observer of DESIGN.md §3;
+//! * [`gains`] — exact gains (the decomposition over Q) and `place`'s f64 gains;
+//! * [`conditioning`] — gain size, transient peak and noise gain (discrete
+//!   Lyapunov equation, solved exactly);
+//! * [`plot`] — the paper's figure (|ω̃| per step, log scale) with `plotters`.
+//!
+//! # One channel per spec
+//!
+//! A spec is one observer channel (the roll/yaw channel from γ, the pitch
+//! channel from ϑ). [`simulate`] takes several channels and runs them side
+//! by side on the same time grid: against the linear plant each channel has
+//! its own model; against the rigid body all channels observe **one** body,
+//! each through its own measurement (`C` applied to the body's values of the
+//! channel's states, matched by name).
+//!
+//! # Example
+//!
+//! ```
+//! use polesynth::simulate::{self, Arith, Options, PlantKind};
+//! use polesynth::spec::Spec;
+//! let spec = Spec::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../specs/pitch.toml"))).unwrap();
+//! let ch = simulate::Channel::from_spec(&spec, &[], "deadbeat", &[]).unwrap();
+//! let opts = Options { arith: Arith::Exact, plant: PlantKind::Linear, steps: 3, ..Options::default() };
+//! let trace = simulate::simulate(&[ch], &opts).unwrap();
+//! // Deadbeat in exact arithmetic: the error is exactly zero from step 2 (n = 2).
+//! assert!(trace.steps[2..].iter().all(|s| s.error.iter().all(|e| *e == 0.0)));
+//! ```
+
+pub mod arith;
+pub mod conditioning;
+pub mod gains;
+pub mod observer;
+pub mod plant;
+pub mod plot;
+
+pub use arith::Scalar;
+pub use plant::{BodyParams, RigidBody};
+
+use crate::epp::PoleBlock;
+use crate::linalg::rational::QMatrix;
+use crate::place::{self, ExactSystem, NumericPoles};
+use crate::spec::{Spec, Synthesis};
+use observer::Observer;
+use plant::LinearPlant;
+use rug::Rational;
+use std::fmt;
+
+/// The number type of the observer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Arith {
+    F64,
+    F32,
+    Exact,
+}
+
+impl Arith {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Arith::F64 => "f64",
+            Arith::F32 => "f32",
+            Arith::Exact => "exact",
+        }
+    }
+}
+
+/// What the observer is run against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlantKind {
+    /// The spec's linear discrete model.
+    Linear,
+    /// The paper's nonlinear torque-free rigid body.
+    Nonlinear,
+}
+
+impl PlantKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlantKind::Linear => "linear",
+            PlantKind::Nonlinear => "nonlinear",
+        }
+    }
+}
+
+/// Which gain a floating-point observer uses (exact arithmetic always uses
+/// the exact gain).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GainSource {
+    /// `polesynth place`'s verified f64 gain.
+    Place,
+    /// The exact gain rounded to nearest.
+    Exact,
+}
+
+/// Options of a run.
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub arith: Arith,
+    pub plant: PlantKind,
+    /// Observer updates; the trace has `steps + 1` records (k = 0..=steps).
+    pub steps: usize,
+    pub gain: GainSource,
+    /// The rigid body (nonlinear plant only).
+    pub body: BodyParams,
+    /// Sample period, s (nonlinear plant only).
+    pub h: f64,
+    /// RK4 substeps per sample (nonlinear plant only).
+    pub substeps: usize,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            arith: Arith::F64,
+            plant: PlantKind::Linear,
+            steps: 10,
+            gain: GainSource::Place,
+            body: BodyParams::PAPER,
+            h: 0.5,
+            substeps: plant::DEFAULT_SUBSTEPS,
+        }
+    }
+}
+
+/// The paper's initial state, by state name (SI units). `theta_dot` is the
+/// pitch rate relative to the orbital frame (see [`plant`]).
+pub const PAPER_INITIAL: &[(&str, &str)] = &[
+    ("gamma", "0.1"),
+    ("omega_x", "0.005"),
+    ("psi", "-0.1"),
+    ("omega_y", "0.002"),
+    ("theta", "0.1"),
+    ("theta_dot", "0.003"),
+];
+
+/// One observer channel, ready to run.
+#[derive(Clone, Debug)]
+pub struct Channel {
+    /// The spec's name.
+    pub name: String,
+    pub pole_set: String,
+    /// State names (the spec's `states`, or `x1…xn`).
+    pub states: Vec<String>,
+    /// `A` and `C` at the parameter values, exact.
+    pub a: QMatrix,
+    pub c: QMatrix,
+    /// The exact gain `L`.
+    pub exact_gain: QMatrix,
+    /// `place`'s f64 gain `L`.
+    pub float_gain: Vec<Vec<f64>>,
+    /// Initial true state (linear plant), exact.
+    pub x0: Vec<Rational>,
+    /// Parameter values used.
+    pub values: Vec<(String, Rational)>,
+}
+
+/// Why a channel could not be set up or run. `key` is a spec key (for the
+/// line) when the problem is in the spec.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SimError {
+    pub key: Option<String>,
+    pub message: String,
+    /// Bad input (exit 2) or a failed job (exit 1).
+    pub bad_input: bool,
+}
+
+impl fmt::Display for SimError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(k) = &self.key {
+            write!(f, "key `{k}`: ")?;
+        }
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for SimError {}
+
+fn input(key: Option<&str>, message: String) -> SimError {
+    SimError {
+        key: key.map(str::to_string),
+        message,
+        bad_input: true,
+    }
+}
+
+fn job(message: String) -> SimError {
+    SimError {
+        key: None,
+        message,
+        bad_input: false,
+    }
+}
+
+impl Channel {
+    /// The channel of `spec` for pole set `pole_set`, at `values` (all the
+    /// spec's parameters and any pole symbols, as from
+    /// [`crate::cli::place::numeric_values`]; empty means the spec's
+    /// `[values]`), started at the paper's initial state overridden by `x0`
+    /// (state name, exact value).
+    pub fn from_spec(
+        spec: &Spec,
+        values: &[(String, Rational)],
+        pole_set: &str,
+        x0: &[(String, Rational)],
+    ) -> Result<Channel, SimError> {
+        if spec.synthesis != Synthesis::Observer {
+            return Err(input(
+                Some("synthesis"),
+                "simulate runs observers; this spec is a controller".into(),
+            ));
+        }
+        let values: Vec<(String, Rational)> = if values.is_empty() && !spec.parameters.is_empty() {
+            let v = spec
+                .numeric_values(&[])
+                .map_err(|e| input(Some(&e.key), e.message))?;
+            spec.parameters.iter().cloned().zip(v).collect()
+        } else {
+            values.to_vec()
+        };
+        let (index, set) = spec
+            .pole_sets
+            .iter()
+            .enumerate()
+            .find(|(_, p)| p.name == pole_set)
+            .ok_or_else(|| {
+                input(
+                    None,
+                    format!(
+                        "--poles {pole_set}: no such pole set (the spec has: {})",
+                        spec.pole_sets
+                            .iter()
+                            .map(|p| p.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                )
+            })?;
+        let sys =
+            ExactSystem::from_spec(spec, &values).map_err(|e| input(Some(&e.key), e.message))?;
+        let poles: Vec<PoleBlock<Rational>> = match place::numeric_poles(set, &values, index)
+            .map_err(|e| input(Some(&e.key), e.message))?
+        {
+            NumericPoles::Poles(p) => p,
+            NumericPoles::Unavailable(why) => {
+                return Err(input(
+                    Some(&format!("poles[{index}]")),
+                    format!("pole set `{pole_set}`: {why}"),
+                ))
+            }
+        };
+        if poles.iter().any(|p| matches!(p, PoleBlock::Pair { .. })) && spec.m() == 1 {
+            return Err(input(
+                Some(&format!("poles[{index}].values")),
+                format!(
+                    "pole set `{pole_set}`: a complex pair cannot be placed with one output \
+                     (DESIGN.md §3)"
+                ),
+            ));
+        }
+        let float_gain = gains::float_gain(&sys, &poles).map_err(|e| match e {
+            place::PlaceError::Recursion(crate::epp::EppError::Poles(e)) => input(
+                Some(&format!("poles[{index}].values")),
+                format!("pole set `{pole_set}`: {e}"),
+            ),
+            e => job(format!("pole set `{pole_set}`: {e}")),
+        })?;
+        let exact_gain =
+            gains::exact_gain(&sys, &poles).map_err(|e| job(format!("exact gain: {e}")))?;
+        let n = spec.n();
+        let states: Vec<String> = spec
+            .states
+            .clone()
+            .unwrap_or_else(|| (1..=n).map(|i| format!("x{i}")).collect());
+        let mut start = Vec::with_capacity(n);
+        for s in &states {
+            let given = x0
+                .iter()
+                .find(|(name, _)| name == s)
+                .map(|(_, v)| v.clone());
+            let paper = PAPER_INITIAL
+                .iter()
+                .find(|(name, _)| name == s)
+                .and_then(|(_, v)| parse_decimal(v));
+            match given.or(paper) {
+                Some(v) => start.push(v),
+                None => {
+                    return Err(input(
+                        Some("states"),
+                        format!(
+                            "no initial value for state `{s}`: the paper gives {}; set others \
+                             with --x0 {s}=VALUE",
+                            PAPER_INITIAL
+                                .iter()
+                                .map(|(n, _)| *n)
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    ))
+                }
+            }
+        }
+        Ok(Channel {
+            name: spec.name.clone(),
+            pole_set: pole_set.to_string(),
+            states,
+            a: sys.a,
+            c: sys.io,
+            exact_gain,
+            float_gain,
+            x0: start,
+            values,
+        })
+    }
+
+    /// The value of a parameter, if the channel has it.
+    pub fn value(&self, name: &str) -> Option<&Rational> {
+        self.values.iter().find(|(n, _)| n == name).map(|(_, v)| v)
+    }
+}
+
+/// An exact decimal such as `-0.1`.
+pub fn parse_decimal(s: &str) -> Option<Rational> {
+    let e = crate::algebra::expr::Expr::parse(s).ok()?;
+    e.eval_rational(&|_| None).ok()
+}
+
+/// One record of a run: the states of every channel, concatenated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Step {
+    pub k: usize,
+    pub truth: Vec<f64>,
+    pub estimate: Vec<f64>,
+    /// `truth − estimate`, computed exactly from the two values held (so an
+    /// exact run's zero is a true zero), then rounded.
+    pub error: Vec<f64>,
+}
+
+/// A run: channels and their records.
+#[derive(Clone, Debug)]
+pub struct Trace {
+    pub arith: Arith,
+    pub plant: PlantKind,
+    /// `(channel name, pole set, state names)`.
+    pub channels: Vec<(String, String, Vec<String>)>,
+    pub steps: Vec<Step>,
+}
+
+impl Trace {
+    /// All state names, in column order.
+    pub fn state_names(&self) -> Vec<String> {
+        self.channels
+            .iter()
+            .flat_map(|(_, _, s)| s.iter().cloned())
+            .collect()
+    }
+
+    /// Column of a state by name.
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.state_names().iter().position(|s| s == name)
+    }
+}
+
+/// The largest number of steps [`simulate`] accepts (the exact plant's
+/// numbers grow by tens of bits per step).
+pub const MAX_STEPS: usize = 100_000;
+
+/// Runs the channels.
+pub fn simulate(channels: &[Channel], opts: &Options) -> Result<Trace, SimError> {
+    if opts.steps > MAX_STEPS {
+        return Err(input(
+            None,
+            format!("--steps {}: at most {MAX_STEPS}", opts.steps),
+        ));
+    }
+    let mut names: Vec<&str> = Vec::new();
+    for ch in channels {
+        for s in &ch.states {
+            if names.contains(&s.as_str()) {
+                return Err(input(
+                    Some("states"),
+                    format!(
+                        "state `{s}` appears in two channels; give specs with distinct state names"
+                    ),
+                ));
+            }
+            names.push(s);
+        }
+    }
+    if opts.plant == PlantKind::Nonlinear {
+        for s in &names {
+            if !plant::BODY_STATES.contains(s) {
+                return Err(input(
+                    Some("states"),
+                    format!(
+                        "--plant nonlinear: the rigid body has no state `{s}` (it has {})",
+                        plant::BODY_STATES.join(", ")
+                    ),
+                ));
+            }
+        }
+    }
+    let per_channel: Vec<Vec<Step>> = match opts.arith {
+        Arith::F64 => run_all::<f64>(channels, opts),
+        Arith::F32 => run_all::<f32>(channels, opts),
+        Arith::Exact => run_all::<Rational>(channels, opts),
+    };
+    // Concatenate the channels' columns per step.
+    let steps = (0..=opts.steps)
+        .map(|k| {
+            let mut s = Step {
+                k,
+                truth: Vec::new(),
+                estimate: Vec::new(),
+                error: Vec::new(),
+            };
+            for ch in &per_channel {
+                s.truth.extend_from_slice(&ch[k].truth);
+                s.estimate.extend_from_slice(&ch[k].estimate);
+                s.error.extend_from_slice(&ch[k].error);
+            }
+            s
+        })
+        .collect();
+    Ok(Trace {
+        arith: opts.arith,
+        plant: opts.plant,
+        channels: channels
+            .iter()
+            .map(|c| (c.name.clone(), c.pole_set.clone(), c.states.clone()))
+            .collect(),
+        steps,
+    })
+}
+
+fn gain_in<S: Scalar>(ch: &Channel, src: GainSource) -> arith::Mat<S> {
+    match (S::NAME, src) {
+        ("exact", _) | (_, GainSource::Exact) => arith::convert(&ch.exact_gain),
+        _ => ch
+            .float_gain
+            .iter()
+            .map(|r| r.iter().map(|&x| S::from_f64(x)).collect())
+            .collect(),
+    }
+}
+
+fn record<S: Scalar, T: Scalar>(k: usize, truth: &[T], est: &[S]) -> Step {
+    Step {
+        k,
+        truth: truth.iter().map(Scalar::to_f64).collect(),
+        estimate: est.iter().map(Scalar::to_f64).collect(),
+        error: truth
+            .iter()
+            .zip(est)
+            .map(|(t, e)| {
+                crate::linalg::rational::to_f64_nearest(&(t.to_rational() - e.to_rational()))
+            })
+            .collect(),
+    }
+}
+
+fn run_all<S: Scalar>(channels: &[Channel], opts: &Options) -> Vec<Vec<Step>> {
+    let mut observers: Vec<Observer<S>> = channels
+        .iter()
+        .map(|ch| {
+            Observer::new(
+                arith::convert(&ch.a),
+                arith::convert(&ch.c),
+                gain_in(ch, opts.gain),
+            )
+        })
+        .collect();
+    let mut out: Vec<Vec<Step>> = vec![Vec::with_capacity(opts.steps + 1); channels.len()];
+    match opts.plant {
+        PlantKind::Linear => {
+            // The truth is exact for an exact observer and f64 otherwise: its
+            // own round-off (1e-16 relative, no large gain to amplify it) is
+            // far below every effect shown.
+            if S::NAME == "exact" {
+                run_linear::<S, Rational>(channels, &mut observers, &mut out, opts.steps);
+            } else {
+                run_linear::<S, f64>(channels, &mut observers, &mut out, opts.steps);
+            }
+        }
+        PlantKind::Nonlinear => {
+            let x0 = |name: &str| {
+                channels
+                    .iter()
+                    .find_map(|c| {
+                        c.states
+                            .iter()
+                            .position(|s| s == name)
+                            .map(|i| c.x0[i].to_f64())
+                    })
+                    .or_else(|| {
+                        PAPER_INITIAL
+                            .iter()
+                            .find(|(n, _)| *n == name)
+                            .and_then(|(_, v)| parse_decimal(v))
+                            .map(|q| q.to_f64())
+                    })
+                    .unwrap_or(0.0)
+            };
+            let mut body = RigidBody::from_paper_states(
+                opts.body,
+                x0("gamma"),
+                x0("omega_x"),
+                x0("psi"),
+                x0("omega_y"),
+                x0("theta"),
+                x0("theta_dot"),
+            );
+            body.substeps = opts.substeps;
+            for k in 0..=opts.steps {
+                for (ci, ch) in channels.iter().enumerate() {
+                    let truth: Vec<f64> = ch
+                        .states
+                        .iter()
+                        .map(|s| body.state_by_name(s).unwrap_or(0.0))
+                        .collect();
+                    out[ci].push(record(k, &truth, &observers[ci].x));
+                    if k < opts.steps {
+                        let c: arith::Mat<f64> = arith::convert(&ch.c);
+                        let y: Vec<S> = arith::mat_vec(&c, &truth)
+                            .iter()
+                            .map(|&v| S::from_f64(v))
+                            .collect();
+                        observers[ci].step(&y);
+                    }
+                }
+                if k < opts.steps {
+                    body.advance(opts.h);
+                }
+            }
+        }
+    }
+    out
+}
+
+fn run_linear<S: Scalar, T: Scalar>(
+    channels: &[Channel],
+    observers: &mut [Observer<S>],
+    out: &mut [Vec<Step>],
+    steps: usize,
+) {
+    for (ci, ch) in channels.iter().enumerate() {
+        let mut plant: LinearPlant<T> = LinearPlant::new(&ch.a, &ch.c, &ch.x0);
+        let obs = &mut observers[ci];
+        for k in 0..=steps {
+            out[ci].push(record(k, &plant.x, &obs.x));
+            if k < steps {
+                let y: Vec<S> = plant
+                    .output()
+                    .iter()
+                    .map(|v| S::from_rational(&v.to_rational()))
+                    .collect();
+                obs.step(&y);
+                plant.step();
+            }
+        }
+    }
+}
+
+/// The conditioning report of a channel's design (exact gain), see
+/// [`conditioning`].
+pub fn conditioning(ch: &Channel) -> conditioning::Conditioning {
+    conditioning::analyze(&ch.a, &ch.c, &ch.exact_gain)
+}

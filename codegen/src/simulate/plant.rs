@@ -1,0 +1,322 @@
+//! The plants an observer is run against.
+//!
+//! * [`LinearPlant`]: the spec's own discrete model `x(k+1) = A x(k)`,
+//!   `y(k) = C x(k)` at the spec's parameter values, with zero input (free
+//!   motion, `M = 0`, so the `B u` term of the observer vanishes too).
+//! * [`RigidBody`]: the paper's nonlinear spacecraft — Euler's equations (4)
+//!   with zero torque and the kinematics (5) in the orbital frame —
+//!   integrated with fixed-step RK4.
+//!
+//! # The rigid body
+//!
+//! State: the Euler angles of the body relative to the orbital frame, roll
+//! γ, yaw ψ, pitch ϑ, and the absolute body rates ω = (ω_x, ω_y, ω_z) (body
+//! axes, relative to inertial space). The kinematics (5),
+//!
+//! ```text
+//! ω_x = γ̇ + (Ω − ϑ̇) sin ψ
+//! ω_y = ψ̇ cos γ − (Ω − ϑ̇) sin γ cos ψ
+//! ω_z = −(Ω − ϑ̇) cos γ cos ψ − ψ̇ sin γ
+//! ```
+//!
+//! solved for the angle rates (multiply the last two by cos γ, sin γ and add
+//! or subtract):
+//!
+//! ```text
+//! ψ̇ = ω_y cos γ − ω_z sin γ
+//! ϑ̇ = Ω + (ω_y sin γ + ω_z cos γ) / cos ψ
+//! γ̇ = ω_x + (ω_y sin γ + ω_z cos γ) tan ψ
+//! ```
+//!
+//! (singular at ψ = ±90°, far from orbital stabilization). They describe the
+//! rotation sequence pitch (about the orbit normal, total angle ϑ − Ωt
+//! relative to inertial axes), then yaw ψ, then roll γ: the body-from-inertial
+//! rotation is `R_x(γ) R_y(ψ) R_z(ϑ − Ω t)` (passive rotations), which is how
+//! [`RigidBody::inertial_momentum`] maps the angular momentum to inertial
+//! axes. Linearized, γ̇ ≈ ω_x − Ω ψ, ψ̇ ≈ ω_y + Ω γ, ω_z ≈ ϑ̇ − Ω — the
+//! spec's model (7), (11).
+//!
+//! Euler's equations with zero torque: `J_x ω̇_x = −(J_z − J_y) ω_y ω_z` and
+//! cyclically. No gravity-gradient torque is modelled: at Ω = 0.00113 rad/s
+//! it is of order 3Ω²ΔJ·angle ≈ 0.04 N·m here, which changes the rates by
+//! about 1e-7 rad/s over the paper's ten steps of 0.5 s — below every
+//! effect this simulator is built to show. Zero torque also makes the
+//! rotational energy and the inertial angular momentum exact invariants,
+//! which is how the integration is checked.
+//!
+//! # Relation to the linear channels
+//!
+//! The roll/yaw spec's states (γ, ω_x, ψ, ω_y) are the body's γ, ψ and
+//! absolute ω_x, ω_y. The pitch spec's states are (ϑ, ϑ̇): ϑ̇ is the pitch
+//! rate *relative to the orbital frame*, ω_z = ϑ̇ − Ω linearized by (7). The
+//! paper's initial "ω_z = 0.003" is that relative rate (the table reports
+//! ω̂_z settling at 0.0030, the initial value), so the body is started with
+//! ϑ̇(0) = 0.003 and the absolute ω_z(0) that gives it by (5).
+
+use rug::Rational;
+
+/// The linear discrete model of a spec, in exact or floating arithmetic.
+#[derive(Clone, Debug)]
+pub struct LinearPlant<S> {
+    pub a: super::arith::Mat<S>,
+    pub c: super::arith::Mat<S>,
+    pub x: Vec<S>,
+}
+
+impl<S: super::arith::Scalar> LinearPlant<S> {
+    /// The plant `(A, C)` started at `x0`.
+    pub fn new(a: &[Vec<Rational>], c: &[Vec<Rational>], x0: &[Rational]) -> Self {
+        LinearPlant {
+            a: super::arith::convert(a),
+            c: super::arith::convert(c),
+            x: x0.iter().map(S::from_rational).collect(),
+        }
+    }
+
+    /// The measurement `C x(k)`.
+    pub fn output(&self) -> Vec<S> {
+        super::arith::mat_vec(&self.c, &self.x)
+    }
+
+    /// `x(k+1) = A x(k)`.
+    pub fn step(&mut self) {
+        self.x = super::arith::mat_vec(&self.a, &self.x);
+    }
+}
+
+/// Principal moments of inertia and the orbital rate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyParams {
+    /// kg·m².
+    pub jx: f64,
+    pub jy: f64,
+    pub jz: f64,
+    /// Orbital rate Ω, rad/s.
+    pub omega: f64,
+}
+
+impl BodyParams {
+    /// The paper's inertias and our reference orbital rate (the paper does
+    /// not state Ω; 0.00113 rad/s is a low orbit, as in `specs/roll_yaw.toml`).
+    pub const PAPER: BodyParams = BodyParams {
+        jx: 77521.0,
+        jy: 274021.0,
+        jz: 238845.0,
+        omega: 0.00113,
+    };
+}
+
+/// The body's state: angles (γ, ψ, ϑ) and absolute body rates (ω_x, ω_y, ω_z).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyState {
+    pub gamma: f64,
+    pub psi: f64,
+    pub theta: f64,
+    pub omega: [f64; 3],
+}
+
+impl BodyState {
+    fn to_array(self) -> [f64; 6] {
+        [
+            self.gamma,
+            self.psi,
+            self.theta,
+            self.omega[0],
+            self.omega[1],
+            self.omega[2],
+        ]
+    }
+
+    fn from_array(v: [f64; 6]) -> Self {
+        BodyState {
+            gamma: v[0],
+            psi: v[1],
+            theta: v[2],
+            omega: [v[3], v[4], v[5]],
+        }
+    }
+}
+
+/// The torque-free rigid body in the orbital frame, integrated by RK4.
+#[derive(Clone, Debug)]
+pub struct RigidBody {
+    pub params: BodyParams,
+    pub state: BodyState,
+    /// Time since the start, s.
+    pub time: f64,
+    /// RK4 steps per sample period.
+    pub substeps: usize,
+}
+
+/// Default RK4 substeps per sample. The fastest motion is the body rate,
+/// |ω| h ≈ 3e-3 rad per 0.5 s sample: RK4's local error per substep of
+/// size τ is ~ (|ω|τ)^5 |ω|-scaled, so 20 substeps (τ = 25 ms) leave a
+/// global error ~1e-18 per sample, and the invariants are kept to
+/// round-off (tested to 1e-10 relative, measured ~1e-15).
+pub const DEFAULT_SUBSTEPS: usize = 20;
+
+impl RigidBody {
+    /// A body with the given angles, rates (γ, ω_x, ψ, ω_y) absolute, and the
+    /// pitch angle ϑ with its *relative* rate ϑ̇ (see the module docs).
+    pub fn from_paper_states(
+        params: BodyParams,
+        gamma: f64,
+        omega_x: f64,
+        psi: f64,
+        omega_y: f64,
+        theta: f64,
+        theta_dot: f64,
+    ) -> Self {
+        // (5): ω_z = −(Ω − ϑ̇) cos γ cos ψ − ψ̇ sin γ with ψ̇ = ω_y cos γ − ω_z sin γ:
+        // ω_z cos²γ = −(Ω − ϑ̇) cos γ cos ψ − ω_y sin γ cos γ.
+        let u = params.omega - theta_dot;
+        let omega_z = (-u * psi.cos() - omega_y * gamma.sin()) / gamma.cos();
+        RigidBody {
+            params,
+            state: BodyState {
+                gamma,
+                psi,
+                theta,
+                omega: [omega_x, omega_y, omega_z],
+            },
+            time: 0.0,
+            substeps: DEFAULT_SUBSTEPS,
+        }
+    }
+
+    /// The paper's initial conditions: (γ, ω_x, ψ, ω_y) = (0.1, 0.005, −0.1,
+    /// 0.002), (ϑ, ϑ̇) = (0.1, 0.003).
+    pub fn paper(params: BodyParams) -> Self {
+        Self::from_paper_states(params, 0.1, 0.005, -0.1, 0.002, 0.1, 0.003)
+    }
+
+    fn derivative(p: &BodyParams, v: &[f64; 6]) -> [f64; 6] {
+        let [g, psi, _theta, wx, wy, wz] = *v;
+        let (sg, cg) = g.sin_cos();
+        let (sp, cp) = psi.sin_cos();
+        let s = wy * sg + wz * cg;
+        [
+            wx + s * sp / cp,
+            wy * cg - wz * sg,
+            p.omega + s / cp,
+            -(p.jz - p.jy) * wy * wz / p.jx,
+            -(p.jx - p.jz) * wx * wz / p.jy,
+            -(p.jy - p.jx) * wx * wy / p.jz,
+        ]
+    }
+
+    /// The pitch rate relative to the orbital frame, ϑ̇, by (5).
+    pub fn theta_dot(&self) -> f64 {
+        Self::derivative(&self.params, &self.state.to_array())[2]
+    }
+
+    /// Advances by `dt` seconds in `self.substeps` RK4 steps.
+    pub fn advance(&mut self, dt: f64) {
+        let n = self.substeps.max(1);
+        let tau = dt / n as f64;
+        let p = self.params;
+        let mut v = self.state.to_array();
+        let axpy = |v: &[f64; 6], k: &[f64; 6], c: f64| -> [f64; 6] {
+            let mut out = *v;
+            for (o, ki) in out.iter_mut().zip(k) {
+                *o += c * ki;
+            }
+            out
+        };
+        for _ in 0..n {
+            let k1 = Self::derivative(&p, &v);
+            let k2 = Self::derivative(&p, &axpy(&v, &k1, tau / 2.0));
+            let k3 = Self::derivative(&p, &axpy(&v, &k2, tau / 2.0));
+            let k4 = Self::derivative(&p, &axpy(&v, &k3, tau));
+            for i in 0..6 {
+                v[i] += tau / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+        self.state = BodyState::from_array(v);
+        self.time += dt;
+    }
+
+    /// Rotational kinetic energy ½ Σ J ω², J.
+    pub fn energy(&self) -> f64 {
+        let [wx, wy, wz] = self.state.omega;
+        let p = &self.params;
+        0.5 * (p.jx * wx * wx + p.jy * wy * wy + p.jz * wz * wz)
+    }
+
+    /// The angular momentum in inertial axes, `R(γ, ψ, ϑ − Ωt)ᵀ J ω`
+    /// (module docs), N·m·s. Constant under zero torque — the check that
+    /// kinematics and dynamics are integrated consistently.
+    pub fn inertial_momentum(&self) -> [f64; 3] {
+        let [wx, wy, wz] = self.state.omega;
+        let p = &self.params;
+        let h = [p.jx * wx, p.jy * wy, p.jz * wz];
+        let s = &self.state;
+        // Body-from-inertial: R_x(γ) R_y(ψ) R_z(φ), φ = ϑ − Ω t; apply the
+        // transposes in reverse order to go from body to inertial.
+        let phi = s.theta - p.omega * self.time;
+        let rx_t = |v: [f64; 3], a: f64| {
+            let (sa, ca) = a.sin_cos();
+            [v[0], ca * v[1] - sa * v[2], sa * v[1] + ca * v[2]]
+        };
+        let ry_t = |v: [f64; 3], a: f64| {
+            let (sa, ca) = a.sin_cos();
+            [ca * v[0] + sa * v[2], v[1], -sa * v[0] + ca * v[2]]
+        };
+        let rz_t = |v: [f64; 3], a: f64| {
+            let (sa, ca) = a.sin_cos();
+            [ca * v[0] - sa * v[1], sa * v[0] + ca * v[1], v[2]]
+        };
+        rz_t(ry_t(rx_t(h, s.gamma), s.psi), phi)
+    }
+
+    /// The value of a spec state by name, if the body has it: `gamma`,
+    /// `omega_x`, `psi`, `omega_y`, `theta`, `theta_dot`, `omega_z`.
+    pub fn state_by_name(&self, name: &str) -> Option<f64> {
+        let s = &self.state;
+        Some(match name {
+            "gamma" => s.gamma,
+            "psi" => s.psi,
+            "theta" => s.theta,
+            "omega_x" => s.omega[0],
+            "omega_y" => s.omega[1],
+            "omega_z" => s.omega[2],
+            "theta_dot" => self.theta_dot(),
+            _ => return None,
+        })
+    }
+}
+
+/// The state names the rigid body provides.
+pub const BODY_STATES: &[&str] = &[
+    "gamma",
+    "omega_x",
+    "psi",
+    "omega_y",
+    "theta",
+    "theta_dot",
+    "omega_z",
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn initial_relative_pitch_rate_is_the_papers() {
+        let b = RigidBody::paper(BodyParams::PAPER);
+        // ϑ̇ recomputed from the absolute rates by (5) is the value we set.
+        assert!((b.theta_dot() - 0.003).abs() < 1e-15);
+        assert_eq!(b.state_by_name("omega_x"), Some(0.005));
+    }
+
+    #[test]
+    fn linearized_kinematics_match_the_spec() {
+        // Small angles and rates: γ̇ ≈ ω_x − Ω ψ, ψ̇ ≈ ω_y + Ω γ.
+        let p = BodyParams::PAPER;
+        let v = [1e-6, -2e-6, 0.0, 3e-6, 4e-6, -p.omega];
+        let d = RigidBody::derivative(&p, &v);
+        assert!((d[0] - (v[3] - p.omega * v[1])).abs() < 1e-15);
+        assert!((d[1] - (v[4] + p.omega * v[0])).abs() < 1e-15);
+        assert!(d[2].abs() < 1e-15);
+    }
+}
