@@ -6,6 +6,7 @@
 mod derive;
 pub mod generate;
 pub mod place;
+pub mod simulate;
 
 use clap::{Parser, Subcommand};
 use std::fmt;
@@ -29,6 +30,8 @@ pub enum Command {
     Derive(DeriveArgs),
     /// Emit C99 and Rust gain functions (default: specs/*.toml into generated/).
     Generate(GenerateArgs),
+    /// Run the observer against the model or the nonlinear spacecraft (f64, f32, exact).
+    Simulate(simulate::SimulateArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -130,6 +133,7 @@ pub fn main() -> ExitCode {
         Command::Place(args) => place::run(args, &mut out),
         Command::Derive(args) => derive::run(args, &mut out),
         Command::Generate(args) => generate::run(args, &mut out),
+        Command::Simulate(args) => simulate::run(args, &mut out),
     };
     match result {
         Ok(()) => {
