@@ -404,32 +404,28 @@ fn write_table(specs: &[Spec], trace: &Trace, opts: &Options, out: &mut String) 
         }
         let _ = writeln!(out, "{line}");
     }
-    // When does each rate settle exactly (exact) or below 1e-8 (floats)?
+    // When does each rate settle: exactly, to the paper's four decimals,
+    // and to 1e-8 — each "from step i" meaning for every later step of the run.
     let _ = writeln!(out);
+    let last = trace.steps.len() - 1;
     for (r, &c) in rates.iter().zip(&cols) {
-        let settled = (0..trace.steps.len())
-            .find(|&i| trace.steps[i..].iter().all(|s| s.error[c] == 0.0))
-            .filter(|&i| i + 1 < trace.steps.len());
-        let worst_tail = |from: usize| {
-            trace.steps[from.min(trace.steps.len() - 1)..]
-                .iter()
-                .map(|s| s.error[c].abs())
-                .fold(0.0, f64::max)
+        let from = |ok: &dyn Fn(f64) -> bool| {
+            (0..=last)
+                .find(|&i| trace.steps[i..].iter().all(|s| ok(s.error[c])))
+                .filter(|&i| i < last)
         };
-        let n = trace.steps.len() - 1;
-        match settled {
-            Some(i) => {
-                let _ = writeln!(out, "{r}: error exactly zero from step {i}");
-            }
-            None => {
-                let _ = writeln!(
-                    out,
-                    "{r}: never exactly zero; largest |error| over the last half (steps {}..{n}): {:.3e}",
-                    n / 2,
-                    worst_tail(n / 2)
-                );
-            }
-        }
+        let show = |i: Option<usize>| i.map_or("never".to_string(), |i| format!("from step {i}"));
+        let exact = from(&|e| e == 0.0);
+        let four = from(&|e| e.abs() < 5e-5);
+        let tight = from(&|e| e.abs() < 1e-8);
+        let _ = writeln!(
+            out,
+            "{r}: |error| < 5e-5 (0.0000 at four decimals) {}; < 1e-8 {}; exactly 0 {}; at step {last}: {}",
+            show(four),
+            show(tight),
+            show(exact),
+            num(trace.steps[last].error[c])
+        );
     }
 }
 
