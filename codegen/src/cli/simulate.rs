@@ -100,6 +100,13 @@ fn sim_error(spec: &Spec, e: SimError) -> CliError {
     }
 }
 
+/// A spec's state names (`x1…xn` when it gives none, as [`Channel`] uses).
+fn state_names(spec: &Spec) -> Vec<String> {
+    spec.states
+        .clone()
+        .unwrap_or_else(|| (1..=spec.n()).map(|i| format!("x{i}")).collect())
+}
+
 /// The names a spec accepts in `--set`.
 fn settable(spec: &Spec) -> Vec<String> {
     let mut names = spec.parameters.clone();
@@ -166,10 +173,7 @@ pub fn setup(args: &SimulateArgs) -> Result<(Vec<Spec>, Vec<Channel>, Options), 
         }
     }
     for (name, _) in &x0 {
-        if !specs
-            .iter()
-            .any(|s| s.states.as_ref().is_some_and(|st| st.contains(name)))
-        {
+        if !specs.iter().any(|s| state_names(s).contains(name)) {
             return Err(CliError::input(format!(
                 "--x0 {name}=…: no spec given has a state `{name}`"
             )));

@@ -1,0 +1,294 @@
+//! `polesynth simulate` as users drive it: the paper's table, the JSON shape,
+//! output files, and exit codes 0 / 1 / 2 with located messages.
+
+use assert_cmd::Command;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("simulate-cli");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+struct Run {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+fn run(args: &[&str]) -> Run {
+    let out = Command::cargo_bin("polesynth")
+        .expect("binary built")
+        .current_dir(repo())
+        .args(args)
+        .output()
+        .expect("runs");
+    Run {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+fn spec_file(name: &str, text: &str) -> PathBuf {
+    let p = tmp(&format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const BOTH: [&str; 3] = ["simulate", "specs/roll_yaw.toml", "specs/pitch.toml"];
+
+#[test]
+fn default_output_is_the_papers_table_with_settling_steps() {
+    let r = run(&BOTH);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    for want in ["omega_x", "omega_y", "theta_dot", "estimate", "error"] {
+        assert!(r.stdout.contains(want), "{want} missing:\n{}", r.stdout);
+    }
+    // f64: ω_x at four decimals from step 8, ω_y from 4, pitch from 2.
+    assert!(r
+        .stdout
+        .contains("omega_x: |error| < 5e-5 (0.0000 at four decimals) from step 8"));
+    assert!(r
+        .stdout
+        .contains("omega_y: |error| < 5e-5 (0.0000 at four decimals) from step 4"));
+    assert!(r
+        .stdout
+        .contains("theta_dot: |error| < 5e-5 (0.0000 at four decimals) from step 2"));
+    assert!(r.stdout.contains("NOT usable"), "{}", r.stdout);
+}
+
+#[test]
+fn exact_arithmetic_reports_exact_zeros() {
+    let r = run(&[BOTH[0], BOTH[1], BOTH[2], "--arith", "exact"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stdout.contains("exactly 0 from step 4"));
+    assert!(r.stdout.contains("exactly 0 from step 2"));
+}
+
+#[test]
+fn json_has_one_record_per_step_with_the_specs_state_names() {
+    let r = run(&[BOTH[0], BOTH[1], BOTH[2], "--json", "--steps", "5"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v: Value = serde_json::from_str(&r.stdout).expect("JSON");
+    let steps = v["steps"].as_array().expect("steps array");
+    assert_eq!(steps.len(), 6);
+    let names = ["gamma", "omega_x", "psi", "omega_y", "theta", "theta_dot"];
+    for (k, s) in steps.iter().enumerate() {
+        assert_eq!(s["k"], k);
+        for key in ["true", "estimate", "error"] {
+            let obj = s[key].as_object().expect("object");
+            assert_eq!(obj.len(), names.len());
+            for n in names {
+                assert!(obj[n].is_f64(), "{key}.{n} at {k}");
+            }
+        }
+    }
+    // The estimate starts at zero; the truth at the paper's state.
+    assert_eq!(steps[0]["estimate"]["omega_x"], 0.0);
+    assert_eq!(steps[0]["true"]["omega_x"], 0.005);
+    assert_eq!(v["arith"], "f64");
+    assert_eq!(v["plant"], "linear");
+    let c = &v["channels"][0]["conditioning"];
+    assert!(c["gain_norm"].as_f64().unwrap() > 1e9);
+    assert_eq!(c["nilpotent_at"], 4);
+}
+
+#[test]
+fn csv_and_plot_files_are_written() {
+    let csv = tmp("run.csv");
+    let svg = tmp("fig.svg");
+    let png = tmp("fig.png");
+    for p in [&csv, &svg, &png] {
+        let _ = std::fs::remove_file(p);
+    }
+    let r = run(&[
+        BOTH[0],
+        BOTH[1],
+        BOTH[2],
+        "--steps",
+        "4",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 1 + 5);
+    assert!(text.starts_with("k,true_gamma,"));
+    assert!(std::fs::metadata(&svg).unwrap().len() > 1000);
+    let r = run(&[
+        "simulate",
+        "specs/pitch.toml",
+        "--plant",
+        "nonlinear",
+        "--steps",
+        "3",
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+}
+
+#[test]
+fn nonlinear_plant_runs_both_channels_on_one_body() {
+    let r = run(&[BOTH[0], BOTH[1], BOTH[2], "--plant", "nonlinear", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v: Value = serde_json::from_str(&r.stdout).unwrap();
+    assert_eq!(v["plant"], "nonlinear");
+    // ϑ̇(0) is the paper's 0.003 (relative pitch rate).
+    let td = v["steps"][0]["true"]["theta_dot"].as_f64().unwrap();
+    assert!((td - 0.003).abs() < 1e-15);
+}
+
+#[test]
+fn bad_input_exits_2_with_a_located_message() {
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec!["simulate".into(), "no/such.toml".into()],
+            "no/such.toml",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "specs/pitch.toml".into(),
+                "--arith".into(),
+                "f16".into(),
+            ],
+            "f16",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "specs/pitch.toml".into(),
+                "--poles".into(),
+                "nope".into(),
+            ],
+            "nope",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "specs/pitch.toml".into(),
+                "--steps".into(),
+                "0".into(),
+            ],
+            "--steps",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "specs/pitch.toml".into(),
+                "--plot".into(),
+                "x.gif".into(),
+            ],
+            ".svg or .png",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "specs/pitch.toml".into(),
+                "--x0".into(),
+                "nope=1".into(),
+            ],
+            "nope",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "specs/pitch.toml".into(),
+                "--set".into(),
+                "q=1".into(),
+            ],
+            "`q`",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "specs/pitch.toml".into(),
+                "--poles".into(),
+                "tunable".into(),
+            ],
+            "--set p1",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "specs/roll_yaw.toml".into(),
+                "specs/roll_yaw.toml".into(),
+            ],
+            "two channels",
+        ),
+    ];
+    for (args, needle) in cases {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let r = run(&a);
+        assert_eq!(r.code, 2, "{args:?}: {}", r.stderr);
+        assert!(r.stderr.contains(needle), "{args:?}: {}", r.stderr);
+        assert!(!r.stderr.contains("panicked"), "{args:?}: {}", r.stderr);
+    }
+}
+
+#[test]
+fn spec_errors_name_file_line_and_key() {
+    let bad = spec_file(
+        "sim_bad_entry",
+        "name = \"x\"\nsynthesis = \"observer\"\nparameters = [\"h\"]\n[system]\nA = [[\"1\", \"h\"], [\"0\", \"1\"]]\nC = [[\"1\", \"0\"]]\n[[poles]]\nname = \"deadbeat\"\nvalues = [\"0\", \"0\"]\n",
+    );
+    let r = run(&["simulate", bad.to_str().unwrap()]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    // h has no value: the message points at the spec and the key.
+    assert!(r.stderr.contains("sim_bad_entry.toml:"), "{}", r.stderr);
+    assert!(r.stderr.contains("key `"), "{}", r.stderr);
+
+    // Unnamed states need --x0; the nonlinear plant needs known names.
+    let di = spec_file(
+        "sim_di",
+        "name = \"di\"\nsynthesis = \"observer\"\nparameters = [\"h\"]\n[values]\nh = \"0.5\"\n[system]\nA = [[\"1\", \"h\"], [\"0\", \"1\"]]\nC = [[\"1\", \"0\"]]\n[[poles]]\nname = \"deadbeat\"\nvalues = [\"0\", \"0\"]\n",
+    );
+    let r = run(&["simulate", di.to_str().unwrap()]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("--x0 x1=VALUE"), "{}", r.stderr);
+    let r = run(&[
+        "simulate",
+        di.to_str().unwrap(),
+        "--x0",
+        "x1=1",
+        "--x0",
+        "x2=0",
+        "--arith",
+        "exact",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stdout.contains("exactly 0 from step 2"), "{}", r.stdout);
+    let r = run(&[
+        "simulate",
+        di.to_str().unwrap(),
+        "--x0",
+        "x1=1",
+        "--x0",
+        "x2=0",
+        "--plant",
+        "nonlinear",
+    ]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("no state `x1`"), "{}", r.stderr);
+}
+
+#[test]
+fn an_unobservable_pair_fails_the_job() {
+    let un = spec_file(
+        "sim_unobservable",
+        "name = \"u\"\nsynthesis = \"observer\"\nparameters = []\nstates = [\"theta\", \"theta_dot\"]\n[system]\nA = [[\"1\", \"0\"], [\"0\", \"1\"]]\nC = [[\"1\", \"0\"]]\n[[poles]]\nname = \"deadbeat\"\nvalues = [\"0\", \"0\"]\n",
+    );
+    let r = run(&["simulate", un.to_str().unwrap()]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("not observable"), "{}", r.stderr);
+}
