@@ -255,15 +255,11 @@ fn nonlinear_plant_matches_the_linear_model_at_small_amplitude() {
     let to_linear: Vec<f64> = (0..4).map(|i| got[i] - exact[i]).collect();
     let to_euler: Vec<f64> = (0..4).map(|i| got[i] - euler[i]).collect();
     eprintln!("body − exp(h A_c) x0: {to_linear:?}\nbody − Euler step: {to_euler:?}");
-    for i in 0..4 {
+    for (i, d) in to_linear.iter().enumerate() {
         // What remains is second order in the amplitude, chiefly the pitch
         // coupling (ω_z + Ω) ψ = ϑ̇ ψ ≈ 3e-7 · 1e-5 rad/s in γ̇, times 0.5 s:
         // 1.5e-12, i.e. 1.5e-7 of the state's scale (measured).
-        assert!(
-            to_linear[i].abs() < 1e-6 * scale,
-            "state {i}: {:e}",
-            to_linear[i]
-        );
+        assert!(d.abs() < 1e-6 * scale, "state {i}: {d:e}");
     }
     // The Euler model is off by ~h²/2 |A_c² x0| in the angles (4e-11 here):
     // this is the mismatch the deadbeat gains amplify on the real body.

@@ -80,15 +80,20 @@ fn write_json(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
             .iter()
             .map(|c| json!({"factor": c.factor.to_string(), "in_formula": c.in_formula}))
             .collect();
-        map.insert(
-            g.pole_set.clone(),
-            json!({
-                "arguments": g.arguments,
-                "matrix": matrix,
-                "conditions": conditions,
-                "condition_detail": detail,
-            }),
-        );
+        let mut entry = json!({
+            "arguments": g.arguments,
+            "matrix": matrix,
+            "conditions": conditions,
+            "condition_detail": detail,
+        });
+        if let Ok(rep) = conditioning_at_values(spec, g) {
+            entry["conditioning"] = super::simulate::conditioning_json(
+                &states_of(spec),
+                &rep,
+                crate::simulate::conditioning::DEFAULT_SIGMA,
+            );
+        }
+        map.insert(g.pole_set.clone(), entry);
     }
     let doc = json!({
         "name": spec.name,
@@ -160,6 +165,97 @@ fn write_text(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
             "  size: {terms} terms, {ops} operations as printed; derived in {:.3} ms",
             g.elapsed.as_secs_f64() * 1e3
         );
+        write_conditioning(spec, g, out);
+    }
+}
+
+/// The conditioning of a derived observer gain at the spec's values
+/// ([`crate::simulate::conditioning`]), or why there is none.
+fn conditioning_at_values(
+    spec: &Spec,
+    g: &DerivedGain,
+) -> Result<crate::simulate::conditioning::Conditioning, String> {
+    if spec.synthesis != Synthesis::Observer {
+        return Err("observers only".into());
+    }
+    if g.arguments.len() > spec.parameters.len() {
+        return Err(
+            "run-time pole arguments: see `polesynth simulate --poles NAME --set …`".into(),
+        );
+    }
+    if spec.n() > crate::simulate::conditioning::MAX_STATES {
+        return Err(format!(
+            "n = {} > {}",
+            spec.n(),
+            crate::simulate::conditioning::MAX_STATES
+        ));
+    }
+    let point = spec
+        .numeric_values(&[])
+        .map_err(|_| "no values for every parameter in [values]".to_string())?;
+    let values: Vec<(String, rug::Rational)> =
+        spec.parameters.iter().cloned().zip(point.clone()).collect();
+    let sys = crate::place::ExactSystem::from_spec(spec, &values).map_err(|e| e.message)?;
+    let l: Vec<Vec<rug::Rational>> = g
+        .gain
+        .iter()
+        .map(|row| {
+            row.iter()
+                .map(|r| r.eval_rational(&point))
+                .collect::<Result<_, _>>()
+        })
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("the formula does not evaluate at the values: {e}"))?;
+    Ok(crate::simulate::conditioning::analyze(&sys.a, &sys.io, &l))
+}
+
+fn states_of(spec: &Spec) -> Vec<String> {
+    spec.states
+        .clone()
+        .unwrap_or_else(|| (1..=spec.n()).map(|i| format!("x{i}")).collect())
+}
+
+fn write_conditioning(spec: &Spec, g: &DerivedGain, out: &mut String) {
+    use crate::simulate::conditioning::DEFAULT_SIGMA;
+    match conditioning_at_values(spec, g) {
+        Ok(rep) => {
+            let _ = writeln!(
+                out,
+                "  conditioning at the spec's values (white measurement noise σ = {DEFAULT_SIGMA:e} rad):"
+            );
+            let states = states_of(spec);
+            let text = super::simulate::conditioning_text(
+                &spec.name,
+                &g.pole_set,
+                &states,
+                &rep,
+                DEFAULT_SIGMA,
+            );
+            for line in text.lines() {
+                let _ = writeln!(out, "  {line}");
+            }
+            // The verdict needs the size of the rates: the paper's initial
+            // state, for the states it names.
+            let x0: Vec<f64> = states
+                .iter()
+                .map(|s| {
+                    crate::simulate::PAPER_INITIAL
+                        .iter()
+                        .find(|(n, _)| n == s)
+                        .and_then(|(_, v)| crate::simulate::parse_decimal(v))
+                        .map_or(0.0, |q| crate::linalg::rational::to_f64_nearest(&q))
+                })
+                .collect();
+            if let Some(v) = super::simulate::verdict(&states, &x0, &rep, DEFAULT_SIGMA) {
+                let _ = writeln!(
+                    out,
+                    "      verdict (rates of the paper's initial state): {v}"
+                );
+            }
+        }
+        Err(why) => {
+            let _ = writeln!(out, "  conditioning: not computed ({why})");
+        }
     }
 }
 

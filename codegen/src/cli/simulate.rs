@@ -262,7 +262,7 @@ fn body_from(specs: &[Spec], channels: &[Channel]) -> Result<(BodyParams, f64), 
                         )));
                     }
                 }
-                if !(v > 0.0) {
+                if v.is_nan() || v <= 0.0 {
                     return Err(CliError::input(format!(
                         "{}: key `values.h`: the sample period must be positive",
                         spec.path.display()
@@ -433,26 +433,26 @@ fn write_table(specs: &[Spec], trace: &Trace, opts: &Options, out: &mut String) 
     }
 }
 
-fn verdict(ch: &Channel, rep: &Conditioning, sigma: f64) -> Option<String> {
-    // Rule (documented in docs/paper-reproduction.md): usable when every
-    // rate's steady-state error standard deviation is below 10 % of the
-    // largest initial rate of the channel — the size of what is estimated.
+/// The noise verdict for a design whose states start at `x0` (rule in
+/// docs/paper-reproduction.md): usable when every rate's steady-state error
+/// standard deviation is below 10 % of the largest initial rate — the size
+/// of what is estimated. `None` without rates or initial values.
+pub fn verdict(states: &[String], x0: &[f64], rep: &Conditioning, sigma: f64) -> Option<String> {
     let ng = rep.noise_gain.as_ref()?;
-    let scale = ch
-        .states
+    let is_rate = |s: &str| s.starts_with("omega") || s.ends_with("_dot");
+    let scale = states
         .iter()
-        .zip(&ch.x0)
-        .filter(|(s, _)| s.starts_with("omega") || s.ends_with("_dot"))
-        .map(|(_, v)| crate::linalg::rational::to_f64_nearest(v).abs())
+        .zip(x0)
+        .filter(|(s, _)| is_rate(s))
+        .map(|(_, v)| v.abs())
         .fold(0.0, f64::max);
     if scale == 0.0 {
         return None;
     }
-    let worst = ch
-        .states
+    let worst = states
         .iter()
         .zip(ng)
-        .filter(|(s, _)| s.starts_with("omega") || s.ends_with("_dot"))
+        .filter(|(s, _)| is_rate(s))
         .map(|(s, g)| (s.clone(), g * sigma))
         .max_by(|a, b| a.1.total_cmp(&b.1))?;
     Some(if worst.1 < 0.1 * scale {
@@ -489,7 +489,12 @@ fn write_conditioning(
             rep,
             sigma,
         ));
-        if let Some(v) = verdict(ch, rep, sigma) {
+        let x0: Vec<f64> = ch
+            .x0
+            .iter()
+            .map(crate::linalg::rational::to_f64_nearest)
+            .collect();
+        if let Some(v) = verdict(&ch.states, &x0, rep, sigma) {
             let _ = writeln!(out, "    verdict: {v}");
         }
     }
@@ -511,6 +516,9 @@ pub fn conditioning_text(
     );
     let tail = match rep.nilpotent_at {
         Some(k) => format!("; (A + L C)^{k} = 0 exactly"),
+        None if rep.peak_step == rep.horizon => {
+            " — the last step examined: still growing, the peak is later and larger".to_string()
+        }
         None => String::new(),
     };
     let _ = writeln!(

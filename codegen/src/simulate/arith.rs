@@ -65,7 +65,7 @@ impl Scalar for f64 {
         *self == 0.0
     }
     fn to_rational(&self) -> Rational {
-        Rational::from_f64(f64::from(*self)).unwrap_or_default()
+        Rational::from_f64(*self).unwrap_or_default()
     }
 }
 

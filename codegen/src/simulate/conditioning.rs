@@ -34,6 +34,12 @@ pub const DEFAULT_SIGMA: f64 = 1e-3;
 
 /// Longest horizon for the transient peak.
 const MAX_HORIZON: usize = 400;
+/// Largest entry size (numerator plus denominator bits) of an exact power
+/// `F^k` before the transient search stops.
+const MAX_POWER_BITS: u32 = 1 << 15;
+/// Largest n the report is computed for (the Lyapunov system has
+/// n(n+1)/2 exact unknowns).
+pub const MAX_STATES: usize = 12;
 
 /// The conditioning of an observer design.
 #[derive(Clone, Debug, PartialEq)]
@@ -96,6 +102,17 @@ pub fn analyze(a: &QMatrix, c: &QMatrix, l: &QMatrix) -> Conditioning {
             peak_step = k;
         }
         if k >= n && norm < 1e-6 * peak {
+            break;
+        }
+        // Exact powers grow by the bits of F per step; past this size the
+        // peak (always early for a stable design) has long been seen.
+        let bits = power
+            .iter()
+            .flatten()
+            .map(|x| x.numer().significant_bits() + x.denom().significant_bits())
+            .max()
+            .unwrap_or(0);
+        if bits > MAX_POWER_BITS {
             break;
         }
     }

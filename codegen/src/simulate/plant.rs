@@ -38,9 +38,9 @@
 //!
 //! Euler's equations with zero torque: `J_x ω̇_x = −(J_z − J_y) ω_y ω_z` and
 //! cyclically. No gravity-gradient torque is modelled: at Ω = 0.00113 rad/s
-//! it is of order 3Ω²ΔJ·angle ≈ 0.04 N·m here, which changes the rates by
-//! about 1e-7 rad/s over the paper's ten steps of 0.5 s — below every
-//! effect this simulator is built to show. Zero torque also makes the
+//! it is of order 3Ω²ΔJ·angle ≈ 0.01 N·m here, which changes the rates by
+//! about 1e-6 rad/s over the paper's ten steps of 0.5 s — far below the
+//! model-mismatch errors the nonlinear runs show (1e-3 rad/s). Zero torque also makes the
 //! rotational energy and the inertial angular momentum exact invariants,
 //! which is how the integration is checked.
 //!
@@ -311,12 +311,16 @@ mod tests {
 
     #[test]
     fn linearized_kinematics_match_the_spec() {
-        // Small angles and rates: γ̇ ≈ ω_x − Ω ψ, ψ̇ ≈ ω_y + Ω γ.
+        // Small angles and rates: γ̇ ≈ ω_x − Ω ψ, ψ̇ ≈ ω_y + Ω γ, ϑ̇ ≈ ω_z + Ω,
+        // up to second-order terms (products of 1e-6 quantities, < 1e-15 in
+        // the first two).
         let p = BodyParams::PAPER;
         let v = [1e-6, -2e-6, 0.0, 3e-6, 4e-6, -p.omega];
         let d = RigidBody::derivative(&p, &v);
         assert!((d[0] - (v[3] - p.omega * v[1])).abs() < 1e-15);
         assert!((d[1] - (v[4] + p.omega * v[0])).abs() < 1e-15);
-        assert!(d[2].abs() < 1e-15);
+        // ϑ̇ = Ω + (ω_y sin γ + ω_z cos γ)/cos ψ: what is left is second
+        // order, ω_y γ + Ω(γ² − ψ²)/2 ≈ 4e-12 here.
+        assert!(d[2].abs() < 1e-11, "{:e}", d[2]);
     }
 }
