@@ -153,6 +153,7 @@ fn draw<DB: DrawingBackend>(
         // Range over all runs' nonzero errors.
         let mut lo = f64::INFINITY;
         let mut hi = 0.0f64;
+        let mut has_zero = false;
         for (_, t) in runs {
             if let Some(c) = t.column(state) {
                 for s in &t.steps {
@@ -160,6 +161,8 @@ fn draw<DB: DrawingBackend>(
                     if e > 0.0 && e.is_finite() {
                         lo = lo.min(e);
                         hi = hi.max(e);
+                    } else if e == 0.0 {
+                        has_zero = true;
                     }
                 }
             }
@@ -172,10 +175,14 @@ fn draw<DB: DrawingBackend>(
         let top = 10f64.powf(hi.log10().ceil() + 0.5);
         let mut chart = ChartBuilder::on(panel)
             .caption(
-                format!(
-                    "|error| of {} (exact zero drawn at {floor:.0e})",
-                    label_of(state)
-                ),
+                if has_zero {
+                    format!(
+                        "|error| of {} (an exact zero is drawn at {floor:.0e})",
+                        label_of(state)
+                    )
+                } else {
+                    format!("|error| of {}", label_of(state))
+                },
                 ("sans-serif", 16),
             )
             .margin(8)
