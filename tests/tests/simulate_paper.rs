@@ -111,15 +111,20 @@ fn f64_reproduces_the_papers_step_eight_pattern() {
 
 #[test]
 fn f32_never_settles() {
-    let t = run(Arith::F32, PlantKind::Linear, 40);
-    let wx = col(&t, "omega_x");
-    // Gains ~1e10 in f32 (7 digits): the closed loop is not deadbeat and the
-    // error stays far above the rate itself (5e-3 rad/s) over the run.
-    let tail_max = t.steps[20..]
-        .iter()
-        .map(|s| s.error[wx].abs())
-        .fold(0.0, f64::max);
-    assert!(tail_max > 1.0, "f32 ω_x tail {tail_max:e}");
+    let t = run(Arith::F32, PlantKind::Linear, 200);
+    let (wx, wy) = (col(&t, "omega_x"), col(&t, "omega_y"));
+    // Gains ~6e9 in f32 (24-bit significand): the rounded closed loop is
+    // no longer nilpotent (its eigenvalues have moduli 0.50 and 0.78), and
+    // every step re-injects round-off of order ulp(γ) · ‖L‖ ≈ 7e-9 · 6e9 rad
+    // in ψ. Over steps 100..200 the ω_x error stays far above the 5e-3 rad/s
+    // being estimated (measured: max 3.3, median 0.45 rad/s).
+    let tail = &t.steps[100..];
+    let max_wx = tail.iter().map(|s| s.error[wx].abs()).fold(0.0, f64::max);
+    let max_wy = tail.iter().map(|s| s.error[wy].abs()).fold(0.0, f64::max);
+    assert!(max_wx > 0.1, "f32 ω_x tail {max_wx:e}");
+    assert!(max_wy > 1e-4, "f32 ω_y tail {max_wy:e}");
+    // And the transient is worse still: 1e5..1e6 rad/s at steps 4..8.
+    assert!(t.steps[4..9].iter().all(|s| s.error[wx].abs() > 1e3));
 }
 
 #[test]
