@@ -221,6 +221,17 @@ fn bad_input_exits_2_with_a_located_message() {
         (
             vec![
                 "simulate".into(),
+                "specs/pitch.toml".into(),
+                "--arith".into(),
+                "exact".into(),
+                "--steps".into(),
+                "2001".into(),
+            ],
+            "at most 2000 in exact arithmetic",
+        ),
+        (
+            vec![
+                "simulate".into(),
                 "specs/roll_yaw.toml".into(),
                 "specs/roll_yaw.toml".into(),
             ],

@@ -54,7 +54,8 @@ pub struct SimulateArgs {
     /// Write every step (true, estimate, error of each state) as CSV.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
-    /// Draw the paper's figure for f64, f32 and exact arithmetic (.svg or .png).
+    /// Draw the paper's figure for f64, f32 and exact arithmetic (.svg or .png;
+    /// the exact curve only up to 2000 steps).
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
     /// Print JSON: {"steps": [{"k", "true", "estimate", "error"}, …], …}.
@@ -285,6 +286,9 @@ pub fn run(args: &SimulateArgs, out: &mut String) -> Result<(), CliError> {
     if let Some(path) = &args.plot {
         let mut runs = Vec::new();
         for arith in [Arith::F64, Arith::F32, Arith::Exact] {
+            if arith == Arith::Exact && opts.steps > simulate::MAX_EXACT_STEPS {
+                continue; // named in the title below
+            }
             let o = Options {
                 arith,
                 ..opts.clone()
@@ -302,7 +306,11 @@ pub fn run(args: &SimulateArgs, out: &mut String) -> Result<(), CliError> {
                 .join(" + "),
             args.poles,
             opts.plant.as_str()
-        );
+        ) + if opts.steps > simulate::MAX_EXACT_STEPS {
+            " (no exact curve beyond 2000 steps)"
+        } else {
+            ""
+        };
         plot::write_figure(path, &title, &refs).map_err(CliError::job)?;
     }
     if args.json {

@@ -370,12 +370,27 @@ impl Trace {
 /// numbers grow by tens of bits per step).
 pub const MAX_STEPS: usize = 100_000;
 
+/// The largest number of steps in exact arithmetic: the numbers of the
+/// exact plant and observer grow by the bits of A's entries every step, so
+/// the cost is quadratic (measured, release build, both channels: 500 steps
+/// 0.8 s, 2000 steps 21 s).
+pub const MAX_EXACT_STEPS: usize = 2000;
+
 /// Runs the channels.
 pub fn simulate(channels: &[Channel], opts: &Options) -> Result<Trace, SimError> {
     if opts.steps > MAX_STEPS {
         return Err(input(
             None,
             format!("--steps {}: at most {MAX_STEPS}", opts.steps),
+        ));
+    }
+    if opts.arith == Arith::Exact && opts.steps > MAX_EXACT_STEPS {
+        return Err(input(
+            None,
+            format!(
+                "--steps {}: at most {MAX_EXACT_STEPS} in exact arithmetic (its numbers grow every step)",
+                opts.steps
+            ),
         ));
     }
     let mut names: Vec<&str> = Vec::new();
