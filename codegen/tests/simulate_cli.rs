@@ -303,3 +303,27 @@ fn an_unobservable_pair_fails_the_job() {
     assert_eq!(r.code, 1, "{}", r.stderr);
     assert!(r.stderr.contains("not observable"), "{}", r.stderr);
 }
+
+#[test]
+fn derive_reports_the_conditioning_of_each_numeric_pole_set() {
+    let r = run(&["derive", "specs/roll_yaw.toml", "--poles", "deadbeat"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(
+        r.stdout
+            .contains("conditioning at the spec's values (white measurement noise σ = 1e-3 rad)"),
+        "{}",
+        r.stdout
+    );
+    assert!(r.stdout.contains("(A + L C)^4 = 0 exactly"), "{}", r.stdout);
+    assert!(r.stdout.contains("NOT usable"), "{}", r.stdout);
+    let r = run(&["derive", "specs/roll_yaw.toml", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v: Value = serde_json::from_str(&r.stdout).unwrap();
+    // A new key beside the contract's; symbolic pole sets have none.
+    let c = &v["gains"]["deadbeat"]["conditioning"];
+    assert_eq!(c["nilpotent_at"], 4);
+    let std_wx = c["error_std"]["omega_x"].as_f64().unwrap();
+    assert!(std_wx > 1e4, "{std_wx:e}");
+    assert!(v["gains"]["tunable"].get("conditioning").is_none());
+    assert!(v["gains"]["deadbeat"]["matrix"].is_array());
+}
