@@ -22,6 +22,8 @@ use std::fmt;
 pub trait Scalar: Clone + fmt::Debug {
     /// Short name for output (`"f64"`, `"f32"`, `"exact"`).
     const NAME: &'static str;
+    /// Whether the arithmetic is exact (no rounding).
+    const EXACT: bool;
     /// Nearest value to an exact rational.
     fn from_rational(q: &Rational) -> Self;
     /// The value of an f64 (exact for `f64` and `Rational`, rounded for `f32`).
@@ -34,12 +36,14 @@ pub trait Scalar: Clone + fmt::Debug {
     fn to_f64(&self) -> f64;
     /// Whether this is exactly zero.
     fn is_zero(&self) -> bool;
-    /// The exact value (every finite float is a rational).
+    /// The exact value (every finite float is a rational; a non-finite one
+    /// maps to zero, so check [`Scalar::to_f64`] first).
     fn to_rational(&self) -> Rational;
 }
 
 impl Scalar for f64 {
     const NAME: &'static str = "f64";
+    const EXACT: bool = false;
     fn from_rational(q: &Rational) -> Self {
         to_f64_nearest(q)
     }
@@ -71,6 +75,7 @@ impl Scalar for f64 {
 
 impl Scalar for f32 {
     const NAME: &'static str = "f32";
+    const EXACT: bool = false;
     fn from_rational(q: &Rational) -> Self {
         to_f64_nearest(q) as f32
     }
@@ -102,6 +107,7 @@ impl Scalar for f32 {
 
 impl Scalar for Rational {
     const NAME: &'static str = "exact";
+    const EXACT: bool = true;
     fn from_rational(q: &Rational) -> Self {
         q.clone()
     }

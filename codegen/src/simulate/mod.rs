@@ -454,28 +454,35 @@ pub fn simulate(channels: &[Channel], opts: &Options) -> Result<Trace, SimError>
 }
 
 fn gain_in<S: Scalar>(ch: &Channel, src: GainSource) -> arith::Mat<S> {
-    match (S::NAME, src) {
-        ("exact", _) | (_, GainSource::Exact) => arith::convert(&ch.exact_gain),
-        _ => ch
-            .float_gain
+    if S::EXACT || src == GainSource::Exact {
+        arith::convert(&ch.exact_gain)
+    } else {
+        ch.float_gain
             .iter()
             .map(|r| r.iter().map(|&x| S::from_f64(x)).collect())
-            .collect(),
+            .collect()
     }
 }
 
 fn record<S: Scalar, T: Scalar>(k: usize, truth: &[T], est: &[S]) -> Step {
+    let error = truth
+        .iter()
+        .zip(est)
+        .map(|(t, e)| {
+            let (tf, ef) = (t.to_f64(), e.to_f64());
+            if tf.is_finite() && ef.is_finite() {
+                crate::linalg::rational::to_f64_nearest(&(t.to_rational() - e.to_rational()))
+            } else {
+                // An overflowed float estimate: its error is not a number.
+                tf - ef
+            }
+        })
+        .collect();
     Step {
         k,
         truth: truth.iter().map(Scalar::to_f64).collect(),
         estimate: est.iter().map(Scalar::to_f64).collect(),
-        error: truth
-            .iter()
-            .zip(est)
-            .map(|(t, e)| {
-                crate::linalg::rational::to_f64_nearest(&(t.to_rational() - e.to_rational()))
-            })
-            .collect(),
+        error,
     }
 }
 
@@ -496,7 +503,7 @@ fn run_all<S: Scalar>(channels: &[Channel], opts: &Options) -> Vec<Vec<Step>> {
             // The truth is exact for an exact observer and f64 otherwise: its
             // own round-off (1e-16 relative, no large gain to amplify it) is
             // far below every effect shown.
-            if S::NAME == "exact" {
+            if S::EXACT {
                 run_linear::<S, Rational>(channels, &mut observers, &mut out, opts.steps);
             } else {
                 run_linear::<S, f64>(channels, &mut observers, &mut out, opts.steps);
