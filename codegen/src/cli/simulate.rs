@@ -317,6 +317,20 @@ pub fn run(args: &SimulateArgs, out: &mut String) -> Result<(), CliError> {
         write_json(&trace, &channels, &reports, args.noise, out);
     } else {
         write_table(&specs, &trace, &opts, out);
+        if opts.arith != Arith::Exact && opts.plant == PlantKind::Linear {
+            for (ch, rep) in channels.iter().zip(&reports) {
+                if let Some(n) = rep.nilpotent_at {
+                    let _ = writeln!(
+                        out,
+                        "note: {} is deadbeat, (A + L C)^{n} = 0 exactly, but in floating point the round-off \
+                         committed at step j is flushed only at step j + {}: the error is clean {n} steps \
+                         after the estimate became small (docs/paper-reproduction.md §3)",
+                        ch.name,
+                        n + 1
+                    );
+                }
+            }
+        }
         write_conditioning(&channels, &reports, args.noise, out);
     }
     Ok(())
