@@ -60,7 +60,7 @@ fn exact_arithmetic_is_exactly_deadbeat() {
 #[test]
 fn exact_gain_is_nilpotent_and_matches_place() {
     for ch in channels("deadbeat") {
-        let rep = simulate::conditioning(&ch);
+        let rep = simulate::conditioning(&ch).expect("n ≤ 12");
         // (A + L C)^n = 0 exactly, and not before.
         assert_eq!(rep.nilpotent_at, Some(ch.states.len()), "{}", ch.name);
         // place's f64 gain agrees with the exact one to the relative accuracy
@@ -303,7 +303,7 @@ fn linear_observer_does_not_reach_the_papers_accuracy_on_the_nonlinear_plant() {
 #[test]
 fn deadbeat_is_not_usable_with_a_noisy_sensor() {
     let chs = channels("deadbeat");
-    let rep = simulate::conditioning(&chs[0]);
+    let rep = simulate::conditioning(&chs[0]).expect("n ≤ 12");
     let g = rep.noise_gain.expect("stable");
     let wx = 1; // (gamma, omega_x, psi, omega_y)
     let sigma = simulate::conditioning::DEFAULT_SIGMA;

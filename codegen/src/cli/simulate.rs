@@ -7,7 +7,7 @@
 //! observe one rigid body. See [`crate::simulate`].
 
 use super::{parse_assignments, CliError};
-use crate::simulate::conditioning::{Conditioning, DEFAULT_SIGMA};
+use crate::simulate::conditioning::{self, Conditioning, DEFAULT_SIGMA};
 use crate::simulate::{
     self, plot, Arith, BodyParams, Channel, GainSource, Options, PlantKind, SimError, Trace,
 };
@@ -279,7 +279,7 @@ fn body_from(specs: &[Spec], channels: &[Channel]) -> Result<(BodyParams, f64), 
 pub fn run(args: &SimulateArgs, out: &mut String) -> Result<(), CliError> {
     let (specs, channels, opts) = setup(args)?;
     let trace = simulate::simulate(&channels, &opts).map_err(|e| sim_error(&specs[0], e))?;
-    let reports: Vec<Conditioning> = channels.iter().map(simulate::conditioning).collect();
+    let reports: Vec<Option<Conditioning>> = channels.iter().map(simulate::conditioning).collect();
     if let Some(path) = &args.csv {
         write_atomic(path, &csv(&trace))?;
     }
@@ -319,7 +319,7 @@ pub fn run(args: &SimulateArgs, out: &mut String) -> Result<(), CliError> {
         write_table(&specs, &trace, &opts, out);
         if opts.arith != Arith::Exact && opts.plant == PlantKind::Linear {
             for (ch, rep) in channels.iter().zip(&reports) {
-                if let Some(n) = rep.nilpotent_at {
+                if let Some(n) = rep.as_ref().and_then(|r| r.nilpotent_at) {
                     let _ = writeln!(
                         out,
                         "note: {} is deadbeat, (A + L C)^{n} = 0 exactly, but in floating point the round-off \
@@ -494,7 +494,7 @@ pub fn verdict(states: &[String], x0: &[f64], rep: &Conditioning, sigma: f64) ->
 
 fn write_conditioning(
     channels: &[Channel],
-    reports: &[Conditioning],
+    reports: &[Option<Conditioning>],
     sigma: f64,
     out: &mut String,
 ) {
@@ -504,6 +504,16 @@ fn write_conditioning(
         "conditioning (exact gain; white measurement noise σ = {sigma:e} rad on each output):"
     );
     for (ch, rep) in channels.iter().zip(reports) {
+        let Some(rep) = rep else {
+            let _ = writeln!(
+                out,
+                "  {}/{}: not computed (n > {})",
+                ch.name,
+                ch.pole_set,
+                conditioning::MAX_STATES
+            );
+            continue;
+        };
         out.push_str(&conditioning_text(
             &ch.name,
             &ch.pole_set,
@@ -587,7 +597,7 @@ pub fn conditioning_json(states: &[String], rep: &Conditioning, sigma: f64) -> V
 fn write_json(
     trace: &Trace,
     channels: &[Channel],
-    reports: &[Conditioning],
+    reports: &[Option<Conditioning>],
     sigma: f64,
     out: &mut String,
 ) {
@@ -621,7 +631,7 @@ fn write_json(
                 "name": c.name,
                 "pole_set": c.pole_set,
                 "states": c.states,
-                "conditioning": conditioning_json(&c.states, r, sigma),
+                "conditioning": r.as_ref().map(|r| conditioning_json(&c.states, r, sigma)),
             })
         })
         .collect();

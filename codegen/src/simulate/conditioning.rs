@@ -18,7 +18,8 @@
 //!   Lyapunov equation `P = F P Fᵀ + σ² L Lᵀ`, and the standard deviation
 //!   `√P_ii` of each state's error. `P = σ² P₁` and `P₁` is solved
 //!   **exactly** as the linear system `(I − F ⊗ F) vec P₁ = vec(L Lᵀ)` over
-//!   Q (Kronecker form, n² unknowns; fine for n ≤ 12), so the answer has no
+//!   Q (Kronecker form restricted to the n(n+1)/2 entries of the symmetric
+//!   P, Gauss–Jordan over Q; n ≤ [`MAX_STATES`]), so the answer has no
 //!   conditioning problem even when F has 1e10 entries; the result is
 //!   checked to satisfy the equation exactly.
 //!

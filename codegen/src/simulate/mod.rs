@@ -589,7 +589,8 @@ fn run_linear<S: Scalar, T: Scalar>(
 }
 
 /// The conditioning report of a channel's design (exact gain), see
-/// [`conditioning`].
-pub fn conditioning(ch: &Channel) -> conditioning::Conditioning {
-    conditioning::analyze(&ch.a, &ch.c, &ch.exact_gain)
+/// [`conditioning`]; `None` above [`conditioning::MAX_STATES`] states.
+pub fn conditioning(ch: &Channel) -> Option<conditioning::Conditioning> {
+    (ch.states.len() <= conditioning::MAX_STATES)
+        .then(|| conditioning::analyze(&ch.a, &ch.c, &ch.exact_gain))
 }
