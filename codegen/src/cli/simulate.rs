@@ -214,6 +214,13 @@ pub fn setup(args: &SimulateArgs) -> Result<(Vec<Spec>, Vec<Channel>, Options), 
         ..Options::default()
     };
     if plant == PlantKind::Nonlinear {
+        // RK4 work bound: 1e8 substeps is about a minute in release.
+        if args.steps.saturating_mul(args.substeps) > 100_000_000 {
+            return Err(CliError::input(format!(
+                "--steps {} × --substeps {}: at most 1e8 RK4 substeps in one run",
+                args.steps, args.substeps
+            )));
+        }
         let (body, h) = body_from(&specs, &channels)?;
         opts.body = body;
         opts.h = h;
