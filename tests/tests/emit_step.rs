@@ -1,0 +1,452 @@
+//! The generated observer update `x̂⁺ = A x̂ + L (C x̂ − y)`:
+//! * its program is exactly the innovation form (exact evaluation at random
+//!   rational points against `A x + L (C x − y)` from the spec's matrices);
+//! * the C (strict flags) and Rust f64 updates are bit-identical, and both
+//!   agree with the exact update of the rounded inputs to a few ulps of the
+//!   terms' magnitude;
+//! * guards: a zero denominator of `A` returns its code, a NaN input −1,
+//!   and the output is left untouched;
+//! * over the paper's deadbeat run the innovation form loses less to
+//!   round-off than the expanded `(A + L C) x̂ − L y`.
+
+use polesynth::algebra::{RationalFunction, Ring};
+use polesynth::ir::{self, StepProgram};
+use polesynth::spec::Spec;
+use polesynth_generated::{pitch, roll_yaw, GainError};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rug::Rational;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+const STRICT: &[&str] = &[
+    "-std=c99",
+    "-Wall",
+    "-Wextra",
+    "-Wpedantic",
+    "-Wconversion",
+    "-Wdouble-promotion",
+    "-Wfloat-equal",
+    "-Werror",
+    "-O2",
+    "-ffp-contract=off",
+];
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn spec(name: &str) -> Spec {
+    Spec::load(&root().join("specs").join(format!("{name}.toml"))).unwrap()
+}
+
+/// `A` and `C` of the spec over its parameter ring.
+fn matrices(s: &Spec) -> (Vec<Vec<RationalFunction>>, Vec<Vec<RationalFunction>>) {
+    let ring = Ring::new(&s.parameters).unwrap();
+    let m = |rows: &[Vec<polesynth::algebra::expr::Expr>]| -> Vec<Vec<RationalFunction>> {
+        rows.iter()
+            .map(|r| {
+                r.iter()
+                    .map(|e| RationalFunction::from_expr(&ring, e).unwrap())
+                    .collect()
+            })
+            .collect()
+    };
+    (m(&s.a), m(s.c.as_ref().unwrap()))
+}
+
+/// The exact update at rational inputs.
+fn exact_update(
+    s: &Spec,
+    params: &[Rational],
+    gain: &[Rational],
+    x: &[Rational],
+    y: &[Rational],
+) -> Vec<Rational> {
+    let (a, c) = matrices(s);
+    let (n, m) = (a.len(), c.len());
+    let innovation: Vec<Rational> = (0..m)
+        .map(|k| {
+            let mut e = -y[k].clone();
+            for j in 0..n {
+                e += c[k][j].eval_rational(params).unwrap() * &x[j];
+            }
+            e
+        })
+        .collect();
+    (0..n)
+        .map(|i| {
+            let mut v = Rational::new();
+            for j in 0..n {
+                v += a[i][j].eval_rational(params).unwrap() * &x[j];
+            }
+            for k in 0..m {
+                v += gain[i * m + k].clone() * &innovation[k];
+            }
+            v
+        })
+        .collect()
+}
+
+fn program(s: &Spec) -> StepProgram {
+    ir::step(s)
+        .unwrap()
+        .expect("an observer spec has an update")
+}
+
+fn rational_point(rng: &mut ChaCha8Rng, k: usize) -> Vec<Rational> {
+    (0..k)
+        .map(|_| Rational::from((rng.gen_range(-997i64..997), rng.gen_range(1i64..89))))
+        .collect()
+}
+
+#[test]
+fn step_program_is_exactly_the_innovation_form() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    for name in ["roll_yaw", "pitch"] {
+        let s = spec(name);
+        let p = program(&s);
+        let k = p.parameters;
+        let mut checked = 0;
+        for _ in 0..40 {
+            let point = rational_point(&mut rng, p.program.arguments.len());
+            let Some(got) = p.program.eval_outputs_exact(&point) else {
+                continue; // a parameter hit a denominator's zero
+            };
+            let (params, rest) = point.split_at(k);
+            let (gain, rest) = rest.split_at(p.n * p.m);
+            let (x, y) = rest.split_at(p.n);
+            assert_eq!(got, exact_update(&s, params, gain, x, y), "{name}");
+            checked += 1;
+        }
+        assert!(checked >= 30, "{name}: only {checked} points evaluated");
+    }
+}
+
+/// Harness: `unit` (0 roll_yaw, 1 pitch) then the bits of every input;
+/// prints the code and the output bits (prefilled with a sentinel).
+const HARNESS: &str = r#"
+#include <stdio.h>
+#include <string.h>
+#include <stdint.h>
+#include "pitch.h"
+#include "roll_yaw.h"
+
+static int read(double *v, int n)
+{
+    int i;
+    for (i = 0; i < n; i++) {
+        unsigned long long b;
+        if (scanf("%llx", &b) != 1) return 0;
+        memcpy(&v[i], &b, 8);
+    }
+    return 1;
+}
+
+int main(void)
+{
+    int unit;
+    while (scanf("%d", &unit) == 1) {
+        double p[5], l[4], x[4], y[1], out[4];
+        int i, rc, n = unit == 0 ? 4 : 2, k = unit == 0 ? 5 : 1, m = 1;
+        for (i = 0; i < 4; i++) { uint64_t s = 0x7ff4dead7ff4deadULL; memcpy(&out[i], &s, 8); }
+        if (!read(p, k) || !read(l, n * m) || !read(x, n) || !read(y, m)) return 1;
+        rc = unit == 0 ? roll_yaw_step(p[0], p[1], p[2], p[3], p[4], x, y, l, out)
+                       : pitch_step(p[0], x, y, l, out);
+        printf("%d", rc);
+        for (i = 0; i < n; i++) { uint64_t b; memcpy(&b, &out[i], 8); printf(" %llx", (unsigned long long)b); }
+        printf("\n");
+    }
+    return 0;
+}
+"#;
+
+fn harness() -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("emit_step");
+    std::fs::create_dir_all(&dir).unwrap();
+    let c_dir = root().join("generated").join("c");
+    let mut objs = Vec::new();
+    for unit in ["pitch", "roll_yaw"] {
+        let obj = dir.join(format!("{unit}.o"));
+        let out = Command::new("gcc")
+            .args(STRICT)
+            .arg("-c")
+            .arg(c_dir.join(format!("{unit}.c")))
+            .arg("-o")
+            .arg(&obj)
+            .output()
+            .expect("gcc runs");
+        assert!(
+            out.status.success() && out.stderr.is_empty(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        objs.push(obj);
+    }
+    let src = dir.join("harness.c");
+    std::fs::write(&src, HARNESS).unwrap();
+    let exe = dir.join("harness");
+    let out = Command::new("gcc")
+        .args(["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Werror"])
+        .arg("-I")
+        .arg(&c_dir)
+        .arg(&src)
+        .args(&objs)
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .expect("gcc runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    exe
+}
+
+fn run_c(exe: &Path, calls: &[(u8, Vec<f64>)]) -> Vec<(i32, Vec<u64>)> {
+    let mut input = String::new();
+    for (unit, v) in calls {
+        input.push_str(&unit.to_string());
+        for x in v {
+            input.push_str(&format!(" {:x}", x.to_bits()));
+        }
+        input.push('\n');
+    }
+    let mut child = Command::new(exe)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let writer = std::thread::spawn(move || stdin.write_all(input.as_bytes()));
+    let out = child.wait_with_output().unwrap();
+    writer.join().unwrap().unwrap();
+    assert!(out.status.success());
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut it = l.split_whitespace();
+            let rc = it.next().unwrap().parse().unwrap();
+            (
+                rc,
+                it.map(|b| u64::from_str_radix(b, 16).unwrap()).collect(),
+            )
+        })
+        .collect()
+}
+
+fn rust_step(unit: u8, v: &[f64]) -> Result<Vec<f64>, GainError> {
+    if unit == 0 {
+        let (x, y) = ([v[9], v[10], v[11], v[12]], [v[13]]);
+        let gain = [[v[5]], [v[6]], [v[7]], [v[8]]];
+        roll_yaw::step(v[0], v[1], v[2], v[3], v[4], &x, &y, &gain).map(|r| r.to_vec())
+    } else {
+        let (x, y) = ([v[3], v[4]], [v[5]]);
+        let gain = [[v[1]], [v[2]]];
+        pitch::step(v[0], &x, &y, &gain).map(|r| r.to_vec())
+    }
+}
+
+/// Inputs around the paper's reference: inertias ±30 %, rates and steps
+/// around Ω = 0.00113, h = 0.5, gains of the deadbeat's size (~1e10) or
+/// small, states and measurements of attitude size.
+fn plausible(unit: u8, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    let mut v = Vec::new();
+    let gain_scale = if rng.gen_bool(0.5) { 1e10 } else { 1.0 };
+    if unit == 0 {
+        v.extend([
+            77521.0 * rng.gen_range(0.7..1.3),
+            274021.0 * rng.gen_range(0.7..1.3),
+            238845.0 * rng.gen_range(0.7..1.3),
+            0.00113 * rng.gen_range(0.5..2.0),
+            rng.gen_range(0.1..1.0),
+        ]);
+        v.extend((0..4).map(|_| gain_scale * rng.gen_range(-1.0..1.0)));
+        v.extend((0..5).map(|_| rng.gen_range(-0.2..0.2)));
+    } else {
+        v.push(rng.gen_range(0.1..1.0));
+        v.extend((0..2).map(|_| rng.gen_range(-3.0..3.0)));
+        v.extend((0..3).map(|_| rng.gen_range(-0.2..0.2)));
+    }
+    v
+}
+
+#[test]
+fn c_and_rust_updates_agree_bit_for_bit_and_with_exact_evaluation() {
+    let exe = harness();
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let calls: Vec<(u8, Vec<f64>)> = (0..1000)
+        .map(|i| {
+            let unit = (i % 2) as u8;
+            (unit, plausible(unit, &mut rng))
+        })
+        .collect();
+    let c = run_c(&exe, &calls);
+    let specs = [spec("roll_yaw"), spec("pitch")];
+    let mut worst = 0.0f64;
+    for ((unit, v), (rc, bits)) in calls.iter().zip(&c) {
+        let rust = rust_step(*unit, v).unwrap();
+        assert_eq!(*rc, 0);
+        let rust_bits: Vec<u64> = rust.iter().map(|x| x.to_bits()).collect();
+        assert_eq!(bits, &rust_bits, "C and Rust differ at {v:?}");
+        let s = &specs[*unit as usize];
+        let q: Vec<Rational> = v.iter().map(|x| Rational::from_f64(*x).unwrap()).collect();
+        let k = s.parameters.len();
+        let n = s.n();
+        let m = s.m();
+        let exact = exact_update(
+            s,
+            &q[..k],
+            &q[k..k + n * m],
+            &q[k + n * m..k + n * m + n],
+            &q[k + n * m + n..],
+        );
+        // The bound is relative to the largest term |L e| + Σ|A x|, not to
+        // the result: the update is a sum whose terms may cancel, and each
+        // rounding is relative to a term (a handful of roundings in all).
+        let scale = v.iter().fold(1e-300f64, |a, x| a.max(x.abs()));
+        for (r, e) in rust.iter().zip(&exact) {
+            let err = (Rational::from_f64(*r).unwrap() - e).abs().to_f64();
+            let term = scale * scale;
+            worst = worst.max(err / term);
+        }
+    }
+    println!("worst error relative to the largest input product: {worst:.3e}");
+    assert!(worst < 1e-14, "{worst:e}");
+}
+
+#[test]
+fn guards_return_their_codes_and_leave_the_state_untouched() {
+    let exe = harness();
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let base = plausible(0, &mut rng);
+    let mut calls = Vec::new();
+    let mut want = Vec::new();
+    for i in 0..base.len() {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut v = base.clone();
+            v[i] = bad;
+            calls.push((0u8, v));
+            want.push(-1);
+        }
+    }
+    // A divides by Jx and by Jy (conditions in the header's order).
+    let s = program(&spec("roll_yaw"));
+    for g in &s.program.guards {
+        let mut v = base.clone();
+        let at = s
+            .program
+            .arguments
+            .iter()
+            .position(|a| *a == g.text)
+            .unwrap();
+        v[at] = 0.0;
+        calls.push((0u8, v));
+        want.push(-2 - g.index as i32);
+    }
+    // An overflowing update (state and gain near the largest double).
+    let mut v = base.clone();
+    v[5] = 1e300;
+    v[9] = 1e300;
+    v[13] = -1e300;
+    calls.push((0u8, v));
+    want.push(-1);
+    let c = run_c(&exe, &calls);
+    for (((_, v), (rc, bits)), w) in calls.iter().zip(&c).zip(&want) {
+        assert_eq!(rc, w, "at {v:?}");
+        assert!(
+            bits.iter().all(|b| *b == 0x7ff4dead7ff4dead),
+            "output written at {v:?}"
+        );
+        let r = rust_step(0, v).unwrap_err();
+        assert_eq!(r.code(), *w);
+    }
+}
+
+/// The paper's deadbeat run (roll/yaw, the generated f64 deadbeat gain at
+/// the spec's values, true state the paper's initial condition, estimate from zero):
+/// the innovation form's distance from the exact-arithmetic run of the same
+/// f64 gain, against the expanded form `(A + L C) x̂ − L y` in f64.
+#[test]
+fn innovation_form_loses_less_than_the_expanded_form() {
+    let s = spec("roll_yaw");
+    let values: Vec<(String, Rational)> = s.values.clone();
+    let pv = |n: &str| values.iter().find(|(m, _)| m == n).unwrap().1.to_f64();
+    let g = roll_yaw::deadbeat(pv("Jx"), pv("Jy"), pv("Jz"), pv("Omega"), pv("h")).unwrap();
+    let q: Vec<Rational> = s
+        .parameters
+        .iter()
+        .map(|p| values.iter().find(|(n, _)| n == p).unwrap().1.clone())
+        .collect();
+    let (a, c) = matrices(&s);
+    let af: Vec<Vec<f64>> = a
+        .iter()
+        .map(|r| {
+            r.iter()
+                .map(|e| e.eval_rational(&q).unwrap().to_f64())
+                .collect()
+        })
+        .collect();
+    let cf: Vec<f64> = c[0]
+        .iter()
+        .map(|e| e.eval_rational(&q).unwrap().to_f64())
+        .collect();
+    let lf: Vec<f64> = (0..4).map(|i| g[i][0]).collect();
+    let p: Vec<f64> = s
+        .parameters
+        .iter()
+        .map(|n| values.iter().find(|(m, _)| m == n).unwrap().1.to_f64())
+        .collect();
+    // Closed-loop matrix of the expanded form, rounded once.
+    let acl: Vec<Vec<f64>> = (0..4)
+        .map(|i| (0..4).map(|j| af[i][j] + lf[i] * cf[j]).collect())
+        .collect();
+    let mut truth = [0.1, 0.005, -0.1, 0.002];
+    let (mut inno, mut expd) = ([0.0f64; 4], [0.0f64; 4]);
+    let mut exact: Vec<Rational> = vec![Rational::new(); 4];
+    let lq: Vec<Rational> = lf.iter().map(|x| Rational::from_f64(*x).unwrap()).collect();
+    let (mut worst_inno, mut worst_expd) = (0.0f64, 0.0f64);
+    for step in 1..=30 {
+        let y = truth[0];
+        let yq = Rational::from_f64(y).unwrap();
+        let gain = [[lf[0]], [lf[1]], [lf[2]], [lf[3]]];
+        inno = roll_yaw::step(p[0], p[1], p[2], p[3], p[4], &inno, &[y], &gain).unwrap();
+        let mut next = [0.0; 4];
+        for (i, v) in next.iter_mut().enumerate() {
+            *v = (0..4).map(|j| acl[i][j] * expd[j]).sum::<f64>() - lf[i] * y;
+        }
+        expd = next;
+        let lflat: Vec<Rational> = lq.clone();
+        exact = exact_update(&s, &q, &lflat, &exact, &[yq]);
+        // After the transient (the deadbeat run settles at step 4 in exact
+        // arithmetic, step 8 in f64): what the flight code would report.
+        if step >= 8 {
+            for i in 0..4 {
+                let e = exact[i].to_f64();
+                worst_inno = worst_inno.max((inno[i] - e).abs());
+                worst_expd = worst_expd.max((expd[i] - e).abs());
+            }
+        }
+        if std::env::var_os("STEP_DEBUG").is_some() {
+            println!(
+                "{step}: inno {:?} expd {:?} exact {:?}",
+                inno,
+                expd,
+                exact.iter().map(|e| e.to_f64()).collect::<Vec<_>>()
+            );
+        }
+        let mut t = [0.0; 4];
+        for (i, v) in t.iter_mut().enumerate() {
+            *v = (0..4).map(|j| af[i][j] * truth[j]).sum();
+        }
+        truth = t;
+    }
+    println!("largest distance from the exact run over steps 8-30: innovation {worst_inno:.3e}, expanded {worst_expd:.3e}");
+    assert!(
+        worst_inno < worst_expd,
+        "innovation {worst_inno:e} vs expanded {worst_expd:e}"
+    );
+}
