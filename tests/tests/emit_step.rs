@@ -445,8 +445,15 @@ fn innovation_form_loses_less_than_the_expanded_form() {
         truth = t;
     }
     println!("largest distance from the exact run over steps 8-30: innovation {worst_inno:.3e}, expanded {worst_expd:.3e}");
+    // Measured: 3.2e-7 against 0.67. Every step injects round-off that the
+    // error dynamics amplify by up to max_j ‖(A + L C)^j‖ (~1e9 here) before
+    // the deadbeat flush. The expanded form computes (A + L C) x̂ and L y,
+    // each ~|L|·|y| ~ 1e8, and cancels them: ~1e-8 injected per step. The
+    // innovation form scales the small difference C x̂ − y instead, so after
+    // the transient it injects round-off of the size of A x̂ (~1e-17).
+    assert!(worst_inno < 1e-6, "innovation form {worst_inno:e}");
     assert!(
-        worst_inno < worst_expd,
+        worst_expd > 1e3 * worst_inno,
         "innovation {worst_inno:e} vs expanded {worst_expd:e}"
     );
 }
