@@ -5,6 +5,7 @@
 //! output is a function of the value alone: byte-identical however the value
 //! was computed.
 
+use super::expr::Expr;
 use super::poly::Poly;
 use super::rational::RationalFunction;
 use super::ring::Ring;
@@ -176,5 +177,97 @@ impl RationalFunction {
         // Writing to a String cannot fail.
         let _ = write_rf(&mut s, self, Style::Latex);
         s
+    }
+}
+
+impl Expr {
+    /// LaTeX of the expression as written (no expansion), for printed forms
+    /// chosen for reading, e.g. a split into powers of a variable.
+    ///
+    /// ```
+    /// use polesynth::algebra::expr::Expr;
+    /// let e = Expr::parse("(-6*Jy)/(h*(Jx + Jy))*Omega^(-1) - 1/2").unwrap();
+    /// assert_eq!(
+    ///     e.to_latex(),
+    ///     "\\frac{-6 \\mathit{Jy}}{h \\left(\\mathit{Jx} + \\mathit{Jy}\\right)} \\mathit{Omega}^{-1} - \\frac{1}{2}"
+    /// );
+    /// ```
+    pub fn to_latex(&self) -> String {
+        latex_expr(self)
+    }
+}
+
+fn is_sum(e: &Expr) -> bool {
+    matches!(e, Expr::Add(..) | Expr::Sub(..))
+}
+
+fn paren(s: String) -> String {
+    format!("\\left({s}\\right)")
+}
+
+fn latex_num(q: &Rational) -> String {
+    let (n, d) = (q.numer(), q.denom());
+    let sign = if *q < 0 { "-" } else { "" };
+    if *d == 1 {
+        format!("{sign}{}", Integer::from(n.abs_ref()))
+    } else {
+        format!("{sign}\\frac{{{}}}{{{d}}}", Integer::from(n.abs_ref()))
+    }
+}
+
+fn latex_expr(e: &Expr) -> String {
+    match e {
+        Expr::Num(q) => latex_num(q),
+        Expr::Sym(s) => latex_var(s),
+        Expr::Neg(a) => {
+            let inner = latex_expr(a);
+            if is_sum(a) {
+                format!("-{}", paren(inner))
+            } else {
+                format!("-{inner}")
+            }
+        }
+        Expr::Add(a, b) => {
+            let r = latex_expr(b);
+            match r.strip_prefix('-') {
+                Some(rest) if !is_sum(b) => format!("{} - {rest}", latex_expr(a)),
+                _ => format!("{} + {r}", latex_expr(a)),
+            }
+        }
+        Expr::Sub(a, b) => {
+            let r = latex_expr(b);
+            let r = if is_sum(b) || r.starts_with('-') {
+                paren(r)
+            } else {
+                r
+            };
+            format!("{} - {r}", latex_expr(a))
+        }
+        Expr::Mul(a, b) => {
+            let l = latex_expr(a);
+            let l = if is_sum(a) { paren(l) } else { l };
+            let r = latex_expr(b);
+            let r = if is_sum(b) || r.starts_with('-') {
+                paren(r)
+            } else {
+                r
+            };
+            let sep = if matches!(**b, Expr::Num(_)) {
+                " \\cdot "
+            } else {
+                " "
+            };
+            format!("{l}{sep}{r}")
+        }
+        Expr::Div(a, b) => format!("\\frac{{{}}}{{{}}}", latex_expr(a), latex_expr(b)),
+        Expr::Pow(a, k) => {
+            let base = latex_expr(a);
+            let base = if matches!(**a, Expr::Sym(_)) {
+                base
+            } else {
+                paren(base)
+            };
+            format!("{base}^{{{k}}}")
+        }
     }
 }

@@ -59,7 +59,7 @@ pub fn run(args: &DeriveArgs, out: &mut String) -> Result<(), CliError> {
     Ok(())
 }
 
-fn gain_symbol(s: Synthesis) -> &'static str {
+pub(super) fn gain_symbol(s: Synthesis) -> &'static str {
     match s {
         Synthesis::Observer => "L",
         Synthesis::Controller => "K",
@@ -215,7 +215,7 @@ fn states_of(spec: &Spec) -> Vec<String> {
         .unwrap_or_else(|| (1..=spec.n()).map(|i| format!("x{i}")).collect())
 }
 
-fn write_conditioning(spec: &Spec, g: &DerivedGain, out: &mut String) {
+pub(super) fn write_conditioning(spec: &Spec, g: &DerivedGain, out: &mut String) {
     use crate::simulate::conditioning::DEFAULT_SIGMA;
     match conditioning_at_values(spec, g) {
         Ok(rep) => {

@@ -6,6 +6,7 @@
 mod derive;
 pub mod generate;
 pub mod place;
+pub mod report;
 pub mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -30,6 +31,8 @@ pub enum Command {
     Derive(DeriveArgs),
     /// Emit C99 and Rust gain functions (default: specs/*.toml into generated/).
     Generate(GenerateArgs),
+    /// Write the review report of each spec (default: specs/*.toml into docs/formulas/).
+    Report(ReportArgs),
     /// Run the observer against the model or the nonlinear spacecraft (f64, f32, exact).
     Simulate(simulate::SimulateArgs),
 }
@@ -42,6 +45,18 @@ pub struct GenerateArgs {
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Write nothing; exit 1 listing the files that would change.
+    #[arg(long)]
+    pub check: bool,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ReportArgs {
+    /// Spec files (default: every `specs/*.toml`).
+    pub specs: Vec<PathBuf>,
+    /// Output directory (default: `docs/formulas`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Write nothing; exit 1 listing the reports that would change.
     #[arg(long)]
     pub check: bool,
 }
@@ -133,6 +148,7 @@ pub fn main() -> ExitCode {
         Command::Place(args) => place::run(args, &mut out),
         Command::Derive(args) => derive::run(args, &mut out),
         Command::Generate(args) => generate::run(args, &mut out),
+        Command::Report(args) => report::run(args, &mut out),
         Command::Simulate(args) => simulate::run(args, &mut out),
     };
     match result {

@@ -1,0 +1,241 @@
+//! `polesynth report [SPEC…] [--out DIR] [--check]`: the review artefact of
+//! a spec, `DIR/<name>.md` (default `docs/formulas/`): each gain in LaTeX,
+//! its validity conditions solved for a parameter and evaluated at the
+//! spec's values, the generated code's operation counts and the
+//! conditioning figures. Checked in beside `generated/` and kept fresh by
+//! the same kind of stale check, so a pole change shows up as a readable
+//! diff of formulas, conditions and figures.
+
+use super::derive::{derive_all, gain_symbol, write_conditioning};
+use super::generate::{default_specs, write_atomic};
+use super::place::convention;
+use super::{CliError, ReportArgs};
+use crate::algebra::expr::Expr;
+use crate::algebra::{Poly, RationalFunction};
+use crate::derive::{form, DerivedGain};
+use crate::emit::{display_path, sha256_hex, TOL_F64};
+use crate::ir;
+use crate::spec::Spec;
+use rug::Rational;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// `f ≠ 0` solved for the last parameter that occurs linearly with a
+/// constant coefficient (`Jx + Jy − Jz` → `Jz ≠ Jx + Jy`), or `None`.
+fn solved(f: &Poly) -> Option<String> {
+    let ring = f.ring().clone();
+    for k in f.variables().into_iter().rev() {
+        let parts = f.coefficients_in(k);
+        let (one, zero) = match parts.as_slice() {
+            [(1, a), (0, b)] => (a, b),
+            [(1, _)] => return Some(format!("{} ≠ 0", ring.vars()[k])),
+            _ => continue,
+        };
+        let c = one.constant_value()?;
+        let rest = RationalFunction::from_poly(&zero.scale(&(Rational::from(-1) / c)));
+        return Some(format!("{} ≠ {rest}", ring.vars()[k]));
+    }
+    None
+}
+
+/// `|f|` and `|f| / Σ|terms of f|` at the point (the quantity the generated
+/// guards compare with 2⁻⁴⁰).
+fn margin(f: &Poly, point: &[Rational]) -> Option<(Rational, f64)> {
+    let v = f.eval_rational(point).ok()?;
+    let mut scale = Rational::new();
+    for (e, c) in f.terms() {
+        let mut t = c.abs();
+        for (x, k) in point.iter().zip(&e) {
+            for _ in 0..*k {
+                t *= x.clone().abs();
+            }
+        }
+        scale += t;
+    }
+    let rel = if scale == 0 {
+        0.0
+    } else {
+        (v.clone().abs() / &scale).to_f64()
+    };
+    Some((v, rel))
+}
+
+fn section(spec: &Spec, g: &DerivedGain, point: Option<&[Rational]>, out: &mut String) {
+    let sym = gain_symbol(spec.synthesis);
+    let _ = writeln!(out, "## Pole set `{}`\n", g.pole_set);
+    let _ = writeln!(
+        out,
+        "Arguments: {}.\n",
+        g.arguments
+            .iter()
+            .map(|a| format!("`{a}`"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    // One equation per entry in the printed form chosen for reading (the
+    // fewest operations among expanded, factored and split forms): the
+    // canonical expanded fraction is unreadable past a few terms.
+    let (rows, cols) = (g.gain.len(), g.gain.first().map_or(0, Vec::len));
+    let _ = writeln!(out, "$$\n\\begin{{aligned}}");
+    for (i, row) in g.gain.iter().enumerate() {
+        for (j, r) in row.iter().enumerate() {
+            let (printed, _) = form::best(r);
+            let latex = Expr::parse(&printed)
+                .map(|e| e.to_latex())
+                .unwrap_or_else(|_| r.to_latex());
+            let index = if cols == 1 {
+                format!("{}", i + 1)
+            } else {
+                format!("{},{}", i + 1, j + 1)
+            };
+            let end = if i + 1 == rows && j + 1 == cols {
+                ""
+            } else {
+                " \\\\"
+            };
+            let _ = writeln!(out, "{sym}_{{{index}}} &= {latex}{end}");
+        }
+    }
+    let _ = writeln!(out, "\\end{{aligned}}\n$$\n");
+    if g.conditions.is_empty() {
+        let _ = writeln!(out, "Valid everywhere (no denominator, no pivot).\n");
+    } else {
+        let _ = writeln!(
+            out,
+            "Valid where every factor below is nonzero (return code of the generated \
+             function when it is not, the factor solved for a parameter, its value and \
+             relative size |f| / Σ|terms of f| at the spec's values — the generated f64 \
+             guard fails below 2⁻⁴⁰ ≈ 9.1e-13):\n"
+        );
+        let _ = writeln!(
+            out,
+            "| code | factor | i.e. | at the values | relative size |"
+        );
+        let _ = writeln!(out, "|---:|---|---|---:|---:|");
+        for (i, c) in g.conditions.iter().enumerate() {
+            let arity = c.factor.ring().nvars();
+            let at = point
+                .filter(|p| p.len() == arity)
+                .and_then(|p| margin(&c.factor, p));
+            let (value, rel) = match at {
+                Some((v, r)) => (
+                    format!("{:.6e}", v.to_f64()),
+                    if r < TOL_F64 {
+                        format!("{r:.3e} (**fails the guard**)")
+                    } else {
+                        format!("{r:.3e}")
+                    },
+                ),
+                None => ("—".into(), "—".into()),
+            };
+            let _ = writeln!(
+                out,
+                "| {} | ${} \\neq 0$ | {} | {value} | {rel} |",
+                -2 - i as i64,
+                c.factor.to_latex(),
+                solved(&c.factor).unwrap_or_else(|| format!("{} ≠ 0", c.factor)),
+            );
+        }
+        let _ = writeln!(out);
+    }
+    match ir::build(spec, g) {
+        Ok(p) => {
+            let _ = writeln!(
+                out,
+                "Generated code: formula {}; guards {}.\n",
+                p.formula_counts(),
+                p.guard_counts()
+            );
+        }
+        Err(e) => {
+            let _ = writeln!(out, "Generated code: not built ({e}).\n");
+        }
+    }
+    let mut text = String::new();
+    write_conditioning(spec, g, &mut text);
+    let _ = writeln!(out, "```text\n{}```\n", text);
+}
+
+/// The report of one spec.
+pub fn render(spec: &Spec) -> Result<String, CliError> {
+    let gains = derive_all(spec, None)?;
+    let mut out = String::new();
+    let _ = writeln!(out, "# `{}`: gain formulas for review\n", spec.name);
+    let _ = writeln!(
+        out,
+        "<!-- Generated by polesynth {} from {} (SHA-256 {}) -- do not edit; \
+         regenerate with `polesynth report`. -->\n",
+        env!("CARGO_PKG_VERSION"),
+        display_path(&spec.path),
+        sha256_hex(&spec.source)
+    );
+    let _ = writeln!(
+        out,
+        "Synthesis: {}; the gain places the spectrum of ${}$. Parameters, in the \
+         generated functions' order: {}.\n",
+        spec.synthesis.as_str(),
+        convention(spec.synthesis).replace("eig", "\\operatorname{eig}"),
+        spec.parameters
+            .iter()
+            .map(|p| match spec.values.iter().find(|(n, _)| n == p) {
+                Some((_, v)) => format!("`{p}` = {}", v.to_f64()),
+                None => format!("`{p}`"),
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let point = spec.numeric_values(&[]).ok();
+    for g in &gains {
+        // Pole-set arguments beyond the parameters have no spec value.
+        section(spec, g, point.as_deref(), &mut out);
+    }
+    Ok(out.trim_end().to_string() + "\n")
+}
+
+/// Runs `report`.
+pub fn run(args: &ReportArgs, out: &mut String) -> Result<(), CliError> {
+    let specs = if args.specs.is_empty() {
+        default_specs()?
+    } else {
+        args.specs.clone()
+    };
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("docs").join("formulas"));
+    let mut files: Vec<(PathBuf, String)> = Vec::new();
+    for path in &specs {
+        let spec = Spec::load(path)?;
+        let file = dir.join(format!("{}.md", spec.name));
+        if files.iter().any(|(f, _)| *f == file) {
+            return Err(CliError::input(format!(
+                "{}: spec name `{}` is used by another spec of this run",
+                path.display(),
+                spec.name
+            )));
+        }
+        files.push((file, render(&spec)?));
+    }
+    let stale: Vec<&(PathBuf, String)> = files
+        .iter()
+        .filter(|(p, t)| std::fs::read_to_string(p).ok().as_deref() != Some(t.as_str()))
+        .collect();
+    if args.check {
+        if stale.is_empty() {
+            let _ = writeln!(out, "{} reports up to date", files.len());
+            return Ok(());
+        }
+        let list: Vec<String> = stale.iter().map(|(p, _)| p.display().to_string()).collect();
+        return Err(CliError::job(format!(
+            "reports are stale (run `polesynth report`):\n  {}",
+            list.join("\n  ")
+        )));
+    }
+    for (p, t) in &stale {
+        write_atomic(Path::new(p), t)
+            .map_err(|e| CliError::job(format!("{}: {e}", p.display())))?;
+        let _ = writeln!(out, "wrote {}", p.display());
+    }
+    let _ = writeln!(out, "{} reports, {} changed", files.len(), stale.len());
+    Ok(())
+}
