@@ -8,6 +8,7 @@
 
 use super::{function_doc, literal, provenance, step_doc, Float, Function, Unit};
 use crate::ir::{NodeId, Op, Program, StepArgument, StepProgram};
+use crate::spec::CStandard;
 
 /// Largest finite values, as literals that round to exactly them.
 const F64_MAX: &str = "1.7976931348623157e308";
@@ -17,10 +18,26 @@ fn upper(s: &str) -> String {
     s.to_ascii_uppercase()
 }
 
-fn ctype(ty: Float) -> &'static str {
+/// The C type of a precision: `double`/`float` or the `[emit]` names.
+fn ctype(unit: &Unit, ty: Float) -> String {
     match ty {
-        Float::F64 => "double",
-        Float::F32 => "float",
+        Float::F64 => unit.options.float64.as_deref().unwrap_or("double"),
+        Float::F32 => unit.options.float32.as_deref().unwrap_or("float"),
+    }
+    .to_string()
+}
+
+fn c89(unit: &Unit) -> bool {
+    unit.options.c_standard == CStandard::C89
+}
+
+/// Storage class of the generated definitions: external, or `static
+/// inline` in the header-only mode.
+fn storage(unit: &Unit) -> &'static str {
+    if unit.options.header_only {
+        "static inline "
+    } else {
+        ""
     }
 }
 
@@ -31,12 +48,18 @@ fn suffix(ty: Float) -> &'static str {
     }
 }
 
-fn helper(name: &str, ty: Float) -> String {
+fn helper(unit: &Unit, name: &str, ty: Float) -> String {
     let s = match ty {
         Float::F64 => "",
         Float::F32 => "f",
     };
-    format!("polesynth_{name}{s}")
+    // Header-only units of several specs meet in one translation unit:
+    // their helpers need distinct names.
+    if unit.options.header_only {
+        format!("polesynth_{}_{name}{s}", unit.c_prefix())
+    } else {
+        format!("polesynth_{name}{s}")
+    }
 }
 
 fn comment_block(lines: &[String]) -> String {
@@ -54,17 +77,17 @@ fn comment_block(lines: &[String]) -> String {
 
 fn function_name(unit: &Unit, f: &Function, ty: Float) -> String {
     match ty {
-        Float::F64 => format!("{}_{}", unit.name, f.pole_set),
-        Float::F32 => format!("{}_{}_f32", unit.name, f.pole_set),
+        Float::F64 => format!("{}_{}", unit.c_prefix(), f.pole_set),
+        Float::F32 => format!("{}_{}_f32", unit.c_prefix(), f.pole_set),
     }
 }
 
 fn macro_prefix(unit: &Unit, f: &Function) -> String {
-    format!("{}_{}", upper(&unit.name), upper(&f.pole_set))
+    format!("{}_{}", upper(unit.c_prefix()), upper(&f.pole_set))
 }
 
 fn signature(unit: &Unit, f: &Function, ty: Float) -> String {
-    let t = ctype(ty);
+    let t = ctype(unit, ty);
     let mut args: Vec<String> = f
         .program
         .arguments
@@ -73,16 +96,22 @@ fn signature(unit: &Unit, f: &Function, ty: Float) -> String {
         .collect();
     let m = macro_prefix(unit, f);
     args.push(format!("{t} gain[{m}_ROWS * {m}_COLS]"));
-    format!("int {}({})", function_name(unit, f, ty), args.join(", "))
+    format!(
+        "{}int {}({})",
+        storage(unit),
+        function_name(unit, f, ty),
+        args.join(", ")
+    )
 }
 
 /// The header text.
 pub fn header(unit: &Unit) -> String {
-    let guard = format!("POLESYNTH_GENERATED_{}_H", upper(&unit.name));
+    let guard = format!("POLESYNTH_GENERATED_{}_H", upper(unit.c_prefix()));
     let mut out = comment_block(&provenance(unit));
     out.push_str(&format!("#ifndef {guard}\n#define {guard}\n\n"));
+    out.push_str(&types_block(unit));
     out.push_str("#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n");
-    let u = upper(&unit.name);
+    let u = upper(unit.c_prefix());
     out.push_str("/* Return codes shared by every function of this unit. */\n");
     out.push_str(&format!("#define {u}_OK 0\n"));
     out.push_str(&format!(
@@ -104,13 +133,20 @@ pub fn header(unit: &Unit) -> String {
                 g.text
             ));
         }
-        for ty in [Float::F64, Float::F32] {
-            out.push_str(&format!("{};\n", signature(unit, f, ty)));
+        if !unit.options.header_only {
+            for ty in [Float::F64, Float::F32] {
+                out.push_str(&format!("{};\n", signature(unit, f, ty)));
+            }
         }
         out.push('\n');
     }
     if let Some(s) = &unit.step {
         out.push_str(&step_header(unit, s));
+    }
+    if unit.options.header_only {
+        // The definitions are the header's; `source` renders the same
+        // definitions first, so a failure surfaces there.
+        out.push_str(&definitions(unit).unwrap_or_default());
     }
     out.push_str("#ifdef __cplusplus\n}\n#endif\n\n");
     out.push_str(&format!("#endif /* {guard} */\n"));
@@ -135,6 +171,7 @@ fn operand(p: &Program, names: &[String], id: NodeId, ty: Float) -> Result<Strin
 }
 
 fn statement(
+    unit: &Unit,
     p: &Program,
     names: &[String],
     id: NodeId,
@@ -144,17 +181,19 @@ fn statement(
     let rhs = match &p.nodes[id] {
         Op::Arg(_) | Op::Const(_) => return Ok(None),
         Op::Neg(a) => format!("-{}", o(*a)?),
-        Op::Abs(a) => format!("{}({})", helper("abs", ty), o(*a)?),
+        Op::Abs(a) => format!("{}({})", helper(unit, "abs", ty), o(*a)?),
         Op::Add(a, b) => format!("{} + {}", o(*a)?, o(*b)?),
         Op::Sub(a, b) => format!("{} - {}", o(*a)?, o(*b)?),
         Op::Mul(a, b) => format!("{} * {}", o(*a)?, o(*b)?),
         Op::Div(a, b) => format!("{} / {}", o(*a)?, o(*b)?),
     };
-    Ok(Some(format!(
-        "    const {} {} = {rhs};\n",
-        ctype(ty),
-        p.temps[id].clone().unwrap_or_default()
-    )))
+    let t = p.temps[id].clone().unwrap_or_default();
+    Ok(Some(if c89(unit) {
+        // Declared at the top of the function (see `body`).
+        format!("    {t} = {rhs};\n")
+    } else {
+        format!("    const {} {t} = {rhs};\n", ctype(unit, ty))
+    }))
 }
 
 /// What a printed function is: its signature, the names of the program's
@@ -169,11 +208,18 @@ struct Shape {
 }
 
 fn body(unit: &Unit, p: &Program, shape: &Shape, ty: Float) -> Result<String, String> {
-    let u = upper(&unit.name);
+    let u = upper(unit.c_prefix());
     let names = &shape.names;
-    let fin = helper("finite", ty);
+    let fin = helper(unit, "finite", ty);
     let mut out = String::new();
     out.push_str(&format!("{}\n{{\n", shape.signature));
+    if c89(unit) {
+        // C89 wants every declaration before the first statement.
+        let temps: Vec<&str> = p.temps.iter().flatten().map(String::as_str).collect();
+        for chunk in temps.chunks(12) {
+            out.push_str(&format!("    {} {};\n", ctype(unit, ty), chunk.join(", ")));
+        }
+    }
     // The finiteness check reads every argument, so every parameter is used
     // even where the formula does not need it.
     if !shape.inputs.is_empty() {
@@ -188,16 +234,12 @@ fn body(unit: &Unit, p: &Program, shape: &Shape, ty: Float) -> Result<String, St
         ));
     }
     for id in 0..p.guard_prefix {
-        if let Some(s) = statement(p, names, id, ty)? {
+        if let Some(s) = statement(unit, p, names, id, ty)? {
             out.push_str(&s);
         }
     }
     let zero = format!("0.0{}", suffix(ty));
-    let tol = match ty {
-        Float::F64 => literal(&rug::Rational::from((1, 1u64 << 40)), ty),
-        Float::F32 => literal(&rug::Rational::from((1, 1u64 << 16)), ty),
-    }
-    .unwrap_or_default();
+    let tol = literal(&unit.tolerance(ty), ty).unwrap_or_default();
     for g in &p.guards {
         let lhs = operand(p, names, g.magnitude, ty)?;
         let rhs = match g.scale {
@@ -210,7 +252,7 @@ fn body(unit: &Unit, p: &Program, shape: &Shape, ty: Float) -> Result<String, St
         ));
     }
     for id in p.guard_prefix..p.nodes.len() {
-        if let Some(s) = statement(p, names, id, ty)? {
+        if let Some(s) = statement(unit, p, names, id, ty)? {
             out.push_str(&s);
         }
     }
@@ -246,8 +288,8 @@ fn gain_shape(unit: &Unit, f: &Function, ty: Float) -> Shape {
 
 fn step_name(unit: &Unit, pole_set: Option<&str>, ty: Float) -> String {
     let base = match pole_set {
-        None => format!("{}_step", unit.name),
-        Some(s) => format!("{}_{s}_step", unit.name),
+        None => format!("{}_step", unit.c_prefix()),
+        Some(s) => format!("{}_{s}_step", unit.c_prefix()),
     };
     match ty {
         Float::F64 => base,
@@ -256,8 +298,8 @@ fn step_name(unit: &Unit, pole_set: Option<&str>, ty: Float) -> String {
 }
 
 fn step_signature(unit: &Unit, s: &StepProgram, pole_set: Option<&str>, ty: Float) -> String {
-    let t = ctype(ty);
-    let u = upper(&unit.name);
+    let t = ctype(unit, ty);
+    let u = upper(unit.c_prefix());
     let mut args: Vec<String> = s.program.arguments[..s.parameters]
         .iter()
         .map(|a| format!("{t} {a}"))
@@ -266,7 +308,12 @@ fn step_signature(unit: &Unit, s: &StepProgram, pole_set: Option<&str>, ty: Floa
     args.push(format!("const {t} y[{u}_MEASUREMENTS]"));
     args.push(format!("const {t} gain[{u}_STATES * {u}_MEASUREMENTS]"));
     args.push(format!("{t} x_next[{u}_STATES]"));
-    format!("int {}({})", step_name(unit, pole_set, ty), args.join(", "))
+    format!(
+        "{}int {}({})",
+        storage(unit),
+        step_name(unit, pole_set, ty),
+        args.join(", ")
+    )
 }
 
 fn step_shape(unit: &Unit, s: &StepProgram, ty: Float) -> Shape {
@@ -283,14 +330,14 @@ fn step_shape(unit: &Unit, s: &StepProgram, ty: Float) -> Shape {
         signature: step_signature(unit, s, None, ty),
         inputs: names.clone(),
         names,
-        condition_macro: format!("{}_STEP_CONDITION", upper(&unit.name)),
+        condition_macro: format!("{}_STEP_CONDITION", upper(unit.c_prefix())),
         targets: (0..s.n).map(|i| format!("x_next[{i}]")).collect(),
     }
 }
 
 /// Header lines of the observer update.
 fn step_header(unit: &Unit, s: &StepProgram) -> String {
-    let u = upper(&unit.name);
+    let u = upper(unit.c_prefix());
     let mut out = comment_block(&step_doc(unit, s));
     out.push_str(&format!(
         "#define {u}_STATES {}\n#define {u}_MEASUREMENTS {}\n",
@@ -303,6 +350,10 @@ fn step_header(unit: &Unit, s: &StepProgram) -> String {
             -2 - g.index as i64,
             g.text
         ));
+    }
+    if unit.options.header_only {
+        out.push('\n');
+        return out;
     }
     for ty in [Float::F64, Float::F32] {
         out.push_str(&format!("{};\n", step_signature(unit, s, None, ty)));
@@ -347,28 +398,56 @@ fn step_source(unit: &Unit, s: &StepProgram) -> Result<String, String> {
     Ok(out)
 }
 
-/// The source text.
-pub fn source(unit: &Unit) -> Result<String, String> {
-    let mut out = comment_block(&provenance(unit));
-    out.push_str(&format!("#include \"{}.h\"\n\n", unit.name));
-    out.push_str(
-        "/* Bit-identical results with the Rust functions need IEEE binary64/binary32 \
-         arithmetic\n * without contraction into fused multiply-adds: compile with \
-         -ffp-contract=off\n * (the default of GCC in ISO C mode) and FLT_EVAL_METHOD == 0. */\n\n",
-    );
+/// The `#include` or `typedef`s that define non-default type names.
+fn types_block(unit: &Unit) -> String {
+    let o = &unit.options;
+    let custom: Vec<(&str, &str)> = [
+        (o.float64.as_deref(), "double"),
+        (o.float32.as_deref(), "float"),
+    ]
+    .into_iter()
+    .filter_map(|(name, base)| name.filter(|n| *n != base).map(|n| (n, base)))
+    .collect();
+    if custom.is_empty() {
+        return String::new();
+    }
+    if let Some(h) = &o.types_header {
+        let names: Vec<&str> = custom.iter().map(|(n, _)| *n).collect();
+        return format!("#include \"{h}\" /* defines {} */\n\n", names.join(", "));
+    }
+    let mut out = String::new();
+    for (name, base) in custom {
+        let g = format!("POLESYNTH_TYPEDEF_{}", upper(name));
+        out.push_str(&format!(
+            "#ifndef {g}\n#define {g}\ntypedef {base} {name};\n#endif\n"
+        ));
+    }
+    out.push('\n');
+    out
+}
+
+/// Helpers and function definitions: the `.c` file's body, or the header's
+/// in the header-only mode.
+fn definitions(unit: &Unit) -> Result<String, String> {
+    let mut out = String::new();
     let uses_abs = unit
         .programs()
         .any(|p| p.nodes.iter().any(|op| matches!(op, Op::Abs(_))));
     let uses_finite = unit
         .programs()
         .any(|p| !p.arguments.is_empty() || p.outputs.iter().any(|&o| p.nodes[o].is_operation()));
+    let st = if unit.options.header_only {
+        "static inline"
+    } else {
+        "static"
+    };
     for ty in [Float::F64, Float::F32] {
-        let t = ctype(ty);
+        let t = ctype(unit, ty);
         let s = suffix(ty);
         if uses_abs {
             out.push_str(&format!(
-                "static {t} {}({t} x)\n{{\n    return x < 0.0{s} ? -x : x;\n}}\n\n",
-                helper("abs", ty)
+                "{st} {t} {}({t} x)\n{{\n    return x < 0.0{s} ? -x : x;\n}}\n\n",
+                helper(unit, "abs", ty)
             ));
         }
         if uses_finite {
@@ -377,8 +456,8 @@ pub fn source(unit: &Unit) -> Result<String, String> {
                 Float::F32 => F32_MAX,
             };
             out.push_str(&format!(
-                "/* False for NaN and for +/-infinity, without <math.h>. */\nstatic int {}({t} x)\n{{\n    return x >= -{max} && x <= {max};\n}}\n\n",
-                helper("finite", ty)
+                "/* False for NaN and for +/-infinity, without <math.h>. */\n{st} int {}({t} x)\n{{\n    return x >= -{max} && x <= {max};\n}}\n\n",
+                helper(unit, "finite", ty)
             ));
         }
     }
@@ -391,5 +470,25 @@ pub fn source(unit: &Unit) -> Result<String, String> {
     if let Some(s) = &unit.step {
         out.push_str(&step_source(unit, s)?);
     }
+    Ok(out)
+}
+
+/// The source text.
+pub fn source(unit: &Unit) -> Result<String, String> {
+    let mut out = comment_block(&provenance(unit));
+    out.push_str(&format!("#include \"{}.h\"\n\n", unit.name));
+    let defs = definitions(unit)?;
+    if unit.options.header_only {
+        out.push_str(
+            "/* Header-only mode ([emit] header_only = true): every function is static inline\n * in the header; this file only checks that the header compiles on its own. */\n",
+        );
+        return Ok(out);
+    }
+    out.push_str(
+        "/* Bit-identical results with the Rust functions need IEEE binary64/binary32 \
+         arithmetic\n * without contraction into fused multiply-adds: compile with \
+         -ffp-contract=off\n * (the default of GCC in ISO C mode) and FLT_EVAL_METHOD == 0. */\n\n",
+    );
+    out.push_str(&defs);
     Ok(out.trim_end().to_string() + "\n")
 }

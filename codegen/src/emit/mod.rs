@@ -25,8 +25,8 @@ pub mod rust;
 
 use crate::derive::DerivedGain;
 use crate::ir::{self, BuildError, Program, StepProgram};
-use crate::spec::Spec;
-use rug::Rational;
+use crate::spec::{EmitOptions, Spec};
+use rug::{Integer, Rational};
 use sha2::{Digest, Sha256};
 use std::path::Path;
 
@@ -67,9 +67,30 @@ pub struct Unit {
     pub functions: Vec<Function>,
     /// The observer update `x̂⁺ = A x̂ + L (C x̂ − y)` (observer specs).
     pub step: Option<StepProgram>,
+    /// The spec's `[emit]` options.
+    pub options: EmitOptions,
 }
 
 impl Unit {
+    /// Prefix of C functions and macros.
+    pub fn c_prefix(&self) -> &str {
+        self.options.prefix.as_deref().unwrap_or(&self.name)
+    }
+
+    /// The guard exponent of a precision: conditions fail below
+    /// `2^-bits · Σ|terms|`.
+    pub fn guard_bits(&self, ty: Float) -> u32 {
+        match ty {
+            Float::F64 => self.options.guard_bits_f64,
+            Float::F32 => self.options.guard_bits_f32,
+        }
+    }
+
+    /// `2^-bits`, exact.
+    pub fn tolerance(&self, ty: Float) -> Rational {
+        Rational::from((1, Integer::from(1) << self.guard_bits(ty)))
+    }
+
     /// Every program of the unit: the gain functions, then the update.
     pub fn programs(&self) -> impl Iterator<Item = &Program> {
         self.functions
@@ -130,6 +151,7 @@ pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, BuildError> {
         gain_name: if observer { "L" } else { "K" }.to_string(),
         functions,
         step: ir::step(spec)?,
+        options: spec.emit.clone(),
     })
 }
 
@@ -203,10 +225,13 @@ pub fn provenance(unit: &Unit) -> Vec<String> {
             "Synthesis: {}; the gain {} places the spectrum of {}.",
             unit.synthesis, unit.gain_name, unit.convention
         ),
-        "Return codes: 0 success; -1 a NaN/infinite input or an overflowed gain entry; -(2 + i) \
-         when condition i fails |f| > tol * sum(|terms of f|) (f != 0 for a single term), \
-         tol = 2^-40 (f64), 2^-16 (f32). On failure the output is left untouched."
-            .to_string(),
+        format!(
+            "Return codes: 0 success; -1 a NaN/infinite input or an overflowed gain entry; -(2 + i) \
+             when condition i fails |f| > tol * sum(|terms of f|) (f != 0 for a single term), \
+             tol = 2^-{} (f64), 2^-{} (f32). On failure the output is left untouched.",
+            unit.guard_bits(Float::F64),
+            unit.guard_bits(Float::F32)
+        ),
     ]
 }
 

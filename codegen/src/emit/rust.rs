@@ -106,6 +106,7 @@ fn docs(lines: &[String]) -> TokenStream {
 /// guards, the formulas and the finiteness of the outputs; the caller
 /// builds the result from the output operands.
 fn checked_body(
+    unit: &Unit,
     p: &Program,
     names: &[TokenStream],
     inputs: &[TokenStream],
@@ -124,10 +125,7 @@ fn checked_body(
     for id in 0..p.guard_prefix {
         pre.extend(statement(p, names, id, ty)?);
     }
-    let tol = match ty {
-        Float::F64 => lit(&rug::Rational::from((1, 1u64 << 40)), ty)?,
-        Float::F32 => lit(&rug::Rational::from((1, 1u64 << 16)), ty)?,
-    };
+    let tol = lit(&unit.tolerance(ty), ty)?;
     let zero = lit(&rug::Rational::new(), ty)?;
     let mut guards = Vec::new();
     for g in &p.guards {
@@ -206,7 +204,7 @@ fn function(unit: &Unit, f: &Function, ty: Float) -> Result<TokenStream, String>
         lines.insert(1, String::new());
     }
     let doc = docs(&lines);
-    let (body, outputs) = checked_body(p, &names, &names, ty)?;
+    let (body, outputs) = checked_body(unit, p, &names, &names, ty)?;
     let row_tokens: Vec<TokenStream> = outputs
         .chunks(ncols.max(1))
         .map(|row| quote!([#(#row),*]))
@@ -255,7 +253,7 @@ fn step_functions(unit: &Unit, s: &StepProgram, ty: Float) -> Result<TokenStream
             }
         })
         .collect();
-    let (body, outputs) = checked_body(p, &names, &names, ty)?;
+    let (body, outputs) = checked_body(unit, p, &names, &names, ty)?;
     let n = proc_macro2::Literal::usize_unsuffixed(s.n);
     let m = proc_macro2::Literal::usize_unsuffixed(s.m);
     let mut lines = step_doc(unit, s);

@@ -17,6 +17,17 @@ const TOP_KEYS: &[&str] = &[
     "poles",
     "description",
     "meta",
+    "emit",
+];
+const EMIT_KEYS: &[&str] = &[
+    "prefix",
+    "float64",
+    "float32",
+    "types_header",
+    "header_only",
+    "guard_bits_f64",
+    "guard_bits_f32",
+    "c_standard",
 ];
 const SYSTEM_KEYS: &[&str] = &["A", "B", "C", "continuous", "discretization", "step"];
 const POLE_KEYS: &[&str] = &[
@@ -448,6 +459,10 @@ impl Builder<'_> {
 
         let poles_node = self.required(&mut top, "poles", "at least one [[poles]] table")?;
         let pole_sets = self.pole_sets(poles_node, &name, &parameters, n)?;
+        let emit = match top.take("emit") {
+            Some(e) => self.emit(e)?,
+            None => EmitOptions::default(),
+        };
 
         Ok(Spec {
             path: self.file.to_path_buf(),
@@ -462,8 +477,102 @@ impl Builder<'_> {
             b: system.b,
             discretization: system.discretization,
             pole_sets,
+            emit,
             key_lines: std::mem::take(&mut self.key_lines),
         })
+    }
+
+    /// The `[emit]` table.
+    fn emit(&mut self, node: Node) -> Res<EmitOptions> {
+        let mut f = self.table(node, "emit", Some(EMIT_KEYS))?;
+        let mut o = EmitOptions::default();
+        if let Some(n) = f.take("prefix") {
+            o.prefix = Some(self.identifier(&n, "emit.prefix", IdentRole::SpecName, "prefix")?);
+        }
+        for (key, slot) in [("float64", &mut o.float64), ("float32", &mut o.float32)] {
+            if let Some(n) = f.take(key) {
+                let k = format!("emit.{key}");
+                *slot = Some(self.identifier(&n, &k, IdentRole::SpecName, "type name")?);
+            }
+        }
+        if let Some(n) = f.take("types_header") {
+            let h = self.string(&n, "emit.types_header")?;
+            let ok = h.ends_with(".h")
+                && h.len() <= 255
+                && !h.starts_with('/')
+                && !h.split('/').any(|part| part == "..")
+                && h.bytes()
+                    .all(|b| b.is_ascii_alphanumeric() || b"_-./".contains(&b));
+            if !ok {
+                return Err(self.at(
+                    K::BadEmitOption,
+                    "emit.types_header",
+                    &n,
+                    format!(
+                        "`{}` is not a header name: letters, digits, `_-./`, relative, ending in `.h`",
+                        h.escape_default()
+                    ),
+                ));
+            }
+            o.types_header = Some(h);
+        }
+        if let Some(n) = f.take("header_only") {
+            o.header_only = match n.value {
+                Value::Bool(b) => b,
+                _ => return Err(self.wrong_type("emit.header_only", &n, "a boolean")),
+            };
+        }
+        for (key, slot, max) in [
+            ("guard_bits_f64", &mut o.guard_bits_f64, 52u32),
+            ("guard_bits_f32", &mut o.guard_bits_f32, 23u32),
+        ] {
+            if let Some(n) = f.take(key) {
+                let k = format!("emit.{key}");
+                match n.value {
+                    Value::Int(v) if (1..=i64::from(max)).contains(&v) => *slot = v as u32,
+                    Value::Int(v) => {
+                        return Err(self.at(
+                            K::BadEmitOption,
+                            &k,
+                            &n,
+                            format!(
+                                "{v} is outside 1..={max} (the guard threshold 2^-bits must \
+                                 stay above the type's precision)"
+                            ),
+                        ))
+                    }
+                    _ => return Err(self.wrong_type(&k, &n, "an integer")),
+                }
+            }
+        }
+        if let Some(n) = f.take("c_standard") {
+            o.c_standard = match self.string(&n, "emit.c_standard")?.as_str() {
+                "c99" => CStandard::C99,
+                "c89" => CStandard::C89,
+                other => {
+                    return Err(self.at(
+                        K::BadEmitOption,
+                        "emit.c_standard",
+                        &n,
+                        format!(
+                            "`{}` is not a supported C standard; expected \"c99\" or \"c89\"",
+                            other.escape_default()
+                        ),
+                    ))
+                }
+            };
+        }
+        if o.header_only && o.c_standard == CStandard::C89 {
+            let line = self.key_lines.get("emit.header_only").copied();
+            return Err(self.err(
+                K::BadEmitOption,
+                "emit.header_only",
+                line,
+                "header_only needs `static inline`, which C89 lacks; use c_standard = \"c99\""
+                    .to_string(),
+            ));
+        }
+        Ok(o)
     }
 
     fn values(&mut self, node: Node, parameters: &[String]) -> Res<Vec<(String, Rational)>> {

@@ -71,6 +71,9 @@ pub enum SpecErrorKind {
     DiscretizationWithoutContinuous,
     /// A constant discretization step that is not positive.
     NonPositiveStep,
+    /// An `[emit]` value the printers do not support (a guard exponent out
+    /// of range, an unknown C standard, header-only C89, a bad header name).
+    BadEmitOption,
 }
 
 /// An error in a spec file, pointing at the file, line and TOML key.

@@ -158,8 +158,62 @@ pub struct Spec {
     pub discretization: Option<Discretization>,
     /// The pole sets, in file order (at least one).
     pub pole_sets: Vec<PoleSet>,
+    /// `[emit]`: how the generated code is written.
+    pub emit: EmitOptions,
     /// 1-based line of every key path seen, for [`Spec::line_of`].
     key_lines: BTreeMap<String, usize>,
+}
+
+/// The C language level of the generated code.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CStandard {
+    /// C99 (the default): declarations where values are computed, `const`.
+    #[default]
+    C99,
+    /// C89/C90: every temporary declared at the top of its function, no
+    /// `inline` (so no header-only mode).
+    C89,
+}
+
+/// `[emit]` keys: what flight projects configure in generated code. Every
+/// key is optional; the defaults give the output of DESIGN.md §4.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct EmitOptions {
+    /// Prefix of C functions and macros (`prefix = "gnc_roll"` gives
+    /// `gnc_roll_deadbeat`, `GNC_ROLL_OK`); default the spec name. The Rust
+    /// module keeps the spec name.
+    pub prefix: Option<String>,
+    /// C type names of the two precisions (`float64_t`, `float32_t`);
+    /// default `double` and `float`. With a name other than the default,
+    /// the header includes `types_header` if given, else defines the type
+    /// itself (`typedef double float64_t;`, guarded).
+    pub float64: Option<String>,
+    pub float32: Option<String>,
+    /// Header that defines `float64`/`float32` (e.g. `"types.h"`).
+    pub types_header: Option<String>,
+    /// All functions `static inline` in the header (the `.c` file is then
+    /// empty apart from its provenance and an include). C99 only.
+    pub header_only: bool,
+    /// Guard threshold exponents: a condition fails when
+    /// `|f| ≤ 2^-bits · Σ|terms of f|`; default 40 (f64) and 16 (f32).
+    pub guard_bits_f64: u32,
+    pub guard_bits_f32: u32,
+    pub c_standard: CStandard,
+}
+
+impl Default for EmitOptions {
+    fn default() -> Self {
+        EmitOptions {
+            prefix: None,
+            float64: None,
+            float32: None,
+            types_header: None,
+            header_only: false,
+            guard_bits_f64: 40,
+            guard_bits_f32: 16,
+            c_standard: CStandard::C99,
+        }
+    }
 }
 
 /// How a continuous-time model was discretized.
