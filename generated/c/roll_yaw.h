@@ -17,7 +17,7 @@ extern "C" {
 
 /*
  * Pole set `deadbeat`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
- * Formula: 36 ops (4 +, 6 -, 22 *, 4 /), 0 comparisons.
+ * Formula: 35 ops (4 +, 6 -, 22 *, 3 /), 0 comparisons.
  * Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
  * Conditions (return code: factor that must not vanish):
  *   -2: h
@@ -40,7 +40,7 @@ int roll_yaw_deadbeat_f32(float Jx, float Jy, float Jz, float Omega, float h, fl
 
 /*
  * Pole set `smooth`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
- * Formula: 39 ops (4 +, 6 -, 25 *, 4 /), 0 comparisons.
+ * Formula: 37 ops (4 +, 6 -, 24 *, 3 /), 0 comparisons.
  * Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
  * Conditions (return code: factor that must not vanish):
  *   -2: h
@@ -63,7 +63,7 @@ int roll_yaw_smooth_f32(float Jx, float Jy, float Jz, float Omega, float h, floa
 
 /*
  * Pole set `tunable`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, p1, p2, p3, p4).
- * Formula: 73 ops (15 +, 12 -, 38 *, 8 /), 0 comparisons.
+ * Formula: 70 ops (15 +, 12 -, 35 *, 8 /), 0 comparisons.
  * Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
  * Conditions (return code: factor that must not vanish):
  *   -2: h
@@ -86,7 +86,7 @@ int roll_yaw_tunable_f32(float Jx, float Jy, float Jz, float Omega, float h, flo
 
 /*
  * Pole set `charpoly`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, c0, c1, c2, c3).
- * Formula: 59 ops (14 +, 7 -, 30 *, 8 /), 0 comparisons.
+ * Formula: 56 ops (14 +, 7 -, 27 *, 8 /), 0 comparisons.
  * Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
  * Conditions (return code: factor that must not vanish):
  *   -2: h

@@ -18,7 +18,7 @@ fn abs_f32(x: f32) -> f32 {
     if x < 0.0 { -x } else { x }
 }
 /// Pole set `deadbeat`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
-/// Formula: 36 ops (4 +, 6 -, 22 *, 4 /), 0 comparisons.
+/// Formula: 35 ops (4 +, 6 -, 22 *, 3 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -71,47 +71,46 @@ pub fn deadbeat(
         return Err(GainError::Condition(5));
     }
     let t13 = Omega * h;
-    let t14 = t13 * t13;
-    let t15 = t4 * t8;
-    let t16 = t14 * t15;
-    let t17 = Jx * Jy;
-    let t18 = t17 * 6.0_f64;
-    let t19 = t16 - t18;
-    let t20 = t16 * t19;
-    let t21 = t17 * t17;
-    let t22 = t20 + t21;
-    let t23 = t4 * t9;
-    let t24 = h * t23;
-    let t25 = t17 * t24;
-    let t26 = t14 * t25;
-    let t27 = t22 / t26;
-    let t28 = Omega * t24;
-    let t29 = t14 * t28;
-    let t30 = t17 / t29;
+    let t14 = Jy * h;
+    let t15 = t9 * t14;
+    let t16 = t13 * t15;
+    let t17 = t4 * t13;
+    let t18 = t16 * t17;
+    let t19 = Jx * t18;
+    let t20 = Omega * t18;
+    let t21 = t13 * t13;
+    let t22 = t4 * t21;
+    let t23 = t8 * t22;
+    let t24 = Jx * Jy;
+    let t25 = t24 * 6.0_f64;
+    let t26 = t23 - t25;
+    let t27 = t23 * t26;
+    let t28 = t24 * t24;
+    let t29 = t27 + t28;
+    let t30 = t29 / t19;
     let t31 = t4 * 2.0_f64;
     let t32 = Jy + t31;
     let t33 = Jy * t32;
     let t34 = Jz * t4;
     let t35 = t33 - t34;
-    let t36 = t14 * t35;
-    let t37 = t18 - t36;
-    let t38 = Jy * t9;
-    let t39 = t13 * t38;
-    let t40 = t37 / t39;
-    let t41 = t30 + t40;
-    let t42 = t17 - t16;
+    let t36 = t21 * t35;
+    let t37 = t25 - t36;
+    let t38 = t22 * t37;
+    let t39 = Jy * t24;
+    let t40 = t38 + t39;
+    let t41 = t40 / t20;
+    let t42 = t24 - t23;
     let t43 = 4.0_f64 * t42;
-    let t44 = h * t39;
-    let t45 = t43 / t44;
-    if !(t27.is_finite() && t41.is_finite() && t45.is_finite()) {
+    let t44 = t43 / t16;
+    if !(t30.is_finite() && t41.is_finite() && t44.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[(-4.0_f64)], [t27], [t41], [t45]])
+    Ok([[(-4.0_f64)], [t30], [t41], [t44]])
 }
 /// The f32 variant of [`deadbeat`]: the same operations in single precision.
 ///
 /// Pole set `deadbeat`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
-/// Formula: 36 ops (4 +, 6 -, 22 *, 4 /), 0 comparisons.
+/// Formula: 35 ops (4 +, 6 -, 22 *, 3 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -164,45 +163,44 @@ pub fn deadbeat_f32(
         return Err(GainError::Condition(5));
     }
     let t13 = Omega * h;
-    let t14 = t13 * t13;
-    let t15 = t4 * t8;
-    let t16 = t14 * t15;
-    let t17 = Jx * Jy;
-    let t18 = t17 * 6.0_f32;
-    let t19 = t16 - t18;
-    let t20 = t16 * t19;
-    let t21 = t17 * t17;
-    let t22 = t20 + t21;
-    let t23 = t4 * t9;
-    let t24 = h * t23;
-    let t25 = t17 * t24;
-    let t26 = t14 * t25;
-    let t27 = t22 / t26;
-    let t28 = Omega * t24;
-    let t29 = t14 * t28;
-    let t30 = t17 / t29;
+    let t14 = Jy * h;
+    let t15 = t9 * t14;
+    let t16 = t13 * t15;
+    let t17 = t4 * t13;
+    let t18 = t16 * t17;
+    let t19 = Jx * t18;
+    let t20 = Omega * t18;
+    let t21 = t13 * t13;
+    let t22 = t4 * t21;
+    let t23 = t8 * t22;
+    let t24 = Jx * Jy;
+    let t25 = t24 * 6.0_f32;
+    let t26 = t23 - t25;
+    let t27 = t23 * t26;
+    let t28 = t24 * t24;
+    let t29 = t27 + t28;
+    let t30 = t29 / t19;
     let t31 = t4 * 2.0_f32;
     let t32 = Jy + t31;
     let t33 = Jy * t32;
     let t34 = Jz * t4;
     let t35 = t33 - t34;
-    let t36 = t14 * t35;
-    let t37 = t18 - t36;
-    let t38 = Jy * t9;
-    let t39 = t13 * t38;
-    let t40 = t37 / t39;
-    let t41 = t30 + t40;
-    let t42 = t17 - t16;
+    let t36 = t21 * t35;
+    let t37 = t25 - t36;
+    let t38 = t22 * t37;
+    let t39 = Jy * t24;
+    let t40 = t38 + t39;
+    let t41 = t40 / t20;
+    let t42 = t24 - t23;
     let t43 = 4.0_f32 * t42;
-    let t44 = h * t39;
-    let t45 = t43 / t44;
-    if !(t27.is_finite() && t41.is_finite() && t45.is_finite()) {
+    let t44 = t43 / t16;
+    if !(t30.is_finite() && t41.is_finite() && t44.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[(-4.0_f32)], [t27], [t41], [t45]])
+    Ok([[(-4.0_f32)], [t30], [t41], [t44]])
 }
 /// Pole set `smooth`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
-/// Formula: 39 ops (4 +, 6 -, 25 *, 4 /), 0 comparisons.
+/// Formula: 37 ops (4 +, 6 -, 24 *, 3 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -255,50 +253,48 @@ pub fn smooth(
         return Err(GainError::Condition(5));
     }
     let t13 = Omega * h;
-    let t14 = t13 * t13;
-    let t15 = t4 * t8;
-    let t16 = t14 * t15;
-    let t17 = Jx * Jy;
-    let t18 = t17 * 1.79_f64;
-    let t19 = t16 - t18;
-    let t20 = t16 * t19;
-    let t21 = t17 * t17;
-    let t22 = t21 * 0.084_f64;
-    let t23 = t20 + t22;
-    let t24 = t4 * t9;
-    let t25 = h * t24;
-    let t26 = t17 * t25;
-    let t27 = t14 * t26;
-    let t28 = t23 / t27;
-    let t29 = t17 * 0.084_f64;
-    let t30 = Omega * t25;
-    let t31 = t14 * t30;
-    let t32 = t29 / t31;
-    let t33 = t4 * 2.0_f64;
-    let t34 = Jy + t33;
-    let t35 = Jy * t34;
-    let t36 = Jz * t4;
-    let t37 = t35 - t36;
-    let t38 = t14 * t37;
-    let t39 = t18 - t38;
-    let t40 = Jy * t9;
-    let t41 = t13 * t40;
-    let t42 = t39 / t41;
-    let t43 = t32 + t42;
-    let t44 = t17 * 0.29_f64;
-    let t45 = t44 - t16;
-    let t46 = 2.2_f64 * t45;
-    let t47 = h * t41;
-    let t48 = t46 / t47;
-    if !(t28.is_finite() && t43.is_finite() && t48.is_finite()) {
+    let t14 = Jy * h;
+    let t15 = t9 * t14;
+    let t16 = t13 * t15;
+    let t17 = t4 * t13;
+    let t18 = t16 * t17;
+    let t19 = Jx * t18;
+    let t20 = Omega * t18;
+    let t21 = t13 * t13;
+    let t22 = t4 * t21;
+    let t23 = t8 * t22;
+    let t24 = Jx * Jy;
+    let t25 = t24 * 1.79_f64;
+    let t26 = t23 - t25;
+    let t27 = t23 * t26;
+    let t28 = t24 * 0.084_f64;
+    let t29 = t24 * t28;
+    let t30 = t27 + t29;
+    let t31 = t30 / t19;
+    let t32 = t4 * 2.0_f64;
+    let t33 = Jy + t32;
+    let t34 = Jy * t33;
+    let t35 = Jz * t4;
+    let t36 = t34 - t35;
+    let t37 = t21 * t36;
+    let t38 = t25 - t37;
+    let t39 = t22 * t38;
+    let t40 = Jy * t28;
+    let t41 = t39 + t40;
+    let t42 = t41 / t20;
+    let t43 = t24 * 0.29_f64;
+    let t44 = t43 - t23;
+    let t45 = 2.2_f64 * t44;
+    let t46 = t45 / t16;
+    if !(t31.is_finite() && t42.is_finite() && t46.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[(-2.2_f64)], [t28], [t43], [t48]])
+    Ok([[(-2.2_f64)], [t31], [t42], [t46]])
 }
 /// The f32 variant of [`smooth`]: the same operations in single precision.
 ///
 /// Pole set `smooth`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
-/// Formula: 39 ops (4 +, 6 -, 25 *, 4 /), 0 comparisons.
+/// Formula: 37 ops (4 +, 6 -, 24 *, 3 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -351,48 +347,46 @@ pub fn smooth_f32(
         return Err(GainError::Condition(5));
     }
     let t13 = Omega * h;
-    let t14 = t13 * t13;
-    let t15 = t4 * t8;
-    let t16 = t14 * t15;
-    let t17 = Jx * Jy;
-    let t18 = t17 * 1.79_f32;
-    let t19 = t16 - t18;
-    let t20 = t16 * t19;
-    let t21 = t17 * t17;
-    let t22 = t21 * 0.084_f32;
-    let t23 = t20 + t22;
-    let t24 = t4 * t9;
-    let t25 = h * t24;
-    let t26 = t17 * t25;
-    let t27 = t14 * t26;
-    let t28 = t23 / t27;
-    let t29 = t17 * 0.084_f32;
-    let t30 = Omega * t25;
-    let t31 = t14 * t30;
-    let t32 = t29 / t31;
-    let t33 = t4 * 2.0_f32;
-    let t34 = Jy + t33;
-    let t35 = Jy * t34;
-    let t36 = Jz * t4;
-    let t37 = t35 - t36;
-    let t38 = t14 * t37;
-    let t39 = t18 - t38;
-    let t40 = Jy * t9;
-    let t41 = t13 * t40;
-    let t42 = t39 / t41;
-    let t43 = t32 + t42;
-    let t44 = t17 * 0.29_f32;
-    let t45 = t44 - t16;
-    let t46 = 2.2_f32 * t45;
-    let t47 = h * t41;
-    let t48 = t46 / t47;
-    if !(t28.is_finite() && t43.is_finite() && t48.is_finite()) {
+    let t14 = Jy * h;
+    let t15 = t9 * t14;
+    let t16 = t13 * t15;
+    let t17 = t4 * t13;
+    let t18 = t16 * t17;
+    let t19 = Jx * t18;
+    let t20 = Omega * t18;
+    let t21 = t13 * t13;
+    let t22 = t4 * t21;
+    let t23 = t8 * t22;
+    let t24 = Jx * Jy;
+    let t25 = t24 * 1.79_f32;
+    let t26 = t23 - t25;
+    let t27 = t23 * t26;
+    let t28 = t24 * 0.084_f32;
+    let t29 = t24 * t28;
+    let t30 = t27 + t29;
+    let t31 = t30 / t19;
+    let t32 = t4 * 2.0_f32;
+    let t33 = Jy + t32;
+    let t34 = Jy * t33;
+    let t35 = Jz * t4;
+    let t36 = t34 - t35;
+    let t37 = t21 * t36;
+    let t38 = t25 - t37;
+    let t39 = t22 * t38;
+    let t40 = Jy * t28;
+    let t41 = t39 + t40;
+    let t42 = t41 / t20;
+    let t43 = t24 * 0.29_f32;
+    let t44 = t43 - t23;
+    let t45 = 2.2_f32 * t44;
+    let t46 = t45 / t16;
+    if !(t31.is_finite() && t42.is_finite() && t46.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[(-2.2_f32)], [t28], [t43], [t48]])
+    Ok([[(-2.2_f32)], [t31], [t42], [t46]])
 }
 /// Pole set `tunable`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, p1, p2, p3, p4).
-/// Formula: 73 ops (15 +, 12 -, 38 *, 8 /), 0 comparisons.
+/// Formula: 70 ops (15 +, 12 -, 35 *, 8 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -461,12 +455,12 @@ pub fn tunable(
     let t22 = p4 * t17;
     let t23 = t18 + t22;
     let t24 = p4 * t18;
-    let t25 = h * h;
-    let t26 = t9 * t25;
+    let t25 = h * t9;
+    let t26 = h * t25;
     let t27 = Omega * t26;
-    let t28 = h * t4;
-    let t29 = Omega * t28;
-    let t30 = Omega * t29;
+    let t28 = Omega * h;
+    let t29 = Omega * t4;
+    let t30 = t28 * t29;
     let t31 = t19 - 4.0_f64;
     let t32 = t8 * t8;
     let t33 = t30 * t32;
@@ -478,56 +472,53 @@ pub fn tunable(
     let t39 = t19 - t38;
     let t40 = t39 * 3.0_f64;
     let t41 = t8 * t40;
-    let t42 = h * t9;
-    let t43 = t41 / t42;
-    let t44 = t36 + t43;
-    let t45 = t24 + 1.0_f64;
-    let t46 = t23 - t45;
-    let t47 = t46 - t21;
-    let t48 = t19 + t47;
-    let t49 = Jy * t48;
-    let t50 = Jx * t49;
-    let t51 = t26 * t30;
-    let t52 = t50 / t51;
-    let t53 = t44 - t52;
-    let t54 = t4 * 2.0_f64;
-    let t55 = Jy + t54;
-    let t56 = Jy * t55;
-    let t57 = Jz * t4;
-    let t58 = t56 - t57;
-    let t59 = h * t58;
-    let t60 = Omega * t59;
-    let t61 = t60 / t34;
-    let t62 = Jx * t40;
-    let t63 = Omega * t42;
-    let t64 = t62 / t63;
-    let t65 = t61 + t64;
-    let t66 = Omega * t51;
-    let t67 = t50 / t66;
-    let t68 = t65 + t67;
-    let t69 = -t68;
-    let t70 = t23 - 4.0_f64;
-    let t71 = t70 * 0.5_f64;
-    let t72 = t71 - t21;
-    let t73 = t72 * 0.6666666666666666_f64;
-    let t74 = t19 + t73;
-    let t75 = 3.0_f64 * t74;
-    let t76 = Jx * t75;
-    let t77 = t76 / t27;
-    let t78 = t8 * t31;
-    let t79 = t4 * t78;
-    let t80 = Omega * t79;
-    let t81 = t80 / t34;
-    let t82 = t81 - t77;
-    if !(t31.is_finite() && t53.is_finite() && t69.is_finite() && t82.is_finite()) {
+    let t42 = t41 / t25;
+    let t43 = t36 + t42;
+    let t44 = t24 + 1.0_f64;
+    let t45 = t23 - t44;
+    let t46 = t45 - t21;
+    let t47 = t19 + t46;
+    let t48 = Jx * Jy;
+    let t49 = t47 * t48;
+    let t50 = t26 * t30;
+    let t51 = t49 / t50;
+    let t52 = t43 - t51;
+    let t53 = t4 * 2.0_f64;
+    let t54 = Jy + t53;
+    let t55 = Jy * t54;
+    let t56 = Jz * t4;
+    let t57 = t55 - t56;
+    let t58 = t28 * t57;
+    let t59 = t58 / t34;
+    let t60 = Jx * t40;
+    let t61 = Omega * t25;
+    let t62 = t60 / t61;
+    let t63 = t59 + t62;
+    let t64 = Omega * t50;
+    let t65 = t49 / t64;
+    let t66 = t63 + t65;
+    let t67 = -t66;
+    let t68 = t23 - 4.0_f64;
+    let t69 = t68 * 0.5_f64;
+    let t70 = t69 - t21;
+    let t71 = t70 * 0.6666666666666666_f64;
+    let t72 = t19 + t71;
+    let t73 = Jx * 3.0_f64;
+    let t74 = t72 * t73;
+    let t75 = t74 / t27;
+    let t76 = t8 * t29;
+    let t77 = t31 * t76;
+    let t78 = t77 / t34;
+    let t79 = t78 - t75;
+    if !(t31.is_finite() && t52.is_finite() && t67.is_finite() && t79.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[t31], [t53], [t69], [t82]])
+    Ok([[t31], [t52], [t67], [t79]])
 }
 /// The f32 variant of [`tunable`]: the same operations in single precision.
 ///
 /// Pole set `tunable`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, p1, p2, p3, p4).
-/// Formula: 73 ops (15 +, 12 -, 38 *, 8 /), 0 comparisons.
+/// Formula: 70 ops (15 +, 12 -, 35 *, 8 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -596,12 +587,12 @@ pub fn tunable_f32(
     let t22 = p4 * t17;
     let t23 = t18 + t22;
     let t24 = p4 * t18;
-    let t25 = h * h;
-    let t26 = t9 * t25;
+    let t25 = h * t9;
+    let t26 = h * t25;
     let t27 = Omega * t26;
-    let t28 = h * t4;
-    let t29 = Omega * t28;
-    let t30 = Omega * t29;
+    let t28 = Omega * h;
+    let t29 = Omega * t4;
+    let t30 = t28 * t29;
     let t31 = t19 - 4.0_f32;
     let t32 = t8 * t8;
     let t33 = t30 * t32;
@@ -613,54 +604,51 @@ pub fn tunable_f32(
     let t39 = t19 - t38;
     let t40 = t39 * 3.0_f32;
     let t41 = t8 * t40;
-    let t42 = h * t9;
-    let t43 = t41 / t42;
-    let t44 = t36 + t43;
-    let t45 = t24 + 1.0_f32;
-    let t46 = t23 - t45;
-    let t47 = t46 - t21;
-    let t48 = t19 + t47;
-    let t49 = Jy * t48;
-    let t50 = Jx * t49;
-    let t51 = t26 * t30;
-    let t52 = t50 / t51;
-    let t53 = t44 - t52;
-    let t54 = t4 * 2.0_f32;
-    let t55 = Jy + t54;
-    let t56 = Jy * t55;
-    let t57 = Jz * t4;
-    let t58 = t56 - t57;
-    let t59 = h * t58;
-    let t60 = Omega * t59;
-    let t61 = t60 / t34;
-    let t62 = Jx * t40;
-    let t63 = Omega * t42;
-    let t64 = t62 / t63;
-    let t65 = t61 + t64;
-    let t66 = Omega * t51;
-    let t67 = t50 / t66;
-    let t68 = t65 + t67;
-    let t69 = -t68;
-    let t70 = t23 - 4.0_f32;
-    let t71 = t70 * 0.5_f32;
-    let t72 = t71 - t21;
-    let t73 = t72 * 0.6666667_f32;
-    let t74 = t19 + t73;
-    let t75 = 3.0_f32 * t74;
-    let t76 = Jx * t75;
-    let t77 = t76 / t27;
-    let t78 = t8 * t31;
-    let t79 = t4 * t78;
-    let t80 = Omega * t79;
-    let t81 = t80 / t34;
-    let t82 = t81 - t77;
-    if !(t31.is_finite() && t53.is_finite() && t69.is_finite() && t82.is_finite()) {
+    let t42 = t41 / t25;
+    let t43 = t36 + t42;
+    let t44 = t24 + 1.0_f32;
+    let t45 = t23 - t44;
+    let t46 = t45 - t21;
+    let t47 = t19 + t46;
+    let t48 = Jx * Jy;
+    let t49 = t47 * t48;
+    let t50 = t26 * t30;
+    let t51 = t49 / t50;
+    let t52 = t43 - t51;
+    let t53 = t4 * 2.0_f32;
+    let t54 = Jy + t53;
+    let t55 = Jy * t54;
+    let t56 = Jz * t4;
+    let t57 = t55 - t56;
+    let t58 = t28 * t57;
+    let t59 = t58 / t34;
+    let t60 = Jx * t40;
+    let t61 = Omega * t25;
+    let t62 = t60 / t61;
+    let t63 = t59 + t62;
+    let t64 = Omega * t50;
+    let t65 = t49 / t64;
+    let t66 = t63 + t65;
+    let t67 = -t66;
+    let t68 = t23 - 4.0_f32;
+    let t69 = t68 * 0.5_f32;
+    let t70 = t69 - t21;
+    let t71 = t70 * 0.6666667_f32;
+    let t72 = t19 + t71;
+    let t73 = Jx * 3.0_f32;
+    let t74 = t72 * t73;
+    let t75 = t74 / t27;
+    let t76 = t8 * t29;
+    let t77 = t31 * t76;
+    let t78 = t77 / t34;
+    let t79 = t78 - t75;
+    if !(t31.is_finite() && t52.is_finite() && t67.is_finite() && t79.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[t31], [t53], [t69], [t82]])
+    Ok([[t31], [t52], [t67], [t79]])
 }
 /// Pole set `charpoly`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, c0, c1, c2, c3).
-/// Formula: 59 ops (14 +, 7 -, 30 *, 8 /), 0 comparisons.
+/// Formula: 56 ops (14 +, 7 -, 27 *, 8 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -717,12 +705,12 @@ pub fn charpoly(
     if !(t10 > 9.094947017729282e-13_f64 * t12) {
         return Err(GainError::Condition(5));
     }
-    let t13 = h * h;
-    let t14 = t9 * t13;
+    let t13 = h * t9;
+    let t14 = h * t13;
     let t15 = Omega * t14;
-    let t16 = h * t4;
-    let t17 = Omega * t16;
-    let t18 = Omega * t17;
+    let t16 = Omega * h;
+    let t17 = Omega * t4;
+    let t18 = t16 * t17;
     let t19 = c3 + 4.0_f64;
     let t20 = (-4.0_f64) - c3;
     let t21 = t8 * t8;
@@ -734,54 +722,51 @@ pub fn charpoly(
     let t27 = t26 * 3.0_f64;
     let t28 = c2 + t27;
     let t29 = t8 * t28;
-    let t30 = h * t9;
-    let t31 = t29 / t30;
-    let t32 = t25 - t31;
-    let t33 = c3 + 1.0_f64;
-    let t34 = c2 + t33;
-    let t35 = c1 + t34;
-    let t36 = c0 + t35;
-    let t37 = Jy * t36;
-    let t38 = Jx * t37;
-    let t39 = t14 * t18;
-    let t40 = t38 / t39;
-    let t41 = t32 + t40;
-    let t42 = t4 * 2.0_f64;
-    let t43 = Jy + t42;
-    let t44 = Jy * t43;
-    let t45 = Jz * t4;
-    let t46 = t44 - t45;
-    let t47 = h * t46;
-    let t48 = Omega * t47;
-    let t49 = t48 / t23;
-    let t50 = Jx * t28;
-    let t51 = Omega * t30;
-    let t52 = t50 / t51;
-    let t53 = t52 - t49;
-    let t54 = Omega * t39;
-    let t55 = t38 / t54;
-    let t56 = t53 + t55;
-    let t57 = c3 + 1.3333333333333333_f64;
-    let t58 = t57 * 1.5_f64;
-    let t59 = c2 + t58;
-    let t60 = 2.0_f64 * t59;
-    let t61 = c1 + t60;
-    let t62 = Jx * t61;
-    let t63 = t62 / t15;
-    let t64 = t8 * t19;
-    let t65 = t4 * t64;
-    let t66 = Omega * t65;
-    let t67 = t66 / t23;
-    let t68 = t63 - t67;
-    if !(t20.is_finite() && t41.is_finite() && t56.is_finite() && t68.is_finite()) {
+    let t30 = t29 / t13;
+    let t31 = t25 - t30;
+    let t32 = c3 + 1.0_f64;
+    let t33 = c2 + t32;
+    let t34 = c1 + t33;
+    let t35 = c0 + t34;
+    let t36 = Jx * Jy;
+    let t37 = t35 * t36;
+    let t38 = t14 * t18;
+    let t39 = t37 / t38;
+    let t40 = t31 + t39;
+    let t41 = t4 * 2.0_f64;
+    let t42 = Jy + t41;
+    let t43 = Jy * t42;
+    let t44 = Jz * t4;
+    let t45 = t43 - t44;
+    let t46 = t16 * t45;
+    let t47 = t46 / t23;
+    let t48 = Jx * t28;
+    let t49 = Omega * t13;
+    let t50 = t48 / t49;
+    let t51 = t50 - t47;
+    let t52 = Omega * t38;
+    let t53 = t37 / t52;
+    let t54 = t51 + t53;
+    let t55 = c3 + 1.3333333333333333_f64;
+    let t56 = t55 * 1.5_f64;
+    let t57 = c2 + t56;
+    let t58 = 2.0_f64 * t57;
+    let t59 = c1 + t58;
+    let t60 = Jx * t59;
+    let t61 = t60 / t15;
+    let t62 = t8 * t17;
+    let t63 = t19 * t62;
+    let t64 = t63 / t23;
+    let t65 = t61 - t64;
+    if !(t20.is_finite() && t40.is_finite() && t54.is_finite() && t65.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[t20], [t41], [t56], [t68]])
+    Ok([[t20], [t40], [t54], [t65]])
 }
 /// The f32 variant of [`charpoly`]: the same operations in single precision.
 ///
 /// Pole set `charpoly`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, c0, c1, c2, c3).
-/// Formula: 59 ops (14 +, 7 -, 30 *, 8 /), 0 comparisons.
+/// Formula: 56 ops (14 +, 7 -, 27 *, 8 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -838,12 +823,12 @@ pub fn charpoly_f32(
     if !(t10 > 1.5258789e-5_f32 * t12) {
         return Err(GainError::Condition(5));
     }
-    let t13 = h * h;
-    let t14 = t9 * t13;
+    let t13 = h * t9;
+    let t14 = h * t13;
     let t15 = Omega * t14;
-    let t16 = h * t4;
-    let t17 = Omega * t16;
-    let t18 = Omega * t17;
+    let t16 = Omega * h;
+    let t17 = Omega * t4;
+    let t18 = t16 * t17;
     let t19 = c3 + 4.0_f32;
     let t20 = (-4.0_f32) - c3;
     let t21 = t8 * t8;
@@ -855,49 +840,46 @@ pub fn charpoly_f32(
     let t27 = t26 * 3.0_f32;
     let t28 = c2 + t27;
     let t29 = t8 * t28;
-    let t30 = h * t9;
-    let t31 = t29 / t30;
-    let t32 = t25 - t31;
-    let t33 = c3 + 1.0_f32;
-    let t34 = c2 + t33;
-    let t35 = c1 + t34;
-    let t36 = c0 + t35;
-    let t37 = Jy * t36;
-    let t38 = Jx * t37;
-    let t39 = t14 * t18;
-    let t40 = t38 / t39;
-    let t41 = t32 + t40;
-    let t42 = t4 * 2.0_f32;
-    let t43 = Jy + t42;
-    let t44 = Jy * t43;
-    let t45 = Jz * t4;
-    let t46 = t44 - t45;
-    let t47 = h * t46;
-    let t48 = Omega * t47;
-    let t49 = t48 / t23;
-    let t50 = Jx * t28;
-    let t51 = Omega * t30;
-    let t52 = t50 / t51;
-    let t53 = t52 - t49;
-    let t54 = Omega * t39;
-    let t55 = t38 / t54;
-    let t56 = t53 + t55;
-    let t57 = c3 + 1.3333334_f32;
-    let t58 = t57 * 1.5_f32;
-    let t59 = c2 + t58;
-    let t60 = 2.0_f32 * t59;
-    let t61 = c1 + t60;
-    let t62 = Jx * t61;
-    let t63 = t62 / t15;
-    let t64 = t8 * t19;
-    let t65 = t4 * t64;
-    let t66 = Omega * t65;
-    let t67 = t66 / t23;
-    let t68 = t63 - t67;
-    if !(t20.is_finite() && t41.is_finite() && t56.is_finite() && t68.is_finite()) {
+    let t30 = t29 / t13;
+    let t31 = t25 - t30;
+    let t32 = c3 + 1.0_f32;
+    let t33 = c2 + t32;
+    let t34 = c1 + t33;
+    let t35 = c0 + t34;
+    let t36 = Jx * Jy;
+    let t37 = t35 * t36;
+    let t38 = t14 * t18;
+    let t39 = t37 / t38;
+    let t40 = t31 + t39;
+    let t41 = t4 * 2.0_f32;
+    let t42 = Jy + t41;
+    let t43 = Jy * t42;
+    let t44 = Jz * t4;
+    let t45 = t43 - t44;
+    let t46 = t16 * t45;
+    let t47 = t46 / t23;
+    let t48 = Jx * t28;
+    let t49 = Omega * t13;
+    let t50 = t48 / t49;
+    let t51 = t50 - t47;
+    let t52 = Omega * t38;
+    let t53 = t37 / t52;
+    let t54 = t51 + t53;
+    let t55 = c3 + 1.3333334_f32;
+    let t56 = t55 * 1.5_f32;
+    let t57 = c2 + t56;
+    let t58 = 2.0_f32 * t57;
+    let t59 = c1 + t58;
+    let t60 = Jx * t59;
+    let t61 = t60 / t15;
+    let t62 = t8 * t17;
+    let t63 = t19 * t62;
+    let t64 = t63 / t23;
+    let t65 = t61 - t64;
+    if !(t20.is_finite() && t40.is_finite() && t54.is_finite() && t65.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[t20], [t41], [t56], [t68]])
+    Ok([[t20], [t40], [t54], [t65]])
 }
 /// Observer update x_next = A x + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 4 states, 1 measurement(s), parameters (Jx, Jy, Jz, Omega, h); L is the gain of any pole set (4x1, row-major). x_next may be the same array as x.
 /// Update: 28 ops (8 +, 5 -, 13 *, 2 /), 0 comparisons.

@@ -21,10 +21,10 @@ fn program(spec: &str, set: &str) -> ir::Program {
 fn op_counts_do_not_regress() {
     // (spec, pole set, ceiling, goal)
     let cases: &[(&str, &str, usize, Option<usize>)] = &[
-        ("specs/roll_yaw.toml", "deadbeat", 36, Some(30)),
-        ("specs/roll_yaw.toml", "smooth", 39, None),
-        ("specs/roll_yaw.toml", "tunable", 73, Some(60)),
-        ("specs/roll_yaw.toml", "charpoly", 59, Some(60)),
+        ("specs/roll_yaw.toml", "deadbeat", 35, Some(30)),
+        ("specs/roll_yaw.toml", "smooth", 37, None),
+        ("specs/roll_yaw.toml", "tunable", 70, Some(60)),
+        ("specs/roll_yaw.toml", "charpoly", 56, Some(60)),
         ("specs/pitch.toml", "deadbeat", 1, None),
         ("specs/pitch.toml", "tunable", 6, None),
         ("tests/data/roll_yaw_a.toml", "deadbeat", 21, Some(30)),

@@ -20,6 +20,7 @@
 //! the smaller program wins.
 
 use super::factor::{factorize, split_monomial};
+use super::products::share_products;
 use super::{Guard, NodeId, Op, Program};
 use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
 use crate::derive::coefficients::{rehome, rehome_rf};
@@ -816,7 +817,25 @@ fn build_plan(
         b = chosen;
         outputs.push(out);
     }
-    Ok(schedule(b.nodes, guards, outputs, &g.arguments, rows, cols))
+    // Share sub-products across formulas and guards (never adds an
+    // operation; see `products`).
+    let mut roots: Vec<NodeId> = guards
+        .iter()
+        .flat_map(|g| std::iter::once(g.magnitude).chain(g.scale))
+        .collect();
+    roots.extend(&outputs);
+    let (nodes, new_id) = share_products(&b.into_nodes(), &roots);
+    let at = |id: NodeId| new_id[id].expect("a root is reachable");
+    let guards = guards
+        .into_iter()
+        .map(|g| Guard {
+            magnitude: at(g.magnitude),
+            scale: g.scale.map(at),
+            ..g
+        })
+        .collect();
+    let outputs = outputs.into_iter().map(at).collect();
+    Ok(schedule(nodes, guards, outputs, &g.arguments, rows, cols))
 }
 
 /// Evaluates the program exactly at deterministic rational points and

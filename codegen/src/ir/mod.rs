@@ -15,6 +15,7 @@
 
 pub mod build;
 mod factor;
+mod products;
 pub mod step;
 
 use rug::Rational;
