@@ -8,8 +8,8 @@ through `cse` and `ccode` with integer powers expanded into multiplications
 signature as ours but no guards. Both sides are compiled by gcc with
 `-std=c99 -O2 -ffp-contract=off`, each in its own translation unit, and
 called from one harness (its own translation unit, so nothing is inlined
-into the timing loop). The harness alternates the two functions in rounds
-and prints the median ns per call of each; before timing it checks that
+into the timing loop). The harness runs 5 warm-up rounds, then alternates the two functions
+(and which goes first) in rounds and prints the median ns per call of each; before timing it checks that
 both produce the same gains to 1e-12 relative.
 
     python3 bench/c_side_by_side.py [--rounds 41]
@@ -104,13 +104,24 @@ def main():
             if (fabs(a[i] - b[i]) > 1e-12 * s) {{ printf("{ours}: entry %d differs: %.17g vs %.17g\\n", i, a[i], b[i]); return 1; }}
         }}
         double t_ours[ROUNDS], t_theirs[ROUNDS];
-        for (int r = 0; r < ROUNDS; r++) {{
-            double t0 = now();
-            for (long it = 0; it < ITERS; it++) {{ x{k}[0] += 0.0 * a[0]; {ours}({call_args}, a); }}
-            double t1 = now();
-            for (long it = 0; it < ITERS; it++) {{ x{k}[0] += 0.0 * b[0]; {theirs}({call_args}, b); }}
-            double t2 = now();
-            t_ours[r] = (t1 - t0) / ITERS * 1e9; t_theirs[r] = (t2 - t1) / ITERS * 1e9;
+        for (int r = -5; r < ROUNDS; r++) {{ /* 5 warm-up rounds, then alternate who goes first */
+            double t0, t1, t2, to, tt;
+            if (r % 2 == 0) {{
+                t0 = now();
+                for (long it = 0; it < ITERS; it++) {{ x{k}[0] += 0.0 * a[0]; {ours}({call_args}, a); }}
+                t1 = now();
+                for (long it = 0; it < ITERS; it++) {{ x{k}[0] += 0.0 * b[0]; {theirs}({call_args}, b); }}
+                t2 = now();
+                to = t1 - t0; tt = t2 - t1;
+            }} else {{
+                t0 = now();
+                for (long it = 0; it < ITERS; it++) {{ x{k}[0] += 0.0 * b[0]; {theirs}({call_args}, b); }}
+                t1 = now();
+                for (long it = 0; it < ITERS; it++) {{ x{k}[0] += 0.0 * a[0]; {ours}({call_args}, a); }}
+                t2 = now();
+                tt = t1 - t0; to = t2 - t1;
+            }}
+            if (r >= 0) {{ t_ours[r] = to / ITERS * 1e9; t_theirs[r] = tt / ITERS * 1e9; }}
         }}
         double mo = median(t_ours), mt = median(t_theirs);
         printf("{{\\"gain\\":\\"{ours}\\",\\"polesynth_ns\\":%.2f,\\"sympy_ns\\":%.2f,\\"ratio\\":%.2f}}\\n", mo, mt, mo / mt);
