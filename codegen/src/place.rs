@@ -359,7 +359,21 @@ pub struct EvalFailure {
 /// The symbol table of a numeric evaluation: names and exact values.
 pub type Values = [(String, Rational)];
 
+/// Exact value of an entry at `values`, refused (before any work) when its
+/// size could exceed [`crate::spec::MAX_CONSTANT_BITS`]: the loader bounds
+/// each expression and each value separately, but a large value raised to a
+/// large power in an entry (`(h^1000)^4` with a 10^5-bit `h`) would need
+/// gigabytes.
 fn eval_entry(e: &Expr, values: &Values) -> Result<Rational, crate::algebra::expr::EvalError> {
+    let limit = crate::spec::MAX_CONSTANT_BITS;
+    let bits = e.value_bits_bound(&|name| {
+        values.iter().find(|(n, _)| n == name).map_or(0, |(_, v)| {
+            u64::from(v.numer().significant_bits() + v.denom().significant_bits())
+        })
+    });
+    if bits > limit {
+        return Err(crate::algebra::expr::EvalError::TooLarge { bits, limit });
+    }
     e.eval_rational(&|name| {
         values
             .iter()

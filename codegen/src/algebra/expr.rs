@@ -59,6 +59,48 @@ pub enum Expr {
     Pow(Box<Expr>, i32),
 }
 
+/// Drops iteratively. The parser reads `a + b + … + z` as a left-leaning
+/// tree as deep as the sum is long, and printed gains are sums of tens of
+/// thousands of terms (`derive::form` parses them back to count operations):
+/// the compiler's recursive drop overflowed the stack on such a tree (found
+/// by deriving an 8-state model with symbolic poles; regression test
+/// `dropping_a_very_long_sum_does_not_overflow_the_stack`).
+impl Drop for Expr {
+    fn drop(&mut self) {
+        fn take(e: &mut Expr, out: &mut Vec<Expr>) {
+            let leaf = || Expr::Num(Rational::new());
+            match e {
+                Expr::Num(_) | Expr::Sym(_) => {}
+                Expr::Neg(a) | Expr::Pow(a, _) => {
+                    if !a.is_leaf() {
+                        out.push(std::mem::replace(&mut **a, leaf()));
+                    }
+                }
+                Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
+                    for c in [a, b] {
+                        if !c.is_leaf() {
+                            out.push(std::mem::replace(&mut **c, leaf()));
+                        }
+                    }
+                }
+            }
+        }
+        // Children that are leaves drop without recursion: no allocation
+        // for the common small trees.
+        let mut pending = Vec::new();
+        take(self, &mut pending);
+        while let Some(mut e) = pending.pop() {
+            take(&mut e, &mut pending);
+        }
+    }
+}
+
+impl Expr {
+    fn is_leaf(&self) -> bool {
+        matches!(self, Expr::Num(_) | Expr::Sym(_))
+    }
+}
+
 /// A parse error with the byte offset in the source string.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ParseError {
@@ -79,6 +121,12 @@ impl std::error::Error for ParseError {}
 pub enum EvalError {
     UnknownSymbol(String),
     DivisionByZero,
+    /// The exact value could need more bits than a caller's bound (see
+    /// [`Expr::value_bits_bound`]); nothing was evaluated.
+    TooLarge {
+        bits: u64,
+        limit: u64,
+    },
 }
 
 impl fmt::Display for EvalError {
@@ -86,6 +134,10 @@ impl fmt::Display for EvalError {
         match self {
             EvalError::UnknownSymbol(s) => write!(f, "no value for symbol `{s}`"),
             EvalError::DivisionByZero => write!(f, "division by zero"),
+            EvalError::TooLarge { bits, limit } => write!(
+                f,
+                "the exact value could need about {bits} bits (at most {limit} are evaluated)"
+            ),
         }
     }
 }
@@ -166,6 +218,27 @@ impl Expr {
                 rational_pow(&base, *k)
             }
         })
+    }
+
+    /// An upper bound on the size in bits (numerator plus denominator) of
+    /// the exact value, given a bound `sym_bits` for each symbol's value:
+    /// sums and products add sizes (plus one), `x^k` multiplies by `|k|`.
+    /// Saturating; recursive, so for trees whose depth is bounded (the spec
+    /// loader's are). A tower like `(h^1000)^4` at a 10^5-bit `h` is
+    /// 4·10^8 bits — gigabytes of work — which a caller can refuse first.
+    pub fn value_bits_bound(&self, sym_bits: &dyn Fn(&str) -> u64) -> u64 {
+        match self {
+            Expr::Num(q) => u64::from(q.numer().significant_bits() + q.denom().significant_bits()),
+            Expr::Sym(s) => sym_bits(s),
+            Expr::Neg(a) => a.value_bits_bound(sym_bits),
+            Expr::Pow(a, k) => a
+                .value_bits_bound(sym_bits)
+                .saturating_mul(u64::from(k.unsigned_abs())),
+            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => a
+                .value_bits_bound(sym_bits)
+                .saturating_add(b.value_bits_bound(sym_bits))
+                .saturating_add(1),
+        }
     }
 
     /// Shorthand constructors used by spec transformations (e.g. Euler
@@ -343,7 +416,7 @@ impl Parser<'_> {
                 self.depth -= 1;
                 // Fold negative literals so "-1/2" prints back as it was read.
                 Ok(match e {
-                    Expr::Num(q) => Expr::Num(-q),
+                    Expr::Num(ref q) => Expr::Num(-Rational::from(q)),
                     e => Expr::Neg(Box::new(e)),
                 })
             }
@@ -607,5 +680,29 @@ mod tests {
             e.eval_rational(&|_| Some(q(1, 2))),
             Err(EvalError::DivisionByZero)
         );
+    }
+
+    #[test]
+    fn dropping_a_very_long_sum_does_not_overflow_the_stack() {
+        // A printed gain of an 8-state model with symbolic poles has ~10^5
+        // terms; `derive::form` parses it back. The tree is as deep as the
+        // sum is long; the test thread has a 2 MiB stack.
+        let src = vec!["a*b^2"; 300_000].join(" + ");
+        let e = Expr::parse(&src).unwrap();
+        assert_eq!(e.symbols(), ["a", "b"]);
+        drop(e);
+        let src = vec!["-x"; 300_000].join(" * ");
+        drop(Expr::parse(&src).unwrap());
+    }
+
+    #[test]
+    fn value_bits_bound_bounds_the_value() {
+        let e = Expr::parse("(h^10)^3 + 7/3").unwrap();
+        let bits = e.value_bits_bound(&|_| 5);
+        let v = e.eval_rational(&|_| Some(q(31, 1))).unwrap();
+        let got = u64::from(v.numer().significant_bits() + v.denom().significant_bits());
+        assert!(got <= bits, "{got} > {bits}");
+        // h^30: 150; 7/3 = Div(7, 3): (3+1) + (2+1) + 1; the sum: +1.
+        assert_eq!(bits, 150 + 8 + 1);
     }
 }

@@ -1,7 +1,6 @@
 //! `polesynth place SPEC [--json] [--set NAME=VALUE …] [--poles NAME]`.
 
 use super::{parse_assignments, CliError, PlaceArgs};
-use crate::algebra::expr::Expr;
 use crate::linalg::rational::to_f64_nearest;
 use crate::place::{self, EvalFailure, ExactSystem, NumericPoles, Placement};
 use crate::spec::{PoleSpec, Spec, Synthesis};
@@ -47,11 +46,10 @@ pub fn numeric_values(spec: &Spec, set: &[String]) -> Result<Vec<(String, Ration
         if spec.parameters.contains(&name) {
             param_overrides.push((name, value));
         } else if pole_symbols.contains(&name.as_str()) {
-            let expr = Expr::parse(&value)
+            // The bounded parser of `[values]`: a tower like
+            // `((9^1000)^1000)^1000` is refused, not evaluated.
+            let v = crate::spec::parse_constant(&value)
                 .map_err(|e| CliError::input(format!("--set {name}={value}: {e}")))?;
-            let v = expr.eval_rational(&|_| None).map_err(|e| {
-                CliError::input(format!("--set {name}={value}: must be a constant ({e})"))
-            })?;
             pole_values.retain(|(n, _): &(String, Rational)| *n != name);
             pole_values.push((name, v));
         } else {

@@ -526,7 +526,7 @@ impl Builder<'_> {
             .and_then(|s| self.source_slice(s))
             .map(|t| t.replace('_', ""))
             .and_then(|t| match Expr::parse(&t) {
-                Ok(Expr::Num(q)) => Some(q),
+                Ok(Expr::Num(ref q)) => Some(q.clone()),
                 _ => None,
             });
         // Without a span, the exact binary value is still exact and finite.
@@ -1085,7 +1085,7 @@ fn parse_bounded(text: &str) -> Result<Expr, (SpecErrorKind, String)> {
 }
 
 /// An exact constant in the expression syntax ([values], `--set`).
-fn constant(text: &str) -> Result<Rational, (SpecErrorKind, String)> {
+pub(super) fn constant(text: &str) -> Result<Rational, (SpecErrorKind, String)> {
     let shown = shorten(text);
     let t = text
         .trim()
@@ -1109,6 +1109,7 @@ fn constant(text: &str) -> Result<Rational, (SpecErrorKind, String)> {
     e.eval_rational(&|_| None).map_err(|err| match err {
         EvalError::DivisionByZero => (K::NonFinite, format!("`{shown}` divides by zero")),
         EvalError::UnknownSymbol(s) => (K::NonConstant, format!("`{shown}` mentions `{s}`")),
+        EvalError::TooLarge { .. } => (K::BadExpression, format!("`{shown}`: {err}")),
     })
 }
 

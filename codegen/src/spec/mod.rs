@@ -112,6 +112,13 @@ pub const MAX_EXPR_DEGREE: u64 = 4096;
 /// through products and powers. Bounds the cost of exact evaluation.
 pub const MAX_CONSTANT_BITS: u64 = 1 << 20;
 
+/// An exact constant in the expression syntax, with the limits of `[values]`
+/// (operators, depth, size of the constants): what `--set NAME=VALUE` takes.
+/// The error is a one-line message without location.
+pub fn parse_constant(text: &str) -> Result<Rational, String> {
+    build::constant(text).map_err(|(_, message)| message)
+}
+
 /// What the spec synthesizes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Synthesis {
