@@ -137,7 +137,7 @@ fn derive_error(spec: &Spec, e: &DeriveError) -> ExpandError {
                 message: format!("key `{key}`: {m}"),
             }
         }
-        DeriveError::Algebra(_) => ExpandError::whole(e.to_string()),
+        DeriveError::Algebra(_) | DeriveError::Budget(_) => ExpandError::whole(e.to_string()),
     }
 }
 

@@ -21,6 +21,7 @@
 
 #[doc(hidden)]
 pub mod bench_inputs;
+pub mod budget;
 pub mod expr;
 mod gcd;
 mod modgcd;

@@ -203,6 +203,7 @@ fn mp_divides(ring: &Ring, a: &MPoly, b: &MPoly, p: u64) -> bool {
     let inv = invm(lcb, p);
     let mut rem: BTreeMap<Key, u64> = a.iter().copied().collect();
     while let Some((k, c)) = rem.pop_last() {
+        super::budget::work(b.len());
         let Some(qk) = ring.mono_div(k, lb) else {
             return false;
         };
@@ -332,6 +333,7 @@ impl Ctx<'_> {
         let mut tries = 0;
         while tries < 2 * bound + 20 {
             tries += 1;
+            super::budget::work(ra.len() + rb.len());
             let alpha = self.point();
             if u_eval(&lca, alpha, p) == 0 || u_eval(&lcb, alpha, p) == 0 {
                 continue;
@@ -406,6 +408,7 @@ impl Ctx<'_> {
 fn mp_mul(ring: &Ring, a: &MPoly, b: &MPoly, p: u64) -> MPoly {
     let mut t = Vec::with_capacity(a.len() * b.len());
     for &(ka, ca) in a {
+        super::budget::work(b.len());
         for &(kb, cb) in b {
             // Both divide the inputs, so their product's exponents fit.
             if let Some(k) = ring.mono_mul(ka, kb) {
@@ -512,6 +515,7 @@ pub(crate) fn modular_gcd(a: &Poly, b: &Poly) -> Poly {
     let mut lm_h: Option<Key> = None;
     let mut rng = 0x1234_5678u64;
     for p in primes() {
+        super::budget::work(a.nterms() + b.nterms());
         let pp = p as u32;
         if la.mod_u(pp) == 0 || lb.mod_u(pp) == 0 {
             continue;

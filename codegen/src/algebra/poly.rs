@@ -392,6 +392,8 @@ impl Poly {
             v
         };
         let (a, b) = (&self.terms, &other.terms);
+        super::budget::work(a.len() + b.len());
+        super::budget::terms(a.len().max(b.len()));
         let mut out = Vec::with_capacity(a.len() + b.len());
         let (mut i, mut j) = (0, 0);
         while i < a.len() && j < b.len() {
@@ -443,6 +445,7 @@ impl Poly {
         if small.terms.len() == 1 {
             // Monomial times polynomial keeps the order: no sort needed.
             let (ms, cs) = &small.terms[0];
+            super::budget::work(big.terms.len());
             let mut terms = Vec::with_capacity(big.terms.len());
             for (m, c) in &big.terms {
                 let m = self
@@ -464,6 +467,8 @@ impl Poly {
         // distinct monomial (add_mul in place, no temporaries).
         let mut acc: BTreeMap<Mono, Integer> = BTreeMap::new();
         for (ma, ca) in &big.terms {
+            super::budget::work(small.terms.len());
+            super::budget::terms(acc.len());
             for (mb, cb) in &small.terms {
                 let m = self
                     .ring
@@ -472,6 +477,7 @@ impl Poly {
                 *acc.entry(m).or_default() += ca * cb;
             }
         }
+        super::budget::terms(acc.len());
         let terms = acc.into_iter().rev().filter(|(_, c)| *c != 0).collect();
         let mut p = Poly {
             ring: self.ring.clone(),
@@ -544,6 +550,8 @@ impl Poly {
         let mut rem: BTreeMap<Mono, Integer> = self.terms.iter().cloned().collect();
         let mut quot = Vec::new();
         while let Some((m, c)) = rem.pop_last() {
+            super::budget::work(b.terms.len());
+            super::budget::terms(rem.len().max(quot.len()));
             let qm = ring.mono_div(m, *lm).ok_or(AlgebraError::NotExact)?;
             if !c.is_divisible(lc) {
                 return Err(AlgebraError::NotExact);
@@ -616,6 +624,8 @@ impl Poly {
             }
             .map(|(m, c)| (*m, c.clone()));
             let Some((m, c)) = next else { break };
+            super::budget::work(dterms.len());
+            super::budget::terms(rem.len().max(quot.len()));
             let e = ring.exp(m, k);
             let qm = ring.with_exp(m, k, e - dl);
             let qc = c / &lcd;

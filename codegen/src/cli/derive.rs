@@ -1,14 +1,21 @@
 //! `polesynth derive SPEC [--json | --latex | --markdown] [--poles NAME]`.
 
 use super::place::convention;
+use super::progress::Progress;
 use super::{CliError, DeriveArgs};
+use crate::derive::budget::Budget;
 use crate::derive::{self, form, DeriveError, DerivedGain};
 use crate::spec::{Spec, Synthesis};
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 
-/// Derives every (selected) pole set, mapping failures to exit codes.
-pub fn derive_all(spec: &Spec, only: Option<&str>) -> Result<Vec<DerivedGain>, CliError> {
+/// Derives every (selected) pole set within `budget`, mapping failures to
+/// exit codes.
+pub fn derive_all(
+    spec: &Spec,
+    only: Option<&str>,
+    budget: &Budget,
+) -> Result<Vec<DerivedGain>, CliError> {
     if let Some(name) = only {
         if !spec.pole_sets.iter().any(|p| p.name == name) {
             return Err(CliError::input(format!(
@@ -17,12 +24,16 @@ pub fn derive_all(spec: &Spec, only: Option<&str>) -> Result<Vec<DerivedGain>, C
             )));
         }
     }
+    let selected = |name: &str| only.is_none_or(|n| n == name);
+    let progress = Progress::new(spec.pole_sets.iter().filter(|p| selected(&p.name)).count());
     let mut out = Vec::new();
     for (i, set) in spec.pole_sets.iter().enumerate() {
-        if only.is_some_and(|n| n != set.name) {
+        if !selected(&set.name) {
             continue;
         }
-        out.push(derive::derive(spec, i).map_err(|e| located(spec, &set.name, e))?);
+        progress.start(&format!("{}/{}", spec.name, set.name));
+        out.push(derive::derive_within(spec, i, budget).map_err(|e| located(spec, &set.name, e))?);
+        progress.advance();
     }
     Ok(out)
 }
@@ -38,15 +49,16 @@ fn located(spec: &Spec, set: &str, e: DeriveError) -> CliError {
                 .unwrap_or_default();
             CliError::input(format!("{file}{line}: {e}"))
         }
-        DeriveError::Rank(_) | DeriveError::Algebra(_) => {
+        DeriveError::Rank(_) | DeriveError::Algebra(_) | DeriveError::Budget(_) => {
             CliError::job(format!("{file}: pole set `{set}`: {e}"))
         }
     }
 }
 
 pub fn run(args: &DeriveArgs, out: &mut String) -> Result<(), CliError> {
+    let budget = args.budget.budget();
     let spec = Spec::load(&args.spec)?;
-    let gains = derive_all(&spec, args.poles.as_deref())?;
+    let gains = derive_all(&spec, args.poles.as_deref(), &budget)?;
     if args.json {
         write_json(&spec, &gains, out);
     } else if args.latex {

@@ -7,8 +7,10 @@
 //! old one, so a reader never sees a half-written file. `--check` writes
 //! nothing and fails (exit 1) listing the files that would change.
 
+use super::progress::Progress;
 use super::{CliError, GenerateArgs};
-use crate::derive::{derive, DeriveError};
+use crate::derive::budget::{Budget, Exceeded};
+use crate::derive::{derive_within, DeriveError};
 use crate::emit;
 use crate::spec::Spec;
 use std::fmt::Write as _;
@@ -45,17 +47,46 @@ fn derive_error(spec: &Spec, e: DeriveError) -> CliError {
     let msg = format!("{}: {e}", spec.path.display());
     match e {
         DeriveError::Entry { .. } | DeriveError::Poles { .. } => CliError::input(msg),
-        DeriveError::Rank(_) | DeriveError::Algebra(_) => CliError::job(msg),
+        DeriveError::Rank(_) | DeriveError::Algebra(_) | DeriveError::Budget(_) => {
+            CliError::job(msg)
+        }
     }
 }
 
 /// Renders the three files of one spec under `out`.
 pub fn render(spec: &Spec, out: &Path) -> Result<Vec<Output>, CliError> {
-    let gains = (0..spec.pole_sets.len())
-        .map(|i| derive(spec, i).map_err(|e| derive_error(spec, e)))
+    render_within(spec, out, &Budget::unlimited(), None)
+}
+
+/// [`render`] within `budget`, reporting each derivation to `progress`.
+fn render_within(
+    spec: &Spec,
+    out: &Path,
+    budget: &Budget,
+    progress: Option<&Progress>,
+) -> Result<Vec<Output>, CliError> {
+    let over = |e: Exceeded| CliError::job(format!("{}: {e}", spec.path.display()));
+    let gains = spec
+        .pole_sets
+        .iter()
+        .enumerate()
+        .map(|(i, set)| {
+            if let Some(p) = progress {
+                p.start(&format!("{}/{}", spec.name, set.name));
+            }
+            let g = derive_within(spec, i, budget).map_err(|e| derive_error(spec, e));
+            if let Some(p) = progress {
+                p.advance();
+            }
+            g
+        })
         .collect::<Result<Vec<_>, _>>()?;
-    let unit = emit::unit(spec, &gains)
+    // Emission does engine work too (factored forms of the gains).
+    let unit = budget
+        .run(|| emit::unit(spec, &gains))
+        .map_err(over)?
         .map_err(|e| CliError::job(format!("{}: {e}", spec.path.display())))?;
+    budget.check().map_err(over)?;
     let job = |e: String| CliError::job(format!("{}: {e}", spec.path.display()));
     Ok(vec![
         Output {
@@ -106,10 +137,15 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("generated"));
+    let budget = args.budget.budget();
+    let loaded = specs
+        .iter()
+        .map(|p| Spec::load(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let progress = Progress::new(loaded.iter().map(|s| s.pole_sets.len()).sum());
     let mut outputs = Vec::new();
     let mut names: Vec<String> = Vec::new();
-    for path in &specs {
-        let spec = Spec::load(path)?;
+    for (path, spec) in specs.iter().zip(&loaded) {
         if names.contains(&spec.name) {
             return Err(CliError::input(format!(
                 "{}: spec name `{}` is used by another spec of this run",
@@ -118,8 +154,9 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
             )));
         }
         names.push(spec.name.clone());
-        outputs.extend(render(&spec, &dir)?);
+        outputs.extend(render_within(spec, &dir, &budget, Some(&progress))?);
     }
+    progress.phase("comparing with the files on disk");
     let stale: Vec<&Output> = outputs
         .iter()
         .filter(|o| std::fs::read_to_string(&o.path).ok().as_deref() != Some(o.text.as_str()))

@@ -6,6 +6,7 @@
 mod derive;
 pub mod generate;
 pub mod place;
+mod progress;
 
 use clap::{Parser, Subcommand};
 use std::fmt;
@@ -41,6 +42,41 @@ pub struct GenerateArgs {
     /// Write nothing; exit 1 listing the files that would change.
     #[arg(long)]
     pub check: bool,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
+}
+
+/// Resource bounds of a derivation (`derive`, `generate`).
+#[derive(clap::Args, Debug, Clone)]
+pub struct BudgetArgs {
+    /// Fail (exit 1, nothing written) when any polynomial of the
+    /// derivation would exceed N terms: the expressions explode.
+    #[arg(long, value_name = "N", default_value_t = crate::derive::budget::DEFAULT_MAX_TERMS as u64,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_terms: u64,
+    /// Fail (exit 1, nothing written) when the whole command takes longer
+    /// than SECS seconds (decimals allowed; default: no limit).
+    #[arg(long, value_name = "SECS", value_parser = parse_seconds)]
+    pub timeout: Option<std::time::Duration>,
+}
+
+impl BudgetArgs {
+    /// The budget, its clock started now.
+    pub fn budget(&self) -> crate::derive::budget::Budget {
+        crate::derive::budget::Budget::new(
+            Some(usize::try_from(self.max_terms).unwrap_or(usize::MAX)),
+            self.timeout,
+        )
+    }
+}
+
+fn parse_seconds(s: &str) -> Result<std::time::Duration, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 1e9 => Ok(std::time::Duration::from_secs_f64(v)),
+        _ => Err(format!(
+            "`{s}` is not a number of seconds (a positive decimal, e.g. 30 or 0.5)"
+        )),
+    }
 }
 
 #[derive(clap::Args, Debug)]
@@ -59,6 +95,8 @@ pub struct DeriveArgs {
     /// Only this pole set (default: all of them).
     #[arg(long = "poles", value_name = "NAME")]
     pub poles: Option<String>,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 #[derive(clap::Args, Debug)]

@@ -9,6 +9,7 @@
 //! is recorded; together with the denominators of the result they are the
 //! validity conditions, reduced to a pairwise coprime squarefree basis.
 
+pub mod budget;
 pub mod coefficients;
 pub mod conditions;
 pub mod form;
@@ -62,6 +63,9 @@ pub enum DeriveError {
     Rank(String),
     /// The engine failed where it should not (exit 1).
     Algebra(AlgebraError),
+    /// The derivation ran out of its budget (`--max-terms`, `--timeout`;
+    /// the job failed, exit 1).
+    Budget(budget::Exceeded),
 }
 
 impl fmt::Display for DeriveError {
@@ -72,6 +76,7 @@ impl fmt::Display for DeriveError {
             }
             DeriveError::Rank(m) => f.write_str(m),
             DeriveError::Algebra(e) => write!(f, "engine: {e}"),
+            DeriveError::Budget(e) => write!(f, "{e}"),
         }
     }
 }
@@ -257,6 +262,19 @@ fn run_recursion(
 /// Names for auxiliary pole symbols: `__` cannot start a spec identifier.
 fn aux_pole_names(n: usize) -> Vec<String> {
     (1..=n).map(|i| format!("__z{i}")).collect()
+}
+
+/// [`derive`] within `budget`: an exploding derivation stops with
+/// [`DeriveError::Budget`] shortly after a limit is reached (the engine
+/// checks it in its inner loops), having produced nothing.
+pub fn derive_within(
+    spec: &Spec,
+    set_index: usize,
+    budget: &budget::Budget,
+) -> Result<DerivedGain, DeriveError> {
+    budget
+        .run(|| derive(spec, set_index))
+        .map_err(DeriveError::Budget)?
 }
 
 /// Derives the gain of pole set `set_index` of `spec`.
