@@ -7,6 +7,8 @@ pub mod cli;
 pub mod derive;
 pub mod emit;
 pub mod epp;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod ir;
 pub mod linalg;
 pub mod place;
