@@ -214,6 +214,15 @@ impl Bytes<'_> {
     }
 }
 
+/// The two expressions an [`engine_differential`] input decodes to (for
+/// triaging a finding).
+pub fn describe_engine_input(data: &[u8]) -> String {
+    let mut src = Bytes { data, pos: 0 };
+    let e1 = src.expr(5);
+    let e2 = src.expr(5);
+    format!("e1 = {e1}\ne2 = {e2}")
+}
+
 /// Degree bound of an expression, counting negative powers like positive.
 fn degree_bound(e: &Expr) -> u64 {
     match e {
@@ -255,9 +264,11 @@ pub fn engine_differential(data: &[u8]) {
     let mut src = Bytes { data, pos: 0 };
     let e1 = src.expr(5);
     let e2 = src.expr(5);
-    // Keep each iteration cheap: products of degree > 24 in three
-    // variables cost seconds, not microseconds.
-    if degree_bound(&e1) + degree_bound(&e2) > 24 {
+    // Keep each iteration cheap. Degree 22 (an 18th power of a linear
+    // form over a squared quadratic) took 8.6 s, nearly all of it in
+    // `form::best` peeling 18 squarefree layers off the denominator (a
+    // fuzzing finding: slow, not wrong; docs/reliability.md).
+    if degree_bound(&e1) + degree_bound(&e2) > 12 {
         return;
     }
     let points: Vec<[Rational; 3]> = (0..3)

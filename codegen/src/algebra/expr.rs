@@ -592,6 +592,17 @@ impl Parser<'_> {
         } else {
             Rational::from((mantissa, Integer::from(Pow::pow(&ten, (-scale) as u32))))
         };
+        // The value must print back as literals the parser accepts: `4e400`
+        // (401 digits) or a 400-digit fraction (denominator 10^400, 401
+        // digits) would print as something this parser refuses (found by
+        // the expr_parser fuzz target).
+        let digits = |i: &Integer| i.to_string_radix(10).trim_start_matches('-').len();
+        if digits(q.numer()) > MAX_LITERAL_LEN || digits(q.denom()) > MAX_LITERAL_LEN {
+            self.pos = start;
+            return Err(self.err(&format!(
+                "numeric literal whose value needs more than {MAX_LITERAL_LEN} digits"
+            )));
+        }
         Ok(Expr::Num(q))
     }
 }

@@ -100,7 +100,10 @@ impl fmt::Display for SpecError {
             write!(f, ":{line}")?;
         }
         if !self.key.is_empty() {
-            write!(f, ": key `{}`", self.key)?;
+            // Quoted TOML keys may hold control characters ("\n"): escaped,
+            // so the message stays on one line (found by the spec_loader
+            // fuzz target).
+            write!(f, ": key `{}`", self.key.escape_debug())?;
         }
         // One line whatever the message (toml's syntax messages span several).
         let msg: Vec<&str> = self.message.split_whitespace().collect();
