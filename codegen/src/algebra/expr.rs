@@ -40,8 +40,14 @@ pub const MAX_DEPTH: usize = 200;
 /// Largest |exponent| accepted in `x^k`. Gain formulas never need more; an
 /// exponent of 10^9 would otherwise exhaust memory in the engine.
 pub const MAX_EXPONENT: u32 = 1000;
-/// Longest accepted numeric literal (digits), to bound big-integer work.
-pub const MAX_LITERAL_LEN: usize = 400;
+/// Longest accepted numeric literal (digits), to bound big-integer work
+/// (GMP reads 10^5 digits in about a millisecond). It must also admit
+/// what the printers write: derived gains hold constants of hundreds of
+/// digits (`(−11/3)^27`-like powers), and a limit of 400 made printed
+/// formulas unparsable by this very parser (a fuzzing finding). Spec
+/// expressions are bounded more tightly by the size of their constants
+/// (`spec::MAX_CONSTANT_BITS`).
+pub const MAX_LITERAL_LEN: usize = 100_000;
 
 /// An expression tree over exact rationals and named symbols.
 #[derive(Clone, Debug, PartialEq, Eq)]

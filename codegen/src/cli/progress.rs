@@ -19,7 +19,7 @@ impl Progress {
         }
         let bar = ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr());
         if let Ok(style) =
-            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {pos}/{len} {wide_msg}")
+            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {pos}/{len} {msg}")
         {
             bar.set_style(style);
         }
