@@ -486,3 +486,355 @@ fn random_bit_patterns_never_write_nan_or_infinity() {
         }
     }
 }
+
+/// Sweep sizes: `POLESYNTH_SWEEP_N` inputs per generated function and
+/// precision (default 20 000 for CI; the full run of `docs/reliability.md`
+/// uses 1 000 000), and one exact comparison every
+/// `POLESYNTH_SWEEP_EXACT_EVERY` accepted inputs (default 10).
+fn sweep_sizes() -> (usize, usize) {
+    let get = |k: &str, d: usize| {
+        std::env::var(k)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    (
+        get("POLESYNTH_SWEEP_N", 20_000),
+        get("POLESYNTH_SWEEP_EXACT_EVERY", 10).max(1),
+    )
+}
+
+/// One hostile argument: special values (NaN, ±∞, ±0, subnormals, the
+/// extremes of the format), arbitrary bit patterns, plausible values
+/// scaled by up to 10^±300, or plausible values as they are.
+fn hostile_arg(rng: &mut ChaCha8Rng, plausible: f64) -> f64 {
+    const SPECIAL: [f64; 14] = [
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        0.0,
+        -0.0,
+        f64::MIN_POSITIVE,
+        -f64::MIN_POSITIVE,
+        f64::MAX,
+        f64::MIN,
+        f64::EPSILON,
+        1e-300,
+        -1e300,
+        1e150,
+        -1e-150,
+    ];
+    match rng.gen_range(0..10) {
+        0 | 1 => SPECIAL[rng.gen_range(0..SPECIAL.len())],
+        // A subnormal: exponent field zero, random mantissa and sign.
+        2 => f64::from_bits((rng.gen::<u64>() & 0x800f_ffff_ffff_ffff) | 1),
+        3 | 4 => f64::from_bits(rng.gen()),
+        5 | 6 => plausible * 10f64.powi(rng.gen_range(-300..=300)),
+        _ => plausible,
+    }
+}
+
+/// A point on (or a few ulps off) condition `ci`: a variable of degree one
+/// in the factor is solved for exactly at the other coordinates and rounded
+/// to the nearest double, then moved by 0, ±1 or ±2^j ulps.
+fn near_condition(g: &DerivedGain, ci: usize, base: &[f64], rng: &mut ChaCha8Rng) -> Vec<f64> {
+    let f = &g.conditions[ci].factor;
+    let mut x = base.to_vec();
+    let Some(var) = (0..g.arguments.len()).find(|&v| f.degree(v) == Some(1)) else {
+        return x;
+    };
+    let q: Vec<Rational> = x.iter().map(|v| Rational::from_f64(*v).unwrap()).collect();
+    let coeffs = f.coefficients_in(var);
+    let part = |d: u32| {
+        coeffs
+            .iter()
+            .find(|(e, _)| *e == d)
+            .map_or(Rational::new(), |(_, p)| p.eval_rational(&q).unwrap())
+    };
+    let (a, b) = (part(1), part(0));
+    if a == 0 {
+        return x;
+    }
+    let sol = to_f64_nearest(&(-b / a));
+    let steps: i64 = match rng.gen_range(0..4) {
+        0 => 0,
+        1 => rng.gen_range(-2..=2),
+        _ => {
+            let s = 1i64 << rng.gen_range(0..40);
+            if rng.gen_bool(0.5) {
+                s
+            } else {
+                -s
+            }
+        }
+    };
+    if sol.is_finite() && sol != 0.0 {
+        let bits = sol.to_bits() as i64 + steps;
+        x[var] = f64::from_bits(bits as u64);
+    } else {
+        x[var] = sol;
+    }
+    x
+}
+
+/// |exact − computed| against the a-priori bound of evaluating N/D in
+/// floating point (see the test's comment); returns the ratio of the
+/// error to `u · M`, or `None` where the bound does not apply.
+struct EntryBound {
+    num: Vec<(Vec<u32>, Rational)>,
+    den: Vec<(Vec<u32>, Rational)>,
+    den_factors: Vec<(Vec<(Vec<u32>, Rational)>, u32)>,
+    content: Rational,
+    /// t + d of numerator and denominator: the length of the longest chain
+    /// of roundings in a sum-of-products evaluation.
+    chain: f64,
+}
+
+fn abs_and_value(terms: &[(Vec<u32>, Rational)], q: &[Rational]) -> (Rational, Rational) {
+    let (mut abs, mut val) = (Rational::new(), Rational::new());
+    for (e, c) in terms {
+        let mut t = c.clone();
+        for (x, k) in q.iter().zip(e) {
+            if *k > 0 {
+                t *= polesynth::algebra::expr::rational_pow(x, *k as i32);
+            }
+        }
+        abs += Rational::from(t.abs_ref());
+        val += t;
+    }
+    (abs, val)
+}
+
+impl EntryBound {
+    fn new(r: &polesynth::algebra::RationalFunction) -> EntryBound {
+        let degree = |p: &polesynth::algebra::Poly| f64::from(p.total_degree().unwrap_or(0));
+        let (_, factors) = polesynth::derive::form::factor_multiplicities(r.denom());
+        EntryBound {
+            num: r.numer().terms(),
+            den: r.denom().terms(),
+            den_factors: factors.iter().map(|(f, e)| (f.terms(), *e)).collect(),
+            content: r.content().clone(),
+            chain: (r.numer().nterms() + r.denom().nterms()) as f64
+                + degree(r.numer())
+                + degree(r.denom()),
+        }
+    }
+
+    /// (exact value, magnitude M = |c|·Σ|N terms|/|D| + |value|·D̃/|D|),
+    /// with D̃ the larger of Σ|D terms| and Π (Σ|factor terms|)^e — the
+    /// printed form may evaluate D through its factors.
+    fn at(&self, q: &[Rational]) -> Option<(Rational, Rational)> {
+        let (na, nv) = abs_and_value(&self.num, q);
+        let (da, dv) = abs_and_value(&self.den, q);
+        if dv == 0 {
+            return None;
+        }
+        let mut fa = Rational::from(1);
+        for (f, e) in &self.den_factors {
+            let (a, _) = abs_and_value(f, q);
+            fa *= polesynth::algebra::expr::rational_pow(&a, *e as i32);
+        }
+        let dt = if fa > da { fa } else { da };
+        let value = Rational::from(&self.content * &nv) / &dv;
+        let dabs = Rational::from(dv.abs_ref());
+        let m = Rational::from(self.content.abs_ref()) * na / &dabs
+            + Rational::from(value.abs_ref()) * dt / dabs;
+        Some((value, m))
+    }
+}
+
+/// Issue 8, item 6: every generated function, in C and in Rust, on
+/// hostile inputs — NaN, ±∞, ±0, subnormals, the format's extremes,
+/// arbitrary bit patterns, magnitudes 10^±300 and points on or a few ulps
+/// off each validity condition:
+///
+/// * the return code is documented: 0, −1 or −(2 + i) for a condition i;
+/// * C and Rust agree (code, and the bits of every entry in f64 and f32);
+/// * success writes only finite entries; a rejection leaves the sentinel
+///   in every entry (output untouched);
+/// * on success the result agrees with exact (rug) evaluation of the
+///   canonical formula at the exact input: |computed − exact| ≤ K·u·M,
+///   u = 2^-53 (2^-24 for f32), M the magnitude of `EntryBound::at` and
+///   K = 16·(t + d + 2) with t + d the terms plus degrees of numerator and
+///   denominator: the first-order bound of a sum-of-products evaluation
+///   is (t + d)·u·M, and 16 covers the constants' rounding and the shared
+///   subexpressions of the emitted DAG. Results in the subnormal range
+///   (below 2^-1022, resp. 2^-126) are held to an absolute 2^-1074·K
+///   (2^-149·K) in addition, the spacing there.
+#[test]
+fn sweep_hostile_inputs_documented_codes_finite_outputs_exact_agreement() {
+    let (n, exact_every) = sweep_sizes();
+    let cs = cases();
+    let mut report = String::new();
+    for (k, case) in cs.iter().enumerate() {
+        let (_, g) = derived(case);
+        let ncond = g.conditions.len() as i32;
+        let bounds: Vec<EntryBound> = g.gain.iter().flatten().map(EntryBound::new).collect();
+        let documented = |rc: i32| rc == 0 || rc == -1 || (-1 - ncond..=-2).contains(&rc);
+        let mut rng = ChaCha8Rng::seed_from_u64(0x5eed + k as u64);
+        for single in [false, true] {
+            let (u, tiny) = if single {
+                (2f64.powi(-24), 2f64.powi(-149))
+            } else {
+                (2f64.powi(-53), f64::from_bits(1))
+            };
+            let mut codes: std::collections::BTreeMap<i32, usize> = Default::default();
+            let (mut checked, mut worst) = (0usize, 0f64);
+            let (mut physical_ok, mut accepted_hostile) = (0usize, 0usize);
+            let (mut hostile_over, mut hostile_worst) = (0usize, 0f64);
+            let mut hostile_example = String::new();
+            let chunk = 50_000;
+            let mut done = 0;
+            while done < n {
+                let m = chunk.min(n - done);
+                done += m;
+                // (point, whether it lies in the physical range: plausible
+                // or moved onto a condition; only there is accuracy claimed)
+                let tagged: Vec<(Vec<f64>, bool)> = (0..m)
+                    .map(|_| {
+                        let base = plausible(case, &mut rng);
+                        match rng.gen_range(0..8) {
+                            0 | 1 if ncond > 0 => {
+                                let ci = rng.gen_range(0..ncond as usize);
+                                (near_condition(&g, ci, &base, &mut rng), true)
+                            }
+                            2 => (base, true),
+                            _ => {
+                                let x: Vec<f64> =
+                                    base.iter().map(|&p| hostile_arg(&mut rng, p)).collect();
+                                let physical = x == base;
+                                (x, physical)
+                            }
+                        }
+                    })
+                    .collect();
+                let points: Vec<Vec<f64>> = tagged.iter().map(|(x, _)| x.clone()).collect();
+                let calls: Vec<(usize, Vec<u64>)> = points
+                    .iter()
+                    .map(|x| {
+                        if single {
+                            (
+                                k + cs.len(),
+                                x.iter().map(|v| u64::from((*v as f32).to_bits())).collect(),
+                            )
+                        } else {
+                            (k, x.iter().map(|v| v.to_bits()).collect())
+                        }
+                    })
+                    .collect();
+                for ((x, physical), (rc, bits)) in tagged.iter().zip(run(&calls)) {
+                    *codes.entry(rc).or_default() += 1;
+                    assert!(
+                        documented(rc),
+                        "{}_{}: undocumented code {rc}",
+                        case.spec,
+                        case.set
+                    );
+                    let (rust_rc, rust_bits, values): (i32, Vec<u64>, Vec<f64>) = if single {
+                        let x32: Vec<f32> = x.iter().map(|v| *v as f32).collect();
+                        match (case.rust32)(&x32) {
+                            Ok(r) => (
+                                0,
+                                r.iter().map(|v| u64::from(v.to_bits())).collect(),
+                                r.iter().map(|v| f64::from(*v)).collect(),
+                            ),
+                            Err(e) => (e.code(), Vec::new(), Vec::new()),
+                        }
+                    } else {
+                        match (case.rust64)(x) {
+                            Ok(r) => (0, r.iter().map(|v| v.to_bits()).collect(), r),
+                            Err(e) => (e.code(), Vec::new(), Vec::new()),
+                        }
+                    };
+                    assert_eq!(
+                        rc, rust_rc,
+                        "{}_{} C/Rust codes at {x:?}",
+                        case.spec, case.set
+                    );
+                    if rc != 0 {
+                        let sentinel = if single { SENTINEL32 } else { SENTINEL64 };
+                        assert!(
+                            bits.iter().all(|&b| b == sentinel),
+                            "output touched at {x:?}"
+                        );
+                        continue;
+                    }
+                    assert_eq!(
+                        bits, rust_bits,
+                        "{}_{} C/Rust bits at {x:?}",
+                        case.spec, case.set
+                    );
+                    assert!(
+                        values.iter().all(|v| v.is_finite()),
+                        "non-finite written at {x:?}"
+                    );
+                    let q: Vec<Rational> = if single {
+                        x.iter()
+                            .map(|v| Rational::from_f64(f64::from(*v as f32)).unwrap())
+                            .collect()
+                    } else {
+                        x.iter().map(|v| Rational::from_f64(*v).unwrap()).collect()
+                    };
+                    if !physical {
+                        // Outside the physical range only finiteness and
+                        // the codes are claimed; the accuracy is measured
+                        // and reported (docs/reliability.md).
+                        accepted_hostile += 1;
+                        if (accepted_hostile - 1) % exact_every == 0 {
+                            for (b, c) in bounds.iter().zip(&values) {
+                                if let Some((exact, mag)) = b.at(&q) {
+                                    let err =
+                                        (Rational::from_f64(*c).unwrap() - exact).abs().to_f64();
+                                    let r = err / (u * mag.to_f64() + tiny) / (b.chain + 2.0);
+                                    if r > 16.0 {
+                                        hostile_over += 1;
+                                        if r > hostile_worst {
+                                            hostile_worst = r;
+                                            hostile_example = format!("{x:?}");
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                        continue;
+                    }
+                    physical_ok += 1;
+                    if (physical_ok - 1) % exact_every != 0 {
+                        continue;
+                    }
+                    for (b, c) in bounds.iter().zip(&values) {
+                        let Some((exact, mag)) = b.at(&q) else {
+                            panic!(
+                                "{}_{}: accepted a point where D = 0: {x:?}",
+                                case.spec, case.set
+                            );
+                        };
+                        let err = (Rational::from_f64(*c).unwrap() - exact).abs().to_f64();
+                        let kk = 16.0 * (b.chain + 2.0);
+                        let allowed = kk * u * mag.to_f64() + kk * tiny;
+                        assert!(
+                            err <= allowed,
+                            "{}_{}{}: error {err:e} > {allowed:e} at {x:?}",
+                            case.spec,
+                            case.set,
+                            if single { "_f32" } else { "" }
+                        );
+                        let scale = u * mag.to_f64() + tiny;
+                        worst = worst.max(err / scale / (b.chain + 2.0));
+                    }
+                    checked += 1;
+                }
+            }
+            report.push_str(&format!(
+                "{}_{}{}: {n} inputs, codes {codes:?}; accepted: {physical_ok} in range \
+                 ({checked} compared exactly, worst error {worst:.3} × (t+d+2)·u·M), \
+                 {accepted_hostile} outside it ({hostile_over} sampled entries over the bound, \
+                 worst {hostile_worst:.1e} at {hostile_example})\n",
+                case.spec,
+                case.set,
+                if single { "_f32" } else { "" }
+            ));
+        }
+    }
+    println!("{report}");
+}
