@@ -49,7 +49,11 @@ fn located(spec: &Spec, set: &str, e: DeriveError) -> CliError {
                 .unwrap_or_default();
             CliError::input(format!("{file}{line}: {e}"))
         }
-        DeriveError::Rank(_) | DeriveError::Algebra(_) | DeriveError::Budget(_) => {
+        DeriveError::Rank(_) => CliError::job(format!(
+            "{}: pole set `{set}`: {e}",
+            super::rank_location(spec)
+        )),
+        DeriveError::Algebra(_) | DeriveError::Budget(_) => {
             CliError::job(format!("{file}: pole set `{set}`: {e}"))
         }
     }

@@ -44,7 +44,10 @@ pub fn default_specs() -> Result<Vec<PathBuf>, CliError> {
 }
 
 fn derive_error(spec: &Spec, e: DeriveError) -> CliError {
-    let msg = format!("{}: {e}", spec.path.display());
+    let msg = match e {
+        DeriveError::Rank(_) => format!("{}: {e}", super::rank_location(spec)),
+        _ => format!("{}: {e}", spec.path.display()),
+    };
     match e {
         DeriveError::Entry { .. } | DeriveError::Poles { .. } => CliError::input(msg),
         DeriveError::Rank(_) | DeriveError::Algebra(_) | DeriveError::Budget(_) => {

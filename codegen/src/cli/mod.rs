@@ -188,6 +188,21 @@ pub fn main() -> ExitCode {
     }
 }
 
+/// `FILE:LINE: key `system.C`` (`system.B` for a controller): where an
+/// unobservable (uncontrollable) pair is reported — the matrix that fails
+/// to reach every level, as the `gains!` macro reports it too.
+pub(crate) fn rank_location(spec: &crate::spec::Spec) -> String {
+    let key = match spec.synthesis {
+        crate::spec::Synthesis::Observer => "system.C",
+        crate::spec::Synthesis::Controller => "system.B",
+    };
+    let line = spec
+        .line_of(key)
+        .map(|l| format!(":{l}"))
+        .unwrap_or_default();
+    format!("{}{line}: key `{key}`", spec.path.display())
+}
+
 /// Splits `NAME=VALUE` arguments.
 pub fn parse_assignments(args: &[String]) -> Result<Vec<(String, String)>, CliError> {
     args.iter()

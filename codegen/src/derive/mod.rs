@@ -153,6 +153,14 @@ fn check_generic_levels(spec: &Spec) -> Result<(), DeriveError> {
             Err(e) => last = Some(e),
         }
     }
+    if last.is_none() {
+        // Every point hit a pole: an entry may be undefined identically,
+        // e.g. `1/(h - h)`; that is bad input at its key (exit 2).
+        let ring = Ring::new(&spec.parameters)?;
+        field_matrix(&ring, &spec.a, "system.A")?;
+        field_matrix(&ring, spec.c.as_deref().unwrap_or(&[]), "system.C")?;
+        field_matrix(&ring, spec.b.as_deref().unwrap_or(&[]), "system.B")?;
+    }
     Err(DeriveError::Rank(match last {
         Some(e) => format!("for generic parameter values, {e}"),
         None => "no parameter point evaluates the model (every entry has a pole there)".into(),
