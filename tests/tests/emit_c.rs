@@ -577,13 +577,15 @@ fn near_condition(g: &DerivedGain, ci: usize, base: &[f64], rng: &mut ChaCha8Rng
     x
 }
 
-/// |exact − computed| against the a-priori bound of evaluating N/D in
-/// floating point (see the test's comment); returns the ratio of the
-/// error to `u · M`, or `None` where the bound does not apply.
+/// What the a-priori error bound of one gain entry N/D needs (see the
+/// sweep test's comment).
+/// A polynomial as `(exponents, coefficient)` terms.
+type Terms = Vec<(Vec<u32>, Rational)>;
+
 struct EntryBound {
-    num: Vec<(Vec<u32>, Rational)>,
-    den: Vec<(Vec<u32>, Rational)>,
-    den_factors: Vec<(Vec<(Vec<u32>, Rational)>, u32)>,
+    num: Terms,
+    den: Terms,
+    den_factors: Vec<(Terms, u32)>,
     content: Rational,
     /// t + d of numerator and denominator: the length of the longest chain
     /// of roundings in a sum-of-products evaluation.
