@@ -2,9 +2,10 @@
 //! (`polesynth::fuzzing`), driven by
 //!
 //! 1. the committed corpus `fuzz/corpus/<target>/` (seeds and the inputs
-//!    libFuzzer kept for new coverage) and every past finding in
-//!    `fuzz/regressions/<target>/` — a finding becomes a regression test by
-//!    dropping its file there;
+//!    libFuzzer kept for new coverage, minimized with `cargo fuzz cmin`; an
+//!    even sample of 300 per target, all with `POLESYNTH_FUZZ_CORPUS=all`)
+//!    and every past finding in `fuzz/regressions/<target>/` — a finding
+//!    becomes a regression test by dropping its file there;
 //! 2. a bounded random run: byte-level mutations of the corpus (flip, insert,
 //!    delete, duplicate a range, splice two inputs, insert a token) from a
 //!    seeded ChaCha generator, for `POLESYNTH_FUZZ_SECS` seconds per target
@@ -97,15 +98,25 @@ fn run_one(name: &str, target: Target, what: &str, data: &[u8]) {
     }
 }
 
+/// Corpus files replayed per target: an even sample of at most this many
+/// (every file with `POLESYNTH_FUZZ_CORPUS=all`); past findings always.
+const CORPUS_SAMPLE: usize = 300;
+
 #[test]
 fn corpus_and_past_findings_pass() {
+    let all = std::env::var("POLESYNTH_FUZZ_CORPUS").is_ok_and(|v| v == "all");
     let mut count = 0;
     for (name, target) in TARGETS {
-        for sub in ["corpus", "regressions"] {
-            for (path, data) in files(&fuzz_dir().join(sub).join(name)) {
-                run_one(name, target, &path.display().to_string(), &data);
-                count += 1;
-            }
+        let corpus = files(&fuzz_dir().join("corpus").join(name));
+        let step = if all {
+            1
+        } else {
+            corpus.len().div_ceil(CORPUS_SAMPLE).max(1)
+        };
+        let findings = files(&fuzz_dir().join("regressions").join(name));
+        for (path, data) in corpus.iter().step_by(step).chain(&findings) {
+            run_one(name, target, &path.display().to_string(), data);
+            count += 1;
         }
     }
     // The seed corpus alone has the specs and the bad-spec corpus.
