@@ -147,6 +147,7 @@ fn generate_stops_at_the_timeout_and_leaves_the_output_directory_alone() {
     ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("dense10.toml: pole set `tunable`"), "{err}");
     assert!(err.contains("(--timeout)"), "{err}");
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(o.stdout.is_empty());

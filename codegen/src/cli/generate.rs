@@ -77,7 +77,14 @@ fn render_within(
             if let Some(p) = progress {
                 p.start(&format!("{}/{}", spec.name, set.name));
             }
-            let g = derive_within(spec, i, budget).map_err(|e| derive_error(spec, e));
+            let g = derive_within(spec, i, budget).map_err(|e| match e {
+                DeriveError::Budget(b) => CliError::job(format!(
+                    "{}: pole set `{}`: {b}",
+                    spec.path.display(),
+                    set.name
+                )),
+                e => derive_error(spec, e),
+            });
             if let Some(p) = progress {
                 p.advance();
             }
