@@ -9,7 +9,7 @@
 //! 2. a bounded random run: byte-level mutations of the corpus (flip, insert,
 //!    delete, duplicate a range, splice two inputs, insert a token) from a
 //!    seeded ChaCha generator, for `POLESYNTH_FUZZ_SECS` seconds per target
-//!    (default 2; `.ci/run` uses 15). The seed is printed and can be set
+//!    (default 2; `.ci/run` uses 13). The seed is printed and can be set
 //!    with `POLESYNTH_FUZZ_SEED` to replay a failure.
 //!
 //! libFuzzer (`cargo +nightly fuzz run …`) is the real fuzzer; this harness
