@@ -40,8 +40,14 @@ pub const MAX_DEPTH: usize = 200;
 /// Largest |exponent| accepted in `x^k`. Gain formulas never need more; an
 /// exponent of 10^9 would otherwise exhaust memory in the engine.
 pub const MAX_EXPONENT: u32 = 1000;
-/// Longest accepted numeric literal (digits), to bound big-integer work.
-pub const MAX_LITERAL_LEN: usize = 400;
+/// Longest accepted numeric literal (digits), to bound big-integer work
+/// (GMP reads 10^5 digits in about a millisecond). It must also admit
+/// what the printers write: derived gains hold constants of hundreds of
+/// digits (`(−11/3)^27`-like powers), and a limit of 400 made printed
+/// formulas unparsable by this very parser (a fuzzing finding). Spec
+/// expressions are bounded more tightly by the size of their constants
+/// (`spec::MAX_CONSTANT_BITS`).
+pub const MAX_LITERAL_LEN: usize = 100_000;
 
 /// An expression tree over exact rationals and named symbols.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -57,6 +63,48 @@ pub enum Expr {
     Div(Box<Expr>, Box<Expr>),
     /// Integer power; a negative exponent means the reciprocal.
     Pow(Box<Expr>, i32),
+}
+
+/// Drops iteratively. The parser reads `a + b + … + z` as a left-leaning
+/// tree as deep as the sum is long, and printed gains are sums of tens of
+/// thousands of terms (`derive::form` parses them back to count operations):
+/// the compiler's recursive drop overflowed the stack on such a tree (found
+/// by deriving an 8-state model with symbolic poles; regression test
+/// `dropping_a_very_long_sum_does_not_overflow_the_stack`).
+impl Drop for Expr {
+    fn drop(&mut self) {
+        fn take(e: &mut Expr, out: &mut Vec<Expr>) {
+            let leaf = || Expr::Num(Rational::new());
+            match e {
+                Expr::Num(_) | Expr::Sym(_) => {}
+                Expr::Neg(a) | Expr::Pow(a, _) => {
+                    if !a.is_leaf() {
+                        out.push(std::mem::replace(&mut **a, leaf()));
+                    }
+                }
+                Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
+                    for c in [a, b] {
+                        if !c.is_leaf() {
+                            out.push(std::mem::replace(&mut **c, leaf()));
+                        }
+                    }
+                }
+            }
+        }
+        // Children that are leaves drop without recursion: no allocation
+        // for the common small trees.
+        let mut pending = Vec::new();
+        take(self, &mut pending);
+        while let Some(mut e) = pending.pop() {
+            take(&mut e, &mut pending);
+        }
+    }
+}
+
+impl Expr {
+    fn is_leaf(&self) -> bool {
+        matches!(self, Expr::Num(_) | Expr::Sym(_))
+    }
 }
 
 /// A parse error with the byte offset in the source string.
@@ -79,6 +127,12 @@ impl std::error::Error for ParseError {}
 pub enum EvalError {
     UnknownSymbol(String),
     DivisionByZero,
+    /// The exact value could need more bits than a caller's bound (see
+    /// [`Expr::value_bits_bound`]); nothing was evaluated.
+    TooLarge {
+        bits: u64,
+        limit: u64,
+    },
 }
 
 impl fmt::Display for EvalError {
@@ -86,6 +140,10 @@ impl fmt::Display for EvalError {
         match self {
             EvalError::UnknownSymbol(s) => write!(f, "no value for symbol `{s}`"),
             EvalError::DivisionByZero => write!(f, "division by zero"),
+            EvalError::TooLarge { bits, limit } => write!(
+                f,
+                "the exact value could need about {bits} bits (at most {limit} are evaluated)"
+            ),
         }
     }
 }
@@ -166,6 +224,27 @@ impl Expr {
                 rational_pow(&base, *k)
             }
         })
+    }
+
+    /// An upper bound on the size in bits (numerator plus denominator) of
+    /// the exact value, given a bound `sym_bits` for each symbol's value:
+    /// sums and products add sizes (plus one), `x^k` multiplies by `|k|`.
+    /// Saturating; recursive, so for trees whose depth is bounded (the spec
+    /// loader's are). A tower like `(h^1000)^4` at a 10^5-bit `h` is
+    /// 4·10^8 bits — gigabytes of work — which a caller can refuse first.
+    pub fn value_bits_bound(&self, sym_bits: &dyn Fn(&str) -> u64) -> u64 {
+        match self {
+            Expr::Num(q) => u64::from(q.numer().significant_bits() + q.denom().significant_bits()),
+            Expr::Sym(s) => sym_bits(s),
+            Expr::Neg(a) => a.value_bits_bound(sym_bits),
+            Expr::Pow(a, k) => a
+                .value_bits_bound(sym_bits)
+                .saturating_mul(u64::from(k.unsigned_abs())),
+            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => a
+                .value_bits_bound(sym_bits)
+                .saturating_add(b.value_bits_bound(sym_bits))
+                .saturating_add(1),
+        }
     }
 
     /// Shorthand constructors used by spec transformations (e.g. Euler
@@ -343,7 +422,7 @@ impl Parser<'_> {
                 self.depth -= 1;
                 // Fold negative literals so "-1/2" prints back as it was read.
                 Ok(match e {
-                    Expr::Num(q) => Expr::Num(-q),
+                    Expr::Num(ref q) => Expr::Num(-Rational::from(q)),
                     e => Expr::Neg(Box::new(e)),
                 })
             }
@@ -519,6 +598,17 @@ impl Parser<'_> {
         } else {
             Rational::from((mantissa, Integer::from(Pow::pow(&ten, (-scale) as u32))))
         };
+        // The value must print back as literals the parser accepts: `4e400`
+        // (401 digits) or a 400-digit fraction (denominator 10^400, 401
+        // digits) would print as something this parser refuses (found by
+        // the expr_parser fuzz target).
+        let digits = |i: &Integer| i.to_string_radix(10).trim_start_matches('-').len();
+        if digits(q.numer()) > MAX_LITERAL_LEN || digits(q.denom()) > MAX_LITERAL_LEN {
+            self.pos = start;
+            return Err(self.err(&format!(
+                "numeric literal whose value needs more than {MAX_LITERAL_LEN} digits"
+            )));
+        }
         Ok(Expr::Num(q))
     }
 }
@@ -607,5 +697,29 @@ mod tests {
             e.eval_rational(&|_| Some(q(1, 2))),
             Err(EvalError::DivisionByZero)
         );
+    }
+
+    #[test]
+    fn dropping_a_very_long_sum_does_not_overflow_the_stack() {
+        // A printed gain of an 8-state model with symbolic poles has ~10^5
+        // terms; `derive::form` parses it back. The tree is as deep as the
+        // sum is long; the test thread has a 2 MiB stack.
+        let src = vec!["a*b^2"; 300_000].join(" + ");
+        let e = Expr::parse(&src).unwrap();
+        assert_eq!(e.symbols(), ["a", "b"]);
+        drop(e);
+        let src = vec!["-x"; 300_000].join(" * ");
+        drop(Expr::parse(&src).unwrap());
+    }
+
+    #[test]
+    fn value_bits_bound_bounds_the_value() {
+        let e = Expr::parse("(h^10)^3 + 7/3").unwrap();
+        let bits = e.value_bits_bound(&|_| 5);
+        let v = e.eval_rational(&|_| Some(q(31, 1))).unwrap();
+        let got = u64::from(v.numer().significant_bits() + v.denom().significant_bits());
+        assert!(got <= bits, "{got} > {bits}");
+        // h^30: 150; 7/3 = Div(7, 3): (3+1) + (2+1) + 1; the sum: +1.
+        assert_eq!(bits, 150 + 8 + 1);
     }
 }

@@ -7,8 +7,10 @@
 //! old one, so a reader never sees a half-written file. `--check` writes
 //! nothing and fails (exit 1) listing the files that would change.
 
+use super::progress::Progress;
 use super::{CliError, GenerateArgs};
-use crate::derive::{derive, DeriveError};
+use crate::derive::budget::{Budget, Exceeded};
+use crate::derive::{derive_within, DeriveError};
 use crate::emit;
 use crate::spec::Spec;
 use std::fmt::Write as _;
@@ -42,20 +44,59 @@ pub fn default_specs() -> Result<Vec<PathBuf>, CliError> {
 }
 
 fn derive_error(spec: &Spec, e: DeriveError) -> CliError {
-    let msg = format!("{}: {e}", spec.path.display());
+    let msg = match e {
+        DeriveError::Rank(_) => format!("{}: {e}", super::rank_location(spec)),
+        _ => format!("{}: {e}", spec.path.display()),
+    };
     match e {
         DeriveError::Entry { .. } | DeriveError::Poles { .. } => CliError::input(msg),
-        DeriveError::Rank(_) | DeriveError::Algebra(_) => CliError::job(msg),
+        DeriveError::Rank(_) | DeriveError::Algebra(_) | DeriveError::Budget(_) => {
+            CliError::job(msg)
+        }
     }
 }
 
 /// Renders the three files of one spec under `out`.
 pub fn render(spec: &Spec, out: &Path) -> Result<Vec<Output>, CliError> {
-    let gains = (0..spec.pole_sets.len())
-        .map(|i| derive(spec, i).map_err(|e| derive_error(spec, e)))
+    render_within(spec, out, &Budget::unlimited(), None)
+}
+
+/// [`render`] within `budget`, reporting each derivation to `progress`.
+fn render_within(
+    spec: &Spec,
+    out: &Path,
+    budget: &Budget,
+    progress: Option<&Progress>,
+) -> Result<Vec<Output>, CliError> {
+    let over = |e: Exceeded| CliError::job(format!("{}: {e}", spec.path.display()));
+    let gains = spec
+        .pole_sets
+        .iter()
+        .enumerate()
+        .map(|(i, set)| {
+            if let Some(p) = progress {
+                p.start(&format!("{}/{}", spec.name, set.name));
+            }
+            let g = derive_within(spec, i, budget).map_err(|e| match e {
+                DeriveError::Budget(b) => CliError::job(format!(
+                    "{}: pole set `{}`: {b}",
+                    spec.path.display(),
+                    set.name
+                )),
+                e => derive_error(spec, e),
+            });
+            if let Some(p) = progress {
+                p.advance();
+            }
+            g
+        })
         .collect::<Result<Vec<_>, _>>()?;
-    let unit = emit::unit(spec, &gains)
+    // Emission does engine work too (factored forms of the gains).
+    let unit = budget
+        .run(|| emit::unit(spec, &gains))
+        .map_err(over)?
         .map_err(|e| CliError::job(format!("{}: {e}", spec.path.display())))?;
+    budget.check().map_err(over)?;
     let job = |e: String| CliError::job(format!("{}: {e}", spec.path.display()));
     Ok(vec![
         Output {
@@ -73,6 +114,41 @@ pub fn render(spec: &Spec, out: &Path) -> Result<Vec<Output>, CliError> {
     ])
 }
 
+/// Test hook: `POLESYNTH_WRITE_PAUSE_MS=N` sleeps N ms after each temporary
+/// file is complete and after each rename, so that a test can kill
+/// `generate` inside the write phase reliably (`codegen/tests/nothing_lost.rs`).
+fn write_pause() {
+    if let Some(ms) = std::env::var("POLESYNTH_WRITE_PAUSE_MS")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+    {
+        std::thread::sleep(std::time::Duration::from_millis(ms));
+    }
+}
+
+/// Removes temporary files `.<name>.tmp<pid>` that a killed run of
+/// `generate` left beside `path`; the pattern is only ever used by
+/// [`write_atomic`], and the pid of the current process is skipped.
+fn remove_stale_temporaries(path: &Path) {
+    let (Some(dir), Some(name)) = (path.parent(), path.file_name()) else {
+        return;
+    };
+    let prefix = format!(".{}.tmp", name.to_string_lossy());
+    let own = format!("{prefix}{}", std::process::id());
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let file = e.file_name().to_string_lossy().into_owned();
+        let stale = file
+            .strip_prefix(&prefix)
+            .is_some_and(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()));
+        if stale && file != own {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 /// Writes `text` to `path` through a temporary file in the same directory
 /// and a rename (atomic on POSIX file systems).
 pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
@@ -87,7 +163,15 @@ pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(text.as_bytes())?;
         f.sync_all()?;
-        std::fs::rename(&tmp, path)
+        write_pause();
+        std::fs::rename(&tmp, path)?;
+        // Make the rename itself durable (best effort: not every file
+        // system supports syncing a directory).
+        if let Ok(d) = std::fs::File::open(dir) {
+            let _ = d.sync_all();
+        }
+        write_pause();
+        Ok(())
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
@@ -106,10 +190,15 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("generated"));
+    let budget = args.budget.budget();
+    let loaded = specs
+        .iter()
+        .map(|p| Spec::load(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let progress = Progress::new(loaded.iter().map(|s| s.pole_sets.len()).sum());
     let mut outputs = Vec::new();
     let mut names: Vec<String> = Vec::new();
-    for path in &specs {
-        let spec = Spec::load(path)?;
+    for (path, spec) in specs.iter().zip(&loaded) {
         if names.contains(&spec.name) {
             return Err(CliError::input(format!(
                 "{}: spec name `{}` is used by another spec of this run",
@@ -118,8 +207,9 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
             )));
         }
         names.push(spec.name.clone());
-        outputs.extend(render(&spec, &dir)?);
+        outputs.extend(render_within(spec, &dir, &budget, Some(&progress))?);
     }
+    progress.phase("comparing with the files on disk");
     let stale: Vec<&Output> = outputs
         .iter()
         .filter(|o| std::fs::read_to_string(&o.path).ok().as_deref() != Some(o.text.as_str()))
@@ -134,6 +224,9 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
             "generated files are stale (run `polesynth generate`):\n  {}",
             list.join("\n  ")
         )));
+    }
+    for o in &outputs {
+        remove_stale_temporaries(&o.path);
     }
     for o in &stale {
         write_atomic(&o.path, &o.text)

@@ -12,6 +12,7 @@ use super::place::convention;
 use super::{CliError, ReportArgs};
 use crate::algebra::expr::Expr;
 use crate::algebra::{Poly, RationalFunction};
+use crate::derive::budget::Budget;
 use crate::derive::{form, DerivedGain};
 use crate::emit::{display_path, sha256_hex, TOL_F64};
 use crate::ir;
@@ -157,8 +158,8 @@ fn section(spec: &Spec, g: &DerivedGain, point: Option<&[Rational]>, out: &mut S
 }
 
 /// The report of one spec.
-pub fn render(spec: &Spec) -> Result<String, CliError> {
-    let gains = derive_all(spec, None)?;
+pub fn render(spec: &Spec, budget: &Budget) -> Result<String, CliError> {
+    let gains = derive_all(spec, None, budget)?;
     let mut out = String::new();
     let _ = writeln!(out, "# `{}`: gain formulas for review\n", spec.name);
     let _ = writeln!(
@@ -203,6 +204,7 @@ pub fn run(args: &ReportArgs, out: &mut String) -> Result<(), CliError> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("docs").join("formulas"));
+    let budget = args.budget.budget();
     let mut files: Vec<(PathBuf, String)> = Vec::new();
     for path in &specs {
         let spec = Spec::load(path)?;
@@ -214,7 +216,7 @@ pub fn run(args: &ReportArgs, out: &mut String) -> Result<(), CliError> {
                 spec.name
             )));
         }
-        files.push((file, render(&spec)?));
+        files.push((file, render(&spec, &budget)?));
     }
     let stale: Vec<&(PathBuf, String)> = files
         .iter()
