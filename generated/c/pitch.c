@@ -113,17 +113,18 @@ int pitch_tunable(double h, double p1, double p2, double gain[PITCH_TUNABLE_ROWS
     if (!(t0 > 0.0)) { /* h */
         return PITCH_TUNABLE_CONDITION_0;
     }
-    const double t1 = p1 + p2;
-    const double t2 = p1 * p2;
-    const double t3 = t1 - 2.0;
-    const double t4 = t2 + 1.0;
-    const double t5 = t1 - t4;
-    const double t6 = t5 / h;
-    if (!polesynth_finite(t3) || !polesynth_finite(t6)) {
+    const double t1 = 1.0 - p1;
+    const double t2 = 1.0 - p2;
+    const double t3 = t1 + t2;
+    const double t4 = t1 * t2;
+    const double t5 = -t3;
+    const double t6 = -t4;
+    const double t7 = t6 / h;
+    if (!polesynth_finite(t5) || !polesynth_finite(t7)) {
         return PITCH_NONFINITE;
     }
-    gain[0] = t3;
-    gain[1] = t6;
+    gain[0] = t5;
+    gain[1] = t7;
     return PITCH_OK;
 }
 
@@ -136,17 +137,18 @@ int pitch_tunable_f32(float h, float p1, float p2, float gain[PITCH_TUNABLE_ROWS
     if (!(t0 > 0.0f)) { /* h */
         return PITCH_TUNABLE_CONDITION_0;
     }
-    const float t1 = p1 + p2;
-    const float t2 = p1 * p2;
-    const float t3 = t1 - 2.0f;
-    const float t4 = t2 + 1.0f;
-    const float t5 = t1 - t4;
-    const float t6 = t5 / h;
-    if (!polesynth_finitef(t3) || !polesynth_finitef(t6)) {
+    const float t1 = 1.0f - p1;
+    const float t2 = 1.0f - p2;
+    const float t3 = t1 + t2;
+    const float t4 = t1 * t2;
+    const float t5 = -t3;
+    const float t6 = -t4;
+    const float t7 = t6 / h;
+    if (!polesynth_finitef(t5) || !polesynth_finitef(t7)) {
         return PITCH_NONFINITE;
     }
-    gain[0] = t3;
-    gain[1] = t6;
+    gain[0] = t5;
+    gain[1] = t7;
     return PITCH_OK;
 }
 

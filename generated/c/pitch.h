@@ -43,7 +43,7 @@ int pitch_smooth_f32(float h, float gain[PITCH_SMOOTH_ROWS * PITCH_SMOOTH_COLS])
 
 /*
  * Pole set `tunable`: L (2x1, row-major), arguments (h, p1, p2).
- * Formula: 6 ops (2 +, 2 -, 1 *, 1 /), 0 comparisons.
+ * Formula: 7 ops (1 +, 4 -, 1 *, 1 /), 0 comparisons.
  * Guards: 0 ops (0 +, 0 -, 0 *, 0 /), 12 comparisons.
  * Conditions (return code: factor that must not vanish):
  *   -2: h

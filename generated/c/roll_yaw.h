@@ -63,7 +63,7 @@ int roll_yaw_smooth_f32(float Jx, float Jy, float Jz, float Omega, float h, floa
 
 /*
  * Pole set `tunable`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, p1, p2, p3, p4).
- * Formula: 70 ops (15 +, 12 -, 35 *, 8 /), 0 comparisons.
+ * Formula: 53 ops (10 +, 11 -, 27 *, 5 /), 0 comparisons.
  * Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
  * Conditions (return code: factor that must not vanish):
  *   -2: h

@@ -98,7 +98,7 @@ pub fn smooth_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
     Ok([[(-0.9_f32)], [t1]])
 }
 /// Pole set `tunable`: L (2x1, row-major), arguments (h, p1, p2).
-/// Formula: 6 ops (2 +, 2 -, 1 *, 1 /), 0 comparisons.
+/// Formula: 7 ops (1 +, 4 -, 1 *, 1 /), 0 comparisons.
 /// Guards: 0 ops (0 +, 0 -, 0 *, 0 /), 12 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -110,21 +110,22 @@ pub fn tunable(h: f64, p1: f64, p2: f64) -> Result<[[f64; 1]; 2], GainError> {
     if !(t0 > 0.0_f64) {
         return Err(GainError::Condition(0));
     }
-    let t1 = p1 + p2;
-    let t2 = p1 * p2;
-    let t3 = t1 - 2.0_f64;
-    let t4 = t2 + 1.0_f64;
-    let t5 = t1 - t4;
-    let t6 = t5 / h;
-    if !(t3.is_finite() && t6.is_finite()) {
+    let t1 = 1.0_f64 - p1;
+    let t2 = 1.0_f64 - p2;
+    let t3 = t1 + t2;
+    let t4 = t1 * t2;
+    let t5 = -t3;
+    let t6 = -t4;
+    let t7 = t6 / h;
+    if !(t5.is_finite() && t7.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[t3], [t6]])
+    Ok([[t5], [t7]])
 }
 /// The f32 variant of [`tunable`]: the same operations in single precision.
 ///
 /// Pole set `tunable`: L (2x1, row-major), arguments (h, p1, p2).
-/// Formula: 6 ops (2 +, 2 -, 1 *, 1 /), 0 comparisons.
+/// Formula: 7 ops (1 +, 4 -, 1 *, 1 /), 0 comparisons.
 /// Guards: 0 ops (0 +, 0 -, 0 *, 0 /), 12 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -136,16 +137,17 @@ pub fn tunable_f32(h: f32, p1: f32, p2: f32) -> Result<[[f32; 1]; 2], GainError>
     if !(t0 > 0.0_f32) {
         return Err(GainError::Condition(0));
     }
-    let t1 = p1 + p2;
-    let t2 = p1 * p2;
-    let t3 = t1 - 2.0_f32;
-    let t4 = t2 + 1.0_f32;
-    let t5 = t1 - t4;
-    let t6 = t5 / h;
-    if !(t3.is_finite() && t6.is_finite()) {
+    let t1 = 1.0_f32 - p1;
+    let t2 = 1.0_f32 - p2;
+    let t3 = t1 + t2;
+    let t4 = t1 * t2;
+    let t5 = -t3;
+    let t6 = -t4;
+    let t7 = t6 / h;
+    if !(t5.is_finite() && t7.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[t3], [t6]])
+    Ok([[t5], [t7]])
 }
 /// Observer update x_next = A x + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 2 states, 1 measurement(s), parameters (h); L is the gain of any pole set (2x1, row-major). x_next may be the same array as x.
 /// Update: 7 ops (3 +, 1 -, 3 *, 0 /), 0 comparisons.

@@ -386,7 +386,7 @@ pub fn smooth_f32(
     Ok([[(-2.2_f32)], [t31], [t42], [t46]])
 }
 /// Pole set `tunable`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, p1, p2, p3, p4).
-/// Formula: 70 ops (15 +, 12 -, 35 *, 8 /), 0 comparisons.
+/// Formula: 53 ops (10 +, 11 -, 27 *, 5 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -443,82 +443,65 @@ pub fn tunable(
     if !(t10 > 9.094947017729282e-13_f64 * t12) {
         return Err(GainError::Condition(5));
     }
-    let t13 = p1 + p2;
-    let t14 = p1 * p2;
-    let t15 = p3 + t13;
-    let t16 = p3 * t13;
-    let t17 = t14 + t16;
-    let t18 = p3 * t14;
-    let t19 = p4 + t15;
-    let t20 = p4 * t15;
-    let t21 = t17 + t20;
-    let t22 = p4 * t17;
+    let t13 = 1.0_f64 - p1;
+    let t14 = 1.0_f64 - p2;
+    let t15 = t13 + t14;
+    let t16 = t13 * t14;
+    let t17 = 1.0_f64 - p3;
+    let t18 = t15 + t17;
+    let t19 = t15 * t17;
+    let t20 = t16 + t19;
+    let t21 = t16 * t17;
+    let t22 = 1.0_f64 - p4;
     let t23 = t18 + t22;
-    let t24 = p4 * t18;
-    let t25 = h * t9;
-    let t26 = h * t25;
-    let t27 = Omega * t26;
-    let t28 = Omega * h;
-    let t29 = Omega * t4;
-    let t30 = t28 * t29;
-    let t31 = t19 - 4.0_f64;
-    let t32 = t8 * t8;
-    let t33 = t30 * t32;
-    let t34 = Jy * t9;
-    let t35 = Jx * t34;
-    let t36 = t33 / t35;
-    let t37 = t21 + 6.0_f64;
-    let t38 = t37 * 0.3333333333333333_f64;
-    let t39 = t19 - t38;
-    let t40 = t39 * 3.0_f64;
-    let t41 = t8 * t40;
-    let t42 = t41 / t25;
-    let t43 = t36 + t42;
-    let t44 = t24 + 1.0_f64;
-    let t45 = t23 - t44;
-    let t46 = t45 - t21;
-    let t47 = t19 + t46;
-    let t48 = Jx * Jy;
-    let t49 = t47 * t48;
-    let t50 = t26 * t30;
-    let t51 = t49 / t50;
-    let t52 = t43 - t51;
-    let t53 = t4 * 2.0_f64;
-    let t54 = Jy + t53;
-    let t55 = Jy * t54;
-    let t56 = Jz * t4;
-    let t57 = t55 - t56;
-    let t58 = t28 * t57;
-    let t59 = t58 / t34;
-    let t60 = Jx * t40;
-    let t61 = Omega * t25;
+    let t24 = t18 * t22;
+    let t25 = t20 + t24;
+    let t26 = t20 * t22;
+    let t27 = t21 + t26;
+    let t28 = -t23;
+    let t29 = Omega * h;
+    let t30 = t29 * t29;
+    let t31 = t4 * t30;
+    let t32 = t8 * t31;
+    let t33 = Jx * Jy;
+    let t34 = t25 * t33;
+    let t35 = t32 - t34;
+    let t36 = t8 * t35;
+    let t37 = h * t9;
+    let t38 = Jy * t37;
+    let t39 = Jx * t38;
+    let t40 = t36 / t39;
+    let t41 = t21 * t22;
+    let t42 = t33 * t41;
+    let t43 = t31 * t37;
+    let t44 = t42 / t43;
+    let t45 = t40 + t44;
+    let t46 = Omega * t43;
+    let t47 = t42 / t46;
+    let t48 = t4 * 2.0_f64;
+    let t49 = Jy + t48;
+    let t50 = Jy * t49;
+    let t51 = Jz * t4;
+    let t52 = t50 - t51;
+    let t53 = t30 * t52;
+    let t54 = t34 - t53;
+    let t55 = Omega * t38;
+    let t56 = t54 / t55;
+    let t57 = t47 + t56;
+    let t58 = t23 * t32;
+    let t59 = t27 * t33;
+    let t60 = t59 - t58;
+    let t61 = h * t55;
     let t62 = t60 / t61;
-    let t63 = t59 + t62;
-    let t64 = Omega * t50;
-    let t65 = t49 / t64;
-    let t66 = t63 + t65;
-    let t67 = -t66;
-    let t68 = t23 - 4.0_f64;
-    let t69 = t68 * 0.5_f64;
-    let t70 = t69 - t21;
-    let t71 = t70 * 0.6666666666666666_f64;
-    let t72 = t19 + t71;
-    let t73 = Jx * 3.0_f64;
-    let t74 = t72 * t73;
-    let t75 = t74 / t27;
-    let t76 = t8 * t29;
-    let t77 = t31 * t76;
-    let t78 = t77 / t34;
-    let t79 = t78 - t75;
-    if !(t31.is_finite() && t52.is_finite() && t67.is_finite() && t79.is_finite()) {
+    if !(t28.is_finite() && t45.is_finite() && t57.is_finite() && t62.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[t31], [t52], [t67], [t79]])
+    Ok([[t28], [t45], [t57], [t62]])
 }
 /// The f32 variant of [`tunable`]: the same operations in single precision.
 ///
 /// Pole set `tunable`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, p1, p2, p3, p4).
-/// Formula: 70 ops (15 +, 12 -, 35 *, 8 /), 0 comparisons.
+/// Formula: 53 ops (10 +, 11 -, 27 *, 5 /), 0 comparisons.
 /// Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
 /// Conditions (return code: factor that must not vanish):
 ///   -2: h
@@ -575,77 +558,60 @@ pub fn tunable_f32(
     if !(t10 > 1.5258789e-5_f32 * t12) {
         return Err(GainError::Condition(5));
     }
-    let t13 = p1 + p2;
-    let t14 = p1 * p2;
-    let t15 = p3 + t13;
-    let t16 = p3 * t13;
-    let t17 = t14 + t16;
-    let t18 = p3 * t14;
-    let t19 = p4 + t15;
-    let t20 = p4 * t15;
-    let t21 = t17 + t20;
-    let t22 = p4 * t17;
+    let t13 = 1.0_f32 - p1;
+    let t14 = 1.0_f32 - p2;
+    let t15 = t13 + t14;
+    let t16 = t13 * t14;
+    let t17 = 1.0_f32 - p3;
+    let t18 = t15 + t17;
+    let t19 = t15 * t17;
+    let t20 = t16 + t19;
+    let t21 = t16 * t17;
+    let t22 = 1.0_f32 - p4;
     let t23 = t18 + t22;
-    let t24 = p4 * t18;
-    let t25 = h * t9;
-    let t26 = h * t25;
-    let t27 = Omega * t26;
-    let t28 = Omega * h;
-    let t29 = Omega * t4;
-    let t30 = t28 * t29;
-    let t31 = t19 - 4.0_f32;
-    let t32 = t8 * t8;
-    let t33 = t30 * t32;
-    let t34 = Jy * t9;
-    let t35 = Jx * t34;
-    let t36 = t33 / t35;
-    let t37 = t21 + 6.0_f32;
-    let t38 = t37 * 0.33333334_f32;
-    let t39 = t19 - t38;
-    let t40 = t39 * 3.0_f32;
-    let t41 = t8 * t40;
-    let t42 = t41 / t25;
-    let t43 = t36 + t42;
-    let t44 = t24 + 1.0_f32;
-    let t45 = t23 - t44;
-    let t46 = t45 - t21;
-    let t47 = t19 + t46;
-    let t48 = Jx * Jy;
-    let t49 = t47 * t48;
-    let t50 = t26 * t30;
-    let t51 = t49 / t50;
-    let t52 = t43 - t51;
-    let t53 = t4 * 2.0_f32;
-    let t54 = Jy + t53;
-    let t55 = Jy * t54;
-    let t56 = Jz * t4;
-    let t57 = t55 - t56;
-    let t58 = t28 * t57;
-    let t59 = t58 / t34;
-    let t60 = Jx * t40;
-    let t61 = Omega * t25;
+    let t24 = t18 * t22;
+    let t25 = t20 + t24;
+    let t26 = t20 * t22;
+    let t27 = t21 + t26;
+    let t28 = -t23;
+    let t29 = Omega * h;
+    let t30 = t29 * t29;
+    let t31 = t4 * t30;
+    let t32 = t8 * t31;
+    let t33 = Jx * Jy;
+    let t34 = t25 * t33;
+    let t35 = t32 - t34;
+    let t36 = t8 * t35;
+    let t37 = h * t9;
+    let t38 = Jy * t37;
+    let t39 = Jx * t38;
+    let t40 = t36 / t39;
+    let t41 = t21 * t22;
+    let t42 = t33 * t41;
+    let t43 = t31 * t37;
+    let t44 = t42 / t43;
+    let t45 = t40 + t44;
+    let t46 = Omega * t43;
+    let t47 = t42 / t46;
+    let t48 = t4 * 2.0_f32;
+    let t49 = Jy + t48;
+    let t50 = Jy * t49;
+    let t51 = Jz * t4;
+    let t52 = t50 - t51;
+    let t53 = t30 * t52;
+    let t54 = t34 - t53;
+    let t55 = Omega * t38;
+    let t56 = t54 / t55;
+    let t57 = t47 + t56;
+    let t58 = t23 * t32;
+    let t59 = t27 * t33;
+    let t60 = t59 - t58;
+    let t61 = h * t55;
     let t62 = t60 / t61;
-    let t63 = t59 + t62;
-    let t64 = Omega * t50;
-    let t65 = t49 / t64;
-    let t66 = t63 + t65;
-    let t67 = -t66;
-    let t68 = t23 - 4.0_f32;
-    let t69 = t68 * 0.5_f32;
-    let t70 = t69 - t21;
-    let t71 = t70 * 0.6666667_f32;
-    let t72 = t19 + t71;
-    let t73 = Jx * 3.0_f32;
-    let t74 = t72 * t73;
-    let t75 = t74 / t27;
-    let t76 = t8 * t29;
-    let t77 = t31 * t76;
-    let t78 = t77 / t34;
-    let t79 = t78 - t75;
-    if !(t31.is_finite() && t52.is_finite() && t67.is_finite() && t79.is_finite()) {
+    if !(t28.is_finite() && t45.is_finite() && t57.is_finite() && t62.is_finite()) {
         return Err(GainError::NonFinite);
     }
-    Ok([[t31], [t52], [t67], [t79]])
+    Ok([[t28], [t45], [t57], [t62]])
 }
 /// Pole set `charpoly`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, c0, c1, c2, c3).
 /// Formula: 56 ops (14 +, 7 -, 27 *, 8 /), 0 comparisons.

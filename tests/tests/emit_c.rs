@@ -349,16 +349,13 @@ fn c_matches_exact_formulas_and_rust_bit_for_bit() {
     }
     println!("{report}");
     for (name, rel) in worst {
-        // roll_yaw_tunable measures 1.2e-13 (897 ulps) at its worst point:
-        // the gain is base + Σ cᵢ vᵢ with terms ~1e10 cancelling, so the
-        // one-ulp rounding of the Vieta coefficients is amplified by the
-        // problem's own conditioning, not by the evaluation order. Its bound
-        // is 1e-12 until a conditioning-aware criterion replaces it.
-        let bound = if name == "roll_yaw_tunable" {
-            1e-12
-        } else {
-            1e-13
-        };
+        // Every function is within 1e-13 (the worst is roll_yaw_charpoly at
+        // 8e-15, whose inputs are the coefficients themselves). roll_yaw
+        // tunable measured 1.2e-13 while its poles went through e_k(p),
+        // which cancels for mixed-sign poles although the gain's condition
+        // number is ~30; the IR now expands at z = 1 (e_k(1 − p), sums of
+        // positive terms) and measures 7.6e-16.
+        let bound = 1e-13;
         assert!(rel <= bound, "{name}: {rel:e}");
     }
 }

@@ -102,8 +102,14 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-/// Default output, as the reference for every variant.
+/// Default output, as the reference for every variant (computed once: the
+/// tests run in parallel and share it).
 fn reference() -> String {
+    static OUT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    OUT.get_or_init(build_reference).clone()
+}
+
+fn build_reference() -> String {
     let d = tmp("default");
     generate(&d, "ry", "");
     std::fs::write(d.join("main.c"), harness("ry", "ry.h", "double")).unwrap();

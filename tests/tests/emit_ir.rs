@@ -23,12 +23,12 @@ fn op_counts_do_not_regress() {
     let cases: &[(&str, &str, usize, Option<usize>)] = &[
         ("specs/roll_yaw.toml", "deadbeat", 35, Some(30)),
         ("specs/roll_yaw.toml", "smooth", 37, None),
-        ("specs/roll_yaw.toml", "tunable", 70, Some(60)),
+        ("specs/roll_yaw.toml", "tunable", 53, Some(60)),
         ("specs/roll_yaw.toml", "charpoly", 56, Some(60)),
         ("specs/pitch.toml", "deadbeat", 1, None),
-        ("specs/pitch.toml", "tunable", 6, None),
+        ("specs/pitch.toml", "tunable", 7, None),
         ("tests/data/roll_yaw_a.toml", "deadbeat", 21, Some(30)),
-        ("tests/data/roll_yaw_a.toml", "tunable", 48, Some(60)),
+        ("tests/data/roll_yaw_a.toml", "tunable", 40, Some(60)),
         ("tests/data/attitude6.toml", "deadbeat", 22, Some(24)),
         ("tests/data/attitude6.toml", "tunable", 68, Some(80)),
     ];

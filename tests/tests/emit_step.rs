@@ -162,7 +162,14 @@ int main(void)
 }
 "#;
 
+/// Compiles the generated C with the harness, once per test process (the
+/// tests run in parallel and would otherwise overwrite a running binary).
 fn harness() -> PathBuf {
+    static EXE: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    EXE.get_or_init(build_harness).clone()
+}
+
+fn build_harness() -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("emit_step");
     std::fs::create_dir_all(&dir).unwrap();
     let c_dir = root().join("generated").join("c");

@@ -676,9 +676,9 @@ struct Plan {
     ring: Arc<Ring>,
     entries: Vec<RationalFunction>,
     /// Extra ring variables (after the arguments) bound to elementary
-    /// symmetric functions of these argument indices: `(k, poles)` binds
-    /// `e_k(poles)`.
-    vieta: Option<(Vec<usize>, usize)>,
+    /// symmetric functions of these argument indices: `(poles, n, shifted)`
+    /// binds `__e_k` to `e_k(poles)`, or to `e_k(1 − poles)` when shifted.
+    vieta: Option<(Vec<usize>, usize, bool)>,
 }
 
 fn direct_plan(g: &DerivedGain) -> Plan {
@@ -689,9 +689,21 @@ fn direct_plan(g: &DerivedGain) -> Plan {
     }
 }
 
-/// `base + Σ cᵢ vᵢ` with `c_{n−k} = (−1)ᵏ e_k(poles)` and `e_k` bound to
-/// extra ring variables `__e1 … __en`.
-fn vieta_plan(g: &DerivedGain, symbols: &[String]) -> Result<Option<Plan>, BuildError> {
+/// `base + Σ cᵢ vᵢ` over the characteristic polynomial's coefficients `cᵢ`,
+/// written through extra ring variables `__e1 … __en`:
+/// * unshifted, `c_{n−k} = (−1)ᵏ e_k(p)`;
+/// * shifted, the expansion at z = 1, `Π(z − pⱼ) = Σ_k e_{n−k}(q) (z − 1)ᵏ`
+///   with `qⱼ = 1 − pⱼ`, so `cᵢ = Σ_{k≥i} C(k, i) (−1)^(k−i) e_{n−k}(q)`.
+///
+/// For stable real poles every `qⱼ` lies in (0, 2): `e_k(q)` is a sum of
+/// positive terms and the gain's `Π(1 − pⱼ)`-like factors are computed
+/// without cancellation, where `e_k(p)` of mixed-sign poles cancels (poles
+/// near 0.9 lose ~4 digits to it: `(1 − 0.9)⁴ = 1e-4` from terms of size 1).
+fn vieta_plan(
+    g: &DerivedGain,
+    symbols: &[String],
+    shifted: bool,
+) -> Result<Option<Plan>, BuildError> {
     let Some(form) = &g.coefficient_form else {
         return Ok(None);
     };
@@ -709,16 +721,40 @@ fn vieta_plan(g: &DerivedGain, symbols: &[String]) -> Result<Option<Plan>, Build
     if poles.len() != n {
         return Ok(None);
     }
+    // e_m as ring elements (e_0 = 1).
+    let e = |m: usize| -> Result<RationalFunction, BuildError> {
+        if m == 0 {
+            Ok(RationalFunction::constant(&ring, 1))
+        } else {
+            Ok(RationalFunction::var(&ring, &format!("__e{m}"))?)
+        }
+    };
+    let mut coefficients: Vec<RationalFunction> = Vec::with_capacity(n);
+    for i in 0..n {
+        let c = if shifted {
+            let mut c = RationalFunction::zero(&ring);
+            for k in i..=n {
+                let w = Rational::from(binomial(k, i)) * if (k - i) % 2 == 1 { -1 } else { 1 };
+                c = c.try_add(&e(n - k)?.try_mul(&RationalFunction::constant(&ring, w))?)?;
+            }
+            c
+        } else {
+            let c = e(n - i)?;
+            if (n - i) % 2 == 1 {
+                -&c
+            } else {
+                c
+            }
+        };
+        coefficients.push(c);
+    }
     let mut entries: Vec<RationalFunction> = Vec::new();
     for (j, base) in form.base.iter().flatten().enumerate() {
         let mut acc = rehome_rf(base, &ring)?;
-        for (i, v) in form.per_coefficient.iter().enumerate() {
+        for (v, c) in form.per_coefficient.iter().zip(&coefficients) {
             let Some(vij) = v.iter().flatten().nth(j) else {
                 return Err(BuildError::Shape("coefficient form has ragged rows".into()));
             };
-            let k = n - i;
-            let e = RationalFunction::var(&ring, &format!("__e{k}"))?;
-            let c = if k % 2 == 1 { -&e } else { e };
             acc = acc.try_add(&c.try_mul(&rehome_rf(vij, &ring)?)?)?;
         }
         entries.push(acc);
@@ -726,7 +762,7 @@ fn vieta_plan(g: &DerivedGain, symbols: &[String]) -> Result<Option<Plan>, Build
     Ok(Some(Plan {
         ring,
         entries,
-        vieta: Some((poles, n)),
+        vieta: Some((poles, n, shifted)),
     }))
 }
 
@@ -746,11 +782,19 @@ fn build_plan(
         .collect::<Result<_, _>>()?;
     let nargs = g.arguments.len();
     let mut b = Builder::new(nargs, conditions.clone(), strategy, cache.clone());
-    if let Some((poles, n)) = &plan.vieta {
-        // e_k by the recurrence e_k ← e_k + p·e_{k−1}, one pole at a time.
+    if let Some((poles, n, shifted)) = &plan.vieta {
+        // e_k by the recurrence e_k ← e_k + p·e_{k−1}, one pole at a time
+        // (of q = 1 − p when shifted).
+        let one = b.konst(&Rational::from(1));
         let mut e: Vec<Signed> = Vec::new();
         for &p in poles {
-            let pv = b.vars[p];
+            let pv = if *shifted {
+                let p = b.vars[p].flip_sign();
+                let q = b.add(one, p);
+                Signed::pos(b.materialize(q))
+            } else {
+                b.vars[p]
+            };
             let mut next = e.clone();
             for k in 0..=e.len() {
                 let lower = if k == 0 { None } else { Some(e[k - 1]) };
@@ -919,6 +963,11 @@ fn entry_forms(r: &RationalFunction) -> Result<Vec<Vec<RationalFunction>>, Build
     Ok(forms)
 }
 
+/// `C(n, k)`.
+fn binomial(n: usize, k: usize) -> u64 {
+    (0..k).fold(1u64, |acc, j| acc * (n - j) as u64 / (j + 1) as u64)
+}
+
 /// `next[k] = e[k] + term` (or `term` for a new top coefficient).
 fn next_set(next: &mut Vec<Signed>, k: usize, term: Signed, b: &mut Builder) {
     if k < next.len() {
@@ -1013,7 +1062,13 @@ pub fn build(spec: &Spec, g: &DerivedGain) -> Result<Program, BuildError> {
     let mut plans = vec![direct_plan(g)];
     let set = spec.pole_sets.iter().find(|s| s.name == g.pole_set);
     if let Some(PoleSpec::Symbols(symbols)) = set.map(|s| &s.poles) {
-        plans.extend(vieta_plan(g, symbols)?);
+        // The expansion at z = 1, when it exists, is the only plan: it
+        // costs a few operations more than the others but removes their
+        // cancellation (see `vieta_plan`), measured 1.2e-13 → see
+        // tests/tests/emit_c.rs for roll/yaw with poles in (−0.9, 0.9).
+        if let Some(shifted) = vieta_plan(g, symbols, true)? {
+            plans = vec![shifted];
+        }
     }
     let mut best: Option<Program> = None;
     let cache = Rc::new(RefCell::new(Cache::default()));
