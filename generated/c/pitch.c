@@ -3,6 +3,7 @@
  * Spec file SHA-256: 6d242005f093a684eb124f49032094db51f361725a728262aeac66b1c57cbe4f
  * Synthesis: observer; the gain L places the spectrum of eig(A + L C).
  * Return codes: 0 success; -1 a NaN/infinite input or an overflowed gain entry; -(2 + i) when condition i fails |f| > tol * sum(|terms of f|) (f != 0 for a single term), tol = 2^-40 (f64), 2^-16 (f32). On failure the output is left untouched.
+ * Accuracy: a returned gain is within a few (terms + degree) roundings of the exact value, relative to the size of its terms, as long as no intermediate product underflows; inputs of physical size never do, but inputs scaled by ~1e+-150 or beyond can return finite gains with lost precision (docs/reliability.md, section 6).
  */
 #include "pitch.h"
 

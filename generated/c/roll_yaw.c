@@ -3,6 +3,7 @@
  * Spec file SHA-256: 9e54dbb8468c21422a1f3d56e55deddf18a1e11631c75d124abe8f813d770ad9
  * Synthesis: observer; the gain L places the spectrum of eig(A + L C).
  * Return codes: 0 success; -1 a NaN/infinite input or an overflowed gain entry; -(2 + i) when condition i fails |f| > tol * sum(|terms of f|) (f != 0 for a single term), tol = 2^-40 (f64), 2^-16 (f32). On failure the output is left untouched.
+ * Accuracy: a returned gain is within a few (terms + degree) roundings of the exact value, relative to the size of its terms, as long as no intermediate product underflows; inputs of physical size never do, but inputs scaled by ~1e+-150 or beyond can return finite gains with lost precision (docs/reliability.md, section 6).
  */
 #include "roll_yaw.h"
 

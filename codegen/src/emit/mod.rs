@@ -232,6 +232,11 @@ pub fn provenance(unit: &Unit) -> Vec<String> {
             unit.guard_bits(Float::F64),
             unit.guard_bits(Float::F32)
         ),
+        "Accuracy: a returned gain is within a few (terms + degree) roundings of the \
+         exact value, relative to the size of its terms, as long as no intermediate product \
+         underflows; inputs of physical size never do, but inputs scaled by ~1e+-150 or \
+         beyond can return finite gains with lost precision (docs/reliability.md, section 6)."
+            .to_string(),
     ]
 }
 
