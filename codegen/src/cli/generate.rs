@@ -210,22 +210,41 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
         outputs.extend(render_within(spec, &dir, &budget, Some(&progress))?);
     }
     progress.phase("comparing with the files on disk");
+    write_or_check(
+        &outputs,
+        args.check,
+        "generated files",
+        "polesynth generate",
+        out,
+    )
+}
+
+/// Compares `outputs` with the files on disk; with `check`, fails (exit 1)
+/// listing the stale ones and writes nothing, otherwise writes each stale
+/// file atomically. `what` and `command` name them in the messages.
+pub fn write_or_check(
+    outputs: &[Output],
+    check: bool,
+    what: &str,
+    command: &str,
+    out: &mut String,
+) -> Result<(), CliError> {
     let stale: Vec<&Output> = outputs
         .iter()
         .filter(|o| std::fs::read_to_string(&o.path).ok().as_deref() != Some(o.text.as_str()))
         .collect();
-    if args.check {
+    if check {
         if stale.is_empty() {
-            let _ = writeln!(out, "{} files up to date", outputs.len());
+            let _ = writeln!(out, "{} {what} up to date", outputs.len());
             return Ok(());
         }
         let list: Vec<String> = stale.iter().map(|o| o.path.display().to_string()).collect();
         return Err(CliError::job(format!(
-            "generated files are stale (run `polesynth generate`):\n  {}",
+            "{what} are stale (run `{command}`):\n  {}",
             list.join("\n  ")
         )));
     }
-    for o in &outputs {
+    for o in outputs {
         remove_stale_temporaries(&o.path);
     }
     for o in &stale {
@@ -233,6 +252,6 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
             .map_err(|e| CliError::job(format!("{}: {e}", o.path.display())))?;
         let _ = writeln!(out, "wrote {}", o.path.display());
     }
-    let _ = writeln!(out, "{} files, {} changed", outputs.len(), stale.len());
+    let _ = writeln!(out, "{} {what}, {} changed", outputs.len(), stale.len());
     Ok(())
 }

@@ -7,7 +7,7 @@
 //! diff of formulas, conditions and figures.
 
 use super::derive::{derive_all, gain_symbol, write_conditioning};
-use super::generate::{default_specs, write_atomic};
+use super::generate::{default_specs, write_or_check, Output};
 use super::place::convention;
 use super::{CliError, ReportArgs};
 use crate::algebra::expr::Expr;
@@ -19,7 +19,7 @@ use crate::ir;
 use crate::spec::Spec;
 use rug::Rational;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// `f ≠ 0` solved for the last parameter that occurs linearly with a
 /// constant coefficient (`Jx + Jy − Jz` → `Jz ≠ Jx + Jy`), or `None`.
@@ -218,26 +218,9 @@ pub fn run(args: &ReportArgs, out: &mut String) -> Result<(), CliError> {
         }
         files.push((file, render(&spec, &budget)?));
     }
-    let stale: Vec<&(PathBuf, String)> = files
-        .iter()
-        .filter(|(p, t)| std::fs::read_to_string(p).ok().as_deref() != Some(t.as_str()))
+    let outputs: Vec<Output> = files
+        .into_iter()
+        .map(|(path, text)| Output { path, text })
         .collect();
-    if args.check {
-        if stale.is_empty() {
-            let _ = writeln!(out, "{} reports up to date", files.len());
-            return Ok(());
-        }
-        let list: Vec<String> = stale.iter().map(|(p, _)| p.display().to_string()).collect();
-        return Err(CliError::job(format!(
-            "reports are stale (run `polesynth report`):\n  {}",
-            list.join("\n  ")
-        )));
-    }
-    for (p, t) in &stale {
-        write_atomic(Path::new(p), t)
-            .map_err(|e| CliError::job(format!("{}: {e}", p.display())))?;
-        let _ = writeln!(out, "wrote {}", p.display());
-    }
-    let _ = writeln!(out, "{} reports, {} changed", files.len(), stale.len());
-    Ok(())
+    write_or_check(&outputs, args.check, "reports", "polesynth report", out)
 }
