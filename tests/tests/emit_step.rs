@@ -464,3 +464,81 @@ fn innovation_form_loses_less_than_the_expanded_form() {
         "innovation {worst_inno:e} vs expanded {worst_expd:e}"
     );
 }
+
+/// A hostile value: special values, subnormals, extreme magnitudes or
+/// arbitrary bit patterns, else a plausible one.
+fn hostile(plausible: f64, rng: &mut ChaCha8Rng) -> f64 {
+    match rng.gen_range(0..10) {
+        0 => [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            f64::MAX,
+            f64::MIN,
+            f64::EPSILON,
+        ][rng.gen_range(0..10)],
+        1 => {
+            f64::from_bits(rng.gen_range(1..(1u64 << 52)))
+                * if rng.gen_bool(0.5) { 1.0 } else { -1.0 }
+        }
+        2 => f64::from_bits(rng.gen()),
+        3 => plausible * 10f64.powi(rng.gen_range(-300..300)),
+        _ => plausible,
+    }
+}
+
+/// 100,000 hostile inputs per update (the full figure for the gain
+/// functions is in docs/reliability.md §6): every return code documented,
+/// C and Rust identical in code and bits, nothing non-finite written, and a
+/// rejected call leaves the output untouched.
+#[test]
+fn hostile_inputs_never_write_non_finite_values() {
+    let exe = harness();
+    let n: usize = std::env::var("POLESYNTH_STEP_SWEEP_N")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(100_000);
+    let mut rng = ChaCha8Rng::seed_from_u64(14);
+    let calls: Vec<(u8, Vec<f64>)> = (0..n)
+        .map(|i| {
+            let unit = (i % 2) as u8;
+            let base = plausible(unit, &mut rng);
+            (unit, base.iter().map(|&x| hostile(x, &mut rng)).collect())
+        })
+        .collect();
+    let c = run_c(&exe, &calls);
+    // Documented codes: 0, −1, and −(2 + i) for the update's conditions
+    // (roll/yaw divides by Jx and Jy; pitch has none).
+    let conditions = [program(&spec("roll_yaw")).program.guards.len(), 0];
+    let mut counts = std::collections::BTreeMap::new();
+    for ((unit, v), (rc, bits)) in calls.iter().zip(&c) {
+        *counts.entry((*unit, *rc)).or_insert(0usize) += 1;
+        let ok_code =
+            *rc == 0 || *rc == -1 || (*rc <= -2 && (-rc - 2) < conditions[*unit as usize] as i32);
+        assert!(ok_code, "undocumented code {rc} at {v:?}");
+        let rust = rust_step(*unit, v);
+        match &rust {
+            Ok(x) => {
+                assert_eq!(*rc, 0, "C {rc}, Rust Ok at {v:?}");
+                let rb: Vec<u64> = x.iter().map(|y| y.to_bits()).collect();
+                assert_eq!(bits, &rb, "C and Rust differ at {v:?}");
+                assert!(
+                    x.iter().all(|y| y.is_finite()),
+                    "non-finite written at {v:?}"
+                );
+            }
+            Err(e) => {
+                assert_eq!(*rc, e.code(), "codes differ at {v:?}");
+                assert!(
+                    bits.iter().all(|b| *b == 0x7ff4dead7ff4dead),
+                    "rejected call wrote at {v:?}"
+                );
+            }
+        }
+    }
+    println!("step sweep, {n} inputs: (unit, code) → count {counts:?}");
+}
