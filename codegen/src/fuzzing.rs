@@ -34,24 +34,6 @@ fn eval_bits(e: &Expr, sym_bits: u64, limit: u64) -> Option<u64> {
     (bits <= limit).then_some(bits)
 }
 
-/// Depth of an expression tree, without recursion.
-fn tree_depth(e: &Expr) -> usize {
-    let mut max = 0;
-    let mut stack = vec![(e, 1usize)];
-    while let Some((e, d)) = stack.pop() {
-        max = max.max(d);
-        match e {
-            Expr::Num(_) | Expr::Sym(_) => {}
-            Expr::Neg(a) | Expr::Pow(a, _) => stack.push((a, d + 1)),
-            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
-                stack.push((a, d + 1));
-                stack.push((b, d + 1));
-            }
-        }
-    }
-    max
-}
-
 /// Target (a): the expression parser. Any text either fails to parse with
 /// an error or parses to a tree whose printed form parses back, prints
 /// identically (printing is a fixed point) and evaluates to the same exact
@@ -70,7 +52,7 @@ pub fn expr_parser(data: &[u8]) {
     // are exercised (a 2000-term sum overflowed a 2 MiB debug-build stack
     // in `Display`: a property of the documented limit, not a bug).
     let _ = e.symbols();
-    if tree_depth(&e) > crate::spec::MAX_EXPR_DEPTH {
+    if e.depth() > crate::spec::MAX_EXPR_DEPTH {
         return;
     }
     let printed = e.to_string();

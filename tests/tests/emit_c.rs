@@ -15,18 +15,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 
-const STRICT: &[&str] = &[
-    "-std=c99",
-    "-Wall",
-    "-Wextra",
-    "-Wpedantic",
-    "-Wconversion",
-    "-Wdouble-promotion",
-    "-Wfloat-equal",
-    "-Werror",
-    "-O2",
-    "-ffp-contract=off",
-];
+mod support;
 
 type RustF64 = fn(&[f64]) -> Result<Vec<f64>, GainError>;
 type RustF32 = fn(&[f32]) -> Result<Vec<f32>, GainError>;
@@ -141,51 +130,12 @@ fn harness_source(cases: &[Case], sizes: &[usize]) -> String {
 fn harness() -> &'static PathBuf {
     static EXE: OnceLock<PathBuf> = OnceLock::new();
     EXE.get_or_init(|| {
-        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("emit_c");
-        std::fs::create_dir_all(&dir).unwrap();
-        let c_dir = root().join("generated").join("c");
-        let mut objs = Vec::new();
-        for unit in ["pitch", "roll_yaw"] {
-            let obj = dir.join(format!("{unit}.o"));
-            let out = Command::new("gcc")
-                .args(STRICT)
-                .arg("-c")
-                .arg(c_dir.join(format!("{unit}.c")))
-                .arg("-o")
-                .arg(&obj)
-                .output()
-                .expect("gcc runs");
-            assert!(
-                out.status.success() && out.stderr.is_empty(),
-                "generated {unit}.c does not compile cleanly:\n{}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-            objs.push(obj);
-        }
         let cs = cases();
         let sizes: Vec<usize> = cs
             .iter()
             .map(|c| derived(c).1.gain.iter().flatten().count())
             .collect();
-        let src = dir.join("harness.c");
-        std::fs::write(&src, harness_source(&cs, &sizes)).unwrap();
-        let exe = dir.join("harness");
-        let out = Command::new("gcc")
-            .args(["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Werror"])
-            .arg("-I")
-            .arg(&c_dir)
-            .arg(&src)
-            .args(&objs)
-            .arg("-o")
-            .arg(&exe)
-            .output()
-            .expect("gcc runs");
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        exe
+        support::build_harness("emit_c", &harness_source(&cs, &sizes))
     })
 }
 

@@ -20,18 +20,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-const STRICT: &[&str] = &[
-    "-std=c99",
-    "-Wall",
-    "-Wextra",
-    "-Wpedantic",
-    "-Wconversion",
-    "-Wdouble-promotion",
-    "-Wfloat-equal",
-    "-Werror",
-    "-O2",
-    "-ffp-contract=off",
-];
+mod support;
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -170,46 +159,7 @@ fn harness() -> PathBuf {
 }
 
 fn build_harness() -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("emit_step");
-    std::fs::create_dir_all(&dir).unwrap();
-    let c_dir = root().join("generated").join("c");
-    let mut objs = Vec::new();
-    for unit in ["pitch", "roll_yaw"] {
-        let obj = dir.join(format!("{unit}.o"));
-        let out = Command::new("gcc")
-            .args(STRICT)
-            .arg("-c")
-            .arg(c_dir.join(format!("{unit}.c")))
-            .arg("-o")
-            .arg(&obj)
-            .output()
-            .expect("gcc runs");
-        assert!(
-            out.status.success() && out.stderr.is_empty(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        objs.push(obj);
-    }
-    let src = dir.join("harness.c");
-    std::fs::write(&src, HARNESS).unwrap();
-    let exe = dir.join("harness");
-    let out = Command::new("gcc")
-        .args(["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Werror"])
-        .arg("-I")
-        .arg(&c_dir)
-        .arg(&src)
-        .args(&objs)
-        .arg("-o")
-        .arg(&exe)
-        .output()
-        .expect("gcc runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    exe
+    support::build_harness("emit_step", HARNESS)
 }
 
 fn run_c(exe: &Path, calls: &[(u8, Vec<f64>)]) -> Vec<(i32, Vec<u64>)> {

@@ -102,6 +102,25 @@ impl Drop for Expr {
 }
 
 impl Expr {
+    /// Depth of the tree (a leaf is 1), computed without recursion: trees
+    /// from hostile input may be deep, which is what callers check.
+    pub fn depth(&self) -> usize {
+        let mut max = 0;
+        let mut stack = vec![(self, 1usize)];
+        while let Some((e, d)) = stack.pop() {
+            max = max.max(d);
+            match e {
+                Expr::Num(_) | Expr::Sym(_) => {}
+                Expr::Neg(a) | Expr::Pow(a, _) => stack.push((a, d + 1)),
+                Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
+                    stack.push((a, d + 1));
+                    stack.push((b, d + 1));
+                }
+            }
+        }
+        max
+    }
+
     fn is_leaf(&self) -> bool {
         matches!(self, Expr::Num(_) | Expr::Sym(_))
     }

@@ -1170,7 +1170,7 @@ fn parse_bounded(text: &str) -> Result<Expr, (SpecErrorKind, String)> {
     }
     let e = Expr::parse(text)
         .map_err(|e| (K::BadExpression, format!("cannot parse `{shown}`: {e}")))?;
-    let depth = depth(&e);
+    let depth = e.depth();
     if depth > MAX_EXPR_DEPTH {
         return Err((
             K::BadExpression,
@@ -1229,25 +1229,6 @@ fn shorten(text: &str) -> String {
         Some((i, _)) => format!("{}…", &one_line[..i]),
         None => one_line,
     }
-}
-
-/// Depth of the tree, without recursion (the tree may be deep: that is what
-/// is being checked).
-fn depth(e: &Expr) -> usize {
-    let mut max = 0;
-    let mut stack = vec![(e, 1usize)];
-    while let Some((e, d)) = stack.pop() {
-        max = max.max(d);
-        match e {
-            Expr::Num(_) | Expr::Sym(_) => {}
-            Expr::Neg(a) | Expr::Pow(a, _) => stack.push((a, d + 1)),
-            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
-                stack.push((a, d + 1));
-                stack.push((b, d + 1));
-            }
-        }
-    }
-    max
 }
 
 /// Upper bounds on (degree in the symbols, bits of the constants) reached
