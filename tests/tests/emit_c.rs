@@ -10,9 +10,7 @@ use polesynth_generated::{pitch, roll_yaw, GainError};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rug::Rational;
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 
 mod support;
@@ -141,34 +139,7 @@ fn harness() -> &'static PathBuf {
 
 /// Runs the harness on `(function index, argument bits)` calls.
 fn run(calls: &[(usize, Vec<u64>)]) -> Vec<(i32, Vec<u64>)> {
-    let mut child = Command::new(harness())
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut input = String::new();
-    for (k, args) in calls {
-        input.push_str(&k.to_string());
-        for a in args {
-            input.push_str(&format!(" {a:x}"));
-        }
-        input.push('\n');
-    }
-    let mut stdin = child.stdin.take().unwrap();
-    let writer = std::thread::spawn(move || stdin.write_all(input.as_bytes()));
-    let out = child.wait_with_output().unwrap();
-    writer.join().unwrap().unwrap();
-    assert!(out.status.success());
-    String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| {
-            let mut it = l.split_whitespace();
-            let rc: i32 = it.next().unwrap().parse().unwrap();
-            let bits = it.map(|b| u64::from_str_radix(b, 16).unwrap()).collect();
-            (rc, bits)
-        })
-        .collect()
+    support::run_harness(harness(), calls)
 }
 
 const SENTINEL64: u64 = 0x7ff4dead7ff4dead;

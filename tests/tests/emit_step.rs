@@ -16,9 +16,7 @@ use polesynth_generated::{pitch, roll_yaw, GainError};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rug::Rational;
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 
 mod support;
 
@@ -163,36 +161,11 @@ fn build_harness() -> PathBuf {
 }
 
 fn run_c(exe: &Path, calls: &[(u8, Vec<f64>)]) -> Vec<(i32, Vec<u64>)> {
-    let mut input = String::new();
-    for (unit, v) in calls {
-        input.push_str(&unit.to_string());
-        for x in v {
-            input.push_str(&format!(" {:x}", x.to_bits()));
-        }
-        input.push('\n');
-    }
-    let mut child = Command::new(exe)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stdin = child.stdin.take().unwrap();
-    let writer = std::thread::spawn(move || stdin.write_all(input.as_bytes()));
-    let out = child.wait_with_output().unwrap();
-    writer.join().unwrap().unwrap();
-    assert!(out.status.success());
-    String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| {
-            let mut it = l.split_whitespace();
-            let rc = it.next().unwrap().parse().unwrap();
-            (
-                rc,
-                it.map(|b| u64::from_str_radix(b, 16).unwrap()).collect(),
-            )
-        })
-        .collect()
+    let calls: Vec<(usize, Vec<u64>)> = calls
+        .iter()
+        .map(|(unit, v)| (*unit as usize, v.iter().map(|x| x.to_bits()).collect()))
+        .collect();
+    support::run_harness(exe, &calls)
 }
 
 fn rust_step(unit: u8, v: &[f64]) -> Result<Vec<f64>, GainError> {

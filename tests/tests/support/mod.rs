@@ -67,3 +67,40 @@ pub fn build_harness(name: &str, source: &str) -> PathBuf {
     );
     exe
 }
+
+/// Runs a harness built by [`build_harness`]: each call is written as one
+/// line `index bits…` (hex), each answer read as `code bits…`.
+pub fn run_harness(exe: &Path, calls: &[(usize, Vec<u64>)]) -> Vec<(i32, Vec<u64>)> {
+    use std::io::Write;
+    use std::process::Stdio;
+    let mut input = String::new();
+    for (k, args) in calls {
+        input.push_str(&k.to_string());
+        for a in args {
+            input.push_str(&format!(" {a:x}"));
+        }
+        input.push('\n');
+    }
+    let mut child = Command::new(exe)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    // Written from another thread: the harness answers while it reads, and
+    // a full pipe would otherwise block both sides.
+    let writer = std::thread::spawn(move || stdin.write_all(input.as_bytes()));
+    let out = child.wait_with_output().unwrap();
+    writer.join().unwrap().unwrap();
+    assert!(out.status.success());
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut it = l.split_whitespace();
+            let rc: i32 = it.next().unwrap().parse().unwrap();
+            let bits = it.map(|b| u64::from_str_radix(b, 16).unwrap()).collect();
+            (rc, bits)
+        })
+        .collect()
+}
