@@ -27,11 +27,7 @@ fn generate(dir: &Path, name: &str, emit_table: &str) -> emit::Unit {
         .collect();
     let unit = emit::unit(&spec, &gains).unwrap();
     std::fs::write(dir.join(format!("{name}.h")), emit::c::header(&unit)).unwrap();
-    std::fs::write(
-        dir.join(format!("{name}.c")),
-        emit::c::source(&unit).unwrap(),
-    )
-    .unwrap();
+    std::fs::write(dir.join(format!("{name}.c")), emit::c::source(&unit)).unwrap();
     unit
 }
 

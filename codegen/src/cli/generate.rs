@@ -105,7 +105,7 @@ fn render_within(
         },
         Output {
             path: out.join("c").join(format!("{}.c", spec.name)),
-            text: emit::c::source(&unit).map_err(job)?,
+            text: emit::c::source(&unit),
         },
         Output {
             path: out.join("src").join(format!("{}.rs", spec.name)),

@@ -6,8 +6,9 @@
 //! finiteness test compares against the largest finite value instead of
 //! calling `isfinite`, and `|x|` is a compare-and-negate helper.
 
-use super::{function_doc, literal, provenance, step_doc, Float, Function, Unit};
-use crate::ir::{NodeId, Op, Program, StepArgument, StepProgram};
+use super::ast::{Check, Code, Expr, FunctionAst, InputRole, Kind, Lowered, Stmt, Term, Value};
+use super::{function_doc, provenance, step_doc, Float, Function, Unit};
+use crate::ir::StepProgram;
 use crate::spec::CStandard;
 
 /// Largest finite values, as literals that round to exactly them.
@@ -86,11 +87,11 @@ fn macro_prefix(unit: &Unit, f: &Function) -> String {
     format!("{}_{}", upper(unit.c_prefix()), upper(&f.pole_set))
 }
 
-fn signature(unit: &Unit, f: &Function, ty: Float) -> String {
+fn signature(unit: &Unit, f: &Function, ast: &FunctionAst) -> String {
+    let ty = ast.ty;
     let t = ctype(unit, ty);
-    let mut args: Vec<String> = f
-        .program
-        .arguments
+    let mut args: Vec<String> = ast
+        .parameters()
         .iter()
         .map(|a| format!("{t} {a}"))
         .collect();
@@ -135,154 +136,143 @@ pub fn header(unit: &Unit) -> String {
         }
         if !unit.options.header_only {
             for ty in [Float::F64, Float::F32] {
-                out.push_str(&format!("{};\n", signature(unit, f, ty)));
+                out.push_str(&format!("{};\n", signature(unit, f, f.ast.get(ty))));
             }
         }
         out.push('\n');
     }
-    if let Some(s) = &unit.step {
-        out.push_str(&step_header(unit, s));
+    if let (Some(s), Some(lowered)) = (&unit.step, &unit.step_ast) {
+        out.push_str(&step_header(unit, s, lowered));
     }
     if unit.options.header_only {
-        // The definitions are the header's; `source` renders the same
-        // definitions first, so a failure surfaces there.
-        out.push_str(&definitions(unit).unwrap_or_default());
+        out.push_str(&definitions(unit));
     }
     out.push_str("#ifdef __cplusplus\n}\n#endif\n\n");
     out.push_str(&format!("#endif /* {guard} */\n"));
     out
 }
 
-/// How the printed code refers to each program argument.
-fn operand(p: &Program, names: &[String], id: NodeId, ty: Float) -> Result<String, String> {
-    Ok(match &p.nodes[id] {
-        Op::Arg(i) => names[*i].clone(),
-        Op::Const(q) => {
-            let lit = literal(q, ty).ok_or_else(|| format!("constant {q} overflows"))?;
-            let lit = format!("{lit}{}", suffix(ty));
-            if lit.starts_with('-') {
-                format!("({lit})")
+/// A value as C text.
+fn value(names: &[String], temps: &[String], v: &Value, ty: Float) -> String {
+    match v {
+        Value::Input(i) => names[*i].clone(),
+        Value::Temp(t) => temps[*t].clone(),
+        Value::Const(l) => {
+            let lit = format!("{}{}", l.magnitude, suffix(ty));
+            if l.negative {
+                format!("(-{lit})")
             } else {
                 lit
             }
         }
-        _ => p.temps[id].clone().unwrap_or_default(),
-    })
+    }
 }
 
-fn statement(
-    unit: &Unit,
-    p: &Program,
-    names: &[String],
-    id: NodeId,
-    ty: Float,
-) -> Result<Option<String>, String> {
-    let o = |x: NodeId| operand(p, names, x, ty);
-    let rhs = match &p.nodes[id] {
-        Op::Arg(_) | Op::Const(_) => return Ok(None),
-        Op::Neg(a) => format!("-{}", o(*a)?),
-        Op::Abs(a) => format!("{}({})", helper(unit, "abs", ty), o(*a)?),
-        Op::Add(a, b) => format!("{} + {}", o(*a)?, o(*b)?),
-        Op::Sub(a, b) => format!("{} - {}", o(*a)?, o(*b)?),
-        Op::Mul(a, b) => format!("{} * {}", o(*a)?, o(*b)?),
-        Op::Div(a, b) => format!("{} / {}", o(*a)?, o(*b)?),
-    };
-    let t = p.temps[id].clone().unwrap_or_default();
-    Ok(Some(if c89(unit) {
-        // Declared at the top of the function (see `body`).
-        format!("    {t} = {rhs};\n")
-    } else {
-        format!("    const {} {t} = {rhs};\n", ctype(unit, ty))
-    }))
-}
-
-/// What a printed function is: its signature, the names of the program's
-/// arguments, the values whose finiteness is checked first, the return-code
-/// macro of its conditions and where each output goes.
+/// What a printed function is called and where its inputs and outputs
+/// are: the signature, the C text of each input, the return-code macro of
+/// its conditions and the C text of each output entry.
 struct Shape {
     signature: String,
     names: Vec<String>,
-    inputs: Vec<String>,
     condition_macro: String,
     targets: Vec<String>,
 }
 
-fn body(unit: &Unit, p: &Program, shape: &Shape, ty: Float) -> Result<String, String> {
+/// The C text of each input of `ast`.
+fn input_names(ast: &FunctionAst) -> Vec<String> {
+    let m = match ast.kind {
+        Kind::Step { m, .. } => m,
+        Kind::Gain { .. } => 0,
+    };
+    ast.inputs
+        .iter()
+        .map(|i| match i.role {
+            InputRole::Parameter => i.name.clone(),
+            InputRole::Gain { row, col } => format!("gain[{}]", row * m + col),
+            InputRole::State(j) => format!("x[{j}]"),
+            InputRole::Measurement(k) => format!("y[{k}]"),
+        })
+        .collect()
+}
+
+fn body(unit: &Unit, ast: &FunctionAst, shape: &Shape) -> String {
+    let ty = ast.ty;
     let u = upper(unit.c_prefix());
-    let names = &shape.names;
     let fin = helper(unit, "finite", ty);
+    let abs = helper(unit, "abs", ty);
+    let v = |x: &Value| value(&shape.names, &ast.temps, x, ty);
     let mut out = String::new();
     out.push_str(&format!("{}\n{{\n", shape.signature));
     if c89(unit) {
         // C89 wants every declaration before the first statement.
-        let temps: Vec<&str> = p.temps.iter().flatten().map(String::as_str).collect();
-        for chunk in temps.chunks(12) {
+        for chunk in ast.temps.chunks(12) {
             out.push_str(&format!("    {} {};\n", ctype(unit, ty), chunk.join(", ")));
         }
     }
-    // The finiteness check reads every argument, so every parameter is used
-    // even where the formula does not need it.
-    if !shape.inputs.is_empty() {
-        let checks: Vec<String> = shape
-            .inputs
-            .iter()
-            .map(|a| format!("!{fin}({a})"))
-            .collect();
-        out.push_str(&format!(
-            "    if ({}) {{\n        return {u}_NONFINITE;\n    }}\n",
-            checks.join(" || ")
-        ));
-    }
-    for id in 0..p.guard_prefix {
-        if let Some(s) = statement(unit, p, names, id, ty)? {
-            out.push_str(&s);
+    for s in &ast.body {
+        match s {
+            Stmt::Let { temp, expr } => {
+                let rhs = match expr {
+                    Expr::Neg(a) => format!("-{}", v(a)),
+                    Expr::Abs(a) => format!("{abs}({})", v(a)),
+                    Expr::Add(a, b) => format!("{} + {}", v(a), v(b)),
+                    Expr::Sub(a, b) => format!("{} - {}", v(a), v(b)),
+                    Expr::Mul(a, b) => format!("{} * {}", v(a), v(b)),
+                    Expr::Div(a, b) => format!("{} / {}", v(a), v(b)),
+                };
+                let t = &ast.temps[*temp];
+                if c89(unit) {
+                    // Declared at the top of the function.
+                    out.push_str(&format!("    {t} = {rhs};\n"));
+                } else {
+                    out.push_str(&format!("    const {} {t} = {rhs};\n", ctype(unit, ty)));
+                }
+            }
+            Stmt::Require { checks, fail, note } => {
+                let failed: Vec<String> = checks
+                    .iter()
+                    .map(|c| match c {
+                        Check::Finite(x) => format!("!{fin}({})", v(x)),
+                        Check::Greater { lhs, rhs } => {
+                            let rhs = match rhs {
+                                Term::Value(r) => v(r),
+                                Term::Product(a, b) => format!("{} * {}", v(a), v(b)),
+                            };
+                            format!("!({} > {rhs})", v(lhs))
+                        }
+                    })
+                    .collect();
+                let note = note
+                    .as_ref()
+                    .map(|n| format!(" /* {} */", n.replace("*/", "* /")))
+                    .unwrap_or_default();
+                let code = match fail {
+                    Code::NonFinite => format!("{u}_NONFINITE"),
+                    Code::Condition(i) => format!("{}_{i}", shape.condition_macro),
+                };
+                out.push_str(&format!(
+                    "    if ({}) {{{note}\n        return {code};\n    }}\n",
+                    failed.join(" || ")
+                ));
+            }
+            Stmt::Write { output, value } => {
+                out.push_str(&format!("    {} = {};\n", shape.targets[*output], v(value)));
+            }
+            Stmt::ReturnOk => out.push_str(&format!("    return {u}_OK;\n")),
         }
     }
-    let zero = format!("0.0{}", suffix(ty));
-    let tol = literal(&unit.tolerance(ty), ty).unwrap_or_default();
-    for g in &p.guards {
-        let lhs = operand(p, names, g.magnitude, ty)?;
-        let rhs = match g.scale {
-            None => zero.clone(),
-            Some(s) => format!("{tol}{} * {}", suffix(ty), operand(p, names, s, ty)?),
-        };
-        out.push_str(&format!(
-            "    if (!({lhs} > {rhs})) {{ /* {} */\n        return {}_{};\n    }}\n",
-            g.text, shape.condition_macro, g.index
-        ));
-    }
-    for id in p.guard_prefix..p.nodes.len() {
-        if let Some(s) = statement(unit, p, names, id, ty)? {
-            out.push_str(&s);
-        }
-    }
-    let computed: Vec<String> = p
-        .outputs
-        .iter()
-        .filter(|&&o| p.nodes[o].is_operation())
-        .map(|&o| format!("!{fin}({})", operand(p, names, o, ty).unwrap_or_default()))
-        .collect();
-    if !computed.is_empty() {
-        out.push_str(&format!(
-            "    if ({}) {{\n        return {u}_NONFINITE;\n    }}\n",
-            computed.join(" || ")
-        ));
-    }
-    for (target, &o) in shape.targets.iter().zip(&p.outputs) {
-        out.push_str(&format!("    {target} = {};\n", operand(p, names, o, ty)?));
-    }
-    out.push_str(&format!("    return {u}_OK;\n}}\n"));
-    Ok(out)
+    out.push_str("}\n");
+    out
 }
 
-fn gain_shape(unit: &Unit, f: &Function, ty: Float) -> Shape {
-    let p = &f.program;
+fn gain_shape(unit: &Unit, f: &Function, ast: &FunctionAst) -> Shape {
     Shape {
-        signature: signature(unit, f, ty),
-        names: p.arguments.clone(),
-        inputs: p.arguments.clone(),
+        signature: signature(unit, f, ast),
+        names: input_names(ast),
         condition_macro: format!("{}_CONDITION", macro_prefix(unit, f)),
-        targets: (0..p.outputs.len()).map(|k| format!("gain[{k}]")).collect(),
+        targets: (0..ast.kind.outputs())
+            .map(|k| format!("gain[{k}]"))
+            .collect(),
     }
 }
 
@@ -297,10 +287,12 @@ fn step_name(unit: &Unit, pole_set: Option<&str>, ty: Float) -> String {
     }
 }
 
-fn step_signature(unit: &Unit, s: &StepProgram, pole_set: Option<&str>, ty: Float) -> String {
+fn step_signature(unit: &Unit, ast: &FunctionAst, pole_set: Option<&str>) -> String {
+    let ty = ast.ty;
     let t = ctype(unit, ty);
     let u = upper(unit.c_prefix());
-    let mut args: Vec<String> = s.program.arguments[..s.parameters]
+    let mut args: Vec<String> = ast
+        .parameters()
         .iter()
         .map(|a| format!("{t} {a}"))
         .collect();
@@ -316,27 +308,19 @@ fn step_signature(unit: &Unit, s: &StepProgram, pole_set: Option<&str>, ty: Floa
     )
 }
 
-fn step_shape(unit: &Unit, s: &StepProgram, ty: Float) -> Shape {
-    let p = &s.program;
-    let names: Vec<String> = (0..p.arguments.len())
-        .map(|i| match s.argument(i) {
-            StepArgument::Parameter(k) => p.arguments[k].clone(),
-            StepArgument::Gain(r, c) => format!("gain[{}]", r * s.m + c),
-            StepArgument::State(j) => format!("x[{j}]"),
-            StepArgument::Measurement(k) => format!("y[{k}]"),
-        })
-        .collect();
+fn step_shape(unit: &Unit, ast: &FunctionAst) -> Shape {
     Shape {
-        signature: step_signature(unit, s, None, ty),
-        inputs: names.clone(),
-        names,
+        signature: step_signature(unit, ast, None),
+        names: input_names(ast),
         condition_macro: format!("{}_STEP_CONDITION", upper(unit.c_prefix())),
-        targets: (0..s.n).map(|i| format!("x_next[{i}]")).collect(),
+        targets: (0..ast.kind.outputs())
+            .map(|i| format!("x_next[{i}]"))
+            .collect(),
     }
 }
 
 /// Header lines of the observer update.
-fn step_header(unit: &Unit, s: &StepProgram) -> String {
+fn step_header(unit: &Unit, s: &StepProgram, lowered: &Lowered) -> String {
     let u = upper(unit.c_prefix());
     let mut out = comment_block(&step_doc(unit, s));
     out.push_str(&format!(
@@ -356,7 +340,10 @@ fn step_header(unit: &Unit, s: &StepProgram) -> String {
         return out;
     }
     for ty in [Float::F64, Float::F32] {
-        out.push_str(&format!("{};\n", step_signature(unit, s, None, ty)));
+        out.push_str(&format!(
+            "{};\n",
+            step_signature(unit, lowered.get(ty), None)
+        ));
     }
     out.push_str(
         "/* The same update under each pole set's name (its gain has the same shape). */\n",
@@ -365,7 +352,7 @@ fn step_header(unit: &Unit, s: &StepProgram) -> String {
         for ty in [Float::F64, Float::F32] {
             out.push_str(&format!(
                 "{};\n",
-                step_signature(unit, s, Some(&f.pole_set), ty)
+                step_signature(unit, lowered.get(ty), Some(&f.pole_set))
             ));
         }
     }
@@ -373,29 +360,26 @@ fn step_header(unit: &Unit, s: &StepProgram) -> String {
     out
 }
 
-fn step_source(unit: &Unit, s: &StepProgram) -> Result<String, String> {
+fn step_source(unit: &Unit, lowered: &Lowered) -> String {
     let mut out = String::new();
     for ty in [Float::F64, Float::F32] {
-        out.push_str(&body(unit, &s.program, &step_shape(unit, s, ty), ty)?);
+        let ast = lowered.get(ty);
+        out.push_str(&body(unit, ast, &step_shape(unit, ast)));
         out.push('\n');
     }
-    let params: Vec<&str> = s.program.arguments[..s.parameters]
-        .iter()
-        .map(String::as_str)
-        .collect();
-    let mut call_args = params.clone();
+    let mut call_args = lowered.f64.parameters();
     call_args.extend(["x", "y", "gain", "x_next"]);
     for f in &unit.functions {
         for ty in [Float::F64, Float::F32] {
             out.push_str(&format!(
                 "{}\n{{\n    return {}({});\n}}\n\n",
-                step_signature(unit, s, Some(&f.pole_set), ty),
+                step_signature(unit, lowered.get(ty), Some(&f.pole_set)),
                 step_name(unit, None, ty),
                 call_args.join(", ")
             ));
         }
     }
-    Ok(out)
+    out
 }
 
 /// The `#include` or `typedef`s that define non-default type names.
@@ -428,14 +412,10 @@ fn types_block(unit: &Unit) -> String {
 
 /// Helpers and function definitions: the `.c` file's body, or the header's
 /// in the header-only mode.
-fn definitions(unit: &Unit) -> Result<String, String> {
+fn definitions(unit: &Unit) -> String {
     let mut out = String::new();
-    let uses_abs = unit
-        .programs()
-        .any(|p| p.nodes.iter().any(|op| matches!(op, Op::Abs(_))));
-    let uses_finite = unit
-        .programs()
-        .any(|p| !p.arguments.is_empty() || p.outputs.iter().any(|&o| p.nodes[o].is_operation()));
+    let uses_abs = unit.asts().any(FunctionAst::uses_abs);
+    let uses_finite = unit.asts().any(FunctionAst::uses_finite);
     let st = if unit.options.header_only {
         "static inline"
     } else {
@@ -463,32 +443,32 @@ fn definitions(unit: &Unit) -> Result<String, String> {
     }
     for f in &unit.functions {
         for ty in [Float::F64, Float::F32] {
-            out.push_str(&body(unit, &f.program, &gain_shape(unit, f, ty), ty)?);
+            let ast = f.ast.get(ty);
+            out.push_str(&body(unit, ast, &gain_shape(unit, f, ast)));
             out.push('\n');
         }
     }
-    if let Some(s) = &unit.step {
-        out.push_str(&step_source(unit, s)?);
+    if let Some(lowered) = &unit.step_ast {
+        out.push_str(&step_source(unit, lowered));
     }
-    Ok(out)
+    out
 }
 
 /// The source text.
-pub fn source(unit: &Unit) -> Result<String, String> {
+pub fn source(unit: &Unit) -> String {
     let mut out = comment_block(&provenance(unit));
     out.push_str(&format!("#include \"{}.h\"\n\n", unit.name));
-    let defs = definitions(unit)?;
     if unit.options.header_only {
         out.push_str(
             "/* Header-only mode ([emit] header_only = true): every function is static inline\n * in the header; this file only checks that the header compiles on its own. */\n",
         );
-        return Ok(out);
+        return out;
     }
     out.push_str(
         "/* Bit-identical results with the Rust functions need IEEE binary64/binary32 \
          arithmetic\n * without contraction into fused multiply-adds: compile with \
          -ffp-contract=off\n * (the default of GCC in ISO C mode) and FLT_EVAL_METHOD == 0. */\n\n",
     );
-    out.push_str(&defs);
-    Ok(out.trim_end().to_string() + "\n")
+    out.push_str(&definitions(unit));
+    out.trim_end().to_string() + "\n"
 }

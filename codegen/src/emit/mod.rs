@@ -1,9 +1,12 @@
 //! Printers for [`crate::ir::Program`]s: C99 ([`c`]) and Rust ([`rust`]).
 //!
-//! Both print the same program statement by statement — one operation per
+//! Each program is lowered once into a checked, language-neutral function
+//! AST ([`ast`]: input checks, guards, statements, output checks, writes,
+//! return); both printers only format its nodes — one operation per
 //! temporary, in the program's order, constants rounded to nearest — so
 //! that the C (compiled without floating-point contraction, see the C
-//! header) and the Rust f64 functions return bit-identical gains.
+//! header) and the Rust f64 functions return bit-identical gains. A change
+//! of the emitted checks or statements is a change of [`ast`].
 //!
 //! **Guards.** A generated function
 //! 1. returns −1 when an input is NaN or infinite;
@@ -20,12 +23,14 @@
 //! On every failure the output is left untouched. No division happens
 //! before the guards pass.
 
+pub mod ast;
 pub mod c;
 pub mod rust;
 
 use crate::derive::DerivedGain;
 use crate::ir::{self, BuildError, Program, StepProgram};
 use crate::spec::{EmitOptions, Spec};
+use ast::{AstError, FunctionAst, Lowered};
 use rug::{Integer, Rational};
 use sha2::{Digest, Sha256};
 use std::path::Path;
@@ -47,6 +52,8 @@ pub enum Float {
 pub struct Function {
     pub pole_set: String,
     pub program: Program,
+    /// What the printers format.
+    pub ast: Lowered,
 }
 
 /// Everything the printers need for one spec.
@@ -67,6 +74,8 @@ pub struct Unit {
     pub functions: Vec<Function>,
     /// The observer update `x̂⁺ = A x̂ + L (C x̂ − y)` (observer specs).
     pub step: Option<StepProgram>,
+    /// What the printers format of the update.
+    pub step_ast: Option<Lowered>,
     /// The spec's `[emit]` options.
     pub options: EmitOptions,
 }
@@ -88,15 +97,58 @@ impl Unit {
 
     /// `2^-bits`, exact.
     pub fn tolerance(&self, ty: Float) -> Rational {
-        Rational::from((1, Integer::from(1) << self.guard_bits(ty)))
+        tolerance(&self.options, ty)
     }
 
-    /// Every program of the unit: the gain functions, then the update.
-    pub fn programs(&self) -> impl Iterator<Item = &Program> {
+    /// The ASTs of every function of the unit, in both precisions.
+    pub fn asts(&self) -> impl Iterator<Item = &FunctionAst> {
         self.functions
             .iter()
-            .map(|f| &f.program)
-            .chain(self.step.as_ref().map(|s| &s.program))
+            .map(|f| &f.ast)
+            .chain(self.step_ast.as_ref())
+            .flat_map(|l| [&l.f64, &l.f32])
+    }
+}
+
+/// The guard tolerance `2^-bits` of a precision under `options`, exact.
+pub fn tolerance(options: &EmitOptions, ty: Float) -> Rational {
+    let bits = match ty {
+        Float::F64 => options.guard_bits_f64,
+        Float::F32 => options.guard_bits_f32,
+    };
+    Rational::from((1, Integer::from(1) << bits))
+}
+
+/// Why a unit could not be built.
+#[derive(Clone, Debug)]
+pub enum EmitError {
+    /// The program of a formula could not be built.
+    Build(BuildError),
+    /// A program could not be lowered to a function (a constant out of
+    /// range of a precision).
+    Ast(AstError),
+}
+
+impl std::fmt::Display for EmitError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EmitError::Build(e) => e.fmt(f),
+            EmitError::Ast(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for EmitError {}
+
+impl From<BuildError> for EmitError {
+    fn from(e: BuildError) -> Self {
+        EmitError::Build(e)
+    }
+}
+
+impl From<AstError> for EmitError {
+    fn from(e: AstError) -> Self {
+        EmitError::Ast(e)
     }
 }
 
@@ -126,16 +178,23 @@ pub fn display_path(path: &Path) -> String {
 }
 
 /// Builds the unit of `spec` from its derived pole sets (in spec order).
-pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, BuildError> {
+pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, EmitError> {
     let functions = gains
         .iter()
         .map(|g| {
+            let program = ir::build(spec, g)?;
             Ok(Function {
                 pole_set: g.pole_set.clone(),
-                program: ir::build(spec, g)?,
+                ast: ast::gain(&spec.emit, &program)?,
+                program,
             })
         })
-        .collect::<Result<Vec<_>, BuildError>>()?;
+        .collect::<Result<Vec<_>, EmitError>>()?;
+    let step = ir::step(spec)?;
+    let step_ast = step
+        .as_ref()
+        .map(|s| ast::step(&spec.emit, s))
+        .transpose()?;
     let observer = spec.synthesis == crate::spec::Synthesis::Observer;
     Ok(Unit {
         name: spec.name.clone(),
@@ -150,7 +209,8 @@ pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, BuildError> {
         .to_string(),
         gain_name: if observer { "L" } else { "K" }.to_string(),
         functions,
-        step: ir::step(spec)?,
+        step,
+        step_ast,
         options: spec.emit.clone(),
     })
 }

@@ -6,8 +6,11 @@
 //! operations, same order, same constants, same `|x|` helper), so the f64
 //! results are bit-identical to the C ones.
 
-use super::{function_doc, literal, provenance, step_doc, Float, Function, Unit};
-use crate::ir::{NodeId, Op, Program, StepArgument, StepProgram};
+use super::ast::{
+    Check, Code, Expr, FunctionAst, InputRole, Kind, Literal, Lowered, Stmt, Term, Value,
+};
+use super::{function_doc, provenance, step_doc, Float, Function, Unit};
+use crate::ir::StepProgram;
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::{format_ident, quote};
 
@@ -22,69 +25,145 @@ fn ident(s: &str) -> Ident {
     Ident::new(s, Span::call_site())
 }
 
-fn lit(q: &rug::Rational, ty: Float) -> Result<TokenStream, String> {
-    let text = literal(&q.clone().abs(), ty).ok_or_else(|| format!("constant {q} overflows"))?;
+fn lit(l: &Literal, ty: Float) -> TokenStream {
     let suffix = match ty {
         Float::F64 => "f64",
         Float::F32 => "f32",
     };
-    let l = syn::LitFloat::new(&format!("{text}_{suffix}"), Span::call_site());
-    Ok(if *q < 0 { quote!((-#l)) } else { quote!(#l) })
+    let t = syn::LitFloat::new(&format!("{}_{suffix}", l.magnitude), Span::call_site());
+    if l.negative {
+        quote!((-#t))
+    } else {
+        quote!(#t)
+    }
 }
 
-fn operand(
-    p: &Program,
-    names: &[TokenStream],
-    id: NodeId,
-    ty: Float,
-) -> Result<TokenStream, String> {
-    Ok(match &p.nodes[id] {
-        Op::Arg(i) => names[*i].clone(),
-        Op::Const(q) => lit(q, ty)?,
-        _ => {
-            let t = ident(p.temps[id].as_deref().unwrap_or("t"));
+/// A value as Rust tokens.
+fn value(names: &[TokenStream], temps: &[Ident], v: &Value, ty: Float) -> TokenStream {
+    match v {
+        Value::Input(i) => names[*i].clone(),
+        Value::Temp(t) => {
+            let t = &temps[*t];
             quote!(#t)
         }
-    })
+        Value::Const(l) => lit(l, ty),
+    }
 }
 
-fn statement(
-    p: &Program,
-    names: &[TokenStream],
-    id: NodeId,
-    ty: Float,
-) -> Result<Option<TokenStream>, String> {
-    let o = |x: NodeId| operand(p, names, x, ty);
+/// The Rust expression of each input of `ast`.
+fn input_names(ast: &FunctionAst) -> Vec<TokenStream> {
+    let usize_lit = proc_macro2::Literal::usize_unsuffixed;
+    ast.inputs
+        .iter()
+        .map(|i| match i.role {
+            InputRole::Parameter => {
+                let a = ident(&i.name);
+                quote!(#a)
+            }
+            InputRole::Gain { row, col } => {
+                let (r, c) = (usize_lit(row), usize_lit(col));
+                quote!(gain[#r][#c])
+            }
+            InputRole::State(j) => {
+                let j = usize_lit(j);
+                quote!(x[#j])
+            }
+            InputRole::Measurement(k) => {
+                let k = usize_lit(k);
+                quote!(y[#k])
+            }
+        })
+        .collect()
+}
+
+/// The statements of a function's body: its checks, definitions and, for
+/// the success return, `Ok` of the written outputs (rows of `cols` for a
+/// gain, a flat array for the update).
+fn body(ast: &FunctionAst) -> TokenStream {
+    let ty = ast.ty;
+    let names = input_names(ast);
+    let temps: Vec<Ident> = ast.temps.iter().map(|t| ident(t)).collect();
+    let v = |x: &Value| value(&names, &temps, x, ty);
     let abs = abs_name(ty);
-    let rhs = match &p.nodes[id] {
-        Op::Arg(_) | Op::Const(_) => return Ok(None),
-        Op::Neg(a) => {
-            let a = o(*a)?;
-            quote!(-#a)
-        }
-        Op::Abs(a) => {
-            let a = o(*a)?;
-            quote!(#abs(#a))
-        }
-        Op::Add(a, b) => {
-            let (a, b) = (o(*a)?, o(*b)?);
-            quote!(#a + #b)
-        }
-        Op::Sub(a, b) => {
-            let (a, b) = (o(*a)?, o(*b)?);
-            quote!(#a - #b)
-        }
-        Op::Mul(a, b) => {
-            let (a, b) = (o(*a)?, o(*b)?);
-            quote!(#a * #b)
-        }
-        Op::Div(a, b) => {
-            let (a, b) = (o(*a)?, o(*b)?);
-            quote!(#a / #b)
-        }
-    };
-    let t = ident(p.temps[id].as_deref().unwrap_or("t"));
-    Ok(Some(quote!(let #t = #rhs;)))
+    let mut outputs: Vec<TokenStream> = vec![quote!(); ast.kind.outputs()];
+    let mut out = Vec::new();
+    for s in &ast.body {
+        out.push(match s {
+            Stmt::Let { temp, expr } => {
+                let rhs = match expr {
+                    Expr::Neg(a) => {
+                        let a = v(a);
+                        quote!(-#a)
+                    }
+                    Expr::Abs(a) => {
+                        let a = v(a);
+                        quote!(#abs(#a))
+                    }
+                    Expr::Add(a, b) => {
+                        let (a, b) = (v(a), v(b));
+                        quote!(#a + #b)
+                    }
+                    Expr::Sub(a, b) => {
+                        let (a, b) = (v(a), v(b));
+                        quote!(#a - #b)
+                    }
+                    Expr::Mul(a, b) => {
+                        let (a, b) = (v(a), v(b));
+                        quote!(#a * #b)
+                    }
+                    Expr::Div(a, b) => {
+                        let (a, b) = (v(a), v(b));
+                        quote!(#a / #b)
+                    }
+                };
+                let t = &temps[*temp];
+                quote!(let #t = #rhs;)
+            }
+            Stmt::Require { checks, fail, .. } => {
+                let holds = checks.iter().map(|c| match c {
+                    Check::Finite(x) => {
+                        let x = v(x);
+                        quote!(#x.is_finite())
+                    }
+                    Check::Greater { lhs, rhs } => {
+                        let lhs = v(lhs);
+                        let rhs = match rhs {
+                            Term::Value(r) => v(r),
+                            Term::Product(a, b) => {
+                                let (a, b) = (v(a), v(b));
+                                quote!(#a * #b)
+                            }
+                        };
+                        quote!(#lhs > #rhs)
+                    }
+                });
+                let error = match fail {
+                    Code::NonFinite => quote!(GainError::NonFinite),
+                    Code::Condition(i) => {
+                        let i = proc_macro2::Literal::u16_unsuffixed(*i as u16);
+                        quote!(GainError::Condition(#i))
+                    }
+                };
+                quote! {
+                    if !(#(#holds)&&*) {
+                        return Err(#error);
+                    }
+                }
+            }
+            Stmt::Write { output, value } => {
+                outputs[*output] = v(value);
+                continue;
+            }
+            Stmt::ReturnOk => match ast.kind {
+                Kind::Gain { cols, .. } => {
+                    let rows = outputs.chunks(cols.max(1)).map(|row| quote!([#(#row),*]));
+                    quote!(Ok([#(#rows),*]))
+                }
+                Kind::Step { .. } => quote!(Ok([#(#outputs),*])),
+            },
+        });
+    }
+    quote!(#(#out)*)
 }
 
 fn abs_name(ty: Float) -> Ident {
@@ -102,96 +181,17 @@ fn docs(lines: &[String]) -> TokenStream {
     quote!(#(#attrs)*)
 }
 
-/// The checks and statements of a program: finiteness of `inputs`, the
-/// guards, the formulas and the finiteness of the outputs; the caller
-/// builds the result from the output operands.
-fn checked_body(
-    unit: &Unit,
-    p: &Program,
-    names: &[TokenStream],
-    inputs: &[TokenStream],
-    ty: Float,
-) -> Result<(TokenStream, Vec<TokenStream>), String> {
-    let finite_check = if inputs.is_empty() {
-        quote!()
-    } else {
-        quote! {
-            if !(#(#inputs.is_finite())&&*) {
-                return Err(GainError::NonFinite);
-            }
-        }
-    };
-    let mut pre = Vec::new();
-    for id in 0..p.guard_prefix {
-        pre.extend(statement(p, names, id, ty)?);
-    }
-    let tol = lit(&unit.tolerance(ty), ty)?;
-    let zero = lit(&rug::Rational::new(), ty)?;
-    let mut guards = Vec::new();
-    for g in &p.guards {
-        let lhs = operand(p, names, g.magnitude, ty)?;
-        let rhs = match g.scale {
-            None => zero.clone(),
-            Some(s) => {
-                let s = operand(p, names, s, ty)?;
-                quote!(#tol * #s)
-            }
-        };
-        let index = proc_macro2::Literal::u16_unsuffixed(g.index as u16);
-        guards.push(quote! {
-            if !(#lhs > #rhs) {
-                return Err(GainError::Condition(#index));
-            }
-        });
-    }
-    let mut post = Vec::new();
-    for id in p.guard_prefix..p.nodes.len() {
-        post.extend(statement(p, names, id, ty)?);
-    }
-    let computed: Vec<TokenStream> = p
-        .outputs
-        .iter()
-        .filter(|&&o| p.nodes[o].is_operation())
-        .map(|&o| operand(p, names, o, ty))
-        .collect::<Result<_, _>>()?;
-    let output_check = if computed.is_empty() {
-        quote!()
-    } else {
-        quote! {
-            if !(#(#computed.is_finite())&&*) {
-                return Err(GainError::NonFinite);
-            }
-        }
-    };
-    let outputs = p
-        .outputs
-        .iter()
-        .map(|&o| operand(p, names, o, ty))
-        .collect::<Result<_, _>>()?;
-    Ok((
-        quote! {
-            #finite_check
-            #(#pre)*
-            #(#guards)*
-            #(#post)*
-            #output_check
-        },
-        outputs,
-    ))
-}
-
-fn function(unit: &Unit, f: &Function, ty: Float) -> Result<TokenStream, String> {
+fn function(unit: &Unit, f: &Function, ty: Float) -> TokenStream {
     let p = &f.program;
+    let ast = f.ast.get(ty);
     let t = ty_tokens(ty);
     let name = match ty {
         Float::F64 => format_ident!("{}", f.pole_set),
         Float::F32 => format_ident!("{}_f32", f.pole_set),
     };
-    let args: Vec<Ident> = p.arguments.iter().map(|a| ident(a)).collect();
-    let names: Vec<TokenStream> = args.iter().map(|a| quote!(#a)).collect();
+    let args: Vec<Ident> = ast.parameters().into_iter().map(ident).collect();
     let rows = proc_macro2::Literal::usize_unsuffixed(p.rows);
     let cols = proc_macro2::Literal::usize_unsuffixed(p.cols);
-    let ncols = p.cols;
     let mut lines = function_doc(unit, f);
     if ty == Float::F32 {
         lines.insert(
@@ -204,56 +204,25 @@ fn function(unit: &Unit, f: &Function, ty: Float) -> Result<TokenStream, String>
         lines.insert(1, String::new());
     }
     let doc = docs(&lines);
-    let (body, outputs) = checked_body(unit, p, &names, &names, ty)?;
-    let row_tokens: Vec<TokenStream> = outputs
-        .chunks(ncols.max(1))
-        .map(|row| quote!([#(#row),*]))
-        .collect();
-    Ok(quote! {
+    let body = body(ast);
+    quote! {
         #doc
         pub fn #name(#(#args: #t),*) -> Result<[[#t; #cols]; #rows], GainError> {
             #body
-            Ok([#(#row_tokens),*])
         }
-    })
+    }
 }
 
-fn step_functions(unit: &Unit, s: &StepProgram, ty: Float) -> Result<TokenStream, String> {
-    let p = &s.program;
+fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered, ty: Float) -> TokenStream {
+    let ast = lowered.get(ty);
     let t = ty_tokens(ty);
     let suffix = match ty {
         Float::F64 => "",
         Float::F32 => "_f32",
     };
     let name = format_ident!("step{suffix}");
-    let params: Vec<Ident> = p.arguments[..s.parameters]
-        .iter()
-        .map(|a| ident(a))
-        .collect();
-    let names: Vec<TokenStream> = (0..p.arguments.len())
-        .map(|i| match s.argument(i) {
-            StepArgument::Parameter(k) => {
-                let a = &params[k];
-                quote!(#a)
-            }
-            StepArgument::Gain(r, c) => {
-                let (r, c) = (
-                    proc_macro2::Literal::usize_unsuffixed(r),
-                    proc_macro2::Literal::usize_unsuffixed(c),
-                );
-                quote!(gain[#r][#c])
-            }
-            StepArgument::State(j) => {
-                let j = proc_macro2::Literal::usize_unsuffixed(j);
-                quote!(x[#j])
-            }
-            StepArgument::Measurement(k) => {
-                let k = proc_macro2::Literal::usize_unsuffixed(k);
-                quote!(y[#k])
-            }
-        })
-        .collect();
-    let (body, outputs) = checked_body(unit, p, &names, &names, ty)?;
+    let params: Vec<Ident> = ast.parameters().into_iter().map(ident).collect();
+    let body = body(ast);
     let n = proc_macro2::Literal::usize_unsuffixed(s.n);
     let m = proc_macro2::Literal::usize_unsuffixed(s.m);
     let mut lines = step_doc(unit, s);
@@ -277,14 +246,13 @@ fn step_functions(unit: &Unit, s: &StepProgram, ty: Float) -> Result<TokenStream
             }
         });
     }
-    Ok(quote! {
+    quote! {
         #doc
         pub fn #name(#(#params: #t,)* x: &[#t; #n], y: &[#t; #m], gain: &[[#t; #m]; #n]) -> Result<[#t; #n], GainError> {
             #body
-            Ok([#(#outputs),*])
         }
         #(#wrappers)*
-    })
+    }
 }
 
 /// The module text.
@@ -296,9 +264,7 @@ pub fn module(unit: &Unit) -> Result<String, String> {
             quote!(#![doc = #l])
         })
         .collect();
-    let uses_abs = unit
-        .programs()
-        .any(|p| p.nodes.iter().any(|op| matches!(op, Op::Abs(_))));
+    let uses_abs = unit.asts().any(FunctionAst::uses_abs);
     let helpers = if uses_abs {
         quote! {
             /// `|x|` exactly as the C helper computes it (no libm in `no_std`).
@@ -316,12 +282,12 @@ pub fn module(unit: &Unit) -> Result<String, String> {
     let mut fns = Vec::new();
     for f in &unit.functions {
         for ty in [Float::F64, Float::F32] {
-            fns.push(function(unit, f, ty)?);
+            fns.push(function(unit, f, ty));
         }
     }
-    if let Some(s) = &unit.step {
+    if let (Some(s), Some(lowered)) = (&unit.step, &unit.step_ast) {
         for ty in [Float::F64, Float::F32] {
-            fns.push(step_functions(unit, s, ty)?);
+            fns.push(step_functions(unit, s, lowered, ty));
         }
     }
     let file = quote! {
