@@ -5,9 +5,9 @@
 
 polesynth is timed in-process by its `derive_timing` example (median over
 repeated derivations, parsing excluded). SymPy is timed in-process too, with
-the reference routes of ../shared/bench/sympy_derive.py (imported from
-there, not copied): `inv` (Matrix.inv + cancel, what users write) and `dm`
-(DomainMatrix over QQ[symbols]). Each SymPy case runs in a child process
+the two routes of bench/sympy_peer.py (Ackermann's formula): `inv`
+(Matrix.inv + cancel, what users write) and `dm` (DomainMatrix over the
+fraction field of the symbols). Each SymPy case runs in a child process
 with a timeout; the median of up to --repeat runs is reported. Output: a
 Markdown table with both times and the ratios, and peak RSS of polesynth.
 """
@@ -20,30 +20,35 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-SHARED = os.path.join(ROOT, "..", "shared", "bench")
+SCALING = os.path.join(HERE, "specs")
 DEFAULT_SPECS = [
     "specs/roll_yaw.toml",
     "tests/data/roll_yaw_a.toml",
     "specs/pitch.toml",
     "tests/data/chain3.toml",
-] + [os.path.join(SHARED, "specs", f) for f in sorted(os.listdir(os.path.join(SHARED, "specs")))]
+] + ([os.path.join(SCALING, f) for f in sorted(os.listdir(SCALING)) if f.endswith(".toml")]
+     if os.path.isdir(SCALING) else [])
 
 SYMPY_CHILD = r"""
 import json, sys, time, statistics
 sys.path.insert(0, sys.argv[1])
-import sympy_derive as sd
-spec, symtab, A, C, dual = sd.load(sys.argv[2])
+import sympy_peer as peer
+spec, A, IO, controller, table = peer.load(sys.argv[2])
 method, poleset, repeat = sys.argv[3], sys.argv[4], int(sys.argv[5])
-route = sd.inv_route if method == "inv" else sd.dm_route
 for ps in spec["poles"]:
     if ps["name"] != poleset:
         continue
-    poles = [sd.parse(v, {}) for v in ps["values"]] if "values" in ps else [symtab[s] for s in ps["symbols"]]
+    if min(IO.shape) != 1:
+        sys.exit(3)  # Ackermann's formula needs one output (input)
+    coeffs = peer.desired_polynomial(ps, table, A.shape[0])
     times = []
     t_total = time.perf_counter()
     while len(times) < repeat:
         t0 = time.perf_counter()
-        route(A, C, poles)
+        if method == "inv":
+            peer.inv_route(A, IO, controller, coeffs)
+        else:
+            peer.dm_route(A, IO, controller, coeffs, table)
         times.append(time.perf_counter() - t0)
         if time.perf_counter() - t_total > 20:
             break
@@ -63,7 +68,7 @@ def polesynth_times(spec):
 
 def sympy_time(spec, method, poleset, timeout, repeat):
     try:
-        out = subprocess.run([sys.executable, "-c", SYMPY_CHILD, SHARED, spec, method, poleset, str(repeat)],
+        out = subprocess.run([sys.executable, "-c", SYMPY_CHILD, HERE, spec, method, poleset, str(repeat)],
                              capture_output=True, text=True, timeout=timeout, check=False)
     except subprocess.TimeoutExpired:
         return None

@@ -1,5 +1,5 @@
 //! The `polesynth` binary as users and outside tools drive it: exit codes,
-//! the JSON contract of DESIGN.md §4, and one-line errors that name the file,
+//! the JSON contract of docs/contract.md, and one-line errors that name the file,
 //! the line and the key — never a panic.
 
 use assert_cmd::Command;

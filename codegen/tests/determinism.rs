@@ -1,4 +1,4 @@
-//! Determinism (issue 8, item 5): `generate` writes byte-identical files
+//! Determinism: `generate` writes byte-identical files
 //! across 20 runs (each process has its own hash seed, so any iteration
 //! over a randomly seeded map would show), with any `RAYON_NUM_THREADS`
 //! (nothing in polesynth is parallel — no threads, no rayon — the variable

@@ -1,4 +1,4 @@
-//! Nothing lost (issue 8, item 4): `generate` killed with SIGKILL at random
+//! Nothing lost: `generate` killed with SIGKILL at random
 //! moments — many inside its write phase — leaves every previous file
 //! either byte-identical to before or completely new, never partial and
 //! never deleted; leftover temporary files do not break (and are removed

@@ -1,4 +1,4 @@
-//! `polesynth report`: the checked-in `docs/formulas/` are fresh, the output
+//! `polesynth report`: the checked-in `docs/formulas/` (and `generated/`) are fresh, the output
 //! is deterministic, bad input is exit 2 with nothing written, and a pole
 //! change shows up as a readable diff of the formulas.
 
@@ -38,6 +38,17 @@ fn checked_in_reports_are_fresh() {
     assert_eq!(
         code, 0,
         "docs/formulas is stale; run `cargo run --release -- report`\n{out}{err}"
+    );
+}
+
+/// The checked-in `generated/` is what `polesynth generate` writes now, byte
+/// for byte (SymForce's way: generated code is checked in and diffed).
+#[test]
+fn checked_in_generated_code_is_fresh() {
+    let (code, out, err) = polesynth(&["generate", "--check"]);
+    assert_eq!(
+        code, 0,
+        "generated/ is stale; run `cargo run --release -- generate`\n{out}{err}"
     );
 }
 

@@ -1,4 +1,4 @@
-//! Honest but huge jobs (issue 8, item 3): a derivation whose expressions
+//! Honest but huge jobs: a derivation whose expressions
 //! explode stops at `--timeout` or `--max-terms` with a one-line message and
 //! exit 1, within bounded memory, printing nothing and writing nothing; and
 //! progress is drawn on a terminal only.

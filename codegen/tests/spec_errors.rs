@@ -88,7 +88,7 @@ fn eval(e: &Expr, env: &[(&str, Rational)]) -> Rational {
 
 #[test]
 fn design_example_parses() {
-    let s = Spec::load(&data("roll_yaw.toml")).expect("the DESIGN.md §4 example parses");
+    let s = Spec::load(&data("roll_yaw.toml")).expect("the docs/contract.md example parses");
     assert_eq!(s.name, "roll_yaw");
     assert_eq!(s.synthesis, Synthesis::Observer);
     assert_eq!(s.parameters, ["a13", "a24", "a42", "a31", "h"]);

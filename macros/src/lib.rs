@@ -1,7 +1,7 @@
 //! Compile-time derivation for polesynth.
 //!
-//! `rational!("…")` evaluates a constant in the spec-entry syntax (DESIGN.md
-//! §4) exactly and expands to the nearest `f64` literal, so constants such as
+//! `rational!("…")` evaluates a constant in the spec-entry syntax
+//! (docs/contract.md) exactly and expands to the nearest `f64` literal, so constants such as
 //! `"0.00113*1/2"` enter Rust code correctly rounded, with the same parser and
 //! rounding as the code generator.
 //!

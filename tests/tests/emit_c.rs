@@ -563,7 +563,7 @@ impl EntryBound {
     }
 }
 
-/// Issue 8, item 6: every generated function, in C and in Rust, on
+/// The robustness sweep: every generated function, in C and in Rust, on
 /// hostile inputs — NaN, ±∞, ±0, subnormals, the format's extremes,
 /// arbitrary bit patterns, magnitudes 10^±300 and points on or a few ulps
 /// off each validity condition:

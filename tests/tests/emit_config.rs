@@ -1,4 +1,4 @@
-//! `[emit]` options (issue 9): each variant of the roll/yaw spec is
+//! `[emit]` options: each variant of the roll/yaw spec is
 //! generated, compiled with gcc under the strict flags of its language level
 //! and called from a harness: the prefix renames functions and macros, type
 //! names and the header-only mode change no arithmetic (bit-identical gains),

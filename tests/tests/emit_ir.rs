@@ -1,6 +1,6 @@
 //! Op counts of the expression IR (formula arithmetic, guards excluded),
-//! locked as ceilings so a regression in the CSE shows up. Issue 5's goals
-//! are noted beside the cases that have one (for the 6-state attitude
+//! locked as ceilings so a regression in the CSE shows up. The code-emission
+//! goals are noted beside the cases that have one (for the 6-state attitude
 //! model the goal is 0.8× SymPy `cse`'s count: 31 and 100 by
 //! `bench/cse_ops.py`); measured values are the ceilings.
 

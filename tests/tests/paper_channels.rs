@@ -1,5 +1,5 @@
 //! The paper's channels through the numeric placement: the figures the
-//! paper and DESIGN.md §3 let us check exactly.
+//! paper and docs/design.md let us check exactly.
 
 use polesynth::linalg::rational::to_f64_nearest;
 use polesynth::place::{numeric_poles, place, ExactSystem, NumericPoles};
@@ -58,7 +58,7 @@ fn roll_yaw_deadbeat_has_l1_minus_four_and_a_nilpotent_closed_loop() {
         );
         assert!(p.requested_charpoly.iter().all(|c| *c == 0));
         // The gains are large — like 1/(Ωh)^3 — which is why float32 cannot
-        // hold this design (DESIGN.md §3).
+        // hold this design (docs/design.md).
         assert!(p.gain.abs().max() > 1e8, "h = {h}");
     }
 }

@@ -1,4 +1,4 @@
-//! The expression syntax of spec entries (DESIGN.md §4) and its parser.
+//! The expression syntax of spec entries (docs/contract.md) and its parser.
 //!
 //! Grammar (precedence from loosest to tightest):
 //!
@@ -170,7 +170,7 @@ impl fmt::Display for EvalError {
 impl std::error::Error for EvalError {}
 
 impl Expr {
-    /// Parses the expression syntax of DESIGN.md §4.
+    /// Parses the expression syntax of docs/contract.md.
     pub fn parse(src: &str) -> Result<Expr, ParseError> {
         let mut p = Parser {
             src: src.as_bytes(),

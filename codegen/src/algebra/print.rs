@@ -1,4 +1,4 @@
-//! Printing in the expression syntax of DESIGN.md §4 (round-trips through
+//! Printing in the expression syntax of docs/contract.md (round-trips through
 //! the parser) and in LaTeX.
 //!
 //! Terms appear in the engine's fixed order (decreasing graded lex), so the

@@ -104,7 +104,7 @@ impl RationalFunction {
         ))
     }
 
-    /// Parses the expression syntax (DESIGN.md §4) in `ring`.
+    /// Parses the expression syntax (docs/contract.md) in `ring`.
     pub fn parse(ring: &Arc<Ring>, src: &str) -> Result<RationalFunction, AlgebraError> {
         RationalFunction::from_expr(ring, &Expr::parse(src)?)
     }

@@ -1,4 +1,4 @@
-//! `polesynth generate [SPEC…] [--out DIR] [--check]` (DESIGN.md §4).
+//! `polesynth generate [SPEC…] [--out DIR] [--check]` (docs/contract.md).
 //!
 //! Derives every pole set of every spec, builds the IR and writes
 //! `DIR/c/<name>.h`, `DIR/c/<name>.c` and `DIR/src/<name>.rs`. Everything is

@@ -1,4 +1,4 @@
-//! The `polesynth` command line (DESIGN.md §4).
+//! The `polesynth` command line (docs/contract.md).
 //!
 //! Exit codes: 0 success, 1 the job failed (e.g. the pair is unobservable),
 //! 2 bad input (the message names the file, line and key).
@@ -103,7 +103,7 @@ pub struct ReportArgs {
 pub struct DeriveArgs {
     /// The spec file (TOML).
     pub spec: PathBuf,
-    /// Print JSON (the shape of DESIGN.md §4).
+    /// Print JSON (the shape of docs/contract.md).
     #[arg(long, conflicts_with_all = ["latex", "markdown"])]
     pub json: bool,
     /// Print LaTeX.
@@ -123,7 +123,7 @@ pub struct DeriveArgs {
 pub struct PlaceArgs {
     /// The spec file (TOML).
     pub spec: PathBuf,
-    /// Print JSON (the shape of DESIGN.md §4).
+    /// Print JSON (the shape of docs/contract.md).
     #[arg(long)]
     pub json: bool,
     /// Override a parameter value or give a pole symbol's value: NAME=VALUE,

@@ -8,7 +8,7 @@ use rug::Rational;
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 
-/// The convention string of DESIGN.md §4.
+/// The convention string of docs/contract.md.
 pub fn convention(s: Synthesis) -> &'static str {
     match s {
         Synthesis::Observer => "eig(A + L C)",

@@ -4,7 +4,7 @@
 //!
 //! The recursion is the same code as the numeric one, run with the exact
 //! backend: rational annihilators and the Moore–Penrose semi-inverse
-//! `P⁻ = Pᵀ(PPᵀ)⁻¹` (DESIGN.md §3: the paper's `Pᵀ` with a non-normalized
+//! `P⁻ = Pᵀ(PPᵀ)⁻¹` (docs/design.md: the paper's `Pᵀ` with a non-normalized
 //! `P` does not place the poles). Every polynomial the recursion divides by
 //! is recorded; together with the denominators of the result they are the
 //! validity conditions, reduced to a pairwise coprime squarefree basis.

@@ -4,9 +4,9 @@
 //! The recursion places the spectrum of `A₀ + B₀ X`. For an observer
 //! `(A, C)` it runs on `A₀ = Aᵀ, B₀ = Cᵀ`, and `X = L₀ᵀ = Lᵀ` places
 //! `eig(A + L C)`; for a controller `(A, B)` it runs on `A₀ = A, B₀ = B` and
-//! `K = X` places `eig(A + B K)` (DESIGN.md §3, sign convention).
+//! `K = X` places `eig(A + B K)` (docs/design.md, sign convention).
 //!
-//! With `J = ceil(n/m) − 1` for equal observability indices (DESIGN.md §3,
+//! With `J = ceil(n/m) − 1` for equal observability indices (docs/design.md,
 //! checked against the paper's (2)–(3)):
 //!
 //! ```text
@@ -26,7 +26,7 @@
 //! with `n_J = n − J m` eigenvalues from the top level. When `n_J < m` a
 //! generic `Φ_J` does not place a chosen subset of its eigenvalues, so the top
 //! block is built as `Φ_J = B_J⁺ Λ B_J` with `Λ` of size `n_J × n_J`, which
-//! places `eig(Λ)` (the `μ (I − B_J⁺ B_J)` term of DESIGN.md §3 drops out of
+//! places `eig(Λ)` (the `μ (I − B_J⁺ B_J)` term of docs/design.md drops out of
 //! the gain, so it is taken as zero). Since `B_J B_J⁺ = I` the top formula
 //! becomes `L_Jᵀ = B_J⁺ (Λ − A_J)`.
 //!

@@ -9,7 +9,7 @@
 //!   the paper's `B₁ = (h, a13 h, 0)ᵀ` this is its (19),
 //!   `[[−a13, 1, 0], [0, 0, 1]]`.
 //! * **Semi-inverse**: Moore–Penrose, `P⁻ = Pᵀ (P Pᵀ)⁻¹` — never `Pᵀ` alone,
-//!   which is what made the paper's printed gains wrong (DESIGN.md §3).
+//!   which is what made the paper's printed gains wrong (docs/design.md).
 //!
 //! Engine errors cannot come from bad input here (all entries share one
 //! ring and pivots are nonzero), but an exponent can outgrow the ring's

@@ -2,7 +2,7 @@
 //!
 //! Annihilators are orthonormal (left singular vectors of the zero singular
 //! values), so their semi-inverse is the transpose — the floating-point route
-//! of DESIGN.md §3. Pseudo-inverses come from the SVD.
+//! of docs/design.md. Pseudo-inverses come from the SVD.
 //!
 //! **Rank tolerance.** A singular value σ counts as nonzero when
 //! `σ > max(rows, cols) · ε · scale`, with ε the f64 machine epsilon and

@@ -10,7 +10,7 @@
 //!   (for a single column, the elimination basis that gives the same gain),
 //!   recording every pivot it divides by as a validity condition.
 //!
-//! DESIGN.md §3 explains why the semi-inverse must be Moore–Penrose: the
+//! docs/design.md explains why the semi-inverse must be Moore–Penrose: the
 //! paper's `P^T` with a non-normalized `P` does not place the poles.
 
 pub mod exact;
@@ -89,7 +89,7 @@ pub trait Backend {
     /// `[b⁺; P] · [b, P⁻] = I`, i.e. `b⁺ b = I`, `P P⁻ = I`, `b⁺ P⁻ = 0`,
     /// `P b = 0` — which is all the recursion uses. The Moore–Penrose pair
     /// (`b⁺ = (bᵀb)⁻¹bᵀ`, `P⁻ = Pᵀ(PPᵀ)⁻¹`) is one such basis; `Pᵀ` with a
-    /// non-orthonormal `P` is not (DESIGN.md §3).
+    /// non-orthonormal `P` is not (docs/design.md).
     fn annihilator(&mut self, b: &Self::Matrix) -> Result<DualBasis<Self::Matrix>, RankDeficient>;
 
     /// A rank factorization `b = U W` for a `b` of rank `r` below its column

@@ -5,7 +5,7 @@
 //!   `f32` and exact `rug::Rational`;
 //! * [`plant`] — the spec's linear model and the paper's torque-free rigid
 //!   body (Euler's equations (4), kinematics (5), RK4);
-//! * [`observer`] — the predictor-form observer of DESIGN.md §3;
+//! * [`observer`] — the predictor-form observer of docs/design.md;
 //! * [`gains`] — exact gains (the decomposition over Q) and `place`'s f64 gains;
 //! * [`conditioning`] — gain size, transient peak and noise gain (discrete
 //!   Lyapunov equation, solved exactly);
@@ -259,7 +259,7 @@ impl Channel {
                 Some(&format!("poles[{index}].values")),
                 format!(
                     "pole set `{pole_set}`: a complex pair cannot be placed with one output \
-                     (DESIGN.md §3)"
+                     (docs/design.md)"
                 ),
             ));
         }

@@ -1,6 +1,6 @@
 //! The observer recursion, written once for every [`Scalar`].
 //!
-//! Predictor form (DESIGN.md §3):
+//! Predictor form (docs/design.md):
 //!
 //! ```text
 //! x̂(k+1) = A x̂(k) + B u(k) + L (C x̂(k) − y(k))

@@ -1,4 +1,4 @@
-//! The TOML spec (DESIGN.md §4) and its validation.
+//! The TOML spec (docs/contract.md) and its validation.
 //!
 //! A spec names a linear discrete-time model with symbolic parameters and the
 //! pole sets to place. [`Spec::load`] reads and validates it completely: once a
@@ -52,7 +52,7 @@
 //!   two-element array `["re", "im"]`, the conjugate pair re ± i·im, with im
 //!   not zero; it counts as two poles. TOML 1.0 allows such mixed arrays:
 //!   `values = ["0.5", ["0.9", "0.1"]]` is three poles for n = 3. Whether a
-//!   numeric command can place a pair (m = 1 cannot, see DESIGN.md §3) is for
+//!   numeric command can place a pair (m = 1 cannot, see docs/design.md) is for
 //!   that command to decide.
 //! * **`[values]`** entries are strings in the expression syntax (exact:
 //!   `"0.1"` is 1/10) or TOML integers. A TOML float is accepted when finite
@@ -183,7 +183,7 @@ pub enum CStandard {
 }
 
 /// `[emit]` keys: what flight projects configure in generated code. Every
-/// key is optional; the defaults give the output of DESIGN.md §4.
+/// key is optional; the defaults give the output of docs/contract.md.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct EmitOptions {
     /// Prefix of C functions and macros (`prefix = "gnc_roll"` gives

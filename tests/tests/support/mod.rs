@@ -1,5 +1,5 @@
 //! Shared by the tests that compile the checked-in generated C: the strict
-//! flags of issue 5 and building a harness against `generated/c/`.
+//! warning flags and building a harness against `generated/c/`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
