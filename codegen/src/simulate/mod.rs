@@ -38,6 +38,7 @@ pub mod conditioning;
 pub mod gains;
 pub mod observer;
 pub mod plant;
+#[cfg(feature = "cli")]
 pub mod plot;
 
 pub use arith::Scalar;
