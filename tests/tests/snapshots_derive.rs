@@ -57,3 +57,35 @@ fn derived_formulas_are_locked() {
         }
     }
 }
+
+/// The printed form `derive` and `report` show for each entry (the most
+/// readable of expanded, factored and split forms), locked per spec and pole
+/// set; every printed form parses back to the canonical rational function.
+#[test]
+fn printed_formulas_are_locked_and_parse_back_to_the_canonical_function() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    for rel in SPECS {
+        let spec = Spec::load(&root.join(rel)).unwrap();
+        let sym = match spec.synthesis {
+            polesynth::spec::Synthesis::Observer => "L",
+            polesynth::spec::Synthesis::Controller => "K",
+        };
+        let mut all = String::new();
+        for set in 0..spec.pole_sets.len() {
+            let g = derive::derive(&spec, set).unwrap();
+            writeln!(all, "# {} / {}", spec.name, g.pole_set).unwrap();
+            for (i, row) in g.gain.iter().enumerate() {
+                for (j, r) in row.iter().enumerate() {
+                    for candidate in derive::form::candidates(r) {
+                        let back = polesynth::algebra::RationalFunction::parse(&g.ring, &candidate)
+                            .unwrap();
+                        assert_eq!(&back, r, "{rel} {}: {candidate}", g.pole_set);
+                    }
+                    let (printed, ops) = derive::form::best(r);
+                    writeln!(all, "{sym}[{}][{}] = {printed}   ({ops} ops)", i + 1, j + 1).unwrap();
+                }
+            }
+        }
+        insta::assert_snapshot!(format!("printed__{}", spec.name), all);
+    }
+}

@@ -23,6 +23,7 @@
 pub mod bench_inputs;
 pub mod budget;
 pub mod expr;
+mod factor;
 mod gcd;
 mod modgcd;
 mod poly;
@@ -33,6 +34,7 @@ mod ring;
 #[cfg(test)]
 mod tests;
 
+pub use factor::Factorization;
 pub use gcd::coprime_squarefree_basis;
 pub use poly::Poly;
 pub use rational::RationalFunction;

@@ -313,24 +313,23 @@ fn coefficient_summary(spec: &Spec, g: &DerivedGain) -> Option<CoefficientSummar
     let mut ops = vieta_ops;
     for (i, row) in cf.base.iter().enumerate() {
         for (j, base) in row.iter().enumerate() {
-            let (b, bo) = form::best(base);
-            let mut parts = vec![b];
-            ops += bo;
-            for (k, v) in cf.per_coefficient.iter().enumerate() {
-                let v = &v[i][j];
-                if v.is_zero() {
-                    continue;
-                }
-                let (vs, vo) = form::best(v);
-                ops += vo + 2;
-                parts.push(format!("c{k}*({vs})"));
-            }
+            let names: Vec<String> = (0..cf.per_coefficient.len())
+                .map(|k| format!("c{k}"))
+                .collect();
+            let terms: Vec<(&str, &crate::algebra::RationalFunction)> = cf
+                .per_coefficient
+                .iter()
+                .enumerate()
+                .map(|(k, v)| (names[k].as_str(), &v[i][j]))
+                .collect();
+            let printed = form::combination(base, &terms);
+            ops += form::ops_of(&printed);
             let idx = if row.len() == 1 {
                 format!("{}", i + 1)
             } else {
                 format!("{},{}", i + 1, j + 1)
             };
-            let _ = writeln!(text, "    {sym}[{idx}] = {}", parts.join(" + "));
+            let _ = writeln!(text, "    {sym}[{idx}] = {printed}");
         }
     }
     Some(CoefficientSummary {

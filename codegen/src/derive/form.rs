@@ -1,11 +1,15 @@
 //! Printed forms of derived gains, and their sizes.
 //!
 //! A canonical rational function prints expanded (`num/den`). Gain formulas
-//! read better with the denominator as a product of its factors — the
-//! conditions are then visible in the formula — so [`best`] prints both and
-//! keeps the one with fewer operations. Sizes are measured, not guessed: the
-//! operation count is that of the printed expression as parsed back, with
-//! `x^k` counted as `k − 1` multiplications.
+//! read better factored — `-4*(Jx - Jz)*(Jy - Jz)/(Jy*(Jx + Jy - Jz))`, the
+//! conditions visible in the denominator, the structure of a hand
+//! derivation in the numerator — or split by powers of one variable, as the
+//! paper prints its gains. [`best`] prints every candidate and keeps the
+//! most readable by a measure on the printed text ([`readability`]: fewest
+//! leaves — symbol and number occurrences a reviewer checks — then fewest
+//! operations). Sizes are measured, not guessed: the operation count is
+//! that of the printed expression as parsed back, with `x^k` counted as
+//! `k − 1` multiplications.
 
 use crate::algebra::expr::Expr;
 use crate::algebra::{coprime_squarefree_basis, Poly, RationalFunction};
@@ -82,61 +86,106 @@ pub fn factor_multiplicities(p: &Poly) -> (Rational, Vec<(Poly, u32)>) {
     )
 }
 
-fn paren_if_sum(s: String, p: &Poly) -> String {
-    if p.nterms() > 1 {
-        format!("({s})")
+/// The text of `|q| · Π fᵢ^eᵢ` (`None` when it is the constant 1): the
+/// number first, then the factors, sums in parentheses.
+fn product_text(q: &rug::Integer, factors: &[(Poly, u32)]) -> Option<String> {
+    let mut parts = Vec::new();
+    if *q != 1 {
+        parts.push(q.to_string());
+    }
+    for (f, e) in factors {
+        let base = if f.nterms() > 1 {
+            format!("({f})")
+        } else {
+            f.to_string()
+        };
+        parts.push(if *e == 1 { base } else { format!("{base}^{e}") });
+    }
+    (!parts.is_empty()).then(|| parts.join("*"))
+}
+
+/// Whether a product text is a single factor, so it needs no parentheses
+/// as a divisor.
+fn is_single(factors: &[(Poly, u32)], q: &rug::Integer) -> bool {
+    (factors.len() == 1 && *q == 1) || (factors.is_empty())
+}
+
+/// `-text` for a negative `sign`, with the sign in front.
+fn signed(negative: bool, text: String) -> String {
+    if negative {
+        format!("-{text}")
     } else {
-        s
+        text
     }
 }
 
-/// `r` with its denominator printed as a product of factors.
-pub fn factored(r: &RationalFunction) -> String {
-    if r.denom().is_constant() {
+/// `r` expanded, `num/den`, with the sign of a fraction pulled in front:
+/// `-(Jy - Jz)/h` rather than `(-Jy + Jz)/h`.
+pub fn expanded(r: &RationalFunction) -> String {
+    // A polynomial prints its terms with their own signs (`-k*h - 2`).
+    if *r.content() >= 0 || r.numer().is_constant() || r.denom().is_one() {
         return r.to_string();
     }
-    let (c, factors) = factor_multiplicities(r.denom());
-    // r = content · num / (c · Π f^e)
-    let scale = Rational::from(r.content() / &c);
-    let num = RationalFunction::from_poly(&r.numer().scale(&scale));
-    let parts: Vec<String> = factors
-        .iter()
-        .map(|(f, e)| {
-            let base = paren_if_sum(f.to_string(), f);
-            let base = if f.nterms() == 1 && f.to_string().contains('*') {
-                format!("({base})")
-            } else {
-                base
-            };
-            if *e == 1 {
-                base
-            } else {
-                format!("{base}^{e}")
-            }
-        })
-        .collect();
-    let top = if r.numer().nterms() > 1 || num.to_string().starts_with('-') {
-        format!("({num})")
-    } else {
-        num.to_string()
+    format!("-{}", -r)
+}
+
+/// `r` with numerator and denominator written as products of their
+/// irreducible factors over Q (`Poly::factor`): the sign and the rational
+/// constant in front, factors in the declared parameter order.
+pub fn factored(r: &RationalFunction) -> String {
+    if r.is_zero() {
+        return "0".into();
+    }
+    let (Ok(num), Ok(den)) = (r.numer().factor(), r.denom().factor()) else {
+        return expanded(r);
     };
-    if parts.len() == 1 && factors[0].1 == 1 && !parts[0].contains('*') {
-        format!("{top}/{}", parts[0])
+    // r = content · (un · Π n) / (ud · Π d)
+    let q = Rational::from(r.content() * &num.unit) / &den.unit;
+    let negative = q < 0;
+    let (qn, qd) = (rug::Integer::from(q.numer().abs_ref()), q.denom().clone());
+    let top = product_text(&qn, &num.factors).unwrap_or_else(|| "1".into());
+    let text = match product_text(&qd, &den.factors) {
+        None => top,
+        Some(bottom) if is_single(&den.factors, &qd) => format!("{top}/{bottom}"),
+        Some(bottom) => format!("{top}/({bottom})"),
+    };
+    signed(negative, text)
+}
+
+/// Joins signed terms: `a + b`, `a - b` for a term `-b`.
+fn join_terms(terms: &[String]) -> String {
+    let mut out = String::new();
+    for t in terms {
+        match (out.is_empty(), t.strip_prefix('-')) {
+            (true, _) => out.push_str(t),
+            (false, Some(rest)) => {
+                out.push_str(" - ");
+                out.push_str(rest);
+            }
+            (false, None) => {
+                out.push_str(" + ");
+                out.push_str(t);
+            }
+        }
+    }
+    if out.is_empty() {
+        "0".into()
     } else {
-        format!("{top}/({})", parts.join("*"))
+        out
     }
 }
 
 /// `r` split into powers of the variable `k` when its denominator is
-/// `x_k^e · D` with `D` free of `x_k`: `Σ_j (c_j / D) · x_k^(j − e)`, the
-/// "partial fractions in the step variable" of the paper's printed gains
-/// (each power of h on its own). `None` when the denominator has no such
-/// shape or the split has a single term.
+/// `x_k^e · D` with `D` free of `x_k`: `Σ_j c_j · x_k^(j − e) / D`, each
+/// term in its factored form — the "partial fractions in the step
+/// variable" of the paper's printed gains (each power of h on its own).
+/// `None` when the denominator has no such shape or the split has a single
+/// term.
 pub fn laurent(r: &RationalFunction, k: usize) -> Option<String> {
     let ring = r.ring().clone();
     let den = r.denom();
     let e = den.terms().iter().map(|(m, _)| m[k]).min()?;
-    if e == 0 || den.coefficients_in(k).len() != 1 {
+    if den.coefficients_in(k).len() != 1 {
         return None;
     }
     let x = Poly::var(&ring, &ring.vars()[k]).ok()?;
@@ -146,45 +195,105 @@ pub fn laurent(r: &RationalFunction, k: usize) -> Option<String> {
     if parts.len() < 2 {
         return None;
     }
-    let name = &ring.vars()[k];
     let shown: Vec<String> = parts
         .iter()
         .map(|(j, c)| {
-            let coef = RationalFunction::new(c, &rest).ok()?;
-            let power = i64::from(*j) - i64::from(e);
-            let c_str = factored(&coef);
-            let c_str = if coef.numer().nterms() > 1 || !coef.denom().is_one() {
-                format!("({c_str})")
+            let (up, down) = if *j >= e {
+                (x.pow(j - e).ok()?, rest.clone())
             } else {
-                c_str
+                (Poly::one(&ring), rest.try_mul(&x.pow(e - j).ok()?).ok()?)
             };
-            Some(match power {
-                0 => c_str,
-                1 => format!("{c_str}*{name}"),
-                p if p > 0 => format!("{c_str}*{name}^{p}"),
-                p => format!("{c_str}*{name}^({p})"),
-            })
+            let term = RationalFunction::new(&c.try_mul(&up).ok()?, &down).ok()?;
+            Some(factored(&term))
         })
         .collect::<Option<_>>()?;
-    Some(shown.join(" + "))
+    Some(join_terms(&shown))
 }
 
-/// The shortest printed form — expanded, factored denominator, or split
-/// into powers of a variable of the denominator's monomial part — with its
-/// op count (measured on the printed expression; ties keep the earlier).
-pub fn best(r: &RationalFunction) -> (String, usize) {
-    let mut candidates = vec![r.to_string(), factored(r)];
-    for k in 0..r.ring().nvars() {
-        candidates.extend(laurent(r, k));
+/// Number of leaves (symbol and number occurrences) of an expression: what
+/// a reviewer reads and checks against a hand derivation.
+pub fn count_leaves(e: &Expr) -> usize {
+    let mut n = 0;
+    let mut stack = vec![e];
+    while let Some(e) = stack.pop() {
+        match e {
+            Expr::Num(_) | Expr::Sym(_) => n += 1,
+            Expr::Neg(a) | Expr::Pow(a, _) => stack.push(a),
+            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
+                stack.push(a);
+                stack.push(b);
+            }
+        }
     }
-    candidates
+    n
+}
+
+/// The readability measure of a printed form, smaller is better: first the
+/// number of leaves (symbols and numbers a reader has to check), then the
+/// operation count.
+pub fn readability(printed: &str) -> (usize, usize) {
+    Expr::parse(printed)
+        .map(|e| (count_leaves(&e), count_ops(&e)))
+        .unwrap_or((usize::MAX, usize::MAX))
+}
+
+/// The printed forms considered for `r`, in a fixed order: expanded,
+/// factored, then the split by powers of each variable (ring order).
+pub fn candidates(r: &RationalFunction) -> Vec<String> {
+    let mut out = vec![expanded(r), factored(r)];
+    for k in 0..r.ring().nvars() {
+        out.extend(laurent(r, k));
+    }
+    out
+}
+
+/// The most readable printed form (see [`readability`]; ties keep the
+/// earlier candidate) with its op count (measured on the printed
+/// expression).
+pub fn best(r: &RationalFunction) -> (String, usize) {
+    candidates(r)
         .into_iter()
         .map(|s| {
-            let o = ops_of(&s);
-            (s, o)
+            let m = readability(&s);
+            (s, m)
         })
-        .min_by_key(|(_, o)| *o)
+        .min_by_key(|(_, m)| *m)
+        .map(|(s, (_, o))| (s, o))
         .unwrap_or_default()
+}
+
+/// `base + Σ nameᵢ · vᵢ` in readable form: each `vᵢ` in its best form,
+/// signs pulled into the joins, no `1*` and no `*(-1)`:
+/// `-4 - c3`, `2*c2*Jx/(h^2*Omega)`.
+pub fn combination(base: &RationalFunction, terms: &[(&str, &RationalFunction)]) -> String {
+    let mut parts = Vec::new();
+    if !base.is_zero() {
+        parts.push(best(base).0);
+    }
+    for (name, v) in terms {
+        if v.is_zero() {
+            continue;
+        }
+        let negative = *v.content() < 0;
+        let v = if negative { -*v } else { (*v).clone() };
+        let s = best(&v).0;
+        let text = if s == "1" {
+            name.to_string()
+        } else if Expr::parse(&s).is_ok_and(|e| matches!(e, Expr::Add(..) | Expr::Sub(..))) {
+            format!("{name}*({s})")
+        } else {
+            // A product or quotient: the number first, then the name.
+            let digits = s.find(|c: char| !c.is_ascii_digit()).unwrap_or(s.len());
+            match (&s[..digits], &s[digits..]) {
+                ("", _) => format!("{name}*{s}"),
+                (n, "") => format!("{n}*{name}"),
+                (n, rest) if rest.starts_with('*') => format!("{n}*{name}{rest}"),
+                (n, rest) => format!("{n}*{name}{rest}"),
+            }
+        };
+        parts.push(signed(negative, text));
+    }
+    join_terms(&parts)
 }
 
 /// Number of terms (numerator plus denominator).

@@ -1,0 +1,1240 @@
+//! Complete factorization of multivariate polynomials over Q.
+//!
+//! `p = unit · Π fᵢ^eᵢ` with every `fᵢ` irreducible over Q, integer,
+//! primitive, with a positive leading coefficient, pairwise distinct. The
+//! method is the classical one of Wang and of Geddes–Czapor–Labahn
+//! (*Algorithms for Computer Algebra*, ch. 6 and 8):
+//!
+//! 1. **Contents and squarefree decomposition.** The monomial content is
+//!    split off; the content with respect to a variable `x` (a polynomial in
+//!    the other variables) is factored recursively; the primitive part is
+//!    decomposed into squarefree layers by Yun's algorithm in `x`.
+//! 2. **Univariate factorization over Z** (Zassenhaus): a prime `p` for which
+//!    the polynomial stays squarefree, distinct-degree and Cantor–Zassenhaus
+//!    equal-degree factorization mod `p`, linear Hensel lifting of each
+//!    modular factor past twice the Landau–Mignotte bound, and recombination
+//!    of the lifted factors by subsets of increasing size with exact trial
+//!    division.
+//! 3. **Multivariate factorization** of a squarefree primitive `f` of degree
+//!    ≥ 2 in its main variable `x`: the other variables are fixed at a small
+//!    integer point `a` at which `f(x, a)` keeps its degree and stays
+//!    squarefree (the origin first: it keeps the polynomials sparse); the
+//!    image is factored as in 2. Each split of the image factors into two
+//!    groups, smallest groups first, is lifted to `Z[x, y]` by Hensel lifting
+//!    in the total degree of `y − a`, with the leading coefficient of `f`
+//!    imposed on both lifted factors (Wang's device against the
+//!    leading-coefficient problem: lift `lc·f` instead of `f`), and accepted
+//!    only when an exact division confirms it. The two parts are factored
+//!    recursively. An image with one factor proves `f` irreducible.
+//!
+//! Every accepted factor is certified by exact division, so a wrong
+//! evaluation point can only cost time, never give a wrong answer; and a
+//! true factorization is always found, because lifting with the true
+//! leading coefficients is unique (the image factors are pairwise coprime).
+
+use super::gcd::gcd_u;
+use super::poly::Poly;
+use super::ring::Mono;
+use super::AlgebraError;
+use rug::ops::Pow;
+use rug::{Integer, Rational};
+use std::sync::Arc;
+
+/// `unit · Π factorᵢ^multiplicityᵢ`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Factorization {
+    /// The rational constant in front.
+    pub unit: Rational,
+    /// The factors with their multiplicities, in a deterministic order
+    /// (see [`Poly::factor`]).
+    pub factors: Vec<(Poly, u32)>,
+}
+
+impl Factorization {
+    /// The product back, for checks.
+    pub fn product(&self, ring: &Arc<super::Ring>) -> Result<Poly, AlgebraError> {
+        let mut p = Poly::constant(ring, self.unit.clone());
+        for (f, e) in &self.factors {
+            p = p.try_mul(&f.pow(*e)?)?;
+        }
+        Ok(p)
+    }
+}
+
+impl Poly {
+    /// The complete factorization over Q (see the module documentation).
+    ///
+    /// Factors are sorted: single variables first, then by the first
+    /// variable (in the ring's order) they involve, then by total degree, number of terms and terms, so that
+    /// `h (Jx − Jz) (Jy − Jz)²` prints in the declared parameter order.
+    ///
+    /// ```
+    /// use polesynth::algebra::{RationalFunction, Ring};
+    /// let r = Ring::new(&["Jx", "Jy", "Jz", "h"]).unwrap();
+    /// let p = RationalFunction::parse(&r, "-4*Jx*Jy + 4*Jx*Jz + 4*Jy*Jz - 4*Jz^2")
+    ///     .unwrap().to_poly().unwrap();
+    /// let f = p.factor().unwrap();
+    /// assert_eq!(f.unit, -4);
+    /// let shown: Vec<String> = f.factors.iter().map(|(g, e)| format!("({g})^{e}")).collect();
+    /// assert_eq!(shown, ["(Jx - Jz)^1", "(Jy - Jz)^1"]);
+    /// ```
+    pub fn factor(&self) -> Result<Factorization, AlgebraError> {
+        let sqf = self.squarefree_decomposition()?;
+        let mut factors = Vec::new();
+        for (s, e) in &sqf.factors {
+            for f in irreducible_factors(s)? {
+                factors.push((f, *e));
+            }
+        }
+        sort_factors(&mut factors);
+        Ok(Factorization {
+            unit: sqf.unit,
+            factors,
+        })
+    }
+
+    /// The squarefree decomposition `unit · Π sᵢ^eᵢ`: the `sᵢ` squarefree,
+    /// pairwise coprime, integer primitive with positive leading coefficient.
+    /// (One multiplicity may appear more than once, for pieces that were
+    /// split off as contents; they are coprime.)
+    pub fn squarefree_decomposition(&self) -> Result<Factorization, AlgebraError> {
+        if self.is_zero() {
+            return Err(AlgebraError::DivisionByZero);
+        }
+        let unit = self.content();
+        let mut factors = Vec::new();
+        squarefree_rec(&self.primitive_part(), &mut factors)?;
+        sort_factors(&mut factors);
+        Ok(Factorization { unit, factors })
+    }
+}
+
+/// Deterministic order: monomials (single variables) first, then the first
+/// variable involved (ring order), then total
+/// degree, number of terms, then the terms (the earlier variable first).
+fn sort_factors(factors: &mut [(Poly, u32)]) {
+    factors.sort_by(|(a, ea), (b, eb)| {
+        let first = |p: &Poly| p.variables().first().copied().unwrap_or(usize::MAX);
+        (a.nterms() > 1)
+            .cmp(&(b.nterms() > 1))
+            .then(first(a).cmp(&first(b)))
+            .then(a.total_degree().cmp(&b.total_degree()))
+            .then(a.nterms().cmp(&b.nterms()))
+            .then_with(|| {
+                for ((ma, ca), (mb, cb)) in a.terms.iter().zip(&b.terms) {
+                    let o = mb.cmp(ma).then(ca.cmp(cb));
+                    if o.is_ne() {
+                        return o;
+                    }
+                }
+                std::cmp::Ordering::Equal
+            })
+            .then(ea.cmp(eb))
+    });
+}
+
+/// Normalizes to integer primitive with positive leading coefficient.
+fn normal(p: &Poly) -> Poly {
+    p.primitive_part()
+}
+
+/// The gcd of the coefficients of `p` as a polynomial in `x_k`.
+fn content_in(p: &Poly, k: usize) -> Poly {
+    let mut g = Poly::zero(p.ring());
+    for (_, c) in p.coefficients_in(k) {
+        g = gcd_u(&g, &c);
+        if g.is_constant() {
+            return Poly::one(p.ring());
+        }
+    }
+    g
+}
+
+/// The monomial `x_k^e`.
+fn var_pow(p: &Poly, k: usize, e: u32) -> Result<Poly, AlgebraError> {
+    Poly::var_at(p.ring(), k).pow(e)
+}
+
+/// Squarefree layers of the primitive `p`, appended to `out`.
+fn squarefree_rec(p: &Poly, out: &mut Vec<(Poly, u32)>) -> Result<(), AlgebraError> {
+    if p.is_constant() {
+        return Ok(());
+    }
+    // Monomial content: each variable's power is its own layer.
+    let mc = p.monomial_content();
+    let mut p = p.clone();
+    if mc != 0 {
+        let ring = p.ring().clone();
+        for k in 0..ring.nvars() {
+            let e = ring.exp(mc, k);
+            if e > 0 {
+                out.push((Poly::var_at(&ring, k), e));
+            }
+        }
+        let m = Poly::from_int_terms(&ring, vec![(mc, Integer::from(1))], Integer::from(1));
+        p = p.div_exact_u(&m)?;
+    }
+    if p.is_constant() {
+        return Ok(());
+    }
+    let k = p.variables()[0];
+    let c = content_in(&p, k);
+    if !c.is_constant() {
+        squarefree_rec(&normal(&c), out)?;
+        p = p.div_exact_u(&c)?;
+    }
+    // Yun's algorithm in x_k on the primitive part.
+    let p = normal(&p);
+    let dp = p.derivative(k);
+    let a = gcd_u(&p, &dp);
+    let mut b = p.div_exact_u(&a)?;
+    let mut cc = dp.div_exact_u(&a)?;
+    let mut d = cc.add_u(&b.derivative(k), true);
+    let mut i = 1;
+    while !b.is_constant() {
+        let ai = gcd_u(&b, &d);
+        b = b.div_exact_u(&ai)?;
+        cc = d.div_exact_u(&ai)?;
+        d = cc.add_u(&b.derivative(k), true);
+        if !ai.is_constant() {
+            out.push((normal(&ai), i));
+        }
+        i += 1;
+    }
+    Ok(())
+}
+
+/// The irreducible factors of a squarefree primitive `f` (positive
+/// leading coefficients, unsorted).
+fn irreducible_factors(f: &Poly) -> Result<Vec<Poly>, AlgebraError> {
+    let f = normal(f);
+    let vars = f.variables();
+    if vars.is_empty() {
+        return Ok(Vec::new());
+    }
+    // A main variable of least positive degree: fewest image factors.
+    let k = *vars
+        .iter()
+        .min_by_key(|&&k| (f.degree(k).unwrap_or(0), k))
+        .expect("non-constant");
+    let c = content_in(&f, k);
+    if !c.is_constant() {
+        let mut out = irreducible_factors(&c)?;
+        out.extend(irreducible_factors(&f.div_exact_u(&c)?)?);
+        return Ok(out);
+    }
+    let d = f.degree(k).unwrap_or(0);
+    if d == 1 {
+        return Ok(vec![f]);
+    }
+    if vars.len() == 1 {
+        let u = to_dense_z(&f, k);
+        return Ok(factor_univariate_z(&u)
+            .into_iter()
+            .map(|g| normal(&from_dense_z(&f, k, &g)))
+            .collect());
+    }
+    let others: Vec<usize> = vars.iter().copied().filter(|&j| j != k).collect();
+    let (point, images) = best_image(&f, k, &others)?;
+    if images.len() <= 1 {
+        return Ok(vec![f]);
+    }
+    let r = images.len();
+    // Subsets of the image factors, smallest first; for r even the half-size
+    // subsets are taken only with the first factor (the complement is the
+    // same split).
+    for size in 1..=r / 2 {
+        for subset in subsets(r, size) {
+            if 2 * size == r && subset[0] != 0 {
+                continue;
+            }
+            let mut g0 = vec![Integer::from(1)];
+            let mut h0 = vec![Integer::from(1)];
+            for (i, u) in images.iter().enumerate() {
+                if subset.contains(&i) {
+                    g0 = mul_z(&g0, u);
+                } else {
+                    h0 = mul_z(&h0, u);
+                }
+            }
+            if let Some(g) = lift_split(&f, k, &others, &point, &g0, &h0)? {
+                let h = f.div_exact_u(&g)?;
+                let mut out = irreducible_factors(&g)?;
+                out.extend(irreducible_factors(&h)?);
+                return Ok(out);
+            }
+        }
+    }
+    Ok(vec![f])
+}
+
+/// All `size`-subsets of `0..n` in lexicographic order.
+fn subsets(n: usize, size: usize) -> Vec<Vec<usize>> {
+    let mut out = Vec::new();
+    let mut cur: Vec<usize> = (0..size).collect();
+    if size > n {
+        return out;
+    }
+    loop {
+        out.push(cur.clone());
+        let mut i = size;
+        loop {
+            if i == 0 {
+                return out;
+            }
+            i -= 1;
+            if cur[i] < n - size + i {
+                cur[i] += 1;
+                for j in i + 1..size {
+                    cur[j] = cur[j - 1] + 1;
+                }
+                break;
+            }
+        }
+    }
+}
+
+/// An evaluation point of the variables `others` at which `f` keeps its
+/// degree in `x_k` and stays squarefree, and the factors of the image. Of
+/// the first few admissible points (the origin first) the one with the
+/// fewest image factors is kept.
+#[allow(clippy::type_complexity)]
+fn best_image(
+    f: &Poly,
+    k: usize,
+    others: &[usize],
+) -> Result<(Vec<Integer>, Vec<Vec<Integer>>), AlgebraError> {
+    let d = f.degree(k).unwrap_or(0) as usize;
+    let mut best: Option<(Vec<Integer>, Vec<Vec<Integer>>)> = None;
+    let mut admissible = 0;
+    let mut rng = 0x9e37_79b9_7f4a_7c15_u64;
+    for attempt in 0..200u32 {
+        let point: Vec<Integer> = if attempt == 0 {
+            vec![Integer::new(); others.len()]
+        } else {
+            let spread = 2 + i64::from(attempt / 8);
+            others
+                .iter()
+                .map(|_| {
+                    Integer::from((next_random(&mut rng) % (2 * spread as u64 + 1)) as i64 - spread)
+                })
+                .collect()
+        };
+        let img = evaluate_others(f, k, others, &point);
+        if img.len() != d + 1 || !squarefree_z(&img) {
+            continue;
+        }
+        admissible += 1;
+        let factors = factor_univariate_z(&primitive_z(&img));
+        let better = best.as_ref().is_none_or(|(_, b)| factors.len() < b.len());
+        if better {
+            best = Some((point, factors));
+        }
+        if admissible >= 3 || best.as_ref().is_some_and(|(_, b)| b.len() == 1) {
+            break;
+        }
+    }
+    // A squarefree polynomial has admissible points in any large enough box;
+    // 200 attempts failing means a degenerate case: treat as one image factor
+    // (irreducible), which the caller then reports unfactored.
+    Ok(best.unwrap_or_else(|| (Vec::new(), Vec::new())))
+}
+
+fn next_random(state: &mut u64) -> u64 {
+    // xorshift64: deterministic, so factorization output never varies.
+    *state ^= *state << 13;
+    *state ^= *state >> 7;
+    *state ^= *state << 17;
+    *state
+}
+
+/// `f(x_k; others = point)` as a dense integer polynomial in `x_k`
+/// (coefficients times the denominator of `f`, which is 1 for primitive `f`).
+fn evaluate_others(f: &Poly, k: usize, others: &[usize], point: &[Integer]) -> Vec<Integer> {
+    let ring = f.ring();
+    let d = f.degree(k).unwrap_or(0) as usize;
+    let mut out = vec![Integer::new(); d + 1];
+    for (m, c) in &f.terms {
+        let mut t = c.clone();
+        for (j, &v) in others.iter().enumerate() {
+            let e = ring.exp(*m, v);
+            if e > 0 {
+                t *= Integer::from(Pow::pow(&point[j], e));
+            }
+        }
+        out[ring.exp(*m, k) as usize] += t;
+    }
+    trim_z(&mut out);
+    out
+}
+
+/// Shifts `y_j → y_j + a_j` for the variables `others`.
+fn shift(f: &Poly, others: &[usize], point: &[Integer], sign: i32) -> Result<Poly, AlgebraError> {
+    let mut g = f.clone();
+    for (j, &v) in others.iter().enumerate() {
+        if point[j] != 0 {
+            let a = Rational::from(Integer::from(&point[j] * sign));
+            let y = Poly::var_at(f.ring(), v).add_u(&Poly::constant(f.ring(), a), false);
+            g = g.substitute(v, &y)?;
+        }
+    }
+    Ok(g)
+}
+
+/// Total degree of a monomial in the variables other than `x_k`.
+fn y_degree(f: &Poly, m: Mono, k: usize) -> u32 {
+    super::ring::Ring::deg(m) - f.ring().exp(m, k)
+}
+
+/// Lifts the image split `f(x, a) ∝ g0 · h0` to a factor `g` of `f` over
+/// `Z[x, y]` (see the module documentation), or `None` when no factor of `f`
+/// has the image `g0` (up to a constant).
+fn lift_split(
+    f: &Poly,
+    k: usize,
+    others: &[usize],
+    point: &[Integer],
+    g0: &[Integer],
+    h0: &[Integer],
+) -> Result<Option<Poly>, AlgebraError> {
+    let ring = f.ring().clone();
+    let fs = shift(f, others, point, 1)?;
+    let d = fs.degree(k).unwrap_or(0);
+    let lc = fs
+        .coefficients_in(k)
+        .into_iter()
+        .next()
+        .map(|(_, c)| c)
+        .expect("non-zero");
+    let lc0 = constant_term(&lc);
+    if lc0 == 0 {
+        return Ok(None);
+    }
+    let big_f = fs.mul_u(&lc)?;
+    // Image factors scaled to the leading coefficient lc(0).
+    let gq: Vec<Rational> = scale_to_lc(g0, &lc0);
+    let hq: Vec<Rational> = scale_to_lc(h0, &lc0);
+    let (dg, dh) = (gq.len() - 1, hq.len() - 1);
+    if dg as u32 + dh as u32 != d {
+        return Ok(None);
+    }
+    // τ with σ g + τ h = 1 (the images are coprime: f(x, a) is squarefree).
+    let Some((_, tau)) = ext_gcd_q(&gq, &hq) else {
+        return Ok(None);
+    };
+    let lc_rest = lc.add_u(&Poly::constant(&ring, lc0.clone()), true);
+    let mut g =
+        from_dense_q(&ring, k, &gq).add_u(&lc_rest.mul_u(&var_pow(f, k, dg as u32)?)?, false);
+    let mut h =
+        from_dense_q(&ring, k, &hq).add_u(&lc_rest.mul_u(&var_pow(f, k, dh as u32)?)?, false);
+    let bound = big_f
+        .terms
+        .iter()
+        .map(|(m, _)| y_degree(&big_f, *m, k))
+        .max()
+        .unwrap_or(0);
+    for j in 1..=bound {
+        let e = big_f.add_u(&g.mul_u(&h)?, true);
+        if e.is_zero() {
+            break;
+        }
+        // Group the error's terms of y-degree j by their y-monomial.
+        let mut groups: std::collections::BTreeMap<Mono, Vec<Rational>> = Default::default();
+        for i in 0..e.nterms() {
+            let m = e.terms[i].0;
+            let yd = y_degree(&e, m, k);
+            if yd < j {
+                return Ok(None);
+            }
+            if yd == j {
+                let ym = ring.with_exp(m, k, 0);
+                let x = ring.exp(m, k) as usize;
+                let v = groups.entry(ym).or_default();
+                if v.len() <= x {
+                    v.resize(x + 1, Rational::new());
+                }
+                v[x] += e.coeff_q(i);
+            }
+        }
+        let mut dg_terms = Vec::new();
+        let mut dh_terms = Vec::new();
+        for (ym, em) in groups {
+            // s h0 + t g0 = em, deg s < deg g0: s = em τ mod g0.
+            let s = rem_q(&mul_q(&em, &tau), &gq);
+            let t = div_exact_q(&sub_q(&em, &mul_q(&s, &hq)), &gq);
+            let Some(t) = t else {
+                return Ok(None);
+            };
+            if t.len() > dh {
+                return Ok(None);
+            }
+            for (x, c) in s.into_iter().enumerate() {
+                if c != 0 {
+                    dg_terms.push((ring.with_exp(ym, k, x as u32), c));
+                }
+            }
+            for (x, c) in t.into_iter().enumerate() {
+                if c != 0 {
+                    dh_terms.push((ring.with_exp(ym, k, x as u32), c));
+                }
+            }
+        }
+        g = g.add_u(&Poly::from_rational_terms(&ring, dg_terms), false);
+        h = h.add_u(&Poly::from_rational_terms(&ring, dh_terms), false);
+    }
+    if !big_f.add_u(&g.mul_u(&h)?, true).is_zero() {
+        return Ok(None);
+    }
+    let g = normal(&g);
+    let g = normal(&g.div_exact_u(&content_in(&g, k))?);
+    let g = normal(&shift(&g, others, point, -1)?);
+    if g.degree(k) != Some(dg as u32) {
+        return Ok(None);
+    }
+    Ok(f.div_exact_u(&g).ok().map(|_| g))
+}
+
+fn scale_to_lc(u: &[Integer], lc0: &Rational) -> Vec<Rational> {
+    let l = Rational::from(lc0 / u.last().expect("non-zero"));
+    u.iter().map(|c| Rational::from(c * &l)).collect()
+}
+
+/// The constant term of `p`.
+fn constant_term(p: &Poly) -> Rational {
+    match p.terms.last() {
+        Some((0, c)) => Rational::from((c.clone(), p.den.clone())),
+        _ => Rational::new(),
+    }
+}
+
+// ---- dense univariate polynomials (coefficients low to high) ------------
+
+fn to_dense_z(f: &Poly, k: usize) -> Vec<Integer> {
+    let d = f.degree(k).unwrap_or(0) as usize;
+    let mut out = vec![Integer::new(); d + 1];
+    for (m, c) in &f.terms {
+        out[f.ring().exp(*m, k) as usize] = c.clone();
+    }
+    out
+}
+
+fn from_dense_z(f: &Poly, k: usize, u: &[Integer]) -> Poly {
+    let ring = f.ring();
+    let terms = u
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| **c != 0)
+        .map(|(i, c)| (ring.with_exp(0, k, i as u32), c.clone()))
+        .collect();
+    Poly::from_int_terms(ring, terms, Integer::from(1))
+}
+
+fn from_dense_q(ring: &Arc<super::Ring>, k: usize, u: &[Rational]) -> Poly {
+    let terms = u
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| **c != 0)
+        .map(|(i, c)| (ring.with_exp(0, k, i as u32), c.clone()))
+        .collect();
+    Poly::from_rational_terms(ring, terms)
+}
+
+fn trim_z(u: &mut Vec<Integer>) {
+    while u.len() > 1 && *u.last().expect("non-empty") == 0 {
+        u.pop();
+    }
+    if u.len() == 1 && u[0] == 0 {
+        u.clear();
+    }
+}
+
+fn trim_q(u: &mut Vec<Rational>) {
+    while u.last().is_some_and(|c| *c == 0) {
+        u.pop();
+    }
+}
+
+fn mul_z(a: &[Integer], b: &[Integer]) -> Vec<Integer> {
+    if a.is_empty() || b.is_empty() {
+        return Vec::new();
+    }
+    let mut out = vec![Integer::new(); a.len() + b.len() - 1];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            out[i + j] += Integer::from(x * y);
+        }
+    }
+    out
+}
+
+fn primitive_z(u: &[Integer]) -> Vec<Integer> {
+    let mut g = Integer::new();
+    for c in u {
+        g.gcd_mut(c);
+    }
+    if *u.last().expect("non-empty") < 0 {
+        g = -g;
+    }
+    u.iter()
+        .map(|c| Integer::from(c.div_exact_ref(&g)))
+        .collect()
+}
+
+/// Exact quotient in Z[x], `None` if it does not divide.
+fn div_exact_z(a: &[Integer], b: &[Integer]) -> Option<Vec<Integer>> {
+    if a.len() < b.len() {
+        return if a.is_empty() { Some(Vec::new()) } else { None };
+    }
+    let mut r = a.to_vec();
+    let lb = b.last().expect("non-zero");
+    let mut q = vec![Integer::new(); a.len() - b.len() + 1];
+    for i in (0..q.len()).rev() {
+        let c = &r[i + b.len() - 1];
+        if !c.is_divisible(lb) {
+            return None;
+        }
+        let qc = Integer::from(c.div_exact_ref(lb));
+        for (j, bj) in b.iter().enumerate() {
+            r[i + j] -= Integer::from(&qc * bj);
+        }
+        q[i] = qc;
+    }
+    r.iter().all(|c| *c == 0).then_some(q)
+}
+
+fn squarefree_z(u: &[Integer]) -> bool {
+    let q: Vec<Rational> = u.iter().map(Rational::from).collect();
+    let dq: Vec<Rational> = q
+        .iter()
+        .enumerate()
+        .skip(1)
+        .map(|(i, c)| Rational::from(c * i as u32))
+        .collect();
+    gcd_q(&q, &dq).len() == 1
+}
+
+fn mul_q(a: &[Rational], b: &[Rational]) -> Vec<Rational> {
+    if a.is_empty() || b.is_empty() {
+        return Vec::new();
+    }
+    let mut out = vec![Rational::new(); a.len() + b.len() - 1];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            out[i + j] += Rational::from(x * y);
+        }
+    }
+    trim_q(&mut out);
+    out
+}
+
+fn sub_q(a: &[Rational], b: &[Rational]) -> Vec<Rational> {
+    let mut out = vec![Rational::new(); a.len().max(b.len())];
+    for (i, x) in a.iter().enumerate() {
+        out[i] += x;
+    }
+    for (i, y) in b.iter().enumerate() {
+        out[i] -= y;
+    }
+    trim_q(&mut out);
+    out
+}
+
+fn divrem_q(a: &[Rational], b: &[Rational]) -> (Vec<Rational>, Vec<Rational>) {
+    let mut r = a.to_vec();
+    trim_q(&mut r);
+    if r.len() < b.len() {
+        return (Vec::new(), r);
+    }
+    let lb = b.last().expect("non-zero");
+    let mut q = vec![Rational::new(); r.len() - b.len() + 1];
+    for i in (0..q.len()).rev() {
+        let qc = Rational::from(&r[i + b.len() - 1] / lb);
+        if qc != 0 {
+            for (j, bj) in b.iter().enumerate() {
+                r[i + j] -= Rational::from(&qc * bj);
+            }
+        }
+        q[i] = qc;
+    }
+    trim_q(&mut r);
+    trim_q(&mut q);
+    (q, r)
+}
+
+fn rem_q(a: &[Rational], b: &[Rational]) -> Vec<Rational> {
+    divrem_q(a, b).1
+}
+
+fn div_exact_q(a: &[Rational], b: &[Rational]) -> Option<Vec<Rational>> {
+    let (q, r) = divrem_q(a, b);
+    r.is_empty().then_some(q)
+}
+
+fn gcd_q(a: &[Rational], b: &[Rational]) -> Vec<Rational> {
+    let (mut a, mut b) = (a.to_vec(), b.to_vec());
+    trim_q(&mut a);
+    trim_q(&mut b);
+    while !b.is_empty() {
+        let r = rem_q(&a, &b);
+        a = b;
+        b = r;
+    }
+    a
+}
+
+/// `(σ, τ)` with `σ a + τ b = 1`, `None` when `a`, `b` are not coprime.
+fn ext_gcd_q(a: &[Rational], b: &[Rational]) -> Option<(Vec<Rational>, Vec<Rational>)> {
+    let (mut r0, mut r1) = (a.to_vec(), b.to_vec());
+    let (mut s0, mut s1) = (vec![Rational::from(1)], Vec::new());
+    let (mut t0, mut t1) = (Vec::new(), vec![Rational::from(1)]);
+    while !r1.is_empty() {
+        let (q, r) = divrem_q(&r0, &r1);
+        let s = sub_q(&s0, &mul_q(&q, &s1));
+        let t = sub_q(&t0, &mul_q(&q, &t1));
+        (r0, r1) = (r1, r);
+        (s0, s1) = (s1, s);
+        (t0, t1) = (t1, t);
+    }
+    if r0.len() != 1 {
+        return None;
+    }
+    let inv = Rational::from(r0[0].recip_ref());
+    let scale = |v: Vec<Rational>| v.into_iter().map(|c| c * &inv).collect::<Vec<_>>();
+    Some((scale(s0), scale(t0)))
+}
+
+// ---- univariate factorization over Z (Zassenhaus) ------------------------
+
+/// The irreducible factors of a squarefree primitive `u ∈ Z[x]` of degree
+/// ≥ 1 (positive leading coefficients).
+fn factor_univariate_z(u: &[Integer]) -> Vec<Vec<Integer>> {
+    let u = primitive_z(u);
+    let n = u.len() - 1;
+    if n <= 1 {
+        return vec![u];
+    }
+    // x divides: split it off (no prime reduction needed for it).
+    if u[0] == 0 {
+        let mut out = vec![vec![Integer::new(), Integer::from(1)]];
+        out.extend(factor_univariate_z(&u[1..]));
+        return out;
+    }
+    let lc = u[n].clone();
+    let mut best: Option<(u64, Vec<Vec<u64>>)> = None;
+    let mut tried = 0;
+    for p in small_primes() {
+        if lc.mod_u(p as u32) == 0 {
+            continue;
+        }
+        let up = reduce(&u, p);
+        let dup = deriv_p(&up, p);
+        if gcd_p(&up, &dup, p).len() != 1 {
+            continue;
+        }
+        let factors = factor_mod_p(&up, p);
+        tried += 1;
+        if best.as_ref().is_none_or(|(_, b)| factors.len() < b.len()) {
+            best = Some((p, factors));
+        }
+        if tried >= 5 || best.as_ref().is_some_and(|(_, b)| b.len() == 1) {
+            break;
+        }
+    }
+    let Some((p, modular)) = best else {
+        return vec![u];
+    };
+    if modular.len() == 1 {
+        return vec![u];
+    }
+    // Modulus past twice the Landau–Mignotte bound times lc.
+    let mut norm2 = Integer::new();
+    for c in &u {
+        norm2 += Integer::from(c * c);
+    }
+    let bound = (Integer::from(norm2.sqrt_ref()) + 1u32) * (Integer::from(1) << n as u32) * &lc;
+    let limit = bound * 2u32;
+    let mut modulus = Integer::from(p);
+    let mut steps = 1;
+    while modulus <= limit {
+        modulus *= p;
+        steps += 1;
+    }
+    let lifted: Vec<Vec<Integer>> = modular
+        .iter()
+        .enumerate()
+        .map(|(i, g)| {
+            let mut rest = vec![lc.mod_u(p as u32) as u64];
+            for (j, h) in modular.iter().enumerate() {
+                if j != i {
+                    rest = mul_p(&rest, h, p);
+                }
+            }
+            hensel_lift(&u, g, &rest, p, steps)
+        })
+        .collect();
+    recombine(u, lifted, &modulus)
+}
+
+/// Primes from 3 upwards (trial division; the degrees here are small, so
+/// only the first few are ever used).
+fn small_primes() -> impl Iterator<Item = u64> {
+    (3u64..).step_by(2).filter(|&n| {
+        (3..)
+            .step_by(2)
+            .take_while(|d| d * d <= n)
+            .all(|d| n % d != 0)
+    })
+}
+
+fn reduce(u: &[Integer], p: u64) -> Vec<u64> {
+    let mut out: Vec<u64> = u.iter().map(|c| c.mod_u(p as u32) as u64).collect();
+    trim_p(&mut out);
+    out
+}
+
+fn trim_p(u: &mut Vec<u64>) {
+    while u.last() == Some(&0) {
+        u.pop();
+    }
+}
+
+fn inv_p(a: u64, p: u64) -> u64 {
+    pow_mod(a, p - 2, p)
+}
+
+fn pow_mod(mut a: u64, mut e: u64, p: u64) -> u64 {
+    let mut r = 1;
+    a %= p;
+    while e > 0 {
+        if e & 1 == 1 {
+            r = r * a % p;
+        }
+        a = a * a % p;
+        e >>= 1;
+    }
+    r
+}
+
+fn mul_p(a: &[u64], b: &[u64], p: u64) -> Vec<u64> {
+    if a.is_empty() || b.is_empty() {
+        return Vec::new();
+    }
+    let mut out = vec![0u64; a.len() + b.len() - 1];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            out[i + j] = (out[i + j] + x * y) % p;
+        }
+    }
+    trim_p(&mut out);
+    out
+}
+
+fn sub_p(a: &[u64], b: &[u64], p: u64) -> Vec<u64> {
+    let mut out = vec![0u64; a.len().max(b.len())];
+    for (i, x) in a.iter().enumerate() {
+        out[i] = *x;
+    }
+    for (i, y) in b.iter().enumerate() {
+        out[i] = (out[i] + p - y) % p;
+    }
+    trim_p(&mut out);
+    out
+}
+
+fn divrem_p(a: &[u64], b: &[u64], p: u64) -> (Vec<u64>, Vec<u64>) {
+    let mut r = a.to_vec();
+    trim_p(&mut r);
+    if r.len() < b.len() {
+        return (Vec::new(), r);
+    }
+    let inv = inv_p(*b.last().expect("non-zero"), p);
+    let mut q = vec![0u64; r.len() - b.len() + 1];
+    for i in (0..q.len()).rev() {
+        let qc = r[i + b.len() - 1] * inv % p;
+        if qc != 0 {
+            for (j, bj) in b.iter().enumerate() {
+                r[i + j] = (r[i + j] + p - qc * bj % p) % p;
+            }
+        }
+        q[i] = qc;
+    }
+    trim_p(&mut r);
+    trim_p(&mut q);
+    (q, r)
+}
+
+fn monic_p(a: &[u64], p: u64) -> Vec<u64> {
+    match a.last() {
+        None => Vec::new(),
+        Some(&l) => {
+            let inv = inv_p(l, p);
+            a.iter().map(|c| c * inv % p).collect()
+        }
+    }
+}
+
+fn gcd_p(a: &[u64], b: &[u64], p: u64) -> Vec<u64> {
+    let (mut a, mut b) = (a.to_vec(), b.to_vec());
+    trim_p(&mut a);
+    trim_p(&mut b);
+    while !b.is_empty() {
+        let r = divrem_p(&a, &b, p).1;
+        a = b;
+        b = r;
+    }
+    monic_p(&a, p)
+}
+
+fn deriv_p(a: &[u64], p: u64) -> Vec<u64> {
+    let mut out: Vec<u64> = a
+        .iter()
+        .enumerate()
+        .skip(1)
+        .map(|(i, c)| c * (i as u64 % p) % p)
+        .collect();
+    trim_p(&mut out);
+    out
+}
+
+/// `base^e mod (m, p)` for a big exponent.
+fn powmod_poly(base: &[u64], e: &Integer, m: &[u64], p: u64) -> Vec<u64> {
+    let mut r = vec![1u64];
+    let base = divrem_p(base, m, p).1;
+    for i in (0..e.significant_bits()).rev() {
+        r = divrem_p(&mul_p(&r, &r, p), m, p).1;
+        if e.get_bit(i) {
+            r = divrem_p(&mul_p(&r, &base, p), m, p).1;
+        }
+    }
+    r
+}
+
+/// Monic irreducible factors of a squarefree `u` mod `p` (distinct-degree,
+/// then Cantor–Zassenhaus equal-degree), sorted.
+fn factor_mod_p(u: &[u64], p: u64) -> Vec<Vec<u64>> {
+    let mut f = monic_p(u, p);
+    let mut out = Vec::new();
+    let x = vec![0u64, 1];
+    let mut h = x.clone();
+    let mut i = 1;
+    let pz = Integer::from(p);
+    while f.len() > 2 * i {
+        h = powmod_poly(&h, &pz, &f, p);
+        let g = gcd_p(&f, &sub_p(&h, &x, p), p);
+        if g.len() > 1 {
+            equal_degree(&g, i, p, &mut out);
+            f = divrem_p(&f, &g, p).0;
+            h = divrem_p(&h, &f, p).1;
+        }
+        i += 1;
+    }
+    if f.len() > 1 {
+        out.push(f);
+    }
+    out.sort();
+    out
+}
+
+fn equal_degree(g: &[u64], d: usize, p: u64, out: &mut Vec<Vec<u64>>) {
+    if g.len() - 1 == d {
+        out.push(g.to_vec());
+        return;
+    }
+    let e = (Integer::from(Pow::pow(&Integer::from(p), d as u32)) - 1u32) / 2u32;
+    let mut rng = 0x2545_f491_4f6c_dd1d_u64 ^ (g.len() as u64);
+    loop {
+        let a: Vec<u64> = (0..g.len() - 1)
+            .map(|_| next_random(&mut rng) % p)
+            .collect();
+        let mut a = a;
+        trim_p(&mut a);
+        if a.len() < 2 {
+            continue;
+        }
+        let b = sub_p(&powmod_poly(&a, &e, g, p), &[1], p);
+        let c = gcd_p(g, &b, p);
+        if c.len() > 1 && c.len() < g.len() {
+            let rest = divrem_p(g, &c, p).0;
+            equal_degree(&c, d, p, out);
+            equal_degree(&monic_p(&rest, p), d, p, out);
+            return;
+        }
+    }
+}
+
+/// Symmetric residue of `c` mod `m`.
+fn symmetric(c: &Integer, m: &Integer) -> Integer {
+    let mut r = Integer::from(c % m);
+    if r < 0 {
+        r += m;
+    }
+    if Integer::from(&r * 2u32) > *m {
+        r -= m;
+    }
+    r
+}
+
+/// Lifts `u ≡ g · h (mod p)`, `g` monic, to the monic factor of `u` mod
+/// `p^steps` congruent to `g` (linear Hensel lifting).
+fn hensel_lift(u: &[Integer], g: &[u64], h: &[u64], p: u64, steps: u32) -> Vec<Integer> {
+    // s g + t h ≡ 1 (mod p).
+    let (_, t) = ext_gcd_p(g, h, p);
+    let mut gz: Vec<Integer> = g.iter().map(|&c| Integer::from(c)).collect();
+    let mut hz: Vec<Integer> = h.iter().map(|&c| Integer::from(c)).collect();
+    // h's leading coefficient is lc(u) itself, so g·h has the right top term.
+    hz[h.len() - 1] = u.last().expect("non-zero").clone();
+    let pz = Integer::from(p);
+    let mut m = pz.clone();
+    for _ in 1..steps {
+        let prod = mul_z(&gz, &hz);
+        let mut e: Vec<Integer> = u
+            .iter()
+            .enumerate()
+            .map(|(i, c)| c - prod.get(i).cloned().unwrap_or_default())
+            .collect();
+        for c in &mut e {
+            *c = Integer::from(c.div_exact_ref(&m));
+        }
+        let ep: Vec<u64> = {
+            let mut v: Vec<u64> = e.iter().map(|c| c.mod_u(p as u32) as u64).collect();
+            trim_p(&mut v);
+            v
+        };
+        // dg h + dh g ≡ e, deg dg < deg g: dg = e t mod g.
+        let dg = divrem_p(&mul_p(&ep, &t, p), g, p).1;
+        let dh = divrem_p(&sub_p(&ep, &mul_p(&dg, h, p), p), g, p).0;
+        for (i, c) in dg.iter().enumerate() {
+            gz[i] += Integer::from(&m * *c);
+        }
+        for (i, c) in dh.iter().enumerate() {
+            hz[i] += Integer::from(&m * *c);
+        }
+        m *= &pz;
+    }
+    gz.iter().map(|c| symmetric(c, &m)).collect()
+}
+
+fn ext_gcd_p(a: &[u64], b: &[u64], p: u64) -> (Vec<u64>, Vec<u64>) {
+    let (mut r0, mut r1) = (a.to_vec(), b.to_vec());
+    let (mut s0, mut s1) = (vec![1u64], Vec::new());
+    let (mut t0, mut t1) = (Vec::new(), vec![1u64]);
+    while !r1.is_empty() {
+        let (q, r) = divrem_p(&r0, &r1, p);
+        let s = sub_p(&s0, &mul_p(&q, &s1, p), p);
+        let t = sub_p(&t0, &mul_p(&q, &t1, p), p);
+        (r0, r1) = (r1, r);
+        (s0, s1) = (s1, s);
+        (t0, t1) = (t1, t);
+    }
+    let inv = inv_p(r0[0], p);
+    let scale = |v: Vec<u64>| v.into_iter().map(|c| c * inv % p).collect::<Vec<_>>();
+    (scale(s0), scale(t0))
+}
+
+/// Zassenhaus recombination of the lifted monic factors mod `modulus`.
+fn recombine(
+    mut u: Vec<Integer>,
+    mut lifted: Vec<Vec<Integer>>,
+    modulus: &Integer,
+) -> Vec<Vec<Integer>> {
+    let mut out = Vec::new();
+    let mut size = 1;
+    while 2 * size <= lifted.len() {
+        let mut found = false;
+        for subset in subsets(lifted.len(), size) {
+            let lc = u.last().expect("non-zero").clone();
+            let mut cand = vec![lc];
+            for &i in &subset {
+                cand = mul_z(&cand, &lifted[i]);
+                for c in &mut cand {
+                    *c = symmetric(c, modulus);
+                }
+            }
+            let cand = primitive_z(&cand);
+            if let Some(q) = div_exact_z(&u, &cand) {
+                out.push(cand);
+                u = q;
+                for &i in subset.iter().rev() {
+                    lifted.remove(i);
+                }
+                found = true;
+                break;
+            }
+        }
+        if !found {
+            size += 1;
+        }
+    }
+    out.push(primitive_z(&u));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algebra::{RationalFunction, Ring};
+    use proptest::prelude::*;
+
+    fn p(r: &Arc<Ring>, s: &str) -> Poly {
+        RationalFunction::parse(r, s).unwrap().to_poly().unwrap()
+    }
+
+    fn shown(f: &Factorization) -> Vec<String> {
+        f.factors
+            .iter()
+            .map(|(g, e)| format!("({g})^{e}"))
+            .collect()
+    }
+
+    #[test]
+    fn the_roll_yaw_numerators_factor_like_a_hand_derivation() {
+        let r = Ring::new(&["Jx", "Jy", "Jz", "Omega", "h"]).unwrap();
+        let f = p(
+            &r,
+            "Jx*Jy^2*h - 2*Jx*Jy*Jz*h + Jx*Jz^2*h - Jy^2*Jz*h + 2*Jy*Jz^2*h - Jz^3*h",
+        )
+        .factor()
+        .unwrap();
+        assert_eq!(f.unit, 1);
+        assert_eq!(shown(&f), ["(h)^1", "(Jx - Jz)^1", "(Jy - Jz)^2"]);
+        let g = p(&r, "-2*Jx*Jy*h + Jx*Jz*h - Jy^2*h + 2*Jy*Jz*h - Jz^2*h")
+            .factor()
+            .unwrap();
+        assert_eq!(g.unit, -1);
+        assert_eq!(
+            shown(&g),
+            ["(h)^1", "(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)^1"]
+        );
+    }
+
+    #[test]
+    fn univariate_cases_with_spurious_modular_factors() {
+        let r = Ring::new(&["x", "y"]).unwrap();
+        // x^4 + 1 is irreducible over Z but splits modulo every prime.
+        let f = p(&r, "x^4 + 1").factor().unwrap();
+        assert_eq!(shown(&f), ["(x^4 + 1)^1"]);
+        // Swinnerton-Dyer-like: (x^2 - 2)(x^2 - 3)(x^4 - 10x^2 + 1).
+        let g = p(&r, "6*(x^2 - 2)*(x^2 - 3)^2*(x^4 - 10*x^2 + 1)*(2*x + 3)")
+            .factor()
+            .unwrap();
+        assert_eq!(g.unit, 6);
+        assert_eq!(
+            shown(&g),
+            [
+                "(2*x + 3)^1",
+                "(x^2 - 3)^2",
+                "(x^2 - 2)^1",
+                "(x^4 - 10*x^2 + 1)^1"
+            ]
+        );
+    }
+
+    #[test]
+    fn multivariate_with_leading_coefficients_and_bad_origin() {
+        let r = Ring::new(&["x", "y", "z"]).unwrap();
+        // At y = z = 0 the image is x^4, not squarefree: another point is used.
+        let f = p(&r, "(x^2 + y^2 + z)*(y*x^2 - z^3 + 1)*(x*y*z + y + 2)")
+            .factor()
+            .unwrap();
+        assert_eq!(f.factors.len(), 3);
+        assert_eq!(
+            f.product(&r).unwrap(),
+            p(&r, "(x^2 + y^2 + z)*(y*x^2 - z^3 + 1)*(x*y*z + y + 2)")
+        );
+        // x^2 + y^2 is irreducible over Q (its image at y = 1 is x^2 + 1).
+        assert_eq!(
+            shown(&p(&r, "x^2 + y^2").factor().unwrap()),
+            ["(x^2 + y^2)^1"]
+        );
+        assert_eq!(
+            shown(&p(&r, "x^2 - y^2").factor().unwrap()),
+            ["(x - y)^1", "(x + y)^1"]
+        );
+    }
+
+    #[test]
+    fn zero_is_an_error_and_constants_have_no_factors() {
+        let r = Ring::new(&["x"]).unwrap();
+        assert!(Poly::zero(&r).factor().is_err());
+        let c = Poly::constant(&r, Rational::from((-3, 4)))
+            .factor()
+            .unwrap();
+        assert_eq!(c.unit, Rational::from((-3, 4)));
+        assert!(c.factors.is_empty());
+    }
+
+    /// `a·x_k + b`: the variable, then the terms `(e1, e2, c)` of `a` and
+    /// `b` in the other two variables.
+    type LinearSpec = (usize, Vec<(u32, u32, i32)>, Vec<(u32, u32, i32)>);
+
+    /// A random polynomial in x, y, z that is linear in one variable with
+    /// coprime coefficients, hence irreducible.
+    fn irreducible_strategy() -> impl Strategy<Value = LinearSpec> {
+        (
+            0usize..3,
+            prop::collection::vec((0u32..3, 0u32..3, -5i32..=5), 1..4),
+            prop::collection::vec((0u32..3, 0u32..3, -5i32..=5), 1..4),
+        )
+    }
+
+    fn build(r: &Arc<Ring>, (k, a, b): &LinearSpec) -> Option<Poly> {
+        let others: Vec<usize> = (0..3).filter(|j| j != k).collect();
+        let make = |t: &[(u32, u32, i32)], xk: u32| {
+            let terms: Vec<(Vec<u32>, Rational)> = t
+                .iter()
+                .map(|(e1, e2, c)| {
+                    let mut e = vec![0; 3];
+                    e[others[0]] = *e1;
+                    e[others[1]] = *e2;
+                    e[*k] = xk;
+                    (e, Rational::from(*c))
+                })
+                .collect();
+            Poly::from_terms(r, &terms).unwrap()
+        };
+        let (pa, pb) = (make(a, 1), make(b, 0));
+        if pa.is_zero() || pb.is_zero() {
+            return None;
+        }
+        let ca = pa.try_div_exact(&Poly::var_at(r, *k)).unwrap();
+        if !gcd_u(&ca, &pb).is_constant() {
+            return None;
+        }
+        Some(pa.try_add(&pb).unwrap().primitive_part())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig {
+            cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64),
+            ..ProptestConfig::default()
+        })]
+        #[test]
+        fn a_product_of_irreducibles_is_recovered(
+            parts in prop::collection::vec((irreducible_strategy(), 1u32..3), 1..4),
+            unit in -6i32..=6,
+        ) {
+            prop_assume!(unit != 0);
+            let r = Ring::new(&["x", "y", "z"]).unwrap();
+            let mut want: Vec<(Poly, u32)> = Vec::new();
+            for (spec, e) in &parts {
+                let Some(f) = build(&r, spec) else { return Ok(()); };
+                match want.iter_mut().find(|(g, _)| *g == f) {
+                    Some((_, m)) => *m += e,
+                    None => want.push((f, *e)),
+                }
+            }
+            let mut product = Poly::constant(&r, unit);
+            for (f, e) in &want {
+                product = product.try_mul(&f.pow(*e).unwrap()).unwrap();
+            }
+            let got = product.factor().unwrap();
+            prop_assert_eq!(got.product(&r).unwrap(), product);
+            sort_factors(&mut want);
+            // Every factor of the input appears with its multiplicity.
+            prop_assert_eq!(got.factors.len(), want.len(), "{:?}", got);
+            for (f, e) in &want {
+                prop_assert!(got.factors.iter().any(|(g, m)| g == f && m == e), "{:?} {:?}", f, got);
+            }
+        }
+    }
+}
