@@ -33,6 +33,71 @@ fn paper_gain(ring: &Arc<Ring>) -> Vec<RationalFunction> {
         .collect()
 }
 
+/// The deadbeat gain of the physical roll/yaw model
+/// (`tests/data/roll_yaw_named.toml`: Jx, Jy, Jz, Omega, h with the paper's
+/// `[names]`) as printed in the names, each entry checked exactly against
+/// the gain derived in the paper's coefficients with `a31 = -a13` (the
+/// physical model ties them).
+fn physical_gain_in_names() -> Vec<String> {
+    let spec = Spec::load(&root().join("tests/data/roll_yaw_named.toml")).unwrap();
+    let g = derive::derive(&spec, 0).unwrap();
+    let names: Vec<(String, polesynth::algebra::expr::Expr)> = spec
+        .names
+        .iter()
+        .map(|n| (n.name.clone(), n.value.clone()))
+        .collect();
+    let nf = derive::form::NamedForms::new(&g.ring, &names).unwrap();
+    let a_spec = Spec::load(&root().join("tests/data/roll_yaw_a.toml")).unwrap();
+    let a_gain = derive::derive(&a_spec, 0).unwrap();
+    let q = |n: i64, d: i64| rug::Rational::from((n, d));
+    (0..4)
+        .map(|i| {
+            let r = &g.gain[i][0];
+            let w = nf.rewrite(r).expect("the names apply");
+            // w's ring: a13, a24, a31, a42, Jx, Jy, Jz, Omega, h. Free of
+            // the inertias and Omega (the gain is scale-invariant in J).
+            let vars = w.ring().vars().to_vec();
+            for v in ["Jx", "Jy", "Jz", "Omega"] {
+                let k = vars.iter().position(|x| x == v).unwrap();
+                assert!(w.numer().degree(k) == Some(0) && w.denom().degree(k) == Some(0));
+            }
+            for (a13, a24, a42, h) in [
+                (q(3, 7), q(-5, 11), q(2, 3), q(1, 2)),
+                (q(-2, 5), q(7, 3), q(-1, 9), q(3, 4)),
+            ] {
+                let point = [
+                    a13.clone(),
+                    a24.clone(),
+                    -a13.clone(),
+                    a42.clone(),
+                    q(1, 1),
+                    q(1, 1),
+                    q(1, 1),
+                    q(1, 1),
+                    h.clone(),
+                ];
+                let a_point = [a13.clone(), a24, a42, -a13, h];
+                assert_eq!(
+                    w.eval_rational(&point).unwrap(),
+                    a_gain.gain[i][0].eval_rational(&a_point).unwrap(),
+                    "l{}",
+                    i + 1
+                );
+            }
+            nf.best(r).0
+        })
+        .collect()
+}
+
+/// The right-hand sides of `tests/data/paper_eq28.txt` as transcribed.
+fn paper_text() -> Vec<String> {
+    let text = std::fs::read_to_string(root().join("tests/data/paper_eq28.txt")).unwrap();
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| l.split_once('=').unwrap().1.trim().to_string())
+        .collect()
+}
+
 /// The paper's route: its rational annihilators with `Pᵀ` as semi-inverse.
 struct TransposeSemiInverse(ExactBackend);
 
@@ -140,7 +205,26 @@ fn generated_section() -> String {
     let ring = ours.ring.clone();
     let paper = paper_gain(&ring);
     let transposed = paper_recursion(&spec, &ring);
+    let named = physical_gain_in_names();
     let mut s = String::new();
+    writeln!(
+        s,
+        "| entry | the paper's printed (28) | the correct gain (polesynth) | from the physical model, in the paper's names |"
+    )
+    .unwrap();
+    writeln!(s, "|---|---|---|---|").unwrap();
+    for i in 0..4 {
+        writeln!(
+            s,
+            "| l{} | `{}` | `{}` | `{}` |",
+            i + 1,
+            paper_text()[i],
+            derive::form::best(&ours.gain[i][0]).0,
+            named[i]
+        )
+        .unwrap();
+    }
+    writeln!(s).unwrap();
     writeln!(
         s,
         "| entry | polesynth (Moore–Penrose P⁻) | paper's (28) minus ours |"

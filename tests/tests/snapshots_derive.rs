@@ -17,6 +17,7 @@ const SPECS: &[&str] = &[
     "tests/data/chain3.toml",
     "tests/data/attitude6.toml",
     "tests/data/coupled4.toml",
+    "tests/data/roll_yaw_named.toml",
 ];
 
 fn canonical_text(spec: &Spec, g: &derive::DerivedGain) -> String {
@@ -73,6 +74,12 @@ fn printed_formulas_are_locked_and_parse_back_to_the_canonical_function() {
         let mut all = String::new();
         for set in 0..spec.pole_sets.len() {
             let g = derive::derive(&spec, set).unwrap();
+            let names: Vec<(String, polesynth::algebra::expr::Expr)> = spec
+                .names
+                .iter()
+                .map(|n| (n.name.clone(), n.value.clone()))
+                .collect();
+            let named = derive::form::NamedForms::new(&g.ring, &names);
             writeln!(all, "# {} / {}", spec.name, g.pole_set).unwrap();
             for (i, row) in g.gain.iter().enumerate() {
                 for (j, r) in row.iter().enumerate() {
@@ -81,7 +88,12 @@ fn printed_formulas_are_locked_and_parse_back_to_the_canonical_function() {
                             .unwrap();
                         assert_eq!(&back, r, "{rel} {}: {candidate}", g.pole_set);
                     }
-                    let (printed, ops) = derive::form::best(r);
+                    let (printed, ops) = match &named {
+                        // In the spec's names where that reads better; the
+                        // rewrite is checked exactly inside `rewrite`.
+                        Some(n) => n.best(r),
+                        None => derive::form::best(r),
+                    };
                     writeln!(all, "{sym}[{}][{}] = {printed}   ({ops} ops)", i + 1, j + 1).unwrap();
                 }
             }

@@ -120,6 +120,34 @@ fn write_json(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
     let _ = writeln!(out, "{doc}");
 }
 
+/// The rewriter into the spec's `[names]` for the ring of `g`, if any.
+pub(crate) fn named_forms(spec: &Spec, g: &DerivedGain) -> Option<form::NamedForms> {
+    let names: Vec<(String, crate::algebra::expr::Expr)> = spec
+        .names
+        .iter()
+        .map(|n| (n.name.clone(), n.value.clone()))
+        .collect();
+    form::NamedForms::new(&g.ring, &names)
+}
+
+/// "in the spec's names: a13 = -Omega, …" for the names the printed
+/// entries of `g` use, or `None` when they use none.
+pub(crate) fn names_line(spec: &Spec, n: &form::NamedForms, g: &DerivedGain) -> Option<String> {
+    let mut used: Vec<String> = Vec::new();
+    for r in g.gain.iter().flatten() {
+        if n.best(r) != form::best(r) {
+            used.extend(n.used_in(r));
+        }
+    }
+    let shown: Vec<String> = spec
+        .names
+        .iter()
+        .filter(|q| used.contains(&q.name))
+        .map(|q| format!("{} = {}", q.name, q.written))
+        .collect();
+    (!shown.is_empty()).then(|| format!("in the spec's names: {}", shown.join(", ")))
+}
+
 fn write_text(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
     let sym = gain_symbol(spec.synthesis);
     let _ = writeln!(
@@ -139,9 +167,16 @@ fn write_text(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
             g.arguments.join(", ")
         );
         let (mut terms, mut ops) = (0, 0);
+        let named = named_forms(spec, g);
+        if let Some(line) = named.as_ref().and_then(|n| names_line(spec, n, g)) {
+            let _ = writeln!(out, "  {line}");
+        }
         for (i, row) in g.gain.iter().enumerate() {
             for (j, r) in row.iter().enumerate() {
-                let (shown, o) = form::best(r);
+                let (shown, o) = match &named {
+                    Some(n) => n.best(r),
+                    None => form::best(r),
+                };
                 terms += form::terms(r);
                 ops += o;
                 let idx = if row.len() == 1 {

@@ -74,13 +74,24 @@ fn section(spec: &Spec, g: &DerivedGain, point: Option<&[Rational]>, out: &mut S
             .join(", ")
     );
     // One equation per entry in the printed form chosen for reading (the
-    // fewest operations among expanded, factored and split forms): the
-    // canonical expanded fraction is unreadable past a few terms.
+    // most readable of expanded, factored and split forms, in the spec's
+    // [names] where that reads better): the canonical expanded fraction is
+    // unreadable past a few terms.
+    let named = super::derive::named_forms(spec, g);
+    if let Some(line) = named
+        .as_ref()
+        .and_then(|n| super::derive::names_line(spec, n, g))
+    {
+        let _ = writeln!(out, "Written {line}.\n");
+    }
     let (rows, cols) = (g.gain.len(), g.gain.first().map_or(0, Vec::len));
     let _ = writeln!(out, "$$\n\\begin{{aligned}}");
     for (i, row) in g.gain.iter().enumerate() {
         for (j, r) in row.iter().enumerate() {
-            let (printed, _) = form::best(r);
+            let (printed, _) = match &named {
+                Some(n) => n.best(r),
+                None => form::best(r),
+            };
             let latex = Expr::parse(&printed)
                 .map(|e| e.to_latex())
                 .unwrap_or_else(|_| r.to_latex());

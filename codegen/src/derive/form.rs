@@ -12,8 +12,10 @@
 //! `k − 1` multiplications.
 
 use crate::algebra::expr::Expr;
+use crate::algebra::Ring;
 use crate::algebra::{coprime_squarefree_basis, Poly, RationalFunction};
 use rug::Rational;
+use std::sync::Arc;
 
 /// Operation count of an expression in the spec syntax (see module docs).
 pub fn count_ops(e: &Expr) -> usize {
@@ -294,6 +296,162 @@ pub fn combination(base: &RationalFunction, terms: &[(&str, &RationalFunction)])
         parts.push(signed(negative, text));
     }
     join_terms(&parts)
+}
+
+/// `p` with variable `k` replaced by the rational function `v` (same ring).
+fn substitute_poly(p: &Poly, k: usize, v: &RationalFunction) -> Option<RationalFunction> {
+    let ring = p.ring();
+    let mut out = RationalFunction::zero(ring);
+    let coeffs = p.coefficients_in(k);
+    let top = coeffs.first().map_or(0, |(e, _)| *e);
+    let mut it = coeffs.iter().peekable();
+    for e in (0..=top).rev() {
+        out = out.try_mul(v).ok()?;
+        if let Some((ce, c)) = it.peek() {
+            if *ce == e {
+                out = out.try_add(&RationalFunction::from_poly(c)).ok()?;
+                it.next();
+            }
+        }
+    }
+    Some(out)
+}
+
+/// `r` with variable `k` replaced by `v` (same ring).
+fn substitute(r: &RationalFunction, k: usize, v: &RationalFunction) -> Option<RationalFunction> {
+    let num = substitute_poly(&r.numer_with_content(), k, v)?;
+    let den = substitute_poly(r.denom(), k, v)?;
+    num.try_div(&den).ok()
+}
+
+/// `r` moved to the ring `to`, whose variables include those of `r`'s ring.
+fn move_to(r: &RationalFunction, to: &Arc<Ring>) -> Option<RationalFunction> {
+    RationalFunction::parse(to, &r.to_string()).ok()
+}
+
+/// Formulas rewritten in the spec's named quantities (`[names]`).
+///
+/// Each name `n = v(params)` is used to eliminate one parameter in which
+/// `n·den(v) − num(v)` is linear (the first in parameter order, after the
+/// substitutions of the earlier names): `Omega = -a13`, then `Jx = …`. A
+/// formula is rewritten by these substitutions; when every eliminated
+/// parameter is gone (scale-invariant formulas lose the inertias
+/// altogether), the result is a rational function of the names and the
+/// remaining parameters, checked exactly by substituting the names back.
+/// A name whose equation has no such parameter left (e.g. `a31 = Omega`
+/// after `a13 = -Omega`) is not used.
+pub struct NamedForms {
+    /// The formulas' ring.
+    ring: Arc<Ring>,
+    /// The names, then the formulas' variables.
+    ext: Arc<Ring>,
+    /// Eliminated variable (index in `ext`) → its value in `ext`.
+    subs: Vec<(usize, RationalFunction)>,
+    /// Name (index in `ext`) → its value in the parameters, in `ext`.
+    values: Vec<(usize, RationalFunction)>,
+}
+
+impl NamedForms {
+    /// `None` without names or when the names cannot be set up in `ring`
+    /// (a name that clashes with one of its variables, too many variables).
+    pub fn new(ring: &Arc<Ring>, names: &[(String, Expr)]) -> Option<NamedForms> {
+        if names.is_empty() {
+            return None;
+        }
+        let mut vars: Vec<String> = names.iter().map(|(n, _)| n.clone()).collect();
+        vars.extend(ring.vars().iter().cloned());
+        let ext = Ring::new(&vars).ok()?;
+        let mut subs: Vec<(usize, RationalFunction)> = Vec::new();
+        let mut values = Vec::new();
+        for (i, (_, value)) in names.iter().enumerate() {
+            let v = RationalFunction::from_expr(&ext, value).ok()?;
+            values.push((i, v.clone()));
+            let mut w = v;
+            for (k, s) in &subs {
+                w = substitute(&w, *k, s)?;
+            }
+            let n = RationalFunction::var(&ext, &vars[i]).ok()?;
+            let eq = n.try_sub(&w).ok()?.numer_with_content();
+            let Some(k) = (names.len()..vars.len()).find(|&k| eq.degree(k) == Some(1)) else {
+                continue;
+            };
+            // eq = A·x_k + B  ⇒  x_k = −B/A.
+            let parts = eq.coefficients_in(k);
+            let a = parts
+                .iter()
+                .find(|(e, _)| *e == 1)
+                .map(|(_, c)| c.clone())?;
+            let b = parts
+                .iter()
+                .find(|(e, _)| *e == 0)
+                .map(|(_, c)| c.clone())
+                .unwrap_or_else(|| Poly::zero(&ext));
+            let sol = RationalFunction::new(&(-&b), &a).ok()?;
+            for (_, s) in subs.iter_mut() {
+                *s = substitute(s, k, &sol)?;
+            }
+            subs.push((k, sol));
+        }
+        (!subs.is_empty()).then(|| NamedForms {
+            ring: ring.clone(),
+            ext,
+            subs,
+            values,
+        })
+    }
+
+    /// `r` in the names, exact, or `None` when the rewrite does not apply.
+    pub fn rewrite(&self, r: &RationalFunction) -> Option<RationalFunction> {
+        if r.ring().vars() != self.ring.vars() {
+            return None;
+        }
+        let orig = move_to(r, &self.ext)?;
+        let mut w = orig.clone();
+        for (k, s) in &self.subs {
+            w = substitute(&w, *k, s)?;
+        }
+        // Check: the names replaced by their values give `r` back.
+        let mut back = w.clone();
+        for (k, v) in &self.values {
+            back = substitute(&back, *k, v)?;
+        }
+        (back == orig).then_some(w)
+    }
+
+    /// The names the rewrite of `r` uses.
+    pub fn used_in(&self, r: &RationalFunction) -> Vec<String> {
+        let Some(w) = self.rewrite(r) else {
+            return Vec::new();
+        };
+        let vars = w
+            .numer()
+            .variables()
+            .into_iter()
+            .chain(w.denom().variables());
+        let mut used: Vec<usize> = vars
+            .filter(|k| self.values.iter().any(|(n, _)| n == k))
+            .collect();
+        used.sort_unstable();
+        used.dedup();
+        used.into_iter()
+            .map(|k| self.ext.vars()[k].clone())
+            .collect()
+    }
+
+    /// The more readable of `best(r)` and the best form of its rewrite in
+    /// the names (ties keep the parameters), with the op count.
+    pub fn best(&self, r: &RationalFunction) -> (String, usize) {
+        let plain = best(r);
+        let Some(w) = self.rewrite(r) else {
+            return plain;
+        };
+        let named = best(&w);
+        if readability(&named.0) < readability(&plain.0) {
+            named
+        } else {
+            plain
+        }
+    }
 }
 
 /// Number of terms (numerator plus denominator).

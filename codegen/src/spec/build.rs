@@ -7,6 +7,9 @@ use std::io::Read;
 use std::ops::Range;
 use SpecErrorKind as K;
 
+#[path = "names.rs"]
+pub(super) mod names;
+
 const TOP_KEYS: &[&str] = &[
     "name",
     "synthesis",
@@ -18,6 +21,7 @@ const TOP_KEYS: &[&str] = &[
     "description",
     "meta",
     "emit",
+    "names",
 ];
 const EMIT_KEYS: &[&str] = &[
     "prefix",
@@ -459,6 +463,10 @@ impl Builder<'_> {
 
         let poles_node = self.required(&mut top, "poles", "at least one [[poles]] table")?;
         let pole_sets = self.pole_sets(poles_node, &name, &parameters, n)?;
+        let names = match top.take("names") {
+            Some(t) => self.named_quantities(t, &parameters, &pole_sets)?,
+            None => Vec::new(),
+        };
         let emit = match top.take("emit") {
             Some(e) => self.emit(e)?,
             None => EmitOptions::default(),
@@ -477,6 +485,7 @@ impl Builder<'_> {
             b: system.b,
             discretization: system.discretization,
             pole_sets,
+            names,
             emit,
             key_lines: std::mem::take(&mut self.key_lines),
         })

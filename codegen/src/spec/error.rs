@@ -71,6 +71,8 @@ pub enum SpecErrorKind {
     DiscretizationWithoutContinuous,
     /// A constant discretization step that is not positive.
     NonPositiveStep,
+    /// A `[names]` entry defined through itself.
+    CyclicName,
     /// An `[emit]` value the printers do not support (a guard exponent out
     /// of range, an unknown C standard, header-only C89, a bad header name).
     BadEmitOption,

@@ -22,6 +22,9 @@
 //! [values]                           # optional numeric defaults
 //! h = "0.5"                          # strings in the expression syntax; must be constant
 //!
+//! [names]                            # optional: quantities to read formulas in
+//! a24 = "(Jz - Jy)*Omega/Jx"         # expressions in the parameters and other names
+//!
 //! [system]
 //! A = [["1", "h", "a13*h", "0"], ["0", "1", "0", "a24*h"],
 //!      ["a31*h", "0", "1", "h"], ["0", "a42*h", "0", "1"]]
@@ -59,6 +62,12 @@
 //!   and taken exactly **as the decimal written** (`h = 0.1` is 1/10, not the
 //!   binary double nearest to it), the same value as the string `"0.1"`.
 //!   `inf` and `nan`, as floats or in strings, are errors.
+//! * **`[names]`** (our extension): `derive` and `report` print each gain
+//!   entry in these names where that is more readable (see
+//!   `derive::form::NamedForms`). A name must be a new identifier (not a
+//!   parameter or pole symbol), its value an expression in the parameters
+//!   and other names, without cycles, and a rational function (no division
+//!   by zero); otherwise the spec is rejected at the key (`names.a24`).
 //! * `description` (top level and in each pole set) and the table `[meta]` are
 //!   for users' notes and are not interpreted; any other unknown key is an error.
 //! * With `continuous = true`, the `A` (and `B`) given are continuous-time and
@@ -87,6 +96,7 @@ mod error;
 pub mod ident;
 mod tree;
 
+pub use build::names::NamedQuantity;
 pub use error::{SpecError, SpecErrorKind};
 pub use ident::{check_identifier, IdentError, IdentRole};
 
@@ -165,6 +175,8 @@ pub struct Spec {
     pub discretization: Option<Discretization>,
     /// The pole sets, in file order (at least one).
     pub pole_sets: Vec<PoleSet>,
+    /// `[names]`: the quantities the formulas are read in, in file order.
+    pub names: Vec<NamedQuantity>,
     /// `[emit]`: how the generated code is written.
     pub emit: EmitOptions,
     /// 1-based line of every key path seen, for [`Spec::line_of`].
