@@ -16,6 +16,7 @@ and SymPy's three — is parsed back with `sympify` and measured with
 has no more operations than the best of SymPy's three, on every entry.
 """
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -24,7 +25,9 @@ import sympy
 from sympy import cancel, count_ops, factor, simplify, sympify, together
 
 ROOT = Path(__file__).resolve().parent.parent
-BIN = ["cargo", "run", "-q", "--release", "-p", "polesynth", "--"]
+# POLESYNTH_BIN=target/release/polesynth skips the cargo invocation.
+BIN = ([os.environ["POLESYNTH_BIN"]] if "POLESYNTH_BIN" in os.environ
+       else ["cargo", "run", "-q", "--release", "-p", "polesynth", "--"])
 
 
 def specs():
