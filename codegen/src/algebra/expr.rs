@@ -172,21 +172,18 @@ impl std::error::Error for EvalError {}
 impl Expr {
     /// Parses the expression syntax of docs/contract.md.
     pub fn parse(src: &str) -> Result<Expr, ParseError> {
-        let mut p = Parser {
-            src: src.as_bytes(),
-            pos: 0,
-            depth: 0,
-        };
-        p.skip_ws();
-        if p.at_end() {
-            return Err(p.err("empty expression"));
-        }
-        let e = p.expr()?;
-        p.skip_ws();
-        if !p.at_end() {
-            return Err(p.err(&format!("unexpected `{}`", p.peek_char())));
-        }
-        Ok(e)
+        parse_with(src, TreeBuilder)
+    }
+
+    /// The operation count of the tree [`Expr::parse`] would build — a
+    /// binary operation 1, a negation 1 (a negative literal is a number),
+    /// `x^k` `|k| − 1` plus 1 for a negative `k` — computed by the same
+    /// parser without building the tree. Printed gains are sums of up to
+    /// hundreds of thousands of terms, and choosing their shortest printed
+    /// form measured every candidate this way: building and dropping the
+    /// trees was a third of `polesynth derive --json` (perf, randrat_6_4).
+    pub fn count_ops_of_source(src: &str) -> Result<usize, ParseError> {
+        parse_with(src, OpCounter).map(|c| c.ops)
     }
 
     /// The symbols this expression mentions, in order of first appearance.
@@ -347,13 +344,123 @@ impl fmt::Display for Expr {
     }
 }
 
-struct Parser<'a> {
+fn parse_with<B: Builder>(src: &str, builder: B) -> Result<B::Node, ParseError> {
+    let mut p = Parser {
+        src: src.as_bytes(),
+        pos: 0,
+        depth: 0,
+        b: builder,
+    };
+    p.skip_ws();
+    if p.at_end() {
+        return Err(p.err("empty expression"));
+    }
+    let e = p.expr()?;
+    p.skip_ws();
+    if !p.at_end() {
+        return Err(p.err(&format!("unexpected `{}`", p.peek_char())));
+    }
+    Ok(e)
+}
+
+/// What the parser makes of each rule: the tree ([`TreeBuilder`]) or only
+/// its operation count ([`OpCounter`]), so both come from one grammar.
+trait Builder {
+    type Node;
+    /// Whether numbers need their value (otherwise a plain integer literal
+    /// is validated but not converted).
+    const NEEDS_VALUES: bool;
+    /// A number; `None` only when `NEEDS_VALUES` is false.
+    fn num(&mut self, q: Option<Rational>) -> Self::Node;
+    fn sym(&mut self, name: &str) -> Self::Node;
+    /// Unary minus; a number stays a number (negative literals fold).
+    fn neg(&mut self, e: Self::Node) -> Self::Node;
+    fn binary(&mut self, op: u8, a: Self::Node, b: Self::Node) -> Self::Node;
+    fn pow(&mut self, base: Self::Node, k: i32) -> Self::Node;
+}
+
+struct TreeBuilder;
+
+impl Builder for TreeBuilder {
+    type Node = Expr;
+    const NEEDS_VALUES: bool = true;
+    fn num(&mut self, q: Option<Rational>) -> Expr {
+        Expr::Num(q.unwrap_or_default())
+    }
+    fn sym(&mut self, name: &str) -> Expr {
+        Expr::Sym(name.to_string())
+    }
+    fn neg(&mut self, e: Expr) -> Expr {
+        // Fold negative literals so "-1/2" prints back as it was read.
+        match e {
+            Expr::Num(ref q) => Expr::Num(-Rational::from(q)),
+            e => Expr::Neg(Box::new(e)),
+        }
+    }
+    fn binary(&mut self, op: u8, a: Expr, b: Expr) -> Expr {
+        let (a, b) = (Box::new(a), Box::new(b));
+        match op {
+            b'+' => Expr::Add(a, b),
+            b'-' => Expr::Sub(a, b),
+            b'*' => Expr::Mul(a, b),
+            _ => Expr::Div(a, b),
+        }
+    }
+    fn pow(&mut self, base: Expr, k: i32) -> Expr {
+        Expr::Pow(Box::new(base), k)
+    }
+}
+
+/// Operations below a node, and whether the node is a number.
+#[derive(Clone, Copy)]
+struct Count {
+    ops: usize,
+    num: bool,
+}
+
+struct OpCounter;
+
+impl Builder for OpCounter {
+    type Node = Count;
+    const NEEDS_VALUES: bool = false;
+    fn num(&mut self, _: Option<Rational>) -> Count {
+        Count { ops: 0, num: true }
+    }
+    fn sym(&mut self, _: &str) -> Count {
+        Count { ops: 0, num: false }
+    }
+    fn neg(&mut self, e: Count) -> Count {
+        if e.num {
+            e
+        } else {
+            Count {
+                ops: e.ops + 1,
+                num: false,
+            }
+        }
+    }
+    fn binary(&mut self, _: u8, a: Count, b: Count) -> Count {
+        Count {
+            ops: a.ops + b.ops + 1,
+            num: false,
+        }
+    }
+    fn pow(&mut self, base: Count, k: i32) -> Count {
+        Count {
+            ops: base.ops + (k.unsigned_abs() as usize).saturating_sub(1) + usize::from(k < 0),
+            num: false,
+        }
+    }
+}
+
+struct Parser<'a, B> {
     src: &'a [u8],
     pos: usize,
     depth: usize,
+    b: B,
 }
 
-impl Parser<'_> {
+impl<B: Builder> Parser<'_, B> {
     fn err(&self, msg: &str) -> ParseError {
         ParseError {
             offset: self.pos,
@@ -391,19 +498,16 @@ impl Parser<'_> {
         Ok(())
     }
 
-    fn expr(&mut self) -> Result<Expr, ParseError> {
+    fn expr(&mut self) -> Result<B::Node, ParseError> {
         self.enter()?;
         let mut lhs = self.term()?;
         loop {
             self.skip_ws();
             match self.peek() {
-                Some(b'+') => {
+                Some(op @ (b'+' | b'-')) => {
                     self.pos += 1;
-                    lhs = Expr::Add(Box::new(lhs), Box::new(self.term()?));
-                }
-                Some(b'-') => {
-                    self.pos += 1;
-                    lhs = Expr::Sub(Box::new(lhs), Box::new(self.term()?));
+                    let rhs = self.term()?;
+                    lhs = self.b.binary(op, lhs, rhs);
                 }
                 _ => break,
             }
@@ -412,18 +516,15 @@ impl Parser<'_> {
         Ok(lhs)
     }
 
-    fn term(&mut self) -> Result<Expr, ParseError> {
+    fn term(&mut self) -> Result<B::Node, ParseError> {
         let mut lhs = self.unary()?;
         loop {
             self.skip_ws();
             match self.peek() {
-                Some(b'*') => {
+                Some(op @ (b'*' | b'/')) => {
                     self.pos += 1;
-                    lhs = Expr::Mul(Box::new(lhs), Box::new(self.unary()?));
-                }
-                Some(b'/') => {
-                    self.pos += 1;
-                    lhs = Expr::Div(Box::new(lhs), Box::new(self.unary()?));
+                    let rhs = self.unary()?;
+                    lhs = self.b.binary(op, lhs, rhs);
                 }
                 _ => break,
             }
@@ -431,7 +532,7 @@ impl Parser<'_> {
         Ok(lhs)
     }
 
-    fn unary(&mut self) -> Result<Expr, ParseError> {
+    fn unary(&mut self) -> Result<B::Node, ParseError> {
         self.skip_ws();
         match self.peek() {
             Some(b'-') => {
@@ -439,11 +540,7 @@ impl Parser<'_> {
                 self.enter()?;
                 let e = self.unary()?;
                 self.depth -= 1;
-                // Fold negative literals so "-1/2" prints back as it was read.
-                Ok(match e {
-                    Expr::Num(ref q) => Expr::Num(-Rational::from(q)),
-                    e => Expr::Neg(Box::new(e)),
-                })
+                Ok(self.b.neg(e))
             }
             Some(b'+') => {
                 self.pos += 1;
@@ -456,13 +553,13 @@ impl Parser<'_> {
         }
     }
 
-    fn power(&mut self) -> Result<Expr, ParseError> {
+    fn power(&mut self) -> Result<B::Node, ParseError> {
         let base = self.atom()?;
         self.skip_ws();
         if self.peek() == Some(b'^') {
             self.pos += 1;
             let k = self.exponent()?;
-            return Ok(Expr::Pow(Box::new(base), k));
+            return Ok(self.b.pow(base, k));
         }
         Ok(base)
     }
@@ -518,7 +615,7 @@ impl Parser<'_> {
         Ok(if neg { -k } else { k })
     }
 
-    fn atom(&mut self) -> Result<Expr, ParseError> {
+    fn atom(&mut self) -> Result<B::Node, ParseError> {
         self.skip_ws();
         match self.peek() {
             None => Err(self.err("unexpected end of expression")),
@@ -539,26 +636,28 @@ impl Parser<'_> {
                     self.pos += 1;
                 }
                 let name = std::str::from_utf8(&self.src[start..self.pos]).unwrap_or("");
-                Ok(Expr::Sym(name.to_string()))
+                Ok(self.b.sym(name))
             }
             Some(_) => Err(self.err(&format!("unexpected `{}`", self.peek_char()))),
         }
     }
 
-    fn number(&mut self) -> Result<Expr, ParseError> {
+    fn number(&mut self) -> Result<B::Node, ParseError> {
         let start = self.pos;
-        let mut int_digits = String::new();
-        let mut frac_digits = String::new();
-        while let Some(c @ b'0'..=b'9') = self.peek() {
-            int_digits.push(c as char);
+        while matches!(self.peek(), Some(b'0'..=b'9')) {
             self.pos += 1;
         }
+        let int_digits = start..self.pos;
+        let mut frac_digits = self.pos..self.pos;
+        let mut plain = true;
         if self.peek() == Some(b'.') {
+            plain = false;
             self.pos += 1;
-            while let Some(c @ b'0'..=b'9') = self.peek() {
-                frac_digits.push(c as char);
+            let fs = self.pos;
+            while matches!(self.peek(), Some(b'0'..=b'9')) {
                 self.pos += 1;
             }
+            frac_digits = fs..self.pos;
         }
         if int_digits.is_empty() && frac_digits.is_empty() {
             self.pos = start;
@@ -566,6 +665,7 @@ impl Parser<'_> {
         }
         let mut exp10: i64 = 0;
         if matches!(self.peek(), Some(b'e' | b'E')) {
+            plain = false;
             let save = self.pos;
             self.pos += 1;
             let neg = match self.peek() {
@@ -608,7 +708,13 @@ impl Parser<'_> {
         if matches!(self.peek(), Some(c) if c == b'_' || c.is_ascii_alphabetic()) {
             return Err(self.err("a number may not run into a name (write `2*x`, not `2x`)"));
         }
-        let all = format!("{int_digits}{frac_digits}");
+        if plain && !B::NEEDS_VALUES {
+            // An integer literal's value has no more digits than the
+            // literal, which was bounded above: nothing left to check.
+            return Ok(self.b.num(None));
+        }
+        let text = |r: std::ops::Range<usize>| std::str::from_utf8(&self.src[r]).unwrap_or("");
+        let all = format!("{}{}", text(int_digits), text(frac_digits.clone()));
         let mantissa: Integer = all.parse().unwrap_or_default();
         let scale = exp10 - frac_digits.len() as i64;
         let ten = Integer::from(10);
@@ -628,7 +734,7 @@ impl Parser<'_> {
                 "numeric literal whose value needs more than {MAX_LITERAL_LEN} digits"
             )));
         }
-        Ok(Expr::Num(q))
+        Ok(self.b.num(Some(q)))
     }
 }
 

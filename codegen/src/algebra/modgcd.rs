@@ -454,9 +454,12 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
         rng: 0x5eed,
     };
     let (ar, br) = (reduce(a, p), reduce(b, p));
+    let degs = |x: &Poly| -> Vec<u32> { (0..n).map(|k| x.degree(k).unwrap_or(0)).collect() };
+    let (dega, degb) = (degs(a), degs(b));
+    let max_deg: Vec<u32> = dega.iter().zip(&degb).map(|(x, y)| *x.max(y)).collect();
     let mut out = vec![0; n];
     for (k, slot) in out.iter_mut().enumerate() {
-        let (da, db) = (a.degree(k).unwrap_or(0), b.degree(k).unwrap_or(0));
+        let (da, db) = (dega[k], degb[k]);
         let trivial = da.min(db);
         if trivial == 0 {
             continue;
@@ -464,13 +467,27 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
         *slot = trivial;
         for _ in 0..3 {
             let pt: Vec<u64> = (0..n).map(|_| ctx.point()).collect();
+            // Power tables: one multiplication per factor instead of a
+            // square-and-multiply per term and variable (this function was
+            // 8 % of `derive --json` on a dense 6-state system).
+            let pows: Vec<Vec<u64>> = (0..n)
+                .map(|j| {
+                    let top = max_deg[j] as usize;
+                    let mut t = Vec::with_capacity(top + 1);
+                    t.push(1u64);
+                    for e in 1..=top {
+                        t.push(mulm(t[e - 1], pt[j], p));
+                    }
+                    t
+                })
+                .collect();
             let image = |x: &MPoly| -> UPoly {
                 let mut u = vec![0u64; 0];
                 for &(key, c) in x {
                     let mut v = c;
-                    for (j, &xj) in pt.iter().enumerate() {
+                    for (j, pj) in pows.iter().enumerate() {
                         if j != k {
-                            v = mulm(v, powm(xj, ring.exp(key, j) as u64, p), p);
+                            v = mulm(v, pj[ring.exp(key, j) as usize], p);
                         }
                     }
                     let e = ring.exp(key, k) as usize;

@@ -291,6 +291,17 @@ proptest! {
     }
 
     #[test]
+    fn op_count_without_tree_matches_the_tree(e in expr_strategy(), x in poly_strategy(5), y in nonzero(4)) {
+        let tree = |s: &str| Expr::parse(s).map(|e| crate::derive::form::count_ops(&e));
+        let src = e.to_string();
+        prop_assert_eq!(Expr::count_ops_of_source(&src).ok(), tree(&src).ok());
+        let Ok(r) = RationalFunction::new(&x, &y) else { return Ok(()) };
+        for s in [r.to_string(), crate::derive::form::factored(&r), format!("-({r})^(-3)"), format!("-(2)*-3.5e1/{r}")] {
+            prop_assert_eq!(Expr::count_ops_of_source(&s).ok(), tree(&s).ok(), "{}", s);
+        }
+    }
+
+    #[test]
     fn gcd_matches_reference(x in small_poly_strategy(), y in small_poly_strategy(), g in small_poly_strategy()) {
         let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
         prop_assert_eq!(gcd_u(&xg, &yg), gcd_reference(&xg, &yg));

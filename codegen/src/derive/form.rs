@@ -45,7 +45,8 @@ pub fn count_ops(e: &Expr) -> usize {
 /// Operation count of a printed expression (0 if it does not parse, which
 /// the round-trip tests rule out).
 pub fn ops_of(printed: &str) -> usize {
-    Expr::parse(printed).map(|e| count_ops(&e)).unwrap_or(0)
+    // The same count as `count_ops(&Expr::parse(printed)?)`, without the tree.
+    Expr::count_ops_of_source(printed).unwrap_or(0)
 }
 
 /// The factors of `p` with multiplicities, `p = c · Π fᵢ^eᵢ`, the `fᵢ`
