@@ -443,6 +443,13 @@ fn lex_lc(a: &Poly) -> &Integer {
 /// Upper bounds for the degree of gcd(a, b) in each ring variable, from
 /// univariate images at a random point modulo a prime. Variables that occur
 /// in only one input get 0.
+///
+/// One point serves every variable: each term's value at the point is
+/// computed once, and the image in `x_k` divides out `x_k`'s power (the
+/// coordinates are nonzero mod p). This function was 6–8 % of `derive
+/// --json` on a 6-state system when every variable evaluated every term
+/// again. A point at which an input loses degree in `x_k` gives no bound for
+/// `x_k`; up to three points are tried, then the trivial bound stays.
 fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
     let ring = &a.ring;
     let n = ring.nvars();
@@ -456,55 +463,60 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
     let (ar, br) = (reduce(a, p), reduce(b, p));
     let degs = |x: &Poly| -> Vec<u32> { (0..n).map(|k| x.degree(k).unwrap_or(0)).collect() };
     let (dega, degb) = (degs(a), degs(b));
-    let max_deg: Vec<u32> = dega.iter().zip(&degb).map(|(x, y)| *x.max(y)).collect();
-    let mut out = vec![0; n];
-    for (k, slot) in out.iter_mut().enumerate() {
-        let (da, db) = (dega[k], degb[k]);
-        let trivial = da.min(db);
-        if trivial == 0 {
-            continue;
+    let max_deg: Vec<usize> = dega
+        .iter()
+        .zip(&degb)
+        .map(|(x, y)| *x.max(y) as usize)
+        .collect();
+    let mut out: Vec<u32> = dega.iter().zip(&degb).map(|(x, y)| *x.min(y)).collect();
+    let mut open: Vec<usize> = (0..n).filter(|&k| out[k] > 0).collect();
+    for _ in 0..3 {
+        if open.is_empty() {
+            break;
         }
-        *slot = trivial;
-        for _ in 0..3 {
-            let pt: Vec<u64> = (0..n).map(|_| ctx.point()).collect();
-            // Power tables: one multiplication per factor instead of a
-            // square-and-multiply per term and variable (this function was
-            // 8 % of `derive --json` on a dense 6-state system).
-            let pows: Vec<Vec<u64>> = (0..n)
-                .map(|j| {
-                    let top = max_deg[j] as usize;
-                    let mut t = Vec::with_capacity(top + 1);
-                    t.push(1u64);
-                    for e in 1..=top {
-                        t.push(mulm(t[e - 1], pt[j], p));
-                    }
-                    t
+        let pt: Vec<u64> = (0..n).map(|_| ctx.point()).collect();
+        let table = |x: u64, top: usize| -> Vec<u64> {
+            let mut t = Vec::with_capacity(top + 1);
+            t.push(1u64);
+            for e in 1..=top {
+                t.push(mulm(t[e - 1], x, p));
+            }
+            t
+        };
+        let pows: Vec<Vec<u64>> = (0..n).map(|j| table(pt[j], max_deg[j])).collect();
+        let inv_pows: Vec<Vec<u64>> = open
+            .iter()
+            .map(|&k| table(invm(pt[k], p), max_deg[k]))
+            .collect();
+        // Value of every term at the point.
+        let values = |x: &MPoly| -> Vec<u64> {
+            x.iter()
+                .map(|&(key, c)| {
+                    (0..n).fold(c, |v, j| mulm(v, pows[j][ring.exp(key, j) as usize], p))
                 })
-                .collect();
-            let image = |x: &MPoly| -> UPoly {
-                let mut u = vec![0u64; 0];
-                for &(key, c) in x {
-                    let mut v = c;
-                    for (j, pj) in pows.iter().enumerate() {
-                        if j != k {
-                            v = mulm(v, pj[ring.exp(key, j) as usize], p);
-                        }
-                    }
-                    let e = ring.exp(key, k) as usize;
-                    if u.len() <= e {
-                        u.resize(e + 1, 0);
-                    }
-                    u[e] = (u[e] + v) % p;
-                }
-                u_trim(&mut u);
-                u
-            };
-            let (ua, ub) = (image(&ar), image(&br));
-            if u_deg(&ua) == da as usize && u_deg(&ub) == db as usize {
-                *slot = u_deg(&u_gcd(&ua, &ub, p)) as u32;
-                break;
+                .collect()
+        };
+        let (va, vb) = (values(&ar), values(&br));
+        let image = |x: &MPoly, vals: &[u64], k: usize, inv: &[u64], top: usize| -> UPoly {
+            let mut u = vec![0u64; top + 1];
+            for (&(key, _), &v) in x.iter().zip(vals) {
+                let e = ring.exp(key, k) as usize;
+                u[e] = (u[e] + mulm(v, inv[e], p)) % p;
+            }
+            u_trim(&mut u);
+            u
+        };
+        let mut still_open = Vec::new();
+        for (&k, inv) in open.iter().zip(&inv_pows) {
+            let ua = image(&ar, &va, k, inv, max_deg[k]);
+            let ub = image(&br, &vb, k, inv, max_deg[k]);
+            if u_deg(&ua) == dega[k] as usize && u_deg(&ub) == degb[k] as usize {
+                out[k] = u_deg(&u_gcd(&ua, &ub, p)) as u32;
+            } else {
+                still_open.push(k);
             }
         }
+        open = still_open;
     }
     out
 }

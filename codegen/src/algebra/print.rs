@@ -9,7 +9,7 @@ use super::expr::Expr;
 use super::poly::Poly;
 use super::rational::RationalFunction;
 use super::ring::Ring;
-use rug::{Integer, Rational};
+use rug::{Assign, Integer, Rational};
 use std::fmt::{self, Write};
 
 #[derive(Clone, Copy, PartialEq)]
@@ -39,68 +39,87 @@ fn latex_var(name: &str) -> String {
     }
 }
 
-/// The monomial part of a term (`None` for the constant monomial).
-fn monomial(ring: &Ring, m: u128, style: Style) -> Option<String> {
-    let mut parts = Vec::new();
+/// Appends the monomial part of a term; false (nothing written) for the
+/// constant monomial.
+fn write_monomial(out: &mut String, ring: &Ring, m: u128, style: Style) -> bool {
+    let mut first = true;
     for (k, name) in ring.vars().iter().enumerate() {
         let e = ring.exp(m, k);
-        let v = match style {
-            Style::Plain => name.clone(),
-            Style::Latex => latex_var(name),
-        };
-        match (e, style) {
-            (0, _) => {}
-            (1, _) => parts.push(v),
-            (_, Style::Plain) => parts.push(format!("{v}^{e}")),
-            (_, Style::Latex) => parts.push(format!("{v}^{{{e}}}")),
+        if e == 0 {
+            continue;
+        }
+        if !first {
+            out.push(match style {
+                Style::Plain => '*',
+                Style::Latex => ' ',
+            });
+        }
+        first = false;
+        match style {
+            Style::Plain => out.push_str(name),
+            Style::Latex => out.push_str(&latex_var(name)),
+        }
+        if e > 1 {
+            let _ = match style {
+                Style::Plain => write!(out, "^{e}"),
+                Style::Latex => write!(out, "^{{{e}}}"),
+            };
         }
     }
-    if parts.is_empty() {
-        None
-    } else {
-        Some(parts.join(match style {
-            Style::Plain => "*",
-            Style::Latex => " ",
-        }))
-    }
+    !first
 }
 
-fn magnitude(q: &Rational, style: Style) -> String {
-    match style {
-        Style::Plain => format!("{}", Rational::from(q.abs_ref())),
-        Style::Latex if *q.denom() == 1 => format!("{}", Integer::from(q.numer().abs_ref())),
-        Style::Latex => format!(
-            "\\frac{{{}}}{{{}}}",
-            Integer::from(q.numer().abs_ref()),
-            q.denom()
-        ),
-    }
+/// Appends `|n/d|` (`d > 0`).
+fn write_magnitude(out: &mut String, n: &Integer, d: &Integer, style: Style) {
+    let n = n.as_abs();
+    let _ = match style {
+        _ if *d == 1 => write!(out, "{}", *n),
+        Style::Plain => write!(out, "{}/{d}", *n),
+        Style::Latex => write!(out, "\\frac{{{}}}{{{d}}}", *n),
+    };
 }
 
-/// `scale · p`, terms in the engine's order.
+/// `scale · p`, terms in the engine's order. Written in place, with no
+/// rational arithmetic per term when the coefficients stay integral (the
+/// common case: printing was a fifth of `derive --json` on large gains).
 fn sum(p: &Poly, scale: &Rational, style: Style) -> String {
     if p.is_zero() || *scale == 0 {
         return "0".into();
     }
     let mut out = String::new();
+    let integral = p.den == 1 && *scale.denom() == 1;
+    let mut q = Rational::new();
+    let mut n = Integer::new();
     for i in 0..p.nterms() {
-        let q = p.coeff_q(i) * scale;
-        let neg = q < 0;
+        let (num, den): (&Integer, &Integer) = if integral {
+            n.assign(&p.terms[i].1 * scale.numer());
+            (&n, scale.denom())
+        } else {
+            q.assign(&p.terms[i].1);
+            q /= &p.den;
+            q *= scale;
+            (q.numer(), q.denom())
+        };
+        let neg = *num < 0;
         match (i, neg) {
             (0, true) => out.push('-'),
             (0, false) => {}
             (_, true) => out.push_str(" - "),
             (_, false) => out.push_str(" + "),
         }
-        match monomial(&p.ring, p.terms[i].0, style) {
-            None => out.push_str(&magnitude(&q, style)),
-            Some(m) => {
-                if q.clone().abs() != 1 {
-                    out.push_str(&magnitude(&q, style));
-                    out.push(if style == Style::Plain { '*' } else { ' ' });
-                }
-                out.push_str(&m);
-            }
+        let unit = *den == 1 && (*num == 1 || *num == -1);
+        if p.terms[i].0 == 0 {
+            write_magnitude(&mut out, num, den, style);
+            continue;
+        }
+        let mark = out.len();
+        if !unit {
+            write_magnitude(&mut out, num, den, style);
+            out.push(if style == Style::Plain { '*' } else { ' ' });
+        }
+        if !write_monomial(&mut out, &p.ring, p.terms[i].0, style) {
+            out.truncate(mark);
+            write_magnitude(&mut out, num, den, style);
         }
     }
     out

@@ -104,6 +104,22 @@ impl RationalFunction {
         ))
     }
 
+    /// `num / den` for coprime `num` and `den` (`den` nonzero), without the
+    /// gcd [`RationalFunction::new`] takes; the caller guarantees
+    /// coprimality (checked in debug builds).
+    pub fn from_coprime_parts(num: &Poly, den: &Poly) -> Result<RationalFunction, AlgebraError> {
+        num.check_ring(den)?;
+        if den.is_zero() {
+            return Err(AlgebraError::DivisionByZero);
+        }
+        debug_assert!(num.is_zero() || gcd_u(num, den).is_one());
+        Ok(RationalFunction::from_coprime(
+            Rational::from(1),
+            num.clone(),
+            den.clone(),
+        ))
+    }
+
     /// Parses the expression syntax (docs/contract.md) in `ring`.
     pub fn parse(ring: &Arc<Ring>, src: &str) -> Result<RationalFunction, AlgebraError> {
         RationalFunction::from_expr(ring, &Expr::parse(src)?)

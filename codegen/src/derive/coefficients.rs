@@ -57,7 +57,9 @@ pub fn rehome_rf(
 ) -> Result<RationalFunction, AlgebraError> {
     let num = rehome(&r.numer_with_content(), target)?;
     let den = rehome(r.denom(), target)?;
-    RationalFunction::new(&num, &den)
+    // Renaming variables keeps numerator and denominator coprime: only the
+    // sign and content normalization depend on the ring's order.
+    RationalFunction::from_coprime_parts(&num, &den)
 }
 
 /// Splits a gain derived with symbolic poles `poles` (variables of its
