@@ -24,7 +24,10 @@ process after the other:
   rational polynomials (`Matrix.solve`, every operation canonical),
   in-process.
 
-Medians of `--repeat` runs (default 3). Every output is checked exactly
+Medians of `--repeat` runs (default 3), CPU time (user + system; for
+polesynth that of the child process) and wall time: on a shared machine
+the wall time of a short process is mostly waiting for a core, so the
+ratio is taken on CPU time. Every output is checked exactly
 equal to FLINT's (cross-multiplied numerators and denominators in FLINT),
 polesynth's printed forms read back by a small parser of the spec syntax.
 Specs with a parameter in a denominator are skipped (the peer routes here
@@ -33,6 +36,7 @@ take polynomial entries).
 
 import argparse
 import json
+import resource
 import statistics
 import subprocess
 import sys
@@ -270,15 +274,21 @@ def symbolica_derive(spec, ps):
     return [str(-w[i, 0]) for i in range(n)]
 
 
-def polesynth_run(path, name):
-    t = time.perf_counter()
+def child_cpu():
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def polesynth_run(binary, path, name):
+    """(wall, CPU) seconds of one whole `derive --json` process, and its output."""
+    c, t = child_cpu(), time.perf_counter()
     out = subprocess.run(
-        [str(POLESYNTH), "derive", str(path), "--json", "--poles", name],
+        [binary, "derive", str(path), "--json", "--poles", name],
         check=True,
         capture_output=True,
         text=True,
     ).stdout
-    return time.perf_counter() - t, json.loads(out)
+    return time.perf_counter() - t, child_cpu() - c, json.loads(out)
 
 
 def same(ctx, printed, num, den):
@@ -287,12 +297,14 @@ def same(ctx, printed, num, den):
 
 
 def timed(fn, repeat):
-    times, result = [], None
+    """Median wall and CPU seconds of `fn` in this process, and its result."""
+    walls, cpus, result = [], [], None
     for _ in range(repeat):
-        t = time.perf_counter()
+        c, t = time.process_time(), time.perf_counter()
         result = fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times), result
+        walls.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
+    return statistics.median(walls), statistics.median(cpus), result
 
 
 def ms(t):
@@ -304,30 +316,40 @@ def main():
     ap.add_argument("cases", nargs="*", default=DEFAULT_CASES, help="SPEC:POLESET (bench/specs/SPEC.toml)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-symbolica", action="store_true")
+    ap.add_argument("--polesynth", default=str(POLESYNTH), help="the binary to time")
     args = ap.parse_args()
-    print("| case | polesynth `derive --json` (ms) | FLINT (ms) | Symbolica (ms) | polesynth / FLINT |")
+    print(
+        "| case | polesynth `derive --json` CPU (wall) ms | FLINT CPU (wall) ms "
+        "| Symbolica CPU (wall) ms | polesynth / FLINT (CPU) |"
+    )
     print("|---|---:|---:|---:|---:|")
     for case in args.cases:
         spec_name, set_name = case.split(":")
         path = ROOT / "bench" / "specs" / f"{spec_name}.toml"
         spec = load(path)
         ps = pole_set(spec, set_name)
-        times = []
+        walls, cpus = [], []
         for _ in range(args.repeat):
-            t, doc = polesynth_run(path, set_name)
-            times.append(t)
-        t_ps = statistics.median(times)
+            w, c, doc = polesynth_run(args.polesynth, path, set_name)
+            walls.append(w)
+            cpus.append(c)
+        w_ps, c_ps = statistics.median(walls), statistics.median(cpus)
         printed = [row[0] for row in doc["gains"][set_name]["matrix"]]
-        t_fl, (ctx, ref) = timed(lambda: flint_derive(spec, ps), args.repeat)
+        w_fl, c_fl, (ctx, ref) = timed(lambda: flint_derive(spec, ps), args.repeat)
         ok = all(same(ctx, s, n, d) for s, (n, d) in zip(printed, ref))
-        t_sy = None
+        sy_cell = "—"
         if symbolica is not None and not args.no_symbolica:
-            t_sy, sy = timed(lambda: symbolica_derive(spec, ps), args.repeat)
+            w_sy, c_sy, sy = timed(lambda: symbolica_derive(spec, ps), args.repeat)
             ok = ok and all(same(ctx, s, n, d) for s, (n, d) in zip(sy, ref))
+            sy_cell = f"{ms(c_sy)} ({ms(w_sy)})"
         if not ok:
             print(f"{case}: OUTPUTS DIFFER", file=sys.stderr)
             sys.exit(1)
-        print(f"| {spec_name} {set_name} | {ms(t_ps)} | {ms(t_fl)} | {ms(t_sy)} | {t_ps / t_fl:.2g}× |", flush=True)
+        print(
+            f"| {spec_name} {set_name} | {ms(c_ps)} ({ms(w_ps)}) | {ms(c_fl)} ({ms(w_fl)}) "
+            f"| {sy_cell} | {c_ps / c_fl:.2g}× |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ use super::ring::{Mono, Ring};
 use super::AlgebraError;
 use rug::{Integer, Rational};
 use std::cmp::Ordering;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BinaryHeap};
 use std::sync::Arc;
 
 /// A sparse polynomial over Q in the variables of a [`Ring`].
@@ -244,6 +244,15 @@ impl Poly {
         self.terms.iter().map(|(m, _)| self.ring.exp(*m, k)).max()
     }
 
+    /// Smallest exponent of variable `k` over the terms (`None` for zero or
+    /// an out-of-range `k`): `x_k` to this power divides `self`.
+    pub fn min_exponent(&self, k: usize) -> Option<u32> {
+        if k >= self.ring.nvars() {
+            return None;
+        }
+        self.terms.iter().map(|(m, _)| self.ring.exp(*m, k)).min()
+    }
+
     /// The terms in the engine's order (decreasing graded lex) as
     /// `(exponents, coefficient)`.
     pub fn terms(&self) -> Vec<(Vec<u32>, Rational)> {
@@ -462,23 +471,54 @@ impl Poly {
             p.normalize_den();
             return Ok(p);
         }
-        // Accumulate in a map keyed by monomial: products of sparse
-        // polynomials collide a lot, and the map keeps one Integer per
-        // distinct monomial (add_mul in place, no temporaries).
-        let mut acc: BTreeMap<Mono, Integer> = BTreeMap::new();
-        for (ma, ca) in &big.terms {
-            super::budget::work(small.terms.len());
-            super::budget::terms(acc.len());
-            for (mb, cb) in &small.terms {
-                let m = self
-                    .ring
-                    .mono_mul(*ma, *mb)
-                    .ok_or(AlgebraError::ExponentOverflow)?;
-                *acc.entry(m).or_default() += ca * cb;
+        // Heap merge (Johnson; Monagan–Pearce): one cursor per term of the
+        // smaller factor walks the larger one, the heap yields the products
+        // in decreasing order, and equal monomials accumulate in one Integer
+        // by add-mul. No map nodes and no temporaries: the BTreeMap this
+        // replaced spent most of its time in the allocator.
+        let (s, b) = (&small.terms, &big.terms);
+        let mut heap: BinaryHeap<(Mono, u32, u32)> = BinaryHeap::with_capacity(s.len());
+        for (i, (ms, _)) in s.iter().enumerate() {
+            let m = self
+                .ring
+                .mono_mul(*ms, b[0].0)
+                .ok_or(AlgebraError::ExponentOverflow)?;
+            heap.push((m, i as u32, 0));
+        }
+        let mut terms: Vec<(Mono, Integer)> = Vec::new();
+        let mut acc = Integer::new();
+        let mut since_check = 0usize;
+        while let Some(&(m, _, _)) = heap.peek() {
+            while let Some(&(mt, i, j)) = heap.peek() {
+                if mt != m {
+                    break;
+                }
+                let (i, j) = (i as usize, j as usize);
+                acc += &s[i].1 * &b[j].1;
+                if j + 1 < b.len() {
+                    let next = self
+                        .ring
+                        .mono_mul(s[i].0, b[j + 1].0)
+                        .ok_or(AlgebraError::ExponentOverflow)?;
+                    if let Some(mut top) = heap.peek_mut() {
+                        *top = (next, i as u32, (j + 1) as u32);
+                    }
+                } else {
+                    heap.pop();
+                }
+                since_check += 1;
+            }
+            if acc != 0 {
+                terms.push((m, std::mem::take(&mut acc)));
+            }
+            if since_check >= s.len() {
+                super::budget::work(since_check);
+                super::budget::terms(terms.len());
+                since_check = 0;
             }
         }
-        super::budget::terms(acc.len());
-        let terms = acc.into_iter().rev().filter(|(_, c)| *c != 0).collect();
+        super::budget::work(since_check);
+        super::budget::terms(terms.len());
         let mut p = Poly {
             ring: self.ring.clone(),
             terms,

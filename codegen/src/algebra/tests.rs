@@ -302,6 +302,20 @@ proptest! {
     }
 
     #[test]
+    fn heap_product_matches_the_sum_of_all_term_products(x in poly_strategy(12), y in poly_strategy(12)) {
+        let r = x.ring().clone();
+        let mut all = Vec::new();
+        for (mx, cx) in &x.terms {
+            for (my, cy) in &y.terms {
+                all.push((r.mono_mul(*mx, *my).unwrap(), rug::Integer::from(cx * cy)));
+            }
+        }
+        let den = rug::Integer::from(&x.den * &y.den);
+        let reference = Poly::from_int_terms(&r, all, den);
+        prop_assert_eq!(x.try_mul(&y).unwrap(), reference);
+    }
+
+    #[test]
     fn gcd_matches_reference(x in small_poly_strategy(), y in small_poly_strategy(), g in small_poly_strategy()) {
         let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
         prop_assert_eq!(gcd_u(&xg, &yg), gcd_reference(&xg, &yg));

@@ -56,30 +56,6 @@ pub fn ops_of(printed: &str) -> usize {
 /// multiplicity is the number of layers it divides, and refining the layers
 /// into a coprime basis keeps factors of different multiplicity apart.
 pub fn factor_multiplicities(p: &Poly) -> (Rational, Vec<(Poly, u32)>) {
-    // The entries of a gain, and the coefficients of its `laurent` splits,
-    // mostly share a few denominators: remembering the last ones took the
-    // factoring from 40 % of `derive --json` (randrat_6_4 deadbeat) to noise.
-    thread_local! {
-        static RECENT: std::cell::RefCell<Vec<FactorMemo>> = const { std::cell::RefCell::new(Vec::new()) };
-    }
-    if let Some(hit) =
-        RECENT.with_borrow(|m| m.iter().find(|(q, _)| q == p).map(|(_, f)| f.clone()))
-    {
-        return hit;
-    }
-    let f = factor_multiplicities_uncached(p);
-    RECENT.with_borrow_mut(|m| {
-        if m.len() == 32 {
-            m.remove(0);
-        }
-        m.push((p.clone(), f.clone()));
-    });
-    f
-}
-
-type FactorMemo = (Poly, (Rational, Vec<(Poly, u32)>));
-
-fn factor_multiplicities_uncached(p: &Poly) -> (Rational, Vec<(Poly, u32)>) {
     let mut layers: Vec<Poly> = Vec::new();
     let mut rest = p.clone();
     while !rest.is_constant() {
@@ -211,7 +187,7 @@ fn join_terms(terms: &[String]) -> String {
 pub fn laurent(r: &RationalFunction, k: usize) -> Option<String> {
     let ring = r.ring().clone();
     let den = r.denom();
-    let e = den.terms().iter().map(|(m, _)| m[k]).min()?;
+    let e = den.min_exponent(k)?;
     if den.coefficients_in(k).len() != 1 {
         return None;
     }
