@@ -12,28 +12,6 @@ use crate::spec::{PoleSpec, PoleValue, Spec, Synthesis};
 use rug::Rational;
 use std::path::Path;
 
-/// An upper bound on the bits of an expression's value at a point whose
-/// coordinates have at most `sym_bits` bits (numerator plus denominator),
-/// or `None` when it exceeds `limit`: exact evaluation of a tower such as
-/// `((9^1000)^1000)^1000` is not something to attempt in a fuzz iteration.
-fn eval_bits(e: &Expr, sym_bits: u64, limit: u64) -> Option<u64> {
-    let bits = match e {
-        Expr::Num(q) => u64::from(q.numer().significant_bits() + q.denom().significant_bits()),
-        Expr::Sym(_) => sym_bits,
-        Expr::Neg(a) => eval_bits(a, sym_bits, limit)?,
-        Expr::Pow(a, k) => {
-            eval_bits(a, sym_bits, limit)?.saturating_mul(u64::from(k.unsigned_abs()))
-        }
-        Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
-            // a/b + c/d = (ad + bc)/bd: bits add, plus one for the sum.
-            eval_bits(a, sym_bits, limit)?
-                .saturating_add(eval_bits(b, sym_bits, limit)?)
-                .saturating_add(1)
-        }
-    };
-    (bits <= limit).then_some(bits)
-}
-
 /// Target (a): the expression parser. Any text either fails to parse with
 /// an error or parses to a tree whose printed form parses back, prints
 /// identically (printing is a fixed point) and evaluates to the same exact
@@ -64,7 +42,9 @@ pub fn expr_parser(data: &[u8]) {
         printed,
         "printing `{text}` is not a fixed point"
     );
-    if eval_bits(&e, 8, 1 << 16).is_some() {
+    // Exact evaluation of a tower such as `((9^1000)^1000)^1000` is not
+    // something to attempt in a fuzz iteration.
+    if e.value_bits_bound(&|_| 8) <= 1 << 16 {
         let env = |s: &str| {
             // A deterministic value per symbol name, none of them 0 or ±1.
             let h = s

@@ -367,9 +367,10 @@ pub type Values = [(String, Rational)];
 fn eval_entry(e: &Expr, values: &Values) -> Result<Rational, crate::algebra::expr::EvalError> {
     let limit = crate::spec::MAX_CONSTANT_BITS;
     let bits = e.value_bits_bound(&|name| {
-        values.iter().find(|(n, _)| n == name).map_or(0, |(_, v)| {
-            u64::from(v.numer().significant_bits() + v.denom().significant_bits())
-        })
+        values
+            .iter()
+            .find(|(n, _)| n == name)
+            .map_or(0, |(_, v)| crate::algebra::expr::rational_bits(v))
     });
     if bits > limit {
         return Err(crate::algebra::expr::EvalError::TooLarge { bits, limit });

@@ -250,7 +250,7 @@ impl Expr {
     /// 4·10^8 bits — gigabytes of work — which a caller can refuse first.
     pub fn value_bits_bound(&self, sym_bits: &dyn Fn(&str) -> u64) -> u64 {
         match self {
-            Expr::Num(q) => u64::from(q.numer().significant_bits() + q.denom().significant_bits()),
+            Expr::Num(q) => rational_bits(q),
             Expr::Sym(s) => sym_bits(s),
             Expr::Neg(a) => a.value_bits_bound(sym_bits),
             Expr::Pow(a, k) => a
@@ -736,6 +736,13 @@ impl<B: Builder> Parser<'_, B> {
         }
         Ok(self.b.num(Some(q)))
     }
+}
+
+/// The size of an exact value in bits, numerator plus denominator: the
+/// measure every size bound of the crate (spec limits, evaluation refusals,
+/// the fuzz targets) is stated in.
+pub fn rational_bits(q: &Rational) -> u64 {
+    u64::from(q.numer().significant_bits()) + u64::from(q.denom().significant_bits())
 }
 
 #[cfg(test)]

@@ -1,6 +1,5 @@
 //! `polesynth derive SPEC [--json | --latex | --markdown] [--poles NAME]`.
 
-use super::place::convention;
 use super::progress::Progress;
 use super::{CliError, DeriveArgs};
 use crate::derive::budget::Budget;
@@ -75,13 +74,6 @@ pub fn run(args: &DeriveArgs, out: &mut String) -> Result<(), CliError> {
     Ok(())
 }
 
-pub(super) fn gain_symbol(s: Synthesis) -> &'static str {
-    match s {
-        Synthesis::Observer => "L",
-        Synthesis::Controller => "K",
-    }
-}
-
 fn write_json(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
     let mut map = Map::new();
     for g in gains {
@@ -114,7 +106,7 @@ fn write_json(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
     let doc = json!({
         "name": spec.name,
         "synthesis": spec.synthesis.as_str(),
-        "convention": convention(spec.synthesis),
+        "convention": spec.synthesis.convention(),
         "gains": Value::Object(map),
     });
     let _ = writeln!(out, "{doc}");
@@ -149,14 +141,14 @@ pub(crate) fn names_line(spec: &Spec, n: &form::NamedForms, g: &DerivedGain) -> 
 }
 
 fn write_text(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
-    let sym = gain_symbol(spec.synthesis);
+    let sym = spec.synthesis.gain_name();
     let _ = writeln!(
         out,
         "{} ({}): {}, convention {}",
         spec.name,
         spec.path.display(),
         spec.synthesis.as_str(),
-        convention(spec.synthesis)
+        spec.synthesis.convention()
     );
     for g in gains {
         let _ = writeln!(out);
@@ -333,7 +325,7 @@ fn coefficient_summary(spec: &Spec, g: &DerivedGain) -> Option<CoefficientSummar
         return None;
     }
     let n = cf.per_coefficient.len();
-    let sym = gain_symbol(spec.synthesis);
+    let sym = spec.synthesis.gain_name();
     let mut text = String::new();
     let poles = &g.arguments[spec.parameters.len()..];
     let _ = writeln!(
@@ -392,14 +384,14 @@ fn latex_matrix(g: &DerivedGain) -> String {
 }
 
 fn write_latex(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
-    let sym = gain_symbol(spec.synthesis);
+    let sym = spec.synthesis.gain_name();
     for g in gains {
         let _ = writeln!(
             out,
             "% {} / {}: {}",
             spec.name,
             g.pole_set,
-            convention(spec.synthesis)
+            spec.synthesis.convention()
         );
         let _ = writeln!(
             out,
@@ -414,12 +406,14 @@ fn write_latex(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
 }
 
 fn write_markdown(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
-    let sym = gain_symbol(spec.synthesis);
+    let sym = spec.synthesis.gain_name();
     let _ = writeln!(out, "# `{}`: closed-form gains\n", spec.name);
     let _ = writeln!(
         out,
         "Convention: the gain places the spectrum of ${}$.\n",
-        convention(spec.synthesis).replace("eig", "\\operatorname{eig}")
+        spec.synthesis
+            .convention()
+            .replace("eig", "\\operatorname{eig}")
     );
     for g in gains {
         let _ = writeln!(out, "## Pole set `{}`\n", g.pole_set);

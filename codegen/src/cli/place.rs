@@ -8,14 +8,6 @@ use rug::Rational;
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 
-/// The convention string of docs/contract.md.
-pub fn convention(s: Synthesis) -> &'static str {
-    match s {
-        Synthesis::Observer => "eig(A + L C)",
-        Synthesis::Controller => "eig(A + B K)",
-    }
-}
-
 fn located(spec: &Spec, key: &str, table_key: &str, message: &str) -> CliError {
     let line = spec.line_of(key).or_else(|| spec.line_of(table_key));
     let at = line.map(|l| format!(":{l}")).unwrap_or_default();
@@ -194,7 +186,7 @@ fn write_json(
             Synthesis::Controller => "controller",
         }),
     );
-    doc.insert("convention".into(), json!(convention(spec.synthesis)));
+    doc.insert("convention".into(), json!(spec.synthesis.convention()));
     doc.insert("values".into(), Value::Object(vals));
     doc.insert("gains".into(), Value::Object(gains));
     if !skipped.is_empty() {
@@ -228,7 +220,7 @@ fn write_text(
         "{} ({}): convention {}, gain {gain_name} ({shape_note})",
         spec.name,
         spec.path.display(),
-        convention(spec.synthesis)
+        spec.synthesis.convention()
     );
     let vals: Vec<String> = values.iter().map(|(n, v)| format!("{n} = {v}")).collect();
     let _ = writeln!(out, "at {}", vals.join(", "));
@@ -258,7 +250,7 @@ fn write_text(
                 let _ = writeln!(
                     out,
                     "  characteristic polynomial of {} (exact, with this f64 gain): max coefficient error {:.3e} (relative {:.3e})",
-                    convention(spec.synthesis).trim_start_matches("eig"),
+                    spec.synthesis.convention().trim_start_matches("eig"),
                     p.charpoly_abs_error,
                     p.charpoly_rel_error
                 );

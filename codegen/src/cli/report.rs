@@ -6,9 +6,8 @@
 //! the same kind of stale check, so a pole change shows up as a readable
 //! diff of formulas, conditions and figures.
 
-use super::derive::{derive_all, gain_symbol, write_conditioning};
+use super::derive::{derive_all, write_conditioning};
 use super::generate::{default_specs, write_or_check, Output};
-use super::place::convention;
 use super::{CliError, ReportArgs};
 use crate::algebra::expr::Expr;
 use crate::algebra::{Poly, RationalFunction};
@@ -62,7 +61,7 @@ fn margin(f: &Poly, point: &[Rational]) -> Option<(Rational, f64)> {
 }
 
 fn section(spec: &Spec, g: &DerivedGain, point: Option<&[Rational]>, out: &mut String) {
-    let sym = gain_symbol(spec.synthesis);
+    let sym = spec.synthesis.gain_name();
     let _ = writeln!(out, "## Pole set `{}`\n", g.pole_set);
     let _ = writeln!(
         out,
@@ -186,7 +185,9 @@ pub fn render(spec: &Spec, budget: &Budget) -> Result<String, CliError> {
         "Synthesis: {}; the gain places the spectrum of ${}$. Parameters, in the \
          generated functions' order: {}.\n",
         spec.synthesis.as_str(),
-        convention(spec.synthesis).replace("eig", "\\operatorname{eig}"),
+        spec.synthesis
+            .convention()
+            .replace("eig", "\\operatorname{eig}"),
         spec.parameters
             .iter()
             .map(|p| match spec.values.iter().find(|(n, _)| n == p) {

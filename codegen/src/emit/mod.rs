@@ -65,12 +65,8 @@ pub struct Unit {
     pub spec_file: String,
     /// SHA-256 of the spec file's text, hex.
     pub spec_hash: String,
-    /// `"observer"` or `"controller"`.
-    pub synthesis: String,
-    /// `eig(A + L C)` or `eig(A + B K)`.
-    pub convention: String,
-    /// `L` or `K`.
-    pub gain_name: String,
+    /// Observer or controller: the convention and the gain's name.
+    pub synthesis: crate::spec::Synthesis,
     pub functions: Vec<Function>,
     /// The observer update `x̂⁺ = A x̂ + L (C x̂ − y)` (observer specs).
     pub step: Option<StepProgram>,
@@ -195,19 +191,11 @@ pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, EmitError> {
         .as_ref()
         .map(|s| ast::step(&spec.emit, s))
         .transpose()?;
-    let observer = spec.synthesis == crate::spec::Synthesis::Observer;
     Ok(Unit {
         name: spec.name.clone(),
         spec_file: display_path(&spec.path),
         spec_hash: sha256_hex(&spec.source),
-        synthesis: spec.synthesis.as_str().to_string(),
-        convention: if observer {
-            "eig(A + L C)"
-        } else {
-            "eig(A + B K)"
-        }
-        .to_string(),
-        gain_name: if observer { "L" } else { "K" }.to_string(),
+        synthesis: spec.synthesis,
         functions,
         step,
         step_ast,
@@ -283,7 +271,9 @@ pub fn provenance(unit: &Unit) -> Vec<String> {
         format!("Spec file SHA-256: {}", unit.spec_hash),
         format!(
             "Synthesis: {}; the gain {} places the spectrum of {}.",
-            unit.synthesis, unit.gain_name, unit.convention
+            unit.synthesis.as_str(),
+            unit.synthesis.gain_name(),
+            unit.synthesis.convention()
         ),
         format!(
             "Return codes: 0 success; -1 a NaN/infinite input or an overflowed gain entry; -(2 + i) \
@@ -307,7 +297,7 @@ pub fn function_doc(unit: &Unit, f: &Function) -> Vec<String> {
         format!(
             "Pole set `{}`: {} ({}x{}, row-major), arguments ({}).",
             f.pole_set,
-            unit.gain_name,
+            unit.synthesis.gain_name(),
             p.rows,
             p.cols,
             p.arguments.join(", ")
@@ -346,7 +336,7 @@ pub fn step_doc(unit: &Unit, s: &StepProgram) -> Vec<String> {
              parameters ({}); {g} is the gain of any pole set ({n}x{m}, row-major). \
              x_next may be the same array as x.",
             p.arguments[..s.parameters].join(", "),
-            g = unit.gain_name,
+            g = unit.synthesis.gain_name(),
             n = s.n,
             m = s.m,
         ),

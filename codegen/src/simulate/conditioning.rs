@@ -37,7 +37,7 @@ pub const DEFAULT_SIGMA: f64 = 1e-3;
 const MAX_HORIZON: usize = 400;
 /// Largest entry size (numerator plus denominator bits) of an exact power
 /// `F^k` before the transient search stops.
-const MAX_POWER_BITS: u32 = 1 << 15;
+const MAX_POWER_BITS: u64 = 1 << 15;
 /// Largest n the report is computed for (the Lyapunov system has
 /// n(n+1)/2 exact unknowns).
 pub const MAX_STATES: usize = 12;
@@ -110,7 +110,7 @@ pub fn analyze(a: &QMatrix, c: &QMatrix, l: &QMatrix) -> Conditioning {
         let bits = power
             .iter()
             .flatten()
-            .map(|x| x.numer().significant_bits() + x.denom().significant_bits())
+            .map(crate::algebra::expr::rational_bits)
             .max()
             .unwrap_or(0);
         if bits > MAX_POWER_BITS {

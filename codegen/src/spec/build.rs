@@ -1243,26 +1243,19 @@ fn shorten(text: &str) -> String {
 /// Upper bounds on (degree in the symbols, bits of the constants) reached
 /// while evaluating `e`. Recursive: called only after the depth check.
 fn cost(e: &Expr) -> (u64, u64) {
+    (degree_bound(e), e.value_bits_bound(&|_| 0))
+}
+
+/// An upper bound on the total degree of `e` in its symbols, counting
+/// through powers (`(h^10)^10` has degree 100).
+fn degree_bound(e: &Expr) -> u64 {
     match e {
-        Expr::Num(q) => (
-            0,
-            u64::from(q.numer().significant_bits()) + u64::from(q.denom().significant_bits()),
-        ),
-        Expr::Sym(_) => (1, 0),
-        Expr::Neg(a) => cost(a),
-        Expr::Pow(a, k) => {
-            let (d, b) = cost(a);
-            let k = u64::from(k.unsigned_abs());
-            (d.saturating_mul(k), b.saturating_mul(k))
-        }
-        Expr::Add(a, b) | Expr::Sub(a, b) => {
-            let ((da, ba), (db, bb)) = (cost(a), cost(b));
-            (da.max(db), ba.saturating_add(bb).saturating_add(1))
-        }
-        Expr::Mul(a, b) | Expr::Div(a, b) => {
-            let ((da, ba), (db, bb)) = (cost(a), cost(b));
-            (da.saturating_add(db), ba.saturating_add(bb))
-        }
+        Expr::Num(_) => 0,
+        Expr::Sym(_) => 1,
+        Expr::Neg(a) => degree_bound(a),
+        Expr::Pow(a, k) => degree_bound(a).saturating_mul(u64::from(k.unsigned_abs())),
+        Expr::Add(a, b) | Expr::Sub(a, b) => degree_bound(a).max(degree_bound(b)),
+        Expr::Mul(a, b) | Expr::Div(a, b) => degree_bound(a).saturating_add(degree_bound(b)),
     }
 }
 

@@ -146,6 +146,23 @@ impl Synthesis {
             Synthesis::Controller => "controller",
         }
     }
+
+    /// The spectrum the gain places, as every output states it (the
+    /// `convention` of docs/contract.md).
+    pub fn convention(self) -> &'static str {
+        match self {
+            Synthesis::Observer => "eig(A + L C)",
+            Synthesis::Controller => "eig(A + B K)",
+        }
+    }
+
+    /// The gain's name: `L` (n×m) for an observer, `K` (m×n) for a controller.
+    pub fn gain_name(self) -> &'static str {
+        match self {
+            Synthesis::Observer => "L",
+            Synthesis::Controller => "K",
+        }
+    }
 }
 
 /// A validated spec.
