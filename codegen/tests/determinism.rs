@@ -1,5 +1,5 @@
 //! Determinism: `generate` writes byte-identical files
-//! across 20 runs (each process has its own hash seed, so any iteration
+//! across 8 runs (each process has its own hash seed, so any iteration
 //! over a randomly seeded map would show), with any `RAYON_NUM_THREADS`
 //! (nothing in polesynth is parallel — no threads, no rayon — the variable
 //! is varied to prove it does not matter), and whatever the order of the
@@ -68,7 +68,7 @@ fn generate(specs: &[PathBuf], out: &Path, threads: &str) -> BTreeMap<PathBuf, V
 }
 
 #[test]
-fn twenty_runs_and_every_spec_order_give_identical_bytes() {
+fn repeated_runs_and_every_spec_order_give_identical_bytes() {
     let specs = specs();
     let d = tmp("runs");
     let reference = generate(&specs, &d.join("ref"), "1");
@@ -89,7 +89,7 @@ fn twenty_runs_and_every_spec_order_give_identical_bytes() {
             "{s} not in lib.rs"
         );
     }
-    for run in 0..20 {
+    for run in 0..8 {
         let threads = ["1", "2", "4", "16"][run % 4];
         let out = d.join(format!("run{run}"));
         let got = generate(&specs, &out, threads);

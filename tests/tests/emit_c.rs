@@ -131,19 +131,22 @@ fn harness_source(cases: &[Case], sizes: &[usize]) -> String {
 /// Compiles the generated C (strict flags) with the harness, once.
 fn harness() -> &'static PathBuf {
     static EXE: OnceLock<PathBuf> = OnceLock::new();
-    EXE.get_or_init(|| {
-        let cs = cases();
-        let sizes: Vec<usize> = cs
-            .iter()
-            .map(|c| derived(c).1.gain.iter().flatten().count())
-            .collect();
-        support::build_harness("emit_c", &harness_source(&cs, &sizes))
-    })
+    EXE.get_or_init(|| support::build_harness("emit_c", &harness_for_every_case()))
+}
+
+/// The harness source for [`cases`], the gain sizes read off the derivations.
+fn harness_for_every_case() -> String {
+    let cs = cases();
+    let sizes: Vec<usize> = cs
+        .iter()
+        .map(|c| derived(c).1.gain.iter().flatten().count())
+        .collect();
+    harness_source(&cs, &sizes)
 }
 
 /// Runs the harness on `(function index, argument bits)` calls.
 fn run(calls: &[(usize, Vec<u64>)]) -> Vec<(i32, Vec<u64>)> {
-    support::run_harness(harness(), calls)
+    support::run_harness_with(&support::HOST, harness(), calls)
 }
 
 const SENTINEL64: u64 = 0x7ff4dead7ff4dead;
@@ -586,6 +589,20 @@ fn exact_inputs(x: &[f64], single: bool) -> Vec<Rational> {
         .collect()
 }
 
+/// The harness line for function `k` at `x`: the f64 function's index and
+/// bits, or the f32 twin's (index shifted by the number of cases, `x`
+/// rounded to binary32).
+fn harness_call(cs: &[Case], k: usize, x: &[f64], single: bool) -> (usize, Vec<u64>) {
+    if single {
+        (
+            k + cs.len(),
+            x.iter().map(|v| u64::from((*v as f32).to_bits())).collect(),
+        )
+    } else {
+        (k, x.iter().map(|v| v.to_bits()).collect())
+    }
+}
+
 /// Calls the C (f64 or f32) and Rust versions of `case` at `points`, and
 /// checks, for every call: a documented code, the same code and bits in C
 /// and Rust, nothing written on a rejection and, on return 0, only finite
@@ -600,16 +617,7 @@ fn call_both(
     let case = &cs[k];
     let calls: Vec<(usize, Vec<u64>)> = points
         .iter()
-        .map(|x| {
-            if single {
-                (
-                    k + cs.len(),
-                    x.iter().map(|v| u64::from((*v as f32).to_bits())).collect(),
-                )
-            } else {
-                (k, x.iter().map(|v| v.to_bits()).collect())
-            }
-        })
+        .map(|x| harness_call(cs, k, x, single))
         .collect();
     let mut out = Vec::with_capacity(points.len());
     for (x, (rc, bits)) in points.iter().zip(run(&calls)) {
@@ -655,6 +663,26 @@ fn call_both(
     out
 }
 
+/// One point of the hostile sweep: on or near a validity condition, a
+/// plausible point, or a plausible point with hostile arguments; `true`
+/// when the point is plausible as drawn.
+fn sweep_point(case: &Case, g: &DerivedGain, rng: &mut ChaCha8Rng) -> (Vec<f64>, bool) {
+    let ncond = g.conditions.len();
+    let base = plausible(case, rng);
+    match rng.gen_range(0..8) {
+        0 | 1 if ncond > 0 => {
+            let ci = rng.gen_range(0..ncond);
+            (near_condition(g, ci, &base, rng), false)
+        }
+        2 => (base, true),
+        _ => {
+            let x: Vec<f64> = base.iter().map(|&p| hostile_arg(rng, p)).collect();
+            let plain = x == base;
+            (x, plain)
+        }
+    }
+}
+
 /// Every generated gain function, in C and in Rust, f64 and f32, on
 /// hostile inputs — NaN, ±∞, ±0, subnormals, the format's extremes,
 /// arbitrary bit patterns, magnitudes 10^±300 and points on or a few ulps
@@ -687,24 +715,8 @@ fn sweep_hostile_inputs_documented_codes_and_the_contract() {
             while done < n {
                 let m = chunk.min(n - done);
                 done += m;
-                let tagged: Vec<(Vec<f64>, bool)> = (0..m)
-                    .map(|_| {
-                        let base = plausible(case, &mut rng);
-                        match rng.gen_range(0..8) {
-                            0 | 1 if ncond > 0 => {
-                                let ci = rng.gen_range(0..ncond as usize);
-                                (near_condition(&g, ci, &base, &mut rng), false)
-                            }
-                            2 => (base, true),
-                            _ => {
-                                let x: Vec<f64> =
-                                    base.iter().map(|&p| hostile_arg(&mut rng, p)).collect();
-                                let plain = x == base;
-                                (x, plain)
-                            }
-                        }
-                    })
-                    .collect();
+                let tagged: Vec<(Vec<f64>, bool)> =
+                    (0..m).map(|_| sweep_point(case, &g, &mut rng)).collect();
                 let points: Vec<Vec<f64>> = tagged.iter().map(|(x, _)| x.clone()).collect();
                 let results = call_both(&cs, k, &points, single, ncond);
                 for ((x, plain), (rc, values)) in tagged.iter().zip(results) {
@@ -965,4 +977,73 @@ fn adversarial_search_never_breaks_the_contract() {
         }
     }
     println!("{report}");
+}
+
+/// The contract's and the certificates' assumptions — IEEE binary64 and
+/// binary32, round to nearest, no contraction into FMA — checked on two
+/// other architectures: the generated C, built by Debian's cross compilers
+/// (`gcc-arm-linux-gnueabihf`, `gcc-aarch64-linux-gnu`) under the same
+/// strict flags and run under `qemu-user`, returns the same code and the
+/// same bits in every entry (or leaves the same sentinel) as on x86-64, for
+/// every call of a hostile sweep of every gain function in both formats.
+/// Where the packages are missing the test says so and passes, unless
+/// `POLESYNTH_REQUIRE_CROSS` is set (`.ci/run` installs them and sets it).
+#[test]
+fn other_architectures_return_the_same_bits_as_x86_64() {
+    const POINTS: usize = 2_000;
+    let required = std::env::var_os("POLESYNTH_REQUIRE_CROSS").is_some();
+    let cs = cases();
+    let mut calls = Vec::new();
+    for (k, case) in cs.iter().enumerate() {
+        let (_, g) = derived(case);
+        let mut rng = ChaCha8Rng::seed_from_u64(0xa4c4 + k as u64);
+        for single in [false, true] {
+            for _ in 0..POINTS {
+                let (x, _) = sweep_point(case, &g, &mut rng);
+                calls.push(harness_call(&cs, k, &x, single));
+            }
+        }
+    }
+    let host = run(&calls);
+    let accepted = host.iter().filter(|(rc, _)| *rc == 0).count();
+    let source = harness_for_every_case();
+    for tc in &support::CROSS {
+        if !tc.available() {
+            assert!(
+                !required,
+                "{} or {} is missing (POLESYNTH_REQUIRE_CROSS is set)",
+                tc.cc,
+                tc.runner.unwrap_or("-")
+            );
+            eprintln!(
+                "skipped {}: {} or its emulator is not installed",
+                tc.name, tc.cc
+            );
+            continue;
+        }
+        let exe = support::build_harness_with(tc, "emit_c", &source);
+        let theirs = support::run_harness_with(tc, &exe, &calls);
+        assert_eq!(theirs.len(), host.len(), "{}: answers missing", tc.name);
+        let differing: Vec<usize> = (0..host.len()).filter(|&i| theirs[i] != host[i]).collect();
+        if let Some(&i) = differing.first() {
+            panic!(
+                "{}: {} of {} calls differ from x86-64; first: function {} at {:x?}: \
+                 x86-64 {:x?}, {} {:x?}",
+                tc.name,
+                differing.len(),
+                calls.len(),
+                calls[i].0,
+                calls[i].1,
+                host[i],
+                tc.name,
+                theirs[i]
+            );
+        }
+        println!(
+            "{}: {} calls ({accepted} accepted, the rest refused with a code) \
+             bit-identical to x86-64",
+            tc.name,
+            calls.len()
+        );
+    }
 }

@@ -205,6 +205,15 @@ fn build_harness() -> PathBuf {
 /// Runs the harness; units 0 and 1 are the f64 updates of roll/yaw and
 /// pitch, 2 and 3 their f32 updates (inputs rounded to float).
 fn run_c(exe: &Path, calls: &[(u8, Vec<f64>)]) -> Vec<(i32, Vec<u64>)> {
+    run_c_with(&support::HOST, exe, calls)
+}
+
+/// [`run_c`] for a harness built with another toolchain.
+fn run_c_with(
+    tc: &support::Toolchain,
+    exe: &Path,
+    calls: &[(u8, Vec<f64>)],
+) -> Vec<(i32, Vec<u64>)> {
     let calls: Vec<(usize, Vec<u64>)> = calls
         .iter()
         .map(|(unit, v)| {
@@ -216,7 +225,7 @@ fn run_c(exe: &Path, calls: &[(u8, Vec<f64>)]) -> Vec<(i32, Vec<u64>)> {
             (*unit as usize, bits)
         })
         .collect();
-    support::run_harness(exe, &calls)
+    support::run_harness_with(tc, exe, &calls)
 }
 
 /// The f32 update of unit `unit % 2` at `v` rounded to float.
@@ -648,4 +657,52 @@ fn hostile_inputs_never_write_non_finite_values_and_keep_the_contract() {
          {accepted:?}, worst error / (max tau + floor) {worst:?} (units: roll_yaw, pitch, \
          roll_yaw f32, pitch f32)"
     );
+}
+
+/// The updates on two other architectures (Debian's cross compilers under
+/// `qemu-user`, as for the gain functions in `emit_c.rs`): the same codes
+/// and bits as on x86-64 for plausible states, measurements and gains, in
+/// f64 and f32. Skipped with a note where the packages are missing, unless
+/// `POLESYNTH_REQUIRE_CROSS` is set.
+#[test]
+fn other_architectures_update_with_the_same_bits_as_x86_64() {
+    let required = std::env::var_os("POLESYNTH_REQUIRE_CROSS").is_some();
+    let mut rng = ChaCha8Rng::seed_from_u64(0xa4c5);
+    let calls: Vec<(u8, Vec<f64>)> = (0..2000)
+        .map(|i| {
+            let unit = (i % 4) as u8;
+            (unit, plausible(unit % 2, &mut rng))
+        })
+        .collect();
+    let host = run_c(&harness(), &calls);
+    for tc in &support::CROSS {
+        if !tc.available() {
+            assert!(
+                !required,
+                "{} is missing (POLESYNTH_REQUIRE_CROSS is set)",
+                tc.cc
+            );
+            eprintln!(
+                "skipped {}: {} or its emulator is not installed",
+                tc.name, tc.cc
+            );
+            continue;
+        }
+        let exe = support::build_harness_with(tc, "emit_step", HARNESS);
+        let theirs = run_c_with(tc, &exe, &calls);
+        assert_eq!(theirs.len(), host.len(), "{}: answers missing", tc.name);
+        let differing = (0..host.len()).filter(|&i| theirs[i] != host[i]).count();
+        assert_eq!(
+            differing,
+            0,
+            "{}: {differing} of {} updates differ from x86-64",
+            tc.name,
+            calls.len()
+        );
+        println!(
+            "{}: {} updates bit-identical to x86-64",
+            tc.name,
+            calls.len()
+        );
+    }
 }

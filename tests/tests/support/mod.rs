@@ -22,27 +22,90 @@ pub fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
+/// A C toolchain the generated code is built with, and how its programs
+/// run: the host's `gcc`, or a Debian cross compiler whose static programs
+/// run under `qemu-user`.
+pub struct Toolchain {
+    pub name: &'static str,
+    pub cc: &'static str,
+    /// Extra flags for the link (`-static` for a cross target: qemu-user
+    /// then needs no target sysroot).
+    pub link: &'static [&'static str],
+    /// The emulator a program of this toolchain runs under, if any.
+    pub runner: Option<&'static str>,
+}
+
+pub const HOST: Toolchain = Toolchain {
+    name: "x86-64",
+    cc: "gcc",
+    link: &[],
+    runner: None,
+};
+
+/// The cross targets of the bit-identity test: 32-bit ARM with VFP
+/// (hard-float ABI) and AArch64, whose FMA instructions make
+/// `-ffp-contract=off` matter.
+pub const CROSS: [Toolchain; 2] = [
+    Toolchain {
+        name: "armhf",
+        cc: "arm-linux-gnueabihf-gcc",
+        link: &["-static"],
+        runner: Some("qemu-arm"),
+    },
+    Toolchain {
+        name: "aarch64",
+        cc: "aarch64-linux-gnu-gcc",
+        link: &["-static"],
+        runner: Some("qemu-aarch64"),
+    },
+];
+
+impl Toolchain {
+    /// Whether the compiler and the emulator are installed.
+    pub fn available(&self) -> bool {
+        let runs = |program: &str| {
+            Command::new(program)
+                .arg("--version")
+                .output()
+                .map(|o| o.status.success())
+                .unwrap_or(false)
+        };
+        runs(self.cc) && self.runner.is_none_or(runs)
+    }
+}
+
 /// Compiles `generated/c/{pitch,roll_yaw}.c` under [`STRICT`] (no output
 /// at all allowed) and links them with the harness `source` into
 /// `$CARGO_TARGET_TMPDIR/<name>/harness`.
 pub fn build_harness(name: &str, source: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    build_harness_with(&HOST, name, source)
+}
+
+/// [`build_harness`] with another toolchain, into
+/// `$CARGO_TARGET_TMPDIR/<name>-<toolchain>/harness`.
+pub fn build_harness_with(tc: &Toolchain, name: &str, source: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(if tc.runner.is_none() {
+        name.to_string()
+    } else {
+        format!("{name}-{}", tc.name)
+    });
     std::fs::create_dir_all(&dir).unwrap();
     let c_dir = root().join("generated").join("c");
     let mut objs = Vec::new();
     for unit in ["pitch", "roll_yaw"] {
         let obj = dir.join(format!("{unit}.o"));
-        let out = Command::new("gcc")
+        let out = Command::new(tc.cc)
             .args(STRICT)
             .arg("-c")
             .arg(c_dir.join(format!("{unit}.c")))
             .arg("-o")
             .arg(&obj)
             .output()
-            .expect("gcc runs");
+            .expect("the C compiler runs");
         assert!(
             out.status.success() && out.stderr.is_empty(),
-            "generated {unit}.c does not compile cleanly:\n{}",
+            "generated {unit}.c does not compile cleanly with {}:\n{}",
+            tc.cc,
             String::from_utf8_lossy(&out.stderr)
         );
         objs.push(obj);
@@ -50,16 +113,17 @@ pub fn build_harness(name: &str, source: &str) -> PathBuf {
     let src = dir.join("harness.c");
     std::fs::write(&src, source).unwrap();
     let exe = dir.join("harness");
-    let out = Command::new("gcc")
+    let out = Command::new(tc.cc)
         .args(["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Werror"])
         .arg("-I")
         .arg(&c_dir)
         .arg(&src)
         .args(&objs)
+        .args(tc.link)
         .arg("-o")
         .arg(&exe)
         .output()
-        .expect("gcc runs");
+        .expect("the C compiler runs");
     assert!(
         out.status.success(),
         "{}",
@@ -68,9 +132,14 @@ pub fn build_harness(name: &str, source: &str) -> PathBuf {
     exe
 }
 
-/// Runs a harness built by [`build_harness`]: each call is written as one
-/// line `index bits…` (hex), each answer read as `code bits…`.
-pub fn run_harness(exe: &Path, calls: &[(usize, Vec<u64>)]) -> Vec<(i32, Vec<u64>)> {
+/// Runs a harness built by [`build_harness_with`] (under the toolchain's
+/// emulator, if it has one): each call is written as one line
+/// `index bits…` (hex), each answer read as `code bits…`.
+pub fn run_harness_with(
+    tc: &Toolchain,
+    exe: &Path,
+    calls: &[(usize, Vec<u64>)],
+) -> Vec<(i32, Vec<u64>)> {
     use std::io::Write;
     use std::process::Stdio;
     let mut input = String::new();
@@ -81,7 +150,15 @@ pub fn run_harness(exe: &Path, calls: &[(usize, Vec<u64>)]) -> Vec<(i32, Vec<u64
         }
         input.push('\n');
     }
-    let mut child = Command::new(exe)
+    let mut command = match tc.runner {
+        Some(emulator) => {
+            let mut c = Command::new(emulator);
+            c.arg(exe);
+            c
+        }
+        None => Command::new(exe),
+    };
+    let mut child = command
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .spawn()
