@@ -292,7 +292,7 @@ fn derive_reports_the_conditioning_of_each_numeric_pole_set() {
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert!(
         r.stdout
-            .contains("conditioning at the spec's values (white measurement noise σ = 1e-3 rad)"),
+            .contains("conditioning at the spec's values (white measurement noise σ = 1e-3 on each output, the spec's [noise])"),
         "{}",
         r.stdout
     );
@@ -439,4 +439,42 @@ fn torques_act_on_the_rigid_body_and_noise_needs_its_table() {
     ]);
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("[noise]"), "{}", r.stderr);
+}
+
+/// Nothing about the sensor is assumed: a spec without `[noise]` gets its
+/// error stds per unit of measurement noise and no verdict; `simulate
+/// --noise` states them for the σ given, and the stds scale with it.
+#[test]
+fn conditioning_noise_comes_from_the_spec_or_the_command_line() {
+    let r = run(&["derive", "tests/data/gyro_bias.toml"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(
+        r.stdout
+            .contains("white measurement noise σ = 1 on each output, in the outputs' units"),
+        "{}",
+        r.stdout
+    );
+    assert!(!r.stdout.contains("usable"), "{}", r.stdout);
+    let std_of = |sigma: &str| -> f64 {
+        let r = run(&[
+            "simulate",
+            "specs/pitch.toml",
+            "--poles",
+            "smooth",
+            "--steps",
+            "3",
+            "--json",
+            "--noise",
+            sigma,
+        ]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+        let c = &v["channels"][0]["conditioning"];
+        assert_eq!(c["sigma_source"], "option");
+        c["error_std"]["theta"].as_f64().unwrap()
+    };
+    let (one, two) = (std_of("1e-3"), std_of("2e-3"));
+    // Each std is g·σ in f64, one rounding each: the ratio is 2 within a
+    // few ulps.
+    assert!((two / one - 2.0).abs() < 1e-12, "{one:e} {two:e}");
 }

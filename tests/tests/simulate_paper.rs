@@ -306,7 +306,8 @@ fn deadbeat_is_not_usable_with_a_noisy_sensor() {
     let rep = simulate::conditioning(&chs[0]).expect("n ≤ 12");
     let g = rep.noise_gain.expect("stable");
     let wx = 1; // (gamma, omega_x, psi, omega_y)
-    let sigma = simulate::conditioning::DEFAULT_SIGMA;
+                // σ = 1e-3 rad, the spec's [noise] measurement std.
+    let sigma = 1e-3;
     // ω_x error std per the exact Lyapunov solution: 3.27e4 rad/s for
     // σ = 1e-3 rad — six orders above the 5e-3 rad/s being estimated.
     assert!(g[wx] * sigma > 1e4, "{:e}", g[wx] * sigma);

@@ -80,6 +80,20 @@ fn json_has_the_documented_shape() {
     assert!(rec.contains_key("kalman") && rec.contains_key("best_real"));
 }
 
+/// Runs `tune --write` on `spec`, which must succeed.
+fn tune_write(spec: &Path) {
+    let out = polesynth()
+        .args(["tune", "--write"])
+        .arg(spec)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// `--write` on copies of the shipped specs: the written spec loads, keeps
 /// every line of the original in order (comments included),
 /// generates code with the new functions (pitch), and a second `--write` changes
@@ -91,16 +105,7 @@ fn write_round_trip_keeps_every_comment_and_generates() {
         let original = std::fs::read_to_string(spec_path(name)).unwrap();
         let copy = dir.join(name);
         std::fs::write(&copy, &original).unwrap();
-        let out = polesynth()
-            .args(["tune", "--write"])
-            .arg(&copy)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        tune_write(&copy);
         let written = std::fs::read_to_string(&copy).unwrap();
         // Every original line, in order (the new tables go after the last
         // [[poles]] table, before the [noise] table and its comment).
@@ -165,16 +170,7 @@ fn recommended_set_placed_by_derive_is_within_a_tenth_of_a_percent() {
     for name in ["pitch.toml", "roll_yaw.toml"] {
         let copy = dir.join(name);
         std::fs::copy(spec_path(name), &copy).unwrap();
-        let out = polesynth()
-            .args(["tune", "--write"])
-            .arg(&copy)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        tune_write(&copy);
         let spec = Spec::load(&copy).unwrap();
         let vals = values(&spec);
         let problem = NoiseProblem::from_spec(&spec, &vals).unwrap();

@@ -554,17 +554,24 @@ fn trim_q(u: &mut Vec<Rational>) {
     }
 }
 
-fn mul_z(a: &[Integer], b: &[Integer]) -> Vec<Integer> {
+/// The product of two dense univariate polynomials (coefficients from
+/// degree 0), over any coefficient ring: `mul_add(acc, x, y)` is
+/// `acc += x·y` (rug fuses it without a temporary).
+fn convolve<T: Default + Clone>(a: &[T], b: &[T], mul_add: impl Fn(&mut T, &T, &T)) -> Vec<T> {
     if a.is_empty() || b.is_empty() {
         return Vec::new();
     }
-    let mut out = vec![Integer::new(); a.len() + b.len() - 1];
+    let mut out = vec![T::default(); a.len() + b.len() - 1];
     for (i, x) in a.iter().enumerate() {
         for (j, y) in b.iter().enumerate() {
-            out[i + j] += Integer::from(x * y);
+            mul_add(&mut out[i + j], x, y);
         }
     }
     out
+}
+
+fn mul_z(a: &[Integer], b: &[Integer]) -> Vec<Integer> {
+    convolve(a, b, |acc, x, y| *acc += x * y)
 }
 
 fn primitive_z(u: &[Integer]) -> Vec<Integer> {
@@ -614,15 +621,7 @@ fn squarefree_z(u: &[Integer]) -> bool {
 }
 
 fn mul_q(a: &[Rational], b: &[Rational]) -> Vec<Rational> {
-    if a.is_empty() || b.is_empty() {
-        return Vec::new();
-    }
-    let mut out = vec![Rational::new(); a.len() + b.len() - 1];
-    for (i, x) in a.iter().enumerate() {
-        for (j, y) in b.iter().enumerate() {
-            out[i + j] += Rational::from(x * y);
-        }
-    }
+    let mut out = convolve(a, b, |acc, x, y| *acc += Rational::from(x * y));
     trim_q(&mut out);
     out
 }

@@ -4,6 +4,7 @@ use super::progress::Progress;
 use super::{CliError, DeriveArgs};
 use crate::derive::budget::Budget;
 use crate::derive::{self, form, DeriveError, DerivedGain};
+use crate::simulate::conditioning::MeasurementNoise;
 use crate::spec::{Spec, Synthesis};
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
@@ -122,7 +123,7 @@ fn write_json(
             entry["conditioning"] = super::simulate::conditioning_json(
                 &spec.state_names(),
                 &rep,
-                crate::simulate::conditioning::DEFAULT_SIGMA,
+                &spec_measurement_noise(spec),
             );
         }
         map.insert(g.pole_set.clone(), entry);
@@ -310,13 +311,19 @@ fn conditioning_at_values(
     Ok(crate::simulate::conditioning::analyze(&sys.a, &sys.io, &l))
 }
 
+/// The measurement noise of the spec's `[noise]`, or σ = 1 without one.
+fn spec_measurement_noise(spec: &Spec) -> MeasurementNoise {
+    MeasurementNoise::of_stds(spec.noise.as_ref().map(|n| n.measurement.as_slice()))
+}
+
 pub(super) fn write_conditioning(spec: &Spec, g: &DerivedGain, out: &mut String) {
-    use crate::simulate::conditioning::DEFAULT_SIGMA;
+    let noise = spec_measurement_noise(spec);
     match conditioning_at_values(spec, g) {
         Ok(rep) => {
             let _ = writeln!(
                 out,
-                "  conditioning at the spec's values (white measurement noise σ = {DEFAULT_SIGMA:e} rad):"
+                "  conditioning at the spec's values (white measurement noise {}):",
+                noise.describe()
             );
             let states = spec.state_names();
             let text = super::simulate::conditioning_text(
@@ -324,7 +331,7 @@ pub(super) fn write_conditioning(spec: &Spec, g: &DerivedGain, out: &mut String)
                 &g.pole_set,
                 &states,
                 &rep,
-                DEFAULT_SIGMA,
+                noise.sigma,
             );
             for line in text.lines() {
                 let _ = writeln!(out, "  {line}");
@@ -340,7 +347,11 @@ pub(super) fn write_conditioning(spec: &Spec, g: &DerivedGain, out: &mut String)
                         .map_or(0.0, |(_, q)| crate::linalg::rational::to_f64_nearest(q))
                 })
                 .collect();
-            if let Some(v) = super::simulate::verdict(&states, &x0, &rep, DEFAULT_SIGMA) {
+            let verdict = noise
+                .is_physical()
+                .then(|| super::simulate::verdict(&states, &x0, &rep, noise.sigma))
+                .flatten();
+            if let Some(v) = verdict {
                 let _ = writeln!(
                     out,
                     "      verdict (against the spec's [initial] state): {v}"

@@ -7,7 +7,7 @@
 //! observe one rigid body. See [`crate::simulate`].
 
 use super::{parse_assignments, CliError};
-use crate::simulate::conditioning::{self, Conditioning, DEFAULT_SIGMA};
+use crate::simulate::conditioning::{self, Conditioning, MeasurementNoise};
 use crate::simulate::{
     self, plot, Arith, BodyParams, Channel, Disturbances, GainSource, Options, PlantKind, SimError,
     Trace,
@@ -60,9 +60,11 @@ pub struct SimulateArgs {
     /// the table names them); default every state.
     #[arg(long = "states", value_name = "NAMES", value_delimiter = ',')]
     pub states: Vec<String>,
-    /// Measurement noise σ (rad) for the conditioning report.
-    #[arg(long, value_name = "SIGMA", default_value_t = DEFAULT_SIGMA)]
-    pub noise: f64,
+    /// Measurement noise σ, in the outputs' units, for the conditioning
+    /// report [default: the largest std of each spec's `[noise]
+    /// measurement`, or σ = 1 without one].
+    #[arg(long, value_name = "SIGMA")]
+    pub noise: Option<f64>,
     /// RK4 substeps per sample for the nonlinear plant.
     #[arg(long, value_name = "N", default_value_t = simulate::plant::DEFAULT_SUBSTEPS)]
     pub substeps: usize,
@@ -230,10 +232,9 @@ pub fn setup(args: &SimulateArgs) -> Result<(Vec<Spec>, Vec<Channel>, Options), 
             simulate::MAX_STEPS
         )));
     }
-    if !(args.noise.is_finite() && args.noise >= 0.0) {
+    if let Some(sigma) = args.noise.filter(|s| !(s.is_finite() && *s >= 0.0)) {
         return Err(CliError::input(format!(
-            "--noise {}: σ must be finite and ≥ 0",
-            args.noise
+            "--noise {sigma}: σ must be finite and ≥ 0"
         )));
     }
     if args.substeps == 0 || args.substeps > 100_000 {
@@ -909,18 +910,26 @@ pub fn verdict(states: &[String], x0: &[f64], rep: &Conditioning, sigma: f64) ->
     Some(text)
 }
 
+/// The measurement noise a channel's conditioning is stated for: the
+/// `--noise` σ, or the channel's `[noise]`.
+fn channel_noise(ch: &Channel, given: Option<f64>) -> MeasurementNoise {
+    given.map_or_else(
+        || MeasurementNoise::of_stds(ch.noise.as_ref().map(|n| n.measurement_std.as_slice())),
+        MeasurementNoise::given,
+    )
+}
+
 fn write_conditioning(
     channels: &[Channel],
     reports: &[Option<Conditioning>],
-    sigma: f64,
+    given: Option<f64>,
     out: &mut String,
 ) {
     let _ = writeln!(out);
-    let _ = writeln!(
-        out,
-        "conditioning (exact gain; white measurement noise σ = {sigma:e} on each output):"
-    );
+    let _ = writeln!(out, "conditioning (exact gain; white measurement noise):");
     for (ch, rep) in channels.iter().zip(reports) {
+        let noise = channel_noise(ch, given);
+        let sigma = noise.sigma;
         let Some(rep) = rep else {
             let _ = writeln!(
                 out,
@@ -931,6 +940,7 @@ fn write_conditioning(
             );
             continue;
         };
+        let _ = writeln!(out, "  {}/{}: {}", ch.name, ch.pole_set, noise.describe());
         out.push_str(&conditioning_text(
             &ch.name,
             &ch.pole_set,
@@ -943,7 +953,11 @@ fn write_conditioning(
             .iter()
             .map(crate::linalg::rational::to_f64_nearest)
             .collect();
-        if let Some(v) = verdict(&ch.states, &x0, rep, sigma) {
+        let verdict = noise
+            .is_physical()
+            .then(|| verdict(&ch.states, &x0, rep, sigma))
+            .flatten();
+        if let Some(v) = verdict {
             let _ = writeln!(out, "    verdict: {v}");
         }
     }
@@ -992,7 +1006,8 @@ pub fn conditioning_text(
 }
 
 /// The conditioning report as JSON.
-pub fn conditioning_json(states: &[String], rep: &Conditioning, sigma: f64) -> Value {
+pub fn conditioning_json(states: &[String], rep: &Conditioning, noise: &MeasurementNoise) -> Value {
+    let sigma = noise.sigma;
     let std: Option<Map<String, Value>> = rep.noise_gain.as_ref().map(|g| {
         states
             .iter()
@@ -1007,6 +1022,7 @@ pub fn conditioning_json(states: &[String], rep: &Conditioning, sigma: f64) -> V
         "transient_peak_step": rep.peak_step,
         "nilpotent_at": rep.nilpotent_at,
         "sigma": sigma,
+        "sigma_source": noise.source_name(),
         "error_std": std,
     })
 }
@@ -1015,7 +1031,7 @@ fn write_json(
     trace: &Trace,
     channels: &[Channel],
     reports: &[Option<Conditioning>],
-    sigma: f64,
+    given: Option<f64>,
     out: &mut String,
 ) {
     let names = trace.state_names();
@@ -1048,7 +1064,9 @@ fn write_json(
                 "name": c.name,
                 "pole_set": c.pole_set,
                 "states": c.states,
-                "conditioning": r.as_ref().map(|r| conditioning_json(&c.states, r, sigma)),
+                "conditioning": r
+                    .as_ref()
+                    .map(|r| conditioning_json(&c.states, r, &channel_noise(c, given))),
             })
         })
         .collect();

@@ -23,15 +23,102 @@
 //!   conditioning problem even when F has 1e10 entries; the result is
 //!   checked to satisfy the equation exactly.
 //!
-//! The default σ, [`DEFAULT_SIGMA`], is 1e-3 rad: a typical infrared
-//! local-vertical (horizon) sensor's 1σ noise, about 0.06°.
+//! σ comes from the spec ([`MeasurementNoise::of_stds`]): the largest std of
+//! its `[noise] measurement`, or, without a `[noise]` table, σ = 1 in the
+//! outputs' units, so that each printed std is the error per unit of
+//! measurement noise (nothing about the sensor is assumed).
 
 use crate::linalg::rational::{self, QMatrix};
 use nalgebra::DMatrix;
 use rug::Rational;
 
-/// Default measurement noise σ, rad (1σ of a typical local-vertical sensor).
-pub const DEFAULT_SIGMA: f64 = 1e-3;
+/// The white measurement noise, of std σ on each output, a design's
+/// conditioning is stated for, and where σ comes from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeasurementNoise {
+    pub sigma: f64,
+    pub source: NoiseSource,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NoiseSource {
+    /// Given on the command line.
+    Given,
+    /// The spec's `[noise] measurement`, the same std on every output.
+    Spec,
+    /// The largest of the spec's unequal measurement stds. The error
+    /// covariance `P` is monotone in the noise covariance `R` (Loewner
+    /// order: `P = Σ_k F^k L R Lᵀ F^kᵀ`), so `R ≤ σ_max² I` makes each
+    /// printed std an upper bound.
+    SpecLargest,
+    /// No `[noise]` table: σ = 1 in the outputs' units; every std scales
+    /// with the real σ, and no verdict is drawn.
+    Unit,
+}
+
+impl MeasurementNoise {
+    /// From the spec's measurement stds (`None` without a `[noise]` table).
+    pub fn of_stds(stds: Option<&[Rational]>) -> Self {
+        let Some(stds) = stds.filter(|s| !s.is_empty()) else {
+            return MeasurementNoise {
+                sigma: 1.0,
+                source: NoiseSource::Unit,
+            };
+        };
+        let largest = stds.iter().max().expect("not empty");
+        let uniform = stds.iter().all(|s| s == largest);
+        MeasurementNoise {
+            sigma: rational::to_f64_nearest(largest),
+            source: if uniform {
+                NoiseSource::Spec
+            } else {
+                NoiseSource::SpecLargest
+            },
+        }
+    }
+
+    /// σ given by the user (`simulate --noise`).
+    pub fn given(sigma: f64) -> Self {
+        MeasurementNoise {
+            sigma,
+            source: NoiseSource::Given,
+        }
+    }
+
+    /// Whether σ is a real noise level, against which a design can be
+    /// judged usable or not.
+    pub fn is_physical(&self) -> bool {
+        self.source != NoiseSource::Unit
+    }
+
+    /// `σ = … on each output`, with its origin.
+    pub fn describe(&self) -> String {
+        let sigma = self.sigma;
+        match self.source {
+            NoiseSource::Given => format!("σ = {sigma:e} on each output"),
+            NoiseSource::Spec => format!("σ = {sigma:e} on each output, the spec's [noise]"),
+            NoiseSource::SpecLargest => format!(
+                "σ = {sigma:e} on each output, the largest of the spec's [noise] stds: \
+                 the stds below are upper bounds"
+            ),
+            NoiseSource::Unit => {
+                "σ = 1 on each output, in the outputs' units: the spec has no [noise]; \
+                 every std scales with σ"
+                    .to_string()
+            }
+        }
+    }
+
+    /// The source's name in JSON.
+    pub fn source_name(&self) -> &'static str {
+        match self.source {
+            NoiseSource::Given => "option",
+            NoiseSource::Spec => "spec",
+            NoiseSource::SpecLargest => "spec_largest",
+            NoiseSource::Unit => "unit",
+        }
+    }
+}
 
 /// Longest horizon for the transient peak.
 const MAX_HORIZON: usize = 400;

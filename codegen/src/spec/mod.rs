@@ -475,61 +475,6 @@ impl Spec {
             .unwrap_or_else(|| default_state_names(self.n()))
     }
 
-    /// The parameters the gain functions take, in `parameters` order: all
-    /// of them except those that only an observer's input matrix `B`
-    /// mentions (the gain does not depend on B, so adding known inputs to
-    /// a spec leaves its gain functions' signatures as they were). The
-    /// observer update takes every parameter.
-    pub fn gain_parameters(&self) -> Vec<String> {
-        let Some(inputs) = self.inputs() else {
-            return self.parameters.clone();
-        };
-        let mut used: Vec<String> = Vec::new();
-        let mut note = |e: &Expr| {
-            for s in e.symbols() {
-                if !used.iter().any(|u| u == s) {
-                    used.push(s.to_string());
-                }
-            }
-        };
-        self.a.iter().flatten().for_each(&mut note);
-        self.io().iter().flatten().for_each(&mut note);
-        if let Some(d) = &self.discretization {
-            note(&d.step);
-        }
-        for set in &self.pole_sets {
-            match &set.poles {
-                PoleSpec::Values(v) => {
-                    for p in v {
-                        match p {
-                            PoleValue::Real(e) => note(e),
-                            PoleValue::Complex { re, im } => {
-                                note(re);
-                                note(im);
-                            }
-                        }
-                    }
-                }
-                PoleSpec::Coefficients { coefficients, .. } => {
-                    coefficients.iter().for_each(&mut note)
-                }
-                PoleSpec::Symbols(_) => {}
-            }
-        }
-        let only_b: Vec<&str> = inputs
-            .b
-            .iter()
-            .flatten()
-            .flat_map(|e| e.symbols())
-            .filter(|s| !used.iter().any(|u| u == s))
-            .collect();
-        self.parameters
-            .iter()
-            .filter(|p| !only_b.contains(&p.as_str()))
-            .cloned()
-            .collect()
-    }
-
     /// Exact values of all parameters, in `parameters` order, for a numeric
     /// command: `[values]` overridden by `overrides` (from `--set NAME=VALUE`;
     /// VALUE in the expression syntax, a constant). A parameter without a
