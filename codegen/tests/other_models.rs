@@ -105,7 +105,10 @@ fn complex_pairs_with_one_output_are_placed_through_the_polynomial() {
 
 #[test]
 fn simulate_shows_every_state_of_a_three_state_model() {
-    let r = run(&["simulate", GYRO, "--poles", "smooth", "--steps", "40"]);
+    // The spec has no [noise]: the verdict needs a sensor noise, given here.
+    let r = run(&[
+        "simulate", GYRO, "--poles", "smooth", "--steps", "40", "--noise", "1e-3",
+    ]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     for state in ["theta", "omega", "bias"] {
         assert!(
