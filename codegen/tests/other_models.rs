@@ -465,3 +465,40 @@ fn the_rust_of_generate_out_compiles_as_a_crate_by_itself() {
     assert!((first - (0.1 - 45.0) / 100.0).abs() < 1e-15, "{stdout}");
     assert!(stdout.contains("NaN or infinite"), "{stdout}");
 }
+
+/// `derive --json` carries the limits the text prints: for the gyro-bias
+/// model, det O = h³/τ, so observability is lost as τ → ∞ and not as
+/// τ → 0, and some gain entry grows like τ there; with two outputs
+/// (`coupled4`) the loss is not checked (`null`).
+#[test]
+fn derive_json_carries_the_limits() {
+    let d = json(&["derive", GYRO, "--json", "--poles", "deadbeat"]);
+    let tau = &d["gains"]["deadbeat"]["limits"]["tau"];
+    assert_eq!(tau["at_infinity"]["loses_pair"], true, "{tau}");
+    assert_eq!(tau["at_zero"]["loses_pair"], false, "{tau}");
+    let entries = tau["at_infinity"]["entries"].as_array().unwrap();
+    assert_eq!(entries.len(), 3, "L is 3×1");
+    assert!(entries.iter().any(|e| e.as_i64() == Some(1)), "{tau}");
+    let text = run(&["derive", GYRO, "--poles", "deadbeat"]);
+    assert!(text.stdout.contains("tau → ∞:"), "{}", text.stdout);
+    assert!(
+        text.stdout
+            .contains("LOSES observability: det O ~ tau^-1 → 0"),
+        "{}",
+        text.stdout
+    );
+    let two = json(&[
+        "derive",
+        "tests/data/coupled4.toml",
+        "--json",
+        "--poles",
+        "deadbeat",
+    ]);
+    let k = &two["gains"]["deadbeat"]["limits"]["k"];
+    assert!(k["at_zero"]["loses_pair"].is_null(), "{k}");
+    assert_eq!(
+        k["at_zero"]["entries"].as_array().unwrap().len(),
+        8,
+        "L is 4×2"
+    );
+}

@@ -119,6 +119,7 @@ fn write_json(
         if let Some(c) = certificate(spec, g) {
             entry["accuracy"] = super::envelope::accuracy_json(&c);
         }
+        entry["limits"] = crate::derive::limits::json(spec, g);
         if let Ok(rep) = conditioning_at_values(spec, g) {
             entry["conditioning"] = super::simulate::conditioning_json(
                 &spec.state_names(),

@@ -180,6 +180,84 @@ fn power(p: &str, e: i64) -> String {
     }
 }
 
+/// The limits of one pole set's gain: per parameter of the gain, every
+/// nonzero entry's growth, and the growth of det O (of the controllability
+/// matrix for a controller) where that matrix is square.
+pub struct Limits {
+    /// Per gain parameter, in `parameters` order.
+    pub parameters: Vec<ParameterLimits>,
+    /// Whether det O was computed (one output; one input for a controller).
+    pub determinant_checked: bool,
+}
+
+impl Growth {
+    /// The exponent at one end.
+    fn at(&self, at_zero: bool) -> i64 {
+        if at_zero {
+            self.at_zero
+        } else {
+            self.at_infinity
+        }
+    }
+
+    /// Whether f → 0 at that end.
+    fn vanishes(&self, at_zero: bool) -> bool {
+        let e = self.at(at_zero);
+        if at_zero {
+            e > 0
+        } else {
+            e < 0
+        }
+    }
+
+    /// Whether |f| → ∞ at that end.
+    fn unbounded(&self, at_zero: bool) -> bool {
+        let e = self.at(at_zero);
+        if at_zero {
+            e < 0
+        } else {
+            e > 0
+        }
+    }
+}
+
+/// The limits in one parameter.
+pub struct ParameterLimits {
+    pub name: String,
+    /// The growth of each nonzero entry, with its (row, column).
+    pub entries: Vec<((usize, usize), Growth)>,
+    /// det O's growth (`None` when det O is not computed or is 0).
+    pub determinant: Option<Growth>,
+}
+
+/// The limits of `g` (see [`Limits`]).
+pub fn limits(spec: &Spec, g: &DerivedGain) -> Limits {
+    let det_o = determinant(spec).ok().flatten();
+    let parameters = spec
+        .parameters
+        .iter()
+        .filter_map(|name| {
+            let growth = gain_growth(g, name)?;
+            let det = det_o.as_ref().and_then(|d| {
+                let k = d.ring().index_of(name)?;
+                Some(Growth {
+                    at_zero: exponent(d, k, true)?,
+                    at_infinity: exponent(d, k, false)?,
+                })
+            });
+            Some(ParameterLimits {
+                name: name.clone(),
+                entries: growth,
+                determinant: det,
+            })
+        })
+        .collect();
+    Limits {
+        parameters,
+        determinant_checked: det_o.is_some(),
+    }
+}
+
 /// The limits block of `derive` and `report` for one pole set: per
 /// parameter of the gain, each entry's growth as the parameter → 0 and
 /// → ∞, and a flagged loss of observability (controllability) in a limit.
@@ -189,23 +267,23 @@ pub fn text(spec: &Spec, g: &DerivedGain) -> String {
         Synthesis::Observer => ("observability", "O"),
         Synthesis::Controller => ("controllability", "[B, A B, …]"),
     };
-    let det_o = determinant(spec).ok().flatten();
+    let lim = limits(spec, g);
     let mut out = String::new();
     let _ = writeln!(
         out,
         "  limits (one parameter → 0 or → ∞, the others generic and nonzero):"
     );
-    for name in &spec.parameters {
-        let Some(growth) = gain_growth(g, name) else {
-            continue;
-        };
+    for ParameterLimits {
+        name,
+        entries: growth,
+        determinant: det,
+    } in &lim.parameters
+    {
         for (at_zero, end) in [(true, "0"), (false, "∞")] {
             let mut parts: Vec<String> = Vec::new();
-            for ((i, j), gr) in &growth {
-                let e = if at_zero { gr.at_zero } else { gr.at_infinity };
-                let unbounded = if at_zero { e < 0 } else { e > 0 };
-                let vanishes = if at_zero { e > 0 } else { e < 0 };
-                if !unbounded && !vanishes {
+            for ((i, j), gr) in growth {
+                let unbounded = gr.unbounded(at_zero);
+                if !unbounded && !gr.vanishes(at_zero) {
                     continue;
                 }
                 let idx = if g.gain[0].len() == 1 {
@@ -214,23 +292,31 @@ pub fn text(spec: &Spec, g: &DerivedGain) -> String {
                     format!("{},{}", i + 1, j + 1)
                 };
                 let how = if unbounded { "grows" } else { "vanishes" };
-                parts.push(format!("{sym}[{idx}] {how} {}", power(name, e)));
+                parts.push(format!(
+                    "{sym}[{idx}] {how} {}",
+                    power(name, gr.at(at_zero))
+                ));
             }
             let gains = if parts.is_empty() {
                 "every entry bounded and nonzero".to_string()
             } else {
                 parts.join(", ")
             };
-            let lost = det_o
-                .as_ref()
-                .and_then(|d| exponent(d, d.ring().index_of(name)?, at_zero))
-                .filter(|&e| if at_zero { e > 0 } else { e < 0 })
-                .map(|e| format!("; LOSES {}: det {} {} → 0", pair.0, pair.1, power(name, e)))
+            let lost = det
+                .filter(|d| d.vanishes(at_zero))
+                .map(|d| {
+                    format!(
+                        "; LOSES {}: det {} {} → 0",
+                        pair.0,
+                        pair.1,
+                        power(name, d.at(at_zero))
+                    )
+                })
                 .unwrap_or_default();
             let _ = writeln!(out, "    {name} → {end}: {gains}{lost}");
         }
     }
-    if det_o.is_none() {
+    if !lim.determinant_checked {
         let _ = writeln!(
             out,
             "    ({} in a limit: not checked with {} outputs, where {} is not square)",
@@ -240,6 +326,40 @@ pub fn text(spec: &Spec, g: &DerivedGain) -> String {
         );
     }
     out
+}
+
+/// The limits as `derive --json` gives them under `gains.<pole set>.limits`:
+/// per gain parameter, the exponent `e` of `f ~ c p^e` of every entry at
+/// each end (row-major like `matrix`, `null` for an entry that is 0), and
+/// whether the pair loses observability (controllability) there (`null`
+/// where det O is not computed).
+pub fn json(spec: &Spec, g: &DerivedGain) -> serde_json::Value {
+    use serde_json::{json, Map, Value};
+    let lim = limits(spec, g);
+    let cols = g.gain.first().map_or(0, Vec::len);
+    let mut per = Map::new();
+    for ParameterLimits {
+        name,
+        entries: growth,
+        determinant: det,
+    } in &lim.parameters
+    {
+        let mut at = Map::new();
+        for (at_zero, key) in [(true, "at_zero"), (false, "at_infinity")] {
+            let mut entries = vec![Value::Null; g.gain.len() * cols];
+            for ((i, j), gr) in growth {
+                entries[i * cols + j] = json!(gr.at(at_zero));
+            }
+            let loses = if lim.determinant_checked {
+                json!(det.is_some_and(|d| d.vanishes(at_zero)))
+            } else {
+                Value::Null
+            };
+            at.insert(key.into(), json!({"entries": entries, "loses_pair": loses}));
+        }
+        per.insert(name.clone(), Value::Object(at));
+    }
+    Value::Object(per)
 }
 
 #[cfg(test)]
