@@ -31,17 +31,22 @@ pub enum GainError {
     /// too close to a cancellation, or intermediate values under- or
     /// overflow).
     Inaccurate,
+    /// An input of a fast path over the envelope (`<set>_envelope`) lies
+    /// outside the box its certificate covers, or is NaN.
+    OutsideEnvelope,
 }
 
 impl GainError {
     /// The C return code: −1 for non-finite input, −(2 + index) for a
-    /// condition (index ≤ 32764), −32767 for an unproved accuracy — every
-    /// code fits a 16-bit `int`.
+    /// condition (index ≤ 32764), −32767 for an unproved accuracy, −32768
+    /// for an input outside a fast path's box — every code fits a 16-bit
+    /// `int`.
     pub const fn code(self) -> i32 {
         match self {
             GainError::NonFinite => -1,
             GainError::Condition(i) => -2 - i as i32,
             GainError::Inaccurate => -32767,
+            GainError::OutsideEnvelope => -32768,
         }
     }
 
@@ -50,6 +55,7 @@ impl GainError {
         match code {
             -1 => Some(GainError::NonFinite),
             -32767 => Some(GainError::Inaccurate),
+            -32768 => Some(GainError::OutsideEnvelope),
             c if c <= -2 && c >= -2 - 32764 => Some(GainError::Condition((-2 - c) as u16)),
             _ => None,
         }
@@ -66,6 +72,9 @@ impl core::fmt::Display for GainError {
             GainError::Inaccurate => {
                 f.write_str("the error bound does not prove the stated accuracy")
             }
+            GainError::OutsideEnvelope => {
+                f.write_str("an input lies outside the certified envelope, or is NaN")
+            }
         }
     }
 }
@@ -80,10 +89,14 @@ mod tests {
 
     #[test]
     fn codes_are_negative_distinct_and_invertible() {
-        let mut seen = [0i32; 64];
-        let errors = [GainError::NonFinite, GainError::Inaccurate]
-            .into_iter()
-            .chain((0..62).map(GainError::Condition));
+        let mut seen = [0i32; 65];
+        let errors = [
+            GainError::NonFinite,
+            GainError::Inaccurate,
+            GainError::OutsideEnvelope,
+        ]
+        .into_iter()
+        .chain((0..62).map(GainError::Condition));
         for (k, e) in errors.enumerate() {
             let c = e.code();
             assert!(c < 0);
@@ -99,7 +112,11 @@ mod tests {
             Some(GainError::Condition(32764))
         );
         assert_eq!(GainError::from_code(-32767), Some(GainError::Inaccurate));
-        assert_eq!(GainError::from_code(-32768), None);
+        assert_eq!(
+            GainError::from_code(-32768),
+            Some(GainError::OutsideEnvelope)
+        );
+        assert_eq!(GainError::from_code(-32769), None);
         assert_eq!(GainError::from_code(1), None);
     }
 }

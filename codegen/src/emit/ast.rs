@@ -22,6 +22,11 @@
 //! condition factor clear of zero, outputs finite, the accuracy test —;
 //! the branch; the writes; the success return.
 //!
+//! The fast path over the envelope ([`envelope`]) is a second function of
+//! the same program, for a box the certificate covers: one flag (every
+//! input within its box), the branch, the formula's operations in the
+//! program's order, the writes and the success return.
+//!
 //! [`FunctionAst::check`] enforces what the printers rely on: every
 //! temporary and flag is defined once and before it is read, every input
 //! and output index is in range, every output is written exactly once, no
@@ -33,9 +38,9 @@
 //! each printer):
 //! - a new kind of function input (as the known inputs `u` of the
 //!   observer update, [`InputRole::Input`]): a variant of [`InputRole`];
-//! - a new precondition (e.g. "every input lies in its declared box"): a
-//!   [`Stmt::Flag`] of [`Check::Compare`]s pushed by [`lower`] with a new
-//!   [`Code`], listed in the [`Stmt::Branch`] where its code should win;
+//! - a new precondition: a [`Stmt::Flag`] of [`Check::Compare`]s pushed by
+//!   [`lower`] with a new [`Code`], listed in the [`Stmt::Branch`] where its
+//!   code should win (as the box test of [`envelope`]);
 //! - a new return code: a variant of [`Code`];
 //! - annotations a printer derives from the checks (e.g. ACSL `requires`
 //!   clauses in C): read the `Flag` statements and the branch of the AST.
@@ -45,7 +50,7 @@
 
 use super::{literal, tolerance, Float};
 use crate::ir::{NodeId, Op, Program, StepArgument, StepProgram};
-use crate::spec::EmitOptions;
+use crate::spec::{EmitOptions, Interval};
 use rug::{Integer, Rational};
 use std::fmt;
 
@@ -182,6 +187,9 @@ pub enum Code {
     Condition(usize),
     /// [`INACCURATE`]: the error bound does not prove the stated accuracy.
     Inaccurate,
+    /// [`OUTSIDE_ENVELOPE`]: an input of a fast path lies outside the
+    /// certified box, or is NaN.
+    OutsideEnvelope,
 }
 
 /// The return code "accuracy not guaranteed": the same in every unit and
@@ -191,6 +199,12 @@ pub const INACCURATE: i32 = -32767;
 
 /// The largest number of condition factors a function may have.
 pub const MAX_CONDITIONS: usize = 32765;
+
+/// The return code "an input is outside the certified box" of the fast
+/// paths over the envelope ([`envelope`]): the one 16-bit code left below
+/// [`INACCURATE`], printed in C as `(-32767 - 1)` so that its type is `int`
+/// also where `int` has 16 bits.
+pub const OUTSIDE_ENVELOPE: i32 = -32768;
 
 /// One statement.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -320,7 +334,10 @@ pub struct FunctionAst {
     /// Flag names, in order of definition.
     pub flags: Vec<String>,
     pub body: Vec<Stmt>,
-    pub contract: Contract,
+    /// What a return of 0 guarantees for every finite input (the general
+    /// functions); `None` for a fast path over the envelope, whose
+    /// guarantee is the certificate over its box.
+    pub contract: Option<Contract>,
 }
 
 /// The AST of one function in both precisions.
@@ -545,6 +562,214 @@ pub fn step(options: &EmitOptions, s: &StepProgram) -> Result<Lowered, AstError>
     })
 }
 
+/// The number of operations of `p`, checking that they are named `t0`,
+/// `t1`, … in order (the printed temporaries keep the program's names).
+fn named_operations(p: &Program) -> Result<usize, AstError> {
+    let mut named = 0usize;
+    for (id, op) in p.nodes.iter().enumerate() {
+        if op.is_operation() {
+            let name = p.temps[id]
+                .clone()
+                .ok_or_else(|| AstError(format!("internal: operation {id} has no temporary")))?;
+            if name != format!("t{named}") {
+                return Err(AstError(format!(
+                    "internal: operation {id} is named {name}, not t{named}"
+                )));
+            }
+            named += 1;
+        }
+    }
+    Ok(named)
+}
+
+/// Lowers the fast path over the envelope of a gain function's program in
+/// both precisions: `bx` is the certified box, one interval per argument
+/// (every argument bounded: a function with an unbounded argument has no
+/// certificate and no fast path).
+///
+/// The body is: one flag, every input within its box end to end
+/// (`lo ≤ x` and `x ≤ hi`, combined without short-circuit, so a NaN fails
+/// it); the one branch, returning [`Code::OutsideEnvelope`] unless the flag
+/// holds; the formula's operations — the program's nodes the outputs
+/// depend on, in the program's order, with the program's temporary names,
+/// exactly the operations of [`lower`]'s function and of the Gappa script —
+/// the writes and the success return. No guard, no finiteness test and no
+/// running error bound: the certificate proves, for every input of the box,
+/// the conditions nonzero, every divisor nonzero, nothing overflowing and
+/// the error within its bound (`docs/certificates.md`).
+///
+/// The box ends are numbers of the format: the lower end rounded up, the
+/// upper end rounded down ([`inward`]). A number of the format passes the
+/// test exactly when it lies in the declared box, so the test neither
+/// accepts an input the certificate does not cover nor refuses one it does.
+pub fn envelope(p: &Program, bx: &[Interval]) -> Result<Lowered, AstError> {
+    if bx.len() != p.arguments.len() {
+        return Err(AstError(
+            "internal: the box and the program's arguments disagree".to_string(),
+        ));
+    }
+    let inputs: Vec<Input> = p
+        .arguments
+        .iter()
+        .map(|a| Input {
+            name: a.clone(),
+            role: InputRole::Parameter,
+        })
+        .collect();
+    let kind = Kind::Gain {
+        rows: p.rows,
+        cols: p.cols,
+    };
+    Ok(Lowered {
+        f64: lower_envelope(p, bx, &inputs, kind, Float::F64)?,
+        f32: lower_envelope(p, bx, &inputs, kind, Float::F32)?,
+    })
+}
+
+/// A box end as a number of `ty` inside the box: the smallest number of
+/// the format `≥ q` for a lower end, the largest `≤ q` for an upper end
+/// (an end beyond the format's range becomes its largest finite number).
+/// `None` when no finite number of the format lies on that side of `q`.
+pub fn inward(q: &Rational, ty: Float, lower: bool) -> Option<Rational> {
+    let max = match ty {
+        Float::F64 => Rational::from_f64(f64::MAX)?,
+        Float::F32 => Rational::from_f32(f32::MAX)?,
+    };
+    let neg_max = Rational::from(-&max);
+    if lower && *q > max || !lower && *q < neg_max {
+        return None;
+    }
+    if lower && *q <= neg_max {
+        return Some(neg_max);
+    }
+    if !lower && *q >= max {
+        return Some(max);
+    }
+    directed(q, ty, lower).ok()
+}
+
+fn lower_envelope(
+    p: &Program,
+    bx: &[Interval],
+    inputs: &[Input],
+    kind: Kind,
+    ty: Float,
+) -> Result<FunctionAst, AstError> {
+    let mut em = Emitter {
+        ty,
+        temps: Vec::new(),
+        flags: Vec::new(),
+        body: Vec::new(),
+        next_name: 0,
+    };
+    // The formula's temporaries keep the program's names; the flag takes
+    // the next one.
+    em.next_name = named_operations(p)?;
+    let mut checks = Vec::with_capacity(2 * bx.len());
+    for (i, iv) in bx.iter().enumerate() {
+        let (Some(lo), Some(hi)) = (inward(&iv.lo, ty, true), inward(&iv.hi, ty, false)) else {
+            return Err(AstError(format!(
+                "the envelope of `{}` holds no finite number of the format",
+                p.arguments[i]
+            )));
+        };
+        if lo > hi {
+            return Err(AstError(format!(
+                "the envelope of `{}` holds no number of the format",
+                p.arguments[i]
+            )));
+        }
+        checks.push(Check::Compare {
+            lhs: Value::Input(i),
+            op: Cmp::GreaterEqual,
+            rhs: Term::Value(em.konst(&lo)?),
+        });
+        checks.push(Check::Compare {
+            lhs: Value::Input(i),
+            op: Cmp::LessEqual,
+            rhs: Term::Value(em.konst(&hi)?),
+        });
+    }
+    let inside = em.flag(checks, Some("every input in the certified box".to_string()));
+    em.body.push(Stmt::Branch {
+        tests: vec![(inside, Code::OutsideEnvelope)],
+    });
+    let used = p.reachable(&p.outputs);
+    let mut value_of: Vec<Option<Value>> = vec![None; p.nodes.len()];
+    let value = |value_of: &[Option<Value>], id: NodeId| -> Result<Value, AstError> {
+        Ok(match &p.nodes[id] {
+            Op::Arg(i) => Value::Input(*i),
+            Op::Const(q) => Value::Const(Literal::new(q, ty)?),
+            _ => value_of[id].clone().ok_or_else(|| {
+                AstError(format!(
+                    "internal: operation {id} read before it is computed"
+                ))
+            })?,
+        })
+    };
+    for (id, op) in p.nodes.iter().enumerate() {
+        if !used[id] || !op.is_operation() {
+            continue;
+        }
+        let expr = operation(op, |a| value(&value_of, a))?;
+        let temp = em.temps.len();
+        em.temps.push(p.temps[id].clone().unwrap_or_default());
+        em.body.push(Stmt::Let { temp, expr });
+        value_of[id] = Some(Value::Temp(temp));
+    }
+    for (output, &o) in p.outputs.iter().enumerate() {
+        let v = value(&value_of, o)?;
+        em.body.push(Stmt::Write { output, value: v });
+    }
+    em.body.push(Stmt::ReturnOk);
+    let ast = FunctionAst {
+        ty,
+        kind,
+        inputs: inputs.to_vec(),
+        temps: em.temps,
+        flags: em.flags,
+        body: em.body,
+        contract: None,
+    };
+    ast.check()?;
+    Ok(ast)
+}
+
+/// The expression of one operation of a program, its operands given by
+/// `value` (one rounding per operation; `max`/`min` as exact selections).
+fn operation(
+    op: &Op,
+    mut value: impl FnMut(NodeId) -> Result<Value, AstError>,
+) -> Result<Expr, AstError> {
+    Ok(match op {
+        Op::Arg(_) | Op::Const(_) => {
+            return Err(AstError(
+                "internal: a leaf lowered as an operation".to_string(),
+            ))
+        }
+        Op::Neg(a) => Expr::Neg(value(*a)?),
+        Op::Abs(a) => Expr::Abs(value(*a)?),
+        Op::Add(a, b) => Expr::Add(value(*a)?, value(*b)?),
+        Op::Sub(a, b) => Expr::Sub(value(*a)?, value(*b)?),
+        Op::Mul(a, b) => Expr::Mul(value(*a)?, value(*b)?),
+        Op::Div(a, b) => Expr::Div(value(*a)?, value(*b)?),
+        Op::Max(a, b) | Op::Min(a, b) => {
+            let (a, b) = (value(*a)?, value(*b)?);
+            Expr::Select {
+                lhs: a.clone(),
+                op: if matches!(op, Op::Max(..)) {
+                    Cmp::Greater
+                } else {
+                    Cmp::Less
+                },
+                rhs: b.clone(),
+                then: a,
+                otherwise: b,
+            }
+        }
+    })
+}
+
 /// The rounding model of a precision (`docs/accuracy.md`, section 1).
 #[derive(Clone, Copy, Debug)]
 pub struct Model {
@@ -597,7 +822,7 @@ impl Model {
     }
 }
 
-/// `q` rounded toward +∞ (`up`) or toward 0 in `ty`, as a finite value.
+/// `q` rounded toward +∞ (`up`) or toward −∞ in `ty`, as a finite value.
 fn directed(q: &Rational, ty: Float, up: bool) -> Result<Rational, AstError> {
     let overflow = || AstError(format!("constant {q} overflows"));
     let near = match ty {
@@ -713,21 +938,7 @@ pub fn lower(
     // The program's operations keep their names t0, t1, …; the bound's
     // temporaries and the flags continue the numbering.
     let mut value_of: Vec<Option<Value>> = vec![None; p.nodes.len()];
-    let mut named = 0usize;
-    for (id, op) in p.nodes.iter().enumerate() {
-        if op.is_operation() {
-            let name = p.temps[id]
-                .clone()
-                .ok_or_else(|| AstError(format!("internal: operation {id} has no temporary")))?;
-            if name != format!("t{named}") {
-                return Err(AstError(format!(
-                    "internal: operation {id} is named {name}, not t{named}"
-                )));
-            }
-            named += 1;
-        }
-    }
-    em.next_name = named;
+    em.next_name = named_operations(p)?;
     let value = |value_of: &[Option<Value>], id: NodeId| -> Result<Value, AstError> {
         Ok(match &p.nodes[id] {
             Op::Arg(i) => Value::Input(*i),
@@ -743,29 +954,7 @@ pub fn lower(
         if !op.is_operation() {
             continue;
         }
-        let expr = match op {
-            Op::Arg(_) | Op::Const(_) => continue,
-            Op::Neg(a) => Expr::Neg(value(&value_of, *a)?),
-            Op::Abs(a) => Expr::Abs(value(&value_of, *a)?),
-            Op::Add(a, b) => Expr::Add(value(&value_of, *a)?, value(&value_of, *b)?),
-            Op::Sub(a, b) => Expr::Sub(value(&value_of, *a)?, value(&value_of, *b)?),
-            Op::Mul(a, b) => Expr::Mul(value(&value_of, *a)?, value(&value_of, *b)?),
-            Op::Div(a, b) => Expr::Div(value(&value_of, *a)?, value(&value_of, *b)?),
-            Op::Max(a, b) | Op::Min(a, b) => {
-                let (a, b) = (value(&value_of, *a)?, value(&value_of, *b)?);
-                Expr::Select {
-                    lhs: a.clone(),
-                    op: if matches!(op, Op::Max(..)) {
-                        Cmp::Greater
-                    } else {
-                        Cmp::Less
-                    },
-                    rhs: b.clone(),
-                    then: a,
-                    otherwise: b,
-                }
-            }
-        };
+        let expr = operation(op, |a| value(&value_of, a))?;
         // Names were checked above: the temporary's index is its number.
         let temp = em.temps.len();
         em.temps.push(p.temps[id].clone().unwrap_or_default());
@@ -1138,7 +1327,7 @@ pub fn lower(
         temps: em.temps,
         flags: em.flags,
         body: em.body,
-        contract,
+        contract: Some(contract),
     };
     ast.check()?;
     Ok(ast)
@@ -1193,11 +1382,11 @@ mod tests {
                 },
                 Stmt::ReturnOk,
             ],
-            contract: Contract {
+            contract: Some(Contract {
                 eps_bits: 34,
                 floor: None,
                 smallest_sum: Rational::new(),
-            },
+            }),
         }
     }
 

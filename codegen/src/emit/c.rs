@@ -8,8 +8,9 @@
 
 use super::ast::{
     Check, Code, Expr, FunctionAst, InputRole, Kind, Lowered, Stmt, Term, Value, INACCURATE,
+    OUTSIDE_ENVELOPE,
 };
-use super::{function_doc, provenance, step_doc, Float, Function, Unit};
+use super::{envelope_doc, function_doc, provenance, step_doc, Float, Function, Unit};
 use crate::ir::StepProgram;
 use crate::spec::CStandard;
 
@@ -78,10 +79,22 @@ fn comment_block(lines: &[String]) -> String {
     out
 }
 
-fn function_name(unit: &Unit, f: &Function, ty: Float) -> String {
+/// Which of a pole set's gain functions: the general one or its fast path
+/// over the envelope.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Variant {
+    General,
+    Envelope,
+}
+
+fn function_name(unit: &Unit, f: &Function, ty: Float, variant: Variant) -> String {
+    let fast = match variant {
+        Variant::General => "",
+        Variant::Envelope => "_envelope",
+    };
     match ty {
-        Float::F64 => format!("{}_{}", unit.c_prefix(), f.pole_set),
-        Float::F32 => format!("{}_{}_f32", unit.c_prefix(), f.pole_set),
+        Float::F64 => format!("{}_{}{fast}", unit.c_prefix(), f.pole_set),
+        Float::F32 => format!("{}_{}{fast}_f32", unit.c_prefix(), f.pole_set),
     }
 }
 
@@ -89,7 +102,7 @@ fn macro_prefix(unit: &Unit, f: &Function) -> String {
     format!("{}_{}", upper(unit.c_prefix()), upper(&f.pole_set))
 }
 
-fn signature(unit: &Unit, f: &Function, ast: &FunctionAst) -> String {
+fn signature(unit: &Unit, f: &Function, ast: &FunctionAst, variant: Variant) -> String {
     let ty = ast.ty;
     let t = ctype(unit, ty);
     let mut args: Vec<String> = ast
@@ -102,7 +115,7 @@ fn signature(unit: &Unit, f: &Function, ast: &FunctionAst) -> String {
     format!(
         "{}int {}({})",
         storage(unit),
-        function_name(unit, f, ty),
+        function_name(unit, f, ty, variant),
         args.join(", ")
     )
 }
@@ -121,8 +134,16 @@ pub fn header(unit: &Unit) -> String {
         "#define {u}_NONFINITE (-1) /* an input is NaN or infinite, or the gain overflowed */\n"
     ));
     out.push_str(&format!(
-        "#define {u}_INACCURATE ({INACCURATE}) /* the error bound does not prove the stated accuracy */\n\n"
+        "#define {u}_INACCURATE ({INACCURATE}) /* the error bound does not prove the stated accuracy */\n"
     ));
+    if unit.has_fast_paths() {
+        // -32768 written so that its type is int also with a 16-bit int.
+        out.push_str(&format!(
+            "#define {u}_OUTSIDE_ENVELOPE ({} - 1) /* a fast path's input is outside the certified box, or NaN */\n",
+            OUTSIDE_ENVELOPE + 1
+        ));
+    }
+    out.push('\n');
     for f in &unit.functions {
         let m = macro_prefix(unit, f);
         let p = &f.program;
@@ -141,10 +162,25 @@ pub fn header(unit: &Unit) -> String {
         }
         if !unit.options.header_only {
             for ty in [Float::F64, Float::F32] {
-                out.push_str(&format!("{};\n", signature(unit, f, f.ast.get(ty))));
+                out.push_str(&format!(
+                    "{};\n",
+                    signature(unit, f, f.ast.get(ty), Variant::General)
+                ));
             }
         }
         out.push('\n');
+        if let Some(fast) = &f.envelope {
+            out.push_str(&comment_block(&envelope_doc(unit, f)));
+            if !unit.options.header_only {
+                for ty in [Float::F64, Float::F32] {
+                    out.push_str(&format!(
+                        "{};\n",
+                        signature(unit, f, fast.ast.get(ty), Variant::Envelope)
+                    ));
+                }
+            }
+            out.push('\n');
+        }
     }
     if let (Some(s), Some(lowered)) = (&unit.step, &unit.step_ast) {
         out.push_str(&step_header(unit, s, lowered));
@@ -225,6 +261,7 @@ fn body(unit: &Unit, ast: &FunctionAst, shape: &Shape) -> String {
         Code::NonFinite => format!("{u}_NONFINITE"),
         Code::Condition(i) => format!("{}_{i}", shape.condition_macro),
         Code::Inaccurate => format!("{u}_INACCURATE"),
+        Code::OutsideEnvelope => format!("{u}_OUTSIDE_ENVELOPE"),
     };
     for s in &ast.body {
         match s {
@@ -317,9 +354,9 @@ fn body(unit: &Unit, ast: &FunctionAst, shape: &Shape) -> String {
     out
 }
 
-fn gain_shape(unit: &Unit, f: &Function, ast: &FunctionAst) -> Shape {
+fn gain_shape(unit: &Unit, f: &Function, ast: &FunctionAst, variant: Variant) -> Shape {
     Shape {
-        signature: signature(unit, f, ast),
+        signature: signature(unit, f, ast, variant),
         names: input_names(ast),
         condition_macro: format!("{}_CONDITION", macro_prefix(unit, f)),
         targets: (0..ast.kind.outputs())
@@ -500,8 +537,23 @@ fn definitions(unit: &Unit) -> String {
     for f in &unit.functions {
         for ty in [Float::F64, Float::F32] {
             let ast = f.ast.get(ty);
-            out.push_str(&body(unit, ast, &gain_shape(unit, f, ast)));
+            out.push_str(&body(
+                unit,
+                ast,
+                &gain_shape(unit, f, ast, Variant::General),
+            ));
             out.push('\n');
+        }
+        if let Some(fast) = &f.envelope {
+            for ty in [Float::F64, Float::F32] {
+                let ast = fast.ast.get(ty);
+                out.push_str(&body(
+                    unit,
+                    ast,
+                    &gain_shape(unit, f, ast, Variant::Envelope),
+                ));
+                out.push('\n');
+            }
         }
     }
     if let Some(lowered) = &unit.step_ast {

@@ -63,6 +63,26 @@ pub struct Function {
     /// Round-off certificate over the spec's `[envelope]`, when it bounds
     /// every argument.
     pub certificate: Option<crate::certify::Certificate>,
+    /// The fast path over the envelope (`<name>_<set>_envelope`), when the
+    /// function has a certificate and every validity condition is proved
+    /// nonzero on the box.
+    pub envelope: Option<FastPath>,
+}
+
+/// A gain function's fast path over the envelope.
+#[derive(Clone, Debug)]
+pub struct FastPath {
+    /// The declared box, one interval per argument (exact).
+    pub bx: Vec<crate::spec::Interval>,
+    /// What the printers format.
+    pub ast: Lowered,
+}
+
+impl Function {
+    /// Whether the function has a fast path over the envelope.
+    pub fn has_fast_path(&self) -> bool {
+        self.envelope.is_some()
+    }
 }
 
 /// Everything the printers need for one spec.
@@ -110,9 +130,15 @@ impl Unit {
     pub fn asts(&self) -> impl Iterator<Item = &FunctionAst> {
         self.functions
             .iter()
-            .map(|f| &f.ast)
+            .flat_map(|f| std::iter::once(&f.ast).chain(f.envelope.as_ref().map(|e| &e.ast)))
             .chain(self.step_ast.as_ref())
             .flat_map(|l| [&l.f64, &l.f32])
+    }
+
+    /// Whether any function of the unit has a fast path over the envelope
+    /// (the unit then defines the outside-the-box code).
+    pub fn has_fast_paths(&self) -> bool {
+        self.functions.iter().any(Function::has_fast_path)
     }
 }
 
@@ -189,10 +215,19 @@ pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, EmitError> {
         .iter()
         .map(|g| {
             let program = ir::build(spec, g)?;
+            let certificate = crate::certify::certify(&program, &spec.envelope);
+            let envelope = match fast_path_box(spec, g, &program, certificate.as_ref()) {
+                Some(bx) => Some(FastPath {
+                    ast: ast::envelope(&program, &bx)?,
+                    bx,
+                }),
+                None => None,
+            };
             Ok(Function {
                 pole_set: g.pole_set.clone(),
                 ast: ast::gain(&spec.emit, &program)?,
-                certificate: crate::certify::certify(&program, &spec.envelope),
+                certificate,
+                envelope,
                 program,
             })
         })
@@ -212,6 +247,27 @@ pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, EmitError> {
         step_ast,
         options: spec.emit.clone(),
     })
+}
+
+/// The box of a function's fast path over the envelope: only for a
+/// function with a certificate in both formats (which needs every argument
+/// bounded, so an unbounded input means no fast path) whose every validity
+/// condition is proved nonzero on the box — conditions that are not
+/// denominators included, since the formula is the gain only where they
+/// hold. `generate` and `derive` refuse a spec with a condition that can
+/// vanish on its box; this check makes the rule hold for every caller.
+fn fast_path_box(
+    spec: &Spec,
+    g: &DerivedGain,
+    program: &Program,
+    certificate: Option<&crate::certify::Certificate>,
+) -> Option<Vec<crate::spec::Interval>> {
+    certificate?;
+    let bx = spec.envelope.box_of(&program.arguments)?;
+    crate::certify::decide_conditions(g, &spec.envelope)
+        .iter()
+        .all(|d| matches!(d, Some(crate::certify::Decision::Margin { .. })))
+        .then_some(bx)
 }
 
 /// The f32 nearest to `q` (ties to even): rounding through f64 first could
@@ -295,7 +351,15 @@ pub fn provenance(unit: &Unit) -> Vec<String> {
             unit.guard_bits(Float::F64),
             unit.guard_bits(Float::F32),
             ast::INACCURATE
-        ),
+        ) + &if unit.has_fast_paths() {
+            format!(
+                " The fast paths over the envelope (`_envelope`) return 0 or {} \
+                 (OUTSIDE_ENVELOPE) when an input lies outside the certified box or is NaN.",
+                ast::OUTSIDE_ENVELOPE
+            )
+        } else {
+            String::new()
+        },
         format!(
             "Contract: on return 0, every gain function's written gain G satisfies \
              max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at \
@@ -329,7 +393,9 @@ fn pow2_text(q: &Rational) -> String {
 fn contract_doc(l: &Lowered) -> Vec<String> {
     let mut out = Vec::new();
     for (name, a) in [("f64", &l.f64), ("f32", &l.f32)] {
-        let c = &a.contract;
+        let Some(c) = &a.contract else {
+            continue;
+        };
         let eps = power_text(c.eps_bits);
         let statement = match (&a.kind, &c.floor) {
             (ast::Kind::Step { .. }, Some(floor)) => format!(
@@ -416,6 +482,105 @@ pub fn function_doc(unit: &Unit, f: &Function) -> Vec<String> {
         }
     }
     out
+}
+
+/// Documentation lines of the fast path over the envelope of `f`, shared
+/// by the printers: what it computes, the box test, the contract (the
+/// certificate's bounds) and the operation counts.
+pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
+    let (Some(l), Some(c)) = (&f.envelope, &f.certificate) else {
+        return Vec::new();
+    };
+    let p = &f.program;
+    let general = format!("{}_{}", unit.c_prefix(), f.pole_set);
+    let set = &f.pole_set;
+    let mut out = vec![
+        format!(
+            "Fast path of pole set `{}` over the spec's [envelope]: {} ({}x{}, row-major), \
+             arguments ({}). The formula's operations of the general function ({general}; \
+             `{set}` in Rust) in the same order (the same gain, bit for bit, wherever that one \
+             returns 0), without its guards and running error bound.",
+            f.pole_set,
+            unit.synthesis.gain_name(),
+            p.rows,
+            p.cols,
+            p.arguments.join(", ")
+        ),
+        format!(
+            "Box test (branch-free, then one branch; every comparison is false for a NaN): {}. \
+             Each end is the number of the format nearest inside the declared interval (lower \
+             end rounded up, upper end rounded down), so an accepted input lies in the \
+             certified box.",
+            p.arguments
+                .iter()
+                .zip(&l.bx)
+                .map(|(a, iv)| format!("{a} in [{}, {}]", exact_text(&iv.lo), exact_text(&iv.hi)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        format!(
+            "Outside the box, or NaN: returns OUTSIDE_ENVELOPE ({}), gain untouched.",
+            ast::OUTSIDE_ENVELOPE
+        ),
+    ];
+    if p.guards.is_empty() {
+        out.push("Conditions: none.".to_string());
+    } else {
+        let conds: Vec<&str> = p.guards.iter().map(|g| g.text.as_str()).collect();
+        out.push(format!(
+            "Conditions proved nonzero on the box, not tested at run time: {}.",
+            conds.join(", ")
+        ));
+    }
+    out.push(
+        "Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry \
+         |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the \
+         formula at the exact (binary) inputs (IEEE round to nearest, no contraction; \
+         docs/certificates.md):"
+            .to_string(),
+    );
+    for (name, b, a) in [("f64", &c.f64, &l.ast.f64), ("f32", &c.f32, &l.ast.f32)] {
+        let e: Vec<String> = b
+            .entries
+            .iter()
+            .map(|x| x.map_or("-".to_string(), crate::certify::bound_text))
+            .collect();
+        out.push(format!(
+            "  {name}: B = {}; b = [{}]; every call: {}.",
+            crate::certify::bound_text(b.normwise),
+            e.join(", "),
+            a.counts()
+        ));
+    }
+    out
+}
+
+/// An exact rational as text: a decimal when it has one (`0.95`, `1`),
+/// else `p/q`.
+pub fn exact_text(q: &Rational) -> String {
+    let mut d = q.denom().clone();
+    for f in [2u32, 5] {
+        while d.is_divisible_u(f) {
+            d /= f;
+        }
+    }
+    if d != 1 {
+        return q.to_string();
+    }
+    let mut k = 0usize;
+    let mut scaled = q.clone();
+    while *scaled.denom() != 1 {
+        scaled *= 10u32;
+        k += 1;
+    }
+    let n = scaled.numer().to_string();
+    let (sign, digits) = n.strip_prefix('-').map_or(("", n.as_str()), |d| ("-", d));
+    if k == 0 {
+        return format!("{sign}{digits}");
+    }
+    let padded = format!("{digits:0>width$}", width = k + 1);
+    let (int, frac) = padded.split_at(padded.len() - k);
+    format!("{sign}{int}.{frac}")
 }
 
 /// Documentation lines of the observer update, shared by the printers.

@@ -9,7 +9,7 @@
 use super::ast::{
     Check, Code, Expr, FunctionAst, InputRole, Kind, Literal, Lowered, Stmt, Term, Value,
 };
-use super::{function_doc, provenance, step_doc, Float, Function, Unit};
+use super::{envelope_doc, function_doc, provenance, step_doc, Float, Function, Unit};
 use crate::ir::StepProgram;
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::{format_ident, quote};
@@ -100,6 +100,7 @@ fn body(ast: &FunctionAst) -> TokenStream {
             quote!(GainError::Condition(#i))
         }
         Code::Inaccurate => quote!(GainError::Inaccurate),
+        Code::OutsideEnvelope => quote!(GainError::OutsideEnvelope),
     };
     let v = |x: &Value| value(&names, &temps, x, ty);
     let abs = abs_name(ty);
@@ -255,6 +256,46 @@ fn function(unit: &Unit, f: &Function, ty: Float) -> TokenStream {
     }
 }
 
+/// The fast path over the envelope of `f` in `ty` (`<set>_envelope`,
+/// `<set>_envelope_f32`); empty without one.
+fn envelope_function(unit: &Unit, f: &Function, ty: Float) -> TokenStream {
+    let Some(fast) = &f.envelope else {
+        return quote!();
+    };
+    let p = &f.program;
+    let ast = fast.ast.get(ty);
+    let t = ty_tokens(ty);
+    let name = match ty {
+        Float::F64 => format_ident!("{}_envelope", f.pole_set),
+        Float::F32 => format_ident!("{}_envelope_f32", f.pole_set),
+    };
+    let args: Vec<Ident> = ast.parameters().into_iter().map(ident).collect();
+    let rows = proc_macro2::Literal::usize_unsuffixed(p.rows);
+    let cols = proc_macro2::Literal::usize_unsuffixed(p.cols);
+    let mut lines = envelope_doc(unit, f);
+    if ty == Float::F32 {
+        lines.insert(
+            0,
+            format!(
+                "The f32 variant of [`{}_envelope`]: the same operations in single precision.",
+                f.pole_set
+            ),
+        );
+        lines.insert(1, String::new());
+    }
+    let doc = docs(&lines);
+    let body = body(ast);
+    // The box test is the C's `(lo <= x) & (x <= hi)`, comparisons joined
+    // without short-circuit, not `RangeInclusive::contains` (`&&`).
+    quote! {
+        #doc
+        #[allow(clippy::manual_range_contains)]
+        pub fn #name(#(#args: #t),*) -> Result<[[#t; #cols]; #rows], GainError> {
+            #body
+        }
+    }
+}
+
 fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered, ty: Float) -> TokenStream {
     let ast = lowered.get(ty);
     let t = ty_tokens(ty);
@@ -334,6 +375,9 @@ pub fn module(unit: &Unit) -> Result<String, String> {
         for ty in [Float::F64, Float::F32] {
             fns.push(function(unit, f, ty));
         }
+        for ty in [Float::F64, Float::F32] {
+            fns.push(envelope_function(unit, f, ty));
+        }
     }
     if let (Some(s), Some(lowered)) = (&unit.step, &unit.step_ast) {
         for ty in [Float::F64, Float::F32] {
@@ -397,17 +441,22 @@ pub enum GainError {
     /// too close to a cancellation, or intermediate values under- or
     /// overflow).
     Inaccurate,
+    /// An input of a fast path over the envelope (`<set>_envelope`) lies
+    /// outside the box its certificate covers, or is NaN.
+    OutsideEnvelope,
 }
 
 impl GainError {
     /// The C return code: −1 for non-finite input, −(2 + index) for a
-    /// condition (index ≤ 32764), −32767 for an unproved accuracy — every
-    /// code fits a 16-bit `int`.
+    /// condition (index ≤ 32764), −32767 for an unproved accuracy, −32768
+    /// for an input outside a fast path's box — every code fits a 16-bit
+    /// `int`.
     pub const fn code(self) -> i32 {
         match self {
             GainError::NonFinite => -1,
             GainError::Condition(i) => -2 - i as i32,
             GainError::Inaccurate => -32767,
+            GainError::OutsideEnvelope => -32768,
         }
     }
 
@@ -416,6 +465,7 @@ impl GainError {
         match code {
             -1 => Some(GainError::NonFinite),
             -32767 => Some(GainError::Inaccurate),
+            -32768 => Some(GainError::OutsideEnvelope),
             c if c <= -2 && c >= -2 - 32764 => Some(GainError::Condition((-2 - c) as u16)),
             _ => None,
         }
@@ -432,6 +482,9 @@ impl core::fmt::Display for GainError {
             GainError::Inaccurate => {
                 f.write_str("the error bound does not prove the stated accuracy")
             }
+            GainError::OutsideEnvelope => {
+                f.write_str("an input lies outside the certified envelope, or is NaN")
+            }
         }
     }
 }
@@ -446,10 +499,14 @@ mod tests {
 
     #[test]
     fn codes_are_negative_distinct_and_invertible() {
-        let mut seen = [0i32; 64];
-        let errors = [GainError::NonFinite, GainError::Inaccurate]
-            .into_iter()
-            .chain((0..62).map(GainError::Condition));
+        let mut seen = [0i32; 65];
+        let errors = [
+            GainError::NonFinite,
+            GainError::Inaccurate,
+            GainError::OutsideEnvelope,
+        ]
+        .into_iter()
+        .chain((0..62).map(GainError::Condition));
         for (k, e) in errors.enumerate() {
             let c = e.code();
             assert!(c < 0);
@@ -465,7 +522,11 @@ mod tests {
             Some(GainError::Condition(32764))
         );
         assert_eq!(GainError::from_code(-32767), Some(GainError::Inaccurate));
-        assert_eq!(GainError::from_code(-32768), None);
+        assert_eq!(
+            GainError::from_code(-32768),
+            Some(GainError::OutsideEnvelope)
+        );
+        assert_eq!(GainError::from_code(-32769), None);
         assert_eq!(GainError::from_code(1), None);
     }
 }

@@ -528,6 +528,27 @@ impl Builder<'_> {
             Some(e) => self.envelope(e, &parameters, &pole_sets)?,
             None => Envelope::default(),
         };
+        if !envelope.is_empty() {
+            // The fast paths over the envelope have the longest names.
+            for (i, set) in pole_sets.iter().enumerate() {
+                let func = format!("{name}_{}_envelope_f32", set.name);
+                if func.len() > ident::MAX_IDENT_LEN {
+                    let key = format!("poles[{i}].name");
+                    let line = self.key_lines.get(&key).copied();
+                    return Err(self.err(
+                        K::InvalidIdentifier,
+                        &key,
+                        line,
+                        format!(
+                            "the generated function `{func}` (the fast path over the envelope) \
+                             would be {} characters long (at most {})",
+                            func.len(),
+                            ident::MAX_IDENT_LEN
+                        ),
+                    ));
+                }
+            }
+        }
 
         Ok(Spec {
             path: self.file.to_path_buf(),

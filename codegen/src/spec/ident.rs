@@ -186,6 +186,13 @@ pub fn check_identifier(name: &str, role: IdentRole) -> Result<(), IdentError> {
             "the suffix `_f32` marks the generated float variants",
         ));
     }
+    // `<name>_<set>_envelope` is the fast path of `<name>_<set>` over the
+    // envelope: a set named `x_envelope` would collide with it.
+    if role == IdentRole::PoleSet && name.ends_with("_envelope") {
+        return Err(IdentError::Generated(
+            "the suffix `_envelope` marks the generated fast paths over the envelope",
+        ));
+    }
     Ok(())
 }
 
@@ -282,6 +289,11 @@ mod tests {
             check_identifier("fast_f32", PoleSet),
             Err(IdentError::Generated(_))
         ));
+        assert!(matches!(
+            check_identifier("smooth_envelope", PoleSet),
+            Err(IdentError::Generated(_))
+        ));
+        assert!(ok("envelope", PoleSet));
         // Pole set names sit inside `<name>_<set>`, so `gain` or `t1` are harmless there.
         assert!(ok("t1", PoleSet));
         assert!(ok("gain", PoleSet));
