@@ -287,9 +287,11 @@ fn assert_step_contract(s: &Spec, q: &[Rational], values: &[f64], single: bool) 
         }
     }
     let lowered = polesynth::emit::ast::step(&s.emit, &program(s)).unwrap();
-    let contract = &lowered
+    let contract = lowered
         .get(if single { Float::F32 } else { Float::F64 })
-        .contract;
+        .contract
+        .as_ref()
+        .expect("the update has a contract");
     let eps = Rational::from((1, rug::Integer::from(1) << contract.eps_bits));
     let scale = tau + contract.floor.clone().unwrap_or_default();
     let bound = Rational::from(&eps * &scale);
