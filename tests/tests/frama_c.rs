@@ -2,7 +2,9 @@
 //! each spec of `specs/`, `polesynth generate --acsl DIR` writes
 //! `<name>_envelope.c` (ACSL contracts requiring the box, and a driver
 //! drawing every argument over it); `frama-c -eva` analyses it with the
-//! generated `<name>.c` and must report no alarm — no division by zero,
+//! generated `<name>.c` — every gain function, its fast path over the
+//! envelope (`<name>_<set>_envelope`, `_f32`) and every update — and must
+//! report no alarm — no division by zero,
 //! overflow, NaN or invalid operation, no out-of-bounds access or
 //! uninitialised read — and prove every contract at its call. Every gain
 //! function is called over the box; every observer update with the
@@ -52,9 +54,9 @@ fn eva_reports_no_alarm_over_the_envelope() {
         let text = String::from_utf8_lossy(&out.stdout).into_owned()
             + &String::from_utf8_lossy(&out.stderr);
         assert!(out.status.success(), "{name}: frama-c failed:\n{text}");
-        // Every gain function and every observer update of the spec was
-        // analysed: each is reached from main through its wrapper (the
-        // per-set updates call the generic one).
+        // Every gain function, its fast path and every observer update of
+        // the spec was analysed: each is reached from main through its
+        // wrapper (the per-set updates call the generic one).
         let mut wrappers = 0;
         for f in &unit.functions {
             assert!(
@@ -62,8 +64,13 @@ fn eva_reports_no_alarm_over_the_envelope() {
                 "{name}_{}: no certificate",
                 f.pole_set
             );
+            assert!(
+                f.has_fast_path(),
+                "{name}_{}: no fast path over the envelope",
+                f.pole_set
+            );
             for suffix in ["", "_f32"] {
-                for kind in ["", "_step"] {
+                for kind in ["", "_step", "_envelope"] {
                     let wrapper = format!(
                         "{}_{}{kind}{suffix}_in_envelope",
                         unit.c_prefix(),

@@ -3,7 +3,9 @@
 //!
 //! * for every certified function and format, a wrapper
 //!   `<function>_in_envelope` whose ACSL contract `requires` the box (and a
-//!   valid `gain` array) and that calls the generated function;
+//!   valid `gain` array) and that calls the generated function, and the
+//!   same for its fast path over the envelope
+//!   (`<name>_<set>_envelope_in_envelope`, `…_envelope_f32_in_envelope`);
 //! * an EVA driver `main` that draws each argument over the box
 //!   (`Frama_C_double_interval`, `Frama_C_float_interval`) and calls every
 //!   wrapper, so that `frama-c -eva` checks each contract at its call and
@@ -217,11 +219,20 @@ pub fn envelope_file(spec: &Spec, unit: &Unit) -> Option<String> {
             continue;
         };
         let n = f.program.rows * f.program.cols;
-        for (suffix, interval) in [
-            ("", "Frama_C_double_interval"),
-            ("_f32", "Frama_C_float_interval"),
-        ] {
-            let func = format!("{prefix}_{}{suffix}", f.pole_set);
+        // The general function and, where it exists, its fast path over
+        // the envelope (the same contract: the box and a valid gain).
+        let variants: &[&str] = if f.has_fast_path() {
+            &["", "_envelope"]
+        } else {
+            &[""]
+        };
+        for (variant, (suffix, interval)) in variants.iter().flat_map(|v| {
+            [
+                (*v, ("", "Frama_C_double_interval")),
+                (*v, ("_f32", "Frama_C_float_interval")),
+            ]
+        }) {
+            let func = format!("{prefix}_{}{variant}{suffix}", f.pole_set);
             let ty_name = if suffix.is_empty() {
                 unit.options.float64.clone().unwrap_or("double".into())
             } else {
@@ -271,7 +282,11 @@ pub fn envelope_file(spec: &Spec, unit: &Unit) -> Option<String> {
                 .collect();
             // The gain starts at 0 so that it is initialised whatever the
             // call returns; the update then runs with it (and with 0).
-            let update = step_call(unit, f, &bx, suffix, &ty_name, interval, &mut s);
+            let update = if variant.is_empty() {
+                step_call(unit, f, &bx, suffix, &ty_name, interval, &mut s)
+            } else {
+                String::new()
+            };
             calls.push(format!(
                 "    {{\n{}\n        {ty_name} gain[{n}] = {{0}};\n        status |= {func}_in_envelope({}, gain);\n{update}    }}",
                 draws.join("\n"),
