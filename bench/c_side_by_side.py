@@ -8,9 +8,13 @@ through `cse` and `ccode` with integer powers expanded into multiplications
 signature as ours but no guards. Both sides are compiled by gcc with
 `-std=c99 -O2 -ffp-contract=off`, each in its own translation unit, and
 called from one harness (its own translation unit, so nothing is inlined
-into the timing loop). The harness runs 5 warm-up rounds, then alternates the two functions
-(and which goes first) in rounds and prints the median ns per call of each; before timing it checks that
-both produce the same gains to 1e-12 relative.
+into the timing loop). Where the spec's envelope certifies the function, its
+fast path over the envelope (`<name>_<set>_envelope`: the box test and the
+formula, no guards and no running bound) is a third side of the same run.
+The harness runs 5 warm-up rounds, then rotates the functions (which goes
+first) in rounds and prints the median ns per call of each and the ratios;
+before timing it checks that all produce the same gains to 1e-12 relative,
+and the fast path exactly the general function's bits.
 
     python3 bench/c_side_by_side.py [--rounds 41] [--polesynth PATH]
 
@@ -116,40 +120,45 @@ def main():
         xs = [point[a] for a in args]
         n = len(entries)
         params = ", ".join("double" for _ in args)
-        harness_decls.append(f"int {ours}({params}, double *);\nint {theirs}({params}, double *);")
+        # The fast path over the envelope, where the spec's certificate
+        # gives one (and the point lies in its box, checked by its code 0).
+        header = open(os.path.join(gen, "c", d["name"] + ".h")).read()
+        fast = f"{ours}_envelope" if f"int {ours}_envelope(" in header else None
+        sides = [ours] + ([fast] if fast else []) + [theirs]
+        harness_decls.append("\n".join(f"int {f}({params}, double *);" for f in sides))
         call_args = ", ".join(f"x{k}[{i}]" for i in range(len(args)))
+        m = len(sides)
+        calls = "".join(f"""
+                if (j == {j}) {{ t0 = now(); for (long it = 0; it < ITERS; it++) {{ x{k}[0] += 0.0 * out{j}[0]; {f}({call_args}, out{j}); }} if (r >= 0) t[{j}][r] = (now() - t0) / ITERS * 1e9; }}"""
+                        for j, f in enumerate(sides))
+        checks = "".join(f"""
+        if ({f}({call_args}, out{j}) != 0) {{ printf("{f}: call failed\\n"); return 1; }}""" for j, f in enumerate(sides))
+        # The fast path must give the general function's gain bit for bit.
+        fast_check = f"""
+        if (memcmp(out0, out1, sizeof out0) != 0) {{ printf("{fast}: gain differs from {ours}\\n"); return 1; }}""" if fast else ""
+        last = m - 1
+        fmt = ['\\"gain\\":\\"' + ours + '\\"', '\\"polesynth_ns\\":%.2f', '\\"sympy_ns\\":%.2f', '\\"ratio\\":%.2f']
+        vals = ["median(t[0])", f"median(t[{last}])", f"median(t[0]) / median(t[{last}])"]
+        if fast:
+            fmt += ['\\"envelope_ns\\":%.2f', '\\"envelope_ratio\\":%.2f', '\\"envelope_vs_general\\":%.3f']
+            vals += ["median(t[1])", f"median(t[1]) / median(t[{last}])", "median(t[1]) / median(t[0])"]
         harness_cases.append(f"""
     {{
         static volatile double x{k}v[{len(args)}] = {{{", ".join(repr(x) for x in xs)}}};
-        double x{k}[{len(args)}]; double a[{n}], b[{n}];
-        for (int i = 0; i < {len(args)}; i++) x{k}[i] = x{k}v[i];
-        if ({ours}({call_args}, a) != 0 || {theirs}({call_args}, b) != 0) {{ printf("call failed\\n"); return 1; }}
+        double x{k}[{len(args)}]; {" ".join(f"double out{j}[{n}];" for j in range(m))}
+        static double t[{m}][ROUNDS];
+        for (int i = 0; i < {len(args)}; i++) x{k}[i] = x{k}v[i];{checks}{fast_check}
         for (int i = 0; i < {n}; i++) {{
-            double s = fabs(a[i]) > 1.0 ? fabs(a[i]) : 1.0;
-            if (fabs(a[i] - b[i]) > 1e-12 * s) {{ printf("{ours}: entry %d differs: %.17g vs %.17g\\n", i, a[i], b[i]); return 1; }}
+            double s = fabs(out0[i]) > 1.0 ? fabs(out0[i]) : 1.0;
+            if (fabs(out0[i] - out{last}[i]) > 1e-12 * s) {{ printf("{ours}: entry %d differs: %.17g vs %.17g\\n", i, out0[i], out{last}[i]); return 1; }}
         }}
-        double t_ours[ROUNDS], t_theirs[ROUNDS];
-        for (int r = -5; r < ROUNDS; r++) {{ /* 5 warm-up rounds, then alternate who goes first */
-            double t0, t1, t2, to, tt;
-            if (r % 2 == 0) {{
-                t0 = now();
-                for (long it = 0; it < ITERS; it++) {{ x{k}[0] += 0.0 * a[0]; {ours}({call_args}, a); }}
-                t1 = now();
-                for (long it = 0; it < ITERS; it++) {{ x{k}[0] += 0.0 * b[0]; {theirs}({call_args}, b); }}
-                t2 = now();
-                to = t1 - t0; tt = t2 - t1;
-            }} else {{
-                t0 = now();
-                for (long it = 0; it < ITERS; it++) {{ x{k}[0] += 0.0 * b[0]; {theirs}({call_args}, b); }}
-                t1 = now();
-                for (long it = 0; it < ITERS; it++) {{ x{k}[0] += 0.0 * a[0]; {ours}({call_args}, a); }}
-                t2 = now();
-                tt = t1 - t0; to = t2 - t1;
+        for (int r = -5; r < ROUNDS; r++) {{ /* 5 warm-up rounds, then rotate who goes first */
+            for (int q = 0; q < {m}; q++) {{
+                int j = (q + r + 5) % {m};
+                double t0;{calls}
             }}
-            if (r >= 0) {{ t_ours[r] = to / ITERS * 1e9; t_theirs[r] = tt / ITERS * 1e9; }}
         }}
-        double mo = median(t_ours), mt = median(t_theirs);
-        printf("{{\\"gain\\":\\"{ours}\\",\\"polesynth_ns\\":%.2f,\\"sympy_ns\\":%.2f,\\"ratio\\":%.2f}}\\n", mo, mt, mo / mt);
+        printf("{{{",".join(fmt)}}}\\n", {", ".join(vals)});
     }}""")
     with open(os.path.join(tmp, "sympy_gains.c"), "w") as f:
         f.write("/* SymPy cse + ccode, integer powers expanded; no guards. */\n")
@@ -159,6 +168,7 @@ def main():
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <time.h>
 #define ROUNDS {opts.rounds}
 #define ITERS 200000L
