@@ -21,6 +21,8 @@ use rand_chacha::ChaCha8Rng;
 use rug::Rational;
 use std::sync::OnceLock;
 
+// The cross toolchains of the module serve emit_c and emit_step.
+#[allow(dead_code)]
 mod support;
 
 type RustF64 = fn(&[f64]) -> Result<Vec<f64>, GainError>;
@@ -259,7 +261,7 @@ impl Caller<'_> {
             .iter()
             .map(|p| (4 * j + variant, p.clone()))
             .collect();
-        let out = support::run_harness(harness(), &calls);
+        let out = support::run_harness_with(&support::HOST, harness(), &calls);
         let c = &self.cs[j];
         let name = format!(
             "{}_{}{}{}",
