@@ -21,8 +21,6 @@ use rand_chacha::ChaCha8Rng;
 use rug::Rational;
 use std::sync::OnceLock;
 
-// The cross toolchains of the module serve emit_c and emit_step.
-#[allow(dead_code)]
 mod support;
 
 type RustF64 = fn(&[f64]) -> Result<Vec<f64>, GainError>;
@@ -575,4 +573,84 @@ fn just_outside_nan_and_infinities_return_the_code_untouched() {
         }
     }
     assert_eq!(GainError::OutsideEnvelope.code(), OUTSIDE_ENVELOPE);
+}
+
+/// The fast paths on 32-bit ARM and AArch64 (Debian's cross compilers under
+/// `qemu-user`, as for the general functions in `emit_c.rs`): the same code
+/// and bits as on x86-64 at points of the box (corners and random draws)
+/// and at the next number beyond each end of each coordinate. Skipped with
+/// a note where the packages are missing, unless `POLESYNTH_REQUIRE_CROSS`
+/// is set.
+#[test]
+fn fast_paths_on_other_architectures_return_the_same_bits_as_x86_64() {
+    let required = std::env::var_os("POLESYNTH_REQUIRE_CROSS").is_some();
+    let cs = cases();
+    let mut calls: Vec<(usize, Vec<u64>)> = Vec::new();
+    for (j, c) in cs.iter().enumerate() {
+        let fast = function(c).envelope.as_ref().unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(0xa4c6 + j as u64);
+        for (variant, single) in [(1, false), (3, true)] {
+            let mut points = box_points(&fast.bx, single, 300, &mut rng);
+            let inside = points[points.len() - 1].clone();
+            for (k, iv) in fast.bx.iter().enumerate() {
+                for below in [true, false] {
+                    let mut p = inside.clone();
+                    p[k] = if single {
+                        let end = inward32(if below { &iv.lo } else { &iv.hi }, below);
+                        u64::from(
+                            if below {
+                                end.next_down()
+                            } else {
+                                end.next_up()
+                            }
+                            .to_bits(),
+                        )
+                    } else {
+                        let end = inward64(if below { &iv.lo } else { &iv.hi }, below);
+                        if below {
+                            end.next_down()
+                        } else {
+                            end.next_up()
+                        }
+                        .to_bits()
+                    };
+                    points.push(p);
+                }
+            }
+            calls.extend(points.into_iter().map(|p| (4 * j + variant, p)));
+        }
+    }
+    let host = support::run_harness_with(&support::HOST, harness(), &calls);
+    let source = harness_source(&cs);
+    for tc in &support::CROSS {
+        if !tc.available() {
+            assert!(
+                !required,
+                "{} is missing (POLESYNTH_REQUIRE_CROSS is set)",
+                tc.cc
+            );
+            eprintln!(
+                "skipped {}: {} or its emulator is not installed",
+                tc.name, tc.cc
+            );
+            continue;
+        }
+        let exe = support::build_harness_with(tc, "emit_envelope", &source);
+        let theirs = support::run_harness_with(tc, &exe, &calls);
+        assert_eq!(theirs.len(), host.len(), "{}: answers missing", tc.name);
+        let differing = (0..host.len()).filter(|&i| theirs[i] != host[i]).count();
+        assert_eq!(
+            differing,
+            0,
+            "{}: {differing} of {} fast-path calls differ from x86-64",
+            tc.name,
+            calls.len()
+        );
+        let outside = host.iter().filter(|(rc, _)| *rc != 0).count();
+        println!(
+            "{}: {} fast-path calls ({outside} outside the box) bit-identical to x86-64",
+            tc.name,
+            calls.len()
+        );
+    }
 }
