@@ -2,10 +2,13 @@
 //! every generated function of `specs/` and both formats, the script that
 //! `polesynth generate --gappa DIR` writes (the envelope's box, the emitted
 //! operation order, the claimed per-entry relative bounds) is run through
-//! `gappa`, which must prove every claim. `.ci/run` installs gappa and sets
-//! `POLESYNTH_REQUIRE_GAPPA=1`; elsewhere a missing gappa skips the test.
+//! `gappa`, which must prove every claim; and a script whose claims are a
+//! hundred times too small must not be proved, so that a Gappa that proves
+//! anything (or scripts that claim nothing) cannot pass. `.ci/run` installs
+//! gappa and sets `POLESYNTH_REQUIRE_GAPPA=1`; elsewhere a missing gappa
+//! skips the tests.
 
-use polesynth::cli::generate::gappa_scripts;
+use polesynth::cli::generate::{gappa_scripts, Output};
 use polesynth::spec::Spec;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -26,14 +29,54 @@ fn root() -> PathBuf {
 /// `Jz`, `Omega` or `h` split in 4).
 const NOT_PROVED_BY_GAPPA: &[&str] = &["roll_yaw_charpoly", "roll_yaw_tunable"];
 
+/// Whether gappa can be run here (a missing gappa fails under
+/// `POLESYNTH_REQUIRE_GAPPA`).
+fn gappa_available() -> bool {
+    if Command::new("gappa").arg("--version").output().is_ok() {
+        return true;
+    }
+    assert!(
+        std::env::var_os("POLESYNTH_REQUIRE_GAPPA").is_none(),
+        "gappa is required (POLESYNTH_REQUIRE_GAPPA) but not installed"
+    );
+    eprintln!("gappa not installed: the certificates are not confirmed here");
+    false
+}
+
+/// The scripts of one spec of `specs/`, to be written under `dir`.
+fn scripts(name: &str, dir: &Path) -> Vec<Output> {
+    let spec = Spec::load(&root().join(format!("specs/{name}.toml"))).unwrap();
+    let gains: Vec<_> = (0..spec.pole_sets.len())
+        .map(|i| polesynth::derive::derive(&spec, i).unwrap())
+        .collect();
+    let unit = polesynth::emit::unit(&spec, &gains).unwrap();
+    for f in &unit.functions {
+        assert!(
+            f.certificate.is_some(),
+            "{name}_{}: no certificate",
+            f.pole_set
+        );
+    }
+    gappa_scripts(&spec, &unit, dir)
+}
+
+fn stem(path: &Path) -> String {
+    path.file_stem().unwrap().to_string_lossy().into_owned()
+}
+
+/// Writes `text` to `path`, runs gappa on it: (proved, stderr).
+fn run_gappa(path: &Path, text: &str) -> (bool, String) {
+    std::fs::write(path, text).unwrap();
+    let out = Command::new("gappa").arg(path).output().unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
 #[test]
 fn gappa_proves_every_claimed_bound() {
-    if Command::new("gappa").arg("--version").output().is_err() {
-        assert!(
-            std::env::var_os("POLESYNTH_REQUIRE_GAPPA").is_none(),
-            "gappa is required (POLESYNTH_REQUIRE_GAPPA) but not installed"
-        );
-        eprintln!("gappa not installed: the certificates are not confirmed here");
+    if !gappa_available() {
         return;
     }
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gappa");
@@ -41,37 +84,14 @@ fn gappa_proves_every_claimed_bound() {
     let mut proved = 0;
     let mut written = 0;
     for name in ["roll_yaw", "pitch"] {
-        let spec = Spec::load(&root().join(format!("specs/{name}.toml"))).unwrap();
-        let gains: Vec<_> = (0..spec.pole_sets.len())
-            .map(|i| polesynth::derive::derive(&spec, i).unwrap())
-            .collect();
-        let unit = polesynth::emit::unit(&spec, &gains).unwrap();
-        for f in &unit.functions {
-            assert!(
-                f.certificate.is_some(),
-                "{name}_{}: no certificate",
-                f.pole_set
-            );
-        }
-        for script in gappa_scripts(&spec, &unit, &dir) {
+        for script in scripts(name, &dir) {
             written += 1;
-            let file = script
-                .path
-                .file_stem()
-                .unwrap()
-                .to_string_lossy()
-                .into_owned();
+            let file = stem(&script.path);
             if NOT_PROVED_BY_GAPPA.iter().any(|n| file.starts_with(n)) {
                 continue;
             }
-            std::fs::write(&script.path, &script.text).unwrap();
-            let out = Command::new("gappa").arg(&script.path).output().unwrap();
-            let err = String::from_utf8_lossy(&out.stderr);
-            assert!(
-                out.status.success(),
-                "gappa did not prove {}:\n{err}",
-                script.path.display()
-            );
+            let (ok, err) = run_gappa(&script.path, &script.text);
+            assert!(ok, "gappa did not prove {}:\n{err}", script.path.display());
             eprintln!("gappa proved {file}");
             proved += 1;
         }
@@ -79,4 +99,62 @@ fn gappa_proves_every_claimed_bound() {
     // 4 roll/yaw and 3 pitch functions, two formats each.
     assert_eq!(written, 14);
     assert_eq!(proved, 10);
+}
+
+/// Every claim `<= d.dde-N` of a script's goal divided by 100.
+fn claims_divided_by_100(text: &str) -> (String, usize) {
+    let mut changed = 0;
+    let lines: Vec<String> = text
+        .lines()
+        .map(|line| {
+            let Some((head, claim)) = line.rsplit_once("| <= ") else {
+                return line.to_string();
+            };
+            let (value, rest) = claim.split_at(claim.find([' ', ')']).unwrap_or(claim.len()));
+            let (mantissa, exp) = value.split_once('e').expect("a claim d.dde-N");
+            let exp: i32 = exp.parse().expect("a decimal exponent");
+            changed += 1;
+            format!("{head}| <= {mantissa}e{}{rest}", exp - 2)
+        })
+        .collect();
+    (lines.join("\n") + "\n", changed)
+}
+
+#[test]
+fn gappa_rejects_claims_a_hundred_times_too_small() {
+    if !gappa_available() {
+        return;
+    }
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gappa-too-small");
+    std::fs::create_dir_all(&dir).unwrap();
+    // The pitch scripts: each is proved in well under a second as written
+    // (the test above), so a failure here is the claim's, not the budget's.
+    // Left out: `pitch_deadbeat_f64`, the single quotient `-1/h`, where
+    // Gappa, refuted on the whole box, bisects `h` without end (more than
+    // 15 minutes measured) instead of answering.
+    let mut rejected = 0;
+    for script in scripts("pitch", &dir) {
+        if stem(&script.path) == "pitch_deadbeat_f64" {
+            continue;
+        }
+        let (text, changed) = claims_divided_by_100(&script.text);
+        assert!(changed > 0, "{}: no claim found", script.path.display());
+        let (ok, err) = run_gappa(&script.path, &text);
+        assert!(
+            !ok,
+            "gappa proved claims 100 times below the certificate in {}",
+            script.path.display()
+        );
+        // A refusal to parse would also fail: require one of Gappa's two
+        // verdicts on an unproved goal.
+        assert!(
+            err.contains("some properties were not satisfied")
+                || err.contains("no contradiction was found"),
+            "{}: gappa failed for another reason:\n{err}",
+            script.path.display()
+        );
+        eprintln!("gappa rejected {} with claims / 100", stem(&script.path));
+        rejected += 1;
+    }
+    assert_eq!(rejected, 5);
 }
