@@ -3,7 +3,9 @@
 //! (`bench/cse_ops.py`). Formula arithmetic only: the guards are extra
 //! work SymPy's code does not do, and are reported separately.
 //!
-//!     cargo run --release --example ir_ops -- SPEC [POLESET]
+//!     cargo run --release --example ir_ops -- SPEC [POLESET] [--listing]
+//!
+//! `--listing` prints each program after its line (one operation a line).
 
 use polesynth::derive::derive;
 use polesynth::ir;
@@ -11,9 +13,11 @@ use polesynth::spec::Spec;
 use std::path::Path;
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let listing = args.iter().any(|a| a == "--listing");
+    args.retain(|a| a != "--listing");
     let Some(path) = args.first() else {
-        eprintln!("usage: ir_ops SPEC [POLESET]");
+        eprintln!("usage: ir_ops SPEC [POLESET] [--listing]");
         std::process::exit(2);
     };
     let spec = match Spec::load(Path::new(path)) {
@@ -45,6 +49,9 @@ fn main() {
                     g.arithmetic(),
                     g.cmp
                 );
+                if listing {
+                    print!("{p}");
+                }
             }
             Err(e) => {
                 eprintln!("{}: {e}", set.name);

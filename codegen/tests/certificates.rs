@@ -14,16 +14,16 @@ fn repo() -> PathBuf {
 }
 
 /// Largest accepted bound / worst-found ratio per function. The target is
-/// 4 and holds for the fixed pole sets (measured 1.0–2.3). The run-time
-/// pole sets miss it, for the cause stated in docs/certificates.md (entries
-/// that may vanish on the box are bounded through interval enclosures of
-/// sums that cancel, over a 9-dimensional box the bisection budget cannot
-/// resolve); they are capped at about twice the measured ratio (roll/yaw
-/// tunable 4.6e4, charpoly 4.8e2) so that a regression still fails.
+/// 4 and holds for every function but roll/yaw tunable (measured 1.0–2.3,
+/// charpoly included). That one misses it, for the cause stated in
+/// docs/certificates.md (entries that may vanish on the box are bounded
+/// through interval enclosures of sums that cancel, over a 9-dimensional
+/// box the bisection budget cannot resolve); it is capped at about twice
+/// the measured ratio (44 in f64, 51 in f32) so that a regression still
+/// fails.
 fn ratio_cap(spec: &str, pole_set: &str) -> f64 {
     match (spec, pole_set) {
-        ("roll_yaw", "tunable") => 1e5,
-        ("roll_yaw", "charpoly") => 1e3,
+        ("roll_yaw", "tunable") => 100.0,
         _ => 4.0,
     }
 }

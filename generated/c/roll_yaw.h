@@ -20,12 +20,12 @@ extern "C" {
 
 /*
  * Pole set `deadbeat`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
- * Formula: 36 ops (4 +, 7 -, 22 *, 3 /), 2 comparisons.
+ * Formula: 30 ops (3 +, 6 -, 17 *, 4 /), 2 comparisons.
  * Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
  * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
- * Worst case (f64, every call; guards and error bound included): 272 ops (115 +, 10 -, 141 *, 6 /), 96 comparisons, 28 boolean ands, 1 branch.
+ * Worst case (f64, every call; guards and error bound included): 236 ops (101 +, 10 -, 117 *, 8 /), 87 comparisons, 29 boolean ands, 1 branch.
  * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
- * Worst case (f32, every call; guards and error bound included): 272 ops (115 +, 10 -, 141 *, 6 /), 96 comparisons, 28 boolean ands, 1 branch.
+ * Worst case (f32, every call; guards and error bound included): 236 ops (101 +, 10 -, 117 *, 8 /), 87 comparisons, 29 boolean ands, 1 branch.
  * Conditions (return code: factor that must not vanish):
  *   -2: h
  *   -3: Omega
@@ -34,8 +34,8 @@ extern "C" {
  *   -6: Jx - Jz
  *   -7: Jx + Jy - Jz
  * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
- *   f64: B = 1.60e-15; b = [0, 1.79e-15, 1.60e-15, 9.27e-16]
- *   f32: B = 8.55e-7; b = [0, 9.57e-7, 8.54e-7, 4.98e-7]
+ *   f64: B = 1.34e-15; b = [0, 1.79e-15, 1.34e-15, 9.27e-16]
+ *   f32: B = 7.16e-7; b = [0, 9.57e-7, 7.16e-7, 4.98e-7]
  */
 #define ROLL_YAW_DEADBEAT_ROWS 4
 #define ROLL_YAW_DEADBEAT_COLS 1
@@ -62,12 +62,12 @@ int roll_yaw_deadbeat_envelope_f32(float Jx, float Jy, float Jz, float Omega, fl
 
 /*
  * Pole set `smooth`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
- * Formula: 38 ops (4 +, 7 -, 24 *, 3 /), 2 comparisons.
+ * Formula: 32 ops (3 +, 6 -, 19 *, 4 /), 2 comparisons.
  * Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
  * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
- * Worst case (f64, every call; guards and error bound included): 301 ops (128 +, 10 -, 157 *, 6 /), 98 comparisons, 28 boolean ands, 1 branch.
+ * Worst case (f64, every call; guards and error bound included): 265 ops (114 +, 10 -, 133 *, 8 /), 89 comparisons, 29 boolean ands, 1 branch.
  * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
- * Worst case (f32, every call; guards and error bound included): 301 ops (128 +, 10 -, 157 *, 6 /), 98 comparisons, 28 boolean ands, 1 branch.
+ * Worst case (f32, every call; guards and error bound included): 265 ops (114 +, 10 -, 133 *, 8 /), 89 comparisons, 29 boolean ands, 1 branch.
  * Conditions (return code: factor that must not vanish):
  *   -2: h
  *   -3: Omega
@@ -76,8 +76,8 @@ int roll_yaw_deadbeat_envelope_f32(float Jx, float Jy, float Jz, float Omega, fl
  *   -6: Jx - Jz
  *   -7: Jx + Jy - Jz
  * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
- *   f64: B = 1.80e-15; b = [8.08e-17, 2.02e-15, 1.80e-15, 1.31e-15]
- *   f32: B = 9.40e-7; b = [2.17e-8, 1.06e-6, 9.39e-7, 6.71e-7]
+ *   f64: B = 1.51e-15; b = [8.08e-17, 2.02e-15, 1.51e-15, 1.31e-15]
+ *   f32: B = 7.89e-7; b = [2.17e-8, 1.06e-6, 7.90e-7, 6.71e-7]
  */
 #define ROLL_YAW_SMOOTH_ROWS 4
 #define ROLL_YAW_SMOOTH_COLS 1
@@ -104,12 +104,12 @@ int roll_yaw_smooth_envelope_f32(float Jx, float Jy, float Jz, float Omega, floa
 
 /*
  * Pole set `tunable`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, p1, p2, p3, p4).
- * Formula: 54 ops (10 +, 12 -, 27 *, 5 /), 2 comparisons.
+ * Formula: 48 ops (9 +, 11 -, 23 *, 5 /), 2 comparisons.
  * Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 39 comparisons.
  * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
- * Worst case (f64, every call; guards and error bound included): 400 ops (175 +, 17 -, 198 *, 10 /), 150 comparisons, 40 boolean ands, 1 branch.
+ * Worst case (f64, every call; guards and error bound included): 361 ops (159 +, 16 -, 176 *, 10 /), 140 comparisons, 40 boolean ands, 1 branch.
  * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
- * Worst case (f32, every call; guards and error bound included): 400 ops (175 +, 17 -, 198 *, 10 /), 150 comparisons, 40 boolean ands, 1 branch.
+ * Worst case (f32, every call; guards and error bound included): 361 ops (159 +, 16 -, 176 *, 10 /), 140 comparisons, 40 boolean ands, 1 branch.
  * Conditions (return code: factor that must not vanish):
  *   -2: h
  *   -3: Omega
@@ -118,8 +118,8 @@ int roll_yaw_smooth_envelope_f32(float Jx, float Jy, float Jz, float Omega, floa
  *   -6: Jx - Jz
  *   -7: Jx + Jy - Jz
  * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
- *   f64: B = 4.88e-11; b = [4.45e-16, 4.16e-11, 1.24e-10, 3.48e-14]
- *   f32: B = 2.62e-2; b = [2.39e-7, 2.24e-2, 6.65e-2, 1.87e-5]
+ *   f64: B = 4.88e-14; b = [4.45e-16, 4.16e-11, 4.61e-15, 3.48e-14]
+ *   f32: B = 2.62e-5; b = [2.39e-7, 2.24e-2, 2.48e-6, 1.87e-5]
  */
 #define ROLL_YAW_TUNABLE_ROWS 4
 #define ROLL_YAW_TUNABLE_COLS 1
@@ -160,8 +160,8 @@ int roll_yaw_tunable_envelope_f32(float Jx, float Jy, float Jz, float Omega, flo
  *   -6: Jx - Jz
  *   -7: Jx + Jy - Jz
  * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
- *   f64: B = 3.57e-13; b = [1.12e-16, 2.38e-13, 3.57e-13, 8.55e-15]
- *   f32: B = 1.92e-4; b = [5.97e-8, 1.28e-4, 1.92e-4, 4.59e-6]
+ *   f64: B = 1.58e-15; b = [1.12e-16, 2.38e-13, 1.59e-15, 8.38e-15]
+ *   f32: B = 8.45e-7; b = [5.97e-8, 1.28e-4, 8.51e-7, 4.50e-6]
  */
 #define ROLL_YAW_CHARPOLY_ROWS 4
 #define ROLL_YAW_CHARPOLY_COLS 1

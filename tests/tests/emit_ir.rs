@@ -25,16 +25,16 @@ fn op_counts_do_not_regress() {
     // accurate whichever inertia is larger (one subtraction more where
     // Jy − Jz is also needed elsewhere; max and min are comparisons).
     let cases: &[(&str, &str, usize, Option<usize>)] = &[
-        ("specs/roll_yaw.toml", "deadbeat", 36, Some(30)),
-        ("specs/roll_yaw.toml", "smooth", 38, None),
-        ("specs/roll_yaw.toml", "tunable", 54, Some(60)),
+        ("specs/roll_yaw.toml", "deadbeat", 30, Some(30)),
+        ("specs/roll_yaw.toml", "smooth", 32, None),
+        ("specs/roll_yaw.toml", "tunable", 48, Some(60)),
         ("specs/roll_yaw.toml", "charpoly", 57, Some(60)),
         ("specs/pitch.toml", "deadbeat", 1, None),
         ("specs/pitch.toml", "tunable", 7, None),
-        ("tests/data/roll_yaw_a.toml", "deadbeat", 21, Some(30)),
-        ("tests/data/roll_yaw_a.toml", "tunable", 40, Some(60)),
-        ("tests/data/attitude6.toml", "deadbeat", 22, Some(24)),
-        ("tests/data/attitude6.toml", "tunable", 68, Some(80)),
+        ("tests/data/roll_yaw_a.toml", "deadbeat", 20, Some(30)),
+        ("tests/data/roll_yaw_a.toml", "tunable", 39, Some(60)),
+        ("tests/data/attitude6.toml", "deadbeat", 21, Some(24)),
+        ("tests/data/attitude6.toml", "tunable", 65, Some(80)),
     ];
     for &(spec, set, ceiling, goal) in cases {
         let p = program(spec, set);

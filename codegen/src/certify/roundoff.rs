@@ -229,6 +229,25 @@ fn mul_up(a: f64, b: f64) -> f64 {
     up(a * b)
 }
 
+/// Relative error of `x + y` when `x` dominates: `|y| ≤ K|x|` on the
+/// sub-box with `K = |V_y| / ⟨V_x⟩ < 1` gives `|err| ≤ R_x|x| + R_y|y| ≤
+/// (R_x + K·R_y)|x|` and `|x + y| ≥ (1 − K)|x|`, so `(R_x + K·R_y)/(1 − K)`
+/// (∞ when no operand dominates). Unlike the absolute bound over `⟨V_w⟩`
+/// it does not grow with the spread of the magnitudes over the sub-box,
+/// which is what a sum of terms of very different sizes and opposite signs
+/// needs (`P/(Ω³h³…) − 6Jx/(ΩhD)` of a deadbeat gain).
+fn dominant(x: Iv, rx: f64, y: Iv, ry: f64) -> f64 {
+    let m = x.mig();
+    if m <= 0.0 {
+        return f64::INFINITY;
+    }
+    let k = up(y.mag() / m);
+    if k.is_nan() || k >= 1.0 {
+        return f64::INFINITY;
+    }
+    up(add_up(rx, mul_up(k, ry)) / down(1.0 - k))
+}
+
 /// `(1 + a)(1 + b) − 1`, rounded upward.
 fn compose(a: f64, b: f64) -> f64 {
     add_up(add_up(a, b), mul_up(a, b))
@@ -356,6 +375,8 @@ fn analyze(p: &Program, consts: &[Option<Node>], bx: &[Iv], fmt: Format) -> Opti
                     na.r.max(nb.r)
                 } else {
                     rel_of(prop, v)
+                        .min(dominant(x, na.r, y, nb.r))
+                        .min(dominant(y, nb.r, x, na.r))
                 };
                 if sterbenz {
                     Node { v, e: 0.0, r: 0.0 }

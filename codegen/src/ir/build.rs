@@ -83,6 +83,20 @@ impl Signed {
 
 type Atoms = Vec<(NodeId, u32)>;
 
+/// `p = scale·x^monomial·value(node) + rest` (see [`Builder::reductions`]).
+#[derive(Clone, Debug)]
+struct Reduction {
+    node: NodeId,
+    scale: Rational,
+    monomial: Vec<u32>,
+    rest: Poly,
+}
+
+/// Reductions tried per polynomial, and how deeply trial builds nest: the
+/// search stays a small multiple of building once.
+const MAX_REDUCTIONS: usize = 3;
+const MAX_REDUCTION_DEPTH: u8 = 2;
+
 /// Choices of the builder whose benefit depends on the formulas; [`build`]
 /// tries every combination and keeps the smallest program (ties: the
 /// first), which is deterministic and cheap next to the derivation.
@@ -123,6 +137,17 @@ pub(super) struct Builder {
     poly_memo: BTreeMap<String, Signed>,
     products: BTreeMap<Atoms, NodeId>,
     pool: Vec<Poly>,
+    /// The polynomial value of nodes, in the formulas' ring: those of
+    /// [`Builder::poly`]'s results and of the ring variables, and the rest
+    /// computed on demand from their operations (`None` through a
+    /// division, `|·|`, max or min). What [`Builder::reductions`] divides
+    /// by.
+    known: BTreeMap<NodeId, Option<Rc<Poly>>>,
+    /// The formulas' ring, from the first polynomial built.
+    ring: Option<Arc<Ring>>,
+    /// Nesting of trial builds of [`Builder::reductions`]; none are tried
+    /// beyond [`MAX_REDUCTION_DEPTH`], which bounds the search.
+    reducing: u8,
     /// Factorizations and gcds, shared by every trial builder of a pole
     /// set: the strategies and entry forms ask for the same ones, and the
     /// engine's gcd is the whole cost of building. Filled in a fixed order,
@@ -179,6 +204,9 @@ impl Builder {
             poly_memo: BTreeMap::new(),
             products: BTreeMap::new(),
             pool,
+            known: BTreeMap::new(),
+            ring: None,
+            reducing: 0,
             cache,
         };
         b.vars = (0..nargs)
@@ -394,6 +422,20 @@ impl Builder {
         if let Some(&s) = self.poly_memo.get(&neg_key) {
             return Ok(s.flip(true));
         }
+        self.note_ring(p.ring());
+        let value = match self.reduced(p)? {
+            Some(v) => v,
+            None => self.poly_direct(p)?,
+        };
+        self.poly_memo.insert(key, value);
+        let v = if value.neg { -p } else { p.clone() };
+        self.known.insert(value.node, Some(Rc::new(v)));
+        Ok(value)
+    }
+
+    /// `p` from its content, monomial part and factors, an unfactored sum
+    /// in Horner form.
+    fn poly_direct(&mut self, p: &Poly) -> Result<Signed, BuildError> {
         let c = p.content();
         let q = p.primitive_part();
         let (mono, rest) = split_monomial(&q)?;
@@ -404,9 +446,7 @@ impl Builder {
             neg ^= sneg;
             if factors.len() == 1 && factors[0].1 == 1 && atoms.is_empty() {
                 // A bare sum: Horner places the content where it is cheapest.
-                let value = self.sum(p)?;
-                self.poly_memo.insert(key, value);
-                return Ok(value);
+                return self.sum(p);
             }
             if factors.len() == 1 && factors[0].1 == 1 {
                 let s = self.sum(&factors[0].0)?;
@@ -423,9 +463,185 @@ impl Builder {
         let body = Signed::pos(self.product(&atoms));
         let cabs = c.abs();
         let k = self.konst(&cabs);
-        let value = self.mul(k, body).flip(neg);
-        self.poly_memo.insert(key, value);
-        Ok(value)
+        Ok(self.mul(k, body).flip(neg))
+    }
+
+    /// Records the formulas' ring and the values of the ring variables
+    /// (the Vieta plan binds its extra variables to built nodes).
+    fn note_ring(&mut self, ring: &Arc<Ring>) {
+        if self.ring.is_some() {
+            return;
+        }
+        self.ring = Some(ring.clone());
+        for (k, v) in self.vars.clone().into_iter().enumerate() {
+            let Some(name) = ring.vars().get(k) else {
+                continue;
+            };
+            if let Ok(x) = Poly::var(ring, name) {
+                let x = if v.neg { -&x } else { x };
+                self.known.insert(v.node, Some(Rc::new(x)));
+            }
+        }
+    }
+
+    /// The polynomial value of node `id` (see [`Builder::known`]).
+    fn value_of(&mut self, id: NodeId) -> Option<Rc<Poly>> {
+        if let Some(v) = self.known.get(&id) {
+            return v.clone();
+        }
+        let ring = self.ring.clone()?;
+        let pair = |b: &mut Builder, x: NodeId, y: NodeId| b.value_of(x).zip(b.value_of(y));
+        let v = match self.nodes[id].clone() {
+            Op::Arg(i) => ring
+                .vars()
+                .get(i)
+                .and_then(|name| Poly::var(&ring, name).ok()),
+            Op::Const(q) => Some(Poly::constant(&ring, q)),
+            Op::Neg(a) => self.value_of(a).map(|x| -&*x),
+            Op::Add(a, b) => pair(self, a, b).and_then(|(x, y)| x.try_add(&y).ok()),
+            Op::Sub(a, b) => pair(self, a, b).and_then(|(x, y)| x.try_sub(&y).ok()),
+            Op::Mul(a, b) => pair(self, a, b).and_then(|(x, y)| x.try_mul(&y).ok()),
+            Op::Div(..) | Op::Abs(_) | Op::Max(..) | Op::Min(..) => None,
+        };
+        let v = v.map(Rc::new);
+        self.known.insert(id, v.clone());
+        v
+    }
+
+    /// Ways to write `p` as `c·x^m·v + r` with `v` the value of a node
+    /// already built (a shared denominator, a product of condition factors,
+    /// a power product such as `(Ωh)²·(Jx − Jz)(Jy − Jz)`): one reduction
+    /// step of polynomial division by `v`, at `p`'s leading monomial, with
+    /// every `c` that cancels a term of `p`. Offered only when `r` has at
+    /// least two terms fewer than `p` (the step costs an addition and the
+    /// product `c·x^m·v`), best first, at most [`MAX_REDUCTIONS`].
+    fn reductions(&mut self, p: &Poly) -> Result<Vec<Reduction>, BuildError> {
+        let pt = p.terms();
+        let Some(lead) = pt.first().map(|(e, _)| e.clone()) else {
+            return Ok(Vec::new());
+        };
+        let at: BTreeMap<Vec<u32>, Rational> = pt.into_iter().collect();
+        let mut out: Vec<(usize, Reduction)> = Vec::new();
+        for id in 0..self.nodes.len() {
+            if !self.nodes[id].is_operation() {
+                continue;
+            }
+            let Some(v) = self.value_of(id) else {
+                continue;
+            };
+            if v.nterms() < 2 {
+                continue;
+            }
+            let vt = v.terms();
+            let top = &vt[0].0;
+            if top.len() != lead.len() || top.iter().zip(&lead).any(|(a, b)| a > b) {
+                continue;
+            }
+            let m: Vec<u32> = lead.iter().zip(top).map(|(a, b)| a - b).collect();
+            let shift = |e: &[u32]| -> Vec<u32> { e.iter().zip(&m).map(|(a, b)| a + b).collect() };
+            let mut ratios: Vec<Rational> = Vec::new();
+            for (e, c) in &vt {
+                if let Some(cp) = at.get(&shift(e)) {
+                    let q = Rational::from(cp / c);
+                    if !ratios.contains(&q) {
+                        ratios.push(q);
+                    }
+                }
+            }
+            for q in ratios {
+                let w: Vec<(Vec<u32>, Rational)> = vt
+                    .iter()
+                    .map(|(e, c)| (shift(e), Rational::from(c * &q)))
+                    .collect();
+                let r = p.try_sub(&Poly::from_terms(p.ring(), &w)?)?;
+                if r.nterms() + 2 <= p.nterms() {
+                    out.push((
+                        r.nterms(),
+                        Reduction {
+                            node: id,
+                            scale: q,
+                            monomial: m.clone(),
+                            rest: r,
+                        },
+                    ));
+                }
+            }
+        }
+        out.sort_by_key(|(n, r)| (*n, r.node));
+        Ok(out
+            .into_iter()
+            .take(MAX_REDUCTIONS)
+            .map(|(_, r)| r)
+            .collect())
+    }
+
+    /// `p` through the cheapest of its [`Builder::reductions`], when one
+    /// adds fewer operations than building `p` directly (ties: directly);
+    /// `None` when there is nothing to try. Linear forms of three terms
+    /// are left to [`Builder::sum`], which orders them for accuracy.
+    fn reduced(&mut self, p: &Poly) -> Result<Option<Signed>, BuildError> {
+        let same_ring = self
+            .ring
+            .as_ref()
+            .is_some_and(|r| r.vars() == p.ring().vars());
+        if !same_ring
+            || self.reducing >= MAX_REDUCTION_DEPTH
+            || p.nterms() < 3
+            || (p.nterms() == 3 && p.total_degree() <= Some(1))
+        {
+            return Ok(None);
+        }
+        let candidates = self.reductions(p)?;
+        if candidates.is_empty() {
+            return Ok(None);
+        }
+        let base = self.nodes.len();
+        let mut direct = self.clone();
+        direct.reducing += 1;
+        let d = direct.poly_direct(p)?;
+        let mut best = (direct.added_cost(d.node, base), direct, d);
+        for red in candidates {
+            let mut t = self.clone();
+            t.reducing += 1;
+            let term = t.reduction_term(&red);
+            let s = if red.rest.is_zero() {
+                term
+            } else {
+                let rest = t.poly(&red.rest)?;
+                t.add(term, rest)
+            };
+            let cost = t.added_cost(s.node, base);
+            if cost < best.0 {
+                best = (cost, t, s);
+            }
+        }
+        let (_, mut chosen, s) = best;
+        chosen.reducing -= 1;
+        *self = chosen;
+        Ok(Some(s))
+    }
+
+    /// `c·x^m·v` of a reduction.
+    fn reduction_term(&mut self, red: &Reduction) -> Signed {
+        let (mut atoms, neg) = self.monomial_atoms(&red.monomial);
+        atoms.push((red.node, 1));
+        let product = Signed {
+            node: self.product(&atoms),
+            neg,
+        };
+        let k = self.konst(&red.scale);
+        self.mul(k, product)
+    }
+
+    /// Operations reachable from `root` among the nodes from `base` on:
+    /// what building `root` added.
+    fn added_cost(&self, root: NodeId, base: usize) -> usize {
+        super::reachable(&self.nodes, &[root])
+            .iter()
+            .zip(&self.nodes)
+            .skip(base)
+            .filter(|(&used, op)| used && op.is_operation() && !matches!(op, Op::Abs(_)))
+            .count()
     }
 
     /// Horner form of an unfactored sum `q` (no monomial part).
@@ -586,15 +802,25 @@ impl Builder {
                         exps[j] = x1 - x0;
                     }
                 }
-                let (mut atoms, mut neg) = self.monomial_atoms(&exps);
-                if let Some(g) = &g {
-                    let (ga, gneg) = self.factor_atoms(g)?;
-                    atoms.extend(ga);
-                    neg ^= gneg;
-                }
-                let y = Signed {
-                    node: self.product(&atoms),
-                    neg,
+                let y = match &g {
+                    // A sum times the power: a polynomial of its own, which
+                    // may reduce by one already built.
+                    Some(g) if g.nterms() > 1 => {
+                        let w = Poly::from_terms(g.ring(), &[(exps.clone(), Rational::from(1))])?;
+                        self.poly(&w.try_mul(g)?)?
+                    }
+                    _ => {
+                        let (mut atoms, mut neg) = self.monomial_atoms(&exps);
+                        if let Some(g) = &g {
+                            let (ga, gneg) = self.factor_atoms(g)?;
+                            atoms.extend(ga);
+                            neg ^= gneg;
+                        }
+                        Signed {
+                            node: self.product(&atoms),
+                            neg,
+                        }
+                    }
                 };
                 let t = self.mul(y, rest);
                 let head = self.poly(c0)?;
@@ -644,15 +870,79 @@ impl Builder {
         if r.is_zero() {
             return Ok(self.konst(&Rational::from(0)));
         }
-        // The content goes into the numerator, where a Horner form can
-        // absorb it into its coefficients.
+        if r.denom().is_one() {
+            return self.poly(&r.numer_with_content());
+        }
+        if let Some(s) = self.split_by_reduction(r)? {
+            return Ok(s);
+        }
+        self.fraction(r)
+    }
+
+    /// `num/den`, the content in the numerator, where a Horner form can
+    /// absorb it into its coefficients.
+    fn fraction(&mut self, r: &RationalFunction) -> Result<Signed, BuildError> {
         let n = self.poly(&r.numer_with_content())?;
-        Ok(if r.denom().is_one() {
-            n
-        } else {
-            let d = self.poly(r.denom())?;
-            self.div(n, d)
-        })
+        let d = self.poly(r.denom())?;
+        Ok(self.div(n, d))
+    }
+
+    /// `r = n/d` as `c·x^m·v/d + r'/d` for a reduction `n = c·x^m·v + r'`
+    /// of its numerator by a built node `v` (see [`Builder::reductions`])
+    /// whose rest cancels against `d`: `(u − 6P + W²·Jy·D)/(W·Jy·D)` is
+    /// `(u − 6P)/(W·Jy·D) + W` with `u − 6P` built. Taken when it adds
+    /// fewer operations than `n/d` (ties: `n/d`); `None` otherwise or when
+    /// there is nothing to try.
+    fn split_by_reduction(&mut self, r: &RationalFunction) -> Result<Option<Signed>, BuildError> {
+        let n = r.numer_with_content();
+        let d = r.denom();
+        let same_ring = self
+            .ring
+            .as_ref()
+            .is_some_and(|x| x.vars() == n.ring().vars());
+        if !same_ring || self.reducing >= MAX_REDUCTION_DEPTH || n.nterms() < 3 {
+            return Ok(None);
+        }
+        let candidates: Vec<Reduction> = self
+            .reductions(&n)?
+            .into_iter()
+            .filter(|red| !red.rest.is_zero())
+            .collect();
+        let mut splits = Vec::new();
+        for red in candidates {
+            let rest = RationalFunction::new(&red.rest, d)?;
+            if rest.denom() != d {
+                splits.push((red, rest));
+            }
+        }
+        if splits.is_empty() {
+            return Ok(None);
+        }
+        let base = self.nodes.len();
+        let mut direct = self.clone();
+        direct.reducing += 1;
+        let f = direct.fraction(r)?;
+        let mut best = (direct.added_cost(f.node, base), direct, f, false);
+        for (red, rest) in splits {
+            let mut t = self.clone();
+            t.reducing += 1;
+            let term = t.reduction_term(&red);
+            let den = t.poly(d)?;
+            let head = t.div(term, den);
+            let tail = t.rational(&rest)?;
+            let s = t.add(head, tail);
+            let cost = t.added_cost(s.node, base);
+            if cost < best.0 {
+                best = (cost, t, s, true);
+            }
+        }
+        let (_, mut chosen, s, split) = best;
+        if !split {
+            return Ok(None);
+        }
+        chosen.reducing -= 1;
+        *self = chosen;
+        Ok(Some(s))
     }
 
     /// `|p|` and `Σ |terms of p|` for a guard.
