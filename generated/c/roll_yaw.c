@@ -693,8 +693,8 @@ int roll_yaw_deadbeat_f32(float Jx, float Jy, float Jz, float Omega, float h, fl
 
 int roll_yaw_deadbeat_envelope(double Jx, double Jy, double Jz, double Omega, double h, double gain[ROLL_YAW_DEADBEAT_ROWS * ROLL_YAW_DEADBEAT_COLS])
 {
-    const _Bool t48 = (Jx >= 69768.90000000001) & (Jx <= 85273.09999999999) & (Jy >= 246618.90000000002) & (Jy <= 301423.1) & (Jz >= 214960.5) & (Jz <= 262729.5) & (Omega >= 0.001) & (Omega <= 0.0012) & (h >= 0.25) & (h <= 1.0); /* every input in the certified box */
-    if (!(t48)) {
+    const _Bool t42 = (Jx >= 69768.90000000001) & (Jx <= 85273.09999999999) & (Jy >= 246618.90000000002) & (Jy <= 301423.1) & (Jz >= 214960.5) & (Jz <= 262729.5) & (Omega >= 0.001) & (Omega <= 0.0012) & (h >= 0.25) & (h <= 1.0); /* every input in the certified box */
+    if (!(t42)) {
         return ROLL_YAW_OUTSIDE_ENVELOPE;
     }
     const double t4 = Jx - Jz;
@@ -703,49 +703,43 @@ int roll_yaw_deadbeat_envelope(double Jx, double Jy, double Jz, double Omega, do
     const double t10 = t8 - Jz;
     const double t11 = t9 + t10;
     const double t15 = Omega * h;
-    const double t16 = Jy * h;
-    const double t17 = t11 * t16;
-    const double t18 = t15 * t17;
-    const double t19 = t4 * t15;
-    const double t20 = t18 * t19;
-    const double t21 = Jx * t20;
-    const double t22 = Omega * t20;
-    const double t23 = t15 * t15;
-    const double t24 = Jy - Jz;
-    const double t25 = t4 * t23;
-    const double t26 = t24 * t25;
-    const double t27 = Jx * Jy;
-    const double t28 = t27 * 6.0;
-    const double t29 = t26 - t28;
-    const double t30 = t26 * t29;
-    const double t31 = t27 * t27;
-    const double t32 = t30 + t31;
-    const double t33 = t32 / t21;
-    const double t34 = t4 * 2.0;
-    const double t35 = Jy + t34;
-    const double t36 = Jy * t35;
-    const double t37 = Jz * t4;
-    const double t38 = t36 - t37;
-    const double t39 = t23 * t38;
-    const double t40 = t28 - t39;
-    const double t41 = t25 * t40;
-    const double t42 = Jy * t27;
-    const double t43 = t41 + t42;
-    const double t44 = t43 / t22;
-    const double t45 = t27 - t26;
-    const double t46 = 4.0 * t45;
-    const double t47 = t46 / t18;
+    const double t16 = t15 * t15;
+    const double t17 = Jy - Jz;
+    const double t18 = t4 * t16;
+    const double t19 = t17 * t18;
+    const double t20 = Jx * Jy;
+    const double t21 = t20 * 6.0;
+    const double t22 = t19 - t21;
+    const double t23 = t19 * t22;
+    const double t24 = t20 * t20;
+    const double t25 = t23 + t24;
+    const double t26 = h * t4;
+    const double t27 = t11 * t26;
+    const double t28 = t16 * t27;
+    const double t29 = t20 * t28;
+    const double t30 = t25 / t29;
+    const double t31 = Omega * t28;
+    const double t32 = t20 / t31;
+    const double t33 = Jy * t11;
+    const double t34 = t15 * t33;
+    const double t35 = t22 / t34;
+    const double t36 = t15 + t35;
+    const double t37 = t32 - t36;
+    const double t38 = t20 - t19;
+    const double t39 = 4.0 * t38;
+    const double t40 = h * t34;
+    const double t41 = t39 / t40;
     gain[0] = (-4.0);
-    gain[1] = t33;
-    gain[2] = t44;
-    gain[3] = t47;
+    gain[1] = t30;
+    gain[2] = t37;
+    gain[3] = t41;
     return ROLL_YAW_OK;
 }
 
 int roll_yaw_deadbeat_envelope_f32(float Jx, float Jy, float Jz, float Omega, float h, float gain[ROLL_YAW_DEADBEAT_ROWS * ROLL_YAW_DEADBEAT_COLS])
 {
-    const _Bool t48 = (Jx >= 69768.91f) & (Jx <= 85273.09f) & (Jy >= 246618.9f) & (Jy <= 301423.1f) & (Jz >= 214960.5f) & (Jz <= 262729.5f) & (Omega >= 0.001f) & (Omega <= 0.0011999999f) & (h >= 0.25f) & (h <= 1.0f); /* every input in the certified box */
-    if (!(t48)) {
+    const _Bool t42 = (Jx >= 69768.91f) & (Jx <= 85273.09f) & (Jy >= 246618.9f) & (Jy <= 301423.1f) & (Jz >= 214960.5f) & (Jz <= 262729.5f) & (Omega >= 0.001f) & (Omega <= 0.0011999999f) & (h >= 0.25f) & (h <= 1.0f); /* every input in the certified box */
+    if (!(t42)) {
         return ROLL_YAW_OUTSIDE_ENVELOPE;
     }
     const float t4 = Jx - Jz;
@@ -754,42 +748,36 @@ int roll_yaw_deadbeat_envelope_f32(float Jx, float Jy, float Jz, float Omega, fl
     const float t10 = t8 - Jz;
     const float t11 = t9 + t10;
     const float t15 = Omega * h;
-    const float t16 = Jy * h;
-    const float t17 = t11 * t16;
-    const float t18 = t15 * t17;
-    const float t19 = t4 * t15;
-    const float t20 = t18 * t19;
-    const float t21 = Jx * t20;
-    const float t22 = Omega * t20;
-    const float t23 = t15 * t15;
-    const float t24 = Jy - Jz;
-    const float t25 = t4 * t23;
-    const float t26 = t24 * t25;
-    const float t27 = Jx * Jy;
-    const float t28 = t27 * 6.0f;
-    const float t29 = t26 - t28;
-    const float t30 = t26 * t29;
-    const float t31 = t27 * t27;
-    const float t32 = t30 + t31;
-    const float t33 = t32 / t21;
-    const float t34 = t4 * 2.0f;
-    const float t35 = Jy + t34;
-    const float t36 = Jy * t35;
-    const float t37 = Jz * t4;
-    const float t38 = t36 - t37;
-    const float t39 = t23 * t38;
-    const float t40 = t28 - t39;
-    const float t41 = t25 * t40;
-    const float t42 = Jy * t27;
-    const float t43 = t41 + t42;
-    const float t44 = t43 / t22;
-    const float t45 = t27 - t26;
-    const float t46 = 4.0f * t45;
-    const float t47 = t46 / t18;
+    const float t16 = t15 * t15;
+    const float t17 = Jy - Jz;
+    const float t18 = t4 * t16;
+    const float t19 = t17 * t18;
+    const float t20 = Jx * Jy;
+    const float t21 = t20 * 6.0f;
+    const float t22 = t19 - t21;
+    const float t23 = t19 * t22;
+    const float t24 = t20 * t20;
+    const float t25 = t23 + t24;
+    const float t26 = h * t4;
+    const float t27 = t11 * t26;
+    const float t28 = t16 * t27;
+    const float t29 = t20 * t28;
+    const float t30 = t25 / t29;
+    const float t31 = Omega * t28;
+    const float t32 = t20 / t31;
+    const float t33 = Jy * t11;
+    const float t34 = t15 * t33;
+    const float t35 = t22 / t34;
+    const float t36 = t15 + t35;
+    const float t37 = t32 - t36;
+    const float t38 = t20 - t19;
+    const float t39 = 4.0f * t38;
+    const float t40 = h * t34;
+    const float t41 = t39 / t40;
     gain[0] = (-4.0f);
-    gain[1] = t33;
-    gain[2] = t44;
-    gain[3] = t47;
+    gain[1] = t30;
+    gain[2] = t37;
+    gain[3] = t41;
     return ROLL_YAW_OK;
 }
 
@@ -1527,8 +1515,8 @@ int roll_yaw_smooth_f32(float Jx, float Jy, float Jz, float Omega, float h, floa
 
 int roll_yaw_smooth_envelope(double Jx, double Jy, double Jz, double Omega, double h, double gain[ROLL_YAW_SMOOTH_ROWS * ROLL_YAW_SMOOTH_COLS])
 {
-    const _Bool t50 = (Jx >= 69768.90000000001) & (Jx <= 85273.09999999999) & (Jy >= 246618.90000000002) & (Jy <= 301423.1) & (Jz >= 214960.5) & (Jz <= 262729.5) & (Omega >= 0.001) & (Omega <= 0.0012) & (h >= 0.25) & (h <= 1.0); /* every input in the certified box */
-    if (!(t50)) {
+    const _Bool t44 = (Jx >= 69768.90000000001) & (Jx <= 85273.09999999999) & (Jy >= 246618.90000000002) & (Jy <= 301423.1) & (Jz >= 214960.5) & (Jz <= 262729.5) & (Omega >= 0.001) & (Omega <= 0.0012) & (h >= 0.25) & (h <= 1.0); /* every input in the certified box */
+    if (!(t44)) {
         return ROLL_YAW_OUTSIDE_ENVELOPE;
     }
     const double t4 = Jx - Jz;
@@ -1537,51 +1525,45 @@ int roll_yaw_smooth_envelope(double Jx, double Jy, double Jz, double Omega, doub
     const double t10 = t8 - Jz;
     const double t11 = t9 + t10;
     const double t15 = Omega * h;
-    const double t16 = Jy * h;
-    const double t17 = t11 * t16;
-    const double t18 = t15 * t17;
-    const double t19 = t4 * t15;
-    const double t20 = t18 * t19;
-    const double t21 = Jx * t20;
-    const double t22 = Omega * t20;
-    const double t23 = t15 * t15;
-    const double t24 = Jy - Jz;
-    const double t25 = t4 * t23;
-    const double t26 = t24 * t25;
-    const double t27 = Jx * Jy;
-    const double t28 = t27 * 1.79;
-    const double t29 = t26 - t28;
-    const double t30 = t26 * t29;
-    const double t31 = t27 * 0.084;
-    const double t32 = t27 * t31;
-    const double t33 = t30 + t32;
-    const double t34 = t33 / t21;
-    const double t35 = t4 * 2.0;
-    const double t36 = Jy + t35;
-    const double t37 = Jy * t36;
-    const double t38 = Jz * t4;
-    const double t39 = t37 - t38;
-    const double t40 = t23 * t39;
-    const double t41 = t28 - t40;
-    const double t42 = t25 * t41;
-    const double t43 = Jy * t31;
-    const double t44 = t42 + t43;
-    const double t45 = t44 / t22;
-    const double t46 = t27 * 0.29;
-    const double t47 = t46 - t26;
-    const double t48 = 2.2 * t47;
-    const double t49 = t48 / t18;
+    const double t16 = t15 * t15;
+    const double t17 = Jy - Jz;
+    const double t18 = t4 * t16;
+    const double t19 = t17 * t18;
+    const double t20 = Jx * Jy;
+    const double t21 = t20 * 1.79;
+    const double t22 = t19 - t21;
+    const double t23 = t19 * t22;
+    const double t24 = t20 * 0.084;
+    const double t25 = t20 * t24;
+    const double t26 = t23 + t25;
+    const double t27 = h * t4;
+    const double t28 = t11 * t27;
+    const double t29 = t16 * t28;
+    const double t30 = t20 * t29;
+    const double t31 = t26 / t30;
+    const double t32 = Omega * t29;
+    const double t33 = t24 / t32;
+    const double t34 = Jy * t11;
+    const double t35 = t15 * t34;
+    const double t36 = t22 / t35;
+    const double t37 = t15 + t36;
+    const double t38 = t33 - t37;
+    const double t39 = t20 * 0.29;
+    const double t40 = t39 - t19;
+    const double t41 = 2.2 * t40;
+    const double t42 = h * t35;
+    const double t43 = t41 / t42;
     gain[0] = (-2.2);
-    gain[1] = t34;
-    gain[2] = t45;
-    gain[3] = t49;
+    gain[1] = t31;
+    gain[2] = t38;
+    gain[3] = t43;
     return ROLL_YAW_OK;
 }
 
 int roll_yaw_smooth_envelope_f32(float Jx, float Jy, float Jz, float Omega, float h, float gain[ROLL_YAW_SMOOTH_ROWS * ROLL_YAW_SMOOTH_COLS])
 {
-    const _Bool t50 = (Jx >= 69768.91f) & (Jx <= 85273.09f) & (Jy >= 246618.9f) & (Jy <= 301423.1f) & (Jz >= 214960.5f) & (Jz <= 262729.5f) & (Omega >= 0.001f) & (Omega <= 0.0011999999f) & (h >= 0.25f) & (h <= 1.0f); /* every input in the certified box */
-    if (!(t50)) {
+    const _Bool t44 = (Jx >= 69768.91f) & (Jx <= 85273.09f) & (Jy >= 246618.9f) & (Jy <= 301423.1f) & (Jz >= 214960.5f) & (Jz <= 262729.5f) & (Omega >= 0.001f) & (Omega <= 0.0011999999f) & (h >= 0.25f) & (h <= 1.0f); /* every input in the certified box */
+    if (!(t44)) {
         return ROLL_YAW_OUTSIDE_ENVELOPE;
     }
     const float t4 = Jx - Jz;
@@ -1590,44 +1572,38 @@ int roll_yaw_smooth_envelope_f32(float Jx, float Jy, float Jz, float Omega, floa
     const float t10 = t8 - Jz;
     const float t11 = t9 + t10;
     const float t15 = Omega * h;
-    const float t16 = Jy * h;
-    const float t17 = t11 * t16;
-    const float t18 = t15 * t17;
-    const float t19 = t4 * t15;
-    const float t20 = t18 * t19;
-    const float t21 = Jx * t20;
-    const float t22 = Omega * t20;
-    const float t23 = t15 * t15;
-    const float t24 = Jy - Jz;
-    const float t25 = t4 * t23;
-    const float t26 = t24 * t25;
-    const float t27 = Jx * Jy;
-    const float t28 = t27 * 1.79f;
-    const float t29 = t26 - t28;
-    const float t30 = t26 * t29;
-    const float t31 = t27 * 0.084f;
-    const float t32 = t27 * t31;
-    const float t33 = t30 + t32;
-    const float t34 = t33 / t21;
-    const float t35 = t4 * 2.0f;
-    const float t36 = Jy + t35;
-    const float t37 = Jy * t36;
-    const float t38 = Jz * t4;
-    const float t39 = t37 - t38;
-    const float t40 = t23 * t39;
-    const float t41 = t28 - t40;
-    const float t42 = t25 * t41;
-    const float t43 = Jy * t31;
-    const float t44 = t42 + t43;
-    const float t45 = t44 / t22;
-    const float t46 = t27 * 0.29f;
-    const float t47 = t46 - t26;
-    const float t48 = 2.2f * t47;
-    const float t49 = t48 / t18;
+    const float t16 = t15 * t15;
+    const float t17 = Jy - Jz;
+    const float t18 = t4 * t16;
+    const float t19 = t17 * t18;
+    const float t20 = Jx * Jy;
+    const float t21 = t20 * 1.79f;
+    const float t22 = t19 - t21;
+    const float t23 = t19 * t22;
+    const float t24 = t20 * 0.084f;
+    const float t25 = t20 * t24;
+    const float t26 = t23 + t25;
+    const float t27 = h * t4;
+    const float t28 = t11 * t27;
+    const float t29 = t16 * t28;
+    const float t30 = t20 * t29;
+    const float t31 = t26 / t30;
+    const float t32 = Omega * t29;
+    const float t33 = t24 / t32;
+    const float t34 = Jy * t11;
+    const float t35 = t15 * t34;
+    const float t36 = t22 / t35;
+    const float t37 = t15 + t36;
+    const float t38 = t33 - t37;
+    const float t39 = t20 * 0.29f;
+    const float t40 = t39 - t19;
+    const float t41 = 2.2f * t40;
+    const float t42 = h * t35;
+    const float t43 = t41 / t42;
     gain[0] = (-2.2f);
-    gain[1] = t34;
-    gain[2] = t45;
-    gain[3] = t49;
+    gain[1] = t31;
+    gain[2] = t38;
+    gain[3] = t43;
     return ROLL_YAW_OK;
 }
 
@@ -2637,8 +2613,8 @@ int roll_yaw_tunable_f32(float Jx, float Jy, float Jz, float Omega, float h, flo
 
 int roll_yaw_tunable_envelope(double Jx, double Jy, double Jz, double Omega, double h, double p1, double p2, double p3, double p4, double gain[ROLL_YAW_TUNABLE_ROWS * ROLL_YAW_TUNABLE_COLS])
 {
-    const _Bool t66 = (Jx >= 69768.90000000001) & (Jx <= 85273.09999999999) & (Jy >= 246618.90000000002) & (Jy <= 301423.1) & (Jz >= 214960.5) & (Jz <= 262729.5) & (Omega >= 0.001) & (Omega <= 0.0012) & (h >= 0.25) & (h <= 1.0) & (p1 >= 0.0) & (p1 <= 0.95) & (p2 >= 0.0) & (p2 <= 0.95) & (p3 >= 0.0) & (p3 <= 0.95) & (p4 >= 0.0) & (p4 <= 0.95); /* every input in the certified box */
-    if (!(t66)) {
+    const _Bool t60 = (Jx >= 69768.90000000001) & (Jx <= 85273.09999999999) & (Jy >= 246618.90000000002) & (Jy <= 301423.1) & (Jz >= 214960.5) & (Jz <= 262729.5) & (Omega >= 0.001) & (Omega <= 0.0012) & (h >= 0.25) & (h <= 1.0) & (p1 >= 0.0) & (p1 <= 0.95) & (p2 >= 0.0) & (p2 <= 0.95) & (p3 >= 0.0) & (p3 <= 0.95) & (p4 >= 0.0) & (p4 <= 0.95); /* every input in the certified box */
+    if (!(t60)) {
         return ROLL_YAW_OUTSIDE_ENVELOPE;
     }
     const double t4 = Jx - Jz;
@@ -2682,32 +2658,26 @@ int roll_yaw_tunable_envelope(double Jx, double Jy, double Jz, double Omega, dou
     const double t48 = t43 + t47;
     const double t49 = Omega * t46;
     const double t50 = t45 / t49;
-    const double t51 = t4 * 2.0;
-    const double t52 = Jy + t51;
-    const double t53 = Jy * t52;
-    const double t54 = Jz * t4;
-    const double t55 = t53 - t54;
-    const double t56 = t33 * t55;
-    const double t57 = t37 - t56;
-    const double t58 = Omega * t41;
+    const double t51 = Omega * t41;
+    const double t52 = t38 / t51;
+    const double t53 = t32 + t52;
+    const double t54 = t50 - t53;
+    const double t55 = t25 * t35;
+    const double t56 = t29 * t36;
+    const double t57 = t56 - t55;
+    const double t58 = h * t51;
     const double t59 = t57 / t58;
-    const double t60 = t50 + t59;
-    const double t61 = t25 * t35;
-    const double t62 = t29 * t36;
-    const double t63 = t62 - t61;
-    const double t64 = h * t58;
-    const double t65 = t63 / t64;
     gain[0] = t30;
     gain[1] = t48;
-    gain[2] = t60;
-    gain[3] = t65;
+    gain[2] = t54;
+    gain[3] = t59;
     return ROLL_YAW_OK;
 }
 
 int roll_yaw_tunable_envelope_f32(float Jx, float Jy, float Jz, float Omega, float h, float p1, float p2, float p3, float p4, float gain[ROLL_YAW_TUNABLE_ROWS * ROLL_YAW_TUNABLE_COLS])
 {
-    const _Bool t66 = (Jx >= 69768.91f) & (Jx <= 85273.09f) & (Jy >= 246618.9f) & (Jy <= 301423.1f) & (Jz >= 214960.5f) & (Jz <= 262729.5f) & (Omega >= 0.001f) & (Omega <= 0.0011999999f) & (h >= 0.25f) & (h <= 1.0f) & (p1 >= 0.0f) & (p1 <= 0.95f) & (p2 >= 0.0f) & (p2 <= 0.95f) & (p3 >= 0.0f) & (p3 <= 0.95f) & (p4 >= 0.0f) & (p4 <= 0.95f); /* every input in the certified box */
-    if (!(t66)) {
+    const _Bool t60 = (Jx >= 69768.91f) & (Jx <= 85273.09f) & (Jy >= 246618.9f) & (Jy <= 301423.1f) & (Jz >= 214960.5f) & (Jz <= 262729.5f) & (Omega >= 0.001f) & (Omega <= 0.0011999999f) & (h >= 0.25f) & (h <= 1.0f) & (p1 >= 0.0f) & (p1 <= 0.95f) & (p2 >= 0.0f) & (p2 <= 0.95f) & (p3 >= 0.0f) & (p3 <= 0.95f) & (p4 >= 0.0f) & (p4 <= 0.95f); /* every input in the certified box */
+    if (!(t60)) {
         return ROLL_YAW_OUTSIDE_ENVELOPE;
     }
     const float t4 = Jx - Jz;
@@ -2751,25 +2721,19 @@ int roll_yaw_tunable_envelope_f32(float Jx, float Jy, float Jz, float Omega, flo
     const float t48 = t43 + t47;
     const float t49 = Omega * t46;
     const float t50 = t45 / t49;
-    const float t51 = t4 * 2.0f;
-    const float t52 = Jy + t51;
-    const float t53 = Jy * t52;
-    const float t54 = Jz * t4;
-    const float t55 = t53 - t54;
-    const float t56 = t33 * t55;
-    const float t57 = t37 - t56;
-    const float t58 = Omega * t41;
+    const float t51 = Omega * t41;
+    const float t52 = t38 / t51;
+    const float t53 = t32 + t52;
+    const float t54 = t50 - t53;
+    const float t55 = t25 * t35;
+    const float t56 = t29 * t36;
+    const float t57 = t56 - t55;
+    const float t58 = h * t51;
     const float t59 = t57 / t58;
-    const float t60 = t50 + t59;
-    const float t61 = t25 * t35;
-    const float t62 = t29 * t36;
-    const float t63 = t62 - t61;
-    const float t64 = h * t58;
-    const float t65 = t63 / t64;
     gain[0] = t30;
     gain[1] = t48;
-    gain[2] = t60;
-    gain[3] = t65;
+    gain[2] = t54;
+    gain[3] = t59;
     return ROLL_YAW_OK;
 }
 

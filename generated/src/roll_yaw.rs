@@ -728,8 +728,8 @@ pub fn deadbeat_f32(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.60e-15; b = [0, 1.79e-15, 1.60e-15, 9.27e-16]; every call: 36 ops (4 +, 7 -, 22 *, 3 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 8.55e-7; b = [0, 9.57e-7, 8.54e-7, 4.98e-7]; every call: 36 ops (4 +, 7 -, 22 *, 3 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f64: B = 1.34e-15; b = [0, 1.79e-15, 1.34e-15, 9.27e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.16e-7; b = [0, 9.57e-7, 7.16e-7, 4.98e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn deadbeat_envelope(
     Jx: f64,
@@ -738,11 +738,11 @@ pub fn deadbeat_envelope(
     Omega: f64,
     h: f64,
 ) -> Result<[[f64; 1]; 4], GainError> {
-    let t48 = (Jx >= 69768.90000000001_f64) & (Jx <= 85273.09999999999_f64)
+    let t42 = (Jx >= 69768.90000000001_f64) & (Jx <= 85273.09999999999_f64)
         & (Jy >= 246618.90000000002_f64) & (Jy <= 301423.1_f64) & (Jz >= 214960.5_f64)
         & (Jz <= 262729.5_f64) & (Omega >= 0.001_f64) & (Omega <= 0.0012_f64)
         & (h >= 0.25_f64) & (h <= 1.0_f64);
-    if !(t48) {
+    if !(t42) {
         return Err(GainError::OutsideEnvelope);
     }
     let t4 = Jx - Jz;
@@ -751,39 +751,33 @@ pub fn deadbeat_envelope(
     let t10 = t8 - Jz;
     let t11 = t9 + t10;
     let t15 = Omega * h;
-    let t16 = Jy * h;
-    let t17 = t11 * t16;
-    let t18 = t15 * t17;
-    let t19 = t4 * t15;
-    let t20 = t18 * t19;
-    let t21 = Jx * t20;
-    let t22 = Omega * t20;
-    let t23 = t15 * t15;
-    let t24 = Jy - Jz;
-    let t25 = t4 * t23;
-    let t26 = t24 * t25;
-    let t27 = Jx * Jy;
-    let t28 = t27 * 6.0_f64;
-    let t29 = t26 - t28;
-    let t30 = t26 * t29;
-    let t31 = t27 * t27;
-    let t32 = t30 + t31;
-    let t33 = t32 / t21;
-    let t34 = t4 * 2.0_f64;
-    let t35 = Jy + t34;
-    let t36 = Jy * t35;
-    let t37 = Jz * t4;
-    let t38 = t36 - t37;
-    let t39 = t23 * t38;
-    let t40 = t28 - t39;
-    let t41 = t25 * t40;
-    let t42 = Jy * t27;
-    let t43 = t41 + t42;
-    let t44 = t43 / t22;
-    let t45 = t27 - t26;
-    let t46 = 4.0_f64 * t45;
-    let t47 = t46 / t18;
-    Ok([[(-4.0_f64)], [t33], [t44], [t47]])
+    let t16 = t15 * t15;
+    let t17 = Jy - Jz;
+    let t18 = t4 * t16;
+    let t19 = t17 * t18;
+    let t20 = Jx * Jy;
+    let t21 = t20 * 6.0_f64;
+    let t22 = t19 - t21;
+    let t23 = t19 * t22;
+    let t24 = t20 * t20;
+    let t25 = t23 + t24;
+    let t26 = h * t4;
+    let t27 = t11 * t26;
+    let t28 = t16 * t27;
+    let t29 = t20 * t28;
+    let t30 = t25 / t29;
+    let t31 = Omega * t28;
+    let t32 = t20 / t31;
+    let t33 = Jy * t11;
+    let t34 = t15 * t33;
+    let t35 = t22 / t34;
+    let t36 = t15 + t35;
+    let t37 = t32 - t36;
+    let t38 = t20 - t19;
+    let t39 = 4.0_f64 * t38;
+    let t40 = h * t34;
+    let t41 = t39 / t40;
+    Ok([[(-4.0_f64)], [t30], [t37], [t41]])
 }
 /// The f32 variant of [`deadbeat_envelope`]: the same operations in single precision.
 ///
@@ -792,8 +786,8 @@ pub fn deadbeat_envelope(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.60e-15; b = [0, 1.79e-15, 1.60e-15, 9.27e-16]; every call: 36 ops (4 +, 7 -, 22 *, 3 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 8.55e-7; b = [0, 9.57e-7, 8.54e-7, 4.98e-7]; every call: 36 ops (4 +, 7 -, 22 *, 3 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f64: B = 1.34e-15; b = [0, 1.79e-15, 1.34e-15, 9.27e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.16e-7; b = [0, 9.57e-7, 7.16e-7, 4.98e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn deadbeat_envelope_f32(
     Jx: f32,
@@ -802,11 +796,11 @@ pub fn deadbeat_envelope_f32(
     Omega: f32,
     h: f32,
 ) -> Result<[[f32; 1]; 4], GainError> {
-    let t48 = (Jx >= 69768.91_f32) & (Jx <= 85273.09_f32) & (Jy >= 246618.9_f32)
+    let t42 = (Jx >= 69768.91_f32) & (Jx <= 85273.09_f32) & (Jy >= 246618.9_f32)
         & (Jy <= 301423.1_f32) & (Jz >= 214960.5_f32) & (Jz <= 262729.5_f32)
         & (Omega >= 0.001_f32) & (Omega <= 0.0011999999_f32) & (h >= 0.25_f32)
         & (h <= 1.0_f32);
-    if !(t48) {
+    if !(t42) {
         return Err(GainError::OutsideEnvelope);
     }
     let t4 = Jx - Jz;
@@ -815,39 +809,33 @@ pub fn deadbeat_envelope_f32(
     let t10 = t8 - Jz;
     let t11 = t9 + t10;
     let t15 = Omega * h;
-    let t16 = Jy * h;
-    let t17 = t11 * t16;
-    let t18 = t15 * t17;
-    let t19 = t4 * t15;
-    let t20 = t18 * t19;
-    let t21 = Jx * t20;
-    let t22 = Omega * t20;
-    let t23 = t15 * t15;
-    let t24 = Jy - Jz;
-    let t25 = t4 * t23;
-    let t26 = t24 * t25;
-    let t27 = Jx * Jy;
-    let t28 = t27 * 6.0_f32;
-    let t29 = t26 - t28;
-    let t30 = t26 * t29;
-    let t31 = t27 * t27;
-    let t32 = t30 + t31;
-    let t33 = t32 / t21;
-    let t34 = t4 * 2.0_f32;
-    let t35 = Jy + t34;
-    let t36 = Jy * t35;
-    let t37 = Jz * t4;
-    let t38 = t36 - t37;
-    let t39 = t23 * t38;
-    let t40 = t28 - t39;
-    let t41 = t25 * t40;
-    let t42 = Jy * t27;
-    let t43 = t41 + t42;
-    let t44 = t43 / t22;
-    let t45 = t27 - t26;
-    let t46 = 4.0_f32 * t45;
-    let t47 = t46 / t18;
-    Ok([[(-4.0_f32)], [t33], [t44], [t47]])
+    let t16 = t15 * t15;
+    let t17 = Jy - Jz;
+    let t18 = t4 * t16;
+    let t19 = t17 * t18;
+    let t20 = Jx * Jy;
+    let t21 = t20 * 6.0_f32;
+    let t22 = t19 - t21;
+    let t23 = t19 * t22;
+    let t24 = t20 * t20;
+    let t25 = t23 + t24;
+    let t26 = h * t4;
+    let t27 = t11 * t26;
+    let t28 = t16 * t27;
+    let t29 = t20 * t28;
+    let t30 = t25 / t29;
+    let t31 = Omega * t28;
+    let t32 = t20 / t31;
+    let t33 = Jy * t11;
+    let t34 = t15 * t33;
+    let t35 = t22 / t34;
+    let t36 = t15 + t35;
+    let t37 = t32 - t36;
+    let t38 = t20 - t19;
+    let t39 = 4.0_f32 * t38;
+    let t40 = h * t34;
+    let t41 = t39 / t40;
+    Ok([[(-4.0_f32)], [t30], [t37], [t41]])
 }
 /// Pole set `smooth`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
 /// Formula: 32 ops (3 +, 6 -, 19 *, 4 /), 2 comparisons.
@@ -1620,8 +1608,8 @@ pub fn smooth_f32(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.80e-15; b = [8.08e-17, 2.02e-15, 1.80e-15, 1.31e-15]; every call: 38 ops (4 +, 7 -, 24 *, 3 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 9.40e-7; b = [2.17e-8, 1.06e-6, 9.39e-7, 6.71e-7]; every call: 38 ops (4 +, 7 -, 24 *, 3 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f64: B = 1.51e-15; b = [8.08e-17, 2.02e-15, 1.51e-15, 1.31e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.89e-7; b = [2.17e-8, 1.06e-6, 7.90e-7, 6.71e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn smooth_envelope(
     Jx: f64,
@@ -1630,11 +1618,11 @@ pub fn smooth_envelope(
     Omega: f64,
     h: f64,
 ) -> Result<[[f64; 1]; 4], GainError> {
-    let t50 = (Jx >= 69768.90000000001_f64) & (Jx <= 85273.09999999999_f64)
+    let t44 = (Jx >= 69768.90000000001_f64) & (Jx <= 85273.09999999999_f64)
         & (Jy >= 246618.90000000002_f64) & (Jy <= 301423.1_f64) & (Jz >= 214960.5_f64)
         & (Jz <= 262729.5_f64) & (Omega >= 0.001_f64) & (Omega <= 0.0012_f64)
         & (h >= 0.25_f64) & (h <= 1.0_f64);
-    if !(t50) {
+    if !(t44) {
         return Err(GainError::OutsideEnvelope);
     }
     let t4 = Jx - Jz;
@@ -1643,41 +1631,35 @@ pub fn smooth_envelope(
     let t10 = t8 - Jz;
     let t11 = t9 + t10;
     let t15 = Omega * h;
-    let t16 = Jy * h;
-    let t17 = t11 * t16;
-    let t18 = t15 * t17;
-    let t19 = t4 * t15;
-    let t20 = t18 * t19;
-    let t21 = Jx * t20;
-    let t22 = Omega * t20;
-    let t23 = t15 * t15;
-    let t24 = Jy - Jz;
-    let t25 = t4 * t23;
-    let t26 = t24 * t25;
-    let t27 = Jx * Jy;
-    let t28 = t27 * 1.79_f64;
-    let t29 = t26 - t28;
-    let t30 = t26 * t29;
-    let t31 = t27 * 0.084_f64;
-    let t32 = t27 * t31;
-    let t33 = t30 + t32;
-    let t34 = t33 / t21;
-    let t35 = t4 * 2.0_f64;
-    let t36 = Jy + t35;
-    let t37 = Jy * t36;
-    let t38 = Jz * t4;
-    let t39 = t37 - t38;
-    let t40 = t23 * t39;
-    let t41 = t28 - t40;
-    let t42 = t25 * t41;
-    let t43 = Jy * t31;
-    let t44 = t42 + t43;
-    let t45 = t44 / t22;
-    let t46 = t27 * 0.29_f64;
-    let t47 = t46 - t26;
-    let t48 = 2.2_f64 * t47;
-    let t49 = t48 / t18;
-    Ok([[(-2.2_f64)], [t34], [t45], [t49]])
+    let t16 = t15 * t15;
+    let t17 = Jy - Jz;
+    let t18 = t4 * t16;
+    let t19 = t17 * t18;
+    let t20 = Jx * Jy;
+    let t21 = t20 * 1.79_f64;
+    let t22 = t19 - t21;
+    let t23 = t19 * t22;
+    let t24 = t20 * 0.084_f64;
+    let t25 = t20 * t24;
+    let t26 = t23 + t25;
+    let t27 = h * t4;
+    let t28 = t11 * t27;
+    let t29 = t16 * t28;
+    let t30 = t20 * t29;
+    let t31 = t26 / t30;
+    let t32 = Omega * t29;
+    let t33 = t24 / t32;
+    let t34 = Jy * t11;
+    let t35 = t15 * t34;
+    let t36 = t22 / t35;
+    let t37 = t15 + t36;
+    let t38 = t33 - t37;
+    let t39 = t20 * 0.29_f64;
+    let t40 = t39 - t19;
+    let t41 = 2.2_f64 * t40;
+    let t42 = h * t35;
+    let t43 = t41 / t42;
+    Ok([[(-2.2_f64)], [t31], [t38], [t43]])
 }
 /// The f32 variant of [`smooth_envelope`]: the same operations in single precision.
 ///
@@ -1686,8 +1668,8 @@ pub fn smooth_envelope(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.80e-15; b = [8.08e-17, 2.02e-15, 1.80e-15, 1.31e-15]; every call: 38 ops (4 +, 7 -, 24 *, 3 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 9.40e-7; b = [2.17e-8, 1.06e-6, 9.39e-7, 6.71e-7]; every call: 38 ops (4 +, 7 -, 24 *, 3 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f64: B = 1.51e-15; b = [8.08e-17, 2.02e-15, 1.51e-15, 1.31e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.89e-7; b = [2.17e-8, 1.06e-6, 7.90e-7, 6.71e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn smooth_envelope_f32(
     Jx: f32,
@@ -1696,11 +1678,11 @@ pub fn smooth_envelope_f32(
     Omega: f32,
     h: f32,
 ) -> Result<[[f32; 1]; 4], GainError> {
-    let t50 = (Jx >= 69768.91_f32) & (Jx <= 85273.09_f32) & (Jy >= 246618.9_f32)
+    let t44 = (Jx >= 69768.91_f32) & (Jx <= 85273.09_f32) & (Jy >= 246618.9_f32)
         & (Jy <= 301423.1_f32) & (Jz >= 214960.5_f32) & (Jz <= 262729.5_f32)
         & (Omega >= 0.001_f32) & (Omega <= 0.0011999999_f32) & (h >= 0.25_f32)
         & (h <= 1.0_f32);
-    if !(t50) {
+    if !(t44) {
         return Err(GainError::OutsideEnvelope);
     }
     let t4 = Jx - Jz;
@@ -1709,41 +1691,35 @@ pub fn smooth_envelope_f32(
     let t10 = t8 - Jz;
     let t11 = t9 + t10;
     let t15 = Omega * h;
-    let t16 = Jy * h;
-    let t17 = t11 * t16;
-    let t18 = t15 * t17;
-    let t19 = t4 * t15;
-    let t20 = t18 * t19;
-    let t21 = Jx * t20;
-    let t22 = Omega * t20;
-    let t23 = t15 * t15;
-    let t24 = Jy - Jz;
-    let t25 = t4 * t23;
-    let t26 = t24 * t25;
-    let t27 = Jx * Jy;
-    let t28 = t27 * 1.79_f32;
-    let t29 = t26 - t28;
-    let t30 = t26 * t29;
-    let t31 = t27 * 0.084_f32;
-    let t32 = t27 * t31;
-    let t33 = t30 + t32;
-    let t34 = t33 / t21;
-    let t35 = t4 * 2.0_f32;
-    let t36 = Jy + t35;
-    let t37 = Jy * t36;
-    let t38 = Jz * t4;
-    let t39 = t37 - t38;
-    let t40 = t23 * t39;
-    let t41 = t28 - t40;
-    let t42 = t25 * t41;
-    let t43 = Jy * t31;
-    let t44 = t42 + t43;
-    let t45 = t44 / t22;
-    let t46 = t27 * 0.29_f32;
-    let t47 = t46 - t26;
-    let t48 = 2.2_f32 * t47;
-    let t49 = t48 / t18;
-    Ok([[(-2.2_f32)], [t34], [t45], [t49]])
+    let t16 = t15 * t15;
+    let t17 = Jy - Jz;
+    let t18 = t4 * t16;
+    let t19 = t17 * t18;
+    let t20 = Jx * Jy;
+    let t21 = t20 * 1.79_f32;
+    let t22 = t19 - t21;
+    let t23 = t19 * t22;
+    let t24 = t20 * 0.084_f32;
+    let t25 = t20 * t24;
+    let t26 = t23 + t25;
+    let t27 = h * t4;
+    let t28 = t11 * t27;
+    let t29 = t16 * t28;
+    let t30 = t20 * t29;
+    let t31 = t26 / t30;
+    let t32 = Omega * t29;
+    let t33 = t24 / t32;
+    let t34 = Jy * t11;
+    let t35 = t15 * t34;
+    let t36 = t22 / t35;
+    let t37 = t15 + t36;
+    let t38 = t33 - t37;
+    let t39 = t20 * 0.29_f32;
+    let t40 = t39 - t19;
+    let t41 = 2.2_f32 * t40;
+    let t42 = h * t35;
+    let t43 = t41 / t42;
+    Ok([[(-2.2_f32)], [t31], [t38], [t43]])
 }
 /// Pole set `tunable`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, p1, p2, p3, p4).
 /// Formula: 48 ops (9 +, 11 -, 23 *, 5 /), 2 comparisons.
@@ -2798,8 +2774,8 @@ pub fn tunable_f32(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 4.88e-11; b = [4.45e-16, 4.16e-11, 1.24e-10, 3.48e-14]; every call: 54 ops (10 +, 12 -, 27 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 2.62e-2; b = [2.39e-7, 2.24e-2, 6.65e-2, 1.87e-5]; every call: 54 ops (10 +, 12 -, 27 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f64: B = 4.88e-14; b = [4.45e-16, 4.16e-11, 4.61e-15, 3.48e-14]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 2.62e-5; b = [2.39e-7, 2.24e-2, 2.48e-6, 1.87e-5]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn tunable_envelope(
     Jx: f64,
@@ -2812,13 +2788,13 @@ pub fn tunable_envelope(
     p3: f64,
     p4: f64,
 ) -> Result<[[f64; 1]; 4], GainError> {
-    let t66 = (Jx >= 69768.90000000001_f64) & (Jx <= 85273.09999999999_f64)
+    let t60 = (Jx >= 69768.90000000001_f64) & (Jx <= 85273.09999999999_f64)
         & (Jy >= 246618.90000000002_f64) & (Jy <= 301423.1_f64) & (Jz >= 214960.5_f64)
         & (Jz <= 262729.5_f64) & (Omega >= 0.001_f64) & (Omega <= 0.0012_f64)
         & (h >= 0.25_f64) & (h <= 1.0_f64) & (p1 >= 0.0_f64) & (p1 <= 0.95_f64)
         & (p2 >= 0.0_f64) & (p2 <= 0.95_f64) & (p3 >= 0.0_f64) & (p3 <= 0.95_f64)
         & (p4 >= 0.0_f64) & (p4 <= 0.95_f64);
-    if !(t66) {
+    if !(t60) {
         return Err(GainError::OutsideEnvelope);
     }
     let t4 = Jx - Jz;
@@ -2862,22 +2838,16 @@ pub fn tunable_envelope(
     let t48 = t43 + t47;
     let t49 = Omega * t46;
     let t50 = t45 / t49;
-    let t51 = t4 * 2.0_f64;
-    let t52 = Jy + t51;
-    let t53 = Jy * t52;
-    let t54 = Jz * t4;
-    let t55 = t53 - t54;
-    let t56 = t33 * t55;
-    let t57 = t37 - t56;
-    let t58 = Omega * t41;
+    let t51 = Omega * t41;
+    let t52 = t38 / t51;
+    let t53 = t32 + t52;
+    let t54 = t50 - t53;
+    let t55 = t25 * t35;
+    let t56 = t29 * t36;
+    let t57 = t56 - t55;
+    let t58 = h * t51;
     let t59 = t57 / t58;
-    let t60 = t50 + t59;
-    let t61 = t25 * t35;
-    let t62 = t29 * t36;
-    let t63 = t62 - t61;
-    let t64 = h * t58;
-    let t65 = t63 / t64;
-    Ok([[t30], [t48], [t60], [t65]])
+    Ok([[t30], [t48], [t54], [t59]])
 }
 /// The f32 variant of [`tunable_envelope`]: the same operations in single precision.
 ///
@@ -2886,8 +2856,8 @@ pub fn tunable_envelope(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 4.88e-11; b = [4.45e-16, 4.16e-11, 1.24e-10, 3.48e-14]; every call: 54 ops (10 +, 12 -, 27 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 2.62e-2; b = [2.39e-7, 2.24e-2, 6.65e-2, 1.87e-5]; every call: 54 ops (10 +, 12 -, 27 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f64: B = 4.88e-14; b = [4.45e-16, 4.16e-11, 4.61e-15, 3.48e-14]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 2.62e-5; b = [2.39e-7, 2.24e-2, 2.48e-6, 1.87e-5]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn tunable_envelope_f32(
     Jx: f32,
@@ -2900,13 +2870,13 @@ pub fn tunable_envelope_f32(
     p3: f32,
     p4: f32,
 ) -> Result<[[f32; 1]; 4], GainError> {
-    let t66 = (Jx >= 69768.91_f32) & (Jx <= 85273.09_f32) & (Jy >= 246618.9_f32)
+    let t60 = (Jx >= 69768.91_f32) & (Jx <= 85273.09_f32) & (Jy >= 246618.9_f32)
         & (Jy <= 301423.1_f32) & (Jz >= 214960.5_f32) & (Jz <= 262729.5_f32)
         & (Omega >= 0.001_f32) & (Omega <= 0.0011999999_f32) & (h >= 0.25_f32)
         & (h <= 1.0_f32) & (p1 >= 0.0_f32) & (p1 <= 0.95_f32) & (p2 >= 0.0_f32)
         & (p2 <= 0.95_f32) & (p3 >= 0.0_f32) & (p3 <= 0.95_f32) & (p4 >= 0.0_f32)
         & (p4 <= 0.95_f32);
-    if !(t66) {
+    if !(t60) {
         return Err(GainError::OutsideEnvelope);
     }
     let t4 = Jx - Jz;
@@ -2950,22 +2920,16 @@ pub fn tunable_envelope_f32(
     let t48 = t43 + t47;
     let t49 = Omega * t46;
     let t50 = t45 / t49;
-    let t51 = t4 * 2.0_f32;
-    let t52 = Jy + t51;
-    let t53 = Jy * t52;
-    let t54 = Jz * t4;
-    let t55 = t53 - t54;
-    let t56 = t33 * t55;
-    let t57 = t37 - t56;
-    let t58 = Omega * t41;
+    let t51 = Omega * t41;
+    let t52 = t38 / t51;
+    let t53 = t32 + t52;
+    let t54 = t50 - t53;
+    let t55 = t25 * t35;
+    let t56 = t29 * t36;
+    let t57 = t56 - t55;
+    let t58 = h * t51;
     let t59 = t57 / t58;
-    let t60 = t50 + t59;
-    let t61 = t25 * t35;
-    let t62 = t29 * t36;
-    let t63 = t62 - t61;
-    let t64 = h * t58;
-    let t65 = t63 / t64;
-    Ok([[t30], [t48], [t60], [t65]])
+    Ok([[t30], [t48], [t54], [t59]])
 }
 /// Pole set `charpoly`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h, c0, c1, c2, c3).
 /// Formula: 57 ops (14 +, 8 -, 27 *, 8 /), 2 comparisons.
@@ -4135,8 +4099,8 @@ pub fn charpoly_f32(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 3.57e-13; b = [1.12e-16, 2.38e-13, 3.57e-13, 8.55e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 1.92e-4; b = [5.97e-8, 1.28e-4, 1.92e-4, 4.59e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f64: B = 1.58e-15; b = [1.12e-16, 2.38e-13, 1.59e-15, 8.38e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 8.45e-7; b = [5.97e-8, 1.28e-4, 8.51e-7, 4.50e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn charpoly_envelope(
     Jx: f64,
@@ -4227,8 +4191,8 @@ pub fn charpoly_envelope(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 3.57e-13; b = [1.12e-16, 2.38e-13, 3.57e-13, 8.55e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 1.92e-4; b = [5.97e-8, 1.28e-4, 1.92e-4, 4.59e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f64: B = 1.58e-15; b = [1.12e-16, 2.38e-13, 1.59e-15, 8.38e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 8.45e-7; b = [5.97e-8, 1.28e-4, 8.51e-7, 4.50e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn charpoly_envelope_f32(
     Jx: f32,
