@@ -51,7 +51,13 @@ fn is_temporary(rel: &Path) -> bool {
     })
 }
 
+/// Puts `files` back into `dir` and removes the temporaries a killed trial
+/// left, so that every trial starts from the same tree (a leftover would
+/// make the next trial's wait for "the first temporary" end at once).
 fn restore(dir: &Path, files: &BTreeMap<PathBuf, Vec<u8>>) {
+    for rel in tree(dir).into_keys().filter(|k| is_temporary(k)) {
+        std::fs::remove_file(dir.join(rel)).unwrap();
+    }
     for (rel, bytes) in files {
         let p = dir.join(rel);
         std::fs::create_dir_all(p.parent().unwrap()).unwrap();
@@ -115,21 +121,42 @@ fn killing_generate_mid_write_never_loses_or_truncates_a_file() {
         "every spec's file changes"
     );
 
-    // Length of an unkilled run with the pause, to spread the kills over.
+    // Length of an unkilled run with the pause, and of its write phase
+    // (from the first temporary file to the exit), to spread the kills
+    // over. The write phase is measured, not assumed from the pauses: the
+    // fsyncs of larger files on a busy disk can take longer than the pauses.
     let pause_ms: u64 = 25;
     restore(&out, &old);
     let start = Instant::now();
-    let o = Command::new(bin())
+    let mut child = Command::new(bin())
         .arg("generate")
         .args(&new_specs)
         .arg("--out")
         .arg(&out)
         .env("POLESYNTH_WRITE_PAUSE_MS", pause_ms.to_string())
-        .output()
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
         .unwrap();
+    let mut first_temporary = None;
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if first_temporary.is_none() && tree(&out).keys().any(|k| is_temporary(k)) {
+            first_temporary = Some(Instant::now());
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    };
     let full = start.elapsed();
-    assert!(o.status.success());
+    assert!(status.success());
     assert_eq!(tree(&out), new);
+    // At least the pauses themselves (a temporary missed by the polling
+    // leaves only them to go by).
+    let write_phase = first_temporary
+        .map(|t| t.elapsed())
+        .unwrap_or_default()
+        .max(Duration::from_millis(2 * 6 * pause_ms));
 
     let trials = 40;
     let mut rng = ChaCha8Rng::seed_from_u64(8);
@@ -156,7 +183,6 @@ fn killing_generate_mid_write_never_loses_or_truncates_a_file() {
             while !tree(&out).keys().any(|k| is_temporary(k)) && seen.elapsed() < full * 3 {
                 std::thread::sleep(Duration::from_millis(1));
             }
-            let write_phase = Duration::from_millis(2 * 6 * pause_ms);
             std::thread::sleep(write_phase.mul_f64(rng.gen_range(0.0..1.0)));
         }
         let _ = child.kill(); // SIGKILL
@@ -201,7 +227,7 @@ fn killing_generate_mid_write_never_loses_or_truncates_a_file() {
         }
     }
     println!(
-        "{trials} kills over {full:?}: {all_old} all old, {mixed} mixed, {all_new} all new, \
+        "{trials} kills over {full:?} (write phase {write_phase:?}): {all_old} all old, {mixed} mixed, {all_new} all new, \
          {with_temporaries} left temporary files"
     );
     // The kills must really have landed inside the write phase: half of
