@@ -520,9 +520,9 @@ impl FunctionAst {
     }
 }
 
-/// Lowers a gain function's program in both precisions.
-pub fn gain(options: &EmitOptions, p: &Program) -> Result<Lowered, AstError> {
-    let inputs: Vec<Input> = p
+/// A gain function's inputs (its arguments, all parameters) and kind.
+fn gain_signature(p: &Program) -> (Vec<Input>, Kind) {
+    let inputs = p
         .arguments
         .iter()
         .map(|a| Input {
@@ -534,6 +534,12 @@ pub fn gain(options: &EmitOptions, p: &Program) -> Result<Lowered, AstError> {
         rows: p.rows,
         cols: p.cols,
     };
+    (inputs, kind)
+}
+
+/// Lowers a gain function's program in both precisions.
+pub fn gain(options: &EmitOptions, p: &Program) -> Result<Lowered, AstError> {
+    let (inputs, kind) = gain_signature(p);
     Ok(Lowered {
         f64: lower(options, p, &inputs, kind, Float::F64)?,
         f32: lower(options, p, &inputs, kind, Float::F32)?,
@@ -608,18 +614,7 @@ pub fn envelope(p: &Program, bx: &[Interval]) -> Result<Lowered, AstError> {
             "internal: the box and the program's arguments disagree".to_string(),
         ));
     }
-    let inputs: Vec<Input> = p
-        .arguments
-        .iter()
-        .map(|a| Input {
-            name: a.clone(),
-            role: InputRole::Parameter,
-        })
-        .collect();
-    let kind = Kind::Gain {
-        rows: p.rows,
-        cols: p.cols,
-    };
+    let (inputs, kind) = gain_signature(p);
     Ok(Lowered {
         f64: lower_envelope(p, bx, &inputs, kind, Float::F64)?,
         f32: lower_envelope(p, bx, &inputs, kind, Float::F32)?,

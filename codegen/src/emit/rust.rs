@@ -225,35 +225,7 @@ fn docs(lines: &[String]) -> TokenStream {
 }
 
 fn function(unit: &Unit, f: &Function, ty: Float) -> TokenStream {
-    let p = &f.program;
-    let ast = f.ast.get(ty);
-    let t = ty_tokens(ty);
-    let name = match ty {
-        Float::F64 => format_ident!("{}", f.pole_set),
-        Float::F32 => format_ident!("{}_f32", f.pole_set),
-    };
-    let args: Vec<Ident> = ast.parameters().into_iter().map(ident).collect();
-    let rows = proc_macro2::Literal::usize_unsuffixed(p.rows);
-    let cols = proc_macro2::Literal::usize_unsuffixed(p.cols);
-    let mut lines = function_doc(unit, f);
-    if ty == Float::F32 {
-        lines.insert(
-            0,
-            format!(
-                "The f32 variant of [`{}`]: the same operations in single precision.",
-                f.pole_set
-            ),
-        );
-        lines.insert(1, String::new());
-    }
-    let doc = docs(&lines);
-    let body = body(ast);
-    quote! {
-        #doc
-        pub fn #name(#(#args: #t),*) -> Result<[[#t; #cols]; #rows], GainError> {
-            #body
-        }
-    }
+    gain_function(f, f.ast.get(ty), "", function_doc(unit, f), ty, quote!())
 }
 
 /// The fast path over the envelope of `f` in `ty` (`<set>_envelope`,
@@ -262,22 +234,43 @@ fn envelope_function(unit: &Unit, f: &Function, ty: Float) -> TokenStream {
     let Some(fast) = &f.envelope else {
         return quote!();
     };
+    // The box test is the C's `(lo <= x) & (x <= hi)`, comparisons joined
+    // without short-circuit, not `RangeInclusive::contains` (`&&`).
+    gain_function(
+        f,
+        fast.ast.get(ty),
+        "_envelope",
+        envelope_doc(unit, f),
+        ty,
+        quote!(#[allow(clippy::manual_range_contains)]),
+    )
+}
+
+/// A gain function `<set><suffix>` (`_f32` appended in single precision)
+/// with the body of `ast`, its doc `lines` (the f32 variant points to the
+/// f64 one) and `attrs`.
+fn gain_function(
+    f: &Function,
+    ast: &FunctionAst,
+    suffix: &str,
+    mut lines: Vec<String>,
+    ty: Float,
+    attrs: TokenStream,
+) -> TokenStream {
     let p = &f.program;
-    let ast = fast.ast.get(ty);
     let t = ty_tokens(ty);
     let name = match ty {
-        Float::F64 => format_ident!("{}_envelope", f.pole_set),
-        Float::F32 => format_ident!("{}_envelope_f32", f.pole_set),
+        Float::F64 => format_ident!("{}{suffix}", f.pole_set),
+        Float::F32 => format_ident!("{}{suffix}_f32", f.pole_set),
     };
     let args: Vec<Ident> = ast.parameters().into_iter().map(ident).collect();
     let rows = proc_macro2::Literal::usize_unsuffixed(p.rows);
     let cols = proc_macro2::Literal::usize_unsuffixed(p.cols);
-    let mut lines = envelope_doc(unit, f);
     if ty == Float::F32 {
         lines.insert(
             0,
             format!(
-                "The f32 variant of [`{}_envelope`]: the same operations in single precision.",
+                "The f32 variant of [`{}{suffix}`]: the same operations in single precision.",
                 f.pole_set
             ),
         );
@@ -285,11 +278,9 @@ fn envelope_function(unit: &Unit, f: &Function, ty: Float) -> TokenStream {
     }
     let doc = docs(&lines);
     let body = body(ast);
-    // The box test is the C's `(lo <= x) & (x <= hi)`, comparisons joined
-    // without short-circuit, not `RangeInclusive::contains` (`&&`).
     quote! {
         #doc
-        #[allow(clippy::manual_range_contains)]
+        #attrs
         pub fn #name(#(#args: #t),*) -> Result<[[#t; #cols]; #rows], GainError> {
             #body
         }
