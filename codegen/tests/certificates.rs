@@ -13,20 +13,10 @@ fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// Largest accepted bound / worst-found ratio per function. The target is
-/// 4 and holds for every function but roll/yaw tunable (measured 1.0–2.3,
-/// charpoly included). That one misses it, for the cause stated in
-/// docs/certificates.md (entries that may vanish on the box are bounded
-/// through interval enclosures of sums that cancel, over a 9-dimensional
-/// box the bisection budget cannot resolve); it is capped at about twice
-/// the measured ratio (44 in f64, 51 in f32) so that a regression still
-/// fails.
-fn ratio_cap(spec: &str, pole_set: &str) -> f64 {
-    match (spec, pole_set) {
-        ("roll_yaw", "tunable") => 100.0,
-        _ => 4.0,
-    }
-}
+/// Largest accepted bound / worst-found ratio: the target, 4, for every
+/// function (measured 1.0–2.7 per entry, 1.0–2.4 normwise; the figures
+/// are in docs/certificates.md).
+const RATIO_CAP: f64 = 4.0;
 
 #[test]
 fn every_function_of_specs_is_certified_soundly_and_tightly() {
@@ -57,18 +47,16 @@ fn every_function_of_specs_is_certified_soundly_and_tightly() {
                     o.points
                 );
                 assert!(o.normwise <= b.normwise, "unsound normwise bound");
-                assert!(
-                    o.normwise > 0.0 && ratio <= ratio_cap(name, &set.name),
-                    "ratio {ratio}"
-                );
+                assert!(o.normwise > 0.0 && ratio <= RATIO_CAP, "ratio {ratio}");
                 for (k, (bound, found)) in b.entries.iter().zip(&o.entries).enumerate() {
                     if let Some(bound) = bound {
                         assert!(found <= bound, "entry {k}: {found} > {bound}");
                         if *found > 0.0 {
+                            let ratio = bound / found;
                             eprintln!(
-                                "    entry {k}: bound {bound:.3e}, worst found {found:.3e}, ratio {:.2}",
-                                bound / found
+                                "    entry {k}: bound {bound:.3e}, worst found {found:.3e}, ratio {ratio:.2}"
                             );
+                            assert!(ratio <= RATIO_CAP, "entry {k}: ratio {ratio}");
                         }
                     }
                 }

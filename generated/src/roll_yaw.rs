@@ -34,8 +34,8 @@ fn abs_f32(x: f32) -> f32 {
 ///   -6: Jx - Jz
 ///   -7: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.34e-15; b = [0, 1.79e-15, 1.34e-15, 9.27e-16]
-///   f32: B = 7.16e-7; b = [0, 9.57e-7, 7.16e-7, 4.98e-7]
+///   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]
+///   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]
 pub fn deadbeat(
     Jx: f64,
     Jy: f64,
@@ -387,8 +387,8 @@ pub fn deadbeat(
 ///   -6: Jx - Jz
 ///   -7: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.34e-15; b = [0, 1.79e-15, 1.34e-15, 9.27e-16]
-///   f32: B = 7.16e-7; b = [0, 9.57e-7, 7.16e-7, 4.98e-7]
+///   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]
+///   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]
 pub fn deadbeat_f32(
     Jx: f32,
     Jy: f32,
@@ -728,8 +728,8 @@ pub fn deadbeat_f32(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.34e-15; b = [0, 1.79e-15, 1.34e-15, 9.27e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 7.16e-7; b = [0, 9.57e-7, 7.16e-7, 4.98e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn deadbeat_envelope(
     Jx: f64,
@@ -786,8 +786,8 @@ pub fn deadbeat_envelope(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.34e-15; b = [0, 1.79e-15, 1.34e-15, 9.27e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 7.16e-7; b = [0, 9.57e-7, 7.16e-7, 4.98e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn deadbeat_envelope_f32(
     Jx: f32,
@@ -852,8 +852,8 @@ pub fn deadbeat_envelope_f32(
 ///   -6: Jx - Jz
 ///   -7: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.51e-15; b = [8.08e-17, 2.02e-15, 1.51e-15, 1.31e-15]
-///   f32: B = 7.89e-7; b = [2.17e-8, 1.06e-6, 7.90e-7, 6.71e-7]
+///   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]
+///   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]
 pub fn smooth(
     Jx: f64,
     Jy: f64,
@@ -1236,8 +1236,8 @@ pub fn smooth(
 ///   -6: Jx - Jz
 ///   -7: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.51e-15; b = [8.08e-17, 2.02e-15, 1.51e-15, 1.31e-15]
-///   f32: B = 7.89e-7; b = [2.17e-8, 1.06e-6, 7.90e-7, 6.71e-7]
+///   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]
+///   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]
 pub fn smooth_f32(
     Jx: f32,
     Jy: f32,
@@ -1608,8 +1608,8 @@ pub fn smooth_f32(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.51e-15; b = [8.08e-17, 2.02e-15, 1.51e-15, 1.31e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 7.89e-7; b = [2.17e-8, 1.06e-6, 7.90e-7, 6.71e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn smooth_envelope(
     Jx: f64,
@@ -1668,8 +1668,8 @@ pub fn smooth_envelope(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.51e-15; b = [8.08e-17, 2.02e-15, 1.51e-15, 1.31e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 7.89e-7; b = [2.17e-8, 1.06e-6, 7.90e-7, 6.71e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn smooth_envelope_f32(
     Jx: f32,
@@ -1736,8 +1736,8 @@ pub fn smooth_envelope_f32(
 ///   -6: Jx - Jz
 ///   -7: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 4.88e-14; b = [4.45e-16, 4.16e-11, 4.61e-15, 3.48e-14]
-///   f32: B = 2.62e-5; b = [2.39e-7, 2.24e-2, 2.48e-6, 1.87e-5]
+///   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]
+///   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]
 pub fn tunable(
     Jx: f64,
     Jy: f64,
@@ -2261,8 +2261,8 @@ pub fn tunable(
 ///   -6: Jx - Jz
 ///   -7: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 4.88e-14; b = [4.45e-16, 4.16e-11, 4.61e-15, 3.48e-14]
-///   f32: B = 2.62e-5; b = [2.39e-7, 2.24e-2, 2.48e-6, 1.87e-5]
+///   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]
+///   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]
 pub fn tunable_f32(
     Jx: f32,
     Jy: f32,
@@ -2774,8 +2774,8 @@ pub fn tunable_f32(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 4.88e-14; b = [4.45e-16, 4.16e-11, 4.61e-15, 3.48e-14]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 2.62e-5; b = [2.39e-7, 2.24e-2, 2.48e-6, 1.87e-5]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn tunable_envelope(
     Jx: f64,
@@ -2856,8 +2856,8 @@ pub fn tunable_envelope(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 4.88e-14; b = [4.45e-16, 4.16e-11, 4.61e-15, 3.48e-14]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 2.62e-5; b = [2.39e-7, 2.24e-2, 2.48e-6, 1.87e-5]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn tunable_envelope_f32(
     Jx: f32,
@@ -2946,8 +2946,8 @@ pub fn tunable_envelope_f32(
 ///   -6: Jx - Jz
 ///   -7: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.58e-15; b = [1.12e-16, 2.38e-13, 1.59e-15, 8.38e-15]
-///   f32: B = 8.45e-7; b = [5.97e-8, 1.28e-4, 8.51e-7, 4.50e-6]
+///   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]
+///   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]
 pub fn charpoly(
     Jx: f64,
     Jy: f64,
@@ -3529,8 +3529,8 @@ pub fn charpoly(
 ///   -6: Jx - Jz
 ///   -7: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.58e-15; b = [1.12e-16, 2.38e-13, 1.59e-15, 8.38e-15]
-///   f32: B = 8.45e-7; b = [5.97e-8, 1.28e-4, 8.51e-7, 4.50e-6]
+///   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]
+///   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]
 pub fn charpoly_f32(
     Jx: f32,
     Jy: f32,
@@ -4099,8 +4099,8 @@ pub fn charpoly_f32(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.58e-15; b = [1.12e-16, 2.38e-13, 1.59e-15, 8.38e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 8.45e-7; b = [5.97e-8, 1.28e-4, 8.51e-7, 4.50e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn charpoly_envelope(
     Jx: f64,
@@ -4191,8 +4191,8 @@ pub fn charpoly_envelope(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.58e-15; b = [1.12e-16, 2.38e-13, 1.59e-15, 8.38e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 8.45e-7; b = [5.97e-8, 1.28e-4, 8.51e-7, 4.50e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn charpoly_envelope_f32(
     Jx: f32,

@@ -89,7 +89,7 @@ impl Format {
 /// Bisection stops once the box bound is within this factor of the largest
 /// pointwise bound found (the bound at a point is the analysis of the
 /// degenerate box, so the cover cannot do better than that).
-pub const REFINE_TARGET: f64 = 1.02;
+pub const REFINE_TARGET: f64 = 1.01;
 
 /// Variables tried per split (those of largest relative width).
 pub const SPLIT_CANDIDATES: usize = 3;
@@ -230,13 +230,15 @@ fn mul_up(a: f64, b: f64) -> f64 {
 }
 
 /// Relative error of `x + y` when `x` dominates: `|y| ≤ K|x|` on the
-/// sub-box with `K = |V_y| / ⟨V_x⟩ < 1` gives `|err| ≤ R_x|x| + R_y|y| ≤
-/// (R_x + K·R_y)|x|` and `|x + y| ≥ (1 − K)|x|`, so `(R_x + K·R_y)/(1 − K)`
-/// (∞ when no operand dominates). Unlike the absolute bound over `⟨V_w⟩`
-/// it does not grow with the spread of the magnitudes over the sub-box,
-/// which is what a sum of terms of very different sizes and opposite signs
-/// needs (`P/(Ω³h³…) − 6Jx/(ΩhD)` of a deadbeat gain).
-fn dominant(x: Iv, rx: f64, y: Iv, ry: f64) -> f64 {
+/// sub-box with `K = |V_y| / ⟨V_x⟩ < 1` and `|ŷ − y| ≤ E_y` give `|err| ≤
+/// R_x|x| + E_y ≤ (R_x + E_y/⟨V_x⟩)|x|` and `|x + y| ≥ (1 − K)|x|`, so
+/// `(R_x + E_y/⟨V_x⟩)/(1 − K)` (∞ when no operand dominates). Unlike the
+/// absolute bound over `⟨V_w⟩` it does not grow with the spread of the
+/// magnitudes over the sub-box, which is what a sum of terms of very
+/// different sizes and opposite signs needs (`P/(Ω³h³…) − 6Jx/(ΩhD)` of a
+/// deadbeat gain); and it needs no relative bound of the small operand,
+/// which may vanish (`E_y ≤ R_y|V_y| = K·R_y·⟨V_x⟩` when it has one).
+fn dominant(x: Iv, rx: f64, y: Iv, ey: f64) -> f64 {
     let m = x.mig();
     if m <= 0.0 {
         return f64::INFINITY;
@@ -245,7 +247,63 @@ fn dominant(x: Iv, rx: f64, y: Iv, ry: f64) -> f64 {
     if k.is_nan() || k >= 1.0 {
         return f64::INFINITY;
     }
-    up(add_up(rx, mul_up(k, ry)) / down(1.0 - k))
+    up(add_up(rx, up(ey / down(m))) / down(1.0 - k))
+}
+
+/// An operand of a sum restricted to the points where its value has one
+/// sign: its enclosure cut to that sign (`None` if it never has it) and its
+/// absolute error bound there.
+fn signed_part(v: Iv, r: f64, e: f64, positive: bool) -> Option<(Iv, f64)> {
+    let part = if positive {
+        (v.hi > 0.0).then(|| Iv {
+            lo: v.lo.max(0.0),
+            hi: v.hi,
+        })
+    } else {
+        (v.lo < 0.0).then(|| Iv {
+            lo: v.lo,
+            hi: v.hi.min(0.0),
+        })
+    }?;
+    Some((part, e.min(up(r * part.mag()))))
+}
+
+/// Relative error of the exact sum `x + y` of computed operands, by cases
+/// on the operands' signs at each point of the sub-box: where they agree
+/// (or one is zero) the errors cannot cancel and `max(R_x, R_y)` holds;
+/// where `x > 0 > y` (or `x < 0 < y`) the operands lie in the sign-cut
+/// enclosures, and the dominance rule or the absolute bound over the
+/// smallest sum is applied to those. The bound is the largest over the
+/// cases that can occur. A term that changes sign on the sub-box but
+/// stays small wherever its sign is opposite the other's (the `Jy − Jz`
+/// factor of a roll/yaw entry, beside a term that does not vanish) is then
+/// bounded by its size on that side only, not by the spread over the whole
+/// sub-box.
+fn sum_by_signs(x: Iv, rx: f64, ex: f64, y: Iv, ry: f64, ey: f64) -> f64 {
+    let mut worst = 0.0f64;
+    // x·y ≥ 0 somewhere: |err| ≤ R_x|x| + R_y|y| ≤ max(R_x, R_y)|x + y|.
+    if (x.hi >= 0.0 && y.hi >= 0.0) || (x.lo <= 0.0 && y.lo <= 0.0) {
+        worst = rx.max(ry);
+    }
+    for x_positive in [true, false] {
+        let (Some((xs, exs)), Some((ys, eys))) = (
+            signed_part(x, rx, ex, x_positive),
+            signed_part(y, ry, ey, !x_positive),
+        ) else {
+            continue;
+        };
+        let sum = xs.add(ys);
+        let by_size = if sum.mig() > 0.0 {
+            up(add_up(exs, eys) / down(sum.mig()))
+        } else {
+            f64::INFINITY
+        };
+        let case = by_size
+            .min(dominant(xs, rx, ys, eys))
+            .min(dominant(ys, ry, xs, exs));
+        worst = worst.max(case);
+    }
+    worst
 }
 
 /// `(1 + a)(1 + b) − 1`, rounded upward.
@@ -374,9 +432,11 @@ fn analyze(p: &Program, consts: &[Option<Node>], bx: &[Iv], fmt: Format) -> Opti
                 } else if same_sign {
                     na.r.max(nb.r)
                 } else {
+                    let (ex, ey) = (na.abs_err(), nb.abs_err());
                     rel_of(prop, v)
-                        .min(dominant(x, na.r, y, nb.r))
-                        .min(dominant(y, nb.r, x, na.r))
+                        .min(dominant(x, na.r, y, ey))
+                        .min(dominant(y, nb.r, x, ex))
+                        .min(sum_by_signs(x, na.r, ex, y, nb.r, ey))
                 };
                 if sterbenz {
                     Node { v, e: 0.0, r: 0.0 }
