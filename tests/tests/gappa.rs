@@ -18,15 +18,16 @@ fn root() -> PathBuf {
 }
 
 /// Functions whose scripts Gappa does not prove, and why (each stays
-/// written, and its certificate stands on polesynth's own proof alone):
-/// `roll_yaw_charpoly` — 184 operations over a 9-dimensional box; Gappa
-/// neither proves nor refutes the claims of the large entries within two
-/// minutes (it reports "maximum number of iterations reached");
-/// `roll_yaw_tunable` — entries 2 and 3 are sums of two quotients, one with
-/// the factor `Jy - Jz`, which changes sign on the box; Gappa's enclosure of
-/// the exact entry then contains 0 and it finds no bound of the relative
-/// error at all (best `[-inf, inf]` after 50 s, also with the box of `Jy`,
-/// `Jz`, `Omega` or `h` split in 4).
+/// written, and its certificate stands on polesynth's own proof alone;
+/// Gappa's own bounds per entry are in docs/certificates.md, §4):
+/// `roll_yaw_charpoly` — entries 1 to 3 add terms of different sizes and
+/// signs over a 9-dimensional box; Gappa bounds their relative error as an
+/// absolute error over the smallest value, 60 to 3.8e6 times the claims;
+/// `roll_yaw_tunable` — entries 1 and 2 are sums of two quotients, one with
+/// the factor `Jy - Jz`, which changes sign on the box; Gappa's enclosure
+/// of the exact entry then contains 0 and it finds no bound of the
+/// relative error at all (best `[-inf, inf]`), and entry 3 misses its claim
+/// by 0.1 %.
 const NOT_PROVED_BY_GAPPA: &[&str] = &["roll_yaw_charpoly", "roll_yaw_tunable"];
 
 /// Whether gappa can be run here (a missing gappa fails under
