@@ -17,18 +17,26 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// Functions whose scripts Gappa does not prove, and why (each stays
-/// written, and its certificate stands on polesynth's own proof alone;
-/// Gappa's own bounds per entry are in docs/certificates.md, §4):
+/// Claims Gappa does not prove, per function: the entries (row-major,
+/// from 0) whose claims are left unchecked, with the reason (each script
+/// stays written whole, and these certificates stand on polesynth's own
+/// proof alone; Gappa's own bounds per entry are in docs/certificates.md,
+/// §4). The other claims of these functions are checked one script per
+/// claim, so that the ones Gappa proves stay confirmed in CI.
 /// `roll_yaw_charpoly` — entries 1 to 3 add terms of different sizes and
 /// signs over a 9-dimensional box; Gappa bounds their relative error as an
-/// absolute error over the smallest value, 60 to 3.8e6 times the claims;
+/// absolute error over the smallest value, 60 to 3.8e6 times the claims.
 /// `roll_yaw_tunable` — entries 1 and 2 are sums of two quotients, one with
 /// the factor `Jy - Jz`, which changes sign on the box; Gappa's enclosure
 /// of the exact entry then contains 0 and it finds no bound of the
-/// relative error at all (best `[-inf, inf]`), and entry 3 misses its claim
-/// by 0.1 %.
-const NOT_PROVED_BY_GAPPA: &[&str] = &["roll_yaw_charpoly", "roll_yaw_tunable"];
+/// relative error at all (best `[-inf, inf]`). Entry 3: Gappa's bound in
+/// f64 is 1.892e-15 against the claim 1.89e-15 (it proves the f32 claim).
+const NOT_PROVED_BY_GAPPA: &[(&str, &[usize])] = &[
+    ("roll_yaw_charpoly_f64", &[1, 2, 3]),
+    ("roll_yaw_charpoly_f32", &[1, 2, 3]),
+    ("roll_yaw_tunable_f64", &[1, 2, 3]),
+    ("roll_yaw_tunable_f32", &[1, 2]),
+];
 
 /// Whether gappa can be run here (a missing gappa fails under
 /// `POLESYNTH_REQUIRE_GAPPA`).
@@ -75,6 +83,16 @@ fn run_gappa(path: &Path, text: &str) -> (bool, String) {
     )
 }
 
+/// The script with its goal cut to one claim, for each claim in order:
+/// the same hypotheses and definitions, `H -> claim_k`.
+fn one_claim_each(text: &str) -> Vec<String> {
+    let (head, goal) = text.split_once("  ->\n").expect("a goal");
+    let goal = goal.trim_end().strip_suffix('}').expect("a closed goal");
+    goal.split("/\\\n")
+        .map(|claim| format!("{head}  ->\n  {}\n}}\n", claim.trim()))
+        .collect()
+}
+
 #[test]
 fn gappa_proves_every_claimed_bound() {
     if !gappa_available() {
@@ -82,24 +100,44 @@ fn gappa_proves_every_claimed_bound() {
     }
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gappa");
     std::fs::create_dir_all(&dir).unwrap();
-    let mut proved = 0;
+    let mut proved_scripts = 0;
+    let mut proved_alone = 0;
     let mut written = 0;
     for name in ["roll_yaw", "pitch"] {
         for script in scripts(name, &dir) {
             written += 1;
             let file = stem(&script.path);
-            if NOT_PROVED_BY_GAPPA.iter().any(|n| file.starts_with(n)) {
-                continue;
+            match NOT_PROVED_BY_GAPPA.iter().find(|(n, _)| *n == file) {
+                None => {
+                    let (ok, err) = run_gappa(&script.path, &script.text);
+                    assert!(ok, "gappa did not prove {}:\n{err}", script.path.display());
+                    eprintln!("gappa proved {file}");
+                    proved_scripts += 1;
+                }
+                Some((_, unproved)) => {
+                    let claims = one_claim_each(&script.text);
+                    // Every entry of these functions has a claim, so the
+                    // k-th claim is entry k.
+                    assert_eq!(claims.len(), 4, "{file}: one claim per entry");
+                    for (k, text) in claims.iter().enumerate() {
+                        if unproved.contains(&k) {
+                            continue;
+                        }
+                        let path = dir.join(format!("{file}_entry{k}.g"));
+                        let (ok, err) = run_gappa(&path, text);
+                        assert!(ok, "gappa did not prove {}:\n{err}", path.display());
+                        eprintln!("gappa proved {file} entry {k}");
+                        proved_alone += 1;
+                    }
+                }
             }
-            let (ok, err) = run_gappa(&script.path, &script.text);
-            assert!(ok, "gappa did not prove {}:\n{err}", script.path.display());
-            eprintln!("gappa proved {file}");
-            proved += 1;
         }
     }
     // 4 roll/yaw and 3 pitch functions, two formats each.
     assert_eq!(written, 14);
-    assert_eq!(proved, 10);
+    assert_eq!(proved_scripts, 10);
+    // Entry 0 of both functions in both formats, entry 3 of tunable in f32.
+    assert_eq!(proved_alone, 5);
 }
 
 /// Every claim `<= d.dde-N` of a script's goal divided by 100.
