@@ -34,6 +34,21 @@ impl Poly {
 
 /// gcd, same ring assumed.
 pub(crate) fn gcd_u(a: &Poly, b: &Poly) -> Poly {
+    gcd_with(a, b, modular_gcd)
+}
+
+/// The gcd with Brown's method behind the same front end and no easy
+/// division case: the gcd as it was before the cost model, kept as the
+/// oracle the current one is tested against.
+#[cfg(test)]
+pub(crate) fn gcd_brown_oracle(a: &Poly, b: &Poly) -> Poly {
+    gcd_with(a, b, super::modgcd::brown_gcd_oracle)
+}
+
+/// The front end: zero, constant, equal and monomial cases, integer and
+/// monomial contents; `core` takes the rest (primitive, non-constant,
+/// without monomial content).
+fn gcd_with(a: &Poly, b: &Poly, core: fn(&Poly, &Poly) -> Poly) -> Poly {
     if a.is_zero() {
         return b.primitive_part();
     }
@@ -66,7 +81,7 @@ pub(crate) fn gcd_u(a: &Poly, b: &Poly) -> Poly {
     let g = if a.is_constant() || b.is_constant() {
         Poly::one(ring)
     } else {
-        modular_gcd(&a, &b)
+        core(&a, &b)
     };
     if m == 0 {
         g

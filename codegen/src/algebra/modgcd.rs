@@ -16,7 +16,7 @@
 //! per-variable degree bounds from univariate images let variables that do
 //! not occur in the gcd cost one evaluation instead of two.
 
-use super::poly::Poly;
+use super::poly::{heap_quotient, DivisionCoefficients, Poly};
 use super::ring::{Ring, LEX_MASK};
 use rug::Integer;
 use std::collections::BTreeMap;
@@ -195,31 +195,36 @@ fn mp_monic(mut a: MPoly, p: u64) -> MPoly {
     a
 }
 
+/// Coefficients modulo the prime `p`, for the heap division by a divisor
+/// whose leading coefficient has the inverse `inv_lead`.
+struct ModularCoefficients {
+    p: u64,
+    inv_lead: u64,
+}
+
+impl DivisionCoefficients for ModularCoefficients {
+    type C = u64;
+    fn zero(&self) -> u64 {
+        0
+    }
+    fn is_zero(&self, c: &u64) -> bool {
+        *c == 0
+    }
+    fn sub_mul(&self, acc: &mut u64, x: &u64, y: &u64) {
+        *acc = subm(*acc, mulm(*x, *y, self.p), self.p);
+    }
+    fn div_lead(&self, c: u64, _lc: &u64) -> Option<u64> {
+        Some(mulm(c, self.inv_lead, self.p))
+    }
+}
+
 /// Whether `b` divides `a` modulo p (lexicographic division).
 fn mp_divides(ring: &Ring, a: &MPoly, b: &MPoly, p: u64) -> bool {
-    let Some(&(lb, lcb)) = b.first() else {
+    let Some(&(_, lc)) = b.first() else {
         return false;
     };
-    let inv = invm(lcb, p);
-    let mut rem: BTreeMap<Key, u64> = a.iter().copied().collect();
-    while let Some((k, c)) = rem.pop_last() {
-        super::budget::work(b.len());
-        let Some(qk) = ring.mono_div(k, lb) else {
-            return false;
-        };
-        let qc = mulm(c, inv, p);
-        for &(kb, cb) in &b[1..] {
-            let Some(t) = ring.mono_mul(qk, kb) else {
-                return false;
-            };
-            let e = rem.entry(t).or_insert(0);
-            *e = subm(*e, mulm(qc, cb, p), p);
-            if *e == 0 {
-                rem.remove(&t);
-            }
-        }
-    }
-    true
+    let inv_lead = invm(lc, p);
+    heap_quotient(ring, a, b, &ModularCoefficients { p, inv_lead }).is_some()
 }
 
 /// Recursive view: key without variable `v` → dense polynomial in `v`.
@@ -530,6 +535,43 @@ pub(crate) fn modular_gcd(a: &Poly, b: &Poly) -> Poly {
         // Degree 0 in every variable: the gcd is a constant, hence 1.
         return Poly::one(ring);
     }
+    if let Some(divisor) = divisor_gcd(a, b, &bounds) {
+        return divisor;
+    }
+    brown_gcd(a, b, &bounds)
+}
+
+/// The gcd as computed before the easy cases came in front of it: Brown's
+/// method for every input. The oracle the front end is tested against.
+#[cfg(test)]
+pub(crate) fn brown_gcd_oracle(a: &Poly, b: &Poly) -> Poly {
+    let bounds = degree_bounds(a, b);
+    if bounds.iter().all(|&d| d == 0) {
+        return Poly::one(&a.ring);
+    }
+    brown_gcd(a, b, &bounds)
+}
+
+/// One input, when it divides the other and the degree bounds point to it.
+fn divisor_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Option<Poly> {
+    let ring = &a.ring;
+    // Easy case first: when the bounds equal one input's degree in every
+    // variable, the gcd is that input unless an image was unlucky, and one
+    // exact division decides (the usual case in a derivation: Henrici's
+    // gcd of two denominators one of which divides the other). A failed
+    // division costs at most one division; Brown's method follows.
+    for (x, y) in [(a, b), (b, a)] {
+        let all_of_y = (0..ring.nvars()).all(|k| bounds[k] == y.degree(k).unwrap_or(0));
+        if all_of_y && x.div_integral(y).is_ok() {
+            return Some(y.primitive_part());
+        }
+    }
+    None
+}
+
+/// Brown's modular algorithm over Z, given the per-variable degree bounds.
+fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
+    let ring: &Arc<Ring> = &a.ring;
     let mut vars: Vec<usize> = a.variables();
     for v in b.variables() {
         if !vars.contains(&v) {
@@ -552,7 +594,7 @@ pub(crate) fn modular_gcd(a: &Poly, b: &Poly) -> Poly {
         let mut ctx = Ctx {
             ring,
             p,
-            bounds: &bounds,
+            bounds,
             rng,
         };
         let image = ctx.pgcd(&reduce(a, p), &reduce(b, p), &vars);

@@ -587,26 +587,8 @@ impl Poly {
                 den: Integer::from(1),
             });
         }
-        let mut rem: BTreeMap<Mono, Integer> = self.terms.iter().cloned().collect();
-        let mut quot = Vec::new();
-        while let Some((m, c)) = rem.pop_last() {
-            super::budget::work(b.terms.len());
-            super::budget::terms(rem.len().max(quot.len()));
-            let qm = ring.mono_div(m, *lm).ok_or(AlgebraError::NotExact)?;
-            if !c.is_divisible(lc) {
-                return Err(AlgebraError::NotExact);
-            }
-            let qc = c.div_exact(lc);
-            for (mb, cb) in &b.terms[1..] {
-                let k = ring.mono_mul(qm, *mb).ok_or(AlgebraError::NotExact)?;
-                let e = rem.entry(k).or_default();
-                *e -= &qc * cb;
-                if *e == 0 {
-                    rem.remove(&k);
-                }
-            }
-            quot.push((qm, qc));
-        }
+        let quot = heap_quotient(ring, &self.terms, &b.terms, &IntegerCoefficients)
+            .ok_or(AlgebraError::NotExact)?;
         Ok(Poly {
             ring: ring.clone(),
             terms: quot,
@@ -837,4 +819,103 @@ impl std::ops::Neg for &Poly {
             den: self.den.clone(),
         }
     }
+}
+
+/// Coefficient arithmetic for [`heap_quotient`]: over Z (exact division of
+/// integers) or modulo a prime.
+pub(crate) trait DivisionCoefficients {
+    type C: Clone;
+    fn zero(&self) -> Self::C;
+    fn is_zero(&self, c: &Self::C) -> bool;
+    /// `acc -= x·y`.
+    fn sub_mul(&self, acc: &mut Self::C, x: &Self::C, y: &Self::C);
+    /// `c / lc` when it is exact.
+    fn div_lead(&self, c: Self::C, lc: &Self::C) -> Option<Self::C>;
+}
+
+/// Integer coefficients: a quotient coefficient must be an exact integer.
+pub(crate) struct IntegerCoefficients;
+
+impl DivisionCoefficients for IntegerCoefficients {
+    type C = Integer;
+    fn zero(&self) -> Integer {
+        Integer::new()
+    }
+    fn is_zero(&self, c: &Integer) -> bool {
+        *c == 0
+    }
+    fn sub_mul(&self, acc: &mut Integer, x: &Integer, y: &Integer) {
+        *acc -= x * y;
+    }
+    fn div_lead(&self, c: Integer, lc: &Integer) -> Option<Integer> {
+        c.is_divisible(lc).then(|| c.div_exact(lc))
+    }
+}
+
+/// The exact quotient `a / b` of two term lists sorted by decreasing
+/// monomial (any monomial order the packed comparison realizes: graded lex
+/// for `Poly`, lex for the modular gcd's keys), or `None` when `b` does not
+/// divide `a`. `b` must be nonempty.
+///
+/// Johnson's heap division (Monagan–Pearce, "Sparse polynomial division
+/// using a heap", 2011): the terms of `q·b` still to be subtracted come out
+/// of a heap with one cursor per term of `b` in decreasing order, so the
+/// remainder is never stored — the dividend is read once, in order, and no
+/// map or temporary polynomial is built. A cursor whose next quotient term
+/// does not exist yet waits and is pushed when that term is produced. The
+/// first leading term not divisible by `lm(b)` (or coefficient not divisible
+/// by `lc(b)`) proves that `b` does not divide `a`, since division by a
+/// divisor leaves a remainder of zero whatever the order of the steps.
+pub(crate) fn heap_quotient<D: DivisionCoefficients>(
+    ring: &Ring,
+    a: &[(Mono, D::C)],
+    b: &[(Mono, D::C)],
+    coefficients: &D,
+) -> Option<Vec<(Mono, D::C)>> {
+    let (lm, lc) = b.first()?;
+    let mut quot: Vec<(Mono, D::C)> = Vec::new();
+    let mut heap: BinaryHeap<(Mono, usize)> = BinaryHeap::with_capacity(b.len());
+    // next[i]: the index of the quotient term that b's term i meets next.
+    let mut next = vec![0usize; b.len()];
+    let mut waiting: Vec<usize> = (1..b.len()).collect();
+    let mut ai = 0;
+    loop {
+        let from_a = a.get(ai).map(|t| t.0);
+        let m = match (from_a, heap.peek().map(|t| t.0)) {
+            (None, None) => break,
+            (Some(x), None) | (None, Some(x)) => x,
+            (Some(x), Some(y)) => x.max(y),
+        };
+        let mut c = if from_a == Some(m) {
+            ai += 1;
+            a[ai - 1].1.clone()
+        } else {
+            coefficients.zero()
+        };
+        while let Some(&(hm, i)) = heap.peek() {
+            if hm != m {
+                break;
+            }
+            heap.pop();
+            let j = next[i];
+            coefficients.sub_mul(&mut c, &b[i].1, &quot[j].1);
+            next[i] = j + 1;
+            match quot.get(j + 1) {
+                Some(t) => heap.push((ring.mono_mul(b[i].0, t.0)?, i)),
+                None => waiting.push(i),
+            }
+        }
+        if coefficients.is_zero(&c) {
+            continue;
+        }
+        let qm = ring.mono_div(m, *lm)?;
+        let qc = coefficients.div_lead(c, lc)?;
+        super::budget::work(b.len());
+        super::budget::terms(quot.len());
+        quot.push((qm, qc));
+        for i in waiting.drain(..) {
+            heap.push((ring.mono_mul(b[i].0, qm)?, i));
+        }
+    }
+    Some(quot)
 }

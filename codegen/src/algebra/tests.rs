@@ -6,7 +6,8 @@
 //! property.
 
 use super::expr::Expr;
-use super::gcd::{gcd_reference, gcd_u};
+use super::gcd::{gcd_brown_oracle, gcd_reference, gcd_u};
+use super::poly::{heap_quotient, IntegerCoefficients};
 use super::*;
 use proptest::prelude::*;
 use rug::Rational;
@@ -65,6 +66,35 @@ fn small_poly_strategy() -> impl Strategy<Value = Poly> {
             .collect();
         Poly::from_terms(&r, &terms).unwrap()
     })
+}
+
+/// The 7-variable gcd benchmark's shape at small degree: a random dense
+/// polynomial of total degree 1 or 2 in 7 variables, coefficients in −5..5
+/// (a zero coefficient thins it out).
+fn dense7_strategy() -> impl Strategy<Value = Poly> {
+    let r = Ring::new(&["x1", "x2", "x3", "x4", "x5", "x6", "x7"]).unwrap();
+    let mut monomials: Vec<Vec<u32>> = vec![vec![0; 7]];
+    for i in 0..7 {
+        let mut e = vec![0; 7];
+        e[i] = 1;
+        monomials.push(e.clone());
+        for j in i..7 {
+            let mut f = e.clone();
+            f[j] += 1;
+            monomials.push(f);
+        }
+    }
+    (1u32..=2, prop::collection::vec(-5i64..=5, monomials.len()))
+        .prop_map(move |(d, cs)| {
+            let terms: Vec<(Vec<u32>, Rational)> = monomials
+                .iter()
+                .zip(cs)
+                .filter(|(e, _)| e.iter().sum::<u32>() <= d)
+                .map(|(e, c)| (e.clone(), Rational::from(c)))
+                .collect();
+            Poly::from_terms(&r, &terms).unwrap()
+        })
+        .prop_filter("non-constant", |p| !p.is_constant())
 }
 
 fn nonzero(max_terms: usize) -> impl Strategy<Value = Poly> {
@@ -322,6 +352,32 @@ proptest! {
     }
 
     #[test]
+    fn heap_division_is_exact_division(x in poly_strategy(8), y in nonzero(6), r in poly_strategy(3)) {
+        let (x, y) = (x.primitive_part(), y.primitive_part());
+        let ring = x.ring().clone();
+        let xy = x.try_mul(&y).unwrap();
+        // A multiple of y is divided with the right quotient ...
+        let q = heap_quotient(&ring, &xy.terms, &y.terms, &IntegerCoefficients);
+        prop_assert_eq!(q.map(|t| Poly::from_int_terms(&ring, t, rug::Integer::from(1))), Some(x.clone()));
+        // ... and any other dividend only when the quotient is exact.
+        let other = xy.try_add(&r.primitive_part()).unwrap();
+        if let Some(t) = heap_quotient(&ring, &other.terms, &y.terms, &IntegerCoefficients) {
+            let q = Poly::from_int_terms(&ring, t, rug::Integer::from(1));
+            prop_assert_eq!(q.try_mul(&y).unwrap(), other);
+        }
+    }
+
+    #[test]
+    fn gcd_front_end_matches_brown_and_reference(x in small_poly_strategy(), y in small_poly_strategy(), g in small_poly_strategy()) {
+        let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
+        let expected = gcd_reference(&xg, &yg);
+        prop_assert_eq!(gcd_u(&xg, &yg), expected.clone());
+        prop_assert_eq!(gcd_brown_oracle(&xg, &yg), expected);
+        // One input a multiple of the other: the easy division case.
+        prop_assert_eq!(gcd_u(&xg, &g), gcd_reference(&xg, &g));
+    }
+
+    #[test]
     fn canonical_form_is_unique(a in poly_strategy(4), b in nonzero(4), c in poly_strategy(4), d in nonzero(4), g in nonzero(3)) {
         let r = a.ring().clone();
         let f = |n: &Poly, m: &Poly| RationalFunction::new(n, m).unwrap();
@@ -427,5 +483,25 @@ proptest! {
             rest = rest.try_div_exact(&g).unwrap();
         }
         prop_assert!(rest.is_constant(), "{} left over", rest);
+    }
+}
+
+proptest! {
+    // Brown's method on 7 variables is slow in a debug build: few cases by
+    // default, `PROPTEST_CASES` for a long run.
+    #![proptest_config(cfg(16))]
+
+    #[test]
+    fn gcd_of_seven_variable_dense_products_matches_brown(
+        a in dense7_strategy(), b in dense7_strategy(), g in dense7_strategy(),
+    ) {
+        let (ag, bg) = (a.try_mul(&g).unwrap(), b.try_mul(&g).unwrap());
+        let d = gcd_u(&ag, &bg);
+        prop_assert_eq!(&d, &gcd_brown_oracle(&ag, &bg));
+        // The gcd divides both, and the cofactors are coprime.
+        let (ca, cb) = (ag.try_div_exact(&d).unwrap(), bg.try_div_exact(&d).unwrap());
+        prop_assert!(gcd_brown_oracle(&ca, &cb).is_one());
+        prop_assert!(ag.try_div_exact(&g).is_ok());
+        prop_assert_eq!(gcd_u(&ag, &g), gcd_brown_oracle(&ag, &g));
     }
 }
