@@ -23,17 +23,20 @@ fn root() -> PathBuf {
 /// proof alone; Gappa's own bounds per entry are in docs/certificates.md,
 /// §4). The other claims of these functions are checked one script per
 /// claim, so that the ones Gappa proves stay confirmed in CI.
-/// `roll_yaw_charpoly` — entries 1 to 3 add terms of different sizes and
-/// signs over a 9-dimensional box; Gappa bounds their relative error as an
-/// absolute error over the smallest value, 60 to 3.8e6 times the claims.
+/// `roll_yaw_charpoly` — entry 2 is a sum with a dominant term whose other
+/// term is itself a difference of terms of different sizes and signs;
+/// Gappa, with the script's hint for the outer sum, reports "maximum number
+/// of iterations reached" (entries 1 and 3, a sum with a dominant term
+/// each, are proved with that hint).
 /// `roll_yaw_tunable` — entries 1 and 2 are sums of two quotients, one with
-/// the factor `Jy - Jz`, which changes sign on the box; Gappa's enclosure
-/// of the exact entry then contains 0 and it finds no bound of the
-/// relative error at all (best `[-inf, inf]`). Entry 3: Gappa's bound in
-/// f64 is 1.892e-15 against the claim 1.89e-15 (it proves the f32 claim).
+/// the factor `Jy - Jz`, which changes sign on the box, and neither
+/// dominates on the whole box; Gappa's enclosure of the exact entry then
+/// contains 0 and it finds no bound of the relative error at all (best
+/// `[-inf, inf]`). Entry 3: Gappa's bound in f64 is 1.892e-15 against the
+/// claim 1.89e-15 (it proves the f32 claim).
 const NOT_PROVED_BY_GAPPA: &[(&str, &[usize])] = &[
-    ("roll_yaw_charpoly_f64", &[1, 2, 3]),
-    ("roll_yaw_charpoly_f32", &[1, 2, 3]),
+    ("roll_yaw_charpoly_f64", &[2]),
+    ("roll_yaw_charpoly_f32", &[2]),
     ("roll_yaw_tunable_f64", &[1, 2, 3]),
     ("roll_yaw_tunable_f32", &[1, 2]),
 ];
@@ -84,12 +87,29 @@ fn run_gappa(path: &Path, text: &str) -> (bool, String) {
 }
 
 /// The script with its goal cut to one claim, for each claim in order:
-/// the same hypotheses and definitions, `H -> claim_k`.
+/// the same hypotheses and definitions, `H -> claim_k`, and only the
+/// hints about that claim's entry (a hint about another entry can only
+/// slow Gappa down).
 fn one_claim_each(text: &str) -> Vec<String> {
-    let (head, goal) = text.split_once("  ->\n").expect("a goal");
-    let goal = goal.trim_end().strip_suffix('}').expect("a closed goal");
+    let (head, rest) = text.split_once("  ->\n").expect("a goal");
+    let (goal, hints) = rest.split_once("\n}\n").expect("a closed goal");
     goal.split("/\\\n")
-        .map(|claim| format!("{head}  ->\n  {}\n}}\n", claim.trim()))
+        .map(|claim| {
+            let claim = claim.trim();
+            // `|(tW - eW) / eW| <= b`: the hints about W rewrite `(… - eW) / eW`.
+            let exact = claim
+                .split_once(" - ")
+                .and_then(|(_, r)| r.split_once(')'))
+                .map(|(e, _)| e)
+                .expect("a claim |(t - e) / e| <= b");
+            let about = format!("- {exact}) / {exact} ->");
+            let hints: String = hints
+                .lines()
+                .filter(|h| h.contains(&about))
+                .map(|h| format!("{h}\n"))
+                .collect();
+            format!("{head}  ->\n  {claim}\n}}\n{hints}")
+        })
         .collect()
 }
 
@@ -100,44 +120,63 @@ fn gappa_proves_every_claimed_bound() {
     }
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gappa");
     std::fs::create_dir_all(&dir).unwrap();
-    let mut proved_scripts = 0;
-    let mut proved_alone = 0;
+    // (label, path, text, whole script?) of every run.
+    let mut jobs: Vec<(String, PathBuf, String, bool)> = Vec::new();
     let mut written = 0;
     for name in ["roll_yaw", "pitch"] {
         for script in scripts(name, &dir) {
             written += 1;
             let file = stem(&script.path);
             match NOT_PROVED_BY_GAPPA.iter().find(|(n, _)| *n == file) {
-                None => {
-                    let (ok, err) = run_gappa(&script.path, &script.text);
-                    assert!(ok, "gappa did not prove {}:\n{err}", script.path.display());
-                    eprintln!("gappa proved {file}");
-                    proved_scripts += 1;
-                }
+                None => jobs.push((file, script.path.clone(), script.text.clone(), true)),
                 Some((_, unproved)) => {
                     let claims = one_claim_each(&script.text);
                     // Every entry of these functions has a claim, so the
                     // k-th claim is entry k.
                     assert_eq!(claims.len(), 4, "{file}: one claim per entry");
-                    for (k, text) in claims.iter().enumerate() {
-                        if unproved.contains(&k) {
-                            continue;
+                    for (k, text) in claims.into_iter().enumerate() {
+                        if !unproved.contains(&k) {
+                            let path = dir.join(format!("{file}_entry{k}.g"));
+                            jobs.push((format!("{file} entry {k}"), path, text, false));
                         }
-                        let path = dir.join(format!("{file}_entry{k}.g"));
-                        let (ok, err) = run_gappa(&path, text);
-                        assert!(ok, "gappa did not prove {}:\n{err}", path.display());
-                        eprintln!("gappa proved {file} entry {k}");
-                        proved_alone += 1;
                     }
                 }
             }
         }
     }
+    // The runs are independent: two at a time (the longest take several
+    // seconds each).
+    let results: Vec<(bool, String)> = jobs
+        .chunks(2)
+        .flat_map(|pair| {
+            std::thread::scope(|s| {
+                let handles: Vec<_> = pair
+                    .iter()
+                    .map(|(_, path, text, _)| s.spawn(move || run_gappa(path, text)))
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().unwrap())
+                    .collect::<Vec<_>>()
+            })
+        })
+        .collect();
+    let (mut proved_scripts, mut proved_alone) = (0, 0);
+    for ((label, path, _, whole), (ok, err)) in jobs.iter().zip(&results) {
+        assert!(ok, "gappa did not prove {}:\n{err}", path.display());
+        eprintln!("gappa proved {label}");
+        if *whole {
+            proved_scripts += 1;
+        } else {
+            proved_alone += 1;
+        }
+    }
     // 4 roll/yaw and 3 pitch functions, two formats each.
     assert_eq!(written, 14);
     assert_eq!(proved_scripts, 10);
-    // Entry 0 of both functions in both formats, entry 3 of tunable in f32.
-    assert_eq!(proved_alone, 5);
+    // tunable: entry 0 in both formats, entry 3 in f32; charpoly: entries
+    // 0, 1 and 3 in both formats.
+    assert_eq!(proved_alone, 9);
 }
 
 /// Every claim `<= d.dde-N` of a script's goal divided by 100.

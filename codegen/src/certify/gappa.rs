@@ -221,7 +221,94 @@ pub fn script(
         .collect();
     let _ = writeln!(s, "{}", goals.join(" /\\\n"));
     let _ = writeln!(s, "}}");
+    // Hints for claimed entries that are a sum with one dominant operand.
+    let enclosure = super::roundoff::enclosures(p, bx);
+    for (i, _) in &claims {
+        let w = p.outputs[*i];
+        let (a, b, op) = match p.nodes[w] {
+            Op::Add(a, b) => (a, b, "+"),
+            Op::Sub(a, b) => (a, b, "-"),
+            _ => continue,
+        };
+        // Between an argument or a constant and another operand Gappa
+        // does better alone (measured: charpoly's entry 0, `-4 - c3`, takes
+        // 26 s with the hint and 0.7 s without).
+        let leaf = |k: usize| matches!(p.nodes[k], Op::Arg(_) | Op::Const(_));
+        if leaf(a) || leaf(b) {
+            continue;
+        }
+        let Some(v) = &enclosure else { break };
+        let mag = |k: usize| v[k].0.abs().max(v[k].1.abs());
+        let mig = |k: usize| {
+            if v[k].0 > 0.0 {
+                v[k].0
+            } else if v[k].1 < 0.0 {
+                -v[k].1
+            } else {
+                0.0
+            }
+        };
+        let dominant = if mag(a) < mig(b) {
+            b
+        } else if mag(b) < mig(a) {
+            a
+        } else {
+            continue;
+        };
+        let _ = writeln!(
+            s,
+            "{}",
+            dominated_sum_hint(
+                [name(a, false), name(b, false)],
+                [name(a, true), name(b, true)],
+                op,
+                dominant == a,
+                &name(w, true)
+            )
+        );
+    }
     Some(s)
+}
+
+/// A rewriting hint for the relative error of `w = a ± b` when one operand
+/// `d` dominates the other on the box (`|V_other| < ⟨V_d⟩`): the error of
+/// the exact sum of the computed operands over `w`, written as the
+/// operands' errors over `d` divided by `w/d = 1 ± other/d`,
+///
+/// `(t_a ± t_b − e_w)/e_w -> ((t_a − e_a)/e_d ± (t_b − e_b)/e_d) / (e_a/e_d ± e_b/e_d)`
+///
+/// with the quotient by `d` itself written as 1. It is an identity wherever
+/// `e_d ≠ 0` and `e_w ≠ 0`, the guards Gappa must prove before it uses it
+/// (it checks the identity itself). This is the dominance rule of the
+/// certificate (docs/certificates.md §2): Gappa then bounds `e_other/e_d`
+/// by interval arithmetic, far from −1, instead of dividing the absolute
+/// error by the smallest `|e_w|` on the box.
+fn dominated_sum_hint(
+    t: [String; 2],
+    e: [String; 2],
+    op: &str,
+    a_dominates: bool,
+    w: &str,
+) -> String {
+    let d = if a_dominates { &e[0] } else { &e[1] };
+    let ratio = |k: usize| {
+        if (k == 0) == a_dominates {
+            "1".to_string()
+        } else {
+            format!("{} / {d}", e[k])
+        }
+    };
+    format!(
+        "({} {op} {} - {w}) / {w} -> (({} - {}) / {d} {op} ({} - {}) / {d}) / ({} {op} {}) {{ {d} <> 0, {w} <> 0 }};",
+        t[0],
+        t[1],
+        t[0],
+        e[0],
+        t[1],
+        e[1],
+        ratio(0),
+        ratio(1)
+    )
 }
 
 /// The operand that `max(a, b)` (`want_max`) or `min(a, b)` selects at

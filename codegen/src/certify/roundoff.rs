@@ -679,8 +679,40 @@ fn refine(
 /// intermediate may overflow).
 pub fn bound(p: &Program, bx: &[Interval], fmt: Format) -> Option<Bound> {
     let ivs: Vec<Iv> = bx.iter().map(Iv::of).collect();
-    let consts: Vec<Option<Node>> = p
-        .nodes
+    let consts = constants(p, fmt);
+    let mut evaluations = 0;
+    let (normwise, n) = refine(p, &consts, &ivs, fmt, Objective::Normwise);
+    evaluations += n;
+    if !normwise.is_finite() {
+        return None;
+    }
+    let mut entries = Vec::with_capacity(p.outputs.len());
+    for i in 0..p.outputs.len() {
+        let (b, n) = refine(p, &consts, &ivs, fmt, Objective::Entry(i));
+        evaluations += n;
+        entries.push(b.is_finite().then_some(b));
+    }
+    Some(Bound {
+        normwise,
+        entries,
+        evaluations,
+    })
+}
+
+/// An interval `(lo, hi)` enclosing the exact value of every node over the
+/// whole box (the first fact of the analysis, in binary64 interval
+/// arithmetic rounded outward); `None` where the analysis fails on the box.
+pub fn enclosures(p: &Program, bx: &[Interval]) -> Option<Vec<(f64, f64)>> {
+    let ivs: Vec<Iv> = bx.iter().map(Iv::of).collect();
+    let consts = constants(p, Format::Binary64);
+    let nodes = analyze(p, &consts, &ivs, Format::Binary64)?;
+    Some(nodes.iter().map(|n| (n.v.lo, n.v.hi)).collect())
+}
+
+/// The constants of `p` as held in `fmt` (value and rounding error), by
+/// node; placeholders for the other nodes.
+fn constants(p: &Program, fmt: Format) -> Vec<Option<Node>> {
+    p.nodes
         .iter()
         .map(|op| match op {
             Op::Const(q) => {
@@ -704,22 +736,5 @@ pub fn bound(p: &Program, bx: &[Interval], fmt: Format) -> Option<Bound> {
                 r: 0.0,
             }),
         })
-        .collect();
-    let mut evaluations = 0;
-    let (normwise, n) = refine(p, &consts, &ivs, fmt, Objective::Normwise);
-    evaluations += n;
-    if !normwise.is_finite() {
-        return None;
-    }
-    let mut entries = Vec::with_capacity(p.outputs.len());
-    for i in 0..p.outputs.len() {
-        let (b, n) = refine(p, &consts, &ivs, fmt, Objective::Entry(i));
-        evaluations += n;
-        entries.push(b.is_finite().then_some(b));
-    }
-    Some(Bound {
-        normwise,
-        entries,
-        evaluations,
-    })
+        .collect()
 }
