@@ -140,6 +140,7 @@ mod tests {
             rows: 1,
             cols: 1,
             temps: vec![None, None, None, Some("t0".into()), Some("t1".into())],
+            named: Vec::new(),
         };
         let bx = [
             Interval {

@@ -412,11 +412,42 @@ impl NamedForms {
             w = substitute(&w, *k, s)?;
         }
         // Check: the names replaced by their values give `r` back.
+        (self.expand(&w)? == orig).then_some(w)
+    }
+
+    /// The ring of the rewrites: the names, then the formulas' variables.
+    pub fn named_ring(&self) -> &Arc<Ring> {
+        &self.ext
+    }
+
+    /// `w` (in [`NamedForms::named_ring`]) with every name replaced by its
+    /// value: a function of the formulas' variables alone.
+    pub fn expand(&self, w: &RationalFunction) -> Option<RationalFunction> {
         let mut back = w.clone();
         for (k, v) in &self.values {
             back = substitute(&back, *k, v)?;
         }
-        (back == orig).then_some(w)
+        Some(back)
+    }
+
+    /// The value of the name at index `k` of [`NamedForms::named_ring`], in the
+    /// formulas' variables (`None` for a variable that is not a name).
+    pub fn value_of(&self, k: usize) -> Option<&RationalFunction> {
+        self.values.iter().find(|(n, _)| *n == k).map(|(_, v)| v)
+    }
+
+    /// The indices (in [`NamedForms::named_ring`]) of the names `w` mentions,
+    /// ascending.
+    pub fn names_in(&self, w: &RationalFunction) -> Vec<usize> {
+        let vars = w
+            .numer()
+            .variables()
+            .into_iter()
+            .chain(w.denom().variables());
+        let mut used: Vec<usize> = vars.filter(|&k| self.value_of(k).is_some()).collect();
+        used.sort_unstable();
+        used.dedup();
+        used
     }
 
     /// The names the rewrite of `r` uses.
@@ -424,17 +455,8 @@ impl NamedForms {
         let Some(w) = self.rewrite(r) else {
             return Vec::new();
         };
-        let vars = w
-            .numer()
-            .variables()
+        self.names_in(&w)
             .into_iter()
-            .chain(w.denom().variables());
-        let mut used: Vec<usize> = vars
-            .filter(|k| self.values.iter().any(|(n, _)| n == k))
-            .collect();
-        used.sort_unstable();
-        used.dedup();
-        used.into_iter()
             .map(|k| self.ext.vars()[k].clone())
             .collect()
     }

@@ -210,7 +210,13 @@ pub const OUTSIDE_ENVELOPE: i32 = -32768;
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Stmt {
     /// `temps[temp] = expr`, a constant of the rest of the function.
-    Let { temp: usize, expr: Expr },
+    Let {
+        temp: usize,
+        expr: Expr,
+        /// What the value is, for a comment next to it (a quantity of the
+        /// spec's `[names]`).
+        note: Option<String>,
+    },
     /// `flags[flag]` = every check holds, evaluated without short-circuit.
     Flag {
         flag: usize,
@@ -455,7 +461,7 @@ impl FunctionAst {
                 return bad("a statement other than a write after an output write".to_string());
             }
             match s {
-                Stmt::Let { temp, expr } => {
+                Stmt::Let { temp, expr, .. } => {
                     for v in expr.operands() {
                         read(v, &defined)?;
                     }
@@ -643,6 +649,25 @@ pub fn inward(q: &Rational, ty: Float, lower: bool) -> Option<Rational> {
     directed(q, ty, lower).ok()
 }
 
+/// The value of node `id` of `p` in a function being lowered in `ty`: an
+/// input, a literal, or the temporary of an operation lowered before it.
+fn node_value(
+    p: &Program,
+    ty: Float,
+    value_of: &[Option<Value>],
+    id: NodeId,
+) -> Result<Value, AstError> {
+    Ok(match &p.nodes[id] {
+        Op::Arg(i) => Value::Input(*i),
+        Op::Const(q) => Value::Const(Literal::new(q, ty)?),
+        _ => value_of[id].clone().ok_or_else(|| {
+            AstError(format!(
+                "internal: operation {id} read before it is computed"
+            ))
+        })?,
+    })
+}
+
 fn lower_envelope(
     p: &Program,
     bx: &[Interval],
@@ -689,31 +714,9 @@ fn lower_envelope(
     em.body.push(Stmt::Branch {
         tests: vec![(inside, Code::OutsideEnvelope)],
     });
-    let used = p.reachable(&p.outputs);
-    let mut value_of: Vec<Option<Value>> = vec![None; p.nodes.len()];
-    let value = |value_of: &[Option<Value>], id: NodeId| -> Result<Value, AstError> {
-        Ok(match &p.nodes[id] {
-            Op::Arg(i) => Value::Input(*i),
-            Op::Const(q) => Value::Const(Literal::new(q, ty)?),
-            _ => value_of[id].clone().ok_or_else(|| {
-                AstError(format!(
-                    "internal: operation {id} read before it is computed"
-                ))
-            })?,
-        })
-    };
-    for (id, op) in p.nodes.iter().enumerate() {
-        if !used[id] || !op.is_operation() {
-            continue;
-        }
-        let expr = operation(op, |a| value(&value_of, a))?;
-        let temp = em.temps.len();
-        em.temps.push(p.temps[id].clone().unwrap_or_default());
-        em.body.push(Stmt::Let { temp, expr });
-        value_of[id] = Some(Value::Temp(temp));
-    }
+    let value_of = em.program_operations(p, &p.reachable(&p.outputs))?;
     for (output, &o) in p.outputs.iter().enumerate() {
-        let v = value(&value_of, o)?;
+        let v = node_value(p, ty, &value_of, o)?;
         em.body.push(Stmt::Write { output, value: v });
     }
     em.body.push(Stmt::ReturnOk);
@@ -872,8 +875,51 @@ impl Emitter {
         let temp = self.temps.len();
         let name = self.name();
         self.temps.push(name);
-        self.body.push(Stmt::Let { temp, expr });
+        self.body.push(Stmt::Let {
+            temp,
+            expr,
+            note: None,
+        });
         Value::Temp(temp)
+    }
+
+    /// The operations of `p` that `keep` selects, in the program's order
+    /// and under its temporary names (checked by [`named_operations`]),
+    /// each quantity of the spec's `[names]` noted where it is computed.
+    /// Returns the value of every lowered node.
+    fn program_operations(
+        &mut self,
+        p: &Program,
+        keep: &[bool],
+    ) -> Result<Vec<Option<Value>>, AstError> {
+        let mut value_of: Vec<Option<Value>> = vec![None; p.nodes.len()];
+        for (id, op) in p.nodes.iter().enumerate() {
+            if !keep[id] || !op.is_operation() {
+                continue;
+            }
+            let expr = operation(op, |a| node_value(p, self.ty, &value_of, a))?;
+            let notes: Vec<String> = p
+                .named
+                .iter()
+                .filter(|q| q.node == id)
+                .map(|q| {
+                    if q.negated {
+                        format!("-{}, where {} = {}", q.name, q.name, q.written)
+                    } else {
+                        format!("{} = {}", q.name, q.written)
+                    }
+                })
+                .collect();
+            let temp = self.temps.len();
+            self.temps.push(p.temps[id].clone().unwrap_or_default());
+            self.body.push(Stmt::Let {
+                temp,
+                expr,
+                note: (!notes.is_empty()).then(|| notes.join("; ")),
+            });
+            value_of[id] = Some(Value::Temp(temp));
+        }
+        Ok(value_of)
     }
 
     fn flag(&mut self, checks: Vec<Check>, note: Option<String>) -> usize {
@@ -932,30 +978,9 @@ pub fn lower(
     };
     // The program's operations keep their names t0, t1, …; the bound's
     // temporaries and the flags continue the numbering.
-    let mut value_of: Vec<Option<Value>> = vec![None; p.nodes.len()];
     em.next_name = named_operations(p)?;
-    let value = |value_of: &[Option<Value>], id: NodeId| -> Result<Value, AstError> {
-        Ok(match &p.nodes[id] {
-            Op::Arg(i) => Value::Input(*i),
-            Op::Const(q) => Value::Const(Literal::new(q, ty)?),
-            _ => value_of[id].clone().ok_or_else(|| {
-                AstError(format!(
-                    "internal: operation {id} read before it is computed"
-                ))
-            })?,
-        })
-    };
-    for (id, op) in p.nodes.iter().enumerate() {
-        if !op.is_operation() {
-            continue;
-        }
-        let expr = operation(op, |a| value(&value_of, a))?;
-        // Names were checked above: the temporary's index is its number.
-        let temp = em.temps.len();
-        em.temps.push(p.temps[id].clone().unwrap_or_default());
-        em.body.push(Stmt::Let { temp, expr });
-        value_of[id] = Some(Value::Temp(temp));
-    }
+    let value_of = em.program_operations(p, &vec![true; p.nodes.len()])?;
+    let value = |value_of: &[Option<Value>], id: NodeId| node_value(p, ty, value_of, id);
     let outputs: Vec<Value> = p
         .outputs
         .iter()
@@ -1359,6 +1384,7 @@ mod tests {
                 Stmt::Let {
                     temp: 0,
                     expr: Expr::Mul(Value::Input(0), Value::Input(0)),
+                    note: None,
                 },
                 Stmt::Flag {
                     flag: 0,
@@ -1419,6 +1445,7 @@ mod tests {
         bad_input.body[0] = Stmt::Let {
             temp: 0,
             expr: Expr::Neg(Value::Input(1)),
+            note: None,
         };
         let mut two_branches = tiny();
         two_branches.body.insert(

@@ -66,6 +66,14 @@ fn helper(unit: &Unit, name: &str, ty: Float) -> String {
     }
 }
 
+/// ` /* note */` after a statement (nothing without a note); a `*/` in
+/// the note cannot end the comment early.
+fn trailing_comment(note: &Option<String>) -> String {
+    note.as_ref()
+        .map(|n| format!(" /* {} */", n.replace("*/", "* /")))
+        .unwrap_or_default()
+}
+
 fn comment_block(lines: &[String]) -> String {
     let mut out = String::from("/*\n");
     for l in lines {
@@ -265,7 +273,7 @@ fn body(unit: &Unit, ast: &FunctionAst, shape: &Shape) -> String {
     };
     for s in &ast.body {
         match s {
-            Stmt::Let { temp, expr } => {
+            Stmt::Let { temp, expr, note } => {
                 let rhs = match expr {
                     Expr::Neg(a) => format!("-{}", v(a)),
                     Expr::Abs(a) => format!("{abs}({})", v(a)),
@@ -289,11 +297,15 @@ fn body(unit: &Unit, ast: &FunctionAst, shape: &Shape) -> String {
                     ),
                 };
                 let t = &ast.temps[*temp];
+                let note = trailing_comment(note);
                 if c89(unit) {
                     // Declared at the top of the function.
-                    out.push_str(&format!("    {t} = {rhs};\n"));
+                    out.push_str(&format!("    {t} = {rhs};{note}\n"));
                 } else {
-                    out.push_str(&format!("    const {} {t} = {rhs};\n", ctype(unit, ty)));
+                    out.push_str(&format!(
+                        "    const {} {t} = {rhs};{note}\n",
+                        ctype(unit, ty)
+                    ));
                 }
             }
             Stmt::Flag { flag, checks, note } => {
@@ -315,10 +327,7 @@ fn body(unit: &Unit, ast: &FunctionAst, shape: &Shape) -> String {
                         }
                     })
                     .collect();
-                let note = note
-                    .as_ref()
-                    .map(|n| format!(" /* {} */", n.replace("*/", "* /")))
-                    .unwrap_or_default();
+                let note = trailing_comment(note);
                 let f = &ast.flags[*flag];
                 // `_Bool` in the C99 source; `int` where the definitions may
                 // meet C89 or a C++ includer (C89, header-only mode).

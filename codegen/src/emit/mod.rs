@@ -443,6 +443,7 @@ pub fn function_doc(unit: &Unit, f: &Function) -> Vec<String> {
         format!("Guards: {}.", p.guard_counts()),
     ];
     out.extend(contract_doc(&f.ast));
+    out.extend(named_doc(p));
     if p.guards.is_empty() {
         out.push("Conditions: none.".to_string());
     } else {
@@ -487,6 +488,20 @@ pub fn function_doc(unit: &Unit, f: &Function) -> Vec<String> {
 /// Documentation lines of the fast path over the envelope of `f`, shared
 /// by the printers: what it computes, the box test, the contract (the
 /// certificate's bounds) and the operation counts.
+/// The lines naming the spec's `[names]` a program computes once (none
+/// when it computes none).
+fn named_doc(p: &ir::Program) -> Vec<String> {
+    if p.named.is_empty() {
+        return Vec::new();
+    }
+    let mut out = vec![
+        "Computed through the spec's [names], each once (smaller than from the arguments alone):"
+            .to_string(),
+    ];
+    out.extend(p.named.iter().map(|q| format!("  {}", q.describe(p))));
+    out
+}
+
 pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
     let (Some(l), Some(c)) = (&f.envelope, &f.certificate) else {
         return Vec::new();

@@ -108,7 +108,7 @@ fn body(ast: &FunctionAst) -> TokenStream {
     let mut out = Vec::new();
     for s in &ast.body {
         out.push(match s {
-            Stmt::Let { temp, expr } => {
+            Stmt::Let { temp, expr, .. } => {
                 let rhs = match expr {
                     Expr::Neg(a) => {
                         let a = v(a);

@@ -17,13 +17,16 @@
 //! constants, so a negation costs an operation only when nothing can absorb
 //! it. For a symbolic pole set the gain is built both directly and through
 //! the coefficient form `base + Σ cᵢ vᵢ` with `cᵢ` from Vieta's formulas;
-//! the smaller program wins.
+//! the smaller program wins. With the spec's `[names]`, the gain is also
+//! built through the names (each computed once, see [`names_plan`]), and
+//! kept only when that program is smaller.
 
 use super::factor::{factorize, split_monomial};
 use super::products::share_products;
-use super::{Guard, NodeId, Op, Program};
+use super::{Guard, NamedValue, NodeId, Op, Program};
 use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
 use crate::derive::coefficients::{rehome, rehome_rf};
+use crate::derive::form::NamedForms;
 use crate::derive::DerivedGain;
 use crate::spec::{PoleSpec, Spec};
 use rug::Rational;
@@ -1007,6 +1010,16 @@ struct Plan {
     /// symmetric functions of these argument indices: `(poles, n, shifted)`
     /// binds `__e_k` to `e_k(poles)`, or to `e_k(1 − poles)` when shifted.
     vieta: Option<(Vec<usize>, usize, bool)>,
+    /// Extra ring variables after those: the spec's names, each bound to
+    /// its value (a function of the arguments, in `ring`).
+    names: Vec<PlanName>,
+}
+
+/// A name of the spec's `[names]` that a plan computes once.
+struct PlanName {
+    name: String,
+    written: String,
+    value: RationalFunction,
 }
 
 fn direct_plan(g: &DerivedGain) -> Plan {
@@ -1014,7 +1027,109 @@ fn direct_plan(g: &DerivedGain) -> Plan {
         ring: g.ring.clone(),
         entries: g.gain.iter().flatten().cloned().collect(),
         vieta: None,
+        names: Vec::new(),
     }
+}
+
+/// `base` with its entries written in the spec's `[names]` where
+/// [`NamedForms`] can rewrite them: the ring gains the names used, after
+/// `base`'s variables, each bound to its value in the arguments. `None`
+/// when the spec has no names or no entry can use one.
+///
+/// A rewrite may divide by names and by their values' denominators, which
+/// the derived formula need not: `1/a42` with `a42 = −(Jz − Jx)·Ω/Jy`
+/// divides by `Jy` and by `(Jz − Jx)·Ω`. The plan therefore takes a name
+/// only if its value's denominator, and an entry's rewrite only if the
+/// numerator of its denominator (names replaced by their values), is a
+/// product of the validity conditions: whenever the guards pass, nothing
+/// the names plan divides by vanishes, just as for the derived formula.
+fn names_plan(spec: &Spec, g: &DerivedGain, base: &Plan) -> Result<Option<Plan>, BuildError> {
+    let names: Vec<(String, crate::algebra::expr::Expr)> = spec
+        .names
+        .iter()
+        .map(|n| (n.name.clone(), n.value.clone()))
+        .collect();
+    let Some(forms) = NamedForms::new(&base.ring, &names) else {
+        return Ok(None);
+    };
+    let ext = forms.named_ring();
+    let conditions: Vec<Poly> = g
+        .conditions
+        .iter()
+        .map(|c| rehome(&c.factor, ext))
+        .collect::<Result<_, _>>()?;
+    let guarded_name = |k: usize| {
+        forms
+            .value_of(k)
+            .is_some_and(|v| products_of(v.denom(), &conditions))
+    };
+    let mut rewritten = Vec::with_capacity(base.entries.len());
+    let mut used: Vec<usize> = Vec::new();
+    for r in &base.entries {
+        let w = forms.rewrite(r).filter(|w| {
+            let in_names = forms.names_in(w);
+            !in_names.is_empty()
+                && in_names.iter().all(|&k| guarded_name(k))
+                && forms
+                    .expand(&RationalFunction::from_poly(w.denom()))
+                    .is_some_and(|d| products_of(&d.numer_with_content(), &conditions))
+        });
+        if let Some(w) = &w {
+            used.extend(forms.names_in(w));
+        }
+        rewritten.push(w);
+    }
+    used.sort_unstable();
+    used.dedup();
+    if used.is_empty() {
+        return Ok(None);
+    }
+    let mut vars = base.ring.vars().to_vec();
+    vars.extend(used.iter().map(|&k| ext.vars()[k].clone()));
+    let ring = Ring::new(&vars)?;
+    let entries = rewritten
+        .into_iter()
+        .zip(&base.entries)
+        .map(|(w, r)| rehome_rf(w.as_ref().unwrap_or(r), &ring))
+        .collect::<Result<_, _>>()?;
+    let mut plan_names = Vec::with_capacity(used.len());
+    for &k in &used {
+        let name = &ext.vars()[k];
+        let Some(q) = spec.names.iter().find(|q| &q.name == name) else {
+            return Err(BuildError::Shape(format!("internal: name `{name}` lost")));
+        };
+        let Some(value) = forms.value_of(k) else {
+            return Err(BuildError::Shape(format!(
+                "internal: name `{name}` has no value"
+            )));
+        };
+        plan_names.push(PlanName {
+            name: name.clone(),
+            written: q.written.to_string(),
+            value: rehome_rf(value, &ring)?,
+        });
+    }
+    Ok(Some(Plan {
+        ring,
+        entries,
+        vieta: base.vieta.clone(),
+        names: plan_names,
+    }))
+}
+
+/// Whether `p` is a constant times a product of powers of `factors`
+/// (exact division; the factors need not be irreducible).
+fn products_of(p: &Poly, factors: &[Poly]) -> bool {
+    let mut rest = p.clone();
+    for f in factors.iter().filter(|f| !f.is_constant()) {
+        while let Ok(q) = rest.try_div_exact(f) {
+            if rest.is_constant() {
+                break;
+            }
+            rest = q;
+        }
+    }
+    rest.is_constant()
 }
 
 /// `base + Σ cᵢ vᵢ` over the characteristic polynomial's coefficients `cᵢ`,
@@ -1091,6 +1206,7 @@ fn vieta_plan(
         ring,
         entries,
         vieta: Some((poles, n, shifted)),
+        names: Vec::new(),
     }))
 }
 
@@ -1136,6 +1252,14 @@ fn build_plan(
         }
         debug_assert_eq!(e.len(), *n);
         b.vars.extend(e);
+    }
+    // Each name once, from the arguments; the formulas read it as a ring
+    // variable.
+    let mut named = Vec::with_capacity(plan.names.len());
+    for q in &plan.names {
+        let v = b.rational(&q.value)?;
+        b.vars.push(v);
+        named.push((q, v));
     }
     // Guards first, so that their factors (shared with the denominators)
     // are the products the formulas then reuse.
@@ -1196,6 +1320,8 @@ fn build_plan(
         .flat_map(|g| std::iter::once(g.magnitude).chain(g.scale))
         .collect();
     roots.extend(&outputs);
+    // The names stay the nodes the comments say they are.
+    roots.extend(named.iter().map(|(_, v)| v.node));
     let (nodes, new_id) = share_products(&b.into_nodes(), &roots);
     let at = |id: NodeId| new_id[id].expect("a root is reachable");
     let guards = guards
@@ -1207,7 +1333,24 @@ fn build_plan(
         })
         .collect();
     let outputs = outputs.into_iter().map(at).collect();
-    Ok(schedule(nodes, guards, outputs, &g.arguments, rows, cols))
+    let named = named
+        .into_iter()
+        .map(|(q, v)| NamedValue {
+            name: q.name.clone(),
+            written: q.written.clone(),
+            node: at(v.node),
+            negated: v.neg,
+        })
+        .collect();
+    Ok(schedule(
+        nodes,
+        guards,
+        outputs,
+        named,
+        &g.arguments,
+        rows,
+        cols,
+    ))
 }
 
 /// Evaluates the program exactly at deterministic rational points and
@@ -1306,11 +1449,13 @@ fn next_set(next: &mut Vec<Signed>, k: usize, term: Signed, b: &mut Builder) {
 }
 
 /// Orders the reachable nodes (guards' first), renumbers them and names the
-/// temporaries in order of first use.
+/// temporaries in order of first use. A name whose node nothing reaches is
+/// dropped (no formula uses it).
 pub(super) fn schedule(
     nodes: Vec<Op>,
     guards: Vec<Guard>,
     outputs: Vec<NodeId>,
+    named: Vec<NamedValue>,
     arguments: &[String],
     rows: usize,
     cols: usize,
@@ -1369,6 +1514,14 @@ pub(super) fn schedule(
         rows,
         cols,
         temps,
+        named: named
+            .into_iter()
+            .filter(|q| new_id[q.node] != usize::MAX)
+            .map(|q| NamedValue {
+                node: new_id[q.node],
+                ..q
+            })
+            .collect(),
     }
 }
 
@@ -1390,9 +1543,17 @@ pub fn build(spec: &Spec, g: &DerivedGain) -> Result<Program, BuildError> {
             plans = vec![shifted];
         }
     }
-    let mut best: Option<Program> = None;
-    let cache = Rc::new(RefCell::new(Cache::default()));
+    // Through the names, after the plans without them: a tie keeps the
+    // program in the arguments alone.
+    let mut with_names = Vec::new();
     for plan in &plans {
+        with_names.extend(names_plan(spec, g, plan)?);
+    }
+    plans.extend(with_names);
+    let mut best: Option<Program> = None;
+    for plan in &plans {
+        // Keyed by the printed polynomial, so one per ring.
+        let cache = Rc::new(RefCell::new(Cache::default()));
         let forms: Vec<Vec<Vec<RationalFunction>>> = plan
             .entries
             .iter()
@@ -1411,4 +1572,23 @@ pub fn build(spec: &Spec, g: &DerivedGain) -> Result<Program, BuildError> {
     let program = best.ok_or_else(|| BuildError::Shape("no program was built".into()))?;
     self_check(&program, g)?;
     Ok(program)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn products_of_the_conditions_and_nothing_else() {
+        let r = Ring::new(&["a", "b", "c"]).unwrap();
+        let p = |s: &str| RationalFunction::parse(&r, s).unwrap().numer_with_content();
+        let conditions = [p("a"), p("b - c"), p("a + b")];
+        assert!(products_of(&p("3*a^2*(b - c)*(a + b)^3"), &conditions));
+        assert!(products_of(&p("-7"), &conditions));
+        assert!(!products_of(&p("a*(b + c)"), &conditions));
+        // A product of two conditions is covered even though no single
+        // condition equals it.
+        assert!(products_of(&p("a^2 + a*b"), &conditions));
+        assert!(!products_of(&p("c"), &conditions));
+    }
 }

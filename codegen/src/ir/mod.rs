@@ -22,6 +22,7 @@ use rug::Rational;
 use std::fmt;
 
 pub use build::{build, BuildError};
+
 pub use step::{step, StepArgument, StepProgram};
 
 /// Index of a node in [`Program::nodes`].
@@ -156,6 +157,42 @@ pub struct Program {
     /// Temporary names (`t0`, `t1`, … in order of first use) per node;
     /// `None` for leaves.
     pub temps: Vec<Option<String>>,
+    /// The spec's `[names]` the formulas are computed through, each once,
+    /// in the spec's order (empty when computing through them would not
+    /// make the program smaller).
+    pub named: Vec<NamedValue>,
+}
+
+/// A quantity of the spec's `[names]` that the program computes once and
+/// reuses: its value is `±nodes[node]`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NamedValue {
+    pub name: String,
+    /// The definition as the spec writes it.
+    pub written: String,
+    /// The node holding the value (an operation, or an argument when the
+    /// name is one up to sign).
+    pub node: NodeId,
+    /// Whether the value is `−nodes[node]` (the sign folds into the
+    /// operations that use it).
+    pub negated: bool,
+}
+
+impl NamedValue {
+    /// "a24 = (Jz - Jy)*Omega/Jx", the line the generated code's comments
+    /// show, with how the program holds it.
+    pub fn describe(&self, p: &Program) -> String {
+        let sign = if self.negated { "-" } else { "" };
+        let held = match &p.nodes[self.node] {
+            Op::Arg(i) => format!("the argument {sign}{}, no operation", p.arguments[*i]),
+            Op::Const(q) => format!("the constant {sign}{q}"),
+            _ => format!(
+                "computed once as {sign}{}",
+                p.temps[self.node].as_deref().unwrap_or_default()
+            ),
+        };
+        format!("{} = {} ({held})", self.name, self.written)
+    }
 }
 
 impl Program {

@@ -176,7 +176,7 @@ pub fn step(spec: &Spec) -> Result<Option<StepProgram>, BuildError> {
         let value = acc.unwrap_or_else(|| b.konst(&Rational::from(0)));
         outputs.push(b.materialize(value));
     }
-    let program = schedule(b.into_nodes(), guards, outputs, &names, n, 1);
+    let program = schedule(b.into_nodes(), guards, outputs, Vec::new(), &names, n, 1);
     Ok(Some(StepProgram {
         program,
         parameters: k,
