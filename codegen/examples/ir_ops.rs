@@ -8,7 +8,6 @@
 //! `--listing` prints each program after its line (one operation a line).
 
 use polesynth::derive::derive;
-use polesynth::ir;
 use polesynth::spec::Spec;
 use std::path::Path;
 
@@ -31,9 +30,9 @@ fn main() {
         if args.get(1).is_some_and(|n| *n != set.name) {
             continue;
         }
-        let program = derive(&spec, i)
-            .map_err(|e| e.to_string())
-            .and_then(|g| ir::build(&spec, &g).map_err(|e| e.to_string()));
+        let program = derive(&spec, i).map_err(|e| e.to_string()).and_then(|g| {
+            polesynth::derive::lowering::program(&spec, &g).map_err(|e| e.to_string())
+        });
         match program {
             Ok(p) => {
                 let f = p.formula_counts();

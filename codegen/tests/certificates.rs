@@ -31,7 +31,7 @@ fn every_function_of_specs_is_certified_soundly_and_tightly() {
                     set.name
                 );
             }
-            let p = polesynth::ir::build(&spec, &g).unwrap();
+            let p = polesynth::derive::lowering::program(&spec, &g).unwrap();
             let c = certify::certify(&p, &spec.envelope)
                 .unwrap_or_else(|| panic!("{name}/{}: no certificate", set.name));
             let bx = spec.envelope.box_of(&p.arguments).unwrap();

@@ -263,7 +263,7 @@ fn coefficient_form_reassembles_the_symbolic_pole_gain() {
             .expect("m = 1 has a coefficient form");
         let cs = requested(&spec, &g, set);
         let base_ring = form.base[0][0].ring().clone();
-        let lift = |r: &RationalFunction| derive::coefficients::rehome_rf(r, &g.ring).unwrap();
+        let lift = |r: &RationalFunction| r.in_ring(&g.ring).unwrap();
         let lifted = derive::CoefficientForm {
             base: form
                 .base

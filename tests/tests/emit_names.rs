@@ -6,6 +6,7 @@
 //! the Rust of `gains!` bit for bit, and every accepted call keeps the
 //! contract of the header against the exact formula (rug).
 
+use polesynth::derive::lowering::program;
 use polesynth::derive::{derive, DerivedGain};
 use polesynth::spec::Spec;
 use polesynth::{emit, ir};
@@ -57,8 +58,8 @@ fn names_make_every_program_smaller_and_each_is_computed_once_exactly() {
     let plain = load("specs/roll_yaw.toml");
     for set in SETS {
         let g = derived(&named, set);
-        let p = ir::build(&named, &g).unwrap();
-        let q = ir::build(&plain, &derived(&plain, set)).unwrap();
+        let p = program(&named, &g).unwrap();
+        let q = program(&plain, &derived(&plain, set)).unwrap();
         let (with, without) = (
             p.formula_counts().arithmetic(),
             q.formula_counts().arithmetic(),
@@ -116,8 +117,8 @@ fn a_name_that_does_not_shrink_the_program_leaves_it_unchanged() {
     let with_name =
         Spec::from_str(&path, &format!("{text}\n[names]\nq = \"Jx*Jy + Jz\"\n")).unwrap();
     for set in SETS {
-        let p = ir::build(&with_name, &derived(&with_name, set)).unwrap();
-        let q = ir::build(&plain, &derived(&plain, set)).unwrap();
+        let p = program(&with_name, &derived(&with_name, set)).unwrap();
+        let q = program(&plain, &derived(&plain, set)).unwrap();
         assert!(p.named.is_empty(), "{set}: {:?}", p.named);
         assert_eq!(p, q, "{set}: the program changed");
     }
@@ -133,7 +134,7 @@ fn a_name_whose_denominator_no_guard_covers_is_not_computed() {
     let text = text.replace("[names]\n", "[names]\ns = \"1/(Jz - Jy)\"\n");
     let spec = Spec::from_str(&path, &text).unwrap();
     for set in SETS {
-        let p = ir::build(&spec, &derived(&spec, set)).unwrap();
+        let p = program(&spec, &derived(&spec, set)).unwrap();
         assert!(
             p.named.iter().all(|n| n.name != "s"),
             "{set}: {:?}",

@@ -30,6 +30,7 @@ mod poly;
 mod print;
 mod rational;
 mod ring;
+mod ring_change;
 
 #[cfg(test)]
 mod tests;
@@ -39,6 +40,7 @@ pub use gcd::coprime_squarefree_basis;
 pub use poly::Poly;
 pub use rational::RationalFunction;
 pub use ring::{Ring, MAX_VARS};
+pub use ring_change::factor_multiplicities;
 
 use std::fmt;
 

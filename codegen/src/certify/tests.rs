@@ -21,7 +21,7 @@ h = ["0.25", "1"]
 fn certificate(set: usize) -> (Certificate, Program) {
     let spec = Spec::from_str(Path::new("di.toml"), DI).unwrap();
     let g = crate::derive::derive(&spec, set).unwrap();
-    let p = crate::ir::build(&spec, &g).unwrap();
+    let p = crate::derive::lowering::program(&spec, &g).unwrap();
     (certify(&p, &spec.envelope).unwrap(), p)
 }
 

@@ -80,7 +80,7 @@ pub fn run(args: &DeriveArgs, out: &mut String) -> Result<(), CliError> {
 /// envelope, if the spec bounds all its arguments.
 pub(super) fn certificate(spec: &Spec, g: &DerivedGain) -> Option<crate::certify::Certificate> {
     spec.envelope.box_of(&g.arguments)?;
-    let program = crate::ir::build(spec, g).ok()?;
+    let program = crate::derive::lowering::program(spec, g).ok()?;
     crate::certify::certify(&program, &spec.envelope)
 }
 

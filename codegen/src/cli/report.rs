@@ -14,7 +14,6 @@ use crate::algebra::{Poly, RationalFunction};
 use crate::derive::budget::Budget;
 use crate::derive::{form, DerivedGain};
 use crate::emit::{display_path, sha256_hex, TOL_F64};
-use crate::ir;
 use crate::spec::Spec;
 use rug::Rational;
 use std::fmt::Write as _;
@@ -101,7 +100,9 @@ fn envelope_section(
         }
         let _ = writeln!(out);
     }
-    let Ok(p) = ir::build(spec, g) else { return };
+    let Ok(p) = crate::derive::lowering::program(spec, g) else {
+        return;
+    };
     let Some(bx) = spec.envelope.box_of(&p.arguments) else {
         let _ = writeln!(
             out,
@@ -250,7 +251,7 @@ fn section(
         let _ = writeln!(out);
     }
     envelope_section(spec, g, margins, out);
-    match ir::build(spec, g) {
+    match crate::derive::lowering::program(spec, g) {
         Ok(p) => {
             let _ = writeln!(
                 out,

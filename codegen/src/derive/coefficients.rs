@@ -28,40 +28,6 @@ pub struct CoefficientForm {
     pub per_coefficient: Vec<Vec<Vec<RationalFunction>>>,
 }
 
-/// Moves `p` into `target`, matching variables by name; every variable of
-/// `p` that occurs must exist in `target` (others must have exponent 0).
-pub fn rehome(p: &Poly, target: &Arc<Ring>) -> Result<Poly, AlgebraError> {
-    let src = p.ring();
-    let map: Vec<Option<usize>> = src.vars().iter().map(|v| target.index_of(v)).collect();
-    let mut terms = Vec::new();
-    for (e, c) in p.terms() {
-        let mut out = vec![0u32; target.nvars()];
-        for (k, &x) in e.iter().enumerate() {
-            if x == 0 {
-                continue;
-            }
-            match map[k] {
-                Some(t) => out[t] = x,
-                None => return Err(AlgebraError::UnknownSymbol(src.vars()[k].clone())),
-            }
-        }
-        terms.push((out, c));
-    }
-    Poly::from_terms(target, &terms)
-}
-
-/// Moves a rational function into `target` (see [`rehome`]).
-pub fn rehome_rf(
-    r: &RationalFunction,
-    target: &Arc<Ring>,
-) -> Result<RationalFunction, AlgebraError> {
-    let num = rehome(&r.numer_with_content(), target)?;
-    let den = rehome(r.denom(), target)?;
-    // Renaming variables keeps numerator and denominator coprime: only the
-    // sign and content normalization depend on the ring's order.
-    RationalFunction::from_coprime_parts(&num, &den)
-}
-
 /// Splits a gain derived with symbolic poles `poles` (variables of its
 /// ring) into its coefficient form over `target` (the ring without them).
 pub fn split(
@@ -91,7 +57,7 @@ pub fn split(
             .collect();
         let part = Poly::from_terms(r.ring(), &terms)?;
         let den = r.denom();
-        rehome_rf(&RationalFunction::new(&part, den)?, target)
+        RationalFunction::new(&part, den)?.in_ring(target)
     };
     let map = |k: usize, sign: bool| -> Result<Vec<Vec<RationalFunction>>, AlgebraError> {
         gain.iter()

@@ -13,7 +13,7 @@
 
 use crate::algebra::expr::Expr;
 use crate::algebra::Ring;
-use crate::algebra::{coprime_squarefree_basis, Poly, RationalFunction};
+use crate::algebra::{Poly, RationalFunction};
 use rug::Rational;
 use std::sync::Arc;
 
@@ -47,46 +47,6 @@ pub fn count_ops(e: &Expr) -> usize {
 pub fn ops_of(printed: &str) -> usize {
     // The same count as `count_ops(&Expr::parse(printed)?)`, without the tree.
     Expr::count_ops_of_source(printed).unwrap_or(0)
-}
-
-/// The factors of `p` with multiplicities, `p = c · Π fᵢ^eᵢ`, the `fᵢ`
-/// pairwise coprime and squarefree.
-///
-/// Peels squarefree layers `s₁ = sqf(p)`, `s₂ = sqf(p/s₁)`, …; a factor's
-/// multiplicity is the number of layers it divides, and refining the layers
-/// into a coprime basis keeps factors of different multiplicity apart.
-pub fn factor_multiplicities(p: &Poly) -> (Rational, Vec<(Poly, u32)>) {
-    let mut layers: Vec<Poly> = Vec::new();
-    let mut rest = p.clone();
-    while !rest.is_constant() {
-        let Ok(basis) = coprime_squarefree_basis(std::slice::from_ref(&rest)) else {
-            break;
-        };
-        let mut layer = Poly::one(p.ring());
-        for f in &basis {
-            layer = layer.try_mul(f).unwrap_or(layer);
-        }
-        match rest.try_div_exact(&layer) {
-            Ok(q) => rest = q,
-            Err(_) => break,
-        }
-        layers.push(layer);
-    }
-    let basis = coprime_squarefree_basis(&layers).unwrap_or_default();
-    let factors: Vec<(Poly, u32)> = basis
-        .into_iter()
-        .map(|f| {
-            let e = layers
-                .iter()
-                .filter(|l| l.try_div_exact(&f).is_ok())
-                .count() as u32;
-            (f, e)
-        })
-        .collect();
-    (
-        rest.constant_value().unwrap_or_else(|| Rational::from(1)),
-        factors,
-    )
 }
 
 /// The text of `|q| · Π fᵢ^eᵢ` (`None` when it is the constant 1): the
@@ -502,24 +462,6 @@ mod tests {
         assert_eq!(RationalFunction::parse(&r, &shown).unwrap(), f);
         assert!(ops <= ops_of(&f.to_string()));
         assert_eq!(shown, fact, "the factored form is shorter here");
-    }
-
-    #[test]
-    fn multiplicities_of_monomial_and_mixed_factors() {
-        let r = Ring::new(&["a", "h"]).unwrap();
-        let p = RationalFunction::parse(&r, "a*h^2*(a - h)^3")
-            .unwrap()
-            .to_poly()
-            .unwrap();
-        let (c, f) = factor_multiplicities(&p);
-        let shown: Vec<(String, u32)> = f.iter().map(|(f, e)| (f.to_string(), *e)).collect();
-        assert_eq!(c, 1);
-        assert_eq!(
-            shown,
-            vec![("h".into(), 2), ("a".into(), 1), ("a - h".into(), 3)]
-        );
-        let g = RationalFunction::parse(&r, "3/(2*a*h^2)").unwrap();
-        assert_eq!(RationalFunction::parse(&r, &factored(&g)).unwrap(), g);
     }
 
     #[test]

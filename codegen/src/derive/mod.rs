@@ -14,6 +14,7 @@ pub mod coefficients;
 pub mod conditions;
 pub mod form;
 pub mod limits;
+pub mod lowering;
 
 use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
 use crate::epp::{self, PoleBlock};
@@ -374,7 +375,7 @@ pub fn derive(spec: &Spec, set_index: usize) -> Result<DerivedGain, DeriveError>
             let gain = coefficients::assemble(&form, &cs)?;
             let pivots = piv
                 .iter()
-                .map(|p| coefficients::rehome(p, &ring))
+                .map(|p| p.in_ring(&ring))
                 .collect::<Result<Vec<_>, _>>()?;
             (gain, pivots, Some(form))
         }

@@ -214,7 +214,7 @@ pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, EmitError> {
     let functions = gains
         .iter()
         .map(|g| {
-            let program = ir::build(spec, g)?;
+            let program = crate::derive::lowering::program(spec, g)?;
             let certificate = crate::certify::certify(&program, &spec.envelope);
             let envelope = match fast_path_box(spec, g, &program, certificate.as_ref()) {
                 Some(bx) => Some(FastPath {

@@ -1,47 +1,23 @@
-//! From canonical rational functions to a [`Program`].
-//!
-//! Strategy, per polynomial (memoized on the canonical polynomial, so equal
-//! subpolynomials of different entries are one node):
-//! 1. rational content and monomial part come out first;
-//! 2. the rest is factored as far as [`factor::factorize`] can — condition
-//!    polynomials are tried first, because the denominators are products of
-//!    them and numerators often share them;
-//! 3. products over the factors reuse the largest product already built
-//!    (shared denominators, shared powers) and raise common exponents once;
-//! 4. an unfactorable sum is written in Horner form in the variable (or
-//!    group of variables that always occur with equal exponents, such as
-//!    `Ω·h`) that occurs in the most terms, with the coefficients processed
-//!    recursively.
-//!
-//! Signs are carried beside nodes and folded into subtractions and
-//! constants, so a negation costs an operation only when nothing can absorb
-//! it. For a symbolic pole set the gain is built both directly and through
-//! the coefficient form `base + Σ cᵢ vᵢ` with `cᵢ` from Vieta's formulas;
-//! the smaller program wins. With the spec's `[names]`, the gain is also
-//! built through the names (each computed once, see [`names_plan`]), and
-//! kept only when that program is smaller.
+//! From [`GainFormulas`] to a [`Program`]: every plan is built with every
+//! builder [`Strategy`], the smallest program is kept and checked exactly
+//! against the entries before it is returned.
 
-use super::factor::{factorize, split_monomial};
+use super::builder::{Builder, Cache, Signed, Strategy};
 use super::products::share_products;
-use super::{Guard, NamedValue, NodeId, Op, Program};
-use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
-use crate::derive::coefficients::{rehome, rehome_rf};
-use crate::derive::form::NamedForms;
-use crate::derive::DerivedGain;
-use crate::spec::{PoleSpec, Spec};
+use super::schedule::schedule;
+use super::{GainFormulas, Guard, NamedValue, NodeId, Plan, Program};
+use crate::algebra::{AlgebraError, Poly, RationalFunction};
 use rug::Rational;
 use std::cell::RefCell;
-use std::collections::BTreeMap;
 use std::fmt;
 use std::rc::Rc;
-use std::sync::Arc;
 
 /// Why a program could not be built.
 #[derive(Clone, Debug, PartialEq)]
 pub enum BuildError {
     /// The engine failed on a formula (a bug or an exotic spec).
     Algebra(AlgebraError),
-    /// The derived gain is inconsistent (e.g. ragged rows).
+    /// The input is inconsistent (e.g. entries that do not fill the gain).
     Shape(String),
 }
 
@@ -62,1177 +38,61 @@ impl From<AlgebraError> for BuildError {
     }
 }
 
-/// A node whose value is `±node`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) struct Signed {
-    node: NodeId,
-    neg: bool,
-}
-
-impl Signed {
-    pub(super) fn pos(node: NodeId) -> Signed {
-        Signed { node, neg: false }
+/// Lowers one pole set's gain to the smallest program of its plans.
+pub fn build(f: &GainFormulas) -> Result<Program, BuildError> {
+    if f.entries.len() != f.rows * f.cols {
+        return Err(BuildError::Shape(format!(
+            "{} entries for a {}x{} gain",
+            f.entries.len(),
+            f.rows,
+            f.cols
+        )));
     }
-    pub(super) fn flip_sign(self) -> Signed {
-        self.flip(true)
-    }
-    fn flip(self, by: bool) -> Signed {
-        Signed {
-            node: self.node,
-            neg: self.neg ^ by,
-        }
-    }
-}
-
-type Atoms = Vec<(NodeId, u32)>;
-
-/// `p = scale·x^monomial·value(node) + rest` (see [`Builder::reductions`]).
-#[derive(Clone, Debug)]
-struct Reduction {
-    node: NodeId,
-    scale: Rational,
-    monomial: Vec<u32>,
-    rest: Poly,
-}
-
-/// Reductions tried per polynomial, and how deeply trial builds nest: the
-/// search stays a small multiple of building once.
-const MAX_REDUCTIONS: usize = 3;
-const MAX_REDUCTION_DEPTH: u8 = 2;
-
-/// Choices of the builder whose benefit depends on the formulas; [`build`]
-/// tries every combination and keeps the smallest program (ties: the
-/// first), which is deterministic and cheap next to the derivation.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct Strategy {
-    /// Build a Horner step's power of a variable group as a power of the
-    /// group's product (`(Ωh)²`) before multiplying the tail's gcd into it.
-    group_powers: bool,
-    /// Build every denominator, smallest first, before any numerator, so
-    /// that larger denominators extend the smaller ones.
-    denominators_first: bool,
-}
-
-impl Strategy {
-    /// The first strategy [`Strategy::all`] tries.
-    pub(super) fn first() -> Strategy {
-        Strategy {
-            group_powers: true,
-            denominators_first: true,
-        }
-    }
-
-    fn all() -> impl Iterator<Item = Strategy> {
-        (0..4u8).map(|k| Strategy {
-            group_powers: k & 1 == 0,
-            denominators_first: k & 2 == 0,
-        })
-    }
-}
-
-#[derive(Clone)]
-pub(super) struct Builder {
-    strategy: Strategy,
-    nodes: Vec<Op>,
-    index: BTreeMap<Op, NodeId>,
-    /// Value of each variable of the emission ring.
-    pub(super) vars: Vec<Signed>,
-    poly_memo: BTreeMap<String, Signed>,
-    products: BTreeMap<Atoms, NodeId>,
-    pool: Vec<Poly>,
-    /// The polynomial value of nodes, in the formulas' ring: those of
-    /// [`Builder::poly`]'s results and of the ring variables, and the rest
-    /// computed on demand from their operations (`None` through a
-    /// division, `|·|`, max or min). What [`Builder::reductions`] divides
-    /// by.
-    known: BTreeMap<NodeId, Option<Rc<Poly>>>,
-    /// The formulas' ring, from the first polynomial built.
-    ring: Option<Arc<Ring>>,
-    /// Nesting of trial builds of [`Builder::reductions`]; none are tried
-    /// beyond [`MAX_REDUCTION_DEPTH`], which bounds the search.
-    reducing: u8,
-    /// Factorizations and gcds, shared by every trial builder of a pole
-    /// set: the strategies and entry forms ask for the same ones, and the
-    /// engine's gcd is the whole cost of building. Filled in a fixed order,
-    /// so the output stays deterministic.
-    cache: Rc<RefCell<Cache>>,
-}
-
-type Factored = (Vec<(Poly, u32)>, bool);
-
-#[derive(Default)]
-pub(super) struct Cache {
-    factors: BTreeMap<String, Factored>,
-    gcds: BTreeMap<(String, String), Poly>,
-}
-
-impl Builder {
-    /// [`factorize`], remembered. New factors still join this builder's
-    /// pool, as they would have without the cache.
-    fn factorize(&mut self, q: &Poly) -> Result<Factored, BuildError> {
-        let key = q.to_string();
-        if let Some(hit) = self.cache.borrow().factors.get(&key) {
-            for (f, _) in &hit.0 {
-                if !self.pool.contains(f) {
-                    self.pool.push(f.clone());
-                }
-            }
-            return Ok(hit.clone());
-        }
-        let found = factorize(q, &mut self.pool)?;
-        self.cache.borrow_mut().factors.insert(key, found.clone());
-        Ok(found)
-    }
-
-    fn gcd(&mut self, a: &Poly, b: &Poly) -> Result<Poly, BuildError> {
-        let key = (a.to_string(), b.to_string());
-        if let Some(g) = self.cache.borrow().gcds.get(&key) {
-            return Ok(g.clone());
-        }
-        let g = a.gcd(b)?;
-        self.cache.borrow_mut().gcds.insert(key, g.clone());
-        Ok(g)
-    }
-    pub(super) fn new(
-        nargs: usize,
-        pool: Vec<Poly>,
-        strategy: Strategy,
-        cache: Rc<RefCell<Cache>>,
-    ) -> Builder {
-        let mut b = Builder {
-            strategy,
-            nodes: Vec::new(),
-            index: BTreeMap::new(),
-            vars: Vec::new(),
-            poly_memo: BTreeMap::new(),
-            products: BTreeMap::new(),
-            pool,
-            known: BTreeMap::new(),
-            ring: None,
-            reducing: 0,
-            cache,
-        };
-        b.vars = (0..nargs)
-            .map(|i| Signed::pos(b.node(Op::Arg(i))))
-            .collect();
-        b
-    }
-
-    pub(super) fn into_nodes(self) -> Vec<Op> {
-        self.nodes
-    }
-
-    pub(super) fn node(&mut self, op: Op) -> NodeId {
-        if let Some(&id) = self.index.get(&op) {
-            return id;
-        }
-        let id = self.nodes.len();
-        self.nodes.push(op.clone());
-        self.index.insert(op, id);
-        id
-    }
-
-    pub(super) fn konst(&mut self, q: &Rational) -> Signed {
-        let neg = *q < 0;
-        let id = self.node(Op::Const(q.clone().abs()));
-        Signed { node: id, neg }
-    }
-
-    fn const_value(&self, id: NodeId) -> Option<&Rational> {
-        match &self.nodes[id] {
-            Op::Const(q) => Some(q),
-            _ => None,
-        }
-    }
-
-    /// `a + b` with signs folded into the operation.
-    pub(super) fn add(&mut self, a: Signed, b: Signed) -> Signed {
-        if self.const_value(a.node).is_some_and(|q| *q == 0) {
-            return b;
-        }
-        if self.const_value(b.node).is_some_and(|q| *q == 0) {
-            return a;
-        }
-        match (a.neg, b.neg) {
-            (false, false) | (true, true) => {
-                let (x, y) = (a.node.min(b.node), a.node.max(b.node));
-                Signed {
-                    node: self.node(Op::Add(x, y)),
-                    neg: a.neg,
-                }
-            }
-            (false, true) => Signed::pos(self.node(Op::Sub(a.node, b.node))),
-            (true, false) => Signed::pos(self.node(Op::Sub(b.node, a.node))),
-        }
-    }
-
-    pub(super) fn mul(&mut self, a: Signed, b: Signed) -> Signed {
-        let neg = a.neg ^ b.neg;
-        if self.const_value(a.node).is_some_and(|q| *q == 1) {
-            return Signed { node: b.node, neg };
-        }
-        if self.const_value(b.node).is_some_and(|q| *q == 1) {
-            return Signed { node: a.node, neg };
-        }
-        let (x, y) = (a.node.min(b.node), a.node.max(b.node));
-        Signed {
-            node: self.node(Op::Mul(x, y)),
-            neg,
-        }
-    }
-
-    fn div(&mut self, a: Signed, b: Signed) -> Signed {
-        if self.const_value(b.node).is_some_and(|q| *q == 1) {
-            return a.flip(b.neg);
-        }
-        Signed {
-            node: self.node(Op::Div(a.node, b.node)),
-            neg: a.neg ^ b.neg,
-        }
-    }
-
-    /// Arithmetic operations reachable from `roots`.
-    fn formula_cost(&self, roots: &[NodeId]) -> usize {
-        super::reachable(&self.nodes, roots)
+    let mut best: Option<Program> = None;
+    for plan in &f.plans {
+        // Keyed by the printed polynomial, so one per ring.
+        let cache = Rc::new(RefCell::new(Cache::default()));
+        let forms: Vec<Vec<Vec<RationalFunction>>> = plan
+            .entries
             .iter()
-            .zip(&self.nodes)
-            .filter(|(&used, op)| used && op.is_operation() && !matches!(op, Op::Abs(_)))
-            .count()
-    }
-
-    /// The node of `s` itself, absorbing a pending sign into the node that
-    /// produced it where that costs nothing.
-    pub(super) fn materialize(&mut self, s: Signed) -> NodeId {
-        if !s.neg {
-            return s.node;
-        }
-        match self.nodes[s.node].clone() {
-            Op::Const(q) => self.node(Op::Const(-q)),
-            Op::Sub(a, b) => self.node(Op::Sub(b, a)),
-            Op::Mul(a, b) if self.const_value(a).is_some() => {
-                let c = self.konst(&-self.const_value(a).cloned().unwrap_or_default());
-                let c = self.materialize(c);
-                self.node(Op::Mul(c, b))
-            }
-            Op::Div(a, b) => {
-                let a = self.materialize(Signed { node: a, neg: true });
-                self.node(Op::Div(a, b))
-            }
-            // −(c + x) = (−c) − x.
-            Op::Add(a, b) if self.const_value(a).is_some() || self.const_value(b).is_some() => {
-                let (c, x) = if self.const_value(a).is_some() {
-                    (a, b)
-                } else {
-                    (b, a)
-                };
-                let c = self.materialize(Signed { node: c, neg: true });
-                self.node(Op::Sub(c, x))
-            }
-            _ => self.node(Op::Neg(s.node)),
-        }
-    }
-
-    /// Product of atoms (nodes with exponents), reusing built products.
-    fn product(&mut self, atoms: &[(NodeId, u32)]) -> NodeId {
-        let mut merged: BTreeMap<NodeId, u32> = BTreeMap::new();
-        for &(n, e) in atoms {
-            if e > 0 {
-                *merged.entry(n).or_insert(0) += e;
-            }
-        }
-        let key: Atoms = merged.into_iter().collect();
-        self.product_key(key)
-    }
-
-    fn product_key(&mut self, key: Atoms) -> NodeId {
-        if key.is_empty() {
-            return self.konst(&Rational::from(1)).node;
-        }
-        if key.len() == 1 && key[0].1 == 1 {
-            return key[0].0;
-        }
-        if let Some(&id) = self.products.get(&key) {
-            return id;
-        }
-        let id = if key.len() == 1 {
-            let (b, e) = key[0];
-            // Square-and-multiply: x⁴ = (x²)², x³ = x²·x.
-            if e % 2 == 0 {
-                let h = self.product_key(vec![(b, e / 2)]);
-                self.node(Op::Mul(h, h))
-            } else {
-                let h = self.product_key(vec![(b, e - 1)]);
-                self.node(Op::Mul(h.min(b), h.max(b)))
-            }
-        } else {
-            let g = key.iter().fold(0u32, |g, &(_, e)| gcd_u32(g, e));
-            if g > 1 {
-                // (x y)² costs two multiplications, x² y² three.
-                let base: Atoms = key.iter().map(|&(n, e)| (n, e / g)).collect();
-                let b = self.product_key(base);
-                self.product_key(vec![(b, g)])
-            } else {
-                let total: u32 = key.iter().map(|&(_, e)| e).sum();
-                // The largest product already built that divides this one.
-                let best = self
-                    .products
-                    .iter()
-                    .filter(|(k, _)| {
-                        let t: u32 = k.iter().map(|&(_, e)| e).sum();
-                        t < total && divides(k, &key)
-                    })
-                    .max_by_key(|(k, _)| k.iter().map(|&(_, e)| e).sum::<u32>())
-                    .map(|(k, &id)| (k.clone(), id));
-                let (left, right) = match best {
-                    Some((k, id)) => (id, self.product_key(quotient(&key, &k))),
-                    None => {
-                        let first = vec![key[0]];
-                        let rest = key[1..].to_vec();
-                        (self.product_key(first), self.product_key(rest))
-                    }
-                };
-                self.node(Op::Mul(left.min(right), left.max(right)))
-            }
-        };
-        self.products.insert(key, id);
-        id
-    }
-
-    /// Atoms of a monomial in the ring variables, with the sign of the
-    /// variables bound to negated values.
-    fn monomial_atoms(&self, exps: &[u32]) -> (Atoms, bool) {
-        let mut neg = false;
-        let mut atoms = Vec::new();
-        for (k, &e) in exps.iter().enumerate() {
-            if e > 0 {
-                let v = self.vars[k];
-                atoms.push((v.node, e));
-                neg ^= v.neg && e % 2 == 1;
-            }
-        }
-        (atoms, neg)
-    }
-
-    fn poly(&mut self, p: &Poly) -> Result<Signed, BuildError> {
-        if let Some(c) = p.constant_value() {
-            return Ok(self.konst(&c));
-        }
-        let key = p.to_string();
-        if let Some(&s) = self.poly_memo.get(&key) {
-            return Ok(s);
-        }
-        let neg_key = (-p).to_string();
-        if let Some(&s) = self.poly_memo.get(&neg_key) {
-            return Ok(s.flip(true));
-        }
-        self.note_ring(p.ring());
-        let value = match self.reduced(p)? {
-            Some(v) => v,
-            None => self.poly_direct(p)?,
-        };
-        self.poly_memo.insert(key, value);
-        let v = if value.neg { -p } else { p.clone() };
-        self.known.insert(value.node, Some(Rc::new(v)));
-        Ok(value)
-    }
-
-    /// `p` from its content, monomial part and factors, an unfactored sum
-    /// in Horner form.
-    fn poly_direct(&mut self, p: &Poly) -> Result<Signed, BuildError> {
-        let c = p.content();
-        let q = p.primitive_part();
-        let (mono, rest) = split_monomial(&q)?;
-        let (mut atoms, mut neg) = self.monomial_atoms(&mono);
-        neg ^= c < 0;
-        if !rest.is_constant() {
-            let (factors, sneg) = self.factorize(&rest)?;
-            neg ^= sneg;
-            if factors.len() == 1 && factors[0].1 == 1 && atoms.is_empty() {
-                // A bare sum: Horner places the content where it is cheapest.
-                return self.sum(p);
-            }
-            if factors.len() == 1 && factors[0].1 == 1 {
-                let s = self.sum(&factors[0].0)?;
-                atoms.push((s.node, 1));
-                neg ^= s.neg;
-            } else {
-                for (f, m) in &factors {
-                    let s = self.poly(f)?;
-                    atoms.push((s.node, *m));
-                    neg ^= s.neg && m % 2 == 1;
-                }
-            }
-        }
-        let body = Signed::pos(self.product(&atoms));
-        let cabs = c.abs();
-        let k = self.konst(&cabs);
-        Ok(self.mul(k, body).flip(neg))
-    }
-
-    /// Records the formulas' ring and the values of the ring variables
-    /// (the Vieta plan binds its extra variables to built nodes).
-    fn note_ring(&mut self, ring: &Arc<Ring>) {
-        if self.ring.is_some() {
-            return;
-        }
-        self.ring = Some(ring.clone());
-        for (k, v) in self.vars.clone().into_iter().enumerate() {
-            let Some(name) = ring.vars().get(k) else {
-                continue;
-            };
-            if let Ok(x) = Poly::var(ring, name) {
-                let x = if v.neg { -&x } else { x };
-                self.known.insert(v.node, Some(Rc::new(x)));
+            .map(entry_forms)
+            .collect::<Result<_, _>>()?;
+        for strategy in Strategy::all() {
+            let p = build_plan(f, plan, &forms, strategy, &cache)?;
+            if best
+                .as_ref()
+                .is_none_or(|b| p.formula_counts().total() < b.formula_counts().total())
+            {
+                best = Some(p);
             }
         }
     }
-
-    /// The polynomial value of node `id` (see [`Builder::known`]).
-    fn value_of(&mut self, id: NodeId) -> Option<Rc<Poly>> {
-        if let Some(v) = self.known.get(&id) {
-            return v.clone();
-        }
-        let ring = self.ring.clone()?;
-        let pair = |b: &mut Builder, x: NodeId, y: NodeId| b.value_of(x).zip(b.value_of(y));
-        let v = match self.nodes[id].clone() {
-            Op::Arg(i) => ring
-                .vars()
-                .get(i)
-                .and_then(|name| Poly::var(&ring, name).ok()),
-            Op::Const(q) => Some(Poly::constant(&ring, q)),
-            Op::Neg(a) => self.value_of(a).map(|x| -&*x),
-            Op::Add(a, b) => pair(self, a, b).and_then(|(x, y)| x.try_add(&y).ok()),
-            Op::Sub(a, b) => pair(self, a, b).and_then(|(x, y)| x.try_sub(&y).ok()),
-            Op::Mul(a, b) => pair(self, a, b).and_then(|(x, y)| x.try_mul(&y).ok()),
-            Op::Div(..) | Op::Abs(_) | Op::Max(..) | Op::Min(..) => None,
-        };
-        let v = v.map(Rc::new);
-        self.known.insert(id, v.clone());
-        v
-    }
-
-    /// Ways to write `p` as `c·x^m·v + r` with `v` the value of a node
-    /// already built (a shared denominator, a product of condition factors,
-    /// a power product such as `(Ωh)²·(Jx − Jz)(Jy − Jz)`): one reduction
-    /// step of polynomial division by `v`, at `p`'s leading monomial, with
-    /// every `c` that cancels a term of `p`. Offered only when `r` has at
-    /// least two terms fewer than `p` (the step costs an addition and the
-    /// product `c·x^m·v`), best first, at most [`MAX_REDUCTIONS`].
-    fn reductions(&mut self, p: &Poly) -> Result<Vec<Reduction>, BuildError> {
-        let pt = p.terms();
-        let Some(lead) = pt.first().map(|(e, _)| e.clone()) else {
-            return Ok(Vec::new());
-        };
-        let at: BTreeMap<Vec<u32>, Rational> = pt.into_iter().collect();
-        let mut out: Vec<(usize, Reduction)> = Vec::new();
-        for id in 0..self.nodes.len() {
-            if !self.nodes[id].is_operation() {
-                continue;
-            }
-            let Some(v) = self.value_of(id) else {
-                continue;
-            };
-            if v.nterms() < 2 {
-                continue;
-            }
-            let vt = v.terms();
-            let top = &vt[0].0;
-            if top.len() != lead.len() || top.iter().zip(&lead).any(|(a, b)| a > b) {
-                continue;
-            }
-            let m: Vec<u32> = lead.iter().zip(top).map(|(a, b)| a - b).collect();
-            let shift = |e: &[u32]| -> Vec<u32> { e.iter().zip(&m).map(|(a, b)| a + b).collect() };
-            let mut ratios: Vec<Rational> = Vec::new();
-            for (e, c) in &vt {
-                if let Some(cp) = at.get(&shift(e)) {
-                    let q = Rational::from(cp / c);
-                    if !ratios.contains(&q) {
-                        ratios.push(q);
-                    }
-                }
-            }
-            for q in ratios {
-                let w: Vec<(Vec<u32>, Rational)> = vt
-                    .iter()
-                    .map(|(e, c)| (shift(e), Rational::from(c * &q)))
-                    .collect();
-                let r = p.try_sub(&Poly::from_terms(p.ring(), &w)?)?;
-                if r.nterms() + 2 <= p.nterms() {
-                    out.push((
-                        r.nterms(),
-                        Reduction {
-                            node: id,
-                            scale: q,
-                            monomial: m.clone(),
-                            rest: r,
-                        },
-                    ));
-                }
-            }
-        }
-        out.sort_by_key(|(n, r)| (*n, r.node));
-        Ok(out
-            .into_iter()
-            .take(MAX_REDUCTIONS)
-            .map(|(_, r)| r)
-            .collect())
-    }
-
-    /// `p` through the cheapest of its [`Builder::reductions`], when one
-    /// adds fewer operations than building `p` directly (ties: directly);
-    /// `None` when there is nothing to try. Linear forms of three terms
-    /// are left to [`Builder::sum`], which orders them for accuracy.
-    fn reduced(&mut self, p: &Poly) -> Result<Option<Signed>, BuildError> {
-        let same_ring = self
-            .ring
-            .as_ref()
-            .is_some_and(|r| r.vars() == p.ring().vars());
-        if !same_ring
-            || self.reducing >= MAX_REDUCTION_DEPTH
-            || p.nterms() < 3
-            || (p.nterms() == 3 && p.total_degree() <= Some(1))
-        {
-            return Ok(None);
-        }
-        let candidates = self.reductions(p)?;
-        if candidates.is_empty() {
-            return Ok(None);
-        }
-        let base = self.nodes.len();
-        let mut direct = self.clone();
-        direct.reducing += 1;
-        let d = direct.poly_direct(p)?;
-        let mut best = (direct.added_cost(d.node, base), direct, d);
-        for red in candidates {
-            let mut t = self.clone();
-            t.reducing += 1;
-            let term = t.reduction_term(&red);
-            let s = if red.rest.is_zero() {
-                term
-            } else {
-                let rest = t.poly(&red.rest)?;
-                t.add(term, rest)
-            };
-            let cost = t.added_cost(s.node, base);
-            if cost < best.0 {
-                best = (cost, t, s);
-            }
-        }
-        let (_, mut chosen, s) = best;
-        chosen.reducing -= 1;
-        *self = chosen;
-        Ok(Some(s))
-    }
-
-    /// `c·x^m·v` of a reduction.
-    fn reduction_term(&mut self, red: &Reduction) -> Signed {
-        let (mut atoms, neg) = self.monomial_atoms(&red.monomial);
-        atoms.push((red.node, 1));
-        let product = Signed {
-            node: self.product(&atoms),
-            neg,
-        };
-        let k = self.konst(&red.scale);
-        self.mul(k, product)
-    }
-
-    /// Operations reachable from `root` among the nodes from `base` on:
-    /// what building `root` added.
-    fn added_cost(&self, root: NodeId, base: usize) -> usize {
-        super::reachable(&self.nodes, &[root])
-            .iter()
-            .zip(&self.nodes)
-            .skip(base)
-            .filter(|(&used, op)| used && op.is_operation() && !matches!(op, Op::Abs(_)))
-            .count()
-    }
-
-    /// Horner form of an unfactored sum `q` (no monomial part).
-    fn sum(&mut self, q: &Poly) -> Result<Signed, BuildError> {
-        if let Some(v) = self.cancelling_linear_form(q) {
-            return Ok(v);
-        }
-        let terms = q.terms();
-        let nvars = q.ring().nvars();
-        // Exponent columns; variables with equal columns form one group.
-        let column = |k: usize| -> Vec<u32> { terms.iter().map(|(e, _)| e[k]).collect() };
-        let mut best: Option<(usize, u32, Vec<usize>)> = None;
-        for k in 0..nvars {
-            let col = column(k);
-            let count = col.iter().filter(|&&e| e > 0).count();
-            if count == 0 {
-                continue;
-            }
-            let deg = col.iter().copied().max().unwrap_or(0);
-            let better = match &best {
-                None => true,
-                Some((c, d, _)) => (count, deg) > (*c, *d),
-            };
-            if better {
-                let group: Vec<usize> = (0..nvars).filter(|&j| column(j) == col).collect();
-                best = Some((count, deg, group));
-            }
-        }
-        let Some((_, _, group)) = best else {
-            return Ok(self.konst(&Rational::from(0)));
-        };
-        let lead = group[0];
-        // Coefficient polynomial per exponent of the group.
-        let mut by_exp: BTreeMap<u32, Vec<(Vec<u32>, Rational)>> = BTreeMap::new();
-        for (mut e, c) in terms {
-            let x = e[lead];
-            for &j in &group {
-                e[j] = 0;
-            }
-            by_exp.entry(x).or_default().push((e, c));
-        }
-        let mut coeffs: Vec<(u32, Poly)> = Vec::new();
-        for (&x, t) in by_exp.iter().rev() {
-            coeffs.push((x, Poly::from_terms(q.ring(), t)?));
-        }
-        // Scale by the most frequent coefficient content (the highest
-        // power's on ties): each coefficient whose content becomes ±1 saves
-        // a multiplication, the scale costs one.
-        let contents: Vec<Rational> = coeffs.iter().map(|(_, c)| c.content().abs()).collect();
-        let lambda = contents
-            .iter()
-            .rev()
-            .max_by_key(|c| contents.iter().filter(|d| d == c).count())
-            .cloned()
-            .unwrap_or_else(|| Rational::from(1));
-        let inv = Rational::from(1) / &lambda;
-        let scaled: Vec<(u32, Poly)> = coeffs
-            .iter()
-            .rev()
-            .map(|(x, c)| (*x, c.scale(&inv)))
-            .collect();
-        let acc = self.horner(&scaled, &group)?;
-        let k = self.konst(&lambda);
-        Ok(self.mul(k, acc))
-    }
-
-    /// `a + b − c` (three distinct variables, unit coefficients, two of one
-    /// sign; `Jx + Jy − Jz`) as `(max(a, b) − c) + min(a, b)`. Where the
-    /// form nearly vanishes with a, b > 0, the larger of a and b lies within
-    /// a factor 2 of c, so the difference is exact (Sterbenz) and the sum
-    /// is rounded once: the result is accurate relative to itself whichever
-    /// of a, b is the larger. A fixed order `a + (b − c)` rounds `b − c`
-    /// first, an error of `u·c` that the cancellation then exposes whenever
-    /// b is the smaller one.
-    fn cancelling_linear_form(&mut self, q: &Poly) -> Option<Signed> {
-        let terms = q.terms();
-        if terms.len() != 3 {
-            return None;
-        }
-        let (mut pos, mut neg) = (Vec::new(), Vec::new());
-        for (e, c) in &terms {
-            let mut vars = e.iter().enumerate().filter(|(_, x)| **x != 0);
-            let (v, x) = vars.next()?;
-            if *x != 1 || vars.next().is_some() {
-                return None;
-            }
-            if *c == 1 {
-                pos.push(v);
-            } else if *c == -1 {
-                neg.push(v);
-            } else {
-                return None;
-            }
-        }
-        let (pair, single, flip) = match (pos.len(), neg.len()) {
-            (2, 1) => (pos, neg[0], false),
-            (1, 2) => (neg, pos[0], true),
-            _ => return None,
-        };
-        let var = |b: &Builder, k: usize| b.vars.get(k).copied().filter(|s| !s.neg);
-        let (a, b, c) = (var(self, pair[0])?, var(self, pair[1])?, var(self, single)?);
-        let hi = self.node(Op::Max(a.node, b.node));
-        let lo = self.node(Op::Min(a.node, b.node));
-        let d = self.node(Op::Sub(hi, c.node));
-        Some(Signed {
-            node: self.node(Op::Add(d, lo)),
-            neg: flip,
-        })
-    }
-
-    /// `Σ cⱼ·wˣʲ` for exponents `xⱼ` ascending, `w` the monomial of
-    /// `group` with exponent 1: `w^x₀ · (c₀ + w^(x₁−x₀)·g·T)` where `g` is the
-    /// gcd of the tail coefficients and `T` the tail divided by it, written
-    /// the same way. Pulling `g` out of the tail costs its factors once
-    /// instead of once per coefficient, and multiplying it into the same
-    /// product as the power of `w` lets other formulas (denominators, the
-    /// other entries) share that product — e.g. `P² − 6uPw + u²w²` becomes
-    /// `P² + (uw)(uw − 6P)` with `uw` also in `P − uw`.
-    fn horner(&mut self, coeffs: &[(u32, Poly)], group: &[usize]) -> Result<Signed, BuildError> {
-        let Some(((x0, c0), tail)) = coeffs.split_first() else {
-            return Ok(self.konst(&Rational::from(0)));
-        };
-        let nvars = c0.ring().nvars();
-        let mut exps = vec![0u32; nvars];
-        let value = match tail.first() {
-            None => self.poly(c0)?,
-            Some(&(x1, _)) => {
-                let mut g = tail[0].1.clone();
-                for (_, c) in &tail[1..] {
-                    if g.is_constant() {
-                        break;
-                    }
-                    g = self.gcd(&g, c)?;
-                }
-                let g = if g.is_constant() {
-                    None
-                } else {
-                    Some(g.primitive_part())
-                };
-                let inner: Vec<(u32, Poly)> = tail
-                    .iter()
-                    .map(|(x, c)| {
-                        let c = match &g {
-                            Some(g) => c.try_div_exact(g)?,
-                            None => c.clone(),
-                        };
-                        Ok((x - x1, c))
-                    })
-                    .collect::<Result<_, BuildError>>()?;
-                let rest = self.horner(&inner, group)?;
-                // The power of the group first, as a power of its product
-                // (`(Ωh)²`, not `Ω²·h²`), so that the product with `g` and
-                // later monomials reuse it.
-                if self.strategy.group_powers {
-                    self.group_power(group, &mut exps, x1 - x0);
-                } else {
-                    for &j in group {
-                        exps[j] = x1 - x0;
-                    }
-                }
-                let y = match &g {
-                    // A sum times the power: a polynomial of its own, which
-                    // may reduce by one already built.
-                    Some(g) if g.nterms() > 1 => {
-                        let w = Poly::from_terms(g.ring(), &[(exps.clone(), Rational::from(1))])?;
-                        self.poly(&w.try_mul(g)?)?
-                    }
-                    _ => {
-                        let (mut atoms, mut neg) = self.monomial_atoms(&exps);
-                        if let Some(g) = &g {
-                            let (ga, gneg) = self.factor_atoms(g)?;
-                            atoms.extend(ga);
-                            neg ^= gneg;
-                        }
-                        Signed {
-                            node: self.product(&atoms),
-                            neg,
-                        }
-                    }
-                };
-                let t = self.mul(y, rest);
-                let head = self.poly(c0)?;
-                self.add(t, head)
-            }
-        };
-        if *x0 == 0 {
-            return Ok(value);
-        }
-        let y = self.group_power(group, &mut exps, *x0);
-        Ok(self.mul(value, y))
-    }
-
-    /// Atoms of a primitive polynomial: its monomial part and its factors.
-    fn factor_atoms(&mut self, g: &Poly) -> Result<(Atoms, bool), BuildError> {
-        let (mono, rest) = split_monomial(g)?;
-        let (mut atoms, mut neg) = self.monomial_atoms(&mono);
-        if !rest.is_constant() {
-            let (factors, sneg) = self.factorize(&rest)?;
-            neg ^= sneg;
-            for (f, m) in &factors {
-                let s = if factors.len() == 1 && *m == 1 {
-                    self.sum(f)?
-                } else {
-                    self.poly(f)?
-                };
-                atoms.push((s.node, *m));
-                neg ^= s.neg && m % 2 == 1;
-            }
-        }
-        Ok((atoms, neg))
-    }
-
-    fn group_power(&mut self, group: &[usize], exps: &mut [u32], e: u32) -> Signed {
-        exps.iter_mut().for_each(|x| *x = 0);
-        for &j in group {
-            exps[j] = e;
-        }
-        let (atoms, neg) = self.monomial_atoms(exps);
-        Signed {
-            node: self.product(&atoms),
-            neg,
-        }
-    }
-
-    pub(super) fn rational(&mut self, r: &RationalFunction) -> Result<Signed, BuildError> {
-        if r.is_zero() {
-            return Ok(self.konst(&Rational::from(0)));
-        }
-        if r.denom().is_one() {
-            return self.poly(&r.numer_with_content());
-        }
-        if let Some(s) = self.split_by_reduction(r)? {
-            return Ok(s);
-        }
-        self.fraction(r)
-    }
-
-    /// `num/den`, the content in the numerator, where a Horner form can
-    /// absorb it into its coefficients.
-    fn fraction(&mut self, r: &RationalFunction) -> Result<Signed, BuildError> {
-        let n = self.poly(&r.numer_with_content())?;
-        let d = self.poly(r.denom())?;
-        Ok(self.div(n, d))
-    }
-
-    /// `r = n/d` as `c·x^m·v/d + r'/d` for a reduction `n = c·x^m·v + r'`
-    /// of its numerator by a built node `v` (see [`Builder::reductions`])
-    /// whose rest cancels against `d`: `(u − 6P + W²·Jy·D)/(W·Jy·D)` is
-    /// `(u − 6P)/(W·Jy·D) + W` with `u − 6P` built. Taken when it adds
-    /// fewer operations than `n/d` (ties: `n/d`); `None` otherwise or when
-    /// there is nothing to try.
-    fn split_by_reduction(&mut self, r: &RationalFunction) -> Result<Option<Signed>, BuildError> {
-        let n = r.numer_with_content();
-        let d = r.denom();
-        let same_ring = self
-            .ring
-            .as_ref()
-            .is_some_and(|x| x.vars() == n.ring().vars());
-        if !same_ring || self.reducing >= MAX_REDUCTION_DEPTH || n.nterms() < 3 {
-            return Ok(None);
-        }
-        let candidates: Vec<Reduction> = self
-            .reductions(&n)?
-            .into_iter()
-            .filter(|red| !red.rest.is_zero())
-            .collect();
-        let mut splits = Vec::new();
-        for red in candidates {
-            let rest = RationalFunction::new(&red.rest, d)?;
-            if rest.denom() != d {
-                splits.push((red, rest));
-            }
-        }
-        if splits.is_empty() {
-            return Ok(None);
-        }
-        let base = self.nodes.len();
-        let mut direct = self.clone();
-        direct.reducing += 1;
-        let f = direct.fraction(r)?;
-        let mut best = (direct.added_cost(f.node, base), direct, f, false);
-        for (red, rest) in splits {
-            let mut t = self.clone();
-            t.reducing += 1;
-            let term = t.reduction_term(&red);
-            let den = t.poly(d)?;
-            let head = t.div(term, den);
-            let tail = t.rational(&rest)?;
-            let s = t.add(head, tail);
-            let cost = t.added_cost(s.node, base);
-            if cost < best.0 {
-                best = (cost, t, s, true);
-            }
-        }
-        let (_, mut chosen, s, split) = best;
-        if !split {
-            return Ok(None);
-        }
-        chosen.reducing -= 1;
-        *self = chosen;
-        Ok(Some(s))
-    }
-
-    /// `|p|` and `Σ |terms of p|` for a guard.
-    pub(super) fn guard(&mut self, p: &Poly) -> Result<(NodeId, Option<NodeId>), BuildError> {
-        let v = self.poly(p)?;
-        let magnitude = self.node(Op::Abs(v.node));
-        let terms = p.terms();
-        if terms.len() == 1 {
-            return Ok((magnitude, None));
-        }
-        let mut acc: Option<Signed> = None;
-        for (e, c) in terms {
-            let (atoms, _) = self.monomial_atoms(&e);
-            let m = self.product(&atoms);
-            let m = if e.iter().all(|x| x % 2 == 0) {
-                m
-            } else {
-                self.node(Op::Abs(m))
-            };
-            let k = self.konst(&c.abs());
-            let t = self.mul(k, Signed::pos(m));
-            acc = Some(match acc {
-                None => t,
-                Some(a) => self.add(a, t),
-            });
-        }
-        Ok((magnitude, acc.map(|s| s.node)))
-    }
-}
-
-fn gcd_u32(a: u32, b: u32) -> u32 {
-    if b == 0 {
-        a
-    } else {
-        gcd_u32(b, a % b)
-    }
-}
-
-fn divides(small: &Atoms, big: &Atoms) -> bool {
-    small.iter().all(|&(n, e)| {
-        big.iter()
-            .find(|&&(m, _)| m == n)
-            .is_some_and(|&(_, f)| f >= e)
-    })
-}
-
-fn quotient(big: &Atoms, small: &Atoms) -> Atoms {
-    big.iter()
-        .filter_map(|&(n, e)| {
-            let s = small.iter().find(|&&(m, _)| m == n).map_or(0, |&(_, f)| f);
-            (e > s).then_some((n, e - s))
-        })
-        .collect()
-}
-
-/// The gain entries to emit, in the emission ring, with the bindings of
-/// its extra variables.
-struct Plan {
-    ring: Arc<Ring>,
-    entries: Vec<RationalFunction>,
-    /// Extra ring variables (after the arguments) bound to elementary
-    /// symmetric functions of these argument indices: `(poles, n, shifted)`
-    /// binds `__e_k` to `e_k(poles)`, or to `e_k(1 − poles)` when shifted.
-    vieta: Option<(Vec<usize>, usize, bool)>,
-    /// Extra ring variables after those: the spec's names, each bound to
-    /// its value (a function of the arguments, in `ring`).
-    names: Vec<PlanName>,
-}
-
-/// A name of the spec's `[names]` that a plan computes once.
-struct PlanName {
-    name: String,
-    written: String,
-    value: RationalFunction,
-}
-
-fn direct_plan(g: &DerivedGain) -> Plan {
-    Plan {
-        ring: g.ring.clone(),
-        entries: g.gain.iter().flatten().cloned().collect(),
-        vieta: None,
-        names: Vec::new(),
-    }
-}
-
-/// `base` with its entries written in the spec's `[names]` where
-/// [`NamedForms`] can rewrite them: the ring gains the names used, after
-/// `base`'s variables, each bound to its value in the arguments. `None`
-/// when the spec has no names or no entry can use one.
-///
-/// A rewrite may divide by names and by their values' denominators, which
-/// the derived formula need not: `1/a42` with `a42 = −(Jz − Jx)·Ω/Jy`
-/// divides by `Jy` and by `(Jz − Jx)·Ω`. The plan therefore takes a name
-/// only if its value's denominator, and an entry's rewrite only if the
-/// numerator of its denominator (names replaced by their values), is a
-/// product of the validity conditions: whenever the guards pass, nothing
-/// the names plan divides by vanishes, just as for the derived formula.
-fn names_plan(spec: &Spec, g: &DerivedGain, base: &Plan) -> Result<Option<Plan>, BuildError> {
-    let names: Vec<(String, crate::algebra::expr::Expr)> = spec
-        .names
-        .iter()
-        .map(|n| (n.name.clone(), n.value.clone()))
-        .collect();
-    let Some(forms) = NamedForms::new(&base.ring, &names) else {
-        return Ok(None);
-    };
-    let ext = forms.named_ring();
-    let conditions: Vec<Poly> = g
-        .conditions
-        .iter()
-        .map(|c| rehome(&c.factor, ext))
-        .collect::<Result<_, _>>()?;
-    let guarded_name = |k: usize| {
-        forms
-            .value_of(k)
-            .is_some_and(|v| products_of(v.denom(), &conditions))
-    };
-    let mut rewritten = Vec::with_capacity(base.entries.len());
-    let mut used: Vec<usize> = Vec::new();
-    for r in &base.entries {
-        let w = forms.rewrite(r).filter(|w| {
-            let in_names = forms.names_in(w);
-            !in_names.is_empty()
-                && in_names.iter().all(|&k| guarded_name(k))
-                && forms
-                    .expand(&RationalFunction::from_poly(w.denom()))
-                    .is_some_and(|d| products_of(&d.numer_with_content(), &conditions))
-        });
-        if let Some(w) = &w {
-            used.extend(forms.names_in(w));
-        }
-        rewritten.push(w);
-    }
-    used.sort_unstable();
-    used.dedup();
-    if used.is_empty() {
-        return Ok(None);
-    }
-    let mut vars = base.ring.vars().to_vec();
-    vars.extend(used.iter().map(|&k| ext.vars()[k].clone()));
-    let ring = Ring::new(&vars)?;
-    let entries = rewritten
-        .into_iter()
-        .zip(&base.entries)
-        .map(|(w, r)| rehome_rf(w.as_ref().unwrap_or(r), &ring))
-        .collect::<Result<_, _>>()?;
-    let mut plan_names = Vec::with_capacity(used.len());
-    for &k in &used {
-        let name = &ext.vars()[k];
-        let Some(q) = spec.names.iter().find(|q| &q.name == name) else {
-            return Err(BuildError::Shape(format!("internal: name `{name}` lost")));
-        };
-        let Some(value) = forms.value_of(k) else {
-            return Err(BuildError::Shape(format!(
-                "internal: name `{name}` has no value"
-            )));
-        };
-        plan_names.push(PlanName {
-            name: name.clone(),
-            written: q.written.to_string(),
-            value: rehome_rf(value, &ring)?,
-        });
-    }
-    Ok(Some(Plan {
-        ring,
-        entries,
-        vieta: base.vieta.clone(),
-        names: plan_names,
-    }))
-}
-
-/// Whether `p` is a constant times a product of powers of `factors`
-/// (exact division; the factors need not be irreducible).
-fn products_of(p: &Poly, factors: &[Poly]) -> bool {
-    let mut rest = p.clone();
-    for f in factors.iter().filter(|f| !f.is_constant()) {
-        while let Ok(q) = rest.try_div_exact(f) {
-            if rest.is_constant() {
-                break;
-            }
-            rest = q;
-        }
-    }
-    rest.is_constant()
-}
-
-/// `base + Σ cᵢ vᵢ` over the characteristic polynomial's coefficients `cᵢ`,
-/// written through extra ring variables `__e1 … __en`:
-/// * unshifted, `c_{n−k} = (−1)ᵏ e_k(p)`;
-/// * shifted, the expansion at z = 1, `Π(z − pⱼ) = Σ_k e_{n−k}(q) (z − 1)ᵏ`
-///   with `qⱼ = 1 − pⱼ`, so `cᵢ = Σ_{k≥i} C(k, i) (−1)^(k−i) e_{n−k}(q)`.
-///
-/// For stable real poles every `qⱼ` lies in (0, 2): `e_k(q)` is a sum of
-/// positive terms and the gain's `Π(1 − pⱼ)`-like factors are computed
-/// without cancellation, where `e_k(p)` of mixed-sign poles cancels (poles
-/// near 0.9 lose ~4 digits to it: `(1 − 0.9)⁴ = 1e-4` from terms of size 1).
-fn vieta_plan(
-    g: &DerivedGain,
-    symbols: &[String],
-    shifted: bool,
-) -> Result<Option<Plan>, BuildError> {
-    let Some(form) = &g.coefficient_form else {
-        return Ok(None);
-    };
-    let n = symbols.len();
-    if form.per_coefficient.len() != n {
-        return Ok(None);
-    }
-    let mut vars = g.arguments.clone();
-    vars.extend((1..=n).map(|k| format!("__e{k}")));
-    let ring = Ring::new(&vars)?;
-    let poles: Vec<usize> = symbols
-        .iter()
-        .filter_map(|s| g.arguments.iter().position(|a| a == s))
-        .collect();
-    if poles.len() != n {
-        return Ok(None);
-    }
-    // e_m as ring elements (e_0 = 1).
-    let e = |m: usize| -> Result<RationalFunction, BuildError> {
-        if m == 0 {
-            Ok(RationalFunction::constant(&ring, 1))
-        } else {
-            Ok(RationalFunction::var(&ring, &format!("__e{m}"))?)
-        }
-    };
-    let mut coefficients: Vec<RationalFunction> = Vec::with_capacity(n);
-    for i in 0..n {
-        let c = if shifted {
-            let mut c = RationalFunction::zero(&ring);
-            for k in i..=n {
-                let w = Rational::from(binomial(k, i)) * if (k - i) % 2 == 1 { -1 } else { 1 };
-                c = c.try_add(&e(n - k)?.try_mul(&RationalFunction::constant(&ring, w))?)?;
-            }
-            c
-        } else {
-            let c = e(n - i)?;
-            if (n - i) % 2 == 1 {
-                -&c
-            } else {
-                c
-            }
-        };
-        coefficients.push(c);
-    }
-    let mut entries: Vec<RationalFunction> = Vec::new();
-    for (j, base) in form.base.iter().flatten().enumerate() {
-        let mut acc = rehome_rf(base, &ring)?;
-        for (v, c) in form.per_coefficient.iter().zip(&coefficients) {
-            let Some(vij) = v.iter().flatten().nth(j) else {
-                return Err(BuildError::Shape("coefficient form has ragged rows".into()));
-            };
-            acc = acc.try_add(&c.try_mul(&rehome_rf(vij, &ring)?)?)?;
-        }
-        entries.push(acc);
-    }
-    Ok(Some(Plan {
-        ring,
-        entries,
-        vieta: Some((poles, n, shifted)),
-        names: Vec::new(),
-    }))
+    let program = best.ok_or_else(|| BuildError::Shape("no program was built".into()))?;
+    self_check(&program, f)?;
+    Ok(program)
 }
 
 fn build_plan(
-    g: &DerivedGain,
+    f: &GainFormulas,
     plan: &Plan,
     forms: &[Vec<Vec<RationalFunction>>],
     strategy: Strategy,
     cache: &Rc<RefCell<Cache>>,
-    rows: usize,
-    cols: usize,
 ) -> Result<Program, BuildError> {
-    let conditions: Vec<Poly> = g
+    let conditions: Vec<Poly> = f
         .conditions
         .iter()
-        .map(|c| rehome(&c.factor, &plan.ring))
+        .map(|c| c.factor.in_ring(&plan.ring))
         .collect::<Result<_, _>>()?;
-    let nargs = g.arguments.len();
+    let nargs = f.arguments.len();
     let mut b = Builder::new(nargs, conditions.clone(), strategy, cache.clone());
-    if let Some((poles, n, shifted)) = &plan.vieta {
+    if let Some(symmetric) = &plan.symmetric {
         // e_k by the recurrence e_k ← e_k + p·e_{k−1}, one pole at a time
         // (of q = 1 − p when shifted).
         let one = b.konst(&Rational::from(1));
         let mut e: Vec<Signed> = Vec::new();
-        for &p in poles {
-            let pv = if *shifted {
+        for &p in &symmetric.poles {
+            let pv = if symmetric.shifted {
                 let p = b.vars[p].flip_sign();
                 let q = b.add(one, p);
                 Signed::pos(b.materialize(q))
@@ -1250,7 +110,7 @@ fn build_plan(
             }
             e = next;
         }
-        debug_assert_eq!(e.len(), *n);
+        debug_assert_eq!(e.len(), symmetric.poles.len());
         b.vars.extend(e);
     }
     // Each name once, from the arguments; the formulas read it as a ring
@@ -1264,8 +124,8 @@ fn build_plan(
     // Guards first, so that their factors (shared with the denominators)
     // are the products the formulas then reuse.
     let mut guards = Vec::new();
-    for (i, (c, f)) in g.conditions.iter().zip(&conditions).enumerate() {
-        let (magnitude, scale) = b.guard(f)?;
+    for (i, (c, p)) in f.conditions.iter().zip(&conditions).enumerate() {
+        let (magnitude, scale) = b.guard(p)?;
         guards.push(Guard {
             index: i,
             text: c.factor.to_string(),
@@ -1347,20 +207,20 @@ fn build_plan(
         guards,
         outputs,
         named,
-        &g.arguments,
-        rows,
-        cols,
+        &f.arguments,
+        f.rows,
+        f.cols,
     ))
 }
 
 /// Evaluates the program exactly at deterministic rational points and
 /// compares with the derived formulas: a wrong rewrite is a bug, and it
 /// must never reach generated code.
-fn self_check(program: &Program, g: &DerivedGain) -> Result<(), BuildError> {
-    let entries: Vec<&RationalFunction> = g.gain.iter().flatten().collect();
+fn self_check(program: &Program, f: &GainFormulas) -> Result<(), BuildError> {
+    let entries = &f.entries;
     let mut checked = 0;
     for attempt in 0..8u32 {
-        let point: Vec<Rational> = (0..g.arguments.len() as u32)
+        let point: Vec<Rational> = (0..f.arguments.len() as u32)
             .map(|k| Rational::from((1009 + 37 * k + 101 * attempt, 211 + 13 * k + 7 * attempt)))
             .collect();
         let Some(got) = program.eval_outputs_exact(&point) else {
@@ -1372,7 +232,7 @@ fn self_check(program: &Program, g: &DerivedGain) -> Result<(), BuildError> {
                 Ok(_) => {
                     return Err(BuildError::Shape(format!(
                         "internal: the program for `{}` disagrees with its formula",
-                        g.pole_set
+                        f.name
                     )))
                 }
                 Err(_) => break,
@@ -1385,7 +245,7 @@ fn self_check(program: &Program, g: &DerivedGain) -> Result<(), BuildError> {
     }
     Err(BuildError::Shape(format!(
         "internal: no check point evaluates the program for `{}`",
-        g.pole_set
+        f.name
     )))
 }
 
@@ -1434,161 +294,11 @@ fn entry_forms(r: &RationalFunction) -> Result<Vec<Vec<RationalFunction>>, Build
     Ok(forms)
 }
 
-/// `C(n, k)`.
-fn binomial(n: usize, k: usize) -> u64 {
-    (0..k).fold(1u64, |acc, j| acc * (n - j) as u64 / (j + 1) as u64)
-}
-
 /// `next[k] = e[k] + term` (or `term` for a new top coefficient).
 fn next_set(next: &mut Vec<Signed>, k: usize, term: Signed, b: &mut Builder) {
     if k < next.len() {
         next[k] = b.add(next[k], term);
     } else {
         next.push(term);
-    }
-}
-
-/// Orders the reachable nodes (guards' first), renumbers them and names the
-/// temporaries in order of first use. A name whose node nothing reaches is
-/// dropped (no formula uses it).
-pub(super) fn schedule(
-    nodes: Vec<Op>,
-    guards: Vec<Guard>,
-    outputs: Vec<NodeId>,
-    named: Vec<NamedValue>,
-    arguments: &[String],
-    rows: usize,
-    cols: usize,
-) -> Program {
-    let mark = |roots: &[NodeId]| super::reachable(&nodes, roots);
-    let guard_roots: Vec<NodeId> = guards
-        .iter()
-        .flat_map(|g| std::iter::once(g.magnitude).chain(g.scale))
-        .collect();
-    let in_guard = mark(&guard_roots);
-    let in_formula = mark(&outputs);
-    let mut order: Vec<NodeId> = (0..nodes.len()).filter(|&i| in_guard[i]).collect();
-    let guard_prefix = order.len();
-    order.extend((0..nodes.len()).filter(|&i| in_formula[i] && !in_guard[i]));
-    let mut new_id = vec![usize::MAX; nodes.len()];
-    for (k, &old) in order.iter().enumerate() {
-        new_id[old] = k;
-    }
-    let remap = |op: &Op| -> Op {
-        match op.clone() {
-            Op::Neg(a) => Op::Neg(new_id[a]),
-            Op::Abs(a) => Op::Abs(new_id[a]),
-            Op::Add(a, b) => Op::Add(new_id[a], new_id[b]),
-            Op::Sub(a, b) => Op::Sub(new_id[a], new_id[b]),
-            Op::Mul(a, b) => Op::Mul(new_id[a], new_id[b]),
-            Op::Div(a, b) => Op::Div(new_id[a], new_id[b]),
-            Op::Max(a, b) => Op::Max(new_id[a], new_id[b]),
-            Op::Min(a, b) => Op::Min(new_id[a], new_id[b]),
-            leaf => leaf,
-        }
-    };
-    let new_nodes: Vec<Op> = order.iter().map(|&old| remap(&nodes[old])).collect();
-    let mut temps = Vec::with_capacity(new_nodes.len());
-    let mut next = 0usize;
-    for op in &new_nodes {
-        if op.is_operation() {
-            temps.push(Some(format!("t{next}")));
-            next += 1;
-        } else {
-            temps.push(None);
-        }
-    }
-    Program {
-        arguments: arguments.to_vec(),
-        nodes: new_nodes,
-        guard_prefix,
-        guards: guards
-            .into_iter()
-            .map(|g| Guard {
-                magnitude: new_id[g.magnitude],
-                scale: g.scale.map(|s| new_id[s]),
-                ..g
-            })
-            .collect(),
-        outputs: outputs.into_iter().map(|o| new_id[o]).collect(),
-        rows,
-        cols,
-        temps,
-        named: named
-            .into_iter()
-            .filter(|q| new_id[q.node] != usize::MAX)
-            .map(|q| NamedValue {
-                node: new_id[q.node],
-                ..q
-            })
-            .collect(),
-    }
-}
-
-/// Builds the program of one derived pole set of `spec`.
-pub fn build(spec: &Spec, g: &DerivedGain) -> Result<Program, BuildError> {
-    let rows = g.gain.len();
-    let cols = g.gain.first().map_or(0, Vec::len);
-    if g.gain.iter().any(|r| r.len() != cols) {
-        return Err(BuildError::Shape("the gain has ragged rows".into()));
-    }
-    let mut plans = vec![direct_plan(g)];
-    let set = spec.pole_sets.iter().find(|s| s.name == g.pole_set);
-    if let Some(PoleSpec::Symbols(symbols)) = set.map(|s| &s.poles) {
-        // The expansion at z = 1, when it exists, is the only plan: it
-        // costs a few operations more than the others but removes their
-        // cancellation (see `vieta_plan`), measured 1.2e-13 → see
-        // tests/tests/emit_c.rs for roll/yaw with poles in (−0.9, 0.9).
-        if let Some(shifted) = vieta_plan(g, symbols, true)? {
-            plans = vec![shifted];
-        }
-    }
-    // Through the names, after the plans without them: a tie keeps the
-    // program in the arguments alone.
-    let mut with_names = Vec::new();
-    for plan in &plans {
-        with_names.extend(names_plan(spec, g, plan)?);
-    }
-    plans.extend(with_names);
-    let mut best: Option<Program> = None;
-    for plan in &plans {
-        // Keyed by the printed polynomial, so one per ring.
-        let cache = Rc::new(RefCell::new(Cache::default()));
-        let forms: Vec<Vec<Vec<RationalFunction>>> = plan
-            .entries
-            .iter()
-            .map(entry_forms)
-            .collect::<Result<_, _>>()?;
-        for strategy in Strategy::all() {
-            let p = build_plan(g, plan, &forms, strategy, &cache, rows, cols)?;
-            if best
-                .as_ref()
-                .is_none_or(|b| p.formula_counts().total() < b.formula_counts().total())
-            {
-                best = Some(p);
-            }
-        }
-    }
-    let program = best.ok_or_else(|| BuildError::Shape("no program was built".into()))?;
-    self_check(&program, g)?;
-    Ok(program)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn products_of_the_conditions_and_nothing_else() {
-        let r = Ring::new(&["a", "b", "c"]).unwrap();
-        let p = |s: &str| RationalFunction::parse(&r, s).unwrap().numer_with_content();
-        let conditions = [p("a"), p("b - c"), p("a + b")];
-        assert!(products_of(&p("3*a^2*(b - c)*(a + b)^3"), &conditions));
-        assert!(products_of(&p("-7"), &conditions));
-        assert!(!products_of(&p("a*(b + c)"), &conditions));
-        // A product of two conditions is covered even though no single
-        // condition equals it.
-        assert!(products_of(&p("a^2 + a*b"), &conditions));
-        assert!(!products_of(&p("c"), &conditions));
     }
 }

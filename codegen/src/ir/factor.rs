@@ -5,8 +5,7 @@
 //! squarefree splitting (`gcd(f, ∂f/∂x)`). Every result is verified by
 //! multiplying it back out.
 
-use crate::algebra::{AlgebraError, Poly};
-use crate::derive::form::factor_multiplicities;
+use crate::algebra::{factor_multiplicities, AlgebraError, Poly};
 use rug::Rational;
 
 /// `p = x^mono · rest` with the largest monomial `x^mono`.

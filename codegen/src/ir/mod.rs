@@ -2,27 +2,35 @@
 //! arithmetic on the function arguments, built from all gain entries of a
 //! pole set together so that common subexpressions are computed once.
 //!
-//! * [`build`] turns the canonical rational functions of a [`DerivedGain`]
-//!   into a [`Program`]: factored products over the condition polynomials,
-//!   Horner forms for the remaining sums, shared powers and denominators.
+//! * The input is language-neutral and independent of the spec:
+//!   [`GainFormulas`] — the entries as canonical rational functions, their
+//!   validity conditions and the [`Plan`]s that may write them (the
+//!   derivation prepares them, `derive::lowering`).
+//! * [`build`] turns them into a [`Program`] (the `builder`: factored
+//!   products over the condition polynomials, Horner forms for the
+//!   remaining sums, shared powers and denominators; `products`: shared
+//!   sub-products; `schedule`: the evaluation order and names).
 //! * Constants stay exact ([`Rational`]) until a printer rounds them.
 //! * [`Program`] fixes the evaluation order (guards first, then the
 //!   formulas) and names temporaries in order of first use, so that the C
 //!   and Rust printers emit the same operations in the same order — which is
 //!   what makes their f64 results bit-identical.
-//!
-//! [`DerivedGain`]: crate::derive::DerivedGain
 
 pub mod build;
+mod builder;
 mod factor;
+pub mod formulas;
 mod products;
+mod schedule;
 pub mod step;
+#[cfg(test)]
+mod tests;
 
 use rug::Rational;
 use std::fmt;
 
 pub use build::{build, BuildError};
-
+pub use formulas::{Condition, GainFormulas, Plan, PlanName, SymmetricFunctions};
 pub use step::{step, StepArgument, StepProgram};
 
 /// Index of a node in [`Program::nodes`].
@@ -43,7 +51,7 @@ pub enum Op {
     /// `|x|`, printed as a compare-and-negate helper (no libm needed).
     Abs(NodeId),
     /// The larger operand (`a > b ? a : b`): exact. Used to order the
-    /// terms of a condition factor at run time (see `build.rs`).
+    /// terms of a condition factor at run time (see `builder.rs`).
     Max(NodeId, NodeId),
     /// The smaller operand (`a < b ? a : b`): exact.
     Min(NodeId, NodeId),

@@ -13,7 +13,8 @@
 //! are the denominators of `A`, `B` and `C` (e.g. `Jx ≠ 0` where `A`
 //! divides by `Jx`).
 
-use super::build::{schedule, Builder, Cache, Signed, Strategy};
+use super::builder::{Builder, Cache, Signed, Strategy};
+use super::schedule::schedule;
 use super::{BuildError, Guard, Program};
 use crate::algebra::{coprime_squarefree_basis, Poly, RationalFunction, Ring};
 use crate::spec::{Spec, Synthesis};
