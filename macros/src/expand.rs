@@ -85,7 +85,7 @@ pub fn expand_spec(spec: &Spec, options: &Options) -> Result<TokenStream2, Expan
         .map(|i| derive(spec, i).map_err(|e| derive_error(spec, &e)))
         .collect::<Result<Vec<_>, _>>()?;
     let unit = emit::unit(spec, &gains).map_err(|e| ExpandError::whole(e.to_string()))?;
-    let text = emit::rust::module(&unit).map_err(ExpandError::whole)?;
+    let text = emit::rust::module(&unit).map_err(|e| ExpandError::whole(e.to_string()))?;
     let parsed = syn::parse_file(&text).map_err(|e| {
         ExpandError::whole(format!("internal: the emitted module does not parse: {e}"))
     })?;

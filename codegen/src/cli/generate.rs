@@ -194,7 +194,7 @@ fn render_within(
         },
         Output {
             path: out.join("src").join(format!("{}.rs", spec.name)),
-            text: emit::rust::module(&unit).map_err(job)?,
+            text: emit::rust::module(&unit).map_err(|e| job(e.to_string()))?,
         },
     ];
     files.extend(scripts);

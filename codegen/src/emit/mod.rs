@@ -159,6 +159,8 @@ pub enum EmitError {
     /// A program could not be lowered to a function (a constant out of
     /// range of a precision).
     Ast(AstError),
+    /// The Rust printer produced text that does not parse (a bug).
+    RustSyntax(String),
 }
 
 impl std::fmt::Display for EmitError {
@@ -166,6 +168,7 @@ impl std::fmt::Display for EmitError {
         match self {
             EmitError::Build(e) => e.fmt(f),
             EmitError::Ast(e) => e.fmt(f),
+            EmitError::RustSyntax(e) => write!(f, "internal: generated Rust does not parse: {e}"),
         }
     }
 }

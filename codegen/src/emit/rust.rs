@@ -9,7 +9,7 @@
 use super::ast::{
     Check, Code, Expr, FunctionAst, InputRole, Kind, Literal, Lowered, Stmt, Term, Value,
 };
-use super::{envelope_doc, function_doc, provenance, step_doc, Float, Function, Unit};
+use super::{envelope_doc, function_doc, provenance, step_doc, EmitError, Float, Function, Unit};
 use crate::ir::StepProgram;
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::{format_ident, quote};
@@ -338,7 +338,7 @@ fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered, ty: Float) ->
 }
 
 /// The module text.
-pub fn module(unit: &Unit) -> Result<String, String> {
+pub fn module(unit: &Unit) -> Result<String, EmitError> {
     let head: Vec<TokenStream> = provenance(unit)
         .iter()
         .map(|l| {
@@ -383,8 +383,7 @@ pub fn module(unit: &Unit) -> Result<String, String> {
         #helpers
         #(#fns)*
     };
-    let parsed: syn::File =
-        syn::parse2(file).map_err(|e| format!("internal: generated Rust does not parse: {e}"))?;
+    let parsed: syn::File = syn::parse2(file).map_err(|e| EmitError::RustSyntax(e.to_string()))?;
     Ok(prettyplease::unparse(&parsed))
 }
 
