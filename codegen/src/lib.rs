@@ -3,7 +3,9 @@
 //! dependency-free flight code.
 //!
 //! The stages, one module each, data flowing one way: [`spec`] (the TOML
-//! file, validated) → [`linalg`] and [`epp`] (the decomposition, for f64 and
+//! file, validated) → [`system`] (the spec's matrices over Q, over the
+//! rational functions of the parameters or over f64; the decomposition run
+//! for a synthesis) → [`linalg`] and [`epp`] (the decomposition, for f64 and
 //! for the exact field) → [`place`] (numeric gains, verified) and [`derive`]
 //! (closed-form gains over the field of the parameters) → [`ir`] (flat
 //! programs of single operations) → [`emit`] (C99 and Rust). [`algebra`] is
@@ -53,8 +55,10 @@ pub mod linalg;
 pub mod place;
 pub mod simulate;
 pub mod spec;
+pub mod system;
 pub mod tune;
 
 pub use derive::{derive, DeriveError, DerivedGain};
-pub use place::{place, verify, ExactSystem, PlaceError, Placement};
+pub use place::{place, verify, PlaceError, Placement};
 pub use spec::{PoleSet, Spec, SpecError, SpecErrorKind, Synthesis};
+pub use system::{ExactSystem, System};

@@ -14,82 +14,28 @@
 //!   show eigenvalues 1e-3 away from zero.
 //!
 //! Observability (controllability) is decided exactly, by the ranks of the
-//! Kalman staircase `[B₀, A₀B₀, …]` over Q, before any floating-point work;
-//! a rank loss is reported with the level of the decomposition where it
-//! happens.
+//! Kalman staircase `[B₀, A₀B₀, …]` over Q, before any floating-point work
+//! ([`crate::system::check_levels`]); a rank loss is reported with the level
+//! of the decomposition where it happens.
 
 use crate::algebra::expr::Expr;
 use crate::epp::{self, LevelPoles, PoleBlock};
 use crate::linalg::float::FloatBackend;
-use crate::linalg::rational::{self, QMatrix};
-use crate::spec::{PoleSet, PoleSpec, PoleValue, Spec, Synthesis};
+use crate::linalg::q::{self, to_f64, QMatrix};
+use crate::linalg::scalar;
+use crate::spec::{PoleSet, PoleSpec, PoleValue, Spec};
+use crate::system::values::eval_entry;
+use crate::system::{self, EvalFailure, ExactSystem, Unobservable, Values};
 use nalgebra::{Complex, DMatrix};
 use rug::Rational;
 use std::fmt;
-
-/// A linear discrete-time model with exact entries.
-#[derive(Clone, Debug)]
-pub struct ExactSystem {
-    pub synthesis: Synthesis,
-    /// `A`, `n × n`.
-    pub a: QMatrix,
-    /// `C` (`m × n`) for an observer, `B` (`n × m`) for a controller.
-    pub io: QMatrix,
-}
-
-impl ExactSystem {
-    /// Number of states.
-    pub fn n(&self) -> usize {
-        self.a.len()
-    }
-
-    /// Number of outputs (observer) or inputs (controller).
-    pub fn m(&self) -> usize {
-        match self.synthesis {
-            Synthesis::Observer => self.io.len(),
-            Synthesis::Controller => self.io.first().map_or(0, Vec::len),
-        }
-    }
-
-    /// `(A₀, B₀)` of the recursion: `(Aᵀ, Cᵀ)` or `(A, B)`.
-    pub fn level_zero(&self) -> (QMatrix, QMatrix) {
-        match self.synthesis {
-            Synthesis::Observer => (rational::transpose(&self.a), rational::transpose(&self.io)),
-            Synthesis::Controller => (self.a.clone(), self.io.clone()),
-        }
-    }
-
-    /// `A + L C` or `A + B K` for a gain of the synthesis' shape.
-    pub fn closed_loop(&self, gain: &QMatrix) -> QMatrix {
-        let feedback = match self.synthesis {
-            Synthesis::Observer => rational::mul(gain, &self.io),
-            Synthesis::Controller => rational::mul(&self.io, gain),
-        };
-        rational::add(&self.a, &feedback)
-    }
-}
 
 /// Why a placement failed. All of these are failures of the job (exit 1),
 /// not of the input's form.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum PlaceError {
     /// The pair is not observable / controllable.
-    NotObservable {
-        synthesis: Synthesis,
-        kalman_rank: usize,
-        n: usize,
-        level: usize,
-        level_rank: usize,
-        needed: usize,
-        /// A basis of the unobservable subspace (observer: the null space
-        /// of the observability matrix) or of the combinations wᵀx no input
-        /// reaches (controller: the left null space of the controllability
-        /// matrix), exact.
-        basis: Vec<Vec<Rational>>,
-        /// The state names the basis is written in (`x1…xn` until
-        /// [`PlaceError::with_states`] names them).
-        states: Vec<String>,
-    },
+    NotObservable(Unobservable),
     /// The recursion failed in floating point (numerically singular level) or
     /// the poles do not fit the levels.
     Recursion(epp::EppError),
@@ -98,39 +44,7 @@ pub enum PlaceError {
 impl fmt::Display for PlaceError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            PlaceError::NotObservable {
-                synthesis,
-                kalman_rank,
-                n,
-                level,
-                level_rank,
-                needed,
-                basis,
-                states,
-            } => {
-                let (what, matrix) = match synthesis {
-                    Synthesis::Observer => ("observable", "observability"),
-                    Synthesis::Controller => ("controllable", "controllability"),
-                };
-                let dirs: Vec<String> = basis.iter().map(|v| combination(v, states)).collect();
-                let seen = match synthesis {
-                    Synthesis::Observer => format!(
-                        "the outputs cannot tell the states apart along {} (a change of the state \
-                         in that direction changes no measurement, ever)",
-                        dirs.join("; along ")
-                    ),
-                    Synthesis::Controller => format!(
-                        "no input can move {} (each such combination of the states evolves on its own)",
-                        dirs.join("; nor ")
-                    ),
-                };
-                write!(
-                    f,
-                    "the pair is not {what}: {seen}; the {matrix} matrix has rank {kalman_rank} < \
-                     n = {n} (exact, at the given values; in the decomposition: level {level}, where \
-                     B_{level} has rank {level_rank}, needs at least {needed})"
-                )
-            }
+            PlaceError::NotObservable(e) => write!(f, "{e}"),
             PlaceError::Recursion(e) => write!(f, "{e}"),
         }
     }
@@ -138,113 +52,20 @@ impl fmt::Display for PlaceError {
 
 impl std::error::Error for PlaceError {}
 
+impl From<Unobservable> for PlaceError {
+    fn from(e: Unobservable) -> Self {
+        PlaceError::NotObservable(e)
+    }
+}
+
 impl PlaceError {
-    /// The error with the basis written in `states` (the spec's names).
-    pub fn with_states(mut self, names: &[String]) -> PlaceError {
-        if let PlaceError::NotObservable { states, .. } = &mut self {
-            if names.len() == states.len() {
-                *states = names.to_vec();
-            }
-        }
-        self
-    }
-}
-
-/// `v` as a combination of named states, `omega − bias`, `theta + 1/2 psi`;
-/// scaled so that its first nonzero coefficient is 1.
-fn combination(v: &[Rational], states: &[String]) -> String {
-    let lead = v
-        .iter()
-        .find(|x| **x != 0)
-        .cloned()
-        .unwrap_or(Rational::from(1));
-    let mut out = String::new();
-    for (x, s) in v.iter().zip(states) {
-        if *x == 0 {
-            continue;
-        }
-        let c = Rational::from(x / &lead);
-        let neg = c < 0;
-        let mag = Rational::from(c.abs_ref());
-        let term = if mag == 1 {
-            s.clone()
-        } else {
-            format!("{} {s}", rational::exact_decimal(&mag))
-        };
-        if out.is_empty() {
-            out = if neg { format!("−{term}") } else { term };
-        } else {
-            out.push_str(if neg { " − " } else { " + " });
-            out.push_str(&term);
+    /// The error with the basis written in `names` (the spec's state names).
+    pub fn with_states(self, names: &[String]) -> PlaceError {
+        match self {
+            PlaceError::NotObservable(e) => PlaceError::NotObservable(e.with_states(names)),
+            e => e,
         }
     }
-    format!("the direction {out}")
-}
-
-/// The ranks of the Kalman staircase of `(A₀, B₀)`, one per level:
-/// `r_k = rank [B₀, A₀B₀, …, A₀ᵏB₀]`, for `k = 0..n` (capped at `n` blocks).
-pub fn kalman_ranks(a0: &QMatrix, b0: &QMatrix) -> Vec<usize> {
-    let n = a0.len();
-    let mut blocks = b0.clone();
-    let mut power = b0.clone();
-    let mut ranks = vec![rational::rank(&blocks)];
-    for _ in 1..n {
-        power = rational::mul(a0, &power);
-        for (row, extra) in blocks.iter_mut().zip(&power) {
-            row.extend(extra.iter().cloned());
-        }
-        ranks.push(rational::rank(&blocks));
-    }
-    ranks
-}
-
-/// The level structure of the decomposition, decided exactly: the poles
-/// each level takes (`rank B_k`, the increments of the Kalman staircase),
-/// or why the pair cannot be placed.
-///
-/// `B_k` has the rank of the `k`-th step of the staircase (`r_k − r_{k−1}`),
-/// so the staircase tells both whether the pair is observable and at which
-/// level the recursion would lose rank.
-pub fn check_levels(sys: &ExactSystem) -> Result<Vec<usize>, PlaceError> {
-    let (a0, b0) = sys.level_zero();
-    let n = sys.n();
-    let ranks = kalman_ranks(&a0, &b0);
-    // [B₀, A₀B₀, …]: Oᵀ for an observer, the controllability matrix for a
-    // controller; its left null space is what cannot be seen (reached).
-    let staircase = || {
-        let mut blocks = b0.clone();
-        let mut power = b0.clone();
-        for _ in 1..n {
-            power = rational::mul(&a0, &power);
-            for (row, extra) in blocks.iter_mut().zip(&power) {
-                row.extend(extra.iter().cloned());
-            }
-        }
-        rational::null_space(&rational::transpose(&blocks))
-    };
-    let mut sizes = Vec::new();
-    let mut prev = 0;
-    for (k, &r) in ranks.iter().enumerate() {
-        let step = r - prev;
-        if step == 0 {
-            return Err(PlaceError::NotObservable {
-                synthesis: sys.synthesis,
-                kalman_rank: *ranks.last().unwrap_or(&r),
-                n,
-                level: k,
-                level_rank: 0,
-                needed: 1,
-                basis: staircase(),
-                states: crate::spec::default_state_names(n),
-            });
-        }
-        sizes.push(step);
-        prev = r;
-        if r == n {
-            break;
-        }
-    }
-    Ok(sizes)
 }
 
 /// The gain and how well it does what was asked.
@@ -286,7 +107,7 @@ pub fn charpoly_of(poles: &[PoleBlock<Rational>]) -> Vec<Rational> {
             PoleBlock::Pair { re, im } => pairs.push((re.clone(), im.clone())),
         }
     }
-    rational::poly_from_roots(&reals, &pairs)
+    q::poly_from_roots(&reals, &pairs)
 }
 
 /// True when `poles` must be placed through the characteristic polynomial:
@@ -304,7 +125,7 @@ pub fn polynomial_gain(
     sys: &ExactSystem,
     coefficients: &[Rational],
 ) -> Result<QMatrix, PlaceError> {
-    check_levels(sys)?;
+    system::check_levels(sys)?;
     crate::derive::coefficients::numeric_gain(sys, coefficients)
         .map_err(|e| PlaceError::Recursion(epp::EppError::Shape(e)))
 }
@@ -319,7 +140,7 @@ pub fn place_polynomial(
     coefficients: &[Rational],
 ) -> Result<Placement, PlaceError> {
     let gain = to_f64(&polynomial_gain(sys, coefficients)?);
-    let c: Vec<f64> = coefficients.iter().map(rational::to_f64_nearest).collect();
+    let c: Vec<f64> = coefficients.iter().map(scalar::to_f64_nearest).collect();
     let roots = polynomial_roots(&c);
     Ok(Placement {
         from_polynomial: true,
@@ -387,7 +208,7 @@ fn polynomial_roots(c: &[f64]) -> Vec<Complex<f64>> {
 /// Places `poles` (exact) for `sys` (exact) in f64 and verifies the result.
 pub fn place(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> Result<Placement, PlaceError> {
     let n = sys.n();
-    let sizes = check_levels(sys)?;
+    let sizes = system::check_levels(sys)?;
     if needs_polynomial(sys, poles) {
         let gain = to_f64(&polynomial_gain(sys, &charpoly_of(poles))?);
         return Ok(Placement {
@@ -399,7 +220,6 @@ pub fn place(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> Result<Placeme
     // any floating-point work.
     LevelPoles::arrange(&sizes, poles)
         .map_err(|e| PlaceError::Recursion(epp::EppError::Poles(e)))?;
-    let (mut a0, b0) = sys.level_zero();
     // Shift by the mean eigenvalue s = trace(A)/n, exactly, before rounding.
     // The recursion is shift-invariant (P_k B_k = 0 keeps every B_k, and so
     // the gain, unchanged when A_k and the poles shift together), and for a
@@ -407,42 +227,42 @@ pub fn place(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> Result<Placeme
     // h A_c to full relative precision instead of burying it under I.
     // Measured on the paper's channel (h = 0.1, 0.5, 1): l1 = −4 comes out
     // exact instead of 1 ulp off, coefficient errors equal or smaller.
+    let mut shifted_sys = sys.clone();
     let mut trace = Rational::new();
-    for (i, row) in a0.iter().enumerate() {
+    for (i, row) in shifted_sys.a.iter().enumerate() {
         trace += &row[i];
     }
     let shift = trace / Rational::from(n as u32);
-    for (i, row) in a0.iter_mut().enumerate() {
+    for (i, row) in shifted_sys.a.iter_mut().enumerate() {
         row[i] -= &shift;
     }
     let shifted: Vec<PoleBlock<f64>> = poles
         .iter()
         .map(|p| match p {
             PoleBlock::Real(r) => {
-                PoleBlock::Real(rational::to_f64_nearest(&Rational::from(r - &shift)))
+                PoleBlock::Real(scalar::to_f64_nearest(&Rational::from(r - &shift)))
             }
             PoleBlock::Pair { re, im } => PoleBlock::Pair {
-                re: rational::to_f64_nearest(&Rational::from(re - &shift)),
-                im: rational::to_f64_nearest(im),
+                re: scalar::to_f64_nearest(&Rational::from(re - &shift)),
+                im: scalar::to_f64_nearest(im),
             },
         })
         .collect();
     let mut be = FloatBackend::default();
-    let dec = epp::decompose(&mut be, &to_f64(&a0), &to_f64(&b0), &shifted)
+    let solved = shifted_sys
+        .to_backend(&be, scalar::to_f64_nearest)
+        .decompose(&mut be, &shifted)
         .map_err(PlaceError::Recursion)?;
-    if dec.sizes != sizes {
+    if solved.sizes != sizes {
         // The f64 ranks disagree with the exact staircase: the problem is
         // numerically too close to a structural change to be trusted.
         return Err(PlaceError::Recursion(epp::EppError::Shape(format!(
             "in f64 the levels take {:?} poles, exactly {sizes:?}: the model is numerically \
              too close to losing observability at these values",
-            dec.sizes
+            solved.sizes
         ))));
     }
-    let gain = match sys.synthesis {
-        Synthesis::Observer => dec.gain_t.transpose(),
-        Synthesis::Controller => dec.gain_t,
-    };
+    let gain = solved.gain;
     Ok(verify(sys, &gain, poles))
 }
 
@@ -451,12 +271,9 @@ pub fn verify(sys: &ExactSystem, gain: &DMatrix<f64>, poles: &[PoleBlock<Rationa
     let mut wanted: Vec<Complex<f64>> = Vec::new();
     for p in poles {
         match p {
-            PoleBlock::Real(r) => wanted.push(Complex::new(rational::to_f64_nearest(r), 0.0)),
+            PoleBlock::Real(r) => wanted.push(Complex::new(scalar::to_f64_nearest(r), 0.0)),
             PoleBlock::Pair { re, im } => {
-                let (re, im) = (
-                    rational::to_f64_nearest(re),
-                    rational::to_f64_nearest(im).abs(),
-                );
+                let (re, im) = (scalar::to_f64_nearest(re), scalar::to_f64_nearest(im).abs());
                 wanted.push(Complex::new(re, -im));
                 wanted.push(Complex::new(re, im));
             }
@@ -481,7 +298,7 @@ fn verify_against(
         })
         .collect();
     let closed = sys.closed_loop(&exact_gain);
-    let achieved_charpoly = rational::charpoly(&closed);
+    let achieved_charpoly = q::charpoly(&closed);
 
     let mut abs_err = 0.0f64;
     let mut rel_err = 0.0f64;
@@ -538,150 +355,6 @@ fn match_poles(achieved: &[Complex<f64>], wanted: Vec<Complex<f64>>) -> (Vec<Com
     (out, worst)
 }
 
-/// Rounds an exact matrix to f64 (nearest).
-pub fn to_f64(a: &QMatrix) -> DMatrix<f64> {
-    let rows = a.len();
-    let cols = a.first().map_or(0, Vec::len);
-    DMatrix::from_fn(rows, cols, |i, j| rational::to_f64_nearest(&a[i][j]))
-}
-
-/// A spec entry that could not be evaluated at the numeric values.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct EvalFailure {
-    /// Dotted key of the entry, e.g. `system.A[1][3]` (0-based indices, as
-    /// the spec module's keys).
-    pub key: String,
-    /// The TOML key whose line locates it.
-    pub table_key: String,
-    pub message: String,
-}
-
-/// The symbol table of a numeric evaluation: names and exact values.
-pub type Values = [(String, Rational)];
-
-/// Exact value of an entry at `values`, refused (before any work) when its
-/// size could exceed [`crate::spec::MAX_CONSTANT_BITS`]: the loader bounds
-/// each expression and each value separately, but a large value raised to a
-/// large power in an entry (`(h^1000)^4` with a 10^5-bit `h`) would need
-/// gigabytes.
-fn eval_entry(e: &Expr, values: &Values) -> Result<Rational, crate::algebra::expr::EvalError> {
-    let limit = crate::spec::MAX_CONSTANT_BITS;
-    let bits = e.value_bits_bound(&|name| {
-        values
-            .iter()
-            .find(|(n, _)| n == name)
-            .map_or(0, |(_, v)| crate::algebra::expr::rational_bits(v))
-    });
-    if bits > limit {
-        return Err(crate::algebra::expr::EvalError::TooLarge { bits, limit });
-    }
-    e.eval_rational(&|name| {
-        values
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| v.clone())
-    })
-}
-
-/// The matrix `m` at exact `values`; errors name the entry's key (`key[i][j]`).
-pub fn eval_matrix(m: &[Vec<Expr>], values: &Values, key: &str) -> Result<QMatrix, EvalFailure> {
-    m.iter()
-        .enumerate()
-        .map(|(i, row)| {
-            row.iter()
-                .enumerate()
-                .map(|(j, e)| {
-                    eval_entry(e, values).map_err(|err| EvalFailure {
-                        key: format!("{key}[{i}][{j}]"),
-                        table_key: key.to_string(),
-                        message: format!(
-                            "row {}, column {}: `{e}` cannot be evaluated at the given values: {err}",
-                            i + 1,
-                            j + 1
-                        ),
-                    })
-                })
-                .collect()
-        })
-        .collect()
-}
-
-/// Why `q` has no faithful f64 image, or `None` when it has one: it rounds
-/// to a finite number and, unless it is zero, to a normal one (a subnormal
-/// keeps fewer than 53 significant bits, so the f64 path would start with a
-/// relative error far above one rounding).
-pub fn not_representable_in_f64(q: &Rational) -> Option<&'static str> {
-    let x = rational::to_f64_nearest(q);
-    if !x.is_finite() {
-        Some("its magnitude exceeds the largest f64 (about 1.8e308)")
-    } else if *q != 0 && x.abs() < f64::MIN_POSITIVE {
-        Some("it is nonzero and below the smallest normal f64 (about 2.2e-308)")
-    } else {
-        None
-    }
-}
-
-impl ExactSystem {
-    /// The spec's system at exact parameter values, for a command that
-    /// computes in f64 (`place`, `simulate`, `tune`, the conditioning note):
-    /// every parameter value and every matrix entry must have a faithful f64
-    /// image. Without this check a value such as `1e400` reached the f64
-    /// decomposition as infinity and surfaced as a rank loss or a NaN.
-    /// `derive` and `generate` work exactly and use [`ExactSystem::from_spec`].
-    pub fn for_f64(spec: &Spec, values: &Values) -> Result<ExactSystem, EvalFailure> {
-        for (name, q) in values {
-            if let Some(why) = not_representable_in_f64(q) {
-                return Err(EvalFailure {
-                    key: format!("values.{name}"),
-                    table_key: "values".into(),
-                    message: format!(
-                        "the value of `{name}` is not representable in f64: {why}; \
-                         the numeric commands compute in f64 (`derive` and `generate` are exact)"
-                    ),
-                });
-            }
-        }
-        let sys = ExactSystem::from_spec(spec, values)?;
-        let key = match spec.synthesis {
-            Synthesis::Observer => "system.C",
-            Synthesis::Controller => "system.B",
-        };
-        for (m, key) in [(&sys.a, "system.A"), (&sys.io, key)] {
-            for (i, row) in m.iter().enumerate() {
-                for (j, q) in row.iter().enumerate() {
-                    if let Some(why) = not_representable_in_f64(q) {
-                        return Err(EvalFailure {
-                            key: format!("{key}[{i}][{j}]"),
-                            table_key: key.to_string(),
-                            message: format!(
-                                "row {}, column {}: the entry's value at the given values is not \
-                                 representable in f64: {why}",
-                                i + 1,
-                                j + 1
-                            ),
-                        });
-                    }
-                }
-            }
-        }
-        Ok(sys)
-    }
-
-    /// The spec's system at exact parameter values.
-    pub fn from_spec(spec: &Spec, values: &Values) -> Result<ExactSystem, EvalFailure> {
-        let a = eval_matrix(&spec.a, values, "system.A")?;
-        let io = match spec.synthesis {
-            Synthesis::Observer => eval_matrix(spec.io(), values, "system.C")?,
-            Synthesis::Controller => eval_matrix(spec.io(), values, "system.B")?,
-        };
-        Ok(ExactSystem {
-            synthesis: spec.synthesis,
-            a,
-            io,
-        })
-    }
-}
-
 /// How a pole set turns into exact numeric poles.
 #[derive(Clone, Debug, PartialEq)]
 pub enum NumericPoles {
@@ -721,20 +394,8 @@ pub fn numeric_poles(
             Ok(NumericPoles::Poles(out))
         }
         PoleSpec::Symbols(syms) => {
-            let missing: Vec<&str> = syms
-                .iter()
-                .filter(|s| !values.iter().any(|(n, _)| n == *s))
-                .map(String::as_str)
-                .collect();
-            if !missing.is_empty() {
-                return Ok(NumericPoles::Unavailable(format!(
-                    "symbolic poles without values: give them with {}",
-                    missing
-                        .iter()
-                        .map(|s| format!("--set {s}=…"))
-                        .collect::<Vec<_>>()
-                        .join(" ")
-                )));
+            if let Some(why) = without_values(syms, values, "symbolic poles") {
+                return Ok(NumericPoles::Unavailable(why));
             }
             Ok(NumericPoles::Poles(
                 syms.iter()
@@ -749,20 +410,8 @@ pub fn numeric_poles(
             coefficients,
             arguments,
         } => {
-            let missing: Vec<&str> = arguments
-                .iter()
-                .filter(|s| !values.iter().any(|(n, _)| n == *s))
-                .map(String::as_str)
-                .collect();
-            if !missing.is_empty() {
-                return Ok(NumericPoles::Unavailable(format!(
-                    "run-time coefficient arguments without values: give them with {}",
-                    missing
-                        .iter()
-                        .map(|s| format!("--set {s}=…"))
-                        .collect::<Vec<_>>()
-                        .join(" ")
-                )));
+            if let Some(why) = without_values(arguments, values, "run-time coefficient arguments") {
+                return Ok(NumericPoles::Unavailable(why));
             }
             let mut out = Vec::with_capacity(coefficients.len());
             for (j, e) in coefficients.iter().enumerate() {
@@ -773,6 +422,22 @@ pub fn numeric_poles(
             Ok(NumericPoles::Polynomial(out))
         }
     }
+}
+
+/// Why `names` cannot be evaluated at `values` (`what` without values,
+/// and the `--set` flags that would give them), or `None` when all have one.
+fn without_values(names: &[String], values: &Values, what: &str) -> Option<String> {
+    let missing: Vec<String> = names
+        .iter()
+        .filter(|s| !values.iter().any(|(n, _)| n == *s))
+        .map(|s| format!("--set {s}=…"))
+        .collect();
+    (!missing.is_empty()).then(|| {
+        format!(
+            "{what} without values: give them with {}",
+            missing.join(" ")
+        )
+    })
 }
 
 /// Why the pole set is not stable at `values` (some |p| ≥ 1), decided
@@ -879,7 +544,7 @@ mod stability_tests {
         for r1 in reals {
             for r2 in reals {
                 for (re, im) in pairs {
-                    let c = rational::poly_from_roots(&[q(r1), q(r2)], &[(q(re), q(im))]);
+                    let c = q::poly_from_roots(&[q(r1), q(r2)], &[(q(re), q(im))]);
                     let inside = |x: Rational| x < 1;
                     let want = inside(Rational::from(q(r1).abs_ref()))
                         && inside(Rational::from(q(r2).abs_ref()))

@@ -18,7 +18,7 @@
 //! code, guards and docs); see [`gains!`].
 
 use polesynth::algebra::expr::Expr;
-use polesynth::linalg::rational::to_f64_nearest;
+use polesynth::linalg::scalar::to_f64_nearest;
 use proc_macro::TokenStream;
 use quote::quote;
 use syn::parse::{Parse, ParseStream};

@@ -8,9 +8,10 @@
 
 use polesynth::algebra::{RationalFunction, Ring};
 use polesynth::derive::{self, DerivedGain};
-use polesynth::linalg::rational::to_f64_nearest;
-use polesynth::place::{self, ExactSystem, NumericPoles};
+use polesynth::linalg::scalar::to_f64_nearest;
+use polesynth::place::{self, NumericPoles};
 use polesynth::spec::{PoleSpec, PoleValue, Spec, Synthesis};
+use polesynth::system::ExactSystem;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rug::Rational;
@@ -332,7 +333,7 @@ fn derived_gains_match_the_f64_algorithm_at_random_points() {
                     .collect();
                 let is_coeff = matches!(spec.pole_sets[set].poles, PoleSpec::Coefficients { .. });
                 if is_coeff {
-                    let c = polesynth::linalg::rational::poly_from_roots(&poles, &[]);
+                    let c = polesynth::linalg::q::poly_from_roots(&poles, &[]);
                     for (name, v) in extra.iter().zip(c) {
                         values.push((name.clone(), v));
                     }

@@ -8,7 +8,7 @@
 //! evaluation.
 
 use polesynth::derive::{derive, DerivedGain};
-use polesynth::linalg::rational::to_f64_nearest;
+use polesynth::linalg::scalar::to_f64_nearest;
 use polesynth::spec::Spec;
 use polesynth_generated::{pitch, roll_yaw, GainError};
 use rand::{Rng, SeedableRng};

@@ -13,7 +13,7 @@
 //!   (−32768) with the gain untouched, in C and in Rust.
 
 use polesynth::emit::{to_f32_nearest, Function, Unit};
-use polesynth::linalg::rational::to_f64_nearest;
+use polesynth::linalg::scalar::to_f64_nearest;
 use polesynth::spec::{Interval, Spec};
 use polesynth_generated::{pitch, roll_yaw, GainError};
 use rand::{Rng, SeedableRng};

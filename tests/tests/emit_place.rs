@@ -21,9 +21,10 @@
 
 use nalgebra::DMatrix;
 use polesynth::epp::PoleBlock;
-use polesynth::linalg::rational::to_f64_nearest;
-use polesynth::place::{numeric_poles, place, ExactSystem, NumericPoles};
+use polesynth::linalg::scalar::to_f64_nearest;
+use polesynth::place::{numeric_poles, place, NumericPoles};
 use polesynth::spec::{PoleSpec, Spec};
+use polesynth::system::ExactSystem;
 use polesynth_generated::{pitch, roll_yaw, GainError};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -10,7 +10,7 @@
 use polesynth::algebra::{RationalFunction, Ring};
 use polesynth::derive;
 use polesynth::epp::{self, PoleBlock};
-use polesynth::linalg::exact::{ExactBackend, ExactMatrix};
+use polesynth::linalg::rational_function::{ExactBackend, ExactMatrix};
 use polesynth::linalg::{Backend, DualBasis, RankDeficient};
 use polesynth::spec::Spec;
 use std::fmt::Write;

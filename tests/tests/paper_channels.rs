@@ -1,9 +1,10 @@
 //! The paper's channels through the numeric placement: the figures the
 //! paper and docs/design.md let us check exactly.
 
-use polesynth::linalg::rational::to_f64_nearest;
-use polesynth::place::{numeric_poles, place, ExactSystem, NumericPoles};
+use polesynth::linalg::scalar::to_f64_nearest;
+use polesynth::place::{numeric_poles, place, NumericPoles};
 use polesynth::spec::Spec;
+use polesynth::system::ExactSystem;
 use rug::Rational;
 use std::path::Path;
 

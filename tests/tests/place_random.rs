@@ -4,9 +4,11 @@
 
 use nalgebra::DMatrix;
 use polesynth::epp::PoleBlock;
-use polesynth::linalg::rational::{to_f64_nearest, QMatrix};
-use polesynth::place::{place, ExactSystem};
+use polesynth::linalg::q::QMatrix;
+use polesynth::linalg::scalar::to_f64_nearest;
+use polesynth::place::place;
 use polesynth::spec::Synthesis;
+use polesynth::system::ExactSystem;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rug::Rational;

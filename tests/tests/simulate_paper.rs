@@ -66,7 +66,7 @@ fn exact_gain_is_nilpotent_and_matches_place() {
         // place's f64 gain agrees with the exact one to the relative accuracy
         // the placement verification certifies (its l4 is the worst, 1.5e-10).
         for (row_e, row_f) in ch.exact_gain.iter().zip(&ch.float_gain) {
-            let e = polesynth::linalg::rational::to_f64_nearest(&row_e[0]);
+            let e = polesynth::linalg::scalar::to_f64_nearest(&row_e[0]);
             assert!(
                 (e - row_f[0]).abs() <= 1e-9 * e.abs().max(1.0),
                 "{e} vs {}",

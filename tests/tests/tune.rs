@@ -5,7 +5,8 @@
 
 use assert_cmd::Command;
 use nalgebra::DMatrix;
-use polesynth::linalg::rational::{to_f64_nearest, QMatrix};
+use polesynth::linalg::q::QMatrix;
+use polesynth::linalg::scalar::to_f64_nearest;
 use polesynth::spec::Spec;
 use polesynth::tune::{self, NoiseProblem};
 use rand::{Rng, SeedableRng};

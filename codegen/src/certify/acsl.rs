@@ -27,7 +27,7 @@ fn end(q: &Rational, down: bool) -> String {
             d /= p;
         }
     }
-    let x = crate::linalg::rational::to_f64_nearest(q);
+    let x = crate::linalg::scalar::to_f64_nearest(q);
     if d == 1 {
         // An exact decimal: print it exactly (digits of numerator / 10^k).
         let mut k = 0u32;
@@ -64,7 +64,7 @@ fn draw(q: &Rational, lower: bool, single: bool) -> String {
         }
         format!("{x:e}f")
     } else {
-        let mut x = crate::linalg::rational::to_f64_nearest(q);
+        let mut x = crate::linalg::scalar::to_f64_nearest(q);
         let r = Rational::from_f64(x).unwrap_or_default();
         if lower && r < *q {
             x = x.next_up();

@@ -127,7 +127,7 @@ fn mignitude(i: &Interval) -> Rational {
 }
 
 fn to_f64(q: &Rational) -> f64 {
-    crate::linalg::rational::to_f64_nearest(q)
+    crate::linalg::scalar::to_f64_nearest(q)
 }
 
 /// A sub-box ordered for refinement: smallest proved lower bound first.

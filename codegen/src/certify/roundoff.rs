@@ -72,7 +72,7 @@ impl Format {
     /// The constant as the generated code holds it (exactly).
     pub fn round(self, q: &Rational) -> Option<Rational> {
         match self {
-            Format::Binary64 => Rational::from_f64(crate::linalg::rational::to_f64_nearest(q)),
+            Format::Binary64 => Rational::from_f64(crate::linalg::scalar::to_f64_nearest(q)),
             Format::Binary32 => Rational::from_f32(crate::emit::to_f32_nearest(q)),
         }
     }
@@ -121,7 +121,7 @@ fn down(x: f64) -> f64 {
 
 impl Iv {
     fn exact(q: &Rational) -> Iv {
-        let x = crate::linalg::rational::to_f64_nearest(q);
+        let x = crate::linalg::scalar::to_f64_nearest(q);
         let r = Rational::from_f64(x);
         match r {
             Some(r) if r == *q => Iv { lo: x, hi: x },

@@ -114,7 +114,7 @@ fn errors(p: &Program, x: &[f64], fmt: Format) -> Option<(f64, Vec<f64>)> {
     }
     let size = exact.iter().map(|e| e.clone().abs()).max()?;
     let worst = abs_err.iter().max()?.clone();
-    let to = crate::linalg::rational::to_f64_nearest;
+    let to = crate::linalg::scalar::to_f64_nearest;
     let normwise = if worst == 0 {
         0.0
     } else if size == 0 {
@@ -149,7 +149,7 @@ pub fn worst_error(
     samples: usize,
     seed: u64,
 ) -> Observed {
-    let to = crate::linalg::rational::to_f64_nearest;
+    let to = crate::linalg::scalar::to_f64_nearest;
     let lo: Vec<f64> = bx.iter().map(|i| to(&i.lo)).collect();
     let hi: Vec<f64> = bx.iter().map(|i| to(&i.hi)).collect();
     // Keep the ends inside the box after rounding to f64.

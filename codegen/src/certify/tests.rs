@@ -47,7 +47,7 @@ fn rounded_constants_enter_the_bound() {
     let (c, p) = certificate(1);
     let q = |s: &str| crate::spec::parse_constant(s).unwrap();
     let held = Rational::from_f64(-0.9).unwrap();
-    let rel = crate::linalg::rational::to_f64_nearest(&((held - q("-0.9")) / q("0.9")).abs());
+    let rel = crate::linalg::scalar::to_f64_nearest(&((held - q("-0.9")) / q("0.9")).abs());
     let b0 = c.f64.entries[0].unwrap();
     assert!(b0 >= rel && b0 <= rel * 1.0001, "{b0:e} vs {rel:e}");
     let spec = Spec::from_str(Path::new("di.toml"), DI).unwrap();

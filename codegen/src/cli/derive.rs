@@ -298,7 +298,7 @@ fn conditioning_at_values(
         .map_err(|_| "no values for every parameter in [values]".to_string())?;
     let values: Vec<(String, rug::Rational)> =
         spec.parameters.iter().cloned().zip(point.clone()).collect();
-    let sys = crate::place::ExactSystem::for_f64(spec, &values).map_err(|e| e.message)?;
+    let sys = crate::system::ExactSystem::for_f64(spec, &values).map_err(|e| e.message)?;
     let l: Vec<Vec<rug::Rational>> = g
         .gain
         .iter()
@@ -345,7 +345,7 @@ pub(super) fn write_conditioning(spec: &Spec, g: &DerivedGain, out: &mut String)
                     spec.initial
                         .iter()
                         .find(|(n, _)| n == s)
-                        .map_or(0.0, |(_, q)| crate::linalg::rational::to_f64_nearest(q))
+                        .map_or(0.0, |(_, q)| crate::linalg::scalar::to_f64_nearest(q))
                 })
                 .collect();
             let verdict = noise

@@ -1,9 +1,10 @@
 //! `polesynth place SPEC [--json] [--set NAME=VALUE …] [--poles NAME]`.
 
 use super::{parse_assignments, CliError, PlaceArgs};
-use crate::linalg::rational::to_f64_nearest;
-use crate::place::{self, EvalFailure, ExactSystem, NumericPoles, Placement};
+use crate::linalg::scalar::to_f64_nearest;
+use crate::place::{self, NumericPoles, Placement};
 use crate::spec::{Spec, Synthesis};
+use crate::system::{self, EvalFailure, ExactSystem};
 use rug::Rational;
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
@@ -81,7 +82,7 @@ pub fn place_all(
     }
     let sys = ExactSystem::for_f64(spec, values).map_err(|e| eval_failure(spec, e))?;
     // The exact level check does not depend on the poles: fail once, early.
-    place::check_levels(&sys).map_err(|e| {
+    system::check_levels(&sys).map_err(|e| {
         CliError::job(format!(
             "{}: {}",
             super::rank_location(spec),
@@ -257,7 +258,7 @@ fn write_text(
     );
     let vals: Vec<String> = values
         .iter()
-        .map(|(n, v)| format!("{n} = {}", crate::linalg::rational::exact_decimal(v)))
+        .map(|(n, v)| format!("{n} = {}", crate::linalg::scalar::exact_decimal(v)))
         .collect();
     let _ = writeln!(out, "at {}", vals.join(", "));
     for (name, outcome) in results {

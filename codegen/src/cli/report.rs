@@ -293,7 +293,7 @@ pub fn render(spec: &Spec, budget: &Budget) -> Result<String, CliError> {
         spec.parameters
             .iter()
             .map(|p| match spec.values.iter().find(|(n, _)| n == p) {
-                Some((_, v)) => format!("`{p}` = {}", crate::linalg::rational::exact_decimal(v)),
+                Some((_, v)) => format!("`{p}` = {}", crate::linalg::scalar::exact_decimal(v)),
                 None => format!("`{p}`"),
             })
             .collect::<Vec<_>>()

@@ -416,7 +416,7 @@ fn body_from(specs: &[Spec], channels: &[Channel]) -> Result<(BodyParams, f64), 
     }) {
         let v = |n: &str| {
             ch.value(n)
-                .map(crate::linalg::rational::to_f64_nearest)
+                .map(crate::linalg::scalar::to_f64_nearest)
                 .unwrap_or(0.0)
         };
         body = BodyParams {
@@ -436,7 +436,7 @@ fn body_from(specs: &[Spec], channels: &[Channel]) -> Result<(BodyParams, f64), 
                 )))
             }
             Some(v) => {
-                let v = crate::linalg::rational::to_f64_nearest(v);
+                let v = crate::linalg::scalar::to_f64_nearest(v);
                 if let Some((h0, p0)) = h {
                     if h0 != v {
                         return Err(CliError::input(format!(
@@ -781,7 +781,7 @@ fn write_table(
                 let name = &names[col];
                 col += 1;
                 if *given {
-                    format!("{name} = {}", crate::linalg::rational::exact_decimal(v))
+                    format!("{name} = {}", crate::linalg::scalar::exact_decimal(v))
                 } else {
                     format!("{name} = 0 (not given)")
                 }
@@ -794,7 +794,7 @@ fn write_table(
                     .inputs
                     .iter()
                     .zip(u)
-                    .map(|(n, v)| format!("{n} = {}", crate::linalg::rational::exact_decimal(v)))
+                    .map(|(n, v)| format!("{n} = {}", crate::linalg::scalar::exact_decimal(v)))
                     .collect::<Vec<_>>()
                     .join(", "),
                 simulate::InputSignal::Sequence(rows) => {
@@ -951,7 +951,7 @@ fn write_conditioning(
         let x0: Vec<f64> = ch
             .x0
             .iter()
-            .map(crate::linalg::rational::to_f64_nearest)
+            .map(crate::linalg::scalar::to_f64_nearest)
             .collect();
         let verdict = noise
             .is_physical()

@@ -141,13 +141,11 @@ pub fn assemble(
 /// single output, where every level of the decomposition takes one real
 /// pole.
 pub fn numeric_gain(
-    sys: &crate::place::ExactSystem,
+    sys: &crate::system::ExactSystem,
     coefficients: &[Rational],
-) -> Result<crate::linalg::rational::QMatrix, String> {
-    use crate::epp::{self, PoleBlock};
-    use crate::linalg::exact::ExactBackend;
-    use crate::linalg::Backend;
-    use crate::spec::Synthesis;
+) -> Result<crate::linalg::q::QMatrix, String> {
+    use crate::epp::PoleBlock;
+    use crate::linalg::rational_function::ExactBackend;
     let (n, m) = (sys.n(), sys.m());
     if m != 1 {
         return Err(format!(
@@ -162,32 +160,19 @@ pub fn numeric_gain(
     let ring = Ring::new(&aux).map_err(|e| e.to_string())?;
     let constants = Ring::new::<&str>(&[]).map_err(|e| e.to_string())?;
     let mut be = ExactBackend::new(&ring);
-    let (a0, b0) = sys.level_zero();
-    let to_m = |be: &ExactBackend, q: &crate::linalg::rational::QMatrix| {
-        let rows = q.len();
-        let cols = q.first().map_or(0, Vec::len);
-        be.from_fn(rows, cols, &mut |i, j| {
-            RationalFunction::constant(&ring, q[i][j].clone())
-        })
-    };
-    let (a0, b0) = (to_m(&be, &a0), to_m(&be, &b0));
+    let in_ring = sys.to_backend(&be, |q| RationalFunction::constant(&ring, q.clone()));
     let poles: Vec<PoleBlock<RationalFunction>> = aux
         .iter()
         .map(|z| RationalFunction::var(&ring, z).map(PoleBlock::Real))
         .collect::<Result<_, _>>()
         .map_err(|e| e.to_string())?;
-    let dec = epp::decompose(&mut be, &a0, &b0, &poles).map_err(|e| e.to_string())?;
+    let solved = in_ring
+        .decompose(&mut be, &poles)
+        .map_err(|e| e.to_string())?;
     if let Some(e) = be.error() {
         return Err(format!("engine: {e}"));
     }
-    let g = match sys.synthesis {
-        Synthesis::Observer => be.transpose(&dec.gain_t),
-        Synthesis::Controller => dec.gain_t,
-    };
-    let (rows, cols) = be.shape(&g);
-    let gain: Vec<Vec<RationalFunction>> = (0..rows)
-        .map(|i| (0..cols).map(|j| be.entry(&g, i, j)).collect())
-        .collect();
+    let gain = crate::system::rows(&be, &solved.gain);
     let idx: Vec<usize> = aux.iter().filter_map(|z| ring.index_of(z)).collect();
     let form = split(&gain, &idx, &constants).map_err(|e| format!("engine: {e}"))?;
     let cs: Vec<RationalFunction> = coefficients

@@ -17,11 +17,10 @@ pub mod limits;
 
 use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
 use crate::epp::{self, PoleBlock};
-use crate::linalg::exact::ExactBackend;
-use crate::linalg::Backend;
-use crate::place::{self, ExactSystem};
-use crate::spec::{PoleSpec, PoleValue, Spec, Synthesis};
-use rug::Rational;
+use crate::linalg::rational_function::ExactBackend;
+use crate::spec::{PoleSpec, PoleValue, Spec};
+use crate::system::field::field_matrix;
+use crate::system::{self, EntryError, GenericLevels, RationalFunctionSystem};
 use std::fmt;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -90,6 +89,15 @@ impl From<AlgebraError> for DeriveError {
     }
 }
 
+impl From<EntryError> for DeriveError {
+    fn from(e: EntryError) -> Self {
+        DeriveError::Entry {
+            key: e.key,
+            message: e.message,
+        }
+    }
+}
+
 /// The symbols of a pole set that become trailing function arguments.
 pub fn pole_symbols(set: &crate::spec::PoleSet) -> Vec<String> {
     match &set.poles {
@@ -99,73 +107,26 @@ pub fn pole_symbols(set: &crate::spec::PoleSet) -> Vec<String> {
     }
 }
 
-fn field_matrix(
-    ring: &Arc<Ring>,
-    m: &[Vec<crate::algebra::expr::Expr>],
-    key: &str,
-) -> Result<Vec<Vec<RationalFunction>>, DeriveError> {
-    m.iter()
-        .enumerate()
-        .map(|(i, row)| {
-            row.iter()
-                .enumerate()
-                .map(|(j, e)| {
-                    RationalFunction::from_expr(ring, e).map_err(|err| DeriveError::Entry {
-                        key: format!("{key}[{i}][{j}]"),
-                        message: format!("`{e}`: {err}"),
-                    })
-                })
-                .collect()
-        })
-        .collect()
-}
-
-/// A deterministic rational point for generic-rank checks: distinct primes'
-/// ratios, far from the special values (0, ±1) that structured models hit.
-fn generic_point(k: usize, attempt: usize) -> Rational {
-    const PRIMES: [u32; 20] = [
-        101, 103, 107, 109, 113, 127, 131, 137, 139, 149, 151, 157, 163, 167, 173, 179, 181, 191,
-        193, 197,
-    ];
-    let p = PRIMES[(k + 7 * attempt) % PRIMES.len()];
-    let q = PRIMES[(k + 3 + 5 * attempt) % PRIMES.len()] + 2 * attempt as u32 + 1;
-    Rational::from((p, q)) + Rational::from(k as u32 + 1)
-}
-
-/// Generic observability (controllability) and equal indices, decided
-/// exactly at deterministic rational points before any symbolic work. The
-/// generic rank is at least the rank at any point, so one point at full rank
-/// proves it; a rank loss is confirmed at a second point.
+/// Generic observability (controllability) and equal indices
+/// ([`system::check_generic_levels`]), as a derivation's error.
 fn check_generic_levels(spec: &Spec) -> Result<(), DeriveError> {
-    let mut last = None;
-    for attempt in 0..3 {
-        let values: Vec<(String, Rational)> = spec
-            .parameters
-            .iter()
-            .enumerate()
-            .map(|(k, n)| (n.clone(), generic_point(k, attempt)))
-            .collect();
-        let Ok(sys) = ExactSystem::from_spec(spec, &values) else {
-            // The point hit a pole of an entry: try the next one.
-            continue;
-        };
-        match place::check_levels(&sys) {
-            Ok(_) => return Ok(()),
-            Err(e) => last = Some(e.with_states(&spec.state_names())),
+    match system::check_generic_levels(spec) {
+        Ok(()) => Ok(()),
+        Err(GenericLevels::Unobservable(e)) => Err(DeriveError::Rank(format!(
+            "for generic parameter values, {e}"
+        ))),
+        Err(GenericLevels::Unevaluable) => {
+            // Every point hit a pole: an entry may be undefined identically,
+            // e.g. `1/(h - h)`; that is bad input at its key (exit 2).
+            let ring = Ring::new(&spec.parameters)?;
+            field_matrix(&ring, &spec.a, "system.A")?;
+            field_matrix(&ring, spec.c().unwrap_or(&[]), "system.C")?;
+            field_matrix(&ring, spec.b().unwrap_or(&[]), "system.B")?;
+            Err(DeriveError::Rank(
+                "no parameter point evaluates the model (every entry has a pole there)".into(),
+            ))
         }
     }
-    if last.is_none() {
-        // Every point hit a pole: an entry may be undefined identically,
-        // e.g. `1/(h - h)`; that is bad input at its key (exit 2).
-        let ring = Ring::new(&spec.parameters)?;
-        field_matrix(&ring, &spec.a, "system.A")?;
-        field_matrix(&ring, spec.c().unwrap_or(&[]), "system.C")?;
-        field_matrix(&ring, spec.b().unwrap_or(&[]), "system.B")?;
-    }
-    Err(DeriveError::Rank(match last {
-        Some(e) => format!("for generic parameter values, {e}"),
-        None => "no parameter point evaluates the model (every entry has a pole there)".into(),
-    }))
 }
 
 /// The poles of a pole set as elements of the field.
@@ -234,35 +195,6 @@ fn charpoly_coefficients(
     Ok(p)
 }
 
-/// The spec's `(A₀, B₀)` in `ring`.
-fn level_zero(
-    spec: &Spec,
-    ring: &Arc<Ring>,
-    be: &ExactBackend,
-) -> Result<
-    (
-        crate::linalg::exact::ExactMatrix,
-        crate::linalg::exact::ExactMatrix,
-    ),
-    DeriveError,
-> {
-    let a = field_matrix(ring, &spec.a, "system.A")?;
-    let io = match spec.synthesis {
-        Synthesis::Observer => field_matrix(ring, spec.io(), "system.C")?,
-        Synthesis::Controller => field_matrix(ring, spec.io(), "system.B")?,
-    };
-    let to_matrix = |rows: &[Vec<RationalFunction>]| {
-        let r = rows.len();
-        let c = rows.first().map_or(0, Vec::len);
-        be.from_fn(r, c, &mut |i, j| rows[i][j].clone())
-    };
-    let (a_m, io_m) = (to_matrix(&a), to_matrix(&io));
-    Ok(match spec.synthesis {
-        Synthesis::Observer => (be.transpose(&a_m), be.transpose(&io_m)),
-        Synthesis::Controller => (a_m, io_m),
-    })
-}
-
 /// Runs the decomposition over `ring` with the given poles; returns the
 /// gain (L or K, row-major) and the recorded pivots.
 fn run_recursion(
@@ -273,8 +205,8 @@ fn run_recursion(
 ) -> Result<(Vec<Vec<RationalFunction>>, Vec<Poly>), DeriveError> {
     let set = &spec.pole_sets[set_index];
     let mut be = ExactBackend::new(ring);
-    let (a0, b0) = level_zero(spec, ring, &be)?;
-    let dec = epp::decompose(&mut be, &a0, &b0, poles).map_err(|e| match e {
+    let sys = RationalFunctionSystem::from_spec(spec, ring)?.to_backend(&be, Clone::clone);
+    let solved = sys.decompose(&mut be, poles).map_err(|e| match e {
         epp::EppError::Poles(e) => DeriveError::Poles {
             key: format!("poles[{set_index}].values"),
             message: format!("pole set `{}`: {e}", set.name),
@@ -286,15 +218,7 @@ fn run_recursion(
     if let Some(e) = be.error() {
         return Err(DeriveError::Algebra(e));
     }
-    let gain_m = match spec.synthesis {
-        Synthesis::Observer => be.transpose(&dec.gain_t),
-        Synthesis::Controller => dec.gain_t,
-    };
-    let (rows, cols) = be.shape(&gain_m);
-    let gain = (0..rows)
-        .map(|i| (0..cols).map(|j| be.entry(&gain_m, i, j)).collect())
-        .collect();
-    Ok((gain, be.conditions().to_vec()))
+    Ok((system::rows(&be, &solved.gain), be.conditions().to_vec()))
 }
 
 /// Names for auxiliary pole symbols: `__` cannot start a spec identifier.

@@ -822,7 +822,7 @@ fn directed(q: &Rational, ty: Float, up: bool) -> Result<Rational, AstError> {
     let overflow = || AstError(format!("constant {q} overflows"));
     let near = match ty {
         Float::F64 => {
-            let x = crate::linalg::rational::to_f64_nearest(q);
+            let x = crate::linalg::scalar::to_f64_nearest(q);
             let r = Rational::from_f64(x).ok_or_else(overflow)?;
             if (up && r < *q) || (!up && r > *q) {
                 let y = if up { x.next_up() } else { x.next_down() };
@@ -1017,7 +1017,7 @@ pub fn lower(
             Op::Arg(_) => continue,
             Op::Const(q) => {
                 let r = match ty {
-                    Float::F64 => Rational::from_f64(crate::linalg::rational::to_f64_nearest(q)),
+                    Float::F64 => Rational::from_f64(crate::linalg::scalar::to_f64_nearest(q)),
                     Float::F32 => Rational::from_f32(super::to_f32_nearest(q)),
                 }
                 .ok_or_else(|| AstError(format!("constant {q} overflows")))?;

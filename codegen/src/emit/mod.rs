@@ -273,7 +273,7 @@ fn fast_path_box(
 /// The f32 nearest to `q` (ties to even): rounding through f64 first could
 /// round twice.
 pub fn to_f32_nearest(q: &Rational) -> f32 {
-    let t = crate::linalg::rational::to_f64_nearest(q) as f32;
+    let t = crate::linalg::scalar::to_f64_nearest(q) as f32;
     if !t.is_finite() {
         return t;
     }
@@ -294,7 +294,7 @@ pub fn to_f32_nearest(q: &Rational) -> f32 {
 pub fn literal(q: &Rational, ty: Float) -> Option<String> {
     let s = match ty {
         Float::F64 => {
-            let x = crate::linalg::rational::to_f64_nearest(q);
+            let x = crate::linalg::scalar::to_f64_nearest(q);
             if !x.is_finite() {
                 return None;
             }
@@ -321,7 +321,7 @@ pub fn literal(q: &Rational, ty: Float) -> Option<String> {
 pub fn is_exact(q: &Rational, ty: Float) -> bool {
     match ty {
         Float::F64 => {
-            Rational::from_f64(crate::linalg::rational::to_f64_nearest(q)).is_some_and(|r| r == *q)
+            Rational::from_f64(crate::linalg::scalar::to_f64_nearest(q)).is_some_and(|r| r == *q)
         }
         Float::F32 => Rational::from_f32(to_f32_nearest(q)).is_some_and(|r| r == *q),
     }

@@ -245,7 +245,7 @@ impl Program {
         for op in &self.nodes {
             let x = match op {
                 Op::Arg(i) => *point.get(*i)?,
-                Op::Const(q) => crate::linalg::rational::to_f64_nearest(q),
+                Op::Const(q) => crate::linalg::scalar::to_f64_nearest(q),
                 Op::Neg(a) => -v[*a],
                 Op::Abs(a) => v[*a].abs(),
                 Op::Add(a, b) => v[*a] + v[*b],

@@ -17,6 +17,8 @@ use super::build::{schedule, Builder, Cache, Signed, Strategy};
 use super::{BuildError, Guard, Program};
 use crate::algebra::{coprime_squarefree_basis, Poly, RationalFunction, Ring};
 use crate::spec::{Spec, Synthesis};
+use crate::system::field::field_matrix;
+use crate::system::{EntryError, RationalFunctionSystem, System};
 use rug::Rational;
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -74,23 +76,12 @@ pub fn step(spec: &Spec) -> Result<Option<StepProgram>, BuildError> {
     if spec.synthesis != Synthesis::Observer {
         return Ok(None);
     }
-    let Some(c_rows) = spec.c() else {
-        return Ok(None);
-    };
     let ring = Ring::new(&spec.parameters)?;
-    let matrix = |rows: &[Vec<crate::algebra::expr::Expr>]| -> Result<Vec<Vec<RationalFunction>>, BuildError> {
-        rows.iter()
-            .map(|row| {
-                row.iter()
-                    .map(|e| RationalFunction::from_expr(&ring, e).map_err(BuildError::from))
-                    .collect()
-            })
-            .collect()
-    };
-    let a = matrix(&spec.a)?;
-    let c = matrix(c_rows)?;
+    let entry_error = |e: EntryError| BuildError::from(e.error);
+    let System { a, io: c, .. } =
+        RationalFunctionSystem::from_spec(spec, &ring).map_err(entry_error)?;
     let bu = match spec.inputs() {
-        Some(inputs) => matrix(&inputs.b)?,
+        Some(inputs) => field_matrix(&ring, &inputs.b, "system.B").map_err(entry_error)?,
         None => Vec::new(),
     };
     let (n, m, k) = (a.len(), c.len(), spec.parameters.len());

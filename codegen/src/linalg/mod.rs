@@ -1,11 +1,19 @@
-//! Matrices over the fields the decomposition runs in.
+//! Matrices over the fields the pipeline computes in, one module per field:
+//!
+//! * [`q`] — dense matrices over Q (`rug::Rational`), for exact checks at
+//!   numeric values (ranks, characteristic polynomials, null spaces);
+//! * [`rational_function`] — matrices over the rational functions of a
+//!   [`Ring`](crate::algebra::Ring), with the exact backend;
+//! * [`float`] — f64 with nalgebra, with the floating-point backend;
+//! * [`scalar`] — the scalars' crossings: Q rounded to the nearest f64, and
+//!   written back exactly.
 //!
 //! The exact-pole-placement recursion ([`crate::epp`]) is written once,
 //! against the [`Backend`] trait. Two backends implement it:
 //!
 //! * [`float::FloatBackend`] — f64 with nalgebra: orthonormal annihilators from
 //!   the SVD, so the semi-inverse is the transpose;
-//! * [`exact::ExactBackend`] — rational functions over Q: rational
+//! * [`rational_function::ExactBackend`] — rational functions over Q: rational
 //!   annihilators and the Moore–Penrose semi-inverse `P^T (P P^T)^{-1}`
 //!   (for a single column, the elimination basis that gives the same gain),
 //!   recording every pivot it divides by as a validity condition.
@@ -13,9 +21,10 @@
 //! docs/design.md explains why the semi-inverse must be Moore–Penrose: the
 //! paper's `P^T` with a non-normalized `P` does not place the poles.
 
-pub mod exact;
 pub mod float;
-pub mod rational;
+pub mod q;
+pub mod rational_function;
+pub mod scalar;
 
 use std::fmt;
 

@@ -14,7 +14,7 @@
 //! a double rounding that can differ from the nearest f32 by one ulp in a
 //! tie, far below anything the simulation shows).
 
-use crate::linalg::rational::to_f64_nearest;
+use crate::linalg::scalar::to_f64_nearest;
 use rug::Rational;
 use std::fmt;
 

@@ -28,7 +28,8 @@
 //! outputs' units, so that each printed std is the error per unit of
 //! measurement noise (nothing about the sensor is assumed).
 
-use crate::linalg::rational::{self, QMatrix};
+use crate::linalg::q::{self, QMatrix};
+use crate::linalg::scalar;
 use nalgebra::DMatrix;
 use rug::Rational;
 
@@ -68,7 +69,7 @@ impl MeasurementNoise {
         let largest = stds.iter().max().expect("not empty");
         let uniform = stds.iter().all(|s| s == largest);
         MeasurementNoise {
-            sigma: rational::to_f64_nearest(largest),
+            sigma: scalar::to_f64_nearest(largest),
             source: if uniform {
                 NoiseSource::Spec
             } else {
@@ -175,7 +176,7 @@ fn spectral_norm(m: &QMatrix) -> f64 {
                 .collect()
         })
         .collect();
-    let norm = crate::place::to_f64(&scaled).singular_values().max();
+    let norm = crate::linalg::q::to_f64(&scaled).singular_values().max();
     // 2^exponent in f64 by steps that cannot overflow before the end.
     let mut out = norm;
     let mut e = exponent;
@@ -206,12 +207,12 @@ fn is_zero(m: &QMatrix) -> bool {
 /// passed exactly through [`super::gains::exact_from_f64`]).
 pub fn analyze(a: &QMatrix, c: &QMatrix, l: &QMatrix) -> Conditioning {
     let n = a.len();
-    let f = rational::add(a, &rational::mul(l, c));
+    let f = q::add(a, &q::mul(l, c));
     let gain_norm = spectral_norm(l);
     let gain_max = l
         .iter()
         .flatten()
-        .map(|x| rational::to_f64_nearest(x).abs())
+        .map(|x| scalar::to_f64_nearest(x).abs())
         .fold(0.0, f64::max);
 
     // Transient: stop at an exact zero power, once the norm has fallen a
@@ -220,7 +221,7 @@ pub fn analyze(a: &QMatrix, c: &QMatrix, l: &QMatrix) -> Conditioning {
     let (mut peak, mut peak_step, mut nilpotent_at) = (1.0f64, 0usize, None);
     let mut horizon = 0;
     for k in 1..=MAX_HORIZON {
-        power = rational::mul(&f, &power);
+        power = q::mul(&f, &power);
         horizon = k;
         if is_zero(&power) {
             nilpotent_at = Some(k);
@@ -247,9 +248,9 @@ pub fn analyze(a: &QMatrix, c: &QMatrix, l: &QMatrix) -> Conditioning {
         }
     }
 
-    let noise_gain = lyapunov(&f, &rational::mul(l, &rational::transpose(l))).map(|p| {
+    let noise_gain = lyapunov(&f, &q::mul(l, &q::transpose(l))).map(|p| {
         (0..n)
-            .map(|i| rational::to_f64_nearest(&p[i][i]).max(0.0).sqrt())
+            .map(|i| scalar::to_f64_nearest(&p[i][i]).max(0.0).sqrt())
             .collect()
     });
     Conditioning {
@@ -305,15 +306,15 @@ pub fn lyapunov(f: &QMatrix, q: &QMatrix) -> Option<QMatrix> {
         .map(|i| (0..n).map(|j| sol[idx(i, j)].clone()).collect())
         .collect();
     // Check exactly, and that P is a covariance (diagonal ≥ 0).
-    let fp = rational::mul(&rational::mul(f, &p), &rational::transpose(f));
-    let back = rational::add(&fp, q);
+    let fp = q::mul(&q::mul(f, &p), &q::transpose(f));
+    let back = q::add(&fp, q);
     if back != p || (0..n).any(|i| p[i][i] < 0) {
         return None;
     }
     // A stable F gives a positive semidefinite P; an unstable one can still
     // solve the equation, with an indefinite P. Cholesky-like check in f64
     // is enough to tell (the entries are exact; their sign pattern decides).
-    let pf: DMatrix<f64> = crate::place::to_f64(&p);
+    let pf: DMatrix<f64> = crate::linalg::q::to_f64(&p);
     if pf
         .symmetric_eigenvalues()
         .iter()

@@ -11,30 +11,22 @@
 //! the tests package checks that on the simulation itself.
 
 use crate::algebra::{RationalFunction, Ring};
-use crate::epp::{self, PoleBlock};
-use crate::linalg::exact::ExactBackend;
-use crate::linalg::rational::QMatrix;
-use crate::linalg::Backend;
-use crate::place::{self, ExactSystem, PlaceError};
-use crate::spec::Synthesis;
+use crate::epp::PoleBlock;
+use crate::linalg::q::QMatrix;
+use crate::linalg::rational_function::ExactBackend;
+use crate::place::{self, PlaceError};
+use crate::system::{self, ExactSystem};
 use rug::Rational;
 
 /// The exact gain (`L`, n×m, or `K`, m×n) placing `poles` for `sys`.
 pub fn exact_gain(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> Result<QMatrix, String> {
-    place::check_levels(sys).map_err(|e| e.to_string())?;
+    system::check_levels(sys).map_err(|e| e.to_string())?;
     if place::needs_polynomial(sys, poles) {
         return place::polynomial_gain(sys, &place::charpoly_of(poles)).map_err(|e| e.to_string());
     }
     let ring = Ring::new::<&str>(&[]).map_err(|e| e.to_string())?;
     let mut be = ExactBackend::new(&ring);
-    let (a0, b0) = sys.level_zero();
     let k = |q: &Rational| RationalFunction::constant(&ring, q.clone());
-    let to_m = |m: &QMatrix| {
-        let rows = m.len();
-        let cols = m.first().map_or(0, Vec::len);
-        be.from_fn(rows, cols, &mut |i, j| k(&m[i][j]))
-    };
-    let (a0, b0) = (to_m(&a0), to_m(&b0));
     let poles: Vec<PoleBlock<RationalFunction>> = poles
         .iter()
         .map(|p| match p {
@@ -45,23 +37,18 @@ pub fn exact_gain(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> Result<QM
             },
         })
         .collect();
-    let dec = epp::decompose(&mut be, &a0, &b0, &poles).map_err(|e| e.to_string())?;
+    let solved = sys
+        .to_backend(&be, k)
+        .decompose(&mut be, &poles)
+        .map_err(|e| e.to_string())?;
     if let Some(e) = be.error() {
         return Err(format!("engine: {e}"));
     }
-    let g = match sys.synthesis {
-        Synthesis::Observer => be.transpose(&dec.gain_t),
-        Synthesis::Controller => dec.gain_t,
-    };
-    let (rows, cols) = be.shape(&g);
-    (0..rows)
-        .map(|i| {
-            (0..cols)
-                .map(|j| {
-                    be.entry(&g, i, j)
-                        .eval_rational(&[])
-                        .map_err(|e| format!("engine: {e}"))
-                })
+    system::rows(&be, &solved.gain)
+        .iter()
+        .map(|row| {
+            row.iter()
+                .map(|x| x.eval_rational(&[]).map_err(|e| format!("engine: {e}")))
                 .collect()
         })
         .collect()

@@ -55,9 +55,10 @@ pub mod plot;
 pub use arith::Scalar;
 pub use plant::{BodyParams, RigidBody};
 
-use crate::linalg::rational::QMatrix;
-use crate::place::{self, ExactSystem, NumericPoles};
+use crate::linalg::q::QMatrix;
+use crate::place::{self, NumericPoles};
 use crate::spec::{Spec, Synthesis};
+use crate::system::{self, ExactSystem};
 use observer::Observer;
 use plant::LinearPlant;
 use rug::Rational;
@@ -318,7 +319,7 @@ impl Channel {
             ExactSystem::for_f64(spec, &values).map_err(|e| input(Some(&e.key), e.message))?;
         let b = match spec.inputs() {
             Some(inputs) => Some(
-                place::eval_matrix(&inputs.b, &values, "system.B")
+                system::eval_matrix(&inputs.b, &values, "system.B")
                     .map_err(|e| input(Some(&e.key), e.message))?,
             ),
             None => None,
@@ -360,7 +361,7 @@ impl Channel {
                     .iter()
                     .map(|r| {
                         r.iter()
-                            .map(crate::linalg::rational::to_f64_nearest)
+                            .map(crate::linalg::scalar::to_f64_nearest)
                             .collect()
                     })
                     .collect();
@@ -676,7 +677,7 @@ impl Draws {
         {
             let stds = |v: &[Rational]| -> Vec<f64> {
                 v.iter()
-                    .map(crate::linalg::rational::to_f64_nearest)
+                    .map(crate::linalg::scalar::to_f64_nearest)
                     .collect()
             };
             let measurement = channels
@@ -784,7 +785,7 @@ fn record<S: Scalar, T: Scalar>(k: usize, truth: &[T], est: &[S]) -> Step {
         .map(|(t, e)| {
             let (tf, ef) = (t.to_f64(), e.to_f64());
             if tf.is_finite() && ef.is_finite() {
-                crate::linalg::rational::to_f64_nearest(&(t.to_rational() - e.to_rational()))
+                crate::linalg::scalar::to_f64_nearest(&(t.to_rational() - e.to_rational()))
             } else {
                 // An overflowed float estimate: its error is not a number.
                 tf - ef

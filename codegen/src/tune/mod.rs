@@ -26,9 +26,12 @@ pub mod optimize;
 pub mod riccati;
 pub mod write;
 
-use crate::linalg::rational::{self, QMatrix};
-use crate::place::{self, ExactSystem, NumericPoles};
+use crate::linalg::q::to_f64;
+use crate::linalg::q::{self, QMatrix};
+use crate::linalg::scalar;
+use crate::place::{self, NumericPoles};
 use crate::spec::{Spec, Synthesis};
+use crate::system::{self, EvalFailure, ExactSystem, Values};
 use nalgebra::{Complex, DMatrix};
 use rug::{Integer, Rational};
 use std::fmt;
@@ -90,7 +93,7 @@ fn diag(v: &[Rational]) -> QMatrix {
 
 impl NoiseProblem {
     /// The problem of `spec` at `values` (the parameters in order, exact).
-    pub fn from_spec(spec: &Spec, values: &place::Values) -> Result<NoiseProblem, TuneError> {
+    pub fn from_spec(spec: &Spec, values: &Values) -> Result<NoiseProblem, TuneError> {
         let line = |key: &str| {
             spec.line_of(key)
                 .map(|l| format!(":{l}"))
@@ -110,7 +113,7 @@ impl NoiseProblem {
                 spec.path.display()
             )));
         };
-        let at = |e: place::EvalFailure| {
+        let at = |e: EvalFailure| {
             TuneError::Input(format!(
                 "{}{}: key `{}`: {}",
                 spec.path.display(),
@@ -122,13 +125,13 @@ impl NoiseProblem {
         let sys = ExactSystem::for_f64(spec, values).map_err(at)?;
         let n = spec.n();
         let g = match &noise.process_input {
-            Some(g) => place::eval_matrix(g, values, "noise.process_input").map_err(at)?,
+            Some(g) => system::eval_matrix(g, values, "noise.process_input").map_err(at)?,
             None => (0..n)
                 .map(|i| (0..n).map(|j| Rational::from(u32::from(i == j))).collect())
                 .collect(),
         };
         let w = diag(&noise.process);
-        let q = rational::mul(&rational::mul(&g, &w), &rational::transpose(&g));
+        let q = q::mul(&q::mul(&g, &w), &q::transpose(&g));
         Ok(NoiseProblem {
             sys,
             g,
@@ -158,7 +161,7 @@ impl NoiseProblem {
 /// √(P_ii) of an exact covariance, in f64.
 pub fn stds(p: &QMatrix) -> Vec<f64> {
     (0..p.len())
-        .map(|i| rational::to_f64_nearest(&p[i][i]).max(0.0).sqrt())
+        .map(|i| scalar::to_f64_nearest(&p[i][i]).max(0.0).sqrt())
         .collect()
 }
 
@@ -184,11 +187,7 @@ pub struct Kalman {
 /// The eigenvalues of an exact matrix, sorted (descending real part, then
 /// imaginary part), conjugates adjacent with the positive part first.
 pub fn eigenvalues(f: &QMatrix) -> Vec<Complex<f64>> {
-    let mut ev: Vec<Complex<f64>> = place::to_f64(f)
-        .complex_eigenvalues()
-        .iter()
-        .copied()
-        .collect();
+    let mut ev: Vec<Complex<f64>> = to_f64(f).complex_eigenvalues().iter().copied().collect();
     ev.sort_by(|a, b| {
         b.re.partial_cmp(&a.re)
             .unwrap_or(std::cmp::Ordering::Equal)
@@ -199,10 +198,10 @@ pub fn eigenvalues(f: &QMatrix) -> Vec<Complex<f64>> {
 
 /// The verified steady-state Kalman predictor of `problem`.
 pub fn kalman(problem: &NoiseProblem) -> Result<Kalman, TuneError> {
-    let a = place::to_f64(&problem.sys.a);
-    let c = place::to_f64(&problem.sys.io);
-    let q = place::to_f64(&problem.q);
-    let r = place::to_f64(&problem.r);
+    let a = to_f64(&problem.sys.a);
+    let c = to_f64(&problem.sys.io);
+    let q = to_f64(&problem.q);
+    let r = to_f64(&problem.r);
     let sol = riccati::solve_dare(&a, &c, &q, &r).map_err(|e| TuneError::Job(e.to_string()))?;
     let refined = riccati::refine_exact(
         &problem.sys.a,
@@ -241,7 +240,7 @@ pub fn ackermann(a: &QMatrix, c: &QMatrix, coefficients: &[Rational]) -> Option<
     let col = |v: &Vec<Rational>| -> QMatrix { v.iter().map(|x| vec![x.clone()]).collect() };
     let mut v: Vec<Rational> = s.clone();
     for k in (0..n).rev() {
-        let av = rational::mul(a, &col(&v));
+        let av = q::mul(a, &col(&v));
         v = av
             .into_iter()
             .zip(&s)
@@ -264,7 +263,7 @@ pub fn ackermann_vector(a: &QMatrix, c: &QMatrix) -> Option<Vec<Rational>> {
     let mut rows: QMatrix = vec![c[0].clone()];
     for _ in 1..n {
         let last = rows.last().cloned().unwrap_or_default();
-        let next = rational::mul(&vec![last], a)
+        let next = q::mul(&vec![last], a)
             .into_iter()
             .next()
             .unwrap_or_default();
@@ -280,7 +279,7 @@ pub fn pole_set_gain(
     spec: &Spec,
     problem: &NoiseProblem,
     index: usize,
-    values: &place::Values,
+    values: &Values,
 ) -> Result<Result<QMatrix, String>, TuneError> {
     let set = &spec.pole_sets[index];
     let one_output = problem.m() == 1;
@@ -310,7 +309,7 @@ pub fn pole_set_gain(
                     crate::epp::PoleBlock::Pair { re, im } => pairs.push((re.clone(), im.clone())),
                 }
             }
-            rational::poly_from_roots(&reals, &pairs)
+            q::poly_from_roots(&reals, &pairs)
         }
     };
     Ok(ackermann(&problem.sys.a, &problem.sys.io, &coefficients)
@@ -348,7 +347,7 @@ pub fn evaluate(
     spec: &Spec,
     problem: &NoiseProblem,
     kalman: &Kalman,
-    values: &place::Values,
+    values: &Values,
 ) -> Result<Vec<(String, SetOutcome)>, TuneError> {
     let mut out = Vec::new();
     for (i, set) in spec.pole_sets.iter().enumerate() {
@@ -516,7 +515,7 @@ pub fn recommend(problem: &NoiseProblem, kalman: &Kalman) -> Vec<Recommendation>
             .chunks(2)
             .map(|c| (c[0].clone(), c[1].clone()))
             .collect();
-        rational::poly_from_roots(&v[..n_real], &pairs)
+        q::poly_from_roots(&v[..n_real], &pairs)
     };
     let near_kalman = |std: &[f64]| variance_penalty(std, &kalman.std) <= TARGET_PENALTY;
     if let Some(Rounded {
@@ -568,7 +567,7 @@ pub fn recommend(problem: &NoiseProblem, kalman: &Kalman) -> Vec<Recommendation>
     if !real {
         if let Some(best) = optimize::best_real(problem, kalman) {
             let raw: Vec<Rational> = best.iter().map(|x| optimize::exact(*x)).collect();
-            let from_roots = |v: &[Rational]| rational::poly_from_roots(v, &[]);
+            let from_roots = |v: &[Rational]| q::poly_from_roots(v, &[]);
             let optimum = measure_coefficients(problem, &from_roots(&raw))
                 .map(|(_, std)| optimize::cost_of_std(&std, &kalman.std));
             let close = |std: &[f64]| {
@@ -635,7 +634,7 @@ pub fn exact_decimal(q: &Rational) -> String {
 fn list(v: &[Rational]) -> String {
     let parts: Vec<String> = v
         .iter()
-        .map(|x| format!("{:.4e}", rational::to_f64_nearest(x)))
+        .map(|x| format!("{:.4e}", scalar::to_f64_nearest(x)))
         .collect();
     parts.join(", ")
 }
@@ -659,9 +658,9 @@ pub struct TuneReport {
 
 /// Runs `tune` on a loaded spec at `values` (parameters and run-time
 /// symbols given with `--set`).
-pub fn tune(spec: &Spec, values: &place::Values) -> Result<TuneReport, TuneError> {
+pub fn tune(spec: &Spec, values: &Values) -> Result<TuneReport, TuneError> {
     let problem = NoiseProblem::from_spec(spec, values)?;
-    place::check_levels(&problem.sys).map_err(|e| {
+    system::check_levels(&problem.sys).map_err(|e| {
         // Where `place` reports an unobservable pair: the matrix C.
         let line = spec
             .line_of("system.C")
@@ -677,15 +676,15 @@ pub fn tune(spec: &Spec, values: &place::Values) -> Result<TuneReport, TuneError
     let recommended = recommend(&problem, &kalman);
     let closed_form = closed_form::recognize(spec).and_then(|di| {
         let eval = |e: &crate::algebra::expr::Expr| {
-            place::eval_matrix(&[vec![e.clone()]], values, "closed form")
+            system::eval_matrix(&[vec![e.clone()]], values, "closed form")
                 .ok()
-                .map(|m| rational::to_f64_nearest(&m[0][0]))
+                .map(|m| scalar::to_f64_nearest(&m[0][0]))
         };
         let (t, g1, g2) = (eval(&di.t)?, eval(&di.g1)?, eval(&di.g2)?);
-        let sv = rational::to_f64_nearest(&problem.measurement_std[0]);
-        let sw = rational::to_f64_nearest(&problem.process_std[0]);
+        let sv = scalar::to_f64_nearest(&problem.measurement_std[0]);
+        let sw = scalar::to_f64_nearest(&problem.process_std[0]);
         let l = closed_form::gain(t, g1, g2, sv, sw)?;
-        let numeric = place::to_f64(&kalman.gain);
+        let numeric = to_f64(&kalman.gain);
         let diff = (0..2)
             .map(|i| ((l[i] - numeric[(i, 0)]) / numeric[(i, 0)]).abs())
             .fold(0.0, f64::max);
@@ -703,11 +702,11 @@ pub fn tune(spec: &Spec, values: &place::Values) -> Result<TuneReport, TuneError
 /// The gain as f64 rows.
 pub fn gain_rows(l: &QMatrix) -> Vec<Vec<f64>> {
     l.iter()
-        .map(|r| r.iter().map(rational::to_f64_nearest).collect())
+        .map(|r| r.iter().map(scalar::to_f64_nearest).collect())
         .collect()
 }
 
 /// Used by the f64 optimizer: DMatrix of an exact matrix.
 pub(crate) fn f64_matrix(m: &QMatrix) -> DMatrix<f64> {
-    place::to_f64(m)
+    to_f64(m)
 }

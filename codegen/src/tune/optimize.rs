@@ -24,7 +24,7 @@
 //! of J at the rounded result, which is what is reported.
 
 use super::{Kalman, NoiseProblem};
-use crate::linalg::rational::{self, QMatrix};
+use crate::linalg::q::{self, QMatrix};
 use nalgebra::DMatrix;
 use rug::Rational;
 
@@ -82,7 +82,7 @@ impl RealPoleCost {
         }
         let mut w: Vec<QMatrix> = vec![s.iter().map(|x| vec![x.clone()]).collect()];
         for j in 1..=n {
-            let next = rational::mul(&am_i, &w[j - 1]);
+            let next = q::mul(&am_i, &w[j - 1]);
             w.push(next);
         }
         Some(RealPoleCost {

@@ -39,8 +39,9 @@
 //! reported Kalman figures are P₁'s; the agreement figures are
 //! max|P_L − P₁|/P₁ on the diagonal and ‖L − L₁‖/‖L₁‖.
 
-use crate::linalg::rational::{self, QMatrix};
-use crate::place::to_f64;
+use crate::linalg::q::to_f64;
+use crate::linalg::q::{self, QMatrix};
+use crate::linalg::scalar;
 use crate::simulate::conditioning::lyapunov;
 use nalgebra::DMatrix;
 use rug::{Integer, Rational};
@@ -199,9 +200,9 @@ pub fn error_covariance(
     r: &QMatrix,
     l: &QMatrix,
 ) -> Option<QMatrix> {
-    let f = rational::add(a, &rational::mul(l, c));
-    let lrl = rational::mul(&rational::mul(l, r), &rational::transpose(l));
-    lyapunov(&f, &rational::add(q, &lrl))
+    let f = q::add(a, &q::mul(l, c));
+    let lrl = q::mul(&q::mul(l, r), &q::transpose(l));
+    lyapunov(&f, &q::add(q, &lrl))
 }
 
 /// `x` rounded to a dyadic rational with about `bits` significant bits
@@ -274,10 +275,10 @@ pub fn inverse(m: &QMatrix) -> Option<QMatrix> {
 /// The exact Newton (Hewer) update of a gain from its covariance:
 /// L₁ = −A P Cᵀ (C P Cᵀ + R)⁻¹.
 pub fn newton_gain(a: &QMatrix, c: &QMatrix, r: &QMatrix, p: &QMatrix) -> Option<QMatrix> {
-    let ct = rational::transpose(c);
-    let s = rational::add(&rational::mul(&rational::mul(c, p), &ct), r);
-    let apc = rational::mul(&rational::mul(a, p), &ct);
-    let g = rational::mul(&apc, &inverse(&s)?);
+    let ct = q::transpose(c);
+    let s = q::add(&q::mul(&q::mul(c, p), &ct), r);
+    let apc = q::mul(&q::mul(a, p), &ct);
+    let g = q::mul(&apc, &inverse(&s)?);
     Some(
         g.into_iter()
             .map(|row| row.into_iter().map(|x| -x).collect())
@@ -330,7 +331,7 @@ pub fn refine_exact(
             if p1[i][i] == 0 {
                 0.0
             } else {
-                rational::to_f64_nearest(&(Rational::from(&p0[i][i] - &p1[i][i]) / &p1[i][i])).abs()
+                scalar::to_f64_nearest(&(Rational::from(&p0[i][i] - &p1[i][i]) / &p1[i][i])).abs()
             }
         })
         .fold(0.0, f64::max);
@@ -359,18 +360,15 @@ pub fn riccati_recursion_exact(
     p0: &QMatrix,
     steps: usize,
 ) -> Option<QMatrix> {
-    let at = rational::transpose(a);
-    let ct = rational::transpose(c);
+    let at = q::transpose(a);
+    let ct = q::transpose(c);
     let mut p = p0.clone();
     for _ in 0..steps {
-        let apc = rational::mul(&rational::mul(a, &p), &ct);
-        let s = rational::add(&rational::mul(&rational::mul(c, &p), &ct), r);
-        let corr = rational::mul(
-            &rational::mul(&apc, &inverse(&s)?),
-            &rational::transpose(&apc),
-        );
-        let apa = rational::mul(&rational::mul(a, &p), &at);
-        p = rational::add(&apa, q)
+        let apc = q::mul(&q::mul(a, &p), &ct);
+        let s = q::add(&q::mul(&q::mul(c, &p), &ct), r);
+        let corr = q::mul(&q::mul(&apc, &inverse(&s)?), &q::transpose(&apc));
+        let apa = q::mul(&q::mul(a, &p), &at);
+        p = q::add(&apa, q)
             .into_iter()
             .zip(corr)
             .map(|(row, crow)| row.into_iter().zip(crow).map(|(x, y)| x - y).collect())
@@ -432,7 +430,7 @@ mod tests {
         // the recursion's own 1e-30 convergence, far below 1e-20.
         for (i, (refined_row, row)) in refined.p.iter().zip(&p).enumerate() {
             let d = Rational::from(&refined_row[i] - &row[i]).abs();
-            let rel = rational::to_f64_nearest(&d) / rational::to_f64_nearest(&row[i]);
+            let rel = scalar::to_f64_nearest(&d) / scalar::to_f64_nearest(&row[i]);
             assert!(rel < 1e-20, "state {i}: {rel}");
             // The refinement never goes below the optimum (Hewer: P₁ ≥ P*),
             // and the recursion from 0 approaches it from below.

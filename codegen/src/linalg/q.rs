@@ -1,45 +1,19 @@
-//! Dense matrices over Q (`rug::Rational`), for exact checks at numeric
-//! parameter values: the rank of the Kalman matrix (no tolerance needed) and
-//! the characteristic polynomial of `A + L C` with the f64 gain taken exactly.
+//! Dense matrices over Q (`rug::Rational`), for exact work at numeric
+//! parameter values: the rank of the Kalman matrix (no tolerance needed), the
+//! characteristic polynomial of `A + L C` with the f64 gain taken exactly,
+//! the covariance recursions of `tune` and `simulate`.
 
+use nalgebra::DMatrix;
 use rug::Rational;
 
 /// A dense row-major matrix over Q.
 pub type QMatrix = Vec<Vec<Rational>>;
 
-/// The f64 nearest to `q` (ties to even), unlike `Rational::to_f64`, which
-/// truncates toward zero. Correct rounding is what lets tests speak of errors
-/// in ulps.
-pub fn to_f64_nearest(q: &Rational) -> f64 {
-    let t = q.to_f64();
-    if t.is_nan() || Rational::from_f64(t).is_some_and(|r| r == *q) {
-        return t;
-    }
-    if t.is_infinite() {
-        return t;
-    }
-    let away = if *q > 0 { t.next_up() } else { t.next_down() };
-    let Some(away_q) = Rational::from_f64(away) else {
-        // `t` is ±f64::MAX: beyond it by half an ulp or more rounds to infinity.
-        let half_ulp =
-            Rational::from_f64(f64::MAX - f64::MAX.next_down()).unwrap_or_default() / 2u32;
-        let excess = (q - Rational::from_f64(t).unwrap_or_default()).abs();
-        return if excess >= half_ulp { away } else { t };
-    };
-    let t_q = Rational::from_f64(t).unwrap_or_default();
-    let to_t = Rational::from(q - &t_q).abs();
-    let to_away = Rational::from(&away_q - q).abs();
-    match to_t.cmp(&to_away) {
-        std::cmp::Ordering::Less => t,
-        std::cmp::Ordering::Greater => away,
-        std::cmp::Ordering::Equal => {
-            if t.to_bits() & 1 == 0 {
-                t
-            } else {
-                away
-            }
-        }
-    }
+/// `a` rounded to f64, each entry to the nearest.
+pub fn to_f64(a: &QMatrix) -> DMatrix<f64> {
+    let rows = a.len();
+    let cols = a.first().map_or(0, Vec::len);
+    DMatrix::from_fn(rows, cols, |i, j| super::scalar::to_f64_nearest(&a[i][j]))
 }
 
 /// `a · b`.
@@ -210,65 +184,9 @@ pub fn null_space(a: &QMatrix) -> Vec<Vec<Rational>> {
         .collect()
 }
 
-/// `q` written exactly: as a decimal when it has a finite one (its
-/// denominator is 2^a 5^b: `0.1`, `-0.00113`, `12.5`, `3`), else as `p/q`.
-/// Both read back to the same rational in the spec syntax.
-pub fn exact_decimal(q: &Rational) -> String {
-    let den = q.denom().clone();
-    let mut d = den.clone();
-    let (mut twos, mut fives) = (0u32, 0u32);
-    while d.is_divisible_u(2) {
-        d /= 2u32;
-        twos += 1;
-    }
-    while d.is_divisible_u(5) {
-        d /= 5u32;
-        fives += 1;
-    }
-    if d != 1 {
-        return q.to_string();
-    }
-    let digits = twos.max(fives);
-    let scaled = Rational::from(q * rug::Integer::from(rug::Integer::u_pow_u(10, digits)));
-    let n = scaled.numer().clone();
-    let neg = n < 0;
-    let s = n.abs().to_string();
-    let d = digits as usize;
-    let body = if d == 0 {
-        s
-    } else if s.len() > d {
-        format!("{}.{}", &s[..s.len() - d], &s[s.len() - d..])
-    } else {
-        format!("0.{}{s}", "0".repeat(d - s.len()))
-    };
-    if neg {
-        format!("-{body}")
-    } else {
-        body
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn exact_decimals_read_back() {
-        for (text, shown) in [
-            ("0.1", "0.1"),
-            ("-0.00113", "-0.00113"),
-            ("12.5", "12.5"),
-            ("3", "3"),
-            ("1/3", "1/3"),
-            ("-7/40", "-0.175"),
-            ("238845", "238845"),
-        ] {
-            let q = crate::spec::parse_constant(text).unwrap();
-            let s = exact_decimal(&q);
-            assert_eq!(s, shown);
-            assert_eq!(crate::spec::parse_constant(&s).unwrap(), q);
-        }
-    }
 
     fn q(n: i64) -> Rational {
         Rational::from(n)
@@ -290,23 +208,6 @@ mod tests {
         // (z - 1)(z - 2)(z^2 - 2z + 5)
         let c = poly_from_roots(&[q(1), q(2)], &[(q(1), q(2))]);
         assert_eq!(c, vec![q(10), q(-19), q(13), q(-5)]);
-    }
-
-    #[test]
-    fn nearest_rounding() {
-        let third = Rational::from((1, 3));
-        assert_eq!(to_f64_nearest(&third), 1.0 / 3.0);
-        assert_eq!(to_f64_nearest(&-third), -1.0 / 3.0);
-        let tenth = Rational::from((1, 10));
-        assert_eq!(to_f64_nearest(&tenth), 0.1);
-        // 2/3 truncates to the f64 below; nearest is the one above.
-        let two_thirds = Rational::from((2, 3));
-        assert_eq!(to_f64_nearest(&two_thirds), 2.0 / 3.0);
-        // Halfway between 1 and 1 + 2^-52 goes to even (1).
-        let half = Rational::from(1) + Rational::from((1, 1u64 << 53));
-        assert_eq!(to_f64_nearest(&half), 1.0);
-        let big = Rational::from_f64(f64::MAX).unwrap() * 2u32;
-        assert_eq!(to_f64_nearest(&big), f64::INFINITY);
     }
 
     #[test]

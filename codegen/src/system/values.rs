@@ -1,0 +1,139 @@
+//! The spec's system at exact parameter values: every entry evaluated over
+//! Q, refused with its key when it cannot be (a pole of the entry, a value
+//! too large to compute with, no faithful f64 image for an f64 command).
+
+use super::ExactSystem;
+use crate::algebra::expr::Expr;
+use crate::linalg::q::QMatrix;
+use crate::linalg::scalar;
+use crate::spec::{Spec, Synthesis};
+use rug::Rational;
+
+/// A spec entry that could not be evaluated at the numeric values.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct EvalFailure {
+    /// Dotted key of the entry, e.g. `system.A[1][3]` (0-based indices, as
+    /// the spec module's keys).
+    pub key: String,
+    /// The TOML key whose line locates it.
+    pub table_key: String,
+    pub message: String,
+}
+
+/// The symbol table of a numeric evaluation: names and exact values.
+pub type Values = [(String, Rational)];
+
+/// Exact value of an entry at `values`, refused (before any work) when its
+/// size could exceed [`crate::spec::MAX_CONSTANT_BITS`]: the loader bounds
+/// each expression and each value separately, but a large value raised to a
+/// large power in an entry (`(h^1000)^4` with a 10^5-bit `h`) would need
+/// gigabytes.
+pub fn eval_entry(e: &Expr, values: &Values) -> Result<Rational, crate::algebra::expr::EvalError> {
+    let limit = crate::spec::MAX_CONSTANT_BITS;
+    let bits = e.value_bits_bound(&|name| {
+        values
+            .iter()
+            .find(|(n, _)| n == name)
+            .map_or(0, |(_, v)| crate::algebra::expr::rational_bits(v))
+    });
+    if bits > limit {
+        return Err(crate::algebra::expr::EvalError::TooLarge { bits, limit });
+    }
+    e.eval_rational(&|name| {
+        values
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.clone())
+    })
+}
+
+/// The matrix `m` at exact `values`; errors name the entry's key (`key[i][j]`).
+pub fn eval_matrix(m: &[Vec<Expr>], values: &Values, key: &str) -> Result<QMatrix, EvalFailure> {
+    super::map_entries(m, |i, j, e| {
+        eval_entry(e, values).map_err(|err| EvalFailure {
+            key: format!("{key}[{i}][{j}]"),
+            table_key: key.to_string(),
+            message: format!(
+                "row {}, column {}: `{e}` cannot be evaluated at the given values: {err}",
+                i + 1,
+                j + 1
+            ),
+        })
+    })
+}
+
+/// Why `q` has no faithful f64 image, or `None` when it has one: it rounds
+/// to a finite number and, unless it is zero, to a normal one (a subnormal
+/// keeps fewer than 53 significant bits, so the f64 path would start with a
+/// relative error far above one rounding).
+pub fn not_representable_in_f64(q: &Rational) -> Option<&'static str> {
+    let x = scalar::to_f64_nearest(q);
+    if !x.is_finite() {
+        Some("its magnitude exceeds the largest f64 (about 1.8e308)")
+    } else if *q != 0 && x.abs() < f64::MIN_POSITIVE {
+        Some("it is nonzero and below the smallest normal f64 (about 2.2e-308)")
+    } else {
+        None
+    }
+}
+
+impl ExactSystem {
+    /// The spec's system at exact parameter values, for a command that
+    /// computes in f64 (`place`, `simulate`, `tune`, the conditioning note):
+    /// every parameter value and every matrix entry must have a faithful f64
+    /// image. Without this check a value such as `1e400` reached the f64
+    /// decomposition as infinity and surfaced as a rank loss or a NaN.
+    /// `derive` and `generate` work exactly and use [`ExactSystem::from_spec`].
+    pub fn for_f64(spec: &Spec, values: &Values) -> Result<ExactSystem, EvalFailure> {
+        for (name, q) in values {
+            if let Some(why) = not_representable_in_f64(q) {
+                return Err(EvalFailure {
+                    key: format!("values.{name}"),
+                    table_key: "values".into(),
+                    message: format!(
+                        "the value of `{name}` is not representable in f64: {why}; \
+                         the numeric commands compute in f64 (`derive` and `generate` are exact)"
+                    ),
+                });
+            }
+        }
+        let sys = ExactSystem::from_spec(spec, values)?;
+        let key = match spec.synthesis {
+            Synthesis::Observer => "system.C",
+            Synthesis::Controller => "system.B",
+        };
+        for (m, key) in [(&sys.a, "system.A"), (&sys.io, key)] {
+            for (i, row) in m.iter().enumerate() {
+                for (j, q) in row.iter().enumerate() {
+                    if let Some(why) = not_representable_in_f64(q) {
+                        return Err(EvalFailure {
+                            key: format!("{key}[{i}][{j}]"),
+                            table_key: key.to_string(),
+                            message: format!(
+                                "row {}, column {}: the entry's value at the given values is not \
+                                 representable in f64: {why}",
+                                i + 1,
+                                j + 1
+                            ),
+                        });
+                    }
+                }
+            }
+        }
+        Ok(sys)
+    }
+
+    /// The spec's system at exact parameter values.
+    pub fn from_spec(spec: &Spec, values: &Values) -> Result<ExactSystem, EvalFailure> {
+        let a = eval_matrix(&spec.a, values, "system.A")?;
+        let io = match spec.synthesis {
+            Synthesis::Observer => eval_matrix(spec.io(), values, "system.C")?,
+            Synthesis::Controller => eval_matrix(spec.io(), values, "system.B")?,
+        };
+        Ok(ExactSystem {
+            synthesis: spec.synthesis,
+            a,
+            io,
+        })
+    }
+}
