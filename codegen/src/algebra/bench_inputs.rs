@@ -13,6 +13,7 @@
 //! `gcd` and `cancel` have two expressions (a, b / numerator, denominator);
 //! `sum` has numerator and denominator lines alternating.
 
+use super::splitmix::SplitMix64;
 use super::{AlgebraError, Poly, RationalFunction, Ring};
 use std::sync::Arc;
 
@@ -91,20 +92,12 @@ impl Prepared {
     }
 }
 
-/// splitmix64: tiny, seedable, identical everywhere.
-struct Rng(u64);
+/// Benchmark inputs drawn from splitmix64, identical everywhere.
+struct Rng(SplitMix64);
 
 impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
     fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
+        self.0.next_u64() % n
     }
 
     fn coeff(&mut self) -> i64 {
@@ -294,7 +287,7 @@ pub fn cases() -> Vec<Case> {
         }
     }
     // Dense random pairs with a known common factor: a = f·g, b = f·h.
-    let mut rng = Rng(20240601);
+    let mut rng = Rng(SplitMix64(20240601));
     for (n, df, dg, density) in [(4, 3, 3, 100), (5, 3, 4, 60), (6, 4, 4, 25), (7, 4, 4, 15)] {
         let ring = Ring::new(&vars(n)).expect("valid names");
         let f = random_poly(&ring, &mut rng, df, density);

@@ -31,6 +31,7 @@ mod print;
 mod rational;
 mod ring;
 mod ring_change;
+pub(crate) mod splitmix;
 
 #[cfg(test)]
 mod tests;

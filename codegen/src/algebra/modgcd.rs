@@ -18,6 +18,7 @@
 
 use super::poly::{heap_quotient, DivisionCoefficients, Poly};
 use super::ring::{Ring, LEX_MASK};
+use super::splitmix::SplitMix64;
 use rug::Integer;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -280,17 +281,13 @@ struct Ctx<'a> {
     p: u64,
     /// Upper bounds of the gcd's degree in each ring variable.
     bounds: &'a [u32],
-    rng: u64,
+    rng: SplitMix64,
 }
 
 impl Ctx<'_> {
     fn point(&mut self) -> u64 {
-        // splitmix64 with a fixed seed: reproducible and well spread.
-        self.rng = self.rng.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.rng;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        (z ^ (z >> 31)) % (self.p - 1) + 1
+        // A fixed seed: reproducible and well spread.
+        self.rng.next_u64() % (self.p - 1) + 1
     }
 
     /// Monic (lexicographic) gcd of `a` and `b` modulo p in the variables
@@ -463,7 +460,7 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
         ring,
         p,
         bounds: &[],
-        rng: 0x5eed,
+        rng: SplitMix64(0x5eed),
     };
     let (ar, br) = (reduce(a, p), reduce(b, p));
     let degs = |x: &Poly| -> Vec<u32> { (0..n).map(|k| x.degree(k).unwrap_or(0)).collect() };
@@ -584,7 +581,7 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
     let mut modulus = Integer::from(1);
     let mut h: BTreeMap<Key, Integer> = BTreeMap::new();
     let mut lm_h: Option<Key> = None;
-    let mut rng = 0x1234_5678u64;
+    let mut rng = SplitMix64(0x1234_5678);
     for p in primes() {
         super::budget::work(a.nterms() + b.nterms());
         let pp = p as u32;

@@ -21,31 +21,16 @@ use std::fmt::Write as _;
 /// A box end as a C decimal literal, rounded outward to 20 significant
 /// digits when not exact (the contract only widens).
 fn end(q: &Rational, down: bool) -> String {
-    let mut d = q.denom().clone();
-    for p in [2u32, 5] {
-        while d.is_divisible_u(p) {
-            d /= p;
-        }
+    let text = crate::linalg::scalar::exact_decimal(q);
+    if !text.contains('/') {
+        // An exact decimal, printed exactly (as a double literal).
+        return if text.contains('.') {
+            text
+        } else {
+            format!("{text}.0")
+        };
     }
     let x = crate::linalg::scalar::to_f64_nearest(q);
-    if d == 1 {
-        // An exact decimal: print it exactly (digits of numerator / 10^k).
-        let mut k = 0u32;
-        let mut scaled = q.clone();
-        while *scaled.denom() != 1 {
-            scaled *= 10u32;
-            k += 1;
-        }
-        let n = scaled.numer().to_string();
-        let (sign, digits) = n.strip_prefix('-').map_or(("", n.as_str()), |d| ("-", d));
-        if k == 0 {
-            return format!("{sign}{digits}.0");
-        }
-        let k = k as usize;
-        let padded = format!("{digits:0>width$}", width = k + 1);
-        let (int, frac) = padded.split_at(padded.len() - k);
-        return format!("{sign}{int}.{frac}");
-    }
     let y = if down { x.next_down() } else { x.next_up() };
     format!("{y:e}")
 }

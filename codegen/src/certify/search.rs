@@ -4,7 +4,8 @@
 //! soundness check: no error found may exceed the bound).
 
 use super::roundoff::Format;
-use crate::ir::{Op, Program};
+use crate::algebra::splitmix::SplitMix64;
+use crate::ir::Program;
 use crate::spec::Interval;
 use rug::Rational;
 
@@ -22,23 +23,6 @@ pub struct Observed {
     pub entries: Vec<f64>,
     /// Points evaluated exactly.
     pub points: usize,
-}
-
-/// Deterministic generator (splitmix64): the search is reproducible.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
 }
 
 /// The format's number nearest to `x`, moved inside `[lo, hi]`.
@@ -63,38 +47,10 @@ fn representable(x: f64, lo: f64, hi: f64, fmt: Format) -> f64 {
 pub fn evaluate(p: &Program, x: &[f64], fmt: Format) -> Vec<f64> {
     match fmt {
         Format::Binary64 => p.eval_f64(x).unwrap_or_default(),
-        Format::Binary32 => {
-            let mut v: Vec<f32> = Vec::with_capacity(p.nodes.len());
-            for op in &p.nodes {
-                let r = match op {
-                    Op::Arg(i) => x[*i] as f32,
-                    Op::Const(q) => crate::emit::to_f32_nearest(q),
-                    Op::Neg(a) => -v[*a],
-                    Op::Abs(a) => v[*a].abs(),
-                    Op::Add(a, b) => v[*a] + v[*b],
-                    Op::Sub(a, b) => v[*a] - v[*b],
-                    Op::Mul(a, b) => v[*a] * v[*b],
-                    Op::Div(a, b) => v[*a] / v[*b],
-                    // As printed: `a > b ? a : b`, `a < b ? a : b`.
-                    Op::Max(a, b) => {
-                        if v[*a] > v[*b] {
-                            v[*a]
-                        } else {
-                            v[*b]
-                        }
-                    }
-                    Op::Min(a, b) => {
-                        if v[*a] < v[*b] {
-                            v[*a]
-                        } else {
-                            v[*b]
-                        }
-                    }
-                };
-                v.push(r);
-            }
-            p.outputs.iter().map(|&o| f64::from(v[o])).collect()
-        }
+        Format::Binary32 => p
+            .eval_f32(x)
+            .map(|v| v.into_iter().map(f64::from).collect())
+            .unwrap_or_default(),
     }
 }
 
@@ -177,7 +133,7 @@ pub fn worst_error(
         .collect();
     let d = bx.len();
     let k = p.outputs.len();
-    let mut rng = Rng(seed);
+    let mut rng = SplitMix64(seed);
     let mut obs = Observed {
         normwise: 0.0,
         entries: vec![0.0; k],
@@ -219,7 +175,7 @@ pub fn worst_error(
     }
     for _ in 0..samples {
         let x: Vec<f64> = (0..d)
-            .map(|j| representable(lo[j] + rng.unit() * (hi[j] - lo[j]), lo[j], hi[j], fmt))
+            .map(|j| representable(lo[j] + rng.unit_f64() * (hi[j] - lo[j]), lo[j], hi[j], fmt))
             .collect();
         record(&x, &mut obs, &mut best);
     }
@@ -231,7 +187,7 @@ pub fn worst_error(
             continue;
         }
         for s in 0..steps {
-            let j = (rng.next() % d as u64) as usize;
+            let j = (rng.next_u64() % d as u64) as usize;
             if lo[j] == hi[j] {
                 continue;
             }
@@ -239,7 +195,12 @@ pub fn worst_error(
             let frac = (s as f64) / (steps.max(1) as f64);
             let scale = (hi[j] - lo[j]) * 10f64.powf(-2.0 - 12.0 * frac);
             let mut y = x.clone();
-            y[j] = representable(x[j] + (rng.unit() * 2.0 - 1.0) * scale, lo[j], hi[j], fmt);
+            y[j] = representable(
+                x[j] + (rng.unit_f64() * 2.0 - 1.0) * scale,
+                lo[j],
+                hi[j],
+                fmt,
+            );
             if let Some((n, e)) = record(&y, &mut obs, &mut best) {
                 let v = if objective == 0 { n } else { e[objective - 1] };
                 if v.is_finite() && v > val {

@@ -30,6 +30,7 @@ pub mod rust;
 
 use crate::derive::DerivedGain;
 use crate::ir::{self, BuildError, Program, StepProgram};
+use crate::linalg::scalar::exact_decimal;
 use crate::spec::{EmitOptions, Spec};
 use ast::{AstError, FunctionAst, Lowered};
 use rug::{Integer, Rational};
@@ -273,24 +274,7 @@ fn fast_path_box(
         .then_some(bx)
 }
 
-/// The f32 nearest to `q` (ties to even): rounding through f64 first could
-/// round twice.
-pub fn to_f32_nearest(q: &Rational) -> f32 {
-    let t = crate::linalg::scalar::to_f64_nearest(q) as f32;
-    if !t.is_finite() {
-        return t;
-    }
-    let dist = |x: f32| Rational::from_f32(x).map(|r| Rational::from(&r - q).abs());
-    let mut best = t;
-    for c in [t.next_down(), t.next_up()] {
-        if let (Some(dc), Some(db)) = (dist(c), dist(best)) {
-            if dc < db || (dc == db && c.to_bits() & 1 == 0) {
-                best = c;
-            }
-        }
-    }
-    best
-}
+pub use crate::linalg::scalar::to_f32_nearest;
 
 /// A constant as a literal of `ty` (without sign handling: negative
 /// constants print with a leading `-`), or `None` when it does not fit.
@@ -532,7 +516,11 @@ pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
             p.arguments
                 .iter()
                 .zip(&l.bx)
-                .map(|(a, iv)| format!("{a} in [{}, {}]", exact_text(&iv.lo), exact_text(&iv.hi)))
+                .map(|(a, iv)| format!(
+                    "{a} in [{}, {}]",
+                    exact_decimal(&iv.lo),
+                    exact_decimal(&iv.hi)
+                ))
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
@@ -571,34 +559,6 @@ pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
         ));
     }
     out
-}
-
-/// An exact rational as text: a decimal when it has one (`0.95`, `1`),
-/// else `p/q`.
-pub fn exact_text(q: &Rational) -> String {
-    let mut d = q.denom().clone();
-    for f in [2u32, 5] {
-        while d.is_divisible_u(f) {
-            d /= f;
-        }
-    }
-    if d != 1 {
-        return q.to_string();
-    }
-    let mut k = 0usize;
-    let mut scaled = q.clone();
-    while *scaled.denom() != 1 {
-        scaled *= 10u32;
-        k += 1;
-    }
-    let n = scaled.numer().to_string();
-    let (sign, digits) = n.strip_prefix('-').map_or(("", n.as_str()), |d| ("-", d));
-    if k == 0 {
-        return format!("{sign}{digits}");
-    }
-    let padded = format!("{digits:0>width$}", width = k + 1);
-    let (int, frac) = padded.split_at(padded.len() - k);
-    format!("{sign}{int}.{frac}")
 }
 
 /// Documentation lines of the observer update, shared by the printers.

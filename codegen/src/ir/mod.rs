@@ -286,17 +286,28 @@ impl Program {
     /// printed C and Rust (one rounding per operation, constants rounded to
     /// nearest). Guards are not applied.
     pub fn eval_f64(&self, point: &[f64]) -> Option<Vec<f64>> {
-        let mut v: Vec<f64> = Vec::with_capacity(self.nodes.len());
+        self.eval_in_format(point)
+    }
+
+    /// The same in binary32, the `f32` functions' semantics (each argument
+    /// first rounded to the nearest f32, as the caller's conversion does).
+    pub fn eval_f32(&self, point: &[f64]) -> Option<Vec<f32>> {
+        self.eval_in_format(point)
+    }
+
+    fn eval_in_format<F: EvalFormat>(&self, point: &[f64]) -> Option<Vec<F>> {
+        let mut v: Vec<F> = Vec::with_capacity(self.nodes.len());
         for op in &self.nodes {
             let x = match op {
-                Op::Arg(i) => *point.get(*i)?,
-                Op::Const(q) => crate::linalg::scalar::to_f64_nearest(q),
+                Op::Arg(i) => F::from_f64(*point.get(*i)?),
+                Op::Const(q) => F::nearest(q),
                 Op::Neg(a) => -v[*a],
                 Op::Abs(a) => v[*a].abs(),
                 Op::Add(a, b) => v[*a] + v[*b],
                 Op::Sub(a, b) => v[*a] - v[*b],
                 Op::Mul(a, b) => v[*a] * v[*b],
                 Op::Div(a, b) => v[*a] / v[*b],
+                // As printed: `a > b ? a : b`, `a < b ? a : b` (NaN picks b).
                 Op::Max(a, b) => {
                     if v[*a] > v[*b] {
                         v[*a]
@@ -387,4 +398,44 @@ pub fn reachable(nodes: &[Op], roots: &[NodeId]) -> Vec<bool> {
         }
     }
     seen
+}
+
+/// A binary format a program is evaluated in, operation by operation as
+/// printed.
+trait EvalFormat:
+    Copy
+    + PartialOrd
+    + std::ops::Neg<Output = Self>
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+{
+    fn from_f64(x: f64) -> Self;
+    fn nearest(q: &Rational) -> Self;
+    fn abs(self) -> Self;
+}
+
+impl EvalFormat for f64 {
+    fn from_f64(x: f64) -> Self {
+        x
+    }
+    fn nearest(q: &Rational) -> Self {
+        crate::linalg::scalar::to_f64_nearest(q)
+    }
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+}
+
+impl EvalFormat for f32 {
+    fn from_f64(x: f64) -> Self {
+        x as f32
+    }
+    fn nearest(q: &Rational) -> Self {
+        crate::linalg::scalar::to_f32_nearest(q)
+    }
+    fn abs(self) -> Self {
+        f32::abs(self)
+    }
 }

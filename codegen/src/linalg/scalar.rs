@@ -40,6 +40,25 @@ pub fn to_f64_nearest(q: &Rational) -> f64 {
     }
 }
 
+/// The f32 nearest to `q` (ties to even): rounding through f64 first could
+/// round twice.
+pub fn to_f32_nearest(q: &Rational) -> f32 {
+    let t = to_f64_nearest(q) as f32;
+    if !t.is_finite() {
+        return t;
+    }
+    let dist = |x: f32| Rational::from_f32(x).map(|r| Rational::from(&r - q).abs());
+    let mut best = t;
+    for c in [t.next_down(), t.next_up()] {
+        if let (Some(dc), Some(db)) = (dist(c), dist(best)) {
+            if dc < db || (dc == db && c.to_bits() & 1 == 0) {
+                best = c;
+            }
+        }
+    }
+    best
+}
+
 /// `q` written exactly: as a decimal when it has a finite one (its
 /// denominator is 2^a 5^b: `0.1`, `-0.00113`, `12.5`, `3`), else as `p/q`.
 /// Both read back to the same rational in the spec syntax.
