@@ -17,8 +17,8 @@
 #      both resolve to the same crate versions).
 # Prints one line per build: commit, what, wall seconds, user+system CPU
 # seconds (from /usr/bin/time), and `cargo tree -p polesynth-macros -e
-# normal` packages. The registry must be in cargo's cache already (a
-# `cargo fetch` in the repository does it).
+# normal` packages. Each tree's crates are fetched before its builds, so no
+# download is timed.
 set -euo pipefail
 rounds=$1
 shift
@@ -42,6 +42,7 @@ for round in $(seq 1 "$rounds"); do
     rm -rf "$tree" "$work/user-$commit"
     git -C "$repo" worktree remove --force "$tree" 2>/dev/null || true
     git -C "$repo" worktree add --detach -q "$tree" "$commit"
+    (cd "$tree" && cargo fetch --locked -q) # downloads are not build time
     export CARGO_TARGET_DIR="$work/target-$commit"
     rm -rf "$CARGO_TARGET_DIR"
     measure "polesynth (release, default features)" "$tree" build --release --locked -p polesynth
