@@ -186,6 +186,13 @@ impl Expr {
         parse_with(src, OpCounter).map(|c| c.ops)
     }
 
+    /// The number of leaves (symbol and number occurrences, a negative
+    /// literal one number) and the operation count of the tree
+    /// [`Expr::parse`] would build, by the same parser without the tree.
+    pub fn leaves_and_ops_of_source(src: &str) -> Result<(usize, usize), ParseError> {
+        parse_with(src, OpCounter).map(|c| (c.leaves, c.ops))
+    }
+
     /// The symbols this expression mentions, in order of first appearance.
     pub fn symbols(&self) -> Vec<&str> {
         let mut out: Vec<&str> = Vec::new();
@@ -415,6 +422,7 @@ impl Builder for TreeBuilder {
 #[derive(Clone, Copy)]
 struct Count {
     ops: usize,
+    leaves: usize,
     num: bool,
 }
 
@@ -424,10 +432,18 @@ impl Builder for OpCounter {
     type Node = Count;
     const NEEDS_VALUES: bool = false;
     fn num(&mut self, _: Option<Rational>) -> Count {
-        Count { ops: 0, num: true }
+        Count {
+            ops: 0,
+            leaves: 1,
+            num: true,
+        }
     }
     fn sym(&mut self, _: &str) -> Count {
-        Count { ops: 0, num: false }
+        Count {
+            ops: 0,
+            leaves: 1,
+            num: false,
+        }
     }
     fn neg(&mut self, e: Count) -> Count {
         if e.num {
@@ -435,6 +451,7 @@ impl Builder for OpCounter {
         } else {
             Count {
                 ops: e.ops + 1,
+                leaves: e.leaves,
                 num: false,
             }
         }
@@ -442,12 +459,14 @@ impl Builder for OpCounter {
     fn binary(&mut self, _: u8, a: Count, b: Count) -> Count {
         Count {
             ops: a.ops + b.ops + 1,
+            leaves: a.leaves + b.leaves,
             num: false,
         }
     }
     fn pow(&mut self, base: Count, k: i32) -> Count {
         Count {
             ops: base.ops + (k.unsigned_abs() as usize).saturating_sub(1) + usize::from(k < 0),
+            leaves: base.leaves,
             num: false,
         }
     }

@@ -47,6 +47,15 @@ impl PartialEq for Poly {
 
 impl Eq for Poly {}
 
+impl std::hash::Hash for Poly {
+    /// The terms and the denominator; the ring is left out (equal
+    /// polynomials have equal terms, so the hash agrees with `==`).
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        self.terms.hash(state);
+        self.den.hash(state);
+    }
+}
+
 impl std::fmt::Debug for Poly {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "Poly({self})")

@@ -13,8 +13,10 @@
 
 use crate::algebra::expr::Expr;
 use crate::algebra::Ring;
-use crate::algebra::{Poly, RationalFunction};
+use crate::algebra::{AlgebraError, Factorization, Poly, RationalFunction};
 use rug::Rational;
+use std::cell::RefCell;
+use std::collections::HashMap;
 use std::sync::Arc;
 
 /// Operation count of an expression in the spec syntax (see module docs).
@@ -92,6 +94,38 @@ pub fn expanded(r: &RationalFunction) -> String {
     format!("-{}", -r)
 }
 
+/// Factorizations already computed on this thread, by ring and polynomial.
+/// The printed forms factor the same polynomials many times — the common
+/// denominator of a gain's entries, and the denominators `D·x^j` of every
+/// term of every split by powers. The key holds the polynomial, so its ring
+/// stays alive and no other ring can take its address; the map is emptied
+/// when it reaches `FACTORIZATIONS_KEPT` entries, which bounds its memory.
+type FactorizationCache = HashMap<(usize, Poly), Factorization>;
+
+const FACTORIZATIONS_KEPT: usize = 4096;
+
+thread_local! {
+    static FACTORIZATIONS: RefCell<FactorizationCache> = RefCell::new(HashMap::new());
+}
+
+/// `p.factor()`, remembered (see [`FactorizationCache`]). Failures (a
+/// budget run out) are not kept.
+fn factorization(p: &Poly) -> Result<Factorization, AlgebraError> {
+    let key = (Arc::as_ptr(p.ring()) as usize, p.clone());
+    if let Some(f) = FACTORIZATIONS.with(|c| c.borrow().get(&key).cloned()) {
+        return Ok(f);
+    }
+    let f = p.factor()?;
+    FACTORIZATIONS.with(|c| {
+        let mut c = c.borrow_mut();
+        if c.len() >= FACTORIZATIONS_KEPT {
+            c.clear();
+        }
+        c.insert(key, f.clone());
+    });
+    Ok(f)
+}
+
 /// `r` with numerator and denominator written as products of their
 /// irreducible factors over Q (`Poly::factor`): the sign and the rational
 /// constant in front, factors in the declared parameter order.
@@ -99,7 +133,7 @@ pub fn factored(r: &RationalFunction) -> String {
     if r.is_zero() {
         return "0".into();
     }
-    let (Ok(num), Ok(den)) = (r.numer().factor(), r.denom().factor()) else {
+    let (Ok(num), Ok(den)) = (factorization(r.numer()), factorization(r.denom())) else {
         return expanded(r);
     };
     // r = content · (un · Π n) / (ud · Π d)
@@ -195,9 +229,9 @@ pub fn count_leaves(e: &Expr) -> usize {
 /// number of leaves (symbols and numbers a reader has to check), then the
 /// operation count.
 pub fn readability(printed: &str) -> (usize, usize) {
-    Expr::parse(printed)
-        .map(|e| (count_leaves(&e), count_ops(&e)))
-        .unwrap_or((usize::MAX, usize::MAX))
+    // The same as `(count_leaves, count_ops)` of `Expr::parse(printed)`,
+    // without building the tree (a test holds the two equal).
+    Expr::leaves_and_ops_of_source(printed).unwrap_or((usize::MAX, usize::MAX))
 }
 
 /// The printed forms considered for `r`, in a fixed order: expanded,
@@ -480,5 +514,26 @@ mod tests {
         assert_eq!(ops_of("a*h^3 - 2"), 4);
         assert_eq!(ops_of("-a/(h + 1)"), 3);
         assert_eq!(ops_of("x^(-2)"), 2);
+    }
+
+    #[test]
+    fn readability_is_that_of_the_parsed_tree() {
+        for text in [
+            "-4",
+            "-4 - c3",
+            "-(a + b)*h^3",
+            "1/3*x^2 - 2/7",
+            "x^(-2)",
+            "-4*(Jx - Jz)*(Jy - Jz)/(Jy*(Jx + Jy - Jz))",
+            "(h*(Jy - Jz)^2*(Jx - Jz))*Omega^2/(Jx*Jy^2) + 2/h",
+            "-(-a)",
+        ] {
+            let e = Expr::parse(text).unwrap();
+            assert_eq!(
+                readability(text),
+                (count_leaves(&e), count_ops(&e)),
+                "{text}"
+            );
+        }
     }
 }
