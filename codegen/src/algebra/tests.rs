@@ -35,6 +35,31 @@ fn rf(r: &Arc<Ring>, s: &str) -> RationalFunction {
     RationalFunction::parse(r, s).unwrap()
 }
 
+/// The gcd of `x·g` and `y·g`, which is `g·gcd(x, y)` up to a unit, with
+/// the reference run on the small cofactors only: its primitive remainder
+/// sequence grows fast on the products (65 s in a debug build, minutes
+/// under load, for the products of the pinned case
+/// `reference_on_cofactors_pinned_case`, found by the random search).
+fn gcd_of_multiples(x: &Poly, y: &Poly, g: &Poly) -> Poly {
+    g.try_mul(&gcd_reference(x, y)).unwrap().primitive_part()
+}
+
+/// The input on which the reference took minutes when given the products:
+/// the gcd of the products is `g`, by the front end, by Brown's method,
+/// and by the reference on the cofactors.
+#[test]
+fn reference_on_cofactors_pinned_case() {
+    let r = ring();
+    let x = p(&r, "-8*a^2*b*c - 4*a^2 + 9*b");
+    let y = p(&r, "9*a*b^2 - 5*a^2 + 5*a + 9*b");
+    let g = p(&r, "7*a^2*b^2*c + 2*a^2*b*c^2 - 8*a^2*b^2 + 3*a");
+    let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
+    assert_eq!(gcd_of_multiples(&x, &y, &g), g);
+    assert_eq!(gcd_u(&xg, &yg), g);
+    assert_eq!(gcd_brown_oracle(&xg, &yg), g);
+    assert_eq!(gcd_u(&xg, &g), g);
+}
+
 /// Random sparse polynomial: up to `max_terms` terms, exponents ≤ 3,
 /// small integer or half-integer coefficients.
 fn poly_strategy(max_terms: usize) -> impl Strategy<Value = Poly> {
@@ -348,7 +373,7 @@ proptest! {
     #[test]
     fn gcd_matches_reference(x in small_poly_strategy(), y in small_poly_strategy(), g in small_poly_strategy()) {
         let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
-        prop_assert_eq!(gcd_u(&xg, &yg), gcd_reference(&xg, &yg));
+        prop_assert_eq!(gcd_u(&xg, &yg), gcd_of_multiples(&x, &y, &g));
     }
 
     #[test]
@@ -370,11 +395,12 @@ proptest! {
     #[test]
     fn gcd_front_end_matches_brown_and_reference(x in small_poly_strategy(), y in small_poly_strategy(), g in small_poly_strategy()) {
         let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
-        let expected = gcd_reference(&xg, &yg);
+        let expected = gcd_of_multiples(&x, &y, &g);
         prop_assert_eq!(gcd_u(&xg, &yg), expected.clone());
         prop_assert_eq!(gcd_brown_oracle(&xg, &yg), expected);
-        // One input a multiple of the other: the easy division case.
-        prop_assert_eq!(gcd_u(&xg, &g), gcd_reference(&xg, &g));
+        // One input a multiple of the other (the easy division case): the
+        // gcd is the divisor itself, made primitive.
+        prop_assert_eq!(gcd_u(&xg, &g), g.primitive_part());
     }
 
     #[test]
