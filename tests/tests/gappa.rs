@@ -20,24 +20,25 @@ fn root() -> PathBuf {
 /// Claims Gappa does not prove, per function: the entries (row-major,
 /// from 0) whose claims are left unchecked, with the reason (each script
 /// stays written whole, and these certificates stand on polesynth's own
-/// proof alone; Gappa's own bounds per entry are in docs/certificates.md,
-/// §4). The other claims of these functions are checked one script per
-/// claim, so that the ones Gappa proves stay confirmed in CI.
+/// proof alone; Gappa's own bounds are in docs/certificates.md, §4). The
+/// other claims of these functions are checked one script per claim, or
+/// one script per (claim, sub-box) where generate writes those, so that
+/// the ones Gappa proves stay confirmed in CI.
 /// `roll_yaw_charpoly` — entry 2 is a sum with a dominant term whose other
 /// term is itself a difference of terms of different sizes and signs;
-/// Gappa, with the script's hint for the outer sum, reports "maximum number
-/// of iterations reached" (entries 1 and 3, a sum with a dominant term
-/// each, are proved with that hint).
+/// on the two sub-boxes of its cover Gappa, with the sub-box's hint,
+/// proves the f32 claim on the first (h ≤ 0.625) only, and finds 5.9e-9
+/// (f64) and 8.4e-7 against 8.40e-7 (f32) on the others.
 /// `roll_yaw_tunable` — entries 1 and 2 are sums of two quotients, one with
 /// the factor `Jy - Jz`, which changes sign on the box, and neither
-/// dominates on the whole box; Gappa's enclosure of the exact entry then
-/// contains 0 and it finds no bound of the relative error at all (best
-/// `[-inf, inf]`). Entry 3: Gappa's bound in f64 is 1.892e-15 against the
-/// claim 1.89e-15 (it proves the f32 claim).
+/// dominates in Gappa's enclosures (they are not tight enough, the
+/// certificate needs its sign cases); Gappa's enclosure of the exact
+/// entry then contains 0 and it finds no bound of the relative error at
+/// all, on the whole box or on the sub-boxes (which cut the `p_i` first).
 const NOT_PROVED_BY_GAPPA: &[(&str, &[usize])] = &[
     ("roll_yaw_charpoly_f64", &[2]),
     ("roll_yaw_charpoly_f32", &[2]),
-    ("roll_yaw_tunable_f64", &[1, 2, 3]),
+    ("roll_yaw_tunable_f64", &[1, 2]),
     ("roll_yaw_tunable_f32", &[1, 2]),
 ];
 
@@ -113,6 +114,14 @@ fn one_claim_each(text: &str) -> Vec<String> {
         .collect()
 }
 
+/// `(function, entry, sub-box)` of a per-sub-box script's file stem
+/// `<function>_entry<i>_box<k>`, `None` for a whole-box script.
+fn sub_box_of(stem: &str) -> Option<(String, usize, usize)> {
+    let (head, k) = stem.rsplit_once("_box")?;
+    let (function, i) = head.rsplit_once("_entry")?;
+    Some((function.to_string(), i.parse().ok()?, k.parse().ok()?))
+}
+
 #[test]
 fn gappa_proves_every_claimed_bound() {
     if !gappa_available() {
@@ -120,27 +129,63 @@ fn gappa_proves_every_claimed_bound() {
     }
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gappa");
     std::fs::create_dir_all(&dir).unwrap();
-    // (label, path, text, whole script?) of every run.
-    let mut jobs: Vec<(String, PathBuf, String, bool)> = Vec::new();
-    let mut written = 0;
+    let mut all = Vec::new();
     for name in ["roll_yaw", "pitch"] {
-        for script in scripts(name, &dir) {
-            written += 1;
-            let file = stem(&script.path);
-            match NOT_PROVED_BY_GAPPA.iter().find(|(n, _)| *n == file) {
-                None => jobs.push((file, script.path.clone(), script.text.clone(), true)),
-                Some((_, unproved)) => {
-                    let claims = one_claim_each(&script.text);
-                    // Every entry of these functions has a claim, so the
-                    // k-th claim is entry k.
-                    assert_eq!(claims.len(), 4, "{file}: one claim per entry");
-                    for (k, text) in claims.into_iter().enumerate() {
-                        if !unproved.contains(&k) {
-                            let path = dir.join(format!("{file}_entry{k}.g"));
-                            jobs.push((format!("{file} entry {k}"), path, text, false));
-                        }
-                    }
-                }
+        all.extend(scripts(name, &dir));
+    }
+    // The per-sub-box scripts, by (function, entry): the sub-box indices.
+    let mut sub_boxes: Vec<(String, usize, Vec<usize>)> = Vec::new();
+    for script in &all {
+        if let Some((function, entry, k)) = sub_box_of(&stem(&script.path)) {
+            match sub_boxes
+                .iter_mut()
+                .find(|(f, e, _)| *f == function && *e == entry)
+            {
+                Some((_, _, ks)) => ks.push(k),
+                None => sub_boxes.push((function, entry, vec![k])),
+            }
+        }
+    }
+    // Each claim split into sub-boxes has the sub-boxes 0, 1, ..., n - 1
+    // (the cover; its tiling of the box is the unit test
+    // `certify::gappa::tests::sub_boxes_tile_the_box`).
+    for (function, entry, ks) in &sub_boxes {
+        assert!(ks.len() > 1, "{function} entry {entry}: one sub-box");
+        assert_eq!(*ks, (0..ks.len()).collect::<Vec<_>>());
+    }
+    let unproved = |function: &str, entry: usize| {
+        NOT_PROVED_BY_GAPPA
+            .iter()
+            .any(|(f, es)| *f == function && es.contains(&entry))
+    };
+    // (label, path, text, kind) of every run: kind 0 a whole script, 1 a
+    // claim alone, 2 a claim on a sub-box.
+    let mut jobs: Vec<(String, PathBuf, String, usize)> = Vec::new();
+    let mut written = 0;
+    for script in &all {
+        let file = stem(&script.path);
+        if let Some((function, entry, k)) = sub_box_of(&file) {
+            if !unproved(&function, entry) {
+                let label = format!("{function} entry {entry} sub-box {k}");
+                jobs.push((label, script.path.clone(), script.text.clone(), 2));
+            }
+            continue;
+        }
+        written += 1;
+        let split = |e: usize| sub_boxes.iter().any(|(f, x, _)| *f == file && *x == e);
+        let listed = NOT_PROVED_BY_GAPPA.iter().any(|(n, _)| *n == file);
+        if !listed && !sub_boxes.iter().any(|(f, _, _)| *f == file) {
+            jobs.push((file, script.path.clone(), script.text.clone(), 0));
+            continue;
+        }
+        let claims = one_claim_each(&script.text);
+        // Every entry of these functions has a claim, so the k-th claim
+        // is entry k.
+        assert_eq!(claims.len(), 4, "{file}: one claim per entry");
+        for (k, text) in claims.into_iter().enumerate() {
+            if !unproved(&file, k) && !split(k) {
+                let path = dir.join(format!("{file}_entry{k}.g"));
+                jobs.push((format!("{file} entry {k}"), path, text, 1));
             }
         }
     }
@@ -161,22 +206,25 @@ fn gappa_proves_every_claimed_bound() {
             })
         })
         .collect();
-    let (mut proved_scripts, mut proved_alone) = (0, 0);
-    for ((label, path, _, whole), (ok, err)) in jobs.iter().zip(&results) {
+    let mut proved = [0usize; 3];
+    for ((label, path, _, kind), (ok, err)) in jobs.iter().zip(&results) {
         assert!(ok, "gappa did not prove {}:\n{err}", path.display());
         eprintln!("gappa proved {label}");
-        if *whole {
-            proved_scripts += 1;
-        } else {
-            proved_alone += 1;
-        }
+        proved[*kind] += 1;
     }
     // 4 roll/yaw and 3 pitch functions, two formats each.
     assert_eq!(written, 14);
-    assert_eq!(proved_scripts, 10);
-    // tunable: entry 0 in both formats, entry 3 in f32; charpoly: entries
-    // 0, 1 and 3 in both formats.
-    assert_eq!(proved_alone, 9);
+    // Whole: pitch (6), roll_yaw deadbeat and smooth (4).
+    assert_eq!(proved[0], 10);
+    // Alone: charpoly entry 0 in both formats.
+    assert_eq!(proved[1], 2);
+    // On sub-boxes (4 each): tunable entries 0 and 3, charpoly entries 1
+    // and 3, in both formats (charpoly entry 1 has 2 sub-boxes).
+    assert_eq!(proved[2], 2 * (4 + 4 + 2 + 4));
+    // Every claim of these functions not listed as unproved is proved,
+    // on the whole box or on every sub-box of its cover.
+    let listed: usize = NOT_PROVED_BY_GAPPA.iter().map(|(_, e)| e.len()).sum();
+    assert_eq!(listed, 6);
 }
 
 /// Every claim `<= d.dde-N` of a script's goal divided by 100.

@@ -592,15 +592,20 @@ fn midpoint(i: Iv) -> f64 {
     i.lo / 2.0 + i.hi / 2.0
 }
 
+/// The sub-boxes of a cover with the bound of the objective on each.
+type Cells = Vec<(f64, Vec<Iv>)>;
+
 /// Largest bound of `obj` over a cover of `bx`, by greedy bisection; returns
-/// (bound, evaluations).
+/// (bound, evaluations, the cover: the leaves of the bisection tree, in the
+/// order the bisection left them).
 fn refine(
     p: &Program,
     consts: &[Option<Node>],
     bx: &[Iv],
     fmt: Format,
     obj: Objective,
-) -> (f64, usize) {
+    max_splits: usize,
+) -> (f64, usize, Cells) {
     let point = |b: &[Iv]| -> Vec<Iv> {
         b.iter()
             .map(|&i| {
@@ -614,9 +619,9 @@ fn refine(
         evals += 1;
         cell_bound(p, consts, b, fmt, obj)
     };
-    let mut cells: Vec<(f64, Vec<Iv>)> = vec![(eval(bx), bx.to_vec())];
+    let mut cells: Cells = vec![(eval(bx), bx.to_vec())];
     let mut pointwise = eval(&point(bx));
-    for _ in 0..MAX_SPLITS {
+    for _ in 0..max_splits {
         let (wi, _) = cells
             .iter()
             .enumerate()
@@ -670,7 +675,7 @@ fn refine(
         cells.push((br, r));
     }
     let bound = cells.iter().map(|c| c.0).fold(0.0, f64::max);
-    (bound, evals)
+    (bound, evals, cells)
 }
 
 /// Rigorous bounds of the program's round-off in `fmt` over `bx` (one
@@ -681,14 +686,14 @@ pub fn bound(p: &Program, bx: &[Interval], fmt: Format) -> Option<Bound> {
     let ivs: Vec<Iv> = bx.iter().map(Iv::of).collect();
     let consts = constants(p, fmt);
     let mut evaluations = 0;
-    let (normwise, n) = refine(p, &consts, &ivs, fmt, Objective::Normwise);
+    let (normwise, n, _) = refine(p, &consts, &ivs, fmt, Objective::Normwise, MAX_SPLITS);
     evaluations += n;
     if !normwise.is_finite() {
         return None;
     }
     let mut entries = Vec::with_capacity(p.outputs.len());
     for i in 0..p.outputs.len() {
-        let (b, n) = refine(p, &consts, &ivs, fmt, Objective::Entry(i));
+        let (b, n, _) = refine(p, &consts, &ivs, fmt, Objective::Entry(i), MAX_SPLITS);
         evaluations += n;
         entries.push(b.is_finite().then_some(b));
     }
@@ -697,6 +702,35 @@ pub fn bound(p: &Program, bx: &[Interval], fmt: Format) -> Option<Bound> {
         entries,
         evaluations,
     })
+}
+
+/// The cover of the box on which the bound of entry `i` in `fmt` was
+/// certified (as [`bound`] computes it, the same bisection): each leaf of
+/// the bisection tree of `Iv::of(bx)` (the box with its ends rounded
+/// outward to f64) as one `(lo, hi)` per argument, with the entry's bound
+/// on it. The leaves tile that box: each split cuts a leaf at an f64
+/// midpoint into two closed halves sharing the cut.
+pub fn entry_cover(
+    p: &Program,
+    bx: &[Interval],
+    fmt: Format,
+    i: usize,
+    splits: usize,
+) -> Vec<(Vec<(f64, f64)>, f64)> {
+    let ivs: Vec<Iv> = bx.iter().map(Iv::of).collect();
+    let consts = constants(p, fmt);
+    let (_, _, cells) = refine(
+        p,
+        &consts,
+        &ivs,
+        fmt,
+        Objective::Entry(i),
+        splits.min(MAX_SPLITS),
+    );
+    cells
+        .into_iter()
+        .map(|(b, c)| (c.iter().map(|v| (v.lo, v.hi)).collect(), b))
+        .collect()
 }
 
 /// An interval `(lo, hi)` enclosing the exact value of every node over the

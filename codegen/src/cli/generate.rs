@@ -69,7 +69,11 @@ pub fn acsl_file(spec: &Spec, unit: &emit::Unit, dir: &Path) -> Option<Output> {
     })
 }
 
-/// The Gappa scripts of a unit's certified functions, under `dir`.
+/// The Gappa scripts of a unit's certified functions, under `dir`: the
+/// whole-box script `<name>.g` of each function and format, and for each
+/// claim whose certificate needed a cover of more than one sub-box the
+/// per-sub-box scripts `<name>_entry<i>_box<k>.g`
+/// ([`crate::certify::gappa::sub_box_scripts`]).
 pub fn gappa_scripts(spec: &Spec, unit: &emit::Unit, dir: &Path) -> Vec<Output> {
     use crate::certify::{gappa, Format};
     let mut out = Vec::new();
@@ -85,6 +89,12 @@ pub fn gappa_scripts(spec: &Spec, unit: &emit::Unit, dir: &Path) -> Vec<Output> 
                     path: dir.join(format!("{name}.g")),
                     text,
                 });
+                for sub in gappa::sub_box_scripts(&name, &f.program, &bx, fmt, b) {
+                    out.push(Output {
+                        path: dir.join(format!("{name}_entry{}_box{}.g", sub.entry, sub.index)),
+                        text: sub.text,
+                    });
+                }
             }
         }
     }
