@@ -24,11 +24,6 @@ fn root() -> PathBuf {
 /// other claims of these functions are checked one script per claim, or
 /// one script per (claim, sub-box) where generate writes those, so that
 /// the ones Gappa proves stay confirmed in CI.
-/// `roll_yaw_charpoly` — entry 2 is a sum with a dominant term whose other
-/// term is itself a difference of terms of different sizes and signs;
-/// on the two sub-boxes of its cover Gappa, with the sub-box's hint,
-/// proves the f32 claim on the first (h ≤ 0.625) only, and finds 5.9e-9
-/// (f64) and 8.4e-7 against 8.40e-7 (f32) on the others.
 /// `roll_yaw_tunable` — entries 1 and 2 are sums of two quotients, one with
 /// the factor `Jy - Jz`, which changes sign on the box, and neither
 /// dominates in Gappa's enclosures (they are not tight enough, the
@@ -36,8 +31,6 @@ fn root() -> PathBuf {
 /// entry then contains 0 and it finds no bound of the relative error at
 /// all, on the whole box or on the sub-boxes (which cut the `p_i` first).
 const NOT_PROVED_BY_GAPPA: &[(&str, &[usize])] = &[
-    ("roll_yaw_charpoly_f64", &[2]),
-    ("roll_yaw_charpoly_f32", &[2]),
     ("roll_yaw_tunable_f64", &[1, 2]),
     ("roll_yaw_tunable_f32", &[1, 2]),
 ];
@@ -218,13 +211,13 @@ fn gappa_proves_every_claimed_bound() {
     assert_eq!(proved[0], 10);
     // Alone: charpoly entry 0 in both formats.
     assert_eq!(proved[1], 2);
-    // On sub-boxes (4 each): tunable entries 0 and 3, charpoly entries 1
-    // and 3, in both formats (charpoly entry 1 has 2 sub-boxes).
-    assert_eq!(proved[2], 2 * (4 + 4 + 2 + 4));
+    // On sub-boxes: tunable entries 0 and 3 (4 sub-boxes each), charpoly
+    // entries 1 and 2 (2 each) and 3 (4), in both formats.
+    assert_eq!(proved[2], 2 * (4 + 4 + 2 + 2 + 4));
     // Every claim of these functions not listed as unproved is proved,
     // on the whole box or on every sub-box of its cover.
     let listed: usize = NOT_PROVED_BY_GAPPA.iter().map(|(_, e)| e.len()).sum();
-    assert_eq!(listed, 6);
+    assert_eq!(listed, 4);
 }
 
 /// Every claim `<= d.dde-N` of a script's goal divided by 100.

@@ -291,6 +291,24 @@ fn render(
                 &name(w, true)
             )
         );
+        // On a sub-box, the claim of a hinted sum also offers Gappa a
+        // bisection of each argument in turn (`$ x in 4` for each: Gappa
+        // tries them, a hint never makes a false claim provable). Measured:
+        // charpoly's entry 2, on its two sub-boxes, is proved only so (a
+        // quartering of `Jz` is what Gappa needs on the second, and none
+        // for f32 alone; 5 s each), at no extra cost for the other hinted
+        // claims.
+        if part.is_some() {
+            for (k, a) in p.arguments.iter().enumerate() {
+                let is_used = used
+                    .iter()
+                    .enumerate()
+                    .any(|(id, &u)| u && p.nodes[id] == Op::Arg(k));
+                if is_used && bx[k].lo < bx[k].hi {
+                    let _ = writeln!(s, "$ {a} in {BISECTION_PARTS};");
+                }
+            }
+        }
     }
     Some(s)
 }
@@ -375,6 +393,9 @@ pub fn sub_box_scripts(
     }
     out
 }
+
+/// Parts of Gappa's bisection (`$ x in N`) in a per-sub-box script.
+pub const BISECTION_PARTS: usize = 4;
 
 /// A rewriting hint for the relative error of `w = a ± b` when one operand
 /// `d` dominates the other on the box (`|V_other| < ⟨V_d⟩`): the error of
