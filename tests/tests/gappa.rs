@@ -30,6 +30,9 @@ fn root() -> PathBuf {
 /// certificate needs its sign cases); Gappa's enclosure of the exact
 /// entry then contains 0 and it finds no bound of the relative error at
 /// all, on the whole box or on the sub-boxes (which cut the `p_i` first).
+/// Entry 1 is proved with hints written by hand, in three cases of
+/// `Jy - Jz`, by the opt-in test below (about 5 minutes of CPU, over the
+/// budget of the default run).
 const NOT_PROVED_BY_GAPPA: &[(&str, &[usize])] = &[
     ("roll_yaw_tunable_f64", &[1, 2]),
     ("roll_yaw_tunable_f32", &[1, 2]),
@@ -276,4 +279,75 @@ fn gappa_rejects_claims_a_hundred_times_too_small() {
         rejected += 1;
     }
     assert_eq!(rejected, 5);
+}
+
+/// Hints written by hand, in the generated names of `roll_yaw_tunable`
+/// (docs/certificates.md §4): the dominance hint of entry 1 (`e58 = e53 +
+/// e57`, `e57` dominant), the small term's error through its relative
+/// error and the ratio, and the ratio with the common factors cancelled
+/// and `e₂/e₄` of the `1 − p_i` written as a sum over pairs, and the exact
+/// entry as the dominant term times `1 + ratio` (so that Gappa proves
+/// `e58 ≠ 0` where the terms have opposite signs). Gappa checks each
+/// rewriting and its guards, so they cannot make a false claim provable.
+const TUNABLE_ENTRY_1_HINTS: &str = "\
+e58 -> e57 * (e53 / e57 + 1) { e57 <> 0 };
+(t53 + t57 - e58) / e58 -> ((t53 - e53) / e57 + (t57 - e57) / e57) / (e53 / e57 + 1) { e57 <> 0, e58 <> 0 };
+(t53 - e53) / e57 -> ((t53 - e53) / e53) * (e53 / e57) { e53 <> 0, e57 <> 0 };
+e53 / e57 -> e41 * e44 * (e41 * e44 / e54 - e46 * (1 / (e29 * e34) + 1 / (e26 * e34) + 1 / (e26 * e29) + 1 / (e25 * e34) + 1 / (e25 * e29) + 1 / (e25 * e26))) / (e46 * e46) { e52 <> 0, e56 <> 0, e54 <> 0, e25 <> 0, e26 <> 0, e29 <> 0, e34 <> 0 };
+";
+
+/// `roll_yaw_tunable` entry 1, proved by hand in both formats: the
+/// generated claim alone (the whole box, the certificate's claim
+/// unchanged) with [`TUNABLE_ENTRY_1_HINTS`], in three cases of `Jy − Jz`
+/// added as a hypothesis, whose union covers the range of `Jy − Jz` on the
+/// box (so the claim holds on the whole box). Not in the default run:
+/// about 50-70 s of CPU per case, six cases. `cargo test -p
+/// polesynth-tests --test gappa -- --ignored`.
+#[test]
+#[ignore = "about 6 minutes of CPU"]
+fn gappa_proves_tunable_entry_1_by_cases_of_jy_minus_jz() {
+    if !gappa_available() {
+        return;
+    }
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gappa-by-hand");
+    std::fs::create_dir_all(&dir).unwrap();
+    // The cases: contiguous, and covering [Jy_lo - Jz_hi, Jy_hi - Jz_lo].
+    let cases: [(i64, i64); 3] = [(-17000, -2000), (-2000, 2000), (2000, 90000)];
+    assert!(cases.windows(2).all(|w| w[0].1 == w[1].0));
+    let spec = Spec::load(&root().join("specs/roll_yaw.toml")).unwrap();
+    let iv = |n: &str| spec.envelope.get(n).cloned().expect("in the envelope");
+    let (jy, jz) = (iv("Jy"), iv("Jz"));
+    let (lo, hi) = (
+        rug::Rational::from(&jy.lo - &jz.hi),
+        rug::Rational::from(&jy.hi - &jz.lo),
+    );
+    assert!(lo >= cases[0].0 && hi <= cases[2].1, "{lo} .. {hi}");
+    let mut jobs: Vec<(PathBuf, String)> = Vec::new();
+    for script in scripts("roll_yaw", &dir) {
+        let file = stem(&script.path);
+        if !file.starts_with("roll_yaw_tunable_f") || sub_box_of(&file).is_some() {
+            continue;
+        }
+        let claim = one_claim_each(&script.text).swap_remove(1);
+        assert!(claim.contains("  |(t58 - e58) / e58| <= "), "{claim}");
+        for (k, (a, b)) in cases.iter().enumerate() {
+            let text = claim.replacen("{\n", &format!("{{\n  Jy - Jz in [{a}, {b}] /\\\n"), 1)
+                + TUNABLE_ENTRY_1_HINTS;
+            jobs.push((dir.join(format!("{file}_entry1_case{k}.g")), text));
+        }
+    }
+    assert_eq!(jobs.len(), 6);
+    for pair in jobs.chunks(2) {
+        std::thread::scope(|s| {
+            let handles: Vec<_> = pair
+                .iter()
+                .map(|(path, text)| (path, s.spawn(move || run_gappa(path, text))))
+                .collect();
+            for (path, h) in handles {
+                let (ok, err) = h.join().unwrap();
+                assert!(ok, "gappa did not prove {}:\n{err}", path.display());
+                eprintln!("gappa proved {}", path.display());
+            }
+        });
+    }
 }
