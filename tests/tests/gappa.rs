@@ -30,8 +30,8 @@ fn root() -> PathBuf {
 /// certificate needs its sign cases); Gappa's enclosure of the exact
 /// entry then contains 0 and it finds no bound of the relative error at
 /// all, on the whole box or on the sub-boxes (which cut the `p_i` first).
-/// Entry 1 is proved with hints written by hand, in three cases of
-/// `Jy - Jz`, by the opt-in test below (about 5 minutes of CPU, over the
+/// Both are proved with hints written by hand (entry 1 in three cases of
+/// `Jy - Jz`) by the opt-in test below (about 7 minutes of CPU, over the
 /// budget of the default run).
 const NOT_PROVED_BY_GAPPA: &[(&str, &[usize])] = &[
     ("roll_yaw_tunable_f64", &[1, 2]),
@@ -296,16 +296,30 @@ e58 -> e57 * (e53 / e57 + 1) { e57 <> 0 };
 e53 / e57 -> e41 * e44 * (e41 * e44 / e54 - e46 * (1 / (e29 * e34) + 1 / (e26 * e34) + 1 / (e26 * e29) + 1 / (e25 * e34) + 1 / (e25 * e29) + 1 / (e25 * e26))) / (e46 * e46) { e52 <> 0, e56 <> 0, e54 <> 0, e25 <> 0, e26 <> 0, e29 <> 0, e34 <> 0 };
 ";
 
-/// `roll_yaw_tunable` entry 1, proved by hand in both formats: the
+/// Hints written by hand for entry 2 of `roll_yaw_tunable` (`e64 = e60 −
+/// e63`, `e63 = e42 + e62`, `e60` dominant), the same four kinds as
+/// [`TUNABLE_ENTRY_1_HINTS`]; the ratio `e63/e60` is `e42/e60` plus
+/// `e62/e60` with the common factors cancelled.
+const TUNABLE_ENTRY_2_HINTS: &str = "\
+(t60 - t63 - e64) / e64 -> ((t60 - e60) / e60 - (t63 - e63) / e60) / (1 - e63 / e60) { e60 <> 0, e64 <> 0 };
+(t63 - e63) / e60 -> ((t63 - e63) / e63) * (e63 / e60) { e63 <> 0, e60 <> 0 };
+e63 / e60 -> e42 / e60 + e44 * (e41 * e44 / e54 - e46 * (1 / (e29 * e34) + 1 / (e26 * e34) + 1 / (e26 * e29) + 1 / (e25 * e34) + 1 / (e25 * e29) + 1 / (e25 * e26))) / (Jx * Jy * Jy) { e60 <> 0, e61 <> 0, e59 <> 0, e55 <> 0, e54 <> 0, e25 <> 0, e26 <> 0, e29 <> 0, e34 <> 0 };
+e64 -> e60 * (1 - e63 / e60) { e60 <> 0 };
+";
+
+/// `roll_yaw_tunable` entries 1 and 2, proved by hand in both formats.
+/// Entry 2: the generated claim alone (the whole box, the certificate's
+/// claim unchanged) with [`TUNABLE_ENTRY_2_HINTS`].
+/// Entry 1: the
 /// generated claim alone (the whole box, the certificate's claim
 /// unchanged) with [`TUNABLE_ENTRY_1_HINTS`], in three cases of `Jy − Jz`
 /// added as a hypothesis, whose union covers the range of `Jy − Jz` on the
 /// box (so the claim holds on the whole box). Not in the default run:
-/// about 50-70 s of CPU per case, six cases. `cargo test -p
+/// about 50 s of CPU per script, eight scripts. `cargo test -p
 /// polesynth-tests --test gappa -- --ignored`.
 #[test]
-#[ignore = "about 6 minutes of CPU"]
-fn gappa_proves_tunable_entry_1_by_cases_of_jy_minus_jz() {
+#[ignore = "about 7 minutes of CPU"]
+fn gappa_proves_tunable_entries_1_and_2_with_hand_hints() {
     if !gappa_available() {
         return;
     }
@@ -335,8 +349,14 @@ fn gappa_proves_tunable_entry_1_by_cases_of_jy_minus_jz() {
                 + TUNABLE_ENTRY_1_HINTS;
             jobs.push((dir.join(format!("{file}_entry1_case{k}.g")), text));
         }
+        let claim = one_claim_each(&script.text).swap_remove(2);
+        assert!(claim.contains("  |(t64 - e64) / e64| <= "), "{claim}");
+        jobs.push((
+            dir.join(format!("{file}_entry2_by_hand.g")),
+            claim + TUNABLE_ENTRY_2_HINTS,
+        ));
     }
-    assert_eq!(jobs.len(), 6);
+    assert_eq!(jobs.len(), 8);
     for pair in jobs.chunks(2) {
         std::thread::scope(|s| {
             let handles: Vec<_> = pair

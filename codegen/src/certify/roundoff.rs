@@ -704,8 +704,9 @@ pub fn bound(p: &Program, bx: &[Interval], fmt: Format) -> Option<Bound> {
     })
 }
 
-/// The cover of the box on which the bound of entry `i` in `fmt` was
-/// certified (as [`bound`] computes it, the same bisection): each leaf of
+/// The cover of the box after the first `splits` splits (at most
+/// [`MAX_SPLITS`]) of the bisection by which [`bound`] certifies entry `i`
+/// in `fmt` (the same bisection, stopped earlier or not): each leaf of
 /// the bisection tree of `Iv::of(bx)` (the box with its ends rounded
 /// outward to f64) as one `(lo, hi)` per argument, with the entry's bound
 /// on it. The leaves tile that box: each split cuts a leaf at an f64
