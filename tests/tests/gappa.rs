@@ -20,24 +20,21 @@ fn root() -> PathBuf {
 /// Claims Gappa does not prove, per function: the entries (row-major,
 /// from 0) whose claims are left unchecked, with the reason (each script
 /// stays written whole, and these certificates stand on polesynth's own
-/// proof alone; Gappa's own bounds per entry are in docs/certificates.md,
-/// §4). The other claims of these functions are checked one script per
-/// claim, so that the ones Gappa proves stay confirmed in CI.
-/// `roll_yaw_charpoly` — entry 2 is a sum with a dominant term whose other
-/// term is itself a difference of terms of different sizes and signs;
-/// Gappa, with the script's hint for the outer sum, reports "maximum number
-/// of iterations reached" (entries 1 and 3, a sum with a dominant term
-/// each, are proved with that hint).
+/// proof alone; Gappa's own bounds are in docs/certificates.md, §4). The
+/// other claims of these functions are checked one script per claim, or
+/// one script per (claim, sub-box) where generate writes those, so that
+/// the ones Gappa proves stay confirmed in CI.
 /// `roll_yaw_tunable` — entries 1 and 2 are sums of two quotients, one with
 /// the factor `Jy - Jz`, which changes sign on the box, and neither
-/// dominates on the whole box; Gappa's enclosure of the exact entry then
-/// contains 0 and it finds no bound of the relative error at all (best
-/// `[-inf, inf]`). Entry 3: Gappa's bound in f64 is 1.892e-15 against the
-/// claim 1.89e-15 (it proves the f32 claim).
+/// dominates in Gappa's enclosures (they are not tight enough, the
+/// certificate needs its sign cases); Gappa's enclosure of the exact
+/// entry then contains 0 and it finds no bound of the relative error at
+/// all, on the whole box or on the sub-boxes (which cut the `p_i` first).
+/// Both are proved with hints written by hand (entry 1 in three cases of
+/// `Jy - Jz`) by the opt-in test below (about 7 minutes of CPU, over the
+/// budget of the default run).
 const NOT_PROVED_BY_GAPPA: &[(&str, &[usize])] = &[
-    ("roll_yaw_charpoly_f64", &[2]),
-    ("roll_yaw_charpoly_f32", &[2]),
-    ("roll_yaw_tunable_f64", &[1, 2, 3]),
+    ("roll_yaw_tunable_f64", &[1, 2]),
     ("roll_yaw_tunable_f32", &[1, 2]),
 ];
 
@@ -113,6 +110,14 @@ fn one_claim_each(text: &str) -> Vec<String> {
         .collect()
 }
 
+/// `(function, entry, sub-box)` of a per-sub-box script's file stem
+/// `<function>_entry<i>_box<k>`, `None` for a whole-box script.
+fn sub_box_of(stem: &str) -> Option<(String, usize, usize)> {
+    let (head, k) = stem.rsplit_once("_box")?;
+    let (function, i) = head.rsplit_once("_entry")?;
+    Some((function.to_string(), i.parse().ok()?, k.parse().ok()?))
+}
+
 #[test]
 fn gappa_proves_every_claimed_bound() {
     if !gappa_available() {
@@ -120,27 +125,63 @@ fn gappa_proves_every_claimed_bound() {
     }
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gappa");
     std::fs::create_dir_all(&dir).unwrap();
-    // (label, path, text, whole script?) of every run.
-    let mut jobs: Vec<(String, PathBuf, String, bool)> = Vec::new();
-    let mut written = 0;
+    let mut all = Vec::new();
     for name in ["roll_yaw", "pitch"] {
-        for script in scripts(name, &dir) {
-            written += 1;
-            let file = stem(&script.path);
-            match NOT_PROVED_BY_GAPPA.iter().find(|(n, _)| *n == file) {
-                None => jobs.push((file, script.path.clone(), script.text.clone(), true)),
-                Some((_, unproved)) => {
-                    let claims = one_claim_each(&script.text);
-                    // Every entry of these functions has a claim, so the
-                    // k-th claim is entry k.
-                    assert_eq!(claims.len(), 4, "{file}: one claim per entry");
-                    for (k, text) in claims.into_iter().enumerate() {
-                        if !unproved.contains(&k) {
-                            let path = dir.join(format!("{file}_entry{k}.g"));
-                            jobs.push((format!("{file} entry {k}"), path, text, false));
-                        }
-                    }
-                }
+        all.extend(scripts(name, &dir));
+    }
+    // The per-sub-box scripts, by (function, entry): the sub-box indices.
+    let mut sub_boxes: Vec<(String, usize, Vec<usize>)> = Vec::new();
+    for script in &all {
+        if let Some((function, entry, k)) = sub_box_of(&stem(&script.path)) {
+            match sub_boxes
+                .iter_mut()
+                .find(|(f, e, _)| *f == function && *e == entry)
+            {
+                Some((_, _, ks)) => ks.push(k),
+                None => sub_boxes.push((function, entry, vec![k])),
+            }
+        }
+    }
+    // Each claim split into sub-boxes has the sub-boxes 0, 1, ..., n - 1
+    // (the cover; its tiling of the box is the unit test
+    // `certify::gappa::tests::sub_boxes_tile_the_box`).
+    for (function, entry, ks) in &sub_boxes {
+        assert!(ks.len() > 1, "{function} entry {entry}: one sub-box");
+        assert_eq!(*ks, (0..ks.len()).collect::<Vec<_>>());
+    }
+    let unproved = |function: &str, entry: usize| {
+        NOT_PROVED_BY_GAPPA
+            .iter()
+            .any(|(f, es)| *f == function && es.contains(&entry))
+    };
+    // (label, path, text, kind) of every run: kind 0 a whole script, 1 a
+    // claim alone, 2 a claim on a sub-box.
+    let mut jobs: Vec<(String, PathBuf, String, usize)> = Vec::new();
+    let mut written = 0;
+    for script in &all {
+        let file = stem(&script.path);
+        if let Some((function, entry, k)) = sub_box_of(&file) {
+            if !unproved(&function, entry) {
+                let label = format!("{function} entry {entry} sub-box {k}");
+                jobs.push((label, script.path.clone(), script.text.clone(), 2));
+            }
+            continue;
+        }
+        written += 1;
+        let split = |e: usize| sub_boxes.iter().any(|(f, x, _)| *f == file && *x == e);
+        let listed = NOT_PROVED_BY_GAPPA.iter().any(|(n, _)| *n == file);
+        if !listed && !sub_boxes.iter().any(|(f, _, _)| *f == file) {
+            jobs.push((file, script.path.clone(), script.text.clone(), 0));
+            continue;
+        }
+        let claims = one_claim_each(&script.text);
+        // Every entry of these functions has a claim, so the k-th claim
+        // is entry k.
+        assert_eq!(claims.len(), 4, "{file}: one claim per entry");
+        for (k, text) in claims.into_iter().enumerate() {
+            if !unproved(&file, k) && !split(k) {
+                let path = dir.join(format!("{file}_entry{k}.g"));
+                jobs.push((format!("{file} entry {k}"), path, text, 1));
             }
         }
     }
@@ -161,22 +202,25 @@ fn gappa_proves_every_claimed_bound() {
             })
         })
         .collect();
-    let (mut proved_scripts, mut proved_alone) = (0, 0);
-    for ((label, path, _, whole), (ok, err)) in jobs.iter().zip(&results) {
+    let mut proved = [0usize; 3];
+    for ((label, path, _, kind), (ok, err)) in jobs.iter().zip(&results) {
         assert!(ok, "gappa did not prove {}:\n{err}", path.display());
         eprintln!("gappa proved {label}");
-        if *whole {
-            proved_scripts += 1;
-        } else {
-            proved_alone += 1;
-        }
+        proved[*kind] += 1;
     }
     // 4 roll/yaw and 3 pitch functions, two formats each.
     assert_eq!(written, 14);
-    assert_eq!(proved_scripts, 10);
-    // tunable: entry 0 in both formats, entry 3 in f32; charpoly: entries
-    // 0, 1 and 3 in both formats.
-    assert_eq!(proved_alone, 9);
+    // Whole: pitch (6), roll_yaw deadbeat and smooth (4).
+    assert_eq!(proved[0], 10);
+    // Alone: charpoly entry 0 in both formats.
+    assert_eq!(proved[1], 2);
+    // On sub-boxes: tunable entries 0 and 3 (4 sub-boxes each), charpoly
+    // entries 1 and 2 (2 each) and 3 (4), in both formats.
+    assert_eq!(proved[2], 2 * (4 + 4 + 2 + 2 + 4));
+    // Every claim of these functions not listed as unproved is proved,
+    // on the whole box or on every sub-box of its cover.
+    let listed: usize = NOT_PROVED_BY_GAPPA.iter().map(|(_, e)| e.len()).sum();
+    assert_eq!(listed, 4);
 }
 
 /// Every claim `<= d.dde-N` of a script's goal divided by 100.
@@ -235,4 +279,95 @@ fn gappa_rejects_claims_a_hundred_times_too_small() {
         rejected += 1;
     }
     assert_eq!(rejected, 5);
+}
+
+/// Hints written by hand, in the generated names of `roll_yaw_tunable`
+/// (docs/certificates.md §4): the dominance hint of entry 1 (`e58 = e53 +
+/// e57`, `e57` dominant), the small term's error through its relative
+/// error and the ratio, and the ratio with the common factors cancelled
+/// and `e₂/e₄` of the `1 − p_i` written as a sum over pairs, and the exact
+/// entry as the dominant term times `1 + ratio` (so that Gappa proves
+/// `e58 ≠ 0` where the terms have opposite signs). Gappa checks each
+/// rewriting and its guards, so they cannot make a false claim provable.
+const TUNABLE_ENTRY_1_HINTS: &str = "\
+e58 -> e57 * (e53 / e57 + 1) { e57 <> 0 };
+(t53 + t57 - e58) / e58 -> ((t53 - e53) / e57 + (t57 - e57) / e57) / (e53 / e57 + 1) { e57 <> 0, e58 <> 0 };
+(t53 - e53) / e57 -> ((t53 - e53) / e53) * (e53 / e57) { e53 <> 0, e57 <> 0 };
+e53 / e57 -> e41 * e44 * (e41 * e44 / e54 - e46 * (1 / (e29 * e34) + 1 / (e26 * e34) + 1 / (e26 * e29) + 1 / (e25 * e34) + 1 / (e25 * e29) + 1 / (e25 * e26))) / (e46 * e46) { e52 <> 0, e56 <> 0, e54 <> 0, e25 <> 0, e26 <> 0, e29 <> 0, e34 <> 0 };
+";
+
+/// Hints written by hand for entry 2 of `roll_yaw_tunable` (`e64 = e60 −
+/// e63`, `e63 = e42 + e62`, `e60` dominant), the same four kinds as
+/// [`TUNABLE_ENTRY_1_HINTS`]; the ratio `e63/e60` is `e42/e60` plus
+/// `e62/e60` with the common factors cancelled.
+const TUNABLE_ENTRY_2_HINTS: &str = "\
+(t60 - t63 - e64) / e64 -> ((t60 - e60) / e60 - (t63 - e63) / e60) / (1 - e63 / e60) { e60 <> 0, e64 <> 0 };
+(t63 - e63) / e60 -> ((t63 - e63) / e63) * (e63 / e60) { e63 <> 0, e60 <> 0 };
+e63 / e60 -> e42 / e60 + e44 * (e41 * e44 / e54 - e46 * (1 / (e29 * e34) + 1 / (e26 * e34) + 1 / (e26 * e29) + 1 / (e25 * e34) + 1 / (e25 * e29) + 1 / (e25 * e26))) / (Jx * Jy * Jy) { e60 <> 0, e61 <> 0, e59 <> 0, e55 <> 0, e54 <> 0, e25 <> 0, e26 <> 0, e29 <> 0, e34 <> 0 };
+e64 -> e60 * (1 - e63 / e60) { e60 <> 0 };
+";
+
+/// `roll_yaw_tunable` entries 1 and 2, proved by hand in both formats.
+/// Entry 2: the generated claim alone (the whole box, the certificate's
+/// claim unchanged) with [`TUNABLE_ENTRY_2_HINTS`].
+/// Entry 1: the
+/// generated claim alone (the whole box, the certificate's claim
+/// unchanged) with [`TUNABLE_ENTRY_1_HINTS`], in three cases of `Jy − Jz`
+/// added as a hypothesis, whose union covers the range of `Jy − Jz` on the
+/// box (so the claim holds on the whole box). Not in the default run:
+/// about 50 s of CPU per script, eight scripts. `cargo test -p
+/// polesynth-tests --test gappa -- --ignored`.
+#[test]
+#[ignore = "about 7 minutes of CPU"]
+fn gappa_proves_tunable_entries_1_and_2_with_hand_hints() {
+    if !gappa_available() {
+        return;
+    }
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gappa-by-hand");
+    std::fs::create_dir_all(&dir).unwrap();
+    // The cases: contiguous, and covering [Jy_lo - Jz_hi, Jy_hi - Jz_lo].
+    let cases: [(i64, i64); 3] = [(-17000, -2000), (-2000, 2000), (2000, 90000)];
+    assert!(cases.windows(2).all(|w| w[0].1 == w[1].0));
+    let spec = Spec::load(&root().join("specs/roll_yaw.toml")).unwrap();
+    let iv = |n: &str| spec.envelope.get(n).cloned().expect("in the envelope");
+    let (jy, jz) = (iv("Jy"), iv("Jz"));
+    let (lo, hi) = (
+        rug::Rational::from(&jy.lo - &jz.hi),
+        rug::Rational::from(&jy.hi - &jz.lo),
+    );
+    assert!(lo >= cases[0].0 && hi <= cases[2].1, "{lo} .. {hi}");
+    let mut jobs: Vec<(PathBuf, String)> = Vec::new();
+    for script in scripts("roll_yaw", &dir) {
+        let file = stem(&script.path);
+        if !file.starts_with("roll_yaw_tunable_f") || sub_box_of(&file).is_some() {
+            continue;
+        }
+        let claim = one_claim_each(&script.text).swap_remove(1);
+        assert!(claim.contains("  |(t58 - e58) / e58| <= "), "{claim}");
+        for (k, (a, b)) in cases.iter().enumerate() {
+            let text = claim.replacen("{\n", &format!("{{\n  Jy - Jz in [{a}, {b}] /\\\n"), 1)
+                + TUNABLE_ENTRY_1_HINTS;
+            jobs.push((dir.join(format!("{file}_entry1_case{k}.g")), text));
+        }
+        let claim = one_claim_each(&script.text).swap_remove(2);
+        assert!(claim.contains("  |(t64 - e64) / e64| <= "), "{claim}");
+        jobs.push((
+            dir.join(format!("{file}_entry2_by_hand.g")),
+            claim + TUNABLE_ENTRY_2_HINTS,
+        ));
+    }
+    assert_eq!(jobs.len(), 8);
+    for pair in jobs.chunks(2) {
+        std::thread::scope(|s| {
+            let handles: Vec<_> = pair
+                .iter()
+                .map(|(path, text)| (path, s.spawn(move || run_gappa(path, text))))
+                .collect();
+            for (path, h) in handles {
+                let (ok, err) = h.join().unwrap();
+                assert!(ok, "gappa did not prove {}:\n{err}", path.display());
+                eprintln!("gappa proved {}", path.display());
+            }
+        });
+    }
 }
