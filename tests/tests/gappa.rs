@@ -31,8 +31,8 @@ fn root() -> PathBuf {
 /// entry then contains 0 and it finds no bound of the relative error at
 /// all, on the whole box or on the sub-boxes (which cut the `p_i` first).
 /// Both are proved with hints written by hand (entry 1 in three cases of
-/// `Jy - Jz`) by the opt-in test below (about 7 minutes of CPU, over the
-/// budget of the default run).
+/// `Jy - Jz`) by the test below (about 7 minutes of CPU: ignored in the
+/// default run, run by `.ci/run` in a step of its own).
 const NOT_PROVED_BY_GAPPA: &[(&str, &[usize])] = &[
     ("roll_yaw_tunable_f64", &[1, 2]),
     ("roll_yaw_tunable_f32", &[1, 2]),
@@ -314,9 +314,9 @@ e64 -> e60 * (1 - e63 / e60) { e60 <> 0 };
 /// generated claim alone (the whole box, the certificate's claim
 /// unchanged) with [`TUNABLE_ENTRY_1_HINTS`], in three cases of `Jy − Jz`
 /// added as a hypothesis, whose union covers the range of `Jy − Jz` on the
-/// box (so the claim holds on the whole box). Not in the default run:
-/// about 50 s of CPU per script, eight scripts. `cargo test -p
-/// polesynth-tests --test gappa -- --ignored`.
+/// box (so the claim holds on the whole box). Not in the default run
+/// (about 50 s of CPU per script, eight scripts); `.ci/run` runs it:
+/// `cargo test -p polesynth-tests --test gappa -- --ignored`.
 #[test]
 #[ignore = "about 7 minutes of CPU"]
 fn gappa_proves_tunable_entries_1_and_2_with_hand_hints() {
