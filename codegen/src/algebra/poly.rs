@@ -49,7 +49,8 @@ impl Eq for Poly {}
 
 impl std::hash::Hash for Poly {
     /// The terms and the denominator; the ring is left out (equal
-    /// polynomials have equal terms, so the hash agrees with `==`).
+    /// polynomials have equal terms, so the hash agrees with `==`, which
+    /// compares the rings' variables).
     fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
         self.terms.hash(state);
         self.den.hash(state);

@@ -94,25 +94,23 @@ pub fn expanded(r: &RationalFunction) -> String {
     format!("-{}", -r)
 }
 
-/// Factorizations already computed on this thread, by ring and polynomial.
-/// The printed forms factor the same polynomials many times — the common
-/// denominator of a gain's entries, and the denominators `D·x^j` of every
-/// term of every split by powers. The key holds the polynomial, so its ring
-/// stays alive and no other ring can take its address; the map is emptied
-/// when it reaches `FACTORIZATIONS_KEPT` entries, which bounds its memory.
-type FactorizationCache = HashMap<(usize, Poly), Factorization>;
-
+/// Factorizations already computed on this thread. The printed forms
+/// factor the same polynomials many times — the common denominator of a
+/// gain's entries, and the denominators `D·x^j` of every term of every split
+/// by powers. A polynomial's equality includes its ring's variables, which
+/// fix the monomial packing, so the polynomial alone is the key; the map is
+/// emptied when it reaches `FACTORIZATIONS_KEPT` entries, which bounds its
+/// memory.
 const FACTORIZATIONS_KEPT: usize = 4096;
 
 thread_local! {
-    static FACTORIZATIONS: RefCell<FactorizationCache> = RefCell::new(HashMap::new());
+    static FACTORIZATIONS: RefCell<HashMap<Poly, Factorization>> = RefCell::new(HashMap::new());
 }
 
-/// `p.factor()`, remembered (see [`FactorizationCache`]). Failures (a
+/// `p.factor()`, remembered (see [`FACTORIZATIONS_KEPT`]). Failures (a
 /// budget run out) are not kept.
 fn factorization(p: &Poly) -> Result<Factorization, AlgebraError> {
-    let key = (Arc::as_ptr(p.ring()) as usize, p.clone());
-    if let Some(f) = FACTORIZATIONS.with(|c| c.borrow().get(&key).cloned()) {
+    if let Some(f) = FACTORIZATIONS.with(|c| c.borrow().get(p).cloned()) {
         return Ok(f);
     }
     let f = p.factor()?;
@@ -121,7 +119,7 @@ fn factorization(p: &Poly) -> Result<Factorization, AlgebraError> {
         if c.len() >= FACTORIZATIONS_KEPT {
             c.clear();
         }
-        c.insert(key, f.clone());
+        c.insert(p.clone(), f.clone());
     });
     Ok(f)
 }
