@@ -61,6 +61,51 @@ impl Factorization {
     }
 }
 
+impl Factorization {
+    /// `self / den` in lowest terms, `unit · Π nᵢ / Π dⱼ`: the unit and the
+    /// factors left above and below the bar, each list in the order of
+    /// [`Poly::factor`]. Both must be complete factorizations (as
+    /// [`Poly::factor`] returns: irreducible factors, normalized), so a
+    /// factor common to both is an equal polynomial and cancels without a
+    /// gcd.
+    pub fn over(&self, den: &Factorization) -> FactoredQuotient {
+        let mut below: Vec<(Poly, u32)> = den.factors.clone();
+        let mut above = Vec::with_capacity(self.factors.len());
+        for (f, e) in &self.factors {
+            match below.iter().position(|(g, _)| g == f) {
+                Some(i) if below[i].1 > *e => below[i].1 -= e,
+                Some(i) => {
+                    let (_, d) = below.swap_remove(i);
+                    if *e > d {
+                        above.push((f.clone(), e - d));
+                    }
+                }
+                None => above.push((f.clone(), *e)),
+            }
+        }
+        sort_factors(&mut above);
+        sort_factors(&mut below);
+        FactoredQuotient {
+            unit: Rational::from(&self.unit / &den.unit),
+            numer: above,
+            denom: below,
+        }
+    }
+}
+
+/// A rational function as `unit · Π nᵢ^aᵢ / Π dⱼ^bⱼ` with irreducible,
+/// normalized factors and no factor on both sides: its unique factored
+/// form over Q (see [`Factorization::over`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FactoredQuotient {
+    /// The rational constant in front.
+    pub unit: Rational,
+    /// The numerator's factors, in the order of [`Poly::factor`].
+    pub numer: Vec<(Poly, u32)>,
+    /// The denominator's factors, in the order of [`Poly::factor`].
+    pub denom: Vec<(Poly, u32)>,
+}
+
 impl Poly {
     /// The complete factorization over Q (see the module documentation).
     ///
@@ -79,16 +124,14 @@ impl Poly {
     /// assert_eq!(shown, ["(Jx - Jz)^1", "(Jy - Jz)^1"]);
     /// ```
     pub fn factor(&self) -> Result<Factorization, AlgebraError> {
-        let sqf = self.squarefree_decomposition()?;
-        let mut factors = Vec::new();
-        for (s, e) in &sqf.factors {
-            for f in irreducible_factors(s)? {
-                factors.push((f, *e));
-            }
+        if self.is_zero() {
+            return Err(AlgebraError::DivisionByZero);
         }
+        let mut factors = Vec::new();
+        complete_factors(&self.primitive_part(), &mut factors)?;
         sort_factors(&mut factors);
         Ok(Factorization {
-            unit: sqf.unit,
+            unit: self.content(),
             factors,
         })
     }
@@ -131,6 +174,95 @@ fn sort_factors(factors: &mut [(Poly, u32)]) {
             })
             .then(ea.cmp(eb))
     });
+}
+
+/// The irreducible factors of the primitive `p` with their multiplicities,
+/// appended to `out` unsorted: the monomial content, then the linear case
+/// below, else squarefree layers and their irreducible factors.
+///
+/// **Linear case.** When `p = a·x + b` for a variable `x` (degree one, `a`
+/// and `b` free of `x`), the primitive part of `p` in `x` is irreducible —
+/// a factorization of a polynomial of degree one in `x` has a factor free of
+/// `x`, which divides the content — so the factors of `p` are those of its
+/// content `gcd(a, b)` and that primitive part. The content divides `a`,
+/// so it is found without a gcd: `a` is factored (recursively: it has fewer
+/// terms and often its own linear variable) and each factor `f` is taken
+/// out of `p` by exact division as often as it divides. Polynomials
+/// multilinear in the pole symbols, such as the coefficients of a
+/// characteristic polynomial in symbolic poles, stay on this path to the
+/// end. The variable chosen is the one whose `a` has the fewest terms.
+fn complete_factors(p: &Poly, out: &mut Vec<(Poly, u32)>) -> Result<(), AlgebraError> {
+    if p.is_constant() {
+        return Ok(());
+    }
+    let mc = p.monomial_content();
+    let mut p = p.clone();
+    if mc != 0 {
+        let ring = p.ring().clone();
+        for k in 0..ring.nvars() {
+            let e = ring.exp(mc, k);
+            if e > 0 {
+                out.push((Poly::var_at(&ring, k), e));
+            }
+        }
+        let m = Poly::from_int_terms(&ring, vec![(mc, Integer::from(1))], Integer::from(1));
+        p = p.div_integral(&m)?;
+        if p.is_constant() {
+            return Ok(());
+        }
+    }
+    // One pass over the terms: each variable's degree and the number of
+    // terms of its coefficient `a` (the terms of exponent one).
+    let ring = p.ring().clone();
+    let mut degree = vec![0u32; ring.nvars()];
+    let mut linear_terms = vec![0usize; ring.nvars()];
+    for (m, _) in &p.terms {
+        for (k, (d, n)) in degree.iter_mut().zip(&mut linear_terms).enumerate() {
+            let e = ring.exp(*m, k);
+            *d = (*d).max(e);
+            *n += usize::from(e == 1);
+        }
+    }
+    let linear = (0..ring.nvars())
+        .filter(|&k| degree[k] == 1)
+        .min_by_key(|&k| (linear_terms[k], k));
+    let a = linear.and_then(|k| p.coefficients_in(k).into_iter().next().map(|(_, a)| a));
+    let Some(a) = a else {
+        return layered_factors(&p, out);
+    };
+    let mut of_a = Vec::new();
+    complete_factors(&normal(&a), &mut of_a)?;
+    for (f, e) in of_a {
+        let mut taken = 0;
+        while taken < e {
+            match p.div_integral(&f) {
+                Ok(q) => {
+                    p = q;
+                    taken += 1;
+                }
+                Err(AlgebraError::NotExact) => break,
+                Err(other) => return Err(other),
+            }
+        }
+        if taken > 0 {
+            out.push((f, taken));
+        }
+    }
+    out.push((normal(&p), 1));
+    Ok(())
+}
+
+/// The factors of the primitive `p` by its squarefree layers, each split
+/// into irreducibles (steps 1–3 of the module documentation).
+fn layered_factors(p: &Poly, out: &mut Vec<(Poly, u32)>) -> Result<(), AlgebraError> {
+    let mut layers = Vec::new();
+    squarefree_rec(p, &mut layers)?;
+    for (s, e) in &layers {
+        for f in irreducible_factors(s)? {
+            out.push((f, *e));
+        }
+    }
+    Ok(())
 }
 
 /// Normalizes to integer primitive with positive leading coefficient.
@@ -1202,11 +1334,90 @@ mod tests {
         Some(pa.try_add(&pb).unwrap().primitive_part())
     }
 
+    /// A random polynomial in x, y, z: terms `(e1, e2, e3, c)`.
+    fn random_poly(r: &Arc<Ring>, terms: &[(u32, u32, u32, i32)]) -> Poly {
+        let terms: Vec<(Vec<u32>, Rational)> = terms
+            .iter()
+            .map(|(a, b, c, k)| (vec![*a, *b, *c], Rational::from(*k)))
+            .collect();
+        Poly::from_terms(r, &terms).unwrap()
+    }
+
+    /// Terms `(e1, e2, e3, c)` of a polynomial in x, y, z.
+    type Terms = Vec<(u32, u32, u32, i32)>;
+
+    fn poly_strategy() -> impl Strategy<Value = Terms> {
+        prop::collection::vec((0u32..3, 0u32..2, 0u32..3, -4i32..=4), 1..5)
+    }
+
+    #[test]
+    fn the_linear_case_takes_repeated_content_factors_out() {
+        let r = Ring::new(&["x", "y", "z"]).unwrap();
+        // Linear in z with content (x - y)^2 (x + 1): the content's factors
+        // come from factoring the coefficient of z, with multiplicities.
+        let f = p(&r, "-3*(x - y)^2*(x + 1)*(x*z + y^2*z - y)*y^2")
+            .factor()
+            .unwrap();
+        assert_eq!(f.unit, -3);
+        assert_eq!(
+            shown(&f),
+            ["(y)^2", "(x - y)^2", "(x + 1)^1", "(y^2*z + x*z - y)^1"]
+        );
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig {
             cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64),
             ..ProptestConfig::default()
         })]
+        /// The linear case against the squarefree-layer method it shortcuts,
+        /// on products of random polynomials (many of them linear in some
+        /// variable, with shared and repeated factors).
+        #[test]
+        fn the_linear_case_agrees_with_the_layered_method(
+            parts in prop::collection::vec((poly_strategy(), 1u32..3), 1..4),
+        ) {
+            let r = Ring::new(&["x", "y", "z"]).unwrap();
+            let mut product = Poly::one(&r);
+            for (terms, e) in &parts {
+                let f = random_poly(&r, terms);
+                prop_assume!(!f.is_zero());
+                product = product.try_mul(&f.pow(*e).unwrap()).unwrap();
+            }
+            let got = product.factor().unwrap();
+            let mut layered = Vec::new();
+            layered_factors(&product.primitive_part(), &mut layered).unwrap();
+            sort_factors(&mut layered);
+            prop_assert_eq!(&got.factors, &layered);
+            prop_assert_eq!(got.product(&r).unwrap(), product);
+        }
+
+        /// `over` cancels factor by factor to the factorization of the
+        /// cancelled fraction.
+        #[test]
+        fn a_quotient_of_factorizations_is_the_fraction_factored(
+            num in prop::collection::vec((poly_strategy(), 1u32..3), 1..3),
+            den in prop::collection::vec((poly_strategy(), 1u32..3), 1..3),
+        ) {
+            let r = Ring::new(&["x", "y", "z"]).unwrap();
+            let product = |parts: &[(Terms, u32)]| {
+                let mut p = Poly::one(&r);
+                for (terms, e) in parts {
+                    p = p.try_mul(&random_poly(&r, terms).pow(*e).unwrap()).unwrap();
+                }
+                p
+            };
+            let (n, d) = (product(&num), product(&den));
+            prop_assume!(!n.is_zero() && !d.is_zero());
+            let q = n.factor().unwrap().over(&d.factor().unwrap());
+            let cancelled = RationalFunction::new(&n, &d).unwrap();
+            let top = cancelled.numer_with_content().factor().unwrap();
+            let bottom = cancelled.denom().factor().unwrap();
+            prop_assert_eq!(q.unit, Rational::from(&top.unit / &bottom.unit));
+            prop_assert_eq!(q.numer, top.factors);
+            prop_assert_eq!(q.denom, bottom.factors);
+        }
+
         #[test]
         fn a_product_of_irreducibles_is_recovered(
             parts in prop::collection::vec((irreducible_strategy(), 1u32..3), 1..4),

@@ -36,7 +36,7 @@ pub(crate) mod splitmix;
 #[cfg(test)]
 mod tests;
 
-pub use factor::Factorization;
+pub use factor::{FactoredQuotient, Factorization};
 pub use gcd::coprime_squarefree_basis;
 pub use poly::Poly;
 pub use rational::RationalFunction;

@@ -13,7 +13,7 @@
 
 use crate::algebra::expr::Expr;
 use crate::algebra::Ring;
-use crate::algebra::{AlgebraError, Factorization, Poly, RationalFunction};
+use crate::algebra::{AlgebraError, FactoredQuotient, Factorization, Poly, RationalFunction};
 use rug::Rational;
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -124,6 +124,23 @@ fn factorization(p: &Poly) -> Result<Factorization, AlgebraError> {
     Ok(f)
 }
 
+/// The text of `q · Π nᵢ / Π dⱼ`: the sign and the rational constant in
+/// front, then the factors in the order given.
+fn quotient_text(q: &FactoredQuotient) -> String {
+    let negative = q.unit < 0;
+    let (qn, qd) = (
+        rug::Integer::from(q.unit.numer().abs_ref()),
+        q.unit.denom().clone(),
+    );
+    let top = product_text(&qn, &q.numer).unwrap_or_else(|| "1".into());
+    let text = match product_text(&qd, &q.denom) {
+        None => top,
+        Some(bottom) if is_single(&q.denom, &qd) => format!("{top}/{bottom}"),
+        Some(bottom) => format!("{top}/({bottom})"),
+    };
+    signed(negative, text)
+}
+
 /// `r` with numerator and denominator written as products of their
 /// irreducible factors over Q (`Poly::factor`): the sign and the rational
 /// constant in front, factors in the declared parameter order.
@@ -134,17 +151,13 @@ pub fn factored(r: &RationalFunction) -> String {
     let (Ok(num), Ok(den)) = (factorization(r.numer()), factorization(r.denom())) else {
         return expanded(r);
     };
-    // r = content · (un · Π n) / (ud · Π d)
-    let q = Rational::from(r.content() * &num.unit) / &den.unit;
-    let negative = q < 0;
-    let (qn, qd) = (rug::Integer::from(q.numer().abs_ref()), q.denom().clone());
-    let top = product_text(&qn, &num.factors).unwrap_or_else(|| "1".into());
-    let text = match product_text(&qd, &den.factors) {
-        None => top,
-        Some(bottom) if is_single(&den.factors, &qd) => format!("{top}/{bottom}"),
-        Some(bottom) => format!("{top}/({bottom})"),
+    // r = content · (un · Π n) / (ud · Π d), numerator and denominator coprime.
+    let q = FactoredQuotient {
+        unit: Rational::from(r.content() * &num.unit) / &den.unit,
+        numer: num.factors,
+        denom: den.factors,
     };
-    signed(negative, text)
+    quotient_text(&q)
 }
 
 /// Joins signed terms: `a + b`, `a - b` for a term `-b`.
@@ -184,22 +197,37 @@ pub fn laurent(r: &RationalFunction, k: usize) -> Option<String> {
         return None;
     }
     let x = Poly::var(&ring, &ring.vars()[k]).ok()?;
-    let rest = den.try_div_exact(&x.pow(e).ok()?).ok()?;
     let num = r.numer_with_content();
     let parts = num.coefficients_in(k);
     if parts.len() < 2 {
         return None;
     }
+    // Each term `c_j·x^j / (x^e·D)` is printed from the factorizations of
+    // `c_j` and of the denominator, cancelled factor by factor: the same
+    // unique factored form as factoring the cancelled term, without its gcd
+    // and its two factorizations.
+    let den_factors = factorization(den).ok();
     let shown: Vec<String> = parts
         .iter()
         .map(|(j, c)| {
-            let (up, down) = if *j >= e {
-                (x.pow(j - e).ok()?, rest.clone())
-            } else {
-                (Poly::one(&ring), rest.try_mul(&x.pow(e - j).ok()?).ok()?)
-            };
-            let term = RationalFunction::new(&c.try_mul(&up).ok()?, &down).ok()?;
-            Some(factored(&term))
+            let from_factors = den_factors.as_ref().and_then(|d| {
+                let mut above = factorization(c).ok()?;
+                if *j > 0 {
+                    above.factors.push((x.clone(), *j));
+                }
+                Some(quotient_text(&above.over(d)))
+            });
+            from_factors.or_else(|| {
+                // A factorization the engine could not finish: the term itself.
+                let rest = den.try_div_exact(&x.pow(e).ok()?).ok()?;
+                let (up, down) = if *j >= e {
+                    (x.pow(j - e).ok()?, rest)
+                } else {
+                    (Poly::one(&ring), rest.try_mul(&x.pow(e - j).ok()?).ok()?)
+                };
+                let term = RationalFunction::new(&c.try_mul(&up).ok()?, &down).ok()?;
+                Some(factored(&term))
+            })
         })
         .collect::<Option<_>>()?;
     Some(join_terms(&shown))
