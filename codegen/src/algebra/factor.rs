@@ -226,8 +226,7 @@ fn complete_factors(p: &Poly, out: &mut Vec<(Poly, u32)>) -> Result<(), AlgebraE
     let linear = (0..ring.nvars())
         .filter(|&k| degree[k] == 1)
         .min_by_key(|&k| (linear_terms[k], k));
-    let a = linear.and_then(|k| p.coefficients_in(k).into_iter().next().map(|(_, a)| a));
-    let Some(a) = a else {
+    let Some(a) = linear.map(|k| p.coefficient_of(k, 1)) else {
         return layered_factors(&p, out);
     };
     let mut of_a = Vec::new();

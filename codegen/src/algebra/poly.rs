@@ -321,6 +321,14 @@ impl Poly {
         }
         let c = self.content();
         let g = c.numer();
+        if *g == 1 {
+            // Already primitive with a positive leading coefficient.
+            return Poly {
+                ring: self.ring.clone(),
+                terms: self.terms.clone(),
+                den: Integer::from(1),
+            };
+        }
         let terms = self
             .terms
             .iter()
@@ -678,6 +686,19 @@ impl Poly {
         ))
     }
 
+    /// The coefficient of `x_k^e` (a polynomial free of `x_k`).
+    pub(crate) fn coefficient_of(&self, k: usize, e: u32) -> Poly {
+        let ring = &self.ring;
+        // Removing the same power of x_k from every term keeps their order.
+        let terms = self
+            .terms
+            .iter()
+            .filter(|(m, _)| ring.exp(*m, k) == e)
+            .map(|(m, c)| (ring.with_exp(*m, k, 0), c.clone()))
+            .collect();
+        Poly::from_int_terms(ring, terms, self.den.clone())
+    }
+
     /// Coefficients of `self` as a polynomial in variable `k`:
     /// `(exponent, coefficient free of x_k)`, decreasing exponents.
     pub fn coefficients_in(&self, k: usize) -> Vec<(u32, Poly)> {
@@ -812,7 +833,14 @@ impl Poly {
         let Some((first, _)) = it.next() else {
             return 0;
         };
-        it.fold(*first, |acc, (m, _)| self.ring.mono_min(acc, *m))
+        let mut acc = *first;
+        for (m, _) in it {
+            acc = self.ring.mono_min(acc, *m);
+            if acc == 0 {
+                break;
+            }
+        }
+        acc
     }
 }
 

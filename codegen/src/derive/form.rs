@@ -107,9 +107,18 @@ thread_local! {
     static FACTORIZATIONS: RefCell<HashMap<Poly, Factorization>> = RefCell::new(HashMap::new());
 }
 
-/// `p.factor()`, remembered (see [`FACTORIZATIONS_KEPT`]). Failures (a
-/// budget run out) are not kept.
+/// The largest polynomial (in terms) whose factorization is remembered.
+/// What repeats is small — on `randrat_6_4` with symbolic poles, 55 hits
+/// of 42 terms on average, against 114 misses of 2,200 terms, each of which
+/// the map would hash and copy twice for nothing.
+const FACTORIZATION_KEPT_TERMS: usize = 256;
+
+/// `p.factor()`, remembered for small `p` (see [`FACTORIZATIONS_KEPT`],
+/// [`FACTORIZATION_KEPT_TERMS`]). Failures (a budget run out) are not kept.
 fn factorization(p: &Poly) -> Result<Factorization, AlgebraError> {
+    if p.nterms() > FACTORIZATION_KEPT_TERMS {
+        return p.factor();
+    }
     if let Some(f) = FACTORIZATIONS.with(|c| c.borrow().get(p).cloned()) {
         return Ok(f);
     }
