@@ -128,7 +128,7 @@ impl Poly {
             return Err(AlgebraError::DivisionByZero);
         }
         let mut factors = Vec::new();
-        complete_factors(&self.primitive_part(), &mut factors)?;
+        complete_factors(self.primitive_part(), &mut factors)?;
         sort_factors(&mut factors);
         Ok(Factorization {
             unit: self.content(),
@@ -191,12 +191,11 @@ fn sort_factors(factors: &mut [(Poly, u32)]) {
 /// multilinear in the pole symbols, such as the coefficients of a
 /// characteristic polynomial in symbolic poles, stay on this path to the
 /// end. The variable chosen is the one whose `a` has the fewest terms.
-fn complete_factors(p: &Poly, out: &mut Vec<(Poly, u32)>) -> Result<(), AlgebraError> {
+fn complete_factors(mut p: Poly, out: &mut Vec<(Poly, u32)>) -> Result<(), AlgebraError> {
     if p.is_constant() {
         return Ok(());
     }
     let mc = p.monomial_content();
-    let mut p = p.clone();
     if mc != 0 {
         let ring = p.ring().clone();
         for k in 0..ring.nvars() {
@@ -211,26 +210,28 @@ fn complete_factors(p: &Poly, out: &mut Vec<(Poly, u32)>) -> Result<(), AlgebraE
             return Ok(());
         }
     }
-    // One pass over the terms: each variable's degree and the number of
-    // terms of its coefficient `a` (the terms of exponent one).
+    // The bitwise or of the packed monomials has, in each variable's field,
+    // exactly 1 when that variable's exponents are all 0 or 1 and not all
+    // 0: the variables of degree one, found in one pass of one instruction
+    // per term. Then the terms of each one's coefficient `a` are counted.
     let ring = p.ring().clone();
-    let mut degree = vec![0u32; ring.nvars()];
-    let mut linear_terms = vec![0usize; ring.nvars()];
-    for (m, _) in &p.terms {
-        for (k, (d, n)) in degree.iter_mut().zip(&mut linear_terms).enumerate() {
-            let e = ring.exp(*m, k);
-            *d = (*d).max(e);
-            *n += usize::from(e == 1);
-        }
-    }
-    let linear = (0..ring.nvars())
-        .filter(|&k| degree[k] == 1)
-        .min_by_key(|&k| (linear_terms[k], k));
+    let or = p.terms.iter().fold(0, |acc, (m, _)| acc | *m);
+    let linear_vars: Vec<usize> = (0..ring.nvars())
+        .filter(|&k| ring.exp(or, k) == 1)
+        .collect();
+    let linear = linear_vars
+        .iter()
+        .map(|&k| {
+            let n = p.terms.iter().filter(|(m, _)| ring.exp(*m, k) == 1).count();
+            (n, k)
+        })
+        .min()
+        .map(|(_, k)| k);
     let Some(a) = linear.map(|k| p.coefficient_of(k, 1)) else {
         return layered_factors(&p, out);
     };
     let mut of_a = Vec::new();
-    complete_factors(&normal(&a), &mut of_a)?;
+    complete_factors(a.into_primitive_part(), &mut of_a)?;
     for (f, e) in of_a {
         let mut taken = 0;
         while taken < e {
@@ -247,7 +248,7 @@ fn complete_factors(p: &Poly, out: &mut Vec<(Poly, u32)>) -> Result<(), AlgebraE
             out.push((f, taken));
         }
     }
-    out.push((normal(&p), 1));
+    out.push((p.into_primitive_part(), 1));
     Ok(())
 }
 

@@ -341,6 +341,20 @@ impl Poly {
         }
     }
 
+    /// [`Poly::primitive_part`], reusing `self` when it already is one.
+    pub(crate) fn into_primitive_part(self) -> Poly {
+        if self.den == 1 && self.terms.first().is_some_and(|(_, c)| *c > 0) {
+            let mut g = Integer::new();
+            for (_, c) in &self.terms {
+                g.gcd_mut(c);
+                if g == 1 {
+                    return self;
+                }
+            }
+        }
+        self.primitive_part()
+    }
+
     /// A total order used to sort polynomials deterministically: total
     /// degree, number of terms, then the terms themselves.
     pub fn canonical_cmp(&self, other: &Poly) -> Ordering {
@@ -930,17 +944,22 @@ pub(crate) fn heap_quotient<D: DivisionCoefficients>(
         } else {
             coefficients.zero()
         };
-        while let Some(&(hm, i)) = heap.peek() {
+        while let Some(mut top) = heap.peek_mut() {
+            let (hm, i) = *top;
             if hm != m {
                 break;
             }
-            heap.pop();
             let j = next[i];
             coefficients.sub_mul(&mut c, &b[i].1, &quot[j].1);
             next[i] = j + 1;
+            // The cursor's next product replaces it at the top (one sift
+            // instead of a pop and a push).
             match quot.get(j + 1) {
-                Some(t) => heap.push((ring.mono_mul(b[i].0, t.0)?, i)),
-                None => waiting.push(i),
+                Some(t) => *top = (ring.mono_mul(b[i].0, t.0)?, i),
+                None => {
+                    std::collections::binary_heap::PeekMut::pop(top);
+                    waiting.push(i);
+                }
             }
         }
         if coefficients.is_zero(&c) {
