@@ -509,19 +509,19 @@ impl Poly {
         // by add-mul. No map nodes and no temporaries: the BTreeMap this
         // replaced spent most of its time in the allocator.
         let (s, b) = (&small.terms, &big.terms);
-        let mut heap: BinaryHeap<(Mono, u32, u32)> = BinaryHeap::with_capacity(s.len());
+        let mut heap: BinaryHeap<ByMonomial<(u32, u32)>> = BinaryHeap::with_capacity(s.len());
         for (i, (ms, _)) in s.iter().enumerate() {
             let m = self
                 .ring
                 .mono_mul(*ms, b[0].0)
                 .ok_or(AlgebraError::ExponentOverflow)?;
-            heap.push((m, i as u32, 0));
+            heap.push(ByMonomial(m, (i as u32, 0)));
         }
         let mut terms: Vec<(Mono, Integer)> = Vec::new();
         let mut acc = Integer::new();
         let mut since_check = 0usize;
-        while let Some(&(m, _, _)) = heap.peek() {
-            while let Some(&(mt, i, j)) = heap.peek() {
+        while let Some(&ByMonomial(m, _)) = heap.peek() {
+            while let Some(&ByMonomial(mt, (i, j))) = heap.peek() {
                 if mt != m {
                     break;
                 }
@@ -533,7 +533,7 @@ impl Poly {
                         .mono_mul(s[i].0, b[j + 1].0)
                         .ok_or(AlgebraError::ExponentOverflow)?;
                     if let Some(mut top) = heap.peek_mut() {
-                        *top = (next, i as u32, (j + 1) as u32);
+                        *top = ByMonomial(next, (i as u32, (j + 1) as u32));
                     }
                 } else {
                     heap.pop();
@@ -904,6 +904,34 @@ impl DivisionCoefficients for IntegerCoefficients {
     }
 }
 
+/// A heap entry ordered by its monomial alone. The heap merges of
+/// [`Poly::mul_u`] and [`heap_quotient`] add up all entries of one monomial
+/// before they go on, so the order among equal monomials is immaterial, and
+/// comparing one `u128` instead of a tuple is most of the time the heap
+/// spends.
+#[derive(Clone, Copy)]
+struct ByMonomial<T>(Mono, T);
+
+impl<T> PartialEq for ByMonomial<T> {
+    fn eq(&self, other: &Self) -> bool {
+        self.0 == other.0
+    }
+}
+
+impl<T> Eq for ByMonomial<T> {}
+
+impl<T> PartialOrd for ByMonomial<T> {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl<T> Ord for ByMonomial<T> {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.cmp(&other.0)
+    }
+}
+
 /// The exact quotient `a / b` of two term lists sorted by decreasing
 /// monomial (any monomial order the packed comparison realizes: graded lex
 /// for `Poly`, lex for the modular gcd's keys), or `None` when `b` does not
@@ -926,7 +954,7 @@ pub(crate) fn heap_quotient<D: DivisionCoefficients>(
 ) -> Option<Vec<(Mono, D::C)>> {
     let (lm, lc) = b.first()?;
     let mut quot: Vec<(Mono, D::C)> = Vec::new();
-    let mut heap: BinaryHeap<(Mono, usize)> = BinaryHeap::with_capacity(b.len());
+    let mut heap: BinaryHeap<ByMonomial<usize>> = BinaryHeap::with_capacity(b.len());
     // next[i]: the index of the quotient term that b's term i meets next.
     let mut next = vec![0usize; b.len()];
     let mut waiting: Vec<usize> = (1..b.len()).collect();
@@ -945,7 +973,7 @@ pub(crate) fn heap_quotient<D: DivisionCoefficients>(
             coefficients.zero()
         };
         while let Some(mut top) = heap.peek_mut() {
-            let (hm, i) = *top;
+            let ByMonomial(hm, i) = *top;
             if hm != m {
                 break;
             }
@@ -955,7 +983,7 @@ pub(crate) fn heap_quotient<D: DivisionCoefficients>(
             // The cursor's next product replaces it at the top (one sift
             // instead of a pop and a push).
             match quot.get(j + 1) {
-                Some(t) => *top = (ring.mono_mul(b[i].0, t.0)?, i),
+                Some(t) => *top = ByMonomial(ring.mono_mul(b[i].0, t.0)?, i),
                 None => {
                     std::collections::binary_heap::PeekMut::pop(top);
                     waiting.push(i);
@@ -971,7 +999,7 @@ pub(crate) fn heap_quotient<D: DivisionCoefficients>(
         super::budget::terms(quot.len());
         quot.push((qm, qc));
         for i in waiting.drain(..) {
-            heap.push((ring.mono_mul(b[i].0, qm)?, i));
+            heap.push(ByMonomial(ring.mono_mul(b[i].0, qm)?, i));
         }
     }
     Some(quot)
