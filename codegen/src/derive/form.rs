@@ -199,47 +199,88 @@ fn join_terms(terms: &[String]) -> String {
 /// `None` when the denominator has no such shape or the split has a single
 /// term.
 pub fn laurent(r: &RationalFunction, k: usize) -> Option<String> {
+    match laurent_within(r, k, usize::MAX) {
+        Split::Text(s) => Some(s),
+        Split::None | Split::Exceeds => None,
+    }
+}
+
+/// What [`laurent_within`] found.
+enum Split {
+    /// No split by powers of this variable.
+    None,
+    /// The split, printed.
+    Text(String),
+    /// The split has more leaves than the bound: it cannot be the most
+    /// readable form.
+    Exceeds,
+}
+
+/// [`laurent`], abandoned as soon as the leaves of the terms printed so far
+/// plus one for each term still to print exceed `max_leaves`. The leaves of
+/// a sum are the sum of its terms' leaves (`a - b` has the leaves of `a`
+/// and `b`), so the bound is exact; terms are printed smallest coefficient
+/// first, so that a hopeless split stops before its largest factorization.
+fn laurent_within(r: &RationalFunction, k: usize, max_leaves: usize) -> Split {
     let ring = r.ring().clone();
     let den = r.denom();
-    let e = den.min_exponent(k)?;
+    let Some(e) = den.min_exponent(k) else {
+        return Split::None;
+    };
     if den.coefficients_in(k).len() != 1 {
-        return None;
+        return Split::None;
     }
-    let x = Poly::var(&ring, &ring.vars()[k]).ok()?;
+    let Ok(x) = Poly::var(&ring, &ring.vars()[k]) else {
+        return Split::None;
+    };
     let num = r.numer_with_content();
     let parts = num.coefficients_in(k);
     if parts.len() < 2 {
-        return None;
+        return Split::None;
     }
     // Each term `c_j·x^j / (x^e·D)` is printed from the factorizations of
     // `c_j` and of the denominator, cancelled factor by factor: the same
     // unique factored form as factoring the cancelled term, without its gcd
     // and its two factorizations.
     let den_factors = factorization(den).ok();
-    let shown: Vec<String> = parts
-        .iter()
-        .map(|(j, c)| {
-            let from_factors = den_factors.as_ref().and_then(|d| {
-                let mut above = factorization(c).ok()?;
-                if *j > 0 {
-                    above.factors.push((x.clone(), *j));
-                }
-                Some(quotient_text(&above.over(d)))
-            });
-            from_factors.or_else(|| {
-                // A factorization the engine could not finish: the term itself.
-                let rest = den.try_div_exact(&x.pow(e).ok()?).ok()?;
-                let (up, down) = if *j >= e {
-                    (x.pow(j - e).ok()?, rest)
-                } else {
-                    (Poly::one(&ring), rest.try_mul(&x.pow(e - j).ok()?).ok()?)
-                };
-                let term = RationalFunction::new(&c.try_mul(&up).ok()?, &down).ok()?;
-                Some(factored(&term))
-            })
+    let term_text = |j: u32, c: &Poly| -> Option<String> {
+        let from_factors = den_factors.as_ref().and_then(|d| {
+            let mut above = factorization(c).ok()?;
+            if j > 0 {
+                above.factors.push((x.clone(), j));
+            }
+            Some(quotient_text(&above.over(d)))
+        });
+        from_factors.or_else(|| {
+            // A factorization the engine could not finish: the term itself.
+            let rest = den.try_div_exact(&x.pow(e).ok()?).ok()?;
+            let (up, down) = if j >= e {
+                (x.pow(j - e).ok()?, rest)
+            } else {
+                (Poly::one(&ring), rest.try_mul(&x.pow(e - j).ok()?).ok()?)
+            };
+            let term = RationalFunction::new(&c.try_mul(&up).ok()?, &down).ok()?;
+            Some(factored(&term))
         })
-        .collect::<Option<_>>()?;
-    Some(join_terms(&shown))
+    };
+    let mut order: Vec<usize> = (0..parts.len()).collect();
+    order.sort_by_key(|&i| (parts[i].1.nterms(), i));
+    let mut shown: Vec<Option<String>> = vec![None; parts.len()];
+    let mut leaves = 0usize;
+    for (done, &i) in order.iter().enumerate() {
+        let (j, c) = &parts[i];
+        let Some(text) = term_text(*j, c) else {
+            return Split::None;
+        };
+        leaves = leaves.saturating_add(readability(&text).0);
+        let still_to_print = order.len() - done - 1;
+        if leaves.saturating_add(still_to_print) > max_leaves {
+            return Split::Exceeds;
+        }
+        shown[i] = Some(text);
+    }
+    let shown: Vec<String> = shown.into_iter().flatten().collect();
+    Split::Text(join_terms(&shown))
 }
 
 /// Number of leaves (symbol and number occurrences) of an expression: what
@@ -282,16 +323,27 @@ pub fn candidates(r: &RationalFunction) -> Vec<String> {
 /// The most readable printed form (see [`readability`]; ties keep the
 /// earlier candidate) with its op count (measured on the printed
 /// expression).
+///
+/// The same choice as the minimum over [`candidates`], without finishing a
+/// split by powers once its leaves exceed those of the best candidate so
+/// far (see [`laurent_within`]): such a split could not win, nor tie.
 pub fn best(r: &RationalFunction) -> (String, usize) {
-    candidates(r)
-        .into_iter()
-        .map(|s| {
-            let m = readability(&s);
-            (s, m)
-        })
-        .min_by_key(|(_, m)| *m)
-        .map(|(s, (_, o))| (s, o))
-        .unwrap_or_default()
+    let mut best: Option<(String, (usize, usize))> = None;
+    let consider = |text: String, best: &mut Option<(String, (usize, usize))>| {
+        let m = readability(&text);
+        if best.as_ref().is_none_or(|(_, b)| m < *b) {
+            *best = Some((text, m));
+        }
+    };
+    consider(expanded(r), &mut best);
+    consider(factored(r), &mut best);
+    for k in 0..r.ring().nvars() {
+        let bound = best.as_ref().map_or(usize::MAX, |(_, (leaves, _))| *leaves);
+        if let Split::Text(text) = laurent_within(r, k, bound) {
+            consider(text, &mut best);
+        }
+    }
+    best.map(|(s, (_, o))| (s, o)).unwrap_or_default()
 }
 
 /// `base + Σ nameᵢ · vᵢ` in readable form: each `vᵢ` in its best form,
