@@ -195,20 +195,9 @@ fn complete_factors(mut p: Poly, out: &mut Vec<(Poly, u32)>) -> Result<(), Algeb
     if p.is_constant() {
         return Ok(());
     }
-    let mc = p.monomial_content();
-    if mc != 0 {
-        let ring = p.ring().clone();
-        for k in 0..ring.nvars() {
-            let e = ring.exp(mc, k);
-            if e > 0 {
-                out.push((Poly::var_at(&ring, k), e));
-            }
-        }
-        let m = Poly::from_int_terms(&ring, vec![(mc, Integer::from(1))], Integer::from(1));
-        p = p.div_integral(&m)?;
-        if p.is_constant() {
-            return Ok(());
-        }
+    p = split_monomial_content(p, out)?;
+    if p.is_constant() {
+        return Ok(());
     }
     // The bitwise or of the packed monomials has, in each variable's field,
     // exactly 1 when that variable's exponents are all 0 or 1 and not all
@@ -287,25 +276,31 @@ fn var_pow(p: &Poly, k: usize, e: u32) -> Result<Poly, AlgebraError> {
     Poly::var_at(p.ring(), k).pow(e)
 }
 
+/// `p` without its monomial content, whose variables' powers are appended
+/// to `out` (each an irreducible factor and a squarefree layer of its own).
+fn split_monomial_content(p: Poly, out: &mut Vec<(Poly, u32)>) -> Result<Poly, AlgebraError> {
+    let mc = p.monomial_content();
+    if mc == 0 {
+        return Ok(p);
+    }
+    let ring = p.ring().clone();
+    for k in 0..ring.nvars() {
+        let e = ring.exp(mc, k);
+        if e > 0 {
+            out.push((Poly::var_at(&ring, k), e));
+        }
+    }
+    let m = Poly::from_int_terms(&ring, vec![(mc, Integer::from(1))], Integer::from(1));
+    p.div_exact_u(&m)
+}
+
 /// Squarefree layers of the primitive `p`, appended to `out`.
 fn squarefree_rec(p: &Poly, out: &mut Vec<(Poly, u32)>) -> Result<(), AlgebraError> {
     if p.is_constant() {
         return Ok(());
     }
     // Monomial content: each variable's power is its own layer.
-    let mc = p.monomial_content();
-    let mut p = p.clone();
-    if mc != 0 {
-        let ring = p.ring().clone();
-        for k in 0..ring.nvars() {
-            let e = ring.exp(mc, k);
-            if e > 0 {
-                out.push((Poly::var_at(&ring, k), e));
-            }
-        }
-        let m = Poly::from_int_terms(&ring, vec![(mc, Integer::from(1))], Integer::from(1));
-        p = p.div_exact_u(&m)?;
-    }
+    let mut p = split_monomial_content(p.clone(), out)?;
     if p.is_constant() {
         return Ok(());
     }
