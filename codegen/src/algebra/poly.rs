@@ -702,13 +702,25 @@ impl Poly {
 
     /// The coefficient of `x_k^e` (a polynomial free of `x_k`).
     pub(crate) fn coefficient_of(&self, k: usize, e: u32) -> Poly {
+        self.coefficient_of_monomial(&[(k, e)])
+    }
+
+    /// The coefficient of the monomial `Π x_k^e` over the given `(k, e)`:
+    /// the terms with exactly those exponents in those variables, the
+    /// variables removed (a polynomial free of them).
+    pub fn coefficient_of_monomial(&self, exponents: &[(usize, u32)]) -> Poly {
         let ring = &self.ring;
-        // Removing the same power of x_k from every term keeps their order.
+        // Removing the same monomial from every term keeps their order.
         let terms = self
             .terms
             .iter()
-            .filter(|(m, _)| ring.exp(*m, k) == e)
-            .map(|(m, c)| (ring.with_exp(*m, k, 0), c.clone()))
+            .filter(|(m, _)| exponents.iter().all(|&(k, e)| ring.exp(*m, k) == e))
+            .map(|(m, c)| {
+                let m = exponents
+                    .iter()
+                    .fold(*m, |m, &(k, _)| ring.with_exp(m, k, 0));
+                (m, c.clone())
+            })
             .collect();
         Poly::from_int_terms(ring, terms, self.den.clone())
     }

@@ -13,21 +13,25 @@ impl Poly {
     pub fn in_ring(&self, target: &Arc<Ring>) -> Result<Poly, AlgebraError> {
         let src = self.ring();
         let map: Vec<Option<usize>> = src.vars().iter().map(|v| target.index_of(v)).collect();
-        let mut terms = Vec::new();
-        for (e, c) in self.terms() {
-            let mut out = vec![0u32; target.nvars()];
-            for (k, &x) in e.iter().enumerate() {
-                if x == 0 {
+        // Packed monomials are moved field by field; the integer
+        // coefficients and the common denominator are kept as they are.
+        let mut exps = vec![0u32; target.nvars()];
+        let mut terms = Vec::with_capacity(self.terms.len());
+        for (m, c) in &self.terms {
+            exps.iter_mut().for_each(|e| *e = 0);
+            for (k, to) in map.iter().enumerate() {
+                let e = src.exp(*m, k);
+                if e == 0 {
                     continue;
                 }
-                match map[k] {
-                    Some(t) => out[t] = x,
+                match to {
+                    Some(t) => exps[*t] = e,
                     None => return Err(AlgebraError::UnknownSymbol(src.vars()[k].clone())),
                 }
             }
-            terms.push((out, c));
+            terms.push((target.mono(&exps)?, c.clone()));
         }
-        Poly::from_terms(target, &terms)
+        Ok(Poly::from_int_terms(target, terms, self.den.clone()))
     }
 }
 

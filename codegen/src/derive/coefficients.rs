@@ -15,7 +15,7 @@
 //! time, and much smaller formulas — and (b) the symbolic-pole gain written
 //! through the symmetric functions of its poles, used when that is smaller.
 
-use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
+use crate::algebra::{AlgebraError, RationalFunction, Ring};
 use rug::Rational;
 use std::sync::Arc;
 
@@ -36,28 +36,19 @@ pub fn split(
     target: &Arc<Ring>,
 ) -> Result<CoefficientForm, AlgebraError> {
     let n = poles.len();
-    // Coefficient of Π_{i<k} z_i in r, with all other poles at exponent 0.
+    // Coefficient of Π_{i<k} z_i in r, with all other poles at exponent 0,
+    // moved to `target` before the one gcd (fewer variables).
     let extract = |r: &RationalFunction, k: usize| -> Result<RationalFunction, AlgebraError> {
-        let num = r.numer_with_content();
-        let terms: Vec<(Vec<u32>, Rational)> = num
-            .terms()
-            .into_iter()
-            .filter(|(e, _)| {
-                poles
-                    .iter()
-                    .enumerate()
-                    .all(|(i, &z)| e[z] == u32::from(i < k))
-            })
-            .map(|(mut e, c)| {
-                for &z in poles {
-                    e[z] = 0;
-                }
-                (e, c)
-            })
+        let monomial: Vec<(usize, u32)> = poles
+            .iter()
+            .enumerate()
+            .map(|(i, &z)| (z, u32::from(i < k)))
             .collect();
-        let part = Poly::from_terms(r.ring(), &terms)?;
-        let den = r.denom();
-        RationalFunction::new(&part, den)?.in_ring(target)
+        let part = r
+            .numer_with_content()
+            .coefficient_of_monomial(&monomial)
+            .in_ring(target)?;
+        RationalFunction::new(&part, &r.denom().in_ring(target)?)
     };
     let map = |k: usize, sign: bool| -> Result<Vec<Vec<RationalFunction>>, AlgebraError> {
         gain.iter()
