@@ -86,7 +86,12 @@ class Frac:
     def __add__(self, o):
         if self.d == o.d:
             return Frac(self.n + o.n, self.d)
-        return Frac(self.n * o.d + o.n * self.d, self.d * o.d)
+        # Over the lcm of the denominators: the terms of a split by powers
+        # share most of theirs, and the product of all of them grows with
+        # every term (that made reading back a large gain take minutes).
+        g = self.d.gcd(o.d)
+        a, b = o.d / g, self.d / g
+        return Frac(self.n * a + o.n * b, self.d * a)
 
     def __sub__(self, o):
         return self + Frac(-o.n, o.d)
