@@ -343,16 +343,11 @@ impl Poly {
 
     /// [`Poly::primitive_part`], reusing `self` when it already is one.
     pub(crate) fn into_primitive_part(self) -> Poly {
-        if self.den == 1 && self.terms.first().is_some_and(|(_, c)| *c > 0) {
-            let mut g = Integer::new();
-            for (_, c) in &self.terms {
-                g.gcd_mut(c);
-                if g == 1 {
-                    return self;
-                }
-            }
+        if self.den == 1 && self.content() == 1 {
+            self
+        } else {
+            self.primitive_part()
         }
-        self.primitive_part()
     }
 
     /// A total order used to sort polynomials deterministically: total
@@ -708,7 +703,7 @@ impl Poly {
     /// The coefficient of the monomial `Π x_k^e` over the given `(k, e)`:
     /// the terms with exactly those exponents in those variables, the
     /// variables removed (a polynomial free of them).
-    pub fn coefficient_of_monomial(&self, exponents: &[(usize, u32)]) -> Poly {
+    pub(crate) fn coefficient_of_monomial(&self, exponents: &[(usize, u32)]) -> Poly {
         let ring = &self.ring;
         // Removing the same monomial from every term keeps their order.
         let terms = self

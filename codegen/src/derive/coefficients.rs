@@ -44,9 +44,11 @@ pub fn split(
             .enumerate()
             .map(|(i, &z)| (z, u32::from(i < k)))
             .collect();
+        // Selected before the content is applied: the part is the smaller.
         let part = r
-            .numer_with_content()
+            .numer()
             .coefficient_of_monomial(&monomial)
+            .scale(r.content())
             .in_ring(target)?;
         RationalFunction::new(&part, &r.denom().in_ring(target)?)
     };
