@@ -125,6 +125,47 @@ fn sum(p: &Poly, scale: &Rational, style: Style) -> String {
     out
 }
 
+impl Poly {
+    /// The leaves (number and symbol occurrences, as
+    /// [`Expr::leaves_and_ops_of_source`] counts them) of `self.to_string()`,
+    /// without printing it: by the rules of `sum`, each term has one leaf per
+    /// variable it mentions, and its coefficient adds one leaf (two as a
+    /// fraction `n/d`) unless it is a unit in front of a monomial. The split
+    /// search of the printed forms counts the leaves of many texts it never
+    /// prints (a test holds the two counts equal).
+    ///
+    /// ```
+    /// use polesynth::algebra::{Poly, RationalFunction, Ring};
+    /// let r = Ring::new(&["x", "y"]).unwrap();
+    /// let p = RationalFunction::parse(&r, "x^2*y - 3/2*x + 4").unwrap().to_poly().unwrap();
+    /// assert_eq!(p.to_string(), "x^2*y - 3/2*x + 4");
+    /// assert_eq!(p.printed_leaves(), 6);
+    /// ```
+    pub fn printed_leaves(&self) -> usize {
+        if self.is_zero() {
+            return 1;
+        }
+        let integral = self.den == 1;
+        let mut leaves = 0usize;
+        for (m, c) in &self.terms {
+            let coefficient_leaves = if integral || c.is_divisible(&self.den) {
+                1
+            } else {
+                2
+            };
+            let vars = self.ring.mono_nvars(*m) as usize;
+            let unit = coefficient_leaves == 1 && *c.as_abs() == self.den;
+            leaves += vars
+                + if vars > 0 && unit {
+                    0
+                } else {
+                    coefficient_leaves
+                };
+        }
+        leaves
+    }
+}
+
 /// Whether the printed polynomial is a single factor (`h` or `h^2`), so it
 /// needs no parentheses as a divisor.
 fn is_atom(p: &Poly) -> bool {

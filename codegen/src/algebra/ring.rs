@@ -180,6 +180,16 @@ impl Ring {
         Some(b - a)
     }
 
+    /// Number of variables with a nonzero exponent in `m`, without reading
+    /// the fields one by one: a field below its guard bit reaches the guard
+    /// bit when `2^(width−1) − 1` is added exactly when it is nonzero, and
+    /// the sum stays inside the field.
+    #[inline]
+    pub(crate) fn mono_nvars(&self, m: Mono) -> u32 {
+        let below_guard = (self.guard >> (self.width - 1)) * ((1u128 << (self.width - 1)) - 1);
+        (((m & LEX_MASK) + below_guard) & self.guard).count_ones()
+    }
+
     /// Exponent-wise minimum (the gcd of two monomials).
     pub(crate) fn mono_min(&self, a: Mono, b: Mono) -> Mono {
         let mut m = 0u128;

@@ -150,6 +150,20 @@ fn quotient_text(q: &FactoredQuotient) -> String {
     signed(negative, text)
 }
 
+/// The leaves of `quotient_text(q)` without printing it: the constants
+/// other than 1 and the leaves of each factor (an exponent is not a leaf; a
+/// numerator that is the constant 1 is one).
+fn quotient_leaves(q: &FactoredQuotient) -> usize {
+    let product = |c: &rug::Integer, factors: &[(Poly, u32)]| {
+        usize::from(*c.as_abs() != 1)
+            + factors
+                .iter()
+                .map(|(f, _)| f.printed_leaves())
+                .sum::<usize>()
+    };
+    product(q.unit.numer(), &q.numer).max(1) + product(q.unit.denom(), &q.denom)
+}
+
 /// `r` with numerator and denominator written as products of their
 /// irreducible factors over Q (`Poly::factor`): the sign and the rational
 /// constant in front, factors in the declared parameter order.
@@ -216,11 +230,15 @@ enum Split {
     Exceeds,
 }
 
-/// [`laurent`], abandoned as soon as the leaves of the terms printed so far
-/// plus one for each term still to print exceed `max_leaves`. The leaves of
-/// a sum are the sum of its terms' leaves (`a - b` has the leaves of `a`
-/// and `b`), so the bound is exact; terms are printed smallest coefficient
-/// first, so that a hopeless split stops before its largest factorization.
+/// [`laurent`], abandoned as soon as the leaves of the terms so far plus
+/// one for each term still to come exceed `max_leaves`. The leaves of a sum
+/// are the sum of its terms' leaves (`a - b` has the leaves of `a` and `b`),
+/// so the bound is exact; terms are taken smallest coefficient first, so
+/// that a hopeless split stops before its largest factorization. A term's
+/// leaves are counted on its factorization ([`quotient_leaves`]); the text
+/// is printed only once the whole split is within the bound (most splits
+/// are abandoned, and printing and counting their terms' texts was a third
+/// of the printed forms of a large gain).
 fn laurent_within(r: &RationalFunction, k: usize, max_leaves: usize) -> Split {
     let ring = r.ring().clone();
     let den = r.denom();
@@ -238,18 +256,18 @@ fn laurent_within(r: &RationalFunction, k: usize, max_leaves: usize) -> Split {
     if parts.len() < 2 {
         return Split::None;
     }
-    // Each term `c_j·x^j / (x^e·D)` is printed from the factorizations of
-    // `c_j` and of the denominator, cancelled factor by factor: the same
-    // unique factored form as factoring the cancelled term, without its gcd
-    // and its two factorizations.
+    // Each term `c_j·x^j / (x^e·D)` comes from the factorizations of `c_j`
+    // and of the denominator, cancelled factor by factor: the same unique
+    // factored form as factoring the cancelled term, without its gcd and
+    // its two factorizations.
     let den_factors = factorization(den).ok();
-    let term_text = |j: u32, c: &Poly| -> Option<String> {
+    let term = |j: u32, c: &Poly| -> Option<Term> {
         let from_factors = den_factors.as_ref().and_then(|d| {
             let mut above = factorization(c).ok()?;
             if j > 0 {
                 above.factors.push((x.clone(), j));
             }
-            Some(quotient_text(&above.over(d)))
+            Some(Term::Factored(above.over(d)))
         });
         from_factors.or_else(|| {
             // A factorization the engine could not finish: the term itself.
@@ -260,27 +278,52 @@ fn laurent_within(r: &RationalFunction, k: usize, max_leaves: usize) -> Split {
                 (Poly::one(&ring), rest.try_mul(&x.pow(e - j).ok()?).ok()?)
             };
             let term = RationalFunction::new(&c.try_mul(&up).ok()?, &down).ok()?;
-            Some(factored(&term))
+            Some(Term::Printed(factored(&term)))
         })
     };
     let mut order: Vec<usize> = (0..parts.len()).collect();
     order.sort_by_key(|&i| (parts[i].1.nterms(), i));
-    let mut shown: Vec<Option<String>> = vec![None; parts.len()];
+    let mut terms: Vec<Option<Term>> = (0..parts.len()).map(|_| None).collect();
     let mut leaves = 0usize;
     for (done, &i) in order.iter().enumerate() {
         let (j, c) = &parts[i];
-        let Some(text) = term_text(*j, c) else {
+        let Some(t) = term(*j, c) else {
             return Split::None;
         };
-        leaves = leaves.saturating_add(readability(&text).0);
-        let still_to_print = order.len() - done - 1;
-        if leaves.saturating_add(still_to_print) > max_leaves {
+        leaves = leaves.saturating_add(t.leaves());
+        let still_to_come = order.len() - done - 1;
+        if leaves.saturating_add(still_to_come) > max_leaves {
             return Split::Exceeds;
         }
-        shown[i] = Some(text);
+        terms[i] = Some(t);
     }
-    let shown: Vec<String> = shown.into_iter().flatten().collect();
+    let shown: Vec<String> = terms.into_iter().flatten().map(Term::text).collect();
     Split::Text(join_terms(&shown))
+}
+
+/// One term of a split by powers, before it is printed.
+enum Term {
+    /// Its factored form.
+    Factored(FactoredQuotient),
+    /// Printed already (a factorization the engine could not finish).
+    Printed(String),
+}
+
+impl Term {
+    /// The leaves of [`Term::text`].
+    fn leaves(&self) -> usize {
+        match self {
+            Term::Factored(q) => quotient_leaves(q),
+            Term::Printed(text) => readability(text).0,
+        }
+    }
+
+    fn text(self) -> String {
+        match self {
+            Term::Factored(q) => quotient_text(&q),
+            Term::Printed(text) => text,
+        }
+    }
 }
 
 /// Number of leaves (symbol and number occurrences) of an expression: what
@@ -601,6 +644,77 @@ mod tests {
         assert_eq!(ops_of("a*h^3 - 2"), 4);
         assert_eq!(ops_of("-a/(h + 1)"), 3);
         assert_eq!(ops_of("x^(-2)"), 2);
+    }
+
+    use proptest::prelude::*;
+
+    /// A polynomial in `a, b, h` from `(exponents, coefficient)` terms.
+    fn poly(r: &Arc<Ring>, terms: &[([u32; 3], i64)]) -> Poly {
+        let terms: Vec<(Vec<u32>, Rational)> = terms
+            .iter()
+            .map(|(e, c)| (e.to_vec(), Rational::from(*c)))
+            .collect();
+        Poly::from_terms(r, &terms).unwrap()
+    }
+
+    fn factor_strategy() -> impl Strategy<Value = Vec<([u32; 3], i64)>> {
+        prop::collection::vec((prop::array::uniform3(0u32..=2), -4i64..=4), 1..=3)
+    }
+
+    /// `Π numerator factors / (h^e · Π denominator factors)`, so that
+    /// splits by powers of `h` (and of the others) exist and factors repeat.
+    fn fraction_strategy() -> impl Strategy<Value = RationalFunction> {
+        (
+            prop::collection::vec(factor_strategy(), 1..=3),
+            prop::collection::vec(factor_strategy(), 0..=2),
+            0u32..=3,
+        )
+            .prop_filter_map("a zero factor", |(up, down, e)| {
+                let r = Ring::new(&["a", "b", "h"]).unwrap();
+                let product = |fs: &[Vec<([u32; 3], i64)>]| {
+                    fs.iter().try_fold(Poly::one(&r), |acc, f| {
+                        let f = poly(&r, f);
+                        (!f.is_zero()).then(|| acc.try_mul(&f).unwrap())
+                    })
+                };
+                let h = Poly::var(&r, "h").unwrap().pow(e).unwrap();
+                let den = product(&down)?.try_mul(&h).unwrap();
+                RationalFunction::new(&product(&up)?, &den).ok()
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(
+            std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(200),
+        ))]
+
+        /// The leaves counted on polynomials and factorizations are those of
+        /// the printed texts, which the choice of the printed form measures.
+        #[test]
+        fn leaves_counted_without_printing_are_those_of_the_text(r in fraction_strategy()) {
+            for p in [r.numer(), r.denom()] {
+                prop_assert_eq!(p.printed_leaves(), readability(&p.to_string()).0, "{}", p);
+            }
+            let (num, den) = (factorization(r.numer()).unwrap(), factorization(r.denom()).unwrap());
+            let q = num.over(&den);
+            let text = quotient_text(&q);
+            prop_assert_eq!(quotient_leaves(&q), readability(&text).0, "{}", text);
+        }
+
+        /// The pruned choice is the minimum over every candidate, ties to
+        /// the earlier one, and each split read back is the function.
+        #[test]
+        fn the_best_form_is_the_most_readable_candidate(r in fraction_strategy()) {
+            let all = candidates(&r);
+            for c in &all {
+                prop_assert_eq!(&RationalFunction::parse(r.ring(), c).unwrap(), &r, "{}", c);
+            }
+            let first_minimum = all
+                .iter()
+                .min_by_key(|c| readability(c))
+                .unwrap();
+            prop_assert_eq!(&best(&r).0, first_minimum);
+        }
     }
 
     #[test]
