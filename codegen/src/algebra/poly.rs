@@ -1,6 +1,6 @@
 //! Sparse multivariate polynomials over Q.
 
-use super::ring::{Mono, Ring};
+use super::ring::{Mono, Ring, LEX_MASK};
 use super::AlgebraError;
 use rug::{Integer, Rational};
 use std::cmp::Ordering;
@@ -854,14 +854,14 @@ impl Poly {
         let Some((first, _)) = it.next() else {
             return 0;
         };
-        let mut acc = *first;
+        let mut acc = first & LEX_MASK;
         for (m, _) in it {
-            acc = self.ring.mono_min(acc, *m);
+            acc = self.ring.lex_min(acc, m & LEX_MASK);
             if acc == 0 {
                 break;
             }
         }
-        acc
+        self.ring.with_total_degree(acc)
     }
 }
 

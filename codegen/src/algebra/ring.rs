@@ -192,14 +192,27 @@ impl Ring {
 
     /// Exponent-wise minimum (the gcd of two monomials).
     pub(crate) fn mono_min(&self, a: Mono, b: Mono) -> Mono {
-        let mut m = 0u128;
-        let mut d = 0u128;
-        for k in 0..self.vars.len() {
-            let e = self.exp(a, k).min(self.exp(b, k));
-            m |= (e as u128) << self.shift(k);
-            d += e as u128;
-        }
-        m | (d << VAR_BITS)
+        self.with_total_degree(self.lex_min(a & LEX_MASK, b & LEX_MASK))
+    }
+
+    /// Exponent-wise minimum of two lexicographic keys (no degree field),
+    /// all fields at once: with the guard bits set in `a`, a field's guard
+    /// bit survives the subtraction of `b` exactly where `a`'s exponent is
+    /// at least `b`'s (no field borrows from the next), and multiplying
+    /// those guard bits, moved to the bottom of their fields, by the field
+    /// mask selects `b`'s fields there.
+    #[inline]
+    pub(crate) fn lex_min(&self, a: u128, b: u128) -> u128 {
+        let a_at_least_b = ((a | self.guard) - b) & self.guard;
+        let take_b = (a_at_least_b >> (self.width - 1)) * self.field;
+        (b & take_b) | (a & !take_b)
+    }
+
+    /// The monomial of a lexicographic key: its fields with their sum as
+    /// the total degree.
+    pub(crate) fn with_total_degree(&self, key: u128) -> Mono {
+        let d: u128 = (0..self.vars.len()).map(|k| self.exp(key, k) as u128).sum();
+        key | (d << VAR_BITS)
     }
 
     /// A lexicographic key (no degree field) with the field of variable `k`

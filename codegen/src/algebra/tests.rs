@@ -327,6 +327,25 @@ proptest! {
     }
 
     #[test]
+    fn packed_monomial_minimum_and_variable_count_are_fieldwise(
+        width_vars in 1usize..=17,
+        a in prop::collection::vec(0u32..=40, 17),
+        b in prop::collection::vec(0u32..=40, 17),
+    ) {
+        // Any number of variables, so every field width (6 to 16 bits) and
+        // exponents up to each width's maximum.
+        let names: Vec<String> = (0..width_vars).map(|k| format!("x{k}")).collect();
+        let r = Ring::new(&names).unwrap();
+        let top = r.max_exponent();
+        let clip = |v: &[u32]| v[..width_vars].iter().map(|&e| e.min(top)).collect::<Vec<u32>>();
+        let (a, b) = (clip(&a), clip(&b));
+        let (ma, mb) = (r.mono(&a).unwrap(), r.mono(&b).unwrap());
+        let min: Vec<u32> = a.iter().zip(&b).map(|(x, y)| *x.min(y)).collect();
+        prop_assert_eq!(r.mono_min(ma, mb), r.mono(&min).unwrap());
+        prop_assert_eq!(r.mono_nvars(ma) as usize, a.iter().filter(|&&e| e > 0).count());
+    }
+
+    #[test]
     fn exact_division_inverts_multiplication(x in poly_strategy(6), y in nonzero(6)) {
         let xy = x.try_mul(&y).unwrap();
         prop_assert_eq!(xy.try_div_exact(&y).unwrap(), x);
