@@ -24,17 +24,40 @@ impl Poly {
 
     /// `self / gcd(self, other)` and `other / gcd(self, other)` with the gcd.
     pub fn gcd_cofactors(&self, other: &Poly) -> Result<(Poly, Poly, Poly), AlgebraError> {
-        let g = self.gcd(other)?;
-        if g.is_zero() {
-            return Ok((g.clone(), g.clone(), g));
+        self.check_ring(other)?;
+        if self.is_zero() && other.is_zero() {
+            let zero = Poly::zero(&self.ring);
+            return Ok((zero.clone(), zero.clone(), zero));
         }
-        Ok((self.div_exact_u(&g)?, other.div_exact_u(&g)?, g))
+        let (g, a, b) = gcd_cofactors_u(self, other);
+        Ok((a, b, g))
     }
+}
+
+/// `(g, a / g, b / g)` with `g = gcd(a, b)`, same ring assumed, not both
+/// zero. The cofactors come without a division where the gcd's computation
+/// already has them: a gcd of 1 leaves the inputs, and when one input
+/// divides the other (the usual case of a derivation, modular_gcd's
+/// division case) its quotient is the cofactor. Cancelling a fraction
+/// divided its numerator twice before, once to find the gcd and once more
+/// by it.
+pub(crate) fn gcd_cofactors_u(a: &Poly, b: &Poly) -> (Poly, Poly, Poly) {
+    let (g, cofactors) = gcd_with(a, b, modular_gcd);
+    if g.is_one() {
+        return (g, a.clone(), b.clone());
+    }
+    let (ca, cb) = cofactors.unwrap_or_else(|| {
+        (
+            a.div_exact_u(&g).expect("the gcd divides"),
+            b.div_exact_u(&g).expect("the gcd divides"),
+        )
+    });
+    (g, ca, cb)
 }
 
 /// gcd, same ring assumed.
 pub(crate) fn gcd_u(a: &Poly, b: &Poly) -> Poly {
-    gcd_with(a, b, modular_gcd)
+    gcd_with(a, b, modular_gcd).0
 }
 
 /// The gcd with Brown's method behind the same front end and no easy
@@ -42,52 +65,80 @@ pub(crate) fn gcd_u(a: &Poly, b: &Poly) -> Poly {
 /// oracle the current one is tested against.
 #[cfg(test)]
 pub(crate) fn gcd_brown_oracle(a: &Poly, b: &Poly) -> Poly {
-    gcd_with(a, b, super::modgcd::brown_gcd_oracle)
+    gcd_with(a, b, |a, b| (super::modgcd::brown_gcd_oracle(a, b), None)).0
 }
+
+/// What a core gcd returns for its two inputs `x, y`: the gcd and, when it
+/// found that one input divides the other, which one (0 for `x`) with the
+/// quotient.
+pub(crate) type CoreGcd = (Poly, Option<(usize, Poly)>);
 
 /// The front end: zero, constant, equal and monomial cases, integer and
 /// monomial contents; `core` takes the rest (primitive, non-constant,
-/// without monomial content).
-fn gcd_with(a: &Poly, b: &Poly, core: fn(&Poly, &Poly) -> Poly) -> Poly {
+/// without monomial content). With the gcd come both cofactors when the
+/// core found one input to divide the other (see [`gcd_cofactors_u`]).
+fn gcd_with(a: &Poly, b: &Poly, core: fn(&Poly, &Poly) -> CoreGcd) -> (Poly, Option<(Poly, Poly)>) {
     if a.is_zero() {
-        return b.primitive_part();
+        return (b.primitive_part(), None);
     }
     if b.is_zero() {
-        return a.primitive_part();
+        return (a.primitive_part(), None);
     }
     if a.is_constant() || b.is_constant() {
-        return Poly::one(&a.ring);
+        return (Poly::one(&a.ring), None);
     }
-    let (a, b) = (a.primitive_part(), b.primitive_part());
-    if a == b {
-        return a;
+    let (pa, pb) = (a.primitive_part(), b.primitive_part());
+    if pa == pb {
+        return (pa, None);
     }
-    let ring = &a.ring;
-    let (ma, mb) = (a.monomial_content(), b.monomial_content());
+    let ring = &pa.ring;
+    let (ma, mb) = (pa.monomial_content(), pb.monomial_content());
     let m = ring.mono_min(ma, mb);
-    let mono = Poly::from_int_terms(ring, vec![(m, Integer::from(1))], Integer::from(1));
-    if a.nterms() == 1 || b.nterms() == 1 {
-        return mono;
+    let monomial = |m| Poly::from_int_terms(ring, vec![(m, Integer::from(1))], Integer::from(1));
+    let mono = monomial(m);
+    if pa.nterms() == 1 || pb.nterms() == 1 {
+        return (mono, None);
     }
     let strip = |p: &Poly, mp| {
         if mp == 0 {
             p.clone()
         } else {
-            let d = Poly::from_int_terms(ring, vec![(mp, Integer::from(1))], Integer::from(1));
-            p.div_integral(&d).expect("monomial content divides")
+            p.div_integral(&monomial(mp))
+                .expect("monomial content divides")
         }
     };
-    let (a, b) = (strip(&a, ma), strip(&b, mb));
-    let g = if a.is_constant() || b.is_constant() {
-        Poly::one(ring)
+    let (sa, sb) = (strip(&pa, ma), strip(&pb, mb));
+    let (g, quotient) = if sa.is_constant() || sb.is_constant() {
+        (Poly::one(ring), None)
     } else {
-        core(&a, &b)
+        core(&sa, &sb)
     };
-    if m == 0 {
+    // An input is `content · x^(its monomial content) · stripped`, and the
+    // gcd `x^m · g`; the stripped divisor is `g` itself (primitive, with a
+    // positive leading coefficient), so its cofactor is the rest.
+    let cofactors = quotient.map(|(divided, q)| {
+        let cofactor = |p: &Poly, mp, q: Poly| {
+            let shift = ring.mono_div(mp, m).expect("m is the smaller content");
+            let q = if shift == 0 {
+                q
+            } else {
+                q.mul_u(&monomial(shift)).expect("divides the input")
+            };
+            q.scale(&p.content())
+        };
+        let one = Poly::one(ring);
+        if divided == 0 {
+            (cofactor(a, ma, q), cofactor(b, mb, one))
+        } else {
+            (cofactor(a, ma, one), cofactor(b, mb, q))
+        }
+    });
+    let g = if m == 0 {
         g
     } else {
         g.mul_u(&mono).expect("divides the inputs")
-    }
+    };
+    (g, cofactors)
 }
 
 /// Reference gcd by the primitive polynomial remainder sequence, recursive in

@@ -525,17 +525,20 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
 
 /// gcd of two nonzero, non-constant, primitive integer polynomials without
 /// monomial content: primitive, positive leading coefficient.
-pub(crate) fn modular_gcd(a: &Poly, b: &Poly) -> Poly {
+///
+/// When one input divides the other, that input is the gcd, and its index
+/// (0 for `a`) comes back with the quotient of the other by it.
+pub(crate) fn modular_gcd(a: &Poly, b: &Poly) -> super::gcd::CoreGcd {
     let ring: &Arc<Ring> = &a.ring;
     let bounds = degree_bounds(a, b);
     if bounds.iter().all(|&d| d == 0) {
         // Degree 0 in every variable: the gcd is a constant, hence 1.
-        return Poly::one(ring);
+        return (Poly::one(ring), None);
     }
-    if let Some(divisor) = divisor_gcd(a, b, &bounds) {
-        return divisor;
+    if let Some(found) = divisor_gcd(a, b, &bounds) {
+        return found;
     }
-    brown_gcd(a, b, &bounds)
+    (brown_gcd(a, b, &bounds), None)
 }
 
 /// The gcd as computed before the easy cases came in front of it: Brown's
@@ -549,18 +552,24 @@ pub(crate) fn brown_gcd_oracle(a: &Poly, b: &Poly) -> Poly {
     brown_gcd(a, b, &bounds)
 }
 
-/// One input, when it divides the other and the degree bounds point to it.
-fn divisor_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Option<Poly> {
+/// One input, when it divides the other and the degree bounds point to it,
+/// with the index of the input divided and the quotient.
+fn divisor_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Option<super::gcd::CoreGcd> {
     let ring = &a.ring;
     // Easy case first: when the bounds equal one input's degree in every
     // variable, the gcd is that input unless an image was unlucky, and one
     // exact division decides (the usual case in a derivation: Henrici's
     // gcd of two denominators one of which divides the other). A failed
     // division costs at most one division; Brown's method follows.
-    for (x, y) in [(a, b), (b, a)] {
+    for (divided, x, y) in [(0, a, b), (1, b, a)] {
         let all_of_y = (0..ring.nvars()).all(|k| bounds[k] == y.degree(k).unwrap_or(0));
-        if all_of_y && x.div_integral(y).is_ok() {
-            return Some(y.primitive_part());
+        if all_of_y {
+            if let Ok(q) = x.div_integral(y) {
+                // The front end passes primitive inputs with positive
+                // leading coefficients, so y is the gcd as it stands.
+                debug_assert!(y.content() == 1);
+                return Some((y.clone(), Some((divided, q))));
+            }
         }
     }
     None

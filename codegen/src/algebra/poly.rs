@@ -582,7 +582,9 @@ impl Poly {
         if other.terms.is_empty() {
             return Err(AlgebraError::DivisionByZero);
         }
-        if self.terms.is_empty() {
+        if self.terms.is_empty() || other.is_one() {
+            // Cancelling by a gcd of 1 is the common case of a derivation;
+            // the general path below would copy every term twice.
             return Ok(self.clone());
         }
         // Dividing by the primitive part keeps the quotient integral (Gauss's

@@ -1,7 +1,7 @@
 //! Rational functions over Q in canonical form.
 
 use super::expr::Expr;
-use super::gcd::{coprime_squarefree_basis, gcd_u};
+use super::gcd::{coprime_squarefree_basis, gcd_cofactors_u, gcd_u};
 use super::poly::Poly;
 use super::ring::Ring;
 use super::AlgebraError;
@@ -96,12 +96,8 @@ impl RationalFunction {
         if den.is_zero() {
             return Err(AlgebraError::DivisionByZero);
         }
-        let g = gcd_u(num, den);
-        Ok(RationalFunction::from_coprime(
-            Rational::from(1),
-            num.div_exact_u(&g)?,
-            den.div_exact_u(&g)?,
-        ))
+        let (_, num, den) = gcd_cofactors_u(num, den);
+        Ok(RationalFunction::from_coprime(Rational::from(1), num, den))
     }
 
     /// `num / den` for coprime `num` and `den` (`den` nonzero), without the
@@ -293,22 +289,10 @@ impl RationalFunction {
             if t.is_zero() || x.den.is_one() {
                 return RationalFunction::from_coprime(Rational::from(1), t, x.den.clone());
             }
-            let g = gcd_u(&t, &x.den);
-            return RationalFunction::from_coprime(
-                Rational::from(1),
-                t.div_exact_u(&g).expect("gcd divides"),
-                x.den.div_exact_u(&g).expect("gcd divides"),
-            );
+            let (_, t, den) = gcd_cofactors_u(&t, &x.den);
+            return RationalFunction::from_coprime(Rational::from(1), t, den);
         }
-        let g = gcd_u(&x.den, &y.den);
-        let (dx, dy) = if g.is_one() {
-            (x.den.clone(), y.den.clone())
-        } else {
-            (
-                x.den.div_exact_u(&g).expect("gcd divides"),
-                y.den.div_exact_u(&g).expect("gcd divides"),
-            )
-        };
+        let (g, dx, dy) = gcd_cofactors_u(&x.den, &y.den);
         let mul = |a: &Poly, b: &Poly| a.mul_u(b).expect("exponents bounded by the inputs'");
         let t = mul(&x.num, &dy)
             .scale(&x.c)
@@ -320,9 +304,7 @@ impl RationalFunction {
         if g.is_one() {
             return RationalFunction::from_coprime(Rational::from(1), t, den);
         }
-        let h = gcd_u(&t, &g);
-        let t = t.div_exact_u(&h).expect("gcd divides");
-        let g = g.div_exact_u(&h).expect("gcd divides");
+        let (_, t, g) = gcd_cofactors_u(&t, &g);
         RationalFunction::from_coprime(Rational::from(1), t, mul(&g, &den))
     }
 
@@ -336,15 +318,8 @@ impl RationalFunction {
             if n.is_one() || d.is_one() {
                 return (n.clone(), d.clone());
             }
-            let g = gcd_u(n, d);
-            if g.is_one() {
-                (n.clone(), d.clone())
-            } else {
-                (
-                    n.div_exact_u(&g).expect("gcd divides"),
-                    d.div_exact_u(&g).expect("gcd divides"),
-                )
-            }
+            let (_, n, d) = gcd_cofactors_u(n, d);
+            (n, d)
         };
         let (n1, d2) = cancel(&x.num, &y.den);
         let (n2, d1) = cancel(&y.num, &x.den);

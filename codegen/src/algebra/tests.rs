@@ -346,6 +346,28 @@ proptest! {
     }
 
     #[test]
+    fn cofactors_are_the_inputs_divided_by_the_gcd(
+        x in nonzero(4), y in nonzero(4), g in nonzero(4),
+        mx in prop::collection::vec(0u32..=2, 5), my in prop::collection::vec(0u32..=2, 5),
+        divides in any::<bool>(),
+    ) {
+        // Shared factors, monomial contents, rational contents, and half the
+        // time one input dividing the other (the gcd's division case, whose
+        // quotient becomes a cofactor without a second division).
+        let r = x.ring().clone();
+        let monomial = |e: &[u32]| Poly::from_terms(&r, &[(e.to_vec(), Rational::from((3, 2)))]).unwrap();
+        let a = x.try_mul(&g).unwrap().try_mul(&monomial(&mx)).unwrap();
+        let b = if divides { g.try_mul(&monomial(&my)).unwrap() } else { y.try_mul(&g).unwrap() };
+        let b = b.try_mul(&monomial(&my)).unwrap();
+        for (a, b) in [(&a, &b), (&b, &a)] {
+            let (ca, cb, d) = a.gcd_cofactors(b).unwrap();
+            prop_assert_eq!(&d, &a.gcd(b).unwrap());
+            prop_assert_eq!(&ca, &a.try_div_exact(&d).unwrap());
+            prop_assert_eq!(&cb, &b.try_div_exact(&d).unwrap());
+        }
+    }
+
+    #[test]
     fn exact_division_inverts_multiplication(x in poly_strategy(6), y in nonzero(6)) {
         let xy = x.try_mul(&y).unwrap();
         prop_assert_eq!(xy.try_div_exact(&y).unwrap(), x);

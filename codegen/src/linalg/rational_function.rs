@@ -153,8 +153,7 @@ impl ExactBackend {
                 if d == sd {
                     return Ok((sn.try_add(&n)?, sd));
                 }
-                let g = sd.gcd(&d)?;
-                let (dg, sg) = (d.try_div_exact(&g)?, sd.try_div_exact(&g)?);
+                let (sg, dg, _) = sd.gcd_cofactors(&d)?;
                 Ok((
                     sn.try_mul(&dg)?.try_add(&n.try_mul(&sg)?)?,
                     sd.try_mul(&dg)?,
