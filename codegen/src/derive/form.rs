@@ -213,7 +213,7 @@ fn join_terms(terms: &[String]) -> String {
 /// `None` when the denominator has no such shape or the split has a single
 /// term.
 pub fn laurent(r: &RationalFunction, k: usize) -> Option<String> {
-    match laurent_within(r, k, usize::MAX) {
+    match laurent_within(r, &r.numer_with_content(), k, usize::MAX) {
         Split::Text(s) => Some(s),
         Split::None | Split::Exceeds => None,
     }
@@ -230,7 +230,8 @@ enum Split {
     Exceeds,
 }
 
-/// [`laurent`], abandoned as soon as the leaves of the terms so far plus
+/// [`laurent`] of `r`, whose numerator with its content is `num`,
+/// abandoned as soon as the leaves of the terms so far plus
 /// one for each term still to come exceed `max_leaves`. The leaves of a sum
 /// are the sum of its terms' leaves (`a - b` has the leaves of `a` and `b`),
 /// so the bound is exact; terms are taken smallest coefficient first, so
@@ -239,19 +240,18 @@ enum Split {
 /// is printed only once the whole split is within the bound (most splits
 /// are abandoned, and printing and counting their terms' texts was a third
 /// of the printed forms of a large gain).
-fn laurent_within(r: &RationalFunction, k: usize, max_leaves: usize) -> Split {
+fn laurent_within(r: &RationalFunction, num: &Poly, k: usize, max_leaves: usize) -> Split {
     let ring = r.ring().clone();
     let den = r.denom();
     let Some(e) = den.min_exponent(k) else {
         return Split::None;
     };
-    if den.coefficients_in(k).len() != 1 {
+    if den.degree(k) != Some(e) {
         return Split::None;
     }
     let Ok(x) = Poly::var(&ring, &ring.vars()[k]) else {
         return Split::None;
     };
-    let num = r.numer_with_content();
     let parts = num.coefficients_in(k);
     if parts.len() < 2 {
         return Split::None;
@@ -380,9 +380,11 @@ pub fn best(r: &RationalFunction) -> (String, usize) {
     };
     consider(expanded(r), &mut best);
     consider(factored(r), &mut best);
+    // `r`'s numerator with its content, split by every variable in turn.
+    let num = r.numer_with_content();
     for k in 0..r.ring().nvars() {
         let bound = best.as_ref().map_or(usize::MAX, |(_, (leaves, _))| *leaves);
-        if let Split::Text(text) = laurent_within(r, k, bound) {
+        if let Split::Text(text) = laurent_within(r, &num, k, bound) {
             consider(text, &mut best);
         }
     }
