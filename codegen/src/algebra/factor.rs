@@ -208,12 +208,13 @@ fn complete_factors(mut p: Poly, out: &mut Vec<(Poly, u32)>) -> Result<(), Algeb
     let linear_vars: Vec<usize> = (0..ring.nvars())
         .filter(|&k| ring.exp(or, k) == 1)
         .collect();
+    let counts = ring.occurrence_counts(
+        p.terms.iter().map(|(m, _)| *m),
+        ring.fields_mask(&linear_vars),
+    );
     let linear = linear_vars
         .iter()
-        .map(|&k| {
-            let n = p.terms.iter().filter(|(m, _)| ring.exp(*m, k) == 1).count();
-            (n, k)
-        })
+        .map(|&k| (counts[k], k))
         .min()
         .map(|(_, k)| k);
     let Some(a) = linear.map(|k| p.coefficient_of(k, 1)) else {

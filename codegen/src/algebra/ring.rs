@@ -190,6 +190,46 @@ impl Ring {
         (((m & LEX_MASK) + below_guard) & self.guard).count_ones()
     }
 
+    /// The sum of the exponents of every variable over `monomials`, for
+    /// monomials whose exponents are at most 1 in the variables `mask`
+    /// selects (a mask of whole fields): the number of monomials each
+    /// such variable occurs in. The monomials are added as whole words —
+    /// at most `2^width − 1` of them before the fields are read out, so no
+    /// field carries into the next — instead of reading every field of
+    /// every monomial.
+    pub(crate) fn occurrence_counts(
+        &self,
+        monomials: impl Iterator<Item = Mono>,
+        mask: u128,
+    ) -> Vec<usize> {
+        let n = self.vars.len();
+        let mut counts = vec![0usize; n];
+        let batch = (1usize << self.width) - 1;
+        let mut acc = 0u128;
+        let mut in_acc = 0usize;
+        let spill = |acc: &mut u128, counts: &mut Vec<usize>| {
+            for (k, c) in counts.iter_mut().enumerate() {
+                *c += self.exp(*acc, k) as usize;
+            }
+            *acc = 0;
+        };
+        for m in monomials {
+            acc += m & mask;
+            in_acc += 1;
+            if in_acc == batch {
+                spill(&mut acc, &mut counts);
+                in_acc = 0;
+            }
+        }
+        spill(&mut acc, &mut counts);
+        counts
+    }
+
+    /// The mask of the fields of the variables `ks`.
+    pub(crate) fn fields_mask(&self, ks: &[usize]) -> u128 {
+        ks.iter().fold(0, |m, &k| m | (self.field << self.shift(k)))
+    }
+
     /// Exponent-wise minimum (the gcd of two monomials).
     pub(crate) fn mono_min(&self, a: Mono, b: Mono) -> Mono {
         self.with_total_degree(self.lex_min(a & LEX_MASK, b & LEX_MASK))

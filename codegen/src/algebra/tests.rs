@@ -346,6 +346,29 @@ proptest! {
     }
 
     #[test]
+    fn occurrence_counts_are_those_of_the_fields(
+        nvars in 1usize..=17,
+        monomials in prop::collection::vec(prop::collection::vec(prop::bool::weighted(0.95), 17), 0..300),
+        others in prop::collection::vec(0u32..=5, 17),
+    ) {
+        // 0/1 exponents in the counted variables, nearly all 1 so that a
+        // field fills up (up to 300 monomials: past the spill of the
+        // narrowest fields, every 63), anything in the rest.
+        let names: Vec<String> = (0..nvars).map(|k| format!("x{k}")).collect();
+        let r = Ring::new(&names).unwrap();
+        let counted: Vec<usize> = (0..nvars).filter(|k| k % 3 != 2).collect();
+        let exps: Vec<Vec<u32>> = monomials
+            .iter()
+            .map(|e| (0..nvars).map(|k| if counted.contains(&k) { u32::from(e[k]) } else { others[k] }).collect())
+            .collect();
+        let packed: Vec<_> = exps.iter().map(|e| r.mono(e).unwrap()).collect();
+        let counts = r.occurrence_counts(packed.into_iter(), r.fields_mask(&counted));
+        for &k in &counted {
+            prop_assert_eq!(counts[k], exps.iter().filter(|e| e[k] == 1).count());
+        }
+    }
+
+    #[test]
     fn cofactors_are_the_inputs_divided_by_the_gcd(
         x in nonzero(4), y in nonzero(4), g in nonzero(4),
         mx in prop::collection::vec(0u32..=2, 5), my in prop::collection::vec(0u32..=2, 5),
