@@ -5,7 +5,9 @@
 //! cargo run --release --example engine_bench -- export bench/inputs.txt
 //! cargo run --release --example engine_bench -- time bench/inputs.txt
 //! ```
-//! `time` prints one JSON object: case name → median seconds and run count.
+//! `time` prints one JSON object: case name → median seconds and run count
+//! (at least five runs after a warm-up); `once` times a single run, for
+//! cases that take minutes (the 7-variable gcd at total degree 7).
 
 use polesynth::algebra::bench_inputs;
 use std::time::Instant;
@@ -13,7 +15,7 @@ use std::time::Instant;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let (Some(mode), Some(path)) = (args.get(1), args.get(2)) else {
-        eprintln!("usage: engine_bench export|time FILE");
+        eprintln!("usage: engine_bench export|time|once FILE");
         std::process::exit(2);
     };
     match mode.as_str() {
@@ -23,7 +25,8 @@ fn main() {
                 std::process::exit(1);
             }
         }
-        "time" => {
+        "time" | "once" => {
+            let once = mode == "once";
             let text = std::fs::read_to_string(path).unwrap_or_else(|e| {
                 eprintln!("{path}: {e}");
                 std::process::exit(1)
@@ -38,6 +41,17 @@ fn main() {
                     eprintln!("{path}: case {}: {e}", c.name);
                     std::process::exit(2)
                 });
+                if once {
+                    // One run without a warm-up: for cases that take minutes.
+                    let t = Instant::now();
+                    std::hint::black_box(prepared.run());
+                    out.push(format!(
+                        "\"{}\": {{\"median_s\": {:e}, \"runs\": 1}}",
+                        c.name,
+                        t.elapsed().as_secs_f64()
+                    ));
+                    continue;
+                }
                 std::hint::black_box(prepared.run());
                 let mut times = Vec::new();
                 let start = Instant::now();
