@@ -7,10 +7,11 @@ variables (every monomial of degree <= d, integer coefficients uniform in
 show how each side scales.
 
     cargo build --release --example engine_bench
-    bench/.venv/bin/python bench/gcd7_vs_flint.py [--degrees 2,3,4,7] [--skip-polesynth-above 4]
+    bench/.venv/bin/python bench/gcd7_vs_flint.py [--degrees 2,3,4,7] [--skip-polesynth-above 4] [--once]
 
 polesynth: `engine_bench time` on the same polynomials (median of >= 5 runs
-after a warm-up, parsing excluded). FLINT: `fmpz_mpoly.gcd` in-process,
+after a warm-up, parsing excluded; with --once, `engine_bench once`, a
+single run). FLINT: `fmpz_mpoly.gcd` in-process,
 median of 3 after a warm-up. Symbolica 3 (restricted mode): `Polynomial.gcd`,
 median of 3. The gcds are checked equal (up to sign) across the three.
 """
@@ -66,6 +67,8 @@ def main():
     ap.add_argument("--degrees", default="2,3,4,7")
     ap.add_argument("--skip-polesynth-above", type=int, default=4)
     ap.add_argument("--no-symbolica", action="store_true")
+    ap.add_argument("--once", action="store_true",
+                    help="one timed polesynth run per degree (engine_bench once), for d = 7")
     args = ap.parse_args()
     ctx = flint.fmpz_mpoly_ctx.get(tuple(VARS), "degrevlex")
     print("| d | terms of a·g | polesynth | FLINT | Symbolica | polesynth / FLINT |")
@@ -88,7 +91,8 @@ def main():
                 f.write(f"case gcd7_d{d} gcd {','.join(VARS)}\n{ag}\n{bg}\nend\n")
                 path = f.name
             out = subprocess.run(
-                [str(ENGINE_BENCH), "time", path], check=True, capture_output=True, text=True
+                [str(ENGINE_BENCH), "once" if args.once else "time", path],
+                check=True, capture_output=True, text=True,
             ).stdout
             t_ps = json.loads(out)[f"gcd7_d{d}"]["median_s"]
         fmt = lambda t: "not run" if t is None else f"{t * 1e3:.3g} ms" if t < 1 else f"{t:.3g} s"
