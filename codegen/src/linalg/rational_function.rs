@@ -449,11 +449,18 @@ impl Backend for ExactBackend {
 
     fn pseudo_inverse(&mut self, b: &ExactMatrix) -> Result<ExactMatrix, RankDeficient> {
         let (r, c) = b.shape();
-        let bt = self.transpose(b);
         let lost = |e: RankDeficient| RankDeficient {
             shape: (r, c),
             rank: e.rank,
         };
+        if r == 1 && c == 1 {
+            // One entry (the top level of every one-output system): its
+            // inverse, recording the entry as the pivot. `bᵀb` would square
+            // the entry first — the largest of the recursion — and divide
+            // by the square (the same condition: squarefree bases).
+            return self.inverse(b).map_err(lost);
+        }
+        let bt = self.transpose(b);
         if r >= c {
             let g = self.mul(&bt, b);
             let inv = self.inverse(&g).map_err(lost)?;
@@ -541,5 +548,20 @@ mod tests {
         assert_eq!(be.rank(&singular), 1);
         assert!(be.inverse(&singular).is_err());
         assert!(be.error().is_none());
+    }
+
+    #[test]
+    fn a_single_entry_is_inverted_and_recorded_as_it_is() {
+        // The top level of a one-output recursion: 1/b, with b's numerator
+        // (not its square, as bᵀb would give) among the conditions.
+        let ring = Ring::new(&["a", "b"]).unwrap();
+        let mut be = ExactBackend::new(&ring);
+        let b = matrix(&be, &[&["(a^2 - b)/(a + 1)"]]);
+        let bp = be.pseudo_inverse(&b).unwrap();
+        assert_eq!(bp, matrix(&be, &[&["(a + 1)/(a^2 - b)"]]));
+        let numerator = RationalFunction::parse(&ring, "a^2 - b").unwrap();
+        assert_eq!(be.conditions(), [numerator.numer().clone()]);
+        let zero = matrix(&be, &[&["0"]]);
+        assert!(be.pseudo_inverse(&zero).is_err());
     }
 }
