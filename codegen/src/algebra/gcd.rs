@@ -89,7 +89,10 @@ fn gcd_with(a: &Poly, b: &Poly, core: fn(&Poly, &Poly) -> CoreGcd) -> (Poly, Opt
     }
     let (pa, pb) = (a.primitive_part(), b.primitive_part());
     if pa == pb {
-        return (pa, None);
+        // Each input is its content times the gcd.
+        let content = |p: &Poly| Poly::constant(&p.ring, p.content());
+        let cofactors = (content(a), content(b));
+        return (pa, Some(cofactors));
     }
     let ring = &pa.ring;
     let (ma, mb) = (pa.monomial_content(), pb.monomial_content());

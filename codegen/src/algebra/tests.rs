@@ -382,7 +382,9 @@ proptest! {
         let a = x.try_mul(&g).unwrap().try_mul(&monomial(&mx)).unwrap();
         let b = if divides { g.try_mul(&monomial(&my)).unwrap() } else { y.try_mul(&g).unwrap() };
         let b = b.try_mul(&monomial(&my)).unwrap();
-        for (a, b) in [(&a, &b), (&b, &a)] {
+        // And the equal case: an input against a multiple of itself.
+        let multiple = a.scale(&Rational::from((-2, 3)));
+        for (a, b) in [(&a, &b), (&b, &a), (&a, &multiple)] {
             let (ca, cb, d) = a.gcd_cofactors(b).unwrap();
             prop_assert_eq!(&d, &a.gcd(b).unwrap());
             prop_assert_eq!(&ca, &a.try_div_exact(&d).unwrap());

@@ -455,10 +455,20 @@ impl Backend for ExactBackend {
         };
         if r == 1 && c == 1 {
             // One entry (the top level of every one-output system): its
-            // inverse, recording the entry as the pivot. `bᵀb` would square
-            // the entry first — the largest of the recursion — and divide
-            // by the square (the same condition: squarefree bases).
-            return self.inverse(b).map_err(lost);
+            // reciprocal, the entry recorded as the pivot — what the
+            // elimination of `inverse` would do, without dividing the entry
+            // by itself. `bᵀb` would square the entry first — the largest
+            // of the recursion — and divide by the square (the same
+            // condition: squarefree bases).
+            let entry = b.get(0, 0).clone();
+            let Ok(reciprocal) = entry.inv() else {
+                return Err(lost(RankDeficient {
+                    shape: (1, 1),
+                    rank: 0,
+                }));
+            };
+            self.record(&entry);
+            return Ok(self.from_fn(1, 1, &mut |_, _| reciprocal.clone()));
         }
         let bt = self.transpose(b);
         if r >= c {
