@@ -48,17 +48,20 @@ pub mod cli;
 pub mod derive;
 pub mod emit;
 pub mod epp;
+pub mod error;
 #[doc(hidden)]
 pub mod fuzzing;
 pub mod ir;
 pub mod linalg;
+pub mod pipeline;
 pub mod place;
 pub mod simulate;
 pub mod spec;
 pub mod system;
 pub mod tune;
 
-pub use derive::{derive, DeriveError, DerivedGain};
+pub use derive::{derive, DeriveError, DerivedGain, RankLoss};
+pub use error::ExitClass;
 pub use place::{place, verify, PlaceError, Placement};
 pub use spec::{PoleSet, Spec, SpecError, SpecErrorKind, Synthesis};
 pub use system::{ExactSystem, System};

@@ -2,10 +2,12 @@
 //! tests can call them outside a macro invocation.
 //!
 //! This is an adapter, not a second implementation: the spec goes through
-//! [`Spec::from_str`] (the CLI's validation), every pole set through
-//! [`derive`], and the module through [`emit::unit`] and
-//! [`emit::rust::module`] — the very text `polesynth generate` writes to
-//! `generated/src/<name>.rs`. The adapter only
+//! [`Spec::from_str`] (the CLI's validation) and [`pipeline::generate`] —
+//! the refusals, derivation, lowering and certification of `polesynth
+//! generate`, so a pole set `generate` refuses is refused here with the
+//! same message — and the module through [`emit::rust::module`], the very
+//! text `polesynth generate` writes to `generated/src/<name>.rs`. The
+//! adapter only
 //! 1. re-parses that text with `syn` and wraps it in `pub mod <name> { … }`
 //!    (inner attributes and docs stay as they are);
 //! 2. replaces the module's `use crate::GainError;` by the definition of
@@ -15,9 +17,9 @@
 //! 3. adds `const _: &[u8] = include_bytes!("<absolute spec path>");` so that
 //!    cargo rebuilds the calling crate when the spec changes.
 
-use polesynth::derive::{derive, DeriveError};
 use polesynth::emit;
-use polesynth::spec::{Spec, Synthesis};
+use polesynth::pipeline;
+use polesynth::spec::Spec;
 use proc_macro2::TokenStream as TokenStream2;
 use quote::{format_ident, quote};
 use std::path::Path;
@@ -46,13 +48,7 @@ pub fn expand_spec_file(
     // Messages and the provenance comment name the file as the user wrote
     // it, so the expansion does not depend on where the crate is checked out.
     let spec = Spec::from_str(Path::new(rel), &text).map_err(|e| e.to_string())?;
-    let module = expand_spec(&spec, options).map_err(|e| {
-        let file = spec.path.display();
-        match e.key.as_deref().and_then(|k| spec.line_of(k)) {
-            Some(line) => format!("{file}:{line}: {}", e.message),
-            None => format!("{file}: {}", e.message),
-        }
-    })?;
+    let module = expand_spec(&spec, options).map_err(|e| e.located)?;
     let tracked = abs.to_string_lossy().into_owned();
     Ok(quote! {
         #module
@@ -61,33 +57,47 @@ pub fn expand_spec_file(
     })
 }
 
-/// An error after validation, with the spec key it concerns (for a line
-/// number or a span); the message names the key but not the file.
+/// An error after validation, with the spec key it concerns (for a span);
+/// `message` names the key but not the file, `located` is the whole
+/// one-line message with file and line, as `polesynth generate` prints it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ExpandError {
     pub key: Option<String>,
     pub message: String,
+    pub located: String,
 }
 
 impl ExpandError {
-    fn whole(message: impl Into<String>) -> ExpandError {
+    fn whole(spec: &Spec, message: impl Into<String>) -> ExpandError {
+        let message = message.into();
         ExpandError {
             key: None,
-            message: message.into(),
+            located: format!("{}: {message}", spec.path.display()),
+            message,
         }
     }
 }
 
-/// Expands a validated spec: derivation, IR, the Rust emitter, and the
-/// wrapping described in the module documentation.
+impl From<pipeline::Error> for ExpandError {
+    fn from(e: pipeline::Error) -> Self {
+        ExpandError {
+            key: e.key.clone(),
+            message: e.located_message(),
+            located: e.to_string(),
+        }
+    }
+}
+
+/// Expands a validated spec: the pipeline of `polesynth generate`, the
+/// Rust emitter, and the wrapping described in the module documentation.
 pub fn expand_spec(spec: &Spec, options: &Options) -> Result<TokenStream2, ExpandError> {
-    let gains = (0..spec.pole_sets.len())
-        .map(|i| derive(spec, i).map_err(|e| derive_error(spec, &e)))
-        .collect::<Result<Vec<_>, _>>()?;
-    let unit = emit::unit(spec, &gains).map_err(|e| ExpandError::whole(e.to_string()))?;
-    let text = emit::rust::module(&unit).map_err(|e| ExpandError::whole(e.to_string()))?;
+    let unit = pipeline::generate(spec, &pipeline::Budget::unlimited(), &pipeline::Quiet)?;
+    let text = emit::rust::module(&unit).map_err(|e| ExpandError::whole(spec, e.to_string()))?;
     let parsed = syn::parse_file(&text).map_err(|e| {
-        ExpandError::whole(format!("internal: the emitted module does not parse: {e}"))
+        ExpandError::whole(
+            spec,
+            format!("internal: the emitted module does not parse: {e}"),
+        )
     })?;
     let inner = &parsed.attrs;
     let error_items = match &options.error {
@@ -106,6 +116,7 @@ pub fn expand_spec(spec: &Spec, options: &Options) -> Result<TokenStream2, Expan
     }
     if !replaced {
         return Err(ExpandError::whole(
+            spec,
             "internal: the emitted module has no `use crate::GainError;` to replace",
         ));
     }
@@ -116,29 +127,6 @@ pub fn expand_spec(spec: &Spec, options: &Options) -> Result<TokenStream2, Expan
             #(#items)*
         }
     })
-}
-
-/// The key of a derivation error and its message (``key `…`: …``). An
-/// unobservable (uncontrollable) pair is reported at `system.C`
-/// (`system.B`), the matrix that fails to reach every level.
-fn derive_error(spec: &Spec, e: &DeriveError) -> ExpandError {
-    match e {
-        DeriveError::Entry { key, .. } | DeriveError::Poles { key, .. } => ExpandError {
-            key: Some(key.clone()),
-            message: e.to_string(),
-        },
-        DeriveError::Rank(m) => {
-            let key = match spec.synthesis {
-                Synthesis::Observer => "system.C",
-                Synthesis::Controller => "system.B",
-            };
-            ExpandError {
-                key: Some(key.to_string()),
-                message: format!("key `{key}`: {m}"),
-            }
-        }
-        DeriveError::Algebra(_) | DeriveError::Budget(_) => ExpandError::whole(e.to_string()),
-    }
 }
 
 fn is_use_crate_gain_error(item: &syn::Item) -> bool {

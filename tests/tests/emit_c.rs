@@ -903,7 +903,7 @@ fn adversarial_search_never_breaks_the_contract() {
     let mut report = String::new();
     for (k, case) in cs.iter().enumerate() {
         let (spec, g) = derived(case);
-        let program = polesynth::derive::lowering::program(&spec, &g).unwrap();
+        let program = polesynth::pipeline::program(&spec, &g).unwrap();
         let ncond = g.conditions.len() as i32;
         let nout = g.gain.iter().flatten().count();
         let groups: Vec<Vec<usize>> = {

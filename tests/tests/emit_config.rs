@@ -25,7 +25,7 @@ fn generate(dir: &Path, name: &str, emit_table: &str) -> emit::Unit {
     let gains: Vec<_> = (0..spec.pole_sets.len())
         .map(|i| derive(&spec, i).unwrap())
         .collect();
-    let unit = emit::unit(&spec, &gains).unwrap();
+    let unit = polesynth::pipeline::lower(&spec, &gains).unwrap();
     std::fs::write(dir.join(format!("{name}.h")), emit::c::header(&unit)).unwrap();
     std::fs::write(dir.join(format!("{name}.c")), emit::c::source(&unit)).unwrap();
     unit

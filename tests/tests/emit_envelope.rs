@@ -134,7 +134,7 @@ fn units() -> &'static [(Spec, Unit)] {
                 let gains: Vec<_> = (0..spec.pole_sets.len())
                     .map(|i| polesynth::derive::derive(&spec, i).unwrap())
                     .collect();
-                let unit = polesynth::emit::unit(&spec, &gains).unwrap();
+                let unit = polesynth::pipeline::lower(&spec, &gains).unwrap();
                 (spec, unit)
             })
             .collect()

@@ -14,7 +14,7 @@ fn program(spec: &str, set: &str) -> ir::Program {
     let spec = Spec::load(&path).unwrap();
     let i = spec.pole_sets.iter().position(|s| s.name == set).unwrap();
     let g = derive(&spec, i).unwrap();
-    polesynth::derive::lowering::program(&spec, &g).unwrap()
+    polesynth::pipeline::program(&spec, &g).unwrap()
 }
 
 #[test]

@@ -6,8 +6,8 @@
 //! the Rust of `gains!` bit for bit, and every accepted call keeps the
 //! contract of the header against the exact formula (rug).
 
-use polesynth::derive::lowering::program;
 use polesynth::derive::{derive, DerivedGain};
+use polesynth::pipeline::program;
 use polesynth::spec::Spec;
 use polesynth::{emit, ir};
 use polesynth_generated as checked_in;
@@ -156,7 +156,7 @@ fn harness() -> PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     let spec = load(NAMED);
     let gains: Vec<DerivedGain> = SETS.iter().map(|s| derived(&spec, s)).collect();
-    let unit = emit::unit(&spec, &gains).unwrap();
+    let unit = polesynth::pipeline::lower(&spec, &gains).unwrap();
     let source = emit::c::source(&unit);
     assert!(
         source.contains("/* -a24, where a24 = (Jz - Jy)*Omega/Jx */")

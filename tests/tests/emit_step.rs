@@ -13,7 +13,7 @@
 
 use polesynth::algebra::{RationalFunction, Ring};
 use polesynth::emit::Float;
-use polesynth::ir::{self, StepProgram};
+use polesynth::ir::StepProgram;
 use polesynth::spec::Spec;
 use polesynth_generated::{pitch, roll_yaw, GainError};
 use rand::{Rng, SeedableRng};
@@ -88,7 +88,7 @@ fn exact_update(
 }
 
 fn program(s: &Spec) -> StepProgram {
-    ir::step(s)
+    polesynth::pipeline::step_program(s)
         .unwrap()
         .expect("an observer spec has an update")
 }

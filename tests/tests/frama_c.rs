@@ -38,7 +38,7 @@ fn eva_reports_no_alarm_over_the_envelope() {
         let gains: Vec<_> = (0..spec.pole_sets.len())
             .map(|i| polesynth::derive::derive(&spec, i).unwrap())
             .collect();
-        let unit = polesynth::emit::unit(&spec, &gains).unwrap();
+        let unit = polesynth::pipeline::lower(&spec, &gains).unwrap();
         let file = acsl_file(&spec, &unit, &dir).expect("the spec has an envelope");
         std::fs::write(&file.path, &file.text).unwrap();
         let generated = root().join("generated/c");

@@ -58,7 +58,7 @@ fn scripts(name: &str, dir: &Path) -> Vec<Output> {
     let gains: Vec<_> = (0..spec.pole_sets.len())
         .map(|i| polesynth::derive::derive(&spec, i).unwrap())
         .collect();
-    let unit = polesynth::emit::unit(&spec, &gains).unwrap();
+    let unit = polesynth::pipeline::lower(&spec, &gains).unwrap();
     for f in &unit.functions {
         assert!(
             f.certificate.is_some(),

@@ -3,14 +3,15 @@
 use super::progress::Progress;
 use super::{CliError, DeriveArgs};
 use crate::derive::budget::Budget;
-use crate::derive::{self, form, DeriveError, DerivedGain};
+use crate::derive::{form, DerivedGain};
+use crate::pipeline;
 use crate::simulate::conditioning::MeasurementNoise;
 use crate::spec::{Spec, Synthesis};
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 
-/// Derives every (selected) pole set within `budget`, mapping failures to
-/// exit codes.
+/// Derives every (selected) pole set within `budget` (the pipeline's
+/// derivation, with the progress bar).
 pub fn derive_all(
     spec: &Spec,
     only: Option<&str>,
@@ -24,46 +25,20 @@ pub fn derive_all(
             )));
         }
     }
-    let selected = |name: &str| only.is_none_or(|n| n == name);
-    let progress = Progress::new(spec.pole_sets.iter().filter(|p| selected(&p.name)).count());
-    let mut out = Vec::new();
-    for (i, set) in spec.pole_sets.iter().enumerate() {
-        if !selected(&set.name) {
-            continue;
-        }
-        progress.start(&format!("{}/{}", spec.name, set.name));
-        out.push(derive::derive_within(spec, i, budget).map_err(|e| located(spec, &set.name, e))?);
-        progress.advance();
-    }
-    Ok(out)
-}
-
-fn located(spec: &Spec, set: &str, e: DeriveError) -> CliError {
-    let file = spec.path.display();
-    match &e {
-        DeriveError::Entry { key, .. } | DeriveError::Poles { key, .. } => {
-            let line = spec
-                .line_of(key)
-                .or_else(|| spec.line_of(key.split('[').next().unwrap_or(key)))
-                .map(|l| format!(":{l}"))
-                .unwrap_or_default();
-            CliError::input(format!("{file}{line}: {e}"))
-        }
-        DeriveError::Rank(_) => CliError::job(format!(
-            "{}: pole set `{set}`: {e}",
-            super::rank_location(spec)
-        )),
-        DeriveError::Algebra(_) | DeriveError::Budget(_) => {
-            CliError::job(format!("{file}: pole set `{set}`: {e}"))
-        }
-    }
+    let progress = Progress::new(
+        spec.pole_sets
+            .iter()
+            .filter(|p| only.is_none_or(|n| n == p.name))
+            .count(),
+    );
+    Ok(pipeline::derive_all(spec, only, budget, &progress)?)
 }
 
 pub fn run(args: &DeriveArgs, out: &mut String) -> Result<(), CliError> {
     let budget = args.budget.budget();
     let spec = Spec::load(&args.spec)?;
     let gains = derive_all(&spec, args.poles.as_deref(), &budget)?;
-    let margins = super::envelope::decide(&spec, &gains)?;
+    let margins = pipeline::decide_envelope(&spec, &gains)?;
     if args.json {
         write_json(&spec, &gains, &margins, out);
     } else if args.latex {
@@ -80,8 +55,8 @@ pub fn run(args: &DeriveArgs, out: &mut String) -> Result<(), CliError> {
 /// envelope, if the spec bounds all its arguments.
 pub(super) fn certificate(spec: &Spec, g: &DerivedGain) -> Option<crate::certify::Certificate> {
     spec.envelope.box_of(&g.arguments)?;
-    let program = crate::derive::lowering::program(spec, g).ok()?;
-    crate::certify::certify(&program, &spec.envelope)
+    let program = pipeline::program(spec, g).ok()?;
+    pipeline::certificate(spec, &program)
 }
 
 fn write_json(

@@ -10,9 +10,9 @@
 
 use super::progress::Progress;
 use super::{CliError, GenerateArgs};
-use crate::derive::budget::{Budget, Exceeded};
-use crate::derive::{derive_within, DeriveError};
+use crate::derive::budget::Budget;
 use crate::emit;
+use crate::pipeline;
 use crate::spec::Spec;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -43,22 +43,15 @@ pub fn default_specs() -> Result<Vec<PathBuf>, CliError> {
     Ok(specs)
 }
 
-fn derive_error(spec: &Spec, e: DeriveError) -> CliError {
-    let msg = match e {
-        DeriveError::Rank(_) => format!("{}: {e}", super::rank_location(spec)),
-        _ => format!("{}: {e}", spec.path.display()),
-    };
-    match e {
-        DeriveError::Entry { .. } | DeriveError::Poles { .. } => CliError::input(msg),
-        DeriveError::Rank(_) | DeriveError::Algebra(_) | DeriveError::Budget(_) => {
-            CliError::job(msg)
-        }
-    }
-}
-
 /// Renders the three files of one spec under `out`.
 pub fn render(spec: &Spec, out: &Path) -> Result<Vec<Output>, CliError> {
-    render_within(spec, out, &Budget::unlimited(), None, &Extras::default())
+    render_within(
+        spec,
+        out,
+        &Budget::unlimited(),
+        &pipeline::Quiet,
+        &Extras::default(),
+    )
 }
 
 /// The ACSL contracts and EVA driver of a unit, under `dir`.
@@ -135,54 +128,10 @@ fn render_within(
     spec: &Spec,
     out: &Path,
     budget: &Budget,
-    progress: Option<&Progress>,
+    progress: &dyn pipeline::Progress,
     extras: &Extras,
 ) -> Result<Vec<Output>, CliError> {
-    let over = |e: Exceeded| CliError::job(format!("{}: {e}", spec.path.display()));
-    // Flight code for poles that do not decay is refused unless asked for.
-    for (i, set) in spec.pole_sets.iter().enumerate() {
-        if set.allow_unstable {
-            continue;
-        }
-        if let Some(why) = crate::place::instability_at_spec_values(spec, i) {
-            let key = format!("poles[{i}]");
-            let line = spec.line_of(&key).unwrap_or(set.line);
-            return Err(CliError::input(format!(
-                "{}:{line}: key `{key}`: {why}; generate refuses to write flight code for it \
-                 (add `allow_unstable = true` to the pole set if that is intended)",
-                spec.path.display()
-            )));
-        }
-    }
-    let gains = spec
-        .pole_sets
-        .iter()
-        .enumerate()
-        .map(|(i, set)| {
-            if let Some(p) = progress {
-                p.start(&format!("{}/{}", spec.name, set.name));
-            }
-            let g = derive_within(spec, i, budget).map_err(|e| match e {
-                DeriveError::Budget(b) => CliError::job(format!(
-                    "{}: pole set `{}`: {b}",
-                    spec.path.display(),
-                    set.name
-                )),
-                e => derive_error(spec, e),
-            });
-            if let Some(p) = progress {
-                p.advance();
-            }
-            g
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    super::envelope::decide(spec, &gains)?;
-    // Emission does engine work too (factored forms of the gains).
-    let unit = budget
-        .run(|| emit::unit(spec, &gains))
-        .map_err(over)?
-        .map_err(|e| CliError::job(format!("{}: {e}", spec.path.display())))?;
-    budget.check().map_err(over)?;
+    let unit = pipeline::generate(spec, budget, progress)?;
     let job = |e: String| CliError::job(format!("{}: {e}", spec.path.display()));
     let scripts = extras
         .gappa
@@ -245,7 +194,7 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
             spec,
             &dir,
             &budget,
-            Some(&progress),
+            &progress,
             &Extras {
                 gappa: args.gappa.as_deref(),
                 acsl: args.acsl.as_deref(),

@@ -203,6 +203,15 @@ impl fmt::Display for CliError {
     }
 }
 
+impl From<crate::pipeline::Error> for CliError {
+    fn from(e: crate::pipeline::Error) -> Self {
+        CliError {
+            code: e.class.code(),
+            message: e.to_string(),
+        }
+    }
+}
+
 impl From<crate::spec::SpecError> for CliError {
     fn from(e: crate::spec::SpecError) -> Self {
         CliError::input(e.to_string())

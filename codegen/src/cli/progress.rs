@@ -58,3 +58,13 @@ impl Drop for Progress {
         }
     }
 }
+
+impl crate::pipeline::Progress for Progress {
+    fn start(&self, what: &str) {
+        Progress::start(self, what);
+    }
+
+    fn advance(&self) {
+        Progress::advance(self);
+    }
+}

@@ -100,7 +100,7 @@ fn envelope_section(
         }
         let _ = writeln!(out);
     }
-    let Ok(p) = crate::derive::lowering::program(spec, g) else {
+    let Ok(p) = crate::pipeline::program(spec, g) else {
         return;
     };
     let Some(bx) = spec.envelope.box_of(&p.arguments) else {
@@ -110,7 +110,7 @@ fn envelope_section(
         );
         return;
     };
-    let Some(c) = crate::certify::certify(&p, &spec.envelope) else {
+    let Some(c) = crate::pipeline::certificate(spec, &p) else {
         let _ = writeln!(out, "Round-off: the box could not be certified.\n");
         return;
     };
@@ -251,7 +251,7 @@ fn section(
         let _ = writeln!(out);
     }
     envelope_section(spec, g, margins, out);
-    match crate::derive::lowering::program(spec, g) {
+    match crate::pipeline::program(spec, g) {
         Ok(p) => {
             let _ = writeln!(
                 out,
@@ -272,7 +272,7 @@ fn section(
 /// The report of one spec.
 pub fn render(spec: &Spec, budget: &Budget) -> Result<String, CliError> {
     let gains = derive_all(spec, None, budget)?;
-    let margins = super::envelope::decide(spec, &gains)?;
+    let margins = crate::pipeline::decide_envelope(spec, &gains)?;
     let mut out = String::new();
     let _ = writeln!(out, "# `{}`: gain formulas for review\n", spec.name);
     let _ = writeln!(

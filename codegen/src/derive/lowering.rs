@@ -6,16 +6,42 @@
 use super::form::NamedForms;
 use super::DerivedGain;
 use crate::algebra::{Poly, RationalFunction, Ring};
+use crate::ir::StepModel;
 use crate::ir::{
     self, BuildError, Condition, GainFormulas, Plan, PlanName, Program, SymmetricFunctions,
 };
 use crate::spec::{PoleSpec, Spec};
+use crate::system::field::field_matrix;
+use crate::system::{EntryError, RationalFunctionSystem, System};
 use rug::Rational;
 
 /// The program of one derived pole set of `spec`: [`formulas`] lowered by
 /// [`ir::build`].
 pub fn program(spec: &Spec, g: &DerivedGain) -> Result<Program, BuildError> {
     ir::build(&formulas(spec, g)?)
+}
+
+/// The model of an observer spec's update over the field of its
+/// parameters ([`ir::step`] builds the update from it).
+pub fn step_model(spec: &Spec) -> Result<StepModel, BuildError> {
+    let ring = Ring::new(&spec.parameters)?;
+    let entry_error = |e: EntryError| BuildError::from(e.error);
+    let System { a, io: c, .. } =
+        RationalFunctionSystem::from_spec(spec, &ring).map_err(entry_error)?;
+    let (b, input_names) = match spec.inputs() {
+        Some(inputs) => (
+            field_matrix(&ring, &inputs.b, "system.B").map_err(entry_error)?,
+            inputs.names.clone(),
+        ),
+        None => (Vec::new(), Vec::new()),
+    };
+    Ok(StepModel {
+        parameters: spec.parameters.clone(),
+        a,
+        c,
+        b,
+        input_names,
+    })
 }
 
 /// The derived gain `g` of `spec` with its plans.

@@ -18,10 +18,11 @@ pub mod lowering;
 
 use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
 use crate::epp::{self, PoleBlock};
+use crate::error::ExitClass;
 use crate::linalg::rational_function::ExactBackend;
 use crate::spec::{PoleSpec, PoleValue, Spec};
 use crate::system::field::field_matrix;
-use crate::system::{self, EntryError, GenericLevels, RationalFunctionSystem};
+use crate::system::{self, EntryError, GenericLevels, RationalFunctionSystem, Unobservable};
 use std::fmt;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -60,8 +61,10 @@ pub enum DeriveError {
     /// The pole set does not fit the levels (bad input, exit 2).
     Poles { key: String, message: String },
     /// The pair is not observable/controllable for generic parameter
-    /// values, or the recursion lost rank identically (the job failed, exit 1).
-    Rank(String),
+    /// values, or the recursion lost rank identically (the job failed,
+    /// exit 1). `key` is the matrix that fails to reach every level:
+    /// `system.C` for an observer, `system.B` for a controller.
+    Rank { key: &'static str, loss: RankLoss },
     /// The engine failed where it should not (exit 1).
     Algebra(AlgebraError),
     /// The derivation ran out of its budget (`--max-terms`, `--timeout`;
@@ -75,14 +78,94 @@ impl fmt::Display for DeriveError {
             DeriveError::Entry { key, message } | DeriveError::Poles { key, message } => {
                 write!(f, "key `{key}`: {message}")
             }
-            DeriveError::Rank(m) => f.write_str(m),
+            DeriveError::Rank { loss, .. } => loss.fmt(f),
             DeriveError::Algebra(e) => write!(f, "engine: {e}"),
             DeriveError::Budget(e) => write!(f, "{e}"),
         }
     }
 }
 
-impl std::error::Error for DeriveError {}
+impl std::error::Error for DeriveError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            DeriveError::Algebra(e) => Some(e),
+            DeriveError::Budget(e) => Some(e),
+            DeriveError::Rank {
+                loss: RankLoss::Generic(e),
+                ..
+            } => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl DeriveError {
+    /// The spec key the error concerns, when there is one.
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            DeriveError::Entry { key, .. } | DeriveError::Poles { key, .. } => Some(key),
+            DeriveError::Rank { key, .. } => Some(key),
+            DeriveError::Algebra(_) | DeriveError::Budget(_) => None,
+        }
+    }
+
+    /// Bad input (a key to fix) or a failed job.
+    pub fn class(&self) -> ExitClass {
+        match self {
+            DeriveError::Entry { .. } | DeriveError::Poles { .. } => ExitClass::BadInput,
+            DeriveError::Rank { .. } | DeriveError::Algebra(_) | DeriveError::Budget(_) => {
+                ExitClass::JobFailed
+            }
+        }
+    }
+
+    /// The message without its key (the key is [`DeriveError::key`]).
+    pub fn message(&self) -> String {
+        match self {
+            DeriveError::Entry { message, .. } | DeriveError::Poles { message, .. } => {
+                message.clone()
+            }
+            e => e.to_string(),
+        }
+    }
+}
+
+/// How the pair lost rank.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RankLoss {
+    /// Unobservable (uncontrollable) for generic parameter values, with the
+    /// subspace no measurement (input) reaches.
+    Generic(Unobservable),
+    /// No parameter point evaluates the model.
+    Unevaluable,
+    /// The recursion divided by a polynomial that vanishes identically.
+    Recursion(String),
+}
+
+impl fmt::Display for RankLoss {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RankLoss::Generic(e) => write!(f, "for generic parameter values, {e}"),
+            RankLoss::Unevaluable => {
+                f.write_str("no parameter point evaluates the model (every entry has a pole there)")
+            }
+            RankLoss::Recursion(e) => {
+                write!(
+                    f,
+                    "the decomposition failed identically in the parameters: {e}"
+                )
+            }
+        }
+    }
+}
+
+/// The matrix a rank loss is reported at.
+fn rank_key(spec: &Spec) -> &'static str {
+    match spec.synthesis {
+        crate::spec::Synthesis::Observer => "system.C",
+        crate::spec::Synthesis::Controller => "system.B",
+    }
+}
 
 impl From<AlgebraError> for DeriveError {
     fn from(e: AlgebraError) -> Self {
@@ -113,9 +196,10 @@ pub fn pole_symbols(set: &crate::spec::PoleSet) -> Vec<String> {
 fn check_generic_levels(spec: &Spec) -> Result<(), DeriveError> {
     match system::check_generic_levels(spec) {
         Ok(()) => Ok(()),
-        Err(GenericLevels::Unobservable(e)) => Err(DeriveError::Rank(format!(
-            "for generic parameter values, {e}"
-        ))),
+        Err(GenericLevels::Unobservable(e)) => Err(DeriveError::Rank {
+            key: rank_key(spec),
+            loss: RankLoss::Generic(e),
+        }),
         Err(GenericLevels::Unevaluable) => {
             // Every point hit a pole: an entry may be undefined identically,
             // e.g. `1/(h - h)`; that is bad input at its key (exit 2).
@@ -123,9 +207,10 @@ fn check_generic_levels(spec: &Spec) -> Result<(), DeriveError> {
             field_matrix(&ring, &spec.a, "system.A")?;
             field_matrix(&ring, spec.c().unwrap_or(&[]), "system.C")?;
             field_matrix(&ring, spec.b().unwrap_or(&[]), "system.B")?;
-            Err(DeriveError::Rank(
-                "no parameter point evaluates the model (every entry has a pole there)".into(),
-            ))
+            Err(DeriveError::Rank {
+                key: rank_key(spec),
+                loss: RankLoss::Unevaluable,
+            })
         }
     }
 }
@@ -212,9 +297,10 @@ fn run_recursion(
             key: format!("poles[{set_index}].values"),
             message: format!("pole set `{}`: {e}", set.name),
         },
-        e => DeriveError::Rank(format!(
-            "the decomposition failed identically in the parameters: {e}"
-        )),
+        e => DeriveError::Rank {
+            key: rank_key(spec),
+            loss: RankLoss::Recursion(e.to_string()),
+        },
     })?;
     if let Some(e) = be.error() {
         return Err(DeriveError::Algebra(e));

@@ -28,10 +28,9 @@ pub mod ast;
 pub mod c;
 pub mod rust;
 
-use crate::derive::DerivedGain;
 use crate::ir::{self, BuildError, Program, StepProgram};
 use crate::linalg::scalar::exact_decimal;
-use crate::spec::{EmitOptions, Spec};
+use crate::spec::EmitOptions;
 use ast::{AstError, FunctionAst, Lowered};
 use rug::{Integer, Rational};
 use sha2::{Digest, Sha256};
@@ -211,67 +210,6 @@ pub fn display_path(path: &Path) -> String {
         })
         .collect::<Vec<_>>()
         .join("/")
-}
-
-/// Builds the unit of `spec` from its derived pole sets (in spec order).
-pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, EmitError> {
-    let functions = gains
-        .iter()
-        .map(|g| {
-            let program = crate::derive::lowering::program(spec, g)?;
-            let certificate = crate::certify::certify(&program, &spec.envelope);
-            let envelope = match fast_path_box(spec, g, &program, certificate.as_ref()) {
-                Some(bx) => Some(FastPath {
-                    ast: ast::envelope(&program, &bx)?,
-                    bx,
-                }),
-                None => None,
-            };
-            Ok(Function {
-                pole_set: g.pole_set.clone(),
-                ast: ast::gain(&spec.emit, &program)?,
-                certificate,
-                envelope,
-                program,
-            })
-        })
-        .collect::<Result<Vec<_>, EmitError>>()?;
-    let step = ir::step(spec)?;
-    let step_ast = step
-        .as_ref()
-        .map(|s| ast::step(&spec.emit, s))
-        .transpose()?;
-    Ok(Unit {
-        name: spec.name.clone(),
-        spec_file: display_path(&spec.path),
-        spec_hash: sha256_hex(&spec.source),
-        synthesis: spec.synthesis,
-        functions,
-        step,
-        step_ast,
-        options: spec.emit.clone(),
-    })
-}
-
-/// The box of a function's fast path over the envelope: only for a
-/// function with a certificate in both formats (which needs every argument
-/// bounded, so an unbounded input means no fast path) whose every validity
-/// condition is proved nonzero on the box — conditions that are not
-/// denominators included, since the formula is the gain only where they
-/// hold. `generate` and `derive` refuse a spec with a condition that can
-/// vanish on its box; this check makes the rule hold for every caller.
-fn fast_path_box(
-    spec: &Spec,
-    g: &DerivedGain,
-    program: &Program,
-    certificate: Option<&crate::certify::Certificate>,
-) -> Option<Vec<crate::spec::Interval>> {
-    certificate?;
-    let bx = spec.envelope.box_of(&program.arguments)?;
-    crate::certify::decide_conditions(g, &spec.envelope)
-        .iter()
-        .all(|d| matches!(d, Some(crate::certify::Decision::Margin { .. })))
-        .then_some(bx)
 }
 
 pub use crate::linalg::scalar::to_f32_nearest;

@@ -16,10 +16,7 @@
 use super::builder::{Builder, Cache, Signed, Strategy};
 use super::schedule::schedule;
 use super::{BuildError, Guard, Program};
-use crate::algebra::{coprime_squarefree_basis, Poly, RationalFunction, Ring};
-use crate::spec::{Spec, Synthesis};
-use crate::system::field::field_matrix;
-use crate::system::{EntryError, RationalFunctionSystem, System};
+use crate::algebra::{coprime_squarefree_basis, Poly, RationalFunction};
 use rug::Rational;
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -72,22 +69,35 @@ pub enum StepArgument {
     Input(usize),
 }
 
-/// The observer update of an observer spec; `None` for a controller spec.
-pub fn step(spec: &Spec) -> Result<Option<StepProgram>, BuildError> {
-    if spec.synthesis != Synthesis::Observer {
-        return Ok(None);
-    }
-    let ring = Ring::new(&spec.parameters)?;
-    let entry_error = |e: EntryError| BuildError::from(e.error);
-    let System { a, io: c, .. } =
-        RationalFunctionSystem::from_spec(spec, &ring).map_err(entry_error)?;
-    let bu = match spec.inputs() {
-        Some(inputs) => field_matrix(&ring, &inputs.b, "system.B").map_err(entry_error)?,
-        None => Vec::new(),
-    };
-    let (n, m, k) = (a.len(), c.len(), spec.parameters.len());
+/// What the observer update is built from: the model over the field of
+/// the parameters, without the spec (`derive::lowering::step_model` makes
+/// it from one).
+#[derive(Clone, Debug)]
+pub struct StepModel {
+    /// The parameters, in argument order (the ring's variables).
+    pub parameters: Vec<String>,
+    /// `A` (n×n).
+    pub a: Vec<Vec<RationalFunction>>,
+    /// `C` (m×n).
+    pub c: Vec<Vec<RationalFunction>>,
+    /// `B` (n×p) of the known inputs; empty rows without inputs.
+    pub b: Vec<Vec<RationalFunction>>,
+    /// The names of the known inputs, `p` of them.
+    pub input_names: Vec<String>,
+}
+
+/// The observer update `x̂⁺ = A x̂ + B u + L (C x̂ − y)` of `model`.
+pub fn step(model: &StepModel) -> Result<StepProgram, BuildError> {
+    let StepModel {
+        parameters,
+        a,
+        c,
+        b: bu,
+        input_names,
+    } = model;
+    let (n, m, k) = (a.len(), c.len(), parameters.len());
     let p = bu.first().map_or(0, Vec::len);
-    let mut names = spec.parameters.clone();
+    let mut names = parameters.clone();
     for i in 0..n {
         for j in 0..m {
             names.push(format!("L[{i}][{j}]"));
@@ -98,8 +108,8 @@ pub fn step(spec: &Spec) -> Result<Option<StepProgram>, BuildError> {
     names.extend((0..p).map(|l| format!("u[{l}]")));
     let denominators: Vec<Poly> = a
         .iter()
-        .chain(&c)
-        .chain(&bu)
+        .chain(c)
+        .chain(bu)
         .flatten()
         .map(|r| r.denom().clone())
         .collect();
@@ -169,12 +179,12 @@ pub fn step(spec: &Spec) -> Result<Option<StepProgram>, BuildError> {
         outputs.push(b.materialize(value));
     }
     let program = schedule(b.into_nodes(), guards, outputs, Vec::new(), &names, n, 1);
-    Ok(Some(StepProgram {
+    Ok(StepProgram {
         program,
         parameters: k,
         n,
         m,
         p,
-        input_names: spec.inputs().map(|i| i.names.clone()).unwrap_or_default(),
-    }))
+        input_names: input_names.clone(),
+    })
 }

@@ -1,0 +1,427 @@
+//! The one path from a validated spec to what the printers format:
+//! refusals → derivation → the envelope's decisions → lowering to the IR →
+//! round-off certification → the checked function ASTs ([`emit::Unit`]).
+//!
+//! `polesynth generate`, `derive`, `report` and the `gains!` macro all go
+//! through these functions, so every refusal (poles that do not decay, a
+//! validity condition that can vanish on the `[envelope]`, an unobservable
+//! pair) is decided once and the command line and the macro cannot
+//! disagree. The printers ([`emit::c`], [`emit::rust`]) only format a
+//! [`emit::Unit`]; nothing else builds one.
+//!
+//! ```
+//! use polesynth::{pipeline, Spec};
+//!
+//! let text = r#"
+//! name = "pitch"
+//! synthesis = "observer"
+//! parameters = ["h"]
+//! [system]
+//! A = [["1", "h"], ["0", "1"]]
+//! C = [["1", "0"]]
+//! [[poles]]
+//! name = "deadbeat"
+//! values = ["0", "0"]
+//! "#;
+//! let spec = Spec::from_str(std::path::Path::new("pitch.toml"), text)?;
+//! let unit = pipeline::generate(&spec, &pipeline::Budget::unlimited(), &pipeline::Quiet)?;
+//! assert_eq!(unit.functions.len(), 1);
+//! let c = polesynth::emit::c::source(&unit);
+//! assert!(c.contains("int pitch_deadbeat(double h, double gain[2])"));
+//!
+//! // A pole outside the unit circle is refused, by the CLI and `gains!` alike.
+//! let unstable = text.replace(r#"values = ["0", "0"]"#, r#"values = ["2", "0"]"#);
+//! let spec = Spec::from_str(std::path::Path::new("pitch.toml"), &unstable)?;
+//! let e = pipeline::generate(&spec, &pipeline::Budget::unlimited(), &pipeline::Quiet).unwrap_err();
+//! assert_eq!(e.class, polesynth::ExitClass::BadInput);
+//! assert_eq!(e.key.as_deref(), Some("poles[0]"));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use crate::certify::{self, Decision};
+use crate::derive::{self, DeriveError, DerivedGain};
+use crate::emit::{self, ast, FastPath, Function, Unit};
+use crate::error::ExitClass;
+use crate::ir::{self, Program};
+use crate::spec::{Interval, Spec, Synthesis};
+use std::fmt;
+
+pub use crate::derive::budget::{Budget, Exceeded};
+
+/// A failure anywhere in the pipeline: its class (exit code), where in the
+/// spec it is, and the message.
+///
+/// Displayed as `<file>[:<line>]: [key `<key>`: ][pole set `<set>`: ]<message>`,
+/// the one-line form every command and the macro print.
+#[derive(Debug)]
+pub struct Error {
+    pub class: ExitClass,
+    /// The spec file as the user named it.
+    pub file: String,
+    /// The line of `key` (or of the pole set) in the spec file.
+    pub line: Option<usize>,
+    /// The spec key to fix or that the failure concerns.
+    pub key: Option<String>,
+    /// The pole set concerned, when the message does not name it already.
+    pub pole_set: Option<String>,
+    pub message: String,
+    source: Option<Box<dyn std::error::Error + Send + Sync + 'static>>,
+}
+
+impl Error {
+    fn new(spec: &Spec, class: ExitClass, message: impl Into<String>) -> Error {
+        Error {
+            class,
+            file: spec.path.display().to_string(),
+            line: None,
+            key: None,
+            pole_set: None,
+            message: message.into(),
+            source: None,
+        }
+    }
+
+    /// At `key`, on its line when the spec has one (or that of the
+    /// enclosing table, `poles[0].values` → `poles[0]` → `poles`).
+    fn at(mut self, spec: &Spec, key: &str) -> Error {
+        self.line = spec
+            .line_of(key)
+            .or_else(|| key.rsplit_once('.').and_then(|(k, _)| spec.line_of(k)))
+            .or_else(|| spec.line_of(key.split(['[', '.']).next().unwrap_or(key)));
+        self.key = Some(key.to_string());
+        self
+    }
+
+    fn in_set(mut self, set: &str) -> Error {
+        self.pole_set = Some(set.to_string());
+        self
+    }
+
+    fn caused_by(mut self, e: impl std::error::Error + Send + Sync + 'static) -> Error {
+        self.source = Some(Box::new(e));
+        self
+    }
+
+    /// A derivation's failure for pole set `set`.
+    fn derivation(spec: &Spec, set: &str, e: DeriveError) -> Error {
+        let error = Error::new(spec, e.class(), e.message());
+        let error = match (&e, e.key()) {
+            // The message of an entry or pole error names what it needs.
+            (DeriveError::Entry { .. } | DeriveError::Poles { .. }, Some(key)) => {
+                error.at(spec, key)
+            }
+            (_, Some(key)) => error.at(spec, key).in_set(set),
+            (_, None) => error.in_set(set),
+        };
+        error.caused_by(e)
+    }
+}
+
+impl Error {
+    /// The message after the file and line: `[key `<key>`: ][pole set
+    /// `<set>`: ]<message>` (what `gains!` shows at the span of the key).
+    pub fn located_message(&self) -> String {
+        let mut out = String::new();
+        if let Some(key) = &self.key {
+            out.push_str(&format!("key `{key}`: "));
+        }
+        if let Some(set) = &self.pole_set {
+            out.push_str(&format!("pole set `{set}`: "));
+        }
+        out.push_str(&self.message);
+        out
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.file)?;
+        if let Some(line) = self.line {
+            write!(f, ":{line}")?;
+        }
+        write!(f, ": {}", self.located_message())
+    }
+}
+
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.source
+            .as_deref()
+            .map(|e| e as &(dyn std::error::Error + 'static))
+    }
+}
+
+/// What a long run reports as it goes (the command line's progress bar).
+pub trait Progress {
+    /// A pole set's derivation starts (`<spec>/<set>`).
+    fn start(&self, _what: &str) {}
+    /// It finished.
+    fn advance(&self) {}
+}
+
+/// Reports nothing.
+pub struct Quiet;
+
+impl Progress for Quiet {}
+
+/// Everything `generate` and `gains!` do before printing: the refusals, the
+/// derivation of every pole set, the envelope's decisions, lowering and
+/// certification, all within `budget`.
+pub fn generate(spec: &Spec, budget: &Budget, progress: &dyn Progress) -> Result<Unit, Error> {
+    refuse_unstable(spec)?;
+    let gains = derive_all(spec, None, budget, progress)?;
+    decide_envelope(spec, &gains)?;
+    // Lowering does engine work too (factored forms of the gains).
+    let over = |e: Exceeded| Error::new(spec, ExitClass::JobFailed, e.to_string()).caused_by(e);
+    let unit = budget.run(|| lower(spec, &gains)).map_err(over)??;
+    budget.check().map_err(over)?;
+    Ok(unit)
+}
+
+/// Flight code for poles that do not decay is refused unless the pole set
+/// says `allow_unstable = true`.
+pub fn refuse_unstable(spec: &Spec) -> Result<(), Error> {
+    for (i, set) in spec.pole_sets.iter().enumerate() {
+        if set.allow_unstable {
+            continue;
+        }
+        if let Some(why) = crate::place::instability_at_spec_values(spec, i) {
+            let key = format!("poles[{i}]");
+            let mut e = Error::new(
+                spec,
+                ExitClass::BadInput,
+                format!(
+                    "{why}; generate refuses to write flight code for it \
+                     (add `allow_unstable = true` to the pole set if that is intended)"
+                ),
+            )
+            .at(spec, &key);
+            e.line = e.line.or(Some(set.line));
+            return Err(e);
+        }
+    }
+    Ok(())
+}
+
+/// Derives every pole set (or only the one named `only`) within `budget`.
+pub fn derive_all(
+    spec: &Spec,
+    only: Option<&str>,
+    budget: &Budget,
+    progress: &dyn Progress,
+) -> Result<Vec<DerivedGain>, Error> {
+    if let Some(name) = only {
+        if !spec.pole_sets.iter().any(|p| p.name == name) {
+            return Err(Error::new(
+                spec,
+                ExitClass::BadInput,
+                format!("has no pole set `{name}`"),
+            ));
+        }
+    }
+    let mut out = Vec::new();
+    for (i, set) in spec.pole_sets.iter().enumerate() {
+        if only.is_some_and(|n| n != set.name) {
+            continue;
+        }
+        progress.start(&format!("{}/{}", spec.name, set.name));
+        let gain = derive::derive_within(spec, i, budget)
+            .map_err(|e| Error::derivation(spec, &set.name, e))?;
+        out.push(gain);
+        progress.advance();
+    }
+    Ok(out)
+}
+
+/// Each gain's validity conditions decided on the spec's `[envelope]`
+/// (`None` for a condition that mentions an unbounded name); a failed job
+/// when a condition can vanish on the box or could not be decided, naming
+/// the condition and an exact point.
+pub fn decide_envelope(
+    spec: &Spec,
+    gains: &[DerivedGain],
+) -> Result<Vec<Vec<Option<Decision>>>, Error> {
+    if spec.envelope.is_empty() {
+        return Ok(gains
+            .iter()
+            .map(|g| vec![None; g.conditions.len()])
+            .collect());
+    }
+    let mut all = Vec::with_capacity(gains.len());
+    for g in gains {
+        let decisions = certify::decide_conditions(g, &spec.envelope);
+        for (c, d) in g.conditions.iter().zip(&decisions) {
+            let vars = c.factor.variables();
+            let at = |p: &[rug::Rational]| certify::show_point(&g.arguments, &vars, p);
+            let why = match d {
+                None | Some(Decision::Margin { .. }) => continue,
+                Some(Decision::Zero { point }) => {
+                    format!("vanishes on the envelope at the exact point {}", at(point))
+                }
+                Some(Decision::SignChange { a, b }) => format!(
+                    "vanishes on the envelope: it changes sign between the exact points ({}) and ({})",
+                    at(a),
+                    at(b)
+                ),
+                Some(Decision::Undecided { near }) => format!(
+                    "could not be proved nonzero on the envelope within {} sub-boxes (smallest |value| met at {})",
+                    certify::conditions::MAX_BOXES,
+                    at(near)
+                ),
+            };
+            return Err(Error::new(
+                spec,
+                ExitClass::JobFailed,
+                format!("condition `{} ≠ 0` {why}", c.factor),
+            )
+            .at(spec, "envelope")
+            .in_set(&g.pole_set));
+        }
+        all.push(decisions);
+    }
+    Ok(all)
+}
+
+/// The program of a derived gain: the IR of its formulas
+/// (`derive::lowering` prepares them, `ir::build` chooses the plan).
+pub fn program(spec: &Spec, gain: &DerivedGain) -> Result<Program, ir::BuildError> {
+    derive::lowering::program(spec, gain)
+}
+
+/// The observer update of an observer spec as a program; `None` for a
+/// controller spec.
+pub fn step_program(spec: &Spec) -> Result<Option<ir::StepProgram>, ir::BuildError> {
+    match spec.synthesis {
+        Synthesis::Observer => Ok(Some(ir::step(&derive::lowering::step_model(spec)?)?)),
+        Synthesis::Controller => Ok(None),
+    }
+}
+
+/// The round-off certificate of a program over the spec's `[envelope]`,
+/// when the envelope bounds every argument (what [`lower`] attaches).
+pub fn certificate(spec: &Spec, program: &Program) -> Option<certify::Certificate> {
+    certify::certify(program, &spec.envelope)
+}
+
+/// Lowers the derived pole sets of `spec` (in spec order) into the unit the
+/// printers format: each gain's program, its certificate over the
+/// envelope, its checked ASTs and its fast path; the observer update.
+pub fn lower(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, Error> {
+    let failed = |e: emit::EmitError| Error::new(spec, ExitClass::JobFailed, e.to_string());
+    let functions = gains
+        .iter()
+        .map(|g| {
+            let program = program(spec, g)?;
+            let certificate = certificate(spec, &program);
+            let envelope = match fast_path_box(spec, g, &program, certificate.as_ref()) {
+                Some(bx) => Some(FastPath {
+                    ast: ast::envelope(&program, &bx)?,
+                    bx,
+                }),
+                None => None,
+            };
+            Ok(Function {
+                pole_set: g.pole_set.clone(),
+                ast: ast::gain(&spec.emit, &program)?,
+                certificate,
+                envelope,
+                program,
+            })
+        })
+        .collect::<Result<Vec<_>, emit::EmitError>>()
+        .map_err(failed)?;
+    let step = step_program(spec).map_err(|e| failed(e.into()))?;
+    let step_ast = step
+        .as_ref()
+        .map(|s| ast::step(&spec.emit, s))
+        .transpose()
+        .map_err(|e| failed(e.into()))?;
+    Ok(Unit {
+        name: spec.name.clone(),
+        spec_file: emit::display_path(&spec.path),
+        spec_hash: emit::sha256_hex(&spec.source),
+        synthesis: spec.synthesis,
+        functions,
+        step,
+        step_ast,
+        options: spec.emit.clone(),
+    })
+}
+
+/// The box of a function's fast path over the envelope: only for a
+/// function with a certificate in both formats (which needs every argument
+/// bounded, so an unbounded input means no fast path) whose every validity
+/// condition is proved nonzero on the box — conditions that are not
+/// denominators included, since the formula is the gain only where they
+/// hold. [`generate`] refuses a spec with a condition that can vanish on
+/// its box; this check makes the rule hold for every caller of [`lower`].
+fn fast_path_box(
+    spec: &Spec,
+    g: &DerivedGain,
+    program: &Program,
+    certificate: Option<&certify::Certificate>,
+) -> Option<Vec<Interval>> {
+    certificate?;
+    let bx = spec.envelope.box_of(&program.arguments)?;
+    certify::decide_conditions(g, &spec.envelope)
+        .iter()
+        .all(|d| matches!(d, Some(Decision::Margin { .. })))
+        .then_some(bx)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn spec(text: &str) -> Spec {
+        Spec::from_str(Path::new("t.toml"), text).unwrap()
+    }
+
+    const PITCH: &str = r#"
+name = "pitch"
+synthesis = "observer"
+parameters = ["h"]
+[system]
+A = [["1", "h"], ["0", "1"]]
+C = [["1", "0"]]
+[[poles]]
+name = "deadbeat"
+values = ["0", "0"]
+"#;
+
+    #[test]
+    fn an_unobservable_pair_is_a_failed_job_at_system_c() {
+        let s = spec(&PITCH.replace(r#"C = [["1", "0"]]"#, r#"C = [["0", "1"]]"#));
+        let e = generate(&s, &Budget::unlimited(), &Quiet).unwrap_err();
+        assert_eq!(e.class, ExitClass::JobFailed);
+        assert_eq!(e.key.as_deref(), Some("system.C"));
+        assert_eq!(e.pole_set.as_deref(), Some("deadbeat"));
+        // The typed cause is kept, not only its text.
+        let cause = std::error::Error::source(&e).unwrap();
+        assert!(cause.downcast_ref::<DeriveError>().is_some());
+        assert!(e
+            .to_string()
+            .starts_with("t.toml:7: key `system.C`: pole set `deadbeat`: "));
+    }
+
+    #[test]
+    fn an_envelope_condition_that_vanishes_is_refused() {
+        let s = spec(&format!("{PITCH}[envelope]\nh = [\"-1\", \"1\"]\n"));
+        let e = generate(&s, &Budget::unlimited(), &Quiet).unwrap_err();
+        assert_eq!(e.class, ExitClass::JobFailed);
+        assert_eq!(e.key.as_deref(), Some("envelope"));
+        assert!(
+            e.message
+                .contains("condition `h ≠ 0` vanishes on the envelope"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_stable_spec_gives_one_function_per_pole_set_and_the_update() {
+        let u = generate(&spec(PITCH), &Budget::unlimited(), &Quiet).unwrap();
+        assert_eq!(u.functions.len(), 1);
+        assert!(u.step.is_some());
+    }
+}
