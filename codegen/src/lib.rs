@@ -8,10 +8,13 @@
 //! for a synthesis) → [`linalg`] and [`epp`] (the decomposition, for f64 and
 //! for the exact field) → [`place`] (numeric gains, verified) and [`derive`]
 //! (closed-form gains over the field of the parameters) → [`ir`] (flat
-//! programs of single operations) → [`emit`] (C99 and Rust). [`algebra`] is
-//! the exact rational-polynomial engine under all of them; [`simulate`]
-//! runs observers against their models. The items most programs need are
-//! re-exported here.
+//! programs of single operations) → [`certify`] (round-off bounds) →
+//! [`emit`] (the printers: C99 and Rust). [`pipeline`] is the one path
+//! through those stages that `polesynth generate` and the `gains!` macro
+//! share. [`algebra`] is the exact rational-polynomial engine under all of
+//! them; with the `analysis` feature (on with `cli`), `simulate` runs
+//! observers against their models and `tune` compares pole sets with the
+//! Kalman filter. The items most programs need are re-exported here.
 //!
 //! ```
 //! use polesynth::{derive, Spec};
@@ -55,9 +58,11 @@ pub mod ir;
 pub mod linalg;
 pub mod pipeline;
 pub mod place;
+#[cfg(feature = "analysis")]
 pub mod simulate;
 pub mod spec;
 pub mod system;
+#[cfg(feature = "analysis")]
 pub mod tune;
 
 pub use derive::{derive, DeriveError, DerivedGain, RankLoss};

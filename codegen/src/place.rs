@@ -110,6 +110,45 @@ pub fn charpoly_of(poles: &[PoleBlock<Rational>]) -> Vec<Rational> {
     q::poly_from_roots(&reals, &pairs)
 }
 
+/// The exact gain (`L`, n×m, or `K`, m×n) placing `poles` for `sys`: the
+/// decomposition run with the exact backend at rational values (rational
+/// annihilators, the Moore–Penrose semi-inverse over Q, no rounding) — the
+/// gain of `derive` at the values, without the symbolic detour.
+pub fn exact_gain(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> Result<QMatrix, String> {
+    system::check_levels(sys).map_err(|e| e.to_string())?;
+    if needs_polynomial(sys, poles) {
+        return polynomial_gain(sys, &charpoly_of(poles)).map_err(|e| e.to_string());
+    }
+    let ring = crate::algebra::Ring::new::<&str>(&[]).map_err(|e| e.to_string())?;
+    let mut be = crate::linalg::rational_function::ExactBackend::new(&ring);
+    let k = |q: &Rational| crate::algebra::RationalFunction::constant(&ring, q.clone());
+    let poles: Vec<PoleBlock<crate::algebra::RationalFunction>> = poles
+        .iter()
+        .map(|p| match p {
+            PoleBlock::Real(r) => PoleBlock::Real(k(r)),
+            PoleBlock::Pair { re, im } => PoleBlock::Pair {
+                re: k(re),
+                im: k(im),
+            },
+        })
+        .collect();
+    let solved = sys
+        .to_backend(&be, k)
+        .decompose(&mut be, &poles)
+        .map_err(|e| e.to_string())?;
+    if let Some(e) = be.error() {
+        return Err(format!("engine: {e}"));
+    }
+    system::rows(&be, &solved.gain)
+        .iter()
+        .map(|row| {
+            row.iter()
+                .map(|x| x.eval_rational(&[]).map_err(|e| format!("engine: {e}")))
+                .collect()
+        })
+        .collect()
+}
+
 /// True when `poles` must be placed through the characteristic polynomial:
 /// complex pairs with a single output (input), where every level of the
 /// decomposition takes one real pole.
@@ -118,7 +157,7 @@ pub fn needs_polynomial(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> boo
 }
 
 /// The gain for a monic characteristic polynomial (one output or input):
-/// exact, from the coefficient form ([`crate::derive::coefficients::numeric_gain`]),
+/// exact, from the coefficient form ([`crate::system::coefficients::numeric_gain`]),
 /// then rounded to f64 — the f64 recursion cannot place a complex pair in
 /// levels of size one.
 pub fn polynomial_gain(
@@ -126,7 +165,7 @@ pub fn polynomial_gain(
     coefficients: &[Rational],
 ) -> Result<QMatrix, PlaceError> {
     system::check_levels(sys)?;
-    crate::derive::coefficients::numeric_gain(sys, coefficients)
+    system::coefficients::numeric_gain(sys, coefficients)
         .map_err(|e| PlaceError::Recursion(epp::EppError::Shape(e)))
 }
 

@@ -393,3 +393,37 @@ fn derive_reports_and_fails_like_place() {
     assert!(r.stderr.contains("system.A[0][1]"), "{}", r.stderr);
     assert!(r.stdout.is_empty());
 }
+
+/// `generate` and `gains!` refuse the same specs with the same one-line
+/// message, because both run `polesynth::pipeline::generate`: the macro's
+/// message is locked by its trybuild case (`macros/tests/ui/<case>.stderr`,
+/// which names the spec relative to trybuild's crate, `../../../../`), and
+/// the command line's must be that line with the path as given here.
+#[test]
+fn generate_and_the_macro_refuse_with_the_same_message() {
+    let out = support::scratch_dir("cli-refusals", "out");
+    for (case, code) in [
+        ("unstable", 2),
+        ("envelope_vanishes", 1),
+        ("unobservable", 1),
+    ] {
+        let spec = format!("macros/tests/ui/specs/{case}.toml");
+        let r = run(&["generate", &spec, "--out", out.to_str().unwrap()]);
+        assert_eq!(r.code, code, "{case}: {}", r.stderr);
+        let cli = r
+            .stderr
+            .trim_end()
+            .strip_prefix("polesynth: error: ")
+            .unwrap_or_else(|| panic!("{case}: {}", r.stderr))
+            .to_string();
+        let stderr =
+            std::fs::read_to_string(repo().join(format!("macros/tests/ui/{case}.stderr"))).unwrap();
+        let first = stderr.lines().next().unwrap();
+        let macro_message = first
+            .strip_prefix("error: ../../../../")
+            .unwrap_or_else(|| panic!("{case}: {first}"));
+        assert_eq!(cli, macro_message, "{case}");
+        // Nothing was written for the refused spec.
+        assert!(std::fs::read_dir(&out).unwrap().next().is_none(), "{case}");
+    }
+}

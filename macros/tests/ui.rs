@@ -65,6 +65,8 @@ fn ui() {
         "missing_file",
         "bad_args",
         "inline_errors",
+        "unstable",
+        "envelope_vanishes",
     ] {
         t.compile_fail(format!("tests/ui/{case}.rs"));
     }

@@ -34,7 +34,7 @@ mod ring_change;
 pub(crate) mod splitmix;
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 pub use factor::{FactoredQuotient, Factorization};
 pub use gcd::coprime_squarefree_basis;

@@ -62,7 +62,7 @@ fn reference_on_cofactors_pinned_case() {
 
 /// Random sparse polynomial: up to `max_terms` terms, exponents ≤ 3,
 /// small integer or half-integer coefficients.
-fn poly_strategy(max_terms: usize) -> impl Strategy<Value = Poly> {
+pub(crate) fn poly_strategy(max_terms: usize) -> impl Strategy<Value = Poly> {
     prop::collection::vec(
         (prop::collection::vec(0u32..=3, 5), -9i64..=9, 1i64..=2),
         0..=max_terms,
@@ -122,7 +122,7 @@ fn dense7_strategy() -> impl Strategy<Value = Poly> {
         .prop_filter("non-constant", |p| !p.is_constant())
 }
 
-fn nonzero(max_terms: usize) -> impl Strategy<Value = Poly> {
+pub(crate) fn nonzero(max_terms: usize) -> impl Strategy<Value = Poly> {
     poly_strategy(max_terms).prop_filter("nonzero", |p| !p.is_zero())
 }
 
@@ -131,7 +131,7 @@ fn point_strategy() -> impl Strategy<Value = Vec<Rational>> {
         .prop_map(|v| v.into_iter().map(|(n, d)| Rational::from((n, d))).collect())
 }
 
-fn expr_strategy() -> impl Strategy<Value = Expr> {
+pub(crate) fn expr_strategy() -> impl Strategy<Value = Expr> {
     let leaf = prop_oneof![
         (-5i64..=5, 1i64..=3).prop_map(|(n, d)| Expr::Num(Rational::from((n, d)))),
         prop::sample::select(VARS.to_vec()).prop_map(|s| Expr::Sym(s.to_string())),
@@ -409,17 +409,6 @@ proptest! {
         prop_assert!(yg.try_div_exact(&d).is_ok());
         let (cx, cy, _) = xg.gcd_cofactors(&yg).unwrap();
         prop_assert!(cx.gcd(&cy).unwrap().is_one());
-    }
-
-    #[test]
-    fn op_count_without_tree_matches_the_tree(e in expr_strategy(), x in poly_strategy(5), y in nonzero(4)) {
-        let tree = |s: &str| Expr::parse(s).map(|e| crate::derive::form::count_ops(&e));
-        let src = e.to_string();
-        prop_assert_eq!(Expr::count_ops_of_source(&src).ok(), tree(&src).ok());
-        let Ok(r) = RationalFunction::new(&x, &y) else { return Ok(()) };
-        for s in [r.to_string(), crate::derive::form::factored(&r), format!("-({r})^(-3)"), format!("-(2)*-3.5e1/{r}")] {
-            prop_assert_eq!(Expr::count_ops_of_source(&s).ok(), tree(&s).ok(), "{}", s);
-        }
     }
 
     #[test]

@@ -4,7 +4,6 @@
 //! worst errors found by search, which judge the bounds' tightness
 //! ([`search`]). The arguments are in `docs/certificates.md`.
 
-pub mod acsl;
 pub mod conditions;
 pub mod fpcore;
 pub mod gappa;

@@ -73,7 +73,7 @@ impl Format {
     pub fn round(self, q: &Rational) -> Option<Rational> {
         match self {
             Format::Binary64 => Rational::from_f64(crate::linalg::scalar::to_f64_nearest(q)),
-            Format::Binary32 => Rational::from_f32(crate::emit::to_f32_nearest(q)),
+            Format::Binary32 => Rational::from_f32(crate::linalg::scalar::to_f32_nearest(q)),
         }
     }
 

@@ -56,7 +56,7 @@ pub fn render(spec: &Spec, out: &Path) -> Result<Vec<Output>, CliError> {
 
 /// The ACSL contracts and EVA driver of a unit, under `dir`.
 pub fn acsl_file(spec: &Spec, unit: &emit::Unit, dir: &Path) -> Option<Output> {
-    crate::certify::acsl::envelope_file(spec, unit).map(|text| Output {
+    crate::emit::acsl::envelope_file(spec, unit).map(|text| Output {
         path: dir.join(format!("{}_envelope.c", unit.name)),
         text,
     })

@@ -615,6 +615,26 @@ pub fn terms(r: &RationalFunction) -> usize {
 
 #[cfg(test)]
 mod tests {
+
+    use crate::algebra::expr::Expr;
+    use crate::algebra::tests::{expr_strategy, nonzero, poly_strategy};
+    use crate::algebra::RationalFunction;
+
+    proptest! {
+        // The engine's operation count from the source text agrees with the
+        // count over the parsed tree, on printed and factored forms.
+    #[test]
+    fn op_count_without_tree_matches_the_tree(e in expr_strategy(), x in poly_strategy(5), y in nonzero(4)) {
+        let tree = |s: &str| Expr::parse(s).map(|e| count_ops(&e));
+        let src = e.to_string();
+        prop_assert_eq!(Expr::count_ops_of_source(&src).ok(), tree(&src).ok());
+        let Ok(r) = RationalFunction::new(&x, &y) else { return Ok(()) };
+        for s in [r.to_string(), factored(&r), format!("-({r})^(-3)"), format!("-(2)*-3.5e1/{r}")] {
+            prop_assert_eq!(Expr::count_ops_of_source(&s).ok(), tree(&s).ok(), "{}", s);
+        }
+    }
+
+    }
     use super::*;
     use crate::algebra::Ring;
 

@@ -10,7 +10,6 @@
 //! validity conditions, reduced to a pairwise coprime squarefree basis.
 
 pub mod budget;
-pub mod coefficients;
 pub mod conditions;
 pub mod form;
 pub mod limits;
@@ -27,7 +26,9 @@ use std::fmt;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-pub use coefficients::CoefficientForm;
+/// The coefficient form lives with the decomposition run it splits
+/// (`system`), where `place` uses it too.
+pub use crate::system::coefficients::{self, CoefficientForm};
 pub use conditions::Condition;
 
 /// A derived closed-form gain for one pole set.

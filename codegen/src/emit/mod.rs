@@ -24,6 +24,7 @@
 //! division by a vanishing factor gives ±∞ or NaN, which the flags
 //! reject).
 
+pub mod acsl;
 pub mod ast;
 pub mod c;
 pub mod rust;
@@ -240,16 +241,6 @@ pub fn literal(q: &Rational, ty: Float) -> Option<String> {
     } else {
         format!("{s}.0")
     })
-}
-
-/// Whether the constant is exactly representable in `ty`.
-pub fn is_exact(q: &Rational, ty: Float) -> bool {
-    match ty {
-        Float::F64 => {
-            Rational::from_f64(crate::linalg::scalar::to_f64_nearest(q)).is_some_and(|r| r == *q)
-        }
-        Float::F32 => Rational::from_f32(to_f32_nearest(q)).is_some_and(|r| r == *q),
-    }
 }
 
 /// Provenance lines shared by the C and Rust files (without comment marks).

@@ -327,18 +327,6 @@ impl Program {
         }
         Some(self.outputs.iter().map(|&o| v[o]).collect())
     }
-
-    /// Arguments that no guard or formula reads (printed as explicitly
-    /// unused so that every parameter is used).
-    pub fn unused_arguments(&self) -> Vec<usize> {
-        let mut read = vec![false; self.arguments.len()];
-        for op in &self.nodes {
-            if let Op::Arg(i) = op {
-                read[*i] = true;
-            }
-        }
-        (0..self.arguments.len()).filter(|&i| !read[i]).collect()
-    }
 }
 
 impl fmt::Display for Program {

@@ -35,11 +35,6 @@ impl FloatBackend {
         FloatBackend { scale }
     }
 
-    /// Sets the reference magnitude for the next rank decisions.
-    pub fn set_scale(&mut self, scale: f64) {
-        self.scale = scale;
-    }
-
     /// The reference magnitude.
     pub fn scale(&self) -> f64 {
         self.scale

@@ -112,10 +112,18 @@ mod tests {
             ("-7/40", "-0.175"),
             ("238845", "238845"),
         ] {
-            let q = crate::spec::parse_constant(text).unwrap();
+            // The engine's expression reader, which the spec's values go
+            // through.
+            let read = |t: &str| {
+                crate::algebra::expr::Expr::parse(t)
+                    .unwrap()
+                    .eval_rational(&|_| None)
+                    .unwrap()
+            };
+            let q = read(text);
             let s = exact_decimal(&q);
             assert_eq!(s, shown);
-            assert_eq!(crate::spec::parse_constant(&s).unwrap(), q);
+            assert_eq!(read(&s), q);
         }
     }
 

@@ -28,9 +28,8 @@
 //! outputs' units, so that each printed std is the error per unit of
 //! measurement noise (nothing about the sensor is assumed).
 
-use crate::linalg::q::{self, QMatrix};
+use crate::linalg::q::{self, lyapunov, QMatrix};
 use crate::linalg::scalar;
-use nalgebra::DMatrix;
 use rug::Rational;
 
 /// The white measurement noise, of std σ on each output, a design's
@@ -268,87 +267,6 @@ fn identity(n: usize) -> QMatrix {
     (0..n)
         .map(|i| (0..n).map(|j| Rational::from(u32::from(i == j))).collect())
         .collect()
-}
-
-/// The exact solution of `P = F P Fᵀ + Q`, or `None` when `I − F ⊗ F` is
-/// singular or the solution is not a covariance (F not stable). Unknowns:
-/// the n(n+1)/2 entries of the symmetric P.
-pub fn lyapunov(f: &QMatrix, q: &QMatrix) -> Option<QMatrix> {
-    let n = f.len();
-    // Index the upper triangle.
-    let idx = |i: usize, j: usize| {
-        let (i, j) = if i <= j { (i, j) } else { (j, i) };
-        i * n - i * (i + 1) / 2 + j
-    };
-    let size = n * (n + 1) / 2;
-    // Row for equation (i, j), i ≤ j: P_ij − Σ_{k,l} F_ik F_jl P_kl = Q_ij.
-    let mut m: Vec<Vec<Rational>> = vec![vec![Rational::new(); size + 1]; size];
-    for i in 0..n {
-        for j in i..n {
-            let r = idx(i, j);
-            m[r][r] += 1u32;
-            for k in 0..n {
-                if f[i][k] == 0 {
-                    continue;
-                }
-                for l in 0..n {
-                    if f[j][l] == 0 {
-                        continue;
-                    }
-                    m[r][idx(k, l)] -= Rational::from(&f[i][k] * &f[j][l]);
-                }
-            }
-            m[r][size] = q[i][j].clone();
-        }
-    }
-    let sol = solve(m)?;
-    let p: QMatrix = (0..n)
-        .map(|i| (0..n).map(|j| sol[idx(i, j)].clone()).collect())
-        .collect();
-    // Check exactly, and that P is a covariance (diagonal ≥ 0).
-    let fp = q::mul(&q::mul(f, &p), &q::transpose(f));
-    let back = q::add(&fp, q);
-    if back != p || (0..n).any(|i| p[i][i] < 0) {
-        return None;
-    }
-    // A stable F gives a positive semidefinite P; an unstable one can still
-    // solve the equation, with an indefinite P. Cholesky-like check in f64
-    // is enough to tell (the entries are exact; their sign pattern decides).
-    let pf: DMatrix<f64> = crate::linalg::q::to_f64(&p);
-    if pf
-        .symmetric_eigenvalues()
-        .iter()
-        .any(|&e| e < -1e-9 * pf.norm())
-    {
-        return None;
-    }
-    Some(p)
-}
-
-/// Gauss–Jordan elimination over Q on an augmented matrix.
-fn solve(mut m: Vec<Vec<Rational>>) -> Option<Vec<Rational>> {
-    let size = m.len();
-    for col in 0..size {
-        let pivot = (col..size).find(|&r| m[r][col] != 0)?;
-        m.swap(col, pivot);
-        let inv = Rational::from(1) / m[col][col].clone();
-        for x in m[col].iter_mut().skip(col) {
-            *x *= &inv;
-        }
-        let pivot_row = m[col].clone();
-        for (r, row) in m.iter_mut().enumerate() {
-            if r == col || row[col] == 0 {
-                continue;
-            }
-            let factor = row[col].clone();
-            for (x, p) in row.iter_mut().zip(&pivot_row).skip(col) {
-                if *p != 0 {
-                    *x -= Rational::from(&factor * p);
-                }
-            }
-        }
-    }
-    Some(m.into_iter().map(|row| row[size].clone()).collect())
 }
 
 #[cfg(test)]

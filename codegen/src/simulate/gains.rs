@@ -10,49 +10,13 @@
 //! The generated functions (`polesynth-generated`) give the same f64 gains;
 //! the tests package checks that on the simulation itself.
 
-use crate::algebra::{RationalFunction, Ring};
 use crate::epp::PoleBlock;
 use crate::linalg::q::QMatrix;
-use crate::linalg::rational_function::ExactBackend;
 use crate::place::{self, PlaceError};
-use crate::system::{self, ExactSystem};
+use crate::system::ExactSystem;
 use rug::Rational;
 
-/// The exact gain (`L`, n×m, or `K`, m×n) placing `poles` for `sys`.
-pub fn exact_gain(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> Result<QMatrix, String> {
-    system::check_levels(sys).map_err(|e| e.to_string())?;
-    if place::needs_polynomial(sys, poles) {
-        return place::polynomial_gain(sys, &place::charpoly_of(poles)).map_err(|e| e.to_string());
-    }
-    let ring = Ring::new::<&str>(&[]).map_err(|e| e.to_string())?;
-    let mut be = ExactBackend::new(&ring);
-    let k = |q: &Rational| RationalFunction::constant(&ring, q.clone());
-    let poles: Vec<PoleBlock<RationalFunction>> = poles
-        .iter()
-        .map(|p| match p {
-            PoleBlock::Real(r) => PoleBlock::Real(k(r)),
-            PoleBlock::Pair { re, im } => PoleBlock::Pair {
-                re: k(re),
-                im: k(im),
-            },
-        })
-        .collect();
-    let solved = sys
-        .to_backend(&be, k)
-        .decompose(&mut be, &poles)
-        .map_err(|e| e.to_string())?;
-    if let Some(e) = be.error() {
-        return Err(format!("engine: {e}"));
-    }
-    system::rows(&be, &solved.gain)
-        .iter()
-        .map(|row| {
-            row.iter()
-                .map(|x| x.eval_rational(&[]).map_err(|e| format!("engine: {e}")))
-                .collect()
-        })
-        .collect()
-}
+pub use crate::place::exact_gain;
 
 /// The verified f64 gain of `polesynth place`, as a matrix of f64.
 pub fn float_gain(

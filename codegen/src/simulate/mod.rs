@@ -447,12 +447,6 @@ impl Channel {
     }
 }
 
-/// An exact decimal such as `-0.1`.
-pub fn parse_decimal(s: &str) -> Option<Rational> {
-    let e = crate::algebra::expr::Expr::parse(s).ok()?;
-    e.eval_rational(&|_| None).ok()
-}
-
 /// One record of a run: the states of every channel, concatenated.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Step {

@@ -18,6 +18,7 @@
 //! observability (controllability) and the poles each level takes, exactly,
 //! at given values or at generic points of the parameters.
 
+pub mod coefficients;
 pub mod field;
 pub mod levels;
 pub mod values;

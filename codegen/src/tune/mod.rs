@@ -299,7 +299,7 @@ pub fn pole_set_gain(
         NumericPoles::Polynomial(c) => c,
         NumericPoles::Poles(poles) => {
             if !one_output {
-                return Ok(crate::simulate::gains::exact_gain(&problem.sys, &poles));
+                return Ok(crate::place::exact_gain(&problem.sys, &poles));
             }
             let mut reals = Vec::new();
             let mut pairs = Vec::new();

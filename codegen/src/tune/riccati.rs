@@ -39,10 +39,10 @@
 //! reported Kalman figures are P₁'s; the agreement figures are
 //! max|P_L − P₁|/P₁ on the diagonal and ‖L − L₁‖/‖L₁‖.
 
+use crate::linalg::q::lyapunov;
 use crate::linalg::q::to_f64;
 use crate::linalg::q::{self, QMatrix};
 use crate::linalg::scalar;
-use crate::simulate::conditioning::lyapunov;
 use nalgebra::DMatrix;
 use rug::{Integer, Rational};
 

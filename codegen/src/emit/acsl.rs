@@ -13,7 +13,7 @@
 //!   by zero, overflow, NaN/invalid operations and out-of-bounds accesses
 //!   (`tests/tests/frama_c.rs`, run in CI, fails on any alarm).
 
-use crate::emit::Unit;
+use super::Unit;
 use crate::spec::{Interval, Spec};
 use rug::Rational;
 use std::fmt::Write as _;
@@ -40,7 +40,7 @@ fn end(q: &Rational, down: bool) -> String {
 /// exactly that number.
 fn draw(q: &Rational, lower: bool, single: bool) -> String {
     if single {
-        let mut x = crate::emit::to_f32_nearest(q);
+        let mut x = crate::linalg::scalar::to_f32_nearest(q);
         let r = Rational::from_f32(x).unwrap_or_default();
         if lower && r < *q {
             x = x.next_up();
@@ -72,7 +72,7 @@ pub const STEP_RANGE: &str = "1e6";
 /// Empty when the unit has no update.
 fn step_call(
     unit: &Unit,
-    f: &crate::emit::Function,
+    f: &super::Function,
     bx: &[Interval],
     suffix: &str,
     ty_name: &str,
