@@ -183,7 +183,7 @@ impl CliError {
     /// Bad input (exit 2).
     pub fn input(message: impl Into<String>) -> Self {
         CliError {
-            code: 2,
+            code: crate::ExitClass::BadInput.code(),
             message: message.into(),
         }
     }
@@ -191,7 +191,7 @@ impl CliError {
     /// The job failed (exit 1).
     pub fn job(message: impl Into<String>) -> Self {
         CliError {
-            code: 1,
+            code: crate::ExitClass::JobFailed.code(),
             message: message.into(),
         }
     }
