@@ -18,7 +18,8 @@
 # Prints one line per build: commit, what, wall seconds, user+system CPU
 # seconds (from /usr/bin/time), and `cargo tree -p polesynth-macros -e
 # normal` packages. Each tree's crates are fetched before its builds, so no
-# download is timed.
+# download is timed. With MACRO_ONLY=1, step 1 is skipped (the gains!-only
+# crate is what a macro user builds).
 set -euo pipefail
 rounds=$1
 shift
@@ -45,7 +46,9 @@ for round in $(seq 1 "$rounds"); do
     (cd "$tree" && cargo fetch --locked -q) # downloads are not build time
     export CARGO_TARGET_DIR="$work/target-$commit"
     rm -rf "$CARGO_TARGET_DIR"
-    measure "polesynth (release, default features)" "$tree" build --release --locked -p polesynth
+    if [ "${MACRO_ONLY:-0}" != 1 ]; then
+      measure "polesynth (release, default features)" "$tree" build --release --locked -p polesynth
+    fi
 
     user="$work/user-$commit"
     mkdir -p "$user/src"
