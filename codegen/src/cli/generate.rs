@@ -13,7 +13,7 @@ use super::{CliError, GenerateArgs};
 use crate::derive::budget::{Budget, Exceeded};
 use crate::derive::{derive_within, DeriveError};
 use crate::emit;
-use crate::spec::Spec;
+use crate::spec::{Language, Spec};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -128,6 +128,8 @@ struct Extras<'a> {
     gappa: Option<&'a Path>,
     acsl: Option<&'a Path>,
     fpcore: Option<&'a Path>,
+    /// `--lang`: the languages of every spec (empty: each spec's own).
+    languages: &'a [crate::spec::Language],
 }
 
 /// [`render`] within `budget`, reporting each derivation to `progress`.
@@ -193,24 +195,65 @@ fn render_within(
         .fpcore
         .map(|d| fpcore_files(spec, &unit, d))
         .unwrap_or_default();
-    let mut files = vec![
-        Output {
-            path: out.join("c").join(format!("{}.h", spec.name)),
-            text: emit::c::header(&unit),
-        },
-        Output {
-            path: out.join("c").join(format!("{}.c", spec.name)),
-            text: emit::c::source(&unit),
-        },
-        Output {
-            path: out.join("src").join(format!("{}.rs", spec.name)),
-            text: emit::rust::module(&unit).map_err(|e| job(e.to_string()))?,
-        },
-    ];
+    let mut files = Vec::new();
+    for lang in languages(spec, extras.languages) {
+        files.extend(language_files(&unit, out, lang).map_err(job)?);
+    }
     files.extend(scripts);
     files.extend(contracts);
     files.extend(benchmarks);
     Ok(files)
+}
+
+/// The languages written for `spec`: `--lang` if given, else the spec's
+/// `[emit] languages`.
+fn languages(spec: &Spec, lang: &[Language]) -> Vec<Language> {
+    let mut l = if lang.is_empty() {
+        spec.emit.languages.clone()
+    } else {
+        lang.to_vec()
+    };
+    l.sort();
+    l.dedup();
+    l
+}
+
+/// The files of one language of a unit under `out`: `c/<name>.h` and
+/// `.c`, `src/<name>.rs`, `matlab/<function>.m` per function,
+/// `python/<name>.py`.
+pub fn language_files(
+    unit: &emit::Unit,
+    out: &Path,
+    lang: Language,
+) -> Result<Vec<Output>, String> {
+    let name = &unit.name;
+    Ok(match lang {
+        Language::C => vec![
+            Output {
+                path: out.join("c").join(format!("{name}.h")),
+                text: emit::c::header(unit),
+            },
+            Output {
+                path: out.join("c").join(format!("{name}.c")),
+                text: emit::c::source(unit),
+            },
+        ],
+        Language::Rust => vec![Output {
+            path: out.join("src").join(format!("{name}.rs")),
+            text: emit::rust::module(unit).map_err(|e| e.to_string())?,
+        }],
+        Language::Matlab => emit::matlab::files(unit)
+            .into_iter()
+            .map(|(file, text)| Output {
+                path: out.join("matlab").join(file),
+                text,
+            })
+            .collect(),
+        Language::Python => vec![Output {
+            path: out.join("python").join(format!("{name}.py")),
+            text: emit::python::module(unit),
+        }],
+    })
 }
 
 /// Runs `generate`.
@@ -232,6 +275,7 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
     let progress = Progress::new(loaded.iter().map(|s| s.pole_sets.len()).sum());
     let mut outputs = Vec::new();
     let mut names: Vec<String> = Vec::new();
+    let mut rust_modules: Vec<String> = Vec::new();
     for (path, spec) in specs.iter().zip(&loaded) {
         if names.contains(&spec.name) {
             return Err(CliError::input(format!(
@@ -241,6 +285,9 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
             )));
         }
         names.push(spec.name.clone());
+        if languages(spec, &args.lang).contains(&Language::Rust) {
+            rust_modules.push(spec.name.clone());
+        }
         outputs.extend(render_within(
             spec,
             &dir,
@@ -250,14 +297,21 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
                 gappa: args.gappa.as_deref(),
                 acsl: args.acsl.as_deref(),
                 fpcore: args.fpcore.as_deref(),
+                languages: &args.lang,
             },
         )?);
     }
-    // The crate root, so that DIR/src compiles by itself.
-    outputs.push(Output {
-        path: dir.join("src").join("lib.rs"),
-        text: emit::rust::crate_root(&names),
-    });
+    // The crate root, so that DIR/src compiles by itself, and with an
+    // explicit `--out` its manifest, so that DIR builds with `cargo build`.
+    if !rust_modules.is_empty() {
+        outputs.push(Output {
+            path: dir.join("src").join("lib.rs"),
+            text: emit::rust::crate_root(&rust_modules),
+        });
+        if args.out.is_some() {
+            outputs.extend(manifest(&dir, &loaded)?);
+        }
+    }
     progress.phase("comparing with the files on disk");
     write_or_check(
         &outputs,
@@ -266,6 +320,71 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
         "polesynth generate",
         out,
     )
+}
+
+/// The first line of a manifest `generate` writes: a `Cargo.toml` without
+/// it is the user's, and `generate` leaves it alone.
+const MANIFEST_MARK: &str = "# Generated by polesynth generate";
+
+/// `DIR/Cargo.toml` of `generate --out DIR` (none when DIR already has a
+/// manifest not written by `generate`, e.g. the workspace's `generated/`).
+/// The package is named by the specs' `[emit] crate` (which must agree
+/// when several specs set it), else by the spec's name when the run has
+/// one spec, else `polesynth-gains`.
+fn manifest(dir: &Path, specs: &[Spec]) -> Result<Option<Output>, CliError> {
+    let path = dir.join("Cargo.toml");
+    if let Ok(old) = std::fs::read_to_string(&path) {
+        if !old.starts_with(MANIFEST_MARK) {
+            return Ok(None);
+        }
+    }
+    let mut named: Option<(&str, &Spec)> = None;
+    for s in specs {
+        if let Some(c) = s.emit.crate_name.as_deref() {
+            match named {
+                Some((n, first)) if n != c => {
+                    let line = s
+                        .line_of("emit.crate")
+                        .map(|l| format!(":{l}"))
+                        .unwrap_or_default();
+                    return Err(CliError::input(format!(
+                        "{}{line}: key `emit.crate`: `{c}` differs from `{n}` of {}; the specs of \
+                         one `generate --out` run make one crate",
+                        s.path.display(),
+                        first.path.display()
+                    )));
+                }
+                Some(_) => {}
+                None => named = Some((c, s)),
+            }
+        }
+    }
+    let name = match (named, specs) {
+        (Some((n, _)), _) => n.to_string(),
+        (None, [one]) => one.name.clone(),
+        (None, _) => "polesynth-gains".to_string(),
+    };
+    Ok(Some(Output {
+        path,
+        text: format!(
+            "{MANIFEST_MARK} {} -- do not edit; regenerate with `polesynth generate --out`.\n\
+             # The gain functions of the specs of the run: no_std, no dependencies.\n\
+             [package]\n\
+             name = \"{name}\"\n\
+             version = \"0.1.0\"\n\
+             edition = \"2021\"\n\
+             publish = false\n\
+             \n\
+             [lib]\n\
+             path = \"src/lib.rs\"\n\
+             \n\
+             [dependencies]\n\
+             \n\
+             # A crate of its own wherever DIR is, also inside another workspace.\n\
+             [workspace]\n",
+            env!("CARGO_PKG_VERSION")
+        ),
+    }))
 }
 
 /// Compares `outputs` with the files on disk; with `check`, fails (exit 1)

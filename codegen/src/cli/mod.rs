@@ -85,8 +85,17 @@ pub struct GenerateArgs {
     /// FPTaylor, Daisy or any FPBench tool.
     #[arg(long, value_name = "DIR")]
     pub fpcore: Option<PathBuf>,
+    /// Languages to write for every spec, comma-separated: c, rust, matlab,
+    /// python (default: each spec's `[emit] languages`, else c,rust).
+    #[arg(long, value_name = "LANG,...", value_delimiter = ',', value_parser = parse_language)]
+    pub lang: Vec<crate::spec::Language>,
     #[command(flatten)]
     pub budget: BudgetArgs,
+}
+
+fn parse_language(s: &str) -> Result<crate::spec::Language, String> {
+    crate::spec::Language::parse(s.trim())
+        .ok_or_else(|| format!("`{s}` is not a language; expected c, rust, matlab or python"))
 }
 
 /// Resource bounds of a derivation (`derive`, `generate`).

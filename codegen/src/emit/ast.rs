@@ -192,6 +192,18 @@ pub enum Code {
     OutsideEnvelope,
 }
 
+impl Code {
+    /// The numeric return code, as the C functions return it.
+    pub fn value(self) -> i32 {
+        match self {
+            Code::NonFinite => -1,
+            Code::Condition(i) => -2 - i as i32,
+            Code::Inaccurate => INACCURATE,
+            Code::OutsideEnvelope => OUTSIDE_ENVELOPE,
+        }
+    }
+}
+
 /// The return code "accuracy not guaranteed": the same in every unit and
 /// outside the range −(2 + i) of the condition codes (at most 32765
 /// conditions per function, so that every code fits a 16-bit `int`).

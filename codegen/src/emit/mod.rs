@@ -26,6 +26,8 @@
 
 pub mod ast;
 pub mod c;
+pub mod matlab;
+pub mod python;
 pub mod rust;
 
 use crate::derive::DerivedGain;

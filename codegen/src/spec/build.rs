@@ -36,6 +36,8 @@ const EMIT_KEYS: &[&str] = &[
     "guard_bits_f64",
     "guard_bits_f32",
     "c_standard",
+    "languages",
+    "crate",
 ];
 const SYSTEM_KEYS: &[&str] = &["A", "B", "C", "continuous", "discretization", "step"];
 const POLE_KEYS: &[&str] = &[
@@ -650,6 +652,68 @@ impl Builder<'_> {
                     ))
                 }
             };
+        }
+        if let Some(n) = f.take("languages") {
+            let items = self.array(n, "emit.languages", "an array of language names")?;
+            let mut langs: Vec<Language> = Vec::new();
+            for item in &items {
+                let name = self.string(item, "emit.languages")?;
+                let expected = Language::ALL
+                    .map(|l| format!("\"{}\"", l.as_str()))
+                    .join(", ");
+                let Some(l) = Language::parse(&name) else {
+                    return Err(self.at(
+                        K::BadEmitOption,
+                        "emit.languages",
+                        item,
+                        format!(
+                            "`{}` is not a language `generate` writes; expected one of {expected}",
+                            name.escape_default()
+                        ),
+                    ));
+                };
+                if langs.contains(&l) {
+                    return Err(self.at(
+                        K::BadEmitOption,
+                        "emit.languages",
+                        item,
+                        format!("`{name}` is listed twice"),
+                    ));
+                }
+                langs.push(l);
+            }
+            if langs.is_empty() {
+                let line = self.key_lines.get("emit.languages").copied();
+                return Err(self.err(
+                    K::BadEmitOption,
+                    "emit.languages",
+                    line,
+                    "the list is empty; name at least one language".to_string(),
+                ));
+            }
+            langs.sort();
+            o.languages = langs;
+        }
+        if let Some(n) = f.take("crate") {
+            let name = self.string(&n, "emit.crate")?;
+            let ok = name.len() <= 64
+                && name.bytes().next().is_some_and(|b| b.is_ascii_alphabetic())
+                && name
+                    .bytes()
+                    .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+            if !ok {
+                return Err(self.at(
+                    K::BadEmitOption,
+                    "emit.crate",
+                    &n,
+                    format!(
+                        "`{}` is not a Cargo package name: a letter, then letters, digits, `_` \
+                         or `-`, at most 64 characters",
+                        name.escape_default()
+                    ),
+                ));
+            }
+            o.crate_name = Some(name);
         }
         if o.header_only && o.c_standard == CStandard::C89 {
             let line = self.key_lines.get("emit.header_only").copied();

@@ -269,6 +269,46 @@ pub struct EmitOptions {
     pub guard_bits_f64: u32,
     pub guard_bits_f32: u32,
     pub c_standard: CStandard,
+    /// The languages `generate` writes for the spec without `--lang`;
+    /// default C and Rust, in this order of [`Language`].
+    pub languages: Vec<Language>,
+    /// The Cargo package name of the crate `generate --out DIR` writes
+    /// (`[emit] crate`); default the spec name.
+    pub crate_name: Option<String>,
+}
+
+/// A language `generate` can write (`[emit] languages`, `--lang`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Language {
+    C,
+    Rust,
+    Matlab,
+    Python,
+}
+
+impl Language {
+    /// Every language, in the order of their names in messages.
+    pub const ALL: [Language; 4] = [
+        Language::C,
+        Language::Rust,
+        Language::Matlab,
+        Language::Python,
+    ];
+
+    /// The name in `[emit] languages` and `--lang`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Language::C => "c",
+            Language::Rust => "rust",
+            Language::Matlab => "matlab",
+            Language::Python => "python",
+        }
+    }
+
+    /// The language of a name, if it is one.
+    pub fn parse(s: &str) -> Option<Language> {
+        Language::ALL.into_iter().find(|l| l.as_str() == s)
+    }
 }
 
 impl Default for EmitOptions {
@@ -282,6 +322,8 @@ impl Default for EmitOptions {
             guard_bits_f64: 40,
             guard_bits_f32: 16,
             c_standard: CStandard::C99,
+            languages: vec![Language::C, Language::Rust],
+            crate_name: None,
         }
     }
 }
