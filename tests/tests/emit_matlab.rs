@@ -40,7 +40,12 @@ fn driver(dir: &std::path::Path, fs: &[CFunction], calls: &[Call]) -> String {
                 format!("hex2num([{}])", hex.join(";"))
             })
             .collect();
-        let _ = writeln!(s, "[g, c] = {}({}); pr(fid, g, c);", f.name, args.join(", "));
+        let _ = writeln!(
+            s,
+            "[g, c] = {}({}); pr(fid, g, c);",
+            f.name,
+            args.join(", ")
+        );
     }
     s.push_str("fclose(fid);\n");
     s
@@ -69,7 +74,13 @@ fn octave_matches_c_bit_for_bit() {
         let script = dir.join("drive.m");
         std::fs::write(&script, driver(&dir, &fs, &calls)).unwrap();
         let out = Command::new("octave-cli")
-            .args(["--no-gui", "--quiet", "--norc", "--no-history", "--no-window-system"])
+            .args([
+                "--no-gui",
+                "--quiet",
+                "--norc",
+                "--no-history",
+                "--no-window-system",
+            ])
             .arg(&script)
             .output()
             .expect("octave-cli runs");

@@ -81,12 +81,18 @@ fn the_manifest_names_and_respects() {
     let dir = scratch("two");
     generate(&["specs/pitch.toml", "specs/roll_yaw.toml"], &dir, vec![]);
     let manifest = std::fs::read_to_string(dir.join("Cargo.toml")).unwrap();
-    assert!(manifest.contains("name = \"polesynth-gains\""), "{manifest}");
+    assert!(
+        manifest.contains("name = \"polesynth-gains\""),
+        "{manifest}"
+    );
     // A manifest of the user's is kept as it is.
     let own = "[package]\nname = \"mine\"\n";
     std::fs::write(dir.join("Cargo.toml"), own).unwrap();
     generate(&["specs/pitch.toml"], &dir, vec![]);
-    assert_eq!(std::fs::read_to_string(dir.join("Cargo.toml")).unwrap(), own);
+    assert_eq!(
+        std::fs::read_to_string(dir.join("Cargo.toml")).unwrap(),
+        own
+    );
     // Without Rust there is no crate: no lib.rs, no manifest.
     let dir = scratch("matlab_only");
     generate(&["specs/pitch.toml"], &dir, vec![Language::Matlab]);

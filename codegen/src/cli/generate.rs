@@ -1,8 +1,11 @@
 //! `polesynth generate [SPEC…] [--out DIR] [--check]` (docs/contract.md).
 //!
-//! Derives every pole set of every spec, builds the IR and writes
-//! `DIR/c/<name>.h`, `DIR/c/<name>.c` and `DIR/src/<name>.rs`, and the crate
-//! root `DIR/src/lib.rs` (`GainError`, one `pub mod` per spec of the run). Everything is
+//! Derives every pole set of every spec, builds the IR and writes, per
+//! language of the spec (`--lang`, else `[emit] languages`),
+//! `DIR/c/<name>.h` and `DIR/c/<name>.c`, `DIR/src/<name>.rs`,
+//! `DIR/matlab/<function>.m` and `DIR/python/<name>.py`; with Rust, the
+//! crate root `DIR/src/lib.rs` (`GainError`, one `pub mod` per Rust module
+//! of the run) and, with an explicit `--out`, `DIR/Cargo.toml`. Everything is
 //! rendered in memory first, so a failing spec writes nothing; each file is
 //! written to a temporary file in its own directory and renamed over the
 //! old one, so a reader never sees a half-written file. `--check` writes
@@ -56,7 +59,7 @@ fn derive_error(spec: &Spec, e: DeriveError) -> CliError {
     }
 }
 
-/// Renders the three files of one spec under `out`.
+/// Renders the files of one spec under `out` (the spec's `[emit] languages`).
 pub fn render(spec: &Spec, out: &Path) -> Result<Vec<Output>, CliError> {
     render_within(spec, out, &Budget::unlimited(), None, &Extras::default())
 }

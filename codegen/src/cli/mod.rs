@@ -32,7 +32,7 @@ pub enum Command {
     Place(PlaceArgs),
     /// Closed-form gains and their validity conditions.
     Derive(DeriveArgs),
-    /// Emit C99 and Rust gain functions (default: specs/*.toml into generated/).
+    /// Emit gain functions: C99 and Rust, or any of c, rust, matlab, python with --lang (default: specs/*.toml into generated/).
     Generate(GenerateArgs),
     /// Write the review report of each spec (default: specs/*.toml into docs/formulas/).
     Report(ReportArgs),

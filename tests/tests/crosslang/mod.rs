@@ -54,7 +54,9 @@ pub fn tool_present(program: &str, require: &str) -> bool {
             std::env::var(require).as_deref() != Ok("1"),
             "{program} is not installed and {require}=1"
         );
-        eprintln!("note: {program} is not installed; the test is skipped (set {require}=1 to fail)");
+        eprintln!(
+            "note: {program} is not installed; the test is skipped (set {require}=1 to fail)"
+        );
     }
     ok
 }
@@ -361,7 +363,14 @@ pub fn run_c(dir: &Path, name: &str, fs: &[CFunction], calls: &[Call]) -> Vec<St
     std::fs::write(c.join("harness.c"), h).unwrap();
     let exe = dir.join("harness");
     let out = Command::new("gcc")
-        .args(["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Werror", "-I"])
+        .args([
+            "-std=c99",
+            "-O2",
+            "-ffp-contract=off",
+            "-Wall",
+            "-Werror",
+            "-I",
+        ])
         .arg(&c)
         .arg(c.join("harness.c"))
         .arg(c.join(format!("{name}.c")))
@@ -418,7 +427,10 @@ pub fn compare(
             wrong.push(format!(
                 "  {}({}): C `{want}`, {what} `{got}`",
                 fs[*k].name,
-                args.iter().map(|a| format!("{a:e}")).collect::<Vec<_>>().join(", ")
+                args.iter()
+                    .map(|a| format!("{a:e}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ));
         }
     }
@@ -440,7 +452,12 @@ pub fn compare(
             .filter(|((k, _), _)| *k == j)
             .map(|(_, l)| l.split(' ').next().unwrap())
             .collect();
-        assert!(codes.contains(&"0"), "{}: {} never returned 0", spec.display(), f.name);
+        assert!(
+            codes.contains(&"0"),
+            "{}: {} never returned 0",
+            spec.display(),
+            f.name
+        );
         assert!(
             codes.iter().any(|c| *c != "0"),
             "{}: {} never failed",
@@ -452,10 +469,9 @@ pub fn compare(
 
 /// Seeded per spec, so that a failure repeats.
 pub fn rng_for(spec: &Spec) -> ChaCha8Rng {
-    let seed = spec
-        .name
-        .bytes()
-        .fold(0x3131u64, |h, b| h.wrapping_mul(31).wrapping_add(u64::from(b)));
+    let seed = spec.name.bytes().fold(0x3131u64, |h, b| {
+        h.wrapping_mul(31).wrapping_add(u64::from(b))
+    });
     ChaCha8Rng::seed_from_u64(seed)
 }
 
