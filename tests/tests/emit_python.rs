@@ -5,7 +5,12 @@
 //! `crosslang` (inside and outside the envelopes, where condition factors
 //! vanish, NaN, ±∞). CPython runs once per spec. Without `python3` the
 //! test is skipped with a note, unless POLESYNTH_REQUIRE_PYTHON=1 (set by
-//! `.ci/run`).
+//! `.ci/run`). The interpreter is `$POLESYNTH_PYTHON` if set (`.ci/run`
+//! points it at the venv `bench/.venv`, which has NumPy), else `python3`;
+//! where it has NumPy the same calls run a second time with NumPy
+//! arguments (`float64`/`float32` scalars, column arrays), which must give
+//! the same answers (a skip with a note without NumPy, unless
+//! POLESYNTH_REQUIRE_NUMPY=1).
 
 use polesynth::spec::Language;
 use std::process::Command;
@@ -21,6 +26,9 @@ import struct, sys
 sys.path.insert(0, sys.argv[1])
 module = __import__(sys.argv[2])
 shapes = eval(sys.argv[3])
+numpy = sys.argv[5] == "numpy"
+if numpy:
+    import numpy as np
 out = []
 for line in open(sys.argv[4]):
     w = line.split()
@@ -30,9 +38,14 @@ for line in open(sys.argv[4]):
     args, i = [], 0
     for n in lens:
         if n is None:
-            args.append(vals[i]); i += 1
+            a = vals[i]; i += 1
+            if numpy:
+                a = np.float32(a) if single else np.float64(a)
         else:
-            args.append(vals[i:i + n]); i += n
+            a = vals[i:i + n]; i += n
+            if numpy:
+                a = np.array(a, dtype=np.float32 if single else np.float64).reshape(-1, 1)
+        args.append(a)
     g, c = getattr(module, name)(*args)
     s = str(c)
     if c != 0 and g is not None:
@@ -47,8 +60,20 @@ sys.stdout.write("\n".join(out) + "\n")
 
 #[test]
 fn python_matches_c_bit_for_bit() {
-    if !tool_present("python3", "POLESYNTH_REQUIRE_PYTHON") {
+    let python = std::env::var("POLESYNTH_PYTHON").unwrap_or_else(|_| "python3".to_string());
+    if !tool_present(&python, "POLESYNTH_REQUIRE_PYTHON") {
         return;
+    }
+    let numpy = Command::new(&python)
+        .args(["-c", "import numpy"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !numpy {
+        assert!(
+            std::env::var("POLESYNTH_REQUIRE_NUMPY").as_deref() != Ok("1"),
+            "{python} has no NumPy and POLESYNTH_REQUIRE_NUMPY=1"
+        );
+        eprintln!("note: {python} has no NumPy; the calls with NumPy arguments are skipped");
     }
     let mut total = 0;
     for path in spec_files() {
@@ -73,23 +98,38 @@ fn python_matches_c_bit_for_bit() {
                 )
             })
             .collect();
-        let out = Command::new("python3")
-            .arg("-c")
-            .arg(DRIVER)
-            .arg(dir.join("python"))
-            .arg(&spec.name)
-            .arg(format!("[{}]", shapes.join(", ")))
-            .arg(dir.join("calls.txt"))
-            .output()
-            .expect("python3 runs");
-        assert!(
-            out.status.success(),
-            "{}: python failed:\n{}",
-            path.display(),
-            String::from_utf8_lossy(&out.stderr)
-        );
-        compare("Python", &path, &fs, &calls, &c, &lines(&out.stdout));
+        let shapes = format!("[{}]", shapes.join(", "));
+        let run = |mode: &str| {
+            let out = Command::new(&python)
+                .arg("-c")
+                .arg(DRIVER)
+                .arg(dir.join("python"))
+                .arg(&spec.name)
+                .arg(&shapes)
+                .arg(dir.join("calls.txt"))
+                .arg(mode)
+                .output()
+                .expect("python runs");
+            assert!(
+                out.status.success(),
+                "{}: python ({mode}) failed:\n{}",
+                path.display(),
+                String::from_utf8_lossy(&out.stderr)
+            );
+            lines(&out.stdout)
+        };
+        compare("Python", &path, &fs, &calls, &c, &run("plain"));
+        if numpy {
+            compare(
+                "Python with NumPy arguments",
+                &path,
+                &fs,
+                &calls,
+                &c,
+                &run("numpy"),
+            );
+        }
         total += calls.len();
     }
-    eprintln!("python: {total} calls equal to the C's");
+    eprintln!("python: {total} calls equal to the C's (NumPy arguments too: {numpy})");
 }
