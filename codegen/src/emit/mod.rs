@@ -27,6 +27,8 @@
 pub mod acsl;
 pub mod ast;
 pub mod c;
+pub mod matlab;
+pub mod python;
 pub mod rust;
 
 use crate::ir::{self, BuildError, Program, StepProgram};
