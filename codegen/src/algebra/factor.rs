@@ -32,9 +32,11 @@
 //! true factorization is always found, because lifting with the true
 //! leading coefficients is unique (the image factors are pairwise coprime).
 
+use super::finite_field::{self as ff, primes_from, symmetric_mod, Zp};
 use super::gcd::gcd_u;
 use super::poly::Poly;
 use super::ring::Mono;
+use super::splitmix::SplitMix64;
 use super::AlgebraError;
 use rug::ops::Pow;
 use rug::{Integer, Rational};
@@ -435,7 +437,7 @@ fn best_image(
     let d = f.degree(k).unwrap_or(0) as usize;
     let mut best: Option<(Vec<Integer>, Vec<Vec<Integer>>)> = None;
     let mut admissible = 0;
-    let mut rng = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut rng = SplitMix64(0x9e37_79b9_7f4a_7c15);
     for attempt in 0..200u32 {
         let point: Vec<Integer> = if attempt == 0 {
             vec![Integer::new(); others.len()]
@@ -443,9 +445,7 @@ fn best_image(
             let spread = 2 + i64::from(attempt / 8);
             others
                 .iter()
-                .map(|_| {
-                    Integer::from((next_random(&mut rng) % (2 * spread as u64 + 1)) as i64 - spread)
-                })
+                .map(|_| Integer::from((rng.next_u64() % (2 * spread as u64 + 1)) as i64 - spread))
                 .collect()
         };
         let img = evaluate_others(f, k, others, &point);
@@ -466,14 +466,6 @@ fn best_image(
     // 200 attempts failing means a degenerate case: treat as one image factor
     // (irreducible), which the caller then reports unfactored.
     Ok(best.unwrap_or_else(|| (Vec::new(), Vec::new())))
-}
-
-fn next_random(state: &mut u64) -> u64 {
-    // xorshift64: deterministic, so factorization output never varies.
-    *state ^= *state << 13;
-    *state ^= *state >> 7;
-    *state ^= *state << 17;
-    *state
 }
 
 /// `f(x_k; others = point)` as a dense integer polynomial in `x_k`
@@ -847,27 +839,28 @@ fn factor_univariate_z(u: &[Integer]) -> Vec<Vec<Integer>> {
         return out;
     }
     let lc = u[n].clone();
-    let mut best: Option<(u64, Vec<Vec<u64>>)> = None;
+    let mut best: Option<(Zp, Vec<Vec<u64>>)> = None;
     let mut tried = 0;
-    for p in small_primes() {
-        if lc.mod_u(p as u32) == 0 {
+    for p in primes_from(3) {
+        let f = Zp::new(p);
+        if f.from_integer(&lc) == 0 {
             continue;
         }
-        let up = reduce(&u, p);
-        let dup = deriv_p(&up, p);
-        if gcd_p(&up, &dup, p).len() != 1 {
+        let up = ff::from_integers(f, &u);
+        let dup = ff::derivative(f, &up);
+        if ff::gcd(f, &up, &dup).len() != 1 {
             continue;
         }
-        let factors = factor_mod_p(&up, p);
+        let factors = factor_mod_p(&up, f);
         tried += 1;
         if best.as_ref().is_none_or(|(_, b)| factors.len() < b.len()) {
-            best = Some((p, factors));
+            best = Some((f, factors));
         }
         if tried >= 5 || best.as_ref().is_some_and(|(_, b)| b.len() == 1) {
             break;
         }
     }
-    let Some((p, modular)) = best else {
+    let Some((f, modular)) = best else {
         return vec![u];
     };
     if modular.len() == 1 {
@@ -880,6 +873,7 @@ fn factor_univariate_z(u: &[Integer]) -> Vec<Vec<Integer>> {
     }
     let bound = (Integer::from(norm2.sqrt_ref()) + 1u32) * (Integer::from(1) << n as u32) * &lc;
     let limit = bound * 2u32;
+    let p = f.modulus();
     let mut modulus = Integer::from(p);
     let mut steps = 1;
     while modulus <= limit {
@@ -890,168 +884,34 @@ fn factor_univariate_z(u: &[Integer]) -> Vec<Vec<Integer>> {
         .iter()
         .enumerate()
         .map(|(i, g)| {
-            let mut rest = vec![lc.mod_u(p as u32) as u64];
+            let mut rest = vec![f.from_integer(&lc)];
             for (j, h) in modular.iter().enumerate() {
                 if j != i {
-                    rest = mul_p(&rest, h, p);
+                    rest = ff::mul(f, &rest, h);
                 }
             }
-            hensel_lift(&u, g, &rest, p, steps)
+            hensel_lift(&u, g, &rest, f, steps)
         })
         .collect();
     recombine(u, lifted, &modulus)
 }
 
-/// Primes from 3 upwards (trial division; the degrees here are small, so
-/// only the first few are ever used).
-fn small_primes() -> impl Iterator<Item = u64> {
-    (3u64..).step_by(2).filter(|&n| {
-        (3..)
-            .step_by(2)
-            .take_while(|d| d * d <= n)
-            .all(|d| n % d != 0)
-    })
-}
-
-fn reduce(u: &[Integer], p: u64) -> Vec<u64> {
-    let mut out: Vec<u64> = u.iter().map(|c| c.mod_u(p as u32) as u64).collect();
-    trim_p(&mut out);
-    out
-}
-
-fn trim_p(u: &mut Vec<u64>) {
-    while u.last() == Some(&0) {
-        u.pop();
-    }
-}
-
-fn inv_p(a: u64, p: u64) -> u64 {
-    pow_mod(a, p - 2, p)
-}
-
-fn pow_mod(mut a: u64, mut e: u64, p: u64) -> u64 {
-    let mut r = 1;
-    a %= p;
-    while e > 0 {
-        if e & 1 == 1 {
-            r = r * a % p;
-        }
-        a = a * a % p;
-        e >>= 1;
-    }
-    r
-}
-
-fn mul_p(a: &[u64], b: &[u64], p: u64) -> Vec<u64> {
-    if a.is_empty() || b.is_empty() {
-        return Vec::new();
-    }
-    let mut out = vec![0u64; a.len() + b.len() - 1];
-    for (i, x) in a.iter().enumerate() {
-        for (j, y) in b.iter().enumerate() {
-            out[i + j] = (out[i + j] + x * y) % p;
-        }
-    }
-    trim_p(&mut out);
-    out
-}
-
-fn sub_p(a: &[u64], b: &[u64], p: u64) -> Vec<u64> {
-    let mut out = vec![0u64; a.len().max(b.len())];
-    for (i, x) in a.iter().enumerate() {
-        out[i] = *x;
-    }
-    for (i, y) in b.iter().enumerate() {
-        out[i] = (out[i] + p - y) % p;
-    }
-    trim_p(&mut out);
-    out
-}
-
-fn divrem_p(a: &[u64], b: &[u64], p: u64) -> (Vec<u64>, Vec<u64>) {
-    let mut r = a.to_vec();
-    trim_p(&mut r);
-    if r.len() < b.len() {
-        return (Vec::new(), r);
-    }
-    let inv = inv_p(*b.last().expect("non-zero"), p);
-    let mut q = vec![0u64; r.len() - b.len() + 1];
-    for i in (0..q.len()).rev() {
-        let qc = r[i + b.len() - 1] * inv % p;
-        if qc != 0 {
-            for (j, bj) in b.iter().enumerate() {
-                r[i + j] = (r[i + j] + p - qc * bj % p) % p;
-            }
-        }
-        q[i] = qc;
-    }
-    trim_p(&mut r);
-    trim_p(&mut q);
-    (q, r)
-}
-
-fn monic_p(a: &[u64], p: u64) -> Vec<u64> {
-    match a.last() {
-        None => Vec::new(),
-        Some(&l) => {
-            let inv = inv_p(l, p);
-            a.iter().map(|c| c * inv % p).collect()
-        }
-    }
-}
-
-fn gcd_p(a: &[u64], b: &[u64], p: u64) -> Vec<u64> {
-    let (mut a, mut b) = (a.to_vec(), b.to_vec());
-    trim_p(&mut a);
-    trim_p(&mut b);
-    while !b.is_empty() {
-        let r = divrem_p(&a, &b, p).1;
-        a = b;
-        b = r;
-    }
-    monic_p(&a, p)
-}
-
-fn deriv_p(a: &[u64], p: u64) -> Vec<u64> {
-    let mut out: Vec<u64> = a
-        .iter()
-        .enumerate()
-        .skip(1)
-        .map(|(i, c)| c * (i as u64 % p) % p)
-        .collect();
-    trim_p(&mut out);
-    out
-}
-
-/// `base^e mod (m, p)` for a big exponent.
-fn powmod_poly(base: &[u64], e: &Integer, m: &[u64], p: u64) -> Vec<u64> {
-    let mut r = vec![1u64];
-    let base = divrem_p(base, m, p).1;
-    for i in (0..e.significant_bits()).rev() {
-        r = divrem_p(&mul_p(&r, &r, p), m, p).1;
-        if e.get_bit(i) {
-            r = divrem_p(&mul_p(&r, &base, p), m, p).1;
-        }
-    }
-    r
-}
-
 /// Monic irreducible factors of a squarefree `u` mod `p` (distinct-degree,
 /// then Cantor–Zassenhaus equal-degree), sorted.
-fn factor_mod_p(u: &[u64], p: u64) -> Vec<Vec<u64>> {
-    let mut f = monic_p(u, p);
+fn factor_mod_p(u: &[u64], fp: Zp) -> Vec<Vec<u64>> {
+    let mut f = ff::monic(fp, u.to_vec());
     let mut out = Vec::new();
     let x = vec![0u64, 1];
     let mut h = x.clone();
     let mut i = 1;
-    let pz = Integer::from(p);
+    let pz = Integer::from(fp.modulus());
     while f.len() > 2 * i {
-        h = powmod_poly(&h, &pz, &f, p);
-        let g = gcd_p(&f, &sub_p(&h, &x, p), p);
+        h = ff::powmod(fp, &h, &pz, &f);
+        let g = ff::gcd(fp, &f, &ff::sub(fp, &h, &x));
         if g.len() > 1 {
-            equal_degree(&g, i, p, &mut out);
-            f = divrem_p(&f, &g, p).0;
-            h = divrem_p(&h, &f, p).1;
+            equal_degree(&g, i, fp, &mut out);
+            f = ff::divrem(fp, &f, &g).0;
+            h = ff::divrem(fp, &h, &f).1;
         }
         i += 1;
     }
@@ -1062,55 +922,40 @@ fn factor_mod_p(u: &[u64], p: u64) -> Vec<Vec<u64>> {
     out
 }
 
-fn equal_degree(g: &[u64], d: usize, p: u64, out: &mut Vec<Vec<u64>>) {
+fn equal_degree(g: &[u64], d: usize, f: Zp, out: &mut Vec<Vec<u64>>) {
     if g.len() - 1 == d {
         out.push(g.to_vec());
         return;
     }
-    let e = (Integer::from(Pow::pow(&Integer::from(p), d as u32)) - 1u32) / 2u32;
-    let mut rng = 0x2545_f491_4f6c_dd1d_u64 ^ (g.len() as u64);
+    let e = (Integer::from(Pow::pow(&Integer::from(f.modulus()), d as u32)) - 1u32) / 2u32;
+    let mut rng = SplitMix64(0x2545_f491_4f6c_dd1d ^ (g.len() as u64));
     loop {
-        let a: Vec<u64> = (0..g.len() - 1)
-            .map(|_| next_random(&mut rng) % p)
-            .collect();
-        let mut a = a;
-        trim_p(&mut a);
+        let mut a: Vec<u64> = (0..g.len() - 1).map(|_| f.random(&mut rng)).collect();
+        ff::trim(&mut a);
         if a.len() < 2 {
             continue;
         }
-        let b = sub_p(&powmod_poly(&a, &e, g, p), &[1], p);
-        let c = gcd_p(g, &b, p);
+        let b = ff::sub(f, &ff::powmod(f, &a, &e, g), &[1]);
+        let c = ff::gcd(f, g, &b);
         if c.len() > 1 && c.len() < g.len() {
-            let rest = divrem_p(g, &c, p).0;
-            equal_degree(&c, d, p, out);
-            equal_degree(&monic_p(&rest, p), d, p, out);
+            let rest = ff::divrem(f, g, &c).0;
+            equal_degree(&c, d, f, out);
+            equal_degree(&ff::monic(f, rest), d, f, out);
             return;
         }
     }
 }
 
-/// Symmetric residue of `c` mod `m`.
-fn symmetric(c: &Integer, m: &Integer) -> Integer {
-    let mut r = Integer::from(c % m);
-    if r < 0 {
-        r += m;
-    }
-    if Integer::from(&r * 2u32) > *m {
-        r -= m;
-    }
-    r
-}
-
 /// Lifts `u ≡ g · h (mod p)`, `g` monic, to the monic factor of `u` mod
 /// `p^steps` congruent to `g` (linear Hensel lifting).
-fn hensel_lift(u: &[Integer], g: &[u64], h: &[u64], p: u64, steps: u32) -> Vec<Integer> {
+fn hensel_lift(u: &[Integer], g: &[u64], h: &[u64], f: Zp, steps: u32) -> Vec<Integer> {
     // s g + t h ≡ 1 (mod p).
-    let (_, t) = ext_gcd_p(g, h, p);
+    let (_, _, t) = ff::ext_gcd(f, g, h);
     let mut gz: Vec<Integer> = g.iter().map(|&c| Integer::from(c)).collect();
     let mut hz: Vec<Integer> = h.iter().map(|&c| Integer::from(c)).collect();
     // h's leading coefficient is lc(u) itself, so g·h has the right top term.
     hz[h.len() - 1] = u.last().expect("non-zero").clone();
-    let pz = Integer::from(p);
+    let pz = Integer::from(f.modulus());
     let mut m = pz.clone();
     for _ in 1..steps {
         let prod = mul_z(&gz, &hz);
@@ -1122,14 +967,10 @@ fn hensel_lift(u: &[Integer], g: &[u64], h: &[u64], p: u64, steps: u32) -> Vec<I
         for c in &mut e {
             *c = Integer::from(c.div_exact_ref(&m));
         }
-        let ep: Vec<u64> = {
-            let mut v: Vec<u64> = e.iter().map(|c| c.mod_u(p as u32) as u64).collect();
-            trim_p(&mut v);
-            v
-        };
+        let ep = ff::from_integers(f, &e);
         // dg h + dh g ≡ e, deg dg < deg g: dg = e t mod g.
-        let dg = divrem_p(&mul_p(&ep, &t, p), g, p).1;
-        let dh = divrem_p(&sub_p(&ep, &mul_p(&dg, h, p), p), g, p).0;
+        let dg = ff::divrem(f, &ff::mul(f, &ep, &t), g).1;
+        let dh = ff::divrem(f, &ff::sub(f, &ep, &ff::mul(f, &dg, h)), g).0;
         for (i, c) in dg.iter().enumerate() {
             gz[i] += Integer::from(&m * *c);
         }
@@ -1138,24 +979,7 @@ fn hensel_lift(u: &[Integer], g: &[u64], h: &[u64], p: u64, steps: u32) -> Vec<I
         }
         m *= &pz;
     }
-    gz.iter().map(|c| symmetric(c, &m)).collect()
-}
-
-fn ext_gcd_p(a: &[u64], b: &[u64], p: u64) -> (Vec<u64>, Vec<u64>) {
-    let (mut r0, mut r1) = (a.to_vec(), b.to_vec());
-    let (mut s0, mut s1) = (vec![1u64], Vec::new());
-    let (mut t0, mut t1) = (Vec::new(), vec![1u64]);
-    while !r1.is_empty() {
-        let (q, r) = divrem_p(&r0, &r1, p);
-        let s = sub_p(&s0, &mul_p(&q, &s1, p), p);
-        let t = sub_p(&t0, &mul_p(&q, &t1, p), p);
-        (r0, r1) = (r1, r);
-        (s0, s1) = (s1, s);
-        (t0, t1) = (t1, t);
-    }
-    let inv = inv_p(r0[0], p);
-    let scale = |v: Vec<u64>| v.into_iter().map(|c| c * inv % p).collect::<Vec<_>>();
-    (scale(s0), scale(t0))
+    gz.iter().map(|c| symmetric_mod(c, &m)).collect()
 }
 
 /// Zassenhaus recombination of the lifted monic factors mod `modulus`.
@@ -1174,7 +998,7 @@ fn recombine(
             for &i in &subset {
                 cand = mul_z(&cand, &lifted[i]);
                 for c in &mut cand {
-                    *c = symmetric(c, modulus);
+                    *c = symmetric_mod(c, modulus);
                 }
             }
             let cand = primitive_z(&cand);

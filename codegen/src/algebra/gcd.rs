@@ -1,7 +1,7 @@
 //! Polynomial gcd (front end), the slow reference gcd used by tests, and the
 //! coprime squarefree basis used for validity conditions.
 
-use super::modgcd::modular_gcd;
+use super::modgcd::{modular_gcd, CoreGcd};
 use super::poly::Poly;
 use super::AlgebraError;
 use rug::Integer;
@@ -67,11 +67,6 @@ pub(crate) fn gcd_u(a: &Poly, b: &Poly) -> Poly {
 pub(crate) fn gcd_brown_oracle(a: &Poly, b: &Poly) -> Poly {
     gcd_with(a, b, |a, b| (super::modgcd::brown_gcd_oracle(a, b), None)).0
 }
-
-/// What a core gcd returns for its two inputs `x, y`: the gcd and, when it
-/// found that one input divides the other, which one (0 for `x`) with the
-/// quotient.
-pub(crate) type CoreGcd = (Poly, Option<(usize, Poly)>);
 
 /// The front end: zero, constant, equal and monomial cases, integer and
 /// monomial contents; `core` takes the rest (primitive, non-constant,

@@ -24,6 +24,7 @@ pub mod bench_inputs;
 pub mod budget;
 pub mod expr;
 mod factor;
+mod finite_field;
 mod gcd;
 mod modgcd;
 mod poly;

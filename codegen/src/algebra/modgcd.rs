@@ -16,6 +16,7 @@
 //! per-variable degree bounds from univariate images let variables that do
 //! not occur in the gcd cost one evaluation instead of two.
 
+use super::finite_field::{self as ff, primes_below, UPoly, Zp};
 use super::poly::{heap_quotient, DivisionCoefficients, Poly};
 use super::ring::{Ring, LEX_MASK};
 use super::splitmix::SplitMix64;
@@ -25,160 +26,23 @@ use std::sync::Arc;
 
 type Key = u128;
 
-// ---- arithmetic modulo p < 2^31 ----------------------------------------
-
-#[inline]
-fn mulm(a: u64, b: u64, p: u64) -> u64 {
-    a * b % p
-}
-
-#[inline]
-fn subm(a: u64, b: u64, p: u64) -> u64 {
-    if a >= b {
-        a - b
-    } else {
-        a + p - b
-    }
-}
-
-fn powm(mut a: u64, mut e: u64, p: u64) -> u64 {
-    let mut r = 1;
-    while e > 0 {
-        if e & 1 == 1 {
-            r = mulm(r, a, p);
-        }
-        a = mulm(a, a, p);
-        e >>= 1;
-    }
-    r
-}
-
-#[inline]
-fn invm(a: u64, p: u64) -> u64 {
-    powm(a, p - 2, p)
-}
-
-/// Deterministic Miller–Rabin for n < 2^32 (bases 2, 7, 61).
-fn is_prime(n: u64) -> bool {
-    if n < 2 {
-        return false;
-    }
-    for sp in [2u64, 3, 5, 7, 11, 13, 61] {
-        if n % sp == 0 {
-            return n == sp;
-        }
-    }
-    let (mut d, mut s) = (n - 1, 0);
-    while d % 2 == 0 {
-        d /= 2;
-        s += 1;
-    }
-    'witness: for a in [2u64, 7, 61] {
-        let mut x = powm(a % n, d, n);
-        if x == 1 || x == n - 1 {
-            continue;
-        }
-        for _ in 1..s {
-            x = mulm(x, x, n);
-            if x == n - 1 {
-                continue 'witness;
-            }
-        }
-        return false;
-    }
-    true
-}
-
-/// Primes below 2^31, largest first.
-fn primes() -> impl Iterator<Item = u64> {
-    (1u64..(1 << 30))
-        .map(|i| (1u64 << 31) - 2 * i + 1)
-        .filter(|&n| is_prime(n))
-}
-
-// ---- dense univariate polynomials mod p (low to high, trimmed) -----------
-
-type UPoly = Vec<u64>;
-
-fn u_trim(a: &mut UPoly) {
-    while a.last() == Some(&0) {
-        a.pop();
-    }
-}
-
-fn u_eval(a: &[u64], x: u64, p: u64) -> u64 {
-    a.iter().rev().fold(0, |acc, &c| (mulm(acc, x, p) + c) % p)
-}
-
-fn u_deg(a: &[u64]) -> usize {
-    a.len().saturating_sub(1)
-}
-
-fn u_divrem(a: &[u64], b: &[u64], p: u64) -> (UPoly, UPoly) {
-    let mut r = a.to_vec();
-    if r.len() < b.len() {
-        return (Vec::new(), r);
-    }
-    let inv = invm(*b.last().unwrap_or(&1), p);
-    let mut q = vec![0; r.len() - b.len() + 1];
-    for i in (0..q.len()).rev() {
-        let c = mulm(r[i + b.len() - 1], inv, p);
-        q[i] = c;
-        if c != 0 {
-            for (j, &bj) in b.iter().enumerate() {
-                r[i + j] = subm(r[i + j], mulm(c, bj, p), p);
-            }
-        }
-    }
-    r.truncate(b.len() - 1);
-    u_trim(&mut r);
-    (q, r)
-}
-
-fn u_monic(mut a: UPoly, p: u64) -> UPoly {
-    if let Some(&l) = a.last() {
-        let inv = invm(l, p);
-        for c in &mut a {
-            *c = mulm(*c, inv, p);
-        }
-    }
-    a
-}
-
-fn u_gcd(a: &[u64], b: &[u64], p: u64) -> UPoly {
-    let (mut a, mut b) = (a.to_vec(), b.to_vec());
-    while !b.is_empty() {
-        let (_, r) = u_divrem(&a, &b, p);
-        a = b;
-        b = r;
-    }
-    u_monic(a, p)
-}
-
-fn u_mul(a: &[u64], b: &[u64], p: u64) -> UPoly {
-    if a.is_empty() || b.is_empty() {
-        return Vec::new();
-    }
-    let mut r = vec![0; a.len() + b.len() - 1];
-    for (i, &x) in a.iter().enumerate() {
-        for (j, &y) in b.iter().enumerate() {
-            r[i + j] = (r[i + j] + mulm(x, y, p)) % p;
-        }
-    }
-    r
-}
+/// What a core gcd returns for its two inputs `x, y`: the gcd and, when it
+/// found that one input divides the other, which one (0 for `x`) with the
+/// quotient. (Defined here, where it is produced, so that the front end in
+/// `gcd.rs` imports this module and not the other way round.)
+pub(crate) type CoreGcd = (Poly, Option<(usize, Poly)>);
 
 // ---- sparse multivariate polynomials mod p --------------------------------
 
 /// Terms sorted by decreasing lexicographic key, nonzero coefficients.
 type MPoly = Vec<(Key, u64)>;
 
-fn mp_sort(mut t: Vec<(Key, u64)>, p: u64) -> MPoly {
+fn mp_sort(mut t: Vec<(Key, u64)>, f: Zp) -> MPoly {
     t.sort_unstable_by_key(|x| std::cmp::Reverse(x.0));
     let mut out: MPoly = Vec::with_capacity(t.len());
     for (k, c) in t {
         match out.last_mut() {
-            Some((lk, lc)) if *lk == k => *lc = (*lc + c) % p,
+            Some((lk, lc)) if *lk == k => *lc = f.add(*lc, c),
             _ => out.push((k, c)),
         }
     }
@@ -186,11 +50,11 @@ fn mp_sort(mut t: Vec<(Key, u64)>, p: u64) -> MPoly {
     out
 }
 
-fn mp_monic(mut a: MPoly, p: u64) -> MPoly {
+fn mp_monic(mut a: MPoly, f: Zp) -> MPoly {
     if let Some(&(_, l)) = a.first() {
-        let inv = invm(l, p);
+        let inv = f.inv(l);
         for (_, c) in &mut a {
-            *c = mulm(*c, inv, p);
+            *c = f.mul(*c, inv);
         }
     }
     a
@@ -199,7 +63,7 @@ fn mp_monic(mut a: MPoly, p: u64) -> MPoly {
 /// Coefficients modulo the prime `p`, for the heap division by a divisor
 /// whose leading coefficient has the inverse `inv_lead`.
 struct ModularCoefficients {
-    p: u64,
+    f: Zp,
     inv_lead: u64,
 }
 
@@ -212,20 +76,20 @@ impl DivisionCoefficients for ModularCoefficients {
         *c == 0
     }
     fn sub_mul(&self, acc: &mut u64, x: &u64, y: &u64) {
-        *acc = subm(*acc, mulm(*x, *y, self.p), self.p);
+        *acc = self.f.sub(*acc, self.f.mul(*x, *y));
     }
     fn div_lead(&self, c: u64, _lc: &u64) -> Option<u64> {
-        Some(mulm(c, self.inv_lead, self.p))
+        Some(self.f.mul(c, self.inv_lead))
     }
 }
 
 /// Whether `b` divides `a` modulo p (lexicographic division).
-fn mp_divides(ring: &Ring, a: &MPoly, b: &MPoly, p: u64) -> bool {
+fn mp_divides(ring: &Ring, a: &MPoly, b: &MPoly, f: Zp) -> bool {
     let Some(&(_, lc)) = b.first() else {
         return false;
     };
-    let inv_lead = invm(lc, p);
-    heap_quotient(ring, a, b, &ModularCoefficients { p, inv_lead }).is_some()
+    let inv_lead = f.inv(lc);
+    heap_quotient(ring, a, b, &ModularCoefficients { f, inv_lead }).is_some()
 }
 
 /// Recursive view: key without variable `v` → dense polynomial in `v`.
@@ -244,7 +108,7 @@ fn to_rec(ring: &Ring, a: &MPoly, v: usize) -> Rec {
     r
 }
 
-fn from_rec(ring: &Ring, r: &Rec, v: usize, p: u64) -> MPoly {
+fn from_rec(ring: &Ring, r: &Rec, v: usize, f: Zp) -> MPoly {
     let mut t = Vec::new();
     for (k, u) in r {
         for (e, &c) in u.iter().enumerate() {
@@ -253,13 +117,13 @@ fn from_rec(ring: &Ring, r: &Rec, v: usize, p: u64) -> MPoly {
             }
         }
     }
-    mp_sort(t, p)
+    mp_sort(t, f)
 }
 
-fn rec_content(r: &Rec, p: u64) -> UPoly {
+fn rec_content(r: &Rec, f: Zp) -> UPoly {
     let mut g: UPoly = Vec::new();
     for u in r.values() {
-        g = u_gcd(&g, u, p);
+        g = ff::gcd(f, &g, u);
         if g.len() == 1 {
             break;
         }
@@ -267,18 +131,18 @@ fn rec_content(r: &Rec, p: u64) -> UPoly {
     g
 }
 
-fn rec_div(r: &mut Rec, d: &[u64], p: u64) {
+fn rec_div(r: &mut Rec, d: &[u64], f: Zp) {
     if d.len() <= 1 {
         return;
     }
     for u in r.values_mut() {
-        *u = u_divrem(u, d, p).0;
+        *u = ff::divrem(f, u, d).0;
     }
 }
 
 struct Ctx<'a> {
     ring: &'a Ring,
-    p: u64,
+    f: Zp,
     /// Upper bounds of the gcd's degree in each ring variable.
     bounds: &'a [u32],
     rng: SplitMix64,
@@ -287,18 +151,18 @@ struct Ctx<'a> {
 impl Ctx<'_> {
     fn point(&mut self) -> u64 {
         // A fixed seed: reproducible and well spread.
-        self.rng.next_u64() % (self.p - 1) + 1
+        self.f.random_nonzero(&mut self.rng)
     }
 
     /// Monic (lexicographic) gcd of `a` and `b` modulo p in the variables
     /// `vars`; `None` when the point budget ran out (the caller changes prime).
     fn pgcd(&mut self, a: &MPoly, b: &MPoly, vars: &[usize]) -> Option<MPoly> {
-        let p = self.p;
+        let f = self.f;
         if a.is_empty() {
-            return Some(mp_monic(b.clone(), p));
+            return Some(mp_monic(b.clone(), f));
         }
         if b.is_empty() {
-            return Some(mp_monic(a.clone(), p));
+            return Some(mp_monic(a.clone(), f));
         }
         let ring = self.ring;
         let Some((&v, rest)) = vars.split_last() else {
@@ -310,14 +174,14 @@ impl Ctx<'_> {
             let ua = ra.remove(&0).unwrap_or_default();
             let ub = rb.remove(&0).unwrap_or_default();
             let mut r = Rec::new();
-            r.insert(0, u_gcd(&ua, &ub, p));
-            return Some(from_rec(ring, &r, v, p));
+            r.insert(0, ff::gcd(f, &ua, &ub));
+            return Some(from_rec(ring, &r, v, f));
         }
-        let ca = rec_content(&ra, p);
-        let cb = rec_content(&rb, p);
-        rec_div(&mut ra, &ca, p);
-        rec_div(&mut rb, &cb, p);
-        let c = u_gcd(&ca, &cb, p);
+        let ca = rec_content(&ra, f);
+        let cb = rec_content(&rb, f);
+        rec_div(&mut ra, &ca, f);
+        rec_div(&mut rb, &cb, f);
+        let c = ff::gcd(f, &ca, &cb);
         let lca = ra
             .last_key_value()
             .map(|(_, u)| u.clone())
@@ -326,9 +190,11 @@ impl Ctx<'_> {
             .last_key_value()
             .map(|(_, u)| u.clone())
             .unwrap_or_default();
-        let g = u_gcd(&lca, &lcb, p);
-        let deg_in = |r: &Rec| r.values().map(|u| u_deg(u)).max().unwrap_or(0);
-        let bound = deg_in(&ra).min(deg_in(&rb)).min(self.bounds[v] as usize) + u_deg(&g);
+        let g = ff::gcd(f, &lca, &lcb);
+        // The degree of a polynomial, 0 for the zero one.
+        let deg = |u: &[u64]| ff::degree(u).unwrap_or(0);
+        let deg_in = |r: &Rec| r.values().map(|u| deg(u)).max().unwrap_or(0);
+        let bound = deg_in(&ra).min(deg_in(&rb)).min(self.bounds[v] as usize) + deg(&g);
         let mut h: Rec = BTreeMap::new();
         let mut lm_h: Option<Key> = None;
         let mut q: UPoly = vec![1];
@@ -337,13 +203,13 @@ impl Ctx<'_> {
             tries += 1;
             super::budget::work(ra.len() + rb.len());
             let alpha = self.point();
-            if u_eval(&lca, alpha, p) == 0 || u_eval(&lcb, alpha, p) == 0 {
+            if ff::eval(f, &lca, alpha) == 0 || ff::eval(f, &lcb, alpha) == 0 {
                 continue;
             }
             let eval = |r: &Rec| -> MPoly {
                 let mut t: MPoly = r
                     .iter()
-                    .map(|(k, u)| (*k, u_eval(u, alpha, p)))
+                    .map(|(k, u)| (*k, ff::eval(f, u, alpha)))
                     .filter(|(_, c)| *c != 0)
                     .collect();
                 t.reverse();
@@ -360,46 +226,46 @@ impl Ctx<'_> {
                 _ => {}
             }
             lm_h = Some(lm);
-            let ga = u_eval(&g, alpha, p);
+            let ga = ff::eval(f, &g, alpha);
             let mut changed = q.len() == 1;
             if q.len() == 1 {
-                h = ce.iter().map(|&(k, c)| (k, vec![mulm(c, ga, p)])).collect();
+                h = ce.iter().map(|&(k, c)| (k, vec![f.mul(c, ga)])).collect();
             } else {
-                let inv = invm(u_eval(&q, alpha, p), p);
+                let inv = f.inv(ff::eval(f, &q, alpha));
                 let mut target: BTreeMap<Key, u64> =
-                    ce.iter().map(|&(k, c)| (k, mulm(c, ga, p))).collect();
+                    ce.iter().map(|&(k, c)| (k, f.mul(c, ga))).collect();
                 for k in h.keys() {
                     target.entry(*k).or_insert(0);
                 }
                 for (k, cv) in target {
                     let hk = h.entry(k).or_default();
-                    let d = subm(cv, u_eval(hk, alpha, p), p);
+                    let d = f.sub(cv, ff::eval(f, hk, alpha));
                     if d != 0 {
                         changed = true;
-                        let f = mulm(d, inv, p);
+                        let s = f.mul(d, inv);
                         if hk.len() < q.len() {
                             hk.resize(q.len(), 0);
                         }
                         for (i, &qi) in q.iter().enumerate() {
-                            hk[i] = (hk[i] + mulm(f, qi, p)) % p;
+                            hk[i] = f.add(hk[i], f.mul(s, qi));
                         }
-                        u_trim(hk);
+                        ff::trim(hk);
                     }
                 }
                 h.retain(|_, u| !u.is_empty());
             }
-            q = u_mul(&q, &[p - alpha % p, 1], p);
-            let determined = u_deg(&q) > bound;
+            q = ff::mul(f, &q, &[f.neg(alpha), 1]);
+            let determined = deg(&q) > bound;
             if !changed || determined {
                 let mut cand = h.clone();
-                let cont = rec_content(&cand, p);
-                rec_div(&mut cand, &cont, p);
-                let cm = from_rec(ring, &cand, v, p);
-                if mp_divides(ring, a, &cm, p) && mp_divides(ring, b, &cm, p) {
+                let cont = rec_content(&cand, f);
+                rec_div(&mut cand, &cont, f);
+                let cm = from_rec(ring, &cand, v, f);
+                if mp_divides(ring, a, &cm, f) && mp_divides(ring, b, &cm, f) {
                     let mut rc = Rec::new();
                     rc.insert(0, c);
-                    let cpoly = from_rec(ring, &rc, v, p);
-                    return Some(mp_monic(mp_mul(ring, &cm, &cpoly, p), p));
+                    let cpoly = from_rec(ring, &rc, v, f);
+                    return Some(mp_monic(mp_mul(ring, &cm, &cpoly, f), f));
                 }
             }
         }
@@ -407,29 +273,28 @@ impl Ctx<'_> {
     }
 }
 
-fn mp_mul(ring: &Ring, a: &MPoly, b: &MPoly, p: u64) -> MPoly {
+fn mp_mul(ring: &Ring, a: &MPoly, b: &MPoly, f: Zp) -> MPoly {
     let mut t = Vec::with_capacity(a.len() * b.len());
     for &(ka, ca) in a {
         super::budget::work(b.len());
         for &(kb, cb) in b {
             // Both divide the inputs, so their product's exponents fit.
             if let Some(k) = ring.mono_mul(ka, kb) {
-                t.push((k, mulm(ca, cb, p)));
+                t.push((k, f.mul(ca, cb)));
             }
         }
     }
-    mp_sort(t, p)
+    mp_sort(t, f)
 }
 
-fn reduce(a: &Poly, p: u64) -> MPoly {
-    let pp = p as u32;
+fn reduce(a: &Poly, f: Zp) -> MPoly {
     let t = a
         .terms
         .iter()
-        .map(|(m, c)| (m & LEX_MASK, c.mod_u(pp) as u64))
+        .map(|(m, c)| (m & LEX_MASK, f.from_integer(c)))
         .filter(|(_, c)| *c != 0)
         .collect();
-    mp_sort(t, p)
+    mp_sort(t, f)
 }
 
 /// The lexicographically leading integer coefficient.
@@ -455,14 +320,14 @@ fn lex_lc(a: &Poly) -> &Integer {
 fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
     let ring = &a.ring;
     let n = ring.nvars();
-    let p = (1u64 << 31) - 1;
+    let f = Zp::new((1u64 << 31) - 1);
     let mut ctx = Ctx {
         ring,
-        p,
+        f,
         bounds: &[],
         rng: SplitMix64(0x5eed),
     };
-    let (ar, br) = (reduce(a, p), reduce(b, p));
+    let (ar, br) = (reduce(a, f), reduce(b, f));
     let degs = |x: &Poly| -> Vec<u32> { (0..n).map(|k| x.degree(k).unwrap_or(0)).collect() };
     let (dega, degb) = (degs(a), degs(b));
     let max_deg: Vec<usize> = dega
@@ -481,20 +346,20 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
             let mut t = Vec::with_capacity(top + 1);
             t.push(1u64);
             for e in 1..=top {
-                t.push(mulm(t[e - 1], x, p));
+                t.push(f.mul(t[e - 1], x));
             }
             t
         };
         let pows: Vec<Vec<u64>> = (0..n).map(|j| table(pt[j], max_deg[j])).collect();
         let inv_pows: Vec<Vec<u64>> = open
             .iter()
-            .map(|&k| table(invm(pt[k], p), max_deg[k]))
+            .map(|&k| table(f.inv(pt[k]), max_deg[k]))
             .collect();
         // Value of every term at the point.
         let values = |x: &MPoly| -> Vec<u64> {
             x.iter()
                 .map(|&(key, c)| {
-                    (0..n).fold(c, |v, j| mulm(v, pows[j][ring.exp(key, j) as usize], p))
+                    (0..n).fold(c, |v, j| f.mul(v, pows[j][ring.exp(key, j) as usize]))
                 })
                 .collect()
         };
@@ -503,17 +368,19 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
             let mut u = vec![0u64; top + 1];
             for (&(key, _), &v) in x.iter().zip(vals) {
                 let e = ring.exp(key, k) as usize;
-                u[e] = (u[e] + mulm(v, inv[e], p)) % p;
+                u[e] = f.add(u[e], f.mul(v, inv[e]));
             }
-            u_trim(&mut u);
+            ff::trim(&mut u);
             u
         };
         let mut still_open = Vec::new();
         for (&k, inv) in open.iter().zip(&inv_pows) {
             let ua = image(&ar, &va, k, inv, max_deg[k]);
             let ub = image(&br, &vb, k, inv, max_deg[k]);
-            if u_deg(&ua) == dega[k] as usize && u_deg(&ub) == degb[k] as usize {
-                out[k] = u_deg(&u_gcd(&ua, &ub, p)) as u32;
+            if ff::degree(&ua) == Some(dega[k] as usize)
+                && ff::degree(&ub) == Some(degb[k] as usize)
+            {
+                out[k] = ff::degree(&ff::gcd(f, &ua, &ub)).unwrap_or(0) as u32;
             } else {
                 still_open.push(k);
             }
@@ -528,7 +395,7 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
 ///
 /// When one input divides the other, that input is the gcd, and its index
 /// (0 for `a`) comes back with the quotient of the other by it.
-pub(crate) fn modular_gcd(a: &Poly, b: &Poly) -> super::gcd::CoreGcd {
+pub(crate) fn modular_gcd(a: &Poly, b: &Poly) -> CoreGcd {
     let ring: &Arc<Ring> = &a.ring;
     let bounds = degree_bounds(a, b);
     if bounds.iter().all(|&d| d == 0) {
@@ -554,7 +421,7 @@ pub(crate) fn brown_gcd_oracle(a: &Poly, b: &Poly) -> Poly {
 
 /// One input, when it divides the other and the degree bounds point to it,
 /// with the index of the input divided and the quotient.
-fn divisor_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Option<super::gcd::CoreGcd> {
+fn divisor_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Option<CoreGcd> {
     let ring = &a.ring;
     // Easy case first: when the bounds equal one input's degree in every
     // variable, the gcd is that input unless an image was unlucky, and one
@@ -591,19 +458,19 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
     let mut h: BTreeMap<Key, Integer> = BTreeMap::new();
     let mut lm_h: Option<Key> = None;
     let mut rng = SplitMix64(0x1234_5678);
-    for p in primes() {
+    for p in primes_below(1 << 31) {
         super::budget::work(a.nterms() + b.nterms());
-        let pp = p as u32;
-        if la.mod_u(pp) == 0 || lb.mod_u(pp) == 0 {
+        let f = Zp::new(p);
+        if f.from_integer(la) == 0 || f.from_integer(lb) == 0 {
             continue;
         }
         let mut ctx = Ctx {
             ring,
-            p,
+            f,
             bounds,
             rng,
         };
-        let image = ctx.pgcd(&reduce(a, p), &reduce(b, p), &vars);
+        let image = ctx.pgcd(&reduce(a, f), &reduce(b, f), &vars);
         rng = ctx.rng;
         let Some(image) = image else { continue };
         let lm = image[0].0;
@@ -616,21 +483,18 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
             _ => {}
         }
         lm_h = Some(lm);
-        let gp = g.mod_u(pp) as u64;
-        let image: BTreeMap<Key, u64> = image
-            .into_iter()
-            .map(|(k, c)| (k, mulm(c, gp, p)))
-            .collect();
+        let gp = f.from_integer(&g);
+        let image: BTreeMap<Key, u64> = image.into_iter().map(|(k, c)| (k, f.mul(c, gp))).collect();
         let mut changed = modulus == 1;
         if modulus == 1 {
             h = image
                 .iter()
-                .map(|(k, &c)| (*k, symmetric(Integer::from(c), p)))
+                .map(|(k, &c)| (*k, Integer::from(f.symmetric(c))))
                 .collect();
             modulus = Integer::from(p);
         } else {
             // x ≡ h (mod M), x ≡ c (mod p): x = h + M·((c − h)·M⁻¹ mod p).
-            let minv = invm(modulus.mod_u(pp) as u64, p);
+            let minv = f.inv(f.from_integer(&modulus));
             let new_mod = Integer::from(&modulus * p);
             let half = Integer::from(&new_mod >> 1);
             let mut keys: Vec<Key> = h.keys().copied().collect();
@@ -640,7 +504,7 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
             for k in keys {
                 let c = image.get(&k).copied().unwrap_or(0);
                 let hk = h.entry(k).or_default();
-                let t = mulm(subm(c, hk.mod_u(pp) as u64, p), minv, p);
+                let t = f.mul(f.sub(c, f.from_integer(hk)), minv);
                 if t != 0 {
                     changed = true;
                     *hk += Integer::from(&modulus * t);
@@ -664,12 +528,4 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
         }
     }
     unreachable!("the primes below 2^31 are exhausted")
-}
-
-fn symmetric(c: Integer, p: u64) -> Integer {
-    if c > p / 2 {
-        c - p
-    } else {
-        c
-    }
 }
