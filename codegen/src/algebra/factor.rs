@@ -843,7 +843,7 @@ fn factor_univariate_z(u: &[Integer]) -> Vec<Vec<Integer>> {
     let mut tried = 0;
     for p in primes_from(3) {
         let f = Zp::new(p);
-        if f.from_integer(&lc) == 0 {
+        if f.residue(&lc) == 0 {
             continue;
         }
         let up = ff::from_integers(f, &u);
@@ -884,7 +884,7 @@ fn factor_univariate_z(u: &[Integer]) -> Vec<Vec<Integer>> {
         .iter()
         .enumerate()
         .map(|(i, g)| {
-            let mut rest = vec![f.from_integer(&lc)];
+            let mut rest = vec![f.residue(&lc)];
             for (j, h) in modular.iter().enumerate() {
                 if j != i {
                     rest = ff::mul(f, &rest, h);

@@ -54,7 +54,7 @@ impl Zp {
 
     /// `c mod p`, in `[0, p)`, for an integer of any size and sign.
     #[inline]
-    pub(crate) fn from_integer(self, c: &Integer) -> u64 {
+    pub(crate) fn residue(self, c: &Integer) -> u64 {
         if self.p <= u64::from(u32::MAX) {
             u64::from(c.mod_u(self.p as u32))
         } else {
@@ -268,7 +268,7 @@ pub(crate) fn degree(a: &[u64]) -> Option<usize> {
 
 /// The coefficients of an integer polynomial mod p, trimmed.
 pub(crate) fn from_integers(f: Zp, u: &[Integer]) -> UPoly {
-    let mut out: UPoly = u.iter().map(|c| f.from_integer(c)).collect();
+    let mut out: UPoly = u.iter().map(|c| f.residue(c)).collect();
     trim(&mut out);
     out
 }
@@ -602,7 +602,7 @@ mod tests {
             let p = f.modulus();
             let s = f.symmetric(a);
             prop_assert!(2 * i128::from(s) > -i128::from(p) && 2 * i128::from(s) <= i128::from(p));
-            prop_assert_eq!(f.from_integer(&Integer::from(s)), a);
+            prop_assert_eq!(f.residue(&Integer::from(s)), a);
             let m = Integer::from(p);
             prop_assert_eq!(symmetric_mod(&Integer::from(s), &m), s);
             prop_assert_eq!(symmetric_mod(&(Integer::from(a) + &m * 3u32), &m), s);
@@ -622,7 +622,7 @@ mod tests {
         #[test]
         fn integers_reduce_like_big_arithmetic(f in field(), hi in any::<i64>(), lo in any::<u64>()) {
             let x = (Integer::from(hi) << 64) + lo;
-            prop_assert_eq!(f.from_integer(&x), oracle(x, f.modulus()));
+            prop_assert_eq!(f.residue(&x), oracle(x, f.modulus()));
         }
 
         /// `a = q b + r` with `deg r < deg b`, and evaluation is a ring

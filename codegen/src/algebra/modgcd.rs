@@ -291,7 +291,7 @@ fn reduce(a: &Poly, f: Zp) -> MPoly {
     let t = a
         .terms
         .iter()
-        .map(|(m, c)| (m & LEX_MASK, f.from_integer(c)))
+        .map(|(m, c)| (m & LEX_MASK, f.residue(c)))
         .filter(|(_, c)| *c != 0)
         .collect();
     mp_sort(t, f)
@@ -461,7 +461,7 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
     for p in primes_below(1 << 31) {
         super::budget::work(a.nterms() + b.nterms());
         let f = Zp::new(p);
-        if f.from_integer(la) == 0 || f.from_integer(lb) == 0 {
+        if f.residue(la) == 0 || f.residue(lb) == 0 {
             continue;
         }
         let mut ctx = Ctx {
@@ -483,7 +483,7 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
             _ => {}
         }
         lm_h = Some(lm);
-        let gp = f.from_integer(&g);
+        let gp = f.residue(&g);
         let image: BTreeMap<Key, u64> = image.into_iter().map(|(k, c)| (k, f.mul(c, gp))).collect();
         let mut changed = modulus == 1;
         if modulus == 1 {
@@ -494,7 +494,7 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
             modulus = Integer::from(p);
         } else {
             // x ≡ h (mod M), x ≡ c (mod p): x = h + M·((c − h)·M⁻¹ mod p).
-            let minv = f.inv(f.from_integer(&modulus));
+            let minv = f.inv(f.residue(&modulus));
             let new_mod = Integer::from(&modulus * p);
             let half = Integer::from(&new_mod >> 1);
             let mut keys: Vec<Key> = h.keys().copied().collect();
@@ -504,7 +504,7 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
             for k in keys {
                 let c = image.get(&k).copied().unwrap_or(0);
                 let hk = h.entry(k).or_default();
-                let t = f.mul(f.sub(c, f.from_integer(hk)), minv);
+                let t = f.mul(f.sub(c, f.residue(hk)), minv);
                 if t != 0 {
                     changed = true;
                     *hk += Integer::from(&modulus * t);
