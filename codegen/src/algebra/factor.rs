@@ -36,7 +36,6 @@ use super::finite_field::{self as ff, primes_from, symmetric_mod, Zp};
 use super::gcd::gcd_u;
 use super::poly::Poly;
 use super::ring::Mono;
-use super::splitmix::SplitMix64;
 use super::AlgebraError;
 use rug::ops::Pow;
 use rug::{Integer, Rational};
@@ -437,7 +436,7 @@ fn best_image(
     let d = f.degree(k).unwrap_or(0) as usize;
     let mut best: Option<(Vec<Integer>, Vec<Vec<Integer>>)> = None;
     let mut admissible = 0;
-    let mut rng = SplitMix64(0x9e37_79b9_7f4a_7c15);
+    let mut rng = 0x9e37_79b9_7f4a_7c15_u64;
     for attempt in 0..200u32 {
         let point: Vec<Integer> = if attempt == 0 {
             vec![Integer::new(); others.len()]
@@ -445,7 +444,9 @@ fn best_image(
             let spread = 2 + i64::from(attempt / 8);
             others
                 .iter()
-                .map(|_| Integer::from((rng.next_u64() % (2 * spread as u64 + 1)) as i64 - spread))
+                .map(|_| {
+                    Integer::from((next_random(&mut rng) % (2 * spread as u64 + 1)) as i64 - spread)
+                })
                 .collect()
         };
         let img = evaluate_others(f, k, others, &point);
@@ -466,6 +467,18 @@ fn best_image(
     // 200 attempts failing means a degenerate case: treat as one image factor
     // (irreducible), which the caller then reports unfactored.
     Ok(best.unwrap_or_else(|| (Vec::new(), Vec::new())))
+}
+
+/// xorshift64. Not the engine's splitmix64: moving these draws to it
+/// changed no factorization (they are unique) but the evaluation points,
+/// and measured 1.3× slower on one `factor_bench` case and 3× on another
+/// (`docs/performance.md`), so the sequences stay as they were.
+fn next_random(state: &mut u64) -> u64 {
+    // Deterministic, so factorization output never varies.
+    *state ^= *state << 13;
+    *state ^= *state >> 7;
+    *state ^= *state << 17;
+    *state
 }
 
 /// `f(x_k; others = point)` as a dense integer polynomial in `x_k`
@@ -928,9 +941,11 @@ fn equal_degree(g: &[u64], d: usize, f: Zp, out: &mut Vec<Vec<u64>>) {
         return;
     }
     let e = (Integer::from(Pow::pow(&Integer::from(f.modulus()), d as u32)) - 1u32) / 2u32;
-    let mut rng = SplitMix64(0x2545_f491_4f6c_dd1d ^ (g.len() as u64));
+    let mut rng = 0x2545_f491_4f6c_dd1d_u64 ^ (g.len() as u64);
     loop {
-        let mut a: Vec<u64> = (0..g.len() - 1).map(|_| f.random(&mut rng)).collect();
+        let mut a: Vec<u64> = (0..g.len() - 1)
+            .map(|_| f.reduce(next_random(&mut rng)))
+            .collect();
         ff::trim(&mut a);
         if a.len() < 2 {
             continue;

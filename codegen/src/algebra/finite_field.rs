@@ -135,12 +135,6 @@ impl Zp {
         }
     }
 
-    /// A uniformly random residue in `[0, p)` (up to the bias of a modulo).
-    #[inline]
-    pub(crate) fn random(self, rng: &mut SplitMix64) -> u64 {
-        rng.next_u64() % self.p
-    }
-
     /// A random nonzero residue in `[1, p)`.
     #[inline]
     pub(crate) fn random_nonzero(self, rng: &mut SplitMix64) -> u64 {
