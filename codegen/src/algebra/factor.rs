@@ -470,9 +470,9 @@ fn best_image(
 }
 
 /// xorshift64. Not the engine's splitmix64: moving these draws to it
-/// changed no factorization (they are unique) but the evaluation points,
-/// and measured 1.3× slower on one `factor_bench` case and 3× on another
-/// (`docs/performance.md`), so the sequences stay as they were.
+/// changed no factorization (they are unique) but the points tried, with
+/// mixed timings on `factor_bench` (one case 1.3× slower, one 1.2× faster;
+/// `docs/performance.md`), so the sequences stay as they were.
 fn next_random(state: &mut u64) -> u64 {
     // Deterministic, so factorization output never varies.
     *state ^= *state << 13;
