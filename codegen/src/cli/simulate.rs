@@ -460,6 +460,24 @@ fn body_from(specs: &[Spec], channels: &[Channel]) -> Result<(BodyParams, f64), 
 }
 
 pub fn run(args: &SimulateArgs, out: &mut String) -> Result<(), CliError> {
+    let specs: Vec<Spec> = args
+        .specs
+        .iter()
+        .map(|p| Spec::load(p))
+        .collect::<Result<_, _>>()?;
+    if let Some(spec) = specs
+        .iter()
+        .find(|s| s.synthesis == crate::spec::Synthesis::Controller)
+    {
+        if !args.compare.is_empty() {
+            return Err(CliError::input(format!(
+                "{}: --compare runs observer pole sets; a controller spec runs one set's closed loop",
+                spec.path.display()
+            )));
+        }
+        let x0 = exact_assignments(&args.x0, "--x0")?;
+        return run_controller(args, &specs, spec, &x0, out);
+    }
     if !args.compare.is_empty() {
         return compare(args, out);
     }
@@ -1077,4 +1095,119 @@ fn write_json(
         "steps": steps,
     });
     let _ = writeln!(out, "{doc}");
+}
+
+/// A controller spec: its closed loop x⁺ = (A + B K) x from `[initial]`
+/// (`simulate::controller`). One spec at a time; the observer-only options
+/// are refused.
+fn run_controller(
+    args: &SimulateArgs,
+    specs: &[Spec],
+    spec: &Spec,
+    x0: &[(String, Rational)],
+    out: &mut String,
+) -> Result<(), CliError> {
+    if specs.len() != 1 {
+        return Err(CliError::input(format!(
+            "{}: a controller spec is simulated alone (its closed loop u = K x); give it \
+             without other specs",
+            spec.path.display()
+        )));
+    }
+    let observer_only = [
+        (args.plot.is_some(), "--plot"),
+        (args.csv.is_some(), "--csv"),
+        (args.measurement_noise, "--measurement-noise"),
+        (args.process_noise, "--process-noise"),
+        (!args.u.is_empty() || args.inputs.is_some(), "--u/--inputs"),
+        (args.plant == PlantArg::Nonlinear, "--plant nonlinear"),
+    ];
+    if let Some((_, flag)) = observer_only.iter().find(|(on, _)| *on) {
+        return Err(CliError::input(format!(
+            "{}: {flag} applies to observer runs; a controller spec runs its closed loop \
+             u = K x on the linear model",
+            spec.path.display()
+        )));
+    }
+    let values = super::place::numeric_values(spec, &args.set)?;
+    let arith = match args.arith {
+        ArithArg::F64 => Arith::F64,
+        ArithArg::F32 => Arith::F32,
+        ArithArg::Exact => Arith::Exact,
+    };
+    let run = simulate::controller::run(spec, &values, &args.poles, x0, args.steps, arith)
+        .map_err(|e| sim_error(spec, e))?;
+    if args.json {
+        let obj = |names: &[String], v: &[f64]| -> Value {
+            Value::Object(
+                names
+                    .iter()
+                    .zip(v)
+                    .map(|(n, x)| (n.clone(), json!(x)))
+                    .collect(),
+            )
+        };
+        let steps: Vec<Value> = run
+            .steps
+            .iter()
+            .map(|s| json!({"k": s.k, "true": obj(&run.states, &s.x), "u": obj(&run.inputs, &s.u)}))
+            .collect();
+        let doc = json!({
+            "arith": arith.as_str(),
+            "plant": "linear",
+            "channels": [{
+                "name": run.name,
+                "pole_set": run.pole_set,
+                "states": run.states,
+                "inputs": run.inputs,
+                "gain": crate::tune::gain_rows(&run.gain),
+            }],
+            "steps": steps,
+            "zero_from": run.zero_from(),
+        });
+        let _ = writeln!(out, "{doc}");
+        return Ok(());
+    }
+    let _ = writeln!(
+        out,
+        "simulate {} ({}, poles `{}`)",
+        run.name,
+        spec.path.display(),
+        run.pole_set
+    );
+    let _ = writeln!(
+        out,
+        "closed loop x(k+1) = (A + B K) x(k), u = K x, in {} arithmetic (exact gain{})",
+        arith.as_str(),
+        if arith == Arith::Exact {
+            ""
+        } else {
+            " rounded to nearest"
+        }
+    );
+    let mut header = format!("{:>5}", "k");
+    for s in run.states.iter().chain(&run.inputs) {
+        let _ = write!(header, " | {s:>12}");
+    }
+    let _ = writeln!(out, "{header}");
+    for s in &run.steps {
+        let mut line = format!("{:>5}", s.k);
+        for v in s.x.iter().chain(&s.u) {
+            if *v == 0.0 {
+                let _ = write!(line, " | {:>12}", "0");
+            } else {
+                let _ = write!(line, " | {v:>+12.4e}");
+            }
+        }
+        let _ = writeln!(out, "{line}");
+    }
+    match run.zero_from() {
+        Some(k) => {
+            let _ = writeln!(out, "state exactly zero from k = {k}");
+        }
+        None => {
+            let _ = writeln!(out, "state not exactly zero at the last step");
+        }
+    }
+    Ok(())
 }

@@ -47,6 +47,23 @@ pub fn run(args: &TuneArgs, out: &mut String) -> Result<(), CliError> {
         return Ok(());
     }
     let values = super::place::numeric_values(&spec, &args.set)?;
+    if spec.synthesis == crate::spec::Synthesis::Controller {
+        if args.write {
+            return Err(CliError::input(format!(
+                "{}: --write writes observer pole sets (the Kalman filter's); for a \
+                 controller, copy the pole set `tune` recommends",
+                spec.path.display()
+            )));
+        }
+        let report = tune::lqr::tune(&spec, &values)?;
+        if args.json {
+            out.push_str(&serde_json::to_string_pretty(&lqr_json(&report)).unwrap_or_default());
+            out.push('\n');
+        } else {
+            lqr_text(&spec, &report, out);
+        }
+        return Ok(());
+    }
     let report = tune::tune(&spec, &values)?;
     if args.write {
         if report.recommended.is_empty() {
@@ -215,5 +232,88 @@ fn text(spec: &Spec, r: &TuneReport, wrote: bool, out: &mut String) {
             "\nwrote the recommended sets into {}",
             spec.path.display()
         );
+    }
+}
+
+/// The JSON of `tune --json` for a controller: `{"lqr": {"gain", "poles",
+/// "cost", "cost_measure", "cost_matrix"}, "pole_sets": {set: {"cost",
+/// "ratio"}}, "recommended": set or null}`. Unstable and skipped pole sets
+/// are left out of `pole_sets`.
+pub fn lqr_json(r: &tune::lqr::LqrReport) -> Value {
+    let mut sets = Map::new();
+    for (name, outcome) in &r.pole_sets {
+        if let tune::lqr::LqrOutcome::Measured { cost, ratio } = outcome {
+            sets.insert(name.clone(), json!({"cost": cost, "ratio": ratio}));
+        }
+    }
+    json!({
+        "lqr": {
+            "gain": tune::gain_rows(&r.lqr.gain),
+            "poles": pole_pairs(&r.lqr.poles),
+            "cost": crate::linalg::scalar::to_f64_nearest(&r.lqr.cost),
+            "cost_measure": r.measure,
+            "cost_matrix": tune::gain_rows(&r.lqr.x),
+        },
+        "pole_sets": Value::Object(sets),
+        "recommended": r.recommended,
+    })
+}
+
+fn lqr_text(spec: &Spec, r: &tune::lqr::LqrReport, out: &mut String) {
+    let measure = match r.measure {
+        "initial" => "x0ᵀ X x0 from the spec's [initial] state",
+        _ => "trace X (x0 of identity covariance)",
+    };
+    let _ = writeln!(
+        out,
+        "{}: tune (LQR, steady state, at the spec's values)\n",
+        spec.path.display()
+    );
+    let _ = writeln!(out, "LQR state feedback u = K x for J = Σ xᵀ Q x + uᵀ R u:");
+    let k = crate::linalg::q::to_f64(&r.lqr.gain);
+    for i in 0..k.nrows() {
+        let row: Vec<String> = (0..k.ncols())
+            .map(|j| format!("{:.12e}", k[(i, j)]))
+            .collect();
+        let _ = writeln!(out, "  K[{}] = [{}]", i + 1, row.join(", "));
+    }
+    let poles: Vec<String> = r.lqr.poles.iter().map(pole_text).collect();
+    let _ = writeln!(out, "  poles: {}", poles.join(", "));
+    let _ = writeln!(
+        out,
+        "  cost: {:.6e} ({measure})",
+        crate::linalg::scalar::to_f64_nearest(&r.lqr.cost)
+    );
+    let _ = writeln!(
+        out,
+        "  verified: DARE residual {:.1e} after {} doubling steps; exact Newton refinement: gain \
+         agrees to {:.1e}, cost matrix to {:.1e}\n",
+        r.lqr.residual, r.lqr.steps, r.lqr.gain_agreement, r.lqr.cost_agreement
+    );
+    let _ = writeln!(out, "Pole sets (cost, ratio to the LQR's):");
+    for (name, outcome) in &r.pole_sets {
+        let _ = match outcome {
+            tune::lqr::LqrOutcome::Measured { cost, ratio } => {
+                writeln!(out, "  {name}: {cost:.6e} (×{ratio:.4})")
+            }
+            tune::lqr::LqrOutcome::Unstable => {
+                writeln!(out, "  {name}: A + B K not stable (infinite cost)")
+            }
+            tune::lqr::LqrOutcome::Skipped(why) => writeln!(out, "  {name}: skipped ({why})"),
+        };
+    }
+    match &r.recommended {
+        Some(name) => {
+            let _ = writeln!(
+                out,
+                "\nRecommended pole set: {name} (least cost of the spec's sets)"
+            );
+        }
+        None => {
+            let _ = writeln!(
+                out,
+                "\nRecommended pole set: none (no set has a finite cost)"
+            );
+        }
     }
 }

@@ -244,6 +244,12 @@ pub fn derive_within(
 pub fn derive(spec: &Spec, set_index: usize) -> Result<DerivedGain, DeriveError> {
     let start = Instant::now();
     let set = &spec.pole_sets[set_index];
+    if let Some(message) = spec.symbolic_refusal() {
+        return Err(DeriveError::Entry {
+            key: "system.discretization".into(),
+            message,
+        });
+    }
     check_generic_levels(spec)?;
     let mut arguments = spec.parameters.clone();
     arguments.extend(pole_symbols(set));

@@ -21,6 +21,7 @@
 //! docs/design.md explains why the semi-inverse must be Moore–Penrose: the
 //! paper's `P^T` with a non-normalized `P` does not place the poles.
 
+pub mod expm;
 pub mod float;
 pub mod q;
 pub mod rational_function;

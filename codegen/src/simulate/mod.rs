@@ -44,6 +44,7 @@
 
 pub mod arith;
 pub mod conditioning;
+pub mod controller;
 pub mod gains;
 #[cfg(feature = "noise")]
 pub mod noise;
@@ -318,10 +319,13 @@ impl Channel {
         let sys =
             ExactSystem::for_f64(spec, &values).map_err(|e| input(Some(&e.key), e.message))?;
         let b = match spec.inputs() {
-            Some(inputs) => Some(
-                system::eval_matrix(&inputs.b, &values, "system.B")
-                    .map_err(|e| input(Some(&e.key), e.message))?,
-            ),
+            // Through the discretization (a hold without closed form is
+            // computed at the values).
+            Some(_) => {
+                system::values::discrete_at(spec, &values)
+                    .map_err(|e| input(Some(&e.key), e.message))?
+                    .1
+            }
             None => None,
         };
         let (float_gain, exact_gain) = match place::numeric_poles(set, &values, index)
@@ -643,6 +647,23 @@ fn check_disturbances(channels: &[Channel], opts: &Options) -> Result<(), SimErr
              the rigid body takes --torque-noise"
                 .into(),
         ));
+    }
+    if d.process {
+        if let Some(ch) = channels
+            .iter()
+            .find(|c| c.noise.as_ref().is_some_and(|n| n.van_loan))
+        {
+            return Err(input(
+                Some("noise"),
+                format!(
+                    "{}: --process-noise on a continuous model discretized by \"zoh\" or \
+                     \"tustin\": its [noise].process is a spectral density whose per-step \
+                     covariance (Van Loan, as `tune` uses) is not sampled by simulate yet; \
+                     use --measurement-noise, or a discrete model",
+                    ch.name
+                ),
+            ));
+        }
     }
     if d.measurement || d.process {
         if let Some(ch) = channels.iter().find(|c| c.noise.is_none()) {

@@ -26,6 +26,7 @@ const TOP_KEYS: &[&str] = &[
     "inputs",
     "initial",
     "envelope",
+    "cost",
 ];
 const EMIT_KEYS: &[&str] = &[
     "prefix",
@@ -50,6 +51,8 @@ const POLE_KEYS: &[&str] = &[
 
 pub(super) type Res<T> = Result<T, SpecError>;
 
+#[path = "cost.rs"]
+mod cost;
 #[path = "envelope.rs"]
 mod envelope;
 #[path = "noise.rs"]
@@ -524,6 +527,16 @@ impl Builder<'_> {
             Some(v) => Some(self.noise(v, synthesis, &parameters, n, m)?),
             None => None,
         };
+        let cost = match top.take("cost") {
+            Some(v) => {
+                let p = match &model {
+                    Model::Controller { b } => b.first().map_or(0, Vec::len),
+                    Model::Observer { .. } => 0,
+                };
+                Some(self.cost(v, synthesis, &parameters, n, p)?)
+            }
+            None => None,
+        };
         let envelope = match top.take("envelope") {
             Some(e) => self.envelope(e, &parameters, &pole_sets)?,
             None => Envelope::default(),
@@ -566,6 +579,7 @@ impl Builder<'_> {
             names,
             emit,
             noise,
+            cost,
             envelope,
             key_lines: std::mem::take(&mut self.key_lines),
         })
@@ -853,21 +867,28 @@ impl Builder<'_> {
                 K::MissingKey,
                 "system.discretization",
                 self.key_lines.get("system.continuous").copied(),
-                "`continuous = true` needs `discretization = \"euler\"`".into(),
+                "`continuous = true` needs `discretization` (\"zoh\", \"tustin\" or \"euler\")"
+                    .into(),
             ));
         };
         let method = self.string(&disc_node, "system.discretization")?;
-        if method != "euler" {
-            return Err(self.at(
-                K::UnsupportedDiscretization,
-                "system.discretization",
-                &disc_node,
-                format!(
-                    "discretization `{}` is not supported; the only method is \"euler\"",
-                    method.escape_default()
-                ),
-            ));
-        }
+        let method = match method.as_str() {
+            "euler" => DiscretizationMethod::Euler,
+            "zoh" => DiscretizationMethod::Zoh,
+            "tustin" => DiscretizationMethod::Tustin,
+            _ => {
+                return Err(self.at(
+                    K::UnsupportedDiscretization,
+                    "system.discretization",
+                    &disc_node,
+                    format!(
+                        "discretization `{}` is not supported; the methods are \"zoh\", \"tustin\" \
+                         and \"euler\"",
+                        method.escape_default()
+                    ),
+                ))
+            }
+        };
         let Some(step_node) = step_node else {
             return Err(self.err(
                 K::MissingKey,
@@ -898,17 +919,41 @@ impl Builder<'_> {
                 }
             }
         }
-        let a_d = euler_a(&a, &step);
-        let b_d = b.as_ref().map(|b| scale(b, &step));
+        let symbolic = match method {
+            DiscretizationMethod::Euler => Ok(super::discretize::Symbolic::Exact(
+                euler_a(&a, &step),
+                b.as_ref().map(|b| scale(b, &step)),
+            )),
+            DiscretizationMethod::Zoh => super::discretize::zoh(params, &a, b.as_ref(), &step),
+            DiscretizationMethod::Tustin => {
+                super::discretize::tustin(params, &a, b.as_ref(), &step)
+            }
+        };
+        let (a_d, b_d, no_closed_form) = match symbolic {
+            Ok(super::discretize::Symbolic::Exact(a_d, b_d)) => (a_d, b_d, None),
+            // The numeric commands compute the hold at the values from the
+            // continuous matrices (`Spec::discrete_at`); the symbolic ones
+            // refuse with this reason (`Spec::symbolic_refusal`).
+            Ok(super::discretize::Symbolic::NoClosedForm(why)) => (a.clone(), b.clone(), Some(why)),
+            Err(why) => {
+                return Err(self.at(
+                    K::BadExpression,
+                    "system.discretization",
+                    &disc_node,
+                    format!("the discretization could not be formed: {why}"),
+                ))
+            }
+        };
         Ok(System {
             a: a_d,
             c,
             b: b_d,
             discretization: Some(Discretization {
-                method: DiscretizationMethod::Euler,
+                method,
                 step,
                 a_continuous: a,
                 b_continuous: b,
+                no_closed_form,
             }),
         })
     }

@@ -30,7 +30,7 @@
 //!      ["a31*h", "0", "1", "h"], ["0", "a42*h", "0", "1"]]
 //! C = [["1", "0", "0", "0"]]         # observer: C (m×n); a controller gives B (n×m)
 //! # continuous = true                # optional: A (and B) are continuous-time;
-//! # discretization = "euler"         #   required with it, the only method supported
+//! # discretization = "zoh"           #   required with it: "zoh", "tustin" or "euler"
 //! # step = "h"                       #   required with it, an expression in the parameters
 //!
 //! [[poles]]
@@ -71,8 +71,10 @@
 //! * `description` (top level and in each pole set) and the table `[meta]` are
 //!   for users' notes and are not interpreted; any other unknown key is an error.
 //! * With `continuous = true`, the `A` (and `B`) given are continuous-time and
-//!   are discretized by Euler's method with the given step:
-//!   A_d = I + step·A, B_d = step·B. [`Spec::a`] and [`Spec::b`] hold the
+//!   are discretized with the given step by the method named (`discretize.rs`):
+//!   the zero-order hold (closed form where A is nilpotent, otherwise computed
+//!   at the values by the numeric commands), Tustin, or Euler
+//!   (A_d = I + step·A, B_d = step·B). [`Spec::a`] and [`Spec::b`] hold the
 //!   discrete matrices, built as expression trees; the given matrices are kept
 //!   in [`Discretization`].
 //!
@@ -96,6 +98,7 @@
 //! [`MAX_CONSTANT_BITS`].
 
 mod build;
+mod discretize;
 mod error;
 pub mod ident;
 mod initial;
@@ -188,7 +191,7 @@ pub struct Spec {
     pub values: Vec<(String, Rational)>,
     /// The optional state names (n of them).
     pub states: Option<Vec<String>>,
-    /// The discrete-time A, n×n (after Euler discretization if continuous).
+    /// The discrete-time A, n×n (after discretization if continuous; see `Discretization::no_closed_form`).
     pub a: Vec<Vec<Expr>>,
     /// What is measured and what drives the model: C (and known inputs) of
     /// an observer, the actuated B of a controller.
@@ -206,6 +209,8 @@ pub struct Spec {
     pub emit: EmitOptions,
     /// `[noise]`: the white-noise model (observers only).
     pub noise: Option<NoiseModel>,
+    /// `[cost]`: the LQR weights (controllers only).
+    pub cost: Option<CostModel>,
     /// `[envelope]`: the declared operating box (empty when absent).
     pub envelope: Envelope,
     /// 1-based line of every key path seen, for [`Spec::line_of`].
@@ -228,7 +233,7 @@ pub enum Model {
 /// Known inputs of an observer: x⁺ = A x + B u + L (C x − y).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Inputs {
-    /// The discrete-time B, n×p (after Euler discretization if continuous).
+    /// The discrete-time B, n×p (after discretization if continuous; see `Discretization::no_closed_form`).
     pub b: Vec<Vec<Expr>>,
     /// The p input names (`inputs = [...]`, default `u1…up`).
     pub names: Vec<String>,
@@ -300,6 +305,17 @@ pub struct NoiseModel {
     pub line: usize,
 }
 
+/// `[cost]`: J = Σ x(k)ᵀ Q x(k) + u(k)ᵀ R u(k) of a state feedback (`cost.rs`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CostModel {
+    /// Q, n×n, expressions in the parameters.
+    pub q: Vec<Vec<Expr>>,
+    /// R, p×p, expressions in the parameters.
+    pub r: Vec<Vec<Expr>>,
+    /// 1-based line of the `[cost]` table.
+    pub line: usize,
+}
+
 /// A closed interval `[lo, hi]` with exact ends, `lo ≤ hi`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Interval {
@@ -336,7 +352,7 @@ impl Envelope {
 /// How a continuous-time model was discretized.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Discretization {
-    /// The method (only Euler is supported).
+    /// The method.
     pub method: DiscretizationMethod,
     /// The step, an expression in the parameters.
     pub step: Expr,
@@ -345,6 +361,12 @@ pub struct Discretization {
     /// The continuous-time B as written (a controller's, or an observer's
     /// known inputs).
     pub b_continuous: Option<Vec<Vec<Expr>>>,
+    /// `Some(reason)` when the discrete matrices have no closed form in the
+    /// parameters (a zero-order hold of a non-nilpotent A): then
+    /// [`Spec::a`] and the B's hold the *continuous* matrices, the numeric
+    /// commands compute the hold at the values ([`Spec::discrete_at`]) and
+    /// the symbolic ones refuse with the reason ([`Spec::symbolic_refusal`]).
+    pub no_closed_form: Option<String>,
 }
 
 /// A discretization method.
@@ -352,6 +374,23 @@ pub struct Discretization {
 pub enum DiscretizationMethod {
     /// Forward Euler: A_d = I + step·A, B_d = step·B.
     Euler,
+    /// Zero-order hold: A_d = e^{A step}, B_d = ∫_0^step e^{A τ} dτ B
+    /// (`discretize.rs`: closed form where A is nilpotent).
+    Zoh,
+    /// Tustin (bilinear, state-preserving): A_d = (I − A step/2)^{-1}(I + A step/2),
+    /// B_d = (I − A step/2)^{-1} B step.
+    Tustin,
+}
+
+impl DiscretizationMethod {
+    /// The spelling in spec files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            DiscretizationMethod::Euler => "euler",
+            DiscretizationMethod::Zoh => "zoh",
+            DiscretizationMethod::Tustin => "tustin",
+        }
+    }
 }
 
 /// A named set of poles to place.
@@ -485,6 +524,16 @@ impl Spec {
         overrides: &[(String, String)],
     ) -> Result<Vec<Rational>, SpecError> {
         build::numeric_values(self, overrides)
+    }
+
+    /// Why this spec's discrete model has no closed form in the parameters
+    /// (`derive`, `generate`, `report` and `gains!` refuse it at the key
+    /// `system.discretization`; the numeric commands compute it at the
+    /// values), or `None`.
+    pub fn symbolic_refusal(&self) -> Option<String> {
+        let d = self.discretization.as_ref()?;
+        let why = d.no_closed_form.as_ref()?;
+        Some(format!("`{}`: {why}", d.method.as_str()))
     }
 
     /// 1-based line of a dotted key path, e.g. `"system.A"`, `"values.h"`,

@@ -125,10 +125,10 @@ impl ExactSystem {
 
     /// The spec's system at exact parameter values.
     pub fn from_spec(spec: &Spec, values: &Values) -> Result<ExactSystem, EvalFailure> {
-        let a = eval_matrix(&spec.a, values, "system.A")?;
+        let (a, b) = discrete_at(spec, values)?;
         let io = match spec.synthesis {
             Synthesis::Observer => eval_matrix(spec.io(), values, "system.C")?,
-            Synthesis::Controller => eval_matrix(spec.io(), values, "system.B")?,
+            Synthesis::Controller => b.expect("a controller has B"),
         };
         Ok(ExactSystem {
             synthesis: spec.synthesis,
@@ -136,4 +136,96 @@ impl ExactSystem {
             io,
         })
     }
+}
+
+/// Bits of the numeric zero-order hold: every entry of A_d and B_d within
+/// 2^-100 of the exact hold (see [`crate::linalg::expm`]).
+pub const ZOH_BITS: u32 = 100;
+
+/// The discrete A and B (a controller's, or an observer's known inputs) at
+/// exact `values`: the spec's discrete matrices evaluated, or, for a
+/// zero-order hold without closed form, the hold computed from the
+/// continuous matrices at the values (exact dyadic rationals within
+/// 2^-[`ZOH_BITS`] of it).
+pub fn discrete_at(
+    spec: &Spec,
+    values: &Values,
+) -> Result<(QMatrix, Option<QMatrix>), EvalFailure> {
+    let numeric = spec
+        .discretization
+        .as_ref()
+        .filter(|d| d.no_closed_form.is_some());
+    let Some(d) = numeric else {
+        let a = eval_matrix(&spec.a, values, "system.A")?;
+        let b = spec
+            .b()
+            .map(|b| eval_matrix(b, values, "system.B"))
+            .transpose()?;
+        return Ok((a, b));
+    };
+    let a = eval_matrix(&d.a_continuous, values, "system.A")?;
+    let n = a.len();
+    let b = d
+        .b_continuous
+        .as_ref()
+        .map(|b| eval_matrix(b, values, "system.B"))
+        .transpose()?;
+    let h = eval_entry(&d.step, values).map_err(|err| EvalFailure {
+        key: "system.step".into(),
+        table_key: "system.step".into(),
+        message: format!(
+            "`{}` cannot be evaluated at the given values: {err}",
+            d.step
+        ),
+    })?;
+    if h <= 0 {
+        return Err(EvalFailure {
+            key: "system.step".into(),
+            table_key: "system.step".into(),
+            message: format!("the step must be positive, not {h}"),
+        });
+    }
+    let empty: QMatrix = vec![Vec::new(); n];
+    let (ad, bd, _bound) = crate::linalg::expm::zoh(&a, b.as_ref().unwrap_or(&empty), &h, ZOH_BITS)
+        .map_err(|why| EvalFailure {
+            key: "system.discretization".into(),
+            table_key: "system.discretization".into(),
+            message: format!("zero-order hold at the values: {why}"),
+        })?;
+    Ok((ad, b.map(|_| bd)))
+}
+
+/// The process-noise covariance of a continuous model with the zero-order
+/// hold or Tustin: `[noise]` gives a spectral density `W = G diag(σ²) Gᵀ`
+/// (`G` = `process_input` at the values), and the discrete covariance is
+/// Van Loan's `Q_d = ∫_0^h e^{A τ} W e^{Aᵀ τ} dτ` (exact where A is
+/// nilpotent, else within 2^-[`ZOH_BITS`] per entry). `None` for discrete
+/// and Euler models, whose `[noise]` is per step.
+pub fn van_loan_at(
+    spec: &Spec,
+    values: &Values,
+    w: &QMatrix,
+) -> Result<Option<QMatrix>, EvalFailure> {
+    let Some(d) = &spec.discretization else {
+        return Ok(None);
+    };
+    if d.method == crate::spec::DiscretizationMethod::Euler {
+        return Ok(None);
+    }
+    let a = eval_matrix(&d.a_continuous, values, "system.A")?;
+    let h = eval_entry(&d.step, values).map_err(|err| EvalFailure {
+        key: "system.step".into(),
+        table_key: "system.step".into(),
+        message: format!(
+            "`{}` cannot be evaluated at the given values: {err}",
+            d.step
+        ),
+    })?;
+    let (q, _bound) =
+        crate::linalg::expm::van_loan(&a, w, &h, ZOH_BITS).map_err(|why| EvalFailure {
+            key: "noise.process".into(),
+            table_key: "noise".into(),
+            message: format!("Van Loan discretization at the values: {why}"),
+        })?;
+    Ok(Some(q))
 }

@@ -88,6 +88,15 @@ fn is_const(e: &Expr, v: i64) -> bool {
 /// one measured output and one process input.
 pub fn recognize(spec: &Spec) -> Option<DoubleIntegrator> {
     let noise = spec.noise.as_ref()?;
+    // A hold or Tustin model's noise is a spectral density (Van Loan), not
+    // the per-step noise of the closed form.
+    if spec
+        .discretization
+        .as_ref()
+        .is_some_and(|d| d.method != crate::spec::DiscretizationMethod::Euler)
+    {
+        return None;
+    }
     let c = spec.c()?;
     if spec.n() != 2 || c.len() != 1 || noise.process.len() != 1 {
         return None;

@@ -22,6 +22,7 @@
 //! * [`write`] — appending the recommended sets to the spec, comments kept.
 
 pub mod closed_form;
+pub mod lqr;
 pub mod optimize;
 pub mod riccati;
 pub mod write;
@@ -68,8 +69,13 @@ pub struct NoiseProblem {
     /// Process stds (q) and measurement stds (m), exact.
     pub process_std: Vec<Rational>,
     pub measurement_std: Vec<Rational>,
-    /// Q = G diag(process²) Gᵀ and R = diag(measurement²).
+    /// Q = G diag(process²) Gᵀ and R = diag(measurement²); for a held or
+    /// Tustin-discretized continuous model, Q is Van Loan's discretization
+    /// of that spectral density (`van_loan`).
     pub q: QMatrix,
+    /// Whether `q` came from Van Loan's method (then `g` and `process_std`
+    /// describe the continuous density, not the per-step noise).
+    pub van_loan: bool,
     pub r: QMatrix,
     /// State names (the spec's, or x1, x2, …).
     pub states: Vec<String>,
@@ -132,12 +138,18 @@ impl NoiseProblem {
         };
         let w = diag(&noise.process);
         let q = q::mul(&q::mul(&g, &w), &q::transpose(&g));
+        // A continuous model held (zoh) or Tustin-discretized: `q` is the
+        // spectral density, discretized by Van Loan's method.
+        let held = system::values::van_loan_at(spec, values, &q).map_err(at)?;
+        let van_loan = held.is_some();
+        let q = held.unwrap_or(q);
         Ok(NoiseProblem {
             sys,
             g,
             process_std: noise.process.clone(),
             measurement_std: noise.measurement.clone(),
             q,
+            van_loan,
             r: diag(&noise.measurement),
             states: spec.state_names(),
         })
