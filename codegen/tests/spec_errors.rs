@@ -1024,12 +1024,13 @@ fn continuous_requires_euler_and_step() {
         Some(7),
     );
     let e = expect(
-        &cont("\ndiscretization = \"zoh\"\nstep = \"h\""),
+        &cont("\ndiscretization = \"matched\"\nstep = \"h\""),
         K::UnsupportedDiscretization,
         "system.discretization",
         Some(8),
     );
-    assert!(e.message.contains("zoh"), "{e}");
+    assert!(e.message.contains("matched"), "{e}");
+    assert!(e.message.contains("\"zoh\", \"tustin\""), "{e}");
     expect(
         &cont("\ndiscretization = \"euler\"\nstep = \"k\""),
         K::UnknownSymbol,

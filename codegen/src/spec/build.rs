@@ -47,10 +47,13 @@ const POLE_KEYS: &[&str] = &[
     "arguments",
     "description",
     "allow_unstable",
+    "assign",
 ];
 
 pub(super) type Res<T> = Result<T, SpecError>;
 
+#[path = "assign.rs"]
+mod assign;
 #[path = "cost.rs"]
 mod cost;
 #[path = "envelope.rs"]
@@ -510,7 +513,17 @@ impl Builder<'_> {
         };
 
         let poles_node = self.required(&mut top, "poles", "at least one [[poles]] table")?;
-        let pole_sets = self.pole_sets(poles_node, &name, &parameters, n)?;
+        let io: &[Vec<Expr>] = match &model {
+            Model::Observer { c, .. } => c,
+            Model::Controller { b } => b,
+        };
+        let pole_sets = self.pole_sets(
+            poles_node,
+            &name,
+            &parameters,
+            n,
+            (&system.a, io, synthesis),
+        )?;
         let names = match top.take("names") {
             Some(t) => self.named_quantities(t, &parameters, &pole_sets)?,
             None => Vec::new(),
@@ -1031,6 +1044,7 @@ impl Builder<'_> {
         spec_name: &str,
         params: &[String],
         n: usize,
+        model: (&[Vec<Expr>], &[Vec<Expr>], Synthesis),
     ) -> Res<Vec<PoleSet>> {
         let poles_line = self.key_lines.get("poles").copied();
         let items = self.array(node, "poles", "an array of tables ([[poles]])")?;
@@ -1078,7 +1092,7 @@ impl Builder<'_> {
                     ),
                 ));
             }
-            let forms: Vec<(&str, Node)> = ["values", "symbols", "coefficients"]
+            let forms: Vec<(&str, Node)> = ["values", "symbols", "coefficients", "assign"]
                 .into_iter()
                 .filter_map(|k| f.take(k).map(|v| (k, v)))
                 .collect();
@@ -1090,7 +1104,7 @@ impl Builder<'_> {
                         K::PoleSetForm,
                         &path,
                         Some(line),
-                        format!("pole set `{name}` gives no poles: give one of `values`, `symbols`, `coefficients`"),
+                        format!("pole set `{name}` gives no poles: give one of `values`, `symbols`, `coefficients`, `assign`"),
                     ))
                 }
                 (Some((a, _)), Some((b, bnode))) => {
@@ -1106,6 +1120,9 @@ impl Builder<'_> {
             let key = f.key(form);
             let poles = match form {
                 "values" => PoleSpec::Values(self.pole_values(node, &key, params, n)?),
+                "assign" => {
+                    PoleSpec::Values(self.assign(node, &key, params, n, model.0, model.1, model.2)?)
+                }
                 "symbols" => {
                     let list_line = self.key_lines.get(&key).copied();
                     let syms = self.names(node, &key, IdentRole::Argument, "pole symbol")?;
