@@ -55,9 +55,9 @@ fn assign_keeps_a_three_axis_model_decoupled() {
         assert_eq!(q::charpoly(&block), want, "axis {ax}");
         // And nothing of A + L C couples it to another axis.
         for &i in states {
-            for j in 0..6 {
+            for (j, x) in f[i].iter().enumerate() {
                 if !states.contains(&j) {
-                    assert_eq!(f[i][j], 0, "(A + L C)[{i}][{j}] couples two axes");
+                    assert_eq!(*x, 0, "(A + L C)[{i}][{j}] couples two axes");
                 }
             }
         }

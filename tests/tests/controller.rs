@@ -4,6 +4,9 @@
 //! unless POLESYNTH_REQUIRE_SCIPY=1), the exact Riccati recursion over Q, and
 //! the exact powers of A + B K.
 
+// Matrix entries are compared by index, as the formulas are written.
+#![allow(clippy::needless_range_loop)]
+
 use assert_cmd::Command;
 use polesynth::linalg::q::{self, QMatrix};
 use polesynth::linalg::scalar::to_f64_nearest;
@@ -237,7 +240,10 @@ fn deadbeat_controller_reaches_exactly_zero_in_n_steps() {
     assert_eq!(v["zero_from"], 2);
     let steps = v["steps"].as_array().unwrap();
     assert_eq!(steps.len(), 7);
-    assert_eq!(steps[1]["true"]["position"].as_f64().unwrap() != 0.0, true);
+    assert!(
+        steps[1]["true"]["position"].as_f64().unwrap() != 0.0,
+        "not zero at k = 1"
+    );
     for s in &steps[2..] {
         assert_eq!(s["true"]["position"], 0.0);
         assert_eq!(s["true"]["velocity"], 0.0);

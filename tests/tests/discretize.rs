@@ -5,6 +5,9 @@
 //! `expm`) in the venv under bench/ (`.ci/run` creates it; without it these
 //! comparisons are skipped with a note, unless POLESYNTH_REQUIRE_SCIPY=1).
 
+// Matrix entries are compared by index, as the formulas are written.
+#![allow(clippy::needless_range_loop)]
+
 use assert_cmd::Command;
 use polesynth::algebra::{RationalFunction, Ring};
 use polesynth::linalg::q::QMatrix;

@@ -33,6 +33,9 @@ use rug::{Integer, Rational};
 /// need more; such a step is refused rather than computed for minutes.
 const MAX_WORKING_BITS: u32 = 1 << 14;
 
+/// The largest ∞-norm of the exponentiated matrix accepted.
+const MAX_NORM: u32 = 512;
+
 /// `e^M` and a bound of its error.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Exponential {
@@ -116,6 +119,17 @@ pub fn expm(m: &QMatrix, target_bits: u32) -> Result<Exponential, String> {
             value,
             error_bound: Rational::new(),
         });
+    }
+    // e^{‖M‖} bounds every intermediate; past 2^9 the entries could need
+    // thousands of bits (and e^512 is beyond f64 anyway): refused, not
+    // computed for minutes.
+    let norm = norm_inf(m);
+    if norm > MAX_NORM {
+        return Err(format!(
+            "‖M‖∞ = {:.3e} (the step times the model's rates) is above {MAX_NORM}: the \
+             exponential's entries may reach e^{MAX_NORM}, beyond f64; use a shorter step",
+            norm.to_f64()
+        ));
     }
     let target = Rational::from((Integer::from(1), Integer::from(1) << target_bits));
     let mut w = target_bits + 32;
@@ -260,9 +274,7 @@ pub fn van_loan(
         let bound = if *eps == 0 {
             Rational::new()
         } else {
-            Rational::from(&nn * (norm_inf(&f22) + norm_inf(&f12) + Rational::from(&nn * eps)))
-                * eps
-                * &nn
+            (&nn * (norm_inf(&f22) + norm_inf(&f12) + Rational::from(&nn * eps))) * eps * &nn
         };
         if bound <= target {
             return Ok((q, bound));
@@ -270,7 +282,7 @@ pub fn van_loan(
         if bits >= MAX_WORKING_BITS {
             return Err("Van Loan's exponential was not certified (step too large)".into());
         }
-        bits = (bits + 32).min(MAX_WORKING_BITS);
+        bits = (bits * 2).min(MAX_WORKING_BITS);
     }
 }
 

@@ -24,6 +24,26 @@ use std::sync::Arc;
 
 type RfMatrix = Vec<Vec<RationalFunction>>;
 
+/// Most terms (numerators and denominators, all entries) a matrix of the
+/// symbolic discretization may reach: keeps a hostile spec's load fast (a
+/// real model's hold or Tustin matrix has tens to hundreds).
+const MAX_TERMS: usize = 50_000;
+
+fn check_size(m: &RfMatrix) -> Result<(), String> {
+    let terms: usize = m
+        .iter()
+        .flatten()
+        .map(|r| r.numer().nterms() + r.denom().nterms())
+        .sum();
+    if terms > MAX_TERMS {
+        return Err(format!(
+            "the discretized matrices grow past {MAX_TERMS} terms; give the discrete-time \
+             matrices instead"
+        ));
+    }
+    Ok(())
+}
+
 /// What a symbolic discretization gives.
 pub(super) enum Symbolic {
     /// `A_d` and `B_d` (when `B` was given) as expressions.
@@ -140,6 +160,7 @@ pub(super) fn zoh(
     let mut nilpotent = false;
     for _ in 1..=n {
         power = mul(&power, &af, &ring)?;
+        check_size(&power)?;
         if power
             .iter()
             .all(|r| r.iter().all(RationalFunction::is_zero))
@@ -175,6 +196,7 @@ pub(super) fn zoh(
             .map_err(|e| e.to_string())?;
         ad = add(&ad, &scale(t, &hk)?)?;
         gamma = add(&gamma, &scale(t, &next)?)?;
+        check_size(&ad)?;
     }
     let bd = match b {
         Some(b) => Some(to_exprs(&mul(&gamma, &to_field(&ring, b)?, &ring)?)?),
@@ -206,6 +228,7 @@ pub(super) fn tustin(
     let plus = add(&identity(n, &ring), &ah2)?;
     let inv = inverse(&minus, &ring)?;
     let ad = mul(&inv, &plus, &ring)?;
+    check_size(&ad)?;
     let bd = match b {
         Some(b) => {
             let bh = scale(&to_field(&ring, b)?, &h)?;
@@ -234,6 +257,7 @@ fn inverse(m: &RfMatrix, ring: &Arc<Ring>) -> Result<RfMatrix, String> {
             a[col][j] = a[col][j].try_mul(&piv).map_err(e)?;
             inv[col][j] = inv[col][j].try_mul(&piv).map_err(e)?;
         }
+        check_size(&inv)?;
         for r in 0..n {
             if r == col || a[r][col].is_zero() {
                 continue;

@@ -327,7 +327,7 @@ pub fn tune(spec: &Spec, values: &Values) -> Result<LqrReport, TuneError> {
                         1.0
                     };
                     let cost = scalar::to_f64_nearest(&c);
-                    if best.as_ref().map_or(true, |(r, _)| ratio < *r) {
+                    if best.as_ref().is_none_or(|(r, _)| ratio < *r) {
                         best = Some((ratio, set.name.clone()));
                     }
                     LqrOutcome::Measured { cost, ratio }
