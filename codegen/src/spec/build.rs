@@ -26,6 +26,7 @@ const TOP_KEYS: &[&str] = &[
     "inputs",
     "initial",
     "envelope",
+    "cost",
 ];
 const EMIT_KEYS: &[&str] = &[
     "prefix",
@@ -48,10 +49,15 @@ const POLE_KEYS: &[&str] = &[
     "arguments",
     "description",
     "allow_unstable",
+    "assign",
 ];
 
 pub(super) type Res<T> = Result<T, SpecError>;
 
+#[path = "assign.rs"]
+mod assign;
+#[path = "cost.rs"]
+mod cost;
 #[path = "envelope.rs"]
 mod envelope;
 #[path = "noise.rs"]
@@ -509,7 +515,17 @@ impl Builder<'_> {
         };
 
         let poles_node = self.required(&mut top, "poles", "at least one [[poles]] table")?;
-        let pole_sets = self.pole_sets(poles_node, &name, &parameters, n)?;
+        let io: &[Vec<Expr>] = match &model {
+            Model::Observer { c, .. } => c,
+            Model::Controller { b } => b,
+        };
+        let pole_sets = self.pole_sets(
+            poles_node,
+            &name,
+            &parameters,
+            n,
+            (&system.a, io, synthesis),
+        )?;
         let names = match top.take("names") {
             Some(t) => self.named_quantities(t, &parameters, &pole_sets)?,
             None => Vec::new(),
@@ -524,6 +540,16 @@ impl Builder<'_> {
         };
         let noise = match top.take("noise") {
             Some(v) => Some(self.noise(v, synthesis, &parameters, n, m)?),
+            None => None,
+        };
+        let cost = match top.take("cost") {
+            Some(v) => {
+                let p = match &model {
+                    Model::Controller { b } => b.first().map_or(0, Vec::len),
+                    Model::Observer { .. } => 0,
+                };
+                Some(self.cost(v, synthesis, &parameters, n, p)?)
+            }
             None => None,
         };
         let envelope = match top.take("envelope") {
@@ -568,6 +594,7 @@ impl Builder<'_> {
             names,
             emit,
             noise,
+            cost,
             envelope,
             key_lines: std::mem::take(&mut self.key_lines),
         })
@@ -917,21 +944,28 @@ impl Builder<'_> {
                 K::MissingKey,
                 "system.discretization",
                 self.key_lines.get("system.continuous").copied(),
-                "`continuous = true` needs `discretization = \"euler\"`".into(),
+                "`continuous = true` needs `discretization` (\"zoh\", \"tustin\" or \"euler\")"
+                    .into(),
             ));
         };
         let method = self.string(&disc_node, "system.discretization")?;
-        if method != "euler" {
-            return Err(self.at(
-                K::UnsupportedDiscretization,
-                "system.discretization",
-                &disc_node,
-                format!(
-                    "discretization `{}` is not supported; the only method is \"euler\"",
-                    method.escape_default()
-                ),
-            ));
-        }
+        let method = match method.as_str() {
+            "euler" => DiscretizationMethod::Euler,
+            "zoh" => DiscretizationMethod::Zoh,
+            "tustin" => DiscretizationMethod::Tustin,
+            _ => {
+                return Err(self.at(
+                    K::UnsupportedDiscretization,
+                    "system.discretization",
+                    &disc_node,
+                    format!(
+                        "discretization `{}` is not supported; the methods are \"zoh\", \"tustin\" \
+                         and \"euler\"",
+                        method.escape_default()
+                    ),
+                ))
+            }
+        };
         let Some(step_node) = step_node else {
             return Err(self.err(
                 K::MissingKey,
@@ -962,17 +996,41 @@ impl Builder<'_> {
                 }
             }
         }
-        let a_d = euler_a(&a, &step);
-        let b_d = b.as_ref().map(|b| scale(b, &step));
+        let symbolic = match method {
+            DiscretizationMethod::Euler => Ok(super::discretize::Symbolic::Exact(
+                euler_a(&a, &step),
+                b.as_ref().map(|b| scale(b, &step)),
+            )),
+            DiscretizationMethod::Zoh => super::discretize::zoh(params, &a, b.as_ref(), &step),
+            DiscretizationMethod::Tustin => {
+                super::discretize::tustin(params, &a, b.as_ref(), &step)
+            }
+        };
+        let (a_d, b_d, no_closed_form) = match symbolic {
+            Ok(super::discretize::Symbolic::Exact(a_d, b_d)) => (a_d, b_d, None),
+            // The numeric commands compute the hold at the values from the
+            // continuous matrices (`Spec::discrete_at`); the symbolic ones
+            // refuse with this reason (`Spec::symbolic_refusal`).
+            Ok(super::discretize::Symbolic::NoClosedForm(why)) => (a.clone(), b.clone(), Some(why)),
+            Err(why) => {
+                return Err(self.at(
+                    K::BadExpression,
+                    "system.discretization",
+                    &disc_node,
+                    format!("the discretization could not be formed: {why}"),
+                ))
+            }
+        };
         Ok(System {
             a: a_d,
             c,
             b: b_d,
             discretization: Some(Discretization {
-                method: DiscretizationMethod::Euler,
+                method,
                 step,
                 a_continuous: a,
                 b_continuous: b,
+                no_closed_form,
             }),
         })
     }
@@ -1050,6 +1108,7 @@ impl Builder<'_> {
         spec_name: &str,
         params: &[String],
         n: usize,
+        model: (&[Vec<Expr>], &[Vec<Expr>], Synthesis),
     ) -> Res<Vec<PoleSet>> {
         let poles_line = self.key_lines.get("poles").copied();
         let items = self.array(node, "poles", "an array of tables ([[poles]])")?;
@@ -1097,7 +1156,7 @@ impl Builder<'_> {
                     ),
                 ));
             }
-            let forms: Vec<(&str, Node)> = ["values", "symbols", "coefficients"]
+            let forms: Vec<(&str, Node)> = ["values", "symbols", "coefficients", "assign"]
                 .into_iter()
                 .filter_map(|k| f.take(k).map(|v| (k, v)))
                 .collect();
@@ -1109,7 +1168,7 @@ impl Builder<'_> {
                         K::PoleSetForm,
                         &path,
                         Some(line),
-                        format!("pole set `{name}` gives no poles: give one of `values`, `symbols`, `coefficients`"),
+                        format!("pole set `{name}` gives no poles: give one of `values`, `symbols`, `coefficients`, `assign`"),
                     ))
                 }
                 (Some((a, _)), Some((b, bnode))) => {
@@ -1125,6 +1184,9 @@ impl Builder<'_> {
             let key = f.key(form);
             let poles = match form {
                 "values" => PoleSpec::Values(self.pole_values(node, &key, params, n)?),
+                "assign" => {
+                    PoleSpec::Values(self.assign(node, &key, params, n, model.0, model.1, model.2)?)
+                }
                 "symbols" => {
                     let list_line = self.key_lines.get(&key).copied();
                     let syms = self.names(node, &key, IdentRole::Argument, "pole symbol")?;
