@@ -294,7 +294,7 @@ pub fn pole_set_gain(
     Ok(match placed {
         NumericPoles::Unavailable(why) => Err(why),
         NumericPoles::Polynomial(c) => place::polynomial_gain(sys, &c).map_err(|e| e.to_string()),
-        NumericPoles::Poles(poles) => crate::simulate::gains::exact_gain(sys, &poles),
+        NumericPoles::Poles(poles) => crate::place::exact_gain(sys, &poles),
     })
 }
 

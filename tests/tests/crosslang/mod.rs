@@ -26,8 +26,42 @@ pub fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// Every spec the sweep covers.
+/// Every spec the sweep covers: those of `specs/` and `tests/data/` that
+/// have generated code. A model whose zero-order hold has no closed form
+/// (`discretization = "zoh"` with a non-nilpotent A, e.g.
+/// `tests/data/dc_motor_zoh.toml`) has none — every symbolic command
+/// refuses it at `system.discretization`; only the numeric commands use it.
 pub fn spec_files() -> Vec<PathBuf> {
+    all_spec_files()
+        .into_iter()
+        .filter(|p| {
+            let spec = Spec::load(p).unwrap();
+            !spec.pole_sets.is_empty()
+                && match polesynth::pipeline::refuse_unstable(&spec).and_then(|()| {
+                    polesynth::pipeline::derive_all(
+                        &spec,
+                        Some(&spec.pole_sets[0].name),
+                        &polesynth::pipeline::Budget::unlimited(),
+                        &polesynth::pipeline::Quiet,
+                    )
+                    .map(|_| ())
+                }) {
+                    Ok(()) => true,
+                    Err(e) => {
+                        assert_eq!(
+                            e.key.as_deref(),
+                            Some("system.discretization"),
+                            "{}: {e}",
+                            p.display()
+                        );
+                        false
+                    }
+                }
+        })
+        .collect()
+}
+
+fn all_spec_files() -> Vec<PathBuf> {
     let mut out = Vec::new();
     for dir in ["specs", "tests/data"] {
         let mut v: Vec<PathBuf> = std::fs::read_dir(root().join(dir))
