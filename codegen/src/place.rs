@@ -30,6 +30,8 @@ use nalgebra::{Complex, DMatrix};
 use rug::Rational;
 use std::fmt;
 
+pub mod robust;
+
 /// Why a placement failed. All of these are failures of the job (exit 1),
 /// not of the input's form.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -95,6 +97,12 @@ pub struct Placement {
     /// Why the requested poles are not stable ([`instability`]), when set
     /// by the caller.
     pub unstable: Option<String>,
+    /// κ(V) and ‖gain‖₂ ([`robust::conditioning`]), when set by the caller
+    /// (`place` sets it for every multi-output / multi-input pole set).
+    pub conditioning: Option<robust::Conditioning>,
+    /// For a robust pole set: κ(V) and ‖gain‖₂ of the decomposition's gain
+    /// that the robust choice replaced.
+    pub robust_from: Option<robust::Conditioning>,
 }
 
 /// The monic characteristic polynomial `[c_0, …, c_{n−1}]` with roots `poles`.
@@ -266,6 +274,60 @@ pub fn place(sys: &ExactSystem, poles: &[PoleBlock<Rational>]) -> Result<Placeme
     Ok(verify(sys, &gain, poles))
 }
 
+/// A robust placement ([`robust`]) and the decomposition's, side by side.
+#[derive(Clone, Debug)]
+pub struct RobustPlacement {
+    /// The robust gain rounded once to f64, verified like any placement.
+    pub placement: Placement,
+    /// The exact robust gain (the synthesis' shape).
+    pub exact: QMatrix,
+    /// The decomposition's gain for the same poles, for comparison.
+    pub decomposition: Placement,
+    /// κ(V) and ‖gain‖₂ of the decomposition's gain.
+    pub decomposition_conditioning: robust::Conditioning,
+}
+
+/// Why a robust placement failed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RobustPlaceError {
+    /// The decomposition failed (as in [`place`]).
+    Place(PlaceError),
+    /// The poles admit no robust choice (a pole repeated more than m times,
+    /// a rank loss at a pole).
+    Robust(robust::RobustError),
+}
+
+impl fmt::Display for RobustPlaceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RobustPlaceError::Place(e) => write!(f, "{e}"),
+            RobustPlaceError::Robust(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for RobustPlaceError {}
+
+/// Places `poles` robustly ([`robust::robust_gain`], started also from the
+/// decomposition's eigenvectors): the gain is exact over Q and rounded to
+/// f64 once; the decomposition's placement comes along for comparison.
+pub fn place_robust(
+    sys: &ExactSystem,
+    poles: &[PoleBlock<Rational>],
+) -> Result<RobustPlacement, RobustPlaceError> {
+    let decomposition = place(sys, poles).map_err(RobustPlaceError::Place)?;
+    let decomposition_conditioning = robust::conditioning(sys, &decomposition.gain, poles);
+    let found = robust::robust_gain(sys, poles, Some(&decomposition.gain))
+        .map_err(RobustPlaceError::Robust)?;
+    let gain = to_f64(&found.gain);
+    Ok(RobustPlacement {
+        placement: verify(sys, &gain, poles),
+        exact: found.gain,
+        decomposition,
+        decomposition_conditioning,
+    })
+}
+
 /// Verification of a gain of the right shape against requested poles.
 pub fn verify(sys: &ExactSystem, gain: &DMatrix<f64>, poles: &[PoleBlock<Rational>]) -> Placement {
     let mut wanted: Vec<Complex<f64>> = Vec::new();
@@ -326,6 +388,8 @@ fn verify_against(
         charpoly_rel_error: rel_err,
         from_polynomial: false,
         unstable: None,
+        conditioning: None,
+        robust_from: None,
     }
 }
 

@@ -95,6 +95,10 @@ pub fn place_all(
             continue;
         }
         let poles = place::numeric_poles(set, values, i).map_err(|e| eval_failure(spec, e))?;
+        let poles_for_kappa = match &poles {
+            NumericPoles::Poles(p) => Some(p.clone()),
+            _ => None,
+        };
         let outcome = match poles {
             NumericPoles::Unavailable(why) => Outcome::Skipped(why),
             NumericPoles::Polynomial(_) if sys.m() != 1 => {
@@ -112,6 +116,37 @@ pub fn place_all(
             }
             NumericPoles::Polynomial(c) => match place::place_polynomial(&sys, &c) {
                 Ok(placed) => Outcome::Placed(placed),
+                Err(e) => {
+                    return Err(CliError::job(format!(
+                        "{}: pole set `{}`: {e}",
+                        spec.path.display(),
+                        set.name
+                    )))
+                }
+            },
+            NumericPoles::Poles(p) if set.robust => match place::place_robust(&sys, &p) {
+                Ok(r) => Outcome::Placed(Placement {
+                    robust_from: Some(r.decomposition_conditioning),
+                    ..r.placement
+                }),
+                Err(place::RobustPlaceError::Place(place::PlaceError::Recursion(
+                    crate::epp::EppError::Poles(e),
+                ))) => {
+                    return Err(located(
+                        spec,
+                        &format!("poles[{i}].values"),
+                        &format!("poles[{i}]"),
+                        &format!("pole set `{}`: {e}", set.name),
+                    ))
+                }
+                Err(place::RobustPlaceError::Robust(e)) => {
+                    return Err(located(
+                        spec,
+                        &format!("poles[{i}].robust"),
+                        &format!("poles[{i}]"),
+                        &format!("pole set `{}`: {e}", set.name),
+                    ))
+                }
                 Err(e) => {
                     return Err(CliError::job(format!(
                         "{}: pole set `{}`: {e}",
@@ -142,6 +177,12 @@ pub fn place_all(
         let outcome = match outcome {
             Outcome::Placed(p) => Outcome::Placed(Placement {
                 unstable: place::instability(set, values, i),
+                conditioning: match (&poles_for_kappa, sys.m()) {
+                    (Some(blocks), m) if m > 1 => {
+                        Some(place::robust::conditioning(&sys, &p.gain, blocks))
+                    }
+                    _ => None,
+                },
                 ..p
             }),
             o => o,
@@ -188,9 +229,7 @@ fn write_json(
                 let matrix: Vec<Vec<f64>> = (0..p.gain.nrows())
                     .map(|i| (0..p.gain.ncols()).map(|j| p.gain[(i, j)]).collect())
                     .collect();
-                gains.insert(
-                    name.clone(),
-                    json!({
+                let mut entry = json!({
                         "matrix": matrix,
                         "spectrum": complex_pairs(&p.spectrum),
                         "requested": complex_pairs(&p.requested),
@@ -202,8 +241,27 @@ fn write_json(
                             "abs_error": p.charpoly_abs_error,
                             "rel_error": p.charpoly_rel_error,
                         },
-                    }),
-                );
+                });
+                // Added keys only where they apply, so the JSON of a
+                // single-output pole set is unchanged.
+                if let Value::Object(map) = &mut entry {
+                    if let Some(c) = p.conditioning {
+                        map.insert(
+                            "conditioning".into(),
+                            json!({ "kappa": c.kappa, "gain_norm": c.gain_norm }),
+                        );
+                    }
+                    if let Some(c) = p.robust_from {
+                        map.insert(
+                            "robust".into(),
+                            json!({
+                                "decomposition_kappa": c.kappa,
+                                "decomposition_gain_norm": c.gain_norm,
+                            }),
+                        );
+                    }
+                }
+                gains.insert(name.clone(), entry);
             }
         }
     }
@@ -298,6 +356,23 @@ fn write_text(
                     p.charpoly_abs_error,
                     p.charpoly_rel_error
                 );
+                if let Some(c) = &p.conditioning {
+                    let _ = writeln!(
+                        out,
+                        "  conditioning: κ(V) = {}, ‖{gain_name}‖₂ = {:.4e}",
+                        kappa_text(c.kappa),
+                        c.gain_norm
+                    );
+                }
+                if let Some(c) = &p.robust_from {
+                    let _ = writeln!(
+                        out,
+                        "  robust: eigenvectors chosen for κ(V), gain exact over Q (rounded to f64 once); \
+                         the decomposition's gain had κ(V) = {}, ‖{gain_name}‖₂ = {:.4e}",
+                        kappa_text(c.kappa),
+                        c.gain_norm
+                    );
+                }
                 if let Some(why) = &p.unstable {
                     let _ = writeln!(out, "  WARNING: {why}; `generate` refuses it unless the pole set says allow_unstable = true");
                 }
@@ -309,6 +384,14 @@ fn write_text(
                 }
             }
         }
+    }
+}
+
+/// κ(V) for printing: `∞` where the closed loop is not diagonalizable.
+pub fn kappa_text(kappa: Option<f64>) -> String {
+    match kappa {
+        Some(k) => format!("{k:.4e}"),
+        None => "∞ (not diagonalizable: a repeated pole with a Jordan block)".into(),
     }
 }
 

@@ -46,6 +46,7 @@ const POLE_KEYS: &[&str] = &[
     "arguments",
     "description",
     "allow_unstable",
+    "robust",
 ];
 
 pub(super) type Res<T> = Result<T, SpecError>;
@@ -507,7 +508,11 @@ impl Builder<'_> {
         };
 
         let poles_node = self.required(&mut top, "poles", "at least one [[poles]] table")?;
-        let pole_sets = self.pole_sets(poles_node, &name, &parameters, n)?;
+        let m = match &model {
+            Model::Observer { c, .. } => c.len(),
+            Model::Controller { b } => b.first().map_or(0, Vec::len),
+        };
+        let pole_sets = self.pole_sets(poles_node, &name, &parameters, n, m)?;
         let names = match top.take("names") {
             Some(t) => self.named_quantities(t, &parameters, &pole_sets)?,
             None => Vec::new(),
@@ -986,6 +991,7 @@ impl Builder<'_> {
         spec_name: &str,
         params: &[String],
         n: usize,
+        m: usize,
     ) -> Res<Vec<PoleSet>> {
         let poles_line = self.key_lines.get("poles").copied();
         let items = self.array(node, "poles", "an array of tables ([[poles]])")?;
@@ -1145,14 +1151,57 @@ impl Builder<'_> {
                     return Err(self.wrong_type(&f.key("allow_unstable"), &other, "a boolean"))
                 }
             };
+            let robust = self.robust_key(&mut f, &name, &poles, m)?;
             sets.push(PoleSet {
                 name,
                 poles,
                 line,
                 allow_unstable,
+                robust,
             });
         }
         Ok(sets)
+    }
+
+    /// `robust = true` (docs/spec-reference.md): a choice among the gains
+    /// that place the poles, so only where there is one — several outputs
+    /// (inputs) and explicit `values`.
+    fn robust_key(&self, f: &mut Fields, name: &str, poles: &PoleSpec, m: usize) -> Res<bool> {
+        let key = f.key("robust");
+        let node = match f.take("robust") {
+            None => return Ok(false),
+            Some(node) => node,
+        };
+        let Value::Bool(robust) = node.value else {
+            return Err(self.wrong_type(&key, &node, "a boolean"));
+        };
+        if !robust {
+            return Ok(false);
+        }
+        let why = if m == 1 {
+            Some(
+                "with one output (input) the gain that places a pole set is unique, so there \
+                 is no choice to make robust; remove `robust = true`"
+                    .to_string(),
+            )
+        } else if !matches!(poles, PoleSpec::Values(_)) {
+            Some(
+                "the robust choice is made at explicit poles: give them as `values` \
+                 (run-time `symbols` and `coefficients` fix no eigenvectors to choose)"
+                    .to_string(),
+            )
+        } else {
+            None
+        };
+        match why {
+            Some(why) => Err(self.at(
+                K::RobustWithoutChoice,
+                &key,
+                &node,
+                format!("pole set `{name}`: {why}"),
+            )),
+            None => Ok(true),
+        }
     }
 
     fn count_poles(

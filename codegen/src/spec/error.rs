@@ -86,6 +86,9 @@ pub enum SpecErrorKind {
     /// An `[envelope]` entry that is not an interval `["lo", "hi"]`, is
     /// inverted or empty, or names neither a parameter nor a run-time symbol.
     BadEnvelope,
+    /// `robust = true` where there is no choice of gain: one output
+    /// (input), or poles that are not explicit values.
+    RobustWithoutChoice,
 }
 
 /// An error in a spec file, pointing at the file, line and TOML key.

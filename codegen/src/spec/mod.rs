@@ -366,6 +366,10 @@ pub struct PoleSet {
     /// `allow_unstable = true`: `generate` writes code for poles with
     /// |p| ≥ 1 instead of refusing them (default false).
     pub allow_unstable: bool,
+    /// `robust = true`: the gain is chosen among those that place the
+    /// poles for the best-conditioned closed-loop eigenvectors
+    /// (`crate::place::robust`); multi-output (multi-input) `values` only.
+    pub robust: bool,
 }
 
 /// The three ways to request poles.
