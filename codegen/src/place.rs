@@ -281,6 +281,8 @@ pub struct RobustPlacement {
     pub placement: Placement,
     /// The exact robust gain (the synthesis' shape).
     pub exact: QMatrix,
+    /// The frozen parameter vectors ([`robust::RobustGain::params`]).
+    pub params: Vec<Vec<Rational>>,
     /// The decomposition's gain for the same poles, for comparison.
     pub decomposition: Placement,
     /// κ(V) and ‖gain‖₂ of the decomposition's gain.
@@ -323,6 +325,7 @@ pub fn place_robust(
     Ok(RobustPlacement {
         placement: verify(sys, &gain, poles),
         exact: found.gain,
+        params: found.params,
         decomposition,
         decomposition_conditioning,
     })

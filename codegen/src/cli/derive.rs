@@ -269,7 +269,60 @@ fn write_text(
             }
         }
         write_conditioning(spec, g, out);
+        write_eigenvector_conditioning(spec, g, out);
     }
+}
+
+/// κ(V) and ‖gain‖₂ at the spec's values for a multi-output (multi-input)
+/// pole set with explicit poles, as `place` prints them.
+fn write_eigenvector_conditioning(spec: &Spec, g: &DerivedGain, out: &mut String) {
+    if spec.m() < 2 {
+        return;
+    }
+    let Some(i) = spec.pole_sets.iter().position(|s| s.name == g.pole_set) else {
+        return;
+    };
+    let Ok(point) = spec.numeric_values(&[]) else {
+        return;
+    };
+    if g.arguments.len() != spec.parameters.len() {
+        return;
+    }
+    let values: Vec<(String, rug::Rational)> =
+        spec.parameters.iter().cloned().zip(point.clone()).collect();
+    let Ok(crate::place::NumericPoles::Poles(poles)) =
+        crate::place::numeric_poles(&spec.pole_sets[i], &values, i)
+    else {
+        return;
+    };
+    let Ok(sys) = crate::system::ExactSystem::for_f64(spec, &values) else {
+        return;
+    };
+    let Ok(gain) = g
+        .gain
+        .iter()
+        .map(|row| {
+            row.iter()
+                .map(|r| r.eval_rational(&point))
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .collect::<Result<Vec<_>, _>>()
+    else {
+        return;
+    };
+    let c = crate::place::robust::conditioning(&sys, &crate::linalg::q::to_f64(&gain), &poles);
+    let _ = writeln!(
+        out,
+        "  eigenvector conditioning at the spec's values: κ(V) = {}, ‖{}‖₂ = {:.4e}{}",
+        super::place::kappa_text(c.kappa),
+        spec.synthesis.gain_name(),
+        c.gain_norm,
+        if spec.pole_sets[i].robust {
+            " (robust = true: eigenvectors chosen for κ(V))"
+        } else {
+            ""
+        }
+    );
 }
 
 /// The conditioning of a derived observer gain at the spec's values

@@ -15,6 +15,7 @@ pub mod conditions;
 pub mod form;
 pub mod limits;
 pub mod lowering;
+mod robust;
 
 use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
 use crate::epp::{self, PoleBlock};
@@ -305,7 +306,11 @@ pub fn derive(spec: &Spec, set_index: usize) -> Result<DerivedGain, DeriveError>
         }
         _ => {
             let poles = field_poles(&ring, set, set_index)?;
-            let (gain, pivots) = run_recursion(spec, &ring, &poles, set_index)?;
+            let (gain, pivots) = if set.robust {
+                robust::gain(spec, &ring, &poles, set_index)?
+            } else {
+                run_recursion(spec, &ring, &poles, set_index)?
+            };
             let form = match &set.poles {
                 PoleSpec::Symbols(syms) if m == 1 => {
                     let idx: Vec<usize> = syms.iter().filter_map(|z| ring.index_of(z)).collect();

@@ -278,6 +278,27 @@ impl ExactBackend {
         Ok(DualBasis { p, p_semi, b_plus })
     }
 
+    /// A basis of the null space `{v : a v = 0}` from the reduced row
+    /// echelon form, one vector per free column (1 there, 0 at the other
+    /// free columns) — the basis [`crate::linalg::q::null_space`] gives at
+    /// any point where the generic pivots recorded here do not vanish.
+    pub fn null_space(&mut self, a: &ExactMatrix) -> Vec<Vec<RationalFunction>> {
+        let mut m = a.clone();
+        let pivots = self.rref(&mut m);
+        let cols = m.cols;
+        (0..cols)
+            .filter(|c| !pivots.contains(c))
+            .map(|free| {
+                let mut v = vec![RationalFunction::zero(&self.ring); cols];
+                v[free] = RationalFunction::one(&self.ring);
+                for (r, &pc) in pivots.iter().enumerate() {
+                    v[pc] = -m.get(r, free);
+                }
+                v
+            })
+            .collect()
+    }
+
     /// The inverse of a square matrix of full generic rank.
     pub fn inverse(&mut self, a: &ExactMatrix) -> Result<ExactMatrix, RankDeficient> {
         let n = a.rows;

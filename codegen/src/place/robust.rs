@@ -91,6 +91,11 @@ pub struct RobustGain {
     pub start_kappa: f64,
     /// Sweeps run, over all starts.
     pub sweeps: usize,
+    /// The frozen parameter vectors, one per pole block in the order of
+    /// the poles: coordinates in the exact kernel basis
+    /// (`crate::linalg::q::null_space` of `[A₀ − λI, B₀]`, or of the real
+    /// form of a pair with `im > 0`).
+    pub params: Vec<Vec<Rational>>,
 }
 
 /// κ(V) and ‖gain‖₂ of a closed loop.
@@ -563,11 +568,16 @@ pub fn robust_gain(
             }
         }
     }
-    let (_, cs) = best.ok_or(RobustError::Singular)?;
+    let (best_kappa, cs) = best.ok_or(RobustError::Singular)?;
 
     // Freeze: coordinates in the exact bases, scaled to a largest entry of
     // 1 (a column's scale does not change the gain), rounded to rationals.
-    for tol in [1e-9, 1e-13, 0.0] {
+    // The coarsest rounding that keeps κ(V) within 1% of the f64 choice:
+    // smaller denominators give smaller closed-form gains in `derive`.
+    let tolerances = [1e-4, 1e-6, 1e-9, 1e-13, 0.0];
+    for (attempt, tol) in tolerances.into_iter().enumerate() {
+        let last = attempt + 1 == tolerances.len();
+        let mut params = Vec::with_capacity(blocks.len());
         let mut v: QMatrix = vec![Vec::with_capacity(n); n];
         let mut w: QMatrix = vec![Vec::with_capacity(n); m];
         for (b, c) in blocks.iter().zip(&cs) {
@@ -597,6 +607,7 @@ pub fn robust_gain(
                     row.push(combine(wo + i));
                 }
             }
+            params.push(zq);
         }
         let Some(x) = solve_right(&w, &v) else {
             continue;
@@ -606,8 +617,10 @@ pub fn robust_gain(
         if q::charpoly(&closed) != super::charpoly_of(poles) {
             continue;
         }
-        let blocks_v = q::to_f64(&v);
-        let kappa = kappa_of_real_form(&blocks, &blocks_v);
+        let kappa = kappa_of_real_form(&blocks, &q::to_f64(&v));
+        if !last && !(kappa <= 1.01 * best_kappa) {
+            continue;
+        }
         let gain = match sys.synthesis {
             Synthesis::Controller => x,
             Synthesis::Observer => q::transpose(&x),
@@ -617,6 +630,7 @@ pub fn robust_gain(
             kappa,
             start_kappa,
             sweeps,
+            params,
         });
     }
     Err(RobustError::Singular)
