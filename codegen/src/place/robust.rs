@@ -722,3 +722,103 @@ pub fn conditioning(
     };
     Conditioning { kappa, gain_norm }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn q(s: &str) -> Rational {
+        crate::spec::parse_constant(s).unwrap()
+    }
+
+    #[test]
+    fn continued_fractions_stop_at_the_tolerance() {
+        // 1/3 in f64 is not 1/3; the first convergent within 1e-9 is.
+        assert_eq!(rationalize(1.0 / 3.0, 1e-9), q("1/3"));
+        // π to 1e-4: 355/113 is the first convergent within it (22/7 is
+        // 1.3e-3 off).
+        assert_eq!(rationalize(std::f64::consts::PI, 1e-4), q("355/113"));
+        // Tolerance 0: the f64 value itself, exactly.
+        let x = 0.1f64;
+        assert_eq!(rationalize(x, 0.0), Rational::from_f64(x).unwrap());
+    }
+
+    #[test]
+    fn right_division_is_exact() {
+        let m = vec![vec![q("2"), q("1")], vec![q("1"), q("1")]];
+        let w = vec![vec![q("1"), q("0")]];
+        let x = solve_right(&w, &m).unwrap();
+        assert_eq!(q::mul(&x, &m), w);
+        let singular = vec![vec![q("1"), q("2")], vec![q("2"), q("4")]];
+        assert!(solve_right(&w, &singular).is_none());
+    }
+
+    fn double_chain() -> ExactSystem {
+        // Two decoupled double integrators (h = 1/2), two inputs.
+        let z = || q("0");
+        let one = || q("1");
+        ExactSystem {
+            synthesis: Synthesis::Controller,
+            a: vec![
+                vec![one(), q("1/2"), z(), z()],
+                vec![z(), one(), z(), z()],
+                vec![z(), z(), one(), q("1/2")],
+                vec![z(), z(), z(), one()],
+            ],
+            io: vec![
+                vec![q("1/8"), z()],
+                vec![q("1/2"), z()],
+                vec![z(), q("1/8")],
+                vec![z(), q("1/2")],
+            ],
+        }
+    }
+
+    #[test]
+    fn places_exactly_and_refuses_more_than_m_repeats() {
+        let sys = double_chain();
+        let poles = vec![
+            PoleBlock::Pair {
+                re: q("1/2"),
+                im: q("1/4"),
+            },
+            PoleBlock::Real(q("1/3")),
+            PoleBlock::Real(q("1/3")),
+        ];
+        let r = robust_gain(&sys, &poles, None).unwrap();
+        let closed = sys.closed_loop(&r.gain);
+        assert_eq!(q::charpoly(&closed), crate::place::charpoly_of(&poles));
+        // A pole twice with m = 2: the closed loop is diagonalizable.
+        assert!(conditioning(&sys, &q::to_f64(&r.gain), &poles)
+            .kappa
+            .is_some());
+        // Distinct poles: the measure on the f64 gain agrees with the one
+        // of the exact V (1e-6 relative: one rounding of the gain to f64,
+        // κ < 1e3, unit eigenvectors unique up to phase).
+        let distinct = vec![
+            PoleBlock::Pair {
+                re: q("1/2"),
+                im: q("1/4"),
+            },
+            PoleBlock::Real(q("1/3")),
+            PoleBlock::Real(q("-1/5")),
+        ];
+        let r = robust_gain(&sys, &distinct, None).unwrap();
+        assert_eq!(
+            q::charpoly(&sys.closed_loop(&r.gain)),
+            crate::place::charpoly_of(&distinct)
+        );
+        let k = conditioning(&sys, &q::to_f64(&r.gain), &distinct)
+            .kappa
+            .unwrap();
+        assert!((k - r.kappa).abs() <= 1e-6 * k, "{k} vs {}", r.kappa);
+        let thrice = vec![PoleBlock::Real(q("0")); 3]
+            .into_iter()
+            .chain([PoleBlock::Real(q("1/2"))])
+            .collect::<Vec<_>>();
+        match robust_gain(&sys, &thrice, None) {
+            Err(RobustError::Multiplicity { times: 3, m: 2, .. }) => {}
+            other => panic!("{other:?}"),
+        }
+    }
+}
