@@ -735,9 +735,10 @@ mod tests {
     fn continued_fractions_stop_at_the_tolerance() {
         // 1/3 in f64 is not 1/3; the first convergent within 1e-9 is.
         assert_eq!(rationalize(1.0 / 3.0, 1e-9), q("1/3"));
-        // π to 1e-4: 355/113 is the first convergent within it (22/7 is
-        // 1.3e-3 off).
-        assert_eq!(rationalize(std::f64::consts::PI, 1e-4), q("355/113"));
+        // π's convergents 22/7, 333/106, 355/113 are 1.3e-3, 8.3e-5 and
+        // 2.7e-7 off: the first within the tolerance is taken.
+        assert_eq!(rationalize(std::f64::consts::PI, 1e-4), q("333/106"));
+        assert_eq!(rationalize(std::f64::consts::PI, 1e-6), q("355/113"));
         // Tolerance 0: the f64 value itself, exactly.
         let x = 0.1f64;
         assert_eq!(rationalize(x, 0.0), Rational::from_f64(x).unwrap());
