@@ -57,7 +57,7 @@ pub fn numeric_values(spec: &Spec, set: &[String]) -> Result<Vec<(String, Ration
 
 /// One placed pole set, or why it was skipped.
 pub enum Outcome {
-    Placed(Placement),
+    Placed(Box<Placement>),
     Skipped(String),
 }
 
@@ -115,7 +115,7 @@ pub fn place_all(
                 ))
             }
             NumericPoles::Polynomial(c) => match place::place_polynomial(&sys, &c) {
-                Ok(placed) => Outcome::Placed(placed),
+                Ok(placed) => Outcome::Placed(Box::new(placed)),
                 Err(e) => {
                     return Err(CliError::job(format!(
                         "{}: pole set `{}`: {e}",
@@ -125,10 +125,10 @@ pub fn place_all(
                 }
             },
             NumericPoles::Poles(p) if set.robust => match place::place_robust(&sys, &p) {
-                Ok(r) => Outcome::Placed(Placement {
+                Ok(r) => Outcome::Placed(Box::new(Placement {
                     robust_from: Some(r.decomposition_conditioning),
                     ..r.placement
-                }),
+                })),
                 Err(place::RobustPlaceError::Place(place::PlaceError::Recursion(
                     crate::epp::EppError::Poles(e),
                 ))) => {
@@ -156,7 +156,7 @@ pub fn place_all(
                 }
             },
             NumericPoles::Poles(p) => match place::place(&sys, &p) {
-                Ok(placed) => Outcome::Placed(placed),
+                Ok(placed) => Outcome::Placed(Box::new(placed)),
                 Err(place::PlaceError::Recursion(crate::epp::EppError::Poles(e))) => {
                     return Err(located(
                         spec,
@@ -175,7 +175,7 @@ pub fn place_all(
             },
         };
         let outcome = match outcome {
-            Outcome::Placed(p) => Outcome::Placed(Placement {
+            Outcome::Placed(p) => Outcome::Placed(Box::new(Placement {
                 unstable: place::instability(set, values, i),
                 conditioning: match (&poles_for_kappa, sys.m()) {
                     (Some(blocks), m) if m > 1 => {
@@ -183,8 +183,8 @@ pub fn place_all(
                     }
                     _ => None,
                 },
-                ..p
-            }),
+                ..*p
+            })),
             o => o,
         };
         out.push((set.name.clone(), outcome));

@@ -447,7 +447,7 @@ fn rationalize(x: f64, tol: f64) -> Rational {
         if Rational::from(&approx - &target).abs().to_f64() <= tol {
             return approx;
         }
-        let frac = Rational::from(&rest - Rational::from(&a));
+        let frac = &rest - Rational::from(&a);
         if frac == 0 {
             return approx;
         }
@@ -618,7 +618,8 @@ pub fn robust_gain(
             continue;
         }
         let kappa = kappa_of_real_form(&blocks, &q::to_f64(&v));
-        if !last && !(kappa <= 1.01 * best_kappa) {
+        let close = kappa <= 1.01 * best_kappa;
+        if !last && !close {
             continue;
         }
         let gain = match sys.synthesis {
