@@ -14,6 +14,7 @@ pub mod conditions;
 pub mod form;
 pub mod limits;
 pub mod lowering;
+mod robust;
 
 use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};
 use crate::epp::{self, PoleBlock};
@@ -65,7 +66,7 @@ pub enum DeriveError {
     /// values, or the recursion lost rank identically (the job failed,
     /// exit 1). `key` is the matrix that fails to reach every level:
     /// `system.C` for an observer, `system.B` for a controller.
-    Rank { key: &'static str, loss: RankLoss },
+    Rank { key: String, loss: RankLoss },
     /// The engine failed where it should not (exit 1).
     Algebra(AlgebraError),
     /// The derivation ran out of its budget (`--max-terms`, `--timeout`;
@@ -141,6 +142,9 @@ pub enum RankLoss {
     Unevaluable,
     /// The recursion divided by a polynomial that vanishes identically.
     Recursion(String),
+    /// The robust parametrization (`robust = true`) degenerates
+    /// identically in the parameters, or away from the spec's values.
+    Parametrization(String),
 }
 
 impl fmt::Display for RankLoss {
@@ -150,6 +154,7 @@ impl fmt::Display for RankLoss {
             RankLoss::Unevaluable => {
                 f.write_str("no parameter point evaluates the model (every entry has a pole there)")
             }
+            RankLoss::Parametrization(e) => f.write_str(e),
             RankLoss::Recursion(e) => {
                 write!(
                     f,
@@ -198,7 +203,7 @@ fn check_generic_levels(spec: &Spec) -> Result<(), DeriveError> {
     match system::check_generic_levels(spec) {
         Ok(()) => Ok(()),
         Err(GenericLevels::Unobservable(e)) => Err(DeriveError::Rank {
-            key: rank_key(spec),
+            key: rank_key(spec).to_string(),
             loss: RankLoss::Generic(e),
         }),
         Err(GenericLevels::Unevaluable) => {
@@ -209,7 +214,7 @@ fn check_generic_levels(spec: &Spec) -> Result<(), DeriveError> {
             field_matrix(&ring, spec.c().unwrap_or(&[]), "system.C")?;
             field_matrix(&ring, spec.b().unwrap_or(&[]), "system.B")?;
             Err(DeriveError::Rank {
-                key: rank_key(spec),
+                key: rank_key(spec).to_string(),
                 loss: RankLoss::Unevaluable,
             })
         }
@@ -299,7 +304,7 @@ fn run_recursion(
             message: format!("pole set `{}`: {e}", set.name),
         },
         e => DeriveError::Rank {
-            key: rank_key(spec),
+            key: rank_key(spec).to_string(),
             loss: RankLoss::Recursion(e.to_string()),
         },
     })?;
@@ -398,7 +403,11 @@ pub fn derive(spec: &Spec, set_index: usize) -> Result<DerivedGain, DeriveError>
         }
         _ => {
             let poles = field_poles(&ring, set, set_index)?;
-            let (gain, pivots) = run_recursion(spec, &ring, &poles, set_index)?;
+            let (gain, pivots) = if set.robust {
+                robust::gain(spec, &ring, &poles, set_index)?
+            } else {
+                run_recursion(spec, &ring, &poles, set_index)?
+            };
             let form = match &set.poles {
                 PoleSpec::Symbols(syms) if m == 1 => {
                     let idx: Vec<usize> = syms.iter().filter_map(|z| ring.index_of(z)).collect();
