@@ -34,7 +34,8 @@
 
 use super::gcd::gcd_u;
 use super::poly::Poly;
-use super::ring::Mono;
+use super::poly::{each_terms, is_unit, Terms};
+use super::ring::{by_word, Word};
 use super::AlgebraError;
 use rug::ops::Pow;
 use rug::{Integer, Rational};
@@ -163,17 +164,25 @@ fn sort_factors(factors: &mut [(Poly, u32)]) {
             .then(first(a).cmp(&first(b)))
             .then(a.total_degree().cmp(&b.total_degree()))
             .then(a.nterms().cmp(&b.nterms()))
-            .then_with(|| {
-                for ((ma, ca), (mb, cb)) in a.terms.iter().zip(&b.terms) {
-                    let o = mb.cmp(ma).then(ca.cmp(cb));
-                    if o.is_ne() {
-                        return o;
-                    }
-                }
-                std::cmp::Ordering::Equal
+            .then_with(|| match (&a.terms, &b.terms) {
+                (Terms::Narrow(x), Terms::Narrow(y)) => cmp_terms_rev(x, y),
+                (Terms::Wide(x), Terms::Wide(y)) => cmp_terms_rev(x, y),
+                // One ring per factorization: never reached.
+                _ => std::cmp::Ordering::Equal,
             })
             .then(ea.cmp(eb))
     });
+}
+
+/// Term lists compared by reversed monomial order, then coefficient.
+fn cmp_terms_rev<W: Word>(a: &[(W, Integer)], b: &[(W, Integer)]) -> std::cmp::Ordering {
+    for ((ma, ca), (mb, cb)) in a.iter().zip(b) {
+        let o = mb.cmp(ma).then(ca.cmp(cb));
+        if o.is_ne() {
+            return o;
+        }
+    }
+    std::cmp::Ordering::Equal
 }
 
 /// The irreducible factors of the primitive `p` with their multiplicities,
@@ -203,20 +212,7 @@ fn complete_factors(mut p: Poly, out: &mut Vec<(Poly, u32)>) -> Result<(), Algeb
     // exactly 1 when that variable's exponents are all 0 or 1 and not all
     // 0: the variables of degree one, found in one pass of one instruction
     // per term. Then the terms of each one's coefficient `a` are counted.
-    let ring = p.ring().clone();
-    let or = p.terms.iter().fold(0, |acc, (m, _)| acc | *m);
-    let linear_vars: Vec<usize> = (0..ring.nvars())
-        .filter(|&k| ring.exp(or, k) == 1)
-        .collect();
-    let counts = ring.occurrence_counts(
-        p.terms.iter().map(|(m, _)| *m),
-        ring.fields_mask(&linear_vars),
-    );
-    let linear = linear_vars
-        .iter()
-        .map(|&k| (counts[k], k))
-        .min()
-        .map(|(_, k)| k);
+    let linear = by_word!(p.ring(), linear_variable(&p));
     let Some(a) = linear.map(|k| p.coefficient_of(k, 1)) else {
         return layered_factors(&p, out);
     };
@@ -240,6 +236,26 @@ fn complete_factors(mut p: Poly, out: &mut Vec<(Poly, u32)>) -> Result<(), Algeb
     }
     out.push((p.into_primitive_part(), 1));
     Ok(())
+}
+
+/// The variable of degree one whose coefficient has the fewest terms (see
+/// [`complete_factors`]).
+fn linear_variable<W: Word>(p: &Poly) -> Option<usize> {
+    let ring = p.ring();
+    let terms = p.t::<W>();
+    let or = terms.iter().fold(W::ZERO, |acc, (m, _)| acc | *m);
+    let linear_vars: Vec<usize> = (0..ring.nvars())
+        .filter(|&k| ring.exp(or, k) == 1)
+        .collect();
+    let counts = ring.occurrence_counts(
+        terms.iter().map(|(m, _)| *m),
+        ring.fields_mask::<W>(&linear_vars),
+    );
+    linear_vars
+        .iter()
+        .map(|&k| (counts[k], k))
+        .min()
+        .map(|(_, k)| k)
 }
 
 /// The factors of the primitive `p` by its squarefree layers, each split
@@ -280,18 +296,17 @@ fn var_pow(p: &Poly, k: usize, e: u32) -> Result<Poly, AlgebraError> {
 /// `p` without its monomial content, whose variables' powers are appended
 /// to `out` (each an irreducible factor and a squarefree layer of its own).
 fn split_monomial_content(p: Poly, out: &mut Vec<(Poly, u32)>) -> Result<Poly, AlgebraError> {
-    let mc = p.monomial_content();
-    if mc == 0 {
+    let mc = p.monomial_content_exps();
+    if mc.iter().all(|&e| e == 0) {
         return Ok(p);
     }
     let ring = p.ring().clone();
-    for k in 0..ring.nvars() {
-        let e = ring.exp(mc, k);
+    for (k, &e) in mc.iter().enumerate() {
         if e > 0 {
             out.push((Poly::var_at(&ring, k), e));
         }
     }
-    let m = Poly::from_int_terms(&ring, vec![(mc, Integer::from(1))], Integer::from(1));
+    let m = Poly::monomial(&ring, &mc)?;
     p.div_exact_u(&m)
 }
 
@@ -482,7 +497,7 @@ fn evaluate_others(f: &Poly, k: usize, others: &[usize], point: &[Integer]) -> V
     let ring = f.ring();
     let d = f.degree(k).unwrap_or(0) as usize;
     let mut out = vec![Integer::new(); d + 1];
-    for (m, c) in &f.terms {
+    each_terms!(&f.terms, terms => for (m, c) in terms {
         let mut t = c.clone();
         for (j, &v) in others.iter().enumerate() {
             let e = ring.exp(*m, v);
@@ -491,7 +506,7 @@ fn evaluate_others(f: &Poly, k: usize, others: &[usize], point: &[Integer]) -> V
             }
         }
         out[ring.exp(*m, k) as usize] += t;
-    }
+    });
     trim_z(&mut out);
     out
 }
@@ -510,7 +525,7 @@ fn shift(f: &Poly, others: &[usize], point: &[Integer], sign: i32) -> Result<Pol
 }
 
 /// Total degree of a monomial in the variables other than `x_k`.
-fn y_degree(f: &Poly, m: Mono, k: usize) -> u32 {
+fn y_degree<W: Word>(f: &Poly, m: W, k: usize) -> u32 {
     super::ring::Ring::deg(m) - f.ring().exp(m, k)
 }
 
@@ -518,6 +533,17 @@ fn y_degree(f: &Poly, m: Mono, k: usize) -> u32 {
 /// `Z[x, y]` (see the module documentation), or `None` when no factor of `f`
 /// has the image `g0` (up to a constant).
 fn lift_split(
+    f: &Poly,
+    k: usize,
+    others: &[usize],
+    point: &[Integer],
+    g0: &[Integer],
+    h0: &[Integer],
+) -> Result<Option<Poly>, AlgebraError> {
+    by_word!(f.ring(), lift_split_w(f, k, others, point, g0, h0))
+}
+
+fn lift_split_w<W: Word>(
     f: &Poly,
     k: usize,
     others: &[usize],
@@ -552,11 +578,11 @@ fn lift_split(
     };
     let lc_rest = lc.add_u(&Poly::constant(&ring, lc0.clone()), true);
     let mut g =
-        from_dense_q(&ring, k, &gq).add_u(&lc_rest.mul_u(&var_pow(f, k, dg as u32)?)?, false);
+        from_dense_q::<W>(&ring, k, &gq).add_u(&lc_rest.mul_u(&var_pow(f, k, dg as u32)?)?, false);
     let mut h =
-        from_dense_q(&ring, k, &hq).add_u(&lc_rest.mul_u(&var_pow(f, k, dh as u32)?)?, false);
+        from_dense_q::<W>(&ring, k, &hq).add_u(&lc_rest.mul_u(&var_pow(f, k, dh as u32)?)?, false);
     let bound = big_f
-        .terms
+        .t::<W>()
         .iter()
         .map(|(m, _)| y_degree(&big_f, *m, k))
         .max()
@@ -567,9 +593,9 @@ fn lift_split(
             break;
         }
         // Group the error's terms of y-degree j by their y-monomial.
-        let mut groups: std::collections::BTreeMap<Mono, Vec<Rational>> = Default::default();
+        let mut groups: std::collections::BTreeMap<W, Vec<Rational>> = Default::default();
         for i in 0..e.nterms() {
-            let m = e.terms[i].0;
+            let m = e.t::<W>()[i].0;
             let yd = y_degree(&e, m, k);
             if yd < j {
                 return Ok(None);
@@ -629,10 +655,10 @@ fn scale_to_lc(u: &[Integer], lc0: &Rational) -> Vec<Rational> {
 
 /// The constant term of `p`.
 fn constant_term(p: &Poly) -> Rational {
-    match p.terms.last() {
-        Some((0, c)) => Rational::from((c.clone(), p.den.clone())),
+    each_terms!(&p.terms, t => match t.last() {
+        Some((m, c)) if is_unit(*m) => Rational::from((c.clone(), p.den.clone())),
         _ => Rational::new(),
-    }
+    })
 }
 
 // ---- dense univariate polynomials (coefficients low to high) ------------
@@ -640,29 +666,33 @@ fn constant_term(p: &Poly) -> Rational {
 fn to_dense_z(f: &Poly, k: usize) -> Vec<Integer> {
     let d = f.degree(k).unwrap_or(0) as usize;
     let mut out = vec![Integer::new(); d + 1];
-    for (m, c) in &f.terms {
+    each_terms!(&f.terms, t => for (m, c) in t {
         out[f.ring().exp(*m, k) as usize] = c.clone();
-    }
+    });
     out
 }
 
 fn from_dense_z(f: &Poly, k: usize, u: &[Integer]) -> Poly {
+    by_word!(f.ring(), from_dense_z_w(f, k, u))
+}
+
+fn from_dense_z_w<W: Word>(f: &Poly, k: usize, u: &[Integer]) -> Poly {
     let ring = f.ring();
-    let terms = u
+    let terms: Vec<(W, Integer)> = u
         .iter()
         .enumerate()
         .filter(|(_, c)| **c != 0)
-        .map(|(i, c)| (ring.with_exp(0, k, i as u32), c.clone()))
+        .map(|(i, c)| (ring.with_exp(W::ZERO, k, i as u32), c.clone()))
         .collect();
     Poly::from_int_terms(ring, terms, Integer::from(1))
 }
 
-fn from_dense_q(ring: &Arc<super::Ring>, k: usize, u: &[Rational]) -> Poly {
-    let terms = u
+fn from_dense_q<W: Word>(ring: &Arc<super::Ring>, k: usize, u: &[Rational]) -> Poly {
+    let terms: Vec<(W, Rational)> = u
         .iter()
         .enumerate()
         .filter(|(_, c)| **c != 0)
-        .map(|(i, c)| (ring.with_exp(0, k, i as u32), c.clone()))
+        .map(|(i, c)| (ring.with_exp(W::ZERO, k, i as u32), c.clone()))
         .collect();
     Poly::from_rational_terms(ring, terms)
 }

@@ -3,6 +3,7 @@
 
 use super::modgcd::modular_gcd;
 use super::poly::Poly;
+use super::ring::{by_word, Word};
 use super::AlgebraError;
 use rug::Integer;
 
@@ -42,7 +43,7 @@ impl Poly {
 /// divided its numerator twice before, once to find the gcd and once more
 /// by it.
 pub(crate) fn gcd_cofactors_u(a: &Poly, b: &Poly) -> (Poly, Poly, Poly) {
-    let (g, cofactors) = gcd_with(a, b, modular_gcd);
+    let (g, cofactors) = by_word!(a.ring, gcd_with(a, b, modular_gcd));
     if g.is_one() {
         return (g, a.clone(), b.clone());
     }
@@ -57,7 +58,7 @@ pub(crate) fn gcd_cofactors_u(a: &Poly, b: &Poly) -> (Poly, Poly, Poly) {
 
 /// gcd, same ring assumed.
 pub(crate) fn gcd_u(a: &Poly, b: &Poly) -> Poly {
-    gcd_with(a, b, modular_gcd).0
+    by_word!(a.ring, gcd_with(a, b, modular_gcd)).0
 }
 
 /// The gcd with Brown's method behind the same front end and no easy
@@ -65,7 +66,11 @@ pub(crate) fn gcd_u(a: &Poly, b: &Poly) -> Poly {
 /// oracle the current one is tested against.
 #[cfg(test)]
 pub(crate) fn gcd_brown_oracle(a: &Poly, b: &Poly) -> Poly {
-    gcd_with(a, b, |a, b| (super::modgcd::brown_gcd_oracle(a, b), None)).0
+    by_word!(
+        a.ring,
+        gcd_with(a, b, |a, b| (super::modgcd::brown_gcd_oracle(a, b), None))
+    )
+    .0
 }
 
 /// What a core gcd returns for its two inputs `x, y`: the gcd and, when it
@@ -77,7 +82,11 @@ pub(crate) type CoreGcd = (Poly, Option<(usize, Poly)>);
 /// monomial contents; `core` takes the rest (primitive, non-constant,
 /// without monomial content). With the gcd come both cofactors when the
 /// core found one input to divide the other (see [`gcd_cofactors_u`]).
-fn gcd_with(a: &Poly, b: &Poly, core: fn(&Poly, &Poly) -> CoreGcd) -> (Poly, Option<(Poly, Poly)>) {
+fn gcd_with<W: Word>(
+    a: &Poly,
+    b: &Poly,
+    core: fn(&Poly, &Poly) -> CoreGcd,
+) -> (Poly, Option<(Poly, Poly)>) {
     if a.is_zero() {
         return (b.primitive_part(), None);
     }
@@ -95,15 +104,15 @@ fn gcd_with(a: &Poly, b: &Poly, core: fn(&Poly, &Poly) -> CoreGcd) -> (Poly, Opt
         return (pa, Some(cofactors));
     }
     let ring = &pa.ring;
-    let (ma, mb) = (pa.monomial_content(), pb.monomial_content());
+    let (ma, mb): (W, W) = (pa.monomial_content(), pb.monomial_content());
     let m = ring.mono_min(ma, mb);
-    let monomial = |m| Poly::from_int_terms(ring, vec![(m, Integer::from(1))], Integer::from(1));
+    let monomial = |m: W| Poly::from_int_terms(ring, vec![(m, Integer::from(1))], Integer::from(1));
     let mono = monomial(m);
     if pa.nterms() == 1 || pb.nterms() == 1 {
         return (mono, None);
     }
-    let strip = |p: &Poly, mp| {
-        if mp == 0 {
+    let strip = |p: &Poly, mp: W| {
+        if mp == W::ZERO {
             p.clone()
         } else {
             p.div_integral(&monomial(mp))
@@ -120,9 +129,9 @@ fn gcd_with(a: &Poly, b: &Poly, core: fn(&Poly, &Poly) -> CoreGcd) -> (Poly, Opt
     // gcd `x^m · g`; the stripped divisor is `g` itself (primitive, with a
     // positive leading coefficient), so its cofactor is the rest.
     let cofactors = quotient.map(|(divided, q)| {
-        let cofactor = |p: &Poly, mp, q: Poly| {
+        let cofactor = |p: &Poly, mp: W, q: Poly| {
             let shift = ring.mono_div(mp, m).expect("m is the smaller content");
-            let q = if shift == 0 {
+            let q = if shift == W::ZERO {
                 q
             } else {
                 q.mul_u(&monomial(shift)).expect("divides the input")
@@ -136,7 +145,7 @@ fn gcd_with(a: &Poly, b: &Poly, core: fn(&Poly, &Poly) -> CoreGcd) -> (Poly, Opt
             (cofactor(a, ma, one), cofactor(b, mb, q))
         }
     });
-    let g = if m == 0 {
+    let g = if m == W::ZERO {
         g
     } else {
         g.mul_u(&mono).expect("divides the inputs")
@@ -279,9 +288,9 @@ pub(crate) fn add_to_basis(basis: &mut Vec<Poly>, p: &Poly) {
 fn pieces(p: &Poly) -> Vec<Poly> {
     let ring = p.ring();
     let mut out = vec![p.clone()];
-    let mc = p.monomial_content();
+    let mc = p.monomial_content_exps();
     for k in 0..ring.nvars() {
-        if ring.exp(mc, k) > 0 {
+        if mc[k] > 0 {
             out.push(Poly::var_at(ring, k));
         }
     }

@@ -40,7 +40,7 @@ pub use factor::{FactoredQuotient, Factorization};
 pub use gcd::coprime_squarefree_basis;
 pub use poly::Poly;
 pub use rational::RationalFunction;
-pub use ring::{Ring, MAX_VARS};
+pub use ring::{Ring, MAX_VARS, NARROW_VARS};
 pub use ring_change::factor_multiplicities;
 
 use std::fmt;

@@ -17,13 +17,11 @@
 //! not occur in the gcd cost one evaluation instead of two.
 
 use super::poly::{heap_quotient, DivisionCoefficients, Poly};
-use super::ring::{Ring, LEX_MASK};
+use super::ring::{by_word, Ring, Word};
 use super::splitmix::SplitMix64;
 use rug::Integer;
 use std::collections::BTreeMap;
 use std::sync::Arc;
-
-type Key = u128;
 
 // ---- arithmetic modulo p < 2^31 ----------------------------------------
 
@@ -171,11 +169,11 @@ fn u_mul(a: &[u64], b: &[u64], p: u64) -> UPoly {
 // ---- sparse multivariate polynomials mod p --------------------------------
 
 /// Terms sorted by decreasing lexicographic key, nonzero coefficients.
-type MPoly = Vec<(Key, u64)>;
+type MPoly<K> = Vec<(K, u64)>;
 
-fn mp_sort(mut t: Vec<(Key, u64)>, p: u64) -> MPoly {
+fn mp_sort<K: Word>(mut t: Vec<(K, u64)>, p: u64) -> MPoly<K> {
     t.sort_unstable_by_key(|x| std::cmp::Reverse(x.0));
-    let mut out: MPoly = Vec::with_capacity(t.len());
+    let mut out: MPoly<K> = Vec::with_capacity(t.len());
     for (k, c) in t {
         match out.last_mut() {
             Some((lk, lc)) if *lk == k => *lc = (*lc + c) % p,
@@ -186,7 +184,7 @@ fn mp_sort(mut t: Vec<(Key, u64)>, p: u64) -> MPoly {
     out
 }
 
-fn mp_monic(mut a: MPoly, p: u64) -> MPoly {
+fn mp_monic<K: Word>(mut a: MPoly<K>, p: u64) -> MPoly<K> {
     if let Some(&(_, l)) = a.first() {
         let inv = invm(l, p);
         for (_, c) in &mut a {
@@ -220,7 +218,7 @@ impl DivisionCoefficients for ModularCoefficients {
 }
 
 /// Whether `b` divides `a` modulo p (lexicographic division).
-fn mp_divides(ring: &Ring, a: &MPoly, b: &MPoly, p: u64) -> bool {
+fn mp_divides<K: Word>(ring: &Ring, a: &MPoly<K>, b: &MPoly<K>, p: u64) -> bool {
     let Some(&(_, lc)) = b.first() else {
         return false;
     };
@@ -229,10 +227,10 @@ fn mp_divides(ring: &Ring, a: &MPoly, b: &MPoly, p: u64) -> bool {
 }
 
 /// Recursive view: key without variable `v` → dense polynomial in `v`.
-type Rec = BTreeMap<Key, UPoly>;
+type Rec<K> = BTreeMap<K, UPoly>;
 
-fn to_rec(ring: &Ring, a: &MPoly, v: usize) -> Rec {
-    let mut r: Rec = BTreeMap::new();
+fn to_rec<K: Word>(ring: &Ring, a: &MPoly<K>, v: usize) -> Rec<K> {
+    let mut r: Rec<K> = BTreeMap::new();
     for &(k, c) in a {
         let e = ring.exp(k, v) as usize;
         let u = r.entry(ring.key_clear(k, v)).or_default();
@@ -244,7 +242,7 @@ fn to_rec(ring: &Ring, a: &MPoly, v: usize) -> Rec {
     r
 }
 
-fn from_rec(ring: &Ring, r: &Rec, v: usize, p: u64) -> MPoly {
+fn from_rec<K: Word>(ring: &Ring, r: &Rec<K>, v: usize, p: u64) -> MPoly<K> {
     let mut t = Vec::new();
     for (k, u) in r {
         for (e, &c) in u.iter().enumerate() {
@@ -256,7 +254,7 @@ fn from_rec(ring: &Ring, r: &Rec, v: usize, p: u64) -> MPoly {
     mp_sort(t, p)
 }
 
-fn rec_content(r: &Rec, p: u64) -> UPoly {
+fn rec_content<K: Word>(r: &Rec<K>, p: u64) -> UPoly {
     let mut g: UPoly = Vec::new();
     for u in r.values() {
         g = u_gcd(&g, u, p);
@@ -267,7 +265,7 @@ fn rec_content(r: &Rec, p: u64) -> UPoly {
     g
 }
 
-fn rec_div(r: &mut Rec, d: &[u64], p: u64) {
+fn rec_div<K: Word>(r: &mut Rec<K>, d: &[u64], p: u64) {
     if d.len() <= 1 {
         return;
     }
@@ -292,7 +290,7 @@ impl Ctx<'_> {
 
     /// Monic (lexicographic) gcd of `a` and `b` modulo p in the variables
     /// `vars`; `None` when the point budget ran out (the caller changes prime).
-    fn pgcd(&mut self, a: &MPoly, b: &MPoly, vars: &[usize]) -> Option<MPoly> {
+    fn pgcd<K: Word>(&mut self, a: &MPoly<K>, b: &MPoly<K>, vars: &[usize]) -> Option<MPoly<K>> {
         let p = self.p;
         if a.is_empty() {
             return Some(mp_monic(b.clone(), p));
@@ -302,15 +300,15 @@ impl Ctx<'_> {
         }
         let ring = self.ring;
         let Some((&v, rest)) = vars.split_last() else {
-            return Some(vec![(0, 1)]);
+            return Some(vec![(K::ZERO, 1)]);
         };
         let mut ra = to_rec(ring, a, v);
         let mut rb = to_rec(ring, b, v);
         if rest.is_empty() {
-            let ua = ra.remove(&0).unwrap_or_default();
-            let ub = rb.remove(&0).unwrap_or_default();
-            let mut r = Rec::new();
-            r.insert(0, u_gcd(&ua, &ub, p));
+            let ua = ra.remove(&K::ZERO).unwrap_or_default();
+            let ub = rb.remove(&K::ZERO).unwrap_or_default();
+            let mut r = Rec::<K>::new();
+            r.insert(K::ZERO, u_gcd(&ua, &ub, p));
             return Some(from_rec(ring, &r, v, p));
         }
         let ca = rec_content(&ra, p);
@@ -327,10 +325,10 @@ impl Ctx<'_> {
             .map(|(_, u)| u.clone())
             .unwrap_or_default();
         let g = u_gcd(&lca, &lcb, p);
-        let deg_in = |r: &Rec| r.values().map(|u| u_deg(u)).max().unwrap_or(0);
+        let deg_in = |r: &Rec<K>| r.values().map(|u| u_deg(u)).max().unwrap_or(0);
         let bound = deg_in(&ra).min(deg_in(&rb)).min(self.bounds[v] as usize) + u_deg(&g);
-        let mut h: Rec = BTreeMap::new();
-        let mut lm_h: Option<Key> = None;
+        let mut h: Rec<K> = BTreeMap::new();
+        let mut lm_h: Option<K> = None;
         let mut q: UPoly = vec![1];
         let mut tries = 0;
         while tries < 2 * bound + 20 {
@@ -340,8 +338,8 @@ impl Ctx<'_> {
             if u_eval(&lca, alpha, p) == 0 || u_eval(&lcb, alpha, p) == 0 {
                 continue;
             }
-            let eval = |r: &Rec| -> MPoly {
-                let mut t: MPoly = r
+            let eval = |r: &Rec<K>| -> MPoly<K> {
+                let mut t: MPoly<K> = r
                     .iter()
                     .map(|(k, u)| (*k, u_eval(u, alpha, p)))
                     .filter(|(_, c)| *c != 0)
@@ -366,7 +364,7 @@ impl Ctx<'_> {
                 h = ce.iter().map(|&(k, c)| (k, vec![mulm(c, ga, p)])).collect();
             } else {
                 let inv = invm(u_eval(&q, alpha, p), p);
-                let mut target: BTreeMap<Key, u64> =
+                let mut target: BTreeMap<K, u64> =
                     ce.iter().map(|&(k, c)| (k, mulm(c, ga, p))).collect();
                 for k in h.keys() {
                     target.entry(*k).or_insert(0);
@@ -396,8 +394,8 @@ impl Ctx<'_> {
                 rec_div(&mut cand, &cont, p);
                 let cm = from_rec(ring, &cand, v, p);
                 if mp_divides(ring, a, &cm, p) && mp_divides(ring, b, &cm, p) {
-                    let mut rc = Rec::new();
-                    rc.insert(0, c);
+                    let mut rc = Rec::<K>::new();
+                    rc.insert(K::ZERO, c);
                     let cpoly = from_rec(ring, &rc, v, p);
                     return Some(mp_monic(mp_mul(ring, &cm, &cpoly, p), p));
                 }
@@ -407,7 +405,7 @@ impl Ctx<'_> {
     }
 }
 
-fn mp_mul(ring: &Ring, a: &MPoly, b: &MPoly, p: u64) -> MPoly {
+fn mp_mul<K: Word>(ring: &Ring, a: &MPoly<K>, b: &MPoly<K>, p: u64) -> MPoly<K> {
     let mut t = Vec::with_capacity(a.len() * b.len());
     for &(ka, ca) in a {
         super::budget::work(b.len());
@@ -421,23 +419,25 @@ fn mp_mul(ring: &Ring, a: &MPoly, b: &MPoly, p: u64) -> MPoly {
     mp_sort(t, p)
 }
 
-fn reduce(a: &Poly, p: u64) -> MPoly {
+fn reduce<K: Word>(a: &Poly, p: u64) -> MPoly<K> {
     let pp = p as u32;
+    let lex = K::lex_mask();
     let t = a
-        .terms
+        .t::<K>()
         .iter()
-        .map(|(m, c)| (m & LEX_MASK, c.mod_u(pp) as u64))
+        .map(|(m, c)| (*m & lex, c.mod_u(pp) as u64))
         .filter(|(_, c)| *c != 0)
         .collect();
     mp_sort(t, p)
 }
 
 /// The lexicographically leading integer coefficient.
-fn lex_lc(a: &Poly) -> &Integer {
+fn lex_lc<K: Word>(a: &Poly) -> &Integer {
+    let lex = K::lex_mask();
     let (_, c) = a
-        .terms
+        .t::<K>()
         .iter()
-        .max_by_key(|(m, _)| m & LEX_MASK)
+        .max_by_key(|(m, _)| *m & lex)
         .expect("nonzero polynomial");
     c
 }
@@ -452,7 +452,7 @@ fn lex_lc(a: &Poly) -> &Integer {
 /// --json` on a 6-state system when every variable evaluated every term
 /// again. A point at which an input loses degree in `x_k` gives no bound for
 /// `x_k`; up to three points are tried, then the trivial bound stays.
-fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
+fn degree_bounds<K: Word>(a: &Poly, b: &Poly) -> Vec<u32> {
     let ring = &a.ring;
     let n = ring.nvars();
     let p = (1u64 << 31) - 1;
@@ -462,7 +462,7 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
         bounds: &[],
         rng: SplitMix64(0x5eed),
     };
-    let (ar, br) = (reduce(a, p), reduce(b, p));
+    let (ar, br): (MPoly<K>, MPoly<K>) = (reduce(a, p), reduce(b, p));
     let degs = |x: &Poly| -> Vec<u32> { (0..n).map(|k| x.degree(k).unwrap_or(0)).collect() };
     let (dega, degb) = (degs(a), degs(b));
     let max_deg: Vec<usize> = dega
@@ -491,7 +491,7 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
             .map(|&k| table(invm(pt[k], p), max_deg[k]))
             .collect();
         // Value of every term at the point.
-        let values = |x: &MPoly| -> Vec<u64> {
+        let values = |x: &MPoly<K>| -> Vec<u64> {
             x.iter()
                 .map(|&(key, c)| {
                     (0..n).fold(c, |v, j| mulm(v, pows[j][ring.exp(key, j) as usize], p))
@@ -499,7 +499,7 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
                 .collect()
         };
         let (va, vb) = (values(&ar), values(&br));
-        let image = |x: &MPoly, vals: &[u64], k: usize, inv: &[u64], top: usize| -> UPoly {
+        let image = |x: &MPoly<K>, vals: &[u64], k: usize, inv: &[u64], top: usize| -> UPoly {
             let mut u = vec![0u64; top + 1];
             for (&(key, _), &v) in x.iter().zip(vals) {
                 let e = ring.exp(key, k) as usize;
@@ -530,7 +530,7 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
 /// (0 for `a`) comes back with the quotient of the other by it.
 pub(crate) fn modular_gcd(a: &Poly, b: &Poly) -> super::gcd::CoreGcd {
     let ring: &Arc<Ring> = &a.ring;
-    let bounds = degree_bounds(a, b);
+    let bounds = by_word!(ring, degree_bounds(a, b));
     if bounds.iter().all(|&d| d == 0) {
         // Degree 0 in every variable: the gcd is a constant, hence 1.
         return (Poly::one(ring), None);
@@ -538,18 +538,18 @@ pub(crate) fn modular_gcd(a: &Poly, b: &Poly) -> super::gcd::CoreGcd {
     if let Some(found) = divisor_gcd(a, b, &bounds) {
         return found;
     }
-    (brown_gcd(a, b, &bounds), None)
+    (by_word!(ring, brown_gcd(a, b, &bounds)), None)
 }
 
 /// The gcd as computed before the easy cases came in front of it: Brown's
 /// method for every input. The oracle the front end is tested against.
 #[cfg(test)]
 pub(crate) fn brown_gcd_oracle(a: &Poly, b: &Poly) -> Poly {
-    let bounds = degree_bounds(a, b);
+    let bounds = by_word!(a.ring, degree_bounds(a, b));
     if bounds.iter().all(|&d| d == 0) {
         return Poly::one(&a.ring);
     }
-    brown_gcd(a, b, &bounds)
+    by_word!(a.ring, brown_gcd(a, b, &bounds))
 }
 
 /// One input, when it divides the other and the degree bounds point to it,
@@ -576,7 +576,7 @@ fn divisor_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Option<super::gcd::CoreGcd
 }
 
 /// Brown's modular algorithm over Z, given the per-variable degree bounds.
-fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
+fn brown_gcd<K: Word>(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
     let ring: &Arc<Ring> = &a.ring;
     let mut vars: Vec<usize> = a.variables();
     for v in b.variables() {
@@ -585,11 +585,11 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
         }
     }
     vars.sort_unstable();
-    let (la, lb) = (lex_lc(a), lex_lc(b));
+    let (la, lb) = (lex_lc::<K>(a), lex_lc::<K>(b));
     let g = Integer::from(la.gcd_ref(lb));
     let mut modulus = Integer::from(1);
-    let mut h: BTreeMap<Key, Integer> = BTreeMap::new();
-    let mut lm_h: Option<Key> = None;
+    let mut h: BTreeMap<K, Integer> = BTreeMap::new();
+    let mut lm_h: Option<K> = None;
     let mut rng = SplitMix64(0x1234_5678);
     for p in primes() {
         super::budget::work(a.nterms() + b.nterms());
@@ -603,7 +603,7 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
             bounds,
             rng,
         };
-        let image = ctx.pgcd(&reduce(a, p), &reduce(b, p), &vars);
+        let image = ctx.pgcd::<K>(&reduce(a, p), &reduce(b, p), &vars);
         rng = ctx.rng;
         let Some(image) = image else { continue };
         let lm = image[0].0;
@@ -617,7 +617,7 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
         }
         lm_h = Some(lm);
         let gp = g.mod_u(pp) as u64;
-        let image: BTreeMap<Key, u64> = image
+        let image: BTreeMap<K, u64> = image
             .into_iter()
             .map(|(k, c)| (k, mulm(c, gp, p)))
             .collect();
@@ -633,7 +633,7 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
             let minv = invm(modulus.mod_u(pp) as u64, p);
             let new_mod = Integer::from(&modulus * p);
             let half = Integer::from(&new_mod >> 1);
-            let mut keys: Vec<Key> = h.keys().copied().collect();
+            let mut keys: Vec<K> = h.keys().copied().collect();
             keys.extend(image.keys().copied());
             keys.sort_unstable();
             keys.dedup();

@@ -1,6 +1,6 @@
 //! Sparse multivariate polynomials over Q.
 
-use super::ring::{Mono, Ring, LEX_MASK};
+use super::ring::{by_word, Ring, Wide, Word};
 use super::AlgebraError;
 use rug::{Integer, Rational};
 use std::cmp::Ordering;
@@ -35,9 +35,29 @@ use std::sync::Arc;
 #[derive(Clone)]
 pub struct Poly {
     pub(crate) ring: Arc<Ring>,
-    pub(crate) terms: Vec<(Mono, Integer)>,
+    pub(crate) terms: Terms,
     pub(crate) den: Integer,
 }
+
+/// The terms of a polynomial in the monomial word its ring chose (see
+/// [`Word`]): `(monomial, integer coefficient)` in decreasing order.
+#[derive(Clone, PartialEq, Eq, Hash)]
+pub(crate) enum Terms {
+    Narrow(Vec<(u128, Integer)>),
+    Wide(Vec<(Wide, Integer)>),
+}
+
+/// Runs `$body` with `$v` bound to the term vector, whichever word it uses
+/// (for code that does not read the monomials' layout).
+macro_rules! each_terms {
+    ($t:expr, $v:ident => $body:expr) => {
+        match $t {
+            $crate::algebra::poly::Terms::Narrow($v) => $body,
+            $crate::algebra::poly::Terms::Wide($v) => $body,
+        }
+    };
+}
+pub(crate) use each_terms;
 
 impl PartialEq for Poly {
     fn eq(&self, other: &Self) -> bool {
@@ -70,8 +90,33 @@ impl Poly {
     pub fn zero(ring: &Arc<Ring>) -> Poly {
         Poly {
             ring: ring.clone(),
-            terms: Vec::new(),
+            terms: by_word!(ring, Poly::no_terms()),
             den: Integer::from(1),
+        }
+    }
+
+    fn no_terms<W: Word>() -> Terms {
+        W::wrap(Vec::new())
+    }
+
+    /// The terms in the word of the ring (`W` must be the ring's word).
+    #[inline]
+    pub(crate) fn t<W: Word>(&self) -> &Vec<(W, Integer)> {
+        W::terms(self)
+    }
+
+    /// A polynomial from terms in decreasing order with nonzero
+    /// coefficients and the denominator `den` (not normalized).
+    #[inline]
+    pub(crate) fn from_parts<W: Word>(
+        ring: &Arc<Ring>,
+        terms: Vec<(W, Integer)>,
+        den: Integer,
+    ) -> Poly {
+        Poly {
+            ring: ring.clone(),
+            terms: W::wrap(terms),
+            den,
         }
     }
 
@@ -87,11 +132,11 @@ impl Poly {
             return Poly::zero(ring);
         }
         let (n, d) = c.into_numer_denom();
-        Poly {
-            ring: ring.clone(),
-            terms: vec![(0, n)],
-            den: d,
-        }
+        by_word!(ring, Poly::constant_w(ring, n, d))
+    }
+
+    fn constant_w<W: Word>(ring: &Arc<Ring>, n: Integer, d: Integer) -> Poly {
+        Poly::from_parts(ring, vec![(W::ZERO, n)], d)
     }
 
     /// The variable called `name`.
@@ -104,11 +149,26 @@ impl Poly {
 
     /// Variable number `k` of the ring. The caller guarantees `k < nvars`.
     pub(crate) fn var_at(ring: &Arc<Ring>, k: usize) -> Poly {
-        Poly {
-            ring: ring.clone(),
-            terms: vec![(ring.with_exp(0, k, 1), Integer::from(1))],
-            den: Integer::from(1),
-        }
+        by_word!(ring, Poly::var_at_w(ring, k))
+    }
+
+    fn var_at_w<W: Word>(ring: &Arc<Ring>, k: usize) -> Poly {
+        let m = ring.with_exp(W::ZERO, k, 1);
+        Poly::from_parts(ring, vec![(m, Integer::from(1))], Integer::from(1))
+    }
+
+    /// The monomial `Π x_k^e_k` with coefficient 1.
+    pub(crate) fn monomial(ring: &Arc<Ring>, exps: &[u32]) -> Result<Poly, AlgebraError> {
+        by_word!(ring, Poly::monomial_w(ring, exps))
+    }
+
+    fn monomial_w<W: Word>(ring: &Arc<Ring>, exps: &[u32]) -> Result<Poly, AlgebraError> {
+        let m: W = ring.mono(exps)?;
+        Ok(Poly::from_parts(
+            ring,
+            vec![(m, Integer::from(1))],
+            Integer::from(1),
+        ))
     }
 
     /// A polynomial from `(exponents, coefficient)` pairs in any order; equal
@@ -117,7 +177,14 @@ impl Poly {
         ring: &Arc<Ring>,
         terms: &[(Vec<u32>, Rational)],
     ) -> Result<Poly, AlgebraError> {
-        let mut out = Vec::with_capacity(terms.len());
+        by_word!(ring, Poly::from_terms_w(ring, terms))
+    }
+
+    fn from_terms_w<W: Word>(
+        ring: &Arc<Ring>,
+        terms: &[(Vec<u32>, Rational)],
+    ) -> Result<Poly, AlgebraError> {
+        let mut out: Vec<(W, Rational)> = Vec::with_capacity(terms.len());
         for (e, c) in terms {
             if e.len() != ring.nvars() {
                 return Err(AlgebraError::Arity {
@@ -131,7 +198,10 @@ impl Poly {
     }
 
     /// From rational-coefficient terms in any order.
-    pub(crate) fn from_rational_terms(ring: &Arc<Ring>, terms: Vec<(Mono, Rational)>) -> Poly {
+    pub(crate) fn from_rational_terms<W: Word>(
+        ring: &Arc<Ring>,
+        terms: Vec<(W, Rational)>,
+    ) -> Poly {
         let mut den = Integer::from(1);
         for (_, c) in &terms {
             if *c.denom() != 1 {
@@ -149,13 +219,13 @@ impl Poly {
     }
 
     /// From integer terms in any order over `den > 0`.
-    pub(crate) fn from_int_terms(
+    pub(crate) fn from_int_terms<W: Word>(
         ring: &Arc<Ring>,
-        mut terms: Vec<(Mono, Integer)>,
+        mut terms: Vec<(W, Integer)>,
         den: Integer,
     ) -> Poly {
         terms.sort_unstable_by_key(|t| std::cmp::Reverse(t.0));
-        let mut out: Vec<(Mono, Integer)> = Vec::with_capacity(terms.len());
+        let mut out: Vec<(W, Integer)> = Vec::with_capacity(terms.len());
         for (m, c) in terms {
             match out.last_mut() {
                 Some((lm, lc)) if *lm == m => *lc += c,
@@ -174,18 +244,14 @@ impl Poly {
                 out.pop();
             }
         }
-        let mut p = Poly {
-            ring: ring.clone(),
-            terms: out,
-            den,
-        };
+        let mut p = Poly::from_parts(ring, out, den);
         p.normalize_den();
         p
     }
 
     /// Restores `gcd(den, coefficients) = 1` (and `den = 1` for zero).
     fn normalize_den(&mut self) {
-        if self.terms.is_empty() {
+        if self.nterms() == 0 {
             self.den = Integer::from(1);
             return;
         }
@@ -193,15 +259,20 @@ impl Poly {
             return;
         }
         let mut g = self.den.clone();
-        for (_, c) in &self.terms {
-            g.gcd_mut(c);
-            if g == 1 {
-                return;
+        let coprime = each_terms!(&self.terms, t => {
+            t.iter().any(|(_, c)| {
+                g.gcd_mut(c);
+                g == 1
+            })
+        });
+        if coprime {
+            return;
+        }
+        each_terms!(&mut self.terms, t => {
+            for (_, c) in t.iter_mut() {
+                c.div_exact_mut(&g);
             }
-        }
-        for (_, c) in &mut self.terms {
-            c.div_exact_mut(&g);
-        }
+        });
         self.den.div_exact_mut(&g);
     }
 
@@ -213,37 +284,38 @@ impl Poly {
     }
 
     pub fn is_zero(&self) -> bool {
-        self.terms.is_empty()
+        self.nterms() == 0
     }
 
     /// True for constants (including zero).
     pub fn is_constant(&self) -> bool {
-        self.terms.is_empty() || (self.terms.len() == 1 && self.terms[0].0 == 0)
+        each_terms!(&self.terms, t => t.is_empty() || (t.len() == 1 && is_unit(t[0].0)))
     }
 
     /// True when this is the constant 1.
     pub fn is_one(&self) -> bool {
-        self.den == 1 && self.terms.len() == 1 && self.terms[0].0 == 0 && self.terms[0].1 == 1
+        self.den == 1
+            && each_terms!(&self.terms, t => t.len() == 1 && is_unit(t[0].0) && t[0].1 == 1)
     }
 
     /// The value of a constant polynomial.
     pub fn constant_value(&self) -> Option<Rational> {
-        match self.terms.as_slice() {
+        each_terms!(&self.terms, t => match t.as_slice() {
             [] => Some(Rational::new()),
-            [(0, c)] => Some(Rational::from((c.clone(), self.den.clone()))),
+            [(m, c)] if is_unit(*m) => Some(Rational::from((c.clone(), self.den.clone()))),
             _ => None,
-        }
+        })
     }
 
     /// Number of terms.
     pub fn nterms(&self) -> usize {
-        self.terms.len()
+        each_terms!(&self.terms, t => t.len())
     }
 
     /// Total degree (`None` for zero).
     pub fn total_degree(&self) -> Option<u32> {
         // Graded order: the leading term has the largest total degree.
-        self.terms.first().map(|(m, _)| Ring::deg(*m))
+        each_terms!(&self.terms, t => t.first().map(|(m, _)| Ring::deg(*m)))
     }
 
     /// Degree in variable `k` (`None` for zero or an out-of-range `k`).
@@ -251,7 +323,7 @@ impl Poly {
         if k >= self.ring.nvars() {
             return None;
         }
-        self.terms.iter().map(|(m, _)| self.ring.exp(*m, k)).max()
+        each_terms!(&self.terms, t => t.iter().map(|(m, _)| self.ring.exp(*m, k)).max())
     }
 
     /// Smallest exponent of variable `k` over the terms (`None` for zero or
@@ -260,13 +332,13 @@ impl Poly {
         if k >= self.ring.nvars() {
             return None;
         }
-        self.terms.iter().map(|(m, _)| self.ring.exp(*m, k)).min()
+        each_terms!(&self.terms, t => t.iter().map(|(m, _)| self.ring.exp(*m, k)).min())
     }
 
     /// The terms in the engine's order (decreasing graded lex) as
     /// `(exponents, coefficient)`.
     pub fn terms(&self) -> Vec<(Vec<u32>, Rational)> {
-        self.terms
+        each_terms!(&self.terms, t => t
             .iter()
             .map(|(m, c)| {
                 (
@@ -274,12 +346,17 @@ impl Poly {
                     Rational::from((c.clone(), self.den.clone())),
                 )
             })
-            .collect()
+            .collect())
+    }
+
+    /// The integer coefficient of term `i` (internal order), over `den`.
+    pub(crate) fn coeff_int(&self, i: usize) -> &Integer {
+        each_terms!(&self.terms, t => &t[i].1)
     }
 
     /// Rational coefficient of term `i` (internal order).
     pub(crate) fn coeff_q(&self, i: usize) -> Rational {
-        Rational::from((self.terms[i].1.clone(), self.den.clone()))
+        Rational::from((self.coeff_int(i).clone(), self.den.clone()))
     }
 
     /// True when the coefficients are integers.
@@ -289,26 +366,28 @@ impl Poly {
 
     /// Variables that occur, as a sorted list of indices.
     pub fn variables(&self) -> Vec<usize> {
-        (0..self.ring.nvars())
-            .filter(|&k| self.terms.iter().any(|(m, _)| self.ring.exp(*m, k) > 0))
-            .collect()
+        each_terms!(&self.terms, t => (0..self.ring.nvars())
+            .filter(|&k| t.iter().any(|(m, _)| self.ring.exp(*m, k) > 0))
+            .collect())
     }
 
     /// The rational content: positive gcd of the coefficients over the
     /// denominator, signed like the leading coefficient, so that
     /// `self = content · primitive_part`. Zero for zero.
     pub fn content(&self) -> Rational {
-        if self.terms.is_empty() {
+        if self.is_zero() {
             return Rational::new();
         }
         let mut g = Integer::new();
-        for (_, c) in &self.terms {
-            g.gcd_mut(c);
-            if g == 1 {
-                break;
+        each_terms!(&self.terms, t => {
+            for (_, c) in t {
+                g.gcd_mut(c);
+                if g == 1 {
+                    break;
+                }
             }
-        }
-        if self.terms[0].1 < 0 {
+        });
+        if *self.coeff_int(0) < 0 {
             g = -g;
         }
         Rational::from((g, self.den.clone()))
@@ -316,7 +395,7 @@ impl Poly {
 
     /// Integer primitive polynomial with positive leading coefficient.
     pub fn primitive_part(&self) -> Poly {
-        if self.terms.is_empty() {
+        if self.is_zero() {
             return self.clone();
         }
         let c = self.content();
@@ -329,11 +408,13 @@ impl Poly {
                 den: Integer::from(1),
             };
         }
-        let terms = self
-            .terms
-            .iter()
-            .map(|(m, k)| (*m, Integer::from(k.div_exact_ref(g))))
-            .collect();
+        let terms = each_terms!(&self.terms, t => {
+            let t = t
+                .iter()
+                .map(|(m, k)| (*m, Integer::from(k.div_exact_ref(g))))
+                .collect();
+            Word::wrap(t)
+        });
         Poly {
             ring: self.ring.clone(),
             terms,
@@ -355,15 +436,13 @@ impl Poly {
     pub fn canonical_cmp(&self, other: &Poly) -> Ordering {
         self.total_degree()
             .cmp(&other.total_degree())
-            .then(self.terms.len().cmp(&other.terms.len()))
-            .then_with(|| {
-                for ((ma, ca), (mb, cb)) in self.terms.iter().zip(&other.terms) {
-                    let o = ma.cmp(mb).then(ca.cmp(cb));
-                    if o != Ordering::Equal {
-                        return o;
-                    }
-                }
-                Ordering::Equal
+            .then(self.nterms().cmp(&other.nterms()))
+            .then_with(|| match (&self.terms, &other.terms) {
+                (Terms::Narrow(a), Terms::Narrow(b)) => cmp_terms(a, b),
+                (Terms::Wide(a), Terms::Wide(b)) => cmp_terms(a, b),
+                // Different rings: the narrow one first (any fixed order).
+                (Terms::Narrow(_), Terms::Wide(_)) => Ordering::Less,
+                (Terms::Wide(_), Terms::Narrow(_)) => Ordering::Greater,
             })
             .then(self.den.cmp(&other.den))
     }
@@ -404,9 +483,13 @@ impl Poly {
 
     /// Sum or difference, same ring assumed.
     pub(crate) fn add_u(&self, other: &Poly, subtract: bool) -> Poly {
-        if other.terms.is_empty() {
+        if other.is_zero() {
             return self.clone();
         }
+        by_word!(self.ring, Poly::add_w(self, other, subtract))
+    }
+
+    fn add_w<W: Word>(&self, other: &Poly, subtract: bool) -> Poly {
         let (fa, fb, den) = if self.den == other.den {
             (None, None, self.den.clone())
         } else {
@@ -427,7 +510,7 @@ impl Poly {
             }
             v
         };
-        let (a, b) = (&self.terms, &other.terms);
+        let (a, b) = (self.t::<W>(), other.t::<W>());
         super::budget::work(a.len() + b.len());
         super::budget::terms(a.len().max(b.len()));
         let mut out = Vec::with_capacity(a.len() + b.len());
@@ -458,43 +541,39 @@ impl Poly {
         }
         out.extend(a[i..].iter().map(|(m, c)| (*m, scale(c, &fa, false))));
         out.extend(b[j..].iter().map(|(m, c)| (*m, scale(c, &fb, subtract))));
-        let mut p = Poly {
-            ring: self.ring.clone(),
-            terms: out,
-            den,
-        };
+        let mut p = Poly::from_parts(&self.ring, out, den);
         p.normalize_den();
         p
     }
 
     /// Product, same ring assumed.
     pub(crate) fn mul_u(&self, other: &Poly) -> Result<Poly, AlgebraError> {
-        if self.terms.is_empty() || other.terms.is_empty() {
+        if self.is_zero() || other.is_zero() {
             return Ok(Poly::zero(&self.ring));
         }
-        let (small, big) = if self.terms.len() <= other.terms.len() {
-            (self, other)
+        by_word!(self.ring, Poly::mul_w(self, other))
+    }
+
+    fn mul_w<W: Word>(&self, other: &Poly) -> Result<Poly, AlgebraError> {
+        let (small, big) = if self.nterms() <= other.nterms() {
+            (self.t::<W>(), other.t::<W>())
         } else {
-            (other, self)
+            (other.t::<W>(), self.t::<W>())
         };
         let den = Integer::from(&self.den * &other.den);
-        if small.terms.len() == 1 {
+        if small.len() == 1 {
             // Monomial times polynomial keeps the order: no sort needed.
-            let (ms, cs) = &small.terms[0];
-            super::budget::work(big.terms.len());
-            let mut terms = Vec::with_capacity(big.terms.len());
-            for (m, c) in &big.terms {
+            let (ms, cs) = &small[0];
+            super::budget::work(big.len());
+            let mut terms = Vec::with_capacity(big.len());
+            for (m, c) in big {
                 let m = self
                     .ring
                     .mono_mul(*ms, *m)
                     .ok_or(AlgebraError::ExponentOverflow)?;
                 terms.push((m, Integer::from(cs * c)));
             }
-            let mut p = Poly {
-                ring: self.ring.clone(),
-                terms,
-                den,
-            };
+            let mut p = Poly::from_parts(&self.ring, terms, den);
             p.normalize_den();
             return Ok(p);
         }
@@ -503,8 +582,8 @@ impl Poly {
         // in decreasing order, and equal monomials accumulate in one Integer
         // by add-mul. No map nodes and no temporaries: the BTreeMap this
         // replaced spent most of its time in the allocator.
-        let (s, b) = (&small.terms, &big.terms);
-        let mut heap: BinaryHeap<ByMonomial<(u32, u32)>> = BinaryHeap::with_capacity(s.len());
+        let (s, b) = (small, big);
+        let mut heap: BinaryHeap<ByMonomial<W, (u32, u32)>> = BinaryHeap::with_capacity(s.len());
         for (i, (ms, _)) in s.iter().enumerate() {
             let m = self
                 .ring
@@ -512,7 +591,7 @@ impl Poly {
                 .ok_or(AlgebraError::ExponentOverflow)?;
             heap.push(ByMonomial(m, (i as u32, 0)));
         }
-        let mut terms: Vec<(Mono, Integer)> = Vec::new();
+        let mut terms: Vec<(W, Integer)> = Vec::new();
         let mut acc = Integer::new();
         let mut since_check = 0usize;
         while let Some(&ByMonomial(m, _)) = heap.peek() {
@@ -546,25 +625,21 @@ impl Poly {
         }
         super::budget::work(since_check);
         super::budget::terms(terms.len());
-        let mut p = Poly {
-            ring: self.ring.clone(),
-            terms,
-            den,
-        };
+        let mut p = Poly::from_parts(&self.ring, terms, den);
         p.normalize_den();
         Ok(p)
     }
 
     /// `self · q` for a rational `q`.
     pub fn scale(&self, q: &Rational) -> Poly {
-        if *q == 0 || self.terms.is_empty() {
+        if *q == 0 || self.is_zero() {
             return Poly::zero(&self.ring);
         }
-        let terms = self
-            .terms
-            .iter()
-            .map(|(m, c)| (*m, Integer::from(c * q.numer())))
-            .collect();
+        let terms = each_terms!(&self.terms, t => Word::wrap(
+            t.iter()
+                .map(|(m, c)| (*m, Integer::from(c * q.numer())))
+                .collect(),
+        ));
         let mut p = Poly {
             ring: self.ring.clone(),
             terms,
@@ -579,10 +654,10 @@ impl Poly {
 
     /// Exact division, same ring assumed.
     pub(crate) fn div_exact_u(&self, other: &Poly) -> Result<Poly, AlgebraError> {
-        if other.terms.is_empty() {
+        if other.is_zero() {
             return Err(AlgebraError::DivisionByZero);
         }
-        if self.terms.is_empty() || other.is_one() {
+        if self.is_zero() || other.is_one() {
             // Cancelling by a gcd of 1 is the common case of a derivation;
             // the general path below would copy every term twice.
             return Ok(self.clone());
@@ -599,30 +674,27 @@ impl Poly {
     /// Exact quotient of the integer numerator of `self` by the primitive
     /// integer polynomial `b` (the denominator of `self` is ignored).
     pub(crate) fn div_integral(&self, b: &Poly) -> Result<Poly, AlgebraError> {
+        by_word!(self.ring, Poly::div_integral_w(self, b))
+    }
+
+    fn div_integral_w<W: Word>(&self, b: &Poly) -> Result<Poly, AlgebraError> {
         let ring = &self.ring;
-        let (lm, lc) = &b.terms[0];
-        if b.terms.len() == 1 {
-            let mut terms = Vec::with_capacity(self.terms.len());
-            for (m, c) in &self.terms {
+        let (a_terms, b_terms) = (self.t::<W>(), b.t::<W>());
+        let (lm, lc) = &b_terms[0];
+        if b_terms.len() == 1 {
+            let mut terms = Vec::with_capacity(a_terms.len());
+            for (m, c) in a_terms {
                 let qm = ring.mono_div(*m, *lm).ok_or(AlgebraError::NotExact)?;
                 if !c.is_divisible(lc) {
                     return Err(AlgebraError::NotExact);
                 }
                 terms.push((qm, Integer::from(c.div_exact_ref(lc))));
             }
-            return Ok(Poly {
-                ring: ring.clone(),
-                terms,
-                den: Integer::from(1),
-            });
+            return Ok(Poly::from_parts(ring, terms, Integer::from(1)));
         }
-        let quot = heap_quotient(ring, &self.terms, &b.terms, &IntegerCoefficients)
+        let quot = heap_quotient(ring, a_terms, b_terms, &IntegerCoefficients)
             .ok_or(AlgebraError::NotExact)?;
-        Ok(Poly {
-            ring: ring.clone(),
-            terms: quot,
-            den: Integer::from(1),
-        })
+        Ok(Poly::from_parts(ring, quot, Integer::from(1)))
     }
 
     /// `self^k`.
@@ -649,25 +721,33 @@ impl Poly {
         if d.is_zero() {
             return Err(AlgebraError::DivisionByZero);
         }
+        if k >= self.ring.nvars() {
+            return Err(AlgebraError::NotUnivariate);
+        }
+        by_word!(self.ring, Poly::div_rem_univariate_w(self, d, k))
+    }
+
+    fn div_rem_univariate_w<W: Word>(
+        &self,
+        d: &Poly,
+        k: usize,
+    ) -> Result<(Poly, Poly), AlgebraError> {
         let ring = &self.ring;
-        if k >= ring.nvars() {
+        let (st, dt) = (self.t::<W>(), d.t::<W>());
+        if dt.iter().any(|(m, _)| ring.with_exp(*m, k, 0) != W::ZERO) {
             return Err(AlgebraError::NotUnivariate);
         }
-        if d.terms.iter().any(|(m, _)| ring.with_exp(*m, k, 0) != 0) {
-            return Err(AlgebraError::NotUnivariate);
-        }
-        let dl = ring.exp(d.terms[0].0, k);
+        let dl = ring.exp(dt[0].0, k);
         let lcd = d.coeff_q(0);
-        let dterms: Vec<(u32, Rational)> = (0..d.terms.len())
-            .map(|i| (ring.exp(d.terms[i].0, k), d.coeff_q(i)))
+        let dterms: Vec<(u32, Rational)> = (0..dt.len())
+            .map(|i| (ring.exp(dt[i].0, k), d.coeff_q(i)))
             .collect();
-        let mut rem: BTreeMap<Mono, Rational> = (0..self.terms.len())
-            .map(|i| (self.terms[i].0, self.coeff_q(i)))
-            .collect();
+        let mut rem: BTreeMap<W, Rational> =
+            (0..st.len()).map(|i| (st[i].0, self.coeff_q(i))).collect();
         let mut quot = Vec::new();
         // Process terms from the top in graded order: subtracting qm·d only
         // creates smaller monomials, so a single downward sweep suffices.
-        let mut upper: Option<Mono> = None;
+        let mut upper: Option<W> = None;
         loop {
             let next = match upper {
                 None => rem.iter().rev().find(|(m, _)| ring.exp(**m, k) >= dl),
@@ -706,10 +786,14 @@ impl Poly {
     /// the terms with exactly those exponents in those variables, the
     /// variables removed (a polynomial free of them).
     pub(crate) fn coefficient_of_monomial(&self, exponents: &[(usize, u32)]) -> Poly {
+        by_word!(self.ring, Poly::coefficient_of_monomial_w(self, exponents))
+    }
+
+    fn coefficient_of_monomial_w<W: Word>(&self, exponents: &[(usize, u32)]) -> Poly {
         let ring = &self.ring;
         // Removing the same monomial from every term keeps their order.
-        let terms = self
-            .terms
+        let terms: Vec<(W, Integer)> = self
+            .t::<W>()
             .iter()
             .filter(|(m, _)| exponents.iter().all(|&(k, e)| ring.exp(*m, k) == e))
             .map(|(m, c)| {
@@ -725,9 +809,13 @@ impl Poly {
     /// Coefficients of `self` as a polynomial in variable `k`:
     /// `(exponent, coefficient free of x_k)`, decreasing exponents.
     pub fn coefficients_in(&self, k: usize) -> Vec<(u32, Poly)> {
+        by_word!(self.ring, Poly::coefficients_in_w(self, k))
+    }
+
+    fn coefficients_in_w<W: Word>(&self, k: usize) -> Vec<(u32, Poly)> {
         let ring = &self.ring;
-        let mut groups: BTreeMap<u32, Vec<(Mono, Integer)>> = BTreeMap::new();
-        for (m, c) in &self.terms {
+        let mut groups: BTreeMap<u32, Vec<(W, Integer)>> = BTreeMap::new();
+        for (m, c) in self.t::<W>() {
             groups
                 .entry(ring.exp(*m, k))
                 .or_default()
@@ -775,14 +863,14 @@ impl Poly {
             return Poly::zero(ring);
         }
         // Dividing every term by x_k preserves the (multiplicative) order.
-        let terms = self
-            .terms
-            .iter()
-            .filter_map(|(m, c)| {
-                let e = ring.exp(*m, k);
-                (e > 0).then(|| (ring.with_exp(*m, k, e - 1), Integer::from(c * e)))
-            })
-            .collect();
+        let terms = each_terms!(&self.terms, t => Word::wrap(
+            t.iter()
+                .filter_map(|(m, c)| {
+                    let e = ring.exp(*m, k);
+                    (e > 0).then(|| (ring.with_exp(*m, k, e - 1), Integer::from(c * e)))
+                })
+                .collect(),
+        ));
         let mut p = Poly {
             ring: ring.clone(),
             terms,
@@ -809,7 +897,7 @@ impl Poly {
             .map(|x| vec![Rational::from(1), x.clone()])
             .collect();
         let mut sum = Rational::new();
-        for (m, c) in &self.terms {
+        each_terms!(&self.terms, terms => for (m, c) in terms {
             let mut t = Rational::from(c);
             for (k, pk) in pows.iter_mut().enumerate() {
                 let e = ring.exp(*m, k) as usize;
@@ -823,7 +911,7 @@ impl Poly {
                 t *= &pk[e];
             }
             sum += t;
-        }
+        });
         Ok(sum / &self.den)
     }
 
@@ -837,7 +925,7 @@ impl Poly {
             });
         }
         let mut sum = 0.0;
-        for (m, c) in &self.terms {
+        each_terms!(&self.terms, terms => for (m, c) in terms {
             let mut t = c.to_f64();
             for (k, x) in point.iter().enumerate() {
                 let e = ring.exp(*m, k);
@@ -846,24 +934,34 @@ impl Poly {
                 }
             }
             sum += t;
-        }
+        });
         Ok(sum / self.den.to_f64())
     }
 
     /// Leading monomial content: the largest monomial dividing every term.
-    pub(crate) fn monomial_content(&self) -> Mono {
-        let mut it = self.terms.iter();
+    pub(crate) fn monomial_content<W: Word>(&self) -> W {
+        let mut it = self.t::<W>().iter();
         let Some((first, _)) = it.next() else {
-            return 0;
+            return W::ZERO;
         };
-        let mut acc = first & LEX_MASK;
+        let lex = W::lex_mask();
+        let mut acc = *first & lex;
         for (m, _) in it {
-            acc = self.ring.lex_min(acc, m & LEX_MASK);
-            if acc == 0 {
+            acc = self.ring.lex_min(acc, *m & lex);
+            if acc == W::ZERO {
                 break;
             }
         }
         self.ring.with_total_degree(acc)
+    }
+
+    /// The exponents of [`Poly::monomial_content`].
+    pub(crate) fn monomial_content_exps(&self) -> Vec<u32> {
+        by_word!(self.ring, Poly::monomial_content_exps_w(self))
+    }
+
+    fn monomial_content_exps_w<W: Word>(&self) -> Vec<u32> {
+        self.ring.exps(self.monomial_content::<W>())
     }
 }
 
@@ -872,14 +970,29 @@ impl std::ops::Neg for &Poly {
     fn neg(self) -> Poly {
         Poly {
             ring: self.ring.clone(),
-            terms: self
-                .terms
-                .iter()
-                .map(|(m, c)| (*m, Integer::from(-c)))
-                .collect(),
+            terms: each_terms!(&self.terms, t => Word::wrap(
+                t.iter().map(|(m, c)| (*m, Integer::from(-c))).collect(),
+            )),
             den: self.den.clone(),
         }
     }
+}
+
+/// True for the constant monomial.
+#[inline]
+pub(crate) fn is_unit<W: Word>(m: W) -> bool {
+    m == W::ZERO
+}
+
+/// Term lists compared monomial by monomial, then coefficient.
+fn cmp_terms<W: Word>(a: &[(W, Integer)], b: &[(W, Integer)]) -> Ordering {
+    for ((ma, ca), (mb, cb)) in a.iter().zip(b) {
+        let o = ma.cmp(mb).then(ca.cmp(cb));
+        if o != Ordering::Equal {
+            return o;
+        }
+    }
+    Ordering::Equal
 }
 
 /// Coefficient arithmetic for [`heap_quotient`]: over Z (exact division of
@@ -916,26 +1029,26 @@ impl DivisionCoefficients for IntegerCoefficients {
 /// A heap entry ordered by its monomial alone. The heap merges of
 /// [`Poly::mul_u`] and [`heap_quotient`] add up all entries of one monomial
 /// before they go on, so the order among equal monomials is immaterial, and
-/// comparing one `u128` instead of a tuple is most of the time the heap
+/// comparing one packed word instead of a tuple is most of the time the heap
 /// spends.
 #[derive(Clone, Copy)]
-struct ByMonomial<T>(Mono, T);
+struct ByMonomial<W, T>(W, T);
 
-impl<T> PartialEq for ByMonomial<T> {
+impl<W: Word, T> PartialEq for ByMonomial<W, T> {
     fn eq(&self, other: &Self) -> bool {
         self.0 == other.0
     }
 }
 
-impl<T> Eq for ByMonomial<T> {}
+impl<W: Word, T> Eq for ByMonomial<W, T> {}
 
-impl<T> PartialOrd for ByMonomial<T> {
+impl<W: Word, T> PartialOrd for ByMonomial<W, T> {
     fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
         Some(self.cmp(other))
     }
 }
 
-impl<T> Ord for ByMonomial<T> {
+impl<W: Word, T> Ord for ByMonomial<W, T> {
     fn cmp(&self, other: &Self) -> std::cmp::Ordering {
         self.0.cmp(&other.0)
     }
@@ -955,15 +1068,15 @@ impl<T> Ord for ByMonomial<T> {
 /// first leading term not divisible by `lm(b)` (or coefficient not divisible
 /// by `lc(b)`) proves that `b` does not divide `a`, since division by a
 /// divisor leaves a remainder of zero whatever the order of the steps.
-pub(crate) fn heap_quotient<D: DivisionCoefficients>(
+pub(crate) fn heap_quotient<W: Word, D: DivisionCoefficients>(
     ring: &Ring,
-    a: &[(Mono, D::C)],
-    b: &[(Mono, D::C)],
+    a: &[(W, D::C)],
+    b: &[(W, D::C)],
     coefficients: &D,
-) -> Option<Vec<(Mono, D::C)>> {
+) -> Option<Vec<(W, D::C)>> {
     let (lm, lc) = b.first()?;
-    let mut quot: Vec<(Mono, D::C)> = Vec::new();
-    let mut heap: BinaryHeap<ByMonomial<usize>> = BinaryHeap::with_capacity(b.len());
+    let mut quot: Vec<(W, D::C)> = Vec::new();
+    let mut heap: BinaryHeap<ByMonomial<W, usize>> = BinaryHeap::with_capacity(b.len());
     // next[i]: the index of the quotient term that b's term i meets next.
     let mut next = vec![0usize; b.len()];
     let mut waiting: Vec<usize> = (1..b.len()).collect();

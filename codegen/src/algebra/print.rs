@@ -6,9 +6,9 @@
 //! was computed.
 
 use super::expr::Expr;
-use super::poly::Poly;
+use super::poly::{each_terms, Poly};
 use super::rational::RationalFunction;
-use super::ring::Ring;
+use super::ring::{by_word, Ring, Word};
 use rug::{Assign, Integer, Rational};
 use std::fmt::{self, Write};
 
@@ -41,7 +41,7 @@ fn latex_var(name: &str) -> String {
 
 /// Appends the monomial part of a term; false (nothing written) for the
 /// constant monomial.
-fn write_monomial(out: &mut String, ring: &Ring, m: u128, style: Style) -> bool {
+fn write_monomial<W: Word>(out: &mut String, ring: &Ring, m: W, style: Style) -> bool {
     let mut first = true;
     for (k, name) in ring.vars().iter().enumerate() {
         let e = ring.exp(m, k);
@@ -86,16 +86,21 @@ fn sum(p: &Poly, scale: &Rational, style: Style) -> String {
     if p.is_zero() || *scale == 0 {
         return "0".into();
     }
+    by_word!(p.ring, sum_w(p, scale, style))
+}
+
+fn sum_w<W: Word>(p: &Poly, scale: &Rational, style: Style) -> String {
+    let terms = p.t::<W>();
     let mut out = String::new();
     let integral = p.den == 1 && *scale.denom() == 1;
     let mut q = Rational::new();
     let mut n = Integer::new();
     for i in 0..p.nterms() {
         let (num, den): (&Integer, &Integer) = if integral {
-            n.assign(&p.terms[i].1 * scale.numer());
+            n.assign(&terms[i].1 * scale.numer());
             (&n, scale.denom())
         } else {
-            q.assign(&p.terms[i].1);
+            q.assign(&terms[i].1);
             q /= &p.den;
             q *= scale;
             (q.numer(), q.denom())
@@ -108,7 +113,7 @@ fn sum(p: &Poly, scale: &Rational, style: Style) -> String {
             (_, false) => out.push_str(" + "),
         }
         let unit = *den == 1 && (*num == 1 || *num == -1);
-        if p.terms[i].0 == 0 {
+        if terms[i].0 == W::ZERO {
             write_magnitude(&mut out, num, den, style);
             continue;
         }
@@ -117,7 +122,7 @@ fn sum(p: &Poly, scale: &Rational, style: Style) -> String {
             write_magnitude(&mut out, num, den, style);
             out.push(if style == Style::Plain { '*' } else { ' ' });
         }
-        if !write_monomial(&mut out, &p.ring, p.terms[i].0, style) {
+        if !write_monomial(&mut out, &p.ring, terms[i].0, style) {
             out.truncate(mark);
             write_magnitude(&mut out, num, den, style);
         }
@@ -147,7 +152,7 @@ impl Poly {
         }
         let integral = self.den == 1;
         let mut leaves = 0usize;
-        for (m, c) in &self.terms {
+        each_terms!(&self.terms, terms => for (m, c) in terms {
             let coefficient_leaves = if integral || c.is_divisible(&self.den) {
                 1
             } else {
@@ -161,7 +166,7 @@ impl Poly {
                 } else {
                     coefficient_leaves
                 };
-        }
+        });
         leaves
     }
 }
@@ -169,13 +174,7 @@ impl Poly {
 /// Whether the printed polynomial is a single factor (`h` or `h^2`), so it
 /// needs no parentheses as a divisor.
 fn is_atom(p: &Poly) -> bool {
-    p.nterms() == 1
-        && p.terms[0].1 == 1
-        && p.is_integral()
-        && (0..p.ring.nvars())
-            .filter(|&k| p.ring.exp(p.terms[0].0, k) > 0)
-            .count()
-            <= 1
+    p.nterms() == 1 && *p.coeff_int(0) == 1 && p.is_integral() && p.variables().len() <= 1
 }
 
 fn write_rf(f: &mut impl Write, r: &RationalFunction, style: Style) -> fmt::Result {

@@ -2,6 +2,7 @@
 //! polynomial with their multiplicities: the ring-level operations the
 //! derivation and the lowering to code share.
 
+use super::ring::{Wide, Word};
 use super::{coprime_squarefree_basis, AlgebraError, Poly, RationalFunction, Ring};
 use rug::Rational;
 use std::sync::Arc;
@@ -11,13 +12,22 @@ impl Poly {
     /// variable that occurs in `self` must exist in `target` (one that does
     /// not is [`AlgebraError::UnknownSymbol`]).
     pub fn in_ring(&self, target: &Arc<Ring>) -> Result<Poly, AlgebraError> {
+        match (self.ring().is_wide(), target.is_wide()) {
+            (false, false) => self.in_ring_w::<u128, u128>(target),
+            (false, true) => self.in_ring_w::<u128, Wide>(target),
+            (true, false) => self.in_ring_w::<Wide, u128>(target),
+            (true, true) => self.in_ring_w::<Wide, Wide>(target),
+        }
+    }
+
+    fn in_ring_w<S: Word, T: Word>(&self, target: &Arc<Ring>) -> Result<Poly, AlgebraError> {
         let src = self.ring();
         let map: Vec<Option<usize>> = src.vars().iter().map(|v| target.index_of(v)).collect();
         // Packed monomials are moved field by field; the integer
         // coefficients and the common denominator are kept as they are.
         let mut exps = vec![0u32; target.nvars()];
-        let mut terms = Vec::with_capacity(self.terms.len());
-        for (m, c) in &self.terms {
+        let mut terms: Vec<(T, _)> = Vec::with_capacity(self.nterms());
+        for (m, c) in self.t::<S>() {
             exps.iter_mut().for_each(|e| *e = 0);
             for (k, to) in map.iter().enumerate() {
                 let e = src.exp(*m, k);

@@ -8,6 +8,7 @@
 use super::expr::Expr;
 use super::gcd::{gcd_brown_oracle, gcd_reference, gcd_u};
 use super::poly::{heap_quotient, IntegerCoefficients};
+use super::ring::by_word;
 use super::*;
 use proptest::prelude::*;
 use rug::Rational;
@@ -309,6 +310,71 @@ fn deep_sums_do_not_overflow_the_stack() {
 
 // ---- properties -----------------------------------------------------------------
 
+/// `mono_min` and `mono_nvars` of the packed exponents `a`, `b` against
+/// the exponent-wise minimum and count, in the ring's word.
+fn check_fieldwise<W: super::ring::Word>(
+    r: &Ring,
+    a: &[u32],
+    b: &[u32],
+) -> Result<(), TestCaseError> {
+    let (ma, mb): (W, W) = (r.mono(a).unwrap(), r.mono(b).unwrap());
+    let min: Vec<u32> = a.iter().zip(b).map(|(x, y)| *x.min(y)).collect();
+    prop_assert_eq!(r.mono_min(ma, mb), r.mono::<W>(&min).unwrap());
+    prop_assert_eq!(r.exps(r.mono_min(ma, mb)), min);
+    prop_assert_eq!(
+        r.mono_nvars(ma) as usize,
+        a.iter().filter(|&&e| e > 0).count()
+    );
+    // Division and multiplication of packed monomials are field-wise.
+    let prod: Vec<u32> = a.iter().zip(b).map(|(x, y)| x + y).collect();
+    let fits = prod.iter().all(|&e| e <= r.max_exponent());
+    match r.mono_mul(ma, mb) {
+        Some(m) => {
+            prop_assert!(fits);
+            prop_assert_eq!(r.exps(m), prod);
+            prop_assert_eq!(r.mono_div(m, mb), Some(ma));
+        }
+        None => prop_assert!(!fits),
+    }
+    let divides = a.iter().zip(b).all(|(x, y)| y <= x);
+    prop_assert_eq!(r.mono_div(ma, mb).is_some(), divides);
+    Ok(())
+}
+
+/// `occurrence_counts` of the packed `exps` over the fields of `counted`.
+fn packed_counts<W: super::ring::Word>(
+    r: &Ring,
+    exps: &[Vec<u32>],
+    counted: &[usize],
+) -> Vec<usize> {
+    let packed: Vec<W> = exps.iter().map(|e| r.mono(e).unwrap()).collect();
+    r.occurrence_counts(packed.into_iter(), r.fields_mask::<W>(counted))
+}
+
+/// A ring of `n > NARROW_VARS` variables holding the variables of `narrow`
+/// in their order, each after `spread` variables of its own (`u0`, `u1`,
+/// …), the rest at the end: a polynomial of `narrow` moved into it keeps
+/// its monomial order, while every field moves to another place in the
+/// 512-bit word.
+fn wide_ring_around(narrow: &Ring, n: usize, spread: usize) -> Arc<Ring> {
+    let mut names = Vec::new();
+    let mut extra = 0;
+    for v in narrow.vars() {
+        for _ in 0..spread {
+            names.push(format!("u{extra}"));
+            extra += 1;
+        }
+        names.push(v.clone());
+    }
+    while names.len() < n {
+        names.push(format!("u{extra}"));
+        extra += 1;
+    }
+    let r = Ring::new(&names).unwrap();
+    assert!(r.is_wide());
+    r
+}
+
 proptest! {
     #![proptest_config(cfg(250))]
 
@@ -328,28 +394,27 @@ proptest! {
 
     #[test]
     fn packed_monomial_minimum_and_variable_count_are_fieldwise(
-        width_vars in 1usize..=17,
-        a in prop::collection::vec(0u32..=40, 17),
-        b in prop::collection::vec(0u32..=40, 17),
+        width_vars in 1usize..=MAX_VARS,
+        a in prop::collection::vec(0u32..=40, MAX_VARS),
+        b in prop::collection::vec(0u32..=40, MAX_VARS),
     ) {
-        // Any number of variables, so every field width (6 to 16 bits) and
-        // exponents up to each width's maximum.
+        // Any number of variables, so every field width (6 to 16 bits) of
+        // both words (u128 up to NARROW_VARS variables, the 512-bit word
+        // above) and exponents up to each width's maximum.
         let names: Vec<String> = (0..width_vars).map(|k| format!("x{k}")).collect();
         let r = Ring::new(&names).unwrap();
+        prop_assert_eq!(r.is_wide(), width_vars > NARROW_VARS);
         let top = r.max_exponent();
         let clip = |v: &[u32]| v[..width_vars].iter().map(|&e| e.min(top)).collect::<Vec<u32>>();
         let (a, b) = (clip(&a), clip(&b));
-        let (ma, mb) = (r.mono(&a).unwrap(), r.mono(&b).unwrap());
-        let min: Vec<u32> = a.iter().zip(&b).map(|(x, y)| *x.min(y)).collect();
-        prop_assert_eq!(r.mono_min(ma, mb), r.mono(&min).unwrap());
-        prop_assert_eq!(r.mono_nvars(ma) as usize, a.iter().filter(|&&e| e > 0).count());
+        by_word!(r, check_fieldwise(&r, &a, &b))?;
     }
 
     #[test]
     fn occurrence_counts_are_those_of_the_fields(
-        nvars in 1usize..=17,
-        monomials in prop::collection::vec(prop::collection::vec(prop::bool::weighted(0.95), 17), 0..300),
-        others in prop::collection::vec(0u32..=5, 17),
+        nvars in 1usize..=MAX_VARS,
+        monomials in prop::collection::vec(prop::collection::vec(prop::bool::weighted(0.95), MAX_VARS), 0..300),
+        others in prop::collection::vec(0u32..=5, MAX_VARS),
     ) {
         // 0/1 exponents in the counted variables, nearly all 1 so that a
         // field fills up (up to 300 monomials: past the spill of the
@@ -361,8 +426,7 @@ proptest! {
             .iter()
             .map(|e| (0..nvars).map(|k| if counted.contains(&k) { u32::from(e[k]) } else { others[k] }).collect())
             .collect();
-        let packed: Vec<_> = exps.iter().map(|e| r.mono(e).unwrap()).collect();
-        let counts = r.occurrence_counts(packed.into_iter(), r.fields_mask(&counted));
+        let counts = by_word!(r, packed_counts(&r, &exps, &counted));
         for &k in &counted {
             prop_assert_eq!(counts[k], exps.iter().filter(|e| e[k] == 1).count());
         }
@@ -426,8 +490,8 @@ proptest! {
     fn heap_product_matches_the_sum_of_all_term_products(x in poly_strategy(12), y in poly_strategy(12)) {
         let r = x.ring().clone();
         let mut all = Vec::new();
-        for (mx, cx) in &x.terms {
-            for (my, cy) in &y.terms {
+        for (mx, cx) in x.t::<u128>() {
+            for (my, cy) in y.t::<u128>() {
                 all.push((r.mono_mul(*mx, *my).unwrap(), rug::Integer::from(cx * cy)));
             }
         }
@@ -448,13 +512,66 @@ proptest! {
         let ring = x.ring().clone();
         let xy = x.try_mul(&y).unwrap();
         // A multiple of y is divided with the right quotient ...
-        let q = heap_quotient(&ring, &xy.terms, &y.terms, &IntegerCoefficients);
+        let q = heap_quotient(&ring, xy.t::<u128>(), y.t::<u128>(), &IntegerCoefficients);
         prop_assert_eq!(q.map(|t| Poly::from_int_terms(&ring, t, rug::Integer::from(1))), Some(x.clone()));
         // ... and any other dividend only when the quotient is exact.
         let other = xy.try_add(&r.primitive_part()).unwrap();
-        if let Some(t) = heap_quotient(&ring, &other.terms, &y.terms, &IntegerCoefficients) {
+        if let Some(t) = heap_quotient(&ring, other.t::<u128>(), y.t::<u128>(), &IntegerCoefficients) {
             let q = Poly::from_int_terms(&ring, t, rug::Integer::from(1));
             prop_assert_eq!(q.try_mul(&y).unwrap(), other);
+        }
+    }
+
+    #[test]
+    fn wide_rings_compute_what_narrow_rings_compute(
+        x in poly_strategy(8), y in nonzero(6), r in poly_strategy(3),
+        gx in small_poly_strategy(), gy in small_poly_strategy(), g in small_poly_strategy(),
+        n in (NARROW_VARS + 3)..=MAX_VARS, spread in 0usize..=3,
+        point in point_strategy(),
+    ) {
+        // Products, exact and inexact division, gcd with cofactors,
+        // squarefree factors, evaluation and printing of polynomials moved
+        // from the 5-variable ring (u128 monomials) into a ring of 20 to
+        // MAX_VARS variables (512-bit monomials): the wide path must give
+        // the narrow path's results, moved. Back in the narrow ring, they
+        // must be the narrow results exactly.
+        let narrow = x.ring().clone();
+        let wide = wide_ring_around(&narrow, n, spread);
+        let up = |p: &Poly| p.in_ring(&wide).unwrap();
+        let down = |p: &Poly| p.in_ring(&narrow).unwrap();
+        let (wx, wy) = (up(&x), up(&y));
+        let xy = x.try_mul(&y).unwrap();
+        let wxy = wx.try_mul(&wy).unwrap();
+        prop_assert_eq!(&wxy, &up(&xy));
+        prop_assert_eq!(down(&wxy), xy.clone());
+        prop_assert_eq!(wxy.to_string(), xy.to_string());
+        prop_assert_eq!(wx.try_add(&wy).unwrap(), up(&x.try_add(&y).unwrap()));
+        prop_assert_eq!(wxy.try_div_exact(&wy).unwrap(), wx.clone());
+        let other = xy.try_add(&r).unwrap();
+        prop_assert_eq!(
+            up(&other).try_div_exact(&wy).ok(),
+            other.try_div_exact(&y).ok().map(|q| up(&q))
+        );
+        let (xg, yg) = (gx.try_mul(&g).unwrap(), gy.try_mul(&g).unwrap());
+        let (wxg, wyg) = (up(&xg), up(&yg));
+        prop_assert_eq!(wxg.gcd(&wyg).unwrap(), up(&xg.gcd(&yg).unwrap()));
+        let (a, b, c) = xg.gcd_cofactors(&yg).unwrap();
+        let (wa, wb, wc) = wxg.gcd_cofactors(&wyg).unwrap();
+        prop_assert_eq!((wa, wb, wc), (up(&a), up(&b), up(&c)));
+        let (content, factors) = factor_multiplicities(&xg);
+        let (wcontent, wfactors) = factor_multiplicities(&wxg);
+        prop_assert_eq!(wcontent, content);
+        prop_assert_eq!(wfactors, factors.iter().map(|(f, e)| (up(f), *e)).collect::<Vec<_>>());
+        let mut wide_point = vec![Rational::from(0); wide.nvars()];
+        for (k, v) in narrow.vars().iter().enumerate() {
+            wide_point[wide.index_of(v).unwrap()] = point[k].clone();
+        }
+        prop_assert_eq!(wxy.eval_rational(&wide_point).unwrap(), xy.eval_rational(&point).unwrap());
+        let f = RationalFunction::new(&xg, &yg);
+        if let Ok(f) = f {
+            let wf = f.in_ring(&wide).unwrap();
+            prop_assert_eq!(wf.to_string(), f.to_string());
+            prop_assert_eq!(wf.in_ring(&narrow).unwrap(), f);
         }
     }
 
