@@ -349,6 +349,12 @@ impl Poly {
             .collect())
     }
 
+    /// The exponents of the leading term (graded lex), `None` for zero:
+    /// [`Poly::terms`]`[0].0` without converting every term.
+    pub fn leading_exponents(&self) -> Option<Vec<u32>> {
+        each_terms!(&self.terms, t => t.first().map(|(m, _)| self.ring.exps(*m)))
+    }
+
     /// The integer coefficient of term `i` (internal order), over `den`.
     pub(crate) fn coeff_int(&self, i: usize) -> &Integer {
         each_terms!(&self.terms, t => &t[i].1)

@@ -210,7 +210,8 @@ fn write_text(
                 let _ = writeln!(out, "  {sym}[{idx}] = {shown}");
             }
         }
-        if let Some(cf) = coefficient_summary(spec, g) {
+        let summary = coefficient_summary(spec, g);
+        if let Some(cf) = &summary {
             out.push_str(&cf.text);
             let _ = writeln!(
                 out,
@@ -263,6 +264,19 @@ fn write_text(
             "  size: {terms} terms, {ops} operations as printed; derived in {:.3} ms",
             g.elapsed.as_secs_f64() * 1e3
         );
+        if let Some(cf) = summary.as_ref().filter(|_| terms > LARGE_POLE_FORM_TERMS) {
+            let n = cf_len(g);
+            let _ = writeln!(
+                out,
+                "  note: the pole form is large ({terms} terms); for a model of this size the \
+                 coefficient form is the recommended route — a pole set with \
+                 `coefficients = [\"c0\", …, \"c{}\"]` and the same `arguments` keeps the gain \
+                 affine in the coefficients ({} operations above) and derives and generates \
+                 in a fraction of the time",
+                n.saturating_sub(1),
+                cf.ops
+            );
+        }
         if let Some(i) = spec.pole_sets.iter().position(|s| s.name == g.pole_set) {
             if let Some(why) = crate::place::instability_at_spec_values(spec, i) {
                 let _ = writeln!(out, "  WARNING: at the spec's values, {why}");
@@ -270,6 +284,18 @@ fn write_text(
         }
         write_conditioning(spec, g, out);
     }
+}
+
+/// Printed terms beyond which `derive` recommends the coefficient form over
+/// a symbolic-pole gain (docs/usage.md): the specs of the repository stay
+/// below 400, the flexible-spacecraft models go far beyond.
+const LARGE_POLE_FORM_TERMS: usize = 1000;
+
+/// The number of coefficients of a gain's coefficient form (n).
+fn cf_len(g: &DerivedGain) -> usize {
+    g.coefficient_form
+        .as_ref()
+        .map_or(0, |cf| cf.per_coefficient.len())
 }
 
 /// The conditioning of a derived observer gain at the spec's values

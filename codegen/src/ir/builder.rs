@@ -488,6 +488,7 @@ impl Builder {
         let Some(lead) = pt.first().map(|(e, _)| e.clone()) else {
             return Ok(Vec::new());
         };
+        let pt_len = pt.len();
         let at: BTreeMap<Vec<u32>, Rational> = pt.into_iter().collect();
         let mut out: Vec<(usize, Reduction)> = Vec::new();
         for id in 0..self.nodes.len() {
@@ -497,14 +498,22 @@ impl Builder {
             let Some(v) = self.value_of(id) else {
                 continue;
             };
-            if v.nterms() < 2 {
+            // The rest has |p| + |v| − 2c terms for c cancelled terms,
+            // c ≤ |p|: it can be two terms shorter than p only when
+            // |v| + 2 ≤ 2|p|.
+            if v.nterms() < 2 || v.nterms() + 2 > 2 * pt_len {
                 continue;
             }
-            let vt = v.terms();
-            let top = &vt[0].0;
+            // The leading monomial first: most nodes fail the divisibility
+            // test, and converting all their terms was most of `generate`
+            // on large models (the 3-mode flexible spacecraft).
+            let Some(top) = v.leading_exponents() else {
+                continue;
+            };
             if top.len() != lead.len() || top.iter().zip(&lead).any(|(a, b)| a > b) {
                 continue;
             }
+            let vt = v.terms();
             let m: Vec<u32> = lead.iter().zip(top).map(|(a, b)| a - b).collect();
             let shift = |e: &[u32]| -> Vec<u32> { e.iter().zip(&m).map(|(a, b)| a + b).collect() };
             let mut ratios: Vec<Rational> = Vec::new();
