@@ -270,9 +270,9 @@ fn write_text(
                 out,
                 "  note: the pole form is large ({terms} terms); for a model of this size the \
                  coefficient form is the recommended route — a pole set with \
-                 `coefficients = [\"c0\", …, \"c{}\"]` and the same `arguments` keeps the gain \
-                 affine in the coefficients ({} operations above) and derives and generates \
-                 in a fraction of the time",
+                 `coefficients = [\"c0\", …, \"c{}\"]` as `arguments` keeps the gain affine in \
+                 the coefficients, its terms not multiplied out over the poles (its printed form \
+                 above: {} operations)",
                 n.saturating_sub(1),
                 cf.ops
             );
