@@ -289,8 +289,8 @@ fn pieces(p: &Poly) -> Vec<Poly> {
     let ring = p.ring();
     let mut out = vec![p.clone()];
     let mc = p.monomial_content_exps();
-    for k in 0..ring.nvars() {
-        if mc[k] > 0 {
+    for (k, &e) in mc.iter().enumerate() {
+        if e > 0 {
             out.push(Poly::var_at(ring, k));
         }
     }

@@ -95,12 +95,12 @@ fn sum_w<W: Word>(p: &Poly, scale: &Rational, style: Style) -> String {
     let integral = p.den == 1 && *scale.denom() == 1;
     let mut q = Rational::new();
     let mut n = Integer::new();
-    for i in 0..p.nterms() {
+    for (i, (m, c)) in terms.iter().enumerate() {
         let (num, den): (&Integer, &Integer) = if integral {
-            n.assign(&terms[i].1 * scale.numer());
+            n.assign(c * scale.numer());
             (&n, scale.denom())
         } else {
-            q.assign(&terms[i].1);
+            q.assign(c);
             q /= &p.den;
             q *= scale;
             (q.numer(), q.denom())
@@ -113,7 +113,7 @@ fn sum_w<W: Word>(p: &Poly, scale: &Rational, style: Style) -> String {
             (_, false) => out.push_str(" + "),
         }
         let unit = *den == 1 && (*num == 1 || *num == -1);
-        if terms[i].0 == W::ZERO {
+        if *m == W::ZERO {
             write_magnitude(&mut out, num, den, style);
             continue;
         }
@@ -122,7 +122,7 @@ fn sum_w<W: Word>(p: &Poly, scale: &Rational, style: Style) -> String {
             write_magnitude(&mut out, num, den, style);
             out.push(if style == Style::Plain { '*' } else { ' ' });
         }
-        if !write_monomial(&mut out, &p.ring, terms[i].0, style) {
+        if !write_monomial(&mut out, &p.ring, *m, style) {
             out.truncate(mark);
             write_magnitude(&mut out, num, den, style);
         }
