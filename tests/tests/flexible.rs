@@ -17,6 +17,7 @@ use std::path::Path;
 use std::process::Command;
 use std::sync::Arc;
 
+#[allow(dead_code)]
 mod support;
 
 const MODELS: [&str; 2] = ["tests/data/flex2.toml", "tests/data/flex3.toml"];
@@ -111,7 +112,7 @@ fn at(ring: &Arc<Ring>, names: &[String], values: &[Rational], x: &RationalFunct
         .expect("defined at a physical point")
 }
 
-/// Exact determinant by fraction-free-free Gaussian elimination over Q.
+/// Exact determinant by Gaussian elimination over Q.
 fn det(mut m: Vec<Vec<Rational>>) -> Rational {
     let n = m.len();
     let mut d = Rational::from(1);
@@ -124,11 +125,12 @@ fn det(mut m: Vec<Vec<Rational>>) -> Rational {
             d = -d;
         }
         d *= &m[k][k];
-        for i in k + 1..n {
-            let f = Rational::from(&m[i][k] / &m[k][k]);
-            for j in k..n {
-                let t = Rational::from(&f * &m[k][j]);
-                m[i][j] -= t;
+        let (top, below) = m.split_at_mut(k + 1);
+        let pivot = &top[k];
+        for row in below.iter_mut() {
+            let f = Rational::from(&row[k] / &pivot[k]);
+            for (x, y) in row.iter_mut().zip(pivot).skip(k) {
+                *x -= Rational::from(&f * y);
             }
         }
     }
