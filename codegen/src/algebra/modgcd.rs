@@ -18,13 +18,11 @@
 
 use super::finite_field::{self as ff, primes_below, UPoly, Zp};
 use super::poly::{heap_quotient, DivisionCoefficients, Poly};
-use super::ring::{Ring, LEX_MASK};
+use super::ring::{by_word, Ring, Word};
 use super::splitmix::SplitMix64;
 use rug::Integer;
 use std::collections::BTreeMap;
 use std::sync::Arc;
-
-type Key = u128;
 
 /// What a core gcd returns for its two inputs `x, y`: the gcd and, when it
 /// found that one input divides the other, which one (0 for `x`) with the
@@ -35,11 +33,11 @@ pub(crate) type CoreGcd = (Poly, Option<(usize, Poly)>);
 // ---- sparse multivariate polynomials mod p --------------------------------
 
 /// Terms sorted by decreasing lexicographic key, nonzero coefficients.
-type MPoly = Vec<(Key, u64)>;
+type MPoly<K> = Vec<(K, u64)>;
 
-fn mp_sort(mut t: Vec<(Key, u64)>, f: Zp) -> MPoly {
+fn mp_sort<K: Word>(mut t: Vec<(K, u64)>, f: Zp) -> MPoly<K> {
     t.sort_unstable_by_key(|x| std::cmp::Reverse(x.0));
-    let mut out: MPoly = Vec::with_capacity(t.len());
+    let mut out: MPoly<K> = Vec::with_capacity(t.len());
     for (k, c) in t {
         match out.last_mut() {
             Some((lk, lc)) if *lk == k => *lc = f.add(*lc, c),
@@ -50,7 +48,7 @@ fn mp_sort(mut t: Vec<(Key, u64)>, f: Zp) -> MPoly {
     out
 }
 
-fn mp_monic(mut a: MPoly, f: Zp) -> MPoly {
+fn mp_monic<K: Word>(mut a: MPoly<K>, f: Zp) -> MPoly<K> {
     if let Some(&(_, l)) = a.first() {
         let inv = f.inv(l);
         for (_, c) in &mut a {
@@ -84,7 +82,7 @@ impl DivisionCoefficients for ModularCoefficients {
 }
 
 /// Whether `b` divides `a` modulo p (lexicographic division).
-fn mp_divides(ring: &Ring, a: &MPoly, b: &MPoly, f: Zp) -> bool {
+fn mp_divides<K: Word>(ring: &Ring, a: &MPoly<K>, b: &MPoly<K>, f: Zp) -> bool {
     let Some(&(_, lc)) = b.first() else {
         return false;
     };
@@ -93,10 +91,10 @@ fn mp_divides(ring: &Ring, a: &MPoly, b: &MPoly, f: Zp) -> bool {
 }
 
 /// Recursive view: key without variable `v` → dense polynomial in `v`.
-type Rec = BTreeMap<Key, UPoly>;
+type Rec<K> = BTreeMap<K, UPoly>;
 
-fn to_rec(ring: &Ring, a: &MPoly, v: usize) -> Rec {
-    let mut r: Rec = BTreeMap::new();
+fn to_rec<K: Word>(ring: &Ring, a: &MPoly<K>, v: usize) -> Rec<K> {
+    let mut r: Rec<K> = BTreeMap::new();
     for &(k, c) in a {
         let e = ring.exp(k, v) as usize;
         let u = r.entry(ring.key_clear(k, v)).or_default();
@@ -108,7 +106,7 @@ fn to_rec(ring: &Ring, a: &MPoly, v: usize) -> Rec {
     r
 }
 
-fn from_rec(ring: &Ring, r: &Rec, v: usize, f: Zp) -> MPoly {
+fn from_rec<K: Word>(ring: &Ring, r: &Rec<K>, v: usize, f: Zp) -> MPoly<K> {
     let mut t = Vec::new();
     for (k, u) in r {
         for (e, &c) in u.iter().enumerate() {
@@ -120,7 +118,7 @@ fn from_rec(ring: &Ring, r: &Rec, v: usize, f: Zp) -> MPoly {
     mp_sort(t, f)
 }
 
-fn rec_content(r: &Rec, f: Zp) -> UPoly {
+fn rec_content<K: Word>(r: &Rec<K>, f: Zp) -> UPoly {
     let mut g: UPoly = Vec::new();
     for u in r.values() {
         g = ff::gcd(f, &g, u);
@@ -131,7 +129,7 @@ fn rec_content(r: &Rec, f: Zp) -> UPoly {
     g
 }
 
-fn rec_div(r: &mut Rec, d: &[u64], f: Zp) {
+fn rec_div<K: Word>(r: &mut Rec<K>, d: &[u64], f: Zp) {
     if d.len() <= 1 {
         return;
     }
@@ -156,7 +154,7 @@ impl Ctx<'_> {
 
     /// Monic (lexicographic) gcd of `a` and `b` modulo p in the variables
     /// `vars`; `None` when the point budget ran out (the caller changes prime).
-    fn pgcd(&mut self, a: &MPoly, b: &MPoly, vars: &[usize]) -> Option<MPoly> {
+    fn pgcd<K: Word>(&mut self, a: &MPoly<K>, b: &MPoly<K>, vars: &[usize]) -> Option<MPoly<K>> {
         let f = self.f;
         if a.is_empty() {
             return Some(mp_monic(b.clone(), f));
@@ -166,15 +164,15 @@ impl Ctx<'_> {
         }
         let ring = self.ring;
         let Some((&v, rest)) = vars.split_last() else {
-            return Some(vec![(0, 1)]);
+            return Some(vec![(K::ZERO, 1)]);
         };
         let mut ra = to_rec(ring, a, v);
         let mut rb = to_rec(ring, b, v);
         if rest.is_empty() {
-            let ua = ra.remove(&0).unwrap_or_default();
-            let ub = rb.remove(&0).unwrap_or_default();
-            let mut r = Rec::new();
-            r.insert(0, ff::gcd(f, &ua, &ub));
+            let ua = ra.remove(&K::ZERO).unwrap_or_default();
+            let ub = rb.remove(&K::ZERO).unwrap_or_default();
+            let mut r = Rec::<K>::new();
+            r.insert(K::ZERO, ff::gcd(f, &ua, &ub));
             return Some(from_rec(ring, &r, v, f));
         }
         let ca = rec_content(&ra, f);
@@ -193,10 +191,10 @@ impl Ctx<'_> {
         let g = ff::gcd(f, &lca, &lcb);
         // The degree of a polynomial, 0 for the zero one.
         let deg = |u: &[u64]| ff::degree(u).unwrap_or(0);
-        let deg_in = |r: &Rec| r.values().map(|u| deg(u)).max().unwrap_or(0);
+        let deg_in = |r: &Rec<K>| r.values().map(|u| deg(u)).max().unwrap_or(0);
         let bound = deg_in(&ra).min(deg_in(&rb)).min(self.bounds[v] as usize) + deg(&g);
-        let mut h: Rec = BTreeMap::new();
-        let mut lm_h: Option<Key> = None;
+        let mut h: Rec<K> = BTreeMap::new();
+        let mut lm_h: Option<K> = None;
         let mut q: UPoly = vec![1];
         let mut tries = 0;
         while tries < 2 * bound + 20 {
@@ -206,8 +204,8 @@ impl Ctx<'_> {
             if ff::eval(f, &lca, alpha) == 0 || ff::eval(f, &lcb, alpha) == 0 {
                 continue;
             }
-            let eval = |r: &Rec| -> MPoly {
-                let mut t: MPoly = r
+            let eval = |r: &Rec<K>| -> MPoly<K> {
+                let mut t: MPoly<K> = r
                     .iter()
                     .map(|(k, u)| (*k, ff::eval(f, u, alpha)))
                     .filter(|(_, c)| *c != 0)
@@ -232,7 +230,7 @@ impl Ctx<'_> {
                 h = ce.iter().map(|&(k, c)| (k, vec![f.mul(c, ga)])).collect();
             } else {
                 let inv = f.inv(ff::eval(f, &q, alpha));
-                let mut target: BTreeMap<Key, u64> =
+                let mut target: BTreeMap<K, u64> =
                     ce.iter().map(|&(k, c)| (k, f.mul(c, ga))).collect();
                 for k in h.keys() {
                     target.entry(*k).or_insert(0);
@@ -262,8 +260,8 @@ impl Ctx<'_> {
                 rec_div(&mut cand, &cont, f);
                 let cm = from_rec(ring, &cand, v, f);
                 if mp_divides(ring, a, &cm, f) && mp_divides(ring, b, &cm, f) {
-                    let mut rc = Rec::new();
-                    rc.insert(0, c);
+                    let mut rc = Rec::<K>::new();
+                    rc.insert(K::ZERO, c);
                     let cpoly = from_rec(ring, &rc, v, f);
                     return Some(mp_monic(mp_mul(ring, &cm, &cpoly, f), f));
                 }
@@ -273,7 +271,7 @@ impl Ctx<'_> {
     }
 }
 
-fn mp_mul(ring: &Ring, a: &MPoly, b: &MPoly, f: Zp) -> MPoly {
+fn mp_mul<K: Word>(ring: &Ring, a: &MPoly<K>, b: &MPoly<K>, f: Zp) -> MPoly<K> {
     let mut t = Vec::with_capacity(a.len() * b.len());
     for &(ka, ca) in a {
         super::budget::work(b.len());
@@ -287,22 +285,24 @@ fn mp_mul(ring: &Ring, a: &MPoly, b: &MPoly, f: Zp) -> MPoly {
     mp_sort(t, f)
 }
 
-fn reduce(a: &Poly, f: Zp) -> MPoly {
+fn reduce<K: Word>(a: &Poly, f: Zp) -> MPoly<K> {
+    let lex = K::lex_mask();
     let t = a
-        .terms
+        .t::<K>()
         .iter()
-        .map(|(m, c)| (m & LEX_MASK, f.residue(c)))
+        .map(|(m, c)| (*m & lex, f.residue(c)))
         .filter(|(_, c)| *c != 0)
         .collect();
     mp_sort(t, f)
 }
 
 /// The lexicographically leading integer coefficient.
-fn lex_lc(a: &Poly) -> &Integer {
+fn lex_lc<K: Word>(a: &Poly) -> &Integer {
+    let lex = K::lex_mask();
     let (_, c) = a
-        .terms
+        .t::<K>()
         .iter()
-        .max_by_key(|(m, _)| m & LEX_MASK)
+        .max_by_key(|(m, _)| *m & lex)
         .expect("nonzero polynomial");
     c
 }
@@ -317,7 +317,7 @@ fn lex_lc(a: &Poly) -> &Integer {
 /// --json` on a 6-state system when every variable evaluated every term
 /// again. A point at which an input loses degree in `x_k` gives no bound for
 /// `x_k`; up to three points are tried, then the trivial bound stays.
-fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
+fn degree_bounds<K: Word>(a: &Poly, b: &Poly) -> Vec<u32> {
     let ring = &a.ring;
     let n = ring.nvars();
     let f = Zp::new((1u64 << 31) - 1);
@@ -327,7 +327,7 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
         bounds: &[],
         rng: SplitMix64(0x5eed),
     };
-    let (ar, br) = (reduce(a, f), reduce(b, f));
+    let (ar, br): (MPoly<K>, MPoly<K>) = (reduce(a, f), reduce(b, f));
     let degs = |x: &Poly| -> Vec<u32> { (0..n).map(|k| x.degree(k).unwrap_or(0)).collect() };
     let (dega, degb) = (degs(a), degs(b));
     let max_deg: Vec<usize> = dega
@@ -356,7 +356,7 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
             .map(|&k| table(f.inv(pt[k]), max_deg[k]))
             .collect();
         // Value of every term at the point.
-        let values = |x: &MPoly| -> Vec<u64> {
+        let values = |x: &MPoly<K>| -> Vec<u64> {
             x.iter()
                 .map(|&(key, c)| {
                     (0..n).fold(c, |v, j| f.mul(v, pows[j][ring.exp(key, j) as usize]))
@@ -364,7 +364,7 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
                 .collect()
         };
         let (va, vb) = (values(&ar), values(&br));
-        let image = |x: &MPoly, vals: &[u64], k: usize, inv: &[u64], top: usize| -> UPoly {
+        let image = |x: &MPoly<K>, vals: &[u64], k: usize, inv: &[u64], top: usize| -> UPoly {
             let mut u = vec![0u64; top + 1];
             for (&(key, _), &v) in x.iter().zip(vals) {
                 let e = ring.exp(key, k) as usize;
@@ -397,7 +397,7 @@ fn degree_bounds(a: &Poly, b: &Poly) -> Vec<u32> {
 /// (0 for `a`) comes back with the quotient of the other by it.
 pub(crate) fn modular_gcd(a: &Poly, b: &Poly) -> CoreGcd {
     let ring: &Arc<Ring> = &a.ring;
-    let bounds = degree_bounds(a, b);
+    let bounds = by_word!(ring, degree_bounds(a, b));
     if bounds.iter().all(|&d| d == 0) {
         // Degree 0 in every variable: the gcd is a constant, hence 1.
         return (Poly::one(ring), None);
@@ -405,18 +405,18 @@ pub(crate) fn modular_gcd(a: &Poly, b: &Poly) -> CoreGcd {
     if let Some(found) = divisor_gcd(a, b, &bounds) {
         return found;
     }
-    (brown_gcd(a, b, &bounds), None)
+    (by_word!(ring, brown_gcd(a, b, &bounds)), None)
 }
 
 /// The gcd as computed before the easy cases came in front of it: Brown's
 /// method for every input. The oracle the front end is tested against.
 #[cfg(test)]
 pub(crate) fn brown_gcd_oracle(a: &Poly, b: &Poly) -> Poly {
-    let bounds = degree_bounds(a, b);
+    let bounds = by_word!(a.ring, degree_bounds(a, b));
     if bounds.iter().all(|&d| d == 0) {
         return Poly::one(&a.ring);
     }
-    brown_gcd(a, b, &bounds)
+    by_word!(a.ring, brown_gcd(a, b, &bounds))
 }
 
 /// One input, when it divides the other and the degree bounds point to it,
@@ -443,7 +443,7 @@ fn divisor_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Option<CoreGcd> {
 }
 
 /// Brown's modular algorithm over Z, given the per-variable degree bounds.
-fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
+fn brown_gcd<K: Word>(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
     let ring: &Arc<Ring> = &a.ring;
     let mut vars: Vec<usize> = a.variables();
     for v in b.variables() {
@@ -452,11 +452,11 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
         }
     }
     vars.sort_unstable();
-    let (la, lb) = (lex_lc(a), lex_lc(b));
+    let (la, lb) = (lex_lc::<K>(a), lex_lc::<K>(b));
     let g = Integer::from(la.gcd_ref(lb));
     let mut modulus = Integer::from(1);
-    let mut h: BTreeMap<Key, Integer> = BTreeMap::new();
-    let mut lm_h: Option<Key> = None;
+    let mut h: BTreeMap<K, Integer> = BTreeMap::new();
+    let mut lm_h: Option<K> = None;
     let mut rng = SplitMix64(0x1234_5678);
     for p in primes_below(1 << 31) {
         super::budget::work(a.nterms() + b.nterms());
@@ -470,7 +470,7 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
             bounds,
             rng,
         };
-        let image = ctx.pgcd(&reduce(a, f), &reduce(b, f), &vars);
+        let image = ctx.pgcd::<K>(&reduce(a, f), &reduce(b, f), &vars);
         rng = ctx.rng;
         let Some(image) = image else { continue };
         let lm = image[0].0;
@@ -484,7 +484,7 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
         }
         lm_h = Some(lm);
         let gp = f.residue(&g);
-        let image: BTreeMap<Key, u64> = image.into_iter().map(|(k, c)| (k, f.mul(c, gp))).collect();
+        let image: BTreeMap<K, u64> = image.into_iter().map(|(k, c)| (k, f.mul(c, gp))).collect();
         let mut changed = modulus == 1;
         if modulus == 1 {
             h = image
@@ -497,7 +497,7 @@ fn brown_gcd(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
             let minv = f.inv(f.residue(&modulus));
             let new_mod = Integer::from(&modulus * p);
             let half = Integer::from(&new_mod >> 1);
-            let mut keys: Vec<Key> = h.keys().copied().collect();
+            let mut keys: Vec<K> = h.keys().copied().collect();
             keys.extend(image.keys().copied());
             keys.sort_unstable();
             keys.dedup();
