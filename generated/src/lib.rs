@@ -17,14 +17,18 @@ pub mod roll_yaw;
 /// Why a generated gain function refused its inputs.
 ///
 /// The numeric codes are the negative return values of the C functions in
-/// `generated/c/`, so Rust and C report failures identically.
+/// `generated/c/`, so Rust and C report failures identically; each unit's
+/// header lists its codes with the action the caller should take.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum GainError {
-    /// An input was NaN or infinite, or a gain entry overflowed to ±∞
-    /// (the formula's result is not representable at these inputs).
-    NonFinite,
-    /// Validity condition `index` (numbered from 0 in the function's
-    /// documentation) is too close to zero for the formula to hold.
+    /// An input was NaN or infinite.
+    NonFiniteInput,
+    /// Every input was finite, but a result (a gain entry or an updated
+    /// state) overflowed to ±∞: it is not representable at these inputs.
+    Overflow,
+    /// Validity condition `index` of the unit (numbered from 0 in its
+    /// header, the same number in every function that tests that factor)
+    /// is too close to zero for the formula to hold.
     Condition(u16),
     /// The running error bound computed with the result does not prove
     /// the accuracy the function's documentation states (the inputs are
@@ -37,14 +41,15 @@ pub enum GainError {
 }
 
 impl GainError {
-    /// The C return code: −1 for non-finite input, −(2 + index) for a
-    /// condition (index ≤ 32764), −32767 for an unproved accuracy, −32768
-    /// for an input outside a fast path's box — every code fits a 16-bit
-    /// `int`.
+    /// The C return code: −1 for a non-finite input, −2 for an overflowed
+    /// result, −(3 + index) for a condition (index ≤ 32763), −32767 for an
+    /// unproved accuracy, −32768 for an input outside a fast path's box —
+    /// every code fits a 16-bit `int`.
     pub const fn code(self) -> i32 {
         match self {
-            GainError::NonFinite => -1,
-            GainError::Condition(i) => -2 - i as i32,
+            GainError::NonFiniteInput => -1,
+            GainError::Overflow => -2,
+            GainError::Condition(i) => -3 - i as i32,
             GainError::Inaccurate => -32767,
             GainError::OutsideEnvelope => -32768,
         }
@@ -53,10 +58,11 @@ impl GainError {
     /// The error for a C return code, if it is one.
     pub const fn from_code(code: i32) -> Option<GainError> {
         match code {
-            -1 => Some(GainError::NonFinite),
+            -1 => Some(GainError::NonFiniteInput),
+            -2 => Some(GainError::Overflow),
             -32767 => Some(GainError::Inaccurate),
             -32768 => Some(GainError::OutsideEnvelope),
-            c if c <= -2 && c >= -2 - 32764 => Some(GainError::Condition((-2 - c) as u16)),
+            c if c <= -3 && c >= -3 - 32763 => Some(GainError::Condition((-3 - c) as u16)),
             _ => None,
         }
     }
@@ -65,9 +71,8 @@ impl GainError {
 impl core::fmt::Display for GainError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
-            GainError::NonFinite => {
-                f.write_str("an input is NaN or infinite, or the gain overflowed")
-            }
+            GainError::NonFiniteInput => f.write_str("an input is NaN or infinite"),
+            GainError::Overflow => f.write_str("a result overflowed at finite inputs"),
             GainError::Condition(i) => write!(f, "validity condition {i} is too close to zero"),
             GainError::Inaccurate => {
                 f.write_str("the error bound does not prove the stated accuracy")
@@ -89,9 +94,10 @@ mod tests {
 
     #[test]
     fn codes_are_negative_distinct_and_invertible() {
-        let mut seen = [0i32; 65];
+        let mut seen = [0i32; 66];
         let errors = [
-            GainError::NonFinite,
+            GainError::NonFiniteInput,
+            GainError::Overflow,
             GainError::Inaccurate,
             GainError::OutsideEnvelope,
         ]
@@ -109,7 +115,7 @@ mod tests {
         // every code fits a 16-bit int.
         assert_eq!(
             GainError::from_code(-32766),
-            Some(GainError::Condition(32764))
+            Some(GainError::Condition(32763))
         );
         assert_eq!(GainError::from_code(-32767), Some(GainError::Inaccurate));
         assert_eq!(

@@ -81,10 +81,13 @@ impl ExpandError {
 /// Expands a validated spec: derivation, IR, the Rust emitter, and the
 /// wrapping described in the module documentation.
 pub fn expand_spec(spec: &Spec, options: &Options) -> Result<TokenStream2, ExpandError> {
-    let gains = (0..spec.pole_sets.len())
+    let gains = (spec.selected_pole_sets().into_iter())
         .map(|i| derive(spec, i).map_err(|e| derive_error(spec, &e)))
         .collect::<Result<Vec<_>, _>>()?;
-    let unit = emit::unit(spec, &gains).map_err(|e| ExpandError::whole(e.to_string()))?;
+    let unit = emit::unit(spec, &gains).map_err(|e| ExpandError {
+        key: e.key().map(str::to_string),
+        message: e.to_string(),
+    })?;
     let text = emit::rust::module(&unit).map_err(|e| ExpandError::whole(e.to_string()))?;
     let parsed = syn::parse_file(&text).map_err(|e| {
         ExpandError::whole(format!("internal: the emitted module does not parse: {e}"))
@@ -225,6 +228,38 @@ mod tests {
         assert!(text.contains("pub use :: polesynth_generated :: GainError as GainError ;"));
         assert!(!text.contains("enum GainError"));
         assert!(!text.contains("crate :: GainError"));
+    }
+
+    /// The `pub fn` names of an expansion.
+    fn functions(tokens: TokenStream2) -> Vec<String> {
+        let file: syn::File = syn::parse2(tokens).unwrap();
+        let mut names = Vec::new();
+        for item in &file.items {
+            if let syn::Item::Mod(m) = item {
+                for i in &m.content.as_ref().unwrap().1 {
+                    if let syn::Item::Fn(f) = i {
+                        if matches!(f.vis, syn::Visibility::Public(_)) {
+                            names.push(f.sig.ident.to_string());
+                        }
+                    }
+                }
+            }
+        }
+        names
+    }
+
+    #[test]
+    fn the_emit_selection_applies_to_the_expansion() {
+        // One pole set, f32 only, the fast path only: nothing else.
+        let tokens =
+            expand_spec_file(&workspace(), "tests/data/roll_yaw_m4.toml", &Options::default())
+                .unwrap();
+        assert_eq!(functions(tokens), ["smooth_envelope_f32"]);
+        // The default is every function (26 for roll/yaw).
+        let all = functions(
+            expand_spec_file(&workspace(), "specs/roll_yaw.toml", &Options::default()).unwrap(),
+        );
+        assert_eq!(all.len(), 26, "{all:?}");
     }
 
     #[test]

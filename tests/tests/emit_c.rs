@@ -292,8 +292,20 @@ fn c_matches_exact_formulas_and_rust_bit_for_bit() {
 fn guards_return_their_codes_and_leave_the_output_untouched() {
     let cs = cases();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut unit_codes = std::collections::BTreeMap::new();
     for (k, case) in cs.iter().enumerate() {
         let (_, g) = derived(case);
+        // The unit-wide code of each condition factor (the same number in
+        // every function of the unit that tests it).
+        let codes = unit_codes
+            .entry(case.spec)
+            .or_insert_with(|| support::condition_codes(case.spec))
+            .clone();
+        let program = polesynth::derive::lowering::program(&derived(case).0, &g).unwrap();
+        let code_of = |ci: usize| {
+            let text = &program.guards[ci].text;
+            codes.iter().find(|(f, _)| f == text).unwrap().1
+        };
         let base = plausible(case, &mut rng);
         let mut calls: Vec<(usize, Vec<f64>, i32)> = Vec::new();
         // Non-finite inputs, each argument in turn.
@@ -346,7 +358,7 @@ fn guards_return_their_codes_and_leave_the_output_untouched() {
                     .unwrap()
                     == 0
             });
-            calls.push((k, x, -2 - first.unwrap_or(ci) as i32));
+            calls.push((k, x, code_of(first.unwrap_or(ci))));
         }
         let plain: Vec<(usize, Vec<u64>)> = calls
             .iter()

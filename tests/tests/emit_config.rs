@@ -133,7 +133,7 @@ fn prefix_and_type_names_rename_without_changing_arithmetic() {
     let h = emit::c::header(&unit);
     assert!(h.contains("typedef double float64_t;") && h.contains("typedef float float32_t;"));
     assert!(h.contains("int gnc_roll_deadbeat(float64_t Jx"));
-    assert!(h.contains("#define GNC_ROLL_DEADBEAT_CONDITION_4 (-6)"));
+    assert!(h.contains("#define GNC_ROLL_CONDITION_4 (-7)"));
     std::fs::write(d.join("main.c"), harness("gnc_roll", "ry.h", "float64_t")).unwrap();
     gcc(&d, "c99", &[], &["main.c", "ry.c"], "main");
     assert_eq!(run(&d, "main"), want);

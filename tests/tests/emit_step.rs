@@ -404,8 +404,10 @@ fn guards_return_their_codes_and_leave_the_state_untouched() {
             want.push(-1);
         }
     }
-    // A divides by Jx and by Jy (conditions in the header's order).
+    // A divides by Jx and by Jy (conditions in the header's order), each
+    // returning its unit-wide code.
     let s = program(&spec("roll_yaw"));
+    let codes = support::condition_codes("roll_yaw");
     for g in &s.program.guards {
         let mut v = base.clone();
         let at = s
@@ -416,15 +418,16 @@ fn guards_return_their_codes_and_leave_the_state_untouched() {
             .unwrap();
         v[at] = 0.0;
         calls.push((0u8, v));
-        want.push(-2 - g.index as i32);
+        want.push(codes.iter().find(|(f, _)| *f == g.text).unwrap().1);
     }
-    // An overflowing update (state and gain near the largest double).
+    // An overflowing update (state and gain near the largest double): the
+    // overflow code, distinct from a non-finite input's.
     let mut v = base.clone();
     v[5] = 1e300;
     v[9] = 1e300;
     v[13] = -1e300;
     calls.push((0u8, v));
-    want.push(-1);
+    want.push(-2);
     // Pitch: a non-finite torque is a non-finite input like any other.
     let pitch_base = plausible(1, &mut rng);
     for bad in [f64::NAN, f64::INFINITY] {

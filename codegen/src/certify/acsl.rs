@@ -206,17 +206,23 @@ pub fn envelope_file(spec: &Spec, unit: &Unit) -> Option<String> {
         let n = f.program.rows * f.program.cols;
         // The general function and, where it exists, its fast path over
         // the envelope (the same contract: the box and a valid gain).
-        let variants: &[&str] = if f.has_fast_path() {
-            &["", "_envelope"]
-        } else {
-            &[""]
-        };
-        for (variant, (suffix, interval)) in variants.iter().flat_map(|v| {
-            [
-                (*v, ("", "Frama_C_double_interval")),
-                (*v, ("_f32", "Frama_C_float_interval")),
-            ]
-        }) {
+        // Only what the unit writes ([emit] selection).
+        let variants: Vec<&str> = [(unit.general, ""), (f.has_fast_path(), "_envelope")]
+            .into_iter()
+            .filter_map(|(on, v)| on.then_some(v))
+            .collect();
+        let formats: Vec<(&str, &str)> = unit
+            .precisions
+            .iter()
+            .map(|ty| match ty {
+                crate::emit::Float::F64 => ("", "Frama_C_double_interval"),
+                crate::emit::Float::F32 => ("_f32", "Frama_C_float_interval"),
+            })
+            .collect();
+        for (variant, (suffix, interval)) in variants
+            .iter()
+            .flat_map(|v| formats.iter().map(move |f| (*v, *f)))
+        {
             let func = format!("{prefix}_{}{variant}{suffix}", f.pole_set);
             let ty_name = if suffix.is_empty() {
                 unit.options.float64.clone().unwrap_or("double".into())
@@ -267,7 +273,7 @@ pub fn envelope_file(spec: &Spec, unit: &Unit) -> Option<String> {
                 .collect();
             // The gain starts at 0 so that it is initialised whatever the
             // call returns; the update then runs with it (and with 0).
-            let update = if variant.is_empty() {
+            let update = if variant == variants[0] {
                 step_call(unit, f, &bx, suffix, &ty_name, interval, &mut s)
             } else {
                 String::new()

@@ -75,14 +75,14 @@ pub fn acsl_file(spec: &Spec, unit: &emit::Unit, dir: &Path) -> Option<Output> {
 /// per-sub-box scripts `<name>_entry<i>_box<k>.g`
 /// ([`crate::certify::gappa::sub_box_scripts`]).
 pub fn gappa_scripts(spec: &Spec, unit: &emit::Unit, dir: &Path) -> Vec<Output> {
-    use crate::certify::{gappa, Format};
+    use crate::certify::gappa;
     let mut out = Vec::new();
     for f in &unit.functions {
         let (Some(c), Some(bx)) = (&f.certificate, spec.envelope.box_of(&f.program.arguments))
         else {
             continue;
         };
-        for (fmt, b) in [(Format::Binary64, &c.f64), (Format::Binary32, &c.f32)] {
+        for (fmt, b) in unit.precisions.iter().map(|ty| formats(*ty, c)) {
             let name = format!("{}_{}_{}", unit.c_prefix(), f.pole_set, fmt.name());
             if let Some(text) = gappa::script(&name, &f.program, &bx, fmt, b) {
                 out.push(Output {
@@ -101,16 +101,27 @@ pub fn gappa_scripts(spec: &Spec, unit: &emit::Unit, dir: &Path) -> Vec<Output> 
     out
 }
 
+/// The certificate format of a written precision and its bound.
+fn formats(
+    ty: emit::Float,
+    c: &crate::certify::Certificate,
+) -> (crate::certify::Format, &crate::certify::Bound) {
+    match ty {
+        emit::Float::F64 => (crate::certify::Format::Binary64, &c.f64),
+        emit::Float::F32 => (crate::certify::Format::Binary32, &c.f32),
+    }
+}
+
 /// The FPCore benchmarks of a unit's certified functions, under `dir`.
 pub fn fpcore_files(spec: &Spec, unit: &emit::Unit, dir: &Path) -> Vec<Output> {
-    use crate::certify::{fpcore, Format};
+    use crate::certify::fpcore;
     let mut out = Vec::new();
     for f in &unit.functions {
         let (Some(c), Some(bx)) = (&f.certificate, spec.envelope.box_of(&f.program.arguments))
         else {
             continue;
         };
-        for (fmt, b) in [(Format::Binary64, &c.f64), (Format::Binary32, &c.f32)] {
+        for (fmt, b) in unit.precisions.iter().map(|ty| formats(*ty, c)) {
             let name = format!("{}_{}_{}", unit.c_prefix(), f.pole_set, fmt.name());
             out.push(Output {
                 path: dir.join(format!("{name}.fpcore")),
@@ -140,7 +151,8 @@ fn render_within(
 ) -> Result<Vec<Output>, CliError> {
     let over = |e: Exceeded| CliError::job(format!("{}: {e}", spec.path.display()));
     // Flight code for poles that do not decay is refused unless asked for.
-    for (i, set) in spec.pole_sets.iter().enumerate() {
+    for i in spec.selected_pole_sets() {
+        let set = &spec.pole_sets[i];
         if set.allow_unstable {
             continue;
         }
@@ -155,9 +167,9 @@ fn render_within(
         }
     }
     let gains = spec
-        .pole_sets
-        .iter()
-        .enumerate()
+        .selected_pole_sets()
+        .into_iter()
+        .map(|i| (i, &spec.pole_sets[i]))
         .map(|(i, set)| {
             if let Some(p) = progress {
                 p.start(&format!("{}/{}", spec.name, set.name));
@@ -181,7 +193,7 @@ fn render_within(
     let unit = budget
         .run(|| emit::unit(spec, &gains))
         .map_err(over)?
-        .map_err(|e| CliError::job(format!("{}: {e}", spec.path.display())))?;
+        .map_err(|e| super::emit_error(spec, e))?;
     budget.check().map_err(over)?;
     let job = |e: String| CliError::job(format!("{}: {e}", spec.path.display()));
     let scripts = extras
@@ -229,7 +241,7 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
         .iter()
         .map(|p| Spec::load(p))
         .collect::<Result<Vec<_>, _>>()?;
-    let progress = Progress::new(loaded.iter().map(|s| s.pole_sets.len()).sum());
+    let progress = Progress::new(loaded.iter().map(|s| s.selected_pole_sets().len()).sum());
     let mut outputs = Vec::new();
     let mut names: Vec<String> = Vec::new();
     for (path, spec) in specs.iter().zip(&loaded) {

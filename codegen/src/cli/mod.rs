@@ -276,3 +276,15 @@ pub fn parse_assignments(args: &[String]) -> Result<Vec<(String, String)>, CliEr
         })
         .collect()
 }
+
+/// An emission error as a CLI error: an `[emit]` selection or a name the
+/// spec gives that cannot be honoured is bad input at its key (exit 2,
+/// `FILE:LINE: key `…`: …`); anything else is a failed job (exit 1).
+pub(crate) fn emit_error(spec: &crate::spec::Spec, e: crate::emit::EmitError) -> CliError {
+    let file = spec.path.display();
+    match e.key().map(|k| (k, spec.line_of(k))) {
+        Some((_, Some(line))) => CliError::input(format!("{file}:{line}: {e}")),
+        Some((_, None)) => CliError::input(format!("{file}: {e}")),
+        None => CliError::job(format!("{file}: {e}")),
+    }
+}

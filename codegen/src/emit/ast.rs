@@ -61,6 +61,11 @@ pub struct Literal {
     /// floating literal (`4.0`, `1e-5`), without a type suffix.
     pub magnitude: String,
     pub negative: bool,
+    /// The exact constant `|q|` the literal rounds, when the literal is not
+    /// a short exact decimal (more than 12 significant characters, or not
+    /// equal to the constant): what a reviewer checks against `derive`,
+    /// printed beside it (`4/3`, `2^-53`).
+    pub exact: Option<String>,
 }
 
 impl Literal {
@@ -69,10 +74,38 @@ impl Literal {
     pub fn new(q: &Rational, ty: Float) -> Result<Literal, AstError> {
         let magnitude = literal(&q.clone().abs(), ty)
             .ok_or_else(|| AstError(format!("constant {q} overflows")))?;
+        let abs = q.clone().abs();
+        let exact = (!short_exact(&magnitude, &abs)).then(|| exact_text(&abs));
         Ok(Literal {
             magnitude,
             negative: *q < 0,
+            exact,
         })
+    }
+}
+
+/// Whether `text` (a decimal literal) is short (at most 12 characters)
+/// and exactly `q`.
+fn short_exact(text: &str, q: &Rational) -> bool {
+    text.len() <= 12 && crate::linalg::scalar::exact_decimal(q) == text.trim_end_matches(".0")
+        || text.len() <= 12 && format!("{}.0", crate::linalg::scalar::exact_decimal(q)) == text
+}
+
+/// The exact value of a positive constant: `2^k` for a power of two, the
+/// exact decimal when it has at most 20 characters, else `p/q`.
+pub fn exact_text(q: &Rational) -> String {
+    let (n, d) = (q.numer(), q.denom());
+    if *n == 1 && d.is_power_of_two() && *d > 1 {
+        return format!("2^-{}", d.significant_bits() - 1);
+    }
+    if *d == 1 && n.is_power_of_two() && n.significant_bits() > 20 {
+        return format!("2^{}", n.significant_bits() - 1);
+    }
+    let dec = crate::linalg::scalar::exact_decimal(q);
+    if dec.len() <= 20 && !dec.contains('/') {
+        dec
+    } else {
+        format!("{n}/{d}")
     }
 }
 
@@ -162,6 +195,11 @@ pub enum Check {
 }
 
 impl Check {
+    /// The values the check reads, in order.
+    pub fn reads(&self) -> Vec<&Value> {
+        self.values()
+    }
+
     fn values(&self) -> Vec<&Value> {
         match self {
             Check::Finite(v) => vec![v],
@@ -181,9 +219,12 @@ impl Check {
 /// [`Stmt::ReturnOk`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Code {
-    /// −1: an input is NaN or infinite, or an output overflowed.
+    /// −1: an input is NaN or infinite.
     NonFinite,
-    /// −(2 + i): condition factor `i` is too close to zero.
+    /// −2: every input is finite, but an output is not (it overflowed).
+    Overflow,
+    /// Condition factor `i` of the function is too close to zero (the
+    /// unit's code table, [`super::codes`], numbers it for the unit).
     Condition(usize),
     /// [`INACCURATE`]: the error bound does not prove the stated accuracy.
     Inaccurate,
@@ -193,12 +234,12 @@ pub enum Code {
 }
 
 /// The return code "accuracy not guaranteed": the same in every unit and
-/// outside the range −(2 + i) of the condition codes (at most 32765
-/// conditions per function, so that every code fits a 16-bit `int`).
+/// outside the range −(3 + k) of the condition codes (at most 32764
+/// conditions per unit, so that every code fits a 16-bit `int`).
 pub const INACCURATE: i32 = -32767;
 
 /// The largest number of condition factors a function may have.
-pub const MAX_CONDITIONS: usize = 32765;
+pub const MAX_CONDITIONS: usize = 32764;
 
 /// The return code "an input is outside the certified box" of the fast
 /// paths over the envelope ([`envelope`]): the one 16-bit code left below
@@ -1232,7 +1273,7 @@ pub fn lower(
         .collect::<Result<_, _>>()?;
     if !computed.is_empty() {
         let f = em.flag(computed, None);
-        tests.push((f, Code::NonFinite));
+        tests.push((f, Code::Overflow));
     }
 
     // The accuracy test (docs/accuracy.md, section 3).
@@ -1479,10 +1520,20 @@ mod tests {
             l,
             Literal {
                 magnitude: "4.5".to_string(),
-                negative: true
+                negative: true,
+                exact: None,
             }
         );
         assert!(Literal::new(&(Rational::from(1) << 200u32), Float::F32).is_err());
+        // Not short and exact: the exact value rides along.
+        let third = Literal::new(&Rational::from((4, 3)), Float::F64).unwrap();
+        assert_eq!(third.exact.as_deref(), Some("4/3"));
+        let tiny = Literal::new(&Rational::from((1, rug::Integer::from(1) << 53u32)), Float::F64)
+            .unwrap();
+        assert_eq!(tiny.exact.as_deref(), Some("2^-53"));
+        let tenth = Literal::new(&Rational::from((1, 10)), Float::F32).unwrap();
+        // 1/10 reads exactly as its literal 0.1 (rounded to nearest).
+        assert_eq!(tenth.exact, None);
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //! calling `isfinite`, and `|x|` is a compare-and-negate helper.
 
 use super::ast::{
-    Check, Code, Expr, FunctionAst, InputRole, Kind, Lowered, Stmt, Term, Value, INACCURATE,
+    Check, Code, Expr, FunctionAst, InputRole, Kind, Lowered, Stmt, Term, Value,
     OUTSIDE_ENVELOPE,
 };
 use super::{envelope_doc, function_doc, provenance, step_doc, Float, Function, Unit};
@@ -74,6 +74,42 @@ fn trailing_comment(note: &Option<String>) -> String {
         .unwrap_or_default()
 }
 
+/// The exact values of the literals `values` reads that are not short
+/// exact decimals (`4/3`, `2^-53`; `lit = exact` when a line has several),
+/// joined with the statement's own note.
+fn note_with_exact(note: &Option<String>, values: &[&Value]) -> Option<String> {
+    let exact: Vec<(String, String)> = values
+        .iter()
+        .filter_map(|v| match v {
+            Value::Const(l) => l.exact.clone().map(|e| (l.magnitude.clone(), e)),
+            _ => None,
+        })
+        .fold(Vec::new(), |mut acc, x| {
+            if !acc.contains(&x) {
+                acc.push(x);
+            }
+            acc
+        });
+    let text = match exact.len() {
+        0 => None,
+        1 if values.iter().filter(|v| matches!(v, Value::Const(_))).count() == 1 => {
+            Some(exact[0].1.clone())
+        }
+        _ => Some(
+            exact
+                .iter()
+                .map(|(l, e)| format!("{l} = {e}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+        ),
+    };
+    match (note, text) {
+        (None, t) => t,
+        (Some(n), None) => Some(n.clone()),
+        (Some(n), Some(t)) => Some(format!("{t}; {n}")),
+    }
+}
+
 fn comment_block(lines: &[String]) -> String {
     let mut out = String::from("/*\n");
     for l in lines {
@@ -135,52 +171,33 @@ pub fn header(unit: &Unit) -> String {
     out.push_str(&format!("#ifndef {guard}\n#define {guard}\n\n"));
     out.push_str(&types_block(unit));
     out.push_str("#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n");
-    let u = upper(unit.c_prefix());
-    out.push_str("/* Return codes shared by every function of this unit. */\n");
-    out.push_str(&format!("#define {u}_OK 0\n"));
-    out.push_str(&format!(
-        "#define {u}_NONFINITE (-1) /* an input is NaN or infinite, or the gain overflowed */\n"
-    ));
-    out.push_str(&format!(
-        "#define {u}_INACCURATE ({INACCURATE}) /* the error bound does not prove the stated accuracy */\n"
-    ));
-    if unit.has_fast_paths() {
-        // -32768 written so that its type is int also with a 16-bit int.
-        out.push_str(&format!(
-            "#define {u}_OUTSIDE_ENVELOPE ({} - 1) /* a fast path's input is outside the certified box, or NaN */\n",
-            OUTSIDE_ENVELOPE + 1
-        ));
-    }
+    out.push_str(&code_macros(unit));
     out.push('\n');
     for f in &unit.functions {
         let m = macro_prefix(unit, f);
         let p = &f.program;
-        out.push_str(&comment_block(&function_doc(unit, f)));
+        if unit.general {
+            out.push_str(&comment_block(&function_doc(unit, f)));
+        }
         out.push_str(&format!(
             "#define {m}_ROWS {}\n#define {m}_COLS {}\n",
             p.rows, p.cols
         ));
-        for g in &p.guards {
-            out.push_str(&format!(
-                "#define {m}_CONDITION_{} ({}) /* {} */\n",
-                g.index,
-                -2 - g.index as i64,
-                g.text
-            ));
-        }
-        if !unit.options.header_only {
-            for ty in [Float::F64, Float::F32] {
-                out.push_str(&format!(
-                    "{};\n",
-                    signature(unit, f, f.ast.get(ty), Variant::General)
-                ));
+        if unit.general {
+            if !unit.options.header_only {
+                for &ty in &unit.precisions {
+                    out.push_str(&format!(
+                        "{};\n",
+                        signature(unit, f, f.ast.get(ty), Variant::General)
+                    ));
+                }
             }
         }
         out.push('\n');
         if let Some(fast) = &f.envelope {
             out.push_str(&comment_block(&envelope_doc(unit, f)));
             if !unit.options.header_only {
-                for ty in [Float::F64, Float::F32] {
+                for &ty in &unit.precisions {
                     out.push_str(&format!(
                         "{};\n",
                         signature(unit, f, fast.ast.get(ty), Variant::Envelope)
@@ -198,6 +215,31 @@ pub fn header(unit: &Unit) -> String {
     }
     out.push_str("#ifdef __cplusplus\n}\n#endif\n\n");
     out.push_str(&format!("#endif /* {guard} */\n"));
+    out
+}
+
+/// The unit's return codes as macros: `<PREFIX>_OK` and one macro per
+/// entry of the unit's table, its condition in a comment (the caller's
+/// action per code is in the file's head comment).
+fn code_macros(unit: &Unit) -> String {
+    let u = upper(unit.c_prefix());
+    let mut out = String::from(
+        "/* Return codes: one per condition for the whole unit, the same number in every\n * function that tests it (the caller's action for each: see the top of this file). */\n",
+    );
+    out.push_str(&format!("#define {u}_OK 0\n"));
+    for e in &unit.codes.entries {
+        let value = if e.value == OUTSIDE_ENVELOPE {
+            // -32768 written so that its type is int also with a 16-bit int.
+            format!("({} - 1)", OUTSIDE_ENVELOPE + 1)
+        } else {
+            format!("({})", e.value)
+        };
+        out.push_str(&format!(
+            "#define {u}_{} {value} /* {} */\n",
+            e.name,
+            e.meaning.replace("*/", "* /")
+        ));
+    }
     out
 }
 
@@ -223,7 +265,8 @@ fn value(names: &[String], temps: &[String], v: &Value, ty: Float) -> String {
 struct Shape {
     signature: String,
     names: Vec<String>,
-    condition_macro: String,
+    /// The factor of each condition index (for the unit's code table).
+    factors: Vec<String>,
     targets: Vec<String>,
 }
 
@@ -265,13 +308,26 @@ fn body(unit: &Unit, ast: &FunctionAst, shape: &Shape) -> String {
             out.push_str(&format!("    int {};\n", chunk.join(", ")));
         }
     }
-    let code = |c: &Code| match c {
-        Code::NonFinite => format!("{u}_NONFINITE"),
-        Code::Condition(i) => format!("{}_{i}", shape.condition_macro),
-        Code::Inaccurate => format!("{u}_INACCURATE"),
-        Code::OutsideEnvelope => format!("{u}_OUTSIDE_ENVELOPE"),
+    let code = |c: &Code| {
+        let e = unit
+            .codes
+            .lookup(c, &shape.factors)
+            .expect("checked: the unit's table has every written code");
+        format!("{u}_{}", e.name)
     };
+    // C99 declares each temporary where it is computed; a declaration
+    // after the box test's branch opens a block, so that every block
+    // starts with its declarations (`-Wdeclaration-after-statement`, C90
+    // 6.6.2) and the temporaries stay `const`.
+    let mut branched = false;
+    let mut nested = false;
+    let mut ind = "    ";
     for s in &ast.body {
+        if !c89(unit) && branched && !nested && matches!(s, Stmt::Let { .. } | Stmt::Flag { .. }) {
+            out.push_str("    {\n");
+            nested = true;
+            ind = "        ";
+        }
         match s {
             Stmt::Let { temp, expr, note } => {
                 let rhs = match expr {
@@ -297,13 +353,13 @@ fn body(unit: &Unit, ast: &FunctionAst, shape: &Shape) -> String {
                     ),
                 };
                 let t = &ast.temps[*temp];
-                let note = trailing_comment(note);
+                let note = trailing_comment(&note_with_exact(note, &expr.operands()));
                 if c89(unit) {
                     // Declared at the top of the function.
-                    out.push_str(&format!("    {t} = {rhs};{note}\n"));
+                    out.push_str(&format!("{ind}{t} = {rhs};{note}\n"));
                 } else {
                     out.push_str(&format!(
-                        "    const {} {t} = {rhs};{note}\n",
+                        "{ind}const {} {t} = {rhs};{note}\n",
                         ctype(unit, ty)
                     ));
                 }
@@ -327,7 +383,8 @@ fn body(unit: &Unit, ast: &FunctionAst, shape: &Shape) -> String {
                         }
                     })
                     .collect();
-                let note = trailing_comment(note);
+                let reads: Vec<&Value> = checks.iter().flat_map(|c| c.reads()).collect();
+                let note = trailing_comment(&note_with_exact(note, &reads));
                 let f = &ast.flags[*flag];
                 // `_Bool` in the C99 source; `int` where the definitions may
                 // meet C89 or a C++ includer (C89, header-only mode).
@@ -338,26 +395,30 @@ fn body(unit: &Unit, ast: &FunctionAst, shape: &Shape) -> String {
                 } else {
                     "const _Bool ".to_string()
                 };
-                out.push_str(&format!("    {decl}{f} = {};{note}\n", holds.join(" & ")));
+                out.push_str(&format!("{ind}{decl}{f} = {};{note}\n", holds.join(" & ")));
             }
             Stmt::Branch { tests } => {
+                branched = true;
                 let all: Vec<&str> = tests.iter().map(|(f, _)| ast.flags[*f].as_str()).collect();
-                out.push_str(&format!("    if (!({})) {{\n", all.join(" & ")));
+                out.push_str(&format!("{ind}if (!({})) {{\n", all.join(" & ")));
                 let (last, first) = tests.split_last().expect("checked: a branch has tests");
                 for (f, c) in first {
                     out.push_str(&format!(
-                        "        if (!{}) {{\n            return {};\n        }}\n",
+                        "{ind}    if (!{}) {{\n{ind}        return {};\n{ind}    }}\n",
                         ast.flags[*f],
                         code(c)
                     ));
                 }
-                out.push_str(&format!("        return {};\n    }}\n", code(&last.1)));
+                out.push_str(&format!("{ind}    return {};\n{ind}}}\n", code(&last.1)));
             }
             Stmt::Write { output, value } => {
-                out.push_str(&format!("    {} = {};\n", shape.targets[*output], v(value)));
+                out.push_str(&format!("{ind}{} = {};\n", shape.targets[*output], v(value)));
             }
-            Stmt::ReturnOk => out.push_str(&format!("    return {u}_OK;\n")),
+            Stmt::ReturnOk => out.push_str(&format!("{ind}return {u}_OK;\n")),
         }
+    }
+    if nested {
+        out.push_str("    }\n");
     }
     out.push_str("}\n");
     out
@@ -367,7 +428,7 @@ fn gain_shape(unit: &Unit, f: &Function, ast: &FunctionAst, variant: Variant) ->
     Shape {
         signature: signature(unit, f, ast, variant),
         names: input_names(ast),
-        condition_macro: format!("{}_CONDITION", macro_prefix(unit, f)),
+        factors: f.program.guards.iter().map(|g| g.text.clone()).collect(),
         targets: (0..ast.kind.outputs())
             .map(|k| format!("gain[{k}]"))
             .collect(),
@@ -418,7 +479,11 @@ fn step_shape(unit: &Unit, ast: &FunctionAst) -> Shape {
     Shape {
         signature: step_signature(unit, ast, None),
         names: input_names(ast),
-        condition_macro: format!("{}_STEP_CONDITION", upper(unit.c_prefix())),
+        factors: unit
+            .step
+            .iter()
+            .flat_map(|s| s.program.guards.iter().map(|g| g.text.clone()))
+            .collect(),
         targets: (0..ast.kind.outputs())
             .map(|i| format!("x_next[{i}]"))
             .collect(),
@@ -436,19 +501,11 @@ fn step_header(unit: &Unit, s: &StepProgram, lowered: &Lowered) -> String {
     if s.p > 0 {
         out.push_str(&format!("#define {u}_INPUTS {}\n", s.p));
     }
-    for g in &s.program.guards {
-        out.push_str(&format!(
-            "#define {u}_STEP_CONDITION_{} ({}) /* {} */\n",
-            g.index,
-            -2 - g.index as i64,
-            g.text
-        ));
-    }
     if unit.options.header_only {
         out.push('\n');
         return out;
     }
-    for ty in [Float::F64, Float::F32] {
+    for &ty in &unit.precisions {
         out.push_str(&format!(
             "{};\n",
             step_signature(unit, lowered.get(ty), None)
@@ -458,7 +515,7 @@ fn step_header(unit: &Unit, s: &StepProgram, lowered: &Lowered) -> String {
         "/* The same update under each pole set's name (its gain has the same shape). */\n",
     );
     for f in &unit.functions {
-        for ty in [Float::F64, Float::F32] {
+        for &ty in &unit.precisions {
             out.push_str(&format!(
                 "{};\n",
                 step_signature(unit, lowered.get(ty), Some(&f.pole_set))
@@ -471,7 +528,7 @@ fn step_header(unit: &Unit, s: &StepProgram, lowered: &Lowered) -> String {
 
 fn step_source(unit: &Unit, lowered: &Lowered) -> String {
     let mut out = String::new();
-    for ty in [Float::F64, Float::F32] {
+    for &ty in &unit.precisions {
         let ast = lowered.get(ty);
         out.push_str(&body(unit, ast, &step_shape(unit, ast)));
         out.push('\n');
@@ -483,7 +540,7 @@ fn step_source(unit: &Unit, lowered: &Lowered) -> String {
     }
     call_args.extend(["gain", "x_next"]);
     for f in &unit.functions {
-        for ty in [Float::F64, Float::F32] {
+        for &ty in &unit.precisions {
             out.push_str(&format!(
                 "{}\n{{\n    return {}({});\n}}\n\n",
                 step_signature(unit, lowered.get(ty), Some(&f.pole_set)),
@@ -533,7 +590,7 @@ fn definitions(unit: &Unit) -> String {
     } else {
         "static"
     };
-    for ty in [Float::F64, Float::F32] {
+    for &ty in &unit.precisions {
         let t = ctype(unit, ty);
         let s = suffix(ty);
         if uses_abs {
@@ -544,7 +601,7 @@ fn definitions(unit: &Unit) -> String {
         }
     }
     for f in &unit.functions {
-        for ty in [Float::F64, Float::F32] {
+        for &ty in unit.precisions.iter().filter(|_| unit.general) {
             let ast = f.ast.get(ty);
             out.push_str(&body(
                 unit,
@@ -554,7 +611,7 @@ fn definitions(unit: &Unit) -> String {
             out.push('\n');
         }
         if let Some(fast) = &f.envelope {
-            for ty in [Float::F64, Float::F32] {
+            for &ty in &unit.precisions {
                 let ast = fast.ast.get(ty);
                 out.push_str(&body(
                     unit,

@@ -26,6 +26,9 @@
 
 pub mod ast;
 pub mod c;
+pub mod codes;
+pub mod names;
+pub mod trace;
 pub mod rust;
 
 use crate::derive::DerivedGain;
@@ -54,6 +57,16 @@ pub enum Float {
     F32,
 }
 
+impl Float {
+    /// `"f64"` or `"f32"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Float::F64 => "f64",
+            Float::F32 => "f32",
+        }
+    }
+}
+
 /// One generated gain function (both precisions).
 #[derive(Clone, Debug)]
 pub struct Function {
@@ -68,6 +81,12 @@ pub struct Function {
     /// function has a certificate and every validity condition is proved
     /// nonzero on the box.
     pub envelope: Option<FastPath>,
+    /// The pole set as the spec gives it (`values = [...]`, `symbols =
+    /// [...]` or `coefficients = [...]`).
+    pub poles: String,
+    /// Every gain entry's formula, row-major, exactly as `polesynth derive`
+    /// prints it (the `matrix` of `derive --json`).
+    pub formulas: Vec<String>,
 }
 
 /// A gain function's fast path over the envelope.
@@ -105,6 +124,17 @@ pub struct Unit {
     pub step_ast: Option<Lowered>,
     /// The spec's `[emit]` options.
     pub options: EmitOptions,
+    /// The precisions written (`[emit] precisions`), f64 first.
+    pub precisions: Vec<Float>,
+    /// Whether the general gain functions are written (`[emit] general`);
+    /// without them a pole set has only its fast path.
+    pub general: bool,
+    /// The unit's return codes ([`codes`]): one per condition, covering
+    /// exactly what the written functions return.
+    pub codes: codes::Table,
+    /// The model as the spec gives it, for the head comment
+    /// ([`trace::model_lines`]).
+    pub model: Vec<String>,
 }
 
 impl Unit {
@@ -127,13 +157,53 @@ impl Unit {
         tolerance(&self.options, ty)
     }
 
-    /// The ASTs of every function of the unit, in both precisions.
+    /// The ASTs of every function the unit writes (the `[emit]`
+    /// selection: general functions, fast paths, update, precisions).
     pub fn asts(&self) -> impl Iterator<Item = &FunctionAst> {
         self.functions
             .iter()
-            .flat_map(|f| std::iter::once(&f.ast).chain(f.envelope.as_ref().map(|e| &e.ast)))
+            .flat_map(|f| {
+                self.general
+                    .then_some(&f.ast)
+                    .into_iter()
+                    .chain(f.envelope.as_ref().map(|e| &e.ast))
+            })
             .chain(self.step_ast.as_ref())
-            .flat_map(|l| [&l.f64, &l.f32])
+            .flat_map(|l| self.precisions.iter().map(|&ty| l.get(ty)))
+    }
+
+    /// Whether a written function returns a code `pred` accepts.
+    pub fn returns(&self, pred: impl Fn(&ast::Code) -> bool) -> bool {
+        self.asts().any(|a| {
+            a.body.iter().any(|s| match s {
+                ast::Stmt::Branch { tests } => tests.iter().any(|(_, c)| pred(c)),
+                _ => false,
+            })
+        })
+    }
+
+    /// The written precisions' names and ASTs of `l`.
+    pub fn precision_asts<'a>(
+        &'a self,
+        l: &'a Lowered,
+    ) -> impl Iterator<Item = (&'static str, &'a FunctionAst)> + 'a {
+        self.precisions.iter().map(move |&ty| (ty.name(), l.get(ty)))
+    }
+
+    /// The written precisions' names and bounds of certificate `c`.
+    pub fn precision_bounds<'a>(
+        &'a self,
+        c: &'a crate::certify::Certificate,
+    ) -> impl Iterator<Item = (&'static str, &'a crate::certify::Bound)> + 'a {
+        self.precisions.iter().map(move |&ty| {
+            (
+                ty.name(),
+                match ty {
+                    Float::F64 => &c.f64,
+                    Float::F32 => &c.f32,
+                },
+            )
+        })
     }
 
     /// Whether any function of the unit has a fast path over the envelope
@@ -162,6 +232,9 @@ pub enum EmitError {
     Ast(AstError),
     /// The Rust printer produced text that does not parse (a bug).
     RustSyntax(String),
+    /// The `[emit]` selection (or a name) cannot be honoured: bad input at
+    /// spec key `key`.
+    Spec { key: String, message: String },
 }
 
 impl std::fmt::Display for EmitError {
@@ -170,11 +243,23 @@ impl std::fmt::Display for EmitError {
             EmitError::Build(e) => e.fmt(f),
             EmitError::Ast(e) => e.fmt(f),
             EmitError::RustSyntax(e) => write!(f, "internal: generated Rust does not parse: {e}"),
+            EmitError::Spec { key, message } => write!(f, "key `{key}`: {message}"),
         }
     }
 }
 
 impl std::error::Error for EmitError {}
+
+impl EmitError {
+    /// The spec key of an error in the spec's input (exit 2), `None` for
+    /// a job failure.
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            EmitError::Spec { key, .. } => Some(key),
+            _ => None,
+        }
+    }
+}
 
 impl From<BuildError> for EmitError {
     fn from(e: BuildError) -> Self {
@@ -213,14 +298,21 @@ pub fn display_path(path: &Path) -> String {
         .join("/")
 }
 
-/// Builds the unit of `spec` from its derived pole sets (in spec order).
+/// Builds the unit of `spec` from its derived pole sets (in spec order;
+/// those the `[emit]` selection leaves out are ignored, so a caller may
+/// derive only [`Spec::selected_pole_sets`]): exactly the functions the
+/// selection writes ([`select`]).
 pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, EmitError> {
+    let sel = &spec.emit.selection;
+    let fast_paths = sel.envelope(!spec.envelope.is_empty());
     let functions = gains
         .iter()
+        .filter(|g| sel.has_pole_set(&g.pole_set))
         .map(|g| {
             let program = crate::derive::lowering::program(spec, g)?;
             let certificate = crate::certify::certify(&program, &spec.envelope);
-            let envelope = match fast_path_box(spec, g, &program, certificate.as_ref()) {
+            let fast = certificate.as_ref().filter(|_| fast_paths);
+            let envelope = match fast_path_box(spec, g, &program, fast) {
                 Some(bx) => Some(FastPath {
                     ast: ast::envelope(&program, &bx)?,
                     bx,
@@ -228,6 +320,12 @@ pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, EmitError> {
                 None => None,
             };
             Ok(Function {
+                poles: trace::poles_text(spec, &g.pole_set),
+                formulas: g
+                    .gain
+                    .iter()
+                    .flat_map(|row| row.iter().map(|e| crate::derive::form::best(e).0))
+                    .collect(),
                 pole_set: g.pole_set.clone(),
                 ast: ast::gain(&spec.emit, &program)?,
                 certificate,
@@ -236,12 +334,16 @@ pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, EmitError> {
             })
         })
         .collect::<Result<Vec<_>, EmitError>>()?;
-    let step = ir::step(spec)?;
+    let step = if sel.step(spec.synthesis) {
+        ir::step(spec)?
+    } else {
+        None
+    };
     let step_ast = step
         .as_ref()
         .map(|s| ast::step(&spec.emit, s))
         .transpose()?;
-    Ok(Unit {
+    let unit = Unit {
         name: spec.name.clone(),
         spec_file: display_path(&spec.path),
         spec_hash: sha256_hex(&spec.source),
@@ -250,7 +352,81 @@ pub fn unit(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, EmitError> {
         step,
         step_ast,
         options: spec.emit.clone(),
-    })
+        precisions: [(sel.f64, Float::F64), (sel.f32, Float::F32)]
+            .into_iter()
+            .filter_map(|(on, ty)| on.then_some(ty))
+            .collect(),
+        general: sel.general,
+        codes: codes::Table::default(),
+        model: trace::model_lines(spec),
+    };
+    select(spec, &unit)?;
+    let mut unit = unit;
+    unit.codes = codes::Table::of(&unit);
+    let conditions = unit
+        .codes
+        .entries
+        .iter()
+        .filter(|e| matches!(e.condition, codes::Condition::Factor { .. }))
+        .count();
+    if conditions > ast::MAX_CONDITIONS {
+        return Err(EmitError::Ast(AstError(format!(
+            "{conditions} distinct condition factors, more than the {} return codes allow",
+            ast::MAX_CONDITIONS
+        ))));
+    }
+    names::check(spec, &unit)?;
+    Ok(unit)
+}
+
+/// Checks that `unit` writes what the `[emit]` selection asks for: every
+/// selected pole set has a function (with `general = false`, its fast
+/// path), `envelope = true` gives at least one fast path, and the unit
+/// writes at least one function. The loader refuses what it can decide
+/// from the spec alone; this check needs the certificates.
+pub fn select(spec: &Spec, unit: &Unit) -> Result<(), EmitError> {
+    let sel = &spec.emit.selection;
+    let fail = |key: &str, message: String| {
+        Err(EmitError::Spec {
+            key: key.to_string(),
+            message,
+        })
+    };
+    if !unit.general {
+        if let Some(f) = unit.functions.iter().find(|f| f.envelope.is_none()) {
+            let why = if sel.envelope == Some(false) {
+                "envelope = false"
+            } else if f.certificate.is_none() {
+                "the [envelope] does not bound every argument of its gain"
+            } else {
+                "not every validity condition is proved nonzero on the [envelope]"
+            };
+            return fail(
+                "emit.general",
+                format!(
+                    "general = false, but pole set `{}` has no fast path over the envelope \
+                     ({why}), so nothing would be written for it; select general functions or \
+                     leave it out of pole_sets",
+                    f.pole_set
+                ),
+            );
+        }
+    }
+    if sel.envelope == Some(true) && !unit.has_fast_paths() {
+        return fail(
+            "emit.envelope",
+            "envelope = true, but no selected pole set has a certified fast path over the \
+             [envelope] (every argument bounded, every condition proved nonzero)"
+                .to_string(),
+        );
+    }
+    if unit.asts().next().is_none() {
+        return fail(
+            "emit.general",
+            "the selection writes no function".to_string(),
+        );
+    }
+    Ok(())
 }
 
 /// The box of a function's fast path over the envelope: only for a
@@ -316,37 +492,40 @@ pub fn is_exact(q: &Rational, ty: Float) -> bool {
 
 /// Provenance lines shared by the C and Rust files (without comment marks).
 pub fn provenance(unit: &Unit) -> Vec<String> {
-    vec![
+    let mut lines = vec![
         format!(
             "Generated by polesynth {} from {} -- do not edit; regenerate with `polesynth generate`.",
             env!("CARGO_PKG_VERSION"),
             unit.spec_file
         ),
         format!("Spec file SHA-256: {}", unit.spec_hash),
+    ];
+    lines.extend(unit.model.iter().cloned());
+    lines.extend([
         format!(
             "Synthesis: {}; the gain {} places the spectrum of {}.",
             unit.synthesis.as_str(),
             unit.synthesis.gain_name(),
             unit.synthesis.convention()
         ),
-        format!(
-            "Return codes: 0 success; -1 a NaN/infinite input or an overflowed gain entry; -(2 + i) \
-             when condition i fails |f| > tol * sum(|terms of f|) (f != 0 for a single term), \
-             tol = 2^-{} (f64), 2^-{} (f32); {} (INACCURATE) when the running error bound computed \
-             alongside the result does not prove the accuracy below. On failure the output is \
-             left untouched.",
-            unit.guard_bits(Float::F64),
-            unit.guard_bits(Float::F32),
-            ast::INACCURATE
-        ) + &if unit.has_fast_paths() {
-            format!(
-                " The fast paths over the envelope (`_envelope`) return 0 or {} \
-                 (OUTSIDE_ENVELOPE) when an input lies outside the certified box or is NaN.",
-                ast::OUTSIDE_ENVELOPE
-            )
-        } else {
-            String::new()
-        },
+    ]);
+    lines.extend([
+        "Return codes: 0 success, or one of this unit's codes (one per condition, the same \
+         number in every function that tests it; on failure the output is left untouched), \
+         each with the written functions that return it and what the caller should do:"
+            .to_string(),
+    ]);
+    for e in &unit.codes.entries {
+        lines.push(format!(
+            "  {} {}: {}. Returned by: {}. Caller: {}.",
+            e.value,
+            e.name,
+            e.meaning,
+            e.functions.join(", "),
+            e.action
+        ));
+    }
+    lines.extend([
         format!(
             "Contract: on return 0, every gain function's written gain G satisfies \
              max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at \
@@ -358,7 +537,16 @@ pub fn provenance(unit: &Unit) -> Vec<String> {
              infinity, no traps): docs/accuracy.md.",
             EPS_BITS_F64, EPS_BITS_F32
         ),
-    ]
+    ]);
+    lines
+}
+
+/// `-3 - k CONDITION_k` of a factor in the unit's table.
+fn condition_code_text(unit: &Unit, factor: &str) -> String {
+    match unit.codes.condition_index(factor) {
+        Some(k) => format!("{} CONDITION_{k}", codes::condition_value(k)),
+        None => "-".to_string(),
+    }
 }
 
 /// `2^-bits` with its decimal value.
@@ -377,9 +565,9 @@ fn pow2_text(q: &Rational) -> String {
 }
 
 /// The contract and worst-case operation count lines of a function.
-fn contract_doc(l: &Lowered) -> Vec<String> {
+fn contract_doc(unit: &Unit, l: &Lowered) -> Vec<String> {
     let mut out = Vec::new();
-    for (name, a) in [("f64", &l.f64), ("f32", &l.f32)] {
+    for (name, a) in unit.precision_asts(l) {
         let Some(c) = &a.contract else {
             continue;
         };
@@ -429,16 +617,17 @@ pub fn function_doc(unit: &Unit, f: &Function) -> Vec<String> {
         format!("Formula: {}.", p.formula_counts()),
         format!("Guards: {}.", p.guard_counts()),
     ];
-    out.extend(contract_doc(&f.ast));
+    out.extend(trace::function_lines(unit, f));
+    out.extend(contract_doc(unit, &f.ast));
     out.extend(named_doc(p));
     if p.guards.is_empty() {
         out.push("Conditions: none.".to_string());
     } else {
-        out.push("Conditions (return code: factor that must not vanish):".to_string());
+        out.push("Conditions (unit code: factor that must not vanish):".to_string());
         for g in &p.guards {
             out.push(format!(
                 "  {}: {}{}",
-                -2 - g.index as i64,
+                condition_code_text(unit, &g.text),
                 g.text,
                 if g.in_formula {
                     ""
@@ -456,7 +645,7 @@ pub fn function_doc(unit: &Unit, f: &Function) -> Vec<String> {
              |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):"
                 .to_string(),
         );
-        for (name, b) in [("f64", &c.f64), ("f32", &c.f32)] {
+        for (name, b) in unit.precision_bounds(c) {
             let e: Vec<String> = b
                 .entries
                 .iter()
@@ -496,12 +685,17 @@ pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
     let p = &f.program;
     let general = format!("{}_{}", unit.c_prefix(), f.pole_set);
     let set = &f.pole_set;
+    let general = if unit.general {
+        format!("the general function ({general}; `{set}` in Rust)")
+    } else {
+        "the general function (not written: [emit] general = false)".to_string()
+    };
     let mut out = vec![
         format!(
             "Fast path of pole set `{}` over the spec's [envelope]: {} ({}x{}, row-major), \
-             arguments ({}). The formula's operations of the general function ({general}; \
-             `{set}` in Rust) in the same order (the same gain, bit for bit, wherever that one \
-             returns 0), without its guards and running error bound.",
+             arguments ({}). The formula's operations of {general} in the same order (the same \
+             gain, bit for bit, wherever that one returns 0), without its guards and running \
+             error bound.",
             f.pole_set,
             unit.synthesis.gain_name(),
             p.rows,
@@ -529,6 +723,10 @@ pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
             ast::OUTSIDE_ENVELOPE
         ),
     ];
+    if !unit.general {
+        // The general function's comment is not written: the formulas here.
+        out.extend(trace::function_lines(unit, f));
+    }
     if p.guards.is_empty() {
         out.push("Conditions: none.".to_string());
     } else {
@@ -545,7 +743,7 @@ pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
          docs/certificates.md):"
             .to_string(),
     );
-    for (name, b, a) in [("f64", &c.f64, &l.ast.f64), ("f32", &c.f32, &l.ast.f32)] {
+    for ((name, b), (_, a)) in unit.precision_bounds(c).zip(unit.precision_asts(&l.ast)) {
         let e: Vec<String> = b
             .entries
             .iter()
@@ -590,16 +788,16 @@ pub fn step_doc(unit: &Unit, s: &StepProgram) -> Vec<String> {
         format!("Update: {}.", p.formula_counts()),
     ];
     if let Some(l) = &unit.step_ast {
-        out.extend(contract_doc(l));
+        out.extend(contract_doc(unit, l));
     }
     if p.guards.is_empty() {
         out.push("Conditions: none.".to_string());
     } else {
         out.push(format!(
-            "Conditions (return code: factor of a denominator of {matrices} that must not vanish):"
+            "Conditions (unit code: factor of a denominator of {matrices} that must not vanish):"
         ));
         for g in &p.guards {
-            out.push(format!("  {}: {}", -2 - g.index as i64, g.text));
+            out.push(format!("  {}: {}", condition_code_text(unit, &g.text), g.text));
         }
     }
     out

@@ -88,16 +88,22 @@ fn input_names(ast: &FunctionAst) -> Vec<TokenStream> {
 /// The statements of a function's body: its checks, definitions and, for
 /// the success return, `Ok` of the written outputs (rows of `cols` for a
 /// gain, a flat array for the update).
-fn body(ast: &FunctionAst) -> TokenStream {
+fn body(unit: &Unit, ast: &FunctionAst, factors: &[String]) -> TokenStream {
     let ty = ast.ty;
     let names = input_names(ast);
     let temps: Vec<Ident> = ast.temps.iter().map(|t| ident(t)).collect();
     let flags: Vec<Ident> = ast.flags.iter().map(|t| ident(t)).collect();
+    // The unit's code table numbers the conditions for the whole unit.
     let error = |c: &Code| match c {
-        Code::NonFinite => quote!(GainError::NonFinite),
+        Code::NonFinite => quote!(GainError::NonFiniteInput),
+        Code::Overflow => quote!(GainError::Overflow),
         Code::Condition(i) => {
-            let i = proc_macro2::Literal::u16_unsuffixed(*i as u16);
-            quote!(GainError::Condition(#i))
+            let k = unit
+                .codes
+                .condition_index(&factors[*i])
+                .expect("checked: the unit's table has every written condition");
+            let k = proc_macro2::Literal::u16_unsuffixed(k as u16);
+            quote!(GainError::Condition(#k))
         }
         Code::Inaccurate => quote!(GainError::Inaccurate),
         Code::OutsideEnvelope => quote!(GainError::OutsideEnvelope),
@@ -225,7 +231,7 @@ fn docs(lines: &[String]) -> TokenStream {
 }
 
 fn function(unit: &Unit, f: &Function, ty: Float) -> TokenStream {
-    gain_function(f, f.ast.get(ty), "", function_doc(unit, f), ty, quote!())
+    gain_function(unit, f, f.ast.get(ty), "", function_doc(unit, f), ty, quote!())
 }
 
 /// The fast path over the envelope of `f` in `ty` (`<set>_envelope`,
@@ -237,6 +243,7 @@ fn envelope_function(unit: &Unit, f: &Function, ty: Float) -> TokenStream {
     // The box test is the C's `(lo <= x) & (x <= hi)`, comparisons joined
     // without short-circuit, not `RangeInclusive::contains` (`&&`).
     gain_function(
+        unit,
         f,
         fast.ast.get(ty),
         "_envelope",
@@ -250,6 +257,7 @@ fn envelope_function(unit: &Unit, f: &Function, ty: Float) -> TokenStream {
 /// with the body of `ast`, its doc `lines` (the f32 variant points to the
 /// f64 one) and `attrs`.
 fn gain_function(
+    unit: &Unit,
     f: &Function,
     ast: &FunctionAst,
     suffix: &str,
@@ -266,7 +274,7 @@ fn gain_function(
     let args: Vec<Ident> = ast.parameters().into_iter().map(ident).collect();
     let rows = proc_macro2::Literal::usize_unsuffixed(p.rows);
     let cols = proc_macro2::Literal::usize_unsuffixed(p.cols);
-    if ty == Float::F32 {
+    if ty == Float::F32 && unit.precisions.contains(&Float::F64) {
         lines.insert(
             0,
             format!(
@@ -277,7 +285,8 @@ fn gain_function(
         lines.insert(1, String::new());
     }
     let doc = docs(&lines);
-    let body = body(ast);
+    let factors: Vec<String> = p.guards.iter().map(|g| g.text.clone()).collect();
+    let body = body(unit, ast, &factors);
     quote! {
         #doc
         #attrs
@@ -296,7 +305,8 @@ fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered, ty: Float) ->
     };
     let name = format_ident!("step{suffix}");
     let params: Vec<Ident> = ast.parameters().into_iter().map(ident).collect();
-    let body = body(ast);
+    let factors: Vec<String> = s.program.guards.iter().map(|g| g.text.clone()).collect();
+    let body = body(unit, ast, &factors);
     let n = proc_macro2::Literal::usize_unsuffixed(s.n);
     let m = proc_macro2::Literal::usize_unsuffixed(s.m);
     let nm = proc_macro2::Literal::usize_unsuffixed(s.n * s.m);
@@ -308,7 +318,7 @@ fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered, ty: Float) ->
         (quote!(), quote!())
     };
     let mut lines = step_doc(unit, s);
-    if ty == Float::F32 {
+    if ty == Float::F32 && unit.precisions.contains(&Float::F64) {
         lines.insert(0, "The f32 variant of [`step`].".to_string());
         lines.insert(1, String::new());
     }
@@ -316,9 +326,16 @@ fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered, ty: Float) ->
     let mut wrappers = Vec::new();
     for f in &unit.functions {
         let w = format_ident!("{}_step{suffix}", f.pole_set);
+        // The gain it takes comes from the general function or, without
+        // one ([emit] general = false), from the fast path.
+        let gain = if unit.general {
+            format!("{}{suffix}", f.pole_set)
+        } else {
+            format!("{}_envelope{suffix}", f.pole_set)
+        };
         let line = format!(
-            " [`{name}`] under the name of pole set `{}`, whose gain [`{}{suffix}`] it takes.",
-            f.pole_set, f.pole_set
+            " [`{name}`] under the name of pole set `{}`, whose gain [`{gain}`] it takes.",
+            f.pole_set
         );
         wrappers.push(quote! {
             #[doc = #line]
@@ -346,13 +363,19 @@ pub fn module(unit: &Unit) -> Result<String, EmitError> {
             quote!(#![doc = #l])
         })
         .collect();
-    let uses_abs = unit.asts().any(FunctionAst::uses_abs);
-    let helpers = if uses_abs {
+    let uses_abs = |ty: Float| unit.asts().any(|a| a.ty == ty && a.uses_abs());
+    let abs64 = if uses_abs(Float::F64) {
         quote! {
             /// `|x|` exactly as the C helper computes it (no libm in `no_std`).
             fn abs_f64(x: f64) -> f64 {
                 if x < 0.0 { -x } else { x }
             }
+        }
+    } else {
+        quote!()
+    };
+    let abs32 = if uses_abs(Float::F32) {
+        quote! {
             /// `|x|` in single precision.
             fn abs_f32(x: f32) -> f32 {
                 if x < 0.0 { -x } else { x }
@@ -361,17 +384,18 @@ pub fn module(unit: &Unit) -> Result<String, EmitError> {
     } else {
         quote!()
     };
+    let helpers = quote!(#abs64 #abs32);
     let mut fns = Vec::new();
     for f in &unit.functions {
-        for ty in [Float::F64, Float::F32] {
+        for &ty in unit.precisions.iter().filter(|_| unit.general) {
             fns.push(function(unit, f, ty));
         }
-        for ty in [Float::F64, Float::F32] {
+        for &ty in &unit.precisions {
             fns.push(envelope_function(unit, f, ty));
         }
     }
     if let (Some(s), Some(lowered)) = (&unit.step, &unit.step_ast) {
-        for ty in [Float::F64, Float::F32] {
+        for &ty in &unit.precisions {
             fns.push(step_functions(unit, s, lowered, ty));
         }
     }
@@ -417,14 +441,18 @@ const CRATE_ROOT: &str = r####"//! Gain functions emitted by `polesynth generate
 /// Why a generated gain function refused its inputs.
 ///
 /// The numeric codes are the negative return values of the C functions in
-/// `generated/c/`, so Rust and C report failures identically.
+/// `generated/c/`, so Rust and C report failures identically; each unit's
+/// header lists its codes with the action the caller should take.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum GainError {
-    /// An input was NaN or infinite, or a gain entry overflowed to ±∞
-    /// (the formula's result is not representable at these inputs).
-    NonFinite,
-    /// Validity condition `index` (numbered from 0 in the function's
-    /// documentation) is too close to zero for the formula to hold.
+    /// An input was NaN or infinite.
+    NonFiniteInput,
+    /// Every input was finite, but a result (a gain entry or an updated
+    /// state) overflowed to ±∞: it is not representable at these inputs.
+    Overflow,
+    /// Validity condition `index` of the unit (numbered from 0 in its
+    /// header, the same number in every function that tests that factor)
+    /// is too close to zero for the formula to hold.
     Condition(u16),
     /// The running error bound computed with the result does not prove
     /// the accuracy the function's documentation states (the inputs are
@@ -437,14 +465,15 @@ pub enum GainError {
 }
 
 impl GainError {
-    /// The C return code: −1 for non-finite input, −(2 + index) for a
-    /// condition (index ≤ 32764), −32767 for an unproved accuracy, −32768
-    /// for an input outside a fast path's box — every code fits a 16-bit
-    /// `int`.
+    /// The C return code: −1 for a non-finite input, −2 for an overflowed
+    /// result, −(3 + index) for a condition (index ≤ 32763), −32767 for an
+    /// unproved accuracy, −32768 for an input outside a fast path's box —
+    /// every code fits a 16-bit `int`.
     pub const fn code(self) -> i32 {
         match self {
-            GainError::NonFinite => -1,
-            GainError::Condition(i) => -2 - i as i32,
+            GainError::NonFiniteInput => -1,
+            GainError::Overflow => -2,
+            GainError::Condition(i) => -3 - i as i32,
             GainError::Inaccurate => -32767,
             GainError::OutsideEnvelope => -32768,
         }
@@ -453,10 +482,11 @@ impl GainError {
     /// The error for a C return code, if it is one.
     pub const fn from_code(code: i32) -> Option<GainError> {
         match code {
-            -1 => Some(GainError::NonFinite),
+            -1 => Some(GainError::NonFiniteInput),
+            -2 => Some(GainError::Overflow),
             -32767 => Some(GainError::Inaccurate),
             -32768 => Some(GainError::OutsideEnvelope),
-            c if c <= -2 && c >= -2 - 32764 => Some(GainError::Condition((-2 - c) as u16)),
+            c if c <= -3 && c >= -3 - 32763 => Some(GainError::Condition((-3 - c) as u16)),
             _ => None,
         }
     }
@@ -465,9 +495,8 @@ impl GainError {
 impl core::fmt::Display for GainError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
-            GainError::NonFinite => {
-                f.write_str("an input is NaN or infinite, or the gain overflowed")
-            }
+            GainError::NonFiniteInput => f.write_str("an input is NaN or infinite"),
+            GainError::Overflow => f.write_str("a result overflowed at finite inputs"),
             GainError::Condition(i) => write!(f, "validity condition {i} is too close to zero"),
             GainError::Inaccurate => {
                 f.write_str("the error bound does not prove the stated accuracy")
@@ -489,9 +518,10 @@ mod tests {
 
     #[test]
     fn codes_are_negative_distinct_and_invertible() {
-        let mut seen = [0i32; 65];
+        let mut seen = [0i32; 66];
         let errors = [
-            GainError::NonFinite,
+            GainError::NonFiniteInput,
+            GainError::Overflow,
             GainError::Inaccurate,
             GainError::OutsideEnvelope,
         ]
@@ -509,7 +539,7 @@ mod tests {
         // every code fits a 16-bit int.
         assert_eq!(
             GainError::from_code(-32766),
-            Some(GainError::Condition(32764))
+            Some(GainError::Condition(32763))
         );
         assert_eq!(GainError::from_code(-32767), Some(GainError::Inaccurate));
         assert_eq!(

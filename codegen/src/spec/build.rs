@@ -36,6 +36,11 @@ const EMIT_KEYS: &[&str] = &[
     "guard_bits_f64",
     "guard_bits_f32",
     "c_standard",
+    "pole_sets",
+    "precisions",
+    "general",
+    "envelope",
+    "step",
 ];
 const SYSTEM_KEYS: &[&str] = &["A", "B", "C", "continuous", "discretization", "step"];
 const POLE_KEYS: &[&str] = &[
@@ -513,7 +518,7 @@ impl Builder<'_> {
             None => Vec::new(),
         };
         let emit = match top.take("emit") {
-            Some(e) => self.emit(e)?,
+            Some(e) => self.emit(e, &pole_sets)?,
             None => EmitOptions::default(),
         };
         let m = match &model {
@@ -528,6 +533,7 @@ impl Builder<'_> {
             Some(e) => self.envelope(e, &parameters, &pole_sets)?,
             None => Envelope::default(),
         };
+        self.check_selection(&emit.selection, synthesis, &envelope)?;
         if !envelope.is_empty() {
             // The fast paths over the envelope have the longest names.
             for (i, set) in pole_sets.iter().enumerate() {
@@ -571,10 +577,174 @@ impl Builder<'_> {
         })
     }
 
+    /// The `[emit]` selection's checks that need the whole spec: `envelope
+    /// = true` needs an `[envelope]`, `step = true` an observer, and the
+    /// selection must write at least one function. Each error is at the
+    /// key that makes the selection impossible.
+    fn check_selection(
+        &self,
+        sel: &Selection,
+        synthesis: Synthesis,
+        envelope: &Envelope,
+    ) -> Res<()> {
+        let fail = |key: &str, message: String| {
+            let line = self.key_lines.get(key).copied();
+            Err(self.err(K::BadEmitOption, key, line, message))
+        };
+        if sel.envelope == Some(true) && envelope.is_empty() {
+            return fail(
+                "emit.envelope",
+                "envelope = true selects the fast paths over the [envelope], but the spec has \
+                 no [envelope] table"
+                    .to_string(),
+            );
+        }
+        if sel.step == Some(true) && synthesis != Synthesis::Observer {
+            return fail(
+                "emit.step",
+                "step = true selects the observer update, but a controller has none".to_string(),
+            );
+        }
+        let fast = sel.envelope(!envelope.is_empty());
+        if !sel.general && !fast && !sel.step(synthesis) {
+            // The key that removed the last kind of function.
+            let key = if sel.step == Some(false) {
+                "emit.step"
+            } else if sel.envelope == Some(false) {
+                "emit.envelope"
+            } else {
+                "emit.general"
+            };
+            return fail(
+                key,
+                format!(
+                    "the selection writes no function: general = false, {} and {}",
+                    if envelope.is_empty() {
+                        "no [envelope] for fast paths"
+                    } else {
+                        "envelope = false"
+                    },
+                    if synthesis == Synthesis::Observer {
+                        "step = false"
+                    } else {
+                        "a controller has no observer update"
+                    }
+                ),
+            );
+        }
+        Ok(())
+    }
+
+    /// The `[emit]` selection keys (`pole_sets`, `precisions`, `general`,
+    /// `envelope`, `step`) of the table `f`.
+    fn selection(&mut self, f: &mut Fields, pole_sets: &[PoleSet]) -> Res<Selection> {
+        let mut sel = Selection::default();
+        if let Some(n) = f.take("pole_sets") {
+            let items = self.array(n.clone(), "emit.pole_sets", "an array of pole set names")?;
+            if items.is_empty() {
+                return Err(self.at(
+                    K::BadEmitOption,
+                    "emit.pole_sets",
+                    &n,
+                    "the selection is empty: name at least one pole set".to_string(),
+                ));
+            }
+            let declared: Vec<&str> = pole_sets.iter().map(|p| p.name.as_str()).collect();
+            let mut chosen: Vec<String> = Vec::new();
+            for (i, item) in items.iter().enumerate() {
+                let key = format!("emit.pole_sets[{i}]");
+                let name = self.string(item, &key)?;
+                if !declared.contains(&name.as_str()) {
+                    return Err(self.at(
+                        K::BadEmitOption,
+                        &key,
+                        item,
+                        format!(
+                            "`{}` is not a pole set of this spec (declared: {})",
+                            name.escape_default(),
+                            declared.join(", ")
+                        ),
+                    ));
+                }
+                if chosen.contains(&name) {
+                    return Err(self.at(
+                        K::BadEmitOption,
+                        &key,
+                        item,
+                        format!("pole set `{name}` is selected twice"),
+                    ));
+                }
+                chosen.push(name);
+            }
+            // Spec order, whatever the order of the list.
+            chosen.sort_by_key(|c| declared.iter().position(|d| d == c));
+            sel.pole_sets = Some(chosen);
+        }
+        if let Some(n) = f.take("precisions") {
+            let items = self.array(n.clone(), "emit.precisions", "an array of \"f64\", \"f32\"")?;
+            if items.is_empty() {
+                return Err(self.at(
+                    K::BadEmitOption,
+                    "emit.precisions",
+                    &n,
+                    "the selection is empty: give \"f64\", \"f32\" or both".to_string(),
+                ));
+            }
+            let (mut f64, mut f32) = (false, false);
+            for (i, item) in items.iter().enumerate() {
+                let key = format!("emit.precisions[{i}]");
+                let slot = match self.string(item, &key)?.as_str() {
+                    "f64" => &mut f64,
+                    "f32" => &mut f32,
+                    other => {
+                        return Err(self.at(
+                            K::BadEmitOption,
+                            &key,
+                            item,
+                            format!(
+                                "`{}` is not a precision; expected \"f64\" or \"f32\"",
+                                other.escape_default()
+                            ),
+                        ))
+                    }
+                };
+                if *slot {
+                    return Err(self.at(
+                        K::BadEmitOption,
+                        &key,
+                        item,
+                        "precision given twice".to_string(),
+                    ));
+                }
+                *slot = true;
+            }
+            sel.f64 = f64;
+            sel.f32 = f32;
+        }
+        if let Some(n) = f.take("general") {
+            sel.general = self.boolean(&n, "emit.general")?;
+        }
+        if let Some(n) = f.take("envelope") {
+            sel.envelope = Some(self.boolean(&n, "emit.envelope")?);
+        }
+        if let Some(n) = f.take("step") {
+            sel.step = Some(self.boolean(&n, "emit.step")?);
+        }
+        Ok(sel)
+    }
+
+    fn boolean(&self, n: &Node, key: &str) -> Res<bool> {
+        match n.value {
+            Value::Bool(b) => Ok(b),
+            _ => Err(self.wrong_type(key, n, "a boolean")),
+        }
+    }
+
     /// The `[emit]` table.
-    fn emit(&mut self, node: Node) -> Res<EmitOptions> {
+    fn emit(&mut self, node: Node, pole_sets: &[PoleSet]) -> Res<EmitOptions> {
         let mut f = self.table(node, "emit", Some(EMIT_KEYS))?;
         let mut o = EmitOptions::default();
+        o.selection = self.selection(&mut f, pole_sets)?;
         if let Some(n) = f.take("prefix") {
             o.prefix = Some(self.identifier(&n, "emit.prefix", IdentRole::SpecName, "prefix")?);
         }

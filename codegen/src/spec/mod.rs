@@ -269,6 +269,63 @@ pub struct EmitOptions {
     pub guard_bits_f64: u32,
     pub guard_bits_f32: u32,
     pub c_standard: CStandard,
+    /// What is emitted (`pole_sets`, `precisions`, `general`, `envelope`,
+    /// `step`); the default is everything.
+    pub selection: Selection,
+}
+
+/// `[emit]`'s selection of the functions to write: only these are
+/// emitted, in C and Rust, by `generate` and `gains!` alike.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Selection {
+    /// `pole_sets = [names]`: the pole sets whose functions are written, in
+    /// spec order; `None` (the default) is every pole set.
+    pub pole_sets: Option<Vec<String>>,
+    /// `precisions` ⊆ `["f64", "f32"]`: whether the binary64 and the
+    /// binary32 functions are written (default both).
+    pub f64: bool,
+    pub f32: bool,
+    /// `general`: the gain functions valid for every input (default true).
+    pub general: bool,
+    /// `envelope`: the fast paths over the `[envelope]`; `None` (the
+    /// default) writes them wherever the envelope certifies one.
+    pub envelope: Option<bool>,
+    /// `step`: the observer update; `None` (the default) writes it for
+    /// observers.
+    pub step: Option<bool>,
+}
+
+impl Default for Selection {
+    fn default() -> Self {
+        Selection {
+            pole_sets: None,
+            f64: true,
+            f32: true,
+            general: true,
+            envelope: None,
+            step: None,
+        }
+    }
+}
+
+impl Selection {
+    /// Whether pole set `name` is selected.
+    pub fn has_pole_set(&self, name: &str) -> bool {
+        self.pole_sets
+            .as_ref()
+            .is_none_or(|s| s.iter().any(|n| n == name))
+    }
+
+    /// Whether the fast paths over the envelope are written (given whether
+    /// the spec has an `[envelope]`).
+    pub fn envelope(&self, has_envelope: bool) -> bool {
+        self.envelope.unwrap_or(has_envelope)
+    }
+
+    /// Whether the observer update is written (given the synthesis).
+    pub fn step(&self, synthesis: Synthesis) -> bool {
+        self.step.unwrap_or(synthesis == Synthesis::Observer)
+    }
 }
 
 impl Default for EmitOptions {
@@ -282,6 +339,7 @@ impl Default for EmitOptions {
             guard_bits_f64: 40,
             guard_bits_f32: 16,
             c_standard: CStandard::C99,
+            selection: Selection::default(),
         }
     }
 }
@@ -491,6 +549,14 @@ impl Spec {
     /// `"poles[1].values"`, `"system.A[1][3]"` (0-based indices).
     pub fn line_of(&self, key: &str) -> Option<usize> {
         self.key_lines.get(key).copied()
+    }
+
+    /// The indices of the pole sets `[emit] pole_sets` selects (every one
+    /// by default), in spec order: the only ones derived for emission.
+    pub fn selected_pole_sets(&self) -> Vec<usize> {
+        (0..self.pole_sets.len())
+            .filter(|&i| self.emit.selection.has_pole_set(&self.pole_sets[i].name))
+            .collect()
     }
 }
 

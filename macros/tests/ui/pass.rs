@@ -7,8 +7,8 @@ fn main() {
     assert_eq!(pitch::deadbeat(0.5), Ok([[-2.0], [-2.0]]));
     assert_eq!(pitch::deadbeat_f32(0.5), Ok([[-2.0], [-2.0]]));
     let e: pitch::GainError = pitch::smooth(0.0).unwrap_err();
-    assert_eq!(e.code(), -2);
-    assert_eq!(pitch::tunable(f64::NAN, 0.1, 0.2), Err(pitch::GainError::NonFinite));
+    assert_eq!(e.code(), -3);
+    assert_eq!(pitch::tunable(f64::NAN, 0.1, 0.2), Err(pitch::GainError::NonFiniteInput));
     inline_agrees();
 }
 

@@ -181,3 +181,27 @@ pub fn run_harness_with(
         })
         .collect()
 }
+
+/// The unit-wide return code of every condition factor of
+/// `specs/<name>.toml` (factor text, code), from the unit `generate`
+/// builds: the codes the checked-in C and Rust return.
+pub fn condition_codes(name: &str) -> Vec<(String, i32)> {
+    let spec = polesynth::spec::Spec::load(&root().join("specs").join(format!("{name}.toml")))
+        .unwrap();
+    let gains: Vec<_> = spec
+        .selected_pole_sets()
+        .into_iter()
+        .map(|i| polesynth::derive::derive(&spec, i).unwrap())
+        .collect();
+    let unit = polesynth::emit::unit(&spec, &gains).unwrap();
+    unit.codes
+        .entries
+        .iter()
+        .filter_map(|e| match &e.condition {
+            polesynth::emit::codes::Condition::Factor { factor, .. } => {
+                Some((factor.clone(), e.value))
+            }
+            _ => None,
+        })
+        .collect()
+}
