@@ -384,7 +384,19 @@ fn body(unit: &Unit, ast: &FunctionAst, shape: &Shape) -> String {
                     })
                     .collect();
                 let reads: Vec<&Value> = checks.iter().flat_map(|c| c.reads()).collect();
-                let note = trailing_comment(&note_with_exact(note, &reads));
+                let mut note = note_with_exact(note, &reads);
+                if checks.iter().any(|c| matches!(c, Check::Finite(_))) {
+                    // The exact value of the largest finite number compared with.
+                    let max = match ty {
+                        Float::F64 => "2^1024 - 2^971",
+                        Float::F32 => "2^128 - 2^104",
+                    };
+                    note = Some(match note {
+                        None => max.to_string(),
+                        Some(n) => format!("{max}; {n}"),
+                    });
+                }
+                let note = trailing_comment(&note);
                 let f = &ast.flags[*flag];
                 // `_Bool` in the C99 source; `int` where the definitions may
                 // meet C89 or a C++ includer (C89, header-only mode).
