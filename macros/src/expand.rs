@@ -251,9 +251,12 @@ mod tests {
     #[test]
     fn the_emit_selection_applies_to_the_expansion() {
         // One pole set, f32 only, the fast path only: nothing else.
-        let tokens =
-            expand_spec_file(&workspace(), "tests/data/roll_yaw_m4.toml", &Options::default())
-                .unwrap();
+        let tokens = expand_spec_file(
+            &workspace(),
+            "tests/data/roll_yaw_m4.toml",
+            &Options::default(),
+        )
+        .unwrap();
         assert_eq!(functions(tokens), ["smooth_envelope_f32"]);
         // The default is every function (26 for roll/yaw).
         let all = functions(

@@ -97,10 +97,15 @@ fn check(name: &str, emit: &str, c: &[&str], rust: &[&str], precisions: &[&str])
     let src = std::fs::read_to_string(dir.join(format!("out/c/{name}.c"))).unwrap();
     let rs = std::fs::read_to_string(dir.join(format!("out/src/{name}.rs"))).unwrap();
     assert_eq!(c_functions(&h, true), set(c), "{name}: header declarations");
-    assert_eq!(c_functions(&src, false), set(c), "{name}: source definitions");
+    assert_eq!(
+        c_functions(&src, false),
+        set(c),
+        "{name}: source definitions"
+    );
     assert_eq!(rust_functions(&rs), set(rust), "{name}: Rust functions");
     for p in ["f64", "f32"] {
-        let counted = h.contains(&format!("Worst case ({p},")) || h.contains(&format!("  {p}: B ="));
+        let counted =
+            h.contains(&format!("Worst case ({p},")) || h.contains(&format!("  {p}: B ="));
         assert_eq!(
             counted,
             precisions.contains(&p),
@@ -192,11 +197,7 @@ fn a_selected_set_without_fast_path_under_general_false_exits_2_at_the_key() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    let line = text
-        .lines()
-        .position(|l| l.starts_with("general"))
-        .unwrap()
-        + 1;
+    let line = text.lines().position(|l| l.starts_with("general")).unwrap() + 1;
     assert!(
         err.contains(&format!(":{line}: key `emit.general`")) && err.contains("`tunable`"),
         "{err}"

@@ -1528,8 +1528,11 @@ mod tests {
         // Not short and exact: the exact value rides along.
         let third = Literal::new(&Rational::from((4, 3)), Float::F64).unwrap();
         assert_eq!(third.exact.as_deref(), Some("4/3"));
-        let tiny = Literal::new(&Rational::from((1, rug::Integer::from(1) << 53u32)), Float::F64)
-            .unwrap();
+        let tiny = Literal::new(
+            &Rational::from((1, rug::Integer::from(1) << 53u32)),
+            Float::F64,
+        )
+        .unwrap();
         assert_eq!(tiny.exact.as_deref(), Some("2^-53"));
         let tenth = Literal::new(&Rational::from((1, 10)), Float::F32).unwrap();
         // 1/10 reads exactly as its literal 0.1 (rounded to nearest).

@@ -7,8 +7,7 @@
 //! calling `isfinite`, and `|x|` is a compare-and-negate helper.
 
 use super::ast::{
-    Check, Code, Expr, FunctionAst, InputRole, Kind, Lowered, Stmt, Term, Value,
-    OUTSIDE_ENVELOPE,
+    Check, Code, Expr, FunctionAst, InputRole, Kind, Lowered, Stmt, Term, Value, OUTSIDE_ENVELOPE,
 };
 use super::{envelope_doc, function_doc, provenance, step_doc, Float, Function, Unit};
 use crate::ir::StepProgram;
@@ -92,7 +91,12 @@ fn note_with_exact(note: &Option<String>, values: &[&Value]) -> Option<String> {
         });
     let text = match exact.len() {
         0 => None,
-        1 if values.iter().filter(|v| matches!(v, Value::Const(_))).count() == 1 => {
+        1 if values
+            .iter()
+            .filter(|v| matches!(v, Value::Const(_)))
+            .count()
+            == 1 =>
+        {
             Some(exact[0].1.clone())
         }
         _ => Some(
@@ -424,7 +428,11 @@ fn body(unit: &Unit, ast: &FunctionAst, shape: &Shape) -> String {
                 out.push_str(&format!("{ind}    return {};\n{ind}}}\n", code(&last.1)));
             }
             Stmt::Write { output, value } => {
-                out.push_str(&format!("{ind}{} = {};\n", shape.targets[*output], v(value)));
+                out.push_str(&format!(
+                    "{ind}{} = {};\n",
+                    shape.targets[*output],
+                    v(value)
+                ));
             }
             Stmt::ReturnOk => out.push_str(&format!("{ind}return {u}_OK;\n")),
         }

@@ -120,7 +120,9 @@ impl Table {
             | (Condition::Overflow, Code::Overflow)
             | (Condition::Inaccurate, Code::Inaccurate)
             | (Condition::OutsideEnvelope, Code::OutsideEnvelope) => true,
-            (Condition::Factor { factor, .. }, Code::Condition(i)) => factors.get(*i) == Some(factor),
+            (Condition::Factor { factor, .. }, Code::Condition(i)) => {
+                factors.get(*i) == Some(factor)
+            }
             _ => false,
         })
     }

@@ -28,8 +28,8 @@ pub mod ast;
 pub mod c;
 pub mod codes;
 pub mod names;
-pub mod trace;
 pub mod rust;
+pub mod trace;
 
 use crate::derive::DerivedGain;
 use crate::ir::{self, BuildError, Program, StepProgram};
@@ -187,7 +187,9 @@ impl Unit {
         &'a self,
         l: &'a Lowered,
     ) -> impl Iterator<Item = (&'static str, &'a FunctionAst)> + 'a {
-        self.precisions.iter().map(move |&ty| (ty.name(), l.get(ty)))
+        self.precisions
+            .iter()
+            .map(move |&ty| (ty.name(), l.get(ty)))
     }
 
     /// The written precisions' names and bounds of certificate `c`.
@@ -501,14 +503,12 @@ pub fn provenance(unit: &Unit) -> Vec<String> {
         format!("Spec file SHA-256: {}", unit.spec_hash),
     ];
     lines.extend(unit.model.iter().cloned());
-    lines.extend([
-        format!(
-            "Synthesis: {}; the gain {} places the spectrum of {}.",
-            unit.synthesis.as_str(),
-            unit.synthesis.gain_name(),
-            unit.synthesis.convention()
-        ),
-    ]);
+    lines.extend([format!(
+        "Synthesis: {}; the gain {} places the spectrum of {}.",
+        unit.synthesis.as_str(),
+        unit.synthesis.gain_name(),
+        unit.synthesis.convention()
+    )]);
     lines.extend([
         "Return codes: 0 success, or one of this unit's codes (one per condition, the same \
          number in every function that tests it; on failure the output is left untouched), \
@@ -797,7 +797,11 @@ pub fn step_doc(unit: &Unit, s: &StepProgram) -> Vec<String> {
             "Conditions (unit code: factor of a denominator of {matrices} that must not vanish):"
         ));
         for g in &p.guards {
-            out.push(format!("  {}: {}", condition_code_text(unit, &g.text), g.text));
+            out.push(format!(
+                "  {}: {}",
+                condition_code_text(unit, &g.text),
+                g.text
+            ));
         }
     }
     out

@@ -81,7 +81,11 @@ pub fn check(spec: &Spec, unit: &Unit) -> Result<(), EmitError> {
     } else {
         "name"
     };
-    macros.push(name(format!("{up}_OK"), "the success code".into(), prefix_key.into()));
+    macros.push(name(
+        format!("{up}_OK"),
+        "the success code".into(),
+        prefix_key.into(),
+    ));
     for e in &unit.codes.entries {
         macros.push(name(
             format!("{up}_{}", e.name),
@@ -120,17 +124,29 @@ pub fn check(spec: &Spec, unit: &Unit) -> Result<(), EmitError> {
         for v in &variants {
             for s in &suffixes {
                 let what = format!("a function of pole set `{}`", f.pole_set);
-                c_file.push(name(format!("{p}_{}{v}{s}", f.pole_set), what.clone(), key.clone()));
+                c_file.push(name(
+                    format!("{p}_{}{v}{s}", f.pole_set),
+                    what.clone(),
+                    key.clone(),
+                ));
                 rust_file.push(name(format!("{}{v}{s}", f.pole_set), what, key.clone()));
             }
         }
     }
     if let Some(s) = &unit.step {
         for m in ["STATES", "MEASUREMENTS"] {
-            macros.push(name(format!("{up}_{m}"), "the update's size".into(), prefix_key.into()));
+            macros.push(name(
+                format!("{up}_{m}"),
+                "the update's size".into(),
+                prefix_key.into(),
+            ));
         }
         if s.p > 0 {
-            macros.push(name(format!("{up}_INPUTS"), "the update's size".into(), prefix_key.into()));
+            macros.push(name(
+                format!("{up}_INPUTS"),
+                "the update's size".into(),
+                prefix_key.into(),
+            ));
         }
         for sfx in &suffixes {
             c_file.push(name(
@@ -179,7 +195,13 @@ pub fn check(spec: &Spec, unit: &Unit) -> Result<(), EmitError> {
     for (what, ast, arrays, calls_c, calls_rust) in function_scopes(unit, &p) {
         let mut scope: Vec<Name> = arrays
             .iter()
-            .map(|a| name(a.to_string(), format!("an array argument of {what}"), String::new()))
+            .map(|a| {
+                name(
+                    a.to_string(),
+                    format!("an array argument of {what}"),
+                    String::new(),
+                )
+            })
             .chain(
                 calls_c
                     .iter()
@@ -239,7 +261,12 @@ fn function_scopes<'a>(unit: &'a Unit, p: &str) -> Vec<Scope<'a>> {
             super::Float::F64 => ("polesynth_abs", "abs_f64"),
             super::Float::F32 => ("polesynth_absf", "abs_f32"),
         };
-        let mut v = vec![r.to_string(), "GainError".to_string(), "Ok".into(), "Err".into()];
+        let mut v = vec![
+            r.to_string(),
+            "GainError".to_string(),
+            "Ok".into(),
+            "Err".into(),
+        ];
         if unit.options.header_only {
             v.push(format!("polesynth_{p}_{}", &c["polesynth_".len()..]));
         } else {

@@ -231,7 +231,15 @@ fn docs(lines: &[String]) -> TokenStream {
 }
 
 fn function(unit: &Unit, f: &Function, ty: Float) -> TokenStream {
-    gain_function(unit, f, f.ast.get(ty), "", function_doc(unit, f), ty, quote!())
+    gain_function(
+        unit,
+        f,
+        f.ast.get(ty),
+        "",
+        function_doc(unit, f),
+        ty,
+        quote!(),
+    )
 }
 
 /// The fast path over the envelope of `f` in `ty` (`<set>_envelope`,

@@ -14,7 +14,10 @@ fn matrix(m: &[Vec<Expr>]) -> String {
         .map(|r| {
             format!(
                 "[{}]",
-                r.iter().map(|e| e.to_string()).collect::<Vec<_>>().join(", ")
+                r.iter()
+                    .map(|e| e.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )
         })
         .collect();
@@ -28,14 +31,12 @@ pub fn model_lines(spec: &Spec) -> Vec<String> {
         .states
         .clone()
         .unwrap_or_else(|| default_state_names(n));
-    let mut out = vec![
-        format!(
-            "Model ({} states, in this order): x = ({}); parameters ({}).",
-            n,
-            states.join(", "),
-            spec.parameters.join(", ")
-        ),
-    ];
+    let mut out = vec![format!(
+        "Model ({} states, in this order): x = ({}); parameters ({}).",
+        n,
+        states.join(", "),
+        spec.parameters.join(", ")
+    )];
     if let Some(d) = &spec.discretization {
         out.push(format!(
             "Continuous-time model as written: A_c = {}{}; discretized by {:?} with step {}: \
