@@ -523,9 +523,31 @@ fn eps(single: bool) -> Rational {
     Rational::from((1, rug::Integer::from(1) << bits))
 }
 
-/// The documented return codes of a function with `ncond` conditions.
-fn documented(rc: i32, ncond: i32) -> bool {
-    rc == 0 || rc == -1 || rc == INACCURATE || (-1 - ncond..=-2).contains(&rc)
+/// The documented return codes of a function whose conditions have the
+/// unit codes `conditions`: success, a non-finite input, an overflow, one
+/// of its conditions or an unproved accuracy.
+fn documented(rc: i32, conditions: &[i32]) -> bool {
+    rc == 0 || rc == -1 || rc == -2 || rc == INACCURATE || conditions.contains(&rc)
+}
+
+/// The unit codes of the conditions of `case`'s function, in its order.
+fn condition_codes(case: &Case) -> Vec<i32> {
+    static CODES: OnceLock<std::sync::Mutex<std::collections::BTreeMap<String, Vec<i32>>>> =
+        OnceLock::new();
+    let key = format!("{}/{}", case.spec, case.set);
+    let mut map = CODES.get_or_init(Default::default).lock().unwrap();
+    map.entry(key)
+        .or_insert_with(|| {
+            let (spec, g) = derived(case);
+            let unit = support::condition_codes(case.spec);
+            let program = polesynth::derive::lowering::program(&spec, &g).unwrap();
+            program
+                .guards
+                .iter()
+                .map(|gd| unit.iter().find(|(f, _)| *f == gd.text).unwrap().1)
+                .collect()
+        })
+        .clone()
 }
 
 /// The accuracy-not-guaranteed code of the headers.
@@ -627,6 +649,8 @@ fn call_both(
     ncond: i32,
 ) -> Vec<(i32, Vec<f64>)> {
     let case = &cs[k];
+    let conditions = condition_codes(case);
+    assert_eq!(conditions.len(), ncond as usize);
     let calls: Vec<(usize, Vec<u64>)> = points
         .iter()
         .map(|x| harness_call(cs, k, x, single))
@@ -639,7 +663,7 @@ fn call_both(
             case.set,
             if single { "_f32" } else { "" }
         );
-        assert!(documented(rc, ncond), "{name}: undocumented code {rc}");
+        assert!(documented(rc, &conditions), "{name}: undocumented code {rc}");
         let (rust_rc, rust_bits, values): (i32, Vec<u64>, Vec<f64>) = if single {
             let x32: Vec<f32> = x.iter().map(|v| *v as f32).collect();
             match (case.rust32)(&x32) {
