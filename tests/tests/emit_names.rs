@@ -332,13 +332,24 @@ fn c_equals_the_rust_of_gains_bit_for_bit_and_keeps_the_contract() {
     assert_eq!(answers.len(), calls.len());
     let (mut accepted, mut both, mut named_only, mut inertias_only) = (0, 0, 0, 0);
     let mut worst = [0f64; 2];
+    // The unit's code of each condition factor (one per factor for the
+    // whole unit).
+    let unit_codes = support::condition_codes_of(NAMED);
     for ((k, x, _), (rc, bits)) in calls.iter().zip(&answers) {
         let c: Answer = if *rc == 0 { Ok(bits.clone()) } else { Err(*rc) };
         assert_eq!(c, rust(*k, x), "C and Rust differ: function {k} at {x:?}");
         let single = *k >= 4;
-        let ncond = gains[k % 4].conditions.len() as i32;
+        let ncond = gains[k % 4].conditions.len();
+        let own: Vec<i32> = program(&spec, &gains[k % 4])
+            .unwrap()
+            .guards
+            .iter()
+            .filter_map(|g| unit_codes.iter().find(|(f, _)| *f == g.text))
+            .map(|(_, c)| *c)
+            .collect();
+        assert_eq!(own.len(), ncond, "every condition has its unit code");
         assert!(
-            *rc == 0 || *rc == -1 || *rc == -32767 || (-1 - ncond..=-2).contains(rc),
+            *rc == 0 || *rc == -1 || *rc == -2 || *rc == -32767 || own.contains(rc),
             "undocumented code {rc}"
         );
         if *rc != 0 {

@@ -5,7 +5,7 @@
 //! not a short decimal carries, in a comment on its line, an exact value
 //! that rounds to exactly that literal (checked with rug).
 
-use rug::{Float, Rational};
+use rug::{Integer, Rational};
 use std::process::Command;
 
 #[allow(dead_code)]
@@ -104,9 +104,23 @@ fn exact(s: &str) -> Option<Rational> {
             q.parse::<rug::Integer>().ok()?,
         )));
     }
-    Rational::from_str_radix(s, 10).ok().or_else(|| {
-        let f = Float::parse(s).ok()?;
-        Float::with_val(4096, f).to_rational()
+    decimal(s)
+}
+
+/// A decimal `d.ddd[e±k]` exactly.
+fn decimal(s: &str) -> Option<Rational> {
+    let (mant, exp) = match s.split_once('e') {
+        Some((m, e)) => (m, e.parse::<i32>().ok()?),
+        None => (s, 0),
+    };
+    let (int, frac) = mant.split_once('.').unwrap_or((mant, ""));
+    let digits: Integer = format!("{int}{frac}").parse().ok()?;
+    let e = exp - frac.len() as i32;
+    let pow = |k: u32| Integer::from(Integer::u_pow_u(10, k));
+    Some(if e >= 0 {
+        Rational::from(digits * pow(e as u32))
+    } else {
+        Rational::from((digits, pow((-e) as u32)))
     })
 }
 
