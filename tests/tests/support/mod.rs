@@ -186,8 +186,12 @@ pub fn run_harness_with(
 /// `specs/<name>.toml` (factor text, code), from the unit `generate`
 /// builds: the codes the checked-in C and Rust return.
 pub fn condition_codes(name: &str) -> Vec<(String, i32)> {
-    let spec =
-        polesynth::spec::Spec::load(&root().join("specs").join(format!("{name}.toml"))).unwrap();
+    condition_codes_of(&format!("specs/{name}.toml"))
+}
+
+/// [`condition_codes`] of the spec at `path` (relative to the workspace).
+pub fn condition_codes_of(path: &str) -> Vec<(String, i32)> {
+    let spec = polesynth::spec::Spec::load(&root().join(path)).unwrap();
     let gains: Vec<_> = spec
         .selected_pole_sets()
         .into_iter()
