@@ -199,7 +199,7 @@ fn guard_threshold_moves_the_rejection() {
         "ry",
         "\n[emit]\nguard_bits_f64 = 20\nguard_bits_f32 = 8\n",
     );
-    assert!(emit::c::header(&unit).contains("tol = 2^-20 (f64), 2^-8 (f32)"));
+    assert!(emit::c::header(&unit).contains("tol = 2^-20 for f64, 2^-8 for f32"));
     let rust = emit::rust::module(&unit).unwrap();
     assert!(
         rust.contains("0.00000095367431640625_f64") || rust.contains("9.5367431640625e-7_f64"),
@@ -209,9 +209,13 @@ fn guard_threshold_moves_the_rejection() {
     gcc(&d, "c99", &[], &["main.c", "ry.c"], "main");
     let got = run(&d, "main");
     // Same gain at the nominal point; the near-degenerate inertia
-    // (relative size 5e-9 < 2^-20) is now rejected with Jx − Jz's code.
+    // (relative size 5e-9 < 2^-20) is now rejected with Jx − Jz's code
+    // (the unit's CONDITION_4, -7).
     assert_eq!(without_guard_code(&got), without_guard_code(&want));
-    assert!(got.trim_end().ends_with("| -6"), "{got}");
+    assert!(
+        emit::c::header(&unit).contains("#define RY_CONDITION_4 (-7) /* the factor Jx - Jz ")
+    );
+    assert!(got.trim_end().ends_with("| -7"), "{got}");
 }
 
 #[test]
