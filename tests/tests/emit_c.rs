@@ -663,7 +663,10 @@ fn call_both(
             case.set,
             if single { "_f32" } else { "" }
         );
-        assert!(documented(rc, &conditions), "{name}: undocumented code {rc}");
+        assert!(
+            documented(rc, &conditions),
+            "{name}: undocumented code {rc}"
+        );
         let (rust_rc, rust_bits, values): (i32, Vec<u64>, Vec<f64>) = if single {
             let x32: Vec<f32> = x.iter().map(|v| *v as f32).collect();
             match (case.rust32)(&x32) {

@@ -212,9 +212,7 @@ fn guard_threshold_moves_the_rejection() {
     // (relative size 5e-9 < 2^-20) is now rejected with Jx − Jz's code
     // (the unit's CONDITION_4, -7).
     assert_eq!(without_guard_code(&got), without_guard_code(&want));
-    assert!(
-        emit::c::header(&unit).contains("#define RY_CONDITION_4 (-7) /* the factor Jx - Jz ")
-    );
+    assert!(emit::c::header(&unit).contains("#define RY_CONDITION_4 (-7) /* the factor Jx - Jz "));
     assert!(got.trim_end().ends_with("| -7"), "{got}");
 }
 

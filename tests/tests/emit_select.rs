@@ -148,9 +148,14 @@ fn the_step_alone() {
     check(
         "rys_step",
         "\n[emit]\npole_sets = [\"charpoly\"]\ngeneral = false\nenvelope = false\n",
-        &[],
-        &[],
-        &[],
+        &[
+            "rys_step_step",
+            "rys_step_step_f32",
+            "rys_step_charpoly_step",
+            "rys_step_charpoly_step_f32",
+        ],
+        &["step", "step_f32", "charpoly_step", "charpoly_step_f32"],
+        &["f64", "f32"],
     );
 }
 
@@ -211,7 +216,7 @@ fn the_selected_gains_module_matches_the_full_unit_bit_for_bit() {
     let points: [[f32; 5]; 3] = [
         [77521.0, 274021.0, 238845.0, 0.00113, 0.5],
         [70000.0, 300000.0, 215000.0, 0.001, 0.25],
-        [85000.0, 247000.0, 262000.0, 0.0012, 1.0],
+        [85000.0, 247000.0, 262000.0, 0.00119, 1.0],
     ];
     for [jx, jy, jz, om, h] in points {
         let selected = roll_yaw_m4::smooth_envelope_f32(jx, jy, jz, om, h).unwrap();

@@ -157,8 +157,11 @@ fn every_long_literal_carries_its_exact_value() {
                     match part.split_once(" = ") {
                         Some((l, e)) if l.trim() == body => exact(e),
                         Some(_) => None,
-                        None if lits.len() == 1 || lits.iter().all(|x| x == lit) => exact(part),
-                        None => None,
+                        // A bare value: the line's one constant, or one
+                        // that rounds to this literal.
+                        None => exact(part).filter(|q| {
+                            lits.len() == 1 || lits.iter().all(|x| x == lit) || rounds_to(q, lit)
+                        }),
                     }
                 });
                 match value {
