@@ -601,16 +601,29 @@ fn hostile_inputs_never_write_non_finite_values_and_keep_the_contract() {
         program(&specs[1]).program.guards.len(),
     ];
     assert_eq!(conditions, [2, 0]);
+    let unit_codes: Vec<Vec<i32>> = ["roll_yaw", "pitch"]
+        .iter()
+        .zip(&specs)
+        .map(|(name, s)| {
+            let codes = support::condition_codes(name);
+            program(s)
+                .program
+                .guards
+                .iter()
+                .map(|g| codes.iter().find(|(f, _)| *f == g.text).unwrap().1)
+                .collect()
+        })
+        .collect();
     let mut counts = std::collections::BTreeMap::new();
     let mut accepted = [0usize; 4];
     let mut worst = [0f64; 4];
     for ((unit, v), (rc, bits)) in calls.iter().zip(&c) {
         let (u, single) = ((*unit % 2) as usize, *unit >= 2);
         *counts.entry((*unit, *rc)).or_insert(0usize) += 1;
-        let ok_code = *rc == 0
-            || *rc == -1
-            || *rc == -32767
-            || (*rc <= -2 && (-rc - 2) < conditions[u] as i32);
+        // Success, a non-finite input, an overflow, an unproved accuracy,
+        // or one of the update's conditions under its unit-wide code.
+        let ok_code =
+            *rc == 0 || *rc == -1 || *rc == -2 || *rc == -32767 || unit_codes[u].contains(rc);
         assert!(ok_code, "undocumented code {rc} at {v:?}");
         let rust: Result<Vec<f64>, GainError> = if single {
             rust_step_f32(*unit, v).map(|r| r.iter().map(|x| f64::from(*x)).collect())
