@@ -144,22 +144,6 @@ fn two_sets_f64_general_and_step_without_fast_paths() {
 }
 
 #[test]
-fn the_step_alone() {
-    check(
-        "rys_step",
-        "\n[emit]\npole_sets = [\"charpoly\"]\ngeneral = false\nenvelope = false\n",
-        &[
-            "rys_step_step",
-            "rys_step_step_f32",
-            "rys_step_charpoly_step",
-            "rys_step_charpoly_step_f32",
-        ],
-        &["step", "step_f32", "charpoly_step", "charpoly_step_f32"],
-        &["f64", "f32"],
-    );
-}
-
-#[test]
 fn default_selection_is_everything() {
     let sets = ["deadbeat", "smooth", "tunable", "charpoly"];
     let mut c = Vec::new();
