@@ -215,6 +215,41 @@ mod tests {
         assert!(!text.contains("crate :: GainError"));
     }
 
+    /// The `pub fn` names of an expansion.
+    fn functions(tokens: TokenStream2) -> Vec<String> {
+        let file: syn::File = syn::parse2(tokens).unwrap();
+        let mut names = Vec::new();
+        for item in &file.items {
+            if let syn::Item::Mod(m) = item {
+                for i in &m.content.as_ref().unwrap().1 {
+                    if let syn::Item::Fn(f) = i {
+                        if matches!(f.vis, syn::Visibility::Public(_)) {
+                            names.push(f.sig.ident.to_string());
+                        }
+                    }
+                }
+            }
+        }
+        names
+    }
+
+    #[test]
+    fn the_emit_selection_applies_to_the_expansion() {
+        // One pole set, f32 only, the fast path only: nothing else.
+        let tokens = expand_spec_file(
+            &workspace(),
+            "tests/data/roll_yaw_m4.toml",
+            &Options::default(),
+        )
+        .unwrap();
+        assert_eq!(functions(tokens), ["smooth_envelope_f32"]);
+        // The default is every function (26 for roll/yaw).
+        let all = functions(
+            expand_spec_file(&workspace(), "specs/roll_yaw.toml", &Options::default()).unwrap(),
+        );
+        assert_eq!(all.len(), 26, "{all:?}");
+    }
+
     #[test]
     fn missing_file_names_the_path() {
         let e = expand_spec_file(&workspace(), "specs/nope.toml", &Options::default()).unwrap_err();

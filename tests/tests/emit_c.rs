@@ -292,8 +292,20 @@ fn c_matches_exact_formulas_and_rust_bit_for_bit() {
 fn guards_return_their_codes_and_leave_the_output_untouched() {
     let cs = cases();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut unit_codes = std::collections::BTreeMap::new();
     for (k, case) in cs.iter().enumerate() {
         let (_, g) = derived(case);
+        // The unit-wide code of each condition factor (the same number in
+        // every function of the unit that tests it).
+        let codes = unit_codes
+            .entry(case.spec)
+            .or_insert_with(|| support::condition_codes(case.spec))
+            .clone();
+        let program = polesynth::derive::lowering::program(&derived(case).0, &g).unwrap();
+        let code_of = |ci: usize| {
+            let text = &program.guards[ci].text;
+            codes.iter().find(|(f, _)| f == text).unwrap().1
+        };
         let base = plausible(case, &mut rng);
         let mut calls: Vec<(usize, Vec<f64>, i32)> = Vec::new();
         // Non-finite inputs, each argument in turn.
@@ -346,7 +358,7 @@ fn guards_return_their_codes_and_leave_the_output_untouched() {
                     .unwrap()
                     == 0
             });
-            calls.push((k, x, -2 - first.unwrap_or(ci) as i32));
+            calls.push((k, x, code_of(first.unwrap_or(ci))));
         }
         let plain: Vec<(usize, Vec<u64>)> = calls
             .iter()
@@ -511,9 +523,31 @@ fn eps(single: bool) -> Rational {
     Rational::from((1, rug::Integer::from(1) << bits))
 }
 
-/// The documented return codes of a function with `ncond` conditions.
-fn documented(rc: i32, ncond: i32) -> bool {
-    rc == 0 || rc == -1 || rc == INACCURATE || (-1 - ncond..=-2).contains(&rc)
+/// The documented return codes of a function whose conditions have the
+/// unit codes `conditions`: success, a non-finite input, an overflow, one
+/// of its conditions or an unproved accuracy.
+fn documented(rc: i32, conditions: &[i32]) -> bool {
+    rc == 0 || rc == -1 || rc == -2 || rc == INACCURATE || conditions.contains(&rc)
+}
+
+/// The unit codes of the conditions of `case`'s function, in its order.
+fn condition_codes(case: &Case) -> Vec<i32> {
+    static CODES: OnceLock<std::sync::Mutex<std::collections::BTreeMap<String, Vec<i32>>>> =
+        OnceLock::new();
+    let key = format!("{}/{}", case.spec, case.set);
+    let mut map = CODES.get_or_init(Default::default).lock().unwrap();
+    map.entry(key)
+        .or_insert_with(|| {
+            let (spec, g) = derived(case);
+            let unit = support::condition_codes(case.spec);
+            let program = polesynth::derive::lowering::program(&spec, &g).unwrap();
+            program
+                .guards
+                .iter()
+                .map(|gd| unit.iter().find(|(f, _)| *f == gd.text).unwrap().1)
+                .collect()
+        })
+        .clone()
 }
 
 /// The accuracy-not-guaranteed code of the headers.
@@ -615,6 +649,8 @@ fn call_both(
     ncond: i32,
 ) -> Vec<(i32, Vec<f64>)> {
     let case = &cs[k];
+    let conditions = condition_codes(case);
+    assert_eq!(conditions.len(), ncond as usize);
     let calls: Vec<(usize, Vec<u64>)> = points
         .iter()
         .map(|x| harness_call(cs, k, x, single))
@@ -627,7 +663,10 @@ fn call_both(
             case.set,
             if single { "_f32" } else { "" }
         );
-        assert!(documented(rc, ncond), "{name}: undocumented code {rc}");
+        assert!(
+            documented(rc, &conditions),
+            "{name}: undocumented code {rc}"
+        );
         let (rust_rc, rust_bits, values): (i32, Vec<u64>, Vec<f64>) = if single {
             let x32: Vec<f32> = x.iter().map(|v| *v as f32).collect();
             match (case.rust32)(&x32) {

@@ -71,14 +71,14 @@ pub fn acsl_file(spec: &Spec, unit: &emit::Unit, dir: &Path) -> Option<Output> {
 /// per-sub-box scripts `<name>_entry<i>_box<k>.g`
 /// ([`crate::certify::gappa::sub_box_scripts`]).
 pub fn gappa_scripts(spec: &Spec, unit: &emit::Unit, dir: &Path) -> Vec<Output> {
-    use crate::certify::{gappa, Format};
+    use crate::certify::gappa;
     let mut out = Vec::new();
     for f in &unit.functions {
         let (Some(c), Some(bx)) = (&f.certificate, spec.envelope.box_of(&f.program.arguments))
         else {
             continue;
         };
-        for (fmt, b) in [(Format::Binary64, &c.f64), (Format::Binary32, &c.f32)] {
+        for (fmt, b) in unit.precisions.iter().map(|ty| formats(*ty, c)) {
             let name = format!("{}_{}_{}", unit.c_prefix(), f.pole_set, fmt.name());
             if let Some(text) = gappa::script(&name, &f.program, &bx, fmt, b) {
                 out.push(Output {
@@ -97,16 +97,27 @@ pub fn gappa_scripts(spec: &Spec, unit: &emit::Unit, dir: &Path) -> Vec<Output> 
     out
 }
 
+/// The certificate format of a written precision and its bound.
+fn formats(
+    ty: emit::Float,
+    c: &crate::certify::Certificate,
+) -> (crate::certify::Format, &crate::certify::Bound) {
+    match ty {
+        emit::Float::F64 => (crate::certify::Format::Binary64, &c.f64),
+        emit::Float::F32 => (crate::certify::Format::Binary32, &c.f32),
+    }
+}
+
 /// The FPCore benchmarks of a unit's certified functions, under `dir`.
 pub fn fpcore_files(spec: &Spec, unit: &emit::Unit, dir: &Path) -> Vec<Output> {
-    use crate::certify::{fpcore, Format};
+    use crate::certify::fpcore;
     let mut out = Vec::new();
     for f in &unit.functions {
         let (Some(c), Some(bx)) = (&f.certificate, spec.envelope.box_of(&f.program.arguments))
         else {
             continue;
         };
-        for (fmt, b) in [(Format::Binary64, &c.f64), (Format::Binary32, &c.f32)] {
+        for (fmt, b) in unit.precisions.iter().map(|ty| formats(*ty, c)) {
             let name = format!("{}_{}_{}", unit.c_prefix(), f.pole_set, fmt.name());
             out.push(Output {
                 path: dir.join(format!("{name}.fpcore")),
@@ -224,7 +235,7 @@ pub fn run(args: &GenerateArgs, out: &mut String) -> Result<(), CliError> {
         .iter()
         .map(|p| Spec::load(p))
         .collect::<Result<Vec<_>, _>>()?;
-    let progress = Progress::new(loaded.iter().map(|s| s.pole_sets.len()).sum());
+    let progress = Progress::new(loaded.iter().map(|s| s.selected_pole_sets().len()).sum());
     let mut outputs = Vec::new();
     let mut names: Vec<String> = Vec::new();
     let mut rust_modules: Vec<String> = Vec::new();

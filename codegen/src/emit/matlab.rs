@@ -120,14 +120,15 @@ fn input_names(ast: &FunctionAst) -> Vec<String> {
         .collect()
 }
 
-/// The name of a failure code, as the C macro's suffix.
-fn code_name(c: &Code) -> String {
-    match c {
-        Code::NonFinite => "NONFINITE".to_string(),
-        Code::Condition(i) => format!("CONDITION_{i}"),
-        Code::Inaccurate => "INACCURATE".to_string(),
-        Code::OutsideEnvelope => "OUTSIDE_ENVELOPE".to_string(),
-    }
+/// A failure code of a function as the unit's code table numbers it (the
+/// C macro's value and name suffix): `factors` are the function's
+/// condition factors, which the table maps to unit-wide codes.
+fn unit_code(unit: &Unit, factors: &[String], c: &Code) -> (i32, String) {
+    let e = unit
+        .codes
+        .lookup(c, factors)
+        .expect("checked: the unit's table has every written code");
+    (e.value, e.name.clone())
 }
 
 fn comment_lines(lines: &[String], out: &mut String) {
@@ -182,7 +183,8 @@ fn prologue(fname: &str, ast: &FunctionAst, arrays: &[(&str, usize)]) -> String 
 }
 
 /// The statements of `ast` as MATLAB, the outputs assigned to `output`.
-fn body(ast: &FunctionAst, output: &str) -> String {
+fn body(unit: &Unit, factors: &[String], ast: &FunctionAst, output: &str) -> String {
+    let code = |c: &Code| unit_code(unit, factors, c);
     let ty = ast.ty;
     let names = input_names(ast);
     let v = |x: &Value| value(&names, &ast.temps, x, ty);
@@ -248,17 +250,15 @@ fn body(ast: &FunctionAst, output: &str) -> String {
                 out.push_str(&format!("  if ~({})\n", all.join(" & ")));
                 let (last, first) = tests.split_last().expect("checked: a branch has tests");
                 for (f, c) in first {
+                    let (value, name) = code(c);
                     out.push_str(&format!(
-                        "    if ~{}\n      code = {}; % {}\n      return;\n    end\n",
+                        "    if ~{}\n      code = {value}; % {name}\n      return;\n    end\n",
                         ast.flags[*f],
-                        c.value(),
-                        code_name(c)
                     ));
                 }
+                let (value, name) = code(&last.1);
                 out.push_str(&format!(
-                    "    code = {}; % {}\n    return;\n  end\n",
-                    last.1.value(),
-                    code_name(&last.1)
+                    "    code = {value}; % {name}\n    return;\n  end\n"
                 ));
             }
             Stmt::Write { output, value } => outputs[*output] = v(value),
@@ -329,7 +329,8 @@ fn gain_file(
     };
     let mut code = String::from("  gain = [];\n");
     code.push_str(&prologue(&fname, ast, &[]));
-    code.push_str(&body(ast, "gain"));
+    let factors: Vec<String> = f.program.guards.iter().map(|g| g.text.clone()).collect();
+    code.push_str(&body(unit, &factors, ast, "gain"));
     (
         format!("{fname}.m"),
         file(unit, &fname, &signature, &summary, &doc, ty, &code),
@@ -351,8 +352,9 @@ fn step_arguments(ast: &FunctionAst, s: &StepProgram) -> (Vec<String>, Vec<(&'st
 }
 
 fn step_files(unit: &Unit, s: &StepProgram, lowered: &Lowered, out: &mut Vec<(String, String)>) {
-    for ty in [Float::F64, Float::F32] {
-        let ast = lowered.get(ty);
+    let factors: Vec<String> = s.program.guards.iter().map(|g| g.text.clone()).collect();
+    for (_, ast) in unit.precision_asts(lowered) {
+        let ty = ast.ty;
         let fname = format!("{}_step{}", unit.c_prefix(), suffix(ty));
         let (args, arrays) = step_arguments(ast, s);
         let signature = format!("[x_next, code] = {fname}({})", args.join(", "));
@@ -362,7 +364,7 @@ fn step_files(unit: &Unit, s: &StepProgram, lowered: &Lowered, out: &mut Vec<(St
         };
         let mut code = String::from("  x_next = [];\n");
         code.push_str(&prologue(&fname, ast, &arrays));
-        code.push_str(&body(ast, "x_next"));
+        code.push_str(&body(unit, &factors, ast, "x_next"));
         out.push((
             format!("{fname}.m"),
             file(
@@ -391,19 +393,17 @@ fn step_files(unit: &Unit, s: &StepProgram, lowered: &Lowered, out: &mut Vec<(St
 /// The function files of `unit`: (file name, text), in a fixed order.
 pub fn files(unit: &Unit) -> Vec<(String, String)> {
     let mut out = Vec::new();
+    // Exactly the functions and precisions the C writes ([emit]'s
+    // selection).
     for f in &unit.functions {
-        for ty in [Float::F64, Float::F32] {
-            out.push(gain_file(unit, f, f.ast.get(ty), "", function_doc(unit, f)));
+        if unit.general {
+            for (_, ast) in unit.precision_asts(&f.ast) {
+                out.push(gain_file(unit, f, ast, "", function_doc(unit, f)));
+            }
         }
         if let Some(fast) = &f.envelope {
-            for ty in [Float::F64, Float::F32] {
-                out.push(gain_file(
-                    unit,
-                    f,
-                    fast.ast.get(ty),
-                    "_envelope",
-                    envelope_doc(unit, f),
-                ));
+            for (_, ast) in unit.precision_asts(&fast.ast) {
+                out.push(gain_file(unit, f, ast, "_envelope", envelope_doc(unit, f)));
             }
         }
     }

@@ -277,7 +277,6 @@ fn gain_function(
 ) -> String {
     let ty = ast.ty;
     let u = upper(unit.c_prefix());
-    let m = format!("{u}_{}", upper(&f.pole_set));
     let fname = format!("{}_{}{fast}{}", unit.c_prefix(), f.pole_set, suffix(ty));
     let params = parameter_names(ast);
     let sig: Vec<String> = params.iter().map(|p| format!("{p}: float")).collect();
@@ -310,28 +309,25 @@ fn gain_function(
     lines.push(identity_line(ty, &fname));
     out.push_str(&docstring(&lines, "    "));
     out.push_str(&prologue(&fname, ast, &[]));
-    let codes = |c: &Code| match c {
-        Code::Condition(i) => format!("{m}_CONDITION_{i}"),
-        c => format!("{u}_{}", code_name(c)),
-    };
+    let factors: Vec<String> = f.program.guards.iter().map(|g| g.text.clone()).collect();
+    let codes = |c: &Code| format!("{u}_{}", unit_code(unit, &factors, c).name);
     out.push_str(&body(ast, &codes).replace("{OK}", &format!("{u}_OK")));
     out
 }
 
-fn code_name(c: &Code) -> String {
-    match c {
-        Code::NonFinite => "NONFINITE".to_string(),
-        Code::Condition(i) => format!("CONDITION_{i}"),
-        Code::Inaccurate => "INACCURATE".to_string(),
-        Code::OutsideEnvelope => "OUTSIDE_ENVELOPE".to_string(),
-    }
+/// A failure code of a function as the unit's code table numbers it:
+/// `factors` are the function's condition factors.
+fn unit_code<'a>(unit: &'a Unit, factors: &[String], c: &Code) -> &'a super::codes::Entry {
+    unit.codes
+        .lookup(c, factors)
+        .expect("checked: the unit's table has every written code")
 }
 
 fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered) -> String {
     let u = upper(unit.c_prefix());
     let mut out = String::new();
-    for ty in [Float::F64, Float::F32] {
-        let ast = lowered.get(ty);
+    for (_, ast) in unit.precision_asts(lowered) {
+        let ty = ast.ty;
         let fname = format!("{}_step{}", unit.c_prefix(), suffix(ty));
         let params = parameter_names(ast);
         let mut sig: Vec<String> = params.iter().map(|p| format!("{p}: float")).collect();
@@ -368,10 +364,8 @@ fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered) -> String {
         lines.push(identity_line(ty, &fname));
         out.push_str(&docstring(&lines, "    "));
         out.push_str(&prologue(&fname, ast, &arrays));
-        let codes = |c: &Code| match c {
-            Code::Condition(i) => format!("{u}_STEP_CONDITION_{i}"),
-            c => format!("{u}_{}", code_name(c)),
-        };
+        let factors: Vec<String> = s.program.guards.iter().map(|g| g.text.clone()).collect();
+        let codes = |c: &Code| format!("{u}_{}", unit_code(unit, &factors, c).name);
         out.push_str(&body(ast, &codes).replace("{OK}", &format!("{u}_OK")));
         out.push_str("\n\n");
         for f in &unit.functions {
@@ -458,34 +452,17 @@ def _abs(x: float) -> float:
 /// The constants of the return codes and shapes.
 fn constants(unit: &Unit) -> String {
     let u = upper(unit.c_prefix());
-    let mut out = String::from("# Return codes shared by every function of this module.\n");
+    let mut out = String::from(
+        "# Return codes shared by every function of this module (the C header's table).\n",
+    );
     out.push_str(&format!("{u}_OK = 0\n"));
-    out.push_str(&format!(
-        "{u}_NONFINITE = {}  # an input is NaN or infinite, or the result overflowed\n",
-        Code::NonFinite.value()
-    ));
-    out.push_str(&format!(
-        "{u}_INACCURATE = {}  # the error bound does not prove the stated accuracy\n",
-        Code::Inaccurate.value()
-    ));
-    if unit.has_fast_paths() {
-        out.push_str(&format!(
-            "{u}_OUTSIDE_ENVELOPE = {}  # a fast path's input is outside the certified box, or NaN\n",
-            Code::OutsideEnvelope.value()
-        ));
+    for e in &unit.codes.entries {
+        out.push_str(&format!("{u}_{} = {}  # {}\n", e.name, e.value, e.meaning));
     }
     for f in &unit.functions {
         let m = format!("{u}_{}", upper(&f.pole_set));
         let p = &f.program;
         out.push_str(&format!("\n{m}_ROWS = {}\n{m}_COLS = {}\n", p.rows, p.cols));
-        for g in &p.guards {
-            out.push_str(&format!(
-                "{m}_CONDITION_{} = {}  # {}\n",
-                g.index,
-                Code::Condition(g.index).value(),
-                g.text
-            ));
-        }
     }
     if let Some(s) = &unit.step {
         out.push_str(&format!(
@@ -494,14 +471,6 @@ fn constants(unit: &Unit) -> String {
         ));
         if s.p > 0 {
             out.push_str(&format!("{u}_INPUTS = {}\n", s.p));
-        }
-        for g in &s.program.guards {
-            out.push_str(&format!(
-                "{u}_STEP_CONDITION_{} = {}  # {}\n",
-                g.index,
-                Code::Condition(g.index).value(),
-                g.text
-            ));
         }
     }
     out
@@ -532,23 +501,21 @@ pub fn module(unit: &Unit) -> String {
     out.push_str("\n\n");
     out.push_str(&helpers(unit));
     out.push_str("\n\n");
+    // Exactly the functions and precisions the C writes ([emit]'s
+    // selection).
     for f in &unit.functions {
-        for ty in [Float::F64, Float::F32] {
-            out.push_str(&gain_function(
-                unit,
-                f,
-                f.ast.get(ty),
-                "",
-                function_doc(unit, f),
-            ));
-            out.push_str("\n\n");
+        if unit.general {
+            for (_, ast) in unit.precision_asts(&f.ast) {
+                out.push_str(&gain_function(unit, f, ast, "", function_doc(unit, f)));
+                out.push_str("\n\n");
+            }
         }
         if let Some(fast) = &f.envelope {
-            for ty in [Float::F64, Float::F32] {
+            for (_, ast) in unit.precision_asts(&fast.ast) {
                 out.push_str(&gain_function(
                     unit,
                     f,
-                    fast.ast.get(ty),
+                    ast,
                     "_envelope",
                     envelope_doc(unit, f),
                 ));

@@ -169,7 +169,7 @@ impl Progress for Quiet {}
 /// certification, all within `budget`.
 pub fn generate(spec: &Spec, budget: &Budget, progress: &dyn Progress) -> Result<Unit, Error> {
     refuse_unstable(spec)?;
-    let gains = derive_all(spec, None, budget, progress)?;
+    let gains = derive_sets(spec, &spec.selected_pole_sets(), budget, progress)?;
     decide_envelope(spec, &gains)?;
     // Lowering does engine work too (factored forms of the gains).
     let over = |e: Exceeded| Error::new(spec, ExitClass::JobFailed, e.to_string()).caused_by(e);
@@ -181,7 +181,8 @@ pub fn generate(spec: &Spec, budget: &Budget, progress: &dyn Progress) -> Result
 /// Flight code for poles that do not decay is refused unless the pole set
 /// says `allow_unstable = true`.
 pub fn refuse_unstable(spec: &Spec) -> Result<(), Error> {
-    for (i, set) in spec.pole_sets.iter().enumerate() {
+    for i in spec.selected_pole_sets() {
+        let set = &spec.pole_sets[i];
         if set.allow_unstable {
             continue;
         }
@@ -219,11 +220,22 @@ pub fn derive_all(
             ));
         }
     }
+    let sets: Vec<usize> = (0..spec.pole_sets.len())
+        .filter(|&i| only.is_none_or(|n| n == spec.pole_sets[i].name))
+        .collect();
+    derive_sets(spec, &sets, budget, progress)
+}
+
+/// Derives the pole sets `sets` (indices, in order) within `budget`.
+fn derive_sets(
+    spec: &Spec,
+    sets: &[usize],
+    budget: &Budget,
+    progress: &dyn Progress,
+) -> Result<Vec<DerivedGain>, Error> {
     let mut out = Vec::new();
-    for (i, set) in spec.pole_sets.iter().enumerate() {
-        if only.is_some_and(|n| n != set.name) {
-            continue;
-        }
+    for &i in sets {
+        let set = &spec.pole_sets[i];
         progress.start(&format!("{}/{}", spec.name, set.name));
         let gain = derive::derive_within(spec, i, budget)
             .map_err(|e| Error::derivation(spec, &set.name, e))?;
@@ -303,17 +315,30 @@ pub fn certificate(spec: &Spec, program: &Program) -> Option<certify::Certificat
     certify::certify(program, &spec.envelope)
 }
 
-/// Lowers the derived pole sets of `spec` (in spec order) into the unit the
-/// printers format: each gain's program, its certificate over the
-/// envelope, its checked ASTs and its fast path; the observer update.
+/// Lowers the derived pole sets of `spec` (in spec order; those the
+/// `[emit]` selection leaves out are ignored) into the unit the printers
+/// format: each gain's program, its certificate over the envelope, its
+/// checked ASTs and its fast path; the observer update; the unit-wide
+/// return codes; the traceability text — exactly the functions the
+/// selection writes ([`emit::select`]), with every generated name checked
+/// ([`emit::names::check`]).
 pub fn lower(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, Error> {
-    let failed = |e: emit::EmitError| Error::new(spec, ExitClass::JobFailed, e.to_string());
+    let failed = |e: emit::EmitError| match e {
+        emit::EmitError::Spec { key, message } => {
+            Error::new(spec, ExitClass::BadInput, message).at(spec, &key)
+        }
+        e => Error::new(spec, ExitClass::JobFailed, e.to_string()),
+    };
+    let sel = &spec.emit.selection;
+    let fast_paths = sel.envelope(!spec.envelope.is_empty());
     let functions = gains
         .iter()
+        .filter(|g| sel.has_pole_set(&g.pole_set))
         .map(|g| {
             let program = program(spec, g)?;
             let certificate = certificate(spec, &program);
-            let envelope = match fast_path_box(spec, g, &program, certificate.as_ref()) {
+            let fast = certificate.as_ref().filter(|_| fast_paths);
+            let envelope = match fast_path_box(spec, g, &program, fast) {
                 Some(bx) => Some(FastPath {
                     ast: ast::envelope(&program, &bx)?,
                     bx,
@@ -321,6 +346,12 @@ pub fn lower(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, Error> {
                 None => None,
             };
             Ok(Function {
+                poles: emit::trace::poles_text(spec, &g.pole_set),
+                formulas: g
+                    .gain
+                    .iter()
+                    .flat_map(|row| row.iter().map(|e| derive::form::best(e).0))
+                    .collect(),
                 pole_set: g.pole_set.clone(),
                 ast: ast::gain(&spec.emit, &program)?,
                 certificate,
@@ -330,13 +361,17 @@ pub fn lower(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, Error> {
         })
         .collect::<Result<Vec<_>, emit::EmitError>>()
         .map_err(failed)?;
-    let step = step_program(spec).map_err(|e| failed(e.into()))?;
+    let step = if sel.step(spec.synthesis) {
+        step_program(spec).map_err(|e| failed(e.into()))?
+    } else {
+        None
+    };
     let step_ast = step
         .as_ref()
         .map(|s| ast::step(&spec.emit, s))
         .transpose()
         .map_err(|e| failed(e.into()))?;
-    Ok(Unit {
+    let mut unit = Unit {
         name: spec.name.clone(),
         spec_file: emit::display_path(&spec.path),
         spec_hash: emit::sha256_hex(&spec.source),
@@ -345,7 +380,30 @@ pub fn lower(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, Error> {
         step,
         step_ast,
         options: spec.emit.clone(),
-    })
+        precisions: [(sel.f64, emit::Float::F64), (sel.f32, emit::Float::F32)]
+            .into_iter()
+            .filter_map(|(on, ty)| on.then_some(ty))
+            .collect(),
+        general: sel.general,
+        codes: emit::codes::Table::default(),
+        model: emit::trace::model_lines(spec),
+    };
+    emit::select(spec, &unit).map_err(failed)?;
+    unit.codes = emit::codes::Table::of(&unit);
+    let conditions = unit
+        .codes
+        .entries
+        .iter()
+        .filter(|e| matches!(e.condition, emit::codes::Condition::Factor { .. }))
+        .count();
+    if conditions > ast::MAX_CONDITIONS {
+        return Err(failed(emit::EmitError::Ast(ast::AstError(format!(
+            "{conditions} distinct condition factors, more than the {} return codes allow",
+            ast::MAX_CONDITIONS
+        )))));
+    }
+    emit::names::check(spec, &unit).map_err(failed)?;
+    Ok(unit)
 }
 
 /// The box of a function's fast path over the envelope: only for a
