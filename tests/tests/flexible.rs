@@ -277,7 +277,7 @@ fn flexible_c_compiles_cleanly_and_meets_the_contract_against_exact_evaluation()
             .into_iter()
             .filter(|g| !(spec.n() == 8 && g.pole_set == "tunable"))
             .collect();
-        let unit = emit::unit(&spec, &gains).expect("emits");
+        let unit = polesynth::pipeline::lower(&spec, &gains).expect("emits");
         let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("flexible_{}", spec.name));
         std::fs::create_dir_all(&dir).unwrap();
         let name = &spec.name;
