@@ -72,9 +72,9 @@ fn repeated_runs_and_every_spec_order_give_identical_bytes() {
     let specs = specs();
     let d = tmp("runs");
     let reference = generate(&specs, &d.join("ref"), "1");
-    // Header, source and module per spec, and the crate root, which names
-    // every module of the run.
-    assert_eq!(reference.len(), 3 * specs.len() + 1);
+    // Header, source and module per spec, the crate root, which names
+    // every module of the run, and the crate's Cargo.toml (`--out`).
+    assert_eq!(reference.len(), 3 * specs.len() + 2);
     let root_rs = String::from_utf8(reference[Path::new("src/lib.rs")].clone()).unwrap();
     for s in [
         "pitch",

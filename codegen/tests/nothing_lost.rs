@@ -106,18 +106,22 @@ fn killing_generate_mid_write_never_loses_or_truncates_a_file() {
     assert!(generate(&old_specs, &old_dir, &[]).status.success());
     assert!(generate(&new_specs, &new_dir, &[]).status.success());
     let (old, new) = (tree(&old_dir), tree(&new_dir));
-    // Six files per version and the crate root src/lib.rs, which names the
-    // same modules in both versions and so is never rewritten; every other
+    // Six files per version, the crate root src/lib.rs, which names the
+    // same modules in both versions, and the crate's Cargo.toml (`--out`),
+    // named for the run's several specs: neither is rewritten; every other
     // file changes.
-    assert_eq!(old.len(), 7);
+    assert_eq!(old.len(), 8);
     assert_eq!(
         old.keys().collect::<Vec<_>>(),
         new.keys().collect::<Vec<_>>()
     );
     let crate_root = PathBuf::from("src").join("lib.rs");
+    let manifest = PathBuf::from("Cargo.toml");
     assert_eq!(old[&crate_root], new[&crate_root]);
+    assert_eq!(old[&manifest], new[&manifest]);
     assert!(
-        old.iter().all(|(k, v)| *k == crate_root || new[k] != *v),
+        old.iter()
+            .all(|(k, v)| *k == crate_root || *k == manifest || new[k] != *v),
         "every spec's file changes"
     );
 
@@ -188,14 +192,21 @@ fn killing_generate_mid_write_never_loses_or_truncates_a_file() {
         let _ = child.kill(); // SIGKILL
         let _ = child.wait();
         let now = tree(&out);
-        // The crate root is the same file before and after; it must stay.
-        assert_eq!(
-            now.get(&crate_root),
-            Some(&old[&crate_root]),
-            "trial {trial}: lib.rs"
-        );
+        // The crate root and the manifest are the same files before and
+        // after; they must stay.
+        for kept in [&crate_root, &manifest] {
+            assert_eq!(
+                now.get(kept),
+                Some(&old[kept]),
+                "trial {trial}: {}",
+                kept.display()
+            );
+        }
         let mut olds = 0;
-        for (rel, want_old) in old.iter().filter(|(k, _)| **k != crate_root) {
+        for (rel, want_old) in old
+            .iter()
+            .filter(|(k, _)| **k != crate_root && **k != manifest)
+        {
             let got = now
                 .get(rel)
                 .unwrap_or_else(|| panic!("trial {trial}: {} was deleted", rel.display()));
