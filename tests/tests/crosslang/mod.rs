@@ -27,13 +27,21 @@ pub fn root() -> PathBuf {
 }
 
 /// Every spec the sweep covers: those of `specs/` and `tests/data/` that
-/// have generated code. A model whose zero-order hold has no closed form
+/// have generated code, except the spacecraft-scale flexible models
+/// (`tests/data/flex*.toml`): their lowering takes minutes, and the
+/// printers are the same per AST node on every model, so the small models
+/// exercise every node; `tests/tests/flexible.rs` checks their C against
+/// exact evaluation. A model whose zero-order hold has no closed form
 /// (`discretization = "zoh"` with a non-nilpotent A, e.g.
 /// `tests/data/dc_motor_zoh.toml`) has none — every symbolic command
 /// refuses it at `system.discretization`; only the numeric commands use it.
 pub fn spec_files() -> Vec<PathBuf> {
     all_spec_files()
         .into_iter()
+        .filter(|p| {
+            !p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("flex"))
+        })
         .filter(|p| {
             let spec = Spec::load(p).unwrap();
             !spec.pole_sets.is_empty()
