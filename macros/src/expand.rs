@@ -81,7 +81,7 @@ impl ExpandError {
 impl From<pipeline::Error> for ExpandError {
     fn from(e: pipeline::Error) -> Self {
         ExpandError {
-            key: e.key.clone(),
+            key: e.key.as_deref().map(str::to_string),
             message: e.located_message(),
             located: e.to_string(),
         }

@@ -187,14 +187,12 @@ pub fn header(unit: &Unit) -> String {
             "#define {m}_ROWS {}\n#define {m}_COLS {}\n",
             p.rows, p.cols
         ));
-        if unit.general {
-            if !unit.options.header_only {
-                for &ty in &unit.precisions {
-                    out.push_str(&format!(
-                        "{};\n",
-                        signature(unit, f, f.ast.get(ty), Variant::General)
-                    ));
-                }
+        if unit.general && !unit.options.header_only {
+            for &ty in &unit.precisions {
+                out.push_str(&format!(
+                    "{};\n",
+                    signature(unit, f, f.ast.get(ty), Variant::General)
+                ));
             }
         }
         out.push('\n');

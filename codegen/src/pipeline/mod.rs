@@ -57,14 +57,14 @@ pub use crate::derive::budget::{Budget, Exceeded};
 pub struct Error {
     pub class: ExitClass,
     /// The spec file as the user named it.
-    pub file: String,
+    pub file: Box<str>,
     /// The line of `key` (or of the pole set) in the spec file.
     pub line: Option<usize>,
     /// The spec key to fix or that the failure concerns.
-    pub key: Option<String>,
+    pub key: Option<Box<str>>,
     /// The pole set concerned, when the message does not name it already.
-    pub pole_set: Option<String>,
-    pub message: String,
+    pub pole_set: Option<Box<str>>,
+    pub message: Box<str>,
     source: Option<Box<dyn std::error::Error + Send + Sync + 'static>>,
 }
 
@@ -72,11 +72,11 @@ impl Error {
     fn new(spec: &Spec, class: ExitClass, message: impl Into<String>) -> Error {
         Error {
             class,
-            file: spec.path.display().to_string(),
+            file: spec.path.display().to_string().into(),
             line: None,
             key: None,
             pole_set: None,
-            message: message.into(),
+            message: message.into().into(),
             source: None,
         }
     }
@@ -88,12 +88,12 @@ impl Error {
             .line_of(key)
             .or_else(|| key.rsplit_once('.').and_then(|(k, _)| spec.line_of(k)))
             .or_else(|| spec.line_of(key.split(['[', '.']).next().unwrap_or(key)));
-        self.key = Some(key.to_string());
+        self.key = Some(key.into());
         self
     }
 
     fn in_set(mut self, set: &str) -> Error {
-        self.pole_set = Some(set.to_string());
+        self.pole_set = Some(set.into());
         self
     }
 

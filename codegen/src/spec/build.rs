@@ -773,8 +773,10 @@ impl Builder<'_> {
     /// The `[emit]` table.
     fn emit(&mut self, node: Node, pole_sets: &[PoleSet]) -> Res<EmitOptions> {
         let mut f = self.table(node, "emit", Some(EMIT_KEYS))?;
-        let mut o = EmitOptions::default();
-        o.selection = self.selection(&mut f, pole_sets)?;
+        let mut o = EmitOptions {
+            selection: self.selection(&mut f, pole_sets)?,
+            ..EmitOptions::default()
+        };
         if let Some(n) = f.take("prefix") {
             o.prefix = Some(self.identifier(&n, "emit.prefix", IdentRole::SpecName, "prefix")?);
         }

@@ -185,11 +185,13 @@ pub fn run_harness_with(
 /// The unit-wide return code of every condition factor of
 /// `specs/<name>.toml` (factor text, code), from the unit `generate`
 /// builds: the codes the checked-in C and Rust return.
+#[allow(dead_code)] // not every test binary that includes `support` reads codes
 pub fn condition_codes(name: &str) -> Vec<(String, i32)> {
     condition_codes_of(&format!("specs/{name}.toml"))
 }
 
 /// [`condition_codes`] of the spec at `path` (relative to the workspace).
+#[allow(dead_code)] // not every test binary that includes `support` reads codes
 pub fn condition_codes_of(path: &str) -> Vec<(String, i32)> {
     let spec = polesynth::spec::Spec::load(&root().join(path)).unwrap();
     let gains: Vec<_> = spec
