@@ -28,10 +28,12 @@ pub fn root() -> PathBuf {
 
 /// Every spec the sweep covers: those of `specs/` and `tests/data/` that
 /// have generated code, except the spacecraft-scale flexible models
-/// (`tests/data/flex*.toml`): their lowering takes minutes, and the
-/// printers are the same per AST node on every model, so the small models
-/// exercise every node; `tests/tests/flexible.rs` checks their C against
-/// exact evaluation. A model whose zero-order hold has no closed form
+/// (`tests/data/flex*.toml`) and the robust-placement models
+/// (`tests/data/robust_*.toml`): their exact formulas take minutes to
+/// lower in the test build, and the printers are the same per AST node on
+/// every model, so the small models exercise every node;
+/// `tests/tests/flexible.rs` checks the flexible models' C against exact
+/// evaluation and `tests/tests/robust.rs` the robust gains exactly. A model whose zero-order hold has no closed form
 /// (`discretization = "zoh"` with a non-nilpotent A, e.g.
 /// `tests/data/dc_motor_zoh.toml`) has none — every symbolic command
 /// refuses it at `system.discretization`; only the numeric commands use it.
@@ -39,8 +41,10 @@ pub fn spec_files() -> Vec<PathBuf> {
     all_spec_files()
         .into_iter()
         .filter(|p| {
-            !p.file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with("flex"))
+            !p.file_name().is_some_and(|n| {
+                let n = n.to_string_lossy();
+                n.starts_with("flex") || n.starts_with("robust_")
+            })
         })
         .filter(|p| {
             let spec = Spec::load(p).unwrap();
