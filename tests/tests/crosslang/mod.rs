@@ -374,7 +374,7 @@ pub fn run_c(dir: &Path, name: &str, fs: &[CFunction], calls: &[Call]) -> Vec<St
          static double rd(void) {{ unsigned long long b; double d; uint64_t u; if (scanf(\"%llx\", &b) != 1) return 0.0; u = (uint64_t)b; memcpy(&d, &u, 8); return d; }}\n\
          static void pd(double x) {{ uint64_t u; memcpy(&u, &x, 8); printf(\" %016llx\", (unsigned long long)u); }}\n\
          static void pf(float x) {{ uint32_t u; memcpy(&u, &x, 4); printf(\" %08x\", (unsigned)u); }}\n\
-         int main(void)\n{{\n    int k;\n    while (scanf(\"%d\", &k) == 1) {{\n        int rc = 0, i;\n        switch (k) {{\n"
+         int main(void)\n{{\n    int k;\n    (void)pd; (void)pf; /* a selection may write one precision only */\n    while (scanf(\"%d\", &k) == 1) {{\n        int rc = 0, i;\n        switch (k) {{\n"
     );
     for (j, f) in fs.iter().enumerate() {
         let t = if f.single { "float" } else { "double" };
