@@ -335,18 +335,26 @@ fn c_equals_the_rust_of_gains_bit_for_bit_and_keeps_the_contract() {
     // The unit's code of each condition factor (one per factor for the
     // whole unit).
     let unit_codes = support::condition_codes_of(NAMED);
+    // Per function, the unit codes of its own conditions (the programs are
+    // built once, not per call).
+    let own_codes: Vec<Vec<i32>> = gains
+        .iter()
+        .map(|g| {
+            program(&spec, g)
+                .unwrap()
+                .guards
+                .iter()
+                .filter_map(|guard| unit_codes.iter().find(|(f, _)| *f == guard.text))
+                .map(|(_, c)| *c)
+                .collect()
+        })
+        .collect();
     for ((k, x, _), (rc, bits)) in calls.iter().zip(&answers) {
         let c: Answer = if *rc == 0 { Ok(bits.clone()) } else { Err(*rc) };
         assert_eq!(c, rust(*k, x), "C and Rust differ: function {k} at {x:?}");
         let single = *k >= 4;
         let ncond = gains[k % 4].conditions.len();
-        let own: Vec<i32> = program(&spec, &gains[k % 4])
-            .unwrap()
-            .guards
-            .iter()
-            .filter_map(|g| unit_codes.iter().find(|(f, _)| *f == g.text))
-            .map(|(_, c)| *c)
-            .collect();
+        let own = &own_codes[k % 4];
         assert_eq!(own.len(), ncond, "every condition has its unit code");
         assert!(
             *rc == 0 || *rc == -1 || *rc == -2 || *rc == -32767 || own.contains(rc),
