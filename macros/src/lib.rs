@@ -60,7 +60,7 @@ pub fn rational(input: TokenStream) -> TokenStream {
 /// assert_eq!(pitch::deadbeat(0.5), Ok([[-2.0], [-2.0]]));
 /// let inline = inline::double_integrator::tunable(0.5, 0.0, 0.0).map_err(|e| e.code());
 /// assert_eq!(inline, pitch::deadbeat(0.5).map_err(|e| e.code()));
-/// assert_eq!(pitch::smooth(0.0).unwrap_err().code(), -2); // condition 0: h != 0
+/// assert_eq!(pitch::smooth(0.0).unwrap_err().code(), -3); // the unit's condition 0: h != 0
 /// ```
 ///
 /// The path is relative to the calling crate's `CARGO_MANIFEST_DIR`. The

@@ -16,6 +16,8 @@
 //! name = "pitch"
 //! synthesis = "observer"
 //! parameters = ["h"]
+//! [values]
+//! h = "0.5"
 //! [system]
 //! A = [["1", "h"], ["0", "1"]]
 //! C = [["1", "0"]]
@@ -27,7 +29,9 @@
 //! let unit = pipeline::generate(&spec, &pipeline::Budget::unlimited(), &pipeline::Quiet)?;
 //! assert_eq!(unit.functions.len(), 1);
 //! let c = polesynth::emit::c::source(&unit);
-//! assert!(c.contains("int pitch_deadbeat(double h, double gain[2])"));
+//! assert!(c.contains(
+//!     "int pitch_deadbeat(double h, double gain[PITCH_DEADBEAT_ROWS * PITCH_DEADBEAT_COLS])"
+//! ));
 //!
 //! // A pole outside the unit circle is refused, by the CLI and `gains!` alike.
 //! let unstable = text.replace(r#"values = ["0", "0"]"#, r#"values = ["2", "0"]"#);
