@@ -283,9 +283,17 @@ fn robust_gains_are_exact_and_no_worse_than_scipy_yt() {
         // The same κ(V) measured two ways (our SVD null vectors, NumPy's
         // eig) on the same f64 gain: distinct eigenvalues fix the unit
         // eigenvectors up to phase, so only round-off separates them;
-        // 1e-4 relative is far above round-off times κ for κ < 1e6.
+        // 1e-4 relative is far above round-off times κ for κ < 1e6. A
+        // repeated pole leaves its eigenspace's basis free (place takes an
+        // orthonormal one, NumPy's eig an arbitrary one), so κ is compared
+        // only for distinct poles.
+        let distinct = p
+            .poles
+            .iter()
+            .enumerate()
+            .all(|(i, a)| p.poles[..i].iter().all(|b| a != b));
         assert!(
-            (p.kappa - numpy).abs() <= 1e-4 * numpy,
+            !distinct || (p.kappa - numpy).abs() <= 1e-4 * numpy,
             "{}: κ {} here, {} by NumPy",
             p.label,
             p.kappa,
