@@ -301,16 +301,7 @@ pub fn pole_set_gain(
 /// `tune` for a controller spec with `[cost]`.
 pub fn tune(spec: &Spec, values: &Values) -> Result<LqrReport, TuneError> {
     let problem = LqrProblem::from_spec(spec, values)?;
-    system::check_levels(&problem.sys).map_err(|e| {
-        let line = spec
-            .line_of("system.B")
-            .map(|l| format!(":{l}"))
-            .unwrap_or_default();
-        TuneError::Job(format!(
-            "{}{line}: key `system.B`: {e}",
-            spec.path.display()
-        ))
-    })?;
+    system::check_levels(&problem.sys).map_err(|e| super::rank_error(spec, "system.B", e))?;
     let opt = lqr(&problem)?;
     let mut pole_sets = Vec::new();
     let mut best: Option<(f64, String)> = None;

@@ -668,21 +668,22 @@ pub struct TuneReport {
     pub closed_form: Option<([f64; 2], f64)>,
 }
 
+/// A pair that loses rank at the values, reported at `key` (the matrix
+/// that fails to reach every level), as a failed job.
+pub(crate) fn rank_error(spec: &Spec, key: &str, e: impl std::fmt::Display) -> TuneError {
+    let line = spec
+        .line_of(key)
+        .map(|l| format!(":{l}"))
+        .unwrap_or_default();
+    TuneError::Job(format!("{}{line}: key `{key}`: {e}", spec.path.display()))
+}
+
 /// Runs `tune` on a loaded spec at `values` (parameters and run-time
 /// symbols given with `--set`).
 pub fn tune(spec: &Spec, values: &Values) -> Result<TuneReport, TuneError> {
     let problem = NoiseProblem::from_spec(spec, values)?;
-    system::check_levels(&problem.sys).map_err(|e| {
-        // Where `place` reports an unobservable pair: the matrix C.
-        let line = spec
-            .line_of("system.C")
-            .map(|l| format!(":{l}"))
-            .unwrap_or_default();
-        TuneError::Job(format!(
-            "{}{line}: key `system.C`: {e}",
-            spec.path.display()
-        ))
-    })?;
+    // Where `place` reports an unobservable pair: the matrix C.
+    system::check_levels(&problem.sys).map_err(|e| rank_error(spec, "system.C", e))?;
     let kalman = kalman(&problem)?;
     let pole_sets = evaluate(spec, &problem, &kalman, values)?;
     let recommended = recommend(&problem, &kalman);
