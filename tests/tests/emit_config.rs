@@ -41,6 +41,7 @@ fn gcc(dir: &Path, std: &str, extra: &[&str], files: &[&str], out: &str) {
         "-Wconversion",
         "-Wdouble-promotion",
         "-Wfloat-equal",
+        "-Wdeclaration-after-statement",
         "-Werror",
         "-O2",
         "-ffp-contract=off",

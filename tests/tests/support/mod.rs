@@ -13,6 +13,10 @@ pub const STRICT: &[&str] = &[
     "-Wconversion",
     "-Wdouble-promotion",
     "-Wfloat-equal",
+    // C89's rule, kept in C99 too: every declaration before the first
+    // statement of its block (the fast paths' box test returns before
+    // the block that declares the temporaries).
+    "-Wdeclaration-after-statement",
     "-Werror",
     "-O2",
     "-ffp-contract=off",
