@@ -29,6 +29,11 @@ pub struct Unobservable {
     /// The state names the basis is written in (`x1…xn` until
     /// [`Unobservable::with_states`] names them).
     pub states: Vec<String>,
+    /// Where the rank was computed: `false` at the given parameter values
+    /// (`place`, `simulate`, `tune`), `true` at the generic rational points
+    /// of [`check_generic_levels`] (`derive`, `generate`), which do not
+    /// depend on the spec's `[values]`.
+    pub at_generic_points: bool,
 }
 
 impl fmt::Display for Unobservable {
@@ -40,6 +45,7 @@ impl fmt::Display for Unobservable {
             level,
             basis,
             states,
+            at_generic_points,
         } = self;
         let (what, matrix) = match synthesis {
             Synthesis::Observer => ("observable", "observability"),
@@ -57,11 +63,19 @@ impl fmt::Display for Unobservable {
                 dirs.join("; nor ")
             ),
         };
+        // Say where the rank was decided: a rank loss at generic points is
+        // one for generic parameter values, whatever the spec's [values].
+        let at = if *at_generic_points {
+            "exact, at each of three generic rational parameter points, whatever the spec's \
+             [values]"
+        } else {
+            "exact, at the given parameter values"
+        };
         write!(
             f,
             "the pair is not {what}: {seen}; the {matrix} matrix has rank {kalman_rank} < \
-             n = {n} (exact, at the given values; in the decomposition: level {level}, where \
-             B_{level} has rank 0, needs at least 1)"
+             n = {n} ({at}; in the decomposition: level {level}, where B_{level} has rank 0, \
+             needs at least 1)"
         )
     }
 }
@@ -149,6 +163,7 @@ pub fn check_levels(sys: &ExactSystem) -> Result<Vec<usize>, Unobservable> {
                 // Its left null space is what cannot be seen (reached).
                 basis: q::null_space(&q::transpose(&staircase)),
                 states: crate::spec::default_state_names(n),
+                at_generic_points: false,
             });
         }
         sizes.push(step);
@@ -201,7 +216,12 @@ pub fn check_generic_levels(spec: &Spec) -> Result<(), GenericLevels> {
         };
         match check_levels(&sys) {
             Ok(_) => return Ok(()),
-            Err(e) => last = Some(e.with_states(&spec.state_names())),
+            Err(e) => {
+                last = Some(Unobservable {
+                    at_generic_points: true,
+                    ..e.with_states(&spec.state_names())
+                })
+            }
         }
     }
     Err(last.map_or(GenericLevels::Unevaluable, GenericLevels::Unobservable))
