@@ -427,3 +427,212 @@ fn generate_and_the_macro_refuse_with_the_same_message() {
         assert!(std::fs::read_dir(&out).unwrap().next().is_none(), "{case}");
     }
 }
+
+/// A `[values]` point where a listed condition vanishes: `derive` warns
+/// (its formulas hold wherever the condition does) and exits 0, `generate`
+/// refuses (exit 2) at the `[values]` key, writing nothing.
+#[test]
+fn values_on_a_vanishing_condition_are_flagged_by_derive_and_generate() {
+    let text = GOOD.replace(r#"h = "0.5""#, r#"h = "0""#);
+    let path = spec_file("values_vanish", text.as_bytes());
+    let p = path.to_str().unwrap();
+    let at = format!(
+        "{p}:5: key `values.h`: pole set `deadbeat`: the condition `h ≠ 0` vanishes at the \
+         spec's values (h = 0): the gain's formula is undefined there"
+    );
+    let d = run(&["derive", p]);
+    assert_eq!(d.code, 0, "{}", d.stderr);
+    assert_eq!(
+        d.stderr,
+        format!(
+            "polesynth: warning: {at}; the formulas below hold wherever the condition does \
+             (generate refuses these values)\n"
+        )
+    );
+    assert!(d.stdout.contains("L[2] = -1/h"), "{}", d.stdout);
+    let out = support::scratch_dir("cli-values-vanish", "out");
+    let g = run(&["generate", p, "--out", out.to_str().unwrap()]);
+    assert_eq!(g.code, 2, "{}", g.stderr);
+    assert_eq!(
+        g.stderr,
+        format!(
+            "polesynth: error: {at}; generate refuses to write code that fails at the spec's \
+             own values (fix [values] or the model)\n"
+        )
+    );
+    assert!(std::fs::read_dir(&out).unwrap().next().is_none());
+    // Away from the vanishing point nothing is said.
+    let ok = run(&[
+        "derive",
+        spec_file("values_fine", GOOD.as_bytes()).to_str().unwrap(),
+    ]);
+    assert_eq!((ok.code, ok.stderr.as_str()), (0, ""));
+}
+
+/// The unobservable message says where the rank was decided: `generate`
+/// (and `derive`) at generic parameter points, whatever the `[values]`;
+/// `place` at the given values.
+#[test]
+fn the_unobservable_message_says_which_values_it_holds_for() {
+    let text = GOOD.replace(
+        r#"A = [["1", "h"], ["0", "1"]]"#,
+        r#"A = [["1", "0"], ["0", "1 + h"]]"#,
+    );
+    let path = spec_file("unobservable_where", text.as_bytes());
+    let p = path.to_str().unwrap();
+    let out = support::scratch_dir("cli-unobservable", "out");
+    let g = run(&["generate", p, "--out", out.to_str().unwrap()]);
+    assert_eq!(g.code, 1, "{}", g.stderr);
+    assert_eq!(
+        g.stderr,
+        format!(
+            "polesynth: error: {p}:8: key `system.C`: pole set `deadbeat`: for generic \
+             parameter values, the pair is not observable: the outputs cannot tell the states \
+             apart along the direction x2 (a change of the state in that direction changes no \
+             measurement, ever); the observability matrix has rank 1 < n = 2 (exact, at each \
+             of three generic rational parameter points, whatever the spec's [values]; in the \
+             decomposition: level 1, where B_1 has rank 0, needs at least 1)\n"
+        )
+    );
+    let pl = run(&["place", p]);
+    assert_eq!(pl.code, 1, "{}", pl.stderr);
+    assert!(
+        pl.stderr
+            .contains("rank 1 < n = 2 (exact, at the given parameter values; in the"),
+        "{}",
+        pl.stderr
+    );
+    assert!(!pl.stderr.contains("generic"), "{}", pl.stderr);
+}
+
+/// A complex pole written in one string gets the pair to write instead
+/// (also with spaces, a `j` and a negative imaginary part: the pair is
+/// re ± i·im).
+#[test]
+fn a_complex_pole_in_one_string_gets_the_pair_as_a_hint() {
+    for (pole, at) in [("0.5+0.2i", 8), ("0.5 - 0.2j", 10)] {
+        let text = GOOD.replace(r#"values = ["0", "0"]"#, &format!("values = [\"{pole}\"]"));
+        let path = spec_file(&format!("complex_string_{at}"), text.as_bytes());
+        let p = path.to_str().unwrap();
+        let r = run(&["derive", p]);
+        assert_eq!(r.code, 2, "{}", r.stderr);
+        assert_eq!(
+            r.stderr,
+            format!(
+                "polesynth: error: {p}:11: key `poles[0].values[0]`: pole: cannot parse \
+                 `{pole}`: a number may not run into a name (write `2*x`, not `2x`) (at \
+                 character {at}); a complex pole is written as the pair [\"re\", \"im\"] \
+                 (re ± i·im): [\"0.5\", \"0.2\"]\n"
+            )
+        );
+    }
+}
+
+/// Every file `generate --out DIR` writes (every language, and the Gappa,
+/// ACSL and FPCore files inside DIR) is complete for review: each file
+/// name or document it mentions is a file of DIR (relative to DIR or to
+/// the file's own directory), and none cites a URL. The one name of a file
+/// outside DIR allowed is the spec's, in the provenance line that says
+/// where the file came from (with the spec's SHA-256).
+#[test]
+fn generate_writes_a_self_contained_directory() {
+    let out = support::scratch_dir("cli-vendored", "out");
+    let o = out.to_str().unwrap().to_string();
+    let r = run(&[
+        "generate",
+        "specs/pitch.toml",
+        "--out",
+        &o,
+        "--lang",
+        "c,rust,matlab,python",
+        "--gappa",
+        &format!("{o}/gappa"),
+        "--acsl",
+        &format!("{o}/acsl"),
+        "--fpcore",
+        &format!("{o}/fpcore"),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let mut files = Vec::new();
+    let mut stack = vec![out.clone()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    let names: Vec<String> = files
+        .iter()
+        .map(|f| f.strip_prefix(&out).unwrap().to_string_lossy().into_owned())
+        .collect();
+    for want in [
+        "c/pitch.h",
+        "c/pitch.c",
+        "c/pitch_values.h",
+        "src/pitch.rs",
+        "src/lib.rs",
+    ] {
+        assert!(
+            names.iter().any(|n| n == want),
+            "{want} not written: {names:?}"
+        );
+    }
+    let extensions = [
+        "md", "h", "c", "rs", "toml", "g", "m", "py", "fpcore", "txt", "json", "csv", "pdf",
+    ];
+    let mut checked = 0;
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        let shown = f.strip_prefix(&out).unwrap().display().to_string();
+        assert!(
+            !text.contains("http://") && !text.contains("https://"),
+            "{shown} cites a URL"
+        );
+        for (n, line) in text.lines().enumerate() {
+            for word in line.split(|c: char| !(c.is_ascii_alphanumeric() || "_./-".contains(c))) {
+                let word = word.trim_end_matches('.');
+                let Some((stem, ext)) = word.rsplit_once('.') else {
+                    continue;
+                };
+                // `e.g.` is no Gappa script.
+                if stem.len() < 2
+                    || !stem.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
+                    || !extensions.contains(&ext)
+                {
+                    continue;
+                }
+                checked += 1;
+                let provenance = word == "specs/pitch.toml"
+                    && line.contains(&format!("from {word} -- do not edit"));
+                // Frama-C's own header, which the EVA driver includes.
+                let tool_header = word == "__fc_builtin.h";
+                let here = f.parent().unwrap().join(word);
+                // A bare name of a written file: the EVA driver's `pitch.h`
+                // and its command line's `pitch.c` (in DIR/c, beside it in a
+                // run with `--acsl DIR/c`).
+                let written = !word.contains('/')
+                    && files
+                        .iter()
+                        .any(|g| g.file_name().is_some_and(|b| b == word));
+                assert!(
+                    provenance
+                        || tool_header
+                        || out.join(word).is_file()
+                        || here.is_file()
+                        || written,
+                    "{shown}:{}: `{word}` is not a file of the vendored directory: {line}",
+                    n + 1
+                );
+            }
+        }
+    }
+    assert!(
+        checked > 0,
+        "no file reference found at all: the scan is broken"
+    );
+}

@@ -1169,3 +1169,72 @@ fn envelope_errors_name_the_key_and_line() {
         Some(16),
     );
 }
+
+/// docs/spec-reference.md documents every key the loader accepts: each
+/// key of each fixed key list the loader refuses unknown keys against
+/// (`polesynth::spec::KNOWN_KEYS`, the lists `Spec::load` itself reads)
+/// appears as `` `key` `` in the section of its table, every top-level
+/// table has a section of its own or a row of the top-level table, and
+/// every discretization method and language the loader takes is spelled
+/// there, so that the reference cannot go stale when a key is added.
+#[test]
+fn the_spec_reference_documents_every_key_the_loader_accepts() {
+    let doc_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/spec-reference.md");
+    let doc = std::fs::read_to_string(&doc_path).unwrap();
+    let section = |heading: &str| -> String {
+        let start = doc
+            .lines()
+            .position(|l| l.starts_with(heading))
+            .unwrap_or_else(|| panic!("docs/spec-reference.md has no section `{heading}`"));
+        doc.lines()
+            .skip(start + 1)
+            .take_while(|l| !l.starts_with("## "))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    for (table, keys) in polesynth::spec::KNOWN_KEYS {
+        let heading = match *table {
+            "" => "## Top level".to_string(),
+            "poles" => "## `[[poles]]`".to_string(),
+            t => format!("## `[{t}]`"),
+        };
+        let text = section(&heading);
+        for key in *keys {
+            let documented = text.contains(&format!("`{key}`"))
+                || table.is_empty()
+                    && (text.contains(&format!("`[{key}]`"))
+                        || text.contains(&format!("`[[{key}]]`")));
+            assert!(
+                documented,
+                "docs/spec-reference.md, section {heading}: key `{key}` is accepted by the \
+                 loader but not documented"
+            );
+        }
+    }
+    // The tables keyed by the spec's own names have sections too.
+    for t in [
+        "values", "initial", "names", "envelope", "noise", "cost", "emit", "system",
+    ] {
+        section(&format!("## `[{t}]`"));
+    }
+    let system = section("## `[system]`");
+    for m in [
+        polesynth::spec::DiscretizationMethod::Euler,
+        polesynth::spec::DiscretizationMethod::Zoh,
+        polesynth::spec::DiscretizationMethod::Tustin,
+    ] {
+        assert!(
+            system.contains(&format!("`\"{}\"`", m.as_str())),
+            "{}",
+            m.as_str()
+        );
+    }
+    let emit = section("## `[emit]`");
+    for l in polesynth::spec::Language::ALL {
+        assert!(
+            emit.contains(&format!("`\"{}\"`", l.as_str())),
+            "{}",
+            l.as_str()
+        );
+    }
+}

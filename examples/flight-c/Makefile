@@ -17,7 +17,8 @@ $(BUILD)/observer: $(OBJS)
 $(BUILD)/%.o: $(GENERATED)/%.c $(GENERATED)/%.h | $(BUILD)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -c -o $@ $<
 
-$(BUILD)/observer.o: observer.c $(GENERATED)/roll_yaw.h $(GENERATED)/pitch.h | $(BUILD)
+$(BUILD)/observer.o: observer.c $(GENERATED)/roll_yaw.h $(GENERATED)/pitch.h \
+		$(GENERATED)/roll_yaw_values.h $(GENERATED)/pitch_values.h | $(BUILD)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -c -o $@ observer.c
 
 $(BUILD):

@@ -28,12 +28,20 @@
 #include "pitch.h"
 #include "roll_yaw.h"
 
-/* Mission parameters (specs/roll_yaw.toml [values]). */
-static const double JX = 77521.0;
-static const double JY = 274021.0;
-static const double JZ = 238845.0;
-static const double OMEGA = 0.00113;
-static const double H = 0.5;
+/* Mission parameters: the specs' [values], from the values headers that
+ * `polesynth generate` writes beside the gains, so that a change of the
+ * spec's values reaches this program with the regenerated code (a copy
+ * here would go stale without a diff in the generated tree). Both specs
+ * give the same step h. */
+#include "pitch_values.h"
+#include "roll_yaw_values.h"
+
+static const double JX = ROLL_YAW_VALUE_Jx;
+static const double JY = ROLL_YAW_VALUE_Jy;
+static const double JZ = ROLL_YAW_VALUE_Jz;
+static const double OMEGA = ROLL_YAW_VALUE_Omega;
+static const double H = ROLL_YAW_VALUE_h;
+static const double H_PITCH = PITCH_VALUE_h;
 
 #define LINE_MAX_LEN 4096
 #define MAX_COLUMNS 64
@@ -92,7 +100,7 @@ int main(void)
         fprintf(stderr, "roll/yaw gain rejected: code %d (see roll_yaw.h)\n", rc);
         return 1;
     }
-    rc = pitch_deadbeat(H, l_pitch);
+    rc = pitch_deadbeat(H_PITCH, l_pitch);
     if (rc != PITCH_OK) {
         fprintf(stderr, "pitch gain rejected: code %d (see pitch.h)\n", rc);
         return 1;
@@ -120,7 +128,7 @@ int main(void)
             fprintf(stderr, "step %ld: roll/yaw update rejected: code %d\n", k, rc);
             return 1;
         }
-        rc = pitch_deadbeat_step(H, x_pitch, y_pitch, u_pitch, l_pitch, x_pitch);
+        rc = pitch_deadbeat_step(H_PITCH, x_pitch, y_pitch, u_pitch, l_pitch, x_pitch);
         if (rc != PITCH_OK) {
             fprintf(stderr, "step %ld: pitch update rejected: code %d\n", k, rc);
             return 1;

@@ -38,6 +38,15 @@ pub fn run(args: &DeriveArgs, out: &mut String) -> Result<(), CliError> {
     let budget = args.budget.budget();
     let spec = Spec::load(&args.spec)?;
     let gains = derive_all(&spec, args.poles.as_deref(), &budget)?;
+    // A warning, not an error: the formulas hold wherever the condition
+    // does, and derive is where one studies them; on stderr, so that the
+    // JSON, LaTeX and Markdown outputs stay what they are.
+    if let Some(e) = pipeline::condition_vanishing_at_values(&spec, &gains) {
+        eprintln!(
+            "polesynth: warning: {e}; the formulas below hold wherever the condition does \
+             (generate refuses these values)"
+        );
+    }
     let margins = pipeline::decide_envelope(&spec, &gains)?;
     if args.json {
         write_json(&spec, &gains, &margins, out);

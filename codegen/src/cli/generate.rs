@@ -2,7 +2,8 @@
 //!
 //! Derives every pole set of every spec, builds the IR and writes, per
 //! language of the spec (`--lang`, else `[emit] languages`),
-//! `DIR/c/<name>.h` and `DIR/c/<name>.c`, `DIR/src/<name>.rs`,
+//! `DIR/c/<name>.h` and `DIR/c/<name>.c` (with `[values]`, also
+//! `DIR/c/<name>_values.h`), `DIR/src/<name>.rs`,
 //! `DIR/matlab/<function>.m` and `DIR/python/<name>.py`; with Rust, the
 //! crate root `DIR/src/lib.rs` (`GainError`, one `pub mod` per Rust module
 //! of the run) and, with an explicit `--out`, `DIR/Cargo.toml`. Everything is
@@ -182,7 +183,7 @@ fn languages(spec: &Spec, lang: &[Language]) -> Vec<Language> {
 }
 
 /// The files of one language of a unit under `out`: `c/<name>.h` and
-/// `.c`, `src/<name>.rs`, `matlab/<function>.m` per function,
+/// `.c` (and `c/<name>_values.h` with `[values]`), `src/<name>.rs`, `matlab/<function>.m` per function,
 /// `python/<name>.py`.
 pub fn language_files(
     unit: &emit::Unit,
@@ -191,7 +192,7 @@ pub fn language_files(
 ) -> Result<Vec<Output>, String> {
     let name = &unit.name;
     Ok(match lang {
-        Language::C => vec![
+        Language::C => [
             Output {
                 path: out.join("c").join(format!("{name}.h")),
                 text: emit::c::header(unit),
@@ -200,7 +201,13 @@ pub fn language_files(
                 path: out.join("c").join(format!("{name}.c")),
                 text: emit::c::source(unit),
             },
-        ],
+        ]
+        .into_iter()
+        .chain(emit::c::values_header(unit).map(|text| Output {
+            path: out.join("c").join(format!("{name}_values.h")),
+            text,
+        }))
+        .collect(),
         Language::Rust => vec![Output {
             path: out.join("src").join(format!("{name}.rs")),
             text: emit::rust::module(unit).map_err(|e| e.to_string())?,

@@ -664,3 +664,81 @@ pub fn source(unit: &Unit) -> String {
     out.push_str(&definitions(unit));
     out.trim_end().to_string() + "\n"
 }
+
+/// The macro of parameter `param`'s `[values]` entry in precision `ty`:
+/// `<PREFIX>_VALUE_<param>` (f64) and `<PREFIX>_VALUE_<param>_F32`; the
+/// parameter keeps its spelling, so two parameters never share a macro.
+pub fn value_macro(unit: &Unit, param: &str, ty: Float) -> String {
+    let up = upper(unit.c_prefix());
+    match ty {
+        Float::F64 => format!("{up}_VALUE_{param}"),
+        Float::F32 => format!("{up}_VALUE_{param}_F32"),
+    }
+}
+
+/// The values header `<name>_values.h`: the spec's `[values]`, one macro
+/// per parameter and written precision, each the value rounded to nearest
+/// as a literal of that precision (the same literals as the function
+/// bodies), with the exact value beside it; `None` when the unit writes
+/// none (`[emit] values_header`, or no `[values]`). A caller that takes
+/// its parameters from here cannot go stale against the spec: the file is
+/// regenerated with the gains.
+pub fn values_header(unit: &Unit) -> Option<String> {
+    if unit.values.is_empty() {
+        return None;
+    }
+    let guard = format!("POLESYNTH_GENERATED_{}_VALUES_H", upper(unit.c_prefix()));
+    let mut head: Vec<String> = provenance(unit).into_iter().take(2).collect();
+    head.push(format!(
+        "The spec's [values], its nominal parameter values: one macro per parameter and \
+         written precision ({}), each the value rounded to nearest in that precision, with \
+         the exact value in its comment. The functions of {}.h take the parameters as \
+         arguments; pass these where the mission uses the spec's values, so that they are \
+         regenerated with the gains instead of copied by hand.",
+        unit.precisions
+            .iter()
+            .map(|t| t.name())
+            .collect::<Vec<_>>()
+            .join(", "),
+        unit.name
+    ));
+    let mut out = comment_block(&head);
+    out.push_str(&format!("#ifndef {guard}\n#define {guard}\n\n"));
+    for (param, q) in &unit.values {
+        // The decimal the spec can write (`0.5`, not `2^-1`), else `p/q`.
+        let abs = q.clone().abs();
+        let decimal = crate::linalg::scalar::exact_decimal(&abs);
+        let magnitude = if decimal.len() <= 24 && !decimal.contains('/') {
+            decimal
+        } else {
+            super::ast::exact_text(&abs)
+        };
+        let exact = if *q < 0 {
+            format!("-{magnitude}")
+        } else {
+            magnitude
+        };
+        for &ty in &unit.precisions {
+            let name = value_macro(unit, param, ty);
+            match super::ast::Literal::new(q, ty) {
+                Ok(l) => {
+                    let lit = value(&[], &[], &Value::Const(l), ty);
+                    let lit = if lit.starts_with('(') {
+                        lit
+                    } else {
+                        format!("({lit})")
+                    };
+                    out.push_str(&format!(
+                        "#define {name} {lit} /* {param} = {exact} in [values], rounded to nearest */\n"
+                    ));
+                }
+                Err(_) => out.push_str(&format!(
+                    "/* {name}: not written, {param} = {exact} overflows {} */\n",
+                    ty.name()
+                )),
+            }
+        }
+    }
+    out.push_str(&format!("\n#endif /* {guard} */\n"));
+    Some(out)
+}

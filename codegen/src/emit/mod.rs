@@ -137,6 +137,9 @@ pub struct Unit {
     /// The model as the spec gives it, for the head comment
     /// ([`trace::model_lines`]).
     pub model: Vec<String>,
+    /// The spec's `[values]` the C values header writes (`[emit]
+    /// values_header`; empty: no values header).
+    pub values: Vec<(String, Rational)>,
 }
 
 impl Unit {
@@ -422,12 +425,62 @@ pub fn provenance(unit: &Unit) -> Vec<String> {
              the exact (binary) inputs, for every finite input whatsoever; eps is stated per \
              function (2^-{} for f64, 2^-{} for f32 unless stated otherwise). The observer update \
              satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and \
-             tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model \
-             (IEEE 754 binary64/binary32, round to nearest, gradual underflow, overflow to \
-             infinity, no traps): docs/accuracy.md.",
+             tau_i the sum of |terms| of its row i at the exact inputs.",
             EPS_BITS_F64, EPS_BITS_F32
         ),
     ]);
+    lines.extend(review_lines(unit));
+    lines
+}
+
+/// What a reviewer of a vendored directory needs besides the code and the
+/// codes: the rounding model the contracts assume, how the general
+/// functions prove their contract at run time, and, when a function is
+/// certified over the `[envelope]`, how the certificate was obtained — in
+/// the file itself, so that the vendored files cite nothing outside them.
+fn review_lines(unit: &Unit) -> Vec<String> {
+    let mut lines = vec![
+        "Rounding model (every contract and certificate below assumes it): IEEE 754 \
+         binary64/binary32 arithmetic, round to nearest ties to even, gradual underflow (no \
+         flush-to-zero, no denormals-are-zero), overflow to infinity, no traps, every \
+         operation rounded once: no contraction into fused multiply-adds (C: compile with \
+         -ffp-contract=off, which is GCC's default in ISO C mode, and FLT_EVAL_METHOD == 0; \
+         Rust never contracts); \
+         with u the unit roundoff (2^-53, 2^-24) and eta the smallest subnormal, a rounded \
+         operation errs by at most u |result| + eta/2, a rounded sum or difference by at most \
+         u |result|."
+            .to_string(),
+    ];
+    // The functions with a run-time bound: the general gains and the update.
+    if unit.general || unit.step_ast.is_some() {
+        lines.push(
+        "How the general functions and the update prove their contract on every call: next to \
+         each operation of the formula they compute, in their own precision and rounded so that it can only \
+         grow, a bound of that operation's accumulated error (a running error bound: e_a + e_b \
+         + u |x| for x = a +- b, |a| e_b + e_a |b| + e_a e_b + u |x| + eta/2 for x = a * b, and \
+         a quotient by a computed divisor b only where |b| exceeds its error bound, which \
+         proves the exact divisor nonzero), and return 0 only when the \
+         outputs' bound proves the stated eps; a NaN or an infinity anywhere makes a final test \
+         false (comparisons with NaN are false), so such a call returns a code."
+            .to_string(),
+        );
+    }
+    if unit.functions.iter().any(|f| f.certificate.is_some()) {
+        lines.push(
+            "How the certified bounds over the spec's [envelope] were obtained, at generation \
+             time: the box is covered by sub-boxes; on each, for every operation of the \
+             function (the same operations in the same order, the constants as printed), an \
+             interval enclosing its exact value at every input of the sub-box (interval \
+             arithmetic rounded outward) and a bound of its accumulated round-off under the \
+             rounding model above (bound arithmetic rounded upward), propagated operation by \
+             operation; a sub-box where an operation might overflow or divide by an interval \
+             containing 0 is not certified. The stated B and b_i are the largest over the cover. \
+             Every validity condition of a fast path was proved nonzero on the box exactly \
+             (rational interval enclosures of its terms). `polesynth generate --gappa DIR` \
+             writes Gappa scripts that re-prove each bound independently."
+                .to_string(),
+        );
+    }
     lines
 }
 
@@ -529,8 +582,8 @@ pub fn function_doc(unit: &Unit, f: &Function) -> Vec<String> {
     }
     if let Some(c) = &f.certificate {
         out.push(
-            "Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, \
-             no contraction; proof and method in docs/certificates.md): \
+            "Certified accuracy for inputs in the spec's [envelope] (rounding model and certificate \
+             method: \"Rounding model\" and \"How the certified bounds\" in this file): \
              max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry \
              |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):"
                 .to_string(),
@@ -629,8 +682,8 @@ pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
     out.push(
         "Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry \
          |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the \
-         formula at the exact (binary) inputs (IEEE round to nearest, no contraction; \
-         docs/certificates.md):"
+         formula at the exact (binary) inputs (rounding model and certificate method: \
+         \"Rounding model\" and \"How the certified bounds\" in this file):"
             .to_string(),
     );
     for ((name, b), (_, a)) in unit.precision_bounds(c).zip(unit.precision_asts(&l.ast)) {

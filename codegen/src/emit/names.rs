@@ -161,6 +161,15 @@ pub fn check(spec: &Spec, unit: &Unit) -> Result<(), EmitError> {
             ));
         }
     }
+    for (param, _) in &unit.values {
+        for &ty in &unit.precisions {
+            macros.push(name(
+                super::c::value_macro(unit, param, ty),
+                format!("the values header's macro of `{param}`"),
+                format!("values.{param}"),
+            ));
+        }
+    }
     for h in ["abs_f64", "abs_f32"] {
         rust_file.push(name(h.into(), "the |x| helper".into(), "name".into()));
     }

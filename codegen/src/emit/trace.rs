@@ -93,6 +93,12 @@ pub fn poles_text(spec: &Spec, name: &str) -> String {
         return String::new();
     };
     match &set.poles {
+        // As the file writes them (`"0.3"`, not its canonical `3/10`), so a
+        // reviewer finds the text of the spec.
+        PoleSpec::Values(_) if set.written.is_some() => {
+            format!("values = {}", set.written.as_deref().unwrap_or_default())
+        }
+        // `assign` gives its own layout: the values list it stands for.
         PoleSpec::Values(v) => format!(
             "values = [{}]",
             v.iter()

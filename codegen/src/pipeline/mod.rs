@@ -174,12 +174,87 @@ impl Progress for Quiet {}
 pub fn generate(spec: &Spec, budget: &Budget, progress: &dyn Progress) -> Result<Unit, Error> {
     refuse_unstable(spec)?;
     let gains = derive_sets(spec, &spec.selected_pole_sets(), budget, progress)?;
+    if let Some(e) = condition_vanishing_at_values(spec, &gains) {
+        // The generated functions would return that condition's code at the
+        // spec's own operating point: bad input, like an unstable pole set.
+        let message = format!(
+            "{}; generate refuses to write code that fails at the spec's own values (fix \
+             [values] or the model)",
+            e.message
+        );
+        return Err(Error {
+            message: message.into(),
+            ..e
+        });
+    }
     decide_envelope(spec, &gains)?;
     // Lowering does engine work too (factored forms of the gains).
     let over = |e: Exceeded| Error::new(spec, ExitClass::JobFailed, e.to_string()).caused_by(e);
     let unit = budget.run(|| lower(spec, &gains)).map_err(over)??;
     budget.check().map_err(over)?;
     Ok(unit)
+}
+
+/// The first validity condition of a derived gain that vanishes at the
+/// spec's `[values]` (every symbol it mentions given there), exactly, as
+/// an error at the `[values]` key of its first symbol (bad input): the
+/// formula is undefined at the values. `derive` prints it as a warning
+/// (its formulas hold wherever the condition does), `generate` and
+/// `gains!` refuse the spec ([`generate`]); `place` meets the same point
+/// as a failed placement. Conditions on run-time arguments the values do
+/// not give are not judged.
+pub fn condition_vanishing_at_values(spec: &Spec, gains: &[DerivedGain]) -> Option<Error> {
+    if spec.values.is_empty() {
+        return None;
+    }
+    let value = |name: &str| spec.values.iter().find(|(n, _)| n == name).map(|(_, q)| q);
+    for g in gains {
+        let vars = g.ring.vars();
+        for c in &g.conditions {
+            let used = c.factor.variables();
+            if used.iter().any(|&k| value(&vars[k]).is_none()) {
+                continue;
+            }
+            let point: Vec<rug::Rational> = vars
+                .iter()
+                .map(|v| value(v).cloned().unwrap_or_default())
+                .collect();
+            if !matches!(c.factor.eval_rational(&point), Ok(q) if q == 0) {
+                continue;
+            }
+            let at: Vec<String> = used
+                .iter()
+                .map(|&k| {
+                    format!(
+                        "{} = {}",
+                        vars[k],
+                        crate::linalg::scalar::exact_decimal(&point[k])
+                    )
+                })
+                .collect();
+            // The key of the symbol the [values] table gives first.
+            let key = spec
+                .values
+                .iter()
+                .find(|(n, _)| used.iter().any(|&k| vars[k] == *n))
+                .map_or_else(|| "values".to_string(), |(n, _)| format!("values.{n}"));
+            return Some(
+                Error::new(
+                    spec,
+                    ExitClass::BadInput,
+                    format!(
+                        "the condition `{} ≠ 0` vanishes at the spec's values ({}): the gain's \
+                         formula is undefined there",
+                        c.factor,
+                        at.join(", ")
+                    ),
+                )
+                .at(spec, &key)
+                .in_set(&g.pole_set),
+            );
+        }
+    }
+    None
 }
 
 /// Flight code for poles that do not decay is refused unless the pole set
@@ -391,6 +466,11 @@ pub fn lower(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, Error> {
         general: sel.general,
         codes: emit::codes::Table::default(),
         model: emit::trace::model_lines(spec),
+        values: if spec.emit.values_header.unwrap_or(true) {
+            spec.values.clone()
+        } else {
+            Vec::new()
+        },
     };
     emit::select(spec, &unit).map_err(failed)?;
     unit.codes = emit::codes::Table::of(&unit);

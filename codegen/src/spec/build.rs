@@ -44,6 +44,7 @@ const EMIT_KEYS: &[&str] = &[
     "general",
     "envelope",
     "step",
+    "values_header",
 ];
 const SYSTEM_KEYS: &[&str] = &["A", "B", "C", "continuous", "discretization", "step"];
 const POLE_KEYS: &[&str] = &[
@@ -56,6 +57,21 @@ const POLE_KEYS: &[&str] = &[
     "allow_unstable",
     "assign",
     "robust",
+];
+
+/// Every fixed key list the loader refuses unknown keys against, by the
+/// table it belongs to (`""` is the top level, `poles` each `[[poles]]`
+/// table): the one list both the loader and the test that keeps
+/// docs/spec-reference.md complete read. The tables keyed by the spec's
+/// own names (`[values]`, `[initial]`, `[names]`, `[envelope]`, `[meta]`)
+/// have no fixed keys.
+pub const KNOWN_KEYS: &[(&str, &[&str])] = &[
+    ("", TOP_KEYS),
+    ("emit", EMIT_KEYS),
+    ("system", SYSTEM_KEYS),
+    ("poles", POLE_KEYS),
+    ("cost", cost::COST_KEYS),
+    ("noise", noise::NOISE_KEYS),
 ];
 
 pub(super) type Res<T> = Result<T, SpecError>;
@@ -537,7 +553,7 @@ impl Builder<'_> {
             None => Vec::new(),
         };
         let emit = match top.take("emit") {
-            Some(e) => self.emit(e, &pole_sets)?,
+            Some(e) => self.emit(e, &pole_sets, !values.is_empty())?,
             None => EmitOptions::default(),
         };
         let m = match &model {
@@ -771,7 +787,7 @@ impl Builder<'_> {
     }
 
     /// The `[emit]` table.
-    fn emit(&mut self, node: Node, pole_sets: &[PoleSet]) -> Res<EmitOptions> {
+    fn emit(&mut self, node: Node, pole_sets: &[PoleSet], has_values: bool) -> Res<EmitOptions> {
         let mut f = self.table(node, "emit", Some(EMIT_KEYS))?;
         let mut o = EmitOptions {
             selection: self.selection(&mut f, pole_sets)?,
@@ -806,6 +822,18 @@ impl Builder<'_> {
                 ));
             }
             o.types_header = Some(h);
+        }
+        if let Some(n) = f.take("values_header") {
+            let on = self.boolean(&n, "emit.values_header")?;
+            if on && !has_values {
+                return Err(self.at(
+                    K::BadEmitOption,
+                    "emit.values_header",
+                    &n,
+                    "values_header = true, but the spec has no [values] to write".to_string(),
+                ));
+            }
+            o.values_header = Some(on);
         }
         if let Some(n) = f.take("header_only") {
             o.header_only = match n.value {
@@ -1361,6 +1389,7 @@ impl Builder<'_> {
                 }
             };
             let key = f.key(form);
+            let written = (form == "values").then(|| written_poles(&node));
             let poles = match form {
                 "values" => PoleSpec::Values(self.pole_values(node, &key, params, n)?),
                 "assign" => {
@@ -1457,6 +1486,7 @@ impl Builder<'_> {
                 line,
                 allow_unstable,
                 robust,
+                written,
             });
         }
         Ok(sets)
@@ -1540,7 +1570,15 @@ impl Builder<'_> {
             self.record(&k, self.line(&item.span));
             let scope = Scope::PoleValues(params);
             match &item.value {
-                Value::Str(_) => out.push(PoleValue::Real(self.expr(&item, &k, scope, "pole")?)),
+                Value::Str(text) => {
+                    let pole = self.expr(&item, &k, scope, "pole").map_err(|mut e| {
+                        if let Some(hint) = complex_pole_hint(text) {
+                            e.message.push_str(&hint);
+                        }
+                        e
+                    })?;
+                    out.push(PoleValue::Real(pole));
+                }
                 Value::Array(pair) if pair.len() == 2 => {
                     let re = self.expr(&pair[0], &format!("{k}[0]"), scope, "real part")?;
                     let im = self.expr(&pair[1], &format!("{k}[1]"), scope, "imaginary part")?;
@@ -1569,6 +1607,52 @@ impl Builder<'_> {
         self.count_poles(count, n, key, list_line, "values")?;
         Ok(out)
     }
+}
+
+/// The hint for a pole written as a complex number in one string
+/// (`"0.5+0.2i"`, `"0.5 - 0.2j"`, `"0.2i"`), which the expression syntax has
+/// no `i` for: the pair as the two-element array it must be, `["0.5",
+/// "0.2"]` (re ± i·im, so the sign of the imaginary part does not matter).
+/// `None` when the text does not end in `i` or `j` after a number.
+fn complex_pole_hint(text: &str) -> Option<String> {
+    let body = text.trim().strip_suffix(['i', 'j'])?.trim_end();
+    let bytes = body.as_bytes();
+    // The last sign that is not an exponent's: where the imaginary part starts.
+    let split = (1..bytes.len())
+        .rev()
+        .find(|&k| matches!(bytes[k], b'+' | b'-') && !matches!(bytes[k - 1], b'e' | b'E'))
+        .unwrap_or(0);
+    let (re, im) = body.split_at(split);
+    let re = if re.trim().is_empty() { "0" } else { re.trim() };
+    let im = im.trim().trim_start_matches(['+', '-']).trim();
+    let im = im.strip_suffix('*').map_or(im, str::trim_end);
+    let im = if im.is_empty() { "1" } else { im };
+    let number = |s: &str| {
+        !s.is_empty()
+            && s.bytes()
+                .all(|b| b.is_ascii_digit() || b"./eE+-".contains(&b))
+            && s.bytes().any(|b| b.is_ascii_digit())
+    };
+    (number(re) && number(im)).then(|| {
+        format!(
+            "; a complex pole is written as the pair [\"re\", \"im\"] (re ± i·im): \
+             [\"{re}\", \"{im}\"]"
+        )
+    })
+}
+
+/// A `values = [...]` list as the file writes it: each string quoted as
+/// given, a pair as `["re", "im"]` (the loader has checked the shapes
+/// before anything reads this).
+fn written_poles(node: &Node) -> String {
+    fn item(n: &Node) -> String {
+        match &n.value {
+            Value::Str(s) => format!("{s:?}"),
+            Value::Array(a) => format!("[{}]", a.iter().map(item).collect::<Vec<_>>().join(", ")),
+            _ => String::new(),
+        }
+    }
+    item(node)
 }
 
 fn article(syn: Synthesis) -> &'static str {

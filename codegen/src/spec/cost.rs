@@ -15,7 +15,7 @@
 
 use super::*;
 
-const COST_KEYS: &[&str] = &["Q", "R", "description"];
+pub(super) const COST_KEYS: &[&str] = &["Q", "R", "description"];
 
 impl Builder<'_> {
     /// The `[cost]` table of a controller spec with `n` states and `p` inputs.

@@ -106,6 +106,7 @@ mod inputs;
 mod tree;
 
 pub use build::names::NamedQuantity;
+pub use build::KNOWN_KEYS;
 pub use error::{SpecError, SpecErrorKind};
 pub use ident::{check_identifier, IdentError, IdentRole};
 
@@ -283,6 +284,10 @@ pub struct EmitOptions {
     /// What is emitted (`pole_sets`, `precisions`, `general`, `envelope`,
     /// `step`); the default is everything.
     pub selection: Selection,
+    /// `values_header`: whether the C output includes `<name>_values.h`,
+    /// the spec's `[values]` as literals; `None` (the default) writes it
+    /// whenever the spec has `[values]`.
+    pub values_header: Option<bool>,
 }
 
 /// A language `generate` can write (`[emit] languages`, `--lang`).
@@ -387,6 +392,7 @@ impl Default for EmitOptions {
             languages: vec![Language::C, Language::Rust],
             crate_name: None,
             selection: Selection::default(),
+            values_header: None,
         }
     }
 }
@@ -509,6 +515,10 @@ pub struct PoleSet {
     /// poles for the best-conditioned closed-loop eigenvectors
     /// (`crate::place::robust`); multi-output (multi-input) `values` only.
     pub robust: bool,
+    /// `values = [...]` exactly as the spec writes its poles (the strings
+    /// of the file, `["0.3", ["0.5", "0.2"]]`), which the generated files'
+    /// traceability comments quote; `None` for the other forms.
+    pub written: Option<String>,
 }
 
 /// The three ways to request poles.

@@ -19,7 +19,7 @@
 
 use super::*;
 
-const NOISE_KEYS: &[&str] = &["measurement", "process", "process_input", "description"];
+pub(super) const NOISE_KEYS: &[&str] = &["measurement", "process", "process_input", "description"];
 
 impl Builder<'_> {
     /// The `[noise]` table of a spec with `n` states and `m` outputs.
