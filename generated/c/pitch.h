@@ -12,7 +12,10 @@
  *   -3 CONDITION_0: the factor h is too close to zero (|f| <= tol * sum of |terms of f|, tol = 2^-40 for f64, 2^-16 for f32; f = 0 for a single term). Returned by: deadbeat, smooth, tunable. Caller: the model is at (or next to) a singular point where the formula does not hold (e.g. the pair is not observable or not controllable there): keep the previous L; do not retry at the same parameters.
  *   -32767 INACCURATE: the running error bound computed with the result does not prove the stated accuracy. Returned by: deadbeat, smooth, tunable, step. Caller: the inputs are close to a cancellation: keep the previous L; an f32 caller may retry with the f64 function (its bound is tighter); at the same inputs the same function returns the same code.
  *   -32768 OUTSIDE_ENVELOPE: an input of a fast path lies outside its certified box, or is NaN. Returned by: deadbeat_envelope, smooth_envelope, tunable_envelope. Caller: fall back to the general function of the same pole set (same arguments; it is valid for every input), or keep the previous gain.
- * Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model (IEEE 754 binary64/binary32, round to nearest, gradual underflow, overflow to infinity, no traps): docs/accuracy.md.
+ * Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs.
+ * Rounding model (every contract and certificate below assumes it): IEEE 754 binary64/binary32 arithmetic, round to nearest ties to even, gradual underflow (no flush-to-zero, no denormals-are-zero), overflow to infinity, no traps, every operation rounded once: no contraction into fused multiply-adds (C: compile with -ffp-contract=off, which is GCC's default in ISO C mode, and FLT_EVAL_METHOD == 0; Rust never contracts); with u the unit roundoff (2^-53, 2^-24) and eta the smallest subnormal, a rounded operation errs by at most u |result| + eta/2, a rounded sum or difference by at most u |result|.
+ * How the general functions and the update prove their contract on every call: next to each operation of the formula they compute, in their own precision and rounded so that it can only grow, a bound of that operation's accumulated error (a running error bound: e_a + e_b + u |x| for x = a +- b, |a| e_b + e_a |b| + e_a e_b + u |x| + eta/2 for x = a * b, and a quotient by a computed divisor b only where |b| exceeds its error bound, which proves the exact divisor nonzero), and return 0 only when the outputs' bound proves the stated eps; a NaN or an infinity anywhere makes a final test false (comparisons with NaN are false), so such a call returns a code.
+ * How the certified bounds over the spec's [envelope] were obtained, at generation time: the box is covered by sub-boxes; on each, for every operation of the function (the same operations in the same order, the constants as printed), an interval enclosing its exact value at every input of the sub-box (interval arithmetic rounded outward) and a bound of its accumulated round-off under the rounding model above (bound arithmetic rounded upward), propagated operation by operation; a sub-box where an operation might overflow or divide by an interval containing 0 is not certified. The stated B and b_i are the largest over the cover. Every validity condition of a fast path was proved nonzero on the box exactly (rational interval enclosures of its terms). `polesynth generate --gappa DIR` writes Gappa scripts that re-prove each bound independently.
  */
 #ifndef POLESYNTH_GENERATED_PITCH_H
 #define POLESYNTH_GENERATED_PITCH_H
@@ -34,7 +37,7 @@ extern "C" {
  * Pole set `deadbeat`: L (2x1, row-major), arguments (h).
  * Formula: 1 ops (0 +, 0 -, 0 *, 1 /), 0 comparisons.
  * Guards: 0 ops (0 +, 0 -, 0 *, 0 /), 6 comparisons.
- * Poles: values = [0, 0].
+ * Poles: values = ["0", "0"].
  * L, entry by entry (exactly as `polesynth derive` prints them):
  *   L[0][0] = -2
  *   L[1][0] = -1/h
@@ -44,7 +47,7 @@ extern "C" {
  * Worst case (f32, every call; guards and error bound included): 6 ops (2 +, 0 -, 3 *, 1 /), 11 comparisons, 8 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ * Certified accuracy for inputs in the spec's [envelope] (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
  *   f64: B = 1.12e-16; b = [0, 1.12e-16]
  *   f32: B = 5.97e-8; b = [0, 5.97e-8]
  */
@@ -58,7 +61,7 @@ int pitch_deadbeat_f32(float h, float gain[PITCH_DEADBEAT_ROWS * PITCH_DEADBEAT_
  * Box test (branch-free, then one branch; every comparison is false for a NaN): h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file):
  *   f64: B = 1.12e-16; b = [0, 1.12e-16]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
  *   f32: B = 5.97e-8; b = [0, 5.97e-8]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
  */
@@ -69,7 +72,7 @@ int pitch_deadbeat_envelope_f32(float h, float gain[PITCH_DEADBEAT_ROWS * PITCH_
  * Pole set `smooth`: L (2x1, row-major), arguments (h).
  * Formula: 1 ops (0 +, 0 -, 0 *, 1 /), 0 comparisons.
  * Guards: 0 ops (0 +, 0 -, 0 *, 0 /), 6 comparisons.
- * Poles: values = [1/2, 3/5].
+ * Poles: values = ["0.5", "0.6"].
  * L, entry by entry (exactly as `polesynth derive` prints them):
  *   L[0][0] = -9/10
  *   L[1][0] = -1/5/h
@@ -79,7 +82,7 @@ int pitch_deadbeat_envelope_f32(float h, float gain[PITCH_DEADBEAT_ROWS * PITCH_
  * Worst case (f32, every call; guards and error bound included): 9 ops (4 +, 0 -, 3 *, 2 /), 11 comparisons, 8 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ * Certified accuracy for inputs in the spec's [envelope] (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
  *   f64: B = 1.49e-16; b = [2.47e-17, 1.67e-16]
  *   f32: B = 6.63e-8; b = [2.65e-8, 7.46e-8]
  */
@@ -93,7 +96,7 @@ int pitch_smooth_f32(float h, float gain[PITCH_SMOOTH_ROWS * PITCH_SMOOTH_COLS])
  * Box test (branch-free, then one branch; every comparison is false for a NaN): h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file):
  *   f64: B = 1.49e-16; b = [2.47e-17, 1.67e-16]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
  *   f32: B = 6.63e-8; b = [2.65e-8, 7.46e-8]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
  */
@@ -114,7 +117,7 @@ int pitch_smooth_envelope_f32(float h, float gain[PITCH_SMOOTH_ROWS * PITCH_SMOO
  * Worst case (f32, every call; guards and error bound included): 35 ops (14 +, 4 -, 15 *, 2 /), 30 comparisons, 14 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ * Certified accuracy for inputs in the spec's [envelope] (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
  *   f64: B = 4.45e-16; b = [2.23e-16, 4.45e-16]
  *   f32: B = 2.39e-7; b = [1.20e-7, 2.39e-7]
  */
@@ -128,7 +131,7 @@ int pitch_tunable_f32(float h, float p1, float p2, float gain[PITCH_TUNABLE_ROWS
  * Box test (branch-free, then one branch; every comparison is false for a NaN): h in [0.25, 1], p1 in [0, 0.95], p2 in [0, 0.95]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file):
  *   f64: B = 4.45e-16; b = [2.23e-16, 4.45e-16]; every call: 7 ops (1 +, 4 -, 1 *, 1 /), 6 comparisons, 5 boolean ands, 1 branch.
  *   f32: B = 2.39e-7; b = [1.20e-7, 2.39e-7]; every call: 7 ops (1 +, 4 -, 1 *, 1 /), 6 comparisons, 5 boolean ands, 1 branch.
  */

@@ -16,7 +16,10 @@
  *   -8 CONDITION_5: the factor Jx + Jy - Jz is too close to zero (|f| <= tol * sum of |terms of f|, tol = 2^-40 for f64, 2^-16 for f32; f = 0 for a single term). Returned by: deadbeat, smooth, tunable, charpoly. Caller: the model is at (or next to) a singular point where the formula does not hold (e.g. the pair is not observable or not controllable there): keep the previous L; do not retry at the same parameters.
  *   -32767 INACCURATE: the running error bound computed with the result does not prove the stated accuracy. Returned by: deadbeat, smooth, tunable, charpoly, step. Caller: the inputs are close to a cancellation: keep the previous L; an f32 caller may retry with the f64 function (its bound is tighter); at the same inputs the same function returns the same code.
  *   -32768 OUTSIDE_ENVELOPE: an input of a fast path lies outside its certified box, or is NaN. Returned by: deadbeat_envelope, smooth_envelope, tunable_envelope, charpoly_envelope. Caller: fall back to the general function of the same pole set (same arguments; it is valid for every input), or keep the previous gain.
- * Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model (IEEE 754 binary64/binary32, round to nearest, gradual underflow, overflow to infinity, no traps): docs/accuracy.md.
+ * Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs.
+ * Rounding model (every contract and certificate below assumes it): IEEE 754 binary64/binary32 arithmetic, round to nearest ties to even, gradual underflow (no flush-to-zero, no denormals-are-zero), overflow to infinity, no traps, every operation rounded once: no contraction into fused multiply-adds (C: compile with -ffp-contract=off, which is GCC's default in ISO C mode, and FLT_EVAL_METHOD == 0; Rust never contracts); with u the unit roundoff (2^-53, 2^-24) and eta the smallest subnormal, a rounded operation errs by at most u |result| + eta/2, a rounded sum or difference by at most u |result|.
+ * How the general functions and the update prove their contract on every call: next to each operation of the formula they compute, in their own precision and rounded so that it can only grow, a bound of that operation's accumulated error (a running error bound: e_a + e_b + u |x| for x = a +- b, |a| e_b + e_a |b| + e_a e_b + u |x| + eta/2 for x = a * b, and a quotient by a computed divisor b only where |b| exceeds its error bound, which proves the exact divisor nonzero), and return 0 only when the outputs' bound proves the stated eps; a NaN or an infinity anywhere makes a final test false (comparisons with NaN are false), so such a call returns a code.
+ * How the certified bounds over the spec's [envelope] were obtained, at generation time: the box is covered by sub-boxes; on each, for every operation of the function (the same operations in the same order, the constants as printed), an interval enclosing its exact value at every input of the sub-box (interval arithmetic rounded outward) and a bound of its accumulated round-off under the rounding model above (bound arithmetic rounded upward), propagated operation by operation; a sub-box where an operation might overflow or divide by an interval containing 0 is not certified. The stated B and b_i are the largest over the cover. Every validity condition of a fast path was proved nonzero on the box exactly (rational interval enclosures of its terms). `polesynth generate --gappa DIR` writes Gappa scripts that re-prove each bound independently.
  */
 #ifndef POLESYNTH_GENERATED_ROLL_YAW_H
 #define POLESYNTH_GENERATED_ROLL_YAW_H
@@ -43,7 +46,7 @@ extern "C" {
  * Pole set `deadbeat`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
  * Formula: 30 ops (3 +, 6 -, 17 *, 4 /), 2 comparisons.
  * Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
- * Poles: values = [0, 0, 0, 0].
+ * Poles: values = ["0", "0", "0", "0"].
  * L, entry by entry (exactly as `polesynth derive` prints them):
  *   L[0][0] = -4
  *   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - 6*(Jy - Jz)/(h*(Jx + Jy - Jz)) + Jx*Jy/(Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
@@ -60,7 +63,7 @@ extern "C" {
  *   -6 CONDITION_3: Jx
  *   -7 CONDITION_4: Jx - Jz
  *   -8 CONDITION_5: Jx + Jy - Jz
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ * Certified accuracy for inputs in the spec's [envelope] (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
  *   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]
  *   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]
  */
@@ -74,7 +77,7 @@ int roll_yaw_deadbeat_f32(float Jx, float Jy, float Jz, float Omega, float h, fl
  * Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file):
  *   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
  *   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
  */
@@ -85,7 +88,7 @@ int roll_yaw_deadbeat_envelope_f32(float Jx, float Jy, float Jz, float Omega, fl
  * Pole set `smooth`: L (4x1, row-major), arguments (Jx, Jy, Jz, Omega, h).
  * Formula: 32 ops (3 +, 6 -, 19 *, 4 /), 2 comparisons.
  * Guards: 5 ops (3 +, 0 -, 2 *, 0 /), 29 comparisons.
- * Poles: values = [3/10, 2/5, 1/2, 3/5].
+ * Poles: values = ["0.3", "0.4", "0.5", "0.6"].
  * L, entry by entry (exactly as `polesynth derive` prints them):
  *   L[0][0] = -11/5
  *   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - 179*(Jy - Jz)/(100*h*(Jx + Jy - Jz)) + 21*Jx*Jy/(250*Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
@@ -102,7 +105,7 @@ int roll_yaw_deadbeat_envelope_f32(float Jx, float Jy, float Jz, float Omega, fl
  *   -6 CONDITION_3: Jx
  *   -7 CONDITION_4: Jx - Jz
  *   -8 CONDITION_5: Jx + Jy - Jz
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ * Certified accuracy for inputs in the spec's [envelope] (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
  *   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]
  *   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]
  */
@@ -116,7 +119,7 @@ int roll_yaw_smooth_f32(float Jx, float Jy, float Jz, float Omega, float h, floa
  * Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file):
  *   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
  *   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
  */
@@ -144,7 +147,7 @@ int roll_yaw_smooth_envelope_f32(float Jx, float Jy, float Jz, float Omega, floa
  *   -6 CONDITION_3: Jx
  *   -7 CONDITION_4: Jx - Jz
  *   -8 CONDITION_5: Jx + Jy - Jz
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ * Certified accuracy for inputs in the spec's [envelope] (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
  *   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]
  *   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]
  */
@@ -158,7 +161,7 @@ int roll_yaw_tunable_f32(float Jx, float Jy, float Jz, float Omega, float h, flo
  * Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1], p1 in [0, 0.95], p2 in [0, 0.95], p3 in [0, 0.95], p4 in [0, 0.95]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file):
  *   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
  *   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
  */
@@ -186,7 +189,7 @@ int roll_yaw_tunable_envelope_f32(float Jx, float Jy, float Jz, float Omega, flo
  *   -6 CONDITION_3: Jx
  *   -7 CONDITION_4: Jx - Jz
  *   -8 CONDITION_5: Jx + Jy - Jz
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ * Certified accuracy for inputs in the spec's [envelope] (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
  *   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]
  *   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]
  */
@@ -200,7 +203,7 @@ int roll_yaw_charpoly_f32(float Jx, float Jy, float Jz, float Omega, float h, fl
  * Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1], c0 in [0.016, 0.056], c1 in [-0.362, -0.322], c2 in [1.17, 1.21], c3 in [-1.82, -1.78]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (rounding model and certificate method: "Rounding model" and "How the certified bounds" in this file):
  *   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
  *   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
  */
