@@ -110,6 +110,16 @@ fn write_json(
         "convention": spec.synthesis.convention(),
         "gains": Value::Object(map),
     });
+    let mut doc = doc;
+    let exponentials = spec.exponential_arguments();
+    if !exponentials.is_empty() {
+        doc["exponential_arguments"] = Value::Object(
+            exponentials
+                .into_iter()
+                .map(|(name, definition)| (name, Value::String(definition)))
+                .collect(),
+        );
+    }
     let _ = writeln!(out, "{doc}");
 }
 
@@ -156,6 +166,12 @@ fn write_text(
         spec.synthesis.as_str(),
         spec.synthesis.convention()
     );
+    for (name, definition) in spec.exponential_arguments() {
+        let _ = writeln!(
+            out,
+            "argument {name} = {definition} (the zero-order hold's exponential, given by the caller)"
+        );
+    }
     for (g, margins) in gains.iter().zip(margins) {
         let _ = writeln!(out);
         let _ = writeln!(

@@ -28,6 +28,9 @@ struct Name {
 /// The spec key of an argument name (a parameter or a run-time pole
 /// symbol or argument).
 fn argument_key(spec: &Spec, name: &str) -> String {
+    if spec.exponential_arguments().iter().any(|(e, _)| e == name) {
+        return "system.discretization".to_string();
+    }
     if let Some(j) = spec.parameters.iter().position(|p| p == name) {
         return format!("parameters[{j}]");
     }

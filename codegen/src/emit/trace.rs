@@ -6,7 +6,7 @@
 
 use super::{Function, Unit};
 use crate::algebra::expr::Expr;
-use crate::spec::{default_state_names, Model, PoleSpec, PoleValue, Spec};
+use crate::spec::{default_state_names, DiscretizationMethod, Model, PoleSpec, PoleValue, Spec};
 
 fn matrix(m: &[Vec<Expr>]) -> String {
     let rows: Vec<String> = m
@@ -38,23 +38,39 @@ pub fn model_lines(spec: &Spec) -> Vec<String> {
         spec.parameters.join(", ")
     )];
     if let Some(d) = &spec.discretization {
+        let h = &d.step;
+        let (a_d, b_d) = match d.method {
+            DiscretizationMethod::Euler => (format!("I + ({h}) A_c"), format!("({h}) B_c")),
+            DiscretizationMethod::Zoh => (
+                format!("e^(A_c ({h}))"),
+                format!("(integral of e^(A_c t) dt over [0, {h}]) B_c"),
+            ),
+            DiscretizationMethod::Tustin => (
+                format!("(I - A_c ({h})/2)^-1 (I + A_c ({h})/2)"),
+                format!("(I - A_c ({h})/2)^-1 B_c ({h})"),
+            ),
+        };
         out.push(format!(
-            "Continuous-time model as written: A_c = {}{}; discretized by {:?} with step {}: \
-             A = I + ({}) A_c{}.",
+            "Continuous-time model as written: A_c = {}{}; discretized by {:?} with step {h}: \
+             A = {a_d}{}.",
             matrix(&d.a_continuous),
             d.b_continuous
                 .as_ref()
                 .map(|b| format!(", B_c = {}", matrix(b)))
                 .unwrap_or_default(),
             d.method,
-            d.step,
-            d.step,
             if d.b_continuous.is_some() {
-                format!(", B = ({}) B_c", d.step)
+                format!(", B = {b_d}")
             } else {
                 String::new()
             }
         ));
+        for (name, definition) in spec.exponential_arguments() {
+            out.push(format!(
+                "Argument {name} = {definition}: the exponential of an eigenvalue of A_c times \
+                 the step, in which the hold is exact (the caller computes it; no libm here)."
+            ));
+        }
     }
     out.push(format!("Discrete-time A = {}.", matrix(&spec.a)));
     match &spec.model {

@@ -558,6 +558,12 @@ impl Builder<'_> {
             }
             None => None,
         };
+        // The exponential arguments of a hold end the parameters: the
+        // envelope may bound them like any argument.
+        let mut parameters = parameters;
+        if let Some(d) = &system.discretization {
+            parameters.extend(d.exponentials.iter().map(|e| e.name.clone()));
+        }
         let envelope = match top.take("envelope") {
             Some(e) => self.envelope(e, &parameters, &pole_sets)?,
             None => Envelope::default(),
@@ -1179,12 +1185,19 @@ impl Builder<'_> {
                 super::discretize::tustin(params, &a, b.as_ref(), &step)
             }
         };
-        let (a_d, b_d, no_closed_form) = match symbolic {
-            Ok(super::discretize::Symbolic::Exact(a_d, b_d)) => (a_d, b_d, None),
+        let (a_d, b_d, no_closed_form, exponentials) = match symbolic {
+            Ok(super::discretize::Symbolic::Exact(a_d, b_d)) => (a_d, b_d, None, Vec::new()),
+            Ok(super::discretize::Symbolic::InExponentials {
+                a: a_d,
+                b: b_d,
+                exponentials,
+            }) => (a_d, b_d, None, exponentials),
             // The numeric commands compute the hold at the values from the
             // continuous matrices (`Spec::discrete_at`); the symbolic ones
             // refuse with this reason (`Spec::symbolic_refusal`).
-            Ok(super::discretize::Symbolic::NoClosedForm(why)) => (a.clone(), b.clone(), Some(why)),
+            Ok(super::discretize::Symbolic::NoClosedForm(why)) => {
+                (a.clone(), b.clone(), Some(why), Vec::new())
+            }
             Err(why) => {
                 return Err(self.at(
                     K::BadExpression,
@@ -1204,6 +1217,7 @@ impl Builder<'_> {
                 a_continuous: a,
                 b_continuous: b,
                 no_closed_form,
+                exponentials,
             }),
         })
     }
@@ -1748,8 +1762,23 @@ pub(super) fn numeric_values(spec: &Spec, overrides: &[(String, String)]) -> Res
                 .map(|(_, q)| q.clone())
         })
         .collect();
+    let exponentials: &[super::ExponentialArgument] = spec
+        .discretization
+        .as_ref()
+        .map_or(&[], |d| d.exponentials.as_slice());
     for (name, text) in overrides {
         let key = format!("--set {name}");
+        if exponentials.iter().any(|e| &e.name == name) {
+            return Err(err(
+                K::NotAParameter,
+                key,
+                None,
+                format!(
+                    "`{name}` is the exponential argument e^{{λ h}} of the zero-order hold, \
+                     computed from the parameters' values; set the parameters instead"
+                ),
+            ));
+        }
         let Some(i) = spec.parameters.iter().position(|p| p == name) else {
             return Err(err(
                 K::NotAParameter,
@@ -1765,7 +1794,8 @@ pub(super) fn numeric_values(spec: &Spec, overrides: &[(String, String)]) -> Res
         vals[i] = Some(constant(text).map_err(|(kind, msg)| err(kind, key, None, msg))?);
     }
     let mut out = Vec::with_capacity(vals.len());
-    for (p, v) in spec.parameters.iter().zip(vals) {
+    let given = spec.parameters.len() - exponentials.len();
+    for (p, v) in spec.parameters[..given].iter().zip(vals) {
         match v {
             Some(q) => out.push(q),
             None => {
@@ -1780,5 +1810,42 @@ pub(super) fn numeric_values(spec: &Spec, overrides: &[(String, String)]) -> Res
             }
         }
     }
+    if let Some(d) = &spec.discretization {
+        let named: Vec<(String, Rational)> = spec.parameters[..given]
+            .iter()
+            .cloned()
+            .zip(out.iter().cloned())
+            .collect();
+        for e in &d.exponentials {
+            let v = exponential_at(d, e, &named).map_err(|message| {
+                err(
+                    K::NonFinite,
+                    "system.discretization".into(),
+                    spec.line_of("system.discretization"),
+                    message,
+                )
+            })?;
+            out.push(v);
+        }
+    }
     Ok(out)
+}
+
+/// `e^{λ h}` at exact parameter values, within 2^-[`ZOH_BITS`] (the
+/// accuracy of the numeric hold), as an exact dyadic rational.
+///
+/// [`ZOH_BITS`]: crate::system::values::ZOH_BITS
+fn exponential_at(
+    d: &super::Discretization,
+    e: &super::ExponentialArgument,
+    values: &[(String, Rational)],
+) -> Result<Rational, String> {
+    let at = |x: &Expr| {
+        crate::system::values::eval_entry(x, values)
+            .map_err(|why| format!("`{}` = {}: `{x}` at the values: {why}", e.name, d.definition(e)))
+    };
+    let lambda_h = at(&e.eigenvalue)? * at(&d.step)?;
+    crate::linalg::expm::expm(&vec![vec![lambda_h]], crate::system::values::ZOH_BITS)
+        .map(|x| x.value[0][0].clone())
+        .map_err(|why| format!("`{}` = {} at the values: {why}", e.name, d.definition(e)))
 }

@@ -185,7 +185,9 @@ pub struct Spec {
     pub name: String,
     /// Observer or controller.
     pub synthesis: Synthesis,
-    /// The parameters, in the order generated functions take them.
+    /// The parameters, in the order generated functions take them: the
+    /// spec's `parameters`, then the exponential arguments of a zero-order
+    /// hold ([`Discretization::exponentials`]).
     pub parameters: Vec<String>,
     /// `[values]`, in `parameters` order, only those given; exact.
     pub values: Vec<(String, Rational)>,
@@ -467,6 +469,41 @@ pub struct Discretization {
     /// commands compute the hold at the values ([`Spec::discrete_at`]) and
     /// the symbolic ones refuse with the reason ([`Spec::symbolic_refusal`]).
     pub no_closed_form: Option<String>,
+    /// The exponential arguments of a zero-order hold of a non-nilpotent A
+    /// whose eigenvalues are rational in the parameters (empty otherwise):
+    /// [`Spec::a`] and the B's are exact in them, and their names end
+    /// [`Spec::parameters`], in this order.
+    pub exponentials: Vec<ExponentialArgument>,
+}
+
+/// An argument `E = e^{λ h}` of the generated functions (`h` the step): the
+/// zero-order hold in closed form needs the exponential of each nonzero
+/// eigenvalue `λ` of the continuous A, which generated code takes as an
+/// argument instead of calling libm; the numeric commands compute it from
+/// the values (within 2^-100).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ExponentialArgument {
+    /// The argument's name: `exp_lambda<i>` (trailing `_` added until it
+    /// differs from every parameter).
+    pub name: String,
+    /// The eigenvalue `λ`, an expression in the parameters.
+    pub eigenvalue: Expr,
+}
+
+impl Discretization {
+    /// Whether the numeric commands compute the hold at the values from the
+    /// continuous matrices (no closed form, or one in exponentials, whose
+    /// evaluation at rounded exponentials would lose the hold's accuracy to
+    /// cancellation, e.g. in `(E − 1)/λ` for a small `λ h`).
+    pub fn held_numerically(&self) -> bool {
+        self.no_closed_form.is_some() || !self.exponentials.is_empty()
+    }
+
+    /// The definition of an exponential argument, `e^{(λ)·(h)}`, as the
+    /// generated code's comments and `derive` print it.
+    pub fn definition(&self, e: &ExponentialArgument) -> String {
+        format!("e^(({})*({}))", e.eigenvalue, self.step)
+    }
 }
 
 /// A discretization method.
@@ -638,6 +675,17 @@ impl Spec {
         let d = self.discretization.as_ref()?;
         let why = d.no_closed_form.as_ref()?;
         Some(format!("`{}`: {why}", d.method.as_str()))
+    }
+
+    /// The exponential arguments of a zero-order hold in closed form, each
+    /// with its definition `e^((λ)*(h))` (empty for other models).
+    pub fn exponential_arguments(&self) -> Vec<(String, String)> {
+        self.discretization.as_ref().map_or_else(Vec::new, |d| {
+            d.exponentials
+                .iter()
+                .map(|e| (e.name.clone(), d.definition(e)))
+                .collect()
+        })
     }
 
     /// 1-based line of a dotted key path, e.g. `"system.A"`, `"values.h"`,

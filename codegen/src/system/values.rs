@@ -144,7 +144,8 @@ pub const ZOH_BITS: u32 = 100;
 
 /// The discrete A and B (a controller's, or an observer's known inputs) at
 /// exact `values`: the spec's discrete matrices evaluated, or, for a
-/// zero-order hold without closed form, the hold computed from the
+/// zero-order hold without closed form or with one in exponentials
+/// ([`crate::spec::Discretization::held_numerically`]), the hold computed from the
 /// continuous matrices at the values (exact dyadic rationals within
 /// 2^-[`ZOH_BITS`] of it).
 pub fn discrete_at(
@@ -154,7 +155,7 @@ pub fn discrete_at(
     let numeric = spec
         .discretization
         .as_ref()
-        .filter(|d| d.no_closed_form.is_some());
+        .filter(|d| d.held_numerically());
     let Some(d) = numeric else {
         let a = eval_matrix(&spec.a, values, "system.A")?;
         let b = spec
