@@ -230,12 +230,7 @@ values = ["0", "0", "0", "0"]
 #[test]
 fn numeric_hold_is_within_2_pow_minus_100_of_the_exponential() {
     let spec = load("dc_motor_zoh.toml");
-    assert!(spec
-        .discretization
-        .as_ref()
-        .unwrap()
-        .no_closed_form
-        .is_some());
+    assert!(spec.discretization.as_ref().unwrap().held_numerically());
     let vals = values(&spec);
     let (ad, _) = discrete_at(&spec, &vals).unwrap();
     let x = Rational::from((-1, 100));
@@ -292,6 +287,19 @@ fn hold_tustin_and_van_loan_match_scipy() {
         );
         let (ad, bd) = discrete_at(&spec, &vals).unwrap();
         let bd = bd.unwrap();
+        // The closed form (in exponentials for the DC motor, a polynomial
+        // for the altitude channel) at the values, the exponentials from
+        // `numeric_values`: the same hold.
+        let closed_a = polesynth::system::eval_matrix(&spec.a, &vals, "A").unwrap();
+        let closed_b = polesynth::system::eval_matrix(spec.b().unwrap(), &vals, "B").unwrap();
+        assert!(
+            rel_diff(&closed_a, &as_f64(&want["zoh_a"])) < 1e-12,
+            "{name}: closed-form A_d vs cont2discrete"
+        );
+        assert!(
+            rel_diff(&closed_b, &as_f64(&want["zoh_b"])) < 1e-12,
+            "{name}: closed-form B_d vs cont2discrete"
+        );
         // 1e-12 relative to the matrix's largest entry: SciPy's Padé
         // approximant and the solve in cont2discrete work in f64 (errors of a
         // few ulps times the condition of the step, about 1e-15 here); the
@@ -374,25 +382,49 @@ fn tustin_is_exact_at_the_values() {
     }
 }
 
+/// A harmonic oscillator: eigenvalues ±i w, not rational in w (the
+/// characteristic polynomial s² + w² is irreducible over Q(w)).
+const OSCILLATOR: &str = r#"
+name = "osc"
+synthesis = "observer"
+parameters = ["w", "h"]
+[values]
+w = "2"
+h = "0.01"
+[system]
+continuous = true
+discretization = "zoh"
+step = "h"
+A = [["0", "1"], ["-w^2", "0"]]
+C = [["1", "0"]]
+[[poles]]
+name = "p"
+values = ["0.5", "0.6"]
+"#;
+
 #[test]
-fn symbolic_commands_refuse_a_hold_without_closed_form() {
+fn symbolic_commands_refuse_a_hold_with_irrational_eigenvalues() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("discretize-osc");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("osc_zoh.toml");
+    std::fs::write(&path, OSCILLATOR).unwrap();
     let out = Command::cargo_bin("polesynth")
         .unwrap()
         .arg("derive")
-        .arg(data("dc_motor_zoh.toml"))
+        .arg(&path)
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("dc_motor_zoh.toml:"), "{err}");
+    assert!(err.contains("osc_zoh.toml:9:"), "{err}");
     assert!(err.contains("key `system.discretization`"), "{err}");
-    assert!(err.contains("not nilpotent"), "{err}");
+    assert!(err.contains("irreducible factor `w^2 + s^2` of degree 2"), "{err}");
     assert!(out.stdout.is_empty(), "no partial output");
     // The numeric commands work on it.
     let out = Command::cargo_bin("polesynth")
         .unwrap()
         .arg("place")
-        .arg(data("dc_motor_zoh.toml"))
+        .arg(&path)
         .output()
         .unwrap();
     assert!(
@@ -400,6 +432,249 @@ fn symbolic_commands_refuse_a_hold_without_closed_form() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+/// `D f = ∂f/∂h + Σ_i λ_i E_i ∂f/∂E_i`: the derivative in h of a rational
+/// function of the parameters and the exponentials `E_i = e^{λ_i h}`.
+fn d_dh(f: &RationalFunction, ring: &std::sync::Arc<Ring>, spec: &Spec) -> RationalFunction {
+    let d = spec.discretization.as_ref().unwrap();
+    let h = ring.index_of(&d.step.to_string()).expect("the step is a parameter");
+    let lift = |p: &polesynth::algebra::Poly| RationalFunction::from_poly(p);
+    let deriv = |p: &polesynth::algebra::Poly| {
+        let mut acc = lift(&p.derivative(h));
+        for e in &d.exponentials {
+            let k = ring.index_of(&e.name).unwrap();
+            let lambda = RationalFunction::from_expr(ring, &e.eigenvalue).unwrap();
+            let ek = RationalFunction::var(ring, &e.name).unwrap();
+            let t = lambda
+                .try_mul(&ek)
+                .unwrap()
+                .try_mul(&lift(&p.derivative(k)))
+                .unwrap();
+            acc = acc.try_add(&t).unwrap();
+        }
+        acc
+    };
+    let (num, den) = (f.numer_with_content(), f.denom().clone());
+    deriv(&num)
+        .try_mul(&lift(&den))
+        .unwrap()
+        .try_sub(&lift(&num).try_mul(&deriv(&den)).unwrap())
+        .unwrap()
+        .try_div(&lift(&den).try_mul(&lift(&den)).unwrap())
+        .unwrap()
+}
+
+/// The hold in exponentials is exact, proved symbolically: over the field
+/// of the parameters and the `E_i` (transcendental over it), with `E_i' =
+/// λ_i E_i`, `A_d' = A_c A_d` and `B_d' = A_d B_c` hold identically, and
+/// at `h = 0`, `E_i = 1`, `A_d = I` and `B_d = 0`. The solution of that
+/// initial-value problem is unique, and `e^{A_c h}`, `∫_0^h e^{A_c τ} dτ B_c`
+/// is it. Models: the DC motor (0 twice, −β/J), a repeated nonzero
+/// eigenvalue (a Jordan block: the `h e^{λh}` terms) and two distinct
+/// nonzero ones.
+#[test]
+fn hold_in_exponentials_solves_the_hold_equation_exactly() {
+    let jordan = r#"
+name = "jordan"
+synthesis = "observer"
+parameters = ["a", "c", "h"]
+[values]
+a = "3"
+c = "2"
+h = "1/100"
+[system]
+continuous = true
+discretization = "zoh"
+step = "h"
+A = [["-a", "1", "0"], ["0", "-a", "0"], ["1", "0", "-c"]]
+B = [["0"], ["1"], ["c"]]
+C = [["0", "0", "1"]]
+[[poles]]
+name = "p"
+values = ["0.5", "0.6", "0.7"]
+"#;
+    let motor = load("dc_motor_zoh.toml");
+    let jordan = Spec::from_str(Path::new("jordan.toml"), jordan).unwrap();
+    let names: Vec<Vec<String>> = [&motor, &jordan]
+        .iter()
+        .map(|s| s.exponential_arguments().into_iter().map(|e| e.1).collect())
+        .collect();
+    assert_eq!(names[0], ["e^((-beta/J)*(h))"]);
+    assert_eq!(names[1], ["e^((-a)*(h))", "e^((-c)*(h))"]);
+    for spec in [&motor, &jordan] {
+        let d = spec.discretization.as_ref().unwrap();
+        assert!(d.no_closed_form.is_none() && !d.exponentials.is_empty());
+        let ring = Ring::new(&spec.parameters).unwrap();
+        let field = |m: &[Vec<polesynth::algebra::expr::Expr>]| -> Vec<Vec<RationalFunction>> {
+            m.iter()
+                .map(|r| {
+                    r.iter()
+                        .map(|e| RationalFunction::from_expr(&ring, e).unwrap())
+                        .collect()
+                })
+                .collect()
+        };
+        let (ac, bc) = (field(&d.a_continuous), field(d.b_continuous.as_ref().unwrap()));
+        let (ad, bd) = (field(&spec.a), field(spec.b().unwrap()));
+        let n = ad.len();
+        let product = |x: &[Vec<RationalFunction>], y: &[Vec<RationalFunction>], i: usize, j| {
+            (0..y.len()).fold(RationalFunction::zero(&ring), |s, k| {
+                s.try_add(&x[i][k].try_mul(&y[k][j]).unwrap()).unwrap()
+            })
+        };
+        for i in 0..n {
+            for j in 0..n {
+                assert_eq!(
+                    d_dh(&ad[i][j], &ring, spec),
+                    product(&ac, &ad, i, j),
+                    "{}: (A_d)' = A_c A_d at [{i}][{j}]",
+                    spec.name
+                );
+            }
+            assert_eq!(
+                d_dh(&bd[i][0], &ring, spec),
+                product(&ad, &bc, i, 0),
+                "{}: (B_d)' = A_d B_c at [{i}]",
+                spec.name
+            );
+        }
+        // At h = 0 (every E_i = 1), the other parameters at their values.
+        let mut at_zero = values(spec);
+        for (name, v) in at_zero.iter_mut() {
+            if *name == d.step.to_string() {
+                *v = Rational::new();
+            } else if d.exponentials.iter().any(|e| e.name == *name) {
+                *v = Rational::from(1);
+            }
+        }
+        let a0 = polesynth::system::eval_matrix(&spec.a, &at_zero, "A").unwrap();
+        let b0 = polesynth::system::eval_matrix(spec.b().unwrap(), &at_zero, "B").unwrap();
+        for i in 0..n {
+            for j in 0..n {
+                assert_eq!(a0[i][j], u32::from(i == j), "{}: A_d(0) = I", spec.name);
+            }
+            assert_eq!(b0[i][0], 0, "{}: B_d(0) = 0", spec.name);
+        }
+        // The numeric exponentials are within 2^-100 of e^{λh}: the closed
+        // form at them agrees with the numeric hold to far below f64.
+        let vals = values(spec);
+        let (hold, _) = discrete_at(spec, &vals).unwrap();
+        let closed = polesynth::system::eval_matrix(&spec.a, &vals, "A").unwrap();
+        let tol = Rational::from((1, Integer::from(1) << 80u32));
+        for i in 0..n {
+            for j in 0..n {
+                assert!(
+                    Rational::from(&closed[i][j] - &hold[i][j]).abs() < tol,
+                    "{}: closed form vs numeric hold at [{i}][{j}]",
+                    spec.name
+                );
+            }
+        }
+    }
+}
+
+/// The DC motor's hold in exponentials through `derive` (the argument and
+/// its definition listed) and `generate` (the C compiles under the strict
+/// flags; called with e^{λh} from libm, its gain matches the exact gain at
+/// the values).
+#[test]
+fn hold_in_exponentials_through_derive_and_compiled_c() {
+    let spec_path = data("dc_motor_zoh.toml");
+    let out = Command::cargo_bin("polesynth")
+        .unwrap()
+        .args(["derive", "--json"])
+        .arg(&spec_path)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        doc["exponential_arguments"]["exp_lambda1"],
+        "e^((-beta/J)*(h))"
+    );
+    assert_eq!(
+        doc["gains"]["fast"]["arguments"],
+        serde_json::json!(["J", "beta", "Kt", "h", "exp_lambda1"])
+    );
+
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("discretize-dc-motor");
+    let out = Command::cargo_bin("polesynth")
+        .unwrap()
+        .args(["generate", "--lang", "c", "--out"])
+        .arg(&dir)
+        .arg(&spec_path)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let c_dir = dir.join("c");
+    let header = std::fs::read_to_string(c_dir.join("dc_motor.h")).unwrap();
+    assert!(
+        header.contains("Argument exp_lambda1 = e^((-beta/J)*(h))"),
+        "the head comment defines the argument"
+    );
+    let harness = r#"
+#include <math.h>
+#include <stdio.h>
+#include "dc_motor.h"
+int main(void) {
+    double J = 0.01, beta = 0.1, Kt = 0.05, h = 0.001;
+    double gain[3];
+    int rc = dc_motor_fast(J, beta, Kt, h, exp(-beta / J * h), gain);
+    printf("%d %a %a %a\n", rc, gain[0], gain[1], gain[2]);
+    return 0;
+}
+"#;
+    std::fs::write(c_dir.join("harness.c"), harness).unwrap();
+    let exe = c_dir.join("harness");
+    let cc = std::process::Command::new("gcc")
+        .args([
+            "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Wdouble-promotion",
+            "-Wfloat-equal", "-Werror", "-O2", "-ffp-contract=off",
+        ])
+        .arg(c_dir.join("harness.c"))
+        .arg(c_dir.join("dc_motor.c"))
+        .arg("-lm")
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .unwrap();
+    assert!(cc.status.success(), "{}", String::from_utf8_lossy(&cc.stderr));
+    let run = std::process::Command::new(&exe).output().unwrap();
+    let text = String::from_utf8(run.stdout).unwrap();
+    let fields: Vec<&str> = text.split_whitespace().collect();
+    assert_eq!(fields[0], "0", "{text}");
+    // The exact gain of the numeric hold at the values (place's system).
+    let spec = load("dc_motor_zoh.toml");
+    let vals = values(&spec);
+    let g = polesynth::derive::derive(&spec, 0).unwrap();
+    let point: Vec<Rational> = vals.iter().map(|(_, v)| v.clone()).collect();
+    for (i, field) in fields[1..].iter().enumerate() {
+        let got = parse_hex_float(field);
+        let want = to_f64_nearest(&g.gain[i][0].eval_rational(&point).unwrap());
+        assert!(
+            (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+            "L[{i}]: C {got:e} vs exact {want:e}"
+        );
+    }
+}
+
+/// A C99 `%a` hexadecimal float.
+fn parse_hex_float(s: &str) -> f64 {
+    let (sign, body) = match s.strip_prefix('-') {
+        Some(b) => (-1.0, b),
+        None => (1.0, s),
+    };
+    let body = body.strip_prefix("0x").unwrap();
+    let (mantissa, exp) = body.split_once('p').unwrap();
+    let (int, frac) = mantissa.split_once('.').unwrap_or((mantissa, ""));
+    let mut m = u64::from_str_radix(int, 16).unwrap() as f64;
+    let mut scale = 1.0 / 16.0;
+    for c in frac.chars() {
+        m += f64::from(c.to_digit(16).unwrap()) * scale;
+        scale /= 16.0;
+    }
+    sign * m * 2f64.powi(exp.parse::<i32>().unwrap())
 }
 
 #[test]

@@ -724,3 +724,103 @@ fn other_architectures_update_with_the_same_bits_as_x86_64() {
         );
     }
 }
+
+/// The pitch channel as a current estimator (`[emit] estimator =
+/// "current"`): the update is exactly `x̂⁻ = A x̂ + B u`, `x̂⁺ = x̂⁻ +
+/// M (C x̂⁻ − y)` at random rational points; each explicit pole set's gain
+/// M makes the error dynamics `(I + M C) A` have exactly the pole set's
+/// characteristic polynomial, and the predictor's gain of the same set is
+/// `L = A M` (one output: both gains are unique, and `A + A M C =
+/// A (I + M C)` has the spectrum of `(I + M C) A`).
+#[test]
+fn current_estimator_update_and_gain_are_exact() {
+    use polesynth::linalg::q::{charpoly, mul};
+    let text = std::fs::read_to_string(root().join("specs/pitch.toml")).unwrap()
+        + "\n[emit]\nestimator = \"current\"\n";
+    let s = Spec::from_str(Path::new("pitch_current.toml"), &text).unwrap();
+    let predictor = spec("pitch");
+    assert_eq!(s.convention(), "eig(A + L C A)");
+    let p = program(&s);
+    assert!(p.current && !program(&predictor).current);
+    let (a, b, c) = matrices(&s);
+    let mut rng = ChaCha8Rng::seed_from_u64(30);
+    let mut checked = 0;
+    for _ in 0..40 {
+        let point = rational_point(&mut rng, p.program.arguments.len());
+        let Some(got) = p.program.eval_outputs_exact(&point) else {
+            continue;
+        };
+        let (params, rest) = point.split_at(p.parameters);
+        let (gain, rest) = rest.split_at(p.n * p.m);
+        let (x, rest) = rest.split_at(p.n);
+        let (y, u) = rest.split_at(p.m);
+        let at = |r: &RationalFunction| r.eval_rational(params).unwrap();
+        let prior: Vec<Rational> = (0..p.n)
+            .map(|i| {
+                let mut v = Rational::new();
+                for j in 0..p.n {
+                    v += at(&a[i][j]) * &x[j];
+                }
+                for (l, ul) in u.iter().enumerate() {
+                    v += at(&b[i][l]) * ul;
+                }
+                v
+            })
+            .collect();
+        let want: Vec<Rational> = (0..p.n)
+            .map(|i| {
+                let mut v = prior[i].clone();
+                for k in 0..p.m {
+                    let mut e = -y[k].clone();
+                    for j in 0..p.n {
+                        e += at(&c[k][j]) * &prior[j];
+                    }
+                    v += gain[i * p.m + k].clone() * e;
+                }
+                v
+            })
+            .collect();
+        assert_eq!(got, want, "the current-form update");
+        checked += 1;
+    }
+    assert!(checked >= 30, "only {checked} points evaluated");
+
+    let values: Vec<(String, Rational)> = s
+        .parameters
+        .iter()
+        .cloned()
+        .zip(s.numeric_values(&[]).unwrap())
+        .collect();
+    let point: Vec<Rational> = values.iter().map(|(_, v)| v.clone()).collect();
+    let eval = |m: &[Vec<RationalFunction>]| -> Vec<Vec<Rational>> {
+        m.iter()
+            .map(|r| r.iter().map(|x| x.eval_rational(&point).unwrap()).collect())
+            .collect()
+    };
+    let (aq, cq) = (eval(&a), eval(&c));
+    let mut sets = 0;
+    for (i, set) in s.pole_sets.iter().enumerate() {
+        let polesynth::place::NumericPoles::Poles(poles) =
+            polesynth::place::numeric_poles(set, &values, i).unwrap()
+        else {
+            continue; // run-time pole symbols
+        };
+        let m = eval(&polesynth::derive::derive(&s, i).unwrap().gain);
+        let l = eval(&polesynth::derive::derive(&predictor, i).unwrap().gain);
+        // (I + M C) A
+        let mut i_mc = mul(&m, &cq);
+        for (k, row) in i_mc.iter_mut().enumerate() {
+            row[k] += 1u32;
+        }
+        let error_dynamics = mul(&i_mc, &aq);
+        assert_eq!(
+            charpoly(&error_dynamics),
+            polesynth::place::charpoly_of(&poles),
+            "pole set `{}`: the spectrum of (I + M C) A",
+            set.name
+        );
+        assert_eq!(l, mul(&aq, &m), "pole set `{}`: L = A M", set.name);
+        sets += 1;
+    }
+    assert_eq!(sets, 2, "deadbeat and smooth");
+}

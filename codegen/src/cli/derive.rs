@@ -107,7 +107,7 @@ fn write_json(
     let doc = json!({
         "name": spec.name,
         "synthesis": spec.synthesis.as_str(),
-        "convention": spec.synthesis.convention(),
+        "convention": spec.convention(),
         "gains": Value::Object(map),
     });
     let mut doc = doc;
@@ -164,7 +164,7 @@ fn write_text(
         spec.name,
         spec.path.display(),
         spec.synthesis.as_str(),
-        spec.synthesis.convention()
+        spec.convention()
     );
     for (name, definition) in spec.exponential_arguments() {
         let _ = writeln!(
@@ -524,7 +524,7 @@ fn write_latex(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
             "% {} / {}: {}",
             spec.name,
             g.pole_set,
-            spec.synthesis.convention()
+            spec.convention()
         );
         let _ = writeln!(
             out,

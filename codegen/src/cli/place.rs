@@ -278,7 +278,7 @@ fn write_json(
             Synthesis::Controller => "controller",
         }),
     );
-    doc.insert("convention".into(), json!(spec.synthesis.convention()));
+    doc.insert("convention".into(), json!(spec.convention()));
     doc.insert("values".into(), Value::Object(vals));
     doc.insert("gains".into(), Value::Object(gains));
     if !skipped.is_empty() {
@@ -312,7 +312,7 @@ fn write_text(
         "{} ({}): convention {}, gain {gain_name} ({shape_note})",
         spec.name,
         spec.path.display(),
-        spec.synthesis.convention()
+        spec.convention()
     );
     let vals: Vec<String> = values
         .iter()
@@ -352,7 +352,7 @@ fn write_text(
                 let _ = writeln!(
                     out,
                     "  characteristic polynomial of {} (exact, with this f64 gain): max coefficient error {:.3e} (relative {:.3e})",
-                    spec.synthesis.convention().trim_start_matches("eig"),
+                    spec.convention().trim_start_matches("eig"),
                     p.charpoly_abs_error,
                     p.charpoly_rel_error
                 );

@@ -84,29 +84,6 @@ fn matrix(
         .collect()
 }
 
-fn mul(
-    a: &[Vec<RationalFunction>],
-    b: &[Vec<RationalFunction>],
-) -> Result<Vec<Vec<RationalFunction>>, AlgebraError> {
-    let ring = a[0][0].ring().clone();
-    let mut out = Vec::with_capacity(a.len());
-    for row in a {
-        let mut r = vec![RationalFunction::zero(&ring); b[0].len()];
-        for (x, b_row) in row.iter().zip(b) {
-            if x.is_zero() {
-                continue;
-            }
-            for (acc, y) in r.iter_mut().zip(b_row) {
-                if !y.is_zero() {
-                    *acc = acc.try_add(&x.try_mul(y)?)?;
-                }
-            }
-        }
-        out.push(r);
-    }
-    Ok(out)
-}
-
 /// det of a square matrix over the field of rational functions (Gaussian
 /// elimination, exact).
 fn det(mut m: Vec<Vec<RationalFunction>>) -> Result<RationalFunction, AlgebraError> {
@@ -147,14 +124,14 @@ pub fn determinant(spec: &Spec) -> Result<Option<RationalFunction>, AlgebraError
     }
     let ring = Ring::new(&spec.parameters)?;
     let a = matrix(&ring, &spec.a)?;
-    let io = matrix(&ring, spec.io())?;
+    let io = crate::system::field::placed_output_map(spec, &ring, &a).map_err(|e| e.error)?;
     let n = a.len();
     let rows = match spec.synthesis {
         Synthesis::Observer => {
             let mut rows = vec![io[0].clone()];
             for _ in 1..n {
                 let last = vec![rows.last().cloned().unwrap_or_default()];
-                rows.push(mul(&last, &a)?.remove(0));
+                rows.push(crate::system::field::mul_matrices(&last, &a)?.remove(0));
             }
             rows
         }
@@ -163,7 +140,7 @@ pub fn determinant(spec: &Spec) -> Result<Option<RationalFunction>, AlgebraError
             let mut col: Vec<Vec<RationalFunction>> = io.clone();
             let mut rows = vec![col.iter().map(|r| r[0].clone()).collect::<Vec<_>>()];
             for _ in 1..n {
-                col = mul(&a, &col)?;
+                col = crate::system::field::mul_matrices(&a, &col)?;
                 rows.push(col.iter().map(|r| r[0].clone()).collect());
             }
             rows

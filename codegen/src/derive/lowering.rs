@@ -26,8 +26,10 @@ pub fn program(spec: &Spec, g: &DerivedGain) -> Result<Program, BuildError> {
 pub fn step_model(spec: &Spec) -> Result<StepModel, BuildError> {
     let ring = Ring::new(&spec.parameters)?;
     let entry_error = |e: EntryError| BuildError::from(e.error);
-    let System { a, io: c, .. } =
-        RationalFunctionSystem::from_spec(spec, &ring).map_err(entry_error)?;
+    // The measurement map C itself (a current estimator's gain is placed
+    // with C A, but its update measures with C).
+    let a = field_matrix(&ring, &spec.a, "system.A").map_err(entry_error)?;
+    let c = field_matrix(&ring, spec.io(), "system.C").map_err(entry_error)?;
     let (b, input_names) = match spec.inputs() {
         Some(inputs) => (
             field_matrix(&ring, &inputs.b, "system.B").map_err(entry_error)?,
@@ -41,6 +43,7 @@ pub fn step_model(spec: &Spec) -> Result<StepModel, BuildError> {
         c,
         b,
         input_names,
+        current: spec.emit.estimator == crate::spec::Estimator::Current,
     })
 }
 

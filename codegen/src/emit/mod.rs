@@ -664,13 +664,24 @@ pub fn step_doc(unit: &Unit, s: &StepProgram) -> Vec<String> {
     } else {
         ("", String::new(), "A or C")
     };
-    let mut out = vec![
+    let form = if s.current {
+        format!(
+            "Current-estimator update: the time update x_pred = A x{bu} (x the estimate \
+             x(k-1|k-1), u the input over that step), then x_next = x_pred + {g} (C x_pred - y) \
+             with the measurement y = y(k), so x_next is x(k|k); the pole sets place the \
+             spectrum of the error dynamics (I + {g} C) A. The innovation C x_pred - y is formed first, then scaled by {g}"
+        )
+    } else {
         format!(
             "Observer update x_next = A x{bu} + {g} (C x - y), the innovation form: the \
-             innovation C x - y is formed first, then scaled by {g}, which keeps the \
-             round-off of large gains off the state. {n} states, {m} measurement(s){inputs}, \
-             parameters ({}); {g} is the gain of any pole set ({n}x{m}, row-major). \
-             x_next may be the same array as x.",
+             innovation C x - y is formed first, then scaled by {g}"
+        )
+    };
+    let mut out = vec![
+        format!(
+            "{form}, which keeps the round-off of large gains off the state. {n} states, \
+             {m} measurement(s){inputs}, parameters ({}); {g} is the gain of any pole set \
+             ({n}x{m}, row-major). x_next may be the same array as x.",
             p.arguments[..s.parameters].join(", "),
             n = s.n,
             m = s.m,

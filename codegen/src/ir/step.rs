@@ -1,5 +1,8 @@
 //! The observer update as a [`Program`]: `x̂⁺ = A x̂ + B u + L (C x̂ − y)`
-//! (the `B u` term when the spec gives known inputs), the innovation form. The innovation `e = C x̂ − y` is formed first and only
+//! (the `B u` term when the spec gives known inputs), the innovation form;
+//! or, for a current estimator (`[emit] estimator = "current"`), the time
+//! update `x̂⁻ = A x̂ + B u` followed by the measurement update
+//! `x̂⁺ = x̂⁻ + M (C x̂⁻ − y)`, `x̂⁺` then being x̂(k|k) from y(k). The innovation `e = C x̂ − y` is formed first and only
 //! then scaled by the gain, so the large deadbeat gains (~1/(Ωh)³ for the
 //! paper's roll/yaw channel) multiply a small difference instead of being
 //! applied to `C x̂` and `y` separately as in `(A + L C) x̂ − L y`, where
@@ -35,6 +38,8 @@ pub struct StepProgram {
     pub p: usize,
     /// The spec's names of the known inputs (`inputs`), `p` of them.
     pub input_names: Vec<String>,
+    /// The current-estimator form (see the module documentation).
+    pub current: bool,
 }
 
 impl StepProgram {
@@ -84,6 +89,8 @@ pub struct StepModel {
     pub b: Vec<Vec<RationalFunction>>,
     /// The names of the known inputs, `p` of them.
     pub input_names: Vec<String>,
+    /// The current-estimator form: `x̂⁺ = x̂⁻ + M (C x̂⁻ − y)`, `x̂⁻ = A x̂ + B u`.
+    pub current: bool,
 }
 
 /// The observer update `x̂⁺ = A x̂ + B u + L (C x̂ − y)` of `model`.
@@ -94,6 +101,7 @@ pub fn step(model: &StepModel) -> Result<StepProgram, BuildError> {
         c,
         b: bu,
         input_names,
+        current,
     } = model;
     let (n, m, k) = (a.len(), c.len(), parameters.len());
     let p = bu.first().map_or(0, Vec::len);
@@ -152,21 +160,53 @@ pub fn step(model: &StepModel) -> Result<StepProgram, BuildError> {
         }
         Ok(acc)
     };
+    // Row i of the time update, A x̂ + B u (`None` for a zero row).
+    let time_update = |b: &mut Builder, i: usize| -> Result<Option<Signed>, BuildError> {
+        let acc = row_times(b, None, &a[i], state_at)?;
+        match bu.get(i) {
+            Some(b_row) => row_times(b, acc, b_row, input_at),
+            None => Ok(acc),
+        }
+    };
+    let predicted_first = if *current {
+        Some((0..n).map(|i| time_update(&mut b, i)).collect::<Result<Vec<_>, _>>()?)
+    } else {
+        None
+    };
     let mut innovation = Vec::with_capacity(m);
     for (r, row) in c.iter().enumerate() {
         let y = arg(&b, k + n * m + n + r).flip_sign();
-        let e = match row_times(&mut b, None, row, state_at)? {
+        let cx = match &predicted_first {
+            Some(predicted) => {
+                let mut acc: Option<Signed> = None;
+                for (entry, xj) in row.iter().zip(predicted) {
+                    let Some(xj) = *xj else { continue };
+                    if entry.is_zero() {
+                        continue;
+                    }
+                    let coef = b.rational(entry)?;
+                    let t = b.mul(coef, xj);
+                    acc = Some(match acc {
+                        None => t,
+                        Some(s) => b.add(s, t),
+                    });
+                }
+                acc
+            }
+            None => row_times(&mut b, None, row, state_at)?,
+        };
+        let e = match cx {
             None => y,
             Some(cx) => b.add(cx, y),
         };
         innovation.push(e);
     }
     let mut outputs = Vec::with_capacity(n);
-    for (i, row) in a.iter().enumerate() {
-        let mut acc = row_times(&mut b, None, row, state_at)?;
-        if let Some(b_row) = bu.get(i) {
-            acc = row_times(&mut b, acc, b_row, input_at)?;
-        }
+    for i in 0..n {
+        let mut acc = match &predicted_first {
+            Some(predicted) => predicted[i],
+            None => time_update(&mut b, i)?,
+        };
         for (r, &e) in innovation.iter().enumerate() {
             let l = arg(&b, k + i * m + r);
             let t = b.mul(l, e);
@@ -186,5 +226,6 @@ pub fn step(model: &StepModel) -> Result<StepProgram, BuildError> {
         m,
         p,
         input_names: input_names.clone(),
+        current: *current,
     })
 }

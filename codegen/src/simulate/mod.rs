@@ -290,6 +290,15 @@ impl Channel {
                 "simulate runs observers; this spec is a controller".into(),
             ));
         }
+        if spec.emit.estimator == crate::spec::Estimator::Current {
+            return Err(input(
+                Some("emit.estimator"),
+                "simulate runs the predictor form x̂(k+1|k); the current-estimator gain (placed \
+                 with C A) does not drive that recurrence, so it is not simulated here \
+                 (remove `estimator = \"current\"` to simulate the predictor of the same pole set)"
+                    .into(),
+            ));
+        }
         let values: Vec<(String, Rational)> = if values.is_empty() && !spec.parameters.is_empty() {
             let v = spec
                 .numeric_values(&[])

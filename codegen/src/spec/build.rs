@@ -29,6 +29,7 @@ const TOP_KEYS: &[&str] = &[
     "cost",
 ];
 const EMIT_KEYS: &[&str] = &[
+    "estimator",
     "prefix",
     "float64",
     "float32",
@@ -537,7 +538,7 @@ impl Builder<'_> {
             None => Vec::new(),
         };
         let emit = match top.take("emit") {
-            Some(e) => self.emit(e, &pole_sets)?,
+            Some(e) => self.emit(e, &pole_sets, synthesis)?,
             None => EmitOptions::default(),
         };
         let m = match &model {
@@ -777,12 +778,44 @@ impl Builder<'_> {
     }
 
     /// The `[emit]` table.
-    fn emit(&mut self, node: Node, pole_sets: &[PoleSet]) -> Res<EmitOptions> {
+    fn emit(
+        &mut self,
+        node: Node,
+        pole_sets: &[PoleSet],
+        synthesis: Synthesis,
+    ) -> Res<EmitOptions> {
         let mut f = self.table(node, "emit", Some(EMIT_KEYS))?;
         let mut o = EmitOptions {
             selection: self.selection(&mut f, pole_sets)?,
             ..EmitOptions::default()
         };
+        if let Some(n) = f.take("estimator") {
+            let form = self.string(&n, "emit.estimator")?;
+            o.estimator = match form.as_str() {
+                "predictor" => Estimator::Predictor,
+                "current" => Estimator::Current,
+                _ => {
+                    return Err(self.at(
+                        K::BadEmitOption,
+                        "emit.estimator",
+                        &n,
+                        format!(
+                            "estimator `{}` is not a form; the forms are \"predictor\" \
+                             (x̂(k+1|k), the default) and \"current\" (x̂(k|k))",
+                            form.escape_default()
+                        ),
+                    ))
+                }
+            };
+            if o.estimator == Estimator::Current && synthesis != Synthesis::Observer {
+                return Err(self.at(
+                    K::SynthesisMismatch,
+                    "emit.estimator",
+                    &n,
+                    "`estimator` chooses the form of an observer; a controller has none".into(),
+                ));
+            }
+        }
         if let Some(n) = f.take("prefix") {
             o.prefix = Some(self.identifier(&n, "emit.prefix", IdentRole::SpecName, "prefix")?);
         }

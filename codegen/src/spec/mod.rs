@@ -285,6 +285,23 @@ pub struct EmitOptions {
     /// What is emitted (`pole_sets`, `precisions`, `general`, `envelope`,
     /// `step`); the default is everything.
     pub selection: Selection,
+    /// The observer's form (`[emit] estimator`): which estimate the update
+    /// gives and so which gain the pole sets derive.
+    pub estimator: Estimator,
+}
+
+/// The form of an observer (`[emit] estimator`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Estimator {
+    /// `x̂(k+1|k) = A x̂ + B u + L (C x̂ − y)`, eig(A + L C) = the set.
+    #[default]
+    Predictor,
+    /// `x̂(k|k) = x̂⁻ + M (C x̂⁻ − y)` after the time update
+    /// `x̂⁻ = A x̂(k−1|k−1) + B u(k−1)`: the latest measurement corrects the
+    /// estimate it belongs to. The estimation error evolves by
+    /// `(I + M C) A`, whose spectrum is that of `A + M (C A)`: M is the gain
+    /// of the pair `(A, C A)`, derived exactly as L is for `(A, C)`.
+    Current,
 }
 
 /// A language `generate` can write (`[emit] languages`, `--lang`).
@@ -389,6 +406,7 @@ impl Default for EmitOptions {
             languages: vec![Language::C, Language::Rust],
             crate_name: None,
             selection: Selection::default(),
+            estimator: Estimator::default(),
         }
     }
 }
@@ -675,6 +693,15 @@ impl Spec {
         let d = self.discretization.as_ref()?;
         let why = d.no_closed_form.as_ref()?;
         Some(format!("`{}`: {why}", d.method.as_str()))
+    }
+
+    /// The pole-placement convention of the gain: the synthesis's, with
+    /// `C A` for `C` in a current estimator (`[emit] estimator = "current"`).
+    pub fn convention(&self) -> &'static str {
+        match (self.synthesis, self.emit.estimator) {
+            (Synthesis::Observer, Estimator::Current) => "eig(A + L C A)",
+            (s, _) => s.convention(),
+        }
     }
 
     /// The exponential arguments of a zero-order hold in closed form, each

@@ -5,7 +5,7 @@
 use super::System;
 use crate::algebra::expr::Expr;
 use crate::algebra::{AlgebraError, RationalFunction, Ring};
-use crate::spec::{Spec, Synthesis};
+use crate::spec::{Estimator, Spec, Synthesis};
 use std::sync::Arc;
 
 /// A system over the rational functions of one ring.
@@ -38,15 +38,62 @@ pub fn field_matrix(
     })
 }
 
+/// The product `a b` over the rational functions (zero entries skipped).
+pub fn mul_matrices(
+    a: &[Vec<RationalFunction>],
+    b: &[Vec<RationalFunction>],
+) -> Result<Vec<Vec<RationalFunction>>, AlgebraError> {
+    let ring = a[0][0].ring().clone();
+    let mut out = Vec::with_capacity(a.len());
+    for row in a {
+        let mut r = vec![RationalFunction::zero(&ring); b[0].len()];
+        for (x, b_row) in row.iter().zip(b) {
+            if x.is_zero() {
+                continue;
+            }
+            for (acc, y) in r.iter_mut().zip(b_row) {
+                if !y.is_zero() {
+                    *acc = acc.try_add(&x.try_mul(y)?)?;
+                }
+            }
+        }
+        out.push(r);
+    }
+    Ok(out)
+}
+
+/// The matrix the gain is placed with, in `ring`: `C` of a predictor, `C A`
+/// of a current estimator (`[emit] estimator = "current"`: its error
+/// evolves by `(I + M C) A`, with the spectrum of `A + M C A`), `B` of a
+/// controller; `a` is the spec's A in `ring`.
+pub fn placed_output_map(
+    spec: &Spec,
+    ring: &Arc<Ring>,
+    a: &[Vec<RationalFunction>],
+) -> Result<Vec<Vec<RationalFunction>>, EntryError> {
+    match spec.synthesis {
+        Synthesis::Observer => {
+            let c = field_matrix(ring, spec.io(), "system.C")?;
+            match spec.emit.estimator {
+                Estimator::Predictor => Ok(c),
+                Estimator::Current => mul_matrices(&c, a).map_err(|error| EntryError {
+                    key: "system.C".into(),
+                    message: format!("C A, the output map of the current estimator: {error}"),
+                    error,
+                }),
+            }
+        }
+        Synthesis::Controller => field_matrix(ring, spec.io(), "system.B"),
+    }
+}
+
 impl RationalFunctionSystem {
-    /// The spec's `(A, C)` or `(A, B)` in `ring`, whose variables include
-    /// the spec's parameters.
+    /// The spec's `(A, C)` (`(A, C A)` for a current estimator, see
+    /// [`placed_output_map`]) or `(A, B)` in `ring`, whose variables
+    /// include the spec's parameters.
     pub fn from_spec(spec: &Spec, ring: &Arc<Ring>) -> Result<RationalFunctionSystem, EntryError> {
         let a = field_matrix(ring, &spec.a, "system.A")?;
-        let io = match spec.synthesis {
-            Synthesis::Observer => field_matrix(ring, spec.io(), "system.C")?,
-            Synthesis::Controller => field_matrix(ring, spec.io(), "system.B")?,
-        };
+        let io = placed_output_map(spec, ring, &a)?;
         Ok(System {
             synthesis: spec.synthesis,
             a,

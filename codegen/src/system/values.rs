@@ -127,7 +127,16 @@ impl ExactSystem {
     pub fn from_spec(spec: &Spec, values: &Values) -> Result<ExactSystem, EvalFailure> {
         let (a, b) = discrete_at(spec, values)?;
         let io = match spec.synthesis {
-            Synthesis::Observer => eval_matrix(spec.io(), values, "system.C")?,
+            Synthesis::Observer => {
+                let c = eval_matrix(spec.io(), values, "system.C")?;
+                // A current estimator's gain is placed with C A
+                // (`field::placed_output_map`), here with the discrete A at
+                // the values (the hold's, where it is computed numerically).
+                match spec.emit.estimator {
+                    crate::spec::Estimator::Predictor => c,
+                    crate::spec::Estimator::Current => crate::linalg::q::mul(&c, &a),
+                }
+            }
             Synthesis::Controller => b.expect("a controller has B"),
         };
         Ok(ExactSystem {

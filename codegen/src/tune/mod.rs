@@ -112,6 +112,15 @@ impl NoiseProblem {
                 line("synthesis")
             )));
         }
+        if spec.emit.estimator == crate::spec::Estimator::Current {
+            return Err(TuneError::Input(format!(
+                "{}{}: key `emit.estimator`: tune compares pole sets against the Kalman \
+                 predictor; a current estimator's gain is placed with C A and is not comparable \
+                 to it here (remove `estimator = \"current\"` to tune the pole sets)",
+                spec.path.display(),
+                line("emit.estimator")
+            )));
+        }
         let Some(noise) = &spec.noise else {
             return Err(TuneError::Input(format!(
                 "{}: key `noise`: the spec has no [noise] table; give `measurement` (m stds) and \

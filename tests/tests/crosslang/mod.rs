@@ -34,9 +34,11 @@ pub fn root() -> PathBuf {
 /// every model, so the small models exercise every node;
 /// `tests/tests/flexible.rs` checks the flexible models' C against exact
 /// evaluation and `tests/tests/robust.rs` the robust gains exactly. A model whose zero-order hold has no closed form
-/// (`discretization = "zoh"` with a non-nilpotent A, e.g.
-/// `tests/data/dc_motor_zoh.toml`) has none — every symbolic command
-/// refuses it at `system.discretization`; only the numeric commands use it.
+/// (`discretization = "zoh"` with eigenvalues that are not rational in the
+/// parameters) has none — every symbolic command refuses it at
+/// `system.discretization`; only the numeric commands use it. The DC motor
+/// (`tests/data/dc_motor_zoh.toml`) has a hold in the exponential argument
+/// `exp_lambda1` and is generated like any other.
 pub fn spec_files() -> Vec<PathBuf> {
     all_spec_files()
         .into_iter()
