@@ -416,9 +416,12 @@ fn symbolic_commands_refuse_a_hold_with_irrational_eigenvalues() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("osc_zoh.toml:9:"), "{err}");
+    assert!(err.contains("osc_zoh.toml:10:"), "{err}");
     assert!(err.contains("key `system.discretization`"), "{err}");
-    assert!(err.contains("irreducible factor `w^2 + s^2` of degree 2"), "{err}");
+    assert!(
+        err.contains("irreducible factor `w^2 + s^2` of degree 2"),
+        "{err}"
+    );
     assert!(out.stdout.is_empty(), "no partial output");
     // The numeric commands work on it.
     let out = Command::cargo_bin("polesynth")
@@ -438,7 +441,9 @@ fn symbolic_commands_refuse_a_hold_with_irrational_eigenvalues() {
 /// function of the parameters and the exponentials `E_i = e^{λ_i h}`.
 fn d_dh(f: &RationalFunction, ring: &std::sync::Arc<Ring>, spec: &Spec) -> RationalFunction {
     let d = spec.discretization.as_ref().unwrap();
-    let h = ring.index_of(&d.step.to_string()).expect("the step is a parameter");
+    let h = ring
+        .index_of(&d.step.to_string())
+        .expect("the step is a parameter");
     let lift = |p: &polesynth::algebra::Poly| RationalFunction::from_poly(p);
     let deriv = |p: &polesynth::algebra::Poly| {
         let mut acc = lift(&p.derivative(h));
@@ -515,7 +520,10 @@ values = ["0.5", "0.6", "0.7"]
                 })
                 .collect()
         };
-        let (ac, bc) = (field(&d.a_continuous), field(d.b_continuous.as_ref().unwrap()));
+        let (ac, bc) = (
+            field(&d.a_continuous),
+            field(d.b_continuous.as_ref().unwrap()),
+        );
         let (ad, bd) = (field(&spec.a), field(spec.b().unwrap()));
         let n = ad.len();
         let product = |x: &[Vec<RationalFunction>], y: &[Vec<RationalFunction>], i: usize, j| {
@@ -587,7 +595,11 @@ fn hold_in_exponentials_through_derive_and_compiled_c() {
         .arg(&spec_path)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(
         doc["exponential_arguments"]["exp_lambda1"],
@@ -606,7 +618,11 @@ fn hold_in_exponentials_through_derive_and_compiled_c() {
         .arg(&spec_path)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let c_dir = dir.join("c");
     let header = std::fs::read_to_string(c_dir.join("dc_motor.h")).unwrap();
     assert!(
@@ -629,8 +645,16 @@ int main(void) {
     let exe = c_dir.join("harness");
     let cc = std::process::Command::new("gcc")
         .args([
-            "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Wdouble-promotion",
-            "-Wfloat-equal", "-Werror", "-O2", "-ffp-contract=off",
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Wpedantic",
+            "-Wconversion",
+            "-Wdouble-promotion",
+            "-Wfloat-equal",
+            "-Werror",
+            "-O2",
+            "-ffp-contract=off",
         ])
         .arg(c_dir.join("harness.c"))
         .arg(c_dir.join("dc_motor.c"))
@@ -639,7 +663,11 @@ int main(void) {
         .arg(&exe)
         .output()
         .unwrap();
-    assert!(cc.status.success(), "{}", String::from_utf8_lossy(&cc.stderr));
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
     let run = std::process::Command::new(&exe).output().unwrap();
     let text = String::from_utf8(run.stdout).unwrap();
     let fields: Vec<&str> = text.split_whitespace().collect();

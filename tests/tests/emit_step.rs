@@ -23,6 +23,13 @@ use std::path::{Path, PathBuf};
 
 mod support;
 
+// The pitch channel as a current estimator, through the macro (the path is
+// relative to this package, `tests/`).
+polesynth_macros::gains!(
+    spec = "data/estimator/pitch_current.toml",
+    error = ::polesynth_generated::GainError
+);
+
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
@@ -735,9 +742,7 @@ fn other_architectures_update_with_the_same_bits_as_x86_64() {
 #[test]
 fn current_estimator_update_and_gain_are_exact() {
     use polesynth::linalg::q::{charpoly, mul};
-    let text = std::fs::read_to_string(root().join("specs/pitch.toml")).unwrap()
-        + "\n[emit]\nestimator = \"current\"\n";
-    let s = Spec::from_str(Path::new("pitch_current.toml"), &text).unwrap();
+    let s = Spec::load(&root().join("tests/data/estimator/pitch_current.toml")).unwrap();
     let predictor = spec("pitch");
     assert_eq!(s.convention(), "eig(A + L C A)");
     let p = program(&s);
@@ -823,4 +828,173 @@ fn current_estimator_update_and_gain_are_exact() {
         sets += 1;
     }
     assert_eq!(sets, 2, "deadbeat and smooth");
+}
+
+/// Harness of the generated current-estimator pitch channel: each line is
+/// `h x0 x1 y mz l0 l1` (f64 bits); prints the update's code and bits, then
+/// the `smooth` gain's code and bits at h.
+const CURRENT_HARNESS: &str = r#"
+#include <stdio.h>
+#include <string.h>
+#include <stdint.h>
+#include "pitch_current.h"
+
+int main(void)
+{
+    for (;;) {
+        double v[7], out[2], gain[2];
+        int i, rc;
+        for (i = 0; i < 7; i++) {
+            unsigned long long b;
+            if (scanf("%llx", &b) != 1) return 0;
+            memcpy(&v[i], &b, 8);
+        }
+        out[0] = out[1] = gain[0] = gain[1] = 0.0;
+        rc = pitch_current_step(v[0], &v[1], &v[3], &v[4], &v[5], out);
+        printf("%d", rc);
+        for (i = 0; i < 2; i++) { uint64_t b; memcpy(&b, &out[i], 8); printf(" %llx", (unsigned long long)b); }
+        rc = pitch_current_smooth(v[0], gain);
+        printf(" %d", rc);
+        for (i = 0; i < 2; i++) { uint64_t b; memcpy(&b, &gain[i], 8); printf(" %llx", (unsigned long long)b); }
+        printf("\n");
+    }
+}
+"#;
+
+/// The current-estimator pitch channel generated as C (strict flags) and
+/// expanded by `gains!` as Rust: the updates and the gains are bit for bit
+/// the same at random inputs, the update is the exact current-form update
+/// of its (rounded) inputs to 2^-40 of its terms' magnitude, and the gain
+/// is the exact M at h to 2^-45 relative.
+#[test]
+fn current_estimator_c_and_macro_rust_agree_bit_for_bit() {
+    use std::io::Write;
+    let path = root().join("tests/data/estimator/pitch_current.toml");
+    let s = Spec::load(&path).unwrap();
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("emit-step-current");
+    let out = assert_cmd::Command::cargo_bin("polesynth")
+        .unwrap()
+        .args(["generate", "--lang", "c", "--out"])
+        .arg(&dir)
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let c_dir = dir.join("c");
+    std::fs::write(c_dir.join("harness.c"), CURRENT_HARNESS).unwrap();
+    let exe = c_dir.join("harness");
+    let cc = std::process::Command::new("gcc")
+        .args(support::STRICT)
+        .arg(c_dir.join("harness.c"))
+        .arg(c_dir.join("pitch_current.c"))
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .unwrap();
+    assert!(
+        cc.status.success() && cc.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+
+    let mut rng = ChaCha8Rng::seed_from_u64(3030);
+    let points: Vec<[f64; 7]> = (0..300)
+        .map(|_| {
+            [
+                rng.gen_range(0.25..1.0),
+                rng.gen_range(-0.2..0.2),
+                rng.gen_range(-0.01..0.01),
+                rng.gen_range(-0.2..0.2),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-3.0..1.0),
+                rng.gen_range(-4.0..1.0),
+            ]
+        })
+        .collect();
+    let mut input = String::new();
+    for v in &points {
+        let line: Vec<String> = v.iter().map(|x| format!("{:x}", x.to_bits())).collect();
+        input.push_str(&line.join(" "));
+        input.push('\n');
+    }
+    let mut child = std::process::Command::new(&exe)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success());
+    let text = String::from_utf8(output.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), points.len());
+
+    let (a, b, c) = matrices(&s);
+    let smooth = s.pole_sets.iter().position(|p| p.name == "smooth").unwrap();
+    let m_exact = polesynth::derive::derive(&s, smooth).unwrap().gain;
+    for (v, line) in points.iter().zip(lines) {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        let bits = |i: usize| u64::from_str_radix(f[i], 16).unwrap();
+        let rust = pitch_current::step(v[0], &[v[1], v[2]], &[v[3]], &[v[4]], &[v[5], v[6]])
+            .expect("finite inputs inside the model's domain");
+        assert_eq!(f[0], "0", "C update code at {v:?}");
+        assert_eq!(
+            [bits(1), bits(2)],
+            rust.map(f64::to_bits),
+            "C vs Rust update at {v:?}"
+        );
+        let gain = pitch_current::smooth(v[0]).unwrap();
+        assert_eq!(f[3], "0");
+        assert_eq!(
+            [bits(4), bits(5)],
+            [gain[0][0].to_bits(), gain[1][0].to_bits()]
+        );
+
+        // The exact current-form update at the rounded inputs.
+        let q: Vec<Rational> = v.iter().map(|x| Rational::from_f64(*x).unwrap()).collect();
+        let params = &q[..1];
+        let at = |r: &RationalFunction| r.eval_rational(params).unwrap();
+        let mut terms = Rational::new();
+        let prior: Vec<Rational> = (0..2)
+            .map(|i| {
+                let mut p = Rational::new();
+                for j in 0..2 {
+                    let t = at(&a[i][j]) * &q[1 + j];
+                    terms += t.clone().abs();
+                    p += t;
+                }
+                let t = at(&b[i][0]) * &q[4];
+                terms += t.clone().abs();
+                p + t
+            })
+            .collect();
+        let mut e = -q[3].clone();
+        for j in 0..2 {
+            e += at(&c[0][j]) * &prior[j];
+        }
+        for i in 0..2 {
+            let t = q[5 + i].clone() * &e;
+            terms += t.clone().abs();
+            let want = Rational::from(&prior[i] + &t);
+            let err = (Rational::from_f64(rust[i]).unwrap() - want).abs();
+            let bound = terms.clone() / Rational::from(rug::Integer::from(1) << 40u32);
+            assert!(err <= bound, "x̂[{i}] at {v:?}: error {:e}", err.to_f64());
+            let m = m_exact[i][0].eval_rational(params).unwrap().to_f64();
+            assert!(
+                (gain[i][0] - m).abs() <= m.abs() * 2f64.powi(-45),
+                "M[{i}] at h = {}: {} vs exact {m}",
+                v[0],
+                gain[i][0]
+            );
+        }
+    }
 }

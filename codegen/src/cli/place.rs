@@ -304,6 +304,10 @@ fn write_text(
     out: &mut String,
 ) {
     let (gain_name, shape_note) = match spec.synthesis {
+        Synthesis::Observer if spec.emit.estimator == crate::spec::Estimator::Current => (
+            "L",
+            "n×m; current estimator x̂⁻ = A x̂ + B u, x̂ = x̂⁻ + L (C x̂⁻ − y)",
+        ),
         Synthesis::Observer => ("L", "n×m; observer x̂⁺ = A x̂ + B u + L (C x̂ − y)"),
         Synthesis::Controller => ("K", "m×n; control u = K x"),
     };

@@ -12,7 +12,7 @@ use crate::ir::{
 };
 use crate::spec::{PoleSpec, Spec};
 use crate::system::field::field_matrix;
-use crate::system::{EntryError, RationalFunctionSystem, System};
+use crate::system::EntryError;
 use rug::Rational;
 
 /// The program of one derived pole set of `spec`: [`formulas`] lowered by

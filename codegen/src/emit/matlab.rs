@@ -359,6 +359,9 @@ fn step_files(unit: &Unit, s: &StepProgram, lowered: &Lowered, out: &mut Vec<(St
         let (args, arrays) = step_arguments(ast, s);
         let signature = format!("[x_next, code] = {fname}({})", args.join(", "));
         let summary = match ty {
+            Float::F64 if s.current => "current-estimator update x_pred = A x + B u, \
+                                        x_next = x_pred + L (C x_pred - y)."
+                .to_string(),
             Float::F64 => "observer update x_next = A x + B u + L (C x - y).".to_string(),
             Float::F32 => format!("{}_step in single precision.", unit.c_prefix()),
         };

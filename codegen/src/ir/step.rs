@@ -169,7 +169,11 @@ pub fn step(model: &StepModel) -> Result<StepProgram, BuildError> {
         }
     };
     let predicted_first = if *current {
-        Some((0..n).map(|i| time_update(&mut b, i)).collect::<Result<Vec<_>, _>>()?)
+        Some(
+            (0..n)
+                .map(|i| time_update(&mut b, i))
+                .collect::<Result<Vec<_>, _>>()?,
+        )
     } else {
         None
     };

@@ -1874,8 +1874,13 @@ fn exponential_at(
     values: &[(String, Rational)],
 ) -> Result<Rational, String> {
     let at = |x: &Expr| {
-        crate::system::values::eval_entry(x, values)
-            .map_err(|why| format!("`{}` = {}: `{x}` at the values: {why}", e.name, d.definition(e)))
+        crate::system::values::eval_entry(x, values).map_err(|why| {
+            format!(
+                "`{}` = {}: `{x}` at the values: {why}",
+                e.name,
+                d.definition(e)
+            )
+        })
     };
     let lambda_h = at(&e.eigenvalue)? * at(&d.step)?;
     crate::linalg::expm::expm(&vec![vec![lambda_h]], crate::system::values::ZOH_BITS)

@@ -289,7 +289,9 @@ fn rational_eigenvalues(
                 }
             }
             d => {
-                let shown = RationalFunction::from_poly(f).to_string().replace("__s", "s");
+                let shown = RationalFunction::from_poly(f)
+                    .to_string()
+                    .replace("__s", "s");
                 return Ok(Err(format!(
                     "the zero-order hold e^{{A h}} of this A has no closed form in the \
                      parameters here: A is not nilpotent and its characteristic polynomial has \
@@ -377,7 +379,10 @@ fn zoh_in_exponentials(
     }
     if !has_zero {
         for _ in 0..p {
-            nodes.push((RationalFunction::zero(&ering), RationalFunction::one(&ering)));
+            nodes.push((
+                RationalFunction::zero(&ering),
+                RationalFunction::one(&ering),
+            ));
         }
     }
     let size = n + p;
