@@ -439,7 +439,7 @@ fn zoh_in_exponentials(
         .map(|_| sum[..n].iter().map(|r| r[n..].to_vec()).collect());
     Ok(Symbolic::InExponentials {
         a: to_exprs(&ad)?,
-        b: bd.as_ref().map(|b| to_exprs(b)).transpose()?,
+        b: bd.as_ref().map(to_exprs).transpose()?,
         exponentials,
     })
 }
