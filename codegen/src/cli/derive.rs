@@ -116,9 +116,19 @@ fn write_json(
     let doc = json!({
         "name": spec.name,
         "synthesis": spec.synthesis.as_str(),
-        "convention": spec.synthesis.convention(),
+        "convention": spec.convention(),
         "gains": Value::Object(map),
     });
+    let mut doc = doc;
+    let exponentials = spec.exponential_arguments();
+    if !exponentials.is_empty() {
+        doc["exponential_arguments"] = Value::Object(
+            exponentials
+                .into_iter()
+                .map(|(name, definition)| (name, Value::String(definition)))
+                .collect(),
+        );
+    }
     let _ = writeln!(out, "{doc}");
 }
 
@@ -163,8 +173,14 @@ fn write_text(
         spec.name,
         spec.path.display(),
         spec.synthesis.as_str(),
-        spec.synthesis.convention()
+        spec.convention()
     );
+    for (name, definition) in spec.exponential_arguments() {
+        let _ = writeln!(
+            out,
+            "argument {name} = {definition} (the zero-order hold's exponential, given by the caller)"
+        );
+    }
     for (g, margins) in gains.iter().zip(margins) {
         let _ = writeln!(out);
         let _ = writeln!(
@@ -517,7 +533,7 @@ fn write_latex(spec: &Spec, gains: &[DerivedGain], out: &mut String) {
             "% {} / {}: {}",
             spec.name,
             g.pole_set,
-            spec.synthesis.convention()
+            spec.convention()
         );
         let _ = writeln!(
             out,

@@ -29,6 +29,7 @@ const TOP_KEYS: &[&str] = &[
     "cost",
 ];
 const EMIT_KEYS: &[&str] = &[
+    "estimator",
     "prefix",
     "float64",
     "float32",
@@ -553,7 +554,7 @@ impl Builder<'_> {
             None => Vec::new(),
         };
         let emit = match top.take("emit") {
-            Some(e) => self.emit(e, &pole_sets, !values.is_empty())?,
+            Some(e) => self.emit(e, &pole_sets, !values.is_empty(), synthesis)?,
             None => EmitOptions::default(),
         };
         let m = match &model {
@@ -574,6 +575,12 @@ impl Builder<'_> {
             }
             None => None,
         };
+        // The exponential arguments of a hold end the parameters: the
+        // envelope may bound them like any argument.
+        let mut parameters = parameters;
+        if let Some(d) = &system.discretization {
+            parameters.extend(d.exponentials.iter().map(|e| e.name.clone()));
+        }
         let envelope = match top.take("envelope") {
             Some(e) => self.envelope(e, &parameters, &pole_sets)?,
             None => Envelope::default(),
@@ -787,12 +794,45 @@ impl Builder<'_> {
     }
 
     /// The `[emit]` table.
-    fn emit(&mut self, node: Node, pole_sets: &[PoleSet], has_values: bool) -> Res<EmitOptions> {
+    fn emit(
+        &mut self,
+        node: Node,
+        pole_sets: &[PoleSet],
+        has_values: bool,
+        synthesis: Synthesis,
+    ) -> Res<EmitOptions> {
         let mut f = self.table(node, "emit", Some(EMIT_KEYS))?;
         let mut o = EmitOptions {
             selection: self.selection(&mut f, pole_sets)?,
             ..EmitOptions::default()
         };
+        if let Some(n) = f.take("estimator") {
+            let form = self.string(&n, "emit.estimator")?;
+            o.estimator = match form.as_str() {
+                "predictor" => Estimator::Predictor,
+                "current" => Estimator::Current,
+                _ => {
+                    return Err(self.at(
+                        K::BadEmitOption,
+                        "emit.estimator",
+                        &n,
+                        format!(
+                            "estimator `{}` is not a form; the forms are \"predictor\" \
+                             (x̂(k+1|k), the default) and \"current\" (x̂(k|k))",
+                            form.escape_default()
+                        ),
+                    ))
+                }
+            };
+            if o.estimator == Estimator::Current && synthesis != Synthesis::Observer {
+                return Err(self.at(
+                    K::SynthesisMismatch,
+                    "emit.estimator",
+                    &n,
+                    "`estimator` chooses the form of an observer; a controller has none".into(),
+                ));
+            }
+        }
         if let Some(n) = f.take("prefix") {
             o.prefix = Some(self.identifier(&n, "emit.prefix", IdentRole::SpecName, "prefix")?);
         }
@@ -1207,12 +1247,19 @@ impl Builder<'_> {
                 super::discretize::tustin(params, &a, b.as_ref(), &step)
             }
         };
-        let (a_d, b_d, no_closed_form) = match symbolic {
-            Ok(super::discretize::Symbolic::Exact(a_d, b_d)) => (a_d, b_d, None),
+        let (a_d, b_d, no_closed_form, exponentials) = match symbolic {
+            Ok(super::discretize::Symbolic::Exact(a_d, b_d)) => (a_d, b_d, None, Vec::new()),
+            Ok(super::discretize::Symbolic::InExponentials {
+                a: a_d,
+                b: b_d,
+                exponentials,
+            }) => (a_d, b_d, None, exponentials),
             // The numeric commands compute the hold at the values from the
             // continuous matrices (`Spec::discrete_at`); the symbolic ones
             // refuse with this reason (`Spec::symbolic_refusal`).
-            Ok(super::discretize::Symbolic::NoClosedForm(why)) => (a.clone(), b.clone(), Some(why)),
+            Ok(super::discretize::Symbolic::NoClosedForm(why)) => {
+                (a.clone(), b.clone(), Some(why), Vec::new())
+            }
             Err(why) => {
                 return Err(self.at(
                     K::BadExpression,
@@ -1232,6 +1279,7 @@ impl Builder<'_> {
                 a_continuous: a,
                 b_continuous: b,
                 no_closed_form,
+                exponentials,
             }),
         })
     }
@@ -1832,8 +1880,23 @@ pub(super) fn numeric_values(spec: &Spec, overrides: &[(String, String)]) -> Res
                 .map(|(_, q)| q.clone())
         })
         .collect();
+    let exponentials: &[super::ExponentialArgument] = spec
+        .discretization
+        .as_ref()
+        .map_or(&[], |d| d.exponentials.as_slice());
     for (name, text) in overrides {
         let key = format!("--set {name}");
+        if exponentials.iter().any(|e| &e.name == name) {
+            return Err(err(
+                K::NotAParameter,
+                key,
+                None,
+                format!(
+                    "`{name}` is the exponential argument e^{{λ h}} of the zero-order hold, \
+                     computed from the parameters' values; set the parameters instead"
+                ),
+            ));
+        }
         let Some(i) = spec.parameters.iter().position(|p| p == name) else {
             return Err(err(
                 K::NotAParameter,
@@ -1849,7 +1912,8 @@ pub(super) fn numeric_values(spec: &Spec, overrides: &[(String, String)]) -> Res
         vals[i] = Some(constant(text).map_err(|(kind, msg)| err(kind, key, None, msg))?);
     }
     let mut out = Vec::with_capacity(vals.len());
-    for (p, v) in spec.parameters.iter().zip(vals) {
+    let given = spec.parameters.len() - exponentials.len();
+    for (p, v) in spec.parameters[..given].iter().zip(vals) {
         match v {
             Some(q) => out.push(q),
             None => {
@@ -1864,5 +1928,47 @@ pub(super) fn numeric_values(spec: &Spec, overrides: &[(String, String)]) -> Res
             }
         }
     }
+    if let Some(d) = &spec.discretization {
+        let named: Vec<(String, Rational)> = spec.parameters[..given]
+            .iter()
+            .cloned()
+            .zip(out.iter().cloned())
+            .collect();
+        for e in &d.exponentials {
+            let v = exponential_at(d, e, &named).map_err(|message| {
+                err(
+                    K::NonFinite,
+                    "system.discretization".into(),
+                    spec.line_of("system.discretization"),
+                    message,
+                )
+            })?;
+            out.push(v);
+        }
+    }
     Ok(out)
+}
+
+/// `e^{λ h}` at exact parameter values, within 2^-[`ZOH_BITS`] (the
+/// accuracy of the numeric hold), as an exact dyadic rational.
+///
+/// [`ZOH_BITS`]: crate::system::values::ZOH_BITS
+fn exponential_at(
+    d: &super::Discretization,
+    e: &super::ExponentialArgument,
+    values: &[(String, Rational)],
+) -> Result<Rational, String> {
+    let at = |x: &Expr| {
+        crate::system::values::eval_entry(x, values).map_err(|why| {
+            format!(
+                "`{}` = {}: `{x}` at the values: {why}",
+                e.name,
+                d.definition(e)
+            )
+        })
+    };
+    let lambda_h = at(&e.eigenvalue)? * at(&d.step)?;
+    crate::linalg::expm::expm(&vec![vec![lambda_h]], crate::system::values::ZOH_BITS)
+        .map(|x| x.value[0][0].clone())
+        .map_err(|why| format!("`{}` = {} at the values: {why}", e.name, d.definition(e)))
 }

@@ -127,7 +127,16 @@ impl ExactSystem {
     pub fn from_spec(spec: &Spec, values: &Values) -> Result<ExactSystem, EvalFailure> {
         let (a, b) = discrete_at(spec, values)?;
         let io = match spec.synthesis {
-            Synthesis::Observer => eval_matrix(spec.io(), values, "system.C")?,
+            Synthesis::Observer => {
+                let c = eval_matrix(spec.io(), values, "system.C")?;
+                // A current estimator's gain is placed with C A
+                // (`field::placed_output_map`), here with the discrete A at
+                // the values (the hold's, where it is computed numerically).
+                match spec.emit.estimator {
+                    crate::spec::Estimator::Predictor => c,
+                    crate::spec::Estimator::Current => crate::linalg::q::mul(&c, &a),
+                }
+            }
             Synthesis::Controller => b.expect("a controller has B"),
         };
         Ok(ExactSystem {
@@ -144,7 +153,8 @@ pub const ZOH_BITS: u32 = 100;
 
 /// The discrete A and B (a controller's, or an observer's known inputs) at
 /// exact `values`: the spec's discrete matrices evaluated, or, for a
-/// zero-order hold without closed form, the hold computed from the
+/// zero-order hold without closed form or with one in exponentials
+/// ([`crate::spec::Discretization::held_numerically`]), the hold computed from the
 /// continuous matrices at the values (exact dyadic rationals within
 /// 2^-[`ZOH_BITS`] of it).
 pub fn discrete_at(
@@ -154,7 +164,7 @@ pub fn discrete_at(
     let numeric = spec
         .discretization
         .as_ref()
-        .filter(|d| d.no_closed_form.is_some());
+        .filter(|d| d.held_numerically());
     let Some(d) = numeric else {
         let a = eval_matrix(&spec.a, values, "system.A")?;
         let b = spec
