@@ -34,19 +34,82 @@ pub fn derive_all(
     Ok(pipeline::derive_all(spec, only, budget, &progress)?)
 }
 
+/// The derived `[[control_poles]]` of a spec: its controller view
+/// ([`Spec::control_view`]), the gains K and their envelope decisions.
+pub struct ControlGains {
+    pub view: Spec,
+    pub gains: Vec<DerivedGain>,
+    pub margins: Vec<Vec<Option<crate::certify::Decision>>>,
+}
+
+/// Derives the `[[control_poles]]` of `spec` (or only `only`, a name
+/// `control_<set>`), with the progress bar; `None` without control poles.
+pub fn derive_control(
+    spec: &Spec,
+    only: Option<&str>,
+    budget: &Budget,
+) -> Result<Option<ControlGains>, CliError> {
+    let Some(view) = spec.control_view() else {
+        return Ok(None);
+    };
+    let progress = Progress::new(
+        view.pole_sets
+            .iter()
+            .filter(|p| only.is_none_or(|n| n == p.name))
+            .count(),
+    );
+    let gains = pipeline::derive_control(&view, only, budget, &progress)?;
+    let margins = pipeline::decide_envelope(&view, &gains).map_err(pipeline::in_spec)?;
+    Ok(Some(ControlGains {
+        view,
+        gains,
+        margins,
+    }))
+}
+
 pub fn run(args: &DeriveArgs, out: &mut String) -> Result<(), CliError> {
     let budget = args.budget.budget();
     let spec = Spec::load(&args.spec)?;
-    let gains = derive_all(&spec, args.poles.as_deref(), &budget)?;
-    let margins = pipeline::decide_envelope(&spec, &gains)?;
+    let only = args.poles.as_deref();
+    // `--poles control_<set>` names a control pole set: only that one.
+    let control_only = only.filter(|name| {
+        spec.control_view()
+            .is_some_and(|v| v.pole_sets.iter().any(|p| p.name == *name))
+    });
+    let (gains, margins) = if control_only.is_some() {
+        (Vec::new(), Vec::new())
+    } else {
+        let gains = derive_all(&spec, only, &budget)?;
+        let margins = pipeline::decide_envelope(&spec, &gains)?;
+        (gains, margins)
+    };
+    let control = if only.is_none() || control_only.is_some() {
+        derive_control(&spec, control_only, &budget)?
+    } else {
+        None
+    };
     if args.json {
-        write_json(&spec, &gains, &margins, out);
+        write_json(&spec, &gains, &margins, control.as_ref(), out);
     } else if args.latex {
         write_latex(&spec, &gains, out);
+        if let Some(c) = &control {
+            write_latex(&c.view, &c.gains, out);
+        }
     } else if args.markdown {
         write_markdown(&spec, &gains, out);
+        if let Some(c) = &control {
+            write_markdown(&c.view, &c.gains, out);
+        }
     } else {
         write_text(&spec, &gains, &margins, out);
+        if let Some(c) = &control {
+            let _ = writeln!(
+                out,
+                "\nstate feedback u = K x̂ ([[control_poles]], through B): convention {}",
+                c.view.synthesis.convention()
+            );
+            write_text_gains(&c.view, &c.gains, &c.margins, out);
+        }
     }
     Ok(())
 }
@@ -63,8 +126,30 @@ fn write_json(
     spec: &Spec,
     gains: &[DerivedGain],
     margins: &[Vec<Option<crate::certify::Decision>>],
+    control: Option<&ControlGains>,
     out: &mut String,
 ) {
+    let mut doc = json!({
+        "name": spec.name,
+        "synthesis": spec.synthesis.as_str(),
+        "convention": spec.synthesis.convention(),
+        "gains": Value::Object(gains_json(spec, gains, margins)),
+    });
+    if let Some(c) = control {
+        // The state feedback beside the observer gains, which keep their
+        // place: `control_gains` has the entries of `gains`, for K.
+        doc["control_convention"] = json!(c.view.synthesis.convention());
+        doc["control_gains"] = Value::Object(gains_json(&c.view, &c.gains, &c.margins));
+    }
+    let _ = writeln!(out, "{doc}");
+}
+
+/// The `gains` object of `derive --json`: one entry per derived pole set.
+fn gains_json(
+    spec: &Spec,
+    gains: &[DerivedGain],
+    margins: &[Vec<Option<crate::certify::Decision>>],
+) -> Map<String, Value> {
     let mut map = Map::new();
     for (g, margins) in gains.iter().zip(margins) {
         let matrix: Vec<Vec<String>> = g
@@ -104,13 +189,7 @@ fn write_json(
         }
         map.insert(g.pole_set.clone(), entry);
     }
-    let doc = json!({
-        "name": spec.name,
-        "synthesis": spec.synthesis.as_str(),
-        "convention": spec.synthesis.convention(),
-        "gains": Value::Object(map),
-    });
-    let _ = writeln!(out, "{doc}");
+    map
 }
 
 /// The rewriter into the spec's `[names]` for the ring of `g`, if any.
@@ -147,7 +226,6 @@ fn write_text(
     margins: &[Vec<Option<crate::certify::Decision>>],
     out: &mut String,
 ) {
-    let sym = spec.synthesis.gain_name();
     let _ = writeln!(
         out,
         "{} ({}): {}, convention {}",
@@ -156,6 +234,17 @@ fn write_text(
         spec.synthesis.as_str(),
         spec.synthesis.convention()
     );
+    write_text_gains(spec, gains, margins, out);
+}
+
+/// Each derived pole set as `derive` prints it.
+fn write_text_gains(
+    spec: &Spec,
+    gains: &[DerivedGain],
+    margins: &[Vec<Option<crate::certify::Decision>>],
+    out: &mut String,
+) {
+    let sym = spec.synthesis.gain_name();
     for (g, margins) in gains.iter().zip(margins) {
         let _ = writeln!(out);
         let _ = writeln!(
@@ -372,6 +461,10 @@ fn spec_measurement_noise(spec: &Spec) -> MeasurementNoise {
 }
 
 pub(super) fn write_conditioning(spec: &Spec, g: &DerivedGain, out: &mut String) {
+    if spec.synthesis == Synthesis::Controller {
+        write_control_conditioning(spec, g, out);
+        return;
+    }
     let noise = spec_measurement_noise(spec);
     match conditioning_at_values(spec, g) {
         Ok(rep) => {
@@ -417,6 +510,97 @@ pub(super) fn write_conditioning(spec: &Spec, g: &DerivedGain, out: &mut String)
             let _ = writeln!(out, "  conditioning: not computed ({why})");
         }
     }
+}
+
+/// A state feedback's conditioning at the spec's values: ‖K‖₂ and the
+/// peak input of the loop x⁺ = (A + B K) x from the `[initial]` state
+/// ([`crate::simulate::controller::peak_inputs`], exact arithmetic).
+fn write_control_conditioning(spec: &Spec, g: &DerivedGain, out: &mut String) {
+    let Some((k, sys)) = control_gain_at_values(spec, g) else {
+        let _ = writeln!(
+            out,
+            "  conditioning: not computed (needs [values] for every parameter and no run-time \
+             pole arguments)"
+        );
+        return;
+    };
+    let norm = crate::linalg::q::to_f64(&k)
+        .singular_values()
+        .iter()
+        .fold(0.0f64, |m, &s| m.max(s));
+    let _ = writeln!(
+        out,
+        "  conditioning at the spec's values: ‖K‖₂ = {norm:.4e} (largest singular value, f64)"
+    );
+    let states = spec.state_names();
+    let start: Vec<rug::Rational> = states
+        .iter()
+        .map(|s| {
+            spec.initial
+                .iter()
+                .find(|(n, _)| n == s)
+                .map_or_else(rug::Rational::new, |(_, q)| q.clone())
+        })
+        .collect();
+    if start.iter().all(|x| *x == 0) {
+        let _ = writeln!(
+            out,
+            "  peak input: not computed (the spec has no nonzero [initial] state)"
+        );
+        return;
+    }
+    let steps = crate::simulate::controller::PEAK_STEPS_PER_STATE * spec.n();
+    let peak = crate::simulate::controller::peak_inputs(&sys, &k, &start, steps);
+    let parts: Vec<String> = peak
+        .peaks
+        .iter()
+        .enumerate()
+        .map(|(i, (v, at))| {
+            format!(
+                "|u{}| ≤ {:.6e} (reached at k = {at})",
+                i + 1,
+                crate::linalg::scalar::to_f64_nearest(v)
+            )
+        })
+        .collect();
+    let _ = writeln!(
+        out,
+        "  peak input from the [initial] state, exact over k = 0..{steps}: {}; {}",
+        parts.join(", "),
+        match peak.zero_from {
+            Some(k) => format!("the state is exactly 0 from k = {k}"),
+            None => format!(
+                "the state is not yet 0 at k = {steps} (max |x_i| there {:.3e})",
+                peak.final_state_max
+            ),
+        }
+    );
+}
+
+/// K of a derived state feedback at the spec's values, with the exact
+/// system there; `None` without values for every argument.
+fn control_gain_at_values(
+    spec: &Spec,
+    g: &DerivedGain,
+) -> Option<(crate::linalg::q::QMatrix, crate::system::ExactSystem)> {
+    if g.arguments.len() > spec.parameters.len() {
+        return None;
+    }
+    let point = spec.numeric_values(&[]).ok()?;
+    let values: Vec<(String, rug::Rational)> =
+        spec.parameters.iter().cloned().zip(point.clone()).collect();
+    let sys = crate::system::ExactSystem::for_f64(spec, &values).ok()?;
+    let k = g
+        .gain
+        .iter()
+        .map(|row| {
+            row.iter()
+                .map(|r| r.eval_rational(&point))
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .ok()?;
+    Some((k, sys))
 }
 
 struct CoefficientSummary {

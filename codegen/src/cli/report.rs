@@ -314,6 +314,22 @@ pub fn render(spec: &Spec, budget: &Budget) -> Result<String, CliError> {
         // Pole-set arguments beyond the parameters have no spec value.
         section(spec, g, m, point.as_deref(), &mut out);
     }
+    if let Some(c) = super::derive::derive_control(spec, None, budget)? {
+        let _ = writeln!(
+            out,
+            "# State feedback u = K x̂ (`[[control_poles]]`)\n\nThrough the known inputs B: \
+             K places the spectrum of ${}$; each set is named `{}<set>` in the generated \
+             code.\n",
+            c.view
+                .synthesis
+                .convention()
+                .replace("eig", "\\operatorname{eig}"),
+            crate::spec::CONTROL_PREFIX
+        );
+        for (g, m) in c.gains.iter().zip(&c.margins) {
+            section(&c.view, g, m, point.as_deref(), &mut out);
+        }
+    }
     Ok(out.trim_end().to_string() + "\n")
 }
 

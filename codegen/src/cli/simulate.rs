@@ -8,6 +8,7 @@
 
 use super::{parse_assignments, CliError};
 use crate::simulate::conditioning::{self, Conditioning, MeasurementNoise};
+use crate::simulate::closed_loop::Separation;
 use crate::simulate::{
     self, plot, Arith, BodyParams, Channel, Disturbances, GainSource, Options, PlantKind, SimError,
     Trace,
@@ -98,6 +99,11 @@ pub struct SimulateArgs {
     /// Seed of the noise realization (one realization per seed).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
+    /// Close the loop with this `[[control_poles]]` set of each spec that
+    /// has it: u = K x̂ drives plant and observer, and the closed-loop
+    /// spectrum is checked exactly to be the union of the two sets.
+    #[arg(long, value_name = "NAME")]
+    pub control: Option<String>,
     /// Run these pole sets of one spec under the same noise realization and
     /// compare their errors (table; with --plot, one curve per set).
     #[arg(long, value_name = "SETS", value_delimiter = ',', conflicts_with_all = ["json", "csv"])]
@@ -351,8 +357,23 @@ pub fn setup(args: &SimulateArgs) -> Result<(Vec<Spec>, Vec<Channel>, Options), 
             }
             _ => simulate::InputSignal::Constant(constant),
         };
-        let ch = ch.with_input(signal).map_err(|e| sim_error(spec, e))?;
+        let mut ch = ch.with_input(signal).map_err(|e| sim_error(spec, e))?;
+        if let Some(control) = args.control.as_deref() {
+            if !spec.control_poles.is_empty() {
+                ch = ch
+                    .with_feedback(spec, control)
+                    .map_err(|e| sim_error(spec, e))?;
+            }
+        }
         channels.push(ch);
+    }
+    if let Some(control) = &args.control {
+        if channels.iter().all(|c| c.feedback.is_none()) {
+            return Err(CliError::input(format!(
+                "--control {control}: no spec of the run has [[control_poles]] (an observer \
+                 spec with `B` may add them)"
+            )));
+        }
     }
     let plant = match args.plant {
         PlantArg::Linear => PlantKind::Linear,
@@ -483,6 +504,7 @@ pub fn run(args: &SimulateArgs, out: &mut String) -> Result<(), CliError> {
     }
     let (specs, channels, opts) = setup(args)?;
     let trace = simulate::simulate(&channels, &opts).map_err(|e| sim_error(&specs[0], e))?;
+    let separations = separations(&specs, &channels)?;
     let all = trace.state_names();
     let shown: Vec<String> = if args.states.is_empty() {
         all.clone()
@@ -533,9 +555,14 @@ pub fn run(args: &SimulateArgs, out: &mut String) -> Result<(), CliError> {
         plot::write_figure(path, &title, &refs, &shown).map_err(CliError::job)?;
     }
     if args.json {
-        write_json(&trace, &channels, &reports, args.noise, out);
+        write_json(&trace, &channels, &reports, &separations, args.noise, out);
     } else {
         write_table(&specs, &channels, &trace, &opts, &shown, out);
+        for (ch, sep) in channels.iter().zip(&separations) {
+            if let (Some(fb), Some(sep)) = (&ch.feedback, sep) {
+                write_separation(ch, fb, sep, out);
+            }
+        }
         if opts.arith != Arith::Exact && opts.plant == PlantKind::Linear {
             for (ch, rep) in channels.iter().zip(&reports) {
                 if let Some(k) = rep.as_ref().and_then(|r| r.nilpotent_at) {
@@ -555,6 +582,89 @@ pub fn run(args: &SimulateArgs, out: &mut String) -> Result<(), CliError> {
         write_conditioning(&channels, &reports, args.noise, out);
     }
     Ok(())
+}
+
+/// The exact closed-loop spectrum of each closed-loop channel
+/// ([`simulate::closed_loop::separation`]); a failed job when it is not
+/// the union of the two pole sets.
+fn separations(
+    specs: &[Spec],
+    channels: &[Channel],
+) -> Result<Vec<Option<Separation>>, CliError> {
+    specs
+        .iter()
+        .zip(channels)
+        .map(|(spec, ch)| {
+            if ch.feedback.is_none() {
+                return Ok(None);
+            }
+            let sep =
+                simulate::closed_loop::separation(spec, ch).map_err(|e| sim_error(spec, e))?;
+            if !sep.holds() {
+                return Err(CliError::job(format!(
+                    "{}: the closed loop's characteristic polynomial {} is not the product of \
+                     the observer's {} and the controller's {}",
+                    spec.path.display(),
+                    poly_text(&sep.closed_loop),
+                    poly_text(&sep.observer),
+                    poly_text(&sep.control)
+                )));
+            }
+            Ok(Some(sep))
+        })
+        .collect()
+}
+
+/// The monic polynomial `[c_0, …, c_{d−1}]` in z, exact coefficients.
+pub fn poly_text(c: &[Rational]) -> String {
+    let d = c.len();
+    let mut out = if d == 0 {
+        "1".to_string()
+    } else if d == 1 {
+        "z".to_string()
+    } else {
+        format!("z^{d}")
+    };
+    for (i, q) in c.iter().enumerate().rev() {
+        if *q == 0 {
+            continue;
+        }
+        let sign = if *q < 0 { "-" } else { "+" };
+        let mag = q.clone().abs();
+        let z = match i {
+            0 => String::new(),
+            1 => " z".to_string(),
+            _ => format!(" z^{i}"),
+        };
+        let coef = if mag == 1 && i > 0 {
+            z.trim_start().to_string()
+        } else {
+            format!("{mag}{z}")
+        };
+        out.push_str(&format!(" {sign} {coef}"));
+    }
+    out
+}
+
+/// The closed loop's exact spectrum check, as the table prints it.
+fn write_separation(
+    ch: &Channel,
+    fb: &simulate::closed_loop::Feedback,
+    sep: &Separation,
+    out: &mut String,
+) {
+    let _ = writeln!(
+        out,
+        "{}: closed-loop spectrum, exact over Q: det(zI - M) of M = [[A, B K], [-L C, A + B K + L C]] \
+         = {} = ({}) x ({}): eig(A + L C) of pole set `{}` union eig(A + B K) of control pole set \
+         `{}` (separation verified)",
+        ch.name,
+        poly_text(&sep.closed_loop),
+        poly_text(&sep.observer),
+        poly_text(&sep.control),
+        ch.pole_set,
+        fb.pole_set
+    );
 }
 
 /// `--compare`: the pole sets of one spec under one noise realization.
@@ -806,7 +916,30 @@ fn write_table(
             })
             .collect();
         let _ = writeln!(out, "{}: x(0): {}", ch.name, parts.join(", "));
-        if !ch.inputs.is_empty() {
+        if let Some(fb) = &ch.feedback {
+            let k: Vec<String> = fb
+                .exact_gain
+                .iter()
+                .map(|row| {
+                    let r: Vec<String> = row.iter().map(|q| q.to_string()).collect();
+                    format!("[{}]", r.join(", "))
+                })
+                .collect();
+            let _ = writeln!(
+                out,
+                "{}: closed loop u = K x̂ with control pole set `{}` ({}), K = [{}] exact{}",
+                ch.name,
+                fb.pole_set,
+                fb.function_name(),
+                k.join(", "),
+                if trace.arith == Arith::Exact {
+                    ""
+                } else {
+                    ", rounded to nearest"
+                }
+            );
+        }
+        if !ch.inputs.is_empty() && ch.feedback.is_none() {
             let u = match &ch.input {
                 simulate::InputSignal::Constant(u) => ch
                     .inputs
@@ -826,9 +959,15 @@ fn write_table(
             let _ = writeln!(out, "{}: inputs u(k): {u}", ch.name);
         }
     }
+    let closed = channels.iter().any(|c| c.feedback.is_some());
     let _ = writeln!(
         out,
-        "columns: estimate x̂ and error x − x̂ of each state (0 = exactly zero)"
+        "columns: estimate x̂ and error x − x̂ of each state{} (0 = exactly zero)",
+        if closed {
+            ", then the input u = K x̂ of each closed loop"
+        } else {
+            ""
+        }
     );
     let cols: Vec<usize> = shown.iter().filter_map(|r| trace.column(r)).collect();
     let mut h1 = format!("{:>4}", "");
@@ -836,6 +975,13 @@ fn write_table(
     for r in shown {
         let _ = write!(h1, " | {:^25}", r);
         let _ = write!(h2, " | {:>12} {:>12}", "estimate", "error");
+    }
+    // The closed loops' inputs u = K x̂, after the states.
+    for ch in channels.iter().filter(|c| c.feedback.is_some()) {
+        for i in &ch.inputs {
+            let _ = write!(h1, " | {:^12}", i);
+            let _ = write!(h2, " | {:>12}", "u");
+        }
     }
     let _ = writeln!(out, "{h1}");
     let _ = writeln!(out, "{h2}");
@@ -848,6 +994,9 @@ fn write_table(
                 num(st.estimate[c]),
                 num(st.error[c])
             );
+        }
+        for u in &st.u {
+            let _ = write!(line, " | {:>12}", num(*u));
         }
         let _ = writeln!(out, "{line}");
     }
@@ -872,6 +1021,30 @@ fn write_table(
             show(tight),
             show(exact),
             num(trace.steps[last].error[c])
+        );
+    }
+    // A closed loop regulates the true state itself: when is it zero.
+    let mut first = 0;
+    for ch in channels {
+        let cols = first..first + ch.states.len();
+        first = cols.end;
+        if ch.feedback.is_none() {
+            continue;
+        }
+        let zero = (0..=last)
+            .find(|&i| {
+                trace.steps[i..]
+                    .iter()
+                    .all(|s| s.truth[cols.clone()].iter().all(|x| *x == 0.0))
+            })
+            .filter(|&i| i < last);
+        let _ = writeln!(
+            out,
+            "{}: the true state x is exactly 0 {}",
+            ch.name,
+            zero.map_or("at no step of the run".to_string(), |i| format!(
+                "from step {i}"
+            ))
         );
     }
 }
@@ -1049,9 +1222,25 @@ fn write_json(
     trace: &Trace,
     channels: &[Channel],
     reports: &[Option<Conditioning>],
+    separations: &[Option<Separation>],
     given: Option<f64>,
     out: &mut String,
 ) {
+    // The inputs u of the closed-loop channels, in the order of `Step::u`.
+    let input_names: Vec<String> = channels
+        .iter()
+        .filter(|c| c.feedback.is_some())
+        .flat_map(|c| {
+            let qualify = channels.len() > 1;
+            c.inputs.iter().map(move |i| {
+                if qualify {
+                    format!("{}.{i}", c.name)
+                } else {
+                    i.clone()
+                }
+            })
+        })
+        .collect();
     let names = trace.state_names();
     let obj = |v: &[f64]| -> Value {
         Value::Object(
@@ -1066,26 +1255,49 @@ fn write_json(
         .steps
         .iter()
         .map(|s| {
-            json!({
+            let mut step = json!({
                 "k": s.k,
                 "true": obj(&s.truth),
                 "estimate": obj(&s.estimate),
                 "error": obj(&s.error),
-            })
+            });
+            if !input_names.is_empty() {
+                step["u"] = Value::Object(
+                    input_names
+                        .iter()
+                        .zip(&s.u)
+                        .map(|(n, x)| (n.clone(), json!(x)))
+                        .collect(),
+                );
+            }
+            step
         })
         .collect();
+    let exact = |c: &[Rational]| c.iter().map(|q| q.to_string()).collect::<Vec<_>>();
     let chans: Vec<Value> = channels
         .iter()
         .zip(reports)
-        .map(|(c, r)| {
-            json!({
+        .zip(separations)
+        .map(|((c, r), sep)| {
+            let mut chan = json!({
                 "name": c.name,
                 "pole_set": c.pole_set,
                 "states": c.states,
                 "conditioning": r
                     .as_ref()
                     .map(|r| conditioning_json(&c.states, r, &channel_noise(c, given))),
-            })
+            });
+            if let (Some(fb), Some(sep)) = (&c.feedback, sep) {
+                chan["control"] = json!({
+                    "pole_set": fb.pole_set,
+                    "gain": fb.exact_gain.iter().map(|row| exact(row)).collect::<Vec<_>>(),
+                    "closed_loop_charpoly": exact(&sep.closed_loop),
+                    "observer_charpoly": exact(&sep.observer),
+                    "control_charpoly": exact(&sep.control),
+                    "separation": sep.holds(),
+                });
+            }
+            chan
         })
         .collect();
     let doc = json!({

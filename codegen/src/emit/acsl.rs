@@ -82,6 +82,10 @@ fn step_call(
     let Some(step) = &unit.step else {
         return String::new();
     };
+    if f.gain != crate::spec::Synthesis::Observer {
+        // A state feedback has no update under its name.
+        return String::new();
+    }
     let prefix = unit.c_prefix();
     let func = format!("{prefix}_{}_step{suffix}", f.pole_set);
     let (n, m, inputs) = (step.n, step.m, step.p);

@@ -532,7 +532,7 @@ fn step_header(unit: &Unit, s: &StepProgram, lowered: &Lowered) -> String {
     out.push_str(
         "/* The same update under each pole set's name (its gain has the same shape). */\n",
     );
-    for f in &unit.functions {
+    for f in unit.observer_functions() {
         for &ty in &unit.precisions {
             out.push_str(&format!(
                 "{};\n",
@@ -557,7 +557,7 @@ fn step_source(unit: &Unit, lowered: &Lowered) -> String {
         call_args.push("u");
     }
     call_args.extend(["gain", "x_next"]);
-    for f in &unit.functions {
+    for f in unit.observer_functions() {
         for &ty in &unit.precisions {
             out.push_str(&format!(
                 "{}\n{{\n    return {}({});\n}}\n\n",

@@ -377,7 +377,7 @@ fn step_files(unit: &Unit, s: &StepProgram, lowered: &Lowered, out: &mut Vec<(St
                 &code,
             ),
         ));
-        for f in &unit.functions {
+        for f in unit.observer_functions() {
             let w = format!("{}_{}_step{}", unit.c_prefix(), f.pole_set, suffix(ty));
             let signature = format!("[x_next, code] = {w}({})", args.join(", "));
             let summary = format!("{fname} under the name of pole set `{}`.", f.pole_set);

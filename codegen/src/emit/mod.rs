@@ -72,7 +72,12 @@ impl Float {
 /// One generated gain function (both precisions).
 #[derive(Clone, Debug)]
 pub struct Function {
+    /// The pole set's name (`control_<set>` for `[[control_poles]]`).
     pub pole_set: String,
+    /// Which gain the function computes: an observer's L, or a state
+    /// feedback K (a controller spec's, or an observer spec's
+    /// `[[control_poles]]`).
+    pub gain: crate::spec::Synthesis,
     pub program: Program,
     /// What the printers format.
     pub ast: Lowered,
@@ -208,6 +213,14 @@ impl Unit {
                 },
             )
         })
+    }
+
+    /// The observer gain functions: those the observer update is written
+    /// under the name of (not the state feedbacks of `[[control_poles]]`).
+    pub fn observer_functions(&self) -> impl Iterator<Item = &Function> {
+        self.functions
+            .iter()
+            .filter(|f| f.gain == crate::spec::Synthesis::Observer)
     }
 
     /// Whether any function of the unit has a fast path over the envelope
@@ -499,7 +512,7 @@ pub fn function_doc(unit: &Unit, f: &Function) -> Vec<String> {
         format!(
             "Pole set `{}`: {} ({}x{}, row-major), arguments ({}).",
             f.pole_set,
-            unit.synthesis.gain_name(),
+            f.gain.gain_name(),
             p.rows,
             p.cols,
             p.arguments.join(", ")
@@ -507,6 +520,17 @@ pub fn function_doc(unit: &Unit, f: &Function) -> Vec<String> {
         format!("Formula: {}.", p.formula_counts()),
         format!("Guards: {}.", p.guard_counts()),
     ];
+    if f.gain != unit.synthesis {
+        // A `[[control_poles]]` set of an observer spec.
+        out.insert(
+            1,
+            format!(
+                "State feedback u = K x_hat through the known inputs B: K places the \
+                 spectrum of {}.",
+                f.gain.convention()
+            ),
+        );
+    }
     out.extend(trace::function_lines(unit, f));
     out.extend(contract_doc(unit, &f.ast));
     out.extend(named_doc(p));
@@ -587,7 +611,7 @@ pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
              gain, bit for bit, wherever that one returns 0), without its guards and running \
              error bound.",
             f.pole_set,
-            unit.synthesis.gain_name(),
+            f.gain.gain_name(),
             p.rows,
             p.cols,
             p.arguments.join(", ")

@@ -31,23 +31,38 @@ fn argument_key(spec: &Spec, name: &str) -> String {
     if let Some(j) = spec.parameters.iter().position(|p| p == name) {
         return format!("parameters[{j}]");
     }
-    for (i, set) in spec.pole_sets.iter().enumerate() {
-        let (list, field) = match &set.poles {
-            PoleSpec::Symbols(s) => (s, "symbols"),
-            PoleSpec::Coefficients { arguments, .. } => (arguments, "arguments"),
-            PoleSpec::Values(_) => continue,
-        };
-        if let Some(j) = list.iter().position(|s| s == name) {
-            return format!("poles[{i}].{field}[{j}]");
+    let tables = [("poles", &spec.pole_sets), ("control_poles", &spec.control_poles)];
+    for (table, sets) in tables {
+        for (i, set) in sets.iter().enumerate() {
+            let (list, field) = match &set.poles {
+                PoleSpec::Symbols(s) => (s, "symbols"),
+                PoleSpec::Coefficients { arguments, .. } => (arguments, "arguments"),
+                PoleSpec::Values(_) => continue,
+            };
+            if let Some(j) = list.iter().position(|s| s == name) {
+                return format!("{table}[{i}].{field}[{j}]");
+            }
         }
     }
     "parameters".to_string()
 }
 
-fn set_key(spec: &Spec, set: &str) -> String {
+/// The key of the pole set a function is named after: `poles[i].name`, or
+/// `control_poles[i].name` for a state feedback (`control_<set>`).
+fn set_key(spec: &Spec, f: &super::Function) -> String {
+    if f.gain != spec.synthesis {
+        let set = f.pole_set.strip_prefix(crate::spec::CONTROL_PREFIX);
+        return spec
+            .control_poles
+            .iter()
+            .position(|s| Some(s.name.as_str()) == set)
+            .map_or("control_poles".to_string(), |i| {
+                format!("control_poles[{i}].name")
+            });
+    }
     spec.pole_sets
         .iter()
-        .position(|s| s.name == set)
+        .position(|s| s.name == f.pole_set)
         .map_or("poles".to_string(), |i| format!("poles[{i}].name"))
 }
 
@@ -102,7 +117,7 @@ pub fn check(spec: &Spec, unit: &Unit) -> Result<(), EmitError> {
         })
         .collect();
     for f in &unit.functions {
-        let key = set_key(spec, &f.pole_set);
+        let key = set_key(spec, f);
         let set_up = f.pole_set.to_ascii_uppercase();
         for m in ["ROWS", "COLS"] {
             macros.push(name(
@@ -118,7 +133,7 @@ pub fn check(spec: &Spec, unit: &Unit) -> Result<(), EmitError> {
         if f.envelope.is_some() {
             variants.push("_envelope".to_string());
         }
-        if unit.step.is_some() {
+        if unit.step.is_some() && f.gain == crate::spec::Synthesis::Observer {
             variants.push("_step".to_string());
         }
         for v in &variants {

@@ -368,7 +368,7 @@ fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered) -> String {
         let codes = |c: &Code| format!("{u}_{}", unit_code(unit, &factors, c).name);
         out.push_str(&body(ast, &codes).replace("{OK}", &format!("{u}_OK")));
         out.push_str("\n\n");
-        for f in &unit.functions {
+        for f in unit.observer_functions() {
             let w = format!("{}_{}_step{}", unit.c_prefix(), f.pole_set, suffix(ty));
             out.push_str(&format!(
                 "def {w}({}) -> Tuple[Optional[List[float]], int]:\n",

@@ -332,7 +332,7 @@ fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered, ty: Float) ->
     }
     let doc = docs(&lines);
     let mut wrappers = Vec::new();
-    for f in &unit.functions {
+    for f in unit.observer_functions() {
         let w = format_ident!("{}_step{suffix}", f.pole_set);
         // The gain it takes comes from the general function or, without
         // one ([emit] general = false), from the fast path.

@@ -175,9 +175,24 @@ pub fn generate(spec: &Spec, budget: &Budget, progress: &dyn Progress) -> Result
     refuse_unstable(spec)?;
     let gains = derive_sets(spec, &spec.selected_pole_sets(), budget, progress)?;
     decide_envelope(spec, &gains)?;
+    // The state feedback of `[[control_poles]]`: the same refusals and
+    // derivation, run on the controller the spec is by duality.
+    let control = match spec.control_view() {
+        Some(view) => {
+            refuse_unstable(&view).map_err(in_spec)?;
+            let sets = view.selected_pole_sets();
+            let control = derive_sets(&view, &sets, budget, progress).map_err(in_spec)?;
+            decide_envelope(&view, &control).map_err(in_spec)?;
+            Some((view, control))
+        }
+        None => None,
+    };
     // Lowering does engine work too (factored forms of the gains).
     let over = |e: Exceeded| Error::new(spec, ExitClass::JobFailed, e.to_string()).caused_by(e);
-    let unit = budget.run(|| lower(spec, &gains)).map_err(over)??;
+    let control = control.as_ref().map(|(v, g)| (v, g.as_slice()));
+    let unit = budget
+        .run(|| lower_with_control(spec, &gains, control))
+        .map_err(over)??;
     budget.check().map_err(over)?;
     Ok(unit)
 }
@@ -228,6 +243,32 @@ pub fn derive_all(
         .filter(|&i| only.is_none_or(|n| n == spec.pole_sets[i].name))
         .collect();
     derive_sets(spec, &sets, budget, progress)
+}
+
+/// Derives the `[[control_poles]]` of the spec whose
+/// [`Spec::control_view`] is `view` (or only the one named `only`, a
+/// name with [`crate::spec::CONTROL_PREFIX`]) within `budget`; errors are
+/// at the spec's keys (`control_poles[0]`).
+pub fn derive_control(
+    view: &Spec,
+    only: Option<&str>,
+    budget: &Budget,
+    progress: &dyn Progress,
+) -> Result<Vec<DerivedGain>, Error> {
+    let sets: Vec<usize> = (0..view.pole_sets.len())
+        .filter(|&i| only.is_none_or(|n| n == view.pole_sets[i].name))
+        .collect();
+    derive_sets(view, &sets, budget, progress).map_err(in_spec)
+}
+
+/// An error of a [`Spec::control_view`] as one of the spec it was made
+/// from: the view's `poles[i]` is the spec's `control_poles[i]` (the line
+/// is already the spec's, the view keeps its lines).
+pub fn in_spec(mut e: Error) -> Error {
+    if let Some(key) = e.key.take() {
+        e.key = Some(crate::spec::control_key(&key).into());
+    }
+    e
 }
 
 /// Derives the pole sets `sets` (indices, in order) within `budget`.
@@ -327,6 +368,17 @@ pub fn certificate(spec: &Spec, program: &Program) -> Option<certify::Certificat
 /// selection writes ([`emit::select`]), with every generated name checked
 /// ([`emit::names::check`]).
 pub fn lower(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, Error> {
+    lower_with_control(spec, gains, None)
+}
+
+/// [`lower`] with the derived `[[control_poles]]` of `spec` as well
+/// (`control`: its [`Spec::control_view`] and the view's gains), written
+/// after the observer gains as `<name>_control_<set>`.
+pub fn lower_with_control(
+    spec: &Spec,
+    gains: &[DerivedGain],
+    control: Option<(&Spec, &[DerivedGain])>,
+) -> Result<Unit, Error> {
     let failed = |e: emit::EmitError| match e {
         emit::EmitError::Spec { key, message } => {
             Error::new(spec, ExitClass::BadInput, message).at(spec, &key)
@@ -334,37 +386,18 @@ pub fn lower(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, Error> {
         e => Error::new(spec, ExitClass::JobFailed, e.to_string()),
     };
     let sel = &spec.emit.selection;
-    let fast_paths = sel.envelope(!spec.envelope.is_empty());
-    let functions = gains
+    let mut functions = gains
         .iter()
         .filter(|g| sel.has_pole_set(&g.pole_set))
-        .map(|g| {
-            let program = program(spec, g)?;
-            let certificate = certificate(spec, &program);
-            let fast = certificate.as_ref().filter(|_| fast_paths);
-            let envelope = match fast_path_box(spec, g, &program, fast) {
-                Some(bx) => Some(FastPath {
-                    ast: ast::envelope(&program, &bx)?,
-                    bx,
-                }),
-                None => None,
-            };
-            Ok(Function {
-                poles: emit::trace::poles_text(spec, &g.pole_set),
-                formulas: g
-                    .gain
-                    .iter()
-                    .flat_map(|row| row.iter().map(|e| derive::form::best(e).0))
-                    .collect(),
-                pole_set: g.pole_set.clone(),
-                ast: ast::gain(&spec.emit, &program)?,
-                certificate,
-                envelope,
-                program,
-            })
-        })
+        .map(|g| function(spec, g))
         .collect::<Result<Vec<_>, emit::EmitError>>()
         .map_err(failed)?;
+    if let Some((view, control)) = control {
+        let view_sel = &view.emit.selection;
+        for g in control.iter().filter(|g| view_sel.has_pole_set(&g.pole_set)) {
+            functions.push(function(view, g).map_err(failed)?);
+        }
+    }
     let step = if sel.step(spec.synthesis) {
         step_program(spec).map_err(|e| failed(e.into()))?
     } else {
@@ -408,6 +441,38 @@ pub fn lower(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, Error> {
     }
     emit::names::check(spec, &unit).map_err(failed)?;
     Ok(unit)
+}
+
+/// The generated function of the derived gain `g` of `spec` (an
+/// observer or controller spec, or a [`Spec::control_view`]): its
+/// program, its certificate over the envelope, its checked ASTs and its
+/// fast path where the `[emit]` selection and the certificate allow one.
+fn function(spec: &Spec, g: &DerivedGain) -> Result<Function, emit::EmitError> {
+    let fast_paths = spec.emit.selection.envelope(!spec.envelope.is_empty());
+    let program = program(spec, g)?;
+    let certificate = certificate(spec, &program);
+    let fast = certificate.as_ref().filter(|_| fast_paths);
+    let envelope = match fast_path_box(spec, g, &program, fast) {
+        Some(bx) => Some(FastPath {
+            ast: ast::envelope(&program, &bx)?,
+            bx,
+        }),
+        None => None,
+    };
+    Ok(Function {
+        poles: emit::trace::poles_text(spec, &g.pole_set),
+        formulas: g
+            .gain
+            .iter()
+            .flat_map(|row| row.iter().map(|e| derive::form::best(e).0))
+            .collect(),
+        pole_set: g.pole_set.clone(),
+        gain: spec.synthesis,
+        ast: ast::gain(&spec.emit, &program)?,
+        certificate,
+        envelope,
+        program,
+    })
 }
 
 /// The box of a function's fast path over the envelope: only for a

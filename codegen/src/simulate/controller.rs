@@ -146,6 +146,62 @@ pub fn run(
     })
 }
 
+/// Steps per state over which `report` and `derive` take a state
+/// feedback's peak input (and say whether the state has reached zero): a
+/// deadbeat loop is at zero after n steps, and a pole of modulus 0.95
+/// decays to 0.6 % in 100 steps (n = 2); exact arithmetic keeps the run
+/// in milliseconds for the specs' sizes.
+pub const PEAK_STEPS_PER_STATE: usize = 50;
+
+/// The largest |u_i(k)| of the loop x⁺ = (A + B K) x, u = K x from
+/// `start` over k = 0..=steps, exact.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PeakInputs {
+    /// Per input: the peak |u_i| and the first k where it is reached.
+    pub peaks: Vec<(Rational, usize)>,
+    /// The first k from which the state is exactly zero, if within the run.
+    pub zero_from: Option<usize>,
+    /// max_i |x_i(steps)| (f64, for the message when not zero).
+    pub final_state_max: f64,
+}
+
+/// [`PeakInputs`] of the loop of `sys` (A, and B as `io`) with gain `gain`.
+pub fn peak_inputs(sys: &ExactSystem, gain: &QMatrix, start: &[Rational], steps: usize) -> PeakInputs {
+    let p = gain.len();
+    let mut peaks = vec![(Rational::new(), 0usize); p];
+    let mut x = start.to_vec();
+    let mut zero_from = None;
+    for k in 0..=steps {
+        let zero = x.iter().all(|v| *v == 0);
+        match (zero, zero_from) {
+            (true, None) => zero_from = Some(k),
+            (false, _) => zero_from = None,
+            _ => {}
+        }
+        let u = arith::mat_vec(gain, &x);
+        for (peak, ui) in peaks.iter_mut().zip(&u) {
+            let a = ui.clone().abs();
+            if a > peak.0 {
+                *peak = (a, k);
+            }
+        }
+        if k < steps {
+            let ax = arith::mat_vec(&sys.a, &x);
+            let bu = arith::mat_vec(&sys.io, &u);
+            x = ax.iter().zip(&bu).map(|(p, q)| p.add(q)).collect();
+        }
+    }
+    let final_state_max = x
+        .iter()
+        .map(|v| crate::linalg::scalar::to_f64_nearest(v).abs())
+        .fold(0.0, f64::max);
+    PeakInputs {
+        peaks,
+        zero_from,
+        final_state_max,
+    }
+}
+
 fn iterate<S: Scalar>(
     sys: &ExactSystem,
     gain: &QMatrix,

@@ -43,6 +43,7 @@
 //! ```
 
 pub mod arith;
+pub mod closed_loop;
 pub mod conditioning;
 pub mod controller;
 pub mod gains;
@@ -232,6 +233,10 @@ pub struct Channel {
     pub values: Vec<(String, Rational)>,
     /// The spec's `[noise]` model at the values, when it has one.
     pub noise: Option<crate::tune::NoiseProblem>,
+    /// The state feedback u = K x̂ of a closed-loop run
+    /// ([`Channel::with_feedback`]); `None` runs the observer open loop,
+    /// driven by [`Channel::input`].
+    pub feedback: Option<closed_loop::Feedback>,
 }
 
 /// Why a channel could not be set up or run. `key` is a spec key (for the
@@ -416,7 +421,27 @@ impl Channel {
             x0_given: given,
             values,
             noise,
+            feedback: None,
         })
+    }
+
+    /// The channel with the loop closed through control pole set
+    /// `control` of `spec` (its `[[control_poles]]`): u(k) = K x̂(k) drives
+    /// the plant and the observer ([`closed_loop`]). The channel's input
+    /// must be zero: u is the feedback's.
+    pub fn with_feedback(mut self, spec: &Spec, control: &str) -> Result<Channel, SimError> {
+        if !self.input.is_zero() {
+            return Err(input(
+                Some("inputs"),
+                format!(
+                    "{}: the closed loop computes u = K x̂; a known input (--u, --inputs) \
+                     cannot be given with --control",
+                    self.name
+                ),
+            ));
+        }
+        self.feedback = Some(closed_loop::Feedback::of(spec, &self.values, control)?);
+        Ok(self)
     }
 
     /// The channel driven by `signal` (one value per input name, in
@@ -460,6 +485,9 @@ pub struct Step {
     /// `truth − estimate`, computed exactly from the two values held (so an
     /// exact run's zero is a true zero), then rounded.
     pub error: Vec<f64>,
+    /// The input u(k) = K x̂(k) of a closed-loop channel (empty for open
+    /// loops), in input order, channels concatenated.
+    pub u: Vec<f64>,
 }
 
 /// A run: channels and their records.
@@ -557,7 +585,7 @@ pub fn simulate(channels: &[Channel], opts: &Options) -> Result<Trace, SimError>
                     ));
                 }
             }
-            if !ch.input.is_zero() {
+            if !ch.input.is_zero() || ch.feedback.is_some() {
                 return Err(input(
                     Some("inputs"),
                     format!(
@@ -583,11 +611,13 @@ pub fn simulate(channels: &[Channel], opts: &Options) -> Result<Trace, SimError>
                 truth: Vec::new(),
                 estimate: Vec::new(),
                 error: Vec::new(),
+                u: Vec::new(),
             };
             for ch in &per_channel {
                 s.truth.extend_from_slice(&ch[k].truth);
                 s.estimate.extend_from_slice(&ch[k].estimate);
                 s.error.extend_from_slice(&ch[k].error);
+                s.u.extend_from_slice(&ch[k].u);
             }
             s
         })
@@ -812,6 +842,7 @@ fn record<S: Scalar, T: Scalar>(k: usize, truth: &[T], est: &[S]) -> Step {
         truth: truth.iter().map(Scalar::to_f64).collect(),
         estimate: est.iter().map(Scalar::to_f64).collect(),
         error,
+        u: Vec::new(),
     }
 }
 
@@ -918,9 +949,21 @@ fn run_linear<S: Scalar, T: Scalar>(
         let mut plant: LinearPlant<T> =
             LinearPlant::new(&ch.a, &ch.c, &ch.x0).with_inputs(ch.b.as_deref());
         let g: Option<arith::Mat<T>> = ch.noise.as_ref().map(|n| arith::convert(&n.g));
+        // u = K x̂ in the observer's arithmetic (K rounded to nearest in a
+        // float run), applied to the plant as computed.
+        let k_gain: Option<arith::Mat<S>> =
+            ch.feedback.as_ref().map(|f| arith::convert(&f.exact_gain));
         let obs = &mut observers[ci];
         for k in 0..=steps {
-            out[ci].push(record(k, &plant.x, &obs.x));
+            let u: Vec<S> = match &k_gain {
+                Some(gain) => arith::mat_vec(gain, &obs.x),
+                None => ch.input.at(k).iter().map(S::from_rational).collect(),
+            };
+            let mut rec = record(k, &plant.x, &obs.x);
+            if k_gain.is_some() {
+                rec.u = u.iter().map(S::to_f64).collect();
+            }
+            out[ci].push(rec);
             if k < steps {
                 let e = draws.measurement(ci);
                 let y: Vec<S> = plant
@@ -929,9 +972,20 @@ fn run_linear<S: Scalar, T: Scalar>(
                     .zip(&e)
                     .map(|(v, &e)| noisy(&S::from_rational(&v.to_rational()), e))
                     .collect();
-                let u = ch.input.at(k);
-                obs.step(&y, &u.iter().map(S::from_rational).collect::<Vec<_>>());
-                plant.step(&u.iter().map(T::from_rational).collect::<Vec<_>>());
+                // The plant takes u as computed: exactly in an exact run,
+                // as the observer's float (an overflow included) otherwise.
+                let u_plant: Vec<T> = u
+                    .iter()
+                    .map(|x| {
+                        if T::EXACT {
+                            T::from_rational(&x.to_rational())
+                        } else {
+                            T::from_f64(x.to_f64())
+                        }
+                    })
+                    .collect();
+                obs.step(&y, &u);
+                plant.step(&u_plant);
                 if let (Some(w), Some(g)) = (draws.process(ci), &g) {
                     let w: Vec<T> = w.iter().map(|&x| T::from_f64(x)).collect();
                     for (x, d) in plant.x.iter_mut().zip(arith::mat_vec(g, &w)) {

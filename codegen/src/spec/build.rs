@@ -18,6 +18,7 @@ const TOP_KEYS: &[&str] = &[
     "values",
     "system",
     "poles",
+    "control_poles",
     "description",
     "meta",
     "emit",
@@ -40,6 +41,7 @@ const EMIT_KEYS: &[&str] = &[
     "languages",
     "crate",
     "pole_sets",
+    "control_pole_sets",
     "precisions",
     "general",
     "envelope",
@@ -527,17 +529,24 @@ impl Builder<'_> {
         };
         let pole_sets = self.pole_sets(
             poles_node,
+            PoleTable::Poles,
             &name,
             &parameters,
             n,
             (&system.a, io, synthesis),
         )?;
+        let control_poles = match top.take("control_poles") {
+            Some(node) => self.control_poles(node, &name, &parameters, &system.a, &model)?,
+            None => Vec::new(),
+        };
+        // Names and the envelope may mention the symbols of either kind.
+        let every_set: Vec<PoleSet> = pole_sets.iter().chain(&control_poles).cloned().collect();
         let names = match top.take("names") {
-            Some(t) => self.named_quantities(t, &parameters, &pole_sets)?,
+            Some(t) => self.named_quantities(t, &parameters, &every_set)?,
             None => Vec::new(),
         };
         let emit = match top.take("emit") {
-            Some(e) => self.emit(e, &pole_sets)?,
+            Some(e) => self.emit(e, &pole_sets, &control_poles)?,
             None => EmitOptions::default(),
         };
         let m = match &model {
@@ -559,16 +568,18 @@ impl Builder<'_> {
             None => None,
         };
         let envelope = match top.take("envelope") {
-            Some(e) => self.envelope(e, &parameters, &pole_sets)?,
+            Some(e) => self.envelope(e, &parameters, &every_set)?,
             None => Envelope::default(),
         };
         self.check_selection(&emit.selection, synthesis, &envelope)?;
         if !envelope.is_empty() {
             // The fast paths over the envelope have the longest names.
-            for (i, set) in pole_sets.iter().enumerate() {
-                let func = format!("{name}_{}_envelope_f32", set.name);
+            let tables = [(PoleTable::Poles, &pole_sets), (PoleTable::Control, &control_poles)];
+            for (table, sets) in tables {
+                for (i, set) in sets.iter().enumerate() {
+                let func = format!("{name}_{}{}_envelope_f32", table.function_prefix(), set.name);
                 if func.len() > ident::MAX_IDENT_LEN {
-                    let key = format!("poles[{i}].name");
+                    let key = format!("{}[{i}].name", table.key());
                     let line = self.key_lines.get(&key).copied();
                     return Err(self.err(
                         K::InvalidIdentifier,
@@ -581,6 +592,7 @@ impl Builder<'_> {
                             ident::MAX_IDENT_LEN
                         ),
                     ));
+                }
                 }
             }
         }
@@ -598,6 +610,7 @@ impl Builder<'_> {
             initial,
             discretization: system.discretization,
             pole_sets,
+            control_poles,
             names,
             emit,
             noise,
@@ -667,48 +680,27 @@ impl Builder<'_> {
 
     /// The `[emit]` selection keys (`pole_sets`, `precisions`, `general`,
     /// `envelope`, `step`) of the table `f`.
-    fn selection(&mut self, f: &mut Fields, pole_sets: &[PoleSet]) -> Res<Selection> {
+    fn selection(
+        &mut self,
+        f: &mut Fields,
+        pole_sets: &[PoleSet],
+        control_poles: &[PoleSet],
+    ) -> Res<Selection> {
         let mut sel = Selection::default();
         if let Some(n) = f.take("pole_sets") {
-            let items = self.array(n.clone(), "emit.pole_sets", "an array of pole set names")?;
-            if items.is_empty() {
+            sel.pole_sets = Some(self.set_list(n, "emit.pole_sets", pole_sets)?);
+        }
+        if let Some(n) = f.take("control_pole_sets") {
+            if control_poles.is_empty() {
                 return Err(self.at(
                     K::BadEmitOption,
-                    "emit.pole_sets",
+                    "emit.control_pole_sets",
                     &n,
-                    "the selection is empty: name at least one pole set".to_string(),
+                    "the spec has no [[control_poles]] to select".to_string(),
                 ));
             }
-            let declared: Vec<&str> = pole_sets.iter().map(|p| p.name.as_str()).collect();
-            let mut chosen: Vec<String> = Vec::new();
-            for (i, item) in items.iter().enumerate() {
-                let key = format!("emit.pole_sets[{i}]");
-                let name = self.string(item, &key)?;
-                if !declared.contains(&name.as_str()) {
-                    return Err(self.at(
-                        K::BadEmitOption,
-                        &key,
-                        item,
-                        format!(
-                            "`{}` is not a pole set of this spec (declared: {})",
-                            name.escape_default(),
-                            declared.join(", ")
-                        ),
-                    ));
-                }
-                if chosen.contains(&name) {
-                    return Err(self.at(
-                        K::BadEmitOption,
-                        &key,
-                        item,
-                        format!("pole set `{name}` is selected twice"),
-                    ));
-                }
-                chosen.push(name);
-            }
-            // Spec order, whatever the order of the list.
-            chosen.sort_by_key(|c| declared.iter().position(|d| d == c));
-            sel.pole_sets = Some(chosen);
+            sel.control_pole_sets =
+                Some(self.set_list(n, "emit.control_pole_sets", control_poles)?);
         }
         if let Some(n) = f.take("precisions") {
             let items = self.array(n.clone(), "emit.precisions", "an array of \"f64\", \"f32\"")?;
@@ -763,6 +755,55 @@ impl Builder<'_> {
         Ok(sel)
     }
 
+    /// A list of names of `sets` at `key` (`emit.pole_sets`,
+    /// `emit.control_pole_sets`), each once, returned in spec order.
+    fn set_list(&mut self, n: Node, key: &str, sets: &[PoleSet]) -> Res<Vec<String>> {
+        let items = self.array(n.clone(), key, "an array of pole set names")?;
+        if items.is_empty() {
+            return Err(self.at(
+                K::BadEmitOption,
+                key,
+                &n,
+                "the selection is empty: name at least one pole set".to_string(),
+            ));
+        }
+        let declared: Vec<&str> = sets.iter().map(|p| p.name.as_str()).collect();
+        let what = if key == "emit.pole_sets" {
+            "a pole set"
+        } else {
+            "a control pole set"
+        };
+        let mut chosen: Vec<String> = Vec::new();
+        for (i, item) in items.iter().enumerate() {
+            let key = format!("{key}[{i}]");
+            let name = self.string(item, &key)?;
+            if !declared.contains(&name.as_str()) {
+                return Err(self.at(
+                    K::BadEmitOption,
+                    &key,
+                    item,
+                    format!(
+                        "`{}` is not {what} of this spec (declared: {})",
+                        name.escape_default(),
+                        declared.join(", ")
+                    ),
+                ));
+            }
+            if chosen.contains(&name) {
+                return Err(self.at(
+                    K::BadEmitOption,
+                    &key,
+                    item,
+                    format!("pole set `{name}` is selected twice"),
+                ));
+            }
+            chosen.push(name);
+        }
+        // Spec order, whatever the order of the list.
+        chosen.sort_by_key(|c| declared.iter().position(|d| d == c));
+        Ok(chosen)
+    }
+
     fn boolean(&self, n: &Node, key: &str) -> Res<bool> {
         match n.value {
             Value::Bool(b) => Ok(b),
@@ -771,10 +812,15 @@ impl Builder<'_> {
     }
 
     /// The `[emit]` table.
-    fn emit(&mut self, node: Node, pole_sets: &[PoleSet]) -> Res<EmitOptions> {
+    fn emit(
+        &mut self,
+        node: Node,
+        pole_sets: &[PoleSet],
+        control_poles: &[PoleSet],
+    ) -> Res<EmitOptions> {
         let mut f = self.table(node, "emit", Some(EMIT_KEYS))?;
         let mut o = EmitOptions {
-            selection: self.selection(&mut f, pole_sets)?,
+            selection: self.selection(&mut f, pole_sets, control_poles)?,
             ..EmitOptions::default()
         };
         if let Some(n) = f.take("prefix") {
@@ -1275,9 +1321,59 @@ impl Builder<'_> {
         Ok(b)
     }
 
+    /// `[[control_poles]]` of an observer spec with known inputs: pole sets
+    /// for the state feedback u = K x̂ through the spec's `B`, read as
+    /// `[[poles]]` are for a controller.
+    fn control_poles(
+        &mut self,
+        node: Node,
+        spec_name: &str,
+        params: &[String],
+        a: &[Vec<Expr>],
+        model: &Model,
+    ) -> Res<Vec<PoleSet>> {
+        let line = self.key_lines.get("control_poles").copied();
+        let b = match model {
+            Model::Observer {
+                inputs: Some(inputs),
+                ..
+            } => &inputs.b,
+            Model::Observer { inputs: None, .. } => {
+                return Err(self.err(
+                    K::MissingKey,
+                    "control_poles",
+                    line,
+                    "[[control_poles]] place eig(A + B K) through the known inputs: the \
+                     spec needs `B` in [system]"
+                        .into(),
+                ))
+            }
+            Model::Controller { .. } => {
+                return Err(self.err(
+                    K::PoleSetForm,
+                    "control_poles",
+                    line,
+                    "a controller spec's [[poles]] are already its control poles; \
+                     [[control_poles]] go with synthesis = \"observer\" and `B`"
+                        .into(),
+                ))
+            }
+        };
+        let n = a.len();
+        self.pole_sets(
+            node,
+            PoleTable::Control,
+            spec_name,
+            params,
+            n,
+            (a, b, Synthesis::Controller),
+        )
+    }
+
     fn pole_sets(
         &mut self,
         node: Node,
+        table: PoleTable,
         spec_name: &str,
         params: &[String],
         n: usize,
@@ -1289,19 +1385,20 @@ impl Builder<'_> {
             Synthesis::Observer => model.1.len(),
             Synthesis::Controller => model.1.first().map_or(0, Vec::len),
         };
-        let poles_line = self.key_lines.get("poles").copied();
-        let items = self.array(node, "poles", "an array of tables ([[poles]])")?;
+        let tkey = table.key();
+        let poles_line = self.key_lines.get(tkey).copied();
+        let items = self.array(node, tkey, &format!("an array of tables ([[{tkey}]])"))?;
         if items.is_empty() {
             return Err(self.err(
                 K::MissingKey,
-                "poles",
+                tkey,
                 poles_line,
-                "no pole sets: give at least one [[poles]] table".into(),
+                format!("no pole sets: give at least one [[{tkey}]] table"),
             ));
         }
         let mut sets: Vec<PoleSet> = Vec::with_capacity(items.len());
         for (i, item) in items.into_iter().enumerate() {
-            let path = format!("poles[{i}]");
+            let path = format!("{tkey}[{i}]");
             let mut f = self.table(item, &path, Some(POLE_KEYS))?;
             let line = f.line.or(poles_line).unwrap_or(1);
             if let Some(d) = f.take("description") {
@@ -1311,7 +1408,7 @@ impl Builder<'_> {
             let name_node = self.required(&mut f, "name", "the pole set's name")?;
             let name =
                 self.identifier(&name_node, &name_key, IdentRole::PoleSet, "pole set name")?;
-            let func = format!("{spec_name}_{name}_f32");
+            let func = format!("{spec_name}_{}{name}_f32", table.function_prefix());
             if func.len() > ident::MAX_IDENT_LEN {
                 return Err(self.at(
                     K::InvalidIdentifier,
@@ -1568,6 +1665,31 @@ impl Builder<'_> {
         let count: usize = out.iter().map(PoleValue::count).sum();
         self.count_poles(count, n, key, list_line, "values")?;
         Ok(out)
+    }
+}
+
+/// The two tables of pole sets: the spec's gains (`[[poles]]`) and an
+/// observer's state feedback (`[[control_poles]]`).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum PoleTable {
+    Poles,
+    Control,
+}
+
+impl PoleTable {
+    fn key(self) -> &'static str {
+        match self {
+            PoleTable::Poles => "poles",
+            PoleTable::Control => "control_poles",
+        }
+    }
+
+    /// What the generated functions' names put before the set's name.
+    fn function_prefix(self) -> &'static str {
+        match self {
+            PoleTable::Poles => "",
+            PoleTable::Control => CONTROL_PREFIX,
+        }
     }
 }
 

@@ -203,6 +203,10 @@ pub struct Spec {
     pub discretization: Option<Discretization>,
     /// The pole sets, in file order (at least one).
     pub pole_sets: Vec<PoleSet>,
+    /// `[[control_poles]]` of an observer spec with known inputs: the pole
+    /// sets of the state feedback u = K x̂, eig(A + B K), in file order
+    /// (empty when absent). See [`Spec::control_view`].
+    pub control_poles: Vec<PoleSet>,
     /// `[names]`: the quantities the formulas are read in, in file order.
     pub names: Vec<NamedQuantity>,
     /// `[emit]`: how the generated code is written.
@@ -326,6 +330,9 @@ pub struct Selection {
     /// `pole_sets = [names]`: the pole sets whose functions are written, in
     /// spec order; `None` (the default) is every pole set.
     pub pole_sets: Option<Vec<String>>,
+    /// `control_pole_sets = [names]`: the same for `[[control_poles]]`
+    /// (names as the spec gives them, without [`CONTROL_PREFIX`]).
+    pub control_pole_sets: Option<Vec<String>>,
     /// `precisions` ⊆ `["f64", "f32"]`: whether the binary64 and the
     /// binary32 functions are written (default both).
     pub f64: bool,
@@ -344,6 +351,7 @@ impl Default for Selection {
     fn default() -> Self {
         Selection {
             pole_sets: None,
+            control_pole_sets: None,
             f64: true,
             f32: true,
             general: true,
@@ -652,6 +660,76 @@ impl Spec {
         (0..self.pole_sets.len())
             .filter(|&i| self.emit.selection.has_pole_set(&self.pole_sets[i].name))
             .collect()
+    }
+}
+
+/// What the names of a `[[control_poles]]` set's functions, its entry in
+/// `derive` and `report`, and its messages put before the set's name:
+/// control set `fast` of spec `alt` gives `alt_control_fast`.
+pub const CONTROL_PREFIX: &str = "control_";
+
+/// The key of a [`Spec::control_view`]'s message in the spec it was made
+/// from: `poles[1].values` there is `control_poles[1].values` here.
+pub fn control_key(key: &str) -> String {
+    match key.strip_prefix("poles") {
+        Some(rest) => format!("control_poles{rest}"),
+        None => key.to_string(),
+    }
+}
+
+impl Spec {
+    /// The state feedback of an observer spec with `[[control_poles]]`, as
+    /// the controller spec it is by duality: synthesis `controller`, `B`
+    /// the observer's known inputs, the control pole sets as its pole sets
+    /// (named `control_<set>`, see [`CONTROL_PREFIX`]) and
+    /// `[emit] control_pole_sets` as its selection. Every command derives,
+    /// certifies and lowers K through this view, so a control gain is
+    /// derived exactly as a controller spec's; a key in a message of the
+    /// view is mapped back by [`control_key`]. `None` without control poles.
+    pub fn control_view(&self) -> Option<Spec> {
+        if self.control_poles.is_empty() {
+            return None;
+        }
+        let inputs = self.inputs()?;
+        let mut key_lines: BTreeMap<String, usize> = self
+            .key_lines
+            .iter()
+            .filter(|(k, _)| !k.starts_with("poles"))
+            .map(|(k, &l)| (k.clone(), l))
+            .collect();
+        for (k, &l) in &self.key_lines {
+            if let Some(rest) = k.strip_prefix("control_poles") {
+                key_lines.insert(format!("poles{rest}"), l);
+            }
+        }
+        let prefixed = |name: &str| format!("{CONTROL_PREFIX}{name}");
+        let pole_sets = self
+            .control_poles
+            .iter()
+            .map(|s| PoleSet {
+                name: prefixed(&s.name),
+                ..s.clone()
+            })
+            .collect();
+        let mut emit = self.emit.clone();
+        emit.selection.pole_sets = emit
+            .selection
+            .control_pole_sets
+            .take()
+            .map(|names| names.iter().map(|n| prefixed(n)).collect());
+        emit.selection.step = Some(false);
+        Some(Spec {
+            synthesis: Synthesis::Controller,
+            model: Model::Controller {
+                b: inputs.b.clone(),
+            },
+            pole_sets,
+            control_poles: Vec::new(),
+            noise: None,
+            emit,
+            key_lines,
+            ..self.clone()
+        })
     }
 }
 
