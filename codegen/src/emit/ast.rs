@@ -304,6 +304,10 @@ pub enum Kind {
     Gain { rows: usize, cols: usize },
     /// The observer update: `n` states from `m` measurements.
     Step { n: usize, m: usize },
+    /// The control law `u = K x̂`: `p` inputs from `n` states (K is p×n,
+    /// the stride of its [`InputRole::Gain`] entries is `n`). Its contract
+    /// is the update's: relative to the sum of |terms| of each row.
+    Law { p: usize, n: usize },
 }
 
 impl Kind {
@@ -312,7 +316,24 @@ impl Kind {
         match self {
             Kind::Gain { rows, cols } => rows * cols,
             Kind::Step { n, .. } => n,
+            Kind::Law { p, .. } => p,
         }
+    }
+
+    /// The row stride of the gain argument (`gain[row * stride + col]`) of
+    /// an update or a control law; 0 for a gain function (no such input).
+    pub fn gain_stride(self) -> usize {
+        match self {
+            Kind::Step { m, .. } => m,
+            Kind::Law { n, .. } => n,
+            Kind::Gain { .. } => 0,
+        }
+    }
+
+    /// Whether the contract is the update's, relative to each row's sum of
+    /// |terms| (the observer update and the control law).
+    pub fn is_update(self) -> bool {
+        matches!(self, Kind::Step { .. } | Kind::Law { .. })
     }
 }
 
@@ -609,6 +630,30 @@ pub fn step(options: &EmitOptions, s: &StepProgram) -> Result<Lowered, AstError>
         })
         .collect();
     let kind = Kind::Step { n: s.n, m: s.m };
+    Ok(Lowered {
+        f64: lower(options, p, &inputs, kind, Float::F64)?,
+        f32: lower(options, p, &inputs, kind, Float::F32)?,
+    })
+}
+
+/// Lowers the control law `u = K x̂` in both precisions.
+pub fn law(options: &EmitOptions, s: &crate::ir::LawProgram) -> Result<Lowered, AstError> {
+    let p = &s.program;
+    let gains = s.p * s.n;
+    let inputs: Vec<Input> = (0..p.arguments.len())
+        .map(|i| Input {
+            name: p.arguments[i].clone(),
+            role: if i < gains {
+                InputRole::Gain {
+                    row: i / s.n,
+                    col: i % s.n,
+                }
+            } else {
+                InputRole::State(i - gains)
+            },
+        })
+        .collect();
+    let kind = Kind::Law { p: s.p, n: s.n };
     Ok(Lowered {
         f64: lower(options, p, &inputs, kind, Float::F64)?,
         f32: lower(options, p, &inputs, kind, Float::F32)?,
@@ -1298,7 +1343,7 @@ pub fn lower(
                     .ok_or_else(|| AstError("internal: no outputs".to_string()))?;
                 (s, n, false)
             }
-            Kind::Step { .. } => {
+            Kind::Step { .. } | Kind::Law { .. } => {
                 let mut leaves = Vec::new();
                 for &o in &p.outputs {
                     collect_terms(p, o, &mut leaves);
@@ -1361,7 +1406,7 @@ pub fn lower(
         (
             Contract {
                 eps_bits: model.eps_bits,
-                floor: matches!(kind, Kind::Step { .. }).then(Rational::new),
+                floor: kind.is_update().then(Rational::new),
                 smallest_sum: Rational::new(),
             },
             None,

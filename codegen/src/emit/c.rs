@@ -7,7 +7,7 @@
 //! calling `isfinite`, and `|x|` is a compare-and-negate helper.
 
 use super::ast::{
-    Check, Code, Expr, FunctionAst, InputRole, Kind, Lowered, Stmt, Term, Value, OUTSIDE_ENVELOPE,
+    Check, Code, Expr, FunctionAst, InputRole, Lowered, Stmt, Term, Value, OUTSIDE_ENVELOPE,
 };
 use super::{envelope_doc, function_doc, provenance, step_doc, Float, Function, Unit};
 use crate::ir::StepProgram;
@@ -212,6 +212,9 @@ pub fn header(unit: &Unit) -> String {
     if let (Some(s), Some(lowered)) = (&unit.step, &unit.step_ast) {
         out.push_str(&step_header(unit, s, lowered));
     }
+    if let (Some(s), Some(lowered)) = (&unit.law, &unit.law_ast) {
+        out.push_str(&law_header(unit, s, lowered));
+    }
     if unit.options.header_only {
         out.push_str(&definitions(unit));
     }
@@ -274,10 +277,7 @@ struct Shape {
 
 /// The C text of each input of `ast`.
 fn input_names(ast: &FunctionAst) -> Vec<String> {
-    let m = match ast.kind {
-        Kind::Step { m, .. } => m,
-        Kind::Gain { .. } => 0,
-    };
+    let m = ast.kind.gain_stride();
     ast.inputs
         .iter()
         .map(|i| match i.role {
@@ -508,6 +508,48 @@ fn step_shape(unit: &Unit, ast: &FunctionAst) -> Shape {
     }
 }
 
+/// `<prefix>_control_law[_f32](x, gain, u)`: u = K x̂.
+fn law_signature(unit: &Unit, ast: &FunctionAst) -> String {
+    let ty = ast.ty;
+    let t = ctype(unit, ty);
+    let u = upper(unit.c_prefix());
+    let name = match ty {
+        Float::F64 => format!("{}_control_law", unit.c_prefix()),
+        Float::F32 => format!("{}_control_law_f32", unit.c_prefix()),
+    };
+    format!(
+        "{}int {name}(const {t} x[{u}_CONTROL_STATES], const {t} gain[{u}_CONTROL_INPUTS * \
+         {u}_CONTROL_STATES], {t} u[{u}_CONTROL_INPUTS])",
+        storage(unit)
+    )
+}
+
+fn law_shape(unit: &Unit, ast: &FunctionAst) -> Shape {
+    Shape {
+        signature: law_signature(unit, ast),
+        names: input_names(ast),
+        factors: Vec::new(),
+        targets: (0..ast.kind.outputs()).map(|i| format!("u[{i}]")).collect(),
+    }
+}
+
+/// Header lines of the control law.
+fn law_header(unit: &Unit, s: &crate::ir::LawProgram, lowered: &Lowered) -> String {
+    let u = upper(unit.c_prefix());
+    let mut out = comment_block(&super::law_doc(unit, s));
+    out.push_str(&format!(
+        "#define {u}_CONTROL_STATES {}\n#define {u}_CONTROL_INPUTS {}\n",
+        s.n, s.p
+    ));
+    if !unit.options.header_only {
+        for &ty in &unit.precisions {
+            out.push_str(&format!("{};\n", law_signature(unit, lowered.get(ty))));
+        }
+    }
+    out.push('\n');
+    out
+}
+
 /// Header lines of the observer update.
 fn step_header(unit: &Unit, s: &StepProgram, lowered: &Lowered) -> String {
     let u = upper(unit.c_prefix());
@@ -642,6 +684,13 @@ fn definitions(unit: &Unit) -> String {
     }
     if let Some(lowered) = &unit.step_ast {
         out.push_str(&step_source(unit, lowered));
+    }
+    if let Some(lowered) = &unit.law_ast {
+        for &ty in &unit.precisions {
+            let ast = lowered.get(ty);
+            out.push_str(&body(unit, ast, &law_shape(unit, ast)));
+            out.push('\n');
+        }
     }
     out
 }

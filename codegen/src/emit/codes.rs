@@ -169,6 +169,9 @@ fn written(unit: &Unit) -> Vec<(String, Vec<String>, Vec<Code>)> {
         let factors: Vec<String> = s.program.guards.iter().map(|g| g.text.clone()).collect();
         out.push(("step".to_string(), factors, codes(l)));
     }
+    if let Some(l) = &unit.law_ast {
+        out.push(("control_law".to_string(), Vec::new(), codes(l)));
+    }
     out
 }
 

@@ -102,10 +102,7 @@ fn value(names: &[String], temps: &[String], v: &Value, ty: Float) -> String {
 
 /// The MATLAB text of each input of `ast` (1-based indices).
 fn input_names(ast: &FunctionAst) -> Vec<String> {
-    let m = match ast.kind {
-        Kind::Step { m, .. } => m,
-        Kind::Gain { .. } => 0,
-    };
+    let m = ast.kind.gain_stride();
     let params = parameter_names(ast);
     let mut next = params.iter();
     ast.inputs
@@ -410,5 +407,41 @@ pub fn files(unit: &Unit) -> Vec<(String, String)> {
     if let (Some(s), Some(lowered)) = (&unit.step, &unit.step_ast) {
         step_files(unit, s, lowered, &mut out);
     }
+    if let (Some(s), Some(lowered)) = (&unit.law, &unit.law_ast) {
+        law_files(unit, s, lowered, &mut out);
+    }
     out
+}
+
+/// `<prefix>_control_law[_f32].m`: u = K x̂.
+fn law_files(
+    unit: &Unit,
+    s: &crate::ir::LawProgram,
+    lowered: &Lowered,
+    out: &mut Vec<(String, String)>,
+) {
+    for (_, ast) in unit.precision_asts(lowered) {
+        let ty = ast.ty;
+        let fname = format!("{}_control_law{}", unit.c_prefix(), suffix(ty));
+        let signature = format!("[u, code] = {fname}(x, gain)");
+        let summary = match ty {
+            Float::F64 => "control law u = K x.".to_string(),
+            Float::F32 => format!("{}_control_law in single precision.", unit.c_prefix()),
+        };
+        let mut code = String::from("  u = [];\n");
+        code.push_str(&prologue(&fname, ast, &[("x", s.n), ("gain", s.p * s.n)]));
+        code.push_str(&body(unit, &[], ast, "u"));
+        out.push((
+            format!("{fname}.m"),
+            file(
+                unit,
+                &fname,
+                &signature,
+                &summary,
+                &super::law_doc(unit, s),
+                ty,
+                &code,
+            ),
+        ));
+    }
 }

@@ -129,6 +129,12 @@ pub struct Unit {
     pub step: Option<StepProgram>,
     /// What the printers format of the update.
     pub step_ast: Option<Lowered>,
+    /// The control law `u = K x̂` (`<name>_control_law`): written when the
+    /// unit has a state feedback (a controller spec, or an observer spec's
+    /// `[[control_poles]]`).
+    pub law: Option<ir::LawProgram>,
+    /// What the printers format of the control law.
+    pub law_ast: Option<Lowered>,
     /// The spec's `[emit]` options.
     pub options: EmitOptions,
     /// The precisions written (`[emit] precisions`), f64 first.
@@ -176,6 +182,7 @@ impl Unit {
                     .chain(f.envelope.as_ref().map(|e| &e.ast))
             })
             .chain(self.step_ast.as_ref())
+            .chain(self.law_ast.as_ref())
             .flat_map(|l| self.precisions.iter().map(|&ty| l.get(ty)))
     }
 
@@ -475,18 +482,25 @@ fn contract_doc(unit: &Unit, l: &Lowered) -> Vec<String> {
             continue;
         };
         let eps = power_text(c.eps_bits);
+        let out_name = match a.kind {
+            ast::Kind::Law { .. } => ("u", "U"),
+            _ => ("x_next", "X"),
+        };
         let statement = match (&a.kind, &c.floor) {
-            (ast::Kind::Step { .. }, Some(floor)) => format!(
-                "on return 0, max_i |x_next_i - X_i| <= {eps} * (max_i tau_i + {})",
+            (k, Some(floor)) if k.is_update() => format!(
+                "on return 0, max_i |{}_i - {}_i| <= {eps} * (max_i tau_i + {})",
+                out_name.0,
+                out_name.1,
                 if *floor == 0 {
                     "0".to_string()
                 } else {
                     pow2_text(floor)
                 }
             ),
-            (ast::Kind::Step { .. }, None) => {
-                format!("on return 0, max_i |x_next_i - X_i| <= {eps} * max_i tau_i")
-            }
+            (k, None) if k.is_update() => format!(
+                "on return 0, max_i |{}_i - {}_i| <= {eps} * max_i tau_i",
+                out_name.0, out_name.1
+            ),
             _ if c.smallest_sum == 0 => {
                 format!("on return 0, the gain is exact (eps = {eps} holds trivially)")
             }
@@ -670,6 +684,26 @@ pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
             a.counts()
         ));
     }
+    out
+}
+
+/// Documentation lines of the control law, shared by the printers.
+pub fn law_doc(unit: &Unit, s: &ir::LawProgram) -> Vec<String> {
+    let mut out = vec![
+        format!(
+            "Control law u = K x, the state feedback of any pole set's K ({p}x{n}, \
+             row-major): {n} states (the estimate x_hat of the observer update, or the \
+             measured state), {p} input(s). Each u_i sums K[i][j] x[j] in j order; no \
+             parameters, no conditions. Pass the gain a pole set's function returned 0 for.",
+            p = s.p,
+            n = s.n
+        ),
+        format!("Law: {}.", s.program.formula_counts()),
+    ];
+    if let Some(l) = &unit.law_ast {
+        out.extend(contract_doc(unit, l));
+    }
+    out.push("Conditions: none.".to_string());
     out
 }
 

@@ -176,6 +176,29 @@ pub fn check(spec: &Spec, unit: &Unit) -> Result<(), EmitError> {
             ));
         }
     }
+    if unit.law.is_some() {
+        // The law is named after the spec; a pole set named `control_law`
+        // of a controller spec clashes with it, reported at that set.
+        for m in ["CONTROL_STATES", "CONTROL_INPUTS"] {
+            macros.push(name(
+                format!("{up}_{m}"),
+                "the control law's size".into(),
+                prefix_key.into(),
+            ));
+        }
+        for sfx in &suffixes {
+            c_file.push(name(
+                format!("{p}_control_law{sfx}"),
+                "the control law".into(),
+                prefix_key.into(),
+            ));
+            rust_file.push(name(
+                format!("control_law{sfx}"),
+                "the control law".into(),
+                "name".into(),
+            ));
+        }
+    }
     for h in ["abs_f64", "abs_f32"] {
         rust_file.push(name(h.into(), "the |x| helper".into(), "name".into()));
     }
@@ -326,6 +349,17 @@ fn function_scopes<'a>(unit: &'a Unit, p: &str) -> Vec<Scope<'a>> {
                 arrays.clone(),
                 helpers(ty),
                 vec![format!("{p}_step{sfx}"), format!("step{sfx}")],
+            ));
+        }
+    }
+    if let Some(l) = &unit.law_ast {
+        for &ty in &unit.precisions {
+            out.push((
+                "the generated control law".to_string(),
+                l.get(ty),
+                vec!["x", "gain", "u"],
+                helpers(ty),
+                Vec::new(),
             ));
         }
     }

@@ -94,10 +94,7 @@ fn value(names: &[String], temps: &[String], v: &Value, ty: Float) -> String {
 }
 
 fn input_names(ast: &FunctionAst) -> Vec<String> {
-    let m = match ast.kind {
-        Kind::Step { m, .. } => m,
-        Kind::Gain { .. } => 0,
-    };
+    let m = ast.kind.gain_stride();
     let params = parameter_names(ast);
     let mut next = params.iter();
     ast.inputs
@@ -323,6 +320,33 @@ fn unit_code<'a>(unit: &'a Unit, factors: &[String], c: &Code) -> &'a super::cod
         .expect("checked: the unit's table has every written code")
 }
 
+/// `<prefix>_control_law[_f32](x, gain)`: u = K x̂.
+fn law_functions(unit: &Unit, s: &crate::ir::LawProgram, lowered: &Lowered) -> String {
+    let u = upper(unit.c_prefix());
+    let mut out = String::new();
+    for (_, ast) in unit.precision_asts(lowered) {
+        let ty = ast.ty;
+        let fname = format!("{}_control_law{}", unit.c_prefix(), suffix(ty));
+        out.push_str(&format!(
+            "def {fname}(x: Sequence[float], gain: Sequence[float]) -> Tuple[Optional[List[float]], int]:\n"
+        ));
+        let mut lines = vec![format!(
+            "The control law: (u, code), u a list of {} entries, None on a nonzero code.",
+            s.p
+        )];
+        lines.push(String::new());
+        lines.extend(super::law_doc(unit, s));
+        lines.push(String::new());
+        lines.push(identity_line(ty, &fname));
+        out.push_str(&docstring(&lines, "    "));
+        out.push_str(&prologue(&fname, ast, &[("x", s.n), ("gain", s.p * s.n)]));
+        let codes = |c: &Code| format!("{u}_{}", unit_code(unit, &[], c).name);
+        out.push_str(&body(ast, &codes).replace("{OK}", &format!("{u}_OK")));
+        out.push_str("\n\n");
+    }
+    out
+}
+
 fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered) -> String {
     let u = upper(unit.c_prefix());
     let mut out = String::new();
@@ -525,6 +549,9 @@ pub fn module(unit: &Unit) -> String {
     }
     if let (Some(s), Some(lowered)) = (&unit.step, &unit.step_ast) {
         out.push_str(&step_functions(unit, s, lowered));
+    }
+    if let (Some(s), Some(lowered)) = (&unit.law, &unit.law_ast) {
+        out.push_str(&law_functions(unit, s, lowered));
     }
     out.trim_end().to_string() + "\n"
 }

@@ -53,10 +53,7 @@ fn value(names: &[TokenStream], temps: &[Ident], v: &Value, ty: Float) -> TokenS
 /// The Rust expression of each input of `ast`.
 fn input_names(ast: &FunctionAst) -> Vec<TokenStream> {
     let usize_lit = proc_macro2::Literal::usize_unsuffixed;
-    let m = match ast.kind {
-        Kind::Step { m, .. } => m,
-        Kind::Gain { .. } => 0,
-    };
+    let m = ast.kind.gain_stride();
     ast.inputs
         .iter()
         .map(|i| match i.role {
@@ -208,7 +205,7 @@ fn body(unit: &Unit, ast: &FunctionAst, factors: &[String]) -> TokenStream {
                     let rows = outputs.chunks(cols.max(1)).map(|row| quote!([#(#row),*]));
                     quote!(Ok([#(#rows),*]))
                 }
-                Kind::Step { .. } => quote!(Ok([#(#outputs),*])),
+                Kind::Step { .. } | Kind::Law { .. } => quote!(Ok([#(#outputs),*])),
             },
         });
     }
@@ -299,6 +296,37 @@ fn gain_function(
         #doc
         #attrs
         pub fn #name(#(#args: #t),*) -> Result<[[#t; #cols]; #rows], GainError> {
+            #body
+        }
+    }
+}
+
+/// `control_law` (and `control_law_f32`): u = K x̂.
+fn law_function(
+    unit: &Unit,
+    s: &crate::ir::LawProgram,
+    lowered: &Lowered,
+    ty: Float,
+) -> TokenStream {
+    let ast = lowered.get(ty);
+    let t = ty_tokens(ty);
+    let name = match ty {
+        Float::F64 => format_ident!("control_law"),
+        Float::F32 => format_ident!("control_law_f32"),
+    };
+    let body = body(unit, ast, &[]);
+    let n = proc_macro2::Literal::usize_unsuffixed(s.n);
+    let p = proc_macro2::Literal::usize_unsuffixed(s.p);
+    let pn = proc_macro2::Literal::usize_unsuffixed(s.p * s.n);
+    let mut lines = super::law_doc(unit, s);
+    if ty == Float::F32 && unit.precisions.contains(&Float::F64) {
+        lines.insert(0, "The f32 variant of [`control_law`].".to_string());
+        lines.insert(1, String::new());
+    }
+    let doc = docs(&lines);
+    quote! {
+        #doc
+        pub fn #name(x: &[#t; #n], gain: &[#t; #pn]) -> Result<[#t; #p], GainError> {
             #body
         }
     }
@@ -405,6 +433,11 @@ pub fn module(unit: &Unit) -> Result<String, EmitError> {
     if let (Some(s), Some(lowered)) = (&unit.step, &unit.step_ast) {
         for &ty in &unit.precisions {
             fns.push(step_functions(unit, s, lowered, ty));
+        }
+    }
+    if let (Some(s), Some(lowered)) = (&unit.law, &unit.law_ast) {
+        for &ty in &unit.precisions {
+            fns.push(law_function(unit, s, lowered, ty));
         }
     }
     let file = quote! {

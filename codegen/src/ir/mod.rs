@@ -31,7 +31,7 @@ use std::fmt;
 
 pub use build::{build, BuildError};
 pub use formulas::{Condition, GainFormulas, Plan, PlanName, SymmetricFunctions};
-pub use step::{step, StepArgument, StepModel, StepProgram};
+pub use step::{control_law, step, LawProgram, StepArgument, StepModel, StepProgram};
 
 /// Index of a node in [`Program::nodes`].
 pub type NodeId = usize;

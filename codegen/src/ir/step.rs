@@ -188,3 +188,48 @@ pub fn step(model: &StepModel) -> Result<StepProgram, BuildError> {
         input_names: input_names.clone(),
     })
 }
+
+/// The control law `u = K x̂` of a state feedback as a program: arguments
+/// the gain entries `K[l][j]` (p×n, row-major), then the state estimate
+/// `x̂[j]`; outputs `u[l] = Σ_j K[l][j] x̂[j]`, summed in `j` order. It
+/// takes no parameter and has no validity condition: every pole set's K
+/// (a controller spec's, or an observer spec's `[[control_poles]]`) has
+/// this shape.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LawProgram {
+    pub program: Program,
+    /// States (columns of K).
+    pub n: usize,
+    /// Inputs (rows of K).
+    pub p: usize,
+}
+
+/// The program of `u = K x̂` for n states and p inputs.
+pub fn control_law(n: usize, p: usize) -> Result<LawProgram, BuildError> {
+    let mut names = Vec::with_capacity(p * n + n);
+    for l in 0..p {
+        for j in 0..n {
+            names.push(format!("K[{l}][{j}]"));
+        }
+    }
+    names.extend((0..n).map(|j| format!("x[{j}]")));
+    let cache = Rc::new(RefCell::new(Cache::default()));
+    let mut b = Builder::new(names.len(), Vec::new(), Strategy::first(), cache);
+    let arg =
+        |b: &Builder, i: usize| -> Signed { b.vars.get(i).copied().unwrap_or(Signed::pos(i)) };
+    let mut outputs = Vec::with_capacity(p);
+    for l in 0..p {
+        let mut acc: Option<Signed> = None;
+        for j in 0..n {
+            let t = b.mul(arg(&b, l * n + j), arg(&b, p * n + j));
+            acc = Some(match acc {
+                None => t,
+                Some(s) => b.add(s, t),
+            });
+        }
+        let value = acc.unwrap_or_else(|| b.konst(&Rational::from(0)));
+        outputs.push(b.materialize(value));
+    }
+    let program = schedule(b.into_nodes(), Vec::new(), outputs, Vec::new(), &names, p, 1);
+    Ok(LawProgram { program, n, p })
+}

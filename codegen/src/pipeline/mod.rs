@@ -408,6 +408,18 @@ pub fn lower_with_control(
         .map(|s| ast::step(&spec.emit, s))
         .transpose()
         .map_err(|e| failed(e.into()))?;
+    // The control law, for every unit with a state feedback.
+    let law = functions
+        .iter()
+        .find(|f| f.gain == Synthesis::Controller)
+        .map(|f| ir::control_law(f.program.cols, f.program.rows))
+        .transpose()
+        .map_err(|e| failed(e.into()))?;
+    let law_ast = law
+        .as_ref()
+        .map(|s| ast::law(&spec.emit, s))
+        .transpose()
+        .map_err(|e| failed(e.into()))?;
     let mut unit = Unit {
         name: spec.name.clone(),
         spec_file: emit::display_path(&spec.path),
@@ -416,6 +428,8 @@ pub fn lower_with_control(
         functions,
         step,
         step_ast,
+        law,
+        law_ast,
         options: spec.emit.clone(),
         precisions: [(sel.f64, emit::Float::F64), (sel.f32, emit::Float::F32)]
             .into_iter()
