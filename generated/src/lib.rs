@@ -10,6 +10,8 @@
 // Generated modules keep prettyplease's layout, byte for byte, so that
 // `polesynth generate --check` and `cargo fmt --check` agree.
 #[rustfmt::skip]
+pub mod altitude_loop;
+#[rustfmt::skip]
 pub mod pitch;
 #[rustfmt::skip]
 pub mod roll_yaw;
