@@ -553,8 +553,19 @@ fn without_values(names: &[String], values: &Values, what: &str) -> Option<Strin
 ///
 /// A real pole is checked as |p| ≥ 1, a pair as re² + im² ≥ 1, and a
 /// `coefficients` set by the Schur–Cohn recursion over Q ([`schur_stable`]).
-pub fn instability(set: &PoleSet, values: &Values, set_index: usize) -> Option<String> {
+/// The message says what fails to decay: an observer's estimation error,
+/// a controller's closed-loop state.
+pub fn instability(
+    set: &PoleSet,
+    values: &Values,
+    set_index: usize,
+    synthesis: crate::spec::Synthesis,
+) -> Option<String> {
     let one = Rational::from(1);
+    let decays = match synthesis {
+        crate::spec::Synthesis::Observer => "the estimation error",
+        crate::spec::Synthesis::Controller => "the closed-loop state",
+    };
     match numeric_poles(set, values, set_index).ok()? {
         NumericPoles::Poles(poles) => {
             let bad: Vec<String> = poles
@@ -570,7 +581,7 @@ pub fn instability(set: &PoleSet, values: &Values, set_index: usize) -> Option<S
             (!bad.is_empty()).then(|| {
                 format!(
                     "pole set `{}` is not stable: {} on or outside the unit circle (|p| ≥ 1), so \
-                     the estimation error does not decay",
+                     {decays} does not decay",
                     set.name,
                     bad.join(", ")
                 )
@@ -579,7 +590,7 @@ pub fn instability(set: &PoleSet, values: &Values, set_index: usize) -> Option<S
         NumericPoles::Polynomial(c) => (!schur_stable(&c)).then(|| {
             format!(
                 "pole set `{}` is not stable: its characteristic polynomial has a root with |p| ≥ 1 \
-                 (Schur–Cohn test, exact), so the estimation error does not decay",
+                 (Schur–Cohn test, exact), so {decays} does not decay",
                 set.name
             )
         }),
@@ -618,7 +629,7 @@ pub fn instability_at_spec_values(spec: &Spec, set_index: usize) -> Option<Strin
         .cloned()
         .zip(spec.numeric_values(&[]).ok()?)
         .collect();
-    instability(&spec.pole_sets[set_index], &values, set_index)
+    instability(&spec.pole_sets[set_index], &values, set_index, spec.synthesis)
 }
 
 #[cfg(test)]

@@ -67,6 +67,7 @@ fn ui() {
         "inline_errors",
         "unstable",
         "envelope_vanishes",
+        "control_unstable",
     ] {
         t.compile_fail(format!("tests/ui/{case}.rs"));
     }

@@ -336,8 +336,15 @@ fn a_deadbeat_loop_reaches_exactly_zero_in_exact_arithmetic() {
     let run = |json: bool| {
         let mut c = Command::cargo_bin("polesynth").unwrap();
         c.args([
-            "simulate", "--arith", "exact", "--poles", "deadbeat", "--control", "deadbeat",
-            "--steps", "8",
+            "simulate",
+            "--arith",
+            "exact",
+            "--poles",
+            "deadbeat",
+            "--control",
+            "deadbeat",
+            "--steps",
+            "8",
         ]);
         if json {
             c.arg("--json");
@@ -368,10 +375,16 @@ fn a_deadbeat_loop_reaches_exactly_zero_in_exact_arithmetic() {
     // K = [−1/h², −3/(2h)] at h = 1/50.
     assert_eq!(control["gain"][0][0], "-2500");
     assert_eq!(control["gain"][0][1], "-75");
-    assert_eq!(control["closed_loop_charpoly"], serde_json::json!(["0", "0", "0", "0"]));
+    assert_eq!(
+        control["closed_loop_charpoly"],
+        serde_json::json!(["0", "0", "0", "0"])
+    );
     let text = run(false);
     assert!(text.contains("= z^4 = (z^2) x (z^2)"), "{text}");
-    assert!(text.contains("the true state x is exactly 0 from step 4"), "{text}");
+    assert!(
+        text.contains("the true state x is exactly 0 from step 4"),
+        "{text}"
+    );
 }
 
 /// `derive --json` keeps the observer gains under `gains` and puts the
@@ -388,7 +401,10 @@ fn derive_json_has_the_control_gains_beside_the_observer_gains() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["convention"], "eig(A + L C)");
     assert_eq!(v["control_convention"], "eig(A + B K)");
-    assert_eq!(v["gains"]["deadbeat"]["matrix"], serde_json::json!([["-2"], ["-1/h"]]));
+    assert_eq!(
+        v["gains"]["deadbeat"]["matrix"],
+        serde_json::json!([["-2"], ["-1/h"]])
+    );
     assert_eq!(
         v["control_gains"]["control_deadbeat"]["matrix"],
         serde_json::json!([["-1/h^2", "-3/2/h"]])
@@ -444,7 +460,11 @@ fn control_pole_refusals_are_bad_input_at_the_key() {
     }
     // `--control` on a spec without control poles, and an unknown set.
     for (spec, set, want) in [
-        (root_spec("pitch.toml"), "deadbeat", "no spec of the run has [[control_poles]]"),
+        (
+            root_spec("pitch.toml"),
+            "deadbeat",
+            "no spec of the run has [[control_poles]]",
+        ),
         (altitude_loop(), "fast", "no such control pole set"),
     ] {
         let out = Command::cargo_bin("polesynth")
@@ -459,7 +479,9 @@ fn control_pole_refusals_are_bad_input_at_the_key() {
 }
 
 fn root_spec(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../specs")
+        .join(name)
 }
 
 /// The generated C of the loop (`polesynth generate`) against the `gains!`
@@ -478,7 +500,11 @@ fn control_law_and_gains_c_match_rust_bit_for_bit_and_exact_values() {
         .arg(altitude_loop())
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let harness = r#"
 #include <stdio.h>
 #include <string.h>
@@ -506,7 +532,15 @@ int main(void) {
     std::fs::write(&src, harness).unwrap();
     let exe = dir.join("harness");
     let cc = std::process::Command::new("gcc")
-        .args(["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Wpedantic", "-Werror"])
+        .args([
+            "-std=c99",
+            "-O2",
+            "-ffp-contract=off",
+            "-Wall",
+            "-Wextra",
+            "-Wpedantic",
+            "-Werror",
+        ])
         .arg("-I")
         .arg(dir.join("c"))
         .arg(&src)
@@ -515,13 +549,25 @@ int main(void) {
         .arg(&exe)
         .output()
         .unwrap();
-    assert!(cc.status.success(), "{}", String::from_utf8_lossy(&cc.stderr));
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(30);
-    let mut points = vec![[0.02, -0.5, -2500.0, -75.0], [0.0, 0.0, 0.0, 0.0], [f64::NAN, 1.0, 1.0, 1.0]];
+    let mut points = vec![
+        [0.02, -0.5, -2500.0, -75.0],
+        [0.0, 0.0, 0.0, 0.0],
+        [f64::NAN, 1.0, 1.0, 1.0],
+    ];
     for _ in 0..300 {
         let s = |rng: &mut rand_chacha::ChaCha8Rng| {
             let m = 10f64.powf(rng.gen_range(-4.0..4.0));
-            if rng.gen_bool(0.5) { m } else { -m }
+            if rng.gen_bool(0.5) {
+                m
+            } else {
+                -m
+            }
         };
         points.push([s(&mut rng), s(&mut rng), s(&mut rng), s(&mut rng)]);
     }
@@ -539,10 +585,19 @@ int main(void) {
             .stdout(std::process::Stdio::piped())
             .spawn()
             .unwrap();
-        child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+        child
+            .stdin
+            .take()
+            .unwrap()
+            .write_all(input.as_bytes())
+            .unwrap();
         child.wait_with_output().unwrap()
     };
-    let lines: Vec<String> = String::from_utf8(run.stdout).unwrap().lines().map(String::from).collect();
+    let lines: Vec<String> = String::from_utf8(run.stdout)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
     assert_eq!(lines.len(), points.len());
     let eps = |bits: u32| Rational::from((1, rug::Integer::from(1) << bits));
     let exact = |x: f64| Rational::from_f64(x).unwrap();
@@ -580,7 +635,10 @@ int main(void) {
                     .collect();
                 let want: Rational = terms.iter().sum();
                 let tau: Rational = terms.iter().map(|t| t.clone().abs()).sum();
-                assert!((exact(f64::from(u[0])) - &want).abs() <= eps(10) * tau, "{p:?}");
+                assert!(
+                    (exact(f64::from(u[0])) - &want).abs() <= eps(10) * tau,
+                    "{p:?}"
+                );
             }
             Err(e) => assert_eq!(rf, e.code(), "{p:?}"),
         }

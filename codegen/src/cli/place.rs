@@ -176,7 +176,7 @@ pub fn place_all(
         };
         let outcome = match outcome {
             Outcome::Placed(p) => Outcome::Placed(Box::new(Placement {
-                unstable: place::instability(set, values, i),
+                unstable: place::instability(set, values, i, spec.synthesis),
                 conditioning: match (&poles_for_kappa, sys.m()) {
                     (Some(blocks), m) if m > 1 => {
                         Some(place::robust::conditioning(&sys, &p.gain, blocks))

@@ -7,8 +7,8 @@
 //! observe one rigid body. See [`crate::simulate`].
 
 use super::{parse_assignments, CliError};
-use crate::simulate::conditioning::{self, Conditioning, MeasurementNoise};
 use crate::simulate::closed_loop::Separation;
+use crate::simulate::conditioning::{self, Conditioning, MeasurementNoise};
 use crate::simulate::{
     self, plot, Arith, BodyParams, Channel, Disturbances, GainSource, Options, PlantKind, SimError,
     Trace,
@@ -587,10 +587,7 @@ pub fn run(args: &SimulateArgs, out: &mut String) -> Result<(), CliError> {
 /// The exact closed-loop spectrum of each closed-loop channel
 /// ([`simulate::closed_loop::separation`]); a failed job when it is not
 /// the union of the two pole sets.
-fn separations(
-    specs: &[Spec],
-    channels: &[Channel],
-) -> Result<Vec<Option<Separation>>, CliError> {
+fn separations(specs: &[Spec], channels: &[Channel]) -> Result<Vec<Option<Separation>>, CliError> {
     specs
         .iter()
         .zip(channels)

@@ -31,7 +31,10 @@ fn argument_key(spec: &Spec, name: &str) -> String {
     if let Some(j) = spec.parameters.iter().position(|p| p == name) {
         return format!("parameters[{j}]");
     }
-    let tables = [("poles", &spec.pole_sets), ("control_poles", &spec.control_poles)];
+    let tables = [
+        ("poles", &spec.pole_sets),
+        ("control_poles", &spec.control_poles),
+    ];
     for (table, sets) in tables {
         for (i, set) in sets.iter().enumerate() {
             let (list, field) = match &set.poles {

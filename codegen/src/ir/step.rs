@@ -230,6 +230,14 @@ pub fn control_law(n: usize, p: usize) -> Result<LawProgram, BuildError> {
         let value = acc.unwrap_or_else(|| b.konst(&Rational::from(0)));
         outputs.push(b.materialize(value));
     }
-    let program = schedule(b.into_nodes(), Vec::new(), outputs, Vec::new(), &names, p, 1);
+    let program = schedule(
+        b.into_nodes(),
+        Vec::new(),
+        outputs,
+        Vec::new(),
+        &names,
+        p,
+        1,
+    );
     Ok(LawProgram { program, n, p })
 }

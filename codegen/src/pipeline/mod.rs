@@ -394,7 +394,10 @@ pub fn lower_with_control(
         .map_err(failed)?;
     if let Some((view, control)) = control {
         let view_sel = &view.emit.selection;
-        for g in control.iter().filter(|g| view_sel.has_pole_set(&g.pole_set)) {
+        for g in control
+            .iter()
+            .filter(|g| view_sel.has_pole_set(&g.pole_set))
+        {
             functions.push(function(view, g).map_err(failed)?);
         }
     }

@@ -69,7 +69,8 @@ impl Feedback {
                 ),
             ));
         };
-        let sys = ExactSystem::for_f64(&view, values).map_err(|e| input(Some(&e.key), e.message))?;
+        let sys =
+            ExactSystem::for_f64(&view, values).map_err(|e| input(Some(&e.key), e.message))?;
         let at_spec = |e: SimError| SimError {
             key: e.key.as_deref().map(crate::spec::control_key),
             ..e
@@ -148,10 +149,9 @@ pub fn monic_product(p: &[Rational], q: &[Rational]) -> Vec<Rational> {
 /// The loop matrix M = [[A, B K], [−L C, A + B K + L C]] of a closed-loop
 /// channel, exact.
 pub fn loop_matrix(ch: &Channel, fb: &Feedback) -> Result<QMatrix, SimError> {
-    let b = ch
-        .b
-        .as_ref()
-        .ok_or_else(|| job("internal: a closed loop without B".into()))?;
+    let b =
+        ch.b.as_ref()
+            .ok_or_else(|| job("internal: a closed loop without B".into()))?;
     let n = ch.a.len();
     let bk = q::mul(b, &fb.exact_gain);
     let lc = q::mul(&ch.exact_gain, &ch.c);

@@ -166,7 +166,12 @@ pub struct PeakInputs {
 }
 
 /// [`PeakInputs`] of the loop of `sys` (A, and B as `io`) with gain `gain`.
-pub fn peak_inputs(sys: &ExactSystem, gain: &QMatrix, start: &[Rational], steps: usize) -> PeakInputs {
+pub fn peak_inputs(
+    sys: &ExactSystem,
+    gain: &QMatrix,
+    start: &[Rational],
+    steps: usize,
+) -> PeakInputs {
     let p = gain.len();
     let mut peaks = vec![(Rational::new(), 0usize); p];
     let mut x = start.to_vec();

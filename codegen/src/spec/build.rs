@@ -574,25 +574,32 @@ impl Builder<'_> {
         self.check_selection(&emit.selection, synthesis, &envelope)?;
         if !envelope.is_empty() {
             // The fast paths over the envelope have the longest names.
-            let tables = [(PoleTable::Poles, &pole_sets), (PoleTable::Control, &control_poles)];
+            let tables = [
+                (PoleTable::Poles, &pole_sets),
+                (PoleTable::Control, &control_poles),
+            ];
             for (table, sets) in tables {
                 for (i, set) in sets.iter().enumerate() {
-                let func = format!("{name}_{}{}_envelope_f32", table.function_prefix(), set.name);
-                if func.len() > ident::MAX_IDENT_LEN {
-                    let key = format!("{}[{i}].name", table.key());
-                    let line = self.key_lines.get(&key).copied();
-                    return Err(self.err(
-                        K::InvalidIdentifier,
-                        &key,
-                        line,
-                        format!(
+                    let func = format!(
+                        "{name}_{}{}_envelope_f32",
+                        table.function_prefix(),
+                        set.name
+                    );
+                    if func.len() > ident::MAX_IDENT_LEN {
+                        let key = format!("{}[{i}].name", table.key());
+                        let line = self.key_lines.get(&key).copied();
+                        return Err(self.err(
+                            K::InvalidIdentifier,
+                            &key,
+                            line,
+                            format!(
                             "the generated function `{func}` (the fast path over the envelope) \
                              would be {} characters long (at most {})",
                             func.len(),
                             ident::MAX_IDENT_LEN
                         ),
-                    ));
-                }
+                        ));
+                    }
                 }
             }
         }
