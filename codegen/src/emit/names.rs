@@ -34,23 +34,41 @@ fn argument_key(spec: &Spec, name: &str) -> String {
     if let Some(j) = spec.parameters.iter().position(|p| p == name) {
         return format!("parameters[{j}]");
     }
-    for (i, set) in spec.pole_sets.iter().enumerate() {
-        let (list, field) = match &set.poles {
-            PoleSpec::Symbols(s) => (s, "symbols"),
-            PoleSpec::Coefficients { arguments, .. } => (arguments, "arguments"),
-            PoleSpec::Values(_) => continue,
-        };
-        if let Some(j) = list.iter().position(|s| s == name) {
-            return format!("poles[{i}].{field}[{j}]");
+    let tables = [
+        ("poles", &spec.pole_sets),
+        ("control_poles", &spec.control_poles),
+    ];
+    for (table, sets) in tables {
+        for (i, set) in sets.iter().enumerate() {
+            let (list, field) = match &set.poles {
+                PoleSpec::Symbols(s) => (s, "symbols"),
+                PoleSpec::Coefficients { arguments, .. } => (arguments, "arguments"),
+                PoleSpec::Values(_) => continue,
+            };
+            if let Some(j) = list.iter().position(|s| s == name) {
+                return format!("{table}[{i}].{field}[{j}]");
+            }
         }
     }
     "parameters".to_string()
 }
 
-fn set_key(spec: &Spec, set: &str) -> String {
+/// The key of the pole set a function is named after: `poles[i].name`, or
+/// `control_poles[i].name` for a state feedback (`control_<set>`).
+fn set_key(spec: &Spec, f: &super::Function) -> String {
+    if f.gain != spec.synthesis {
+        let set = f.pole_set.strip_prefix(crate::spec::CONTROL_PREFIX);
+        return spec
+            .control_poles
+            .iter()
+            .position(|s| Some(s.name.as_str()) == set)
+            .map_or("control_poles".to_string(), |i| {
+                format!("control_poles[{i}].name")
+            });
+    }
     spec.pole_sets
         .iter()
-        .position(|s| s.name == set)
+        .position(|s| s.name == f.pole_set)
         .map_or("poles".to_string(), |i| format!("poles[{i}].name"))
 }
 
@@ -105,7 +123,7 @@ pub fn check(spec: &Spec, unit: &Unit) -> Result<(), EmitError> {
         })
         .collect();
     for f in &unit.functions {
-        let key = set_key(spec, &f.pole_set);
+        let key = set_key(spec, f);
         let set_up = f.pole_set.to_ascii_uppercase();
         for m in ["ROWS", "COLS"] {
             macros.push(name(
@@ -121,7 +139,7 @@ pub fn check(spec: &Spec, unit: &Unit) -> Result<(), EmitError> {
         if f.envelope.is_some() {
             variants.push("_envelope".to_string());
         }
-        if unit.step.is_some() {
+        if unit.step.is_some() && f.gain == crate::spec::Synthesis::Observer {
             variants.push("_step".to_string());
         }
         for v in &variants {
@@ -170,6 +188,29 @@ pub fn check(spec: &Spec, unit: &Unit) -> Result<(), EmitError> {
                 super::c::value_macro(unit, param, ty),
                 format!("the values header's macro of `{param}`"),
                 format!("values.{param}"),
+            ));
+        }
+    }
+    if unit.law.is_some() {
+        // The law is named after the spec; a pole set named `control_law`
+        // of a controller spec clashes with it, reported at that set.
+        for m in ["CONTROL_STATES", "CONTROL_INPUTS"] {
+            macros.push(name(
+                format!("{up}_{m}"),
+                "the control law's size".into(),
+                prefix_key.into(),
+            ));
+        }
+        for sfx in &suffixes {
+            c_file.push(name(
+                format!("{p}_control_law{sfx}"),
+                "the control law".into(),
+                prefix_key.into(),
+            ));
+            rust_file.push(name(
+                format!("control_law{sfx}"),
+                "the control law".into(),
+                "name".into(),
             ));
         }
     }
@@ -323,6 +364,17 @@ fn function_scopes<'a>(unit: &'a Unit, p: &str) -> Vec<Scope<'a>> {
                 arrays.clone(),
                 helpers(ty),
                 vec![format!("{p}_step{sfx}"), format!("step{sfx}")],
+            ));
+        }
+    }
+    if let Some(l) = &unit.law_ast {
+        for &ty in &unit.precisions {
+            out.push((
+                "the generated control law".to_string(),
+                l.get(ty),
+                vec!["x", "gain", "u"],
+                helpers(ty),
+                Vec::new(),
             ));
         }
     }

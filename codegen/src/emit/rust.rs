@@ -53,10 +53,7 @@ fn value(names: &[TokenStream], temps: &[Ident], v: &Value, ty: Float) -> TokenS
 /// The Rust expression of each input of `ast`.
 fn input_names(ast: &FunctionAst) -> Vec<TokenStream> {
     let usize_lit = proc_macro2::Literal::usize_unsuffixed;
-    let m = match ast.kind {
-        Kind::Step { m, .. } => m,
-        Kind::Gain { .. } => 0,
-    };
+    let m = ast.kind.gain_stride();
     ast.inputs
         .iter()
         .map(|i| match i.role {
@@ -208,7 +205,7 @@ fn body(unit: &Unit, ast: &FunctionAst, factors: &[String]) -> TokenStream {
                     let rows = outputs.chunks(cols.max(1)).map(|row| quote!([#(#row),*]));
                     quote!(Ok([#(#rows),*]))
                 }
-                Kind::Step { .. } => quote!(Ok([#(#outputs),*])),
+                Kind::Step { .. } | Kind::Law { .. } => quote!(Ok([#(#outputs),*])),
             },
         });
     }
@@ -304,6 +301,37 @@ fn gain_function(
     }
 }
 
+/// `control_law` (and `control_law_f32`): u = K x̂.
+fn law_function(
+    unit: &Unit,
+    s: &crate::ir::LawProgram,
+    lowered: &Lowered,
+    ty: Float,
+) -> TokenStream {
+    let ast = lowered.get(ty);
+    let t = ty_tokens(ty);
+    let name = match ty {
+        Float::F64 => format_ident!("control_law"),
+        Float::F32 => format_ident!("control_law_f32"),
+    };
+    let body = body(unit, ast, &[]);
+    let n = proc_macro2::Literal::usize_unsuffixed(s.n);
+    let p = proc_macro2::Literal::usize_unsuffixed(s.p);
+    let pn = proc_macro2::Literal::usize_unsuffixed(s.p * s.n);
+    let mut lines = super::law_doc(unit, s);
+    if ty == Float::F32 && unit.precisions.contains(&Float::F64) {
+        lines.insert(0, "The f32 variant of [`control_law`].".to_string());
+        lines.insert(1, String::new());
+    }
+    let doc = docs(&lines);
+    quote! {
+        #doc
+        pub fn #name(x: &[#t; #n], gain: &[#t; #pn]) -> Result<[#t; #p], GainError> {
+            #body
+        }
+    }
+}
+
 fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered, ty: Float) -> TokenStream {
     let ast = lowered.get(ty);
     let t = ty_tokens(ty);
@@ -332,7 +360,7 @@ fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered, ty: Float) ->
     }
     let doc = docs(&lines);
     let mut wrappers = Vec::new();
-    for f in &unit.functions {
+    for f in unit.observer_functions() {
         let w = format_ident!("{}_step{suffix}", f.pole_set);
         // The gain it takes comes from the general function or, without
         // one ([emit] general = false), from the fast path.
@@ -405,6 +433,11 @@ pub fn module(unit: &Unit) -> Result<String, EmitError> {
     if let (Some(s), Some(lowered)) = (&unit.step, &unit.step_ast) {
         for &ty in &unit.precisions {
             fns.push(step_functions(unit, s, lowered, ty));
+        }
+    }
+    if let (Some(s), Some(lowered)) = (&unit.law, &unit.law_ast) {
+        for &ty in &unit.precisions {
+            fns.push(law_function(unit, s, lowered, ty));
         }
     }
     let file = quote! {

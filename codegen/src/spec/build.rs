@@ -18,6 +18,7 @@ const TOP_KEYS: &[&str] = &[
     "values",
     "system",
     "poles",
+    "control_poles",
     "description",
     "meta",
     "emit",
@@ -41,6 +42,7 @@ const EMIT_KEYS: &[&str] = &[
     "languages",
     "crate",
     "pole_sets",
+    "control_pole_sets",
     "precisions",
     "general",
     "envelope",
@@ -544,17 +546,24 @@ impl Builder<'_> {
         };
         let pole_sets = self.pole_sets(
             poles_node,
+            PoleTable::Poles,
             &name,
             &parameters,
             n,
             (&system.a, io, synthesis),
         )?;
+        let control_poles = match top.take("control_poles") {
+            Some(node) => self.control_poles(node, &name, &parameters, &system.a, &model)?,
+            None => Vec::new(),
+        };
+        // Names and the envelope may mention the symbols of either kind.
+        let every_set: Vec<PoleSet> = pole_sets.iter().chain(&control_poles).cloned().collect();
         let names = match top.take("names") {
-            Some(t) => self.named_quantities(t, &parameters, &pole_sets)?,
+            Some(t) => self.named_quantities(t, &parameters, &every_set)?,
             None => Vec::new(),
         };
         let emit = match top.take("emit") {
-            Some(e) => self.emit(e, &pole_sets, !values.is_empty(), synthesis)?,
+            Some(e) => self.emit(e, &pole_sets, &control_poles, !values.is_empty(), synthesis)?,
             None => EmitOptions::default(),
         };
         let m = match &model {
@@ -582,28 +591,38 @@ impl Builder<'_> {
             parameters.extend(d.exponentials.iter().map(|e| e.name.clone()));
         }
         let envelope = match top.take("envelope") {
-            Some(e) => self.envelope(e, &parameters, &pole_sets)?,
+            Some(e) => self.envelope(e, &parameters, &every_set)?,
             None => Envelope::default(),
         };
         self.check_selection(&emit.selection, synthesis, &envelope)?;
         if !envelope.is_empty() {
             // The fast paths over the envelope have the longest names.
-            for (i, set) in pole_sets.iter().enumerate() {
-                let func = format!("{name}_{}_envelope_f32", set.name);
-                if func.len() > ident::MAX_IDENT_LEN {
-                    let key = format!("poles[{i}].name");
-                    let line = self.key_lines.get(&key).copied();
-                    return Err(self.err(
-                        K::InvalidIdentifier,
-                        &key,
-                        line,
-                        format!(
+            let tables = [
+                (PoleTable::Poles, &pole_sets),
+                (PoleTable::Control, &control_poles),
+            ];
+            for (table, sets) in tables {
+                for (i, set) in sets.iter().enumerate() {
+                    let func = format!(
+                        "{name}_{}{}_envelope_f32",
+                        table.function_prefix(),
+                        set.name
+                    );
+                    if func.len() > ident::MAX_IDENT_LEN {
+                        let key = format!("{}[{i}].name", table.key());
+                        let line = self.key_lines.get(&key).copied();
+                        return Err(self.err(
+                            K::InvalidIdentifier,
+                            &key,
+                            line,
+                            format!(
                             "the generated function `{func}` (the fast path over the envelope) \
                              would be {} characters long (at most {})",
                             func.len(),
                             ident::MAX_IDENT_LEN
                         ),
-                    ));
+                        ));
+                    }
                 }
             }
         }
@@ -621,6 +640,7 @@ impl Builder<'_> {
             initial,
             discretization: system.discretization,
             pole_sets,
+            control_poles,
             names,
             emit,
             noise,
@@ -690,48 +710,27 @@ impl Builder<'_> {
 
     /// The `[emit]` selection keys (`pole_sets`, `precisions`, `general`,
     /// `envelope`, `step`) of the table `f`.
-    fn selection(&mut self, f: &mut Fields, pole_sets: &[PoleSet]) -> Res<Selection> {
+    fn selection(
+        &mut self,
+        f: &mut Fields,
+        pole_sets: &[PoleSet],
+        control_poles: &[PoleSet],
+    ) -> Res<Selection> {
         let mut sel = Selection::default();
         if let Some(n) = f.take("pole_sets") {
-            let items = self.array(n.clone(), "emit.pole_sets", "an array of pole set names")?;
-            if items.is_empty() {
+            sel.pole_sets = Some(self.set_list(n, "emit.pole_sets", pole_sets)?);
+        }
+        if let Some(n) = f.take("control_pole_sets") {
+            if control_poles.is_empty() {
                 return Err(self.at(
                     K::BadEmitOption,
-                    "emit.pole_sets",
+                    "emit.control_pole_sets",
                     &n,
-                    "the selection is empty: name at least one pole set".to_string(),
+                    "the spec has no [[control_poles]] to select".to_string(),
                 ));
             }
-            let declared: Vec<&str> = pole_sets.iter().map(|p| p.name.as_str()).collect();
-            let mut chosen: Vec<String> = Vec::new();
-            for (i, item) in items.iter().enumerate() {
-                let key = format!("emit.pole_sets[{i}]");
-                let name = self.string(item, &key)?;
-                if !declared.contains(&name.as_str()) {
-                    return Err(self.at(
-                        K::BadEmitOption,
-                        &key,
-                        item,
-                        format!(
-                            "`{}` is not a pole set of this spec (declared: {})",
-                            name.escape_default(),
-                            declared.join(", ")
-                        ),
-                    ));
-                }
-                if chosen.contains(&name) {
-                    return Err(self.at(
-                        K::BadEmitOption,
-                        &key,
-                        item,
-                        format!("pole set `{name}` is selected twice"),
-                    ));
-                }
-                chosen.push(name);
-            }
-            // Spec order, whatever the order of the list.
-            chosen.sort_by_key(|c| declared.iter().position(|d| d == c));
-            sel.pole_sets = Some(chosen);
+            sel.control_pole_sets =
+                Some(self.set_list(n, "emit.control_pole_sets", control_poles)?);
         }
         if let Some(n) = f.take("precisions") {
             let items = self.array(n.clone(), "emit.precisions", "an array of \"f64\", \"f32\"")?;
@@ -786,6 +785,55 @@ impl Builder<'_> {
         Ok(sel)
     }
 
+    /// A list of names of `sets` at `key` (`emit.pole_sets`,
+    /// `emit.control_pole_sets`), each once, returned in spec order.
+    fn set_list(&mut self, n: Node, key: &str, sets: &[PoleSet]) -> Res<Vec<String>> {
+        let items = self.array(n.clone(), key, "an array of pole set names")?;
+        if items.is_empty() {
+            return Err(self.at(
+                K::BadEmitOption,
+                key,
+                &n,
+                "the selection is empty: name at least one pole set".to_string(),
+            ));
+        }
+        let declared: Vec<&str> = sets.iter().map(|p| p.name.as_str()).collect();
+        let what = if key == "emit.pole_sets" {
+            "a pole set"
+        } else {
+            "a control pole set"
+        };
+        let mut chosen: Vec<String> = Vec::new();
+        for (i, item) in items.iter().enumerate() {
+            let key = format!("{key}[{i}]");
+            let name = self.string(item, &key)?;
+            if !declared.contains(&name.as_str()) {
+                return Err(self.at(
+                    K::BadEmitOption,
+                    &key,
+                    item,
+                    format!(
+                        "`{}` is not {what} of this spec (declared: {})",
+                        name.escape_default(),
+                        declared.join(", ")
+                    ),
+                ));
+            }
+            if chosen.contains(&name) {
+                return Err(self.at(
+                    K::BadEmitOption,
+                    &key,
+                    item,
+                    format!("pole set `{name}` is selected twice"),
+                ));
+            }
+            chosen.push(name);
+        }
+        // Spec order, whatever the order of the list.
+        chosen.sort_by_key(|c| declared.iter().position(|d| d == c));
+        Ok(chosen)
+    }
+
     fn boolean(&self, n: &Node, key: &str) -> Res<bool> {
         match n.value {
             Value::Bool(b) => Ok(b),
@@ -798,12 +846,13 @@ impl Builder<'_> {
         &mut self,
         node: Node,
         pole_sets: &[PoleSet],
+        control_poles: &[PoleSet],
         has_values: bool,
         synthesis: Synthesis,
     ) -> Res<EmitOptions> {
         let mut f = self.table(node, "emit", Some(EMIT_KEYS))?;
         let mut o = EmitOptions {
-            selection: self.selection(&mut f, pole_sets)?,
+            selection: self.selection(&mut f, pole_sets, control_poles)?,
             ..EmitOptions::default()
         };
         if let Some(n) = f.take("estimator") {
@@ -1351,9 +1400,59 @@ impl Builder<'_> {
         Ok(b)
     }
 
+    /// `[[control_poles]]` of an observer spec with known inputs: pole sets
+    /// for the state feedback u = K x̂ through the spec's `B`, read as
+    /// `[[poles]]` are for a controller.
+    fn control_poles(
+        &mut self,
+        node: Node,
+        spec_name: &str,
+        params: &[String],
+        a: &[Vec<Expr>],
+        model: &Model,
+    ) -> Res<Vec<PoleSet>> {
+        let line = self.key_lines.get("control_poles").copied();
+        let b = match model {
+            Model::Observer {
+                inputs: Some(inputs),
+                ..
+            } => &inputs.b,
+            Model::Observer { inputs: None, .. } => {
+                return Err(self.err(
+                    K::MissingKey,
+                    "control_poles",
+                    line,
+                    "[[control_poles]] place eig(A + B K) through the known inputs: the \
+                     spec needs `B` in [system]"
+                        .into(),
+                ))
+            }
+            Model::Controller { .. } => {
+                return Err(self.err(
+                    K::PoleSetForm,
+                    "control_poles",
+                    line,
+                    "a controller spec's [[poles]] are already its control poles; \
+                     [[control_poles]] go with synthesis = \"observer\" and `B`"
+                        .into(),
+                ))
+            }
+        };
+        let n = a.len();
+        self.pole_sets(
+            node,
+            PoleTable::Control,
+            spec_name,
+            params,
+            n,
+            (a, b, Synthesis::Controller),
+        )
+    }
+
     fn pole_sets(
         &mut self,
         node: Node,
+        table: PoleTable,
         spec_name: &str,
         params: &[String],
         n: usize,
@@ -1365,19 +1464,20 @@ impl Builder<'_> {
             Synthesis::Observer => model.1.len(),
             Synthesis::Controller => model.1.first().map_or(0, Vec::len),
         };
-        let poles_line = self.key_lines.get("poles").copied();
-        let items = self.array(node, "poles", "an array of tables ([[poles]])")?;
+        let tkey = table.key();
+        let poles_line = self.key_lines.get(tkey).copied();
+        let items = self.array(node, tkey, &format!("an array of tables ([[{tkey}]])"))?;
         if items.is_empty() {
             return Err(self.err(
                 K::MissingKey,
-                "poles",
+                tkey,
                 poles_line,
-                "no pole sets: give at least one [[poles]] table".into(),
+                format!("no pole sets: give at least one [[{tkey}]] table"),
             ));
         }
         let mut sets: Vec<PoleSet> = Vec::with_capacity(items.len());
         for (i, item) in items.into_iter().enumerate() {
-            let path = format!("poles[{i}]");
+            let path = format!("{tkey}[{i}]");
             let mut f = self.table(item, &path, Some(POLE_KEYS))?;
             let line = f.line.or(poles_line).unwrap_or(1);
             if let Some(d) = f.take("description") {
@@ -1387,7 +1487,7 @@ impl Builder<'_> {
             let name_node = self.required(&mut f, "name", "the pole set's name")?;
             let name =
                 self.identifier(&name_node, &name_key, IdentRole::PoleSet, "pole set name")?;
-            let func = format!("{spec_name}_{name}_f32");
+            let func = format!("{spec_name}_{}{name}_f32", table.function_prefix());
             if func.len() > ident::MAX_IDENT_LEN {
                 return Err(self.at(
                     K::InvalidIdentifier,
@@ -1701,6 +1801,31 @@ fn written_poles(node: &Node) -> String {
         }
     }
     item(node)
+}
+
+/// The two tables of pole sets: the spec's gains (`[[poles]]`) and an
+/// observer's state feedback (`[[control_poles]]`).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum PoleTable {
+    Poles,
+    Control,
+}
+
+impl PoleTable {
+    fn key(self) -> &'static str {
+        match self {
+            PoleTable::Poles => "poles",
+            PoleTable::Control => "control_poles",
+        }
+    }
+
+    /// What the generated functions' names put before the set's name.
+    fn function_prefix(self) -> &'static str {
+        match self {
+            PoleTable::Poles => "",
+            PoleTable::Control => CONTROL_PREFIX,
+        }
+    }
 }
 
 fn article(syn: Synthesis) -> &'static str {
