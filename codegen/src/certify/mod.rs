@@ -82,5 +82,34 @@ pub fn certify(program: &Program, envelope: &Envelope) -> Option<Certificate> {
     })
 }
 
+/// Absolute round-off bounds of the observer update's fast path in both
+/// precisions, one per state: `|x̂⁺_i − x⁺_i| ≤ b_i` over its box (the
+/// next state may vanish there, so no relative bound exists).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepCertificate {
+    pub f64: Vec<f64>,
+    pub f32: Vec<f64>,
+}
+
+impl StepCertificate {
+    /// The bounds of one precision.
+    pub fn get(&self, fmt: Format) -> &[f64] {
+        match fmt {
+            Format::Binary64 => &self.f64,
+            Format::Binary32 => &self.f32,
+        }
+    }
+}
+
+/// The certificate of the observer update `program` over `bx` (one
+/// interval per argument), `None` where some part of the box cannot be
+/// certified in a format.
+pub fn certify_step(program: &Program, bx: &[Interval]) -> Option<StepCertificate> {
+    Some(StepCertificate {
+        f64: roundoff::absolute_bounds(program, bx, Format::Binary64)?,
+        f32: roundoff::absolute_bounds(program, bx, Format::Binary32)?,
+    })
+}
+
 #[cfg(test)]
 mod tests;

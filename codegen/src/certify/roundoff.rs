@@ -534,6 +534,9 @@ pub struct Bound {
 enum Objective {
     Normwise,
     Entry(usize),
+    /// `|ŵ_i − w_i|` of output `i` itself (absolute), for outputs that may
+    /// vanish on the box, such as a state update.
+    Absolute(usize),
 }
 
 fn objective(p: &Program, nodes: &[Node], obj: Objective) -> f64 {
@@ -567,6 +570,7 @@ fn objective(p: &Program, nodes: &[Node], obj: Objective) -> f64 {
                 f64::INFINITY
             }
         }
+        Objective::Absolute(i) => out(i).abs_err(),
     }
 }
 
@@ -702,6 +706,24 @@ pub fn bound(p: &Program, bx: &[Interval], fmt: Format) -> Option<Bound> {
         entries,
         evaluations,
     })
+}
+
+/// Rigorous absolute bounds of the program's round-off in `fmt` over `bx`:
+/// `|ŵ_i − w_i| ≤ b_i` for every output `i` at every point of the box,
+/// by the same analysis and bisection as [`bound`] (each output its own
+/// objective). For outputs that may vanish on the box, where no relative
+/// bound exists: the observer update's next state. `None` when some part
+/// of the box cannot be certified (a divisor that may vanish, a possible
+/// overflow).
+pub fn absolute_bounds(p: &Program, bx: &[Interval], fmt: Format) -> Option<Vec<f64>> {
+    let ivs: Vec<Iv> = bx.iter().map(Iv::of).collect();
+    let consts = constants(p, fmt);
+    (0..p.outputs.len())
+        .map(|i| {
+            let (b, _, _) = refine(p, &consts, &ivs, fmt, Objective::Absolute(i), MAX_SPLITS);
+            b.is_finite().then_some(b)
+        })
+        .collect()
 }
 
 /// The cover of the box after the first `splits` splits (at most

@@ -593,8 +593,8 @@ pub fn gain(options: &EmitOptions, p: &Program) -> Result<Lowered, AstError> {
     })
 }
 
-/// Lowers the observer update in both precisions.
-pub fn step(options: &EmitOptions, s: &StepProgram) -> Result<Lowered, AstError> {
+/// The observer update's inputs (its arguments by role) and kind.
+fn step_signature(s: &StepProgram) -> (Vec<Input>, Kind) {
     let p = &s.program;
     let inputs: Vec<Input> = (0..p.arguments.len())
         .map(|i| Input {
@@ -608,10 +608,34 @@ pub fn step(options: &EmitOptions, s: &StepProgram) -> Result<Lowered, AstError>
             },
         })
         .collect();
-    let kind = Kind::Step { n: s.n, m: s.m };
+    (inputs, Kind::Step { n: s.n, m: s.m })
+}
+
+/// Lowers the observer update in both precisions.
+pub fn step(options: &EmitOptions, s: &StepProgram) -> Result<Lowered, AstError> {
+    let (inputs, kind) = step_signature(s);
+    let p = &s.program;
     Ok(Lowered {
         f64: lower(options, p, &inputs, kind, Float::F64)?,
         f32: lower(options, p, &inputs, kind, Float::F32)?,
+    })
+}
+
+/// Lowers the observer update's fast path over its box `bx` (one interval
+/// per argument: parameters, gain entries, states, measurements, known
+/// inputs) in both precisions: the body of [`envelope`]'s, the update's
+/// operations in the program's order after the one box test.
+pub fn step_envelope(s: &StepProgram, bx: &[Interval]) -> Result<Lowered, AstError> {
+    let p = &s.program;
+    if bx.len() != p.arguments.len() {
+        return Err(AstError(
+            "internal: the box and the update's arguments disagree".to_string(),
+        ));
+    }
+    let (inputs, kind) = step_signature(s);
+    Ok(Lowered {
+        f64: lower_envelope(p, bx, &inputs, kind, Float::F64)?,
+        f32: lower_envelope(p, bx, &inputs, kind, Float::F32)?,
     })
 }
 

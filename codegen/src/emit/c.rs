@@ -9,7 +9,9 @@
 use super::ast::{
     Check, Code, Expr, FunctionAst, InputRole, Kind, Lowered, Stmt, Term, Value, OUTSIDE_ENVELOPE,
 };
-use super::{envelope_doc, function_doc, provenance, step_doc, Float, Function, Unit};
+use super::{
+    envelope_doc, function_doc, provenance, step_doc, step_envelope_doc, Float, Function, Unit,
+};
 use crate::ir::StepProgram;
 use crate::spec::CStandard;
 
@@ -453,10 +455,18 @@ fn gain_shape(unit: &Unit, f: &Function, ast: &FunctionAst, variant: Variant) ->
     }
 }
 
-fn step_name(unit: &Unit, pole_set: Option<&str>, ty: Float) -> String {
+/// The update's C name: `<prefix>_step`, under a pole set's name
+/// `<prefix>_<set>_step`, its fast path `<prefix>_step_envelope` (`fast`);
+/// `_f32` appended in single precision.
+fn step_name(unit: &Unit, pole_set: Option<&str>, fast: bool, ty: Float) -> String {
     let base = match pole_set {
         None => format!("{}_step", unit.c_prefix()),
         Some(s) => format!("{}_{s}_step", unit.c_prefix()),
+    };
+    let base = if fast {
+        format!("{base}_envelope")
+    } else {
+        base
     };
     match ty {
         Float::F64 => base,
@@ -464,7 +474,7 @@ fn step_name(unit: &Unit, pole_set: Option<&str>, ty: Float) -> String {
     }
 }
 
-fn step_signature(unit: &Unit, ast: &FunctionAst, pole_set: Option<&str>) -> String {
+fn step_signature(unit: &Unit, ast: &FunctionAst, pole_set: Option<&str>, fast: bool) -> String {
     let ty = ast.ty;
     let t = ctype(unit, ty);
     let u = upper(unit.c_prefix());
@@ -483,7 +493,7 @@ fn step_signature(unit: &Unit, ast: &FunctionAst, pole_set: Option<&str>) -> Str
     format!(
         "{}int {}({})",
         storage(unit),
-        step_name(unit, pole_set, ty),
+        step_name(unit, pole_set, fast, ty),
         args.join(", ")
     )
 }
@@ -493,9 +503,9 @@ fn step_inputs(unit: &Unit) -> usize {
     unit.step.as_ref().map_or(0, |s| s.p)
 }
 
-fn step_shape(unit: &Unit, ast: &FunctionAst) -> Shape {
+fn step_shape(unit: &Unit, ast: &FunctionAst, fast: bool) -> Shape {
     Shape {
-        signature: step_signature(unit, ast, None),
+        signature: step_signature(unit, ast, None, fast),
         names: input_names(ast),
         factors: unit
             .step
@@ -521,12 +531,16 @@ fn step_header(unit: &Unit, s: &StepProgram, lowered: &Lowered) -> String {
     }
     if unit.options.header_only {
         out.push('\n');
+        if let Some(fast) = &unit.step_envelope {
+            out.push_str(&comment_block(&step_envelope_doc(unit, s, fast)));
+            out.push('\n');
+        }
         return out;
     }
     for &ty in &unit.precisions {
         out.push_str(&format!(
             "{};\n",
-            step_signature(unit, lowered.get(ty), None)
+            step_signature(unit, lowered.get(ty), None, false)
         ));
     }
     out.push_str(
@@ -536,11 +550,21 @@ fn step_header(unit: &Unit, s: &StepProgram, lowered: &Lowered) -> String {
         for &ty in &unit.precisions {
             out.push_str(&format!(
                 "{};\n",
-                step_signature(unit, lowered.get(ty), Some(&f.pole_set))
+                step_signature(unit, lowered.get(ty), Some(&f.pole_set), false)
             ));
         }
     }
     out.push('\n');
+    if let Some(fast) = &unit.step_envelope {
+        out.push_str(&comment_block(&step_envelope_doc(unit, s, fast)));
+        for &ty in &unit.precisions {
+            out.push_str(&format!(
+                "{};\n",
+                step_signature(unit, fast.ast.get(ty), None, true)
+            ));
+        }
+        out.push('\n');
+    }
     out
 }
 
@@ -548,7 +572,7 @@ fn step_source(unit: &Unit, lowered: &Lowered) -> String {
     let mut out = String::new();
     for &ty in &unit.precisions {
         let ast = lowered.get(ty);
-        out.push_str(&body(unit, ast, &step_shape(unit, ast)));
+        out.push_str(&body(unit, ast, &step_shape(unit, ast, false)));
         out.push('\n');
     }
     let mut call_args = lowered.f64.parameters();
@@ -561,10 +585,17 @@ fn step_source(unit: &Unit, lowered: &Lowered) -> String {
         for &ty in &unit.precisions {
             out.push_str(&format!(
                 "{}\n{{\n    return {}({});\n}}\n\n",
-                step_signature(unit, lowered.get(ty), Some(&f.pole_set)),
-                step_name(unit, None, ty),
+                step_signature(unit, lowered.get(ty), Some(&f.pole_set), false),
+                step_name(unit, None, false, ty),
                 call_args.join(", ")
             ));
+        }
+    }
+    if let Some(fast) = &unit.step_envelope {
+        for &ty in &unit.precisions {
+            let ast = fast.ast.get(ty);
+            out.push_str(&body(unit, ast, &step_shape(unit, ast, true)));
+            out.push('\n');
         }
     }
     out

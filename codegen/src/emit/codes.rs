@@ -167,7 +167,10 @@ fn written(unit: &Unit) -> Vec<(String, Vec<String>, Vec<Code>)> {
     }
     if let (Some(s), Some(l)) = (&unit.step, &unit.step_ast) {
         let factors: Vec<String> = s.program.guards.iter().map(|g| g.text.clone()).collect();
-        out.push(("step".to_string(), factors, codes(l)));
+        out.push(("step".to_string(), factors.clone(), codes(l)));
+        if let Some(e) = &unit.step_envelope {
+            out.push(("step_envelope".to_string(), factors, codes(&e.ast)));
+        }
     }
     out
 }
@@ -229,7 +232,8 @@ fn entry(unit: &Unit, condition: Condition) -> Entry {
             "an input of a fast path lies outside its certified box, or is NaN".to_string(),
             if general_written {
                 "fall back to the general function of the same pole set (same arguments; it \
-                 is valid for every input), or keep the previous gain"
+                 is valid for every input), or keep the previous gain; for the update's fast \
+                 path (step_envelope), call the general update (step) with the same arguments"
                     .to_string()
             } else {
                 format!(

@@ -23,7 +23,9 @@
 //! vector, `[]` on a nonzero code.
 
 use super::ast::{Check, Code, Expr, FunctionAst, InputRole, Kind, Lowered, Stmt, Term, Value};
-use super::{envelope_doc, function_doc, provenance, step_doc, Float, Function, Unit};
+use super::{
+    envelope_doc, function_doc, provenance, step_doc, step_envelope_doc, Float, Function, Unit,
+};
 use crate::ir::StepProgram;
 
 /// Words a MATLAB/Octave variable cannot be, and the functions the
@@ -377,6 +379,27 @@ fn step_files(unit: &Unit, s: &StepProgram, lowered: &Lowered, out: &mut Vec<(St
                 &code,
             ),
         ));
+        if let Some(fast) = &unit.step_envelope {
+            let fast_name = format!("{}_step_envelope{}", unit.c_prefix(), suffix(ty));
+            let fast_ast = fast.ast.get(ty);
+            let signature = format!("[x_next, code] = {fast_name}({})", args.join(", "));
+            let summary = format!("{fname}'s certified fast path over its box.");
+            let mut code = String::from("  x_next = [];\n");
+            code.push_str(&prologue(&fast_name, fast_ast, &arrays));
+            code.push_str(&body(unit, &factors, fast_ast, "x_next"));
+            out.push((
+                format!("{fast_name}.m"),
+                file(
+                    unit,
+                    &fast_name,
+                    &signature,
+                    &summary,
+                    &step_envelope_doc(unit, s, fast),
+                    ty,
+                    &code,
+                ),
+            ));
+        }
         for f in &unit.functions {
             let w = format!("{}_{}_step{}", unit.c_prefix(), f.pole_set, suffix(ty));
             let signature = format!("[x_next, code] = {w}({})", args.join(", "));

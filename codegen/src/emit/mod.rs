@@ -100,6 +100,20 @@ pub struct FastPath {
     pub ast: Lowered,
 }
 
+/// The observer update's fast path over its box
+/// (`<name>_step_envelope`).
+#[derive(Clone, Debug)]
+pub struct StepFastPath {
+    /// The box, one interval per argument of the update's program
+    /// (parameters, gain entries, states, measurements, known inputs;
+    /// exact).
+    pub bx: Vec<crate::spec::Interval>,
+    /// Per-state absolute round-off bounds over the box.
+    pub certificate: crate::certify::StepCertificate,
+    /// What the printers format.
+    pub ast: Lowered,
+}
+
 impl Function {
     /// Whether the function has a fast path over the envelope.
     pub fn has_fast_path(&self) -> bool {
@@ -124,6 +138,9 @@ pub struct Unit {
     pub step: Option<StepProgram>,
     /// What the printers format of the update.
     pub step_ast: Option<Lowered>,
+    /// The update's certified fast path over its box, when the
+    /// `[envelope]` bounds every argument ([`StepFastPath`]).
+    pub step_envelope: Option<StepFastPath>,
     /// The spec's `[emit]` options.
     pub options: EmitOptions,
     /// The precisions written (`[emit] precisions`), f64 first.
@@ -171,6 +188,7 @@ impl Unit {
                     .chain(f.envelope.as_ref().map(|e| &e.ast))
             })
             .chain(self.step_ast.as_ref())
+            .chain(self.step_envelope.as_ref().map(|e| &e.ast))
             .flat_map(|l| self.precisions.iter().map(|&ty| l.get(ty)))
     }
 
@@ -213,7 +231,7 @@ impl Unit {
     /// Whether any function of the unit has a fast path over the envelope
     /// (the unit then defines the outside-the-box code).
     pub fn has_fast_paths(&self) -> bool {
-        self.functions.iter().any(Function::has_fast_path)
+        self.functions.iter().any(Function::has_fast_path) || self.step_envelope.is_some()
     }
 }
 
@@ -693,6 +711,84 @@ pub fn step_doc(unit: &Unit, s: &StepProgram) -> Vec<String> {
                 g.text
             ));
         }
+    }
+    out
+}
+
+/// Documentation lines of the observer update's fast path over its box,
+/// shared by the printers.
+pub fn step_envelope_doc(unit: &Unit, s: &StepProgram, fast: &StepFastPath) -> Vec<String> {
+    let p = &s.program;
+    let g = unit.synthesis.gain_name();
+    let bu = if s.p > 0 { " + B u" } else { "" };
+    let general = format!("{}_step", unit.c_prefix());
+    let mut out = vec![
+        format!(
+            "Fast path of the observer update over its box: x_next = A x{bu} + {g} (C x - y), \
+             the operations of {general} (`step` in Rust) in the same order (the same \
+             x_next, bit for bit, wherever that one returns 0), without its finiteness tests, \
+             guards and running error bound. x_next may be the same array as x."
+        ),
+        format!(
+            "Box test (branch-free, then one branch; every comparison is false for a NaN): {}. \
+             The {g} box is the hull, widened by their certified round-off, of the gains the \
+             unit's fast paths return on the [envelope] ({}); the others come from [envelope]'s \
+             parameters and its x, y and u bounds. Each end is the number of the format \
+             nearest inside the interval, so an accepted input lies in the certified box.",
+            p.arguments
+                .iter()
+                .zip(&fast.bx)
+                .map(|(a, iv)| format!(
+                    "{a} in [{}, {}]",
+                    exact_decimal(&iv.lo),
+                    exact_decimal(&iv.hi)
+                ))
+                .collect::<Vec<_>>()
+                .join(", "),
+            unit.functions
+                .iter()
+                .filter(|f| f.has_fast_path())
+                .map(|f| format!("{}_{}_envelope", unit.c_prefix(), f.pole_set))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        format!(
+            "Outside the box, or NaN: returns OUTSIDE_ENVELOPE ({}), x_next untouched.",
+            ast::OUTSIDE_ENVELOPE
+        ),
+    ];
+    if p.guards.is_empty() {
+        out.push("Conditions: none.".to_string());
+    } else {
+        let conds: Vec<&str> = p.guards.iter().map(|g| g.text.as_str()).collect();
+        out.push(format!(
+            "Conditions proved nonzero on the box, not tested at run time: {}.",
+            conds.join(", ")
+        ));
+    }
+    out.push(
+        "Contract: on return 0, |x_next_i - X_i| <= b_i for every state i, X the exact update \
+         at the exact (binary) inputs (IEEE round to nearest, no contraction; absolute bounds, \
+         certified over the whole box, no running bound at run time):"
+            .to_string(),
+    );
+    for &ty in &unit.precisions {
+        let fmt = match ty {
+            Float::F64 => crate::certify::Format::Binary64,
+            Float::F32 => crate::certify::Format::Binary32,
+        };
+        let b: Vec<String> = fast
+            .certificate
+            .get(fmt)
+            .iter()
+            .map(|&x| crate::certify::bound_text(x))
+            .collect();
+        out.push(format!(
+            "  {}: b = [{}]; every call: {}.",
+            ty.name(),
+            b.join(", "),
+            fast.ast.get(ty).counts()
+        ));
     }
     out
 }

@@ -159,6 +159,18 @@ pub fn check(spec: &Spec, unit: &Unit) -> Result<(), EmitError> {
                 "the observer update".into(),
                 "synthesis".into(),
             ));
+            if unit.step_envelope.is_some() {
+                c_file.push(name(
+                    format!("{p}_step_envelope{sfx}"),
+                    "the observer update's fast path".into(),
+                    prefix_key.into(),
+                ));
+                rust_file.push(name(
+                    format!("step_envelope{sfx}"),
+                    "the observer update's fast path".into(),
+                    "synthesis".into(),
+                ));
+            }
         }
     }
     for h in ["abs_f64", "abs_f32"] {
@@ -312,6 +324,15 @@ fn function_scopes<'a>(unit: &'a Unit, p: &str) -> Vec<Scope<'a>> {
                 helpers(ty),
                 vec![format!("{p}_step{sfx}"), format!("step{sfx}")],
             ));
+            if let Some(e) = &unit.step_envelope {
+                out.push((
+                    "the generated observer update's fast path".to_string(),
+                    e.ast.get(ty),
+                    arrays.clone(),
+                    helpers(ty),
+                    Vec::new(),
+                ));
+            }
         }
     }
     out

@@ -23,7 +23,9 @@
 use super::ast::{
     Check, Code, Expr, FunctionAst, InputRole, Kind, Literal, Lowered, Stmt, Term, Value,
 };
-use super::{envelope_doc, function_doc, provenance, step_doc, Float, Function, Unit};
+use super::{
+    envelope_doc, function_doc, provenance, step_doc, step_envelope_doc, Float, Function, Unit,
+};
 use crate::ir::StepProgram;
 
 /// Python keywords and the names the generated functions call (a
@@ -368,6 +370,26 @@ fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered) -> String {
         let codes = |c: &Code| format!("{u}_{}", unit_code(unit, &factors, c).name);
         out.push_str(&body(ast, &codes).replace("{OK}", &format!("{u}_OK")));
         out.push_str("\n\n");
+        if let Some(fast) = &unit.step_envelope {
+            let fast_name = format!("{}_step_envelope{}", unit.c_prefix(), suffix(ty));
+            let fast_ast = fast.ast.get(ty);
+            out.push_str(&format!(
+                "def {fast_name}({}) -> Tuple[Optional[List[float]], int]:\n",
+                sig.join(", ")
+            ));
+            let mut lines = vec![format!(
+                "{fname}'s certified fast path over its box: (x_next, code), None on a nonzero \
+                 code."
+            )];
+            lines.push(String::new());
+            lines.extend(step_envelope_doc(unit, s, fast));
+            lines.push(String::new());
+            lines.push(identity_line(ty, &fast_name));
+            out.push_str(&docstring(&lines, "    "));
+            out.push_str(&prologue(&fast_name, fast_ast, &arrays));
+            out.push_str(&body(fast_ast, &codes).replace("{OK}", &format!("{u}_OK")));
+            out.push_str("\n\n");
+        }
         for f in &unit.functions {
             let w = format!("{}_{}_step{}", unit.c_prefix(), f.pole_set, suffix(ty));
             out.push_str(&format!(

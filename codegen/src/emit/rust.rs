@@ -9,7 +9,10 @@
 use super::ast::{
     Check, Code, Expr, FunctionAst, InputRole, Kind, Literal, Lowered, Stmt, Term, Value,
 };
-use super::{envelope_doc, function_doc, provenance, step_doc, EmitError, Float, Function, Unit};
+use super::{
+    envelope_doc, function_doc, provenance, step_doc, step_envelope_doc, EmitError, Float,
+    Function, Unit,
+};
 use crate::ir::StepProgram;
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::{format_ident, quote};
@@ -353,12 +356,33 @@ fn step_functions(unit: &Unit, s: &StepProgram, lowered: &Lowered, ty: Float) ->
             }
         });
     }
+    let fast = unit.step_envelope.as_ref().map(|fast| {
+        let fast_name = format_ident!("step_envelope{suffix}");
+        let ast = fast.ast.get(ty);
+        let body = self::body(unit, ast, &factors);
+        let mut lines = step_envelope_doc(unit, s, fast);
+        if ty == Float::F32 && unit.precisions.contains(&Float::F64) {
+            lines.insert(0, "The f32 variant of [`step_envelope`].".to_string());
+            lines.insert(1, String::new());
+        }
+        let doc = docs(&lines);
+        // The box test is the C's `(lo <= x) & (x <= hi)`, as in the
+        // gains' fast paths.
+        quote! {
+            #doc
+            #[allow(clippy::manual_range_contains)]
+            pub fn #fast_name(#(#params: #t,)* x: &[#t; #n], y: &[#t; #m], #u_param gain: &[#t; #nm]) -> Result<[#t; #n], GainError> {
+                #body
+            }
+        }
+    });
     quote! {
         #doc
         pub fn #name(#(#params: #t,)* x: &[#t; #n], y: &[#t; #m], #u_param gain: &[#t; #nm]) -> Result<[#t; #n], GainError> {
             #body
         }
         #(#wrappers)*
+        #fast
     }
 }
 

@@ -44,7 +44,7 @@
 
 use crate::certify::{self, Decision};
 use crate::derive::{self, DeriveError, DerivedGain};
-use crate::emit::{self, ast, FastPath, Function, Unit};
+use crate::emit::{self, ast, FastPath, Function, StepFastPath, Unit};
 use crate::error::ExitClass;
 use crate::ir::{self, Program};
 use crate::spec::{Interval, Spec, Synthesis};
@@ -375,6 +375,10 @@ pub fn lower(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, Error> {
         .map(|s| ast::step(&spec.emit, s))
         .transpose()
         .map_err(|e| failed(e.into()))?;
+    let step_envelope = match &step {
+        Some(s) if fast_paths => step_fast_path(spec, s, &functions).map_err(failed)?,
+        _ => None,
+    };
     let mut unit = Unit {
         name: spec.name.clone(),
         spec_file: emit::display_path(&spec.path),
@@ -383,6 +387,7 @@ pub fn lower(spec: &Spec, gains: &[DerivedGain]) -> Result<Unit, Error> {
         functions,
         step,
         step_ast,
+        step_envelope,
         options: spec.emit.clone(),
         precisions: [(sel.f64, emit::Float::F64), (sel.f32, emit::Float::F32)]
             .into_iter()
@@ -429,6 +434,103 @@ fn fast_path_box(
         .iter()
         .all(|d| matches!(d, Some(Decision::Margin { .. })))
         .then_some(bx)
+}
+
+/// The observer update's fast path over its box, when there is one: every
+/// argument bounded — the parameters by `[envelope]`, the states,
+/// measurements and known inputs by its `x`, `y` and `u`, the gain
+/// entries by [`gain_box`] — every condition of the update proved nonzero
+/// on the box and its round-off certified in both formats.
+fn step_fast_path(
+    spec: &Spec,
+    s: &ir::StepProgram,
+    functions: &[Function],
+) -> Result<Option<StepFastPath>, emit::EmitError> {
+    let bounds = &spec.envelope.step;
+    if !bounds.complete() {
+        return Ok(None);
+    }
+    let Some(gains) = gain_box(functions, s.n * s.m) else {
+        return Ok(None);
+    };
+    let p = &s.program;
+    let mut bx = Vec::with_capacity(p.arguments.len());
+    for i in 0..p.arguments.len() {
+        let iv = match s.argument(i) {
+            ir::StepArgument::Parameter(_) => spec.envelope.get(&p.arguments[i]).cloned(),
+            ir::StepArgument::Gain(row, col) => Some(gains[row * s.m + col].clone()),
+            ir::StepArgument::State(j) => bounds.x[j].clone(),
+            ir::StepArgument::Measurement(_) => bounds.y.clone(),
+            ir::StepArgument::Input(l) => bounds.u[l].clone(),
+        };
+        let Some(iv) = iv else {
+            return Ok(None);
+        };
+        bx.push(iv);
+    }
+    // The update's conditions are factors of the denominators of A, B, C,
+    // polynomials in the parameters: nonzero on the box where the
+    // enclosure of |factor| (a node of the program) excludes zero.
+    let Some(enclosure) = certify::roundoff::enclosures(p, &bx) else {
+        return Ok(None);
+    };
+    if !p.guards.iter().all(|g| enclosure[g.magnitude].0 > 0.0) {
+        return Ok(None);
+    }
+    let Some(certificate) = certify::certify_step(p, &bx) else {
+        return Ok(None);
+    };
+    Ok(Some(StepFastPath {
+        ast: ast::step_envelope(s, &bx)?,
+        bx,
+        certificate,
+    }))
+}
+
+/// The box of the update's gain entries (`entries` of them, row-major):
+/// the hull over the pole sets with a fast path of each entry's enclosure
+/// on their box ([`certify::roundoff::enclosures`]), widened by the larger
+/// of their certified f64 and f32 errors (`B · max_i |g_i|`), so that it
+/// holds every gain those fast paths return in either precision. `None`
+/// without a fast path.
+fn gain_box(functions: &[Function], entries: usize) -> Option<Vec<Interval>> {
+    let mut hull: Option<Vec<(f64, f64)>> = None;
+    for f in functions {
+        let (Some(fast), Some(c)) = (&f.envelope, &f.certificate) else {
+            continue;
+        };
+        let p = &f.program;
+        if p.outputs.len() != entries {
+            return None;
+        }
+        let nodes = certify::roundoff::enclosures(p, &fast.bx)?;
+        let outs: Vec<(f64, f64)> = p.outputs.iter().map(|&o| nodes[o]).collect();
+        let size = outs
+            .iter()
+            .map(|&(lo, hi)| lo.abs().max(hi.abs()))
+            .fold(0.0f64, f64::max);
+        let err = (c.f64.normwise.max(c.f32.normwise) * size).next_up();
+        let widened = outs
+            .iter()
+            .map(|&(lo, hi)| ((lo - err).next_down(), (hi + err).next_up()));
+        hull = Some(match hull {
+            None => widened.collect(),
+            Some(h) => h
+                .iter()
+                .zip(widened)
+                .map(|(&(a, b), (c, d))| (a.min(c), b.max(d)))
+                .collect(),
+        });
+    }
+    hull?
+        .into_iter()
+        .map(|(lo, hi)| {
+            Some(Interval {
+                lo: rug::Rational::from_f64(lo)?,
+                hi: rug::Rational::from_f64(hi)?,
+            })
+        })
+        .collect()
 }
 
 #[cfg(test)]

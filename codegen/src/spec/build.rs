@@ -559,7 +559,19 @@ impl Builder<'_> {
             None => None,
         };
         let envelope = match top.take("envelope") {
-            Some(e) => self.envelope(e, &parameters, &pole_sets)?,
+            Some(e) => {
+                let states = states
+                    .clone()
+                    .unwrap_or_else(|| super::default_state_names(n));
+                let inputs: Vec<String> = match &model {
+                    Model::Observer {
+                        inputs: Some(i), ..
+                    } => i.names.clone(),
+                    _ => Vec::new(),
+                };
+                let step = (synthesis == Synthesis::Observer).then_some((&states[..], &inputs[..]));
+                self.envelope(e, &parameters, &pole_sets, step)?
+            }
             None => Envelope::default(),
         };
         self.check_selection(&emit.selection, synthesis, &envelope)?;

@@ -424,15 +424,40 @@ pub struct Interval {
 }
 
 /// The `[envelope]` table: a closed interval per bounded name (parameters,
-/// then run-time pole symbols and arguments, in argument order). Names
-/// left out are unbounded.
+/// then run-time pole symbols and arguments, in argument order), and the
+/// observer update's run-time bounds (`x.<state>`, `y`, `u.<input>`).
+/// Names left out are unbounded.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Envelope {
     pub bounds: Vec<(String, Interval)>,
+    /// The observer update's state estimate, measurement and known-input
+    /// bounds (the box of `<name>_step_envelope`, with the parameters'
+    /// intervals and the gains the fast paths return).
+    pub step: StepBounds,
+}
+
+/// Bounds of the observer update's run-time inputs, `[envelope]`'s
+/// `x.<state>`, `y` and `u.<input>`.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct StepBounds {
+    /// One per state, in state order (`None`: unbounded).
+    pub x: Vec<Option<Interval>>,
+    /// The interval of every measurement (`y`).
+    pub y: Option<Interval>,
+    /// One per known input, in `inputs` order.
+    pub u: Vec<Option<Interval>>,
+}
+
+impl StepBounds {
+    /// Whether every state, every measurement and every known input is
+    /// bounded (the update's box is then complete).
+    pub fn complete(&self) -> bool {
+        self.y.is_some() && self.x.iter().chain(&self.u).all(Option::is_some)
+    }
 }
 
 impl Envelope {
-    /// Whether the spec declared no envelope.
+    /// Whether the spec declared no envelope for the gains' arguments.
     pub fn is_empty(&self) -> bool {
         self.bounds.is_empty()
     }
