@@ -164,7 +164,7 @@ int main(void)
     while (scanf("%d", &unit) == 1) {
         double p[5], l[4], x[4], y[1], w[1], out[4];
         float pf[5], lf[4], xf[4], yf[1], wf[1], outf[4];
-        int u = unit % 2, single = unit >= 2;
+        int u = unit % 2, single = (unit & 2) != 0, fast = unit >= 4;
         int i, rc, n = u == 0 ? 4 : 2, k = u == 0 ? 5 : 1, m = 1, q = u == 0 ? 0 : 1;
         for (i = 0; i < 4; i++) {
             uint64_t s = 0x7ff4dead7ff4deadULL;
@@ -174,14 +174,22 @@ int main(void)
         }
         if (!single) {
             if (!read(p, k) || !read(l, n * m) || !read(x, n) || !read(y, m) || !read(w, q)) return 1;
-            rc = u == 0 ? roll_yaw_step(p[0], p[1], p[2], p[3], p[4], x, y, l, out)
-                        : pitch_step(p[0], x, y, w, l, out);
+            if (fast)
+                rc = u == 0 ? roll_yaw_step_envelope(p[0], p[1], p[2], p[3], p[4], x, y, l, out)
+                            : pitch_step_envelope(p[0], x, y, w, l, out);
+            else
+                rc = u == 0 ? roll_yaw_step(p[0], p[1], p[2], p[3], p[4], x, y, l, out)
+                            : pitch_step(p[0], x, y, w, l, out);
             printf("%d", rc);
             for (i = 0; i < n; i++) { uint64_t b; memcpy(&b, &out[i], 8); printf(" %llx", (unsigned long long)b); }
         } else {
             if (!readf(pf, k) || !readf(lf, n * m) || !readf(xf, n) || !readf(yf, m) || !readf(wf, q)) return 1;
-            rc = u == 0 ? roll_yaw_step_f32(pf[0], pf[1], pf[2], pf[3], pf[4], xf, yf, lf, outf)
-                        : pitch_step_f32(pf[0], xf, yf, wf, lf, outf);
+            if (fast)
+                rc = u == 0 ? roll_yaw_step_envelope_f32(pf[0], pf[1], pf[2], pf[3], pf[4], xf, yf, lf, outf)
+                            : pitch_step_envelope_f32(pf[0], xf, yf, wf, lf, outf);
+            else
+                rc = u == 0 ? roll_yaw_step_f32(pf[0], pf[1], pf[2], pf[3], pf[4], xf, yf, lf, outf)
+                            : pitch_step_f32(pf[0], xf, yf, wf, lf, outf);
             printf("%d", rc);
             for (i = 0; i < n; i++) { uint32_t b; memcpy(&b, &outf[i], 4); printf(" %x", (unsigned)b); }
         }
@@ -203,7 +211,8 @@ fn build_harness() -> PathBuf {
 }
 
 /// Runs the harness; units 0 and 1 are the f64 updates of roll/yaw and
-/// pitch, 2 and 3 their f32 updates (inputs rounded to float).
+/// pitch, 2 and 3 their f32 updates (inputs rounded to float), 4 to 7 the
+/// same for the fast paths over the box (`_step_envelope`).
 fn run_c(exe: &Path, calls: &[(u8, Vec<f64>)]) -> Vec<(i32, Vec<u64>)> {
     run_c_with(&support::HOST, exe, calls)
 }
@@ -217,7 +226,7 @@ fn run_c_with(
     let calls: Vec<(usize, Vec<u64>)> = calls
         .iter()
         .map(|(unit, v)| {
-            let bits = if *unit >= 2 {
+            let bits = if unit & 2 != 0 {
                 v.iter().map(|x| u64::from((*x as f32).to_bits())).collect()
             } else {
                 v.iter().map(|x| x.to_bits()).collect()
@@ -722,5 +731,214 @@ fn other_architectures_update_with_the_same_bits_as_x86_64() {
             tc.name,
             calls.len()
         );
+    }
+}
+
+/// The fast path of the update of specs/`name`.toml as `generate` builds
+/// it (its box and certificate), once per test process.
+fn step_fast_path(name: &str) -> &'static polesynth::emit::StepFastPath {
+    use polesynth::emit::StepFastPath;
+    static PATHS: std::sync::OnceLock<Vec<StepFastPath>> = std::sync::OnceLock::new();
+    let all = PATHS.get_or_init(|| {
+        ["roll_yaw", "pitch"]
+            .iter()
+            .map(|n| {
+                let unit = polesynth::pipeline::generate(
+                    &spec(n),
+                    &polesynth::pipeline::Budget::unlimited(),
+                    &polesynth::pipeline::Quiet,
+                )
+                .unwrap();
+                unit.step_envelope.expect("the spec bounds x and y")
+            })
+            .collect()
+    });
+    &all[usize::from(name == "pitch")]
+}
+
+/// The fast path in Rust at `v` (unit as for the harness, 4 to 7).
+fn rust_step_envelope(unit: u8, v: &[f64]) -> Result<Vec<f64>, GainError> {
+    if unit & 2 != 0 {
+        let f: Vec<f32> = v.iter().map(|x| *x as f32).collect();
+        let r = if unit % 2 == 0 {
+            let (x, y, gain) = (
+                [f[9], f[10], f[11], f[12]],
+                [f[13]],
+                [f[5], f[6], f[7], f[8]],
+            );
+            roll_yaw::step_envelope_f32(f[0], f[1], f[2], f[3], f[4], &x, &y, &gain)
+                .map(|r| r.to_vec())
+        } else {
+            let (x, y, u, gain) = ([f[3], f[4]], [f[5]], [f[6]], [f[1], f[2]]);
+            pitch::step_envelope_f32(f[0], &x, &y, &u, &gain).map(|r| r.to_vec())
+        };
+        return r.map(|r| r.iter().map(|&x| f64::from(x)).collect());
+    }
+    if unit % 2 == 0 {
+        let (x, y, gain) = (
+            [v[9], v[10], v[11], v[12]],
+            [v[13]],
+            [v[5], v[6], v[7], v[8]],
+        );
+        roll_yaw::step_envelope(v[0], v[1], v[2], v[3], v[4], &x, &y, &gain).map(|r| r.to_vec())
+    } else {
+        let (x, y, u, gain) = ([v[3], v[4]], [v[5]], [v[6]], [v[1], v[2]]);
+        pitch::step_envelope(v[0], &x, &y, &u, &gain).map(|r| r.to_vec())
+    }
+}
+
+/// The box of a fast path as numbers of the format: each end rounded
+/// inward, as the generated box test holds it (f32 ends as f64 values).
+fn format_box(fast: &polesynth::emit::StepFastPath, ty: Float) -> Vec<(f64, f64)> {
+    use polesynth::emit::ast::inward;
+    fast.bx
+        .iter()
+        .map(|iv| {
+            let lo = inward(&iv.lo, ty, true).unwrap().to_f64();
+            let hi = inward(&iv.hi, ty, false).unwrap().to_f64();
+            (lo, hi)
+        })
+        .collect()
+}
+
+/// A point of the box: each coordinate an end (a quarter of the time
+/// each) or uniform between them (rounded to the format).
+fn box_point(b: &[(f64, f64)], single: bool, corner: bool, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    b.iter()
+        .map(|&(lo, hi)| {
+            let pick = if corner {
+                rng.gen_range(0..2)
+            } else {
+                rng.gen_range(0..4)
+            };
+            let x = match pick {
+                0 => lo,
+                1 => hi,
+                _ => lo + (hi - lo) * rng.gen_range(0.0..1.0),
+            };
+            let x = if single { f64::from(x as f32) } else { x };
+            x.clamp(lo, hi)
+        })
+        .collect()
+}
+
+/// The fast path over its box (roll/yaw, pitch with its torque; f64 and
+/// f32): at corners and random points (fixed seed) the C and Rust results
+/// are the same bits, the same as the general update's, and within the
+/// certified per-state bound of the exact update at the same inputs
+/// (rug); an input just outside the box, NaN or infinite returns
+/// OUTSIDE_ENVELOPE with the state untouched, in C and Rust.
+#[test]
+fn step_envelope_is_within_its_certified_bound_over_its_box() {
+    let exe = harness();
+    let mut rng = ChaCha8Rng::seed_from_u64(28);
+    let specs = [spec("roll_yaw"), spec("pitch")];
+    for unit in 4u8..8 {
+        let model = unit % 2;
+        let single = unit & 2 != 0;
+        let ty = if single { Float::F32 } else { Float::F64 };
+        let s = &specs[model as usize];
+        let fast = step_fast_path(&s.name);
+        let bounds = if single {
+            &fast.certificate.f32
+        } else {
+            &fast.certificate.f64
+        };
+        let b = format_box(fast, ty);
+        let points: Vec<Vec<f64>> = (0..300)
+            .map(|i| box_point(&b, single, i < 100, &mut rng))
+            .collect();
+        let calls: Vec<(u8, Vec<f64>)> = points.iter().map(|v| (unit, v.clone())).collect();
+        let general: Vec<(u8, Vec<f64>)> = points.iter().map(|v| (unit - 4, v.clone())).collect();
+        let c = run_c(&exe, &calls);
+        let g = run_c(&exe, &general);
+        let (k, n, m) = (s.parameters.len(), s.n(), s.m());
+        let mut worst = 0.0f64;
+        for ((v, (rc, bits)), (grc, gbits)) in points.iter().zip(&c).zip(&g) {
+            assert_eq!(*rc, 0, "{}: refused a point of its box {v:?}", s.name);
+            let got: Vec<f64> = if single {
+                bits.iter()
+                    .map(|&w| f64::from(f32::from_bits(w as u32)))
+                    .collect()
+            } else {
+                bits.iter().map(|&w| f64::from_bits(w)).collect()
+            };
+            let rust = rust_step_envelope(unit, v).unwrap();
+            assert_eq!(
+                got.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                rust.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                "{}: C and Rust differ at {v:?}",
+                s.name
+            );
+            if *grc == 0 {
+                assert_eq!(
+                    bits, gbits,
+                    "{}: fast path and general update differ",
+                    s.name
+                );
+            }
+            let q: Vec<Rational> = v.iter().map(|x| Rational::from_f64(*x).unwrap()).collect();
+            let exact = exact_update(
+                s,
+                &q[..k],
+                &q[k..k + n * m],
+                &q[k + n * m..k + n * m + n],
+                &q[k + n * m + n..k + n * m + n + m],
+                &q[k + n * m + n + m..],
+            );
+            for i in 0..n {
+                let err = (Rational::from_f64(got[i]).unwrap() - &exact[i]).abs();
+                let bound = Rational::from_f64(bounds[i]).unwrap();
+                assert!(
+                    err <= bound,
+                    "{}_step_envelope{}: state {i} error {:e} > certified {:e} at {v:?}",
+                    s.name,
+                    if single { "_f32" } else { "" },
+                    err.to_f64(),
+                    bounds[i]
+                );
+                worst = worst.max(err.to_f64() / bounds[i]);
+            }
+        }
+        println!(
+            "{}_step_envelope ({}): largest error / certified bound {worst:.3e}",
+            s.name,
+            ty.name()
+        );
+        // Outside: each input just beyond either end, NaN and infinite.
+        let base = box_point(&b, single, false, &mut rng);
+        let mut outside = Vec::new();
+        for (i, &(lo, hi)) in b.iter().enumerate() {
+            let (below, above) = if single {
+                (
+                    f64::from((lo as f32).next_down()),
+                    f64::from((hi as f32).next_up()),
+                )
+            } else {
+                (lo.next_down(), hi.next_up())
+            };
+            for bad in [below, above, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let mut v = base.clone();
+                v[i] = bad;
+                outside.push((unit, v));
+            }
+        }
+        let c = run_c(&exe, &outside);
+        let sentinel = if single {
+            0x7fa0dead
+        } else {
+            0x7ff4dead7ff4dead
+        };
+        for ((_, v), (rc, bits)) in outside.iter().zip(&c) {
+            assert_eq!(*rc, polesynth::emit::ast::OUTSIDE_ENVELOPE, "at {v:?}");
+            assert!(
+                bits.iter().all(|w| *w == sentinel),
+                "state written at {v:?}"
+            );
+            assert_eq!(
+                rust_step_envelope(unit, v).unwrap_err(),
+                GainError::OutsideEnvelope
+            );
+        }
     }
 }
