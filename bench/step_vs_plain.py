@@ -18,10 +18,13 @@ function), states and measurement drawn by a fixed LCG within the box.
 Before timing, the harness checks that the fast path returns 0 at every
 point and agrees with the plain update to 1e-12 of the largest term (f64;
 1e-5 for f32). Then 5 warm-up rounds and `--rounds` rounds of `--calls`
-calls per side, alternating which side goes first; it prints the median ns
-per call of each side and the ratio of the medians.
+calls per side (the general update `<name>_step` a third side), rotating
+which side goes first, timed in the thread's
+CPU time (CLOCK_THREAD_CPUTIME_ID: a preemption on the shared machine does
+not count); it prints the median ns per call of each side and the ratio of
+the medians.
 
-    python3 bench/step_vs_plain.py [--rounds 31] [--calls 200000] [--polesynth PATH]
+    python3 bench/step_vs_plain.py [--rounds 31] [--calls 100000] [--polesynth PATH]
 
 Writes only under a temporary directory.
 """
@@ -99,7 +102,7 @@ static double uniform(double lo, double hi)
 static double now(void)
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
     return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
 }
 
@@ -137,17 +140,23 @@ volatile double sink;
         return (now() - t0) / (double)calls;                                                   \
     } while (0)
 
-static double side(int c, int fast, long calls)
+/* Side `v` of case `c`: 0 the plain update, 1 the fast path, 2 the
+   general update. */
+static double side(int c, int v, long calls)
 {
-    switch (c * 2 + fast) {
+    switch (c * 3 + v) {
     case 0: LOOP(plain_roll_yaw(JX, JY, JZ, OM, H, ry_x[k], ry_y[k], ry_l, out), double);
     case 1: LOOP(roll_yaw_step_envelope(JX, JY, JZ, OM, H, ry_x[k], ry_y[k], ry_l, out), double);
-    case 2: LOOP(plain_roll_yaw_f32((float)JX, (float)JY, (float)JZ, (float)OM, (float)H, ry_xf[k], ry_yf[k], ry_lf, out), float);
-    case 3: LOOP(roll_yaw_step_envelope_f32((float)JX, (float)JY, (float)JZ, (float)OM, (float)H, ry_xf[k], ry_yf[k], ry_lf, out), float);
-    case 4: LOOP(plain_pitch(H, p_x[k], p_y[k], p_u[k], p_l, out), double);
-    case 5: LOOP(pitch_step_envelope(H, p_x[k], p_y[k], p_u[k], p_l, out), double);
-    case 6: LOOP(plain_pitch_f32((float)H, p_xf[k], p_yf[k], p_uf[k], p_lf, out), float);
-    default: LOOP(pitch_step_envelope_f32((float)H, p_xf[k], p_yf[k], p_uf[k], p_lf, out), float);
+    case 2: LOOP(roll_yaw_step(JX, JY, JZ, OM, H, ry_x[k], ry_y[k], ry_l, out), double);
+    case 3: LOOP(plain_roll_yaw_f32((float)JX, (float)JY, (float)JZ, (float)OM, (float)H, ry_xf[k], ry_yf[k], ry_lf, out), float);
+    case 4: LOOP(roll_yaw_step_envelope_f32((float)JX, (float)JY, (float)JZ, (float)OM, (float)H, ry_xf[k], ry_yf[k], ry_lf, out), float);
+    case 5: LOOP(roll_yaw_step_f32((float)JX, (float)JY, (float)JZ, (float)OM, (float)H, ry_xf[k], ry_yf[k], ry_lf, out), float);
+    case 6: LOOP(plain_pitch(H, p_x[k], p_y[k], p_u[k], p_l, out), double);
+    case 7: LOOP(pitch_step_envelope(H, p_x[k], p_y[k], p_u[k], p_l, out), double);
+    case 8: LOOP(pitch_step(H, p_x[k], p_y[k], p_u[k], p_l, out), double);
+    case 9: LOOP(plain_pitch_f32((float)H, p_xf[k], p_yf[k], p_uf[k], p_lf, out), float);
+    case 10: LOOP(pitch_step_envelope_f32((float)H, p_xf[k], p_yf[k], p_uf[k], p_lf, out), float);
+    default: LOOP(pitch_step_f32((float)H, p_xf[k], p_yf[k], p_uf[k], p_lf, out), float);
     }
 }
 
@@ -172,7 +181,7 @@ int main(int argc, char **argv)
     static const char *names[4] = {"roll_yaw f64", "roll_yaw f32", "pitch f64", "pitch f32"};
     int rounds = argc > 1 ? atoi(argv[1]) : 31;
     long calls = argc > 2 ? atol(argv[2]) : 200000;
-    double *t = malloc(sizeof(double) * (size_t)rounds * 8);
+    double *t = malloc(sizeof(double) * (size_t)rounds * 12);
     int k, r, c, j;
     if (!t) return 1;
     if (roll_yaw_deadbeat(JX, JY, JZ, OM, H, ry_l) != 0) return 1;
@@ -210,18 +219,23 @@ int main(int argc, char **argv)
         if (!check("pitch f32", rc, af, bf, 2, 1e-5)) return 1;
     }
     for (r = 0; r < 5; r++)
-        for (c = 0; c < 4; c++) { side(c, 0, calls); side(c, 1, calls); }
+        for (c = 0; c < 4; c++)
+            for (j = 0; j < 3; j++) side(c, j, calls);
     for (r = 0; r < rounds; r++)
-        for (c = 0; c < 4; c++) {
-            int first = r & 1;
-            t[(c * 2 + first) * rounds + r] = side(c, first, calls);
-            t[(c * 2 + !first) * rounds + r] = side(c, !first, calls);
-        }
-    printf("| update | plain C (unguarded) | step_envelope | ratio |\n|---|---:|---:|---:|\n");
+        for (c = 0; c < 4; c++)
+            for (j = 0; j < 3; j++) {
+                /* Rotate which side goes first. */
+                int v = (j + r) % 3;
+                t[(c * 3 + v) * rounds + r] = side(c, v, calls);
+            }
+    printf("| update | plain C (unguarded) | step_envelope | step (general) | fast / plain |\n"
+           "|---|---:|---:|---:|---:|\n");
     for (c = 0; c < 4; c++) {
-        double plain = median(t + (c * 2) * rounds, rounds);
-        double fast = median(t + (c * 2 + 1) * rounds, rounds);
-        printf("| %s | %.2f ns | %.2f ns | %.2f |\n", names[c], plain, fast, fast / plain);
+        double plain = median(t + (c * 3) * rounds, rounds);
+        double fast = median(t + (c * 3 + 1) * rounds, rounds);
+        double general = median(t + (c * 3 + 2) * rounds, rounds);
+        printf("| %s | %.2f ns | %.2f ns | %.1f ns | %.2f |\n", names[c], plain, fast, general,
+               fast / plain);
     }
     free(t);
     return 0;
@@ -239,7 +253,7 @@ def run(cmd, **kw):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=31)
-    ap.add_argument("--calls", type=int, default=200000)
+    ap.add_argument("--calls", type=int, default=100000)
     ap.add_argument("--polesynth", help="generate the C with this binary instead of "
                     "using the checked-in generated/c")
     a = ap.parse_args()

@@ -9,7 +9,9 @@
 //! uninitialised read — and prove every contract at its call. Every gain
 //! function is called over the box; every observer update with the
 //! parameters over the box, the gain the driver computed and states and
-//! measurements within ±1e6. `.ci/run` installs frama-c-base and sets
+//! measurements within ±1e6; the update's fast path
+//! (`<name>_step_envelope`) with every argument — gain, states,
+//! measurement, known input included — over its certified box. `.ci/run` installs frama-c-base and sets
 //! `POLESYNTH_REQUIRE_FRAMAC=1`; elsewhere a missing frama-c skips.
 
 use polesynth::cli::generate::acsl_file;
@@ -83,6 +85,16 @@ fn eva_reports_no_alarm_over_the_envelope() {
                     wrappers += 1;
                 }
             }
+        }
+        // The update's fast path, every argument drawn over its box.
+        assert!(unit.step_envelope.is_some(), "{name}: no update fast path");
+        for suffix in ["", "_f32"] {
+            let wrapper = format!("{}_step_envelope{suffix}_in_envelope", unit.c_prefix());
+            assert!(
+                text.contains(&format!("Properties of Function '{wrapper}'")),
+                "{name}: {wrapper} not analysed:\n{text}"
+            );
+            wrappers += 1;
         }
         let summary = text
             .split("[eva:summary]")

@@ -1,7 +1,8 @@
 //! Gappa confirms the round-off certificates (docs/certificates.md): for
 //! every generated function of `specs/` and both formats, the script that
 //! `polesynth generate --gappa DIR` writes (the envelope's box, the emitted
-//! operation order, the claimed per-entry relative bounds) is run through
+//! operation order, the claimed per-entry relative bounds; for the
+//! updates' fast paths the per-state absolute bounds) is run through
 //! `gappa`, which must prove every claim; and a script whose claims are a
 //! hundred times too small must not be proved, so that a Gappa that proves
 //! anything (or scripts that claim nothing) cannot pass. `.ci/run` installs
@@ -208,10 +209,12 @@ fn gappa_proves_every_claimed_bound() {
         eprintln!("gappa proved {label}");
         proved[*kind] += 1;
     }
-    // 4 roll/yaw and 3 pitch functions, two formats each.
-    assert_eq!(written, 14);
-    // Whole: pitch (6), roll_yaw deadbeat and smooth (4).
-    assert_eq!(proved[0], 10);
+    // 4 roll/yaw and 3 pitch functions and the two updates' fast paths,
+    // two formats each.
+    assert_eq!(written, 18);
+    // Whole: pitch (6), roll_yaw deadbeat and smooth (4), the fast paths
+    // of the roll/yaw and pitch updates (4: absolute bounds per state).
+    assert_eq!(proved[0], 14);
     // Alone: charpoly entry 0 in both formats.
     assert_eq!(proved[1], 2);
     // On sub-boxes: tunable entries 0 and 3 (4 sub-boxes each), charpoly
@@ -254,9 +257,13 @@ fn gappa_rejects_claims_a_hundred_times_too_small() {
     // Left out: `pitch_deadbeat_f64`, the single quotient `-1/h`, where
     // Gappa, refuted on the whole box, bisects `h` without end (more than
     // 15 minutes measured) instead of answering.
+    // Also left out: `pitch_step_envelope_f64`, whose refutation takes
+    // Gappa twice as long as the f32 one's (9 s against 4.5 s measured);
+    // the f32 script is the update's fast path's rejection.
     let mut rejected = 0;
     for script in scripts("pitch", &dir) {
-        if stem(&script.path) == "pitch_deadbeat_f64" {
+        if ["pitch_deadbeat_f64", "pitch_step_envelope_f64"].contains(&stem(&script.path).as_str())
+        {
             continue;
         }
         let (text, changed) = claims_divided_by_100(&script.text);
@@ -278,7 +285,7 @@ fn gappa_rejects_claims_a_hundred_times_too_small() {
         eprintln!("gappa rejected {} with claims / 100", stem(&script.path));
         rejected += 1;
     }
-    assert_eq!(rejected, 5);
+    assert_eq!(rejected, 6);
 }
 
 /// Hints written by hand, in the generated names of `roll_yaw_tunable`

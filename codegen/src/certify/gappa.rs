@@ -91,7 +91,45 @@ pub fn script(
     if claims.is_empty() {
         return None;
     }
-    render(function, p, bx, fmt, &claims, None)
+    render(function, p, bx, fmt, &claims, None, Claim::Relative)
+}
+
+/// The Gappa script of the observer update's fast path: program `p` in
+/// `fmt` over `bx`, claiming `|x̂⁺_i − x⁺_i| ≤ b_i` (absolute, `bounds`
+/// one per state, rounded up to three digits) for every state whose bound
+/// is nonzero. `None` when every state is exact (nothing to claim).
+pub fn step_script(
+    function: &str,
+    p: &Program,
+    bx: &[Interval],
+    fmt: Format,
+    bounds: &[f64],
+) -> Option<String> {
+    let claims: Vec<(usize, String)> = bounds
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| **b > 0.0)
+        .map(|(i, b)| (i, ceil_decimal(*b, 3)))
+        .collect();
+    if claims.is_empty() {
+        return None;
+    }
+    render(function, p, bx, fmt, &claims, None, Claim::Absolute)
+}
+
+/// What a script claims of each output: its relative error (the gains) or
+/// its absolute error (the update's next state, which may vanish).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Claim {
+    Relative,
+    Absolute,
+}
+
+/// An argument's name as a Gappa identifier: the update's `L[i][j]`,
+/// `x[j]`, `y[k]`, `u[l]` become `L_i_j`, `x_j`, … (a spec's names are
+/// identifiers already and pass unchanged).
+fn identifier(name: &str) -> String {
+    name.replace('[', "_").replace(']', "")
 }
 
 /// The claims of a bound: `(entry, b_i rounded up to three digits)` for
@@ -117,6 +155,7 @@ fn render(
     fmt: Format,
     claims: &[(usize, String)],
     part: Option<(usize, usize)>,
+    kind: Claim,
 ) -> Option<String> {
     let rnd = match fmt {
         Format::Binary64 => "float<ieee_64, ne>",
@@ -125,7 +164,7 @@ fn render(
     let used = p.reachable(&p.outputs);
     let name = |id: usize, exact: bool| -> String {
         match &p.nodes[id] {
-            Op::Arg(i) => p.arguments[*i].clone(),
+            Op::Arg(i) => identifier(&p.arguments[*i]),
             _ => format!("{}{id}", if exact { "e" } else { "t" }),
         }
     };
@@ -150,7 +189,11 @@ fn render(
     );
     let _ = writeln!(
         s,
-        "# the exact computation; the claim is polesynth's per-entry relative bound over the box."
+        "# the exact computation; the claim is polesynth's per-{} bound over the box.",
+        match kind {
+            Claim::Relative => "entry relative",
+            Claim::Absolute => "state absolute",
+        }
     );
     if let Some((k, n)) = part {
         let _ = writeln!(
@@ -170,6 +213,7 @@ fn render(
             .enumerate()
             .any(|(id, &u)| u && p.nodes[id] == Op::Arg(i))
         {
+            let a = identifier(a);
             let _ = writeln!(s, "{a} = rnd({a}_real);");
         }
     }
@@ -224,7 +268,8 @@ fn render(
         })
         .map(|(_, (a, iv))| {
             format!(
-                "  {a} in [{}, {}]",
+                "  {} in [{}, {}]",
+                identifier(a),
                 end_text(&iv.lo, true),
                 end_text(&iv.hi, false)
             )
@@ -236,19 +281,23 @@ fn render(
         .iter()
         .map(|(i, b)| {
             let o = p.outputs[*i];
-            format!(
-                "  |({} - {}) / {}| <= {b}",
-                name(o, false),
-                name(o, true),
-                name(o, true)
-            )
+            match kind {
+                Claim::Relative => format!(
+                    "  |({} - {}) / {}| <= {b}",
+                    name(o, false),
+                    name(o, true),
+                    name(o, true)
+                ),
+                Claim::Absolute => format!("  |{} - {}| <= {b}", name(o, false), name(o, true)),
+            }
         })
         .collect();
     let _ = writeln!(s, "{}", goals.join(" /\\\n"));
     let _ = writeln!(s, "}}");
-    // Hints for claimed entries that are a sum with one dominant operand.
+    // Hints for claimed entries that are a sum with one dominant operand
+    // (a rewriting of the relative error; an absolute claim needs none).
     let enclosure = super::roundoff::enclosures(p, bx);
-    for (i, _) in claims {
+    for (i, _) in claims.iter().filter(|_| kind == Claim::Relative) {
         let w = p.outputs[*i];
         let (a, b, op) = match p.nodes[w] {
             Op::Add(a, b) => (a, b, "+"),
@@ -381,7 +430,15 @@ pub fn sub_box_scripts(
         let count = boxes.len();
         for (index, sub) in boxes.iter().enumerate() {
             let claim = [(entry, claim.clone())];
-            if let Some(text) = render(function, p, sub, fmt, &claim, Some((index, count))) {
+            if let Some(text) = render(
+                function,
+                p,
+                sub,
+                fmt,
+                &claim,
+                Some((index, count)),
+                Claim::Relative,
+            ) {
                 out.push(SubBoxScript {
                     entry,
                     index,

@@ -94,6 +94,23 @@ pub fn gappa_scripts(spec: &Spec, unit: &emit::Unit, dir: &Path) -> Vec<Output> 
             }
         }
     }
+    // The update's fast path: one script per format over its box.
+    if let (Some(s), Some(fast)) = (&unit.step, &unit.step_envelope) {
+        for &ty in &unit.precisions {
+            let fmt = match ty {
+                emit::Float::F64 => crate::certify::Format::Binary64,
+                emit::Float::F32 => crate::certify::Format::Binary32,
+            };
+            let name = format!("{}_step_envelope_{}", unit.c_prefix(), fmt.name());
+            let bounds = fast.certificate.get(fmt);
+            if let Some(text) = gappa::step_script(&name, &s.program, &fast.bx, fmt, bounds) {
+                out.push(Output {
+                    path: dir.join(format!("{name}.g")),
+                    text,
+                });
+            }
+        }
+    }
     out
 }
 

@@ -5,7 +5,9 @@
 //!   `<function>_in_envelope` whose ACSL contract `requires` the box (and a
 //!   valid `gain` array) and that calls the generated function, and the
 //!   same for its fast path over the envelope
-//!   (`<name>_<set>_envelope_in_envelope`, `…_envelope_f32_in_envelope`);
+//!   (`<name>_<set>_envelope_in_envelope`, `…_envelope_f32_in_envelope`),
+//!   and for the observer update's fast path over its box
+//!   (`<name>_step_envelope_in_envelope`: every argument in its box);
 //! * an EVA driver `main` that draws each argument over the box
 //!   (`Frama_C_double_interval`, `Frama_C_float_interval`) and calls every
 //!   wrapper, so that `frama-c -eva` checks each contract at its call and
@@ -183,6 +185,117 @@ fn step_call(
     )
 }
 
+/// The wrapper (appended to `s`) and the driver's block of the observer
+/// update's fast path in one format: every argument — parameter, gain
+/// entry, state, measurement, known input — required in and drawn over the
+/// update's box (`<name>_step_envelope_in_envelope`). Empty when the unit
+/// has no such fast path.
+fn step_envelope_call(
+    unit: &Unit,
+    suffix: &str,
+    ty_name: &str,
+    interval: &str,
+    s: &mut String,
+) -> String {
+    let (Some(step), Some(fast)) = (&unit.step, &unit.step_envelope) else {
+        return String::new();
+    };
+    let func = format!("{}_step_envelope{suffix}", unit.c_prefix());
+    let single = !suffix.is_empty();
+    let (n, m) = (step.n, step.m);
+    let k = step.parameters;
+    // Every argument of the program as the C names it, with its box.
+    let mut arrays: Vec<(&str, usize)> = vec![("gain", n * m), ("x", n), ("y", m)];
+    if step.p > 0 {
+        arrays.push(("u", step.p));
+    }
+    let c_name = |i: usize| -> String {
+        match step.argument(i) {
+            crate::ir::StepArgument::Parameter(_) => step.program.arguments[i].clone(),
+            crate::ir::StepArgument::Gain(r, c) => format!("gain[{}]", r * m + c),
+            crate::ir::StepArgument::State(j) => format!("x[{j}]"),
+            crate::ir::StepArgument::Measurement(j) => format!("y[{j}]"),
+            crate::ir::StepArgument::Input(j) => format!("u[{j}]"),
+        }
+    };
+    let mut req: Vec<String> = arrays
+        .iter()
+        .map(|(v, len)| format!("requires \\valid_read({v} + (0 .. {}));", len - 1))
+        .collect();
+    req.extend(fast.bx.iter().enumerate().map(|(i, Interval { lo, hi })| {
+        format!(
+            "requires {} <= {} <= {};",
+            end(lo, true),
+            c_name(i),
+            end(hi, false)
+        )
+    }));
+    req.push(format!("requires \\valid(x_next + (0 .. {}));", n - 1));
+    let _ = writeln!(
+        s,
+        "/*@ {}\n  @ assigns x_next[0 .. {}];\n  @*/",
+        req.join("\n  @ "),
+        n - 1
+    );
+    let params = &step.program.arguments[..k];
+    // The C argument order: parameters, x, y, [u,] gain, x_next.
+    let order: Vec<(&str, usize)> = ["x", "y", "u", "gain"]
+        .iter()
+        .filter_map(|v| arrays.iter().find(|(a, _)| a == v).copied())
+        .collect();
+    let decl: Vec<String> = params
+        .iter()
+        .map(|a| format!("{ty_name} {a}"))
+        .chain(
+            order
+                .iter()
+                .map(|(v, len)| format!("const {ty_name} {v}[{len}]")),
+        )
+        .chain([format!("{ty_name} x_next[{n}]")])
+        .collect();
+    let call: Vec<&str> = params
+        .iter()
+        .map(String::as_str)
+        .chain(order.iter().map(|(v, _)| *v))
+        .chain(["x_next"])
+        .collect();
+    let _ = writeln!(
+        s,
+        "static int {func}_in_envelope({})\n{{\n    return {func}({});\n}}\n",
+        decl.join(", "),
+        call.join(", ")
+    );
+    let mut body = String::new();
+    for (v, len) in &order {
+        let _ = writeln!(body, "        {ty_name} {v}[{len}];");
+    }
+    let _ = writeln!(body, "        {ty_name} x_next[{n}];");
+    for (i, iv) in fast.bx.iter().enumerate() {
+        let name = c_name(i);
+        let lo = draw(&iv.lo, true, single);
+        let hi = draw(&iv.hi, false, single);
+        if i < k {
+            let _ = writeln!(
+                body,
+                "        const {ty_name} {name} = {interval}({lo}, {hi});"
+            );
+        }
+    }
+    for (i, iv) in fast.bx.iter().enumerate().skip(k) {
+        let _ = writeln!(
+            body,
+            "        {} = {interval}({}, {});",
+            c_name(i),
+            draw(&iv.lo, true, single),
+            draw(&iv.hi, false, single)
+        );
+    }
+    format!(
+        "    {{\n{body}        status |= {func}_in_envelope({});\n    }}",
+        call.join(", ")
+    )
+}
+
 /// The ACSL/EVA file of a unit, `None` when no function is certified.
 pub fn envelope_file(spec: &Spec, unit: &Unit) -> Option<String> {
     let prefix = unit.c_prefix();
@@ -283,6 +396,24 @@ pub fn envelope_file(spec: &Spec, unit: &Unit) -> Option<String> {
                 draws.join("\n"),
                 f.program.arguments.join(", ")
             ));
+        }
+    }
+    for ty in &unit.precisions {
+        let (suffix, interval, ty_name) = match ty {
+            crate::emit::Float::F64 => (
+                "",
+                "Frama_C_double_interval",
+                unit.options.float64.clone().unwrap_or("double".into()),
+            ),
+            crate::emit::Float::F32 => (
+                "_f32",
+                "Frama_C_float_interval",
+                unit.options.float32.clone().unwrap_or("float".into()),
+            ),
+        };
+        let block = step_envelope_call(unit, suffix, &ty_name, interval, &mut s);
+        if !block.is_empty() {
+            calls.push(block);
         }
     }
     if calls.is_empty() {

@@ -359,45 +359,29 @@ fn step_files(unit: &Unit, s: &StepProgram, lowered: &Lowered, out: &mut Vec<(St
         let ty = ast.ty;
         let fname = format!("{}_step{}", unit.c_prefix(), suffix(ty));
         let (args, arrays) = step_arguments(ast, s);
-        let signature = format!("[x_next, code] = {fname}({})", args.join(", "));
         let summary = match ty {
             Float::F64 => "observer update x_next = A x + B u + L (C x - y).".to_string(),
             Float::F32 => format!("{}_step in single precision.", unit.c_prefix()),
         };
-        let mut code = String::from("  x_next = [];\n");
-        code.push_str(&prologue(&fname, ast, &arrays));
-        code.push_str(&body(unit, &factors, ast, "x_next"));
-        out.push((
-            format!("{fname}.m"),
-            file(
-                unit,
-                &fname,
-                &signature,
-                &summary,
-                &step_doc(unit, s),
-                ty,
-                &code,
-            ),
-        ));
+        // The file of the update (or of its fast path) `name` with body `ast`.
+        let update_file = |name: &str, ast: &FunctionAst, summary: &str, doc: &[String]| {
+            let signature = format!("[x_next, code] = {name}({})", args.join(", "));
+            let mut code = String::from("  x_next = [];\n");
+            code.push_str(&prologue(name, ast, &arrays));
+            code.push_str(&body(unit, &factors, ast, "x_next"));
+            (
+                format!("{name}.m"),
+                file(unit, name, &signature, summary, doc, ty, &code),
+            )
+        };
+        out.push(update_file(&fname, ast, &summary, &step_doc(unit, s)));
         if let Some(fast) = &unit.step_envelope {
             let fast_name = format!("{}_step_envelope{}", unit.c_prefix(), suffix(ty));
-            let fast_ast = fast.ast.get(ty);
-            let signature = format!("[x_next, code] = {fast_name}({})", args.join(", "));
-            let summary = format!("{fname}'s certified fast path over its box.");
-            let mut code = String::from("  x_next = [];\n");
-            code.push_str(&prologue(&fast_name, fast_ast, &arrays));
-            code.push_str(&body(unit, &factors, fast_ast, "x_next"));
-            out.push((
-                format!("{fast_name}.m"),
-                file(
-                    unit,
-                    &fast_name,
-                    &signature,
-                    &summary,
-                    &step_envelope_doc(unit, s, fast),
-                    ty,
-                    &code,
-                ),
+            out.push(update_file(
+                &fast_name,
+                fast.ast.get(ty),
+                &format!("{fname}'s certified fast path over its box."),
+                &step_envelope_doc(unit, s, fast),
             ));
         }
         for f in &unit.functions {

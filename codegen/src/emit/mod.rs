@@ -586,6 +586,35 @@ fn named_doc(p: &ir::Program) -> Vec<String> {
     out
 }
 
+/// A fast path's box as `name in [lo, hi]`, exact decimals.
+fn box_text(arguments: &[String], bx: &[crate::spec::Interval]) -> String {
+    arguments
+        .iter()
+        .zip(bx)
+        .map(|(a, iv)| {
+            format!(
+                "{a} in [{}, {}]",
+                exact_decimal(&iv.lo),
+                exact_decimal(&iv.hi)
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// A fast path's conditions, proved on its box instead of tested.
+fn proved_conditions_line(p: &Program) -> String {
+    if p.guards.is_empty() {
+        "Conditions: none.".to_string()
+    } else {
+        let conds: Vec<&str> = p.guards.iter().map(|g| g.text.as_str()).collect();
+        format!(
+            "Conditions proved nonzero on the box, not tested at run time: {}.",
+            conds.join(", ")
+        )
+    }
+}
+
 pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
     let (Some(l), Some(c)) = (&f.envelope, &f.certificate) else {
         return Vec::new();
@@ -615,16 +644,7 @@ pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
              Each end is the number of the format nearest inside the declared interval (lower \
              end rounded up, upper end rounded down), so an accepted input lies in the \
              certified box.",
-            p.arguments
-                .iter()
-                .zip(&l.bx)
-                .map(|(a, iv)| format!(
-                    "{a} in [{}, {}]",
-                    exact_decimal(&iv.lo),
-                    exact_decimal(&iv.hi)
-                ))
-                .collect::<Vec<_>>()
-                .join(", ")
+            box_text(&p.arguments, &l.bx)
         ),
         format!(
             "Outside the box, or NaN: returns OUTSIDE_ENVELOPE ({}), gain untouched.",
@@ -635,15 +655,7 @@ pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
         // The general function's comment is not written: the formulas here.
         out.extend(trace::function_lines(unit, f));
     }
-    if p.guards.is_empty() {
-        out.push("Conditions: none.".to_string());
-    } else {
-        let conds: Vec<&str> = p.guards.iter().map(|g| g.text.as_str()).collect();
-        out.push(format!(
-            "Conditions proved nonzero on the box, not tested at run time: {}.",
-            conds.join(", ")
-        ));
-    }
+    out.push(proved_conditions_line(p));
     out.push(
         "Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry \
          |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the \
@@ -735,16 +747,7 @@ pub fn step_envelope_doc(unit: &Unit, s: &StepProgram, fast: &StepFastPath) -> V
              unit's fast paths return on the [envelope] ({}); the others come from [envelope]'s \
              parameters and its x, y and u bounds. Each end is the number of the format \
              nearest inside the interval, so an accepted input lies in the certified box.",
-            p.arguments
-                .iter()
-                .zip(&fast.bx)
-                .map(|(a, iv)| format!(
-                    "{a} in [{}, {}]",
-                    exact_decimal(&iv.lo),
-                    exact_decimal(&iv.hi)
-                ))
-                .collect::<Vec<_>>()
-                .join(", "),
+            box_text(&p.arguments, &fast.bx),
             unit.functions
                 .iter()
                 .filter(|f| f.has_fast_path())
@@ -757,15 +760,7 @@ pub fn step_envelope_doc(unit: &Unit, s: &StepProgram, fast: &StepFastPath) -> V
             ast::OUTSIDE_ENVELOPE
         ),
     ];
-    if p.guards.is_empty() {
-        out.push("Conditions: none.".to_string());
-    } else {
-        let conds: Vec<&str> = p.guards.iter().map(|g| g.text.as_str()).collect();
-        out.push(format!(
-            "Conditions proved nonzero on the box, not tested at run time: {}.",
-            conds.join(", ")
-        ));
-    }
+    out.push(proved_conditions_line(p));
     out.push(
         "Contract: on return 0, |x_next_i - X_i| <= b_i for every state i, X the exact update \
          at the exact (binary) inputs (IEEE round to nearest, no contraction; absolute bounds, \
