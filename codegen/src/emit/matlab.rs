@@ -23,7 +23,9 @@
 //! vector, `[]` on a nonzero code.
 
 use super::ast::{Check, Code, Expr, FunctionAst, InputRole, Kind, Lowered, Stmt, Term, Value};
-use super::{envelope_doc, function_doc, provenance, step_doc, Float, Function, Unit};
+use super::{
+    envelope_doc, function_doc, provenance, step_doc, step_envelope_doc, Float, Function, Unit,
+};
 use crate::ir::StepProgram;
 
 /// Words a MATLAB/Octave variable cannot be, and the functions the
@@ -354,7 +356,6 @@ fn step_files(unit: &Unit, s: &StepProgram, lowered: &Lowered, out: &mut Vec<(St
         let ty = ast.ty;
         let fname = format!("{}_step{}", unit.c_prefix(), suffix(ty));
         let (args, arrays) = step_arguments(ast, s);
-        let signature = format!("[x_next, code] = {fname}({})", args.join(", "));
         let summary = match ty {
             Float::F64 if s.current => "current-estimator update x_pred = A x + B u, \
                                         x_next = x_pred + L (C x_pred - y)."
@@ -362,21 +363,27 @@ fn step_files(unit: &Unit, s: &StepProgram, lowered: &Lowered, out: &mut Vec<(St
             Float::F64 => "observer update x_next = A x + B u + L (C x - y).".to_string(),
             Float::F32 => format!("{}_step in single precision.", unit.c_prefix()),
         };
-        let mut code = String::from("  x_next = [];\n");
-        code.push_str(&prologue(&fname, ast, &arrays));
-        code.push_str(&body(unit, &factors, ast, "x_next"));
-        out.push((
-            format!("{fname}.m"),
-            file(
-                unit,
-                &fname,
-                &signature,
-                &summary,
-                &step_doc(unit, s),
-                ty,
-                &code,
-            ),
-        ));
+        // The file of the update (or of its fast path) `name` with body `ast`.
+        let update_file = |name: &str, ast: &FunctionAst, summary: &str, doc: &[String]| {
+            let signature = format!("[x_next, code] = {name}({})", args.join(", "));
+            let mut code = String::from("  x_next = [];\n");
+            code.push_str(&prologue(name, ast, &arrays));
+            code.push_str(&body(unit, &factors, ast, "x_next"));
+            (
+                format!("{name}.m"),
+                file(unit, name, &signature, summary, doc, ty, &code),
+            )
+        };
+        out.push(update_file(&fname, ast, &summary, &step_doc(unit, s)));
+        if let Some(fast) = &unit.step_envelope {
+            let fast_name = format!("{}_step_envelope{}", unit.c_prefix(), suffix(ty));
+            out.push(update_file(
+                &fast_name,
+                fast.ast.get(ty),
+                &format!("{fname}'s certified fast path over its box."),
+                &step_envelope_doc(unit, s, fast),
+            ));
+        }
         for f in unit.observer_functions() {
             let w = format!("{}_{}_step{}", unit.c_prefix(), f.pole_set, suffix(ty));
             let signature = format!("[x_next, code] = {w}({})", args.join(", "));
