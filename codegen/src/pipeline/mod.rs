@@ -499,7 +499,9 @@ pub fn lower_with_control(
         .transpose()
         .map_err(|e| failed(e.into()))?;
     let step_envelope = match &step {
-        Some(s) if fast_paths => step_fast_path(spec, s, &functions).map_err(failed)?,
+        Some(s) if sel.envelope(!spec.envelope.is_empty()) => {
+            step_fast_path(spec, s, &functions).map_err(failed)?
+        }
         _ => None,
     };
     let mut unit = Unit {
@@ -657,7 +659,8 @@ fn step_fast_path(
 /// without a fast path.
 fn gain_box(functions: &[Function], entries: usize) -> Option<Vec<Interval>> {
     let mut hull: Option<Vec<(f64, f64)>> = None;
-    for f in functions {
+    // The update reads an observer gain, never a `[[control_poles]]` one.
+    for f in functions.iter().filter(|f| f.gain == Synthesis::Observer) {
         let (Some(fast), Some(c)) = (&f.envelope, &f.certificate) else {
             continue;
         };
