@@ -12,7 +12,7 @@
  *   -3 CONDITION_0: the factor h is too close to zero (|f| <= tol * sum of |terms of f|, tol = 2^-40 for f64, 2^-16 for f32; f = 0 for a single term). Returned by: deadbeat, smooth, tunable. Caller: the model is at (or next to) a singular point where the formula does not hold (e.g. the pair is not observable or not controllable there): keep the previous L; do not retry at the same parameters.
  *   -32767 INACCURATE: the running error bound computed with the result does not prove the stated accuracy. Returned by: deadbeat, smooth, tunable, step. Caller: the inputs are close to a cancellation: keep the previous L; an f32 caller may retry with the f64 function (its bound is tighter); at the same inputs the same function returns the same code.
  *   -32768 OUTSIDE_ENVELOPE: an input of a fast path lies outside its certified box, or is NaN. Returned by: deadbeat_envelope, smooth_envelope, tunable_envelope. Caller: fall back to the general function of the same pole set (same arguments; it is valid for every input), or keep the previous gain.
- * Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model (IEEE 754 binary64/binary32, round to nearest, gradual underflow, overflow to infinity, no traps): docs/accuracy.md.
+ * Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model (IEEE 754 binary64/binary32, round to nearest, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero, overflow to infinity, no traps): docs/accuracy.md.
  */
 #include "pitch.h"
 
@@ -36,13 +36,13 @@ int pitch_deadbeat(double h, double gain[PITCH_DEADBEAT_ROWS * PITCH_DEADBEAT_CO
     const double t1 = (-1.0) / h;
     const double t2 = polesynth_abs(t1);
     const double t3 = 1.1102230246251565e-16 * t2; /* 2^-53 */
-    const double t4 = t3 + 1.5e-323; /* 3/202402253307310618352495346718917307049556649764142118356901358027430339567995346891960383701437124495187077864316811911389808737385793476867013399940738509921517424276566361364466907742093216341239767678472745068562007483424692698618103355649159556340810056512358769552333414615230502532186327508646006263307707741093494784 */
+    const double t4 = t3 + 1.3350443151043208e-307; /* 3/22471164185778948846616314884862809170224712236778832159178760144716584475687620391588559665300942002640014234983924169707348721101802077811605928829934265547220986678108185659537777450155761764931635369010625721104768835292807860184239138817603404645418813835573287279993405742309964538104419541203028017152 */
     const double t5 = t4 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
     const _Bool t6 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
     const _Bool t7 = (t0 > 0.0); /* h */
     const _Bool t8 = (t1 >= -1.7976931348623157e308) & (t1 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
     const double t9 = 2.0 + t2;
-    const _Bool t10 = (t9 >= 3.0581182251113476e-297) & (t9 >= -1.7976931348623157e308) & (t9 <= 1.7976931348623157e308) & (t5 <= (t9 * 2.9103830455039612e-11)); /* 2^1024 - 2^971; 3.0581182251113476e-297 = 2^-985, 2.9103830455039612e-11 = 1125899906777087/38685626227668133590597632; error bound within the stated accuracy */
+    const _Bool t10 = (t9 >= 2.7545080198132776e-281) & (t9 >= -1.7976931348623157e308) & (t9 <= 1.7976931348623157e308) & (t5 <= (t9 * 2.9103830455039612e-11)); /* 2^1024 - 2^971; 2.7545080198132776e-281 = 2^-932, 2.9103830455039612e-11 = 1125899906777087/38685626227668133590597632; error bound within the stated accuracy */
     if (!(t6 & t7 & t8 & t10)) {
         if (!t6) {
             return PITCH_NONFINITE_INPUT;
@@ -66,13 +66,13 @@ int pitch_deadbeat_f32(float h, float gain[PITCH_DEADBEAT_ROWS * PITCH_DEADBEAT_
     const float t1 = (-1.0f) / h;
     const float t2 = polesynth_absf(t1);
     const float t3 = 5.9604645e-8f * t2; /* 2^-24 */
-    const float t4 = t3 + 4e-45f; /* 3/713623846352979940529142984724747568191373312 */
+    const float t4 = t3 + 7.052966e-38f; /* 3/42535295865117307932921825928971026432 */
     const float t5 = t4 * 1.0000006f; /* 8388613/8388608 */
     const _Bool t6 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f); /* 2^128 - 2^104 */
     const _Bool t7 = (t0 > 0.0f); /* h */
     const _Bool t8 = (t1 >= -3.4028235e38f) & (t1 <= 3.4028235e38f); /* 2^128 - 2^104 */
     const float t9 = 2.0f + t2;
-    const _Bool t10 = (t9 >= 9.62965e-35f) & (t9 >= -3.4028235e38f) & (t9 <= 3.4028235e38f) & (t5 <= (t9 * 0.00048780462f)); /* 2^128 - 2^104; 9.62965e-35 = 2^-113, 0.00048780462 = 16760839/34359738368; error bound within the stated accuracy */
+    const _Bool t10 = (t9 >= 1.6155871e-27f) & (t9 >= -3.4028235e38f) & (t9 <= 3.4028235e38f) & (t5 <= (t9 * 0.00048780462f)); /* 2^128 - 2^104; 1.6155871e-27 = 2^-89, 0.00048780462 = 16760839/34359738368; error bound within the stated accuracy */
     if (!(t6 & t7 & t8 & t10)) {
         if (!t6) {
             return PITCH_NONFINITE_INPUT;
@@ -126,14 +126,14 @@ int pitch_smooth(double h, double gain[PITCH_SMOOTH_ROWS * PITCH_SMOOTH_COLS])
     const double t3 = 1.1102230246251565e-16 * t2; /* 2^-53 */
     const double t4 = 1.1102230246251566e-17 / t0; /* 3602879701896397/324518553658426726783156020576256 */
     const double t5 = t3 + t4;
-    const double t6 = t5 + 2e-323; /* 2^-1072 */
+    const double t6 = t5 + 1.7800590868057611e-307; /* 2^-1019 */
     const double t7 = t6 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
     const _Bool t8 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
     const _Bool t9 = (t0 > 0.0); /* h */
     const _Bool t10 = (t1 >= -1.7976931348623157e308) & (t1 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
     const double t11 = 2.2204460492503132e-17 + t7; /* 3602879701896397/162259276829213363391578010288128 */
     const double t12 = 0.9 + t2;
-    const _Bool t13 = (t12 >= 3.0581182251113476e-297) & (t12 >= -1.7976931348623157e308) & (t12 <= 1.7976931348623157e308) & (t11 <= (t12 * 2.9103830455039612e-11)); /* 2^1024 - 2^971; 3.0581182251113476e-297 = 2^-985, 2.9103830455039612e-11 = 1125899906777087/38685626227668133590597632; error bound within the stated accuracy */
+    const _Bool t13 = (t12 >= 2.7545080198132776e-281) & (t12 >= -1.7976931348623157e308) & (t12 <= 1.7976931348623157e308) & (t11 <= (t12 * 2.9103830455039612e-11)); /* 2^1024 - 2^971; 2.7545080198132776e-281 = 2^-932, 2.9103830455039612e-11 = 1125899906777087/38685626227668133590597632; error bound within the stated accuracy */
     if (!(t8 & t9 & t10 & t13)) {
         if (!t8) {
             return PITCH_NONFINITE_INPUT;
@@ -159,14 +159,14 @@ int pitch_smooth_f32(float h, float gain[PITCH_SMOOTH_ROWS * PITCH_SMOOTH_COLS])
     const float t3 = 5.9604645e-8f * t2; /* 2^-24 */
     const float t4 = 2.9802323e-9f / t0; /* 13421773/4503599627370496 */
     const float t5 = t3 + t4;
-    const float t6 = t5 + 6e-45f; /* 2^-147 */
+    const float t6 = t5 + 9.403955e-38f; /* 2^-123 */
     const float t7 = t6 * 1.0000008f; /* 8388615/8388608 */
     const _Bool t8 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f); /* 2^128 - 2^104 */
     const _Bool t9 = (t0 > 0.0f); /* h */
     const _Bool t10 = (t1 >= -3.4028235e38f) & (t1 <= 3.4028235e38f); /* 2^128 - 2^104 */
     const float t11 = 2.3841858e-8f + t7; /* 13421773/562949953421312 */
     const float t12 = 0.9f + t2;
-    const _Bool t13 = (t12 >= 9.62965e-35f) & (t12 >= -3.4028235e38f) & (t12 <= 3.4028235e38f) & (t11 <= (t12 * 0.00048780462f)); /* 2^128 - 2^104; 9.62965e-35 = 2^-113, 0.00048780462 = 16760839/34359738368; error bound within the stated accuracy */
+    const _Bool t13 = (t12 >= 1.6155871e-27f) & (t12 >= -3.4028235e38f) & (t12 <= 3.4028235e38f) & (t11 <= (t12 * 0.00048780462f)); /* 2^128 - 2^104; 1.6155871e-27 = 2^-89, 0.00048780462 = 16760839/34359738368; error bound within the stated accuracy */
     if (!(t8 & t9 & t10 & t13)) {
         if (!t8) {
             return PITCH_NONFINITE_INPUT;
@@ -227,14 +227,14 @@ int pitch_tunable(double h, double p1, double p2, double gain[PITCH_TUNABLE_ROWS
     const double t10 = 1.1102230246251565e-16 * t8; /* 2^-53 */
     const double t11 = (1.0 < t9) ? 1.0 : t9;
     const double t12 = (t8 < t11) ? 0.0 : t10;
-    const double t13 = t12 + 1e-323; /* 2^-1073 */
+    const double t13 = t12 + 1.3350443151043208e-307; /* 3/22471164185778948846616314884862809170224712236778832159178760144716584475687620391588559665300942002640014234983924169707348721101802077811605928829934265547220986678108185659537777450155761764931635369010625721104768835292807860184239138817603404645418813835573287279993405742309964538104419541203028017152 */
     const double t14 = t13 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
     const double t15 = polesynth_abs(t2);
     const double t16 = polesynth_abs(p2);
     const double t17 = 1.1102230246251565e-16 * t15; /* 2^-53 */
     const double t18 = (1.0 < t16) ? 1.0 : t16;
     const double t19 = (t15 < t18) ? 0.0 : t17;
-    const double t20 = t19 + 1e-323; /* 2^-1073 */
+    const double t20 = t19 + 1.3350443151043208e-307; /* 3/22471164185778948846616314884862809170224712236778832159178760144716584475687620391588559665300942002640014234983924169707348721101802077811605928829934265547220986678108185659537777450155761764931635369010625721104768835292807860184239138817603404645418813835573287279993405742309964538104419541203028017152 */
     const double t21 = t20 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
     const double t22 = polesynth_abs(t3);
     const double t23 = 1.1102230246251565e-16 * t22; /* 2^-53 */
@@ -242,7 +242,7 @@ int pitch_tunable(double h, double p1, double p2, double gain[PITCH_TUNABLE_ROWS
     const double t25 = (t22 < t24) ? 0.0 : t23;
     const double t26 = t14 + t21;
     const double t27 = t26 + t25;
-    const double t28 = t27 + 1e-323; /* 2^-1073 */
+    const double t28 = t27 + 1.3350443151043208e-307; /* 3/22471164185778948846616314884862809170224712236778832159178760144716584475687620391588559665300942002640014234983924169707348721101802077811605928829934265547220986678108185659537777450155761764931635369010625721104768835292807860184239138817603404645418813835573287279993405742309964538104419541203028017152 */
     const double t29 = t28 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
     const double t30 = polesynth_abs(t4);
     const double t31 = t8 * t21;
@@ -252,13 +252,13 @@ int pitch_tunable(double h, double p1, double p2, double gain[PITCH_TUNABLE_ROWS
     const double t35 = t31 + t32;
     const double t36 = t35 + t33;
     const double t37 = t36 + t34;
-    const double t38 = t37 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
+    const double t38 = t37 + 2.6700886302086417e-307; /* 3/11235582092889474423308157442431404585112356118389416079589380072358292237843810195794279832650471001320007117491962084853674360550901038905802964414967132773610493339054092829768888725077880882465817684505312860552384417646403930092119569408801702322709406917786643639996702871154982269052209770601514008576 */
     const double t39 = t38 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
     const double t40 = polesynth_abs(t7);
     const double t41 = 1.1102230246251565e-16 * t40; /* 2^-53 */
     const double t42 = t39 / t0;
     const double t43 = t41 + t42;
-    const double t44 = t43 + 2e-323; /* 2^-1072 */
+    const double t44 = t43 + 1.7800590868057611e-307; /* 2^-1019 */
     const double t45 = t44 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
     const _Bool t46 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (p1 >= -1.7976931348623157e308) & (p1 <= 1.7976931348623157e308) & (p2 >= -1.7976931348623157e308) & (p2 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
     const _Bool t47 = (t0 > 0.0); /* h */
@@ -266,7 +266,7 @@ int pitch_tunable(double h, double p1, double p2, double gain[PITCH_TUNABLE_ROWS
     const double t49 = t29 + t45;
     const double t50 = polesynth_abs(t5);
     const double t51 = t50 + t40;
-    const _Bool t52 = (t51 >= 3.0581182251113476e-297) & (t51 >= -1.7976931348623157e308) & (t51 <= 1.7976931348623157e308) & (t49 <= (t51 * 2.9103830455039612e-11)); /* 2^1024 - 2^971; 3.0581182251113476e-297 = 2^-985, 2.9103830455039612e-11 = 1125899906777087/38685626227668133590597632; error bound within the stated accuracy */
+    const _Bool t52 = (t51 >= 2.7545080198132776e-281) & (t51 >= -1.7976931348623157e308) & (t51 <= 1.7976931348623157e308) & (t49 <= (t51 * 2.9103830455039612e-11)); /* 2^1024 - 2^971; 2.7545080198132776e-281 = 2^-932, 2.9103830455039612e-11 = 1125899906777087/38685626227668133590597632; error bound within the stated accuracy */
     if (!(t46 & t47 & t48 & t52)) {
         if (!t46) {
             return PITCH_NONFINITE_INPUT;
@@ -299,14 +299,14 @@ int pitch_tunable_f32(float h, float p1, float p2, float gain[PITCH_TUNABLE_ROWS
     const float t10 = 5.9604645e-8f * t8; /* 2^-24 */
     const float t11 = (1.0f < t9) ? 1.0f : t9;
     const float t12 = (t8 < t11) ? 0.0f : t10;
-    const float t13 = t12 + 3e-45f; /* 2^-148 */
+    const float t13 = t12 + 7.052966e-38f; /* 3/42535295865117307932921825928971026432 */
     const float t14 = t13 * 1.0000006f; /* 8388613/8388608 */
     const float t15 = polesynth_absf(t2);
     const float t16 = polesynth_absf(p2);
     const float t17 = 5.9604645e-8f * t15; /* 2^-24 */
     const float t18 = (1.0f < t16) ? 1.0f : t16;
     const float t19 = (t15 < t18) ? 0.0f : t17;
-    const float t20 = t19 + 3e-45f; /* 2^-148 */
+    const float t20 = t19 + 7.052966e-38f; /* 3/42535295865117307932921825928971026432 */
     const float t21 = t20 * 1.0000006f; /* 8388613/8388608 */
     const float t22 = polesynth_absf(t3);
     const float t23 = 5.9604645e-8f * t22; /* 2^-24 */
@@ -314,7 +314,7 @@ int pitch_tunable_f32(float h, float p1, float p2, float gain[PITCH_TUNABLE_ROWS
     const float t25 = (t22 < t24) ? 0.0f : t23;
     const float t26 = t14 + t21;
     const float t27 = t26 + t25;
-    const float t28 = t27 + 3e-45f; /* 2^-148 */
+    const float t28 = t27 + 7.052966e-38f; /* 3/42535295865117307932921825928971026432 */
     const float t29 = t28 * 1.0000008f; /* 8388615/8388608 */
     const float t30 = polesynth_absf(t4);
     const float t31 = t8 * t21;
@@ -324,13 +324,13 @@ int pitch_tunable_f32(float h, float p1, float p2, float gain[PITCH_TUNABLE_ROWS
     const float t35 = t31 + t32;
     const float t36 = t35 + t33;
     const float t37 = t36 + t34;
-    const float t38 = t37 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
+    const float t38 = t37 + 1.4105932e-37f; /* 3/21267647932558653966460912964485513216 */
     const float t39 = t38 * 1.0000013f; /* 8388619/8388608 */
     const float t40 = polesynth_absf(t7);
     const float t41 = 5.9604645e-8f * t40; /* 2^-24 */
     const float t42 = t39 / t0;
     const float t43 = t41 + t42;
-    const float t44 = t43 + 6e-45f; /* 2^-147 */
+    const float t44 = t43 + 9.403955e-38f; /* 2^-123 */
     const float t45 = t44 * 1.0000008f; /* 8388615/8388608 */
     const _Bool t46 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (p1 >= -3.4028235e38f) & (p1 <= 3.4028235e38f) & (p2 >= -3.4028235e38f) & (p2 <= 3.4028235e38f); /* 2^128 - 2^104 */
     const _Bool t47 = (t0 > 0.0f); /* h */
@@ -338,7 +338,7 @@ int pitch_tunable_f32(float h, float p1, float p2, float gain[PITCH_TUNABLE_ROWS
     const float t49 = t29 + t45;
     const float t50 = polesynth_absf(t5);
     const float t51 = t50 + t40;
-    const _Bool t52 = (t51 >= 9.62965e-35f) & (t51 >= -3.4028235e38f) & (t51 <= 3.4028235e38f) & (t49 <= (t51 * 0.00048780462f)); /* 2^128 - 2^104; 9.62965e-35 = 2^-113, 0.00048780462 = 16760839/34359738368; error bound within the stated accuracy */
+    const _Bool t52 = (t51 >= 1.6155871e-27f) & (t51 >= -3.4028235e38f) & (t51 <= 3.4028235e38f) & (t49 <= (t51 * 0.00048780462f)); /* 2^128 - 2^104; 1.6155871e-27 = 2^-89, 0.00048780462 = 16760839/34359738368; error bound within the stated accuracy */
     if (!(t46 & t47 & t48 & t52)) {
         if (!t46) {
             return PITCH_NONFINITE_INPUT;
@@ -418,22 +418,22 @@ int pitch_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEAS
     const double t17 = 1.1102230246251565e-16 * t14; /* 2^-53 */
     const double t18 = (t15 < t16) ? t15 : t16;
     const double t19 = (t14 < t18) ? 0.0 : t17;
-    const double t20 = t19 + 1e-323; /* 2^-1073 */
+    const double t20 = t19 + 1.3350443151043208e-307; /* 3/22471164185778948846616314884862809170224712236778832159178760144716584475687620391588559665300942002640014234983924169707348721101802077811605928829934265547220986678108185659537777450155761764931635369010625721104768835292807860184239138817603404645418813835573287279993405742309964538104419541203028017152 */
     const double t21 = t20 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
     const double t22 = polesynth_abs(t1);
     const double t23 = 1.1102230246251565e-16 * t22; /* 2^-53 */
-    const double t24 = t23 + 1.5e-323; /* 3/202402253307310618352495346718917307049556649764142118356901358027430339567995346891960383701437124495187077864316811911389808737385793476867013399940738509921517424276566361364466907742093216341239767678472745068562007483424692698618103355649159556340810056512358769552333414615230502532186327508646006263307707741093494784 */
+    const double t24 = t23 + 1.3350443151043208e-307; /* 3/22471164185778948846616314884862809170224712236778832159178760144716584475687620391588559665300942002640014234983924169707348721101802077811605928829934265547220986678108185659537777450155761764931635369010625721104768835292807860184239138817603404645418813835573287279993405742309964538104419541203028017152 */
     const double t25 = t24 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
     const double t26 = polesynth_abs(t2);
     const double t27 = 1.1102230246251565e-16 * t26; /* 2^-53 */
     const double t28 = (t15 < t22) ? t15 : t22;
     const double t29 = (t26 < t28) ? 0.0 : t27;
     const double t30 = t25 + t29;
-    const double t31 = t30 + 1e-323; /* 2^-1073 */
+    const double t31 = t30 + 1.3350443151043208e-307; /* 3/22471164185778948846616314884862809170224712236778832159178760144716584475687620391588559665300942002640014234983924169707348721101802077811605928829934265547220986678108185659537777450155761764931635369010625721104768835292807860184239138817603404645418813835573287279993405742309964538104419541203028017152 */
     const double t32 = t31 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
     const double t33 = polesynth_abs(t3);
     const double t34 = 1.1102230246251565e-16 * t33; /* 2^-53 */
-    const double t35 = t34 + 1.5e-323; /* 3/202402253307310618352495346718917307049556649764142118356901358027430339567995346891960383701437124495187077864316811911389808737385793476867013399940738509921517424276566361364466907742093216341239767678472745068562007483424692698618103355649159556340810056512358769552333414615230502532186327508646006263307707741093494784 */
+    const double t35 = t34 + 1.3350443151043208e-307; /* 3/22471164185778948846616314884862809170224712236778832159178760144716584475687620391588559665300942002640014234983924169707348721101802077811605928829934265547220986678108185659537777450155761764931635369010625721104768835292807860184239138817603404645418813835573287279993405742309964538104419541203028017152 */
     const double t36 = t35 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
     const double t37 = polesynth_abs(t4);
     const double t38 = t33 * 4.986374742979376e-23; /* 8483876999479041/170141183460469231731687303715884105728 */
@@ -443,14 +443,14 @@ int pitch_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEAS
     const double t42 = t38 + t39;
     const double t43 = t42 + t40;
     const double t44 = t43 + t41;
-    const double t45 = t44 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
+    const double t45 = t44 + 2.6700886302086417e-307; /* 3/11235582092889474423308157442431404585112356118389416079589380072358292237843810195794279832650471001320007117491962084853674360550901038905802964414967132773610493339054092829768888725077880882465817684505312860552384417646403930092119569408801702322709406917786643639996702871154982269052209770601514008576 */
     const double t46 = t45 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
     const double t47 = polesynth_abs(u[0]);
     const double t48 = polesynth_abs(t5);
     const double t49 = t47 * t46;
     const double t50 = 1.1102230246251565e-16 * t48; /* 2^-53 */
     const double t51 = t49 + t50;
-    const double t52 = t51 + 2e-323; /* 2^-1072 */
+    const double t52 = t51 + 1.7800590868057611e-307; /* 2^-1019 */
     const double t53 = t52 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
     const double t54 = polesynth_abs(t6);
     const double t55 = 1.1102230246251565e-16 * t54; /* 2^-53 */
@@ -458,14 +458,14 @@ int pitch_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEAS
     const double t57 = (t54 < t56) ? 0.0 : t55;
     const double t58 = t32 + t53;
     const double t59 = t58 + t57;
-    const double t60 = t59 + 1e-323; /* 2^-1073 */
+    const double t60 = t59 + 1.3350443151043208e-307; /* 3/22471164185778948846616314884862809170224712236778832159178760144716584475687620391588559665300942002640014234983924169707348721101802077811605928829934265547220986678108185659537777450155761764931635369010625721104768835292807860184239138817603404645418813835573287279993405742309964538104419541203028017152 */
     const double t61 = t60 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
     const double t62 = polesynth_abs(gain[0]);
     const double t63 = polesynth_abs(t7);
     const double t64 = t62 * t21;
     const double t65 = 1.1102230246251565e-16 * t63; /* 2^-53 */
     const double t66 = t64 + t65;
-    const double t67 = t66 + 2e-323; /* 2^-1072 */
+    const double t67 = t66 + 1.7800590868057611e-307; /* 2^-1019 */
     const double t68 = t67 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
     const double t69 = polesynth_abs(t8);
     const double t70 = 1.1102230246251565e-16 * t69; /* 2^-53 */
@@ -473,20 +473,20 @@ int pitch_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEAS
     const double t72 = (t69 < t71) ? 0.0 : t70;
     const double t73 = t61 + t68;
     const double t74 = t73 + t72;
-    const double t75 = t74 + 1e-323; /* 2^-1073 */
+    const double t75 = t74 + 1.3350443151043208e-307; /* 3/22471164185778948846616314884862809170224712236778832159178760144716584475687620391588559665300942002640014234983924169707348721101802077811605928829934265547220986678108185659537777450155761764931635369010625721104768835292807860184239138817603404645418813835573287279993405742309964538104419541203028017152 */
     const double t76 = t75 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
     const double t77 = polesynth_abs(h);
     const double t78 = polesynth_abs(t9);
     const double t79 = t77 * 9.972749485958752e-23; /* 8483876999479041/85070591730234615865843651857942052864 */
     const double t80 = 1.1102230246251565e-16 * t78; /* 2^-53 */
     const double t81 = t79 + t80;
-    const double t82 = t81 + 2e-323; /* 2^-1072 */
+    const double t82 = t81 + 1.7800590868057611e-307; /* 2^-1019 */
     const double t83 = t82 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
     const double t84 = polesynth_abs(t10);
     const double t85 = t47 * t83;
     const double t86 = 1.1102230246251565e-16 * t84; /* 2^-53 */
     const double t87 = t85 + t86;
-    const double t88 = t87 + 2e-323; /* 2^-1072 */
+    const double t88 = t87 + 1.7800590868057611e-307; /* 2^-1019 */
     const double t89 = t88 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
     const double t90 = polesynth_abs(t11);
     const double t91 = polesynth_abs(x[1]);
@@ -494,14 +494,14 @@ int pitch_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEAS
     const double t93 = (t91 < t84) ? t91 : t84;
     const double t94 = (t90 < t93) ? 0.0 : t92;
     const double t95 = t89 + t94;
-    const double t96 = t95 + 1e-323; /* 2^-1073 */
+    const double t96 = t95 + 1.3350443151043208e-307; /* 3/22471164185778948846616314884862809170224712236778832159178760144716584475687620391588559665300942002640014234983924169707348721101802077811605928829934265547220986678108185659537777450155761764931635369010625721104768835292807860184239138817603404645418813835573287279993405742309964538104419541203028017152 */
     const double t97 = t96 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
     const double t98 = polesynth_abs(gain[1]);
     const double t99 = polesynth_abs(t12);
     const double t100 = t98 * t21;
     const double t101 = 1.1102230246251565e-16 * t99; /* 2^-53 */
     const double t102 = t100 + t101;
-    const double t103 = t102 + 2e-323; /* 2^-1072 */
+    const double t103 = t102 + 1.7800590868057611e-307; /* 2^-1019 */
     const double t104 = t103 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
     const double t105 = polesynth_abs(t13);
     const double t106 = 1.1102230246251565e-16 * t105; /* 2^-53 */
@@ -509,7 +509,7 @@ int pitch_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEAS
     const double t108 = (t105 < t107) ? 0.0 : t106;
     const double t109 = t97 + t104;
     const double t110 = t109 + t108;
-    const double t111 = t110 + 1e-323; /* 2^-1073 */
+    const double t111 = t110 + 1.3350443151043208e-307; /* 3/22471164185778948846616314884862809170224712236778832159178760144716584475687620391588559665300942002640014234983924169707348721101802077811605928829934265547220986678108185659537777450155761764931635369010625721104768835292807860184239138817603404645418813835573287279993405742309964538104419541203028017152 */
     const double t112 = t111 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
     const _Bool t113 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (gain[0] >= -1.7976931348623157e308) & (gain[0] <= 1.7976931348623157e308) & (gain[1] >= -1.7976931348623157e308) & (gain[1] <= 1.7976931348623157e308) & (x[0] >= -1.7976931348623157e308) & (x[0] <= 1.7976931348623157e308) & (x[1] >= -1.7976931348623157e308) & (x[1] <= 1.7976931348623157e308) & (y[0] >= -1.7976931348623157e308) & (y[0] <= 1.7976931348623157e308) & (u[0] >= -1.7976931348623157e308) & (u[0] <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
     const _Bool t114 = (t8 >= -1.7976931348623157e308) & (t8 <= 1.7976931348623157e308) & (t13 >= -1.7976931348623157e308) & (t13 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
@@ -520,7 +520,7 @@ int pitch_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEAS
     const double t119 = t118 + t91;
     const double t120 = t119 + t84;
     const double t121 = t120 + t99;
-    const double t122 = t121 + 3.0581182251113476e-297; /* 2^-985 */
+    const double t122 = t121 + 2.7545080198132776e-281; /* 2^-932 */
     const _Bool t123 = (t122 >= -1.7976931348623157e308) & (t122 <= 1.7976931348623157e308) & (t115 <= (t122 * 2.9103830455039573e-11)); /* 2^1024 - 2^971; 2251799813554171/77371252455336267181195264; error bound within the stated accuracy */
     if (!(t113 & t114 & t123)) {
         if (!t113) {
@@ -558,22 +558,22 @@ int pitch_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEA
     const float t17 = 5.9604645e-8f * t14; /* 2^-24 */
     const float t18 = (t15 < t16) ? t15 : t16;
     const float t19 = (t14 < t18) ? 0.0f : t17;
-    const float t20 = t19 + 3e-45f; /* 2^-148 */
+    const float t20 = t19 + 7.052966e-38f; /* 3/42535295865117307932921825928971026432 */
     const float t21 = t20 * 1.0000006f; /* 8388613/8388608 */
     const float t22 = polesynth_absf(t1);
     const float t23 = 5.9604645e-8f * t22; /* 2^-24 */
-    const float t24 = t23 + 4e-45f; /* 3/713623846352979940529142984724747568191373312 */
+    const float t24 = t23 + 7.052966e-38f; /* 3/42535295865117307932921825928971026432 */
     const float t25 = t24 * 1.0000006f; /* 8388613/8388608 */
     const float t26 = polesynth_absf(t2);
     const float t27 = 5.9604645e-8f * t26; /* 2^-24 */
     const float t28 = (t15 < t22) ? t15 : t22;
     const float t29 = (t26 < t28) ? 0.0f : t27;
     const float t30 = t25 + t29;
-    const float t31 = t30 + 3e-45f; /* 2^-148 */
+    const float t31 = t30 + 7.052966e-38f; /* 3/42535295865117307932921825928971026432 */
     const float t32 = t31 * 1.0000007f; /* 4194307/4194304 */
     const float t33 = polesynth_absf(t3);
     const float t34 = 5.9604645e-8f * t33; /* 2^-24 */
-    const float t35 = t34 + 4e-45f; /* 3/713623846352979940529142984724747568191373312 */
+    const float t35 = t34 + 7.052966e-38f; /* 3/42535295865117307932921825928971026432 */
     const float t36 = t35 * 1.0000006f; /* 8388613/8388608 */
     const float t37 = polesynth_absf(t4);
     const float t38 = t33 * 2.9346432e-14f; /* 4330769/147573952589676412928 */
@@ -583,14 +583,14 @@ int pitch_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEA
     const float t42 = t38 + t39;
     const float t43 = t42 + t40;
     const float t44 = t43 + t41;
-    const float t45 = t44 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
+    const float t45 = t44 + 1.4105932e-37f; /* 3/21267647932558653966460912964485513216 */
     const float t46 = t45 * 1.0000013f; /* 8388619/8388608 */
     const float t47 = polesynth_absf(u[0]);
     const float t48 = polesynth_absf(t5);
     const float t49 = t47 * t46;
     const float t50 = 5.9604645e-8f * t48; /* 2^-24 */
     const float t51 = t49 + t50;
-    const float t52 = t51 + 6e-45f; /* 2^-147 */
+    const float t52 = t51 + 9.403955e-38f; /* 2^-123 */
     const float t53 = t52 * 1.0000008f; /* 8388615/8388608 */
     const float t54 = polesynth_absf(t6);
     const float t55 = 5.9604645e-8f * t54; /* 2^-24 */
@@ -598,14 +598,14 @@ int pitch_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEA
     const float t57 = (t54 < t56) ? 0.0f : t55;
     const float t58 = t32 + t53;
     const float t59 = t58 + t57;
-    const float t60 = t59 + 3e-45f; /* 2^-148 */
+    const float t60 = t59 + 7.052966e-38f; /* 3/42535295865117307932921825928971026432 */
     const float t61 = t60 * 1.0000008f; /* 8388615/8388608 */
     const float t62 = polesynth_absf(gain[0]);
     const float t63 = polesynth_absf(t7);
     const float t64 = t62 * t21;
     const float t65 = 5.9604645e-8f * t63; /* 2^-24 */
     const float t66 = t64 + t65;
-    const float t67 = t66 + 6e-45f; /* 2^-147 */
+    const float t67 = t66 + 9.403955e-38f; /* 2^-123 */
     const float t68 = t67 * 1.0000008f; /* 8388615/8388608 */
     const float t69 = polesynth_absf(t8);
     const float t70 = 5.9604645e-8f * t69; /* 2^-24 */
@@ -613,20 +613,20 @@ int pitch_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEA
     const float t72 = (t69 < t71) ? 0.0f : t70;
     const float t73 = t61 + t68;
     const float t74 = t73 + t72;
-    const float t75 = t74 + 3e-45f; /* 2^-148 */
+    const float t75 = t74 + 7.052966e-38f; /* 3/42535295865117307932921825928971026432 */
     const float t76 = t75 * 1.0000008f; /* 8388615/8388608 */
     const float t77 = polesynth_absf(h);
     const float t78 = polesynth_absf(t9);
     const float t79 = t77 * 5.8692864e-14f; /* 4330769/73786976294838206464 */
     const float t80 = 5.9604645e-8f * t78; /* 2^-24 */
     const float t81 = t79 + t80;
-    const float t82 = t81 + 6e-45f; /* 2^-147 */
+    const float t82 = t81 + 9.403955e-38f; /* 2^-123 */
     const float t83 = t82 * 1.0000008f; /* 8388615/8388608 */
     const float t84 = polesynth_absf(t10);
     const float t85 = t47 * t83;
     const float t86 = 5.9604645e-8f * t84; /* 2^-24 */
     const float t87 = t85 + t86;
-    const float t88 = t87 + 6e-45f; /* 2^-147 */
+    const float t88 = t87 + 9.403955e-38f; /* 2^-123 */
     const float t89 = t88 * 1.0000008f; /* 8388615/8388608 */
     const float t90 = polesynth_absf(t11);
     const float t91 = polesynth_absf(x[1]);
@@ -634,14 +634,14 @@ int pitch_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEA
     const float t93 = (t91 < t84) ? t91 : t84;
     const float t94 = (t90 < t93) ? 0.0f : t92;
     const float t95 = t89 + t94;
-    const float t96 = t95 + 3e-45f; /* 2^-148 */
+    const float t96 = t95 + 7.052966e-38f; /* 3/42535295865117307932921825928971026432 */
     const float t97 = t96 * 1.0000007f; /* 4194307/4194304 */
     const float t98 = polesynth_absf(gain[1]);
     const float t99 = polesynth_absf(t12);
     const float t100 = t98 * t21;
     const float t101 = 5.9604645e-8f * t99; /* 2^-24 */
     const float t102 = t100 + t101;
-    const float t103 = t102 + 6e-45f; /* 2^-147 */
+    const float t103 = t102 + 9.403955e-38f; /* 2^-123 */
     const float t104 = t103 * 1.0000008f; /* 8388615/8388608 */
     const float t105 = polesynth_absf(t13);
     const float t106 = 5.9604645e-8f * t105; /* 2^-24 */
@@ -649,7 +649,7 @@ int pitch_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEA
     const float t108 = (t105 < t107) ? 0.0f : t106;
     const float t109 = t97 + t104;
     const float t110 = t109 + t108;
-    const float t111 = t110 + 3e-45f; /* 2^-148 */
+    const float t111 = t110 + 7.052966e-38f; /* 3/42535295865117307932921825928971026432 */
     const float t112 = t111 * 1.0000008f; /* 8388615/8388608 */
     const _Bool t113 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (gain[0] >= -3.4028235e38f) & (gain[0] <= 3.4028235e38f) & (gain[1] >= -3.4028235e38f) & (gain[1] <= 3.4028235e38f) & (x[0] >= -3.4028235e38f) & (x[0] <= 3.4028235e38f) & (x[1] >= -3.4028235e38f) & (x[1] <= 3.4028235e38f) & (y[0] >= -3.4028235e38f) & (y[0] <= 3.4028235e38f) & (u[0] >= -3.4028235e38f) & (u[0] <= 3.4028235e38f); /* 2^128 - 2^104 */
     const _Bool t114 = (t8 >= -3.4028235e38f) & (t8 <= 3.4028235e38f) & (t13 >= -3.4028235e38f) & (t13 <= 3.4028235e38f); /* 2^128 - 2^104 */
@@ -660,7 +660,7 @@ int pitch_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEA
     const float t119 = t118 + t91;
     const float t120 = t119 + t84;
     const float t121 = t120 + t99;
-    const float t122 = t121 + 9.62965e-35f; /* 2^-113 */
+    const float t122 = t121 + 1.6155871e-27f; /* 2^-89 */
     const _Bool t123 = (t122 >= -3.4028235e38f) & (t122 <= 3.4028235e38f) & (t115 <= (t122 * 0.0004878043f)); /* 2^128 - 2^104; 4190207/8589934592; error bound within the stated accuracy */
     if (!(t113 & t114 & t123)) {
         if (!t113) {

@@ -12,7 +12,7 @@
  *   -3 CONDITION_0: the factor h is too close to zero (|f| <= tol * sum of |terms of f|, tol = 2^-40 for f64, 2^-16 for f32; f = 0 for a single term). Returned by: deadbeat, smooth, tunable. Caller: the model is at (or next to) a singular point where the formula does not hold (e.g. the pair is not observable or not controllable there): keep the previous L; do not retry at the same parameters.
  *   -32767 INACCURATE: the running error bound computed with the result does not prove the stated accuracy. Returned by: deadbeat, smooth, tunable, step. Caller: the inputs are close to a cancellation: keep the previous L; an f32 caller may retry with the f64 function (its bound is tighter); at the same inputs the same function returns the same code.
  *   -32768 OUTSIDE_ENVELOPE: an input of a fast path lies outside its certified box, or is NaN. Returned by: deadbeat_envelope, smooth_envelope, tunable_envelope. Caller: fall back to the general function of the same pole set (same arguments; it is valid for every input), or keep the previous gain.
- * Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model (IEEE 754 binary64/binary32, round to nearest, gradual underflow, overflow to infinity, no traps): docs/accuracy.md.
+ * Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model (IEEE 754 binary64/binary32, round to nearest, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero, overflow to infinity, no traps): docs/accuracy.md.
  */
 #ifndef POLESYNTH_GENERATED_PITCH_H
 #define POLESYNTH_GENERATED_PITCH_H
@@ -38,13 +38,13 @@ extern "C" {
  * L, entry by entry (exactly as `polesynth derive` prints them):
  *   L[0][0] = -2
  *   L[1][0] = -1/h
- * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
+ * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-932.
  * Worst case (f64, every call; guards and error bound included): 6 ops (2 +, 0 -, 3 *, 1 /), 11 comparisons, 8 boolean ands, 1 branch.
- * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
+ * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-89.
  * Worst case (f32, every call; guards and error bound included): 6 ops (2 +, 0 -, 3 *, 1 /), 11 comparisons, 8 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
  *   f64: B = 1.12e-16; b = [0, 1.12e-16]
  *   f32: B = 5.97e-8; b = [0, 5.97e-8]
  */
@@ -58,7 +58,7 @@ int pitch_deadbeat_f32(float h, float gain[PITCH_DEADBEAT_ROWS * PITCH_DEADBEAT_
  * Box test (branch-free, then one branch; every comparison is false for a NaN): h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
  *   f64: B = 1.12e-16; b = [0, 1.12e-16]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
  *   f32: B = 5.97e-8; b = [0, 5.97e-8]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
  */
@@ -73,13 +73,13 @@ int pitch_deadbeat_envelope_f32(float h, float gain[PITCH_DEADBEAT_ROWS * PITCH_
  * L, entry by entry (exactly as `polesynth derive` prints them):
  *   L[0][0] = -9/10
  *   L[1][0] = -1/5/h
- * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
+ * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-932.
  * Worst case (f64, every call; guards and error bound included): 9 ops (4 +, 0 -, 3 *, 2 /), 11 comparisons, 8 boolean ands, 1 branch.
- * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
+ * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-89.
  * Worst case (f32, every call; guards and error bound included): 9 ops (4 +, 0 -, 3 *, 2 /), 11 comparisons, 8 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
  *   f64: B = 1.49e-16; b = [2.47e-17, 1.67e-16]
  *   f32: B = 6.63e-8; b = [2.65e-8, 7.46e-8]
  */
@@ -93,7 +93,7 @@ int pitch_smooth_f32(float h, float gain[PITCH_SMOOTH_ROWS * PITCH_SMOOTH_COLS])
  * Box test (branch-free, then one branch; every comparison is false for a NaN): h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
  *   f64: B = 1.49e-16; b = [2.47e-17, 1.67e-16]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
  *   f32: B = 6.63e-8; b = [2.65e-8, 7.46e-8]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
  */
@@ -108,13 +108,13 @@ int pitch_smooth_envelope_f32(float h, float gain[PITCH_SMOOTH_ROWS * PITCH_SMOO
  * L, entry by entry (exactly as `polesynth derive` prints them):
  *   L[0][0] = p1 + p2 - 2
  *   L[1][0] = -(p1 - 1)*(p2 - 1)/h
- * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
+ * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-932.
  * Worst case (f64, every call; guards and error bound included): 35 ops (14 +, 4 -, 15 *, 2 /), 30 comparisons, 14 boolean ands, 1 branch.
- * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
+ * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-89.
  * Worst case (f32, every call; guards and error bound included): 35 ops (14 +, 4 -, 15 *, 2 /), 30 comparisons, 14 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
  *   f64: B = 4.45e-16; b = [2.23e-16, 4.45e-16]
  *   f32: B = 2.39e-7; b = [1.20e-7, 2.39e-7]
  */
@@ -128,7 +128,7 @@ int pitch_tunable_f32(float h, float p1, float p2, float gain[PITCH_TUNABLE_ROWS
  * Box test (branch-free, then one branch; every comparison is false for a NaN): h in [0.25, 1], p1 in [0, 0.95], p2 in [0, 0.95]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
  *   f64: B = 4.45e-16; b = [2.23e-16, 4.45e-16]; every call: 7 ops (1 +, 4 -, 1 *, 1 /), 6 comparisons, 5 boolean ands, 1 branch.
  *   f32: B = 2.39e-7; b = [1.20e-7, 2.39e-7]; every call: 7 ops (1 +, 4 -, 1 *, 1 /), 6 comparisons, 5 boolean ands, 1 branch.
  */
@@ -138,9 +138,9 @@ int pitch_tunable_envelope_f32(float h, float p1, float p2, float gain[PITCH_TUN
 /*
  * Observer update x_next = A x + B u + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 2 states, 1 measurement(s), 1 known input(s) u (Mz), parameters (h); L is the gain of any pole set (2x1, row-major). x_next may be the same array as x.
  * Update: 14 ops (5 +, 1 -, 8 *, 0 /), 0 comparisons.
- * Contract (f64): on return 0, max_i |x_next_i - X_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-985).
+ * Contract (f64): on return 0, max_i |x_next_i - X_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-932).
  * Worst case (f64, every call; guards and error bound included): 89 ops (43 +, 1 -, 45 *, 0 /), 54 comparisons, 20 boolean ands, 1 branch.
- * Contract (f32): on return 0, max_i |x_next_i - X_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-113).
+ * Contract (f32): on return 0, max_i |x_next_i - X_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-89).
  * Worst case (f32, every call; guards and error bound included): 89 ops (43 +, 1 -, 45 *, 0 /), 54 comparisons, 20 boolean ands, 1 branch.
  * Conditions: none.
  */

@@ -16,7 +16,7 @@
  *   -8 CONDITION_5: the factor Jx + Jy - Jz is too close to zero (|f| <= tol * sum of |terms of f|, tol = 2^-40 for f64, 2^-16 for f32; f = 0 for a single term). Returned by: deadbeat, smooth, tunable, charpoly. Caller: the model is at (or next to) a singular point where the formula does not hold (e.g. the pair is not observable or not controllable there): keep the previous L; do not retry at the same parameters.
  *   -32767 INACCURATE: the running error bound computed with the result does not prove the stated accuracy. Returned by: deadbeat, smooth, tunable, charpoly, step. Caller: the inputs are close to a cancellation: keep the previous L; an f32 caller may retry with the f64 function (its bound is tighter); at the same inputs the same function returns the same code.
  *   -32768 OUTSIDE_ENVELOPE: an input of a fast path lies outside its certified box, or is NaN. Returned by: deadbeat_envelope, smooth_envelope, tunable_envelope, charpoly_envelope. Caller: fall back to the general function of the same pole set (same arguments; it is valid for every input), or keep the previous gain.
- * Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model (IEEE 754 binary64/binary32, round to nearest, gradual underflow, overflow to infinity, no traps): docs/accuracy.md.
+ * Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model (IEEE 754 binary64/binary32, round to nearest, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero, overflow to infinity, no traps): docs/accuracy.md.
  */
 #ifndef POLESYNTH_GENERATED_ROLL_YAW_H
 #define POLESYNTH_GENERATED_ROLL_YAW_H
@@ -49,9 +49,9 @@ extern "C" {
  *   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - 6*(Jy - Jz)/(h*(Jx + Jy - Jz)) + Jx*Jy/(Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
  *   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + 6*Jx/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
  *   L[3][0] = -4*Omega*(Jx - Jz)*(Jy - Jz)/(Jy*(Jx + Jy - Jz)) + 4*Jx/(Omega*h^2*(Jx + Jy - Jz))
- * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
+ * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-931.
  * Worst case (f64, every call; guards and error bound included): 236 ops (101 +, 10 -, 117 *, 8 /), 87 comparisons, 29 boolean ands, 1 branch.
- * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
+ * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-88.
  * Worst case (f32, every call; guards and error bound included): 236 ops (101 +, 10 -, 117 *, 8 /), 87 comparisons, 29 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
@@ -60,9 +60,9 @@ extern "C" {
  *   -6 CONDITION_3: Jx
  *   -7 CONDITION_4: Jx - Jz
  *   -8 CONDITION_5: Jx + Jy - Jz
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
- *   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]
- *   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]
+ * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ *   f64: B = 1.39e-15; b = [0, 1.84e-15, 1.39e-15, 9.41e-16]
+ *   f32: B = 7.42e-7; b = [0, 9.84e-7, 7.42e-7, 5.05e-7]
  */
 #define ROLL_YAW_DEADBEAT_ROWS 4
 #define ROLL_YAW_DEADBEAT_COLS 1
@@ -74,9 +74,9 @@ int roll_yaw_deadbeat_f32(float Jx, float Jy, float Jz, float Omega, float h, fl
  * Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
- *   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
- *   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
+ *   f64: B = 1.39e-15; b = [0, 1.84e-15, 1.39e-15, 9.41e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+ *   f32: B = 7.42e-7; b = [0, 9.84e-7, 7.42e-7, 5.05e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
  */
 int roll_yaw_deadbeat_envelope(double Jx, double Jy, double Jz, double Omega, double h, double gain[ROLL_YAW_DEADBEAT_ROWS * ROLL_YAW_DEADBEAT_COLS]);
 int roll_yaw_deadbeat_envelope_f32(float Jx, float Jy, float Jz, float Omega, float h, float gain[ROLL_YAW_DEADBEAT_ROWS * ROLL_YAW_DEADBEAT_COLS]);
@@ -91,9 +91,9 @@ int roll_yaw_deadbeat_envelope_f32(float Jx, float Jy, float Jz, float Omega, fl
  *   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - 179*(Jy - Jz)/(100*h*(Jx + Jy - Jz)) + 21*Jx*Jy/(250*Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
  *   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + 179*Jx/(100*Omega*h*(Jx + Jy - Jz)) + 21*Jx*Jy/(250*Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
  *   L[3][0] = -11*Omega*(Jx - Jz)*(Jy - Jz)/(5*Jy*(Jx + Jy - Jz)) + 319*Jx/(500*Omega*h^2*(Jx + Jy - Jz))
- * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
+ * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-931.
  * Worst case (f64, every call; guards and error bound included): 265 ops (114 +, 10 -, 133 *, 8 /), 89 comparisons, 29 boolean ands, 1 branch.
- * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
+ * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-88.
  * Worst case (f32, every call; guards and error bound included): 265 ops (114 +, 10 -, 133 *, 8 /), 89 comparisons, 29 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
@@ -102,9 +102,9 @@ int roll_yaw_deadbeat_envelope_f32(float Jx, float Jy, float Jz, float Omega, fl
  *   -6 CONDITION_3: Jx
  *   -7 CONDITION_4: Jx - Jz
  *   -8 CONDITION_5: Jx + Jy - Jz
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
- *   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]
- *   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]
+ * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ *   f64: B = 1.56e-15; b = [8.08e-17, 2.02e-15, 1.56e-15, 1.33e-15]
+ *   f32: B = 8.15e-7; b = [2.17e-8, 1.07e-6, 8.15e-7, 6.80e-7]
  */
 #define ROLL_YAW_SMOOTH_ROWS 4
 #define ROLL_YAW_SMOOTH_COLS 1
@@ -116,9 +116,9 @@ int roll_yaw_smooth_f32(float Jx, float Jy, float Jz, float Omega, float h, floa
  * Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
- *   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
- *   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
+ *   f64: B = 1.56e-15; b = [8.08e-17, 2.02e-15, 1.56e-15, 1.33e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+ *   f32: B = 8.15e-7; b = [2.17e-8, 1.07e-6, 8.15e-7, 6.80e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
  */
 int roll_yaw_smooth_envelope(double Jx, double Jy, double Jz, double Omega, double h, double gain[ROLL_YAW_SMOOTH_ROWS * ROLL_YAW_SMOOTH_COLS]);
 int roll_yaw_smooth_envelope_f32(float Jx, float Jy, float Jz, float Omega, float h, float gain[ROLL_YAW_SMOOTH_ROWS * ROLL_YAW_SMOOTH_COLS]);
@@ -133,9 +133,9 @@ int roll_yaw_smooth_envelope_f32(float Jx, float Jy, float Jz, float Omega, floa
  *   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - (Jy - Jz)*(p1*p2 + p1*p3 + p1*p4 + p2*p3 + p2*p4 + p3*p4 - 3*p1 - 3*p2 - 3*p3 - 3*p4 + 6)/(h*(Jx + Jy - Jz)) + Jx*Jy*(p1 - 1)*(p2 - 1)*(p3 - 1)*(p4 - 1)/(Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
  *   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(p1*p2 + p1*p3 + p1*p4 + p2*p3 + p2*p4 + p3*p4 - 3*p1 - 3*p2 - 3*p3 - 3*p4 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(p1 - 1)*(p2 - 1)*(p3 - 1)*(p4 - 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
  *   L[3][0] = Omega*(Jx - Jz)*(Jy - Jz)*(p1 + p2 + p3 + p4 - 4)/(Jy*(Jx + Jy - Jz)) - Jx*(p1*p2*p3 + p1*p2*p4 + p1*p3*p4 + p2*p3*p4 - 2*p1*p2 - 2*p1*p3 - 2*p1*p4 - 2*p2*p3 - 2*p2*p4 - 2*p3*p4 + 3*p1 + 3*p2 + 3*p3 + 3*p4 - 4)/(Omega*h^2*(Jx + Jy - Jz))
- * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
+ * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-931.
  * Worst case (f64, every call; guards and error bound included): 361 ops (159 +, 16 -, 176 *, 10 /), 140 comparisons, 40 boolean ands, 1 branch.
- * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
+ * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-88.
  * Worst case (f32, every call; guards and error bound included): 361 ops (159 +, 16 -, 176 *, 10 /), 140 comparisons, 40 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
@@ -144,9 +144,9 @@ int roll_yaw_smooth_envelope_f32(float Jx, float Jy, float Jz, float Omega, floa
  *   -6 CONDITION_3: Jx
  *   -7 CONDITION_4: Jx - Jz
  *   -8 CONDITION_5: Jx + Jy - Jz
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
- *   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]
- *   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]
+ * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ *   f64: B = 2.72e-15; b = [4.45e-16, 2.72e-15, 2.78e-15, 2.07e-15]
+ *   f32: B = 1.46e-6; b = [2.39e-7, 1.46e-6, 1.50e-6, 1.11e-6]
  */
 #define ROLL_YAW_TUNABLE_ROWS 4
 #define ROLL_YAW_TUNABLE_COLS 1
@@ -158,9 +158,9 @@ int roll_yaw_tunable_f32(float Jx, float Jy, float Jz, float Omega, float h, flo
  * Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1], p1 in [0, 0.95], p2 in [0, 0.95], p3 in [0, 0.95], p4 in [0, 0.95]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
- *   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
- *   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
+ *   f64: B = 2.72e-15; b = [4.45e-16, 2.72e-15, 2.78e-15, 2.07e-15]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+ *   f32: B = 1.46e-6; b = [2.39e-7, 1.46e-6, 1.50e-6, 1.11e-6]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
  */
 int roll_yaw_tunable_envelope(double Jx, double Jy, double Jz, double Omega, double h, double p1, double p2, double p3, double p4, double gain[ROLL_YAW_TUNABLE_ROWS * ROLL_YAW_TUNABLE_COLS]);
 int roll_yaw_tunable_envelope_f32(float Jx, float Jy, float Jz, float Omega, float h, float p1, float p2, float p3, float p4, float gain[ROLL_YAW_TUNABLE_ROWS * ROLL_YAW_TUNABLE_COLS]);
@@ -175,9 +175,9 @@ int roll_yaw_tunable_envelope_f32(float Jx, float Jy, float Jz, float Omega, flo
  *   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - (Jy - Jz)*(c2 + 3*c3 + 6)/(h*(Jx + Jy - Jz)) + Jx*Jy*(c0 + c1 + c2 + c3 + 1)/(Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
  *   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(c2 + 3*c3 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(c0 + c1 + c2 + c3 + 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
  *   L[3][0] = -Omega*(Jx - Jz)*(Jy - Jz)*(c3 + 4)/(Jy*(Jx + Jy - Jz)) + Jx*(c1 + 2*c2 + 3*c3 + 4)/(Omega*h^2*(Jx + Jy - Jz))
- * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
+ * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-931.
  * Worst case (f64, every call; guards and error bound included): 403 ops (176 +, 16 -, 195 *, 16 /), 157 comparisons, 42 boolean ands, 1 branch.
- * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
+ * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-88.
  * Worst case (f32, every call; guards and error bound included): 403 ops (176 +, 16 -, 195 *, 16 /), 157 comparisons, 42 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
@@ -186,9 +186,9 @@ int roll_yaw_tunable_envelope_f32(float Jx, float Jy, float Jz, float Omega, flo
  *   -6 CONDITION_3: Jx
  *   -7 CONDITION_4: Jx - Jz
  *   -8 CONDITION_5: Jx + Jy - Jz
- * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
- *   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]
- *   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]
+ * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+ *   f64: B = 4.56e-15; b = [1.12e-16, 4.45e-15, 4.56e-15, 2.21e-15]
+ *   f32: B = 2.45e-6; b = [5.97e-8, 2.39e-6, 2.45e-6, 1.19e-6]
  */
 #define ROLL_YAW_CHARPOLY_ROWS 4
 #define ROLL_YAW_CHARPOLY_COLS 1
@@ -200,9 +200,9 @@ int roll_yaw_charpoly_f32(float Jx, float Jy, float Jz, float Omega, float h, fl
  * Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1], c0 in [0.016, 0.056], c1 in [-0.362, -0.322], c2 in [1.17, 1.21], c3 in [-1.82, -1.78]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
  * Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
  * Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
- * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
- *   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
- *   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+ * Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
+ *   f64: B = 4.56e-15; b = [1.12e-16, 4.45e-15, 4.56e-15, 2.21e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+ *   f32: B = 2.45e-6; b = [5.97e-8, 2.39e-6, 2.45e-6, 1.19e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
  */
 int roll_yaw_charpoly_envelope(double Jx, double Jy, double Jz, double Omega, double h, double c0, double c1, double c2, double c3, double gain[ROLL_YAW_CHARPOLY_ROWS * ROLL_YAW_CHARPOLY_COLS]);
 int roll_yaw_charpoly_envelope_f32(float Jx, float Jy, float Jz, float Omega, float h, float c0, float c1, float c2, float c3, float gain[ROLL_YAW_CHARPOLY_ROWS * ROLL_YAW_CHARPOLY_COLS]);
@@ -210,9 +210,9 @@ int roll_yaw_charpoly_envelope_f32(float Jx, float Jy, float Jz, float Omega, fl
 /*
  * Observer update x_next = A x + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 4 states, 1 measurement(s), parameters (Jx, Jy, Jz, Omega, h); L is the gain of any pole set (4x1, row-major). x_next may be the same array as x.
  * Update: 28 ops (8 +, 5 -, 13 *, 2 /), 0 comparisons.
- * Contract (f64): on return 0, max_i |x_next_i - X_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-984).
+ * Contract (f64): on return 0, max_i |x_next_i - X_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-931).
  * Worst case (f64, every call; guards and error bound included): 178 ops (85 +, 5 -, 84 *, 4 /), 107 comparisons, 40 boolean ands, 1 branch.
- * Contract (f32): on return 0, max_i |x_next_i - X_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-112).
+ * Contract (f32): on return 0, max_i |x_next_i - X_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-88).
  * Worst case (f32, every call; guards and error bound included): 178 ops (85 +, 5 -, 84 *, 4 /), 107 comparisons, 40 boolean ands, 1 branch.
  * Conditions (unit code: factor of a denominator of A or C that must not vanish):
  *   -5 CONDITION_2: Jy

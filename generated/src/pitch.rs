@@ -11,7 +11,7 @@
 //!   -3 CONDITION_0: the factor h is too close to zero (|f| <= tol * sum of |terms of f|, tol = 2^-40 for f64, 2^-16 for f32; f = 0 for a single term). Returned by: deadbeat, smooth, tunable. Caller: the model is at (or next to) a singular point where the formula does not hold (e.g. the pair is not observable or not controllable there): keep the previous L; do not retry at the same parameters.
 //!   -32767 INACCURATE: the running error bound computed with the result does not prove the stated accuracy. Returned by: deadbeat, smooth, tunable, step. Caller: the inputs are close to a cancellation: keep the previous L; an f32 caller may retry with the f64 function (its bound is tighter); at the same inputs the same function returns the same code.
 //!   -32768 OUTSIDE_ENVELOPE: an input of a fast path lies outside its certified box, or is NaN. Returned by: deadbeat_envelope, smooth_envelope, tunable_envelope. Caller: fall back to the general function of the same pole set (same arguments; it is valid for every input), or keep the previous gain.
-//! Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model (IEEE 754 binary64/binary32, round to nearest, gradual underflow, overflow to infinity, no traps): docs/accuracy.md.
+//! Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model (IEEE 754 binary64/binary32, round to nearest, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero, overflow to infinity, no traps): docs/accuracy.md.
 #![allow(non_snake_case, unused_parens)]
 #![allow(
     clippy::too_many_arguments,
@@ -35,13 +35,13 @@ fn abs_f32(x: f32) -> f32 {
 /// L, entry by entry (exactly as `polesynth derive` prints them):
 ///   L[0][0] = -2
 ///   L[1][0] = -1/h
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-932.
 /// Worst case (f64, every call; guards and error bound included): 6 ops (2 +, 0 -, 3 *, 1 /), 11 comparisons, 8 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-89.
 /// Worst case (f32, every call; guards and error bound included): 6 ops (2 +, 0 -, 3 *, 1 /), 11 comparisons, 8 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
 ///   f64: B = 1.12e-16; b = [0, 1.12e-16]
 ///   f32: B = 5.97e-8; b = [0, 5.97e-8]
 pub fn deadbeat(h: f64) -> Result<[[f64; 1]; 2], GainError> {
@@ -49,13 +49,13 @@ pub fn deadbeat(h: f64) -> Result<[[f64; 1]; 2], GainError> {
     let t1 = (-1.0_f64) / h;
     let t2 = abs_f64(t1);
     let t3 = 1.1102230246251565e-16_f64 * t2;
-    let t4 = t3 + 1.5e-323_f64;
+    let t4 = t3 + 1.3350443151043208e-307_f64;
     let t5 = t4 * 1.000000000000001_f64;
     let t6 = h.is_finite();
     let t7 = (t0 > 0.0_f64);
     let t8 = t1.is_finite();
     let t9 = 2.0_f64 + t2;
-    let t10 = (t9 >= 3.0581182251113476e-297_f64) & t9.is_finite()
+    let t10 = (t9 >= 2.7545080198132776e-281_f64) & t9.is_finite()
         & (t5 <= (t9 * 2.9103830455039612e-11_f64));
     if !(t6 & t7 & t8 & t10) {
         return Err(
@@ -81,13 +81,13 @@ pub fn deadbeat(h: f64) -> Result<[[f64; 1]; 2], GainError> {
 /// L, entry by entry (exactly as `polesynth derive` prints them):
 ///   L[0][0] = -2
 ///   L[1][0] = -1/h
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-932.
 /// Worst case (f64, every call; guards and error bound included): 6 ops (2 +, 0 -, 3 *, 1 /), 11 comparisons, 8 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-89.
 /// Worst case (f32, every call; guards and error bound included): 6 ops (2 +, 0 -, 3 *, 1 /), 11 comparisons, 8 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
 ///   f64: B = 1.12e-16; b = [0, 1.12e-16]
 ///   f32: B = 5.97e-8; b = [0, 5.97e-8]
 pub fn deadbeat_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
@@ -95,13 +95,13 @@ pub fn deadbeat_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
     let t1 = (-1.0_f32) / h;
     let t2 = abs_f32(t1);
     let t3 = 5.9604645e-8_f32 * t2;
-    let t4 = t3 + 4e-45_f32;
+    let t4 = t3 + 7.052966e-38_f32;
     let t5 = t4 * 1.0000006_f32;
     let t6 = h.is_finite();
     let t7 = (t0 > 0.0_f32);
     let t8 = t1.is_finite();
     let t9 = 2.0_f32 + t2;
-    let t10 = (t9 >= 9.62965e-35_f32) & t9.is_finite()
+    let t10 = (t9 >= 1.6155871e-27_f32) & t9.is_finite()
         & (t5 <= (t9 * 0.00048780462_f32));
     if !(t6 & t7 & t8 & t10) {
         return Err(
@@ -122,7 +122,7 @@ pub fn deadbeat_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
 ///   f64: B = 1.12e-16; b = [0, 1.12e-16]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
 ///   f32: B = 5.97e-8; b = [0, 5.97e-8]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
@@ -140,7 +140,7 @@ pub fn deadbeat_envelope(h: f64) -> Result<[[f64; 1]; 2], GainError> {
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
 ///   f64: B = 1.12e-16; b = [0, 1.12e-16]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
 ///   f32: B = 5.97e-8; b = [0, 5.97e-8]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
@@ -159,13 +159,13 @@ pub fn deadbeat_envelope_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
 /// L, entry by entry (exactly as `polesynth derive` prints them):
 ///   L[0][0] = -9/10
 ///   L[1][0] = -1/5/h
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-932.
 /// Worst case (f64, every call; guards and error bound included): 9 ops (4 +, 0 -, 3 *, 2 /), 11 comparisons, 8 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-89.
 /// Worst case (f32, every call; guards and error bound included): 9 ops (4 +, 0 -, 3 *, 2 /), 11 comparisons, 8 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
 ///   f64: B = 1.49e-16; b = [2.47e-17, 1.67e-16]
 ///   f32: B = 6.63e-8; b = [2.65e-8, 7.46e-8]
 pub fn smooth(h: f64) -> Result<[[f64; 1]; 2], GainError> {
@@ -175,14 +175,14 @@ pub fn smooth(h: f64) -> Result<[[f64; 1]; 2], GainError> {
     let t3 = 1.1102230246251565e-16_f64 * t2;
     let t4 = 1.1102230246251566e-17_f64 / t0;
     let t5 = t3 + t4;
-    let t6 = t5 + 2e-323_f64;
+    let t6 = t5 + 1.7800590868057611e-307_f64;
     let t7 = t6 * 1.0000000000000016_f64;
     let t8 = h.is_finite();
     let t9 = (t0 > 0.0_f64);
     let t10 = t1.is_finite();
     let t11 = 2.2204460492503132e-17_f64 + t7;
     let t12 = 0.9_f64 + t2;
-    let t13 = (t12 >= 3.0581182251113476e-297_f64) & t12.is_finite()
+    let t13 = (t12 >= 2.7545080198132776e-281_f64) & t12.is_finite()
         & (t11 <= (t12 * 2.9103830455039612e-11_f64));
     if !(t8 & t9 & t10 & t13) {
         return Err(
@@ -208,13 +208,13 @@ pub fn smooth(h: f64) -> Result<[[f64; 1]; 2], GainError> {
 /// L, entry by entry (exactly as `polesynth derive` prints them):
 ///   L[0][0] = -9/10
 ///   L[1][0] = -1/5/h
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-932.
 /// Worst case (f64, every call; guards and error bound included): 9 ops (4 +, 0 -, 3 *, 2 /), 11 comparisons, 8 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-89.
 /// Worst case (f32, every call; guards and error bound included): 9 ops (4 +, 0 -, 3 *, 2 /), 11 comparisons, 8 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
 ///   f64: B = 1.49e-16; b = [2.47e-17, 1.67e-16]
 ///   f32: B = 6.63e-8; b = [2.65e-8, 7.46e-8]
 pub fn smooth_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
@@ -224,14 +224,14 @@ pub fn smooth_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
     let t3 = 5.9604645e-8_f32 * t2;
     let t4 = 2.9802323e-9_f32 / t0;
     let t5 = t3 + t4;
-    let t6 = t5 + 6e-45_f32;
+    let t6 = t5 + 9.403955e-38_f32;
     let t7 = t6 * 1.0000008_f32;
     let t8 = h.is_finite();
     let t9 = (t0 > 0.0_f32);
     let t10 = t1.is_finite();
     let t11 = 2.3841858e-8_f32 + t7;
     let t12 = 0.9_f32 + t2;
-    let t13 = (t12 >= 9.62965e-35_f32) & t12.is_finite()
+    let t13 = (t12 >= 1.6155871e-27_f32) & t12.is_finite()
         & (t11 <= (t12 * 0.00048780462_f32));
     if !(t8 & t9 & t10 & t13) {
         return Err(
@@ -252,7 +252,7 @@ pub fn smooth_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
 ///   f64: B = 1.49e-16; b = [2.47e-17, 1.67e-16]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
 ///   f32: B = 6.63e-8; b = [2.65e-8, 7.46e-8]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
@@ -270,7 +270,7 @@ pub fn smooth_envelope(h: f64) -> Result<[[f64; 1]; 2], GainError> {
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
 ///   f64: B = 1.49e-16; b = [2.47e-17, 1.67e-16]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
 ///   f32: B = 6.63e-8; b = [2.65e-8, 7.46e-8]; every call: 1 ops (0 +, 0 -, 0 *, 1 /), 2 comparisons, 1 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
@@ -289,13 +289,13 @@ pub fn smooth_envelope_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
 /// L, entry by entry (exactly as `polesynth derive` prints them):
 ///   L[0][0] = p1 + p2 - 2
 ///   L[1][0] = -(p1 - 1)*(p2 - 1)/h
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-932.
 /// Worst case (f64, every call; guards and error bound included): 35 ops (14 +, 4 -, 15 *, 2 /), 30 comparisons, 14 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-89.
 /// Worst case (f32, every call; guards and error bound included): 35 ops (14 +, 4 -, 15 *, 2 /), 30 comparisons, 14 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
 ///   f64: B = 4.45e-16; b = [2.23e-16, 4.45e-16]
 ///   f32: B = 2.39e-7; b = [1.20e-7, 2.39e-7]
 pub fn tunable(h: f64, p1: f64, p2: f64) -> Result<[[f64; 1]; 2], GainError> {
@@ -312,14 +312,14 @@ pub fn tunable(h: f64, p1: f64, p2: f64) -> Result<[[f64; 1]; 2], GainError> {
     let t10 = 1.1102230246251565e-16_f64 * t8;
     let t11 = if 1.0_f64 < t9 { 1.0_f64 } else { t9 };
     let t12 = if t8 < t11 { 0.0_f64 } else { t10 };
-    let t13 = t12 + 1e-323_f64;
+    let t13 = t12 + 1.3350443151043208e-307_f64;
     let t14 = t13 * 1.000000000000001_f64;
     let t15 = abs_f64(t2);
     let t16 = abs_f64(p2);
     let t17 = 1.1102230246251565e-16_f64 * t15;
     let t18 = if 1.0_f64 < t16 { 1.0_f64 } else { t16 };
     let t19 = if t15 < t18 { 0.0_f64 } else { t17 };
-    let t20 = t19 + 1e-323_f64;
+    let t20 = t19 + 1.3350443151043208e-307_f64;
     let t21 = t20 * 1.000000000000001_f64;
     let t22 = abs_f64(t3);
     let t23 = 1.1102230246251565e-16_f64 * t22;
@@ -327,7 +327,7 @@ pub fn tunable(h: f64, p1: f64, p2: f64) -> Result<[[f64; 1]; 2], GainError> {
     let t25 = if t22 < t24 { 0.0_f64 } else { t23 };
     let t26 = t14 + t21;
     let t27 = t26 + t25;
-    let t28 = t27 + 1e-323_f64;
+    let t28 = t27 + 1.3350443151043208e-307_f64;
     let t29 = t28 * 1.0000000000000016_f64;
     let t30 = abs_f64(t4);
     let t31 = t8 * t21;
@@ -337,13 +337,13 @@ pub fn tunable(h: f64, p1: f64, p2: f64) -> Result<[[f64; 1]; 2], GainError> {
     let t35 = t31 + t32;
     let t36 = t35 + t33;
     let t37 = t36 + t34;
-    let t38 = t37 + 3e-323_f64;
+    let t38 = t37 + 2.6700886302086417e-307_f64;
     let t39 = t38 * 1.0000000000000024_f64;
     let t40 = abs_f64(t7);
     let t41 = 1.1102230246251565e-16_f64 * t40;
     let t42 = t39 / t0;
     let t43 = t41 + t42;
-    let t44 = t43 + 2e-323_f64;
+    let t44 = t43 + 1.7800590868057611e-307_f64;
     let t45 = t44 * 1.0000000000000016_f64;
     let t46 = h.is_finite() & p1.is_finite() & p2.is_finite();
     let t47 = (t0 > 0.0_f64);
@@ -351,7 +351,7 @@ pub fn tunable(h: f64, p1: f64, p2: f64) -> Result<[[f64; 1]; 2], GainError> {
     let t49 = t29 + t45;
     let t50 = abs_f64(t5);
     let t51 = t50 + t40;
-    let t52 = (t51 >= 3.0581182251113476e-297_f64) & t51.is_finite()
+    let t52 = (t51 >= 2.7545080198132776e-281_f64) & t51.is_finite()
         & (t49 <= (t51 * 2.9103830455039612e-11_f64));
     if !(t46 & t47 & t48 & t52) {
         return Err(
@@ -377,13 +377,13 @@ pub fn tunable(h: f64, p1: f64, p2: f64) -> Result<[[f64; 1]; 2], GainError> {
 /// L, entry by entry (exactly as `polesynth derive` prints them):
 ///   L[0][0] = p1 + p2 - 2
 ///   L[1][0] = -(p1 - 1)*(p2 - 1)/h
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-932.
 /// Worst case (f64, every call; guards and error bound included): 35 ops (14 +, 4 -, 15 *, 2 /), 30 comparisons, 14 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-89.
 /// Worst case (f32, every call; guards and error bound included): 35 ops (14 +, 4 -, 15 *, 2 /), 30 comparisons, 14 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
 ///   f64: B = 4.45e-16; b = [2.23e-16, 4.45e-16]
 ///   f32: B = 2.39e-7; b = [1.20e-7, 2.39e-7]
 pub fn tunable_f32(h: f32, p1: f32, p2: f32) -> Result<[[f32; 1]; 2], GainError> {
@@ -400,14 +400,14 @@ pub fn tunable_f32(h: f32, p1: f32, p2: f32) -> Result<[[f32; 1]; 2], GainError>
     let t10 = 5.9604645e-8_f32 * t8;
     let t11 = if 1.0_f32 < t9 { 1.0_f32 } else { t9 };
     let t12 = if t8 < t11 { 0.0_f32 } else { t10 };
-    let t13 = t12 + 3e-45_f32;
+    let t13 = t12 + 7.052966e-38_f32;
     let t14 = t13 * 1.0000006_f32;
     let t15 = abs_f32(t2);
     let t16 = abs_f32(p2);
     let t17 = 5.9604645e-8_f32 * t15;
     let t18 = if 1.0_f32 < t16 { 1.0_f32 } else { t16 };
     let t19 = if t15 < t18 { 0.0_f32 } else { t17 };
-    let t20 = t19 + 3e-45_f32;
+    let t20 = t19 + 7.052966e-38_f32;
     let t21 = t20 * 1.0000006_f32;
     let t22 = abs_f32(t3);
     let t23 = 5.9604645e-8_f32 * t22;
@@ -415,7 +415,7 @@ pub fn tunable_f32(h: f32, p1: f32, p2: f32) -> Result<[[f32; 1]; 2], GainError>
     let t25 = if t22 < t24 { 0.0_f32 } else { t23 };
     let t26 = t14 + t21;
     let t27 = t26 + t25;
-    let t28 = t27 + 3e-45_f32;
+    let t28 = t27 + 7.052966e-38_f32;
     let t29 = t28 * 1.0000008_f32;
     let t30 = abs_f32(t4);
     let t31 = t8 * t21;
@@ -425,13 +425,13 @@ pub fn tunable_f32(h: f32, p1: f32, p2: f32) -> Result<[[f32; 1]; 2], GainError>
     let t35 = t31 + t32;
     let t36 = t35 + t33;
     let t37 = t36 + t34;
-    let t38 = t37 + 8e-45_f32;
+    let t38 = t37 + 1.4105932e-37_f32;
     let t39 = t38 * 1.0000013_f32;
     let t40 = abs_f32(t7);
     let t41 = 5.9604645e-8_f32 * t40;
     let t42 = t39 / t0;
     let t43 = t41 + t42;
-    let t44 = t43 + 6e-45_f32;
+    let t44 = t43 + 9.403955e-38_f32;
     let t45 = t44 * 1.0000008_f32;
     let t46 = h.is_finite() & p1.is_finite() & p2.is_finite();
     let t47 = (t0 > 0.0_f32);
@@ -439,7 +439,7 @@ pub fn tunable_f32(h: f32, p1: f32, p2: f32) -> Result<[[f32; 1]; 2], GainError>
     let t49 = t29 + t45;
     let t50 = abs_f32(t5);
     let t51 = t50 + t40;
-    let t52 = (t51 >= 9.62965e-35_f32) & t51.is_finite()
+    let t52 = (t51 >= 1.6155871e-27_f32) & t51.is_finite()
         & (t49 <= (t51 * 0.00048780462_f32));
     if !(t46 & t47 & t48 & t52) {
         return Err(
@@ -460,7 +460,7 @@ pub fn tunable_f32(h: f32, p1: f32, p2: f32) -> Result<[[f32; 1]; 2], GainError>
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): h in [0.25, 1], p1 in [0, 0.95], p2 in [0, 0.95]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
 ///   f64: B = 4.45e-16; b = [2.23e-16, 4.45e-16]; every call: 7 ops (1 +, 4 -, 1 *, 1 /), 6 comparisons, 5 boolean ands, 1 branch.
 ///   f32: B = 2.39e-7; b = [1.20e-7, 2.39e-7]; every call: 7 ops (1 +, 4 -, 1 *, 1 /), 6 comparisons, 5 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
@@ -485,7 +485,7 @@ pub fn tunable_envelope(h: f64, p1: f64, p2: f64) -> Result<[[f64; 1]; 2], GainE
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): h in [0.25, 1], p1 in [0, 0.95], p2 in [0, 0.95]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
 ///   f64: B = 4.45e-16; b = [2.23e-16, 4.45e-16]; every call: 7 ops (1 +, 4 -, 1 *, 1 /), 6 comparisons, 5 boolean ands, 1 branch.
 ///   f32: B = 2.39e-7; b = [1.20e-7, 2.39e-7]; every call: 7 ops (1 +, 4 -, 1 *, 1 /), 6 comparisons, 5 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
@@ -510,9 +510,9 @@ pub fn tunable_envelope_f32(
 }
 /// Observer update x_next = A x + B u + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 2 states, 1 measurement(s), 1 known input(s) u (Mz), parameters (h); L is the gain of any pole set (2x1, row-major). x_next may be the same array as x.
 /// Update: 14 ops (5 +, 1 -, 8 *, 0 /), 0 comparisons.
-/// Contract (f64): on return 0, max_i |x_next_i - X_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-985).
+/// Contract (f64): on return 0, max_i |x_next_i - X_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-932).
 /// Worst case (f64, every call; guards and error bound included): 89 ops (43 +, 1 -, 45 *, 0 /), 54 comparisons, 20 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |x_next_i - X_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-113).
+/// Contract (f32): on return 0, max_i |x_next_i - X_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-89).
 /// Worst case (f32, every call; guards and error bound included): 89 ops (43 +, 1 -, 45 *, 0 /), 54 comparisons, 20 boolean ands, 1 branch.
 /// Conditions: none.
 pub fn step(
@@ -542,22 +542,22 @@ pub fn step(
     let t17 = 1.1102230246251565e-16_f64 * t14;
     let t18 = if t15 < t16 { t15 } else { t16 };
     let t19 = if t14 < t18 { 0.0_f64 } else { t17 };
-    let t20 = t19 + 1e-323_f64;
+    let t20 = t19 + 1.3350443151043208e-307_f64;
     let t21 = t20 * 1.000000000000001_f64;
     let t22 = abs_f64(t1);
     let t23 = 1.1102230246251565e-16_f64 * t22;
-    let t24 = t23 + 1.5e-323_f64;
+    let t24 = t23 + 1.3350443151043208e-307_f64;
     let t25 = t24 * 1.000000000000001_f64;
     let t26 = abs_f64(t2);
     let t27 = 1.1102230246251565e-16_f64 * t26;
     let t28 = if t15 < t22 { t15 } else { t22 };
     let t29 = if t26 < t28 { 0.0_f64 } else { t27 };
     let t30 = t25 + t29;
-    let t31 = t30 + 1e-323_f64;
+    let t31 = t30 + 1.3350443151043208e-307_f64;
     let t32 = t31 * 1.0000000000000013_f64;
     let t33 = abs_f64(t3);
     let t34 = 1.1102230246251565e-16_f64 * t33;
-    let t35 = t34 + 1.5e-323_f64;
+    let t35 = t34 + 1.3350443151043208e-307_f64;
     let t36 = t35 * 1.000000000000001_f64;
     let t37 = abs_f64(t4);
     let t38 = t33 * 4.986374742979376e-23_f64;
@@ -567,14 +567,14 @@ pub fn step(
     let t42 = t38 + t39;
     let t43 = t42 + t40;
     let t44 = t43 + t41;
-    let t45 = t44 + 3e-323_f64;
+    let t45 = t44 + 2.6700886302086417e-307_f64;
     let t46 = t45 * 1.0000000000000024_f64;
     let t47 = abs_f64(u[0]);
     let t48 = abs_f64(t5);
     let t49 = t47 * t46;
     let t50 = 1.1102230246251565e-16_f64 * t48;
     let t51 = t49 + t50;
-    let t52 = t51 + 2e-323_f64;
+    let t52 = t51 + 1.7800590868057611e-307_f64;
     let t53 = t52 * 1.0000000000000016_f64;
     let t54 = abs_f64(t6);
     let t55 = 1.1102230246251565e-16_f64 * t54;
@@ -582,14 +582,14 @@ pub fn step(
     let t57 = if t54 < t56 { 0.0_f64 } else { t55 };
     let t58 = t32 + t53;
     let t59 = t58 + t57;
-    let t60 = t59 + 1e-323_f64;
+    let t60 = t59 + 1.3350443151043208e-307_f64;
     let t61 = t60 * 1.0000000000000016_f64;
     let t62 = abs_f64(gain[0]);
     let t63 = abs_f64(t7);
     let t64 = t62 * t21;
     let t65 = 1.1102230246251565e-16_f64 * t63;
     let t66 = t64 + t65;
-    let t67 = t66 + 2e-323_f64;
+    let t67 = t66 + 1.7800590868057611e-307_f64;
     let t68 = t67 * 1.0000000000000016_f64;
     let t69 = abs_f64(t8);
     let t70 = 1.1102230246251565e-16_f64 * t69;
@@ -597,20 +597,20 @@ pub fn step(
     let t72 = if t69 < t71 { 0.0_f64 } else { t70 };
     let t73 = t61 + t68;
     let t74 = t73 + t72;
-    let t75 = t74 + 1e-323_f64;
+    let t75 = t74 + 1.3350443151043208e-307_f64;
     let t76 = t75 * 1.0000000000000016_f64;
     let t77 = abs_f64(h);
     let t78 = abs_f64(t9);
     let t79 = t77 * 9.972749485958752e-23_f64;
     let t80 = 1.1102230246251565e-16_f64 * t78;
     let t81 = t79 + t80;
-    let t82 = t81 + 2e-323_f64;
+    let t82 = t81 + 1.7800590868057611e-307_f64;
     let t83 = t82 * 1.0000000000000016_f64;
     let t84 = abs_f64(t10);
     let t85 = t47 * t83;
     let t86 = 1.1102230246251565e-16_f64 * t84;
     let t87 = t85 + t86;
-    let t88 = t87 + 2e-323_f64;
+    let t88 = t87 + 1.7800590868057611e-307_f64;
     let t89 = t88 * 1.0000000000000016_f64;
     let t90 = abs_f64(t11);
     let t91 = abs_f64(x[1]);
@@ -618,14 +618,14 @@ pub fn step(
     let t93 = if t91 < t84 { t91 } else { t84 };
     let t94 = if t90 < t93 { 0.0_f64 } else { t92 };
     let t95 = t89 + t94;
-    let t96 = t95 + 1e-323_f64;
+    let t96 = t95 + 1.3350443151043208e-307_f64;
     let t97 = t96 * 1.0000000000000013_f64;
     let t98 = abs_f64(gain[1]);
     let t99 = abs_f64(t12);
     let t100 = t98 * t21;
     let t101 = 1.1102230246251565e-16_f64 * t99;
     let t102 = t100 + t101;
-    let t103 = t102 + 2e-323_f64;
+    let t103 = t102 + 1.7800590868057611e-307_f64;
     let t104 = t103 * 1.0000000000000016_f64;
     let t105 = abs_f64(t13);
     let t106 = 1.1102230246251565e-16_f64 * t105;
@@ -633,7 +633,7 @@ pub fn step(
     let t108 = if t105 < t107 { 0.0_f64 } else { t106 };
     let t109 = t97 + t104;
     let t110 = t109 + t108;
-    let t111 = t110 + 1e-323_f64;
+    let t111 = t110 + 1.3350443151043208e-307_f64;
     let t112 = t111 * 1.0000000000000016_f64;
     let t113 = h.is_finite() & gain[0].is_finite() & gain[1].is_finite()
         & x[0].is_finite() & x[1].is_finite() & y[0].is_finite() & u[0].is_finite();
@@ -645,7 +645,7 @@ pub fn step(
     let t119 = t118 + t91;
     let t120 = t119 + t84;
     let t121 = t120 + t99;
-    let t122 = t121 + 3.0581182251113476e-297_f64;
+    let t122 = t121 + 2.7545080198132776e-281_f64;
     let t123 = t122.is_finite() & (t115 <= (t122 * 2.9103830455039573e-11_f64));
     if !(t113 & t114 & t123) {
         return Err(
@@ -697,9 +697,9 @@ pub fn tunable_step(
 ///
 /// Observer update x_next = A x + B u + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 2 states, 1 measurement(s), 1 known input(s) u (Mz), parameters (h); L is the gain of any pole set (2x1, row-major). x_next may be the same array as x.
 /// Update: 14 ops (5 +, 1 -, 8 *, 0 /), 0 comparisons.
-/// Contract (f64): on return 0, max_i |x_next_i - X_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-985).
+/// Contract (f64): on return 0, max_i |x_next_i - X_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-932).
 /// Worst case (f64, every call; guards and error bound included): 89 ops (43 +, 1 -, 45 *, 0 /), 54 comparisons, 20 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |x_next_i - X_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-113).
+/// Contract (f32): on return 0, max_i |x_next_i - X_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-89).
 /// Worst case (f32, every call; guards and error bound included): 89 ops (43 +, 1 -, 45 *, 0 /), 54 comparisons, 20 boolean ands, 1 branch.
 /// Conditions: none.
 pub fn step_f32(
@@ -729,22 +729,22 @@ pub fn step_f32(
     let t17 = 5.9604645e-8_f32 * t14;
     let t18 = if t15 < t16 { t15 } else { t16 };
     let t19 = if t14 < t18 { 0.0_f32 } else { t17 };
-    let t20 = t19 + 3e-45_f32;
+    let t20 = t19 + 7.052966e-38_f32;
     let t21 = t20 * 1.0000006_f32;
     let t22 = abs_f32(t1);
     let t23 = 5.9604645e-8_f32 * t22;
-    let t24 = t23 + 4e-45_f32;
+    let t24 = t23 + 7.052966e-38_f32;
     let t25 = t24 * 1.0000006_f32;
     let t26 = abs_f32(t2);
     let t27 = 5.9604645e-8_f32 * t26;
     let t28 = if t15 < t22 { t15 } else { t22 };
     let t29 = if t26 < t28 { 0.0_f32 } else { t27 };
     let t30 = t25 + t29;
-    let t31 = t30 + 3e-45_f32;
+    let t31 = t30 + 7.052966e-38_f32;
     let t32 = t31 * 1.0000007_f32;
     let t33 = abs_f32(t3);
     let t34 = 5.9604645e-8_f32 * t33;
-    let t35 = t34 + 4e-45_f32;
+    let t35 = t34 + 7.052966e-38_f32;
     let t36 = t35 * 1.0000006_f32;
     let t37 = abs_f32(t4);
     let t38 = t33 * 2.9346432e-14_f32;
@@ -754,14 +754,14 @@ pub fn step_f32(
     let t42 = t38 + t39;
     let t43 = t42 + t40;
     let t44 = t43 + t41;
-    let t45 = t44 + 8e-45_f32;
+    let t45 = t44 + 1.4105932e-37_f32;
     let t46 = t45 * 1.0000013_f32;
     let t47 = abs_f32(u[0]);
     let t48 = abs_f32(t5);
     let t49 = t47 * t46;
     let t50 = 5.9604645e-8_f32 * t48;
     let t51 = t49 + t50;
-    let t52 = t51 + 6e-45_f32;
+    let t52 = t51 + 9.403955e-38_f32;
     let t53 = t52 * 1.0000008_f32;
     let t54 = abs_f32(t6);
     let t55 = 5.9604645e-8_f32 * t54;
@@ -769,14 +769,14 @@ pub fn step_f32(
     let t57 = if t54 < t56 { 0.0_f32 } else { t55 };
     let t58 = t32 + t53;
     let t59 = t58 + t57;
-    let t60 = t59 + 3e-45_f32;
+    let t60 = t59 + 7.052966e-38_f32;
     let t61 = t60 * 1.0000008_f32;
     let t62 = abs_f32(gain[0]);
     let t63 = abs_f32(t7);
     let t64 = t62 * t21;
     let t65 = 5.9604645e-8_f32 * t63;
     let t66 = t64 + t65;
-    let t67 = t66 + 6e-45_f32;
+    let t67 = t66 + 9.403955e-38_f32;
     let t68 = t67 * 1.0000008_f32;
     let t69 = abs_f32(t8);
     let t70 = 5.9604645e-8_f32 * t69;
@@ -784,20 +784,20 @@ pub fn step_f32(
     let t72 = if t69 < t71 { 0.0_f32 } else { t70 };
     let t73 = t61 + t68;
     let t74 = t73 + t72;
-    let t75 = t74 + 3e-45_f32;
+    let t75 = t74 + 7.052966e-38_f32;
     let t76 = t75 * 1.0000008_f32;
     let t77 = abs_f32(h);
     let t78 = abs_f32(t9);
     let t79 = t77 * 5.8692864e-14_f32;
     let t80 = 5.9604645e-8_f32 * t78;
     let t81 = t79 + t80;
-    let t82 = t81 + 6e-45_f32;
+    let t82 = t81 + 9.403955e-38_f32;
     let t83 = t82 * 1.0000008_f32;
     let t84 = abs_f32(t10);
     let t85 = t47 * t83;
     let t86 = 5.9604645e-8_f32 * t84;
     let t87 = t85 + t86;
-    let t88 = t87 + 6e-45_f32;
+    let t88 = t87 + 9.403955e-38_f32;
     let t89 = t88 * 1.0000008_f32;
     let t90 = abs_f32(t11);
     let t91 = abs_f32(x[1]);
@@ -805,14 +805,14 @@ pub fn step_f32(
     let t93 = if t91 < t84 { t91 } else { t84 };
     let t94 = if t90 < t93 { 0.0_f32 } else { t92 };
     let t95 = t89 + t94;
-    let t96 = t95 + 3e-45_f32;
+    let t96 = t95 + 7.052966e-38_f32;
     let t97 = t96 * 1.0000007_f32;
     let t98 = abs_f32(gain[1]);
     let t99 = abs_f32(t12);
     let t100 = t98 * t21;
     let t101 = 5.9604645e-8_f32 * t99;
     let t102 = t100 + t101;
-    let t103 = t102 + 6e-45_f32;
+    let t103 = t102 + 9.403955e-38_f32;
     let t104 = t103 * 1.0000008_f32;
     let t105 = abs_f32(t13);
     let t106 = 5.9604645e-8_f32 * t105;
@@ -820,7 +820,7 @@ pub fn step_f32(
     let t108 = if t105 < t107 { 0.0_f32 } else { t106 };
     let t109 = t97 + t104;
     let t110 = t109 + t108;
-    let t111 = t110 + 3e-45_f32;
+    let t111 = t110 + 7.052966e-38_f32;
     let t112 = t111 * 1.0000008_f32;
     let t113 = h.is_finite() & gain[0].is_finite() & gain[1].is_finite()
         & x[0].is_finite() & x[1].is_finite() & y[0].is_finite() & u[0].is_finite();
@@ -832,7 +832,7 @@ pub fn step_f32(
     let t119 = t118 + t91;
     let t120 = t119 + t84;
     let t121 = t120 + t99;
-    let t122 = t121 + 9.62965e-35_f32;
+    let t122 = t121 + 1.6155871e-27_f32;
     let t123 = t122.is_finite() & (t115 <= (t122 * 0.0004878043_f32));
     if !(t113 & t114 & t123) {
         return Err(

@@ -15,7 +15,7 @@
 //!   -8 CONDITION_5: the factor Jx + Jy - Jz is too close to zero (|f| <= tol * sum of |terms of f|, tol = 2^-40 for f64, 2^-16 for f32; f = 0 for a single term). Returned by: deadbeat, smooth, tunable, charpoly. Caller: the model is at (or next to) a singular point where the formula does not hold (e.g. the pair is not observable or not controllable there): keep the previous L; do not retry at the same parameters.
 //!   -32767 INACCURATE: the running error bound computed with the result does not prove the stated accuracy. Returned by: deadbeat, smooth, tunable, charpoly, step. Caller: the inputs are close to a cancellation: keep the previous L; an f32 caller may retry with the f64 function (its bound is tighter); at the same inputs the same function returns the same code.
 //!   -32768 OUTSIDE_ENVELOPE: an input of a fast path lies outside its certified box, or is NaN. Returned by: deadbeat_envelope, smooth_envelope, tunable_envelope, charpoly_envelope. Caller: fall back to the general function of the same pole set (same arguments; it is valid for every input), or keep the previous gain.
-//! Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model (IEEE 754 binary64/binary32, round to nearest, gradual underflow, overflow to infinity, no traps): docs/accuracy.md.
+//! Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model (IEEE 754 binary64/binary32, round to nearest, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero, overflow to infinity, no traps): docs/accuracy.md.
 #![allow(non_snake_case, unused_parens)]
 #![allow(
     clippy::too_many_arguments,
@@ -41,9 +41,9 @@ fn abs_f32(x: f32) -> f32 {
 ///   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - 6*(Jy - Jz)/(h*(Jx + Jy - Jz)) + Jx*Jy/(Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + 6*Jx/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -4*Omega*(Jx - Jz)*(Jy - Jz)/(Jy*(Jx + Jy - Jz)) + 4*Jx/(Omega*h^2*(Jx + Jy - Jz))
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-931.
 /// Worst case (f64, every call; guards and error bound included): 236 ops (101 +, 10 -, 117 *, 8 /), 87 comparisons, 29 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-88.
 /// Worst case (f32, every call; guards and error bound included): 236 ops (101 +, 10 -, 117 *, 8 /), 87 comparisons, 29 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
@@ -52,9 +52,9 @@ fn abs_f32(x: f32) -> f32 {
 ///   -6 CONDITION_3: Jx
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]
-///   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+///   f64: B = 1.39e-15; b = [0, 1.84e-15, 1.39e-15, 9.41e-16]
+///   f32: B = 7.42e-7; b = [0, 9.84e-7, 7.42e-7, 5.05e-7]
 pub fn deadbeat(
     Jx: f64,
     Jy: f64,
@@ -107,25 +107,25 @@ pub fn deadbeat(
     let t42 = 1.1102230246251565e-16_f64 * t5;
     let t43 = if t3 < t6 { t3 } else { t6 };
     let t44 = if t5 < t43 { 0.0_f64 } else { t42 };
-    let t45 = t44 + 1e-323_f64;
+    let t45 = t44 + 1.3350443151043208e-307_f64;
     let t46 = t45 * 1.000000000000001_f64;
     let t47 = abs_f64(t10);
     let t48 = abs_f64(t8);
     let t49 = 1.1102230246251565e-16_f64 * t47;
     let t50 = if t48 < t6 { t48 } else { t6 };
     let t51 = if t47 < t50 { 0.0_f64 } else { t49 };
-    let t52 = t51 + 1e-323_f64;
+    let t52 = t51 + 1.3350443151043208e-307_f64;
     let t53 = t52 * 1.000000000000001_f64;
     let t54 = abs_f64(t9);
     let t55 = 1.1102230246251565e-16_f64 * t12;
     let t56 = if t54 < t47 { t54 } else { t47 };
     let t57 = if t12 < t56 { 0.0_f64 } else { t55 };
     let t58 = t53 + t57;
-    let t59 = t58 + 1e-323_f64;
+    let t59 = t58 + 1.3350443151043208e-307_f64;
     let t60 = t59 * 1.0000000000000013_f64;
     let t61 = abs_f64(t15);
     let t62 = 1.1102230246251565e-16_f64 * t61;
-    let t63 = t62 + 1.5e-323_f64;
+    let t63 = t62 + 1.3350443151043208e-307_f64;
     let t64 = t63 * 1.000000000000001_f64;
     let t65 = abs_f64(t16);
     let t66 = t61 * t64;
@@ -135,13 +135,13 @@ pub fn deadbeat(
     let t70 = t66 + t67;
     let t71 = t70 + t68;
     let t72 = t71 + t69;
-    let t73 = t72 + 3e-323_f64;
+    let t73 = t72 + 2.6700886302086417e-307_f64;
     let t74 = t73 * 1.0000000000000024_f64;
     let t75 = abs_f64(t17);
     let t76 = 1.1102230246251565e-16_f64 * t75;
     let t77 = if t2 < t6 { t2 } else { t6 };
     let t78 = if t75 < t77 { 0.0_f64 } else { t76 };
-    let t79 = t78 + 1e-323_f64;
+    let t79 = t78 + 1.3350443151043208e-307_f64;
     let t80 = t79 * 1.000000000000001_f64;
     let t81 = abs_f64(t18);
     let t82 = t5 * t74;
@@ -151,7 +151,7 @@ pub fn deadbeat(
     let t86 = t82 + t83;
     let t87 = t86 + t84;
     let t88 = t87 + t85;
-    let t89 = t88 + 3e-323_f64;
+    let t89 = t88 + 2.6700886302086417e-307_f64;
     let t90 = t89 * 1.0000000000000024_f64;
     let t91 = abs_f64(t19);
     let t92 = t75 * t90;
@@ -161,17 +161,17 @@ pub fn deadbeat(
     let t96 = t92 + t93;
     let t97 = t96 + t94;
     let t98 = t97 + t95;
-    let t99 = t98 + 3e-323_f64;
+    let t99 = t98 + 2.6700886302086417e-307_f64;
     let t100 = t99 * 1.0000000000000024_f64;
     let t101 = abs_f64(t20);
     let t102 = 1.1102230246251565e-16_f64 * t101;
-    let t103 = t102 + 1.5e-323_f64;
+    let t103 = t102 + 1.3350443151043208e-307_f64;
     let t104 = t103 * 1.000000000000001_f64;
     let t105 = abs_f64(t21);
     let t106 = t104 * 6.0_f64;
     let t107 = 1.1102230246251565e-16_f64 * t105;
     let t108 = t106 + t107;
-    let t109 = t108 + 2e-323_f64;
+    let t109 = t108 + 1.7800590868057611e-307_f64;
     let t110 = t109 * 1.0000000000000016_f64;
     let t111 = abs_f64(t22);
     let t112 = 1.1102230246251565e-16_f64 * t111;
@@ -179,7 +179,7 @@ pub fn deadbeat(
     let t114 = if t111 < t113 { 0.0_f64 } else { t112 };
     let t115 = t100 + t110;
     let t116 = t115 + t114;
-    let t117 = t116 + 1e-323_f64;
+    let t117 = t116 + 1.3350443151043208e-307_f64;
     let t118 = t117 * 1.0000000000000016_f64;
     let t119 = abs_f64(t23);
     let t120 = t91 * t118;
@@ -189,7 +189,7 @@ pub fn deadbeat(
     let t124 = t120 + t121;
     let t125 = t124 + t122;
     let t126 = t125 + t123;
-    let t127 = t126 + 3e-323_f64;
+    let t127 = t126 + 2.6700886302086417e-307_f64;
     let t128 = t127 * 1.0000000000000024_f64;
     let t129 = abs_f64(t24);
     let t130 = t101 * t104;
@@ -199,7 +199,7 @@ pub fn deadbeat(
     let t134 = t130 + t131;
     let t135 = t134 + t132;
     let t136 = t135 + t133;
-    let t137 = t136 + 3e-323_f64;
+    let t137 = t136 + 2.6700886302086417e-307_f64;
     let t138 = t137 * 1.0000000000000024_f64;
     let t139 = abs_f64(t25);
     let t140 = 1.1102230246251565e-16_f64 * t139;
@@ -207,13 +207,13 @@ pub fn deadbeat(
     let t142 = if t139 < t141 { 0.0_f64 } else { t140 };
     let t143 = t128 + t138;
     let t144 = t143 + t142;
-    let t145 = t144 + 1e-323_f64;
+    let t145 = t144 + 1.3350443151043208e-307_f64;
     let t146 = t145 * 1.0000000000000016_f64;
     let t147 = abs_f64(t26);
     let t148 = t0 * t46;
     let t149 = 1.1102230246251565e-16_f64 * t147;
     let t150 = t148 + t149;
-    let t151 = t150 + 2e-323_f64;
+    let t151 = t150 + 1.7800590868057611e-307_f64;
     let t152 = t151 * 1.0000000000000016_f64;
     let t153 = abs_f64(t27);
     let t154 = t12 * t152;
@@ -223,7 +223,7 @@ pub fn deadbeat(
     let t158 = t154 + t155;
     let t159 = t158 + t156;
     let t160 = t159 + t157;
-    let t161 = t160 + 3e-323_f64;
+    let t161 = t160 + 2.6700886302086417e-307_f64;
     let t162 = t161 * 1.0000000000000024_f64;
     let t163 = abs_f64(t28);
     let t164 = t65 * t162;
@@ -233,7 +233,7 @@ pub fn deadbeat(
     let t168 = t164 + t165;
     let t169 = t168 + t166;
     let t170 = t169 + t167;
-    let t171 = t170 + 3e-323_f64;
+    let t171 = t170 + 2.6700886302086417e-307_f64;
     let t172 = t171 * 1.0000000000000024_f64;
     let t173 = abs_f64(t29);
     let t174 = t101 * t172;
@@ -243,41 +243,41 @@ pub fn deadbeat(
     let t178 = t174 + t175;
     let t179 = t178 + t176;
     let t180 = t179 + t177;
-    let t181 = t180 + 3e-323_f64;
+    let t181 = t180 + 2.6700886302086417e-307_f64;
     let t182 = t181 * 1.0000000000000024_f64;
     let t183 = abs_f64(t30);
     let t184 = t173 - t182;
-    let t185 = t183 + 5e-324_f64;
+    let t185 = t183 + 4.450147717014403e-308_f64;
     let t186 = 1.1102230246251565e-16_f64 * t183;
     let t187 = t185 * t182;
     let t188 = t187 + t146;
-    let t189 = t188 + 1e-323_f64;
+    let t189 = t188 + 8.900295434028806e-308_f64;
     let t190 = t189 / t184;
     let t191 = t186 + t190;
-    let t192 = t191 + 2e-323_f64;
+    let t192 = t191 + 1.7800590868057611e-307_f64;
     let t193 = t192 * 1.0000000000000027_f64;
     let t194 = abs_f64(t31);
     let t195 = t1 * t172;
     let t196 = 1.1102230246251565e-16_f64 * t194;
     let t197 = t195 + t196;
-    let t198 = t197 + 2e-323_f64;
+    let t198 = t197 + 1.7800590868057611e-307_f64;
     let t199 = t198 * 1.0000000000000016_f64;
     let t200 = abs_f64(t32);
     let t201 = t194 - t199;
-    let t202 = t200 + 5e-324_f64;
+    let t202 = t200 + 4.450147717014403e-308_f64;
     let t203 = 1.1102230246251565e-16_f64 * t200;
     let t204 = t202 * t199;
     let t205 = t204 + t104;
-    let t206 = t205 + 1e-323_f64;
+    let t206 = t205 + 8.900295434028806e-308_f64;
     let t207 = t206 / t201;
     let t208 = t203 + t207;
-    let t209 = t208 + 2e-323_f64;
+    let t209 = t208 + 1.7800590868057611e-307_f64;
     let t210 = t209 * 1.0000000000000027_f64;
     let t211 = abs_f64(t33);
     let t212 = t2 * t60;
     let t213 = 1.1102230246251565e-16_f64 * t211;
     let t214 = t212 + t213;
-    let t215 = t214 + 2e-323_f64;
+    let t215 = t214 + 1.7800590868057611e-307_f64;
     let t216 = t215 * 1.0000000000000016_f64;
     let t217 = abs_f64(t34);
     let t218 = t61 * t216;
@@ -287,18 +287,18 @@ pub fn deadbeat(
     let t222 = t218 + t219;
     let t223 = t222 + t220;
     let t224 = t223 + t221;
-    let t225 = t224 + 3e-323_f64;
+    let t225 = t224 + 2.6700886302086417e-307_f64;
     let t226 = t225 * 1.0000000000000024_f64;
     let t227 = abs_f64(t35);
     let t228 = t217 - t226;
-    let t229 = t227 + 5e-324_f64;
+    let t229 = t227 + 4.450147717014403e-308_f64;
     let t230 = 1.1102230246251565e-16_f64 * t227;
     let t231 = t229 * t226;
     let t232 = t231 + t118;
-    let t233 = t232 + 1e-323_f64;
+    let t233 = t232 + 8.900295434028806e-308_f64;
     let t234 = t233 / t228;
     let t235 = t230 + t234;
-    let t236 = t235 + 2e-323_f64;
+    let t236 = t235 + 1.7800590868057611e-307_f64;
     let t237 = t236 * 1.0000000000000027_f64;
     let t238 = abs_f64(t36);
     let t239 = 1.1102230246251565e-16_f64 * t238;
@@ -306,7 +306,7 @@ pub fn deadbeat(
     let t241 = if t238 < t240 { 0.0_f64 } else { t239 };
     let t242 = t64 + t237;
     let t243 = t242 + t241;
-    let t244 = t243 + 1e-323_f64;
+    let t244 = t243 + 1.3350443151043208e-307_f64;
     let t245 = t244 * 1.0000000000000016_f64;
     let t246 = abs_f64(t37);
     let t247 = 1.1102230246251565e-16_f64 * t246;
@@ -314,7 +314,7 @@ pub fn deadbeat(
     let t249 = if t246 < t248 { 0.0_f64 } else { t247 };
     let t250 = t210 + t245;
     let t251 = t250 + t249;
-    let t252 = t251 + 1e-323_f64;
+    let t252 = t251 + 1.3350443151043208e-307_f64;
     let t253 = t252 * 1.0000000000000016_f64;
     let t254 = abs_f64(t38);
     let t255 = 1.1102230246251565e-16_f64 * t254;
@@ -322,30 +322,30 @@ pub fn deadbeat(
     let t257 = if t254 < t256 { 0.0_f64 } else { t255 };
     let t258 = t104 + t100;
     let t259 = t258 + t257;
-    let t260 = t259 + 1e-323_f64;
+    let t260 = t259 + 1.3350443151043208e-307_f64;
     let t261 = t260 * 1.0000000000000016_f64;
     let t262 = abs_f64(t39);
     let t263 = 4.0_f64 * t261;
     let t264 = 1.1102230246251565e-16_f64 * t262;
     let t265 = t263 + t264;
-    let t266 = t265 + 2e-323_f64;
+    let t266 = t265 + 1.7800590868057611e-307_f64;
     let t267 = t266 * 1.0000000000000016_f64;
     let t268 = abs_f64(t40);
     let t269 = t0 * t226;
     let t270 = 1.1102230246251565e-16_f64 * t268;
     let t271 = t269 + t270;
-    let t272 = t271 + 2e-323_f64;
+    let t272 = t271 + 1.7800590868057611e-307_f64;
     let t273 = t272 * 1.0000000000000016_f64;
     let t274 = abs_f64(t41);
     let t275 = t268 - t273;
-    let t276 = t274 + 5e-324_f64;
+    let t276 = t274 + 4.450147717014403e-308_f64;
     let t277 = 1.1102230246251565e-16_f64 * t274;
     let t278 = t276 * t273;
     let t279 = t278 + t267;
-    let t280 = t279 + 1e-323_f64;
+    let t280 = t279 + 8.900295434028806e-308_f64;
     let t281 = t280 / t275;
     let t282 = t277 + t281;
-    let t283 = t282 + 2e-323_f64;
+    let t283 = t282 + 1.7800590868057611e-307_f64;
     let t284 = t283 * 1.0000000000000027_f64;
     let t285 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite();
@@ -362,7 +362,7 @@ pub fn deadbeat(
     let t296 = t295 + t246;
     let t297 = t296 + t274;
     let t298 = (t173 > t182) & (t194 > t199) & (t217 > t226) & (t268 > t273)
-        & (t297 >= 6.116236450222695e-297_f64) & t297.is_finite()
+        & (t297 >= 5.509016039626555e-281_f64) & t297.is_finite()
         & (t294 <= (t297 * 1.4551915227519793e-11_f64));
     if !(t285 & t286 & t287 & t288 & t289 & t290 & t291 & t292 & t298) {
         return Err(
@@ -400,9 +400,9 @@ pub fn deadbeat(
 ///   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - 6*(Jy - Jz)/(h*(Jx + Jy - Jz)) + Jx*Jy/(Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + 6*Jx/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -4*Omega*(Jx - Jz)*(Jy - Jz)/(Jy*(Jx + Jy - Jz)) + 4*Jx/(Omega*h^2*(Jx + Jy - Jz))
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-931.
 /// Worst case (f64, every call; guards and error bound included): 236 ops (101 +, 10 -, 117 *, 8 /), 87 comparisons, 29 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-88.
 /// Worst case (f32, every call; guards and error bound included): 236 ops (101 +, 10 -, 117 *, 8 /), 87 comparisons, 29 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
@@ -411,9 +411,9 @@ pub fn deadbeat(
 ///   -6 CONDITION_3: Jx
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]
-///   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+///   f64: B = 1.39e-15; b = [0, 1.84e-15, 1.39e-15, 9.41e-16]
+///   f32: B = 7.42e-7; b = [0, 9.84e-7, 7.42e-7, 5.05e-7]
 pub fn deadbeat_f32(
     Jx: f32,
     Jy: f32,
@@ -466,25 +466,25 @@ pub fn deadbeat_f32(
     let t42 = 5.9604645e-8_f32 * t5;
     let t43 = if t3 < t6 { t3 } else { t6 };
     let t44 = if t5 < t43 { 0.0_f32 } else { t42 };
-    let t45 = t44 + 3e-45_f32;
+    let t45 = t44 + 7.052966e-38_f32;
     let t46 = t45 * 1.0000006_f32;
     let t47 = abs_f32(t10);
     let t48 = abs_f32(t8);
     let t49 = 5.9604645e-8_f32 * t47;
     let t50 = if t48 < t6 { t48 } else { t6 };
     let t51 = if t47 < t50 { 0.0_f32 } else { t49 };
-    let t52 = t51 + 3e-45_f32;
+    let t52 = t51 + 7.052966e-38_f32;
     let t53 = t52 * 1.0000006_f32;
     let t54 = abs_f32(t9);
     let t55 = 5.9604645e-8_f32 * t12;
     let t56 = if t54 < t47 { t54 } else { t47 };
     let t57 = if t12 < t56 { 0.0_f32 } else { t55 };
     let t58 = t53 + t57;
-    let t59 = t58 + 3e-45_f32;
+    let t59 = t58 + 7.052966e-38_f32;
     let t60 = t59 * 1.0000007_f32;
     let t61 = abs_f32(t15);
     let t62 = 5.9604645e-8_f32 * t61;
-    let t63 = t62 + 4e-45_f32;
+    let t63 = t62 + 7.052966e-38_f32;
     let t64 = t63 * 1.0000006_f32;
     let t65 = abs_f32(t16);
     let t66 = t61 * t64;
@@ -494,13 +494,13 @@ pub fn deadbeat_f32(
     let t70 = t66 + t67;
     let t71 = t70 + t68;
     let t72 = t71 + t69;
-    let t73 = t72 + 8e-45_f32;
+    let t73 = t72 + 1.4105932e-37_f32;
     let t74 = t73 * 1.0000013_f32;
     let t75 = abs_f32(t17);
     let t76 = 5.9604645e-8_f32 * t75;
     let t77 = if t2 < t6 { t2 } else { t6 };
     let t78 = if t75 < t77 { 0.0_f32 } else { t76 };
-    let t79 = t78 + 3e-45_f32;
+    let t79 = t78 + 7.052966e-38_f32;
     let t80 = t79 * 1.0000006_f32;
     let t81 = abs_f32(t18);
     let t82 = t5 * t74;
@@ -510,7 +510,7 @@ pub fn deadbeat_f32(
     let t86 = t82 + t83;
     let t87 = t86 + t84;
     let t88 = t87 + t85;
-    let t89 = t88 + 8e-45_f32;
+    let t89 = t88 + 1.4105932e-37_f32;
     let t90 = t89 * 1.0000013_f32;
     let t91 = abs_f32(t19);
     let t92 = t75 * t90;
@@ -520,17 +520,17 @@ pub fn deadbeat_f32(
     let t96 = t92 + t93;
     let t97 = t96 + t94;
     let t98 = t97 + t95;
-    let t99 = t98 + 8e-45_f32;
+    let t99 = t98 + 1.4105932e-37_f32;
     let t100 = t99 * 1.0000013_f32;
     let t101 = abs_f32(t20);
     let t102 = 5.9604645e-8_f32 * t101;
-    let t103 = t102 + 4e-45_f32;
+    let t103 = t102 + 7.052966e-38_f32;
     let t104 = t103 * 1.0000006_f32;
     let t105 = abs_f32(t21);
     let t106 = t104 * 6.0_f32;
     let t107 = 5.9604645e-8_f32 * t105;
     let t108 = t106 + t107;
-    let t109 = t108 + 6e-45_f32;
+    let t109 = t108 + 9.403955e-38_f32;
     let t110 = t109 * 1.0000008_f32;
     let t111 = abs_f32(t22);
     let t112 = 5.9604645e-8_f32 * t111;
@@ -538,7 +538,7 @@ pub fn deadbeat_f32(
     let t114 = if t111 < t113 { 0.0_f32 } else { t112 };
     let t115 = t100 + t110;
     let t116 = t115 + t114;
-    let t117 = t116 + 3e-45_f32;
+    let t117 = t116 + 7.052966e-38_f32;
     let t118 = t117 * 1.0000008_f32;
     let t119 = abs_f32(t23);
     let t120 = t91 * t118;
@@ -548,7 +548,7 @@ pub fn deadbeat_f32(
     let t124 = t120 + t121;
     let t125 = t124 + t122;
     let t126 = t125 + t123;
-    let t127 = t126 + 8e-45_f32;
+    let t127 = t126 + 1.4105932e-37_f32;
     let t128 = t127 * 1.0000013_f32;
     let t129 = abs_f32(t24);
     let t130 = t101 * t104;
@@ -558,7 +558,7 @@ pub fn deadbeat_f32(
     let t134 = t130 + t131;
     let t135 = t134 + t132;
     let t136 = t135 + t133;
-    let t137 = t136 + 8e-45_f32;
+    let t137 = t136 + 1.4105932e-37_f32;
     let t138 = t137 * 1.0000013_f32;
     let t139 = abs_f32(t25);
     let t140 = 5.9604645e-8_f32 * t139;
@@ -566,13 +566,13 @@ pub fn deadbeat_f32(
     let t142 = if t139 < t141 { 0.0_f32 } else { t140 };
     let t143 = t128 + t138;
     let t144 = t143 + t142;
-    let t145 = t144 + 3e-45_f32;
+    let t145 = t144 + 7.052966e-38_f32;
     let t146 = t145 * 1.0000008_f32;
     let t147 = abs_f32(t26);
     let t148 = t0 * t46;
     let t149 = 5.9604645e-8_f32 * t147;
     let t150 = t148 + t149;
-    let t151 = t150 + 6e-45_f32;
+    let t151 = t150 + 9.403955e-38_f32;
     let t152 = t151 * 1.0000008_f32;
     let t153 = abs_f32(t27);
     let t154 = t12 * t152;
@@ -582,7 +582,7 @@ pub fn deadbeat_f32(
     let t158 = t154 + t155;
     let t159 = t158 + t156;
     let t160 = t159 + t157;
-    let t161 = t160 + 8e-45_f32;
+    let t161 = t160 + 1.4105932e-37_f32;
     let t162 = t161 * 1.0000013_f32;
     let t163 = abs_f32(t28);
     let t164 = t65 * t162;
@@ -592,7 +592,7 @@ pub fn deadbeat_f32(
     let t168 = t164 + t165;
     let t169 = t168 + t166;
     let t170 = t169 + t167;
-    let t171 = t170 + 8e-45_f32;
+    let t171 = t170 + 1.4105932e-37_f32;
     let t172 = t171 * 1.0000013_f32;
     let t173 = abs_f32(t29);
     let t174 = t101 * t172;
@@ -602,41 +602,41 @@ pub fn deadbeat_f32(
     let t178 = t174 + t175;
     let t179 = t178 + t176;
     let t180 = t179 + t177;
-    let t181 = t180 + 8e-45_f32;
+    let t181 = t180 + 1.4105932e-37_f32;
     let t182 = t181 * 1.0000013_f32;
     let t183 = abs_f32(t30);
     let t184 = t173 - t182;
-    let t185 = t183 + 1e-45_f32;
+    let t185 = t183 + 2.3509887e-38_f32;
     let t186 = 5.9604645e-8_f32 * t183;
     let t187 = t185 * t182;
     let t188 = t187 + t146;
-    let t189 = t188 + 3e-45_f32;
+    let t189 = t188 + 4.7019774e-38_f32;
     let t190 = t189 / t184;
     let t191 = t186 + t190;
-    let t192 = t191 + 6e-45_f32;
+    let t192 = t191 + 9.403955e-38_f32;
     let t193 = t192 * 1.0000014_f32;
     let t194 = abs_f32(t31);
     let t195 = t1 * t172;
     let t196 = 5.9604645e-8_f32 * t194;
     let t197 = t195 + t196;
-    let t198 = t197 + 6e-45_f32;
+    let t198 = t197 + 9.403955e-38_f32;
     let t199 = t198 * 1.0000008_f32;
     let t200 = abs_f32(t32);
     let t201 = t194 - t199;
-    let t202 = t200 + 1e-45_f32;
+    let t202 = t200 + 2.3509887e-38_f32;
     let t203 = 5.9604645e-8_f32 * t200;
     let t204 = t202 * t199;
     let t205 = t204 + t104;
-    let t206 = t205 + 3e-45_f32;
+    let t206 = t205 + 4.7019774e-38_f32;
     let t207 = t206 / t201;
     let t208 = t203 + t207;
-    let t209 = t208 + 6e-45_f32;
+    let t209 = t208 + 9.403955e-38_f32;
     let t210 = t209 * 1.0000014_f32;
     let t211 = abs_f32(t33);
     let t212 = t2 * t60;
     let t213 = 5.9604645e-8_f32 * t211;
     let t214 = t212 + t213;
-    let t215 = t214 + 6e-45_f32;
+    let t215 = t214 + 9.403955e-38_f32;
     let t216 = t215 * 1.0000008_f32;
     let t217 = abs_f32(t34);
     let t218 = t61 * t216;
@@ -646,18 +646,18 @@ pub fn deadbeat_f32(
     let t222 = t218 + t219;
     let t223 = t222 + t220;
     let t224 = t223 + t221;
-    let t225 = t224 + 8e-45_f32;
+    let t225 = t224 + 1.4105932e-37_f32;
     let t226 = t225 * 1.0000013_f32;
     let t227 = abs_f32(t35);
     let t228 = t217 - t226;
-    let t229 = t227 + 1e-45_f32;
+    let t229 = t227 + 2.3509887e-38_f32;
     let t230 = 5.9604645e-8_f32 * t227;
     let t231 = t229 * t226;
     let t232 = t231 + t118;
-    let t233 = t232 + 3e-45_f32;
+    let t233 = t232 + 4.7019774e-38_f32;
     let t234 = t233 / t228;
     let t235 = t230 + t234;
-    let t236 = t235 + 6e-45_f32;
+    let t236 = t235 + 9.403955e-38_f32;
     let t237 = t236 * 1.0000014_f32;
     let t238 = abs_f32(t36);
     let t239 = 5.9604645e-8_f32 * t238;
@@ -665,7 +665,7 @@ pub fn deadbeat_f32(
     let t241 = if t238 < t240 { 0.0_f32 } else { t239 };
     let t242 = t64 + t237;
     let t243 = t242 + t241;
-    let t244 = t243 + 3e-45_f32;
+    let t244 = t243 + 7.052966e-38_f32;
     let t245 = t244 * 1.0000008_f32;
     let t246 = abs_f32(t37);
     let t247 = 5.9604645e-8_f32 * t246;
@@ -673,7 +673,7 @@ pub fn deadbeat_f32(
     let t249 = if t246 < t248 { 0.0_f32 } else { t247 };
     let t250 = t210 + t245;
     let t251 = t250 + t249;
-    let t252 = t251 + 3e-45_f32;
+    let t252 = t251 + 7.052966e-38_f32;
     let t253 = t252 * 1.0000008_f32;
     let t254 = abs_f32(t38);
     let t255 = 5.9604645e-8_f32 * t254;
@@ -681,30 +681,30 @@ pub fn deadbeat_f32(
     let t257 = if t254 < t256 { 0.0_f32 } else { t255 };
     let t258 = t104 + t100;
     let t259 = t258 + t257;
-    let t260 = t259 + 3e-45_f32;
+    let t260 = t259 + 7.052966e-38_f32;
     let t261 = t260 * 1.0000008_f32;
     let t262 = abs_f32(t39);
     let t263 = 4.0_f32 * t261;
     let t264 = 5.9604645e-8_f32 * t262;
     let t265 = t263 + t264;
-    let t266 = t265 + 6e-45_f32;
+    let t266 = t265 + 9.403955e-38_f32;
     let t267 = t266 * 1.0000008_f32;
     let t268 = abs_f32(t40);
     let t269 = t0 * t226;
     let t270 = 5.9604645e-8_f32 * t268;
     let t271 = t269 + t270;
-    let t272 = t271 + 6e-45_f32;
+    let t272 = t271 + 9.403955e-38_f32;
     let t273 = t272 * 1.0000008_f32;
     let t274 = abs_f32(t41);
     let t275 = t268 - t273;
-    let t276 = t274 + 1e-45_f32;
+    let t276 = t274 + 2.3509887e-38_f32;
     let t277 = 5.9604645e-8_f32 * t274;
     let t278 = t276 * t273;
     let t279 = t278 + t267;
-    let t280 = t279 + 3e-45_f32;
+    let t280 = t279 + 4.7019774e-38_f32;
     let t281 = t280 / t275;
     let t282 = t277 + t281;
-    let t283 = t282 + 6e-45_f32;
+    let t283 = t282 + 9.403955e-38_f32;
     let t284 = t283 * 1.0000014_f32;
     let t285 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite();
@@ -721,7 +721,7 @@ pub fn deadbeat_f32(
     let t296 = t295 + t246;
     let t297 = t296 + t274;
     let t298 = (t173 > t182) & (t194 > t199) & (t217 > t226) & (t268 > t273)
-        & (t297 >= 1.92593e-34_f32) & t297.is_finite()
+        & (t297 >= 3.2311743e-27_f32) & t297.is_finite()
         & (t294 <= (t297 * 0.0002439022_f32));
     if !(t285 & t286 & t287 & t288 & t289 & t290 & t291 & t292 & t298) {
         return Err(
@@ -752,9 +752,9 @@ pub fn deadbeat_f32(
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
+///   f64: B = 1.39e-15; b = [0, 1.84e-15, 1.39e-15, 9.41e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.42e-7; b = [0, 9.84e-7, 7.42e-7, 5.05e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn deadbeat_envelope(
     Jx: f64,
@@ -810,9 +810,9 @@ pub fn deadbeat_envelope(
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
+///   f64: B = 1.39e-15; b = [0, 1.84e-15, 1.39e-15, 9.41e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.42e-7; b = [0, 9.84e-7, 7.42e-7, 5.05e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn deadbeat_envelope_f32(
     Jx: f32,
@@ -871,9 +871,9 @@ pub fn deadbeat_envelope_f32(
 ///   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - 179*(Jy - Jz)/(100*h*(Jx + Jy - Jz)) + 21*Jx*Jy/(250*Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + 179*Jx/(100*Omega*h*(Jx + Jy - Jz)) + 21*Jx*Jy/(250*Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -11*Omega*(Jx - Jz)*(Jy - Jz)/(5*Jy*(Jx + Jy - Jz)) + 319*Jx/(500*Omega*h^2*(Jx + Jy - Jz))
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-931.
 /// Worst case (f64, every call; guards and error bound included): 265 ops (114 +, 10 -, 133 *, 8 /), 89 comparisons, 29 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-88.
 /// Worst case (f32, every call; guards and error bound included): 265 ops (114 +, 10 -, 133 *, 8 /), 89 comparisons, 29 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
@@ -882,9 +882,9 @@ pub fn deadbeat_envelope_f32(
 ///   -6 CONDITION_3: Jx
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]
-///   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+///   f64: B = 1.56e-15; b = [8.08e-17, 2.02e-15, 1.56e-15, 1.33e-15]
+///   f32: B = 8.15e-7; b = [2.17e-8, 1.07e-6, 8.15e-7, 6.80e-7]
 pub fn smooth(
     Jx: f64,
     Jy: f64,
@@ -939,25 +939,25 @@ pub fn smooth(
     let t44 = 1.1102230246251565e-16_f64 * t5;
     let t45 = if t3 < t6 { t3 } else { t6 };
     let t46 = if t5 < t45 { 0.0_f64 } else { t44 };
-    let t47 = t46 + 1e-323_f64;
+    let t47 = t46 + 1.3350443151043208e-307_f64;
     let t48 = t47 * 1.000000000000001_f64;
     let t49 = abs_f64(t10);
     let t50 = abs_f64(t8);
     let t51 = 1.1102230246251565e-16_f64 * t49;
     let t52 = if t50 < t6 { t50 } else { t6 };
     let t53 = if t49 < t52 { 0.0_f64 } else { t51 };
-    let t54 = t53 + 1e-323_f64;
+    let t54 = t53 + 1.3350443151043208e-307_f64;
     let t55 = t54 * 1.000000000000001_f64;
     let t56 = abs_f64(t9);
     let t57 = 1.1102230246251565e-16_f64 * t12;
     let t58 = if t56 < t49 { t56 } else { t49 };
     let t59 = if t12 < t58 { 0.0_f64 } else { t57 };
     let t60 = t55 + t59;
-    let t61 = t60 + 1e-323_f64;
+    let t61 = t60 + 1.3350443151043208e-307_f64;
     let t62 = t61 * 1.0000000000000013_f64;
     let t63 = abs_f64(t15);
     let t64 = 1.1102230246251565e-16_f64 * t63;
-    let t65 = t64 + 1.5e-323_f64;
+    let t65 = t64 + 1.3350443151043208e-307_f64;
     let t66 = t65 * 1.000000000000001_f64;
     let t67 = abs_f64(t16);
     let t68 = t63 * t66;
@@ -967,13 +967,13 @@ pub fn smooth(
     let t72 = t68 + t69;
     let t73 = t72 + t70;
     let t74 = t73 + t71;
-    let t75 = t74 + 3e-323_f64;
+    let t75 = t74 + 2.6700886302086417e-307_f64;
     let t76 = t75 * 1.0000000000000024_f64;
     let t77 = abs_f64(t17);
     let t78 = 1.1102230246251565e-16_f64 * t77;
     let t79 = if t2 < t6 { t2 } else { t6 };
     let t80 = if t77 < t79 { 0.0_f64 } else { t78 };
-    let t81 = t80 + 1e-323_f64;
+    let t81 = t80 + 1.3350443151043208e-307_f64;
     let t82 = t81 * 1.000000000000001_f64;
     let t83 = abs_f64(t18);
     let t84 = t5 * t76;
@@ -983,7 +983,7 @@ pub fn smooth(
     let t88 = t84 + t85;
     let t89 = t88 + t86;
     let t90 = t89 + t87;
-    let t91 = t90 + 3e-323_f64;
+    let t91 = t90 + 2.6700886302086417e-307_f64;
     let t92 = t91 * 1.0000000000000024_f64;
     let t93 = abs_f64(t19);
     let t94 = t77 * t92;
@@ -993,11 +993,11 @@ pub fn smooth(
     let t98 = t94 + t95;
     let t99 = t98 + t96;
     let t100 = t99 + t97;
-    let t101 = t100 + 3e-323_f64;
+    let t101 = t100 + 2.6700886302086417e-307_f64;
     let t102 = t101 * 1.0000000000000024_f64;
     let t103 = abs_f64(t20);
     let t104 = 1.1102230246251565e-16_f64 * t103;
-    let t105 = t104 + 1.5e-323_f64;
+    let t105 = t104 + 1.3350443151043208e-307_f64;
     let t106 = t105 * 1.000000000000001_f64;
     let t107 = abs_f64(t21);
     let t108 = t103 * 3.552713678800501e-17_f64;
@@ -1007,7 +1007,7 @@ pub fn smooth(
     let t112 = t108 + t109;
     let t113 = t112 + t110;
     let t114 = t113 + t111;
-    let t115 = t114 + 3e-323_f64;
+    let t115 = t114 + 2.6700886302086417e-307_f64;
     let t116 = t115 * 1.0000000000000024_f64;
     let t117 = abs_f64(t22);
     let t118 = 1.1102230246251565e-16_f64 * t117;
@@ -1015,7 +1015,7 @@ pub fn smooth(
     let t120 = if t117 < t119 { 0.0_f64 } else { t118 };
     let t121 = t102 + t116;
     let t122 = t121 + t120;
-    let t123 = t122 + 1e-323_f64;
+    let t123 = t122 + 1.3350443151043208e-307_f64;
     let t124 = t123 * 1.0000000000000016_f64;
     let t125 = abs_f64(t23);
     let t126 = t93 * t124;
@@ -1025,7 +1025,7 @@ pub fn smooth(
     let t130 = t126 + t127;
     let t131 = t130 + t128;
     let t132 = t131 + t129;
-    let t133 = t132 + 3e-323_f64;
+    let t133 = t132 + 2.6700886302086417e-307_f64;
     let t134 = t133 * 1.0000000000000024_f64;
     let t135 = abs_f64(t24);
     let t136 = t103 * 5.218048215738236e-18_f64;
@@ -1035,7 +1035,7 @@ pub fn smooth(
     let t140 = t136 + t137;
     let t141 = t140 + t138;
     let t142 = t141 + t139;
-    let t143 = t142 + 3e-323_f64;
+    let t143 = t142 + 2.6700886302086417e-307_f64;
     let t144 = t143 * 1.0000000000000024_f64;
     let t145 = abs_f64(t25);
     let t146 = t103 * t144;
@@ -1045,7 +1045,7 @@ pub fn smooth(
     let t150 = t146 + t147;
     let t151 = t150 + t148;
     let t152 = t151 + t149;
-    let t153 = t152 + 3e-323_f64;
+    let t153 = t152 + 2.6700886302086417e-307_f64;
     let t154 = t153 * 1.0000000000000024_f64;
     let t155 = abs_f64(t26);
     let t156 = 1.1102230246251565e-16_f64 * t155;
@@ -1053,13 +1053,13 @@ pub fn smooth(
     let t158 = if t155 < t157 { 0.0_f64 } else { t156 };
     let t159 = t134 + t154;
     let t160 = t159 + t158;
-    let t161 = t160 + 1e-323_f64;
+    let t161 = t160 + 1.3350443151043208e-307_f64;
     let t162 = t161 * 1.0000000000000016_f64;
     let t163 = abs_f64(t27);
     let t164 = t0 * t48;
     let t165 = 1.1102230246251565e-16_f64 * t163;
     let t166 = t164 + t165;
-    let t167 = t166 + 2e-323_f64;
+    let t167 = t166 + 1.7800590868057611e-307_f64;
     let t168 = t167 * 1.0000000000000016_f64;
     let t169 = abs_f64(t28);
     let t170 = t12 * t168;
@@ -1069,7 +1069,7 @@ pub fn smooth(
     let t174 = t170 + t171;
     let t175 = t174 + t172;
     let t176 = t175 + t173;
-    let t177 = t176 + 3e-323_f64;
+    let t177 = t176 + 2.6700886302086417e-307_f64;
     let t178 = t177 * 1.0000000000000024_f64;
     let t179 = abs_f64(t29);
     let t180 = t67 * t178;
@@ -1079,7 +1079,7 @@ pub fn smooth(
     let t184 = t180 + t181;
     let t185 = t184 + t182;
     let t186 = t185 + t183;
-    let t187 = t186 + 3e-323_f64;
+    let t187 = t186 + 2.6700886302086417e-307_f64;
     let t188 = t187 * 1.0000000000000024_f64;
     let t189 = abs_f64(t30);
     let t190 = t103 * t188;
@@ -1089,41 +1089,41 @@ pub fn smooth(
     let t194 = t190 + t191;
     let t195 = t194 + t192;
     let t196 = t195 + t193;
-    let t197 = t196 + 3e-323_f64;
+    let t197 = t196 + 2.6700886302086417e-307_f64;
     let t198 = t197 * 1.0000000000000024_f64;
     let t199 = abs_f64(t31);
     let t200 = t189 - t198;
-    let t201 = t199 + 5e-324_f64;
+    let t201 = t199 + 4.450147717014403e-308_f64;
     let t202 = 1.1102230246251565e-16_f64 * t199;
     let t203 = t201 * t198;
     let t204 = t203 + t162;
-    let t205 = t204 + 1e-323_f64;
+    let t205 = t204 + 8.900295434028806e-308_f64;
     let t206 = t205 / t200;
     let t207 = t202 + t206;
-    let t208 = t207 + 2e-323_f64;
+    let t208 = t207 + 1.7800590868057611e-307_f64;
     let t209 = t208 * 1.0000000000000027_f64;
     let t210 = abs_f64(t32);
     let t211 = t1 * t188;
     let t212 = 1.1102230246251565e-16_f64 * t210;
     let t213 = t211 + t212;
-    let t214 = t213 + 2e-323_f64;
+    let t214 = t213 + 1.7800590868057611e-307_f64;
     let t215 = t214 * 1.0000000000000016_f64;
     let t216 = abs_f64(t33);
     let t217 = t210 - t215;
-    let t218 = t216 + 5e-324_f64;
+    let t218 = t216 + 4.450147717014403e-308_f64;
     let t219 = 1.1102230246251565e-16_f64 * t216;
     let t220 = t218 * t215;
     let t221 = t220 + t144;
-    let t222 = t221 + 1e-323_f64;
+    let t222 = t221 + 8.900295434028806e-308_f64;
     let t223 = t222 / t217;
     let t224 = t219 + t223;
-    let t225 = t224 + 2e-323_f64;
+    let t225 = t224 + 1.7800590868057611e-307_f64;
     let t226 = t225 * 1.0000000000000027_f64;
     let t227 = abs_f64(t34);
     let t228 = t2 * t62;
     let t229 = 1.1102230246251565e-16_f64 * t227;
     let t230 = t228 + t229;
-    let t231 = t230 + 2e-323_f64;
+    let t231 = t230 + 1.7800590868057611e-307_f64;
     let t232 = t231 * 1.0000000000000016_f64;
     let t233 = abs_f64(t35);
     let t234 = t63 * t232;
@@ -1133,18 +1133,18 @@ pub fn smooth(
     let t238 = t234 + t235;
     let t239 = t238 + t236;
     let t240 = t239 + t237;
-    let t241 = t240 + 3e-323_f64;
+    let t241 = t240 + 2.6700886302086417e-307_f64;
     let t242 = t241 * 1.0000000000000024_f64;
     let t243 = abs_f64(t36);
     let t244 = t233 - t242;
-    let t245 = t243 + 5e-324_f64;
+    let t245 = t243 + 4.450147717014403e-308_f64;
     let t246 = 1.1102230246251565e-16_f64 * t243;
     let t247 = t245 * t242;
     let t248 = t247 + t124;
-    let t249 = t248 + 1e-323_f64;
+    let t249 = t248 + 8.900295434028806e-308_f64;
     let t250 = t249 / t244;
     let t251 = t246 + t250;
-    let t252 = t251 + 2e-323_f64;
+    let t252 = t251 + 1.7800590868057611e-307_f64;
     let t253 = t252 * 1.0000000000000027_f64;
     let t254 = abs_f64(t37);
     let t255 = 1.1102230246251565e-16_f64 * t254;
@@ -1152,7 +1152,7 @@ pub fn smooth(
     let t257 = if t254 < t256 { 0.0_f64 } else { t255 };
     let t258 = t66 + t253;
     let t259 = t258 + t257;
-    let t260 = t259 + 1e-323_f64;
+    let t260 = t259 + 1.3350443151043208e-307_f64;
     let t261 = t260 * 1.0000000000000016_f64;
     let t262 = abs_f64(t38);
     let t263 = 1.1102230246251565e-16_f64 * t262;
@@ -1160,7 +1160,7 @@ pub fn smooth(
     let t265 = if t262 < t264 { 0.0_f64 } else { t263 };
     let t266 = t226 + t261;
     let t267 = t266 + t265;
-    let t268 = t267 + 1e-323_f64;
+    let t268 = t267 + 1.3350443151043208e-307_f64;
     let t269 = t268 * 1.0000000000000016_f64;
     let t270 = abs_f64(t39);
     let t271 = t103 * 1.998401444325282e-17_f64;
@@ -1170,7 +1170,7 @@ pub fn smooth(
     let t275 = t271 + t272;
     let t276 = t275 + t273;
     let t277 = t276 + t274;
-    let t278 = t277 + 3e-323_f64;
+    let t278 = t277 + 2.6700886302086417e-307_f64;
     let t279 = t278 * 1.0000000000000024_f64;
     let t280 = abs_f64(t40);
     let t281 = 1.1102230246251565e-16_f64 * t280;
@@ -1178,7 +1178,7 @@ pub fn smooth(
     let t283 = if t280 < t282 { 0.0_f64 } else { t281 };
     let t284 = t279 + t102;
     let t285 = t284 + t283;
-    let t286 = t285 + 1e-323_f64;
+    let t286 = t285 + 1.3350443151043208e-307_f64;
     let t287 = t286 * 1.0000000000000016_f64;
     let t288 = abs_f64(t41);
     let t289 = 2.2_f64 * t287;
@@ -1188,24 +1188,24 @@ pub fn smooth(
     let t293 = t289 + t290;
     let t294 = t293 + t291;
     let t295 = t294 + t292;
-    let t296 = t295 + 3e-323_f64;
+    let t296 = t295 + 2.6700886302086417e-307_f64;
     let t297 = t296 * 1.0000000000000024_f64;
     let t298 = abs_f64(t42);
     let t299 = t0 * t242;
     let t300 = 1.1102230246251565e-16_f64 * t298;
     let t301 = t299 + t300;
-    let t302 = t301 + 2e-323_f64;
+    let t302 = t301 + 1.7800590868057611e-307_f64;
     let t303 = t302 * 1.0000000000000016_f64;
     let t304 = abs_f64(t43);
     let t305 = t298 - t303;
-    let t306 = t304 + 5e-324_f64;
+    let t306 = t304 + 4.450147717014403e-308_f64;
     let t307 = 1.1102230246251565e-16_f64 * t304;
     let t308 = t306 * t303;
     let t309 = t308 + t297;
-    let t310 = t309 + 1e-323_f64;
+    let t310 = t309 + 8.900295434028806e-308_f64;
     let t311 = t310 / t305;
     let t312 = t307 + t311;
-    let t313 = t312 + 2e-323_f64;
+    let t313 = t312 + 1.7800590868057611e-307_f64;
     let t314 = t313 * 1.0000000000000027_f64;
     let t315 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite();
@@ -1223,7 +1223,7 @@ pub fn smooth(
     let t327 = t326 + t262;
     let t328 = t327 + t304;
     let t329 = (t189 > t198) & (t210 > t215) & (t233 > t242) & (t298 > t303)
-        & (t328 >= 6.116236450222695e-297_f64) & t328.is_finite()
+        & (t328 >= 5.509016039626555e-281_f64) & t328.is_finite()
         & (t325 <= (t328 * 1.4551915227519793e-11_f64));
     if !(t315 & t316 & t317 & t318 & t319 & t320 & t321 & t322 & t329) {
         return Err(
@@ -1261,9 +1261,9 @@ pub fn smooth(
 ///   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - 179*(Jy - Jz)/(100*h*(Jx + Jy - Jz)) + 21*Jx*Jy/(250*Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + 179*Jx/(100*Omega*h*(Jx + Jy - Jz)) + 21*Jx*Jy/(250*Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -11*Omega*(Jx - Jz)*(Jy - Jz)/(5*Jy*(Jx + Jy - Jz)) + 319*Jx/(500*Omega*h^2*(Jx + Jy - Jz))
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-931.
 /// Worst case (f64, every call; guards and error bound included): 265 ops (114 +, 10 -, 133 *, 8 /), 89 comparisons, 29 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-88.
 /// Worst case (f32, every call; guards and error bound included): 265 ops (114 +, 10 -, 133 *, 8 /), 89 comparisons, 29 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
@@ -1272,9 +1272,9 @@ pub fn smooth(
 ///   -6 CONDITION_3: Jx
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]
-///   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+///   f64: B = 1.56e-15; b = [8.08e-17, 2.02e-15, 1.56e-15, 1.33e-15]
+///   f32: B = 8.15e-7; b = [2.17e-8, 1.07e-6, 8.15e-7, 6.80e-7]
 pub fn smooth_f32(
     Jx: f32,
     Jy: f32,
@@ -1329,25 +1329,25 @@ pub fn smooth_f32(
     let t44 = 5.9604645e-8_f32 * t5;
     let t45 = if t3 < t6 { t3 } else { t6 };
     let t46 = if t5 < t45 { 0.0_f32 } else { t44 };
-    let t47 = t46 + 3e-45_f32;
+    let t47 = t46 + 7.052966e-38_f32;
     let t48 = t47 * 1.0000006_f32;
     let t49 = abs_f32(t10);
     let t50 = abs_f32(t8);
     let t51 = 5.9604645e-8_f32 * t49;
     let t52 = if t50 < t6 { t50 } else { t6 };
     let t53 = if t49 < t52 { 0.0_f32 } else { t51 };
-    let t54 = t53 + 3e-45_f32;
+    let t54 = t53 + 7.052966e-38_f32;
     let t55 = t54 * 1.0000006_f32;
     let t56 = abs_f32(t9);
     let t57 = 5.9604645e-8_f32 * t12;
     let t58 = if t56 < t49 { t56 } else { t49 };
     let t59 = if t12 < t58 { 0.0_f32 } else { t57 };
     let t60 = t55 + t59;
-    let t61 = t60 + 3e-45_f32;
+    let t61 = t60 + 7.052966e-38_f32;
     let t62 = t61 * 1.0000007_f32;
     let t63 = abs_f32(t15);
     let t64 = 5.9604645e-8_f32 * t63;
-    let t65 = t64 + 4e-45_f32;
+    let t65 = t64 + 7.052966e-38_f32;
     let t66 = t65 * 1.0000006_f32;
     let t67 = abs_f32(t16);
     let t68 = t63 * t66;
@@ -1357,13 +1357,13 @@ pub fn smooth_f32(
     let t72 = t68 + t69;
     let t73 = t72 + t70;
     let t74 = t73 + t71;
-    let t75 = t74 + 8e-45_f32;
+    let t75 = t74 + 1.4105932e-37_f32;
     let t76 = t75 * 1.0000013_f32;
     let t77 = abs_f32(t17);
     let t78 = 5.9604645e-8_f32 * t77;
     let t79 = if t2 < t6 { t2 } else { t6 };
     let t80 = if t77 < t79 { 0.0_f32 } else { t78 };
-    let t81 = t80 + 3e-45_f32;
+    let t81 = t80 + 7.052966e-38_f32;
     let t82 = t81 * 1.0000006_f32;
     let t83 = abs_f32(t18);
     let t84 = t5 * t76;
@@ -1373,7 +1373,7 @@ pub fn smooth_f32(
     let t88 = t84 + t85;
     let t89 = t88 + t86;
     let t90 = t89 + t87;
-    let t91 = t90 + 8e-45_f32;
+    let t91 = t90 + 1.4105932e-37_f32;
     let t92 = t91 * 1.0000013_f32;
     let t93 = abs_f32(t19);
     let t94 = t77 * t92;
@@ -1383,11 +1383,11 @@ pub fn smooth_f32(
     let t98 = t94 + t95;
     let t99 = t98 + t96;
     let t100 = t99 + t97;
-    let t101 = t100 + 8e-45_f32;
+    let t101 = t100 + 1.4105932e-37_f32;
     let t102 = t101 * 1.0000013_f32;
     let t103 = abs_f32(t20);
     let t104 = 5.9604645e-8_f32 * t103;
-    let t105 = t104 + 4e-45_f32;
+    let t105 = t104 + 7.052966e-38_f32;
     let t106 = t105 * 1.0000006_f32;
     let t107 = abs_f32(t21);
     let t108 = t103 * 3.8146975e-8_f32;
@@ -1397,7 +1397,7 @@ pub fn smooth_f32(
     let t112 = t108 + t109;
     let t113 = t112 + t110;
     let t114 = t113 + t111;
-    let t115 = t114 + 8e-45_f32;
+    let t115 = t114 + 1.4105932e-37_f32;
     let t116 = t115 * 1.0000013_f32;
     let t117 = abs_f32(t22);
     let t118 = 5.9604645e-8_f32 * t117;
@@ -1405,7 +1405,7 @@ pub fn smooth_f32(
     let t120 = if t117 < t119 { 0.0_f32 } else { t118 };
     let t121 = t102 + t116;
     let t122 = t121 + t120;
-    let t123 = t122 + 3e-45_f32;
+    let t123 = t122 + 7.052966e-38_f32;
     let t124 = t123 * 1.0000008_f32;
     let t125 = abs_f32(t23);
     let t126 = t93 * t124;
@@ -1415,7 +1415,7 @@ pub fn smooth_f32(
     let t130 = t126 + t127;
     let t131 = t130 + t128;
     let t132 = t131 + t129;
-    let t133 = t132 + 8e-45_f32;
+    let t133 = t132 + 1.4105932e-37_f32;
     let t134 = t133 * 1.0000013_f32;
     let t135 = abs_f32(t24);
     let t136 = t103 * 1.1324883e-9_f32;
@@ -1425,7 +1425,7 @@ pub fn smooth_f32(
     let t140 = t136 + t137;
     let t141 = t140 + t138;
     let t142 = t141 + t139;
-    let t143 = t142 + 8e-45_f32;
+    let t143 = t142 + 1.4105932e-37_f32;
     let t144 = t143 * 1.0000013_f32;
     let t145 = abs_f32(t25);
     let t146 = t103 * t144;
@@ -1435,7 +1435,7 @@ pub fn smooth_f32(
     let t150 = t146 + t147;
     let t151 = t150 + t148;
     let t152 = t151 + t149;
-    let t153 = t152 + 8e-45_f32;
+    let t153 = t152 + 1.4105932e-37_f32;
     let t154 = t153 * 1.0000013_f32;
     let t155 = abs_f32(t26);
     let t156 = 5.9604645e-8_f32 * t155;
@@ -1443,13 +1443,13 @@ pub fn smooth_f32(
     let t158 = if t155 < t157 { 0.0_f32 } else { t156 };
     let t159 = t134 + t154;
     let t160 = t159 + t158;
-    let t161 = t160 + 3e-45_f32;
+    let t161 = t160 + 7.052966e-38_f32;
     let t162 = t161 * 1.0000008_f32;
     let t163 = abs_f32(t27);
     let t164 = t0 * t48;
     let t165 = 5.9604645e-8_f32 * t163;
     let t166 = t164 + t165;
-    let t167 = t166 + 6e-45_f32;
+    let t167 = t166 + 9.403955e-38_f32;
     let t168 = t167 * 1.0000008_f32;
     let t169 = abs_f32(t28);
     let t170 = t12 * t168;
@@ -1459,7 +1459,7 @@ pub fn smooth_f32(
     let t174 = t170 + t171;
     let t175 = t174 + t172;
     let t176 = t175 + t173;
-    let t177 = t176 + 8e-45_f32;
+    let t177 = t176 + 1.4105932e-37_f32;
     let t178 = t177 * 1.0000013_f32;
     let t179 = abs_f32(t29);
     let t180 = t67 * t178;
@@ -1469,7 +1469,7 @@ pub fn smooth_f32(
     let t184 = t180 + t181;
     let t185 = t184 + t182;
     let t186 = t185 + t183;
-    let t187 = t186 + 8e-45_f32;
+    let t187 = t186 + 1.4105932e-37_f32;
     let t188 = t187 * 1.0000013_f32;
     let t189 = abs_f32(t30);
     let t190 = t103 * t188;
@@ -1479,41 +1479,41 @@ pub fn smooth_f32(
     let t194 = t190 + t191;
     let t195 = t194 + t192;
     let t196 = t195 + t193;
-    let t197 = t196 + 8e-45_f32;
+    let t197 = t196 + 1.4105932e-37_f32;
     let t198 = t197 * 1.0000013_f32;
     let t199 = abs_f32(t31);
     let t200 = t189 - t198;
-    let t201 = t199 + 1e-45_f32;
+    let t201 = t199 + 2.3509887e-38_f32;
     let t202 = 5.9604645e-8_f32 * t199;
     let t203 = t201 * t198;
     let t204 = t203 + t162;
-    let t205 = t204 + 3e-45_f32;
+    let t205 = t204 + 4.7019774e-38_f32;
     let t206 = t205 / t200;
     let t207 = t202 + t206;
-    let t208 = t207 + 6e-45_f32;
+    let t208 = t207 + 9.403955e-38_f32;
     let t209 = t208 * 1.0000014_f32;
     let t210 = abs_f32(t32);
     let t211 = t1 * t188;
     let t212 = 5.9604645e-8_f32 * t210;
     let t213 = t211 + t212;
-    let t214 = t213 + 6e-45_f32;
+    let t214 = t213 + 9.403955e-38_f32;
     let t215 = t214 * 1.0000008_f32;
     let t216 = abs_f32(t33);
     let t217 = t210 - t215;
-    let t218 = t216 + 1e-45_f32;
+    let t218 = t216 + 2.3509887e-38_f32;
     let t219 = 5.9604645e-8_f32 * t216;
     let t220 = t218 * t215;
     let t221 = t220 + t144;
-    let t222 = t221 + 3e-45_f32;
+    let t222 = t221 + 4.7019774e-38_f32;
     let t223 = t222 / t217;
     let t224 = t219 + t223;
-    let t225 = t224 + 6e-45_f32;
+    let t225 = t224 + 9.403955e-38_f32;
     let t226 = t225 * 1.0000014_f32;
     let t227 = abs_f32(t34);
     let t228 = t2 * t62;
     let t229 = 5.9604645e-8_f32 * t227;
     let t230 = t228 + t229;
-    let t231 = t230 + 6e-45_f32;
+    let t231 = t230 + 9.403955e-38_f32;
     let t232 = t231 * 1.0000008_f32;
     let t233 = abs_f32(t35);
     let t234 = t63 * t232;
@@ -1523,18 +1523,18 @@ pub fn smooth_f32(
     let t238 = t234 + t235;
     let t239 = t238 + t236;
     let t240 = t239 + t237;
-    let t241 = t240 + 8e-45_f32;
+    let t241 = t240 + 1.4105932e-37_f32;
     let t242 = t241 * 1.0000013_f32;
     let t243 = abs_f32(t36);
     let t244 = t233 - t242;
-    let t245 = t243 + 1e-45_f32;
+    let t245 = t243 + 2.3509887e-38_f32;
     let t246 = 5.9604645e-8_f32 * t243;
     let t247 = t245 * t242;
     let t248 = t247 + t124;
-    let t249 = t248 + 3e-45_f32;
+    let t249 = t248 + 4.7019774e-38_f32;
     let t250 = t249 / t244;
     let t251 = t246 + t250;
-    let t252 = t251 + 6e-45_f32;
+    let t252 = t251 + 9.403955e-38_f32;
     let t253 = t252 * 1.0000014_f32;
     let t254 = abs_f32(t37);
     let t255 = 5.9604645e-8_f32 * t254;
@@ -1542,7 +1542,7 @@ pub fn smooth_f32(
     let t257 = if t254 < t256 { 0.0_f32 } else { t255 };
     let t258 = t66 + t253;
     let t259 = t258 + t257;
-    let t260 = t259 + 3e-45_f32;
+    let t260 = t259 + 7.052966e-38_f32;
     let t261 = t260 * 1.0000008_f32;
     let t262 = abs_f32(t38);
     let t263 = 5.9604645e-8_f32 * t262;
@@ -1550,7 +1550,7 @@ pub fn smooth_f32(
     let t265 = if t262 < t264 { 0.0_f32 } else { t263 };
     let t266 = t226 + t261;
     let t267 = t266 + t265;
-    let t268 = t267 + 3e-45_f32;
+    let t268 = t267 + 7.052966e-38_f32;
     let t269 = t268 * 1.0000008_f32;
     let t270 = abs_f32(t39);
     let t271 = t103 * 8.34465e-9_f32;
@@ -1560,7 +1560,7 @@ pub fn smooth_f32(
     let t275 = t271 + t272;
     let t276 = t275 + t273;
     let t277 = t276 + t274;
-    let t278 = t277 + 8e-45_f32;
+    let t278 = t277 + 1.4105932e-37_f32;
     let t279 = t278 * 1.0000013_f32;
     let t280 = abs_f32(t40);
     let t281 = 5.9604645e-8_f32 * t280;
@@ -1568,7 +1568,7 @@ pub fn smooth_f32(
     let t283 = if t280 < t282 { 0.0_f32 } else { t281 };
     let t284 = t279 + t102;
     let t285 = t284 + t283;
-    let t286 = t285 + 3e-45_f32;
+    let t286 = t285 + 7.052966e-38_f32;
     let t287 = t286 * 1.0000008_f32;
     let t288 = abs_f32(t41);
     let t289 = 2.2_f32 * t287;
@@ -1578,24 +1578,24 @@ pub fn smooth_f32(
     let t293 = t289 + t290;
     let t294 = t293 + t291;
     let t295 = t294 + t292;
-    let t296 = t295 + 8e-45_f32;
+    let t296 = t295 + 1.4105932e-37_f32;
     let t297 = t296 * 1.0000013_f32;
     let t298 = abs_f32(t42);
     let t299 = t0 * t242;
     let t300 = 5.9604645e-8_f32 * t298;
     let t301 = t299 + t300;
-    let t302 = t301 + 6e-45_f32;
+    let t302 = t301 + 9.403955e-38_f32;
     let t303 = t302 * 1.0000008_f32;
     let t304 = abs_f32(t43);
     let t305 = t298 - t303;
-    let t306 = t304 + 1e-45_f32;
+    let t306 = t304 + 2.3509887e-38_f32;
     let t307 = 5.9604645e-8_f32 * t304;
     let t308 = t306 * t303;
     let t309 = t308 + t297;
-    let t310 = t309 + 3e-45_f32;
+    let t310 = t309 + 4.7019774e-38_f32;
     let t311 = t310 / t305;
     let t312 = t307 + t311;
-    let t313 = t312 + 6e-45_f32;
+    let t313 = t312 + 9.403955e-38_f32;
     let t314 = t313 * 1.0000014_f32;
     let t315 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite();
@@ -1613,7 +1613,7 @@ pub fn smooth_f32(
     let t327 = t326 + t262;
     let t328 = t327 + t304;
     let t329 = (t189 > t198) & (t210 > t215) & (t233 > t242) & (t298 > t303)
-        & (t328 >= 1.92593e-34_f32) & t328.is_finite()
+        & (t328 >= 3.2311743e-27_f32) & t328.is_finite()
         & (t325 <= (t328 * 0.0002439022_f32));
     if !(t315 & t316 & t317 & t318 & t319 & t320 & t321 & t322 & t329) {
         return Err(
@@ -1644,9 +1644,9 @@ pub fn smooth_f32(
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
+///   f64: B = 1.56e-15; b = [8.08e-17, 2.02e-15, 1.56e-15, 1.33e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 8.15e-7; b = [2.17e-8, 1.07e-6, 8.15e-7, 6.80e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn smooth_envelope(
     Jx: f64,
@@ -1704,9 +1704,9 @@ pub fn smooth_envelope(
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
+///   f64: B = 1.56e-15; b = [8.08e-17, 2.02e-15, 1.56e-15, 1.33e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 8.15e-7; b = [2.17e-8, 1.07e-6, 8.15e-7, 6.80e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn smooth_envelope_f32(
     Jx: f32,
@@ -1767,9 +1767,9 @@ pub fn smooth_envelope_f32(
 ///   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - (Jy - Jz)*(p1*p2 + p1*p3 + p1*p4 + p2*p3 + p2*p4 + p3*p4 - 3*p1 - 3*p2 - 3*p3 - 3*p4 + 6)/(h*(Jx + Jy - Jz)) + Jx*Jy*(p1 - 1)*(p2 - 1)*(p3 - 1)*(p4 - 1)/(Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(p1*p2 + p1*p3 + p1*p4 + p2*p3 + p2*p4 + p3*p4 - 3*p1 - 3*p2 - 3*p3 - 3*p4 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(p1 - 1)*(p2 - 1)*(p3 - 1)*(p4 - 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = Omega*(Jx - Jz)*(Jy - Jz)*(p1 + p2 + p3 + p4 - 4)/(Jy*(Jx + Jy - Jz)) - Jx*(p1*p2*p3 + p1*p2*p4 + p1*p3*p4 + p2*p3*p4 - 2*p1*p2 - 2*p1*p3 - 2*p1*p4 - 2*p2*p3 - 2*p2*p4 - 2*p3*p4 + 3*p1 + 3*p2 + 3*p3 + 3*p4 - 4)/(Omega*h^2*(Jx + Jy - Jz))
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-931.
 /// Worst case (f64, every call; guards and error bound included): 361 ops (159 +, 16 -, 176 *, 10 /), 140 comparisons, 40 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-88.
 /// Worst case (f32, every call; guards and error bound included): 361 ops (159 +, 16 -, 176 *, 10 /), 140 comparisons, 40 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
@@ -1778,9 +1778,9 @@ pub fn smooth_envelope_f32(
 ///   -6 CONDITION_3: Jx
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]
-///   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+///   f64: B = 2.72e-15; b = [4.45e-16, 2.72e-15, 2.78e-15, 2.07e-15]
+///   f32: B = 1.46e-6; b = [2.39e-7, 1.46e-6, 1.50e-6, 1.11e-6]
 pub fn tunable(
     Jx: f64,
     Jy: f64,
@@ -1855,35 +1855,35 @@ pub fn tunable(
     let t60 = 1.1102230246251565e-16_f64 * t5;
     let t61 = if t3 < t6 { t3 } else { t6 };
     let t62 = if t5 < t61 { 0.0_f64 } else { t60 };
-    let t63 = t62 + 1e-323_f64;
+    let t63 = t62 + 1.3350443151043208e-307_f64;
     let t64 = t63 * 1.000000000000001_f64;
     let t65 = abs_f64(t10);
     let t66 = abs_f64(t8);
     let t67 = 1.1102230246251565e-16_f64 * t65;
     let t68 = if t66 < t6 { t66 } else { t6 };
     let t69 = if t65 < t68 { 0.0_f64 } else { t67 };
-    let t70 = t69 + 1e-323_f64;
+    let t70 = t69 + 1.3350443151043208e-307_f64;
     let t71 = t70 * 1.000000000000001_f64;
     let t72 = abs_f64(t9);
     let t73 = 1.1102230246251565e-16_f64 * t12;
     let t74 = if t72 < t65 { t72 } else { t65 };
     let t75 = if t12 < t74 { 0.0_f64 } else { t73 };
     let t76 = t71 + t75;
-    let t77 = t76 + 1e-323_f64;
+    let t77 = t76 + 1.3350443151043208e-307_f64;
     let t78 = t77 * 1.0000000000000013_f64;
     let t79 = abs_f64(t15);
     let t80 = abs_f64(p1);
     let t81 = 1.1102230246251565e-16_f64 * t79;
     let t82 = if 1.0_f64 < t80 { 1.0_f64 } else { t80 };
     let t83 = if t79 < t82 { 0.0_f64 } else { t81 };
-    let t84 = t83 + 1e-323_f64;
+    let t84 = t83 + 1.3350443151043208e-307_f64;
     let t85 = t84 * 1.000000000000001_f64;
     let t86 = abs_f64(t16);
     let t87 = abs_f64(p2);
     let t88 = 1.1102230246251565e-16_f64 * t86;
     let t89 = if 1.0_f64 < t87 { 1.0_f64 } else { t87 };
     let t90 = if t86 < t89 { 0.0_f64 } else { t88 };
-    let t91 = t90 + 1e-323_f64;
+    let t91 = t90 + 1.3350443151043208e-307_f64;
     let t92 = t91 * 1.000000000000001_f64;
     let t93 = abs_f64(t17);
     let t94 = 1.1102230246251565e-16_f64 * t93;
@@ -1891,7 +1891,7 @@ pub fn tunable(
     let t96 = if t93 < t95 { 0.0_f64 } else { t94 };
     let t97 = t85 + t92;
     let t98 = t97 + t96;
-    let t99 = t98 + 1e-323_f64;
+    let t99 = t98 + 1.3350443151043208e-307_f64;
     let t100 = t99 * 1.0000000000000016_f64;
     let t101 = abs_f64(t18);
     let t102 = t79 * t92;
@@ -1901,14 +1901,14 @@ pub fn tunable(
     let t106 = t102 + t103;
     let t107 = t106 + t104;
     let t108 = t107 + t105;
-    let t109 = t108 + 3e-323_f64;
+    let t109 = t108 + 2.6700886302086417e-307_f64;
     let t110 = t109 * 1.0000000000000024_f64;
     let t111 = abs_f64(t19);
     let t112 = abs_f64(p3);
     let t113 = 1.1102230246251565e-16_f64 * t111;
     let t114 = if 1.0_f64 < t112 { 1.0_f64 } else { t112 };
     let t115 = if t111 < t114 { 0.0_f64 } else { t113 };
-    let t116 = t115 + 1e-323_f64;
+    let t116 = t115 + 1.3350443151043208e-307_f64;
     let t117 = t116 * 1.000000000000001_f64;
     let t118 = abs_f64(t20);
     let t119 = 1.1102230246251565e-16_f64 * t118;
@@ -1916,7 +1916,7 @@ pub fn tunable(
     let t121 = if t118 < t120 { 0.0_f64 } else { t119 };
     let t122 = t100 + t117;
     let t123 = t122 + t121;
-    let t124 = t123 + 1e-323_f64;
+    let t124 = t123 + 1.3350443151043208e-307_f64;
     let t125 = t124 * 1.0000000000000016_f64;
     let t126 = abs_f64(t21);
     let t127 = t93 * t117;
@@ -1926,7 +1926,7 @@ pub fn tunable(
     let t131 = t127 + t128;
     let t132 = t131 + t129;
     let t133 = t132 + t130;
-    let t134 = t133 + 3e-323_f64;
+    let t134 = t133 + 2.6700886302086417e-307_f64;
     let t135 = t134 * 1.0000000000000024_f64;
     let t136 = abs_f64(t22);
     let t137 = 1.1102230246251565e-16_f64 * t136;
@@ -1934,7 +1934,7 @@ pub fn tunable(
     let t139 = if t136 < t138 { 0.0_f64 } else { t137 };
     let t140 = t110 + t135;
     let t141 = t140 + t139;
-    let t142 = t141 + 1e-323_f64;
+    let t142 = t141 + 1.3350443151043208e-307_f64;
     let t143 = t142 * 1.0000000000000016_f64;
     let t144 = abs_f64(t23);
     let t145 = t101 * t117;
@@ -1944,14 +1944,14 @@ pub fn tunable(
     let t149 = t145 + t146;
     let t150 = t149 + t147;
     let t151 = t150 + t148;
-    let t152 = t151 + 3e-323_f64;
+    let t152 = t151 + 2.6700886302086417e-307_f64;
     let t153 = t152 * 1.0000000000000024_f64;
     let t154 = abs_f64(t24);
     let t155 = abs_f64(p4);
     let t156 = 1.1102230246251565e-16_f64 * t154;
     let t157 = if 1.0_f64 < t155 { 1.0_f64 } else { t155 };
     let t158 = if t154 < t157 { 0.0_f64 } else { t156 };
-    let t159 = t158 + 1e-323_f64;
+    let t159 = t158 + 1.3350443151043208e-307_f64;
     let t160 = t159 * 1.000000000000001_f64;
     let t161 = abs_f64(t25);
     let t162 = 1.1102230246251565e-16_f64 * t161;
@@ -1959,7 +1959,7 @@ pub fn tunable(
     let t164 = if t161 < t163 { 0.0_f64 } else { t162 };
     let t165 = t125 + t160;
     let t166 = t165 + t164;
-    let t167 = t166 + 1e-323_f64;
+    let t167 = t166 + 1.3350443151043208e-307_f64;
     let t168 = t167 * 1.0000000000000016_f64;
     let t169 = abs_f64(t26);
     let t170 = t118 * t160;
@@ -1969,7 +1969,7 @@ pub fn tunable(
     let t174 = t170 + t171;
     let t175 = t174 + t172;
     let t176 = t175 + t173;
-    let t177 = t176 + 3e-323_f64;
+    let t177 = t176 + 2.6700886302086417e-307_f64;
     let t178 = t177 * 1.0000000000000024_f64;
     let t179 = abs_f64(t27);
     let t180 = 1.1102230246251565e-16_f64 * t179;
@@ -1977,7 +1977,7 @@ pub fn tunable(
     let t182 = if t179 < t181 { 0.0_f64 } else { t180 };
     let t183 = t143 + t178;
     let t184 = t183 + t182;
-    let t185 = t184 + 1e-323_f64;
+    let t185 = t184 + 1.3350443151043208e-307_f64;
     let t186 = t185 * 1.0000000000000016_f64;
     let t187 = abs_f64(t28);
     let t188 = t136 * t160;
@@ -1987,7 +1987,7 @@ pub fn tunable(
     let t192 = t188 + t189;
     let t193 = t192 + t190;
     let t194 = t193 + t191;
-    let t195 = t194 + 3e-323_f64;
+    let t195 = t194 + 2.6700886302086417e-307_f64;
     let t196 = t195 * 1.0000000000000024_f64;
     let t197 = abs_f64(t29);
     let t198 = 1.1102230246251565e-16_f64 * t197;
@@ -1995,17 +1995,17 @@ pub fn tunable(
     let t200 = if t197 < t199 { 0.0_f64 } else { t198 };
     let t201 = t153 + t196;
     let t202 = t201 + t200;
-    let t203 = t202 + 1e-323_f64;
+    let t203 = t202 + 1.3350443151043208e-307_f64;
     let t204 = t203 * 1.0000000000000016_f64;
     let t205 = abs_f64(t31);
     let t206 = 1.1102230246251565e-16_f64 * t205;
     let t207 = if t2 < t6 { t2 } else { t6 };
     let t208 = if t205 < t207 { 0.0_f64 } else { t206 };
-    let t209 = t208 + 1e-323_f64;
+    let t209 = t208 + 1.3350443151043208e-307_f64;
     let t210 = t209 * 1.000000000000001_f64;
     let t211 = abs_f64(t32);
     let t212 = 1.1102230246251565e-16_f64 * t211;
-    let t213 = t212 + 1.5e-323_f64;
+    let t213 = t212 + 1.3350443151043208e-307_f64;
     let t214 = t213 * 1.000000000000001_f64;
     let t215 = abs_f64(t33);
     let t216 = t211 * t214;
@@ -2015,7 +2015,7 @@ pub fn tunable(
     let t220 = t216 + t217;
     let t221 = t220 + t218;
     let t222 = t221 + t219;
-    let t223 = t222 + 3e-323_f64;
+    let t223 = t222 + 2.6700886302086417e-307_f64;
     let t224 = t223 * 1.0000000000000024_f64;
     let t225 = abs_f64(t34);
     let t226 = t5 * t224;
@@ -2025,7 +2025,7 @@ pub fn tunable(
     let t230 = t226 + t227;
     let t231 = t230 + t228;
     let t232 = t231 + t229;
-    let t233 = t232 + 3e-323_f64;
+    let t233 = t232 + 2.6700886302086417e-307_f64;
     let t234 = t233 * 1.0000000000000024_f64;
     let t235 = abs_f64(t35);
     let t236 = t205 * t234;
@@ -2035,11 +2035,11 @@ pub fn tunable(
     let t240 = t236 + t237;
     let t241 = t240 + t238;
     let t242 = t241 + t239;
-    let t243 = t242 + 3e-323_f64;
+    let t243 = t242 + 2.6700886302086417e-307_f64;
     let t244 = t243 * 1.0000000000000024_f64;
     let t245 = abs_f64(t36);
     let t246 = 1.1102230246251565e-16_f64 * t245;
-    let t247 = t246 + 1.5e-323_f64;
+    let t247 = t246 + 1.3350443151043208e-307_f64;
     let t248 = t247 * 1.000000000000001_f64;
     let t249 = abs_f64(t37);
     let t250 = t179 * t248;
@@ -2049,7 +2049,7 @@ pub fn tunable(
     let t254 = t250 + t251;
     let t255 = t254 + t252;
     let t256 = t255 + t253;
-    let t257 = t256 + 3e-323_f64;
+    let t257 = t256 + 2.6700886302086417e-307_f64;
     let t258 = t257 * 1.0000000000000024_f64;
     let t259 = abs_f64(t38);
     let t260 = 1.1102230246251565e-16_f64 * t259;
@@ -2057,7 +2057,7 @@ pub fn tunable(
     let t262 = if t259 < t261 { 0.0_f64 } else { t260 };
     let t263 = t244 + t258;
     let t264 = t263 + t262;
-    let t265 = t264 + 1e-323_f64;
+    let t265 = t264 + 1.3350443151043208e-307_f64;
     let t266 = t265 * 1.0000000000000016_f64;
     let t267 = abs_f64(t39);
     let t268 = t205 * t266;
@@ -2067,36 +2067,36 @@ pub fn tunable(
     let t272 = t268 + t269;
     let t273 = t272 + t270;
     let t274 = t273 + t271;
-    let t275 = t274 + 3e-323_f64;
+    let t275 = t274 + 2.6700886302086417e-307_f64;
     let t276 = t275 * 1.0000000000000024_f64;
     let t277 = abs_f64(t40);
     let t278 = t0 * t78;
     let t279 = 1.1102230246251565e-16_f64 * t277;
     let t280 = t278 + t279;
-    let t281 = t280 + 2e-323_f64;
+    let t281 = t280 + 1.7800590868057611e-307_f64;
     let t282 = t281 * 1.0000000000000016_f64;
     let t283 = abs_f64(t41);
     let t284 = t2 * t282;
     let t285 = 1.1102230246251565e-16_f64 * t283;
     let t286 = t284 + t285;
-    let t287 = t286 + 2e-323_f64;
+    let t287 = t286 + 1.7800590868057611e-307_f64;
     let t288 = t287 * 1.0000000000000016_f64;
     let t289 = abs_f64(t42);
     let t290 = t3 * t288;
     let t291 = 1.1102230246251565e-16_f64 * t289;
     let t292 = t290 + t291;
-    let t293 = t292 + 2e-323_f64;
+    let t293 = t292 + 1.7800590868057611e-307_f64;
     let t294 = t293 * 1.0000000000000016_f64;
     let t295 = abs_f64(t43);
     let t296 = t289 - t294;
-    let t297 = t295 + 5e-324_f64;
+    let t297 = t295 + 4.450147717014403e-308_f64;
     let t298 = 1.1102230246251565e-16_f64 * t295;
     let t299 = t297 * t294;
     let t300 = t299 + t276;
-    let t301 = t300 + 1e-323_f64;
+    let t301 = t300 + 8.900295434028806e-308_f64;
     let t302 = t301 / t296;
     let t303 = t298 + t302;
-    let t304 = t303 + 2e-323_f64;
+    let t304 = t303 + 1.7800590868057611e-307_f64;
     let t305 = t304 * 1.0000000000000027_f64;
     let t306 = abs_f64(t44);
     let t307 = t144 * t160;
@@ -2106,7 +2106,7 @@ pub fn tunable(
     let t311 = t307 + t308;
     let t312 = t311 + t309;
     let t313 = t312 + t310;
-    let t314 = t313 + 3e-323_f64;
+    let t314 = t313 + 2.6700886302086417e-307_f64;
     let t315 = t314 * 1.0000000000000024_f64;
     let t316 = abs_f64(t45);
     let t317 = t245 * t315;
@@ -2116,7 +2116,7 @@ pub fn tunable(
     let t321 = t317 + t318;
     let t322 = t321 + t319;
     let t323 = t322 + t320;
-    let t324 = t323 + 3e-323_f64;
+    let t324 = t323 + 2.6700886302086417e-307_f64;
     let t325 = t324 * 1.0000000000000024_f64;
     let t326 = abs_f64(t46);
     let t327 = t225 * t282;
@@ -2126,18 +2126,18 @@ pub fn tunable(
     let t331 = t327 + t328;
     let t332 = t331 + t329;
     let t333 = t332 + t330;
-    let t334 = t333 + 3e-323_f64;
+    let t334 = t333 + 2.6700886302086417e-307_f64;
     let t335 = t334 * 1.0000000000000024_f64;
     let t336 = abs_f64(t47);
     let t337 = t326 - t335;
-    let t338 = t336 + 5e-324_f64;
+    let t338 = t336 + 4.450147717014403e-308_f64;
     let t339 = 1.1102230246251565e-16_f64 * t336;
     let t340 = t338 * t335;
     let t341 = t340 + t325;
-    let t342 = t341 + 1e-323_f64;
+    let t342 = t341 + 8.900295434028806e-308_f64;
     let t343 = t342 / t337;
     let t344 = t339 + t343;
-    let t345 = t344 + 2e-323_f64;
+    let t345 = t344 + 1.7800590868057611e-307_f64;
     let t346 = t345 * 1.0000000000000027_f64;
     let t347 = abs_f64(t48);
     let t348 = 1.1102230246251565e-16_f64 * t347;
@@ -2145,41 +2145,41 @@ pub fn tunable(
     let t350 = if t347 < t349 { 0.0_f64 } else { t348 };
     let t351 = t305 + t346;
     let t352 = t351 + t350;
-    let t353 = t352 + 1e-323_f64;
+    let t353 = t352 + 1.3350443151043208e-307_f64;
     let t354 = t353 * 1.0000000000000016_f64;
     let t355 = abs_f64(t49);
     let t356 = t1 * t335;
     let t357 = 1.1102230246251565e-16_f64 * t355;
     let t358 = t356 + t357;
-    let t359 = t358 + 2e-323_f64;
+    let t359 = t358 + 1.7800590868057611e-307_f64;
     let t360 = t359 * 1.0000000000000016_f64;
     let t361 = abs_f64(t50);
     let t362 = t355 - t360;
-    let t363 = t361 + 5e-324_f64;
+    let t363 = t361 + 4.450147717014403e-308_f64;
     let t364 = 1.1102230246251565e-16_f64 * t361;
     let t365 = t363 * t360;
     let t366 = t365 + t325;
-    let t367 = t366 + 1e-323_f64;
+    let t367 = t366 + 8.900295434028806e-308_f64;
     let t368 = t367 / t362;
     let t369 = t364 + t368;
-    let t370 = t369 + 2e-323_f64;
+    let t370 = t369 + 1.7800590868057611e-307_f64;
     let t371 = t370 * 1.0000000000000027_f64;
     let t372 = abs_f64(t51);
     let t373 = t1 * t288;
     let t374 = 1.1102230246251565e-16_f64 * t372;
     let t375 = t373 + t374;
-    let t376 = t375 + 2e-323_f64;
+    let t376 = t375 + 1.7800590868057611e-307_f64;
     let t377 = t376 * 1.0000000000000016_f64;
     let t378 = abs_f64(t52);
     let t379 = t372 - t377;
-    let t380 = t378 + 5e-324_f64;
+    let t380 = t378 + 4.450147717014403e-308_f64;
     let t381 = 1.1102230246251565e-16_f64 * t378;
     let t382 = t380 * t377;
     let t383 = t382 + t266;
-    let t384 = t383 + 1e-323_f64;
+    let t384 = t383 + 8.900295434028806e-308_f64;
     let t385 = t384 / t379;
     let t386 = t381 + t385;
-    let t387 = t386 + 2e-323_f64;
+    let t387 = t386 + 1.7800590868057611e-307_f64;
     let t388 = t387 * 1.0000000000000027_f64;
     let t389 = abs_f64(t53);
     let t390 = 1.1102230246251565e-16_f64 * t389;
@@ -2187,7 +2187,7 @@ pub fn tunable(
     let t392 = if t389 < t391 { 0.0_f64 } else { t390 };
     let t393 = t214 + t388;
     let t394 = t393 + t392;
-    let t395 = t394 + 1e-323_f64;
+    let t395 = t394 + 1.3350443151043208e-307_f64;
     let t396 = t395 * 1.0000000000000016_f64;
     let t397 = abs_f64(t54);
     let t398 = 1.1102230246251565e-16_f64 * t397;
@@ -2195,7 +2195,7 @@ pub fn tunable(
     let t400 = if t397 < t399 { 0.0_f64 } else { t398 };
     let t401 = t371 + t396;
     let t402 = t401 + t400;
-    let t403 = t402 + 1e-323_f64;
+    let t403 = t402 + 1.3350443151043208e-307_f64;
     let t404 = t403 * 1.0000000000000016_f64;
     let t405 = abs_f64(t55);
     let t406 = t161 * t244;
@@ -2205,7 +2205,7 @@ pub fn tunable(
     let t410 = t406 + t407;
     let t411 = t410 + t408;
     let t412 = t411 + t409;
-    let t413 = t412 + 3e-323_f64;
+    let t413 = t412 + 2.6700886302086417e-307_f64;
     let t414 = t413 * 1.0000000000000024_f64;
     let t415 = abs_f64(t56);
     let t416 = t197 * t248;
@@ -2215,7 +2215,7 @@ pub fn tunable(
     let t420 = t416 + t417;
     let t421 = t420 + t418;
     let t422 = t421 + t419;
-    let t423 = t422 + 3e-323_f64;
+    let t423 = t422 + 2.6700886302086417e-307_f64;
     let t424 = t423 * 1.0000000000000024_f64;
     let t425 = abs_f64(t57);
     let t426 = 1.1102230246251565e-16_f64 * t425;
@@ -2223,24 +2223,24 @@ pub fn tunable(
     let t428 = if t425 < t427 { 0.0_f64 } else { t426 };
     let t429 = t424 + t414;
     let t430 = t429 + t428;
-    let t431 = t430 + 1e-323_f64;
+    let t431 = t430 + 1.3350443151043208e-307_f64;
     let t432 = t431 * 1.0000000000000016_f64;
     let t433 = abs_f64(t58);
     let t434 = t0 * t377;
     let t435 = 1.1102230246251565e-16_f64 * t433;
     let t436 = t434 + t435;
-    let t437 = t436 + 2e-323_f64;
+    let t437 = t436 + 1.7800590868057611e-307_f64;
     let t438 = t437 * 1.0000000000000016_f64;
     let t439 = abs_f64(t59);
     let t440 = t433 - t438;
-    let t441 = t439 + 5e-324_f64;
+    let t441 = t439 + 4.450147717014403e-308_f64;
     let t442 = 1.1102230246251565e-16_f64 * t439;
     let t443 = t441 * t438;
     let t444 = t443 + t432;
-    let t445 = t444 + 1e-323_f64;
+    let t445 = t444 + 8.900295434028806e-308_f64;
     let t446 = t445 / t440;
     let t447 = t442 + t446;
-    let t448 = t447 + 2e-323_f64;
+    let t448 = t447 + 1.7800590868057611e-307_f64;
     let t449 = t448 * 1.0000000000000027_f64;
     let t450 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & p1.is_finite() & p2.is_finite() & p3.is_finite()
@@ -2260,7 +2260,7 @@ pub fn tunable(
     let t463 = t462 + t397;
     let t464 = t463 + t439;
     let t465 = (t289 > t294) & (t326 > t335) & (t355 > t360) & (t372 > t377)
-        & (t433 > t438) & (t464 >= 6.116236450222695e-297_f64) & t464.is_finite()
+        & (t433 > t438) & (t464 >= 5.509016039626555e-281_f64) & t464.is_finite()
         & (t460 <= (t464 * 1.4551915227519793e-11_f64));
     if !(t450 & t451 & t452 & t453 & t454 & t455 & t456 & t457 & t465) {
         return Err(
@@ -2298,9 +2298,9 @@ pub fn tunable(
 ///   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - (Jy - Jz)*(p1*p2 + p1*p3 + p1*p4 + p2*p3 + p2*p4 + p3*p4 - 3*p1 - 3*p2 - 3*p3 - 3*p4 + 6)/(h*(Jx + Jy - Jz)) + Jx*Jy*(p1 - 1)*(p2 - 1)*(p3 - 1)*(p4 - 1)/(Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(p1*p2 + p1*p3 + p1*p4 + p2*p3 + p2*p4 + p3*p4 - 3*p1 - 3*p2 - 3*p3 - 3*p4 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(p1 - 1)*(p2 - 1)*(p3 - 1)*(p4 - 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = Omega*(Jx - Jz)*(Jy - Jz)*(p1 + p2 + p3 + p4 - 4)/(Jy*(Jx + Jy - Jz)) - Jx*(p1*p2*p3 + p1*p2*p4 + p1*p3*p4 + p2*p3*p4 - 2*p1*p2 - 2*p1*p3 - 2*p1*p4 - 2*p2*p3 - 2*p2*p4 - 2*p3*p4 + 3*p1 + 3*p2 + 3*p3 + 3*p4 - 4)/(Omega*h^2*(Jx + Jy - Jz))
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-931.
 /// Worst case (f64, every call; guards and error bound included): 361 ops (159 +, 16 -, 176 *, 10 /), 140 comparisons, 40 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-88.
 /// Worst case (f32, every call; guards and error bound included): 361 ops (159 +, 16 -, 176 *, 10 /), 140 comparisons, 40 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
@@ -2309,9 +2309,9 @@ pub fn tunable(
 ///   -6 CONDITION_3: Jx
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]
-///   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+///   f64: B = 2.72e-15; b = [4.45e-16, 2.72e-15, 2.78e-15, 2.07e-15]
+///   f32: B = 1.46e-6; b = [2.39e-7, 1.46e-6, 1.50e-6, 1.11e-6]
 pub fn tunable_f32(
     Jx: f32,
     Jy: f32,
@@ -2386,35 +2386,35 @@ pub fn tunable_f32(
     let t60 = 5.9604645e-8_f32 * t5;
     let t61 = if t3 < t6 { t3 } else { t6 };
     let t62 = if t5 < t61 { 0.0_f32 } else { t60 };
-    let t63 = t62 + 3e-45_f32;
+    let t63 = t62 + 7.052966e-38_f32;
     let t64 = t63 * 1.0000006_f32;
     let t65 = abs_f32(t10);
     let t66 = abs_f32(t8);
     let t67 = 5.9604645e-8_f32 * t65;
     let t68 = if t66 < t6 { t66 } else { t6 };
     let t69 = if t65 < t68 { 0.0_f32 } else { t67 };
-    let t70 = t69 + 3e-45_f32;
+    let t70 = t69 + 7.052966e-38_f32;
     let t71 = t70 * 1.0000006_f32;
     let t72 = abs_f32(t9);
     let t73 = 5.9604645e-8_f32 * t12;
     let t74 = if t72 < t65 { t72 } else { t65 };
     let t75 = if t12 < t74 { 0.0_f32 } else { t73 };
     let t76 = t71 + t75;
-    let t77 = t76 + 3e-45_f32;
+    let t77 = t76 + 7.052966e-38_f32;
     let t78 = t77 * 1.0000007_f32;
     let t79 = abs_f32(t15);
     let t80 = abs_f32(p1);
     let t81 = 5.9604645e-8_f32 * t79;
     let t82 = if 1.0_f32 < t80 { 1.0_f32 } else { t80 };
     let t83 = if t79 < t82 { 0.0_f32 } else { t81 };
-    let t84 = t83 + 3e-45_f32;
+    let t84 = t83 + 7.052966e-38_f32;
     let t85 = t84 * 1.0000006_f32;
     let t86 = abs_f32(t16);
     let t87 = abs_f32(p2);
     let t88 = 5.9604645e-8_f32 * t86;
     let t89 = if 1.0_f32 < t87 { 1.0_f32 } else { t87 };
     let t90 = if t86 < t89 { 0.0_f32 } else { t88 };
-    let t91 = t90 + 3e-45_f32;
+    let t91 = t90 + 7.052966e-38_f32;
     let t92 = t91 * 1.0000006_f32;
     let t93 = abs_f32(t17);
     let t94 = 5.9604645e-8_f32 * t93;
@@ -2422,7 +2422,7 @@ pub fn tunable_f32(
     let t96 = if t93 < t95 { 0.0_f32 } else { t94 };
     let t97 = t85 + t92;
     let t98 = t97 + t96;
-    let t99 = t98 + 3e-45_f32;
+    let t99 = t98 + 7.052966e-38_f32;
     let t100 = t99 * 1.0000008_f32;
     let t101 = abs_f32(t18);
     let t102 = t79 * t92;
@@ -2432,14 +2432,14 @@ pub fn tunable_f32(
     let t106 = t102 + t103;
     let t107 = t106 + t104;
     let t108 = t107 + t105;
-    let t109 = t108 + 8e-45_f32;
+    let t109 = t108 + 1.4105932e-37_f32;
     let t110 = t109 * 1.0000013_f32;
     let t111 = abs_f32(t19);
     let t112 = abs_f32(p3);
     let t113 = 5.9604645e-8_f32 * t111;
     let t114 = if 1.0_f32 < t112 { 1.0_f32 } else { t112 };
     let t115 = if t111 < t114 { 0.0_f32 } else { t113 };
-    let t116 = t115 + 3e-45_f32;
+    let t116 = t115 + 7.052966e-38_f32;
     let t117 = t116 * 1.0000006_f32;
     let t118 = abs_f32(t20);
     let t119 = 5.9604645e-8_f32 * t118;
@@ -2447,7 +2447,7 @@ pub fn tunable_f32(
     let t121 = if t118 < t120 { 0.0_f32 } else { t119 };
     let t122 = t100 + t117;
     let t123 = t122 + t121;
-    let t124 = t123 + 3e-45_f32;
+    let t124 = t123 + 7.052966e-38_f32;
     let t125 = t124 * 1.0000008_f32;
     let t126 = abs_f32(t21);
     let t127 = t93 * t117;
@@ -2457,7 +2457,7 @@ pub fn tunable_f32(
     let t131 = t127 + t128;
     let t132 = t131 + t129;
     let t133 = t132 + t130;
-    let t134 = t133 + 8e-45_f32;
+    let t134 = t133 + 1.4105932e-37_f32;
     let t135 = t134 * 1.0000013_f32;
     let t136 = abs_f32(t22);
     let t137 = 5.9604645e-8_f32 * t136;
@@ -2465,7 +2465,7 @@ pub fn tunable_f32(
     let t139 = if t136 < t138 { 0.0_f32 } else { t137 };
     let t140 = t110 + t135;
     let t141 = t140 + t139;
-    let t142 = t141 + 3e-45_f32;
+    let t142 = t141 + 7.052966e-38_f32;
     let t143 = t142 * 1.0000008_f32;
     let t144 = abs_f32(t23);
     let t145 = t101 * t117;
@@ -2475,14 +2475,14 @@ pub fn tunable_f32(
     let t149 = t145 + t146;
     let t150 = t149 + t147;
     let t151 = t150 + t148;
-    let t152 = t151 + 8e-45_f32;
+    let t152 = t151 + 1.4105932e-37_f32;
     let t153 = t152 * 1.0000013_f32;
     let t154 = abs_f32(t24);
     let t155 = abs_f32(p4);
     let t156 = 5.9604645e-8_f32 * t154;
     let t157 = if 1.0_f32 < t155 { 1.0_f32 } else { t155 };
     let t158 = if t154 < t157 { 0.0_f32 } else { t156 };
-    let t159 = t158 + 3e-45_f32;
+    let t159 = t158 + 7.052966e-38_f32;
     let t160 = t159 * 1.0000006_f32;
     let t161 = abs_f32(t25);
     let t162 = 5.9604645e-8_f32 * t161;
@@ -2490,7 +2490,7 @@ pub fn tunable_f32(
     let t164 = if t161 < t163 { 0.0_f32 } else { t162 };
     let t165 = t125 + t160;
     let t166 = t165 + t164;
-    let t167 = t166 + 3e-45_f32;
+    let t167 = t166 + 7.052966e-38_f32;
     let t168 = t167 * 1.0000008_f32;
     let t169 = abs_f32(t26);
     let t170 = t118 * t160;
@@ -2500,7 +2500,7 @@ pub fn tunable_f32(
     let t174 = t170 + t171;
     let t175 = t174 + t172;
     let t176 = t175 + t173;
-    let t177 = t176 + 8e-45_f32;
+    let t177 = t176 + 1.4105932e-37_f32;
     let t178 = t177 * 1.0000013_f32;
     let t179 = abs_f32(t27);
     let t180 = 5.9604645e-8_f32 * t179;
@@ -2508,7 +2508,7 @@ pub fn tunable_f32(
     let t182 = if t179 < t181 { 0.0_f32 } else { t180 };
     let t183 = t143 + t178;
     let t184 = t183 + t182;
-    let t185 = t184 + 3e-45_f32;
+    let t185 = t184 + 7.052966e-38_f32;
     let t186 = t185 * 1.0000008_f32;
     let t187 = abs_f32(t28);
     let t188 = t136 * t160;
@@ -2518,7 +2518,7 @@ pub fn tunable_f32(
     let t192 = t188 + t189;
     let t193 = t192 + t190;
     let t194 = t193 + t191;
-    let t195 = t194 + 8e-45_f32;
+    let t195 = t194 + 1.4105932e-37_f32;
     let t196 = t195 * 1.0000013_f32;
     let t197 = abs_f32(t29);
     let t198 = 5.9604645e-8_f32 * t197;
@@ -2526,17 +2526,17 @@ pub fn tunable_f32(
     let t200 = if t197 < t199 { 0.0_f32 } else { t198 };
     let t201 = t153 + t196;
     let t202 = t201 + t200;
-    let t203 = t202 + 3e-45_f32;
+    let t203 = t202 + 7.052966e-38_f32;
     let t204 = t203 * 1.0000008_f32;
     let t205 = abs_f32(t31);
     let t206 = 5.9604645e-8_f32 * t205;
     let t207 = if t2 < t6 { t2 } else { t6 };
     let t208 = if t205 < t207 { 0.0_f32 } else { t206 };
-    let t209 = t208 + 3e-45_f32;
+    let t209 = t208 + 7.052966e-38_f32;
     let t210 = t209 * 1.0000006_f32;
     let t211 = abs_f32(t32);
     let t212 = 5.9604645e-8_f32 * t211;
-    let t213 = t212 + 4e-45_f32;
+    let t213 = t212 + 7.052966e-38_f32;
     let t214 = t213 * 1.0000006_f32;
     let t215 = abs_f32(t33);
     let t216 = t211 * t214;
@@ -2546,7 +2546,7 @@ pub fn tunable_f32(
     let t220 = t216 + t217;
     let t221 = t220 + t218;
     let t222 = t221 + t219;
-    let t223 = t222 + 8e-45_f32;
+    let t223 = t222 + 1.4105932e-37_f32;
     let t224 = t223 * 1.0000013_f32;
     let t225 = abs_f32(t34);
     let t226 = t5 * t224;
@@ -2556,7 +2556,7 @@ pub fn tunable_f32(
     let t230 = t226 + t227;
     let t231 = t230 + t228;
     let t232 = t231 + t229;
-    let t233 = t232 + 8e-45_f32;
+    let t233 = t232 + 1.4105932e-37_f32;
     let t234 = t233 * 1.0000013_f32;
     let t235 = abs_f32(t35);
     let t236 = t205 * t234;
@@ -2566,11 +2566,11 @@ pub fn tunable_f32(
     let t240 = t236 + t237;
     let t241 = t240 + t238;
     let t242 = t241 + t239;
-    let t243 = t242 + 8e-45_f32;
+    let t243 = t242 + 1.4105932e-37_f32;
     let t244 = t243 * 1.0000013_f32;
     let t245 = abs_f32(t36);
     let t246 = 5.9604645e-8_f32 * t245;
-    let t247 = t246 + 4e-45_f32;
+    let t247 = t246 + 7.052966e-38_f32;
     let t248 = t247 * 1.0000006_f32;
     let t249 = abs_f32(t37);
     let t250 = t179 * t248;
@@ -2580,7 +2580,7 @@ pub fn tunable_f32(
     let t254 = t250 + t251;
     let t255 = t254 + t252;
     let t256 = t255 + t253;
-    let t257 = t256 + 8e-45_f32;
+    let t257 = t256 + 1.4105932e-37_f32;
     let t258 = t257 * 1.0000013_f32;
     let t259 = abs_f32(t38);
     let t260 = 5.9604645e-8_f32 * t259;
@@ -2588,7 +2588,7 @@ pub fn tunable_f32(
     let t262 = if t259 < t261 { 0.0_f32 } else { t260 };
     let t263 = t244 + t258;
     let t264 = t263 + t262;
-    let t265 = t264 + 3e-45_f32;
+    let t265 = t264 + 7.052966e-38_f32;
     let t266 = t265 * 1.0000008_f32;
     let t267 = abs_f32(t39);
     let t268 = t205 * t266;
@@ -2598,36 +2598,36 @@ pub fn tunable_f32(
     let t272 = t268 + t269;
     let t273 = t272 + t270;
     let t274 = t273 + t271;
-    let t275 = t274 + 8e-45_f32;
+    let t275 = t274 + 1.4105932e-37_f32;
     let t276 = t275 * 1.0000013_f32;
     let t277 = abs_f32(t40);
     let t278 = t0 * t78;
     let t279 = 5.9604645e-8_f32 * t277;
     let t280 = t278 + t279;
-    let t281 = t280 + 6e-45_f32;
+    let t281 = t280 + 9.403955e-38_f32;
     let t282 = t281 * 1.0000008_f32;
     let t283 = abs_f32(t41);
     let t284 = t2 * t282;
     let t285 = 5.9604645e-8_f32 * t283;
     let t286 = t284 + t285;
-    let t287 = t286 + 6e-45_f32;
+    let t287 = t286 + 9.403955e-38_f32;
     let t288 = t287 * 1.0000008_f32;
     let t289 = abs_f32(t42);
     let t290 = t3 * t288;
     let t291 = 5.9604645e-8_f32 * t289;
     let t292 = t290 + t291;
-    let t293 = t292 + 6e-45_f32;
+    let t293 = t292 + 9.403955e-38_f32;
     let t294 = t293 * 1.0000008_f32;
     let t295 = abs_f32(t43);
     let t296 = t289 - t294;
-    let t297 = t295 + 1e-45_f32;
+    let t297 = t295 + 2.3509887e-38_f32;
     let t298 = 5.9604645e-8_f32 * t295;
     let t299 = t297 * t294;
     let t300 = t299 + t276;
-    let t301 = t300 + 3e-45_f32;
+    let t301 = t300 + 4.7019774e-38_f32;
     let t302 = t301 / t296;
     let t303 = t298 + t302;
-    let t304 = t303 + 6e-45_f32;
+    let t304 = t303 + 9.403955e-38_f32;
     let t305 = t304 * 1.0000014_f32;
     let t306 = abs_f32(t44);
     let t307 = t144 * t160;
@@ -2637,7 +2637,7 @@ pub fn tunable_f32(
     let t311 = t307 + t308;
     let t312 = t311 + t309;
     let t313 = t312 + t310;
-    let t314 = t313 + 8e-45_f32;
+    let t314 = t313 + 1.4105932e-37_f32;
     let t315 = t314 * 1.0000013_f32;
     let t316 = abs_f32(t45);
     let t317 = t245 * t315;
@@ -2647,7 +2647,7 @@ pub fn tunable_f32(
     let t321 = t317 + t318;
     let t322 = t321 + t319;
     let t323 = t322 + t320;
-    let t324 = t323 + 8e-45_f32;
+    let t324 = t323 + 1.4105932e-37_f32;
     let t325 = t324 * 1.0000013_f32;
     let t326 = abs_f32(t46);
     let t327 = t225 * t282;
@@ -2657,18 +2657,18 @@ pub fn tunable_f32(
     let t331 = t327 + t328;
     let t332 = t331 + t329;
     let t333 = t332 + t330;
-    let t334 = t333 + 8e-45_f32;
+    let t334 = t333 + 1.4105932e-37_f32;
     let t335 = t334 * 1.0000013_f32;
     let t336 = abs_f32(t47);
     let t337 = t326 - t335;
-    let t338 = t336 + 1e-45_f32;
+    let t338 = t336 + 2.3509887e-38_f32;
     let t339 = 5.9604645e-8_f32 * t336;
     let t340 = t338 * t335;
     let t341 = t340 + t325;
-    let t342 = t341 + 3e-45_f32;
+    let t342 = t341 + 4.7019774e-38_f32;
     let t343 = t342 / t337;
     let t344 = t339 + t343;
-    let t345 = t344 + 6e-45_f32;
+    let t345 = t344 + 9.403955e-38_f32;
     let t346 = t345 * 1.0000014_f32;
     let t347 = abs_f32(t48);
     let t348 = 5.9604645e-8_f32 * t347;
@@ -2676,41 +2676,41 @@ pub fn tunable_f32(
     let t350 = if t347 < t349 { 0.0_f32 } else { t348 };
     let t351 = t305 + t346;
     let t352 = t351 + t350;
-    let t353 = t352 + 3e-45_f32;
+    let t353 = t352 + 7.052966e-38_f32;
     let t354 = t353 * 1.0000008_f32;
     let t355 = abs_f32(t49);
     let t356 = t1 * t335;
     let t357 = 5.9604645e-8_f32 * t355;
     let t358 = t356 + t357;
-    let t359 = t358 + 6e-45_f32;
+    let t359 = t358 + 9.403955e-38_f32;
     let t360 = t359 * 1.0000008_f32;
     let t361 = abs_f32(t50);
     let t362 = t355 - t360;
-    let t363 = t361 + 1e-45_f32;
+    let t363 = t361 + 2.3509887e-38_f32;
     let t364 = 5.9604645e-8_f32 * t361;
     let t365 = t363 * t360;
     let t366 = t365 + t325;
-    let t367 = t366 + 3e-45_f32;
+    let t367 = t366 + 4.7019774e-38_f32;
     let t368 = t367 / t362;
     let t369 = t364 + t368;
-    let t370 = t369 + 6e-45_f32;
+    let t370 = t369 + 9.403955e-38_f32;
     let t371 = t370 * 1.0000014_f32;
     let t372 = abs_f32(t51);
     let t373 = t1 * t288;
     let t374 = 5.9604645e-8_f32 * t372;
     let t375 = t373 + t374;
-    let t376 = t375 + 6e-45_f32;
+    let t376 = t375 + 9.403955e-38_f32;
     let t377 = t376 * 1.0000008_f32;
     let t378 = abs_f32(t52);
     let t379 = t372 - t377;
-    let t380 = t378 + 1e-45_f32;
+    let t380 = t378 + 2.3509887e-38_f32;
     let t381 = 5.9604645e-8_f32 * t378;
     let t382 = t380 * t377;
     let t383 = t382 + t266;
-    let t384 = t383 + 3e-45_f32;
+    let t384 = t383 + 4.7019774e-38_f32;
     let t385 = t384 / t379;
     let t386 = t381 + t385;
-    let t387 = t386 + 6e-45_f32;
+    let t387 = t386 + 9.403955e-38_f32;
     let t388 = t387 * 1.0000014_f32;
     let t389 = abs_f32(t53);
     let t390 = 5.9604645e-8_f32 * t389;
@@ -2718,7 +2718,7 @@ pub fn tunable_f32(
     let t392 = if t389 < t391 { 0.0_f32 } else { t390 };
     let t393 = t214 + t388;
     let t394 = t393 + t392;
-    let t395 = t394 + 3e-45_f32;
+    let t395 = t394 + 7.052966e-38_f32;
     let t396 = t395 * 1.0000008_f32;
     let t397 = abs_f32(t54);
     let t398 = 5.9604645e-8_f32 * t397;
@@ -2726,7 +2726,7 @@ pub fn tunable_f32(
     let t400 = if t397 < t399 { 0.0_f32 } else { t398 };
     let t401 = t371 + t396;
     let t402 = t401 + t400;
-    let t403 = t402 + 3e-45_f32;
+    let t403 = t402 + 7.052966e-38_f32;
     let t404 = t403 * 1.0000008_f32;
     let t405 = abs_f32(t55);
     let t406 = t161 * t244;
@@ -2736,7 +2736,7 @@ pub fn tunable_f32(
     let t410 = t406 + t407;
     let t411 = t410 + t408;
     let t412 = t411 + t409;
-    let t413 = t412 + 8e-45_f32;
+    let t413 = t412 + 1.4105932e-37_f32;
     let t414 = t413 * 1.0000013_f32;
     let t415 = abs_f32(t56);
     let t416 = t197 * t248;
@@ -2746,7 +2746,7 @@ pub fn tunable_f32(
     let t420 = t416 + t417;
     let t421 = t420 + t418;
     let t422 = t421 + t419;
-    let t423 = t422 + 8e-45_f32;
+    let t423 = t422 + 1.4105932e-37_f32;
     let t424 = t423 * 1.0000013_f32;
     let t425 = abs_f32(t57);
     let t426 = 5.9604645e-8_f32 * t425;
@@ -2754,24 +2754,24 @@ pub fn tunable_f32(
     let t428 = if t425 < t427 { 0.0_f32 } else { t426 };
     let t429 = t424 + t414;
     let t430 = t429 + t428;
-    let t431 = t430 + 3e-45_f32;
+    let t431 = t430 + 7.052966e-38_f32;
     let t432 = t431 * 1.0000008_f32;
     let t433 = abs_f32(t58);
     let t434 = t0 * t377;
     let t435 = 5.9604645e-8_f32 * t433;
     let t436 = t434 + t435;
-    let t437 = t436 + 6e-45_f32;
+    let t437 = t436 + 9.403955e-38_f32;
     let t438 = t437 * 1.0000008_f32;
     let t439 = abs_f32(t59);
     let t440 = t433 - t438;
-    let t441 = t439 + 1e-45_f32;
+    let t441 = t439 + 2.3509887e-38_f32;
     let t442 = 5.9604645e-8_f32 * t439;
     let t443 = t441 * t438;
     let t444 = t443 + t432;
-    let t445 = t444 + 3e-45_f32;
+    let t445 = t444 + 4.7019774e-38_f32;
     let t446 = t445 / t440;
     let t447 = t442 + t446;
-    let t448 = t447 + 6e-45_f32;
+    let t448 = t447 + 9.403955e-38_f32;
     let t449 = t448 * 1.0000014_f32;
     let t450 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & p1.is_finite() & p2.is_finite() & p3.is_finite()
@@ -2791,7 +2791,7 @@ pub fn tunable_f32(
     let t463 = t462 + t397;
     let t464 = t463 + t439;
     let t465 = (t289 > t294) & (t326 > t335) & (t355 > t360) & (t372 > t377)
-        & (t433 > t438) & (t464 >= 1.92593e-34_f32) & t464.is_finite()
+        & (t433 > t438) & (t464 >= 3.2311743e-27_f32) & t464.is_finite()
         & (t460 <= (t464 * 0.0002439022_f32));
     if !(t450 & t451 & t452 & t453 & t454 & t455 & t456 & t457 & t465) {
         return Err(
@@ -2822,9 +2822,9 @@ pub fn tunable_f32(
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1], p1 in [0, 0.95], p2 in [0, 0.95], p3 in [0, 0.95], p4 in [0, 0.95]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
+///   f64: B = 2.72e-15; b = [4.45e-16, 2.72e-15, 2.78e-15, 2.07e-15]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 1.46e-6; b = [2.39e-7, 1.46e-6, 1.50e-6, 1.11e-6]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn tunable_envelope(
     Jx: f64,
@@ -2904,9 +2904,9 @@ pub fn tunable_envelope(
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1], p1 in [0, 0.95], p2 in [0, 0.95], p3 in [0, 0.95], p4 in [0, 0.95]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
+///   f64: B = 2.72e-15; b = [4.45e-16, 2.72e-15, 2.78e-15, 2.07e-15]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 1.46e-6; b = [2.39e-7, 1.46e-6, 1.50e-6, 1.11e-6]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn tunable_envelope_f32(
     Jx: f32,
@@ -2989,9 +2989,9 @@ pub fn tunable_envelope_f32(
 ///   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - (Jy - Jz)*(c2 + 3*c3 + 6)/(h*(Jx + Jy - Jz)) + Jx*Jy*(c0 + c1 + c2 + c3 + 1)/(Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(c2 + 3*c3 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(c0 + c1 + c2 + c3 + 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -Omega*(Jx - Jz)*(Jy - Jz)*(c3 + 4)/(Jy*(Jx + Jy - Jz)) + Jx*(c1 + 2*c2 + 3*c3 + 4)/(Omega*h^2*(Jx + Jy - Jz))
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-931.
 /// Worst case (f64, every call; guards and error bound included): 403 ops (176 +, 16 -, 195 *, 16 /), 157 comparisons, 42 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-88.
 /// Worst case (f32, every call; guards and error bound included): 403 ops (176 +, 16 -, 195 *, 16 /), 157 comparisons, 42 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
@@ -3000,9 +3000,9 @@ pub fn tunable_envelope_f32(
 ///   -6 CONDITION_3: Jx
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]
-///   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+///   f64: B = 4.56e-15; b = [1.12e-16, 4.45e-15, 4.56e-15, 2.21e-15]
+///   f32: B = 2.45e-6; b = [5.97e-8, 2.39e-6, 2.45e-6, 1.19e-6]
 pub fn charpoly(
     Jx: f64,
     Jy: f64,
@@ -3086,49 +3086,49 @@ pub fn charpoly(
     let t69 = 1.1102230246251565e-16_f64 * t5;
     let t70 = if t3 < t6 { t3 } else { t6 };
     let t71 = if t5 < t70 { 0.0_f64 } else { t69 };
-    let t72 = t71 + 1e-323_f64;
+    let t72 = t71 + 1.3350443151043208e-307_f64;
     let t73 = t72 * 1.000000000000001_f64;
     let t74 = abs_f64(t10);
     let t75 = abs_f64(t8);
     let t76 = 1.1102230246251565e-16_f64 * t74;
     let t77 = if t75 < t6 { t75 } else { t6 };
     let t78 = if t74 < t77 { 0.0_f64 } else { t76 };
-    let t79 = t78 + 1e-323_f64;
+    let t79 = t78 + 1.3350443151043208e-307_f64;
     let t80 = t79 * 1.000000000000001_f64;
     let t81 = abs_f64(t9);
     let t82 = 1.1102230246251565e-16_f64 * t12;
     let t83 = if t81 < t74 { t81 } else { t74 };
     let t84 = if t12 < t83 { 0.0_f64 } else { t82 };
     let t85 = t80 + t84;
-    let t86 = t85 + 1e-323_f64;
+    let t86 = t85 + 1.3350443151043208e-307_f64;
     let t87 = t86 * 1.0000000000000013_f64;
     let t88 = abs_f64(t15);
     let t89 = t0 * t87;
     let t90 = 1.1102230246251565e-16_f64 * t88;
     let t91 = t89 + t90;
-    let t92 = t91 + 2e-323_f64;
+    let t92 = t91 + 1.7800590868057611e-307_f64;
     let t93 = t92 * 1.0000000000000016_f64;
     let t94 = abs_f64(t16);
     let t95 = t0 * t93;
     let t96 = 1.1102230246251565e-16_f64 * t94;
     let t97 = t95 + t96;
-    let t98 = t97 + 2e-323_f64;
+    let t98 = t97 + 1.7800590868057611e-307_f64;
     let t99 = t98 * 1.0000000000000016_f64;
     let t100 = abs_f64(t17);
     let t101 = t1 * t99;
     let t102 = 1.1102230246251565e-16_f64 * t100;
     let t103 = t101 + t102;
-    let t104 = t103 + 2e-323_f64;
+    let t104 = t103 + 1.7800590868057611e-307_f64;
     let t105 = t104 * 1.0000000000000016_f64;
     let t106 = abs_f64(t18);
     let t107 = 1.1102230246251565e-16_f64 * t106;
-    let t108 = t107 + 1.5e-323_f64;
+    let t108 = t107 + 1.3350443151043208e-307_f64;
     let t109 = t108 * 1.000000000000001_f64;
     let t110 = abs_f64(t19);
     let t111 = t1 * t73;
     let t112 = 1.1102230246251565e-16_f64 * t110;
     let t113 = t111 + t112;
-    let t114 = t113 + 2e-323_f64;
+    let t114 = t113 + 1.7800590868057611e-307_f64;
     let t115 = t114 * 1.0000000000000016_f64;
     let t116 = abs_f64(t20);
     let t117 = t106 * t115;
@@ -3138,26 +3138,26 @@ pub fn charpoly(
     let t121 = t117 + t118;
     let t122 = t121 + t119;
     let t123 = t122 + t120;
-    let t124 = t123 + 3e-323_f64;
+    let t124 = t123 + 2.6700886302086417e-307_f64;
     let t125 = t124 * 1.0000000000000024_f64;
     let t126 = abs_f64(t21);
     let t127 = abs_f64(c3);
     let t128 = 1.1102230246251565e-16_f64 * t126;
     let t129 = if t127 < 4.0_f64 { t127 } else { 4.0_f64 };
     let t130 = if t126 < t129 { 0.0_f64 } else { t128 };
-    let t131 = t130 + 1e-323_f64;
+    let t131 = t130 + 1.3350443151043208e-307_f64;
     let t132 = t131 * 1.000000000000001_f64;
     let t133 = abs_f64(t22);
     let t134 = 1.1102230246251565e-16_f64 * t133;
     let t135 = if 4.0_f64 < t127 { 4.0_f64 } else { t127 };
     let t136 = if t133 < t135 { 0.0_f64 } else { t134 };
-    let t137 = t136 + 1e-323_f64;
+    let t137 = t136 + 1.3350443151043208e-307_f64;
     let t138 = t137 * 1.000000000000001_f64;
     let t139 = abs_f64(t23);
     let t140 = 1.1102230246251565e-16_f64 * t139;
     let t141 = if t2 < t6 { t2 } else { t6 };
     let t142 = if t139 < t141 { 0.0_f64 } else { t140 };
-    let t143 = t142 + 1e-323_f64;
+    let t143 = t142 + 1.3350443151043208e-307_f64;
     let t144 = t143 * 1.000000000000001_f64;
     let t145 = abs_f64(t24);
     let t146 = t116 * t144;
@@ -3167,7 +3167,7 @@ pub fn charpoly(
     let t150 = t146 + t147;
     let t151 = t150 + t148;
     let t152 = t151 + t149;
-    let t153 = t152 + 3e-323_f64;
+    let t153 = t152 + 2.6700886302086417e-307_f64;
     let t154 = t153 * 1.0000000000000024_f64;
     let t155 = abs_f64(t25);
     let t156 = t139 * t154;
@@ -3177,42 +3177,42 @@ pub fn charpoly(
     let t160 = t156 + t157;
     let t161 = t160 + t158;
     let t162 = t161 + t159;
-    let t163 = t162 + 3e-323_f64;
+    let t163 = t162 + 2.6700886302086417e-307_f64;
     let t164 = t163 * 1.0000000000000024_f64;
     let t165 = abs_f64(t26);
     let t166 = t2 * t87;
     let t167 = 1.1102230246251565e-16_f64 * t165;
     let t168 = t166 + t167;
-    let t169 = t168 + 2e-323_f64;
+    let t169 = t168 + 1.7800590868057611e-307_f64;
     let t170 = t169 * 1.0000000000000016_f64;
     let t171 = abs_f64(t27);
     let t172 = t3 * t170;
     let t173 = 1.1102230246251565e-16_f64 * t171;
     let t174 = t172 + t173;
-    let t175 = t174 + 2e-323_f64;
+    let t175 = t174 + 1.7800590868057611e-307_f64;
     let t176 = t175 * 1.0000000000000016_f64;
     let t177 = abs_f64(t28);
     let t178 = t171 - t176;
-    let t179 = t177 + 5e-324_f64;
+    let t179 = t177 + 4.450147717014403e-308_f64;
     let t180 = 1.1102230246251565e-16_f64 * t177;
     let t181 = t179 * t176;
     let t182 = t181 + t164;
-    let t183 = t182 + 1e-323_f64;
+    let t183 = t182 + 8.900295434028806e-308_f64;
     let t184 = t183 / t178;
     let t185 = t180 + t184;
-    let t186 = t185 + 2e-323_f64;
+    let t186 = t185 + 1.7800590868057611e-307_f64;
     let t187 = t186 * 1.0000000000000027_f64;
     let t188 = abs_f64(t29);
     let t189 = 1.1102230246251565e-16_f64 * t188;
     let t190 = if t127 < 2.0_f64 { t127 } else { 2.0_f64 };
     let t191 = if t188 < t190 { 0.0_f64 } else { t189 };
-    let t192 = t191 + 1e-323_f64;
+    let t192 = t191 + 1.3350443151043208e-307_f64;
     let t193 = t192 * 1.000000000000001_f64;
     let t194 = abs_f64(t30);
     let t195 = t193 * 3.0_f64;
     let t196 = 1.1102230246251565e-16_f64 * t194;
     let t197 = t195 + t196;
-    let t198 = t197 + 2e-323_f64;
+    let t198 = t197 + 1.7800590868057611e-307_f64;
     let t199 = t198 * 1.0000000000000016_f64;
     let t200 = abs_f64(t31);
     let t201 = abs_f64(c2);
@@ -3220,7 +3220,7 @@ pub fn charpoly(
     let t203 = if t201 < t194 { t201 } else { t194 };
     let t204 = if t200 < t203 { 0.0_f64 } else { t202 };
     let t205 = t199 + t204;
-    let t206 = t205 + 1e-323_f64;
+    let t206 = t205 + 1.3350443151043208e-307_f64;
     let t207 = t206 * 1.0000000000000013_f64;
     let t208 = abs_f64(t32);
     let t209 = t139 * t207;
@@ -3230,18 +3230,18 @@ pub fn charpoly(
     let t213 = t209 + t210;
     let t214 = t213 + t211;
     let t215 = t214 + t212;
-    let t216 = t215 + 3e-323_f64;
+    let t216 = t215 + 2.6700886302086417e-307_f64;
     let t217 = t216 * 1.0000000000000024_f64;
     let t218 = abs_f64(t33);
     let t219 = t88 - t93;
-    let t220 = t218 + 5e-324_f64;
+    let t220 = t218 + 4.450147717014403e-308_f64;
     let t221 = 1.1102230246251565e-16_f64 * t218;
     let t222 = t220 * t93;
     let t223 = t222 + t217;
-    let t224 = t223 + 1e-323_f64;
+    let t224 = t223 + 8.900295434028806e-308_f64;
     let t225 = t224 / t219;
     let t226 = t221 + t225;
-    let t227 = t226 + 2e-323_f64;
+    let t227 = t226 + 1.7800590868057611e-307_f64;
     let t228 = t227 * 1.0000000000000027_f64;
     let t229 = abs_f64(t34);
     let t230 = 1.1102230246251565e-16_f64 * t229;
@@ -3249,20 +3249,20 @@ pub fn charpoly(
     let t232 = if t229 < t231 { 0.0_f64 } else { t230 };
     let t233 = t187 + t228;
     let t234 = t233 + t232;
-    let t235 = t234 + 1e-323_f64;
+    let t235 = t234 + 1.3350443151043208e-307_f64;
     let t236 = t235 * 1.0000000000000016_f64;
     let t237 = abs_f64(t35);
     let t238 = 1.1102230246251565e-16_f64 * t237;
     let t239 = if t127 < 1.0_f64 { t127 } else { 1.0_f64 };
     let t240 = if t237 < t239 { 0.0_f64 } else { t238 };
-    let t241 = t240 + 1e-323_f64;
+    let t241 = t240 + 1.3350443151043208e-307_f64;
     let t242 = t241 * 1.000000000000001_f64;
     let t243 = abs_f64(t36);
     let t244 = 1.1102230246251565e-16_f64 * t243;
     let t245 = if t201 < t237 { t201 } else { t237 };
     let t246 = if t243 < t245 { 0.0_f64 } else { t244 };
     let t247 = t242 + t246;
-    let t248 = t247 + 1e-323_f64;
+    let t248 = t247 + 1.3350443151043208e-307_f64;
     let t249 = t248 * 1.0000000000000013_f64;
     let t250 = abs_f64(t37);
     let t251 = abs_f64(c1);
@@ -3270,7 +3270,7 @@ pub fn charpoly(
     let t253 = if t251 < t243 { t251 } else { t243 };
     let t254 = if t250 < t253 { 0.0_f64 } else { t252 };
     let t255 = t249 + t254;
-    let t256 = t255 + 1e-323_f64;
+    let t256 = t255 + 1.3350443151043208e-307_f64;
     let t257 = t256 * 1.0000000000000013_f64;
     let t258 = abs_f64(t38);
     let t259 = abs_f64(c0);
@@ -3278,11 +3278,11 @@ pub fn charpoly(
     let t261 = if t259 < t250 { t259 } else { t250 };
     let t262 = if t258 < t261 { 0.0_f64 } else { t260 };
     let t263 = t257 + t262;
-    let t264 = t263 + 1e-323_f64;
+    let t264 = t263 + 1.3350443151043208e-307_f64;
     let t265 = t264 * 1.0000000000000013_f64;
     let t266 = abs_f64(t39);
     let t267 = 1.1102230246251565e-16_f64 * t266;
-    let t268 = t267 + 1.5e-323_f64;
+    let t268 = t267 + 1.3350443151043208e-307_f64;
     let t269 = t268 * 1.000000000000001_f64;
     let t270 = abs_f64(t40);
     let t271 = t258 * t269;
@@ -3292,7 +3292,7 @@ pub fn charpoly(
     let t275 = t271 + t272;
     let t276 = t275 + t273;
     let t277 = t276 + t274;
-    let t278 = t277 + 3e-323_f64;
+    let t278 = t277 + 2.6700886302086417e-307_f64;
     let t279 = t278 * 1.0000000000000024_f64;
     let t280 = abs_f64(t41);
     let t281 = t94 * t125;
@@ -3302,18 +3302,18 @@ pub fn charpoly(
     let t285 = t281 + t282;
     let t286 = t285 + t283;
     let t287 = t286 + t284;
-    let t288 = t287 + 3e-323_f64;
+    let t288 = t287 + 2.6700886302086417e-307_f64;
     let t289 = t288 * 1.0000000000000024_f64;
     let t290 = abs_f64(t42);
     let t291 = t280 - t289;
-    let t292 = t290 + 5e-324_f64;
+    let t292 = t290 + 4.450147717014403e-308_f64;
     let t293 = 1.1102230246251565e-16_f64 * t290;
     let t294 = t292 * t289;
     let t295 = t294 + t279;
-    let t296 = t295 + 1e-323_f64;
+    let t296 = t295 + 8.900295434028806e-308_f64;
     let t297 = t296 / t291;
     let t298 = t293 + t297;
-    let t299 = t298 + 2e-323_f64;
+    let t299 = t298 + 1.7800590868057611e-307_f64;
     let t300 = t299 * 1.0000000000000027_f64;
     let t301 = abs_f64(t43);
     let t302 = 1.1102230246251565e-16_f64 * t301;
@@ -3321,32 +3321,32 @@ pub fn charpoly(
     let t304 = if t301 < t303 { 0.0_f64 } else { t302 };
     let t305 = t236 + t300;
     let t306 = t305 + t304;
-    let t307 = t306 + 1e-323_f64;
+    let t307 = t306 + 1.3350443151043208e-307_f64;
     let t308 = t307 * 1.0000000000000016_f64;
     let t309 = abs_f64(t44);
     let t310 = t73 * 2.0_f64;
     let t311 = 1.1102230246251565e-16_f64 * t309;
     let t312 = t310 + t311;
-    let t313 = t312 + 2e-323_f64;
+    let t313 = t312 + 1.7800590868057611e-307_f64;
     let t314 = t313 * 1.0000000000000016_f64;
     let t315 = abs_f64(t45);
     let t316 = 1.1102230246251565e-16_f64 * t315;
     let t317 = if t2 < t309 { t2 } else { t309 };
     let t318 = if t315 < t317 { 0.0_f64 } else { t316 };
     let t319 = t314 + t318;
-    let t320 = t319 + 1e-323_f64;
+    let t320 = t319 + 1.3350443151043208e-307_f64;
     let t321 = t320 * 1.0000000000000013_f64;
     let t322 = abs_f64(t46);
     let t323 = t2 * t321;
     let t324 = 1.1102230246251565e-16_f64 * t322;
     let t325 = t323 + t324;
-    let t326 = t325 + 2e-323_f64;
+    let t326 = t325 + 1.7800590868057611e-307_f64;
     let t327 = t326 * 1.0000000000000016_f64;
     let t328 = abs_f64(t47);
     let t329 = t6 * t73;
     let t330 = 1.1102230246251565e-16_f64 * t328;
     let t331 = t329 + t330;
-    let t332 = t331 + 2e-323_f64;
+    let t332 = t331 + 1.7800590868057611e-307_f64;
     let t333 = t332 * 1.0000000000000016_f64;
     let t334 = abs_f64(t48);
     let t335 = 1.1102230246251565e-16_f64 * t334;
@@ -3354,7 +3354,7 @@ pub fn charpoly(
     let t337 = if t334 < t336 { 0.0_f64 } else { t335 };
     let t338 = t327 + t333;
     let t339 = t338 + t337;
-    let t340 = t339 + 1e-323_f64;
+    let t340 = t339 + 1.3350443151043208e-307_f64;
     let t341 = t340 * 1.0000000000000016_f64;
     let t342 = abs_f64(t49);
     let t343 = t106 * t341;
@@ -3364,41 +3364,41 @@ pub fn charpoly(
     let t347 = t343 + t344;
     let t348 = t347 + t345;
     let t349 = t348 + t346;
-    let t350 = t349 + 3e-323_f64;
+    let t350 = t349 + 2.6700886302086417e-307_f64;
     let t351 = t350 * 1.0000000000000024_f64;
     let t352 = abs_f64(t50);
     let t353 = t165 - t170;
-    let t354 = t352 + 5e-324_f64;
+    let t354 = t352 + 4.450147717014403e-308_f64;
     let t355 = 1.1102230246251565e-16_f64 * t352;
     let t356 = t354 * t170;
     let t357 = t356 + t351;
-    let t358 = t357 + 1e-323_f64;
+    let t358 = t357 + 8.900295434028806e-308_f64;
     let t359 = t358 / t353;
     let t360 = t355 + t359;
-    let t361 = t360 + 2e-323_f64;
+    let t361 = t360 + 1.7800590868057611e-307_f64;
     let t362 = t361 * 1.0000000000000027_f64;
     let t363 = abs_f64(t51);
     let t364 = t3 * t207;
     let t365 = 1.1102230246251565e-16_f64 * t363;
     let t366 = t364 + t365;
-    let t367 = t366 + 2e-323_f64;
+    let t367 = t366 + 1.7800590868057611e-307_f64;
     let t368 = t367 * 1.0000000000000016_f64;
     let t369 = abs_f64(t52);
     let t370 = t1 * t93;
     let t371 = 1.1102230246251565e-16_f64 * t369;
     let t372 = t370 + t371;
-    let t373 = t372 + 2e-323_f64;
+    let t373 = t372 + 1.7800590868057611e-307_f64;
     let t374 = t373 * 1.0000000000000016_f64;
     let t375 = abs_f64(t53);
     let t376 = t369 - t374;
-    let t377 = t375 + 5e-324_f64;
+    let t377 = t375 + 4.450147717014403e-308_f64;
     let t378 = 1.1102230246251565e-16_f64 * t375;
     let t379 = t377 * t374;
     let t380 = t379 + t368;
-    let t381 = t380 + 1e-323_f64;
+    let t381 = t380 + 8.900295434028806e-308_f64;
     let t382 = t381 / t376;
     let t383 = t378 + t382;
-    let t384 = t383 + 2e-323_f64;
+    let t384 = t383 + 1.7800590868057611e-307_f64;
     let t385 = t384 * 1.0000000000000027_f64;
     let t386 = abs_f64(t54);
     let t387 = 1.1102230246251565e-16_f64 * t386;
@@ -3406,24 +3406,24 @@ pub fn charpoly(
     let t389 = if t386 < t388 { 0.0_f64 } else { t387 };
     let t390 = t385 + t362;
     let t391 = t390 + t389;
-    let t392 = t391 + 1e-323_f64;
+    let t392 = t391 + 1.3350443151043208e-307_f64;
     let t393 = t392 * 1.0000000000000016_f64;
     let t394 = abs_f64(t55);
     let t395 = t1 * t289;
     let t396 = 1.1102230246251565e-16_f64 * t394;
     let t397 = t395 + t396;
-    let t398 = t397 + 2e-323_f64;
+    let t398 = t397 + 1.7800590868057611e-307_f64;
     let t399 = t398 * 1.0000000000000016_f64;
     let t400 = abs_f64(t56);
     let t401 = t394 - t399;
-    let t402 = t400 + 5e-324_f64;
+    let t402 = t400 + 4.450147717014403e-308_f64;
     let t403 = 1.1102230246251565e-16_f64 * t400;
     let t404 = t402 * t399;
     let t405 = t404 + t279;
-    let t406 = t405 + 1e-323_f64;
+    let t406 = t405 + 8.900295434028806e-308_f64;
     let t407 = t406 / t401;
     let t408 = t403 + t407;
-    let t409 = t408 + 2e-323_f64;
+    let t409 = t408 + 1.7800590868057611e-307_f64;
     let t410 = t409 * 1.0000000000000027_f64;
     let t411 = abs_f64(t57);
     let t412 = 1.1102230246251565e-16_f64 * t411;
@@ -3431,57 +3431,57 @@ pub fn charpoly(
     let t414 = if t411 < t413 { 0.0_f64 } else { t412 };
     let t415 = t393 + t410;
     let t416 = t415 + t414;
-    let t417 = t416 + 1e-323_f64;
+    let t417 = t416 + 1.3350443151043208e-307_f64;
     let t418 = t417 * 1.0000000000000016_f64;
     let t419 = abs_f64(t58);
     let t420 = 1.1102230246251565e-16_f64 * t419;
     let t421 = if t127 < 1.3333333333333333_f64 { t127 } else { 1.3333333333333333_f64 };
     let t422 = if t419 < t421 { 0.0_f64 } else { t420 };
     let t423 = 7.401486830834378e-17_f64 + t422;
-    let t424 = t423 + 1e-323_f64;
+    let t424 = t423 + 1.3350443151043208e-307_f64;
     let t425 = t424 * 1.0000000000000013_f64;
     let t426 = abs_f64(t59);
     let t427 = t425 * 1.5_f64;
     let t428 = 1.1102230246251565e-16_f64 * t426;
     let t429 = t427 + t428;
-    let t430 = t429 + 2e-323_f64;
+    let t430 = t429 + 1.7800590868057611e-307_f64;
     let t431 = t430 * 1.0000000000000016_f64;
     let t432 = abs_f64(t60);
     let t433 = 1.1102230246251565e-16_f64 * t432;
     let t434 = if t201 < t426 { t201 } else { t426 };
     let t435 = if t432 < t434 { 0.0_f64 } else { t433 };
     let t436 = t431 + t435;
-    let t437 = t436 + 1e-323_f64;
+    let t437 = t436 + 1.3350443151043208e-307_f64;
     let t438 = t437 * 1.0000000000000013_f64;
     let t439 = abs_f64(t61);
     let t440 = 2.0_f64 * t438;
     let t441 = 1.1102230246251565e-16_f64 * t439;
     let t442 = t440 + t441;
-    let t443 = t442 + 2e-323_f64;
+    let t443 = t442 + 1.7800590868057611e-307_f64;
     let t444 = t443 * 1.0000000000000016_f64;
     let t445 = abs_f64(t62);
     let t446 = 1.1102230246251565e-16_f64 * t445;
     let t447 = if t251 < t439 { t251 } else { t439 };
     let t448 = if t445 < t447 { 0.0_f64 } else { t446 };
     let t449 = t444 + t448;
-    let t450 = t449 + 1e-323_f64;
+    let t450 = t449 + 1.3350443151043208e-307_f64;
     let t451 = t450 * 1.0000000000000013_f64;
     let t452 = abs_f64(t63);
     let t453 = t3 * t451;
     let t454 = 1.1102230246251565e-16_f64 * t452;
     let t455 = t453 + t454;
-    let t456 = t455 + 2e-323_f64;
+    let t456 = t455 + 1.7800590868057611e-307_f64;
     let t457 = t456 * 1.0000000000000016_f64;
     let t458 = abs_f64(t64);
     let t459 = t100 - t105;
-    let t460 = t458 + 5e-324_f64;
+    let t460 = t458 + 4.450147717014403e-308_f64;
     let t461 = 1.1102230246251565e-16_f64 * t458;
     let t462 = t460 * t105;
     let t463 = t462 + t457;
-    let t464 = t463 + 1e-323_f64;
+    let t464 = t463 + 8.900295434028806e-308_f64;
     let t465 = t464 / t459;
     let t466 = t461 + t465;
-    let t467 = t466 + 2e-323_f64;
+    let t467 = t466 + 1.7800590868057611e-307_f64;
     let t468 = t467 * 1.0000000000000027_f64;
     let t469 = abs_f64(t65);
     let t470 = t110 * t132;
@@ -3491,7 +3491,7 @@ pub fn charpoly(
     let t474 = t470 + t471;
     let t475 = t474 + t472;
     let t476 = t475 + t473;
-    let t477 = t476 + 3e-323_f64;
+    let t477 = t476 + 2.6700886302086417e-307_f64;
     let t478 = t477 * 1.0000000000000024_f64;
     let t479 = abs_f64(t66);
     let t480 = t139 * t478;
@@ -3501,18 +3501,18 @@ pub fn charpoly(
     let t484 = t480 + t481;
     let t485 = t484 + t482;
     let t486 = t485 + t483;
-    let t487 = t486 + 3e-323_f64;
+    let t487 = t486 + 2.6700886302086417e-307_f64;
     let t488 = t487 * 1.0000000000000024_f64;
     let t489 = abs_f64(t67);
     let t490 = t165 - t170;
-    let t491 = t489 + 5e-324_f64;
+    let t491 = t489 + 4.450147717014403e-308_f64;
     let t492 = 1.1102230246251565e-16_f64 * t489;
     let t493 = t491 * t170;
     let t494 = t493 + t488;
-    let t495 = t494 + 1e-323_f64;
+    let t495 = t494 + 8.900295434028806e-308_f64;
     let t496 = t495 / t490;
     let t497 = t492 + t496;
-    let t498 = t497 + 2e-323_f64;
+    let t498 = t497 + 1.7800590868057611e-307_f64;
     let t499 = t498 * 1.0000000000000027_f64;
     let t500 = abs_f64(t68);
     let t501 = 1.1102230246251565e-16_f64 * t500;
@@ -3520,7 +3520,7 @@ pub fn charpoly(
     let t503 = if t500 < t502 { 0.0_f64 } else { t501 };
     let t504 = t468 + t499;
     let t505 = t504 + t503;
-    let t506 = t505 + 1e-323_f64;
+    let t506 = t505 + 1.3350443151043208e-307_f64;
     let t507 = t506 * 1.0000000000000016_f64;
     let t508 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & c0.is_finite() & c1.is_finite() & c2.is_finite()
@@ -3540,7 +3540,7 @@ pub fn charpoly(
     let t521 = t520 + t500;
     let t522 = (t171 > t176) & (t88 > t93) & (t280 > t289) & (t165 > t170)
         & (t369 > t374) & (t394 > t399) & (t100 > t105)
-        & (t521 >= 6.116236450222695e-297_f64) & t521.is_finite()
+        & (t521 >= 5.509016039626555e-281_f64) & t521.is_finite()
         & (t518 <= (t521 * 1.4551915227519793e-11_f64));
     if !(t508 & t509 & t510 & t511 & t512 & t513 & t514 & t515 & t522) {
         return Err(
@@ -3578,9 +3578,9 @@ pub fn charpoly(
 ///   L[1][0] = Omega^2*h*(Jx - Jz)*(Jy - Jz)^2/(Jx*Jy*(Jx + Jy - Jz)) - (Jy - Jz)*(c2 + 3*c3 + 6)/(h*(Jx + Jy - Jz)) + Jx*Jy*(c0 + c1 + c2 + c3 + 1)/(Omega^2*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(c2 + 3*c3 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(c0 + c1 + c2 + c3 + 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -Omega*(Jx - Jz)*(Jy - Jz)*(c3 + 4)/(Jy*(Jx + Jy - Jz)) + Jx*(c1 + 2*c2 + 3*c3 + 4)/(Omega*h^2*(Jx + Jy - Jz))
-/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
+/// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-931.
 /// Worst case (f64, every call; guards and error bound included): 403 ops (176 +, 16 -, 195 *, 16 /), 157 comparisons, 42 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
+/// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-88.
 /// Worst case (f32, every call; guards and error bound included): 403 ops (176 +, 16 -, 195 *, 16 /), 157 comparisons, 42 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
@@ -3589,9 +3589,9 @@ pub fn charpoly(
 ///   -6 CONDITION_3: Jx
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
-/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]
-///   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]
+/// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
+///   f64: B = 4.56e-15; b = [1.12e-16, 4.45e-15, 4.56e-15, 2.21e-15]
+///   f32: B = 2.45e-6; b = [5.97e-8, 2.39e-6, 2.45e-6, 1.19e-6]
 pub fn charpoly_f32(
     Jx: f32,
     Jy: f32,
@@ -3675,49 +3675,49 @@ pub fn charpoly_f32(
     let t69 = 5.9604645e-8_f32 * t5;
     let t70 = if t3 < t6 { t3 } else { t6 };
     let t71 = if t5 < t70 { 0.0_f32 } else { t69 };
-    let t72 = t71 + 3e-45_f32;
+    let t72 = t71 + 7.052966e-38_f32;
     let t73 = t72 * 1.0000006_f32;
     let t74 = abs_f32(t10);
     let t75 = abs_f32(t8);
     let t76 = 5.9604645e-8_f32 * t74;
     let t77 = if t75 < t6 { t75 } else { t6 };
     let t78 = if t74 < t77 { 0.0_f32 } else { t76 };
-    let t79 = t78 + 3e-45_f32;
+    let t79 = t78 + 7.052966e-38_f32;
     let t80 = t79 * 1.0000006_f32;
     let t81 = abs_f32(t9);
     let t82 = 5.9604645e-8_f32 * t12;
     let t83 = if t81 < t74 { t81 } else { t74 };
     let t84 = if t12 < t83 { 0.0_f32 } else { t82 };
     let t85 = t80 + t84;
-    let t86 = t85 + 3e-45_f32;
+    let t86 = t85 + 7.052966e-38_f32;
     let t87 = t86 * 1.0000007_f32;
     let t88 = abs_f32(t15);
     let t89 = t0 * t87;
     let t90 = 5.9604645e-8_f32 * t88;
     let t91 = t89 + t90;
-    let t92 = t91 + 6e-45_f32;
+    let t92 = t91 + 9.403955e-38_f32;
     let t93 = t92 * 1.0000008_f32;
     let t94 = abs_f32(t16);
     let t95 = t0 * t93;
     let t96 = 5.9604645e-8_f32 * t94;
     let t97 = t95 + t96;
-    let t98 = t97 + 6e-45_f32;
+    let t98 = t97 + 9.403955e-38_f32;
     let t99 = t98 * 1.0000008_f32;
     let t100 = abs_f32(t17);
     let t101 = t1 * t99;
     let t102 = 5.9604645e-8_f32 * t100;
     let t103 = t101 + t102;
-    let t104 = t103 + 6e-45_f32;
+    let t104 = t103 + 9.403955e-38_f32;
     let t105 = t104 * 1.0000008_f32;
     let t106 = abs_f32(t18);
     let t107 = 5.9604645e-8_f32 * t106;
-    let t108 = t107 + 4e-45_f32;
+    let t108 = t107 + 7.052966e-38_f32;
     let t109 = t108 * 1.0000006_f32;
     let t110 = abs_f32(t19);
     let t111 = t1 * t73;
     let t112 = 5.9604645e-8_f32 * t110;
     let t113 = t111 + t112;
-    let t114 = t113 + 6e-45_f32;
+    let t114 = t113 + 9.403955e-38_f32;
     let t115 = t114 * 1.0000008_f32;
     let t116 = abs_f32(t20);
     let t117 = t106 * t115;
@@ -3727,26 +3727,26 @@ pub fn charpoly_f32(
     let t121 = t117 + t118;
     let t122 = t121 + t119;
     let t123 = t122 + t120;
-    let t124 = t123 + 8e-45_f32;
+    let t124 = t123 + 1.4105932e-37_f32;
     let t125 = t124 * 1.0000013_f32;
     let t126 = abs_f32(t21);
     let t127 = abs_f32(c3);
     let t128 = 5.9604645e-8_f32 * t126;
     let t129 = if t127 < 4.0_f32 { t127 } else { 4.0_f32 };
     let t130 = if t126 < t129 { 0.0_f32 } else { t128 };
-    let t131 = t130 + 3e-45_f32;
+    let t131 = t130 + 7.052966e-38_f32;
     let t132 = t131 * 1.0000006_f32;
     let t133 = abs_f32(t22);
     let t134 = 5.9604645e-8_f32 * t133;
     let t135 = if 4.0_f32 < t127 { 4.0_f32 } else { t127 };
     let t136 = if t133 < t135 { 0.0_f32 } else { t134 };
-    let t137 = t136 + 3e-45_f32;
+    let t137 = t136 + 7.052966e-38_f32;
     let t138 = t137 * 1.0000006_f32;
     let t139 = abs_f32(t23);
     let t140 = 5.9604645e-8_f32 * t139;
     let t141 = if t2 < t6 { t2 } else { t6 };
     let t142 = if t139 < t141 { 0.0_f32 } else { t140 };
-    let t143 = t142 + 3e-45_f32;
+    let t143 = t142 + 7.052966e-38_f32;
     let t144 = t143 * 1.0000006_f32;
     let t145 = abs_f32(t24);
     let t146 = t116 * t144;
@@ -3756,7 +3756,7 @@ pub fn charpoly_f32(
     let t150 = t146 + t147;
     let t151 = t150 + t148;
     let t152 = t151 + t149;
-    let t153 = t152 + 8e-45_f32;
+    let t153 = t152 + 1.4105932e-37_f32;
     let t154 = t153 * 1.0000013_f32;
     let t155 = abs_f32(t25);
     let t156 = t139 * t154;
@@ -3766,42 +3766,42 @@ pub fn charpoly_f32(
     let t160 = t156 + t157;
     let t161 = t160 + t158;
     let t162 = t161 + t159;
-    let t163 = t162 + 8e-45_f32;
+    let t163 = t162 + 1.4105932e-37_f32;
     let t164 = t163 * 1.0000013_f32;
     let t165 = abs_f32(t26);
     let t166 = t2 * t87;
     let t167 = 5.9604645e-8_f32 * t165;
     let t168 = t166 + t167;
-    let t169 = t168 + 6e-45_f32;
+    let t169 = t168 + 9.403955e-38_f32;
     let t170 = t169 * 1.0000008_f32;
     let t171 = abs_f32(t27);
     let t172 = t3 * t170;
     let t173 = 5.9604645e-8_f32 * t171;
     let t174 = t172 + t173;
-    let t175 = t174 + 6e-45_f32;
+    let t175 = t174 + 9.403955e-38_f32;
     let t176 = t175 * 1.0000008_f32;
     let t177 = abs_f32(t28);
     let t178 = t171 - t176;
-    let t179 = t177 + 1e-45_f32;
+    let t179 = t177 + 2.3509887e-38_f32;
     let t180 = 5.9604645e-8_f32 * t177;
     let t181 = t179 * t176;
     let t182 = t181 + t164;
-    let t183 = t182 + 3e-45_f32;
+    let t183 = t182 + 4.7019774e-38_f32;
     let t184 = t183 / t178;
     let t185 = t180 + t184;
-    let t186 = t185 + 6e-45_f32;
+    let t186 = t185 + 9.403955e-38_f32;
     let t187 = t186 * 1.0000014_f32;
     let t188 = abs_f32(t29);
     let t189 = 5.9604645e-8_f32 * t188;
     let t190 = if t127 < 2.0_f32 { t127 } else { 2.0_f32 };
     let t191 = if t188 < t190 { 0.0_f32 } else { t189 };
-    let t192 = t191 + 3e-45_f32;
+    let t192 = t191 + 7.052966e-38_f32;
     let t193 = t192 * 1.0000006_f32;
     let t194 = abs_f32(t30);
     let t195 = t193 * 3.0_f32;
     let t196 = 5.9604645e-8_f32 * t194;
     let t197 = t195 + t196;
-    let t198 = t197 + 6e-45_f32;
+    let t198 = t197 + 9.403955e-38_f32;
     let t199 = t198 * 1.0000008_f32;
     let t200 = abs_f32(t31);
     let t201 = abs_f32(c2);
@@ -3809,7 +3809,7 @@ pub fn charpoly_f32(
     let t203 = if t201 < t194 { t201 } else { t194 };
     let t204 = if t200 < t203 { 0.0_f32 } else { t202 };
     let t205 = t199 + t204;
-    let t206 = t205 + 3e-45_f32;
+    let t206 = t205 + 7.052966e-38_f32;
     let t207 = t206 * 1.0000007_f32;
     let t208 = abs_f32(t32);
     let t209 = t139 * t207;
@@ -3819,18 +3819,18 @@ pub fn charpoly_f32(
     let t213 = t209 + t210;
     let t214 = t213 + t211;
     let t215 = t214 + t212;
-    let t216 = t215 + 8e-45_f32;
+    let t216 = t215 + 1.4105932e-37_f32;
     let t217 = t216 * 1.0000013_f32;
     let t218 = abs_f32(t33);
     let t219 = t88 - t93;
-    let t220 = t218 + 1e-45_f32;
+    let t220 = t218 + 2.3509887e-38_f32;
     let t221 = 5.9604645e-8_f32 * t218;
     let t222 = t220 * t93;
     let t223 = t222 + t217;
-    let t224 = t223 + 3e-45_f32;
+    let t224 = t223 + 4.7019774e-38_f32;
     let t225 = t224 / t219;
     let t226 = t221 + t225;
-    let t227 = t226 + 6e-45_f32;
+    let t227 = t226 + 9.403955e-38_f32;
     let t228 = t227 * 1.0000014_f32;
     let t229 = abs_f32(t34);
     let t230 = 5.9604645e-8_f32 * t229;
@@ -3838,20 +3838,20 @@ pub fn charpoly_f32(
     let t232 = if t229 < t231 { 0.0_f32 } else { t230 };
     let t233 = t187 + t228;
     let t234 = t233 + t232;
-    let t235 = t234 + 3e-45_f32;
+    let t235 = t234 + 7.052966e-38_f32;
     let t236 = t235 * 1.0000008_f32;
     let t237 = abs_f32(t35);
     let t238 = 5.9604645e-8_f32 * t237;
     let t239 = if t127 < 1.0_f32 { t127 } else { 1.0_f32 };
     let t240 = if t237 < t239 { 0.0_f32 } else { t238 };
-    let t241 = t240 + 3e-45_f32;
+    let t241 = t240 + 7.052966e-38_f32;
     let t242 = t241 * 1.0000006_f32;
     let t243 = abs_f32(t36);
     let t244 = 5.9604645e-8_f32 * t243;
     let t245 = if t201 < t237 { t201 } else { t237 };
     let t246 = if t243 < t245 { 0.0_f32 } else { t244 };
     let t247 = t242 + t246;
-    let t248 = t247 + 3e-45_f32;
+    let t248 = t247 + 7.052966e-38_f32;
     let t249 = t248 * 1.0000007_f32;
     let t250 = abs_f32(t37);
     let t251 = abs_f32(c1);
@@ -3859,7 +3859,7 @@ pub fn charpoly_f32(
     let t253 = if t251 < t243 { t251 } else { t243 };
     let t254 = if t250 < t253 { 0.0_f32 } else { t252 };
     let t255 = t249 + t254;
-    let t256 = t255 + 3e-45_f32;
+    let t256 = t255 + 7.052966e-38_f32;
     let t257 = t256 * 1.0000007_f32;
     let t258 = abs_f32(t38);
     let t259 = abs_f32(c0);
@@ -3867,11 +3867,11 @@ pub fn charpoly_f32(
     let t261 = if t259 < t250 { t259 } else { t250 };
     let t262 = if t258 < t261 { 0.0_f32 } else { t260 };
     let t263 = t257 + t262;
-    let t264 = t263 + 3e-45_f32;
+    let t264 = t263 + 7.052966e-38_f32;
     let t265 = t264 * 1.0000007_f32;
     let t266 = abs_f32(t39);
     let t267 = 5.9604645e-8_f32 * t266;
-    let t268 = t267 + 4e-45_f32;
+    let t268 = t267 + 7.052966e-38_f32;
     let t269 = t268 * 1.0000006_f32;
     let t270 = abs_f32(t40);
     let t271 = t258 * t269;
@@ -3881,7 +3881,7 @@ pub fn charpoly_f32(
     let t275 = t271 + t272;
     let t276 = t275 + t273;
     let t277 = t276 + t274;
-    let t278 = t277 + 8e-45_f32;
+    let t278 = t277 + 1.4105932e-37_f32;
     let t279 = t278 * 1.0000013_f32;
     let t280 = abs_f32(t41);
     let t281 = t94 * t125;
@@ -3891,18 +3891,18 @@ pub fn charpoly_f32(
     let t285 = t281 + t282;
     let t286 = t285 + t283;
     let t287 = t286 + t284;
-    let t288 = t287 + 8e-45_f32;
+    let t288 = t287 + 1.4105932e-37_f32;
     let t289 = t288 * 1.0000013_f32;
     let t290 = abs_f32(t42);
     let t291 = t280 - t289;
-    let t292 = t290 + 1e-45_f32;
+    let t292 = t290 + 2.3509887e-38_f32;
     let t293 = 5.9604645e-8_f32 * t290;
     let t294 = t292 * t289;
     let t295 = t294 + t279;
-    let t296 = t295 + 3e-45_f32;
+    let t296 = t295 + 4.7019774e-38_f32;
     let t297 = t296 / t291;
     let t298 = t293 + t297;
-    let t299 = t298 + 6e-45_f32;
+    let t299 = t298 + 9.403955e-38_f32;
     let t300 = t299 * 1.0000014_f32;
     let t301 = abs_f32(t43);
     let t302 = 5.9604645e-8_f32 * t301;
@@ -3910,32 +3910,32 @@ pub fn charpoly_f32(
     let t304 = if t301 < t303 { 0.0_f32 } else { t302 };
     let t305 = t236 + t300;
     let t306 = t305 + t304;
-    let t307 = t306 + 3e-45_f32;
+    let t307 = t306 + 7.052966e-38_f32;
     let t308 = t307 * 1.0000008_f32;
     let t309 = abs_f32(t44);
     let t310 = t73 * 2.0_f32;
     let t311 = 5.9604645e-8_f32 * t309;
     let t312 = t310 + t311;
-    let t313 = t312 + 6e-45_f32;
+    let t313 = t312 + 9.403955e-38_f32;
     let t314 = t313 * 1.0000008_f32;
     let t315 = abs_f32(t45);
     let t316 = 5.9604645e-8_f32 * t315;
     let t317 = if t2 < t309 { t2 } else { t309 };
     let t318 = if t315 < t317 { 0.0_f32 } else { t316 };
     let t319 = t314 + t318;
-    let t320 = t319 + 3e-45_f32;
+    let t320 = t319 + 7.052966e-38_f32;
     let t321 = t320 * 1.0000007_f32;
     let t322 = abs_f32(t46);
     let t323 = t2 * t321;
     let t324 = 5.9604645e-8_f32 * t322;
     let t325 = t323 + t324;
-    let t326 = t325 + 6e-45_f32;
+    let t326 = t325 + 9.403955e-38_f32;
     let t327 = t326 * 1.0000008_f32;
     let t328 = abs_f32(t47);
     let t329 = t6 * t73;
     let t330 = 5.9604645e-8_f32 * t328;
     let t331 = t329 + t330;
-    let t332 = t331 + 6e-45_f32;
+    let t332 = t331 + 9.403955e-38_f32;
     let t333 = t332 * 1.0000008_f32;
     let t334 = abs_f32(t48);
     let t335 = 5.9604645e-8_f32 * t334;
@@ -3943,7 +3943,7 @@ pub fn charpoly_f32(
     let t337 = if t334 < t336 { 0.0_f32 } else { t335 };
     let t338 = t327 + t333;
     let t339 = t338 + t337;
-    let t340 = t339 + 3e-45_f32;
+    let t340 = t339 + 7.052966e-38_f32;
     let t341 = t340 * 1.0000008_f32;
     let t342 = abs_f32(t49);
     let t343 = t106 * t341;
@@ -3953,41 +3953,41 @@ pub fn charpoly_f32(
     let t347 = t343 + t344;
     let t348 = t347 + t345;
     let t349 = t348 + t346;
-    let t350 = t349 + 8e-45_f32;
+    let t350 = t349 + 1.4105932e-37_f32;
     let t351 = t350 * 1.0000013_f32;
     let t352 = abs_f32(t50);
     let t353 = t165 - t170;
-    let t354 = t352 + 1e-45_f32;
+    let t354 = t352 + 2.3509887e-38_f32;
     let t355 = 5.9604645e-8_f32 * t352;
     let t356 = t354 * t170;
     let t357 = t356 + t351;
-    let t358 = t357 + 3e-45_f32;
+    let t358 = t357 + 4.7019774e-38_f32;
     let t359 = t358 / t353;
     let t360 = t355 + t359;
-    let t361 = t360 + 6e-45_f32;
+    let t361 = t360 + 9.403955e-38_f32;
     let t362 = t361 * 1.0000014_f32;
     let t363 = abs_f32(t51);
     let t364 = t3 * t207;
     let t365 = 5.9604645e-8_f32 * t363;
     let t366 = t364 + t365;
-    let t367 = t366 + 6e-45_f32;
+    let t367 = t366 + 9.403955e-38_f32;
     let t368 = t367 * 1.0000008_f32;
     let t369 = abs_f32(t52);
     let t370 = t1 * t93;
     let t371 = 5.9604645e-8_f32 * t369;
     let t372 = t370 + t371;
-    let t373 = t372 + 6e-45_f32;
+    let t373 = t372 + 9.403955e-38_f32;
     let t374 = t373 * 1.0000008_f32;
     let t375 = abs_f32(t53);
     let t376 = t369 - t374;
-    let t377 = t375 + 1e-45_f32;
+    let t377 = t375 + 2.3509887e-38_f32;
     let t378 = 5.9604645e-8_f32 * t375;
     let t379 = t377 * t374;
     let t380 = t379 + t368;
-    let t381 = t380 + 3e-45_f32;
+    let t381 = t380 + 4.7019774e-38_f32;
     let t382 = t381 / t376;
     let t383 = t378 + t382;
-    let t384 = t383 + 6e-45_f32;
+    let t384 = t383 + 9.403955e-38_f32;
     let t385 = t384 * 1.0000014_f32;
     let t386 = abs_f32(t54);
     let t387 = 5.9604645e-8_f32 * t386;
@@ -3995,24 +3995,24 @@ pub fn charpoly_f32(
     let t389 = if t386 < t388 { 0.0_f32 } else { t387 };
     let t390 = t385 + t362;
     let t391 = t390 + t389;
-    let t392 = t391 + 3e-45_f32;
+    let t392 = t391 + 7.052966e-38_f32;
     let t393 = t392 * 1.0000008_f32;
     let t394 = abs_f32(t55);
     let t395 = t1 * t289;
     let t396 = 5.9604645e-8_f32 * t394;
     let t397 = t395 + t396;
-    let t398 = t397 + 6e-45_f32;
+    let t398 = t397 + 9.403955e-38_f32;
     let t399 = t398 * 1.0000008_f32;
     let t400 = abs_f32(t56);
     let t401 = t394 - t399;
-    let t402 = t400 + 1e-45_f32;
+    let t402 = t400 + 2.3509887e-38_f32;
     let t403 = 5.9604645e-8_f32 * t400;
     let t404 = t402 * t399;
     let t405 = t404 + t279;
-    let t406 = t405 + 3e-45_f32;
+    let t406 = t405 + 4.7019774e-38_f32;
     let t407 = t406 / t401;
     let t408 = t403 + t407;
-    let t409 = t408 + 6e-45_f32;
+    let t409 = t408 + 9.403955e-38_f32;
     let t410 = t409 * 1.0000014_f32;
     let t411 = abs_f32(t57);
     let t412 = 5.9604645e-8_f32 * t411;
@@ -4020,57 +4020,57 @@ pub fn charpoly_f32(
     let t414 = if t411 < t413 { 0.0_f32 } else { t412 };
     let t415 = t393 + t410;
     let t416 = t415 + t414;
-    let t417 = t416 + 3e-45_f32;
+    let t417 = t416 + 7.052966e-38_f32;
     let t418 = t417 * 1.0000008_f32;
     let t419 = abs_f32(t58);
     let t420 = 5.9604645e-8_f32 * t419;
     let t421 = if t127 < 1.3333334_f32 { t127 } else { 1.3333334_f32 };
     let t422 = if t419 < t421 { 0.0_f32 } else { t420 };
     let t423 = 3.973643e-8_f32 + t422;
-    let t424 = t423 + 3e-45_f32;
+    let t424 = t423 + 7.052966e-38_f32;
     let t425 = t424 * 1.0000007_f32;
     let t426 = abs_f32(t59);
     let t427 = t425 * 1.5_f32;
     let t428 = 5.9604645e-8_f32 * t426;
     let t429 = t427 + t428;
-    let t430 = t429 + 6e-45_f32;
+    let t430 = t429 + 9.403955e-38_f32;
     let t431 = t430 * 1.0000008_f32;
     let t432 = abs_f32(t60);
     let t433 = 5.9604645e-8_f32 * t432;
     let t434 = if t201 < t426 { t201 } else { t426 };
     let t435 = if t432 < t434 { 0.0_f32 } else { t433 };
     let t436 = t431 + t435;
-    let t437 = t436 + 3e-45_f32;
+    let t437 = t436 + 7.052966e-38_f32;
     let t438 = t437 * 1.0000007_f32;
     let t439 = abs_f32(t61);
     let t440 = 2.0_f32 * t438;
     let t441 = 5.9604645e-8_f32 * t439;
     let t442 = t440 + t441;
-    let t443 = t442 + 6e-45_f32;
+    let t443 = t442 + 9.403955e-38_f32;
     let t444 = t443 * 1.0000008_f32;
     let t445 = abs_f32(t62);
     let t446 = 5.9604645e-8_f32 * t445;
     let t447 = if t251 < t439 { t251 } else { t439 };
     let t448 = if t445 < t447 { 0.0_f32 } else { t446 };
     let t449 = t444 + t448;
-    let t450 = t449 + 3e-45_f32;
+    let t450 = t449 + 7.052966e-38_f32;
     let t451 = t450 * 1.0000007_f32;
     let t452 = abs_f32(t63);
     let t453 = t3 * t451;
     let t454 = 5.9604645e-8_f32 * t452;
     let t455 = t453 + t454;
-    let t456 = t455 + 6e-45_f32;
+    let t456 = t455 + 9.403955e-38_f32;
     let t457 = t456 * 1.0000008_f32;
     let t458 = abs_f32(t64);
     let t459 = t100 - t105;
-    let t460 = t458 + 1e-45_f32;
+    let t460 = t458 + 2.3509887e-38_f32;
     let t461 = 5.9604645e-8_f32 * t458;
     let t462 = t460 * t105;
     let t463 = t462 + t457;
-    let t464 = t463 + 3e-45_f32;
+    let t464 = t463 + 4.7019774e-38_f32;
     let t465 = t464 / t459;
     let t466 = t461 + t465;
-    let t467 = t466 + 6e-45_f32;
+    let t467 = t466 + 9.403955e-38_f32;
     let t468 = t467 * 1.0000014_f32;
     let t469 = abs_f32(t65);
     let t470 = t110 * t132;
@@ -4080,7 +4080,7 @@ pub fn charpoly_f32(
     let t474 = t470 + t471;
     let t475 = t474 + t472;
     let t476 = t475 + t473;
-    let t477 = t476 + 8e-45_f32;
+    let t477 = t476 + 1.4105932e-37_f32;
     let t478 = t477 * 1.0000013_f32;
     let t479 = abs_f32(t66);
     let t480 = t139 * t478;
@@ -4090,18 +4090,18 @@ pub fn charpoly_f32(
     let t484 = t480 + t481;
     let t485 = t484 + t482;
     let t486 = t485 + t483;
-    let t487 = t486 + 8e-45_f32;
+    let t487 = t486 + 1.4105932e-37_f32;
     let t488 = t487 * 1.0000013_f32;
     let t489 = abs_f32(t67);
     let t490 = t165 - t170;
-    let t491 = t489 + 1e-45_f32;
+    let t491 = t489 + 2.3509887e-38_f32;
     let t492 = 5.9604645e-8_f32 * t489;
     let t493 = t491 * t170;
     let t494 = t493 + t488;
-    let t495 = t494 + 3e-45_f32;
+    let t495 = t494 + 4.7019774e-38_f32;
     let t496 = t495 / t490;
     let t497 = t492 + t496;
-    let t498 = t497 + 6e-45_f32;
+    let t498 = t497 + 9.403955e-38_f32;
     let t499 = t498 * 1.0000014_f32;
     let t500 = abs_f32(t68);
     let t501 = 5.9604645e-8_f32 * t500;
@@ -4109,7 +4109,7 @@ pub fn charpoly_f32(
     let t503 = if t500 < t502 { 0.0_f32 } else { t501 };
     let t504 = t468 + t499;
     let t505 = t504 + t503;
-    let t506 = t505 + 3e-45_f32;
+    let t506 = t505 + 7.052966e-38_f32;
     let t507 = t506 * 1.0000008_f32;
     let t508 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & c0.is_finite() & c1.is_finite() & c2.is_finite()
@@ -4128,7 +4128,7 @@ pub fn charpoly_f32(
     let t520 = t519 + t411;
     let t521 = t520 + t500;
     let t522 = (t171 > t176) & (t88 > t93) & (t280 > t289) & (t165 > t170)
-        & (t369 > t374) & (t394 > t399) & (t100 > t105) & (t521 >= 1.92593e-34_f32)
+        & (t369 > t374) & (t394 > t399) & (t100 > t105) & (t521 >= 3.2311743e-27_f32)
         & t521.is_finite() & (t518 <= (t521 * 0.0002439022_f32));
     if !(t508 & t509 & t510 & t511 & t512 & t513 & t514 & t515 & t522) {
         return Err(
@@ -4159,9 +4159,9 @@ pub fn charpoly_f32(
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1], c0 in [0.016, 0.056], c1 in [-0.362, -0.322], c2 in [1.17, 1.21], c3 in [-1.82, -1.78]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
+///   f64: B = 4.56e-15; b = [1.12e-16, 4.45e-15, 4.56e-15, 2.21e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 2.45e-6; b = [5.97e-8, 2.39e-6, 2.45e-6, 1.19e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn charpoly_envelope(
     Jx: f64,
@@ -4251,9 +4251,9 @@ pub fn charpoly_envelope(
 /// Box test (branch-free, then one branch; every comparison is false for a NaN): Jx in [69768.9, 85273.1], Jy in [246618.9, 301423.1], Jz in [214960.5, 262729.5], Omega in [0.001, 0.0012], h in [0.25, 1], c0 in [0.016, 0.056], c1 in [-0.362, -0.322], c2 in [1.17, 1.21], c3 in [-1.82, -1.78]. Each end is the number of the format nearest inside the declared interval (lower end rounded up, upper end rounded down), so an accepted input lies in the certified box.
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
-/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction; docs/certificates.md):
-///   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+/// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
+///   f64: B = 4.56e-15; b = [1.12e-16, 4.45e-15, 4.56e-15, 2.21e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 2.45e-6; b = [5.97e-8, 2.39e-6, 2.45e-6, 1.19e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn charpoly_envelope_f32(
     Jx: f32,
@@ -4338,9 +4338,9 @@ pub fn charpoly_envelope_f32(
 }
 /// Observer update x_next = A x + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 4 states, 1 measurement(s), parameters (Jx, Jy, Jz, Omega, h); L is the gain of any pole set (4x1, row-major). x_next may be the same array as x.
 /// Update: 28 ops (8 +, 5 -, 13 *, 2 /), 0 comparisons.
-/// Contract (f64): on return 0, max_i |x_next_i - X_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-984).
+/// Contract (f64): on return 0, max_i |x_next_i - X_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-931).
 /// Worst case (f64, every call; guards and error bound included): 178 ops (85 +, 5 -, 84 *, 4 /), 107 comparisons, 40 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |x_next_i - X_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-112).
+/// Contract (f32): on return 0, max_i |x_next_i - X_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-88).
 /// Worst case (f32, every call; guards and error bound included): 178 ops (85 +, 5 -, 84 *, 4 /), 107 comparisons, 40 boolean ands, 1 branch.
 /// Conditions (unit code: factor of a denominator of A or C that must not vanish):
 ///   -5 CONDITION_2: Jy
@@ -4391,29 +4391,29 @@ pub fn step(
     let t33 = 1.1102230246251565e-16_f64 * t30;
     let t34 = if t31 < t32 { t31 } else { t32 };
     let t35 = if t30 < t34 { 0.0_f64 } else { t33 };
-    let t36 = t35 + 1e-323_f64;
+    let t36 = t35 + 1.3350443151043208e-307_f64;
     let t37 = t36 * 1.000000000000001_f64;
     let t38 = abs_f64(t3);
     let t39 = 1.1102230246251565e-16_f64 * t38;
-    let t40 = t39 + 1.5e-323_f64;
+    let t40 = t39 + 1.3350443151043208e-307_f64;
     let t41 = t40 * 1.000000000000001_f64;
     let t42 = abs_f64(t4);
     let t43 = 1.1102230246251565e-16_f64 * t42;
     let t44 = if t31 < t38 { t31 } else { t38 };
     let t45 = if t42 < t44 { 0.0_f64 } else { t43 };
     let t46 = t41 + t45;
-    let t47 = t46 + 1e-323_f64;
+    let t47 = t46 + 1.3350443151043208e-307_f64;
     let t48 = t47 * 1.0000000000000013_f64;
     let t49 = abs_f64(t5);
     let t50 = 1.1102230246251565e-16_f64 * t49;
-    let t51 = t50 + 1.5e-323_f64;
+    let t51 = t50 + 1.3350443151043208e-307_f64;
     let t52 = t51 * 1.000000000000001_f64;
     let t53 = abs_f64(x[2]);
     let t54 = abs_f64(t6);
     let t55 = t53 * t52;
     let t56 = 1.1102230246251565e-16_f64 * t54;
     let t57 = t55 + t56;
-    let t58 = t57 + 2e-323_f64;
+    let t58 = t57 + 1.7800590868057611e-307_f64;
     let t59 = t58 * 1.0000000000000016_f64;
     let t60 = abs_f64(t7);
     let t61 = 1.1102230246251565e-16_f64 * t60;
@@ -4421,14 +4421,14 @@ pub fn step(
     let t63 = if t60 < t62 { 0.0_f64 } else { t61 };
     let t64 = t48 + t59;
     let t65 = t64 + t63;
-    let t66 = t65 + 1e-323_f64;
+    let t66 = t65 + 1.3350443151043208e-307_f64;
     let t67 = t66 * 1.0000000000000016_f64;
     let t68 = abs_f64(gain[0]);
     let t69 = abs_f64(t8);
     let t70 = t68 * t37;
     let t71 = 1.1102230246251565e-16_f64 * t69;
     let t72 = t70 + t71;
-    let t73 = t72 + 2e-323_f64;
+    let t73 = t72 + 1.7800590868057611e-307_f64;
     let t74 = t73 * 1.0000000000000016_f64;
     let t75 = abs_f64(t9);
     let t76 = 1.1102230246251565e-16_f64 * t75;
@@ -4436,14 +4436,14 @@ pub fn step(
     let t78 = if t75 < t77 { 0.0_f64 } else { t76 };
     let t79 = t67 + t74;
     let t80 = t79 + t78;
-    let t81 = t80 + 1e-323_f64;
+    let t81 = t80 + 1.3350443151043208e-307_f64;
     let t82 = t81 * 1.0000000000000016_f64;
     let t83 = abs_f64(t10);
     let t84 = abs_f64(Jz);
     let t85 = 1.1102230246251565e-16_f64 * t83;
     let t86 = if t0 < t84 { t0 } else { t84 };
     let t87 = if t83 < t86 { 0.0_f64 } else { t85 };
-    let t88 = t87 + 1e-323_f64;
+    let t88 = t87 + 1.3350443151043208e-307_f64;
     let t89 = t88 * 1.000000000000001_f64;
     let t90 = abs_f64(t11);
     let t91 = t49 * t89;
@@ -4453,20 +4453,20 @@ pub fn step(
     let t95 = t91 + t92;
     let t96 = t95 + t93;
     let t97 = t96 + t94;
-    let t98 = t97 + 3e-323_f64;
+    let t98 = t97 + 2.6700886302086417e-307_f64;
     let t99 = t98 * 1.0000000000000024_f64;
     let t100 = abs_f64(t12);
     let t101 = 1.1102230246251565e-16_f64 * t100;
     let t102 = t99 / t1;
     let t103 = t101 + t102;
-    let t104 = t103 + 2e-323_f64;
+    let t104 = t103 + 1.7800590868057611e-307_f64;
     let t105 = t104 * 1.0000000000000016_f64;
     let t106 = abs_f64(x[3]);
     let t107 = abs_f64(t13);
     let t108 = t106 * t105;
     let t109 = 1.1102230246251565e-16_f64 * t107;
     let t110 = t108 + t109;
-    let t111 = t110 + 2e-323_f64;
+    let t111 = t110 + 1.7800590868057611e-307_f64;
     let t112 = t111 * 1.0000000000000016_f64;
     let t113 = abs_f64(t14);
     let t114 = abs_f64(x[1]);
@@ -4474,14 +4474,14 @@ pub fn step(
     let t116 = if t114 < t107 { t114 } else { t107 };
     let t117 = if t113 < t116 { 0.0_f64 } else { t115 };
     let t118 = t112 + t117;
-    let t119 = t118 + 1e-323_f64;
+    let t119 = t118 + 1.3350443151043208e-307_f64;
     let t120 = t119 * 1.0000000000000013_f64;
     let t121 = abs_f64(gain[1]);
     let t122 = abs_f64(t15);
     let t123 = t121 * t37;
     let t124 = 1.1102230246251565e-16_f64 * t122;
     let t125 = t123 + t124;
-    let t126 = t125 + 2e-323_f64;
+    let t126 = t125 + 1.7800590868057611e-307_f64;
     let t127 = t126 * 1.0000000000000016_f64;
     let t128 = abs_f64(t16);
     let t129 = 1.1102230246251565e-16_f64 * t128;
@@ -4489,24 +4489,24 @@ pub fn step(
     let t131 = if t128 < t130 { 0.0_f64 } else { t129 };
     let t132 = t120 + t127;
     let t133 = t132 + t131;
-    let t134 = t133 + 1e-323_f64;
+    let t134 = t133 + 1.3350443151043208e-307_f64;
     let t135 = t134 * 1.0000000000000016_f64;
     let t136 = abs_f64(t17);
     let t137 = t31 * t52;
     let t138 = 1.1102230246251565e-16_f64 * t136;
     let t139 = t137 + t138;
-    let t140 = t139 + 2e-323_f64;
+    let t140 = t139 + 1.7800590868057611e-307_f64;
     let t141 = t140 * 1.0000000000000016_f64;
     let t142 = abs_f64(t18);
     let t143 = 1.1102230246251565e-16_f64 * t142;
     let t144 = if t53 < t136 { t53 } else { t136 };
     let t145 = if t142 < t144 { 0.0_f64 } else { t143 };
     let t146 = t141 + t145;
-    let t147 = t146 + 1e-323_f64;
+    let t147 = t146 + 1.3350443151043208e-307_f64;
     let t148 = t147 * 1.0000000000000013_f64;
     let t149 = abs_f64(t19);
     let t150 = 1.1102230246251565e-16_f64 * t149;
-    let t151 = t150 + 1.5e-323_f64;
+    let t151 = t150 + 1.3350443151043208e-307_f64;
     let t152 = t151 * 1.000000000000001_f64;
     let t153 = abs_f64(t20);
     let t154 = 1.1102230246251565e-16_f64 * t153;
@@ -4514,14 +4514,14 @@ pub fn step(
     let t156 = if t153 < t155 { 0.0_f64 } else { t154 };
     let t157 = t148 + t152;
     let t158 = t157 + t156;
-    let t159 = t158 + 1e-323_f64;
+    let t159 = t158 + 1.3350443151043208e-307_f64;
     let t160 = t159 * 1.0000000000000016_f64;
     let t161 = abs_f64(gain[2]);
     let t162 = abs_f64(t21);
     let t163 = t161 * t37;
     let t164 = 1.1102230246251565e-16_f64 * t162;
     let t165 = t163 + t164;
-    let t166 = t165 + 2e-323_f64;
+    let t166 = t165 + 1.7800590868057611e-307_f64;
     let t167 = t166 * 1.0000000000000016_f64;
     let t168 = abs_f64(t22);
     let t169 = 1.1102230246251565e-16_f64 * t168;
@@ -4529,13 +4529,13 @@ pub fn step(
     let t171 = if t168 < t170 { 0.0_f64 } else { t169 };
     let t172 = t160 + t167;
     let t173 = t172 + t171;
-    let t174 = t173 + 1e-323_f64;
+    let t174 = t173 + 1.3350443151043208e-307_f64;
     let t175 = t174 * 1.0000000000000016_f64;
     let t176 = abs_f64(t23);
     let t177 = 1.1102230246251565e-16_f64 * t176;
     let t178 = if t1 < t84 { t1 } else { t84 };
     let t179 = if t176 < t178 { 0.0_f64 } else { t177 };
-    let t180 = t179 + 1e-323_f64;
+    let t180 = t179 + 1.3350443151043208e-307_f64;
     let t181 = t180 * 1.000000000000001_f64;
     let t182 = abs_f64(t24);
     let t183 = t49 * t181;
@@ -4545,33 +4545,33 @@ pub fn step(
     let t187 = t183 + t184;
     let t188 = t187 + t185;
     let t189 = t188 + t186;
-    let t190 = t189 + 3e-323_f64;
+    let t190 = t189 + 2.6700886302086417e-307_f64;
     let t191 = t190 * 1.0000000000000024_f64;
     let t192 = abs_f64(t25);
     let t193 = 1.1102230246251565e-16_f64 * t192;
     let t194 = t191 / t0;
     let t195 = t193 + t194;
-    let t196 = t195 + 2e-323_f64;
+    let t196 = t195 + 1.7800590868057611e-307_f64;
     let t197 = t196 * 1.0000000000000016_f64;
     let t198 = abs_f64(t26);
     let t199 = t114 * t197;
     let t200 = 1.1102230246251565e-16_f64 * t198;
     let t201 = t199 + t200;
-    let t202 = t201 + 2e-323_f64;
+    let t202 = t201 + 1.7800590868057611e-307_f64;
     let t203 = t202 * 1.0000000000000016_f64;
     let t204 = abs_f64(t27);
     let t205 = 1.1102230246251565e-16_f64 * t204;
     let t206 = if t106 < t198 { t106 } else { t198 };
     let t207 = if t204 < t206 { 0.0_f64 } else { t205 };
     let t208 = t203 + t207;
-    let t209 = t208 + 1e-323_f64;
+    let t209 = t208 + 1.3350443151043208e-307_f64;
     let t210 = t209 * 1.0000000000000013_f64;
     let t211 = abs_f64(gain[3]);
     let t212 = abs_f64(t28);
     let t213 = t211 * t37;
     let t214 = 1.1102230246251565e-16_f64 * t212;
     let t215 = t213 + t214;
-    let t216 = t215 + 2e-323_f64;
+    let t216 = t215 + 1.7800590868057611e-307_f64;
     let t217 = t216 * 1.0000000000000016_f64;
     let t218 = abs_f64(t29);
     let t219 = 1.1102230246251565e-16_f64 * t218;
@@ -4579,7 +4579,7 @@ pub fn step(
     let t221 = if t218 < t220 { 0.0_f64 } else { t219 };
     let t222 = t210 + t217;
     let t223 = t222 + t221;
-    let t224 = t223 + 1e-323_f64;
+    let t224 = t223 + 1.3350443151043208e-307_f64;
     let t225 = t224 * 1.0000000000000016_f64;
     let t226 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & gain[0].is_finite() & gain[1].is_finite() & gain[2].is_finite()
@@ -4604,7 +4604,7 @@ pub fn step(
     let t243 = t242 + t106;
     let t244 = t243 + t198;
     let t245 = t244 + t212;
-    let t246 = t245 + 6.116236450222695e-297_f64;
+    let t246 = t245 + 5.509016039626555e-281_f64;
     let t247 = t246.is_finite() & (t232 <= (t246 * 1.4551915227519757e-11_f64));
     if !(t226 & t227 & t228 & t229 & t247) {
         return Err(
@@ -4683,9 +4683,9 @@ pub fn charpoly_step(
 ///
 /// Observer update x_next = A x + L (C x - y), the innovation form: the innovation C x - y is formed first, then scaled by L, which keeps the round-off of large gains off the state. 4 states, 1 measurement(s), parameters (Jx, Jy, Jz, Omega, h); L is the gain of any pole set (4x1, row-major). x_next may be the same array as x.
 /// Update: 28 ops (8 +, 5 -, 13 *, 2 /), 0 comparisons.
-/// Contract (f64): on return 0, max_i |x_next_i - X_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-984).
+/// Contract (f64): on return 0, max_i |x_next_i - X_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-931).
 /// Worst case (f64, every call; guards and error bound included): 178 ops (85 +, 5 -, 84 *, 4 /), 107 comparisons, 40 boolean ands, 1 branch.
-/// Contract (f32): on return 0, max_i |x_next_i - X_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-112).
+/// Contract (f32): on return 0, max_i |x_next_i - X_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-88).
 /// Worst case (f32, every call; guards and error bound included): 178 ops (85 +, 5 -, 84 *, 4 /), 107 comparisons, 40 boolean ands, 1 branch.
 /// Conditions (unit code: factor of a denominator of A or C that must not vanish):
 ///   -5 CONDITION_2: Jy
@@ -4736,29 +4736,29 @@ pub fn step_f32(
     let t33 = 5.9604645e-8_f32 * t30;
     let t34 = if t31 < t32 { t31 } else { t32 };
     let t35 = if t30 < t34 { 0.0_f32 } else { t33 };
-    let t36 = t35 + 3e-45_f32;
+    let t36 = t35 + 7.052966e-38_f32;
     let t37 = t36 * 1.0000006_f32;
     let t38 = abs_f32(t3);
     let t39 = 5.9604645e-8_f32 * t38;
-    let t40 = t39 + 4e-45_f32;
+    let t40 = t39 + 7.052966e-38_f32;
     let t41 = t40 * 1.0000006_f32;
     let t42 = abs_f32(t4);
     let t43 = 5.9604645e-8_f32 * t42;
     let t44 = if t31 < t38 { t31 } else { t38 };
     let t45 = if t42 < t44 { 0.0_f32 } else { t43 };
     let t46 = t41 + t45;
-    let t47 = t46 + 3e-45_f32;
+    let t47 = t46 + 7.052966e-38_f32;
     let t48 = t47 * 1.0000007_f32;
     let t49 = abs_f32(t5);
     let t50 = 5.9604645e-8_f32 * t49;
-    let t51 = t50 + 4e-45_f32;
+    let t51 = t50 + 7.052966e-38_f32;
     let t52 = t51 * 1.0000006_f32;
     let t53 = abs_f32(x[2]);
     let t54 = abs_f32(t6);
     let t55 = t53 * t52;
     let t56 = 5.9604645e-8_f32 * t54;
     let t57 = t55 + t56;
-    let t58 = t57 + 6e-45_f32;
+    let t58 = t57 + 9.403955e-38_f32;
     let t59 = t58 * 1.0000008_f32;
     let t60 = abs_f32(t7);
     let t61 = 5.9604645e-8_f32 * t60;
@@ -4766,14 +4766,14 @@ pub fn step_f32(
     let t63 = if t60 < t62 { 0.0_f32 } else { t61 };
     let t64 = t48 + t59;
     let t65 = t64 + t63;
-    let t66 = t65 + 3e-45_f32;
+    let t66 = t65 + 7.052966e-38_f32;
     let t67 = t66 * 1.0000008_f32;
     let t68 = abs_f32(gain[0]);
     let t69 = abs_f32(t8);
     let t70 = t68 * t37;
     let t71 = 5.9604645e-8_f32 * t69;
     let t72 = t70 + t71;
-    let t73 = t72 + 6e-45_f32;
+    let t73 = t72 + 9.403955e-38_f32;
     let t74 = t73 * 1.0000008_f32;
     let t75 = abs_f32(t9);
     let t76 = 5.9604645e-8_f32 * t75;
@@ -4781,14 +4781,14 @@ pub fn step_f32(
     let t78 = if t75 < t77 { 0.0_f32 } else { t76 };
     let t79 = t67 + t74;
     let t80 = t79 + t78;
-    let t81 = t80 + 3e-45_f32;
+    let t81 = t80 + 7.052966e-38_f32;
     let t82 = t81 * 1.0000008_f32;
     let t83 = abs_f32(t10);
     let t84 = abs_f32(Jz);
     let t85 = 5.9604645e-8_f32 * t83;
     let t86 = if t0 < t84 { t0 } else { t84 };
     let t87 = if t83 < t86 { 0.0_f32 } else { t85 };
-    let t88 = t87 + 3e-45_f32;
+    let t88 = t87 + 7.052966e-38_f32;
     let t89 = t88 * 1.0000006_f32;
     let t90 = abs_f32(t11);
     let t91 = t49 * t89;
@@ -4798,20 +4798,20 @@ pub fn step_f32(
     let t95 = t91 + t92;
     let t96 = t95 + t93;
     let t97 = t96 + t94;
-    let t98 = t97 + 8e-45_f32;
+    let t98 = t97 + 1.4105932e-37_f32;
     let t99 = t98 * 1.0000013_f32;
     let t100 = abs_f32(t12);
     let t101 = 5.9604645e-8_f32 * t100;
     let t102 = t99 / t1;
     let t103 = t101 + t102;
-    let t104 = t103 + 6e-45_f32;
+    let t104 = t103 + 9.403955e-38_f32;
     let t105 = t104 * 1.0000008_f32;
     let t106 = abs_f32(x[3]);
     let t107 = abs_f32(t13);
     let t108 = t106 * t105;
     let t109 = 5.9604645e-8_f32 * t107;
     let t110 = t108 + t109;
-    let t111 = t110 + 6e-45_f32;
+    let t111 = t110 + 9.403955e-38_f32;
     let t112 = t111 * 1.0000008_f32;
     let t113 = abs_f32(t14);
     let t114 = abs_f32(x[1]);
@@ -4819,14 +4819,14 @@ pub fn step_f32(
     let t116 = if t114 < t107 { t114 } else { t107 };
     let t117 = if t113 < t116 { 0.0_f32 } else { t115 };
     let t118 = t112 + t117;
-    let t119 = t118 + 3e-45_f32;
+    let t119 = t118 + 7.052966e-38_f32;
     let t120 = t119 * 1.0000007_f32;
     let t121 = abs_f32(gain[1]);
     let t122 = abs_f32(t15);
     let t123 = t121 * t37;
     let t124 = 5.9604645e-8_f32 * t122;
     let t125 = t123 + t124;
-    let t126 = t125 + 6e-45_f32;
+    let t126 = t125 + 9.403955e-38_f32;
     let t127 = t126 * 1.0000008_f32;
     let t128 = abs_f32(t16);
     let t129 = 5.9604645e-8_f32 * t128;
@@ -4834,24 +4834,24 @@ pub fn step_f32(
     let t131 = if t128 < t130 { 0.0_f32 } else { t129 };
     let t132 = t120 + t127;
     let t133 = t132 + t131;
-    let t134 = t133 + 3e-45_f32;
+    let t134 = t133 + 7.052966e-38_f32;
     let t135 = t134 * 1.0000008_f32;
     let t136 = abs_f32(t17);
     let t137 = t31 * t52;
     let t138 = 5.9604645e-8_f32 * t136;
     let t139 = t137 + t138;
-    let t140 = t139 + 6e-45_f32;
+    let t140 = t139 + 9.403955e-38_f32;
     let t141 = t140 * 1.0000008_f32;
     let t142 = abs_f32(t18);
     let t143 = 5.9604645e-8_f32 * t142;
     let t144 = if t53 < t136 { t53 } else { t136 };
     let t145 = if t142 < t144 { 0.0_f32 } else { t143 };
     let t146 = t141 + t145;
-    let t147 = t146 + 3e-45_f32;
+    let t147 = t146 + 7.052966e-38_f32;
     let t148 = t147 * 1.0000007_f32;
     let t149 = abs_f32(t19);
     let t150 = 5.9604645e-8_f32 * t149;
-    let t151 = t150 + 4e-45_f32;
+    let t151 = t150 + 7.052966e-38_f32;
     let t152 = t151 * 1.0000006_f32;
     let t153 = abs_f32(t20);
     let t154 = 5.9604645e-8_f32 * t153;
@@ -4859,14 +4859,14 @@ pub fn step_f32(
     let t156 = if t153 < t155 { 0.0_f32 } else { t154 };
     let t157 = t148 + t152;
     let t158 = t157 + t156;
-    let t159 = t158 + 3e-45_f32;
+    let t159 = t158 + 7.052966e-38_f32;
     let t160 = t159 * 1.0000008_f32;
     let t161 = abs_f32(gain[2]);
     let t162 = abs_f32(t21);
     let t163 = t161 * t37;
     let t164 = 5.9604645e-8_f32 * t162;
     let t165 = t163 + t164;
-    let t166 = t165 + 6e-45_f32;
+    let t166 = t165 + 9.403955e-38_f32;
     let t167 = t166 * 1.0000008_f32;
     let t168 = abs_f32(t22);
     let t169 = 5.9604645e-8_f32 * t168;
@@ -4874,13 +4874,13 @@ pub fn step_f32(
     let t171 = if t168 < t170 { 0.0_f32 } else { t169 };
     let t172 = t160 + t167;
     let t173 = t172 + t171;
-    let t174 = t173 + 3e-45_f32;
+    let t174 = t173 + 7.052966e-38_f32;
     let t175 = t174 * 1.0000008_f32;
     let t176 = abs_f32(t23);
     let t177 = 5.9604645e-8_f32 * t176;
     let t178 = if t1 < t84 { t1 } else { t84 };
     let t179 = if t176 < t178 { 0.0_f32 } else { t177 };
-    let t180 = t179 + 3e-45_f32;
+    let t180 = t179 + 7.052966e-38_f32;
     let t181 = t180 * 1.0000006_f32;
     let t182 = abs_f32(t24);
     let t183 = t49 * t181;
@@ -4890,33 +4890,33 @@ pub fn step_f32(
     let t187 = t183 + t184;
     let t188 = t187 + t185;
     let t189 = t188 + t186;
-    let t190 = t189 + 8e-45_f32;
+    let t190 = t189 + 1.4105932e-37_f32;
     let t191 = t190 * 1.0000013_f32;
     let t192 = abs_f32(t25);
     let t193 = 5.9604645e-8_f32 * t192;
     let t194 = t191 / t0;
     let t195 = t193 + t194;
-    let t196 = t195 + 6e-45_f32;
+    let t196 = t195 + 9.403955e-38_f32;
     let t197 = t196 * 1.0000008_f32;
     let t198 = abs_f32(t26);
     let t199 = t114 * t197;
     let t200 = 5.9604645e-8_f32 * t198;
     let t201 = t199 + t200;
-    let t202 = t201 + 6e-45_f32;
+    let t202 = t201 + 9.403955e-38_f32;
     let t203 = t202 * 1.0000008_f32;
     let t204 = abs_f32(t27);
     let t205 = 5.9604645e-8_f32 * t204;
     let t206 = if t106 < t198 { t106 } else { t198 };
     let t207 = if t204 < t206 { 0.0_f32 } else { t205 };
     let t208 = t203 + t207;
-    let t209 = t208 + 3e-45_f32;
+    let t209 = t208 + 7.052966e-38_f32;
     let t210 = t209 * 1.0000007_f32;
     let t211 = abs_f32(gain[3]);
     let t212 = abs_f32(t28);
     let t213 = t211 * t37;
     let t214 = 5.9604645e-8_f32 * t212;
     let t215 = t213 + t214;
-    let t216 = t215 + 6e-45_f32;
+    let t216 = t215 + 9.403955e-38_f32;
     let t217 = t216 * 1.0000008_f32;
     let t218 = abs_f32(t29);
     let t219 = 5.9604645e-8_f32 * t218;
@@ -4924,7 +4924,7 @@ pub fn step_f32(
     let t221 = if t218 < t220 { 0.0_f32 } else { t219 };
     let t222 = t210 + t217;
     let t223 = t222 + t221;
-    let t224 = t223 + 3e-45_f32;
+    let t224 = t223 + 7.052966e-38_f32;
     let t225 = t224 * 1.0000008_f32;
     let t226 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & gain[0].is_finite() & gain[1].is_finite() & gain[2].is_finite()
@@ -4949,7 +4949,7 @@ pub fn step_f32(
     let t243 = t242 + t106;
     let t244 = t243 + t198;
     let t245 = t244 + t212;
-    let t246 = t245 + 1.92593e-34_f32;
+    let t246 = t245 + 3.2311743e-27_f32;
     let t247 = t246.is_finite() & (t232 <= (t246 * 0.00024390189_f32));
     if !(t226 & t227 & t228 & t229 & t247) {
         return Err(

@@ -94,8 +94,12 @@ fn derived(case: &Case) -> (Spec, DerivedGain) {
 fn harness_source(cases: &[Case], sizes: &[usize]) -> String {
     let mut s = String::from(
         "#include <stdio.h>\n#include <string.h>\n#include <stdint.h>\n\
-         #include \"pitch.h\"\n#include \"roll_yaw.h\"\n\n\
-         int main(void)\n{\n    int k;\n    while (scanf(\"%d\", &k) == 1) {\n\
+         #include \"pitch.h\"\n#include \"roll_yaw.h\"\n\n",
+    );
+    s.push_str(support::HARNESS_MODE_C);
+    s.push_str(
+        "\nint main(int argc, char **argv)\n{\n    int k;\n\
+         \x20   if (harness_mode(argc, argv)) return 3;\n    while (scanf(\"%d\", &k) == 1) {\n\
          \x20       uint64_t a[16];\n        double d[16];\n        float f[16];\n\
          \x20       double gd[64];\n        float gf[64];\n        int i, rc = 0, n = 0;\n\
          \x20       for (i = 0; i < 64; i++) { uint64_t s = 0x7ff4dead7ff4deadULL; uint32_t sf = 0x7fa0deadU; memcpy(&gd[i], &s, 8); memcpy(&gf[i], &sf, 4); }\n",
@@ -1024,8 +1028,10 @@ fn adversarial_search_never_breaks_the_contract() {
 /// (`gcc-arm-linux-gnueabihf`, `gcc-aarch64-linux-gnu`) under the same
 /// strict flags and run under `qemu-user`, returns the same code and the
 /// same bits in every entry (or leaves the same sentinel) as on x86-64, for
-/// every call of a hostile sweep of every gain function in both formats.
-/// Where the packages are missing the test says so and passes, unless
+/// every call of a hostile sweep of every gain function in both formats;
+/// and, run again with flush-to-zero (FPSCR.FZ on armhf, FPCR.FZ on
+/// AArch64), keeps the contract on every call of the flush-to-zero sweep
+/// ([`contract_under_flush_to_zero`]). Where the packages are missing the test says so and passes, unless
 /// `POLESYNTH_REQUIRE_CROSS` is set (`.ci/run` installs them and sets it).
 #[test]
 fn other_architectures_return_the_same_bits_as_x86_64() {
@@ -1046,6 +1052,14 @@ fn other_architectures_return_the_same_bits_as_x86_64() {
     let host = run(&calls);
     let accepted = host.iter().filter(|(rc, _)| *rc == 0).count();
     let source = harness_for_every_case();
+    let ftz_points = flush_to_zero_points(&cs, 150, 0xa4f7);
+    let host_flushed: Vec<(i32, Vec<u64>)> = {
+        let calls: Vec<(usize, Vec<u64>)> = ftz_points
+            .iter()
+            .map(|(k, single, x)| harness_call(&cs, *k, x, *single))
+            .collect();
+        support::run_harness_in(&support::HOST, harness(), true, &calls)
+    };
     for tc in &support::CROSS {
         if !tc.available() {
             assert!(
@@ -1084,5 +1098,242 @@ fn other_architectures_return_the_same_bits_as_x86_64() {
             tc.name,
             calls.len()
         );
+        // The same harness with FPSCR.FZ / FPCR.FZ set (the harness checks
+        // that qemu-user honours it): the contract under flush-to-zero.
+        let (flushed, tally) = contract_under_flush_to_zero(tc, &exe, &cs, &ftz_points);
+        let host_ftz = &*host_flushed;
+        let same = (0..flushed.len())
+            .filter(|&i| flushed[i] == host_ftz[i])
+            .count();
+        let accepted: usize = tally.values().map(|t| t.accepted).sum();
+        println!(
+            "{} with flush-to-zero: {} calls, {accepted} accepted, all within the contract; \
+             {same} answers bit-identical to x86-64 with FTZ|DAZ",
+            tc.name,
+            flushed.len()
+        );
     }
+}
+
+/// The smallest normal number of the format of a call (2^-1022, 2^-126).
+fn smallest_normal(single: bool) -> f64 {
+    if single {
+        f64::from(f32::MIN_POSITIVE)
+    } else {
+        f64::MIN_POSITIVE
+    }
+}
+
+/// The exact inputs of a call as an FPU with denormals-are-zero reads
+/// them: the doubles (or the floats they round to), a subnormal read as
+/// zero — the inputs of the contract under that mode (`docs/contract.md`).
+fn inputs_as_read_with_daz(x: &[f64], single: bool) -> Vec<Rational> {
+    exact_inputs(x, single)
+        .into_iter()
+        .map(|q| {
+            if q.clone().abs() < Rational::from_f64(smallest_normal(single)).unwrap() {
+                Rational::new()
+            } else {
+                q
+            }
+        })
+        .collect()
+}
+
+/// A point whose intermediates leave the normal range: a plausible point
+/// with every argument, or a random subset of them, scaled by a power of
+/// two chosen so that single arguments (DAZ on inputs), products of two
+/// (a flushed product) or sums of such products (a flushed sum) land near
+/// or below the smallest normal number of the call's format; or one
+/// argument made a subnormal outright.
+fn underflowing_point(case: &Case, single: bool, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    let mut x = plausible(case, rng);
+    let emin: i32 = if single { -126 } else { -1022 };
+    match rng.gen_range(0..4) {
+        // Products of two arguments near the smallest normal.
+        0 => {
+            let k = rng.gen_range(emin / 2 - 24..=emin / 2 + 8);
+            x.iter_mut().for_each(|v| *v *= 2f64.powi(k));
+        }
+        // Some arguments near the smallest normal: a product with an O(1)
+        // argument, or the argument itself, leaves the normal range.
+        1 => {
+            for v in x.iter_mut() {
+                if rng.gen_bool(0.5) {
+                    *v *= 2f64.powi(rng.gen_range(emin - 8..=emin + 40));
+                }
+            }
+        }
+        // Small and large arguments side by side: quotients and products
+        // of a small by a small underflow, the rest stays normal.
+        2 => {
+            let k = rng.gen_range(-emin / 2 - 16..=-emin / 2 + 4);
+            for v in x.iter_mut() {
+                *v *= 2f64.powi(if rng.gen_bool(0.5) { k } else { -k });
+            }
+        }
+        // One argument subnormal in the call's format.
+        _ => {
+            let i = rng.gen_range(0..x.len());
+            x[i] = smallest_normal(single) * rng.gen_range(-1.0..1.0);
+        }
+    }
+    x
+}
+
+/// The calls of the flush-to-zero runs: `per` points of every function
+/// and format, half of them underflowing ([`underflowing_point`]), half
+/// from the hostile sweep ([`sweep_point`]: NaN, infinities, subnormals,
+/// extremes, points near the conditions). Returns `(function, single,
+/// point)` per call.
+fn flush_to_zero_points(cs: &[Case], per: usize, seed: u64) -> Vec<(usize, bool, Vec<f64>)> {
+    let mut out = Vec::new();
+    for (k, case) in cs.iter().enumerate() {
+        let (_, g) = derived(case);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed + k as u64);
+        for single in [false, true] {
+            for i in 0..per {
+                let x = if i % 2 == 0 {
+                    underflowing_point(case, single, &mut rng)
+                } else {
+                    sweep_point(case, &g, &mut rng).0
+                };
+                out.push((k, single, x));
+            }
+        }
+    }
+    out
+}
+
+/// What a flush-to-zero run found, per function and format.
+#[derive(Default)]
+struct FlushTally {
+    calls: usize,
+    accepted: usize,
+    worst: f64,
+}
+
+/// Runs `points` on harness `exe` of toolchain `tc` with the FPU flushing
+/// to zero (x86 MXCSR FTZ|DAZ, ARM FZ; set by the harness, which checks
+/// that it took effect) and checks every answer: a documented code, the
+/// sentinel left in every entry of a refusal, only finite entries on
+/// success and, on every success, **the contract** against exact rug
+/// evaluation of the formula at the inputs as read, for the entries as
+/// read (a subnormal argument or entry is zero under DAZ). Returns the answers and a tally per (function,
+/// format).
+fn contract_under_flush_to_zero(
+    tc: &support::Toolchain,
+    exe: &Path,
+    cs: &[Case],
+    points: &[(usize, bool, Vec<f64>)],
+) -> (
+    Vec<(i32, Vec<u64>)>,
+    std::collections::BTreeMap<(usize, bool), FlushTally>,
+) {
+    let gains: Vec<DerivedGain> = cs.iter().map(|c| derived(c).1).collect();
+    let calls: Vec<(usize, Vec<u64>)> = points
+        .iter()
+        .map(|(k, single, x)| harness_call(cs, *k, x, *single))
+        .collect();
+    let answers = support::run_harness_in(tc, exe, true, &calls);
+    assert_eq!(answers.len(), calls.len(), "{}: answers missing", tc.name);
+    let mut tally: std::collections::BTreeMap<(usize, bool), FlushTally> = Default::default();
+    for ((k, single, x), (rc, bits)) in points.iter().zip(&answers) {
+        let case = &cs[*k];
+        let name = format!(
+            "{} {}_{}{} (flush-to-zero)",
+            tc.name,
+            case.spec,
+            case.set,
+            if *single { "_f32" } else { "" }
+        );
+        let t = tally.entry((*k, *single)).or_default();
+        t.calls += 1;
+        assert!(
+            documented(*rc, &condition_codes(case)),
+            "{name}: undocumented code {rc} at {x:?}"
+        );
+        if *rc != 0 {
+            let sentinel = if *single { SENTINEL32 } else { SENTINEL64 };
+            assert!(
+                bits.iter().all(|&b| b == sentinel),
+                "{name}: output touched on code {rc} at {x:?}"
+            );
+            continue;
+        }
+        // The entries as read back under denormals-are-zero (a subnormal
+        // entry, an argument copied through, reads as zero).
+        let values: Vec<f64> = bits
+            .iter()
+            .map(|&b| {
+                let v = if *single {
+                    f64::from(f32::from_bits(b as u32))
+                } else {
+                    f64::from_bits(b)
+                };
+                if v.abs() < smallest_normal(*single) {
+                    0.0
+                } else {
+                    v
+                }
+            })
+            .collect();
+        assert!(
+            values.iter().all(|v| v.is_finite()),
+            "{name}: non-finite written at {x:?}"
+        );
+        let q = inputs_as_read_with_daz(x, *single);
+        let ratio = assert_contract(&name, exact_at(&gains[*k], &q), &values, *single, x);
+        t.accepted += 1;
+        t.worst = t.worst.max(ratio);
+    }
+    (answers, tally)
+}
+
+/// The hostile sweep a second time with the FPU flushing to zero (MXCSR
+/// FTZ|DAZ set in the harness, never in the generated code), on inputs
+/// chosen to make intermediates subnormal as well as the sweep's own:
+/// every answer is a documented code with the output untouched, or a
+/// finite gain within ε of the exact one at the inputs as read. The same
+/// calls in the IEEE mode show that the mode mattered: some answers
+/// (codes or bits) must differ, in each format, or the inputs did not
+/// reach the subnormal range.
+#[test]
+fn sweep_under_flush_to_zero_keeps_the_contract() {
+    let cs = cases();
+    let points = flush_to_zero_points(&cs, 600, 0xf72);
+    let (flushed, tally) = contract_under_flush_to_zero(&support::HOST, harness(), &cs, &points);
+    let calls: Vec<(usize, Vec<u64>)> = points
+        .iter()
+        .map(|(k, single, x)| harness_call(&cs, *k, x, *single))
+        .collect();
+    let ieee = run(&calls);
+    let mut report = String::new();
+    for single in [false, true] {
+        let differing = (0..points.len())
+            .filter(|&i| points[i].1 == single && flushed[i] != ieee[i])
+            .count();
+        assert!(
+            differing > 0,
+            "flush-to-zero changed no answer ({}): the inputs never reached the subnormal range",
+            if single { "f32" } else { "f64" }
+        );
+        report.push_str(&format!(
+            "{}: {differing} answers differ from the IEEE mode\n",
+            if single { "f32" } else { "f64" }
+        ));
+    }
+    for ((k, single), t) in &tally {
+        report.push_str(&format!(
+            "{}_{}{}: {} calls under FTZ|DAZ, {} accepted, all within the contract \
+             (worst normwise error {:.3e})\n",
+            cs[*k].spec,
+            cs[*k].set,
+            if *single { "_f32" } else { "" },
+            t.calls,
+            t.accepted,
+            t.worst
+        ));
+    }
+    println!("{report}");
 }

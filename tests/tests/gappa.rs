@@ -84,15 +84,21 @@ fn run_gappa(path: &Path, text: &str) -> (bool, String) {
 }
 
 /// The script with its goal cut to one claim, for each claim in order:
-/// the same hypotheses and definitions, `H -> claim_k`, and only the
-/// hints about that claim's entry (a hint about another entry can only
+/// the same hypotheses and definitions, `H -> (no flush) /\ claim_k` (the
+/// goals `|…| >= λ` that flush-to-zero never acts are kept in every
+/// script: the claim holds under flush-to-zero only with them), and only
+/// the hints about that claim's entry (a hint about another entry can only
 /// slow Gappa down).
 fn one_claim_each(text: &str) -> Vec<String> {
     let (head, rest) = text.split_once("  ->\n").expect("a goal");
     let (goal, hints) = rest.split_once("\n}\n").expect("a closed goal");
-    goal.split("/\\\n")
+    let (no_flush, claims): (Vec<&str>, Vec<&str>) = goal
+        .split("/\\\n")
+        .map(str::trim)
+        .partition(|g| g.contains("| >= 0x1p-"));
+    claims
+        .into_iter()
         .map(|claim| {
-            let claim = claim.trim();
             // `|(tW - eW) / eW| <= b`: the hints about W rewrite `(… - eW) / eW`.
             let exact = claim
                 .split_once(" - ")
@@ -105,7 +111,8 @@ fn one_claim_each(text: &str) -> Vec<String> {
                 .filter(|h| h.contains(&about))
                 .map(|h| format!("{h}\n"))
                 .collect();
-            format!("{head}  ->\n  {claim}\n}}\n{hints}")
+            let goal: Vec<&str> = no_flush.iter().copied().chain([claim]).collect();
+            format!("{head}  ->\n  {}\n}}\n{hints}", goal.join(" /\\\n  "))
         })
         .collect()
 }

@@ -141,6 +141,31 @@ fn render(
         }
     }
     let name = |id: usize, exact: bool| name(alias[id].unwrap_or(id), exact);
+    // Flush-to-zero (docs/certificates.md, §1): Gappa's `float<…, ne>`
+    // rounds with gradual underflow. A rounded operation whose exact value
+    // stays well inside the normal range on the box is written as it is
+    // and the script must also prove that its exact result (of the
+    // computed operands) is at least λ in magnitude, so that flushing
+    // never acts there; any other rounded operation gets an explicit
+    // flush term `f`, |f| ≤ λ (the result flushed to zero, or not).
+    let lambda = format!("0x1p-{}", fmt.underflow_bits());
+    let clearly_normal = fmt.underflow_unit() * 2f64.powi(20);
+    let enclosure = super::roundoff::enclosures(p, bx);
+    let flush_term = |id: usize| -> bool {
+        enclosure.as_ref().is_none_or(|v| {
+            let (lo, hi) = v[id];
+            let mig = if lo > 0.0 {
+                lo
+            } else if hi < 0.0 {
+                -hi
+            } else {
+                0.0
+            };
+            mig < clearly_normal
+        })
+    };
+    let mut no_flush: Vec<String> = Vec::new();
+    let mut flush_vars: Vec<String> = Vec::new();
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -151,6 +176,10 @@ fn render(
     let _ = writeln!(
         s,
         "# the exact computation; the claim is polesynth's per-entry relative bound over the box."
+    );
+    let _ = writeln!(
+        s,
+        "# Flush-to-zero: each operation is proved to stay at least {lambda} (no flush), or carries a flush term f, |f| <= {lambda}."
     );
     if let Some((k, n)) = part {
         let _ = writeln!(
@@ -204,8 +233,14 @@ fn render(
             Op::Const(_) | Op::Neg(_) | Op::Abs(_) => {
                 let _ = writeln!(s, "{t} = {computed};");
             }
+            _ if flush_term(id) => {
+                let f = format!("f{id}");
+                let _ = writeln!(s, "{t} = rnd({computed}) + {f};");
+                flush_vars.push(f);
+            }
             _ => {
                 let _ = writeln!(s, "{t} rnd= {computed};");
+                no_flush.push(format!("  |{computed}| >= {lambda}"));
             }
         }
         let _ = writeln!(s, "{e} = {exact};");
@@ -229,12 +264,17 @@ fn render(
                 end_text(&iv.hi, false)
             )
         })
+        .chain(
+            flush_vars
+                .iter()
+                .map(|f| format!("  {f} in [-{lambda}, {lambda}]")),
+        )
         .collect();
     let _ = writeln!(s, "{}", hyps.join(" /\\\n"));
     let _ = writeln!(s, "  ->");
-    let goals: Vec<String> = claims
-        .iter()
-        .map(|(i, b)| {
+    let goals: Vec<String> = no_flush
+        .into_iter()
+        .chain(claims.iter().map(|(i, b)| {
             let o = p.outputs[*i];
             format!(
                 "  |({} - {}) / {}| <= {b}",
@@ -242,12 +282,11 @@ fn render(
                 name(o, true),
                 name(o, true)
             )
-        })
+        }))
         .collect();
     let _ = writeln!(s, "{}", goals.join(" /\\\n"));
     let _ = writeln!(s, "}}");
     // Hints for claimed entries that are a sum with one dominant operand.
-    let enclosure = super::roundoff::enclosures(p, bx);
     for (i, _) in claims {
         let w = p.outputs[*i];
         let (a, b, op) = match p.nodes[w] {

@@ -50,15 +50,25 @@ impl Format {
         }
     }
 
-    /// An upper bound of the absolute error of an underflowing product or
-    /// quotient (half the smallest subnormal: 2^-150 for binary32; for
-    /// binary64 2^-1075 is below f64's range, so the smallest subnormal
-    /// 2^-1074 stands for it).
-    pub fn underflow(self) -> f64 {
+    /// `k` of the underflow unit `λ = 2^-k` of the shared rounding model
+    /// ([`Format::underflow_unit`]): 1022 for binary64, 126 for binary32.
+    pub const fn underflow_bits(self) -> u32 {
         match self {
-            Format::Binary64 => f64::from_bits(1),
-            Format::Binary32 => 2f64.powi(-150),
+            Format::Binary64 => 1022,
+            Format::Binary32 => 126,
         }
+    }
+
+    /// The underflow unit `λ` of the rounding model shared by the
+    /// certificates and the generated functions' running bounds: the
+    /// smallest *normal* number (2^-1022, 2^-126). It bounds the absolute
+    /// error any one operation can make below the normal range under every
+    /// underflow mode the contract covers: gradual underflow (at most half
+    /// the subnormal spacing), flush-to-zero (a result below the normal
+    /// range becomes ±0: an error below λ) and denormals-are-zero (a
+    /// subnormal operand read as ±0); `docs/accuracy.md`, section 1.
+    pub fn underflow_unit(self) -> f64 {
+        2f64.powi(-(self.underflow_bits() as i32))
     }
 
     /// The largest finite number.
@@ -316,15 +326,17 @@ fn compose(a: f64, b: f64) -> f64 {
 /// zero, or a possible overflow).
 fn analyze(p: &Program, consts: &[Option<Node>], bx: &[Iv], fmt: Format) -> Option<Vec<Node>> {
     let u = fmt.unit_roundoff();
-    let eta = fmt.underflow();
+    // λ, the smallest normal number, is both the absolute error of one
+    // operation whose result may leave the normal range and the threshold
+    // of that range.
+    let eta = fmt.underflow_unit();
+    let normal = eta;
     let max = fmt.max_finite();
-    let normal = match fmt {
-        Format::Binary64 => f64::MIN_POSITIVE,
-        Format::Binary32 => f64::from(f32::MIN_POSITIVE),
-    };
     let mut out: Vec<Node> = Vec::with_capacity(p.nodes.len());
     // Absolute bound after rounding a result within `prop` of `v`, with
-    // `underflow` for products and quotients; `None` on possible overflow.
+    // `underflow` where the result may fall below the normal range (always
+    // for products and quotients; for a sum where flush-to-zero may flush
+    // it); `None` on possible overflow.
     let rounded = |v: Iv, prop: f64, underflow: bool| -> Option<f64> {
         let pre = add_up(v.mag(), prop);
         let mut e = add_up(prop, mul_up(u, pre));
@@ -416,7 +428,9 @@ fn analyze(p: &Program, consts: &[Option<Node>], bx: &[Iv], fmt: Format) -> Opti
                 // operands computed without error.
                 let exact_inputs = na.abs_err() == 0.0 && nb.abs_err() == 0.0;
                 let (x, my) = (na.v, y.neg());
-                let sterbenz = exact_inputs && {
+                // Under flush-to-zero the exact difference is flushed when
+                // it is below the normal range, so Sterbenz needs |w| ≥ λ.
+                let sterbenz = exact_inputs && v.mig() >= normal && {
                     let pos =
                         x.lo > 0.0 && my.lo > 0.0 && x.lo >= my.hi / 2.0 && x.hi <= 2.0 * my.lo;
                     let neg =
@@ -438,13 +452,18 @@ fn analyze(p: &Program, consts: &[Option<Node>], bx: &[Iv], fmt: Format) -> Opti
                         .min(dominant(y, nb.r, x, ex))
                         .min(sum_by_signs(x, na.r, ex, y, nb.r, ey))
                 };
+                // Gradual underflow makes a sum below the normal range
+                // exact; flush-to-zero flushes it (an error below λ). The
+                // computed operands' exact sum is within `prop` of `w`, so
+                // it cannot be flushed where ⟨V_w⟩ − prop ≥ λ.
+                let may_flush = down(v.mig() - prop) < normal;
                 if sterbenz {
                     Node { v, e: 0.0, r: 0.0 }
                 } else {
                     Node {
                         v,
-                        e: rounded(v, prop, false)?,
-                        r: rel_rounded(v, pre, false),
+                        e: rounded(v, prop, may_flush)?,
+                        r: rel_rounded(v, pre, may_flush),
                     }
                 }
             }
@@ -752,7 +771,13 @@ fn constants(p: &Program, fmt: Format) -> Vec<Option<Node>> {
         .map(|op| match op {
             Op::Const(q) => {
                 let held = fmt.round(q)?;
-                let err = Rational::from(&held - q).abs();
+                let mut err = Rational::from(&held - q).abs();
+                // A literal held as a subnormal is read as ±0 under
+                // denormals-are-zero: its error is then |q| < λ.
+                let lambda = Rational::from_f64(fmt.underflow_unit())?;
+                if held != 0 && held.clone().abs() < lambda {
+                    err = err.max(lambda);
+                }
                 let e = Iv::exact(&err).hi;
                 let r = if *q == 0 {
                     0.0

@@ -814,9 +814,12 @@ fn operation(
 pub struct Model {
     /// Unit roundoff `u = 2^-p` (p = 53, 24).
     pub u_bits: u32,
-    /// Underflow unit `η = 2^-eta_bits`, the smallest subnormal
-    /// (2^-1074, 2^-149): twice the largest absolute rounding error below
-    /// the normal range.
+    /// `η = 2^-eta_bits = 2λ`, twice the underflow unit λ of the shared
+    /// model ([`crate::certify::Format::underflow_unit`], the smallest
+    /// normal number): λ bounds the absolute error of one operation below
+    /// the normal range with gradual underflow, flush-to-zero or
+    /// denormals-are-zero alike, so the floor terms `κ` of the bound, made
+    /// of η, are normal numbers (`docs/accuracy.md`, section 1).
     pub eta_bits: u32,
     /// ε of the contract, `2^-eps_bits`.
     pub eps_bits: u32,
@@ -824,17 +827,14 @@ pub struct Model {
 
 impl Model {
     pub fn of(ty: Float) -> Model {
-        match ty {
-            Float::F64 => Model {
-                u_bits: 53,
-                eta_bits: 1074,
-                eps_bits: super::EPS_BITS_F64,
-            },
-            Float::F32 => Model {
-                u_bits: 24,
-                eta_bits: 149,
-                eps_bits: super::EPS_BITS_F32,
-            },
+        let (u_bits, format, eps_bits) = match ty {
+            Float::F64 => (53, crate::certify::Format::Binary64, super::EPS_BITS_F64),
+            Float::F32 => (24, crate::certify::Format::Binary32, super::EPS_BITS_F32),
+        };
+        Model {
+            u_bits,
+            eta_bits: format.underflow_bits() - 1,
+            eps_bits,
         }
     }
 
@@ -1087,7 +1087,14 @@ pub fn lower(
                     Float::F32 => Rational::from_f32(super::to_f32_nearest(q)),
                 }
                 .ok_or_else(|| AstError(format!("constant {q} overflows")))?;
-                let err = Rational::from(&r - q).abs();
+                let mut err = Rational::from(&r - q).abs();
+                // Every bound literal is a normal number (denormals-are-zero
+                // would read a subnormal one as 0), and a literal held as a
+                // subnormal is itself read as ±0 there, an error |q| < λ.
+                let lambda = eta.clone() / 2u32;
+                if (err != 0 && err < lambda) || (r != 0 && r.clone().abs() < lambda) {
+                    err = lambda;
+                }
                 if err != 0 {
                     bound[id] = Some(em.konst(&directed(&err, ty, true)?)?);
                 }
@@ -1132,6 +1139,10 @@ pub fn lower(
                 }));
                 rounded += 1;
                 underflows += 1;
+                // Flush-to-zero flushes a sum below the normal range: an
+                // error below λ = η/2, like a product's (docs/accuracy.md,
+                // (M2)).
+                value_eta = true;
             }
             Op::Mul(a, b) => {
                 let (ea, eb) = (bound[*a].clone(), bound[*b].clone());
@@ -1223,7 +1234,7 @@ pub fn lower(
             rounded += 1;
             underflows += 1;
         }
-        // κ = (underflowing products + value underflow + 1) η, and the
+        // κ = (underflowing products + the node's own underflow + 1) η, and the
         // inflation φ ≥ (1 − u)^-(rounded sums + products + 2), (1 + u)
         // included for the quotient's |q| ≤ (1 + u)|x̂| + η.
         let kappa = eta.clone() * Rational::from((underflows + usize::from(value_eta) + 1) as u64);

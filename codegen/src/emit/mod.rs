@@ -423,13 +423,19 @@ pub fn provenance(unit: &Unit) -> Vec<String> {
              function (2^-{} for f64, 2^-{} for f32 unless stated otherwise). The observer update \
              satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and \
              tau_i the sum of |terms| of its row i at the exact inputs. Proof and rounding model \
-             (IEEE 754 binary64/binary32, round to nearest, gradual underflow, overflow to \
+             (IEEE 754 binary64/binary32, round to nearest, {UNDERFLOW_MODES}, overflow to \
              infinity, no traps): docs/accuracy.md.",
             EPS_BITS_F64, EPS_BITS_F32
         ),
     ]);
     lines
 }
+
+/// The underflow modes every contract holds in, as the headers state them
+/// (`docs/accuracy.md`, section 1; `docs/contract.md`).
+const UNDERFLOW_MODES: &str = "gradual underflow or flush-to-zero with or without \
+     denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero \
+     the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero";
 
 /// `-3 - k CONDITION_k` of a factor in the unit's table.
 fn condition_code_text(unit: &Unit, factor: &str) -> String {
@@ -528,13 +534,12 @@ pub fn function_doc(unit: &Unit, f: &Function) -> Vec<String> {
         }
     }
     if let Some(c) = &f.certificate {
-        out.push(
+        out.push(format!(
             "Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, \
-             no contraction; proof and method in docs/certificates.md): \
-             max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry \
-             |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):"
-                .to_string(),
-        );
+                 no contraction, {UNDERFLOW_MODES}; proof and method in docs/certificates.md): \
+                 max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry \
+                 |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):"
+        ));
         for (name, b) in unit.precision_bounds(c) {
             let e: Vec<String> = b
                 .entries
@@ -626,13 +631,12 @@ pub fn envelope_doc(unit: &Unit, f: &Function) -> Vec<String> {
             conds.join(", ")
         ));
     }
-    out.push(
+    out.push(format!(
         "Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry \
          |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the \
-         formula at the exact (binary) inputs (IEEE round to nearest, no contraction; \
-         docs/certificates.md):"
-            .to_string(),
-    );
+         formula at the exact (binary) inputs (IEEE round to nearest, no contraction, \
+         {UNDERFLOW_MODES}; docs/certificates.md):"
+    ));
     for ((name, b), (_, a)) in unit.precision_bounds(c).zip(unit.precision_asts(&l.ast)) {
         let e: Vec<String> = b
             .entries

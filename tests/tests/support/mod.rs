@@ -132,12 +132,70 @@ pub fn build_harness_with(tc: &Toolchain, name: &str, source: &str) -> PathBuf {
     exe
 }
 
+/// C for a harness's `main(argc, argv)`: `harness_mode(argc, argv)` sets
+/// the FPU to flush-to-zero when the first argument is `ftz` — MXCSR FTZ
+/// and DAZ (bits 15 and 6) on x86, FPSCR.FZ (bit 24, which flushes both
+/// subnormal operands and results) on 32-bit ARM, FPCR.FZ (bit 24) on
+/// AArch64 — and then checks that the mode is in effect (a subnormal
+/// product and a subnormal operand must both read as zero, in double and
+/// float), returning nonzero if it is not, so that a harness or an
+/// emulator that ignores the bit fails the test instead of passing it in
+/// the IEEE mode. The generated code itself never touches the FPU mode.
+#[allow(dead_code)] // not every test binary that includes `support` runs in both modes
+pub const HARNESS_MODE_C: &str = r#"#if defined(__x86_64__) || defined(__i386__)
+#include <xmmintrin.h>
+static void flush_to_zero(void) { _mm_setcsr(_mm_getcsr() | 0x8040u); }
+#elif defined(__aarch64__)
+static void flush_to_zero(void)
+{
+    unsigned long long r;
+    __asm__ volatile("mrs %0, fpcr" : "=r"(r));
+    r |= 1ull << 24;
+    __asm__ volatile("msr fpcr, %0" : : "r"(r));
+}
+#elif defined(__arm__)
+static void flush_to_zero(void)
+{
+    unsigned int r;
+    __asm__ volatile("vmrs %0, fpscr" : "=r"(r));
+    r |= 1u << 24;
+    __asm__ volatile("vmsr fpscr, %0" : : "r"(r));
+}
+#else
+#error "no flush-to-zero control for this target"
+#endif
+static int harness_mode(int argc, char **argv)
+{
+    /* A product below the normal range (flushed result) and a subnormal
+       compared with zero (flushed operand), in each format. */
+    volatile double tiny = 0x1p-1000, small = 0x1p-30, sub = 0x1p-1070;
+    volatile float tinyf = 0x1p-100f, smallf = 0x1p-30f, subf = 0x1p-140f;
+    if (argc < 2 || strcmp(argv[1], "ftz") != 0) {
+        return 0;
+    }
+    flush_to_zero();
+    return !(tiny * small == 0.0 && sub == 0.0 && tinyf * smallf == 0.0f && subf == 0.0f);
+}
+"#;
+
 /// Runs a harness built by [`build_harness_with`] (under the toolchain's
 /// emulator, if it has one): each call is written as one line
 /// `index bits…` (hex), each answer read as `code bits…`.
 pub fn run_harness_with(
     tc: &Toolchain,
     exe: &Path,
+    calls: &[(usize, Vec<u64>)],
+) -> Vec<(i32, Vec<u64>)> {
+    run_harness_in(tc, exe, false, calls)
+}
+
+/// [`run_harness_with`], with the FPU in flush-to-zero mode when
+/// `flush_to_zero` (the harness includes [`HARNESS_MODE_C`]; it exits
+/// nonzero, failing the run, if the mode does not take effect).
+pub fn run_harness_in(
+    tc: &Toolchain,
+    exe: &Path,
+    flush_to_zero: bool,
     calls: &[(usize, Vec<u64>)],
 ) -> Vec<(i32, Vec<u64>)> {
     use std::io::Write;
@@ -158,6 +216,9 @@ pub fn run_harness_with(
         }
         None => Command::new(exe),
     };
+    if flush_to_zero {
+        command.arg("ftz");
+    }
     let mut child = command
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
@@ -169,7 +230,17 @@ pub fn run_harness_with(
     let writer = std::thread::spawn(move || stdin.write_all(input.as_bytes()));
     let out = child.wait_with_output().unwrap();
     writer.join().unwrap().unwrap();
-    assert!(out.status.success());
+    assert!(
+        out.status.success(),
+        "{} harness failed ({}){}",
+        tc.name,
+        out.status,
+        if flush_to_zero {
+            ": is flush-to-zero honoured on this target?"
+        } else {
+            ""
+        }
+    );
     String::from_utf8(out.stdout)
         .unwrap()
         .lines()
