@@ -53,8 +53,8 @@ fn abs_f32(x: f32) -> f32 {
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.39e-15; b = [0, 1.84e-15, 1.39e-15, 9.41e-16]
-///   f32: B = 7.42e-7; b = [0, 9.84e-7, 7.42e-7, 5.05e-7]
+///   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]
+///   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]
 pub fn deadbeat(
     Jx: f64,
     Jy: f64,
@@ -412,8 +412,8 @@ pub fn deadbeat(
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.39e-15; b = [0, 1.84e-15, 1.39e-15, 9.41e-16]
-///   f32: B = 7.42e-7; b = [0, 9.84e-7, 7.42e-7, 5.05e-7]
+///   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]
+///   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]
 pub fn deadbeat_f32(
     Jx: f32,
     Jy: f32,
@@ -753,8 +753,8 @@ pub fn deadbeat_f32(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
-///   f64: B = 1.39e-15; b = [0, 1.84e-15, 1.39e-15, 9.41e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 7.42e-7; b = [0, 9.84e-7, 7.42e-7, 5.05e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn deadbeat_envelope(
     Jx: f64,
@@ -811,8 +811,8 @@ pub fn deadbeat_envelope(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
-///   f64: B = 1.39e-15; b = [0, 1.84e-15, 1.39e-15, 9.41e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 7.42e-7; b = [0, 9.84e-7, 7.42e-7, 5.05e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f64: B = 1.34e-15; b = [0, 1.67e-15, 1.34e-15, 8.89e-16]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.16e-7; b = [0, 8.95e-7, 7.16e-7, 4.77e-7]; every call: 30 ops (3 +, 6 -, 17 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn deadbeat_envelope_f32(
     Jx: f32,
@@ -883,8 +883,8 @@ pub fn deadbeat_envelope_f32(
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.56e-15; b = [8.08e-17, 2.02e-15, 1.56e-15, 1.33e-15]
-///   f32: B = 8.15e-7; b = [2.17e-8, 1.07e-6, 8.15e-7, 6.80e-7]
+///   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]
+///   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]
 pub fn smooth(
     Jx: f64,
     Jy: f64,
@@ -1273,8 +1273,8 @@ pub fn smooth(
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 1.56e-15; b = [8.08e-17, 2.02e-15, 1.56e-15, 1.33e-15]
-///   f32: B = 8.15e-7; b = [2.17e-8, 1.07e-6, 8.15e-7, 6.80e-7]
+///   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]
+///   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]
 pub fn smooth_f32(
     Jx: f32,
     Jy: f32,
@@ -1645,8 +1645,8 @@ pub fn smooth_f32(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
-///   f64: B = 1.56e-15; b = [8.08e-17, 2.02e-15, 1.56e-15, 1.33e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 8.15e-7; b = [2.17e-8, 1.07e-6, 8.15e-7, 6.80e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn smooth_envelope(
     Jx: f64,
@@ -1705,8 +1705,8 @@ pub fn smooth_envelope(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
-///   f64: B = 1.56e-15; b = [8.08e-17, 2.02e-15, 1.56e-15, 1.33e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
-///   f32: B = 8.15e-7; b = [2.17e-8, 1.07e-6, 8.15e-7, 6.80e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f64: B = 1.51e-15; b = [8.08e-17, 1.84e-15, 1.51e-15, 1.26e-15]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
+///   f32: B = 7.89e-7; b = [2.17e-8, 9.68e-7, 7.90e-7, 6.47e-7]; every call: 32 ops (3 +, 6 -, 19 *, 4 /), 12 comparisons, 9 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn smooth_envelope_f32(
     Jx: f32,
@@ -1779,8 +1779,8 @@ pub fn smooth_envelope_f32(
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 2.72e-15; b = [4.45e-16, 2.72e-15, 2.78e-15, 2.07e-15]
-///   f32: B = 1.46e-6; b = [2.39e-7, 1.46e-6, 1.50e-6, 1.11e-6]
+///   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]
+///   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]
 pub fn tunable(
     Jx: f64,
     Jy: f64,
@@ -2310,8 +2310,8 @@ pub fn tunable(
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 2.72e-15; b = [4.45e-16, 2.72e-15, 2.78e-15, 2.07e-15]
-///   f32: B = 1.46e-6; b = [2.39e-7, 1.46e-6, 1.50e-6, 1.11e-6]
+///   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]
+///   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]
 pub fn tunable_f32(
     Jx: f32,
     Jy: f32,
@@ -2823,8 +2823,8 @@ pub fn tunable_f32(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
-///   f64: B = 2.72e-15; b = [4.45e-16, 2.72e-15, 2.78e-15, 2.07e-15]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 1.46e-6; b = [2.39e-7, 1.46e-6, 1.50e-6, 1.11e-6]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn tunable_envelope(
     Jx: f64,
@@ -2905,8 +2905,8 @@ pub fn tunable_envelope(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
-///   f64: B = 2.72e-15; b = [4.45e-16, 2.72e-15, 2.78e-15, 2.07e-15]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 1.46e-6; b = [2.39e-7, 1.46e-6, 1.50e-6, 1.11e-6]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f64: B = 2.46e-15; b = [4.45e-16, 2.46e-15, 2.57e-15, 1.89e-15]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 1.32e-6; b = [2.39e-7, 1.32e-6, 1.38e-6, 1.02e-6]; every call: 48 ops (9 +, 11 -, 23 *, 5 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn tunable_envelope_f32(
     Jx: f32,
@@ -3001,8 +3001,8 @@ pub fn tunable_envelope_f32(
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 4.56e-15; b = [1.12e-16, 4.45e-15, 4.56e-15, 2.21e-15]
-///   f32: B = 2.45e-6; b = [5.97e-8, 2.39e-6, 2.45e-6, 1.19e-6]
+///   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]
+///   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]
 pub fn charpoly(
     Jx: f64,
     Jy: f64,
@@ -3590,8 +3590,8 @@ pub fn charpoly(
 ///   -7 CONDITION_4: Jx - Jz
 ///   -8 CONDITION_5: Jx + Jy - Jz
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
-///   f64: B = 4.56e-15; b = [1.12e-16, 4.45e-15, 4.56e-15, 2.21e-15]
-///   f32: B = 2.45e-6; b = [5.97e-8, 2.39e-6, 2.45e-6, 1.19e-6]
+///   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]
+///   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]
 pub fn charpoly_f32(
     Jx: f32,
     Jy: f32,
@@ -4160,8 +4160,8 @@ pub fn charpoly_f32(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
-///   f64: B = 4.56e-15; b = [1.12e-16, 4.45e-15, 4.56e-15, 2.21e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 2.45e-6; b = [5.97e-8, 2.39e-6, 2.45e-6, 1.19e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn charpoly_envelope(
     Jx: f64,
@@ -4252,8 +4252,8 @@ pub fn charpoly_envelope(
 /// Outside the box, or NaN: returns OUTSIDE_ENVELOPE (-32768), gain untouched.
 /// Conditions proved nonzero on the box, not tested at run time: h, Omega, Jy, Jx, Jx - Jz, Jx + Jy - Jz.
 /// Contract: on return 0, max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish), exact_i the formula at the exact (binary) inputs (IEEE round to nearest, no contraction, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero; docs/certificates.md):
-///   f64: B = 4.56e-15; b = [1.12e-16, 4.45e-15, 4.56e-15, 2.21e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
-///   f32: B = 2.45e-6; b = [5.97e-8, 2.39e-6, 2.45e-6, 1.19e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f64: B = 1.57e-15; b = [1.12e-16, 1.46e-15, 1.57e-15, 2.14e-15]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
+///   f32: B = 8.40e-7; b = [5.97e-8, 7.81e-7, 8.40e-7, 1.15e-6]; every call: 57 ops (14 +, 8 -, 27 *, 8 /), 20 comparisons, 17 boolean ands, 1 branch.
 #[allow(clippy::manual_range_contains)]
 pub fn charpoly_envelope_f32(
     Jx: f32,

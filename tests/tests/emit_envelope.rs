@@ -163,8 +163,12 @@ fn function(case: &Case) -> &'static Function {
 fn harness_source(cs: &[Case]) -> String {
     let mut s = String::from(
         "#include <stdio.h>\n#include <string.h>\n#include <stdint.h>\n\
-         #include \"pitch.h\"\n#include \"roll_yaw.h\"\n\n\
-         int main(void)\n{\n    int k;\n    while (scanf(\"%d\", &k) == 1) {\n\
+         #include \"pitch.h\"\n#include \"roll_yaw.h\"\n\n",
+    );
+    s.push_str(support::HARNESS_MODE_C);
+    s.push_str(
+        "\nint main(int argc, char **argv)\n{\n    int k;\n\
+         \x20   if (harness_mode(argc, argv)) return 3;\n    while (scanf(\"%d\", &k) == 1) {\n\
          \x20       unsigned long long a[16];\n        double d[16];\n        float f[16];\n\
          \x20       double gd[16];\n        float gf[16];\n        int i, rc = 0, n = 0, na = 0;\n\
          \x20       for (i = 0; i < 16; i++) { uint64_t s = 0x7ff4dead7ff4deadULL; uint32_t sf = 0x7fa0deadU; memcpy(&gd[i], &s, 8); memcpy(&gf[i], &sf, 4); }\n\
@@ -392,6 +396,116 @@ fn value_of(b: u64, single: bool) -> Rational {
     }
 }
 
+/// Asserts that `values` (the entries of a fast path's answer at point
+/// `p`, exact inputs `q`) are within the certified normwise and per-entry
+/// bounds of the exact value of the formula; returns the normwise ratio.
+fn assert_within_certificate(
+    name: &str,
+    f: &Function,
+    bound: &polesynth::certify::Bound,
+    p: &[u64],
+    q: &[Rational],
+    values: &[Rational],
+) -> f64 {
+    let exact = f
+        .program
+        .eval_outputs_exact(q)
+        .expect("no zero divisor in the box");
+    let normwise = Rational::from_f64(bound.normwise).unwrap();
+    let (err, size, each) = errors(&exact, values);
+    assert!(
+        err <= Rational::from(&size * &normwise),
+        "{name}: normwise error {:e} > {:e} * max|g| at {p:x?}",
+        (err.clone() / &size).to_f64(),
+        bound.normwise
+    );
+    for (i, (e, b)) in each.iter().zip(&bound.entries).enumerate() {
+        if let Some(b) = b {
+            let allowed = Rational::from_f64(*b).unwrap() * exact[i].clone().abs();
+            assert!(
+                *e <= allowed,
+                "{name}: entry {i} beyond its bound {b:e} at {p:x?}"
+            );
+        }
+    }
+    if size == 0 {
+        0.0
+    } else {
+        (err / &size).to_f64()
+    }
+}
+
+/// A number as an FPU with denormals-are-zero reads it: a subnormal of
+/// the format is zero.
+fn as_read_with_daz(q: Rational, single: bool) -> Rational {
+    let smallest = if single {
+        f64::from(f32::MIN_POSITIVE)
+    } else {
+        f64::MIN_POSITIVE
+    };
+    if q.clone().abs() < Rational::from_f64(smallest).unwrap() {
+        Rational::new()
+    } else {
+        q
+    }
+}
+
+/// Inside the box with the FPU flushing to zero (MXCSR FTZ|DAZ, set by the
+/// harness, which checks that it took effect): the fast path, f64 and
+/// f32, still answers 0 at every point (box corners included) and its
+/// entries are within the certificate against exact evaluation at the
+/// inputs as read. The answers are also compared with the IEEE mode's:
+/// the report says how many are bit-identical (on a box where no
+/// operation can leave the normal range, all of them).
+#[test]
+fn inside_the_box_under_flush_to_zero_within_the_certificate() {
+    let cs = cases();
+    let mut report = String::new();
+    for (j, c) in cs.iter().enumerate() {
+        let f = function(c);
+        let fast = f.envelope.as_ref().unwrap();
+        let cert = f.certificate.as_ref().unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(0xf7e1 + j as u64);
+        for single in [false, true] {
+            let bound = if single { &cert.f32 } else { &cert.f64 };
+            let points = box_points(&fast.bx, single, 300, &mut rng);
+            let variant = if single { 3 } else { 1 };
+            let calls: Vec<(usize, Vec<u64>)> = points
+                .iter()
+                .map(|p| (4 * j + variant, p.clone()))
+                .collect();
+            let flushed = support::run_harness_in(&support::HOST, harness(), true, &calls);
+            let ieee = support::run_harness_with(&support::HOST, harness(), &calls);
+            let name = format!(
+                "{}_{}_envelope{} (flush-to-zero)",
+                c.spec,
+                c.set,
+                if single { "_f32" } else { "" }
+            );
+            let mut worst = 0f64;
+            for (p, (rc, bits)) in points.iter().zip(&flushed) {
+                assert_eq!(*rc, 0, "{name}: code {rc} inside the box at {p:x?}");
+                let q: Vec<Rational> = exact_inputs(p, single)
+                    .into_iter()
+                    .map(|x| as_read_with_daz(x, single))
+                    .collect();
+                let values: Vec<Rational> = bits
+                    .iter()
+                    .map(|b| as_read_with_daz(value_of(*b, single), single))
+                    .collect();
+                worst = worst.max(assert_within_certificate(&name, f, bound, p, &q, &values));
+            }
+            let same = flushed.iter().zip(&ieee).filter(|(a, b)| a == b).count();
+            report.push_str(&format!(
+                "{name}: {} points, all accepted within the certificate (worst normwise error \
+                 {worst:.3e}); {same} bit-identical to the IEEE mode\n",
+                points.len()
+            ));
+        }
+    }
+    println!("{report}");
+}
+
 /// Inside the box: the fast path always answers 0, agrees with Rust and,
 /// wherever the general function returns 0, with it bit for bit; and its
 /// error against the exact value of the formula is within the certified
@@ -417,7 +531,6 @@ fn inside_the_box_bit_identical_and_within_the_certificate() {
             let general = caller.run(j, g, &points);
             let quick = caller.run(j, v, &points);
             let (mut same, mut worst) = (0usize, 0f64);
-            let normwise = Rational::from_f64(bound.normwise).unwrap();
             for ((p, (grc, gbits)), (rc, bits)) in points.iter().zip(&general).zip(&quick) {
                 let name = format!(
                     "{}_{}_envelope{}",
@@ -434,30 +547,8 @@ fn inside_the_box_bit_identical_and_within_the_certificate() {
                     same += 1;
                 }
                 let q = exact_inputs(p, single);
-                let exact = f
-                    .program
-                    .eval_outputs_exact(&q)
-                    .expect("no zero divisor in the box");
                 let values: Vec<Rational> = bits.iter().map(|b| value_of(*b, single)).collect();
-                let (err, size, each) = errors(&exact, &values);
-                assert!(
-                    err <= Rational::from(&size * &normwise),
-                    "{name}: normwise error {:e} > {:e} * max|g| at {p:x?}",
-                    (err.clone() / &size).to_f64(),
-                    bound.normwise
-                );
-                if size != 0 {
-                    worst = worst.max((err / &size).to_f64());
-                }
-                for (i, (e, b)) in each.iter().zip(&bound.entries).enumerate() {
-                    if let Some(b) = b {
-                        let allowed = Rational::from_f64(*b).unwrap() * exact[i].clone().abs();
-                        assert!(
-                            *e <= allowed,
-                            "{name}: entry {i} beyond its bound {b:e} at {p:x?}"
-                        );
-                    }
-                }
+                worst = worst.max(assert_within_certificate(&name, f, bound, p, &q, &values));
             }
             // The sweep must exercise the comparison with the general
             // function, not skip it.

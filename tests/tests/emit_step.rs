@@ -199,7 +199,20 @@ fn harness() -> PathBuf {
 }
 
 fn build_harness() -> PathBuf {
-    support::build_harness("emit_step", HARNESS)
+    support::build_harness("emit_step", &harness_source())
+}
+
+/// [`HARNESS`] with the FPU mode switch of [`support::HARNESS_MODE_C`]:
+/// run with the argument `ftz`, it flushes to zero.
+fn harness_source() -> String {
+    HARNESS.replacen(
+        "int main(void)\n{\n",
+        &format!(
+            "{}\nint main(int argc, char **argv)\n{{\n    if (harness_mode(argc, argv)) return 3;\n",
+            support::HARNESS_MODE_C
+        ),
+        1,
+    )
 }
 
 /// Runs the harness; units 0 and 1 are the f64 updates of roll/yaw and
@@ -706,7 +719,7 @@ fn other_architectures_update_with_the_same_bits_as_x86_64() {
             );
             continue;
         }
-        let exe = support::build_harness_with(tc, "emit_step", HARNESS);
+        let exe = support::build_harness_with(tc, "emit_step", &harness_source());
         let theirs = run_c_with(tc, &exe, &calls);
         assert_eq!(theirs.len(), host.len(), "{}: answers missing", tc.name);
         let differing = (0..host.len()).filter(|&i| theirs[i] != host[i]).count();
@@ -723,4 +736,130 @@ fn other_architectures_update_with_the_same_bits_as_x86_64() {
             calls.len()
         );
     }
+}
+
+/// The hostile sweep of the updates a second time with the FPU flushing
+/// to zero (MXCSR FTZ|DAZ, set by the harness, never by the generated
+/// code), half of the inputs scaled so that the products of the update
+/// (`A_ij x_j`, `L_ir e_r`) land near or below the smallest normal number
+/// of the format: every code documented, nothing written on a refusal,
+/// only finite values on success, and every success within the contract
+/// (S) against exact evaluation at the inputs as read (a subnormal input,
+/// or a subnormal entry of the result, is zero under DAZ). Some answers
+/// must differ from the IEEE mode's in each format (the mode was reached).
+#[test]
+fn hostile_updates_under_flush_to_zero_keep_the_contract() {
+    let exe = harness();
+    let mut rng = ChaCha8Rng::seed_from_u64(0xf75);
+    let calls: Vec<(u8, Vec<f64>)> = (0..4000)
+        .map(|i| {
+            let unit = (i % 4) as u8;
+            let emin: i32 = if unit >= 2 { -126 } else { -1022 };
+            let base = plausible(unit % 2, &mut rng);
+            let v: Vec<f64> = if i % 8 < 4 {
+                let k = rng.gen_range(emin / 2 - 20..=emin / 2 + 8);
+                base.iter()
+                    .map(|&x| {
+                        if rng.gen_bool(0.7) {
+                            x * 2f64.powi(k)
+                        } else {
+                            x
+                        }
+                    })
+                    .collect()
+            } else {
+                base.iter().map(|&x| hostile(x, &mut rng)).collect()
+            };
+            (unit, v)
+        })
+        .collect();
+    let bits_of = |unit: u8, v: &[f64]| -> Vec<u64> {
+        if unit >= 2 {
+            v.iter().map(|x| u64::from((*x as f32).to_bits())).collect()
+        } else {
+            v.iter().map(|x| x.to_bits()).collect()
+        }
+    };
+    let raw: Vec<(usize, Vec<u64>)> = calls
+        .iter()
+        .map(|(unit, v)| (*unit as usize, bits_of(*unit, v)))
+        .collect();
+    let flushed = support::run_harness_in(&support::HOST, &exe, true, &raw);
+    let ieee = run_c(&exe, &calls);
+    let specs = [spec("roll_yaw"), spec("pitch")];
+    let unit_codes: Vec<Vec<i32>> = ["roll_yaw", "pitch"]
+        .iter()
+        .zip(&specs)
+        .map(|(name, s)| {
+            let codes = support::condition_codes(name);
+            program(s)
+                .program
+                .guards
+                .iter()
+                .map(|g| codes.iter().find(|(f, _)| *f == g.text).unwrap().1)
+                .collect()
+        })
+        .collect();
+    let mut accepted = [0usize; 4];
+    let mut worst = [0f64; 4];
+    let mut differing = [0usize; 2];
+    for (((unit, v), (rc, bits)), theirs) in calls.iter().zip(&flushed).zip(&ieee) {
+        let (u, single) = ((*unit % 2) as usize, *unit >= 2);
+        differing[usize::from(single)] += usize::from((rc, bits) != (&theirs.0, &theirs.1));
+        let ok_code =
+            *rc == 0 || *rc == -1 || *rc == -2 || *rc == -32767 || unit_codes[u].contains(rc);
+        assert!(ok_code, "flush-to-zero: undocumented code {rc} at {v:?}");
+        if *rc != 0 {
+            let sentinel = if single {
+                0x7fa0dead
+            } else {
+                0x7ff4dead7ff4dead
+            };
+            assert!(
+                bits.iter().all(|b| *b == sentinel),
+                "flush-to-zero: rejected call wrote at {v:?}"
+            );
+            continue;
+        }
+        let smallest = if single {
+            f64::from(f32::MIN_POSITIVE)
+        } else {
+            f64::MIN_POSITIVE
+        };
+        let as_read = |x: f64| if x.abs() < smallest { 0.0 } else { x };
+        let values: Vec<f64> = bits
+            .iter()
+            .map(|&b| {
+                as_read(if single {
+                    f64::from(f32::from_bits(b as u32))
+                } else {
+                    f64::from_bits(b)
+                })
+            })
+            .collect();
+        assert!(
+            values.iter().all(|y| y.is_finite()),
+            "flush-to-zero: non-finite written at {v:?}"
+        );
+        let q: Vec<Rational> = v
+            .iter()
+            .map(|x| {
+                let x = if single { f64::from(*x as f32) } else { *x };
+                Rational::from_f64(as_read(x)).unwrap()
+            })
+            .collect();
+        let r = assert_step_contract(&specs[u], &q, &values, single);
+        accepted[*unit as usize] += 1;
+        worst[*unit as usize] = worst[*unit as usize].max(r);
+    }
+    assert!(
+        differing.iter().all(|&d| d > 0),
+        "flush-to-zero changed no answer in some format: {differing:?} (f64, f32)"
+    );
+    println!(
+        "step sweep under FTZ|DAZ, {} calls: accepted {accepted:?}, worst error / (max tau + \
+         floor) {worst:?} (units: roll_yaw, pitch, roll_yaw f32, pitch f32); answers differing \
+         from the IEEE mode (f64, f32): {differing:?}",
+        calls.len()
+    );
 }

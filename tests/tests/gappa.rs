@@ -85,8 +85,9 @@ fn run_gappa(path: &Path, text: &str) -> (bool, String) {
 
 /// The script with its goal cut to one claim, for each claim in order:
 /// the same hypotheses and definitions, `H -> (no flush) /\ claim_k` (the
-/// goals `|…| >= λ` that flush-to-zero never acts are kept in every
-/// script: the claim holds under flush-to-zero only with them), and only
+/// goals `|…| >= λ` and `@FIX(…, -k)` that flush-to-zero never acts are
+/// kept in every script: the claim holds under flush-to-zero only with
+/// them), and only
 /// the hints about that claim's entry (a hint about another entry can only
 /// slow Gappa down).
 fn one_claim_each(text: &str) -> Vec<String> {
@@ -95,7 +96,7 @@ fn one_claim_each(text: &str) -> Vec<String> {
     let (no_flush, claims): (Vec<&str>, Vec<&str>) = goal
         .split("/\\\n")
         .map(str::trim)
-        .partition(|g| g.contains("| >= 0x1p-"));
+        .partition(|g| g.contains("| >= 0x1p-") || g.starts_with("@FIX("));
     claims
         .into_iter()
         .map(|claim| {

@@ -164,6 +164,17 @@ fn render(
             mig < clearly_normal
         })
     };
+    // λ/(2u), from which every number of the format is a multiple of λ: a
+    // sum or difference of two such computed operands is one too (Gappa
+    // proves `@FIX(a ± b, -k)` from the operands' magnitudes), hence zero
+    // or at least λ, never flushed.
+    let grid = fmt.underflow_unit() / (2.0 * fmt.unit_roundoff()) * 2f64.powi(20);
+    let on_grid = |id: usize| -> bool {
+        enclosure.as_ref().is_some_and(|v| {
+            let (lo, hi) = v[id];
+            lo >= grid || hi <= -grid
+        })
+    };
     let mut no_flush: Vec<String> = Vec::new();
     let mut flush_vars: Vec<String> = Vec::new();
     let mut s = String::new();
@@ -179,7 +190,7 @@ fn render(
     );
     let _ = writeln!(
         s,
-        "# Flush-to-zero: each operation is proved to stay at least {lambda} (no flush), or carries a flush term f, |f| <= {lambda}."
+        "# Flush-to-zero: each operation is proved to stay at least {lambda} or a multiple of it (no flush), or carries a flush term f, |f| <= {lambda}."
     );
     if let Some((k, n)) = part {
         let _ = writeln!(
@@ -232,6 +243,14 @@ fn render(
         match op {
             Op::Const(_) | Op::Neg(_) | Op::Abs(_) => {
                 let _ = writeln!(s, "{t} = {computed};");
+            }
+            Op::Add(a, b) | Op::Sub(a, b)
+                if flush_term(id)
+                    && on_grid(alias[*a].unwrap_or(*a))
+                    && on_grid(alias[*b].unwrap_or(*b)) =>
+            {
+                let _ = writeln!(s, "{t} rnd= {computed};");
+                no_flush.push(format!("  @FIX({computed}, -{})", fmt.underflow_bits()));
             }
             _ if flush_term(id) => {
                 let f = format!("f{id}");

@@ -12,12 +12,14 @@
 //! * `E_w`, an upper bound of `|ŵ − w|` over `S` (rounded upward),
 //!
 //! by the standard model `fl(a ∘ b) = (a ∘ b)(1 + δ) + η`, `|δ| ≤ u`,
-//! `|η| ≤ η₀` (η only for `*` and `/`, where gradual underflow can lose
-//! digits; a sum that lands in the subnormal range is exact):
+//! `|η| ≤ η₀ = λ`, the smallest normal number ([`Format::underflow_unit`]),
+//! which holds with gradual underflow, flush-to-zero and
+//! denormals-are-zero alike (η for `*` and `/`, and for a sum that may
+//! land below the normal range, where flush-to-zero flushes it):
 //!
 //! | op | propagated error `P` | `E_w` |
 //! |----|----------------------|-------|
-//! | `a ± b` | `E_a + E_b` | `P + u·(|V_w| + P)`, or `P` when exact (Sterbenz) |
+//! | `a ± b` | `E_a + E_b` | `P + u·(|V_w| + P)` (`+ η₀` where `⟨V_w⟩ − P < λ` unless both operands are at least λ/(2u), multiples of λ), or `P` when exact (Sterbenz, not flushed) |
 //! | `a · b` | `|V_a| E_b + |V_b| E_a + E_a E_b` | `P + u·(|V_w| + P) + η₀`, or `P` for a power of two |
 //! | `a / b` | `(E_a + |V_w| E_b) / (⟨V_b⟩ − E_b)` | `P + u·(|V_w| + P) + η₀` |
 //!
@@ -331,6 +333,9 @@ fn analyze(p: &Program, consts: &[Option<Node>], bx: &[Iv], fmt: Format) -> Opti
     // of that range.
     let eta = fmt.underflow_unit();
     let normal = eta;
+    // λ/(2u): from this magnitude up, every number of the format is a
+    // multiple of λ.
+    let grid = eta / (2.0 * u);
     let max = fmt.max_finite();
     let mut out: Vec<Node> = Vec::with_capacity(p.nodes.len());
     // Absolute bound after rounding a result within `prop` of `v`, with
@@ -428,9 +433,15 @@ fn analyze(p: &Program, consts: &[Option<Node>], bx: &[Iv], fmt: Format) -> Opti
                 // operands computed without error.
                 let exact_inputs = na.abs_err() == 0.0 && nb.abs_err() == 0.0;
                 let (x, my) = (na.v, y.neg());
+                // Two computed operands of magnitude at least λ/(2u) are
+                // multiples of λ (their ulp is), and so is their exact sum:
+                // it is zero or at least λ, never flushed.
+                let on_grid = |n: &Node| down(n.v.mig() - n.abs_err()) >= grid;
+                let unflushable = on_grid(&na) && on_grid(&nb);
                 // Under flush-to-zero the exact difference is flushed when
-                // it is below the normal range, so Sterbenz needs |w| ≥ λ.
-                let sterbenz = exact_inputs && v.mig() >= normal && {
+                // it is below the normal range, so Sterbenz needs |w| ≥ λ
+                // (or operands on λ's grid).
+                let sterbenz = exact_inputs && (v.mig() >= normal || unflushable) && {
                     let pos =
                         x.lo > 0.0 && my.lo > 0.0 && x.lo >= my.hi / 2.0 && x.hi <= 2.0 * my.lo;
                     let neg =
@@ -456,7 +467,7 @@ fn analyze(p: &Program, consts: &[Option<Node>], bx: &[Iv], fmt: Format) -> Opti
                 // exact; flush-to-zero flushes it (an error below λ). The
                 // computed operands' exact sum is within `prop` of `w`, so
                 // it cannot be flushed where ⟨V_w⟩ − prop ≥ λ.
-                let may_flush = down(v.mig() - prop) < normal;
+                let may_flush = down(v.mig() - prop) < normal && !unflushable;
                 if sterbenz {
                     Node { v, e: 0.0, r: 0.0 }
                 } else {

@@ -92,11 +92,16 @@ fn short_exact(text: &str, q: &Rational) -> bool {
 }
 
 /// The exact value of a positive constant: `2^k` for a power of two, the
-/// exact decimal when it has at most 20 characters, else `p/q`.
+/// exact decimal when it has at most 20 characters, `m*2^-k` for a small
+/// multiple of a tiny power of two (the bound's floors, `3*2^-1021`,
+/// whose `p/q` would be a 300-digit denominator), else `p/q`.
 pub fn exact_text(q: &Rational) -> String {
     let (n, d) = (q.numer(), q.denom());
     if *n == 1 && d.is_power_of_two() && *d > 1 {
         return format!("2^-{}", d.significant_bits() - 1);
+    }
+    if d.is_power_of_two() && d.significant_bits() > 64 && n.significant_bits() <= 16 {
+        return format!("{n}*2^-{}", d.significant_bits() - 1);
     }
     if *d == 1 && n.is_power_of_two() && n.significant_bits() > 20 {
         return format!("2^{}", n.significant_bits() - 1);
