@@ -477,25 +477,24 @@ pub fn provenance(unit: &Unit) -> Vec<String> {
 /// certified over the `[envelope]`, how the certificate was obtained — in
 /// the file itself, so that the vendored files cite nothing outside them.
 fn review_lines(unit: &Unit) -> Vec<String> {
-    let mut lines = vec![
+    let mut lines = vec![format!(
         "Rounding model (every contract and certificate below assumes it): IEEE 754 \
-         binary64/binary32 arithmetic, round to nearest ties to even, gradual underflow (no \
-         flush-to-zero, no denormals-are-zero), overflow to infinity, no traps, every \
-         operation rounded once: no contraction into fused multiply-adds (C: compile with \
-         -ffp-contract=off, which is GCC's default in ISO C mode, and FLT_EVAL_METHOD == 0; \
-         Rust never contracts); \
-         with u the unit roundoff (2^-53, 2^-24) and eta the smallest subnormal, a rounded \
-         operation errs by at most u |result| + eta/2, a rounded sum or difference by at most \
-         u |result|."
-            .to_string(),
-    ];
+         binary64/binary32 arithmetic, round to nearest ties to even, {UNDERFLOW_MODES}, \
+         overflow to infinity, no traps, every operation rounded once: no contraction into \
+         fused multiply-adds (C: compile with -ffp-contract=off, which is GCC's default in ISO \
+         C mode, and FLT_EVAL_METHOD == 0; Rust never contracts); with u the unit roundoff \
+         (2^-53, 2^-24) and lambda the smallest normal number (2^-1022, 2^-126), every rounded \
+         operation, sums and differences included (flush-to-zero may flush them), errs by at \
+         most u |result| + lambda; every literal of the bounds is a normal number, so \
+         denormals-are-zero reads each as written."
+    )];
     // The functions with a run-time bound: the general gains and the update.
     if unit.general || unit.step_ast.is_some() {
         lines.push(
         "How the general functions and the update prove their contract on every call: next to \
          each operation of the formula they compute, in their own precision and rounded so that it can only \
          grow, a bound of that operation's accumulated error (a running error bound: e_a + e_b \
-         + u |x| for x = a +- b, |a| e_b + e_a |b| + e_a e_b + u |x| + eta/2 for x = a * b, and \
+         + u |x| + lambda for x = a +- b, |a| e_b + e_a |b| + e_a e_b + u |x| + lambda for x = a * b, and \
          a quotient by a computed divisor b only where |b| exceeds its error bound, which \
          proves the exact divisor nonzero), and return 0 only when the \
          outputs' bound proves the stated eps; a NaN or an infinity anywhere makes a final test \
@@ -521,6 +520,12 @@ fn review_lines(unit: &Unit) -> Vec<String> {
     }
     lines
 }
+
+/// The underflow modes every contract holds in, as the headers state them
+/// (`docs/accuracy.md`, section 1; `docs/contract.md`).
+const UNDERFLOW_MODES: &str = "gradual underflow or flush-to-zero with or without \
+     denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero \
+     the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero";
 
 /// `-3 - k CONDITION_k` of a factor in the unit's table.
 fn condition_code_text(unit: &Unit, factor: &str) -> String {
