@@ -35,22 +35,21 @@ int pitch_deadbeat(double h, double gain[PITCH_DEADBEAT_ROWS * PITCH_DEADBEAT_CO
     const double t0 = polesynth_abs(h);
     const double t1 = (-1.0) / h;
     const double t2 = polesynth_abs(t1);
-    const double t3 = 1.1102230246251565e-16 * t2; /* 2^-53 */
-    const double t4 = t3 + 1.5e-323; /* 3/202402253307310618352495346718917307049556649764142118356901358027430339567995346891960383701437124495187077864316811911389808737385793476867013399940738509921517424276566361364466907742093216341239767678472745068562007483424692698618103355649159556340810056512358769552333414615230502532186327508646006263307707741093494784 */
-    const double t5 = t4 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const _Bool t6 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const _Bool t7 = (t0 > 0.0); /* h */
-    const _Bool t8 = (t1 >= -1.7976931348623157e308) & (t1 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const double t9 = 2.0 + t2;
-    const _Bool t10 = (t9 >= 3.0581182251113476e-297) & (t9 >= -1.7976931348623157e308) & (t9 <= 1.7976931348623157e308) & (t5 <= (t9 * 2.9103830455039612e-11)); /* 2^1024 - 2^971; 3.0581182251113476e-297 = 2^-985, 2.9103830455039612e-11 = 1125899906777087/38685626227668133590597632; error bound within the stated accuracy */
-    if (!(t6 & t7 & t8 & t10)) {
-        if (!t6) {
+    const double t3 = (t2 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t2; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t4 = 1.110223024625157e-16 * t3; /* 2251799813685249/20282409603651670423947251286016 */
+    const _Bool t5 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const _Bool t6 = (t0 > 0.0); /* h */
+    const _Bool t7 = (t1 >= -1.7976931348623157e308) & (t1 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const double t8 = 2.0 + t2;
+    const _Bool t9 = (t8 >= 3.0581182251113476e-297) & (t8 >= -1.7976931348623157e308) & (t8 <= 1.7976931348623157e308) & (t4 <= (t8 * 2.9103830455039618e-11)); /* 2^1024 - 2^971; 3.0581182251113476e-297 = 2^-985, 2.9103830455039618e-11 = 4503599627108349/154742504910672534362390528; error bound within the stated accuracy */
+    if (!(t5 & t6 & t7 & t9)) {
+        if (!t5) {
             return PITCH_NONFINITE_INPUT;
         }
-        if (!t7) {
+        if (!t6) {
             return PITCH_CONDITION_0;
         }
-        if (!t8) {
+        if (!t7) {
             return PITCH_OVERFLOW;
         }
         return PITCH_INACCURATE;
@@ -65,22 +64,21 @@ int pitch_deadbeat_f32(float h, float gain[PITCH_DEADBEAT_ROWS * PITCH_DEADBEAT_
     const float t0 = polesynth_absf(h);
     const float t1 = (-1.0f) / h;
     const float t2 = polesynth_absf(t1);
-    const float t3 = 5.9604645e-8f * t2; /* 2^-24 */
-    const float t4 = t3 + 4e-45f; /* 3/713623846352979940529142984724747568191373312 */
-    const float t5 = t4 * 1.0000006f; /* 8388613/8388608 */
-    const _Bool t6 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const _Bool t7 = (t0 > 0.0f); /* h */
-    const _Bool t8 = (t1 >= -3.4028235e38f) & (t1 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const float t9 = 2.0f + t2;
-    const _Bool t10 = (t9 >= 9.62965e-35f) & (t9 >= -3.4028235e38f) & (t9 <= 3.4028235e38f) & (t5 <= (t9 * 0.00048780462f)); /* 2^128 - 2^104; 9.62965e-35 = 2^-113, 0.00048780462 = 16760839/34359738368; error bound within the stated accuracy */
-    if (!(t6 & t7 & t8 & t10)) {
-        if (!t6) {
+    const float t3 = (t2 < 1.1754944e-38f) ? 1.1754944e-38f : t2; /* 1.1754944e-38 = 2^-126 */
+    const float t4 = 5.960466e-8f * t3; /* 4194305/70368744177664 */
+    const _Bool t5 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const _Bool t6 = (t0 > 0.0f); /* h */
+    const _Bool t7 = (t1 >= -3.4028235e38f) & (t1 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const float t8 = 2.0f + t2;
+    const _Bool t9 = (t8 >= 9.62965e-35f) & (t8 >= -3.4028235e38f) & (t8 <= 3.4028235e38f) & (t4 <= (t8 * 0.00048780467f)); /* 2^128 - 2^104; 9.62965e-35 = 2^-113, 0.00048780467 = 16760841/34359738368; error bound within the stated accuracy */
+    if (!(t5 & t6 & t7 & t9)) {
+        if (!t5) {
             return PITCH_NONFINITE_INPUT;
         }
-        if (!t7) {
+        if (!t6) {
             return PITCH_CONDITION_0;
         }
-        if (!t8) {
+        if (!t7) {
             return PITCH_OVERFLOW;
         }
         return PITCH_INACCURATE;
@@ -123,25 +121,22 @@ int pitch_smooth(double h, double gain[PITCH_SMOOTH_ROWS * PITCH_SMOOTH_COLS])
     const double t0 = polesynth_abs(h);
     const double t1 = (-0.2) / h;
     const double t2 = polesynth_abs(t1);
-    const double t3 = 1.1102230246251565e-16 * t2; /* 2^-53 */
-    const double t4 = 1.1102230246251566e-17 / t0; /* 3602879701896397/324518553658426726783156020576256 */
-    const double t5 = t3 + t4;
-    const double t6 = t5 + 2e-323; /* 2^-1072 */
-    const double t7 = t6 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const _Bool t8 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const _Bool t9 = (t0 > 0.0); /* h */
-    const _Bool t10 = (t1 >= -1.7976931348623157e308) & (t1 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const double t11 = 2.2204460492503132e-17 + t7; /* 3602879701896397/162259276829213363391578010288128 */
-    const double t12 = 0.9 + t2;
-    const _Bool t13 = (t12 >= 3.0581182251113476e-297) & (t12 >= -1.7976931348623157e308) & (t12 <= 1.7976931348623157e308) & (t11 <= (t12 * 2.9103830455039612e-11)); /* 2^1024 - 2^971; 3.0581182251113476e-297 = 2^-985, 2.9103830455039612e-11 = 1125899906777087/38685626227668133590597632; error bound within the stated accuracy */
-    if (!(t8 & t9 & t10 & t13)) {
-        if (!t8) {
+    const double t3 = (t2 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t2; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t4 = 0.9 + t3;
+    const double t5 = 2.220446049250315e-16 * t4; /* 1125899906842625/5070602400912917605986812821504 */
+    const _Bool t6 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const _Bool t7 = (t0 > 0.0); /* h */
+    const _Bool t8 = (t1 >= -1.7976931348623157e308) & (t1 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const double t9 = 0.9 + t2;
+    const _Bool t10 = (t9 >= 3.0581182251113476e-297) & (t9 >= -1.7976931348623157e308) & (t9 <= 1.7976931348623157e308) & (t5 <= (t9 * 2.9103830455039618e-11)); /* 2^1024 - 2^971; 3.0581182251113476e-297 = 2^-985, 2.9103830455039618e-11 = 4503599627108349/154742504910672534362390528; error bound within the stated accuracy */
+    if (!(t6 & t7 & t8 & t10)) {
+        if (!t6) {
             return PITCH_NONFINITE_INPUT;
         }
-        if (!t9) {
+        if (!t7) {
             return PITCH_CONDITION_0;
         }
-        if (!t10) {
+        if (!t8) {
             return PITCH_OVERFLOW;
         }
         return PITCH_INACCURATE;
@@ -156,25 +151,22 @@ int pitch_smooth_f32(float h, float gain[PITCH_SMOOTH_ROWS * PITCH_SMOOTH_COLS])
     const float t0 = polesynth_absf(h);
     const float t1 = (-0.2f) / h;
     const float t2 = polesynth_absf(t1);
-    const float t3 = 5.9604645e-8f * t2; /* 2^-24 */
-    const float t4 = 2.9802323e-9f / t0; /* 13421773/4503599627370496 */
-    const float t5 = t3 + t4;
-    const float t6 = t5 + 6e-45f; /* 2^-147 */
-    const float t7 = t6 * 1.0000008f; /* 8388615/8388608 */
-    const _Bool t8 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const _Bool t9 = (t0 > 0.0f); /* h */
-    const _Bool t10 = (t1 >= -3.4028235e38f) & (t1 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const float t11 = 2.3841858e-8f + t7; /* 13421773/562949953421312 */
-    const float t12 = 0.9f + t2;
-    const _Bool t13 = (t12 >= 9.62965e-35f) & (t12 >= -3.4028235e38f) & (t12 <= 3.4028235e38f) & (t11 <= (t12 * 0.00048780462f)); /* 2^128 - 2^104; 9.62965e-35 = 2^-113, 0.00048780462 = 16760839/34359738368; error bound within the stated accuracy */
-    if (!(t8 & t9 & t10 & t13)) {
-        if (!t8) {
+    const float t3 = (t2 < 1.1754944e-38f) ? 1.1754944e-38f : t2; /* 1.1754944e-38 = 2^-126 */
+    const float t4 = 0.9f + t3;
+    const float t5 = 1.1920935e-7f * t4; /* 2097153/17592186044416 */
+    const _Bool t6 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const _Bool t7 = (t0 > 0.0f); /* h */
+    const _Bool t8 = (t1 >= -3.4028235e38f) & (t1 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const float t9 = 0.9f + t2;
+    const _Bool t10 = (t9 >= 9.62965e-35f) & (t9 >= -3.4028235e38f) & (t9 <= 3.4028235e38f) & (t5 <= (t9 * 0.00048780467f)); /* 2^128 - 2^104; 9.62965e-35 = 2^-113, 0.00048780467 = 16760841/34359738368; error bound within the stated accuracy */
+    if (!(t6 & t7 & t8 & t10)) {
+        if (!t6) {
             return PITCH_NONFINITE_INPUT;
         }
-        if (!t9) {
+        if (!t7) {
             return PITCH_CONDITION_0;
         }
-        if (!t10) {
+        if (!t8) {
             return PITCH_OVERFLOW;
         }
         return PITCH_INACCURATE;
@@ -222,59 +214,32 @@ int pitch_tunable(double h, double p1, double p2, double gain[PITCH_TUNABLE_ROWS
     const double t5 = -t3;
     const double t6 = -t4;
     const double t7 = t6 / h;
-    const double t8 = polesynth_abs(t1);
-    const double t9 = polesynth_abs(p1);
-    const double t10 = 1.1102230246251565e-16 * t8; /* 2^-53 */
-    const double t11 = (1.0 < t9) ? 1.0 : t9;
-    const double t12 = (t8 < t11) ? 0.0 : t10;
-    const double t13 = t12 + 1e-323; /* 2^-1073 */
-    const double t14 = t13 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t15 = polesynth_abs(t2);
-    const double t16 = polesynth_abs(p2);
-    const double t17 = 1.1102230246251565e-16 * t15; /* 2^-53 */
-    const double t18 = (1.0 < t16) ? 1.0 : t16;
-    const double t19 = (t15 < t18) ? 0.0 : t17;
-    const double t20 = t19 + 1e-323; /* 2^-1073 */
-    const double t21 = t20 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t22 = polesynth_abs(t3);
-    const double t23 = 1.1102230246251565e-16 * t22; /* 2^-53 */
-    const double t24 = (t8 < t15) ? t8 : t15;
-    const double t25 = (t22 < t24) ? 0.0 : t23;
-    const double t26 = t14 + t21;
-    const double t27 = t26 + t25;
-    const double t28 = t27 + 1e-323; /* 2^-1073 */
-    const double t29 = t28 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t30 = polesynth_abs(t4);
-    const double t31 = t8 * t21;
-    const double t32 = t14 * t15;
-    const double t33 = t14 * t21;
-    const double t34 = 1.1102230246251565e-16 * t30; /* 2^-53 */
-    const double t35 = t31 + t32;
-    const double t36 = t35 + t33;
-    const double t37 = t36 + t34;
-    const double t38 = t37 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t39 = t38 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t40 = polesynth_abs(t7);
-    const double t41 = 1.1102230246251565e-16 * t40; /* 2^-53 */
-    const double t42 = t39 / t0;
-    const double t43 = t41 + t42;
-    const double t44 = t43 + 2e-323; /* 2^-1072 */
-    const double t45 = t44 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const _Bool t46 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (p1 >= -1.7976931348623157e308) & (p1 <= 1.7976931348623157e308) & (p2 >= -1.7976931348623157e308) & (p2 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const _Bool t47 = (t0 > 0.0); /* h */
-    const _Bool t48 = (t5 >= -1.7976931348623157e308) & (t5 <= 1.7976931348623157e308) & (t7 >= -1.7976931348623157e308) & (t7 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const double t49 = t29 + t45;
-    const double t50 = polesynth_abs(t5);
-    const double t51 = t50 + t40;
-    const _Bool t52 = (t51 >= 3.0581182251113476e-297) & (t51 >= -1.7976931348623157e308) & (t51 <= 1.7976931348623157e308) & (t49 <= (t51 * 2.9103830455039612e-11)); /* 2^1024 - 2^971; 3.0581182251113476e-297 = 2^-985, 2.9103830455039612e-11 = 1125899906777087/38685626227668133590597632; error bound within the stated accuracy */
-    if (!(t46 & t47 & t48 & t52)) {
-        if (!t46) {
+    const double t8 = polesynth_abs(p1);
+    const double t9 = polesynth_abs(p2);
+    const double t10 = polesynth_abs(t1);
+    const double t11 = polesynth_abs(t2);
+    const double t12 = t10 + t11;
+    const double t13 = polesynth_abs(t4);
+    const double t14 = (t13 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t13; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t15 = t14 / t0;
+    const double t16 = (t15 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t15; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t17 = t12 + t16;
+    const double t18 = 4.440892098500632e-16 * t17; /* 2251799813685251/5070602400912917605986812821504 */
+    const _Bool t19 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (p1 >= -1.7976931348623157e308) & (p1 <= 1.7976931348623157e308) & (p2 >= -1.7976931348623157e308) & (p2 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const _Bool t20 = (t0 > 0.0); /* h */
+    const _Bool t21 = (t5 >= -1.7976931348623157e308) & (t5 <= 1.7976931348623157e308) & (t7 >= -1.7976931348623157e308) & (t7 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const double t22 = polesynth_abs(t5);
+    const double t23 = polesynth_abs(t7);
+    const double t24 = t22 + t23;
+    const _Bool t25 = (t24 >= 3.0581182251113476e-297) & (t24 >= -1.7976931348623157e308) & (t24 <= 1.7976931348623157e308) & (t18 <= (t24 * 2.9103830455039618e-11)); /* 2^1024 - 2^971; 3.0581182251113476e-297 = 2^-985, 2.9103830455039618e-11 = 4503599627108349/154742504910672534362390528; error bound within the stated accuracy */
+    if (!(t19 & t20 & t21 & t25)) {
+        if (!t19) {
             return PITCH_NONFINITE_INPUT;
         }
-        if (!t47) {
+        if (!t20) {
             return PITCH_CONDITION_0;
         }
-        if (!t48) {
+        if (!t21) {
             return PITCH_OVERFLOW;
         }
         return PITCH_INACCURATE;
@@ -294,59 +259,32 @@ int pitch_tunable_f32(float h, float p1, float p2, float gain[PITCH_TUNABLE_ROWS
     const float t5 = -t3;
     const float t6 = -t4;
     const float t7 = t6 / h;
-    const float t8 = polesynth_absf(t1);
-    const float t9 = polesynth_absf(p1);
-    const float t10 = 5.9604645e-8f * t8; /* 2^-24 */
-    const float t11 = (1.0f < t9) ? 1.0f : t9;
-    const float t12 = (t8 < t11) ? 0.0f : t10;
-    const float t13 = t12 + 3e-45f; /* 2^-148 */
-    const float t14 = t13 * 1.0000006f; /* 8388613/8388608 */
-    const float t15 = polesynth_absf(t2);
-    const float t16 = polesynth_absf(p2);
-    const float t17 = 5.9604645e-8f * t15; /* 2^-24 */
-    const float t18 = (1.0f < t16) ? 1.0f : t16;
-    const float t19 = (t15 < t18) ? 0.0f : t17;
-    const float t20 = t19 + 3e-45f; /* 2^-148 */
-    const float t21 = t20 * 1.0000006f; /* 8388613/8388608 */
-    const float t22 = polesynth_absf(t3);
-    const float t23 = 5.9604645e-8f * t22; /* 2^-24 */
-    const float t24 = (t8 < t15) ? t8 : t15;
-    const float t25 = (t22 < t24) ? 0.0f : t23;
-    const float t26 = t14 + t21;
-    const float t27 = t26 + t25;
-    const float t28 = t27 + 3e-45f; /* 2^-148 */
-    const float t29 = t28 * 1.0000008f; /* 8388615/8388608 */
-    const float t30 = polesynth_absf(t4);
-    const float t31 = t8 * t21;
-    const float t32 = t14 * t15;
-    const float t33 = t14 * t21;
-    const float t34 = 5.9604645e-8f * t30; /* 2^-24 */
-    const float t35 = t31 + t32;
-    const float t36 = t35 + t33;
-    const float t37 = t36 + t34;
-    const float t38 = t37 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t39 = t38 * 1.0000013f; /* 8388619/8388608 */
-    const float t40 = polesynth_absf(t7);
-    const float t41 = 5.9604645e-8f * t40; /* 2^-24 */
-    const float t42 = t39 / t0;
-    const float t43 = t41 + t42;
-    const float t44 = t43 + 6e-45f; /* 2^-147 */
-    const float t45 = t44 * 1.0000008f; /* 8388615/8388608 */
-    const _Bool t46 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (p1 >= -3.4028235e38f) & (p1 <= 3.4028235e38f) & (p2 >= -3.4028235e38f) & (p2 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const _Bool t47 = (t0 > 0.0f); /* h */
-    const _Bool t48 = (t5 >= -3.4028235e38f) & (t5 <= 3.4028235e38f) & (t7 >= -3.4028235e38f) & (t7 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const float t49 = t29 + t45;
-    const float t50 = polesynth_absf(t5);
-    const float t51 = t50 + t40;
-    const _Bool t52 = (t51 >= 9.62965e-35f) & (t51 >= -3.4028235e38f) & (t51 <= 3.4028235e38f) & (t49 <= (t51 * 0.00048780462f)); /* 2^128 - 2^104; 9.62965e-35 = 2^-113, 0.00048780462 = 16760839/34359738368; error bound within the stated accuracy */
-    if (!(t46 & t47 & t48 & t52)) {
-        if (!t46) {
+    const float t8 = polesynth_absf(p1);
+    const float t9 = polesynth_absf(p2);
+    const float t10 = polesynth_absf(t1);
+    const float t11 = polesynth_absf(t2);
+    const float t12 = t10 + t11;
+    const float t13 = polesynth_absf(t4);
+    const float t14 = (t13 < 1.1754944e-38f) ? 1.1754944e-38f : t13; /* 1.1754944e-38 = 2^-126 */
+    const float t15 = t14 / t0;
+    const float t16 = (t15 < 1.1754944e-38f) ? 1.1754944e-38f : t15; /* 1.1754944e-38 = 2^-126 */
+    const float t17 = t12 + t16;
+    const float t18 = 2.3841875e-7f * t17; /* 4194307/17592186044416 */
+    const _Bool t19 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (p1 >= -3.4028235e38f) & (p1 <= 3.4028235e38f) & (p2 >= -3.4028235e38f) & (p2 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const _Bool t20 = (t0 > 0.0f); /* h */
+    const _Bool t21 = (t5 >= -3.4028235e38f) & (t5 <= 3.4028235e38f) & (t7 >= -3.4028235e38f) & (t7 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const float t22 = polesynth_absf(t5);
+    const float t23 = polesynth_absf(t7);
+    const float t24 = t22 + t23;
+    const _Bool t25 = (t24 >= 9.62965e-35f) & (t24 >= -3.4028235e38f) & (t24 <= 3.4028235e38f) & (t18 <= (t24 * 0.00048780467f)); /* 2^128 - 2^104; 9.62965e-35 = 2^-113, 0.00048780467 = 16760841/34359738368; error bound within the stated accuracy */
+    if (!(t19 & t20 & t21 & t25)) {
+        if (!t19) {
             return PITCH_NONFINITE_INPUT;
         }
-        if (!t47) {
+        if (!t20) {
             return PITCH_CONDITION_0;
         }
-        if (!t48) {
+        if (!t21) {
             return PITCH_OVERFLOW;
         }
         return PITCH_INACCURATE;
@@ -511,9 +449,9 @@ int pitch_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEAS
     const double t110 = t109 + t108;
     const double t111 = t110 + 1e-323; /* 2^-1073 */
     const double t112 = t111 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const _Bool t113 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (gain[0] >= -1.7976931348623157e308) & (gain[0] <= 1.7976931348623157e308) & (gain[1] >= -1.7976931348623157e308) & (gain[1] <= 1.7976931348623157e308) & (x[0] >= -1.7976931348623157e308) & (x[0] <= 1.7976931348623157e308) & (x[1] >= -1.7976931348623157e308) & (x[1] <= 1.7976931348623157e308) & (y[0] >= -1.7976931348623157e308) & (y[0] <= 1.7976931348623157e308) & (u[0] >= -1.7976931348623157e308) & (u[0] <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const _Bool t114 = (t8 >= -1.7976931348623157e308) & (t8 <= 1.7976931348623157e308) & (t13 >= -1.7976931348623157e308) & (t13 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const double t115 = t76 + t112;
+    const double t113 = t76 + t112;
+    const _Bool t114 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (gain[0] >= -1.7976931348623157e308) & (gain[0] <= 1.7976931348623157e308) & (gain[1] >= -1.7976931348623157e308) & (gain[1] <= 1.7976931348623157e308) & (x[0] >= -1.7976931348623157e308) & (x[0] <= 1.7976931348623157e308) & (x[1] >= -1.7976931348623157e308) & (x[1] <= 1.7976931348623157e308) & (y[0] >= -1.7976931348623157e308) & (y[0] <= 1.7976931348623157e308) & (u[0] >= -1.7976931348623157e308) & (u[0] <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const _Bool t115 = (t8 >= -1.7976931348623157e308) & (t8 <= 1.7976931348623157e308) & (t13 >= -1.7976931348623157e308) & (t13 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
     const double t116 = t15 + t22;
     const double t117 = t116 + t48;
     const double t118 = t117 + t63;
@@ -521,12 +459,12 @@ int pitch_step(double h, const double x[PITCH_STATES], const double y[PITCH_MEAS
     const double t120 = t119 + t84;
     const double t121 = t120 + t99;
     const double t122 = t121 + 3.0581182251113476e-297; /* 2^-985 */
-    const _Bool t123 = (t122 >= -1.7976931348623157e308) & (t122 <= 1.7976931348623157e308) & (t115 <= (t122 * 2.9103830455039573e-11)); /* 2^1024 - 2^971; 2251799813554171/77371252455336267181195264; error bound within the stated accuracy */
-    if (!(t113 & t114 & t123)) {
-        if (!t113) {
+    const _Bool t123 = (t122 >= -1.7976931348623157e308) & (t122 <= 1.7976931348623157e308) & (t113 <= (t122 * 2.9103830455039573e-11)); /* 2^1024 - 2^971; 2251799813554171/77371252455336267181195264; error bound within the stated accuracy */
+    if (!(t114 & t115 & t123)) {
+        if (!t114) {
             return PITCH_NONFINITE_INPUT;
         }
-        if (!t114) {
+        if (!t115) {
             return PITCH_OVERFLOW;
         }
         return PITCH_INACCURATE;
@@ -651,9 +589,9 @@ int pitch_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEA
     const float t110 = t109 + t108;
     const float t111 = t110 + 3e-45f; /* 2^-148 */
     const float t112 = t111 * 1.0000008f; /* 8388615/8388608 */
-    const _Bool t113 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (gain[0] >= -3.4028235e38f) & (gain[0] <= 3.4028235e38f) & (gain[1] >= -3.4028235e38f) & (gain[1] <= 3.4028235e38f) & (x[0] >= -3.4028235e38f) & (x[0] <= 3.4028235e38f) & (x[1] >= -3.4028235e38f) & (x[1] <= 3.4028235e38f) & (y[0] >= -3.4028235e38f) & (y[0] <= 3.4028235e38f) & (u[0] >= -3.4028235e38f) & (u[0] <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const _Bool t114 = (t8 >= -3.4028235e38f) & (t8 <= 3.4028235e38f) & (t13 >= -3.4028235e38f) & (t13 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const float t115 = t76 + t112;
+    const float t113 = t76 + t112;
+    const _Bool t114 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (gain[0] >= -3.4028235e38f) & (gain[0] <= 3.4028235e38f) & (gain[1] >= -3.4028235e38f) & (gain[1] <= 3.4028235e38f) & (x[0] >= -3.4028235e38f) & (x[0] <= 3.4028235e38f) & (x[1] >= -3.4028235e38f) & (x[1] <= 3.4028235e38f) & (y[0] >= -3.4028235e38f) & (y[0] <= 3.4028235e38f) & (u[0] >= -3.4028235e38f) & (u[0] <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const _Bool t115 = (t8 >= -3.4028235e38f) & (t8 <= 3.4028235e38f) & (t13 >= -3.4028235e38f) & (t13 <= 3.4028235e38f); /* 2^128 - 2^104 */
     const float t116 = t15 + t22;
     const float t117 = t116 + t48;
     const float t118 = t117 + t63;
@@ -661,12 +599,12 @@ int pitch_step_f32(float h, const float x[PITCH_STATES], const float y[PITCH_MEA
     const float t120 = t119 + t84;
     const float t121 = t120 + t99;
     const float t122 = t121 + 9.62965e-35f; /* 2^-113 */
-    const _Bool t123 = (t122 >= -3.4028235e38f) & (t122 <= 3.4028235e38f) & (t115 <= (t122 * 0.0004878043f)); /* 2^128 - 2^104; 4190207/8589934592; error bound within the stated accuracy */
-    if (!(t113 & t114 & t123)) {
-        if (!t113) {
+    const _Bool t123 = (t122 >= -3.4028235e38f) & (t122 <= 3.4028235e38f) & (t113 <= (t122 * 0.0004878043f)); /* 2^128 - 2^104; 4190207/8589934592; error bound within the stated accuracy */
+    if (!(t114 & t115 & t123)) {
+        if (!t114) {
             return PITCH_NONFINITE_INPUT;
         }
-        if (!t114) {
+        if (!t115) {
             return PITCH_OVERFLOW;
         }
         return PITCH_INACCURATE;

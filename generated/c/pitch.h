@@ -39,9 +39,9 @@ extern "C" {
  *   L[0][0] = -2
  *   L[1][0] = -1/h
  * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
- * Worst case (f64, every call; guards and error bound included): 6 ops (2 +, 0 -, 3 *, 1 /), 11 comparisons, 8 boolean ands, 1 branch.
+ * Worst case (f64, every call; guards and error bound included): 4 ops (1 +, 0 -, 2 *, 1 /), 12 comparisons, 8 boolean ands, 1 branch.
  * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
- * Worst case (f32, every call; guards and error bound included): 6 ops (2 +, 0 -, 3 *, 1 /), 11 comparisons, 8 boolean ands, 1 branch.
+ * Worst case (f32, every call; guards and error bound included): 4 ops (1 +, 0 -, 2 *, 1 /), 12 comparisons, 8 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
  * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
@@ -74,9 +74,9 @@ int pitch_deadbeat_envelope_f32(float h, float gain[PITCH_DEADBEAT_ROWS * PITCH_
  *   L[0][0] = -9/10
  *   L[1][0] = -1/5/h
  * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
- * Worst case (f64, every call; guards and error bound included): 9 ops (4 +, 0 -, 3 *, 2 /), 11 comparisons, 8 boolean ands, 1 branch.
+ * Worst case (f64, every call; guards and error bound included): 5 ops (2 +, 0 -, 2 *, 1 /), 12 comparisons, 8 boolean ands, 1 branch.
  * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
- * Worst case (f32, every call; guards and error bound included): 9 ops (4 +, 0 -, 3 *, 2 /), 11 comparisons, 8 boolean ands, 1 branch.
+ * Worst case (f32, every call; guards and error bound included): 5 ops (2 +, 0 -, 2 *, 1 /), 12 comparisons, 8 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
  * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
@@ -109,9 +109,9 @@ int pitch_smooth_envelope_f32(float h, float gain[PITCH_SMOOTH_ROWS * PITCH_SMOO
  *   L[0][0] = p1 + p2 - 2
  *   L[1][0] = -(p1 - 1)*(p2 - 1)/h
  * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
- * Worst case (f64, every call; guards and error bound included): 35 ops (14 +, 4 -, 15 *, 2 /), 30 comparisons, 14 boolean ands, 1 branch.
+ * Worst case (f64, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 25 comparisons, 14 boolean ands, 1 branch.
  * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
- * Worst case (f32, every call; guards and error bound included): 35 ops (14 +, 4 -, 15 *, 2 /), 30 comparisons, 14 boolean ands, 1 branch.
+ * Worst case (f32, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 25 comparisons, 14 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
  * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):

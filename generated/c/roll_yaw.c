@@ -78,286 +78,135 @@ int roll_yaw_deadbeat(double Jx, double Jy, double Jz, double Omega, double h, d
     const double t39 = 4.0 * t38;
     const double t40 = h * t34;
     const double t41 = t39 / t40;
-    const double t42 = 1.1102230246251565e-16 * t5; /* 2^-53 */
-    const double t43 = (t3 < t6) ? t3 : t6;
-    const double t44 = (t5 < t43) ? 0.0 : t42;
-    const double t45 = t44 + 1e-323; /* 2^-1073 */
-    const double t46 = t45 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t47 = polesynth_abs(t10);
-    const double t48 = polesynth_abs(t8);
-    const double t49 = 1.1102230246251565e-16 * t47; /* 2^-53 */
-    const double t50 = (t48 < t6) ? t48 : t6;
-    const double t51 = (t47 < t50) ? 0.0 : t49;
-    const double t52 = t51 + 1e-323; /* 2^-1073 */
-    const double t53 = t52 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t54 = polesynth_abs(t9);
-    const double t55 = 1.1102230246251565e-16 * t12; /* 2^-53 */
-    const double t56 = (t54 < t47) ? t54 : t47;
-    const double t57 = (t12 < t56) ? 0.0 : t55;
-    const double t58 = t53 + t57;
-    const double t59 = t58 + 1e-323; /* 2^-1073 */
-    const double t60 = t59 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
-    const double t61 = polesynth_abs(t15);
-    const double t62 = 1.1102230246251565e-16 * t61; /* 2^-53 */
-    const double t63 = t62 + 1.5e-323; /* 3/202402253307310618352495346718917307049556649764142118356901358027430339567995346891960383701437124495187077864316811911389808737385793476867013399940738509921517424276566361364466907742093216341239767678472745068562007483424692698618103355649159556340810056512358769552333414615230502532186327508646006263307707741093494784 */
-    const double t64 = t63 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t65 = polesynth_abs(t16);
-    const double t66 = t61 * t64;
-    const double t67 = t64 * t61;
-    const double t68 = t64 * t64;
-    const double t69 = 1.1102230246251565e-16 * t65; /* 2^-53 */
-    const double t70 = t66 + t67;
-    const double t71 = t70 + t68;
-    const double t72 = t71 + t69;
-    const double t73 = t72 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t74 = t73 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t75 = polesynth_abs(t17);
-    const double t76 = 1.1102230246251565e-16 * t75; /* 2^-53 */
-    const double t77 = (t2 < t6) ? t2 : t6;
-    const double t78 = (t75 < t77) ? 0.0 : t76;
-    const double t79 = t78 + 1e-323; /* 2^-1073 */
-    const double t80 = t79 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t81 = polesynth_abs(t18);
-    const double t82 = t5 * t74;
-    const double t83 = t46 * t65;
-    const double t84 = t46 * t74;
-    const double t85 = 1.1102230246251565e-16 * t81; /* 2^-53 */
-    const double t86 = t82 + t83;
-    const double t87 = t86 + t84;
-    const double t88 = t87 + t85;
-    const double t89 = t88 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t90 = t89 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t91 = polesynth_abs(t19);
-    const double t92 = t75 * t90;
-    const double t93 = t80 * t81;
-    const double t94 = t80 * t90;
-    const double t95 = 1.1102230246251565e-16 * t91; /* 2^-53 */
-    const double t96 = t92 + t93;
-    const double t97 = t96 + t94;
-    const double t98 = t97 + t95;
-    const double t99 = t98 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t100 = t99 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t101 = polesynth_abs(t20);
-    const double t102 = 1.1102230246251565e-16 * t101; /* 2^-53 */
-    const double t103 = t102 + 1.5e-323; /* 3/202402253307310618352495346718917307049556649764142118356901358027430339567995346891960383701437124495187077864316811911389808737385793476867013399940738509921517424276566361364466907742093216341239767678472745068562007483424692698618103355649159556340810056512358769552333414615230502532186327508646006263307707741093494784 */
-    const double t104 = t103 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t105 = polesynth_abs(t21);
-    const double t106 = t104 * 6.0;
-    const double t107 = 1.1102230246251565e-16 * t105; /* 2^-53 */
-    const double t108 = t106 + t107;
-    const double t109 = t108 + 2e-323; /* 2^-1072 */
-    const double t110 = t109 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t111 = polesynth_abs(t22);
-    const double t112 = 1.1102230246251565e-16 * t111; /* 2^-53 */
-    const double t113 = (t91 < t105) ? t91 : t105;
-    const double t114 = (t111 < t113) ? 0.0 : t112;
-    const double t115 = t100 + t110;
-    const double t116 = t115 + t114;
-    const double t117 = t116 + 1e-323; /* 2^-1073 */
-    const double t118 = t117 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t119 = polesynth_abs(t23);
-    const double t120 = t91 * t118;
-    const double t121 = t100 * t111;
-    const double t122 = t100 * t118;
-    const double t123 = 1.1102230246251565e-16 * t119; /* 2^-53 */
-    const double t124 = t120 + t121;
-    const double t125 = t124 + t122;
-    const double t126 = t125 + t123;
-    const double t127 = t126 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t128 = t127 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t129 = polesynth_abs(t24);
-    const double t130 = t101 * t104;
-    const double t131 = t104 * t101;
-    const double t132 = t104 * t104;
-    const double t133 = 1.1102230246251565e-16 * t129; /* 2^-53 */
-    const double t134 = t130 + t131;
-    const double t135 = t134 + t132;
-    const double t136 = t135 + t133;
-    const double t137 = t136 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t138 = t137 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t139 = polesynth_abs(t25);
-    const double t140 = 1.1102230246251565e-16 * t139; /* 2^-53 */
-    const double t141 = (t119 < t129) ? t119 : t129;
-    const double t142 = (t139 < t141) ? 0.0 : t140;
-    const double t143 = t128 + t138;
-    const double t144 = t143 + t142;
-    const double t145 = t144 + 1e-323; /* 2^-1073 */
-    const double t146 = t145 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t147 = polesynth_abs(t26);
-    const double t148 = t0 * t46;
-    const double t149 = 1.1102230246251565e-16 * t147; /* 2^-53 */
-    const double t150 = t148 + t149;
-    const double t151 = t150 + 2e-323; /* 2^-1072 */
-    const double t152 = t151 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t153 = polesynth_abs(t27);
-    const double t154 = t12 * t152;
-    const double t155 = t60 * t147;
-    const double t156 = t60 * t152;
-    const double t157 = 1.1102230246251565e-16 * t153; /* 2^-53 */
-    const double t158 = t154 + t155;
-    const double t159 = t158 + t156;
-    const double t160 = t159 + t157;
-    const double t161 = t160 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t162 = t161 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t163 = polesynth_abs(t28);
-    const double t164 = t65 * t162;
-    const double t165 = t74 * t153;
-    const double t166 = t74 * t162;
-    const double t167 = 1.1102230246251565e-16 * t163; /* 2^-53 */
-    const double t168 = t164 + t165;
-    const double t169 = t168 + t166;
-    const double t170 = t169 + t167;
-    const double t171 = t170 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t172 = t171 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t173 = polesynth_abs(t29);
-    const double t174 = t101 * t172;
-    const double t175 = t104 * t163;
-    const double t176 = t104 * t172;
-    const double t177 = 1.1102230246251565e-16 * t173; /* 2^-53 */
-    const double t178 = t174 + t175;
-    const double t179 = t178 + t176;
-    const double t180 = t179 + t177;
-    const double t181 = t180 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t182 = t181 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t183 = polesynth_abs(t30);
-    const double t184 = t173 - t182;
-    const double t185 = t183 + 5e-324; /* 2^-1074 */
-    const double t186 = 1.1102230246251565e-16 * t183; /* 2^-53 */
-    const double t187 = t185 * t182;
-    const double t188 = t187 + t146;
-    const double t189 = t188 + 1e-323; /* 2^-1073 */
-    const double t190 = t189 / t184;
-    const double t191 = t186 + t190;
-    const double t192 = t191 + 2e-323; /* 2^-1072 */
-    const double t193 = t192 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t194 = polesynth_abs(t31);
-    const double t195 = t1 * t172;
-    const double t196 = 1.1102230246251565e-16 * t194; /* 2^-53 */
-    const double t197 = t195 + t196;
-    const double t198 = t197 + 2e-323; /* 2^-1072 */
-    const double t199 = t198 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t200 = polesynth_abs(t32);
-    const double t201 = t194 - t199;
-    const double t202 = t200 + 5e-324; /* 2^-1074 */
-    const double t203 = 1.1102230246251565e-16 * t200; /* 2^-53 */
-    const double t204 = t202 * t199;
-    const double t205 = t204 + t104;
-    const double t206 = t205 + 1e-323; /* 2^-1073 */
-    const double t207 = t206 / t201;
-    const double t208 = t203 + t207;
-    const double t209 = t208 + 2e-323; /* 2^-1072 */
-    const double t210 = t209 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t211 = polesynth_abs(t33);
-    const double t212 = t2 * t60;
-    const double t213 = 1.1102230246251565e-16 * t211; /* 2^-53 */
-    const double t214 = t212 + t213;
-    const double t215 = t214 + 2e-323; /* 2^-1072 */
-    const double t216 = t215 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t217 = polesynth_abs(t34);
-    const double t218 = t61 * t216;
-    const double t219 = t64 * t211;
-    const double t220 = t64 * t216;
-    const double t221 = 1.1102230246251565e-16 * t217; /* 2^-53 */
-    const double t222 = t218 + t219;
-    const double t223 = t222 + t220;
-    const double t224 = t223 + t221;
-    const double t225 = t224 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t226 = t225 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t227 = polesynth_abs(t35);
-    const double t228 = t217 - t226;
-    const double t229 = t227 + 5e-324; /* 2^-1074 */
-    const double t230 = 1.1102230246251565e-16 * t227; /* 2^-53 */
-    const double t231 = t229 * t226;
-    const double t232 = t231 + t118;
-    const double t233 = t232 + 1e-323; /* 2^-1073 */
-    const double t234 = t233 / t228;
-    const double t235 = t230 + t234;
-    const double t236 = t235 + 2e-323; /* 2^-1072 */
-    const double t237 = t236 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t238 = polesynth_abs(t36);
-    const double t239 = 1.1102230246251565e-16 * t238; /* 2^-53 */
-    const double t240 = (t61 < t227) ? t61 : t227;
-    const double t241 = (t238 < t240) ? 0.0 : t239;
-    const double t242 = t64 + t237;
-    const double t243 = t242 + t241;
-    const double t244 = t243 + 1e-323; /* 2^-1073 */
-    const double t245 = t244 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t246 = polesynth_abs(t37);
-    const double t247 = 1.1102230246251565e-16 * t246; /* 2^-53 */
-    const double t248 = (t200 < t238) ? t200 : t238;
-    const double t249 = (t246 < t248) ? 0.0 : t247;
-    const double t250 = t210 + t245;
-    const double t251 = t250 + t249;
-    const double t252 = t251 + 1e-323; /* 2^-1073 */
-    const double t253 = t252 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t254 = polesynth_abs(t38);
-    const double t255 = 1.1102230246251565e-16 * t254; /* 2^-53 */
-    const double t256 = (t101 < t91) ? t101 : t91;
-    const double t257 = (t254 < t256) ? 0.0 : t255;
-    const double t258 = t104 + t100;
-    const double t259 = t258 + t257;
-    const double t260 = t259 + 1e-323; /* 2^-1073 */
-    const double t261 = t260 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t262 = polesynth_abs(t39);
-    const double t263 = 4.0 * t261;
-    const double t264 = 1.1102230246251565e-16 * t262; /* 2^-53 */
-    const double t265 = t263 + t264;
-    const double t266 = t265 + 2e-323; /* 2^-1072 */
-    const double t267 = t266 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t268 = polesynth_abs(t40);
-    const double t269 = t0 * t226;
-    const double t270 = 1.1102230246251565e-16 * t268; /* 2^-53 */
-    const double t271 = t269 + t270;
-    const double t272 = t271 + 2e-323; /* 2^-1072 */
-    const double t273 = t272 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t274 = polesynth_abs(t41);
-    const double t275 = t268 - t273;
-    const double t276 = t274 + 5e-324; /* 2^-1074 */
-    const double t277 = 1.1102230246251565e-16 * t274; /* 2^-53 */
-    const double t278 = t276 * t273;
-    const double t279 = t278 + t267;
-    const double t280 = t279 + 1e-323; /* 2^-1073 */
-    const double t281 = t280 / t275;
-    const double t282 = t277 + t281;
-    const double t283 = t282 + 2e-323; /* 2^-1072 */
-    const double t284 = t283 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const _Bool t285 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const _Bool t286 = (t0 > 0.0); /* h */
-    const _Bool t287 = (t1 > 0.0); /* Omega */
-    const _Bool t288 = (t2 > 0.0); /* Jy */
-    const _Bool t289 = (t3 > 0.0); /* Jx */
-    const _Bool t290 = (t5 > (9.094947017729282e-13 * t7)); /* 2^-40; Jx - Jz */
-    const _Bool t291 = (t12 > (9.094947017729282e-13 * t14)); /* 2^-40; Jx + Jy - Jz */
-    const _Bool t292 = (t30 >= -1.7976931348623157e308) & (t30 <= 1.7976931348623157e308) & (t37 >= -1.7976931348623157e308) & (t37 <= 1.7976931348623157e308) & (t41 >= -1.7976931348623157e308) & (t41 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const double t293 = t193 + t253;
-    const double t294 = t293 + t284;
-    const double t295 = 4.0 + t183;
-    const double t296 = t295 + t246;
-    const double t297 = t296 + t274;
-    const _Bool t298 = (t173 > t182) & (t194 > t199) & (t217 > t226) & (t268 > t273) & (t297 >= 6.116236450222695e-297) & (t297 >= -1.7976931348623157e308) & (t297 <= 1.7976931348623157e308) & (t294 <= (t297 * 1.4551915227519793e-11)); /* 2^1024 - 2^971; 6.116236450222695e-297 = 2^-984, 1.4551915227519793e-11 = 562949953388543/38685626227668133590597632; error bound within the stated accuracy */
-    if (!(t285 & t286 & t287 & t288 & t289 & t290 & t291 & t292 & t298)) {
-        if (!t285) {
+    const double t42 = polesynth_abs(t8);
+    const double t43 = polesynth_abs(t9);
+    const double t44 = polesynth_abs(t10);
+    const double t45 = t43 + t44;
+    const double t46 = (t42 < t6) ? t42 : t6;
+    const double t47 = (t44 < t46) ? t12 : t45;
+    const double t48 = polesynth_abs(t15);
+    const double t49 = (t48 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t48; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t50 = t49 * t49;
+    const double t51 = (t50 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t50; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t52 = polesynth_abs(t17);
+    const double t53 = t5 * t51;
+    const double t54 = (t53 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t53; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t55 = t52 * t54;
+    const double t56 = (t55 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t55; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t57 = polesynth_abs(t20);
+    const double t58 = (t57 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t57; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t59 = t58 * 6.0;
+    const double t60 = (t59 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t59; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t61 = t56 + t60;
+    const double t62 = t56 * t61;
+    const double t63 = (t62 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t62; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t64 = t58 * t58;
+    const double t65 = (t64 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t64; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t66 = t63 + t65;
+    const double t67 = polesynth_abs(t26);
+    const double t68 = (t67 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t67; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t69 = t47 * t68;
+    const double t70 = (t69 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t69; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t71 = t51 * t70;
+    const double t72 = (t71 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t71; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t73 = t58 * t72;
+    const double t74 = (t73 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t73; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t75 = polesynth_abs(t29);
+    const double t76 = 1.2212453270876753e-15 * t74; /* 387028092977153/316912650057057350374175801344 */
+    const double t77 = (t76 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t76; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t78 = t75 - t77;
+    const double t79 = polesynth_abs(t30);
+    const double t80 = (t79 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t79; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t81 = t80 * t74;
+    const double t82 = (t81 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t81; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t83 = t82 + t66;
+    const double t84 = t83 / t78;
+    const double t85 = (t84 < t80) ? t80 : t84;
+    const double t86 = t1 * t72;
+    const double t87 = (t86 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t86; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t88 = polesynth_abs(t31);
+    const double t89 = 1.1102230246251593e-15 * t87; /* 2814749767106567/2535301200456458802993406410752 */
+    const double t90 = (t89 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t89; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t91 = t88 - t90;
+    const double t92 = polesynth_abs(t32);
+    const double t93 = (t92 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t92; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t94 = t93 * t87;
+    const double t95 = (t94 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t94; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t96 = t95 + t58;
+    const double t97 = t96 / t91;
+    const double t98 = (t97 < t93) ? t93 : t97;
+    const double t99 = t2 * t47;
+    const double t100 = (t99 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t99; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t101 = t49 * t100;
+    const double t102 = (t101 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t101; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t103 = polesynth_abs(t34);
+    const double t104 = 5.55111512312579e-16 * t102; /* 5629499534213127/10141204801825835211973625643008 */
+    const double t105 = (t104 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t104; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t106 = t103 - t105;
+    const double t107 = polesynth_abs(t35);
+    const double t108 = (t107 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t107; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t109 = t108 * t102;
+    const double t110 = (t109 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t109; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t111 = t110 + t61;
+    const double t112 = t111 / t106;
+    const double t113 = (t112 < t108) ? t108 : t112;
+    const double t114 = t49 + t113;
+    const double t115 = t98 + t114;
+    const double t116 = t58 + t56;
+    const double t117 = 4.0 * t116;
+    const double t118 = (t117 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t117; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t119 = t0 * t102;
+    const double t120 = (t119 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t119; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t121 = polesynth_abs(t40);
+    const double t122 = 6.661338147750949e-16 * t120; /* 3377699720527877/5070602400912917605986812821504 */
+    const double t123 = (t122 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t122; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t124 = t121 - t123;
+    const double t125 = polesynth_abs(t41);
+    const double t126 = (t125 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t125; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t127 = t126 * t120;
+    const double t128 = (t127 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t127; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t129 = t128 + t118;
+    const double t130 = t129 / t124;
+    const double t131 = (t130 < t126) ? t126 : t130;
+    const double t132 = t85 + t115;
+    const double t133 = t132 + t131;
+    const double t134 = 1.9984014443252916e-15 * t133; /* 5066549580791833/2535301200456458802993406410752 */
+    const _Bool t135 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const _Bool t136 = (t0 > 0.0); /* h */
+    const _Bool t137 = (t1 > 0.0); /* Omega */
+    const _Bool t138 = (t2 > 0.0); /* Jy */
+    const _Bool t139 = (t3 > 0.0); /* Jx */
+    const _Bool t140 = (t5 > (9.094947017729282e-13 * t7)); /* 2^-40; Jx - Jz */
+    const _Bool t141 = (t12 > (9.094947017729282e-13 * t14)); /* 2^-40; Jx + Jy - Jz */
+    const _Bool t142 = (t30 >= -1.7976931348623157e308) & (t30 <= 1.7976931348623157e308) & (t37 >= -1.7976931348623157e308) & (t37 <= 1.7976931348623157e308) & (t41 >= -1.7976931348623157e308) & (t41 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const double t143 = polesynth_abs(t37);
+    const double t144 = 4.0 + t79;
+    const double t145 = t144 + t143;
+    const double t146 = t145 + t125;
+    const _Bool t147 = (t75 > t77) & (t88 > t90) & (t103 > t105) & (t121 > t123) & (t146 >= 6.116236450222695e-297) & (t146 >= -1.7976931348623157e308) & (t146 <= 1.7976931348623157e308) & (t134 <= (t146 * 1.4551915227519803e-11)); /* 2^1024 - 2^971; 6.116236450222695e-297 = 2^-984, 1.4551915227519803e-11 = 4503599627108347/309485009821345068724781056; error bound within the stated accuracy */
+    if (!(t135 & t136 & t137 & t138 & t139 & t140 & t141 & t142 & t147)) {
+        if (!t135) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t286) {
+        if (!t136) {
             return ROLL_YAW_CONDITION_0;
         }
-        if (!t287) {
+        if (!t137) {
             return ROLL_YAW_CONDITION_1;
         }
-        if (!t288) {
+        if (!t138) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t289) {
+        if (!t139) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t290) {
+        if (!t140) {
             return ROLL_YAW_CONDITION_4;
         }
-        if (!t291) {
+        if (!t141) {
             return ROLL_YAW_CONDITION_5;
         }
-        if (!t292) {
+        if (!t142) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;
@@ -413,286 +262,135 @@ int roll_yaw_deadbeat_f32(float Jx, float Jy, float Jz, float Omega, float h, fl
     const float t39 = 4.0f * t38;
     const float t40 = h * t34;
     const float t41 = t39 / t40;
-    const float t42 = 5.9604645e-8f * t5; /* 2^-24 */
-    const float t43 = (t3 < t6) ? t3 : t6;
-    const float t44 = (t5 < t43) ? 0.0f : t42;
-    const float t45 = t44 + 3e-45f; /* 2^-148 */
-    const float t46 = t45 * 1.0000006f; /* 8388613/8388608 */
-    const float t47 = polesynth_absf(t10);
-    const float t48 = polesynth_absf(t8);
-    const float t49 = 5.9604645e-8f * t47; /* 2^-24 */
-    const float t50 = (t48 < t6) ? t48 : t6;
-    const float t51 = (t47 < t50) ? 0.0f : t49;
-    const float t52 = t51 + 3e-45f; /* 2^-148 */
-    const float t53 = t52 * 1.0000006f; /* 8388613/8388608 */
-    const float t54 = polesynth_absf(t9);
-    const float t55 = 5.9604645e-8f * t12; /* 2^-24 */
-    const float t56 = (t54 < t47) ? t54 : t47;
-    const float t57 = (t12 < t56) ? 0.0f : t55;
-    const float t58 = t53 + t57;
-    const float t59 = t58 + 3e-45f; /* 2^-148 */
-    const float t60 = t59 * 1.0000007f; /* 4194307/4194304 */
-    const float t61 = polesynth_absf(t15);
-    const float t62 = 5.9604645e-8f * t61; /* 2^-24 */
-    const float t63 = t62 + 4e-45f; /* 3/713623846352979940529142984724747568191373312 */
-    const float t64 = t63 * 1.0000006f; /* 8388613/8388608 */
-    const float t65 = polesynth_absf(t16);
-    const float t66 = t61 * t64;
-    const float t67 = t64 * t61;
-    const float t68 = t64 * t64;
-    const float t69 = 5.9604645e-8f * t65; /* 2^-24 */
-    const float t70 = t66 + t67;
-    const float t71 = t70 + t68;
-    const float t72 = t71 + t69;
-    const float t73 = t72 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t74 = t73 * 1.0000013f; /* 8388619/8388608 */
-    const float t75 = polesynth_absf(t17);
-    const float t76 = 5.9604645e-8f * t75; /* 2^-24 */
-    const float t77 = (t2 < t6) ? t2 : t6;
-    const float t78 = (t75 < t77) ? 0.0f : t76;
-    const float t79 = t78 + 3e-45f; /* 2^-148 */
-    const float t80 = t79 * 1.0000006f; /* 8388613/8388608 */
-    const float t81 = polesynth_absf(t18);
-    const float t82 = t5 * t74;
-    const float t83 = t46 * t65;
-    const float t84 = t46 * t74;
-    const float t85 = 5.9604645e-8f * t81; /* 2^-24 */
-    const float t86 = t82 + t83;
-    const float t87 = t86 + t84;
-    const float t88 = t87 + t85;
-    const float t89 = t88 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t90 = t89 * 1.0000013f; /* 8388619/8388608 */
-    const float t91 = polesynth_absf(t19);
-    const float t92 = t75 * t90;
-    const float t93 = t80 * t81;
-    const float t94 = t80 * t90;
-    const float t95 = 5.9604645e-8f * t91; /* 2^-24 */
-    const float t96 = t92 + t93;
-    const float t97 = t96 + t94;
-    const float t98 = t97 + t95;
-    const float t99 = t98 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t100 = t99 * 1.0000013f; /* 8388619/8388608 */
-    const float t101 = polesynth_absf(t20);
-    const float t102 = 5.9604645e-8f * t101; /* 2^-24 */
-    const float t103 = t102 + 4e-45f; /* 3/713623846352979940529142984724747568191373312 */
-    const float t104 = t103 * 1.0000006f; /* 8388613/8388608 */
-    const float t105 = polesynth_absf(t21);
-    const float t106 = t104 * 6.0f;
-    const float t107 = 5.9604645e-8f * t105; /* 2^-24 */
-    const float t108 = t106 + t107;
-    const float t109 = t108 + 6e-45f; /* 2^-147 */
-    const float t110 = t109 * 1.0000008f; /* 8388615/8388608 */
-    const float t111 = polesynth_absf(t22);
-    const float t112 = 5.9604645e-8f * t111; /* 2^-24 */
-    const float t113 = (t91 < t105) ? t91 : t105;
-    const float t114 = (t111 < t113) ? 0.0f : t112;
-    const float t115 = t100 + t110;
-    const float t116 = t115 + t114;
-    const float t117 = t116 + 3e-45f; /* 2^-148 */
-    const float t118 = t117 * 1.0000008f; /* 8388615/8388608 */
-    const float t119 = polesynth_absf(t23);
-    const float t120 = t91 * t118;
-    const float t121 = t100 * t111;
-    const float t122 = t100 * t118;
-    const float t123 = 5.9604645e-8f * t119; /* 2^-24 */
-    const float t124 = t120 + t121;
-    const float t125 = t124 + t122;
-    const float t126 = t125 + t123;
-    const float t127 = t126 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t128 = t127 * 1.0000013f; /* 8388619/8388608 */
-    const float t129 = polesynth_absf(t24);
-    const float t130 = t101 * t104;
-    const float t131 = t104 * t101;
-    const float t132 = t104 * t104;
-    const float t133 = 5.9604645e-8f * t129; /* 2^-24 */
-    const float t134 = t130 + t131;
-    const float t135 = t134 + t132;
-    const float t136 = t135 + t133;
-    const float t137 = t136 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t138 = t137 * 1.0000013f; /* 8388619/8388608 */
-    const float t139 = polesynth_absf(t25);
-    const float t140 = 5.9604645e-8f * t139; /* 2^-24 */
-    const float t141 = (t119 < t129) ? t119 : t129;
-    const float t142 = (t139 < t141) ? 0.0f : t140;
-    const float t143 = t128 + t138;
-    const float t144 = t143 + t142;
-    const float t145 = t144 + 3e-45f; /* 2^-148 */
-    const float t146 = t145 * 1.0000008f; /* 8388615/8388608 */
-    const float t147 = polesynth_absf(t26);
-    const float t148 = t0 * t46;
-    const float t149 = 5.9604645e-8f * t147; /* 2^-24 */
-    const float t150 = t148 + t149;
-    const float t151 = t150 + 6e-45f; /* 2^-147 */
-    const float t152 = t151 * 1.0000008f; /* 8388615/8388608 */
-    const float t153 = polesynth_absf(t27);
-    const float t154 = t12 * t152;
-    const float t155 = t60 * t147;
-    const float t156 = t60 * t152;
-    const float t157 = 5.9604645e-8f * t153; /* 2^-24 */
-    const float t158 = t154 + t155;
-    const float t159 = t158 + t156;
-    const float t160 = t159 + t157;
-    const float t161 = t160 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t162 = t161 * 1.0000013f; /* 8388619/8388608 */
-    const float t163 = polesynth_absf(t28);
-    const float t164 = t65 * t162;
-    const float t165 = t74 * t153;
-    const float t166 = t74 * t162;
-    const float t167 = 5.9604645e-8f * t163; /* 2^-24 */
-    const float t168 = t164 + t165;
-    const float t169 = t168 + t166;
-    const float t170 = t169 + t167;
-    const float t171 = t170 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t172 = t171 * 1.0000013f; /* 8388619/8388608 */
-    const float t173 = polesynth_absf(t29);
-    const float t174 = t101 * t172;
-    const float t175 = t104 * t163;
-    const float t176 = t104 * t172;
-    const float t177 = 5.9604645e-8f * t173; /* 2^-24 */
-    const float t178 = t174 + t175;
-    const float t179 = t178 + t176;
-    const float t180 = t179 + t177;
-    const float t181 = t180 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t182 = t181 * 1.0000013f; /* 8388619/8388608 */
-    const float t183 = polesynth_absf(t30);
-    const float t184 = t173 - t182;
-    const float t185 = t183 + 1e-45f; /* 2^-149 */
-    const float t186 = 5.9604645e-8f * t183; /* 2^-24 */
-    const float t187 = t185 * t182;
-    const float t188 = t187 + t146;
-    const float t189 = t188 + 3e-45f; /* 2^-148 */
-    const float t190 = t189 / t184;
-    const float t191 = t186 + t190;
-    const float t192 = t191 + 6e-45f; /* 2^-147 */
-    const float t193 = t192 * 1.0000014f; /* 2097155/2097152 */
-    const float t194 = polesynth_absf(t31);
-    const float t195 = t1 * t172;
-    const float t196 = 5.9604645e-8f * t194; /* 2^-24 */
-    const float t197 = t195 + t196;
-    const float t198 = t197 + 6e-45f; /* 2^-147 */
-    const float t199 = t198 * 1.0000008f; /* 8388615/8388608 */
-    const float t200 = polesynth_absf(t32);
-    const float t201 = t194 - t199;
-    const float t202 = t200 + 1e-45f; /* 2^-149 */
-    const float t203 = 5.9604645e-8f * t200; /* 2^-24 */
-    const float t204 = t202 * t199;
-    const float t205 = t204 + t104;
-    const float t206 = t205 + 3e-45f; /* 2^-148 */
-    const float t207 = t206 / t201;
-    const float t208 = t203 + t207;
-    const float t209 = t208 + 6e-45f; /* 2^-147 */
-    const float t210 = t209 * 1.0000014f; /* 2097155/2097152 */
-    const float t211 = polesynth_absf(t33);
-    const float t212 = t2 * t60;
-    const float t213 = 5.9604645e-8f * t211; /* 2^-24 */
-    const float t214 = t212 + t213;
-    const float t215 = t214 + 6e-45f; /* 2^-147 */
-    const float t216 = t215 * 1.0000008f; /* 8388615/8388608 */
-    const float t217 = polesynth_absf(t34);
-    const float t218 = t61 * t216;
-    const float t219 = t64 * t211;
-    const float t220 = t64 * t216;
-    const float t221 = 5.9604645e-8f * t217; /* 2^-24 */
-    const float t222 = t218 + t219;
-    const float t223 = t222 + t220;
-    const float t224 = t223 + t221;
-    const float t225 = t224 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t226 = t225 * 1.0000013f; /* 8388619/8388608 */
-    const float t227 = polesynth_absf(t35);
-    const float t228 = t217 - t226;
-    const float t229 = t227 + 1e-45f; /* 2^-149 */
-    const float t230 = 5.9604645e-8f * t227; /* 2^-24 */
-    const float t231 = t229 * t226;
-    const float t232 = t231 + t118;
-    const float t233 = t232 + 3e-45f; /* 2^-148 */
-    const float t234 = t233 / t228;
-    const float t235 = t230 + t234;
-    const float t236 = t235 + 6e-45f; /* 2^-147 */
-    const float t237 = t236 * 1.0000014f; /* 2097155/2097152 */
-    const float t238 = polesynth_absf(t36);
-    const float t239 = 5.9604645e-8f * t238; /* 2^-24 */
-    const float t240 = (t61 < t227) ? t61 : t227;
-    const float t241 = (t238 < t240) ? 0.0f : t239;
-    const float t242 = t64 + t237;
-    const float t243 = t242 + t241;
-    const float t244 = t243 + 3e-45f; /* 2^-148 */
-    const float t245 = t244 * 1.0000008f; /* 8388615/8388608 */
-    const float t246 = polesynth_absf(t37);
-    const float t247 = 5.9604645e-8f * t246; /* 2^-24 */
-    const float t248 = (t200 < t238) ? t200 : t238;
-    const float t249 = (t246 < t248) ? 0.0f : t247;
-    const float t250 = t210 + t245;
-    const float t251 = t250 + t249;
-    const float t252 = t251 + 3e-45f; /* 2^-148 */
-    const float t253 = t252 * 1.0000008f; /* 8388615/8388608 */
-    const float t254 = polesynth_absf(t38);
-    const float t255 = 5.9604645e-8f * t254; /* 2^-24 */
-    const float t256 = (t101 < t91) ? t101 : t91;
-    const float t257 = (t254 < t256) ? 0.0f : t255;
-    const float t258 = t104 + t100;
-    const float t259 = t258 + t257;
-    const float t260 = t259 + 3e-45f; /* 2^-148 */
-    const float t261 = t260 * 1.0000008f; /* 8388615/8388608 */
-    const float t262 = polesynth_absf(t39);
-    const float t263 = 4.0f * t261;
-    const float t264 = 5.9604645e-8f * t262; /* 2^-24 */
-    const float t265 = t263 + t264;
-    const float t266 = t265 + 6e-45f; /* 2^-147 */
-    const float t267 = t266 * 1.0000008f; /* 8388615/8388608 */
-    const float t268 = polesynth_absf(t40);
-    const float t269 = t0 * t226;
-    const float t270 = 5.9604645e-8f * t268; /* 2^-24 */
-    const float t271 = t269 + t270;
-    const float t272 = t271 + 6e-45f; /* 2^-147 */
-    const float t273 = t272 * 1.0000008f; /* 8388615/8388608 */
-    const float t274 = polesynth_absf(t41);
-    const float t275 = t268 - t273;
-    const float t276 = t274 + 1e-45f; /* 2^-149 */
-    const float t277 = 5.9604645e-8f * t274; /* 2^-24 */
-    const float t278 = t276 * t273;
-    const float t279 = t278 + t267;
-    const float t280 = t279 + 3e-45f; /* 2^-148 */
-    const float t281 = t280 / t275;
-    const float t282 = t277 + t281;
-    const float t283 = t282 + 6e-45f; /* 2^-147 */
-    const float t284 = t283 * 1.0000014f; /* 2097155/2097152 */
-    const _Bool t285 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const _Bool t286 = (t0 > 0.0f); /* h */
-    const _Bool t287 = (t1 > 0.0f); /* Omega */
-    const _Bool t288 = (t2 > 0.0f); /* Jy */
-    const _Bool t289 = (t3 > 0.0f); /* Jx */
-    const _Bool t290 = (t5 > (1.5258789e-5f * t7)); /* 2^-16; Jx - Jz */
-    const _Bool t291 = (t12 > (1.5258789e-5f * t14)); /* 2^-16; Jx + Jy - Jz */
-    const _Bool t292 = (t30 >= -3.4028235e38f) & (t30 <= 3.4028235e38f) & (t37 >= -3.4028235e38f) & (t37 <= 3.4028235e38f) & (t41 >= -3.4028235e38f) & (t41 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const float t293 = t193 + t253;
-    const float t294 = t293 + t284;
-    const float t295 = 4.0f + t183;
-    const float t296 = t295 + t246;
-    const float t297 = t296 + t274;
-    const _Bool t298 = (t173 > t182) & (t194 > t199) & (t217 > t226) & (t268 > t273) & (t297 >= 1.92593e-34f) & (t297 >= -3.4028235e38f) & (t297 <= 3.4028235e38f) & (t294 <= (t297 * 0.0002439022f)); /* 2^128 - 2^104; 1.92593e-34 = 2^-112, 0.0002439022 = 1023/4194304; error bound within the stated accuracy */
-    if (!(t285 & t286 & t287 & t288 & t289 & t290 & t291 & t292 & t298)) {
-        if (!t285) {
+    const float t42 = polesynth_absf(t8);
+    const float t43 = polesynth_absf(t9);
+    const float t44 = polesynth_absf(t10);
+    const float t45 = t43 + t44;
+    const float t46 = (t42 < t6) ? t42 : t6;
+    const float t47 = (t44 < t46) ? t12 : t45;
+    const float t48 = polesynth_absf(t15);
+    const float t49 = (t48 < 1.1754944e-38f) ? 1.1754944e-38f : t48; /* 1.1754944e-38 = 2^-126 */
+    const float t50 = t49 * t49;
+    const float t51 = (t50 < 1.1754944e-38f) ? 1.1754944e-38f : t50; /* 1.1754944e-38 = 2^-126 */
+    const float t52 = polesynth_absf(t17);
+    const float t53 = t5 * t51;
+    const float t54 = (t53 < 1.1754944e-38f) ? 1.1754944e-38f : t53; /* 1.1754944e-38 = 2^-126 */
+    const float t55 = t52 * t54;
+    const float t56 = (t55 < 1.1754944e-38f) ? 1.1754944e-38f : t55; /* 1.1754944e-38 = 2^-126 */
+    const float t57 = polesynth_absf(t20);
+    const float t58 = (t57 < 1.1754944e-38f) ? 1.1754944e-38f : t57; /* 1.1754944e-38 = 2^-126 */
+    const float t59 = t58 * 6.0f;
+    const float t60 = (t59 < 1.1754944e-38f) ? 1.1754944e-38f : t59; /* 1.1754944e-38 = 2^-126 */
+    const float t61 = t56 + t60;
+    const float t62 = t56 * t61;
+    const float t63 = (t62 < 1.1754944e-38f) ? 1.1754944e-38f : t62; /* 1.1754944e-38 = 2^-126 */
+    const float t64 = t58 * t58;
+    const float t65 = (t64 < 1.1754944e-38f) ? 1.1754944e-38f : t64; /* 1.1754944e-38 = 2^-126 */
+    const float t66 = t63 + t65;
+    const float t67 = polesynth_absf(t26);
+    const float t68 = (t67 < 1.1754944e-38f) ? 1.1754944e-38f : t67; /* 1.1754944e-38 = 2^-126 */
+    const float t69 = t47 * t68;
+    const float t70 = (t69 < 1.1754944e-38f) ? 1.1754944e-38f : t69; /* 1.1754944e-38 = 2^-126 */
+    const float t71 = t51 * t70;
+    const float t72 = (t71 < 1.1754944e-38f) ? 1.1754944e-38f : t71; /* 1.1754944e-38 = 2^-126 */
+    const float t73 = t58 * t72;
+    const float t74 = (t73 < 1.1754944e-38f) ? 1.1754944e-38f : t73; /* 1.1754944e-38 = 2^-126 */
+    const float t75 = polesynth_absf(t29);
+    const float t76 = 6.55652e-7f * t74; /* 720897/1099511627776 */
+    const float t77 = (t76 < 1.1754944e-38f) ? 1.1754944e-38f : t76; /* 1.1754944e-38 = 2^-126 */
+    const float t78 = t75 - t77;
+    const float t79 = polesynth_absf(t30);
+    const float t80 = (t79 < 1.1754944e-38f) ? 1.1754944e-38f : t79; /* 1.1754944e-38 = 2^-126 */
+    const float t81 = t80 * t74;
+    const float t82 = (t81 < 1.1754944e-38f) ? 1.1754944e-38f : t81; /* 1.1754944e-38 = 2^-126 */
+    const float t83 = t82 + t66;
+    const float t84 = t83 / t78;
+    const float t85 = (t84 < t80) ? t80 : t84;
+    const float t86 = t1 * t72;
+    const float t87 = (t86 < 1.1754944e-38f) ? 1.1754944e-38f : t86; /* 1.1754944e-38 = 2^-126 */
+    const float t88 = polesynth_absf(t31);
+    const float t89 = 5.9604724e-7f * t87; /* 5242887/8796093022208 */
+    const float t90 = (t89 < 1.1754944e-38f) ? 1.1754944e-38f : t89; /* 1.1754944e-38 = 2^-126 */
+    const float t91 = t88 - t90;
+    const float t92 = polesynth_absf(t32);
+    const float t93 = (t92 < 1.1754944e-38f) ? 1.1754944e-38f : t92; /* 1.1754944e-38 = 2^-126 */
+    const float t94 = t93 * t87;
+    const float t95 = (t94 < 1.1754944e-38f) ? 1.1754944e-38f : t94; /* 1.1754944e-38 = 2^-126 */
+    const float t96 = t95 + t58;
+    const float t97 = t96 / t91;
+    const float t98 = (t97 < t93) ? t93 : t97;
+    const float t99 = t2 * t47;
+    const float t100 = (t99 < 1.1754944e-38f) ? 1.1754944e-38f : t99; /* 1.1754944e-38 = 2^-126 */
+    const float t101 = t49 * t100;
+    const float t102 = (t101 < 1.1754944e-38f) ? 1.1754944e-38f : t101; /* 1.1754944e-38 = 2^-126 */
+    const float t103 = polesynth_absf(t34);
+    const float t104 = 2.9802342e-7f * t102; /* 10485767/35184372088832 */
+    const float t105 = (t104 < 1.1754944e-38f) ? 1.1754944e-38f : t104; /* 1.1754944e-38 = 2^-126 */
+    const float t106 = t103 - t105;
+    const float t107 = polesynth_absf(t35);
+    const float t108 = (t107 < 1.1754944e-38f) ? 1.1754944e-38f : t107; /* 1.1754944e-38 = 2^-126 */
+    const float t109 = t108 * t102;
+    const float t110 = (t109 < 1.1754944e-38f) ? 1.1754944e-38f : t109; /* 1.1754944e-38 = 2^-126 */
+    const float t111 = t110 + t61;
+    const float t112 = t111 / t106;
+    const float t113 = (t112 < t108) ? t108 : t112;
+    const float t114 = t49 + t113;
+    const float t115 = t98 + t114;
+    const float t116 = t58 + t56;
+    const float t117 = 4.0f * t116;
+    const float t118 = (t117 < 1.1754944e-38f) ? 1.1754944e-38f : t117; /* 1.1754944e-38 = 2^-126 */
+    const float t119 = t0 * t102;
+    const float t120 = (t119 < 1.1754944e-38f) ? 1.1754944e-38f : t119; /* 1.1754944e-38 = 2^-126 */
+    const float t121 = polesynth_absf(t40);
+    const float t122 = 3.5762815e-7f * t120; /* 6291461/17592186044416 */
+    const float t123 = (t122 < 1.1754944e-38f) ? 1.1754944e-38f : t122; /* 1.1754944e-38 = 2^-126 */
+    const float t124 = t121 - t123;
+    const float t125 = polesynth_absf(t41);
+    const float t126 = (t125 < 1.1754944e-38f) ? 1.1754944e-38f : t125; /* 1.1754944e-38 = 2^-126 */
+    const float t127 = t126 * t120;
+    const float t128 = (t127 < 1.1754944e-38f) ? 1.1754944e-38f : t127; /* 1.1754944e-38 = 2^-126 */
+    const float t129 = t128 + t118;
+    const float t130 = t129 / t124;
+    const float t131 = (t130 < t126) ? t126 : t130;
+    const float t132 = t85 + t115;
+    const float t133 = t132 + t131;
+    const float t134 = 1.0728864e-6f * t133; /* 9437209/8796093022208 */
+    const _Bool t135 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const _Bool t136 = (t0 > 0.0f); /* h */
+    const _Bool t137 = (t1 > 0.0f); /* Omega */
+    const _Bool t138 = (t2 > 0.0f); /* Jy */
+    const _Bool t139 = (t3 > 0.0f); /* Jx */
+    const _Bool t140 = (t5 > (1.5258789e-5f * t7)); /* 2^-16; Jx - Jz */
+    const _Bool t141 = (t12 > (1.5258789e-5f * t14)); /* 2^-16; Jx + Jy - Jz */
+    const _Bool t142 = (t30 >= -3.4028235e38f) & (t30 <= 3.4028235e38f) & (t37 >= -3.4028235e38f) & (t37 <= 3.4028235e38f) & (t41 >= -3.4028235e38f) & (t41 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const float t143 = polesynth_absf(t37);
+    const float t144 = 4.0f + t79;
+    const float t145 = t144 + t143;
+    const float t146 = t145 + t125;
+    const _Bool t147 = (t75 > t77) & (t88 > t90) & (t103 > t105) & (t121 > t123) & (t146 >= 1.92593e-34f) & (t146 >= -3.4028235e38f) & (t146 <= 3.4028235e38f) & (t134 <= (t146 * 0.00024390228f)); /* 2^128 - 2^104; 1.92593e-34 = 2^-112, 0.00024390228 = 16760837/68719476736; error bound within the stated accuracy */
+    if (!(t135 & t136 & t137 & t138 & t139 & t140 & t141 & t142 & t147)) {
+        if (!t135) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t286) {
+        if (!t136) {
             return ROLL_YAW_CONDITION_0;
         }
-        if (!t287) {
+        if (!t137) {
             return ROLL_YAW_CONDITION_1;
         }
-        if (!t288) {
+        if (!t138) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t289) {
+        if (!t139) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t290) {
+        if (!t140) {
             return ROLL_YAW_CONDITION_4;
         }
-        if (!t291) {
+        if (!t141) {
             return ROLL_YAW_CONDITION_5;
         }
-        if (!t292) {
+        if (!t142) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;
@@ -844,315 +542,140 @@ int roll_yaw_smooth(double Jx, double Jy, double Jz, double Omega, double h, dou
     const double t41 = 2.2 * t40;
     const double t42 = h * t35;
     const double t43 = t41 / t42;
-    const double t44 = 1.1102230246251565e-16 * t5; /* 2^-53 */
-    const double t45 = (t3 < t6) ? t3 : t6;
-    const double t46 = (t5 < t45) ? 0.0 : t44;
-    const double t47 = t46 + 1e-323; /* 2^-1073 */
-    const double t48 = t47 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t49 = polesynth_abs(t10);
-    const double t50 = polesynth_abs(t8);
-    const double t51 = 1.1102230246251565e-16 * t49; /* 2^-53 */
-    const double t52 = (t50 < t6) ? t50 : t6;
-    const double t53 = (t49 < t52) ? 0.0 : t51;
-    const double t54 = t53 + 1e-323; /* 2^-1073 */
-    const double t55 = t54 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t56 = polesynth_abs(t9);
-    const double t57 = 1.1102230246251565e-16 * t12; /* 2^-53 */
-    const double t58 = (t56 < t49) ? t56 : t49;
-    const double t59 = (t12 < t58) ? 0.0 : t57;
-    const double t60 = t55 + t59;
-    const double t61 = t60 + 1e-323; /* 2^-1073 */
-    const double t62 = t61 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
-    const double t63 = polesynth_abs(t15);
-    const double t64 = 1.1102230246251565e-16 * t63; /* 2^-53 */
-    const double t65 = t64 + 1.5e-323; /* 3/202402253307310618352495346718917307049556649764142118356901358027430339567995346891960383701437124495187077864316811911389808737385793476867013399940738509921517424276566361364466907742093216341239767678472745068562007483424692698618103355649159556340810056512358769552333414615230502532186327508646006263307707741093494784 */
-    const double t66 = t65 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t67 = polesynth_abs(t16);
-    const double t68 = t63 * t66;
-    const double t69 = t66 * t63;
-    const double t70 = t66 * t66;
-    const double t71 = 1.1102230246251565e-16 * t67; /* 2^-53 */
-    const double t72 = t68 + t69;
-    const double t73 = t72 + t70;
-    const double t74 = t73 + t71;
-    const double t75 = t74 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t76 = t75 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t77 = polesynth_abs(t17);
-    const double t78 = 1.1102230246251565e-16 * t77; /* 2^-53 */
-    const double t79 = (t2 < t6) ? t2 : t6;
-    const double t80 = (t77 < t79) ? 0.0 : t78;
-    const double t81 = t80 + 1e-323; /* 2^-1073 */
-    const double t82 = t81 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t83 = polesynth_abs(t18);
-    const double t84 = t5 * t76;
-    const double t85 = t48 * t67;
-    const double t86 = t48 * t76;
-    const double t87 = 1.1102230246251565e-16 * t83; /* 2^-53 */
-    const double t88 = t84 + t85;
-    const double t89 = t88 + t86;
-    const double t90 = t89 + t87;
-    const double t91 = t90 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t92 = t91 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t93 = polesynth_abs(t19);
-    const double t94 = t77 * t92;
-    const double t95 = t82 * t83;
-    const double t96 = t82 * t92;
-    const double t97 = 1.1102230246251565e-16 * t93; /* 2^-53 */
-    const double t98 = t94 + t95;
-    const double t99 = t98 + t96;
-    const double t100 = t99 + t97;
-    const double t101 = t100 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t102 = t101 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t103 = polesynth_abs(t20);
-    const double t104 = 1.1102230246251565e-16 * t103; /* 2^-53 */
-    const double t105 = t104 + 1.5e-323; /* 3/202402253307310618352495346718917307049556649764142118356901358027430339567995346891960383701437124495187077864316811911389808737385793476867013399940738509921517424276566361364466907742093216341239767678472745068562007483424692698618103355649159556340810056512358769552333414615230502532186327508646006263307707741093494784 */
-    const double t106 = t105 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t107 = polesynth_abs(t21);
-    const double t108 = t103 * 3.552713678800501e-17; /* 5764607523034235/162259276829213363391578010288128 */
-    const double t109 = t106 * 1.79;
-    const double t110 = t106 * 3.552713678800501e-17; /* 5764607523034235/162259276829213363391578010288128 */
-    const double t111 = 1.1102230246251565e-16 * t107; /* 2^-53 */
-    const double t112 = t108 + t109;
-    const double t113 = t112 + t110;
-    const double t114 = t113 + t111;
-    const double t115 = t114 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t116 = t115 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t117 = polesynth_abs(t22);
-    const double t118 = 1.1102230246251565e-16 * t117; /* 2^-53 */
-    const double t119 = (t93 < t107) ? t93 : t107;
-    const double t120 = (t117 < t119) ? 0.0 : t118;
-    const double t121 = t102 + t116;
-    const double t122 = t121 + t120;
-    const double t123 = t122 + 1e-323; /* 2^-1073 */
-    const double t124 = t123 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t125 = polesynth_abs(t23);
-    const double t126 = t93 * t124;
-    const double t127 = t102 * t117;
-    const double t128 = t102 * t124;
-    const double t129 = 1.1102230246251565e-16 * t125; /* 2^-53 */
-    const double t130 = t126 + t127;
-    const double t131 = t130 + t128;
-    const double t132 = t131 + t129;
-    const double t133 = t132 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t134 = t133 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t135 = polesynth_abs(t24);
-    const double t136 = t103 * 5.218048215738236e-18; /* 3386706919782613/649037107316853453566312041152512 */
-    const double t137 = t106 * 0.084;
-    const double t138 = t106 * 5.218048215738236e-18; /* 3386706919782613/649037107316853453566312041152512 */
-    const double t139 = 1.1102230246251565e-16 * t135; /* 2^-53 */
-    const double t140 = t136 + t137;
-    const double t141 = t140 + t138;
-    const double t142 = t141 + t139;
-    const double t143 = t142 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t144 = t143 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t145 = polesynth_abs(t25);
-    const double t146 = t103 * t144;
-    const double t147 = t106 * t135;
-    const double t148 = t106 * t144;
-    const double t149 = 1.1102230246251565e-16 * t145; /* 2^-53 */
-    const double t150 = t146 + t147;
-    const double t151 = t150 + t148;
-    const double t152 = t151 + t149;
-    const double t153 = t152 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t154 = t153 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t155 = polesynth_abs(t26);
-    const double t156 = 1.1102230246251565e-16 * t155; /* 2^-53 */
-    const double t157 = (t125 < t145) ? t125 : t145;
-    const double t158 = (t155 < t157) ? 0.0 : t156;
-    const double t159 = t134 + t154;
-    const double t160 = t159 + t158;
-    const double t161 = t160 + 1e-323; /* 2^-1073 */
-    const double t162 = t161 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t163 = polesynth_abs(t27);
-    const double t164 = t0 * t48;
-    const double t165 = 1.1102230246251565e-16 * t163; /* 2^-53 */
-    const double t166 = t164 + t165;
-    const double t167 = t166 + 2e-323; /* 2^-1072 */
-    const double t168 = t167 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t169 = polesynth_abs(t28);
-    const double t170 = t12 * t168;
-    const double t171 = t62 * t163;
-    const double t172 = t62 * t168;
-    const double t173 = 1.1102230246251565e-16 * t169; /* 2^-53 */
-    const double t174 = t170 + t171;
-    const double t175 = t174 + t172;
-    const double t176 = t175 + t173;
-    const double t177 = t176 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t178 = t177 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t179 = polesynth_abs(t29);
-    const double t180 = t67 * t178;
-    const double t181 = t76 * t169;
-    const double t182 = t76 * t178;
-    const double t183 = 1.1102230246251565e-16 * t179; /* 2^-53 */
-    const double t184 = t180 + t181;
-    const double t185 = t184 + t182;
-    const double t186 = t185 + t183;
-    const double t187 = t186 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t188 = t187 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t189 = polesynth_abs(t30);
-    const double t190 = t103 * t188;
-    const double t191 = t106 * t179;
-    const double t192 = t106 * t188;
-    const double t193 = 1.1102230246251565e-16 * t189; /* 2^-53 */
-    const double t194 = t190 + t191;
-    const double t195 = t194 + t192;
-    const double t196 = t195 + t193;
-    const double t197 = t196 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t198 = t197 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t199 = polesynth_abs(t31);
-    const double t200 = t189 - t198;
-    const double t201 = t199 + 5e-324; /* 2^-1074 */
-    const double t202 = 1.1102230246251565e-16 * t199; /* 2^-53 */
-    const double t203 = t201 * t198;
-    const double t204 = t203 + t162;
-    const double t205 = t204 + 1e-323; /* 2^-1073 */
-    const double t206 = t205 / t200;
-    const double t207 = t202 + t206;
-    const double t208 = t207 + 2e-323; /* 2^-1072 */
-    const double t209 = t208 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t210 = polesynth_abs(t32);
-    const double t211 = t1 * t188;
-    const double t212 = 1.1102230246251565e-16 * t210; /* 2^-53 */
-    const double t213 = t211 + t212;
-    const double t214 = t213 + 2e-323; /* 2^-1072 */
-    const double t215 = t214 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t216 = polesynth_abs(t33);
-    const double t217 = t210 - t215;
-    const double t218 = t216 + 5e-324; /* 2^-1074 */
-    const double t219 = 1.1102230246251565e-16 * t216; /* 2^-53 */
-    const double t220 = t218 * t215;
-    const double t221 = t220 + t144;
-    const double t222 = t221 + 1e-323; /* 2^-1073 */
-    const double t223 = t222 / t217;
-    const double t224 = t219 + t223;
-    const double t225 = t224 + 2e-323; /* 2^-1072 */
-    const double t226 = t225 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t227 = polesynth_abs(t34);
-    const double t228 = t2 * t62;
-    const double t229 = 1.1102230246251565e-16 * t227; /* 2^-53 */
-    const double t230 = t228 + t229;
-    const double t231 = t230 + 2e-323; /* 2^-1072 */
-    const double t232 = t231 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t233 = polesynth_abs(t35);
-    const double t234 = t63 * t232;
-    const double t235 = t66 * t227;
-    const double t236 = t66 * t232;
-    const double t237 = 1.1102230246251565e-16 * t233; /* 2^-53 */
-    const double t238 = t234 + t235;
-    const double t239 = t238 + t236;
-    const double t240 = t239 + t237;
-    const double t241 = t240 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t242 = t241 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t243 = polesynth_abs(t36);
-    const double t244 = t233 - t242;
-    const double t245 = t243 + 5e-324; /* 2^-1074 */
-    const double t246 = 1.1102230246251565e-16 * t243; /* 2^-53 */
-    const double t247 = t245 * t242;
-    const double t248 = t247 + t124;
-    const double t249 = t248 + 1e-323; /* 2^-1073 */
-    const double t250 = t249 / t244;
-    const double t251 = t246 + t250;
-    const double t252 = t251 + 2e-323; /* 2^-1072 */
-    const double t253 = t252 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t254 = polesynth_abs(t37);
-    const double t255 = 1.1102230246251565e-16 * t254; /* 2^-53 */
-    const double t256 = (t63 < t243) ? t63 : t243;
-    const double t257 = (t254 < t256) ? 0.0 : t255;
-    const double t258 = t66 + t253;
-    const double t259 = t258 + t257;
-    const double t260 = t259 + 1e-323; /* 2^-1073 */
-    const double t261 = t260 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t262 = polesynth_abs(t38);
-    const double t263 = 1.1102230246251565e-16 * t262; /* 2^-53 */
-    const double t264 = (t216 < t254) ? t216 : t254;
-    const double t265 = (t262 < t264) ? 0.0 : t263;
-    const double t266 = t226 + t261;
-    const double t267 = t266 + t265;
-    const double t268 = t267 + 1e-323; /* 2^-1073 */
-    const double t269 = t268 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t270 = polesynth_abs(t39);
-    const double t271 = t103 * 1.998401444325282e-17; /* 6485183463413515/324518553658426726783156020576256 */
-    const double t272 = t106 * 0.29;
-    const double t273 = t106 * 1.998401444325282e-17; /* 6485183463413515/324518553658426726783156020576256 */
-    const double t274 = 1.1102230246251565e-16 * t270; /* 2^-53 */
-    const double t275 = t271 + t272;
-    const double t276 = t275 + t273;
-    const double t277 = t276 + t274;
-    const double t278 = t277 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t279 = t278 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t280 = polesynth_abs(t40);
-    const double t281 = 1.1102230246251565e-16 * t280; /* 2^-53 */
-    const double t282 = (t270 < t93) ? t270 : t93;
-    const double t283 = (t280 < t282) ? 0.0 : t281;
-    const double t284 = t279 + t102;
-    const double t285 = t284 + t283;
-    const double t286 = t285 + 1e-323; /* 2^-1073 */
-    const double t287 = t286 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t288 = polesynth_abs(t41);
-    const double t289 = 2.2 * t287;
-    const double t290 = 1.7763568394002506e-16 * t280; /* 3602879701896397/20282409603651670423947251286016 */
-    const double t291 = 1.7763568394002506e-16 * t287; /* 3602879701896397/20282409603651670423947251286016 */
-    const double t292 = 1.1102230246251565e-16 * t288; /* 2^-53 */
-    const double t293 = t289 + t290;
-    const double t294 = t293 + t291;
-    const double t295 = t294 + t292;
-    const double t296 = t295 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t297 = t296 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t298 = polesynth_abs(t42);
-    const double t299 = t0 * t242;
-    const double t300 = 1.1102230246251565e-16 * t298; /* 2^-53 */
-    const double t301 = t299 + t300;
-    const double t302 = t301 + 2e-323; /* 2^-1072 */
-    const double t303 = t302 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t304 = polesynth_abs(t43);
-    const double t305 = t298 - t303;
-    const double t306 = t304 + 5e-324; /* 2^-1074 */
-    const double t307 = 1.1102230246251565e-16 * t304; /* 2^-53 */
-    const double t308 = t306 * t303;
-    const double t309 = t308 + t297;
-    const double t310 = t309 + 1e-323; /* 2^-1073 */
-    const double t311 = t310 / t305;
-    const double t312 = t307 + t311;
-    const double t313 = t312 + 2e-323; /* 2^-1072 */
-    const double t314 = t313 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const _Bool t315 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const _Bool t316 = (t0 > 0.0); /* h */
-    const _Bool t317 = (t1 > 0.0); /* Omega */
-    const _Bool t318 = (t2 > 0.0); /* Jy */
-    const _Bool t319 = (t3 > 0.0); /* Jx */
-    const _Bool t320 = (t5 > (9.094947017729282e-13 * t7)); /* 2^-40; Jx - Jz */
-    const _Bool t321 = (t12 > (9.094947017729282e-13 * t14)); /* 2^-40; Jx + Jy - Jz */
-    const _Bool t322 = (t31 >= -1.7976931348623157e308) & (t31 <= 1.7976931348623157e308) & (t38 >= -1.7976931348623157e308) & (t38 <= 1.7976931348623157e308) & (t43 >= -1.7976931348623157e308) & (t43 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const double t323 = 1.7763568394002506e-16 + t209; /* 3602879701896397/20282409603651670423947251286016 */
-    const double t324 = t323 + t269;
-    const double t325 = t324 + t314;
-    const double t326 = 2.2 + t199;
-    const double t327 = t326 + t262;
-    const double t328 = t327 + t304;
-    const _Bool t329 = (t189 > t198) & (t210 > t215) & (t233 > t242) & (t298 > t303) & (t328 >= 6.116236450222695e-297) & (t328 >= -1.7976931348623157e308) & (t328 <= 1.7976931348623157e308) & (t325 <= (t328 * 1.4551915227519793e-11)); /* 2^1024 - 2^971; 6.116236450222695e-297 = 2^-984, 1.4551915227519793e-11 = 562949953388543/38685626227668133590597632; error bound within the stated accuracy */
-    if (!(t315 & t316 & t317 & t318 & t319 & t320 & t321 & t322 & t329)) {
-        if (!t315) {
+    const double t44 = polesynth_abs(t8);
+    const double t45 = polesynth_abs(t9);
+    const double t46 = polesynth_abs(t10);
+    const double t47 = t45 + t46;
+    const double t48 = (t44 < t6) ? t44 : t6;
+    const double t49 = (t46 < t48) ? t12 : t47;
+    const double t50 = polesynth_abs(t15);
+    const double t51 = (t50 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t50; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t52 = t51 * t51;
+    const double t53 = (t52 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t52; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t54 = polesynth_abs(t17);
+    const double t55 = t5 * t53;
+    const double t56 = (t55 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t55; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t57 = t54 * t56;
+    const double t58 = (t57 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t57; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t59 = polesynth_abs(t20);
+    const double t60 = (t59 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t59; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t61 = t60 * 1.79;
+    const double t62 = (t61 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t61; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t63 = t58 + t62;
+    const double t64 = t58 * t63;
+    const double t65 = (t64 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t64; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t66 = t60 * 0.084;
+    const double t67 = (t66 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t66; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t68 = t60 * t67;
+    const double t69 = (t68 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t68; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t70 = t65 + t69;
+    const double t71 = polesynth_abs(t27);
+    const double t72 = (t71 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t71; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t73 = t49 * t72;
+    const double t74 = (t73 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t73; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t75 = t53 * t74;
+    const double t76 = (t75 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t75; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t77 = t60 * t76;
+    const double t78 = (t77 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t77; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t79 = polesynth_abs(t30);
+    const double t80 = 1.2212453270876753e-15 * t78; /* 387028092977153/316912650057057350374175801344 */
+    const double t81 = (t80 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t80; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t82 = t79 - t81;
+    const double t83 = polesynth_abs(t31);
+    const double t84 = (t83 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t83; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t85 = t84 * t78;
+    const double t86 = (t85 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t85; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t87 = t86 + t70;
+    const double t88 = t87 / t82;
+    const double t89 = (t88 < t84) ? t84 : t88;
+    const double t90 = t1 * t76;
+    const double t91 = (t90 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t90; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t92 = polesynth_abs(t32);
+    const double t93 = 1.1102230246251593e-15 * t91; /* 2814749767106567/2535301200456458802993406410752 */
+    const double t94 = (t93 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t93; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t95 = t92 - t94;
+    const double t96 = polesynth_abs(t33);
+    const double t97 = (t96 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t96; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t98 = t97 * t91;
+    const double t99 = (t98 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t98; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t100 = t99 + t67;
+    const double t101 = t100 / t95;
+    const double t102 = (t101 < t97) ? t97 : t101;
+    const double t103 = t2 * t49;
+    const double t104 = (t103 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t103; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t105 = t51 * t104;
+    const double t106 = (t105 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t105; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t107 = polesynth_abs(t35);
+    const double t108 = 5.55111512312579e-16 * t106; /* 5629499534213127/10141204801825835211973625643008 */
+    const double t109 = (t108 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t108; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t110 = t107 - t109;
+    const double t111 = polesynth_abs(t36);
+    const double t112 = (t111 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t111; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t113 = t112 * t106;
+    const double t114 = (t113 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t113; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t115 = t114 + t63;
+    const double t116 = t115 / t110;
+    const double t117 = (t116 < t112) ? t112 : t116;
+    const double t118 = t51 + t117;
+    const double t119 = t102 + t118;
+    const double t120 = t60 * 0.29;
+    const double t121 = (t120 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t120; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t122 = t121 + t58;
+    const double t123 = 2.2 * t122;
+    const double t124 = (t123 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t123; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t125 = t0 * t106;
+    const double t126 = (t125 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t125; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t127 = polesynth_abs(t42);
+    const double t128 = 6.661338147750949e-16 * t126; /* 3377699720527877/5070602400912917605986812821504 */
+    const double t129 = (t128 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t128; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t130 = t127 - t129;
+    const double t131 = polesynth_abs(t43);
+    const double t132 = (t131 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t131; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t133 = t132 * t126;
+    const double t134 = (t133 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t133; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t135 = t134 + t124;
+    const double t136 = t135 / t130;
+    const double t137 = (t136 < t132) ? t132 : t136;
+    const double t138 = 2.2 + t89;
+    const double t139 = t138 + t119;
+    const double t140 = t139 + t137;
+    const double t141 = 1.9984014443252916e-15 * t140; /* 5066549580791833/2535301200456458802993406410752 */
+    const _Bool t142 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const _Bool t143 = (t0 > 0.0); /* h */
+    const _Bool t144 = (t1 > 0.0); /* Omega */
+    const _Bool t145 = (t2 > 0.0); /* Jy */
+    const _Bool t146 = (t3 > 0.0); /* Jx */
+    const _Bool t147 = (t5 > (9.094947017729282e-13 * t7)); /* 2^-40; Jx - Jz */
+    const _Bool t148 = (t12 > (9.094947017729282e-13 * t14)); /* 2^-40; Jx + Jy - Jz */
+    const _Bool t149 = (t31 >= -1.7976931348623157e308) & (t31 <= 1.7976931348623157e308) & (t38 >= -1.7976931348623157e308) & (t38 <= 1.7976931348623157e308) & (t43 >= -1.7976931348623157e308) & (t43 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const double t150 = polesynth_abs(t38);
+    const double t151 = 2.2 + t83;
+    const double t152 = t151 + t150;
+    const double t153 = t152 + t131;
+    const _Bool t154 = (t79 > t81) & (t92 > t94) & (t107 > t109) & (t127 > t129) & (t153 >= 6.116236450222695e-297) & (t153 >= -1.7976931348623157e308) & (t153 <= 1.7976931348623157e308) & (t141 <= (t153 * 1.4551915227519803e-11)); /* 2^1024 - 2^971; 6.116236450222695e-297 = 2^-984, 1.4551915227519803e-11 = 4503599627108347/309485009821345068724781056; error bound within the stated accuracy */
+    if (!(t142 & t143 & t144 & t145 & t146 & t147 & t148 & t149 & t154)) {
+        if (!t142) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t316) {
+        if (!t143) {
             return ROLL_YAW_CONDITION_0;
         }
-        if (!t317) {
+        if (!t144) {
             return ROLL_YAW_CONDITION_1;
         }
-        if (!t318) {
+        if (!t145) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t319) {
+        if (!t146) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t320) {
+        if (!t147) {
             return ROLL_YAW_CONDITION_4;
         }
-        if (!t321) {
+        if (!t148) {
             return ROLL_YAW_CONDITION_5;
         }
-        if (!t322) {
+        if (!t149) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;
@@ -1210,315 +733,140 @@ int roll_yaw_smooth_f32(float Jx, float Jy, float Jz, float Omega, float h, floa
     const float t41 = 2.2f * t40;
     const float t42 = h * t35;
     const float t43 = t41 / t42;
-    const float t44 = 5.9604645e-8f * t5; /* 2^-24 */
-    const float t45 = (t3 < t6) ? t3 : t6;
-    const float t46 = (t5 < t45) ? 0.0f : t44;
-    const float t47 = t46 + 3e-45f; /* 2^-148 */
-    const float t48 = t47 * 1.0000006f; /* 8388613/8388608 */
-    const float t49 = polesynth_absf(t10);
-    const float t50 = polesynth_absf(t8);
-    const float t51 = 5.9604645e-8f * t49; /* 2^-24 */
-    const float t52 = (t50 < t6) ? t50 : t6;
-    const float t53 = (t49 < t52) ? 0.0f : t51;
-    const float t54 = t53 + 3e-45f; /* 2^-148 */
-    const float t55 = t54 * 1.0000006f; /* 8388613/8388608 */
-    const float t56 = polesynth_absf(t9);
-    const float t57 = 5.9604645e-8f * t12; /* 2^-24 */
-    const float t58 = (t56 < t49) ? t56 : t49;
-    const float t59 = (t12 < t58) ? 0.0f : t57;
-    const float t60 = t55 + t59;
-    const float t61 = t60 + 3e-45f; /* 2^-148 */
-    const float t62 = t61 * 1.0000007f; /* 4194307/4194304 */
-    const float t63 = polesynth_absf(t15);
-    const float t64 = 5.9604645e-8f * t63; /* 2^-24 */
-    const float t65 = t64 + 4e-45f; /* 3/713623846352979940529142984724747568191373312 */
-    const float t66 = t65 * 1.0000006f; /* 8388613/8388608 */
-    const float t67 = polesynth_absf(t16);
-    const float t68 = t63 * t66;
-    const float t69 = t66 * t63;
-    const float t70 = t66 * t66;
-    const float t71 = 5.9604645e-8f * t67; /* 2^-24 */
-    const float t72 = t68 + t69;
-    const float t73 = t72 + t70;
-    const float t74 = t73 + t71;
-    const float t75 = t74 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t76 = t75 * 1.0000013f; /* 8388619/8388608 */
-    const float t77 = polesynth_absf(t17);
-    const float t78 = 5.9604645e-8f * t77; /* 2^-24 */
-    const float t79 = (t2 < t6) ? t2 : t6;
-    const float t80 = (t77 < t79) ? 0.0f : t78;
-    const float t81 = t80 + 3e-45f; /* 2^-148 */
-    const float t82 = t81 * 1.0000006f; /* 8388613/8388608 */
-    const float t83 = polesynth_absf(t18);
-    const float t84 = t5 * t76;
-    const float t85 = t48 * t67;
-    const float t86 = t48 * t76;
-    const float t87 = 5.9604645e-8f * t83; /* 2^-24 */
-    const float t88 = t84 + t85;
-    const float t89 = t88 + t86;
-    const float t90 = t89 + t87;
-    const float t91 = t90 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t92 = t91 * 1.0000013f; /* 8388619/8388608 */
-    const float t93 = polesynth_absf(t19);
-    const float t94 = t77 * t92;
-    const float t95 = t82 * t83;
-    const float t96 = t82 * t92;
-    const float t97 = 5.9604645e-8f * t93; /* 2^-24 */
-    const float t98 = t94 + t95;
-    const float t99 = t98 + t96;
-    const float t100 = t99 + t97;
-    const float t101 = t100 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t102 = t101 * 1.0000013f; /* 8388619/8388608 */
-    const float t103 = polesynth_absf(t20);
-    const float t104 = 5.9604645e-8f * t103; /* 2^-24 */
-    const float t105 = t104 + 4e-45f; /* 3/713623846352979940529142984724747568191373312 */
-    const float t106 = t105 * 1.0000006f; /* 8388613/8388608 */
-    const float t107 = polesynth_absf(t21);
-    const float t108 = t103 * 3.8146975e-8f; /* 10737419/281474976710656 */
-    const float t109 = t106 * 1.79f;
-    const float t110 = t106 * 3.8146975e-8f; /* 10737419/281474976710656 */
-    const float t111 = 5.9604645e-8f * t107; /* 2^-24 */
-    const float t112 = t108 + t109;
-    const float t113 = t112 + t110;
-    const float t114 = t113 + t111;
-    const float t115 = t114 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t116 = t115 * 1.0000013f; /* 8388619/8388608 */
-    const float t117 = polesynth_absf(t22);
-    const float t118 = 5.9604645e-8f * t117; /* 2^-24 */
-    const float t119 = (t93 < t107) ? t93 : t107;
-    const float t120 = (t117 < t119) ? 0.0f : t118;
-    const float t121 = t102 + t116;
-    const float t122 = t121 + t120;
-    const float t123 = t122 + 3e-45f; /* 2^-148 */
-    const float t124 = t123 * 1.0000008f; /* 8388615/8388608 */
-    const float t125 = polesynth_absf(t23);
-    const float t126 = t93 * t124;
-    const float t127 = t102 * t117;
-    const float t128 = t102 * t124;
-    const float t129 = 5.9604645e-8f * t125; /* 2^-24 */
-    const float t130 = t126 + t127;
-    const float t131 = t130 + t128;
-    const float t132 = t131 + t129;
-    const float t133 = t132 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t134 = t133 * 1.0000013f; /* 8388619/8388608 */
-    const float t135 = polesynth_absf(t24);
-    const float t136 = t103 * 1.1324883e-9f; /* 2550137/2251799813685248 */
-    const float t137 = t106 * 0.084f;
-    const float t138 = t106 * 1.1324883e-9f; /* 2550137/2251799813685248 */
-    const float t139 = 5.9604645e-8f * t135; /* 2^-24 */
-    const float t140 = t136 + t137;
-    const float t141 = t140 + t138;
-    const float t142 = t141 + t139;
-    const float t143 = t142 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t144 = t143 * 1.0000013f; /* 8388619/8388608 */
-    const float t145 = polesynth_absf(t25);
-    const float t146 = t103 * t144;
-    const float t147 = t106 * t135;
-    const float t148 = t106 * t144;
-    const float t149 = 5.9604645e-8f * t145; /* 2^-24 */
-    const float t150 = t146 + t147;
-    const float t151 = t150 + t148;
-    const float t152 = t151 + t149;
-    const float t153 = t152 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t154 = t153 * 1.0000013f; /* 8388619/8388608 */
-    const float t155 = polesynth_absf(t26);
-    const float t156 = 5.9604645e-8f * t155; /* 2^-24 */
-    const float t157 = (t125 < t145) ? t125 : t145;
-    const float t158 = (t155 < t157) ? 0.0f : t156;
-    const float t159 = t134 + t154;
-    const float t160 = t159 + t158;
-    const float t161 = t160 + 3e-45f; /* 2^-148 */
-    const float t162 = t161 * 1.0000008f; /* 8388615/8388608 */
-    const float t163 = polesynth_absf(t27);
-    const float t164 = t0 * t48;
-    const float t165 = 5.9604645e-8f * t163; /* 2^-24 */
-    const float t166 = t164 + t165;
-    const float t167 = t166 + 6e-45f; /* 2^-147 */
-    const float t168 = t167 * 1.0000008f; /* 8388615/8388608 */
-    const float t169 = polesynth_absf(t28);
-    const float t170 = t12 * t168;
-    const float t171 = t62 * t163;
-    const float t172 = t62 * t168;
-    const float t173 = 5.9604645e-8f * t169; /* 2^-24 */
-    const float t174 = t170 + t171;
-    const float t175 = t174 + t172;
-    const float t176 = t175 + t173;
-    const float t177 = t176 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t178 = t177 * 1.0000013f; /* 8388619/8388608 */
-    const float t179 = polesynth_absf(t29);
-    const float t180 = t67 * t178;
-    const float t181 = t76 * t169;
-    const float t182 = t76 * t178;
-    const float t183 = 5.9604645e-8f * t179; /* 2^-24 */
-    const float t184 = t180 + t181;
-    const float t185 = t184 + t182;
-    const float t186 = t185 + t183;
-    const float t187 = t186 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t188 = t187 * 1.0000013f; /* 8388619/8388608 */
-    const float t189 = polesynth_absf(t30);
-    const float t190 = t103 * t188;
-    const float t191 = t106 * t179;
-    const float t192 = t106 * t188;
-    const float t193 = 5.9604645e-8f * t189; /* 2^-24 */
-    const float t194 = t190 + t191;
-    const float t195 = t194 + t192;
-    const float t196 = t195 + t193;
-    const float t197 = t196 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t198 = t197 * 1.0000013f; /* 8388619/8388608 */
-    const float t199 = polesynth_absf(t31);
-    const float t200 = t189 - t198;
-    const float t201 = t199 + 1e-45f; /* 2^-149 */
-    const float t202 = 5.9604645e-8f * t199; /* 2^-24 */
-    const float t203 = t201 * t198;
-    const float t204 = t203 + t162;
-    const float t205 = t204 + 3e-45f; /* 2^-148 */
-    const float t206 = t205 / t200;
-    const float t207 = t202 + t206;
-    const float t208 = t207 + 6e-45f; /* 2^-147 */
-    const float t209 = t208 * 1.0000014f; /* 2097155/2097152 */
-    const float t210 = polesynth_absf(t32);
-    const float t211 = t1 * t188;
-    const float t212 = 5.9604645e-8f * t210; /* 2^-24 */
-    const float t213 = t211 + t212;
-    const float t214 = t213 + 6e-45f; /* 2^-147 */
-    const float t215 = t214 * 1.0000008f; /* 8388615/8388608 */
-    const float t216 = polesynth_absf(t33);
-    const float t217 = t210 - t215;
-    const float t218 = t216 + 1e-45f; /* 2^-149 */
-    const float t219 = 5.9604645e-8f * t216; /* 2^-24 */
-    const float t220 = t218 * t215;
-    const float t221 = t220 + t144;
-    const float t222 = t221 + 3e-45f; /* 2^-148 */
-    const float t223 = t222 / t217;
-    const float t224 = t219 + t223;
-    const float t225 = t224 + 6e-45f; /* 2^-147 */
-    const float t226 = t225 * 1.0000014f; /* 2097155/2097152 */
-    const float t227 = polesynth_absf(t34);
-    const float t228 = t2 * t62;
-    const float t229 = 5.9604645e-8f * t227; /* 2^-24 */
-    const float t230 = t228 + t229;
-    const float t231 = t230 + 6e-45f; /* 2^-147 */
-    const float t232 = t231 * 1.0000008f; /* 8388615/8388608 */
-    const float t233 = polesynth_absf(t35);
-    const float t234 = t63 * t232;
-    const float t235 = t66 * t227;
-    const float t236 = t66 * t232;
-    const float t237 = 5.9604645e-8f * t233; /* 2^-24 */
-    const float t238 = t234 + t235;
-    const float t239 = t238 + t236;
-    const float t240 = t239 + t237;
-    const float t241 = t240 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t242 = t241 * 1.0000013f; /* 8388619/8388608 */
-    const float t243 = polesynth_absf(t36);
-    const float t244 = t233 - t242;
-    const float t245 = t243 + 1e-45f; /* 2^-149 */
-    const float t246 = 5.9604645e-8f * t243; /* 2^-24 */
-    const float t247 = t245 * t242;
-    const float t248 = t247 + t124;
-    const float t249 = t248 + 3e-45f; /* 2^-148 */
-    const float t250 = t249 / t244;
-    const float t251 = t246 + t250;
-    const float t252 = t251 + 6e-45f; /* 2^-147 */
-    const float t253 = t252 * 1.0000014f; /* 2097155/2097152 */
-    const float t254 = polesynth_absf(t37);
-    const float t255 = 5.9604645e-8f * t254; /* 2^-24 */
-    const float t256 = (t63 < t243) ? t63 : t243;
-    const float t257 = (t254 < t256) ? 0.0f : t255;
-    const float t258 = t66 + t253;
-    const float t259 = t258 + t257;
-    const float t260 = t259 + 3e-45f; /* 2^-148 */
-    const float t261 = t260 * 1.0000008f; /* 8388615/8388608 */
-    const float t262 = polesynth_absf(t38);
-    const float t263 = 5.9604645e-8f * t262; /* 2^-24 */
-    const float t264 = (t216 < t254) ? t216 : t254;
-    const float t265 = (t262 < t264) ? 0.0f : t263;
-    const float t266 = t226 + t261;
-    const float t267 = t266 + t265;
-    const float t268 = t267 + 3e-45f; /* 2^-148 */
-    const float t269 = t268 * 1.0000008f; /* 8388615/8388608 */
-    const float t270 = polesynth_absf(t39);
-    const float t271 = t103 * 8.34465e-9f; /* 9395241/1125899906842624 */
-    const float t272 = t106 * 0.29f;
-    const float t273 = t106 * 8.34465e-9f; /* 9395241/1125899906842624 */
-    const float t274 = 5.9604645e-8f * t270; /* 2^-24 */
-    const float t275 = t271 + t272;
-    const float t276 = t275 + t273;
-    const float t277 = t276 + t274;
-    const float t278 = t277 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t279 = t278 * 1.0000013f; /* 8388619/8388608 */
-    const float t280 = polesynth_absf(t40);
-    const float t281 = 5.9604645e-8f * t280; /* 2^-24 */
-    const float t282 = (t270 < t93) ? t270 : t93;
-    const float t283 = (t280 < t282) ? 0.0f : t281;
-    const float t284 = t279 + t102;
-    const float t285 = t284 + t283;
-    const float t286 = t285 + 3e-45f; /* 2^-148 */
-    const float t287 = t286 * 1.0000008f; /* 8388615/8388608 */
-    const float t288 = polesynth_absf(t41);
-    const float t289 = 2.2f * t287;
-    const float t290 = 4.7683717e-8f * t280; /* 13421773/281474976710656 */
-    const float t291 = 4.7683717e-8f * t287; /* 13421773/281474976710656 */
-    const float t292 = 5.9604645e-8f * t288; /* 2^-24 */
-    const float t293 = t289 + t290;
-    const float t294 = t293 + t291;
-    const float t295 = t294 + t292;
-    const float t296 = t295 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t297 = t296 * 1.0000013f; /* 8388619/8388608 */
-    const float t298 = polesynth_absf(t42);
-    const float t299 = t0 * t242;
-    const float t300 = 5.9604645e-8f * t298; /* 2^-24 */
-    const float t301 = t299 + t300;
-    const float t302 = t301 + 6e-45f; /* 2^-147 */
-    const float t303 = t302 * 1.0000008f; /* 8388615/8388608 */
-    const float t304 = polesynth_absf(t43);
-    const float t305 = t298 - t303;
-    const float t306 = t304 + 1e-45f; /* 2^-149 */
-    const float t307 = 5.9604645e-8f * t304; /* 2^-24 */
-    const float t308 = t306 * t303;
-    const float t309 = t308 + t297;
-    const float t310 = t309 + 3e-45f; /* 2^-148 */
-    const float t311 = t310 / t305;
-    const float t312 = t307 + t311;
-    const float t313 = t312 + 6e-45f; /* 2^-147 */
-    const float t314 = t313 * 1.0000014f; /* 2097155/2097152 */
-    const _Bool t315 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const _Bool t316 = (t0 > 0.0f); /* h */
-    const _Bool t317 = (t1 > 0.0f); /* Omega */
-    const _Bool t318 = (t2 > 0.0f); /* Jy */
-    const _Bool t319 = (t3 > 0.0f); /* Jx */
-    const _Bool t320 = (t5 > (1.5258789e-5f * t7)); /* 2^-16; Jx - Jz */
-    const _Bool t321 = (t12 > (1.5258789e-5f * t14)); /* 2^-16; Jx + Jy - Jz */
-    const _Bool t322 = (t31 >= -3.4028235e38f) & (t31 <= 3.4028235e38f) & (t38 >= -3.4028235e38f) & (t38 <= 3.4028235e38f) & (t43 >= -3.4028235e38f) & (t43 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const float t323 = 4.7683717e-8f + t209; /* 13421773/281474976710656 */
-    const float t324 = t323 + t269;
-    const float t325 = t324 + t314;
-    const float t326 = 2.2f + t199;
-    const float t327 = t326 + t262;
-    const float t328 = t327 + t304;
-    const _Bool t329 = (t189 > t198) & (t210 > t215) & (t233 > t242) & (t298 > t303) & (t328 >= 1.92593e-34f) & (t328 >= -3.4028235e38f) & (t328 <= 3.4028235e38f) & (t325 <= (t328 * 0.0002439022f)); /* 2^128 - 2^104; 1.92593e-34 = 2^-112, 0.0002439022 = 1023/4194304; error bound within the stated accuracy */
-    if (!(t315 & t316 & t317 & t318 & t319 & t320 & t321 & t322 & t329)) {
-        if (!t315) {
+    const float t44 = polesynth_absf(t8);
+    const float t45 = polesynth_absf(t9);
+    const float t46 = polesynth_absf(t10);
+    const float t47 = t45 + t46;
+    const float t48 = (t44 < t6) ? t44 : t6;
+    const float t49 = (t46 < t48) ? t12 : t47;
+    const float t50 = polesynth_absf(t15);
+    const float t51 = (t50 < 1.1754944e-38f) ? 1.1754944e-38f : t50; /* 1.1754944e-38 = 2^-126 */
+    const float t52 = t51 * t51;
+    const float t53 = (t52 < 1.1754944e-38f) ? 1.1754944e-38f : t52; /* 1.1754944e-38 = 2^-126 */
+    const float t54 = polesynth_absf(t17);
+    const float t55 = t5 * t53;
+    const float t56 = (t55 < 1.1754944e-38f) ? 1.1754944e-38f : t55; /* 1.1754944e-38 = 2^-126 */
+    const float t57 = t54 * t56;
+    const float t58 = (t57 < 1.1754944e-38f) ? 1.1754944e-38f : t57; /* 1.1754944e-38 = 2^-126 */
+    const float t59 = polesynth_absf(t20);
+    const float t60 = (t59 < 1.1754944e-38f) ? 1.1754944e-38f : t59; /* 1.1754944e-38 = 2^-126 */
+    const float t61 = t60 * 1.79f;
+    const float t62 = (t61 < 1.1754944e-38f) ? 1.1754944e-38f : t61; /* 1.1754944e-38 = 2^-126 */
+    const float t63 = t58 + t62;
+    const float t64 = t58 * t63;
+    const float t65 = (t64 < 1.1754944e-38f) ? 1.1754944e-38f : t64; /* 1.1754944e-38 = 2^-126 */
+    const float t66 = t60 * 0.084f;
+    const float t67 = (t66 < 1.1754944e-38f) ? 1.1754944e-38f : t66; /* 1.1754944e-38 = 2^-126 */
+    const float t68 = t60 * t67;
+    const float t69 = (t68 < 1.1754944e-38f) ? 1.1754944e-38f : t68; /* 1.1754944e-38 = 2^-126 */
+    const float t70 = t65 + t69;
+    const float t71 = polesynth_absf(t27);
+    const float t72 = (t71 < 1.1754944e-38f) ? 1.1754944e-38f : t71; /* 1.1754944e-38 = 2^-126 */
+    const float t73 = t49 * t72;
+    const float t74 = (t73 < 1.1754944e-38f) ? 1.1754944e-38f : t73; /* 1.1754944e-38 = 2^-126 */
+    const float t75 = t53 * t74;
+    const float t76 = (t75 < 1.1754944e-38f) ? 1.1754944e-38f : t75; /* 1.1754944e-38 = 2^-126 */
+    const float t77 = t60 * t76;
+    const float t78 = (t77 < 1.1754944e-38f) ? 1.1754944e-38f : t77; /* 1.1754944e-38 = 2^-126 */
+    const float t79 = polesynth_absf(t30);
+    const float t80 = 6.55652e-7f * t78; /* 720897/1099511627776 */
+    const float t81 = (t80 < 1.1754944e-38f) ? 1.1754944e-38f : t80; /* 1.1754944e-38 = 2^-126 */
+    const float t82 = t79 - t81;
+    const float t83 = polesynth_absf(t31);
+    const float t84 = (t83 < 1.1754944e-38f) ? 1.1754944e-38f : t83; /* 1.1754944e-38 = 2^-126 */
+    const float t85 = t84 * t78;
+    const float t86 = (t85 < 1.1754944e-38f) ? 1.1754944e-38f : t85; /* 1.1754944e-38 = 2^-126 */
+    const float t87 = t86 + t70;
+    const float t88 = t87 / t82;
+    const float t89 = (t88 < t84) ? t84 : t88;
+    const float t90 = t1 * t76;
+    const float t91 = (t90 < 1.1754944e-38f) ? 1.1754944e-38f : t90; /* 1.1754944e-38 = 2^-126 */
+    const float t92 = polesynth_absf(t32);
+    const float t93 = 5.9604724e-7f * t91; /* 5242887/8796093022208 */
+    const float t94 = (t93 < 1.1754944e-38f) ? 1.1754944e-38f : t93; /* 1.1754944e-38 = 2^-126 */
+    const float t95 = t92 - t94;
+    const float t96 = polesynth_absf(t33);
+    const float t97 = (t96 < 1.1754944e-38f) ? 1.1754944e-38f : t96; /* 1.1754944e-38 = 2^-126 */
+    const float t98 = t97 * t91;
+    const float t99 = (t98 < 1.1754944e-38f) ? 1.1754944e-38f : t98; /* 1.1754944e-38 = 2^-126 */
+    const float t100 = t99 + t67;
+    const float t101 = t100 / t95;
+    const float t102 = (t101 < t97) ? t97 : t101;
+    const float t103 = t2 * t49;
+    const float t104 = (t103 < 1.1754944e-38f) ? 1.1754944e-38f : t103; /* 1.1754944e-38 = 2^-126 */
+    const float t105 = t51 * t104;
+    const float t106 = (t105 < 1.1754944e-38f) ? 1.1754944e-38f : t105; /* 1.1754944e-38 = 2^-126 */
+    const float t107 = polesynth_absf(t35);
+    const float t108 = 2.9802342e-7f * t106; /* 10485767/35184372088832 */
+    const float t109 = (t108 < 1.1754944e-38f) ? 1.1754944e-38f : t108; /* 1.1754944e-38 = 2^-126 */
+    const float t110 = t107 - t109;
+    const float t111 = polesynth_absf(t36);
+    const float t112 = (t111 < 1.1754944e-38f) ? 1.1754944e-38f : t111; /* 1.1754944e-38 = 2^-126 */
+    const float t113 = t112 * t106;
+    const float t114 = (t113 < 1.1754944e-38f) ? 1.1754944e-38f : t113; /* 1.1754944e-38 = 2^-126 */
+    const float t115 = t114 + t63;
+    const float t116 = t115 / t110;
+    const float t117 = (t116 < t112) ? t112 : t116;
+    const float t118 = t51 + t117;
+    const float t119 = t102 + t118;
+    const float t120 = t60 * 0.29f;
+    const float t121 = (t120 < 1.1754944e-38f) ? 1.1754944e-38f : t120; /* 1.1754944e-38 = 2^-126 */
+    const float t122 = t121 + t58;
+    const float t123 = 2.2f * t122;
+    const float t124 = (t123 < 1.1754944e-38f) ? 1.1754944e-38f : t123; /* 1.1754944e-38 = 2^-126 */
+    const float t125 = t0 * t106;
+    const float t126 = (t125 < 1.1754944e-38f) ? 1.1754944e-38f : t125; /* 1.1754944e-38 = 2^-126 */
+    const float t127 = polesynth_absf(t42);
+    const float t128 = 3.5762815e-7f * t126; /* 6291461/17592186044416 */
+    const float t129 = (t128 < 1.1754944e-38f) ? 1.1754944e-38f : t128; /* 1.1754944e-38 = 2^-126 */
+    const float t130 = t127 - t129;
+    const float t131 = polesynth_absf(t43);
+    const float t132 = (t131 < 1.1754944e-38f) ? 1.1754944e-38f : t131; /* 1.1754944e-38 = 2^-126 */
+    const float t133 = t132 * t126;
+    const float t134 = (t133 < 1.1754944e-38f) ? 1.1754944e-38f : t133; /* 1.1754944e-38 = 2^-126 */
+    const float t135 = t134 + t124;
+    const float t136 = t135 / t130;
+    const float t137 = (t136 < t132) ? t132 : t136;
+    const float t138 = 2.2f + t89;
+    const float t139 = t138 + t119;
+    const float t140 = t139 + t137;
+    const float t141 = 1.0728864e-6f * t140; /* 9437209/8796093022208 */
+    const _Bool t142 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const _Bool t143 = (t0 > 0.0f); /* h */
+    const _Bool t144 = (t1 > 0.0f); /* Omega */
+    const _Bool t145 = (t2 > 0.0f); /* Jy */
+    const _Bool t146 = (t3 > 0.0f); /* Jx */
+    const _Bool t147 = (t5 > (1.5258789e-5f * t7)); /* 2^-16; Jx - Jz */
+    const _Bool t148 = (t12 > (1.5258789e-5f * t14)); /* 2^-16; Jx + Jy - Jz */
+    const _Bool t149 = (t31 >= -3.4028235e38f) & (t31 <= 3.4028235e38f) & (t38 >= -3.4028235e38f) & (t38 <= 3.4028235e38f) & (t43 >= -3.4028235e38f) & (t43 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const float t150 = polesynth_absf(t38);
+    const float t151 = 2.2f + t83;
+    const float t152 = t151 + t150;
+    const float t153 = t152 + t131;
+    const _Bool t154 = (t79 > t81) & (t92 > t94) & (t107 > t109) & (t127 > t129) & (t153 >= 1.92593e-34f) & (t153 >= -3.4028235e38f) & (t153 <= 3.4028235e38f) & (t141 <= (t153 * 0.00024390228f)); /* 2^128 - 2^104; 1.92593e-34 = 2^-112, 0.00024390228 = 16760837/68719476736; error bound within the stated accuracy */
+    if (!(t142 & t143 & t144 & t145 & t146 & t147 & t148 & t149 & t154)) {
+        if (!t142) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t316) {
+        if (!t143) {
             return ROLL_YAW_CONDITION_0;
         }
-        if (!t317) {
+        if (!t144) {
             return ROLL_YAW_CONDITION_1;
         }
-        if (!t318) {
+        if (!t145) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t319) {
+        if (!t146) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t320) {
+        if (!t147) {
             return ROLL_YAW_CONDITION_4;
         }
-        if (!t321) {
+        if (!t148) {
             return ROLL_YAW_CONDITION_5;
         }
-        if (!t322) {
+        if (!t149) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;
@@ -1690,435 +1038,175 @@ int roll_yaw_tunable(double Jx, double Jy, double Jz, double Omega, double h, do
     const double t57 = t56 - t55;
     const double t58 = h * t51;
     const double t59 = t57 / t58;
-    const double t60 = 1.1102230246251565e-16 * t5; /* 2^-53 */
-    const double t61 = (t3 < t6) ? t3 : t6;
-    const double t62 = (t5 < t61) ? 0.0 : t60;
-    const double t63 = t62 + 1e-323; /* 2^-1073 */
-    const double t64 = t63 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t65 = polesynth_abs(t10);
-    const double t66 = polesynth_abs(t8);
-    const double t67 = 1.1102230246251565e-16 * t65; /* 2^-53 */
-    const double t68 = (t66 < t6) ? t66 : t6;
-    const double t69 = (t65 < t68) ? 0.0 : t67;
-    const double t70 = t69 + 1e-323; /* 2^-1073 */
-    const double t71 = t70 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t72 = polesynth_abs(t9);
-    const double t73 = 1.1102230246251565e-16 * t12; /* 2^-53 */
-    const double t74 = (t72 < t65) ? t72 : t65;
-    const double t75 = (t12 < t74) ? 0.0 : t73;
-    const double t76 = t71 + t75;
-    const double t77 = t76 + 1e-323; /* 2^-1073 */
-    const double t78 = t77 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
-    const double t79 = polesynth_abs(t15);
-    const double t80 = polesynth_abs(p1);
-    const double t81 = 1.1102230246251565e-16 * t79; /* 2^-53 */
-    const double t82 = (1.0 < t80) ? 1.0 : t80;
-    const double t83 = (t79 < t82) ? 0.0 : t81;
-    const double t84 = t83 + 1e-323; /* 2^-1073 */
-    const double t85 = t84 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t86 = polesynth_abs(t16);
-    const double t87 = polesynth_abs(p2);
-    const double t88 = 1.1102230246251565e-16 * t86; /* 2^-53 */
-    const double t89 = (1.0 < t87) ? 1.0 : t87;
-    const double t90 = (t86 < t89) ? 0.0 : t88;
-    const double t91 = t90 + 1e-323; /* 2^-1073 */
-    const double t92 = t91 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t93 = polesynth_abs(t17);
-    const double t94 = 1.1102230246251565e-16 * t93; /* 2^-53 */
-    const double t95 = (t79 < t86) ? t79 : t86;
-    const double t96 = (t93 < t95) ? 0.0 : t94;
-    const double t97 = t85 + t92;
-    const double t98 = t97 + t96;
-    const double t99 = t98 + 1e-323; /* 2^-1073 */
-    const double t100 = t99 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t101 = polesynth_abs(t18);
-    const double t102 = t79 * t92;
-    const double t103 = t85 * t86;
-    const double t104 = t85 * t92;
-    const double t105 = 1.1102230246251565e-16 * t101; /* 2^-53 */
-    const double t106 = t102 + t103;
-    const double t107 = t106 + t104;
-    const double t108 = t107 + t105;
-    const double t109 = t108 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t110 = t109 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t111 = polesynth_abs(t19);
-    const double t112 = polesynth_abs(p3);
-    const double t113 = 1.1102230246251565e-16 * t111; /* 2^-53 */
-    const double t114 = (1.0 < t112) ? 1.0 : t112;
-    const double t115 = (t111 < t114) ? 0.0 : t113;
-    const double t116 = t115 + 1e-323; /* 2^-1073 */
-    const double t117 = t116 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t118 = polesynth_abs(t20);
-    const double t119 = 1.1102230246251565e-16 * t118; /* 2^-53 */
-    const double t120 = (t93 < t111) ? t93 : t111;
-    const double t121 = (t118 < t120) ? 0.0 : t119;
-    const double t122 = t100 + t117;
-    const double t123 = t122 + t121;
-    const double t124 = t123 + 1e-323; /* 2^-1073 */
-    const double t125 = t124 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t126 = polesynth_abs(t21);
-    const double t127 = t93 * t117;
-    const double t128 = t100 * t111;
-    const double t129 = t100 * t117;
-    const double t130 = 1.1102230246251565e-16 * t126; /* 2^-53 */
-    const double t131 = t127 + t128;
-    const double t132 = t131 + t129;
-    const double t133 = t132 + t130;
-    const double t134 = t133 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t135 = t134 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t136 = polesynth_abs(t22);
-    const double t137 = 1.1102230246251565e-16 * t136; /* 2^-53 */
-    const double t138 = (t101 < t126) ? t101 : t126;
-    const double t139 = (t136 < t138) ? 0.0 : t137;
-    const double t140 = t110 + t135;
-    const double t141 = t140 + t139;
-    const double t142 = t141 + 1e-323; /* 2^-1073 */
-    const double t143 = t142 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t144 = polesynth_abs(t23);
-    const double t145 = t101 * t117;
-    const double t146 = t110 * t111;
-    const double t147 = t110 * t117;
-    const double t148 = 1.1102230246251565e-16 * t144; /* 2^-53 */
-    const double t149 = t145 + t146;
-    const double t150 = t149 + t147;
-    const double t151 = t150 + t148;
-    const double t152 = t151 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t153 = t152 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t154 = polesynth_abs(t24);
-    const double t155 = polesynth_abs(p4);
-    const double t156 = 1.1102230246251565e-16 * t154; /* 2^-53 */
-    const double t157 = (1.0 < t155) ? 1.0 : t155;
-    const double t158 = (t154 < t157) ? 0.0 : t156;
-    const double t159 = t158 + 1e-323; /* 2^-1073 */
-    const double t160 = t159 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t161 = polesynth_abs(t25);
-    const double t162 = 1.1102230246251565e-16 * t161; /* 2^-53 */
-    const double t163 = (t118 < t154) ? t118 : t154;
-    const double t164 = (t161 < t163) ? 0.0 : t162;
-    const double t165 = t125 + t160;
-    const double t166 = t165 + t164;
-    const double t167 = t166 + 1e-323; /* 2^-1073 */
-    const double t168 = t167 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t169 = polesynth_abs(t26);
-    const double t170 = t118 * t160;
-    const double t171 = t125 * t154;
-    const double t172 = t125 * t160;
-    const double t173 = 1.1102230246251565e-16 * t169; /* 2^-53 */
-    const double t174 = t170 + t171;
-    const double t175 = t174 + t172;
-    const double t176 = t175 + t173;
-    const double t177 = t176 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t178 = t177 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t179 = polesynth_abs(t27);
-    const double t180 = 1.1102230246251565e-16 * t179; /* 2^-53 */
-    const double t181 = (t136 < t169) ? t136 : t169;
-    const double t182 = (t179 < t181) ? 0.0 : t180;
-    const double t183 = t143 + t178;
-    const double t184 = t183 + t182;
-    const double t185 = t184 + 1e-323; /* 2^-1073 */
-    const double t186 = t185 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t187 = polesynth_abs(t28);
-    const double t188 = t136 * t160;
-    const double t189 = t143 * t154;
-    const double t190 = t143 * t160;
-    const double t191 = 1.1102230246251565e-16 * t187; /* 2^-53 */
-    const double t192 = t188 + t189;
-    const double t193 = t192 + t190;
-    const double t194 = t193 + t191;
-    const double t195 = t194 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t196 = t195 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t197 = polesynth_abs(t29);
-    const double t198 = 1.1102230246251565e-16 * t197; /* 2^-53 */
-    const double t199 = (t144 < t187) ? t144 : t187;
-    const double t200 = (t197 < t199) ? 0.0 : t198;
-    const double t201 = t153 + t196;
-    const double t202 = t201 + t200;
-    const double t203 = t202 + 1e-323; /* 2^-1073 */
-    const double t204 = t203 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t205 = polesynth_abs(t31);
-    const double t206 = 1.1102230246251565e-16 * t205; /* 2^-53 */
-    const double t207 = (t2 < t6) ? t2 : t6;
-    const double t208 = (t205 < t207) ? 0.0 : t206;
-    const double t209 = t208 + 1e-323; /* 2^-1073 */
-    const double t210 = t209 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t211 = polesynth_abs(t32);
-    const double t212 = 1.1102230246251565e-16 * t211; /* 2^-53 */
-    const double t213 = t212 + 1.5e-323; /* 3/202402253307310618352495346718917307049556649764142118356901358027430339567995346891960383701437124495187077864316811911389808737385793476867013399940738509921517424276566361364466907742093216341239767678472745068562007483424692698618103355649159556340810056512358769552333414615230502532186327508646006263307707741093494784 */
-    const double t214 = t213 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t215 = polesynth_abs(t33);
-    const double t216 = t211 * t214;
-    const double t217 = t214 * t211;
-    const double t218 = t214 * t214;
-    const double t219 = 1.1102230246251565e-16 * t215; /* 2^-53 */
-    const double t220 = t216 + t217;
-    const double t221 = t220 + t218;
-    const double t222 = t221 + t219;
-    const double t223 = t222 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t224 = t223 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t225 = polesynth_abs(t34);
-    const double t226 = t5 * t224;
-    const double t227 = t64 * t215;
-    const double t228 = t64 * t224;
-    const double t229 = 1.1102230246251565e-16 * t225; /* 2^-53 */
-    const double t230 = t226 + t227;
-    const double t231 = t230 + t228;
-    const double t232 = t231 + t229;
-    const double t233 = t232 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t234 = t233 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t235 = polesynth_abs(t35);
-    const double t236 = t205 * t234;
-    const double t237 = t210 * t225;
-    const double t238 = t210 * t234;
-    const double t239 = 1.1102230246251565e-16 * t235; /* 2^-53 */
-    const double t240 = t236 + t237;
-    const double t241 = t240 + t238;
-    const double t242 = t241 + t239;
-    const double t243 = t242 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t244 = t243 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t245 = polesynth_abs(t36);
-    const double t246 = 1.1102230246251565e-16 * t245; /* 2^-53 */
-    const double t247 = t246 + 1.5e-323; /* 3/202402253307310618352495346718917307049556649764142118356901358027430339567995346891960383701437124495187077864316811911389808737385793476867013399940738509921517424276566361364466907742093216341239767678472745068562007483424692698618103355649159556340810056512358769552333414615230502532186327508646006263307707741093494784 */
-    const double t248 = t247 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t249 = polesynth_abs(t37);
-    const double t250 = t179 * t248;
-    const double t251 = t186 * t245;
-    const double t252 = t186 * t248;
-    const double t253 = 1.1102230246251565e-16 * t249; /* 2^-53 */
-    const double t254 = t250 + t251;
-    const double t255 = t254 + t252;
-    const double t256 = t255 + t253;
-    const double t257 = t256 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t258 = t257 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t259 = polesynth_abs(t38);
-    const double t260 = 1.1102230246251565e-16 * t259; /* 2^-53 */
-    const double t261 = (t235 < t249) ? t235 : t249;
-    const double t262 = (t259 < t261) ? 0.0 : t260;
-    const double t263 = t244 + t258;
-    const double t264 = t263 + t262;
-    const double t265 = t264 + 1e-323; /* 2^-1073 */
-    const double t266 = t265 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t267 = polesynth_abs(t39);
-    const double t268 = t205 * t266;
-    const double t269 = t210 * t259;
-    const double t270 = t210 * t266;
-    const double t271 = 1.1102230246251565e-16 * t267; /* 2^-53 */
-    const double t272 = t268 + t269;
-    const double t273 = t272 + t270;
-    const double t274 = t273 + t271;
-    const double t275 = t274 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t276 = t275 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t277 = polesynth_abs(t40);
-    const double t278 = t0 * t78;
-    const double t279 = 1.1102230246251565e-16 * t277; /* 2^-53 */
-    const double t280 = t278 + t279;
-    const double t281 = t280 + 2e-323; /* 2^-1072 */
-    const double t282 = t281 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t283 = polesynth_abs(t41);
-    const double t284 = t2 * t282;
-    const double t285 = 1.1102230246251565e-16 * t283; /* 2^-53 */
-    const double t286 = t284 + t285;
-    const double t287 = t286 + 2e-323; /* 2^-1072 */
-    const double t288 = t287 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t289 = polesynth_abs(t42);
-    const double t290 = t3 * t288;
-    const double t291 = 1.1102230246251565e-16 * t289; /* 2^-53 */
-    const double t292 = t290 + t291;
-    const double t293 = t292 + 2e-323; /* 2^-1072 */
-    const double t294 = t293 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t295 = polesynth_abs(t43);
-    const double t296 = t289 - t294;
-    const double t297 = t295 + 5e-324; /* 2^-1074 */
-    const double t298 = 1.1102230246251565e-16 * t295; /* 2^-53 */
-    const double t299 = t297 * t294;
-    const double t300 = t299 + t276;
-    const double t301 = t300 + 1e-323; /* 2^-1073 */
-    const double t302 = t301 / t296;
-    const double t303 = t298 + t302;
-    const double t304 = t303 + 2e-323; /* 2^-1072 */
-    const double t305 = t304 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t306 = polesynth_abs(t44);
-    const double t307 = t144 * t160;
-    const double t308 = t153 * t154;
-    const double t309 = t153 * t160;
-    const double t310 = 1.1102230246251565e-16 * t306; /* 2^-53 */
-    const double t311 = t307 + t308;
-    const double t312 = t311 + t309;
-    const double t313 = t312 + t310;
-    const double t314 = t313 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t315 = t314 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t316 = polesynth_abs(t45);
-    const double t317 = t245 * t315;
-    const double t318 = t248 * t306;
-    const double t319 = t248 * t315;
-    const double t320 = 1.1102230246251565e-16 * t316; /* 2^-53 */
-    const double t321 = t317 + t318;
-    const double t322 = t321 + t319;
-    const double t323 = t322 + t320;
-    const double t324 = t323 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t325 = t324 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t326 = polesynth_abs(t46);
-    const double t327 = t225 * t282;
-    const double t328 = t234 * t277;
-    const double t329 = t234 * t282;
-    const double t330 = 1.1102230246251565e-16 * t326; /* 2^-53 */
-    const double t331 = t327 + t328;
-    const double t332 = t331 + t329;
-    const double t333 = t332 + t330;
-    const double t334 = t333 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t335 = t334 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t336 = polesynth_abs(t47);
-    const double t337 = t326 - t335;
-    const double t338 = t336 + 5e-324; /* 2^-1074 */
-    const double t339 = 1.1102230246251565e-16 * t336; /* 2^-53 */
-    const double t340 = t338 * t335;
-    const double t341 = t340 + t325;
-    const double t342 = t341 + 1e-323; /* 2^-1073 */
-    const double t343 = t342 / t337;
-    const double t344 = t339 + t343;
-    const double t345 = t344 + 2e-323; /* 2^-1072 */
-    const double t346 = t345 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t347 = polesynth_abs(t48);
-    const double t348 = 1.1102230246251565e-16 * t347; /* 2^-53 */
-    const double t349 = (t295 < t336) ? t295 : t336;
-    const double t350 = (t347 < t349) ? 0.0 : t348;
-    const double t351 = t305 + t346;
-    const double t352 = t351 + t350;
-    const double t353 = t352 + 1e-323; /* 2^-1073 */
-    const double t354 = t353 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t355 = polesynth_abs(t49);
-    const double t356 = t1 * t335;
-    const double t357 = 1.1102230246251565e-16 * t355; /* 2^-53 */
-    const double t358 = t356 + t357;
-    const double t359 = t358 + 2e-323; /* 2^-1072 */
-    const double t360 = t359 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t361 = polesynth_abs(t50);
-    const double t362 = t355 - t360;
-    const double t363 = t361 + 5e-324; /* 2^-1074 */
-    const double t364 = 1.1102230246251565e-16 * t361; /* 2^-53 */
-    const double t365 = t363 * t360;
-    const double t366 = t365 + t325;
-    const double t367 = t366 + 1e-323; /* 2^-1073 */
-    const double t368 = t367 / t362;
-    const double t369 = t364 + t368;
-    const double t370 = t369 + 2e-323; /* 2^-1072 */
-    const double t371 = t370 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t372 = polesynth_abs(t51);
-    const double t373 = t1 * t288;
-    const double t374 = 1.1102230246251565e-16 * t372; /* 2^-53 */
-    const double t375 = t373 + t374;
-    const double t376 = t375 + 2e-323; /* 2^-1072 */
-    const double t377 = t376 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t378 = polesynth_abs(t52);
-    const double t379 = t372 - t377;
-    const double t380 = t378 + 5e-324; /* 2^-1074 */
-    const double t381 = 1.1102230246251565e-16 * t378; /* 2^-53 */
-    const double t382 = t380 * t377;
-    const double t383 = t382 + t266;
-    const double t384 = t383 + 1e-323; /* 2^-1073 */
-    const double t385 = t384 / t379;
-    const double t386 = t381 + t385;
-    const double t387 = t386 + 2e-323; /* 2^-1072 */
-    const double t388 = t387 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t389 = polesynth_abs(t53);
-    const double t390 = 1.1102230246251565e-16 * t389; /* 2^-53 */
-    const double t391 = (t211 < t378) ? t211 : t378;
-    const double t392 = (t389 < t391) ? 0.0 : t390;
-    const double t393 = t214 + t388;
-    const double t394 = t393 + t392;
-    const double t395 = t394 + 1e-323; /* 2^-1073 */
-    const double t396 = t395 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t397 = polesynth_abs(t54);
-    const double t398 = 1.1102230246251565e-16 * t397; /* 2^-53 */
-    const double t399 = (t361 < t389) ? t361 : t389;
-    const double t400 = (t397 < t399) ? 0.0 : t398;
-    const double t401 = t371 + t396;
-    const double t402 = t401 + t400;
-    const double t403 = t402 + 1e-323; /* 2^-1073 */
-    const double t404 = t403 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t405 = polesynth_abs(t55);
-    const double t406 = t161 * t244;
-    const double t407 = t168 * t235;
-    const double t408 = t168 * t244;
-    const double t409 = 1.1102230246251565e-16 * t405; /* 2^-53 */
-    const double t410 = t406 + t407;
-    const double t411 = t410 + t408;
-    const double t412 = t411 + t409;
-    const double t413 = t412 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t414 = t413 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t415 = polesynth_abs(t56);
-    const double t416 = t197 * t248;
-    const double t417 = t204 * t245;
-    const double t418 = t204 * t248;
-    const double t419 = 1.1102230246251565e-16 * t415; /* 2^-53 */
-    const double t420 = t416 + t417;
-    const double t421 = t420 + t418;
-    const double t422 = t421 + t419;
-    const double t423 = t422 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t424 = t423 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t425 = polesynth_abs(t57);
-    const double t426 = 1.1102230246251565e-16 * t425; /* 2^-53 */
-    const double t427 = (t415 < t405) ? t415 : t405;
-    const double t428 = (t425 < t427) ? 0.0 : t426;
-    const double t429 = t424 + t414;
-    const double t430 = t429 + t428;
-    const double t431 = t430 + 1e-323; /* 2^-1073 */
-    const double t432 = t431 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t433 = polesynth_abs(t58);
-    const double t434 = t0 * t377;
-    const double t435 = 1.1102230246251565e-16 * t433; /* 2^-53 */
-    const double t436 = t434 + t435;
-    const double t437 = t436 + 2e-323; /* 2^-1072 */
-    const double t438 = t437 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t439 = polesynth_abs(t59);
-    const double t440 = t433 - t438;
-    const double t441 = t439 + 5e-324; /* 2^-1074 */
-    const double t442 = 1.1102230246251565e-16 * t439; /* 2^-53 */
-    const double t443 = t441 * t438;
-    const double t444 = t443 + t432;
-    const double t445 = t444 + 1e-323; /* 2^-1073 */
-    const double t446 = t445 / t440;
-    const double t447 = t442 + t446;
-    const double t448 = t447 + 2e-323; /* 2^-1072 */
-    const double t449 = t448 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const _Bool t450 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (p1 >= -1.7976931348623157e308) & (p1 <= 1.7976931348623157e308) & (p2 >= -1.7976931348623157e308) & (p2 <= 1.7976931348623157e308) & (p3 >= -1.7976931348623157e308) & (p3 <= 1.7976931348623157e308) & (p4 >= -1.7976931348623157e308) & (p4 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const _Bool t451 = (t0 > 0.0); /* h */
-    const _Bool t452 = (t1 > 0.0); /* Omega */
-    const _Bool t453 = (t2 > 0.0); /* Jy */
-    const _Bool t454 = (t3 > 0.0); /* Jx */
-    const _Bool t455 = (t5 > (9.094947017729282e-13 * t7)); /* 2^-40; Jx - Jz */
-    const _Bool t456 = (t12 > (9.094947017729282e-13 * t14)); /* 2^-40; Jx + Jy - Jz */
-    const _Bool t457 = (t30 >= -1.7976931348623157e308) & (t30 <= 1.7976931348623157e308) & (t48 >= -1.7976931348623157e308) & (t48 <= 1.7976931348623157e308) & (t54 >= -1.7976931348623157e308) & (t54 <= 1.7976931348623157e308) & (t59 >= -1.7976931348623157e308) & (t59 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const double t458 = t168 + t354;
-    const double t459 = t458 + t404;
-    const double t460 = t459 + t449;
-    const double t461 = polesynth_abs(t30);
-    const double t462 = t461 + t347;
-    const double t463 = t462 + t397;
-    const double t464 = t463 + t439;
-    const _Bool t465 = (t289 > t294) & (t326 > t335) & (t355 > t360) & (t372 > t377) & (t433 > t438) & (t464 >= 6.116236450222695e-297) & (t464 >= -1.7976931348623157e308) & (t464 <= 1.7976931348623157e308) & (t460 <= (t464 * 1.4551915227519793e-11)); /* 2^1024 - 2^971; 6.116236450222695e-297 = 2^-984, 1.4551915227519793e-11 = 562949953388543/38685626227668133590597632; error bound within the stated accuracy */
-    if (!(t450 & t451 & t452 & t453 & t454 & t455 & t456 & t457 & t465)) {
-        if (!t450) {
+    const double t60 = polesynth_abs(t8);
+    const double t61 = polesynth_abs(t9);
+    const double t62 = polesynth_abs(t10);
+    const double t63 = t61 + t62;
+    const double t64 = (t60 < t6) ? t60 : t6;
+    const double t65 = (t62 < t64) ? t12 : t63;
+    const double t66 = polesynth_abs(p1);
+    const double t67 = polesynth_abs(p2);
+    const double t68 = polesynth_abs(p3);
+    const double t69 = polesynth_abs(p4);
+    const double t70 = polesynth_abs(t15);
+    const double t71 = polesynth_abs(t16);
+    const double t72 = t70 + t71;
+    const double t73 = polesynth_abs(t18);
+    const double t74 = (t73 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t73; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t75 = polesynth_abs(t19);
+    const double t76 = t72 + t75;
+    const double t77 = t72 * t75;
+    const double t78 = (t77 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t77; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t79 = t74 + t78;
+    const double t80 = t74 * t75;
+    const double t81 = (t80 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t80; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t82 = polesynth_abs(t24);
+    const double t83 = t76 + t82;
+    const double t84 = t76 * t82;
+    const double t85 = (t84 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t84; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t86 = t79 + t85;
+    const double t87 = t79 * t82;
+    const double t88 = (t87 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t87; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t89 = t81 + t88;
+    const double t90 = polesynth_abs(t31);
+    const double t91 = polesynth_abs(t32);
+    const double t92 = (t91 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t91; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t93 = t92 * t92;
+    const double t94 = (t93 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t93; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t95 = t5 * t94;
+    const double t96 = (t95 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t95; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t97 = t90 * t96;
+    const double t98 = (t97 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t97; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t99 = polesynth_abs(t36);
+    const double t100 = (t99 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t99; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t101 = t86 * t100;
+    const double t102 = (t101 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t101; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t103 = t98 + t102;
+    const double t104 = t90 * t103;
+    const double t105 = (t104 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t104; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t106 = t0 * t65;
+    const double t107 = (t106 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t106; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t108 = t2 * t107;
+    const double t109 = (t108 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t108; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t110 = t3 * t109;
+    const double t111 = (t110 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t110; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t112 = polesynth_abs(t42);
+    const double t113 = 5.55111512312579e-16 * t111; /* 5629499534213127/10141204801825835211973625643008 */
+    const double t114 = (t113 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t113; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t115 = t112 - t114;
+    const double t116 = polesynth_abs(t43);
+    const double t117 = (t116 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t116; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t118 = t117 * t111;
+    const double t119 = (t118 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t118; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t120 = t119 + t105;
+    const double t121 = t120 / t115;
+    const double t122 = (t121 < t117) ? t117 : t121;
+    const double t123 = t81 * t82;
+    const double t124 = (t123 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t123; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t125 = t100 * t124;
+    const double t126 = (t125 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t125; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t127 = t96 * t107;
+    const double t128 = (t127 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t127; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t129 = polesynth_abs(t46);
+    const double t130 = 9.99200722162643e-16 * t128; /* 5066549580791819/5070602400912917605986812821504 */
+    const double t131 = (t130 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t130; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t132 = t129 - t131;
+    const double t133 = polesynth_abs(t47);
+    const double t134 = (t133 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t133; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t135 = t134 * t128;
+    const double t136 = (t135 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t135; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t137 = t136 + t126;
+    const double t138 = t137 / t132;
+    const double t139 = (t138 < t134) ? t134 : t138;
+    const double t140 = t122 + t139;
+    const double t141 = t1 * t128;
+    const double t142 = (t141 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t141; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t143 = polesynth_abs(t49);
+    const double t144 = 1.1102230246251593e-15 * t142; /* 2814749767106567/2535301200456458802993406410752 */
+    const double t145 = (t144 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t144; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t146 = t143 - t145;
+    const double t147 = polesynth_abs(t50);
+    const double t148 = (t147 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t147; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t149 = t148 * t142;
+    const double t150 = (t149 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t149; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t151 = t150 + t126;
+    const double t152 = t151 / t146;
+    const double t153 = (t152 < t148) ? t148 : t152;
+    const double t154 = t1 * t109;
+    const double t155 = (t154 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t154; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t156 = polesynth_abs(t51);
+    const double t157 = 5.55111512312579e-16 * t155; /* 5629499534213127/10141204801825835211973625643008 */
+    const double t158 = (t157 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t157; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t159 = t156 - t158;
+    const double t160 = polesynth_abs(t52);
+    const double t161 = (t160 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t160; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t162 = t161 * t155;
+    const double t163 = (t162 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t162; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t164 = t163 + t103;
+    const double t165 = t164 / t159;
+    const double t166 = (t165 < t161) ? t161 : t165;
+    const double t167 = t92 + t166;
+    const double t168 = t153 + t167;
+    const double t169 = t83 * t98;
+    const double t170 = (t169 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t169; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t171 = t89 * t100;
+    const double t172 = (t171 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t171; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t173 = t172 + t170;
+    const double t174 = t0 * t155;
+    const double t175 = (t174 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t174; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t176 = polesynth_abs(t58);
+    const double t177 = 6.661338147750949e-16 * t175; /* 3377699720527877/5070602400912917605986812821504 */
+    const double t178 = (t177 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t177; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t179 = t176 - t178;
+    const double t180 = polesynth_abs(t59);
+    const double t181 = (t180 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t180; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t182 = t181 * t175;
+    const double t183 = (t182 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t182; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t184 = t183 + t173;
+    const double t185 = t184 / t179;
+    const double t186 = (t185 < t181) ? t181 : t185;
+    const double t187 = t83 + t140;
+    const double t188 = t187 + t168;
+    const double t189 = t188 + t186;
+    const double t190 = 1.5543122344752255e-15 * t189; /* 246290604621825/158456325028528675187087900672 */
+    const _Bool t191 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (p1 >= -1.7976931348623157e308) & (p1 <= 1.7976931348623157e308) & (p2 >= -1.7976931348623157e308) & (p2 <= 1.7976931348623157e308) & (p3 >= -1.7976931348623157e308) & (p3 <= 1.7976931348623157e308) & (p4 >= -1.7976931348623157e308) & (p4 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const _Bool t192 = (t0 > 0.0); /* h */
+    const _Bool t193 = (t1 > 0.0); /* Omega */
+    const _Bool t194 = (t2 > 0.0); /* Jy */
+    const _Bool t195 = (t3 > 0.0); /* Jx */
+    const _Bool t196 = (t5 > (9.094947017729282e-13 * t7)); /* 2^-40; Jx - Jz */
+    const _Bool t197 = (t12 > (9.094947017729282e-13 * t14)); /* 2^-40; Jx + Jy - Jz */
+    const _Bool t198 = (t30 >= -1.7976931348623157e308) & (t30 <= 1.7976931348623157e308) & (t48 >= -1.7976931348623157e308) & (t48 <= 1.7976931348623157e308) & (t54 >= -1.7976931348623157e308) & (t54 <= 1.7976931348623157e308) & (t59 >= -1.7976931348623157e308) & (t59 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const double t199 = polesynth_abs(t30);
+    const double t200 = polesynth_abs(t48);
+    const double t201 = polesynth_abs(t54);
+    const double t202 = t199 + t200;
+    const double t203 = t202 + t201;
+    const double t204 = t203 + t180;
+    const _Bool t205 = (t112 > t114) & (t129 > t131) & (t143 > t145) & (t156 > t158) & (t176 > t178) & (t204 >= 6.116236450222695e-297) & (t204 >= -1.7976931348623157e308) & (t204 <= 1.7976931348623157e308) & (t190 <= (t204 * 1.4551915227519803e-11)); /* 2^1024 - 2^971; 6.116236450222695e-297 = 2^-984, 1.4551915227519803e-11 = 4503599627108347/309485009821345068724781056; error bound within the stated accuracy */
+    if (!(t191 & t192 & t193 & t194 & t195 & t196 & t197 & t198 & t205)) {
+        if (!t191) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t451) {
+        if (!t192) {
             return ROLL_YAW_CONDITION_0;
         }
-        if (!t452) {
+        if (!t193) {
             return ROLL_YAW_CONDITION_1;
         }
-        if (!t453) {
+        if (!t194) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t454) {
+        if (!t195) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t455) {
+        if (!t196) {
             return ROLL_YAW_CONDITION_4;
         }
-        if (!t456) {
+        if (!t197) {
             return ROLL_YAW_CONDITION_5;
         }
-        if (!t457) {
+        if (!t198) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;
@@ -2192,435 +1280,175 @@ int roll_yaw_tunable_f32(float Jx, float Jy, float Jz, float Omega, float h, flo
     const float t57 = t56 - t55;
     const float t58 = h * t51;
     const float t59 = t57 / t58;
-    const float t60 = 5.9604645e-8f * t5; /* 2^-24 */
-    const float t61 = (t3 < t6) ? t3 : t6;
-    const float t62 = (t5 < t61) ? 0.0f : t60;
-    const float t63 = t62 + 3e-45f; /* 2^-148 */
-    const float t64 = t63 * 1.0000006f; /* 8388613/8388608 */
-    const float t65 = polesynth_absf(t10);
-    const float t66 = polesynth_absf(t8);
-    const float t67 = 5.9604645e-8f * t65; /* 2^-24 */
-    const float t68 = (t66 < t6) ? t66 : t6;
-    const float t69 = (t65 < t68) ? 0.0f : t67;
-    const float t70 = t69 + 3e-45f; /* 2^-148 */
-    const float t71 = t70 * 1.0000006f; /* 8388613/8388608 */
-    const float t72 = polesynth_absf(t9);
-    const float t73 = 5.9604645e-8f * t12; /* 2^-24 */
-    const float t74 = (t72 < t65) ? t72 : t65;
-    const float t75 = (t12 < t74) ? 0.0f : t73;
-    const float t76 = t71 + t75;
-    const float t77 = t76 + 3e-45f; /* 2^-148 */
-    const float t78 = t77 * 1.0000007f; /* 4194307/4194304 */
-    const float t79 = polesynth_absf(t15);
-    const float t80 = polesynth_absf(p1);
-    const float t81 = 5.9604645e-8f * t79; /* 2^-24 */
-    const float t82 = (1.0f < t80) ? 1.0f : t80;
-    const float t83 = (t79 < t82) ? 0.0f : t81;
-    const float t84 = t83 + 3e-45f; /* 2^-148 */
-    const float t85 = t84 * 1.0000006f; /* 8388613/8388608 */
-    const float t86 = polesynth_absf(t16);
-    const float t87 = polesynth_absf(p2);
-    const float t88 = 5.9604645e-8f * t86; /* 2^-24 */
-    const float t89 = (1.0f < t87) ? 1.0f : t87;
-    const float t90 = (t86 < t89) ? 0.0f : t88;
-    const float t91 = t90 + 3e-45f; /* 2^-148 */
-    const float t92 = t91 * 1.0000006f; /* 8388613/8388608 */
-    const float t93 = polesynth_absf(t17);
-    const float t94 = 5.9604645e-8f * t93; /* 2^-24 */
-    const float t95 = (t79 < t86) ? t79 : t86;
-    const float t96 = (t93 < t95) ? 0.0f : t94;
-    const float t97 = t85 + t92;
-    const float t98 = t97 + t96;
-    const float t99 = t98 + 3e-45f; /* 2^-148 */
-    const float t100 = t99 * 1.0000008f; /* 8388615/8388608 */
-    const float t101 = polesynth_absf(t18);
-    const float t102 = t79 * t92;
-    const float t103 = t85 * t86;
-    const float t104 = t85 * t92;
-    const float t105 = 5.9604645e-8f * t101; /* 2^-24 */
-    const float t106 = t102 + t103;
-    const float t107 = t106 + t104;
-    const float t108 = t107 + t105;
-    const float t109 = t108 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t110 = t109 * 1.0000013f; /* 8388619/8388608 */
-    const float t111 = polesynth_absf(t19);
-    const float t112 = polesynth_absf(p3);
-    const float t113 = 5.9604645e-8f * t111; /* 2^-24 */
-    const float t114 = (1.0f < t112) ? 1.0f : t112;
-    const float t115 = (t111 < t114) ? 0.0f : t113;
-    const float t116 = t115 + 3e-45f; /* 2^-148 */
-    const float t117 = t116 * 1.0000006f; /* 8388613/8388608 */
-    const float t118 = polesynth_absf(t20);
-    const float t119 = 5.9604645e-8f * t118; /* 2^-24 */
-    const float t120 = (t93 < t111) ? t93 : t111;
-    const float t121 = (t118 < t120) ? 0.0f : t119;
-    const float t122 = t100 + t117;
-    const float t123 = t122 + t121;
-    const float t124 = t123 + 3e-45f; /* 2^-148 */
-    const float t125 = t124 * 1.0000008f; /* 8388615/8388608 */
-    const float t126 = polesynth_absf(t21);
-    const float t127 = t93 * t117;
-    const float t128 = t100 * t111;
-    const float t129 = t100 * t117;
-    const float t130 = 5.9604645e-8f * t126; /* 2^-24 */
-    const float t131 = t127 + t128;
-    const float t132 = t131 + t129;
-    const float t133 = t132 + t130;
-    const float t134 = t133 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t135 = t134 * 1.0000013f; /* 8388619/8388608 */
-    const float t136 = polesynth_absf(t22);
-    const float t137 = 5.9604645e-8f * t136; /* 2^-24 */
-    const float t138 = (t101 < t126) ? t101 : t126;
-    const float t139 = (t136 < t138) ? 0.0f : t137;
-    const float t140 = t110 + t135;
-    const float t141 = t140 + t139;
-    const float t142 = t141 + 3e-45f; /* 2^-148 */
-    const float t143 = t142 * 1.0000008f; /* 8388615/8388608 */
-    const float t144 = polesynth_absf(t23);
-    const float t145 = t101 * t117;
-    const float t146 = t110 * t111;
-    const float t147 = t110 * t117;
-    const float t148 = 5.9604645e-8f * t144; /* 2^-24 */
-    const float t149 = t145 + t146;
-    const float t150 = t149 + t147;
-    const float t151 = t150 + t148;
-    const float t152 = t151 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t153 = t152 * 1.0000013f; /* 8388619/8388608 */
-    const float t154 = polesynth_absf(t24);
-    const float t155 = polesynth_absf(p4);
-    const float t156 = 5.9604645e-8f * t154; /* 2^-24 */
-    const float t157 = (1.0f < t155) ? 1.0f : t155;
-    const float t158 = (t154 < t157) ? 0.0f : t156;
-    const float t159 = t158 + 3e-45f; /* 2^-148 */
-    const float t160 = t159 * 1.0000006f; /* 8388613/8388608 */
-    const float t161 = polesynth_absf(t25);
-    const float t162 = 5.9604645e-8f * t161; /* 2^-24 */
-    const float t163 = (t118 < t154) ? t118 : t154;
-    const float t164 = (t161 < t163) ? 0.0f : t162;
-    const float t165 = t125 + t160;
-    const float t166 = t165 + t164;
-    const float t167 = t166 + 3e-45f; /* 2^-148 */
-    const float t168 = t167 * 1.0000008f; /* 8388615/8388608 */
-    const float t169 = polesynth_absf(t26);
-    const float t170 = t118 * t160;
-    const float t171 = t125 * t154;
-    const float t172 = t125 * t160;
-    const float t173 = 5.9604645e-8f * t169; /* 2^-24 */
-    const float t174 = t170 + t171;
-    const float t175 = t174 + t172;
-    const float t176 = t175 + t173;
-    const float t177 = t176 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t178 = t177 * 1.0000013f; /* 8388619/8388608 */
-    const float t179 = polesynth_absf(t27);
-    const float t180 = 5.9604645e-8f * t179; /* 2^-24 */
-    const float t181 = (t136 < t169) ? t136 : t169;
-    const float t182 = (t179 < t181) ? 0.0f : t180;
-    const float t183 = t143 + t178;
-    const float t184 = t183 + t182;
-    const float t185 = t184 + 3e-45f; /* 2^-148 */
-    const float t186 = t185 * 1.0000008f; /* 8388615/8388608 */
-    const float t187 = polesynth_absf(t28);
-    const float t188 = t136 * t160;
-    const float t189 = t143 * t154;
-    const float t190 = t143 * t160;
-    const float t191 = 5.9604645e-8f * t187; /* 2^-24 */
-    const float t192 = t188 + t189;
-    const float t193 = t192 + t190;
-    const float t194 = t193 + t191;
-    const float t195 = t194 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t196 = t195 * 1.0000013f; /* 8388619/8388608 */
-    const float t197 = polesynth_absf(t29);
-    const float t198 = 5.9604645e-8f * t197; /* 2^-24 */
-    const float t199 = (t144 < t187) ? t144 : t187;
-    const float t200 = (t197 < t199) ? 0.0f : t198;
-    const float t201 = t153 + t196;
-    const float t202 = t201 + t200;
-    const float t203 = t202 + 3e-45f; /* 2^-148 */
-    const float t204 = t203 * 1.0000008f; /* 8388615/8388608 */
-    const float t205 = polesynth_absf(t31);
-    const float t206 = 5.9604645e-8f * t205; /* 2^-24 */
-    const float t207 = (t2 < t6) ? t2 : t6;
-    const float t208 = (t205 < t207) ? 0.0f : t206;
-    const float t209 = t208 + 3e-45f; /* 2^-148 */
-    const float t210 = t209 * 1.0000006f; /* 8388613/8388608 */
-    const float t211 = polesynth_absf(t32);
-    const float t212 = 5.9604645e-8f * t211; /* 2^-24 */
-    const float t213 = t212 + 4e-45f; /* 3/713623846352979940529142984724747568191373312 */
-    const float t214 = t213 * 1.0000006f; /* 8388613/8388608 */
-    const float t215 = polesynth_absf(t33);
-    const float t216 = t211 * t214;
-    const float t217 = t214 * t211;
-    const float t218 = t214 * t214;
-    const float t219 = 5.9604645e-8f * t215; /* 2^-24 */
-    const float t220 = t216 + t217;
-    const float t221 = t220 + t218;
-    const float t222 = t221 + t219;
-    const float t223 = t222 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t224 = t223 * 1.0000013f; /* 8388619/8388608 */
-    const float t225 = polesynth_absf(t34);
-    const float t226 = t5 * t224;
-    const float t227 = t64 * t215;
-    const float t228 = t64 * t224;
-    const float t229 = 5.9604645e-8f * t225; /* 2^-24 */
-    const float t230 = t226 + t227;
-    const float t231 = t230 + t228;
-    const float t232 = t231 + t229;
-    const float t233 = t232 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t234 = t233 * 1.0000013f; /* 8388619/8388608 */
-    const float t235 = polesynth_absf(t35);
-    const float t236 = t205 * t234;
-    const float t237 = t210 * t225;
-    const float t238 = t210 * t234;
-    const float t239 = 5.9604645e-8f * t235; /* 2^-24 */
-    const float t240 = t236 + t237;
-    const float t241 = t240 + t238;
-    const float t242 = t241 + t239;
-    const float t243 = t242 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t244 = t243 * 1.0000013f; /* 8388619/8388608 */
-    const float t245 = polesynth_absf(t36);
-    const float t246 = 5.9604645e-8f * t245; /* 2^-24 */
-    const float t247 = t246 + 4e-45f; /* 3/713623846352979940529142984724747568191373312 */
-    const float t248 = t247 * 1.0000006f; /* 8388613/8388608 */
-    const float t249 = polesynth_absf(t37);
-    const float t250 = t179 * t248;
-    const float t251 = t186 * t245;
-    const float t252 = t186 * t248;
-    const float t253 = 5.9604645e-8f * t249; /* 2^-24 */
-    const float t254 = t250 + t251;
-    const float t255 = t254 + t252;
-    const float t256 = t255 + t253;
-    const float t257 = t256 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t258 = t257 * 1.0000013f; /* 8388619/8388608 */
-    const float t259 = polesynth_absf(t38);
-    const float t260 = 5.9604645e-8f * t259; /* 2^-24 */
-    const float t261 = (t235 < t249) ? t235 : t249;
-    const float t262 = (t259 < t261) ? 0.0f : t260;
-    const float t263 = t244 + t258;
-    const float t264 = t263 + t262;
-    const float t265 = t264 + 3e-45f; /* 2^-148 */
-    const float t266 = t265 * 1.0000008f; /* 8388615/8388608 */
-    const float t267 = polesynth_absf(t39);
-    const float t268 = t205 * t266;
-    const float t269 = t210 * t259;
-    const float t270 = t210 * t266;
-    const float t271 = 5.9604645e-8f * t267; /* 2^-24 */
-    const float t272 = t268 + t269;
-    const float t273 = t272 + t270;
-    const float t274 = t273 + t271;
-    const float t275 = t274 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t276 = t275 * 1.0000013f; /* 8388619/8388608 */
-    const float t277 = polesynth_absf(t40);
-    const float t278 = t0 * t78;
-    const float t279 = 5.9604645e-8f * t277; /* 2^-24 */
-    const float t280 = t278 + t279;
-    const float t281 = t280 + 6e-45f; /* 2^-147 */
-    const float t282 = t281 * 1.0000008f; /* 8388615/8388608 */
-    const float t283 = polesynth_absf(t41);
-    const float t284 = t2 * t282;
-    const float t285 = 5.9604645e-8f * t283; /* 2^-24 */
-    const float t286 = t284 + t285;
-    const float t287 = t286 + 6e-45f; /* 2^-147 */
-    const float t288 = t287 * 1.0000008f; /* 8388615/8388608 */
-    const float t289 = polesynth_absf(t42);
-    const float t290 = t3 * t288;
-    const float t291 = 5.9604645e-8f * t289; /* 2^-24 */
-    const float t292 = t290 + t291;
-    const float t293 = t292 + 6e-45f; /* 2^-147 */
-    const float t294 = t293 * 1.0000008f; /* 8388615/8388608 */
-    const float t295 = polesynth_absf(t43);
-    const float t296 = t289 - t294;
-    const float t297 = t295 + 1e-45f; /* 2^-149 */
-    const float t298 = 5.9604645e-8f * t295; /* 2^-24 */
-    const float t299 = t297 * t294;
-    const float t300 = t299 + t276;
-    const float t301 = t300 + 3e-45f; /* 2^-148 */
-    const float t302 = t301 / t296;
-    const float t303 = t298 + t302;
-    const float t304 = t303 + 6e-45f; /* 2^-147 */
-    const float t305 = t304 * 1.0000014f; /* 2097155/2097152 */
-    const float t306 = polesynth_absf(t44);
-    const float t307 = t144 * t160;
-    const float t308 = t153 * t154;
-    const float t309 = t153 * t160;
-    const float t310 = 5.9604645e-8f * t306; /* 2^-24 */
-    const float t311 = t307 + t308;
-    const float t312 = t311 + t309;
-    const float t313 = t312 + t310;
-    const float t314 = t313 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t315 = t314 * 1.0000013f; /* 8388619/8388608 */
-    const float t316 = polesynth_absf(t45);
-    const float t317 = t245 * t315;
-    const float t318 = t248 * t306;
-    const float t319 = t248 * t315;
-    const float t320 = 5.9604645e-8f * t316; /* 2^-24 */
-    const float t321 = t317 + t318;
-    const float t322 = t321 + t319;
-    const float t323 = t322 + t320;
-    const float t324 = t323 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t325 = t324 * 1.0000013f; /* 8388619/8388608 */
-    const float t326 = polesynth_absf(t46);
-    const float t327 = t225 * t282;
-    const float t328 = t234 * t277;
-    const float t329 = t234 * t282;
-    const float t330 = 5.9604645e-8f * t326; /* 2^-24 */
-    const float t331 = t327 + t328;
-    const float t332 = t331 + t329;
-    const float t333 = t332 + t330;
-    const float t334 = t333 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t335 = t334 * 1.0000013f; /* 8388619/8388608 */
-    const float t336 = polesynth_absf(t47);
-    const float t337 = t326 - t335;
-    const float t338 = t336 + 1e-45f; /* 2^-149 */
-    const float t339 = 5.9604645e-8f * t336; /* 2^-24 */
-    const float t340 = t338 * t335;
-    const float t341 = t340 + t325;
-    const float t342 = t341 + 3e-45f; /* 2^-148 */
-    const float t343 = t342 / t337;
-    const float t344 = t339 + t343;
-    const float t345 = t344 + 6e-45f; /* 2^-147 */
-    const float t346 = t345 * 1.0000014f; /* 2097155/2097152 */
-    const float t347 = polesynth_absf(t48);
-    const float t348 = 5.9604645e-8f * t347; /* 2^-24 */
-    const float t349 = (t295 < t336) ? t295 : t336;
-    const float t350 = (t347 < t349) ? 0.0f : t348;
-    const float t351 = t305 + t346;
-    const float t352 = t351 + t350;
-    const float t353 = t352 + 3e-45f; /* 2^-148 */
-    const float t354 = t353 * 1.0000008f; /* 8388615/8388608 */
-    const float t355 = polesynth_absf(t49);
-    const float t356 = t1 * t335;
-    const float t357 = 5.9604645e-8f * t355; /* 2^-24 */
-    const float t358 = t356 + t357;
-    const float t359 = t358 + 6e-45f; /* 2^-147 */
-    const float t360 = t359 * 1.0000008f; /* 8388615/8388608 */
-    const float t361 = polesynth_absf(t50);
-    const float t362 = t355 - t360;
-    const float t363 = t361 + 1e-45f; /* 2^-149 */
-    const float t364 = 5.9604645e-8f * t361; /* 2^-24 */
-    const float t365 = t363 * t360;
-    const float t366 = t365 + t325;
-    const float t367 = t366 + 3e-45f; /* 2^-148 */
-    const float t368 = t367 / t362;
-    const float t369 = t364 + t368;
-    const float t370 = t369 + 6e-45f; /* 2^-147 */
-    const float t371 = t370 * 1.0000014f; /* 2097155/2097152 */
-    const float t372 = polesynth_absf(t51);
-    const float t373 = t1 * t288;
-    const float t374 = 5.9604645e-8f * t372; /* 2^-24 */
-    const float t375 = t373 + t374;
-    const float t376 = t375 + 6e-45f; /* 2^-147 */
-    const float t377 = t376 * 1.0000008f; /* 8388615/8388608 */
-    const float t378 = polesynth_absf(t52);
-    const float t379 = t372 - t377;
-    const float t380 = t378 + 1e-45f; /* 2^-149 */
-    const float t381 = 5.9604645e-8f * t378; /* 2^-24 */
-    const float t382 = t380 * t377;
-    const float t383 = t382 + t266;
-    const float t384 = t383 + 3e-45f; /* 2^-148 */
-    const float t385 = t384 / t379;
-    const float t386 = t381 + t385;
-    const float t387 = t386 + 6e-45f; /* 2^-147 */
-    const float t388 = t387 * 1.0000014f; /* 2097155/2097152 */
-    const float t389 = polesynth_absf(t53);
-    const float t390 = 5.9604645e-8f * t389; /* 2^-24 */
-    const float t391 = (t211 < t378) ? t211 : t378;
-    const float t392 = (t389 < t391) ? 0.0f : t390;
-    const float t393 = t214 + t388;
-    const float t394 = t393 + t392;
-    const float t395 = t394 + 3e-45f; /* 2^-148 */
-    const float t396 = t395 * 1.0000008f; /* 8388615/8388608 */
-    const float t397 = polesynth_absf(t54);
-    const float t398 = 5.9604645e-8f * t397; /* 2^-24 */
-    const float t399 = (t361 < t389) ? t361 : t389;
-    const float t400 = (t397 < t399) ? 0.0f : t398;
-    const float t401 = t371 + t396;
-    const float t402 = t401 + t400;
-    const float t403 = t402 + 3e-45f; /* 2^-148 */
-    const float t404 = t403 * 1.0000008f; /* 8388615/8388608 */
-    const float t405 = polesynth_absf(t55);
-    const float t406 = t161 * t244;
-    const float t407 = t168 * t235;
-    const float t408 = t168 * t244;
-    const float t409 = 5.9604645e-8f * t405; /* 2^-24 */
-    const float t410 = t406 + t407;
-    const float t411 = t410 + t408;
-    const float t412 = t411 + t409;
-    const float t413 = t412 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t414 = t413 * 1.0000013f; /* 8388619/8388608 */
-    const float t415 = polesynth_absf(t56);
-    const float t416 = t197 * t248;
-    const float t417 = t204 * t245;
-    const float t418 = t204 * t248;
-    const float t419 = 5.9604645e-8f * t415; /* 2^-24 */
-    const float t420 = t416 + t417;
-    const float t421 = t420 + t418;
-    const float t422 = t421 + t419;
-    const float t423 = t422 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t424 = t423 * 1.0000013f; /* 8388619/8388608 */
-    const float t425 = polesynth_absf(t57);
-    const float t426 = 5.9604645e-8f * t425; /* 2^-24 */
-    const float t427 = (t415 < t405) ? t415 : t405;
-    const float t428 = (t425 < t427) ? 0.0f : t426;
-    const float t429 = t424 + t414;
-    const float t430 = t429 + t428;
-    const float t431 = t430 + 3e-45f; /* 2^-148 */
-    const float t432 = t431 * 1.0000008f; /* 8388615/8388608 */
-    const float t433 = polesynth_absf(t58);
-    const float t434 = t0 * t377;
-    const float t435 = 5.9604645e-8f * t433; /* 2^-24 */
-    const float t436 = t434 + t435;
-    const float t437 = t436 + 6e-45f; /* 2^-147 */
-    const float t438 = t437 * 1.0000008f; /* 8388615/8388608 */
-    const float t439 = polesynth_absf(t59);
-    const float t440 = t433 - t438;
-    const float t441 = t439 + 1e-45f; /* 2^-149 */
-    const float t442 = 5.9604645e-8f * t439; /* 2^-24 */
-    const float t443 = t441 * t438;
-    const float t444 = t443 + t432;
-    const float t445 = t444 + 3e-45f; /* 2^-148 */
-    const float t446 = t445 / t440;
-    const float t447 = t442 + t446;
-    const float t448 = t447 + 6e-45f; /* 2^-147 */
-    const float t449 = t448 * 1.0000014f; /* 2097155/2097152 */
-    const _Bool t450 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (p1 >= -3.4028235e38f) & (p1 <= 3.4028235e38f) & (p2 >= -3.4028235e38f) & (p2 <= 3.4028235e38f) & (p3 >= -3.4028235e38f) & (p3 <= 3.4028235e38f) & (p4 >= -3.4028235e38f) & (p4 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const _Bool t451 = (t0 > 0.0f); /* h */
-    const _Bool t452 = (t1 > 0.0f); /* Omega */
-    const _Bool t453 = (t2 > 0.0f); /* Jy */
-    const _Bool t454 = (t3 > 0.0f); /* Jx */
-    const _Bool t455 = (t5 > (1.5258789e-5f * t7)); /* 2^-16; Jx - Jz */
-    const _Bool t456 = (t12 > (1.5258789e-5f * t14)); /* 2^-16; Jx + Jy - Jz */
-    const _Bool t457 = (t30 >= -3.4028235e38f) & (t30 <= 3.4028235e38f) & (t48 >= -3.4028235e38f) & (t48 <= 3.4028235e38f) & (t54 >= -3.4028235e38f) & (t54 <= 3.4028235e38f) & (t59 >= -3.4028235e38f) & (t59 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const float t458 = t168 + t354;
-    const float t459 = t458 + t404;
-    const float t460 = t459 + t449;
-    const float t461 = polesynth_absf(t30);
-    const float t462 = t461 + t347;
-    const float t463 = t462 + t397;
-    const float t464 = t463 + t439;
-    const _Bool t465 = (t289 > t294) & (t326 > t335) & (t355 > t360) & (t372 > t377) & (t433 > t438) & (t464 >= 1.92593e-34f) & (t464 >= -3.4028235e38f) & (t464 <= 3.4028235e38f) & (t460 <= (t464 * 0.0002439022f)); /* 2^128 - 2^104; 1.92593e-34 = 2^-112, 0.0002439022 = 1023/4194304; error bound within the stated accuracy */
-    if (!(t450 & t451 & t452 & t453 & t454 & t455 & t456 & t457 & t465)) {
-        if (!t450) {
+    const float t60 = polesynth_absf(t8);
+    const float t61 = polesynth_absf(t9);
+    const float t62 = polesynth_absf(t10);
+    const float t63 = t61 + t62;
+    const float t64 = (t60 < t6) ? t60 : t6;
+    const float t65 = (t62 < t64) ? t12 : t63;
+    const float t66 = polesynth_absf(p1);
+    const float t67 = polesynth_absf(p2);
+    const float t68 = polesynth_absf(p3);
+    const float t69 = polesynth_absf(p4);
+    const float t70 = polesynth_absf(t15);
+    const float t71 = polesynth_absf(t16);
+    const float t72 = t70 + t71;
+    const float t73 = polesynth_absf(t18);
+    const float t74 = (t73 < 1.1754944e-38f) ? 1.1754944e-38f : t73; /* 1.1754944e-38 = 2^-126 */
+    const float t75 = polesynth_absf(t19);
+    const float t76 = t72 + t75;
+    const float t77 = t72 * t75;
+    const float t78 = (t77 < 1.1754944e-38f) ? 1.1754944e-38f : t77; /* 1.1754944e-38 = 2^-126 */
+    const float t79 = t74 + t78;
+    const float t80 = t74 * t75;
+    const float t81 = (t80 < 1.1754944e-38f) ? 1.1754944e-38f : t80; /* 1.1754944e-38 = 2^-126 */
+    const float t82 = polesynth_absf(t24);
+    const float t83 = t76 + t82;
+    const float t84 = t76 * t82;
+    const float t85 = (t84 < 1.1754944e-38f) ? 1.1754944e-38f : t84; /* 1.1754944e-38 = 2^-126 */
+    const float t86 = t79 + t85;
+    const float t87 = t79 * t82;
+    const float t88 = (t87 < 1.1754944e-38f) ? 1.1754944e-38f : t87; /* 1.1754944e-38 = 2^-126 */
+    const float t89 = t81 + t88;
+    const float t90 = polesynth_absf(t31);
+    const float t91 = polesynth_absf(t32);
+    const float t92 = (t91 < 1.1754944e-38f) ? 1.1754944e-38f : t91; /* 1.1754944e-38 = 2^-126 */
+    const float t93 = t92 * t92;
+    const float t94 = (t93 < 1.1754944e-38f) ? 1.1754944e-38f : t93; /* 1.1754944e-38 = 2^-126 */
+    const float t95 = t5 * t94;
+    const float t96 = (t95 < 1.1754944e-38f) ? 1.1754944e-38f : t95; /* 1.1754944e-38 = 2^-126 */
+    const float t97 = t90 * t96;
+    const float t98 = (t97 < 1.1754944e-38f) ? 1.1754944e-38f : t97; /* 1.1754944e-38 = 2^-126 */
+    const float t99 = polesynth_absf(t36);
+    const float t100 = (t99 < 1.1754944e-38f) ? 1.1754944e-38f : t99; /* 1.1754944e-38 = 2^-126 */
+    const float t101 = t86 * t100;
+    const float t102 = (t101 < 1.1754944e-38f) ? 1.1754944e-38f : t101; /* 1.1754944e-38 = 2^-126 */
+    const float t103 = t98 + t102;
+    const float t104 = t90 * t103;
+    const float t105 = (t104 < 1.1754944e-38f) ? 1.1754944e-38f : t104; /* 1.1754944e-38 = 2^-126 */
+    const float t106 = t0 * t65;
+    const float t107 = (t106 < 1.1754944e-38f) ? 1.1754944e-38f : t106; /* 1.1754944e-38 = 2^-126 */
+    const float t108 = t2 * t107;
+    const float t109 = (t108 < 1.1754944e-38f) ? 1.1754944e-38f : t108; /* 1.1754944e-38 = 2^-126 */
+    const float t110 = t3 * t109;
+    const float t111 = (t110 < 1.1754944e-38f) ? 1.1754944e-38f : t110; /* 1.1754944e-38 = 2^-126 */
+    const float t112 = polesynth_absf(t42);
+    const float t113 = 2.9802342e-7f * t111; /* 10485767/35184372088832 */
+    const float t114 = (t113 < 1.1754944e-38f) ? 1.1754944e-38f : t113; /* 1.1754944e-38 = 2^-126 */
+    const float t115 = t112 - t114;
+    const float t116 = polesynth_absf(t43);
+    const float t117 = (t116 < 1.1754944e-38f) ? 1.1754944e-38f : t116; /* 1.1754944e-38 = 2^-126 */
+    const float t118 = t117 * t111;
+    const float t119 = (t118 < 1.1754944e-38f) ? 1.1754944e-38f : t118; /* 1.1754944e-38 = 2^-126 */
+    const float t120 = t119 + t105;
+    const float t121 = t120 / t115;
+    const float t122 = (t121 < t117) ? t117 : t121;
+    const float t123 = t81 * t82;
+    const float t124 = (t123 < 1.1754944e-38f) ? 1.1754944e-38f : t123; /* 1.1754944e-38 = 2^-126 */
+    const float t125 = t100 * t124;
+    const float t126 = (t125 < 1.1754944e-38f) ? 1.1754944e-38f : t125; /* 1.1754944e-38 = 2^-126 */
+    const float t127 = t96 * t107;
+    const float t128 = (t127 < 1.1754944e-38f) ? 1.1754944e-38f : t127; /* 1.1754944e-38 = 2^-126 */
+    const float t129 = polesynth_absf(t46);
+    const float t130 = 5.364424e-7f * t128; /* 9437195/17592186044416 */
+    const float t131 = (t130 < 1.1754944e-38f) ? 1.1754944e-38f : t130; /* 1.1754944e-38 = 2^-126 */
+    const float t132 = t129 - t131;
+    const float t133 = polesynth_absf(t47);
+    const float t134 = (t133 < 1.1754944e-38f) ? 1.1754944e-38f : t133; /* 1.1754944e-38 = 2^-126 */
+    const float t135 = t134 * t128;
+    const float t136 = (t135 < 1.1754944e-38f) ? 1.1754944e-38f : t135; /* 1.1754944e-38 = 2^-126 */
+    const float t137 = t136 + t126;
+    const float t138 = t137 / t132;
+    const float t139 = (t138 < t134) ? t134 : t138;
+    const float t140 = t122 + t139;
+    const float t141 = t1 * t128;
+    const float t142 = (t141 < 1.1754944e-38f) ? 1.1754944e-38f : t141; /* 1.1754944e-38 = 2^-126 */
+    const float t143 = polesynth_absf(t49);
+    const float t144 = 5.9604724e-7f * t142; /* 5242887/8796093022208 */
+    const float t145 = (t144 < 1.1754944e-38f) ? 1.1754944e-38f : t144; /* 1.1754944e-38 = 2^-126 */
+    const float t146 = t143 - t145;
+    const float t147 = polesynth_absf(t50);
+    const float t148 = (t147 < 1.1754944e-38f) ? 1.1754944e-38f : t147; /* 1.1754944e-38 = 2^-126 */
+    const float t149 = t148 * t142;
+    const float t150 = (t149 < 1.1754944e-38f) ? 1.1754944e-38f : t149; /* 1.1754944e-38 = 2^-126 */
+    const float t151 = t150 + t126;
+    const float t152 = t151 / t146;
+    const float t153 = (t152 < t148) ? t148 : t152;
+    const float t154 = t1 * t109;
+    const float t155 = (t154 < 1.1754944e-38f) ? 1.1754944e-38f : t154; /* 1.1754944e-38 = 2^-126 */
+    const float t156 = polesynth_absf(t51);
+    const float t157 = 2.9802342e-7f * t155; /* 10485767/35184372088832 */
+    const float t158 = (t157 < 1.1754944e-38f) ? 1.1754944e-38f : t157; /* 1.1754944e-38 = 2^-126 */
+    const float t159 = t156 - t158;
+    const float t160 = polesynth_absf(t52);
+    const float t161 = (t160 < 1.1754944e-38f) ? 1.1754944e-38f : t160; /* 1.1754944e-38 = 2^-126 */
+    const float t162 = t161 * t155;
+    const float t163 = (t162 < 1.1754944e-38f) ? 1.1754944e-38f : t162; /* 1.1754944e-38 = 2^-126 */
+    const float t164 = t163 + t103;
+    const float t165 = t164 / t159;
+    const float t166 = (t165 < t161) ? t161 : t165;
+    const float t167 = t92 + t166;
+    const float t168 = t153 + t167;
+    const float t169 = t83 * t98;
+    const float t170 = (t169 < 1.1754944e-38f) ? 1.1754944e-38f : t169; /* 1.1754944e-38 = 2^-126 */
+    const float t171 = t89 * t100;
+    const float t172 = (t171 < 1.1754944e-38f) ? 1.1754944e-38f : t171; /* 1.1754944e-38 = 2^-126 */
+    const float t173 = t172 + t170;
+    const float t174 = t0 * t155;
+    const float t175 = (t174 < 1.1754944e-38f) ? 1.1754944e-38f : t174; /* 1.1754944e-38 = 2^-126 */
+    const float t176 = polesynth_absf(t58);
+    const float t177 = 3.5762815e-7f * t175; /* 6291461/17592186044416 */
+    const float t178 = (t177 < 1.1754944e-38f) ? 1.1754944e-38f : t177; /* 1.1754944e-38 = 2^-126 */
+    const float t179 = t176 - t178;
+    const float t180 = polesynth_absf(t59);
+    const float t181 = (t180 < 1.1754944e-38f) ? 1.1754944e-38f : t180; /* 1.1754944e-38 = 2^-126 */
+    const float t182 = t181 * t175;
+    const float t183 = (t182 < 1.1754944e-38f) ? 1.1754944e-38f : t182; /* 1.1754944e-38 = 2^-126 */
+    const float t184 = t183 + t173;
+    const float t185 = t184 / t179;
+    const float t186 = (t185 < t181) ? t181 : t185;
+    const float t187 = t83 + t140;
+    const float t188 = t187 + t168;
+    const float t189 = t188 + t186;
+    const float t190 = 8.3446685e-7f * t189; /* 458753/549755813888 */
+    const _Bool t191 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (p1 >= -3.4028235e38f) & (p1 <= 3.4028235e38f) & (p2 >= -3.4028235e38f) & (p2 <= 3.4028235e38f) & (p3 >= -3.4028235e38f) & (p3 <= 3.4028235e38f) & (p4 >= -3.4028235e38f) & (p4 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const _Bool t192 = (t0 > 0.0f); /* h */
+    const _Bool t193 = (t1 > 0.0f); /* Omega */
+    const _Bool t194 = (t2 > 0.0f); /* Jy */
+    const _Bool t195 = (t3 > 0.0f); /* Jx */
+    const _Bool t196 = (t5 > (1.5258789e-5f * t7)); /* 2^-16; Jx - Jz */
+    const _Bool t197 = (t12 > (1.5258789e-5f * t14)); /* 2^-16; Jx + Jy - Jz */
+    const _Bool t198 = (t30 >= -3.4028235e38f) & (t30 <= 3.4028235e38f) & (t48 >= -3.4028235e38f) & (t48 <= 3.4028235e38f) & (t54 >= -3.4028235e38f) & (t54 <= 3.4028235e38f) & (t59 >= -3.4028235e38f) & (t59 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const float t199 = polesynth_absf(t30);
+    const float t200 = polesynth_absf(t48);
+    const float t201 = polesynth_absf(t54);
+    const float t202 = t199 + t200;
+    const float t203 = t202 + t201;
+    const float t204 = t203 + t180;
+    const _Bool t205 = (t112 > t114) & (t129 > t131) & (t143 > t145) & (t156 > t158) & (t176 > t178) & (t204 >= 1.92593e-34f) & (t204 >= -3.4028235e38f) & (t204 <= 3.4028235e38f) & (t190 <= (t204 * 0.00024390228f)); /* 2^128 - 2^104; 1.92593e-34 = 2^-112, 0.00024390228 = 16760837/68719476736; error bound within the stated accuracy */
+    if (!(t191 & t192 & t193 & t194 & t195 & t196 & t197 & t198 & t205)) {
+        if (!t191) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t451) {
+        if (!t192) {
             return ROLL_YAW_CONDITION_0;
         }
-        if (!t452) {
+        if (!t193) {
             return ROLL_YAW_CONDITION_1;
         }
-        if (!t453) {
+        if (!t194) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t454) {
+        if (!t195) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t455) {
+        if (!t196) {
             return ROLL_YAW_CONDITION_4;
         }
-        if (!t456) {
+        if (!t197) {
             return ROLL_YAW_CONDITION_5;
         }
-        if (!t457) {
+        if (!t198) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;
@@ -2833,483 +1661,218 @@ int roll_yaw_charpoly(double Jx, double Jy, double Jz, double Omega, double h, d
     const double t66 = t23 * t65;
     const double t67 = t66 / t26;
     const double t68 = t64 - t67;
-    const double t69 = 1.1102230246251565e-16 * t5; /* 2^-53 */
-    const double t70 = (t3 < t6) ? t3 : t6;
-    const double t71 = (t5 < t70) ? 0.0 : t69;
-    const double t72 = t71 + 1e-323; /* 2^-1073 */
-    const double t73 = t72 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t74 = polesynth_abs(t10);
-    const double t75 = polesynth_abs(t8);
-    const double t76 = 1.1102230246251565e-16 * t74; /* 2^-53 */
-    const double t77 = (t75 < t6) ? t75 : t6;
-    const double t78 = (t74 < t77) ? 0.0 : t76;
-    const double t79 = t78 + 1e-323; /* 2^-1073 */
-    const double t80 = t79 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t81 = polesynth_abs(t9);
-    const double t82 = 1.1102230246251565e-16 * t12; /* 2^-53 */
-    const double t83 = (t81 < t74) ? t81 : t74;
-    const double t84 = (t12 < t83) ? 0.0 : t82;
-    const double t85 = t80 + t84;
-    const double t86 = t85 + 1e-323; /* 2^-1073 */
-    const double t87 = t86 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
-    const double t88 = polesynth_abs(t15);
-    const double t89 = t0 * t87;
-    const double t90 = 1.1102230246251565e-16 * t88; /* 2^-53 */
-    const double t91 = t89 + t90;
-    const double t92 = t91 + 2e-323; /* 2^-1072 */
-    const double t93 = t92 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t94 = polesynth_abs(t16);
-    const double t95 = t0 * t93;
-    const double t96 = 1.1102230246251565e-16 * t94; /* 2^-53 */
-    const double t97 = t95 + t96;
-    const double t98 = t97 + 2e-323; /* 2^-1072 */
-    const double t99 = t98 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t100 = polesynth_abs(t17);
-    const double t101 = t1 * t99;
-    const double t102 = 1.1102230246251565e-16 * t100; /* 2^-53 */
-    const double t103 = t101 + t102;
-    const double t104 = t103 + 2e-323; /* 2^-1072 */
-    const double t105 = t104 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t106 = polesynth_abs(t18);
-    const double t107 = 1.1102230246251565e-16 * t106; /* 2^-53 */
-    const double t108 = t107 + 1.5e-323; /* 3/202402253307310618352495346718917307049556649764142118356901358027430339567995346891960383701437124495187077864316811911389808737385793476867013399940738509921517424276566361364466907742093216341239767678472745068562007483424692698618103355649159556340810056512358769552333414615230502532186327508646006263307707741093494784 */
-    const double t109 = t108 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t110 = polesynth_abs(t19);
-    const double t111 = t1 * t73;
-    const double t112 = 1.1102230246251565e-16 * t110; /* 2^-53 */
-    const double t113 = t111 + t112;
-    const double t114 = t113 + 2e-323; /* 2^-1072 */
-    const double t115 = t114 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t116 = polesynth_abs(t20);
-    const double t117 = t106 * t115;
-    const double t118 = t109 * t110;
-    const double t119 = t109 * t115;
-    const double t120 = 1.1102230246251565e-16 * t116; /* 2^-53 */
-    const double t121 = t117 + t118;
-    const double t122 = t121 + t119;
-    const double t123 = t122 + t120;
-    const double t124 = t123 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t125 = t124 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t126 = polesynth_abs(t21);
-    const double t127 = polesynth_abs(c3);
-    const double t128 = 1.1102230246251565e-16 * t126; /* 2^-53 */
-    const double t129 = (t127 < 4.0) ? t127 : 4.0;
-    const double t130 = (t126 < t129) ? 0.0 : t128;
-    const double t131 = t130 + 1e-323; /* 2^-1073 */
-    const double t132 = t131 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t133 = polesynth_abs(t22);
-    const double t134 = 1.1102230246251565e-16 * t133; /* 2^-53 */
-    const double t135 = (4.0 < t127) ? 4.0 : t127;
-    const double t136 = (t133 < t135) ? 0.0 : t134;
-    const double t137 = t136 + 1e-323; /* 2^-1073 */
-    const double t138 = t137 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t139 = polesynth_abs(t23);
-    const double t140 = 1.1102230246251565e-16 * t139; /* 2^-53 */
-    const double t141 = (t2 < t6) ? t2 : t6;
-    const double t142 = (t139 < t141) ? 0.0 : t140;
-    const double t143 = t142 + 1e-323; /* 2^-1073 */
-    const double t144 = t143 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t145 = polesynth_abs(t24);
-    const double t146 = t116 * t144;
-    const double t147 = t125 * t139;
-    const double t148 = t125 * t144;
-    const double t149 = 1.1102230246251565e-16 * t145; /* 2^-53 */
-    const double t150 = t146 + t147;
-    const double t151 = t150 + t148;
-    const double t152 = t151 + t149;
-    const double t153 = t152 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t154 = t153 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t155 = polesynth_abs(t25);
-    const double t156 = t139 * t154;
-    const double t157 = t144 * t145;
-    const double t158 = t144 * t154;
-    const double t159 = 1.1102230246251565e-16 * t155; /* 2^-53 */
-    const double t160 = t156 + t157;
-    const double t161 = t160 + t158;
-    const double t162 = t161 + t159;
-    const double t163 = t162 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t164 = t163 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t165 = polesynth_abs(t26);
-    const double t166 = t2 * t87;
-    const double t167 = 1.1102230246251565e-16 * t165; /* 2^-53 */
-    const double t168 = t166 + t167;
-    const double t169 = t168 + 2e-323; /* 2^-1072 */
-    const double t170 = t169 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t171 = polesynth_abs(t27);
-    const double t172 = t3 * t170;
-    const double t173 = 1.1102230246251565e-16 * t171; /* 2^-53 */
-    const double t174 = t172 + t173;
-    const double t175 = t174 + 2e-323; /* 2^-1072 */
-    const double t176 = t175 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t177 = polesynth_abs(t28);
-    const double t178 = t171 - t176;
-    const double t179 = t177 + 5e-324; /* 2^-1074 */
-    const double t180 = 1.1102230246251565e-16 * t177; /* 2^-53 */
-    const double t181 = t179 * t176;
-    const double t182 = t181 + t164;
-    const double t183 = t182 + 1e-323; /* 2^-1073 */
-    const double t184 = t183 / t178;
-    const double t185 = t180 + t184;
-    const double t186 = t185 + 2e-323; /* 2^-1072 */
-    const double t187 = t186 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t188 = polesynth_abs(t29);
-    const double t189 = 1.1102230246251565e-16 * t188; /* 2^-53 */
-    const double t190 = (t127 < 2.0) ? t127 : 2.0;
-    const double t191 = (t188 < t190) ? 0.0 : t189;
-    const double t192 = t191 + 1e-323; /* 2^-1073 */
-    const double t193 = t192 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t194 = polesynth_abs(t30);
-    const double t195 = t193 * 3.0;
-    const double t196 = 1.1102230246251565e-16 * t194; /* 2^-53 */
-    const double t197 = t195 + t196;
-    const double t198 = t197 + 2e-323; /* 2^-1072 */
-    const double t199 = t198 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t200 = polesynth_abs(t31);
-    const double t201 = polesynth_abs(c2);
-    const double t202 = 1.1102230246251565e-16 * t200; /* 2^-53 */
-    const double t203 = (t201 < t194) ? t201 : t194;
-    const double t204 = (t200 < t203) ? 0.0 : t202;
-    const double t205 = t199 + t204;
-    const double t206 = t205 + 1e-323; /* 2^-1073 */
-    const double t207 = t206 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
-    const double t208 = polesynth_abs(t32);
-    const double t209 = t139 * t207;
-    const double t210 = t144 * t200;
-    const double t211 = t144 * t207;
-    const double t212 = 1.1102230246251565e-16 * t208; /* 2^-53 */
-    const double t213 = t209 + t210;
-    const double t214 = t213 + t211;
-    const double t215 = t214 + t212;
-    const double t216 = t215 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t217 = t216 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t218 = polesynth_abs(t33);
-    const double t219 = t88 - t93;
-    const double t220 = t218 + 5e-324; /* 2^-1074 */
-    const double t221 = 1.1102230246251565e-16 * t218; /* 2^-53 */
-    const double t222 = t220 * t93;
-    const double t223 = t222 + t217;
-    const double t224 = t223 + 1e-323; /* 2^-1073 */
+    const double t69 = polesynth_abs(t8);
+    const double t70 = polesynth_abs(t9);
+    const double t71 = polesynth_abs(t10);
+    const double t72 = t70 + t71;
+    const double t73 = (t69 < t6) ? t69 : t6;
+    const double t74 = (t71 < t73) ? t12 : t72;
+    const double t75 = polesynth_abs(c0);
+    const double t76 = polesynth_abs(c1);
+    const double t77 = polesynth_abs(c2);
+    const double t78 = polesynth_abs(c3);
+    const double t79 = t0 * t74;
+    const double t80 = (t79 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t79; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t81 = t0 * t80;
+    const double t82 = (t81 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t81; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t83 = t1 * t82;
+    const double t84 = (t83 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t83; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t85 = polesynth_abs(t18);
+    const double t86 = (t85 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t85; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t87 = polesynth_abs(t19);
+    const double t88 = (t87 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t87; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t89 = t86 * t88;
+    const double t90 = (t89 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t89; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t91 = polesynth_abs(t21);
+    const double t92 = polesynth_abs(t22);
+    const double t93 = polesynth_abs(t23);
+    const double t94 = t90 * t93;
+    const double t95 = (t94 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t94; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t96 = t93 * t95;
+    const double t97 = (t96 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t96; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t98 = t2 * t74;
+    const double t99 = (t98 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t98; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t100 = t3 * t99;
+    const double t101 = (t100 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t100; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t102 = polesynth_abs(t27);
+    const double t103 = 4.440892098500631e-16 * t101; /* 4503599627370501/10141204801825835211973625643008 */
+    const double t104 = (t103 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t103; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t105 = t102 - t104;
+    const double t106 = polesynth_abs(t28);
+    const double t107 = (t106 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t106; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t108 = t107 * t101;
+    const double t109 = (t108 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t108; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t110 = t109 + t97;
+    const double t111 = t110 / t105;
+    const double t112 = (t111 < t107) ? t107 : t111;
+    const double t113 = polesynth_abs(t29);
+    const double t114 = polesynth_abs(t30);
+    const double t115 = (t114 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t114; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t116 = t77 + t115;
+    const double t117 = t93 * t116;
+    const double t118 = (t117 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t117; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t119 = polesynth_abs(t15);
+    const double t120 = 3.3306690738754726e-16 * t80; /* 3377699720527875/10141204801825835211973625643008 */
+    const double t121 = (t120 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t120; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t122 = t119 - t121;
+    const double t123 = polesynth_abs(t33);
+    const double t124 = (t123 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t123; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t125 = t124 * t80;
+    const double t126 = (t125 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t125; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t127 = t126 + t118;
+    const double t128 = t127 / t122;
+    const double t129 = (t128 < t124) ? t124 : t128;
+    const double t130 = t112 + t129;
+    const double t131 = polesynth_abs(t35);
+    const double t132 = t77 + t131;
+    const double t133 = (t78 < 1.0) ? t78 : 1.0;
+    const double t134 = polesynth_abs(t36);
+    const double t135 = (t131 < t133) ? t134 : t132;
+    const double t136 = t76 + t135;
+    const double t137 = t75 + t136;
+    const double t138 = polesynth_abs(t39);
+    const double t139 = (t138 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t138; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t140 = t137 * t139;
+    const double t141 = (t140 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t140; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t142 = t82 * t90;
+    const double t143 = (t142 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t142; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t144 = polesynth_abs(t41);
+    const double t145 = 9.99200722162643e-16 * t143; /* 5066549580791819/5070602400912917605986812821504 */
+    const double t146 = (t145 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t145; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t147 = t144 - t146;
+    const double t148 = polesynth_abs(t42);
+    const double t149 = (t148 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t148; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t150 = t149 * t143;
+    const double t151 = (t150 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t150; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t152 = t151 + t141;
+    const double t153 = t152 / t147;
+    const double t154 = (t153 < t149) ? t149 : t153;
+    const double t155 = t130 + t154;
+    const double t156 = polesynth_abs(t44);
+    const double t157 = (t156 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t156; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t158 = t2 + t157;
+    const double t159 = t2 * t158;
+    const double t160 = (t159 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t159; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t161 = polesynth_abs(t47);
+    const double t162 = (t161 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t161; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t163 = t160 + t162;
+    const double t164 = t86 * t163;
+    const double t165 = (t164 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t164; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t166 = polesynth_abs(t26);
+    const double t167 = 3.3306690738754726e-16 * t99; /* 3377699720527875/10141204801825835211973625643008 */
+    const double t168 = (t167 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t167; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t169 = t166 - t168;
+    const double t170 = polesynth_abs(t50);
+    const double t171 = (t170 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t170; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t172 = t171 * t99;
+    const double t173 = (t172 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t172; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t174 = t173 + t165;
+    const double t175 = t174 / t169;
+    const double t176 = (t175 < t171) ? t171 : t175;
+    const double t177 = t3 * t116;
+    const double t178 = (t177 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t177; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t179 = t1 * t80;
+    const double t180 = (t179 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t179; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t181 = polesynth_abs(t52);
+    const double t182 = 4.440892098500631e-16 * t180; /* 4503599627370501/10141204801825835211973625643008 */
+    const double t183 = (t182 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t182; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t184 = t181 - t183;
+    const double t185 = polesynth_abs(t53);
+    const double t186 = (t185 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t185; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t187 = t186 * t180;
+    const double t188 = (t187 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t187; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t189 = t188 + t178;
+    const double t190 = t189 / t184;
+    const double t191 = (t190 < t186) ? t186 : t190;
+    const double t192 = t191 + t176;
+    const double t193 = t1 * t143;
+    const double t194 = (t193 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t193; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t195 = polesynth_abs(t55);
+    const double t196 = 1.1102230246251593e-15 * t194; /* 2814749767106567/2535301200456458802993406410752 */
+    const double t197 = (t196 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t196; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t198 = t195 - t197;
+    const double t199 = polesynth_abs(t56);
+    const double t200 = (t199 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t199; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t201 = t200 * t194;
+    const double t202 = (t201 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t201; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t203 = t202 + t141;
+    const double t204 = t203 / t198;
+    const double t205 = (t204 < t200) ? t200 : t204;
+    const double t206 = t192 + t205;
+    const double t207 = t78 + 1.3333333333333333; /* 4/3 */
+    const double t208 = t207 * 1.5;
+    const double t209 = (t208 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t208; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t210 = t77 + t209;
+    const double t211 = 2.0 * t210;
+    const double t212 = (t211 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t211; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t213 = t76 + t212;
+    const double t214 = t3 * t213;
+    const double t215 = (t214 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t214; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t216 = polesynth_abs(t17);
+    const double t217 = 5.55111512312579e-16 * t84; /* 5629499534213127/10141204801825835211973625643008 */
+    const double t218 = (t217 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t217; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t219 = t216 - t218;
+    const double t220 = polesynth_abs(t64);
+    const double t221 = (t220 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t220; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t222 = t221 * t84;
+    const double t223 = (t222 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t222; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t224 = t223 + t215;
     const double t225 = t224 / t219;
-    const double t226 = t221 + t225;
-    const double t227 = t226 + 2e-323; /* 2^-1072 */
-    const double t228 = t227 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t229 = polesynth_abs(t34);
-    const double t230 = 1.1102230246251565e-16 * t229; /* 2^-53 */
-    const double t231 = (t177 < t218) ? t177 : t218;
-    const double t232 = (t229 < t231) ? 0.0 : t230;
-    const double t233 = t187 + t228;
-    const double t234 = t233 + t232;
-    const double t235 = t234 + 1e-323; /* 2^-1073 */
-    const double t236 = t235 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t237 = polesynth_abs(t35);
-    const double t238 = 1.1102230246251565e-16 * t237; /* 2^-53 */
-    const double t239 = (t127 < 1.0) ? t127 : 1.0;
-    const double t240 = (t237 < t239) ? 0.0 : t238;
-    const double t241 = t240 + 1e-323; /* 2^-1073 */
-    const double t242 = t241 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t243 = polesynth_abs(t36);
-    const double t244 = 1.1102230246251565e-16 * t243; /* 2^-53 */
-    const double t245 = (t201 < t237) ? t201 : t237;
-    const double t246 = (t243 < t245) ? 0.0 : t244;
-    const double t247 = t242 + t246;
-    const double t248 = t247 + 1e-323; /* 2^-1073 */
-    const double t249 = t248 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
-    const double t250 = polesynth_abs(t37);
-    const double t251 = polesynth_abs(c1);
-    const double t252 = 1.1102230246251565e-16 * t250; /* 2^-53 */
-    const double t253 = (t251 < t243) ? t251 : t243;
-    const double t254 = (t250 < t253) ? 0.0 : t252;
-    const double t255 = t249 + t254;
-    const double t256 = t255 + 1e-323; /* 2^-1073 */
-    const double t257 = t256 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
-    const double t258 = polesynth_abs(t38);
-    const double t259 = polesynth_abs(c0);
-    const double t260 = 1.1102230246251565e-16 * t258; /* 2^-53 */
-    const double t261 = (t259 < t250) ? t259 : t250;
-    const double t262 = (t258 < t261) ? 0.0 : t260;
-    const double t263 = t257 + t262;
-    const double t264 = t263 + 1e-323; /* 2^-1073 */
-    const double t265 = t264 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
-    const double t266 = polesynth_abs(t39);
-    const double t267 = 1.1102230246251565e-16 * t266; /* 2^-53 */
-    const double t268 = t267 + 1.5e-323; /* 3/202402253307310618352495346718917307049556649764142118356901358027430339567995346891960383701437124495187077864316811911389808737385793476867013399940738509921517424276566361364466907742093216341239767678472745068562007483424692698618103355649159556340810056512358769552333414615230502532186327508646006263307707741093494784 */
-    const double t269 = t268 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
-    const double t270 = polesynth_abs(t40);
-    const double t271 = t258 * t269;
-    const double t272 = t265 * t266;
-    const double t273 = t265 * t269;
-    const double t274 = 1.1102230246251565e-16 * t270; /* 2^-53 */
-    const double t275 = t271 + t272;
-    const double t276 = t275 + t273;
-    const double t277 = t276 + t274;
-    const double t278 = t277 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t279 = t278 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t280 = polesynth_abs(t41);
-    const double t281 = t94 * t125;
-    const double t282 = t99 * t116;
-    const double t283 = t99 * t125;
-    const double t284 = 1.1102230246251565e-16 * t280; /* 2^-53 */
-    const double t285 = t281 + t282;
-    const double t286 = t285 + t283;
-    const double t287 = t286 + t284;
-    const double t288 = t287 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t289 = t288 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t290 = polesynth_abs(t42);
-    const double t291 = t280 - t289;
-    const double t292 = t290 + 5e-324; /* 2^-1074 */
-    const double t293 = 1.1102230246251565e-16 * t290; /* 2^-53 */
-    const double t294 = t292 * t289;
-    const double t295 = t294 + t279;
-    const double t296 = t295 + 1e-323; /* 2^-1073 */
-    const double t297 = t296 / t291;
-    const double t298 = t293 + t297;
-    const double t299 = t298 + 2e-323; /* 2^-1072 */
-    const double t300 = t299 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t301 = polesynth_abs(t43);
-    const double t302 = 1.1102230246251565e-16 * t301; /* 2^-53 */
-    const double t303 = (t229 < t290) ? t229 : t290;
-    const double t304 = (t301 < t303) ? 0.0 : t302;
-    const double t305 = t236 + t300;
-    const double t306 = t305 + t304;
-    const double t307 = t306 + 1e-323; /* 2^-1073 */
-    const double t308 = t307 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t309 = polesynth_abs(t44);
-    const double t310 = t73 * 2.0;
-    const double t311 = 1.1102230246251565e-16 * t309; /* 2^-53 */
-    const double t312 = t310 + t311;
-    const double t313 = t312 + 2e-323; /* 2^-1072 */
-    const double t314 = t313 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t315 = polesynth_abs(t45);
-    const double t316 = 1.1102230246251565e-16 * t315; /* 2^-53 */
-    const double t317 = (t2 < t309) ? t2 : t309;
-    const double t318 = (t315 < t317) ? 0.0 : t316;
-    const double t319 = t314 + t318;
-    const double t320 = t319 + 1e-323; /* 2^-1073 */
-    const double t321 = t320 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
-    const double t322 = polesynth_abs(t46);
-    const double t323 = t2 * t321;
-    const double t324 = 1.1102230246251565e-16 * t322; /* 2^-53 */
-    const double t325 = t323 + t324;
-    const double t326 = t325 + 2e-323; /* 2^-1072 */
-    const double t327 = t326 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t328 = polesynth_abs(t47);
-    const double t329 = t6 * t73;
-    const double t330 = 1.1102230246251565e-16 * t328; /* 2^-53 */
-    const double t331 = t329 + t330;
-    const double t332 = t331 + 2e-323; /* 2^-1072 */
-    const double t333 = t332 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t334 = polesynth_abs(t48);
-    const double t335 = 1.1102230246251565e-16 * t334; /* 2^-53 */
-    const double t336 = (t322 < t328) ? t322 : t328;
-    const double t337 = (t334 < t336) ? 0.0 : t335;
-    const double t338 = t327 + t333;
-    const double t339 = t338 + t337;
-    const double t340 = t339 + 1e-323; /* 2^-1073 */
-    const double t341 = t340 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t342 = polesynth_abs(t49);
-    const double t343 = t106 * t341;
-    const double t344 = t109 * t334;
-    const double t345 = t109 * t341;
-    const double t346 = 1.1102230246251565e-16 * t342; /* 2^-53 */
-    const double t347 = t343 + t344;
-    const double t348 = t347 + t345;
-    const double t349 = t348 + t346;
-    const double t350 = t349 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t351 = t350 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t352 = polesynth_abs(t50);
-    const double t353 = t165 - t170;
-    const double t354 = t352 + 5e-324; /* 2^-1074 */
-    const double t355 = 1.1102230246251565e-16 * t352; /* 2^-53 */
-    const double t356 = t354 * t170;
-    const double t357 = t356 + t351;
-    const double t358 = t357 + 1e-323; /* 2^-1073 */
-    const double t359 = t358 / t353;
-    const double t360 = t355 + t359;
-    const double t361 = t360 + 2e-323; /* 2^-1072 */
-    const double t362 = t361 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t363 = polesynth_abs(t51);
-    const double t364 = t3 * t207;
-    const double t365 = 1.1102230246251565e-16 * t363; /* 2^-53 */
-    const double t366 = t364 + t365;
-    const double t367 = t366 + 2e-323; /* 2^-1072 */
-    const double t368 = t367 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t369 = polesynth_abs(t52);
-    const double t370 = t1 * t93;
-    const double t371 = 1.1102230246251565e-16 * t369; /* 2^-53 */
-    const double t372 = t370 + t371;
-    const double t373 = t372 + 2e-323; /* 2^-1072 */
-    const double t374 = t373 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t375 = polesynth_abs(t53);
-    const double t376 = t369 - t374;
-    const double t377 = t375 + 5e-324; /* 2^-1074 */
-    const double t378 = 1.1102230246251565e-16 * t375; /* 2^-53 */
-    const double t379 = t377 * t374;
-    const double t380 = t379 + t368;
-    const double t381 = t380 + 1e-323; /* 2^-1073 */
-    const double t382 = t381 / t376;
-    const double t383 = t378 + t382;
-    const double t384 = t383 + 2e-323; /* 2^-1072 */
-    const double t385 = t384 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t386 = polesynth_abs(t54);
-    const double t387 = 1.1102230246251565e-16 * t386; /* 2^-53 */
-    const double t388 = (t375 < t352) ? t375 : t352;
-    const double t389 = (t386 < t388) ? 0.0 : t387;
-    const double t390 = t385 + t362;
-    const double t391 = t390 + t389;
-    const double t392 = t391 + 1e-323; /* 2^-1073 */
-    const double t393 = t392 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t394 = polesynth_abs(t55);
-    const double t395 = t1 * t289;
-    const double t396 = 1.1102230246251565e-16 * t394; /* 2^-53 */
-    const double t397 = t395 + t396;
-    const double t398 = t397 + 2e-323; /* 2^-1072 */
-    const double t399 = t398 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t400 = polesynth_abs(t56);
-    const double t401 = t394 - t399;
-    const double t402 = t400 + 5e-324; /* 2^-1074 */
-    const double t403 = 1.1102230246251565e-16 * t400; /* 2^-53 */
-    const double t404 = t402 * t399;
-    const double t405 = t404 + t279;
-    const double t406 = t405 + 1e-323; /* 2^-1073 */
-    const double t407 = t406 / t401;
-    const double t408 = t403 + t407;
-    const double t409 = t408 + 2e-323; /* 2^-1072 */
-    const double t410 = t409 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t411 = polesynth_abs(t57);
-    const double t412 = 1.1102230246251565e-16 * t411; /* 2^-53 */
-    const double t413 = (t386 < t400) ? t386 : t400;
-    const double t414 = (t411 < t413) ? 0.0 : t412;
-    const double t415 = t393 + t410;
-    const double t416 = t415 + t414;
-    const double t417 = t416 + 1e-323; /* 2^-1073 */
-    const double t418 = t417 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t419 = polesynth_abs(t58);
-    const double t420 = 1.1102230246251565e-16 * t419; /* 2^-53 */
-    const double t421 = (t127 < 1.3333333333333333) ? t127 : 1.3333333333333333; /* 1.3333333333333333 = 4/3 */
-    const double t422 = (t419 < t421) ? 0.0 : t420;
-    const double t423 = 7.401486830834378e-17 + t422; /* 3002399751580331/40564819207303340847894502572032 */
-    const double t424 = t423 + 1e-323; /* 2^-1073 */
-    const double t425 = t424 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
-    const double t426 = polesynth_abs(t59);
-    const double t427 = t425 * 1.5;
-    const double t428 = 1.1102230246251565e-16 * t426; /* 2^-53 */
-    const double t429 = t427 + t428;
-    const double t430 = t429 + 2e-323; /* 2^-1072 */
-    const double t431 = t430 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t432 = polesynth_abs(t60);
-    const double t433 = 1.1102230246251565e-16 * t432; /* 2^-53 */
-    const double t434 = (t201 < t426) ? t201 : t426;
-    const double t435 = (t432 < t434) ? 0.0 : t433;
-    const double t436 = t431 + t435;
-    const double t437 = t436 + 1e-323; /* 2^-1073 */
-    const double t438 = t437 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
-    const double t439 = polesynth_abs(t61);
-    const double t440 = 2.0 * t438;
-    const double t441 = 1.1102230246251565e-16 * t439; /* 2^-53 */
-    const double t442 = t440 + t441;
-    const double t443 = t442 + 2e-323; /* 2^-1072 */
-    const double t444 = t443 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t445 = polesynth_abs(t62);
-    const double t446 = 1.1102230246251565e-16 * t445; /* 2^-53 */
-    const double t447 = (t251 < t439) ? t251 : t439;
-    const double t448 = (t445 < t447) ? 0.0 : t446;
-    const double t449 = t444 + t448;
-    const double t450 = t449 + 1e-323; /* 2^-1073 */
-    const double t451 = t450 * 1.0000000000000013; /* 2251799813685251/2251799813685248 */
-    const double t452 = polesynth_abs(t63);
-    const double t453 = t3 * t451;
-    const double t454 = 1.1102230246251565e-16 * t452; /* 2^-53 */
-    const double t455 = t453 + t454;
-    const double t456 = t455 + 2e-323; /* 2^-1072 */
-    const double t457 = t456 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const double t458 = polesynth_abs(t64);
-    const double t459 = t100 - t105;
-    const double t460 = t458 + 5e-324; /* 2^-1074 */
-    const double t461 = 1.1102230246251565e-16 * t458; /* 2^-53 */
-    const double t462 = t460 * t105;
-    const double t463 = t462 + t457;
-    const double t464 = t463 + 1e-323; /* 2^-1073 */
-    const double t465 = t464 / t459;
-    const double t466 = t461 + t465;
-    const double t467 = t466 + 2e-323; /* 2^-1072 */
-    const double t468 = t467 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t469 = polesynth_abs(t65);
-    const double t470 = t110 * t132;
-    const double t471 = t115 * t126;
-    const double t472 = t115 * t132;
-    const double t473 = 1.1102230246251565e-16 * t469; /* 2^-53 */
-    const double t474 = t470 + t471;
-    const double t475 = t474 + t472;
-    const double t476 = t475 + t473;
-    const double t477 = t476 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t478 = t477 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t479 = polesynth_abs(t66);
-    const double t480 = t139 * t478;
-    const double t481 = t144 * t469;
-    const double t482 = t144 * t478;
-    const double t483 = 1.1102230246251565e-16 * t479; /* 2^-53 */
-    const double t484 = t480 + t481;
-    const double t485 = t484 + t482;
-    const double t486 = t485 + t483;
-    const double t487 = t486 + 3e-323; /* 3/101201126653655309176247673359458653524778324882071059178450679013715169783997673445980191850718562247593538932158405955694904368692896738433506699970369254960758712138283180682233453871046608170619883839236372534281003741712346349309051677824579778170405028256179384776166707307615251266093163754323003131653853870546747392 */
-    const double t488 = t487 * 1.0000000000000024; /* 4503599627370507/4503599627370496 */
-    const double t489 = polesynth_abs(t67);
-    const double t490 = t165 - t170;
-    const double t491 = t489 + 5e-324; /* 2^-1074 */
-    const double t492 = 1.1102230246251565e-16 * t489; /* 2^-53 */
-    const double t493 = t491 * t170;
-    const double t494 = t493 + t488;
-    const double t495 = t494 + 1e-323; /* 2^-1073 */
-    const double t496 = t495 / t490;
-    const double t497 = t492 + t496;
-    const double t498 = t497 + 2e-323; /* 2^-1072 */
-    const double t499 = t498 * 1.0000000000000027; /* 1125899906842627/1125899906842624 */
-    const double t500 = polesynth_abs(t68);
-    const double t501 = 1.1102230246251565e-16 * t500; /* 2^-53 */
-    const double t502 = (t458 < t489) ? t458 : t489;
-    const double t503 = (t500 < t502) ? 0.0 : t501;
-    const double t504 = t468 + t499;
-    const double t505 = t504 + t503;
-    const double t506 = t505 + 1e-323; /* 2^-1073 */
-    const double t507 = t506 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const _Bool t508 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (c0 >= -1.7976931348623157e308) & (c0 <= 1.7976931348623157e308) & (c1 >= -1.7976931348623157e308) & (c1 <= 1.7976931348623157e308) & (c2 >= -1.7976931348623157e308) & (c2 <= 1.7976931348623157e308) & (c3 >= -1.7976931348623157e308) & (c3 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const _Bool t509 = (t0 > 0.0); /* h */
-    const _Bool t510 = (t1 > 0.0); /* Omega */
-    const _Bool t511 = (t2 > 0.0); /* Jy */
-    const _Bool t512 = (t3 > 0.0); /* Jx */
-    const _Bool t513 = (t5 > (9.094947017729282e-13 * t7)); /* 2^-40; Jx - Jz */
-    const _Bool t514 = (t12 > (9.094947017729282e-13 * t14)); /* 2^-40; Jx + Jy - Jz */
-    const _Bool t515 = (t22 >= -1.7976931348623157e308) & (t22 <= 1.7976931348623157e308) & (t43 >= -1.7976931348623157e308) & (t43 <= 1.7976931348623157e308) & (t57 >= -1.7976931348623157e308) & (t57 <= 1.7976931348623157e308) & (t68 >= -1.7976931348623157e308) & (t68 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const double t516 = t138 + t308;
-    const double t517 = t516 + t418;
-    const double t518 = t517 + t507;
-    const double t519 = t133 + t301;
-    const double t520 = t519 + t411;
-    const double t521 = t520 + t500;
-    const _Bool t522 = (t171 > t176) & (t88 > t93) & (t280 > t289) & (t165 > t170) & (t369 > t374) & (t394 > t399) & (t100 > t105) & (t521 >= 6.116236450222695e-297) & (t521 >= -1.7976931348623157e308) & (t521 <= 1.7976931348623157e308) & (t518 <= (t521 * 1.4551915227519793e-11)); /* 2^1024 - 2^971; 6.116236450222695e-297 = 2^-984, 1.4551915227519793e-11 = 562949953388543/38685626227668133590597632; error bound within the stated accuracy */
-    if (!(t508 & t509 & t510 & t511 & t512 & t513 & t514 & t515 & t522)) {
-        if (!t508) {
+    const double t226 = (t225 < t221) ? t221 : t225;
+    const double t227 = t88 * t91;
+    const double t228 = (t227 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t227; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t229 = t93 * t228;
+    const double t230 = (t229 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t229; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t231 = polesynth_abs(t67);
+    const double t232 = (t231 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t231; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t233 = t232 * t99;
+    const double t234 = (t233 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t233; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t235 = t234 + t230;
+    const double t236 = t235 / t169;
+    const double t237 = (t236 < t232) ? t232 : t236;
+    const double t238 = t226 + t237;
+    const double t239 = t92 + t155;
+    const double t240 = t239 + t206;
+    const double t241 = t240 + t238;
+    const double t242 = 1.3322676295501928e-15 * t241; /* 6755399441055769/5070602400912917605986812821504 */
+    const _Bool t243 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (c0 >= -1.7976931348623157e308) & (c0 <= 1.7976931348623157e308) & (c1 >= -1.7976931348623157e308) & (c1 <= 1.7976931348623157e308) & (c2 >= -1.7976931348623157e308) & (c2 <= 1.7976931348623157e308) & (c3 >= -1.7976931348623157e308) & (c3 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const _Bool t244 = (t0 > 0.0); /* h */
+    const _Bool t245 = (t1 > 0.0); /* Omega */
+    const _Bool t246 = (t2 > 0.0); /* Jy */
+    const _Bool t247 = (t3 > 0.0); /* Jx */
+    const _Bool t248 = (t5 > (9.094947017729282e-13 * t7)); /* 2^-40; Jx - Jz */
+    const _Bool t249 = (t12 > (9.094947017729282e-13 * t14)); /* 2^-40; Jx + Jy - Jz */
+    const _Bool t250 = (t22 >= -1.7976931348623157e308) & (t22 <= 1.7976931348623157e308) & (t43 >= -1.7976931348623157e308) & (t43 <= 1.7976931348623157e308) & (t57 >= -1.7976931348623157e308) & (t57 <= 1.7976931348623157e308) & (t68 >= -1.7976931348623157e308) & (t68 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const double t251 = polesynth_abs(t43);
+    const double t252 = polesynth_abs(t57);
+    const double t253 = polesynth_abs(t68);
+    const double t254 = t92 + t251;
+    const double t255 = t254 + t252;
+    const double t256 = t255 + t253;
+    const _Bool t257 = (t102 > t104) & (t119 > t121) & (t144 > t146) & (t166 > t168) & (t181 > t183) & (t195 > t197) & (t216 > t218) & (t256 >= 6.116236450222695e-297) & (t256 >= -1.7976931348623157e308) & (t256 <= 1.7976931348623157e308) & (t242 <= (t256 * 1.4551915227519803e-11)); /* 2^1024 - 2^971; 6.116236450222695e-297 = 2^-984, 1.4551915227519803e-11 = 4503599627108347/309485009821345068724781056; error bound within the stated accuracy */
+    if (!(t243 & t244 & t245 & t246 & t247 & t248 & t249 & t250 & t257)) {
+        if (!t243) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t509) {
+        if (!t244) {
             return ROLL_YAW_CONDITION_0;
         }
-        if (!t510) {
+        if (!t245) {
             return ROLL_YAW_CONDITION_1;
         }
-        if (!t511) {
+        if (!t246) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t512) {
+        if (!t247) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t513) {
+        if (!t248) {
             return ROLL_YAW_CONDITION_4;
         }
-        if (!t514) {
+        if (!t249) {
             return ROLL_YAW_CONDITION_5;
         }
-        if (!t515) {
+        if (!t250) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;
@@ -3392,483 +1955,218 @@ int roll_yaw_charpoly_f32(float Jx, float Jy, float Jz, float Omega, float h, fl
     const float t66 = t23 * t65;
     const float t67 = t66 / t26;
     const float t68 = t64 - t67;
-    const float t69 = 5.9604645e-8f * t5; /* 2^-24 */
-    const float t70 = (t3 < t6) ? t3 : t6;
-    const float t71 = (t5 < t70) ? 0.0f : t69;
-    const float t72 = t71 + 3e-45f; /* 2^-148 */
-    const float t73 = t72 * 1.0000006f; /* 8388613/8388608 */
-    const float t74 = polesynth_absf(t10);
-    const float t75 = polesynth_absf(t8);
-    const float t76 = 5.9604645e-8f * t74; /* 2^-24 */
-    const float t77 = (t75 < t6) ? t75 : t6;
-    const float t78 = (t74 < t77) ? 0.0f : t76;
-    const float t79 = t78 + 3e-45f; /* 2^-148 */
-    const float t80 = t79 * 1.0000006f; /* 8388613/8388608 */
-    const float t81 = polesynth_absf(t9);
-    const float t82 = 5.9604645e-8f * t12; /* 2^-24 */
-    const float t83 = (t81 < t74) ? t81 : t74;
-    const float t84 = (t12 < t83) ? 0.0f : t82;
-    const float t85 = t80 + t84;
-    const float t86 = t85 + 3e-45f; /* 2^-148 */
-    const float t87 = t86 * 1.0000007f; /* 4194307/4194304 */
-    const float t88 = polesynth_absf(t15);
-    const float t89 = t0 * t87;
-    const float t90 = 5.9604645e-8f * t88; /* 2^-24 */
-    const float t91 = t89 + t90;
-    const float t92 = t91 + 6e-45f; /* 2^-147 */
-    const float t93 = t92 * 1.0000008f; /* 8388615/8388608 */
-    const float t94 = polesynth_absf(t16);
-    const float t95 = t0 * t93;
-    const float t96 = 5.9604645e-8f * t94; /* 2^-24 */
-    const float t97 = t95 + t96;
-    const float t98 = t97 + 6e-45f; /* 2^-147 */
-    const float t99 = t98 * 1.0000008f; /* 8388615/8388608 */
-    const float t100 = polesynth_absf(t17);
-    const float t101 = t1 * t99;
-    const float t102 = 5.9604645e-8f * t100; /* 2^-24 */
-    const float t103 = t101 + t102;
-    const float t104 = t103 + 6e-45f; /* 2^-147 */
-    const float t105 = t104 * 1.0000008f; /* 8388615/8388608 */
-    const float t106 = polesynth_absf(t18);
-    const float t107 = 5.9604645e-8f * t106; /* 2^-24 */
-    const float t108 = t107 + 4e-45f; /* 3/713623846352979940529142984724747568191373312 */
-    const float t109 = t108 * 1.0000006f; /* 8388613/8388608 */
-    const float t110 = polesynth_absf(t19);
-    const float t111 = t1 * t73;
-    const float t112 = 5.9604645e-8f * t110; /* 2^-24 */
-    const float t113 = t111 + t112;
-    const float t114 = t113 + 6e-45f; /* 2^-147 */
-    const float t115 = t114 * 1.0000008f; /* 8388615/8388608 */
-    const float t116 = polesynth_absf(t20);
-    const float t117 = t106 * t115;
-    const float t118 = t109 * t110;
-    const float t119 = t109 * t115;
-    const float t120 = 5.9604645e-8f * t116; /* 2^-24 */
-    const float t121 = t117 + t118;
-    const float t122 = t121 + t119;
-    const float t123 = t122 + t120;
-    const float t124 = t123 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t125 = t124 * 1.0000013f; /* 8388619/8388608 */
-    const float t126 = polesynth_absf(t21);
-    const float t127 = polesynth_absf(c3);
-    const float t128 = 5.9604645e-8f * t126; /* 2^-24 */
-    const float t129 = (t127 < 4.0f) ? t127 : 4.0f;
-    const float t130 = (t126 < t129) ? 0.0f : t128;
-    const float t131 = t130 + 3e-45f; /* 2^-148 */
-    const float t132 = t131 * 1.0000006f; /* 8388613/8388608 */
-    const float t133 = polesynth_absf(t22);
-    const float t134 = 5.9604645e-8f * t133; /* 2^-24 */
-    const float t135 = (4.0f < t127) ? 4.0f : t127;
-    const float t136 = (t133 < t135) ? 0.0f : t134;
-    const float t137 = t136 + 3e-45f; /* 2^-148 */
-    const float t138 = t137 * 1.0000006f; /* 8388613/8388608 */
-    const float t139 = polesynth_absf(t23);
-    const float t140 = 5.9604645e-8f * t139; /* 2^-24 */
-    const float t141 = (t2 < t6) ? t2 : t6;
-    const float t142 = (t139 < t141) ? 0.0f : t140;
-    const float t143 = t142 + 3e-45f; /* 2^-148 */
-    const float t144 = t143 * 1.0000006f; /* 8388613/8388608 */
-    const float t145 = polesynth_absf(t24);
-    const float t146 = t116 * t144;
-    const float t147 = t125 * t139;
-    const float t148 = t125 * t144;
-    const float t149 = 5.9604645e-8f * t145; /* 2^-24 */
-    const float t150 = t146 + t147;
-    const float t151 = t150 + t148;
-    const float t152 = t151 + t149;
-    const float t153 = t152 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t154 = t153 * 1.0000013f; /* 8388619/8388608 */
-    const float t155 = polesynth_absf(t25);
-    const float t156 = t139 * t154;
-    const float t157 = t144 * t145;
-    const float t158 = t144 * t154;
-    const float t159 = 5.9604645e-8f * t155; /* 2^-24 */
-    const float t160 = t156 + t157;
-    const float t161 = t160 + t158;
-    const float t162 = t161 + t159;
-    const float t163 = t162 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t164 = t163 * 1.0000013f; /* 8388619/8388608 */
-    const float t165 = polesynth_absf(t26);
-    const float t166 = t2 * t87;
-    const float t167 = 5.9604645e-8f * t165; /* 2^-24 */
-    const float t168 = t166 + t167;
-    const float t169 = t168 + 6e-45f; /* 2^-147 */
-    const float t170 = t169 * 1.0000008f; /* 8388615/8388608 */
-    const float t171 = polesynth_absf(t27);
-    const float t172 = t3 * t170;
-    const float t173 = 5.9604645e-8f * t171; /* 2^-24 */
-    const float t174 = t172 + t173;
-    const float t175 = t174 + 6e-45f; /* 2^-147 */
-    const float t176 = t175 * 1.0000008f; /* 8388615/8388608 */
-    const float t177 = polesynth_absf(t28);
-    const float t178 = t171 - t176;
-    const float t179 = t177 + 1e-45f; /* 2^-149 */
-    const float t180 = 5.9604645e-8f * t177; /* 2^-24 */
-    const float t181 = t179 * t176;
-    const float t182 = t181 + t164;
-    const float t183 = t182 + 3e-45f; /* 2^-148 */
-    const float t184 = t183 / t178;
-    const float t185 = t180 + t184;
-    const float t186 = t185 + 6e-45f; /* 2^-147 */
-    const float t187 = t186 * 1.0000014f; /* 2097155/2097152 */
-    const float t188 = polesynth_absf(t29);
-    const float t189 = 5.9604645e-8f * t188; /* 2^-24 */
-    const float t190 = (t127 < 2.0f) ? t127 : 2.0f;
-    const float t191 = (t188 < t190) ? 0.0f : t189;
-    const float t192 = t191 + 3e-45f; /* 2^-148 */
-    const float t193 = t192 * 1.0000006f; /* 8388613/8388608 */
-    const float t194 = polesynth_absf(t30);
-    const float t195 = t193 * 3.0f;
-    const float t196 = 5.9604645e-8f * t194; /* 2^-24 */
-    const float t197 = t195 + t196;
-    const float t198 = t197 + 6e-45f; /* 2^-147 */
-    const float t199 = t198 * 1.0000008f; /* 8388615/8388608 */
-    const float t200 = polesynth_absf(t31);
-    const float t201 = polesynth_absf(c2);
-    const float t202 = 5.9604645e-8f * t200; /* 2^-24 */
-    const float t203 = (t201 < t194) ? t201 : t194;
-    const float t204 = (t200 < t203) ? 0.0f : t202;
-    const float t205 = t199 + t204;
-    const float t206 = t205 + 3e-45f; /* 2^-148 */
-    const float t207 = t206 * 1.0000007f; /* 4194307/4194304 */
-    const float t208 = polesynth_absf(t32);
-    const float t209 = t139 * t207;
-    const float t210 = t144 * t200;
-    const float t211 = t144 * t207;
-    const float t212 = 5.9604645e-8f * t208; /* 2^-24 */
-    const float t213 = t209 + t210;
-    const float t214 = t213 + t211;
-    const float t215 = t214 + t212;
-    const float t216 = t215 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t217 = t216 * 1.0000013f; /* 8388619/8388608 */
-    const float t218 = polesynth_absf(t33);
-    const float t219 = t88 - t93;
-    const float t220 = t218 + 1e-45f; /* 2^-149 */
-    const float t221 = 5.9604645e-8f * t218; /* 2^-24 */
-    const float t222 = t220 * t93;
-    const float t223 = t222 + t217;
-    const float t224 = t223 + 3e-45f; /* 2^-148 */
+    const float t69 = polesynth_absf(t8);
+    const float t70 = polesynth_absf(t9);
+    const float t71 = polesynth_absf(t10);
+    const float t72 = t70 + t71;
+    const float t73 = (t69 < t6) ? t69 : t6;
+    const float t74 = (t71 < t73) ? t12 : t72;
+    const float t75 = polesynth_absf(c0);
+    const float t76 = polesynth_absf(c1);
+    const float t77 = polesynth_absf(c2);
+    const float t78 = polesynth_absf(c3);
+    const float t79 = t0 * t74;
+    const float t80 = (t79 < 1.1754944e-38f) ? 1.1754944e-38f : t79; /* 1.1754944e-38 = 2^-126 */
+    const float t81 = t0 * t80;
+    const float t82 = (t81 < 1.1754944e-38f) ? 1.1754944e-38f : t81; /* 1.1754944e-38 = 2^-126 */
+    const float t83 = t1 * t82;
+    const float t84 = (t83 < 1.1754944e-38f) ? 1.1754944e-38f : t83; /* 1.1754944e-38 = 2^-126 */
+    const float t85 = polesynth_absf(t18);
+    const float t86 = (t85 < 1.1754944e-38f) ? 1.1754944e-38f : t85; /* 1.1754944e-38 = 2^-126 */
+    const float t87 = polesynth_absf(t19);
+    const float t88 = (t87 < 1.1754944e-38f) ? 1.1754944e-38f : t87; /* 1.1754944e-38 = 2^-126 */
+    const float t89 = t86 * t88;
+    const float t90 = (t89 < 1.1754944e-38f) ? 1.1754944e-38f : t89; /* 1.1754944e-38 = 2^-126 */
+    const float t91 = polesynth_absf(t21);
+    const float t92 = polesynth_absf(t22);
+    const float t93 = polesynth_absf(t23);
+    const float t94 = t90 * t93;
+    const float t95 = (t94 < 1.1754944e-38f) ? 1.1754944e-38f : t94; /* 1.1754944e-38 = 2^-126 */
+    const float t96 = t93 * t95;
+    const float t97 = (t96 < 1.1754944e-38f) ? 1.1754944e-38f : t96; /* 1.1754944e-38 = 2^-126 */
+    const float t98 = t2 * t74;
+    const float t99 = (t98 < 1.1754944e-38f) ? 1.1754944e-38f : t98; /* 1.1754944e-38 = 2^-126 */
+    const float t100 = t3 * t99;
+    const float t101 = (t100 < 1.1754944e-38f) ? 1.1754944e-38f : t100; /* 1.1754944e-38 = 2^-126 */
+    const float t102 = polesynth_absf(t27);
+    const float t103 = 2.3841872e-7f * t101; /* 8388613/35184372088832 */
+    const float t104 = (t103 < 1.1754944e-38f) ? 1.1754944e-38f : t103; /* 1.1754944e-38 = 2^-126 */
+    const float t105 = t102 - t104;
+    const float t106 = polesynth_absf(t28);
+    const float t107 = (t106 < 1.1754944e-38f) ? 1.1754944e-38f : t106; /* 1.1754944e-38 = 2^-126 */
+    const float t108 = t107 * t101;
+    const float t109 = (t108 < 1.1754944e-38f) ? 1.1754944e-38f : t108; /* 1.1754944e-38 = 2^-126 */
+    const float t110 = t109 + t97;
+    const float t111 = t110 / t105;
+    const float t112 = (t111 < t107) ? t107 : t111;
+    const float t113 = polesynth_absf(t29);
+    const float t114 = polesynth_absf(t30);
+    const float t115 = (t114 < 1.1754944e-38f) ? 1.1754944e-38f : t114; /* 1.1754944e-38 = 2^-126 */
+    const float t116 = t77 + t115;
+    const float t117 = t93 * t116;
+    const float t118 = (t117 < 1.1754944e-38f) ? 1.1754944e-38f : t117; /* 1.1754944e-38 = 2^-126 */
+    const float t119 = polesynth_absf(t15);
+    const float t120 = 1.7881402e-7f * t80; /* 6291459/35184372088832 */
+    const float t121 = (t120 < 1.1754944e-38f) ? 1.1754944e-38f : t120; /* 1.1754944e-38 = 2^-126 */
+    const float t122 = t119 - t121;
+    const float t123 = polesynth_absf(t33);
+    const float t124 = (t123 < 1.1754944e-38f) ? 1.1754944e-38f : t123; /* 1.1754944e-38 = 2^-126 */
+    const float t125 = t124 * t80;
+    const float t126 = (t125 < 1.1754944e-38f) ? 1.1754944e-38f : t125; /* 1.1754944e-38 = 2^-126 */
+    const float t127 = t126 + t118;
+    const float t128 = t127 / t122;
+    const float t129 = (t128 < t124) ? t124 : t128;
+    const float t130 = t112 + t129;
+    const float t131 = polesynth_absf(t35);
+    const float t132 = t77 + t131;
+    const float t133 = (t78 < 1.0f) ? t78 : 1.0f;
+    const float t134 = polesynth_absf(t36);
+    const float t135 = (t131 < t133) ? t134 : t132;
+    const float t136 = t76 + t135;
+    const float t137 = t75 + t136;
+    const float t138 = polesynth_absf(t39);
+    const float t139 = (t138 < 1.1754944e-38f) ? 1.1754944e-38f : t138; /* 1.1754944e-38 = 2^-126 */
+    const float t140 = t137 * t139;
+    const float t141 = (t140 < 1.1754944e-38f) ? 1.1754944e-38f : t140; /* 1.1754944e-38 = 2^-126 */
+    const float t142 = t82 * t90;
+    const float t143 = (t142 < 1.1754944e-38f) ? 1.1754944e-38f : t142; /* 1.1754944e-38 = 2^-126 */
+    const float t144 = polesynth_absf(t41);
+    const float t145 = 5.364424e-7f * t143; /* 9437195/17592186044416 */
+    const float t146 = (t145 < 1.1754944e-38f) ? 1.1754944e-38f : t145; /* 1.1754944e-38 = 2^-126 */
+    const float t147 = t144 - t146;
+    const float t148 = polesynth_absf(t42);
+    const float t149 = (t148 < 1.1754944e-38f) ? 1.1754944e-38f : t148; /* 1.1754944e-38 = 2^-126 */
+    const float t150 = t149 * t143;
+    const float t151 = (t150 < 1.1754944e-38f) ? 1.1754944e-38f : t150; /* 1.1754944e-38 = 2^-126 */
+    const float t152 = t151 + t141;
+    const float t153 = t152 / t147;
+    const float t154 = (t153 < t149) ? t149 : t153;
+    const float t155 = t130 + t154;
+    const float t156 = polesynth_absf(t44);
+    const float t157 = (t156 < 1.1754944e-38f) ? 1.1754944e-38f : t156; /* 1.1754944e-38 = 2^-126 */
+    const float t158 = t2 + t157;
+    const float t159 = t2 * t158;
+    const float t160 = (t159 < 1.1754944e-38f) ? 1.1754944e-38f : t159; /* 1.1754944e-38 = 2^-126 */
+    const float t161 = polesynth_absf(t47);
+    const float t162 = (t161 < 1.1754944e-38f) ? 1.1754944e-38f : t161; /* 1.1754944e-38 = 2^-126 */
+    const float t163 = t160 + t162;
+    const float t164 = t86 * t163;
+    const float t165 = (t164 < 1.1754944e-38f) ? 1.1754944e-38f : t164; /* 1.1754944e-38 = 2^-126 */
+    const float t166 = polesynth_absf(t26);
+    const float t167 = 1.7881402e-7f * t99; /* 6291459/35184372088832 */
+    const float t168 = (t167 < 1.1754944e-38f) ? 1.1754944e-38f : t167; /* 1.1754944e-38 = 2^-126 */
+    const float t169 = t166 - t168;
+    const float t170 = polesynth_absf(t50);
+    const float t171 = (t170 < 1.1754944e-38f) ? 1.1754944e-38f : t170; /* 1.1754944e-38 = 2^-126 */
+    const float t172 = t171 * t99;
+    const float t173 = (t172 < 1.1754944e-38f) ? 1.1754944e-38f : t172; /* 1.1754944e-38 = 2^-126 */
+    const float t174 = t173 + t165;
+    const float t175 = t174 / t169;
+    const float t176 = (t175 < t171) ? t171 : t175;
+    const float t177 = t3 * t116;
+    const float t178 = (t177 < 1.1754944e-38f) ? 1.1754944e-38f : t177; /* 1.1754944e-38 = 2^-126 */
+    const float t179 = t1 * t80;
+    const float t180 = (t179 < 1.1754944e-38f) ? 1.1754944e-38f : t179; /* 1.1754944e-38 = 2^-126 */
+    const float t181 = polesynth_absf(t52);
+    const float t182 = 2.3841872e-7f * t180; /* 8388613/35184372088832 */
+    const float t183 = (t182 < 1.1754944e-38f) ? 1.1754944e-38f : t182; /* 1.1754944e-38 = 2^-126 */
+    const float t184 = t181 - t183;
+    const float t185 = polesynth_absf(t53);
+    const float t186 = (t185 < 1.1754944e-38f) ? 1.1754944e-38f : t185; /* 1.1754944e-38 = 2^-126 */
+    const float t187 = t186 * t180;
+    const float t188 = (t187 < 1.1754944e-38f) ? 1.1754944e-38f : t187; /* 1.1754944e-38 = 2^-126 */
+    const float t189 = t188 + t178;
+    const float t190 = t189 / t184;
+    const float t191 = (t190 < t186) ? t186 : t190;
+    const float t192 = t191 + t176;
+    const float t193 = t1 * t143;
+    const float t194 = (t193 < 1.1754944e-38f) ? 1.1754944e-38f : t193; /* 1.1754944e-38 = 2^-126 */
+    const float t195 = polesynth_absf(t55);
+    const float t196 = 5.9604724e-7f * t194; /* 5242887/8796093022208 */
+    const float t197 = (t196 < 1.1754944e-38f) ? 1.1754944e-38f : t196; /* 1.1754944e-38 = 2^-126 */
+    const float t198 = t195 - t197;
+    const float t199 = polesynth_absf(t56);
+    const float t200 = (t199 < 1.1754944e-38f) ? 1.1754944e-38f : t199; /* 1.1754944e-38 = 2^-126 */
+    const float t201 = t200 * t194;
+    const float t202 = (t201 < 1.1754944e-38f) ? 1.1754944e-38f : t201; /* 1.1754944e-38 = 2^-126 */
+    const float t203 = t202 + t141;
+    const float t204 = t203 / t198;
+    const float t205 = (t204 < t200) ? t200 : t204;
+    const float t206 = t192 + t205;
+    const float t207 = t78 + 1.3333334f; /* 4/3 */
+    const float t208 = t207 * 1.5f;
+    const float t209 = (t208 < 1.1754944e-38f) ? 1.1754944e-38f : t208; /* 1.1754944e-38 = 2^-126 */
+    const float t210 = t77 + t209;
+    const float t211 = 2.0f * t210;
+    const float t212 = (t211 < 1.1754944e-38f) ? 1.1754944e-38f : t211; /* 1.1754944e-38 = 2^-126 */
+    const float t213 = t76 + t212;
+    const float t214 = t3 * t213;
+    const float t215 = (t214 < 1.1754944e-38f) ? 1.1754944e-38f : t214; /* 1.1754944e-38 = 2^-126 */
+    const float t216 = polesynth_absf(t17);
+    const float t217 = 2.9802342e-7f * t84; /* 10485767/35184372088832 */
+    const float t218 = (t217 < 1.1754944e-38f) ? 1.1754944e-38f : t217; /* 1.1754944e-38 = 2^-126 */
+    const float t219 = t216 - t218;
+    const float t220 = polesynth_absf(t64);
+    const float t221 = (t220 < 1.1754944e-38f) ? 1.1754944e-38f : t220; /* 1.1754944e-38 = 2^-126 */
+    const float t222 = t221 * t84;
+    const float t223 = (t222 < 1.1754944e-38f) ? 1.1754944e-38f : t222; /* 1.1754944e-38 = 2^-126 */
+    const float t224 = t223 + t215;
     const float t225 = t224 / t219;
-    const float t226 = t221 + t225;
-    const float t227 = t226 + 6e-45f; /* 2^-147 */
-    const float t228 = t227 * 1.0000014f; /* 2097155/2097152 */
-    const float t229 = polesynth_absf(t34);
-    const float t230 = 5.9604645e-8f * t229; /* 2^-24 */
-    const float t231 = (t177 < t218) ? t177 : t218;
-    const float t232 = (t229 < t231) ? 0.0f : t230;
-    const float t233 = t187 + t228;
-    const float t234 = t233 + t232;
-    const float t235 = t234 + 3e-45f; /* 2^-148 */
-    const float t236 = t235 * 1.0000008f; /* 8388615/8388608 */
-    const float t237 = polesynth_absf(t35);
-    const float t238 = 5.9604645e-8f * t237; /* 2^-24 */
-    const float t239 = (t127 < 1.0f) ? t127 : 1.0f;
-    const float t240 = (t237 < t239) ? 0.0f : t238;
-    const float t241 = t240 + 3e-45f; /* 2^-148 */
-    const float t242 = t241 * 1.0000006f; /* 8388613/8388608 */
-    const float t243 = polesynth_absf(t36);
-    const float t244 = 5.9604645e-8f * t243; /* 2^-24 */
-    const float t245 = (t201 < t237) ? t201 : t237;
-    const float t246 = (t243 < t245) ? 0.0f : t244;
-    const float t247 = t242 + t246;
-    const float t248 = t247 + 3e-45f; /* 2^-148 */
-    const float t249 = t248 * 1.0000007f; /* 4194307/4194304 */
-    const float t250 = polesynth_absf(t37);
-    const float t251 = polesynth_absf(c1);
-    const float t252 = 5.9604645e-8f * t250; /* 2^-24 */
-    const float t253 = (t251 < t243) ? t251 : t243;
-    const float t254 = (t250 < t253) ? 0.0f : t252;
-    const float t255 = t249 + t254;
-    const float t256 = t255 + 3e-45f; /* 2^-148 */
-    const float t257 = t256 * 1.0000007f; /* 4194307/4194304 */
-    const float t258 = polesynth_absf(t38);
-    const float t259 = polesynth_absf(c0);
-    const float t260 = 5.9604645e-8f * t258; /* 2^-24 */
-    const float t261 = (t259 < t250) ? t259 : t250;
-    const float t262 = (t258 < t261) ? 0.0f : t260;
-    const float t263 = t257 + t262;
-    const float t264 = t263 + 3e-45f; /* 2^-148 */
-    const float t265 = t264 * 1.0000007f; /* 4194307/4194304 */
-    const float t266 = polesynth_absf(t39);
-    const float t267 = 5.9604645e-8f * t266; /* 2^-24 */
-    const float t268 = t267 + 4e-45f; /* 3/713623846352979940529142984724747568191373312 */
-    const float t269 = t268 * 1.0000006f; /* 8388613/8388608 */
-    const float t270 = polesynth_absf(t40);
-    const float t271 = t258 * t269;
-    const float t272 = t265 * t266;
-    const float t273 = t265 * t269;
-    const float t274 = 5.9604645e-8f * t270; /* 2^-24 */
-    const float t275 = t271 + t272;
-    const float t276 = t275 + t273;
-    const float t277 = t276 + t274;
-    const float t278 = t277 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t279 = t278 * 1.0000013f; /* 8388619/8388608 */
-    const float t280 = polesynth_absf(t41);
-    const float t281 = t94 * t125;
-    const float t282 = t99 * t116;
-    const float t283 = t99 * t125;
-    const float t284 = 5.9604645e-8f * t280; /* 2^-24 */
-    const float t285 = t281 + t282;
-    const float t286 = t285 + t283;
-    const float t287 = t286 + t284;
-    const float t288 = t287 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t289 = t288 * 1.0000013f; /* 8388619/8388608 */
-    const float t290 = polesynth_absf(t42);
-    const float t291 = t280 - t289;
-    const float t292 = t290 + 1e-45f; /* 2^-149 */
-    const float t293 = 5.9604645e-8f * t290; /* 2^-24 */
-    const float t294 = t292 * t289;
-    const float t295 = t294 + t279;
-    const float t296 = t295 + 3e-45f; /* 2^-148 */
-    const float t297 = t296 / t291;
-    const float t298 = t293 + t297;
-    const float t299 = t298 + 6e-45f; /* 2^-147 */
-    const float t300 = t299 * 1.0000014f; /* 2097155/2097152 */
-    const float t301 = polesynth_absf(t43);
-    const float t302 = 5.9604645e-8f * t301; /* 2^-24 */
-    const float t303 = (t229 < t290) ? t229 : t290;
-    const float t304 = (t301 < t303) ? 0.0f : t302;
-    const float t305 = t236 + t300;
-    const float t306 = t305 + t304;
-    const float t307 = t306 + 3e-45f; /* 2^-148 */
-    const float t308 = t307 * 1.0000008f; /* 8388615/8388608 */
-    const float t309 = polesynth_absf(t44);
-    const float t310 = t73 * 2.0f;
-    const float t311 = 5.9604645e-8f * t309; /* 2^-24 */
-    const float t312 = t310 + t311;
-    const float t313 = t312 + 6e-45f; /* 2^-147 */
-    const float t314 = t313 * 1.0000008f; /* 8388615/8388608 */
-    const float t315 = polesynth_absf(t45);
-    const float t316 = 5.9604645e-8f * t315; /* 2^-24 */
-    const float t317 = (t2 < t309) ? t2 : t309;
-    const float t318 = (t315 < t317) ? 0.0f : t316;
-    const float t319 = t314 + t318;
-    const float t320 = t319 + 3e-45f; /* 2^-148 */
-    const float t321 = t320 * 1.0000007f; /* 4194307/4194304 */
-    const float t322 = polesynth_absf(t46);
-    const float t323 = t2 * t321;
-    const float t324 = 5.9604645e-8f * t322; /* 2^-24 */
-    const float t325 = t323 + t324;
-    const float t326 = t325 + 6e-45f; /* 2^-147 */
-    const float t327 = t326 * 1.0000008f; /* 8388615/8388608 */
-    const float t328 = polesynth_absf(t47);
-    const float t329 = t6 * t73;
-    const float t330 = 5.9604645e-8f * t328; /* 2^-24 */
-    const float t331 = t329 + t330;
-    const float t332 = t331 + 6e-45f; /* 2^-147 */
-    const float t333 = t332 * 1.0000008f; /* 8388615/8388608 */
-    const float t334 = polesynth_absf(t48);
-    const float t335 = 5.9604645e-8f * t334; /* 2^-24 */
-    const float t336 = (t322 < t328) ? t322 : t328;
-    const float t337 = (t334 < t336) ? 0.0f : t335;
-    const float t338 = t327 + t333;
-    const float t339 = t338 + t337;
-    const float t340 = t339 + 3e-45f; /* 2^-148 */
-    const float t341 = t340 * 1.0000008f; /* 8388615/8388608 */
-    const float t342 = polesynth_absf(t49);
-    const float t343 = t106 * t341;
-    const float t344 = t109 * t334;
-    const float t345 = t109 * t341;
-    const float t346 = 5.9604645e-8f * t342; /* 2^-24 */
-    const float t347 = t343 + t344;
-    const float t348 = t347 + t345;
-    const float t349 = t348 + t346;
-    const float t350 = t349 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t351 = t350 * 1.0000013f; /* 8388619/8388608 */
-    const float t352 = polesynth_absf(t50);
-    const float t353 = t165 - t170;
-    const float t354 = t352 + 1e-45f; /* 2^-149 */
-    const float t355 = 5.9604645e-8f * t352; /* 2^-24 */
-    const float t356 = t354 * t170;
-    const float t357 = t356 + t351;
-    const float t358 = t357 + 3e-45f; /* 2^-148 */
-    const float t359 = t358 / t353;
-    const float t360 = t355 + t359;
-    const float t361 = t360 + 6e-45f; /* 2^-147 */
-    const float t362 = t361 * 1.0000014f; /* 2097155/2097152 */
-    const float t363 = polesynth_absf(t51);
-    const float t364 = t3 * t207;
-    const float t365 = 5.9604645e-8f * t363; /* 2^-24 */
-    const float t366 = t364 + t365;
-    const float t367 = t366 + 6e-45f; /* 2^-147 */
-    const float t368 = t367 * 1.0000008f; /* 8388615/8388608 */
-    const float t369 = polesynth_absf(t52);
-    const float t370 = t1 * t93;
-    const float t371 = 5.9604645e-8f * t369; /* 2^-24 */
-    const float t372 = t370 + t371;
-    const float t373 = t372 + 6e-45f; /* 2^-147 */
-    const float t374 = t373 * 1.0000008f; /* 8388615/8388608 */
-    const float t375 = polesynth_absf(t53);
-    const float t376 = t369 - t374;
-    const float t377 = t375 + 1e-45f; /* 2^-149 */
-    const float t378 = 5.9604645e-8f * t375; /* 2^-24 */
-    const float t379 = t377 * t374;
-    const float t380 = t379 + t368;
-    const float t381 = t380 + 3e-45f; /* 2^-148 */
-    const float t382 = t381 / t376;
-    const float t383 = t378 + t382;
-    const float t384 = t383 + 6e-45f; /* 2^-147 */
-    const float t385 = t384 * 1.0000014f; /* 2097155/2097152 */
-    const float t386 = polesynth_absf(t54);
-    const float t387 = 5.9604645e-8f * t386; /* 2^-24 */
-    const float t388 = (t375 < t352) ? t375 : t352;
-    const float t389 = (t386 < t388) ? 0.0f : t387;
-    const float t390 = t385 + t362;
-    const float t391 = t390 + t389;
-    const float t392 = t391 + 3e-45f; /* 2^-148 */
-    const float t393 = t392 * 1.0000008f; /* 8388615/8388608 */
-    const float t394 = polesynth_absf(t55);
-    const float t395 = t1 * t289;
-    const float t396 = 5.9604645e-8f * t394; /* 2^-24 */
-    const float t397 = t395 + t396;
-    const float t398 = t397 + 6e-45f; /* 2^-147 */
-    const float t399 = t398 * 1.0000008f; /* 8388615/8388608 */
-    const float t400 = polesynth_absf(t56);
-    const float t401 = t394 - t399;
-    const float t402 = t400 + 1e-45f; /* 2^-149 */
-    const float t403 = 5.9604645e-8f * t400; /* 2^-24 */
-    const float t404 = t402 * t399;
-    const float t405 = t404 + t279;
-    const float t406 = t405 + 3e-45f; /* 2^-148 */
-    const float t407 = t406 / t401;
-    const float t408 = t403 + t407;
-    const float t409 = t408 + 6e-45f; /* 2^-147 */
-    const float t410 = t409 * 1.0000014f; /* 2097155/2097152 */
-    const float t411 = polesynth_absf(t57);
-    const float t412 = 5.9604645e-8f * t411; /* 2^-24 */
-    const float t413 = (t386 < t400) ? t386 : t400;
-    const float t414 = (t411 < t413) ? 0.0f : t412;
-    const float t415 = t393 + t410;
-    const float t416 = t415 + t414;
-    const float t417 = t416 + 3e-45f; /* 2^-148 */
-    const float t418 = t417 * 1.0000008f; /* 8388615/8388608 */
-    const float t419 = polesynth_absf(t58);
-    const float t420 = 5.9604645e-8f * t419; /* 2^-24 */
-    const float t421 = (t127 < 1.3333334f) ? t127 : 1.3333334f; /* 1.3333334 = 4/3 */
-    const float t422 = (t419 < t421) ? 0.0f : t420;
-    const float t423 = 3.973643e-8f + t422; /* 11184811/281474976710656 */
-    const float t424 = t423 + 3e-45f; /* 2^-148 */
-    const float t425 = t424 * 1.0000007f; /* 4194307/4194304 */
-    const float t426 = polesynth_absf(t59);
-    const float t427 = t425 * 1.5f;
-    const float t428 = 5.9604645e-8f * t426; /* 2^-24 */
-    const float t429 = t427 + t428;
-    const float t430 = t429 + 6e-45f; /* 2^-147 */
-    const float t431 = t430 * 1.0000008f; /* 8388615/8388608 */
-    const float t432 = polesynth_absf(t60);
-    const float t433 = 5.9604645e-8f * t432; /* 2^-24 */
-    const float t434 = (t201 < t426) ? t201 : t426;
-    const float t435 = (t432 < t434) ? 0.0f : t433;
-    const float t436 = t431 + t435;
-    const float t437 = t436 + 3e-45f; /* 2^-148 */
-    const float t438 = t437 * 1.0000007f; /* 4194307/4194304 */
-    const float t439 = polesynth_absf(t61);
-    const float t440 = 2.0f * t438;
-    const float t441 = 5.9604645e-8f * t439; /* 2^-24 */
-    const float t442 = t440 + t441;
-    const float t443 = t442 + 6e-45f; /* 2^-147 */
-    const float t444 = t443 * 1.0000008f; /* 8388615/8388608 */
-    const float t445 = polesynth_absf(t62);
-    const float t446 = 5.9604645e-8f * t445; /* 2^-24 */
-    const float t447 = (t251 < t439) ? t251 : t439;
-    const float t448 = (t445 < t447) ? 0.0f : t446;
-    const float t449 = t444 + t448;
-    const float t450 = t449 + 3e-45f; /* 2^-148 */
-    const float t451 = t450 * 1.0000007f; /* 4194307/4194304 */
-    const float t452 = polesynth_absf(t63);
-    const float t453 = t3 * t451;
-    const float t454 = 5.9604645e-8f * t452; /* 2^-24 */
-    const float t455 = t453 + t454;
-    const float t456 = t455 + 6e-45f; /* 2^-147 */
-    const float t457 = t456 * 1.0000008f; /* 8388615/8388608 */
-    const float t458 = polesynth_absf(t64);
-    const float t459 = t100 - t105;
-    const float t460 = t458 + 1e-45f; /* 2^-149 */
-    const float t461 = 5.9604645e-8f * t458; /* 2^-24 */
-    const float t462 = t460 * t105;
-    const float t463 = t462 + t457;
-    const float t464 = t463 + 3e-45f; /* 2^-148 */
-    const float t465 = t464 / t459;
-    const float t466 = t461 + t465;
-    const float t467 = t466 + 6e-45f; /* 2^-147 */
-    const float t468 = t467 * 1.0000014f; /* 2097155/2097152 */
-    const float t469 = polesynth_absf(t65);
-    const float t470 = t110 * t132;
-    const float t471 = t115 * t126;
-    const float t472 = t115 * t132;
-    const float t473 = 5.9604645e-8f * t469; /* 2^-24 */
-    const float t474 = t470 + t471;
-    const float t475 = t474 + t472;
-    const float t476 = t475 + t473;
-    const float t477 = t476 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t478 = t477 * 1.0000013f; /* 8388619/8388608 */
-    const float t479 = polesynth_absf(t66);
-    const float t480 = t139 * t478;
-    const float t481 = t144 * t469;
-    const float t482 = t144 * t478;
-    const float t483 = 5.9604645e-8f * t479; /* 2^-24 */
-    const float t484 = t480 + t481;
-    const float t485 = t484 + t482;
-    const float t486 = t485 + t483;
-    const float t487 = t486 + 8e-45f; /* 3/356811923176489970264571492362373784095686656 */
-    const float t488 = t487 * 1.0000013f; /* 8388619/8388608 */
-    const float t489 = polesynth_absf(t67);
-    const float t490 = t165 - t170;
-    const float t491 = t489 + 1e-45f; /* 2^-149 */
-    const float t492 = 5.9604645e-8f * t489; /* 2^-24 */
-    const float t493 = t491 * t170;
-    const float t494 = t493 + t488;
-    const float t495 = t494 + 3e-45f; /* 2^-148 */
-    const float t496 = t495 / t490;
-    const float t497 = t492 + t496;
-    const float t498 = t497 + 6e-45f; /* 2^-147 */
-    const float t499 = t498 * 1.0000014f; /* 2097155/2097152 */
-    const float t500 = polesynth_absf(t68);
-    const float t501 = 5.9604645e-8f * t500; /* 2^-24 */
-    const float t502 = (t458 < t489) ? t458 : t489;
-    const float t503 = (t500 < t502) ? 0.0f : t501;
-    const float t504 = t468 + t499;
-    const float t505 = t504 + t503;
-    const float t506 = t505 + 3e-45f; /* 2^-148 */
-    const float t507 = t506 * 1.0000008f; /* 8388615/8388608 */
-    const _Bool t508 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (c0 >= -3.4028235e38f) & (c0 <= 3.4028235e38f) & (c1 >= -3.4028235e38f) & (c1 <= 3.4028235e38f) & (c2 >= -3.4028235e38f) & (c2 <= 3.4028235e38f) & (c3 >= -3.4028235e38f) & (c3 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const _Bool t509 = (t0 > 0.0f); /* h */
-    const _Bool t510 = (t1 > 0.0f); /* Omega */
-    const _Bool t511 = (t2 > 0.0f); /* Jy */
-    const _Bool t512 = (t3 > 0.0f); /* Jx */
-    const _Bool t513 = (t5 > (1.5258789e-5f * t7)); /* 2^-16; Jx - Jz */
-    const _Bool t514 = (t12 > (1.5258789e-5f * t14)); /* 2^-16; Jx + Jy - Jz */
-    const _Bool t515 = (t22 >= -3.4028235e38f) & (t22 <= 3.4028235e38f) & (t43 >= -3.4028235e38f) & (t43 <= 3.4028235e38f) & (t57 >= -3.4028235e38f) & (t57 <= 3.4028235e38f) & (t68 >= -3.4028235e38f) & (t68 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const float t516 = t138 + t308;
-    const float t517 = t516 + t418;
-    const float t518 = t517 + t507;
-    const float t519 = t133 + t301;
-    const float t520 = t519 + t411;
-    const float t521 = t520 + t500;
-    const _Bool t522 = (t171 > t176) & (t88 > t93) & (t280 > t289) & (t165 > t170) & (t369 > t374) & (t394 > t399) & (t100 > t105) & (t521 >= 1.92593e-34f) & (t521 >= -3.4028235e38f) & (t521 <= 3.4028235e38f) & (t518 <= (t521 * 0.0002439022f)); /* 2^128 - 2^104; 1.92593e-34 = 2^-112, 0.0002439022 = 1023/4194304; error bound within the stated accuracy */
-    if (!(t508 & t509 & t510 & t511 & t512 & t513 & t514 & t515 & t522)) {
-        if (!t508) {
+    const float t226 = (t225 < t221) ? t221 : t225;
+    const float t227 = t88 * t91;
+    const float t228 = (t227 < 1.1754944e-38f) ? 1.1754944e-38f : t227; /* 1.1754944e-38 = 2^-126 */
+    const float t229 = t93 * t228;
+    const float t230 = (t229 < 1.1754944e-38f) ? 1.1754944e-38f : t229; /* 1.1754944e-38 = 2^-126 */
+    const float t231 = polesynth_absf(t67);
+    const float t232 = (t231 < 1.1754944e-38f) ? 1.1754944e-38f : t231; /* 1.1754944e-38 = 2^-126 */
+    const float t233 = t232 * t99;
+    const float t234 = (t233 < 1.1754944e-38f) ? 1.1754944e-38f : t233; /* 1.1754944e-38 = 2^-126 */
+    const float t235 = t234 + t230;
+    const float t236 = t235 / t169;
+    const float t237 = (t236 < t232) ? t232 : t236;
+    const float t238 = t226 + t237;
+    const float t239 = t92 + t155;
+    const float t240 = t239 + t206;
+    const float t241 = t240 + t238;
+    const float t242 = 7.1525716e-7f * t241; /* 12582937/17592186044416 */
+    const _Bool t243 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (c0 >= -3.4028235e38f) & (c0 <= 3.4028235e38f) & (c1 >= -3.4028235e38f) & (c1 <= 3.4028235e38f) & (c2 >= -3.4028235e38f) & (c2 <= 3.4028235e38f) & (c3 >= -3.4028235e38f) & (c3 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const _Bool t244 = (t0 > 0.0f); /* h */
+    const _Bool t245 = (t1 > 0.0f); /* Omega */
+    const _Bool t246 = (t2 > 0.0f); /* Jy */
+    const _Bool t247 = (t3 > 0.0f); /* Jx */
+    const _Bool t248 = (t5 > (1.5258789e-5f * t7)); /* 2^-16; Jx - Jz */
+    const _Bool t249 = (t12 > (1.5258789e-5f * t14)); /* 2^-16; Jx + Jy - Jz */
+    const _Bool t250 = (t22 >= -3.4028235e38f) & (t22 <= 3.4028235e38f) & (t43 >= -3.4028235e38f) & (t43 <= 3.4028235e38f) & (t57 >= -3.4028235e38f) & (t57 <= 3.4028235e38f) & (t68 >= -3.4028235e38f) & (t68 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const float t251 = polesynth_absf(t43);
+    const float t252 = polesynth_absf(t57);
+    const float t253 = polesynth_absf(t68);
+    const float t254 = t92 + t251;
+    const float t255 = t254 + t252;
+    const float t256 = t255 + t253;
+    const _Bool t257 = (t102 > t104) & (t119 > t121) & (t144 > t146) & (t166 > t168) & (t181 > t183) & (t195 > t197) & (t216 > t218) & (t256 >= 1.92593e-34f) & (t256 >= -3.4028235e38f) & (t256 <= 3.4028235e38f) & (t242 <= (t256 * 0.00024390228f)); /* 2^128 - 2^104; 1.92593e-34 = 2^-112, 0.00024390228 = 16760837/68719476736; error bound within the stated accuracy */
+    if (!(t243 & t244 & t245 & t246 & t247 & t248 & t249 & t250 & t257)) {
+        if (!t243) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t509) {
+        if (!t244) {
             return ROLL_YAW_CONDITION_0;
         }
-        if (!t510) {
+        if (!t245) {
             return ROLL_YAW_CONDITION_1;
         }
-        if (!t511) {
+        if (!t246) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t512) {
+        if (!t247) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t513) {
+        if (!t248) {
             return ROLL_YAW_CONDITION_4;
         }
-        if (!t514) {
+        if (!t249) {
             return ROLL_YAW_CONDITION_5;
         }
-        if (!t515) {
+        if (!t250) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;
@@ -4256,13 +2554,13 @@ int roll_yaw_step(double Jx, double Jy, double Jz, double Omega, double h, const
     const double t223 = t222 + t221;
     const double t224 = t223 + 1e-323; /* 2^-1073 */
     const double t225 = t224 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
-    const _Bool t226 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (gain[0] >= -1.7976931348623157e308) & (gain[0] <= 1.7976931348623157e308) & (gain[1] >= -1.7976931348623157e308) & (gain[1] <= 1.7976931348623157e308) & (gain[2] >= -1.7976931348623157e308) & (gain[2] <= 1.7976931348623157e308) & (gain[3] >= -1.7976931348623157e308) & (gain[3] <= 1.7976931348623157e308) & (x[0] >= -1.7976931348623157e308) & (x[0] <= 1.7976931348623157e308) & (x[1] >= -1.7976931348623157e308) & (x[1] <= 1.7976931348623157e308) & (x[2] >= -1.7976931348623157e308) & (x[2] <= 1.7976931348623157e308) & (x[3] >= -1.7976931348623157e308) & (x[3] <= 1.7976931348623157e308) & (y[0] >= -1.7976931348623157e308) & (y[0] <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const _Bool t227 = (t0 > 0.0); /* Jy */
-    const _Bool t228 = (t1 > 0.0); /* Jx */
-    const _Bool t229 = (t9 >= -1.7976931348623157e308) & (t9 <= 1.7976931348623157e308) & (t16 >= -1.7976931348623157e308) & (t16 <= 1.7976931348623157e308) & (t22 >= -1.7976931348623157e308) & (t22 <= 1.7976931348623157e308) & (t29 >= -1.7976931348623157e308) & (t29 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const double t230 = t82 + t135;
-    const double t231 = t230 + t175;
-    const double t232 = t231 + t225;
+    const double t226 = t82 + t135;
+    const double t227 = t226 + t175;
+    const double t228 = t227 + t225;
+    const _Bool t229 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (gain[0] >= -1.7976931348623157e308) & (gain[0] <= 1.7976931348623157e308) & (gain[1] >= -1.7976931348623157e308) & (gain[1] <= 1.7976931348623157e308) & (gain[2] >= -1.7976931348623157e308) & (gain[2] <= 1.7976931348623157e308) & (gain[3] >= -1.7976931348623157e308) & (gain[3] <= 1.7976931348623157e308) & (x[0] >= -1.7976931348623157e308) & (x[0] <= 1.7976931348623157e308) & (x[1] >= -1.7976931348623157e308) & (x[1] <= 1.7976931348623157e308) & (x[2] >= -1.7976931348623157e308) & (x[2] <= 1.7976931348623157e308) & (x[3] >= -1.7976931348623157e308) & (x[3] <= 1.7976931348623157e308) & (y[0] >= -1.7976931348623157e308) & (y[0] <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const _Bool t230 = (t0 > 0.0); /* Jy */
+    const _Bool t231 = (t1 > 0.0); /* Jx */
+    const _Bool t232 = (t9 >= -1.7976931348623157e308) & (t9 <= 1.7976931348623157e308) & (t16 >= -1.7976931348623157e308) & (t16 <= 1.7976931348623157e308) & (t22 >= -1.7976931348623157e308) & (t22 <= 1.7976931348623157e308) & (t29 >= -1.7976931348623157e308) & (t29 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
     const double t233 = t31 + t38;
     const double t234 = t233 + t54;
     const double t235 = t234 + t69;
@@ -4277,18 +2575,18 @@ int roll_yaw_step(double Jx, double Jy, double Jz, double Omega, double h, const
     const double t244 = t243 + t198;
     const double t245 = t244 + t212;
     const double t246 = t245 + 6.116236450222695e-297; /* 2^-984 */
-    const _Bool t247 = (t246 >= -1.7976931348623157e308) & (t246 <= 1.7976931348623157e308) & (t232 <= (t246 * 1.4551915227519757e-11)); /* 2^1024 - 2^971; 4503599627108333/309485009821345068724781056; error bound within the stated accuracy */
-    if (!(t226 & t227 & t228 & t229 & t247)) {
-        if (!t226) {
+    const _Bool t247 = (t246 >= -1.7976931348623157e308) & (t246 <= 1.7976931348623157e308) & (t228 <= (t246 * 1.4551915227519757e-11)); /* 2^1024 - 2^971; 4503599627108333/309485009821345068724781056; error bound within the stated accuracy */
+    if (!(t229 & t230 & t231 & t232 & t247)) {
+        if (!t229) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t227) {
+        if (!t230) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t228) {
+        if (!t231) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t229) {
+        if (!t232) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;
@@ -4528,13 +2826,13 @@ int roll_yaw_step_f32(float Jx, float Jy, float Jz, float Omega, float h, const 
     const float t223 = t222 + t221;
     const float t224 = t223 + 3e-45f; /* 2^-148 */
     const float t225 = t224 * 1.0000008f; /* 8388615/8388608 */
-    const _Bool t226 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (gain[0] >= -3.4028235e38f) & (gain[0] <= 3.4028235e38f) & (gain[1] >= -3.4028235e38f) & (gain[1] <= 3.4028235e38f) & (gain[2] >= -3.4028235e38f) & (gain[2] <= 3.4028235e38f) & (gain[3] >= -3.4028235e38f) & (gain[3] <= 3.4028235e38f) & (x[0] >= -3.4028235e38f) & (x[0] <= 3.4028235e38f) & (x[1] >= -3.4028235e38f) & (x[1] <= 3.4028235e38f) & (x[2] >= -3.4028235e38f) & (x[2] <= 3.4028235e38f) & (x[3] >= -3.4028235e38f) & (x[3] <= 3.4028235e38f) & (y[0] >= -3.4028235e38f) & (y[0] <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const _Bool t227 = (t0 > 0.0f); /* Jy */
-    const _Bool t228 = (t1 > 0.0f); /* Jx */
-    const _Bool t229 = (t9 >= -3.4028235e38f) & (t9 <= 3.4028235e38f) & (t16 >= -3.4028235e38f) & (t16 <= 3.4028235e38f) & (t22 >= -3.4028235e38f) & (t22 <= 3.4028235e38f) & (t29 >= -3.4028235e38f) & (t29 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const float t230 = t82 + t135;
-    const float t231 = t230 + t175;
-    const float t232 = t231 + t225;
+    const float t226 = t82 + t135;
+    const float t227 = t226 + t175;
+    const float t228 = t227 + t225;
+    const _Bool t229 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (gain[0] >= -3.4028235e38f) & (gain[0] <= 3.4028235e38f) & (gain[1] >= -3.4028235e38f) & (gain[1] <= 3.4028235e38f) & (gain[2] >= -3.4028235e38f) & (gain[2] <= 3.4028235e38f) & (gain[3] >= -3.4028235e38f) & (gain[3] <= 3.4028235e38f) & (x[0] >= -3.4028235e38f) & (x[0] <= 3.4028235e38f) & (x[1] >= -3.4028235e38f) & (x[1] <= 3.4028235e38f) & (x[2] >= -3.4028235e38f) & (x[2] <= 3.4028235e38f) & (x[3] >= -3.4028235e38f) & (x[3] <= 3.4028235e38f) & (y[0] >= -3.4028235e38f) & (y[0] <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const _Bool t230 = (t0 > 0.0f); /* Jy */
+    const _Bool t231 = (t1 > 0.0f); /* Jx */
+    const _Bool t232 = (t9 >= -3.4028235e38f) & (t9 <= 3.4028235e38f) & (t16 >= -3.4028235e38f) & (t16 <= 3.4028235e38f) & (t22 >= -3.4028235e38f) & (t22 <= 3.4028235e38f) & (t29 >= -3.4028235e38f) & (t29 <= 3.4028235e38f); /* 2^128 - 2^104 */
     const float t233 = t31 + t38;
     const float t234 = t233 + t54;
     const float t235 = t234 + t69;
@@ -4549,18 +2847,18 @@ int roll_yaw_step_f32(float Jx, float Jy, float Jz, float Omega, float h, const 
     const float t244 = t243 + t198;
     const float t245 = t244 + t212;
     const float t246 = t245 + 1.92593e-34f; /* 2^-112 */
-    const _Bool t247 = (t246 >= -3.4028235e38f) & (t246 <= 3.4028235e38f) & (t232 <= (t246 * 0.00024390189f)); /* 2^128 - 2^104; 8380405/34359738368; error bound within the stated accuracy */
-    if (!(t226 & t227 & t228 & t229 & t247)) {
-        if (!t226) {
+    const _Bool t247 = (t246 >= -3.4028235e38f) & (t246 <= 3.4028235e38f) & (t228 <= (t246 * 0.00024390189f)); /* 2^128 - 2^104; 8380405/34359738368; error bound within the stated accuracy */
+    if (!(t229 & t230 & t231 & t232 & t247)) {
+        if (!t229) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t227) {
+        if (!t230) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t228) {
+        if (!t231) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t229) {
+        if (!t232) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;

@@ -36,9 +36,9 @@ fn abs_f32(x: f32) -> f32 {
 ///   L[0][0] = -2
 ///   L[1][0] = -1/h
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
-/// Worst case (f64, every call; guards and error bound included): 6 ops (2 +, 0 -, 3 *, 1 /), 11 comparisons, 8 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 4 ops (1 +, 0 -, 2 *, 1 /), 12 comparisons, 8 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
-/// Worst case (f32, every call; guards and error bound included): 6 ops (2 +, 0 -, 3 *, 1 /), 11 comparisons, 8 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 4 ops (1 +, 0 -, 2 *, 1 /), 12 comparisons, 8 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
@@ -48,22 +48,25 @@ pub fn deadbeat(h: f64) -> Result<[[f64; 1]; 2], GainError> {
     let t0 = abs_f64(h);
     let t1 = (-1.0_f64) / h;
     let t2 = abs_f64(t1);
-    let t3 = 1.1102230246251565e-16_f64 * t2;
-    let t4 = t3 + 1.5e-323_f64;
-    let t5 = t4 * 1.000000000000001_f64;
-    let t6 = h.is_finite();
-    let t7 = (t0 > 0.0_f64);
-    let t8 = t1.is_finite();
-    let t9 = 2.0_f64 + t2;
-    let t10 = (t9 >= 3.0581182251113476e-297_f64) & t9.is_finite()
-        & (t5 <= (t9 * 2.9103830455039612e-11_f64));
-    if !(t6 & t7 & t8 & t10) {
+    let t3 = if t2 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t2
+    };
+    let t4 = 1.110223024625157e-16_f64 * t3;
+    let t5 = h.is_finite();
+    let t6 = (t0 > 0.0_f64);
+    let t7 = t1.is_finite();
+    let t8 = 2.0_f64 + t2;
+    let t9 = (t8 >= 3.0581182251113476e-297_f64) & t8.is_finite()
+        & (t4 <= (t8 * 2.9103830455039618e-11_f64));
+    if !(t5 & t6 & t7 & t9) {
         return Err(
-            if !t6 {
+            if !t5 {
                 GainError::NonFiniteInput
-            } else if !t7 {
+            } else if !t6 {
                 GainError::Condition(0)
-            } else if !t8 {
+            } else if !t7 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -82,9 +85,9 @@ pub fn deadbeat(h: f64) -> Result<[[f64; 1]; 2], GainError> {
 ///   L[0][0] = -2
 ///   L[1][0] = -1/h
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
-/// Worst case (f64, every call; guards and error bound included): 6 ops (2 +, 0 -, 3 *, 1 /), 11 comparisons, 8 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 4 ops (1 +, 0 -, 2 *, 1 /), 12 comparisons, 8 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
-/// Worst case (f32, every call; guards and error bound included): 6 ops (2 +, 0 -, 3 *, 1 /), 11 comparisons, 8 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 4 ops (1 +, 0 -, 2 *, 1 /), 12 comparisons, 8 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
@@ -94,22 +97,20 @@ pub fn deadbeat_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
     let t0 = abs_f32(h);
     let t1 = (-1.0_f32) / h;
     let t2 = abs_f32(t1);
-    let t3 = 5.9604645e-8_f32 * t2;
-    let t4 = t3 + 4e-45_f32;
-    let t5 = t4 * 1.0000006_f32;
-    let t6 = h.is_finite();
-    let t7 = (t0 > 0.0_f32);
-    let t8 = t1.is_finite();
-    let t9 = 2.0_f32 + t2;
-    let t10 = (t9 >= 9.62965e-35_f32) & t9.is_finite()
-        & (t5 <= (t9 * 0.00048780462_f32));
-    if !(t6 & t7 & t8 & t10) {
+    let t3 = if t2 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t2 };
+    let t4 = 5.960466e-8_f32 * t3;
+    let t5 = h.is_finite();
+    let t6 = (t0 > 0.0_f32);
+    let t7 = t1.is_finite();
+    let t8 = 2.0_f32 + t2;
+    let t9 = (t8 >= 9.62965e-35_f32) & t8.is_finite() & (t4 <= (t8 * 0.00048780467_f32));
+    if !(t5 & t6 & t7 & t9) {
         return Err(
-            if !t6 {
+            if !t5 {
                 GainError::NonFiniteInput
-            } else if !t7 {
+            } else if !t6 {
                 GainError::Condition(0)
-            } else if !t8 {
+            } else if !t7 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -160,9 +161,9 @@ pub fn deadbeat_envelope_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
 ///   L[0][0] = -9/10
 ///   L[1][0] = -1/5/h
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
-/// Worst case (f64, every call; guards and error bound included): 9 ops (4 +, 0 -, 3 *, 2 /), 11 comparisons, 8 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 5 ops (2 +, 0 -, 2 *, 1 /), 12 comparisons, 8 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
-/// Worst case (f32, every call; guards and error bound included): 9 ops (4 +, 0 -, 3 *, 2 /), 11 comparisons, 8 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 5 ops (2 +, 0 -, 2 *, 1 /), 12 comparisons, 8 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
@@ -172,25 +173,26 @@ pub fn smooth(h: f64) -> Result<[[f64; 1]; 2], GainError> {
     let t0 = abs_f64(h);
     let t1 = (-0.2_f64) / h;
     let t2 = abs_f64(t1);
-    let t3 = 1.1102230246251565e-16_f64 * t2;
-    let t4 = 1.1102230246251566e-17_f64 / t0;
-    let t5 = t3 + t4;
-    let t6 = t5 + 2e-323_f64;
-    let t7 = t6 * 1.0000000000000016_f64;
-    let t8 = h.is_finite();
-    let t9 = (t0 > 0.0_f64);
-    let t10 = t1.is_finite();
-    let t11 = 2.2204460492503132e-17_f64 + t7;
-    let t12 = 0.9_f64 + t2;
-    let t13 = (t12 >= 3.0581182251113476e-297_f64) & t12.is_finite()
-        & (t11 <= (t12 * 2.9103830455039612e-11_f64));
-    if !(t8 & t9 & t10 & t13) {
+    let t3 = if t2 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t2
+    };
+    let t4 = 0.9_f64 + t3;
+    let t5 = 2.220446049250315e-16_f64 * t4;
+    let t6 = h.is_finite();
+    let t7 = (t0 > 0.0_f64);
+    let t8 = t1.is_finite();
+    let t9 = 0.9_f64 + t2;
+    let t10 = (t9 >= 3.0581182251113476e-297_f64) & t9.is_finite()
+        & (t5 <= (t9 * 2.9103830455039618e-11_f64));
+    if !(t6 & t7 & t8 & t10) {
         return Err(
-            if !t8 {
+            if !t6 {
                 GainError::NonFiniteInput
-            } else if !t9 {
+            } else if !t7 {
                 GainError::Condition(0)
-            } else if !t10 {
+            } else if !t8 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -209,9 +211,9 @@ pub fn smooth(h: f64) -> Result<[[f64; 1]; 2], GainError> {
 ///   L[0][0] = -9/10
 ///   L[1][0] = -1/5/h
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
-/// Worst case (f64, every call; guards and error bound included): 9 ops (4 +, 0 -, 3 *, 2 /), 11 comparisons, 8 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 5 ops (2 +, 0 -, 2 *, 1 /), 12 comparisons, 8 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
-/// Worst case (f32, every call; guards and error bound included): 9 ops (4 +, 0 -, 3 *, 2 /), 11 comparisons, 8 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 5 ops (2 +, 0 -, 2 *, 1 /), 12 comparisons, 8 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
@@ -221,25 +223,22 @@ pub fn smooth_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
     let t0 = abs_f32(h);
     let t1 = (-0.2_f32) / h;
     let t2 = abs_f32(t1);
-    let t3 = 5.9604645e-8_f32 * t2;
-    let t4 = 2.9802323e-9_f32 / t0;
-    let t5 = t3 + t4;
-    let t6 = t5 + 6e-45_f32;
-    let t7 = t6 * 1.0000008_f32;
-    let t8 = h.is_finite();
-    let t9 = (t0 > 0.0_f32);
-    let t10 = t1.is_finite();
-    let t11 = 2.3841858e-8_f32 + t7;
-    let t12 = 0.9_f32 + t2;
-    let t13 = (t12 >= 9.62965e-35_f32) & t12.is_finite()
-        & (t11 <= (t12 * 0.00048780462_f32));
-    if !(t8 & t9 & t10 & t13) {
+    let t3 = if t2 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t2 };
+    let t4 = 0.9_f32 + t3;
+    let t5 = 1.1920935e-7_f32 * t4;
+    let t6 = h.is_finite();
+    let t7 = (t0 > 0.0_f32);
+    let t8 = t1.is_finite();
+    let t9 = 0.9_f32 + t2;
+    let t10 = (t9 >= 9.62965e-35_f32) & t9.is_finite()
+        & (t5 <= (t9 * 0.00048780467_f32));
+    if !(t6 & t7 & t8 & t10) {
         return Err(
-            if !t8 {
+            if !t6 {
                 GainError::NonFiniteInput
-            } else if !t9 {
+            } else if !t7 {
                 GainError::Condition(0)
-            } else if !t10 {
+            } else if !t8 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -290,9 +289,9 @@ pub fn smooth_envelope_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
 ///   L[0][0] = p1 + p2 - 2
 ///   L[1][0] = -(p1 - 1)*(p2 - 1)/h
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
-/// Worst case (f64, every call; guards and error bound included): 35 ops (14 +, 4 -, 15 *, 2 /), 30 comparisons, 14 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 25 comparisons, 14 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
-/// Worst case (f32, every call; guards and error bound included): 35 ops (14 +, 4 -, 15 *, 2 /), 30 comparisons, 14 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 25 comparisons, 14 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
@@ -307,59 +306,40 @@ pub fn tunable(h: f64, p1: f64, p2: f64) -> Result<[[f64; 1]; 2], GainError> {
     let t5 = -t3;
     let t6 = -t4;
     let t7 = t6 / h;
-    let t8 = abs_f64(t1);
-    let t9 = abs_f64(p1);
-    let t10 = 1.1102230246251565e-16_f64 * t8;
-    let t11 = if 1.0_f64 < t9 { 1.0_f64 } else { t9 };
-    let t12 = if t8 < t11 { 0.0_f64 } else { t10 };
-    let t13 = t12 + 1e-323_f64;
-    let t14 = t13 * 1.000000000000001_f64;
-    let t15 = abs_f64(t2);
-    let t16 = abs_f64(p2);
-    let t17 = 1.1102230246251565e-16_f64 * t15;
-    let t18 = if 1.0_f64 < t16 { 1.0_f64 } else { t16 };
-    let t19 = if t15 < t18 { 0.0_f64 } else { t17 };
-    let t20 = t19 + 1e-323_f64;
-    let t21 = t20 * 1.000000000000001_f64;
-    let t22 = abs_f64(t3);
-    let t23 = 1.1102230246251565e-16_f64 * t22;
-    let t24 = if t8 < t15 { t8 } else { t15 };
-    let t25 = if t22 < t24 { 0.0_f64 } else { t23 };
-    let t26 = t14 + t21;
-    let t27 = t26 + t25;
-    let t28 = t27 + 1e-323_f64;
-    let t29 = t28 * 1.0000000000000016_f64;
-    let t30 = abs_f64(t4);
-    let t31 = t8 * t21;
-    let t32 = t14 * t15;
-    let t33 = t14 * t21;
-    let t34 = 1.1102230246251565e-16_f64 * t30;
-    let t35 = t31 + t32;
-    let t36 = t35 + t33;
-    let t37 = t36 + t34;
-    let t38 = t37 + 3e-323_f64;
-    let t39 = t38 * 1.0000000000000024_f64;
-    let t40 = abs_f64(t7);
-    let t41 = 1.1102230246251565e-16_f64 * t40;
-    let t42 = t39 / t0;
-    let t43 = t41 + t42;
-    let t44 = t43 + 2e-323_f64;
-    let t45 = t44 * 1.0000000000000016_f64;
-    let t46 = h.is_finite() & p1.is_finite() & p2.is_finite();
-    let t47 = (t0 > 0.0_f64);
-    let t48 = t5.is_finite() & t7.is_finite();
-    let t49 = t29 + t45;
-    let t50 = abs_f64(t5);
-    let t51 = t50 + t40;
-    let t52 = (t51 >= 3.0581182251113476e-297_f64) & t51.is_finite()
-        & (t49 <= (t51 * 2.9103830455039612e-11_f64));
-    if !(t46 & t47 & t48 & t52) {
+    let t8 = abs_f64(p1);
+    let t9 = abs_f64(p2);
+    let t10 = abs_f64(t1);
+    let t11 = abs_f64(t2);
+    let t12 = t10 + t11;
+    let t13 = abs_f64(t4);
+    let t14 = if t13 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t13
+    };
+    let t15 = t14 / t0;
+    let t16 = if t15 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t15
+    };
+    let t17 = t12 + t16;
+    let t18 = 4.440892098500632e-16_f64 * t17;
+    let t19 = h.is_finite() & p1.is_finite() & p2.is_finite();
+    let t20 = (t0 > 0.0_f64);
+    let t21 = t5.is_finite() & t7.is_finite();
+    let t22 = abs_f64(t5);
+    let t23 = abs_f64(t7);
+    let t24 = t22 + t23;
+    let t25 = (t24 >= 3.0581182251113476e-297_f64) & t24.is_finite()
+        & (t18 <= (t24 * 2.9103830455039618e-11_f64));
+    if !(t19 & t20 & t21 & t25) {
         return Err(
-            if !t46 {
+            if !t19 {
                 GainError::NonFiniteInput
-            } else if !t47 {
+            } else if !t20 {
                 GainError::Condition(0)
-            } else if !t48 {
+            } else if !t21 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -378,9 +358,9 @@ pub fn tunable(h: f64, p1: f64, p2: f64) -> Result<[[f64; 1]; 2], GainError> {
 ///   L[0][0] = p1 + p2 - 2
 ///   L[1][0] = -(p1 - 1)*(p2 - 1)/h
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
-/// Worst case (f64, every call; guards and error bound included): 35 ops (14 +, 4 -, 15 *, 2 /), 30 comparisons, 14 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 25 comparisons, 14 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
-/// Worst case (f32, every call; guards and error bound included): 35 ops (14 +, 4 -, 15 *, 2 /), 30 comparisons, 14 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 25 comparisons, 14 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
@@ -395,59 +375,32 @@ pub fn tunable_f32(h: f32, p1: f32, p2: f32) -> Result<[[f32; 1]; 2], GainError>
     let t5 = -t3;
     let t6 = -t4;
     let t7 = t6 / h;
-    let t8 = abs_f32(t1);
-    let t9 = abs_f32(p1);
-    let t10 = 5.9604645e-8_f32 * t8;
-    let t11 = if 1.0_f32 < t9 { 1.0_f32 } else { t9 };
-    let t12 = if t8 < t11 { 0.0_f32 } else { t10 };
-    let t13 = t12 + 3e-45_f32;
-    let t14 = t13 * 1.0000006_f32;
-    let t15 = abs_f32(t2);
-    let t16 = abs_f32(p2);
-    let t17 = 5.9604645e-8_f32 * t15;
-    let t18 = if 1.0_f32 < t16 { 1.0_f32 } else { t16 };
-    let t19 = if t15 < t18 { 0.0_f32 } else { t17 };
-    let t20 = t19 + 3e-45_f32;
-    let t21 = t20 * 1.0000006_f32;
-    let t22 = abs_f32(t3);
-    let t23 = 5.9604645e-8_f32 * t22;
-    let t24 = if t8 < t15 { t8 } else { t15 };
-    let t25 = if t22 < t24 { 0.0_f32 } else { t23 };
-    let t26 = t14 + t21;
-    let t27 = t26 + t25;
-    let t28 = t27 + 3e-45_f32;
-    let t29 = t28 * 1.0000008_f32;
-    let t30 = abs_f32(t4);
-    let t31 = t8 * t21;
-    let t32 = t14 * t15;
-    let t33 = t14 * t21;
-    let t34 = 5.9604645e-8_f32 * t30;
-    let t35 = t31 + t32;
-    let t36 = t35 + t33;
-    let t37 = t36 + t34;
-    let t38 = t37 + 8e-45_f32;
-    let t39 = t38 * 1.0000013_f32;
-    let t40 = abs_f32(t7);
-    let t41 = 5.9604645e-8_f32 * t40;
-    let t42 = t39 / t0;
-    let t43 = t41 + t42;
-    let t44 = t43 + 6e-45_f32;
-    let t45 = t44 * 1.0000008_f32;
-    let t46 = h.is_finite() & p1.is_finite() & p2.is_finite();
-    let t47 = (t0 > 0.0_f32);
-    let t48 = t5.is_finite() & t7.is_finite();
-    let t49 = t29 + t45;
-    let t50 = abs_f32(t5);
-    let t51 = t50 + t40;
-    let t52 = (t51 >= 9.62965e-35_f32) & t51.is_finite()
-        & (t49 <= (t51 * 0.00048780462_f32));
-    if !(t46 & t47 & t48 & t52) {
+    let t8 = abs_f32(p1);
+    let t9 = abs_f32(p2);
+    let t10 = abs_f32(t1);
+    let t11 = abs_f32(t2);
+    let t12 = t10 + t11;
+    let t13 = abs_f32(t4);
+    let t14 = if t13 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t13 };
+    let t15 = t14 / t0;
+    let t16 = if t15 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t15 };
+    let t17 = t12 + t16;
+    let t18 = 2.3841875e-7_f32 * t17;
+    let t19 = h.is_finite() & p1.is_finite() & p2.is_finite();
+    let t20 = (t0 > 0.0_f32);
+    let t21 = t5.is_finite() & t7.is_finite();
+    let t22 = abs_f32(t5);
+    let t23 = abs_f32(t7);
+    let t24 = t22 + t23;
+    let t25 = (t24 >= 9.62965e-35_f32) & t24.is_finite()
+        & (t18 <= (t24 * 0.00048780467_f32));
+    if !(t19 & t20 & t21 & t25) {
         return Err(
-            if !t46 {
+            if !t19 {
                 GainError::NonFiniteInput
-            } else if !t47 {
+            } else if !t20 {
                 GainError::Condition(0)
-            } else if !t48 {
+            } else if !t21 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -635,10 +588,10 @@ pub fn step(
     let t110 = t109 + t108;
     let t111 = t110 + 1e-323_f64;
     let t112 = t111 * 1.0000000000000016_f64;
-    let t113 = h.is_finite() & gain[0].is_finite() & gain[1].is_finite()
+    let t113 = t76 + t112;
+    let t114 = h.is_finite() & gain[0].is_finite() & gain[1].is_finite()
         & x[0].is_finite() & x[1].is_finite() & y[0].is_finite() & u[0].is_finite();
-    let t114 = t8.is_finite() & t13.is_finite();
-    let t115 = t76 + t112;
+    let t115 = t8.is_finite() & t13.is_finite();
     let t116 = t15 + t22;
     let t117 = t116 + t48;
     let t118 = t117 + t63;
@@ -646,12 +599,12 @@ pub fn step(
     let t120 = t119 + t84;
     let t121 = t120 + t99;
     let t122 = t121 + 3.0581182251113476e-297_f64;
-    let t123 = t122.is_finite() & (t115 <= (t122 * 2.9103830455039573e-11_f64));
-    if !(t113 & t114 & t123) {
+    let t123 = t122.is_finite() & (t113 <= (t122 * 2.9103830455039573e-11_f64));
+    if !(t114 & t115 & t123) {
         return Err(
-            if !t113 {
+            if !t114 {
                 GainError::NonFiniteInput
-            } else if !t114 {
+            } else if !t115 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -822,10 +775,10 @@ pub fn step_f32(
     let t110 = t109 + t108;
     let t111 = t110 + 3e-45_f32;
     let t112 = t111 * 1.0000008_f32;
-    let t113 = h.is_finite() & gain[0].is_finite() & gain[1].is_finite()
+    let t113 = t76 + t112;
+    let t114 = h.is_finite() & gain[0].is_finite() & gain[1].is_finite()
         & x[0].is_finite() & x[1].is_finite() & y[0].is_finite() & u[0].is_finite();
-    let t114 = t8.is_finite() & t13.is_finite();
-    let t115 = t76 + t112;
+    let t115 = t8.is_finite() & t13.is_finite();
     let t116 = t15 + t22;
     let t117 = t116 + t48;
     let t118 = t117 + t63;
@@ -833,12 +786,12 @@ pub fn step_f32(
     let t120 = t119 + t84;
     let t121 = t120 + t99;
     let t122 = t121 + 9.62965e-35_f32;
-    let t123 = t122.is_finite() & (t115 <= (t122 * 0.0004878043_f32));
-    if !(t113 & t114 & t123) {
+    let t123 = t122.is_finite() & (t113 <= (t122 * 0.0004878043_f32));
+    if !(t114 & t115 & t123) {
         return Err(
-            if !t113 {
+            if !t114 {
                 GainError::NonFiniteInput
-            } else if !t114 {
+            } else if !t115 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate

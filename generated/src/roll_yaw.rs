@@ -42,9 +42,9 @@ fn abs_f32(x: f32) -> f32 {
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + 6*Jx/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -4*Omega*(Jx - Jz)*(Jy - Jz)/(Jy*(Jx + Jy - Jz)) + 4*Jx/(Omega*h^2*(Jx + Jy - Jz))
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
-/// Worst case (f64, every call; guards and error bound included): 236 ops (101 +, 10 -, 117 *, 8 /), 87 comparisons, 29 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 82 ops (21 +, 10 -, 43 *, 8 /), 90 comparisons, 29 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
-/// Worst case (f32, every call; guards and error bound included): 236 ops (101 +, 10 -, 117 *, 8 /), 87 comparisons, 29 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 82 ops (21 +, 10 -, 43 *, 8 /), 90 comparisons, 29 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 ///   -4 CONDITION_1: Omega
@@ -104,283 +104,248 @@ pub fn deadbeat(
     let t39 = 4.0_f64 * t38;
     let t40 = h * t34;
     let t41 = t39 / t40;
-    let t42 = 1.1102230246251565e-16_f64 * t5;
-    let t43 = if t3 < t6 { t3 } else { t6 };
-    let t44 = if t5 < t43 { 0.0_f64 } else { t42 };
-    let t45 = t44 + 1e-323_f64;
-    let t46 = t45 * 1.000000000000001_f64;
-    let t47 = abs_f64(t10);
-    let t48 = abs_f64(t8);
-    let t49 = 1.1102230246251565e-16_f64 * t47;
-    let t50 = if t48 < t6 { t48 } else { t6 };
-    let t51 = if t47 < t50 { 0.0_f64 } else { t49 };
-    let t52 = t51 + 1e-323_f64;
-    let t53 = t52 * 1.000000000000001_f64;
-    let t54 = abs_f64(t9);
-    let t55 = 1.1102230246251565e-16_f64 * t12;
-    let t56 = if t54 < t47 { t54 } else { t47 };
-    let t57 = if t12 < t56 { 0.0_f64 } else { t55 };
-    let t58 = t53 + t57;
-    let t59 = t58 + 1e-323_f64;
-    let t60 = t59 * 1.0000000000000013_f64;
-    let t61 = abs_f64(t15);
-    let t62 = 1.1102230246251565e-16_f64 * t61;
-    let t63 = t62 + 1.5e-323_f64;
-    let t64 = t63 * 1.000000000000001_f64;
-    let t65 = abs_f64(t16);
-    let t66 = t61 * t64;
-    let t67 = t64 * t61;
-    let t68 = t64 * t64;
-    let t69 = 1.1102230246251565e-16_f64 * t65;
-    let t70 = t66 + t67;
-    let t71 = t70 + t68;
-    let t72 = t71 + t69;
-    let t73 = t72 + 3e-323_f64;
-    let t74 = t73 * 1.0000000000000024_f64;
-    let t75 = abs_f64(t17);
-    let t76 = 1.1102230246251565e-16_f64 * t75;
-    let t77 = if t2 < t6 { t2 } else { t6 };
-    let t78 = if t75 < t77 { 0.0_f64 } else { t76 };
-    let t79 = t78 + 1e-323_f64;
-    let t80 = t79 * 1.000000000000001_f64;
-    let t81 = abs_f64(t18);
-    let t82 = t5 * t74;
-    let t83 = t46 * t65;
-    let t84 = t46 * t74;
-    let t85 = 1.1102230246251565e-16_f64 * t81;
-    let t86 = t82 + t83;
-    let t87 = t86 + t84;
-    let t88 = t87 + t85;
-    let t89 = t88 + 3e-323_f64;
-    let t90 = t89 * 1.0000000000000024_f64;
-    let t91 = abs_f64(t19);
-    let t92 = t75 * t90;
-    let t93 = t80 * t81;
-    let t94 = t80 * t90;
-    let t95 = 1.1102230246251565e-16_f64 * t91;
-    let t96 = t92 + t93;
-    let t97 = t96 + t94;
-    let t98 = t97 + t95;
-    let t99 = t98 + 3e-323_f64;
-    let t100 = t99 * 1.0000000000000024_f64;
-    let t101 = abs_f64(t20);
-    let t102 = 1.1102230246251565e-16_f64 * t101;
-    let t103 = t102 + 1.5e-323_f64;
-    let t104 = t103 * 1.000000000000001_f64;
-    let t105 = abs_f64(t21);
-    let t106 = t104 * 6.0_f64;
-    let t107 = 1.1102230246251565e-16_f64 * t105;
-    let t108 = t106 + t107;
-    let t109 = t108 + 2e-323_f64;
-    let t110 = t109 * 1.0000000000000016_f64;
-    let t111 = abs_f64(t22);
-    let t112 = 1.1102230246251565e-16_f64 * t111;
-    let t113 = if t91 < t105 { t91 } else { t105 };
-    let t114 = if t111 < t113 { 0.0_f64 } else { t112 };
-    let t115 = t100 + t110;
-    let t116 = t115 + t114;
-    let t117 = t116 + 1e-323_f64;
-    let t118 = t117 * 1.0000000000000016_f64;
-    let t119 = abs_f64(t23);
-    let t120 = t91 * t118;
-    let t121 = t100 * t111;
-    let t122 = t100 * t118;
-    let t123 = 1.1102230246251565e-16_f64 * t119;
-    let t124 = t120 + t121;
-    let t125 = t124 + t122;
-    let t126 = t125 + t123;
-    let t127 = t126 + 3e-323_f64;
-    let t128 = t127 * 1.0000000000000024_f64;
-    let t129 = abs_f64(t24);
-    let t130 = t101 * t104;
-    let t131 = t104 * t101;
-    let t132 = t104 * t104;
-    let t133 = 1.1102230246251565e-16_f64 * t129;
-    let t134 = t130 + t131;
-    let t135 = t134 + t132;
-    let t136 = t135 + t133;
-    let t137 = t136 + 3e-323_f64;
-    let t138 = t137 * 1.0000000000000024_f64;
-    let t139 = abs_f64(t25);
-    let t140 = 1.1102230246251565e-16_f64 * t139;
-    let t141 = if t119 < t129 { t119 } else { t129 };
-    let t142 = if t139 < t141 { 0.0_f64 } else { t140 };
-    let t143 = t128 + t138;
-    let t144 = t143 + t142;
-    let t145 = t144 + 1e-323_f64;
-    let t146 = t145 * 1.0000000000000016_f64;
-    let t147 = abs_f64(t26);
-    let t148 = t0 * t46;
-    let t149 = 1.1102230246251565e-16_f64 * t147;
-    let t150 = t148 + t149;
-    let t151 = t150 + 2e-323_f64;
-    let t152 = t151 * 1.0000000000000016_f64;
-    let t153 = abs_f64(t27);
-    let t154 = t12 * t152;
-    let t155 = t60 * t147;
-    let t156 = t60 * t152;
-    let t157 = 1.1102230246251565e-16_f64 * t153;
-    let t158 = t154 + t155;
-    let t159 = t158 + t156;
-    let t160 = t159 + t157;
-    let t161 = t160 + 3e-323_f64;
-    let t162 = t161 * 1.0000000000000024_f64;
-    let t163 = abs_f64(t28);
-    let t164 = t65 * t162;
-    let t165 = t74 * t153;
-    let t166 = t74 * t162;
-    let t167 = 1.1102230246251565e-16_f64 * t163;
-    let t168 = t164 + t165;
-    let t169 = t168 + t166;
-    let t170 = t169 + t167;
-    let t171 = t170 + 3e-323_f64;
-    let t172 = t171 * 1.0000000000000024_f64;
-    let t173 = abs_f64(t29);
-    let t174 = t101 * t172;
-    let t175 = t104 * t163;
-    let t176 = t104 * t172;
-    let t177 = 1.1102230246251565e-16_f64 * t173;
-    let t178 = t174 + t175;
-    let t179 = t178 + t176;
-    let t180 = t179 + t177;
-    let t181 = t180 + 3e-323_f64;
-    let t182 = t181 * 1.0000000000000024_f64;
-    let t183 = abs_f64(t30);
-    let t184 = t173 - t182;
-    let t185 = t183 + 5e-324_f64;
-    let t186 = 1.1102230246251565e-16_f64 * t183;
-    let t187 = t185 * t182;
-    let t188 = t187 + t146;
-    let t189 = t188 + 1e-323_f64;
-    let t190 = t189 / t184;
-    let t191 = t186 + t190;
-    let t192 = t191 + 2e-323_f64;
-    let t193 = t192 * 1.0000000000000027_f64;
-    let t194 = abs_f64(t31);
-    let t195 = t1 * t172;
-    let t196 = 1.1102230246251565e-16_f64 * t194;
-    let t197 = t195 + t196;
-    let t198 = t197 + 2e-323_f64;
-    let t199 = t198 * 1.0000000000000016_f64;
-    let t200 = abs_f64(t32);
-    let t201 = t194 - t199;
-    let t202 = t200 + 5e-324_f64;
-    let t203 = 1.1102230246251565e-16_f64 * t200;
-    let t204 = t202 * t199;
-    let t205 = t204 + t104;
-    let t206 = t205 + 1e-323_f64;
-    let t207 = t206 / t201;
-    let t208 = t203 + t207;
-    let t209 = t208 + 2e-323_f64;
-    let t210 = t209 * 1.0000000000000027_f64;
-    let t211 = abs_f64(t33);
-    let t212 = t2 * t60;
-    let t213 = 1.1102230246251565e-16_f64 * t211;
-    let t214 = t212 + t213;
-    let t215 = t214 + 2e-323_f64;
-    let t216 = t215 * 1.0000000000000016_f64;
-    let t217 = abs_f64(t34);
-    let t218 = t61 * t216;
-    let t219 = t64 * t211;
-    let t220 = t64 * t216;
-    let t221 = 1.1102230246251565e-16_f64 * t217;
-    let t222 = t218 + t219;
-    let t223 = t222 + t220;
-    let t224 = t223 + t221;
-    let t225 = t224 + 3e-323_f64;
-    let t226 = t225 * 1.0000000000000024_f64;
-    let t227 = abs_f64(t35);
-    let t228 = t217 - t226;
-    let t229 = t227 + 5e-324_f64;
-    let t230 = 1.1102230246251565e-16_f64 * t227;
-    let t231 = t229 * t226;
-    let t232 = t231 + t118;
-    let t233 = t232 + 1e-323_f64;
-    let t234 = t233 / t228;
-    let t235 = t230 + t234;
-    let t236 = t235 + 2e-323_f64;
-    let t237 = t236 * 1.0000000000000027_f64;
-    let t238 = abs_f64(t36);
-    let t239 = 1.1102230246251565e-16_f64 * t238;
-    let t240 = if t61 < t227 { t61 } else { t227 };
-    let t241 = if t238 < t240 { 0.0_f64 } else { t239 };
-    let t242 = t64 + t237;
-    let t243 = t242 + t241;
-    let t244 = t243 + 1e-323_f64;
-    let t245 = t244 * 1.0000000000000016_f64;
-    let t246 = abs_f64(t37);
-    let t247 = 1.1102230246251565e-16_f64 * t246;
-    let t248 = if t200 < t238 { t200 } else { t238 };
-    let t249 = if t246 < t248 { 0.0_f64 } else { t247 };
-    let t250 = t210 + t245;
-    let t251 = t250 + t249;
-    let t252 = t251 + 1e-323_f64;
-    let t253 = t252 * 1.0000000000000016_f64;
-    let t254 = abs_f64(t38);
-    let t255 = 1.1102230246251565e-16_f64 * t254;
-    let t256 = if t101 < t91 { t101 } else { t91 };
-    let t257 = if t254 < t256 { 0.0_f64 } else { t255 };
-    let t258 = t104 + t100;
-    let t259 = t258 + t257;
-    let t260 = t259 + 1e-323_f64;
-    let t261 = t260 * 1.0000000000000016_f64;
-    let t262 = abs_f64(t39);
-    let t263 = 4.0_f64 * t261;
-    let t264 = 1.1102230246251565e-16_f64 * t262;
-    let t265 = t263 + t264;
-    let t266 = t265 + 2e-323_f64;
-    let t267 = t266 * 1.0000000000000016_f64;
-    let t268 = abs_f64(t40);
-    let t269 = t0 * t226;
-    let t270 = 1.1102230246251565e-16_f64 * t268;
-    let t271 = t269 + t270;
-    let t272 = t271 + 2e-323_f64;
-    let t273 = t272 * 1.0000000000000016_f64;
-    let t274 = abs_f64(t41);
-    let t275 = t268 - t273;
-    let t276 = t274 + 5e-324_f64;
-    let t277 = 1.1102230246251565e-16_f64 * t274;
-    let t278 = t276 * t273;
-    let t279 = t278 + t267;
-    let t280 = t279 + 1e-323_f64;
-    let t281 = t280 / t275;
-    let t282 = t277 + t281;
-    let t283 = t282 + 2e-323_f64;
-    let t284 = t283 * 1.0000000000000027_f64;
-    let t285 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t42 = abs_f64(t8);
+    let t43 = abs_f64(t9);
+    let t44 = abs_f64(t10);
+    let t45 = t43 + t44;
+    let t46 = if t42 < t6 { t42 } else { t6 };
+    let t47 = if t44 < t46 { t12 } else { t45 };
+    let t48 = abs_f64(t15);
+    let t49 = if t48 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t48
+    };
+    let t50 = t49 * t49;
+    let t51 = if t50 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t50
+    };
+    let t52 = abs_f64(t17);
+    let t53 = t5 * t51;
+    let t54 = if t53 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t53
+    };
+    let t55 = t52 * t54;
+    let t56 = if t55 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t55
+    };
+    let t57 = abs_f64(t20);
+    let t58 = if t57 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t57
+    };
+    let t59 = t58 * 6.0_f64;
+    let t60 = if t59 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t59
+    };
+    let t61 = t56 + t60;
+    let t62 = t56 * t61;
+    let t63 = if t62 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t62
+    };
+    let t64 = t58 * t58;
+    let t65 = if t64 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t64
+    };
+    let t66 = t63 + t65;
+    let t67 = abs_f64(t26);
+    let t68 = if t67 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t67
+    };
+    let t69 = t47 * t68;
+    let t70 = if t69 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t69
+    };
+    let t71 = t51 * t70;
+    let t72 = if t71 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t71
+    };
+    let t73 = t58 * t72;
+    let t74 = if t73 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t73
+    };
+    let t75 = abs_f64(t29);
+    let t76 = 1.2212453270876753e-15_f64 * t74;
+    let t77 = if t76 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t76
+    };
+    let t78 = t75 - t77;
+    let t79 = abs_f64(t30);
+    let t80 = if t79 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t79
+    };
+    let t81 = t80 * t74;
+    let t82 = if t81 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t81
+    };
+    let t83 = t82 + t66;
+    let t84 = t83 / t78;
+    let t85 = if t84 < t80 { t80 } else { t84 };
+    let t86 = t1 * t72;
+    let t87 = if t86 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t86
+    };
+    let t88 = abs_f64(t31);
+    let t89 = 1.1102230246251593e-15_f64 * t87;
+    let t90 = if t89 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t89
+    };
+    let t91 = t88 - t90;
+    let t92 = abs_f64(t32);
+    let t93 = if t92 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t92
+    };
+    let t94 = t93 * t87;
+    let t95 = if t94 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t94
+    };
+    let t96 = t95 + t58;
+    let t97 = t96 / t91;
+    let t98 = if t97 < t93 { t93 } else { t97 };
+    let t99 = t2 * t47;
+    let t100 = if t99 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t99
+    };
+    let t101 = t49 * t100;
+    let t102 = if t101 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t101
+    };
+    let t103 = abs_f64(t34);
+    let t104 = 5.55111512312579e-16_f64 * t102;
+    let t105 = if t104 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t104
+    };
+    let t106 = t103 - t105;
+    let t107 = abs_f64(t35);
+    let t108 = if t107 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t107
+    };
+    let t109 = t108 * t102;
+    let t110 = if t109 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t109
+    };
+    let t111 = t110 + t61;
+    let t112 = t111 / t106;
+    let t113 = if t112 < t108 { t108 } else { t112 };
+    let t114 = t49 + t113;
+    let t115 = t98 + t114;
+    let t116 = t58 + t56;
+    let t117 = 4.0_f64 * t116;
+    let t118 = if t117 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t117
+    };
+    let t119 = t0 * t102;
+    let t120 = if t119 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t119
+    };
+    let t121 = abs_f64(t40);
+    let t122 = 6.661338147750949e-16_f64 * t120;
+    let t123 = if t122 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t122
+    };
+    let t124 = t121 - t123;
+    let t125 = abs_f64(t41);
+    let t126 = if t125 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t125
+    };
+    let t127 = t126 * t120;
+    let t128 = if t127 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t127
+    };
+    let t129 = t128 + t118;
+    let t130 = t129 / t124;
+    let t131 = if t130 < t126 { t126 } else { t130 };
+    let t132 = t85 + t115;
+    let t133 = t132 + t131;
+    let t134 = 1.9984014443252916e-15_f64 * t133;
+    let t135 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite();
-    let t286 = (t0 > 0.0_f64);
-    let t287 = (t1 > 0.0_f64);
-    let t288 = (t2 > 0.0_f64);
-    let t289 = (t3 > 0.0_f64);
-    let t290 = (t5 > (9.094947017729282e-13_f64 * t7));
-    let t291 = (t12 > (9.094947017729282e-13_f64 * t14));
-    let t292 = t30.is_finite() & t37.is_finite() & t41.is_finite();
-    let t293 = t193 + t253;
-    let t294 = t293 + t284;
-    let t295 = 4.0_f64 + t183;
-    let t296 = t295 + t246;
-    let t297 = t296 + t274;
-    let t298 = (t173 > t182) & (t194 > t199) & (t217 > t226) & (t268 > t273)
-        & (t297 >= 6.116236450222695e-297_f64) & t297.is_finite()
-        & (t294 <= (t297 * 1.4551915227519793e-11_f64));
-    if !(t285 & t286 & t287 & t288 & t289 & t290 & t291 & t292 & t298) {
+    let t136 = (t0 > 0.0_f64);
+    let t137 = (t1 > 0.0_f64);
+    let t138 = (t2 > 0.0_f64);
+    let t139 = (t3 > 0.0_f64);
+    let t140 = (t5 > (9.094947017729282e-13_f64 * t7));
+    let t141 = (t12 > (9.094947017729282e-13_f64 * t14));
+    let t142 = t30.is_finite() & t37.is_finite() & t41.is_finite();
+    let t143 = abs_f64(t37);
+    let t144 = 4.0_f64 + t79;
+    let t145 = t144 + t143;
+    let t146 = t145 + t125;
+    let t147 = (t75 > t77) & (t88 > t90) & (t103 > t105) & (t121 > t123)
+        & (t146 >= 6.116236450222695e-297_f64) & t146.is_finite()
+        & (t134 <= (t146 * 1.4551915227519803e-11_f64));
+    if !(t135 & t136 & t137 & t138 & t139 & t140 & t141 & t142 & t147) {
         return Err(
-            if !t285 {
+            if !t135 {
                 GainError::NonFiniteInput
-            } else if !t286 {
+            } else if !t136 {
                 GainError::Condition(0)
-            } else if !t287 {
+            } else if !t137 {
                 GainError::Condition(1)
-            } else if !t288 {
+            } else if !t138 {
                 GainError::Condition(2)
-            } else if !t289 {
+            } else if !t139 {
                 GainError::Condition(3)
-            } else if !t290 {
+            } else if !t140 {
                 GainError::Condition(4)
-            } else if !t291 {
+            } else if !t141 {
                 GainError::Condition(5)
-            } else if !t292 {
+            } else if !t142 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -401,9 +366,9 @@ pub fn deadbeat(
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + 6*Jx/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -4*Omega*(Jx - Jz)*(Jy - Jz)/(Jy*(Jx + Jy - Jz)) + 4*Jx/(Omega*h^2*(Jx + Jy - Jz))
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
-/// Worst case (f64, every call; guards and error bound included): 236 ops (101 +, 10 -, 117 *, 8 /), 87 comparisons, 29 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 82 ops (21 +, 10 -, 43 *, 8 /), 90 comparisons, 29 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
-/// Worst case (f32, every call; guards and error bound included): 236 ops (101 +, 10 -, 117 *, 8 /), 87 comparisons, 29 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 82 ops (21 +, 10 -, 43 *, 8 /), 90 comparisons, 29 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 ///   -4 CONDITION_1: Omega
@@ -463,283 +428,132 @@ pub fn deadbeat_f32(
     let t39 = 4.0_f32 * t38;
     let t40 = h * t34;
     let t41 = t39 / t40;
-    let t42 = 5.9604645e-8_f32 * t5;
-    let t43 = if t3 < t6 { t3 } else { t6 };
-    let t44 = if t5 < t43 { 0.0_f32 } else { t42 };
-    let t45 = t44 + 3e-45_f32;
-    let t46 = t45 * 1.0000006_f32;
-    let t47 = abs_f32(t10);
-    let t48 = abs_f32(t8);
-    let t49 = 5.9604645e-8_f32 * t47;
-    let t50 = if t48 < t6 { t48 } else { t6 };
-    let t51 = if t47 < t50 { 0.0_f32 } else { t49 };
-    let t52 = t51 + 3e-45_f32;
-    let t53 = t52 * 1.0000006_f32;
-    let t54 = abs_f32(t9);
-    let t55 = 5.9604645e-8_f32 * t12;
-    let t56 = if t54 < t47 { t54 } else { t47 };
-    let t57 = if t12 < t56 { 0.0_f32 } else { t55 };
-    let t58 = t53 + t57;
-    let t59 = t58 + 3e-45_f32;
-    let t60 = t59 * 1.0000007_f32;
-    let t61 = abs_f32(t15);
-    let t62 = 5.9604645e-8_f32 * t61;
-    let t63 = t62 + 4e-45_f32;
-    let t64 = t63 * 1.0000006_f32;
-    let t65 = abs_f32(t16);
-    let t66 = t61 * t64;
-    let t67 = t64 * t61;
-    let t68 = t64 * t64;
-    let t69 = 5.9604645e-8_f32 * t65;
-    let t70 = t66 + t67;
-    let t71 = t70 + t68;
-    let t72 = t71 + t69;
-    let t73 = t72 + 8e-45_f32;
-    let t74 = t73 * 1.0000013_f32;
-    let t75 = abs_f32(t17);
-    let t76 = 5.9604645e-8_f32 * t75;
-    let t77 = if t2 < t6 { t2 } else { t6 };
-    let t78 = if t75 < t77 { 0.0_f32 } else { t76 };
-    let t79 = t78 + 3e-45_f32;
-    let t80 = t79 * 1.0000006_f32;
-    let t81 = abs_f32(t18);
-    let t82 = t5 * t74;
-    let t83 = t46 * t65;
-    let t84 = t46 * t74;
-    let t85 = 5.9604645e-8_f32 * t81;
-    let t86 = t82 + t83;
-    let t87 = t86 + t84;
-    let t88 = t87 + t85;
-    let t89 = t88 + 8e-45_f32;
-    let t90 = t89 * 1.0000013_f32;
-    let t91 = abs_f32(t19);
-    let t92 = t75 * t90;
-    let t93 = t80 * t81;
-    let t94 = t80 * t90;
-    let t95 = 5.9604645e-8_f32 * t91;
-    let t96 = t92 + t93;
-    let t97 = t96 + t94;
-    let t98 = t97 + t95;
-    let t99 = t98 + 8e-45_f32;
-    let t100 = t99 * 1.0000013_f32;
-    let t101 = abs_f32(t20);
-    let t102 = 5.9604645e-8_f32 * t101;
-    let t103 = t102 + 4e-45_f32;
-    let t104 = t103 * 1.0000006_f32;
-    let t105 = abs_f32(t21);
-    let t106 = t104 * 6.0_f32;
-    let t107 = 5.9604645e-8_f32 * t105;
-    let t108 = t106 + t107;
-    let t109 = t108 + 6e-45_f32;
-    let t110 = t109 * 1.0000008_f32;
-    let t111 = abs_f32(t22);
-    let t112 = 5.9604645e-8_f32 * t111;
-    let t113 = if t91 < t105 { t91 } else { t105 };
-    let t114 = if t111 < t113 { 0.0_f32 } else { t112 };
-    let t115 = t100 + t110;
-    let t116 = t115 + t114;
-    let t117 = t116 + 3e-45_f32;
-    let t118 = t117 * 1.0000008_f32;
-    let t119 = abs_f32(t23);
-    let t120 = t91 * t118;
-    let t121 = t100 * t111;
-    let t122 = t100 * t118;
-    let t123 = 5.9604645e-8_f32 * t119;
-    let t124 = t120 + t121;
-    let t125 = t124 + t122;
-    let t126 = t125 + t123;
-    let t127 = t126 + 8e-45_f32;
-    let t128 = t127 * 1.0000013_f32;
-    let t129 = abs_f32(t24);
-    let t130 = t101 * t104;
-    let t131 = t104 * t101;
-    let t132 = t104 * t104;
-    let t133 = 5.9604645e-8_f32 * t129;
-    let t134 = t130 + t131;
-    let t135 = t134 + t132;
-    let t136 = t135 + t133;
-    let t137 = t136 + 8e-45_f32;
-    let t138 = t137 * 1.0000013_f32;
-    let t139 = abs_f32(t25);
-    let t140 = 5.9604645e-8_f32 * t139;
-    let t141 = if t119 < t129 { t119 } else { t129 };
-    let t142 = if t139 < t141 { 0.0_f32 } else { t140 };
-    let t143 = t128 + t138;
-    let t144 = t143 + t142;
-    let t145 = t144 + 3e-45_f32;
-    let t146 = t145 * 1.0000008_f32;
-    let t147 = abs_f32(t26);
-    let t148 = t0 * t46;
-    let t149 = 5.9604645e-8_f32 * t147;
-    let t150 = t148 + t149;
-    let t151 = t150 + 6e-45_f32;
-    let t152 = t151 * 1.0000008_f32;
-    let t153 = abs_f32(t27);
-    let t154 = t12 * t152;
-    let t155 = t60 * t147;
-    let t156 = t60 * t152;
-    let t157 = 5.9604645e-8_f32 * t153;
-    let t158 = t154 + t155;
-    let t159 = t158 + t156;
-    let t160 = t159 + t157;
-    let t161 = t160 + 8e-45_f32;
-    let t162 = t161 * 1.0000013_f32;
-    let t163 = abs_f32(t28);
-    let t164 = t65 * t162;
-    let t165 = t74 * t153;
-    let t166 = t74 * t162;
-    let t167 = 5.9604645e-8_f32 * t163;
-    let t168 = t164 + t165;
-    let t169 = t168 + t166;
-    let t170 = t169 + t167;
-    let t171 = t170 + 8e-45_f32;
-    let t172 = t171 * 1.0000013_f32;
-    let t173 = abs_f32(t29);
-    let t174 = t101 * t172;
-    let t175 = t104 * t163;
-    let t176 = t104 * t172;
-    let t177 = 5.9604645e-8_f32 * t173;
-    let t178 = t174 + t175;
-    let t179 = t178 + t176;
-    let t180 = t179 + t177;
-    let t181 = t180 + 8e-45_f32;
-    let t182 = t181 * 1.0000013_f32;
-    let t183 = abs_f32(t30);
-    let t184 = t173 - t182;
-    let t185 = t183 + 1e-45_f32;
-    let t186 = 5.9604645e-8_f32 * t183;
-    let t187 = t185 * t182;
-    let t188 = t187 + t146;
-    let t189 = t188 + 3e-45_f32;
-    let t190 = t189 / t184;
-    let t191 = t186 + t190;
-    let t192 = t191 + 6e-45_f32;
-    let t193 = t192 * 1.0000014_f32;
-    let t194 = abs_f32(t31);
-    let t195 = t1 * t172;
-    let t196 = 5.9604645e-8_f32 * t194;
-    let t197 = t195 + t196;
-    let t198 = t197 + 6e-45_f32;
-    let t199 = t198 * 1.0000008_f32;
-    let t200 = abs_f32(t32);
-    let t201 = t194 - t199;
-    let t202 = t200 + 1e-45_f32;
-    let t203 = 5.9604645e-8_f32 * t200;
-    let t204 = t202 * t199;
-    let t205 = t204 + t104;
-    let t206 = t205 + 3e-45_f32;
-    let t207 = t206 / t201;
-    let t208 = t203 + t207;
-    let t209 = t208 + 6e-45_f32;
-    let t210 = t209 * 1.0000014_f32;
-    let t211 = abs_f32(t33);
-    let t212 = t2 * t60;
-    let t213 = 5.9604645e-8_f32 * t211;
-    let t214 = t212 + t213;
-    let t215 = t214 + 6e-45_f32;
-    let t216 = t215 * 1.0000008_f32;
-    let t217 = abs_f32(t34);
-    let t218 = t61 * t216;
-    let t219 = t64 * t211;
-    let t220 = t64 * t216;
-    let t221 = 5.9604645e-8_f32 * t217;
-    let t222 = t218 + t219;
-    let t223 = t222 + t220;
-    let t224 = t223 + t221;
-    let t225 = t224 + 8e-45_f32;
-    let t226 = t225 * 1.0000013_f32;
-    let t227 = abs_f32(t35);
-    let t228 = t217 - t226;
-    let t229 = t227 + 1e-45_f32;
-    let t230 = 5.9604645e-8_f32 * t227;
-    let t231 = t229 * t226;
-    let t232 = t231 + t118;
-    let t233 = t232 + 3e-45_f32;
-    let t234 = t233 / t228;
-    let t235 = t230 + t234;
-    let t236 = t235 + 6e-45_f32;
-    let t237 = t236 * 1.0000014_f32;
-    let t238 = abs_f32(t36);
-    let t239 = 5.9604645e-8_f32 * t238;
-    let t240 = if t61 < t227 { t61 } else { t227 };
-    let t241 = if t238 < t240 { 0.0_f32 } else { t239 };
-    let t242 = t64 + t237;
-    let t243 = t242 + t241;
-    let t244 = t243 + 3e-45_f32;
-    let t245 = t244 * 1.0000008_f32;
-    let t246 = abs_f32(t37);
-    let t247 = 5.9604645e-8_f32 * t246;
-    let t248 = if t200 < t238 { t200 } else { t238 };
-    let t249 = if t246 < t248 { 0.0_f32 } else { t247 };
-    let t250 = t210 + t245;
-    let t251 = t250 + t249;
-    let t252 = t251 + 3e-45_f32;
-    let t253 = t252 * 1.0000008_f32;
-    let t254 = abs_f32(t38);
-    let t255 = 5.9604645e-8_f32 * t254;
-    let t256 = if t101 < t91 { t101 } else { t91 };
-    let t257 = if t254 < t256 { 0.0_f32 } else { t255 };
-    let t258 = t104 + t100;
-    let t259 = t258 + t257;
-    let t260 = t259 + 3e-45_f32;
-    let t261 = t260 * 1.0000008_f32;
-    let t262 = abs_f32(t39);
-    let t263 = 4.0_f32 * t261;
-    let t264 = 5.9604645e-8_f32 * t262;
-    let t265 = t263 + t264;
-    let t266 = t265 + 6e-45_f32;
-    let t267 = t266 * 1.0000008_f32;
-    let t268 = abs_f32(t40);
-    let t269 = t0 * t226;
-    let t270 = 5.9604645e-8_f32 * t268;
-    let t271 = t269 + t270;
-    let t272 = t271 + 6e-45_f32;
-    let t273 = t272 * 1.0000008_f32;
-    let t274 = abs_f32(t41);
-    let t275 = t268 - t273;
-    let t276 = t274 + 1e-45_f32;
-    let t277 = 5.9604645e-8_f32 * t274;
-    let t278 = t276 * t273;
-    let t279 = t278 + t267;
-    let t280 = t279 + 3e-45_f32;
-    let t281 = t280 / t275;
-    let t282 = t277 + t281;
-    let t283 = t282 + 6e-45_f32;
-    let t284 = t283 * 1.0000014_f32;
-    let t285 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t42 = abs_f32(t8);
+    let t43 = abs_f32(t9);
+    let t44 = abs_f32(t10);
+    let t45 = t43 + t44;
+    let t46 = if t42 < t6 { t42 } else { t6 };
+    let t47 = if t44 < t46 { t12 } else { t45 };
+    let t48 = abs_f32(t15);
+    let t49 = if t48 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t48 };
+    let t50 = t49 * t49;
+    let t51 = if t50 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t50 };
+    let t52 = abs_f32(t17);
+    let t53 = t5 * t51;
+    let t54 = if t53 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t53 };
+    let t55 = t52 * t54;
+    let t56 = if t55 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t55 };
+    let t57 = abs_f32(t20);
+    let t58 = if t57 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t57 };
+    let t59 = t58 * 6.0_f32;
+    let t60 = if t59 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t59 };
+    let t61 = t56 + t60;
+    let t62 = t56 * t61;
+    let t63 = if t62 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t62 };
+    let t64 = t58 * t58;
+    let t65 = if t64 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t64 };
+    let t66 = t63 + t65;
+    let t67 = abs_f32(t26);
+    let t68 = if t67 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t67 };
+    let t69 = t47 * t68;
+    let t70 = if t69 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t69 };
+    let t71 = t51 * t70;
+    let t72 = if t71 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t71 };
+    let t73 = t58 * t72;
+    let t74 = if t73 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t73 };
+    let t75 = abs_f32(t29);
+    let t76 = 6.55652e-7_f32 * t74;
+    let t77 = if t76 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t76 };
+    let t78 = t75 - t77;
+    let t79 = abs_f32(t30);
+    let t80 = if t79 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t79 };
+    let t81 = t80 * t74;
+    let t82 = if t81 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t81 };
+    let t83 = t82 + t66;
+    let t84 = t83 / t78;
+    let t85 = if t84 < t80 { t80 } else { t84 };
+    let t86 = t1 * t72;
+    let t87 = if t86 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t86 };
+    let t88 = abs_f32(t31);
+    let t89 = 5.9604724e-7_f32 * t87;
+    let t90 = if t89 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t89 };
+    let t91 = t88 - t90;
+    let t92 = abs_f32(t32);
+    let t93 = if t92 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t92 };
+    let t94 = t93 * t87;
+    let t95 = if t94 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t94 };
+    let t96 = t95 + t58;
+    let t97 = t96 / t91;
+    let t98 = if t97 < t93 { t93 } else { t97 };
+    let t99 = t2 * t47;
+    let t100 = if t99 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t99 };
+    let t101 = t49 * t100;
+    let t102 = if t101 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t101 };
+    let t103 = abs_f32(t34);
+    let t104 = 2.9802342e-7_f32 * t102;
+    let t105 = if t104 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t104 };
+    let t106 = t103 - t105;
+    let t107 = abs_f32(t35);
+    let t108 = if t107 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t107 };
+    let t109 = t108 * t102;
+    let t110 = if t109 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t109 };
+    let t111 = t110 + t61;
+    let t112 = t111 / t106;
+    let t113 = if t112 < t108 { t108 } else { t112 };
+    let t114 = t49 + t113;
+    let t115 = t98 + t114;
+    let t116 = t58 + t56;
+    let t117 = 4.0_f32 * t116;
+    let t118 = if t117 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t117 };
+    let t119 = t0 * t102;
+    let t120 = if t119 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t119 };
+    let t121 = abs_f32(t40);
+    let t122 = 3.5762815e-7_f32 * t120;
+    let t123 = if t122 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t122 };
+    let t124 = t121 - t123;
+    let t125 = abs_f32(t41);
+    let t126 = if t125 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t125 };
+    let t127 = t126 * t120;
+    let t128 = if t127 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t127 };
+    let t129 = t128 + t118;
+    let t130 = t129 / t124;
+    let t131 = if t130 < t126 { t126 } else { t130 };
+    let t132 = t85 + t115;
+    let t133 = t132 + t131;
+    let t134 = 1.0728864e-6_f32 * t133;
+    let t135 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite();
-    let t286 = (t0 > 0.0_f32);
-    let t287 = (t1 > 0.0_f32);
-    let t288 = (t2 > 0.0_f32);
-    let t289 = (t3 > 0.0_f32);
-    let t290 = (t5 > (1.5258789e-5_f32 * t7));
-    let t291 = (t12 > (1.5258789e-5_f32 * t14));
-    let t292 = t30.is_finite() & t37.is_finite() & t41.is_finite();
-    let t293 = t193 + t253;
-    let t294 = t293 + t284;
-    let t295 = 4.0_f32 + t183;
-    let t296 = t295 + t246;
-    let t297 = t296 + t274;
-    let t298 = (t173 > t182) & (t194 > t199) & (t217 > t226) & (t268 > t273)
-        & (t297 >= 1.92593e-34_f32) & t297.is_finite()
-        & (t294 <= (t297 * 0.0002439022_f32));
-    if !(t285 & t286 & t287 & t288 & t289 & t290 & t291 & t292 & t298) {
+    let t136 = (t0 > 0.0_f32);
+    let t137 = (t1 > 0.0_f32);
+    let t138 = (t2 > 0.0_f32);
+    let t139 = (t3 > 0.0_f32);
+    let t140 = (t5 > (1.5258789e-5_f32 * t7));
+    let t141 = (t12 > (1.5258789e-5_f32 * t14));
+    let t142 = t30.is_finite() & t37.is_finite() & t41.is_finite();
+    let t143 = abs_f32(t37);
+    let t144 = 4.0_f32 + t79;
+    let t145 = t144 + t143;
+    let t146 = t145 + t125;
+    let t147 = (t75 > t77) & (t88 > t90) & (t103 > t105) & (t121 > t123)
+        & (t146 >= 1.92593e-34_f32) & t146.is_finite()
+        & (t134 <= (t146 * 0.00024390228_f32));
+    if !(t135 & t136 & t137 & t138 & t139 & t140 & t141 & t142 & t147) {
         return Err(
-            if !t285 {
+            if !t135 {
                 GainError::NonFiniteInput
-            } else if !t286 {
+            } else if !t136 {
                 GainError::Condition(0)
-            } else if !t287 {
+            } else if !t137 {
                 GainError::Condition(1)
-            } else if !t288 {
+            } else if !t138 {
                 GainError::Condition(2)
-            } else if !t289 {
+            } else if !t139 {
                 GainError::Condition(3)
-            } else if !t290 {
+            } else if !t140 {
                 GainError::Condition(4)
-            } else if !t291 {
+            } else if !t141 {
                 GainError::Condition(5)
-            } else if !t292 {
+            } else if !t142 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -872,9 +686,9 @@ pub fn deadbeat_envelope_f32(
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + 179*Jx/(100*Omega*h*(Jx + Jy - Jz)) + 21*Jx*Jy/(250*Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -11*Omega*(Jx - Jz)*(Jy - Jz)/(5*Jy*(Jx + Jy - Jz)) + 319*Jx/(500*Omega*h^2*(Jx + Jy - Jz))
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
-/// Worst case (f64, every call; guards and error bound included): 265 ops (114 +, 10 -, 133 *, 8 /), 89 comparisons, 29 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 87 ops (22 +, 10 -, 47 *, 8 /), 92 comparisons, 29 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
-/// Worst case (f32, every call; guards and error bound included): 265 ops (114 +, 10 -, 133 *, 8 /), 89 comparisons, 29 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 87 ops (22 +, 10 -, 47 *, 8 /), 92 comparisons, 29 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 ///   -4 CONDITION_1: Omega
@@ -936,312 +750,261 @@ pub fn smooth(
     let t41 = 2.2_f64 * t40;
     let t42 = h * t35;
     let t43 = t41 / t42;
-    let t44 = 1.1102230246251565e-16_f64 * t5;
-    let t45 = if t3 < t6 { t3 } else { t6 };
-    let t46 = if t5 < t45 { 0.0_f64 } else { t44 };
-    let t47 = t46 + 1e-323_f64;
-    let t48 = t47 * 1.000000000000001_f64;
-    let t49 = abs_f64(t10);
-    let t50 = abs_f64(t8);
-    let t51 = 1.1102230246251565e-16_f64 * t49;
-    let t52 = if t50 < t6 { t50 } else { t6 };
-    let t53 = if t49 < t52 { 0.0_f64 } else { t51 };
-    let t54 = t53 + 1e-323_f64;
-    let t55 = t54 * 1.000000000000001_f64;
-    let t56 = abs_f64(t9);
-    let t57 = 1.1102230246251565e-16_f64 * t12;
-    let t58 = if t56 < t49 { t56 } else { t49 };
-    let t59 = if t12 < t58 { 0.0_f64 } else { t57 };
-    let t60 = t55 + t59;
-    let t61 = t60 + 1e-323_f64;
-    let t62 = t61 * 1.0000000000000013_f64;
-    let t63 = abs_f64(t15);
-    let t64 = 1.1102230246251565e-16_f64 * t63;
-    let t65 = t64 + 1.5e-323_f64;
-    let t66 = t65 * 1.000000000000001_f64;
-    let t67 = abs_f64(t16);
-    let t68 = t63 * t66;
-    let t69 = t66 * t63;
-    let t70 = t66 * t66;
-    let t71 = 1.1102230246251565e-16_f64 * t67;
-    let t72 = t68 + t69;
-    let t73 = t72 + t70;
-    let t74 = t73 + t71;
-    let t75 = t74 + 3e-323_f64;
-    let t76 = t75 * 1.0000000000000024_f64;
-    let t77 = abs_f64(t17);
-    let t78 = 1.1102230246251565e-16_f64 * t77;
-    let t79 = if t2 < t6 { t2 } else { t6 };
-    let t80 = if t77 < t79 { 0.0_f64 } else { t78 };
-    let t81 = t80 + 1e-323_f64;
-    let t82 = t81 * 1.000000000000001_f64;
-    let t83 = abs_f64(t18);
-    let t84 = t5 * t76;
-    let t85 = t48 * t67;
-    let t86 = t48 * t76;
-    let t87 = 1.1102230246251565e-16_f64 * t83;
-    let t88 = t84 + t85;
-    let t89 = t88 + t86;
-    let t90 = t89 + t87;
-    let t91 = t90 + 3e-323_f64;
-    let t92 = t91 * 1.0000000000000024_f64;
-    let t93 = abs_f64(t19);
-    let t94 = t77 * t92;
-    let t95 = t82 * t83;
-    let t96 = t82 * t92;
-    let t97 = 1.1102230246251565e-16_f64 * t93;
-    let t98 = t94 + t95;
-    let t99 = t98 + t96;
-    let t100 = t99 + t97;
-    let t101 = t100 + 3e-323_f64;
-    let t102 = t101 * 1.0000000000000024_f64;
-    let t103 = abs_f64(t20);
-    let t104 = 1.1102230246251565e-16_f64 * t103;
-    let t105 = t104 + 1.5e-323_f64;
-    let t106 = t105 * 1.000000000000001_f64;
-    let t107 = abs_f64(t21);
-    let t108 = t103 * 3.552713678800501e-17_f64;
-    let t109 = t106 * 1.79_f64;
-    let t110 = t106 * 3.552713678800501e-17_f64;
-    let t111 = 1.1102230246251565e-16_f64 * t107;
-    let t112 = t108 + t109;
-    let t113 = t112 + t110;
-    let t114 = t113 + t111;
-    let t115 = t114 + 3e-323_f64;
-    let t116 = t115 * 1.0000000000000024_f64;
-    let t117 = abs_f64(t22);
-    let t118 = 1.1102230246251565e-16_f64 * t117;
-    let t119 = if t93 < t107 { t93 } else { t107 };
-    let t120 = if t117 < t119 { 0.0_f64 } else { t118 };
-    let t121 = t102 + t116;
-    let t122 = t121 + t120;
-    let t123 = t122 + 1e-323_f64;
-    let t124 = t123 * 1.0000000000000016_f64;
-    let t125 = abs_f64(t23);
-    let t126 = t93 * t124;
-    let t127 = t102 * t117;
-    let t128 = t102 * t124;
-    let t129 = 1.1102230246251565e-16_f64 * t125;
-    let t130 = t126 + t127;
-    let t131 = t130 + t128;
-    let t132 = t131 + t129;
-    let t133 = t132 + 3e-323_f64;
-    let t134 = t133 * 1.0000000000000024_f64;
-    let t135 = abs_f64(t24);
-    let t136 = t103 * 5.218048215738236e-18_f64;
-    let t137 = t106 * 0.084_f64;
-    let t138 = t106 * 5.218048215738236e-18_f64;
-    let t139 = 1.1102230246251565e-16_f64 * t135;
-    let t140 = t136 + t137;
-    let t141 = t140 + t138;
-    let t142 = t141 + t139;
-    let t143 = t142 + 3e-323_f64;
-    let t144 = t143 * 1.0000000000000024_f64;
-    let t145 = abs_f64(t25);
-    let t146 = t103 * t144;
-    let t147 = t106 * t135;
-    let t148 = t106 * t144;
-    let t149 = 1.1102230246251565e-16_f64 * t145;
-    let t150 = t146 + t147;
-    let t151 = t150 + t148;
-    let t152 = t151 + t149;
-    let t153 = t152 + 3e-323_f64;
-    let t154 = t153 * 1.0000000000000024_f64;
-    let t155 = abs_f64(t26);
-    let t156 = 1.1102230246251565e-16_f64 * t155;
-    let t157 = if t125 < t145 { t125 } else { t145 };
-    let t158 = if t155 < t157 { 0.0_f64 } else { t156 };
-    let t159 = t134 + t154;
-    let t160 = t159 + t158;
-    let t161 = t160 + 1e-323_f64;
-    let t162 = t161 * 1.0000000000000016_f64;
-    let t163 = abs_f64(t27);
-    let t164 = t0 * t48;
-    let t165 = 1.1102230246251565e-16_f64 * t163;
-    let t166 = t164 + t165;
-    let t167 = t166 + 2e-323_f64;
-    let t168 = t167 * 1.0000000000000016_f64;
-    let t169 = abs_f64(t28);
-    let t170 = t12 * t168;
-    let t171 = t62 * t163;
-    let t172 = t62 * t168;
-    let t173 = 1.1102230246251565e-16_f64 * t169;
-    let t174 = t170 + t171;
-    let t175 = t174 + t172;
-    let t176 = t175 + t173;
-    let t177 = t176 + 3e-323_f64;
-    let t178 = t177 * 1.0000000000000024_f64;
-    let t179 = abs_f64(t29);
-    let t180 = t67 * t178;
-    let t181 = t76 * t169;
-    let t182 = t76 * t178;
-    let t183 = 1.1102230246251565e-16_f64 * t179;
-    let t184 = t180 + t181;
-    let t185 = t184 + t182;
-    let t186 = t185 + t183;
-    let t187 = t186 + 3e-323_f64;
-    let t188 = t187 * 1.0000000000000024_f64;
-    let t189 = abs_f64(t30);
-    let t190 = t103 * t188;
-    let t191 = t106 * t179;
-    let t192 = t106 * t188;
-    let t193 = 1.1102230246251565e-16_f64 * t189;
-    let t194 = t190 + t191;
-    let t195 = t194 + t192;
-    let t196 = t195 + t193;
-    let t197 = t196 + 3e-323_f64;
-    let t198 = t197 * 1.0000000000000024_f64;
-    let t199 = abs_f64(t31);
-    let t200 = t189 - t198;
-    let t201 = t199 + 5e-324_f64;
-    let t202 = 1.1102230246251565e-16_f64 * t199;
-    let t203 = t201 * t198;
-    let t204 = t203 + t162;
-    let t205 = t204 + 1e-323_f64;
-    let t206 = t205 / t200;
-    let t207 = t202 + t206;
-    let t208 = t207 + 2e-323_f64;
-    let t209 = t208 * 1.0000000000000027_f64;
-    let t210 = abs_f64(t32);
-    let t211 = t1 * t188;
-    let t212 = 1.1102230246251565e-16_f64 * t210;
-    let t213 = t211 + t212;
-    let t214 = t213 + 2e-323_f64;
-    let t215 = t214 * 1.0000000000000016_f64;
-    let t216 = abs_f64(t33);
-    let t217 = t210 - t215;
-    let t218 = t216 + 5e-324_f64;
-    let t219 = 1.1102230246251565e-16_f64 * t216;
-    let t220 = t218 * t215;
-    let t221 = t220 + t144;
-    let t222 = t221 + 1e-323_f64;
-    let t223 = t222 / t217;
-    let t224 = t219 + t223;
-    let t225 = t224 + 2e-323_f64;
-    let t226 = t225 * 1.0000000000000027_f64;
-    let t227 = abs_f64(t34);
-    let t228 = t2 * t62;
-    let t229 = 1.1102230246251565e-16_f64 * t227;
-    let t230 = t228 + t229;
-    let t231 = t230 + 2e-323_f64;
-    let t232 = t231 * 1.0000000000000016_f64;
-    let t233 = abs_f64(t35);
-    let t234 = t63 * t232;
-    let t235 = t66 * t227;
-    let t236 = t66 * t232;
-    let t237 = 1.1102230246251565e-16_f64 * t233;
-    let t238 = t234 + t235;
-    let t239 = t238 + t236;
-    let t240 = t239 + t237;
-    let t241 = t240 + 3e-323_f64;
-    let t242 = t241 * 1.0000000000000024_f64;
-    let t243 = abs_f64(t36);
-    let t244 = t233 - t242;
-    let t245 = t243 + 5e-324_f64;
-    let t246 = 1.1102230246251565e-16_f64 * t243;
-    let t247 = t245 * t242;
-    let t248 = t247 + t124;
-    let t249 = t248 + 1e-323_f64;
-    let t250 = t249 / t244;
-    let t251 = t246 + t250;
-    let t252 = t251 + 2e-323_f64;
-    let t253 = t252 * 1.0000000000000027_f64;
-    let t254 = abs_f64(t37);
-    let t255 = 1.1102230246251565e-16_f64 * t254;
-    let t256 = if t63 < t243 { t63 } else { t243 };
-    let t257 = if t254 < t256 { 0.0_f64 } else { t255 };
-    let t258 = t66 + t253;
-    let t259 = t258 + t257;
-    let t260 = t259 + 1e-323_f64;
-    let t261 = t260 * 1.0000000000000016_f64;
-    let t262 = abs_f64(t38);
-    let t263 = 1.1102230246251565e-16_f64 * t262;
-    let t264 = if t216 < t254 { t216 } else { t254 };
-    let t265 = if t262 < t264 { 0.0_f64 } else { t263 };
-    let t266 = t226 + t261;
-    let t267 = t266 + t265;
-    let t268 = t267 + 1e-323_f64;
-    let t269 = t268 * 1.0000000000000016_f64;
-    let t270 = abs_f64(t39);
-    let t271 = t103 * 1.998401444325282e-17_f64;
-    let t272 = t106 * 0.29_f64;
-    let t273 = t106 * 1.998401444325282e-17_f64;
-    let t274 = 1.1102230246251565e-16_f64 * t270;
-    let t275 = t271 + t272;
-    let t276 = t275 + t273;
-    let t277 = t276 + t274;
-    let t278 = t277 + 3e-323_f64;
-    let t279 = t278 * 1.0000000000000024_f64;
-    let t280 = abs_f64(t40);
-    let t281 = 1.1102230246251565e-16_f64 * t280;
-    let t282 = if t270 < t93 { t270 } else { t93 };
-    let t283 = if t280 < t282 { 0.0_f64 } else { t281 };
-    let t284 = t279 + t102;
-    let t285 = t284 + t283;
-    let t286 = t285 + 1e-323_f64;
-    let t287 = t286 * 1.0000000000000016_f64;
-    let t288 = abs_f64(t41);
-    let t289 = 2.2_f64 * t287;
-    let t290 = 1.7763568394002506e-16_f64 * t280;
-    let t291 = 1.7763568394002506e-16_f64 * t287;
-    let t292 = 1.1102230246251565e-16_f64 * t288;
-    let t293 = t289 + t290;
-    let t294 = t293 + t291;
-    let t295 = t294 + t292;
-    let t296 = t295 + 3e-323_f64;
-    let t297 = t296 * 1.0000000000000024_f64;
-    let t298 = abs_f64(t42);
-    let t299 = t0 * t242;
-    let t300 = 1.1102230246251565e-16_f64 * t298;
-    let t301 = t299 + t300;
-    let t302 = t301 + 2e-323_f64;
-    let t303 = t302 * 1.0000000000000016_f64;
-    let t304 = abs_f64(t43);
-    let t305 = t298 - t303;
-    let t306 = t304 + 5e-324_f64;
-    let t307 = 1.1102230246251565e-16_f64 * t304;
-    let t308 = t306 * t303;
-    let t309 = t308 + t297;
-    let t310 = t309 + 1e-323_f64;
-    let t311 = t310 / t305;
-    let t312 = t307 + t311;
-    let t313 = t312 + 2e-323_f64;
-    let t314 = t313 * 1.0000000000000027_f64;
-    let t315 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t44 = abs_f64(t8);
+    let t45 = abs_f64(t9);
+    let t46 = abs_f64(t10);
+    let t47 = t45 + t46;
+    let t48 = if t44 < t6 { t44 } else { t6 };
+    let t49 = if t46 < t48 { t12 } else { t47 };
+    let t50 = abs_f64(t15);
+    let t51 = if t50 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t50
+    };
+    let t52 = t51 * t51;
+    let t53 = if t52 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t52
+    };
+    let t54 = abs_f64(t17);
+    let t55 = t5 * t53;
+    let t56 = if t55 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t55
+    };
+    let t57 = t54 * t56;
+    let t58 = if t57 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t57
+    };
+    let t59 = abs_f64(t20);
+    let t60 = if t59 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t59
+    };
+    let t61 = t60 * 1.79_f64;
+    let t62 = if t61 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t61
+    };
+    let t63 = t58 + t62;
+    let t64 = t58 * t63;
+    let t65 = if t64 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t64
+    };
+    let t66 = t60 * 0.084_f64;
+    let t67 = if t66 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t66
+    };
+    let t68 = t60 * t67;
+    let t69 = if t68 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t68
+    };
+    let t70 = t65 + t69;
+    let t71 = abs_f64(t27);
+    let t72 = if t71 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t71
+    };
+    let t73 = t49 * t72;
+    let t74 = if t73 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t73
+    };
+    let t75 = t53 * t74;
+    let t76 = if t75 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t75
+    };
+    let t77 = t60 * t76;
+    let t78 = if t77 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t77
+    };
+    let t79 = abs_f64(t30);
+    let t80 = 1.2212453270876753e-15_f64 * t78;
+    let t81 = if t80 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t80
+    };
+    let t82 = t79 - t81;
+    let t83 = abs_f64(t31);
+    let t84 = if t83 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t83
+    };
+    let t85 = t84 * t78;
+    let t86 = if t85 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t85
+    };
+    let t87 = t86 + t70;
+    let t88 = t87 / t82;
+    let t89 = if t88 < t84 { t84 } else { t88 };
+    let t90 = t1 * t76;
+    let t91 = if t90 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t90
+    };
+    let t92 = abs_f64(t32);
+    let t93 = 1.1102230246251593e-15_f64 * t91;
+    let t94 = if t93 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t93
+    };
+    let t95 = t92 - t94;
+    let t96 = abs_f64(t33);
+    let t97 = if t96 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t96
+    };
+    let t98 = t97 * t91;
+    let t99 = if t98 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t98
+    };
+    let t100 = t99 + t67;
+    let t101 = t100 / t95;
+    let t102 = if t101 < t97 { t97 } else { t101 };
+    let t103 = t2 * t49;
+    let t104 = if t103 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t103
+    };
+    let t105 = t51 * t104;
+    let t106 = if t105 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t105
+    };
+    let t107 = abs_f64(t35);
+    let t108 = 5.55111512312579e-16_f64 * t106;
+    let t109 = if t108 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t108
+    };
+    let t110 = t107 - t109;
+    let t111 = abs_f64(t36);
+    let t112 = if t111 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t111
+    };
+    let t113 = t112 * t106;
+    let t114 = if t113 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t113
+    };
+    let t115 = t114 + t63;
+    let t116 = t115 / t110;
+    let t117 = if t116 < t112 { t112 } else { t116 };
+    let t118 = t51 + t117;
+    let t119 = t102 + t118;
+    let t120 = t60 * 0.29_f64;
+    let t121 = if t120 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t120
+    };
+    let t122 = t121 + t58;
+    let t123 = 2.2_f64 * t122;
+    let t124 = if t123 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t123
+    };
+    let t125 = t0 * t106;
+    let t126 = if t125 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t125
+    };
+    let t127 = abs_f64(t42);
+    let t128 = 6.661338147750949e-16_f64 * t126;
+    let t129 = if t128 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t128
+    };
+    let t130 = t127 - t129;
+    let t131 = abs_f64(t43);
+    let t132 = if t131 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t131
+    };
+    let t133 = t132 * t126;
+    let t134 = if t133 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t133
+    };
+    let t135 = t134 + t124;
+    let t136 = t135 / t130;
+    let t137 = if t136 < t132 { t132 } else { t136 };
+    let t138 = 2.2_f64 + t89;
+    let t139 = t138 + t119;
+    let t140 = t139 + t137;
+    let t141 = 1.9984014443252916e-15_f64 * t140;
+    let t142 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite();
-    let t316 = (t0 > 0.0_f64);
-    let t317 = (t1 > 0.0_f64);
-    let t318 = (t2 > 0.0_f64);
-    let t319 = (t3 > 0.0_f64);
-    let t320 = (t5 > (9.094947017729282e-13_f64 * t7));
-    let t321 = (t12 > (9.094947017729282e-13_f64 * t14));
-    let t322 = t31.is_finite() & t38.is_finite() & t43.is_finite();
-    let t323 = 1.7763568394002506e-16_f64 + t209;
-    let t324 = t323 + t269;
-    let t325 = t324 + t314;
-    let t326 = 2.2_f64 + t199;
-    let t327 = t326 + t262;
-    let t328 = t327 + t304;
-    let t329 = (t189 > t198) & (t210 > t215) & (t233 > t242) & (t298 > t303)
-        & (t328 >= 6.116236450222695e-297_f64) & t328.is_finite()
-        & (t325 <= (t328 * 1.4551915227519793e-11_f64));
-    if !(t315 & t316 & t317 & t318 & t319 & t320 & t321 & t322 & t329) {
+    let t143 = (t0 > 0.0_f64);
+    let t144 = (t1 > 0.0_f64);
+    let t145 = (t2 > 0.0_f64);
+    let t146 = (t3 > 0.0_f64);
+    let t147 = (t5 > (9.094947017729282e-13_f64 * t7));
+    let t148 = (t12 > (9.094947017729282e-13_f64 * t14));
+    let t149 = t31.is_finite() & t38.is_finite() & t43.is_finite();
+    let t150 = abs_f64(t38);
+    let t151 = 2.2_f64 + t83;
+    let t152 = t151 + t150;
+    let t153 = t152 + t131;
+    let t154 = (t79 > t81) & (t92 > t94) & (t107 > t109) & (t127 > t129)
+        & (t153 >= 6.116236450222695e-297_f64) & t153.is_finite()
+        & (t141 <= (t153 * 1.4551915227519803e-11_f64));
+    if !(t142 & t143 & t144 & t145 & t146 & t147 & t148 & t149 & t154) {
         return Err(
-            if !t315 {
+            if !t142 {
                 GainError::NonFiniteInput
-            } else if !t316 {
+            } else if !t143 {
                 GainError::Condition(0)
-            } else if !t317 {
+            } else if !t144 {
                 GainError::Condition(1)
-            } else if !t318 {
+            } else if !t145 {
                 GainError::Condition(2)
-            } else if !t319 {
+            } else if !t146 {
                 GainError::Condition(3)
-            } else if !t320 {
+            } else if !t147 {
                 GainError::Condition(4)
-            } else if !t321 {
+            } else if !t148 {
                 GainError::Condition(5)
-            } else if !t322 {
+            } else if !t149 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -1262,9 +1025,9 @@ pub fn smooth(
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + 179*Jx/(100*Omega*h*(Jx + Jy - Jz)) + 21*Jx*Jy/(250*Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -11*Omega*(Jx - Jz)*(Jy - Jz)/(5*Jy*(Jx + Jy - Jz)) + 319*Jx/(500*Omega*h^2*(Jx + Jy - Jz))
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
-/// Worst case (f64, every call; guards and error bound included): 265 ops (114 +, 10 -, 133 *, 8 /), 89 comparisons, 29 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 87 ops (22 +, 10 -, 47 *, 8 /), 92 comparisons, 29 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
-/// Worst case (f32, every call; guards and error bound included): 265 ops (114 +, 10 -, 133 *, 8 /), 89 comparisons, 29 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 87 ops (22 +, 10 -, 47 *, 8 /), 92 comparisons, 29 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 ///   -4 CONDITION_1: Omega
@@ -1326,312 +1089,137 @@ pub fn smooth_f32(
     let t41 = 2.2_f32 * t40;
     let t42 = h * t35;
     let t43 = t41 / t42;
-    let t44 = 5.9604645e-8_f32 * t5;
-    let t45 = if t3 < t6 { t3 } else { t6 };
-    let t46 = if t5 < t45 { 0.0_f32 } else { t44 };
-    let t47 = t46 + 3e-45_f32;
-    let t48 = t47 * 1.0000006_f32;
-    let t49 = abs_f32(t10);
-    let t50 = abs_f32(t8);
-    let t51 = 5.9604645e-8_f32 * t49;
-    let t52 = if t50 < t6 { t50 } else { t6 };
-    let t53 = if t49 < t52 { 0.0_f32 } else { t51 };
-    let t54 = t53 + 3e-45_f32;
-    let t55 = t54 * 1.0000006_f32;
-    let t56 = abs_f32(t9);
-    let t57 = 5.9604645e-8_f32 * t12;
-    let t58 = if t56 < t49 { t56 } else { t49 };
-    let t59 = if t12 < t58 { 0.0_f32 } else { t57 };
-    let t60 = t55 + t59;
-    let t61 = t60 + 3e-45_f32;
-    let t62 = t61 * 1.0000007_f32;
-    let t63 = abs_f32(t15);
-    let t64 = 5.9604645e-8_f32 * t63;
-    let t65 = t64 + 4e-45_f32;
-    let t66 = t65 * 1.0000006_f32;
-    let t67 = abs_f32(t16);
-    let t68 = t63 * t66;
-    let t69 = t66 * t63;
-    let t70 = t66 * t66;
-    let t71 = 5.9604645e-8_f32 * t67;
-    let t72 = t68 + t69;
-    let t73 = t72 + t70;
-    let t74 = t73 + t71;
-    let t75 = t74 + 8e-45_f32;
-    let t76 = t75 * 1.0000013_f32;
-    let t77 = abs_f32(t17);
-    let t78 = 5.9604645e-8_f32 * t77;
-    let t79 = if t2 < t6 { t2 } else { t6 };
-    let t80 = if t77 < t79 { 0.0_f32 } else { t78 };
-    let t81 = t80 + 3e-45_f32;
-    let t82 = t81 * 1.0000006_f32;
-    let t83 = abs_f32(t18);
-    let t84 = t5 * t76;
-    let t85 = t48 * t67;
-    let t86 = t48 * t76;
-    let t87 = 5.9604645e-8_f32 * t83;
-    let t88 = t84 + t85;
-    let t89 = t88 + t86;
-    let t90 = t89 + t87;
-    let t91 = t90 + 8e-45_f32;
-    let t92 = t91 * 1.0000013_f32;
-    let t93 = abs_f32(t19);
-    let t94 = t77 * t92;
-    let t95 = t82 * t83;
-    let t96 = t82 * t92;
-    let t97 = 5.9604645e-8_f32 * t93;
-    let t98 = t94 + t95;
-    let t99 = t98 + t96;
-    let t100 = t99 + t97;
-    let t101 = t100 + 8e-45_f32;
-    let t102 = t101 * 1.0000013_f32;
-    let t103 = abs_f32(t20);
-    let t104 = 5.9604645e-8_f32 * t103;
-    let t105 = t104 + 4e-45_f32;
-    let t106 = t105 * 1.0000006_f32;
-    let t107 = abs_f32(t21);
-    let t108 = t103 * 3.8146975e-8_f32;
-    let t109 = t106 * 1.79_f32;
-    let t110 = t106 * 3.8146975e-8_f32;
-    let t111 = 5.9604645e-8_f32 * t107;
-    let t112 = t108 + t109;
-    let t113 = t112 + t110;
-    let t114 = t113 + t111;
-    let t115 = t114 + 8e-45_f32;
-    let t116 = t115 * 1.0000013_f32;
-    let t117 = abs_f32(t22);
-    let t118 = 5.9604645e-8_f32 * t117;
-    let t119 = if t93 < t107 { t93 } else { t107 };
-    let t120 = if t117 < t119 { 0.0_f32 } else { t118 };
-    let t121 = t102 + t116;
-    let t122 = t121 + t120;
-    let t123 = t122 + 3e-45_f32;
-    let t124 = t123 * 1.0000008_f32;
-    let t125 = abs_f32(t23);
-    let t126 = t93 * t124;
-    let t127 = t102 * t117;
-    let t128 = t102 * t124;
-    let t129 = 5.9604645e-8_f32 * t125;
-    let t130 = t126 + t127;
-    let t131 = t130 + t128;
-    let t132 = t131 + t129;
-    let t133 = t132 + 8e-45_f32;
-    let t134 = t133 * 1.0000013_f32;
-    let t135 = abs_f32(t24);
-    let t136 = t103 * 1.1324883e-9_f32;
-    let t137 = t106 * 0.084_f32;
-    let t138 = t106 * 1.1324883e-9_f32;
-    let t139 = 5.9604645e-8_f32 * t135;
-    let t140 = t136 + t137;
-    let t141 = t140 + t138;
-    let t142 = t141 + t139;
-    let t143 = t142 + 8e-45_f32;
-    let t144 = t143 * 1.0000013_f32;
-    let t145 = abs_f32(t25);
-    let t146 = t103 * t144;
-    let t147 = t106 * t135;
-    let t148 = t106 * t144;
-    let t149 = 5.9604645e-8_f32 * t145;
-    let t150 = t146 + t147;
-    let t151 = t150 + t148;
-    let t152 = t151 + t149;
-    let t153 = t152 + 8e-45_f32;
-    let t154 = t153 * 1.0000013_f32;
-    let t155 = abs_f32(t26);
-    let t156 = 5.9604645e-8_f32 * t155;
-    let t157 = if t125 < t145 { t125 } else { t145 };
-    let t158 = if t155 < t157 { 0.0_f32 } else { t156 };
-    let t159 = t134 + t154;
-    let t160 = t159 + t158;
-    let t161 = t160 + 3e-45_f32;
-    let t162 = t161 * 1.0000008_f32;
-    let t163 = abs_f32(t27);
-    let t164 = t0 * t48;
-    let t165 = 5.9604645e-8_f32 * t163;
-    let t166 = t164 + t165;
-    let t167 = t166 + 6e-45_f32;
-    let t168 = t167 * 1.0000008_f32;
-    let t169 = abs_f32(t28);
-    let t170 = t12 * t168;
-    let t171 = t62 * t163;
-    let t172 = t62 * t168;
-    let t173 = 5.9604645e-8_f32 * t169;
-    let t174 = t170 + t171;
-    let t175 = t174 + t172;
-    let t176 = t175 + t173;
-    let t177 = t176 + 8e-45_f32;
-    let t178 = t177 * 1.0000013_f32;
-    let t179 = abs_f32(t29);
-    let t180 = t67 * t178;
-    let t181 = t76 * t169;
-    let t182 = t76 * t178;
-    let t183 = 5.9604645e-8_f32 * t179;
-    let t184 = t180 + t181;
-    let t185 = t184 + t182;
-    let t186 = t185 + t183;
-    let t187 = t186 + 8e-45_f32;
-    let t188 = t187 * 1.0000013_f32;
-    let t189 = abs_f32(t30);
-    let t190 = t103 * t188;
-    let t191 = t106 * t179;
-    let t192 = t106 * t188;
-    let t193 = 5.9604645e-8_f32 * t189;
-    let t194 = t190 + t191;
-    let t195 = t194 + t192;
-    let t196 = t195 + t193;
-    let t197 = t196 + 8e-45_f32;
-    let t198 = t197 * 1.0000013_f32;
-    let t199 = abs_f32(t31);
-    let t200 = t189 - t198;
-    let t201 = t199 + 1e-45_f32;
-    let t202 = 5.9604645e-8_f32 * t199;
-    let t203 = t201 * t198;
-    let t204 = t203 + t162;
-    let t205 = t204 + 3e-45_f32;
-    let t206 = t205 / t200;
-    let t207 = t202 + t206;
-    let t208 = t207 + 6e-45_f32;
-    let t209 = t208 * 1.0000014_f32;
-    let t210 = abs_f32(t32);
-    let t211 = t1 * t188;
-    let t212 = 5.9604645e-8_f32 * t210;
-    let t213 = t211 + t212;
-    let t214 = t213 + 6e-45_f32;
-    let t215 = t214 * 1.0000008_f32;
-    let t216 = abs_f32(t33);
-    let t217 = t210 - t215;
-    let t218 = t216 + 1e-45_f32;
-    let t219 = 5.9604645e-8_f32 * t216;
-    let t220 = t218 * t215;
-    let t221 = t220 + t144;
-    let t222 = t221 + 3e-45_f32;
-    let t223 = t222 / t217;
-    let t224 = t219 + t223;
-    let t225 = t224 + 6e-45_f32;
-    let t226 = t225 * 1.0000014_f32;
-    let t227 = abs_f32(t34);
-    let t228 = t2 * t62;
-    let t229 = 5.9604645e-8_f32 * t227;
-    let t230 = t228 + t229;
-    let t231 = t230 + 6e-45_f32;
-    let t232 = t231 * 1.0000008_f32;
-    let t233 = abs_f32(t35);
-    let t234 = t63 * t232;
-    let t235 = t66 * t227;
-    let t236 = t66 * t232;
-    let t237 = 5.9604645e-8_f32 * t233;
-    let t238 = t234 + t235;
-    let t239 = t238 + t236;
-    let t240 = t239 + t237;
-    let t241 = t240 + 8e-45_f32;
-    let t242 = t241 * 1.0000013_f32;
-    let t243 = abs_f32(t36);
-    let t244 = t233 - t242;
-    let t245 = t243 + 1e-45_f32;
-    let t246 = 5.9604645e-8_f32 * t243;
-    let t247 = t245 * t242;
-    let t248 = t247 + t124;
-    let t249 = t248 + 3e-45_f32;
-    let t250 = t249 / t244;
-    let t251 = t246 + t250;
-    let t252 = t251 + 6e-45_f32;
-    let t253 = t252 * 1.0000014_f32;
-    let t254 = abs_f32(t37);
-    let t255 = 5.9604645e-8_f32 * t254;
-    let t256 = if t63 < t243 { t63 } else { t243 };
-    let t257 = if t254 < t256 { 0.0_f32 } else { t255 };
-    let t258 = t66 + t253;
-    let t259 = t258 + t257;
-    let t260 = t259 + 3e-45_f32;
-    let t261 = t260 * 1.0000008_f32;
-    let t262 = abs_f32(t38);
-    let t263 = 5.9604645e-8_f32 * t262;
-    let t264 = if t216 < t254 { t216 } else { t254 };
-    let t265 = if t262 < t264 { 0.0_f32 } else { t263 };
-    let t266 = t226 + t261;
-    let t267 = t266 + t265;
-    let t268 = t267 + 3e-45_f32;
-    let t269 = t268 * 1.0000008_f32;
-    let t270 = abs_f32(t39);
-    let t271 = t103 * 8.34465e-9_f32;
-    let t272 = t106 * 0.29_f32;
-    let t273 = t106 * 8.34465e-9_f32;
-    let t274 = 5.9604645e-8_f32 * t270;
-    let t275 = t271 + t272;
-    let t276 = t275 + t273;
-    let t277 = t276 + t274;
-    let t278 = t277 + 8e-45_f32;
-    let t279 = t278 * 1.0000013_f32;
-    let t280 = abs_f32(t40);
-    let t281 = 5.9604645e-8_f32 * t280;
-    let t282 = if t270 < t93 { t270 } else { t93 };
-    let t283 = if t280 < t282 { 0.0_f32 } else { t281 };
-    let t284 = t279 + t102;
-    let t285 = t284 + t283;
-    let t286 = t285 + 3e-45_f32;
-    let t287 = t286 * 1.0000008_f32;
-    let t288 = abs_f32(t41);
-    let t289 = 2.2_f32 * t287;
-    let t290 = 4.7683717e-8_f32 * t280;
-    let t291 = 4.7683717e-8_f32 * t287;
-    let t292 = 5.9604645e-8_f32 * t288;
-    let t293 = t289 + t290;
-    let t294 = t293 + t291;
-    let t295 = t294 + t292;
-    let t296 = t295 + 8e-45_f32;
-    let t297 = t296 * 1.0000013_f32;
-    let t298 = abs_f32(t42);
-    let t299 = t0 * t242;
-    let t300 = 5.9604645e-8_f32 * t298;
-    let t301 = t299 + t300;
-    let t302 = t301 + 6e-45_f32;
-    let t303 = t302 * 1.0000008_f32;
-    let t304 = abs_f32(t43);
-    let t305 = t298 - t303;
-    let t306 = t304 + 1e-45_f32;
-    let t307 = 5.9604645e-8_f32 * t304;
-    let t308 = t306 * t303;
-    let t309 = t308 + t297;
-    let t310 = t309 + 3e-45_f32;
-    let t311 = t310 / t305;
-    let t312 = t307 + t311;
-    let t313 = t312 + 6e-45_f32;
-    let t314 = t313 * 1.0000014_f32;
-    let t315 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t44 = abs_f32(t8);
+    let t45 = abs_f32(t9);
+    let t46 = abs_f32(t10);
+    let t47 = t45 + t46;
+    let t48 = if t44 < t6 { t44 } else { t6 };
+    let t49 = if t46 < t48 { t12 } else { t47 };
+    let t50 = abs_f32(t15);
+    let t51 = if t50 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t50 };
+    let t52 = t51 * t51;
+    let t53 = if t52 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t52 };
+    let t54 = abs_f32(t17);
+    let t55 = t5 * t53;
+    let t56 = if t55 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t55 };
+    let t57 = t54 * t56;
+    let t58 = if t57 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t57 };
+    let t59 = abs_f32(t20);
+    let t60 = if t59 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t59 };
+    let t61 = t60 * 1.79_f32;
+    let t62 = if t61 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t61 };
+    let t63 = t58 + t62;
+    let t64 = t58 * t63;
+    let t65 = if t64 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t64 };
+    let t66 = t60 * 0.084_f32;
+    let t67 = if t66 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t66 };
+    let t68 = t60 * t67;
+    let t69 = if t68 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t68 };
+    let t70 = t65 + t69;
+    let t71 = abs_f32(t27);
+    let t72 = if t71 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t71 };
+    let t73 = t49 * t72;
+    let t74 = if t73 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t73 };
+    let t75 = t53 * t74;
+    let t76 = if t75 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t75 };
+    let t77 = t60 * t76;
+    let t78 = if t77 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t77 };
+    let t79 = abs_f32(t30);
+    let t80 = 6.55652e-7_f32 * t78;
+    let t81 = if t80 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t80 };
+    let t82 = t79 - t81;
+    let t83 = abs_f32(t31);
+    let t84 = if t83 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t83 };
+    let t85 = t84 * t78;
+    let t86 = if t85 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t85 };
+    let t87 = t86 + t70;
+    let t88 = t87 / t82;
+    let t89 = if t88 < t84 { t84 } else { t88 };
+    let t90 = t1 * t76;
+    let t91 = if t90 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t90 };
+    let t92 = abs_f32(t32);
+    let t93 = 5.9604724e-7_f32 * t91;
+    let t94 = if t93 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t93 };
+    let t95 = t92 - t94;
+    let t96 = abs_f32(t33);
+    let t97 = if t96 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t96 };
+    let t98 = t97 * t91;
+    let t99 = if t98 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t98 };
+    let t100 = t99 + t67;
+    let t101 = t100 / t95;
+    let t102 = if t101 < t97 { t97 } else { t101 };
+    let t103 = t2 * t49;
+    let t104 = if t103 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t103 };
+    let t105 = t51 * t104;
+    let t106 = if t105 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t105 };
+    let t107 = abs_f32(t35);
+    let t108 = 2.9802342e-7_f32 * t106;
+    let t109 = if t108 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t108 };
+    let t110 = t107 - t109;
+    let t111 = abs_f32(t36);
+    let t112 = if t111 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t111 };
+    let t113 = t112 * t106;
+    let t114 = if t113 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t113 };
+    let t115 = t114 + t63;
+    let t116 = t115 / t110;
+    let t117 = if t116 < t112 { t112 } else { t116 };
+    let t118 = t51 + t117;
+    let t119 = t102 + t118;
+    let t120 = t60 * 0.29_f32;
+    let t121 = if t120 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t120 };
+    let t122 = t121 + t58;
+    let t123 = 2.2_f32 * t122;
+    let t124 = if t123 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t123 };
+    let t125 = t0 * t106;
+    let t126 = if t125 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t125 };
+    let t127 = abs_f32(t42);
+    let t128 = 3.5762815e-7_f32 * t126;
+    let t129 = if t128 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t128 };
+    let t130 = t127 - t129;
+    let t131 = abs_f32(t43);
+    let t132 = if t131 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t131 };
+    let t133 = t132 * t126;
+    let t134 = if t133 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t133 };
+    let t135 = t134 + t124;
+    let t136 = t135 / t130;
+    let t137 = if t136 < t132 { t132 } else { t136 };
+    let t138 = 2.2_f32 + t89;
+    let t139 = t138 + t119;
+    let t140 = t139 + t137;
+    let t141 = 1.0728864e-6_f32 * t140;
+    let t142 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite();
-    let t316 = (t0 > 0.0_f32);
-    let t317 = (t1 > 0.0_f32);
-    let t318 = (t2 > 0.0_f32);
-    let t319 = (t3 > 0.0_f32);
-    let t320 = (t5 > (1.5258789e-5_f32 * t7));
-    let t321 = (t12 > (1.5258789e-5_f32 * t14));
-    let t322 = t31.is_finite() & t38.is_finite() & t43.is_finite();
-    let t323 = 4.7683717e-8_f32 + t209;
-    let t324 = t323 + t269;
-    let t325 = t324 + t314;
-    let t326 = 2.2_f32 + t199;
-    let t327 = t326 + t262;
-    let t328 = t327 + t304;
-    let t329 = (t189 > t198) & (t210 > t215) & (t233 > t242) & (t298 > t303)
-        & (t328 >= 1.92593e-34_f32) & t328.is_finite()
-        & (t325 <= (t328 * 0.0002439022_f32));
-    if !(t315 & t316 & t317 & t318 & t319 & t320 & t321 & t322 & t329) {
+    let t143 = (t0 > 0.0_f32);
+    let t144 = (t1 > 0.0_f32);
+    let t145 = (t2 > 0.0_f32);
+    let t146 = (t3 > 0.0_f32);
+    let t147 = (t5 > (1.5258789e-5_f32 * t7));
+    let t148 = (t12 > (1.5258789e-5_f32 * t14));
+    let t149 = t31.is_finite() & t38.is_finite() & t43.is_finite();
+    let t150 = abs_f32(t38);
+    let t151 = 2.2_f32 + t83;
+    let t152 = t151 + t150;
+    let t153 = t152 + t131;
+    let t154 = (t79 > t81) & (t92 > t94) & (t107 > t109) & (t127 > t129)
+        & (t153 >= 1.92593e-34_f32) & t153.is_finite()
+        & (t141 <= (t153 * 0.00024390228_f32));
+    if !(t142 & t143 & t144 & t145 & t146 & t147 & t148 & t149 & t154) {
         return Err(
-            if !t315 {
+            if !t142 {
                 GainError::NonFiniteInput
-            } else if !t316 {
+            } else if !t143 {
                 GainError::Condition(0)
-            } else if !t317 {
+            } else if !t144 {
                 GainError::Condition(1)
-            } else if !t318 {
+            } else if !t145 {
                 GainError::Condition(2)
-            } else if !t319 {
+            } else if !t146 {
                 GainError::Condition(3)
-            } else if !t320 {
+            } else if !t147 {
                 GainError::Condition(4)
-            } else if !t321 {
+            } else if !t148 {
                 GainError::Condition(5)
-            } else if !t322 {
+            } else if !t149 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -1768,9 +1356,9 @@ pub fn smooth_envelope_f32(
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(p1*p2 + p1*p3 + p1*p4 + p2*p3 + p2*p4 + p3*p4 - 3*p1 - 3*p2 - 3*p3 - 3*p4 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(p1 - 1)*(p2 - 1)*(p3 - 1)*(p4 - 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = Omega*(Jx - Jz)*(Jy - Jz)*(p1 + p2 + p3 + p4 - 4)/(Jy*(Jx + Jy - Jz)) - Jx*(p1*p2*p3 + p1*p2*p4 + p1*p3*p4 + p2*p3*p4 - 2*p1*p2 - 2*p1*p3 - 2*p1*p4 - 2*p2*p3 - 2*p2*p4 - 2*p3*p4 + 3*p1 + 3*p2 + 3*p3 + 3*p4 - 4)/(Omega*h^2*(Jx + Jy - Jz))
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
-/// Worst case (f64, every call; guards and error bound included): 361 ops (159 +, 16 -, 176 *, 10 /), 140 comparisons, 40 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 123 comparisons, 40 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
-/// Worst case (f32, every call; guards and error bound included): 361 ops (159 +, 16 -, 176 *, 10 /), 140 comparisons, 40 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 123 comparisons, 40 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 ///   -4 CONDITION_1: Omega
@@ -1852,433 +1440,325 @@ pub fn tunable(
     let t57 = t56 - t55;
     let t58 = h * t51;
     let t59 = t57 / t58;
-    let t60 = 1.1102230246251565e-16_f64 * t5;
-    let t61 = if t3 < t6 { t3 } else { t6 };
-    let t62 = if t5 < t61 { 0.0_f64 } else { t60 };
-    let t63 = t62 + 1e-323_f64;
-    let t64 = t63 * 1.000000000000001_f64;
-    let t65 = abs_f64(t10);
-    let t66 = abs_f64(t8);
-    let t67 = 1.1102230246251565e-16_f64 * t65;
-    let t68 = if t66 < t6 { t66 } else { t6 };
-    let t69 = if t65 < t68 { 0.0_f64 } else { t67 };
-    let t70 = t69 + 1e-323_f64;
-    let t71 = t70 * 1.000000000000001_f64;
-    let t72 = abs_f64(t9);
-    let t73 = 1.1102230246251565e-16_f64 * t12;
-    let t74 = if t72 < t65 { t72 } else { t65 };
-    let t75 = if t12 < t74 { 0.0_f64 } else { t73 };
-    let t76 = t71 + t75;
-    let t77 = t76 + 1e-323_f64;
-    let t78 = t77 * 1.0000000000000013_f64;
-    let t79 = abs_f64(t15);
-    let t80 = abs_f64(p1);
-    let t81 = 1.1102230246251565e-16_f64 * t79;
-    let t82 = if 1.0_f64 < t80 { 1.0_f64 } else { t80 };
-    let t83 = if t79 < t82 { 0.0_f64 } else { t81 };
-    let t84 = t83 + 1e-323_f64;
-    let t85 = t84 * 1.000000000000001_f64;
-    let t86 = abs_f64(t16);
-    let t87 = abs_f64(p2);
-    let t88 = 1.1102230246251565e-16_f64 * t86;
-    let t89 = if 1.0_f64 < t87 { 1.0_f64 } else { t87 };
-    let t90 = if t86 < t89 { 0.0_f64 } else { t88 };
-    let t91 = t90 + 1e-323_f64;
-    let t92 = t91 * 1.000000000000001_f64;
-    let t93 = abs_f64(t17);
-    let t94 = 1.1102230246251565e-16_f64 * t93;
-    let t95 = if t79 < t86 { t79 } else { t86 };
-    let t96 = if t93 < t95 { 0.0_f64 } else { t94 };
-    let t97 = t85 + t92;
-    let t98 = t97 + t96;
-    let t99 = t98 + 1e-323_f64;
-    let t100 = t99 * 1.0000000000000016_f64;
-    let t101 = abs_f64(t18);
-    let t102 = t79 * t92;
-    let t103 = t85 * t86;
-    let t104 = t85 * t92;
-    let t105 = 1.1102230246251565e-16_f64 * t101;
-    let t106 = t102 + t103;
-    let t107 = t106 + t104;
-    let t108 = t107 + t105;
-    let t109 = t108 + 3e-323_f64;
-    let t110 = t109 * 1.0000000000000024_f64;
-    let t111 = abs_f64(t19);
-    let t112 = abs_f64(p3);
-    let t113 = 1.1102230246251565e-16_f64 * t111;
-    let t114 = if 1.0_f64 < t112 { 1.0_f64 } else { t112 };
-    let t115 = if t111 < t114 { 0.0_f64 } else { t113 };
-    let t116 = t115 + 1e-323_f64;
-    let t117 = t116 * 1.000000000000001_f64;
-    let t118 = abs_f64(t20);
-    let t119 = 1.1102230246251565e-16_f64 * t118;
-    let t120 = if t93 < t111 { t93 } else { t111 };
-    let t121 = if t118 < t120 { 0.0_f64 } else { t119 };
-    let t122 = t100 + t117;
-    let t123 = t122 + t121;
-    let t124 = t123 + 1e-323_f64;
-    let t125 = t124 * 1.0000000000000016_f64;
-    let t126 = abs_f64(t21);
-    let t127 = t93 * t117;
-    let t128 = t100 * t111;
-    let t129 = t100 * t117;
-    let t130 = 1.1102230246251565e-16_f64 * t126;
-    let t131 = t127 + t128;
-    let t132 = t131 + t129;
-    let t133 = t132 + t130;
-    let t134 = t133 + 3e-323_f64;
-    let t135 = t134 * 1.0000000000000024_f64;
-    let t136 = abs_f64(t22);
-    let t137 = 1.1102230246251565e-16_f64 * t136;
-    let t138 = if t101 < t126 { t101 } else { t126 };
-    let t139 = if t136 < t138 { 0.0_f64 } else { t137 };
-    let t140 = t110 + t135;
-    let t141 = t140 + t139;
-    let t142 = t141 + 1e-323_f64;
-    let t143 = t142 * 1.0000000000000016_f64;
-    let t144 = abs_f64(t23);
-    let t145 = t101 * t117;
-    let t146 = t110 * t111;
-    let t147 = t110 * t117;
-    let t148 = 1.1102230246251565e-16_f64 * t144;
-    let t149 = t145 + t146;
-    let t150 = t149 + t147;
-    let t151 = t150 + t148;
-    let t152 = t151 + 3e-323_f64;
-    let t153 = t152 * 1.0000000000000024_f64;
-    let t154 = abs_f64(t24);
-    let t155 = abs_f64(p4);
-    let t156 = 1.1102230246251565e-16_f64 * t154;
-    let t157 = if 1.0_f64 < t155 { 1.0_f64 } else { t155 };
-    let t158 = if t154 < t157 { 0.0_f64 } else { t156 };
-    let t159 = t158 + 1e-323_f64;
-    let t160 = t159 * 1.000000000000001_f64;
-    let t161 = abs_f64(t25);
-    let t162 = 1.1102230246251565e-16_f64 * t161;
-    let t163 = if t118 < t154 { t118 } else { t154 };
-    let t164 = if t161 < t163 { 0.0_f64 } else { t162 };
-    let t165 = t125 + t160;
-    let t166 = t165 + t164;
-    let t167 = t166 + 1e-323_f64;
-    let t168 = t167 * 1.0000000000000016_f64;
-    let t169 = abs_f64(t26);
-    let t170 = t118 * t160;
-    let t171 = t125 * t154;
-    let t172 = t125 * t160;
-    let t173 = 1.1102230246251565e-16_f64 * t169;
-    let t174 = t170 + t171;
-    let t175 = t174 + t172;
-    let t176 = t175 + t173;
-    let t177 = t176 + 3e-323_f64;
-    let t178 = t177 * 1.0000000000000024_f64;
-    let t179 = abs_f64(t27);
-    let t180 = 1.1102230246251565e-16_f64 * t179;
-    let t181 = if t136 < t169 { t136 } else { t169 };
-    let t182 = if t179 < t181 { 0.0_f64 } else { t180 };
-    let t183 = t143 + t178;
-    let t184 = t183 + t182;
-    let t185 = t184 + 1e-323_f64;
-    let t186 = t185 * 1.0000000000000016_f64;
-    let t187 = abs_f64(t28);
-    let t188 = t136 * t160;
-    let t189 = t143 * t154;
-    let t190 = t143 * t160;
-    let t191 = 1.1102230246251565e-16_f64 * t187;
-    let t192 = t188 + t189;
-    let t193 = t192 + t190;
-    let t194 = t193 + t191;
-    let t195 = t194 + 3e-323_f64;
-    let t196 = t195 * 1.0000000000000024_f64;
-    let t197 = abs_f64(t29);
-    let t198 = 1.1102230246251565e-16_f64 * t197;
-    let t199 = if t144 < t187 { t144 } else { t187 };
-    let t200 = if t197 < t199 { 0.0_f64 } else { t198 };
-    let t201 = t153 + t196;
-    let t202 = t201 + t200;
-    let t203 = t202 + 1e-323_f64;
-    let t204 = t203 * 1.0000000000000016_f64;
-    let t205 = abs_f64(t31);
-    let t206 = 1.1102230246251565e-16_f64 * t205;
-    let t207 = if t2 < t6 { t2 } else { t6 };
-    let t208 = if t205 < t207 { 0.0_f64 } else { t206 };
-    let t209 = t208 + 1e-323_f64;
-    let t210 = t209 * 1.000000000000001_f64;
-    let t211 = abs_f64(t32);
-    let t212 = 1.1102230246251565e-16_f64 * t211;
-    let t213 = t212 + 1.5e-323_f64;
-    let t214 = t213 * 1.000000000000001_f64;
-    let t215 = abs_f64(t33);
-    let t216 = t211 * t214;
-    let t217 = t214 * t211;
-    let t218 = t214 * t214;
-    let t219 = 1.1102230246251565e-16_f64 * t215;
-    let t220 = t216 + t217;
-    let t221 = t220 + t218;
-    let t222 = t221 + t219;
-    let t223 = t222 + 3e-323_f64;
-    let t224 = t223 * 1.0000000000000024_f64;
-    let t225 = abs_f64(t34);
-    let t226 = t5 * t224;
-    let t227 = t64 * t215;
-    let t228 = t64 * t224;
-    let t229 = 1.1102230246251565e-16_f64 * t225;
-    let t230 = t226 + t227;
-    let t231 = t230 + t228;
-    let t232 = t231 + t229;
-    let t233 = t232 + 3e-323_f64;
-    let t234 = t233 * 1.0000000000000024_f64;
-    let t235 = abs_f64(t35);
-    let t236 = t205 * t234;
-    let t237 = t210 * t225;
-    let t238 = t210 * t234;
-    let t239 = 1.1102230246251565e-16_f64 * t235;
-    let t240 = t236 + t237;
-    let t241 = t240 + t238;
-    let t242 = t241 + t239;
-    let t243 = t242 + 3e-323_f64;
-    let t244 = t243 * 1.0000000000000024_f64;
-    let t245 = abs_f64(t36);
-    let t246 = 1.1102230246251565e-16_f64 * t245;
-    let t247 = t246 + 1.5e-323_f64;
-    let t248 = t247 * 1.000000000000001_f64;
-    let t249 = abs_f64(t37);
-    let t250 = t179 * t248;
-    let t251 = t186 * t245;
-    let t252 = t186 * t248;
-    let t253 = 1.1102230246251565e-16_f64 * t249;
-    let t254 = t250 + t251;
-    let t255 = t254 + t252;
-    let t256 = t255 + t253;
-    let t257 = t256 + 3e-323_f64;
-    let t258 = t257 * 1.0000000000000024_f64;
-    let t259 = abs_f64(t38);
-    let t260 = 1.1102230246251565e-16_f64 * t259;
-    let t261 = if t235 < t249 { t235 } else { t249 };
-    let t262 = if t259 < t261 { 0.0_f64 } else { t260 };
-    let t263 = t244 + t258;
-    let t264 = t263 + t262;
-    let t265 = t264 + 1e-323_f64;
-    let t266 = t265 * 1.0000000000000016_f64;
-    let t267 = abs_f64(t39);
-    let t268 = t205 * t266;
-    let t269 = t210 * t259;
-    let t270 = t210 * t266;
-    let t271 = 1.1102230246251565e-16_f64 * t267;
-    let t272 = t268 + t269;
-    let t273 = t272 + t270;
-    let t274 = t273 + t271;
-    let t275 = t274 + 3e-323_f64;
-    let t276 = t275 * 1.0000000000000024_f64;
-    let t277 = abs_f64(t40);
-    let t278 = t0 * t78;
-    let t279 = 1.1102230246251565e-16_f64 * t277;
-    let t280 = t278 + t279;
-    let t281 = t280 + 2e-323_f64;
-    let t282 = t281 * 1.0000000000000016_f64;
-    let t283 = abs_f64(t41);
-    let t284 = t2 * t282;
-    let t285 = 1.1102230246251565e-16_f64 * t283;
-    let t286 = t284 + t285;
-    let t287 = t286 + 2e-323_f64;
-    let t288 = t287 * 1.0000000000000016_f64;
-    let t289 = abs_f64(t42);
-    let t290 = t3 * t288;
-    let t291 = 1.1102230246251565e-16_f64 * t289;
-    let t292 = t290 + t291;
-    let t293 = t292 + 2e-323_f64;
-    let t294 = t293 * 1.0000000000000016_f64;
-    let t295 = abs_f64(t43);
-    let t296 = t289 - t294;
-    let t297 = t295 + 5e-324_f64;
-    let t298 = 1.1102230246251565e-16_f64 * t295;
-    let t299 = t297 * t294;
-    let t300 = t299 + t276;
-    let t301 = t300 + 1e-323_f64;
-    let t302 = t301 / t296;
-    let t303 = t298 + t302;
-    let t304 = t303 + 2e-323_f64;
-    let t305 = t304 * 1.0000000000000027_f64;
-    let t306 = abs_f64(t44);
-    let t307 = t144 * t160;
-    let t308 = t153 * t154;
-    let t309 = t153 * t160;
-    let t310 = 1.1102230246251565e-16_f64 * t306;
-    let t311 = t307 + t308;
-    let t312 = t311 + t309;
-    let t313 = t312 + t310;
-    let t314 = t313 + 3e-323_f64;
-    let t315 = t314 * 1.0000000000000024_f64;
-    let t316 = abs_f64(t45);
-    let t317 = t245 * t315;
-    let t318 = t248 * t306;
-    let t319 = t248 * t315;
-    let t320 = 1.1102230246251565e-16_f64 * t316;
-    let t321 = t317 + t318;
-    let t322 = t321 + t319;
-    let t323 = t322 + t320;
-    let t324 = t323 + 3e-323_f64;
-    let t325 = t324 * 1.0000000000000024_f64;
-    let t326 = abs_f64(t46);
-    let t327 = t225 * t282;
-    let t328 = t234 * t277;
-    let t329 = t234 * t282;
-    let t330 = 1.1102230246251565e-16_f64 * t326;
-    let t331 = t327 + t328;
-    let t332 = t331 + t329;
-    let t333 = t332 + t330;
-    let t334 = t333 + 3e-323_f64;
-    let t335 = t334 * 1.0000000000000024_f64;
-    let t336 = abs_f64(t47);
-    let t337 = t326 - t335;
-    let t338 = t336 + 5e-324_f64;
-    let t339 = 1.1102230246251565e-16_f64 * t336;
-    let t340 = t338 * t335;
-    let t341 = t340 + t325;
-    let t342 = t341 + 1e-323_f64;
-    let t343 = t342 / t337;
-    let t344 = t339 + t343;
-    let t345 = t344 + 2e-323_f64;
-    let t346 = t345 * 1.0000000000000027_f64;
-    let t347 = abs_f64(t48);
-    let t348 = 1.1102230246251565e-16_f64 * t347;
-    let t349 = if t295 < t336 { t295 } else { t336 };
-    let t350 = if t347 < t349 { 0.0_f64 } else { t348 };
-    let t351 = t305 + t346;
-    let t352 = t351 + t350;
-    let t353 = t352 + 1e-323_f64;
-    let t354 = t353 * 1.0000000000000016_f64;
-    let t355 = abs_f64(t49);
-    let t356 = t1 * t335;
-    let t357 = 1.1102230246251565e-16_f64 * t355;
-    let t358 = t356 + t357;
-    let t359 = t358 + 2e-323_f64;
-    let t360 = t359 * 1.0000000000000016_f64;
-    let t361 = abs_f64(t50);
-    let t362 = t355 - t360;
-    let t363 = t361 + 5e-324_f64;
-    let t364 = 1.1102230246251565e-16_f64 * t361;
-    let t365 = t363 * t360;
-    let t366 = t365 + t325;
-    let t367 = t366 + 1e-323_f64;
-    let t368 = t367 / t362;
-    let t369 = t364 + t368;
-    let t370 = t369 + 2e-323_f64;
-    let t371 = t370 * 1.0000000000000027_f64;
-    let t372 = abs_f64(t51);
-    let t373 = t1 * t288;
-    let t374 = 1.1102230246251565e-16_f64 * t372;
-    let t375 = t373 + t374;
-    let t376 = t375 + 2e-323_f64;
-    let t377 = t376 * 1.0000000000000016_f64;
-    let t378 = abs_f64(t52);
-    let t379 = t372 - t377;
-    let t380 = t378 + 5e-324_f64;
-    let t381 = 1.1102230246251565e-16_f64 * t378;
-    let t382 = t380 * t377;
-    let t383 = t382 + t266;
-    let t384 = t383 + 1e-323_f64;
-    let t385 = t384 / t379;
-    let t386 = t381 + t385;
-    let t387 = t386 + 2e-323_f64;
-    let t388 = t387 * 1.0000000000000027_f64;
-    let t389 = abs_f64(t53);
-    let t390 = 1.1102230246251565e-16_f64 * t389;
-    let t391 = if t211 < t378 { t211 } else { t378 };
-    let t392 = if t389 < t391 { 0.0_f64 } else { t390 };
-    let t393 = t214 + t388;
-    let t394 = t393 + t392;
-    let t395 = t394 + 1e-323_f64;
-    let t396 = t395 * 1.0000000000000016_f64;
-    let t397 = abs_f64(t54);
-    let t398 = 1.1102230246251565e-16_f64 * t397;
-    let t399 = if t361 < t389 { t361 } else { t389 };
-    let t400 = if t397 < t399 { 0.0_f64 } else { t398 };
-    let t401 = t371 + t396;
-    let t402 = t401 + t400;
-    let t403 = t402 + 1e-323_f64;
-    let t404 = t403 * 1.0000000000000016_f64;
-    let t405 = abs_f64(t55);
-    let t406 = t161 * t244;
-    let t407 = t168 * t235;
-    let t408 = t168 * t244;
-    let t409 = 1.1102230246251565e-16_f64 * t405;
-    let t410 = t406 + t407;
-    let t411 = t410 + t408;
-    let t412 = t411 + t409;
-    let t413 = t412 + 3e-323_f64;
-    let t414 = t413 * 1.0000000000000024_f64;
-    let t415 = abs_f64(t56);
-    let t416 = t197 * t248;
-    let t417 = t204 * t245;
-    let t418 = t204 * t248;
-    let t419 = 1.1102230246251565e-16_f64 * t415;
-    let t420 = t416 + t417;
-    let t421 = t420 + t418;
-    let t422 = t421 + t419;
-    let t423 = t422 + 3e-323_f64;
-    let t424 = t423 * 1.0000000000000024_f64;
-    let t425 = abs_f64(t57);
-    let t426 = 1.1102230246251565e-16_f64 * t425;
-    let t427 = if t415 < t405 { t415 } else { t405 };
-    let t428 = if t425 < t427 { 0.0_f64 } else { t426 };
-    let t429 = t424 + t414;
-    let t430 = t429 + t428;
-    let t431 = t430 + 1e-323_f64;
-    let t432 = t431 * 1.0000000000000016_f64;
-    let t433 = abs_f64(t58);
-    let t434 = t0 * t377;
-    let t435 = 1.1102230246251565e-16_f64 * t433;
-    let t436 = t434 + t435;
-    let t437 = t436 + 2e-323_f64;
-    let t438 = t437 * 1.0000000000000016_f64;
-    let t439 = abs_f64(t59);
-    let t440 = t433 - t438;
-    let t441 = t439 + 5e-324_f64;
-    let t442 = 1.1102230246251565e-16_f64 * t439;
-    let t443 = t441 * t438;
-    let t444 = t443 + t432;
-    let t445 = t444 + 1e-323_f64;
-    let t446 = t445 / t440;
-    let t447 = t442 + t446;
-    let t448 = t447 + 2e-323_f64;
-    let t449 = t448 * 1.0000000000000027_f64;
-    let t450 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t60 = abs_f64(t8);
+    let t61 = abs_f64(t9);
+    let t62 = abs_f64(t10);
+    let t63 = t61 + t62;
+    let t64 = if t60 < t6 { t60 } else { t6 };
+    let t65 = if t62 < t64 { t12 } else { t63 };
+    let t66 = abs_f64(p1);
+    let t67 = abs_f64(p2);
+    let t68 = abs_f64(p3);
+    let t69 = abs_f64(p4);
+    let t70 = abs_f64(t15);
+    let t71 = abs_f64(t16);
+    let t72 = t70 + t71;
+    let t73 = abs_f64(t18);
+    let t74 = if t73 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t73
+    };
+    let t75 = abs_f64(t19);
+    let t76 = t72 + t75;
+    let t77 = t72 * t75;
+    let t78 = if t77 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t77
+    };
+    let t79 = t74 + t78;
+    let t80 = t74 * t75;
+    let t81 = if t80 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t80
+    };
+    let t82 = abs_f64(t24);
+    let t83 = t76 + t82;
+    let t84 = t76 * t82;
+    let t85 = if t84 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t84
+    };
+    let t86 = t79 + t85;
+    let t87 = t79 * t82;
+    let t88 = if t87 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t87
+    };
+    let t89 = t81 + t88;
+    let t90 = abs_f64(t31);
+    let t91 = abs_f64(t32);
+    let t92 = if t91 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t91
+    };
+    let t93 = t92 * t92;
+    let t94 = if t93 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t93
+    };
+    let t95 = t5 * t94;
+    let t96 = if t95 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t95
+    };
+    let t97 = t90 * t96;
+    let t98 = if t97 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t97
+    };
+    let t99 = abs_f64(t36);
+    let t100 = if t99 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t99
+    };
+    let t101 = t86 * t100;
+    let t102 = if t101 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t101
+    };
+    let t103 = t98 + t102;
+    let t104 = t90 * t103;
+    let t105 = if t104 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t104
+    };
+    let t106 = t0 * t65;
+    let t107 = if t106 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t106
+    };
+    let t108 = t2 * t107;
+    let t109 = if t108 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t108
+    };
+    let t110 = t3 * t109;
+    let t111 = if t110 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t110
+    };
+    let t112 = abs_f64(t42);
+    let t113 = 5.55111512312579e-16_f64 * t111;
+    let t114 = if t113 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t113
+    };
+    let t115 = t112 - t114;
+    let t116 = abs_f64(t43);
+    let t117 = if t116 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t116
+    };
+    let t118 = t117 * t111;
+    let t119 = if t118 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t118
+    };
+    let t120 = t119 + t105;
+    let t121 = t120 / t115;
+    let t122 = if t121 < t117 { t117 } else { t121 };
+    let t123 = t81 * t82;
+    let t124 = if t123 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t123
+    };
+    let t125 = t100 * t124;
+    let t126 = if t125 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t125
+    };
+    let t127 = t96 * t107;
+    let t128 = if t127 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t127
+    };
+    let t129 = abs_f64(t46);
+    let t130 = 9.99200722162643e-16_f64 * t128;
+    let t131 = if t130 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t130
+    };
+    let t132 = t129 - t131;
+    let t133 = abs_f64(t47);
+    let t134 = if t133 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t133
+    };
+    let t135 = t134 * t128;
+    let t136 = if t135 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t135
+    };
+    let t137 = t136 + t126;
+    let t138 = t137 / t132;
+    let t139 = if t138 < t134 { t134 } else { t138 };
+    let t140 = t122 + t139;
+    let t141 = t1 * t128;
+    let t142 = if t141 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t141
+    };
+    let t143 = abs_f64(t49);
+    let t144 = 1.1102230246251593e-15_f64 * t142;
+    let t145 = if t144 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t144
+    };
+    let t146 = t143 - t145;
+    let t147 = abs_f64(t50);
+    let t148 = if t147 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t147
+    };
+    let t149 = t148 * t142;
+    let t150 = if t149 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t149
+    };
+    let t151 = t150 + t126;
+    let t152 = t151 / t146;
+    let t153 = if t152 < t148 { t148 } else { t152 };
+    let t154 = t1 * t109;
+    let t155 = if t154 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t154
+    };
+    let t156 = abs_f64(t51);
+    let t157 = 5.55111512312579e-16_f64 * t155;
+    let t158 = if t157 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t157
+    };
+    let t159 = t156 - t158;
+    let t160 = abs_f64(t52);
+    let t161 = if t160 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t160
+    };
+    let t162 = t161 * t155;
+    let t163 = if t162 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t162
+    };
+    let t164 = t163 + t103;
+    let t165 = t164 / t159;
+    let t166 = if t165 < t161 { t161 } else { t165 };
+    let t167 = t92 + t166;
+    let t168 = t153 + t167;
+    let t169 = t83 * t98;
+    let t170 = if t169 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t169
+    };
+    let t171 = t89 * t100;
+    let t172 = if t171 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t171
+    };
+    let t173 = t172 + t170;
+    let t174 = t0 * t155;
+    let t175 = if t174 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t174
+    };
+    let t176 = abs_f64(t58);
+    let t177 = 6.661338147750949e-16_f64 * t175;
+    let t178 = if t177 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t177
+    };
+    let t179 = t176 - t178;
+    let t180 = abs_f64(t59);
+    let t181 = if t180 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t180
+    };
+    let t182 = t181 * t175;
+    let t183 = if t182 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t182
+    };
+    let t184 = t183 + t173;
+    let t185 = t184 / t179;
+    let t186 = if t185 < t181 { t181 } else { t185 };
+    let t187 = t83 + t140;
+    let t188 = t187 + t168;
+    let t189 = t188 + t186;
+    let t190 = 1.5543122344752255e-15_f64 * t189;
+    let t191 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & p1.is_finite() & p2.is_finite() & p3.is_finite()
         & p4.is_finite();
-    let t451 = (t0 > 0.0_f64);
-    let t452 = (t1 > 0.0_f64);
-    let t453 = (t2 > 0.0_f64);
-    let t454 = (t3 > 0.0_f64);
-    let t455 = (t5 > (9.094947017729282e-13_f64 * t7));
-    let t456 = (t12 > (9.094947017729282e-13_f64 * t14));
-    let t457 = t30.is_finite() & t48.is_finite() & t54.is_finite() & t59.is_finite();
-    let t458 = t168 + t354;
-    let t459 = t458 + t404;
-    let t460 = t459 + t449;
-    let t461 = abs_f64(t30);
-    let t462 = t461 + t347;
-    let t463 = t462 + t397;
-    let t464 = t463 + t439;
-    let t465 = (t289 > t294) & (t326 > t335) & (t355 > t360) & (t372 > t377)
-        & (t433 > t438) & (t464 >= 6.116236450222695e-297_f64) & t464.is_finite()
-        & (t460 <= (t464 * 1.4551915227519793e-11_f64));
-    if !(t450 & t451 & t452 & t453 & t454 & t455 & t456 & t457 & t465) {
+    let t192 = (t0 > 0.0_f64);
+    let t193 = (t1 > 0.0_f64);
+    let t194 = (t2 > 0.0_f64);
+    let t195 = (t3 > 0.0_f64);
+    let t196 = (t5 > (9.094947017729282e-13_f64 * t7));
+    let t197 = (t12 > (9.094947017729282e-13_f64 * t14));
+    let t198 = t30.is_finite() & t48.is_finite() & t54.is_finite() & t59.is_finite();
+    let t199 = abs_f64(t30);
+    let t200 = abs_f64(t48);
+    let t201 = abs_f64(t54);
+    let t202 = t199 + t200;
+    let t203 = t202 + t201;
+    let t204 = t203 + t180;
+    let t205 = (t112 > t114) & (t129 > t131) & (t143 > t145) & (t156 > t158)
+        & (t176 > t178) & (t204 >= 6.116236450222695e-297_f64) & t204.is_finite()
+        & (t190 <= (t204 * 1.4551915227519803e-11_f64));
+    if !(t191 & t192 & t193 & t194 & t195 & t196 & t197 & t198 & t205) {
         return Err(
-            if !t450 {
+            if !t191 {
                 GainError::NonFiniteInput
-            } else if !t451 {
+            } else if !t192 {
                 GainError::Condition(0)
-            } else if !t452 {
+            } else if !t193 {
                 GainError::Condition(1)
-            } else if !t453 {
+            } else if !t194 {
                 GainError::Condition(2)
-            } else if !t454 {
+            } else if !t195 {
                 GainError::Condition(3)
-            } else if !t455 {
+            } else if !t196 {
                 GainError::Condition(4)
-            } else if !t456 {
+            } else if !t197 {
                 GainError::Condition(5)
-            } else if !t457 {
+            } else if !t198 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -2299,9 +1779,9 @@ pub fn tunable(
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(p1*p2 + p1*p3 + p1*p4 + p2*p3 + p2*p4 + p3*p4 - 3*p1 - 3*p2 - 3*p3 - 3*p4 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(p1 - 1)*(p2 - 1)*(p3 - 1)*(p4 - 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = Omega*(Jx - Jz)*(Jy - Jz)*(p1 + p2 + p3 + p4 - 4)/(Jy*(Jx + Jy - Jz)) - Jx*(p1*p2*p3 + p1*p2*p4 + p1*p3*p4 + p2*p3*p4 - 2*p1*p2 - 2*p1*p3 - 2*p1*p4 - 2*p2*p3 - 2*p2*p4 - 2*p3*p4 + 3*p1 + 3*p2 + 3*p3 + 3*p4 - 4)/(Omega*h^2*(Jx + Jy - Jz))
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
-/// Worst case (f64, every call; guards and error bound included): 361 ops (159 +, 16 -, 176 *, 10 /), 140 comparisons, 40 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 123 comparisons, 40 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
-/// Worst case (f32, every call; guards and error bound included): 361 ops (159 +, 16 -, 176 *, 10 /), 140 comparisons, 40 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 123 comparisons, 40 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 ///   -4 CONDITION_1: Omega
@@ -2383,433 +1863,173 @@ pub fn tunable_f32(
     let t57 = t56 - t55;
     let t58 = h * t51;
     let t59 = t57 / t58;
-    let t60 = 5.9604645e-8_f32 * t5;
-    let t61 = if t3 < t6 { t3 } else { t6 };
-    let t62 = if t5 < t61 { 0.0_f32 } else { t60 };
-    let t63 = t62 + 3e-45_f32;
-    let t64 = t63 * 1.0000006_f32;
-    let t65 = abs_f32(t10);
-    let t66 = abs_f32(t8);
-    let t67 = 5.9604645e-8_f32 * t65;
-    let t68 = if t66 < t6 { t66 } else { t6 };
-    let t69 = if t65 < t68 { 0.0_f32 } else { t67 };
-    let t70 = t69 + 3e-45_f32;
-    let t71 = t70 * 1.0000006_f32;
-    let t72 = abs_f32(t9);
-    let t73 = 5.9604645e-8_f32 * t12;
-    let t74 = if t72 < t65 { t72 } else { t65 };
-    let t75 = if t12 < t74 { 0.0_f32 } else { t73 };
-    let t76 = t71 + t75;
-    let t77 = t76 + 3e-45_f32;
-    let t78 = t77 * 1.0000007_f32;
-    let t79 = abs_f32(t15);
-    let t80 = abs_f32(p1);
-    let t81 = 5.9604645e-8_f32 * t79;
-    let t82 = if 1.0_f32 < t80 { 1.0_f32 } else { t80 };
-    let t83 = if t79 < t82 { 0.0_f32 } else { t81 };
-    let t84 = t83 + 3e-45_f32;
-    let t85 = t84 * 1.0000006_f32;
-    let t86 = abs_f32(t16);
-    let t87 = abs_f32(p2);
-    let t88 = 5.9604645e-8_f32 * t86;
-    let t89 = if 1.0_f32 < t87 { 1.0_f32 } else { t87 };
-    let t90 = if t86 < t89 { 0.0_f32 } else { t88 };
-    let t91 = t90 + 3e-45_f32;
-    let t92 = t91 * 1.0000006_f32;
-    let t93 = abs_f32(t17);
-    let t94 = 5.9604645e-8_f32 * t93;
-    let t95 = if t79 < t86 { t79 } else { t86 };
-    let t96 = if t93 < t95 { 0.0_f32 } else { t94 };
-    let t97 = t85 + t92;
-    let t98 = t97 + t96;
-    let t99 = t98 + 3e-45_f32;
-    let t100 = t99 * 1.0000008_f32;
-    let t101 = abs_f32(t18);
-    let t102 = t79 * t92;
-    let t103 = t85 * t86;
-    let t104 = t85 * t92;
-    let t105 = 5.9604645e-8_f32 * t101;
-    let t106 = t102 + t103;
-    let t107 = t106 + t104;
-    let t108 = t107 + t105;
-    let t109 = t108 + 8e-45_f32;
-    let t110 = t109 * 1.0000013_f32;
-    let t111 = abs_f32(t19);
-    let t112 = abs_f32(p3);
-    let t113 = 5.9604645e-8_f32 * t111;
-    let t114 = if 1.0_f32 < t112 { 1.0_f32 } else { t112 };
-    let t115 = if t111 < t114 { 0.0_f32 } else { t113 };
-    let t116 = t115 + 3e-45_f32;
-    let t117 = t116 * 1.0000006_f32;
-    let t118 = abs_f32(t20);
-    let t119 = 5.9604645e-8_f32 * t118;
-    let t120 = if t93 < t111 { t93 } else { t111 };
-    let t121 = if t118 < t120 { 0.0_f32 } else { t119 };
-    let t122 = t100 + t117;
-    let t123 = t122 + t121;
-    let t124 = t123 + 3e-45_f32;
-    let t125 = t124 * 1.0000008_f32;
-    let t126 = abs_f32(t21);
-    let t127 = t93 * t117;
-    let t128 = t100 * t111;
-    let t129 = t100 * t117;
-    let t130 = 5.9604645e-8_f32 * t126;
-    let t131 = t127 + t128;
-    let t132 = t131 + t129;
-    let t133 = t132 + t130;
-    let t134 = t133 + 8e-45_f32;
-    let t135 = t134 * 1.0000013_f32;
-    let t136 = abs_f32(t22);
-    let t137 = 5.9604645e-8_f32 * t136;
-    let t138 = if t101 < t126 { t101 } else { t126 };
-    let t139 = if t136 < t138 { 0.0_f32 } else { t137 };
-    let t140 = t110 + t135;
-    let t141 = t140 + t139;
-    let t142 = t141 + 3e-45_f32;
-    let t143 = t142 * 1.0000008_f32;
-    let t144 = abs_f32(t23);
-    let t145 = t101 * t117;
-    let t146 = t110 * t111;
-    let t147 = t110 * t117;
-    let t148 = 5.9604645e-8_f32 * t144;
-    let t149 = t145 + t146;
-    let t150 = t149 + t147;
-    let t151 = t150 + t148;
-    let t152 = t151 + 8e-45_f32;
-    let t153 = t152 * 1.0000013_f32;
-    let t154 = abs_f32(t24);
-    let t155 = abs_f32(p4);
-    let t156 = 5.9604645e-8_f32 * t154;
-    let t157 = if 1.0_f32 < t155 { 1.0_f32 } else { t155 };
-    let t158 = if t154 < t157 { 0.0_f32 } else { t156 };
-    let t159 = t158 + 3e-45_f32;
-    let t160 = t159 * 1.0000006_f32;
-    let t161 = abs_f32(t25);
-    let t162 = 5.9604645e-8_f32 * t161;
-    let t163 = if t118 < t154 { t118 } else { t154 };
-    let t164 = if t161 < t163 { 0.0_f32 } else { t162 };
-    let t165 = t125 + t160;
-    let t166 = t165 + t164;
-    let t167 = t166 + 3e-45_f32;
-    let t168 = t167 * 1.0000008_f32;
-    let t169 = abs_f32(t26);
-    let t170 = t118 * t160;
-    let t171 = t125 * t154;
-    let t172 = t125 * t160;
-    let t173 = 5.9604645e-8_f32 * t169;
-    let t174 = t170 + t171;
-    let t175 = t174 + t172;
-    let t176 = t175 + t173;
-    let t177 = t176 + 8e-45_f32;
-    let t178 = t177 * 1.0000013_f32;
-    let t179 = abs_f32(t27);
-    let t180 = 5.9604645e-8_f32 * t179;
-    let t181 = if t136 < t169 { t136 } else { t169 };
-    let t182 = if t179 < t181 { 0.0_f32 } else { t180 };
-    let t183 = t143 + t178;
-    let t184 = t183 + t182;
-    let t185 = t184 + 3e-45_f32;
-    let t186 = t185 * 1.0000008_f32;
-    let t187 = abs_f32(t28);
-    let t188 = t136 * t160;
-    let t189 = t143 * t154;
-    let t190 = t143 * t160;
-    let t191 = 5.9604645e-8_f32 * t187;
-    let t192 = t188 + t189;
-    let t193 = t192 + t190;
-    let t194 = t193 + t191;
-    let t195 = t194 + 8e-45_f32;
-    let t196 = t195 * 1.0000013_f32;
-    let t197 = abs_f32(t29);
-    let t198 = 5.9604645e-8_f32 * t197;
-    let t199 = if t144 < t187 { t144 } else { t187 };
-    let t200 = if t197 < t199 { 0.0_f32 } else { t198 };
-    let t201 = t153 + t196;
-    let t202 = t201 + t200;
-    let t203 = t202 + 3e-45_f32;
-    let t204 = t203 * 1.0000008_f32;
-    let t205 = abs_f32(t31);
-    let t206 = 5.9604645e-8_f32 * t205;
-    let t207 = if t2 < t6 { t2 } else { t6 };
-    let t208 = if t205 < t207 { 0.0_f32 } else { t206 };
-    let t209 = t208 + 3e-45_f32;
-    let t210 = t209 * 1.0000006_f32;
-    let t211 = abs_f32(t32);
-    let t212 = 5.9604645e-8_f32 * t211;
-    let t213 = t212 + 4e-45_f32;
-    let t214 = t213 * 1.0000006_f32;
-    let t215 = abs_f32(t33);
-    let t216 = t211 * t214;
-    let t217 = t214 * t211;
-    let t218 = t214 * t214;
-    let t219 = 5.9604645e-8_f32 * t215;
-    let t220 = t216 + t217;
-    let t221 = t220 + t218;
-    let t222 = t221 + t219;
-    let t223 = t222 + 8e-45_f32;
-    let t224 = t223 * 1.0000013_f32;
-    let t225 = abs_f32(t34);
-    let t226 = t5 * t224;
-    let t227 = t64 * t215;
-    let t228 = t64 * t224;
-    let t229 = 5.9604645e-8_f32 * t225;
-    let t230 = t226 + t227;
-    let t231 = t230 + t228;
-    let t232 = t231 + t229;
-    let t233 = t232 + 8e-45_f32;
-    let t234 = t233 * 1.0000013_f32;
-    let t235 = abs_f32(t35);
-    let t236 = t205 * t234;
-    let t237 = t210 * t225;
-    let t238 = t210 * t234;
-    let t239 = 5.9604645e-8_f32 * t235;
-    let t240 = t236 + t237;
-    let t241 = t240 + t238;
-    let t242 = t241 + t239;
-    let t243 = t242 + 8e-45_f32;
-    let t244 = t243 * 1.0000013_f32;
-    let t245 = abs_f32(t36);
-    let t246 = 5.9604645e-8_f32 * t245;
-    let t247 = t246 + 4e-45_f32;
-    let t248 = t247 * 1.0000006_f32;
-    let t249 = abs_f32(t37);
-    let t250 = t179 * t248;
-    let t251 = t186 * t245;
-    let t252 = t186 * t248;
-    let t253 = 5.9604645e-8_f32 * t249;
-    let t254 = t250 + t251;
-    let t255 = t254 + t252;
-    let t256 = t255 + t253;
-    let t257 = t256 + 8e-45_f32;
-    let t258 = t257 * 1.0000013_f32;
-    let t259 = abs_f32(t38);
-    let t260 = 5.9604645e-8_f32 * t259;
-    let t261 = if t235 < t249 { t235 } else { t249 };
-    let t262 = if t259 < t261 { 0.0_f32 } else { t260 };
-    let t263 = t244 + t258;
-    let t264 = t263 + t262;
-    let t265 = t264 + 3e-45_f32;
-    let t266 = t265 * 1.0000008_f32;
-    let t267 = abs_f32(t39);
-    let t268 = t205 * t266;
-    let t269 = t210 * t259;
-    let t270 = t210 * t266;
-    let t271 = 5.9604645e-8_f32 * t267;
-    let t272 = t268 + t269;
-    let t273 = t272 + t270;
-    let t274 = t273 + t271;
-    let t275 = t274 + 8e-45_f32;
-    let t276 = t275 * 1.0000013_f32;
-    let t277 = abs_f32(t40);
-    let t278 = t0 * t78;
-    let t279 = 5.9604645e-8_f32 * t277;
-    let t280 = t278 + t279;
-    let t281 = t280 + 6e-45_f32;
-    let t282 = t281 * 1.0000008_f32;
-    let t283 = abs_f32(t41);
-    let t284 = t2 * t282;
-    let t285 = 5.9604645e-8_f32 * t283;
-    let t286 = t284 + t285;
-    let t287 = t286 + 6e-45_f32;
-    let t288 = t287 * 1.0000008_f32;
-    let t289 = abs_f32(t42);
-    let t290 = t3 * t288;
-    let t291 = 5.9604645e-8_f32 * t289;
-    let t292 = t290 + t291;
-    let t293 = t292 + 6e-45_f32;
-    let t294 = t293 * 1.0000008_f32;
-    let t295 = abs_f32(t43);
-    let t296 = t289 - t294;
-    let t297 = t295 + 1e-45_f32;
-    let t298 = 5.9604645e-8_f32 * t295;
-    let t299 = t297 * t294;
-    let t300 = t299 + t276;
-    let t301 = t300 + 3e-45_f32;
-    let t302 = t301 / t296;
-    let t303 = t298 + t302;
-    let t304 = t303 + 6e-45_f32;
-    let t305 = t304 * 1.0000014_f32;
-    let t306 = abs_f32(t44);
-    let t307 = t144 * t160;
-    let t308 = t153 * t154;
-    let t309 = t153 * t160;
-    let t310 = 5.9604645e-8_f32 * t306;
-    let t311 = t307 + t308;
-    let t312 = t311 + t309;
-    let t313 = t312 + t310;
-    let t314 = t313 + 8e-45_f32;
-    let t315 = t314 * 1.0000013_f32;
-    let t316 = abs_f32(t45);
-    let t317 = t245 * t315;
-    let t318 = t248 * t306;
-    let t319 = t248 * t315;
-    let t320 = 5.9604645e-8_f32 * t316;
-    let t321 = t317 + t318;
-    let t322 = t321 + t319;
-    let t323 = t322 + t320;
-    let t324 = t323 + 8e-45_f32;
-    let t325 = t324 * 1.0000013_f32;
-    let t326 = abs_f32(t46);
-    let t327 = t225 * t282;
-    let t328 = t234 * t277;
-    let t329 = t234 * t282;
-    let t330 = 5.9604645e-8_f32 * t326;
-    let t331 = t327 + t328;
-    let t332 = t331 + t329;
-    let t333 = t332 + t330;
-    let t334 = t333 + 8e-45_f32;
-    let t335 = t334 * 1.0000013_f32;
-    let t336 = abs_f32(t47);
-    let t337 = t326 - t335;
-    let t338 = t336 + 1e-45_f32;
-    let t339 = 5.9604645e-8_f32 * t336;
-    let t340 = t338 * t335;
-    let t341 = t340 + t325;
-    let t342 = t341 + 3e-45_f32;
-    let t343 = t342 / t337;
-    let t344 = t339 + t343;
-    let t345 = t344 + 6e-45_f32;
-    let t346 = t345 * 1.0000014_f32;
-    let t347 = abs_f32(t48);
-    let t348 = 5.9604645e-8_f32 * t347;
-    let t349 = if t295 < t336 { t295 } else { t336 };
-    let t350 = if t347 < t349 { 0.0_f32 } else { t348 };
-    let t351 = t305 + t346;
-    let t352 = t351 + t350;
-    let t353 = t352 + 3e-45_f32;
-    let t354 = t353 * 1.0000008_f32;
-    let t355 = abs_f32(t49);
-    let t356 = t1 * t335;
-    let t357 = 5.9604645e-8_f32 * t355;
-    let t358 = t356 + t357;
-    let t359 = t358 + 6e-45_f32;
-    let t360 = t359 * 1.0000008_f32;
-    let t361 = abs_f32(t50);
-    let t362 = t355 - t360;
-    let t363 = t361 + 1e-45_f32;
-    let t364 = 5.9604645e-8_f32 * t361;
-    let t365 = t363 * t360;
-    let t366 = t365 + t325;
-    let t367 = t366 + 3e-45_f32;
-    let t368 = t367 / t362;
-    let t369 = t364 + t368;
-    let t370 = t369 + 6e-45_f32;
-    let t371 = t370 * 1.0000014_f32;
-    let t372 = abs_f32(t51);
-    let t373 = t1 * t288;
-    let t374 = 5.9604645e-8_f32 * t372;
-    let t375 = t373 + t374;
-    let t376 = t375 + 6e-45_f32;
-    let t377 = t376 * 1.0000008_f32;
-    let t378 = abs_f32(t52);
-    let t379 = t372 - t377;
-    let t380 = t378 + 1e-45_f32;
-    let t381 = 5.9604645e-8_f32 * t378;
-    let t382 = t380 * t377;
-    let t383 = t382 + t266;
-    let t384 = t383 + 3e-45_f32;
-    let t385 = t384 / t379;
-    let t386 = t381 + t385;
-    let t387 = t386 + 6e-45_f32;
-    let t388 = t387 * 1.0000014_f32;
-    let t389 = abs_f32(t53);
-    let t390 = 5.9604645e-8_f32 * t389;
-    let t391 = if t211 < t378 { t211 } else { t378 };
-    let t392 = if t389 < t391 { 0.0_f32 } else { t390 };
-    let t393 = t214 + t388;
-    let t394 = t393 + t392;
-    let t395 = t394 + 3e-45_f32;
-    let t396 = t395 * 1.0000008_f32;
-    let t397 = abs_f32(t54);
-    let t398 = 5.9604645e-8_f32 * t397;
-    let t399 = if t361 < t389 { t361 } else { t389 };
-    let t400 = if t397 < t399 { 0.0_f32 } else { t398 };
-    let t401 = t371 + t396;
-    let t402 = t401 + t400;
-    let t403 = t402 + 3e-45_f32;
-    let t404 = t403 * 1.0000008_f32;
-    let t405 = abs_f32(t55);
-    let t406 = t161 * t244;
-    let t407 = t168 * t235;
-    let t408 = t168 * t244;
-    let t409 = 5.9604645e-8_f32 * t405;
-    let t410 = t406 + t407;
-    let t411 = t410 + t408;
-    let t412 = t411 + t409;
-    let t413 = t412 + 8e-45_f32;
-    let t414 = t413 * 1.0000013_f32;
-    let t415 = abs_f32(t56);
-    let t416 = t197 * t248;
-    let t417 = t204 * t245;
-    let t418 = t204 * t248;
-    let t419 = 5.9604645e-8_f32 * t415;
-    let t420 = t416 + t417;
-    let t421 = t420 + t418;
-    let t422 = t421 + t419;
-    let t423 = t422 + 8e-45_f32;
-    let t424 = t423 * 1.0000013_f32;
-    let t425 = abs_f32(t57);
-    let t426 = 5.9604645e-8_f32 * t425;
-    let t427 = if t415 < t405 { t415 } else { t405 };
-    let t428 = if t425 < t427 { 0.0_f32 } else { t426 };
-    let t429 = t424 + t414;
-    let t430 = t429 + t428;
-    let t431 = t430 + 3e-45_f32;
-    let t432 = t431 * 1.0000008_f32;
-    let t433 = abs_f32(t58);
-    let t434 = t0 * t377;
-    let t435 = 5.9604645e-8_f32 * t433;
-    let t436 = t434 + t435;
-    let t437 = t436 + 6e-45_f32;
-    let t438 = t437 * 1.0000008_f32;
-    let t439 = abs_f32(t59);
-    let t440 = t433 - t438;
-    let t441 = t439 + 1e-45_f32;
-    let t442 = 5.9604645e-8_f32 * t439;
-    let t443 = t441 * t438;
-    let t444 = t443 + t432;
-    let t445 = t444 + 3e-45_f32;
-    let t446 = t445 / t440;
-    let t447 = t442 + t446;
-    let t448 = t447 + 6e-45_f32;
-    let t449 = t448 * 1.0000014_f32;
-    let t450 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t60 = abs_f32(t8);
+    let t61 = abs_f32(t9);
+    let t62 = abs_f32(t10);
+    let t63 = t61 + t62;
+    let t64 = if t60 < t6 { t60 } else { t6 };
+    let t65 = if t62 < t64 { t12 } else { t63 };
+    let t66 = abs_f32(p1);
+    let t67 = abs_f32(p2);
+    let t68 = abs_f32(p3);
+    let t69 = abs_f32(p4);
+    let t70 = abs_f32(t15);
+    let t71 = abs_f32(t16);
+    let t72 = t70 + t71;
+    let t73 = abs_f32(t18);
+    let t74 = if t73 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t73 };
+    let t75 = abs_f32(t19);
+    let t76 = t72 + t75;
+    let t77 = t72 * t75;
+    let t78 = if t77 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t77 };
+    let t79 = t74 + t78;
+    let t80 = t74 * t75;
+    let t81 = if t80 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t80 };
+    let t82 = abs_f32(t24);
+    let t83 = t76 + t82;
+    let t84 = t76 * t82;
+    let t85 = if t84 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t84 };
+    let t86 = t79 + t85;
+    let t87 = t79 * t82;
+    let t88 = if t87 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t87 };
+    let t89 = t81 + t88;
+    let t90 = abs_f32(t31);
+    let t91 = abs_f32(t32);
+    let t92 = if t91 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t91 };
+    let t93 = t92 * t92;
+    let t94 = if t93 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t93 };
+    let t95 = t5 * t94;
+    let t96 = if t95 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t95 };
+    let t97 = t90 * t96;
+    let t98 = if t97 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t97 };
+    let t99 = abs_f32(t36);
+    let t100 = if t99 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t99 };
+    let t101 = t86 * t100;
+    let t102 = if t101 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t101 };
+    let t103 = t98 + t102;
+    let t104 = t90 * t103;
+    let t105 = if t104 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t104 };
+    let t106 = t0 * t65;
+    let t107 = if t106 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t106 };
+    let t108 = t2 * t107;
+    let t109 = if t108 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t108 };
+    let t110 = t3 * t109;
+    let t111 = if t110 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t110 };
+    let t112 = abs_f32(t42);
+    let t113 = 2.9802342e-7_f32 * t111;
+    let t114 = if t113 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t113 };
+    let t115 = t112 - t114;
+    let t116 = abs_f32(t43);
+    let t117 = if t116 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t116 };
+    let t118 = t117 * t111;
+    let t119 = if t118 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t118 };
+    let t120 = t119 + t105;
+    let t121 = t120 / t115;
+    let t122 = if t121 < t117 { t117 } else { t121 };
+    let t123 = t81 * t82;
+    let t124 = if t123 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t123 };
+    let t125 = t100 * t124;
+    let t126 = if t125 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t125 };
+    let t127 = t96 * t107;
+    let t128 = if t127 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t127 };
+    let t129 = abs_f32(t46);
+    let t130 = 5.364424e-7_f32 * t128;
+    let t131 = if t130 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t130 };
+    let t132 = t129 - t131;
+    let t133 = abs_f32(t47);
+    let t134 = if t133 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t133 };
+    let t135 = t134 * t128;
+    let t136 = if t135 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t135 };
+    let t137 = t136 + t126;
+    let t138 = t137 / t132;
+    let t139 = if t138 < t134 { t134 } else { t138 };
+    let t140 = t122 + t139;
+    let t141 = t1 * t128;
+    let t142 = if t141 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t141 };
+    let t143 = abs_f32(t49);
+    let t144 = 5.9604724e-7_f32 * t142;
+    let t145 = if t144 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t144 };
+    let t146 = t143 - t145;
+    let t147 = abs_f32(t50);
+    let t148 = if t147 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t147 };
+    let t149 = t148 * t142;
+    let t150 = if t149 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t149 };
+    let t151 = t150 + t126;
+    let t152 = t151 / t146;
+    let t153 = if t152 < t148 { t148 } else { t152 };
+    let t154 = t1 * t109;
+    let t155 = if t154 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t154 };
+    let t156 = abs_f32(t51);
+    let t157 = 2.9802342e-7_f32 * t155;
+    let t158 = if t157 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t157 };
+    let t159 = t156 - t158;
+    let t160 = abs_f32(t52);
+    let t161 = if t160 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t160 };
+    let t162 = t161 * t155;
+    let t163 = if t162 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t162 };
+    let t164 = t163 + t103;
+    let t165 = t164 / t159;
+    let t166 = if t165 < t161 { t161 } else { t165 };
+    let t167 = t92 + t166;
+    let t168 = t153 + t167;
+    let t169 = t83 * t98;
+    let t170 = if t169 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t169 };
+    let t171 = t89 * t100;
+    let t172 = if t171 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t171 };
+    let t173 = t172 + t170;
+    let t174 = t0 * t155;
+    let t175 = if t174 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t174 };
+    let t176 = abs_f32(t58);
+    let t177 = 3.5762815e-7_f32 * t175;
+    let t178 = if t177 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t177 };
+    let t179 = t176 - t178;
+    let t180 = abs_f32(t59);
+    let t181 = if t180 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t180 };
+    let t182 = t181 * t175;
+    let t183 = if t182 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t182 };
+    let t184 = t183 + t173;
+    let t185 = t184 / t179;
+    let t186 = if t185 < t181 { t181 } else { t185 };
+    let t187 = t83 + t140;
+    let t188 = t187 + t168;
+    let t189 = t188 + t186;
+    let t190 = 8.3446685e-7_f32 * t189;
+    let t191 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & p1.is_finite() & p2.is_finite() & p3.is_finite()
         & p4.is_finite();
-    let t451 = (t0 > 0.0_f32);
-    let t452 = (t1 > 0.0_f32);
-    let t453 = (t2 > 0.0_f32);
-    let t454 = (t3 > 0.0_f32);
-    let t455 = (t5 > (1.5258789e-5_f32 * t7));
-    let t456 = (t12 > (1.5258789e-5_f32 * t14));
-    let t457 = t30.is_finite() & t48.is_finite() & t54.is_finite() & t59.is_finite();
-    let t458 = t168 + t354;
-    let t459 = t458 + t404;
-    let t460 = t459 + t449;
-    let t461 = abs_f32(t30);
-    let t462 = t461 + t347;
-    let t463 = t462 + t397;
-    let t464 = t463 + t439;
-    let t465 = (t289 > t294) & (t326 > t335) & (t355 > t360) & (t372 > t377)
-        & (t433 > t438) & (t464 >= 1.92593e-34_f32) & t464.is_finite()
-        & (t460 <= (t464 * 0.0002439022_f32));
-    if !(t450 & t451 & t452 & t453 & t454 & t455 & t456 & t457 & t465) {
+    let t192 = (t0 > 0.0_f32);
+    let t193 = (t1 > 0.0_f32);
+    let t194 = (t2 > 0.0_f32);
+    let t195 = (t3 > 0.0_f32);
+    let t196 = (t5 > (1.5258789e-5_f32 * t7));
+    let t197 = (t12 > (1.5258789e-5_f32 * t14));
+    let t198 = t30.is_finite() & t48.is_finite() & t54.is_finite() & t59.is_finite();
+    let t199 = abs_f32(t30);
+    let t200 = abs_f32(t48);
+    let t201 = abs_f32(t54);
+    let t202 = t199 + t200;
+    let t203 = t202 + t201;
+    let t204 = t203 + t180;
+    let t205 = (t112 > t114) & (t129 > t131) & (t143 > t145) & (t156 > t158)
+        & (t176 > t178) & (t204 >= 1.92593e-34_f32) & t204.is_finite()
+        & (t190 <= (t204 * 0.00024390228_f32));
+    if !(t191 & t192 & t193 & t194 & t195 & t196 & t197 & t198 & t205) {
         return Err(
-            if !t450 {
+            if !t191 {
                 GainError::NonFiniteInput
-            } else if !t451 {
+            } else if !t192 {
                 GainError::Condition(0)
-            } else if !t452 {
+            } else if !t193 {
                 GainError::Condition(1)
-            } else if !t453 {
+            } else if !t194 {
                 GainError::Condition(2)
-            } else if !t454 {
+            } else if !t195 {
                 GainError::Condition(3)
-            } else if !t455 {
+            } else if !t196 {
                 GainError::Condition(4)
-            } else if !t456 {
+            } else if !t197 {
                 GainError::Condition(5)
-            } else if !t457 {
+            } else if !t198 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -2990,9 +2210,9 @@ pub fn tunable_envelope_f32(
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(c2 + 3*c3 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(c0 + c1 + c2 + c3 + 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -Omega*(Jx - Jz)*(Jy - Jz)*(c3 + 4)/(Jy*(Jx + Jy - Jz)) + Jx*(c1 + 2*c2 + 3*c3 + 4)/(Omega*h^2*(Jx + Jy - Jz))
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
-/// Worst case (f64, every call; guards and error bound included): 403 ops (176 +, 16 -, 195 *, 16 /), 157 comparisons, 42 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 151 comparisons, 42 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
-/// Worst case (f32, every call; guards and error bound included): 403 ops (176 +, 16 -, 195 *, 16 /), 157 comparisons, 42 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 151 comparisons, 42 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 ///   -4 CONDITION_1: Omega
@@ -3083,482 +2303,417 @@ pub fn charpoly(
     let t66 = t23 * t65;
     let t67 = t66 / t26;
     let t68 = t64 - t67;
-    let t69 = 1.1102230246251565e-16_f64 * t5;
-    let t70 = if t3 < t6 { t3 } else { t6 };
-    let t71 = if t5 < t70 { 0.0_f64 } else { t69 };
-    let t72 = t71 + 1e-323_f64;
-    let t73 = t72 * 1.000000000000001_f64;
-    let t74 = abs_f64(t10);
-    let t75 = abs_f64(t8);
-    let t76 = 1.1102230246251565e-16_f64 * t74;
-    let t77 = if t75 < t6 { t75 } else { t6 };
-    let t78 = if t74 < t77 { 0.0_f64 } else { t76 };
-    let t79 = t78 + 1e-323_f64;
-    let t80 = t79 * 1.000000000000001_f64;
-    let t81 = abs_f64(t9);
-    let t82 = 1.1102230246251565e-16_f64 * t12;
-    let t83 = if t81 < t74 { t81 } else { t74 };
-    let t84 = if t12 < t83 { 0.0_f64 } else { t82 };
-    let t85 = t80 + t84;
-    let t86 = t85 + 1e-323_f64;
-    let t87 = t86 * 1.0000000000000013_f64;
-    let t88 = abs_f64(t15);
-    let t89 = t0 * t87;
-    let t90 = 1.1102230246251565e-16_f64 * t88;
-    let t91 = t89 + t90;
-    let t92 = t91 + 2e-323_f64;
-    let t93 = t92 * 1.0000000000000016_f64;
-    let t94 = abs_f64(t16);
-    let t95 = t0 * t93;
-    let t96 = 1.1102230246251565e-16_f64 * t94;
-    let t97 = t95 + t96;
-    let t98 = t97 + 2e-323_f64;
-    let t99 = t98 * 1.0000000000000016_f64;
-    let t100 = abs_f64(t17);
-    let t101 = t1 * t99;
-    let t102 = 1.1102230246251565e-16_f64 * t100;
-    let t103 = t101 + t102;
-    let t104 = t103 + 2e-323_f64;
-    let t105 = t104 * 1.0000000000000016_f64;
-    let t106 = abs_f64(t18);
-    let t107 = 1.1102230246251565e-16_f64 * t106;
-    let t108 = t107 + 1.5e-323_f64;
-    let t109 = t108 * 1.000000000000001_f64;
-    let t110 = abs_f64(t19);
-    let t111 = t1 * t73;
-    let t112 = 1.1102230246251565e-16_f64 * t110;
-    let t113 = t111 + t112;
-    let t114 = t113 + 2e-323_f64;
-    let t115 = t114 * 1.0000000000000016_f64;
-    let t116 = abs_f64(t20);
-    let t117 = t106 * t115;
-    let t118 = t109 * t110;
-    let t119 = t109 * t115;
-    let t120 = 1.1102230246251565e-16_f64 * t116;
-    let t121 = t117 + t118;
-    let t122 = t121 + t119;
-    let t123 = t122 + t120;
-    let t124 = t123 + 3e-323_f64;
-    let t125 = t124 * 1.0000000000000024_f64;
-    let t126 = abs_f64(t21);
-    let t127 = abs_f64(c3);
-    let t128 = 1.1102230246251565e-16_f64 * t126;
-    let t129 = if t127 < 4.0_f64 { t127 } else { 4.0_f64 };
-    let t130 = if t126 < t129 { 0.0_f64 } else { t128 };
-    let t131 = t130 + 1e-323_f64;
-    let t132 = t131 * 1.000000000000001_f64;
-    let t133 = abs_f64(t22);
-    let t134 = 1.1102230246251565e-16_f64 * t133;
-    let t135 = if 4.0_f64 < t127 { 4.0_f64 } else { t127 };
-    let t136 = if t133 < t135 { 0.0_f64 } else { t134 };
-    let t137 = t136 + 1e-323_f64;
-    let t138 = t137 * 1.000000000000001_f64;
-    let t139 = abs_f64(t23);
-    let t140 = 1.1102230246251565e-16_f64 * t139;
-    let t141 = if t2 < t6 { t2 } else { t6 };
-    let t142 = if t139 < t141 { 0.0_f64 } else { t140 };
-    let t143 = t142 + 1e-323_f64;
-    let t144 = t143 * 1.000000000000001_f64;
-    let t145 = abs_f64(t24);
-    let t146 = t116 * t144;
-    let t147 = t125 * t139;
-    let t148 = t125 * t144;
-    let t149 = 1.1102230246251565e-16_f64 * t145;
-    let t150 = t146 + t147;
-    let t151 = t150 + t148;
-    let t152 = t151 + t149;
-    let t153 = t152 + 3e-323_f64;
-    let t154 = t153 * 1.0000000000000024_f64;
-    let t155 = abs_f64(t25);
-    let t156 = t139 * t154;
-    let t157 = t144 * t145;
-    let t158 = t144 * t154;
-    let t159 = 1.1102230246251565e-16_f64 * t155;
-    let t160 = t156 + t157;
-    let t161 = t160 + t158;
-    let t162 = t161 + t159;
-    let t163 = t162 + 3e-323_f64;
-    let t164 = t163 * 1.0000000000000024_f64;
-    let t165 = abs_f64(t26);
-    let t166 = t2 * t87;
-    let t167 = 1.1102230246251565e-16_f64 * t165;
-    let t168 = t166 + t167;
-    let t169 = t168 + 2e-323_f64;
-    let t170 = t169 * 1.0000000000000016_f64;
-    let t171 = abs_f64(t27);
-    let t172 = t3 * t170;
-    let t173 = 1.1102230246251565e-16_f64 * t171;
-    let t174 = t172 + t173;
-    let t175 = t174 + 2e-323_f64;
-    let t176 = t175 * 1.0000000000000016_f64;
-    let t177 = abs_f64(t28);
-    let t178 = t171 - t176;
-    let t179 = t177 + 5e-324_f64;
-    let t180 = 1.1102230246251565e-16_f64 * t177;
-    let t181 = t179 * t176;
-    let t182 = t181 + t164;
-    let t183 = t182 + 1e-323_f64;
-    let t184 = t183 / t178;
-    let t185 = t180 + t184;
-    let t186 = t185 + 2e-323_f64;
-    let t187 = t186 * 1.0000000000000027_f64;
-    let t188 = abs_f64(t29);
-    let t189 = 1.1102230246251565e-16_f64 * t188;
-    let t190 = if t127 < 2.0_f64 { t127 } else { 2.0_f64 };
-    let t191 = if t188 < t190 { 0.0_f64 } else { t189 };
-    let t192 = t191 + 1e-323_f64;
-    let t193 = t192 * 1.000000000000001_f64;
-    let t194 = abs_f64(t30);
-    let t195 = t193 * 3.0_f64;
-    let t196 = 1.1102230246251565e-16_f64 * t194;
-    let t197 = t195 + t196;
-    let t198 = t197 + 2e-323_f64;
-    let t199 = t198 * 1.0000000000000016_f64;
-    let t200 = abs_f64(t31);
-    let t201 = abs_f64(c2);
-    let t202 = 1.1102230246251565e-16_f64 * t200;
-    let t203 = if t201 < t194 { t201 } else { t194 };
-    let t204 = if t200 < t203 { 0.0_f64 } else { t202 };
-    let t205 = t199 + t204;
-    let t206 = t205 + 1e-323_f64;
-    let t207 = t206 * 1.0000000000000013_f64;
-    let t208 = abs_f64(t32);
-    let t209 = t139 * t207;
-    let t210 = t144 * t200;
-    let t211 = t144 * t207;
-    let t212 = 1.1102230246251565e-16_f64 * t208;
-    let t213 = t209 + t210;
-    let t214 = t213 + t211;
-    let t215 = t214 + t212;
-    let t216 = t215 + 3e-323_f64;
-    let t217 = t216 * 1.0000000000000024_f64;
-    let t218 = abs_f64(t33);
-    let t219 = t88 - t93;
-    let t220 = t218 + 5e-324_f64;
-    let t221 = 1.1102230246251565e-16_f64 * t218;
-    let t222 = t220 * t93;
-    let t223 = t222 + t217;
-    let t224 = t223 + 1e-323_f64;
+    let t69 = abs_f64(t8);
+    let t70 = abs_f64(t9);
+    let t71 = abs_f64(t10);
+    let t72 = t70 + t71;
+    let t73 = if t69 < t6 { t69 } else { t6 };
+    let t74 = if t71 < t73 { t12 } else { t72 };
+    let t75 = abs_f64(c0);
+    let t76 = abs_f64(c1);
+    let t77 = abs_f64(c2);
+    let t78 = abs_f64(c3);
+    let t79 = t0 * t74;
+    let t80 = if t79 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t79
+    };
+    let t81 = t0 * t80;
+    let t82 = if t81 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t81
+    };
+    let t83 = t1 * t82;
+    let t84 = if t83 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t83
+    };
+    let t85 = abs_f64(t18);
+    let t86 = if t85 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t85
+    };
+    let t87 = abs_f64(t19);
+    let t88 = if t87 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t87
+    };
+    let t89 = t86 * t88;
+    let t90 = if t89 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t89
+    };
+    let t91 = abs_f64(t21);
+    let t92 = abs_f64(t22);
+    let t93 = abs_f64(t23);
+    let t94 = t90 * t93;
+    let t95 = if t94 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t94
+    };
+    let t96 = t93 * t95;
+    let t97 = if t96 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t96
+    };
+    let t98 = t2 * t74;
+    let t99 = if t98 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t98
+    };
+    let t100 = t3 * t99;
+    let t101 = if t100 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t100
+    };
+    let t102 = abs_f64(t27);
+    let t103 = 4.440892098500631e-16_f64 * t101;
+    let t104 = if t103 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t103
+    };
+    let t105 = t102 - t104;
+    let t106 = abs_f64(t28);
+    let t107 = if t106 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t106
+    };
+    let t108 = t107 * t101;
+    let t109 = if t108 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t108
+    };
+    let t110 = t109 + t97;
+    let t111 = t110 / t105;
+    let t112 = if t111 < t107 { t107 } else { t111 };
+    let t113 = abs_f64(t29);
+    let t114 = abs_f64(t30);
+    let t115 = if t114 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t114
+    };
+    let t116 = t77 + t115;
+    let t117 = t93 * t116;
+    let t118 = if t117 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t117
+    };
+    let t119 = abs_f64(t15);
+    let t120 = 3.3306690738754726e-16_f64 * t80;
+    let t121 = if t120 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t120
+    };
+    let t122 = t119 - t121;
+    let t123 = abs_f64(t33);
+    let t124 = if t123 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t123
+    };
+    let t125 = t124 * t80;
+    let t126 = if t125 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t125
+    };
+    let t127 = t126 + t118;
+    let t128 = t127 / t122;
+    let t129 = if t128 < t124 { t124 } else { t128 };
+    let t130 = t112 + t129;
+    let t131 = abs_f64(t35);
+    let t132 = t77 + t131;
+    let t133 = if t78 < 1.0_f64 { t78 } else { 1.0_f64 };
+    let t134 = abs_f64(t36);
+    let t135 = if t131 < t133 { t134 } else { t132 };
+    let t136 = t76 + t135;
+    let t137 = t75 + t136;
+    let t138 = abs_f64(t39);
+    let t139 = if t138 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t138
+    };
+    let t140 = t137 * t139;
+    let t141 = if t140 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t140
+    };
+    let t142 = t82 * t90;
+    let t143 = if t142 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t142
+    };
+    let t144 = abs_f64(t41);
+    let t145 = 9.99200722162643e-16_f64 * t143;
+    let t146 = if t145 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t145
+    };
+    let t147 = t144 - t146;
+    let t148 = abs_f64(t42);
+    let t149 = if t148 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t148
+    };
+    let t150 = t149 * t143;
+    let t151 = if t150 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t150
+    };
+    let t152 = t151 + t141;
+    let t153 = t152 / t147;
+    let t154 = if t153 < t149 { t149 } else { t153 };
+    let t155 = t130 + t154;
+    let t156 = abs_f64(t44);
+    let t157 = if t156 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t156
+    };
+    let t158 = t2 + t157;
+    let t159 = t2 * t158;
+    let t160 = if t159 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t159
+    };
+    let t161 = abs_f64(t47);
+    let t162 = if t161 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t161
+    };
+    let t163 = t160 + t162;
+    let t164 = t86 * t163;
+    let t165 = if t164 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t164
+    };
+    let t166 = abs_f64(t26);
+    let t167 = 3.3306690738754726e-16_f64 * t99;
+    let t168 = if t167 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t167
+    };
+    let t169 = t166 - t168;
+    let t170 = abs_f64(t50);
+    let t171 = if t170 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t170
+    };
+    let t172 = t171 * t99;
+    let t173 = if t172 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t172
+    };
+    let t174 = t173 + t165;
+    let t175 = t174 / t169;
+    let t176 = if t175 < t171 { t171 } else { t175 };
+    let t177 = t3 * t116;
+    let t178 = if t177 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t177
+    };
+    let t179 = t1 * t80;
+    let t180 = if t179 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t179
+    };
+    let t181 = abs_f64(t52);
+    let t182 = 4.440892098500631e-16_f64 * t180;
+    let t183 = if t182 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t182
+    };
+    let t184 = t181 - t183;
+    let t185 = abs_f64(t53);
+    let t186 = if t185 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t185
+    };
+    let t187 = t186 * t180;
+    let t188 = if t187 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t187
+    };
+    let t189 = t188 + t178;
+    let t190 = t189 / t184;
+    let t191 = if t190 < t186 { t186 } else { t190 };
+    let t192 = t191 + t176;
+    let t193 = t1 * t143;
+    let t194 = if t193 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t193
+    };
+    let t195 = abs_f64(t55);
+    let t196 = 1.1102230246251593e-15_f64 * t194;
+    let t197 = if t196 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t196
+    };
+    let t198 = t195 - t197;
+    let t199 = abs_f64(t56);
+    let t200 = if t199 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t199
+    };
+    let t201 = t200 * t194;
+    let t202 = if t201 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t201
+    };
+    let t203 = t202 + t141;
+    let t204 = t203 / t198;
+    let t205 = if t204 < t200 { t200 } else { t204 };
+    let t206 = t192 + t205;
+    let t207 = t78 + 1.3333333333333333_f64;
+    let t208 = t207 * 1.5_f64;
+    let t209 = if t208 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t208
+    };
+    let t210 = t77 + t209;
+    let t211 = 2.0_f64 * t210;
+    let t212 = if t211 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t211
+    };
+    let t213 = t76 + t212;
+    let t214 = t3 * t213;
+    let t215 = if t214 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t214
+    };
+    let t216 = abs_f64(t17);
+    let t217 = 5.55111512312579e-16_f64 * t84;
+    let t218 = if t217 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t217
+    };
+    let t219 = t216 - t218;
+    let t220 = abs_f64(t64);
+    let t221 = if t220 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t220
+    };
+    let t222 = t221 * t84;
+    let t223 = if t222 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t222
+    };
+    let t224 = t223 + t215;
     let t225 = t224 / t219;
-    let t226 = t221 + t225;
-    let t227 = t226 + 2e-323_f64;
-    let t228 = t227 * 1.0000000000000027_f64;
-    let t229 = abs_f64(t34);
-    let t230 = 1.1102230246251565e-16_f64 * t229;
-    let t231 = if t177 < t218 { t177 } else { t218 };
-    let t232 = if t229 < t231 { 0.0_f64 } else { t230 };
-    let t233 = t187 + t228;
-    let t234 = t233 + t232;
-    let t235 = t234 + 1e-323_f64;
-    let t236 = t235 * 1.0000000000000016_f64;
-    let t237 = abs_f64(t35);
-    let t238 = 1.1102230246251565e-16_f64 * t237;
-    let t239 = if t127 < 1.0_f64 { t127 } else { 1.0_f64 };
-    let t240 = if t237 < t239 { 0.0_f64 } else { t238 };
-    let t241 = t240 + 1e-323_f64;
-    let t242 = t241 * 1.000000000000001_f64;
-    let t243 = abs_f64(t36);
-    let t244 = 1.1102230246251565e-16_f64 * t243;
-    let t245 = if t201 < t237 { t201 } else { t237 };
-    let t246 = if t243 < t245 { 0.0_f64 } else { t244 };
-    let t247 = t242 + t246;
-    let t248 = t247 + 1e-323_f64;
-    let t249 = t248 * 1.0000000000000013_f64;
-    let t250 = abs_f64(t37);
-    let t251 = abs_f64(c1);
-    let t252 = 1.1102230246251565e-16_f64 * t250;
-    let t253 = if t251 < t243 { t251 } else { t243 };
-    let t254 = if t250 < t253 { 0.0_f64 } else { t252 };
-    let t255 = t249 + t254;
-    let t256 = t255 + 1e-323_f64;
-    let t257 = t256 * 1.0000000000000013_f64;
-    let t258 = abs_f64(t38);
-    let t259 = abs_f64(c0);
-    let t260 = 1.1102230246251565e-16_f64 * t258;
-    let t261 = if t259 < t250 { t259 } else { t250 };
-    let t262 = if t258 < t261 { 0.0_f64 } else { t260 };
-    let t263 = t257 + t262;
-    let t264 = t263 + 1e-323_f64;
-    let t265 = t264 * 1.0000000000000013_f64;
-    let t266 = abs_f64(t39);
-    let t267 = 1.1102230246251565e-16_f64 * t266;
-    let t268 = t267 + 1.5e-323_f64;
-    let t269 = t268 * 1.000000000000001_f64;
-    let t270 = abs_f64(t40);
-    let t271 = t258 * t269;
-    let t272 = t265 * t266;
-    let t273 = t265 * t269;
-    let t274 = 1.1102230246251565e-16_f64 * t270;
-    let t275 = t271 + t272;
-    let t276 = t275 + t273;
-    let t277 = t276 + t274;
-    let t278 = t277 + 3e-323_f64;
-    let t279 = t278 * 1.0000000000000024_f64;
-    let t280 = abs_f64(t41);
-    let t281 = t94 * t125;
-    let t282 = t99 * t116;
-    let t283 = t99 * t125;
-    let t284 = 1.1102230246251565e-16_f64 * t280;
-    let t285 = t281 + t282;
-    let t286 = t285 + t283;
-    let t287 = t286 + t284;
-    let t288 = t287 + 3e-323_f64;
-    let t289 = t288 * 1.0000000000000024_f64;
-    let t290 = abs_f64(t42);
-    let t291 = t280 - t289;
-    let t292 = t290 + 5e-324_f64;
-    let t293 = 1.1102230246251565e-16_f64 * t290;
-    let t294 = t292 * t289;
-    let t295 = t294 + t279;
-    let t296 = t295 + 1e-323_f64;
-    let t297 = t296 / t291;
-    let t298 = t293 + t297;
-    let t299 = t298 + 2e-323_f64;
-    let t300 = t299 * 1.0000000000000027_f64;
-    let t301 = abs_f64(t43);
-    let t302 = 1.1102230246251565e-16_f64 * t301;
-    let t303 = if t229 < t290 { t229 } else { t290 };
-    let t304 = if t301 < t303 { 0.0_f64 } else { t302 };
-    let t305 = t236 + t300;
-    let t306 = t305 + t304;
-    let t307 = t306 + 1e-323_f64;
-    let t308 = t307 * 1.0000000000000016_f64;
-    let t309 = abs_f64(t44);
-    let t310 = t73 * 2.0_f64;
-    let t311 = 1.1102230246251565e-16_f64 * t309;
-    let t312 = t310 + t311;
-    let t313 = t312 + 2e-323_f64;
-    let t314 = t313 * 1.0000000000000016_f64;
-    let t315 = abs_f64(t45);
-    let t316 = 1.1102230246251565e-16_f64 * t315;
-    let t317 = if t2 < t309 { t2 } else { t309 };
-    let t318 = if t315 < t317 { 0.0_f64 } else { t316 };
-    let t319 = t314 + t318;
-    let t320 = t319 + 1e-323_f64;
-    let t321 = t320 * 1.0000000000000013_f64;
-    let t322 = abs_f64(t46);
-    let t323 = t2 * t321;
-    let t324 = 1.1102230246251565e-16_f64 * t322;
-    let t325 = t323 + t324;
-    let t326 = t325 + 2e-323_f64;
-    let t327 = t326 * 1.0000000000000016_f64;
-    let t328 = abs_f64(t47);
-    let t329 = t6 * t73;
-    let t330 = 1.1102230246251565e-16_f64 * t328;
-    let t331 = t329 + t330;
-    let t332 = t331 + 2e-323_f64;
-    let t333 = t332 * 1.0000000000000016_f64;
-    let t334 = abs_f64(t48);
-    let t335 = 1.1102230246251565e-16_f64 * t334;
-    let t336 = if t322 < t328 { t322 } else { t328 };
-    let t337 = if t334 < t336 { 0.0_f64 } else { t335 };
-    let t338 = t327 + t333;
-    let t339 = t338 + t337;
-    let t340 = t339 + 1e-323_f64;
-    let t341 = t340 * 1.0000000000000016_f64;
-    let t342 = abs_f64(t49);
-    let t343 = t106 * t341;
-    let t344 = t109 * t334;
-    let t345 = t109 * t341;
-    let t346 = 1.1102230246251565e-16_f64 * t342;
-    let t347 = t343 + t344;
-    let t348 = t347 + t345;
-    let t349 = t348 + t346;
-    let t350 = t349 + 3e-323_f64;
-    let t351 = t350 * 1.0000000000000024_f64;
-    let t352 = abs_f64(t50);
-    let t353 = t165 - t170;
-    let t354 = t352 + 5e-324_f64;
-    let t355 = 1.1102230246251565e-16_f64 * t352;
-    let t356 = t354 * t170;
-    let t357 = t356 + t351;
-    let t358 = t357 + 1e-323_f64;
-    let t359 = t358 / t353;
-    let t360 = t355 + t359;
-    let t361 = t360 + 2e-323_f64;
-    let t362 = t361 * 1.0000000000000027_f64;
-    let t363 = abs_f64(t51);
-    let t364 = t3 * t207;
-    let t365 = 1.1102230246251565e-16_f64 * t363;
-    let t366 = t364 + t365;
-    let t367 = t366 + 2e-323_f64;
-    let t368 = t367 * 1.0000000000000016_f64;
-    let t369 = abs_f64(t52);
-    let t370 = t1 * t93;
-    let t371 = 1.1102230246251565e-16_f64 * t369;
-    let t372 = t370 + t371;
-    let t373 = t372 + 2e-323_f64;
-    let t374 = t373 * 1.0000000000000016_f64;
-    let t375 = abs_f64(t53);
-    let t376 = t369 - t374;
-    let t377 = t375 + 5e-324_f64;
-    let t378 = 1.1102230246251565e-16_f64 * t375;
-    let t379 = t377 * t374;
-    let t380 = t379 + t368;
-    let t381 = t380 + 1e-323_f64;
-    let t382 = t381 / t376;
-    let t383 = t378 + t382;
-    let t384 = t383 + 2e-323_f64;
-    let t385 = t384 * 1.0000000000000027_f64;
-    let t386 = abs_f64(t54);
-    let t387 = 1.1102230246251565e-16_f64 * t386;
-    let t388 = if t375 < t352 { t375 } else { t352 };
-    let t389 = if t386 < t388 { 0.0_f64 } else { t387 };
-    let t390 = t385 + t362;
-    let t391 = t390 + t389;
-    let t392 = t391 + 1e-323_f64;
-    let t393 = t392 * 1.0000000000000016_f64;
-    let t394 = abs_f64(t55);
-    let t395 = t1 * t289;
-    let t396 = 1.1102230246251565e-16_f64 * t394;
-    let t397 = t395 + t396;
-    let t398 = t397 + 2e-323_f64;
-    let t399 = t398 * 1.0000000000000016_f64;
-    let t400 = abs_f64(t56);
-    let t401 = t394 - t399;
-    let t402 = t400 + 5e-324_f64;
-    let t403 = 1.1102230246251565e-16_f64 * t400;
-    let t404 = t402 * t399;
-    let t405 = t404 + t279;
-    let t406 = t405 + 1e-323_f64;
-    let t407 = t406 / t401;
-    let t408 = t403 + t407;
-    let t409 = t408 + 2e-323_f64;
-    let t410 = t409 * 1.0000000000000027_f64;
-    let t411 = abs_f64(t57);
-    let t412 = 1.1102230246251565e-16_f64 * t411;
-    let t413 = if t386 < t400 { t386 } else { t400 };
-    let t414 = if t411 < t413 { 0.0_f64 } else { t412 };
-    let t415 = t393 + t410;
-    let t416 = t415 + t414;
-    let t417 = t416 + 1e-323_f64;
-    let t418 = t417 * 1.0000000000000016_f64;
-    let t419 = abs_f64(t58);
-    let t420 = 1.1102230246251565e-16_f64 * t419;
-    let t421 = if t127 < 1.3333333333333333_f64 { t127 } else { 1.3333333333333333_f64 };
-    let t422 = if t419 < t421 { 0.0_f64 } else { t420 };
-    let t423 = 7.401486830834378e-17_f64 + t422;
-    let t424 = t423 + 1e-323_f64;
-    let t425 = t424 * 1.0000000000000013_f64;
-    let t426 = abs_f64(t59);
-    let t427 = t425 * 1.5_f64;
-    let t428 = 1.1102230246251565e-16_f64 * t426;
-    let t429 = t427 + t428;
-    let t430 = t429 + 2e-323_f64;
-    let t431 = t430 * 1.0000000000000016_f64;
-    let t432 = abs_f64(t60);
-    let t433 = 1.1102230246251565e-16_f64 * t432;
-    let t434 = if t201 < t426 { t201 } else { t426 };
-    let t435 = if t432 < t434 { 0.0_f64 } else { t433 };
-    let t436 = t431 + t435;
-    let t437 = t436 + 1e-323_f64;
-    let t438 = t437 * 1.0000000000000013_f64;
-    let t439 = abs_f64(t61);
-    let t440 = 2.0_f64 * t438;
-    let t441 = 1.1102230246251565e-16_f64 * t439;
-    let t442 = t440 + t441;
-    let t443 = t442 + 2e-323_f64;
-    let t444 = t443 * 1.0000000000000016_f64;
-    let t445 = abs_f64(t62);
-    let t446 = 1.1102230246251565e-16_f64 * t445;
-    let t447 = if t251 < t439 { t251 } else { t439 };
-    let t448 = if t445 < t447 { 0.0_f64 } else { t446 };
-    let t449 = t444 + t448;
-    let t450 = t449 + 1e-323_f64;
-    let t451 = t450 * 1.0000000000000013_f64;
-    let t452 = abs_f64(t63);
-    let t453 = t3 * t451;
-    let t454 = 1.1102230246251565e-16_f64 * t452;
-    let t455 = t453 + t454;
-    let t456 = t455 + 2e-323_f64;
-    let t457 = t456 * 1.0000000000000016_f64;
-    let t458 = abs_f64(t64);
-    let t459 = t100 - t105;
-    let t460 = t458 + 5e-324_f64;
-    let t461 = 1.1102230246251565e-16_f64 * t458;
-    let t462 = t460 * t105;
-    let t463 = t462 + t457;
-    let t464 = t463 + 1e-323_f64;
-    let t465 = t464 / t459;
-    let t466 = t461 + t465;
-    let t467 = t466 + 2e-323_f64;
-    let t468 = t467 * 1.0000000000000027_f64;
-    let t469 = abs_f64(t65);
-    let t470 = t110 * t132;
-    let t471 = t115 * t126;
-    let t472 = t115 * t132;
-    let t473 = 1.1102230246251565e-16_f64 * t469;
-    let t474 = t470 + t471;
-    let t475 = t474 + t472;
-    let t476 = t475 + t473;
-    let t477 = t476 + 3e-323_f64;
-    let t478 = t477 * 1.0000000000000024_f64;
-    let t479 = abs_f64(t66);
-    let t480 = t139 * t478;
-    let t481 = t144 * t469;
-    let t482 = t144 * t478;
-    let t483 = 1.1102230246251565e-16_f64 * t479;
-    let t484 = t480 + t481;
-    let t485 = t484 + t482;
-    let t486 = t485 + t483;
-    let t487 = t486 + 3e-323_f64;
-    let t488 = t487 * 1.0000000000000024_f64;
-    let t489 = abs_f64(t67);
-    let t490 = t165 - t170;
-    let t491 = t489 + 5e-324_f64;
-    let t492 = 1.1102230246251565e-16_f64 * t489;
-    let t493 = t491 * t170;
-    let t494 = t493 + t488;
-    let t495 = t494 + 1e-323_f64;
-    let t496 = t495 / t490;
-    let t497 = t492 + t496;
-    let t498 = t497 + 2e-323_f64;
-    let t499 = t498 * 1.0000000000000027_f64;
-    let t500 = abs_f64(t68);
-    let t501 = 1.1102230246251565e-16_f64 * t500;
-    let t502 = if t458 < t489 { t458 } else { t489 };
-    let t503 = if t500 < t502 { 0.0_f64 } else { t501 };
-    let t504 = t468 + t499;
-    let t505 = t504 + t503;
-    let t506 = t505 + 1e-323_f64;
-    let t507 = t506 * 1.0000000000000016_f64;
-    let t508 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t226 = if t225 < t221 { t221 } else { t225 };
+    let t227 = t88 * t91;
+    let t228 = if t227 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t227
+    };
+    let t229 = t93 * t228;
+    let t230 = if t229 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t229
+    };
+    let t231 = abs_f64(t67);
+    let t232 = if t231 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t231
+    };
+    let t233 = t232 * t99;
+    let t234 = if t233 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t233
+    };
+    let t235 = t234 + t230;
+    let t236 = t235 / t169;
+    let t237 = if t236 < t232 { t232 } else { t236 };
+    let t238 = t226 + t237;
+    let t239 = t92 + t155;
+    let t240 = t239 + t206;
+    let t241 = t240 + t238;
+    let t242 = 1.3322676295501928e-15_f64 * t241;
+    let t243 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & c0.is_finite() & c1.is_finite() & c2.is_finite()
         & c3.is_finite();
-    let t509 = (t0 > 0.0_f64);
-    let t510 = (t1 > 0.0_f64);
-    let t511 = (t2 > 0.0_f64);
-    let t512 = (t3 > 0.0_f64);
-    let t513 = (t5 > (9.094947017729282e-13_f64 * t7));
-    let t514 = (t12 > (9.094947017729282e-13_f64 * t14));
-    let t515 = t22.is_finite() & t43.is_finite() & t57.is_finite() & t68.is_finite();
-    let t516 = t138 + t308;
-    let t517 = t516 + t418;
-    let t518 = t517 + t507;
-    let t519 = t133 + t301;
-    let t520 = t519 + t411;
-    let t521 = t520 + t500;
-    let t522 = (t171 > t176) & (t88 > t93) & (t280 > t289) & (t165 > t170)
-        & (t369 > t374) & (t394 > t399) & (t100 > t105)
-        & (t521 >= 6.116236450222695e-297_f64) & t521.is_finite()
-        & (t518 <= (t521 * 1.4551915227519793e-11_f64));
-    if !(t508 & t509 & t510 & t511 & t512 & t513 & t514 & t515 & t522) {
+    let t244 = (t0 > 0.0_f64);
+    let t245 = (t1 > 0.0_f64);
+    let t246 = (t2 > 0.0_f64);
+    let t247 = (t3 > 0.0_f64);
+    let t248 = (t5 > (9.094947017729282e-13_f64 * t7));
+    let t249 = (t12 > (9.094947017729282e-13_f64 * t14));
+    let t250 = t22.is_finite() & t43.is_finite() & t57.is_finite() & t68.is_finite();
+    let t251 = abs_f64(t43);
+    let t252 = abs_f64(t57);
+    let t253 = abs_f64(t68);
+    let t254 = t92 + t251;
+    let t255 = t254 + t252;
+    let t256 = t255 + t253;
+    let t257 = (t102 > t104) & (t119 > t121) & (t144 > t146) & (t166 > t168)
+        & (t181 > t183) & (t195 > t197) & (t216 > t218)
+        & (t256 >= 6.116236450222695e-297_f64) & t256.is_finite()
+        & (t242 <= (t256 * 1.4551915227519803e-11_f64));
+    if !(t243 & t244 & t245 & t246 & t247 & t248 & t249 & t250 & t257) {
         return Err(
-            if !t508 {
+            if !t243 {
                 GainError::NonFiniteInput
-            } else if !t509 {
+            } else if !t244 {
                 GainError::Condition(0)
-            } else if !t510 {
+            } else if !t245 {
                 GainError::Condition(1)
-            } else if !t511 {
+            } else if !t246 {
                 GainError::Condition(2)
-            } else if !t512 {
+            } else if !t247 {
                 GainError::Condition(3)
-            } else if !t513 {
+            } else if !t248 {
                 GainError::Condition(4)
-            } else if !t514 {
+            } else if !t249 {
                 GainError::Condition(5)
-            } else if !t515 {
+            } else if !t250 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -3579,9 +2734,9 @@ pub fn charpoly(
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(c2 + 3*c3 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(c0 + c1 + c2 + c3 + 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -Omega*(Jx - Jz)*(Jy - Jz)*(c3 + 4)/(Jy*(Jx + Jy - Jz)) + Jx*(c1 + 2*c2 + 3*c3 + 4)/(Omega*h^2*(Jx + Jy - Jz))
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
-/// Worst case (f64, every call; guards and error bound included): 403 ops (176 +, 16 -, 195 *, 16 /), 157 comparisons, 42 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 151 comparisons, 42 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
-/// Worst case (f32, every call; guards and error bound included): 403 ops (176 +, 16 -, 195 *, 16 /), 157 comparisons, 42 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 151 comparisons, 42 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 ///   -4 CONDITION_1: Omega
@@ -3672,481 +2827,216 @@ pub fn charpoly_f32(
     let t66 = t23 * t65;
     let t67 = t66 / t26;
     let t68 = t64 - t67;
-    let t69 = 5.9604645e-8_f32 * t5;
-    let t70 = if t3 < t6 { t3 } else { t6 };
-    let t71 = if t5 < t70 { 0.0_f32 } else { t69 };
-    let t72 = t71 + 3e-45_f32;
-    let t73 = t72 * 1.0000006_f32;
-    let t74 = abs_f32(t10);
-    let t75 = abs_f32(t8);
-    let t76 = 5.9604645e-8_f32 * t74;
-    let t77 = if t75 < t6 { t75 } else { t6 };
-    let t78 = if t74 < t77 { 0.0_f32 } else { t76 };
-    let t79 = t78 + 3e-45_f32;
-    let t80 = t79 * 1.0000006_f32;
-    let t81 = abs_f32(t9);
-    let t82 = 5.9604645e-8_f32 * t12;
-    let t83 = if t81 < t74 { t81 } else { t74 };
-    let t84 = if t12 < t83 { 0.0_f32 } else { t82 };
-    let t85 = t80 + t84;
-    let t86 = t85 + 3e-45_f32;
-    let t87 = t86 * 1.0000007_f32;
-    let t88 = abs_f32(t15);
-    let t89 = t0 * t87;
-    let t90 = 5.9604645e-8_f32 * t88;
-    let t91 = t89 + t90;
-    let t92 = t91 + 6e-45_f32;
-    let t93 = t92 * 1.0000008_f32;
-    let t94 = abs_f32(t16);
-    let t95 = t0 * t93;
-    let t96 = 5.9604645e-8_f32 * t94;
-    let t97 = t95 + t96;
-    let t98 = t97 + 6e-45_f32;
-    let t99 = t98 * 1.0000008_f32;
-    let t100 = abs_f32(t17);
-    let t101 = t1 * t99;
-    let t102 = 5.9604645e-8_f32 * t100;
-    let t103 = t101 + t102;
-    let t104 = t103 + 6e-45_f32;
-    let t105 = t104 * 1.0000008_f32;
-    let t106 = abs_f32(t18);
-    let t107 = 5.9604645e-8_f32 * t106;
-    let t108 = t107 + 4e-45_f32;
-    let t109 = t108 * 1.0000006_f32;
-    let t110 = abs_f32(t19);
-    let t111 = t1 * t73;
-    let t112 = 5.9604645e-8_f32 * t110;
-    let t113 = t111 + t112;
-    let t114 = t113 + 6e-45_f32;
-    let t115 = t114 * 1.0000008_f32;
-    let t116 = abs_f32(t20);
-    let t117 = t106 * t115;
-    let t118 = t109 * t110;
-    let t119 = t109 * t115;
-    let t120 = 5.9604645e-8_f32 * t116;
-    let t121 = t117 + t118;
-    let t122 = t121 + t119;
-    let t123 = t122 + t120;
-    let t124 = t123 + 8e-45_f32;
-    let t125 = t124 * 1.0000013_f32;
-    let t126 = abs_f32(t21);
-    let t127 = abs_f32(c3);
-    let t128 = 5.9604645e-8_f32 * t126;
-    let t129 = if t127 < 4.0_f32 { t127 } else { 4.0_f32 };
-    let t130 = if t126 < t129 { 0.0_f32 } else { t128 };
-    let t131 = t130 + 3e-45_f32;
-    let t132 = t131 * 1.0000006_f32;
-    let t133 = abs_f32(t22);
-    let t134 = 5.9604645e-8_f32 * t133;
-    let t135 = if 4.0_f32 < t127 { 4.0_f32 } else { t127 };
-    let t136 = if t133 < t135 { 0.0_f32 } else { t134 };
-    let t137 = t136 + 3e-45_f32;
-    let t138 = t137 * 1.0000006_f32;
-    let t139 = abs_f32(t23);
-    let t140 = 5.9604645e-8_f32 * t139;
-    let t141 = if t2 < t6 { t2 } else { t6 };
-    let t142 = if t139 < t141 { 0.0_f32 } else { t140 };
-    let t143 = t142 + 3e-45_f32;
-    let t144 = t143 * 1.0000006_f32;
-    let t145 = abs_f32(t24);
-    let t146 = t116 * t144;
-    let t147 = t125 * t139;
-    let t148 = t125 * t144;
-    let t149 = 5.9604645e-8_f32 * t145;
-    let t150 = t146 + t147;
-    let t151 = t150 + t148;
-    let t152 = t151 + t149;
-    let t153 = t152 + 8e-45_f32;
-    let t154 = t153 * 1.0000013_f32;
-    let t155 = abs_f32(t25);
-    let t156 = t139 * t154;
-    let t157 = t144 * t145;
-    let t158 = t144 * t154;
-    let t159 = 5.9604645e-8_f32 * t155;
-    let t160 = t156 + t157;
-    let t161 = t160 + t158;
-    let t162 = t161 + t159;
-    let t163 = t162 + 8e-45_f32;
-    let t164 = t163 * 1.0000013_f32;
-    let t165 = abs_f32(t26);
-    let t166 = t2 * t87;
-    let t167 = 5.9604645e-8_f32 * t165;
-    let t168 = t166 + t167;
-    let t169 = t168 + 6e-45_f32;
-    let t170 = t169 * 1.0000008_f32;
-    let t171 = abs_f32(t27);
-    let t172 = t3 * t170;
-    let t173 = 5.9604645e-8_f32 * t171;
-    let t174 = t172 + t173;
-    let t175 = t174 + 6e-45_f32;
-    let t176 = t175 * 1.0000008_f32;
-    let t177 = abs_f32(t28);
-    let t178 = t171 - t176;
-    let t179 = t177 + 1e-45_f32;
-    let t180 = 5.9604645e-8_f32 * t177;
-    let t181 = t179 * t176;
-    let t182 = t181 + t164;
-    let t183 = t182 + 3e-45_f32;
-    let t184 = t183 / t178;
-    let t185 = t180 + t184;
-    let t186 = t185 + 6e-45_f32;
-    let t187 = t186 * 1.0000014_f32;
-    let t188 = abs_f32(t29);
-    let t189 = 5.9604645e-8_f32 * t188;
-    let t190 = if t127 < 2.0_f32 { t127 } else { 2.0_f32 };
-    let t191 = if t188 < t190 { 0.0_f32 } else { t189 };
-    let t192 = t191 + 3e-45_f32;
-    let t193 = t192 * 1.0000006_f32;
-    let t194 = abs_f32(t30);
-    let t195 = t193 * 3.0_f32;
-    let t196 = 5.9604645e-8_f32 * t194;
-    let t197 = t195 + t196;
-    let t198 = t197 + 6e-45_f32;
-    let t199 = t198 * 1.0000008_f32;
-    let t200 = abs_f32(t31);
-    let t201 = abs_f32(c2);
-    let t202 = 5.9604645e-8_f32 * t200;
-    let t203 = if t201 < t194 { t201 } else { t194 };
-    let t204 = if t200 < t203 { 0.0_f32 } else { t202 };
-    let t205 = t199 + t204;
-    let t206 = t205 + 3e-45_f32;
-    let t207 = t206 * 1.0000007_f32;
-    let t208 = abs_f32(t32);
-    let t209 = t139 * t207;
-    let t210 = t144 * t200;
-    let t211 = t144 * t207;
-    let t212 = 5.9604645e-8_f32 * t208;
-    let t213 = t209 + t210;
-    let t214 = t213 + t211;
-    let t215 = t214 + t212;
-    let t216 = t215 + 8e-45_f32;
-    let t217 = t216 * 1.0000013_f32;
-    let t218 = abs_f32(t33);
-    let t219 = t88 - t93;
-    let t220 = t218 + 1e-45_f32;
-    let t221 = 5.9604645e-8_f32 * t218;
-    let t222 = t220 * t93;
-    let t223 = t222 + t217;
-    let t224 = t223 + 3e-45_f32;
+    let t69 = abs_f32(t8);
+    let t70 = abs_f32(t9);
+    let t71 = abs_f32(t10);
+    let t72 = t70 + t71;
+    let t73 = if t69 < t6 { t69 } else { t6 };
+    let t74 = if t71 < t73 { t12 } else { t72 };
+    let t75 = abs_f32(c0);
+    let t76 = abs_f32(c1);
+    let t77 = abs_f32(c2);
+    let t78 = abs_f32(c3);
+    let t79 = t0 * t74;
+    let t80 = if t79 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t79 };
+    let t81 = t0 * t80;
+    let t82 = if t81 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t81 };
+    let t83 = t1 * t82;
+    let t84 = if t83 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t83 };
+    let t85 = abs_f32(t18);
+    let t86 = if t85 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t85 };
+    let t87 = abs_f32(t19);
+    let t88 = if t87 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t87 };
+    let t89 = t86 * t88;
+    let t90 = if t89 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t89 };
+    let t91 = abs_f32(t21);
+    let t92 = abs_f32(t22);
+    let t93 = abs_f32(t23);
+    let t94 = t90 * t93;
+    let t95 = if t94 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t94 };
+    let t96 = t93 * t95;
+    let t97 = if t96 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t96 };
+    let t98 = t2 * t74;
+    let t99 = if t98 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t98 };
+    let t100 = t3 * t99;
+    let t101 = if t100 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t100 };
+    let t102 = abs_f32(t27);
+    let t103 = 2.3841872e-7_f32 * t101;
+    let t104 = if t103 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t103 };
+    let t105 = t102 - t104;
+    let t106 = abs_f32(t28);
+    let t107 = if t106 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t106 };
+    let t108 = t107 * t101;
+    let t109 = if t108 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t108 };
+    let t110 = t109 + t97;
+    let t111 = t110 / t105;
+    let t112 = if t111 < t107 { t107 } else { t111 };
+    let t113 = abs_f32(t29);
+    let t114 = abs_f32(t30);
+    let t115 = if t114 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t114 };
+    let t116 = t77 + t115;
+    let t117 = t93 * t116;
+    let t118 = if t117 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t117 };
+    let t119 = abs_f32(t15);
+    let t120 = 1.7881402e-7_f32 * t80;
+    let t121 = if t120 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t120 };
+    let t122 = t119 - t121;
+    let t123 = abs_f32(t33);
+    let t124 = if t123 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t123 };
+    let t125 = t124 * t80;
+    let t126 = if t125 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t125 };
+    let t127 = t126 + t118;
+    let t128 = t127 / t122;
+    let t129 = if t128 < t124 { t124 } else { t128 };
+    let t130 = t112 + t129;
+    let t131 = abs_f32(t35);
+    let t132 = t77 + t131;
+    let t133 = if t78 < 1.0_f32 { t78 } else { 1.0_f32 };
+    let t134 = abs_f32(t36);
+    let t135 = if t131 < t133 { t134 } else { t132 };
+    let t136 = t76 + t135;
+    let t137 = t75 + t136;
+    let t138 = abs_f32(t39);
+    let t139 = if t138 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t138 };
+    let t140 = t137 * t139;
+    let t141 = if t140 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t140 };
+    let t142 = t82 * t90;
+    let t143 = if t142 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t142 };
+    let t144 = abs_f32(t41);
+    let t145 = 5.364424e-7_f32 * t143;
+    let t146 = if t145 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t145 };
+    let t147 = t144 - t146;
+    let t148 = abs_f32(t42);
+    let t149 = if t148 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t148 };
+    let t150 = t149 * t143;
+    let t151 = if t150 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t150 };
+    let t152 = t151 + t141;
+    let t153 = t152 / t147;
+    let t154 = if t153 < t149 { t149 } else { t153 };
+    let t155 = t130 + t154;
+    let t156 = abs_f32(t44);
+    let t157 = if t156 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t156 };
+    let t158 = t2 + t157;
+    let t159 = t2 * t158;
+    let t160 = if t159 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t159 };
+    let t161 = abs_f32(t47);
+    let t162 = if t161 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t161 };
+    let t163 = t160 + t162;
+    let t164 = t86 * t163;
+    let t165 = if t164 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t164 };
+    let t166 = abs_f32(t26);
+    let t167 = 1.7881402e-7_f32 * t99;
+    let t168 = if t167 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t167 };
+    let t169 = t166 - t168;
+    let t170 = abs_f32(t50);
+    let t171 = if t170 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t170 };
+    let t172 = t171 * t99;
+    let t173 = if t172 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t172 };
+    let t174 = t173 + t165;
+    let t175 = t174 / t169;
+    let t176 = if t175 < t171 { t171 } else { t175 };
+    let t177 = t3 * t116;
+    let t178 = if t177 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t177 };
+    let t179 = t1 * t80;
+    let t180 = if t179 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t179 };
+    let t181 = abs_f32(t52);
+    let t182 = 2.3841872e-7_f32 * t180;
+    let t183 = if t182 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t182 };
+    let t184 = t181 - t183;
+    let t185 = abs_f32(t53);
+    let t186 = if t185 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t185 };
+    let t187 = t186 * t180;
+    let t188 = if t187 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t187 };
+    let t189 = t188 + t178;
+    let t190 = t189 / t184;
+    let t191 = if t190 < t186 { t186 } else { t190 };
+    let t192 = t191 + t176;
+    let t193 = t1 * t143;
+    let t194 = if t193 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t193 };
+    let t195 = abs_f32(t55);
+    let t196 = 5.9604724e-7_f32 * t194;
+    let t197 = if t196 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t196 };
+    let t198 = t195 - t197;
+    let t199 = abs_f32(t56);
+    let t200 = if t199 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t199 };
+    let t201 = t200 * t194;
+    let t202 = if t201 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t201 };
+    let t203 = t202 + t141;
+    let t204 = t203 / t198;
+    let t205 = if t204 < t200 { t200 } else { t204 };
+    let t206 = t192 + t205;
+    let t207 = t78 + 1.3333334_f32;
+    let t208 = t207 * 1.5_f32;
+    let t209 = if t208 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t208 };
+    let t210 = t77 + t209;
+    let t211 = 2.0_f32 * t210;
+    let t212 = if t211 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t211 };
+    let t213 = t76 + t212;
+    let t214 = t3 * t213;
+    let t215 = if t214 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t214 };
+    let t216 = abs_f32(t17);
+    let t217 = 2.9802342e-7_f32 * t84;
+    let t218 = if t217 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t217 };
+    let t219 = t216 - t218;
+    let t220 = abs_f32(t64);
+    let t221 = if t220 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t220 };
+    let t222 = t221 * t84;
+    let t223 = if t222 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t222 };
+    let t224 = t223 + t215;
     let t225 = t224 / t219;
-    let t226 = t221 + t225;
-    let t227 = t226 + 6e-45_f32;
-    let t228 = t227 * 1.0000014_f32;
-    let t229 = abs_f32(t34);
-    let t230 = 5.9604645e-8_f32 * t229;
-    let t231 = if t177 < t218 { t177 } else { t218 };
-    let t232 = if t229 < t231 { 0.0_f32 } else { t230 };
-    let t233 = t187 + t228;
-    let t234 = t233 + t232;
-    let t235 = t234 + 3e-45_f32;
-    let t236 = t235 * 1.0000008_f32;
-    let t237 = abs_f32(t35);
-    let t238 = 5.9604645e-8_f32 * t237;
-    let t239 = if t127 < 1.0_f32 { t127 } else { 1.0_f32 };
-    let t240 = if t237 < t239 { 0.0_f32 } else { t238 };
-    let t241 = t240 + 3e-45_f32;
-    let t242 = t241 * 1.0000006_f32;
-    let t243 = abs_f32(t36);
-    let t244 = 5.9604645e-8_f32 * t243;
-    let t245 = if t201 < t237 { t201 } else { t237 };
-    let t246 = if t243 < t245 { 0.0_f32 } else { t244 };
-    let t247 = t242 + t246;
-    let t248 = t247 + 3e-45_f32;
-    let t249 = t248 * 1.0000007_f32;
-    let t250 = abs_f32(t37);
-    let t251 = abs_f32(c1);
-    let t252 = 5.9604645e-8_f32 * t250;
-    let t253 = if t251 < t243 { t251 } else { t243 };
-    let t254 = if t250 < t253 { 0.0_f32 } else { t252 };
-    let t255 = t249 + t254;
-    let t256 = t255 + 3e-45_f32;
-    let t257 = t256 * 1.0000007_f32;
-    let t258 = abs_f32(t38);
-    let t259 = abs_f32(c0);
-    let t260 = 5.9604645e-8_f32 * t258;
-    let t261 = if t259 < t250 { t259 } else { t250 };
-    let t262 = if t258 < t261 { 0.0_f32 } else { t260 };
-    let t263 = t257 + t262;
-    let t264 = t263 + 3e-45_f32;
-    let t265 = t264 * 1.0000007_f32;
-    let t266 = abs_f32(t39);
-    let t267 = 5.9604645e-8_f32 * t266;
-    let t268 = t267 + 4e-45_f32;
-    let t269 = t268 * 1.0000006_f32;
-    let t270 = abs_f32(t40);
-    let t271 = t258 * t269;
-    let t272 = t265 * t266;
-    let t273 = t265 * t269;
-    let t274 = 5.9604645e-8_f32 * t270;
-    let t275 = t271 + t272;
-    let t276 = t275 + t273;
-    let t277 = t276 + t274;
-    let t278 = t277 + 8e-45_f32;
-    let t279 = t278 * 1.0000013_f32;
-    let t280 = abs_f32(t41);
-    let t281 = t94 * t125;
-    let t282 = t99 * t116;
-    let t283 = t99 * t125;
-    let t284 = 5.9604645e-8_f32 * t280;
-    let t285 = t281 + t282;
-    let t286 = t285 + t283;
-    let t287 = t286 + t284;
-    let t288 = t287 + 8e-45_f32;
-    let t289 = t288 * 1.0000013_f32;
-    let t290 = abs_f32(t42);
-    let t291 = t280 - t289;
-    let t292 = t290 + 1e-45_f32;
-    let t293 = 5.9604645e-8_f32 * t290;
-    let t294 = t292 * t289;
-    let t295 = t294 + t279;
-    let t296 = t295 + 3e-45_f32;
-    let t297 = t296 / t291;
-    let t298 = t293 + t297;
-    let t299 = t298 + 6e-45_f32;
-    let t300 = t299 * 1.0000014_f32;
-    let t301 = abs_f32(t43);
-    let t302 = 5.9604645e-8_f32 * t301;
-    let t303 = if t229 < t290 { t229 } else { t290 };
-    let t304 = if t301 < t303 { 0.0_f32 } else { t302 };
-    let t305 = t236 + t300;
-    let t306 = t305 + t304;
-    let t307 = t306 + 3e-45_f32;
-    let t308 = t307 * 1.0000008_f32;
-    let t309 = abs_f32(t44);
-    let t310 = t73 * 2.0_f32;
-    let t311 = 5.9604645e-8_f32 * t309;
-    let t312 = t310 + t311;
-    let t313 = t312 + 6e-45_f32;
-    let t314 = t313 * 1.0000008_f32;
-    let t315 = abs_f32(t45);
-    let t316 = 5.9604645e-8_f32 * t315;
-    let t317 = if t2 < t309 { t2 } else { t309 };
-    let t318 = if t315 < t317 { 0.0_f32 } else { t316 };
-    let t319 = t314 + t318;
-    let t320 = t319 + 3e-45_f32;
-    let t321 = t320 * 1.0000007_f32;
-    let t322 = abs_f32(t46);
-    let t323 = t2 * t321;
-    let t324 = 5.9604645e-8_f32 * t322;
-    let t325 = t323 + t324;
-    let t326 = t325 + 6e-45_f32;
-    let t327 = t326 * 1.0000008_f32;
-    let t328 = abs_f32(t47);
-    let t329 = t6 * t73;
-    let t330 = 5.9604645e-8_f32 * t328;
-    let t331 = t329 + t330;
-    let t332 = t331 + 6e-45_f32;
-    let t333 = t332 * 1.0000008_f32;
-    let t334 = abs_f32(t48);
-    let t335 = 5.9604645e-8_f32 * t334;
-    let t336 = if t322 < t328 { t322 } else { t328 };
-    let t337 = if t334 < t336 { 0.0_f32 } else { t335 };
-    let t338 = t327 + t333;
-    let t339 = t338 + t337;
-    let t340 = t339 + 3e-45_f32;
-    let t341 = t340 * 1.0000008_f32;
-    let t342 = abs_f32(t49);
-    let t343 = t106 * t341;
-    let t344 = t109 * t334;
-    let t345 = t109 * t341;
-    let t346 = 5.9604645e-8_f32 * t342;
-    let t347 = t343 + t344;
-    let t348 = t347 + t345;
-    let t349 = t348 + t346;
-    let t350 = t349 + 8e-45_f32;
-    let t351 = t350 * 1.0000013_f32;
-    let t352 = abs_f32(t50);
-    let t353 = t165 - t170;
-    let t354 = t352 + 1e-45_f32;
-    let t355 = 5.9604645e-8_f32 * t352;
-    let t356 = t354 * t170;
-    let t357 = t356 + t351;
-    let t358 = t357 + 3e-45_f32;
-    let t359 = t358 / t353;
-    let t360 = t355 + t359;
-    let t361 = t360 + 6e-45_f32;
-    let t362 = t361 * 1.0000014_f32;
-    let t363 = abs_f32(t51);
-    let t364 = t3 * t207;
-    let t365 = 5.9604645e-8_f32 * t363;
-    let t366 = t364 + t365;
-    let t367 = t366 + 6e-45_f32;
-    let t368 = t367 * 1.0000008_f32;
-    let t369 = abs_f32(t52);
-    let t370 = t1 * t93;
-    let t371 = 5.9604645e-8_f32 * t369;
-    let t372 = t370 + t371;
-    let t373 = t372 + 6e-45_f32;
-    let t374 = t373 * 1.0000008_f32;
-    let t375 = abs_f32(t53);
-    let t376 = t369 - t374;
-    let t377 = t375 + 1e-45_f32;
-    let t378 = 5.9604645e-8_f32 * t375;
-    let t379 = t377 * t374;
-    let t380 = t379 + t368;
-    let t381 = t380 + 3e-45_f32;
-    let t382 = t381 / t376;
-    let t383 = t378 + t382;
-    let t384 = t383 + 6e-45_f32;
-    let t385 = t384 * 1.0000014_f32;
-    let t386 = abs_f32(t54);
-    let t387 = 5.9604645e-8_f32 * t386;
-    let t388 = if t375 < t352 { t375 } else { t352 };
-    let t389 = if t386 < t388 { 0.0_f32 } else { t387 };
-    let t390 = t385 + t362;
-    let t391 = t390 + t389;
-    let t392 = t391 + 3e-45_f32;
-    let t393 = t392 * 1.0000008_f32;
-    let t394 = abs_f32(t55);
-    let t395 = t1 * t289;
-    let t396 = 5.9604645e-8_f32 * t394;
-    let t397 = t395 + t396;
-    let t398 = t397 + 6e-45_f32;
-    let t399 = t398 * 1.0000008_f32;
-    let t400 = abs_f32(t56);
-    let t401 = t394 - t399;
-    let t402 = t400 + 1e-45_f32;
-    let t403 = 5.9604645e-8_f32 * t400;
-    let t404 = t402 * t399;
-    let t405 = t404 + t279;
-    let t406 = t405 + 3e-45_f32;
-    let t407 = t406 / t401;
-    let t408 = t403 + t407;
-    let t409 = t408 + 6e-45_f32;
-    let t410 = t409 * 1.0000014_f32;
-    let t411 = abs_f32(t57);
-    let t412 = 5.9604645e-8_f32 * t411;
-    let t413 = if t386 < t400 { t386 } else { t400 };
-    let t414 = if t411 < t413 { 0.0_f32 } else { t412 };
-    let t415 = t393 + t410;
-    let t416 = t415 + t414;
-    let t417 = t416 + 3e-45_f32;
-    let t418 = t417 * 1.0000008_f32;
-    let t419 = abs_f32(t58);
-    let t420 = 5.9604645e-8_f32 * t419;
-    let t421 = if t127 < 1.3333334_f32 { t127 } else { 1.3333334_f32 };
-    let t422 = if t419 < t421 { 0.0_f32 } else { t420 };
-    let t423 = 3.973643e-8_f32 + t422;
-    let t424 = t423 + 3e-45_f32;
-    let t425 = t424 * 1.0000007_f32;
-    let t426 = abs_f32(t59);
-    let t427 = t425 * 1.5_f32;
-    let t428 = 5.9604645e-8_f32 * t426;
-    let t429 = t427 + t428;
-    let t430 = t429 + 6e-45_f32;
-    let t431 = t430 * 1.0000008_f32;
-    let t432 = abs_f32(t60);
-    let t433 = 5.9604645e-8_f32 * t432;
-    let t434 = if t201 < t426 { t201 } else { t426 };
-    let t435 = if t432 < t434 { 0.0_f32 } else { t433 };
-    let t436 = t431 + t435;
-    let t437 = t436 + 3e-45_f32;
-    let t438 = t437 * 1.0000007_f32;
-    let t439 = abs_f32(t61);
-    let t440 = 2.0_f32 * t438;
-    let t441 = 5.9604645e-8_f32 * t439;
-    let t442 = t440 + t441;
-    let t443 = t442 + 6e-45_f32;
-    let t444 = t443 * 1.0000008_f32;
-    let t445 = abs_f32(t62);
-    let t446 = 5.9604645e-8_f32 * t445;
-    let t447 = if t251 < t439 { t251 } else { t439 };
-    let t448 = if t445 < t447 { 0.0_f32 } else { t446 };
-    let t449 = t444 + t448;
-    let t450 = t449 + 3e-45_f32;
-    let t451 = t450 * 1.0000007_f32;
-    let t452 = abs_f32(t63);
-    let t453 = t3 * t451;
-    let t454 = 5.9604645e-8_f32 * t452;
-    let t455 = t453 + t454;
-    let t456 = t455 + 6e-45_f32;
-    let t457 = t456 * 1.0000008_f32;
-    let t458 = abs_f32(t64);
-    let t459 = t100 - t105;
-    let t460 = t458 + 1e-45_f32;
-    let t461 = 5.9604645e-8_f32 * t458;
-    let t462 = t460 * t105;
-    let t463 = t462 + t457;
-    let t464 = t463 + 3e-45_f32;
-    let t465 = t464 / t459;
-    let t466 = t461 + t465;
-    let t467 = t466 + 6e-45_f32;
-    let t468 = t467 * 1.0000014_f32;
-    let t469 = abs_f32(t65);
-    let t470 = t110 * t132;
-    let t471 = t115 * t126;
-    let t472 = t115 * t132;
-    let t473 = 5.9604645e-8_f32 * t469;
-    let t474 = t470 + t471;
-    let t475 = t474 + t472;
-    let t476 = t475 + t473;
-    let t477 = t476 + 8e-45_f32;
-    let t478 = t477 * 1.0000013_f32;
-    let t479 = abs_f32(t66);
-    let t480 = t139 * t478;
-    let t481 = t144 * t469;
-    let t482 = t144 * t478;
-    let t483 = 5.9604645e-8_f32 * t479;
-    let t484 = t480 + t481;
-    let t485 = t484 + t482;
-    let t486 = t485 + t483;
-    let t487 = t486 + 8e-45_f32;
-    let t488 = t487 * 1.0000013_f32;
-    let t489 = abs_f32(t67);
-    let t490 = t165 - t170;
-    let t491 = t489 + 1e-45_f32;
-    let t492 = 5.9604645e-8_f32 * t489;
-    let t493 = t491 * t170;
-    let t494 = t493 + t488;
-    let t495 = t494 + 3e-45_f32;
-    let t496 = t495 / t490;
-    let t497 = t492 + t496;
-    let t498 = t497 + 6e-45_f32;
-    let t499 = t498 * 1.0000014_f32;
-    let t500 = abs_f32(t68);
-    let t501 = 5.9604645e-8_f32 * t500;
-    let t502 = if t458 < t489 { t458 } else { t489 };
-    let t503 = if t500 < t502 { 0.0_f32 } else { t501 };
-    let t504 = t468 + t499;
-    let t505 = t504 + t503;
-    let t506 = t505 + 3e-45_f32;
-    let t507 = t506 * 1.0000008_f32;
-    let t508 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t226 = if t225 < t221 { t221 } else { t225 };
+    let t227 = t88 * t91;
+    let t228 = if t227 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t227 };
+    let t229 = t93 * t228;
+    let t230 = if t229 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t229 };
+    let t231 = abs_f32(t67);
+    let t232 = if t231 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t231 };
+    let t233 = t232 * t99;
+    let t234 = if t233 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t233 };
+    let t235 = t234 + t230;
+    let t236 = t235 / t169;
+    let t237 = if t236 < t232 { t232 } else { t236 };
+    let t238 = t226 + t237;
+    let t239 = t92 + t155;
+    let t240 = t239 + t206;
+    let t241 = t240 + t238;
+    let t242 = 7.1525716e-7_f32 * t241;
+    let t243 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & c0.is_finite() & c1.is_finite() & c2.is_finite()
         & c3.is_finite();
-    let t509 = (t0 > 0.0_f32);
-    let t510 = (t1 > 0.0_f32);
-    let t511 = (t2 > 0.0_f32);
-    let t512 = (t3 > 0.0_f32);
-    let t513 = (t5 > (1.5258789e-5_f32 * t7));
-    let t514 = (t12 > (1.5258789e-5_f32 * t14));
-    let t515 = t22.is_finite() & t43.is_finite() & t57.is_finite() & t68.is_finite();
-    let t516 = t138 + t308;
-    let t517 = t516 + t418;
-    let t518 = t517 + t507;
-    let t519 = t133 + t301;
-    let t520 = t519 + t411;
-    let t521 = t520 + t500;
-    let t522 = (t171 > t176) & (t88 > t93) & (t280 > t289) & (t165 > t170)
-        & (t369 > t374) & (t394 > t399) & (t100 > t105) & (t521 >= 1.92593e-34_f32)
-        & t521.is_finite() & (t518 <= (t521 * 0.0002439022_f32));
-    if !(t508 & t509 & t510 & t511 & t512 & t513 & t514 & t515 & t522) {
+    let t244 = (t0 > 0.0_f32);
+    let t245 = (t1 > 0.0_f32);
+    let t246 = (t2 > 0.0_f32);
+    let t247 = (t3 > 0.0_f32);
+    let t248 = (t5 > (1.5258789e-5_f32 * t7));
+    let t249 = (t12 > (1.5258789e-5_f32 * t14));
+    let t250 = t22.is_finite() & t43.is_finite() & t57.is_finite() & t68.is_finite();
+    let t251 = abs_f32(t43);
+    let t252 = abs_f32(t57);
+    let t253 = abs_f32(t68);
+    let t254 = t92 + t251;
+    let t255 = t254 + t252;
+    let t256 = t255 + t253;
+    let t257 = (t102 > t104) & (t119 > t121) & (t144 > t146) & (t166 > t168)
+        & (t181 > t183) & (t195 > t197) & (t216 > t218) & (t256 >= 1.92593e-34_f32)
+        & t256.is_finite() & (t242 <= (t256 * 0.00024390228_f32));
+    if !(t243 & t244 & t245 & t246 & t247 & t248 & t249 & t250 & t257) {
         return Err(
-            if !t508 {
+            if !t243 {
                 GainError::NonFiniteInput
-            } else if !t509 {
+            } else if !t244 {
                 GainError::Condition(0)
-            } else if !t510 {
+            } else if !t245 {
                 GainError::Condition(1)
-            } else if !t511 {
+            } else if !t246 {
                 GainError::Condition(2)
-            } else if !t512 {
+            } else if !t247 {
                 GainError::Condition(3)
-            } else if !t513 {
+            } else if !t248 {
                 GainError::Condition(4)
-            } else if !t514 {
+            } else if !t249 {
                 GainError::Condition(5)
-            } else if !t515 {
+            } else if !t250 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -4581,16 +3471,16 @@ pub fn step(
     let t223 = t222 + t221;
     let t224 = t223 + 1e-323_f64;
     let t225 = t224 * 1.0000000000000016_f64;
-    let t226 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t226 = t82 + t135;
+    let t227 = t226 + t175;
+    let t228 = t227 + t225;
+    let t229 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & gain[0].is_finite() & gain[1].is_finite() & gain[2].is_finite()
         & gain[3].is_finite() & x[0].is_finite() & x[1].is_finite() & x[2].is_finite()
         & x[3].is_finite() & y[0].is_finite();
-    let t227 = (t0 > 0.0_f64);
-    let t228 = (t1 > 0.0_f64);
-    let t229 = t9.is_finite() & t16.is_finite() & t22.is_finite() & t29.is_finite();
-    let t230 = t82 + t135;
-    let t231 = t230 + t175;
-    let t232 = t231 + t225;
+    let t230 = (t0 > 0.0_f64);
+    let t231 = (t1 > 0.0_f64);
+    let t232 = t9.is_finite() & t16.is_finite() & t22.is_finite() & t29.is_finite();
     let t233 = t31 + t38;
     let t234 = t233 + t54;
     let t235 = t234 + t69;
@@ -4605,16 +3495,16 @@ pub fn step(
     let t244 = t243 + t198;
     let t245 = t244 + t212;
     let t246 = t245 + 6.116236450222695e-297_f64;
-    let t247 = t246.is_finite() & (t232 <= (t246 * 1.4551915227519757e-11_f64));
-    if !(t226 & t227 & t228 & t229 & t247) {
+    let t247 = t246.is_finite() & (t228 <= (t246 * 1.4551915227519757e-11_f64));
+    if !(t229 & t230 & t231 & t232 & t247) {
         return Err(
-            if !t226 {
+            if !t229 {
                 GainError::NonFiniteInput
-            } else if !t227 {
+            } else if !t230 {
                 GainError::Condition(2)
-            } else if !t228 {
+            } else if !t231 {
                 GainError::Condition(3)
-            } else if !t229 {
+            } else if !t232 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -4926,16 +3816,16 @@ pub fn step_f32(
     let t223 = t222 + t221;
     let t224 = t223 + 3e-45_f32;
     let t225 = t224 * 1.0000008_f32;
-    let t226 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t226 = t82 + t135;
+    let t227 = t226 + t175;
+    let t228 = t227 + t225;
+    let t229 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & gain[0].is_finite() & gain[1].is_finite() & gain[2].is_finite()
         & gain[3].is_finite() & x[0].is_finite() & x[1].is_finite() & x[2].is_finite()
         & x[3].is_finite() & y[0].is_finite();
-    let t227 = (t0 > 0.0_f32);
-    let t228 = (t1 > 0.0_f32);
-    let t229 = t9.is_finite() & t16.is_finite() & t22.is_finite() & t29.is_finite();
-    let t230 = t82 + t135;
-    let t231 = t230 + t175;
-    let t232 = t231 + t225;
+    let t230 = (t0 > 0.0_f32);
+    let t231 = (t1 > 0.0_f32);
+    let t232 = t9.is_finite() & t16.is_finite() & t22.is_finite() & t29.is_finite();
     let t233 = t31 + t38;
     let t234 = t233 + t54;
     let t235 = t234 + t69;
@@ -4950,16 +3840,16 @@ pub fn step_f32(
     let t244 = t243 + t198;
     let t245 = t244 + t212;
     let t246 = t245 + 1.92593e-34_f32;
-    let t247 = t246.is_finite() & (t232 <= (t246 * 0.00024390189_f32));
-    if !(t226 & t227 & t228 & t229 & t247) {
+    let t247 = t246.is_finite() & (t228 <= (t246 * 0.00024390189_f32));
+    if !(t229 & t230 & t231 & t232 & t247) {
         return Err(
-            if !t226 {
+            if !t229 {
                 GainError::NonFiniteInput
-            } else if !t227 {
+            } else if !t230 {
                 GainError::Condition(2)
-            } else if !t228 {
+            } else if !t231 {
                 GainError::Condition(3)
-            } else if !t229 {
+            } else if !t232 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate

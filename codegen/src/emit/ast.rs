@@ -52,10 +52,11 @@ use super::{literal, tolerance, Float};
 use crate::ir::{NodeId, Op, Program, StepArgument, StepProgram};
 use crate::spec::{EmitOptions, Interval};
 use rug::{Integer, Rational};
+use std::collections::HashMap;
 use std::fmt;
 
 /// A constant of the function's precision, finite.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Literal {
     /// `|value|` as the shortest decimal that reads back to it, always a
     /// floating literal (`4.0`, `1e-5`), without a type suffix.
@@ -110,7 +111,7 @@ pub fn exact_text(q: &Rational) -> String {
 }
 
 /// What a statement reads.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum Value {
     /// Input `i` of [`FunctionAst::inputs`].
     Input(usize),
@@ -120,7 +121,7 @@ pub enum Value {
 }
 
 /// One operation, one rounding.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum Expr {
     Neg(Value),
     /// `|x|` by compare-and-negate (no libm).
@@ -165,7 +166,7 @@ pub enum Term {
 }
 
 /// A comparison operator. Every comparison is false for a NaN operand.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Cmp {
     Less,
     Greater,
@@ -722,6 +723,7 @@ fn lower_envelope(
         flags: Vec::new(),
         body: Vec::new(),
         next_name: 0,
+        defined: HashMap::new(),
     };
     // The formula's temporaries keep the program's names; the flag takes
     // the next one.
@@ -854,6 +856,22 @@ impl Model {
         Self::pow2(self.eps_bits)
     }
 
+    /// The magnitude floor `F = η/(2u)` of the a-priori bound
+    /// (`docs/accuracy.md`, section 6): `u·F` is (M1)'s absolute error
+    /// below the normal range, so a rounding errs by at most
+    /// `u·max(|y|, F)`; `F` is the smallest normal number (2^-1022,
+    /// 2^-126), a power of two.
+    pub fn floor(&self) -> Rational {
+        self.eta() / (Rational::from(2) * self.u())
+    }
+
+    /// Higham's `γ_k = k u / (1 − k u)`, for `k u < 1/2` (the lemma's
+    /// `k u < 1` with room for `γ_k/(1 − γ_k)`); `None` beyond.
+    pub fn gamma(&self, k: usize) -> Option<Rational> {
+        let ku = Rational::from(k as u64) * self.u();
+        (ku < Rational::from((1, 2))).then(|| ku.clone() / (Rational::from(1) - ku))
+    }
+
     /// `1 + 2 k u`, exact in the precision for the small `k` used here:
     /// at least `(1 − u)^-(k − 1)` (`docs/accuracy.md`, lemma 2).
     pub fn inflation(&self, k: usize) -> Rational {
@@ -889,6 +907,15 @@ fn directed(q: &Rational, ty: Float, up: bool) -> Result<Rational, AstError> {
     Ok(near)
 }
 
+/// The constant `q` rounded to nearest in `ty` (what its literal holds).
+fn rounded_constant(q: &Rational, ty: Float) -> Result<Rational, AstError> {
+    match ty {
+        Float::F64 => Rational::from_f64(crate::linalg::scalar::to_f64_nearest(q)),
+        Float::F32 => Rational::from_f32(super::to_f32_nearest(q)),
+    }
+    .ok_or_else(|| AstError(format!("constant {q} overflows")))
+}
+
 /// The bounded factor of a term of a running bound.
 #[derive(Clone, Debug)]
 enum Factor {
@@ -903,6 +930,9 @@ struct Emitter {
     flags: Vec<String>,
     body: Vec<Stmt>,
     next_name: usize,
+    /// Every operation defined so far, with its value: what
+    /// [`Emitter::let_shared`] reuses.
+    defined: HashMap<Expr, Value>,
 }
 
 impl Emitter {
@@ -916,12 +946,24 @@ impl Emitter {
         let temp = self.temps.len();
         let name = self.name();
         self.temps.push(name);
+        self.defined
+            .entry(expr.clone())
+            .or_insert(Value::Temp(temp));
         self.body.push(Stmt::Let {
             temp,
             expr,
             note: None,
         });
         Value::Temp(temp)
+    }
+
+    /// The value of `expr`: an earlier temporary computing exactly it (an
+    /// operation of the formula, a guard's or the bound's), else a new one.
+    fn let_shared(&mut self, expr: Expr) -> Value {
+        match self.defined.get(&expr) {
+            Some(v) => v.clone(),
+            None => self.let_(expr),
+        }
     }
 
     /// The operations of `p` that `keep` selects, in the program's order
@@ -953,6 +995,9 @@ impl Emitter {
                 .collect();
             let temp = self.temps.len();
             self.temps.push(p.temps[id].clone().unwrap_or_default());
+            self.defined
+                .entry(expr.clone())
+                .or_insert(Value::Temp(temp));
             self.body.push(Stmt::Let {
                 temp,
                 expr,
@@ -1016,6 +1061,7 @@ pub fn lower(
         flags: Vec::new(),
         body: Vec::new(),
         next_name: 0,
+        defined: HashMap::new(),
     };
     // The program's operations keep their names t0, t1, …; the bound's
     // temporaries and the flags continue the numbering.
@@ -1062,179 +1108,194 @@ pub fn lower(
         magnitude[id] = Some(m.clone());
         Ok(m)
     };
-    for id in 0..p.nodes.len() {
-        if !in_formula[id] {
-            continue;
-        }
-        let op = &p.nodes[id];
-        // Terms of the bound: products of two factors, each rounded once.
-        let mut products: Vec<(Factor, Factor)> = Vec::new();
-        // A quotient term (numerator terms, divisor) of a division by an
-        // inexact divisor.
-        let mut quotient: Option<(Vec<(Factor, Factor)>, Value)> = None;
-        // Plain terms, added without rounding error of their own.
-        let mut plain: Vec<Value> = Vec::new();
-        let mut value_eta = false;
-        // Rounded operations computed before the terms (the divisor
-        // margin |b̂| − ê_b and |x̂| + η of a quotient).
-        let mut rounded = 0usize;
-        let mut underflows = 0usize;
-        match op {
-            Op::Arg(_) => continue,
-            Op::Const(q) => {
-                let r = match ty {
-                    Float::F64 => Rational::from_f64(crate::linalg::scalar::to_f64_nearest(q)),
-                    Float::F32 => Rational::from_f32(super::to_f32_nearest(q)),
-                }
-                .ok_or_else(|| AstError(format!("constant {q} overflows")))?;
-                let err = Rational::from(&r - q).abs();
-                if err != 0 {
-                    bound[id] = Some(em.konst(&directed(&err, ty, true)?)?);
-                }
+    let n = p.outputs.len();
+    // The update keeps the running bound of every operation (section 3):
+    // its contract is relative to the terms of its sums, which cancel by
+    // design. A gain takes the a-priori bound (section 6), whose work is a
+    // magnitude per operation instead of a bound.
+    let (total, divisor_checks, rho) = if matches!(kind, Kind::Step { .. }) {
+        for id in 0..p.nodes.len() {
+            if !in_formula[id] {
                 continue;
             }
-            Op::Neg(a) | Op::Abs(a) => {
-                bound[id] = bound[*a].clone();
-                continue;
-            }
-            Op::Max(a, b) | Op::Min(a, b) => {
-                // Exact selections: |max(â, b̂) − max(a, b)| ≤ max(e_a, e_b).
-                if bound[*a].is_none() && bound[*b].is_none() {
+            let op = &p.nodes[id];
+            // Terms of the bound: products of two factors, each rounded once.
+            let mut products: Vec<(Factor, Factor)> = Vec::new();
+            // A quotient term (numerator terms, divisor) of a division by an
+            // inexact divisor.
+            let mut quotient: Option<(Vec<(Factor, Factor)>, Value)> = None;
+            // Plain terms, added without rounding error of their own.
+            let mut plain: Vec<Value> = Vec::new();
+            let mut value_eta = false;
+            // Rounded operations computed before the terms (the divisor
+            // margin |b̂| − ê_b and |x̂| + η of a quotient).
+            let mut rounded = 0usize;
+            let mut underflows = 0usize;
+            match op {
+                Op::Arg(_) => continue,
+                Op::Const(q) => {
+                    let r = rounded_constant(q, ty)?;
+                    let err = Rational::from(&r - q).abs();
+                    if err != 0 {
+                        bound[id] = Some(em.konst(&directed(&err, ty, true)?)?);
+                    }
                     continue;
                 }
-                plain.extend(bound[*a].clone());
-                plain.extend(bound[*b].clone());
+                Op::Neg(a) | Op::Abs(a) => {
+                    bound[id] = bound[*a].clone();
+                    continue;
+                }
+                Op::Max(a, b) | Op::Min(a, b) => {
+                    // Exact selections: |max(â, b̂) − max(a, b)| ≤ max(e_a, e_b).
+                    if bound[*a].is_none() && bound[*b].is_none() {
+                        continue;
+                    }
+                    plain.extend(bound[*a].clone());
+                    plain.extend(bound[*b].clone());
+                }
+                Op::Add(a, b) | Op::Sub(a, b) => {
+                    plain.extend(bound[*a].clone());
+                    plain.extend(bound[*b].clone());
+                    // u|x̂|, or 0 where |x̂| < min(|â|, |b̂|): the operation was
+                    // exact there (Sterbenz; docs/accuracy.md, (M2')).
+                    let m = abs_of(&mut em, &mut magnitude, &value_of, id)?;
+                    let ma = abs_of(&mut em, &mut magnitude, &value_of, *a)?;
+                    let mb = abs_of(&mut em, &mut magnitude, &value_of, *b)?;
+                    let u_v = em.konst(&u)?;
+                    let rounding = em.let_(Expr::Mul(u_v, m.clone()));
+                    let smaller = em.let_(Expr::Select {
+                        lhs: ma.clone(),
+                        op: Cmp::Less,
+                        rhs: mb.clone(),
+                        then: ma,
+                        otherwise: mb,
+                    });
+                    let zero = em.konst(&Rational::new())?;
+                    plain.push(em.let_(Expr::Select {
+                        lhs: m,
+                        op: Cmp::Less,
+                        rhs: smaller,
+                        then: zero,
+                        otherwise: rounding,
+                    }));
+                    rounded += 1;
+                    underflows += 1;
+                }
+                Op::Mul(a, b) => {
+                    let (ea, eb) = (bound[*a].clone(), bound[*b].clone());
+                    if let Some(eb) = &eb {
+                        let ma = abs_of(&mut em, &mut magnitude, &value_of, *a)?;
+                        products.push((Factor::Value(ma), Factor::Value(eb.clone())));
+                    }
+                    if let Some(ea) = &ea {
+                        let mb = abs_of(&mut em, &mut magnitude, &value_of, *b)?;
+                        products.push((Factor::Value(ea.clone()), Factor::Value(mb)));
+                    }
+                    if let (Some(ea), Some(eb)) = (&ea, &eb) {
+                        products.push((Factor::Value(ea.clone()), Factor::Value(eb.clone())));
+                    }
+                    let m = abs_of(&mut em, &mut magnitude, &value_of, id)?;
+                    products.push((Factor::Rational(u.clone()), Factor::Value(m)));
+                    value_eta = true;
+                }
+                Op::Div(a, b) => {
+                    let (ea, eb) = (bound[*a].clone(), bound[*b].clone());
+                    let mb = abs_of(&mut em, &mut magnitude, &value_of, *b)?;
+                    let mx = abs_of(&mut em, &mut magnitude, &value_of, id)?;
+                    match eb {
+                        None => {
+                            if let Some(ea) = ea {
+                                quotient = Some((
+                                    vec![(Factor::Value(ea), Factor::Rational(Rational::from(1)))],
+                                    mb,
+                                ));
+                            }
+                        }
+                        Some(eb) => {
+                            let check = Check::Compare {
+                                lhs: mb.clone(),
+                                op: Cmp::Greater,
+                                rhs: Term::Value(eb.clone()),
+                            };
+                            // Two divisions by one divisor test it once.
+                            if !divisor_checks.contains(&check) {
+                                divisor_checks.push(check);
+                            }
+                            let d = em.let_(Expr::Sub(mb, eb.clone()));
+                            let eta_v = em.konst(&eta)?;
+                            let mq = em.let_(Expr::Add(mx.clone(), eta_v));
+                            rounded += 2;
+                            let mut num = vec![(Factor::Value(mq), Factor::Value(eb))];
+                            if let Some(ea) = ea {
+                                num.push((Factor::Value(ea), Factor::Rational(Rational::from(1))));
+                            }
+                            quotient = Some((num, d));
+                        }
+                    }
+                    products.push((Factor::Rational(u.clone()), Factor::Value(mx)));
+                    value_eta = true;
+                }
             }
-            Op::Add(a, b) | Op::Sub(a, b) => {
-                plain.extend(bound[*a].clone());
-                plain.extend(bound[*b].clone());
-                // u|x̂|, or 0 where |x̂| < min(|â|, |b̂|): the operation was
-                // exact there (Sterbenz; docs/accuracy.md, (M2')).
-                let m = abs_of(&mut em, &mut magnitude, &value_of, id)?;
-                let ma = abs_of(&mut em, &mut magnitude, &value_of, *a)?;
-                let mb = abs_of(&mut em, &mut magnitude, &value_of, *b)?;
-                let u_v = em.konst(&u)?;
-                let rounding = em.let_(Expr::Mul(u_v, m.clone()));
-                let smaller = em.let_(Expr::Select {
-                    lhs: ma.clone(),
-                    op: Cmp::Less,
-                    rhs: mb.clone(),
-                    then: ma,
-                    otherwise: mb,
-                });
-                let zero = em.konst(&Rational::new())?;
-                plain.push(em.let_(Expr::Select {
-                    lhs: m,
-                    op: Cmp::Less,
-                    rhs: smaller,
-                    then: zero,
-                    otherwise: rounding,
-                }));
+            let mut terms: Vec<Value> = plain;
+            for (f, g) in &products {
+                let (f, g) = (em.factor(f)?, em.factor(g)?);
+                terms.push(em.let_(Expr::Mul(f, g)));
                 rounded += 1;
                 underflows += 1;
             }
-            Op::Mul(a, b) => {
-                let (ea, eb) = (bound[*a].clone(), bound[*b].clone());
-                if let Some(eb) = &eb {
-                    let ma = abs_of(&mut em, &mut magnitude, &value_of, *a)?;
-                    products.push((Factor::Value(ma), Factor::Value(eb.clone())));
-                }
-                if let Some(ea) = &ea {
-                    let mb = abs_of(&mut em, &mut magnitude, &value_of, *b)?;
-                    products.push((Factor::Value(ea.clone()), Factor::Value(mb)));
-                }
-                if let (Some(ea), Some(eb)) = (&ea, &eb) {
-                    products.push((Factor::Value(ea.clone()), Factor::Value(eb.clone())));
-                }
-                let m = abs_of(&mut em, &mut magnitude, &value_of, id)?;
-                products.push((Factor::Rational(u.clone()), Factor::Value(m)));
-                value_eta = true;
-            }
-            Op::Div(a, b) => {
-                let (ea, eb) = (bound[*a].clone(), bound[*b].clone());
-                let mb = abs_of(&mut em, &mut magnitude, &value_of, *b)?;
-                let mx = abs_of(&mut em, &mut magnitude, &value_of, id)?;
-                match eb {
-                    None => {
-                        if let Some(ea) = ea {
-                            quotient = Some((
-                                vec![(Factor::Value(ea), Factor::Rational(Rational::from(1)))],
-                                mb,
-                            ));
+            if let Some((num, d)) = quotient {
+                let mut nterms = Vec::new();
+                let mut inner_underflows = 0usize;
+                for (f, g) in &num {
+                    match g {
+                        Factor::Rational(one) if *one == 1 => nterms.push(em.factor(f)?),
+                        _ => {
+                            let (f, g) = (em.factor(f)?, em.factor(g)?);
+                            nterms.push(em.let_(Expr::Mul(f, g)));
+                            rounded += 1;
+                            inner_underflows += 1;
                         }
                     }
-                    Some(eb) => {
-                        let check = Check::Compare {
-                            lhs: mb.clone(),
-                            op: Cmp::Greater,
-                            rhs: Term::Value(eb.clone()),
-                        };
-                        // Two divisions by one divisor test it once.
-                        if !divisor_checks.contains(&check) {
-                            divisor_checks.push(check);
-                        }
-                        let d = em.let_(Expr::Sub(mb, eb.clone()));
-                        let eta_v = em.konst(&eta)?;
-                        let mq = em.let_(Expr::Add(mx.clone(), eta_v));
-                        rounded += 2;
-                        let mut num = vec![(Factor::Value(mq), Factor::Value(eb))];
-                        if let Some(ea) = ea {
-                            num.push((Factor::Value(ea), Factor::Rational(Rational::from(1))));
-                        }
-                        quotient = Some((num, d));
-                    }
                 }
-                products.push((Factor::Rational(u.clone()), Factor::Value(mx)));
-                value_eta = true;
-            }
-        }
-        let mut terms: Vec<Value> = plain;
-        for (f, g) in &products {
-            let (f, g) = (em.factor(f)?, em.factor(g)?);
-            terms.push(em.let_(Expr::Mul(f, g)));
-            rounded += 1;
-            underflows += 1;
-        }
-        if let Some((num, d)) = quotient {
-            let mut nterms = Vec::new();
-            let mut inner_underflows = 0usize;
-            for (f, g) in &num {
-                match g {
-                    Factor::Rational(one) if *one == 1 => nterms.push(em.factor(f)?),
-                    _ => {
-                        let (f, g) = (em.factor(f)?, em.factor(g)?);
-                        nterms.push(em.let_(Expr::Mul(f, g)));
-                        rounded += 1;
-                        inner_underflows += 1;
-                    }
+                if inner_underflows > 0 {
+                    // An underflowed product inside the numerator would be
+                    // amplified by the division: compensate it before.
+                    nterms.push(
+                        em.konst(&(eta.clone() * Rational::from(2 * inner_underflows as u64)))?,
+                    );
                 }
+                rounded += nterms.len() - 1;
+                let n = em.sum(nterms).ok_or_else(|| {
+                    AstError("internal: empty numerator of a division bound".to_string())
+                })?;
+                terms.push(em.let_(Expr::Div(n, d)));
+                rounded += 1;
+                underflows += 1;
             }
-            if inner_underflows > 0 {
-                // An underflowed product inside the numerator would be
-                // amplified by the division: compensate it before.
-                nterms
-                    .push(em.konst(&(eta.clone() * Rational::from(2 * inner_underflows as u64)))?);
-            }
-            rounded += nterms.len() - 1;
-            let n = em.sum(nterms).ok_or_else(|| {
-                AstError("internal: empty numerator of a division bound".to_string())
-            })?;
-            terms.push(em.let_(Expr::Div(n, d)));
-            rounded += 1;
-            underflows += 1;
+            // κ = (underflowing products + value underflow + 1) η, and the
+            // inflation φ ≥ (1 − u)^-(rounded sums + products + 2), (1 + u)
+            // included for the quotient's |q| ≤ (1 + u)|x̂| + η.
+            let kappa =
+                eta.clone() * Rational::from((underflows + usize::from(value_eta) + 1) as u64);
+            terms.push(em.konst(&kappa)?);
+            rounded += terms.len() - 1;
+            let s = em
+                .sum(terms)
+                .ok_or_else(|| AstError("internal: empty bound".to_string()))?;
+            let phi = em.konst(&model.inflation(rounded + 3))?;
+            bound[id] = Some(em.let_(Expr::Mul(s, phi)));
         }
-        // κ = (underflowing products + value underflow + 1) η, and the
-        // inflation φ ≥ (1 − u)^-(rounded sums + products + 2), (1 + u)
-        // included for the quotient's |q| ≤ (1 + u)|x̂| + η.
-        let kappa = eta.clone() * Rational::from((underflows + usize::from(value_eta) + 1) as u64);
-        terms.push(em.konst(&kappa)?);
-        rounded += terms.len() - 1;
-        let s = em
-            .sum(terms)
-            .ok_or_else(|| AstError("internal: empty bound".to_string()))?;
-        let phi = em.konst(&model.inflation(rounded + 3))?;
-        bound[id] = Some(em.let_(Expr::Mul(s, phi)));
-    }
+
+        let out_bounds: Vec<Value> = p.outputs.iter().filter_map(|&o| bound[o].clone()).collect();
+        // (1 − u)^-(n − 1) ≤ 1 + 2(n − 1)u.
+        let rho = model.inflation(n.saturating_sub(1));
+        (em.sum(out_bounds), divisor_checks, rho)
+    } else {
+        let mut mag_of = |em: &mut Emitter, id: NodeId| abs_of(em, &mut magnitude, &value_of, id);
+        let (total, checks) = apriori_bound(&mut em, p, &model, &in_formula, &mut mag_of)?;
+        // Ê bounds the sum of the errors itself (section 6).
+        (total, checks, Rational::from(1))
+    };
 
     let mut tests: Vec<(usize, Code)> = Vec::new();
     // The finiteness check reads every input, so every parameter is used
@@ -1277,15 +1338,9 @@ pub fn lower(
     }
 
     // The accuracy test (docs/accuracy.md, section 3).
-    let n = p.outputs.len();
-    let out_bounds: Vec<Value> = p.outputs.iter().filter_map(|&o| bound[o].clone()).collect();
     let one = Rational::from(1);
-    let rho = {
-        // (1 − u)^-(n − 1) ≤ 1 + 2(n − 1)u.
-        model.inflation(n.saturating_sub(1))
-    };
     let eps = model.eps();
-    let (contract, accuracy) = if let Some(total) = em.sum(out_bounds) {
+    let (contract, accuracy) = if let Some(total) = total {
         let (sum, terms_in_sum, floor) = match kind {
             Kind::Gain { .. } => {
                 let mags: Vec<Value> = p
@@ -1394,6 +1449,410 @@ pub fn lower(
     Ok(ast)
 }
 
+/// What the structure of a program proves about the sign of a node's
+/// exact value, for every input whatsoever (the inputs' signs are never
+/// assumed: a sign is known only from constants, `|x|`, squares `x·x`
+/// and the operations that preserve a known sign).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sign {
+    NonNegative,
+    NonPositive,
+    Unknown,
+}
+
+impl Sign {
+    fn negated(self) -> Sign {
+        match self {
+            Sign::NonNegative => Sign::NonPositive,
+            Sign::NonPositive => Sign::NonNegative,
+            Sign::Unknown => Sign::Unknown,
+        }
+    }
+
+    /// The sign of a product or quotient of values of signs `self` and
+    /// `other`.
+    fn times(self, other: Sign) -> Sign {
+        match (self, other) {
+            (Sign::Unknown, _) | (_, Sign::Unknown) => Sign::Unknown,
+            (a, b) if a == b => Sign::NonNegative,
+            _ => Sign::NonPositive,
+        }
+    }
+}
+
+/// The sign analysis of every node of `p` (docs/accuracy.md, section 6):
+/// a sum of two terms of one known sign has that sign (a difference,
+/// of opposite signs); a product or quotient of known signs, the product
+/// of the signs; `x·x`, `|x|` are non-negative; `max` is non-negative when
+/// either operand is, `min` non-positive when either is.
+pub fn signs(p: &Program) -> Vec<Sign> {
+    let mut s: Vec<Sign> = Vec::with_capacity(p.nodes.len());
+    for op in &p.nodes {
+        let sign = match op {
+            Op::Arg(_) => Sign::Unknown,
+            Op::Const(q) if *q >= 0 => Sign::NonNegative,
+            Op::Const(_) => Sign::NonPositive,
+            Op::Neg(a) => s[*a].negated(),
+            Op::Abs(_) => Sign::NonNegative,
+            Op::Add(a, b) if s[*a] == s[*b] => s[*a],
+            Op::Sub(a, b) if s[*a] == s[*b].negated() => s[*a],
+            Op::Add(..) | Op::Sub(..) => Sign::Unknown,
+            Op::Mul(a, b) | Op::Div(a, b) if a == b => Sign::NonNegative,
+            Op::Mul(a, b) | Op::Div(a, b) => s[*a].times(s[*b]),
+            Op::Max(a, b) if s[*a] == Sign::NonNegative || s[*b] == Sign::NonNegative => {
+                Sign::NonNegative
+            }
+            Op::Min(a, b) if s[*a] == Sign::NonPositive || s[*b] == Sign::NonPositive => {
+                Sign::NonPositive
+            }
+            Op::Max(a, b) | Op::Min(a, b) if s[*a] == s[*b] => s[*a],
+            Op::Max(..) | Op::Min(..) => Sign::Unknown,
+        };
+        s.push(sign);
+    }
+    s
+}
+
+/// The a-priori bound's knowledge of one node `x` (docs/accuracy.md,
+/// section 6): a real `m ≥ |x|` with `|x̂ − x| ≤ γ_k m`, and the computed
+/// magnitude `M̂ ≥ low · m` with `M̂ ≥ |x̂|`.
+#[derive(Clone, Debug)]
+struct Shadow {
+    /// The γ index `k`.
+    k: usize,
+    /// `low ≤ 1`, a dyadic lower bound of `M̂/m`.
+    low: Rational,
+    /// `M̂`.
+    mag: Value,
+    /// Higham's relative form: `m = |x|` and `M̂ = |x̂|` (an exact value,
+    /// a rounded constant, a sum of two exact operands, a sum of
+    /// same-sign relative terms).
+    relative: bool,
+    /// For a sum of two exact operands, the operands: the sum is exact
+    /// when `|x̂| < min(|â|, |b̂|)` (Sterbenz; section 6, rule (S)).
+    exact_operands: Option<(NodeId, NodeId)>,
+}
+
+/// `q` rounded toward zero to a multiple of 2^-160: the factors `low`
+/// stay short, and a smaller lower bound is still a lower bound.
+fn dyadic_below(q: Rational) -> Rational {
+    let scale = Integer::from(1) << 160u32;
+    let n = Integer::from((q * &scale).floor_ref()).max(Integer::new());
+    Rational::from((n, scale))
+}
+
+/// The a-priori bound of a gain function (docs/accuracy.md, section 6):
+/// after the formula's operations, one magnitude `M̂` per inexact node
+/// (Higham's γ_k form, `|x̂ − x| ≤ γ_k m`, `M̂ ≥ low · m`), none where the
+/// node is in relative form; for a division by an inexact divisor that is
+/// not in relative form, the margin `|b̂| > ê_b`. Returns
+/// `Ê ≥ Σ_i |Ĝ_i − g_i| − η/2` over the outputs (`None` when every output
+/// is exact) and the divisor checks.
+fn apriori_bound(
+    em: &mut Emitter,
+    p: &Program,
+    model: &Model,
+    in_formula: &[bool],
+    abs_of: &mut dyn FnMut(&mut Emitter, NodeId) -> Result<Value, AstError>,
+) -> Result<(Option<Value>, Vec<Check>), AstError> {
+    let ty = em.ty;
+    let u = model.u();
+    let one = Rational::from(1);
+    let below = Rational::from(&one - &u);
+    let gamma = |k: usize| {
+        model.gamma(k).ok_or_else(|| {
+            AstError(format!(
+                "the a-priori error bound needs γ_{k}, beyond k·u < 1/2"
+            ))
+        })
+    };
+    let floor = em.konst(&model.floor())?;
+    let largest = em.konst(
+        &match ty {
+            Float::F64 => Rational::from_f64(f64::MAX),
+            Float::F32 => Rational::from_f32(f32::MAX),
+        }
+        .ok_or_else(|| AstError("internal: the largest number".to_string()))?,
+    )?;
+    // max(v, F), written so that a NaN `v` stays NaN.
+    let floored = |em: &mut Emitter, v: Value| {
+        em.let_shared(Expr::Select {
+            lhs: v.clone(),
+            op: Cmp::Less,
+            rhs: floor.clone(),
+            then: floor.clone(),
+            otherwise: v,
+        })
+    };
+    let sign = signs(p);
+    let mut shadow: Vec<Option<Shadow>> = vec![None; p.nodes.len()];
+    let mut checks: Vec<Check> = Vec::new();
+    let get = |shadow: &[Option<Shadow>], id: NodeId| {
+        shadow[id]
+            .clone()
+            .ok_or_else(|| AstError(format!("internal: node {id} bounded before its operands")))
+    };
+    let exact = |mag: Value| Shadow {
+        k: 0,
+        low: Rational::from(1),
+        mag,
+        relative: true,
+        exact_operands: None,
+    };
+    for id in 0..p.nodes.len() {
+        if !in_formula[id] {
+            continue;
+        }
+        let s = match &p.nodes[id] {
+            Op::Arg(_) => exact(abs_of(em, id)?),
+            Op::Const(q) => {
+                let r = rounded_constant(q, ty)?;
+                let mag = abs_of(em, id)?;
+                if r == *q {
+                    exact(mag)
+                } else {
+                    // |ĉ − c| ≤ γ_k |c|, checked exactly (k = 1 in the
+                    // normal range).
+                    let err = Rational::from(&r - q).abs();
+                    let c = q.clone().abs();
+                    let mut k = 1;
+                    while gamma(k)? * &c < err {
+                        k += 1;
+                    }
+                    Shadow {
+                        k,
+                        low: dyadic_below(Rational::from(&one - gamma(k)?)),
+                        mag,
+                        relative: true,
+                        exact_operands: None,
+                    }
+                }
+            }
+            Op::Neg(a) | Op::Abs(a) => get(&shadow, *a)?,
+            Op::Max(a, b) | Op::Min(a, b) => {
+                let (sa, sb) = (get(&shadow, *a)?, get(&shadow, *b)?);
+                if sa.k == 0 && sb.k == 0 {
+                    exact(abs_of(em, id)?)
+                } else {
+                    // |max(â, b̂) − max(a, b)| ≤ max of the errors; the
+                    // magnitude is a sum so that a NaN of either stays.
+                    Shadow {
+                        k: sa.k.max(sb.k),
+                        low: dyadic_below(below.clone() * sa.low.clone().min(sb.low.clone())),
+                        mag: em.let_shared(Expr::Add(sa.mag, sb.mag)),
+                        relative: false,
+                        exact_operands: None,
+                    }
+                }
+            }
+            Op::Add(a, b) | Op::Sub(a, b) => {
+                let (sa, sb) = (get(&shadow, *a)?, get(&shadow, *b)?);
+                let kk = sa.k.max(sb.k) + 1;
+                let same_sign = match &p.nodes[id] {
+                    Op::Add(..) => sign[*a] == sign[*b],
+                    _ => sign[*a] == sign[*b].negated(),
+                } && sign[*a] != Sign::Unknown;
+                if sa.k == 0 && sb.k == 0 {
+                    // (R1): one rounding of exact operands.
+                    Shadow {
+                        k: 1,
+                        low: dyadic_below(Rational::from(&one - gamma(1)?)),
+                        mag: abs_of(em, id)?,
+                        relative: true,
+                        exact_operands: Some((*a, *b)),
+                    }
+                } else if sa.relative && sb.relative && same_sign {
+                    // (R2): terms of one sign, each in relative form.
+                    Shadow {
+                        k: kk,
+                        low: dyadic_below(Rational::from(&one - gamma(kk)?)),
+                        mag: abs_of(em, id)?,
+                        relative: true,
+                        exact_operands: None,
+                    }
+                } else {
+                    let general = em.let_shared(Expr::Add(sa.mag.clone(), sb.mag.clone()));
+                    let low = dyadic_below(below.clone() * sa.low.clone().min(sb.low.clone()));
+                    // (S): an exact operand plus a sum of exact operands
+                    // that was itself exact at run time is again a sum of
+                    // exact operands.
+                    let sterbenz = match (&sa, &sb) {
+                        (x, y) if x.k == 0 && y.exact_operands.is_some() => y.exact_operands,
+                        (x, y) if y.k == 0 && x.exact_operands.is_some() => x.exact_operands,
+                        _ => None,
+                    };
+                    match sterbenz {
+                        Some((c, d)) if kk == 2 => {
+                            let inner = if sa.k == 0 { &sb } else { &sa };
+                            let (mc, md) = (abs_of(em, c)?, abs_of(em, d)?);
+                            let smaller = em.let_shared(Expr::Select {
+                                lhs: mc.clone(),
+                                op: Cmp::Less,
+                                rhs: md.clone(),
+                                then: mc,
+                                otherwise: md,
+                            });
+                            let mx = abs_of(em, id)?;
+                            let mag = em.let_(Expr::Select {
+                                lhs: inner.mag.clone(),
+                                op: Cmp::Less,
+                                rhs: smaller,
+                                then: mx,
+                                otherwise: general,
+                            });
+                            Shadow {
+                                k: 2,
+                                low: low.min(dyadic_below(Rational::from(&one - gamma(1)?))),
+                                mag,
+                                relative: false,
+                                exact_operands: None,
+                            }
+                        }
+                        _ => Shadow {
+                            k: kk,
+                            low,
+                            mag: general,
+                            relative: false,
+                            exact_operands: None,
+                        },
+                    }
+                }
+            }
+            Op::Mul(a, b) => {
+                let (sa, sb) = (get(&shadow, *a)?, get(&shadow, *b)?);
+                let kk = sa.k + sb.k;
+                if sa.relative && sb.relative {
+                    // (P1): m = max(|ab|, F), M̂ = max(|x̂|, F).
+                    let mx = abs_of(em, id)?;
+                    Shadow {
+                        k: kk + 1,
+                        low: dyadic_below(below.clone() * (Rational::from(&one - gamma(kk)?))),
+                        mag: floored(em, mx),
+                        relative: false,
+                        exact_operands: None,
+                    }
+                } else {
+                    // (P2): m = max(m_a m_b, F), M̂ = max(fl(M̂_a M̂_b), F).
+                    let prod = em.let_shared(Expr::Mul(sa.mag.clone(), sb.mag.clone()));
+                    Shadow {
+                        k: kk + 1,
+                        low: dyadic_below(below.clone() * &sa.low * &sb.low),
+                        mag: floored(em, prod),
+                        relative: false,
+                        exact_operands: None,
+                    }
+                }
+            }
+            Op::Div(a, b) => {
+                let (sa, sb) = (get(&shadow, *a)?, get(&shadow, *b)?);
+                let mb = abs_of(em, *b)?;
+                if sb.relative {
+                    // (Q1): m = max(m_a/|b|, F), M̂ = max(fl(M̂_a/|b̂|), F).
+                    let (k, low) = if sb.k == 0 {
+                        (sa.k + 1, dyadic_below(below.clone() * &sa.low))
+                    } else {
+                        // An inexact divisor in relative form: finite is
+                        // all it needs (b̂ ≠ 0 proves b ≠ 0).
+                        checks.push(Check::Compare {
+                            lhs: mb.clone(),
+                            op: Cmp::LessEqual,
+                            rhs: Term::Value(largest.clone()),
+                        });
+                        let (ga, gb) = (gamma(sa.k)?, gamma(sb.k)?);
+                        let over = Rational::from(&one - &gb);
+                        let c = gb.clone() * (one.clone() + &ga) / &over
+                            + &ga
+                            + u.clone() * (one.clone() + &ga) / &over;
+                        let mut k = sa.k.max(sb.k) + 1;
+                        while gamma(k)? < c {
+                            k += 1;
+                        }
+                        (
+                            k,
+                            dyadic_below(below.clone() * &sa.low / (one.clone() + &gb)),
+                        )
+                    };
+                    let q = if sa.relative {
+                        abs_of(em, id)?
+                    } else {
+                        em.let_shared(Expr::Div(sa.mag.clone(), mb))
+                    };
+                    Shadow {
+                        k,
+                        low,
+                        mag: floored(em, q),
+                        relative: false,
+                        exact_operands: None,
+                    }
+                } else {
+                    // (Q2): ê_b = max(fl(β_b M̂_b), F) ≥ γ_kb m_b, the margin
+                    // |b̂| > ê_b, d̂ = fl(|b̂| − ê_b), A = max(|x̂|, F),
+                    // M̂ = max(fl(fl(max(fl(A M̂_b), F) + M̂_a) / d̂), A).
+                    let beta = directed(&(gamma(sb.k)? / (below.clone() * &sb.low)), ty, true)?;
+                    let beta = em.konst(&beta)?;
+                    let scaled = em.let_shared(Expr::Mul(beta, sb.mag.clone()));
+                    let eb = floored(em, scaled);
+                    let check = Check::Compare {
+                        lhs: mb.clone(),
+                        op: Cmp::Greater,
+                        rhs: Term::Value(eb.clone()),
+                    };
+                    if !checks.contains(&check) {
+                        checks.push(check);
+                    }
+                    let d = em.let_shared(Expr::Sub(mb, eb));
+                    let mx = abs_of(em, id)?;
+                    let big_a = floored(em, mx);
+                    let pa = em.let_(Expr::Mul(big_a.clone(), sb.mag.clone()));
+                    let pa = floored(em, pa);
+                    let num = em.let_(Expr::Add(pa, sa.mag.clone()));
+                    let quo = em.let_(Expr::Div(num, d));
+                    let mag = em.let_(Expr::Select {
+                        lhs: quo.clone(),
+                        op: Cmp::Less,
+                        rhs: big_a.clone(),
+                        then: big_a,
+                        otherwise: quo,
+                    });
+                    let five = Rational::from(rug::ops::Pow::pow(&below, 5u32));
+                    Shadow {
+                        k: sa.k.max(sb.k) + 1,
+                        low: dyadic_below(five * sa.low.clone().min(sb.low.clone())),
+                        mag,
+                        relative: false,
+                        exact_operands: None,
+                    }
+                }
+            }
+        };
+        shadow[id] = Some(s);
+    }
+    // Σ_i |Ĝ_i − g_i| ≤ B Σ_i M̂_i, B = max_i γ_k_i / low_i over the
+    // inexact outputs; the sum of T terms and the product by B̂ lose at
+    // most (1 − u)^T, and the product's underflow η/2.
+    let mut worst = Rational::new();
+    let mut terms = Vec::new();
+    for &o in &p.outputs {
+        let s = get(&shadow, o)?;
+        if s.k == 0 {
+            continue;
+        }
+        worst = worst.max(gamma(s.k)? / &s.low);
+        terms.push(s.mag);
+    }
+    let count = terms.len();
+    let Some(sum) = em.sum(terms) else {
+        return Ok((None, checks));
+    };
+    let b = directed(
+        &(worst / Rational::from(rug::ops::Pow::pow(&below, count as u32))),
+        ty,
+        true,
+    )?;
+    let b = em.konst(&b)?;
+    Ok((Some(em.let_(Expr::Mul(b, sum))), checks))
+}
+
 /// The terms of a sum: the operands below the additions, subtractions and
 /// negations from `id`, in order.
 fn collect_terms(p: &Program, id: NodeId, out: &mut Vec<NodeId>) {
@@ -1449,6 +1908,310 @@ mod tests {
                 floor: None,
                 smallest_sum: Rational::new(),
             }),
+        }
+    }
+
+    /// A gain program of `ops` (arguments first), outputs `outputs`,
+    /// without guards; operations named t0, t1, … in order.
+    fn program(arguments: &[&str], ops: Vec<Op>, outputs: Vec<NodeId>) -> Program {
+        let mut named = 0;
+        let temps = ops
+            .iter()
+            .map(|op| {
+                op.is_operation().then(|| {
+                    named += 1;
+                    format!("t{}", named - 1)
+                })
+            })
+            .collect();
+        Program {
+            arguments: arguments.iter().map(|a| a.to_string()).collect(),
+            nodes: ops,
+            guard_prefix: 0,
+            guards: Vec::new(),
+            rows: outputs.len(),
+            cols: 1,
+            outputs,
+            temps,
+            named: Vec::new(),
+        }
+    }
+
+    /// The f64 function `ast` at `x`: the return code and the output (the
+    /// semantics the C and Rust printers give it, one rounding per
+    /// operation, comparisons false on NaN).
+    fn run_f64(ast: &FunctionAst, x: &[f64]) -> (i32, Vec<f64>) {
+        let mut temps = vec![f64::NAN; ast.temps.len()];
+        let mut flags = vec![false; ast.flags.len()];
+        let mut out = vec![f64::NAN; ast.kind.outputs()];
+        let val = |v: &Value, temps: &[f64]| match v {
+            Value::Input(i) => x[*i],
+            Value::Temp(t) => temps[*t],
+            Value::Const(l) => {
+                let m: f64 = l.magnitude.parse().unwrap();
+                if l.negative {
+                    -m
+                } else {
+                    m
+                }
+            }
+        };
+        let cmp = |a: f64, op: Cmp, b: f64| match op {
+            Cmp::Less => a < b,
+            Cmp::Greater => a > b,
+            Cmp::GreaterEqual => a >= b,
+            Cmp::LessEqual => a <= b,
+        };
+        for s in &ast.body {
+            match s {
+                Stmt::Let { temp, expr, .. } => {
+                    let v = |w: &Value| val(w, &temps);
+                    temps[*temp] = match expr {
+                        Expr::Neg(a) => -v(a),
+                        Expr::Abs(a) => {
+                            if v(a) < 0.0 {
+                                -v(a)
+                            } else {
+                                v(a)
+                            }
+                        }
+                        Expr::Add(a, b) => v(a) + v(b),
+                        Expr::Sub(a, b) => v(a) - v(b),
+                        Expr::Mul(a, b) => v(a) * v(b),
+                        Expr::Div(a, b) => v(a) / v(b),
+                        Expr::Select {
+                            lhs,
+                            op,
+                            rhs,
+                            then,
+                            otherwise,
+                        } => {
+                            if cmp(v(lhs), *op, v(rhs)) {
+                                v(then)
+                            } else {
+                                v(otherwise)
+                            }
+                        }
+                    };
+                }
+                Stmt::Flag { flag, checks, .. } => {
+                    flags[*flag] = checks.iter().all(|c| match c {
+                        Check::Finite(v) => val(v, &temps).is_finite(),
+                        Check::Compare { lhs, op, rhs } => {
+                            let r = match rhs {
+                                Term::Value(v) => val(v, &temps),
+                                Term::Product(a, b) => val(a, &temps) * val(b, &temps),
+                            };
+                            cmp(val(lhs, &temps), *op, r)
+                        }
+                    });
+                }
+                Stmt::Branch { tests } => {
+                    if let Some((_, code)) = tests.iter().find(|(f, _)| !flags[*f]) {
+                        let rc = match code {
+                            Code::NonFinite => -1,
+                            Code::Overflow => -2,
+                            Code::Condition(k) => -3 - *k as i32,
+                            Code::Inaccurate => INACCURATE,
+                            Code::OutsideEnvelope => OUTSIDE_ENVELOPE,
+                        };
+                        return (rc, Vec::new());
+                    }
+                }
+                Stmt::Write { output, value } => out[*output] = val(value, &temps),
+                Stmt::ReturnOk => return (0, out),
+            }
+        }
+        unreachable!("the check requires a success return")
+    }
+
+    /// A program exercising every rule of the a-priori bound (section 6
+    /// of docs/accuracy.md), each marked at its node.
+    fn every_rule() -> Program {
+        use Op::*;
+        let third = Rational::from((1, 3));
+        program(
+            &["a", "b", "c", "d"],
+            vec![
+                Arg(0),                         // 0 a
+                Arg(1),                         // 1 b
+                Arg(2),                         // 2 c
+                Arg(3),                         // 3 d
+                Sub(0, 1),                      // 4 a − b            (R1)
+                Add(2, 4),                      // 5 c + (a − b)      (S)
+                Const(Rational::from((1, 10))), // 6 0.1 rounded
+                Const(third.clone()),           // 7 1/3 rounded
+                Add(6, 7),                      // 8 0.1 + 1/3        (R2)
+                Mul(4, 4),                      // 9 (a − b)²         (P1)
+                Mul(9, 5),                      // 10                 (P2)
+                Div(10, 3),                     // 11 / d             (Q1, exact)
+                Div(11, 8),                     // 12 / (0.1 + 1/3)   (Q1, relative)
+                Sub(9, 3),                      // 13 (a − b)² − d    (general)
+                Div(12, 13),                    // 14                 (Q2)
+                Add(14, 5),                     // 15
+                Max(5, 13),                     // 16
+                Mul(16, 7),                     // 17
+            ],
+            vec![14, 15, 17],
+        )
+    }
+
+    /// Inputs chosen to break the bound where it could break: near
+    /// cancellation of every difference, underflow and overflow of the
+    /// products, exact Sterbenz cancellations, signs and zeros.
+    fn adversarial(rng: &mut u64) -> Vec<f64> {
+        let mut next = || {
+            *rng ^= *rng << 13;
+            *rng ^= *rng >> 7;
+            *rng ^= *rng << 17;
+            *rng
+        };
+        let mut pick = |next: &mut dyn FnMut() -> u64| -> f64 {
+            let r = next();
+            let sign = if r & 1 == 0 { 1.0 } else { -1.0 };
+            let mantissa = 1.0 + (next() >> 11) as f64 / (1u64 << 53) as f64;
+            let exp = match r >> 1 & 3 {
+                0 => 0,
+                1 => (next() % 40) as i32 - 20,
+                2 => (next() % 600) as i32 - 300,
+                _ => (next() % 2098) as i32 - 1075,
+            };
+            sign * mantissa
+                * 2f64.powi(exp.clamp(-1000, 1000))
+                * 2f64.powi((exp - exp.clamp(-1000, 1000)).max(-74))
+        };
+        let mut x: Vec<f64> = (0..4).map(|_| pick(&mut next)).collect();
+        match next() % 6 {
+            // a ≈ b: (R1) cancels, exactly (Sterbenz) or after rounding.
+            0 => x[1] = x[0] * (1.0 + (next() % 64) as f64 * f64::EPSILON),
+            // c ≈ −(a − b): the (S) sum cancels.
+            1 => x[2] = -(x[0] - x[1]) * (1.0 + (next() % 8) as f64 * f64::EPSILON),
+            // (a − b)² ≈ d: the general difference and the divisor of (Q2).
+            2 => x[3] = (x[0] - x[1]) * (x[0] - x[1]) * (1.0 + (next() % 8) as f64 * f64::EPSILON),
+            3 => x[3] = 0.0,
+            4 => x[0] = x[1],
+            _ => {}
+        }
+        x
+    }
+
+    #[test]
+    fn the_a_priori_bound_keeps_the_contract_on_adversarial_inputs() {
+        let p = every_rule();
+        let ast = lower(
+            &EmitOptions::default(),
+            &p,
+            &gain_signature(&p).0,
+            gain_signature(&p).1,
+            Float::F64,
+        )
+        .unwrap();
+        let eps = Model::of(Float::F64).eps();
+        let mut rng = 0x9e3779b97f4a7c15u64;
+        let (mut accepted, mut codes) = (0, std::collections::BTreeMap::new());
+        for _ in 0..40_000 {
+            let x = adversarial(&mut rng);
+            let (rc, got) = run_f64(&ast, &x);
+            *codes.entry(rc).or_insert(0usize) += 1;
+            if rc != 0 {
+                continue;
+            }
+            accepted += 1;
+            let q: Vec<Rational> = x.iter().map(|&v| Rational::from_f64(v).unwrap()).collect();
+            let exact = p
+                .eval_outputs_exact(&q)
+                .expect("accepted at a pole of the formula");
+            let big = exact.iter().map(|g| g.clone().abs()).max().unwrap();
+            for (g, c) in exact.iter().zip(&got) {
+                let err = Rational::from(Rational::from_f64(*c).unwrap() - g).abs();
+                assert!(
+                    err <= eps.clone() * &big,
+                    "contract broken at {x:?}: {c:e} against {}",
+                    g.to_f64()
+                );
+            }
+        }
+        // Most inputs are far from every cancellation: the bound must not
+        // refuse them all (a test that cannot fail would pass that way).
+        assert!(accepted > 10_000, "{accepted} accepted; codes {codes:?}");
+    }
+
+    #[test]
+    fn the_sign_analysis_holds_where_the_flagged_sums_would_cancel() {
+        use Op::*;
+        let p = program(
+            &["a", "b"],
+            vec![
+                Arg(0),                    // 0
+                Arg(1),                    // 1
+                Sub(0, 1),                 // 2 unknown
+                Mul(2, 2),                 // 3 ≥ 0 (square)
+                Mul(1, 1),                 // 4 ≥ 0
+                Add(3, 4),                 // 5 ≥ 0
+                Neg(5),                    // 6 ≤ 0
+                Sub(6, 3),                 // 7 ≤ 0
+                Abs(2),                    // 8 ≥ 0
+                Div(4, 5),                 // 9 ≥ 0
+                Max(2, 8),                 // 10 ≥ 0
+                Min(7, 0),                 // 11 ≤ 0
+                Const(Rational::from(-2)), // 12 ≤ 0
+                Mul(12, 3),                // 13 ≤ 0
+                Sub(13, 9),                // 14 ≤ 0
+                Add(0, 3),                 // 15 unknown
+                Mul(15, 2),                // 16 unknown
+                Add(2, 0),                 // 17 unknown
+                Max(7, 2),                 // 18 unknown
+                Min(8, 9),                 // 19 ≥ 0
+            ],
+            vec![14, 16, 17, 18, 19, 10, 11],
+        );
+        let s = signs(&p);
+        use Sign::*;
+        let expected = [
+            Unknown,
+            Unknown,
+            Unknown,
+            NonNegative,
+            NonNegative,
+            NonNegative,
+            NonPositive,
+            NonPositive,
+            NonNegative,
+            NonNegative,
+            NonNegative,
+            NonPositive,
+            NonPositive,
+            NonPositive,
+            NonPositive,
+            Unknown,
+            Unknown,
+            Unknown,
+            Unknown,
+            NonNegative,
+        ];
+        assert_eq!(s, expected);
+        // Every claimed sign at inputs where the sums of the program
+        // cancel (a = b, a = −(a − b)², tiny and huge magnitudes).
+        let mut rng = 0x2545f4914f6cdd1du64;
+        for _ in 0..5_000 {
+            let x = adversarial(&mut rng);
+            let (a, mut b) = (
+                Rational::from_f64(x[0]).unwrap(),
+                Rational::from_f64(x[1]).unwrap(),
+            );
+            if x[2] < 0.0 {
+                b = a.clone();
+            }
+            let Some(v) = p.eval_exact(&[a, b]) else {
+                continue;
+            };
+            for (id, sign) in s.iter().enumerate() {
+                match sign {
+                    NonNegative => assert!(v[id] >= 0, "node {id} negative at {x:?}"),
+                    NonPositive => assert!(v[id] <= 0, "node {id} positive at {x:?}"),
+                    Unknown => {}
+                }
+            }
         }
     }
 
