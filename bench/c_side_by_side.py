@@ -16,7 +16,17 @@ first) in rounds and prints the median ns per call of each and the ratios;
 before timing it checks that all produce the same gains to 1e-12 relative,
 and the fast path exactly the general function's bits.
 
-    python3 bench/c_side_by_side.py [--rounds 41] [--polesynth PATH]
+    python3 bench/c_side_by_side.py [--rounds 41] [--polesynth PATH] [--baseline DIR]
+
+`--baseline` names the generated tree of an earlier version (a directory
+with `c/<spec>.c` and `.h`, e.g. `git archive <commit> generated/c | tar
+-x -C DIR`, then `DIR/generated`): its general functions become one more
+side of the same run, for the specs it has (their object files' symbols
+prefixed `before_` by objcopy; the generated C calls no library
+function), checked to give our general function's bits, so that a change
+of the error bound is measured before/after in one process. Each line also
+gives the general function's operation counts from its header (formula,
+whole function in f64; the baseline's too).
 
 Our side is the C that `polesynth generate` writes now for the specs below
 (for specs/ the same bytes as the checked-in generated/c), guards and the
@@ -93,10 +103,21 @@ def sympy_c(name, args, entries):
     return "\n".join(lines)
 
 
+def header_ops(header, pset):
+    """(formula ops, whole-function ops in f64) of pole set `pset`'s
+    general function, from the counts its header states."""
+    import re
+    block = header[header.index(f" * Pole set `{pset}`:"):]
+    formula = int(re.search(r"Formula: (\d+) ops", block).group(1))
+    whole = int(re.search(r"Worst case \(f64[^:]*: (\d+) ops", block).group(1))
+    return formula, whole
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--rounds", type=int, default=41)
     ap.add_argument("--polesynth", help="a built polesynth binary (default: build the release one)")
+    ap.add_argument("--baseline", help="an earlier generated tree whose general functions join the run")
     opts = ap.parse_args()
     global BIN
     if opts.polesynth:
@@ -106,6 +127,10 @@ def main():
     tmp = tempfile.mkdtemp(prefix="polesynth-cbench-")
     gen = os.path.join(tmp, "generated")
     subprocess.run([BIN, "generate", *SPECS, "--out", gen], check=True, capture_output=True)
+    gen_before = opts.baseline
+    stem = lambda spec: os.path.splitext(os.path.basename(spec))[0]
+    before_specs = [sp_ for sp_ in SPECS
+                    if gen_before and os.path.exists(os.path.join(gen_before, "c", stem(sp_) + ".c"))]
     sympy_units, harness_decls, harness_cases = [], [], []
     for k, (spec, pset, extra) in enumerate(CASES):
         d = derive(spec)
@@ -124,7 +149,11 @@ def main():
         # gives one (and the point lies in its box, checked by its code 0).
         header = open(os.path.join(gen, "c", d["name"] + ".h")).read()
         fast = f"{ours}_envelope" if f"int {ours}_envelope(" in header else None
-        sides = [ours] + ([fast] if fast else []) + [theirs]
+        before = f"before_{ours}" if spec in before_specs else None
+        sides = [ours] + ([fast] if fast else []) + ([before] if before else []) + [theirs]
+        ops = header_ops(header, pset)
+        if before:
+            ops_before = header_ops(open(os.path.join(gen_before, "c", d["name"] + ".h")).read(), pset)
         harness_decls.append("\n".join(f"int {f}({params}, double *);" for f in sides))
         call_args = ", ".join(f"x{k}[{i}]" for i in range(len(args)))
         m = len(sides)
@@ -137,11 +166,18 @@ def main():
         fast_check = f"""
         if (memcmp(out0, out1, sizeof out0) != 0) {{ printf("{fast}: gain differs from {ours}\\n"); return 1; }}""" if fast else ""
         last = m - 1
-        fmt = ['\\"gain\\":\\"' + ours + '\\"', '\\"polesynth_ns\\":%.2f', '\\"sympy_ns\\":%.2f', '\\"ratio\\":%.2f']
+        jb = sides.index(before) if before else None
+        if before:
+            fast_check += f"""
+        if (memcmp(out0, out{jb}, sizeof out0) != 0) {{ printf("{before}: gain differs from {ours}\\n"); return 1; }}"""
+        fmt = ['\\"gain\\":\\"' + ours + '\\"', '\\"formula_ops\\":' + str(ops[0]), '\\"ops\\":' + str(ops[1]), '\\"polesynth_ns\\":%.2f', '\\"sympy_ns\\":%.2f', '\\"ratio\\":%.2f']
         vals = ["median(t[0])", f"median(t[{last}])", f"median(t[0]) / median(t[{last}])"]
         if fast:
             fmt += ['\\"envelope_ns\\":%.2f', '\\"envelope_ratio\\":%.2f', '\\"envelope_vs_general\\":%.3f']
             vals += ["median(t[1])", f"median(t[1]) / median(t[{last}])", "median(t[1]) / median(t[0])"]
+        if before:
+            fmt += ['\\"before_ops\\":' + str(ops_before[1]), '\\"before_ns\\":%.2f', '\\"before_ratio\\":%.2f', '\\"after_vs_before\\":%.3f']
+            vals += [f"median(t[{jb}])", f"median(t[{jb}]) / median(t[{last}])", f"median(t[0]) / median(t[{jb}])"]
         harness_cases.append(f"""
     {{
         static volatile double x{k}v[{len(args)}] = {{{", ".join(repr(x) for x in xs)}}};
@@ -187,6 +223,12 @@ int main(void)
     for src in ours + [os.path.join(tmp, "sympy_gains.c"), os.path.join(tmp, "harness.c")]:
         obj = os.path.join(tmp, os.path.basename(src) + ".o")
         subprocess.run(["gcc", *flags, "-I", os.path.join(gen, "c"), "-c", src, "-o", obj], check=True)
+        objs.append(obj)
+    for spec in before_specs:
+        src = os.path.join(gen_before, "c", stem(spec) + ".c")
+        obj = os.path.join(tmp, "before_" + os.path.basename(src) + ".o")
+        subprocess.run(["gcc", *flags, "-I", os.path.join(gen_before, "c"), "-c", src, "-o", obj], check=True)
+        subprocess.run(["objcopy", "--prefix-symbols=before_", obj], check=True)
         objs.append(obj)
     exe = os.path.join(tmp, "bench")
     subprocess.run(["gcc", *objs, "-lm", "-o", exe], check=True)

@@ -214,32 +214,30 @@ int pitch_tunable(double h, double p1, double p2, double gain[PITCH_TUNABLE_ROWS
     const double t5 = -t3;
     const double t6 = -t4;
     const double t7 = t6 / h;
-    const double t8 = polesynth_abs(p1);
-    const double t9 = polesynth_abs(p2);
-    const double t10 = polesynth_abs(t1);
-    const double t11 = polesynth_abs(t2);
-    const double t12 = t10 + t11;
-    const double t13 = polesynth_abs(t4);
+    const double t8 = polesynth_abs(t1);
+    const double t9 = polesynth_abs(t2);
+    const double t10 = t8 + t9;
+    const double t11 = polesynth_abs(t4);
+    const double t12 = (t11 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t11; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t13 = t12 / t0;
     const double t14 = (t13 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t13; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t15 = t14 / t0;
-    const double t16 = (t15 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t15; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t17 = t12 + t16;
-    const double t18 = 4.440892098500632e-16 * t17; /* 2251799813685251/5070602400912917605986812821504 */
-    const _Bool t19 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (p1 >= -1.7976931348623157e308) & (p1 <= 1.7976931348623157e308) & (p2 >= -1.7976931348623157e308) & (p2 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const _Bool t20 = (t0 > 0.0); /* h */
-    const _Bool t21 = (t5 >= -1.7976931348623157e308) & (t5 <= 1.7976931348623157e308) & (t7 >= -1.7976931348623157e308) & (t7 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const double t22 = polesynth_abs(t5);
-    const double t23 = polesynth_abs(t7);
-    const double t24 = t22 + t23;
-    const _Bool t25 = (t24 >= 3.0581182251113476e-297) & (t24 >= -1.7976931348623157e308) & (t24 <= 1.7976931348623157e308) & (t18 <= (t24 * 2.9103830455039618e-11)); /* 2^1024 - 2^971; 3.0581182251113476e-297 = 2^-985, 2.9103830455039618e-11 = 4503599627108349/154742504910672534362390528; error bound within the stated accuracy */
-    if (!(t19 & t20 & t21 & t25)) {
-        if (!t19) {
+    const double t15 = t10 + t14;
+    const double t16 = 4.440892098500632e-16 * t15; /* 2251799813685251/5070602400912917605986812821504 */
+    const _Bool t17 = (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (p1 >= -1.7976931348623157e308) & (p1 <= 1.7976931348623157e308) & (p2 >= -1.7976931348623157e308) & (p2 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const _Bool t18 = (t0 > 0.0); /* h */
+    const _Bool t19 = (t5 >= -1.7976931348623157e308) & (t5 <= 1.7976931348623157e308) & (t7 >= -1.7976931348623157e308) & (t7 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const double t20 = polesynth_abs(t5);
+    const double t21 = polesynth_abs(t7);
+    const double t22 = t20 + t21;
+    const _Bool t23 = (t22 >= 3.0581182251113476e-297) & (t22 >= -1.7976931348623157e308) & (t22 <= 1.7976931348623157e308) & (t16 <= (t22 * 2.9103830455039618e-11)); /* 2^1024 - 2^971; 3.0581182251113476e-297 = 2^-985, 2.9103830455039618e-11 = 4503599627108349/154742504910672534362390528; error bound within the stated accuracy */
+    if (!(t17 & t18 & t19 & t23)) {
+        if (!t17) {
             return PITCH_NONFINITE_INPUT;
         }
-        if (!t20) {
+        if (!t18) {
             return PITCH_CONDITION_0;
         }
-        if (!t21) {
+        if (!t19) {
             return PITCH_OVERFLOW;
         }
         return PITCH_INACCURATE;
@@ -259,32 +257,30 @@ int pitch_tunable_f32(float h, float p1, float p2, float gain[PITCH_TUNABLE_ROWS
     const float t5 = -t3;
     const float t6 = -t4;
     const float t7 = t6 / h;
-    const float t8 = polesynth_absf(p1);
-    const float t9 = polesynth_absf(p2);
-    const float t10 = polesynth_absf(t1);
-    const float t11 = polesynth_absf(t2);
-    const float t12 = t10 + t11;
-    const float t13 = polesynth_absf(t4);
+    const float t8 = polesynth_absf(t1);
+    const float t9 = polesynth_absf(t2);
+    const float t10 = t8 + t9;
+    const float t11 = polesynth_absf(t4);
+    const float t12 = (t11 < 1.1754944e-38f) ? 1.1754944e-38f : t11; /* 1.1754944e-38 = 2^-126 */
+    const float t13 = t12 / t0;
     const float t14 = (t13 < 1.1754944e-38f) ? 1.1754944e-38f : t13; /* 1.1754944e-38 = 2^-126 */
-    const float t15 = t14 / t0;
-    const float t16 = (t15 < 1.1754944e-38f) ? 1.1754944e-38f : t15; /* 1.1754944e-38 = 2^-126 */
-    const float t17 = t12 + t16;
-    const float t18 = 2.3841875e-7f * t17; /* 4194307/17592186044416 */
-    const _Bool t19 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (p1 >= -3.4028235e38f) & (p1 <= 3.4028235e38f) & (p2 >= -3.4028235e38f) & (p2 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const _Bool t20 = (t0 > 0.0f); /* h */
-    const _Bool t21 = (t5 >= -3.4028235e38f) & (t5 <= 3.4028235e38f) & (t7 >= -3.4028235e38f) & (t7 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const float t22 = polesynth_absf(t5);
-    const float t23 = polesynth_absf(t7);
-    const float t24 = t22 + t23;
-    const _Bool t25 = (t24 >= 9.62965e-35f) & (t24 >= -3.4028235e38f) & (t24 <= 3.4028235e38f) & (t18 <= (t24 * 0.00048780467f)); /* 2^128 - 2^104; 9.62965e-35 = 2^-113, 0.00048780467 = 16760841/34359738368; error bound within the stated accuracy */
-    if (!(t19 & t20 & t21 & t25)) {
-        if (!t19) {
+    const float t15 = t10 + t14;
+    const float t16 = 2.3841875e-7f * t15; /* 4194307/17592186044416 */
+    const _Bool t17 = (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (p1 >= -3.4028235e38f) & (p1 <= 3.4028235e38f) & (p2 >= -3.4028235e38f) & (p2 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const _Bool t18 = (t0 > 0.0f); /* h */
+    const _Bool t19 = (t5 >= -3.4028235e38f) & (t5 <= 3.4028235e38f) & (t7 >= -3.4028235e38f) & (t7 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const float t20 = polesynth_absf(t5);
+    const float t21 = polesynth_absf(t7);
+    const float t22 = t20 + t21;
+    const _Bool t23 = (t22 >= 9.62965e-35f) & (t22 >= -3.4028235e38f) & (t22 <= 3.4028235e38f) & (t16 <= (t22 * 0.00048780467f)); /* 2^128 - 2^104; 9.62965e-35 = 2^-113, 0.00048780467 = 16760841/34359738368; error bound within the stated accuracy */
+    if (!(t17 & t18 & t19 & t23)) {
+        if (!t17) {
             return PITCH_NONFINITE_INPUT;
         }
-        if (!t20) {
+        if (!t18) {
             return PITCH_CONDITION_0;
         }
-        if (!t21) {
+        if (!t19) {
             return PITCH_OVERFLOW;
         }
         return PITCH_INACCURATE;

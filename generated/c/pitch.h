@@ -109,9 +109,9 @@ int pitch_smooth_envelope_f32(float h, float gain[PITCH_SMOOTH_ROWS * PITCH_SMOO
  *   L[0][0] = p1 + p2 - 2
  *   L[1][0] = -(p1 - 1)*(p2 - 1)/h
  * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
- * Worst case (f64, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 25 comparisons, 14 boolean ands, 1 branch.
+ * Worst case (f64, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 23 comparisons, 14 boolean ands, 1 branch.
  * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
- * Worst case (f32, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 25 comparisons, 14 boolean ands, 1 branch.
+ * Worst case (f32, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 23 comparisons, 14 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
  * Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):

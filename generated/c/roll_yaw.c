@@ -78,20 +78,20 @@ int roll_yaw_deadbeat(double Jx, double Jy, double Jz, double Omega, double h, d
     const double t39 = 4.0 * t38;
     const double t40 = h * t34;
     const double t41 = t39 / t40;
-    const double t42 = polesynth_abs(t8);
-    const double t43 = polesynth_abs(t9);
-    const double t44 = polesynth_abs(t10);
-    const double t45 = t43 + t44;
-    const double t46 = (t42 < t6) ? t42 : t6;
-    const double t47 = (t44 < t46) ? t12 : t45;
+    const double t42 = polesynth_abs(t9);
+    const double t43 = polesynth_abs(t10);
+    const double t44 = t42 + t43;
+    const double t45 = polesynth_abs(t8);
+    const double t46 = (t45 < t6) ? t45 : t6;
+    const double t47 = (t43 < t46) ? t12 : t44;
     const double t48 = polesynth_abs(t15);
     const double t49 = (t48 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t48; /* 2.2250738585072014e-308 = 2^-1022 */
     const double t50 = t49 * t49;
     const double t51 = (t50 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t50; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t52 = polesynth_abs(t17);
-    const double t53 = t5 * t51;
-    const double t54 = (t53 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t53; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t55 = t52 * t54;
+    const double t52 = t5 * t51;
+    const double t53 = (t52 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t52; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t54 = polesynth_abs(t17);
+    const double t55 = t54 * t53;
     const double t56 = (t55 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t55; /* 2.2250738585072014e-308 = 2^-1022 */
     const double t57 = polesynth_abs(t20);
     const double t58 = (t57 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t57; /* 2.2250738585072014e-308 = 2^-1022 */
@@ -262,20 +262,20 @@ int roll_yaw_deadbeat_f32(float Jx, float Jy, float Jz, float Omega, float h, fl
     const float t39 = 4.0f * t38;
     const float t40 = h * t34;
     const float t41 = t39 / t40;
-    const float t42 = polesynth_absf(t8);
-    const float t43 = polesynth_absf(t9);
-    const float t44 = polesynth_absf(t10);
-    const float t45 = t43 + t44;
-    const float t46 = (t42 < t6) ? t42 : t6;
-    const float t47 = (t44 < t46) ? t12 : t45;
+    const float t42 = polesynth_absf(t9);
+    const float t43 = polesynth_absf(t10);
+    const float t44 = t42 + t43;
+    const float t45 = polesynth_absf(t8);
+    const float t46 = (t45 < t6) ? t45 : t6;
+    const float t47 = (t43 < t46) ? t12 : t44;
     const float t48 = polesynth_absf(t15);
     const float t49 = (t48 < 1.1754944e-38f) ? 1.1754944e-38f : t48; /* 1.1754944e-38 = 2^-126 */
     const float t50 = t49 * t49;
     const float t51 = (t50 < 1.1754944e-38f) ? 1.1754944e-38f : t50; /* 1.1754944e-38 = 2^-126 */
-    const float t52 = polesynth_absf(t17);
-    const float t53 = t5 * t51;
-    const float t54 = (t53 < 1.1754944e-38f) ? 1.1754944e-38f : t53; /* 1.1754944e-38 = 2^-126 */
-    const float t55 = t52 * t54;
+    const float t52 = t5 * t51;
+    const float t53 = (t52 < 1.1754944e-38f) ? 1.1754944e-38f : t52; /* 1.1754944e-38 = 2^-126 */
+    const float t54 = polesynth_absf(t17);
+    const float t55 = t54 * t53;
     const float t56 = (t55 < 1.1754944e-38f) ? 1.1754944e-38f : t55; /* 1.1754944e-38 = 2^-126 */
     const float t57 = polesynth_absf(t20);
     const float t58 = (t57 < 1.1754944e-38f) ? 1.1754944e-38f : t57; /* 1.1754944e-38 = 2^-126 */
@@ -542,20 +542,20 @@ int roll_yaw_smooth(double Jx, double Jy, double Jz, double Omega, double h, dou
     const double t41 = 2.2 * t40;
     const double t42 = h * t35;
     const double t43 = t41 / t42;
-    const double t44 = polesynth_abs(t8);
-    const double t45 = polesynth_abs(t9);
-    const double t46 = polesynth_abs(t10);
-    const double t47 = t45 + t46;
-    const double t48 = (t44 < t6) ? t44 : t6;
-    const double t49 = (t46 < t48) ? t12 : t47;
+    const double t44 = polesynth_abs(t9);
+    const double t45 = polesynth_abs(t10);
+    const double t46 = t44 + t45;
+    const double t47 = polesynth_abs(t8);
+    const double t48 = (t47 < t6) ? t47 : t6;
+    const double t49 = (t45 < t48) ? t12 : t46;
     const double t50 = polesynth_abs(t15);
     const double t51 = (t50 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t50; /* 2.2250738585072014e-308 = 2^-1022 */
     const double t52 = t51 * t51;
     const double t53 = (t52 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t52; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t54 = polesynth_abs(t17);
-    const double t55 = t5 * t53;
-    const double t56 = (t55 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t55; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t57 = t54 * t56;
+    const double t54 = t5 * t53;
+    const double t55 = (t54 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t54; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t56 = polesynth_abs(t17);
+    const double t57 = t56 * t55;
     const double t58 = (t57 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t57; /* 2.2250738585072014e-308 = 2^-1022 */
     const double t59 = polesynth_abs(t20);
     const double t60 = (t59 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t59; /* 2.2250738585072014e-308 = 2^-1022 */
@@ -733,20 +733,20 @@ int roll_yaw_smooth_f32(float Jx, float Jy, float Jz, float Omega, float h, floa
     const float t41 = 2.2f * t40;
     const float t42 = h * t35;
     const float t43 = t41 / t42;
-    const float t44 = polesynth_absf(t8);
-    const float t45 = polesynth_absf(t9);
-    const float t46 = polesynth_absf(t10);
-    const float t47 = t45 + t46;
-    const float t48 = (t44 < t6) ? t44 : t6;
-    const float t49 = (t46 < t48) ? t12 : t47;
+    const float t44 = polesynth_absf(t9);
+    const float t45 = polesynth_absf(t10);
+    const float t46 = t44 + t45;
+    const float t47 = polesynth_absf(t8);
+    const float t48 = (t47 < t6) ? t47 : t6;
+    const float t49 = (t45 < t48) ? t12 : t46;
     const float t50 = polesynth_absf(t15);
     const float t51 = (t50 < 1.1754944e-38f) ? 1.1754944e-38f : t50; /* 1.1754944e-38 = 2^-126 */
     const float t52 = t51 * t51;
     const float t53 = (t52 < 1.1754944e-38f) ? 1.1754944e-38f : t52; /* 1.1754944e-38 = 2^-126 */
-    const float t54 = polesynth_absf(t17);
-    const float t55 = t5 * t53;
-    const float t56 = (t55 < 1.1754944e-38f) ? 1.1754944e-38f : t55; /* 1.1754944e-38 = 2^-126 */
-    const float t57 = t54 * t56;
+    const float t54 = t5 * t53;
+    const float t55 = (t54 < 1.1754944e-38f) ? 1.1754944e-38f : t54; /* 1.1754944e-38 = 2^-126 */
+    const float t56 = polesynth_absf(t17);
+    const float t57 = t56 * t55;
     const float t58 = (t57 < 1.1754944e-38f) ? 1.1754944e-38f : t57; /* 1.1754944e-38 = 2^-126 */
     const float t59 = polesynth_absf(t20);
     const float t60 = (t59 < 1.1754944e-38f) ? 1.1754944e-38f : t59; /* 1.1754944e-38 = 2^-126 */
@@ -1038,175 +1038,171 @@ int roll_yaw_tunable(double Jx, double Jy, double Jz, double Omega, double h, do
     const double t57 = t56 - t55;
     const double t58 = h * t51;
     const double t59 = t57 / t58;
-    const double t60 = polesynth_abs(t8);
-    const double t61 = polesynth_abs(t9);
-    const double t62 = polesynth_abs(t10);
-    const double t63 = t61 + t62;
-    const double t64 = (t60 < t6) ? t60 : t6;
-    const double t65 = (t62 < t64) ? t12 : t63;
-    const double t66 = polesynth_abs(p1);
-    const double t67 = polesynth_abs(p2);
-    const double t68 = polesynth_abs(p3);
-    const double t69 = polesynth_abs(p4);
-    const double t70 = polesynth_abs(t15);
-    const double t71 = polesynth_abs(t16);
-    const double t72 = t70 + t71;
-    const double t73 = polesynth_abs(t18);
+    const double t60 = polesynth_abs(t9);
+    const double t61 = polesynth_abs(t10);
+    const double t62 = t60 + t61;
+    const double t63 = polesynth_abs(t8);
+    const double t64 = (t63 < t6) ? t63 : t6;
+    const double t65 = (t61 < t64) ? t12 : t62;
+    const double t66 = polesynth_abs(t15);
+    const double t67 = polesynth_abs(t16);
+    const double t68 = t66 + t67;
+    const double t69 = polesynth_abs(t18);
+    const double t70 = (t69 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t69; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t71 = polesynth_abs(t19);
+    const double t72 = t68 + t71;
+    const double t73 = t68 * t71;
     const double t74 = (t73 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t73; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t75 = polesynth_abs(t19);
-    const double t76 = t72 + t75;
-    const double t77 = t72 * t75;
-    const double t78 = (t77 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t77; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t79 = t74 + t78;
-    const double t80 = t74 * t75;
+    const double t75 = t70 + t74;
+    const double t76 = t70 * t71;
+    const double t77 = (t76 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t76; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t78 = polesynth_abs(t24);
+    const double t79 = t72 + t78;
+    const double t80 = t72 * t78;
     const double t81 = (t80 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t80; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t82 = polesynth_abs(t24);
-    const double t83 = t76 + t82;
-    const double t84 = t76 * t82;
-    const double t85 = (t84 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t84; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t86 = t79 + t85;
-    const double t87 = t79 * t82;
-    const double t88 = (t87 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t87; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t89 = t81 + t88;
-    const double t90 = polesynth_abs(t31);
-    const double t91 = polesynth_abs(t32);
-    const double t92 = (t91 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t91; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t93 = t92 * t92;
+    const double t82 = t75 + t81;
+    const double t83 = t75 * t78;
+    const double t84 = (t83 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t83; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t85 = t77 + t84;
+    const double t86 = polesynth_abs(t32);
+    const double t87 = (t86 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t86; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t88 = t87 * t87;
+    const double t89 = (t88 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t88; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t90 = t5 * t89;
+    const double t91 = (t90 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t90; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t92 = polesynth_abs(t31);
+    const double t93 = t92 * t91;
     const double t94 = (t93 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t93; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t95 = t5 * t94;
+    const double t95 = polesynth_abs(t36);
     const double t96 = (t95 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t95; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t97 = t90 * t96;
+    const double t97 = t82 * t96;
     const double t98 = (t97 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t97; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t99 = polesynth_abs(t36);
-    const double t100 = (t99 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t99; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t101 = t86 * t100;
-    const double t102 = (t101 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t101; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t103 = t98 + t102;
-    const double t104 = t90 * t103;
+    const double t99 = t94 + t98;
+    const double t100 = t92 * t99;
+    const double t101 = (t100 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t100; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t102 = t0 * t65;
+    const double t103 = (t102 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t102; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t104 = t2 * t103;
     const double t105 = (t104 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t104; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t106 = t0 * t65;
+    const double t106 = t3 * t105;
     const double t107 = (t106 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t106; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t108 = t2 * t107;
-    const double t109 = (t108 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t108; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t110 = t3 * t109;
-    const double t111 = (t110 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t110; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t112 = polesynth_abs(t42);
-    const double t113 = 5.55111512312579e-16 * t111; /* 5629499534213127/10141204801825835211973625643008 */
-    const double t114 = (t113 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t113; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t115 = t112 - t114;
-    const double t116 = polesynth_abs(t43);
-    const double t117 = (t116 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t116; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t118 = t117 * t111;
-    const double t119 = (t118 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t118; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t120 = t119 + t105;
-    const double t121 = t120 / t115;
-    const double t122 = (t121 < t117) ? t117 : t121;
-    const double t123 = t81 * t82;
+    const double t108 = polesynth_abs(t42);
+    const double t109 = 5.55111512312579e-16 * t107; /* 5629499534213127/10141204801825835211973625643008 */
+    const double t110 = (t109 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t109; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t111 = t108 - t110;
+    const double t112 = polesynth_abs(t43);
+    const double t113 = (t112 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t112; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t114 = t113 * t107;
+    const double t115 = (t114 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t114; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t116 = t115 + t101;
+    const double t117 = t116 / t111;
+    const double t118 = (t117 < t113) ? t113 : t117;
+    const double t119 = t77 * t78;
+    const double t120 = (t119 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t119; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t121 = t96 * t120;
+    const double t122 = (t121 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t121; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t123 = t91 * t103;
     const double t124 = (t123 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t123; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t125 = t100 * t124;
-    const double t126 = (t125 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t125; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t127 = t96 * t107;
-    const double t128 = (t127 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t127; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t129 = polesynth_abs(t46);
-    const double t130 = 9.99200722162643e-16 * t128; /* 5066549580791819/5070602400912917605986812821504 */
-    const double t131 = (t130 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t130; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t132 = t129 - t131;
-    const double t133 = polesynth_abs(t47);
-    const double t134 = (t133 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t133; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t135 = t134 * t128;
-    const double t136 = (t135 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t135; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t137 = t136 + t126;
-    const double t138 = t137 / t132;
-    const double t139 = (t138 < t134) ? t134 : t138;
-    const double t140 = t122 + t139;
-    const double t141 = t1 * t128;
-    const double t142 = (t141 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t141; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t143 = polesynth_abs(t49);
-    const double t144 = 1.1102230246251593e-15 * t142; /* 2814749767106567/2535301200456458802993406410752 */
-    const double t145 = (t144 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t144; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t146 = t143 - t145;
-    const double t147 = polesynth_abs(t50);
-    const double t148 = (t147 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t147; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t149 = t148 * t142;
-    const double t150 = (t149 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t149; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t151 = t150 + t126;
-    const double t152 = t151 / t146;
-    const double t153 = (t152 < t148) ? t148 : t152;
-    const double t154 = t1 * t109;
-    const double t155 = (t154 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t154; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t156 = polesynth_abs(t51);
-    const double t157 = 5.55111512312579e-16 * t155; /* 5629499534213127/10141204801825835211973625643008 */
-    const double t158 = (t157 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t157; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t159 = t156 - t158;
-    const double t160 = polesynth_abs(t52);
-    const double t161 = (t160 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t160; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t162 = t161 * t155;
-    const double t163 = (t162 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t162; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t164 = t163 + t103;
-    const double t165 = t164 / t159;
-    const double t166 = (t165 < t161) ? t161 : t165;
-    const double t167 = t92 + t166;
-    const double t168 = t153 + t167;
-    const double t169 = t83 * t98;
-    const double t170 = (t169 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t169; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t171 = t89 * t100;
-    const double t172 = (t171 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t171; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t173 = t172 + t170;
-    const double t174 = t0 * t155;
-    const double t175 = (t174 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t174; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t176 = polesynth_abs(t58);
-    const double t177 = 6.661338147750949e-16 * t175; /* 3377699720527877/5070602400912917605986812821504 */
-    const double t178 = (t177 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t177; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t179 = t176 - t178;
-    const double t180 = polesynth_abs(t59);
-    const double t181 = (t180 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t180; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t182 = t181 * t175;
-    const double t183 = (t182 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t182; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t184 = t183 + t173;
-    const double t185 = t184 / t179;
-    const double t186 = (t185 < t181) ? t181 : t185;
-    const double t187 = t83 + t140;
-    const double t188 = t187 + t168;
-    const double t189 = t188 + t186;
-    const double t190 = 1.5543122344752255e-15 * t189; /* 246290604621825/158456325028528675187087900672 */
-    const _Bool t191 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (p1 >= -1.7976931348623157e308) & (p1 <= 1.7976931348623157e308) & (p2 >= -1.7976931348623157e308) & (p2 <= 1.7976931348623157e308) & (p3 >= -1.7976931348623157e308) & (p3 <= 1.7976931348623157e308) & (p4 >= -1.7976931348623157e308) & (p4 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const _Bool t192 = (t0 > 0.0); /* h */
-    const _Bool t193 = (t1 > 0.0); /* Omega */
-    const _Bool t194 = (t2 > 0.0); /* Jy */
-    const _Bool t195 = (t3 > 0.0); /* Jx */
-    const _Bool t196 = (t5 > (9.094947017729282e-13 * t7)); /* 2^-40; Jx - Jz */
-    const _Bool t197 = (t12 > (9.094947017729282e-13 * t14)); /* 2^-40; Jx + Jy - Jz */
-    const _Bool t198 = (t30 >= -1.7976931348623157e308) & (t30 <= 1.7976931348623157e308) & (t48 >= -1.7976931348623157e308) & (t48 <= 1.7976931348623157e308) & (t54 >= -1.7976931348623157e308) & (t54 <= 1.7976931348623157e308) & (t59 >= -1.7976931348623157e308) & (t59 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const double t199 = polesynth_abs(t30);
-    const double t200 = polesynth_abs(t48);
-    const double t201 = polesynth_abs(t54);
-    const double t202 = t199 + t200;
-    const double t203 = t202 + t201;
-    const double t204 = t203 + t180;
-    const _Bool t205 = (t112 > t114) & (t129 > t131) & (t143 > t145) & (t156 > t158) & (t176 > t178) & (t204 >= 6.116236450222695e-297) & (t204 >= -1.7976931348623157e308) & (t204 <= 1.7976931348623157e308) & (t190 <= (t204 * 1.4551915227519803e-11)); /* 2^1024 - 2^971; 6.116236450222695e-297 = 2^-984, 1.4551915227519803e-11 = 4503599627108347/309485009821345068724781056; error bound within the stated accuracy */
-    if (!(t191 & t192 & t193 & t194 & t195 & t196 & t197 & t198 & t205)) {
-        if (!t191) {
+    const double t125 = polesynth_abs(t46);
+    const double t126 = 9.99200722162643e-16 * t124; /* 5066549580791819/5070602400912917605986812821504 */
+    const double t127 = (t126 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t126; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t128 = t125 - t127;
+    const double t129 = polesynth_abs(t47);
+    const double t130 = (t129 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t129; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t131 = t130 * t124;
+    const double t132 = (t131 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t131; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t133 = t132 + t122;
+    const double t134 = t133 / t128;
+    const double t135 = (t134 < t130) ? t130 : t134;
+    const double t136 = t118 + t135;
+    const double t137 = t1 * t124;
+    const double t138 = (t137 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t137; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t139 = polesynth_abs(t49);
+    const double t140 = 1.1102230246251593e-15 * t138; /* 2814749767106567/2535301200456458802993406410752 */
+    const double t141 = (t140 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t140; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t142 = t139 - t141;
+    const double t143 = polesynth_abs(t50);
+    const double t144 = (t143 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t143; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t145 = t144 * t138;
+    const double t146 = (t145 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t145; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t147 = t146 + t122;
+    const double t148 = t147 / t142;
+    const double t149 = (t148 < t144) ? t144 : t148;
+    const double t150 = t1 * t105;
+    const double t151 = (t150 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t150; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t152 = polesynth_abs(t51);
+    const double t153 = 5.55111512312579e-16 * t151; /* 5629499534213127/10141204801825835211973625643008 */
+    const double t154 = (t153 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t153; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t155 = t152 - t154;
+    const double t156 = polesynth_abs(t52);
+    const double t157 = (t156 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t156; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t158 = t157 * t151;
+    const double t159 = (t158 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t158; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t160 = t159 + t99;
+    const double t161 = t160 / t155;
+    const double t162 = (t161 < t157) ? t157 : t161;
+    const double t163 = t87 + t162;
+    const double t164 = t149 + t163;
+    const double t165 = t79 * t94;
+    const double t166 = (t165 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t165; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t167 = t85 * t96;
+    const double t168 = (t167 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t167; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t169 = t168 + t166;
+    const double t170 = t0 * t151;
+    const double t171 = (t170 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t170; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t172 = polesynth_abs(t58);
+    const double t173 = 6.661338147750949e-16 * t171; /* 3377699720527877/5070602400912917605986812821504 */
+    const double t174 = (t173 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t173; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t175 = t172 - t174;
+    const double t176 = polesynth_abs(t59);
+    const double t177 = (t176 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t176; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t178 = t177 * t171;
+    const double t179 = (t178 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t178; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t180 = t179 + t169;
+    const double t181 = t180 / t175;
+    const double t182 = (t181 < t177) ? t177 : t181;
+    const double t183 = t79 + t136;
+    const double t184 = t183 + t164;
+    const double t185 = t184 + t182;
+    const double t186 = 1.5543122344752255e-15 * t185; /* 246290604621825/158456325028528675187087900672 */
+    const _Bool t187 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (p1 >= -1.7976931348623157e308) & (p1 <= 1.7976931348623157e308) & (p2 >= -1.7976931348623157e308) & (p2 <= 1.7976931348623157e308) & (p3 >= -1.7976931348623157e308) & (p3 <= 1.7976931348623157e308) & (p4 >= -1.7976931348623157e308) & (p4 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const _Bool t188 = (t0 > 0.0); /* h */
+    const _Bool t189 = (t1 > 0.0); /* Omega */
+    const _Bool t190 = (t2 > 0.0); /* Jy */
+    const _Bool t191 = (t3 > 0.0); /* Jx */
+    const _Bool t192 = (t5 > (9.094947017729282e-13 * t7)); /* 2^-40; Jx - Jz */
+    const _Bool t193 = (t12 > (9.094947017729282e-13 * t14)); /* 2^-40; Jx + Jy - Jz */
+    const _Bool t194 = (t30 >= -1.7976931348623157e308) & (t30 <= 1.7976931348623157e308) & (t48 >= -1.7976931348623157e308) & (t48 <= 1.7976931348623157e308) & (t54 >= -1.7976931348623157e308) & (t54 <= 1.7976931348623157e308) & (t59 >= -1.7976931348623157e308) & (t59 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const double t195 = polesynth_abs(t30);
+    const double t196 = polesynth_abs(t48);
+    const double t197 = polesynth_abs(t54);
+    const double t198 = t195 + t196;
+    const double t199 = t198 + t197;
+    const double t200 = t199 + t176;
+    const _Bool t201 = (t108 > t110) & (t125 > t127) & (t139 > t141) & (t152 > t154) & (t172 > t174) & (t200 >= 6.116236450222695e-297) & (t200 >= -1.7976931348623157e308) & (t200 <= 1.7976931348623157e308) & (t186 <= (t200 * 1.4551915227519803e-11)); /* 2^1024 - 2^971; 6.116236450222695e-297 = 2^-984, 1.4551915227519803e-11 = 4503599627108347/309485009821345068724781056; error bound within the stated accuracy */
+    if (!(t187 & t188 & t189 & t190 & t191 & t192 & t193 & t194 & t201)) {
+        if (!t187) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t192) {
+        if (!t188) {
             return ROLL_YAW_CONDITION_0;
         }
-        if (!t193) {
+        if (!t189) {
             return ROLL_YAW_CONDITION_1;
         }
-        if (!t194) {
+        if (!t190) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t195) {
+        if (!t191) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t196) {
+        if (!t192) {
             return ROLL_YAW_CONDITION_4;
         }
-        if (!t197) {
+        if (!t193) {
             return ROLL_YAW_CONDITION_5;
         }
-        if (!t198) {
+        if (!t194) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;
@@ -1280,175 +1276,171 @@ int roll_yaw_tunable_f32(float Jx, float Jy, float Jz, float Omega, float h, flo
     const float t57 = t56 - t55;
     const float t58 = h * t51;
     const float t59 = t57 / t58;
-    const float t60 = polesynth_absf(t8);
-    const float t61 = polesynth_absf(t9);
-    const float t62 = polesynth_absf(t10);
-    const float t63 = t61 + t62;
-    const float t64 = (t60 < t6) ? t60 : t6;
-    const float t65 = (t62 < t64) ? t12 : t63;
-    const float t66 = polesynth_absf(p1);
-    const float t67 = polesynth_absf(p2);
-    const float t68 = polesynth_absf(p3);
-    const float t69 = polesynth_absf(p4);
-    const float t70 = polesynth_absf(t15);
-    const float t71 = polesynth_absf(t16);
-    const float t72 = t70 + t71;
-    const float t73 = polesynth_absf(t18);
+    const float t60 = polesynth_absf(t9);
+    const float t61 = polesynth_absf(t10);
+    const float t62 = t60 + t61;
+    const float t63 = polesynth_absf(t8);
+    const float t64 = (t63 < t6) ? t63 : t6;
+    const float t65 = (t61 < t64) ? t12 : t62;
+    const float t66 = polesynth_absf(t15);
+    const float t67 = polesynth_absf(t16);
+    const float t68 = t66 + t67;
+    const float t69 = polesynth_absf(t18);
+    const float t70 = (t69 < 1.1754944e-38f) ? 1.1754944e-38f : t69; /* 1.1754944e-38 = 2^-126 */
+    const float t71 = polesynth_absf(t19);
+    const float t72 = t68 + t71;
+    const float t73 = t68 * t71;
     const float t74 = (t73 < 1.1754944e-38f) ? 1.1754944e-38f : t73; /* 1.1754944e-38 = 2^-126 */
-    const float t75 = polesynth_absf(t19);
-    const float t76 = t72 + t75;
-    const float t77 = t72 * t75;
-    const float t78 = (t77 < 1.1754944e-38f) ? 1.1754944e-38f : t77; /* 1.1754944e-38 = 2^-126 */
-    const float t79 = t74 + t78;
-    const float t80 = t74 * t75;
+    const float t75 = t70 + t74;
+    const float t76 = t70 * t71;
+    const float t77 = (t76 < 1.1754944e-38f) ? 1.1754944e-38f : t76; /* 1.1754944e-38 = 2^-126 */
+    const float t78 = polesynth_absf(t24);
+    const float t79 = t72 + t78;
+    const float t80 = t72 * t78;
     const float t81 = (t80 < 1.1754944e-38f) ? 1.1754944e-38f : t80; /* 1.1754944e-38 = 2^-126 */
-    const float t82 = polesynth_absf(t24);
-    const float t83 = t76 + t82;
-    const float t84 = t76 * t82;
-    const float t85 = (t84 < 1.1754944e-38f) ? 1.1754944e-38f : t84; /* 1.1754944e-38 = 2^-126 */
-    const float t86 = t79 + t85;
-    const float t87 = t79 * t82;
-    const float t88 = (t87 < 1.1754944e-38f) ? 1.1754944e-38f : t87; /* 1.1754944e-38 = 2^-126 */
-    const float t89 = t81 + t88;
-    const float t90 = polesynth_absf(t31);
-    const float t91 = polesynth_absf(t32);
-    const float t92 = (t91 < 1.1754944e-38f) ? 1.1754944e-38f : t91; /* 1.1754944e-38 = 2^-126 */
-    const float t93 = t92 * t92;
+    const float t82 = t75 + t81;
+    const float t83 = t75 * t78;
+    const float t84 = (t83 < 1.1754944e-38f) ? 1.1754944e-38f : t83; /* 1.1754944e-38 = 2^-126 */
+    const float t85 = t77 + t84;
+    const float t86 = polesynth_absf(t32);
+    const float t87 = (t86 < 1.1754944e-38f) ? 1.1754944e-38f : t86; /* 1.1754944e-38 = 2^-126 */
+    const float t88 = t87 * t87;
+    const float t89 = (t88 < 1.1754944e-38f) ? 1.1754944e-38f : t88; /* 1.1754944e-38 = 2^-126 */
+    const float t90 = t5 * t89;
+    const float t91 = (t90 < 1.1754944e-38f) ? 1.1754944e-38f : t90; /* 1.1754944e-38 = 2^-126 */
+    const float t92 = polesynth_absf(t31);
+    const float t93 = t92 * t91;
     const float t94 = (t93 < 1.1754944e-38f) ? 1.1754944e-38f : t93; /* 1.1754944e-38 = 2^-126 */
-    const float t95 = t5 * t94;
+    const float t95 = polesynth_absf(t36);
     const float t96 = (t95 < 1.1754944e-38f) ? 1.1754944e-38f : t95; /* 1.1754944e-38 = 2^-126 */
-    const float t97 = t90 * t96;
+    const float t97 = t82 * t96;
     const float t98 = (t97 < 1.1754944e-38f) ? 1.1754944e-38f : t97; /* 1.1754944e-38 = 2^-126 */
-    const float t99 = polesynth_absf(t36);
-    const float t100 = (t99 < 1.1754944e-38f) ? 1.1754944e-38f : t99; /* 1.1754944e-38 = 2^-126 */
-    const float t101 = t86 * t100;
-    const float t102 = (t101 < 1.1754944e-38f) ? 1.1754944e-38f : t101; /* 1.1754944e-38 = 2^-126 */
-    const float t103 = t98 + t102;
-    const float t104 = t90 * t103;
+    const float t99 = t94 + t98;
+    const float t100 = t92 * t99;
+    const float t101 = (t100 < 1.1754944e-38f) ? 1.1754944e-38f : t100; /* 1.1754944e-38 = 2^-126 */
+    const float t102 = t0 * t65;
+    const float t103 = (t102 < 1.1754944e-38f) ? 1.1754944e-38f : t102; /* 1.1754944e-38 = 2^-126 */
+    const float t104 = t2 * t103;
     const float t105 = (t104 < 1.1754944e-38f) ? 1.1754944e-38f : t104; /* 1.1754944e-38 = 2^-126 */
-    const float t106 = t0 * t65;
+    const float t106 = t3 * t105;
     const float t107 = (t106 < 1.1754944e-38f) ? 1.1754944e-38f : t106; /* 1.1754944e-38 = 2^-126 */
-    const float t108 = t2 * t107;
-    const float t109 = (t108 < 1.1754944e-38f) ? 1.1754944e-38f : t108; /* 1.1754944e-38 = 2^-126 */
-    const float t110 = t3 * t109;
-    const float t111 = (t110 < 1.1754944e-38f) ? 1.1754944e-38f : t110; /* 1.1754944e-38 = 2^-126 */
-    const float t112 = polesynth_absf(t42);
-    const float t113 = 2.9802342e-7f * t111; /* 10485767/35184372088832 */
-    const float t114 = (t113 < 1.1754944e-38f) ? 1.1754944e-38f : t113; /* 1.1754944e-38 = 2^-126 */
-    const float t115 = t112 - t114;
-    const float t116 = polesynth_absf(t43);
-    const float t117 = (t116 < 1.1754944e-38f) ? 1.1754944e-38f : t116; /* 1.1754944e-38 = 2^-126 */
-    const float t118 = t117 * t111;
-    const float t119 = (t118 < 1.1754944e-38f) ? 1.1754944e-38f : t118; /* 1.1754944e-38 = 2^-126 */
-    const float t120 = t119 + t105;
-    const float t121 = t120 / t115;
-    const float t122 = (t121 < t117) ? t117 : t121;
-    const float t123 = t81 * t82;
+    const float t108 = polesynth_absf(t42);
+    const float t109 = 2.9802342e-7f * t107; /* 10485767/35184372088832 */
+    const float t110 = (t109 < 1.1754944e-38f) ? 1.1754944e-38f : t109; /* 1.1754944e-38 = 2^-126 */
+    const float t111 = t108 - t110;
+    const float t112 = polesynth_absf(t43);
+    const float t113 = (t112 < 1.1754944e-38f) ? 1.1754944e-38f : t112; /* 1.1754944e-38 = 2^-126 */
+    const float t114 = t113 * t107;
+    const float t115 = (t114 < 1.1754944e-38f) ? 1.1754944e-38f : t114; /* 1.1754944e-38 = 2^-126 */
+    const float t116 = t115 + t101;
+    const float t117 = t116 / t111;
+    const float t118 = (t117 < t113) ? t113 : t117;
+    const float t119 = t77 * t78;
+    const float t120 = (t119 < 1.1754944e-38f) ? 1.1754944e-38f : t119; /* 1.1754944e-38 = 2^-126 */
+    const float t121 = t96 * t120;
+    const float t122 = (t121 < 1.1754944e-38f) ? 1.1754944e-38f : t121; /* 1.1754944e-38 = 2^-126 */
+    const float t123 = t91 * t103;
     const float t124 = (t123 < 1.1754944e-38f) ? 1.1754944e-38f : t123; /* 1.1754944e-38 = 2^-126 */
-    const float t125 = t100 * t124;
-    const float t126 = (t125 < 1.1754944e-38f) ? 1.1754944e-38f : t125; /* 1.1754944e-38 = 2^-126 */
-    const float t127 = t96 * t107;
-    const float t128 = (t127 < 1.1754944e-38f) ? 1.1754944e-38f : t127; /* 1.1754944e-38 = 2^-126 */
-    const float t129 = polesynth_absf(t46);
-    const float t130 = 5.364424e-7f * t128; /* 9437195/17592186044416 */
-    const float t131 = (t130 < 1.1754944e-38f) ? 1.1754944e-38f : t130; /* 1.1754944e-38 = 2^-126 */
-    const float t132 = t129 - t131;
-    const float t133 = polesynth_absf(t47);
-    const float t134 = (t133 < 1.1754944e-38f) ? 1.1754944e-38f : t133; /* 1.1754944e-38 = 2^-126 */
-    const float t135 = t134 * t128;
-    const float t136 = (t135 < 1.1754944e-38f) ? 1.1754944e-38f : t135; /* 1.1754944e-38 = 2^-126 */
-    const float t137 = t136 + t126;
-    const float t138 = t137 / t132;
-    const float t139 = (t138 < t134) ? t134 : t138;
-    const float t140 = t122 + t139;
-    const float t141 = t1 * t128;
-    const float t142 = (t141 < 1.1754944e-38f) ? 1.1754944e-38f : t141; /* 1.1754944e-38 = 2^-126 */
-    const float t143 = polesynth_absf(t49);
-    const float t144 = 5.9604724e-7f * t142; /* 5242887/8796093022208 */
-    const float t145 = (t144 < 1.1754944e-38f) ? 1.1754944e-38f : t144; /* 1.1754944e-38 = 2^-126 */
-    const float t146 = t143 - t145;
-    const float t147 = polesynth_absf(t50);
-    const float t148 = (t147 < 1.1754944e-38f) ? 1.1754944e-38f : t147; /* 1.1754944e-38 = 2^-126 */
-    const float t149 = t148 * t142;
-    const float t150 = (t149 < 1.1754944e-38f) ? 1.1754944e-38f : t149; /* 1.1754944e-38 = 2^-126 */
-    const float t151 = t150 + t126;
-    const float t152 = t151 / t146;
-    const float t153 = (t152 < t148) ? t148 : t152;
-    const float t154 = t1 * t109;
-    const float t155 = (t154 < 1.1754944e-38f) ? 1.1754944e-38f : t154; /* 1.1754944e-38 = 2^-126 */
-    const float t156 = polesynth_absf(t51);
-    const float t157 = 2.9802342e-7f * t155; /* 10485767/35184372088832 */
-    const float t158 = (t157 < 1.1754944e-38f) ? 1.1754944e-38f : t157; /* 1.1754944e-38 = 2^-126 */
-    const float t159 = t156 - t158;
-    const float t160 = polesynth_absf(t52);
-    const float t161 = (t160 < 1.1754944e-38f) ? 1.1754944e-38f : t160; /* 1.1754944e-38 = 2^-126 */
-    const float t162 = t161 * t155;
-    const float t163 = (t162 < 1.1754944e-38f) ? 1.1754944e-38f : t162; /* 1.1754944e-38 = 2^-126 */
-    const float t164 = t163 + t103;
-    const float t165 = t164 / t159;
-    const float t166 = (t165 < t161) ? t161 : t165;
-    const float t167 = t92 + t166;
-    const float t168 = t153 + t167;
-    const float t169 = t83 * t98;
-    const float t170 = (t169 < 1.1754944e-38f) ? 1.1754944e-38f : t169; /* 1.1754944e-38 = 2^-126 */
-    const float t171 = t89 * t100;
-    const float t172 = (t171 < 1.1754944e-38f) ? 1.1754944e-38f : t171; /* 1.1754944e-38 = 2^-126 */
-    const float t173 = t172 + t170;
-    const float t174 = t0 * t155;
-    const float t175 = (t174 < 1.1754944e-38f) ? 1.1754944e-38f : t174; /* 1.1754944e-38 = 2^-126 */
-    const float t176 = polesynth_absf(t58);
-    const float t177 = 3.5762815e-7f * t175; /* 6291461/17592186044416 */
-    const float t178 = (t177 < 1.1754944e-38f) ? 1.1754944e-38f : t177; /* 1.1754944e-38 = 2^-126 */
-    const float t179 = t176 - t178;
-    const float t180 = polesynth_absf(t59);
-    const float t181 = (t180 < 1.1754944e-38f) ? 1.1754944e-38f : t180; /* 1.1754944e-38 = 2^-126 */
-    const float t182 = t181 * t175;
-    const float t183 = (t182 < 1.1754944e-38f) ? 1.1754944e-38f : t182; /* 1.1754944e-38 = 2^-126 */
-    const float t184 = t183 + t173;
-    const float t185 = t184 / t179;
-    const float t186 = (t185 < t181) ? t181 : t185;
-    const float t187 = t83 + t140;
-    const float t188 = t187 + t168;
-    const float t189 = t188 + t186;
-    const float t190 = 8.3446685e-7f * t189; /* 458753/549755813888 */
-    const _Bool t191 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (p1 >= -3.4028235e38f) & (p1 <= 3.4028235e38f) & (p2 >= -3.4028235e38f) & (p2 <= 3.4028235e38f) & (p3 >= -3.4028235e38f) & (p3 <= 3.4028235e38f) & (p4 >= -3.4028235e38f) & (p4 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const _Bool t192 = (t0 > 0.0f); /* h */
-    const _Bool t193 = (t1 > 0.0f); /* Omega */
-    const _Bool t194 = (t2 > 0.0f); /* Jy */
-    const _Bool t195 = (t3 > 0.0f); /* Jx */
-    const _Bool t196 = (t5 > (1.5258789e-5f * t7)); /* 2^-16; Jx - Jz */
-    const _Bool t197 = (t12 > (1.5258789e-5f * t14)); /* 2^-16; Jx + Jy - Jz */
-    const _Bool t198 = (t30 >= -3.4028235e38f) & (t30 <= 3.4028235e38f) & (t48 >= -3.4028235e38f) & (t48 <= 3.4028235e38f) & (t54 >= -3.4028235e38f) & (t54 <= 3.4028235e38f) & (t59 >= -3.4028235e38f) & (t59 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const float t199 = polesynth_absf(t30);
-    const float t200 = polesynth_absf(t48);
-    const float t201 = polesynth_absf(t54);
-    const float t202 = t199 + t200;
-    const float t203 = t202 + t201;
-    const float t204 = t203 + t180;
-    const _Bool t205 = (t112 > t114) & (t129 > t131) & (t143 > t145) & (t156 > t158) & (t176 > t178) & (t204 >= 1.92593e-34f) & (t204 >= -3.4028235e38f) & (t204 <= 3.4028235e38f) & (t190 <= (t204 * 0.00024390228f)); /* 2^128 - 2^104; 1.92593e-34 = 2^-112, 0.00024390228 = 16760837/68719476736; error bound within the stated accuracy */
-    if (!(t191 & t192 & t193 & t194 & t195 & t196 & t197 & t198 & t205)) {
-        if (!t191) {
+    const float t125 = polesynth_absf(t46);
+    const float t126 = 5.364424e-7f * t124; /* 9437195/17592186044416 */
+    const float t127 = (t126 < 1.1754944e-38f) ? 1.1754944e-38f : t126; /* 1.1754944e-38 = 2^-126 */
+    const float t128 = t125 - t127;
+    const float t129 = polesynth_absf(t47);
+    const float t130 = (t129 < 1.1754944e-38f) ? 1.1754944e-38f : t129; /* 1.1754944e-38 = 2^-126 */
+    const float t131 = t130 * t124;
+    const float t132 = (t131 < 1.1754944e-38f) ? 1.1754944e-38f : t131; /* 1.1754944e-38 = 2^-126 */
+    const float t133 = t132 + t122;
+    const float t134 = t133 / t128;
+    const float t135 = (t134 < t130) ? t130 : t134;
+    const float t136 = t118 + t135;
+    const float t137 = t1 * t124;
+    const float t138 = (t137 < 1.1754944e-38f) ? 1.1754944e-38f : t137; /* 1.1754944e-38 = 2^-126 */
+    const float t139 = polesynth_absf(t49);
+    const float t140 = 5.9604724e-7f * t138; /* 5242887/8796093022208 */
+    const float t141 = (t140 < 1.1754944e-38f) ? 1.1754944e-38f : t140; /* 1.1754944e-38 = 2^-126 */
+    const float t142 = t139 - t141;
+    const float t143 = polesynth_absf(t50);
+    const float t144 = (t143 < 1.1754944e-38f) ? 1.1754944e-38f : t143; /* 1.1754944e-38 = 2^-126 */
+    const float t145 = t144 * t138;
+    const float t146 = (t145 < 1.1754944e-38f) ? 1.1754944e-38f : t145; /* 1.1754944e-38 = 2^-126 */
+    const float t147 = t146 + t122;
+    const float t148 = t147 / t142;
+    const float t149 = (t148 < t144) ? t144 : t148;
+    const float t150 = t1 * t105;
+    const float t151 = (t150 < 1.1754944e-38f) ? 1.1754944e-38f : t150; /* 1.1754944e-38 = 2^-126 */
+    const float t152 = polesynth_absf(t51);
+    const float t153 = 2.9802342e-7f * t151; /* 10485767/35184372088832 */
+    const float t154 = (t153 < 1.1754944e-38f) ? 1.1754944e-38f : t153; /* 1.1754944e-38 = 2^-126 */
+    const float t155 = t152 - t154;
+    const float t156 = polesynth_absf(t52);
+    const float t157 = (t156 < 1.1754944e-38f) ? 1.1754944e-38f : t156; /* 1.1754944e-38 = 2^-126 */
+    const float t158 = t157 * t151;
+    const float t159 = (t158 < 1.1754944e-38f) ? 1.1754944e-38f : t158; /* 1.1754944e-38 = 2^-126 */
+    const float t160 = t159 + t99;
+    const float t161 = t160 / t155;
+    const float t162 = (t161 < t157) ? t157 : t161;
+    const float t163 = t87 + t162;
+    const float t164 = t149 + t163;
+    const float t165 = t79 * t94;
+    const float t166 = (t165 < 1.1754944e-38f) ? 1.1754944e-38f : t165; /* 1.1754944e-38 = 2^-126 */
+    const float t167 = t85 * t96;
+    const float t168 = (t167 < 1.1754944e-38f) ? 1.1754944e-38f : t167; /* 1.1754944e-38 = 2^-126 */
+    const float t169 = t168 + t166;
+    const float t170 = t0 * t151;
+    const float t171 = (t170 < 1.1754944e-38f) ? 1.1754944e-38f : t170; /* 1.1754944e-38 = 2^-126 */
+    const float t172 = polesynth_absf(t58);
+    const float t173 = 3.5762815e-7f * t171; /* 6291461/17592186044416 */
+    const float t174 = (t173 < 1.1754944e-38f) ? 1.1754944e-38f : t173; /* 1.1754944e-38 = 2^-126 */
+    const float t175 = t172 - t174;
+    const float t176 = polesynth_absf(t59);
+    const float t177 = (t176 < 1.1754944e-38f) ? 1.1754944e-38f : t176; /* 1.1754944e-38 = 2^-126 */
+    const float t178 = t177 * t171;
+    const float t179 = (t178 < 1.1754944e-38f) ? 1.1754944e-38f : t178; /* 1.1754944e-38 = 2^-126 */
+    const float t180 = t179 + t169;
+    const float t181 = t180 / t175;
+    const float t182 = (t181 < t177) ? t177 : t181;
+    const float t183 = t79 + t136;
+    const float t184 = t183 + t164;
+    const float t185 = t184 + t182;
+    const float t186 = 8.3446685e-7f * t185; /* 458753/549755813888 */
+    const _Bool t187 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (p1 >= -3.4028235e38f) & (p1 <= 3.4028235e38f) & (p2 >= -3.4028235e38f) & (p2 <= 3.4028235e38f) & (p3 >= -3.4028235e38f) & (p3 <= 3.4028235e38f) & (p4 >= -3.4028235e38f) & (p4 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const _Bool t188 = (t0 > 0.0f); /* h */
+    const _Bool t189 = (t1 > 0.0f); /* Omega */
+    const _Bool t190 = (t2 > 0.0f); /* Jy */
+    const _Bool t191 = (t3 > 0.0f); /* Jx */
+    const _Bool t192 = (t5 > (1.5258789e-5f * t7)); /* 2^-16; Jx - Jz */
+    const _Bool t193 = (t12 > (1.5258789e-5f * t14)); /* 2^-16; Jx + Jy - Jz */
+    const _Bool t194 = (t30 >= -3.4028235e38f) & (t30 <= 3.4028235e38f) & (t48 >= -3.4028235e38f) & (t48 <= 3.4028235e38f) & (t54 >= -3.4028235e38f) & (t54 <= 3.4028235e38f) & (t59 >= -3.4028235e38f) & (t59 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const float t195 = polesynth_absf(t30);
+    const float t196 = polesynth_absf(t48);
+    const float t197 = polesynth_absf(t54);
+    const float t198 = t195 + t196;
+    const float t199 = t198 + t197;
+    const float t200 = t199 + t176;
+    const _Bool t201 = (t108 > t110) & (t125 > t127) & (t139 > t141) & (t152 > t154) & (t172 > t174) & (t200 >= 1.92593e-34f) & (t200 >= -3.4028235e38f) & (t200 <= 3.4028235e38f) & (t186 <= (t200 * 0.00024390228f)); /* 2^128 - 2^104; 1.92593e-34 = 2^-112, 0.00024390228 = 16760837/68719476736; error bound within the stated accuracy */
+    if (!(t187 & t188 & t189 & t190 & t191 & t192 & t193 & t194 & t201)) {
+        if (!t187) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t192) {
+        if (!t188) {
             return ROLL_YAW_CONDITION_0;
         }
-        if (!t193) {
+        if (!t189) {
             return ROLL_YAW_CONDITION_1;
         }
-        if (!t194) {
+        if (!t190) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t195) {
+        if (!t191) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t196) {
+        if (!t192) {
             return ROLL_YAW_CONDITION_4;
         }
-        if (!t197) {
+        if (!t193) {
             return ROLL_YAW_CONDITION_5;
         }
-        if (!t198) {
+        if (!t194) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;
@@ -1661,218 +1653,217 @@ int roll_yaw_charpoly(double Jx, double Jy, double Jz, double Omega, double h, d
     const double t66 = t23 * t65;
     const double t67 = t66 / t26;
     const double t68 = t64 - t67;
-    const double t69 = polesynth_abs(t8);
-    const double t70 = polesynth_abs(t9);
-    const double t71 = polesynth_abs(t10);
-    const double t72 = t70 + t71;
-    const double t73 = (t69 < t6) ? t69 : t6;
-    const double t74 = (t71 < t73) ? t12 : t72;
-    const double t75 = polesynth_abs(c0);
-    const double t76 = polesynth_abs(c1);
-    const double t77 = polesynth_abs(c2);
-    const double t78 = polesynth_abs(c3);
-    const double t79 = t0 * t74;
+    const double t69 = polesynth_abs(t9);
+    const double t70 = polesynth_abs(t10);
+    const double t71 = t69 + t70;
+    const double t72 = polesynth_abs(t8);
+    const double t73 = (t72 < t6) ? t72 : t6;
+    const double t74 = (t70 < t73) ? t12 : t71;
+    const double t75 = t0 * t74;
+    const double t76 = (t75 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t75; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t77 = t0 * t76;
+    const double t78 = (t77 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t77; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t79 = t1 * t78;
     const double t80 = (t79 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t79; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t81 = t0 * t80;
+    const double t81 = polesynth_abs(t18);
     const double t82 = (t81 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t81; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t83 = t1 * t82;
+    const double t83 = polesynth_abs(t19);
     const double t84 = (t83 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t83; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t85 = polesynth_abs(t18);
+    const double t85 = t82 * t84;
     const double t86 = (t85 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t85; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t87 = polesynth_abs(t19);
-    const double t88 = (t87 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t87; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t89 = t86 * t88;
-    const double t90 = (t89 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t89; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t91 = polesynth_abs(t21);
-    const double t92 = polesynth_abs(t22);
-    const double t93 = polesynth_abs(t23);
-    const double t94 = t90 * t93;
+    const double t87 = polesynth_abs(t23);
+    const double t88 = t86 * t87;
+    const double t89 = (t88 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t88; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t90 = t87 * t89;
+    const double t91 = (t90 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t90; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t92 = t2 * t74;
+    const double t93 = (t92 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t92; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t94 = t3 * t93;
     const double t95 = (t94 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t94; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t96 = t93 * t95;
-    const double t97 = (t96 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t96; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t98 = t2 * t74;
-    const double t99 = (t98 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t98; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t100 = t3 * t99;
+    const double t96 = polesynth_abs(t27);
+    const double t97 = 4.440892098500631e-16 * t95; /* 4503599627370501/10141204801825835211973625643008 */
+    const double t98 = (t97 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t97; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t99 = t96 - t98;
+    const double t100 = polesynth_abs(t28);
     const double t101 = (t100 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t100; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t102 = polesynth_abs(t27);
-    const double t103 = 4.440892098500631e-16 * t101; /* 4503599627370501/10141204801825835211973625643008 */
-    const double t104 = (t103 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t103; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t105 = t102 - t104;
-    const double t106 = polesynth_abs(t28);
-    const double t107 = (t106 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t106; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t108 = t107 * t101;
-    const double t109 = (t108 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t108; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t110 = t109 + t97;
-    const double t111 = t110 / t105;
-    const double t112 = (t111 < t107) ? t107 : t111;
-    const double t113 = polesynth_abs(t29);
-    const double t114 = polesynth_abs(t30);
+    const double t102 = t101 * t95;
+    const double t103 = (t102 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t102; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t104 = t103 + t91;
+    const double t105 = t104 / t99;
+    const double t106 = (t105 < t101) ? t101 : t105;
+    const double t107 = polesynth_abs(t30);
+    const double t108 = (t107 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t107; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t109 = polesynth_abs(c2);
+    const double t110 = t109 + t108;
+    const double t111 = t87 * t110;
+    const double t112 = (t111 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t111; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t113 = polesynth_abs(t15);
+    const double t114 = 3.3306690738754726e-16 * t76; /* 3377699720527875/10141204801825835211973625643008 */
     const double t115 = (t114 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t114; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t116 = t77 + t115;
-    const double t117 = t93 * t116;
+    const double t116 = t113 - t115;
+    const double t117 = polesynth_abs(t33);
     const double t118 = (t117 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t117; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t119 = polesynth_abs(t15);
-    const double t120 = 3.3306690738754726e-16 * t80; /* 3377699720527875/10141204801825835211973625643008 */
-    const double t121 = (t120 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t120; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t122 = t119 - t121;
-    const double t123 = polesynth_abs(t33);
-    const double t124 = (t123 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t123; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t125 = t124 * t80;
-    const double t126 = (t125 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t125; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t127 = t126 + t118;
-    const double t128 = t127 / t122;
-    const double t129 = (t128 < t124) ? t124 : t128;
-    const double t130 = t112 + t129;
-    const double t131 = polesynth_abs(t35);
-    const double t132 = t77 + t131;
-    const double t133 = (t78 < 1.0) ? t78 : 1.0;
-    const double t134 = polesynth_abs(t36);
-    const double t135 = (t131 < t133) ? t134 : t132;
-    const double t136 = t76 + t135;
-    const double t137 = t75 + t136;
-    const double t138 = polesynth_abs(t39);
-    const double t139 = (t138 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t138; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t140 = t137 * t139;
-    const double t141 = (t140 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t140; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t142 = t82 * t90;
+    const double t119 = t118 * t76;
+    const double t120 = (t119 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t119; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t121 = t120 + t112;
+    const double t122 = t121 / t116;
+    const double t123 = (t122 < t118) ? t118 : t122;
+    const double t124 = t106 + t123;
+    const double t125 = polesynth_abs(t35);
+    const double t126 = t109 + t125;
+    const double t127 = polesynth_abs(c3);
+    const double t128 = (t127 < 1.0) ? t127 : 1.0;
+    const double t129 = polesynth_abs(t36);
+    const double t130 = (t125 < t128) ? t129 : t126;
+    const double t131 = polesynth_abs(c1);
+    const double t132 = t131 + t130;
+    const double t133 = polesynth_abs(c0);
+    const double t134 = t133 + t132;
+    const double t135 = polesynth_abs(t39);
+    const double t136 = (t135 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t135; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t137 = t134 * t136;
+    const double t138 = (t137 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t137; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t139 = t78 * t86;
+    const double t140 = (t139 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t139; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t141 = polesynth_abs(t41);
+    const double t142 = 9.99200722162643e-16 * t140; /* 5066549580791819/5070602400912917605986812821504 */
     const double t143 = (t142 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t142; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t144 = polesynth_abs(t41);
-    const double t145 = 9.99200722162643e-16 * t143; /* 5066549580791819/5070602400912917605986812821504 */
+    const double t144 = t141 - t143;
+    const double t145 = polesynth_abs(t42);
     const double t146 = (t145 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t145; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t147 = t144 - t146;
-    const double t148 = polesynth_abs(t42);
-    const double t149 = (t148 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t148; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t150 = t149 * t143;
-    const double t151 = (t150 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t150; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t152 = t151 + t141;
-    const double t153 = t152 / t147;
-    const double t154 = (t153 < t149) ? t149 : t153;
-    const double t155 = t130 + t154;
-    const double t156 = polesynth_abs(t44);
+    const double t147 = t146 * t140;
+    const double t148 = (t147 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t147; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t149 = t148 + t138;
+    const double t150 = t149 / t144;
+    const double t151 = (t150 < t146) ? t146 : t150;
+    const double t152 = t124 + t151;
+    const double t153 = polesynth_abs(t44);
+    const double t154 = (t153 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t153; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t155 = t2 + t154;
+    const double t156 = t2 * t155;
     const double t157 = (t156 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t156; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t158 = t2 + t157;
-    const double t159 = t2 * t158;
-    const double t160 = (t159 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t159; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t161 = polesynth_abs(t47);
+    const double t158 = polesynth_abs(t47);
+    const double t159 = (t158 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t158; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t160 = t157 + t159;
+    const double t161 = t82 * t160;
     const double t162 = (t161 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t161; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t163 = t160 + t162;
-    const double t164 = t86 * t163;
+    const double t163 = polesynth_abs(t26);
+    const double t164 = 3.3306690738754726e-16 * t93; /* 3377699720527875/10141204801825835211973625643008 */
     const double t165 = (t164 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t164; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t166 = polesynth_abs(t26);
-    const double t167 = 3.3306690738754726e-16 * t99; /* 3377699720527875/10141204801825835211973625643008 */
+    const double t166 = t163 - t165;
+    const double t167 = polesynth_abs(t50);
     const double t168 = (t167 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t167; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t169 = t166 - t168;
-    const double t170 = polesynth_abs(t50);
-    const double t171 = (t170 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t170; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t172 = t171 * t99;
-    const double t173 = (t172 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t172; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t174 = t173 + t165;
-    const double t175 = t174 / t169;
-    const double t176 = (t175 < t171) ? t171 : t175;
-    const double t177 = t3 * t116;
-    const double t178 = (t177 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t177; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t179 = t1 * t80;
+    const double t169 = t168 * t93;
+    const double t170 = (t169 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t169; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t171 = t170 + t162;
+    const double t172 = t171 / t166;
+    const double t173 = (t172 < t168) ? t168 : t172;
+    const double t174 = t3 * t110;
+    const double t175 = (t174 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t174; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t176 = t1 * t76;
+    const double t177 = (t176 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t176; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t178 = polesynth_abs(t52);
+    const double t179 = 4.440892098500631e-16 * t177; /* 4503599627370501/10141204801825835211973625643008 */
     const double t180 = (t179 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t179; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t181 = polesynth_abs(t52);
-    const double t182 = 4.440892098500631e-16 * t180; /* 4503599627370501/10141204801825835211973625643008 */
+    const double t181 = t178 - t180;
+    const double t182 = polesynth_abs(t53);
     const double t183 = (t182 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t182; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t184 = t181 - t183;
-    const double t185 = polesynth_abs(t53);
-    const double t186 = (t185 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t185; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t187 = t186 * t180;
-    const double t188 = (t187 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t187; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t189 = t188 + t178;
-    const double t190 = t189 / t184;
-    const double t191 = (t190 < t186) ? t186 : t190;
-    const double t192 = t191 + t176;
-    const double t193 = t1 * t143;
+    const double t184 = t183 * t177;
+    const double t185 = (t184 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t184; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t186 = t185 + t175;
+    const double t187 = t186 / t181;
+    const double t188 = (t187 < t183) ? t183 : t187;
+    const double t189 = t188 + t173;
+    const double t190 = t1 * t140;
+    const double t191 = (t190 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t190; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t192 = polesynth_abs(t55);
+    const double t193 = 1.1102230246251593e-15 * t191; /* 2814749767106567/2535301200456458802993406410752 */
     const double t194 = (t193 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t193; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t195 = polesynth_abs(t55);
-    const double t196 = 1.1102230246251593e-15 * t194; /* 2814749767106567/2535301200456458802993406410752 */
+    const double t195 = t192 - t194;
+    const double t196 = polesynth_abs(t56);
     const double t197 = (t196 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t196; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t198 = t195 - t197;
-    const double t199 = polesynth_abs(t56);
-    const double t200 = (t199 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t199; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t201 = t200 * t194;
-    const double t202 = (t201 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t201; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t203 = t202 + t141;
-    const double t204 = t203 / t198;
-    const double t205 = (t204 < t200) ? t200 : t204;
-    const double t206 = t192 + t205;
-    const double t207 = t78 + 1.3333333333333333; /* 4/3 */
-    const double t208 = t207 * 1.5;
+    const double t198 = t197 * t191;
+    const double t199 = (t198 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t198; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t200 = t199 + t138;
+    const double t201 = t200 / t195;
+    const double t202 = (t201 < t197) ? t197 : t201;
+    const double t203 = t189 + t202;
+    const double t204 = t127 + 1.3333333333333333; /* 4/3 */
+    const double t205 = t204 * 1.5;
+    const double t206 = (t205 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t205; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t207 = t109 + t206;
+    const double t208 = 2.0 * t207;
     const double t209 = (t208 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t208; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t210 = t77 + t209;
-    const double t211 = 2.0 * t210;
+    const double t210 = t131 + t209;
+    const double t211 = t3 * t210;
     const double t212 = (t211 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t211; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t213 = t76 + t212;
-    const double t214 = t3 * t213;
+    const double t213 = polesynth_abs(t17);
+    const double t214 = 5.55111512312579e-16 * t80; /* 5629499534213127/10141204801825835211973625643008 */
     const double t215 = (t214 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t214; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t216 = polesynth_abs(t17);
-    const double t217 = 5.55111512312579e-16 * t84; /* 5629499534213127/10141204801825835211973625643008 */
+    const double t216 = t213 - t215;
+    const double t217 = polesynth_abs(t64);
     const double t218 = (t217 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t217; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t219 = t216 - t218;
-    const double t220 = polesynth_abs(t64);
-    const double t221 = (t220 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t220; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t222 = t221 * t84;
-    const double t223 = (t222 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t222; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t224 = t223 + t215;
-    const double t225 = t224 / t219;
-    const double t226 = (t225 < t221) ? t221 : t225;
-    const double t227 = t88 * t91;
+    const double t219 = t218 * t80;
+    const double t220 = (t219 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t219; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t221 = t220 + t212;
+    const double t222 = t221 / t216;
+    const double t223 = (t222 < t218) ? t218 : t222;
+    const double t224 = polesynth_abs(t21);
+    const double t225 = t84 * t224;
+    const double t226 = (t225 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t225; /* 2.2250738585072014e-308 = 2^-1022 */
+    const double t227 = t87 * t226;
     const double t228 = (t227 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t227; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t229 = t93 * t228;
+    const double t229 = polesynth_abs(t67);
     const double t230 = (t229 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t229; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t231 = polesynth_abs(t67);
+    const double t231 = t230 * t93;
     const double t232 = (t231 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t231; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t233 = t232 * t99;
-    const double t234 = (t233 < 2.2250738585072014e-308) ? 2.2250738585072014e-308 : t233; /* 2.2250738585072014e-308 = 2^-1022 */
-    const double t235 = t234 + t230;
-    const double t236 = t235 / t169;
-    const double t237 = (t236 < t232) ? t232 : t236;
-    const double t238 = t226 + t237;
-    const double t239 = t92 + t155;
-    const double t240 = t239 + t206;
-    const double t241 = t240 + t238;
-    const double t242 = 1.3322676295501928e-15 * t241; /* 6755399441055769/5070602400912917605986812821504 */
-    const _Bool t243 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (c0 >= -1.7976931348623157e308) & (c0 <= 1.7976931348623157e308) & (c1 >= -1.7976931348623157e308) & (c1 <= 1.7976931348623157e308) & (c2 >= -1.7976931348623157e308) & (c2 <= 1.7976931348623157e308) & (c3 >= -1.7976931348623157e308) & (c3 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const _Bool t244 = (t0 > 0.0); /* h */
-    const _Bool t245 = (t1 > 0.0); /* Omega */
-    const _Bool t246 = (t2 > 0.0); /* Jy */
-    const _Bool t247 = (t3 > 0.0); /* Jx */
-    const _Bool t248 = (t5 > (9.094947017729282e-13 * t7)); /* 2^-40; Jx - Jz */
-    const _Bool t249 = (t12 > (9.094947017729282e-13 * t14)); /* 2^-40; Jx + Jy - Jz */
-    const _Bool t250 = (t22 >= -1.7976931348623157e308) & (t22 <= 1.7976931348623157e308) & (t43 >= -1.7976931348623157e308) & (t43 <= 1.7976931348623157e308) & (t57 >= -1.7976931348623157e308) & (t57 <= 1.7976931348623157e308) & (t68 >= -1.7976931348623157e308) & (t68 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const double t251 = polesynth_abs(t43);
-    const double t252 = polesynth_abs(t57);
-    const double t253 = polesynth_abs(t68);
-    const double t254 = t92 + t251;
+    const double t233 = t232 + t228;
+    const double t234 = t233 / t166;
+    const double t235 = (t234 < t230) ? t230 : t234;
+    const double t236 = t223 + t235;
+    const double t237 = polesynth_abs(t22);
+    const double t238 = t237 + t152;
+    const double t239 = t238 + t203;
+    const double t240 = t239 + t236;
+    const double t241 = 1.3322676295501928e-15 * t240; /* 6755399441055769/5070602400912917605986812821504 */
+    const _Bool t242 = (Jx >= -1.7976931348623157e308) & (Jx <= 1.7976931348623157e308) & (Jy >= -1.7976931348623157e308) & (Jy <= 1.7976931348623157e308) & (Jz >= -1.7976931348623157e308) & (Jz <= 1.7976931348623157e308) & (Omega >= -1.7976931348623157e308) & (Omega <= 1.7976931348623157e308) & (h >= -1.7976931348623157e308) & (h <= 1.7976931348623157e308) & (c0 >= -1.7976931348623157e308) & (c0 <= 1.7976931348623157e308) & (c1 >= -1.7976931348623157e308) & (c1 <= 1.7976931348623157e308) & (c2 >= -1.7976931348623157e308) & (c2 <= 1.7976931348623157e308) & (c3 >= -1.7976931348623157e308) & (c3 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const _Bool t243 = (t0 > 0.0); /* h */
+    const _Bool t244 = (t1 > 0.0); /* Omega */
+    const _Bool t245 = (t2 > 0.0); /* Jy */
+    const _Bool t246 = (t3 > 0.0); /* Jx */
+    const _Bool t247 = (t5 > (9.094947017729282e-13 * t7)); /* 2^-40; Jx - Jz */
+    const _Bool t248 = (t12 > (9.094947017729282e-13 * t14)); /* 2^-40; Jx + Jy - Jz */
+    const _Bool t249 = (t22 >= -1.7976931348623157e308) & (t22 <= 1.7976931348623157e308) & (t43 >= -1.7976931348623157e308) & (t43 <= 1.7976931348623157e308) & (t57 >= -1.7976931348623157e308) & (t57 <= 1.7976931348623157e308) & (t68 >= -1.7976931348623157e308) & (t68 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const double t250 = polesynth_abs(t43);
+    const double t251 = polesynth_abs(t57);
+    const double t252 = polesynth_abs(t68);
+    const double t253 = t237 + t250;
+    const double t254 = t253 + t251;
     const double t255 = t254 + t252;
-    const double t256 = t255 + t253;
-    const _Bool t257 = (t102 > t104) & (t119 > t121) & (t144 > t146) & (t166 > t168) & (t181 > t183) & (t195 > t197) & (t216 > t218) & (t256 >= 6.116236450222695e-297) & (t256 >= -1.7976931348623157e308) & (t256 <= 1.7976931348623157e308) & (t242 <= (t256 * 1.4551915227519803e-11)); /* 2^1024 - 2^971; 6.116236450222695e-297 = 2^-984, 1.4551915227519803e-11 = 4503599627108347/309485009821345068724781056; error bound within the stated accuracy */
-    if (!(t243 & t244 & t245 & t246 & t247 & t248 & t249 & t250 & t257)) {
-        if (!t243) {
+    const _Bool t256 = (t96 > t98) & (t113 > t115) & (t141 > t143) & (t163 > t165) & (t178 > t180) & (t192 > t194) & (t213 > t215) & (t255 >= 6.116236450222695e-297) & (t255 >= -1.7976931348623157e308) & (t255 <= 1.7976931348623157e308) & (t241 <= (t255 * 1.4551915227519803e-11)); /* 2^1024 - 2^971; 6.116236450222695e-297 = 2^-984, 1.4551915227519803e-11 = 4503599627108347/309485009821345068724781056; error bound within the stated accuracy */
+    if (!(t242 & t243 & t244 & t245 & t246 & t247 & t248 & t249 & t256)) {
+        if (!t242) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t244) {
+        if (!t243) {
             return ROLL_YAW_CONDITION_0;
         }
-        if (!t245) {
+        if (!t244) {
             return ROLL_YAW_CONDITION_1;
         }
-        if (!t246) {
+        if (!t245) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t247) {
+        if (!t246) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t248) {
+        if (!t247) {
             return ROLL_YAW_CONDITION_4;
         }
-        if (!t249) {
+        if (!t248) {
             return ROLL_YAW_CONDITION_5;
         }
-        if (!t250) {
+        if (!t249) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;
@@ -1955,218 +1946,217 @@ int roll_yaw_charpoly_f32(float Jx, float Jy, float Jz, float Omega, float h, fl
     const float t66 = t23 * t65;
     const float t67 = t66 / t26;
     const float t68 = t64 - t67;
-    const float t69 = polesynth_absf(t8);
-    const float t70 = polesynth_absf(t9);
-    const float t71 = polesynth_absf(t10);
-    const float t72 = t70 + t71;
-    const float t73 = (t69 < t6) ? t69 : t6;
-    const float t74 = (t71 < t73) ? t12 : t72;
-    const float t75 = polesynth_absf(c0);
-    const float t76 = polesynth_absf(c1);
-    const float t77 = polesynth_absf(c2);
-    const float t78 = polesynth_absf(c3);
-    const float t79 = t0 * t74;
+    const float t69 = polesynth_absf(t9);
+    const float t70 = polesynth_absf(t10);
+    const float t71 = t69 + t70;
+    const float t72 = polesynth_absf(t8);
+    const float t73 = (t72 < t6) ? t72 : t6;
+    const float t74 = (t70 < t73) ? t12 : t71;
+    const float t75 = t0 * t74;
+    const float t76 = (t75 < 1.1754944e-38f) ? 1.1754944e-38f : t75; /* 1.1754944e-38 = 2^-126 */
+    const float t77 = t0 * t76;
+    const float t78 = (t77 < 1.1754944e-38f) ? 1.1754944e-38f : t77; /* 1.1754944e-38 = 2^-126 */
+    const float t79 = t1 * t78;
     const float t80 = (t79 < 1.1754944e-38f) ? 1.1754944e-38f : t79; /* 1.1754944e-38 = 2^-126 */
-    const float t81 = t0 * t80;
+    const float t81 = polesynth_absf(t18);
     const float t82 = (t81 < 1.1754944e-38f) ? 1.1754944e-38f : t81; /* 1.1754944e-38 = 2^-126 */
-    const float t83 = t1 * t82;
+    const float t83 = polesynth_absf(t19);
     const float t84 = (t83 < 1.1754944e-38f) ? 1.1754944e-38f : t83; /* 1.1754944e-38 = 2^-126 */
-    const float t85 = polesynth_absf(t18);
+    const float t85 = t82 * t84;
     const float t86 = (t85 < 1.1754944e-38f) ? 1.1754944e-38f : t85; /* 1.1754944e-38 = 2^-126 */
-    const float t87 = polesynth_absf(t19);
-    const float t88 = (t87 < 1.1754944e-38f) ? 1.1754944e-38f : t87; /* 1.1754944e-38 = 2^-126 */
-    const float t89 = t86 * t88;
-    const float t90 = (t89 < 1.1754944e-38f) ? 1.1754944e-38f : t89; /* 1.1754944e-38 = 2^-126 */
-    const float t91 = polesynth_absf(t21);
-    const float t92 = polesynth_absf(t22);
-    const float t93 = polesynth_absf(t23);
-    const float t94 = t90 * t93;
+    const float t87 = polesynth_absf(t23);
+    const float t88 = t86 * t87;
+    const float t89 = (t88 < 1.1754944e-38f) ? 1.1754944e-38f : t88; /* 1.1754944e-38 = 2^-126 */
+    const float t90 = t87 * t89;
+    const float t91 = (t90 < 1.1754944e-38f) ? 1.1754944e-38f : t90; /* 1.1754944e-38 = 2^-126 */
+    const float t92 = t2 * t74;
+    const float t93 = (t92 < 1.1754944e-38f) ? 1.1754944e-38f : t92; /* 1.1754944e-38 = 2^-126 */
+    const float t94 = t3 * t93;
     const float t95 = (t94 < 1.1754944e-38f) ? 1.1754944e-38f : t94; /* 1.1754944e-38 = 2^-126 */
-    const float t96 = t93 * t95;
-    const float t97 = (t96 < 1.1754944e-38f) ? 1.1754944e-38f : t96; /* 1.1754944e-38 = 2^-126 */
-    const float t98 = t2 * t74;
-    const float t99 = (t98 < 1.1754944e-38f) ? 1.1754944e-38f : t98; /* 1.1754944e-38 = 2^-126 */
-    const float t100 = t3 * t99;
+    const float t96 = polesynth_absf(t27);
+    const float t97 = 2.3841872e-7f * t95; /* 8388613/35184372088832 */
+    const float t98 = (t97 < 1.1754944e-38f) ? 1.1754944e-38f : t97; /* 1.1754944e-38 = 2^-126 */
+    const float t99 = t96 - t98;
+    const float t100 = polesynth_absf(t28);
     const float t101 = (t100 < 1.1754944e-38f) ? 1.1754944e-38f : t100; /* 1.1754944e-38 = 2^-126 */
-    const float t102 = polesynth_absf(t27);
-    const float t103 = 2.3841872e-7f * t101; /* 8388613/35184372088832 */
-    const float t104 = (t103 < 1.1754944e-38f) ? 1.1754944e-38f : t103; /* 1.1754944e-38 = 2^-126 */
-    const float t105 = t102 - t104;
-    const float t106 = polesynth_absf(t28);
-    const float t107 = (t106 < 1.1754944e-38f) ? 1.1754944e-38f : t106; /* 1.1754944e-38 = 2^-126 */
-    const float t108 = t107 * t101;
-    const float t109 = (t108 < 1.1754944e-38f) ? 1.1754944e-38f : t108; /* 1.1754944e-38 = 2^-126 */
-    const float t110 = t109 + t97;
-    const float t111 = t110 / t105;
-    const float t112 = (t111 < t107) ? t107 : t111;
-    const float t113 = polesynth_absf(t29);
-    const float t114 = polesynth_absf(t30);
+    const float t102 = t101 * t95;
+    const float t103 = (t102 < 1.1754944e-38f) ? 1.1754944e-38f : t102; /* 1.1754944e-38 = 2^-126 */
+    const float t104 = t103 + t91;
+    const float t105 = t104 / t99;
+    const float t106 = (t105 < t101) ? t101 : t105;
+    const float t107 = polesynth_absf(t30);
+    const float t108 = (t107 < 1.1754944e-38f) ? 1.1754944e-38f : t107; /* 1.1754944e-38 = 2^-126 */
+    const float t109 = polesynth_absf(c2);
+    const float t110 = t109 + t108;
+    const float t111 = t87 * t110;
+    const float t112 = (t111 < 1.1754944e-38f) ? 1.1754944e-38f : t111; /* 1.1754944e-38 = 2^-126 */
+    const float t113 = polesynth_absf(t15);
+    const float t114 = 1.7881402e-7f * t76; /* 6291459/35184372088832 */
     const float t115 = (t114 < 1.1754944e-38f) ? 1.1754944e-38f : t114; /* 1.1754944e-38 = 2^-126 */
-    const float t116 = t77 + t115;
-    const float t117 = t93 * t116;
+    const float t116 = t113 - t115;
+    const float t117 = polesynth_absf(t33);
     const float t118 = (t117 < 1.1754944e-38f) ? 1.1754944e-38f : t117; /* 1.1754944e-38 = 2^-126 */
-    const float t119 = polesynth_absf(t15);
-    const float t120 = 1.7881402e-7f * t80; /* 6291459/35184372088832 */
-    const float t121 = (t120 < 1.1754944e-38f) ? 1.1754944e-38f : t120; /* 1.1754944e-38 = 2^-126 */
-    const float t122 = t119 - t121;
-    const float t123 = polesynth_absf(t33);
-    const float t124 = (t123 < 1.1754944e-38f) ? 1.1754944e-38f : t123; /* 1.1754944e-38 = 2^-126 */
-    const float t125 = t124 * t80;
-    const float t126 = (t125 < 1.1754944e-38f) ? 1.1754944e-38f : t125; /* 1.1754944e-38 = 2^-126 */
-    const float t127 = t126 + t118;
-    const float t128 = t127 / t122;
-    const float t129 = (t128 < t124) ? t124 : t128;
-    const float t130 = t112 + t129;
-    const float t131 = polesynth_absf(t35);
-    const float t132 = t77 + t131;
-    const float t133 = (t78 < 1.0f) ? t78 : 1.0f;
-    const float t134 = polesynth_absf(t36);
-    const float t135 = (t131 < t133) ? t134 : t132;
-    const float t136 = t76 + t135;
-    const float t137 = t75 + t136;
-    const float t138 = polesynth_absf(t39);
-    const float t139 = (t138 < 1.1754944e-38f) ? 1.1754944e-38f : t138; /* 1.1754944e-38 = 2^-126 */
-    const float t140 = t137 * t139;
-    const float t141 = (t140 < 1.1754944e-38f) ? 1.1754944e-38f : t140; /* 1.1754944e-38 = 2^-126 */
-    const float t142 = t82 * t90;
+    const float t119 = t118 * t76;
+    const float t120 = (t119 < 1.1754944e-38f) ? 1.1754944e-38f : t119; /* 1.1754944e-38 = 2^-126 */
+    const float t121 = t120 + t112;
+    const float t122 = t121 / t116;
+    const float t123 = (t122 < t118) ? t118 : t122;
+    const float t124 = t106 + t123;
+    const float t125 = polesynth_absf(t35);
+    const float t126 = t109 + t125;
+    const float t127 = polesynth_absf(c3);
+    const float t128 = (t127 < 1.0f) ? t127 : 1.0f;
+    const float t129 = polesynth_absf(t36);
+    const float t130 = (t125 < t128) ? t129 : t126;
+    const float t131 = polesynth_absf(c1);
+    const float t132 = t131 + t130;
+    const float t133 = polesynth_absf(c0);
+    const float t134 = t133 + t132;
+    const float t135 = polesynth_absf(t39);
+    const float t136 = (t135 < 1.1754944e-38f) ? 1.1754944e-38f : t135; /* 1.1754944e-38 = 2^-126 */
+    const float t137 = t134 * t136;
+    const float t138 = (t137 < 1.1754944e-38f) ? 1.1754944e-38f : t137; /* 1.1754944e-38 = 2^-126 */
+    const float t139 = t78 * t86;
+    const float t140 = (t139 < 1.1754944e-38f) ? 1.1754944e-38f : t139; /* 1.1754944e-38 = 2^-126 */
+    const float t141 = polesynth_absf(t41);
+    const float t142 = 5.364424e-7f * t140; /* 9437195/17592186044416 */
     const float t143 = (t142 < 1.1754944e-38f) ? 1.1754944e-38f : t142; /* 1.1754944e-38 = 2^-126 */
-    const float t144 = polesynth_absf(t41);
-    const float t145 = 5.364424e-7f * t143; /* 9437195/17592186044416 */
+    const float t144 = t141 - t143;
+    const float t145 = polesynth_absf(t42);
     const float t146 = (t145 < 1.1754944e-38f) ? 1.1754944e-38f : t145; /* 1.1754944e-38 = 2^-126 */
-    const float t147 = t144 - t146;
-    const float t148 = polesynth_absf(t42);
-    const float t149 = (t148 < 1.1754944e-38f) ? 1.1754944e-38f : t148; /* 1.1754944e-38 = 2^-126 */
-    const float t150 = t149 * t143;
-    const float t151 = (t150 < 1.1754944e-38f) ? 1.1754944e-38f : t150; /* 1.1754944e-38 = 2^-126 */
-    const float t152 = t151 + t141;
-    const float t153 = t152 / t147;
-    const float t154 = (t153 < t149) ? t149 : t153;
-    const float t155 = t130 + t154;
-    const float t156 = polesynth_absf(t44);
+    const float t147 = t146 * t140;
+    const float t148 = (t147 < 1.1754944e-38f) ? 1.1754944e-38f : t147; /* 1.1754944e-38 = 2^-126 */
+    const float t149 = t148 + t138;
+    const float t150 = t149 / t144;
+    const float t151 = (t150 < t146) ? t146 : t150;
+    const float t152 = t124 + t151;
+    const float t153 = polesynth_absf(t44);
+    const float t154 = (t153 < 1.1754944e-38f) ? 1.1754944e-38f : t153; /* 1.1754944e-38 = 2^-126 */
+    const float t155 = t2 + t154;
+    const float t156 = t2 * t155;
     const float t157 = (t156 < 1.1754944e-38f) ? 1.1754944e-38f : t156; /* 1.1754944e-38 = 2^-126 */
-    const float t158 = t2 + t157;
-    const float t159 = t2 * t158;
-    const float t160 = (t159 < 1.1754944e-38f) ? 1.1754944e-38f : t159; /* 1.1754944e-38 = 2^-126 */
-    const float t161 = polesynth_absf(t47);
+    const float t158 = polesynth_absf(t47);
+    const float t159 = (t158 < 1.1754944e-38f) ? 1.1754944e-38f : t158; /* 1.1754944e-38 = 2^-126 */
+    const float t160 = t157 + t159;
+    const float t161 = t82 * t160;
     const float t162 = (t161 < 1.1754944e-38f) ? 1.1754944e-38f : t161; /* 1.1754944e-38 = 2^-126 */
-    const float t163 = t160 + t162;
-    const float t164 = t86 * t163;
+    const float t163 = polesynth_absf(t26);
+    const float t164 = 1.7881402e-7f * t93; /* 6291459/35184372088832 */
     const float t165 = (t164 < 1.1754944e-38f) ? 1.1754944e-38f : t164; /* 1.1754944e-38 = 2^-126 */
-    const float t166 = polesynth_absf(t26);
-    const float t167 = 1.7881402e-7f * t99; /* 6291459/35184372088832 */
+    const float t166 = t163 - t165;
+    const float t167 = polesynth_absf(t50);
     const float t168 = (t167 < 1.1754944e-38f) ? 1.1754944e-38f : t167; /* 1.1754944e-38 = 2^-126 */
-    const float t169 = t166 - t168;
-    const float t170 = polesynth_absf(t50);
-    const float t171 = (t170 < 1.1754944e-38f) ? 1.1754944e-38f : t170; /* 1.1754944e-38 = 2^-126 */
-    const float t172 = t171 * t99;
-    const float t173 = (t172 < 1.1754944e-38f) ? 1.1754944e-38f : t172; /* 1.1754944e-38 = 2^-126 */
-    const float t174 = t173 + t165;
-    const float t175 = t174 / t169;
-    const float t176 = (t175 < t171) ? t171 : t175;
-    const float t177 = t3 * t116;
-    const float t178 = (t177 < 1.1754944e-38f) ? 1.1754944e-38f : t177; /* 1.1754944e-38 = 2^-126 */
-    const float t179 = t1 * t80;
+    const float t169 = t168 * t93;
+    const float t170 = (t169 < 1.1754944e-38f) ? 1.1754944e-38f : t169; /* 1.1754944e-38 = 2^-126 */
+    const float t171 = t170 + t162;
+    const float t172 = t171 / t166;
+    const float t173 = (t172 < t168) ? t168 : t172;
+    const float t174 = t3 * t110;
+    const float t175 = (t174 < 1.1754944e-38f) ? 1.1754944e-38f : t174; /* 1.1754944e-38 = 2^-126 */
+    const float t176 = t1 * t76;
+    const float t177 = (t176 < 1.1754944e-38f) ? 1.1754944e-38f : t176; /* 1.1754944e-38 = 2^-126 */
+    const float t178 = polesynth_absf(t52);
+    const float t179 = 2.3841872e-7f * t177; /* 8388613/35184372088832 */
     const float t180 = (t179 < 1.1754944e-38f) ? 1.1754944e-38f : t179; /* 1.1754944e-38 = 2^-126 */
-    const float t181 = polesynth_absf(t52);
-    const float t182 = 2.3841872e-7f * t180; /* 8388613/35184372088832 */
+    const float t181 = t178 - t180;
+    const float t182 = polesynth_absf(t53);
     const float t183 = (t182 < 1.1754944e-38f) ? 1.1754944e-38f : t182; /* 1.1754944e-38 = 2^-126 */
-    const float t184 = t181 - t183;
-    const float t185 = polesynth_absf(t53);
-    const float t186 = (t185 < 1.1754944e-38f) ? 1.1754944e-38f : t185; /* 1.1754944e-38 = 2^-126 */
-    const float t187 = t186 * t180;
-    const float t188 = (t187 < 1.1754944e-38f) ? 1.1754944e-38f : t187; /* 1.1754944e-38 = 2^-126 */
-    const float t189 = t188 + t178;
-    const float t190 = t189 / t184;
-    const float t191 = (t190 < t186) ? t186 : t190;
-    const float t192 = t191 + t176;
-    const float t193 = t1 * t143;
+    const float t184 = t183 * t177;
+    const float t185 = (t184 < 1.1754944e-38f) ? 1.1754944e-38f : t184; /* 1.1754944e-38 = 2^-126 */
+    const float t186 = t185 + t175;
+    const float t187 = t186 / t181;
+    const float t188 = (t187 < t183) ? t183 : t187;
+    const float t189 = t188 + t173;
+    const float t190 = t1 * t140;
+    const float t191 = (t190 < 1.1754944e-38f) ? 1.1754944e-38f : t190; /* 1.1754944e-38 = 2^-126 */
+    const float t192 = polesynth_absf(t55);
+    const float t193 = 5.9604724e-7f * t191; /* 5242887/8796093022208 */
     const float t194 = (t193 < 1.1754944e-38f) ? 1.1754944e-38f : t193; /* 1.1754944e-38 = 2^-126 */
-    const float t195 = polesynth_absf(t55);
-    const float t196 = 5.9604724e-7f * t194; /* 5242887/8796093022208 */
+    const float t195 = t192 - t194;
+    const float t196 = polesynth_absf(t56);
     const float t197 = (t196 < 1.1754944e-38f) ? 1.1754944e-38f : t196; /* 1.1754944e-38 = 2^-126 */
-    const float t198 = t195 - t197;
-    const float t199 = polesynth_absf(t56);
-    const float t200 = (t199 < 1.1754944e-38f) ? 1.1754944e-38f : t199; /* 1.1754944e-38 = 2^-126 */
-    const float t201 = t200 * t194;
-    const float t202 = (t201 < 1.1754944e-38f) ? 1.1754944e-38f : t201; /* 1.1754944e-38 = 2^-126 */
-    const float t203 = t202 + t141;
-    const float t204 = t203 / t198;
-    const float t205 = (t204 < t200) ? t200 : t204;
-    const float t206 = t192 + t205;
-    const float t207 = t78 + 1.3333334f; /* 4/3 */
-    const float t208 = t207 * 1.5f;
+    const float t198 = t197 * t191;
+    const float t199 = (t198 < 1.1754944e-38f) ? 1.1754944e-38f : t198; /* 1.1754944e-38 = 2^-126 */
+    const float t200 = t199 + t138;
+    const float t201 = t200 / t195;
+    const float t202 = (t201 < t197) ? t197 : t201;
+    const float t203 = t189 + t202;
+    const float t204 = t127 + 1.3333334f; /* 4/3 */
+    const float t205 = t204 * 1.5f;
+    const float t206 = (t205 < 1.1754944e-38f) ? 1.1754944e-38f : t205; /* 1.1754944e-38 = 2^-126 */
+    const float t207 = t109 + t206;
+    const float t208 = 2.0f * t207;
     const float t209 = (t208 < 1.1754944e-38f) ? 1.1754944e-38f : t208; /* 1.1754944e-38 = 2^-126 */
-    const float t210 = t77 + t209;
-    const float t211 = 2.0f * t210;
+    const float t210 = t131 + t209;
+    const float t211 = t3 * t210;
     const float t212 = (t211 < 1.1754944e-38f) ? 1.1754944e-38f : t211; /* 1.1754944e-38 = 2^-126 */
-    const float t213 = t76 + t212;
-    const float t214 = t3 * t213;
+    const float t213 = polesynth_absf(t17);
+    const float t214 = 2.9802342e-7f * t80; /* 10485767/35184372088832 */
     const float t215 = (t214 < 1.1754944e-38f) ? 1.1754944e-38f : t214; /* 1.1754944e-38 = 2^-126 */
-    const float t216 = polesynth_absf(t17);
-    const float t217 = 2.9802342e-7f * t84; /* 10485767/35184372088832 */
+    const float t216 = t213 - t215;
+    const float t217 = polesynth_absf(t64);
     const float t218 = (t217 < 1.1754944e-38f) ? 1.1754944e-38f : t217; /* 1.1754944e-38 = 2^-126 */
-    const float t219 = t216 - t218;
-    const float t220 = polesynth_absf(t64);
-    const float t221 = (t220 < 1.1754944e-38f) ? 1.1754944e-38f : t220; /* 1.1754944e-38 = 2^-126 */
-    const float t222 = t221 * t84;
-    const float t223 = (t222 < 1.1754944e-38f) ? 1.1754944e-38f : t222; /* 1.1754944e-38 = 2^-126 */
-    const float t224 = t223 + t215;
-    const float t225 = t224 / t219;
-    const float t226 = (t225 < t221) ? t221 : t225;
-    const float t227 = t88 * t91;
+    const float t219 = t218 * t80;
+    const float t220 = (t219 < 1.1754944e-38f) ? 1.1754944e-38f : t219; /* 1.1754944e-38 = 2^-126 */
+    const float t221 = t220 + t212;
+    const float t222 = t221 / t216;
+    const float t223 = (t222 < t218) ? t218 : t222;
+    const float t224 = polesynth_absf(t21);
+    const float t225 = t84 * t224;
+    const float t226 = (t225 < 1.1754944e-38f) ? 1.1754944e-38f : t225; /* 1.1754944e-38 = 2^-126 */
+    const float t227 = t87 * t226;
     const float t228 = (t227 < 1.1754944e-38f) ? 1.1754944e-38f : t227; /* 1.1754944e-38 = 2^-126 */
-    const float t229 = t93 * t228;
+    const float t229 = polesynth_absf(t67);
     const float t230 = (t229 < 1.1754944e-38f) ? 1.1754944e-38f : t229; /* 1.1754944e-38 = 2^-126 */
-    const float t231 = polesynth_absf(t67);
+    const float t231 = t230 * t93;
     const float t232 = (t231 < 1.1754944e-38f) ? 1.1754944e-38f : t231; /* 1.1754944e-38 = 2^-126 */
-    const float t233 = t232 * t99;
-    const float t234 = (t233 < 1.1754944e-38f) ? 1.1754944e-38f : t233; /* 1.1754944e-38 = 2^-126 */
-    const float t235 = t234 + t230;
-    const float t236 = t235 / t169;
-    const float t237 = (t236 < t232) ? t232 : t236;
-    const float t238 = t226 + t237;
-    const float t239 = t92 + t155;
-    const float t240 = t239 + t206;
-    const float t241 = t240 + t238;
-    const float t242 = 7.1525716e-7f * t241; /* 12582937/17592186044416 */
-    const _Bool t243 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (c0 >= -3.4028235e38f) & (c0 <= 3.4028235e38f) & (c1 >= -3.4028235e38f) & (c1 <= 3.4028235e38f) & (c2 >= -3.4028235e38f) & (c2 <= 3.4028235e38f) & (c3 >= -3.4028235e38f) & (c3 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const _Bool t244 = (t0 > 0.0f); /* h */
-    const _Bool t245 = (t1 > 0.0f); /* Omega */
-    const _Bool t246 = (t2 > 0.0f); /* Jy */
-    const _Bool t247 = (t3 > 0.0f); /* Jx */
-    const _Bool t248 = (t5 > (1.5258789e-5f * t7)); /* 2^-16; Jx - Jz */
-    const _Bool t249 = (t12 > (1.5258789e-5f * t14)); /* 2^-16; Jx + Jy - Jz */
-    const _Bool t250 = (t22 >= -3.4028235e38f) & (t22 <= 3.4028235e38f) & (t43 >= -3.4028235e38f) & (t43 <= 3.4028235e38f) & (t57 >= -3.4028235e38f) & (t57 <= 3.4028235e38f) & (t68 >= -3.4028235e38f) & (t68 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const float t251 = polesynth_absf(t43);
-    const float t252 = polesynth_absf(t57);
-    const float t253 = polesynth_absf(t68);
-    const float t254 = t92 + t251;
+    const float t233 = t232 + t228;
+    const float t234 = t233 / t166;
+    const float t235 = (t234 < t230) ? t230 : t234;
+    const float t236 = t223 + t235;
+    const float t237 = polesynth_absf(t22);
+    const float t238 = t237 + t152;
+    const float t239 = t238 + t203;
+    const float t240 = t239 + t236;
+    const float t241 = 7.1525716e-7f * t240; /* 12582937/17592186044416 */
+    const _Bool t242 = (Jx >= -3.4028235e38f) & (Jx <= 3.4028235e38f) & (Jy >= -3.4028235e38f) & (Jy <= 3.4028235e38f) & (Jz >= -3.4028235e38f) & (Jz <= 3.4028235e38f) & (Omega >= -3.4028235e38f) & (Omega <= 3.4028235e38f) & (h >= -3.4028235e38f) & (h <= 3.4028235e38f) & (c0 >= -3.4028235e38f) & (c0 <= 3.4028235e38f) & (c1 >= -3.4028235e38f) & (c1 <= 3.4028235e38f) & (c2 >= -3.4028235e38f) & (c2 <= 3.4028235e38f) & (c3 >= -3.4028235e38f) & (c3 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const _Bool t243 = (t0 > 0.0f); /* h */
+    const _Bool t244 = (t1 > 0.0f); /* Omega */
+    const _Bool t245 = (t2 > 0.0f); /* Jy */
+    const _Bool t246 = (t3 > 0.0f); /* Jx */
+    const _Bool t247 = (t5 > (1.5258789e-5f * t7)); /* 2^-16; Jx - Jz */
+    const _Bool t248 = (t12 > (1.5258789e-5f * t14)); /* 2^-16; Jx + Jy - Jz */
+    const _Bool t249 = (t22 >= -3.4028235e38f) & (t22 <= 3.4028235e38f) & (t43 >= -3.4028235e38f) & (t43 <= 3.4028235e38f) & (t57 >= -3.4028235e38f) & (t57 <= 3.4028235e38f) & (t68 >= -3.4028235e38f) & (t68 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const float t250 = polesynth_absf(t43);
+    const float t251 = polesynth_absf(t57);
+    const float t252 = polesynth_absf(t68);
+    const float t253 = t237 + t250;
+    const float t254 = t253 + t251;
     const float t255 = t254 + t252;
-    const float t256 = t255 + t253;
-    const _Bool t257 = (t102 > t104) & (t119 > t121) & (t144 > t146) & (t166 > t168) & (t181 > t183) & (t195 > t197) & (t216 > t218) & (t256 >= 1.92593e-34f) & (t256 >= -3.4028235e38f) & (t256 <= 3.4028235e38f) & (t242 <= (t256 * 0.00024390228f)); /* 2^128 - 2^104; 1.92593e-34 = 2^-112, 0.00024390228 = 16760837/68719476736; error bound within the stated accuracy */
-    if (!(t243 & t244 & t245 & t246 & t247 & t248 & t249 & t250 & t257)) {
-        if (!t243) {
+    const _Bool t256 = (t96 > t98) & (t113 > t115) & (t141 > t143) & (t163 > t165) & (t178 > t180) & (t192 > t194) & (t213 > t215) & (t255 >= 1.92593e-34f) & (t255 >= -3.4028235e38f) & (t255 <= 3.4028235e38f) & (t241 <= (t255 * 0.00024390228f)); /* 2^128 - 2^104; 1.92593e-34 = 2^-112, 0.00024390228 = 16760837/68719476736; error bound within the stated accuracy */
+    if (!(t242 & t243 & t244 & t245 & t246 & t247 & t248 & t249 & t256)) {
+        if (!t242) {
             return ROLL_YAW_NONFINITE_INPUT;
         }
-        if (!t244) {
+        if (!t243) {
             return ROLL_YAW_CONDITION_0;
         }
-        if (!t245) {
+        if (!t244) {
             return ROLL_YAW_CONDITION_1;
         }
-        if (!t246) {
+        if (!t245) {
             return ROLL_YAW_CONDITION_2;
         }
-        if (!t247) {
+        if (!t246) {
             return ROLL_YAW_CONDITION_3;
         }
-        if (!t248) {
+        if (!t247) {
             return ROLL_YAW_CONDITION_4;
         }
-        if (!t249) {
+        if (!t248) {
             return ROLL_YAW_CONDITION_5;
         }
-        if (!t250) {
+        if (!t249) {
             return ROLL_YAW_OVERFLOW;
         }
         return ROLL_YAW_INACCURATE;

@@ -134,9 +134,9 @@ int roll_yaw_smooth_envelope_f32(float Jx, float Jy, float Jz, float Omega, floa
  *   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(p1*p2 + p1*p3 + p1*p4 + p2*p3 + p2*p4 + p3*p4 - 3*p1 - 3*p2 - 3*p3 - 3*p4 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(p1 - 1)*(p2 - 1)*(p3 - 1)*(p4 - 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
  *   L[3][0] = Omega*(Jx - Jz)*(Jy - Jz)*(p1 + p2 + p3 + p4 - 4)/(Jy*(Jx + Jy - Jz)) - Jx*(p1*p2*p3 + p1*p2*p4 + p1*p3*p4 + p2*p3*p4 - 2*p1*p2 - 2*p1*p3 - 2*p1*p4 - 2*p2*p3 - 2*p2*p4 - 2*p3*p4 + 3*p1 + 3*p2 + 3*p3 + 3*p4 - 4)/(Omega*h^2*(Jx + Jy - Jz))
  * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
- * Worst case (f64, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 123 comparisons, 40 boolean ands, 1 branch.
+ * Worst case (f64, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 119 comparisons, 40 boolean ands, 1 branch.
  * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
- * Worst case (f32, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 123 comparisons, 40 boolean ands, 1 branch.
+ * Worst case (f32, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 119 comparisons, 40 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
  *   -4 CONDITION_1: Omega
@@ -176,9 +176,9 @@ int roll_yaw_tunable_envelope_f32(float Jx, float Jy, float Jz, float Omega, flo
  *   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(c2 + 3*c3 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(c0 + c1 + c2 + c3 + 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
  *   L[3][0] = -Omega*(Jx - Jz)*(Jy - Jz)*(c3 + 4)/(Jy*(Jx + Jy - Jz)) + Jx*(c1 + 2*c2 + 3*c3 + 4)/(Omega*h^2*(Jx + Jy - Jz))
  * Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
- * Worst case (f64, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 151 comparisons, 42 boolean ands, 1 branch.
+ * Worst case (f64, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 150 comparisons, 42 boolean ands, 1 branch.
  * Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
- * Worst case (f32, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 151 comparisons, 42 boolean ands, 1 branch.
+ * Worst case (f32, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 150 comparisons, 42 boolean ands, 1 branch.
  * Conditions (unit code: factor that must not vanish):
  *   -3 CONDITION_0: h
  *   -4 CONDITION_1: Omega

@@ -289,9 +289,9 @@ pub fn smooth_envelope_f32(h: f32) -> Result<[[f32; 1]; 2], GainError> {
 ///   L[0][0] = p1 + p2 - 2
 ///   L[1][0] = -(p1 - 1)*(p2 - 1)/h
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
-/// Worst case (f64, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 25 comparisons, 14 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 23 comparisons, 14 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
-/// Worst case (f32, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 25 comparisons, 14 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 23 comparisons, 14 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
@@ -306,40 +306,38 @@ pub fn tunable(h: f64, p1: f64, p2: f64) -> Result<[[f64; 1]; 2], GainError> {
     let t5 = -t3;
     let t6 = -t4;
     let t7 = t6 / h;
-    let t8 = abs_f64(p1);
-    let t9 = abs_f64(p2);
-    let t10 = abs_f64(t1);
-    let t11 = abs_f64(t2);
-    let t12 = t10 + t11;
-    let t13 = abs_f64(t4);
+    let t8 = abs_f64(t1);
+    let t9 = abs_f64(t2);
+    let t10 = t8 + t9;
+    let t11 = abs_f64(t4);
+    let t12 = if t11 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t11
+    };
+    let t13 = t12 / t0;
     let t14 = if t13 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t13
     };
-    let t15 = t14 / t0;
-    let t16 = if t15 < 2.2250738585072014e-308_f64 {
-        2.2250738585072014e-308_f64
-    } else {
-        t15
-    };
-    let t17 = t12 + t16;
-    let t18 = 4.440892098500632e-16_f64 * t17;
-    let t19 = h.is_finite() & p1.is_finite() & p2.is_finite();
-    let t20 = (t0 > 0.0_f64);
-    let t21 = t5.is_finite() & t7.is_finite();
-    let t22 = abs_f64(t5);
-    let t23 = abs_f64(t7);
-    let t24 = t22 + t23;
-    let t25 = (t24 >= 3.0581182251113476e-297_f64) & t24.is_finite()
-        & (t18 <= (t24 * 2.9103830455039618e-11_f64));
-    if !(t19 & t20 & t21 & t25) {
+    let t15 = t10 + t14;
+    let t16 = 4.440892098500632e-16_f64 * t15;
+    let t17 = h.is_finite() & p1.is_finite() & p2.is_finite();
+    let t18 = (t0 > 0.0_f64);
+    let t19 = t5.is_finite() & t7.is_finite();
+    let t20 = abs_f64(t5);
+    let t21 = abs_f64(t7);
+    let t22 = t20 + t21;
+    let t23 = (t22 >= 3.0581182251113476e-297_f64) & t22.is_finite()
+        & (t16 <= (t22 * 2.9103830455039618e-11_f64));
+    if !(t17 & t18 & t19 & t23) {
         return Err(
-            if !t19 {
+            if !t17 {
                 GainError::NonFiniteInput
-            } else if !t20 {
+            } else if !t18 {
                 GainError::Condition(0)
-            } else if !t21 {
+            } else if !t19 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -358,9 +356,9 @@ pub fn tunable(h: f64, p1: f64, p2: f64) -> Result<[[f64; 1]; 2], GainError> {
 ///   L[0][0] = p1 + p2 - 2
 ///   L[1][0] = -(p1 - 1)*(p2 - 1)/h
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-985.
-/// Worst case (f64, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 25 comparisons, 14 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 23 comparisons, 14 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-113.
-/// Worst case (f32, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 25 comparisons, 14 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 13 ops (4 +, 4 -, 3 *, 2 /), 23 comparisons, 14 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 /// Certified accuracy for inputs in the spec's [envelope] (IEEE round to nearest, no contraction; proof and method in docs/certificates.md): max_i |gain_i - exact_i| <= B * max_i |exact_i|, and per entry |gain_i - exact_i| <= b_i * |exact_i| (- where the entry may vanish):
@@ -375,32 +373,30 @@ pub fn tunable_f32(h: f32, p1: f32, p2: f32) -> Result<[[f32; 1]; 2], GainError>
     let t5 = -t3;
     let t6 = -t4;
     let t7 = t6 / h;
-    let t8 = abs_f32(p1);
-    let t9 = abs_f32(p2);
-    let t10 = abs_f32(t1);
-    let t11 = abs_f32(t2);
-    let t12 = t10 + t11;
-    let t13 = abs_f32(t4);
+    let t8 = abs_f32(t1);
+    let t9 = abs_f32(t2);
+    let t10 = t8 + t9;
+    let t11 = abs_f32(t4);
+    let t12 = if t11 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t11 };
+    let t13 = t12 / t0;
     let t14 = if t13 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t13 };
-    let t15 = t14 / t0;
-    let t16 = if t15 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t15 };
-    let t17 = t12 + t16;
-    let t18 = 2.3841875e-7_f32 * t17;
-    let t19 = h.is_finite() & p1.is_finite() & p2.is_finite();
-    let t20 = (t0 > 0.0_f32);
-    let t21 = t5.is_finite() & t7.is_finite();
-    let t22 = abs_f32(t5);
-    let t23 = abs_f32(t7);
-    let t24 = t22 + t23;
-    let t25 = (t24 >= 9.62965e-35_f32) & t24.is_finite()
-        & (t18 <= (t24 * 0.00048780467_f32));
-    if !(t19 & t20 & t21 & t25) {
+    let t15 = t10 + t14;
+    let t16 = 2.3841875e-7_f32 * t15;
+    let t17 = h.is_finite() & p1.is_finite() & p2.is_finite();
+    let t18 = (t0 > 0.0_f32);
+    let t19 = t5.is_finite() & t7.is_finite();
+    let t20 = abs_f32(t5);
+    let t21 = abs_f32(t7);
+    let t22 = t20 + t21;
+    let t23 = (t22 >= 9.62965e-35_f32) & t22.is_finite()
+        & (t16 <= (t22 * 0.00048780467_f32));
+    if !(t17 & t18 & t19 & t23) {
         return Err(
-            if !t19 {
+            if !t17 {
                 GainError::NonFiniteInput
-            } else if !t20 {
+            } else if !t18 {
                 GainError::Condition(0)
-            } else if !t21 {
+            } else if !t19 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate

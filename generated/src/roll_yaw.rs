@@ -104,12 +104,12 @@ pub fn deadbeat(
     let t39 = 4.0_f64 * t38;
     let t40 = h * t34;
     let t41 = t39 / t40;
-    let t42 = abs_f64(t8);
-    let t43 = abs_f64(t9);
-    let t44 = abs_f64(t10);
-    let t45 = t43 + t44;
-    let t46 = if t42 < t6 { t42 } else { t6 };
-    let t47 = if t44 < t46 { t12 } else { t45 };
+    let t42 = abs_f64(t9);
+    let t43 = abs_f64(t10);
+    let t44 = t42 + t43;
+    let t45 = abs_f64(t8);
+    let t46 = if t45 < t6 { t45 } else { t6 };
+    let t47 = if t43 < t46 { t12 } else { t44 };
     let t48 = abs_f64(t15);
     let t49 = if t48 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
@@ -122,14 +122,14 @@ pub fn deadbeat(
     } else {
         t50
     };
-    let t52 = abs_f64(t17);
-    let t53 = t5 * t51;
-    let t54 = if t53 < 2.2250738585072014e-308_f64 {
+    let t52 = t5 * t51;
+    let t53 = if t52 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t53
+        t52
     };
-    let t55 = t52 * t54;
+    let t54 = abs_f64(t17);
+    let t55 = t54 * t53;
     let t56 = if t55 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
@@ -428,20 +428,20 @@ pub fn deadbeat_f32(
     let t39 = 4.0_f32 * t38;
     let t40 = h * t34;
     let t41 = t39 / t40;
-    let t42 = abs_f32(t8);
-    let t43 = abs_f32(t9);
-    let t44 = abs_f32(t10);
-    let t45 = t43 + t44;
-    let t46 = if t42 < t6 { t42 } else { t6 };
-    let t47 = if t44 < t46 { t12 } else { t45 };
+    let t42 = abs_f32(t9);
+    let t43 = abs_f32(t10);
+    let t44 = t42 + t43;
+    let t45 = abs_f32(t8);
+    let t46 = if t45 < t6 { t45 } else { t6 };
+    let t47 = if t43 < t46 { t12 } else { t44 };
     let t48 = abs_f32(t15);
     let t49 = if t48 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t48 };
     let t50 = t49 * t49;
     let t51 = if t50 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t50 };
-    let t52 = abs_f32(t17);
-    let t53 = t5 * t51;
-    let t54 = if t53 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t53 };
-    let t55 = t52 * t54;
+    let t52 = t5 * t51;
+    let t53 = if t52 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t52 };
+    let t54 = abs_f32(t17);
+    let t55 = t54 * t53;
     let t56 = if t55 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t55 };
     let t57 = abs_f32(t20);
     let t58 = if t57 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t57 };
@@ -750,12 +750,12 @@ pub fn smooth(
     let t41 = 2.2_f64 * t40;
     let t42 = h * t35;
     let t43 = t41 / t42;
-    let t44 = abs_f64(t8);
-    let t45 = abs_f64(t9);
-    let t46 = abs_f64(t10);
-    let t47 = t45 + t46;
-    let t48 = if t44 < t6 { t44 } else { t6 };
-    let t49 = if t46 < t48 { t12 } else { t47 };
+    let t44 = abs_f64(t9);
+    let t45 = abs_f64(t10);
+    let t46 = t44 + t45;
+    let t47 = abs_f64(t8);
+    let t48 = if t47 < t6 { t47 } else { t6 };
+    let t49 = if t45 < t48 { t12 } else { t46 };
     let t50 = abs_f64(t15);
     let t51 = if t50 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
@@ -768,14 +768,14 @@ pub fn smooth(
     } else {
         t52
     };
-    let t54 = abs_f64(t17);
-    let t55 = t5 * t53;
-    let t56 = if t55 < 2.2250738585072014e-308_f64 {
+    let t54 = t5 * t53;
+    let t55 = if t54 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t55
+        t54
     };
-    let t57 = t54 * t56;
+    let t56 = abs_f64(t17);
+    let t57 = t56 * t55;
     let t58 = if t57 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
@@ -1089,20 +1089,20 @@ pub fn smooth_f32(
     let t41 = 2.2_f32 * t40;
     let t42 = h * t35;
     let t43 = t41 / t42;
-    let t44 = abs_f32(t8);
-    let t45 = abs_f32(t9);
-    let t46 = abs_f32(t10);
-    let t47 = t45 + t46;
-    let t48 = if t44 < t6 { t44 } else { t6 };
-    let t49 = if t46 < t48 { t12 } else { t47 };
+    let t44 = abs_f32(t9);
+    let t45 = abs_f32(t10);
+    let t46 = t44 + t45;
+    let t47 = abs_f32(t8);
+    let t48 = if t47 < t6 { t47 } else { t6 };
+    let t49 = if t45 < t48 { t12 } else { t46 };
     let t50 = abs_f32(t15);
     let t51 = if t50 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t50 };
     let t52 = t51 * t51;
     let t53 = if t52 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t52 };
-    let t54 = abs_f32(t17);
-    let t55 = t5 * t53;
-    let t56 = if t55 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t55 };
-    let t57 = t54 * t56;
+    let t54 = t5 * t53;
+    let t55 = if t54 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t54 };
+    let t56 = abs_f32(t17);
+    let t57 = t56 * t55;
     let t58 = if t57 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t57 };
     let t59 = abs_f32(t20);
     let t60 = if t59 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t59 };
@@ -1356,9 +1356,9 @@ pub fn smooth_envelope_f32(
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(p1*p2 + p1*p3 + p1*p4 + p2*p3 + p2*p4 + p3*p4 - 3*p1 - 3*p2 - 3*p3 - 3*p4 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(p1 - 1)*(p2 - 1)*(p3 - 1)*(p4 - 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = Omega*(Jx - Jz)*(Jy - Jz)*(p1 + p2 + p3 + p4 - 4)/(Jy*(Jx + Jy - Jz)) - Jx*(p1*p2*p3 + p1*p2*p4 + p1*p3*p4 + p2*p3*p4 - 2*p1*p2 - 2*p1*p3 - 2*p1*p4 - 2*p2*p3 - 2*p2*p4 - 2*p3*p4 + 3*p1 + 3*p2 + 3*p3 + 3*p4 - 4)/(Omega*h^2*(Jx + Jy - Jz))
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
-/// Worst case (f64, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 123 comparisons, 40 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 119 comparisons, 40 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
-/// Worst case (f32, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 123 comparisons, 40 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 119 comparisons, 40 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 ///   -4 CONDITION_1: Omega
@@ -1440,325 +1440,321 @@ pub fn tunable(
     let t57 = t56 - t55;
     let t58 = h * t51;
     let t59 = t57 / t58;
-    let t60 = abs_f64(t8);
-    let t61 = abs_f64(t9);
-    let t62 = abs_f64(t10);
-    let t63 = t61 + t62;
-    let t64 = if t60 < t6 { t60 } else { t6 };
-    let t65 = if t62 < t64 { t12 } else { t63 };
-    let t66 = abs_f64(p1);
-    let t67 = abs_f64(p2);
-    let t68 = abs_f64(p3);
-    let t69 = abs_f64(p4);
-    let t70 = abs_f64(t15);
-    let t71 = abs_f64(t16);
-    let t72 = t70 + t71;
-    let t73 = abs_f64(t18);
+    let t60 = abs_f64(t9);
+    let t61 = abs_f64(t10);
+    let t62 = t60 + t61;
+    let t63 = abs_f64(t8);
+    let t64 = if t63 < t6 { t63 } else { t6 };
+    let t65 = if t61 < t64 { t12 } else { t62 };
+    let t66 = abs_f64(t15);
+    let t67 = abs_f64(t16);
+    let t68 = t66 + t67;
+    let t69 = abs_f64(t18);
+    let t70 = if t69 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t69
+    };
+    let t71 = abs_f64(t19);
+    let t72 = t68 + t71;
+    let t73 = t68 * t71;
     let t74 = if t73 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t73
     };
-    let t75 = abs_f64(t19);
-    let t76 = t72 + t75;
-    let t77 = t72 * t75;
-    let t78 = if t77 < 2.2250738585072014e-308_f64 {
+    let t75 = t70 + t74;
+    let t76 = t70 * t71;
+    let t77 = if t76 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t77
+        t76
     };
-    let t79 = t74 + t78;
-    let t80 = t74 * t75;
+    let t78 = abs_f64(t24);
+    let t79 = t72 + t78;
+    let t80 = t72 * t78;
     let t81 = if t80 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t80
     };
-    let t82 = abs_f64(t24);
-    let t83 = t76 + t82;
-    let t84 = t76 * t82;
-    let t85 = if t84 < 2.2250738585072014e-308_f64 {
+    let t82 = t75 + t81;
+    let t83 = t75 * t78;
+    let t84 = if t83 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t84
+        t83
     };
-    let t86 = t79 + t85;
-    let t87 = t79 * t82;
-    let t88 = if t87 < 2.2250738585072014e-308_f64 {
+    let t85 = t77 + t84;
+    let t86 = abs_f64(t32);
+    let t87 = if t86 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t87
+        t86
     };
-    let t89 = t81 + t88;
-    let t90 = abs_f64(t31);
-    let t91 = abs_f64(t32);
-    let t92 = if t91 < 2.2250738585072014e-308_f64 {
+    let t88 = t87 * t87;
+    let t89 = if t88 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t91
+        t88
     };
-    let t93 = t92 * t92;
+    let t90 = t5 * t89;
+    let t91 = if t90 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t90
+    };
+    let t92 = abs_f64(t31);
+    let t93 = t92 * t91;
     let t94 = if t93 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t93
     };
-    let t95 = t5 * t94;
+    let t95 = abs_f64(t36);
     let t96 = if t95 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t95
     };
-    let t97 = t90 * t96;
+    let t97 = t82 * t96;
     let t98 = if t97 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t97
     };
-    let t99 = abs_f64(t36);
-    let t100 = if t99 < 2.2250738585072014e-308_f64 {
+    let t99 = t94 + t98;
+    let t100 = t92 * t99;
+    let t101 = if t100 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t99
+        t100
     };
-    let t101 = t86 * t100;
-    let t102 = if t101 < 2.2250738585072014e-308_f64 {
+    let t102 = t0 * t65;
+    let t103 = if t102 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t101
+        t102
     };
-    let t103 = t98 + t102;
-    let t104 = t90 * t103;
+    let t104 = t2 * t103;
     let t105 = if t104 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t104
     };
-    let t106 = t0 * t65;
+    let t106 = t3 * t105;
     let t107 = if t106 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t106
     };
-    let t108 = t2 * t107;
-    let t109 = if t108 < 2.2250738585072014e-308_f64 {
+    let t108 = abs_f64(t42);
+    let t109 = 5.55111512312579e-16_f64 * t107;
+    let t110 = if t109 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t108
+        t109
     };
-    let t110 = t3 * t109;
-    let t111 = if t110 < 2.2250738585072014e-308_f64 {
+    let t111 = t108 - t110;
+    let t112 = abs_f64(t43);
+    let t113 = if t112 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t110
+        t112
     };
-    let t112 = abs_f64(t42);
-    let t113 = 5.55111512312579e-16_f64 * t111;
-    let t114 = if t113 < 2.2250738585072014e-308_f64 {
+    let t114 = t113 * t107;
+    let t115 = if t114 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t113
+        t114
     };
-    let t115 = t112 - t114;
-    let t116 = abs_f64(t43);
-    let t117 = if t116 < 2.2250738585072014e-308_f64 {
+    let t116 = t115 + t101;
+    let t117 = t116 / t111;
+    let t118 = if t117 < t113 { t113 } else { t117 };
+    let t119 = t77 * t78;
+    let t120 = if t119 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t116
+        t119
     };
-    let t118 = t117 * t111;
-    let t119 = if t118 < 2.2250738585072014e-308_f64 {
+    let t121 = t96 * t120;
+    let t122 = if t121 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t118
+        t121
     };
-    let t120 = t119 + t105;
-    let t121 = t120 / t115;
-    let t122 = if t121 < t117 { t117 } else { t121 };
-    let t123 = t81 * t82;
+    let t123 = t91 * t103;
     let t124 = if t123 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t123
     };
-    let t125 = t100 * t124;
-    let t126 = if t125 < 2.2250738585072014e-308_f64 {
+    let t125 = abs_f64(t46);
+    let t126 = 9.99200722162643e-16_f64 * t124;
+    let t127 = if t126 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t125
+        t126
     };
-    let t127 = t96 * t107;
-    let t128 = if t127 < 2.2250738585072014e-308_f64 {
+    let t128 = t125 - t127;
+    let t129 = abs_f64(t47);
+    let t130 = if t129 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t127
+        t129
     };
-    let t129 = abs_f64(t46);
-    let t130 = 9.99200722162643e-16_f64 * t128;
-    let t131 = if t130 < 2.2250738585072014e-308_f64 {
+    let t131 = t130 * t124;
+    let t132 = if t131 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t130
+        t131
     };
-    let t132 = t129 - t131;
-    let t133 = abs_f64(t47);
-    let t134 = if t133 < 2.2250738585072014e-308_f64 {
+    let t133 = t132 + t122;
+    let t134 = t133 / t128;
+    let t135 = if t134 < t130 { t130 } else { t134 };
+    let t136 = t118 + t135;
+    let t137 = t1 * t124;
+    let t138 = if t137 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t133
+        t137
     };
-    let t135 = t134 * t128;
-    let t136 = if t135 < 2.2250738585072014e-308_f64 {
+    let t139 = abs_f64(t49);
+    let t140 = 1.1102230246251593e-15_f64 * t138;
+    let t141 = if t140 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t135
+        t140
     };
-    let t137 = t136 + t126;
-    let t138 = t137 / t132;
-    let t139 = if t138 < t134 { t134 } else { t138 };
-    let t140 = t122 + t139;
-    let t141 = t1 * t128;
-    let t142 = if t141 < 2.2250738585072014e-308_f64 {
+    let t142 = t139 - t141;
+    let t143 = abs_f64(t50);
+    let t144 = if t143 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t141
+        t143
     };
-    let t143 = abs_f64(t49);
-    let t144 = 1.1102230246251593e-15_f64 * t142;
-    let t145 = if t144 < 2.2250738585072014e-308_f64 {
+    let t145 = t144 * t138;
+    let t146 = if t145 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t144
+        t145
     };
-    let t146 = t143 - t145;
-    let t147 = abs_f64(t50);
-    let t148 = if t147 < 2.2250738585072014e-308_f64 {
+    let t147 = t146 + t122;
+    let t148 = t147 / t142;
+    let t149 = if t148 < t144 { t144 } else { t148 };
+    let t150 = t1 * t105;
+    let t151 = if t150 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t147
+        t150
     };
-    let t149 = t148 * t142;
-    let t150 = if t149 < 2.2250738585072014e-308_f64 {
+    let t152 = abs_f64(t51);
+    let t153 = 5.55111512312579e-16_f64 * t151;
+    let t154 = if t153 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t149
+        t153
     };
-    let t151 = t150 + t126;
-    let t152 = t151 / t146;
-    let t153 = if t152 < t148 { t148 } else { t152 };
-    let t154 = t1 * t109;
-    let t155 = if t154 < 2.2250738585072014e-308_f64 {
+    let t155 = t152 - t154;
+    let t156 = abs_f64(t52);
+    let t157 = if t156 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t154
+        t156
     };
-    let t156 = abs_f64(t51);
-    let t157 = 5.55111512312579e-16_f64 * t155;
-    let t158 = if t157 < 2.2250738585072014e-308_f64 {
+    let t158 = t157 * t151;
+    let t159 = if t158 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t157
+        t158
     };
-    let t159 = t156 - t158;
-    let t160 = abs_f64(t52);
-    let t161 = if t160 < 2.2250738585072014e-308_f64 {
+    let t160 = t159 + t99;
+    let t161 = t160 / t155;
+    let t162 = if t161 < t157 { t157 } else { t161 };
+    let t163 = t87 + t162;
+    let t164 = t149 + t163;
+    let t165 = t79 * t94;
+    let t166 = if t165 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t160
+        t165
     };
-    let t162 = t161 * t155;
-    let t163 = if t162 < 2.2250738585072014e-308_f64 {
+    let t167 = t85 * t96;
+    let t168 = if t167 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t162
+        t167
     };
-    let t164 = t163 + t103;
-    let t165 = t164 / t159;
-    let t166 = if t165 < t161 { t161 } else { t165 };
-    let t167 = t92 + t166;
-    let t168 = t153 + t167;
-    let t169 = t83 * t98;
-    let t170 = if t169 < 2.2250738585072014e-308_f64 {
+    let t169 = t168 + t166;
+    let t170 = t0 * t151;
+    let t171 = if t170 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t169
+        t170
     };
-    let t171 = t89 * t100;
-    let t172 = if t171 < 2.2250738585072014e-308_f64 {
+    let t172 = abs_f64(t58);
+    let t173 = 6.661338147750949e-16_f64 * t171;
+    let t174 = if t173 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t171
+        t173
     };
-    let t173 = t172 + t170;
-    let t174 = t0 * t155;
-    let t175 = if t174 < 2.2250738585072014e-308_f64 {
+    let t175 = t172 - t174;
+    let t176 = abs_f64(t59);
+    let t177 = if t176 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t174
+        t176
     };
-    let t176 = abs_f64(t58);
-    let t177 = 6.661338147750949e-16_f64 * t175;
-    let t178 = if t177 < 2.2250738585072014e-308_f64 {
+    let t178 = t177 * t171;
+    let t179 = if t178 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t177
+        t178
     };
-    let t179 = t176 - t178;
-    let t180 = abs_f64(t59);
-    let t181 = if t180 < 2.2250738585072014e-308_f64 {
-        2.2250738585072014e-308_f64
-    } else {
-        t180
-    };
-    let t182 = t181 * t175;
-    let t183 = if t182 < 2.2250738585072014e-308_f64 {
-        2.2250738585072014e-308_f64
-    } else {
-        t182
-    };
-    let t184 = t183 + t173;
-    let t185 = t184 / t179;
-    let t186 = if t185 < t181 { t181 } else { t185 };
-    let t187 = t83 + t140;
-    let t188 = t187 + t168;
-    let t189 = t188 + t186;
-    let t190 = 1.5543122344752255e-15_f64 * t189;
-    let t191 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t180 = t179 + t169;
+    let t181 = t180 / t175;
+    let t182 = if t181 < t177 { t177 } else { t181 };
+    let t183 = t79 + t136;
+    let t184 = t183 + t164;
+    let t185 = t184 + t182;
+    let t186 = 1.5543122344752255e-15_f64 * t185;
+    let t187 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & p1.is_finite() & p2.is_finite() & p3.is_finite()
         & p4.is_finite();
-    let t192 = (t0 > 0.0_f64);
-    let t193 = (t1 > 0.0_f64);
-    let t194 = (t2 > 0.0_f64);
-    let t195 = (t3 > 0.0_f64);
-    let t196 = (t5 > (9.094947017729282e-13_f64 * t7));
-    let t197 = (t12 > (9.094947017729282e-13_f64 * t14));
-    let t198 = t30.is_finite() & t48.is_finite() & t54.is_finite() & t59.is_finite();
-    let t199 = abs_f64(t30);
-    let t200 = abs_f64(t48);
-    let t201 = abs_f64(t54);
-    let t202 = t199 + t200;
-    let t203 = t202 + t201;
-    let t204 = t203 + t180;
-    let t205 = (t112 > t114) & (t129 > t131) & (t143 > t145) & (t156 > t158)
-        & (t176 > t178) & (t204 >= 6.116236450222695e-297_f64) & t204.is_finite()
-        & (t190 <= (t204 * 1.4551915227519803e-11_f64));
-    if !(t191 & t192 & t193 & t194 & t195 & t196 & t197 & t198 & t205) {
+    let t188 = (t0 > 0.0_f64);
+    let t189 = (t1 > 0.0_f64);
+    let t190 = (t2 > 0.0_f64);
+    let t191 = (t3 > 0.0_f64);
+    let t192 = (t5 > (9.094947017729282e-13_f64 * t7));
+    let t193 = (t12 > (9.094947017729282e-13_f64 * t14));
+    let t194 = t30.is_finite() & t48.is_finite() & t54.is_finite() & t59.is_finite();
+    let t195 = abs_f64(t30);
+    let t196 = abs_f64(t48);
+    let t197 = abs_f64(t54);
+    let t198 = t195 + t196;
+    let t199 = t198 + t197;
+    let t200 = t199 + t176;
+    let t201 = (t108 > t110) & (t125 > t127) & (t139 > t141) & (t152 > t154)
+        & (t172 > t174) & (t200 >= 6.116236450222695e-297_f64) & t200.is_finite()
+        & (t186 <= (t200 * 1.4551915227519803e-11_f64));
+    if !(t187 & t188 & t189 & t190 & t191 & t192 & t193 & t194 & t201) {
         return Err(
-            if !t191 {
+            if !t187 {
                 GainError::NonFiniteInput
-            } else if !t192 {
+            } else if !t188 {
                 GainError::Condition(0)
-            } else if !t193 {
+            } else if !t189 {
                 GainError::Condition(1)
-            } else if !t194 {
+            } else if !t190 {
                 GainError::Condition(2)
-            } else if !t195 {
+            } else if !t191 {
                 GainError::Condition(3)
-            } else if !t196 {
+            } else if !t192 {
                 GainError::Condition(4)
-            } else if !t197 {
+            } else if !t193 {
                 GainError::Condition(5)
-            } else if !t198 {
+            } else if !t194 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -1779,9 +1775,9 @@ pub fn tunable(
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(p1*p2 + p1*p3 + p1*p4 + p2*p3 + p2*p4 + p3*p4 - 3*p1 - 3*p2 - 3*p3 - 3*p4 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(p1 - 1)*(p2 - 1)*(p3 - 1)*(p4 - 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = Omega*(Jx - Jz)*(Jy - Jz)*(p1 + p2 + p3 + p4 - 4)/(Jy*(Jx + Jy - Jz)) - Jx*(p1*p2*p3 + p1*p2*p4 + p1*p3*p4 + p2*p3*p4 - 2*p1*p2 - 2*p1*p3 - 2*p1*p4 - 2*p2*p3 - 2*p2*p4 - 2*p3*p4 + 3*p1 + 3*p2 + 3*p3 + 3*p4 - 4)/(Omega*h^2*(Jx + Jy - Jz))
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
-/// Worst case (f64, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 123 comparisons, 40 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 119 comparisons, 40 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
-/// Worst case (f32, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 123 comparisons, 40 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 118 ops (35 +, 16 -, 57 *, 10 /), 119 comparisons, 40 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 ///   -4 CONDITION_1: Omega
@@ -1863,173 +1859,169 @@ pub fn tunable_f32(
     let t57 = t56 - t55;
     let t58 = h * t51;
     let t59 = t57 / t58;
-    let t60 = abs_f32(t8);
-    let t61 = abs_f32(t9);
-    let t62 = abs_f32(t10);
-    let t63 = t61 + t62;
-    let t64 = if t60 < t6 { t60 } else { t6 };
-    let t65 = if t62 < t64 { t12 } else { t63 };
-    let t66 = abs_f32(p1);
-    let t67 = abs_f32(p2);
-    let t68 = abs_f32(p3);
-    let t69 = abs_f32(p4);
-    let t70 = abs_f32(t15);
-    let t71 = abs_f32(t16);
-    let t72 = t70 + t71;
-    let t73 = abs_f32(t18);
+    let t60 = abs_f32(t9);
+    let t61 = abs_f32(t10);
+    let t62 = t60 + t61;
+    let t63 = abs_f32(t8);
+    let t64 = if t63 < t6 { t63 } else { t6 };
+    let t65 = if t61 < t64 { t12 } else { t62 };
+    let t66 = abs_f32(t15);
+    let t67 = abs_f32(t16);
+    let t68 = t66 + t67;
+    let t69 = abs_f32(t18);
+    let t70 = if t69 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t69 };
+    let t71 = abs_f32(t19);
+    let t72 = t68 + t71;
+    let t73 = t68 * t71;
     let t74 = if t73 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t73 };
-    let t75 = abs_f32(t19);
-    let t76 = t72 + t75;
-    let t77 = t72 * t75;
-    let t78 = if t77 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t77 };
-    let t79 = t74 + t78;
-    let t80 = t74 * t75;
+    let t75 = t70 + t74;
+    let t76 = t70 * t71;
+    let t77 = if t76 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t76 };
+    let t78 = abs_f32(t24);
+    let t79 = t72 + t78;
+    let t80 = t72 * t78;
     let t81 = if t80 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t80 };
-    let t82 = abs_f32(t24);
-    let t83 = t76 + t82;
-    let t84 = t76 * t82;
-    let t85 = if t84 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t84 };
-    let t86 = t79 + t85;
-    let t87 = t79 * t82;
-    let t88 = if t87 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t87 };
-    let t89 = t81 + t88;
-    let t90 = abs_f32(t31);
-    let t91 = abs_f32(t32);
-    let t92 = if t91 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t91 };
-    let t93 = t92 * t92;
+    let t82 = t75 + t81;
+    let t83 = t75 * t78;
+    let t84 = if t83 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t83 };
+    let t85 = t77 + t84;
+    let t86 = abs_f32(t32);
+    let t87 = if t86 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t86 };
+    let t88 = t87 * t87;
+    let t89 = if t88 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t88 };
+    let t90 = t5 * t89;
+    let t91 = if t90 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t90 };
+    let t92 = abs_f32(t31);
+    let t93 = t92 * t91;
     let t94 = if t93 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t93 };
-    let t95 = t5 * t94;
+    let t95 = abs_f32(t36);
     let t96 = if t95 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t95 };
-    let t97 = t90 * t96;
+    let t97 = t82 * t96;
     let t98 = if t97 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t97 };
-    let t99 = abs_f32(t36);
-    let t100 = if t99 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t99 };
-    let t101 = t86 * t100;
-    let t102 = if t101 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t101 };
-    let t103 = t98 + t102;
-    let t104 = t90 * t103;
+    let t99 = t94 + t98;
+    let t100 = t92 * t99;
+    let t101 = if t100 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t100 };
+    let t102 = t0 * t65;
+    let t103 = if t102 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t102 };
+    let t104 = t2 * t103;
     let t105 = if t104 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t104 };
-    let t106 = t0 * t65;
+    let t106 = t3 * t105;
     let t107 = if t106 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t106 };
-    let t108 = t2 * t107;
-    let t109 = if t108 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t108 };
-    let t110 = t3 * t109;
-    let t111 = if t110 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t110 };
-    let t112 = abs_f32(t42);
-    let t113 = 2.9802342e-7_f32 * t111;
-    let t114 = if t113 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t113 };
-    let t115 = t112 - t114;
-    let t116 = abs_f32(t43);
-    let t117 = if t116 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t116 };
-    let t118 = t117 * t111;
-    let t119 = if t118 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t118 };
-    let t120 = t119 + t105;
-    let t121 = t120 / t115;
-    let t122 = if t121 < t117 { t117 } else { t121 };
-    let t123 = t81 * t82;
+    let t108 = abs_f32(t42);
+    let t109 = 2.9802342e-7_f32 * t107;
+    let t110 = if t109 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t109 };
+    let t111 = t108 - t110;
+    let t112 = abs_f32(t43);
+    let t113 = if t112 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t112 };
+    let t114 = t113 * t107;
+    let t115 = if t114 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t114 };
+    let t116 = t115 + t101;
+    let t117 = t116 / t111;
+    let t118 = if t117 < t113 { t113 } else { t117 };
+    let t119 = t77 * t78;
+    let t120 = if t119 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t119 };
+    let t121 = t96 * t120;
+    let t122 = if t121 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t121 };
+    let t123 = t91 * t103;
     let t124 = if t123 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t123 };
-    let t125 = t100 * t124;
-    let t126 = if t125 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t125 };
-    let t127 = t96 * t107;
-    let t128 = if t127 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t127 };
-    let t129 = abs_f32(t46);
-    let t130 = 5.364424e-7_f32 * t128;
-    let t131 = if t130 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t130 };
-    let t132 = t129 - t131;
-    let t133 = abs_f32(t47);
-    let t134 = if t133 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t133 };
-    let t135 = t134 * t128;
-    let t136 = if t135 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t135 };
-    let t137 = t136 + t126;
-    let t138 = t137 / t132;
-    let t139 = if t138 < t134 { t134 } else { t138 };
-    let t140 = t122 + t139;
-    let t141 = t1 * t128;
-    let t142 = if t141 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t141 };
-    let t143 = abs_f32(t49);
-    let t144 = 5.9604724e-7_f32 * t142;
-    let t145 = if t144 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t144 };
-    let t146 = t143 - t145;
-    let t147 = abs_f32(t50);
-    let t148 = if t147 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t147 };
-    let t149 = t148 * t142;
-    let t150 = if t149 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t149 };
-    let t151 = t150 + t126;
-    let t152 = t151 / t146;
-    let t153 = if t152 < t148 { t148 } else { t152 };
-    let t154 = t1 * t109;
-    let t155 = if t154 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t154 };
-    let t156 = abs_f32(t51);
-    let t157 = 2.9802342e-7_f32 * t155;
-    let t158 = if t157 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t157 };
-    let t159 = t156 - t158;
-    let t160 = abs_f32(t52);
-    let t161 = if t160 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t160 };
-    let t162 = t161 * t155;
-    let t163 = if t162 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t162 };
-    let t164 = t163 + t103;
-    let t165 = t164 / t159;
-    let t166 = if t165 < t161 { t161 } else { t165 };
-    let t167 = t92 + t166;
-    let t168 = t153 + t167;
-    let t169 = t83 * t98;
-    let t170 = if t169 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t169 };
-    let t171 = t89 * t100;
-    let t172 = if t171 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t171 };
-    let t173 = t172 + t170;
-    let t174 = t0 * t155;
-    let t175 = if t174 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t174 };
-    let t176 = abs_f32(t58);
-    let t177 = 3.5762815e-7_f32 * t175;
-    let t178 = if t177 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t177 };
-    let t179 = t176 - t178;
-    let t180 = abs_f32(t59);
-    let t181 = if t180 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t180 };
-    let t182 = t181 * t175;
-    let t183 = if t182 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t182 };
-    let t184 = t183 + t173;
-    let t185 = t184 / t179;
-    let t186 = if t185 < t181 { t181 } else { t185 };
-    let t187 = t83 + t140;
-    let t188 = t187 + t168;
-    let t189 = t188 + t186;
-    let t190 = 8.3446685e-7_f32 * t189;
-    let t191 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t125 = abs_f32(t46);
+    let t126 = 5.364424e-7_f32 * t124;
+    let t127 = if t126 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t126 };
+    let t128 = t125 - t127;
+    let t129 = abs_f32(t47);
+    let t130 = if t129 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t129 };
+    let t131 = t130 * t124;
+    let t132 = if t131 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t131 };
+    let t133 = t132 + t122;
+    let t134 = t133 / t128;
+    let t135 = if t134 < t130 { t130 } else { t134 };
+    let t136 = t118 + t135;
+    let t137 = t1 * t124;
+    let t138 = if t137 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t137 };
+    let t139 = abs_f32(t49);
+    let t140 = 5.9604724e-7_f32 * t138;
+    let t141 = if t140 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t140 };
+    let t142 = t139 - t141;
+    let t143 = abs_f32(t50);
+    let t144 = if t143 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t143 };
+    let t145 = t144 * t138;
+    let t146 = if t145 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t145 };
+    let t147 = t146 + t122;
+    let t148 = t147 / t142;
+    let t149 = if t148 < t144 { t144 } else { t148 };
+    let t150 = t1 * t105;
+    let t151 = if t150 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t150 };
+    let t152 = abs_f32(t51);
+    let t153 = 2.9802342e-7_f32 * t151;
+    let t154 = if t153 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t153 };
+    let t155 = t152 - t154;
+    let t156 = abs_f32(t52);
+    let t157 = if t156 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t156 };
+    let t158 = t157 * t151;
+    let t159 = if t158 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t158 };
+    let t160 = t159 + t99;
+    let t161 = t160 / t155;
+    let t162 = if t161 < t157 { t157 } else { t161 };
+    let t163 = t87 + t162;
+    let t164 = t149 + t163;
+    let t165 = t79 * t94;
+    let t166 = if t165 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t165 };
+    let t167 = t85 * t96;
+    let t168 = if t167 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t167 };
+    let t169 = t168 + t166;
+    let t170 = t0 * t151;
+    let t171 = if t170 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t170 };
+    let t172 = abs_f32(t58);
+    let t173 = 3.5762815e-7_f32 * t171;
+    let t174 = if t173 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t173 };
+    let t175 = t172 - t174;
+    let t176 = abs_f32(t59);
+    let t177 = if t176 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t176 };
+    let t178 = t177 * t171;
+    let t179 = if t178 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t178 };
+    let t180 = t179 + t169;
+    let t181 = t180 / t175;
+    let t182 = if t181 < t177 { t177 } else { t181 };
+    let t183 = t79 + t136;
+    let t184 = t183 + t164;
+    let t185 = t184 + t182;
+    let t186 = 8.3446685e-7_f32 * t185;
+    let t187 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & p1.is_finite() & p2.is_finite() & p3.is_finite()
         & p4.is_finite();
-    let t192 = (t0 > 0.0_f32);
-    let t193 = (t1 > 0.0_f32);
-    let t194 = (t2 > 0.0_f32);
-    let t195 = (t3 > 0.0_f32);
-    let t196 = (t5 > (1.5258789e-5_f32 * t7));
-    let t197 = (t12 > (1.5258789e-5_f32 * t14));
-    let t198 = t30.is_finite() & t48.is_finite() & t54.is_finite() & t59.is_finite();
-    let t199 = abs_f32(t30);
-    let t200 = abs_f32(t48);
-    let t201 = abs_f32(t54);
-    let t202 = t199 + t200;
-    let t203 = t202 + t201;
-    let t204 = t203 + t180;
-    let t205 = (t112 > t114) & (t129 > t131) & (t143 > t145) & (t156 > t158)
-        & (t176 > t178) & (t204 >= 1.92593e-34_f32) & t204.is_finite()
-        & (t190 <= (t204 * 0.00024390228_f32));
-    if !(t191 & t192 & t193 & t194 & t195 & t196 & t197 & t198 & t205) {
+    let t188 = (t0 > 0.0_f32);
+    let t189 = (t1 > 0.0_f32);
+    let t190 = (t2 > 0.0_f32);
+    let t191 = (t3 > 0.0_f32);
+    let t192 = (t5 > (1.5258789e-5_f32 * t7));
+    let t193 = (t12 > (1.5258789e-5_f32 * t14));
+    let t194 = t30.is_finite() & t48.is_finite() & t54.is_finite() & t59.is_finite();
+    let t195 = abs_f32(t30);
+    let t196 = abs_f32(t48);
+    let t197 = abs_f32(t54);
+    let t198 = t195 + t196;
+    let t199 = t198 + t197;
+    let t200 = t199 + t176;
+    let t201 = (t108 > t110) & (t125 > t127) & (t139 > t141) & (t152 > t154)
+        & (t172 > t174) & (t200 >= 1.92593e-34_f32) & t200.is_finite()
+        & (t186 <= (t200 * 0.00024390228_f32));
+    if !(t187 & t188 & t189 & t190 & t191 & t192 & t193 & t194 & t201) {
         return Err(
-            if !t191 {
+            if !t187 {
                 GainError::NonFiniteInput
-            } else if !t192 {
+            } else if !t188 {
                 GainError::Condition(0)
-            } else if !t193 {
+            } else if !t189 {
                 GainError::Condition(1)
-            } else if !t194 {
+            } else if !t190 {
                 GainError::Condition(2)
-            } else if !t195 {
+            } else if !t191 {
                 GainError::Condition(3)
-            } else if !t196 {
+            } else if !t192 {
                 GainError::Condition(4)
-            } else if !t197 {
+            } else if !t193 {
                 GainError::Condition(5)
-            } else if !t198 {
+            } else if !t194 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -2210,9 +2202,9 @@ pub fn tunable_envelope_f32(
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(c2 + 3*c3 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(c0 + c1 + c2 + c3 + 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -Omega*(Jx - Jz)*(Jy - Jz)*(c3 + 4)/(Jy*(Jx + Jy - Jz)) + Jx*(c1 + 2*c2 + 3*c3 + 4)/(Omega*h^2*(Jx + Jy - Jz))
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
-/// Worst case (f64, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 151 comparisons, 42 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 150 comparisons, 42 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
-/// Worst case (f32, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 151 comparisons, 42 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 150 comparisons, 42 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 ///   -4 CONDITION_1: Omega
@@ -2303,417 +2295,416 @@ pub fn charpoly(
     let t66 = t23 * t65;
     let t67 = t66 / t26;
     let t68 = t64 - t67;
-    let t69 = abs_f64(t8);
-    let t70 = abs_f64(t9);
-    let t71 = abs_f64(t10);
-    let t72 = t70 + t71;
-    let t73 = if t69 < t6 { t69 } else { t6 };
-    let t74 = if t71 < t73 { t12 } else { t72 };
-    let t75 = abs_f64(c0);
-    let t76 = abs_f64(c1);
-    let t77 = abs_f64(c2);
-    let t78 = abs_f64(c3);
-    let t79 = t0 * t74;
+    let t69 = abs_f64(t9);
+    let t70 = abs_f64(t10);
+    let t71 = t69 + t70;
+    let t72 = abs_f64(t8);
+    let t73 = if t72 < t6 { t72 } else { t6 };
+    let t74 = if t70 < t73 { t12 } else { t71 };
+    let t75 = t0 * t74;
+    let t76 = if t75 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t75
+    };
+    let t77 = t0 * t76;
+    let t78 = if t77 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t77
+    };
+    let t79 = t1 * t78;
     let t80 = if t79 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t79
     };
-    let t81 = t0 * t80;
+    let t81 = abs_f64(t18);
     let t82 = if t81 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t81
     };
-    let t83 = t1 * t82;
+    let t83 = abs_f64(t19);
     let t84 = if t83 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t83
     };
-    let t85 = abs_f64(t18);
+    let t85 = t82 * t84;
     let t86 = if t85 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t85
     };
-    let t87 = abs_f64(t19);
-    let t88 = if t87 < 2.2250738585072014e-308_f64 {
+    let t87 = abs_f64(t23);
+    let t88 = t86 * t87;
+    let t89 = if t88 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t87
+        t88
     };
-    let t89 = t86 * t88;
-    let t90 = if t89 < 2.2250738585072014e-308_f64 {
+    let t90 = t87 * t89;
+    let t91 = if t90 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t89
+        t90
     };
-    let t91 = abs_f64(t21);
-    let t92 = abs_f64(t22);
-    let t93 = abs_f64(t23);
-    let t94 = t90 * t93;
+    let t92 = t2 * t74;
+    let t93 = if t92 < 2.2250738585072014e-308_f64 {
+        2.2250738585072014e-308_f64
+    } else {
+        t92
+    };
+    let t94 = t3 * t93;
     let t95 = if t94 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t94
     };
-    let t96 = t93 * t95;
-    let t97 = if t96 < 2.2250738585072014e-308_f64 {
+    let t96 = abs_f64(t27);
+    let t97 = 4.440892098500631e-16_f64 * t95;
+    let t98 = if t97 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t96
+        t97
     };
-    let t98 = t2 * t74;
-    let t99 = if t98 < 2.2250738585072014e-308_f64 {
-        2.2250738585072014e-308_f64
-    } else {
-        t98
-    };
-    let t100 = t3 * t99;
+    let t99 = t96 - t98;
+    let t100 = abs_f64(t28);
     let t101 = if t100 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t100
     };
-    let t102 = abs_f64(t27);
-    let t103 = 4.440892098500631e-16_f64 * t101;
-    let t104 = if t103 < 2.2250738585072014e-308_f64 {
+    let t102 = t101 * t95;
+    let t103 = if t102 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t103
+        t102
     };
-    let t105 = t102 - t104;
-    let t106 = abs_f64(t28);
-    let t107 = if t106 < 2.2250738585072014e-308_f64 {
+    let t104 = t103 + t91;
+    let t105 = t104 / t99;
+    let t106 = if t105 < t101 { t101 } else { t105 };
+    let t107 = abs_f64(t30);
+    let t108 = if t107 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t106
+        t107
     };
-    let t108 = t107 * t101;
-    let t109 = if t108 < 2.2250738585072014e-308_f64 {
+    let t109 = abs_f64(c2);
+    let t110 = t109 + t108;
+    let t111 = t87 * t110;
+    let t112 = if t111 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t108
+        t111
     };
-    let t110 = t109 + t97;
-    let t111 = t110 / t105;
-    let t112 = if t111 < t107 { t107 } else { t111 };
-    let t113 = abs_f64(t29);
-    let t114 = abs_f64(t30);
+    let t113 = abs_f64(t15);
+    let t114 = 3.3306690738754726e-16_f64 * t76;
     let t115 = if t114 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t114
     };
-    let t116 = t77 + t115;
-    let t117 = t93 * t116;
+    let t116 = t113 - t115;
+    let t117 = abs_f64(t33);
     let t118 = if t117 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t117
     };
-    let t119 = abs_f64(t15);
-    let t120 = 3.3306690738754726e-16_f64 * t80;
-    let t121 = if t120 < 2.2250738585072014e-308_f64 {
+    let t119 = t118 * t76;
+    let t120 = if t119 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t120
+        t119
     };
-    let t122 = t119 - t121;
-    let t123 = abs_f64(t33);
-    let t124 = if t123 < 2.2250738585072014e-308_f64 {
+    let t121 = t120 + t112;
+    let t122 = t121 / t116;
+    let t123 = if t122 < t118 { t118 } else { t122 };
+    let t124 = t106 + t123;
+    let t125 = abs_f64(t35);
+    let t126 = t109 + t125;
+    let t127 = abs_f64(c3);
+    let t128 = if t127 < 1.0_f64 { t127 } else { 1.0_f64 };
+    let t129 = abs_f64(t36);
+    let t130 = if t125 < t128 { t129 } else { t126 };
+    let t131 = abs_f64(c1);
+    let t132 = t131 + t130;
+    let t133 = abs_f64(c0);
+    let t134 = t133 + t132;
+    let t135 = abs_f64(t39);
+    let t136 = if t135 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t123
+        t135
     };
-    let t125 = t124 * t80;
-    let t126 = if t125 < 2.2250738585072014e-308_f64 {
+    let t137 = t134 * t136;
+    let t138 = if t137 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t125
+        t137
     };
-    let t127 = t126 + t118;
-    let t128 = t127 / t122;
-    let t129 = if t128 < t124 { t124 } else { t128 };
-    let t130 = t112 + t129;
-    let t131 = abs_f64(t35);
-    let t132 = t77 + t131;
-    let t133 = if t78 < 1.0_f64 { t78 } else { 1.0_f64 };
-    let t134 = abs_f64(t36);
-    let t135 = if t131 < t133 { t134 } else { t132 };
-    let t136 = t76 + t135;
-    let t137 = t75 + t136;
-    let t138 = abs_f64(t39);
-    let t139 = if t138 < 2.2250738585072014e-308_f64 {
+    let t139 = t78 * t86;
+    let t140 = if t139 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t138
+        t139
     };
-    let t140 = t137 * t139;
-    let t141 = if t140 < 2.2250738585072014e-308_f64 {
-        2.2250738585072014e-308_f64
-    } else {
-        t140
-    };
-    let t142 = t82 * t90;
+    let t141 = abs_f64(t41);
+    let t142 = 9.99200722162643e-16_f64 * t140;
     let t143 = if t142 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t142
     };
-    let t144 = abs_f64(t41);
-    let t145 = 9.99200722162643e-16_f64 * t143;
+    let t144 = t141 - t143;
+    let t145 = abs_f64(t42);
     let t146 = if t145 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t145
     };
-    let t147 = t144 - t146;
-    let t148 = abs_f64(t42);
-    let t149 = if t148 < 2.2250738585072014e-308_f64 {
+    let t147 = t146 * t140;
+    let t148 = if t147 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t148
+        t147
     };
-    let t150 = t149 * t143;
-    let t151 = if t150 < 2.2250738585072014e-308_f64 {
+    let t149 = t148 + t138;
+    let t150 = t149 / t144;
+    let t151 = if t150 < t146 { t146 } else { t150 };
+    let t152 = t124 + t151;
+    let t153 = abs_f64(t44);
+    let t154 = if t153 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t150
+        t153
     };
-    let t152 = t151 + t141;
-    let t153 = t152 / t147;
-    let t154 = if t153 < t149 { t149 } else { t153 };
-    let t155 = t130 + t154;
-    let t156 = abs_f64(t44);
+    let t155 = t2 + t154;
+    let t156 = t2 * t155;
     let t157 = if t156 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t156
     };
-    let t158 = t2 + t157;
-    let t159 = t2 * t158;
-    let t160 = if t159 < 2.2250738585072014e-308_f64 {
+    let t158 = abs_f64(t47);
+    let t159 = if t158 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t159
+        t158
     };
-    let t161 = abs_f64(t47);
+    let t160 = t157 + t159;
+    let t161 = t82 * t160;
     let t162 = if t161 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t161
     };
-    let t163 = t160 + t162;
-    let t164 = t86 * t163;
+    let t163 = abs_f64(t26);
+    let t164 = 3.3306690738754726e-16_f64 * t93;
     let t165 = if t164 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t164
     };
-    let t166 = abs_f64(t26);
-    let t167 = 3.3306690738754726e-16_f64 * t99;
+    let t166 = t163 - t165;
+    let t167 = abs_f64(t50);
     let t168 = if t167 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t167
     };
-    let t169 = t166 - t168;
-    let t170 = abs_f64(t50);
-    let t171 = if t170 < 2.2250738585072014e-308_f64 {
+    let t169 = t168 * t93;
+    let t170 = if t169 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t170
+        t169
     };
-    let t172 = t171 * t99;
-    let t173 = if t172 < 2.2250738585072014e-308_f64 {
+    let t171 = t170 + t162;
+    let t172 = t171 / t166;
+    let t173 = if t172 < t168 { t168 } else { t172 };
+    let t174 = t3 * t110;
+    let t175 = if t174 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t172
+        t174
     };
-    let t174 = t173 + t165;
-    let t175 = t174 / t169;
-    let t176 = if t175 < t171 { t171 } else { t175 };
-    let t177 = t3 * t116;
-    let t178 = if t177 < 2.2250738585072014e-308_f64 {
+    let t176 = t1 * t76;
+    let t177 = if t176 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t177
+        t176
     };
-    let t179 = t1 * t80;
+    let t178 = abs_f64(t52);
+    let t179 = 4.440892098500631e-16_f64 * t177;
     let t180 = if t179 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t179
     };
-    let t181 = abs_f64(t52);
-    let t182 = 4.440892098500631e-16_f64 * t180;
+    let t181 = t178 - t180;
+    let t182 = abs_f64(t53);
     let t183 = if t182 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t182
     };
-    let t184 = t181 - t183;
-    let t185 = abs_f64(t53);
-    let t186 = if t185 < 2.2250738585072014e-308_f64 {
+    let t184 = t183 * t177;
+    let t185 = if t184 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t185
+        t184
     };
-    let t187 = t186 * t180;
-    let t188 = if t187 < 2.2250738585072014e-308_f64 {
+    let t186 = t185 + t175;
+    let t187 = t186 / t181;
+    let t188 = if t187 < t183 { t183 } else { t187 };
+    let t189 = t188 + t173;
+    let t190 = t1 * t140;
+    let t191 = if t190 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t187
+        t190
     };
-    let t189 = t188 + t178;
-    let t190 = t189 / t184;
-    let t191 = if t190 < t186 { t186 } else { t190 };
-    let t192 = t191 + t176;
-    let t193 = t1 * t143;
+    let t192 = abs_f64(t55);
+    let t193 = 1.1102230246251593e-15_f64 * t191;
     let t194 = if t193 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t193
     };
-    let t195 = abs_f64(t55);
-    let t196 = 1.1102230246251593e-15_f64 * t194;
+    let t195 = t192 - t194;
+    let t196 = abs_f64(t56);
     let t197 = if t196 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t196
     };
-    let t198 = t195 - t197;
-    let t199 = abs_f64(t56);
-    let t200 = if t199 < 2.2250738585072014e-308_f64 {
+    let t198 = t197 * t191;
+    let t199 = if t198 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t199
+        t198
     };
-    let t201 = t200 * t194;
-    let t202 = if t201 < 2.2250738585072014e-308_f64 {
+    let t200 = t199 + t138;
+    let t201 = t200 / t195;
+    let t202 = if t201 < t197 { t197 } else { t201 };
+    let t203 = t189 + t202;
+    let t204 = t127 + 1.3333333333333333_f64;
+    let t205 = t204 * 1.5_f64;
+    let t206 = if t205 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t201
+        t205
     };
-    let t203 = t202 + t141;
-    let t204 = t203 / t198;
-    let t205 = if t204 < t200 { t200 } else { t204 };
-    let t206 = t192 + t205;
-    let t207 = t78 + 1.3333333333333333_f64;
-    let t208 = t207 * 1.5_f64;
+    let t207 = t109 + t206;
+    let t208 = 2.0_f64 * t207;
     let t209 = if t208 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t208
     };
-    let t210 = t77 + t209;
-    let t211 = 2.0_f64 * t210;
+    let t210 = t131 + t209;
+    let t211 = t3 * t210;
     let t212 = if t211 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t211
     };
-    let t213 = t76 + t212;
-    let t214 = t3 * t213;
+    let t213 = abs_f64(t17);
+    let t214 = 5.55111512312579e-16_f64 * t80;
     let t215 = if t214 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t214
     };
-    let t216 = abs_f64(t17);
-    let t217 = 5.55111512312579e-16_f64 * t84;
+    let t216 = t213 - t215;
+    let t217 = abs_f64(t64);
     let t218 = if t217 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t217
     };
-    let t219 = t216 - t218;
-    let t220 = abs_f64(t64);
-    let t221 = if t220 < 2.2250738585072014e-308_f64 {
+    let t219 = t218 * t80;
+    let t220 = if t219 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t220
+        t219
     };
-    let t222 = t221 * t84;
-    let t223 = if t222 < 2.2250738585072014e-308_f64 {
+    let t221 = t220 + t212;
+    let t222 = t221 / t216;
+    let t223 = if t222 < t218 { t218 } else { t222 };
+    let t224 = abs_f64(t21);
+    let t225 = t84 * t224;
+    let t226 = if t225 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
-        t222
+        t225
     };
-    let t224 = t223 + t215;
-    let t225 = t224 / t219;
-    let t226 = if t225 < t221 { t221 } else { t225 };
-    let t227 = t88 * t91;
+    let t227 = t87 * t226;
     let t228 = if t227 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t227
     };
-    let t229 = t93 * t228;
+    let t229 = abs_f64(t67);
     let t230 = if t229 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t229
     };
-    let t231 = abs_f64(t67);
+    let t231 = t230 * t93;
     let t232 = if t231 < 2.2250738585072014e-308_f64 {
         2.2250738585072014e-308_f64
     } else {
         t231
     };
-    let t233 = t232 * t99;
-    let t234 = if t233 < 2.2250738585072014e-308_f64 {
-        2.2250738585072014e-308_f64
-    } else {
-        t233
-    };
-    let t235 = t234 + t230;
-    let t236 = t235 / t169;
-    let t237 = if t236 < t232 { t232 } else { t236 };
-    let t238 = t226 + t237;
-    let t239 = t92 + t155;
-    let t240 = t239 + t206;
-    let t241 = t240 + t238;
-    let t242 = 1.3322676295501928e-15_f64 * t241;
-    let t243 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t233 = t232 + t228;
+    let t234 = t233 / t166;
+    let t235 = if t234 < t230 { t230 } else { t234 };
+    let t236 = t223 + t235;
+    let t237 = abs_f64(t22);
+    let t238 = t237 + t152;
+    let t239 = t238 + t203;
+    let t240 = t239 + t236;
+    let t241 = 1.3322676295501928e-15_f64 * t240;
+    let t242 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & c0.is_finite() & c1.is_finite() & c2.is_finite()
         & c3.is_finite();
-    let t244 = (t0 > 0.0_f64);
-    let t245 = (t1 > 0.0_f64);
-    let t246 = (t2 > 0.0_f64);
-    let t247 = (t3 > 0.0_f64);
-    let t248 = (t5 > (9.094947017729282e-13_f64 * t7));
-    let t249 = (t12 > (9.094947017729282e-13_f64 * t14));
-    let t250 = t22.is_finite() & t43.is_finite() & t57.is_finite() & t68.is_finite();
-    let t251 = abs_f64(t43);
-    let t252 = abs_f64(t57);
-    let t253 = abs_f64(t68);
-    let t254 = t92 + t251;
+    let t243 = (t0 > 0.0_f64);
+    let t244 = (t1 > 0.0_f64);
+    let t245 = (t2 > 0.0_f64);
+    let t246 = (t3 > 0.0_f64);
+    let t247 = (t5 > (9.094947017729282e-13_f64 * t7));
+    let t248 = (t12 > (9.094947017729282e-13_f64 * t14));
+    let t249 = t22.is_finite() & t43.is_finite() & t57.is_finite() & t68.is_finite();
+    let t250 = abs_f64(t43);
+    let t251 = abs_f64(t57);
+    let t252 = abs_f64(t68);
+    let t253 = t237 + t250;
+    let t254 = t253 + t251;
     let t255 = t254 + t252;
-    let t256 = t255 + t253;
-    let t257 = (t102 > t104) & (t119 > t121) & (t144 > t146) & (t166 > t168)
-        & (t181 > t183) & (t195 > t197) & (t216 > t218)
-        & (t256 >= 6.116236450222695e-297_f64) & t256.is_finite()
-        & (t242 <= (t256 * 1.4551915227519803e-11_f64));
-    if !(t243 & t244 & t245 & t246 & t247 & t248 & t249 & t250 & t257) {
+    let t256 = (t96 > t98) & (t113 > t115) & (t141 > t143) & (t163 > t165)
+        & (t178 > t180) & (t192 > t194) & (t213 > t215)
+        & (t255 >= 6.116236450222695e-297_f64) & t255.is_finite()
+        & (t241 <= (t255 * 1.4551915227519803e-11_f64));
+    if !(t242 & t243 & t244 & t245 & t246 & t247 & t248 & t249 & t256) {
         return Err(
-            if !t243 {
+            if !t242 {
                 GainError::NonFiniteInput
-            } else if !t244 {
+            } else if !t243 {
                 GainError::Condition(0)
-            } else if !t245 {
+            } else if !t244 {
                 GainError::Condition(1)
-            } else if !t246 {
+            } else if !t245 {
                 GainError::Condition(2)
-            } else if !t247 {
+            } else if !t246 {
                 GainError::Condition(3)
-            } else if !t248 {
+            } else if !t247 {
                 GainError::Condition(4)
-            } else if !t249 {
+            } else if !t248 {
                 GainError::Condition(5)
-            } else if !t250 {
+            } else if !t249 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -2734,9 +2725,9 @@ pub fn charpoly(
 ///   L[2][0] = -Omega*h*(2*Jx*Jy - Jx*Jz + Jy^2 - 2*Jy*Jz + Jz^2)/(Jy*(Jx + Jy - Jz)) + Jx*(c2 + 3*c3 + 6)/(Omega*h*(Jx + Jy - Jz)) + Jx*Jy*(c0 + c1 + c2 + c3 + 1)/(Omega^3*h^3*(Jx - Jz)*(Jx + Jy - Jz))
 ///   L[3][0] = -Omega*(Jx - Jz)*(Jy - Jz)*(c3 + 4)/(Jy*(Jx + Jy - Jz)) + Jx*(c1 + 2*c2 + 3*c3 + 4)/(Omega*h^2*(Jx + Jy - Jz))
 /// Contract (f64): on return 0, max_i |G_i - g_i| <= 2^-34 (~5.82e-11) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-984.
-/// Worst case (f64, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 151 comparisons, 42 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 150 comparisons, 42 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |G_i - g_i| <= 2^-10 (~9.77e-4) * max_i |g_i|; returns INACCURATE also when sum_i |G_i| < 2^-112.
-/// Worst case (f32, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 151 comparisons, 42 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 144 ops (46 +, 15 -, 67 *, 16 /), 150 comparisons, 42 boolean ands, 1 branch.
 /// Conditions (unit code: factor that must not vanish):
 ///   -3 CONDITION_0: h
 ///   -4 CONDITION_1: Omega
@@ -2827,216 +2818,215 @@ pub fn charpoly_f32(
     let t66 = t23 * t65;
     let t67 = t66 / t26;
     let t68 = t64 - t67;
-    let t69 = abs_f32(t8);
-    let t70 = abs_f32(t9);
-    let t71 = abs_f32(t10);
-    let t72 = t70 + t71;
-    let t73 = if t69 < t6 { t69 } else { t6 };
-    let t74 = if t71 < t73 { t12 } else { t72 };
-    let t75 = abs_f32(c0);
-    let t76 = abs_f32(c1);
-    let t77 = abs_f32(c2);
-    let t78 = abs_f32(c3);
-    let t79 = t0 * t74;
+    let t69 = abs_f32(t9);
+    let t70 = abs_f32(t10);
+    let t71 = t69 + t70;
+    let t72 = abs_f32(t8);
+    let t73 = if t72 < t6 { t72 } else { t6 };
+    let t74 = if t70 < t73 { t12 } else { t71 };
+    let t75 = t0 * t74;
+    let t76 = if t75 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t75 };
+    let t77 = t0 * t76;
+    let t78 = if t77 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t77 };
+    let t79 = t1 * t78;
     let t80 = if t79 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t79 };
-    let t81 = t0 * t80;
+    let t81 = abs_f32(t18);
     let t82 = if t81 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t81 };
-    let t83 = t1 * t82;
+    let t83 = abs_f32(t19);
     let t84 = if t83 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t83 };
-    let t85 = abs_f32(t18);
+    let t85 = t82 * t84;
     let t86 = if t85 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t85 };
-    let t87 = abs_f32(t19);
-    let t88 = if t87 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t87 };
-    let t89 = t86 * t88;
-    let t90 = if t89 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t89 };
-    let t91 = abs_f32(t21);
-    let t92 = abs_f32(t22);
-    let t93 = abs_f32(t23);
-    let t94 = t90 * t93;
+    let t87 = abs_f32(t23);
+    let t88 = t86 * t87;
+    let t89 = if t88 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t88 };
+    let t90 = t87 * t89;
+    let t91 = if t90 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t90 };
+    let t92 = t2 * t74;
+    let t93 = if t92 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t92 };
+    let t94 = t3 * t93;
     let t95 = if t94 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t94 };
-    let t96 = t93 * t95;
-    let t97 = if t96 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t96 };
-    let t98 = t2 * t74;
-    let t99 = if t98 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t98 };
-    let t100 = t3 * t99;
+    let t96 = abs_f32(t27);
+    let t97 = 2.3841872e-7_f32 * t95;
+    let t98 = if t97 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t97 };
+    let t99 = t96 - t98;
+    let t100 = abs_f32(t28);
     let t101 = if t100 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t100 };
-    let t102 = abs_f32(t27);
-    let t103 = 2.3841872e-7_f32 * t101;
-    let t104 = if t103 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t103 };
-    let t105 = t102 - t104;
-    let t106 = abs_f32(t28);
-    let t107 = if t106 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t106 };
-    let t108 = t107 * t101;
-    let t109 = if t108 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t108 };
-    let t110 = t109 + t97;
-    let t111 = t110 / t105;
-    let t112 = if t111 < t107 { t107 } else { t111 };
-    let t113 = abs_f32(t29);
-    let t114 = abs_f32(t30);
+    let t102 = t101 * t95;
+    let t103 = if t102 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t102 };
+    let t104 = t103 + t91;
+    let t105 = t104 / t99;
+    let t106 = if t105 < t101 { t101 } else { t105 };
+    let t107 = abs_f32(t30);
+    let t108 = if t107 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t107 };
+    let t109 = abs_f32(c2);
+    let t110 = t109 + t108;
+    let t111 = t87 * t110;
+    let t112 = if t111 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t111 };
+    let t113 = abs_f32(t15);
+    let t114 = 1.7881402e-7_f32 * t76;
     let t115 = if t114 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t114 };
-    let t116 = t77 + t115;
-    let t117 = t93 * t116;
+    let t116 = t113 - t115;
+    let t117 = abs_f32(t33);
     let t118 = if t117 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t117 };
-    let t119 = abs_f32(t15);
-    let t120 = 1.7881402e-7_f32 * t80;
-    let t121 = if t120 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t120 };
-    let t122 = t119 - t121;
-    let t123 = abs_f32(t33);
-    let t124 = if t123 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t123 };
-    let t125 = t124 * t80;
-    let t126 = if t125 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t125 };
-    let t127 = t126 + t118;
-    let t128 = t127 / t122;
-    let t129 = if t128 < t124 { t124 } else { t128 };
-    let t130 = t112 + t129;
-    let t131 = abs_f32(t35);
-    let t132 = t77 + t131;
-    let t133 = if t78 < 1.0_f32 { t78 } else { 1.0_f32 };
-    let t134 = abs_f32(t36);
-    let t135 = if t131 < t133 { t134 } else { t132 };
-    let t136 = t76 + t135;
-    let t137 = t75 + t136;
-    let t138 = abs_f32(t39);
-    let t139 = if t138 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t138 };
-    let t140 = t137 * t139;
-    let t141 = if t140 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t140 };
-    let t142 = t82 * t90;
+    let t119 = t118 * t76;
+    let t120 = if t119 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t119 };
+    let t121 = t120 + t112;
+    let t122 = t121 / t116;
+    let t123 = if t122 < t118 { t118 } else { t122 };
+    let t124 = t106 + t123;
+    let t125 = abs_f32(t35);
+    let t126 = t109 + t125;
+    let t127 = abs_f32(c3);
+    let t128 = if t127 < 1.0_f32 { t127 } else { 1.0_f32 };
+    let t129 = abs_f32(t36);
+    let t130 = if t125 < t128 { t129 } else { t126 };
+    let t131 = abs_f32(c1);
+    let t132 = t131 + t130;
+    let t133 = abs_f32(c0);
+    let t134 = t133 + t132;
+    let t135 = abs_f32(t39);
+    let t136 = if t135 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t135 };
+    let t137 = t134 * t136;
+    let t138 = if t137 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t137 };
+    let t139 = t78 * t86;
+    let t140 = if t139 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t139 };
+    let t141 = abs_f32(t41);
+    let t142 = 5.364424e-7_f32 * t140;
     let t143 = if t142 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t142 };
-    let t144 = abs_f32(t41);
-    let t145 = 5.364424e-7_f32 * t143;
+    let t144 = t141 - t143;
+    let t145 = abs_f32(t42);
     let t146 = if t145 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t145 };
-    let t147 = t144 - t146;
-    let t148 = abs_f32(t42);
-    let t149 = if t148 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t148 };
-    let t150 = t149 * t143;
-    let t151 = if t150 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t150 };
-    let t152 = t151 + t141;
-    let t153 = t152 / t147;
-    let t154 = if t153 < t149 { t149 } else { t153 };
-    let t155 = t130 + t154;
-    let t156 = abs_f32(t44);
+    let t147 = t146 * t140;
+    let t148 = if t147 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t147 };
+    let t149 = t148 + t138;
+    let t150 = t149 / t144;
+    let t151 = if t150 < t146 { t146 } else { t150 };
+    let t152 = t124 + t151;
+    let t153 = abs_f32(t44);
+    let t154 = if t153 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t153 };
+    let t155 = t2 + t154;
+    let t156 = t2 * t155;
     let t157 = if t156 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t156 };
-    let t158 = t2 + t157;
-    let t159 = t2 * t158;
-    let t160 = if t159 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t159 };
-    let t161 = abs_f32(t47);
+    let t158 = abs_f32(t47);
+    let t159 = if t158 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t158 };
+    let t160 = t157 + t159;
+    let t161 = t82 * t160;
     let t162 = if t161 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t161 };
-    let t163 = t160 + t162;
-    let t164 = t86 * t163;
+    let t163 = abs_f32(t26);
+    let t164 = 1.7881402e-7_f32 * t93;
     let t165 = if t164 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t164 };
-    let t166 = abs_f32(t26);
-    let t167 = 1.7881402e-7_f32 * t99;
+    let t166 = t163 - t165;
+    let t167 = abs_f32(t50);
     let t168 = if t167 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t167 };
-    let t169 = t166 - t168;
-    let t170 = abs_f32(t50);
-    let t171 = if t170 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t170 };
-    let t172 = t171 * t99;
-    let t173 = if t172 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t172 };
-    let t174 = t173 + t165;
-    let t175 = t174 / t169;
-    let t176 = if t175 < t171 { t171 } else { t175 };
-    let t177 = t3 * t116;
-    let t178 = if t177 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t177 };
-    let t179 = t1 * t80;
+    let t169 = t168 * t93;
+    let t170 = if t169 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t169 };
+    let t171 = t170 + t162;
+    let t172 = t171 / t166;
+    let t173 = if t172 < t168 { t168 } else { t172 };
+    let t174 = t3 * t110;
+    let t175 = if t174 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t174 };
+    let t176 = t1 * t76;
+    let t177 = if t176 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t176 };
+    let t178 = abs_f32(t52);
+    let t179 = 2.3841872e-7_f32 * t177;
     let t180 = if t179 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t179 };
-    let t181 = abs_f32(t52);
-    let t182 = 2.3841872e-7_f32 * t180;
+    let t181 = t178 - t180;
+    let t182 = abs_f32(t53);
     let t183 = if t182 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t182 };
-    let t184 = t181 - t183;
-    let t185 = abs_f32(t53);
-    let t186 = if t185 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t185 };
-    let t187 = t186 * t180;
-    let t188 = if t187 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t187 };
-    let t189 = t188 + t178;
-    let t190 = t189 / t184;
-    let t191 = if t190 < t186 { t186 } else { t190 };
-    let t192 = t191 + t176;
-    let t193 = t1 * t143;
+    let t184 = t183 * t177;
+    let t185 = if t184 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t184 };
+    let t186 = t185 + t175;
+    let t187 = t186 / t181;
+    let t188 = if t187 < t183 { t183 } else { t187 };
+    let t189 = t188 + t173;
+    let t190 = t1 * t140;
+    let t191 = if t190 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t190 };
+    let t192 = abs_f32(t55);
+    let t193 = 5.9604724e-7_f32 * t191;
     let t194 = if t193 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t193 };
-    let t195 = abs_f32(t55);
-    let t196 = 5.9604724e-7_f32 * t194;
+    let t195 = t192 - t194;
+    let t196 = abs_f32(t56);
     let t197 = if t196 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t196 };
-    let t198 = t195 - t197;
-    let t199 = abs_f32(t56);
-    let t200 = if t199 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t199 };
-    let t201 = t200 * t194;
-    let t202 = if t201 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t201 };
-    let t203 = t202 + t141;
-    let t204 = t203 / t198;
-    let t205 = if t204 < t200 { t200 } else { t204 };
-    let t206 = t192 + t205;
-    let t207 = t78 + 1.3333334_f32;
-    let t208 = t207 * 1.5_f32;
+    let t198 = t197 * t191;
+    let t199 = if t198 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t198 };
+    let t200 = t199 + t138;
+    let t201 = t200 / t195;
+    let t202 = if t201 < t197 { t197 } else { t201 };
+    let t203 = t189 + t202;
+    let t204 = t127 + 1.3333334_f32;
+    let t205 = t204 * 1.5_f32;
+    let t206 = if t205 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t205 };
+    let t207 = t109 + t206;
+    let t208 = 2.0_f32 * t207;
     let t209 = if t208 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t208 };
-    let t210 = t77 + t209;
-    let t211 = 2.0_f32 * t210;
+    let t210 = t131 + t209;
+    let t211 = t3 * t210;
     let t212 = if t211 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t211 };
-    let t213 = t76 + t212;
-    let t214 = t3 * t213;
+    let t213 = abs_f32(t17);
+    let t214 = 2.9802342e-7_f32 * t80;
     let t215 = if t214 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t214 };
-    let t216 = abs_f32(t17);
-    let t217 = 2.9802342e-7_f32 * t84;
+    let t216 = t213 - t215;
+    let t217 = abs_f32(t64);
     let t218 = if t217 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t217 };
-    let t219 = t216 - t218;
-    let t220 = abs_f32(t64);
-    let t221 = if t220 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t220 };
-    let t222 = t221 * t84;
-    let t223 = if t222 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t222 };
-    let t224 = t223 + t215;
-    let t225 = t224 / t219;
-    let t226 = if t225 < t221 { t221 } else { t225 };
-    let t227 = t88 * t91;
+    let t219 = t218 * t80;
+    let t220 = if t219 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t219 };
+    let t221 = t220 + t212;
+    let t222 = t221 / t216;
+    let t223 = if t222 < t218 { t218 } else { t222 };
+    let t224 = abs_f32(t21);
+    let t225 = t84 * t224;
+    let t226 = if t225 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t225 };
+    let t227 = t87 * t226;
     let t228 = if t227 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t227 };
-    let t229 = t93 * t228;
+    let t229 = abs_f32(t67);
     let t230 = if t229 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t229 };
-    let t231 = abs_f32(t67);
+    let t231 = t230 * t93;
     let t232 = if t231 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t231 };
-    let t233 = t232 * t99;
-    let t234 = if t233 < 1.1754944e-38_f32 { 1.1754944e-38_f32 } else { t233 };
-    let t235 = t234 + t230;
-    let t236 = t235 / t169;
-    let t237 = if t236 < t232 { t232 } else { t236 };
-    let t238 = t226 + t237;
-    let t239 = t92 + t155;
-    let t240 = t239 + t206;
-    let t241 = t240 + t238;
-    let t242 = 7.1525716e-7_f32 * t241;
-    let t243 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
+    let t233 = t232 + t228;
+    let t234 = t233 / t166;
+    let t235 = if t234 < t230 { t230 } else { t234 };
+    let t236 = t223 + t235;
+    let t237 = abs_f32(t22);
+    let t238 = t237 + t152;
+    let t239 = t238 + t203;
+    let t240 = t239 + t236;
+    let t241 = 7.1525716e-7_f32 * t240;
+    let t242 = Jx.is_finite() & Jy.is_finite() & Jz.is_finite() & Omega.is_finite()
         & h.is_finite() & c0.is_finite() & c1.is_finite() & c2.is_finite()
         & c3.is_finite();
-    let t244 = (t0 > 0.0_f32);
-    let t245 = (t1 > 0.0_f32);
-    let t246 = (t2 > 0.0_f32);
-    let t247 = (t3 > 0.0_f32);
-    let t248 = (t5 > (1.5258789e-5_f32 * t7));
-    let t249 = (t12 > (1.5258789e-5_f32 * t14));
-    let t250 = t22.is_finite() & t43.is_finite() & t57.is_finite() & t68.is_finite();
-    let t251 = abs_f32(t43);
-    let t252 = abs_f32(t57);
-    let t253 = abs_f32(t68);
-    let t254 = t92 + t251;
+    let t243 = (t0 > 0.0_f32);
+    let t244 = (t1 > 0.0_f32);
+    let t245 = (t2 > 0.0_f32);
+    let t246 = (t3 > 0.0_f32);
+    let t247 = (t5 > (1.5258789e-5_f32 * t7));
+    let t248 = (t12 > (1.5258789e-5_f32 * t14));
+    let t249 = t22.is_finite() & t43.is_finite() & t57.is_finite() & t68.is_finite();
+    let t250 = abs_f32(t43);
+    let t251 = abs_f32(t57);
+    let t252 = abs_f32(t68);
+    let t253 = t237 + t250;
+    let t254 = t253 + t251;
     let t255 = t254 + t252;
-    let t256 = t255 + t253;
-    let t257 = (t102 > t104) & (t119 > t121) & (t144 > t146) & (t166 > t168)
-        & (t181 > t183) & (t195 > t197) & (t216 > t218) & (t256 >= 1.92593e-34_f32)
-        & t256.is_finite() & (t242 <= (t256 * 0.00024390228_f32));
-    if !(t243 & t244 & t245 & t246 & t247 & t248 & t249 & t250 & t257) {
+    let t256 = (t96 > t98) & (t113 > t115) & (t141 > t143) & (t163 > t165)
+        & (t178 > t180) & (t192 > t194) & (t213 > t215) & (t255 >= 1.92593e-34_f32)
+        & t255.is_finite() & (t241 <= (t255 * 0.00024390228_f32));
+    if !(t242 & t243 & t244 & t245 & t246 & t247 & t248 & t249 & t256) {
         return Err(
-            if !t243 {
+            if !t242 {
                 GainError::NonFiniteInput
-            } else if !t244 {
+            } else if !t243 {
                 GainError::Condition(0)
-            } else if !t245 {
+            } else if !t244 {
                 GainError::Condition(1)
-            } else if !t246 {
+            } else if !t245 {
                 GainError::Condition(2)
-            } else if !t247 {
+            } else if !t246 {
                 GainError::Condition(3)
-            } else if !t248 {
+            } else if !t247 {
                 GainError::Condition(4)
-            } else if !t249 {
+            } else if !t248 {
                 GainError::Condition(5)
-            } else if !t250 {
+            } else if !t249 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate

@@ -16,9 +16,11 @@
 //! - [`Stmt::Write`] stores an output entry; [`Stmt::ReturnOk`] ends the
 //!   success path.
 //!
-//! The lowering ([`lower`]) emits, in order: the program's operations; a
-//! running error bound of every operation the outputs depend on
-//! (`docs/accuracy.md` proves it); the flags — inputs finite, each
+//! The lowering ([`lower`]) emits, in order: the program's operations; the
+//! error bound of the outputs — for a gain, the a-priori bound (Higham's
+//! γ_k form: one computed magnitude per operation, see [`signs`] and
+//! `apriori_bound`), for the observer update a running error bound of
+//! every operation (`docs/accuracy.md` proves both); the flags — inputs finite, each
 //! condition factor clear of zero, outputs finite, the accuracy test —;
 //! the branch; the writes; the success return.
 //!
@@ -1522,8 +1524,12 @@ struct Shadow {
     k: usize,
     /// `low ≤ 1`, a dyadic lower bound of `M̂/m`.
     low: Rational,
-    /// `M̂`.
-    mag: Value,
+    /// `M̂`; `None` in relative form, where `M̂ = |x̂|` of [`Shadow::node`],
+    /// computed only where a magnitude reads it.
+    mag: Option<Value>,
+    /// The node whose `|x̂|` is `M̂` in relative form (the operand's
+    /// for a negation or `|·|`).
+    node: NodeId,
     /// Higham's relative form: `m = |x|` and `M̂ = |x̂|` (an exact value,
     /// a rounded constant, a sum of two exact operands, a sum of
     /// same-sign relative terms).
@@ -1592,24 +1598,34 @@ fn apriori_bound(
             .clone()
             .ok_or_else(|| AstError(format!("internal: node {id} bounded before its operands")))
     };
-    let exact = |mag: Value| Shadow {
+    let exact = |node: NodeId| Shadow {
         k: 0,
         low: Rational::from(1),
-        mag,
+        mag: None,
+        node,
         relative: true,
         exact_operands: None,
+    };
+    // M̂ of a node's shadow.
+    let mag = |em: &mut Emitter,
+               abs_of: &mut dyn FnMut(&mut Emitter, NodeId) -> Result<Value, AstError>,
+               s: &Shadow|
+     -> Result<Value, AstError> {
+        match &s.mag {
+            Some(v) => Ok(v.clone()),
+            None => abs_of(em, s.node),
+        }
     };
     for id in 0..p.nodes.len() {
         if !in_formula[id] {
             continue;
         }
         let s = match &p.nodes[id] {
-            Op::Arg(_) => exact(abs_of(em, id)?),
+            Op::Arg(_) => exact(id),
             Op::Const(q) => {
                 let r = rounded_constant(q, ty)?;
-                let mag = abs_of(em, id)?;
                 if r == *q {
-                    exact(mag)
+                    exact(id)
                 } else {
                     // |ĉ − c| ≤ γ_k |c|, checked exactly (k = 1 in the
                     // normal range).
@@ -1622,7 +1638,8 @@ fn apriori_bound(
                     Shadow {
                         k,
                         low: dyadic_below(Rational::from(&one - gamma(k)?)),
-                        mag,
+                        mag: None,
+                        node: id,
                         relative: true,
                         exact_operands: None,
                     }
@@ -1632,14 +1649,18 @@ fn apriori_bound(
             Op::Max(a, b) | Op::Min(a, b) => {
                 let (sa, sb) = (get(&shadow, *a)?, get(&shadow, *b)?);
                 if sa.k == 0 && sb.k == 0 {
-                    exact(abs_of(em, id)?)
+                    exact(id)
                 } else {
                     // |max(â, b̂) − max(a, b)| ≤ max of the errors; the
                     // magnitude is a sum so that a NaN of either stays.
                     Shadow {
                         k: sa.k.max(sb.k),
                         low: dyadic_below(below.clone() * sa.low.clone().min(sb.low.clone())),
-                        mag: em.let_shared(Expr::Add(sa.mag, sb.mag)),
+                        mag: {
+                            let (ma, mb) = (mag(em, abs_of, &sa)?, mag(em, abs_of, &sb)?);
+                            Some(em.let_shared(Expr::Add(ma, mb)))
+                        },
+                        node: id,
                         relative: false,
                         exact_operands: None,
                     }
@@ -1657,7 +1678,8 @@ fn apriori_bound(
                     Shadow {
                         k: 1,
                         low: dyadic_below(Rational::from(&one - gamma(1)?)),
-                        mag: abs_of(em, id)?,
+                        mag: None,
+                        node: id,
                         relative: true,
                         exact_operands: Some((*a, *b)),
                     }
@@ -1666,12 +1688,14 @@ fn apriori_bound(
                     Shadow {
                         k: kk,
                         low: dyadic_below(Rational::from(&one - gamma(kk)?)),
-                        mag: abs_of(em, id)?,
+                        mag: None,
+                        node: id,
                         relative: true,
                         exact_operands: None,
                     }
                 } else {
-                    let general = em.let_shared(Expr::Add(sa.mag.clone(), sb.mag.clone()));
+                    let (ma, mb) = (mag(em, abs_of, &sa)?, mag(em, abs_of, &sb)?);
+                    let general = em.let_shared(Expr::Add(ma, mb));
                     let low = dyadic_below(below.clone() * sa.low.clone().min(sb.low.clone()));
                     // (S): an exact operand plus a sum of exact operands
                     // that was itself exact at run time is again a sum of
@@ -1693,8 +1717,9 @@ fn apriori_bound(
                                 otherwise: md,
                             });
                             let mx = abs_of(em, id)?;
-                            let mag = em.let_(Expr::Select {
-                                lhs: inner.mag.clone(),
+                            let inner_mag = mag(em, abs_of, inner)?;
+                            let selected = em.let_(Expr::Select {
+                                lhs: inner_mag,
                                 op: Cmp::Less,
                                 rhs: smaller,
                                 then: mx,
@@ -1703,7 +1728,8 @@ fn apriori_bound(
                             Shadow {
                                 k: 2,
                                 low: low.min(dyadic_below(Rational::from(&one - gamma(1)?))),
-                                mag,
+                                mag: Some(selected),
+                                node: id,
                                 relative: false,
                                 exact_operands: None,
                             }
@@ -1711,7 +1737,8 @@ fn apriori_bound(
                         _ => Shadow {
                             k: kk,
                             low,
-                            mag: general,
+                            mag: Some(general),
+                            node: id,
                             relative: false,
                             exact_operands: None,
                         },
@@ -1727,17 +1754,20 @@ fn apriori_bound(
                     Shadow {
                         k: kk + 1,
                         low: dyadic_below(below.clone() * (Rational::from(&one - gamma(kk)?))),
-                        mag: floored(em, mx),
+                        mag: Some(floored(em, mx)),
+                        node: id,
                         relative: false,
                         exact_operands: None,
                     }
                 } else {
                     // (P2): m = max(m_a m_b, F), M̂ = max(fl(M̂_a M̂_b), F).
-                    let prod = em.let_shared(Expr::Mul(sa.mag.clone(), sb.mag.clone()));
+                    let (ma, mb) = (mag(em, abs_of, &sa)?, mag(em, abs_of, &sb)?);
+                    let prod = em.let_shared(Expr::Mul(ma, mb));
                     Shadow {
                         k: kk + 1,
                         low: dyadic_below(below.clone() * &sa.low * &sb.low),
-                        mag: floored(em, prod),
+                        mag: Some(floored(em, prod)),
+                        node: id,
                         relative: false,
                         exact_operands: None,
                     }
@@ -1775,12 +1805,14 @@ fn apriori_bound(
                     let q = if sa.relative {
                         abs_of(em, id)?
                     } else {
-                        em.let_shared(Expr::Div(sa.mag.clone(), mb))
+                        let ma = mag(em, abs_of, &sa)?;
+                        em.let_shared(Expr::Div(ma, mb))
                     };
                     Shadow {
                         k,
                         low,
-                        mag: floored(em, q),
+                        mag: Some(floored(em, q)),
+                        node: id,
                         relative: false,
                         exact_operands: None,
                     }
@@ -1790,7 +1822,8 @@ fn apriori_bound(
                     // M̂ = max(fl(fl(max(fl(A M̂_b), F) + M̂_a) / d̂), A).
                     let beta = directed(&(gamma(sb.k)? / (below.clone() * &sb.low)), ty, true)?;
                     let beta = em.konst(&beta)?;
-                    let scaled = em.let_shared(Expr::Mul(beta, sb.mag.clone()));
+                    let (ma, mbm) = (mag(em, abs_of, &sa)?, mag(em, abs_of, &sb)?);
+                    let scaled = em.let_shared(Expr::Mul(beta, mbm.clone()));
                     let eb = floored(em, scaled);
                     let check = Check::Compare {
                         lhs: mb.clone(),
@@ -1803,11 +1836,11 @@ fn apriori_bound(
                     let d = em.let_shared(Expr::Sub(mb, eb));
                     let mx = abs_of(em, id)?;
                     let big_a = floored(em, mx);
-                    let pa = em.let_(Expr::Mul(big_a.clone(), sb.mag.clone()));
+                    let pa = em.let_(Expr::Mul(big_a.clone(), mbm));
                     let pa = floored(em, pa);
-                    let num = em.let_(Expr::Add(pa, sa.mag.clone()));
+                    let num = em.let_(Expr::Add(pa, ma));
                     let quo = em.let_(Expr::Div(num, d));
-                    let mag = em.let_(Expr::Select {
+                    let selected = em.let_(Expr::Select {
                         lhs: quo.clone(),
                         op: Cmp::Less,
                         rhs: big_a.clone(),
@@ -1818,7 +1851,8 @@ fn apriori_bound(
                     Shadow {
                         k: sa.k.max(sb.k) + 1,
                         low: dyadic_below(five * sa.low.clone().min(sb.low.clone())),
-                        mag,
+                        mag: Some(selected),
+                        node: id,
                         relative: false,
                         exact_operands: None,
                     }
@@ -1838,7 +1872,7 @@ fn apriori_bound(
             continue;
         }
         worst = worst.max(gamma(s.k)? / &s.low);
-        terms.push(s.mag);
+        terms.push(mag(em, abs_of, &s)?);
     }
     let count = terms.len();
     let Some(sum) = em.sum(terms) else {

@@ -9,8 +9,9 @@
 //! of the emitted checks or statements is a change of [`ast`].
 //!
 //! **Checks and the contract.** A generated function computes, without
-//! any branch, the formula, a running error bound of every operation
-//! (`docs/accuracy.md`) and four flags — inputs finite; each validity
+//! any branch, the formula, an error bound (a gain: one magnitude per
+//! operation times a priori γ_k constants; the update: a running bound of
+//! every operation; `docs/accuracy.md`) and four flags — inputs finite; each validity
 //! condition factor `f` clear of zero, `|f| > tol · Σ|terms of f|` (for a
 //! single-term factor, `f ≠ 0`), `tol` = 2⁻⁴⁰ for f64 and 2⁻¹⁶ for f32
 //! (exact powers of two); outputs finite; and the bound proving the
