@@ -2,7 +2,7 @@
 //! builder [`Strategy`], the smallest program is kept and checked exactly
 //! against the entries before it is returned.
 
-use super::builder::{Builder, Cache, Signed, Strategy};
+use super::builder::{Builder, Cache, Redo, Signed, Strategy};
 use super::products::share_products;
 use super::schedule::schedule;
 use super::{GainFormulas, Guard, NamedValue, NodeId, Plan, Program};
@@ -144,33 +144,34 @@ fn build_plan(
         }
     }
     // Each entry in the form that adds the fewest operations to what the
-    // earlier entries built (the builder is cloned per candidate).
+    // earlier entries built (ties: the first), each form built as a trial.
     let mut outputs = Vec::new();
     for r in forms {
-        let mut best: Option<(usize, Builder, NodeId)> = None;
+        let mut best: Option<(usize, Vec<Redo>, NodeId)> = None;
         for pieces in r {
-            let mut trial = b.clone();
-            let mut acc: Option<Signed> = None;
-            for piece in pieces {
-                let v = trial.rational(piece)?;
-                acc = Some(match acc {
-                    None => v,
-                    Some(a) => trial.add(a, v),
-                });
-            }
-            let s = acc.unwrap_or_else(|| trial.konst(&Rational::from(0)));
-            let out = trial.materialize(s);
-            let mut roots = outputs.clone();
-            roots.push(out);
-            let cost = trial.formula_cost(&roots);
+            let ((cost, out), redo) = b.trial(|t| {
+                let mut acc: Option<Signed> = None;
+                for piece in pieces {
+                    let v = t.rational(piece)?;
+                    acc = Some(match acc {
+                        None => v,
+                        Some(a) => t.add(a, v),
+                    });
+                }
+                let s = acc.unwrap_or_else(|| t.konst(&Rational::from(0)));
+                let out = t.materialize(s);
+                let mut roots = outputs.clone();
+                roots.push(out);
+                Ok((t.formula_cost(&roots), out))
+            })?;
             if best.as_ref().is_none_or(|(c, _, _)| cost < *c) {
-                best = Some((cost, trial, out));
+                best = Some((cost, redo, out));
             }
         }
-        let Some((_, chosen, out)) = best else {
+        let Some((_, redo, out)) = best else {
             return Err(BuildError::Shape("an entry has no form".into()));
         };
-        b = chosen;
+        b.redo(redo);
         outputs.push(out);
     }
     // Share sub-products across formulas and guards (never adds an

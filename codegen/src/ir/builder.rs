@@ -22,8 +22,8 @@ use super::factor::{factorize, split_monomial};
 use super::{BuildError, NodeId, Op};
 use crate::algebra::{Poly, RationalFunction, Ring};
 use rug::Rational;
-use std::cell::RefCell;
-use std::collections::BTreeMap;
+use std::cell::{OnceCell, RefCell};
+use std::collections::{BTreeMap, HashMap};
 use std::rc::Rc;
 use std::sync::Arc;
 
@@ -95,14 +95,13 @@ impl Strategy {
     }
 }
 
-#[derive(Clone)]
 pub(super) struct Builder {
     strategy: Strategy,
     nodes: Vec<Op>,
     index: BTreeMap<Op, NodeId>,
     /// Value of each variable of the emission ring.
     pub(super) vars: Vec<Signed>,
-    poly_memo: BTreeMap<String, Signed>,
+    poly_memo: HashMap<Poly, Signed>,
     products: BTreeMap<Atoms, NodeId>,
     pool: Vec<Poly>,
     /// The polynomial value of nodes, in the formulas' ring: those of
@@ -110,7 +109,7 @@ pub(super) struct Builder {
     /// computed on demand from their operations (`None` through a
     /// division, `|·|`, max or min). What [`Builder::reductions`] divides
     /// by.
-    known: BTreeMap<NodeId, Option<Rc<Poly>>>,
+    known: BTreeMap<NodeId, Option<Rc<NodeValue>>>,
     /// The formulas' ring, from the first polynomial built.
     ring: Option<Arc<Ring>>,
     /// Nesting of trial builds of [`Builder::reductions`]; none are tried
@@ -121,36 +120,106 @@ pub(super) struct Builder {
     /// engine's gcd is the whole cost of building. Filled in a fixed order,
     /// so the output stays deterministic.
     cache: Rc<RefCell<Cache>>,
+    /// How to undo what the open trials (see [`Builder::trial`]) changed,
+    /// oldest first; empty, and not kept, while no trial is open.
+    journal: Vec<Change>,
+    /// Trials open, nested.
+    trials: usize,
+    /// The node count when the outermost open trial began: nodes below it
+    /// outlive every open trial, so their known values need no undo (the
+    /// value of a node never changes; a trial that computed it saves the
+    /// later ones the work).
+    floor: usize,
+}
+
+/// A node's polynomial value, with its terms converted once: the
+/// reduction search reads the terms of the same nodes for every
+/// polynomial it reduces.
+pub(super) struct NodeValue {
+    poly: Poly,
+    lead: OnceCell<Option<Vec<u32>>>,
+    terms: OnceCell<Vec<(Vec<u32>, Rational)>>,
+}
+
+impl NodeValue {
+    fn new(poly: Poly) -> Rc<NodeValue> {
+        Rc::new(NodeValue {
+            poly,
+            lead: OnceCell::new(),
+            terms: OnceCell::new(),
+        })
+    }
+
+    fn leading_exponents(&self) -> Option<&[u32]> {
+        self.lead
+            .get_or_init(|| self.poly.leading_exponents())
+            .as_deref()
+    }
+
+    fn terms(&self) -> &[(Vec<u32>, Rational)] {
+        self.terms.get_or_init(|| self.poly.terms())
+    }
+}
+
+/// One change of a builder's state inside a trial, with what undoes it.
+/// The state only grows (nodes, pool) or gains map entries, so the old
+/// map entry is all an undo needs.
+enum Change {
+    Node,
+    Memo(Poly, Option<Signed>),
+    Product(Atoms, Option<NodeId>),
+    Pool,
+    Known(NodeId, Option<Option<Rc<NodeValue>>>),
+    Ring,
+}
+
+/// A change undone by [`Builder::trial`], as it was made: replaying the
+/// list in order restores the trial's result.
+pub(super) enum Redo {
+    Node(Op),
+    Memo(Poly, Signed),
+    Product(Atoms, NodeId),
+    Pool(Poly),
+    Known(NodeId, Option<Rc<NodeValue>>),
+    Ring(Arc<Ring>),
 }
 
 type Factored = (Vec<(Poly, u32)>, bool);
 
 #[derive(Default)]
 pub(super) struct Cache {
-    factors: BTreeMap<String, Factored>,
-    gcds: BTreeMap<(String, String), Poly>,
+    factors: HashMap<Poly, Factored>,
+    gcds: HashMap<(Poly, Poly), Poly>,
 }
 
 impl Builder {
     /// [`factorize`], remembered. New factors still join this builder's
     /// pool, as they would have without the cache.
     fn factorize(&mut self, q: &Poly) -> Result<Factored, BuildError> {
-        let key = q.to_string();
-        if let Some(hit) = self.cache.borrow().factors.get(&key) {
+        let hit = self.cache.borrow().factors.get(q).cloned();
+        if let Some(hit) = hit {
             for (f, _) in &hit.0 {
                 if !self.pool.contains(f) {
                     self.pool.push(f.clone());
+                    self.record(Change::Pool);
                 }
             }
-            return Ok(hit.clone());
+            return Ok(hit);
         }
+        let before = self.pool.len();
         let found = factorize(q, &mut self.pool)?;
-        self.cache.borrow_mut().factors.insert(key, found.clone());
+        for _ in before..self.pool.len() {
+            self.record(Change::Pool);
+        }
+        self.cache
+            .borrow_mut()
+            .factors
+            .insert(q.clone(), found.clone());
         Ok(found)
     }
 
     fn gcd(&mut self, a: &Poly, b: &Poly) -> Result<Poly, BuildError> {
-        let key = (a.to_string(), b.to_string());
+        let key = (a.clone(), b.clone());
         if let Some(g) = self.cache.borrow().gcds.get(&key) {
             return Ok(g.clone());
         }
@@ -169,13 +238,16 @@ impl Builder {
             nodes: Vec::new(),
             index: BTreeMap::new(),
             vars: Vec::new(),
-            poly_memo: BTreeMap::new(),
+            poly_memo: HashMap::new(),
             products: BTreeMap::new(),
             pool,
             known: BTreeMap::new(),
             ring: None,
             reducing: 0,
             cache,
+            journal: Vec::new(),
+            trials: 0,
+            floor: 0,
         };
         b.vars = (0..nargs)
             .map(|i| Signed::pos(b.node(Op::Arg(i))))
@@ -194,7 +266,111 @@ impl Builder {
         let id = self.nodes.len();
         self.nodes.push(op.clone());
         self.index.insert(op, id);
+        self.record(Change::Node);
         id
+    }
+
+    fn record(&mut self, change: Change) {
+        if self.trials > 0 {
+            self.journal.push(change);
+        }
+    }
+
+    fn set_memo(&mut self, key: Poly, value: Signed) {
+        let old = self.poly_memo.insert(key.clone(), value);
+        self.record(Change::Memo(key, old));
+    }
+
+    fn set_product(&mut self, key: Atoms, id: NodeId) {
+        let old = self.products.insert(key.clone(), id);
+        self.record(Change::Product(key, old));
+    }
+
+    fn set_known(&mut self, id: NodeId, value: Option<Rc<NodeValue>>) {
+        let old = self.known.insert(id, value);
+        if id >= self.floor {
+            self.record(Change::Known(id, old));
+        }
+    }
+
+    /// Runs `build` on this builder as a trial: afterwards the builder is
+    /// as before, and the returned changes, given to [`Builder::redo`],
+    /// make it what `build` left. The searches compare candidates this way
+    /// instead of building each on a copy of the builder, whose node list,
+    /// node index and known values grow with the program (copying them
+    /// per candidate was most of `generate` on the 3-mode flexible model).
+    pub(super) fn trial<T>(
+        &mut self,
+        build: impl FnOnce(&mut Builder) -> Result<T, BuildError>,
+    ) -> Result<(T, Vec<Redo>), BuildError> {
+        let mark = self.journal.len();
+        if self.trials == 0 {
+            self.floor = self.nodes.len();
+        }
+        self.trials += 1;
+        let result = build(self);
+        let redo = self.undo_to(mark);
+        self.trials -= 1;
+        if self.trials == 0 {
+            self.journal.clear();
+        }
+        Ok((result?, redo))
+    }
+
+    /// Undoes the journal down to `mark`; the changes undone, in the order
+    /// they were made.
+    fn undo_to(&mut self, mark: usize) -> Vec<Redo> {
+        let mut redo = Vec::with_capacity(self.journal.len() - mark);
+        while self.journal.len() > mark {
+            let Some(change) = self.journal.pop() else {
+                break;
+            };
+            redo.push(match change {
+                Change::Node => {
+                    let op = self.nodes.pop().expect("a journalled node");
+                    self.index.remove(&op);
+                    Redo::Node(op)
+                }
+                Change::Memo(key, old) => {
+                    let new = restore(&mut self.poly_memo, key.clone(), old);
+                    Redo::Memo(key, new)
+                }
+                Change::Product(key, old) => {
+                    let new = restore(&mut self.products, key.clone(), old);
+                    Redo::Product(key, new)
+                }
+                Change::Pool => Redo::Pool(self.pool.pop().expect("a journalled factor")),
+                Change::Known(id, old) => Redo::Known(id, restore(&mut self.known, id, old)),
+                Change::Ring => Redo::Ring(self.ring.take().expect("a journalled ring")),
+            });
+        }
+        redo.reverse();
+        redo
+    }
+
+    /// Makes again the changes of a [`Builder::trial`].
+    pub(super) fn redo(&mut self, changes: Vec<Redo>) {
+        for change in changes {
+            match change {
+                Redo::Node(op) => {
+                    let id = self.nodes.len();
+                    self.nodes.push(op.clone());
+                    self.index.insert(op, id);
+                    self.record(Change::Node);
+                }
+                Redo::Memo(key, v) => self.set_memo(key, v),
+                Redo::Product(key, id) => self.set_product(key, id),
+                Redo::Pool(f) => {
+                    self.pool.push(f);
+                    self.record(Change::Pool);
+                }
+                Redo::Known(id, v) => self.set_known(id, v),
+                Redo::Ring(r) => {
+                    self.ring = Some(r);
+                    self.record(Change::Ring);
+                }
+            }
+        }
     }
 
     pub(super) fn konst(&mut self, q: &Rational) -> Signed {
@@ -359,7 +535,7 @@ impl Builder {
                 self.node(Op::Mul(left.min(right), left.max(right)))
             }
         };
-        self.products.insert(key, id);
+        self.set_product(key, id);
         id
     }
 
@@ -382,12 +558,10 @@ impl Builder {
         if let Some(c) = p.constant_value() {
             return Ok(self.konst(&c));
         }
-        let key = p.to_string();
-        if let Some(&s) = self.poly_memo.get(&key) {
+        if let Some(&s) = self.poly_memo.get(p) {
             return Ok(s);
         }
-        let neg_key = (-p).to_string();
-        if let Some(&s) = self.poly_memo.get(&neg_key) {
+        if let Some(&s) = self.poly_memo.get(&-p) {
             return Ok(s.flip(true));
         }
         self.note_ring(p.ring());
@@ -395,9 +569,9 @@ impl Builder {
             Some(v) => v,
             None => self.poly_direct(p)?,
         };
-        self.poly_memo.insert(key, value);
+        self.set_memo(p.clone(), value);
         let v = if value.neg { -p } else { p.clone() };
-        self.known.insert(value.node, Some(Rc::new(v)));
+        self.set_known(value.node, Some(NodeValue::new(v)));
         Ok(value)
     }
 
@@ -441,19 +615,20 @@ impl Builder {
             return;
         }
         self.ring = Some(ring.clone());
+        self.record(Change::Ring);
         for (k, v) in self.vars.clone().into_iter().enumerate() {
             let Some(name) = ring.vars().get(k) else {
                 continue;
             };
             if let Ok(x) = Poly::var(ring, name) {
                 let x = if v.neg { -&x } else { x };
-                self.known.insert(v.node, Some(Rc::new(x)));
+                self.set_known(v.node, Some(NodeValue::new(x)));
             }
         }
     }
 
     /// The polynomial value of node `id` (see [`Builder::known`]).
-    fn value_of(&mut self, id: NodeId) -> Option<Rc<Poly>> {
+    fn value_of(&mut self, id: NodeId) -> Option<Rc<NodeValue>> {
         if let Some(v) = self.known.get(&id) {
             return v.clone();
         }
@@ -465,14 +640,14 @@ impl Builder {
                 .get(i)
                 .and_then(|name| Poly::var(&ring, name).ok()),
             Op::Const(q) => Some(Poly::constant(&ring, q)),
-            Op::Neg(a) => self.value_of(a).map(|x| -&*x),
-            Op::Add(a, b) => pair(self, a, b).and_then(|(x, y)| x.try_add(&y).ok()),
-            Op::Sub(a, b) => pair(self, a, b).and_then(|(x, y)| x.try_sub(&y).ok()),
-            Op::Mul(a, b) => pair(self, a, b).and_then(|(x, y)| x.try_mul(&y).ok()),
+            Op::Neg(a) => self.value_of(a).map(|x| -&x.poly),
+            Op::Add(a, b) => pair(self, a, b).and_then(|(x, y)| x.poly.try_add(&y.poly).ok()),
+            Op::Sub(a, b) => pair(self, a, b).and_then(|(x, y)| x.poly.try_sub(&y.poly).ok()),
+            Op::Mul(a, b) => pair(self, a, b).and_then(|(x, y)| x.poly.try_mul(&y.poly).ok()),
             Op::Div(..) | Op::Abs(_) | Op::Max(..) | Op::Min(..) => None,
         };
-        let v = v.map(Rc::new);
-        self.known.insert(id, v.clone());
+        let v = v.map(NodeValue::new);
+        self.set_known(id, v.clone());
         v
     }
 
@@ -501,7 +676,8 @@ impl Builder {
             // The rest has |p| + |v| − 2c terms for c cancelled terms,
             // c ≤ |p|: it can be two terms shorter than p only when
             // |v| + 2 ≤ 2|p|.
-            if v.nterms() < 2 || v.nterms() + 2 > 2 * pt_len {
+            let v_len = v.poly.nterms();
+            if v_len < 2 || v_len + 2 > 2 * pt_len {
                 continue;
             }
             // The leading monomial first: most nodes fail the divisibility
@@ -516,32 +692,42 @@ impl Builder {
             let vt = v.terms();
             let m: Vec<u32> = lead.iter().zip(top).map(|(a, b)| a - b).collect();
             let shift = |e: &[u32]| -> Vec<u32> { e.iter().zip(&m).map(|(a, b)| a + b).collect() };
-            let mut ratios: Vec<Rational> = Vec::new();
-            for (e, c) in &vt {
+            // Each ratio c with the number of terms of p it cancels.
+            let mut ratios: Vec<(Rational, usize)> = Vec::new();
+            let mut matched = 0;
+            for (e, c) in vt {
                 if let Some(cp) = at.get(&shift(e)) {
+                    matched += 1;
                     let q = Rational::from(cp / c);
-                    if !ratios.contains(&q) {
-                        ratios.push(q);
+                    match ratios.iter_mut().find(|(r, _)| *r == q) {
+                        Some((_, k)) => *k += 1,
+                        None => ratios.push((q, 1)),
                     }
                 }
             }
-            for q in ratios {
+            for (q, cancelled) in ratios {
+                // p's unmatched terms, v's unmatched terms and the matched
+                // ones that do not cancel: the rest's size, known before
+                // the rest is computed (most ratios are not worth it).
+                let rest_len = pt_len + v_len - matched - cancelled;
+                if rest_len + 2 > pt_len {
+                    continue;
+                }
                 let w: Vec<(Vec<u32>, Rational)> = vt
                     .iter()
                     .map(|(e, c)| (shift(e), Rational::from(c * &q)))
                     .collect();
                 let r = p.try_sub(&Poly::from_terms(p.ring(), &w)?)?;
-                if r.nterms() + 2 <= p.nterms() {
-                    out.push((
-                        r.nterms(),
-                        Reduction {
-                            node: id,
-                            scale: q,
-                            monomial: m.clone(),
-                            rest: r,
-                        },
-                    ));
-                }
+                debug_assert_eq!(r.nterms(), rest_len);
+                out.push((
+                    rest_len,
+                    Reduction {
+                        node: id,
+                        scale: q,
+                        monomial: m.clone(),
+                        rest: r,
+                    },
+                ));
             }
         }
         out.sort_by_key(|(n, r)| (*n, r.node));
@@ -573,29 +759,42 @@ impl Builder {
             return Ok(None);
         }
         let base = self.nodes.len();
-        let mut direct = self.clone();
-        direct.reducing += 1;
-        let d = direct.poly_direct(p)?;
-        let mut best = (direct.added_cost(d.node, base), direct, d);
+        self.reducing += 1;
+        let searched = self.cheapest_reduction(p, &candidates, base);
+        self.reducing -= 1;
+        let (s, redo) = searched?;
+        self.redo(redo);
+        Ok(Some(s))
+    }
+
+    /// The cheapest of building `p` directly and through each candidate
+    /// (ties: the earlier), each built as a [`Builder::trial`].
+    fn cheapest_reduction(
+        &mut self,
+        p: &Poly,
+        candidates: &[Reduction],
+        base: usize,
+    ) -> Result<(Signed, Vec<Redo>), BuildError> {
+        let ((mut cost, mut s), mut redo) = self.trial(|t| {
+            let d = t.poly_direct(p)?;
+            Ok((t.added_cost(d.node, base), d))
+        })?;
         for red in candidates {
-            let mut t = self.clone();
-            t.reducing += 1;
-            let term = t.reduction_term(&red);
-            let s = if red.rest.is_zero() {
-                term
-            } else {
-                let rest = t.poly(&red.rest)?;
-                t.add(term, rest)
-            };
-            let cost = t.added_cost(s.node, base);
-            if cost < best.0 {
-                best = (cost, t, s);
+            let ((c, v), changes) = self.trial(|t| {
+                let term = t.reduction_term(red);
+                let v = if red.rest.is_zero() {
+                    term
+                } else {
+                    let rest = t.poly(&red.rest)?;
+                    t.add(term, rest)
+                };
+                Ok((t.added_cost(v.node, base), v))
+            })?;
+            if c < cost {
+                (cost, s, redo) = (c, v, changes);
             }
         }
-        let (_, mut chosen, s) = best;
-        chosen.reducing -= 1;
-        *self = chosen;
-        Ok(Some(s))
+        Ok((s, redo))
     }
 
     /// `c·x^m·v` of a reduction.
@@ -613,12 +812,21 @@ impl Builder {
     /// Operations reachable from `root` among the nodes from `base` on:
     /// what building `root` added.
     fn added_cost(&self, root: NodeId, base: usize) -> usize {
-        super::reachable(&self.nodes, &[root])
-            .iter()
-            .zip(&self.nodes)
-            .skip(base)
-            .filter(|(&used, op)| used && op.is_operation() && !matches!(op, Op::Abs(_)))
-            .count()
+        // Operands precede their users, so the walk stops below `base`.
+        let mut seen = vec![false; self.nodes.len().saturating_sub(base)];
+        let mut stack = vec![root];
+        let mut count = 0;
+        while let Some(id) = stack.pop() {
+            if id < base || std::mem::replace(&mut seen[id - base], true) {
+                continue;
+            }
+            let op = &self.nodes[id];
+            if op.is_operation() && !matches!(op, Op::Abs(_)) {
+                count += 1;
+            }
+            stack.extend(op.operands());
+        }
+        count
     }
 
     /// Horner form of an unfactored sum `q` (no monomial part).
@@ -896,30 +1104,45 @@ impl Builder {
             return Ok(None);
         }
         let base = self.nodes.len();
-        let mut direct = self.clone();
-        direct.reducing += 1;
-        let f = direct.fraction(r)?;
-        let mut best = (direct.added_cost(f.node, base), direct, f, false);
+        self.reducing += 1;
+        let searched = self.cheapest_split(r, &splits, base);
+        self.reducing -= 1;
+        // Building `n/d` directly is left to the caller.
+        let Some((s, redo)) = searched? else {
+            return Ok(None);
+        };
+        self.redo(redo);
+        Ok(Some(s))
+    }
+
+    /// The cheapest split of `r` when one adds fewer operations than `n/d`
+    /// (ties: the earlier, then `n/d`), each built as a [`Builder::trial`].
+    fn cheapest_split(
+        &mut self,
+        r: &RationalFunction,
+        splits: &[(Reduction, RationalFunction)],
+        base: usize,
+    ) -> Result<Option<(Signed, Vec<Redo>)>, BuildError> {
+        let (mut cost, _) = self.trial(|t| {
+            let f = t.fraction(r)?;
+            Ok(t.added_cost(f.node, base))
+        })?;
+        let mut best = None;
         for (red, rest) in splits {
-            let mut t = self.clone();
-            t.reducing += 1;
-            let term = t.reduction_term(&red);
-            let den = t.poly(d)?;
-            let head = t.div(term, den);
-            let tail = t.rational(&rest)?;
-            let s = t.add(head, tail);
-            let cost = t.added_cost(s.node, base);
-            if cost < best.0 {
-                best = (cost, t, s, true);
+            let ((c, s), changes) = self.trial(|t| {
+                let term = t.reduction_term(red);
+                let den = t.poly(r.denom())?;
+                let head = t.div(term, den);
+                let tail = t.rational(rest)?;
+                let s = t.add(head, tail);
+                Ok((t.added_cost(s.node, base), s))
+            })?;
+            if c < cost {
+                cost = c;
+                best = Some((s, changes));
             }
         }
-        let (_, mut chosen, s, split) = best;
-        if !split {
-            return Ok(None);
-        }
-        chosen.reducing -= 1;
-        *self = chosen;
-        Ok(Some(s))
+        Ok(best)
     }
 
     /// `|p|` and `Σ |terms of p|` for a guard.
@@ -947,6 +1170,39 @@ impl Builder {
             });
         }
         Ok((magnitude, acc.map(|s| s.node)))
+    }
+}
+
+/// Sets `map[key]` back to `old` (absent for `None`); the value it had.
+fn restore<K, V, M: Entries<K, V>>(map: &mut M, key: K, old: Option<V>) -> V {
+    match old {
+        Some(v) => map.put(key, v),
+        None => map.take(&key),
+    }
+    .expect("a journalled entry")
+}
+
+/// The maps [`restore`] works on.
+trait Entries<K, V> {
+    fn put(&mut self, key: K, value: V) -> Option<V>;
+    fn take(&mut self, key: &K) -> Option<V>;
+}
+
+impl<K: Ord, V> Entries<K, V> for BTreeMap<K, V> {
+    fn put(&mut self, key: K, value: V) -> Option<V> {
+        self.insert(key, value)
+    }
+    fn take(&mut self, key: &K) -> Option<V> {
+        self.remove(key)
+    }
+}
+
+impl<K: std::hash::Hash + Eq, V> Entries<K, V> for HashMap<K, V> {
+    fn put(&mut self, key: K, value: V) -> Option<V> {
+        self.insert(key, value)
+    }
+    fn take(&mut self, key: &K) -> Option<V> {
+        self.remove(key)
     }
 }
 

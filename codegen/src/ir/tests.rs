@@ -193,3 +193,48 @@ fn entries_that_do_not_fill_the_gain_are_an_error() {
     f.rows = 3;
     assert!(matches!(build(&f), Err(BuildError::Shape(_))));
 }
+
+/// A trial leaves the builder as it found it, and replaying its changes
+/// gives the builder that building directly gives — also when the trial
+/// nests the reduction search's own trials (`x²y + xz + 3` reduces by the
+/// built `xy + z`; `q`, built after, must find the same nodes).
+#[test]
+fn a_trial_undoes_and_replays_exactly() {
+    use super::builder::{Builder, Cache, Strategy};
+    use std::cell::RefCell;
+    use std::rc::Rc;
+    let ring = Ring::new(&["x", "y", "z"]).unwrap();
+    let (d, p, q) = (
+        poly(&ring, "x*y + z"),
+        poly(&ring, "x^2*y + x*z + 3"),
+        poly(&ring, "x^2*y^2 + 2*x*y*z + z^2 + x"),
+    );
+    let fresh = || {
+        let mut b = Builder::new(
+            3,
+            Vec::new(),
+            Strategy::first(),
+            Rc::new(RefCell::new(Cache::default())),
+        );
+        b.poly(&d).unwrap();
+        b
+    };
+    let mut direct = fresh();
+    let direct_p = direct.poly(&p).unwrap();
+    let direct_q = direct.poly(&q).unwrap();
+    let direct = direct.into_nodes();
+
+    let mut replayed = fresh();
+    let (trial_p, changes) = replayed.trial(|b| b.poly(&p)).unwrap();
+    assert_eq!(trial_p, direct_p);
+    replayed.redo(changes);
+    assert_eq!(replayed.poly(&q).unwrap(), direct_q);
+    assert_eq!(replayed.into_nodes(), direct);
+
+    let mut undone = fresh();
+    let (_, changes) = undone.trial(|b| b.poly(&p)).unwrap();
+    assert!(!changes.is_empty());
+    assert_eq!(undone.poly(&p).unwrap(), direct_p);
+    assert_eq!(undone.poly(&q).unwrap(), direct_q);
+    assert_eq!(undone.into_nodes(), direct);
+}
