@@ -30,8 +30,14 @@ the wall time of a short process is mostly waiting for a core, so the
 ratio is taken on CPU time. Every output is checked exactly
 equal to FLINT's (cross-multiplied numerators and denominators in FLINT),
 polesynth's printed forms read back by a small parser of the spec syntax.
-Specs with a parameter in a denominator are skipped (the peer routes here
-take polynomial entries).
+A continuous spec with `discretization = "euler"` is discretized as
+polesynth does, A_d = I + step·A. A parameter in a denominator of A (the flexible models' inertia J) is
+cleared before FLINT's elimination: with A = Ā/D for the least common
+denominator D, the rows of Ō = [c; cĀ; …] are those of O times powers of
+D, φ(A) = D⁻ⁿ·Π(Ā − p·D·I), and L = −Π(Ā − p·D·I)·Ō⁻¹eₙ / D, so FLINT
+still eliminates polynomials only (C must be polynomial). A case is
+`SPEC:POLESET` for `bench/specs/SPEC.toml`, or `PATH.toml:POLESET` for any
+spec (e.g. `tests/data/flex3.toml:tunable`).
 """
 
 import argparse
@@ -217,7 +223,31 @@ def flint_derive(spec, ps):
         q = f.n / f.d  # raises unless the denominator is a constant
         return q
 
-    a = [[poly(e) for e in row] for row in spec["system"]["A"]]
+    # A = Ā/D over the least common denominator D of A's entries.
+    fa = [[Reader(ctx, e).read() for e in row] for row in spec["system"]["A"]]
+    system = spec["system"]
+    if system.get("continuous"):
+        # Only forward Euler has a polynomial closed form: A_d = I + step·A.
+        assert system.get("discretization") == "euler", "continuous specs: euler only"
+        step = Reader(ctx, system["step"]).read()
+        unit = Frac(one, one)
+        fa = [
+            [(unit if i == j else Frac(zero, one)) + step * f for j, f in enumerate(row)]
+            for i, row in enumerate(fa)
+        ]
+    den = one
+    for row in fa:
+        for f in row:
+            g = f.n.gcd(f.d)
+            fd = f.d / g
+            den = den * (fd / den.gcd(fd))
+    a = []
+    for row in fa:
+        out_row = []
+        for f in row:
+            g = f.n.gcd(f.d)
+            out_row.append((f.n / g) * (den / (f.d / g)))
+        a.append(out_row)
     c = [poly(e) for e in spec["system"]["C"][0]]
     n = len(a)
     # O = [c; cA; ...; cA^(n-1)].
@@ -252,19 +282,30 @@ def flint_derive(spec, ps):
         poles = [poly(v) for v in ps["values"]]
     w = y
     for p in poles:
-        w = [sum((a[i][j] * w[j] for j in range(n)), zero) - p * w[i] for i in range(n)]
+        pd = p * den
+        w = [sum((a[i][j] * w[j] for j in range(n)), zero) - pd * w[i] for i in range(n)]
     out = []
     for wi in w:
         num = -wi
-        g = num.gcd(det)
-        out.append((num / g, det / g))
+        full = det * den
+        g = num.gcd(full)
+        out.append((num / g, full / g))
     return ctx, out
 
 
 def symbolica_derive(spec, ps):
     names = list(spec["parameters"]) + list(ps.get("symbols", []))
     rp = lambda t: symbolica.RationalPolynomial.parse(t, names)
-    a = symbolica.Matrix.from_nested([[rp(e) for e in row] for row in spec["system"]["A"]])
+    system = spec["system"]
+    entries = system["A"]
+    if system.get("continuous"):
+        # A_d = I + step·A, as in `flint_derive`.
+        step = system["step"]
+        entries = [
+            [("1+" if i == j else "") + f"({step})*({e})" for j, e in enumerate(row)]
+            for i, row in enumerate(entries)
+        ]
+    a = symbolica.Matrix.from_nested([[rp(e) for e in row] for row in entries])
     c = symbolica.Matrix.from_nested([[rp(e) for e in spec["system"]["C"][0]]])
     n = a.nrows()
     rows = [c]
@@ -318,7 +359,7 @@ def ms(t):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("cases", nargs="*", default=DEFAULT_CASES, help="SPEC:POLESET (bench/specs/SPEC.toml)")
+    ap.add_argument("cases", nargs="*", default=DEFAULT_CASES, help="SPEC:POLESET (bench/specs/SPEC.toml) or PATH.toml:POLESET")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-symbolica", action="store_true")
     ap.add_argument("--polesynth", default=str(POLESYNTH), help="the binary to time")
@@ -330,7 +371,8 @@ def main():
     print("|---|---:|---:|---:|---:|")
     for case in args.cases:
         spec_name, set_name = case.split(":")
-        path = ROOT / "bench" / "specs" / f"{spec_name}.toml"
+        path = ROOT / spec_name if spec_name.endswith(".toml") else ROOT / "bench" / "specs" / f"{spec_name}.toml"
+        spec_name = Path(spec_name).stem
         spec = load(path)
         ps = pole_set(spec, set_name)
         walls, cpus = [], []
