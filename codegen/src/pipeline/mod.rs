@@ -436,22 +436,65 @@ fn fast_path_box(
         .then_some(bx)
 }
 
-/// The observer update's fast path over its box, when there is one: every
-/// argument bounded — the parameters by `[envelope]`, the states,
-/// measurements and known inputs by its `x`, `y` and `u`, the gain
+/// The observer update's fast path over its box, when the `[envelope]`
+/// bounds the update's inputs (`x`, `y`, `u`; `None` when it bounds none
+/// of them): every argument bounded — the parameters by `[envelope]`, the
+/// states, measurements and known inputs by its `x`, `y` and `u`, the gain
 /// entries by [`gain_box`] — every condition of the update proved nonzero
-/// on the box and its round-off certified in both formats.
+/// on the box and its round-off certified in both formats. Bad input at
+/// `envelope` when one of these fails: the spec asked for the fast path.
 fn step_fast_path(
     spec: &Spec,
     s: &ir::StepProgram,
     functions: &[Function],
 ) -> Result<Option<StepFastPath>, emit::EmitError> {
     let bounds = &spec.envelope.step;
-    if !bounds.complete() {
+    let given = bounds.y.is_some() || bounds.x.iter().chain(&bounds.u).any(Option::is_some);
+    if !given {
         return Ok(None);
     }
+    // The spec asks for the update's fast path: what it cannot have is bad
+    // input at the key to fix, not a function silently left out.
+    let refuse = |key: &str, why: String| {
+        Err(emit::EmitError::Spec {
+            key: key.to_string(),
+            message: format!(
+                "the [envelope] bounds the observer update's inputs, but its fast path \
+                 {}_step_envelope cannot be written: {why}",
+                spec.emit.prefix.as_deref().unwrap_or(&spec.name)
+            ),
+        })
+    };
+    let states = spec.state_names();
+    if let Some(j) = bounds.x.iter().position(Option::is_none) {
+        return refuse(
+            "envelope.x",
+            format!(
+                "state `{}` is unbounded (add envelope.x.{})",
+                states[j], states[j]
+            ),
+        );
+    }
+    if bounds.y.is_none() {
+        return refuse(
+            "envelope",
+            "the measurement is unbounded (add envelope.y)".into(),
+        );
+    }
+    if let Some(l) = bounds.u.iter().position(Option::is_none) {
+        let name = &s.input_names[l];
+        return refuse(
+            "envelope.u",
+            format!("known input `{name}` is unbounded (add envelope.u.{name})"),
+        );
+    }
     let Some(gains) = gain_box(functions, s.n * s.m) else {
-        return Ok(None);
+        return refuse(
+            "envelope",
+            "no selected pole set has a certified fast path over the [envelope], so the \
+             gain the update takes is unbounded"
+                .into(),
+        );
     };
     let p = &s.program;
     let mut bx = Vec::with_capacity(p.arguments.len());
@@ -464,21 +507,32 @@ fn step_fast_path(
             ir::StepArgument::Input(l) => bounds.u[l].clone(),
         };
         let Some(iv) = iv else {
-            return Ok(None);
+            return refuse(
+                "envelope",
+                format!("parameter `{}` is unbounded", p.arguments[i]),
+            );
         };
         bx.push(iv);
     }
     // The update's conditions are factors of the denominators of A, B, C,
     // polynomials in the parameters: nonzero on the box where the
     // enclosure of |factor| (a node of the program) excludes zero.
-    let Some(enclosure) = certify::roundoff::enclosures(p, &bx) else {
-        return Ok(None);
-    };
-    if !p.guards.iter().all(|g| enclosure[g.magnitude].0 > 0.0) {
-        return Ok(None);
+    let enclosure = certify::roundoff::enclosures(p, &bx);
+    let unproved = p
+        .guards
+        .iter()
+        .find(|g| enclosure.as_ref().is_none_or(|e| e[g.magnitude].0 <= 0.0));
+    if let Some(g) = unproved {
+        return refuse(
+            "envelope",
+            format!("its condition `{} ≠ 0` is not proved on the box", g.text),
+        );
     }
     let Some(certificate) = certify::certify_step(p, &bx) else {
-        return Ok(None);
+        return refuse(
+            "envelope",
+            "its round-off cannot be certified on the box (an intermediate may overflow)".into(),
+        );
     };
     Ok(Some(StepFastPath {
         ast: ast::step_envelope(s, &bx)?,

@@ -212,8 +212,44 @@ fn special() -> Vec<f64> {
     ]
 }
 
-/// The sweep of one function of `spec`.
-pub fn sweep(spec: &Spec, f: &CFunction, index: usize, rng: &mut ChaCha8Rng) -> Vec<Call> {
+/// The box of the update's fast path (`<name>_step_envelope`) by C array
+/// argument (`gain`, `x`, `y`, `u`): one `(lo, hi)` per entry.
+pub type StepBox = BTreeMap<&'static str, Vec<(f64, f64)>>;
+
+/// The box of `spec`'s update fast path as the pipeline builds it, `None`
+/// when the spec has none.
+pub fn step_box(spec: &Spec) -> Option<StepBox> {
+    let unit = polesynth::pipeline::generate(
+        spec,
+        &polesynth::pipeline::Budget::unlimited(),
+        &polesynth::pipeline::Quiet,
+    )
+    .ok()?;
+    let (s, fast) = (unit.step.as_ref()?, unit.step_envelope.as_ref()?);
+    let ends: Vec<(f64, f64)> = fast
+        .bx
+        .iter()
+        .map(|iv| (to_f64_nearest(&iv.lo), to_f64_nearest(&iv.hi)))
+        .collect();
+    let (k, nm) = (s.parameters, s.n * s.m);
+    let mut out = StepBox::new();
+    out.insert("gain", ends[k..k + nm].to_vec());
+    out.insert("x", ends[k + nm..k + nm + s.n].to_vec());
+    out.insert("y", ends[k + nm + s.n..k + nm + s.n + s.m].to_vec());
+    out.insert("u", ends[k + nm + s.n + s.m..].to_vec());
+    Some(out)
+}
+
+/// The sweep of one function of `spec`; `inside`, for the update's fast
+/// path, is its box, from which the arrays of some points are drawn (so
+/// that the sweep reaches its success path: random arrays fall outside).
+pub fn sweep(
+    spec: &Spec,
+    f: &CFunction,
+    index: usize,
+    rng: &mut ChaCha8Rng,
+    inside: Option<&StepBox>,
+) -> Vec<Call> {
     let scalars: Vec<&Arg> = f.args.iter().filter(|a| a.len.is_none()).collect();
     let value = |name: &str| -> Option<f64> {
         spec.values
@@ -321,7 +357,21 @@ pub fn sweep(spec: &Spec, f: &CFunction, index: usize, rng: &mut ChaCha8Rng) -> 
     for (n, p) in points.iter().enumerate() {
         // The update: every point with finite state data, and every
         // fourth with special values in the arrays too.
-        let arr = arrays(rng, n % 4 == 3);
+        let arr = match inside {
+            // Strictly inside each entry's interval: rounding to f32 stays in.
+            Some(b) if n == 0 || n % 4 == 1 => f
+                .args
+                .iter()
+                .filter(|a| a.len.is_some())
+                .map(|a| {
+                    b[a.name.as_str()]
+                        .iter()
+                        .map(|&(lo, hi)| lo + (hi - lo) * rng.gen_range(0.1..0.9))
+                        .collect()
+                })
+                .collect(),
+            _ => arrays(rng, n % 4 == 3),
+        };
         let mut s = p.iter();
         let mut a = arr.iter();
         let mut flat = Vec::new();
@@ -525,8 +575,13 @@ pub fn rng_for(spec: &Spec) -> ChaCha8Rng {
 pub fn all_calls(spec: &Spec, fs: &[CFunction]) -> Vec<Call> {
     let mut rng = rng_for(spec);
     let mut calls = Vec::new();
+    let fast = |f: &CFunction| {
+        f.name.ends_with("_step_envelope") || f.name.ends_with("_step_envelope_f32")
+    };
+    let bx = fs.iter().any(fast).then(|| step_box(spec)).flatten();
     for (j, f) in fs.iter().enumerate() {
-        calls.extend(sweep(spec, f, j, &mut rng));
+        let inside = bx.as_ref().filter(|_| fast(f));
+        calls.extend(sweep(spec, f, j, &mut rng, inside));
     }
     calls
 }
