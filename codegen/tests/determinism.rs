@@ -72,9 +72,14 @@ fn repeated_runs_and_every_spec_order_give_identical_bytes() {
     let specs = specs();
     let d = tmp("runs");
     let reference = generate(&specs, &d.join("ref"), "1");
-    // Header, source and module per spec, the crate root, which names
-    // every module of the run, and the crate's Cargo.toml (`--out`).
-    assert_eq!(reference.len(), 3 * specs.len() + 2);
+    // Header, source and module per spec, the values header per spec with
+    // [values], the crate root, which names every module of the run, and
+    // the crate's Cargo.toml (`--out`).
+    let with_values = specs
+        .iter()
+        .filter(|s| !polesynth::spec::Spec::load(s).unwrap().values.is_empty())
+        .count();
+    assert_eq!(reference.len(), 3 * specs.len() + with_values + 2);
     let root_rs = String::from_utf8(reference[Path::new("src/lib.rs")].clone()).unwrap();
     for s in [
         "pitch",

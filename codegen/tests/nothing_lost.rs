@@ -106,11 +106,12 @@ fn killing_generate_mid_write_never_loses_or_truncates_a_file() {
     assert!(generate(&old_specs, &old_dir, &[]).status.success());
     assert!(generate(&new_specs, &new_dir, &[]).status.success());
     let (old, new) = (tree(&old_dir), tree(&new_dir));
-    // Six files per version, the crate root src/lib.rs, which names the
-    // same modules in both versions, and the crate's Cargo.toml (`--out`),
+    // Eight files per version (header, source, values header and module
+    // of each spec), the crate root src/lib.rs, which names the same
+    // modules in both versions, and the crate's Cargo.toml (`--out`),
     // named for the run's several specs: neither is rewritten; every other
-    // file changes.
-    assert_eq!(old.len(), 8);
+    // file changes (the values headers through the spec's SHA-256).
+    assert_eq!(old.len(), 10);
     assert_eq!(
         old.keys().collect::<Vec<_>>(),
         new.keys().collect::<Vec<_>>()
