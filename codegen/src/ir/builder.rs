@@ -320,11 +320,9 @@ impl Builder {
     /// Undoes the journal down to `mark`; the changes undone, in the order
     /// they were made.
     fn undo_to(&mut self, mark: usize) -> Vec<Redo> {
-        let mut redo = Vec::with_capacity(self.journal.len() - mark);
-        while self.journal.len() > mark {
-            let Some(change) = self.journal.pop() else {
-                break;
-            };
+        let undone: Vec<Change> = self.journal.drain(mark..).collect();
+        let mut redo = Vec::with_capacity(undone.len());
+        for change in undone.into_iter().rev() {
             redo.push(match change {
                 Change::Node => {
                     let op = self.nodes.pop().expect("a journalled node");

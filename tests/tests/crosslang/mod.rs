@@ -29,9 +29,12 @@ pub fn root() -> PathBuf {
 /// Every spec the sweep covers: those of `specs/` and `tests/data/` that
 /// have generated code, except the spacecraft-scale flexible models
 /// (`tests/data/flex*.toml`) and the robust-placement models
-/// (`tests/data/robust_*.toml`): their exact formulas take minutes to
-/// lower in the test build, and the printers are the same per AST node on
-/// every model, so the small models exercise every node;
+/// (`tests/data/robust_*.toml`): their exact formulas take seconds to
+/// minutes to lower even in a release build (robust_observer6x2,
+/// robust_observer7x3 and robust_controller8x3 are then refused by
+/// `generate`: a constant overflows the format), and the printers are the
+/// same per AST node on every model, so the small models exercise every
+/// node;
 /// `tests/tests/flexible.rs` checks the flexible models' C against exact
 /// evaluation and `tests/tests/robust.rs` the robust gains exactly. A model whose zero-order hold has no closed form
 /// (`discretization = "zoh"` with a non-nilpotent A, e.g.
