@@ -1100,7 +1100,13 @@ fn other_architectures_return_the_same_bits_as_x86_64() {
         );
         // The same harness with FPSCR.FZ / FPCR.FZ set (the harness checks
         // that qemu-user honours it): the contract under flush-to-zero.
-        let (flushed, tally) = contract_under_flush_to_zero(tc, &exe, &cs, &ftz_points);
+        let (flushed, tally) = contract_under_flush_to_zero(
+            tc,
+            &exe,
+            support::FpuMode::FlushToZeroDaz,
+            &cs,
+            &ftz_points,
+        );
         let host_ftz = &*host_flushed;
         let same = (0..flushed.len())
             .filter(|&i| flushed[i] == host_ftz[i])
@@ -1145,11 +1151,15 @@ fn inputs_as_read_with_daz(x: &[f64], single: bool) -> Vec<Rational> {
 /// two chosen so that single arguments (DAZ on inputs), products of two
 /// (a flushed product) or sums of such products (a flushed sum) land near
 /// or below the smallest normal number of the call's format; or one
-/// argument made a subnormal outright.
+/// argument made a subnormal outright; or some arguments set a few λ
+/// apart (λ the smallest normal number), so that their differences, exact
+/// in gradual underflow, are flushed to zero, and the others scaled by a
+/// common power of two, so that what divides or multiplies those
+/// differences carries the flushed error up to the gain's own size.
 fn underflowing_point(case: &Case, single: bool, rng: &mut ChaCha8Rng) -> Vec<f64> {
     let mut x = plausible(case, rng);
     let emin: i32 = if single { -126 } else { -1022 };
-    match rng.gen_range(0..4) {
+    match rng.gen_range(0..5) {
         // Products of two arguments near the smallest normal.
         0 => {
             let k = rng.gen_range(emin / 2 - 24..=emin / 2 + 8);
@@ -1170,6 +1180,19 @@ fn underflowing_point(case: &Case, single: bool, rng: &mut ChaCha8Rng) -> Vec<f6
             let k = rng.gen_range(-emin / 2 - 16..=-emin / 2 + 4);
             for v in x.iter_mut() {
                 *v *= 2f64.powi(if rng.gen_bool(0.5) { k } else { -k });
+            }
+        }
+        // Arguments a few λ apart (λ, 1.25λ, … 4.75λ, or a subnormal
+        // j λ / 4), the others scaled with them or left alone.
+        3 => {
+            let lambda = smallest_normal(single);
+            let k = rng.gen_range(emin / 2..=0);
+            for v in x.iter_mut() {
+                match rng.gen_range(0..3) {
+                    0 => *v = lambda * f64::from(rng.gen_range(1..20)) / 4.0,
+                    1 => *v *= 2f64.powi(k),
+                    _ => {}
+                }
             }
         }
         // One argument subnormal in the call's format.
@@ -1214,16 +1237,18 @@ struct FlushTally {
 }
 
 /// Runs `points` on harness `exe` of toolchain `tc` with the FPU flushing
-/// to zero (x86 MXCSR FTZ|DAZ, ARM FZ; set by the harness, which checks
-/// that it took effect) and checks every answer: a documented code, the
-/// sentinel left in every entry of a refusal, only finite entries on
-/// success and, on every success, **the contract** against exact rug
-/// evaluation of the formula at the inputs as read, for the entries as
-/// read (a subnormal argument or entry is zero under DAZ). Returns the answers and a tally per (function,
+/// to zero in `mode` (x86 MXCSR FTZ|DAZ or FTZ alone, ARM FZ; set by the
+/// harness, which checks that it took effect) and checks every answer: a
+/// documented code, the sentinel left in every entry of a refusal, only
+/// finite entries on success and, on every success, **the contract**
+/// against exact rug evaluation of the formula at the inputs as read, for
+/// the entries as read (a subnormal argument or entry is zero under DAZ,
+/// itself under FTZ alone). Returns the answers and a tally per (function,
 /// format).
 fn contract_under_flush_to_zero(
     tc: &support::Toolchain,
     exe: &Path,
+    mode: support::FpuMode,
     cs: &[Case],
     points: &[(usize, bool, Vec<f64>)],
 ) -> (
@@ -1235,13 +1260,14 @@ fn contract_under_flush_to_zero(
         .iter()
         .map(|(k, single, x)| harness_call(cs, *k, x, *single))
         .collect();
-    let answers = support::run_harness_in(tc, exe, true, &calls);
+    let daz = mode == support::FpuMode::FlushToZeroDaz;
+    let answers = support::run_harness_mode(tc, exe, mode, &calls);
     assert_eq!(answers.len(), calls.len(), "{}: answers missing", tc.name);
     let mut tally: std::collections::BTreeMap<(usize, bool), FlushTally> = Default::default();
     for ((k, single, x), (rc, bits)) in points.iter().zip(&answers) {
         let case = &cs[*k];
         let name = format!(
-            "{} {}_{}{} (flush-to-zero)",
+            "{} {}_{}{} ({mode:?})",
             tc.name,
             case.spec,
             case.set,
@@ -1271,7 +1297,7 @@ fn contract_under_flush_to_zero(
                 } else {
                     f64::from_bits(b)
                 };
-                if v.abs() < smallest_normal(*single) {
+                if daz && v.abs() < smallest_normal(*single) {
                     0.0
                 } else {
                     v
@@ -1282,7 +1308,11 @@ fn contract_under_flush_to_zero(
             values.iter().all(|v| v.is_finite()),
             "{name}: non-finite written at {x:?}"
         );
-        let q = inputs_as_read_with_daz(x, *single);
+        let q = if daz {
+            inputs_as_read_with_daz(x, *single)
+        } else {
+            exact_inputs(x, *single)
+        };
         let ratio = assert_contract(&name, exact_at(&gains[*k], &q), &values, *single, x);
         t.accepted += 1;
         t.worst = t.worst.max(ratio);
@@ -1297,12 +1327,27 @@ fn contract_under_flush_to_zero(
 /// finite gain within ε of the exact one at the inputs as read. The same
 /// calls in the IEEE mode show that the mode mattered: some answers
 /// (codes or bits) must differ, in each format, or the inputs did not
-/// reach the subnormal range.
+/// reach the subnormal range. The same calls a third time with MXCSR FTZ
+/// alone (0x8000): subnormal arguments are read as they are, and a sum of
+/// them, or of one with a computed zero, is flushed.
 #[test]
 fn sweep_under_flush_to_zero_keeps_the_contract() {
     let cs = cases();
     let points = flush_to_zero_points(&cs, 600, 0xf72);
-    let (flushed, tally) = contract_under_flush_to_zero(&support::HOST, harness(), &cs, &points);
+    let (flushed, tally) = contract_under_flush_to_zero(
+        &support::HOST,
+        harness(),
+        support::FpuMode::FlushToZeroDaz,
+        &cs,
+        &points,
+    );
+    let (_, tally_ftz_only) = contract_under_flush_to_zero(
+        &support::HOST,
+        harness(),
+        support::FpuMode::FlushToZeroOnly,
+        &cs,
+        &points,
+    );
     let calls: Vec<(usize, Vec<u64>)> = points
         .iter()
         .map(|(k, single, x)| harness_call(&cs, *k, x, *single))
@@ -1326,6 +1371,18 @@ fn sweep_under_flush_to_zero_keeps_the_contract() {
     for ((k, single), t) in &tally {
         report.push_str(&format!(
             "{}_{}{}: {} calls under FTZ|DAZ, {} accepted, all within the contract \
+             (worst normwise error {:.3e})\n",
+            cs[*k].spec,
+            cs[*k].set,
+            if *single { "_f32" } else { "" },
+            t.calls,
+            t.accepted,
+            t.worst
+        ));
+    }
+    for ((k, single), t) in &tally_ftz_only {
+        report.push_str(&format!(
+            "{}_{}{}: {} calls under FTZ alone, {} accepted, all within the contract \
              (worst normwise error {:.3e})\n",
             cs[*k].spec,
             cs[*k].set,

@@ -1616,11 +1616,18 @@ struct Shadow {
     /// for a negation or `|·|`).
     node: NodeId,
     /// Higham's relative form: `m = |x|` and `M̂ = |x̂|` (an exact value,
-    /// a rounded constant, a sum of two exact operands, a sum of
-    /// same-sign relative terms).
+    /// a rounded constant of magnitude at least `F`, a sum of same-sign
+    /// relative terms that cannot be flushed).
     relative: bool,
-    /// For a sum of two exact operands, the operands: the sum is exact
-    /// when `|x̂| < min(|â|, |b̂|)` (Sterbenz; section 6, rule (S)).
+    /// `x̂` is zero or at least λ in magnitude in every underflow mode: a
+    /// normal or zero literal or an arithmetic result (never subnormal
+    /// under flush-to-zero, whose sums of such values of one sign are
+    /// never flushed), not an argument, which flush-to-zero without
+    /// denormals-are-zero reads as it is.
+    never_subnormal: bool,
+    /// For a sum of two exact operands, the operands: the sum is exact,
+    /// or was flushed from below λ, when `|x̂| < min(|â|, |b̂|)`
+    /// (Sterbenz; section 6, rule (S)).
     exact_operands: Option<(NodeId, NodeId)>,
 }
 
@@ -1657,7 +1664,9 @@ fn apriori_bound(
             ))
         })
     };
-    let floor = em.konst(&model.floor())?;
+    let floor_value = model.floor();
+    let lambda = model.eta() / Rational::from(2);
+    let floor = em.konst(&floor_value)?;
     let largest = em.konst(
         &match ty {
             Float::F64 => Rational::from_f64(f64::MAX),
@@ -1683,12 +1692,25 @@ fn apriori_bound(
             .clone()
             .ok_or_else(|| AstError(format!("internal: node {id} bounded before its operands")))
     };
-    let exact = |node: NodeId| Shadow {
+    let exact = |node: NodeId, never_subnormal: bool| Shadow {
         k: 0,
         low: Rational::from(1),
         mag: None,
         node,
         relative: true,
+        never_subnormal,
+        exact_operands: None,
+    };
+    // A value below F that is exact, rounded, subnormal or read as zero
+    // under denormals-are-zero: `|x̂ − x| < λ ≤ γ_1 F`, with m = F and
+    // M̂ = F (section 6, constants).
+    let below_floor = |node: NodeId| Shadow {
+        k: 1,
+        low: Rational::from(1),
+        mag: Some(floor.clone()),
+        node,
+        relative: false,
+        never_subnormal: true,
         exact_operands: None,
     };
     // M̂ of a node's shadow.
@@ -1706,11 +1728,17 @@ fn apriori_bound(
             continue;
         }
         let s = match &p.nodes[id] {
-            Op::Arg(_) => exact(id),
+            Op::Arg(_) => exact(id, false),
             Op::Const(q) => {
                 let r = rounded_constant(q, ty)?;
-                if r == *q {
-                    exact(id)
+                let size = q.clone().abs();
+                if r == *q && (size == 0 || size >= lambda) {
+                    exact(id, true)
+                } else if size < floor_value {
+                    // A subnormal literal (read as zero under
+                    // denormals-are-zero), or a rounded one too small for
+                    // relative form to survive a flushed sum above it.
+                    below_floor(id)
                 } else {
                     // |ĉ − c| ≤ γ_k |c|, checked exactly (k = 1 in the
                     // normal range).
@@ -1726,6 +1754,7 @@ fn apriori_bound(
                         mag: None,
                         node: id,
                         relative: true,
+                        never_subnormal: true,
                         exact_operands: None,
                     }
                 }
@@ -1734,7 +1763,7 @@ fn apriori_bound(
             Op::Max(a, b) | Op::Min(a, b) => {
                 let (sa, sb) = (get(&shadow, *a)?, get(&shadow, *b)?);
                 if sa.k == 0 && sb.k == 0 {
-                    exact(id)
+                    exact(id, sa.never_subnormal && sb.never_subnormal)
                 } else {
                     // |max(â, b̂) − max(a, b)| ≤ max of the errors; the
                     // magnitude is a sum so that a NaN of either stays.
@@ -1747,6 +1776,7 @@ fn apriori_bound(
                         },
                         node: id,
                         relative: false,
+                        never_subnormal: true,
                         exact_operands: None,
                     }
                 }
@@ -1759,23 +1789,34 @@ fn apriori_bound(
                     _ => sign[*a] == sign[*b].negated(),
                 } && sign[*a] != Sign::Unknown;
                 if sa.k == 0 && sb.k == 0 {
-                    // (R1): one rounding of exact operands.
+                    // (R1): one rounding of exact operands, floored like
+                    // (P1): flush-to-zero turns a difference below λ
+                    // into 0, an error no relative bound covers.
+                    let mx = abs_of(em, id)?;
                     Shadow {
                         k: 1,
                         low: dyadic_below(Rational::from(&one - gamma(1)?)),
-                        mag: None,
+                        mag: Some(floored(em, mx)),
                         node: id,
-                        relative: true,
+                        relative: false,
+                        never_subnormal: true,
                         exact_operands: Some((*a, *b)),
                     }
-                } else if sa.relative && sb.relative && same_sign {
-                    // (R2): terms of one sign, each in relative form.
+                } else if sa.relative
+                    && sb.relative
+                    && same_sign
+                    && sa.never_subnormal
+                    && sb.never_subnormal
+                {
+                    // (R2): terms of one sign, each in relative form and
+                    // zero or at least λ, so that the sum is never flushed.
                     Shadow {
                         k: kk,
                         low: dyadic_below(Rational::from(&one - gamma(kk)?)),
                         mag: None,
                         node: id,
                         relative: true,
+                        never_subnormal: true,
                         exact_operands: None,
                     }
                 } else {
@@ -1783,8 +1824,9 @@ fn apriori_bound(
                     let general = em.let_shared(Expr::Add(ma, mb));
                     let low = dyadic_below(below.clone() * sa.low.clone().min(sb.low.clone()));
                     // (S): an exact operand plus a sum of exact operands
-                    // that was itself exact at run time is again a sum of
-                    // exact operands.
+                    // that was itself exact at run time (or flushed from
+                    // below λ, which k = 2 and the floor absorb) is again
+                    // a sum of exact operands.
                     let sterbenz = match (&sa, &sb) {
                         (x, y) if x.k == 0 && y.exact_operands.is_some() => y.exact_operands,
                         (x, y) if y.k == 0 && x.exact_operands.is_some() => x.exact_operands,
@@ -1802,9 +1844,11 @@ fn apriori_bound(
                                 otherwise: md,
                             });
                             let mx = abs_of(em, id)?;
-                            let inner_mag = mag(em, abs_of, inner)?;
+                            let mx = floored(em, mx);
+                            // The inner sum's own |b̂|, not its floored M̂.
+                            let inner_abs = abs_of(em, inner.node)?;
                             let selected = em.let_(Expr::Select {
-                                lhs: inner_mag,
+                                lhs: inner_abs,
                                 op: Cmp::Less,
                                 rhs: smaller,
                                 then: mx,
@@ -1812,10 +1856,11 @@ fn apriori_bound(
                             });
                             Shadow {
                                 k: 2,
-                                low: low.min(dyadic_below(Rational::from(&one - gamma(1)?))),
+                                low: low.min(dyadic_below(Rational::from(&one - gamma(2)?))),
                                 mag: Some(selected),
                                 node: id,
                                 relative: false,
+                                never_subnormal: true,
                                 exact_operands: None,
                             }
                         }
@@ -1825,6 +1870,7 @@ fn apriori_bound(
                             mag: Some(general),
                             node: id,
                             relative: false,
+                            never_subnormal: true,
                             exact_operands: None,
                         },
                     }
@@ -1842,6 +1888,7 @@ fn apriori_bound(
                         mag: Some(floored(em, mx)),
                         node: id,
                         relative: false,
+                        never_subnormal: true,
                         exact_operands: None,
                     }
                 } else {
@@ -1854,6 +1901,7 @@ fn apriori_bound(
                         mag: Some(floored(em, prod)),
                         node: id,
                         relative: false,
+                        never_subnormal: true,
                         exact_operands: None,
                     }
                 }
@@ -1899,6 +1947,7 @@ fn apriori_bound(
                         mag: Some(floored(em, q)),
                         node: id,
                         relative: false,
+                        never_subnormal: true,
                         exact_operands: None,
                     }
                 } else {
@@ -1939,11 +1988,20 @@ fn apriori_bound(
                         mag: Some(selected),
                         node: id,
                         relative: false,
+                        never_subnormal: true,
                         exact_operands: None,
                     }
                 }
             }
         };
+        if s.k > 0 && s.low < u {
+            // M̂ ≥ low·m ≥ low·F ≥ λ is what keeps the sums of magnitudes
+            // from being flushed (section 6, invariant (I4)).
+            return Err(AstError(format!(
+                "the a-priori error bound's lower factor {} at node {id} is below u",
+                s.low.to_f64()
+            )));
+        }
         shadow[id] = Some(s);
     }
     // Σ_i |Ĝ_i − g_i| ≤ B Σ_i M̂_i, B = max_i γ_k_i / low_i over the

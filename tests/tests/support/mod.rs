@@ -144,11 +144,16 @@ pub fn build_harness_with(tc: &Toolchain, name: &str, source: &str) -> PathBuf {
 /// product and a subnormal operand must both read as zero, in double and
 /// float), returning nonzero if it is not, so that a harness or an
 /// emulator that ignores the bit fails the test instead of passing it in
-/// the IEEE mode. The generated code itself never touches the FPU mode.
+/// the IEEE mode. With `ftz-only` it sets MXCSR FTZ alone (x86 only; ARM
+/// has no such mode, and the harness fails there): results are flushed,
+/// subnormal operands read as they are, which the check verifies too.
+/// The generated code itself never touches the FPU mode.
 #[allow(dead_code)] // not every test binary that includes `support` runs in both modes
 pub const HARNESS_MODE_C: &str = r#"#if defined(__x86_64__) || defined(__i386__)
 #include <xmmintrin.h>
+#define HAVE_FTZ_ONLY 1
 static void flush_to_zero(void) { _mm_setcsr(_mm_getcsr() | 0x8040u); }
+static void flush_to_zero_only(void) { _mm_setcsr(_mm_getcsr() | 0x8000u); }
 #elif defined(__aarch64__)
 static void flush_to_zero(void)
 {
@@ -174,6 +179,14 @@ static int harness_mode(int argc, char **argv)
        compared with zero (flushed operand), in each format. */
     volatile double tiny = 0x1p-1000, small = 0x1p-30, sub = 0x1p-1070;
     volatile float tinyf = 0x1p-100f, smallf = 0x1p-30f, subf = 0x1p-140f;
+    if (argc >= 2 && strcmp(argv[1], "ftz-only") == 0) {
+#ifdef HAVE_FTZ_ONLY
+        flush_to_zero_only();
+        return !(tiny * small == 0.0 && sub != 0.0 && tinyf * smallf == 0.0f && subf != 0.0f);
+#else
+        return 1;
+#endif
+    }
     if (argc < 2 || strcmp(argv[1], "ftz") != 0) {
         return 0;
     }
@@ -202,6 +215,35 @@ pub fn run_harness_in(
     flush_to_zero: bool,
     calls: &[(usize, Vec<u64>)],
 ) -> Vec<(i32, Vec<u64>)> {
+    let mode = if flush_to_zero {
+        FpuMode::FlushToZeroDaz
+    } else {
+        FpuMode::Ieee
+    };
+    run_harness_mode(tc, exe, mode, calls)
+}
+
+/// The FPU modes a harness built with [`HARNESS_MODE_C`] runs in.
+#[allow(dead_code)] // not every test binary that includes `support` runs every mode
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FpuMode {
+    /// Gradual underflow, the IEEE default.
+    Ieee,
+    /// Flush-to-zero with denormals-are-zero (x86 FTZ|DAZ, ARM FZ).
+    FlushToZeroDaz,
+    /// Flush-to-zero alone (x86 MXCSR FTZ): subnormal arguments are read
+    /// as they are.
+    FlushToZeroOnly,
+}
+
+/// [`run_harness_with`] in the FPU mode `mode`.
+#[allow(dead_code)] // not every test binary that includes `support` runs every mode
+pub fn run_harness_mode(
+    tc: &Toolchain,
+    exe: &Path,
+    mode: FpuMode,
+    calls: &[(usize, Vec<u64>)],
+) -> Vec<(i32, Vec<u64>)> {
     use std::io::Write;
     use std::process::Stdio;
     let mut input = String::new();
@@ -220,8 +262,14 @@ pub fn run_harness_in(
         }
         None => Command::new(exe),
     };
-    if flush_to_zero {
-        command.arg("ftz");
+    match mode {
+        FpuMode::Ieee => {}
+        FpuMode::FlushToZeroDaz => {
+            command.arg("ftz");
+        }
+        FpuMode::FlushToZeroOnly => {
+            command.arg("ftz-only");
+        }
     }
     let mut child = command
         .stdin(Stdio::piped())
@@ -239,7 +287,7 @@ pub fn run_harness_in(
         "{} harness failed ({}){}",
         tc.name,
         out.status,
-        if flush_to_zero {
+        if mode != FpuMode::Ieee {
             ": is flush-to-zero honoured on this target?"
         } else {
             ""
