@@ -2243,7 +2243,7 @@ mod tests {
             *rng ^= *rng << 17;
             *rng
         };
-        let mut pick = |next: &mut dyn FnMut() -> u64| -> f64 {
+        let pick = |next: &mut dyn FnMut() -> u64| -> f64 {
             let r = next();
             let sign = if r & 1 == 0 { 1.0 } else { -1.0 };
             let mantissa = 1.0 + (next() >> 11) as f64 / (1u64 << 53) as f64;
