@@ -1228,6 +1228,12 @@ fn flush_to_zero_points(cs: &[Case], per: usize, seed: u64) -> Vec<(usize, bool,
     out
 }
 
+/// A flush-to-zero run's answers and its tally per (function, format).
+type FlushRun = (
+    Vec<(i32, Vec<u64>)>,
+    std::collections::BTreeMap<(usize, bool), FlushTally>,
+);
+
 /// What a flush-to-zero run found, per function and format.
 #[derive(Default)]
 struct FlushTally {
@@ -1251,10 +1257,7 @@ fn contract_under_flush_to_zero(
     mode: support::FpuMode,
     cs: &[Case],
     points: &[(usize, bool, Vec<f64>)],
-) -> (
-    Vec<(i32, Vec<u64>)>,
-    std::collections::BTreeMap<(usize, bool), FlushTally>,
-) {
+) -> FlushRun {
     let gains: Vec<DerivedGain> = cs.iter().map(|c| derived(c).1).collect();
     let calls: Vec<(usize, Vec<u64>)> = points
         .iter()

@@ -945,7 +945,8 @@ impl Model {
     /// `k u < 1` with room for `γ_k/(1 − γ_k)`); `None` beyond.
     pub fn gamma(&self, k: usize) -> Option<Rational> {
         let ku = Rational::from(k as u64) * self.u();
-        (ku < Rational::from((1, 2))).then(|| ku.clone() / (Rational::from(1) - ku))
+        let half = Rational::from((1, 2));
+        (ku < half).then(|| ku.clone() / (Rational::from(1) - ku))
     }
 
     /// `1 + 2 k u`, exact in the precision for the small `k` used here:
@@ -1750,7 +1751,7 @@ fn apriori_bound(
                     }
                     Shadow {
                         k,
-                        low: dyadic_below(Rational::from(&one - gamma(k)?)),
+                        low: dyadic_below(&one - gamma(k)?),
                         mag: None,
                         node: id,
                         relative: true,
@@ -1795,7 +1796,7 @@ fn apriori_bound(
                     let mx = abs_of(em, id)?;
                     Shadow {
                         k: 1,
-                        low: dyadic_below(Rational::from(&one - gamma(1)?)),
+                        low: dyadic_below(&one - gamma(1)?),
                         mag: Some(floored(em, mx)),
                         node: id,
                         relative: false,
@@ -1812,7 +1813,7 @@ fn apriori_bound(
                     // zero or at least λ, so that the sum is never flushed.
                     Shadow {
                         k: kk,
-                        low: dyadic_below(Rational::from(&one - gamma(kk)?)),
+                        low: dyadic_below(&one - gamma(kk)?),
                         mag: None,
                         node: id,
                         relative: true,
@@ -1856,7 +1857,7 @@ fn apriori_bound(
                             });
                             Shadow {
                                 k: 2,
-                                low: low.min(dyadic_below(Rational::from(&one - gamma(2)?))),
+                                low: low.min(dyadic_below(&one - gamma(2)?)),
                                 mag: Some(selected),
                                 node: id,
                                 relative: false,
@@ -1884,7 +1885,7 @@ fn apriori_bound(
                     let mx = abs_of(em, id)?;
                     Shadow {
                         k: kk + 1,
-                        low: dyadic_below(below.clone() * (Rational::from(&one - gamma(kk)?))),
+                        low: dyadic_below(below.clone() * (&one - gamma(kk)?)),
                         mag: Some(floored(em, mx)),
                         node: id,
                         relative: false,
@@ -2300,7 +2301,7 @@ mod tests {
                 .expect("accepted at a pole of the formula");
             let big = exact.iter().map(|g| g.clone().abs()).max().unwrap();
             for (g, c) in exact.iter().zip(&got) {
-                let err = Rational::from(Rational::from_f64(*c).unwrap() - g).abs();
+                let err = (Rational::from_f64(*c).unwrap() - g).abs();
                 assert!(
                     err <= eps.clone() * &big,
                     "contract broken at {x:?}: {c:e} against {}",
