@@ -127,6 +127,8 @@ impl RationalFunction {
         enum Step<'a> {
             Visit(&'a Expr),
             Apply(&'a Expr),
+            /// The last `signs.len()` values, negated where `true`, summed.
+            Sum(Vec<bool>),
         }
         let mut stack = vec![Step::Visit(e)];
         let mut vals: Vec<RationalFunction> = Vec::new();
@@ -139,12 +141,54 @@ impl RationalFunction {
                         stack.push(Step::Apply(e));
                         stack.push(Step::Visit(a));
                     }
-                    Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
+                    Expr::Add(..) | Expr::Sub(..) => {
+                        // A chain of sums is summed as a balanced tree: term
+                        // by term, a sum of N monomials (a large input's
+                        // printed form) costs N²/2 term copies — the 7-variable
+                        // gcd benchmark's inputs took minutes to read. The
+                        // summands are still visited left to right, so the
+                        // first error is the same.
+                        let mut leaves = Vec::new();
+                        let mut chain = vec![(e, false)];
+                        while let Some((x, neg)) = chain.pop() {
+                            match x {
+                                Expr::Add(a, b) => chain.extend([(&**b, neg), (&**a, neg)]),
+                                Expr::Sub(a, b) => chain.extend([(&**b, !neg), (&**a, neg)]),
+                                _ => leaves.push((x, neg)),
+                            }
+                        }
+                        stack.push(Step::Sum(leaves.iter().map(|(_, neg)| *neg).collect()));
+                        stack.extend(leaves.iter().rev().map(|(x, _)| Step::Visit(x)));
+                    }
+                    Expr::Mul(a, b) | Expr::Div(a, b) => {
                         stack.push(Step::Apply(e));
                         stack.push(Step::Visit(b));
                         stack.push(Step::Visit(a));
                     }
                 },
+                Step::Sum(signs) => {
+                    // As in `pop`: cannot happen, an error rather than a wrong answer.
+                    if vals.len() < signs.len() {
+                        return Err(AlgebraError::NotExact);
+                    }
+                    let mut level: Vec<RationalFunction> = vals
+                        .drain(vals.len() - signs.len()..)
+                        .zip(&signs)
+                        .map(|(v, &neg)| if neg { -&v } else { v })
+                        .collect();
+                    while level.len() > 1 {
+                        let mut next = Vec::with_capacity(level.len().div_ceil(2));
+                        let mut it = level.into_iter();
+                        while let Some(a) = it.next() {
+                            next.push(match it.next() {
+                                Some(b) => a.add_u(&b),
+                                None => a,
+                            });
+                        }
+                        level = next;
+                    }
+                    vals.push(level.pop().ok_or(AlgebraError::NotExact)?);
+                }
                 Step::Apply(e) => {
                     let v = match e {
                         Expr::Neg(_) => -&pop(&mut vals)?,
