@@ -142,6 +142,42 @@ impl Zp {
     }
 }
 
+/// Products mod p by Barrett's reduction, for moduli below 2^32 in the
+/// hottest loop of the sparse gcd (`zippel.rs`, one product per term and
+/// point): with `m = ⌊(2^64 − 1)/p⌋` and `x = a·b < 2^64`, `q = ⌊x·m/2^64⌋`
+/// is `⌊x/p⌋` or one less (`x·m/2^64` differs from `x/p` by less than
+/// `x/2^64 < 1`), so `x − q·p < 2p` and one subtraction finishes. A 64×64-bit
+/// product instead of a 64-bit division: the benchmark of
+/// `docs/performance.md` measured the difference.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Barrett {
+    p: u64,
+    m: u64,
+}
+
+impl Barrett {
+    pub(crate) fn new(f: Zp) -> Barrett {
+        assert!(f.p <= u64::from(u32::MAX), "Barrett's products need p < 2^32");
+        Barrett {
+            p: f.p,
+            m: u64::MAX / f.p,
+        }
+    }
+
+    /// `a·b mod p` for residues `a, b < p`.
+    #[inline]
+    pub(crate) fn mul(self, a: u64, b: u64) -> u64 {
+        let x = a * b;
+        let q = ((u128::from(x) * u128::from(self.m)) >> 64) as u64;
+        let r = x - q * self.p;
+        if r >= self.p {
+            r - self.p
+        } else {
+            r
+        }
+    }
+}
+
 /// The symmetric representative of `c` modulo any `m > 0`: in
 /// `(−m/2, m/2]`. For the lifts from Z/p^k and from a product of primes.
 pub(crate) fn symmetric_mod(c: &Integer, m: &Integer) -> Integer {
@@ -379,6 +415,69 @@ pub(crate) fn ext_gcd(f: Zp, a: &[u64], b: &[u64]) -> (UPoly, UPoly, UPoly) {
     (scale(r0), scale(s0), scale(t0))
 }
 
+/// `x^0, x^1, …, x^top`.
+pub(crate) fn powers(f: Zp, x: u64, top: usize) -> Vec<u64> {
+    let mut t = Vec::with_capacity(top + 1);
+    t.push(1u64);
+    for e in 1..=top {
+        t.push(f.mul(t[e - 1], x));
+    }
+    t
+}
+
+/// Interpolation at fixed distinct nodes, for many vectors of values: the
+/// inverses of the node differences (Newton's divided differences) are
+/// computed once.
+pub(crate) struct NewtonBasis {
+    f: Zp,
+    xs: Vec<u64>,
+    /// `inv[j][i] = 1 / (x_i − x_{i−j})` for `j ≤ i`.
+    inv: Vec<Vec<u64>>,
+}
+
+impl NewtonBasis {
+    /// The nodes must be distinct.
+    pub(crate) fn new(f: Zp, xs: &[u64]) -> NewtonBasis {
+        let n = xs.len();
+        let inv = (0..n)
+            .map(|j| {
+                (0..n)
+                    .map(|i| if i < j || j == 0 { 0 } else { f.inv(f.sub(xs[i], xs[i - j])) })
+                    .collect()
+            })
+            .collect();
+        NewtonBasis {
+            f,
+            xs: xs.to_vec(),
+            inv,
+        }
+    }
+
+    /// The polynomial of degree below the number of nodes taking the
+    /// values `ys` at them.
+    pub(crate) fn interpolate(&self, ys: &[u64]) -> UPoly {
+        let (f, n) = (self.f, self.xs.len());
+        debug_assert_eq!(ys.len(), n);
+        let mut c = ys.to_vec();
+        for j in 1..n {
+            for i in (j..n).rev() {
+                c[i] = f.mul(f.sub(c[i], c[i - 1]), self.inv[j][i]);
+            }
+        }
+        // Horner in the Newton basis: r ← r·(z − x_i) + c_i.
+        let mut r = vec![0u64; n];
+        for i in (0..n).rev() {
+            let x = self.xs[i];
+            for m in (1..n).rev() {
+                r[m] = f.sub(r[m - 1], f.mul(x, r[m]));
+            }
+            r[0] = f.sub(c[i], f.mul(x, r[0]));
+        }
+        trim(&mut r);
+        r
+    }
+}
+
 /// The derivative `a'`.
 pub(crate) fn derivative(f: Zp, a: &[u64]) -> UPoly {
     let mut out: UPoly = a
@@ -581,6 +680,9 @@ mod tests {
             prop_assert_eq!(f.mul(a, 1), a);
             prop_assert_eq!(f.add(a, f.neg(a)), 0);
             prop_assert_eq!(f.sub(a, b), f.add(a, f.neg(b)));
+            if p <= u64::from(u32::MAX) {
+                prop_assert_eq!(Barrett::new(f).mul(a, b), f.mul(a, b));
+            }
             if a != 0 {
                 prop_assert_eq!(f.mul(a, f.inv(a)), 1);
                 // Fermat: the multiplicative group has order p − 1.
@@ -665,6 +767,28 @@ mod tests {
                 want = divrem(f, &mul(f, &want, &base), &m).1;
             }
             prop_assert_eq!(powmod(f, &base, &Integer::from(e), &m), want);
+        }
+
+        /// Interpolation through the values of a random polynomial at
+        /// distinct nodes gives the polynomial back.
+        #[test]
+        fn newton_interpolation_recovers_the_polynomial((f, [a, _, _]) in polys(), seed in any::<u64>()) {
+            let mut rng = SplitMix64(seed);
+            let mut xs: Vec<u64> = Vec::new();
+            let n = a.len().max(1) + (seed % 3) as usize;
+            while xs.len() < n.min(f.modulus() as usize) {
+                let x = rng.next_u64() % f.modulus();
+                if !xs.contains(&x) {
+                    xs.push(x);
+                }
+            }
+            prop_assume!(xs.len() >= a.len().max(1));
+            let ys: Vec<u64> = xs.iter().map(|&x| eval(f, &a, x)).collect();
+            prop_assert_eq!(NewtonBasis::new(f, &xs).interpolate(&ys), a.clone());
+            let p = powers(f, xs[0], 5);
+            for (e, &v) in p.iter().enumerate() {
+                prop_assert_eq!(v, f.pow(xs[0], e as u64));
+            }
         }
 
         /// The product rule, and the derivative of x^n.

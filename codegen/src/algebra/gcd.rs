@@ -73,6 +73,27 @@ pub(crate) fn gcd_brown_oracle(a: &Poly, b: &Poly) -> Poly {
     .0
 }
 
+/// Zippel's method behind the same front end (see
+/// [`super::modgcd::sparse_gcd_oracle`]), over primes below 2^31 and, in
+/// the second, below 2^10; Brown's method where it gave up, which the
+/// tests count.
+#[cfg(test)]
+pub(crate) fn gcd_sparse(a: &Poly, b: &Poly, small_primes: bool) -> Option<Poly> {
+    fn core_big(a: &Poly, b: &Poly) -> CoreGcd {
+        sparse_or_flag(super::modgcd::sparse_gcd_oracle(a, b, 1 << 31), a)
+    }
+    fn core_small(a: &Poly, b: &Poly) -> CoreGcd {
+        sparse_or_flag(super::modgcd::sparse_gcd_oracle(a, b, 1 << 10), a)
+    }
+    // A gave-up is returned as the zero polynomial, which no gcd is.
+    fn sparse_or_flag(g: Option<Poly>, a: &Poly) -> CoreGcd {
+        (g.unwrap_or_else(|| Poly::zero(&a.ring)), None)
+    }
+    let core = if small_primes { core_small } else { core_big };
+    let g = by_word!(a.ring, gcd_with(a, b, core)).0;
+    (!g.is_zero() || (a.is_zero() && b.is_zero())).then_some(g)
+}
+
 /// The front end: zero, constant, equal and monomial cases, integer and
 /// monomial contents; `core` takes the rest (primitive, non-constant,
 /// without monomial content). With the gcd come both cofactors when the
@@ -215,6 +236,20 @@ fn pseudo_remainder(a: &Poly, b: &Poly, k: usize) -> Poly {
     r
 }
 
+/// The content of `p` with respect to variable `k`: the gcd of its
+/// coefficients as a polynomial in `x_k`, primitive (1 as soon as two
+/// coefficients are coprime).
+pub(crate) fn content_in(p: &Poly, k: usize) -> Poly {
+    let mut g = Poly::zero(p.ring());
+    for (_, c) in p.coefficients_in(k) {
+        g = gcd_u(&g, &c);
+        if g.is_one() {
+            break;
+        }
+    }
+    g
+}
+
 /// The squarefree part `p / gcd(p, ∂p/∂x_1, …, ∂p/∂x_n)`, primitive.
 pub(crate) fn squarefree_part(p: &Poly) -> Poly {
     let mut g = p.primitive_part();
@@ -290,11 +325,7 @@ fn pieces(p: &Poly) -> Vec<Poly> {
         }
     }
     for k in p.variables() {
-        let content = p
-            .coefficients_in(k)
-            .iter()
-            .fold(Poly::zero(ring), |g, (_, c)| gcd_u(&g, c));
-        out.push(content);
+        out.push(content_in(p, k));
         out.push(gcd_u(p, &p.derivative(k)));
     }
     out

@@ -6,8 +6,9 @@
 //!   mix (the fallible operations return [`AlgebraError::RingMismatch`]).
 //! * [`Poly`] — a sparse polynomial over Q: integer coefficients over one
 //!   positive common denominator, terms sorted in graded lexicographic order.
-//! * [`gcd()`](Poly::gcd) — Brown's modular gcd (word-size primes, dense
-//!   interpolation with early termination), certified by exact trial division.
+//! * [`gcd()`](Poly::gcd) — modular gcds over word-size primes, Brown's
+//!   dense interpolation or Zippel's sparse one by a cost model, certified
+//!   by exact trial division.
 //! * [`RationalFunction`] — `c · num / den` in canonical form.
 //!
 //! See `docs/engine.md` for the design and the measurements behind it.
@@ -33,6 +34,7 @@ mod rational;
 mod ring;
 mod ring_change;
 pub(crate) mod splitmix;
+mod zippel;
 
 #[cfg(test)]
 pub(crate) mod tests;

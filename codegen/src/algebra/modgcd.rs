@@ -16,7 +16,7 @@
 //! per-variable degree bounds from univariate images let variables that do
 //! not occur in the gcd cost one evaluation instead of two.
 
-use super::finite_field::{self as ff, primes_below, UPoly, Zp};
+use super::finite_field::{self as ff, powers, primes_below, UPoly, Zp};
 use super::poly::{heap_quotient, DivisionCoefficients, Poly};
 use super::ring::{by_word, Ring, Word};
 use super::splitmix::SplitMix64;
@@ -342,18 +342,10 @@ fn degree_bounds<K: Word>(a: &Poly, b: &Poly) -> Vec<u32> {
             break;
         }
         let pt: Vec<u64> = (0..n).map(|_| ctx.point()).collect();
-        let table = |x: u64, top: usize| -> Vec<u64> {
-            let mut t = Vec::with_capacity(top + 1);
-            t.push(1u64);
-            for e in 1..=top {
-                t.push(f.mul(t[e - 1], x));
-            }
-            t
-        };
-        let pows: Vec<Vec<u64>> = (0..n).map(|j| table(pt[j], max_deg[j])).collect();
+        let pows: Vec<Vec<u64>> = (0..n).map(|j| powers(f, pt[j], max_deg[j])).collect();
         let inv_pows: Vec<Vec<u64>> = open
             .iter()
-            .map(|&k| table(f.inv(pt[k]), max_deg[k]))
+            .map(|&k| powers(f, f.inv(pt[k]), max_deg[k]))
             .collect();
         // Value of every term at the point.
         let values = |x: &MPoly<K>| -> Vec<u64> {
@@ -405,7 +397,56 @@ pub(crate) fn modular_gcd(a: &Poly, b: &Poly) -> CoreGcd {
     if let Some(found) = divisor_gcd(a, b, &bounds) {
         return found;
     }
+    if sparse_is_cheaper(a, b, &bounds) {
+        if let Some(g) = by_word!(ring, super::zippel::sparse_gcd(a, b, &bounds)) {
+            return (g, None);
+        }
+    }
     (by_word!(ring, brown_gcd(a, b, &bounds)), None)
+}
+
+/// Below this many univariate images Brown's method runs as it is: its
+/// dense images are few and it has none of the sparse method's set-up (the
+/// contents and the leading coefficients' gcd over Z, the grouping of the
+/// terms per level).
+const SPARSE_MIN_DENSE_IMAGES: u64 = 2_000;
+
+/// The cost model between Brown's dense and Zippel's sparse interpolation,
+/// FLINT-style: both methods' work is counted in univariate images, each
+/// an evaluation of the inputs and a univariate gcd. Brown's method takes
+/// one per point of the dense box of the gcd's degree bounds outside the
+/// main variable, `Π (d_k + 1)`. Zippel's takes, for each variable it adds,
+/// `d_k + 1` values times as many points as the skeleton has terms per
+/// coefficient of the main variable, at most the dense box of the variables
+/// added before it and at most the gcd's estimated terms per main
+/// coefficient — the smaller input's terms over its main degree, an
+/// overestimate (the gcd divides it). The sparse method runs when it is
+/// estimated cheaper and the dense count is large (it needs three
+/// variables: with two, both counts are the same).
+fn sparse_is_cheaper(a: &Poly, b: &Poly, bounds: &[u32]) -> bool {
+    let Some(main) = (0..bounds.len()).rev().max_by_key(|&k| bounds[k]) else {
+        return false;
+    };
+    let others: Vec<u64> = (0..bounds.len())
+        .filter(|&k| k != main && bounds[k] > 0)
+        .map(|k| u64::from(bounds[k]) + 1)
+        .collect();
+    if others.len() < 2 {
+        return false;
+    }
+    let dense = others.iter().fold(1u64, |p, &d| p.saturating_mul(d));
+    if dense < SPARSE_MIN_DENSE_IMAGES {
+        return false;
+    }
+    let main_terms = |p: &Poly| p.nterms() as u64 / (u64::from(p.degree(main).unwrap_or(0)) + 1);
+    let per_coefficient = main_terms(a).min(main_terms(b)).max(1);
+    let mut box_so_far = 1u64;
+    let mut sparse = 0u64;
+    for &d in &others {
+        sparse = sparse.saturating_add(d.saturating_mul(box_so_far.min(per_coefficient) + 1));
+        box_so_far = box_so_far.saturating_mul(d);
+    }
+    sparse < dense
 }
 
 /// The gcd as computed before the easy cases came in front of it: Brown's
@@ -417,6 +458,25 @@ pub(crate) fn brown_gcd_oracle(a: &Poly, b: &Poly) -> Poly {
         return Poly::one(&a.ring);
     }
     by_word!(a.ring, brown_gcd(a, b, &bounds))
+}
+
+/// Zippel's method for every input with a nonzero degree bound in at least
+/// two variables, over the primes from `first_prime` down (`1 << 31`: the
+/// method as it runs; small ones make unlucky primes and points frequent).
+/// `None` when it gave up.
+#[cfg(test)]
+pub(crate) fn sparse_gcd_oracle(a: &Poly, b: &Poly, first_prime: u64) -> Option<Poly> {
+    let bounds = by_word!(a.ring, degree_bounds(a, b));
+    if bounds.iter().all(|&d| d == 0) {
+        return Some(Poly::one(&a.ring));
+    }
+    if bounds.iter().filter(|&&d| d > 0).count() < 2 {
+        return Some(by_word!(a.ring, brown_gcd(a, b, &bounds)));
+    }
+    by_word!(
+        a.ring,
+        super::zippel::sparse_gcd_with_primes(a, b, &bounds, primes_below(first_prime))
+    )
 }
 
 /// One input, when it divides the other and the degree bounds point to it,
@@ -485,37 +545,7 @@ fn brown_gcd<K: Word>(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
         lm_h = Some(lm);
         let gp = f.residue(&g);
         let image: BTreeMap<K, u64> = image.into_iter().map(|(k, c)| (k, f.mul(c, gp))).collect();
-        let mut changed = modulus == 1;
-        if modulus == 1 {
-            h = image
-                .iter()
-                .map(|(k, &c)| (*k, Integer::from(f.symmetric(c))))
-                .collect();
-            modulus = Integer::from(p);
-        } else {
-            // x ≡ h (mod M), x ≡ c (mod p): x = h + M·((c − h)·M⁻¹ mod p).
-            let minv = f.inv(f.residue(&modulus));
-            let new_mod = Integer::from(&modulus * p);
-            let half = Integer::from(&new_mod >> 1);
-            let mut keys: Vec<K> = h.keys().copied().collect();
-            keys.extend(image.keys().copied());
-            keys.sort_unstable();
-            keys.dedup();
-            for k in keys {
-                let c = image.get(&k).copied().unwrap_or(0);
-                let hk = h.entry(k).or_default();
-                let t = f.mul(f.sub(c, f.residue(hk)), minv);
-                if t != 0 {
-                    changed = true;
-                    *hk += Integer::from(&modulus * t);
-                    if *hk > half {
-                        *hk -= &new_mod;
-                    }
-                }
-            }
-            h.retain(|_, c| *c != 0);
-            modulus = new_mod;
-        }
+        let changed = crt_combine(&mut h, &mut modulus, &image, f);
         if !changed {
             let terms: Vec<_> = h
                 .iter()
@@ -528,4 +558,49 @@ fn brown_gcd<K: Word>(a: &Poly, b: &Poly, bounds: &[u32]) -> Poly {
         }
     }
     unreachable!("the primes below 2^31 are exhausted")
+}
+
+/// One step of Chinese remaindering of a polynomial image: `h` (mod
+/// `modulus`, symmetric representatives) and `image` (mod p) into `h` mod
+/// `modulus·p`. A first image (`modulus` 1) is lifted as it stands. Whether
+/// any coefficient changed (always, for a first image).
+pub(crate) fn crt_combine<K: Word>(
+    h: &mut BTreeMap<K, Integer>,
+    modulus: &mut Integer,
+    image: &BTreeMap<K, u64>,
+    f: Zp,
+) -> bool {
+    let p = f.modulus();
+    if *modulus == 1 {
+        *h = image
+            .iter()
+            .map(|(k, &c)| (*k, Integer::from(f.symmetric(c))))
+            .collect();
+        *modulus = Integer::from(p);
+        return true;
+    }
+    // x ≡ h (mod M), x ≡ c (mod p): x = h + M·((c − h)·M⁻¹ mod p).
+    let minv = f.inv(f.residue(modulus));
+    let new_mod = Integer::from(&*modulus * p);
+    let half = Integer::from(&new_mod >> 1);
+    let mut keys: Vec<K> = h.keys().copied().collect();
+    keys.extend(image.keys().copied());
+    keys.sort_unstable();
+    keys.dedup();
+    let mut changed = false;
+    for k in keys {
+        let c = image.get(&k).copied().unwrap_or(0);
+        let hk = h.entry(k).or_default();
+        let t = f.mul(f.sub(c, f.residue(hk)), minv);
+        if t != 0 {
+            changed = true;
+            *hk += Integer::from(&*modulus * t);
+            if *hk > half {
+                *hk -= &new_mod;
+            }
+        }
+    }
+    h.retain(|_, c| *c != 0);
+    *modulus = new_mod;
+    changed
 }
