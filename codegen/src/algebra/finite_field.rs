@@ -157,7 +157,10 @@ pub(crate) struct Barrett {
 
 impl Barrett {
     pub(crate) fn new(f: Zp) -> Barrett {
-        assert!(f.p <= u64::from(u32::MAX), "Barrett's products need p < 2^32");
+        assert!(
+            f.p <= u64::from(u32::MAX),
+            "Barrett's products need p < 2^32"
+        );
         Barrett {
             p: f.p,
             m: u64::MAX / f.p,
@@ -442,7 +445,13 @@ impl NewtonBasis {
         let inv = (0..n)
             .map(|j| {
                 (0..n)
-                    .map(|i| if i < j || j == 0 { 0 } else { f.inv(f.sub(xs[i], xs[i - j])) })
+                    .map(|i| {
+                        if i < j || j == 0 {
+                            0
+                        } else {
+                            f.inv(f.sub(xs[i], xs[i - j]))
+                        }
+                    })
                     .collect()
             })
             .collect();

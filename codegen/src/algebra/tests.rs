@@ -239,11 +239,23 @@ fn sparse_gcd_fixed_hard_cases() {
     let r = ring();
     let cases = [
         // γ non-constant, the gcd's content (b + c) free of the main variable.
-        ("(b + c)*(a^2*b*c - 3*a*d + b^2 - 7)", "(a*c + d^2 - 1)*(b*a + e)", "(a*b*d - c + 2)*(c*a^2 + 1)"),
+        (
+            "(b + c)*(a^2*b*c - 3*a*d + b^2 - 7)",
+            "(a*c + d^2 - 1)*(b*a + e)",
+            "(a*b*d - c + 2)*(c*a^2 + 1)",
+        ),
         // Several primes: coefficients near 10^20.
-        ("123456789012345678901*a*b*c - 98765432109876543211*c^2*d + e", "a - 77777777777*e*b", "a*d + 1 + b^3"),
+        (
+            "123456789012345678901*a*b*c - 98765432109876543211*c^2*d + e",
+            "a - 77777777777*e*b",
+            "a*d + 1 + b^3",
+        ),
         // Coprime cofactors of high degree, gcd of degree 1 in each variable.
-        ("a*b*c*d*e + 2", "(a + b + c)^3 - d*e", "(a - b*c)^3 + d^2 + e"),
+        (
+            "a*b*c*d*e + 2",
+            "(a + b + c)^3 - d*e",
+            "(a - b*c)^3 + d^2 + e",
+        ),
         // The gcd dense in three variables, e only in one input.
         ("(a + b + c + 1)^3", "a*b - c*e", "a^2 - b + c^3"),
     ];
@@ -253,7 +265,11 @@ fn sparse_gcd_fixed_hard_cases() {
         let want = gcd_of_multiples(&p(&r, x), &p(&r, y), &g);
         assert_eq!(gcd_brown_oracle(&xg, &yg), want, "{g}");
         assert_eq!(gcd_sparse(&xg, &yg, false), Some(want.clone()), "{g}");
-        assert_eq!(gcd_sparse(&xg, &yg, true), Some(want.clone()), "{g} (small primes)");
+        assert_eq!(
+            gcd_sparse(&xg, &yg, true),
+            Some(want.clone()),
+            "{g} (small primes)"
+        );
         assert_eq!(gcd_u(&xg, &yg), want, "{g}");
     }
 }
@@ -593,44 +609,6 @@ proptest! {
         }
     }
 
-    /// Zippel's method against Brown's on random sparse products in five
-    /// variables, over large primes and (where it did not give up) over
-    /// primes below 2^10, where unlucky primes and points are frequent.
-    #[test]
-    fn sparse_gcd_matches_brown(x in poly_strategy(6), y in poly_strategy(6), g in nonzero(5)) {
-        let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
-        let want = gcd_brown_oracle(&xg, &yg);
-        prop_assert_eq!(gcd_sparse(&xg, &yg, false), Some(want.clone()));
-        if let Some(small) = gcd_sparse(&xg, &yg, true) {
-            prop_assert_eq!(small, want);
-        }
-    }
-
-    /// The same through the wide monomials: the inputs moved into a ring
-    /// of 20 to 40 variables, the gcd moved back.
-    #[test]
-    fn sparse_gcd_in_wide_rings(
-        x in poly_strategy(5), y in poly_strategy(5), g in nonzero(4),
-        n in 20usize..=40, spread in 0usize..=3,
-    ) {
-        let narrow = x.ring().clone();
-        let wide = wide_ring_around(&narrow, n, spread);
-        let up = |p: &Poly| p.in_ring(&wide).unwrap();
-        let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
-        let want = gcd_brown_oracle(&xg, &yg);
-        prop_assert_eq!(gcd_sparse(&up(&xg), &up(&yg), false), Some(up(&want)));
-    }
-
-    /// The 7-variable benchmark's shape at total degree 1 and 2: dense
-    /// gcds, where the skeleton has every monomial.
-    #[test]
-    fn sparse_gcd_on_dense_7_variable_products(x in dense7_strategy(), y in dense7_strategy(), g in dense7_strategy()) {
-        let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
-        let want = gcd_brown_oracle(&xg, &yg);
-        prop_assert_eq!(gcd_sparse(&xg, &yg, false), Some(want.clone()));
-        prop_assert_eq!(gcd_u(&xg, &yg), want);
-    }
-
     #[test]
     fn gcd_front_end_matches_brown_and_reference(x in small_poly_strategy(), y in small_poly_strategy(), g in small_poly_strategy()) {
         let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
@@ -768,5 +746,49 @@ proptest! {
         prop_assert!(gcd_brown_oracle(&ca, &cb).is_one());
         prop_assert!(ag.try_div_exact(&g).is_ok());
         prop_assert_eq!(gcd_u(&ag, &g), gcd_brown_oracle(&ag, &g));
+    }
+}
+
+proptest! {
+    // Each case runs Brown's method and Zippel's (twice for the first):
+    // fewer cases than the laws above keep the debug run to seconds.
+    #![proptest_config(cfg(64))]
+
+    /// Zippel's method against Brown's on random sparse products in five
+    /// variables, over large primes and (where it did not give up) over
+    /// primes below 2^10, where unlucky primes and points are frequent.
+    #[test]
+    fn sparse_gcd_matches_brown(x in poly_strategy(6), y in poly_strategy(6), g in nonzero(5)) {
+        let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
+        let want = gcd_brown_oracle(&xg, &yg);
+        prop_assert_eq!(gcd_sparse(&xg, &yg, false), Some(want.clone()));
+        if let Some(small) = gcd_sparse(&xg, &yg, true) {
+            prop_assert_eq!(small, want);
+        }
+    }
+
+    /// The same through the wide monomials: the inputs moved into a ring
+    /// of 20 to 40 variables, the gcd moved back.
+    #[test]
+    fn sparse_gcd_in_wide_rings(
+        x in poly_strategy(5), y in poly_strategy(5), g in nonzero(4),
+        n in 20usize..=40, spread in 0usize..=3,
+    ) {
+        let narrow = x.ring().clone();
+        let wide = wide_ring_around(&narrow, n, spread);
+        let up = |p: &Poly| p.in_ring(&wide).unwrap();
+        let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
+        let want = gcd_brown_oracle(&xg, &yg);
+        prop_assert_eq!(gcd_sparse(&up(&xg), &up(&yg), false), Some(up(&want)));
+    }
+
+    /// The 7-variable benchmark's shape at total degree 1 and 2: dense
+    /// gcds, where the skeleton has every monomial.
+    #[test]
+    fn sparse_gcd_on_dense_7_variable_products(x in dense7_strategy(), y in dense7_strategy(), g in dense7_strategy()) {
+        let (xg, yg) = (x.try_mul(&g).unwrap(), y.try_mul(&g).unwrap());
+        let want = gcd_brown_oracle(&xg, &yg);
+        prop_assert_eq!(gcd_sparse(&xg, &yg, false), Some(want.clone()));
+        prop_assert_eq!(gcd_u(&xg, &yg), want);
     }
 }

@@ -108,7 +108,14 @@ pub(crate) fn sparse_gcd_with_primes<K: Word>(
         .collect();
     let col_bounds: Vec<usize> = cols
         .iter()
-        .map(|&k| (bounds[k] + if k == main { 0 } else { gamma.degree(k).unwrap_or(0) }) as usize)
+        .map(|&k| {
+            (bounds[k]
+                + if k == main {
+                    0
+                } else {
+                    gamma.degree(k).unwrap_or(0)
+                }) as usize
+        })
         .collect();
     let mut modulus = Integer::from(1);
     let mut h: BTreeMap<K, Integer> = BTreeMap::new();
@@ -390,7 +397,11 @@ impl ModProblem<'_> {
             let at_base = |t: &ModTerms| {
                 LevelInput::new(t, 1, &[], &base_pows, self.f).images(base[1], 1, self.f)
             };
-            let Some((g, scale)) = self.image(&at_base(self.a)[0], &at_base(self.b)[0], &at_base(self.gamma)[0]) else {
+            let Some((g, scale)) = self.image(
+                &at_base(self.a)[0],
+                &at_base(self.b)[0],
+                &at_base(self.gamma)[0],
+            ) else {
                 continue;
             };
             let mut skeleton: Vec<Row> = g
@@ -478,8 +489,8 @@ impl ModProblem<'_> {
         // One point more than the largest system checks the skeleton (no
         // sparse column at level 1: every point is the same).
         let npts = if k == 1 { 1 } else { largest + 1 };
-        let inputs = [self.a, self.b, self.gamma]
-            .map(|t| LevelInput::new(t, k, &alpha_pows, base_pows, f));
+        let inputs =
+            [self.a, self.b, self.gamma].map(|t| LevelInput::new(t, k, &alpha_pows, base_pows, f));
         // Values of column k: the base point's, then distinct random ones.
         let mut xs = vec![base[k]];
         while xs.len() <= d {
@@ -494,8 +505,10 @@ impl ModProblem<'_> {
         let mut rhs: BTreeMap<usize, Vec<Vec<u64>>> = BTreeMap::new();
         for &c in &xs[1..] {
             let [ia, ib, ig] = inputs.each_ref().map(|t| t.images(c, npts, f));
-            let mut per_group: BTreeMap<usize, Vec<u64>> =
-                groups.keys().map(|&e| (e, Vec::with_capacity(npts))).collect();
+            let mut per_group: BTreeMap<usize, Vec<u64>> = groups
+                .keys()
+                .map(|&e| (e, Vec::with_capacity(npts)))
+                .collect();
             for i in 0..npts {
                 let (g, scale) = self.image(&ia[i], &ib[i], &ig[i]).ok_or(Fail::Point)?;
                 match ff::degree(&g).unwrap_or(0).cmp(&skeleton_degree) {
@@ -585,7 +598,10 @@ fn solve_transposed_vandermonde(f: Zp, m: &[u64], ys: &[Vec<u64>]) -> Vec<Vec<u6
         }
         let inv = f.inv(ff::eval(f, &q, ms));
         for (sol, y) in out.iter_mut().zip(ys) {
-            let dot = q.iter().zip(y).fold(0, |acc, (&qi, &yi)| f.add(acc, f.mul(qi, yi)));
+            let dot = q
+                .iter()
+                .zip(y)
+                .fold(0, |acc, (&qi, &yi)| f.add(acc, f.mul(qi, yi)));
             sol[s] = f.mul(dot, inv);
         }
     }
