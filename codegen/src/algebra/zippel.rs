@@ -122,7 +122,7 @@ pub(crate) fn sparse_gcd_with_primes<K: Word>(
     let mut main_degree: Option<u16> = None;
     let mut failures = 0;
     let mut stale_failures = 0;
-    let mut rng = SplitMix64(0x2199_e1);
+    let mut rng = SplitMix64(0x0021_99e1);
     // A give-up threshold, not a proof (the trial division is): the
     // modulus a gcd's coefficients can need stays below the inputs' and
     // γ's sizes in bits plus their degrees (Landau–Mignotte's form) and a
