@@ -685,6 +685,8 @@ fn compare(args: &SimulateArgs, out: &mut String) -> Result<(), CliError> {
         };
         let (specs, mut channels, opts) = setup(&one)?;
         let trace = simulate::simulate(&channels, &opts).map_err(|e| sim_error(&specs[0], e))?;
+        // A closed loop's spectrum is checked exactly here too.
+        separations(&specs, &channels)?;
         runs.push((set.clone(), channels.remove(0), trace));
         context = Some((specs, opts));
     }
@@ -1330,6 +1332,8 @@ fn run_controller(
         (args.process_noise, "--process-noise"),
         (!args.u.is_empty() || args.inputs.is_some(), "--u/--inputs"),
         (args.plant == PlantArg::Nonlinear, "--plant nonlinear"),
+        // Its gain is already the feedback: `--poles` names it.
+        (args.control.is_some(), "--control"),
     ];
     if let Some((_, flag)) = observer_only.iter().find(|(on, _)| *on) {
         return Err(CliError::input(format!(

@@ -271,7 +271,11 @@ pub fn sweep(spec: &Spec, f: &CFunction, index: usize, rng: &mut ChaCha8Rng) -> 
     }
     // The envelope's corners (first two bounded arguments) and random
     // points inside it and around the spec's values.
-    for _ in 0..40 {
+    // A function of arrays alone (the control law u = K x̂) has no
+    // scalar points above: more random points, a quarter of them with
+    // special values in the arrays, so that its failures are exercised.
+    let random_points = if k == 0 { 200 } else { 40 };
+    for _ in 0..random_points {
         let p: Vec<f64> = scalars
             .iter()
             .zip(&base)
