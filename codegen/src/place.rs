@@ -629,7 +629,12 @@ pub fn instability_at_spec_values(spec: &Spec, set_index: usize) -> Option<Strin
         .cloned()
         .zip(spec.numeric_values(&[]).ok()?)
         .collect();
-    instability(&spec.pole_sets[set_index], &values, set_index, spec.synthesis)
+    instability(
+        &spec.pole_sets[set_index],
+        &values,
+        set_index,
+        spec.synthesis,
+    )
 }
 
 #[cfg(test)]
