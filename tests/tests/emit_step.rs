@@ -886,18 +886,16 @@ fn step_envelope_is_within_its_certified_bound_over_its_box() {
                 &q[k + n * m + n..k + n * m + n + m],
                 &q[k + n * m + n + m..],
             );
-            for i in 0..n {
-                let err = (Rational::from_f64(got[i]).unwrap() - &exact[i]).abs();
-                let bound = Rational::from_f64(bounds[i]).unwrap();
+            for (i, ((x, e), &b)) in got.iter().zip(&exact).zip(bounds).enumerate() {
+                let err = (Rational::from_f64(*x).unwrap() - e).abs();
                 assert!(
-                    err <= bound,
-                    "{}_step_envelope{}: state {i} error {:e} > certified {:e} at {v:?}",
+                    err <= Rational::from_f64(b).unwrap(),
+                    "{}_step_envelope{}: state {i} error {:e} > certified {b:e} at {v:?}",
                     s.name,
                     if single { "_f32" } else { "" },
                     err.to_f64(),
-                    bounds[i]
                 );
-                worst = worst.max(err.to_f64() / bounds[i]);
+                worst = worst.max(err.to_f64() / b);
             }
         }
         println!(

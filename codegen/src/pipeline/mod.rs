@@ -498,19 +498,16 @@ fn step_fast_path(
     };
     let p = &s.program;
     let mut bx = Vec::with_capacity(p.arguments.len());
-    for i in 0..p.arguments.len() {
+    for (i, name) in p.arguments.iter().enumerate() {
         let iv = match s.argument(i) {
-            ir::StepArgument::Parameter(_) => spec.envelope.get(&p.arguments[i]).cloned(),
+            ir::StepArgument::Parameter(_) => spec.envelope.get(name).cloned(),
             ir::StepArgument::Gain(row, col) => Some(gains[row * s.m + col].clone()),
             ir::StepArgument::State(j) => bounds.x[j].clone(),
             ir::StepArgument::Measurement(_) => bounds.y.clone(),
             ir::StepArgument::Input(l) => bounds.u[l].clone(),
         };
         let Some(iv) = iv else {
-            return refuse(
-                "envelope",
-                format!("parameter `{}` is unbounded", p.arguments[i]),
-            );
+            return refuse("envelope", format!("parameter `{name}` is unbounded"));
         };
         bx.push(iv);
     }

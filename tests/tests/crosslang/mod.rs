@@ -578,7 +578,11 @@ pub fn all_calls(spec: &Spec, fs: &[CFunction]) -> Vec<Call> {
     let fast = |f: &CFunction| {
         f.name.ends_with("_step_envelope") || f.name.ends_with("_step_envelope_f32")
     };
-    let bx = fs.iter().any(fast).then(|| step_box(spec)).flatten();
+    let bx = if fs.iter().any(fast) {
+        step_box(spec)
+    } else {
+        None
+    };
     for (j, f) in fs.iter().enumerate() {
         let inside = bx.as_ref().filter(|_| fast(f));
         calls.extend(sweep(spec, f, j, &mut rng, inside));
