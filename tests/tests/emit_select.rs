@@ -156,8 +156,14 @@ fn default_selection_is_everything() {
             }
         }
     }
-    c.extend(["rys_all_step".to_string(), "rys_all_step_f32".to_string()]);
-    rust.extend(["step".to_string(), "step_f32".to_string()]);
+    // The update and, since roll_yaw's [envelope] bounds its states and
+    // measurement, its fast path over the box.
+    for v in ["step", "step_envelope"] {
+        for p in ["", "_f32"] {
+            c.push(format!("rys_all_{v}{p}"));
+            rust.push(format!("{v}{p}"));
+        }
+    }
     let c: Vec<&str> = c.iter().map(String::as_str).collect();
     let rust: Vec<&str> = rust.iter().map(String::as_str).collect();
     check("rys_all", "", &c, &rust, &["f64", "f32"]);
