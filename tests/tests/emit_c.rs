@@ -1115,27 +1115,14 @@ fn other_architectures_return_the_same_bits_as_x86_64() {
     }
 }
 
-/// The smallest normal number of the format of a call (2^-1022, 2^-126).
-fn smallest_normal(single: bool) -> f64 {
-    if single {
-        f64::from(f32::MIN_POSITIVE)
-    } else {
-        f64::MIN_POSITIVE
-    }
-}
-
 /// The exact inputs of a call as an FPU with denormals-are-zero reads
 /// them: the doubles (or the floats they round to), a subnormal read as
 /// zero — the inputs of the contract under that mode (`docs/contract.md`).
 fn inputs_as_read_with_daz(x: &[f64], single: bool) -> Vec<Rational> {
-    exact_inputs(x, single)
-        .into_iter()
-        .map(|q| {
-            if q.clone().abs() < Rational::from_f64(smallest_normal(single)).unwrap() {
-                Rational::new()
-            } else {
-                q
-            }
+    x.iter()
+        .map(|v| {
+            let v = if single { f64::from(*v as f32) } else { *v };
+            Rational::from_f64(support::as_read_with_daz(v, single)).unwrap()
         })
         .collect()
 }
@@ -1175,7 +1162,7 @@ fn underflowing_point(case: &Case, single: bool, rng: &mut ChaCha8Rng) -> Vec<f6
         // One argument subnormal in the call's format.
         _ => {
             let i = rng.gen_range(0..x.len());
-            x[i] = smallest_normal(single) * rng.gen_range(-1.0..1.0);
+            x[i] = support::smallest_normal(single) * rng.gen_range(-1.0..1.0);
         }
     }
     x
@@ -1271,11 +1258,7 @@ fn contract_under_flush_to_zero(
                 } else {
                     f64::from_bits(b)
                 };
-                if v.abs() < smallest_normal(*single) {
-                    0.0
-                } else {
-                    v
-                }
+                support::as_read_with_daz(v, *single)
             })
             .collect();
         assert!(

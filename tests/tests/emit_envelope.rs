@@ -435,19 +435,15 @@ fn assert_within_certificate(
     }
 }
 
-/// A number as an FPU with denormals-are-zero reads it: a subnormal of
-/// the format is zero.
-fn as_read_with_daz(q: Rational, single: bool) -> Rational {
-    let smallest = if single {
-        f64::from(f32::MIN_POSITIVE)
+/// The value of bits `b` of the format as an FPU with denormals-are-zero
+/// reads it (a subnormal is zero), exactly.
+fn value_as_read_with_daz(b: u64, single: bool) -> Rational {
+    let v = if single {
+        f64::from(f32::from_bits(b as u32))
     } else {
-        f64::MIN_POSITIVE
+        f64::from_bits(b)
     };
-    if q.clone().abs() < Rational::from_f64(smallest).unwrap() {
-        Rational::new()
-    } else {
-        q
-    }
+    Rational::from_f64(support::as_read_with_daz(v, single)).unwrap()
 }
 
 /// Inside the box with the FPU flushing to zero (MXCSR FTZ|DAZ, set by the
@@ -485,13 +481,13 @@ fn inside_the_box_under_flush_to_zero_within_the_certificate() {
             let mut worst = 0f64;
             for (p, (rc, bits)) in points.iter().zip(&flushed) {
                 assert_eq!(*rc, 0, "{name}: code {rc} inside the box at {p:x?}");
-                let q: Vec<Rational> = exact_inputs(p, single)
-                    .into_iter()
-                    .map(|x| as_read_with_daz(x, single))
+                let q: Vec<Rational> = p
+                    .iter()
+                    .map(|b| value_as_read_with_daz(*b, single))
                     .collect();
                 let values: Vec<Rational> = bits
                     .iter()
-                    .map(|b| as_read_with_daz(value_of(*b, single), single))
+                    .map(|b| value_as_read_with_daz(*b, single))
                     .collect();
                 worst = worst.max(assert_within_certificate(&name, f, bound, p, &q, &values));
             }

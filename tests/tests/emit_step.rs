@@ -821,12 +821,7 @@ fn hostile_updates_under_flush_to_zero_keep_the_contract() {
             );
             continue;
         }
-        let smallest = if single {
-            f64::from(f32::MIN_POSITIVE)
-        } else {
-            f64::MIN_POSITIVE
-        };
-        let as_read = |x: f64| if x.abs() < smallest { 0.0 } else { x };
+        let as_read = |x: f64| support::as_read_with_daz(x, single);
         let values: Vec<f64> = bits
             .iter()
             .map(|&b| {

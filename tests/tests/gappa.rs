@@ -237,6 +237,11 @@ fn claims_divided_by_100(text: &str) -> (String, usize) {
     let lines: Vec<String> = text
         .lines()
         .map(|line| {
+            // Comments (the header's description of the flush terms) hold
+            // no claim.
+            if line.starts_with('#') {
+                return line.to_string();
+            }
             let Some((head, claim)) = line.rsplit_once("| <= ") else {
                 return line.to_string();
             };

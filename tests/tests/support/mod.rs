@@ -178,6 +178,28 @@ static int harness_mode(int argc, char **argv)
 }
 "#;
 
+/// The smallest normal number of binary32 (`single`) or binary64.
+#[allow(dead_code)] // not every test binary that includes `support` runs in both modes
+pub fn smallest_normal(single: bool) -> f64 {
+    if single {
+        f64::from(f32::MIN_POSITIVE)
+    } else {
+        f64::MIN_POSITIVE
+    }
+}
+
+/// `x`, a number of binary32 (`single`) or binary64, as an FPU with
+/// denormals-are-zero reads it: a subnormal is zero (the inputs and
+/// results of the contract under that mode, `docs/contract.md`).
+#[allow(dead_code)] // not every test binary that includes `support` runs in both modes
+pub fn as_read_with_daz(x: f64, single: bool) -> f64 {
+    if x.abs() < smallest_normal(single) {
+        0.0
+    } else {
+        x
+    }
+}
+
 /// Runs a harness built by [`build_harness_with`] (under the toolchain's
 /// emulator, if it has one): each call is written as one line
 /// `index bits…` (hex), each answer read as `code bits…`.
