@@ -1200,6 +1200,12 @@ struct FlushTally {
     worst: f64,
 }
 
+/// Harness answers, `(code, bits)` per call.
+type Answers = Vec<(i32, Vec<u64>)>;
+
+/// A [`FlushTally`] per (function, single).
+type FlushTallies = std::collections::BTreeMap<(usize, bool), FlushTally>;
+
 /// Runs `points` on harness `exe` of toolchain `tc` with the FPU flushing
 /// to zero (x86 MXCSR FTZ|DAZ, ARM FZ; set by the harness, which checks
 /// that it took effect) and checks every answer: a documented code, the
@@ -1213,10 +1219,7 @@ fn contract_under_flush_to_zero(
     exe: &Path,
     cs: &[Case],
     points: &[(usize, bool, Vec<f64>)],
-) -> (
-    Vec<(i32, Vec<u64>)>,
-    std::collections::BTreeMap<(usize, bool), FlushTally>,
-) {
+) -> (Answers, FlushTallies) {
     let gains: Vec<DerivedGain> = cs.iter().map(|c| derived(c).1).collect();
     let calls: Vec<(usize, Vec<u64>)> = points
         .iter()
@@ -1224,7 +1227,7 @@ fn contract_under_flush_to_zero(
         .collect();
     let answers = support::run_harness_in(tc, exe, true, &calls);
     assert_eq!(answers.len(), calls.len(), "{}: answers missing", tc.name);
-    let mut tally: std::collections::BTreeMap<(usize, bool), FlushTally> = Default::default();
+    let mut tally: FlushTallies = Default::default();
     for ((k, single, x), (rc, bits)) in points.iter().zip(&answers) {
         let case = &cs[*k];
         let name = format!(
