@@ -115,17 +115,13 @@ fn repeated_runs_and_every_spec_order_give_identical_bytes() {
         let got = generate(order, &d.join(format!("order{i}")), "1");
         assert!(got == reference, "spec order {i} differs");
     }
-    // The checked-in specs, given as `generate` is run in the repository
-    // (the provenance names the path as given), reproduce `generated/`.
+    // The checked-in specs, found as `generate` finds them when it is run in
+    // the repository without arguments (every spec of specs/; the
+    // provenance names the path), reproduce `generated/`.
     let paper = d.join("paper");
     let o = Command::new(bin())
         .current_dir(root())
-        .args([
-            "generate",
-            "specs/roll_yaw.toml",
-            "specs/pitch.toml",
-            "--out",
-        ])
+        .args(["generate", "--out"])
         .arg(&paper)
         .output()
         .unwrap();

@@ -127,9 +127,9 @@ fn generate_stops_at_the_timeout_and_leaves_the_output_directory_alone() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let before = snapshot(&out_dir);
-    // pitch's header, source and module, the crate root src/lib.rs and the
-    // crate's Cargo.toml.
-    assert_eq!(before.len(), 5);
+    // pitch's header, source, values header and module, the crate root
+    // src/lib.rs and the crate's Cargo.toml.
+    assert_eq!(before.len(), 6);
     assert!(before.iter().any(|(p, _)| p.ends_with("src/lib.rs")));
     let spec = d.join("dense10.toml");
     std::fs::write(&spec, dense_spec(10)).unwrap();

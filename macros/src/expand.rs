@@ -243,11 +243,13 @@ mod tests {
         )
         .unwrap();
         assert_eq!(functions(tokens), ["smooth_envelope_f32"]);
-        // The default is every function (26 for roll/yaw).
+        // The default is every function (28 for roll/yaw: 4 pole sets x
+        // f64/f32 x general/envelope, the update and its 4 per-set names
+        // in both precisions, and the update's fast path in both).
         let all = functions(
             expand_spec_file(&workspace(), "specs/roll_yaw.toml", &Options::default()).unwrap(),
         );
-        assert_eq!(all.len(), 26, "{all:?}");
+        assert_eq!(all.len(), 28, "{all:?}");
     }
 
     #[test]

@@ -1185,11 +1185,16 @@ pub fn lower(
         Ok(m)
     };
     let n = p.outputs.len();
-    // The update keeps the running bound of every operation (section 3):
-    // its contract is relative to the terms of its sums, which cancel by
-    // design. A gain takes the a-priori bound (section 6), whose work is a
-    // magnitude per operation instead of a bound.
-    let (total, divisor_checks, rho) = if matches!(kind, Kind::Step { .. }) {
+    // The update and the control law keep the running bound of every
+    // operation (section 3): their contract is relative to the terms of
+    // their sums, which cancel by design. A gain takes the a-priori bound
+    // (section 6), whose work is a magnitude per operation instead of a
+    // bound, unless the spec asks for the running one (`[emit] bound`):
+    // the a-priori bound multiplies the magnitudes of cancelled operands,
+    // and refuses formulas the running bound proves (a zero-order hold in
+    // e^{λh} at a small step).
+    let running = kind.is_update() || options.bound == crate::spec::ErrorBound::Running;
+    let (total, divisor_checks, rho) = if running {
         for id in 0..p.nodes.len() {
             if !in_formula[id] {
                 continue;

@@ -490,9 +490,26 @@ fn review_lines(unit: &Unit) -> Vec<String> {
          denormals-are-zero reads each as written."
     )];
     // The functions with a run-time bound: the general gains and the update.
-    if unit.general || unit.step_ast.is_some() {
+    let apriori = unit.options.bound == crate::spec::ErrorBound::APriori;
+    if unit.general && apriori && !unit.functions.is_empty() {
         lines.push(
-        "How the general functions and the update prove their contract on every call: next to \
+            "How the general gain functions prove their contract on every call (an a-priori \
+             bound, Higham's gamma_k form): each operation's error is at most a constant \
+             gamma_k, fixed at generation time, times a magnitude the function computes beside \
+             the formula (one per operation, at least the floor F = lambda/u, which absorbs \
+             underflow in every mode); a quotient by an inexact divisor b only where |b| exceeds \
+             its error bound; the function returns 0 only when B times the sum of the outputs' \
+             magnitudes proves the stated eps (the bound multiplies the magnitudes of cancelled \
+             operands, so it may refuse, with INACCURATE, inputs a running bound would accept); \
+             a NaN or an infinity anywhere makes a final test false, so such a call returns a \
+             code."
+                .to_string(),
+        );
+    }
+    if (unit.general && !apriori) || unit.step_ast.is_some() || unit.law_ast.is_some() {
+        lines.push(
+        "How the running-bound functions (the update, the control law, and the general gains \
+         under [emit] bound = \"running\") prove their contract on every call: next to \
          each operation of the formula they compute, in their own precision and rounded so that it can only \
          grow, a bound of that operation's accumulated error (a running error bound: e_a + e_b \
          + u |x| + lambda for x = a +- b, |a| e_b + e_a |b| + e_a e_b + u |x| + lambda for x = a * b, and \

@@ -31,6 +31,7 @@ const TOP_KEYS: &[&str] = &[
 ];
 const EMIT_KEYS: &[&str] = &[
     "estimator",
+    "bound",
     "prefix",
     "float64",
     "float32",
@@ -923,6 +924,25 @@ impl Builder<'_> {
                 ));
             }
             o.types_header = Some(h);
+        }
+        if let Some(n) = f.take("bound") {
+            let method = self.string(&n, "emit.bound")?;
+            o.bound = match method.as_str() {
+                "a-priori" => super::ErrorBound::APriori,
+                "running" => super::ErrorBound::Running,
+                _ => {
+                    return Err(self.at(
+                        K::BadEmitOption,
+                        "emit.bound",
+                        &n,
+                        format!(
+                            "bound `{}` is not a method; the methods are \"a-priori\" (the \
+                             default) and \"running\"",
+                            method.escape_default()
+                        ),
+                    ))
+                }
+            };
         }
         if let Some(n) = f.take("values_header") {
             let on = self.boolean(&n, "emit.values_header")?;
@@ -2089,14 +2109,14 @@ pub(super) fn numeric_values(spec: &Spec, overrides: &[(String, String)]) -> Res
 /// `e^{λ h}` at exact parameter values, within 2^-[`ZOH_BITS`] (the
 /// accuracy of the numeric hold), as an exact dyadic rational.
 ///
-/// [`ZOH_BITS`]: crate::system::values::ZOH_BITS
+/// [`ZOH_BITS`]: super::ZOH_BITS
 fn exponential_at(
     d: &super::Discretization,
     e: &super::ExponentialArgument,
     values: &[(String, Rational)],
 ) -> Result<Rational, String> {
     let at = |x: &Expr| {
-        crate::system::values::eval_entry(x, values).map_err(|why| {
+        super::eval_entry(x, values).map_err(|why| {
             format!(
                 "`{}` = {}: `{x}` at the values: {why}",
                 e.name,
@@ -2105,7 +2125,7 @@ fn exponential_at(
         })
     };
     let lambda_h = at(&e.eigenvalue)? * at(&d.step)?;
-    crate::linalg::expm::expm(&vec![vec![lambda_h]], crate::system::values::ZOH_BITS)
+    crate::linalg::expm::expm(&vec![vec![lambda_h]], super::ZOH_BITS)
         .map(|x| x.value[0][0].clone())
         .map_err(|why| format!("`{}` = {} at the values: {why}", e.name, d.definition(e)))
 }

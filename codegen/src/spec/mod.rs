@@ -115,6 +115,39 @@ use rug::Rational;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// Bits of the numeric zero-order hold: every entry of A_d and B_d within
+/// 2^-100 of the exact hold (see [`crate::linalg::expm`]). The spec's own
+/// exponential arguments are evaluated to the same accuracy, so it lives
+/// here, below the system stage that computes the hold.
+pub const ZOH_BITS: u32 = 100;
+
+/// Exact value of an entry at `values`, refused (before any work) when its
+/// size could exceed [`MAX_CONSTANT_BITS`]: the loader bounds
+/// each expression and each value separately, but a large value raised to a
+/// large power in an entry (`(h^1000)^4` with a 10^5-bit `h`) would need
+/// gigabytes.
+pub fn eval_entry(
+    e: &Expr,
+    values: &[(String, Rational)],
+) -> Result<Rational, crate::algebra::expr::EvalError> {
+    let limit = MAX_CONSTANT_BITS;
+    let bits = e.value_bits_bound(&|name| {
+        values
+            .iter()
+            .find(|(n, _)| n == name)
+            .map_or(0, |(_, v)| crate::algebra::expr::rational_bits(v))
+    });
+    if bits > limit {
+        return Err(crate::algebra::expr::EvalError::TooLarge { bits, limit });
+    }
+    e.eval_rational(&|name| {
+        values
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.clone())
+    })
+}
+
 /// Largest spec file accepted (4 MiB). Real specs are a few kilobytes; the
 /// bound keeps a hostile or mistaken input (a 50 MB file) from costing time.
 pub const MAX_SPEC_BYTES: u64 = 4 << 20;
@@ -297,6 +330,23 @@ pub struct EmitOptions {
     /// The observer's form (`[emit] estimator`): which estimate the update
     /// gives and so which gain the pole sets derive.
     pub estimator: Estimator,
+    /// How the general gain functions prove their contract at run time
+    /// (`[emit] bound`).
+    pub bound: ErrorBound,
+}
+
+/// How a general gain function proves its contract (`[emit] bound`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ErrorBound {
+    /// Higham's γ_k form: one magnitude per operation, a fixed constant
+    /// per node (about a third of the running bound's operations), but
+    /// pessimistic where cancelled quantities are multiplied together.
+    #[default]
+    APriori,
+    /// A bound of each operation's accumulated error beside it (the
+    /// observer update's method): 2–3 times the work, and it accepts
+    /// formulas with deep cancellation that the a-priori bound refuses.
+    Running,
 }
 
 /// The form of an observer (`[emit] estimator`).
@@ -421,6 +471,7 @@ impl Default for EmitOptions {
             selection: Selection::default(),
             values_header: None,
             estimator: Estimator::default(),
+            bound: ErrorBound::default(),
         }
     }
 }

@@ -23,29 +23,7 @@ pub struct EvalFailure {
 /// The symbol table of a numeric evaluation: names and exact values.
 pub type Values = [(String, Rational)];
 
-/// Exact value of an entry at `values`, refused (before any work) when its
-/// size could exceed [`crate::spec::MAX_CONSTANT_BITS`]: the loader bounds
-/// each expression and each value separately, but a large value raised to a
-/// large power in an entry (`(h^1000)^4` with a 10^5-bit `h`) would need
-/// gigabytes.
-pub fn eval_entry(e: &Expr, values: &Values) -> Result<Rational, crate::algebra::expr::EvalError> {
-    let limit = crate::spec::MAX_CONSTANT_BITS;
-    let bits = e.value_bits_bound(&|name| {
-        values
-            .iter()
-            .find(|(n, _)| n == name)
-            .map_or(0, |(_, v)| crate::algebra::expr::rational_bits(v))
-    });
-    if bits > limit {
-        return Err(crate::algebra::expr::EvalError::TooLarge { bits, limit });
-    }
-    e.eval_rational(&|name| {
-        values
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| v.clone())
-    })
-}
+pub use crate::spec::eval_entry;
 
 /// The matrix `m` at exact `values`; errors name the entry's key (`key[i][j]`).
 pub fn eval_matrix(m: &[Vec<Expr>], values: &Values, key: &str) -> Result<QMatrix, EvalFailure> {
@@ -147,9 +125,7 @@ impl ExactSystem {
     }
 }
 
-/// Bits of the numeric zero-order hold: every entry of A_d and B_d within
-/// 2^-100 of the exact hold (see [`crate::linalg::expm`]).
-pub const ZOH_BITS: u32 = 100;
+pub use crate::spec::ZOH_BITS;
 
 /// The discrete A and B (a controller's, or an observer's known inputs) at
 /// exact `values`: the spec's discrete matrices evaluated, or, for a
