@@ -1121,27 +1121,14 @@ fn other_architectures_return_the_same_bits_as_x86_64() {
     }
 }
 
-/// The smallest normal number of the format of a call (2^-1022, 2^-126).
-fn smallest_normal(single: bool) -> f64 {
-    if single {
-        f64::from(f32::MIN_POSITIVE)
-    } else {
-        f64::MIN_POSITIVE
-    }
-}
-
 /// The exact inputs of a call as an FPU with denormals-are-zero reads
 /// them: the doubles (or the floats they round to), a subnormal read as
 /// zero — the inputs of the contract under that mode (`docs/contract.md`).
 fn inputs_as_read_with_daz(x: &[f64], single: bool) -> Vec<Rational> {
-    exact_inputs(x, single)
-        .into_iter()
-        .map(|q| {
-            if q.clone().abs() < Rational::from_f64(smallest_normal(single)).unwrap() {
-                Rational::new()
-            } else {
-                q
-            }
+    x.iter()
+        .map(|v| {
+            let v = if single { f64::from(*v as f32) } else { *v };
+            Rational::from_f64(support::as_read_with_daz(v, single)).unwrap()
         })
         .collect()
 }
@@ -1198,7 +1185,7 @@ fn underflowing_point(case: &Case, single: bool, rng: &mut ChaCha8Rng) -> Vec<f6
         // One argument subnormal in the call's format.
         _ => {
             let i = rng.gen_range(0..x.len());
-            x[i] = smallest_normal(single) * rng.gen_range(-1.0..1.0);
+            x[i] = support::smallest_normal(single) * rng.gen_range(-1.0..1.0);
         }
     }
     x
@@ -1242,6 +1229,12 @@ struct FlushTally {
     worst: f64,
 }
 
+/// Harness answers, `(code, bits)` per call.
+type Answers = Vec<(i32, Vec<u64>)>;
+
+/// A [`FlushTally`] per (function, single).
+type FlushTallies = std::collections::BTreeMap<(usize, bool), FlushTally>;
+
 /// Runs `points` on harness `exe` of toolchain `tc` with the FPU flushing
 /// to zero in `mode` (x86 MXCSR FTZ|DAZ or FTZ alone, ARM FZ; set by the
 /// harness, which checks that it took effect) and checks every answer: a
@@ -1266,7 +1259,7 @@ fn contract_under_flush_to_zero(
     let daz = mode == support::FpuMode::FlushToZeroDaz;
     let answers = support::run_harness_mode(tc, exe, mode, &calls);
     assert_eq!(answers.len(), calls.len(), "{}: answers missing", tc.name);
-    let mut tally: std::collections::BTreeMap<(usize, bool), FlushTally> = Default::default();
+    let mut tally: FlushTallies = Default::default();
     for ((k, single, x), (rc, bits)) in points.iter().zip(&answers) {
         let case = &cs[*k];
         let name = format!(
@@ -1300,8 +1293,8 @@ fn contract_under_flush_to_zero(
                 } else {
                     f64::from_bits(b)
                 };
-                if daz && v.abs() < smallest_normal(*single) {
-                    0.0
+                if daz {
+                    support::as_read_with_daz(v, *single)
                 } else {
                     v
                 }

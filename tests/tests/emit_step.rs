@@ -1173,18 +1173,16 @@ fn step_envelope_is_within_its_certified_bound_over_its_box() {
                 &q[k + n * m + n..k + n * m + n + m],
                 &q[k + n * m + n + m..],
             );
-            for i in 0..n {
-                let err = (Rational::from_f64(got[i]).unwrap() - &exact[i]).abs();
-                let bound = Rational::from_f64(bounds[i]).unwrap();
+            for (i, ((x, e), &b)) in got.iter().zip(&exact).zip(bounds).enumerate() {
+                let err = (Rational::from_f64(*x).unwrap() - e).abs();
                 assert!(
-                    err <= bound,
-                    "{}_step_envelope{}: state {i} error {:e} > certified {:e} at {v:?}",
+                    err <= Rational::from_f64(b).unwrap(),
+                    "{}_step_envelope{}: state {i} error {:e} > certified {b:e} at {v:?}",
                     s.name,
                     if single { "_f32" } else { "" },
                     err.to_f64(),
-                    bounds[i]
                 );
-                worst = worst.max(err.to_f64() / bounds[i]);
+                worst = worst.max(err.to_f64() / b);
             }
         }
         println!(
@@ -1313,12 +1311,7 @@ fn hostile_updates_under_flush_to_zero_keep_the_contract() {
             );
             continue;
         }
-        let smallest = if single {
-            f64::from(f32::MIN_POSITIVE)
-        } else {
-            f64::MIN_POSITIVE
-        };
-        let as_read = |x: f64| if x.abs() < smallest { 0.0 } else { x };
+        let as_read = |x: f64| support::as_read_with_daz(x, single);
         let values: Vec<f64> = bits
             .iter()
             .map(|&b| {

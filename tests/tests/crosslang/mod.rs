@@ -312,7 +312,11 @@ pub fn sweep(
     }
     // The envelope's corners (first two bounded arguments) and random
     // points inside it and around the spec's values.
-    for _ in 0..40 {
+    // A function of arrays alone (the control law u = K x̂) has no
+    // scalar points above: more random points, a quarter of them with
+    // special values in the arrays, so that its failures are exercised.
+    let random_points = if k == 0 { 200 } else { 40 };
+    for _ in 0..random_points {
         let p: Vec<f64> = scalars
             .iter()
             .zip(&base)
@@ -583,7 +587,11 @@ pub fn all_calls(spec: &Spec, fs: &[CFunction]) -> Vec<Call> {
     let fast = |f: &CFunction| {
         f.name.ends_with("_step_envelope") || f.name.ends_with("_step_envelope_f32")
     };
-    let bx = fs.iter().any(fast).then(|| step_box(spec)).flatten();
+    let bx = if fs.iter().any(fast) {
+        step_box(spec)
+    } else {
+        None
+    };
     for (j, f) in fs.iter().enumerate() {
         let inside = bx.as_ref().filter(|_| fast(f));
         calls.extend(sweep(spec, f, j, &mut rng, inside));
