@@ -3,6 +3,7 @@
 use super::progress::Progress;
 use super::{CliError, DeriveArgs};
 use crate::derive::budget::Budget;
+use crate::derive::reference::ReferenceGain;
 use crate::derive::{form, DerivedGain};
 use crate::pipeline;
 use crate::simulate::conditioning::MeasurementNoise;
@@ -40,6 +41,8 @@ pub struct ControlGains {
     pub view: Spec,
     pub gains: Vec<DerivedGain>,
     pub margins: Vec<Vec<Option<crate::certify::Decision>>>,
+    /// N̄ of each gain when the spec declares `[system] reference`.
+    pub references: Vec<ReferenceGain>,
 }
 
 /// Derives the `[[control_poles]]` of `spec` (or only `only`, a name
@@ -60,10 +63,12 @@ pub fn derive_control(
     );
     let gains = pipeline::derive_control(&view, only, budget, &progress)?;
     let margins = pipeline::decide_envelope(&view, &gains).map_err(pipeline::in_spec)?;
+    let references = pipeline::derive_references(spec, &gains)?;
     Ok(Some(ControlGains {
         view,
         gains,
         margins,
+        references,
     }))
 }
 
@@ -118,6 +123,7 @@ pub fn run(args: &DeriveArgs, out: &mut String) -> Result<(), CliError> {
                 c.view.synthesis.convention()
             );
             write_text_gains(&c.view, &c.gains, &c.margins, out);
+            write_text_references(&spec, &c.references, out);
         }
     }
     Ok(())
@@ -158,8 +164,65 @@ fn write_json(
         // place: `control_gains` has the entries of `gains`, for K.
         doc["control_convention"] = json!(c.view.synthesis.convention());
         doc["control_gains"] = Value::Object(gains_json(&c.view, &c.gains, &c.margins));
+        if !c.references.is_empty() {
+            doc["control_references"] = references_json(spec, &c.references);
+        }
     }
     let _ = writeln!(out, "{doc}");
+}
+
+/// The output `[system] reference` names, as docs/spec-reference.md
+/// numbers them (1-based).
+fn reference_output(spec: &Spec) -> usize {
+    spec.reference.map_or(0, |r| r + 1)
+}
+
+/// `control_references` of `derive --json`: per control pole set
+/// (`control_<set>`), N̄ and its conditions.
+fn references_json(spec: &Spec, references: &[ReferenceGain]) -> Value {
+    let sets: Map<String, Value> = references
+        .iter()
+        .map(|r| {
+            let entry = json!({
+                "output": reference_output(spec),
+                "arguments": r.arguments,
+                "nbar": form::best(&r.nbar).0,
+                "conditions": r.conditions.iter().map(|c| c.factor.to_string()).collect::<Vec<_>>(),
+            });
+            (r.pole_set.clone(), entry)
+        })
+        .collect();
+    Value::Object(sets)
+}
+
+/// N̄ of each control pole set, after K, in the text of `derive`.
+fn write_text_references(spec: &Spec, references: &[ReferenceGain], out: &mut String) {
+    if references.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "\nreference feed-forward u = K x̂ + N̄ r: unit DC gain from r to output {} (row {} of C)",
+        reference_output(spec),
+        reference_output(spec)
+    );
+    for r in references {
+        let _ = writeln!(
+            out,
+            "\npole set `{}` — N̄({})",
+            r.pole_set,
+            r.arguments.join(", ")
+        );
+        let _ = writeln!(out, "  N̄ = {}", form::best(&r.nbar).0);
+        if r.conditions.is_empty() {
+            let _ = writeln!(out, "  holds for all parameter values");
+        } else {
+            let _ = writeln!(out, "  holds where:");
+            for c in &r.conditions {
+                let _ = writeln!(out, "    {} ≠ 0", c.factor);
+            }
+        }
+    }
 }
 
 /// The `gains` object of `derive --json`: one entry per derived pole set.

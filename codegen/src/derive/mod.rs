@@ -14,6 +14,7 @@ pub mod conditions;
 pub mod form;
 pub mod limits;
 pub mod lowering;
+pub mod reference;
 mod robust;
 
 use crate::algebra::{AlgebraError, Poly, RationalFunction, Ring};

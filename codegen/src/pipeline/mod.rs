@@ -336,6 +336,24 @@ pub fn derive_control(
     derive_sets(view, &sets, budget, progress).map_err(in_spec)
 }
 
+/// The feed-forward N̄ of each control gain in `gains` (derived through
+/// `spec`'s control view) when `spec` declares `[system] reference`; empty
+/// otherwise. Errors are at the spec's keys.
+pub fn derive_references(
+    spec: &Spec,
+    gains: &[DerivedGain],
+) -> Result<Vec<derive::reference::ReferenceGain>, Error> {
+    let mut out = Vec::new();
+    for g in gains {
+        if let Some(r) = derive::reference::derive(spec, g)
+            .map_err(|e| Error::derivation(spec, &g.pole_set, e))?
+        {
+            out.push(r);
+        }
+    }
+    Ok(out)
+}
+
 /// An error of a [`Spec::control_view`] as one of the spec it was made
 /// from: the view's `poles[i]` is the spec's `control_poles[i]` (the line
 /// is already the spec's, the view keeps its lines).

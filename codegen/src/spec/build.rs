@@ -49,7 +49,15 @@ const EMIT_KEYS: &[&str] = &[
     "step",
     "values_header",
 ];
-const SYSTEM_KEYS: &[&str] = &["A", "B", "C", "continuous", "discretization", "step"];
+const SYSTEM_KEYS: &[&str] = &[
+    "A",
+    "B",
+    "C",
+    "continuous",
+    "discretization",
+    "step",
+    "reference",
+];
 const POLE_KEYS: &[&str] = &[
     "name",
     "values",
@@ -556,6 +564,11 @@ impl Builder<'_> {
             Some(node) => self.control_poles(node, &name, &parameters, &system.a, &model)?,
             None => Vec::new(),
         };
+        let reference = system
+            .reference
+            .as_ref()
+            .map(|node| self.reference(node, &model, &control_poles))
+            .transpose()?;
         // Names and the envelope may mention the symbols of either kind.
         let every_set: Vec<PoleSet> = pole_sets.iter().chain(&control_poles).cloned().collect();
         let names = match top.take("names") {
@@ -653,6 +666,7 @@ impl Builder<'_> {
             discretization: system.discretization,
             pole_sets,
             control_poles,
+            reference,
             names,
             emit,
             noise,
@@ -660,6 +674,56 @@ impl Builder<'_> {
             envelope,
             key_lines: std::mem::take(&mut self.key_lines),
         })
+    }
+
+    /// `[system] reference = k`: output k (1-based, row k of C) is the one
+    /// the feed-forward N̄ gives unit DC gain from r. It needs C (an
+    /// observer spec), a control law to feed into (`[[control_poles]]`),
+    /// and one input, where N̄ is the unique scalar making the DC gain 1.
+    fn reference(&self, node: &Node, model: &Model, control: &[PoleSet]) -> Res<usize> {
+        let key = "system.reference";
+        let fail = |message: String| Err(self.at(K::BadReference, key, node, message));
+        let Model::Observer { c, inputs } = model else {
+            return fail(
+                "a controller spec has no C, so no output to track; declare the reference in an \
+                 observer spec with `B` and [[control_poles]]"
+                    .into(),
+            );
+        };
+        let m = c.len();
+        let k = match node.value {
+            Value::Int(k) if (1..=m as i64).contains(&k) => k as usize - 1,
+            Value::Int(k) => {
+                return fail(format!(
+                    "output {k} does not exist: C has {m} row{} (outputs are numbered from 1)",
+                    if m == 1 { "" } else { "s" }
+                ))
+            }
+            _ => {
+                return Err(self.wrong_type(
+                    key,
+                    node,
+                    "an integer (the 1-based row of C to track)",
+                ))
+            }
+        };
+        if control.is_empty() {
+            return fail(
+                "a reference feeds forward into the control law u = K x̂ + N̄ r, but the spec \
+                 has no [[control_poles]]"
+                    .into(),
+            );
+        }
+        let p = inputs
+            .as_ref()
+            .map_or(0, |i| i.b.first().map_or(0, Vec::len));
+        if p != 1 {
+            return fail(format!(
+                "N̄ is defined for one input, where it is the unique scalar giving unit DC gain \
+                 from r to one output; this system has {p} inputs"
+            ));
+        }
+        Ok(k)
     }
 
     /// The `[emit]` selection's checks that need the whole spec: `envelope
@@ -1171,6 +1235,7 @@ impl Builder<'_> {
 
         let c_node = f.take("C");
         let b_node = f.take("B");
+        let reference = f.take("reference");
         let (c, b) = match (synthesis, c_node, b_node) {
             (Synthesis::Observer, Some(c), b) => {
                 let c = self.output_matrix(c, n, params)?;
@@ -1239,6 +1304,7 @@ impl Builder<'_> {
                 c,
                 b,
                 discretization: None,
+                reference,
             });
         }
         let Some(disc_node) = disc_node else {
@@ -1342,6 +1408,7 @@ impl Builder<'_> {
                 no_closed_form,
                 exponentials,
             }),
+            reference,
         })
     }
 
@@ -1852,6 +1919,8 @@ struct System {
     c: Option<Vec<Vec<Expr>>>,
     b: Option<Vec<Vec<Expr>>>,
     discretization: Option<Discretization>,
+    /// `reference`, checked once the control poles are known.
+    reference: Option<Node>,
 }
 
 fn is_zero(e: &Expr) -> bool {

@@ -47,6 +47,9 @@ pub enum SpecErrorKind {
     DimensionMismatch,
     /// The number of outputs (observer) or inputs (controller) m is 0 or exceeds n.
     BadOutputCount,
+    /// `[system] reference` names no output of C, or the spec has no
+    /// control law (or more than one input) for it to feed forward into.
+    BadReference,
     /// An observer without C or with B, or a controller without B or with C.
     SynthesisMismatch,
     /// A pole set does not give exactly n poles (or n coefficients).

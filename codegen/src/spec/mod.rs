@@ -210,6 +210,9 @@ pub struct Spec {
     /// sets of the state feedback u = K x̂, eig(A + B K), in file order
     /// (empty when absent). See [`Spec::control_view`].
     pub control_poles: Vec<PoleSet>,
+    /// `[system] reference`: the output (row of C, 0-based here) whose DC
+    /// gain from r the feed-forward N̄ of each control pole set makes 1.
+    pub reference: Option<usize>,
     /// `[names]`: the quantities the formulas are read in, in file order.
     pub names: Vec<NamedQuantity>,
     /// `[emit]`: how the generated code is written.
@@ -835,6 +838,7 @@ impl Spec {
             },
             pole_sets,
             control_poles: Vec::new(),
+            reference: None,
             noise: None,
             emit,
             key_lines,
