@@ -945,7 +945,7 @@ impl Model {
     /// `k u < 1` with room for `γ_k/(1 − γ_k)`); `None` beyond.
     pub fn gamma(&self, k: usize) -> Option<Rational> {
         let ku = Rational::from(k as u64) * self.u();
-        (ku < Rational::from((1, 2))).then(|| ku.clone() / (Rational::from(1) - ku))
+        (ku < (1, 2)).then(|| ku.clone() / (Rational::from(1) - ku))
     }
 
     /// `1 + 2 k u`, exact in the precision for the small `k` used here:
@@ -1722,7 +1722,7 @@ fn apriori_bound(
                     }
                     Shadow {
                         k,
-                        low: dyadic_below(Rational::from(&one - gamma(k)?)),
+                        low: dyadic_below(&one - gamma(k)?),
                         mag: None,
                         node: id,
                         relative: true,
@@ -1762,7 +1762,7 @@ fn apriori_bound(
                     // (R1): one rounding of exact operands.
                     Shadow {
                         k: 1,
-                        low: dyadic_below(Rational::from(&one - gamma(1)?)),
+                        low: dyadic_below(&one - gamma(1)?),
                         mag: None,
                         node: id,
                         relative: true,
@@ -1772,7 +1772,7 @@ fn apriori_bound(
                     // (R2): terms of one sign, each in relative form.
                     Shadow {
                         k: kk,
-                        low: dyadic_below(Rational::from(&one - gamma(kk)?)),
+                        low: dyadic_below(&one - gamma(kk)?),
                         mag: None,
                         node: id,
                         relative: true,
@@ -1812,7 +1812,7 @@ fn apriori_bound(
                             });
                             Shadow {
                                 k: 2,
-                                low: low.min(dyadic_below(Rational::from(&one - gamma(1)?))),
+                                low: low.min(dyadic_below(&one - gamma(1)?)),
                                 mag: Some(selected),
                                 node: id,
                                 relative: false,
@@ -1838,7 +1838,7 @@ fn apriori_bound(
                     let mx = abs_of(em, id)?;
                     Shadow {
                         k: kk + 1,
-                        low: dyadic_below(below.clone() * (Rational::from(&one - gamma(kk)?))),
+                        low: dyadic_below(below.clone() * (&one - gamma(kk)?)),
                         mag: Some(floored(em, mx)),
                         node: id,
                         relative: false,
@@ -2185,7 +2185,7 @@ mod tests {
             *rng ^= *rng << 17;
             *rng
         };
-        let mut pick = |next: &mut dyn FnMut() -> u64| -> f64 {
+        let pick = |next: &mut dyn FnMut() -> u64| -> f64 {
             let r = next();
             let sign = if r & 1 == 0 { 1.0 } else { -1.0 };
             let mantissa = 1.0 + (next() >> 11) as f64 / (1u64 << 53) as f64;
@@ -2242,7 +2242,7 @@ mod tests {
                 .expect("accepted at a pole of the formula");
             let big = exact.iter().map(|g| g.clone().abs()).max().unwrap();
             for (g, c) in exact.iter().zip(&got) {
-                let err = Rational::from(Rational::from_f64(*c).unwrap() - g).abs();
+                let err = (Rational::from_f64(*c).unwrap() - g).abs();
                 assert!(
                     err <= eps.clone() * &big,
                     "contract broken at {x:?}: {c:e} against {}",
