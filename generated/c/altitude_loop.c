@@ -15,7 +15,8 @@
  *   -32768 OUTSIDE_ENVELOPE: an input of a fast path lies outside its certified box, or is NaN. Returned by: deadbeat_envelope, smooth_envelope, control_deadbeat_envelope, control_smooth_envelope. Caller: fall back to the general function of the same pole set (same arguments; it is valid for every input), or keep the previous gain; for the update's fast path (step_envelope), call the general update (step) with the same arguments.
  * Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs.
  * Rounding model (every contract and certificate below assumes it): IEEE 754 binary64/binary32 arithmetic, round to nearest ties to even, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero, overflow to infinity, no traps, every operation rounded once: no contraction into fused multiply-adds (C: compile with -ffp-contract=off, which is GCC's default in ISO C mode, and FLT_EVAL_METHOD == 0; Rust never contracts); with u the unit roundoff (2^-53, 2^-24) and lambda the smallest normal number (2^-1022, 2^-126), every rounded operation, sums and differences included (flush-to-zero may flush them), errs by at most u |result| + lambda; every literal of the bounds is a normal number, so denormals-are-zero reads each as written.
- * How the general functions and the update prove their contract on every call: next to each operation of the formula they compute, in their own precision and rounded so that it can only grow, a bound of that operation's accumulated error (a running error bound: e_a + e_b + u |x| + lambda for x = a +- b, |a| e_b + e_a |b| + e_a e_b + u |x| + lambda for x = a * b, and a quotient by a computed divisor b only where |b| exceeds its error bound, which proves the exact divisor nonzero), and return 0 only when the outputs' bound proves the stated eps; a NaN or an infinity anywhere makes a final test false (comparisons with NaN are false), so such a call returns a code.
+ * How the general gain functions prove their contract on every call (an a-priori bound, Higham's gamma_k form): each operation's error is at most a constant gamma_k, fixed at generation time, times a magnitude the function computes beside the formula (one per operation, at least the floor F = lambda/u, which absorbs underflow in every mode); a quotient by an inexact divisor b only where |b| exceeds its error bound; the function returns 0 only when B times the sum of the outputs' magnitudes proves the stated eps (the bound multiplies the magnitudes of cancelled operands, so it may refuse, with INACCURATE, inputs a running bound would accept); a NaN or an infinity anywhere makes a final test false, so such a call returns a code.
+ * How the running-bound functions (the update, the control law, and the general gains under [emit] bound = "running") prove their contract on every call: next to each operation of the formula they compute, in their own precision and rounded so that it can only grow, a bound of that operation's accumulated error (a running error bound: e_a + e_b + u |x| + lambda for x = a +- b, |a| e_b + e_a |b| + e_a e_b + u |x| + lambda for x = a * b, and a quotient by a computed divisor b only where |b| exceeds its error bound, which proves the exact divisor nonzero), and return 0 only when the outputs' bound proves the stated eps; a NaN or an infinity anywhere makes a final test false (comparisons with NaN are false), so such a call returns a code.
  * How the certified bounds over the spec's [envelope] were obtained, at generation time: the box is covered by sub-boxes; on each, for every operation of the function (the same operations in the same order, the constants as printed), an interval enclosing its exact value at every input of the sub-box (interval arithmetic rounded outward) and a bound of its accumulated round-off under the rounding model above (bound arithmetic rounded upward), propagated operation by operation; a sub-box where an operation might overflow or divide by an interval containing 0 is not certified. The stated B and b_i are the largest over the cover. Every validity condition of a fast path was proved nonzero on the box exactly (rational interval enclosures of its terms). `polesynth generate --gappa DIR` writes Gappa scripts that re-prove each bound independently.
  */
 #include "altitude_loop.h"
@@ -726,21 +727,31 @@ int altitude_loop_control_law(const double x[ALTITUDE_LOOP_CONTROL_STATES], cons
     const double t1 = gain[1] * x[1];
     const double t2 = t0 + t1;
     const double t3 = polesynth_abs(t0);
-    const double t4 = (t3 < 2.004168360008973e-292) ? 2.004168360008973e-292 : t3; /* 2.004168360008973e-292 = 2^-969 */
-    const double t5 = polesynth_abs(t1);
-    const double t6 = (t5 < 2.004168360008973e-292) ? 2.004168360008973e-292 : t5; /* 2.004168360008973e-292 = 2^-969 */
-    const double t7 = t4 + t6;
-    const double t8 = 2.2204460492503146e-16 * t7; /* 4503599627370499/20282409603651670423947251286016 */
-    const _Bool t9 = (gain[0] >= -1.7976931348623157e308) & (gain[0] <= 1.7976931348623157e308) & (gain[1] >= -1.7976931348623157e308) & (gain[1] <= 1.7976931348623157e308) & (x[0] >= -1.7976931348623157e308) & (x[0] <= 1.7976931348623157e308) & (x[1] >= -1.7976931348623157e308) & (x[1] <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const _Bool t10 = (t2 >= -1.7976931348623157e308) & (t2 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
-    const double t11 = t3 + t5;
-    const double t12 = t11 + 1.3772540099066388e-281; /* 2^-933 */
-    const _Bool t13 = (t12 >= -1.7976931348623157e308) & (t12 <= 1.7976931348623157e308) & (t8 <= (t12 * 5.8207660910079224e-11)); /* 2^1024 - 2^971; 1125899906777087/19342813113834066795298816; error bound within the stated accuracy */
-    if (!(t9 & t10 & t13)) {
-        if (!t9) {
+    const double t4 = 1.1102230246251565e-16 * t3; /* 2^-53 */
+    const double t5 = t4 + 1.3350443151043208e-307; /* 3*2^-1021 */
+    const double t6 = t5 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
+    const double t7 = polesynth_abs(t1);
+    const double t8 = 1.1102230246251565e-16 * t7; /* 2^-53 */
+    const double t9 = t8 + 1.3350443151043208e-307; /* 3*2^-1021 */
+    const double t10 = t9 * 1.000000000000001; /* 4503599627370501/4503599627370496 */
+    const double t11 = polesynth_abs(t2);
+    const double t12 = 1.1102230246251565e-16 * t11; /* 2^-53 */
+    const double t13 = (t3 < t7) ? t3 : t7;
+    const double t14 = (t11 < t13) ? 0.0 : t12;
+    const double t15 = t6 + t10;
+    const double t16 = t15 + t14;
+    const double t17 = t16 + 1.3350443151043208e-307; /* 3*2^-1021 */
+    const double t18 = t17 * 1.0000000000000016; /* 4503599627370503/4503599627370496 */
+    const _Bool t19 = (gain[0] >= -1.7976931348623157e308) & (gain[0] <= 1.7976931348623157e308) & (gain[1] >= -1.7976931348623157e308) & (gain[1] <= 1.7976931348623157e308) & (x[0] >= -1.7976931348623157e308) & (x[0] <= 1.7976931348623157e308) & (x[1] >= -1.7976931348623157e308) & (x[1] <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const _Bool t20 = (t2 >= -1.7976931348623157e308) & (t2 <= 1.7976931348623157e308); /* 2^1024 - 2^971 */
+    const double t21 = t3 + t7;
+    const double t22 = t21 + 1.3772540099066388e-281; /* 2^-933 */
+    const _Bool t23 = (t22 >= -1.7976931348623157e308) & (t22 <= 1.7976931348623157e308) & (t18 <= (t22 * 5.8207660910079224e-11)); /* 2^1024 - 2^971; 1125899906777087/19342813113834066795298816; error bound within the stated accuracy */
+    if (!(t19 & t20 & t23)) {
+        if (!t19) {
             return ALTITUDE_LOOP_NONFINITE_INPUT;
         }
-        if (!t10) {
+        if (!t20) {
             return ALTITUDE_LOOP_OVERFLOW;
         }
         return ALTITUDE_LOOP_INACCURATE;
@@ -755,21 +766,31 @@ int altitude_loop_control_law_f32(const float x[ALTITUDE_LOOP_CONTROL_STATES], c
     const float t1 = gain[1] * x[1];
     const float t2 = t0 + t1;
     const float t3 = polesynth_absf(t0);
-    const float t4 = (t3 < 1.9721523e-31f) ? 1.9721523e-31f : t3; /* 1.9721523e-31 = 2^-102 */
-    const float t5 = polesynth_absf(t1);
-    const float t6 = (t5 < 1.9721523e-31f) ? 1.9721523e-31f : t5; /* 1.9721523e-31 = 2^-102 */
-    const float t7 = t4 + t6;
-    const float t8 = 1.1920933e-7f * t7; /* 8388611/70368744177664 */
-    const _Bool t9 = (gain[0] >= -3.4028235e38f) & (gain[0] <= 3.4028235e38f) & (gain[1] >= -3.4028235e38f) & (gain[1] <= 3.4028235e38f) & (x[0] >= -3.4028235e38f) & (x[0] <= 3.4028235e38f) & (x[1] >= -3.4028235e38f) & (x[1] <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const _Bool t10 = (t2 >= -3.4028235e38f) & (t2 <= 3.4028235e38f); /* 2^128 - 2^104 */
-    const float t11 = t3 + t5;
-    const float t12 = t11 + 8.077936e-28f; /* 2^-90 */
-    const _Bool t13 = (t12 >= -3.4028235e38f) & (t12 <= 3.4028235e38f) & (t8 <= (t12 * 0.00097560923f)); /* 2^128 - 2^104; 16760839/17179869184; error bound within the stated accuracy */
-    if (!(t9 & t10 & t13)) {
-        if (!t9) {
+    const float t4 = 5.9604645e-8f * t3; /* 2^-24 */
+    const float t5 = t4 + 7.052966e-38f; /* 3*2^-125 */
+    const float t6 = t5 * 1.0000006f; /* 8388613/8388608 */
+    const float t7 = polesynth_absf(t1);
+    const float t8 = 5.9604645e-8f * t7; /* 2^-24 */
+    const float t9 = t8 + 7.052966e-38f; /* 3*2^-125 */
+    const float t10 = t9 * 1.0000006f; /* 8388613/8388608 */
+    const float t11 = polesynth_absf(t2);
+    const float t12 = 5.9604645e-8f * t11; /* 2^-24 */
+    const float t13 = (t3 < t7) ? t3 : t7;
+    const float t14 = (t11 < t13) ? 0.0f : t12;
+    const float t15 = t6 + t10;
+    const float t16 = t15 + t14;
+    const float t17 = t16 + 7.052966e-38f; /* 3*2^-125 */
+    const float t18 = t17 * 1.0000008f; /* 8388615/8388608 */
+    const _Bool t19 = (gain[0] >= -3.4028235e38f) & (gain[0] <= 3.4028235e38f) & (gain[1] >= -3.4028235e38f) & (gain[1] <= 3.4028235e38f) & (x[0] >= -3.4028235e38f) & (x[0] <= 3.4028235e38f) & (x[1] >= -3.4028235e38f) & (x[1] <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const _Bool t20 = (t2 >= -3.4028235e38f) & (t2 <= 3.4028235e38f); /* 2^128 - 2^104 */
+    const float t21 = t3 + t7;
+    const float t22 = t21 + 8.077936e-28f; /* 2^-90 */
+    const _Bool t23 = (t22 >= -3.4028235e38f) & (t22 <= 3.4028235e38f) & (t18 <= (t22 * 0.00097560923f)); /* 2^128 - 2^104; 16760839/17179869184; error bound within the stated accuracy */
+    if (!(t19 & t20 & t23)) {
+        if (!t19) {
             return ALTITUDE_LOOP_NONFINITE_INPUT;
         }
-        if (!t10) {
+        if (!t20) {
             return ALTITUDE_LOOP_OVERFLOW;
         }
         return ALTITUDE_LOOP_INACCURATE;

@@ -14,7 +14,8 @@
 //!   -32768 OUTSIDE_ENVELOPE: an input of a fast path lies outside its certified box, or is NaN. Returned by: deadbeat_envelope, smooth_envelope, control_deadbeat_envelope, control_smooth_envelope. Caller: fall back to the general function of the same pole set (same arguments; it is valid for every input), or keep the previous gain; for the update's fast path (step_envelope), call the general update (step) with the same arguments.
 //! Contract: on return 0, every gain function's written gain G satisfies max_i |G_i - g_i| <= eps * max_i |g_i|, where g is the exact value of the formula at the exact (binary) inputs, for every finite input whatsoever; eps is stated per function (2^-34 for f64, 2^-10 for f32 unless stated otherwise). The observer update satisfies max_i |x_next_i - X_i| <= eps * (max_i tau_i + floor), X the exact update and tau_i the sum of |terms| of its row i at the exact inputs.
 //! Rounding model (every contract and certificate below assumes it): IEEE 754 binary64/binary32 arithmetic, round to nearest ties to even, gradual underflow or flush-to-zero with or without denormals-are-zero (x86 MXCSR FTZ|DAZ, ARM FPSCR.FZ / FPCR.FZ); under denormals-are-zero the exact inputs are the arguments as the FPU reads them, a subnormal argument being zero, overflow to infinity, no traps, every operation rounded once: no contraction into fused multiply-adds (C: compile with -ffp-contract=off, which is GCC's default in ISO C mode, and FLT_EVAL_METHOD == 0; Rust never contracts); with u the unit roundoff (2^-53, 2^-24) and lambda the smallest normal number (2^-1022, 2^-126), every rounded operation, sums and differences included (flush-to-zero may flush them), errs by at most u |result| + lambda; every literal of the bounds is a normal number, so denormals-are-zero reads each as written.
-//! How the general functions and the update prove their contract on every call: next to each operation of the formula they compute, in their own precision and rounded so that it can only grow, a bound of that operation's accumulated error (a running error bound: e_a + e_b + u |x| + lambda for x = a +- b, |a| e_b + e_a |b| + e_a e_b + u |x| + lambda for x = a * b, and a quotient by a computed divisor b only where |b| exceeds its error bound, which proves the exact divisor nonzero), and return 0 only when the outputs' bound proves the stated eps; a NaN or an infinity anywhere makes a final test false (comparisons with NaN are false), so such a call returns a code.
+//! How the general gain functions prove their contract on every call (an a-priori bound, Higham's gamma_k form): each operation's error is at most a constant gamma_k, fixed at generation time, times a magnitude the function computes beside the formula (one per operation, at least the floor F = lambda/u, which absorbs underflow in every mode); a quotient by an inexact divisor b only where |b| exceeds its error bound; the function returns 0 only when B times the sum of the outputs' magnitudes proves the stated eps (the bound multiplies the magnitudes of cancelled operands, so it may refuse, with INACCURATE, inputs a running bound would accept); a NaN or an infinity anywhere makes a final test false, so such a call returns a code.
+//! How the running-bound functions (the update, the control law, and the general gains under [emit] bound = "running") prove their contract on every call: next to each operation of the formula they compute, in their own precision and rounded so that it can only grow, a bound of that operation's accumulated error (a running error bound: e_a + e_b + u |x| + lambda for x = a +- b, |a| e_b + e_a |b| + e_a e_b + u |x| + lambda for x = a * b, and a quotient by a computed divisor b only where |b| exceeds its error bound, which proves the exact divisor nonzero), and return 0 only when the outputs' bound proves the stated eps; a NaN or an infinity anywhere makes a final test false (comparisons with NaN are false), so such a call returns a code.
 //! How the certified bounds over the spec's [envelope] were obtained, at generation time: the box is covered by sub-boxes; on each, for every operation of the function (the same operations in the same order, the constants as printed), an interval enclosing its exact value at every input of the sub-box (interval arithmetic rounded outward) and a bound of its accumulated round-off under the rounding model above (bound arithmetic rounded upward), propagated operation by operation; a sub-box where an operation might overflow or divide by an interval containing 0 is not certified. The stated B and b_i are the largest over the cover. Every validity condition of a fast path was proved nonzero on the box exactly (rational interval enclosures of its terms). `polesynth generate --gappa DIR` writes Gappa scripts that re-prove each bound independently.
 #![allow(non_snake_case, unused_parens)]
 #![allow(
@@ -967,39 +968,41 @@ pub fn smooth_step_f32(
 /// Control law u = K x, the state feedback of any pole set's K (1x2, row-major): 2 states (the estimate x_hat of the observer update, or the measured state), 1 input(s). Each u_i sums K[i][j] x[j] in j order; no parameters, no conditions. Pass the gain a pole set's function returned 0 for.
 /// Law: 3 ops (1 +, 0 -, 2 *, 0 /), 0 comparisons.
 /// Contract (f64): on return 0, max_i |u_i - U_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-933).
-/// Worst case (f64, every call; guards and error bound included): 8 ops (4 +, 0 -, 4 *, 0 /), 17 comparisons, 12 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 17 ops (8 +, 0 -, 9 *, 0 /), 18 comparisons, 12 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |u_i - U_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-90).
-/// Worst case (f32, every call; guards and error bound included): 8 ops (4 +, 0 -, 4 *, 0 /), 17 comparisons, 12 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 17 ops (8 +, 0 -, 9 *, 0 /), 18 comparisons, 12 boolean ands, 1 branch.
 /// Conditions: none.
 pub fn control_law(x: &[f64; 2], gain: &[f64; 2]) -> Result<[f64; 1], GainError> {
     let t0 = gain[0] * x[0];
     let t1 = gain[1] * x[1];
     let t2 = t0 + t1;
     let t3 = abs_f64(t0);
-    let t4 = if t3 < 2.004168360008973e-292_f64 {
-        2.004168360008973e-292_f64
-    } else {
-        t3
-    };
-    let t5 = abs_f64(t1);
-    let t6 = if t5 < 2.004168360008973e-292_f64 {
-        2.004168360008973e-292_f64
-    } else {
-        t5
-    };
-    let t7 = t4 + t6;
-    let t8 = 2.2204460492503146e-16_f64 * t7;
-    let t9 = gain[0].is_finite() & gain[1].is_finite() & x[0].is_finite()
+    let t4 = 1.1102230246251565e-16_f64 * t3;
+    let t5 = t4 + 1.3350443151043208e-307_f64;
+    let t6 = t5 * 1.000000000000001_f64;
+    let t7 = abs_f64(t1);
+    let t8 = 1.1102230246251565e-16_f64 * t7;
+    let t9 = t8 + 1.3350443151043208e-307_f64;
+    let t10 = t9 * 1.000000000000001_f64;
+    let t11 = abs_f64(t2);
+    let t12 = 1.1102230246251565e-16_f64 * t11;
+    let t13 = if t3 < t7 { t3 } else { t7 };
+    let t14 = if t11 < t13 { 0.0_f64 } else { t12 };
+    let t15 = t6 + t10;
+    let t16 = t15 + t14;
+    let t17 = t16 + 1.3350443151043208e-307_f64;
+    let t18 = t17 * 1.0000000000000016_f64;
+    let t19 = gain[0].is_finite() & gain[1].is_finite() & x[0].is_finite()
         & x[1].is_finite();
-    let t10 = t2.is_finite();
-    let t11 = t3 + t5;
-    let t12 = t11 + 1.3772540099066388e-281_f64;
-    let t13 = t12.is_finite() & (t8 <= (t12 * 5.8207660910079224e-11_f64));
-    if !(t9 & t10 & t13) {
+    let t20 = t2.is_finite();
+    let t21 = t3 + t7;
+    let t22 = t21 + 1.3772540099066388e-281_f64;
+    let t23 = t22.is_finite() & (t18 <= (t22 * 5.8207660910079224e-11_f64));
+    if !(t19 & t20 & t23) {
         return Err(
-            if !t9 {
+            if !t19 {
                 GainError::NonFiniteInput
-            } else if !t10 {
+            } else if !t20 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
@@ -1013,31 +1016,41 @@ pub fn control_law(x: &[f64; 2], gain: &[f64; 2]) -> Result<[f64; 1], GainError>
 /// Control law u = K x, the state feedback of any pole set's K (1x2, row-major): 2 states (the estimate x_hat of the observer update, or the measured state), 1 input(s). Each u_i sums K[i][j] x[j] in j order; no parameters, no conditions. Pass the gain a pole set's function returned 0 for.
 /// Law: 3 ops (1 +, 0 -, 2 *, 0 /), 0 comparisons.
 /// Contract (f64): on return 0, max_i |u_i - U_i| <= 2^-34 (~5.82e-11) * (max_i tau_i + 2^-933).
-/// Worst case (f64, every call; guards and error bound included): 8 ops (4 +, 0 -, 4 *, 0 /), 17 comparisons, 12 boolean ands, 1 branch.
+/// Worst case (f64, every call; guards and error bound included): 17 ops (8 +, 0 -, 9 *, 0 /), 18 comparisons, 12 boolean ands, 1 branch.
 /// Contract (f32): on return 0, max_i |u_i - U_i| <= 2^-10 (~9.77e-4) * (max_i tau_i + 2^-90).
-/// Worst case (f32, every call; guards and error bound included): 8 ops (4 +, 0 -, 4 *, 0 /), 17 comparisons, 12 boolean ands, 1 branch.
+/// Worst case (f32, every call; guards and error bound included): 17 ops (8 +, 0 -, 9 *, 0 /), 18 comparisons, 12 boolean ands, 1 branch.
 /// Conditions: none.
 pub fn control_law_f32(x: &[f32; 2], gain: &[f32; 2]) -> Result<[f32; 1], GainError> {
     let t0 = gain[0] * x[0];
     let t1 = gain[1] * x[1];
     let t2 = t0 + t1;
     let t3 = abs_f32(t0);
-    let t4 = if t3 < 1.9721523e-31_f32 { 1.9721523e-31_f32 } else { t3 };
-    let t5 = abs_f32(t1);
-    let t6 = if t5 < 1.9721523e-31_f32 { 1.9721523e-31_f32 } else { t5 };
-    let t7 = t4 + t6;
-    let t8 = 1.1920933e-7_f32 * t7;
-    let t9 = gain[0].is_finite() & gain[1].is_finite() & x[0].is_finite()
+    let t4 = 5.9604645e-8_f32 * t3;
+    let t5 = t4 + 7.052966e-38_f32;
+    let t6 = t5 * 1.0000006_f32;
+    let t7 = abs_f32(t1);
+    let t8 = 5.9604645e-8_f32 * t7;
+    let t9 = t8 + 7.052966e-38_f32;
+    let t10 = t9 * 1.0000006_f32;
+    let t11 = abs_f32(t2);
+    let t12 = 5.9604645e-8_f32 * t11;
+    let t13 = if t3 < t7 { t3 } else { t7 };
+    let t14 = if t11 < t13 { 0.0_f32 } else { t12 };
+    let t15 = t6 + t10;
+    let t16 = t15 + t14;
+    let t17 = t16 + 7.052966e-38_f32;
+    let t18 = t17 * 1.0000008_f32;
+    let t19 = gain[0].is_finite() & gain[1].is_finite() & x[0].is_finite()
         & x[1].is_finite();
-    let t10 = t2.is_finite();
-    let t11 = t3 + t5;
-    let t12 = t11 + 8.077936e-28_f32;
-    let t13 = t12.is_finite() & (t8 <= (t12 * 0.00097560923_f32));
-    if !(t9 & t10 & t13) {
+    let t20 = t2.is_finite();
+    let t21 = t3 + t7;
+    let t22 = t21 + 8.077936e-28_f32;
+    let t23 = t22.is_finite() & (t18 <= (t22 * 0.00097560923_f32));
+    if !(t19 & t20 & t23) {
         return Err(
-            if !t9 {
+            if !t19 {
                 GainError::NonFiniteInput
-            } else if !t10 {
+            } else if !t20 {
                 GainError::Overflow
             } else {
                 GainError::Inaccurate
