@@ -89,6 +89,10 @@ fn exact(s: &str) -> Option<Rational> {
     if let Some((a, b)) = s.split_once(" - ") {
         return Some(exact(a)? - exact(b)?);
     }
+    // `m*2^-k`: a small multiple of a tiny power of two (the bounds' floors).
+    if let Some((m, p)) = s.split_once("*2^") {
+        return Some(exact(m)? * exact(&format!("2^{p}"))?);
+    }
     if let Some(k) = s.strip_prefix("2^") {
         let k: i32 = k.parse().ok()?;
         let one = Rational::from(1);

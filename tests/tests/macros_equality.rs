@@ -15,6 +15,10 @@ polesynth_macros::gains!(
     spec = "../specs/pitch.toml",
     error = ::polesynth_generated::GainError
 );
+polesynth_macros::gains!(
+    spec = "../specs/altitude_loop.toml",
+    error = ::polesynth_generated::GainError
+);
 
 const POINTS: usize = 1000;
 
@@ -137,6 +141,63 @@ fn pitch_macro_matches_generated() {
     assert!(outcomes[0] > 800 && outcomes[1] > 10, "{outcomes:?}");
 }
 
+/// The altitude loop's observer and state-feedback gains (general and
+/// fast paths, f64 and f32) and its control law: the same bits and codes.
+#[test]
+fn altitude_loop_matches_generated() {
+    use generated::altitude_loop as g;
+    let mut rng = ChaCha8Rng::seed_from_u64(30);
+    let code = |e: generated::GainError| e.code();
+    for _ in 0..POINTS {
+        let h = param(&mut rng, 0.02, None);
+        let hf = h as f32;
+        macro_rules! same {
+            ($($f:ident),*) => {$(
+                assert!(
+                    bits64(altitude_loop::$f(h), code) == bits64(g::$f(h), code),
+                    "{} differs at h={h}", stringify!($f)
+                );
+            )*};
+        }
+        macro_rules! same32 {
+            ($($f:ident),*) => {$(
+                assert!(
+                    bits32(altitude_loop::$f(hf), code) == bits32(g::$f(hf), code),
+                    "{} differs at h={hf}", stringify!($f)
+                );
+            )*};
+        }
+        same!(
+            deadbeat,
+            deadbeat_envelope,
+            smooth,
+            smooth_envelope,
+            control_deadbeat,
+            control_deadbeat_envelope,
+            control_smooth,
+            control_smooth_envelope
+        );
+        same32!(
+            deadbeat_f32,
+            deadbeat_envelope_f32,
+            smooth_f32,
+            smooth_envelope_f32,
+            control_deadbeat_f32,
+            control_deadbeat_envelope_f32,
+            control_smooth_f32,
+            control_smooth_envelope_f32
+        );
+        let x = [pole(&mut rng, 0.5), pole(&mut rng, 0.5) * 10.0];
+        let k = [param(&mut rng, -2500.0, None), param(&mut rng, -75.0, None)];
+        let ours = altitude_loop::control_law(&x, &k).map(|u| u.map(f64::to_bits));
+        let theirs = g::control_law(&x, &k).map(|u| u.map(f64::to_bits));
+        assert!(
+            ours.map_err(code) == theirs.map_err(code),
+            "control_law differs at x={x:?}, K={k:?}"
+        );
+    }
+}
+
 /// Every spec in `specs/` is covered above.
 #[test]
 fn every_spec_is_compared() {
@@ -148,5 +209,5 @@ fn every_spec_is_compared() {
         .filter(|n| n.ends_with(".toml"))
         .collect();
     names.sort();
-    assert_eq!(names, ["pitch.toml", "roll_yaw.toml"]);
+    assert_eq!(names, ["altitude_loop.toml", "pitch.toml", "roll_yaw.toml"]);
 }
