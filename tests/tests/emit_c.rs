@@ -1172,7 +1172,7 @@ fn underflowing_point(case: &Case, single: bool, rng: &mut ChaCha8Rng) -> Vec<f6
         // Arguments a few λ apart (λ, 1.25λ, … 4.75λ, or a subnormal
         // j λ / 4), the others scaled with them or left alone.
         3 => {
-            let lambda = smallest_normal(single);
+            let lambda = support::smallest_normal(single);
             let k = rng.gen_range(emin / 2..=0);
             for v in x.iter_mut() {
                 match rng.gen_range(0..3) {
