@@ -1229,9 +1229,6 @@ struct FlushTally {
     worst: f64,
 }
 
-/// Harness answers, `(code, bits)` per call.
-type Answers = Vec<(i32, Vec<u64>)>;
-
 /// A [`FlushTally`] per (function, single).
 type FlushTallies = std::collections::BTreeMap<(usize, bool), FlushTally>;
 
